@@ -1,0 +1,359 @@
+//! Reading image files into memory, keeping what validation needs to know about them.
+//!
+//! PNG, TGA, TIFF and JPEG go through the `image` crate; EXR through `exr` directly, because
+//! `image` insists on RGB(A) and a normal map stored as two channels (R, G) is common in EXR.
+//! PNG chunks that say how the pixels are encoded (sRGB, gAMA, iCCP, palette, interlace) are
+//! read with the `png` crate, since `image` reports every PNG as sRGB.
+//!
+//! Every decoder call is wrapped in `catch_unwind`: a decoder that panics on a hostile file
+//! (the exr crate does on some) becomes an `Error::Input`, never a crash.
+
+use std::io::Cursor;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::Path;
+
+use crate::error::{Error, Result};
+
+/// The samples of an image as the file stored them (no conversion to float).
+#[derive(Debug, Clone)]
+pub enum Samples {
+    /// 8-bit unsigned normalised.
+    U8(Vec<u8>),
+    /// 16-bit unsigned normalised.
+    U16(Vec<u16>),
+    /// Float (EXR half or float, widened to f32).
+    F32(Vec<f32>),
+}
+
+/// What the file said about itself beyond its pixels.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SourceInfo {
+    /// Container name: "png", "tga", "tiff", "jpeg" or "exr".
+    pub container: &'static str,
+    /// Bits per sample in the file (8, 16 or 32 for float; 16 for EXR half).
+    pub bit_depth: u8,
+    /// PNG palette (indexed colour), expanded on decode.
+    pub palette: bool,
+    /// PNG Adam7 interlacing.
+    pub interlaced: bool,
+    /// The file had an alpha channel (ignored for normals).
+    pub has_alpha: bool,
+    /// A colour-encoding tag that says the pixels are sRGB-encoded ("sRGB chunk",
+    /// "gAMA 0.45455", "iCCP 'name'"), or `None` when the file says nothing or says linear.
+    pub srgb_tag: Option<String>,
+}
+
+/// A decoded image: `channels` interleaved samples per texel, rows top to bottom.
+#[derive(Debug, Clone)]
+pub struct RawImage {
+    pub width: u32,
+    pub height: u32,
+    /// Samples per texel: 1 (grey), 2 (grey+alpha, or R,G for EXR), 3 or 4.
+    pub channels: u8,
+    /// For EXR, the channel names in storage order of `samples` (e.g. `["R","G"]`).
+    pub channel_names: Vec<String>,
+    pub samples: Samples,
+    pub info: SourceInfo,
+}
+
+impl RawImage {
+    /// Texel count.
+    pub fn texels(&self) -> usize {
+        self.width as usize * self.height as usize
+    }
+
+    /// Sample `c` of texel `i` as f32: integer formats are normalised to [0, 1].
+    #[inline]
+    pub fn sample(&self, i: usize, c: usize) -> f32 {
+        let k = i * self.channels as usize + c;
+        match &self.samples {
+            Samples::U8(v) => v[k] as f32 * (1.0 / 255.0),
+            Samples::U16(v) => v[k] as f32 * (1.0 / 65535.0),
+            Samples::F32(v) => v[k],
+        }
+    }
+
+    /// True when samples are floats (EXR), i.e. not unorm-encoded.
+    pub fn is_float(&self) -> bool {
+        matches!(self.samples, Samples::F32(_))
+    }
+
+    /// True when the image carries colour (3+ channels, or 2 named R,G in EXR).
+    pub fn has_color(&self) -> bool {
+        self.channels >= 3 || (self.channels == 2 && self.info.container == "exr")
+    }
+}
+
+/// Read and decode an image file. Returns the file's bytes too (for hashing) so the file is
+/// read exactly once.
+pub fn load(path: &Path) -> Result<(Vec<u8>, RawImage)> {
+    let bytes = read_file(path)?;
+    let image = decode(&bytes, path).map_err(|e| e.with_path(path))?;
+    Ok((bytes, image))
+}
+
+fn read_file(path: &Path) -> Result<Vec<u8>> {
+    let meta = std::fs::metadata(path).map_err(|e| {
+        let msg = match e.kind() {
+            std::io::ErrorKind::NotFound => "no such file".to_string(),
+            _ => format!("cannot read: {e}"),
+        };
+        Error::input("unreadable", msg).with_path(path)
+    })?;
+    if meta.is_dir() {
+        return Err(
+            Error::input("unreadable", "is a directory, not an image file").with_path(path),
+        );
+    }
+    let bytes = std::fs::read(path)
+        .map_err(|e| Error::input("unreadable", format!("cannot read: {e}")).with_path(path))?;
+    if bytes.is_empty() {
+        return Err(Error::input("unreadable", "file is empty").with_path(path));
+    }
+    Ok(bytes)
+}
+
+/// Decode bytes; `path` is used for the extension when the content has no magic (TGA).
+pub fn decode(bytes: &[u8], path: &Path) -> Result<RawImage> {
+    if bytes.is_empty() {
+        return Err(Error::input("unreadable", "file is empty"));
+    }
+    let guarded = catch_unwind(AssertUnwindSafe(|| {
+        if bytes.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
+            decode_exr(bytes)
+        } else {
+            decode_with_image(bytes, path)
+        }
+    }));
+    guarded.unwrap_or_else(|panic| {
+        let what = panic
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| panic.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown".into());
+        Err(Error::input(
+            "corrupt",
+            format!("the decoder failed on this file ({what})"),
+        ))
+    })
+}
+
+fn decode_with_image(bytes: &[u8], path: &Path) -> Result<RawImage> {
+    use image::{DynamicImage, ImageFormat, ImageReader};
+    let mut reader = ImageReader::new(Cursor::new(bytes))
+        .with_guessed_format()
+        .map_err(|e| Error::input("unreadable", e.to_string()))?;
+    if reader.format().is_none() {
+        let unknown = || {
+            Error::input(
+                "unsupported-format",
+                "not a recognised image (expected PNG, TGA, TIFF, JPEG or EXR)",
+            )
+        };
+        match ImageFormat::from_path(path) {
+            // TGA has no signature: the extension is all there is to go by.
+            Ok(ImageFormat::Tga) => reader.set_format(ImageFormat::Tga),
+            Ok(f) => {
+                return Err(Error::input(
+                    "corrupt",
+                    format!(
+                        "not a recognised image: the content does not start with the {f:?} signature its extension promises"
+                    ),
+                ));
+            }
+            Err(_) => return Err(unknown()),
+        }
+    }
+    let format = reader.format().expect("set above");
+    let container = match format {
+        ImageFormat::Png => "png",
+        ImageFormat::Tga => "tga",
+        ImageFormat::Tiff => "tiff",
+        ImageFormat::Jpeg => "jpeg",
+        other => {
+            return Err(Error::input(
+                "unsupported-format",
+                format!(
+                    "{other:?} is not a normal-map format leanbake reads (PNG, TGA, TIFF, JPEG, EXR)"
+                ),
+            ));
+        }
+    };
+    let mut info = if container == "png" {
+        png_info(bytes)?
+    } else {
+        SourceInfo::default()
+    };
+    info.container = container;
+    let img = reader.decode().map_err(|e| match e {
+        image::ImageError::Unsupported(u) => Error::input("unsupported-format", u.to_string()),
+        image::ImageError::Limits(l) => Error::input("too-large", l.to_string()),
+        other => Error::input("corrupt", format!("cannot decode: {other}")),
+    })?;
+    let (width, height) = (img.width(), img.height());
+    if width == 0 || height == 0 {
+        return Err(Error::input("corrupt", "image has zero size"));
+    }
+    let channels = img.color().channel_count();
+    info.has_alpha = img.color().has_alpha();
+    let (samples, depth) = match img {
+        DynamicImage::ImageLuma8(b) => (Samples::U8(b.into_raw()), 8),
+        DynamicImage::ImageLumaA8(b) => (Samples::U8(b.into_raw()), 8),
+        DynamicImage::ImageRgb8(b) => (Samples::U8(b.into_raw()), 8),
+        DynamicImage::ImageRgba8(b) => (Samples::U8(b.into_raw()), 8),
+        DynamicImage::ImageLuma16(b) => (Samples::U16(b.into_raw()), 16),
+        DynamicImage::ImageLumaA16(b) => (Samples::U16(b.into_raw()), 16),
+        DynamicImage::ImageRgb16(b) => (Samples::U16(b.into_raw()), 16),
+        DynamicImage::ImageRgba16(b) => (Samples::U16(b.into_raw()), 16),
+        DynamicImage::ImageRgb32F(b) => (Samples::F32(b.into_raw()), 32),
+        DynamicImage::ImageRgba32F(b) => (Samples::F32(b.into_raw()), 32),
+        other => (Samples::F32(other.into_rgba32f().into_raw()), 32),
+    };
+    let channels = if matches!(samples, Samples::F32(ref v) if v.len() == width as usize * height as usize * 4)
+    {
+        4
+    } else {
+        channels
+    };
+    if info.bit_depth == 0 {
+        info.bit_depth = depth;
+    }
+    Ok(RawImage {
+        width,
+        height,
+        channels,
+        channel_names: Vec::new(),
+        samples,
+        info,
+    })
+}
+
+/// The PNG chunks `image` does not report.
+fn png_info(bytes: &[u8]) -> Result<SourceInfo> {
+    let decoder = png::Decoder::new(Cursor::new(bytes));
+    let reader = decoder
+        .read_info()
+        .map_err(|e| Error::input("corrupt", format!("cannot decode PNG header: {e}")))?;
+    let i = reader.info();
+    let srgb_tag = if i.srgb.is_some() {
+        Some("sRGB chunk".to_string())
+    } else if let Some(icc) = &i.icc_profile {
+        icc_says_srgb(icc)
+    } else if let Some(g) = i.source_gamma {
+        // gAMA stores the encoding exponent: 0.45455 for sRGB-like, 1.0 for linear data.
+        let g = g.into_value();
+        ((g - 1.0).abs() > 0.05).then(|| format!("gAMA {g:.5}"))
+    } else {
+        None
+    };
+    Ok(SourceInfo {
+        container: "png",
+        bit_depth: i.bit_depth as u8,
+        palette: i.color_type == png::ColorType::Indexed,
+        interlaced: i.interlaced,
+        has_alpha: false,
+        srgb_tag,
+    })
+}
+
+/// An ICC profile is taken to mean sRGB unless its description says it is linear.
+fn icc_says_srgb(icc: &[u8]) -> Option<String> {
+    let text: String = icc
+        .iter()
+        .map(|&b| {
+            if b.is_ascii_graphic() || b == b' ' {
+                b as char
+            } else {
+                ' '
+            }
+        })
+        .collect();
+    let lower = text.to_ascii_lowercase();
+    if lower.contains("linear") || lower.contains("gamma 1.0") {
+        None
+    } else if lower.contains("srgb") {
+        Some("iCCP sRGB profile".into())
+    } else {
+        Some("iCCP profile (not marked linear)".into())
+    }
+}
+
+fn decode_exr(bytes: &[u8]) -> Result<RawImage> {
+    use exr::prelude::{FlatSamples, ReadChannels, ReadLayers, read};
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .first_valid_layer()
+        .all_attributes()
+        .from_buffered(Cursor::new(bytes))
+        .map_err(|e| Error::input("corrupt", format!("cannot decode EXR: {e}")))?;
+    let layer = image.layer_data;
+    let (width, height) = (layer.size.x(), layer.size.y());
+    if width == 0 || height == 0 {
+        return Err(Error::input("corrupt", "EXR has zero size"));
+    }
+    let list = &layer.channel_data.list;
+    // Channel names may carry a layer prefix ("normal.R"); match on the last component.
+    let find = |want: &str| {
+        list.iter().position(|c| {
+            let name = c.name.to_string();
+            name.rsplit('.')
+                .next()
+                .is_some_and(|n| n.eq_ignore_ascii_case(want))
+        })
+    };
+    let picked: Vec<(String, usize)> = ["R", "G", "B", "A"]
+        .iter()
+        .filter_map(|n| find(n).map(|i| (n.to_string(), i)))
+        .collect();
+    let has = |n: &str| picked.iter().any(|(p, _)| p == n);
+    if !(has("R") && has("G")) {
+        let names: Vec<String> = list.iter().map(|c| c.name.to_string()).collect();
+        return Err(Error::input(
+            "unsupported-format",
+            format!("EXR needs channels R and G (and usually B); found {names:?}"),
+        ));
+    }
+    let (has_b, has_a) = (has("B"), has("A"));
+    let chosen: Vec<(String, usize)> = if has_b {
+        picked.into_iter().filter(|(n, _)| n != "A").collect()
+    } else {
+        picked
+            .into_iter()
+            .filter(|(n, _)| n == "R" || n == "G")
+            .collect()
+    };
+    let channels = chosen.len();
+    let texels = width * height;
+    let mut samples = vec![0f32; texels * channels];
+    for (c, (_, idx)) in chosen.iter().enumerate() {
+        let data = &list[*idx].sample_data;
+        if data.len() != texels {
+            return Err(Error::input(
+                "corrupt",
+                "EXR channel has the wrong number of samples",
+            ));
+        }
+        for (i, v) in data.values_as_f32().enumerate() {
+            samples[i * channels + c] = v;
+        }
+    }
+    let bit_depth = match list[chosen[0].1].sample_data {
+        FlatSamples::F16(_) => 16,
+        _ => 32,
+    };
+    Ok(RawImage {
+        width: width as u32,
+        height: height as u32,
+        channels: channels as u8,
+        channel_names: chosen.into_iter().map(|(n, _)| n).collect(),
+        samples: Samples::F32(samples),
+        info: SourceInfo {
+            container: "exr",
+            bit_depth,
+            has_alpha: has_a,
+            ..Default::default()
+        },
+    })
+}

@@ -1,0 +1,238 @@
+//! The MIP chain of LEAN moments (SPEC section 3).
+//!
+//! `B`, `M` and `N` are linear in texel averages, so a non-negative, normalised filter gives
+//! the exact mean and second moment of the slopes under each footprint. The filter is an
+//! area-weighted box: for an even size it is the exact 2x2 box; for an odd size each coarse
+//! texel covers `w / floor(w/2)` fine texels and the texels it covers partly are weighted by
+//! the covered fraction, so no row or column is dropped. Level `k+1` is filtered from level `k`
+//! (level 0 is derived from the normals on the fly to save memory), rows in parallel, each
+//! coarse texel summed in a fixed order, so the result does not depend on the thread count.
+//!
+//! The footprints partition the level above exactly, so the edge mode does not change the MIP
+//! values; it is recorded for the sampler the runtime uses and drives the height-map
+//! conversion and analysis stencils.
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::moments::{LeanTexel, Real, moments_of};
+use crate::normal::NormalMap;
+
+/// What lies beyond a texture's edge.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum EdgeMode {
+    /// Tiling texture (the default).
+    #[default]
+    Wrap,
+    /// The edge texel repeats.
+    Clamp,
+}
+
+/// Precision the chain is filtered and held in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Precision {
+    #[default]
+    F32,
+    F64,
+}
+
+/// GPU MIP size rule: `max(1, floor(size / 2^level))`.
+pub fn level_size(size: u32, level: u32) -> u32 {
+    (size.checked_shr(level).unwrap_or(0)).max(1)
+}
+
+/// Number of levels in a full chain down to 1x1.
+pub fn level_count(width: u32, height: u32) -> u32 {
+    32 - width.max(height).max(1).leading_zeros()
+}
+
+/// Weights of the fine texels under each coarse texel along one axis: `(first, weights)`.
+///
+/// Coarse texel `i` covers `[i*s/d, (i+1)*s/d)` in fine texels; in units of `1/d` that is
+/// `[i*s, (i+1)*s)` and fine texel `j` covers `[j*d, (j+1)*d)`, so overlaps are integers and
+/// the weights are exact rationals `overlap / s`.
+pub fn axis_weights(src: u32, dst: u32) -> Vec<(usize, Vec<f64>)> {
+    let (s, d) = (src as u64, dst as u64);
+    (0..d)
+        .map(|i| {
+            let (lo, hi) = (i * s, (i + 1) * s);
+            let first = lo / d;
+            let last = (hi - 1) / d;
+            let w = (first..=last)
+                .map(|j| {
+                    let overlap = hi.min((j + 1) * d) - lo.max(j * d);
+                    overlap as f64 / s as f64
+                })
+                .collect();
+            (first as usize, w)
+        })
+        .collect()
+}
+
+enum LevelData {
+    F32(Vec<[f32; 8]>),
+    F64(Vec<[f64; 8]>),
+}
+
+struct Level {
+    width: u32,
+    height: u32,
+    data: LevelData,
+}
+
+/// A full chain: the level-0 normals plus every coarser level's moments.
+pub struct LeanChain {
+    normals: NormalMap,
+    upper: Vec<Level>,
+    edge: EdgeMode,
+    precision: Precision,
+}
+
+impl LeanChain {
+    /// Filter the full chain from unit normals with `n.z > 0`.
+    pub fn build(normals: &NormalMap, edge: EdgeMode, precision: Precision) -> Self {
+        Self::from_normals(normals.clone(), edge, precision)
+    }
+
+    /// As [`LeanChain::build`], taking ownership of the normals (no copy).
+    pub fn from_normals(normals: NormalMap, edge: EdgeMode, precision: Precision) -> Self {
+        let (w, h) = (normals.width(), normals.height());
+        let count = level_count(w, h);
+        let mut upper: Vec<Level> = Vec::with_capacity(count as usize - 1);
+        for k in 1..count {
+            let (sw, sh) = (level_size(w, k - 1), level_size(h, k - 1));
+            let (dw, dh) = (level_size(w, k), level_size(h, k));
+            let data = match precision {
+                Precision::F32 => LevelData::F32(match upper.last() {
+                    None => downsample(sw, sh, dw, dh, |x, y| {
+                        moments_of::<f32>(normals.get(x as u32, y as u32))
+                    }),
+                    Some(Level {
+                        data: LevelData::F32(src),
+                        ..
+                    }) => downsample(sw, sh, dw, dh, |x, y| src[y * sw as usize + x]),
+                    Some(_) => unreachable!("one precision per chain"),
+                }),
+                Precision::F64 => LevelData::F64(match upper.last() {
+                    None => downsample(sw, sh, dw, dh, |x, y| {
+                        moments_of::<f64>(normals.get(x as u32, y as u32))
+                    }),
+                    Some(Level {
+                        data: LevelData::F64(src),
+                        ..
+                    }) => downsample(sw, sh, dw, dh, |x, y| src[y * sw as usize + x]),
+                    Some(_) => unreachable!("one precision per chain"),
+                }),
+            };
+            upper.push(Level {
+                width: dw,
+                height: dh,
+                data,
+            });
+        }
+        Self {
+            normals,
+            upper,
+            edge,
+            precision,
+        }
+    }
+
+    /// Number of levels (level 0 included).
+    pub fn level_count(&self) -> usize {
+        self.upper.len() + 1
+    }
+
+    /// `(width, height)` of level `k`.
+    pub fn level_dims(&self, k: usize) -> (u32, u32) {
+        if k == 0 {
+            (self.normals.width(), self.normals.height())
+        } else {
+            (self.upper[k - 1].width, self.upper[k - 1].height)
+        }
+    }
+
+    /// The level-0 normals.
+    pub fn normals(&self) -> &NormalMap {
+        &self.normals
+    }
+
+    pub fn edge(&self) -> EdgeMode {
+        self.edge
+    }
+
+    pub fn precision(&self) -> Precision {
+        self.precision
+    }
+
+    /// Texel `(x, y)` of level `k` as f64, layout order.
+    pub fn texel_f64(&self, k: usize, x: u32, y: u32) -> [f64; 8] {
+        if k == 0 {
+            return moments_of::<f64>(self.normals.get(x, y));
+        }
+        let l = &self.upper[k - 1];
+        let i = y as usize * l.width as usize + x as usize;
+        match &l.data {
+            LevelData::F32(v) => v[i].map(|c| c as f64),
+            LevelData::F64(v) => v[i],
+        }
+    }
+
+    /// Texel `(x, y)` of level `k`.
+    pub fn texel(&self, k: usize, x: u32, y: u32) -> LeanTexel {
+        if k == 0 {
+            return LeanTexel::from_normal(self.normals.get(x, y));
+        }
+        LeanTexel::from_array(self.texel_f64(k, x, y).map(|c| c as f32))
+    }
+
+    /// Row `y` of level `k`, written into `out` (cleared first).
+    pub fn row_into(&self, k: usize, y: u32, out: &mut Vec<LeanTexel>) {
+        out.clear();
+        let (w, _) = self.level_dims(k);
+        out.extend((0..w).map(|x| self.texel(k, x, y)));
+    }
+}
+
+/// One level of the box filter: `src(x, y)` gives the fine texels.
+fn downsample<T: Real>(
+    sw: u32,
+    sh: u32,
+    dw: u32,
+    dh: u32,
+    src: impl Fn(usize, usize) -> [T; 8] + Sync,
+) -> Vec<[T; 8]> {
+    let wx = axis_weights(sw, dw);
+    let wy = axis_weights(sh, dh);
+    let wx: Vec<(usize, Vec<T>)> = wx
+        .into_iter()
+        .map(|(f, w)| (f, w.into_iter().map(T::from_f64).collect()))
+        .collect();
+    let wy: Vec<(usize, Vec<T>)> = wy
+        .into_iter()
+        .map(|(f, w)| (f, w.into_iter().map(T::from_f64).collect()))
+        .collect();
+    let mut out = vec![[T::default(); 8]; dw as usize * dh as usize];
+    out.par_chunks_mut(dw as usize)
+        .enumerate()
+        .for_each(|(oy, row)| {
+            let (fy, wys) = &wy[oy];
+            for (ox, dst) in row.iter_mut().enumerate() {
+                let (fx, wxs) = &wx[ox];
+                let mut acc = [T::default(); 8];
+                for (dy, &wyv) in wys.iter().enumerate() {
+                    for (dx, &wxv) in wxs.iter().enumerate() {
+                        let w = wyv * wxv;
+                        let t = src(fx + dx, fy + dy);
+                        for c in 0..8 {
+                            acc[c] = acc[c] + w * t[c];
+                        }
+                    }
+                }
+                *dst = acc;
+            }
+        });
+    out
+}

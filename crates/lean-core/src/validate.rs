@@ -1,0 +1,387 @@
+//! Checks for the mistakes art pipelines make with normal maps. Every finding has a stable
+//! code (listed in docs/VALIDATION.md) and a message that says how to fix it.
+//!
+//! [`check_raw`] runs on the decoded file before it is read as normals (errors there stop the
+//! bake); [`check_normals`] runs on the decoded normals and the MIP chain.
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::input::RawImage;
+use crate::mip::LeanChain;
+use crate::normal::{DecodeStats, NormalMap, YConvention};
+
+/// How serious a finding is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, PartialOrd, Ord)]
+#[serde(rename_all = "lowercase")]
+pub enum Severity {
+    /// Worth knowing, nothing wrong (palette, interlace, alpha ignored).
+    Note,
+    /// The bake goes on, but the result is probably not what the artist meant.
+    Warning,
+    /// The input cannot be baked as it is.
+    Error,
+}
+
+/// One finding about one input.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Finding {
+    pub code: &'static str,
+    pub severity: Severity,
+    pub message: String,
+}
+
+impl Finding {
+    fn new(code: &'static str, severity: Severity, message: impl Into<String>) -> Self {
+        Self {
+            code,
+            severity,
+            message: message.into(),
+        }
+    }
+}
+
+/// Options that change what counts as a problem.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct CheckOptions {
+    /// The Y convention being baked (`--y-down` or not).
+    pub y: YConvention,
+    /// The user said the data is linear despite an sRGB tag.
+    pub assume_linear: bool,
+}
+
+/// Correlation below which the Y convention is called wrong (the measured real maps give
+/// about +-0.75 to +-0.99 when the convention is clear, and near 0 when it is not).
+pub const Y_CORRELATION_THRESHOLD: f64 = -0.3;
+
+/// Finest-octave deficit below which a map is called pre-softened (see [`softness`]).
+pub const SOFTNESS_THRESHOLD: f64 = 0.3;
+
+/// Checks on the file itself. Errors here mean the file is not a bakeable normal map.
+pub fn check_raw(raw: &RawImage, opts: &CheckOptions) -> Vec<Finding> {
+    let mut out = Vec::new();
+    if let Some(tag) = &raw.info.srgb_tag {
+        if opts.assume_linear {
+            out.push(Finding::new(
+                "srgb-tagged",
+                Severity::Note,
+                format!(
+                    "file is tagged as sRGB ({tag}); read as linear data because of --assume-linear"
+                ),
+            ));
+        } else {
+            out.push(Finding::new(
+                "srgb-tagged",
+                Severity::Error,
+                format!(
+                    "file is tagged as sRGB ({tag}), but normal maps are linear data; re-export without the tag, or pass --assume-linear if the values are linear"
+                ),
+            ));
+        }
+    }
+    if raw.info.palette {
+        out.push(Finding::new(
+            "palette",
+            Severity::Note,
+            "indexed (palette) PNG: expanded to RGB; palette quantisation limits slope precision",
+        ));
+    }
+    if raw.info.interlaced {
+        out.push(Finding::new(
+            "interlaced",
+            Severity::Note,
+            "interlaced (Adam7) PNG: decoded normally",
+        ));
+    }
+    if raw.info.has_alpha {
+        out.push(Finding::new(
+            "alpha-ignored",
+            Severity::Note,
+            "alpha channel ignored",
+        ));
+    }
+    match grey_kind(raw) {
+        GreyKind::Constant => out.push(Finding::new(
+            "not-a-normal-map",
+            Severity::Error,
+            "constant grey image: no normals can be decoded from it",
+        )),
+        GreyKind::Varying => out.push(Finding::new(
+            "height-map",
+            Severity::Error,
+            "greyscale image: this looks like a height (bump) map, not a normal map; bake it with --from-height [--height-scale K]",
+        )),
+        GreyKind::NotGrey => {}
+    }
+    out
+}
+
+enum GreyKind {
+    NotGrey,
+    Constant,
+    Varying,
+}
+
+fn grey_kind(raw: &RawImage) -> GreyKind {
+    let n = raw.texels();
+    let first = raw.sample(0, 0);
+    let constant = |c: usize| (0..n).into_par_iter().all(|i| raw.sample(i, c) == first);
+    if !raw.has_color() {
+        return if constant(0) {
+            GreyKind::Constant
+        } else {
+            GreyKind::Varying
+        };
+    }
+    // Three colour channels that agree everywhere (within one 8-bit step) are grey.
+    let tol = 1.5 / 255.0;
+    let grey = (0..n).into_par_iter().all(|i| {
+        let (r, g, b) = (raw.sample(i, 0), raw.sample(i, 1), raw.sample(i, 2));
+        (r - g).abs() <= tol && (r - b).abs() <= tol
+    });
+    if !grey {
+        GreyKind::NotGrey
+    } else if constant(0) {
+        GreyKind::Constant
+    } else {
+        GreyKind::Varying
+    }
+}
+
+/// Checks on decoded normals and their chain.
+pub fn check_normals(
+    raw: &RawImage,
+    chain: &LeanChain,
+    stats: &DecodeStats,
+    opts: &CheckOptions,
+) -> Vec<Finding> {
+    let mut out = Vec::new();
+    let total = stats.texels.max(1) as f64;
+    let pct = |c: u64| 100.0 * c as f64 / total;
+    if stats.invalid() as f64 > 0.9 * total {
+        out.push(Finding::new(
+            "not-a-normal-map",
+            Severity::Error,
+            format!(
+                "{:.1}% of texels decode to no direction at all: this is not a normal map",
+                pct(stats.invalid())
+            ),
+        ));
+        return out;
+    }
+    if stats.non_finite > 0 {
+        out.push(Finding::new(
+            "non-finite",
+            Severity::Warning,
+            format!(
+                "{} texels ({:.3}%) hold NaN or Inf; replaced by the flat normal (0, 0, 1)",
+                stats.non_finite,
+                pct(stats.non_finite)
+            ),
+        ));
+    }
+    if let Some(f) = check_z_encoding(raw, stats) {
+        out.push(f);
+    }
+    let non_unit_share = stats.non_unit as f64 / total;
+    if (stats.mean_length - 1.0).abs() > 0.03 || non_unit_share > 0.05 {
+        out.push(Finding::new(
+            "not-unit-length",
+            Severity::Warning,
+            format!(
+                "decoded lengths average {:.3} and {:.1}% of texels are more than {} from unit length: the map was averaged or resized without renormalising (or holds padding); normals were renormalised",
+                stats.mean_length,
+                100.0 * non_unit_share,
+                crate::normal::UNIT_TOLERANCE
+            ),
+        ));
+    }
+    if stats.clamped > 0 {
+        out.push(Finding::new(
+            "grazing-clamped",
+            Severity::Warning,
+            format!(
+                "{} texels ({:.3}%) were steeper than z_min and were tilted back to it",
+                stats.clamped,
+                pct(stats.clamped)
+            ),
+        ));
+    }
+    if let Some(c) = y_correlation(chain.normals()) {
+        if c < Y_CORRELATION_THRESHOLD {
+            let advice = match opts.y {
+                YConvention::YUp => "it looks like a DirectX (Y-down) map: bake it with --y-down",
+                YConvention::YDown => {
+                    "it looks like an OpenGL (Y-up) map: bake it without --y-down"
+                }
+            };
+            out.push(Finding::new(
+                "y-convention",
+                Severity::Warning,
+                format!("the slope field's curl test gives correlation {c:+.2} (an integrable map gives positive): {advice} (or its X channel is reversed)"),
+            ));
+        }
+    }
+    if let Some(s) = softness(chain, raw.info.bit_depth) {
+        if s.deficit < SOFTNESS_THRESHOLD {
+            out.push(Finding::new(
+                "pre-softened",
+                Severity::Warning,
+                format!(
+                    "the finest octave holds {:.0}% of the slope variance a sharp map of this spectrum would (deficit {:.3}): the map looks blurred or upscaled; runtime SSS blurs it again, so bake the crisp source",
+                    100.0 * s.deficit,
+                    s.deficit
+                ),
+            ));
+        }
+    }
+    out
+}
+
+/// `invalid-z`: test the blue-channel hypotheses against the data.
+fn check_z_encoding(raw: &RawImage, stats: &DecodeStats) -> Option<Finding> {
+    if !raw.has_color() || raw.channels < 3 || raw.is_float() {
+        return None;
+    }
+    let n = raw.texels();
+    // Share of texels of unit length when blue is read as z*0.5+0.5 (standard) vs as z.
+    let (std_unit, direct_unit) = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let x = 2.0 * raw.sample(i, 0) - 1.0;
+            let y = 2.0 * raw.sample(i, 1) - 1.0;
+            let b = raw.sample(i, 2);
+            let l_std = (x * x + y * y + (2.0 * b - 1.0).powi(2)).sqrt();
+            let l_dir = (x * x + y * y + b * b).sqrt();
+            (
+                ((l_std - 1.0).abs() < 0.05) as u64,
+                ((l_dir - 1.0).abs() < 0.05) as u64,
+            )
+        })
+        .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+    let (fs, fd) = (std_unit as f64 / n as f64, direct_unit as f64 / n as f64);
+    let nonpos = stats.z_nonpositive as f64 / stats.texels.max(1) as f64;
+    if fd > 0.8 && fd > fs + 0.3 {
+        return Some(Finding::new(
+            "invalid-z",
+            Severity::Warning,
+            format!(
+                "blue looks like z stored directly in 0..1 ({:.0}% of texels are unit length that way, {:.0}% with the standard z*0.5+0.5); {} texels decode to z <= 0. Re-export with blue = z*0.5+0.5 (such files often also reverse a channel)",
+                100.0 * fd,
+                100.0 * fs,
+                stats.z_nonpositive
+            ),
+        ));
+    }
+    if nonpos > 0.01 {
+        return Some(Finding::new(
+            "invalid-z",
+            Severity::Warning,
+            format!(
+                "{} texels ({:.1}%) decode to z <= 0 (blue below 128): the blue channel is not z*0.5+0.5 there; they were clamped to z_min",
+                stats.z_nonpositive,
+                100.0 * nonpos
+            ),
+        ));
+    }
+    None
+}
+
+/// The curl test: correlation of `d(-Bx)/d row` with `d(By)/d column`, positive for an
+/// integrable slope field in the Y-up convention. `None` when the map is too small or flat.
+pub fn y_correlation(map: &NormalMap) -> Option<f64> {
+    let (w, h) = (map.width() as usize, map.height() as usize);
+    if w < 3 || h < 3 {
+        return None;
+    }
+    let slope = |x: usize, y: usize| {
+        let n = map.get(x as u32, y as u32);
+        (n.x as f64 / n.z as f64, n.y as f64 / n.z as f64)
+    };
+    let sums = (0..h - 1)
+        .into_par_iter()
+        .map(|y| {
+            let mut s = [0.0f64; 5];
+            for x in 0..w - 1 {
+                let (bx, by) = slope(x, y);
+                let p_row = -(slope(x, y + 1).0 - bx);
+                let q_col = slope(x + 1, y).1 - by;
+                s[0] += p_row;
+                s[1] += q_col;
+                s[2] += p_row * p_row;
+                s[3] += q_col * q_col;
+                s[4] += p_row * q_col;
+            }
+            s
+        })
+        .reduce(|| [0.0; 5], |a, b| std::array::from_fn(|i| a[i] + b[i]));
+    let n = ((w - 1) * (h - 1)) as f64;
+    let (mp, mq) = (sums[0] / n, sums[1] / n);
+    let vp = sums[2] / n - mp * mp;
+    let vq = sums[3] / n - mq * mq;
+    let cov = sums[4] / n - mp * mq;
+    if vp <= 1e-12 || vq <= 1e-12 {
+        return None;
+    }
+    Some(cov / (vp * vq).sqrt())
+}
+
+/// Octave energies of the slope field and the finest-octave deficit.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Softness {
+    /// Slope variance added by octaves 0 (finest), 1 and 2, quantisation noise removed.
+    pub octave_energy: [f64; 3],
+    /// `E0 * E2 / E1^2`: about 1 for power-law spectra (crisp maps, smooth or rough), well
+    /// below 1 when the finest octave was cut by a blur or an upscale.
+    pub deficit: f64,
+}
+
+/// Measure [`Softness`] from the chain: the variance an octave adds is the growth of the
+/// mean covariance trace from one MIP level to the next. `None` for maps under 16 texels a
+/// side or with no slope variance.
+pub fn softness(chain: &LeanChain, bit_depth: u8) -> Option<Softness> {
+    if chain.level_count() < 5 {
+        return None;
+    }
+    let trace = |k: usize| {
+        let (w, h) = chain.level_dims(k);
+        let sum: f64 = (0..h)
+            .into_par_iter()
+            .map(|y| {
+                (0..w)
+                    .map(|x| {
+                        let t = chain.texel_f64(k, x, y);
+                        (t[6] - t[4] * t[4]) + (t[7] - t[5] * t[5])
+                    })
+                    .sum::<f64>()
+            })
+            .sum();
+        sum / (w as f64 * h as f64)
+    };
+    let tr: Vec<f64> = (0..4).map(trace).collect();
+    // White quantisation noise of the decoded x, y channels adds (3/4) sigma^2 / 4^k to
+    // octave k; sigma^2 per slope channel is step^2 / 12 scaled by mean 1/z^2.
+    let step = if bit_depth >= 32 {
+        0.0
+    } else {
+        2.0 / ((1u64 << bit_depth.min(16)) - 1) as f64
+    };
+    let inv_z2: f64 = {
+        let d = chain.normals().data();
+        d.par_iter()
+            .map(|n| 1.0 / (n.z as f64 * n.z as f64))
+            .sum::<f64>()
+            / d.len() as f64
+    };
+    let noise = 2.0 * step * step / 12.0 * inv_z2;
+    let e: [f64; 3] =
+        std::array::from_fn(|k| (tr[k + 1] - tr[k] - 0.75 * noise / 4f64.powi(k as i32)).max(0.0));
+    let floor = 1e-9;
+    if e[1] <= floor || e[2] <= floor {
+        return None;
+    }
+    Some(Softness {
+        octave_energy: e,
+        deficit: e[0] * e[2] / (e[1] * e[1]),
+    })
+}

@@ -1,0 +1,85 @@
+//! Outputs are written to a temporary file in the destination's folder and renamed over the
+//! destination only when everything succeeded, so a failed bake never leaves a partial file
+//! and never destroys the previous good one.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use lean_core::{Error, Result};
+
+static COUNTER: AtomicU64 = AtomicU64::new(0);
+
+/// Marker in every temporary file name (the watcher ignores such files).
+pub const TEMP_MARKER: &str = ".leanbake-tmp";
+
+/// True for paths this module creates as temporaries.
+pub fn is_temp(path: &Path) -> bool {
+    path.file_name()
+        .and_then(|n| n.to_str())
+        .is_some_and(|n| n.contains(TEMP_MARKER))
+}
+
+/// A set of files staged side by side and committed together.
+#[derive(Default)]
+pub struct Staged {
+    files: Vec<(PathBuf, PathBuf)>,
+    committed: bool,
+}
+
+impl Staged {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Stage `dest`: `fill` writes its content into a temporary beside it.
+    pub fn stage(
+        &mut self,
+        dest: &Path,
+        fill: impl FnOnce(&mut BufWriter<File>) -> Result<()>,
+    ) -> Result<()> {
+        let dir = dest
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        if !dir.is_dir() {
+            return Err(Error::input("unwritable", "output folder does not exist").with_path(dir));
+        }
+        let name = dest.file_name().and_then(|n| n.to_str()).unwrap_or("out");
+        let tmp = dir.join(format!(
+            ".{name}{TEMP_MARKER}-{}-{}",
+            std::process::id(),
+            COUNTER.fetch_add(1, Ordering::Relaxed)
+        ));
+        let result = (|| {
+            let file = File::create(&tmp)?;
+            let mut w = BufWriter::with_capacity(1 << 20, file);
+            fill(&mut w)?;
+            w.flush()?;
+            Ok(())
+        })();
+        // Registered before checking the result, so Drop removes a half-written temporary.
+        self.files.push((tmp, dest.to_path_buf()));
+        result.map_err(|e: Error| e.with_path(dest))
+    }
+
+    /// Rename every temporary over its destination.
+    pub fn commit(mut self) -> Result<()> {
+        for (tmp, dest) in &self.files {
+            std::fs::rename(tmp, dest).map_err(|e| Error::Io(e).with_path(dest))?;
+        }
+        self.committed = true;
+        Ok(())
+    }
+}
+
+impl Drop for Staged {
+    fn drop(&mut self) {
+        if !self.committed {
+            for (tmp, _) in &self.files {
+                let _ = std::fs::remove_file(tmp);
+            }
+        }
+    }
+}

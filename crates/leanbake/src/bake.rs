@@ -1,0 +1,328 @@
+//! The bake pipeline: read, validate, decode, filter, pack, write (atomically), report.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use lean_core::Error;
+use lean_core::input::{self, RawImage};
+use lean_core::mip::{EdgeMode, LeanChain, Precision};
+use lean_core::normal::{self, DecodeOptions};
+use lean_core::storage::{PackOptions, StorageFormat};
+use lean_core::validate::{self, CheckOptions, Finding, Severity};
+use serde::Serialize;
+use sha2::{Digest, Sha256};
+
+use crate::atomic::Staged;
+use crate::formats::{Container, Texture};
+use crate::sidecar::{self, Counts, InputInfo, Sidecar};
+
+/// Everything that decides a bake's output.
+#[derive(Debug, Clone, Copy)]
+pub struct BakeOptions {
+    pub decode: DecodeOptions,
+    pub edge: EdgeMode,
+    pub format: StorageFormat,
+    pub precision: Precision,
+    /// Unorm `sc` override.
+    pub scale: Option<f32>,
+    /// Bake base variance `1/s` in for this Blinn-Phong exponent `s`.
+    pub base_power: Option<f64>,
+    /// Convert a height map to normals first, with this height scale.
+    pub from_height: Option<f32>,
+    pub assume_linear: bool,
+    /// Treat warnings as errors (nothing is written).
+    pub deny_warnings: bool,
+}
+
+impl Default for BakeOptions {
+    fn default() -> Self {
+        Self {
+            decode: DecodeOptions::default(),
+            edge: EdgeMode::Wrap,
+            format: StorageFormat::Rgba16F,
+            precision: Precision::F32,
+            scale: None,
+            base_power: None,
+            from_height: None,
+            assume_linear: false,
+            deny_warnings: false,
+        }
+    }
+}
+
+/// Where one bake writes.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Outputs {
+    pub lean1: PathBuf,
+    pub lean2: PathBuf,
+}
+
+impl Outputs {
+    /// `<dir>/<stem>.lean1.<ext>` and `<dir>/<stem>.lean2.<ext>` for batch mode.
+    pub fn in_dir(dir: &Path, input: &Path, container: Container) -> Self {
+        let stem = input.file_stem().and_then(|s| s.to_str()).unwrap_or("out");
+        let ext = container.extension();
+        Self {
+            lean1: dir.join(format!("{stem}.lean1.{ext}")),
+            lean2: dir.join(format!("{stem}.lean2.{ext}")),
+        }
+    }
+
+    /// The sidecar beside lean1.
+    pub fn sidecar(&self) -> PathBuf {
+        sidecar::path_for(&self.lean1)
+    }
+}
+
+/// Milliseconds spent per stage.
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct Timings {
+    pub read_decode_ms: f64,
+    pub validate_ms: f64,
+    pub mip_ms: f64,
+    pub pack_ms: f64,
+    pub write_ms: f64,
+    pub total_ms: f64,
+}
+
+/// What a successful bake did (the per-file part of `--json`).
+#[derive(Debug, Clone, Serialize)]
+pub struct BakeReport {
+    pub input: PathBuf,
+    pub lean1: PathBuf,
+    pub lean2: PathBuf,
+    pub sidecar: PathBuf,
+    pub width: u32,
+    pub height: u32,
+    pub levels: u32,
+    pub format: &'static str,
+    pub scale: f32,
+    pub max_supported_power: f64,
+    pub max_covariance_error: f64,
+    pub counts: Counts,
+    pub findings: Vec<Finding>,
+    pub timings: Timings,
+}
+
+/// A failed bake: the error and any findings gathered before it.
+#[derive(Debug)]
+pub struct BakeFailure {
+    pub error: Error,
+    pub findings: Vec<Finding>,
+}
+
+impl From<Error> for BakeFailure {
+    fn from(error: Error) -> Self {
+        Self {
+            error,
+            findings: Vec::new(),
+        }
+    }
+}
+
+/// A decoded, validated input ready to pack (exposed for `analyze` and tests).
+pub struct Prepared {
+    pub bytes_hash: String,
+    pub raw: RawImage,
+    pub chain: LeanChain,
+    pub stats: normal::DecodeStats,
+    pub findings: Vec<Finding>,
+}
+
+/// Read, check and filter an input. Errors among the findings abort with `BakeFailure`.
+pub fn prepare(
+    input: &Path,
+    opts: &BakeOptions,
+    timings: &mut Timings,
+) -> std::result::Result<Prepared, BakeFailure> {
+    let t = Instant::now();
+    let (bytes, raw) = input::load(input)?;
+    let hash = hex(&Sha256::digest(&bytes));
+    drop(bytes);
+    timings.read_decode_ms += ms(t);
+
+    let t = Instant::now();
+    let check = CheckOptions {
+        y: opts.decode.y,
+        assume_linear: opts.assume_linear,
+    };
+    let mut findings = validate::check_raw(&raw, &check);
+    if opts.from_height.is_some() {
+        // A height map is what the user said this is: the grey checks do not apply.
+        findings.retain(|f| f.code != "height-map");
+    }
+    fail_on_errors(input, &findings, false)?;
+    timings.validate_ms += ms(t);
+
+    let t = Instant::now();
+    let (normals, stats) = match opts.from_height {
+        Some(k) => {
+            let map = lean_core::height::normals_from_height(&raw, k, opts.edge)
+                .map_err(|e| e.with_path(input))?;
+            let stats = normal::DecodeStats {
+                texels: raw.texels() as u64,
+                mean_length: 1.0,
+                ..Default::default()
+            };
+            (map, stats)
+        }
+        None => normal::decode_normals(&raw, &opts.decode).map_err(|e| e.with_path(input))?,
+    };
+    timings.read_decode_ms += ms(t);
+
+    let t = Instant::now();
+    let chain = LeanChain::from_normals(normals, opts.edge, opts.precision);
+    timings.mip_ms += ms(t);
+
+    let t = Instant::now();
+    if opts.from_height.is_none() {
+        findings.extend(validate::check_normals(&raw, &chain, &stats, &check));
+    }
+    fail_on_errors(input, &findings, opts.deny_warnings).map_err(|mut f| {
+        f.findings = findings.clone();
+        f
+    })?;
+    timings.validate_ms += ms(t);
+    Ok(Prepared {
+        bytes_hash: hash,
+        raw,
+        chain,
+        stats,
+        findings,
+    })
+}
+
+fn fail_on_errors(
+    input: &Path,
+    findings: &[Finding],
+    deny_warnings: bool,
+) -> std::result::Result<(), BakeFailure> {
+    let limit = if deny_warnings {
+        Severity::Warning
+    } else {
+        Severity::Error
+    };
+    if let Some(f) = findings.iter().find(|f| f.severity >= limit) {
+        let code = f.code;
+        let message = if f.severity == Severity::Warning {
+            format!(
+                "{} (a warning, refused because of --deny-warnings)",
+                f.message
+            )
+        } else {
+            f.message.clone()
+        };
+        return Err(BakeFailure {
+            error: Error::input(code, message).with_path(input),
+            findings: findings.to_vec(),
+        });
+    }
+    Ok(())
+}
+
+/// Bake one input to a LEAN pair plus sidecar. Nothing is written unless everything succeeds.
+pub fn bake_file(
+    input: &Path,
+    out: &Outputs,
+    opts: &BakeOptions,
+) -> std::result::Result<BakeReport, BakeFailure> {
+    let start = Instant::now();
+    let c1 = Container::from_path(&out.lean1)?;
+    let c2 = Container::from_path(&out.lean2)?;
+    c1.check_format(opts.format)?;
+    c2.check_format(opts.format)?;
+    if out.lean1 == out.lean2 {
+        return Err(Error::Parameter("the two outputs must be different files".into()).into());
+    }
+    let mut timings = Timings::default();
+    let prepared = prepare(input, opts, &mut timings)?;
+
+    let t = Instant::now();
+    let base_variance = opts.base_power.map(|s| 1.0 / s);
+    if let Some(s) = opts.base_power {
+        if !(s.is_finite() && s > 0.0) {
+            return Err(
+                Error::Parameter(format!("--base-power {s} must be a positive number")).into(),
+            );
+        }
+    }
+    let pack = PackOptions {
+        scale: opts.scale,
+        base_variance: base_variance.unwrap_or(0.0),
+    };
+    let packed = opts
+        .format
+        .pack_chain(&prepared.chain, &pack)
+        .map_err(|e| e.with_path(input))?;
+    timings.pack_ms += ms(t);
+
+    let t = Instant::now();
+    let (width, height) = prepared.chain.level_dims(0);
+    let counts = Counts::new(&prepared.stats, packed.psd_fixes);
+    let name = |p: &Path| {
+        p.file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    };
+    let sidecar = Sidecar {
+        layout_version: lean_core::LAYOUT_VERSION,
+        generator: format!("leanbake {}", env!("CARGO_PKG_VERSION")),
+        format: opts.format.name().into(),
+        scale: packed.scale,
+        input_y_convention: sidecar::y_name(opts.decode.y).into(),
+        base_variance_baked: base_variance,
+        base_power_baked: opts.base_power,
+        wrap: sidecar::edge_name(opts.edge).into(),
+        z_min: opts.decode.z_min,
+        width,
+        height,
+        levels: packed.levels.len() as u32,
+        lean1: name(&out.lean1),
+        lean2: name(&out.lean2),
+        input: InputInfo {
+            file: name(input),
+            sha256: prepared.bytes_hash.clone(),
+        },
+        counts,
+        max_supported_power: packed.max_power,
+        max_covariance_error: packed.max_cov_error,
+    };
+    let mut staged = Staged::new();
+    staged.stage(&out.lean1, |w| c1.write(&packed, Texture::Lean1, w))?;
+    staged.stage(&out.lean2, |w| c2.write(&packed, Texture::Lean2, w))?;
+    let json = serde_json::to_vec_pretty(&sidecar).expect("sidecar serialises");
+    staged.stage(&out.sidecar(), |w| {
+        use std::io::Write;
+        w.write_all(&json)?;
+        w.write_all(b"\n")?;
+        Ok(())
+    })?;
+    staged.commit()?;
+    timings.write_ms += ms(t);
+    timings.total_ms = ms(start);
+
+    Ok(BakeReport {
+        input: input.to_path_buf(),
+        lean1: out.lean1.clone(),
+        lean2: out.lean2.clone(),
+        sidecar: out.sidecar(),
+        width,
+        height,
+        levels: packed.levels.len() as u32,
+        format: opts.format.name(),
+        scale: packed.scale,
+        max_supported_power: packed.max_power,
+        max_covariance_error: packed.max_cov_error,
+        counts,
+        findings: prepared.findings,
+        timings,
+    })
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1000.0
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}

@@ -1,0 +1,158 @@
+//! Command-line definition. Parsing only: `main.rs` dispatches.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+const EXAMPLES: &str = "\
+Examples:
+  leanbake normal.png -o lean1.dds lean2.dds
+  leanbake normal_dx.png --y-down --format rgba8 -o lean1.dds lean2.dds
+  leanbake textures/*.png --out-dir baked/ --ext exr
+  leanbake --watch normal.png -o lean1.dds lean2.dds
+  leanbake --watch textures/ --pattern '*_n.png' --out-dir baked/
+  leanbake bump.png --from-height --height-scale 4 -o lean1.dds lean2.dds
+  leanbake analyze normal.png --base-power 256 --json
+
+Exit codes: 0 success (warnings allowed), 1 a file failed, 2 usage error.";
+
+/// Bake normal maps into LEAN map pairs with full MIP chains.
+#[derive(Debug, Parser)]
+#[command(name = "leanbake", version, about, after_help = EXAMPLES, args_conflicts_with_subcommands = true)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+    #[command(flatten)]
+    pub bake: BakeArgs,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Compare filtering methods against the ground-truth lobe mixture, level by level.
+    Analyze(AnalyzeArgs),
+}
+
+/// Options shared by baking and analysis: how the input is read.
+#[derive(Debug, Args, Clone)]
+pub struct InputArgs {
+    /// The input is DirectX style (green = -Y); it is converted to Y-up.
+    #[arg(long)]
+    pub y_down: bool,
+    /// Normals are tilted back to at least this z (default cos 85 deg).
+    #[arg(long, value_name = "Z", default_value_t = lean_core::normal::DEFAULT_Z_MIN)]
+    pub z_min: f32,
+    /// Read a PNG tagged sRGB as linear data anyway.
+    #[arg(long)]
+    pub assume_linear: bool,
+    /// The input is a height (bump) map: convert it to normals first.
+    #[arg(long)]
+    pub from_height: bool,
+    /// Height, in texels, of a full-range step in the height map.
+    #[arg(
+        long,
+        value_name = "K",
+        default_value_t = 8.0,
+        requires = "from_height"
+    )]
+    pub height_scale: f32,
+    /// Edge behaviour of the texture (recorded for the sampler; used by --from-height).
+    #[arg(long, value_enum, default_value_t = Wrap::Repeat)]
+    pub wrap: Wrap,
+}
+
+/// Baking (the default command).
+#[derive(Debug, Args)]
+pub struct BakeArgs {
+    /// Normal maps (PNG, TGA, TIFF, JPEG: 8/16-bit; EXR: half/float). With --watch, one
+    /// file or one folder.
+    #[arg(value_name = "INPUT")]
+    pub inputs: Vec<PathBuf>,
+    /// Output pair for a single input: LEAN1 LEAN2 (.dds or .exr).
+    #[arg(short, long, num_args = 2, value_names = ["LEAN1", "LEAN2"], conflicts_with = "out_dir")]
+    pub output: Option<Vec<PathBuf>>,
+    /// Batch: write <DIR>/<stem>.lean1.<ext> and <stem>.lean2.<ext> for every input.
+    #[arg(long, value_name = "DIR")]
+    pub out_dir: Option<PathBuf>,
+    /// Container for --out-dir.
+    #[arg(long, value_enum, default_value_t = Ext::Dds)]
+    pub ext: Ext,
+    /// Storage format of both textures.
+    #[arg(long, value_enum, default_value_t = Format::Rgba16f)]
+    pub format: Format,
+    /// Unorm packing scale sc (default: the largest slope in the map).
+    #[arg(long, value_name = "X")]
+    pub scale: Option<f32>,
+    /// Bake the base variance 1/S of Blinn-Phong exponent S in (default: pure moments).
+    #[arg(long, value_name = "S")]
+    pub base_power: Option<f64>,
+    /// Precision the MIP chain is filtered in.
+    #[arg(long, value_enum, default_value_t = PrecisionArg::F32)]
+    pub precision: PrecisionArg,
+    /// Refuse (and write nothing for) inputs with warnings.
+    #[arg(long)]
+    pub deny_warnings: bool,
+    /// Print a machine-readable report on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// No progress bar and no per-file lines (warnings and errors still go to stderr).
+    #[arg(short, long)]
+    pub quiet: bool,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Bake, then re-bake every time the input (or a matching file in the folder) is saved.
+    #[arg(long)]
+    pub watch: bool,
+    /// With --watch on a folder: which file names to bake (glob).
+    #[arg(long, value_name = "GLOB", requires = "watch")]
+    pub pattern: Option<String>,
+    #[command(flatten)]
+    pub input: InputArgs,
+}
+
+/// `leanbake analyze`.
+#[derive(Debug, Args)]
+pub struct AnalyzeArgs {
+    /// The normal map to analyse.
+    pub input: PathBuf,
+    /// Print the report as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Base specular power S (base variance 1/S) of the material.
+    #[arg(long, value_name = "S", default_value_t = 256.0)]
+    pub base_power: f64,
+    /// Error budget for the format recommendation (mean relative L2 at every level).
+    #[arg(long, value_name = "E", default_value_t = 0.05)]
+    pub max_error: f64,
+    /// Texels sampled per level (all of them when the level is smaller).
+    #[arg(long, value_name = "N", default_value_t = 4096)]
+    pub samples: usize,
+    #[command(flatten)]
+    pub input_args: InputArgs,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum Ext {
+    Dds,
+    Exr,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum Format {
+    Rgba16f,
+    Rgba32f,
+    Rgba16,
+    Rgba8,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum Wrap {
+    Repeat,
+    Clamp,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum PrecisionArg {
+    F32,
+    F64,
+}

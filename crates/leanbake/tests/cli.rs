@@ -1,0 +1,325 @@
+//! End-to-end tests of the `leanbake` binary on real files from `../shared/data`.
+
+mod common;
+
+use std::path::Path;
+
+use common::*;
+use lean_core::storage::StorageFormat;
+use leanbake::formats::read_texture;
+use leanbake::sidecar::Sidecar;
+
+#[test]
+fn bakes_a_real_map_to_a_dds_pair_with_full_chains_and_sidecar() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = shared("normal_maps/water_normals.png");
+    let (l1, l2) = (dir.path().join("lean1.dds"), dir.path().join("lean2.dds"));
+    let out = leanbake(&[
+        input.as_os_str(),
+        "-o".as_ref(),
+        l1.as_os_str(),
+        l2.as_os_str(),
+    ]);
+    assert_eq!(out.code, 0, "{}", out.stderr);
+    let t1 = read_texture(&l1).unwrap();
+    let t2 = read_texture(&l2).unwrap();
+    assert_eq!(t1.format, StorageFormat::Rgba16F);
+    assert_eq!(t1.levels.len(), 10, "512 -> 1 is 10 levels");
+    for (k, (w, h, bytes)) in t1.levels.iter().enumerate() {
+        assert_eq!((*w, *h), (512 >> k, 512 >> k));
+        assert_eq!(bytes.len(), (*w * *h * 8) as usize);
+    }
+    let side = Sidecar::read(&l1.with_file_name("lean1.dds.json")).unwrap();
+    assert_eq!((side.width, side.height, side.levels), (512, 512, 10));
+    assert_eq!(side.format, "rgba16f");
+    assert_eq!(side.lean2, "lean2.dds");
+    assert_eq!(side.input.sha256.len(), 64);
+    assert!(side.base_variance_baked.is_none());
+    // Level 0 against an independent decode of the PNG (image crate + the definitions).
+    let png = image::open(&input).unwrap().to_rgb8();
+    let level0 = StorageFormat::Rgba16F.decode_level(1.0, &t1.levels[0].2, &t2.levels[0].2);
+    for (i, px) in png.pixels().enumerate().step_by(997) {
+        let n = [0, 1, 2].map(|c| px[c] as f64 / 255.0 * 2.0 - 1.0);
+        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        let (bx, by) = (n[0] / n[2], n[1] / n[2]);
+        let got = level0[i];
+        let tol = |v: f64| 2e-3 * v.abs().max(1.0);
+        assert!(
+            (got.n[2] as f64 - n[2] / len).abs() < tol(1.0),
+            "n.z at {i}"
+        );
+        assert!(
+            (got.b[0] as f64 - bx).abs() < tol(bx) && (got.b[1] as f64 - by).abs() < tol(by),
+            "B at {i}"
+        );
+        assert!(
+            (got.m_xx as f64 - bx * bx).abs() < tol(bx * bx),
+            "M.xx at {i}"
+        );
+    }
+}
+
+#[test]
+fn exr_output_holds_the_same_levels_as_dds() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = shared("pairs/stone_godot_rock/texture_rock_normal.png"); // palette, 1024x666 NPOT
+    let p = |n: &str| dir.path().join(n);
+    for (a, b) in [("a.dds", "b.dds"), ("a.exr", "b.exr")] {
+        let out = leanbake(&[
+            input.as_os_str(),
+            "-o".as_ref(),
+            p(a).as_os_str(),
+            p(b).as_os_str(),
+        ]);
+        assert_eq!(out.code, 0, "{}", out.stderr);
+    }
+    for (d, e) in [("a.dds", "a.exr"), ("b.dds", "b.exr")] {
+        let (dds, exr) = (read_texture(&p(d)).unwrap(), read_texture(&p(e)).unwrap());
+        assert_eq!(dds.levels.len(), 11);
+        assert_eq!(dds.levels[1].0, 512);
+        assert_eq!(dds.levels[1].1, 333);
+        assert_eq!(dds.levels.last().unwrap().0, 1);
+        assert_eq!(dds, exr, "{d} vs {e}");
+    }
+}
+
+#[test]
+fn sixteen_bit_input_keeps_its_precision() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = shared("normal_maps/ninja_normal_16bit.png");
+    let (l1, l2) = (dir.path().join("n1.dds"), dir.path().join("n2.dds"));
+    let out = leanbake(&[
+        input.as_os_str(),
+        "--format".as_ref(),
+        "rgba32f".as_ref(),
+        "-o".as_ref(),
+        l1.as_os_str(),
+        l2.as_os_str(),
+    ]);
+    assert_eq!(out.code, 0, "{}", out.stderr);
+    let t1 = read_texture(&l1).unwrap();
+    let t2 = read_texture(&l2).unwrap();
+    let png = image::open(&input).unwrap().to_rgb16();
+    let level0 = StorageFormat::Rgba32F.decode_level(1.0, &t1.levels[0].2, &t2.levels[0].2);
+    // Compare slopes where the map is a real normal (not padding) to a 16-bit exact decode.
+    let mut checked = 0;
+    for (i, px) in png.pixels().enumerate().step_by(101) {
+        let n = [0, 1, 2].map(|c| px[c] as f64 / 65535.0 * 2.0 - 1.0);
+        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        if (len - 1.0).abs() > 0.01 || n[2] < 0.2 {
+            continue;
+        }
+        let bx = n[0] / n[2];
+        assert!(
+            (level0[i].b[0] as f64 - bx).abs() < 1e-5 * bx.abs().max(1.0),
+            "texel {i}"
+        );
+        checked += 1;
+    }
+    assert!(checked > 500);
+}
+
+#[test]
+fn batch_writes_named_pairs_and_reports_a_bad_file_without_stopping() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("broken.png");
+    let good = std::fs::read(shared("normal_maps/r_normal_map.png")).unwrap();
+    std::fs::write(&bad, &good[..good.len() / 3]).unwrap(); // truncated
+    let out_dir = dir.path().join("baked");
+    let inputs = [
+        shared("normal_maps/water_normals.png"),
+        shared("normal_maps/scifi_1_normal.png"),
+        bad.clone(),
+    ];
+    let mut args: Vec<&std::ffi::OsStr> = inputs.iter().map(|p| p.as_os_str()).collect();
+    args.extend([
+        "--out-dir".as_ref(),
+        out_dir.as_os_str(),
+        "--assume-linear".as_ref(),
+    ]);
+    let out = leanbake(&args);
+    assert_eq!(out.code, 1, "one file failed: {}", out.stderr);
+    for stem in ["water_normals", "scifi_1_normal"] {
+        for t in ["lean1", "lean2"] {
+            assert!(
+                out_dir.join(format!("{stem}.{t}.dds")).is_file(),
+                "{stem}.{t}"
+            );
+        }
+        assert!(out_dir.join(format!("{stem}.lean1.dds.json")).is_file());
+    }
+    assert!(!out_dir.join("broken.lean1.dds").exists());
+    assert!(out.stderr.contains("broken.png"), "{}", out.stderr);
+    assert_no_temporaries(&out_dir);
+}
+
+#[test]
+fn bad_inputs_fail_with_the_file_named_and_leave_previous_outputs_intact() {
+    let dir = tempfile::tempdir().unwrap();
+    let (l1, l2) = (dir.path().join("l1.dds"), dir.path().join("l2.dds"));
+    // A good bake first.
+    let good = shared("normal_maps/water_normals.png");
+    assert_eq!(
+        leanbake(&[
+            good.as_os_str(),
+            "-o".as_ref(),
+            l1.as_os_str(),
+            l2.as_os_str()
+        ])
+        .code,
+        0
+    );
+    let before = (std::fs::read(&l1).unwrap(), std::fs::read(&l2).unwrap());
+
+    let empty = dir.path().join("empty.png");
+    std::fs::write(&empty, b"").unwrap();
+    let text = dir.path().join("notes.png");
+    std::fs::write(&text, b"this is not an image at all").unwrap();
+    let truncated = dir.path().join("cut.png");
+    let bytes = std::fs::read(&good).unwrap();
+    std::fs::write(&truncated, &bytes[..bytes.len() / 2]).unwrap();
+    let bmp = dir.path().join("pic.gif");
+    std::fs::write(&bmp, b"GIF89a\x01\x00\x01\x00\x00\x00\x00;").unwrap();
+    let missing = dir.path().join("missing.png");
+    let grey = shared("height_and_validation/gray.png");
+    let cases: Vec<(&Path, &str)> = vec![
+        (&empty, "empty"),
+        (&text, "signature"),
+        (&truncated, "cannot decode"),
+        (&bmp, "not a normal-map format"),
+        (&missing, "no such file"),
+        (dir.path(), "directory"),
+        (&grey, "constant grey"),
+    ];
+    for (input, expect) in cases {
+        let out = leanbake(&[
+            input.as_os_str(),
+            "-o".as_ref(),
+            l1.as_os_str(),
+            l2.as_os_str(),
+            "--assume-linear".as_ref(),
+        ]);
+        assert_eq!(out.code, 1, "{}: {}", input.display(), out.stderr);
+        let name = input.file_name().unwrap().to_string_lossy();
+        assert!(
+            out.stderr.contains(&*name),
+            "error names {name}: {}",
+            out.stderr
+        );
+        assert!(
+            out.stderr.contains(expect),
+            "{name}: expected '{expect}' in {}",
+            out.stderr
+        );
+        assert!(out.stderr.starts_with("error["), "{}", out.stderr);
+        assert_eq!(
+            (std::fs::read(&l1).unwrap(), std::fs::read(&l2).unwrap()),
+            before,
+            "{name} touched the outputs"
+        );
+    }
+    assert_no_temporaries(dir.path());
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    let input = shared("normal_maps/water_normals.png");
+    for args in [
+        vec![input.as_os_str()],
+        vec![
+            input.as_os_str(),
+            "--format".as_ref(),
+            "bc7".as_ref(),
+            "-o".as_ref(),
+            "a.dds".as_ref(),
+            "b.dds".as_ref(),
+        ],
+        vec![
+            input.as_os_str(),
+            "-o".as_ref(),
+            "a.png".as_ref(),
+            "b.png".as_ref(),
+        ],
+        vec![
+            input.as_os_str(),
+            "--format".as_ref(),
+            "rgba8".as_ref(),
+            "-o".as_ref(),
+            "a.exr".as_ref(),
+            "b.exr".as_ref(),
+        ],
+        vec![
+            input.as_os_str(),
+            "--scale".as_ref(),
+            "2".as_ref(),
+            "-o".as_ref(),
+            "a.dds".as_ref(),
+            "b.dds".as_ref(),
+        ],
+    ] {
+        let out = leanbake(&args);
+        assert_eq!(out.code, 2, "{args:?}: {}", out.stderr);
+    }
+}
+
+#[test]
+fn output_bytes_do_not_depend_on_the_thread_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = shared("normal_maps/NormalTangentTest_Normal.png");
+    let mut results = Vec::new();
+    for threads in ["1", "2", "3"] {
+        let (l1, l2) = (
+            dir.path().join(format!("a{threads}.dds")),
+            dir.path().join(format!("b{threads}.dds")),
+        );
+        let out = leanbake(&[
+            input.as_os_str(),
+            "--threads".as_ref(),
+            threads.as_ref(),
+            "--format".as_ref(),
+            "rgba8".as_ref(),
+            "-o".as_ref(),
+            l1.as_os_str(),
+            l2.as_os_str(),
+        ]);
+        assert_eq!(out.code, 0, "{}", out.stderr);
+        results.push((std::fs::read(l1).unwrap(), std::fs::read(l2).unwrap()));
+    }
+    assert!(results.windows(2).all(|w| w[0] == w[1]));
+}
+
+#[test]
+fn json_report_lists_sizes_format_scale_counts_and_findings() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = shared("normal_maps/r_normal_map_reversed_y.png");
+    let (l1, l2) = (dir.path().join("a.dds"), dir.path().join("b.dds"));
+    let out = leanbake(&[
+        input.as_os_str(),
+        "--json".as_ref(),
+        "--format".as_ref(),
+        "rgba8".as_ref(),
+        "--assume-linear".as_ref(),
+        "-o".as_ref(),
+        l1.as_os_str(),
+        l2.as_os_str(),
+    ]);
+    assert_eq!(out.code, 0, "{}", out.stderr);
+    let v: serde_json::Value = serde_json::from_str(&out.stdout).expect("stdout is JSON");
+    assert_eq!(v["ok"], 1);
+    let f = &v["files"][0];
+    let r = &f["report"];
+    assert_eq!(r["width"], 256);
+    assert_eq!(r["levels"], 9);
+    assert_eq!(r["format"], "rgba8");
+    assert!(r["scale"].as_f64().unwrap() > 0.0);
+    assert!(r["max_supported_power"].as_f64().unwrap() > 1.0);
+    assert!(r["counts"]["clamped"].is_u64());
+    assert!(r["timings"]["total_ms"].as_f64().unwrap() > 0.0);
+    let codes: Vec<&str> = f["findings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x["code"].as_str().unwrap())
+        .collect();
+    assert!(codes.contains(&"y-convention"), "{codes:?}");
+}

@@ -1,0 +1,1 @@
+//! leansss facade
