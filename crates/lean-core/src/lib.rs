@@ -23,7 +23,7 @@
 //! let n = glam::Vec3::new(0.3, 0.0, 1.0).normalize();
 //! let map = NormalMap::from_fn(4, 4, |_, _| n);
 //! let chain = LeanChain::build(&map, EdgeMode::Wrap, lean_core::mip::Precision::F32);
-//! assert_eq!(chain.levels().len(), 3);
+//! assert_eq!(chain.level_count(), 3);
 //! let packed = StorageFormat::Rgba16F.pack_chain(&chain, &Default::default()).unwrap();
 //! assert_eq!(packed.scale, 1.0);
 //! ```

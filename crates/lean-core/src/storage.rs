@@ -132,18 +132,15 @@ impl StorageFormat {
                 .enumerate()
                 .map(|(y, (r1, r2))| {
                     let mut st = PackStats::default();
-                    for x in 0..w {
-                        let mut t = chain.texel_f64(k, x, y as u32);
-                        t[MXX] += bv;
-                        t[MYY] += bv;
-                        let off = x as usize * bpt;
-                        codec.encode_texel(
-                            &t,
-                            &mut r1[off..off + bpt],
-                            &mut r2[off..off + bpt],
-                            &mut st,
-                        );
-                    }
+                    let row: Vec<[f64; 8]> = (0..w)
+                        .map(|x| {
+                            let mut t = chain.texel_f64(k, x, y as u32);
+                            t[MXX] += bv;
+                            t[MYY] += bv;
+                            t
+                        })
+                        .collect();
+                    codec.encode_row(&row, r1, r2, &mut st);
                     st
                 })
                 .reduce(PackStats::default, PackStats::merge);
@@ -354,7 +351,7 @@ impl Codec {
         if sign == 1 { -(mag as i64) } else { mag as i64 }
     }
 
-    fn from_ordered(&self, o: i64) -> Option<u32> {
+    fn code_of_ordered(&self, o: i64) -> Option<u32> {
         let (sign_bit, max) = match self.format {
             StorageFormat::Rgba32F => (0x8000_0000u32, 0x7f7f_ffffi64),
             StorageFormat::Rgba16F => (0x8000, 0x7bff),
@@ -373,18 +370,23 @@ impl Codec {
 
     /// The next code up (larger value), if any.
     fn step_up(&self, q: u32) -> Option<u32> {
-        self.from_ordered(self.ordered(q) + 1)
+        self.code_of_ordered(self.ordered(q) + 1)
     }
 
     /// The next code down (smaller value), if any.
     fn step_down(&self, q: u32) -> Option<u32> {
-        self.from_ordered(self.ordered(q) - 1)
+        self.code_of_ordered(self.ordered(q) - 1)
     }
 
     /// Linear value of channel `c` from its bit code (the shader's unpack of one channel).
     #[inline]
     fn value(&self, c: usize, q: u32) -> f64 {
-        let t = self.dequantise(q);
+        self.linear(c, self.dequantise(q))
+    }
+
+    /// Linear value of channel `c` from its normalised value `t`.
+    #[inline]
+    fn linear(&self, c: usize, t: f64) -> f64 {
         if self.format.is_float() {
             return t;
         }
@@ -398,19 +400,56 @@ impl Codec {
         }
     }
 
-    /// Quantise one texel into its two byte slots, keeping the decoded covariance PSD.
-    fn encode_texel(&self, t: &[f64; 8], out1: &mut [u8], out2: &mut [u8], st: &mut PackStats) {
-        let mut q = [0u32; 8];
-        for c in 0..8 {
-            q[c] = self.quantise(self.pack(c, t[c]));
+    /// Quantise a row of texels. The bulk of the work is vectorised (half conversion of the
+    /// whole row at once); texels whose decoded covariance is not PSD take the slow path that
+    /// nudges their codes.
+    fn encode_row(&self, row: &[[f64; 8]], out1: &mut [u8], out2: &mut [u8], st: &mut PackStats) {
+        let n = row.len() * 8;
+        let t: Vec<f32> = row
+            .iter()
+            .flat_map(|v| (0..8).map(move |c| self.pack(c, v[c]) as f32))
+            .collect();
+        let mut codes = vec![0u32; n];
+        let mut dec = vec![0f32; n];
+        match self.format {
+            StorageFormat::Rgba16F => {
+                use half::slice::HalfFloatSliceExt;
+                let mut h = vec![f16::ZERO; n];
+                h.convert_from_f32_slice(&t);
+                h.convert_to_f32_slice(&mut dec);
+                for (c, v) in codes.iter_mut().zip(&h) {
+                    *c = v.to_bits() as u32;
+                }
+            }
+            _ => {
+                for i in 0..n {
+                    codes[i] = self.quantise(t[i] as f64);
+                    dec[i] = self.dequantise(codes[i]) as f32;
+                }
+            }
         }
+        let bpt = self.format.bytes_per_texel();
+        for (x, truth) in row.iter().enumerate() {
+            let mut q: [u32; 8] = codes[x * 8..x * 8 + 8].try_into().unwrap();
+            let d: [f32; 8] = dec[x * 8..x * 8 + 8].try_into().unwrap();
+            self.fix_texel(truth, &mut q, &d, st);
+            let off = x * bpt;
+            self.write4(&q[0..4], &mut out1[off..off + bpt]);
+            self.write4(&q[4..8], &mut out2[off..off + bpt]);
+        }
+    }
+
+    /// Make one texel's decoded covariance PSD (nudging codes of M by whole quanta) and record
+    /// its covariance error against `t`. `d` holds the dequantised values of `q`.
+    fn fix_texel(&self, t: &[f64; 8], q: &mut [u32; 8], d: &[f32; 8], st: &mut PackStats) {
+        let lin = |c: usize| self.linear(c, d[c] as f64);
         // B is never nudged: only M moves, so decode B once.
-        let (bx, by) = (self.value(BX, q[BX]), self.value(BY, q[BY]));
+        let (bx, by) = (lin(BX), lin(BY));
         let mut fixed = false;
         // Diagonals first: M.xx >= B.x^2 after decoding. A larger M.xx raises the variance.
         let mut var = [0.0f64; 2];
         for (slot, (m, b)) in [(MXX, bx), (MYY, by)].into_iter().enumerate() {
-            let mut v = self.value(m, q[m]) - b * b;
+            let mut v = lin(m) - b * b;
             for _ in 0..64 {
                 if v >= 0.0 {
                     break;
@@ -425,7 +464,7 @@ impl Codec {
             var[slot] = v;
         }
         // Then the determinant: shrink |cov_xy| toward 0, or raise the smaller variance.
-        let mut sxy = self.value(MXY, q[MXY]) - bx * by;
+        let mut sxy = lin(MXY) - bx * by;
         for _ in 0..256 {
             let [sxx, syy] = var;
             if sxx * syy - sxy * sxy >= 0.0 {
@@ -474,8 +513,6 @@ impl Codec {
             .max((var[1] - truth[1]).abs())
             .max((sxy - truth[2]).abs());
         st.max_cov_error = st.max_cov_error.max(err);
-        self.write4(&q[0..4], out1);
-        self.write4(&q[4..8], out2);
     }
 
     fn write4(&self, q: &[u32], out: &mut [u8]) {

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use clap::{Args, Parser, Subcommand, ValueEnum};
+use clap::{Args, Parser, ValueEnum};
 
 const EXAMPLES: &str = "\
 Examples:
@@ -12,27 +12,18 @@ Examples:
   leanbake --watch normal.png -o lean1.dds lean2.dds
   leanbake --watch textures/ --pattern '*_n.png' --out-dir baked/
   leanbake bump.png --from-height --height-scale 4 -o lean1.dds lean2.dds
-  leanbake analyze normal.png --base-power 256 --json
 
 Exit codes: 0 success (warnings allowed), 1 a file failed, 2 usage error.";
 
 /// Bake normal maps into LEAN map pairs with full MIP chains.
 #[derive(Debug, Parser)]
-#[command(name = "leanbake", version, about, after_help = EXAMPLES, args_conflicts_with_subcommands = true)]
+#[command(name = "leanbake", version, about, after_help = EXAMPLES)]
 pub struct Cli {
-    #[command(subcommand)]
-    pub command: Option<Command>,
     #[command(flatten)]
     pub bake: BakeArgs,
 }
 
-#[derive(Debug, Subcommand)]
-pub enum Command {
-    /// Compare filtering methods against the ground-truth lobe mixture, level by level.
-    Analyze(AnalyzeArgs),
-}
-
-/// Options shared by baking and analysis: how the input is read.
+/// How the input is read.
 #[derive(Debug, Args, Clone)]
 pub struct InputArgs {
     /// The input is DirectX style (green = -Y); it is converted to Y-up.
@@ -108,27 +99,6 @@ pub struct BakeArgs {
     pub pattern: Option<String>,
     #[command(flatten)]
     pub input: InputArgs,
-}
-
-/// `leanbake analyze`.
-#[derive(Debug, Args)]
-pub struct AnalyzeArgs {
-    /// The normal map to analyse.
-    pub input: PathBuf,
-    /// Print the report as JSON.
-    #[arg(long)]
-    pub json: bool,
-    /// Base specular power S (base variance 1/S) of the material.
-    #[arg(long, value_name = "S", default_value_t = 256.0)]
-    pub base_power: f64,
-    /// Error budget for the format recommendation (mean relative L2 at every level).
-    #[arg(long, value_name = "E", default_value_t = 0.05)]
-    pub max_error: f64,
-    /// Texels sampled per level (all of them when the level is smaller).
-    #[arg(long, value_name = "N", default_value_t = 4096)]
-    pub samples: usize,
-    #[command(flatten)]
-    pub input_args: InputArgs,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]

@@ -14,13 +14,10 @@ use leanbake::watch::{self, Job, WatchTarget};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::cli::{BakeArgs, Cli, Command, Ext, Format, InputArgs, PrecisionArg, Wrap};
+use crate::cli::{BakeArgs, Cli, Ext, Format, InputArgs, PrecisionArg, Wrap};
 
 /// Run the command; the returned code is the process exit code.
 pub fn run(cli: Cli) -> Result<u8> {
-    if let Some(Command::Analyze(a)) = cli.command {
-        return crate::run::analyze(a);
-    }
     let args = cli.bake;
     if let Some(n) = args.threads {
         rayon::ThreadPoolBuilder::new()
@@ -40,7 +37,7 @@ pub fn run(cli: Cli) -> Result<u8> {
     Ok(run_batch(&jobs, &opts, &args))
 }
 
-pub fn input_options(a: &InputArgs) -> DecodeOptions {
+fn input_options(a: &InputArgs) -> DecodeOptions {
     DecodeOptions {
         y: if a.y_down {
             YConvention::YDown
@@ -344,9 +341,4 @@ fn watch_mode(args: &BakeArgs, opts: BakeOptions) -> Result<u8> {
         print_result(input, r, quiet)
     })?;
     Ok(0)
-}
-
-pub fn analyze(a: crate::cli::AnalyzeArgs) -> Result<u8> {
-    let _ = a;
-    Err(Error::Unsupported("analyze is not built yet".into()))
 }

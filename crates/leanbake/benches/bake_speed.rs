@@ -1,0 +1,187 @@
+//! Bake throughput against its own I/O: `cargo bench -p leanbake --bench bake_speed`.
+//!
+//! For 2048^2 and 4096^2 8-bit PNG normal maps (generated, multi-octave), it measures in one
+//! run: decode only (read + PNG decode), write only (two RGBA16F DDS files with full chains
+//! from an already packed chain), and the full bake (`bake_file`), so the cost of the LEAN
+//! work itself is `full - decode - write`. It also times ImageMagick's DDS export of the same
+//! file when a real `convert` is on PATH, and the peak resident memory of a full 4096^2 bake
+//! in a child process. Prints a Markdown table (docs/BENCHMARKS.md quotes it).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+use lean_core::mip::{EdgeMode, LeanChain, Precision};
+use lean_core::normal::{DecodeOptions, decode_normals};
+use lean_core::storage::{PackOptions, StorageFormat};
+use leanbake::atomic::Staged;
+use leanbake::bake::{BakeOptions, Outputs, bake_file};
+use leanbake::formats::{Container, Texture};
+
+fn make_png(path: &Path, size: u32) {
+    let img = image::RgbImage::from_fn(size, size, |x, y| {
+        let (u, v) = (x as f32 / size as f32, y as f32 / size as f32);
+        let mut dx = 0.0f32;
+        let mut dy = 0.0f32;
+        for o in 0..8 {
+            let f = (1 << o) as f32 * 6.283;
+            let a = 0.6 / (1.0 + o as f32);
+            dx += a * (f * u + 1.7 * o as f32).cos() * (f * 0.7 * v).sin();
+            dy += a * (f * v + 0.3 * o as f32).cos() * (f * 0.9 * u).sin();
+        }
+        let n = glam::Vec3::new(dx, dy, 1.0).normalize();
+        image::Rgb([0, 1, 2].map(|c| ((n[c] * 0.5 + 0.5) * 255.0).round() as u8))
+    });
+    img.save(path).unwrap();
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    v[v.len() / 2]
+}
+
+fn time<F: FnMut()>(runs: usize, mut f: F) -> f64 {
+    f(); // warm-up (page cache, allocator)
+    median(
+        (0..runs)
+            .map(|_| {
+                let t = Instant::now();
+                f();
+                t.elapsed().as_secs_f64() * 1000.0
+            })
+            .collect(),
+    )
+}
+
+fn peak_rss_kib() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    s.lines()
+        .find(|l| l.starts_with("VmHWM:"))?
+        .split_whitespace()
+        .nth(1)?
+        .parse()
+        .ok()
+}
+
+fn real_imagemagick() -> bool {
+    Command::new("convert")
+        .arg("-version")
+        .output()
+        .map(|o| String::from_utf8_lossy(&o.stdout).contains("ImageMagick"))
+        .unwrap_or(false)
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    // Child mode: one full bake, then report this process's peak RSS.
+    if let Some(i) = args.iter().position(|a| a == "--child-bake") {
+        let input = PathBuf::from(&args[i + 1]);
+        let dir = PathBuf::from(&args[i + 2]);
+        let out = Outputs {
+            lean1: dir.join("m1.dds"),
+            lean2: dir.join("m2.dds"),
+        };
+        bake_file(&input, &out, &BakeOptions::default())
+            .map_err(|f| f.error)
+            .unwrap();
+        println!("{}", peak_rss_kib().unwrap_or(0));
+        return;
+    }
+    if args.iter().any(|a| a == "--list") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let runs = 5;
+    println!(
+        "| size | decode only (ms) | write only (ms) | full bake (ms) | LEAN work (ms) | full / (decode+write) | full MPix/s | ImageMagick DDS (ms) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    for size in [2048u32, 4096] {
+        let png = dir.path().join(format!("n{size}.png"));
+        make_png(&png, size);
+        let decode = time(runs, || {
+            let (_, raw) = lean_core::input::load(&png).unwrap();
+            std::hint::black_box(raw);
+        });
+        let (_, raw) = lean_core::input::load(&png).unwrap();
+        let (normals, _) = decode_normals(&raw, &DecodeOptions::default()).unwrap();
+        let chain = LeanChain::from_normals(normals, EdgeMode::Wrap, Precision::F32);
+        let packed = StorageFormat::Rgba16F
+            .pack_chain(&chain, &PackOptions::default())
+            .unwrap();
+        drop(chain);
+        let out = Outputs {
+            lean1: dir.path().join("w1.dds"),
+            lean2: dir.path().join("w2.dds"),
+        };
+        let write = time(runs, || {
+            let mut s = Staged::new();
+            s.stage(&out.lean1, |w| {
+                Container::Dds.write(&packed, Texture::Lean1, w)
+            })
+            .unwrap();
+            s.stage(&out.lean2, |w| {
+                Container::Dds.write(&packed, Texture::Lean2, w)
+            })
+            .unwrap();
+            s.commit().unwrap();
+        });
+        drop(packed);
+        let bake_out = Outputs {
+            lean1: dir.path().join("b1.dds"),
+            lean2: dir.path().join("b2.dds"),
+        };
+        let full = time(runs, || {
+            bake_file(&png, &bake_out, &BakeOptions::default())
+                .map_err(|f| f.error)
+                .unwrap();
+        });
+        let magick = if real_imagemagick() {
+            let dst = dir.path().join("im.dds");
+            format!(
+                "{:.0}",
+                time(3, || {
+                    let ok = Command::new("convert")
+                        .arg(&png)
+                        .args([
+                            "-define",
+                            "dds:compression=none",
+                            "-define",
+                            &format!("dds:mipmaps={}", 32 - size.leading_zeros() - 1),
+                        ])
+                        .arg(&dst)
+                        .status()
+                        .unwrap()
+                        .success();
+                    assert!(ok);
+                })
+            )
+        } else {
+            "n/a (no ImageMagick)".into()
+        };
+        let mpix = (size as f64 * size as f64) / 1e6;
+        println!(
+            "| {size}x{size} | {decode:.0} | {write:.0} | {full:.0} | {:.0} | {:.2} | {:.1} | {magick} |",
+            full - decode - write,
+            full / (decode + write),
+            mpix / (full / 1000.0)
+        );
+    }
+    let png = dir.path().join("n4096.png");
+    let exe = std::env::current_exe().unwrap();
+    let out = Command::new(exe)
+        .arg("--child-bake")
+        .arg(&png)
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    let kib: u64 = String::from_utf8_lossy(&out.stdout)
+        .trim()
+        .parse()
+        .unwrap_or(0);
+    println!(
+        "\nPeak resident memory of one 4096x4096 RGBA16F bake (child process, VmHWM): {:.0} MiB",
+        kib as f64 / 1024.0
+    );
+    println!("Threads: {} (rayon default)", rayon::current_num_threads());
+}
