@@ -24,7 +24,7 @@ fn make_png(path: &Path, size: u32) {
         let mut dx = 0.0f32;
         let mut dy = 0.0f32;
         for o in 0..8 {
-            let f = (1 << o) as f32 * 6.283;
+            let f = (1 << o) as f32 * std::f32::consts::TAU;
             let a = 0.6 / (1.0 + o as f32);
             dx += a * (f * u + 1.7 * o as f32).cos() * (f * 0.7 * v).sin();
             dy += a * (f * v + 0.3 * o as f32).cos() * (f * 0.9 * u).sin();
