@@ -326,24 +326,31 @@ pub fn y_correlation(map: &NormalMap) -> Option<f64> {
     Some(cov / (vp * vq).sqrt())
 }
 
-/// Octave energies of the slope field and the finest-octave deficit.
+/// Octave energies of the normal field and the finest-octave deficit.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Softness {
-    /// Slope variance added by octaves 0 (finest), 1 and 2, quantisation noise removed.
-    pub octave_energy: [f64; 3],
-    /// `E0 * E2 / E1^2`: about 1 for power-law spectra (crisp maps, smooth or rough), well
-    /// below 1 when the finest octave was cut by a blur or an upscale.
+    /// Normal variance added by octaves 0 (finest) to 3, quantisation noise removed.
+    pub octave_energy: [f64; 4],
+    /// `min(E0 E2 / E1^2, E1 E3 / E2^2)`: the curvature of the log octave spectrum at the fine
+    /// end. About 1 for power-law spectra (crisp maps, smooth or rough); well below 1 where a
+    /// blur or an upscale cut the finest octaves (a strong blur cuts two, hence the minimum).
     pub deficit: f64,
 }
 
-/// Measure [`Softness`] from the chain: the variance an octave adds is the growth of the
-/// mean covariance trace from one MIP level to the next. `None` for maps under 16 texels a
-/// side or with no slope variance.
+/// Measure [`Softness`] from the chain. The variance of unit normals under a footprint is
+/// `1 - |N|^2` (N the footprint mean the chain stores), so the variance an octave adds is the
+/// growth of the mean `1 - |N|^2` from one MIP level to the next. Normals (bounded) rather
+/// than slopes keep a few grazing texels from dominating. `None` for small maps (under 32 texels a
+/// side) or with no variance.
+/// (Needs 6 MIP levels: maps of at least 32 texels a side.)
 pub fn softness(chain: &LeanChain, bit_depth: u8) -> Option<Softness> {
-    if chain.level_count() < 5 {
+    if chain.level_count() < 6 {
         return None;
     }
-    let trace = |k: usize| {
+    let spread = |k: usize| {
+        if k == 0 {
+            return 0.0;
+        }
         let (w, h) = chain.level_dims(k);
         let sum: f64 = (0..h)
             .into_par_iter()
@@ -351,37 +358,36 @@ pub fn softness(chain: &LeanChain, bit_depth: u8) -> Option<Softness> {
                 (0..w)
                     .map(|x| {
                         let t = chain.texel_f64(k, x, y);
-                        (t[6] - t[4] * t[4]) + (t[7] - t[5] * t[5])
+                        1.0 - (t[0] * t[0] + t[1] * t[1] + t[2] * t[2])
                     })
                     .sum::<f64>()
             })
             .sum();
         sum / (w as f64 * h as f64)
     };
-    let tr: Vec<f64> = (0..4).map(trace).collect();
-    // White quantisation noise of the decoded x, y channels adds (3/4) sigma^2 / 4^k to
-    // octave k; sigma^2 per slope channel is step^2 / 12 scaled by mean 1/z^2.
+    let tr: Vec<f64> = (0..5).map(spread).collect();
+    // White quantisation noise of the x, y channels adds (3/4) sigma^2 / 4^k to octave k;
+    // sigma^2 per channel is step^2 / 12.
     let step = if bit_depth >= 32 {
         0.0
     } else {
         2.0 / ((1u64 << bit_depth.min(16)) - 1) as f64
     };
-    let inv_z2: f64 = {
-        let d = chain.normals().data();
-        d.par_iter()
-            .map(|n| 1.0 / (n.z as f64 * n.z as f64))
-            .sum::<f64>()
-            / d.len() as f64
-    };
-    let noise = 2.0 * step * step / 12.0 * inv_z2;
-    let e: [f64; 3] =
+    let noise = 2.0 * step * step / 12.0;
+    let e: [f64; 4] =
         std::array::from_fn(|k| (tr[k + 1] - tr[k] - 0.75 * noise / 4f64.powi(k as i32)).max(0.0));
     let floor = 1e-9;
-    if e[1] <= floor || e[2] <= floor {
+    if e[2] <= floor || e[3] <= floor {
         return None;
     }
+    let d0 = if e[1] > floor {
+        e[0] * e[2] / (e[1] * e[1])
+    } else {
+        0.0
+    };
+    let d1 = e[1] * e[3] / (e[2] * e[2]);
     Some(Softness {
         octave_energy: e,
-        deficit: e[0] * e[2] / (e[1] * e[1]),
+        deficit: d0.min(d1),
     })
 }

@@ -1,0 +1,332 @@
+//! Each finding code is triggered by an input that has the problem and not by one that does
+//! not, on real maps from `../shared/data` and generated ones.
+
+mod common;
+
+use std::path::Path;
+
+use common::*;
+use lean_core::input;
+use lean_core::mip::{EdgeMode, LeanChain, Precision};
+use lean_core::normal::{DecodeOptions, NormalMap, decode_normals};
+use lean_core::validate;
+
+fn codes_of(input: &Path, extra: &[&str]) -> (i32, Vec<String>) {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a.dds"), dir.path().join("b.dds"));
+    let mut args: Vec<&std::ffi::OsStr> = vec![
+        input.as_os_str(),
+        "--json".as_ref(),
+        "-o".as_ref(),
+        a.as_os_str(),
+        b.as_os_str(),
+    ];
+    args.extend(extra.iter().map(std::ffi::OsStr::new));
+    let out = leanbake(&args);
+    let v: serde_json::Value =
+        serde_json::from_str(&out.stdout).unwrap_or_else(|_| panic!("json: {}", out.stderr));
+    let f = &v["files"][0];
+    let mut codes: Vec<String> = f["findings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x["code"].as_str().unwrap().to_string())
+        .collect();
+    if let Some(c) = f["error"]["code"].as_str() {
+        codes.push(c.to_string());
+    }
+    (out.code, codes)
+}
+
+fn has(codes: &[String], c: &str) -> bool {
+    codes.iter().any(|x| x == c)
+}
+
+/// Crisp maps from ../shared/data that must not be called pre-softened, with their measured
+/// deficits in docs/VALIDATION.md.
+const CRISP: [&str; 8] = [
+    "normal_maps/NormalTangentTest_Normal.png",
+    "normal_maps/water_normals.png",
+    "normal_maps/ScratchedGold-Normal.png",
+    "normal_maps/scifi_1_normal.png",
+    "normal_maps/ninja_normal_16bit.png",
+    "normal_maps/FlightHelmet_Materials_LeatherPartsMat_Normal.png",
+    "pairs/bevy_parallax_cube/cube_normal.png",
+    "pairs/stone_godot_rock/texture_rock_normal.png",
+];
+
+fn deficit(map: NormalMap, bits: u8) -> f64 {
+    let chain = LeanChain::from_normals(map, EdgeMode::Wrap, Precision::F64);
+    validate::softness(&chain, bits)
+        .expect("measurable")
+        .deficit
+}
+
+/// A crisp procedural map: value noise with a power-law octave sum (no blur anywhere).
+fn crisp_map(size: u32, seed: u64) -> NormalMap {
+    let hash = |x: i64, y: i64, o: u64| {
+        let mut h = (x as u64).wrapping_mul(0x9E3779B97F4A7C15)
+            ^ (y as u64).wrapping_mul(0xC2B2AE3D27D4EB4F)
+            ^ (o + seed).wrapping_mul(0x165667B19E3779F9);
+        h ^= h >> 29;
+        h = h.wrapping_mul(0xBF58476D1CE4E5B9);
+        h ^= h >> 32;
+        (h >> 40) as f32 / (1u64 << 24) as f32 - 0.5
+    };
+    let mut height = vec![0.0f32; (size * size) as usize];
+    for o in 0..7u32 {
+        let cell = 1i64 << o; // texels per noise cell: octave o
+        let amp = cell as f32; // height amplitude grows with wavelength: slopes equal per octave
+        for y in 0..size as i64 {
+            for x in 0..size as i64 {
+                height[(y * size as i64 + x) as usize] +=
+                    amp * hash(x / cell, y / cell, o as u64) * 0.3;
+            }
+        }
+    }
+    NormalMap::from_fn(size, size, |x, y| {
+        let at = |x: u32, y: u32| height[((y % size) * size + (x % size)) as usize];
+        glam::Vec3::new(at(x, y) - at(x + 1, y), at(x, y + 1) - at(x, y), 1.0)
+    })
+}
+
+/// Separable Gaussian blur of the normals, then renormalised (what an artist's "soften" does).
+fn blurred(map: &NormalMap, sigma: f32) -> NormalMap {
+    let (w, h) = (map.width() as i64, map.height() as i64);
+    let r = (3.0 * sigma).ceil() as i64;
+    let k: Vec<f32> = (-r..=r)
+        .map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp())
+        .collect();
+    let pass = |src: &dyn Fn(i64, i64) -> glam::Vec3, dx: i64, dy: i64| -> Vec<glam::Vec3> {
+        (0..h)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .map(|(x, y)| {
+                (-r..=r)
+                    .map(|i| {
+                        src((x + i * dx).rem_euclid(w), (y + i * dy).rem_euclid(h))
+                            * k[(i + r) as usize]
+                    })
+                    .sum()
+            })
+            .collect()
+    };
+    let a = pass(&|x, y| map.get(x as u32, y as u32), 1, 0);
+    let b = pass(&|x, y| a[(y * w + x) as usize], 0, 1);
+    NormalMap::new(
+        map.width(),
+        map.height(),
+        b.into_iter().map(|v| v.normalize()).collect(),
+    )
+    .unwrap()
+}
+
+#[test]
+fn pre_softened_separates_generated_crisp_from_blurred_and_spares_real_crisp_maps() {
+    for seed in 0..3 {
+        let crisp = crisp_map(256, seed);
+        let d_crisp = deficit(crisp.clone(), 32);
+        let d_soft = deficit(blurred(&crisp, 1.0), 32);
+        let d_softer = deficit(blurred(&crisp, 2.0), 32);
+        assert!(
+            d_crisp >= validate::SOFTNESS_THRESHOLD,
+            "seed {seed}: crisp deficit {d_crisp}"
+        );
+        assert!(
+            d_soft < validate::SOFTNESS_THRESHOLD,
+            "seed {seed}: sigma 1 deficit {d_soft}"
+        );
+        // Known limitation (docs/VALIDATION.md): a sigma-2 blur cuts two octaves and measures
+        // near the threshold; it must at least measure below the crisp map.
+        assert!(
+            d_softer < d_crisp,
+            "seed {seed}: sigma 2 deficit {d_softer} vs crisp {d_crisp}"
+        );
+    }
+    for f in CRISP {
+        let (code, codes) = codes_of(&shared(f), &["--assume-linear"]);
+        assert_eq!(code, 0, "{f}");
+        assert!(!has(&codes, "pre-softened"), "{f}: {codes:?}");
+    }
+}
+
+#[test]
+fn y_convention_warns_only_when_the_flag_does_not_match() {
+    let dx = shared("normal_maps/r_normal_map_reversed_y.png");
+    let gl = shared("normal_maps/r_normal_map.png");
+    assert!(has(&codes_of(&dx, &["--assume-linear"]).1, "y-convention"));
+    assert!(!has(
+        &codes_of(&dx, &["--assume-linear", "--y-down"]).1,
+        "y-convention"
+    ));
+    assert!(!has(&codes_of(&gl, &["--assume-linear"]).1, "y-convention"));
+    assert!(has(
+        &codes_of(&gl, &["--assume-linear", "--y-down"]).1,
+        "y-convention"
+    ));
+    // ambientCG's DirectX export: measured too weak to call (see docs/VALIDATION.md), but the
+    // flag that matches it must never warn.
+    assert!(!has(
+        &codes_of(
+            &shared("normal_maps/Ground054_1K-JPG_NormalDX.jpg"),
+            &["--y-down"]
+        )
+        .1,
+        "y-convention"
+    ));
+}
+
+#[test]
+fn not_unit_length_flags_pre_averaged_maps_only() {
+    assert!(has(
+        &codes_of(&shared("normal_maps/Ground054_1K-JPG_NormalGL.jpg"), &[]).1,
+        "not-unit-length"
+    ));
+    assert!(!has(
+        &codes_of(&shared("normal_maps/water_normals.png"), &[]).1,
+        "not-unit-length"
+    ));
+}
+
+#[test]
+fn invalid_z_flags_the_zero_bias_encoding() {
+    let bad = shared("height_and_validation/r_normal_map_reversed_x_0_bias_z.png");
+    assert!(has(&codes_of(&bad, &["--assume-linear"]).1, "invalid-z"));
+    assert!(!has(
+        &codes_of(
+            &shared("normal_maps/r_normal_map.png"),
+            &["--assume-linear"]
+        )
+        .1,
+        "invalid-z"
+    ));
+}
+
+#[test]
+fn srgb_tag_is_refused_unless_assumed_linear() {
+    let tagged = shared("normal_maps/r_normal_map.png");
+    let (code, codes) = codes_of(&tagged, &[]);
+    assert_eq!(code, 1);
+    assert!(has(&codes, "srgb-tagged"));
+    assert_eq!(codes_of(&tagged, &["--assume-linear"]).0, 0);
+    // An untagged PNG is never refused.
+    assert_eq!(codes_of(&shared("normal_maps/water_normals.png"), &[]).0, 0);
+}
+
+#[test]
+fn height_maps_are_refused_and_converted_with_from_height() {
+    let bump = shared("height_and_validation/r_bump_map.png");
+    let (code, codes) = codes_of(&bump, &[]);
+    assert_eq!(code, 1);
+    assert!(has(&codes, "height-map"), "{codes:?}");
+    let (code, _) = codes_of(&bump, &["--from-height", "--height-scale", "4"]);
+    assert_eq!(code, 0);
+    // Constant grey is not a normal map at all.
+    let (code, codes) = codes_of(
+        &shared("height_and_validation/gray.png"),
+        &["--assume-linear"],
+    );
+    assert_eq!(code, 1);
+    assert!(has(&codes, "not-a-normal-map"));
+}
+
+#[test]
+fn from_height_matches_the_reference_normal_map_of_the_same_bump() {
+    // usd-wg made r_normal_map.png from r_bump_map.png: the converted slopes must point the
+    // same way (correlation of slope components well above 0).
+    let (_, bump) = input::load(&shared("height_and_validation/r_bump_map.png")).unwrap();
+    let ours = lean_core::height::normals_from_height(&bump, 4.0, EdgeMode::Clamp).unwrap();
+    let (_, theirs_raw) = input::load(&shared("normal_maps/r_normal_map.png")).unwrap();
+    let (theirs, _) = decode_normals(&theirs_raw, &DecodeOptions::default()).unwrap();
+    for c in 0..2 {
+        let a: Vec<f64> = ours.data().iter().map(|n| n[c] as f64).collect();
+        let b: Vec<f64> = theirs.data().iter().map(|n| n[c] as f64).collect();
+        let corr = correlation(&a, &b);
+        assert!(corr > 0.8, "component {c}: correlation {corr}");
+    }
+}
+
+fn correlation(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len() as f64;
+    let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
+    let cov: f64 = a.iter().zip(b).map(|(x, y)| (x - ma) * (y - mb)).sum();
+    let va: f64 = a.iter().map(|x| (x - ma).powi(2)).sum();
+    let vb: f64 = b.iter().map(|y| (y - mb).powi(2)).sum();
+    cov / (va * vb).sqrt()
+}
+
+#[test]
+fn grazing_and_non_finite_texels_are_repaired_and_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    // EXR (signed normals) with NaN, Inf and a grazing normal among flat ones.
+    let exr = dir.path().join("bad.exr");
+    let (w, h) = (8usize, 8usize);
+    let px = move |x: usize, y: usize| -> (f32, f32, f32) {
+        match (x, y) {
+            (0, 0) => (f32::NAN, 0.0, 1.0),
+            (1, 0) => (0.0, f32::INFINITY, 1.0),
+            (2, 0) => (0.999, 0.0, 0.01), // below z_min
+            _ => (0.1, -0.1, 1.0),
+        }
+    };
+    exr::prelude::write_rgb_file(&exr, w, h, px).unwrap();
+    let (code, codes) = codes_of(&exr, &[]);
+    assert_eq!(code, 0);
+    assert!(has(&codes, "non-finite"), "{codes:?}");
+    assert!(has(&codes, "grazing-clamped"), "{codes:?}");
+    // No NaN reaches an output: every stored value is finite.
+    let (a, b) = (dir.path().join("o1.exr"), dir.path().join("o2.exr"));
+    assert_eq!(
+        leanbake(&[exr.as_os_str(), "-o".as_ref(), a.as_os_str(), b.as_os_str()]).code,
+        0
+    );
+    for t in [a, b] {
+        let tex = leanbake::formats::read_texture(&t).unwrap();
+        for (_, _, bytes) in &tex.levels {
+            for v in bytes.chunks_exact(2) {
+                assert!(half::f16::from_le_bytes([v[0], v[1]]).is_finite());
+            }
+        }
+    }
+    // A clean map reports neither.
+    let (_, codes) = codes_of(&shared("normal_maps/water_normals.png"), &[]);
+    assert!(!has(&codes, "non-finite") && !has(&codes, "grazing-clamped"));
+}
+
+#[test]
+fn deny_warnings_refuses_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a.dds"), dir.path().join("b.dds"));
+    let input = shared("normal_maps/Ground054_1K-JPG_NormalGL.jpg");
+    let out = leanbake(&[
+        input.as_os_str(),
+        "--deny-warnings".as_ref(),
+        "-o".as_ref(),
+        a.as_os_str(),
+        b.as_os_str(),
+    ]);
+    assert_eq!(out.code, 1, "{}", out.stderr);
+    assert!(
+        out.stderr.contains("error[not-unit-length]"),
+        "{}",
+        out.stderr
+    );
+    assert!(!a.exists() && !b.exists());
+    assert_no_temporaries(dir.path());
+}
+
+#[test]
+fn upscaling_lowers_the_deficit_of_a_real_map() {
+    // ntp_resize_512 is the 256^2 online map naively upscaled: its finest octave is weaker.
+    // (Both stay above the threshold: see the false negative in docs/VALIDATION.md.)
+    let d = |f: &str| {
+        let (_, raw) = input::load(&shared(f)).unwrap();
+        let (map, _) = decode_normals(&raw, &DecodeOptions::default()).unwrap();
+        deficit(map, raw.info.bit_depth)
+    };
+    let source = d("height_and_validation/ntp_heightfield_normalmap_online.png");
+    let upscaled = d("height_and_validation/ntp_resize_512.png");
+    assert!(
+        upscaled < 0.85 * source,
+        "upscaled {upscaled} vs source {source}"
+    );
+}
