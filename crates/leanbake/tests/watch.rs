@@ -1,0 +1,219 @@
+//! Watch mode driven by real file saves in a temporary folder: the three ways editors save,
+//! a broken save, a burst of writes, a folder with a pattern, and a clean Ctrl-C.
+
+mod common;
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc::{Receiver, channel};
+use std::time::{Duration, Instant};
+
+use common::*;
+
+const TIMEOUT: Duration = Duration::from_secs(60);
+
+struct Watcher {
+    child: Child,
+    lines: Receiver<String>,
+}
+
+impl Watcher {
+    fn start(args: &[&std::ffi::OsStr]) -> Self {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_leanbake"))
+            .arg("--watch")
+            .args(args)
+            .stderr(Stdio::piped())
+            .stdout(Stdio::null())
+            .spawn()
+            .expect("start leanbake --watch");
+        let stderr = child.stderr.take().unwrap();
+        let (tx, lines) = channel();
+        std::thread::spawn(move || {
+            for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+                if tx.send(line).is_err() {
+                    break;
+                }
+            }
+        });
+        Self { child, lines }
+    }
+
+    /// Wait for a line starting with `prefix`; returns it.
+    fn expect(&self, prefix: &str) -> String {
+        let deadline = Instant::now() + TIMEOUT;
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            match self.lines.recv_timeout(left) {
+                Ok(l) if l.starts_with(prefix) => return l,
+                Ok(_) => {}
+                Err(_) => panic!("no line starting with '{prefix}' within {TIMEOUT:?}"),
+            }
+        }
+    }
+
+    /// Lines that arrive within `d` (for checking that nothing more happens).
+    fn drain(&self, d: Duration) -> Vec<String> {
+        let deadline = Instant::now() + d;
+        let mut out = Vec::new();
+        while let Ok(l) = self
+            .lines
+            .recv_timeout(deadline.saturating_duration_since(Instant::now()))
+        {
+            out.push(l);
+        }
+        out
+    }
+
+    /// Ctrl-C, then the exit status.
+    fn interrupt(mut self) -> i32 {
+        let pid = self.child.id().to_string();
+        assert!(
+            Command::new("kill")
+                .args(["-INT", &pid])
+                .status()
+                .unwrap()
+                .success()
+        );
+        let deadline = Instant::now() + TIMEOUT;
+        loop {
+            if let Some(s) = self.child.try_wait().unwrap() {
+                return s.code().unwrap_or(-1);
+            }
+            assert!(Instant::now() < deadline, "watcher did not stop on SIGINT");
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+}
+
+fn input_hash(sidecar: &Path) -> String {
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(sidecar).unwrap()).unwrap();
+    v["input"]["sha256"].as_str().unwrap().to_string()
+}
+
+fn sha_of(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+#[test]
+fn rebakes_on_every_kind_of_save_and_survives_a_broken_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let maps: Vec<Vec<u8>> = [
+        "normal_maps/water_normals.png",
+        "normal_maps/ScratchedGold-Normal.png",
+        "normal_maps/NormalTangentTest_Normal.png",
+        "pairs/bevy_parallax_cube/cube_normal.png",
+    ]
+    .iter()
+    .map(|f| std::fs::read(shared(f)).unwrap())
+    .collect();
+    let input = dir.path().join("normal.png");
+    std::fs::write(&input, &maps[0]).unwrap();
+    let (l1, l2) = (dir.path().join("lean1.dds"), dir.path().join("lean2.dds"));
+    let sidecar = dir.path().join("lean1.dds.json");
+    let w = Watcher::start(&[
+        input.as_os_str(),
+        "-o".as_ref(),
+        l1.as_os_str(),
+        l2.as_os_str(),
+        "--assume-linear".as_ref(),
+    ]);
+    w.expect("baked");
+    w.expect("watching");
+    assert_eq!(input_hash(&sidecar), sha_of(&maps[0]));
+
+    // 1. Write in place.
+    std::fs::write(&input, &maps[1]).unwrap();
+    w.expect("baked");
+    assert_eq!(input_hash(&sidecar), sha_of(&maps[1]), "in-place save");
+
+    // 2. Write a temporary, rename it over the target.
+    let tmp = dir.path().join("normal.png.tmp~");
+    std::fs::write(&tmp, &maps[2]).unwrap();
+    std::fs::rename(&tmp, &input).unwrap();
+    w.expect("baked");
+    assert_eq!(input_hash(&sidecar), sha_of(&maps[2]), "temp + rename save");
+
+    // 3. Rename the old file to a backup, write a new one.
+    std::fs::rename(&input, dir.path().join("normal.png.bak")).unwrap();
+    std::fs::write(&input, &maps[3]).unwrap();
+    w.expect("baked");
+    assert_eq!(
+        input_hash(&sidecar),
+        sha_of(&maps[3]),
+        "backup + new file save"
+    );
+
+    // A broken save: error printed, last good outputs kept, still watching.
+    let before = (std::fs::read(&l1).unwrap(), std::fs::read(&l2).unwrap());
+    std::fs::write(&input, &maps[0][..maps[0].len() / 2]).unwrap();
+    let err = w.expect("error[");
+    assert!(err.contains("normal.png"), "{err}");
+    assert_eq!(
+        (std::fs::read(&l1).unwrap(), std::fs::read(&l2).unwrap()),
+        before
+    );
+    std::fs::write(&input, &maps[0]).unwrap();
+    w.expect("baked");
+    assert_eq!(
+        input_hash(&sidecar),
+        sha_of(&maps[0]),
+        "good save after a broken one"
+    );
+
+    // A burst of writes is one bake.
+    for m in [&maps[1], &maps[2], &maps[1]] {
+        std::fs::write(&input, m).unwrap();
+    }
+    w.expect("baked");
+    let more: Vec<String> = w
+        .drain(Duration::from_millis(1500))
+        .into_iter()
+        .filter(|l| l.starts_with("baked"))
+        .collect();
+    assert!(more.is_empty(), "burst baked more than once: {more:?}");
+    assert_eq!(input_hash(&sidecar), sha_of(&maps[1]));
+
+    assert_eq!(w.interrupt(), 0, "Ctrl-C exits cleanly");
+    assert_no_temporaries(dir.path());
+}
+
+#[test]
+fn folder_watch_bakes_matching_files_only() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = dir.path().join("textures");
+    let out = dir.path().join("baked");
+    std::fs::create_dir(&src).unwrap();
+    let map = std::fs::read(shared("normal_maps/water_normals.png")).unwrap();
+    std::fs::write(src.join("rock_n.png"), &map).unwrap();
+    std::fs::write(src.join("rock_albedo.png"), &map).unwrap();
+    let w = Watcher::start(&[
+        src.as_os_str(),
+        "--out-dir".as_ref(),
+        out.as_os_str(),
+        "--pattern".as_ref(),
+        "*_n.png".as_ref(),
+    ]);
+    w.expect("baked");
+    w.expect("watching");
+    let baked = |stem: &str| -> PathBuf { out.join(format!("{stem}.lean1.dds")) };
+    assert!(baked("rock_n").is_file());
+    assert!(!baked("rock_albedo").exists());
+    std::fs::write(src.join("metal_n.png"), &map).unwrap();
+    let line = w.expect("baked");
+    assert!(line.contains("metal_n.png"), "{line}");
+    assert!(baked("metal_n").is_file());
+    std::fs::write(src.join("metal_albedo.png"), &map).unwrap();
+    let more: Vec<String> = w
+        .drain(Duration::from_millis(1500))
+        .into_iter()
+        .filter(|l| l.starts_with("baked"))
+        .collect();
+    assert!(more.is_empty(), "non-matching file baked: {more:?}");
+    assert_eq!(w.interrupt(), 0);
+}
