@@ -1,0 +1,122 @@
+//! # lean-shaders
+//!
+//! The passes of the thesis pipeline as WGSL modules an engine can take as they are: the
+//! sources live in the repository's top-level `shaders/lean/` (one file per pass plus the
+//! shared `types.wgsl`, `functions.wgsl` and `fullscreen.wgsl`), are embedded here, and are
+//! composed by plain concatenation (no preprocessor: what naga validates is what ships).
+//!
+//! * [`Pass`] names each module and gives its composed source and entry points.
+//! * [`validate`] parses and validates a module with naga (`ValidationFlags::all()`).
+//! * [`reflect`] lists a module's bindings and the layout of its uniform structs.
+//! * [`uniforms`] holds the `#[repr(C)]` Rust mirrors of the WGSL uniform structs.
+//! * [`export`] writes WGSL, HLSL, GLSL, SPIR-V or MSL for engines.
+
+pub mod export;
+pub mod reflect;
+pub mod uniforms;
+
+const TYPES: &str = include_str!("../../../shaders/lean/types.wgsl");
+const FUNCTIONS: &str = include_str!("../../../shaders/lean/functions.wgsl");
+const FULLSCREEN: &str = include_str!("../../../shaders/lean/fullscreen.wgsl");
+
+/// One shader module of the pack.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Pass {
+    /// G-buffer pass: LEAN sampling, view-plane moments, lit diffuse.
+    Projection,
+    /// Separable bilateral blur (fragment), with sum-of-Gaussians accumulation.
+    Blur,
+    /// The bilateral blur as a compute shader with workgroup-shared tiles.
+    BlurCompute,
+    /// LEAN specular from the blurred moments plus the blurred diffuse.
+    Brdf,
+    /// Control version C: forward Blinn-Phong, Jimenez's blur (also used by LCB), composite.
+    Control,
+    /// Absolute difference of two images.
+    Diff,
+    /// LEAN map generation and MIP filtering at run time (compute).
+    LeanGenerate,
+}
+
+impl Pass {
+    /// Every module, in pipeline order.
+    pub const ALL: [Pass; 7] = [
+        Pass::LeanGenerate,
+        Pass::Projection,
+        Pass::Blur,
+        Pass::BlurCompute,
+        Pass::Brdf,
+        Pass::Control,
+        Pass::Diff,
+    ];
+
+    /// Module name (file stem in `shaders/lean/` and in exports).
+    pub fn name(self) -> &'static str {
+        match self {
+            Pass::Projection => "projection",
+            Pass::Blur => "blur",
+            Pass::BlurCompute => "blur_compute",
+            Pass::Brdf => "brdf",
+            Pass::Control => "control",
+            Pass::Diff => "diff",
+            Pass::LeanGenerate => "lean_generate",
+        }
+    }
+
+    fn body(self) -> &'static str {
+        match self {
+            Pass::Projection => include_str!("../../../shaders/lean/projection.wgsl"),
+            Pass::Blur => include_str!("../../../shaders/lean/blur.wgsl"),
+            Pass::BlurCompute => include_str!("../../../shaders/lean/blur_compute.wgsl"),
+            Pass::Brdf => include_str!("../../../shaders/lean/brdf.wgsl"),
+            Pass::Control => include_str!("../../../shaders/lean/control.wgsl"),
+            Pass::Diff => include_str!("../../../shaders/lean/diff.wgsl"),
+            Pass::LeanGenerate => include_str!("../../../shaders/lean/lean_generate.wgsl"),
+        }
+    }
+
+    /// Screen-space passes draw a fullscreen triangle (`vs_fullscreen`).
+    pub fn uses_fullscreen(self) -> bool {
+        matches!(self, Pass::Blur | Pass::Brdf | Pass::Control | Pass::Diff)
+    }
+
+    /// The composed WGSL source: shared types and functions, then the pass.
+    pub fn source(self) -> String {
+        let mut s = String::with_capacity(16 * 1024);
+        s.push_str(TYPES);
+        s.push('\n');
+        s.push_str(FUNCTIONS);
+        s.push('\n');
+        if self.uses_fullscreen() {
+            s.push_str(FULLSCREEN);
+            s.push('\n');
+        }
+        s.push_str(self.body());
+        s
+    }
+
+    /// From a [`Pass::name`].
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|p| p.name() == name)
+    }
+}
+
+/// A parsed and validated module.
+pub struct Validated {
+    pub module: naga::Module,
+    pub info: naga::valid::ModuleInfo,
+}
+
+/// Parse and validate a pass with every naga check enabled.
+pub fn validate(pass: Pass) -> Result<Validated, String> {
+    let source = pass.source();
+    let module = naga::front::wgsl::parse_str(&source)
+        .map_err(|e| format!("{}: {}", pass.name(), e.emit_to_string(&source)))?;
+    let info = naga::valid::Validator::new(
+        naga::valid::ValidationFlags::all(),
+        naga::valid::Capabilities::default(),
+    )
+    .validate(&module)
+    .map_err(|e| format!("{}: {}", pass.name(), e.emit_to_string(&source)))?;
+    Ok(Validated { module, info })
+}

@@ -1,0 +1,99 @@
+//! `#[repr(C)]` Rust mirrors of the WGSL uniform structs in `shaders/lean/types.wgsl`. The
+//! tests compare their sizes and field offsets with naga's layout of the WGSL structs.
+
+use bytemuck::{Pod, Zeroable};
+
+/// Per frame: camera and the one point light (`Frame` in WGSL).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct Frame {
+    pub view: [[f32; 4]; 4],
+    pub proj: [[f32; 4]; 4],
+    pub light_pos_view: [f32; 4],
+    pub light_color: [f32; 4],
+    pub ambient: [f32; 4],
+    pub viewport: [f32; 4],
+}
+
+/// Per object (`Object`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct Object {
+    pub model_view: [[f32; 4]; 4],
+    pub normal_view: [[f32; 4]; 4],
+}
+
+/// Per material (`Material`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct Material {
+    pub specular_color: [f32; 4],
+    pub lean_scale: f32,
+    pub lean_unorm: u32,
+    pub base_variance: f32,
+    pub sss_mask: f32,
+    pub projection_mode: u32,
+    pub brdf_mode: u32,
+    pub f0: f32,
+    pub phong_power: f32,
+}
+
+/// One separable bilateral blur pass (`BlurParams`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct BlurParams {
+    pub weights: [f32; 4],
+    pub direction: [f32; 2],
+    pub sigma_px: f32,
+    pub step_px: f32,
+    pub sensitivity: f32,
+    pub half_taps: u32,
+    pub accumulate: u32,
+    pub _pad: u32,
+}
+
+/// One pass of Jimenez's blur (`ControlBlurParams`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct ControlBlurParams {
+    pub weights: [f32; 4],
+    pub direction: [f32; 2],
+    pub width_px: f32,
+    pub correction: f32,
+    pub accumulate: u32,
+    pub _pad: [u32; 3],
+}
+
+/// Difference image (`DiffParams`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct DiffParams {
+    pub scale: f32,
+    pub heat: u32,
+    pub _pad: [u32; 2],
+}
+
+/// One level of LEAN generation (`GenerateParams`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+pub struct GenerateParams {
+    pub src_size: [u32; 2],
+    pub dst_size: [u32; 2],
+    pub y_sign: f32,
+    pub z_min: f32,
+    pub _pad: [u32; 2],
+}
+
+/// Thesis parameters (SPEC section 7).
+pub mod thesis {
+    /// `sssStrength`.
+    pub const SSS_STRENGTH: f32 = 31.5;
+    /// Depth sensitivity of the bilateral weight.
+    pub const SENSITIVITY: f32 = 10.0;
+    /// Blurs in the cascade.
+    pub const BLURS: usize = 4;
+    /// Taps per direction.
+    pub const TAPS: u32 = 7;
+    /// Fresnel reflectance at normal incidence.
+    pub const F0: f32 = 0.028;
+}

@@ -1,0 +1,297 @@
+//! Every module parses and validates with naga, has its entry points, matches the Rust
+//! uniform mirrors byte for byte, and exports to code that the reference tools accept.
+
+use std::mem::{offset_of, size_of};
+use std::path::Path;
+use std::process::Command;
+
+use lean_shaders::export::{self, Target};
+use lean_shaders::reflect::{self, BindingKind};
+use lean_shaders::{Pass, uniforms, validate};
+use naga::ShaderStage;
+
+fn entry_points(pass: Pass) -> Vec<(&'static str, ShaderStage)> {
+    use ShaderStage::*;
+    match pass {
+        Pass::Projection => vec![("vs_main", Vertex), ("fs_main", Fragment)],
+        Pass::Blur => vec![
+            ("vs_fullscreen", Vertex),
+            ("fs_blur", Fragment),
+            ("fs_blur_accumulate", Fragment),
+        ],
+        Pass::BlurCompute => vec![("cs_blur", Compute)],
+        Pass::Brdf => vec![("vs_fullscreen", Vertex), ("fs_brdf", Fragment)],
+        Pass::Control => vec![
+            ("vs_forward", Vertex),
+            ("fs_forward", Fragment),
+            ("vs_fullscreen", Vertex),
+            ("fs_blur_color", Fragment),
+            ("fs_blur_color_accumulate", Fragment),
+            ("fs_blur_gbuffer", Fragment),
+            ("fs_blur_gbuffer_accumulate", Fragment),
+            ("fs_composite", Fragment),
+        ],
+        Pass::Diff => vec![("vs_fullscreen", Vertex), ("fs_diff", Fragment)],
+        Pass::LeanGenerate => vec![("cs_level0", Compute), ("cs_downsample", Compute)],
+    }
+}
+
+#[test]
+fn every_module_validates_with_all_checks_and_has_its_entry_points() {
+    for pass in Pass::ALL {
+        let v = validate(pass).unwrap_or_else(|e| panic!("{e}"));
+        let mut want = entry_points(pass);
+        let mut got: Vec<(&str, ShaderStage)> = v
+            .module
+            .entry_points
+            .iter()
+            .map(|e| (e.name.as_str(), e.stage))
+            .collect();
+        want.sort_by_key(|e| e.0);
+        got.sort_by_key(|e| e.0);
+        assert_eq!(got, want, "{}", pass.name());
+    }
+}
+
+#[test]
+fn a_broken_module_is_rejected() {
+    // The validator is really on: an undefined identifier in a pass body fails.
+    let bad = Pass::Diff
+        .source()
+        .replace("params.scale", "params.missing_field");
+    assert!(naga::front::wgsl::parse_str(&bad).is_err());
+    let type_error = Pass::Diff
+        .source()
+        .replace("* params.scale", "* params.heat");
+    let m = naga::front::wgsl::parse_str(&type_error);
+    let rejected = match m {
+        Err(_) => true,
+        Ok(m) => {
+            naga::valid::Validator::new(naga::valid::ValidationFlags::all(), Default::default())
+                .validate(&m)
+                .is_err()
+        }
+    };
+    assert!(rejected, "f32 * u32 must not validate");
+}
+
+/// (WGSL struct, Rust size, Rust offsets by member name)
+fn rust_layouts() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
+    use uniforms::*;
+    vec![
+        (
+            "Frame",
+            size_of::<Frame>(),
+            vec![
+                ("view", offset_of!(Frame, view)),
+                ("proj", offset_of!(Frame, proj)),
+                ("light_pos_view", offset_of!(Frame, light_pos_view)),
+                ("light_color", offset_of!(Frame, light_color)),
+                ("ambient", offset_of!(Frame, ambient)),
+                ("viewport", offset_of!(Frame, viewport)),
+            ],
+        ),
+        (
+            "Object",
+            size_of::<Object>(),
+            vec![
+                ("model_view", offset_of!(Object, model_view)),
+                ("normal_view", offset_of!(Object, normal_view)),
+            ],
+        ),
+        (
+            "Material",
+            size_of::<Material>(),
+            vec![
+                ("specular_color", offset_of!(Material, specular_color)),
+                ("lean_scale", offset_of!(Material, lean_scale)),
+                ("lean_unorm", offset_of!(Material, lean_unorm)),
+                ("base_variance", offset_of!(Material, base_variance)),
+                ("sss_mask", offset_of!(Material, sss_mask)),
+                ("projection_mode", offset_of!(Material, projection_mode)),
+                ("brdf_mode", offset_of!(Material, brdf_mode)),
+                ("f0", offset_of!(Material, f0)),
+                ("phong_power", offset_of!(Material, phong_power)),
+            ],
+        ),
+        (
+            "BlurParams",
+            size_of::<BlurParams>(),
+            vec![
+                ("weights", offset_of!(BlurParams, weights)),
+                ("direction", offset_of!(BlurParams, direction)),
+                ("sigma_px", offset_of!(BlurParams, sigma_px)),
+                ("step_px", offset_of!(BlurParams, step_px)),
+                ("sensitivity", offset_of!(BlurParams, sensitivity)),
+                ("half_taps", offset_of!(BlurParams, half_taps)),
+                ("accumulate", offset_of!(BlurParams, accumulate)),
+                ("_pad", offset_of!(BlurParams, _pad)),
+            ],
+        ),
+        (
+            "ControlBlurParams",
+            size_of::<ControlBlurParams>(),
+            vec![
+                ("weights", offset_of!(ControlBlurParams, weights)),
+                ("direction", offset_of!(ControlBlurParams, direction)),
+                ("width_px", offset_of!(ControlBlurParams, width_px)),
+                ("correction", offset_of!(ControlBlurParams, correction)),
+                ("accumulate", offset_of!(ControlBlurParams, accumulate)),
+            ],
+        ),
+        (
+            "DiffParams",
+            size_of::<DiffParams>(),
+            vec![
+                ("scale", offset_of!(DiffParams, scale)),
+                ("heat", offset_of!(DiffParams, heat)),
+            ],
+        ),
+        (
+            "GenerateParams",
+            size_of::<GenerateParams>(),
+            vec![
+                ("src_size", offset_of!(GenerateParams, src_size)),
+                ("dst_size", offset_of!(GenerateParams, dst_size)),
+                ("y_sign", offset_of!(GenerateParams, y_sign)),
+                ("z_min", offset_of!(GenerateParams, z_min)),
+            ],
+        ),
+    ]
+}
+
+#[test]
+fn rust_uniform_structs_match_the_wgsl_layouts() {
+    // Every struct is declared in types.wgsl, which every module includes.
+    let v = validate(Pass::Projection).unwrap();
+    for (name, size, members) in rust_layouts() {
+        let layout =
+            reflect::struct_layout(&v.module, name).unwrap_or_else(|| panic!("{name} not in WGSL"));
+        assert_eq!(layout.size as usize, size, "{name}: size");
+        for (member, offset) in members {
+            let wgsl = layout
+                .members
+                .iter()
+                .find(|(m, _)| m == member)
+                .unwrap_or_else(|| panic!("{name}.{member} not in WGSL"));
+            assert_eq!(wgsl.1 as usize, offset, "{name}.{member}: offset");
+        }
+    }
+}
+
+#[test]
+fn uniform_bindings_name_the_structs_they_hold() {
+    let v = validate(Pass::Blur).unwrap();
+    let b = reflect::bindings(&v.module);
+    assert_eq!(b[0].kind, BindingKind::Uniform("BlurParams".into()));
+    assert!(b[1..].iter().all(|x| x.kind == BindingKind::Texture));
+    let g = validate(Pass::LeanGenerate).unwrap();
+    assert!(
+        reflect::bindings(&g.module)
+            .iter()
+            .any(|x| x.kind == BindingKind::StorageTexture)
+    );
+}
+
+fn tool(name: &str) -> bool {
+    let found = Command::new(name).arg("--version").output().is_ok();
+    if !found {
+        let required = std::env::var("CI").is_ok()
+            || std::env::var("LEANSSS_REQUIRE_GPU").is_ok_and(|v| v == "1");
+        assert!(
+            !required,
+            "{name} is required here (apt-get install glslang-tools spirv-tools)"
+        );
+        eprintln!("SKIPPED: {name} not installed: exported code not checked by it");
+    }
+    found
+}
+
+#[test]
+fn every_target_exports_with_pass_names_and_glsl_spirv_pass_the_reference_validators() {
+    let dir = tempfile::tempdir().unwrap();
+    for target in Target::ALL {
+        let out = dir.path().join(format!("{target:?}"));
+        let files = export::export_all(target, &out, export::shader_model("6.0").unwrap()).unwrap();
+        for pass in Pass::ALL {
+            assert!(
+                files.iter().any(|f| f
+                    .file_name()
+                    .unwrap()
+                    .to_string_lossy()
+                    .starts_with(pass.name())),
+                "{target:?} lacks {}",
+                pass.name()
+            );
+        }
+        match target {
+            Target::Glsl if tool("glslangValidator") => {
+                assert_eq!(
+                    files.len(),
+                    Pass::ALL
+                        .iter()
+                        .map(|p| entry_points(*p).len())
+                        .sum::<usize>()
+                );
+                for f in &files {
+                    let out = Command::new("glslangValidator").arg(f).output().unwrap();
+                    assert!(
+                        out.status.success(),
+                        "{}: {}",
+                        f.display(),
+                        String::from_utf8_lossy(&out.stdout)
+                    );
+                }
+            }
+            Target::Spirv if tool("spirv-val") => {
+                for f in &files {
+                    let out = Command::new("spirv-val").arg(f).output().unwrap();
+                    assert!(
+                        out.status.success(),
+                        "{}: {}",
+                        f.display(),
+                        String::from_utf8_lossy(&out.stderr)
+                    );
+                }
+            }
+            Target::Hlsl => {
+                let text = std::fs::read_to_string(out.join("projection.hlsl")).unwrap();
+                assert!(text.contains("fs_main") && text.contains("vs_main"));
+            }
+            _ => {}
+        }
+    }
+}
+
+#[test]
+fn the_binary_exports_and_refuses_a_bad_shader_model() {
+    let dir = tempfile::tempdir().unwrap();
+    let bin = env!("CARGO_BIN_EXE_lean-shaders");
+    let ok = Command::new(bin)
+        .args([
+            "export",
+            "--target",
+            "hlsl",
+            "--shader-model",
+            "6.2",
+            "--out",
+        ])
+        .arg(dir.path())
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    assert!(Path::new(&dir.path().join("brdf.hlsl")).is_file());
+    let bad = Command::new(bin)
+        .args([
+            "export",
+            "--target",
+            "hlsl",
+            "--shader-model",
+            "9.9",
+            "--out",
+        ])
+        .arg(dir.path())
+        .status()
+        .unwrap();
+    assert_eq!(bad.code(), Some(2));
+}

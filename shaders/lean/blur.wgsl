@@ -1,0 +1,81 @@
+// blur.wgsl: the separable depth-aware bilateral blur of the thesis (section 8.1.2), on the
+// two G-buffer targets the BRDF needs (lean: mu.xy, M.xx, M.yy; diffuse: rgb, M.xy). Taps
+// at k * step_px (k = -half_taps..half_taps) along `direction`; weight = Gaussian of the
+// distance times a Gaussian of the linear-depth difference (sensitivity); taps on pixels
+// that do not scatter are dropped and the weights of the kept taps renormalised (no colour
+// shift at edges). Pixels that do not scatter pass through unchanged.
+// The vertical pass also adds its result, weighted, to two accumulation targets (additive
+// blending): the sum-of-Gaussians cascade of Jimenez, with per-Gaussian RGB weights.
+
+@group(0) @binding(0) var<uniform> params: BlurParams;
+@group(0) @binding(1) var src_lean: texture_2d<f32>;
+@group(0) @binding(2) var src_diffuse: texture_2d<f32>;
+@group(0) @binding(3) var position_tex: texture_2d<f32>;
+
+struct Blurred {
+    lean: vec4<f32>,
+    diffuse: vec4<f32>,
+}
+
+fn scatters(p: vec4<f32>) -> bool {
+    return p.w > 1.5;
+}
+
+fn blur_at(frag: vec2<f32>) -> Blurred {
+    let size = vec2<i32>(textureDimensions(position_tex));
+    let c = vec2<i32>(frag);
+    let centre = textureLoad(position_tex, c, 0);
+    var out: Blurred;
+    out.lean = textureLoad(src_lean, c, 0);
+    out.diffuse = textureLoad(src_diffuse, c, 0);
+    if !scatters(centre) {
+        return out;
+    }
+    let zc = -centre.z;
+    var sum_lean = vec4<f32>(0.0);
+    var sum_diffuse = vec4<f32>(0.0);
+    var wsum = 0.0;
+    let h = i32(params.half_taps);
+    for (var k = -h; k <= h; k++) {
+        let d = f32(k) * params.step_px;
+        let q = clamp(c + vec2<i32>(round(d * params.direction)), vec2<i32>(0), size - 1);
+        let p = textureLoad(position_tex, q, 0);
+        if !scatters(p) {
+            continue;
+        }
+        let dz = (-p.z - zc) * params.sensitivity;
+        let w = gauss(d, params.sigma_px) * exp(-0.5 * dz * dz);
+        sum_lean += w * textureLoad(src_lean, q, 0);
+        sum_diffuse += w * textureLoad(src_diffuse, q, 0);
+        wsum += w;
+    }
+    // The centre tap always counts (distance 0, depth difference 0): wsum >= 1.
+    out.lean = sum_lean / wsum;
+    out.diffuse = sum_diffuse / wsum;
+    return out;
+}
+
+struct TwoTargets {
+    @location(0) lean: vec4<f32>,
+    @location(1) diffuse: vec4<f32>,
+}
+
+struct FourTargets {
+    @location(0) lean: vec4<f32>,
+    @location(1) diffuse: vec4<f32>,
+    @location(2) accum_lean: vec4<f32>,
+    @location(3) accum_diffuse: vec4<f32>,
+}
+
+@fragment
+fn fs_blur(@builtin(position) frag: vec4<f32>) -> TwoTargets {
+    let r = blur_at(frag.xy);
+    return TwoTargets(r.lean, r.diffuse);
+}
+
+@fragment
+fn fs_blur_accumulate(@builtin(position) frag: vec4<f32>) -> FourTargets {
+    let r = blur_at(frag.xy);
+    let w = params.weights;
+    return FourTargets(r.lean, r.diffuse, r.lean * w.a, vec4<f32>(r.diffuse.rgb * w.rgb, r.diffuse.a * w.a));
+}

@@ -1,0 +1,156 @@
+// functions.wgsl: the LEAN math of SPEC sections 2-4 and 7.1. Each function has a CPU twin in
+// crates/lean-core/src/eval.rs with the same guards and constants; the runtime tests compare
+// them pixel by pixel.
+
+const PI: f32 = 3.14159265358979;
+const DET_EPS: f32 = 1e-12;
+const MIN_VARIANCE: f32 = 1e-6;
+const Z_EPS: f32 = 1e-4;
+const VIEW_MZ_MIN: f32 = 0.05;
+
+// A LEAN texel unpacked: mean normal, mean slope, second moments (xx, yy, xy).
+struct LeanSample {
+    n: vec3<f32>,
+    b: vec2<f32>,
+    m: vec3<f32>,
+}
+
+// A guarded 2D Gaussian over slopes.
+struct Lobe {
+    mean: vec2<f32>,
+    cov: vec3<f32>,             // xx, yy, xy (base variance included)
+    det: f32,
+}
+
+// lean1 = (N.x, N.y, N.z, M.xy), lean2 = (B.x, B.y, M.xx, M.yy); unorm maps use the thesis
+// packing with scale sc.
+fn lean_unpack(t1: vec4<f32>, t2: vec4<f32>, sc: f32, packed: bool) -> LeanSample {
+    var s: LeanSample;
+    if packed {
+        s.n = vec3<f32>(2.0 * t1.xy - 1.0, t1.z);
+        s.b = (2.0 * t2.xy - 1.0) * sc;
+        s.m = vec3<f32>(t2.z, t2.w, 2.0 * t1.w - 1.0) * (sc * sc);
+    } else {
+        s.n = t1.xyz;
+        s.b = t2.xy;
+        s.m = vec3<f32>(t2.z, t2.w, t1.w);
+    }
+    return s;
+}
+
+// Covariance plus base variance, with the guards: negative variances clamp to 0, a
+// degenerate determinant falls back to the isotropic base lobe.
+fn lobe_from_covariance(mean: vec2<f32>, cov: vec3<f32>, base_variance: f32) -> Lobe {
+    let base = max(base_variance, 0.0);
+    var l: Lobe;
+    l.mean = mean;
+    l.cov = vec3<f32>(max(cov.x, 0.0) + base, max(cov.y, 0.0) + base, cov.z);
+    l.det = l.cov.x * l.cov.y - l.cov.z * l.cov.z;
+    if !(l.det > DET_EPS) {
+        let v = max(base, MIN_VARIANCE);
+        l.cov = vec3<f32>(v, v, 0.0);
+        l.det = v * v;
+    }
+    return l;
+}
+
+fn lobe_from_moments(b: vec2<f32>, m: vec3<f32>, base_variance: f32) -> Lobe {
+    let cov = vec3<f32>(m.x - b.x * b.x, m.y - b.y * b.y, m.z - b.x * b.y);
+    return lobe_from_covariance(b, cov, base_variance);
+}
+
+// Slope-space density P(s) (normalised over the slope plane; paper errata: 2 pi).
+fn lobe_density(l: Lobe, s: vec2<f32>) -> f32 {
+    let d = s - l.mean;
+    let e = (d.x * d.x * l.cov.y + d.y * d.y * l.cov.x - 2.0 * d.x * d.y * l.cov.z) / l.det;
+    return exp(-0.5 * e) / (2.0 * PI * sqrt(l.det));
+}
+
+// NDF in the lobe's own frame: P(h.xy / h.z) / h.z^4.
+fn lobe_ndf(l: Lobe, h: vec3<f32>) -> f32 {
+    if h.z <= 0.0 {
+        return 0.0;
+    }
+    let hz = max(h.z, Z_EPS);
+    return lobe_density(l, h.xy / hz) / (hz * hz * hz * hz);
+}
+
+// View-space NDF of a view-plane lobe (SPEC 7.1): P_v(h.xy/h.z) / (h.z^3 (h . n)), n the
+// direction of the mean view slope.
+fn lobe_ndf_view(l: Lobe, h: vec3<f32>) -> f32 {
+    if h.z <= 0.0 {
+        return 0.0;
+    }
+    let n = normalize(vec3<f32>(l.mean, 1.0));
+    let hn = dot(h, n);
+    if hn <= 0.0 {
+        return 0.0;
+    }
+    let hz = max(h.z, Z_EPS);
+    return lobe_density(l, h.xy / hz) / (hz * hz * hz * max(hn, Z_EPS));
+}
+
+fn schlick(f0: f32, v_dot_h: f32) -> f32 {
+    let c = pow(1.0 - clamp(v_dot_h, 0.0, 1.0), 5.0);
+    return f0 + (1.0 - f0) * c;
+}
+
+// Smith masking for a Gaussian slope distribution along w (frame: z = macro normal), Walter
+// et al.'s rational approximation; the mean slope offset is ignored.
+fn smith_g1(l: Lobe, w: vec3<f32>) -> f32 {
+    if w.z <= 0.0 {
+        return 0.0;
+    }
+    let tan_t = sqrt(max(1.0 - w.z * w.z, 0.0)) / w.z;
+    if tan_t < 1e-6 {
+        return 1.0;
+    }
+    let r2 = dot(w.xy, w.xy);
+    let var_w = (w.x * w.x * l.cov.x + w.y * w.y * l.cov.y + 2.0 * w.x * w.y * l.cov.z) / max(r2, 1e-12);
+    let a = 1.0 / (sqrt(2.0 * var_w) * tan_t);
+    if a >= 1.6 {
+        return 1.0;
+    }
+    let lambda = (1.0 - 1.259 * a + 0.396 * a * a) / (3.535 * a + 2.181 * a * a);
+    return 1.0 / (1.0 + lambda);
+}
+
+fn guard_z(z: f32) -> f32 {
+    if abs(z) >= VIEW_MZ_MIN {
+        return z;
+    }
+    return select(-VIEW_MZ_MIN, VIEW_MZ_MIN, z >= 0.0);
+}
+
+// A slope distribution moved into the view plane: mean mu_v and second moments M_v.
+struct ViewMoments {
+    mu: vec2<f32>,
+    m: vec3<f32>,               // xx, yy, xy
+}
+
+// SPEC 7.1: mu_v = s(B), Sigma_v = J (Sigma_t + base I) J^T, M_v = Sigma_v + mu mu^T, with
+// (t, b, n) the pixel's tangent frame in view space.
+fn to_view_plane(t: vec3<f32>, b: vec3<f32>, n: vec3<f32>, mean: vec2<f32>, cov_t: vec3<f32>, base_variance: f32) -> ViewMoments {
+    let m = t * mean.x + b * mean.y + n;
+    let mz = guard_z(m.z);
+    let mu = m.xy / mz;
+    let j1 = (t.xy - mu * t.z) / mz;
+    let j2 = (b.xy - mu * b.z) / mz;
+    let sxx = max(cov_t.x, 0.0) + base_variance;
+    let syy = max(cov_t.y, 0.0) + base_variance;
+    let sxy = cov_t.z;
+    let rx = vec2<f32>(j1.x, j2.x);
+    let ry = vec2<f32>(j1.y, j2.y);
+    let vxx = rx.x * rx.x * sxx + rx.y * rx.y * syy + 2.0 * rx.x * rx.y * sxy;
+    let vyy = ry.x * ry.x * sxx + ry.y * ry.y * syy + 2.0 * ry.x * ry.y * sxy;
+    let vxy = rx.x * ry.x * sxx + rx.y * ry.y * syy + (rx.x * ry.y + rx.y * ry.x) * sxy;
+    var out: ViewMoments;
+    out.mu = mu;
+    out.m = vec3<f32>(vxx + mu.x * mu.x, vyy + mu.y * mu.y, vxy + mu.x * mu.y);
+    return out;
+}
+
+// Gaussian weight of a tap at distance x (unnormalised: weights are renormalised anyway).
+fn gauss(x: f32, sigma: f32) -> f32 {
+    return exp(-0.5 * x * x / max(sigma * sigma, 1e-12));
+}

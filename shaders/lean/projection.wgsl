@@ -1,0 +1,98 @@
+// projection.wgsl: the G-buffer pass of the thesis (its section 8.1.1), corrected.
+// Samples the LEAN pair with hardware MIP filtering, rebuilds N, B, M, moves the slope
+// distribution into the view plane (SPEC 7.1, J Sigma J^T; the thesis's literal matrix
+// multiply is projection_mode 1), and writes:
+//   location 0  position   view-space position xyz; w = 0 background, 1 + sss_mask geometry
+//   location 1  lean       view-plane mean slope mu.xy, second moments M.xx, M.yy
+//   location 2  diffuse    lit diffuse colour rgb (ambient + diffuse, as the thesis found it
+//                          must be lit here), second moment M.xy in a
+// The normal is not stored: it follows from mu (n ~ (mu, 1)).
+
+@group(0) @binding(0) var<uniform> frame: Frame;
+@group(0) @binding(1) var<uniform> object: Object;
+@group(1) @binding(0) var<uniform> material: Material;
+@group(1) @binding(1) var color_tex: texture_2d<f32>;
+@group(1) @binding(2) var lean1_tex: texture_2d<f32>;
+@group(1) @binding(3) var lean2_tex: texture_2d<f32>;
+@group(1) @binding(4) var material_sampler: sampler;
+
+struct VertexIn {
+    @location(0) position: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) tangent: vec4<f32>,    // xyz tangent, w handedness (+-1)
+    @location(3) uv: vec2<f32>,
+}
+
+struct VertexOut {
+    @builtin(position) clip: vec4<f32>,
+    @location(0) view_pos: vec3<f32>,
+    @location(1) normal: vec3<f32>,
+    @location(2) tangent: vec4<f32>,
+    @location(3) uv: vec2<f32>,
+}
+
+@vertex
+fn vs_main(v: VertexIn) -> VertexOut {
+    let p = object.model_view * vec4<f32>(v.position, 1.0);
+    var out: VertexOut;
+    out.clip = frame.proj * p;
+    out.view_pos = p.xyz;
+    out.normal = (object.normal_view * vec4<f32>(v.normal, 0.0)).xyz;
+    out.tangent = vec4<f32>((object.model_view * vec4<f32>(v.tangent.xyz, 0.0)).xyz, v.tangent.w);
+    out.uv = v.uv;
+    return out;
+}
+
+struct GBuffer {
+    @location(0) position: vec4<f32>,
+    @location(1) lean: vec4<f32>,
+    @location(2) diffuse: vec4<f32>,
+}
+
+// The lit diffuse colour for a shading normal (view space).
+fn lit_diffuse(albedo: vec3<f32>, n: vec3<f32>, pos: vec3<f32>) -> vec3<f32> {
+    let to_light = frame.light_pos_view.xyz - pos;
+    let d2 = max(dot(to_light, to_light), 1e-8);
+    let intensity = max(dot(n, to_light * inverseSqrt(d2)), 0.0);
+    return albedo * (frame.ambient.rgb + frame.light_color.rgb * intensity / d2);
+}
+
+@fragment
+fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> GBuffer {
+    // Orthonormal tangent frame in view space (Gram-Schmidt after interpolation).
+    var n = normalize(in.normal);
+    if !front {
+        n = -n;
+    }
+    let t = normalize(in.tangent.xyz - n * dot(n, in.tangent.xyz));
+    let b = cross(n, t) * select(-1.0, 1.0, in.tangent.w >= 0.0);
+
+    let albedo = textureSample(color_tex, material_sampler, in.uv).rgb;
+    let s = lean_unpack(
+        textureSample(lean1_tex, material_sampler, in.uv),
+        textureSample(lean2_tex, material_sampler, in.uv),
+        material.lean_scale,
+        material.lean_unorm == 1u,
+    );
+    let cov_t = vec3<f32>(s.m.x - s.b.x * s.b.x, s.m.y - s.b.y * s.b.y, s.m.z - s.b.x * s.b.y);
+
+    var vm: ViewMoments;
+    if material.projection_mode == 1u {
+        // Thesis compatibility: B and M multiplied by the view matrix as if they were
+        // directions (not a transform of a distribution; kept to reproduce the thesis).
+        let v3 = mat3x3<f32>(frame.view[0].xyz, frame.view[1].xyz, frame.view[2].xyz);
+        vm.mu = (v3 * vec3<f32>(s.b, 1.0)).xy;
+        let m3 = v3 * s.m;
+        vm.m = vec3<f32>(m3.x + material.base_variance, m3.y + material.base_variance, m3.z);
+    } else {
+        vm = to_view_plane(t, b, n, s.b, cov_t, material.base_variance);
+    }
+
+    // Shading normal of the mean bump for the diffuse term.
+    let nb = normalize(t * s.n.x + b * s.n.y + n * max(s.n.z, 1e-4));
+    var out: GBuffer;
+    out.position = vec4<f32>(in.view_pos, 1.0 + material.sss_mask);
+    out.lean = vec4<f32>(vm.mu, vm.m.x, vm.m.y);
+    out.diffuse = vec4<f32>(lit_diffuse(albedo, nb, in.view_pos), vm.m.z);
+    return out;
+}

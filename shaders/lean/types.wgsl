@@ -1,0 +1,75 @@
+// types.wgsl: structs shared by the passes. Each mirrors a #[repr(C)] Rust struct in
+// crates/lean-shaders/src/uniforms.rs (sizes and offsets are checked by the tests).
+// Conventions: view space is right-handed, the camera looks down -z, so a surface facing the
+// camera has n.z > 0; "linear depth" is -view_pos.z. Lengths are in scene units.
+
+// Per frame: camera and the one point light.
+struct Frame {
+    view: mat4x4<f32>,          // world -> view
+    proj: mat4x4<f32>,          // view -> clip
+    light_pos_view: vec4<f32>,  // xyz: light position in view space
+    light_color: vec4<f32>,     // rgb: light intensity (radiance at distance 1)
+    ambient: vec4<f32>,         // rgb: ambient light
+    viewport: vec4<f32>,        // width, height, 1/width, 1/height (pixels)
+}
+
+// Per object.
+struct Object {
+    model_view: mat4x4<f32>,    // object -> view
+    normal_view: mat4x4<f32>,   // inverse transpose of model_view (upper 3x3 used)
+}
+
+// Per material.
+struct Material {
+    specular_color: vec4<f32>,  // rgb: specular tint
+    lean_scale: f32,            // sc of the thesis packing (1 for float storage)
+    lean_unorm: u32,            // 1 when the LEAN textures are unorm-packed
+    base_variance: f32,         // microfacet variance added at shading (0 when baked in)
+    sss_mask: f32,              // 1: this material scatters (blurred); 0: it does not
+    projection_mode: u32,       // 0: J Sigma J^T (correct); 1: thesis literal matrix multiply
+    brdf_mode: u32,             // 0: thesis (density x Fresnel); 1: full microfacet
+    f0: f32,                    // Fresnel reflectance at normal incidence
+    phong_power: f32,           // Blinn-Phong exponent of the control version C
+}
+
+// One separable bilateral blur pass (LBB).
+struct BlurParams {
+    weights: vec4<f32>,         // accumulation weights: rgb for colour, a for moments
+    direction: vec2<f32>,       // (1, 0) horizontal or (0, 1) vertical
+    sigma_px: f32,              // Gaussian standard deviation in pixels
+    step_px: f32,               // distance between taps in pixels
+    sensitivity: f32,           // depth weight exp(-0.5 (dz * sensitivity)^2)
+    half_taps: u32,             // taps = 2 * half_taps + 1
+    accumulate: u32,            // 1: also write weighted results to the accumulation targets
+    _pad: u32,
+}
+
+// One separable pass of Jimenez's screen-space blur (C and LCB).
+struct ControlBlurParams {
+    weights: vec4<f32>,         // accumulation weights: rgb for colour, a for moments
+    direction: vec2<f32>,       // (1, 0) or (0, 1)
+    width_px: f32,              // sssStrength * gaussian width, in pixels at linear depth 1
+    correction: f32,            // depth-difference lerp-back strength (Jimenez: 800)
+    accumulate: u32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
+}
+
+// Difference image.
+struct DiffParams {
+    scale: f32,                 // multiplies |a - b|
+    heat: u32,                  // 1: map the mean difference to a heat colour
+    _pad0: u32,
+    _pad1: u32,
+}
+
+// LEAN generation (compute): one MIP level.
+struct GenerateParams {
+    src_size: vec2<u32>,
+    dst_size: vec2<u32>,
+    y_sign: f32,                // -1 to convert a Y-down (DirectX) normal map
+    z_min: f32,                 // normals are tilted back to z >= z_min
+    _pad0: u32,
+    _pad1: u32,
+}
