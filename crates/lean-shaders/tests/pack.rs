@@ -75,8 +75,10 @@ fn a_broken_module_is_rejected() {
     assert!(rejected, "f32 * u32 must not validate");
 }
 
-/// (WGSL struct, Rust size, Rust offsets by member name)
-fn rust_layouts() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
+/// A WGSL struct name, the Rust mirror's size, and its field offsets by member name.
+type RustLayout = (&'static str, usize, Vec<(&'static str, usize)>);
+
+fn rust_layouts() -> Vec<RustLayout> {
     use uniforms::*;
     vec![
         (
