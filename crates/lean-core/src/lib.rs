@@ -35,6 +35,7 @@ pub mod input;
 pub mod mip;
 pub mod moments;
 pub mod normal;
+pub mod profile;
 pub mod storage;
 pub mod validate;
 

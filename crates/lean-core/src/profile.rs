@@ -1,0 +1,394 @@
+//! Diffusion profiles as sums of Gaussians (SPEC section 6) for the screen-space SSS passes.
+//!
+//! `R(r) = sum_i w_i G(v_i, r)`, `G(v, r) = exp(-r^2 / 2v) / (2 pi v)`, variances in mm^2,
+//! weights per RGB channel. [`Profile::skin`] is d'Eon's six-Gaussian fit; [`Profile::marble`]
+//! is fitted here to Jensen et al. 2001's dipole with their measured marble parameters;
+//! [`Profile::for_pixel_scale`] keeps only the Gaussians a given pixel size can show.
+
+use std::f64::consts::PI;
+
+/// One Gaussian of a profile.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gaussian {
+    /// Variance in mm^2 (0: no blur, the identity).
+    pub variance: f64,
+    /// Weight per RGB channel.
+    pub weights: [f64; 3],
+}
+
+/// A sum-of-Gaussians diffusion profile.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Profile {
+    /// Sorted by variance, narrowest first.
+    pub gaussians: Vec<Gaussian>,
+}
+
+/// The 2D Gaussian `G(v, r)` (a delta when `v = 0`).
+pub fn gaussian(v: f64, r: f64) -> f64 {
+    if v <= 0.0 {
+        return 0.0;
+    }
+    (-r * r / (2.0 * v)).exp() / (2.0 * PI * v)
+}
+
+/// Jensen et al. 2001 dipole diffuse reflectance `R_d(r)` (r in mm, coefficients in 1/mm).
+pub fn dipole(r: f64, sigma_s_reduced: f64, sigma_a: f64, eta: f64) -> f64 {
+    let sigma_t = sigma_a + sigma_s_reduced;
+    let alpha = sigma_s_reduced / sigma_t;
+    let sigma_tr = (3.0 * sigma_a * sigma_t).sqrt();
+    let f_dr = -1.440 / (eta * eta) + 0.710 / eta + 0.668 + 0.0636 * eta;
+    let a = (1.0 + f_dr) / (1.0 - f_dr);
+    let zr = 1.0 / sigma_t;
+    let zv = zr * (1.0 + 4.0 * a / 3.0);
+    let dr = (r * r + zr * zr).sqrt();
+    let dv = (r * r + zv * zv).sqrt();
+    let term = |z: f64, d: f64| z * (sigma_tr * d + 1.0) * (-sigma_tr * d).exp() / (d * d * d);
+    alpha / (4.0 * PI) * (term(zr, dr) + term(zv, dv))
+}
+
+/// Jensen et al. 2001 marble: reduced scattering, absorption (1/mm, RGB) and eta.
+pub const MARBLE_SIGMA_S: [f64; 3] = [2.19, 2.62, 3.00];
+pub const MARBLE_SIGMA_A: [f64; 3] = [0.0021, 0.0041, 0.0071];
+pub const MARBLE_ETA: f64 = 1.3;
+
+/// A fit and its error.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Fit {
+    pub profile: Profile,
+    /// Largest over RGB of the relative 2D L2 error `sqrt(int (R - F)^2 r dr / int R^2 r dr)`.
+    pub error: f64,
+}
+
+impl Profile {
+    /// d'Eon, Luebke & Enderton's skin (GPU Gems 3, ch. 14, table 14-1).
+    pub fn skin() -> Self {
+        let g = |v: f64, r: f64, gr: f64, b: f64| Gaussian {
+            variance: v,
+            weights: [r, gr, b],
+        };
+        Profile {
+            gaussians: vec![
+                g(0.0064, 0.233, 0.455, 0.649),
+                g(0.0484, 0.100, 0.336, 0.344),
+                g(0.187, 0.118, 0.198, 0.0),
+                g(0.567, 0.113, 0.007, 0.007),
+                g(1.99, 0.358, 0.004, 0.0),
+                g(7.41, 0.078, 0.0, 0.0),
+            ],
+        }
+    }
+
+    /// Marble: `count` Gaussians fitted to the dipole of Jensen's marble, each channel
+    /// normalised to sum 1 (the albedo lives in the colour texture).
+    pub fn marble(count: usize) -> Fit {
+        let target = |r: f64| -> [f64; 3] {
+            std::array::from_fn(|c| dipole(r, MARBLE_SIGMA_S[c], MARBLE_SIGMA_A[c], MARBLE_ETA))
+        };
+        fit_sum_of_gaussians(&target, count, 0.01, 400.0, 60.0)
+    }
+
+    /// `R(r)` per channel.
+    pub fn eval(&self, r: f64) -> [f64; 3] {
+        let mut out = [0.0; 3];
+        for g in &self.gaussians {
+            let v = gaussian(g.variance, r);
+            for c in 0..3 {
+                out[c] += g.weights[c] * v;
+            }
+        }
+        out
+    }
+
+    /// Sum of the weights per channel.
+    pub fn total(&self) -> [f64; 3] {
+        let mut t = [0.0; 3];
+        for g in &self.gaussians {
+            for c in 0..3 {
+                t[c] += g.weights[c];
+            }
+        }
+        t
+    }
+
+    /// The fewest Gaussians that reproduce this profile within `budget` as seen at a pixel
+    /// of `pixel_mm` millimetres. The error is the relative L2 distance between the 2D kernels
+    /// the separable cascade really applies (discrete Gaussians at whole pixels). Gaussians
+    /// narrower than half a pixel become the identity (variance 0: no blur, no cost; this
+    /// step is taken whatever it costs and is included in the reported error), then
+    /// neighbours are merged (moment-preserving) while the error stays within budget.
+    pub fn for_pixel_scale(&self, pixel_mm: f64, budget: f64) -> Fit {
+        let half_px2 = (0.5 * pixel_mm).powi(2);
+        let mut gs: Vec<Gaussian> = self
+            .gaussians
+            .iter()
+            .map(|g| Gaussian {
+                variance: if g.variance < half_px2 {
+                    0.0
+                } else {
+                    g.variance
+                },
+                ..*g
+            })
+            .collect();
+        merge_equal_variances(&mut gs);
+        let radius = pixel_radius(self, pixel_mm);
+        let seen = |p: &Profile| pixel_kernel(p, pixel_mm, radius);
+        let reference = seen(self);
+        loop {
+            if gs.len() <= 1 {
+                break;
+            }
+            // Try every adjacent merge; keep the best if it fits the budget.
+            let mut best: Option<(f64, Vec<Gaussian>)> = None;
+            for i in 0..gs.len() - 1 {
+                let mut cand = gs.clone();
+                let (a, b) = (cand[i], cand[i + 1]);
+                let wa: f64 = a.weights.iter().sum();
+                let wb: f64 = b.weights.iter().sum();
+                let v = if a.variance == 0.0 {
+                    0.0
+                } else {
+                    (a.variance * wa + b.variance * wb) / (wa + wb).max(1e-300)
+                };
+                cand[i] = Gaussian {
+                    variance: v,
+                    weights: std::array::from_fn(|c| a.weights[c] + b.weights[c]),
+                };
+                cand.remove(i + 1);
+                let e = relative_error_flat(
+                    &reference,
+                    &seen(&Profile {
+                        gaussians: cand.clone(),
+                    }),
+                );
+                if best.as_ref().is_none_or(|(be, _)| e < *be) {
+                    best = Some((e, cand));
+                }
+            }
+            match best {
+                Some((e, cand)) if e <= budget => gs = cand,
+                _ => break,
+            }
+        }
+        let profile = Profile { gaussians: gs };
+        let error = relative_error_flat(&reference, &seen(&profile));
+        Fit { profile, error }
+    }
+
+    /// Standard deviations of the cascade's blurs, in mm: blur i widens the previous result by
+    /// `sqrt(v_i - v_{i-1})` (the identity term, variance 0, needs no blur).
+    pub fn cascade_widths(&self) -> Vec<f64> {
+        let mut prev = 0.0;
+        self.gaussians
+            .iter()
+            .filter(|g| g.variance > 0.0)
+            .map(|g| {
+                let w = (g.variance - prev).max(0.0).sqrt();
+                prev = g.variance;
+                w
+            })
+            .collect()
+    }
+}
+
+fn merge_equal_variances(gs: &mut Vec<Gaussian>) {
+    gs.sort_by(|a, b| a.variance.partial_cmp(&b.variance).unwrap());
+    let mut out: Vec<Gaussian> = Vec::with_capacity(gs.len());
+    for g in gs.drain(..) {
+        match out.last_mut() {
+            Some(last) if last.variance == g.variance => {
+                for c in 0..3 {
+                    last.weights[c] += g.weights[c];
+                }
+            }
+            _ => out.push(g),
+        }
+    }
+    *gs = out;
+}
+
+/// The 2D kernel the separable cascade applies at `pixel_mm` per pixel: each Gaussian as a
+/// normalised discrete Gaussian sampled at whole pixels in x and y (variance 0: a delta), on a
+/// grid wide enough for the widest one. Flattened, per channel.
+fn pixel_kernel(p: &Profile, pixel_mm: f64, radius: i64) -> Vec<[f64; 3]> {
+    let side = (2 * radius + 1) as usize;
+    let mut k = vec![[0.0; 3]; side * side];
+    for g in &p.gaussians {
+        let sigma = g.variance.sqrt() / pixel_mm;
+        let w1: Vec<f64> = (-radius..=radius)
+            .map(|x| {
+                if sigma <= 0.0 {
+                    (x == 0) as u8 as f64
+                } else {
+                    (-(x * x) as f64 / (2.0 * sigma * sigma)).exp()
+                }
+            })
+            .collect();
+        let sum: f64 = w1.iter().sum();
+        for (iy, wy) in w1.iter().enumerate() {
+            for (ix, wx) in w1.iter().enumerate() {
+                let w = wx * wy / (sum * sum);
+                for c in 0..3 {
+                    k[iy * side + ix][c] += g.weights[c] * w;
+                }
+            }
+        }
+    }
+    k
+}
+
+fn pixel_radius(p: &Profile, pixel_mm: f64) -> i64 {
+    let widest = p
+        .gaussians
+        .iter()
+        .map(|g| g.variance)
+        .fold(0.0, f64::max)
+        .sqrt()
+        / pixel_mm;
+    (3.0 * widest).ceil().clamp(1.0, 256.0) as i64
+}
+
+/// Relative L2 distance per channel (largest over RGB) of two flattened kernels.
+fn relative_error_flat(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
+    (0..3)
+        .map(|c| {
+            let num: f64 = a.iter().zip(b).map(|(x, y)| (x[c] - y[c]).powi(2)).sum();
+            let den: f64 = a.iter().map(|x| x[c] * x[c]).sum();
+            if den > 0.0 { (num / den).sqrt() } else { 0.0 }
+        })
+        .fold(0.0, f64::max)
+}
+
+fn relative_error(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
+    // Samples are uniform in r: weight by r for the 2D integral (index + 0.5 ~ r).
+    (0..3)
+        .map(|c| {
+            let (mut num, mut den) = (0.0, 0.0);
+            for (i, (x, y)) in a.iter().zip(b).enumerate() {
+                let r = i as f64 + 0.5;
+                num += (x[c] - y[c]).powi(2) * r;
+                den += x[c] * x[c] * r;
+            }
+            if den > 0.0 { (num / den).sqrt() } else { 0.0 }
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Fit `count` Gaussians (shared variances, per-channel non-negative weights) to `target`
+/// on `r` in `[0, r_max]` mm: non-negative least squares over a geometric grid of candidate
+/// variances from `v_min` to `v_max`, then moment-preserving merges down to `count`, then each
+/// channel normalised to sum 1. The error is measured against the normalised target.
+pub fn fit_sum_of_gaussians(
+    target: &dyn Fn(f64) -> [f64; 3],
+    count: usize,
+    v_min: f64,
+    v_max: f64,
+    r_max: f64,
+) -> Fit {
+    let n = 800;
+    let rs: Vec<f64> = (0..n)
+        .map(|i| (i as f64 + 0.5) / n as f64 * r_max)
+        .collect();
+    let grid = 28;
+    let vs: Vec<f64> = (0..grid)
+        .map(|i| v_min * (v_max / v_min).powf(i as f64 / (grid - 1) as f64))
+        .collect();
+    let t: Vec<[f64; 3]> = rs.iter().map(|&r| target(r)).collect();
+    // Normalise the target per channel to unit integral (2 pi int R r dr).
+    let dr = r_max / n as f64;
+    let norm: [f64; 3] = std::array::from_fn(|c| {
+        rs.iter().zip(&t).map(|(r, v)| v[c] * r).sum::<f64>() * dr * 2.0 * PI
+    });
+    let t: Vec<[f64; 3]> = t
+        .iter()
+        .map(|v| std::array::from_fn(|c| v[c] / norm[c]))
+        .collect();
+    let basis: Vec<Vec<f64>> = vs
+        .iter()
+        .map(|&v| rs.iter().map(|&r| gaussian(v, r)).collect())
+        .collect();
+    let mut weights = vec![[0.0; 3]; grid];
+    for c in 0..3 {
+        let y: Vec<f64> = t.iter().map(|v| v[c]).collect();
+        let w = nnls(&basis, &y, &rs);
+        for i in 0..grid {
+            weights[i][c] = w[i];
+        }
+    }
+    let mut gs: Vec<Gaussian> = vs
+        .iter()
+        .zip(&weights)
+        .filter(|(_, w)| w.iter().any(|&x| x > 1e-9))
+        .map(|(&v, w)| Gaussian {
+            variance: v,
+            weights: *w,
+        })
+        .collect();
+    // Merge the closest neighbours (log variance) until `count` remain.
+    while gs.len() > count.max(1) {
+        let i = (0..gs.len() - 1)
+            .min_by(|&a, &b| {
+                let d = |i: usize| gs[i + 1].variance / gs[i].variance;
+                d(a).partial_cmp(&d(b)).unwrap()
+            })
+            .unwrap();
+        let (a, b) = (gs[i], gs[i + 1]);
+        let (wa, wb): (f64, f64) = (a.weights.iter().sum(), b.weights.iter().sum());
+        gs[i] = Gaussian {
+            variance: (a.variance * wa + b.variance * wb) / (wa + wb),
+            weights: std::array::from_fn(|c| a.weights[c] + b.weights[c]),
+        };
+        gs.remove(i + 1);
+    }
+    // Refit the weights on the merged variances, then normalise each channel to 1.
+    let basis: Vec<Vec<f64>> = gs
+        .iter()
+        .map(|g| rs.iter().map(|&r| gaussian(g.variance, r)).collect())
+        .collect();
+    for c in 0..3 {
+        let y: Vec<f64> = t.iter().map(|v| v[c]).collect();
+        let w = nnls(&basis, &y, &rs);
+        let sum: f64 = w.iter().sum();
+        for (g, wi) in gs.iter_mut().zip(w) {
+            g.weights[c] = if sum > 0.0 { wi / sum } else { 0.0 };
+        }
+    }
+    let profile = Profile { gaussians: gs };
+    let fitted: Vec<[f64; 3]> = rs.iter().map(|&r| profile.eval(r)).collect();
+    let error = relative_error(&t, &fitted);
+    Fit { profile, error }
+}
+
+/// Non-negative least squares `min |sqrt(r) (A w - y)|` by projected coordinate descent
+/// (small, dense problems: a few dozen unknowns).
+fn nnls(basis: &[Vec<f64>], y: &[f64], r: &[f64]) -> Vec<f64> {
+    let k = basis.len();
+    let dot = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .zip(r)
+            .map(|((x, y), r)| x * y * r)
+            .sum::<f64>()
+    };
+    let gram: Vec<Vec<f64>> = (0..k)
+        .map(|i| (0..k).map(|j| dot(&basis[i], &basis[j])).collect())
+        .collect();
+    let rhs: Vec<f64> = (0..k).map(|i| dot(&basis[i], y)).collect();
+    let mut w = vec![0.0; k];
+    for _ in 0..20_000 {
+        let mut change = 0.0f64;
+        for i in 0..k {
+            if gram[i][i] <= 0.0 {
+                continue;
+            }
+            let g: f64 = (0..k).map(|j| gram[i][j] * w[j]).sum::<f64>() - rhs[i];
+            let new = (w[i] - g / gram[i][i]).max(0.0);
+            change = change.max((new - w[i]).abs());
+            w[i] = new;
+        }
+        if change < 1e-14 {
+            break;
+        }
+    }
+    w
+}

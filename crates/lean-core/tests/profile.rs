@@ -1,0 +1,97 @@
+//! Diffusion profiles: d'Eon's table, the marble fit against Jensen's dipole, and the
+//! pixel-scale fitter.
+
+use lean_core::profile::{self, Profile};
+
+#[test]
+fn skin_weights_sum_to_one_per_channel() {
+    let t = Profile::skin().total();
+    for c in t {
+        assert!((c - 1.0).abs() < 0.002, "{t:?}");
+    }
+}
+
+#[test]
+fn each_gaussian_integrates_to_one_in_2d() {
+    for v in [0.0064, 0.5, 7.41] {
+        let r_max = 10.0 * f64::sqrt(v);
+        let n = 20_000;
+        let dr = r_max / n as f64;
+        let s: f64 = (0..n)
+            .map(|i| {
+                let r = (i as f64 + 0.5) * dr;
+                profile::gaussian(v, r) * 2.0 * std::f64::consts::PI * r * dr
+            })
+            .sum();
+        assert!((s - 1.0).abs() < 1e-6, "v {v}: {s}");
+    }
+}
+
+#[test]
+fn dipole_is_positive_and_decreasing() {
+    let mut prev = f64::INFINITY;
+    for i in 0..200 {
+        let r = i as f64 * 0.2;
+        let v = profile::dipole(r, 2.19, 0.0021, 1.3);
+        assert!(v > 0.0 && v < prev, "r {r}");
+        prev = v;
+    }
+}
+
+#[test]
+fn marble_fit_error_falls_with_more_gaussians_and_six_fit_well() {
+    let errs: Vec<f64> = [2, 4, 6]
+        .iter()
+        .map(|&k| Profile::marble(k).error)
+        .collect();
+    assert!(errs[0] > errs[1] && errs[1] > errs[2], "{errs:?}");
+    assert!(errs[2] < 0.05, "six Gaussians: {errs:?}");
+    let fit = Profile::marble(6);
+    for c in fit.profile.total() {
+        assert!((c - 1.0).abs() < 1e-9);
+    }
+    // Marble scatters further than skin: its widest Gaussian is wider.
+    let widest = |p: &Profile| p.gaussians.iter().map(|g| g.variance).fold(0.0, f64::max);
+    assert!(widest(&fit.profile) > widest(&Profile::skin()));
+}
+
+#[test]
+fn coarse_pixels_need_fewer_gaussians_and_drop_sub_pixel_ones() {
+    let skin = Profile::skin();
+    let fine = skin.for_pixel_scale(0.01, 0.02);
+    let coarse = skin.for_pixel_scale(1.0, 0.02);
+    // Budget 0 only drops the sub-half-pixel Gaussians: that error is the floor.
+    let drop_only = skin.for_pixel_scale(1.0, 0.0);
+    assert!(fine.error <= 0.02, "fine {}", fine.error);
+    assert!(
+        coarse.error <= drop_only.error + 0.02,
+        "coarse {} vs floor {}",
+        coarse.error,
+        drop_only.error
+    );
+    let blurs = |f: &profile::Fit| f.profile.cascade_widths().len();
+    assert!(
+        blurs(&coarse) < blurs(&fine),
+        "{} vs {} blurs",
+        blurs(&coarse),
+        blurs(&fine)
+    );
+    // At 1 mm pixels every Gaussian narrower than half a pixel (sigma < 0.5 mm) is the identity.
+    for g in &coarse.profile.gaussians {
+        assert!(g.variance == 0.0 || g.variance.sqrt() >= 0.5, "{g:?}");
+    }
+    // Weights are preserved by merging.
+    for (a, b) in coarse.profile.total().iter().zip(skin.total()) {
+        assert!((a - b).abs() < 1e-12);
+    }
+    // The cascade skips the identity term.
+    assert_eq!(
+        coarse.profile.cascade_widths().len(),
+        coarse
+            .profile
+            .gaussians
+            .iter()
+            .filter(|g| g.variance > 0.0)
+            .count()
+    );
+}
