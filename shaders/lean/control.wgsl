@@ -53,7 +53,9 @@ fn fs_forward(in: VertexOut, @builtin(front_facing) front: bool) -> ForwardOut {
         n = -n;
     }
     let t = normalize(in.tangent.xyz - n * dot(n, in.tangent.xyz));
-    let b = cross(n, t) * select(-1.0, 1.0, in.tangent.w >= 0.0);
+    // tangent.w is mikktspace's sign for UVs with v pointing down the image (wgpu's
+    // convention); the normal map's +Y points up the image (OpenGL), i.e. toward -v.
+    let b = -cross(n, t) * select(-1.0, 1.0, in.tangent.w >= 0.0);
     let s = lean_unpack(textureSample(lean1_tex, material_sampler, in.uv), vec4<f32>(0.5), material.lean_scale, material.lean_unorm == 1u);
     let nb = normalize(t * s.n.x + b * s.n.y + n * max(s.n.z, 1e-4));
     let albedo = textureSample(color_tex, material_sampler, in.uv).rgb;

@@ -65,7 +65,9 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> GBuffer {
         n = -n;
     }
     let t = normalize(in.tangent.xyz - n * dot(n, in.tangent.xyz));
-    let b = cross(n, t) * select(-1.0, 1.0, in.tangent.w >= 0.0);
+    // tangent.w is mikktspace's sign for UVs with v pointing down the image (wgpu's
+    // convention); the normal map's +Y points up the image (OpenGL), i.e. toward -v.
+    let b = -cross(n, t) * select(-1.0, 1.0, in.tangent.w >= 0.0);
 
     let albedo = textureSample(color_tex, material_sampler, in.uv).rgb;
     let s = lean_unpack(

@@ -92,8 +92,8 @@ impl Profile {
         let mut out = [0.0; 3];
         for g in &self.gaussians {
             let v = gaussian(g.variance, r);
-            for c in 0..3 {
-                out[c] += g.weights[c] * v;
+            for (o, w) in out.iter_mut().zip(g.weights) {
+                *o += w * v;
             }
         }
         out
@@ -103,8 +103,8 @@ impl Profile {
     pub fn total(&self) -> [f64; 3] {
         let mut t = [0.0; 3];
         for g in &self.gaussians {
-            for c in 0..3 {
-                t[c] += g.weights[c];
+            for (o, w) in t.iter_mut().zip(g.weights) {
+                *o += w;
             }
         }
         t
@@ -228,8 +228,8 @@ fn pixel_kernel(p: &Profile, pixel_mm: f64, radius: i64) -> Vec<[f64; 3]> {
         for (iy, wy) in w1.iter().enumerate() {
             for (ix, wx) in w1.iter().enumerate() {
                 let w = wx * wy / (sum * sum);
-                for c in 0..3 {
-                    k[iy * side + ix][c] += g.weights[c] * w;
+                for (o, gw) in k[iy * side + ix].iter_mut().zip(g.weights) {
+                    *o += gw * w;
                 }
             }
         }

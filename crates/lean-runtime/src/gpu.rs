@@ -1,0 +1,76 @@
+//! Device set-up for headless use: `WGPU_BACKEND` and `WGPU_ADAPTER_NAME` are honoured, a real
+//! GPU is preferred, a software adapter (lavapipe) is the fallback, and the adapter is
+//! reported with every result.
+
+use crate::{Error, Result};
+
+/// A device, its queue, and what it can do.
+pub struct Gpu {
+    pub device: wgpu::Device,
+    pub queue: wgpu::Queue,
+    pub info: wgpu::AdapterInfo,
+    /// GPU timestamps are available (per-pass timings).
+    pub timestamps: bool,
+    /// 32-bit float textures can be sampled with filtering (the G-buffer position target is
+    /// RGBA32F when this holds, RGBA16F otherwise).
+    pub float32_filterable: bool,
+}
+
+impl Gpu {
+    /// Pick an adapter (env first, then high performance, then any) and open a device.
+    pub fn new() -> Result<Self> {
+        pollster::block_on(Self::new_async())
+    }
+
+    async fn new_async() -> Result<Self> {
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let adapter = match wgpu::util::initialize_adapter_from_env_or_default(&instance, None).await {
+            Ok(a) => a,
+            Err(_) => instance
+                .request_adapter(&wgpu::RequestAdapterOptions { force_fallback_adapter: true, ..Default::default() })
+                .await
+                .map_err(|e| Error::NoAdapter(format!("{e} (install a Vulkan driver, e.g. apt-get install mesa-vulkan-drivers libvulkan1)")))?,
+        };
+        let info = adapter.get_info();
+        let available = adapter.features();
+        let mut features = wgpu::Features::empty();
+        for f in [
+            wgpu::Features::TIMESTAMP_QUERY,
+            wgpu::Features::FLOAT32_FILTERABLE,
+        ] {
+            if available.contains(f) {
+                features |= f;
+            }
+        }
+        let (device, queue) = adapter
+            .request_device(&wgpu::DeviceDescriptor {
+                label: Some("leansss"),
+                required_features: features,
+                required_limits: wgpu::Limits::default().using_resolution(adapter.limits()),
+                ..Default::default()
+            })
+            .await
+            .map_err(|e| Error::Gpu(format!("request_device on {}: {e}", info.name)))?;
+        Ok(Self {
+            device,
+            queue,
+            timestamps: features.contains(wgpu::Features::TIMESTAMP_QUERY),
+            float32_filterable: features.contains(wgpu::Features::FLOAT32_FILTERABLE),
+            info,
+        })
+    }
+
+    /// "name (backend, device type)".
+    pub fn describe(&self) -> String {
+        format!(
+            "{} ({:?}, {:?})",
+            self.info.name, self.info.backend, self.info.device_type
+        )
+    }
+
+    /// Wait until all submitted work is done.
+    pub fn wait(&self) {
+        let _ = self.device.poll(wgpu::PollType::wait_indefinitely());
+    }
+}

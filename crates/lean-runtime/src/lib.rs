@@ -1,0 +1,51 @@
+//! # lean-runtime
+//!
+//! A thin wgpu runtime for the leansss passes, small enough to read in one sitting:
+//!
+//! ```no_run
+//! use lean_runtime::{gpu::Gpu, mesh::Mesh, material::Material, renderer::{Mode, Renderer, Settings}, scene::Scene};
+//! let gpu = Gpu::new().unwrap();                                   // honours WGPU_BACKEND / WGPU_ADAPTER_NAME
+//! let mesh = Mesh::load_obj("teapot.obj".as_ref()).unwrap();       // tangents by mikktspace
+//! let material = Material::load(&gpu, "lean1.dds".as_ref(), "color.jpg".as_ref()).unwrap();
+//! let scene = Scene::framing(&gpu, mesh, material);
+//! let mut r = Renderer::new(&gpu, 1024, 768, Settings::default());
+//! let frame = r.render(&gpu, &scene, Mode::Lbb).unwrap();          // image + per-pass GPU times
+//! frame.image.save("lbb.png").unwrap();
+//! ```
+//!
+//! [`gpu`] sets up the device, [`mesh`] and [`material`] load assets, [`scene`] holds camera
+//! and light, [`renderer`] wires the shader pack into the thesis pipeline for the modes C,
+//! LCB and LBB, [`timing`] reads GPU timestamps and [`readback`] copies textures to memory.
+
+pub mod gpu;
+pub mod material;
+pub mod mesh;
+pub mod readback;
+pub mod renderer;
+pub mod scene;
+pub mod timing;
+
+/// Errors of the runtime, with what to do about them in the message.
+#[derive(Debug)]
+pub enum Error {
+    /// No GPU adapter (not even a software one) is available.
+    NoAdapter(String),
+    /// An asset could not be loaded.
+    Asset(String),
+    /// The GPU reported an error.
+    Gpu(String),
+}
+
+impl std::fmt::Display for Error {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Error::NoAdapter(m) => write!(f, "no GPU adapter: {m}"),
+            Error::Asset(m) => write!(f, "{m}"),
+            Error::Gpu(m) => write!(f, "GPU error: {m}"),
+        }
+    }
+}
+
+impl std::error::Error for Error {}
+
+pub type Result<T> = std::result::Result<T, Error>;

@@ -1,0 +1,231 @@
+//! Materials: the LEAN pair (from the baker's DDS/EXR files and their sidecar) and a colour
+//! texture, uploaded with every MIP level.
+
+use std::path::Path;
+
+use lean_core::mip::EdgeMode;
+use lean_core::storage::{PackedChain, StorageFormat};
+use leanbake::formats::{LoadedTexture, read_texture};
+use leanbake::sidecar::{self, Sidecar};
+
+use crate::gpu::Gpu;
+use crate::{Error, Result};
+
+/// A material ready to bind.
+pub struct Material {
+    pub lean1: wgpu::TextureView,
+    pub lean2: wgpu::TextureView,
+    pub color: wgpu::TextureView,
+    pub sampler: wgpu::Sampler,
+    /// `sc` of the packing.
+    pub scale: f32,
+    /// Unorm-packed LEAN data (the shader unpacks it).
+    pub unorm: bool,
+    /// Base variance already in the moments (0 if none was baked).
+    pub baked_variance: f64,
+}
+
+impl Material {
+    /// Load a LEAN pair through its sidecar (`<lean1>.json`, which names lean2) and a colour
+    /// texture (sRGB). A missing or mismatched sidecar is an error naming the file.
+    pub fn load(gpu: &Gpu, lean1: &Path, color: &Path) -> Result<Self> {
+        let side_path = sidecar::path_for(lean1);
+        let side = Sidecar::read(&side_path).map_err(|e| Error::Asset(e.to_string()))?;
+        let lean2 = lean1.with_file_name(&side.lean2);
+        let t1 = read_texture(lean1).map_err(|e| Error::Asset(e.to_string()))?;
+        let t2 = read_texture(&lean2).map_err(|e| Error::Asset(e.to_string()))?;
+        let format = side
+            .storage_format()
+            .map_err(|e| Error::Asset(e.to_string()))?;
+        for (t, p) in [(&t1, lean1), (&t2, lean2.as_path())] {
+            let top = &t.levels[0];
+            if t.format != format
+                || top.0 != side.width
+                || top.1 != side.height
+                || t.levels.len() as u32 != side.levels
+            {
+                return Err(Error::Asset(format!(
+                    "{}: does not match its sidecar {} ({:?} {}x{} {} levels, sidecar says {} {}x{} {} levels)",
+                    p.display(),
+                    side_path.display(),
+                    t.format,
+                    top.0,
+                    top.1,
+                    t.levels.len(),
+                    side.format,
+                    side.width,
+                    side.height,
+                    side.levels
+                )));
+            }
+        }
+        let color = image::open(color)
+            .map_err(|e| Error::Asset(format!("{}: {e}", color.display())))?
+            .to_rgba8();
+        Ok(Self::from_textures(
+            gpu,
+            &t1,
+            &t2,
+            side.scale,
+            side.base_variance_baked.unwrap_or(0.0),
+            side.edge_mode(),
+            &color,
+        ))
+    }
+
+    /// From a packed chain in memory (tests, run-time generated maps).
+    pub fn from_packed(
+        gpu: &Gpu,
+        chain: &PackedChain,
+        baked_variance: f64,
+        edge: EdgeMode,
+        color: &image::RgbaImage,
+    ) -> Self {
+        let tex = |first: bool| LoadedTexture {
+            format: chain.format,
+            levels: chain
+                .levels
+                .iter()
+                .map(|l| {
+                    (
+                        l.width,
+                        l.height,
+                        if first {
+                            l.lean1.clone()
+                        } else {
+                            l.lean2.clone()
+                        },
+                    )
+                })
+                .collect(),
+        };
+        Self::from_textures(
+            gpu,
+            &tex(true),
+            &tex(false),
+            chain.scale,
+            baked_variance,
+            edge,
+            color,
+        )
+    }
+
+    fn from_textures(
+        gpu: &Gpu,
+        t1: &LoadedTexture,
+        t2: &LoadedTexture,
+        scale: f32,
+        baked: f64,
+        edge: EdgeMode,
+        color: &image::RgbaImage,
+    ) -> Self {
+        let address = match edge {
+            EdgeMode::Wrap => wgpu::AddressMode::Repeat,
+            EdgeMode::Clamp => wgpu::AddressMode::ClampToEdge,
+        };
+        let sampler = gpu.device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("material"),
+            address_mode_u: address,
+            address_mode_v: address,
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            mipmap_filter: wgpu::MipmapFilterMode::Linear,
+            ..Default::default()
+        });
+        let color_levels = vec![(color.width(), color.height(), color.as_raw().clone())];
+        Self {
+            lean1: upload(gpu, "lean1", t1),
+            lean2: upload(gpu, "lean2", t2),
+            color: upload_raw(
+                gpu,
+                "color",
+                wgpu::TextureFormat::Rgba8UnormSrgb,
+                4,
+                &color_levels,
+            ),
+            sampler,
+            scale,
+            unorm: !t1.format.is_float(),
+            baked_variance: baked,
+        }
+    }
+}
+
+/// Upload a LEAN texture; rgba16 unorm becomes RGBA16F of its normalised values (wgpu needs
+/// an optional feature for 16-bit unorm), which the shader unpacks the same way.
+fn upload(gpu: &Gpu, label: &str, t: &LoadedTexture) -> wgpu::TextureView {
+    match t.format {
+        StorageFormat::Rgba16F => {
+            upload_raw(gpu, label, wgpu::TextureFormat::Rgba16Float, 8, &t.levels)
+        }
+        StorageFormat::Rgba32F => {
+            upload_raw(gpu, label, wgpu::TextureFormat::Rgba32Float, 16, &t.levels)
+        }
+        StorageFormat::Rgba8Unorm => {
+            upload_raw(gpu, label, wgpu::TextureFormat::Rgba8Unorm, 4, &t.levels)
+        }
+        StorageFormat::Rgba16Unorm => {
+            let levels: Vec<(u32, u32, Vec<u8>)> = t
+                .levels
+                .iter()
+                .map(|(w, h, b)| {
+                    let halves: Vec<u8> = b
+                        .chunks_exact(2)
+                        .flat_map(|c| {
+                            half::f16::from_f32(u16::from_le_bytes([c[0], c[1]]) as f32 / 65535.0)
+                                .to_le_bytes()
+                        })
+                        .collect();
+                    (*w, *h, halves)
+                })
+                .collect();
+            upload_raw(gpu, label, wgpu::TextureFormat::Rgba16Float, 8, &levels)
+        }
+    }
+}
+
+fn upload_raw(
+    gpu: &Gpu,
+    label: &str,
+    format: wgpu::TextureFormat,
+    bpt: u32,
+    levels: &[(u32, u32, Vec<u8>)],
+) -> wgpu::TextureView {
+    let (w, h, _) = levels[0];
+    let tex = gpu.device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width: w,
+            height: h,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: levels.len() as u32,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    for (k, (lw, lh, bytes)) in levels.iter().enumerate() {
+        gpu.queue.write_texture(
+            wgpu::TexelCopyTextureInfo {
+                texture: &tex,
+                mip_level: k as u32,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            bytes,
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(lw * bpt),
+                rows_per_image: Some(*lh),
+            },
+            wgpu::Extent3d {
+                width: *lw,
+                height: *lh,
+                depth_or_array_layers: 1,
+            },
+        );
+    }
+    tex.create_view(&wgpu::TextureViewDescriptor::default())
+}

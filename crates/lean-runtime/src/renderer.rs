@@ -1,0 +1,1178 @@
+//! The thesis pipeline on wgpu, in three modes (SPEC section 7):
+//!
+//! * **C**: forward Blinn-Phong -> Jimenez blur cascade on the lit colour -> composite.
+//! * **LCB**: LEAN G-buffer -> Jimenez blur cascade on the G-buffer -> LEAN BRDF.
+//! * **LBB**: LEAN G-buffer -> bilateral blur cascade on the G-buffer -> LEAN BRDF.
+//!
+//! Each mode allocates only its own targets. The cascade: an "identity" pass adds the
+//! profile's unblurred share to the accumulators, then every Gaussian is a horizontal pass
+//! (source -> tmp) and a vertical pass (tmp -> source for the next blur, plus the weighted
+//! result added to the accumulators by blending). Every pass is timed with GPU timestamps.
+
+use glam::{Mat4, Vec3};
+use lean_core::profile::Profile;
+use lean_shaders::Pass;
+use lean_shaders::uniforms::{self, BlurParams, ControlBlurParams, DiffParams};
+use wgpu::util::DeviceExt;
+
+use crate::Result;
+use crate::gpu::Gpu;
+use crate::mesh::Vertex;
+use crate::readback;
+use crate::scene::Scene;
+use crate::timing::Timer;
+
+/// Rendering mode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Mode {
+    /// Control: Jimenez 2009 screen-space SSS on the lit colour.
+    C,
+    /// LEAN G-buffer with the control's blur.
+    Lcb,
+    /// LEAN G-buffer with the bilateral blur.
+    Lbb,
+}
+
+impl Mode {
+    pub const ALL: [Mode; 3] = [Mode::C, Mode::Lcb, Mode::Lbb];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::C => "C",
+            Mode::Lcb => "LCB",
+            Mode::Lbb => "LBB",
+        }
+    }
+}
+
+/// Parameters of the SSS and shading (thesis defaults).
+#[derive(Debug, Clone)]
+pub struct Settings {
+    /// Pixels per millimetre of the profile at the reference depth (thesis `sssStrength`).
+    pub sss_strength: f32,
+    /// Depth sensitivity of the bilateral weight (per scene unit).
+    pub sensitivity: f32,
+    /// Taps per direction (odd).
+    pub taps: u32,
+    /// Most blurs in the cascade (the thesis uses 4).
+    pub max_blurs: usize,
+    /// The diffusion profile (variances in mm^2).
+    pub profile: Profile,
+    /// Jimenez's depth-difference correction (C and LCB).
+    pub correction: f32,
+    /// Base Blinn-Phong exponent (base variance `1/(s+2)`, thesis convention).
+    pub specular_power: f32,
+    /// 0: thesis BRDF; 1: full microfacet.
+    pub brdf_mode: u32,
+    /// 0: correct view-plane transform; 1: thesis literal multiply.
+    pub projection_mode: u32,
+    pub specular_color: Vec3,
+    /// Clear colour of the background (linear).
+    pub background: [f64; 4],
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            sss_strength: uniforms::thesis::SSS_STRENGTH,
+            sensitivity: uniforms::thesis::SENSITIVITY,
+            taps: uniforms::thesis::TAPS,
+            max_blurs: uniforms::thesis::BLURS,
+            profile: Profile::skin(),
+            correction: 800.0,
+            specular_power: 64.0,
+            brdf_mode: 0,
+            projection_mode: 0,
+            specular_color: Vec3::splat(1.0),
+            background: [0.02, 0.02, 0.025, 1.0],
+        }
+    }
+}
+
+/// One blur of the cascade: screen-space standard deviation and accumulation weights.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CascadeStep {
+    /// Standard deviation of this blur in pixels (it widens the previous result).
+    pub sigma_px: f32,
+    /// RGB weights and the scalar weight for moments (mean of RGB).
+    pub weights: [f32; 4],
+}
+
+/// The cascade for the settings: the profile reduced to at most `max_blurs` blurs at a pixel
+/// of `1 / sss_strength` mm (Gaussians under half a pixel become the identity), returned as
+/// (identity weights, blurs).
+pub fn cascade(settings: &Settings) -> ([f32; 4], Vec<CascadeStep>) {
+    let pixel_mm = 1.0 / settings.sss_strength as f64;
+    let mut fit = settings.profile.for_pixel_scale(pixel_mm, 0.05);
+    while fit
+        .profile
+        .gaussians
+        .iter()
+        .filter(|g| g.variance > 0.0)
+        .count()
+        > settings.max_blurs
+    {
+        // Merge the two narrowest blurred Gaussians until the cascade fits.
+        let gs = &mut fit.profile.gaussians;
+        let i = gs.iter().position(|g| g.variance > 0.0).unwrap();
+        let (a, b) = (gs[i], gs[i + 1]);
+        let (wa, wb): (f64, f64) = (a.weights.iter().sum(), b.weights.iter().sum());
+        gs[i] = lean_core::profile::Gaussian {
+            variance: (a.variance * wa + b.variance * wb) / (wa + wb).max(1e-300),
+            weights: std::array::from_fn(|c| a.weights[c] + b.weights[c]),
+        };
+        gs.remove(i + 1);
+    }
+    let w4 = |w: [f64; 3]| {
+        [
+            w[0] as f32,
+            w[1] as f32,
+            w[2] as f32,
+            ((w[0] + w[1] + w[2]) / 3.0) as f32,
+        ]
+    };
+    let identity = fit
+        .profile
+        .gaussians
+        .iter()
+        .filter(|g| g.variance == 0.0)
+        .fold([0.0f32; 4], |acc, g| {
+            let w = w4(g.weights);
+            std::array::from_fn(|i| acc[i] + w[i])
+        });
+    let widths = fit.profile.cascade_widths();
+    let steps = fit
+        .profile
+        .gaussians
+        .iter()
+        .filter(|g| g.variance > 0.0)
+        .zip(widths)
+        .map(|(g, w)| CascadeStep {
+            sigma_px: (w * settings.sss_strength as f64) as f32,
+            weights: w4(g.weights),
+        })
+        .collect();
+    (identity, steps)
+}
+
+/// A rendered frame.
+pub struct Frame {
+    pub image: image::RgbaImage,
+    /// Per-pass GPU milliseconds, in pass order (empty without timestamp support).
+    pub passes: Vec<(String, f64)>,
+}
+
+const HDR: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
+const OUTPUT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+const DEPTH: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+
+struct Target {
+    texture: wgpu::Texture,
+    view: wgpu::TextureView,
+}
+
+fn target(gpu: &Gpu, label: &str, w: u32, h: u32, format: wgpu::TextureFormat) -> Target {
+    let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width: w,
+            height: h,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+            | wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::COPY_SRC,
+        view_formats: &[],
+    });
+    let view = texture.create_view(&Default::default());
+    Target { texture, view }
+}
+
+/// Targets of the LEAN modes: position, the two blurred G-buffer targets (also the ping
+/// targets of the cascade), tmp and accumulators.
+struct LeanTargets {
+    position: Target,
+    lean: Target,
+    diffuse: Target,
+    tmp_lean: Target,
+    tmp_diffuse: Target,
+    acc_lean: Target,
+    acc_diffuse: Target,
+}
+
+/// Targets of the control mode.
+struct ControlTargets {
+    color: Target,
+    specular: Target,
+    depth: Target,
+    tmp: Target,
+    acc: Target,
+}
+
+struct Pipelines {
+    projection: wgpu::RenderPipeline,
+    blur_h: wgpu::RenderPipeline,
+    blur_v: wgpu::RenderPipeline,
+    brdf: wgpu::RenderPipeline,
+    forward: wgpu::RenderPipeline,
+    jimenez_color_h: wgpu::RenderPipeline,
+    jimenez_color_v: wgpu::RenderPipeline,
+    jimenez_gbuffer_h: wgpu::RenderPipeline,
+    jimenez_gbuffer_v: wgpu::RenderPipeline,
+    composite: wgpu::RenderPipeline,
+    diff: wgpu::RenderPipeline,
+}
+
+/// Renders scenes at one size.
+pub struct Renderer {
+    pub width: u32,
+    pub height: u32,
+    pub settings: Settings,
+    position_format: wgpu::TextureFormat,
+    pipelines: Pipelines,
+    depth: Target,
+    output: Target,
+    lean: Option<LeanTargets>,
+    control: Option<ControlTargets>,
+    linear: wgpu::Sampler,
+    timer: Timer,
+}
+
+fn module(gpu: &Gpu, pass: Pass) -> wgpu::ShaderModule {
+    gpu.device
+        .create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some(pass.name()),
+            source: wgpu::ShaderSource::Wgsl(pass.source().into()),
+        })
+}
+
+fn additive(format: wgpu::TextureFormat) -> Option<wgpu::ColorTargetState> {
+    let add = wgpu::BlendComponent {
+        src_factor: wgpu::BlendFactor::One,
+        dst_factor: wgpu::BlendFactor::One,
+        operation: wgpu::BlendOperation::Add,
+    };
+    Some(wgpu::ColorTargetState {
+        format,
+        blend: Some(wgpu::BlendState {
+            color: add,
+            alpha: add,
+        }),
+        write_mask: wgpu::ColorWrites::ALL,
+    })
+}
+
+fn plain(format: wgpu::TextureFormat) -> Option<wgpu::ColorTargetState> {
+    Some(format.into())
+}
+
+fn fullscreen_pipeline(
+    gpu: &Gpu,
+    m: &wgpu::ShaderModule,
+    entry: &str,
+    targets: &[Option<wgpu::ColorTargetState>],
+) -> wgpu::RenderPipeline {
+    gpu.device
+        .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some(entry),
+            layout: None,
+            vertex: wgpu::VertexState {
+                module: m,
+                entry_point: Some("vs_fullscreen"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: None,
+            multisample: wgpu::MultisampleState::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: m,
+                entry_point: Some(entry),
+                compilation_options: Default::default(),
+                targets,
+            }),
+            multiview_mask: None,
+            cache: None,
+        })
+}
+
+fn geometry_pipeline(
+    gpu: &Gpu,
+    m: &wgpu::ShaderModule,
+    vs: &str,
+    fs: &str,
+    targets: &[Option<wgpu::ColorTargetState>],
+) -> wgpu::RenderPipeline {
+    let attributes =
+        wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x4, 3 => Float32x2];
+    gpu.device
+        .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some(fs),
+            layout: None,
+            vertex: wgpu::VertexState {
+                module: m,
+                entry_point: Some(vs),
+                compilation_options: Default::default(),
+                buffers: &[Some(wgpu::VertexBufferLayout {
+                    array_stride: std::mem::size_of::<Vertex>() as u64,
+                    step_mode: wgpu::VertexStepMode::Vertex,
+                    attributes: &attributes,
+                })],
+            },
+            // The shared teapot is not closed: draw both sides (the shaders flip back faces).
+            primitive: wgpu::PrimitiveState {
+                cull_mode: None,
+                ..Default::default()
+            },
+            depth_stencil: Some(wgpu::DepthStencilState {
+                format: DEPTH,
+                depth_write_enabled: Some(true),
+                depth_compare: Some(wgpu::CompareFunction::Less),
+                stencil: Default::default(),
+                bias: Default::default(),
+            }),
+            multisample: wgpu::MultisampleState::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: m,
+                entry_point: Some(fs),
+                compilation_options: Default::default(),
+                targets,
+            }),
+            multiview_mask: None,
+            cache: None,
+        })
+}
+
+impl Renderer {
+    /// Build every pipeline; targets are allocated on first use of a mode.
+    pub fn new(gpu: &Gpu, width: u32, height: u32, settings: Settings) -> Self {
+        let position_format = if gpu.float32_filterable {
+            wgpu::TextureFormat::Rgba32Float
+        } else {
+            wgpu::TextureFormat::Rgba16Float
+        };
+        let control_depth = position_format;
+        let projection = module(gpu, Pass::Projection);
+        let blur = module(gpu, Pass::Blur);
+        let brdf = module(gpu, Pass::Brdf);
+        let control = module(gpu, Pass::Control);
+        let diff = module(gpu, Pass::Diff);
+        let pipelines = Pipelines {
+            projection: geometry_pipeline(
+                gpu,
+                &projection,
+                "vs_main",
+                "fs_main",
+                &[plain(position_format), plain(HDR), plain(HDR)],
+            ),
+            blur_h: fullscreen_pipeline(gpu, &blur, "fs_blur", &[plain(HDR), plain(HDR)]),
+            blur_v: fullscreen_pipeline(
+                gpu,
+                &blur,
+                "fs_blur_accumulate",
+                &[plain(HDR), plain(HDR), additive(HDR), additive(HDR)],
+            ),
+            brdf: fullscreen_pipeline(gpu, &brdf, "fs_brdf", &[plain(OUTPUT)]),
+            forward: geometry_pipeline(
+                gpu,
+                &control,
+                "vs_forward",
+                "fs_forward",
+                &[plain(HDR), plain(HDR), plain(control_depth)],
+            ),
+            jimenez_color_h: fullscreen_pipeline(gpu, &control, "fs_blur_color", &[plain(HDR)]),
+            jimenez_color_v: fullscreen_pipeline(
+                gpu,
+                &control,
+                "fs_blur_color_accumulate",
+                &[plain(HDR), additive(HDR)],
+            ),
+            jimenez_gbuffer_h: fullscreen_pipeline(
+                gpu,
+                &control,
+                "fs_blur_gbuffer",
+                &[plain(HDR), plain(HDR)],
+            ),
+            jimenez_gbuffer_v: fullscreen_pipeline(
+                gpu,
+                &control,
+                "fs_blur_gbuffer_accumulate",
+                &[plain(HDR), plain(HDR), additive(HDR), additive(HDR)],
+            ),
+            composite: fullscreen_pipeline(gpu, &control, "fs_composite", &[plain(OUTPUT)]),
+            diff: fullscreen_pipeline(
+                gpu,
+                &diff,
+                "fs_diff",
+                &[plain(wgpu::TextureFormat::Rgba8Unorm)],
+            ),
+        };
+        let sampler = |filter| {
+            gpu.device.create_sampler(&wgpu::SamplerDescriptor {
+                mag_filter: filter,
+                min_filter: filter,
+                address_mode_u: wgpu::AddressMode::ClampToEdge,
+                address_mode_v: wgpu::AddressMode::ClampToEdge,
+                ..Default::default()
+            })
+        };
+        Self {
+            width,
+            height,
+            position_format,
+            depth: target(gpu, "depth", width, height, DEPTH),
+            output: target(gpu, "output", width, height, OUTPUT),
+            lean: None,
+            control: None,
+            linear: sampler(wgpu::FilterMode::Linear),
+            timer: Timer::new(gpu, 64),
+            pipelines,
+            settings,
+        }
+    }
+
+    fn lean_targets(&mut self, gpu: &Gpu) {
+        if self.lean.is_none() {
+            let (w, h) = (self.width, self.height);
+            self.lean = Some(LeanTargets {
+                position: target(gpu, "g.position", w, h, self.position_format),
+                lean: target(gpu, "g.lean", w, h, HDR),
+                diffuse: target(gpu, "g.diffuse", w, h, HDR),
+                tmp_lean: target(gpu, "tmp.lean", w, h, HDR),
+                tmp_diffuse: target(gpu, "tmp.diffuse", w, h, HDR),
+                acc_lean: target(gpu, "acc.lean", w, h, HDR),
+                acc_diffuse: target(gpu, "acc.diffuse", w, h, HDR),
+            });
+        }
+    }
+
+    fn control_targets(&mut self, gpu: &Gpu) {
+        if self.control.is_none() {
+            let (w, h) = (self.width, self.height);
+            self.control = Some(ControlTargets {
+                color: target(gpu, "c.color", w, h, HDR),
+                specular: target(gpu, "c.specular", w, h, HDR),
+                depth: target(gpu, "c.depth", w, h, self.position_format),
+                tmp: target(gpu, "c.tmp", w, h, HDR),
+                acc: target(gpu, "c.acc", w, h, HDR),
+            });
+        }
+    }
+
+    /// Bytes of G-buffer and cascade targets allocated so far (for "only what a mode needs").
+    pub fn target_bytes(&self) -> u64 {
+        let px = self.width as u64 * self.height as u64;
+        let pos = if self.position_format == wgpu::TextureFormat::Rgba32Float {
+            16
+        } else {
+            8
+        };
+        let lean = self.lean.as_ref().map_or(0, |_| px * (pos + 6 * 8));
+        let control = self.control.as_ref().map_or(0, |_| px * (pos + 4 * 8));
+        lean + control
+    }
+
+    fn uniforms(&self, gpu: &Gpu, scene: &Scene) -> (wgpu::Buffer, wgpu::Buffer, wgpu::Buffer) {
+        let aspect = self.width as f32 / self.height as f32;
+        let proj = Mat4::perspective_rh(scene.fov_y, aspect, scene.near, scene.far);
+        let model_view = scene.view * scene.model;
+        let frame = uniforms::Frame {
+            view: scene.view.to_cols_array_2d(),
+            proj: proj.to_cols_array_2d(),
+            light_pos_view: scene
+                .view
+                .transform_point3(scene.light_pos)
+                .extend(1.0)
+                .into(),
+            light_color: scene.light_color.extend(0.0).into(),
+            ambient: scene.ambient.extend(0.0).into(),
+            viewport: [
+                self.width as f32,
+                self.height as f32,
+                1.0 / self.width as f32,
+                1.0 / self.height as f32,
+            ],
+        };
+        let object = uniforms::Object {
+            model_view: model_view.to_cols_array_2d(),
+            normal_view: model_view.inverse().transpose().to_cols_array_2d(),
+        };
+        let s = &self.settings;
+        let m = &scene.material;
+        let base = if m.baked_variance > 0.0 {
+            0.0
+        } else {
+            1.0 / (s.specular_power + 2.0)
+        };
+        let material = uniforms::Material {
+            specular_color: s.specular_color.extend(1.0).into(),
+            lean_scale: m.scale,
+            lean_unorm: m.unorm as u32,
+            base_variance: base,
+            sss_mask: 1.0,
+            projection_mode: s.projection_mode,
+            brdf_mode: s.brdf_mode,
+            f0: uniforms::thesis::F0,
+            phong_power: s.specular_power,
+        };
+        let buf = |label: &str, bytes: &[u8]| {
+            gpu.device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some(label),
+                    contents: bytes,
+                    usage: wgpu::BufferUsages::UNIFORM,
+                })
+        };
+        (
+            buf("frame", bytemuck::bytes_of(&frame)),
+            buf("object", bytemuck::bytes_of(&object)),
+            buf("material", bytemuck::bytes_of(&material)),
+        )
+    }
+
+    /// Render one frame of `scene` in `mode`.
+    pub fn render(&mut self, gpu: &Gpu, scene: &Scene, mode: Mode) -> Result<Frame> {
+        match mode {
+            Mode::C => self.control_targets(gpu),
+            _ => self.lean_targets(gpu),
+        }
+        let (frame_buf, object_buf, material_buf) = self.uniforms(gpu, scene);
+        self.timer.reset();
+        let mut enc = gpu.device.create_command_encoder(&Default::default());
+        match mode {
+            Mode::C => {
+                self.encode_control(gpu, &mut enc, scene, &frame_buf, &object_buf, &material_buf)
+            }
+            Mode::Lcb | Mode::Lbb => self.encode_lean(
+                gpu,
+                &mut enc,
+                scene,
+                &frame_buf,
+                &object_buf,
+                &material_buf,
+                mode,
+            ),
+        }
+        self.timer.resolve(&mut enc);
+        gpu.queue.submit([enc.finish()]);
+        let passes = self.timer.read(gpu);
+        let bytes = readback::read_texture(gpu, &self.output.texture, 4);
+        let image =
+            image::RgbaImage::from_raw(self.width, self.height, bytes).expect("size matches");
+        Ok(Frame { image, passes })
+    }
+
+    fn draw_geometry(
+        &mut self,
+        enc: &mut wgpu::CommandEncoder,
+        name: &str,
+        pipeline: &wgpu::RenderPipeline,
+        targets: &[(&wgpu::TextureView, wgpu::Color)],
+        groups: [&wgpu::BindGroup; 2],
+        scene: &Scene,
+    ) {
+        let [bg0, bg1] = groups;
+        let attachments: Vec<Option<wgpu::RenderPassColorAttachment>> = targets
+            .iter()
+            .map(|(v, c)| {
+                Some(wgpu::RenderPassColorAttachment {
+                    view: v,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(*c),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })
+            })
+            .collect();
+        let depth_view = &self.depth.view;
+        let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some(name),
+            color_attachments: &attachments,
+            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                view: depth_view,
+                depth_ops: Some(wgpu::Operations {
+                    load: wgpu::LoadOp::Clear(1.0),
+                    store: wgpu::StoreOp::Store,
+                }),
+                stencil_ops: None,
+            }),
+            timestamp_writes: self.timer.render_pass(name),
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_pipeline(pipeline);
+        pass.set_bind_group(0, bg0, &[]);
+        pass.set_bind_group(1, bg1, &[]);
+        pass.set_vertex_buffer(0, scene.mesh.vertices.slice(..));
+        pass.set_index_buffer(scene.mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+        pass.draw_indexed(0..scene.mesh.index_count, 0, 0..1);
+    }
+
+    /// A fullscreen pass into `targets` (cleared to 0 unless `load` is set for them).
+    fn fullscreen(
+        &mut self,
+        enc: &mut wgpu::CommandEncoder,
+        name: &str,
+        pipeline: &wgpu::RenderPipeline,
+        bind: &wgpu::BindGroup,
+        targets: &[(&wgpu::TextureView, bool)],
+    ) {
+        let attachments: Vec<Option<wgpu::RenderPassColorAttachment>> = targets
+            .iter()
+            .map(|(v, load)| {
+                Some(wgpu::RenderPassColorAttachment {
+                    view: v,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: if *load {
+                            wgpu::LoadOp::Load
+                        } else {
+                            wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT)
+                        },
+                        store: wgpu::StoreOp::Store,
+                    },
+                })
+            })
+            .collect();
+        let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some(name),
+            color_attachments: &attachments,
+            depth_stencil_attachment: None,
+            timestamp_writes: self.timer.render_pass(name),
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_pipeline(pipeline);
+        pass.set_bind_group(0, bind, &[]);
+        pass.draw(0..3, 0..1);
+    }
+
+    fn material_group(
+        &self,
+        gpu: &Gpu,
+        pipeline: &wgpu::RenderPipeline,
+        scene: &Scene,
+        material_buf: &wgpu::Buffer,
+        with_lean2: bool,
+    ) -> wgpu::BindGroup {
+        let m = &scene.material;
+        let mut entries = vec![
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: material_buf.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: wgpu::BindingResource::TextureView(&m.color),
+            },
+            wgpu::BindGroupEntry {
+                binding: 2,
+                resource: wgpu::BindingResource::TextureView(&m.lean1),
+            },
+            wgpu::BindGroupEntry {
+                binding: 4,
+                resource: wgpu::BindingResource::Sampler(&m.sampler),
+            },
+        ];
+        if with_lean2 {
+            entries.push(wgpu::BindGroupEntry {
+                binding: 3,
+                resource: wgpu::BindingResource::TextureView(&m.lean2),
+            });
+        }
+        gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("material"),
+            layout: &pipeline.get_bind_group_layout(1),
+            entries: &entries,
+        })
+    }
+
+    fn frame_group(
+        gpu: &Gpu,
+        pipeline: &wgpu::RenderPipeline,
+        frame: &wgpu::Buffer,
+        object: &wgpu::Buffer,
+    ) -> wgpu::BindGroup {
+        gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("frame"),
+            layout: &pipeline.get_bind_group_layout(0),
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: frame.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: object.as_entire_binding(),
+                },
+            ],
+        })
+    }
+
+    fn background(&self) -> wgpu::Color {
+        let b = self.settings.background;
+        wgpu::Color {
+            r: b[0],
+            g: b[1],
+            b: b[2],
+            a: b[3],
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn encode_lean(
+        &mut self,
+        gpu: &Gpu,
+        enc: &mut wgpu::CommandEncoder,
+        scene: &Scene,
+        frame: &wgpu::Buffer,
+        object: &wgpu::Buffer,
+        material: &wgpu::Buffer,
+        mode: Mode,
+    ) {
+        let t = self.lean.take().expect("allocated");
+        let bg0 = Self::frame_group(gpu, &self.pipelines.projection, frame, object);
+        let bg1 = self.material_group(gpu, &self.pipelines.projection, scene, material, true);
+        let clear = wgpu::Color::TRANSPARENT;
+        let projection = self.pipelines.projection.clone();
+        let background = self.background();
+        self.draw_geometry(
+            enc,
+            "projection",
+            &projection,
+            &[
+                (&t.position.view, clear),
+                (&t.lean.view, clear),
+                (&t.diffuse.view, background),
+            ],
+            [&bg0, &bg1],
+            scene,
+        );
+
+        let (identity, steps) = cascade(&self.settings);
+        let half_taps = self.settings.taps / 2;
+        let lbb = mode == Mode::Lbb;
+        let focus = scene.focus_depth;
+        let (linear, sensitivity, correction) = (
+            self.linear.clone(),
+            self.settings.sensitivity,
+            self.settings.correction,
+        );
+        let make_group = |pipeline: &wgpu::RenderPipeline,
+                          params: &[u8],
+                          src_lean: &wgpu::TextureView,
+                          src_diffuse: &wgpu::TextureView| {
+            let buf = gpu
+                .device
+                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                    label: Some("blur params"),
+                    contents: params,
+                    usage: wgpu::BufferUsages::UNIFORM,
+                });
+            let mut entries = vec![
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: buf.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(src_lean),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::TextureView(src_diffuse),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: wgpu::BindingResource::TextureView(&t.position.view),
+                },
+            ];
+            if !lbb {
+                entries.push(wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: wgpu::BindingResource::Sampler(&linear),
+                });
+            }
+            gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("blur"),
+                layout: &pipeline.get_bind_group_layout(0),
+                entries: &entries,
+            })
+        };
+        let (ph, pv) = if lbb {
+            (self.pipelines.blur_h.clone(), self.pipelines.blur_v.clone())
+        } else {
+            (
+                self.pipelines.jimenez_gbuffer_h.clone(),
+                self.pipelines.jimenez_gbuffer_v.clone(),
+            )
+        };
+        let params = |dir: [f32; 2], sigma: f32, weights: [f32; 4], accumulate: bool| -> Vec<u8> {
+            if lbb {
+                let p = BlurParams {
+                    weights,
+                    direction: dir,
+                    sigma_px: sigma,
+                    step_px: if half_taps > 0 {
+                        3.0 * sigma / half_taps as f32
+                    } else {
+                        0.0
+                    },
+                    sensitivity,
+                    half_taps: if sigma > 0.0 { half_taps } else { 0 },
+                    accumulate: accumulate as u32,
+                    _pad: 0,
+                };
+                bytemuck::bytes_of(&p).to_vec()
+            } else {
+                // Jimenez's kernel has a standard deviation of ~0.35 of its reach, and its
+                // reach scales with 1/depth: match sigma at the object's depth.
+                let p = ControlBlurParams {
+                    weights,
+                    direction: dir,
+                    width_px: sigma * focus / 0.349,
+                    correction,
+                    accumulate: accumulate as u32,
+                    _pad: [0; 3],
+                };
+                bytemuck::bytes_of(&p).to_vec()
+            }
+        };
+        // Identity share of the profile: the unblurred G-buffer, weighted, into the accumulators.
+        let g = make_group(
+            &pv,
+            &params([1.0, 0.0], 0.0, identity, true),
+            &t.lean.view,
+            &t.diffuse.view,
+        );
+        self.fullscreen(
+            enc,
+            "identity",
+            &pv,
+            &g,
+            &[
+                (&t.tmp_lean.view, false),
+                (&t.tmp_diffuse.view, false),
+                (&t.acc_lean.view, false),
+                (&t.acc_diffuse.view, false),
+            ],
+        );
+        for (i, s) in steps.iter().enumerate() {
+            let g = make_group(
+                &ph,
+                &params([1.0, 0.0], s.sigma_px, s.weights, false),
+                &t.lean.view,
+                &t.diffuse.view,
+            );
+            self.fullscreen(
+                enc,
+                &format!("blur {} horizontal", i + 1),
+                &ph,
+                &g,
+                &[(&t.tmp_lean.view, false), (&t.tmp_diffuse.view, false)],
+            );
+            let g = make_group(
+                &pv,
+                &params([0.0, 1.0], s.sigma_px, s.weights, true),
+                &t.tmp_lean.view,
+                &t.tmp_diffuse.view,
+            );
+            self.fullscreen(
+                enc,
+                &format!("blur {} vertical", i + 1),
+                &pv,
+                &g,
+                &[
+                    (&t.lean.view, false),
+                    (&t.diffuse.view, false),
+                    (&t.acc_lean.view, true),
+                    (&t.acc_diffuse.view, true),
+                ],
+            );
+        }
+        let brdf = self.pipelines.brdf.clone();
+        let g = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("brdf"),
+            layout: &brdf.get_bind_group_layout(0),
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: frame.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: material.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::TextureView(&t.position.view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: wgpu::BindingResource::TextureView(&t.acc_lean.view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 4,
+                    resource: wgpu::BindingResource::TextureView(&t.acc_diffuse.view),
+                },
+            ],
+        });
+        let out = self.output.view.clone();
+        self.fullscreen(enc, "brdf", &brdf, &g, &[(&out, false)]);
+        self.lean = Some(t);
+    }
+
+    fn encode_control(
+        &mut self,
+        gpu: &Gpu,
+        enc: &mut wgpu::CommandEncoder,
+        scene: &Scene,
+        frame: &wgpu::Buffer,
+        object: &wgpu::Buffer,
+        material: &wgpu::Buffer,
+    ) {
+        let t = self.control.take().expect("allocated");
+        let forward = self.pipelines.forward.clone();
+        let bg0 = Self::frame_group(gpu, &forward, frame, object);
+        let bg1 = self.material_group(gpu, &forward, scene, material, false);
+        let clear = wgpu::Color::TRANSPARENT;
+        let background = self.background();
+        self.draw_geometry(
+            enc,
+            "lighting",
+            &forward,
+            &[
+                (&t.color.view, background),
+                (&t.specular.view, clear),
+                (&t.depth.view, clear),
+            ],
+            [&bg0, &bg1],
+            scene,
+        );
+        let (identity, steps) = cascade(&self.settings);
+        let focus = scene.focus_depth;
+        let (linear, correction) = (self.linear.clone(), self.settings.correction);
+        let make_group =
+            |pipeline: &wgpu::RenderPipeline, p: ControlBlurParams, src: &wgpu::TextureView| {
+                let buf = gpu
+                    .device
+                    .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                        label: Some("blur params"),
+                        contents: bytemuck::bytes_of(&p),
+                        usage: wgpu::BufferUsages::UNIFORM,
+                    });
+                gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("jimenez"),
+                    layout: &pipeline.get_bind_group_layout(0),
+                    entries: &[
+                        wgpu::BindGroupEntry {
+                            binding: 0,
+                            resource: buf.as_entire_binding(),
+                        },
+                        wgpu::BindGroupEntry {
+                            binding: 1,
+                            resource: wgpu::BindingResource::TextureView(src),
+                        },
+                        // The shared Jimenez kernel reads a second source; C has only colour.
+                        wgpu::BindGroupEntry {
+                            binding: 2,
+                            resource: wgpu::BindingResource::TextureView(src),
+                        },
+                        wgpu::BindGroupEntry {
+                            binding: 3,
+                            resource: wgpu::BindingResource::TextureView(&t.depth.view),
+                        },
+                        wgpu::BindGroupEntry {
+                            binding: 4,
+                            resource: wgpu::BindingResource::Sampler(&linear),
+                        },
+                    ],
+                })
+            };
+        let p = |dir: [f32; 2], sigma: f32, weights: [f32; 4], acc: bool| ControlBlurParams {
+            weights,
+            direction: dir,
+            width_px: sigma * focus / 0.349,
+            correction,
+            accumulate: acc as u32,
+            _pad: [0; 3],
+        };
+        let (ph, pv) = (
+            self.pipelines.jimenez_color_h.clone(),
+            self.pipelines.jimenez_color_v.clone(),
+        );
+        let g = make_group(&pv, p([1.0, 0.0], 0.0, identity, true), &t.color.view);
+        self.fullscreen(
+            enc,
+            "identity",
+            &pv,
+            &g,
+            &[(&t.tmp.view, false), (&t.acc.view, false)],
+        );
+        for (i, s) in steps.iter().enumerate() {
+            let g = make_group(
+                &ph,
+                p([1.0, 0.0], s.sigma_px, s.weights, false),
+                &t.color.view,
+            );
+            self.fullscreen(
+                enc,
+                &format!("blur {} horizontal", i + 1),
+                &ph,
+                &g,
+                &[(&t.tmp.view, false)],
+            );
+            let g = make_group(&pv, p([0.0, 1.0], s.sigma_px, s.weights, true), &t.tmp.view);
+            self.fullscreen(
+                enc,
+                &format!("blur {} vertical", i + 1),
+                &pv,
+                &g,
+                &[(&t.color.view, false), (&t.acc.view, true)],
+            );
+        }
+        let composite = self.pipelines.composite.clone();
+        let g = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("composite"),
+            layout: &composite.get_bind_group_layout(0),
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::TextureView(&t.acc.view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&t.specular.view),
+                },
+            ],
+        });
+        let out = self.output.view.clone();
+        self.fullscreen(enc, "composite", &composite, &g, &[(&out, false)]);
+        self.control = Some(t);
+    }
+
+    /// |a - b| x scale of two rendered images (same size as the renderer).
+    pub fn difference(
+        &mut self,
+        gpu: &Gpu,
+        a: &image::RgbaImage,
+        b: &image::RgbaImage,
+        scale: f32,
+    ) -> image::RgbaImage {
+        let upload = |img: &image::RgbaImage| {
+            let tex = gpu.device.create_texture_with_data(
+                &gpu.queue,
+                &wgpu::TextureDescriptor {
+                    label: Some("diff input"),
+                    size: wgpu::Extent3d {
+                        width: img.width(),
+                        height: img.height(),
+                        depth_or_array_layers: 1,
+                    },
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format: OUTPUT,
+                    usage: wgpu::TextureUsages::TEXTURE_BINDING,
+                    view_formats: &[],
+                },
+                wgpu::util::TextureDataOrder::LayerMajor,
+                img.as_raw(),
+            );
+            tex.create_view(&Default::default())
+        };
+        let (va, vb) = (upload(a), upload(b));
+        let out = target(
+            gpu,
+            "diff",
+            self.width,
+            self.height,
+            wgpu::TextureFormat::Rgba8Unorm,
+        );
+        let params = DiffParams {
+            scale,
+            heat: 0,
+            _pad: [0; 2],
+        };
+        let buf = gpu
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("diff"),
+                contents: bytemuck::bytes_of(&params),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+        let diff = self.pipelines.diff.clone();
+        let g = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("diff"),
+            layout: &diff.get_bind_group_layout(0),
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: buf.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&va),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::TextureView(&vb),
+                },
+            ],
+        });
+        self.timer.reset();
+        let mut enc = gpu.device.create_command_encoder(&Default::default());
+        self.fullscreen(&mut enc, "diff", &diff, &g, &[(&out.view, false)]);
+        gpu.queue.submit([enc.finish()]);
+        let bytes = readback::read_texture(gpu, &out.texture, 4);
+        image::RgbaImage::from_raw(self.width, self.height, bytes).expect("size matches")
+    }
+
+    /// Object coverage of the last LEAN or control frame: white where geometry was drawn.
+    pub fn mask(&self, gpu: &Gpu) -> Option<image::GrayImage> {
+        let (tex, _) = match (&self.lean, &self.control) {
+            (Some(l), _) => (&l.position.texture, 3),
+            (None, Some(c)) => (&c.depth.texture, 0),
+            _ => return None,
+        };
+        let px = if self.position_format == wgpu::TextureFormat::Rgba32Float {
+            readback::read_rgba32f(gpu, tex)
+        } else {
+            readback::read_rgba16f(gpu, tex)
+        };
+        let covered: Vec<u8> = px
+            .iter()
+            .map(|p| {
+                if self.lean.is_some() {
+                    p[3] > 0.5
+                } else {
+                    p[0] > 0.0
+                }
+            })
+            .map(|c| if c { 255 } else { 0 })
+            .collect();
+        image::GrayImage::from_raw(self.width, self.height, covered)
+    }
+
+    /// Raw G-buffer (position, lean, diffuse) of the last LEAN frame, for tests.
+    pub fn gbuffer(&self, gpu: &Gpu) -> Option<[Vec<[f32; 4]>; 3]> {
+        let l = self.lean.as_ref()?;
+        let pos = if self.position_format == wgpu::TextureFormat::Rgba32Float {
+            readback::read_rgba32f(gpu, &l.position.texture)
+        } else {
+            readback::read_rgba16f(gpu, &l.position.texture)
+        };
+        Some([
+            pos,
+            readback::read_rgba16f(gpu, &l.acc_lean.texture),
+            readback::read_rgba16f(gpu, &l.acc_diffuse.texture),
+        ])
+    }
+}

@@ -1,0 +1,83 @@
+//! A scene: one mesh with one material, a camera that frames it, and one point light.
+
+use glam::{Mat4, Vec3};
+use wgpu::util::DeviceExt;
+
+use crate::gpu::Gpu;
+use crate::material::Material;
+use crate::mesh::Mesh;
+
+/// GPU buffers of a mesh.
+pub struct GpuMesh {
+    pub vertices: wgpu::Buffer,
+    pub indices: wgpu::Buffer,
+    pub index_count: u32,
+}
+
+/// Everything a frame draws.
+pub struct Scene {
+    pub mesh: GpuMesh,
+    pub material: Material,
+    /// Object to world.
+    pub model: Mat4,
+    /// World to view.
+    pub view: Mat4,
+    /// Vertical field of view in radians.
+    pub fov_y: f32,
+    pub near: f32,
+    pub far: f32,
+    /// Light position in world space.
+    pub light_pos: Vec3,
+    pub light_color: Vec3,
+    pub ambient: Vec3,
+    /// Distance from the camera to the object's centre (the reference depth of the C blur).
+    pub focus_depth: f32,
+}
+
+impl Scene {
+    /// Frame `mesh` from the front, slightly above, with the light above and to the left of
+    /// the camera (the thesis lights from (-3, 0, -10) toward the object).
+    pub fn framing(gpu: &Gpu, mesh: Mesh, material: Material) -> Self {
+        let (centre, radius) = mesh.bounds();
+        let model =
+            Mat4::from_scale(Vec3::splat(1.0 / radius.max(1e-6))) * Mat4::from_translation(-centre);
+        let eye = Vec3::new(0.0, 0.6, 2.6);
+        let view = Mat4::look_at_rh(eye, Vec3::ZERO, Vec3::Y);
+        let light_pos = Vec3::new(-2.0, 2.5, 3.0);
+        Self {
+            mesh: upload_mesh(gpu, &mesh),
+            material,
+            model,
+            view,
+            fov_y: 40f32.to_radians(),
+            near: 0.1,
+            far: 20.0,
+            light_pos,
+            light_color: Vec3::splat(40.0),
+            ambient: Vec3::splat(0.35),
+            focus_depth: eye.length(),
+        }
+    }
+}
+
+pub fn upload_mesh(gpu: &Gpu, mesh: &Mesh) -> GpuMesh {
+    let vertices = gpu
+        .device
+        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("vertices"),
+            contents: bytemuck::cast_slice(&mesh.vertices),
+            usage: wgpu::BufferUsages::VERTEX,
+        });
+    let indices = gpu
+        .device
+        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("indices"),
+            contents: bytemuck::cast_slice(&mesh.indices),
+            usage: wgpu::BufferUsages::INDEX,
+        });
+    GpuMesh {
+        vertices,
+        indices,
+        index_count: mesh.indices.len() as u32,
+    }
+}

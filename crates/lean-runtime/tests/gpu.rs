@@ -1,0 +1,571 @@
+//! GPU passes against CPU references, on whatever adapter is present (lavapipe in CI).
+//! Without an adapter these tests print a loud SKIPPED line, and fail when
+//! LEANSSS_REQUIRE_GPU=1 (CI sets it).
+
+use glam::{DMat3, DVec2, DVec3, Mat4, Vec2, Vec3};
+use lean_core::eval;
+use lean_core::mip::EdgeMode;
+use lean_core::profile::{Gaussian, Profile};
+use lean_core::storage::{PackedChain, PackedLevel, StorageFormat};
+use lean_runtime::gpu::Gpu;
+use lean_runtime::material::Material;
+use lean_runtime::mesh::Mesh;
+use lean_runtime::renderer::{Mode, Renderer, Settings};
+use lean_runtime::scene::{Scene, upload_mesh};
+
+fn gpu() -> Option<Gpu> {
+    match Gpu::new() {
+        Ok(g) => Some(g),
+        Err(e) => {
+            if std::env::var("LEANSSS_REQUIRE_GPU").is_ok_and(|v| v == "1") {
+                panic!("LEANSSS_REQUIRE_GPU=1 but {e}");
+            }
+            eprintln!("\n*** SKIPPED: GPU test needs an adapter: {e} ***\n");
+            None
+        }
+    }
+}
+
+/// A constant LEAN texture (rgba32f, 4x4 with its chain) of mean slope `b`, covariance `cov`.
+fn constant_lean(b: [f32; 2], cov: [f32; 3]) -> PackedChain {
+    let n = Vec3::new(b[0], b[1], 1.0).normalize();
+    let m = [
+        cov[0] + b[0] * b[0],
+        cov[1] + b[1] * b[1],
+        cov[2] + b[0] * b[1],
+    ];
+    let t1 = [n.x, n.y, n.z, m[2]];
+    let t2 = [b[0], b[1], m[0], m[1]];
+    let bytes = |t: [f32; 4], count: usize| -> Vec<u8> {
+        (0..count)
+            .flat_map(|_| t.iter().flat_map(|v| v.to_le_bytes()))
+            .collect()
+    };
+    let levels = [4u32, 2, 1]
+        .iter()
+        .map(|&s| PackedLevel {
+            width: s,
+            height: s,
+            lean1: bytes(t1, (s * s) as usize),
+            lean2: bytes(t2, (s * s) as usize),
+        })
+        .collect();
+    PackedChain {
+        format: StorageFormat::Rgba32F,
+        scale: 1.0,
+        levels,
+        max_cov_error: 0.0,
+        max_power: 1e6,
+        psd_fixes: 0,
+    }
+}
+
+/// A unit quad in the xy plane facing +z, uv along x and y.
+fn quad() -> Mesh {
+    let p = vec![
+        Vec3::new(-1.0, -1.0, 0.0),
+        Vec3::new(1.0, -1.0, 0.0),
+        Vec3::new(1.0, 1.0, 0.0),
+        Vec3::new(-1.0, 1.0, 0.0),
+    ];
+    let uv = vec![
+        Vec2::new(0.0, 1.0),
+        Vec2::new(1.0, 1.0),
+        Vec2::new(1.0, 0.0),
+        Vec2::new(0.0, 0.0),
+    ];
+    Mesh::from_parts(p, Some(vec![Vec3::Z; 4]), Some(uv), vec![0, 1, 2, 0, 2, 3]).unwrap()
+}
+
+fn flat_color(c: [u8; 4]) -> image::RgbaImage {
+    image::RgbaImage::from_pixel(4, 4, image::Rgba(c))
+}
+
+fn scene(
+    gpu: &Gpu,
+    mesh: Mesh,
+    lean: &PackedChain,
+    color: &image::RgbaImage,
+    model: Mat4,
+) -> Scene {
+    Scene {
+        mesh: upload_mesh(gpu, &mesh),
+        material: Material::from_packed(gpu, lean, 0.0, EdgeMode::Clamp, color),
+        model,
+        view: Mat4::IDENTITY,
+        fov_y: 50f32.to_radians(),
+        near: 0.1,
+        far: 20.0,
+        light_pos: Vec3::new(0.5, 0.8, 1.0),
+        light_color: Vec3::splat(4.0),
+        ambient: Vec3::splat(0.2),
+        focus_depth: 3.0,
+    }
+}
+
+fn identity_profile() -> Profile {
+    Profile {
+        gaussians: vec![Gaussian {
+            variance: 0.0,
+            weights: [1.0; 3],
+        }],
+    }
+}
+
+fn srgb_to_linear(c: u8) -> f64 {
+    let c = c as f64 / 255.0;
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+#[test]
+fn projection_moves_moments_into_the_view_plane_like_the_cpu_reference() {
+    let Some(gpu) = gpu() else { return };
+    let (b, cov) = ([0.15f32, -0.1], [0.02f32, 0.01, 0.004]);
+    let angle = 0.6f32;
+    let model = Mat4::from_translation(Vec3::new(0.0, 0.0, -3.0)) * Mat4::from_rotation_y(angle);
+    let s = scene(
+        &gpu,
+        quad(),
+        &constant_lean(b, cov),
+        &flat_color([200, 200, 200, 255]),
+        model,
+    );
+    let settings = Settings {
+        profile: identity_profile(),
+        ..Settings::default()
+    };
+    let base = 1.0 / (settings.specular_power as f64 + 2.0);
+    let mut r = Renderer::new(&gpu, 64, 48, settings);
+    r.render(&gpu, &s, Mode::Lbb).unwrap();
+    let [pos, lean, diffuse] = r.gbuffer(&gpu).unwrap();
+    // The quad's tangent frame in view space: rotation about y.
+    let rot = DMat3::from_rotation_y(angle as f64);
+    let frame = DMat3::from_cols(rot * DVec3::X, rot * DVec3::Y, rot * DVec3::Z);
+    let (mu, sv) = eval::to_view_plane(
+        &frame,
+        DVec2::new(b[0] as f64, b[1] as f64),
+        [cov[0] as f64, cov[1] as f64, cov[2] as f64],
+        base,
+    );
+    let want = [
+        mu.x,
+        mu.y,
+        sv[0] + mu.x * mu.x,
+        sv[1] + mu.y * mu.y,
+        sv[2] + mu.x * mu.y,
+    ];
+    let mut covered = 0;
+    for i in 0..pos.len() {
+        if pos[i][3] < 0.5 {
+            continue;
+        }
+        covered += 1;
+        let got = [
+            lean[i][0],
+            lean[i][1],
+            lean[i][2],
+            lean[i][3],
+            diffuse[i][3],
+        ];
+        for k in 0..5 {
+            assert!(
+                (got[k] as f64 - want[k]).abs() < 2e-3 * (1.0 + want[k].abs()),
+                "pixel {i} channel {k}: GPU {} vs CPU {}",
+                got[k],
+                want[k]
+            );
+        }
+    }
+    assert!(covered > 300, "quad covers {covered} pixels");
+}
+
+#[test]
+fn brdf_output_matches_the_cpu_lobe_evaluated_on_the_gbuffer() {
+    let Some(gpu) = gpu() else { return };
+    let model = Mat4::from_translation(Vec3::new(0.0, 0.0, -2.5)) * Mat4::from_rotation_x(-0.4);
+    let s = scene(
+        &gpu,
+        quad(),
+        &constant_lean([0.05, 0.1], [0.01, 0.02, -0.003]),
+        &flat_color([128, 128, 128, 255]),
+        model,
+    );
+    let mut r = Renderer::new(
+        &gpu,
+        64,
+        48,
+        Settings {
+            profile: identity_profile(),
+            ..Settings::default()
+        },
+    );
+    let frame = r.render(&gpu, &s, Mode::Lbb).unwrap();
+    let [pos, lean, diffuse] = r.gbuffer(&gpu).unwrap();
+    let light = s.light_pos.as_dvec3();
+    let mut checked = 0;
+    for (i, px) in frame.image.pixels().enumerate() {
+        if pos[i][3] < 0.5 {
+            continue;
+        }
+        let p = DVec3::new(pos[i][0] as f64, pos[i][1] as f64, pos[i][2] as f64);
+        let lobe = eval::Lobe::from_moments(
+            DVec2::new(lean[i][0] as f64, lean[i][1] as f64),
+            [lean[i][2] as f64, lean[i][3] as f64, diffuse[i][3] as f64],
+            0.0,
+        );
+        let v = (-p).normalize();
+        let l = (light - p).normalize();
+        let h = (l + v).normalize();
+        let spec =
+            lobe.density(DVec2::new(h.x, h.y) / h.z) * eval::schlick(eval::THESIS_F0, v.dot(h));
+        for c in 0..3 {
+            let want = (diffuse[i][c] as f64 + spec).clamp(0.0, 1.0);
+            let got = srgb_to_linear(px[c]);
+            // 8-bit sRGB output: one step is at most ~1% of the value.
+            assert!(
+                (got - want).abs() < 0.01 * want.max(0.05) + 0.003,
+                "pixel {i} c{c}: GPU {got} vs CPU {want}"
+            );
+        }
+        checked += 1;
+    }
+    assert!(checked > 300);
+}
+
+/// Render with `settings` and return the G-buffer positions and the diffuse accumulator.
+fn blurred_diffuse(
+    gpu: &Gpu,
+    s: &Scene,
+    size: (u32, u32),
+    settings: Settings,
+) -> (Vec<[f32; 4]>, Vec<[f32; 4]>) {
+    let mut r = Renderer::new(gpu, size.0, size.1, settings);
+    r.render(gpu, s, Mode::Lbb).unwrap();
+    let [pos, _, diffuse] = r.gbuffer(gpu).unwrap();
+    (pos, diffuse)
+}
+
+#[test]
+fn bilateral_blur_keeps_a_constant_image_constant() {
+    let Some(gpu) = gpu() else { return };
+    // Facing the camera, a far light: the lit diffuse is almost constant; the blur must not
+    // move it (weights renormalised, no energy lost at the quad's edges).
+    let model =
+        Mat4::from_translation(Vec3::new(0.0, 0.0, -2.0)) * Mat4::from_scale(Vec3::splat(3.0));
+    let mut s = scene(
+        &gpu,
+        quad(),
+        &constant_lean([0.0, 0.0], [0.0, 0.0, 0.0]),
+        &flat_color([180, 120, 90, 255]),
+        model,
+    );
+    s.light_pos = Vec3::new(0.0, 0.0, 1000.0);
+    s.light_color = Vec3::splat(1.0e6);
+    let (pos, sharp) = blurred_diffuse(
+        &gpu,
+        &s,
+        (48, 40),
+        Settings {
+            profile: identity_profile(),
+            ..Settings::default()
+        },
+    );
+    let (_, blurred) = blurred_diffuse(
+        &gpu,
+        &s,
+        (48, 40),
+        Settings {
+            sss_strength: 60.0,
+            ..Settings::default()
+        },
+    );
+    for i in 0..pos.len() {
+        if pos[i][3] > 0.5 {
+            for c in 0..3 {
+                assert!(
+                    (blurred[i][c] - sharp[i][c]).abs() < 2e-3 * sharp[i][c].max(0.1),
+                    "pixel {i}: {} vs {}",
+                    blurred[i][c],
+                    sharp[i][c]
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn bilateral_blur_does_not_bleed_across_a_depth_step_unless_insensitive() {
+    let Some(gpu) = gpu() else { return };
+    // Two quads side by side at depths 2 and 3; the light falloff makes their lit colours
+    // differ, so bleeding shows as a colour change at the step.
+    let near = [
+        Vec3::new(-2.0, -1.0, -2.0),
+        Vec3::new(0.0, -1.0, -2.0),
+        Vec3::new(0.0, 1.0, -2.0),
+        Vec3::new(-2.0, 1.0, -2.0),
+    ];
+    let far = [
+        Vec3::new(0.0, -1.5, -3.0),
+        Vec3::new(3.0, -1.5, -3.0),
+        Vec3::new(3.0, 1.5, -3.0),
+        Vec3::new(0.0, 1.5, -3.0),
+    ];
+    let p: Vec<Vec3> = near.iter().chain(far.iter()).copied().collect();
+    let uv: Vec<Vec2> = (0..8)
+        .map(|i| {
+            [
+                Vec2::new(0.0, 1.0),
+                Vec2::new(1.0, 1.0),
+                Vec2::new(1.0, 0.0),
+                Vec2::new(0.0, 0.0),
+            ][i % 4]
+        })
+        .collect();
+    let mesh = Mesh::from_parts(
+        p,
+        Some(vec![Vec3::Z; 8]),
+        Some(uv),
+        vec![0, 1, 2, 0, 2, 3, 4, 5, 6, 4, 6, 7],
+    )
+    .unwrap();
+    let mut s = scene(
+        &gpu,
+        mesh,
+        &constant_lean([0.0, 0.0], [0.0, 0.0, 0.0]),
+        &flat_color([200, 200, 200, 255]),
+        Mat4::IDENTITY,
+    );
+    s.light_pos = Vec3::new(-1.0, 0.0, 0.0);
+    let size = (64, 32);
+    let (pos, sharp) = blurred_diffuse(
+        &gpu,
+        &s,
+        size,
+        Settings {
+            profile: identity_profile(),
+            ..Settings::default()
+        },
+    );
+    let single = Profile {
+        gaussians: vec![
+            Gaussian {
+                variance: 0.0,
+                weights: [0.0; 3],
+            },
+            Gaussian {
+                variance: 0.01,
+                weights: [1.0; 3],
+            },
+        ],
+    };
+    let blur = |sensitivity: f32| {
+        blurred_diffuse(
+            &gpu,
+            &s,
+            size,
+            Settings {
+                profile: single.clone(),
+                sss_strength: 40.0,
+                sensitivity,
+                ..Settings::default()
+            },
+        )
+        .1
+    };
+    let (sensitive, insensitive) = (blur(10.0), blur(0.0));
+    let w = size.0 as usize;
+    let mut edge = Vec::new();
+    for y in 4..size.1 as usize - 4 {
+        for x in 1..w - 1 {
+            let (i, j) = (y * w + x, y * w + x + 1);
+            if pos[i][3] > 0.5 && pos[j][3] > 0.5 && (pos[i][2] - pos[j][2]).abs() > 0.5 {
+                edge.push(i);
+            }
+        }
+    }
+    assert!(!edge.is_empty(), "found the depth step");
+    let err = |img: &[[f32; 4]]| {
+        edge.iter()
+            .map(|&i| (img[i][0] - sharp[i][0]).abs() / sharp[i][0].max(1e-3))
+            .fold(0.0f32, f32::max)
+    };
+    // The edge pixels keep their colour under the sensitive blur, and visibly change without
+    // the depth weight (so the test can fail).
+    assert!(
+        err(&sensitive) < 0.06,
+        "bleeding with sensitivity 10: {}",
+        err(&sensitive)
+    );
+    assert!(
+        err(&insensitive) > 2.0 * err(&sensitive).max(0.01),
+        "insensitive blur should bleed: {}",
+        err(&insensitive)
+    );
+}
+
+#[test]
+fn separable_blur_matches_a_brute_force_2d_gaussian_on_a_flat_plane() {
+    let Some(gpu) = gpu() else { return };
+    // A checker colour map on a plane facing the camera; one Gaussian of sigma 2 px, 13 taps
+    // (1 px apart), against a brute-force 2D convolution of the unblurred diffuse with the
+    // discrete Gaussian over the same support.
+    let checker = image::RgbaImage::from_fn(8, 8, |x, y| {
+        if (x + y) % 2 == 0 {
+            image::Rgba([230, 200, 180, 255])
+        } else {
+            image::Rgba([40, 60, 90, 255])
+        }
+    });
+    let model =
+        Mat4::from_translation(Vec3::new(0.0, 0.0, -2.0)) * Mat4::from_scale(Vec3::splat(4.0));
+    let s = scene(
+        &gpu,
+        quad(),
+        &constant_lean([0.0, 0.0], [0.0, 0.0, 0.0]),
+        &checker,
+        model,
+    );
+    let size = (40usize, 36usize);
+    let (pos, sharp) = blurred_diffuse(
+        &gpu,
+        &s,
+        (size.0 as u32, size.1 as u32),
+        Settings {
+            profile: identity_profile(),
+            ..Settings::default()
+        },
+    );
+    let sigma_mm = 0.05f64; // x sss_strength 40 = 2 px
+    let single = Profile {
+        gaussians: vec![
+            Gaussian {
+                variance: 0.0,
+                weights: [0.0; 3],
+            },
+            Gaussian {
+                variance: sigma_mm * sigma_mm,
+                weights: [1.0; 3],
+            },
+        ],
+    };
+    let (_, blurred) = blurred_diffuse(
+        &gpu,
+        &s,
+        (size.0 as u32, size.1 as u32),
+        Settings {
+            profile: single,
+            sss_strength: 40.0,
+            taps: 13,
+            sensitivity: 0.0,
+            ..Settings::default()
+        },
+    );
+    let sigma = 2.0f64;
+    let mut worst = 0.0f64;
+    for y in 8..size.1 - 8 {
+        for x in 8..size.0 - 8 {
+            let i = y * size.0 + x;
+            assert!(pos[i][3] > 0.5);
+            let (mut acc, mut wsum) = (0.0f64, 0.0f64);
+            for dy in -6i64..=6 {
+                for dx in -6i64..=6 {
+                    let w = (-((dx * dx + dy * dy) as f64) / (2.0 * sigma * sigma)).exp();
+                    let j = ((y as i64 + dy) as usize) * size.0 + (x as i64 + dx) as usize;
+                    acc += w * sharp[j][0] as f64;
+                    wsum += w;
+                }
+            }
+            let want = acc / wsum;
+            worst = worst.max((blurred[i][0] as f64 - want).abs() / want.max(0.01));
+        }
+    }
+    assert!(
+        worst < 0.01,
+        "separable vs brute force: worst relative error {worst}"
+    );
+}
+
+#[test]
+fn renders_repeat_exactly_and_odd_sizes_work() {
+    let Some(gpu) = gpu() else { return };
+    let s = scene(
+        &gpu,
+        quad(),
+        &constant_lean([0.1, 0.0], [0.01, 0.01, 0.0]),
+        &flat_color([150, 100, 80, 255]),
+        Mat4::from_translation(Vec3::new(0.0, 0.0, -3.0)),
+    );
+    for size in [(1u32, 1u32), (37, 5), (5, 37), (63, 47)] {
+        let mut r = Renderer::new(&gpu, size.0, size.1, Settings::default());
+        for mode in Mode::ALL {
+            let a = r.render(&gpu, &s, mode).unwrap();
+            let b = r.render(&gpu, &s, mode).unwrap();
+            assert_eq!((a.image.width(), a.image.height()), size);
+            assert!(a.image == b.image, "{mode:?} at {size:?} not repeatable");
+            if gpu.timestamps {
+                assert!(!a.passes.is_empty() && a.passes.iter().all(|p| p.1 >= 0.0));
+            }
+        }
+    }
+}
+
+#[test]
+fn only_the_targets_a_mode_needs_are_allocated() {
+    let Some(gpu) = gpu() else { return };
+    let s = scene(
+        &gpu,
+        quad(),
+        &constant_lean([0.0, 0.0], [0.0, 0.0, 0.0]),
+        &flat_color([100, 100, 100, 255]),
+        Mat4::from_translation(Vec3::new(0.0, 0.0, -3.0)),
+    );
+    let mut r = Renderer::new(&gpu, 32, 32, Settings::default());
+    assert_eq!(r.target_bytes(), 0);
+    r.render(&gpu, &s, Mode::C).unwrap();
+    let c_only = r.target_bytes();
+    r.render(&gpu, &s, Mode::Lbb).unwrap();
+    assert!(c_only > 0 && r.target_bytes() > c_only);
+}
+
+#[test]
+fn a_missing_or_mismatched_sidecar_is_a_clear_error() {
+    let Some(gpu) = gpu() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let normal = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/assets/water_normals.png"
+    );
+    let color = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/assets/Marble006_1K-JPG_Color.jpg"
+    );
+    let out = leanbake::bake::Outputs {
+        lean1: dir.path().join("a.dds"),
+        lean2: dir.path().join("b.dds"),
+    };
+    leanbake::bake::bake_file(normal.as_ref(), &out, &Default::default())
+        .map_err(|f| f.error)
+        .unwrap();
+    assert!(Material::load(&gpu, &out.lean1, color.as_ref()).is_ok());
+    // Mismatch: the sidecar claims another size.
+    let side = out.sidecar();
+    let text = std::fs::read_to_string(&side)
+        .unwrap()
+        .replace("\"width\": 512", "\"width\": 256");
+    std::fs::write(&side, text).unwrap();
+    let e = Material::load(&gpu, &out.lean1, color.as_ref())
+        .err()
+        .expect("mismatch is an error")
+        .to_string();
+    assert!(e.contains("a.dds") && e.contains("does not match"), "{e}");
+    std::fs::remove_file(&side).unwrap();
+    let e = Material::load(&gpu, &out.lean1, color.as_ref())
+        .err()
+        .expect("missing is an error")
+        .to_string();
+    assert!(e.contains("a.dds.json"), "{e}");
+}

@@ -1,0 +1,228 @@
+//! Render the example scene in the three modes of the thesis (C, LCB, LBB), headless:
+//!
+//! ```sh
+//! cargo run --release --example render -- --out out/
+//! ```
+//!
+//! Bakes the normal map with the project's own baker, renders each mode, and writes
+//! `c.png`, `lcb.png`, `lbb.png`, `diff_c_lbb.png`, `diff_lcb_lbb.png`, `mask.png` and
+//! `timings.json` (medians over `--frames` frames after one warm-up frame).
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, ValueEnum};
+use lean_core::profile::Profile;
+use lean_runtime::gpu::Gpu;
+use lean_runtime::material::Material;
+use lean_runtime::mesh::Mesh;
+use lean_runtime::renderer::{Mode, Renderer, Settings};
+use lean_runtime::scene::Scene;
+use leanbake::bake::{BakeOptions, Outputs, bake_file};
+use serde::Serialize;
+
+const ASSETS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/assets");
+
+#[derive(Parser)]
+#[command(about = "Render the leansss example scene in modes C, LCB and LBB")]
+struct Args {
+    /// Output folder.
+    #[arg(long, default_value = "out")]
+    out: PathBuf,
+    /// OBJ mesh (default: the shipped spot.obj).
+    #[arg(long)]
+    mesh: Option<PathBuf>,
+    /// Normal map, baked to LEAN with leanbake first.
+    #[arg(long)]
+    normal: Option<PathBuf>,
+    /// Colour map.
+    #[arg(long)]
+    color: Option<PathBuf>,
+    /// Render size WxH.
+    #[arg(long, default_value = "1024x768")]
+    size: String,
+    #[arg(long, value_enum, default_value_t = ModeArg::All)]
+    mode: ModeArg,
+    #[arg(long, value_enum, default_value_t = ProfileArg::Skin)]
+    profile: ProfileArg,
+    /// Pixels per mm of the profile (thesis sssStrength).
+    #[arg(long, default_value_t = 31.5)]
+    sss_strength: f32,
+    /// Depth sensitivity of the bilateral blur.
+    #[arg(long, default_value_t = 10.0)]
+    sensitivity: f32,
+    /// Frames timed per mode (after one warm-up frame).
+    #[arg(long, default_value_t = 20)]
+    frames: usize,
+    /// Full microfacet BRDF instead of the thesis's.
+    #[arg(long)]
+    microfacet: bool,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq)]
+enum ModeArg {
+    C,
+    Lcb,
+    Lbb,
+    All,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ProfileArg {
+    Skin,
+    Marble,
+}
+
+#[derive(Serialize)]
+struct PassTime {
+    name: String,
+    ms: f64,
+}
+
+#[derive(Serialize)]
+struct ModeTimes {
+    passes: Vec<PassTime>,
+    total_ms: f64,
+}
+
+#[derive(Serialize)]
+struct Timings {
+    adapter: String,
+    backend: String,
+    width: u32,
+    height: u32,
+    frames: usize,
+    modes: BTreeMap<String, ModeTimes>,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    v[v.len() / 2]
+}
+
+fn main() -> ExitCode {
+    match run(Args::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
+    let (w, h) = a
+        .size
+        .split_once('x')
+        .and_then(|(w, h)| Some((w.parse::<u32>().ok()?, h.parse::<u32>().ok()?)))
+        .ok_or("--size must be WxH, e.g. 1024x768")?;
+    std::fs::create_dir_all(&a.out)?;
+    let asset = |p: &Option<PathBuf>, default: &str| {
+        p.clone()
+            .unwrap_or_else(|| PathBuf::from(ASSETS).join(default))
+    };
+    let (mesh_path, normal_path, color_path) = (
+        asset(&a.mesh, "spot.obj"),
+        asset(&a.normal, "water_normals.png"),
+        asset(&a.color, "Marble006_1K-JPG_Color.jpg"),
+    );
+
+    // Bake with the project's own baker.
+    let lean = Outputs {
+        lean1: a.out.join("lean1.dds"),
+        lean2: a.out.join("lean2.dds"),
+    };
+    bake_file(&normal_path, &lean, &BakeOptions::default()).map_err(|f| f.error)?;
+
+    let gpu = Gpu::new()?;
+    eprintln!("adapter: {}", gpu.describe());
+    let mesh = Mesh::load_obj(&mesh_path)?;
+    let material = Material::load(&gpu, &lean.lean1, &color_path)?;
+    let scene = Scene::framing(&gpu, mesh, material);
+    let settings = Settings {
+        sss_strength: a.sss_strength,
+        sensitivity: a.sensitivity,
+        profile: match a.profile {
+            ProfileArg::Skin => Profile::skin(),
+            ProfileArg::Marble => Profile::marble(6).profile,
+        },
+        brdf_mode: a.microfacet as u32,
+        ..Settings::default()
+    };
+    let mut renderer = Renderer::new(&gpu, w, h, settings);
+    let modes: Vec<Mode> = match a.mode {
+        ModeArg::All => Mode::ALL.to_vec(),
+        ModeArg::C => vec![Mode::C],
+        ModeArg::Lcb => vec![Mode::Lcb],
+        ModeArg::Lbb => vec![Mode::Lbb],
+    };
+    let mut images = BTreeMap::new();
+    let mut times = BTreeMap::new();
+    for mode in modes {
+        let first = renderer.render(&gpu, &scene, mode)?; // warm-up
+        let mut per_pass: Vec<Vec<f64>> = vec![Vec::new(); first.passes.len()];
+        let mut totals = Vec::new();
+        for _ in 0..a.frames {
+            let f = renderer.render(&gpu, &scene, mode)?;
+            for (i, (_, ms)) in f.passes.iter().enumerate() {
+                per_pass[i].push(*ms);
+            }
+            totals.push(f.passes.iter().map(|p| p.1).sum());
+        }
+        let passes = first
+            .passes
+            .iter()
+            .zip(per_pass)
+            .map(|((name, _), v)| PassTime {
+                name: name.clone(),
+                ms: median(v),
+            })
+            .collect();
+        times.insert(
+            mode.name().to_string(),
+            ModeTimes {
+                passes,
+                total_ms: median(totals),
+            },
+        );
+        let file = a.out.join(format!("{}.png", mode.name().to_lowercase()));
+        first.image.save(&file)?;
+        eprintln!("wrote {}", file.display());
+        if mode != Mode::C {
+            if let Some(mask) = renderer.mask(&gpu) {
+                mask.save(a.out.join("mask.png"))?;
+            }
+        }
+        images.insert(mode, first.image);
+    }
+    for (x, y, name) in [
+        (Mode::C, Mode::Lbb, "diff_c_lbb.png"),
+        (Mode::Lcb, Mode::Lbb, "diff_lcb_lbb.png"),
+    ] {
+        if let (Some(ix), Some(iy)) = (images.get(&x), images.get(&y)) {
+            renderer
+                .difference(&gpu, ix, iy, 4.0)
+                .save(a.out.join(name))?;
+        }
+    }
+    let timings = Timings {
+        adapter: gpu.info.name.clone(),
+        backend: format!("{:?}", gpu.info.backend),
+        width: w,
+        height: h,
+        frames: a.frames,
+        modes: times,
+    };
+    std::fs::write(
+        a.out.join("timings.json"),
+        serde_json::to_string_pretty(&timings)?,
+    )?;
+    if !gpu.timestamps {
+        eprintln!("note: this adapter has no timestamp queries; timings.json holds no pass times");
+    }
+    Ok(())
+}
