@@ -15,11 +15,8 @@ use std::process::ExitCode;
 use clap::{Parser, ValueEnum};
 use lean_core::profile::Profile;
 use lean_runtime::gpu::Gpu;
-use lean_runtime::material::Material;
-use lean_runtime::mesh::Mesh;
 use lean_runtime::renderer::{Mode, Renderer, Settings};
 use lean_runtime::scene::Scene;
-use leanbake::bake::{BakeOptions, Outputs, bake_file};
 use serde::Serialize;
 
 const ASSETS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/assets");
@@ -131,18 +128,10 @@ fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
         asset(&a.color, "Marble006_1K-JPG_Color.jpg"),
     );
 
-    // Bake with the project's own baker.
-    let lean = Outputs {
-        lean1: a.out.join("lean1.dds"),
-        lean2: a.out.join("lean2.dds"),
-    };
-    bake_file(&normal_path, &lean, &BakeOptions::default()).map_err(|f| f.error)?;
-
     let gpu = Gpu::new()?;
     eprintln!("adapter: {}", gpu.describe());
-    let mesh = Mesh::load_obj(&mesh_path)?;
-    let material = Material::load(&gpu, &lean.lean1, &color_path)?;
-    let scene = Scene::framing(&gpu, mesh, material);
+    // Bakes the normal map with the project's own baker into the output folder.
+    let scene = Scene::from_files(&gpu, &mesh_path, &normal_path, &color_path, &a.out)?;
     let settings = Settings {
         sss_strength: a.sss_strength,
         sensitivity: a.sensitivity,

@@ -28,6 +28,7 @@
 //! assert_eq!(packed.scale, 1.0);
 //! ```
 
+pub mod accuracy;
 pub mod error;
 pub mod eval;
 pub mod height;

@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use clap::{Args, Parser, ValueEnum};
+use clap::{Args, Parser, Subcommand, ValueEnum};
 
 const EXAMPLES: &str = "\
 Examples:
@@ -12,15 +12,46 @@ Examples:
   leanbake --watch normal.png -o lean1.dds lean2.dds
   leanbake --watch textures/ --pattern '*_n.png' --out-dir baked/
   leanbake bump.png --from-height --height-scale 4 -o lean1.dds lean2.dds
+  leanbake analyze normal.png --base-power 256 --json
 
 Exit codes: 0 success (warnings allowed), 1 a file failed, 2 usage error.";
 
 /// Bake normal maps into LEAN map pairs with full MIP chains.
 #[derive(Debug, Parser)]
-#[command(name = "leanbake", version, about, after_help = EXAMPLES)]
+#[command(name = "leanbake", version, about, after_help = EXAMPLES, args_conflicts_with_subcommands = true)]
 pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
     #[command(flatten)]
     pub bake: BakeArgs,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Compare filtering methods (naive, Toksvig, LEAN in each format) with the ground-truth
+    /// lobe mixture, level by level, with their costs, and recommend a format.
+    Analyze(AnalyzeArgs),
+}
+
+/// `leanbake analyze`.
+#[derive(Debug, Args)]
+pub struct AnalyzeArgs {
+    /// The normal map to analyse.
+    pub input: PathBuf,
+    /// Print the report as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// Base Blinn-Phong exponent S of the material (base variance 1/S).
+    #[arg(long, value_name = "S", default_value_t = 256.0)]
+    pub base_power: f64,
+    /// Error budget for the recommendation: mean relative L2 error at every level.
+    #[arg(long, value_name = "E", default_value_t = 0.05)]
+    pub max_error: f64,
+    /// Texels sampled per level (every texel of smaller levels).
+    #[arg(long, value_name = "N", default_value_t = 1024)]
+    pub samples: usize,
+    #[command(flatten)]
+    pub input_args: InputArgs,
 }
 
 /// How the input is read.

@@ -4,6 +4,7 @@
 //! crash-safe output ([`atomic`]) and the bake pipeline ([`bake`]) behind the `leanbake`
 //! command line. The binary (`src/main.rs`, `src/cli.rs`) only parses and dispatches.
 
+pub mod analyze;
 pub mod atomic;
 pub mod bake;
 pub mod formats;

@@ -14,10 +14,13 @@ use leanbake::watch::{self, Job, WatchTarget};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::cli::{BakeArgs, Cli, Ext, Format, InputArgs, PrecisionArg, Wrap};
+use crate::cli::{AnalyzeArgs, BakeArgs, Cli, Command, Ext, Format, InputArgs, PrecisionArg, Wrap};
 
 /// Run the command; the returned code is the process exit code.
 pub fn run(cli: Cli) -> Result<u8> {
+    if let Some(Command::Analyze(a)) = cli.command {
+        return analyze(a);
+    }
     let args = cli.bake;
     if let Some(n) = args.threads {
         rayon::ThreadPoolBuilder::new()
@@ -341,4 +344,40 @@ fn watch_mode(args: &BakeArgs, opts: BakeOptions) -> Result<u8> {
         print_result(input, r, quiet)
     })?;
     Ok(0)
+}
+
+fn analyze(a: AnalyzeArgs) -> Result<u8> {
+    if !(a.base_power.is_finite() && a.base_power > 0.0) {
+        return Err(Error::Parameter(format!(
+            "--base-power {} must be a positive number",
+            a.base_power
+        )));
+    }
+    let opts = BakeOptions {
+        decode: input_options(&a.input_args),
+        edge: edge(&a.input_args),
+        from_height: a
+            .input_args
+            .from_height
+            .then_some(a.input_args.height_scale),
+        assume_linear: a.input_args.assume_linear,
+        ..BakeOptions::default()
+    };
+    match leanbake::analyze::analyze(&a.input, &opts, a.base_power, a.max_error, a.samples) {
+        Ok(report) => {
+            if a.json {
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&report).expect("report serialises")
+                );
+            } else {
+                print!("{}", leanbake::analyze::to_text(&report));
+            }
+            Ok(0)
+        }
+        Err(f) => {
+            print_result(&a.input, &Err(f), false);
+            Ok(1)
+        }
+    }
 }

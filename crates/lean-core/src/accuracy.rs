@@ -1,0 +1,238 @@
+//! Filtering methods against the ground truth of SPEC section 5: at MIP level `k` a texel's
+//! true lobe is the mixture (average) of its footprint's base-texel lobes, each a Gaussian
+//! with mean `B_i` and covariance `(1/s) I`.
+//!
+//! Methods: `naive` (average normal, renormalised, base variance only), `toksvig` (the
+//! averaged normal's shortening widens the lobe: `ft = |Na| / (|Na| + s (1 - |Na|))`,
+//! `s' = ft s`), and LEAN as stored in each format (decoded as a GPU reads it).
+//!
+//! Error per texel: relative L2 distance between the method's slope density and the
+//! mixture's, `sqrt(sum (p - q)^2) / sqrt(sum q^2)`, over a grid of `GRID x GRID` half-vector
+//! slopes centred on the mixture's mean and reaching `GRID_REACH` of the mixture's standard
+//! deviations (largest axis, base variance included) each way: the grid is fixed in the
+//! mixture's own coordinates, so peaked and wide lobes are resolved alike.
+//!
+//! Large levels and footprints are sampled: at most `samples` texels per level (a fixed
+//! stride, deterministic; fewer on coarse levels, so that texels x footprint stays under
+//! `MAX_PAIRS_PER_LEVEL`, and never fewer than 16) and at most `MAX_COMPONENTS` base texels per
+//! footprint (a fixed stride over it). The subsampled mixture is itself an estimate: for
+//! footprints larger than `MAX_COMPONENTS` its relative L2 noise is roughly
+//! `0.3 * sqrt(256 / MAX_COMPONENTS)` ~ 0.1 for i.i.d. slopes (measured: 0.30 with 256).
+
+use glam::DVec2;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::error::Result;
+use crate::eval::Lobe;
+use crate::mip::LeanChain;
+use crate::storage::{PackOptions, PackedChain, StorageFormat};
+
+/// Grid points per axis.
+pub const GRID: usize = 32;
+/// Half-width of the grid in mixture standard deviations.
+pub const GRID_REACH: f64 = 4.0;
+/// Base texels used per footprint at most.
+pub const MAX_COMPONENTS: usize = 2048;
+/// Most (texel x component) pairs evaluated per level: bounds the cost of coarse levels.
+pub const MAX_PAIRS_PER_LEVEL: usize = 1 << 19;
+
+/// The methods compared, in report order.
+pub const METHODS: [&str; 6] = [
+    "naive",
+    "toksvig",
+    "lean-f32",
+    "lean-f16",
+    "lean-unorm16",
+    "lean-unorm8",
+];
+
+/// Mean and 99th percentile of one method's per-texel error at one level.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ErrorStats {
+    pub mean: f64,
+    pub p99: f64,
+}
+
+/// One MIP level's errors.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LevelReport {
+    pub level: usize,
+    pub size: [u32; 2],
+    /// Texels evaluated (all of them when the level is small).
+    pub sampled: usize,
+    /// Per method (keys of [`METHODS`]).
+    pub methods: std::collections::BTreeMap<String, ErrorStats>,
+}
+
+/// The stored LEAN chains for every format, decoded.
+pub struct StoredFormats {
+    pub formats: Vec<(StorageFormat, PackedChain)>,
+}
+
+impl StoredFormats {
+    /// Pack the chain in every format (pure moments).
+    pub fn pack(chain: &LeanChain) -> Result<Self> {
+        let formats = [
+            StorageFormat::Rgba32F,
+            StorageFormat::Rgba16F,
+            StorageFormat::Rgba16Unorm,
+            StorageFormat::Rgba8Unorm,
+        ]
+        .into_iter()
+        .map(|f| f.pack_chain(chain, &PackOptions::default()).map(|p| (f, p)))
+        .collect::<Result<_>>()?;
+        Ok(Self { formats })
+    }
+}
+
+/// Error of every method at every level (level 0 included: there all methods are exact up
+/// to storage precision).
+pub fn analyze(
+    chain: &LeanChain,
+    stored: &StoredFormats,
+    base_power: f64,
+    samples: usize,
+) -> Vec<LevelReport> {
+    let v = 1.0 / base_power;
+    (0..chain.level_count())
+        .map(|k| {
+            let (w, h) = chain.level_dims(k);
+            let total = w as usize * h as usize;
+            let (bw, bh) = chain.level_dims(0);
+            let footprint_texels = ((bw as usize * bh as usize) / total).clamp(1, MAX_COMPONENTS);
+            let samples = samples.min((MAX_PAIRS_PER_LEVEL / footprint_texels).max(16));
+            let stride = total.div_ceil(samples.max(1)).max(1);
+            let picks: Vec<usize> = (0..total).step_by(stride).collect();
+            let per_texel: Vec<[f64; 6]> = picks
+                .par_iter()
+                .map(|&i| {
+                    let (x, y) = ((i % w as usize) as u32, (i / w as usize) as u32);
+                    texel_errors(chain, stored, k, x, y, v)
+                })
+                .collect();
+            let methods = METHODS
+                .iter()
+                .enumerate()
+                .map(|(m, name)| {
+                    let mut e: Vec<f64> = per_texel.iter().map(|t| t[m]).collect();
+                    e.sort_by(|a, b| a.partial_cmp(b).unwrap());
+                    let mean = e.iter().sum::<f64>() / e.len() as f64;
+                    let p99 = e[((e.len() as f64 * 0.99).ceil() as usize).clamp(1, e.len()) - 1];
+                    (name.to_string(), ErrorStats { mean, p99 })
+                })
+                .collect();
+            LevelReport {
+                level: k,
+                size: [w, h],
+                sampled: picks.len(),
+                methods,
+            }
+        })
+        .collect()
+}
+
+/// Base texels (with weights) under texel (x, y) of level k: the exact area footprint
+/// `[x*W/w, (x+1)*W/w)` in level-0 texels, subsampled to at most `MAX_COMPONENTS`.
+fn footprint(chain: &LeanChain, k: usize, x: u32, y: u32) -> Vec<(DVec2, f64)> {
+    let (bw, bh) = chain.level_dims(0);
+    let (w, h) = chain.level_dims(k);
+    let span = |i: u32, n: u32, base: u32| {
+        let lo = i as f64 * base as f64 / n as f64;
+        let hi = (i + 1) as f64 * base as f64 / n as f64;
+        (lo, hi)
+    };
+    let (x0, x1) = span(x, w, bw);
+    let (y0, y1) = span(y, h, bh);
+    let cover = |lo: f64, hi: f64, j: u32| (hi.min(j as f64 + 1.0) - lo.max(j as f64)).max(0.0);
+    let xs: Vec<u32> = (x0.floor() as u32..(x1.ceil() as u32).min(bw)).collect();
+    let ys: Vec<u32> = (y0.floor() as u32..(y1.ceil() as u32).min(bh)).collect();
+    let n = xs.len() * ys.len();
+    let stride = n.div_ceil(MAX_COMPONENTS).max(1);
+    let mut out = Vec::with_capacity(n.min(MAX_COMPONENTS));
+    for idx in (0..n).step_by(stride) {
+        let (jx, jy) = (xs[idx % xs.len()], ys[idx / xs.len()]);
+        let wgt = cover(x0, x1, jx) * cover(y0, y1, jy);
+        if wgt > 0.0 {
+            let n = chain.normals().get(jx, jy);
+            out.push((
+                DVec2::new(n.x as f64 / n.z as f64, n.y as f64 / n.z as f64),
+                wgt,
+            ));
+        }
+    }
+    out
+}
+
+fn texel_errors(
+    chain: &LeanChain,
+    stored: &StoredFormats,
+    k: usize,
+    x: u32,
+    y: u32,
+    v: f64,
+) -> [f64; 6] {
+    let comps = footprint(chain, k, x, y);
+    let wsum: f64 = comps.iter().map(|c| c.1).sum();
+    // Mixture mean and covariance (for the grid).
+    let mean = comps.iter().fold(DVec2::ZERO, |a, c| a + c.0 * c.1) / wsum;
+    let var = comps
+        .iter()
+        .fold(DVec2::ZERO, |a, c| a + (c.0 - mean) * (c.0 - mean) * c.1)
+        / wsum
+        + DVec2::splat(v);
+    let reach = GRID_REACH * var.x.max(var.y).sqrt();
+    let grid: Vec<DVec2> = (0..GRID * GRID)
+        .map(|i| {
+            let (gx, gy) = ((i % GRID) as f64, (i / GRID) as f64);
+            mean + DVec2::new(
+                gx / (GRID - 1) as f64 * 2.0 - 1.0,
+                gy / (GRID - 1) as f64 * 2.0 - 1.0,
+            ) * reach
+        })
+        .collect();
+    let norm = 1.0 / (2.0 * std::f64::consts::PI * v);
+    let truth: Vec<f64> = grid
+        .iter()
+        .map(|g| {
+            comps
+                .iter()
+                .map(|(b, w)| w * norm * (-(*g - *b).length_squared() / (2.0 * v)).exp())
+                .sum::<f64>()
+                / wsum
+        })
+        .collect();
+    let err = |lobe: &Lobe| {
+        let (mut num, mut den) = (0.0, 0.0);
+        for (g, t) in grid.iter().zip(&truth) {
+            let p = lobe.density(*g);
+            num += (p - t).powi(2);
+            den += t * t;
+        }
+        (num / den.max(1e-300)).sqrt()
+    };
+    // Naive and Toksvig from the mean normal of the footprint (the chain's N).
+    let t = chain.texel_f64(k, x, y);
+    let na = glam::DVec3::new(t[0], t[1], t[2]);
+    let len = na.length().min(1.0);
+    let dir = na / na.length().max(1e-12);
+    let b_naive = DVec2::new(dir.x, dir.y) / dir.z.max(1e-6);
+    let naive = Lobe::from_covariance(b_naive, [0.0; 3], v);
+    let s = 1.0 / v;
+    let ft = len / (len + s * (1.0 - len));
+    let toksvig = Lobe::from_covariance(b_naive, [0.0; 3], 1.0 / (ft * s).max(1e-9));
+    let mut out = [err(&naive), err(&toksvig), 0.0, 0.0, 0.0, 0.0];
+    for (slot, (format, packed)) in stored.formats.iter().enumerate() {
+        let lvl = &packed.levels[k];
+        let bpt = format.bytes_per_texel();
+        let i = (y as usize * lvl.width as usize + x as usize) * bpt;
+        let d = format.decode_texel(packed.scale, &lvl.lean1[i..i + bpt], &lvl.lean2[i..i + bpt]);
+        let lobe = Lobe::from_moments(
+            DVec2::new(d.b[0] as f64, d.b[1] as f64),
+            [d.m_xx as f64, d.m_yy as f64, d.m_xy as f64],
+            v,
+        );
+        out[2 + slot] = err(&lobe);
+    }
+    out
+}

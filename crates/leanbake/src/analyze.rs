@@ -1,0 +1,205 @@
+//! `leanbake analyze`: each filtering method's error against the ground-truth mixture, level by
+//! level, with its cost beside it ("speed against error"), and a format recommendation.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::Instant;
+
+use glam::{DVec2, DVec3};
+use lean_core::accuracy::{self, LevelReport, StoredFormats};
+use lean_core::eval::Lobe;
+use lean_core::mip::{LeanChain, Precision};
+use lean_core::storage::{PackOptions, StorageFormat};
+use serde::Serialize;
+
+use crate::bake::{self, BakeFailure, BakeOptions, Timings};
+
+/// Cost of one method.
+#[derive(Debug, Clone, Serialize)]
+pub struct MethodCost {
+    /// Bake time per megapixel of input (MIP chain + packing; naive and Toksvig: chain of
+    /// normals only), milliseconds.
+    pub bake_ms_per_mpix: f64,
+    /// Bytes per texel of what the method stores (both textures for LEAN).
+    pub bytes_per_texel: usize,
+    /// CPU time of one lobe evaluation (micro-benchmark), nanoseconds.
+    pub eval_ns: f64,
+    /// Largest base specular power the stored data supports (LEAN formats).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_supported_power: Option<f64>,
+}
+
+/// The whole report (`--json` prints it).
+#[derive(Debug, Clone, Serialize)]
+pub struct AnalyzeReport {
+    pub input: String,
+    pub base_power: f64,
+    pub max_error: f64,
+    pub levels: Vec<LevelReport>,
+    pub timing: BTreeMap<String, MethodCost>,
+    /// Smallest format whose mean error stays within `max_error` at every level, if any.
+    pub recommended_format: Option<String>,
+    pub decode: Timings,
+}
+
+fn name_of(f: StorageFormat) -> &'static str {
+    match f {
+        StorageFormat::Rgba32F => "lean-f32",
+        StorageFormat::Rgba16F => "lean-f16",
+        StorageFormat::Rgba16Unorm => "lean-unorm16",
+        StorageFormat::Rgba8Unorm => "lean-unorm8",
+    }
+}
+
+/// Analyse one input.
+pub fn analyze(
+    input: &Path,
+    opts: &BakeOptions,
+    base_power: f64,
+    max_error: f64,
+    samples: usize,
+) -> Result<AnalyzeReport, BakeFailure> {
+    let mut timings = Timings::default();
+    let prepared = bake::prepare(input, opts, &mut timings)?;
+    let chain = prepared.chain;
+    let (w, h) = chain.level_dims(0);
+    let mpix = w as f64 * h as f64 / 1e6;
+
+    // Bake cost: rebuild the chain and pack in each format, timed.
+    let t = Instant::now();
+    let rebuilt = LeanChain::build(chain.normals(), chain.edge(), Precision::F32);
+    let chain_ms = t.elapsed().as_secs_f64() * 1000.0;
+    drop(rebuilt);
+    let mut timing = BTreeMap::new();
+    let mut packs = Vec::new();
+    for f in [
+        StorageFormat::Rgba32F,
+        StorageFormat::Rgba16F,
+        StorageFormat::Rgba16Unorm,
+        StorageFormat::Rgba8Unorm,
+    ] {
+        let t = Instant::now();
+        let p = f
+            .pack_chain(&chain, &PackOptions::default())
+            .map_err(|e| e.with_path(input))?;
+        let pack_ms = t.elapsed().as_secs_f64() * 1000.0;
+        timing.insert(
+            name_of(f).to_string(),
+            MethodCost {
+                bake_ms_per_mpix: (chain_ms + pack_ms) / mpix,
+                bytes_per_texel: 2 * f.bytes_per_texel(),
+                eval_ns: eval_ns(true),
+                max_supported_power: Some(p.max_power),
+            },
+        );
+        packs.push((f, p));
+    }
+    let plain = MethodCost {
+        bake_ms_per_mpix: chain_ms / mpix,
+        bytes_per_texel: 4,
+        eval_ns: eval_ns(false),
+        max_supported_power: None,
+    };
+    timing.insert("naive".into(), plain.clone());
+    timing.insert("toksvig".into(), plain);
+    let stored = StoredFormats { formats: packs };
+    let levels = accuracy::analyze(&chain, &stored, base_power, samples);
+
+    // Smallest first: rgba8 (4 B), rgba16f (8 B, preferred over rgba16 at equal size), rgba16, rgba32f.
+    let recommended_format = [
+        StorageFormat::Rgba8Unorm,
+        StorageFormat::Rgba16F,
+        StorageFormat::Rgba16Unorm,
+        StorageFormat::Rgba32F,
+    ]
+    .into_iter()
+    .find(|f| {
+        levels
+            .iter()
+            .all(|l| l.methods[name_of(*f)].mean <= max_error)
+    })
+    .map(|f| f.name().to_string());
+    Ok(AnalyzeReport {
+        input: input.display().to_string(),
+        base_power,
+        max_error,
+        levels,
+        timing,
+        recommended_format,
+        decode: timings,
+    })
+}
+
+/// Nanoseconds per density evaluation: anisotropic (LEAN) or isotropic lobe, fixed inputs.
+fn eval_ns(anisotropic: bool) -> f64 {
+    let lobe = if anisotropic {
+        Lobe::from_moments(DVec2::new(0.1, -0.05), [0.03, 0.02, -0.004], 1.0 / 256.0)
+    } else {
+        Lobe::from_covariance(DVec2::new(0.1, -0.05), [0.0; 3], 1.0 / 256.0)
+    };
+    let n = 200_000;
+    let t = Instant::now();
+    let mut acc = 0.0;
+    for i in 0..n {
+        let a = i as f64 * 1e-5;
+        let h = DVec3::new(a.sin() * 0.2, a.cos() * 0.2, 1.0).normalize();
+        acc += lobe.ndf(std::hint::black_box(h));
+    }
+    std::hint::black_box(acc);
+    t.elapsed().as_secs_f64() * 1e9 / n as f64
+}
+
+/// The report as a plain-text table.
+pub fn to_text(r: &AnalyzeReport) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{}: base power {}, mean / p99 relative L2 error of the slope density per level",
+        r.input, r.base_power
+    );
+    let _ = write!(s, "{:>5} {:>11} {:>7}", "level", "size", "texels");
+    for m in accuracy::METHODS {
+        let _ = write!(s, " {m:>17}");
+    }
+    let _ = writeln!(s);
+    for l in &r.levels {
+        let _ = write!(
+            s,
+            "{:>5} {:>11} {:>7}",
+            l.level,
+            format!("{}x{}", l.size[0], l.size[1]),
+            l.sampled
+        );
+        for m in accuracy::METHODS {
+            let e = l.methods[m];
+            let _ = write!(s, " {:>8.4}/{:<8.4}", e.mean, e.p99);
+        }
+        let _ = writeln!(s);
+    }
+    let _ = writeln!(
+        s,
+        "\n{:<14} {:>14} {:>10} {:>9} {:>10}",
+        "method", "bake ms/MPix", "bytes/tx", "eval ns", "s_max"
+    );
+    for m in accuracy::METHODS {
+        let c = &r.timing[m];
+        let smax = c
+            .max_supported_power
+            .map_or("-".to_string(), |p| format!("{p:.0}"));
+        let _ = writeln!(
+            s,
+            "{:<14} {:>14.1} {:>10} {:>9.1} {:>10}",
+            m, c.bake_ms_per_mpix, c.bytes_per_texel, c.eval_ns, smax
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nrecommended: {} (smallest format with mean error <= {} at every level)",
+        r.recommended_format
+            .as_deref()
+            .unwrap_or("none meets the budget"),
+        r.max_error
+    );
+    s
+}

@@ -1,0 +1,374 @@
+//! Regenerate docs/RESULTS.md and docs/results/*.png:
+//!
+//! ```sh
+//! cargo run --release --example results
+//! ```
+//!
+//! Renders the thesis scene (the Newell teapot from ../shared/data when present, else the
+//! shipped spot) in C, LCB and LBB, then measures: the halo (colour deviation from the
+//! background in a ring just outside the silhouette), the bleed (how far pixels just inside
+//! the silhouette, and in thin parts, moved toward the background colour compared with the
+//! same mode rendered without SSS), the per-pass GPU times with the LBB/C ratio, and how the
+//! blur cost follows the number of SSS pixels.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use glam::{Mat4, Vec3};
+use lean_core::profile::{Gaussian, Profile};
+use lean_runtime::gpu::Gpu;
+use lean_runtime::renderer::{Frame, Mode, Renderer, Settings};
+use lean_runtime::scene::Scene;
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    v[v.len() / 2]
+}
+
+/// City-block distance (in pixels) to the nearest pixel where `inside(p) != want`.
+fn distance(mask: &[bool], w: usize, h: usize, want: bool) -> Vec<u32> {
+    let inf = u32::MAX / 2;
+    let mut d: Vec<u32> = mask
+        .iter()
+        .map(|&m| if m == want { inf } else { 0 })
+        .collect();
+    for y in 0..h {
+        for x in 0..w {
+            let i = y * w + x;
+            if x > 0 {
+                d[i] = d[i].min(d[i - 1] + 1);
+            }
+            if y > 0 {
+                d[i] = d[i].min(d[i - w] + 1);
+            }
+        }
+    }
+    for y in (0..h).rev() {
+        for x in (0..w).rev() {
+            let i = y * w + x;
+            if x + 1 < w {
+                d[i] = d[i].min(d[i + 1] + 1);
+            }
+            if y + 1 < h {
+                d[i] = d[i].min(d[i + w] + 1);
+            }
+        }
+    }
+    d
+}
+
+/// Shortest of the horizontal and vertical mask runs through each pixel (0 outside).
+fn thickness(mask: &[bool], w: usize, h: usize) -> Vec<usize> {
+    let mut out = vec![0usize; w * h];
+    let run = |idx: &dyn Fn(usize) -> usize, n: usize, out: &mut Vec<usize>| {
+        let mut start = 0;
+        while start < n {
+            if !mask[idx(start)] {
+                start += 1;
+                continue;
+            }
+            let mut end = start;
+            while end < n && mask[idx(end)] {
+                end += 1;
+            }
+            for k in start..end {
+                let i = idx(k);
+                out[i] = if out[i] == 0 {
+                    end - start
+                } else {
+                    out[i].min(end - start)
+                };
+            }
+            start = end;
+        }
+    };
+    for y in 0..h {
+        run(&|x| y * w + x, w, &mut out);
+    }
+    for x in 0..w {
+        run(&|y| y * w + x, h, &mut out);
+    }
+    out
+}
+
+fn rgb(img: &image::RgbaImage, i: usize) -> [f64; 3] {
+    let p = img.as_raw();
+    [0, 1, 2].map(|c| p[4 * i + c] as f64 / 255.0)
+}
+
+struct Metrics {
+    halo: f64,
+    bleed_edge: f64,
+    bleed_thin: f64,
+}
+
+/// Green excess `g - (r + b) / 2` of a pixel: the background is pure green, so background
+/// colour mixed into the object shows as green excess.
+fn green(c: [f64; 3]) -> f64 {
+    c[1] - 0.5 * (c[0] + c[2])
+}
+
+/// Halo: over the ring 1..=4 px outside the silhouette, the mean loss of green excess against
+/// the pure background (object colour spread outward). Bleed: over pixels 1..=3 px inside
+/// (all, and those in parts thinner than 24 px), the mean gain of green excess against the
+/// same mode rendered without SSS (background colour pulled inward).
+fn metrics(
+    img: &image::RgbaImage,
+    sharp: &image::RgbaImage,
+    mask: &[bool],
+    w: usize,
+    h: usize,
+) -> Metrics {
+    let outside = distance(mask, w, h, false);
+    let inside = distance(mask, w, h, true);
+    let thick = thickness(mask, w, h);
+    let (mut halo, mut nh) = (0.0, 0usize);
+    let (mut be, mut ne, mut bt, mut nt) = (0.0, 0usize, 0.0, 0usize);
+    for i in 0..w * h {
+        if !mask[i] && (1..=4).contains(&outside[i]) {
+            halo += (1.0 - green(rgb(img, i))).max(0.0);
+            nh += 1;
+        }
+        if mask[i] && (1..=3).contains(&inside[i]) {
+            let f = (green(rgb(img, i)) - green(rgb(sharp, i))).max(0.0);
+            be += f;
+            ne += 1;
+            if thick[i] <= 24 {
+                bt += f;
+                nt += 1;
+            }
+        }
+    }
+    let avg = |s: f64, n: usize| if n > 0 { s / n as f64 } else { 0.0 };
+    Metrics {
+        halo: avg(halo, nh),
+        bleed_edge: avg(be, ne),
+        bleed_thin: avg(bt, nt),
+    }
+}
+
+fn timed(
+    gpu: &Gpu,
+    r: &mut Renderer,
+    scene: &Scene,
+    mode: Mode,
+    frames: usize,
+) -> (Frame, Vec<(String, f64)>) {
+    let first = r.render(gpu, scene, mode).unwrap();
+    let mut per: Vec<Vec<f64>> = vec![Vec::new(); first.passes.len()];
+    for _ in 0..frames {
+        let f = r.render(gpu, scene, mode).unwrap();
+        for (i, p) in f.passes.iter().enumerate() {
+            per[i].push(p.1);
+        }
+    }
+    let med = first
+        .passes
+        .iter()
+        .zip(per)
+        .map(|((n, _), v)| (n.clone(), if v.is_empty() { 0.0 } else { median(v) }))
+        .collect();
+    (first, med)
+}
+
+fn main() {
+    let out_docs = PathBuf::from(ROOT).join("docs");
+    let img_dir = out_docs.join("results");
+    std::fs::create_dir_all(&img_dir).unwrap();
+    let teapot = PathBuf::from(ROOT).join("../shared/data/models/teapot.obj");
+    let mesh = if teapot.exists() {
+        teapot
+    } else {
+        PathBuf::from(ROOT).join("examples/assets/spot.obj")
+    };
+    let assets = Path::new(ROOT).join("examples/assets");
+    let (w, h, frames) = (1024u32, 768u32, 10usize);
+    let gpu = Gpu::new().expect("a GPU adapter (lavapipe: apt-get install mesa-vulkan-drivers)");
+    let bake = tempdir();
+    let mut scene = Scene::from_files(
+        &gpu,
+        &mesh,
+        &assets.join("water_normals.png"),
+        &assets.join("Marble006_1K-JPG_Color.jpg"),
+        &bake,
+    )
+    .unwrap();
+    let settings = Settings::default();
+    let mut r = Renderer::new(&gpu, w, h, settings.clone());
+    // Halo and bleed are measured against a pure green background.
+    let green_bg = Settings {
+        background: [0.0, 1.0, 0.0, 1.0],
+        ..settings.clone()
+    };
+    let mut green_r = Renderer::new(&gpu, w, h, green_bg.clone());
+    let mut sharp_r = Renderer::new(
+        &gpu,
+        w,
+        h,
+        Settings {
+            profile: Profile {
+                gaussians: vec![Gaussian {
+                    variance: 0.0,
+                    weights: [1.0; 3],
+                }],
+            },
+            ..green_bg
+        },
+    );
+
+    let mut frames_by_mode = BTreeMap::new();
+    let mut times = BTreeMap::new();
+    for mode in Mode::ALL {
+        let (f, t) = timed(&gpu, &mut r, &scene, mode, frames);
+        frames_by_mode.insert(mode, f);
+        times.insert(mode, t);
+    }
+    r.render(&gpu, &scene, Mode::Lbb).unwrap();
+    let mask_img = r.mask(&gpu).unwrap();
+    let mask: Vec<bool> = mask_img.as_raw().iter().map(|&v| v > 127).collect();
+    mask_img.save(img_dir.join("mask.png")).unwrap();
+    let mut table = String::new();
+    let _ = writeln!(
+        table,
+        "Measured on renders with a pure green background (green excess `g - (r+b)/2`, sRGB values in 0..1).\n"
+    );
+    let _ = writeln!(
+        table,
+        "| mode | halo: green lost in the ring 1-4 px outside | bleed: green gained 1-3 px inside | bleed in thin parts (< 24 px) |"
+    );
+    let _ = writeln!(table, "|---|---|---|---|");
+    for mode in Mode::ALL {
+        let f = &frames_by_mode[&mode];
+        let sharp = sharp_r.render(&gpu, &scene, mode).unwrap().image;
+        let on_green = green_r.render(&gpu, &scene, mode).unwrap().image;
+        let m = metrics(&on_green, &sharp, &mask, w as usize, h as usize);
+        let _ = writeln!(
+            table,
+            "| {} | {:.4} | {:.4} | {:.4} |",
+            mode.name(),
+            m.halo,
+            m.bleed_edge,
+            m.bleed_thin
+        );
+        f.image
+            .save(img_dir.join(format!("{}.png", mode.name().to_lowercase())))
+            .unwrap();
+    }
+    for (a, b, name) in [
+        (Mode::C, Mode::Lbb, "diff_c_lbb.png"),
+        (Mode::Lcb, Mode::Lbb, "diff_lcb_lbb.png"),
+    ] {
+        r.difference(
+            &gpu,
+            &frames_by_mode[&a].image,
+            &frames_by_mode[&b].image,
+            4.0,
+        )
+        .save(img_dir.join(name))
+        .unwrap();
+    }
+
+    // Per-pass times.
+    let total = |m: Mode| times[&m].iter().map(|p| p.1).sum::<f64>();
+    let mut passes = String::new();
+    for mode in Mode::ALL {
+        let _ = writeln!(
+            passes,
+            "\n**{}** (total {:.2} ms)\n\n| pass | ms |\n|---|---|",
+            mode.name(),
+            total(mode)
+        );
+        for (n, ms) in &times[&mode] {
+            let _ = writeln!(passes, "| {n} | {ms:.3} |");
+        }
+    }
+
+    // Blur cost against SSS pixels: the object large and small on screen.
+    let blur_ms = |t: &[(String, f64)]| {
+        t.iter()
+            .filter(|p| p.0.starts_with("blur") || p.0 == "identity")
+            .map(|p| p.1)
+            .sum::<f64>()
+    };
+    let mut cost = String::from(
+        "| object scale | SSS pixels | LBB blur passes (ms) | ms per 100k SSS pixels |\n|---|---|---|---|\n",
+    );
+    let base_model = scene.model;
+    for scale in [1.0f32, 0.5, 0.25] {
+        scene.model = Mat4::from_scale(Vec3::splat(scale)) * base_model;
+        let (_, t) = timed(&gpu, &mut r, &scene, Mode::Lbb, frames);
+        let px = r
+            .mask(&gpu)
+            .unwrap()
+            .as_raw()
+            .iter()
+            .filter(|&&v| v > 127)
+            .count();
+        let ms = blur_ms(&t);
+        let _ = writeln!(
+            cost,
+            "| {scale} | {px} | {ms:.2} | {:.3} |",
+            ms / (px.max(1) as f64 / 1e5)
+        );
+    }
+    scene.model = base_model;
+
+    let ratio = total(Mode::Lbb) / total(Mode::C).max(1e-9);
+    let mut doc = String::new();
+    let _ = writeln!(doc, "# Results: C, LCB and LBB\n");
+    let _ = writeln!(
+        doc,
+        "Generated by `cargo run --release --example results` (examples/results.rs); do not edit by hand.\n"
+    );
+    let _ = writeln!(
+        doc,
+        "* Adapter: **{}**; {}x{}, medians over {frames} frames after a warm-up frame.",
+        gpu.describe(),
+        w,
+        h
+    );
+    let _ = writeln!(
+        doc,
+        "* Scene: `{}`, `examples/assets/Marble006_1K-JPG_Color.jpg`, `examples/assets/water_normals.png` baked by leanbake (RGBA16F), d'Eon skin profile, sssStrength {}, sensitivity {}, {} taps, at most {} blurs.",
+        mesh.file_name().unwrap().to_string_lossy(),
+        settings.sss_strength,
+        settings.sensitivity,
+        settings.taps,
+        settings.max_blurs
+    );
+    if !gpu.timestamps {
+        let _ = writeln!(
+            doc,
+            "* This adapter has no timestamp queries: the timing tables are empty."
+        );
+    }
+    let _ = writeln!(
+        doc,
+        "\n![C](results/c.png) ![LCB](results/lcb.png) ![LBB](results/lbb.png)\n\nDifferences (x4): ![C - LBB](results/diff_c_lbb.png) ![LCB - LBB](results/diff_lcb_lbb.png); coverage: ![mask](results/mask.png)\n"
+    );
+    let _ = writeln!(doc, "## Halo and bleed\n\n{table}");
+    let _ = writeln!(
+        doc,
+        "## Per-pass GPU times\n\nLBB / C = **{ratio:.2}** (same run, same adapter). The thesis measured about 3.7x on a GTX 770 (4.8 ms against 1.3 ms).{}\n{passes}",
+        if gpu.info.device_type == wgpu::DeviceType::Cpu {
+            " This adapter is a CPU rasteriser: only the ratio means anything, absolute times are CPU times."
+        } else {
+            ""
+        }
+    );
+    let _ = writeln!(
+        doc,
+        "## Blur cost follows the number of SSS pixels\n\nThe blur returns at once for pixels that do not scatter, so its cost scales with the object's screen coverage:\n\n{cost}"
+    );
+    std::fs::write(out_docs.join("RESULTS.md"), doc).unwrap();
+    println!("wrote docs/RESULTS.md and docs/results/*.png (LBB/C = {ratio:.2})");
+}
+
+fn tempdir() -> PathBuf {
+    let d = std::env::temp_dir().join(format!("leansss-results-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
