@@ -37,6 +37,7 @@ pub mod mip;
 pub mod moments;
 pub mod normal;
 pub mod profile;
+pub mod screen;
 pub mod storage;
 pub mod validate;
 

@@ -569,3 +569,82 @@ fn a_missing_or_mismatched_sidecar_is_a_clear_error() {
         .to_string();
     assert!(e.contains("a.dds.json"), "{e}");
 }
+
+#[test]
+fn lbb_cascade_matches_the_cpu_reference_pixel_by_pixel() {
+    let Some(gpu) = gpu() else { return };
+    use lean_core::screen::{self, Image, Surface};
+    // A tilted, checker-coloured plane: depth varies across it, so the depth weights matter.
+    let checker = image::RgbaImage::from_fn(8, 8, |x, y| {
+        if (x + y) % 2 == 0 {
+            image::Rgba([230, 200, 180, 255])
+        } else {
+            image::Rgba([40, 60, 90, 255])
+        }
+    });
+    let model = Mat4::from_translation(Vec3::new(0.0, 0.0, -2.5))
+        * Mat4::from_rotation_y(0.7)
+        * Mat4::from_scale(Vec3::splat(1.4));
+    let s = scene(
+        &gpu,
+        quad(),
+        &constant_lean([0.0, 0.0], [0.0, 0.0, 0.0]),
+        &checker,
+        model,
+    );
+    let size = (48u32, 40u32);
+    let sharp_settings = Settings {
+        profile: identity_profile(),
+        ..Settings::default()
+    };
+    let (pos, sharp) = blurred_diffuse(&gpu, &s, size, sharp_settings);
+    let settings = Settings {
+        sss_strength: 8.0,
+        ..Settings::default()
+    };
+    let (identity, steps) = lean_runtime::renderer::cascade(&settings);
+    assert!(!steps.is_empty());
+    let (_, gpu_blurred) = blurred_diffuse(&gpu, &s, size, settings.clone());
+    let img = Image {
+        width: size.0 as usize,
+        height: size.1 as usize,
+        data: sharp
+            .iter()
+            .map(|p| [p[0], p[1], p[2]])
+            .collect::<Vec<[f32; 3]>>(),
+    };
+    let surf: Vec<Surface> = pos
+        .iter()
+        .map(|p| Surface {
+            depth: -p[2],
+            scatters: p[3] > 1.5,
+        })
+        .collect();
+    let steps: Vec<(f32, [f32; 3])> = steps
+        .iter()
+        .map(|st| (st.sigma_px, [st.weights[0], st.weights[1], st.weights[2]]))
+        .collect();
+    let cpu = screen::cascade(
+        &img,
+        &surf,
+        [identity[0], identity[1], identity[2]],
+        &steps,
+        settings.taps / 2,
+        settings.sensitivity,
+    );
+    let mut worst = 0.0f32;
+    for i in 0..pos.len() {
+        if surf[i].scatters {
+            for c in 0..3 {
+                worst = worst.max(
+                    (gpu_blurred[i][c] - cpu.data[i][c]).abs() / cpu.data[i][c].abs().max(0.02),
+                );
+            }
+        }
+    }
+    // RGBA16F targets between passes: a few half-float ulps per pass.
+    assert!(
+        worst < 0.01,
+        "GPU vs CPU cascade: worst relative difference {worst}"
+    );
+}

@@ -1,0 +1,125 @@
+//! `leanbake analyze` end to end: the JSON schema of issue 6, read into test-side types, and
+//! the text report.
+
+mod common;
+
+use std::collections::BTreeMap;
+
+use common::*;
+use serde::Deserialize;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Report {
+    input: String,
+    base_power: f64,
+    max_error: f64,
+    levels: Vec<Level>,
+    timing: BTreeMap<String, Cost>,
+    recommended_format: Option<String>,
+    #[allow(dead_code)]
+    decode: serde_json::Value,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Level {
+    level: usize,
+    size: [u32; 2],
+    sampled: usize,
+    methods: BTreeMap<String, Stats>,
+}
+
+#[derive(Deserialize, Clone, Copy)]
+#[serde(deny_unknown_fields)]
+struct Stats {
+    mean: f64,
+    p99: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Cost {
+    bake_ms_per_mpix: f64,
+    bytes_per_texel: usize,
+    eval_ns: f64,
+    #[serde(default)]
+    max_supported_power: Option<f64>,
+}
+
+const METHODS: [&str; 6] = [
+    "naive",
+    "toksvig",
+    "lean-f32",
+    "lean-f16",
+    "lean-unorm16",
+    "lean-unorm8",
+];
+
+#[test]
+fn json_report_follows_the_schema_and_ranks_formats_by_precision() {
+    let input = shared("normal_maps/water_normals.png");
+    let out = leanbake(&[
+        std::ffi::OsStr::new("analyze"),
+        input.as_os_str(),
+        "--json".as_ref(),
+        "--base-power".as_ref(),
+        "128".as_ref(),
+        "--max-error".as_ref(),
+        "0.1".as_ref(),
+    ]);
+    assert_eq!(out.code, 0, "{}", out.stderr);
+    let r: Report = serde_json::from_str(&out.stdout).expect("schema");
+    assert!(r.input.ends_with("water_normals.png"));
+    assert_eq!((r.base_power, r.max_error), (128.0, 0.1));
+    assert_eq!(r.levels.len(), 10);
+    for (k, l) in r.levels.iter().enumerate() {
+        assert_eq!(l.level, k);
+        assert_eq!(l.size, [512 >> k, 512 >> k]);
+        assert!(l.sampled >= 1 && l.sampled <= 1024);
+        for m in METHODS {
+            let s = l.methods[m];
+            assert!(s.mean.is_finite() && s.p99 >= 0.0, "{m}");
+        }
+        // Storage precision orders the LEAN formats (same moments, coarser quantisation).
+        assert!(
+            l.methods["lean-f32"].mean <= l.methods["lean-unorm8"].mean + 1e-9,
+            "level {k}"
+        );
+    }
+    for m in METHODS {
+        let c = &r.timing[m];
+        assert!(c.bake_ms_per_mpix > 0.0 && c.eval_ns > 0.0 && c.bytes_per_texel > 0);
+        assert_eq!(c.max_supported_power.is_some(), m.starts_with("lean"));
+    }
+    assert_eq!(r.timing["lean-unorm8"].bytes_per_texel, 8);
+    assert_eq!(r.timing["lean-f32"].bytes_per_texel, 32);
+    if let Some(f) = &r.recommended_format {
+        assert!(["rgba8", "rgba16f", "rgba16", "rgba32f"].contains(&f.as_str()));
+    }
+}
+
+#[test]
+fn text_report_has_a_row_per_level_and_a_recommendation() {
+    let input = shared("normal_maps/r_normal_map.png");
+    let out = leanbake(&[
+        std::ffi::OsStr::new("analyze"),
+        input.as_os_str(),
+        "--assume-linear".as_ref(),
+    ]);
+    assert_eq!(out.code, 0, "{}", out.stderr);
+    assert!(out.stdout.contains("recommended:"));
+    assert_eq!(
+        out.stdout
+            .lines()
+            .filter(|l| l.trim_start().starts_with(char::is_numeric))
+            .count(),
+        9,
+        "{}",
+        out.stdout
+    );
+    // A bad input is an error naming the file.
+    let out = leanbake(&[std::ffi::OsStr::new("analyze"), "missing.png".as_ref()]);
+    assert_eq!(out.code, 1);
+    assert!(out.stderr.contains("missing.png"));
+}
