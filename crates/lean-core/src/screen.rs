@@ -98,8 +98,8 @@ pub fn cascade<const C: usize>(
         let tmp = bilateral_pass(&cur, surf, (1, 0), sigma, step, half_taps, sensitivity);
         cur = bilateral_pass(&tmp, surf, (0, 1), sigma, step, half_taps, sensitivity);
         for (a, p) in acc.data.iter_mut().zip(&cur.data) {
-            for c in 0..C {
-                a[c] += weights[c] * p[c];
+            for ((a, p), w) in a.iter_mut().zip(p).zip(weights) {
+                *a += w * p;
             }
         }
     }
