@@ -55,14 +55,12 @@ pub fn bilateral_pass<const C: usize>(
                 let dz = (surf[j].depth - zc) * sensitivity;
                 let wt = (-0.5 * d * d / (sigma_px * sigma_px).max(1e-12)).exp()
                     * (-0.5 * dz * dz).exp();
-                for c in 0..C {
-                    acc[c] += wt * src.data[j][c];
+                for (a, v) in acc.iter_mut().zip(src.data[j]) {
+                    *a += wt * v;
                 }
                 wsum += wt;
             }
-            for c in 0..C {
-                out.data[i][c] = acc[c] / wsum;
-            }
+            out.data[i] = acc.map(|a| a / wsum);
         }
     }
     out
