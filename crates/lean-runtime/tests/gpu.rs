@@ -635,10 +635,8 @@ fn lbb_cascade_matches_the_cpu_reference_pixel_by_pixel() {
     let mut worst = 0.0f32;
     for i in 0..pos.len() {
         if surf[i].scatters {
-            for c in 0..3 {
-                worst = worst.max(
-                    (gpu_blurred[i][c] - cpu.data[i][c]).abs() / cpu.data[i][c].abs().max(0.02),
-                );
+            for (g, c) in gpu_blurred[i].iter().zip(cpu.data[i]) {
+                worst = worst.max((g - c).abs() / c.abs().max(0.02));
             }
         }
     }
