@@ -1,0 +1,500 @@
+//! Regenerate docs/ACCURACY.md and docs/accuracy/*.png:
+//!
+//! ```sh
+//! cargo run --release --example accuracy
+//! ```
+//!
+//! 1. `leanbake analyze` on real maps from ../shared/data and on generated hard cases: error
+//!    per MIP level per method, plotted, and a speed-against-error plot.
+//! 2. The SSS cascade (separable Gaussians, as the shaders run it) against a brute-force 2D
+//!    convolution of the full profile on a flat plane, for skin and marble: error against taps
+//!    and number of Gaussians, with CPU timings; the Gaussians the fitter keeps per pixel size.
+//!
+//! Plots need a TrueType font for their labels: DejaVuSans from Debian's fonts-dejavu-core
+//! (/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf); without it the tables are still written.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use lean_core::accuracy::METHODS;
+use lean_core::profile::Profile;
+use lean_core::screen::{self, Image, Surface};
+use leanbake::analyze::{AnalyzeReport, analyze};
+use leanbake::bake::BakeOptions;
+use plotters::prelude::*;
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+const FONT: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
+const BASE_POWER: f64 = 256.0;
+
+fn shared(rel: &str) -> PathBuf {
+    Path::new(ROOT).join("../shared/data").join(rel)
+}
+
+/// Generated hard cases, written as 16-bit PNGs so they go through the same path as real maps.
+fn generated(dir: &Path) -> Vec<(String, PathBuf)> {
+    let mut out = Vec::new();
+    let mut seed = 7u64;
+    let mut normal = move || {
+        let mut u = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        };
+        let (a, b) = (u(), u());
+        (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+    };
+    let write = |name: &str, size: u32, f: &mut dyn FnMut(u32, u32) -> [f64; 3]| {
+        let img = image::ImageBuffer::<image::Rgb<u16>, Vec<u16>>::from_fn(size, size, |x, y| {
+            let n = f(x, y);
+            let l = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+            image::Rgb(n.map(|c| ((c / l * 0.5 + 0.5) * 65535.0).round() as u16))
+        });
+        let p = dir.join(format!("{name}.png"));
+        img.save(&p).unwrap();
+        (name.to_string(), p)
+    };
+    out.push(write("gaussian-slopes-0.3", 256, &mut |_, _| {
+        [normal() * 0.3, normal() * 0.3, 1.0]
+    }));
+    out.push(write("checkerboard-0.8", 256, &mut |x, y| {
+        if (x + y) % 2 == 0 {
+            [0.8, 0.0, 1.0]
+        } else {
+            [-0.8, 0.0, 1.0]
+        }
+    }));
+    out.push(write("grazing-stripes", 128, &mut |x, _| {
+        if x % 2 == 0 {
+            [0.99, 0.0, 0.1]
+        } else {
+            [-0.99, 0.0, 0.1]
+        }
+    }));
+    out
+}
+
+fn level_table(r: &AnalyzeReport) -> String {
+    let mut s = String::from("| level | size |");
+    for m in METHODS {
+        let _ = write!(s, " {m} |");
+    }
+    s.push_str("\n|---|---|");
+    for _ in METHODS {
+        s.push_str("---|");
+    }
+    s.push('\n');
+    for l in &r.levels {
+        let _ = write!(s, "| {} | {}x{} |", l.level, l.size[0], l.size[1]);
+        for m in METHODS {
+            let e = l.methods[m];
+            let _ = write!(s, " {:.3} / {:.3} |", e.mean, e.p99);
+        }
+        s.push('\n');
+    }
+    s
+}
+
+const COLORS: [RGBColor; 6] = [
+    RGBColor(200, 60, 40),
+    RGBColor(230, 150, 30),
+    RGBColor(30, 90, 200),
+    RGBColor(40, 160, 200),
+    RGBColor(60, 160, 60),
+    RGBColor(140, 60, 160),
+];
+
+fn plot_levels(
+    r: &AnalyzeReport,
+    title: &str,
+    path: &Path,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let root = BitMapBackend::new(path, (720, 420)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let max_level = r.levels.len() as f64 - 1.0;
+    let ymax = r
+        .levels
+        .iter()
+        .flat_map(|l| l.methods.values().map(|e| e.mean))
+        .fold(0.0f64, f64::max)
+        .max(1e-3)
+        * 1.1;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 18))
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(56)
+        .build_cartesian_2d(0.0..max_level.max(1.0), 0.0..ymax)?;
+    chart
+        .configure_mesh()
+        .x_desc("MIP level")
+        .y_desc("mean relative L2 error")
+        .draw()?;
+    for (m, color) in METHODS.iter().zip(COLORS) {
+        chart
+            .draw_series(LineSeries::new(
+                r.levels
+                    .iter()
+                    .map(|l| (l.level as f64, l.methods[*m].mean)),
+                color.stroke_width(2),
+            ))?
+            .label(*m)
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
+            });
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
+
+/// Mean error over levels >= 1 against bytes per texel, one point per method.
+fn plot_speed_error(
+    points: &[(String, f64, f64, f64)],
+    path: &Path,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let root = BitMapBackend::new(path, (720, 420)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let ymax = points.iter().map(|p| p.2).fold(0.0f64, f64::max) * 1.2;
+    let xmax = points.iter().map(|p| p.3).fold(0.0f64, f64::max) * 1.15;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            "speed against error (NormalTangentTest, s = 256)",
+            ("sans-serif", 18),
+        )
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(56)
+        .build_cartesian_2d(0.0..xmax, 0.0..ymax)?;
+    chart
+        .configure_mesh()
+        .x_desc("bake cost (ms per megapixel)")
+        .y_desc("mean error, levels >= 1")
+        .draw()?;
+    for ((name, _bytes, err, ms), color) in points.iter().zip(COLORS) {
+        chart.draw_series(std::iter::once(Circle::new((*ms, *err), 6, color.filled())))?;
+        chart.draw_series(std::iter::once(Text::new(
+            name.clone(),
+            (*ms, *err),
+            ("sans-serif", 14),
+        )))?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// The full profile as a 2D kernel at `pixel_mm` per pixel (brute force reference).
+fn brute_force(img: &Image<3>, profile: &Profile, pixel_mm: f64) -> Image<3> {
+    let reach = 3.0
+        * profile
+            .gaussians
+            .iter()
+            .map(|g| g.variance)
+            .fold(0.0, f64::max)
+            .sqrt()
+        / pixel_mm;
+    let r = reach.ceil() as i64;
+    let mut kernel = Vec::new();
+    let mut sum = [0.0f64; 3];
+    for dy in -r..=r {
+        for dx in -r..=r {
+            let d = ((dx * dx + dy * dy) as f64).sqrt() * pixel_mm;
+            // A narrow Gaussian is a delta at this pixel size: put its weight at the centre.
+            let mut w = [0.0; 3];
+            for g in &profile.gaussians {
+                let s = g.variance.sqrt() / pixel_mm;
+                let v = if s < 0.5 {
+                    if dx == 0 && dy == 0 { 1.0 } else { 0.0 }
+                } else {
+                    (-(d * d) / (2.0 * g.variance)).exp() / (2.0 * std::f64::consts::PI * s * s)
+                };
+                for c in 0..3 {
+                    w[c] += g.weights[c] * v;
+                }
+            }
+            for c in 0..3 {
+                sum[c] += w[c];
+            }
+            kernel.push((dx, dy, w));
+        }
+    }
+    let (w, h) = (img.width as i64, img.height as i64);
+    let data = (0..h)
+        .flat_map(|y| (0..w).map(move |x| (x, y)))
+        .map(|(x, y)| {
+            let mut acc = [0.0f64; 3];
+            for (dx, dy, k) in &kernel {
+                let p =
+                    img.data[((y + dy).clamp(0, h - 1) * w + (x + dx).clamp(0, w - 1)) as usize];
+                for c in 0..3 {
+                    acc[c] += k[c] / sum[c] * p[c] as f64;
+                }
+            }
+            acc.map(|v| v as f32)
+        })
+        .collect();
+    Image {
+        width: img.width,
+        height: img.height,
+        data,
+    }
+}
+
+fn rel_l2(a: &Image<3>, b: &Image<3>) -> f64 {
+    let (mut num, mut den) = (0.0f64, 0.0f64);
+    for (p, q) in a.data.iter().zip(&b.data) {
+        for c in 0..3 {
+            num += (p[c] as f64 - q[c] as f64).powi(2);
+            den += (q[c] as f64).powi(2);
+        }
+    }
+    (num / den).sqrt()
+}
+
+fn sss_section(out: &mut String) {
+    let (w, h) = (96usize, 96usize);
+    let img = Image {
+        width: w,
+        height: h,
+        data: (0..w * h)
+            .map(|i| {
+                if ((i % w) / 6 + (i / w) / 6) % 2 == 0 {
+                    [0.9, 0.7, 0.6]
+                } else {
+                    [0.1, 0.15, 0.3]
+                }
+            })
+            .collect::<Vec<[f32; 3]>>(),
+    };
+    let surf = vec![
+        Surface {
+            depth: 1.0,
+            scatters: true
+        };
+        w * h
+    ];
+    let _ = writeln!(
+        out,
+        "\n## Subsurface scattering: separable cascade against brute force\n"
+    );
+    let _ = writeln!(
+        out,
+        "A 96x96 checker (6-pixel squares) on a flat plane facing the camera, convolved (a) by brute force with the full 2D profile and (b) by the separable cascade the shaders run (`lean_core::screen::cascade`, a CPU twin of `blur.wgsl`, tested against the GPU in `crates/lean-runtime/tests/gpu.rs`). Error: relative L2 over the image. Times: this CPU, single-threaded, release build.\n"
+    );
+    for (name, profile, pixel_mm) in [
+        ("skin (d'Eon)", Profile::skin(), 1.0 / 31.5),
+        (
+            "marble (6 Gaussians fitted to Jensen's dipole)",
+            Profile::marble(6).profile,
+            0.5,
+        ),
+    ] {
+        let t = Instant::now();
+        let reference = brute_force(&img, &profile, pixel_mm);
+        let brute_ms = t.elapsed().as_secs_f64() * 1000.0;
+        let _ = writeln!(
+            out,
+            "### {name}, {pixel_mm:.4} mm per pixel (brute force: {brute_ms:.0} ms)\n\n| Gaussians kept (budget) | taps | blurs | error | cascade ms |\n|---|---|---|---|---|"
+        );
+        for budget in [0.0, 0.02, 0.1] {
+            let fit = profile.for_pixel_scale(pixel_mm, budget);
+            let widths = fit.profile.cascade_widths();
+            let identity: [f32; 3] = fit
+                .profile
+                .gaussians
+                .iter()
+                .filter(|g| g.variance == 0.0)
+                .fold([0.0; 3], |a, g| {
+                    std::array::from_fn(|c| a[c] + g.weights[c] as f32)
+                });
+            let steps: Vec<(f32, [f32; 3])> = fit
+                .profile
+                .gaussians
+                .iter()
+                .filter(|g| g.variance > 0.0)
+                .zip(&widths)
+                .map(|(g, wmm)| ((wmm / pixel_mm) as f32, g.weights.map(|v| v as f32)))
+                .collect();
+            for taps in [3u32, 5, 7, 9, 13] {
+                let t = Instant::now();
+                let got = screen::cascade(&img, &surf, identity, &steps, taps / 2, 0.0);
+                let ms = t.elapsed().as_secs_f64() * 1000.0;
+                let _ = writeln!(
+                    out,
+                    "| {} ({budget}) | {taps} | {} | {:.4} | {ms:.1} |",
+                    fit.profile.gaussians.len(),
+                    steps.len(),
+                    rel_l2(&got, &reference)
+                );
+            }
+        }
+        let _ = writeln!(out);
+    }
+    let _ = writeln!(
+        out,
+        "### Gaussians the fitter keeps per pixel size (budget 0.02)\n\n| mm per pixel | skin: Gaussians (blurs) | marble: Gaussians (blurs) |\n|---|---|---|"
+    );
+    let marble = Profile::marble(6).profile;
+    for px in [0.005, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0] {
+        let (s, m) = (
+            Profile::skin().for_pixel_scale(px, 0.02),
+            marble.for_pixel_scale(px, 0.02),
+        );
+        let _ = writeln!(
+            out,
+            "| {px} | {} ({}) | {} ({}) |",
+            s.profile.gaussians.len(),
+            s.profile.cascade_widths().len(),
+            m.profile.gaussians.len(),
+            m.profile.cascade_widths().len()
+        );
+    }
+    let _ = writeln!(
+        out,
+        "\nMarble fit to the dipole (relative 2D L2 error of the normalised profile): {}.",
+        [2usize, 3, 4, 6, 8]
+            .iter()
+            .map(|&k| format!("{k} Gaussians {:.4}", Profile::marble(k).error))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+}
+
+fn main() {
+    let docs = Path::new(ROOT).join("docs");
+    let plots = docs.join("accuracy");
+    std::fs::create_dir_all(&plots).unwrap();
+    let fonts = std::fs::read(FONT).ok().map(|b| {
+        let bytes: &'static [u8] = Box::leak(b.into_boxed_slice());
+        plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).is_ok()
+    });
+    let can_plot = fonts == Some(true);
+    let tmp = std::env::temp_dir().join(format!("leansss-accuracy-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).unwrap();
+    let mut inputs: Vec<(String, PathBuf)> = [
+        "normal_maps/NormalTangentTest_Normal.png",
+        "normal_maps/water_normals.png",
+        "normal_maps/ScratchedGold-Normal.png",
+        "normal_maps/scifi_1_normal.png",
+        "normal_maps/Ground054_1K-JPG_NormalGL.jpg",
+        "pairs/bevy_parallax_cube/cube_normal.png",
+    ]
+    .iter()
+    .map(|f| {
+        (
+            Path::new(f)
+                .file_stem()
+                .unwrap()
+                .to_string_lossy()
+                .into_owned(),
+            shared(f),
+        )
+    })
+    .collect();
+    inputs.extend(generated(&tmp));
+    let opts = BakeOptions {
+        assume_linear: true,
+        ..BakeOptions::default()
+    };
+    let mut doc = String::new();
+    let _ = writeln!(
+        doc,
+        "# Accuracy: speed against error\n\nGenerated by `cargo run --release --example accuracy` (examples/accuracy.rs) on the development machine (2 cores, no GPU); do not edit by hand.\n"
+    );
+    let _ = writeln!(
+        doc,
+        "Each cell: mean / 99th percentile over the sampled texels of the per-texel relative L2 error between the method's slope density and the ground truth (the mixture of the footprint's base lobes, SPEC section 5), base power s = {BASE_POWER}. The grid, the sampling and the methods are documented in `crates/lean-core/src/accuracy.rs` (32x32 half-vector slopes centred on the mixture mean, +-4 mixture standard deviations; at most 1024 texels per level and 2048 base texels per footprint).\n"
+    );
+    let mut speed_points = Vec::new();
+    for (name, path) in &inputs {
+        let t = Instant::now();
+        let r = match analyze(path, &opts, BASE_POWER, 0.05, 512) {
+            Ok(r) => r,
+            Err(f) => {
+                let _ = writeln!(doc, "## {name}\n\nnot analysed: {}\n", f.error);
+                continue;
+            }
+        };
+        let secs = t.elapsed().as_secs_f64();
+        let _ = writeln!(
+            doc,
+            "## {name}\n\nAnalysed in {secs:.1} s. Recommended format (mean error <= 0.05 at every level): **{}**. Largest supported base power: {}.\n",
+            r.recommended_format.as_deref().unwrap_or("none"),
+            METHODS
+                .iter()
+                .filter_map(|m| r.timing[*m]
+                    .max_supported_power
+                    .map(|p| format!("{m} {p:.0}")))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        if can_plot {
+            let file = plots.join(format!("{name}.png"));
+            plot_levels(
+                &r,
+                &format!("{name}: error per MIP level (s = {BASE_POWER})"),
+                &file,
+            )
+            .unwrap();
+            let _ = writeln!(doc, "![{name}](accuracy/{name}.png)\n");
+        }
+        doc.push_str(&level_table(&r));
+        doc.push('\n');
+        if name == "NormalTangentTest_Normal" {
+            for m in METHODS {
+                let errs: Vec<f64> = r.levels[1..].iter().map(|l| l.methods[m].mean).collect();
+                speed_points.push((
+                    m.to_string(),
+                    r.timing[m].bytes_per_texel as f64,
+                    errs.iter().sum::<f64>() / errs.len() as f64,
+                    r.timing[m].bake_ms_per_mpix,
+                ));
+            }
+            let _ = writeln!(
+                doc,
+                "Costs on this map:\n\n| method | bake ms / MPix | bytes / texel | CPU ns / evaluation | s_max |\n|---|---|---|---|---|"
+            );
+            for m in METHODS {
+                let c = &r.timing[m];
+                let _ = writeln!(
+                    doc,
+                    "| {m} | {:.1} | {} | {:.1} | {} |",
+                    c.bake_ms_per_mpix,
+                    c.bytes_per_texel,
+                    c.eval_ns,
+                    c.max_supported_power
+                        .map_or("-".into(), |p| format!("{p:.0}"))
+                );
+            }
+            doc.push('\n');
+        }
+    }
+    if can_plot && !speed_points.is_empty() {
+        plot_speed_error(&speed_points, &plots.join("speed_error.png")).unwrap();
+        let _ = writeln!(
+            doc,
+            "## Speed against error\n\n![speed against error](accuracy/speed_error.png)\n"
+        );
+    }
+    sss_section(&mut doc);
+    let _ = writeln!(
+        doc,
+        "\n## What this means for an artist\n\n* **rgba16f (the default)** matches float32 to the third digit on every map here at s = 256, at half the memory: pick it unless memory is tight.\n* **rgba8** quantises slopes to 1/255 of the map's largest slope: its `s_max` (printed per map above and in every bake's sidecar) is small for maps with steep texels, and its error is large at s = 256. Use it only for rough materials (low s) on gentle maps.\n* **rgba16** (unorm) sits between: exact enough, but rgba16f is as large and better behaved.\n* LEAN matters most at the middle MIP levels of maps whose slopes vary within a footprint (the generated Gaussian-slope map, ScratchedGold's scratches): there naive filtering and Toksvig lose the highlight's width or shape. At the coarsest levels of mostly flat maps with rare steep features (NormalTangentTest, the cube), one Gaussian cannot represent a spike plus a wide tail, and this L2 metric can favour naive filtering; the highlight there is tiny on screen."
+    );
+    std::fs::write(docs.join("ACCURACY.md"), doc).unwrap();
+    let _ = std::fs::remove_dir_all(&tmp);
+    println!(
+        "wrote docs/ACCURACY.md{}",
+        if can_plot {
+            " and docs/accuracy/*.png"
+        } else {
+            " (no font: no plots)"
+        }
+    );
+}
