@@ -13,6 +13,9 @@
 //! Plots need a TrueType font for their labels: DejaVuSans from Debian's fonts-dejavu-core
 //! (/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf); without it the tables are still written.
 
+// Channel loops index three parallel arrays; indices read clearer than zips here.
+#![allow(clippy::needless_range_loop)]
+
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
