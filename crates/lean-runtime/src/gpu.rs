@@ -6,6 +6,7 @@ use crate::{Error, Result};
 
 /// A device, its queue, and what it can do.
 pub struct Gpu {
+    pub adapter: wgpu::Adapter,
     pub device: wgpu::Device,
     pub queue: wgpu::Queue,
     pub info: wgpu::AdapterInfo,
@@ -25,10 +26,18 @@ impl Gpu {
     async fn new_async() -> Result<Self> {
         let instance =
             wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
-        let adapter = match wgpu::util::initialize_adapter_from_env_or_default(&instance, None).await {
+        Self::from_instance(&instance, None).await
+    }
+
+    /// Open a device on `instance`, compatible with `surface` when one is given (windows).
+    pub async fn from_instance(
+        instance: &wgpu::Instance,
+        surface: Option<&wgpu::Surface<'_>>,
+    ) -> Result<Self> {
+        let adapter = match wgpu::util::initialize_adapter_from_env_or_default(instance, surface).await {
             Ok(a) => a,
             Err(_) => instance
-                .request_adapter(&wgpu::RequestAdapterOptions { force_fallback_adapter: true, ..Default::default() })
+                .request_adapter(&wgpu::RequestAdapterOptions { force_fallback_adapter: true, compatible_surface: surface, ..Default::default() })
                 .await
                 .map_err(|e| Error::NoAdapter(format!("{e} (install a Vulkan driver, e.g. apt-get install mesa-vulkan-drivers libvulkan1)")))?,
         };
@@ -53,6 +62,7 @@ impl Gpu {
             .await
             .map_err(|e| Error::Gpu(format!("request_device on {}: {e}", info.name)))?;
         Ok(Self {
+            adapter,
             device,
             queue,
             timestamps: features.contains(wgpu::Features::TIMESTAMP_QUERY),

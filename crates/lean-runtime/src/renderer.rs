@@ -236,6 +236,9 @@ pub struct Renderer {
     pipelines: Pipelines,
     depth: Target,
     output: Target,
+    output_format: wgpu::TextureFormat,
+    /// Where the final pass writes during [`Renderer::render_into`].
+    target_override: Option<wgpu::TextureView>,
     lean: Option<LeanTargets>,
     control: Option<ControlTargets>,
     linear: wgpu::Sampler,
@@ -350,6 +353,19 @@ fn geometry_pipeline(
 impl Renderer {
     /// Build every pipeline; targets are allocated on first use of a mode.
     pub fn new(gpu: &Gpu, width: u32, height: u32, settings: Settings) -> Self {
+        Self::with_output_format(gpu, width, height, settings, OUTPUT)
+    }
+
+    /// As [`Renderer::new`], with the final passes writing `format` (a window surface's
+    /// format, for [`Renderer::render_into`]). `Rgba8UnormSrgb` or `Bgra8UnormSrgb` for
+    /// [`Renderer::render`]'s readback.
+    pub fn with_output_format(
+        gpu: &Gpu,
+        width: u32,
+        height: u32,
+        settings: Settings,
+        format: wgpu::TextureFormat,
+    ) -> Self {
         let position_format = if gpu.float32_filterable {
             wgpu::TextureFormat::Rgba32Float
         } else {
@@ -376,7 +392,7 @@ impl Renderer {
                 "fs_blur_accumulate",
                 &[plain(HDR), plain(HDR), additive(HDR), additive(HDR)],
             ),
-            brdf: fullscreen_pipeline(gpu, &brdf, "fs_brdf", &[plain(OUTPUT)]),
+            brdf: fullscreen_pipeline(gpu, &brdf, "fs_brdf", &[plain(format)]),
             forward: geometry_pipeline(
                 gpu,
                 &control,
@@ -403,7 +419,7 @@ impl Renderer {
                 "fs_blur_gbuffer_accumulate",
                 &[plain(HDR), plain(HDR), additive(HDR), additive(HDR)],
             ),
-            composite: fullscreen_pipeline(gpu, &control, "fs_composite", &[plain(OUTPUT)]),
+            composite: fullscreen_pipeline(gpu, &control, "fs_composite", &[plain(format)]),
             diff: fullscreen_pipeline(
                 gpu,
                 &diff,
@@ -425,7 +441,9 @@ impl Renderer {
             height,
             position_format,
             depth: target(gpu, "depth", width, height, DEPTH),
-            output: target(gpu, "output", width, height, OUTPUT),
+            output: target(gpu, "output", width, height, format),
+            output_format: format,
+            target_override: None,
             lean: None,
             control: None,
             linear: sampler(wgpu::FilterMode::Linear),
@@ -534,8 +552,39 @@ impl Renderer {
         )
     }
 
-    /// Render one frame of `scene` in `mode`.
+    /// Render one frame of `scene` in `mode` and read it back.
     pub fn render(&mut self, gpu: &Gpu, scene: &Scene, mode: Mode) -> Result<Frame> {
+        let passes = self.encode_frame(gpu, scene, mode);
+        let mut bytes = readback::read_texture(gpu, &self.output.texture, 4);
+        if matches!(
+            self.output_format,
+            wgpu::TextureFormat::Bgra8UnormSrgb | wgpu::TextureFormat::Bgra8Unorm
+        ) {
+            for px in bytes.chunks_exact_mut(4) {
+                px.swap(0, 2);
+            }
+        }
+        let image =
+            image::RgbaImage::from_raw(self.width, self.height, bytes).expect("size matches");
+        Ok(Frame { image, passes })
+    }
+
+    /// Render one frame into `view` (e.g. a window's surface texture, of this renderer's
+    /// output format and size); returns the per-pass times.
+    pub fn render_into(
+        &mut self,
+        gpu: &Gpu,
+        scene: &Scene,
+        mode: Mode,
+        view: &wgpu::TextureView,
+    ) -> Vec<(String, f64)> {
+        self.target_override = Some(view.clone());
+        let passes = self.encode_frame(gpu, scene, mode);
+        self.target_override = None;
+        passes
+    }
+
+    fn encode_frame(&mut self, gpu: &Gpu, scene: &Scene, mode: Mode) -> Vec<(String, f64)> {
         match mode {
             Mode::C => self.control_targets(gpu),
             _ => self.lean_targets(gpu),
@@ -559,11 +608,7 @@ impl Renderer {
         }
         self.timer.resolve(&mut enc);
         gpu.queue.submit([enc.finish()]);
-        let passes = self.timer.read(gpu);
-        let bytes = readback::read_texture(gpu, &self.output.texture, 4);
-        let image =
-            image::RgbaImage::from_raw(self.width, self.height, bytes).expect("size matches");
-        Ok(Frame { image, passes })
+        self.timer.read(gpu)
     }
 
     fn draw_geometry(
@@ -924,7 +969,10 @@ impl Renderer {
                 },
             ],
         });
-        let out = self.output.view.clone();
+        let out = self
+            .target_override
+            .clone()
+            .unwrap_or_else(|| self.output.view.clone());
         self.fullscreen(enc, "brdf", &brdf, &g, &[(&out, false)]);
         self.lean = Some(t);
     }
@@ -1053,7 +1101,10 @@ impl Renderer {
                 },
             ],
         });
-        let out = self.output.view.clone();
+        let out = self
+            .target_override
+            .clone()
+            .unwrap_or_else(|| self.output.view.clone());
         self.fullscreen(enc, "composite", &composite, &g, &[(&out, false)]);
         self.control = Some(t);
     }
