@@ -361,7 +361,7 @@ fn main() {
     );
     let _ = writeln!(
         doc,
-        "## Blur cost follows the number of SSS pixels\n\nThe blur returns at once for pixels that do not scatter, so its cost scales with the object's screen coverage:\n\n{cost}"
+        "## Blur cost follows the number of SSS pixels\n\nThe blurs run only inside the object's projected bounding box (a scissor rectangle) and return at once for pixels that do not scatter, so their cost follows the object's screen coverage, above a fixed cost per pass:\n\n{cost}"
     );
     std::fs::write(out_docs.join("RESULTS.md"), doc).unwrap();
     println!("wrote docs/RESULTS.md and docs/results/*.png (LBB/C = {ratio:.2})");

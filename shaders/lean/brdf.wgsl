@@ -46,7 +46,7 @@ fn fs_brdf(@builtin(position) frag: vec4<f32>) -> @location(0) vec4<f32> {
     let lean = textureLoad(lean_tex, c, 0);
     let diffuse = textureLoad(diffuse_tex, c, 0);
     if p.w < 0.5 {
-        return vec4<f32>(diffuse.rgb, 1.0); // background: the clear colour of the diffuse target
+        return vec4<f32>(frame.background.rgb, 1.0);
     }
     let spec = specular(p.xyz, lean.xy, vec3<f32>(lean.z, lean.w, diffuse.a));
     return vec4<f32>(diffuse.rgb + spec, 1.0);

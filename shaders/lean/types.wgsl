@@ -11,6 +11,7 @@ struct Frame {
     light_color: vec4<f32>,     // rgb: light intensity (radiance at distance 1)
     ambient: vec4<f32>,         // rgb: ambient light
     viewport: vec4<f32>,        // width, height, 1/width, 1/height (pixels)
+    background: vec4<f32>,      // rgb: background colour (linear), written where nothing is drawn
 }
 
 // Per object.

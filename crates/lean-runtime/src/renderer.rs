@@ -239,6 +239,9 @@ pub struct Renderer {
     output_format: wgpu::TextureFormat,
     /// Where the final pass writes during [`Renderer::render_into`].
     target_override: Option<wgpu::TextureView>,
+    /// Screen rectangle the blurs run in this frame: the object's projected bounding box
+    /// (pixels outside it do not scatter), so blur cost follows the object's coverage.
+    blur_rect: Option<[u32; 4]>,
     lean: Option<LeanTargets>,
     control: Option<ControlTargets>,
     linear: wgpu::Sampler,
@@ -444,6 +447,7 @@ impl Renderer {
             output: target(gpu, "output", width, height, format),
             output_format: format,
             target_override: None,
+            blur_rect: None,
             lean: None,
             control: None,
             linear: sampler(wgpu::FilterMode::Linear),
@@ -514,6 +518,7 @@ impl Renderer {
                 1.0 / self.width as f32,
                 1.0 / self.height as f32,
             ],
+            background: self.settings.background.map(|c| c as f32),
         };
         let object = uniforms::Object {
             model_view: model_view.to_cols_array_2d(),
@@ -584,7 +589,44 @@ impl Renderer {
         passes
     }
 
+    /// The object's bounding box projected to the screen, in pixels (`None`: whole screen).
+    fn screen_rect(&self, scene: &Scene) -> Option<[u32; 4]> {
+        let aspect = self.width as f32 / self.height as f32;
+        let clip = Mat4::perspective_rh(scene.fov_y, aspect, scene.near, scene.far)
+            * scene.view
+            * scene.model;
+        let (lo, hi) = (scene.mesh.lo, scene.mesh.hi);
+        let (mut min, mut max) = (glam::Vec2::splat(f32::MAX), glam::Vec2::splat(f32::MIN));
+        for i in 0..8 {
+            let p = Vec3::new(
+                if i & 1 == 0 { lo.x } else { hi.x },
+                if i & 2 == 0 { lo.y } else { hi.y },
+                if i & 4 == 0 { lo.z } else { hi.z },
+            );
+            let c = clip * p.extend(1.0);
+            if c.w <= 1e-6 {
+                return None; // a corner behind the camera: no safe bound
+            }
+            let ndc = glam::Vec2::new(c.x, c.y) / c.w;
+            min = min.min(ndc);
+            max = max.max(ndc);
+        }
+        // NDC to pixels (y down), one pixel of margin for rasterisation rounding.
+        let (w, h) = (self.width as f32, self.height as f32);
+        let x0 = (((min.x + 1.0) * 0.5 * w).floor() - 1.0).clamp(0.0, w);
+        let x1 = (((max.x + 1.0) * 0.5 * w).ceil() + 1.0).clamp(0.0, w);
+        let y0 = (((1.0 - max.y) * 0.5 * h).floor() - 1.0).clamp(0.0, h);
+        let y1 = (((1.0 - min.y) * 0.5 * h).ceil() + 1.0).clamp(0.0, h);
+        Some([
+            x0 as u32,
+            y0 as u32,
+            (x1 - x0).max(0.0) as u32,
+            (y1 - y0).max(0.0) as u32,
+        ])
+    }
+
     fn encode_frame(&mut self, gpu: &Gpu, scene: &Scene, mode: Mode) -> Vec<(String, f64)> {
+        self.blur_rect = self.screen_rect(scene);
         match mode {
             Mode::C => self.control_targets(gpu),
             _ => self.lean_targets(gpu),
@@ -667,6 +709,7 @@ impl Renderer {
         pipeline: &wgpu::RenderPipeline,
         bind: &wgpu::BindGroup,
         targets: &[(&wgpu::TextureView, bool)],
+        scissor: Option<[u32; 4]>,
     ) {
         let attachments: Vec<Option<wgpu::RenderPassColorAttachment>> = targets
             .iter()
@@ -696,6 +739,9 @@ impl Renderer {
         });
         pass.set_pipeline(pipeline);
         pass.set_bind_group(0, bind, &[]);
+        if let Some([x, y, w, h]) = scissor {
+            pass.set_scissor_rect(x, y, w, h);
+        }
         pass.draw(0..3, 0..1);
     }
 
@@ -908,6 +954,7 @@ impl Renderer {
                 (&t.acc_lean.view, false),
                 (&t.acc_diffuse.view, false),
             ],
+            self.blur_rect,
         );
         for (i, s) in steps.iter().enumerate() {
             let g = make_group(
@@ -922,6 +969,7 @@ impl Renderer {
                 &ph,
                 &g,
                 &[(&t.tmp_lean.view, false), (&t.tmp_diffuse.view, false)],
+                self.blur_rect,
             );
             let g = make_group(
                 &pv,
@@ -940,6 +988,7 @@ impl Renderer {
                     (&t.acc_lean.view, true),
                     (&t.acc_diffuse.view, true),
                 ],
+                self.blur_rect,
             );
         }
         let brdf = self.pipelines.brdf.clone();
@@ -973,7 +1022,7 @@ impl Renderer {
             .target_override
             .clone()
             .unwrap_or_else(|| self.output.view.clone());
-        self.fullscreen(enc, "brdf", &brdf, &g, &[(&out, false)]);
+        self.fullscreen(enc, "brdf", &brdf, &g, &[(&out, false)], None);
         self.lean = Some(t);
     }
 
@@ -1063,6 +1112,7 @@ impl Renderer {
             &pv,
             &g,
             &[(&t.tmp.view, false), (&t.acc.view, false)],
+            self.blur_rect,
         );
         for (i, s) in steps.iter().enumerate() {
             let g = make_group(
@@ -1076,6 +1126,7 @@ impl Renderer {
                 &ph,
                 &g,
                 &[(&t.tmp.view, false)],
+                self.blur_rect,
             );
             let g = make_group(&pv, p([0.0, 1.0], s.sigma_px, s.weights, true), &t.tmp.view);
             self.fullscreen(
@@ -1084,6 +1135,7 @@ impl Renderer {
                 &pv,
                 &g,
                 &[(&t.color.view, false), (&t.acc.view, true)],
+                self.blur_rect,
             );
         }
         let composite = self.pipelines.composite.clone();
@@ -1099,13 +1151,21 @@ impl Renderer {
                     binding: 1,
                     resource: wgpu::BindingResource::TextureView(&t.specular.view),
                 },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::TextureView(&t.depth.view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: frame.as_entire_binding(),
+                },
             ],
         });
         let out = self
             .target_override
             .clone()
             .unwrap_or_else(|| self.output.view.clone());
-        self.fullscreen(enc, "composite", &composite, &g, &[(&out, false)]);
+        self.fullscreen(enc, "composite", &composite, &g, &[(&out, false)], None);
         self.control = Some(t);
     }
 
@@ -1180,7 +1240,7 @@ impl Renderer {
         });
         self.timer.reset();
         let mut enc = gpu.device.create_command_encoder(&Default::default());
-        self.fullscreen(&mut enc, "diff", &diff, &g, &[(&out.view, false)]);
+        self.fullscreen(&mut enc, "diff", &diff, &g, &[(&out.view, false)], None);
         gpu.queue.submit([enc.finish()]);
         let bytes = readback::read_texture(gpu, &out.texture, 4);
         image::RgbaImage::from_raw(self.width, self.height, bytes).expect("size matches")

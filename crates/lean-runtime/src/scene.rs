@@ -12,6 +12,9 @@ pub struct GpuMesh {
     pub vertices: wgpu::Buffer,
     pub indices: wgpu::Buffer,
     pub index_count: u32,
+    /// Object-space bounding box (for the screen rectangle the blurs are limited to).
+    pub lo: Vec3,
+    pub hi: Vec3,
 }
 
 /// Everything a frame draws.
@@ -98,9 +101,16 @@ pub fn upload_mesh(gpu: &Gpu, mesh: &Mesh) -> GpuMesh {
             contents: bytemuck::cast_slice(&mesh.indices),
             usage: wgpu::BufferUsages::INDEX,
         });
+    let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+    for v in &mesh.vertices {
+        lo = lo.min(v.position.into());
+        hi = hi.max(v.position.into());
+    }
     GpuMesh {
         vertices,
         indices,
         index_count: mesh.indices.len() as u32,
+        lo,
+        hi,
     }
 }

@@ -525,10 +525,22 @@ fn only_the_targets_a_mode_needs_are_allocated() {
     );
     let mut r = Renderer::new(&gpu, 32, 32, Settings::default());
     assert_eq!(r.target_bytes(), 0);
-    r.render(&gpu, &s, Mode::C).unwrap();
+    let c = r.render(&gpu, &s, Mode::C).unwrap();
     let c_only = r.target_bytes();
-    r.render(&gpu, &s, Mode::Lbb).unwrap();
+    let lbb = r.render(&gpu, &s, Mode::Lbb).unwrap();
     assert!(c_only > 0 && r.target_bytes() > c_only);
+    // Outside the object (and outside the blurs' screen rectangle) every mode shows the
+    // background colour.
+    let bg = Settings::default().background;
+    for img in [&c.image, &lbb.image] {
+        let px = img.get_pixel(0, 0);
+        for k in 0..3 {
+            assert!(
+                (srgb_to_linear(px[k]) - bg[k]).abs() < 0.003,
+                "{px:?} vs {bg:?}"
+            );
+        }
+    }
 }
 
 #[test]

@@ -13,6 +13,7 @@ pub struct Frame {
     pub light_color: [f32; 4],
     pub ambient: [f32; 4],
     pub viewport: [f32; 4],
+    pub background: [f32; 4],
 }
 
 /// Per object (`Object`).

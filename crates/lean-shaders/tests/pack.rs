@@ -91,6 +91,7 @@ fn rust_layouts() -> Vec<RustLayout> {
                 ("light_color", offset_of!(Frame, light_color)),
                 ("ambient", offset_of!(Frame, ambient)),
                 ("viewport", offset_of!(Frame, viewport)),
+                ("background", offset_of!(Frame, background)),
             ],
         ),
         (
