@@ -4,7 +4,10 @@
 //! cargo run --release --example render -- --out out/
 //! ```
 //!
-//! Bakes the normal map with the project's own baker, renders each mode, and writes
+//! The default scene is the thesis's: the Newell teapot (read from ../shared/data, whose copy
+//! has no verified licence and is not shipped; the public-domain spot.obj stands in without
+//! it) with the shipped CC0 marble colour map and MIT/Apache water normal map. Bakes the normal
+//! map with the project's own baker, renders each mode, and writes
 //! `c.png`, `lcb.png`, `lbb.png`, `diff_c_lbb.png`, `diff_lcb_lbb.png`, `mask.png` and
 //! `timings.json` (medians over `--frames` frames after one warm-up frame).
 
@@ -27,7 +30,8 @@ struct Args {
     /// Output folder.
     #[arg(long, default_value = "out")]
     out: PathBuf,
-    /// OBJ mesh (default: the shipped spot.obj).
+    /// OBJ mesh (default: the thesis's teapot from ../shared/data/models/teapot.obj when
+    /// present, else the shipped, public-domain spot.obj).
     #[arg(long)]
     mesh: Option<PathBuf>,
     /// Normal map, baked to LEAN with leanbake first.

@@ -14,9 +14,10 @@
 //! ```
 //!
 //! [`gpu`] sets up the device, [`mesh`] and [`material`] load assets, [`scene`] holds camera
-//! and light, [`renderer`] wires the shader pack into the thesis pipeline for the modes C,
+//! and light, [`generate`] builds LEAN maps on the GPU, [`renderer`] wires the shader pack into the thesis pipeline for the modes C,
 //! LCB and LBB, [`timing`] reads GPU timestamps and [`readback`] copies textures to memory.
 
+pub mod generate;
 pub mod gpu;
 pub mod material;
 pub mod mesh;

@@ -4,7 +4,25 @@ use crate::gpu::Gpu;
 
 /// Read a 2D texture's level 0 as raw bytes, tightly packed (`bytes_per_texel` each).
 pub fn read_texture(gpu: &Gpu, texture: &wgpu::Texture, bytes_per_texel: u32) -> Vec<u8> {
-    let (w, h) = (texture.width(), texture.height());
+    read_level(gpu, texture, 0, bytes_per_texel)
+}
+
+/// Read one MIP level of an RGBA32F texture.
+pub fn read_rgba32f_level(gpu: &Gpu, texture: &wgpu::Texture, level: u32) -> Vec<[f32; 4]> {
+    read_level(gpu, texture, level, 16)
+        .chunks_exact(16)
+        .map(|c| {
+            std::array::from_fn(|i| f32::from_le_bytes(c[4 * i..4 * i + 4].try_into().unwrap()))
+        })
+        .collect()
+}
+
+/// Read MIP level `level` as raw bytes, tightly packed.
+pub fn read_level(gpu: &Gpu, texture: &wgpu::Texture, level: u32, bytes_per_texel: u32) -> Vec<u8> {
+    let (w, h) = (
+        (texture.width() >> level).max(1),
+        (texture.height() >> level).max(1),
+    );
     let unpadded = w * bytes_per_texel;
     let padded =
         unpadded.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
@@ -18,7 +36,7 @@ pub fn read_texture(gpu: &Gpu, texture: &wgpu::Texture, bytes_per_texel: u32) ->
     enc.copy_texture_to_buffer(
         wgpu::TexelCopyTextureInfo {
             texture,
-            mip_level: 0,
+            mip_level: level,
             origin: wgpu::Origin3d::ZERO,
             aspect: wgpu::TextureAspect::All,
         },

@@ -1,0 +1,181 @@
+//! LEAN map generation on the GPU (`lean_generate.wgsl`): a normal map to a LEAN pair with its
+//! full MIP chain, for normal maps made at run time. It agrees with `lean-core`'s bake (tested).
+
+use lean_shaders::Pass;
+use lean_shaders::uniforms::GenerateParams;
+use wgpu::util::DeviceExt;
+
+use crate::gpu::Gpu;
+use crate::readback;
+
+/// A generated pair: per level `(width, height, lean1 texels, lean2 texels)`, linear floats.
+pub type GeneratedLevels = Vec<(u32, u32, Vec<[f32; 4]>, Vec<[f32; 4]>)>;
+
+fn storage_texture(gpu: &Gpu, label: &str, w: u32, h: u32, levels: u32) -> wgpu::Texture {
+    gpu.device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width: w,
+            height: h,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: levels,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba32Float,
+        usage: wgpu::TextureUsages::STORAGE_BINDING
+            | wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::COPY_SRC,
+        view_formats: &[],
+    })
+}
+
+fn level_view(t: &wgpu::Texture, level: u32) -> wgpu::TextureView {
+    t.create_view(&wgpu::TextureViewDescriptor {
+        base_mip_level: level,
+        mip_level_count: Some(1),
+        ..Default::default()
+    })
+}
+
+/// Generate the LEAN pair of an 8-bit normal map (unorm RGB, Y-up unless `y_down`).
+pub fn generate(
+    gpu: &Gpu,
+    normal_map: &image::RgbaImage,
+    y_down: bool,
+    z_min: f32,
+) -> GeneratedLevels {
+    let (w, h) = normal_map.dimensions();
+    let count = lean_core::mip::level_count(w, h);
+    let module = gpu
+        .device
+        .create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("lean_generate"),
+            source: wgpu::ShaderSource::Wgsl(Pass::LeanGenerate.source().into()),
+        });
+    let pipeline = |entry: &str| {
+        gpu.device
+            .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(entry),
+                layout: None,
+                module: &module,
+                entry_point: Some(entry),
+                compilation_options: Default::default(),
+                cache: None,
+            })
+    };
+    let (level0, down) = (pipeline("cs_level0"), pipeline("cs_downsample"));
+    let input = gpu.device.create_texture_with_data(
+        &gpu.queue,
+        &wgpu::TextureDescriptor {
+            label: Some("normal map"),
+            size: wgpu::Extent3d {
+                width: w,
+                height: h,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba8Unorm,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        },
+        wgpu::util::TextureDataOrder::LayerMajor,
+        normal_map.as_raw(),
+    );
+    let input_view = input.create_view(&Default::default());
+    let (t1, t2) = (
+        storage_texture(gpu, "lean1", w, h, count),
+        storage_texture(gpu, "lean2", w, h, count),
+    );
+    let mut enc = gpu.device.create_command_encoder(&Default::default());
+    for k in 0..count {
+        let (dw, dh) = (
+            lean_core::mip::level_size(w, k),
+            lean_core::mip::level_size(h, k),
+        );
+        let (sw, sh) = if k == 0 {
+            (w, h)
+        } else {
+            (
+                lean_core::mip::level_size(w, k - 1),
+                lean_core::mip::level_size(h, k - 1),
+            )
+        };
+        let params = GenerateParams {
+            src_size: [sw, sh],
+            dst_size: [dw, dh],
+            y_sign: if y_down { -1.0 } else { 1.0 },
+            z_min,
+            _pad: [0; 2],
+        };
+        let buf = gpu
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("generate"),
+                contents: bytemuck::bytes_of(&params),
+                usage: wgpu::BufferUsages::UNIFORM,
+            });
+        let p = if k == 0 { &level0 } else { &down };
+        let (d1, d2) = (level_view(&t1, k), level_view(&t2, k));
+        let src = if k == 0 {
+            None
+        } else {
+            Some((level_view(&t1, k - 1), level_view(&t2, k - 1)))
+        };
+        let mut entries = vec![
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: buf.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 4,
+                resource: wgpu::BindingResource::TextureView(&d1),
+            },
+            wgpu::BindGroupEntry {
+                binding: 5,
+                resource: wgpu::BindingResource::TextureView(&d2),
+            },
+        ];
+        match &src {
+            None => entries.push(wgpu::BindGroupEntry {
+                binding: 1,
+                resource: wgpu::BindingResource::TextureView(&input_view),
+            }),
+            Some((s1, s2)) => {
+                entries.push(wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::TextureView(s1),
+                });
+                entries.push(wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: wgpu::BindingResource::TextureView(s2),
+                });
+            }
+        }
+        let group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("generate"),
+            layout: &p.get_bind_group_layout(0),
+            entries: &entries,
+        });
+        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("lean_generate"),
+            timestamp_writes: None,
+        });
+        pass.set_pipeline(p);
+        pass.set_bind_group(0, &group, &[]);
+        pass.dispatch_workgroups(dw.div_ceil(8), dh.div_ceil(8), 1);
+    }
+    gpu.queue.submit([enc.finish()]);
+    (0..count)
+        .map(|k| {
+            let (dw, dh) = (
+                lean_core::mip::level_size(w, k),
+                lean_core::mip::level_size(h, k),
+            );
+            let read = |t: &wgpu::Texture| readback::read_rgba32f_level(gpu, t, k);
+            (dw, dh, read(&t1), read(&t2))
+        })
+        .collect()
+}
