@@ -405,10 +405,19 @@ impl Codec {
     /// nudges their codes.
     fn encode_row(&self, row: &[[f64; 8]], out1: &mut [u8], out2: &mut [u8], st: &mut PackStats) {
         let n = row.len() * 8;
-        let t: Vec<f32> = row
-            .iter()
-            .flat_map(|v| (0..8).map(move |c| self.pack(c, v[c]) as f32))
-            .collect();
+        // Flat, pre-sized loops: this is the packer's inner loop.
+        let mut t: Vec<f32> = Vec::with_capacity(n);
+        if self.format.is_float() {
+            for v in row {
+                t.extend(v.iter().map(|&x| x as f32));
+            }
+        } else {
+            for v in row {
+                for (c, &x) in v.iter().enumerate() {
+                    t.push(self.pack(c, x) as f32);
+                }
+            }
+        }
         let mut codes = vec![0u32; n];
         let mut dec = vec![0f32; n];
         match self.format {
