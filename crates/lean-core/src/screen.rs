@@ -103,3 +103,77 @@ pub fn cascade<const C: usize>(
     }
     acc
 }
+
+/// Jimenez et al. 2009's 7-tap kernel (SPEC 7): weights at offsets -1..1 of the step.
+pub const JIMENEZ_WEIGHTS: [f32; 7] = [0.006, 0.061, 0.242, 0.382, 0.242, 0.061, 0.006];
+/// Tap offsets in units of the step.
+pub const JIMENEZ_OFFSETS: [f32; 7] = [-1.0, -0.6667, -0.3333, 0.0, 0.3333, 0.6667, 1.0];
+
+/// Bilinear fetch at pixel-space position `p` (pixel centres at +0.5), clamped to the edge:
+/// what a linear sampler returns.
+fn bilinear<const C: usize>(img: &Image<C>, p: (f32, f32)) -> [f32; C] {
+    let (w, h) = (img.width as i64, img.height as i64);
+    let (fx, fy) = (p.0 - 0.5, p.1 - 0.5);
+    let (x0, y0) = (fx.floor(), fy.floor());
+    let (tx, ty) = (fx - x0, fy - y0);
+    let at = |x: i64, y: i64| img.data[(y.clamp(0, h - 1) * w + x.clamp(0, w - 1)) as usize];
+    let (x0, y0) = (x0 as i64, y0 as i64);
+    let (a, b, c, d) = (
+        at(x0, y0),
+        at(x0 + 1, y0),
+        at(x0, y0 + 1),
+        at(x0 + 1, y0 + 1),
+    );
+    std::array::from_fn(|k| {
+        (a[k] * (1.0 - tx) + b[k] * tx) * (1.0 - ty) + (c[k] * (1.0 - tx) + d[k] * tx) * ty
+    })
+}
+
+/// One pass of `control.wgsl`'s Jimenez blur on a colour image whose alpha is the SSS strength
+/// (`fs_blur_color`): step `dir * strength * width_px / depth` pixels, taps bilinear, taps across
+/// a depth difference lerped back to the centre by `min(0.0125 correction |dz|, 1)`. `depth` is
+/// linear depth per pixel (0: nothing drawn).
+pub fn jimenez_pass(
+    src: &Image<4>,
+    depth: &[f32],
+    dir: (f32, f32),
+    width_px: f32,
+    correction: f32,
+) -> Image<4> {
+    let (w, h) = (src.width, src.height);
+    let mut out = src.clone();
+    for y in 0..h {
+        for x in 0..w {
+            let i = y * w + x;
+            let (centre, dc) = (src.data[i], depth[i]);
+            if centre[3] <= 0.0 || dc <= 0.0 {
+                continue;
+            }
+            let step = (
+                dir.0 * centre[3] * width_px / dc,
+                dir.1 * centre[3] * width_px / dc,
+            );
+            let frag = (x as f32 + 0.5, y as f32 + 0.5);
+            let mut acc = centre.map(|v| v * JIMENEZ_WEIGHTS[3]);
+            for k in (0..7).filter(|&k| k != 3) {
+                let p = (
+                    frag.0 + JIMENEZ_OFFSETS[k] * step.0,
+                    frag.1 + JIMENEZ_OFFSETS[k] * step.1,
+                );
+                let tap = bilinear(src, p);
+                let (qx, qy) = (
+                    (p.0 as i64).clamp(0, w as i64 - 1),
+                    (p.1 as i64).clamp(0, h as i64 - 1),
+                );
+                let s = (0.0125 * correction * (dc - depth[qy as usize * w + qx as usize]).abs())
+                    .min(1.0);
+                for c in 0..4 {
+                    acc[c] += JIMENEZ_WEIGHTS[k] * (tap[c] + (centre[c] - tap[c]) * s);
+                }
+            }
+            acc[3] = centre[3];
+            out.data[i] = acc;
+        }
+    }
+    out
+}

@@ -17,6 +17,7 @@
 //! and light, [`generate`] builds LEAN maps on the GPU, [`renderer`] wires the shader pack into the thesis pipeline for the modes C,
 //! LCB and LBB, [`timing`] reads GPU timestamps and [`readback`] copies textures to memory.
 
+pub mod compute_blur;
 pub mod generate;
 pub mod gpu;
 pub mod material;

@@ -1272,6 +1272,22 @@ impl Renderer {
         image::GrayImage::from_raw(self.width, self.height, covered)
     }
 
+    /// Raw targets of the last control (C) frame: lit colour (a = SSS strength), linear depth
+    /// (in r) and the blur accumulator, for tests.
+    pub fn control_buffers(&self, gpu: &Gpu) -> Option<[Vec<[f32; 4]>; 3]> {
+        let c = self.control.as_ref()?;
+        let depth = if self.position_format == wgpu::TextureFormat::Rgba32Float {
+            readback::read_rgba32f(gpu, &c.depth.texture)
+        } else {
+            readback::read_rgba16f(gpu, &c.depth.texture)
+        };
+        Some([
+            readback::read_rgba16f(gpu, &c.color.texture),
+            depth,
+            readback::read_rgba16f(gpu, &c.acc.texture),
+        ])
+    }
+
     /// Raw G-buffer (position, lean, diffuse) of the last LEAN frame, for tests.
     pub fn gbuffer(&self, gpu: &Gpu) -> Option<[Vec<[f32; 4]>; 3]> {
         let l = self.lean.as_ref()?;

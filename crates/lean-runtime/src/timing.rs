@@ -65,6 +65,16 @@ impl Timer {
         })
     }
 
+    /// Timestamp writes for a compute pass named `name`.
+    pub fn compute_pass(&mut self, name: &str) -> Option<wgpu::ComputePassTimestampWrites<'_>> {
+        let i = self.slot(name)?;
+        Some(wgpu::ComputePassTimestampWrites {
+            query_set: self.set.as_ref()?,
+            beginning_of_pass_write_index: Some(2 * i),
+            end_of_pass_write_index: Some(2 * i + 1),
+        })
+    }
+
     fn slot(&mut self, name: &str) -> Option<u32> {
         self.set.as_ref()?;
         let i = self.names.len() as u32;

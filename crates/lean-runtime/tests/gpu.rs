@@ -2,6 +2,9 @@
 //! Without an adapter these tests print a loud SKIPPED line, and fail when
 //! LEANSSS_REQUIRE_GPU=1 (CI sets it).
 
+// Pixel loops index several parallel buffers (positions, G-buffer, references).
+#![allow(clippy::needless_range_loop)]
+
 use glam::{DMat3, DVec2, DVec3, Mat4, Vec2, Vec3};
 use lean_core::eval;
 use lean_core::mip::EdgeMode;
@@ -727,4 +730,160 @@ fn gpu_lean_generation_agrees_with_the_baker() {
             }
         }
     }
+}
+
+#[test]
+fn compute_blur_matches_the_cpu_reference() {
+    let Some(gpu) = gpu() else { return };
+    use lean_core::screen::{self, Image, Surface};
+    let checker = image::RgbaImage::from_fn(8, 8, |x, y| {
+        if (x + y) % 2 == 0 {
+            image::Rgba([230, 200, 180, 255])
+        } else {
+            image::Rgba([40, 60, 90, 255])
+        }
+    });
+    let model = Mat4::from_translation(Vec3::new(0.0, 0.0, -2.5))
+        * Mat4::from_rotation_y(0.6)
+        * Mat4::from_scale(Vec3::splat(1.3));
+    let s = scene(
+        &gpu,
+        quad(),
+        &constant_lean([0.1, 0.0], [0.01, 0.02, 0.0]),
+        &checker,
+        model,
+    );
+    let (w, h) = (70u32, 50u32);
+    let mut r = Renderer::new(
+        &gpu,
+        w,
+        h,
+        Settings {
+            profile: identity_profile(),
+            ..Settings::default()
+        },
+    );
+    r.render(&gpu, &s, Mode::Lbb).unwrap();
+    let [pos, lean, diffuse] = r.gbuffer(&gpu).unwrap();
+    let surf: Vec<Surface> = pos
+        .iter()
+        .map(|p| Surface {
+            depth: -p[2],
+            scatters: p[3] > 1.5,
+        })
+        .collect();
+    for dir in [[1.0f32, 0.0], [0.0, 1.0]] {
+        let params = lean_shaders::uniforms::BlurParams {
+            weights: [0.0; 4],
+            direction: dir,
+            sigma_px: 3.0,
+            step_px: 3.0,
+            sensitivity: 10.0,
+            half_taps: 3,
+            accumulate: 0,
+            _pad: 0,
+        };
+        let (gl, gd, _) =
+            lean_runtime::compute_blur::blur_pass(&gpu, w, h, [&lean, &diffuse, &pos], params);
+        let step = (dir[0] as i64, dir[1] as i64);
+        for (gpu_out, src) in [(&gl, &lean), (&gd, &diffuse)] {
+            let img = Image {
+                width: w as usize,
+                height: h as usize,
+                data: src.clone(),
+            };
+            let cpu = screen::bilateral_pass(&img, &surf, step, 3.0, 3.0, 3, 10.0);
+            for i in 0..pos.len() {
+                for c in 0..4 {
+                    let (g, e) = (gpu_out[i][c], cpu.data[i][c]);
+                    assert!(
+                        (g - e).abs() < 2e-3 * e.abs().max(0.05),
+                        "dir {dir:?} pixel {i} c{c}: GPU {g} vs CPU {e}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn control_blur_matches_the_cpu_reference() {
+    let Some(gpu) = gpu() else { return };
+    use lean_core::screen::{self, Image};
+    let checker = image::RgbaImage::from_fn(8, 8, |x, y| {
+        if (x + y) % 2 == 0 {
+            image::Rgba([230, 200, 180, 255])
+        } else {
+            image::Rgba([40, 60, 90, 255])
+        }
+    });
+    let model = Mat4::from_translation(Vec3::new(0.0, 0.0, -2.5))
+        * Mat4::from_rotation_y(0.5)
+        * Mat4::from_scale(Vec3::splat(1.2));
+    let s = scene(
+        &gpu,
+        quad(),
+        &constant_lean([0.0, 0.0], [0.0, 0.0, 0.0]),
+        &checker,
+        model,
+    );
+    let (w, h) = (64u32, 48u32);
+    let mut sharp = Renderer::new(
+        &gpu,
+        w,
+        h,
+        Settings {
+            profile: identity_profile(),
+            ..Settings::default()
+        },
+    );
+    sharp.render(&gpu, &s, Mode::C).unwrap();
+    let [color, depth, _] = sharp.control_buffers(&gpu).unwrap();
+    let sigma_mm = 0.08f64;
+    let settings = Settings {
+        sss_strength: 31.5,
+        profile: Profile {
+            gaussians: vec![
+                Gaussian {
+                    variance: 0.0,
+                    weights: [0.0; 3],
+                },
+                Gaussian {
+                    variance: sigma_mm * sigma_mm,
+                    weights: [1.0; 3],
+                },
+            ],
+        },
+        ..Settings::default()
+    };
+    let (_, steps) = lean_runtime::renderer::cascade(&settings);
+    let mut blurred = Renderer::new(&gpu, w, h, settings.clone());
+    blurred.render(&gpu, &s, Mode::C).unwrap();
+    let [_, _, acc] = blurred.control_buffers(&gpu).unwrap();
+    // The renderer's Jimenez width: sigma at the focus depth / 0.349 (the kernel's spread).
+    let width = steps[0].sigma_px * s.focus_depth / 0.349;
+    let d: Vec<f32> = depth.iter().map(|p| p[0]).collect();
+    let img = Image {
+        width: w as usize,
+        height: h as usize,
+        data: color.clone(),
+    };
+    let hpass = screen::jimenez_pass(&img, &d, (1.0, 0.0), width, settings.correction);
+    let vpass = screen::jimenez_pass(&hpass, &d, (0.0, 1.0), width, settings.correction);
+    let mut checked = 0;
+    for i in 0..d.len() {
+        if d[i] > 0.0 && color[i][3] > 0.0 {
+            for c in 0..3 {
+                let (g, e) = (acc[i][c], vpass.data[i][c]);
+                // Hardware bilinear weights are quantised (8 bits on most GPUs) and targets are
+                // RGBA16F: allow ~1.5%.
+                assert!(
+                    (g - e).abs() < 0.015 * e.abs().max(0.05),
+                    "pixel {i} c{c}: GPU {g} vs CPU {e}"
+                );
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked > 300);
 }
