@@ -34,12 +34,19 @@ impl Gpu {
         instance: &wgpu::Instance,
         surface: Option<&wgpu::Surface<'_>>,
     ) -> Result<Self> {
-        let adapter = match wgpu::util::initialize_adapter_from_env_or_default(instance, surface).await {
+        // WGPU_ADAPTER_NAME first; then a real GPU (high performance, unless WGPU_POWER_PREF
+        // says otherwise); then any adapter, software ones included.
+        let power_preference =
+            wgpu::PowerPreference::from_env().unwrap_or(wgpu::PowerPreference::HighPerformance);
+        let adapter = match wgpu::util::initialize_adapter_from_env(instance, surface).await {
             Ok(a) => a,
-            Err(_) => instance
-                .request_adapter(&wgpu::RequestAdapterOptions { force_fallback_adapter: true, compatible_surface: surface, ..Default::default() })
-                .await
-                .map_err(|e| Error::NoAdapter(format!("{e} (install a Vulkan driver, e.g. apt-get install mesa-vulkan-drivers libvulkan1)")))?,
+            Err(_) => match instance.request_adapter(&wgpu::RequestAdapterOptions { power_preference, compatible_surface: surface, force_fallback_adapter: false, ..Default::default() }).await {
+                Ok(a) => a,
+                Err(_) => instance
+                    .request_adapter(&wgpu::RequestAdapterOptions { force_fallback_adapter: true, compatible_surface: surface, ..Default::default() })
+                    .await
+                    .map_err(|e| Error::NoAdapter(format!("{e} (install a Vulkan driver, e.g. apt-get install mesa-vulkan-drivers libvulkan1)")))?,
+            },
         };
         let info = adapter.get_info();
         let available = adapter.features();
