@@ -22,23 +22,17 @@ fn texture(
     format: wgpu::TextureFormat,
     data: Option<&[u8]>,
 ) -> wgpu::Texture {
-    let desc = wgpu::TextureDescriptor {
-        label: Some(label),
-        size: wgpu::Extent3d {
-            width: w,
-            height: h,
-            depth_or_array_layers: 1,
-        },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
+    let desc = crate::gpu::texture_2d(
+        label,
+        w,
+        h,
+        1,
         format,
-        usage: wgpu::TextureUsages::STORAGE_BINDING
+        wgpu::TextureUsages::STORAGE_BINDING
             | wgpu::TextureUsages::TEXTURE_BINDING
             | wgpu::TextureUsages::COPY_SRC
             | wgpu::TextureUsages::RENDER_ATTACHMENT,
-        view_formats: &[],
-    };
+    );
     match data {
         Some(d) => gpu.device.create_texture_with_data(
             &gpu.queue,
@@ -76,20 +70,14 @@ pub fn blur_pass(
     let src_diffuse = texture(gpu, "src diffuse", w, h, f16, Some(&halves(diffuse)));
     let pos = gpu.device.create_texture_with_data(
         &gpu.queue,
-        &wgpu::TextureDescriptor {
-            label: Some("position"),
-            size: wgpu::Extent3d {
-                width: w,
-                height: h,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::Rgba32Float,
-            usage: wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        },
+        &crate::gpu::texture_2d(
+            "position",
+            w,
+            h,
+            1,
+            wgpu::TextureFormat::Rgba32Float,
+            wgpu::TextureUsages::TEXTURE_BINDING,
+        ),
         wgpu::util::TextureDataOrder::LayerMajor,
         &pos_bytes,
     );

@@ -12,22 +12,16 @@ use crate::readback;
 pub type GeneratedLevels = Vec<(u32, u32, Vec<[f32; 4]>, Vec<[f32; 4]>)>;
 
 fn storage_texture(gpu: &Gpu, label: &str, w: u32, h: u32, levels: u32) -> wgpu::Texture {
-    gpu.device.create_texture(&wgpu::TextureDescriptor {
-        label: Some(label),
-        size: wgpu::Extent3d {
-            width: w,
-            height: h,
-            depth_or_array_layers: 1,
-        },
-        mip_level_count: levels,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format: wgpu::TextureFormat::Rgba32Float,
-        usage: wgpu::TextureUsages::STORAGE_BINDING
+    gpu.device.create_texture(&crate::gpu::texture_2d(
+        label,
+        w,
+        h,
+        levels,
+        wgpu::TextureFormat::Rgba32Float,
+        wgpu::TextureUsages::STORAGE_BINDING
             | wgpu::TextureUsages::TEXTURE_BINDING
             | wgpu::TextureUsages::COPY_SRC,
-        view_formats: &[],
-    })
+    ))
 }
 
 fn level_view(t: &wgpu::Texture, level: u32) -> wgpu::TextureView {
@@ -67,20 +61,14 @@ pub fn generate(
     let (level0, down) = (pipeline("cs_level0"), pipeline("cs_downsample"));
     let input = gpu.device.create_texture_with_data(
         &gpu.queue,
-        &wgpu::TextureDescriptor {
-            label: Some("normal map"),
-            size: wgpu::Extent3d {
-                width: w,
-                height: h,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: wgpu::TextureFormat::Rgba8Unorm,
-            usage: wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        },
+        &crate::gpu::texture_2d(
+            "normal map",
+            w,
+            h,
+            1,
+            wgpu::TextureFormat::Rgba8Unorm,
+            wgpu::TextureUsages::TEXTURE_BINDING,
+        ),
         wgpu::util::TextureDataOrder::LayerMajor,
         normal_map.as_raw(),
     );

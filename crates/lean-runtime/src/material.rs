@@ -192,20 +192,14 @@ fn upload_raw(
     levels: &[(u32, u32, Vec<u8>)],
 ) -> wgpu::TextureView {
     let (w, h, _) = levels[0];
-    let tex = gpu.device.create_texture(&wgpu::TextureDescriptor {
-        label: Some(label),
-        size: wgpu::Extent3d {
-            width: w,
-            height: h,
-            depth_or_array_layers: 1,
-        },
-        mip_level_count: levels.len() as u32,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
+    let tex = gpu.device.create_texture(&crate::gpu::texture_2d(
+        label,
+        w,
+        h,
+        levels.len() as u32,
         format,
-        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-        view_formats: &[],
-    });
+        wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+    ));
     for (k, (lw, lh, bytes)) in levels.iter().enumerate() {
         gpu.queue.write_texture(
             wgpu::TexelCopyTextureInfo {

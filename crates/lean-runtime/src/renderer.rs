@@ -172,22 +172,16 @@ struct Target {
 }
 
 fn target(gpu: &Gpu, label: &str, w: u32, h: u32, format: wgpu::TextureFormat) -> Target {
-    let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
-        label: Some(label),
-        size: wgpu::Extent3d {
-            width: w,
-            height: h,
-            depth_or_array_layers: 1,
-        },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
+    let texture = gpu.device.create_texture(&crate::gpu::texture_2d(
+        label,
+        w,
+        h,
+        1,
         format,
-        usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+        wgpu::TextureUsages::RENDER_ATTACHMENT
             | wgpu::TextureUsages::TEXTURE_BINDING
             | wgpu::TextureUsages::COPY_SRC,
-        view_formats: &[],
-    });
+    ));
     let view = texture.create_view(&Default::default());
     Target { texture, view }
 }
@@ -1180,20 +1174,14 @@ impl Renderer {
         let upload = |img: &image::RgbaImage| {
             let tex = gpu.device.create_texture_with_data(
                 &gpu.queue,
-                &wgpu::TextureDescriptor {
-                    label: Some("diff input"),
-                    size: wgpu::Extent3d {
-                        width: img.width(),
-                        height: img.height(),
-                        depth_or_array_layers: 1,
-                    },
-                    mip_level_count: 1,
-                    sample_count: 1,
-                    dimension: wgpu::TextureDimension::D2,
-                    format: OUTPUT,
-                    usage: wgpu::TextureUsages::TEXTURE_BINDING,
-                    view_formats: &[],
-                },
+                &crate::gpu::texture_2d(
+                    "diff input",
+                    img.width(),
+                    img.height(),
+                    1,
+                    OUTPUT,
+                    wgpu::TextureUsages::TEXTURE_BINDING,
+                ),
                 wgpu::util::TextureDataOrder::LayerMajor,
                 img.as_raw(),
             );
