@@ -8,39 +8,15 @@
 //                          must be lit here), second moment M.xy in a
 // The normal is not stored: it follows from mu (n ~ (mu, 1)).
 
-@group(0) @binding(0) var<uniform> frame: Frame;
-@group(0) @binding(1) var<uniform> object: Object;
 @group(1) @binding(0) var<uniform> material: Material;
 @group(1) @binding(1) var color_tex: texture_2d<f32>;
 @group(1) @binding(2) var lean1_tex: texture_2d<f32>;
 @group(1) @binding(3) var lean2_tex: texture_2d<f32>;
 @group(1) @binding(4) var material_sampler: sampler;
 
-struct VertexIn {
-    @location(0) position: vec3<f32>,
-    @location(1) normal: vec3<f32>,
-    @location(2) tangent: vec4<f32>,    // xyz tangent, w handedness (+-1)
-    @location(3) uv: vec2<f32>,
-}
-
-struct VertexOut {
-    @builtin(position) clip: vec4<f32>,
-    @location(0) view_pos: vec3<f32>,
-    @location(1) normal: vec3<f32>,
-    @location(2) tangent: vec4<f32>,
-    @location(3) uv: vec2<f32>,
-}
-
 @vertex
 fn vs_main(v: VertexIn) -> VertexOut {
-    let p = object.model_view * vec4<f32>(v.position, 1.0);
-    var out: VertexOut;
-    out.clip = frame.proj * p;
-    out.view_pos = p.xyz;
-    out.normal = (object.normal_view * vec4<f32>(v.normal, 0.0)).xyz;
-    out.tangent = vec4<f32>((object.model_view * vec4<f32>(v.tangent.xyz, 0.0)).xyz, v.tangent.w);
-    out.uv = v.uv;
-    return out;
+    return to_view(v);
 }
 
 struct GBuffer {
@@ -59,15 +35,10 @@ fn lit_diffuse(albedo: vec3<f32>, n: vec3<f32>, pos: vec3<f32>) -> vec3<f32> {
 
 @fragment
 fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> GBuffer {
-    // Orthonormal tangent frame in view space (Gram-Schmidt after interpolation).
-    var n = normalize(in.normal);
-    if !front {
-        n = -n;
-    }
-    let t = normalize(in.tangent.xyz - n * dot(n, in.tangent.xyz));
-    // tangent.w is mikktspace's sign for UVs with v pointing down the image (wgpu's
-    // convention); the normal map's +Y points up the image (OpenGL), i.e. toward -v.
-    let b = -cross(n, t) * select(-1.0, 1.0, in.tangent.w >= 0.0);
+    let frame_tbn = tangent_frame(in, front);
+    let t = frame_tbn[0];
+    let b = frame_tbn[1];
+    let n = frame_tbn[2];
 
     let albedo = textureSample(color_tex, material_sampler, in.uv).rgb;
     let s = lean_unpack(

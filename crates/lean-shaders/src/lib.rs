@@ -2,7 +2,8 @@
 //!
 //! The passes of the thesis pipeline as WGSL modules an engine can take as they are: the
 //! sources live in the repository's top-level `shaders/lean/` (one file per pass plus the
-//! shared `types.wgsl`, `functions.wgsl` and `fullscreen.wgsl`), are embedded here, and are
+//! shared `types.wgsl`, `functions.wgsl`, `fullscreen.wgsl` and `geometry.wgsl`), are embedded
+//! here, and are
 //! composed by plain concatenation (no preprocessor: what naga validates is what ships).
 //!
 //! * [`Pass`] names each module and gives its composed source and entry points.
@@ -18,6 +19,7 @@ pub mod uniforms;
 const TYPES: &str = include_str!("../../../shaders/lean/types.wgsl");
 const FUNCTIONS: &str = include_str!("../../../shaders/lean/functions.wgsl");
 const FULLSCREEN: &str = include_str!("../../../shaders/lean/fullscreen.wgsl");
+const GEOMETRY: &str = include_str!("../../../shaders/lean/geometry.wgsl");
 
 /// One shader module of the pack.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -80,6 +82,11 @@ impl Pass {
         matches!(self, Pass::Blur | Pass::Brdf | Pass::Control | Pass::Diff)
     }
 
+    /// Geometry passes share the vertex stage and tangent frame (`geometry.wgsl`).
+    pub fn uses_geometry(self) -> bool {
+        matches!(self, Pass::Projection | Pass::Control)
+    }
+
     /// The composed WGSL source: shared types and functions, then the pass.
     pub fn source(self) -> String {
         let mut s = String::with_capacity(16 * 1024);
@@ -89,6 +96,10 @@ impl Pass {
         s.push('\n');
         if self.uses_fullscreen() {
             s.push_str(FULLSCREEN);
+            s.push('\n');
+        }
+        if self.uses_geometry() {
+            s.push_str(GEOMETRY);
             s.push('\n');
         }
         s.push_str(self.body());
