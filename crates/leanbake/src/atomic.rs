@@ -64,6 +64,11 @@ impl Staged {
         result.map_err(|e: Error| e.with_path(dest))
     }
 
+    /// Take over the files another set staged (committed or dropped together with these).
+    pub fn absorb(&mut self, mut other: Staged) {
+        self.files.append(&mut other.files);
+    }
+
     /// Rename every temporary over its destination.
     pub fn commit(mut self) -> Result<()> {
         for (tmp, dest) in &self.files {

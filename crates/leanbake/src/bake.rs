@@ -287,9 +287,21 @@ pub fn bake_file(
         max_supported_power: packed.max_power,
         max_covariance_error: packed.max_cov_error,
     };
-    let mut staged = Staged::new();
-    staged.stage(&out.lean1, |w| c1.write(&packed, Texture::Lean1, w))?;
-    staged.stage(&out.lean2, |w| c2.write(&packed, Texture::Lean2, w))?;
+    // The two textures are written by two threads (the copy into the page cache is the cost).
+    let (staged, second) = rayon::join(
+        || {
+            let mut s = Staged::new();
+            s.stage(&out.lean1, |w| c1.write(&packed, Texture::Lean1, w))
+                .map(|_| s)
+        },
+        || {
+            let mut s = Staged::new();
+            s.stage(&out.lean2, |w| c2.write(&packed, Texture::Lean2, w))
+                .map(|_| s)
+        },
+    );
+    let mut staged = staged?;
+    staged.absorb(second?);
     let json = serde_json::to_vec_pretty(&sidecar).expect("sidecar serialises");
     staged.stage(&out.sidecar(), |w| {
         use std::io::Write;
