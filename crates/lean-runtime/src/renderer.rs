@@ -155,6 +155,32 @@ pub fn cascade(settings: &Settings) -> ([f32; 4], Vec<CascadeStep>) {
     (identity, steps)
 }
 
+/// Builds the bind group of one cascade pass from (pipeline, direction, sigma_px, weights,
+/// accumulate, read from the tmp targets).
+type PassGroup<'a> =
+    dyn Fn(&wgpu::RenderPipeline, [f32; 2], f32, [f32; 4], bool, bool) -> wgpu::BindGroup + 'a;
+
+/// Parameters of one Jimenez blur pass matching a Gaussian of `sigma` pixels at depth `focus`:
+/// the 7-tap kernel's standard deviation is ~0.35 of its reach, and the reach scales with
+/// 1/depth.
+fn jimenez_params(
+    dir: [f32; 2],
+    sigma: f32,
+    weights: [f32; 4],
+    accumulate: bool,
+    focus: f32,
+    correction: f32,
+) -> ControlBlurParams {
+    ControlBlurParams {
+        weights,
+        direction: dir,
+        width_px: sigma * focus / 0.349,
+        correction,
+        accumulate: accumulate as u32,
+        _pad: [0; 3],
+    }
+}
+
 /// A rendered frame.
 pub struct Frame {
     pub image: image::RgbaImage,
@@ -811,6 +837,66 @@ impl Renderer {
         }
     }
 
+    /// The sum-of-Gaussians cascade shared by every mode: an identity pass adds the profile's
+    /// unblurred share to the accumulators, then each Gaussian is a horizontal pass (source ->
+    /// tmp) and a vertical pass (tmp -> source, adding its weighted result to the
+    /// accumulators). `group(pipeline, direction, sigma_px, weights, accumulate, from_tmp)`
+    /// builds a pass's bind group; `targets` are [source, tmp, accumulators].
+    fn encode_cascade(
+        &mut self,
+        enc: &mut wgpu::CommandEncoder,
+        (ph, pv): (&wgpu::RenderPipeline, &wgpu::RenderPipeline),
+        (identity, steps): ([f32; 4], &[CascadeStep]),
+        group: &PassGroup<'_>,
+        [source, tmp, acc]: [&[&wgpu::TextureView]; 3],
+    ) {
+        let with = |views: &[&wgpu::TextureView], load: bool| {
+            views
+                .iter()
+                .map(|v| ((*v).clone(), load))
+                .collect::<Vec<_>>()
+        };
+        let run = |me: &mut Self,
+                   enc: &mut wgpu::CommandEncoder,
+                   name: &str,
+                   pipeline: &wgpu::RenderPipeline,
+                   g: &wgpu::BindGroup,
+                   targets: Vec<(wgpu::TextureView, bool)>| {
+            let refs: Vec<(&wgpu::TextureView, bool)> =
+                targets.iter().map(|(t, l)| (t, *l)).collect();
+            let rect = me.blur_rect;
+            me.fullscreen(enc, name, pipeline, g, &refs, rect);
+        };
+        let identity_targets = [with(tmp, false), with(acc, false)].concat();
+        run(
+            self,
+            enc,
+            "identity",
+            pv,
+            &group(pv, [1.0, 0.0], 0.0, identity, true, false),
+            identity_targets,
+        );
+        for (i, s) in steps.iter().enumerate() {
+            run(
+                self,
+                enc,
+                &format!("blur {} horizontal", i + 1),
+                ph,
+                &group(ph, [1.0, 0.0], s.sigma_px, s.weights, false, false),
+                with(tmp, false),
+            );
+            let v_targets = [with(source, false), with(acc, true)].concat();
+            run(
+                self,
+                enc,
+                &format!("blur {} vertical", i + 1),
+                pv,
+                &group(pv, [0.0, 1.0], s.sigma_px, s.weights, true, true),
+                v_targets,
+            );
+        }
+    }
+
     #[allow(clippy::too_many_arguments)]
     fn encode_lean(
         &mut self,
@@ -917,74 +1003,34 @@ impl Renderer {
                 };
                 bytemuck::bytes_of(&p).to_vec()
             } else {
-                // Jimenez's kernel has a standard deviation of ~0.35 of its reach, and its
-                // reach scales with 1/depth: match sigma at the object's depth.
-                let p = ControlBlurParams {
-                    weights,
-                    direction: dir,
-                    width_px: sigma * focus / 0.349,
-                    correction,
-                    accumulate: accumulate as u32,
-                    _pad: [0; 3],
-                };
+                let p = jimenez_params(dir, sigma, weights, accumulate, focus, correction);
                 bytemuck::bytes_of(&p).to_vec()
             }
         };
-        // Identity share of the profile: the unblurred G-buffer, weighted, into the accumulators.
-        let g = make_group(
-            &pv,
-            &params([1.0, 0.0], 0.0, identity, true),
-            &t.lean.view,
-            &t.diffuse.view,
-        );
-        self.fullscreen(
+        let group = |pipeline: &wgpu::RenderPipeline,
+                     dir: [f32; 2],
+                     sigma: f32,
+                     weights: [f32; 4],
+                     accumulate: bool,
+                     from_tmp: bool| {
+            let (l, d) = if from_tmp {
+                (&t.tmp_lean.view, &t.tmp_diffuse.view)
+            } else {
+                (&t.lean.view, &t.diffuse.view)
+            };
+            make_group(pipeline, &params(dir, sigma, weights, accumulate), l, d)
+        };
+        self.encode_cascade(
             enc,
-            "identity",
-            &pv,
-            &g,
-            &[
-                (&t.tmp_lean.view, false),
-                (&t.tmp_diffuse.view, false),
-                (&t.acc_lean.view, false),
-                (&t.acc_diffuse.view, false),
+            (&ph, &pv),
+            (identity, &steps),
+            &group,
+            [
+                &[&t.lean.view, &t.diffuse.view],
+                &[&t.tmp_lean.view, &t.tmp_diffuse.view],
+                &[&t.acc_lean.view, &t.acc_diffuse.view],
             ],
-            self.blur_rect,
         );
-        for (i, s) in steps.iter().enumerate() {
-            let g = make_group(
-                &ph,
-                &params([1.0, 0.0], s.sigma_px, s.weights, false),
-                &t.lean.view,
-                &t.diffuse.view,
-            );
-            self.fullscreen(
-                enc,
-                &format!("blur {} horizontal", i + 1),
-                &ph,
-                &g,
-                &[(&t.tmp_lean.view, false), (&t.tmp_diffuse.view, false)],
-                self.blur_rect,
-            );
-            let g = make_group(
-                &pv,
-                &params([0.0, 1.0], s.sigma_px, s.weights, true),
-                &t.tmp_lean.view,
-                &t.tmp_diffuse.view,
-            );
-            self.fullscreen(
-                enc,
-                &format!("blur {} vertical", i + 1),
-                &pv,
-                &g,
-                &[
-                    (&t.lean.view, false),
-                    (&t.diffuse.view, false),
-                    (&t.acc_lean.view, true),
-                    (&t.acc_diffuse.view, true),
-                ],
-                self.blur_rect,
-            );
-        }
         let brdf = self.pipelines.brdf.clone();
         let g = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("brdf"),
@@ -1087,51 +1133,32 @@ impl Renderer {
                     ],
                 })
             };
-        let p = |dir: [f32; 2], sigma: f32, weights: [f32; 4], acc: bool| ControlBlurParams {
-            weights,
-            direction: dir,
-            width_px: sigma * focus / 0.349,
-            correction,
-            accumulate: acc as u32,
-            _pad: [0; 3],
+        let p = |dir: [f32; 2], sigma: f32, weights: [f32; 4], acc: bool| {
+            jimenez_params(dir, sigma, weights, acc, focus, correction)
         };
         let (ph, pv) = (
             self.pipelines.jimenez_color_h.clone(),
             self.pipelines.jimenez_color_v.clone(),
         );
-        let g = make_group(&pv, p([1.0, 0.0], 0.0, identity, true), &t.color.view);
-        self.fullscreen(
+        let group = |pipeline: &wgpu::RenderPipeline,
+                     dir: [f32; 2],
+                     sigma: f32,
+                     weights: [f32; 4],
+                     accumulate: bool,
+                     from_tmp: bool| {
+            make_group(
+                pipeline,
+                p(dir, sigma, weights, accumulate),
+                if from_tmp { &t.tmp.view } else { &t.color.view },
+            )
+        };
+        self.encode_cascade(
             enc,
-            "identity",
-            &pv,
-            &g,
-            &[(&t.tmp.view, false), (&t.acc.view, false)],
-            self.blur_rect,
+            (&ph, &pv),
+            (identity, &steps),
+            &group,
+            [&[&t.color.view], &[&t.tmp.view], &[&t.acc.view]],
         );
-        for (i, s) in steps.iter().enumerate() {
-            let g = make_group(
-                &ph,
-                p([1.0, 0.0], s.sigma_px, s.weights, false),
-                &t.color.view,
-            );
-            self.fullscreen(
-                enc,
-                &format!("blur {} horizontal", i + 1),
-                &ph,
-                &g,
-                &[(&t.tmp.view, false)],
-                self.blur_rect,
-            );
-            let g = make_group(&pv, p([0.0, 1.0], s.sigma_px, s.weights, true), &t.tmp.view);
-            self.fullscreen(
-                enc,
-                &format!("blur {} vertical", i + 1),
-                &pv,
-                &g,
-                &[(&t.color.view, false), (&t.acc.view, true)],
-                self.blur_rect,
-            );
-        }
         let composite = self.pipelines.composite.clone();
         let g = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("composite"),
