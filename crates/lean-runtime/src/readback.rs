@@ -78,10 +78,5 @@ pub fn read_rgba16f(gpu: &Gpu, texture: &wgpu::Texture) -> Vec<[f32; 4]> {
 
 /// Read an RGBA32F texture.
 pub fn read_rgba32f(gpu: &Gpu, texture: &wgpu::Texture) -> Vec<[f32; 4]> {
-    read_texture(gpu, texture, 16)
-        .chunks_exact(16)
-        .map(|c| {
-            std::array::from_fn(|i| f32::from_le_bytes(c[4 * i..4 * i + 4].try_into().unwrap()))
-        })
-        .collect()
+    read_rgba32f_level(gpu, texture, 0)
 }

@@ -1261,28 +1261,27 @@ impl Renderer {
         image::RgbaImage::from_raw(self.width, self.height, bytes).expect("size matches")
     }
 
-    /// Object coverage of the last LEAN or control frame: white where geometry was drawn.
+    /// Read a target of the position format (G-buffer position, control depth).
+    fn read_position_format(&self, gpu: &Gpu, texture: &wgpu::Texture) -> Vec<[f32; 4]> {
+        if self.position_format == wgpu::TextureFormat::Rgba32Float {
+            readback::read_rgba32f(gpu, texture)
+        } else {
+            readback::read_rgba16f(gpu, texture)
+        }
+    }
+
+    /// Object coverage of the last LEAN or control frame: white where geometry was drawn
+    /// (LEAN: position.w > 0.5; C: linear depth > 0).
     pub fn mask(&self, gpu: &Gpu) -> Option<image::GrayImage> {
-        let (tex, _) = match (&self.lean, &self.control) {
-            (Some(l), _) => (&l.position.texture, 3),
-            (None, Some(c)) => (&c.depth.texture, 0),
+        let (tex, channel, threshold) = match (&self.lean, &self.control) {
+            (Some(l), _) => (&l.position.texture, 3, 0.5),
+            (None, Some(c)) => (&c.depth.texture, 0, 0.0),
             _ => return None,
         };
-        let px = if self.position_format == wgpu::TextureFormat::Rgba32Float {
-            readback::read_rgba32f(gpu, tex)
-        } else {
-            readback::read_rgba16f(gpu, tex)
-        };
-        let covered: Vec<u8> = px
+        let covered: Vec<u8> = self
+            .read_position_format(gpu, tex)
             .iter()
-            .map(|p| {
-                if self.lean.is_some() {
-                    p[3] > 0.5
-                } else {
-                    p[0] > 0.0
-                }
-            })
-            .map(|c| if c { 255 } else { 0 })
+            .map(|p| if p[channel] > threshold { 255 } else { 0 })
             .collect();
         image::GrayImage::from_raw(self.width, self.height, covered)
     }
@@ -1291,11 +1290,7 @@ impl Renderer {
     /// (in r) and the blur accumulator, for tests.
     pub fn control_buffers(&self, gpu: &Gpu) -> Option<[Vec<[f32; 4]>; 3]> {
         let c = self.control.as_ref()?;
-        let depth = if self.position_format == wgpu::TextureFormat::Rgba32Float {
-            readback::read_rgba32f(gpu, &c.depth.texture)
-        } else {
-            readback::read_rgba16f(gpu, &c.depth.texture)
-        };
+        let depth = self.read_position_format(gpu, &c.depth.texture);
         Some([
             readback::read_rgba16f(gpu, &c.color.texture),
             depth,
@@ -1306,11 +1301,7 @@ impl Renderer {
     /// Raw G-buffer (position, lean, diffuse) of the last LEAN frame, for tests.
     pub fn gbuffer(&self, gpu: &Gpu) -> Option<[Vec<[f32; 4]>; 3]> {
         let l = self.lean.as_ref()?;
-        let pos = if self.position_format == wgpu::TextureFormat::Rgba32Float {
-            readback::read_rgba32f(gpu, &l.position.texture)
-        } else {
-            readback::read_rgba16f(gpu, &l.position.texture)
-        };
+        let pos = self.read_position_format(gpu, &l.position.texture);
         Some([
             pos,
             readback::read_rgba16f(gpu, &l.acc_lean.texture),

@@ -50,8 +50,30 @@ impl Default for BakeOptions {
     }
 }
 
+impl BakeOptions {
+    /// The caller's mistakes, found before any input is read (the CLI exits 2 on them).
+    pub fn check(&self) -> Result<(), Error> {
+        let z = self.decode.z_min;
+        if !(z > 0.0 && z < 1.0) {
+            return Err(Error::Parameter(format!("--z-min {z} must be in (0, 1)")));
+        }
+        if let Some(s) = self.base_power.filter(|s| !(s.is_finite() && *s > 0.0)) {
+            return Err(Error::Parameter(format!(
+                "--base-power {s} must be a positive number"
+            )));
+        }
+        if self.format.is_float() && self.scale.is_some_and(|s| s != 1.0) {
+            return Err(Error::Parameter(format!(
+                "--scale applies to the unorm formats (rgba16, rgba8); {} stores moments unscaled",
+                self.format.name()
+            )));
+        }
+        Ok(())
+    }
+}
+
 /// Where one bake writes.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
 pub struct Outputs {
     pub lean1: PathBuf,
     pub lean2: PathBuf,
@@ -66,6 +88,21 @@ impl Outputs {
             lean1: dir.join(format!("{stem}.lean1.{ext}")),
             lean2: dir.join(format!("{stem}.lean2.{ext}")),
         }
+    }
+
+    /// The containers named by the two extensions, both able to hold `format`, for two
+    /// distinct files.
+    pub fn containers(&self, format: StorageFormat) -> Result<(Container, Container), Error> {
+        if self.lean1 == self.lean2 {
+            return Err(Error::Parameter(
+                "the two outputs must be different files".into(),
+            ));
+        }
+        let c1 = Container::from_path(&self.lean1)?;
+        let c2 = Container::from_path(&self.lean2)?;
+        c1.check_format(format)?;
+        c2.check_format(format)?;
+        Ok((c1, c2))
     }
 
     /// The sidecar beside lean1.
@@ -178,10 +215,7 @@ pub fn prepare(
     if opts.from_height.is_none() {
         findings.extend(validate::check_normals(&raw, &chain, &stats, &check));
     }
-    fail_on_errors(input, &findings, opts.deny_warnings).map_err(|mut f| {
-        f.findings = findings.clone();
-        f
-    })?;
+    fail_on_errors(input, &findings, opts.deny_warnings)?;
     timings.validate_ms += ms(t);
     Ok(Prepared {
         bytes_hash: hash,
@@ -227,25 +261,13 @@ pub fn bake_file(
     opts: &BakeOptions,
 ) -> std::result::Result<BakeReport, BakeFailure> {
     let start = Instant::now();
-    let c1 = Container::from_path(&out.lean1)?;
-    let c2 = Container::from_path(&out.lean2)?;
-    c1.check_format(opts.format)?;
-    c2.check_format(opts.format)?;
-    if out.lean1 == out.lean2 {
-        return Err(Error::Parameter("the two outputs must be different files".into()).into());
-    }
+    opts.check()?;
+    let (c1, c2) = out.containers(opts.format)?;
     let mut timings = Timings::default();
     let prepared = prepare(input, opts, &mut timings)?;
 
     let t = Instant::now();
     let base_variance = opts.base_power.map(|s| 1.0 / s);
-    if let Some(s) = opts.base_power {
-        if !(s.is_finite() && s > 0.0) {
-            return Err(
-                Error::Parameter(format!("--base-power {s} must be a positive number")).into(),
-            );
-        }
-    }
     let pack = PackOptions {
         scale: opts.scale,
         base_variance: base_variance.unwrap_or(0.0),

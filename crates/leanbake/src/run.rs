@@ -61,32 +61,13 @@ fn edge(a: &InputArgs) -> EdgeMode {
 
 fn bake_options(args: &BakeArgs) -> Result<BakeOptions> {
     let decode = input_options(&args.input);
-    if !(decode.z_min > 0.0 && decode.z_min < 1.0) {
-        return Err(Error::Parameter(format!(
-            "--z-min {} must be in (0, 1)",
-            decode.z_min
-        )));
-    }
     let format = match args.format {
         Format::Rgba16f => StorageFormat::Rgba16F,
         Format::Rgba32f => StorageFormat::Rgba32F,
         Format::Rgba16 => StorageFormat::Rgba16Unorm,
         Format::Rgba8 => StorageFormat::Rgba8Unorm,
     };
-    if let Some(s) = args.base_power {
-        if !(s.is_finite() && s > 0.0) {
-            return Err(Error::Parameter(format!(
-                "--base-power {s} must be a positive number"
-            )));
-        }
-    }
-    if format.is_float() && args.scale.is_some_and(|s| s != 1.0) {
-        return Err(Error::Parameter(format!(
-            "--scale applies to the unorm formats (rgba16, rgba8); {} stores moments unscaled",
-            format.name()
-        )));
-    }
-    Ok(BakeOptions {
+    let opts = BakeOptions {
         decode,
         edge: edge(&args.input),
         format,
@@ -99,20 +80,15 @@ fn bake_options(args: &BakeArgs) -> Result<BakeOptions> {
         from_height: args.input.from_height.then_some(args.input.height_scale),
         assume_linear: args.input.assume_linear,
         deny_warnings: args.deny_warnings,
-    })
+    };
+    opts.check()?;
+    Ok(opts)
 }
 
 /// Usage errors in the outputs are found before any bake starts (exit 2, nothing written).
 fn check_outputs(jobs: &[Job], opts: &BakeOptions) -> Result<()> {
     for j in jobs {
-        for p in [&j.outputs.lean1, &j.outputs.lean2] {
-            Container::from_path(p)?.check_format(opts.format)?;
-        }
-        if j.outputs.lean1 == j.outputs.lean2 {
-            return Err(Error::Parameter(
-                "the two outputs must be different files".into(),
-            ));
-        }
+        j.outputs.containers(opts.format)?;
     }
     Ok(())
 }

@@ -22,7 +22,7 @@ use crate::bake::{self, BakeFailure, BakeOptions, BakeReport, Outputs};
 use crate::formats::Container;
 
 /// One input and where it bakes to.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
 pub struct Job {
     pub input: PathBuf,
     pub outputs: Outputs,
@@ -160,18 +160,15 @@ pub fn watch(target: WatchTarget, opts: BakeOptions, on_bake: &mut OnBake<'_>) -
     while !stop.load(Ordering::SeqCst) {
         match rx.recv_timeout(Duration::from_millis(100)) {
             Ok(Ok(events)) => {
-                let jobs: BTreeSet<(PathBuf, PathBuf, PathBuf)> = events
+                // One bake per job however many events a save produced.
+                let jobs: BTreeSet<Job> = events
                     .iter()
                     .filter(|e| !e.kind.is_access())
                     .flat_map(|e| e.paths.iter())
                     .filter_map(|p| target.job_for(p))
-                    .map(|j| (j.input, j.outputs.lean1, j.outputs.lean2))
                     .collect();
-                for (input, lean1, lean2) in jobs {
-                    bake_one(&Job {
-                        input,
-                        outputs: Outputs { lean1, lean2 },
-                    });
+                for job in &jobs {
+                    bake_one(job);
                 }
             }
             Ok(Err(errors)) => {
