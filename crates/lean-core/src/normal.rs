@@ -187,11 +187,12 @@ pub fn decode_normals(raw: &RawImage, opts: &DecodeOptions) -> Result<(NormalMap
 
     // Each row yields its normals and its partial counts; rows are reduced in order, so the
     // result does not depend on the thread count.
-    let rows: Vec<(Vec<Vec3>, DecodeStats)> = (0..raw.height as usize)
+    let rows: Vec<(Vec<Vec3>, DecodeStats, f64)> = (0..raw.height as usize)
         .into_par_iter()
         .map(|row| {
             let mut out = Vec::with_capacity(width);
             let mut st = DecodeStats::default();
+            let mut length_sum = 0.0f64;
             for i in row * width..(row + 1) * width {
                 let read = |c: usize| {
                     let v = raw.sample(i, c);
@@ -203,17 +204,23 @@ pub fn decode_normals(raw: &RawImage, opts: &DecodeOptions) -> Result<(NormalMap
                     ChannelLayout::Rgb => read(2),
                     ChannelLayout::Rg => (1.0 - x * x - y * y).max(0.0).sqrt(),
                 };
-                out.push(repair(Vec3::new(x, y, z), z_min, xy_max, &mut st));
+                out.push(repair(
+                    Vec3::new(x, y, z),
+                    z_min,
+                    xy_max,
+                    &mut st,
+                    &mut length_sum,
+                ));
             }
             st.texels = width as u64;
-            (out, st)
+            (out, st, length_sum)
         })
         .collect();
 
     let mut data = Vec::with_capacity(raw.texels());
     let mut stats = DecodeStats::default();
     let mut length_sum = 0.0f64;
-    for (normals, st) in rows {
+    for (normals, st, row_length_sum) in rows {
         data.extend_from_slice(&normals);
         stats.texels += st.texels;
         stats.non_finite += st.non_finite;
@@ -221,7 +228,7 @@ pub fn decode_normals(raw: &RawImage, opts: &DecodeOptions) -> Result<(NormalMap
         stats.z_nonpositive += st.z_nonpositive;
         stats.clamped += st.clamped;
         stats.non_unit += st.non_unit;
-        length_sum += st.mean_length; // rows carry their length sums here
+        length_sum += row_length_sum;
     }
     let measured = stats.texels - stats.invalid();
     stats.mean_length = if measured > 0 {
@@ -239,9 +246,9 @@ pub fn decode_normals(raw: &RawImage, opts: &DecodeOptions) -> Result<(NormalMap
     ))
 }
 
-/// One texel's repair. `st.mean_length` accumulates the row's length sum.
+/// One texel's repair; `length_sum` accumulates the decoded lengths of measured texels.
 #[inline]
-fn repair(v: Vec3, z_min: f32, xy_max: f32, st: &mut DecodeStats) -> Vec3 {
+fn repair(v: Vec3, z_min: f32, xy_max: f32, st: &mut DecodeStats, length_sum: &mut f64) -> Vec3 {
     if !v.is_finite() {
         st.non_finite += 1;
         return Vec3::Z;
@@ -251,7 +258,7 @@ fn repair(v: Vec3, z_min: f32, xy_max: f32, st: &mut DecodeStats) -> Vec3 {
         st.zero_length += 1;
         return Vec3::Z;
     }
-    st.mean_length += len as f64;
+    *length_sum += len as f64;
     if (len - 1.0).abs() > UNIT_TOLERANCE {
         st.non_unit += 1;
     }
