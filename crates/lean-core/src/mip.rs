@@ -71,6 +71,17 @@ pub fn axis_weights(src: u32, dst: u32) -> Vec<(usize, Vec<f64>)> {
         .collect()
 }
 
+/// A chain level or one of its rows, borrowed (see [`LeanChain::level`]).
+#[derive(Debug, Clone, Copy)]
+pub enum LevelRow<'a> {
+    /// Level 0: unit normals (their moments are [`moments_of`] them).
+    Normals(&'a [glam::Vec3]),
+    /// A coarser level filtered in f32, layout order.
+    F32(&'a [[f32; 8]]),
+    /// A coarser level filtered in f64, layout order.
+    F64(&'a [[f64; 8]]),
+}
+
 enum LevelData {
     F32(Vec<[f32; 8]>),
     F64(Vec<[f64; 8]>),
@@ -165,6 +176,29 @@ impl LeanChain {
 
     pub fn precision(&self) -> Precision {
         self.precision
+    }
+
+    /// All of level `k` as stored, rows top to bottom: normals at level 0, moments in the
+    /// chain's precision above (the fast path for whole-level passes).
+    pub fn level(&self, k: usize) -> LevelRow<'_> {
+        if k == 0 {
+            return LevelRow::Normals(self.normals.data());
+        }
+        match &self.upper[k - 1].data {
+            LevelData::F32(v) => LevelRow::F32(v),
+            LevelData::F64(v) => LevelRow::F64(v),
+        }
+    }
+
+    /// Row `y` of level `k` (see [`LeanChain::level`]).
+    pub fn row(&self, k: usize, y: u32) -> LevelRow<'_> {
+        let w = self.level_dims(k).0 as usize;
+        let (a, b) = (y as usize * w, (y as usize + 1) * w);
+        match self.level(k) {
+            LevelRow::Normals(v) => LevelRow::Normals(&v[a..b]),
+            LevelRow::F32(v) => LevelRow::F32(&v[a..b]),
+            LevelRow::F64(v) => LevelRow::F64(&v[a..b]),
+        }
     }
 
     /// Texel `(x, y)` of level `k` as f64, layout order.

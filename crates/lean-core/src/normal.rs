@@ -5,7 +5,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::error::{Error, Result};
-use crate::input::RawImage;
+use crate::input::{RawImage, Samples};
 
 /// Default `z_min`: cos 85 deg. Slopes stay below tan 85 deg ~ 11.4, so second moments
 /// stay below ~131, well inside float16 and with usable unorm precision.
@@ -88,6 +88,9 @@ pub struct DecodeStats {
     pub non_unit: u64,
     /// Mean decoded length over finite, non-zero texels.
     pub mean_length: f64,
+    /// Integer RGB input: texels that would be unit length (within [`UNIT_TOLERANCE`]) if blue
+    /// held `z` directly in 0..1 instead of `z*0.5+0.5` (the `invalid-z` hypothesis test).
+    pub blue_direct_unit: u64,
 }
 
 impl DecodeStats {
@@ -185,49 +188,35 @@ pub fn decode_normals(raw: &RawImage, opts: &DecodeOptions) -> Result<(NormalMap
     let xy_max = (1.0 - z_min * z_min).sqrt();
     let width = raw.width as usize;
 
-    // Each row yields its normals and its partial counts; rows are reduced in order, so the
-    // result does not depend on the thread count.
-    let rows: Vec<(Vec<Vec3>, DecodeStats, f64)> = (0..raw.height as usize)
-        .into_par_iter()
-        .map(|row| {
-            let mut out = Vec::with_capacity(width);
-            let mut st = DecodeStats::default();
-            let mut length_sum = 0.0f64;
-            for i in row * width..(row + 1) * width {
-                let read = |c: usize| {
-                    let v = raw.sample(i, c);
-                    if signed { v } else { 2.0 * v - 1.0 }
-                };
-                let x = read(0);
-                let y = read(1) * y_sign;
-                let z = match layout {
-                    ChannelLayout::Rgb => read(2),
-                    ChannelLayout::Rg => (1.0 - x * x - y * y).max(0.0).sqrt(),
-                };
-                out.push(repair(
-                    Vec3::new(x, y, z),
-                    z_min,
-                    xy_max,
-                    &mut st,
-                    &mut length_sum,
-                ));
-            }
-            st.texels = width as u64;
-            (out, st, length_sum)
-        })
-        .collect();
-
-    let mut data = Vec::with_capacity(raw.texels());
+    let sampler = Sampler {
+        signed,
+        y_sign,
+        layout,
+        z_min,
+        xy_max,
+        channels: raw.channels as usize,
+        // The blue-as-z-in-0..1 hypothesis of `invalid-z` applies to integer RGB input.
+        count_blue_direct: !raw.is_float() && raw.channels >= 3 && layout == ChannelLayout::Rgb,
+    };
+    // Rows decode in parallel straight into the map; each yields its partial counts, reduced
+    // in row order so the result does not depend on the thread count.
+    let mut data = vec![Vec3::Z; raw.texels()];
+    let row_len = width * sampler.channels;
+    let rows: Vec<(DecodeStats, f64)> = match &raw.samples {
+        Samples::U8(v) => sampler.decode(v, row_len, &mut data, width, |s| s as f32 / 255.0),
+        Samples::U16(v) => sampler.decode(v, row_len, &mut data, width, |s| s as f32 / 65535.0),
+        Samples::F32(v) => sampler.decode(v, row_len, &mut data, width, |s| s),
+    };
     let mut stats = DecodeStats::default();
     let mut length_sum = 0.0f64;
-    for (normals, st, row_length_sum) in rows {
-        data.extend_from_slice(&normals);
+    for (st, row_length_sum) in rows {
         stats.texels += st.texels;
         stats.non_finite += st.non_finite;
         stats.zero_length += st.zero_length;
         stats.z_nonpositive += st.z_nonpositive;
         stats.clamped += st.clamped;
         stats.non_unit += st.non_unit;
+        stats.blue_direct_unit += st.blue_direct_unit;
         length_sum += row_length_sum;
     }
     let measured = stats.texels - stats.invalid();
@@ -244,6 +233,66 @@ pub fn decode_normals(raw: &RawImage, opts: &DecodeOptions) -> Result<(NormalMap
         },
         stats,
     ))
+}
+
+/// How one decode reads texels (the options, resolved once).
+struct Sampler {
+    signed: bool,
+    y_sign: f32,
+    layout: ChannelLayout,
+    z_min: f32,
+    xy_max: f32,
+    channels: usize,
+    count_blue_direct: bool,
+}
+
+impl Sampler {
+    /// Decode all rows of `samples` (in the file's sample type `S`) into `out`.
+    fn decode<S: Copy + Sync>(
+        &self,
+        samples: &[S],
+        row_len: usize,
+        out: &mut [Vec3],
+        width: usize,
+        unit: impl Fn(S) -> f32 + Sync,
+    ) -> Vec<(DecodeStats, f64)> {
+        out.par_chunks_mut(width)
+            .zip(samples.par_chunks(row_len))
+            .map(|(out, row)| {
+                let mut st = DecodeStats {
+                    texels: width as u64,
+                    ..Default::default()
+                };
+                let mut length_sum = 0.0f64;
+                for (n, px) in out.iter_mut().zip(row.chunks_exact(self.channels)) {
+                    let read = |c: usize| {
+                        let v = unit(px[c]);
+                        if self.signed { v } else { 2.0 * v - 1.0 }
+                    };
+                    let x = read(0);
+                    let y = read(1) * self.y_sign;
+                    let z = match self.layout {
+                        ChannelLayout::Rgb => read(2),
+                        ChannelLayout::Rg => (1.0 - x * x - y * y).max(0.0).sqrt(),
+                    };
+                    if self.count_blue_direct {
+                        // |length - 1| < 0.05 with blue read as z itself.
+                        let b = unit(px[2]);
+                        let l2 = x * x + y * y + b * b;
+                        st.blue_direct_unit += (l2 > 0.9025 && l2 < 1.1025) as u64;
+                    }
+                    *n = repair(
+                        Vec3::new(x, y, z),
+                        self.z_min,
+                        self.xy_max,
+                        &mut st,
+                        &mut length_sum,
+                    );
+                }
+                (st, length_sum)
+            })
+            .collect()
+    }
 }
 
 /// One texel's repair; `length_sum` accumulates the decoded lengths of measured texels.

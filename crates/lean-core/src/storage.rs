@@ -19,8 +19,8 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::error::{Error, Result};
-use crate::mip::LeanChain;
-use crate::moments::LeanTexel;
+use crate::mip::{LeanChain, LevelRow, Precision};
+use crate::moments::{LeanTexel, moments_of};
 
 /// Largest specular power ever reported (beyond this a lobe is a mirror for any renderer).
 pub const MAX_REPORTED_POWER: f64 = 1.0e6;
@@ -117,6 +117,8 @@ impl StorageFormat {
         let codec = Codec {
             format: self,
             sc: sc as f64,
+            bv,
+            f64_moments: chain.precision() == Precision::F64,
         };
         let bpt = self.bytes_per_texel();
         let mut levels = Vec::with_capacity(chain.level_count());
@@ -130,19 +132,14 @@ impl StorageFormat {
                 .par_chunks_mut(row_bytes)
                 .zip(lean2.par_chunks_mut(row_bytes))
                 .enumerate()
-                .map(|(y, (r1, r2))| {
-                    let mut st = PackStats::default();
-                    let row: Vec<[f64; 8]> = (0..w)
-                        .map(|x| {
-                            let mut t = chain.texel_f64(k, x, y as u32);
-                            t[MXX] += bv;
-                            t[MYY] += bv;
-                            t
-                        })
-                        .collect();
-                    codec.encode_row(&row, r1, r2, &mut st);
-                    st
-                })
+                .fold(
+                    || (RowScratch::default(), PackStats::default()),
+                    |(mut scratch, mut st), (y, (r1, r2))| {
+                        codec.encode_row(chain.row(k, y as u32), r1, r2, &mut scratch, &mut st);
+                        (scratch, st)
+                    },
+                )
+                .map(|(_, st)| st)
                 .reduce(PackStats::default, PackStats::merge);
             stats = stats.merge(level_stats);
             levels.push(PackedLevel {
@@ -209,6 +206,8 @@ impl StorageFormat {
         let c = Codec {
             format: self,
             sc: sc as f64,
+            bv: 0.0,
+            f64_moments: false,
         };
         let (a, b) = (c.read4(lean1), c.read4(lean2));
         LeanTexel::from_array(c.unpack(a, b).map(|v| v as f32))
@@ -273,10 +272,178 @@ impl PackStats {
     }
 }
 
-/// Channel encoding of one format at one scale.
+/// Per-thread buffers of the packer, reused from row to row.
+#[derive(Default)]
+struct RowScratch {
+    /// Normalised channel values, 8 per texel.
+    t: Vec<f32>,
+    /// The float chain's covariance (xx, yy, xy) per texel, base variance included (empty at
+    /// level 0, where it is known exactly).
+    truth: Vec<[f64; 3]>,
+    codes: Vec<u32>,
+    /// What the codes decode to (normalised).
+    dec: Vec<f32>,
+    half: HalfScratch,
+}
+
+/// The RGBA16F block encoder's buffers.
+#[derive(Default)]
+struct HalfScratch {
+    h: Vec<f16>,
+    nearest: Vec<f16>,
+    dec: Vec<f32>,
+    /// Decoded `B.x^2, B.y^2, B.x B.y` per texel, their nearest halves, and those decoded.
+    sq: Vec<f32>,
+    sq_h: Vec<f16>,
+    sq_back: Vec<f32>,
+}
+
+/// Covariance `(xx, yy, xy)` of a layout-order texel, plus `bv` on the diagonal.
+#[inline]
+fn covariance(v: &[f64; 8], bv: f64) -> [f64; 3] {
+    [
+        v[MXX] + bv - v[BX] * v[BX],
+        v[MYY] + bv - v[BY] * v[BY],
+        v[MXY] - v[BX] * v[BY],
+    ]
+}
+
+/// Largest entry-wise difference of two covariances.
+#[inline]
+fn cov_error(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    (a[0] - b[0])
+        .abs()
+        .max((a[1] - b[1]).abs())
+        .max((a[2] - b[2]).abs())
+}
+
+/// Stepping between adjacent codes of one channel encoding, and decoding a code (what the
+/// PSD repair needs). [`Codec`] covers every format; [`HalfCodes`] is RGBA16F's fast path.
+trait Quanta {
+    /// The next code up (larger value), if any.
+    fn step_up(&self, q: u32) -> Option<u32>;
+    /// The next code down (smaller value), if any.
+    fn step_down(&self, q: u32) -> Option<u32>;
+    /// Linear value of channel `c` from its bit code (the shader's unpack of one channel).
+    fn value(&self, c: usize, q: u32) -> f64;
+}
+
+impl Quanta for Codec {
+    fn step_up(&self, q: u32) -> Option<u32> {
+        self.code_of_ordered(self.ordered(q) + 1)
+    }
+    fn step_down(&self, q: u32) -> Option<u32> {
+        self.code_of_ordered(self.ordered(q) - 1)
+    }
+    #[inline]
+    fn value(&self, c: usize, q: u32) -> f64 {
+        self.linear(c, self.dequantise(q))
+    }
+}
+
+/// RGBA16F codes: unscaled, sign-magnitude halves, never stepping into Inf or NaN.
+struct HalfCodes;
+
+impl HalfCodes {
+    #[inline]
+    fn ordered(q: u32) -> i32 {
+        let mag = (q & 0x7fff) as i32;
+        if q & 0x8000 != 0 { -mag } else { mag }
+    }
+    #[inline]
+    fn code(o: i32) -> Option<u32> {
+        match o {
+            o if o.abs() > 0x7bff => None,
+            o if o >= 0 => Some(o as u32),
+            o => Some(0x8000 | (-o) as u32),
+        }
+    }
+}
+
+impl Quanta for HalfCodes {
+    #[inline]
+    fn step_up(&self, q: u32) -> Option<u32> {
+        Self::code(Self::ordered(q) + 1)
+    }
+    #[inline]
+    fn step_down(&self, q: u32) -> Option<u32> {
+        Self::code(Self::ordered(q) - 1)
+    }
+    #[inline]
+    fn value(&self, _c: usize, q: u32) -> f64 {
+        f16::from_bits(q as u16).to_f64()
+    }
+}
+
+/// Make one texel's decoded covariance PSD by nudging the codes of M by whole quanta.
+/// `lin` holds the linear values `q` decodes to. Returns the covariance error against the
+/// float chain's value.
+fn fix_texel(c: &impl Quanta, lin: &[f64; 8], q: &mut [u32; 8], truth: &[f64; 3]) -> f64 {
+    // B is never nudged: only M moves.
+    let (bx, by) = (lin[BX], lin[BY]);
+    // Diagonals first: M.xx >= B.x^2 after decoding. A larger M.xx raises the variance.
+    let mut var = [0.0f64; 2];
+    for (slot, (m, b)) in [(MXX, bx), (MYY, by)].into_iter().enumerate() {
+        let mut v = lin[m] - b * b;
+        for _ in 0..64 {
+            if v >= 0.0 {
+                break;
+            }
+            match c.step_up(q[m]) {
+                Some(n) => q[m] = n,
+                None => break,
+            }
+            v = c.value(m, q[m]) - b * b;
+        }
+        var[slot] = v;
+    }
+    // Then the determinant: shrink |cov_xy| toward 0, or raise the smaller variance.
+    let mut sxy = lin[MXY] - bx * by;
+    for _ in 0..256 {
+        let [sxx, syy] = var;
+        if sxx * syy - sxy * sxy >= 0.0 {
+            break;
+        }
+        let toward = if sxy > 0.0 {
+            c.step_down(q[MXY])
+        } else {
+            c.step_up(q[MXY])
+        };
+        let improved = toward.and_then(|n| {
+            let sxy2 = c.value(MXY, n) - bx * by;
+            (sxy2.abs() < sxy.abs()).then_some((n, sxy2))
+        });
+        match improved {
+            Some((n, s2)) => {
+                q[MXY] = n;
+                sxy = s2;
+            }
+            None => {
+                let (slot, m, b) = if sxx <= syy {
+                    (0, MXX, bx)
+                } else {
+                    (1, MYY, by)
+                };
+                match c.step_up(q[m]) {
+                    Some(n) => q[m] = n,
+                    None => break,
+                }
+                var[slot] = c.value(m, q[m]) - b * b;
+            }
+        }
+    }
+    cov_error(&[var[0], var[1], sxy], truth)
+}
+
+/// Channel encoding of one format at one scale (plus, when packing, what is added to the
+/// moments and the precision level 0's are computed in).
 struct Codec {
     format: StorageFormat,
     sc: f64,
+    /// Base variance baked into M.xx and M.yy.
+    bv: f64,
+    /// Level-0 moments in f64 (a chain filtered in f64) rather than f32.
+    f64_moments: bool,
 }
 
 /// Channel indices in layout order: lean1 = 0..4, lean2 = 4..8.
@@ -368,22 +535,6 @@ impl Codec {
         }
     }
 
-    /// The next code up (larger value), if any.
-    fn step_up(&self, q: u32) -> Option<u32> {
-        self.code_of_ordered(self.ordered(q) + 1)
-    }
-
-    /// The next code down (smaller value), if any.
-    fn step_down(&self, q: u32) -> Option<u32> {
-        self.code_of_ordered(self.ordered(q) - 1)
-    }
-
-    /// Linear value of channel `c` from its bit code (the shader's unpack of one channel).
-    #[inline]
-    fn value(&self, c: usize, q: u32) -> f64 {
-        self.linear(c, self.dequantise(q))
-    }
-
     /// Linear value of channel `c` from its normalised value `t`.
     #[inline]
     fn linear(&self, c: usize, t: f64) -> f64 {
@@ -400,128 +551,229 @@ impl Codec {
         }
     }
 
-    /// Quantise a row of texels. The bulk of the work is vectorised (half conversion of the
-    /// whole row at once); texels whose decoded covariance is not PSD take the slow path that
-    /// nudges their codes.
-    fn encode_row(&self, row: &[[f64; 8]], out1: &mut [u8], out2: &mut [u8], st: &mut PackStats) {
-        let n = row.len() * 8;
-        // Flat, pre-sized loops: this is the packer's inner loop.
-        let mut t: Vec<f32> = Vec::with_capacity(n);
-        if self.format.is_float() {
-            for v in row {
-                t.extend(v.iter().map(|&x| x as f32));
+    /// Quantise one row of a level. The bulk of the work is vectorised (half conversion of the
+    /// whole row at once) and checked in a fast path; texels whose decoded covariance is not
+    /// PSD take the slow path that nudges their codes.
+    fn encode_row(
+        &self,
+        row: LevelRow<'_>,
+        out1: &mut [u8],
+        out2: &mut [u8],
+        s: &mut RowScratch,
+        st: &mut PackStats,
+    ) {
+        let (float, bv, f64_moments) = (self.format.is_float(), self.bv, self.f64_moments);
+        s.t.clear();
+        s.truth.clear();
+        // Normalised channel values (f32, as the bit encoding takes them) and, above level 0,
+        // the float chain's covariance the stored texel is measured against. Level 0's is
+        // exactly (bv, bv, 0): a single normal has no spread.
+        let push = |v: [f64; 8], s: &mut RowScratch| {
+            if float {
+                s.t.extend(v.iter().map(|&x| x as f32));
+            } else {
+                s.t.extend((0..8).map(|c| self.pack(c, v[c]) as f32));
             }
-        } else {
-            for v in row {
-                for (c, &x) in v.iter().enumerate() {
-                    t.push(self.pack(c, x) as f32);
+        };
+        let bvf = bv as f32;
+        match row {
+            LevelRow::Normals(ns) => {
+                for &n in ns {
+                    if float && !f64_moments {
+                        let mut v = moments_of::<f32>(n);
+                        v[MXX] += bvf;
+                        v[MYY] += bvf;
+                        s.t.extend_from_slice(&v);
+                    } else {
+                        let mut v = moments_of::<f64>(n);
+                        v[MXX] += bv;
+                        v[MYY] += bv;
+                        push(v, s);
+                    }
+                }
+            }
+            LevelRow::F32(vs) => {
+                for v in vs {
+                    let v = v.map(|c| c as f64);
+                    s.truth.push(covariance(&v, bv));
+                    let mut p = v;
+                    p[MXX] += bv;
+                    p[MYY] += bv;
+                    push(p, s);
+                }
+            }
+            LevelRow::F64(vs) => {
+                for &v in vs {
+                    s.truth.push(covariance(&v, bv));
+                    let mut p = v;
+                    p[MXX] += bv;
+                    p[MYY] += bv;
+                    push(p, s);
                 }
             }
         }
-        let mut codes = vec![0u32; n];
-        let mut dec = vec![0f32; n];
-        match self.format {
-            StorageFormat::Rgba16F => {
-                use half::slice::HalfFloatSliceExt;
-                let mut h = vec![f16::ZERO; n];
-                h.convert_from_f32_slice(&t);
-                h.convert_to_f32_slice(&mut dec);
-                for (c, v) in codes.iter_mut().zip(&h) {
-                    *c = v.to_bits() as u32;
-                }
+        let level0 = [bv, bv, 0.0];
+        if self.format == StorageFormat::Rgba16F {
+            // Blocks small enough for the scratch to stay in cache.
+            const BLOCK: usize = 512;
+            let truth = (!s.truth.is_empty()).then_some(&s.truth[..]);
+            let RowScratch { t, half, .. } = s;
+            for (b, ((t, o1), o2)) in t
+                .chunks(BLOCK * 8)
+                .zip(out1.chunks_mut(BLOCK * 8))
+                .zip(out2.chunks_mut(BLOCK * 8))
+                .enumerate()
+            {
+                let tr = truth.map(|tr| &tr[b * BLOCK..b * BLOCK + t.len() / 8]);
+                self.encode_half_block(t, tr, level0, o1, o2, half, st);
             }
-            _ => {
-                for i in 0..n {
-                    codes[i] = self.quantise(t[i] as f64);
-                    dec[i] = self.dequantise(codes[i]) as f32;
-                }
+            return;
+        }
+        let n = s.t.len();
+        s.codes.resize(n, 0);
+        s.dec.resize(n, 0.0);
+        if self.format == StorageFormat::Rgba32F {
+            for ((c, d), &t) in s.codes.iter_mut().zip(s.dec.iter_mut()).zip(&s.t) {
+                *c = t.to_bits();
+                *d = t;
+            }
+        } else {
+            for ((c, d), &t) in s.codes.iter_mut().zip(s.dec.iter_mut()).zip(&s.t) {
+                *c = self.quantise(t as f64);
+                *d = self.dequantise(*c) as f32;
             }
         }
         let bpt = self.format.bytes_per_texel();
-        for (x, truth) in row.iter().enumerate() {
-            let mut q: [u32; 8] = codes[x * 8..x * 8 + 8].try_into().unwrap();
-            let d: [f32; 8] = dec[x * 8..x * 8 + 8].try_into().unwrap();
-            self.fix_texel(truth, &mut q, &d, st);
+        for x in 0..n / 8 {
+            let mut q: [u32; 8] = s.codes[x * 8..x * 8 + 8].try_into().unwrap();
+            let d: [f32; 8] = s.dec[x * 8..x * 8 + 8].try_into().unwrap();
+            let truth = s.truth.get(x).copied().unwrap_or(level0);
+            let lin: [f64; 8] = if float {
+                d.map(|v| v as f64)
+            } else {
+                std::array::from_fn(|c| self.linear(c, d[c] as f64))
+            };
+            let err = self.checked_error(&lin, &mut q, &truth, st);
+            st.max_cov_error = st.max_cov_error.max(err);
             let off = x * bpt;
             self.write4(&q[0..4], &mut out1[off..off + bpt]);
             self.write4(&q[4..8], &mut out2[off..off + bpt]);
         }
     }
 
-    /// Make one texel's decoded covariance PSD (nudging codes of M by whole quanta) and record
-    /// its covariance error against `t`. `d` holds the dequantised values of `q`.
-    fn fix_texel(&self, t: &[f64; 8], q: &mut [u32; 8], d: &[f32; 8], st: &mut PackStats) {
-        let lin = |c: usize| self.linear(c, d[c] as f64);
-        // B is never nudged: only M moves, so decode B once.
-        let (bx, by) = (lin(BX), lin(BY));
-        let mut fixed = false;
-        // Diagonals first: M.xx >= B.x^2 after decoding. A larger M.xx raises the variance.
-        let mut var = [0.0f64; 2];
-        for (slot, (m, b)) in [(MXX, bx), (MYY, by)].into_iter().enumerate() {
-            let mut v = lin(m) - b * b;
-            for _ in 0..64 {
-                if v >= 0.0 {
-                    break;
-                }
-                match self.step_up(q[m]) {
-                    Some(n) => q[m] = n,
-                    None => break,
-                }
-                v = self.value(m, q[m]) - b * b;
-                fixed = true;
-            }
-            var[slot] = v;
-        }
-        // Then the determinant: shrink |cov_xy| toward 0, or raise the smaller variance.
-        let mut sxy = lin(MXY) - bx * by;
-        for _ in 0..256 {
-            let [sxx, syy] = var;
-            if sxx * syy - sxy * sxy >= 0.0 {
-                break;
-            }
-            fixed = true;
-            let toward = if sxy > 0.0 {
-                self.step_down(q[MXY])
-            } else {
-                self.step_up(q[MXY])
-            };
-            let improved = toward.and_then(|n| {
-                let sxy2 = self.value(MXY, n) - bx * by;
-                (sxy2.abs() < sxy.abs()).then_some((n, sxy2))
-            });
-            match improved {
-                Some((n, s2)) => {
-                    q[MXY] = n;
-                    sxy = s2;
-                }
-                None => {
-                    let (slot, m, b) = if sxx <= syy {
-                        (0, MXX, bx)
-                    } else {
-                        (1, MYY, by)
-                    };
-                    match self.step_up(q[m]) {
-                        Some(n) => q[m] = n,
-                        None => break,
-                    }
-                    var[slot] = self.value(m, q[m]) - b * b;
-                }
-            }
-        }
-        if fixed {
+    /// The covariance error of a texel whose codes `q` decode to `lin`, after the PSD repair
+    /// where it is needed (the rare slow path).
+    #[inline]
+    fn checked_error(
+        &self,
+        lin: &[f64; 8],
+        q: &mut [u32; 8],
+        truth: &[f64; 3],
+        st: &mut PackStats,
+    ) -> f64 {
+        let cov = covariance(lin, 0.0);
+        if cov[0] >= 0.0 && cov[1] >= 0.0 && cov[0] * cov[1] >= cov[2] * cov[2] {
+            cov_error(&cov, truth)
+        } else {
             st.psd_fixes += 1;
+            fix_texel(self, lin, q, truth)
         }
-        // Covariance error of what is stored against the float chain.
-        let truth = [
-            t[MXX] - t[BX] * t[BX],
-            t[MYY] - t[BY] * t[BY],
-            t[MXY] - t[BX] * t[BY],
-        ];
-        let err = (var[0] - truth[0])
-            .abs()
-            .max((var[1] - truth[1]).abs())
-            .max((sxy - truth[2]).abs());
-        st.max_cov_error = st.max_cov_error.max(err);
+    }
+
+    /// RGBA16F, the default format and the bake's hot loop: a block of texels' normalised
+    /// values `t` (8 per texel) to halves, with the PSD repair and the error measurement.
+    /// `truth` is the float covariance per texel, or `None` for level 0 (all `level0`).
+    #[allow(clippy::too_many_arguments)]
+    fn encode_half_block(
+        &self,
+        t: &[f32],
+        truth: Option<&[[f64; 3]]>,
+        level0: [f64; 3],
+        out1: &mut [u8],
+        out2: &mut [u8],
+        hs: &mut HalfScratch,
+        st: &mut PackStats,
+    ) {
+        use half::slice::HalfFloatSliceExt;
+        let n = t.len();
+        let HalfScratch {
+            h,
+            nearest,
+            dec,
+            sq,
+            sq_h,
+            sq_back,
+        } = hs;
+        h.resize(n, f16::ZERO);
+        dec.resize(n, 0.0);
+        h.convert_from_f32_slice(t);
+        h.convert_to_f32_slice(dec);
+        // Plain rounding, to count the texels the repair changes.
+        nearest.clear();
+        nearest.extend_from_slice(h);
+        // Most of the PSD repair, vectorised and branch-free. Each stored M.xx becomes
+        // max(nearest(M.xx), roundup(B.x^2)) with B.x as decoded: exactly where the per-texel
+        // nudge loop would stop (likewise M.yy). At level 0 the float covariance is exactly
+        // diagonal, so M.xy becomes nearest(B.x B.y), the code closest to a zero stored
+        // covariance. Products of two halves have 22 significant bits: exact in f32.
+        let level_zero = truth.is_none();
+        sq.clear();
+        for d in dec.chunks_exact(8) {
+            sq.extend_from_slice(&[d[BX] * d[BX], d[BY] * d[BY], d[BX] * d[BY]]);
+        }
+        sq_h.resize(sq.len(), f16::ZERO);
+        sq_back.resize(sq.len(), 0.0);
+        sq_h.convert_from_f32_slice(sq);
+        sq_h.convert_to_f32_slice(sq_back);
+        for (hx, ((q3, b3), s3)) in h.chunks_exact_mut(8).zip(
+            sq_h.chunks_exact(3)
+                .zip(sq_back.chunks_exact(3))
+                .zip(sq.chunks_exact(3)),
+        ) {
+            for j in 0..2 {
+                // Never into Inf: the largest finite half is where the nudge loop gives up.
+                let up = (q3[j].to_bits() + (b3[j] < s3[j]) as u16).min(0x7bff);
+                let cur = hx[MXX + j].to_bits();
+                // M >= 0, so a set sign bit can only be -0.
+                let cur = cur * (cur & 0x8000 == 0) as u16;
+                hx[MXX + j] = f16::from_bits(up.max(cur));
+            }
+            if level_zero {
+                hx[MXY] = q3[2];
+            }
+        }
+        h.convert_to_f32_slice(dec);
+        let mut max_err = 0.0f64;
+        for (x, (((hx, dx), h0), (o1, o2))) in h
+            .chunks_exact_mut(8)
+            .zip(dec.chunks_exact(8))
+            .zip(nearest.chunks_exact(8))
+            .zip(out1.chunks_exact_mut(8).zip(out2.chunks_exact_mut(8)))
+            .enumerate()
+        {
+            let truth = truth.map_or(level0, |tr| tr[x]);
+            let lin: [f64; 8] = std::array::from_fn(|c| dx[c] as f64);
+            let cov = covariance(&lin, 0.0);
+            let err = if cov[0] >= 0.0 && cov[1] >= 0.0 && cov[0] * cov[1] >= cov[2] * cov[2] {
+                cov_error(&cov, &truth)
+            } else {
+                let mut q: [u32; 8] = std::array::from_fn(|c| hx[c].to_bits() as u32);
+                let e = fix_texel(&HalfCodes, &lin, &mut q, &truth);
+                for (v, &c) in hx.iter_mut().zip(&q) {
+                    *v = f16::from_bits(c as u16);
+                }
+                e
+            };
+            max_err = max_err.max(err);
+            st.psd_fixes += [MXY, MXX, MYY].iter().any(|&c| hx[c] != h0[c]) as u64;
+            for (c, v) in hx[..4].iter().enumerate() {
+                o1[2 * c..2 * c + 2].copy_from_slice(&v.to_bits().to_le_bytes());
+            }
+            for (c, v) in hx[4..].iter().enumerate() {
+                o2[2 * c..2 * c + 2].copy_from_slice(&v.to_bits().to_le_bytes());
+            }
+        }
+        st.max_cov_error = st.max_cov_error.max(max_err);
     }
 
     fn write4(&self, q: &[u32], out: &mut [u8]) {

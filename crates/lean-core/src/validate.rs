@@ -8,7 +8,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::input::RawImage;
-use crate::mip::LeanChain;
+use crate::mip::{LeanChain, LevelRow};
 use crate::normal::{DecodeStats, NormalMap, YConvention};
 
 /// How serious a finding is.
@@ -54,8 +54,11 @@ pub struct CheckOptions {
 /// about +-0.75 to +-0.99 when the convention is clear, and near 0 when it is not).
 pub const Y_CORRELATION_THRESHOLD: f64 = -0.3;
 
-/// Finest-octave deficit below which a map is called pre-softened (see [`softness`]).
-pub const SOFTNESS_THRESHOLD: f64 = 0.3;
+/// [`Softness::fine_slope`] at or above which the finest octave counts as smooth.
+pub const FINE_SLOPE_THRESHOLD: f64 = 2.3;
+
+/// [`Softness::kink`] at or above which the fine end is smoother than the map's own spectrum.
+pub const KINK_THRESHOLD: f64 = 1.7;
 
 /// Checks on the file itself. Errors here mean the file is not a bakeable normal map.
 pub fn check_raw(raw: &RawImage, opts: &CheckOptions) -> Vec<Finding> {
@@ -207,7 +210,7 @@ pub fn check_normals(
             ),
         ));
     }
-    if let Some(c) = y_correlation(chain.normals()) {
+    if let Some(c) = y_test(chain) {
         if c < Y_CORRELATION_THRESHOLD {
             let advice = match opts.y {
                 YConvention::YUp => "it looks like a DirectX (Y-down) map: bake it with --y-down",
@@ -222,18 +225,15 @@ pub fn check_normals(
             ));
         }
     }
-    if let Some(s) = softness(chain, raw.info.bit_depth) {
-        if s.deficit < SOFTNESS_THRESHOLD {
-            out.push(Finding::new(
-                "pre-softened",
-                Severity::Warning,
-                format!(
-                    "the finest octave holds {:.0}% of the slope variance a sharp map of this spectrum would (deficit {:.3}): the map looks blurred or upscaled; runtime SSS blurs it again, so bake the crisp source",
-                    100.0 * s.deficit,
-                    s.deficit
-                ),
-            ));
-        }
+    if let Some(s) = softness(chain, raw.info.bit_depth).filter(Softness::pre_softened) {
+        out.push(Finding::new(
+            "pre-softened",
+            Severity::Warning,
+            format!(
+                "the finest octave holds almost no detail of its own (fine slope {:.2}, where 4 means none) and is {:.1}x smoother than the map's coarse octaves: the map looks blurred or upscaled; runtime SSS blurs it again, so bake the crisp source",
+                s.fine_slope, s.kink
+            ),
+        ));
     }
     out
 }
@@ -243,22 +243,11 @@ fn check_z_encoding(raw: &RawImage, stats: &DecodeStats) -> Option<Finding> {
     if !raw.has_color() || raw.channels < 3 || raw.is_float() {
         return None;
     }
-    let n = raw.texels();
-    // Share of texels of unit length when blue is read as z*0.5+0.5 (standard) vs as z.
-    let (std_unit, direct_unit) = (0..n)
-        .into_par_iter()
-        .map(|i| {
-            let x = 2.0 * raw.sample(i, 0) - 1.0;
-            let y = 2.0 * raw.sample(i, 1) - 1.0;
-            let b = raw.sample(i, 2);
-            let l_std = (x * x + y * y + (2.0 * b - 1.0).powi(2)).sqrt();
-            let l_dir = (x * x + y * y + b * b).sqrt();
-            (
-                ((l_std - 1.0).abs() < 0.05) as u64,
-                ((l_dir - 1.0).abs() < 0.05) as u64,
-            )
-        })
-        .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+    // Share of texels of unit length when blue is read as z*0.5+0.5 (standard) vs as z
+    // (both counted while decoding).
+    let n = stats.texels.max(1);
+    let std_unit = stats.texels - stats.non_unit - stats.invalid();
+    let direct_unit = stats.blue_direct_unit;
     let (fs, fd) = (std_unit as f64 / n as f64, direct_unit as f64 / n as f64);
     let nonpos = stats.z_nonpositive as f64 / stats.texels.max(1) as f64;
     if fd > 0.8 && fd > fs + 0.3 {
@@ -291,21 +280,51 @@ fn check_z_encoding(raw: &RawImage, stats: &DecodeStats) -> Option<Finding> {
 /// integrable slope field in the Y-up convention. `None` when the map is too small or flat.
 pub fn y_correlation(map: &NormalMap) -> Option<f64> {
     let (w, h) = (map.width() as usize, map.height() as usize);
+    curl_correlation(map.data(), w, h, |n| [n.x / n.z, n.y / n.z])
+}
+
+/// The curl test on the mean slopes `B` of MIP level `k` (level 0: the normals' slopes).
+/// Coarser levels average away texel noise (JPEG blocks, 8-bit steps) that weakens it.
+pub fn y_correlation_at(chain: &LeanChain, k: usize) -> Option<f64> {
+    let (w, h) = chain.level_dims(k);
+    let (w, h) = (w as usize, h as usize);
+    match chain.level(k) {
+        LevelRow::Normals(v) => curl_correlation(v, w, h, |n| [n.x / n.z, n.y / n.z]),
+        LevelRow::F32(v) => curl_correlation(v, w, h, |t| [t[4], t[5]]),
+        LevelRow::F64(v) => curl_correlation(v, w, h, |t| [t[4] as f32, t[5] as f32]),
+    }
+}
+
+/// The MIP levels the `y-convention` check reads; it keeps the most decisive.
+pub const Y_TEST_LEVELS: usize = 3;
+
+/// The correlation the `y-convention` check judges: the curl test of levels
+/// `0..Y_TEST_LEVELS` with the largest magnitude (on every real map measured the levels agree
+/// in sign; a JPEG's block noise weakens level 0 most).
+pub fn y_test(chain: &LeanChain) -> Option<f64> {
+    (0..Y_TEST_LEVELS.min(chain.level_count()))
+        .filter_map(|k| y_correlation_at(chain, k))
+        .max_by(|a, b| a.abs().total_cmp(&b.abs()))
+}
+
+fn curl_correlation<T: Sync>(
+    data: &[T],
+    w: usize,
+    h: usize,
+    slope: impl Fn(&T) -> [f32; 2] + Sync,
+) -> Option<f64> {
     if w < 3 || h < 3 {
         return None;
     }
-    let slope = |x: usize, y: usize| {
-        let n = map.get(x as u32, y as u32);
-        (n.x as f64 / n.z as f64, n.y as f64 / n.z as f64)
-    };
-    let sums = (0..h - 1)
-        .into_par_iter()
-        .map(|y| {
+    let sums = data[..w * (h - 1)]
+        .par_chunks(w)
+        .zip(data[w..].par_chunks(w))
+        .map(|(row, below)| {
             let mut s = [0.0f64; 5];
             for x in 0..w - 1 {
-                let (bx, by) = slope(x, y);
-                let p_row = -(slope(x, y + 1).0 - bx);
-                let q_col = slope(x + 1, y).1 - by;
+                let (n, d, r) = (slope(&row[x]), slope(&below[x]), slope(&row[x + 1]));
+                let p_row = -(d[0] - n[0]) as f64;
+                let q_col = (r[1] - n[1]) as f64;
                 s[0] += p_row;
                 s[1] += q_col;
                 s[2] += p_row * p_row;
@@ -326,23 +345,37 @@ pub fn y_correlation(map: &NormalMap) -> Option<f64> {
     Some(cov / (vp * vq).sqrt())
 }
 
-/// Octave energies of the normal field and the finest-octave deficit.
+/// Octave energies of the normal field and the two numbers the `pre-softened` test reads.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Softness {
     /// Normal variance added by octaves 0 (finest) to 3, quantisation noise removed.
     pub octave_energy: [f64; 4],
-    /// `min(E0 E2 / E1^2, E1 E3 / E2^2)`: the curvature of the log octave spectrum at the fine
-    /// end. About 1 for power-law spectra (crisp maps, smooth or rough); well below 1 where a
-    /// blur or an upscale cut the finest octaves (a strong blur cuts two, hence the minimum).
-    pub deficit: f64,
+    /// `E1 / E0`, the spectrum's slope at the fine end. A field that is locally linear at the
+    /// texel scale (no detail left there) gives 4: the variance inside a footprint of a linear
+    /// ramp grows with the footprint's area. White noise gives 1/4; crisp real maps measured
+    /// 0.25 to 2.0, smooth crisp maps up to 3.8, blurs and upscales 2 to 6.
+    pub fine_slope: f64,
+    /// `(E1 / E0) / (E3 / E2)`: how much smoother the finest octave is than the coarse ones.
+    /// About 1 where the whole spectrum is smooth (a crisp map of smooth content: measured up
+    /// to 1.5); a blur or an upscale raises the fine end alone (measured 1.5 to 26).
+    pub kink: f64,
+}
+
+impl Softness {
+    /// A blur or an upscale took the finest octave's detail: it is near the smooth limit
+    /// (`fine_slope >=` [`FINE_SLOPE_THRESHOLD`]) *and* much smoother than the map's own coarse
+    /// octaves (`kink >=` [`KINK_THRESHOLD`]). The second test spares maps whose content is
+    /// smooth at every scale, which no measure can tell from a blurred map of the same look.
+    pub fn pre_softened(&self) -> bool {
+        self.fine_slope >= FINE_SLOPE_THRESHOLD && self.kink >= KINK_THRESHOLD
+    }
 }
 
 /// Measure [`Softness`] from the chain. The variance of unit normals under a footprint is
 /// `1 - |N|^2` (N the footprint mean the chain stores), so the variance an octave adds is the
 /// growth of the mean `1 - |N|^2` from one MIP level to the next. Normals (bounded) rather
-/// than slopes keep a few grazing texels from dominating. `None` for small maps (under 32 texels a
-/// side) or with no variance.
-/// (Needs 6 MIP levels: maps of at least 32 texels a side.)
+/// than slopes keep a few grazing texels from dominating. `None` for small maps (under 32
+/// texels a side: 6 MIP levels are needed) or when the coarse octaves hold no variance.
 pub fn softness(chain: &LeanChain, bit_depth: u8) -> Option<Softness> {
     if chain.level_count() < 6 {
         return None;
@@ -355,12 +388,12 @@ pub fn softness(chain: &LeanChain, bit_depth: u8) -> Option<Softness> {
         let sum: f64 = (0..h)
             .into_par_iter()
             .map(|y| {
-                (0..w)
-                    .map(|x| {
-                        let t = chain.texel_f64(k, x, y);
-                        1.0 - (t[0] * t[0] + t[1] * t[1] + t[2] * t[2])
-                    })
-                    .sum::<f64>()
+                let spread = |t: [f64; 8]| 1.0 - (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
+                match chain.row(k, y) {
+                    LevelRow::F32(r) => r.iter().map(|t| spread(t.map(|c| c as f64))).sum(),
+                    LevelRow::F64(r) => r.iter().map(|&t| spread(t)).sum::<f64>(),
+                    LevelRow::Normals(_) => unreachable!("level 0 has no spread"),
+                }
             })
             .sum();
         sum / (w as f64 * h as f64)
@@ -377,17 +410,18 @@ pub fn softness(chain: &LeanChain, bit_depth: u8) -> Option<Softness> {
     let e: [f64; 4] =
         std::array::from_fn(|k| (tr[k + 1] - tr[k] - 0.75 * noise / 4f64.powi(k as i32)).max(0.0));
     let floor = 1e-9;
-    if e[2] <= floor || e[3] <= floor {
+    if e[1] <= floor || e[2] <= floor || e[3] <= floor {
         return None;
     }
-    let d0 = if e[1] > floor {
-        e[0] * e[2] / (e[1] * e[1])
+    // No variance left in the finest octave beyond the noise: as smooth as it gets.
+    let fine_slope = if e[0] > floor {
+        e[1] / e[0]
     } else {
-        0.0
+        f64::INFINITY
     };
-    let d1 = e[1] * e[3] / (e[2] * e[2]);
     Some(Softness {
         octave_energy: e,
-        deficit: d0.min(d1),
+        fine_slope,
+        kink: fine_slope / (e[3] / e[2]),
     })
 }

@@ -71,6 +71,66 @@ fn real_imagemagick() -> bool {
         .unwrap_or(false)
 }
 
+fn stages(png: &Path) {
+    use lean_core::validate::{CheckOptions, check_normals, check_raw};
+    let runs = 5;
+    let dir = tempfile::tempdir().unwrap();
+    let load = time(runs, || {
+        std::hint::black_box(lean_core::input::load(png).unwrap());
+    });
+    let (_, raw) = lean_core::input::load(png).unwrap();
+    let opts = DecodeOptions::default();
+    let decode = time(runs, || {
+        std::hint::black_box(decode_normals(&raw, &opts).unwrap());
+    });
+    let (normals, stats) = decode_normals(&raw, &opts).unwrap();
+    let mip = time(runs, || {
+        std::hint::black_box(LeanChain::build(&normals, EdgeMode::Wrap, Precision::F32));
+    });
+    let chain = LeanChain::from_normals(normals, EdgeMode::Wrap, Precision::F32);
+    let check = CheckOptions::default();
+    let validate = time(runs, || {
+        std::hint::black_box(check_raw(&raw, &check));
+        std::hint::black_box(check_normals(&raw, &chain, &stats, &check));
+    });
+    let runs = if std::env::var_os("BAKE_SPEED_PACK_ONLY").is_some() {
+        20
+    } else {
+        runs
+    };
+    let pack = time(runs, || {
+        std::hint::black_box(
+            StorageFormat::Rgba16F
+                .pack_chain(&chain, &PackOptions::default())
+                .unwrap(),
+        );
+    });
+    let packed = StorageFormat::Rgba16F
+        .pack_chain(&chain, &PackOptions::default())
+        .unwrap();
+    let write = time(runs, || {
+        let mut s = Staged::new();
+        for (name, t) in [("s1.dds", Texture::Lean1), ("s2.dds", Texture::Lean2)] {
+            s.stage(&dir.path().join(name), |w| {
+                Container::Dds.write(&packed, t, w)
+            })
+            .unwrap();
+        }
+        s.commit().unwrap();
+    });
+    println!("| stage | ms |\n|---|---|");
+    for (name, ms) in [
+        ("read + PNG decode", load),
+        ("decode normals", decode),
+        ("MIP chain", mip),
+        ("validation", validate),
+        ("pack RGBA16F", pack),
+        ("write two DDS", write),
+    ] {
+        println!("| {name} | {ms:.0} |");
+    }
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     // Child mode: one full bake, then report this process's peak RSS.
@@ -85,6 +145,17 @@ fn main() {
             .map_err(|f| f.error)
             .unwrap();
         println!("{}", peak_rss_kib().unwrap_or(0));
+        return;
+    }
+    // Write the generated map only (for profiling one bake: `leanbake --json` on it).
+    if let Some(i) = args.iter().position(|a| a == "--make-png") {
+        let size: u32 = args[i + 1].parse().expect("--make-png SIZE PATH");
+        make_png(Path::new(&args[i + 2]), size);
+        return;
+    }
+    // Stage breakdown of one input: each stage timed alone (medians of 5).
+    if let Some(i) = args.iter().position(|a| a == "--stages") {
+        stages(Path::new(&args[i + 1]));
         return;
     }
     if args.iter().any(|a| a == "--list") {

@@ -42,9 +42,9 @@ fn has(codes: &[String], c: &str) -> bool {
     codes.iter().any(|x| x == c)
 }
 
-/// Crisp maps from ../shared/data that must not be called pre-softened, with their measured
-/// deficits in docs/VALIDATION.md.
-const CRISP: [&str; 8] = [
+/// Crisp maps from ../shared/data that must not be called pre-softened (their measures are in
+/// docs/VALIDATION.md).
+const CRISP: [&str; 12] = [
     "normal_maps/NormalTangentTest_Normal.png",
     "normal_maps/water_normals.png",
     "normal_maps/ScratchedGold-Normal.png",
@@ -53,13 +53,15 @@ const CRISP: [&str; 8] = [
     "normal_maps/FlightHelmet_Materials_LeatherPartsMat_Normal.png",
     "pairs/bevy_parallax_cube/cube_normal.png",
     "pairs/stone_godot_rock/texture_rock_normal.png",
+    "normal_maps/r_normal_map.png",
+    "normal_maps/Ground054_1K-JPG_NormalGL.jpg",
+    "pairs/marble_ambientcg_Marble006/Marble006_1K-JPG_NormalGL.jpg",
+    "height_and_validation/ntp_heightfield_normalmap_online.png",
 ];
 
-fn deficit(map: NormalMap, bits: u8) -> f64 {
+fn softness(map: NormalMap, bits: u8) -> validate::Softness {
     let chain = LeanChain::from_normals(map, EdgeMode::Wrap, Precision::F64);
-    validate::softness(&chain, bits)
-        .expect("measurable")
-        .deficit
+    validate::softness(&chain, bits).expect("measurable")
 }
 
 /// A crisp procedural map: value noise with a power-law octave sum (no blur anywhere).
@@ -124,23 +126,12 @@ fn blurred(map: &NormalMap, sigma: f32) -> NormalMap {
 fn pre_softened_separates_generated_crisp_from_blurred_and_spares_real_crisp_maps() {
     for seed in 0..3 {
         let crisp = crisp_map(256, seed);
-        let d_crisp = deficit(crisp.clone(), 32);
-        let d_soft = deficit(blurred(&crisp, 1.0), 32);
-        let d_softer = deficit(blurred(&crisp, 2.0), 32);
-        assert!(
-            d_crisp >= validate::SOFTNESS_THRESHOLD,
-            "seed {seed}: crisp deficit {d_crisp}"
-        );
-        assert!(
-            d_soft < validate::SOFTNESS_THRESHOLD,
-            "seed {seed}: sigma 1 deficit {d_soft}"
-        );
-        // Known limitation (docs/VALIDATION.md): a sigma-2 blur cuts two octaves and measures
-        // near the threshold; it must at least measure below the crisp map.
-        assert!(
-            d_softer < d_crisp,
-            "seed {seed}: sigma 2 deficit {d_softer} vs crisp {d_crisp}"
-        );
+        let s = softness(crisp.clone(), 32);
+        assert!(!s.pre_softened(), "seed {seed}: crisp {s:?}");
+        for sigma in [1.0, 2.0, 3.0] {
+            let s = softness(blurred(&crisp, sigma), 32);
+            assert!(s.pre_softened(), "seed {seed}: sigma {sigma}: {s:?}");
+        }
     }
     for f in CRISP {
         let (code, codes) = codes_of(&shared(f), &["--assume-linear"]);
@@ -150,29 +141,50 @@ fn pre_softened_separates_generated_crisp_from_blurred_and_spares_real_crisp_map
 }
 
 #[test]
+fn pre_softened_catches_a_blurred_and_an_upscaled_real_map_end_to_end() {
+    // What an artist's tool does to a crisp map, saved as an 8-bit PNG: a Gaussian blur of
+    // sigma 2 (the case the first measure missed) and a 2x Catmull-Rom upscale.
+    let dir = tempfile::tempdir().unwrap();
+    let src = image::open(shared("normal_maps/ScratchedGold-Normal.png"))
+        .unwrap()
+        .to_rgb8();
+    let (w, h) = src.dimensions();
+    let blurred = dir.path().join("blurred.png");
+    image::imageops::blur(&src, 2.0).save(&blurred).unwrap();
+    let upscaled = dir.path().join("upscaled.png");
+    image::imageops::resize(&src, w * 2, h * 2, image::imageops::FilterType::CatmullRom)
+        .save(&upscaled)
+        .unwrap();
+    for f in [&blurred, &upscaled] {
+        let (code, codes) = codes_of(f, &[]);
+        assert_eq!(code, 0, "a warning, not an error: {codes:?}");
+        assert!(has(&codes, "pre-softened"), "{}: {codes:?}", f.display());
+    }
+}
+
+#[test]
 fn y_convention_warns_only_when_the_flag_does_not_match() {
-    let dx = shared("normal_maps/r_normal_map_reversed_y.png");
-    let gl = shared("normal_maps/r_normal_map.png");
-    assert!(has(&codes_of(&dx, &["--assume-linear"]).1, "y-convention"));
-    assert!(!has(
-        &codes_of(&dx, &["--assume-linear", "--y-down"]).1,
-        "y-convention"
-    ));
-    assert!(!has(&codes_of(&gl, &["--assume-linear"]).1, "y-convention"));
-    assert!(has(
-        &codes_of(&gl, &["--assume-linear", "--y-down"]).1,
-        "y-convention"
-    ));
-    // ambientCG's DirectX export: measured too weak to call (see docs/VALIDATION.md), but the
-    // flag that matches it must never warn.
-    assert!(!has(
-        &codes_of(
-            &shared("normal_maps/Ground054_1K-JPG_NormalDX.jpg"),
-            &["--y-down"]
-        )
-        .1,
-        "y-convention"
-    ));
+    // The stated-DirectX maps (SOURCES.md) and their OpenGL twins: the PNG pair of the USD
+    // working group and ambientCG's JPEG pair (whose block noise needs the coarser levels).
+    for (dx, gl) in [
+        ("r_normal_map_reversed_y.png", "r_normal_map.png"),
+        (
+            "Ground054_1K-JPG_NormalDX.jpg",
+            "Ground054_1K-JPG_NormalGL.jpg",
+        ),
+    ] {
+        let codes = |f: &str, y_down: bool| {
+            let mut extra = vec!["--assume-linear"];
+            if y_down {
+                extra.push("--y-down");
+            }
+            codes_of(&shared(&format!("normal_maps/{f}")), &extra).1
+        };
+        assert!(has(&codes(dx, false), "y-convention"), "{dx}");
+        assert!(!has(&codes(dx, true), "y-convention"), "{dx} --y-down");
+        assert!(!has(&codes(gl, false), "y-convention"), "{gl}");
+        assert!(has(&codes(gl, true), "y-convention"), "{gl} --y-down");
+    }
 }
 
 #[test]
@@ -315,18 +327,15 @@ fn deny_warnings_refuses_and_writes_nothing() {
 }
 
 #[test]
-fn upscaling_lowers_the_deficit_of_a_real_map() {
-    // ntp_resize_512 is the 256^2 online map naively upscaled: its finest octave is weaker.
-    // (Both stay above the threshold: see the false negative in docs/VALIDATION.md.)
-    let d = |f: &str| {
+fn the_real_upscaled_map_is_flagged_and_its_source_is_not() {
+    // ntp_resize_512 is the 256^2 online map upscaled 2x by an image editor.
+    let measure = |f: &str| {
         let (_, raw) = input::load(&shared(f)).unwrap();
         let (map, _) = decode_normals(&raw, &DecodeOptions::default()).unwrap();
-        deficit(map, raw.info.bit_depth)
+        softness(map, raw.info.bit_depth)
     };
-    let source = d("height_and_validation/ntp_heightfield_normalmap_online.png");
-    let upscaled = d("height_and_validation/ntp_resize_512.png");
-    assert!(
-        upscaled < 0.85 * source,
-        "upscaled {upscaled} vs source {source}"
-    );
+    let source = measure("height_and_validation/ntp_heightfield_normalmap_online.png");
+    let upscaled = measure("height_and_validation/ntp_resize_512.png");
+    assert!(!source.pre_softened(), "source {source:?}");
+    assert!(upscaled.pre_softened(), "upscaled {upscaled:?}");
 }
