@@ -254,5 +254,15 @@ fn main() {
         "\nPeak resident memory of one 4096x4096 RGBA16F bake (child process, VmHWM): {:.0} MiB",
         kib as f64 / 1024.0
     );
+    // What first-touching fresh memory costs on this machine (a bake's outputs alone are
+    // 358 MiB at 4096^2): a floor no in-memory pipeline avoids.
+    let fresh = time(5, || {
+        let mut v = vec![0u8; 358 << 20];
+        for i in (0..v.len()).step_by(4096) {
+            v[i] = 1;
+        }
+        std::hint::black_box(&v);
+    });
+    println!("Allocating and first touching 358 MiB (one thread): {fresh:.0} ms");
     println!("Threads: {} (rayon default)", rayon::current_num_threads());
 }
