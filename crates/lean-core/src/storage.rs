@@ -107,6 +107,11 @@ impl StorageFormat {
 
     /// Quantise the whole chain into this format.
     pub fn pack_chain(self, chain: &LeanChain, opts: &PackOptions) -> Result<PackedChain> {
+        Ok(self.packer(chain, opts)?.pack_all())
+    }
+
+    /// A [`Packer`] for `chain`: the options checked and `sc` chosen, nothing quantised yet.
+    pub fn packer<'a>(self, chain: &'a LeanChain, opts: &PackOptions) -> Result<Packer<'a>> {
         let bv = opts.base_variance;
         if !(bv.is_finite() && bv >= 0.0) {
             return Err(Error::Parameter(format!(
@@ -114,53 +119,15 @@ impl StorageFormat {
             )));
         }
         let sc = self.check_scale(chain, opts.scale, bv)?;
-        let codec = Codec {
-            format: self,
-            sc: sc as f64,
-            bv,
-            f64_moments: chain.precision() == Precision::F64,
-        };
-        let bpt = self.bytes_per_texel();
-        let mut levels = Vec::with_capacity(chain.level_count());
-        let mut stats = PackStats::default();
-        for k in 0..chain.level_count() {
-            let (w, h) = chain.level_dims(k);
-            let row_bytes = w as usize * bpt;
-            let mut lean1 = vec![0u8; row_bytes * h as usize];
-            let mut lean2 = vec![0u8; row_bytes * h as usize];
-            let level_stats = lean1
-                .par_chunks_mut(row_bytes)
-                .zip(lean2.par_chunks_mut(row_bytes))
-                .enumerate()
-                .fold(
-                    || (RowScratch::default(), PackStats::default()),
-                    |(mut scratch, mut st), (y, (r1, r2))| {
-                        codec.encode_row(chain.row(k, y as u32), r1, r2, &mut scratch, &mut st);
-                        (scratch, st)
-                    },
-                )
-                .map(|(_, st)| st)
-                .reduce(PackStats::default, PackStats::merge);
-            stats = stats.merge(level_stats);
-            levels.push(PackedLevel {
-                width: w,
-                height: h,
-                lean1,
-                lean2,
-            });
-        }
-        let max_power = if stats.max_cov_error > 0.0 {
-            (1.0 / stats.max_cov_error).min(MAX_REPORTED_POWER)
-        } else {
-            MAX_REPORTED_POWER
-        };
-        Ok(PackedChain {
-            format: self,
+        Ok(Packer {
+            chain,
             scale: sc,
-            levels,
-            max_cov_error: stats.max_cov_error,
-            max_power,
-            psd_fixes: stats.psd_fixes,
+            codec: Codec {
+                format: self,
+                sc: sc as f64,
+                bv,
+                f64_moments: chain.precision() == Precision::F64,
+            },
         })
     }
 
@@ -257,17 +224,119 @@ pub struct PackedChain {
     pub psd_fixes: u64,
 }
 
-#[derive(Debug, Clone, Copy, Default)]
-struct PackStats {
-    max_cov_error: f64,
-    psd_fixes: u64,
+/// Quantises a chain band by band, for writers that stream (DDS) rather than hold the whole
+/// packed chain; [`StorageFormat::pack_chain`] is the same work all at once.
+pub struct Packer<'a> {
+    chain: &'a LeanChain,
+    scale: f32,
+    codec: Codec,
+}
+
+impl Packer<'_> {
+    pub fn format(&self) -> StorageFormat {
+        self.codec.format
+    }
+
+    /// The `sc` of the thesis packing (1 for float formats).
+    pub fn scale(&self) -> f32 {
+        self.scale
+    }
+
+    /// The chain being packed.
+    pub fn chain(&self) -> &LeanChain {
+        self.chain
+    }
+
+    /// Bytes of one row of level `k` in one texture.
+    pub fn row_bytes(&self, k: usize) -> usize {
+        self.chain.level_dims(k).0 as usize * self.codec.format.bytes_per_texel()
+    }
+
+    /// Quantise the whole chain, every level in memory.
+    pub fn pack_all(&self) -> PackedChain {
+        let mut stats = PackStats::default();
+        let levels = (0..self.chain.level_count())
+            .map(|k| {
+                let (w, h) = self.chain.level_dims(k);
+                let bytes = self.row_bytes(k) * h as usize;
+                let (mut lean1, mut lean2) = (vec![0u8; bytes], vec![0u8; bytes]);
+                stats = stats.merge(self.pack_rows(k, 0..h, &mut lean1, &mut lean2));
+                PackedLevel {
+                    width: w,
+                    height: h,
+                    lean1,
+                    lean2,
+                }
+            })
+            .collect();
+        PackedChain {
+            format: self.format(),
+            scale: self.scale,
+            levels,
+            max_cov_error: stats.max_cov_error,
+            max_power: stats.max_power(),
+            psd_fixes: stats.psd_fixes,
+        }
+    }
+
+    /// Quantise rows `rows` of level `k` into `lean1` and `lean2` (tightly packed, exactly
+    /// `rows.len()` rows each), rows in parallel. A row's bytes do not depend on the band it
+    /// is packed in, nor on the thread count.
+    pub fn pack_rows(
+        &self,
+        k: usize,
+        rows: std::ops::Range<u32>,
+        lean1: &mut [u8],
+        lean2: &mut [u8],
+    ) -> PackStats {
+        let row_bytes = self.row_bytes(k);
+        let n = rows.len();
+        assert!(
+            lean1.len() == n * row_bytes && lean2.len() == n * row_bytes,
+            "pack_rows: buffers must hold exactly {n} rows"
+        );
+        lean1
+            .par_chunks_mut(row_bytes)
+            .zip(lean2.par_chunks_mut(row_bytes))
+            .enumerate()
+            .fold(
+                || (RowScratch::default(), PackStats::default()),
+                |(mut scratch, mut st), (i, (r1, r2))| {
+                    let y = rows.start + i as u32;
+                    self.codec
+                        .encode_row(self.chain.row(k, y), r1, r2, &mut scratch, &mut st);
+                    (scratch, st)
+                },
+            )
+            .map(|(_, st)| st)
+            .reduce(PackStats::default, PackStats::merge)
+    }
+}
+
+/// What quantising some texels cost.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PackStats {
+    /// Largest |entry| of (stored covariance - float covariance).
+    pub max_cov_error: f64,
+    /// Texels whose stored M differs from plain rounding (the PSD repair).
+    pub psd_fixes: u64,
 }
 
 impl PackStats {
-    fn merge(self, o: Self) -> Self {
+    /// Both sets of texels together.
+    pub fn merge(self, o: Self) -> Self {
         Self {
             max_cov_error: self.max_cov_error.max(o.max_cov_error),
             psd_fixes: self.psd_fixes + o.psd_fixes,
+        }
+    }
+
+    /// The largest base specular power these texels support: `1 / max_cov_error`, capped.
+    pub fn max_power(&self) -> f64 {
+        if self.max_cov_error > 0.0 {
+            (1.0 / self.max_cov_error).min(MAX_REPORTED_POWER)
+        } else {
+            MAX_REPORTED_POWER
         }
     }
 }

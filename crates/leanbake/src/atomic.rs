@@ -39,6 +39,32 @@ impl Staged {
         dest: &Path,
         fill: impl FnOnce(&mut BufWriter<File>) -> Result<()>,
     ) -> Result<()> {
+        let mut w = self.create(dest)?;
+        let result = fill(&mut w).and_then(|_| Ok(w.flush()?));
+        result.map_err(|e| e.with_path(dest))
+    }
+
+    /// Stage two files filled together (a writer that streams both at once); errors the fill
+    /// does not attribute itself are reported against `a`.
+    pub fn stage_pair<T>(
+        &mut self,
+        a: &Path,
+        b: &Path,
+        fill: impl FnOnce(&mut BufWriter<File>, &mut BufWriter<File>) -> Result<T>,
+    ) -> Result<T> {
+        let mut wa = self.create(a)?;
+        let mut wb = self.create(b).map_err(|e| e.with_path(b))?;
+        let result = fill(&mut wa, &mut wb).and_then(|v| {
+            wa.flush().map_err(|e| Error::Io(e).with_path(a))?;
+            wb.flush().map_err(|e| Error::Io(e).with_path(b))?;
+            Ok(v)
+        });
+        result.map_err(|e| e.with_path(a))
+    }
+
+    /// Create the temporary for `dest` and register it (so Drop removes it if anything fails
+    /// before the commit).
+    fn create(&mut self, dest: &Path) -> Result<BufWriter<File>> {
         let dir = dest
             .parent()
             .filter(|p| !p.as_os_str().is_empty())
@@ -52,16 +78,11 @@ impl Staged {
             std::process::id(),
             COUNTER.fetch_add(1, Ordering::Relaxed)
         ));
-        let result = (|| {
-            let file = File::create(&tmp)?;
-            let mut w = BufWriter::with_capacity(1 << 20, file);
-            fill(&mut w)?;
-            w.flush()?;
-            Ok(())
-        })();
-        // Registered before checking the result, so Drop removes a half-written temporary.
-        self.files.push((tmp, dest.to_path_buf()));
-        result.map_err(|e: Error| e.with_path(dest))
+        let file = File::create(&tmp).map_err(|e| Error::Io(e).with_path(dest));
+        if file.is_ok() {
+            self.files.push((tmp, dest.to_path_buf()));
+        }
+        Ok(BufWriter::with_capacity(1 << 20, file?))
     }
 
     /// Take over the files another set staged (committed or dropped together with these).

@@ -7,13 +7,13 @@ use lean_core::Error;
 use lean_core::input::{self, RawImage};
 use lean_core::mip::{EdgeMode, LeanChain, Precision};
 use lean_core::normal::{self, DecodeOptions};
-use lean_core::storage::{PackOptions, StorageFormat};
+use lean_core::storage::{PackOptions, PackStats, StorageFormat};
 use lean_core::validate::{self, CheckOptions, Finding, Severity};
 use serde::Serialize;
 use sha2::{Digest, Sha256};
 
 use crate::atomic::Staged;
-use crate::formats::{Container, Texture};
+use crate::formats::{Container, Texture, dds};
 use crate::sidecar::{self, Counts, InputInfo, Sidecar};
 
 /// Everything that decides a bake's output.
@@ -117,7 +117,10 @@ pub struct Timings {
     pub read_decode_ms: f64,
     pub validate_ms: f64,
     pub mip_ms: f64,
+    /// Quantisation; for a DDS pair also the writing of both textures, which overlaps it
+    /// (the pair is packed band by band straight into the files).
     pub pack_ms: f64,
+    /// Writing the textures (other containers), the sidecar and the renames.
     pub write_ms: f64,
     pub total_ms: f64,
 }
@@ -266,21 +269,57 @@ pub fn bake_file(
     let mut timings = Timings::default();
     let prepared = prepare(input, opts, &mut timings)?;
 
-    let t = Instant::now();
     let base_variance = opts.base_power.map(|s| 1.0 / s);
     let pack = PackOptions {
         scale: opts.scale,
         base_variance: base_variance.unwrap_or(0.0),
     };
-    let packed = opts
+    let packer = opts
         .format
-        .pack_chain(&prepared.chain, &pack)
+        .packer(&prepared.chain, &pack)
         .map_err(|e| e.with_path(input))?;
-    timings.pack_ms += ms(t);
+    let chain = packer.chain();
+    let mut staged = Staged::new();
+    let t = Instant::now();
+    let stats = if (c1, c2) == (Container::Dds, Container::Dds) {
+        // Packed band by band straight into both files: the timing covers both stages,
+        // which overlap.
+        let stats = staged.stage_pair(&out.lean1, &out.lean2, |w1, w2| {
+            dds::write_pair_streamed(&packer, (&out.lean1, w1), (&out.lean2, w2), dds::BAND_BYTES)
+        })?;
+        timings.pack_ms += ms(t);
+        stats
+    } else {
+        let packed = packer.pack_all();
+        timings.pack_ms += ms(t);
+        let t = Instant::now();
+        // The two textures are written by two threads (the copy into the page cache is
+        // the cost).
+        let (first, second) = rayon::join(
+            || {
+                let mut s = Staged::new();
+                s.stage(&out.lean1, |w| c1.write(&packed, Texture::Lean1, w))
+                    .map(|_| s)
+            },
+            || {
+                let mut s = Staged::new();
+                s.stage(&out.lean2, |w| c2.write(&packed, Texture::Lean2, w))
+                    .map(|_| s)
+            },
+        );
+        staged.absorb(first?);
+        staged.absorb(second?);
+        timings.write_ms += ms(t);
+        PackStats {
+            max_cov_error: packed.max_cov_error,
+            psd_fixes: packed.psd_fixes,
+        }
+    };
 
     let t = Instant::now();
-    let (width, height) = prepared.chain.level_dims(0);
-    let counts = Counts::new(&prepared.stats, packed.psd_fixes);
+    let (width, height) = chain.level_dims(0);
+    let levels = chain.level_count() as u32;
+    let counts = Counts::new(&prepared.stats, stats.psd_fixes);
     let name = |p: &Path| {
         p.file_name()
             .map(|n| n.to_string_lossy().into_owned())
@@ -290,7 +329,7 @@ pub fn bake_file(
         layout_version: lean_core::LAYOUT_VERSION,
         generator: format!("leanbake {}", env!("CARGO_PKG_VERSION")),
         format: opts.format.name().into(),
-        scale: packed.scale,
+        scale: packer.scale(),
         input_y_convention: sidecar::y_name(opts.decode.y).into(),
         base_variance_baked: base_variance,
         base_power_baked: opts.base_power,
@@ -298,7 +337,7 @@ pub fn bake_file(
         z_min: opts.decode.z_min,
         width,
         height,
-        levels: packed.levels.len() as u32,
+        levels,
         lean1: name(&out.lean1),
         lean2: name(&out.lean2),
         input: InputInfo {
@@ -306,24 +345,9 @@ pub fn bake_file(
             sha256: prepared.bytes_hash.clone(),
         },
         counts,
-        max_supported_power: packed.max_power,
-        max_covariance_error: packed.max_cov_error,
+        max_supported_power: stats.max_power(),
+        max_covariance_error: stats.max_cov_error,
     };
-    // The two textures are written by two threads (the copy into the page cache is the cost).
-    let (staged, second) = rayon::join(
-        || {
-            let mut s = Staged::new();
-            s.stage(&out.lean1, |w| c1.write(&packed, Texture::Lean1, w))
-                .map(|_| s)
-        },
-        || {
-            let mut s = Staged::new();
-            s.stage(&out.lean2, |w| c2.write(&packed, Texture::Lean2, w))
-                .map(|_| s)
-        },
-    );
-    let mut staged = staged?;
-    staged.absorb(second?);
     let json = serde_json::to_vec_pretty(&sidecar).expect("sidecar serialises");
     staged.stage(&out.sidecar(), |w| {
         use std::io::Write;
@@ -342,11 +366,11 @@ pub fn bake_file(
         sidecar: out.sidecar(),
         width,
         height,
-        levels: packed.levels.len() as u32,
+        levels,
         format: opts.format.name(),
-        scale: packed.scale,
-        max_supported_power: packed.max_power,
-        max_covariance_error: packed.max_cov_error,
+        scale: packer.scale(),
+        max_supported_power: stats.max_power(),
+        max_covariance_error: stats.max_cov_error,
         counts,
         findings: prepared.findings,
         timings,

@@ -1,9 +1,10 @@
 //! DDS with a DX10 header, one texture with its full MIP chain, via `ddsfile`.
 
 use std::io::Write;
+use std::path::Path;
 
 use ddsfile::{AlphaMode, D3D10ResourceDimension, Dds, DxgiFormat, NewDxgiParams};
-use lean_core::storage::{PackedChain, StorageFormat};
+use lean_core::storage::{PackStats, PackedChain, Packer, StorageFormat};
 use lean_core::{Error, Result};
 
 use super::{LoadedTexture, Texture};
@@ -24,15 +25,20 @@ fn storage_format(dxgi: DxgiFormat) -> Option<StorageFormat> {
         .find(|&f| dxgi_format(f) == dxgi)
 }
 
-/// Write the header with `ddsfile`, then stream the levels (no second copy of the data).
-pub fn write(chain: &PackedChain, texture: Texture, w: &mut impl Write) -> Result<()> {
-    let top = &chain.levels[0];
+/// The DX10 header of a `width` x `height` texture with `levels` MIP levels, via `ddsfile`,
+/// and the byte count of the data that must follow it.
+fn header(
+    width: u32,
+    height: u32,
+    levels: usize,
+    format: StorageFormat,
+) -> Result<(Vec<u8>, usize)> {
     let mut dds = Dds::new_dxgi(NewDxgiParams {
-        height: top.height,
-        width: top.width,
+        height,
+        width,
         depth: None,
-        format: dxgi_format(chain.format),
-        mipmap_levels: Some(chain.levels.len() as u32),
+        format: dxgi_format(format),
+        mipmap_levels: Some(levels as u32),
         array_layers: None,
         caps2: None,
         is_cubemap: false,
@@ -45,6 +51,13 @@ pub fn write(chain: &PackedChain, texture: Texture, w: &mut impl Write) -> Resul
     let mut header = Vec::with_capacity(148);
     dds.write(&mut header)
         .map_err(|e| Error::Unsupported(format!("DDS header: {e}")))?;
+    Ok((header, expected))
+}
+
+/// Write the header with `ddsfile`, then stream the levels (no second copy of the data).
+pub fn write(chain: &PackedChain, texture: Texture, w: &mut impl Write) -> Result<()> {
+    let top = &chain.levels[0];
+    let (header, expected) = header(top.width, top.height, chain.levels.len(), chain.format)?;
     w.write_all(&header)?;
     let mut written = 0;
     for k in 0..chain.levels.len() {
@@ -57,6 +70,65 @@ pub fn write(chain: &PackedChain, texture: Texture, w: &mut impl Write) -> Resul
         "level sizes follow the same rule as ddsfile"
     );
     Ok(())
+}
+
+/// Bytes of one texture's rows packed per band by [`write_pair_streamed`] in a bake: small
+/// enough for the four band buffers to stay cheap, large enough that the per-band
+/// hand-over between packing and writing costs nothing.
+pub const BAND_BYTES: usize = 2 << 20;
+
+/// Pack and write both textures of a chain as two DDS files at once. Each band of rows is
+/// quantised into a reused buffer and written while the next band is quantised, so the packed
+/// chain never sits in memory (at 4096^2 that is 358 MiB of fresh pages never touched) and
+/// the copy into the page cache overlaps the packing. The bytes equal [`write`]'s of
+/// `pack_chain`'s result for any `band_bytes` (at least one row per band). Write errors name
+/// the file they happened in.
+pub fn write_pair_streamed<W: Write + Send>(
+    packer: &Packer<'_>,
+    lean1: (&Path, &mut W),
+    lean2: (&Path, &mut W),
+    band_bytes: usize,
+) -> Result<PackStats> {
+    let chain = packer.chain();
+    let (w, h) = chain.level_dims(0);
+    let ((p1, w1), (p2, w2)) = (lean1, lean2);
+    let (head, _) = header(w, h, chain.level_count(), packer.format())?;
+    let put = |p: &Path, w: &mut W, bytes: &[u8]| -> Result<()> {
+        w.write_all(bytes).map_err(|e| Error::Io(e).with_path(p))
+    };
+    put(p1, w1, &head)?;
+    put(p2, w2, &head)?;
+    // Every (level, rows) band in file order.
+    let bands: Vec<(usize, std::ops::Range<u32>)> = (0..chain.level_count())
+        .flat_map(|k| {
+            let rows = (band_bytes / packer.row_bytes(k)).max(1) as u32;
+            let h = chain.level_dims(k).1;
+            (0..h.div_ceil(rows)).map(move |b| (k, b * rows..((b + 1) * rows).min(h)))
+        })
+        .collect();
+    let pack = |(k, rows): &(usize, std::ops::Range<u32>), buf: &mut (Vec<u8>, Vec<u8>)| {
+        let n = packer.row_bytes(*k) * rows.len();
+        buf.0.resize(n, 0);
+        buf.1.resize(n, 0);
+        packer.pack_rows(*k, rows.clone(), &mut buf.0, &mut buf.1)
+    };
+    let (mut cur, mut next) = Default::default();
+    let mut stats = pack(&bands[0], &mut cur);
+    for i in 0..bands.len() {
+        let (written, packed) = rayon::join(
+            || {
+                put(p1, w1, &cur.0)?;
+                put(p2, w2, &cur.1)
+            },
+            || bands.get(i + 1).map(|b| pack(b, &mut next)),
+        );
+        written?;
+        if let Some(st) = packed {
+            stats = stats.merge(st);
+        }
+        std::mem::swap(&mut cur, &mut next);
+    }
+    Ok(stats)
 }
 
 /// Read a DDS written by [`write`].
