@@ -18,6 +18,8 @@ use half::f16;
 use rayon::prelude::*;
 use serde::Serialize;
 
+mod rgba16f;
+
 use crate::error::{Error, Result};
 use crate::mip::{LeanChain, LevelRow, Precision};
 use crate::moments::{LeanTexel, moments_of};
@@ -352,19 +354,7 @@ struct RowScratch {
     codes: Vec<u32>,
     /// What the codes decode to (normalised).
     dec: Vec<f32>,
-    half: HalfScratch,
-}
-
-/// The RGBA16F block encoder's buffers.
-#[derive(Default)]
-struct HalfScratch {
-    h: Vec<f16>,
-    nearest: Vec<f16>,
-    dec: Vec<f32>,
-    /// Decoded `B.x^2, B.y^2, B.x B.y` per texel, their nearest halves, and those decoded.
-    sq: Vec<f32>,
-    sq_h: Vec<f16>,
-    sq_back: Vec<f32>,
+    half: rgba16f::HalfScratch,
 }
 
 /// Covariance `(xx, yy, xy)` of a layout-order texel, plus `bv` on the diagonal.
@@ -631,6 +621,9 @@ impl Codec {
         s: &mut RowScratch,
         st: &mut PackStats,
     ) {
+        if self.format == StorageFormat::Rgba16F {
+            return self.encode_half_row(row, out1, out2, &mut s.half, st);
+        }
         let (float, bv, f64_moments) = (self.format.is_float(), self.bv, self.f64_moments);
         s.t.clear();
         s.truth.clear();
@@ -682,22 +675,6 @@ impl Codec {
             }
         }
         let level0 = [bv, bv, 0.0];
-        if self.format == StorageFormat::Rgba16F {
-            // Blocks small enough for the scratch to stay in cache.
-            const BLOCK: usize = 512;
-            let truth = (!s.truth.is_empty()).then_some(&s.truth[..]);
-            let RowScratch { t, half, .. } = s;
-            for (b, ((t, o1), o2)) in t
-                .chunks(BLOCK * 8)
-                .zip(out1.chunks_mut(BLOCK * 8))
-                .zip(out2.chunks_mut(BLOCK * 8))
-                .enumerate()
-            {
-                let tr = truth.map(|tr| &tr[b * BLOCK..b * BLOCK + t.len() / 8]);
-                self.encode_half_block(t, tr, level0, o1, o2, half, st);
-            }
-            return;
-        }
         let n = s.t.len();
         s.codes.resize(n, 0);
         s.dec.resize(n, 0.0);
@@ -747,102 +724,6 @@ impl Codec {
             st.psd_fixes += 1;
             fix_texel(self, lin, q, truth)
         }
-    }
-
-    /// RGBA16F, the default format and the bake's hot loop: a block of texels' normalised
-    /// values `t` (8 per texel) to halves, with the PSD repair and the error measurement.
-    /// `truth` is the float covariance per texel, or `None` for level 0 (all `level0`).
-    #[allow(clippy::too_many_arguments)]
-    fn encode_half_block(
-        &self,
-        t: &[f32],
-        truth: Option<&[[f64; 3]]>,
-        level0: [f64; 3],
-        out1: &mut [u8],
-        out2: &mut [u8],
-        hs: &mut HalfScratch,
-        st: &mut PackStats,
-    ) {
-        use half::slice::HalfFloatSliceExt;
-        let n = t.len();
-        let HalfScratch {
-            h,
-            nearest,
-            dec,
-            sq,
-            sq_h,
-            sq_back,
-        } = hs;
-        h.resize(n, f16::ZERO);
-        dec.resize(n, 0.0);
-        h.convert_from_f32_slice(t);
-        h.convert_to_f32_slice(dec);
-        // Plain rounding, to count the texels the repair changes.
-        nearest.clear();
-        nearest.extend_from_slice(h);
-        // Most of the PSD repair, vectorised and branch-free. Each stored M.xx becomes
-        // max(nearest(M.xx), roundup(B.x^2)) with B.x as decoded: exactly where the per-texel
-        // nudge loop would stop (likewise M.yy). At level 0 the float covariance is exactly
-        // diagonal, so M.xy becomes nearest(B.x B.y), the code closest to a zero stored
-        // covariance. Products of two halves have 22 significant bits: exact in f32.
-        let level_zero = truth.is_none();
-        sq.clear();
-        for d in dec.chunks_exact(8) {
-            sq.extend_from_slice(&[d[BX] * d[BX], d[BY] * d[BY], d[BX] * d[BY]]);
-        }
-        sq_h.resize(sq.len(), f16::ZERO);
-        sq_back.resize(sq.len(), 0.0);
-        sq_h.convert_from_f32_slice(sq);
-        sq_h.convert_to_f32_slice(sq_back);
-        for (hx, ((q3, b3), s3)) in h.chunks_exact_mut(8).zip(
-            sq_h.chunks_exact(3)
-                .zip(sq_back.chunks_exact(3))
-                .zip(sq.chunks_exact(3)),
-        ) {
-            for j in 0..2 {
-                // Never into Inf: the largest finite half is where the nudge loop gives up.
-                let up = (q3[j].to_bits() + (b3[j] < s3[j]) as u16).min(0x7bff);
-                let cur = hx[MXX + j].to_bits();
-                // M >= 0, so a set sign bit can only be -0.
-                let cur = cur * (cur & 0x8000 == 0) as u16;
-                hx[MXX + j] = f16::from_bits(up.max(cur));
-            }
-            if level_zero {
-                hx[MXY] = q3[2];
-            }
-        }
-        h.convert_to_f32_slice(dec);
-        let mut max_err = 0.0f64;
-        for (x, (((hx, dx), h0), (o1, o2))) in h
-            .chunks_exact_mut(8)
-            .zip(dec.chunks_exact(8))
-            .zip(nearest.chunks_exact(8))
-            .zip(out1.chunks_exact_mut(8).zip(out2.chunks_exact_mut(8)))
-            .enumerate()
-        {
-            let truth = truth.map_or(level0, |tr| tr[x]);
-            let lin: [f64; 8] = std::array::from_fn(|c| dx[c] as f64);
-            let cov = covariance(&lin, 0.0);
-            let err = if cov[0] >= 0.0 && cov[1] >= 0.0 && cov[0] * cov[1] >= cov[2] * cov[2] {
-                cov_error(&cov, &truth)
-            } else {
-                let mut q: [u32; 8] = std::array::from_fn(|c| hx[c].to_bits() as u32);
-                let e = fix_texel(&HalfCodes, &lin, &mut q, &truth);
-                for (v, &c) in hx.iter_mut().zip(&q) {
-                    *v = f16::from_bits(c as u16);
-                }
-                e
-            };
-            max_err = max_err.max(err);
-            st.psd_fixes += [MXY, MXX, MYY].iter().any(|&c| hx[c] != h0[c]) as u64;
-            for (c, v) in hx[..4].iter().enumerate() {
-                o1[2 * c..2 * c + 2].copy_from_slice(&v.to_bits().to_le_bytes());
-            }
-            for (c, v) in hx[4..].iter().enumerate() {
-                o2[2 * c..2 * c + 2].copy_from_slice(&v.to_bits().to_le_bytes());
-            }
-        }
-        st.max_cov_error = st.max_cov_error.max(max_err);
     }
 
     fn write4(&self, q: &[u32], out: &mut [u8]) {

@@ -109,3 +109,57 @@ impl Drop for Staged {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn entries(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn a_failed_pair_leaves_the_previous_files_and_no_temporaries() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b) = (dir.path().join("a.dds"), dir.path().join("b.dds"));
+        std::fs::write(&a, b"old a").unwrap();
+        std::fs::write(&b, b"old b").unwrap();
+        let mut s = Staged::new();
+        let r: Result<()> = s.stage_pair(&a, &b, |wa, wb| {
+            wa.write_all(b"half of a new")?;
+            wb.write_all(b"half of b new")?;
+            Err(Error::Io(std::io::Error::other("disk full")).with_path(&b))
+        });
+        let e = r.unwrap_err();
+        assert!(e.to_string().contains("b.dds"), "{e}");
+        drop(s);
+        assert_eq!(entries(dir.path()), ["a.dds", "b.dds"]);
+        assert_eq!(std::fs::read(&a).unwrap(), b"old a");
+        assert_eq!(std::fs::read(&b).unwrap(), b"old b");
+    }
+
+    #[test]
+    fn a_committed_pair_replaces_both_files() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b) = (dir.path().join("a.dds"), dir.path().join("b.dds"));
+        std::fs::write(&a, b"old a").unwrap();
+        let mut s = Staged::new();
+        let n = s
+            .stage_pair(&a, &b, |wa, wb| {
+                wa.write_all(b"new a")?;
+                wb.write_all(b"new b")?;
+                Ok(7)
+            })
+            .unwrap();
+        assert_eq!(n, 7);
+        s.commit().unwrap();
+        assert_eq!(entries(dir.path()), ["a.dds", "b.dds"]);
+        assert_eq!(std::fs::read(&a).unwrap(), b"new a");
+        assert_eq!(std::fs::read(&b).unwrap(), b"new b");
+    }
+}
