@@ -113,13 +113,7 @@ pub fn blur_pass(
             compilation_options: Default::default(),
             cache: None,
         });
-    let buf = gpu
-        .device
-        .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("params"),
-            contents: bytemuck::bytes_of(&params),
-            usage: wgpu::BufferUsages::UNIFORM,
-        });
+    let buf = gpu.uniform("params", bytemuck::bytes_of(&params));
     let v = |t: &wgpu::Texture| t.create_view(&Default::default());
     let views = [
         v(&src_lean),
@@ -132,21 +126,13 @@ pub fn blur_pass(
         v(&acc_out_l),
         v(&acc_out_d),
     ];
-    let mut entries = vec![wgpu::BindGroupEntry {
-        binding: 0,
-        resource: buf.as_entire_binding(),
-    }];
-    for (i, view) in views.iter().enumerate() {
-        entries.push(wgpu::BindGroupEntry {
-            binding: i as u32 + 1,
-            resource: wgpu::BindingResource::TextureView(view),
-        });
-    }
-    let group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("cs_blur"),
-        layout: &pipeline.get_bind_group_layout(0),
-        entries: &entries,
-    });
+    let mut res = vec![(0, buf.as_entire_binding())];
+    res.extend(
+        (1..)
+            .zip(&views)
+            .map(|(i, view)| (i, wgpu::BindingResource::TextureView(view))),
+    );
+    let group = gpu.bind_group("cs_blur", &pipeline.get_bind_group_layout(0), &res);
     let mut timer = Timer::new(gpu, 1);
     let mut enc = gpu.device.create_command_encoder(&Default::default());
     {

@@ -98,13 +98,7 @@ pub fn generate(
             z_min,
             _pad: [0; 2],
         };
-        let buf = gpu
-            .device
-            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("generate"),
-                contents: bytemuck::bytes_of(&params),
-                usage: wgpu::BufferUsages::UNIFORM,
-            });
+        let buf = gpu.uniform("generate", bytemuck::bytes_of(&params));
         let p = if k == 0 { &level0 } else { &down };
         let (d1, d2) = (level_view(&t1, k), level_view(&t2, k));
         let src = if k == 0 {
@@ -112,41 +106,19 @@ pub fn generate(
         } else {
             Some((level_view(&t1, k - 1), level_view(&t2, k - 1)))
         };
-        let mut entries = vec![
-            wgpu::BindGroupEntry {
-                binding: 0,
-                resource: buf.as_entire_binding(),
-            },
-            wgpu::BindGroupEntry {
-                binding: 4,
-                resource: wgpu::BindingResource::TextureView(&d1),
-            },
-            wgpu::BindGroupEntry {
-                binding: 5,
-                resource: wgpu::BindingResource::TextureView(&d2),
-            },
+        let mut res = vec![
+            (0, buf.as_entire_binding()),
+            (4, wgpu::BindingResource::TextureView(&d1)),
+            (5, wgpu::BindingResource::TextureView(&d2)),
         ];
         match &src {
-            None => entries.push(wgpu::BindGroupEntry {
-                binding: 1,
-                resource: wgpu::BindingResource::TextureView(&input_view),
-            }),
+            None => res.push((1, wgpu::BindingResource::TextureView(&input_view))),
             Some((s1, s2)) => {
-                entries.push(wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: wgpu::BindingResource::TextureView(s1),
-                });
-                entries.push(wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: wgpu::BindingResource::TextureView(s2),
-                });
+                res.push((2, wgpu::BindingResource::TextureView(s1)));
+                res.push((3, wgpu::BindingResource::TextureView(s2)));
             }
         }
-        let group = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("generate"),
-            layout: &p.get_bind_group_layout(0),
-            entries: &entries,
-        });
+        let group = gpu.bind_group("generate", &p.get_bind_group_layout(0), &res);
         let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("lean_generate"),
             timestamp_writes: None,

@@ -562,18 +562,10 @@ impl Renderer {
             f0: uniforms::thesis::F0,
             phong_power: s.specular_power,
         };
-        let buf = |label: &str, bytes: &[u8]| {
-            gpu.device
-                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some(label),
-                    contents: bytes,
-                    usage: wgpu::BufferUsages::UNIFORM,
-                })
-        };
         (
-            buf("frame", bytemuck::bytes_of(&frame)),
-            buf("object", bytemuck::bytes_of(&object)),
-            buf("material", bytemuck::bytes_of(&material)),
+            gpu.uniform("frame", bytemuck::bytes_of(&frame)),
+            gpu.uniform("object", bytemuck::bytes_of(&object)),
+            gpu.uniform("material", bytemuck::bytes_of(&material)),
         )
     }
 
@@ -774,35 +766,16 @@ impl Renderer {
         with_lean2: bool,
     ) -> wgpu::BindGroup {
         let m = &scene.material;
-        let mut entries = vec![
-            wgpu::BindGroupEntry {
-                binding: 0,
-                resource: material_buf.as_entire_binding(),
-            },
-            wgpu::BindGroupEntry {
-                binding: 1,
-                resource: wgpu::BindingResource::TextureView(&m.color),
-            },
-            wgpu::BindGroupEntry {
-                binding: 2,
-                resource: wgpu::BindingResource::TextureView(&m.lean1),
-            },
-            wgpu::BindGroupEntry {
-                binding: 4,
-                resource: wgpu::BindingResource::Sampler(&m.sampler),
-            },
+        let mut res = vec![
+            (0, material_buf.as_entire_binding()),
+            (1, wgpu::BindingResource::TextureView(&m.color)),
+            (2, wgpu::BindingResource::TextureView(&m.lean1)),
+            (4, wgpu::BindingResource::Sampler(&m.sampler)),
         ];
         if with_lean2 {
-            entries.push(wgpu::BindGroupEntry {
-                binding: 3,
-                resource: wgpu::BindingResource::TextureView(&m.lean2),
-            });
+            res.push((3, wgpu::BindingResource::TextureView(&m.lean2)));
         }
-        gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("material"),
-            layout: &pipeline.get_bind_group_layout(1),
-            entries: &entries,
-        })
+        gpu.bind_group("material", &pipeline.get_bind_group_layout(1), &res)
     }
 
     fn frame_group(
@@ -811,20 +784,14 @@ impl Renderer {
         frame: &wgpu::Buffer,
         object: &wgpu::Buffer,
     ) -> wgpu::BindGroup {
-        gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("frame"),
-            layout: &pipeline.get_bind_group_layout(0),
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: frame.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: object.as_entire_binding(),
-                },
+        gpu.bind_group(
+            "frame",
+            &pipeline.get_bind_group_layout(0),
+            &[
+                (0, frame.as_entire_binding()),
+                (1, object.as_entire_binding()),
             ],
-        })
+        )
     }
 
     fn background(&self) -> wgpu::Color {
@@ -940,42 +907,17 @@ impl Renderer {
                           params: &[u8],
                           src_lean: &wgpu::TextureView,
                           src_diffuse: &wgpu::TextureView| {
-            let buf = gpu
-                .device
-                .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                    label: Some("blur params"),
-                    contents: params,
-                    usage: wgpu::BufferUsages::UNIFORM,
-                });
-            let mut entries = vec![
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: buf.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::TextureView(src_lean),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: wgpu::BindingResource::TextureView(src_diffuse),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: wgpu::BindingResource::TextureView(&t.position.view),
-                },
+            let buf = gpu.uniform("blur params", params);
+            let mut res = vec![
+                (0, buf.as_entire_binding()),
+                (1, wgpu::BindingResource::TextureView(src_lean)),
+                (2, wgpu::BindingResource::TextureView(src_diffuse)),
+                (3, wgpu::BindingResource::TextureView(&t.position.view)),
             ];
             if !lbb {
-                entries.push(wgpu::BindGroupEntry {
-                    binding: 4,
-                    resource: wgpu::BindingResource::Sampler(&linear),
-                });
+                res.push((4, wgpu::BindingResource::Sampler(&linear)));
             }
-            gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("blur"),
-                layout: &pipeline.get_bind_group_layout(0),
-                entries: &entries,
-            })
+            gpu.bind_group("blur", &pipeline.get_bind_group_layout(0), &res)
         };
         let (ph, pv) = if lbb {
             (self.pipelines.blur_h.clone(), self.pipelines.blur_v.clone())
@@ -1032,32 +974,17 @@ impl Renderer {
             ],
         );
         let brdf = self.pipelines.brdf.clone();
-        let g = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("brdf"),
-            layout: &brdf.get_bind_group_layout(0),
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: frame.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: material.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: wgpu::BindingResource::TextureView(&t.position.view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: wgpu::BindingResource::TextureView(&t.acc_lean.view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 4,
-                    resource: wgpu::BindingResource::TextureView(&t.acc_diffuse.view),
-                },
+        let g = gpu.bind_group(
+            "brdf",
+            &brdf.get_bind_group_layout(0),
+            &[
+                (0, frame.as_entire_binding()),
+                (1, material.as_entire_binding()),
+                (2, wgpu::BindingResource::TextureView(&t.position.view)),
+                (3, wgpu::BindingResource::TextureView(&t.acc_lean.view)),
+                (4, wgpu::BindingResource::TextureView(&t.acc_diffuse.view)),
             ],
-        });
+        );
         let out = self
             .target_override
             .clone()
@@ -1098,40 +1025,19 @@ impl Renderer {
         let (linear, correction) = (self.linear.clone(), self.settings.correction);
         let make_group =
             |pipeline: &wgpu::RenderPipeline, p: ControlBlurParams, src: &wgpu::TextureView| {
-                let buf = gpu
-                    .device
-                    .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                        label: Some("blur params"),
-                        contents: bytemuck::bytes_of(&p),
-                        usage: wgpu::BufferUsages::UNIFORM,
-                    });
-                gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                    label: Some("jimenez"),
-                    layout: &pipeline.get_bind_group_layout(0),
-                    entries: &[
-                        wgpu::BindGroupEntry {
-                            binding: 0,
-                            resource: buf.as_entire_binding(),
-                        },
-                        wgpu::BindGroupEntry {
-                            binding: 1,
-                            resource: wgpu::BindingResource::TextureView(src),
-                        },
-                        // The shared Jimenez kernel reads a second source; C has only colour.
-                        wgpu::BindGroupEntry {
-                            binding: 2,
-                            resource: wgpu::BindingResource::TextureView(src),
-                        },
-                        wgpu::BindGroupEntry {
-                            binding: 3,
-                            resource: wgpu::BindingResource::TextureView(&t.depth.view),
-                        },
-                        wgpu::BindGroupEntry {
-                            binding: 4,
-                            resource: wgpu::BindingResource::Sampler(&linear),
-                        },
+                let buf = gpu.uniform("blur params", bytemuck::bytes_of(&p));
+                // The shared Jimenez kernel reads a second source; C has only colour.
+                gpu.bind_group(
+                    "jimenez",
+                    &pipeline.get_bind_group_layout(0),
+                    &[
+                        (0, buf.as_entire_binding()),
+                        (1, wgpu::BindingResource::TextureView(src)),
+                        (2, wgpu::BindingResource::TextureView(src)),
+                        (3, wgpu::BindingResource::TextureView(&t.depth.view)),
+                        (4, wgpu::BindingResource::Sampler(&linear)),
                     ],
-                })
+                )
             };
         let p = |dir: [f32; 2], sigma: f32, weights: [f32; 4], acc: bool| {
             jimenez_params(dir, sigma, weights, acc, focus, correction)
@@ -1160,28 +1066,16 @@ impl Renderer {
             [&[&t.color.view], &[&t.tmp.view], &[&t.acc.view]],
         );
         let composite = self.pipelines.composite.clone();
-        let g = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("composite"),
-            layout: &composite.get_bind_group_layout(0),
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: wgpu::BindingResource::TextureView(&t.acc.view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::TextureView(&t.specular.view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: wgpu::BindingResource::TextureView(&t.depth.view),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: frame.as_entire_binding(),
-                },
+        let g = gpu.bind_group(
+            "composite",
+            &composite.get_bind_group_layout(0),
+            &[
+                (0, wgpu::BindingResource::TextureView(&t.acc.view)),
+                (1, wgpu::BindingResource::TextureView(&t.specular.view)),
+                (2, wgpu::BindingResource::TextureView(&t.depth.view)),
+                (3, frame.as_entire_binding()),
             ],
-        });
+        );
         let out = self
             .target_override
             .clone()
@@ -1227,32 +1121,17 @@ impl Renderer {
             heat: 0,
             _pad: [0; 2],
         };
-        let buf = gpu
-            .device
-            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("diff"),
-                contents: bytemuck::bytes_of(&params),
-                usage: wgpu::BufferUsages::UNIFORM,
-            });
+        let buf = gpu.uniform("diff", bytemuck::bytes_of(&params));
         let diff = self.pipelines.diff.clone();
-        let g = gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("diff"),
-            layout: &diff.get_bind_group_layout(0),
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: buf.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::TextureView(&va),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: wgpu::BindingResource::TextureView(&vb),
-                },
+        let g = gpu.bind_group(
+            "diff",
+            &diff.get_bind_group_layout(0),
+            &[
+                (0, buf.as_entire_binding()),
+                (1, wgpu::BindingResource::TextureView(&va)),
+                (2, wgpu::BindingResource::TextureView(&vb)),
             ],
-        });
+        );
         self.timer.reset();
         let mut enc = gpu.device.create_command_encoder(&Default::default());
         self.fullscreen(&mut enc, "diff", &diff, &g, &[(&out.view, false)], None);
