@@ -55,27 +55,14 @@ fn blur_at(frag: vec2<f32>) -> Blurred {
     return out;
 }
 
-struct TwoTargets {
-    @location(0) lean: vec4<f32>,
-    @location(1) diffuse: vec4<f32>,
-}
-
-struct FourTargets {
-    @location(0) lean: vec4<f32>,
-    @location(1) diffuse: vec4<f32>,
-    @location(2) accum_lean: vec4<f32>,
-    @location(3) accum_diffuse: vec4<f32>,
+@fragment
+fn fs_blur(@builtin(position) frag: vec4<f32>) -> BlurTargets {
+    let r = blur_at(frag.xy);
+    return BlurTargets(r.lean, r.diffuse);
 }
 
 @fragment
-fn fs_blur(@builtin(position) frag: vec4<f32>) -> TwoTargets {
+fn fs_blur_accumulate(@builtin(position) frag: vec4<f32>) -> BlurAccumTargets {
     let r = blur_at(frag.xy);
-    return TwoTargets(r.lean, r.diffuse);
-}
-
-@fragment
-fn fs_blur_accumulate(@builtin(position) frag: vec4<f32>) -> FourTargets {
-    let r = blur_at(frag.xy);
-    let w = params.weights;
-    return FourTargets(r.lean, r.diffuse, r.lean * w.a, vec4<f32>(r.diffuse.rgb * w.rgb, r.diffuse.a * w.a));
+    return blur_accumulated(r.lean, r.diffuse, params.weights);
 }

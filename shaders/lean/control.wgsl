@@ -136,29 +136,16 @@ fn fs_blur_color_accumulate(@builtin(position) frag: vec4<f32>) -> ColorAccumOut
     return ColorAccumOut(r, vec4<f32>(r.rgb * blur.weights.rgb, 0.0));
 }
 
-struct GbufferOut {
-    @location(0) lean: vec4<f32>,
-    @location(1) diffuse: vec4<f32>,
-}
-
-struct GbufferAccumOut {
-    @location(0) lean: vec4<f32>,
-    @location(1) diffuse: vec4<f32>,
-    @location(2) accum_lean: vec4<f32>,
-    @location(3) accum_diffuse: vec4<f32>,
+@fragment
+fn fs_blur_gbuffer(@builtin(position) frag: vec4<f32>) -> BlurTargets {
+    let r = jimenez(frag.xy, true);
+    return BlurTargets(r.a, r.b);
 }
 
 @fragment
-fn fs_blur_gbuffer(@builtin(position) frag: vec4<f32>) -> GbufferOut {
+fn fs_blur_gbuffer_accumulate(@builtin(position) frag: vec4<f32>) -> BlurAccumTargets {
     let r = jimenez(frag.xy, true);
-    return GbufferOut(r.a, r.b);
-}
-
-@fragment
-fn fs_blur_gbuffer_accumulate(@builtin(position) frag: vec4<f32>) -> GbufferAccumOut {
-    let r = jimenez(frag.xy, true);
-    let w = blur.weights;
-    return GbufferAccumOut(r.a, r.b, r.a * w.a, vec4<f32>(r.b.rgb * w.rgb, r.b.a * w.a));
+    return blur_accumulated(r.a, r.b, blur.weights);
 }
 
 // --- Composite (C): blurred diffuse + specular ----------------------------------------------

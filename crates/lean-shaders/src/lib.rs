@@ -20,6 +20,7 @@ const TYPES: &str = include_str!("../../../shaders/lean/types.wgsl");
 const FUNCTIONS: &str = include_str!("../../../shaders/lean/functions.wgsl");
 const FULLSCREEN: &str = include_str!("../../../shaders/lean/fullscreen.wgsl");
 const GEOMETRY: &str = include_str!("../../../shaders/lean/geometry.wgsl");
+const BLUR_TARGETS: &str = include_str!("../../../shaders/lean/blur_targets.wgsl");
 
 /// One shader module of the pack.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -87,6 +88,11 @@ impl Pass {
         matches!(self, Pass::Projection | Pass::Control)
     }
 
+    /// G-buffer blurs share their output targets (`blur_targets.wgsl`).
+    pub fn uses_blur_targets(self) -> bool {
+        matches!(self, Pass::Blur | Pass::Control)
+    }
+
     /// The composed WGSL source: shared types and functions, then the pass.
     pub fn source(self) -> String {
         let mut s = String::with_capacity(16 * 1024);
@@ -100,6 +106,10 @@ impl Pass {
         }
         if self.uses_geometry() {
             s.push_str(GEOMETRY);
+            s.push('\n');
+        }
+        if self.uses_blur_targets() {
+            s.push_str(BLUR_TARGETS);
             s.push('\n');
         }
         s.push_str(self.body());
