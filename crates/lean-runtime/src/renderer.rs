@@ -373,6 +373,13 @@ fn geometry_pipeline(
         })
 }
 
+/// The uniform buffers of one frame.
+struct FrameUniforms<'a> {
+    frame: &'a wgpu::Buffer,
+    object: &'a wgpu::Buffer,
+    material: &'a wgpu::Buffer,
+}
+
 impl Renderer {
     /// Build every pipeline; targets are allocated on first use of a mode.
     pub fn new(gpu: &Gpu, width: u32, height: u32, settings: Settings) -> Self {
@@ -643,38 +650,40 @@ impl Renderer {
             Mode::C => self.control_targets(gpu),
             _ => self.lean_targets(gpu),
         }
-        let (frame_buf, object_buf, material_buf) = self.uniforms(gpu, scene);
+        let (frame, object, material) = self.uniforms(gpu, scene);
+        let u = FrameUniforms {
+            frame: &frame,
+            object: &object,
+            material: &material,
+        };
         self.timer.reset();
         let mut enc = gpu.device.create_command_encoder(&Default::default());
         match mode {
-            Mode::C => {
-                self.encode_control(gpu, &mut enc, scene, &frame_buf, &object_buf, &material_buf)
-            }
-            Mode::Lcb | Mode::Lbb => self.encode_lean(
-                gpu,
-                &mut enc,
-                scene,
-                &frame_buf,
-                &object_buf,
-                &material_buf,
-                mode,
-            ),
+            Mode::C => self.encode_control(gpu, &mut enc, scene, &u),
+            Mode::Lcb | Mode::Lbb => self.encode_lean(gpu, &mut enc, scene, &u, mode),
         }
         self.timer.resolve(&mut enc);
         gpu.queue.submit([enc.finish()]);
         self.timer.read(gpu)
     }
 
+    /// Draw the object with a geometry pass's `pipeline` into `targets` (each cleared to its
+    /// colour), with the frame and material groups bound; `with_lean2` binds the second LEAN
+    /// texture (the projection pass reads both, the forward pass only lean1).
+    #[allow(clippy::too_many_arguments)]
     fn draw_geometry(
         &mut self,
+        gpu: &Gpu,
         enc: &mut wgpu::CommandEncoder,
+        scene: &Scene,
+        u: &FrameUniforms<'_>,
         name: &str,
         pipeline: &wgpu::RenderPipeline,
+        with_lean2: bool,
         targets: &[(&wgpu::TextureView, wgpu::Color)],
-        groups: [&wgpu::BindGroup; 2],
-        scene: &Scene,
     ) {
-        let [bg0, bg1] = groups;
+        let bg0 = &Self::frame_group(gpu, pipeline, u.frame, u.object);
+        let bg1 = &self.material_group(gpu, pipeline, scene, u.material, with_lean2);
         let attachments: Vec<Option<wgpu::RenderPassColorAttachment>> = targets
             .iter()
             .map(|(v, c)| {
@@ -870,29 +879,28 @@ impl Renderer {
         gpu: &Gpu,
         enc: &mut wgpu::CommandEncoder,
         scene: &Scene,
-        frame: &wgpu::Buffer,
-        object: &wgpu::Buffer,
-        material: &wgpu::Buffer,
+        u: &FrameUniforms<'_>,
         mode: Mode,
     ) {
         let t = self.lean.take().expect("allocated");
-        let bg0 = Self::frame_group(gpu, &self.pipelines.projection, frame, object);
-        let bg1 = self.material_group(gpu, &self.pipelines.projection, scene, material, true);
         let clear = wgpu::Color::TRANSPARENT;
         let projection = self.pipelines.projection.clone();
         let background = self.background();
         self.draw_geometry(
+            gpu,
             enc,
+            scene,
+            u,
             "projection",
             &projection,
+            true,
             &[
                 (&t.position.view, clear),
                 (&t.lean.view, clear),
                 (&t.diffuse.view, background),
             ],
-            [&bg0, &bg1],
-            scene,
         );
+        let (frame, material) = (u.frame, u.material);
 
         let (identity, steps) = cascade(&self.settings);
         let half_taps = self.settings.taps / 2;
@@ -998,28 +1006,27 @@ impl Renderer {
         gpu: &Gpu,
         enc: &mut wgpu::CommandEncoder,
         scene: &Scene,
-        frame: &wgpu::Buffer,
-        object: &wgpu::Buffer,
-        material: &wgpu::Buffer,
+        u: &FrameUniforms<'_>,
     ) {
         let t = self.control.take().expect("allocated");
         let forward = self.pipelines.forward.clone();
-        let bg0 = Self::frame_group(gpu, &forward, frame, object);
-        let bg1 = self.material_group(gpu, &forward, scene, material, false);
         let clear = wgpu::Color::TRANSPARENT;
         let background = self.background();
         self.draw_geometry(
+            gpu,
             enc,
+            scene,
+            u,
             "lighting",
             &forward,
+            false,
             &[
                 (&t.color.view, background),
                 (&t.specular.view, clear),
                 (&t.depth.view, clear),
             ],
-            [&bg0, &bg1],
-            scene,
         );
+        let frame = u.frame;
         let (identity, steps) = cascade(&self.settings);
         let focus = scene.focus_depth;
         let (linear, correction) = (self.linear.clone(), self.settings.correction);
