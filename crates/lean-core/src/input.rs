@@ -278,8 +278,46 @@ fn icc_says_srgb(icc: &[u8]) -> Option<String> {
     }
 }
 
+/// Decoded bytes an EXR may declare before it is refused as `too-large`: the same budget the
+/// `image` crate gives the other formats by default.
+pub const MAX_EXR_DECODED_BYTES: u64 = 512 << 20;
+
+/// Refuse an EXR whose header declares more pixel data than [`MAX_EXR_DECODED_BYTES`] before
+/// anything is allocated for it: the `exr` crate allocates what the header says, so a
+/// 2.5 KiB file with a hostile data window would otherwise take gigabytes (found by fuzzing).
+fn check_exr_size(bytes: &[u8]) -> Result<()> {
+    let meta = exr::meta::MetaData::read_from_buffered(Cursor::new(bytes), false)
+        .map_err(|e| Error::input("corrupt", format!("cannot read the EXR header: {e}")))?;
+    for header in meta.headers.iter() {
+        let size = header.layer_size;
+        let per_texel: u64 = header
+            .channels
+            .list
+            .iter()
+            .map(|c| c.sample_type.bytes_per_sample() as u64)
+            .sum();
+        let total = (size.x() as u64)
+            .checked_mul(size.y() as u64)
+            .and_then(|t| t.checked_mul(per_texel));
+        if total.is_none_or(|t| t > MAX_EXR_DECODED_BYTES) {
+            return Err(Error::input(
+                "too-large",
+                format!(
+                    "the EXR header declares a {}x{} layer of {} channels, over the {} MiB decoding limit",
+                    size.x(),
+                    size.y(),
+                    header.channels.list.len(),
+                    MAX_EXR_DECODED_BYTES >> 20
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 fn decode_exr(bytes: &[u8]) -> Result<RawImage> {
     use exr::prelude::{FlatSamples, ReadChannels, ReadLayers, read};
+    check_exr_size(bytes)?;
     let image = read()
         .no_deep_data()
         .largest_resolution_level()

@@ -182,6 +182,19 @@ fn bad_inputs_fail_with_the_file_named_and_leave_previous_outputs_intact() {
     std::fs::write(&bmp, b"GIF89a\x01\x00\x01\x00\x00\x00\x00;").unwrap();
     let missing = dir.path().join("missing.png");
     let grey = shared("height_and_validation/gray.png");
+    // A small EXR whose header declares a 24 x 67,108,864 layer (what fuzzing found: the
+    // exr crate allocates what the header says). It must be refused before any allocation.
+    let hostile = dir.path().join("hostile.exr");
+    exr::prelude::write_rgb_file(&hostile, 24, 16, |_, _| (0.0f32, 0.0, 1.0)).unwrap();
+    let mut bytes = std::fs::read(&hostile).unwrap();
+    let at = bytes
+        .windows(17)
+        .position(|w| w == b"dataWindow\0box2i\0")
+        .expect("a data window");
+    // box2i after its size field: xMin, yMin, xMax, yMax; move yMax to 2^26 - 1.
+    let y_max = at + 17 + 4 + 12;
+    bytes[y_max..y_max + 4].copy_from_slice(&((1i32 << 26) - 1).to_le_bytes());
+    std::fs::write(&hostile, &bytes).unwrap();
     let cases: Vec<(&Path, &str)> = vec![
         (&empty, "empty"),
         (&text, "signature"),
@@ -190,6 +203,7 @@ fn bad_inputs_fail_with_the_file_named_and_leave_previous_outputs_intact() {
         (&missing, "no such file"),
         (dir.path(), "directory"),
         (&grey, "constant grey"),
+        (&hostile, "decoding limit"),
     ];
     for (input, expect) in cases {
         let out = leanbake(&[
