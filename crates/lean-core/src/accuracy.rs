@@ -202,14 +202,24 @@ fn texel_errors(
                 / wsum
         })
         .collect();
-    let err = |lobe: &Lobe| {
-        let (mut num, mut den) = (0.0, 0.0);
-        for (g, t) in grid.iter().zip(&truth) {
-            let p = lobe.density(*g);
-            num += (p - t).powi(2);
-            den += t * t;
+    // The grid resolves the mixture when it holds most of its mass; a mixture of lobes
+    // narrower than the grid spacing (far-apart grazing slopes) falls between the points,
+    // and its sampled density is no measure at all (it underflows toward 1e-300). Such
+    // texels get the exact integral instead.
+    let cell = (2.0 * reach / (GRID - 1) as f64).powi(2);
+    let resolved = truth.iter().sum::<f64>() * cell >= RESOLVED_MASS;
+    let exact = (!resolved).then(|| ExactMixture::new(&comps, v));
+    let err = |lobe: &Lobe| match &exact {
+        Some(m) => m.error(lobe),
+        None => {
+            let (mut num, mut den) = (0.0, 0.0);
+            for (g, t) in grid.iter().zip(&truth) {
+                let p = lobe.density(*g);
+                num += (p - t).powi(2);
+                den += t * t;
+            }
+            (num / den.max(1e-300)).sqrt()
         }
-        (num / den.max(1e-300)).sqrt()
     };
     // Naive and Toksvig from the mean normal of the footprint (the chain's N).
     let t = chain.texel_f64(k, x, y);
@@ -235,4 +245,147 @@ fn texel_errors(
         out[2 + slot] = err(&lobe);
     }
     out
+}
+
+/// Share of the mixture's mass the grid must hold to measure it (see [`texel_errors`]).
+const RESOLVED_MASS: f64 = 0.5;
+
+/// The mixture of a footprint, for the exact relative L2 distance to a Gaussian lobe: the
+/// integral of a product of two Gaussians is a Gaussian of the difference of their means, so
+/// `|p - q|^2 = pp - 2 pq + qq` in closed form. `qq` costs O(K^2) in the distinct component
+/// slopes, which is why the grid stays the default.
+struct ExactMixture {
+    comps: Vec<(DVec2, f64)>,
+    v: f64,
+    qq: f64,
+}
+
+impl ExactMixture {
+    fn new(comps: &[(DVec2, f64)], v: f64) -> Self {
+        // Identical slopes (common: quantised or synthetic maps) merge into one component.
+        let mut sorted: Vec<(DVec2, f64)> = comps.to_vec();
+        sorted.sort_by(|a, b| {
+            (a.0.x, a.0.y)
+                .partial_cmp(&(b.0.x, b.0.y))
+                .unwrap_or(std::cmp::Ordering::Equal)
+        });
+        let mut merged: Vec<(DVec2, f64)> = Vec::with_capacity(sorted.len());
+        for (b, w) in sorted {
+            match merged.last_mut() {
+                Some(last) if last.0 == b => last.1 += w,
+                _ => merged.push((b, w)),
+            }
+        }
+        let wsum: f64 = merged.iter().map(|c| c.1).sum();
+        for c in &mut merged {
+            c.1 /= wsum;
+        }
+        // N(d; 0, 2v I) for every pair.
+        let norm = 1.0 / (4.0 * std::f64::consts::PI * v);
+        let mut qq = 0.0;
+        for (i, (bi, wi)) in merged.iter().enumerate() {
+            qq += wi * wi * norm;
+            for (bj, wj) in &merged[i + 1..] {
+                qq += 2.0 * wi * wj * norm * (-(*bi - *bj).length_squared() / (4.0 * v)).exp();
+            }
+        }
+        Self {
+            comps: merged,
+            v,
+            qq,
+        }
+    }
+
+    /// Relative L2 distance `|p - q| / |q|` over the whole slope plane.
+    fn error(&self, lobe: &Lobe) -> f64 {
+        let [xx, yy, xy] = lobe.cov;
+        // pp = N(0; 0, 2 S) = 1 / (4 pi sqrt(det S)).
+        let pp = 1.0 / (4.0 * std::f64::consts::PI * lobe.det().sqrt());
+        // pq = sum w N(b - mean; 0, S + v I).
+        let (sx, sy) = (xx + self.v, yy + self.v);
+        let det = sx * sy - xy * xy;
+        let pq: f64 = self
+            .comps
+            .iter()
+            .map(|(b, w)| {
+                let d = *b - lobe.mean;
+                let e = (d.x * d.x * sy + d.y * d.y * sx - 2.0 * d.x * d.y * xy) / det;
+                w * (-0.5 * e).exp() / (2.0 * std::f64::consts::PI * det.sqrt())
+            })
+            .sum();
+        ((pp - 2.0 * pq + self.qq).max(0.0) / self.qq).sqrt()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Brute-force relative L2 distance on a fine grid (midpoint rule).
+    fn numeric(lobe: &Lobe, comps: &[(DVec2, f64)], v: f64) -> f64 {
+        let (n, half) = (600, 3.0);
+        let h = 2.0 * half / n as f64;
+        let wsum: f64 = comps.iter().map(|c| c.1).sum();
+        let norm = 1.0 / (2.0 * std::f64::consts::PI * v);
+        let (mut num, mut den) = (0.0, 0.0);
+        for i in 0..n {
+            for j in 0..n {
+                let g = DVec2::new(-half + (i as f64 + 0.5) * h, -half + (j as f64 + 0.5) * h);
+                let q: f64 = comps
+                    .iter()
+                    .map(|(b, w)| w * norm * (-(g - *b).length_squared() / (2.0 * v)).exp())
+                    .sum::<f64>()
+                    / wsum;
+                num += (lobe.density(g) - q).powi(2);
+                den += q * q;
+            }
+        }
+        (num / den).sqrt()
+    }
+
+    #[test]
+    fn the_exact_mixture_error_matches_brute_force_integration() {
+        let v = 0.04;
+        // The repeated slope checks the merging of identical components.
+        let comps = [
+            (DVec2::new(0.0, 0.0), 0.3),
+            (DVec2::new(0.5, 0.2), 0.3),
+            (DVec2::new(-0.3, 0.4), 0.2),
+            (DVec2::new(0.0, 0.0), 0.2),
+        ];
+        let m = ExactMixture::new(&comps, v);
+        for lobe in [
+            Lobe::from_covariance(DVec2::new(0.1, 0.1), [0.05, 0.01, 0.01], v),
+            Lobe::from_covariance(DVec2::new(-0.4, 0.0), [0.0, 0.0, 0.0], v),
+            Lobe::from_covariance(DVec2::ZERO, [0.3, 0.2, -0.1], v),
+        ] {
+            let (exact, brute) = (m.error(&lobe), numeric(&lobe, &comps, v));
+            assert!(
+                (exact - brute).abs() < 1e-4 * brute.max(1.0),
+                "{exact} vs {brute}"
+            );
+        }
+    }
+
+    #[test]
+    fn far_apart_grazing_lobes_get_a_bounded_error() {
+        // Two grazing slopes 22 apart with base lobes of std 0.06: no 32^2 grid resolves
+        // them. With two distinct components, relative L2 of any lobe at least as wide as
+        // the base lobe is at most sqrt(2 + 1).
+        let v = 1.0 / 256.0;
+        let comps = [(DVec2::new(11.0, 0.0), 0.5), (DVec2::new(-11.0, 0.0), 0.5)];
+        let m = ExactMixture::new(&comps, v);
+        for lobe in [
+            Lobe::from_covariance(DVec2::ZERO, [0.0; 3], v),
+            Lobe::from_covariance(DVec2::ZERO, [10.0, 10.0, 0.0], v),
+            Lobe::from_covariance(DVec2::ZERO, [121.0, 0.0, 0.0], v),
+        ] {
+            let e = m.error(&lobe);
+            assert!(e.is_finite() && e <= 3f64.sqrt() + 1e-9, "{e}");
+        }
+        // A lobe sitting on one of the two spikes is closer than one between them.
+        let on = Lobe::from_covariance(DVec2::new(11.0, 0.0), [0.0; 3], v);
+        let between = Lobe::from_covariance(DVec2::ZERO, [0.0; 3], v);
+        assert!(m.error(&on) < m.error(&between));
+    }
 }

@@ -54,6 +54,13 @@ fn hard_maps() -> Vec<(&'static str, NormalMap)> {
                 }
             }),
         ),
+        // Columns tilted +-84 degrees: each coarse footprint is two spikes 20 slopes apart.
+        (
+            "grazing stripes",
+            NormalMap::from_fn(32, 32, |x, _| {
+                Vec3::new(if x % 2 == 0 { 0.99 } else { -0.99 }, 0.0, 0.1)
+            }),
+        ),
         (
             "constant",
             NormalMap::from_fn(8, 8, |_, _| Vec3::new(0.3, 0.2, 1.0)),
@@ -136,10 +143,14 @@ fn hard_maps_stay_finite_in_every_format_analysis_and_evaluation() {
                 }
             }
         }
+        // Every method's lobe is at least as wide as the base lobe, so against a mixture of K
+        // base lobes its relative L2 error is at most sqrt(K + 1): a measure that resolves
+        // the mixture never reports more (grazing stripes once gave 4e138 on a coarse grid).
+        let bound = (accuracy::MAX_COMPONENTS as f64 + 1.0).sqrt();
         for lvl in accuracy::analyze(&chain, &stored, 64.0, 64) {
             for (m, e) in &lvl.methods {
                 assert!(
-                    e.mean.is_finite() && e.p99.is_finite() && e.mean >= 0.0,
+                    e.mean.is_finite() && e.p99.is_finite() && e.mean >= 0.0 && e.p99 <= bound,
                     "{name} L{} {m}: {e:?}",
                     lvl.level
                 );
