@@ -412,7 +412,7 @@ fn main() {
     );
     let _ = writeln!(
         doc,
-        "Each cell: mean / 99th percentile over the sampled texels of the per-texel relative L2 error between the method's slope density and the ground truth (the mixture of the footprint's base lobes, SPEC section 5), base power s = {BASE_POWER}. The grid, the sampling and the methods are documented in `crates/lean-core/src/accuracy.rs` (32x32 half-vector slopes centred on the mixture mean, +-4 mixture standard deviations; at most 1024 texels per level and 2048 base texels per footprint).\n"
+        "Each cell: mean / 99th percentile over the sampled texels of the per-texel relative L2 error between the method's slope density and the ground truth (the mixture of the footprint's base lobes, SPEC section 5), base power s = {BASE_POWER}. The grid, the sampling and the methods are documented in `crates/lean-core/src/accuracy.rs` (32x32 half-vector slopes centred on the mixture mean, +-4 mixture standard deviations; where that grid holds under half of the mixture's mass, as for footprints of far-apart grazing lobes, the exact integral in closed form instead; at most 1024 texels per level and 2048 base texels per footprint). Against a mixture of K base lobes, a lobe at least as wide as the base lobe has an error of at most sqrt(K + 1): the naive lobe between two grazing spikes scores sqrt(3) = 1.732.\n"
     );
     let mut speed_points = Vec::new();
     for (name, path) in &inputs {

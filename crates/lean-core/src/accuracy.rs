@@ -10,7 +10,10 @@
 //! mixture's, `sqrt(sum (p - q)^2) / sqrt(sum q^2)`, over a grid of `GRID x GRID` half-vector
 //! slopes centred on the mixture's mean and reaching `GRID_REACH` of the mixture's standard
 //! deviations (largest axis, base variance included) each way: the grid is fixed in the
-//! mixture's own coordinates, so peaked and wide lobes are resolved alike.
+//! mixture's own coordinates, so peaked and wide lobes are resolved alike. Where the grid holds
+//! under half the mixture's mass (its lobes are narrower than the grid spacing and far apart,
+//! as at grazing footprints), the error is the exact integral over the whole plane instead,
+//! in closed form (`ExactMixture`).
 //!
 //! Large levels and footprints are sampled: at most `samples` texels per level (a fixed
 //! stride, deterministic; fewer on coarse levels, so that texels x footprint stays under
