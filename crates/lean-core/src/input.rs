@@ -92,6 +92,20 @@ pub fn load(path: &Path) -> Result<(Vec<u8>, RawImage)> {
     Ok((bytes, image))
 }
 
+/// Read an image file and decode it while `side` reads the same bytes on another thread
+/// (the bake hashes them there: the PNG decoder is single-threaded, so the hash is free).
+pub fn load_with<T: Send>(
+    path: &Path,
+    side: impl FnOnce(&[u8]) -> T + Send,
+) -> Result<(T, RawImage)> {
+    let bytes = read_file(path)?;
+    let (t, image) = rayon::join(
+        || side(&bytes),
+        || decode(&bytes, path).map_err(|e| e.with_path(path)),
+    );
+    Ok((t, image?))
+}
+
 fn read_file(path: &Path) -> Result<Vec<u8>> {
     let meta = std::fs::metadata(path).map_err(|e| {
         let msg = match e.kind() {

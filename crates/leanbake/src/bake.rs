@@ -176,9 +176,7 @@ pub fn prepare(
     timings: &mut Timings,
 ) -> std::result::Result<Prepared, BakeFailure> {
     let t = Instant::now();
-    let (bytes, raw) = input::load(input)?;
-    let hash = hex(&Sha256::digest(&bytes));
-    drop(bytes);
+    let (hash, raw) = input::load_with(input, |bytes| hex(&Sha256::digest(bytes)))?;
     timings.read_decode_ms += ms(t);
 
     let t = Instant::now();
