@@ -292,9 +292,10 @@ fn icc_says_srgb(icc: &[u8]) -> Option<String> {
     }
 }
 
-/// Decoded bytes an EXR may declare before it is refused as `too-large`: the same budget the
-/// `image` crate gives the other formats by default.
-pub const MAX_EXR_DECODED_BYTES: u64 = 512 << 20;
+/// Decoded bytes an EXR may declare before it is refused as `too-large`: 1 GiB, so an
+/// 8192x8192 RGBA float map still loads (the `image` crate's default budget for the other
+/// formats is 512 MiB).
+pub const MAX_EXR_DECODED_BYTES: u64 = 1 << 30;
 
 /// Refuse an EXR whose header declares more pixel data than [`MAX_EXR_DECODED_BYTES`] before
 /// anything is allocated for it: the `exr` crate allocates what the header says, so a
