@@ -115,6 +115,43 @@ fn identity_profile() -> Profile {
     }
 }
 
+/// The 8x8 two-colour checker the blur tests render.
+fn checker() -> image::RgbaImage {
+    image::RgbaImage::from_fn(8, 8, |x, y| {
+        if (x + y) % 2 == 0 {
+            image::Rgba([230, 200, 180, 255])
+        } else {
+            image::Rgba([40, 60, 90, 255])
+        }
+    })
+}
+
+/// The model matrix of an object 2.5 in front of the camera, turned `angle` radians about
+/// y and scaled by `scale`.
+fn turned(angle: f32, scale: f32) -> Mat4 {
+    Mat4::from_translation(Vec3::new(0.0, 0.0, -2.5))
+        * Mat4::from_rotation_y(angle)
+        * Mat4::from_scale(Vec3::splat(scale))
+}
+
+/// The checker on a quad turned by `angle` and scaled by `scale` (see [`turned`]).
+fn checker_scene(gpu: &Gpu, angle: f32, scale: f32, lean: &PackedChain) -> Scene {
+    scene(gpu, quad(), lean, &checker(), turned(angle, scale))
+}
+
+/// A renderer whose diffusion profile is the identity: no blur.
+fn sharp_renderer(gpu: &Gpu, width: u32, height: u32) -> Renderer {
+    Renderer::new(
+        gpu,
+        width,
+        height,
+        Settings {
+            profile: identity_profile(),
+            ..Settings::default()
+        },
+    )
+}
+
 fn srgb_to_linear(c: u8) -> f64 {
     let c = c as f64 / 255.0;
     if c <= 0.04045 {
@@ -197,15 +234,7 @@ fn brdf_output_matches_the_cpu_lobe_evaluated_on_the_gbuffer() {
         &flat_color([128, 128, 128, 255]),
         model,
     );
-    let mut r = Renderer::new(
-        &gpu,
-        64,
-        48,
-        Settings {
-            profile: identity_profile(),
-            ..Settings::default()
-        },
-    );
+    let mut r = sharp_renderer(&gpu, 64, 48);
     let frame = r.render(&gpu, &s, Mode::Lbb).unwrap();
     let [pos, lean, diffuse] = r.gbuffer(&gpu).unwrap();
     let light = s.light_pos.as_dvec3();
@@ -416,13 +445,7 @@ fn separable_blur_matches_a_brute_force_2d_gaussian_on_a_flat_plane() {
     // A checker colour map on a plane facing the camera; one Gaussian of sigma 2 px, 13 taps
     // (1 px apart), against a brute-force 2D convolution of the unblurred diffuse with the
     // discrete Gaussian over the same support.
-    let checker = image::RgbaImage::from_fn(8, 8, |x, y| {
-        if (x + y) % 2 == 0 {
-            image::Rgba([230, 200, 180, 255])
-        } else {
-            image::Rgba([40, 60, 90, 255])
-        }
-    });
+    let checker = checker();
     let model =
         Mat4::from_translation(Vec3::new(0.0, 0.0, -2.0)) * Mat4::from_scale(Vec3::splat(4.0));
     let s = scene(
@@ -590,23 +613,7 @@ fn lbb_cascade_matches_the_cpu_reference_pixel_by_pixel() {
     let Some(gpu) = gpu() else { return };
     use lean_core::screen::{self, Image, Surface};
     // A tilted, checker-coloured plane: depth varies across it, so the depth weights matter.
-    let checker = image::RgbaImage::from_fn(8, 8, |x, y| {
-        if (x + y) % 2 == 0 {
-            image::Rgba([230, 200, 180, 255])
-        } else {
-            image::Rgba([40, 60, 90, 255])
-        }
-    });
-    let model = Mat4::from_translation(Vec3::new(0.0, 0.0, -2.5))
-        * Mat4::from_rotation_y(0.7)
-        * Mat4::from_scale(Vec3::splat(1.4));
-    let s = scene(
-        &gpu,
-        quad(),
-        &constant_lean([0.0, 0.0], [0.0, 0.0, 0.0]),
-        &checker,
-        model,
-    );
+    let s = checker_scene(&gpu, 0.7, 1.4, &constant_lean([0.0, 0.0], [0.0, 0.0, 0.0]));
     let size = (48u32, 40u32);
     let sharp_settings = Settings {
         profile: identity_profile(),
@@ -736,33 +743,14 @@ fn gpu_lean_generation_agrees_with_the_baker() {
 fn compute_blur_matches_the_cpu_reference() {
     let Some(gpu) = gpu() else { return };
     use lean_core::screen::{self, Image, Surface};
-    let checker = image::RgbaImage::from_fn(8, 8, |x, y| {
-        if (x + y) % 2 == 0 {
-            image::Rgba([230, 200, 180, 255])
-        } else {
-            image::Rgba([40, 60, 90, 255])
-        }
-    });
-    let model = Mat4::from_translation(Vec3::new(0.0, 0.0, -2.5))
-        * Mat4::from_rotation_y(0.6)
-        * Mat4::from_scale(Vec3::splat(1.3));
-    let s = scene(
+    let s = checker_scene(
         &gpu,
-        quad(),
+        0.6,
+        1.3,
         &constant_lean([0.1, 0.0], [0.01, 0.02, 0.0]),
-        &checker,
-        model,
     );
     let (w, h) = (70u32, 50u32);
-    let mut r = Renderer::new(
-        &gpu,
-        w,
-        h,
-        Settings {
-            profile: identity_profile(),
-            ..Settings::default()
-        },
-    );
+    let mut r = sharp_renderer(&gpu, w, h);
     r.render(&gpu, &s, Mode::Lbb).unwrap();
     let [pos, lean, diffuse] = r.gbuffer(&gpu).unwrap();
     let surf: Vec<Surface> = pos
@@ -810,33 +798,9 @@ fn compute_blur_matches_the_cpu_reference() {
 fn control_blur_matches_the_cpu_reference() {
     let Some(gpu) = gpu() else { return };
     use lean_core::screen::{self, Image};
-    let checker = image::RgbaImage::from_fn(8, 8, |x, y| {
-        if (x + y) % 2 == 0 {
-            image::Rgba([230, 200, 180, 255])
-        } else {
-            image::Rgba([40, 60, 90, 255])
-        }
-    });
-    let model = Mat4::from_translation(Vec3::new(0.0, 0.0, -2.5))
-        * Mat4::from_rotation_y(0.5)
-        * Mat4::from_scale(Vec3::splat(1.2));
-    let s = scene(
-        &gpu,
-        quad(),
-        &constant_lean([0.0, 0.0], [0.0, 0.0, 0.0]),
-        &checker,
-        model,
-    );
+    let s = checker_scene(&gpu, 0.5, 1.2, &constant_lean([0.0, 0.0], [0.0, 0.0, 0.0]));
     let (w, h) = (64u32, 48u32);
-    let mut sharp = Renderer::new(
-        &gpu,
-        w,
-        h,
-        Settings {
-            profile: identity_profile(),
-            ..Settings::default()
-        },
-    );
+    let mut sharp = sharp_renderer(&gpu, w, h);
     sharp.render(&gpu, &s, Mode::C).unwrap();
     let [color, depth, _] = sharp.control_buffers(&gpu).unwrap();
     let sigma_mm = 0.08f64;
