@@ -45,9 +45,14 @@ const MAPS: [(&str, Option<bool>); 16] = [
     ("height_and_validation/ntp_resize_128.png", None),
 ];
 
-fn measure(map: NormalMap, bits: u8) -> (Option<Softness>, Option<f64>) {
+/// The softness, the `y-convention` correlation, and the curl test of level 0 alone.
+fn measure(map: NormalMap, bits: u8) -> (Option<Softness>, Option<f64>, Option<f64>) {
     let chain = LeanChain::from_normals(map, EdgeMode::Wrap, Precision::F64);
-    (validate::softness(&chain, bits), validate::y_test(&chain))
+    (
+        validate::softness(&chain, bits),
+        validate::y_test(&chain),
+        validate::y_correlation_at(&chain, 0),
+    )
 }
 
 fn to_rgb8(map: &NormalMap) -> image::RgbImage {
@@ -106,7 +111,9 @@ fn main() {
     // (crisp maps flagged, crisp maps), (softened flagged, softened) by parent kind.
     let (mut fp, mut crisp) = (0, 0);
     let mut caught = std::collections::BTreeMap::<&str, (u32, u32)>::new();
-    println!("| map | fine slope | kink | pre-softened | y corr. |\n|---|---|---|---|---|");
+    println!(
+        "| map | fine slope | kink | pre-softened | y corr. | y corr., level 0 only |\n|---|---|---|---|---|---|"
+    );
     for (f, truth) in MAPS {
         let (_, raw) = match input::load(&data.join(f)) {
             Ok(r) => r,
@@ -117,7 +124,7 @@ fn main() {
         };
         let (map, _) = decode_normals(&raw, &DecodeOptions::default()).expect("decodes");
         let name = f.rsplit('/').next().unwrap();
-        let (s, y) = measure(map.clone(), raw.info.bit_depth);
+        let (s, y, y0) = measure(map.clone(), raw.info.bit_depth);
         let flagged = s.is_some_and(|s| s.pre_softened());
         match truth {
             Some(true) => {
@@ -131,16 +138,13 @@ fn main() {
             }
             None => {}
         }
-        println!(
-            "| {name} | {} | {} |",
-            cells(s),
-            y.map_or("-".into(), |y| format!("{y:+.2}"))
-        );
+        let corr = |c: Option<f64>| c.map_or("-".into(), |c| format!("{c:+.2}"));
+        println!("| {name} | {} | {} | {} |", cells(s), corr(y), corr(y0));
         if truth == Some(true) && raw.info.bit_depth == 8 && map.width() <= 1024 {
             // Smooth content measures like a softened map; count those parents apart.
             let smooth = s.is_some_and(|s| s.fine_slope >= validate::FINE_SLOPE_THRESHOLD);
             for (what, img) in softened(&to_rgb8(&map)) {
-                let (s, _) = measure(from_rgb8(&img), 8);
+                let (s, _, _) = measure(from_rgb8(&img), 8);
                 let kind = if smooth {
                     "of smooth crisp maps"
                 } else {
