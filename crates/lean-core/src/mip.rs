@@ -82,6 +82,22 @@ pub enum LevelRow<'a> {
     F64(&'a [[f64; 8]]),
 }
 
+impl LevelRow<'_> {
+    /// Texels in the row (or level).
+    pub fn len(&self) -> usize {
+        match self {
+            LevelRow::Normals(v) => v.len(),
+            LevelRow::F32(v) => v.len(),
+            LevelRow::F64(v) => v.len(),
+        }
+    }
+
+    /// True when there are no texels.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
 enum LevelData {
     F32(Vec<[f32; 8]>),
     F64(Vec<[f64; 8]>),

@@ -367,6 +367,12 @@ fn covariance(v: &[f64; 8], bv: f64) -> [f64; 3] {
     ]
 }
 
+/// A covariance `(xx, yy, xy)` is positive semi-definite.
+#[inline]
+fn is_psd(cov: &[f64; 3]) -> bool {
+    cov[0] >= 0.0 && cov[1] >= 0.0 && cov[0] * cov[1] >= cov[2] * cov[2]
+}
+
 /// Largest entry-wise difference of two covariances.
 #[inline]
 fn cov_error(a: &[f64; 3], b: &[f64; 3]) -> f64 {
@@ -610,6 +616,51 @@ impl Codec {
         }
     }
 
+    /// Visit texels `range` of `row` as the values to store (base variance added to M.xx and
+    /// M.yy) with the float chain's covariance, or `None` at level 0, where it is exactly
+    /// `(bv, bv, 0)`: a single normal has no spread. A float format storing an f32 chain gets
+    /// level-0 moments computed in f32, the values it stores (they widen to f64 exactly).
+    fn texels(
+        &self,
+        row: LevelRow<'_>,
+        range: std::ops::Range<usize>,
+        mut visit: impl FnMut(usize, [f64; 8], Option<[f64; 3]>),
+    ) {
+        let bv = self.bv;
+        let with_bv = |mut v: [f64; 8]| {
+            v[MXX] += bv;
+            v[MYY] += bv;
+            v
+        };
+        match row {
+            LevelRow::Normals(ns) if self.format.is_float() && !self.f64_moments => {
+                let bvf = bv as f32;
+                for (i, &n) in ns[range].iter().enumerate() {
+                    let mut v = moments_of::<f32>(n);
+                    v[MXX] += bvf;
+                    v[MYY] += bvf;
+                    visit(i, v.map(f64::from), None);
+                }
+            }
+            LevelRow::Normals(ns) => {
+                for (i, &n) in ns[range].iter().enumerate() {
+                    visit(i, with_bv(moments_of::<f64>(n)), None);
+                }
+            }
+            LevelRow::F32(vs) => {
+                for (i, v) in vs[range].iter().enumerate() {
+                    let v = v.map(f64::from);
+                    visit(i, with_bv(v), Some(covariance(&v, bv)));
+                }
+            }
+            LevelRow::F64(vs) => {
+                for (i, &v) in vs[range].iter().enumerate() {
+                    visit(i, with_bv(v), Some(covariance(&v, bv)));
+                }
+            }
+        }
+    }
+
     /// Quantise one row of a level. The bulk of the work is vectorised (half conversion of the
     /// whole row at once) and checked in a fast path; texels whose decoded covariance is not
     /// PSD take the slow path that nudges their codes.
@@ -624,57 +675,21 @@ impl Codec {
         if self.format == StorageFormat::Rgba16F {
             return self.encode_half_row(row, out1, out2, &mut s.half, st);
         }
-        let (float, bv, f64_moments) = (self.format.is_float(), self.bv, self.f64_moments);
+        let float = self.format.is_float();
         s.t.clear();
         s.truth.clear();
         // Normalised channel values (f32, as the bit encoding takes them) and, above level 0,
-        // the float chain's covariance the stored texel is measured against. Level 0's is
-        // exactly (bv, bv, 0): a single normal has no spread.
-        let push = |v: [f64; 8], s: &mut RowScratch| {
+        // the float chain's covariance the stored texel is measured against.
+        let RowScratch { t, truth, .. } = s;
+        self.texels(row, 0..row.len(), |_, v, cov| {
             if float {
-                s.t.extend(v.iter().map(|&x| x as f32));
+                t.extend(v.iter().map(|&x| x as f32));
             } else {
-                s.t.extend((0..8).map(|c| self.pack(c, v[c]) as f32));
+                t.extend((0..8).map(|c| self.pack(c, v[c]) as f32));
             }
-        };
-        let bvf = bv as f32;
-        match row {
-            LevelRow::Normals(ns) => {
-                for &n in ns {
-                    if float && !f64_moments {
-                        let mut v = moments_of::<f32>(n);
-                        v[MXX] += bvf;
-                        v[MYY] += bvf;
-                        s.t.extend_from_slice(&v);
-                    } else {
-                        let mut v = moments_of::<f64>(n);
-                        v[MXX] += bv;
-                        v[MYY] += bv;
-                        push(v, s);
-                    }
-                }
-            }
-            LevelRow::F32(vs) => {
-                for v in vs {
-                    let v = v.map(|c| c as f64);
-                    s.truth.push(covariance(&v, bv));
-                    let mut p = v;
-                    p[MXX] += bv;
-                    p[MYY] += bv;
-                    push(p, s);
-                }
-            }
-            LevelRow::F64(vs) => {
-                for &v in vs {
-                    s.truth.push(covariance(&v, bv));
-                    let mut p = v;
-                    p[MXX] += bv;
-                    p[MYY] += bv;
-                    push(p, s);
-                }
-            }
-        }
-        let level0 = [bv, bv, 0.0];
+            truth.extend(cov);
+        });
+        let level0 = [self.bv, self.bv, 0.0];
         let n = s.t.len();
         s.codes.resize(n, 0);
         s.dec.resize(n, 0.0);
@@ -718,7 +733,7 @@ impl Codec {
         st: &mut PackStats,
     ) -> f64 {
         let cov = covariance(lin, 0.0);
-        if cov[0] >= 0.0 && cov[1] >= 0.0 && cov[0] * cov[1] >= cov[2] * cov[2] {
+        if is_psd(&cov) {
             cov_error(&cov, truth)
         } else {
             st.psd_fixes += 1;

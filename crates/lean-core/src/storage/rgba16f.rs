@@ -8,9 +8,10 @@
 use half::f16;
 use half::slice::HalfFloatSliceExt;
 
-use super::{BX, BY, Codec, HalfCodes, MXX, MXY, MYY, PackStats, cov_error, covariance, fix_texel};
+use super::{
+    BX, BY, Codec, HalfCodes, MXX, MXY, MYY, PackStats, cov_error, covariance, fix_texel, is_psd,
+};
 use crate::mip::LevelRow;
-use crate::moments::moments_of;
 
 /// Texels per block: the scratch (about 100 bytes a texel) stays in the L2 cache.
 const BLOCK: usize = 512;
@@ -48,11 +49,7 @@ impl Codec {
         s: &mut HalfScratch,
         st: &mut PackStats,
     ) {
-        let n = match row {
-            LevelRow::Normals(v) => v.len(),
-            LevelRow::F32(v) => v.len(),
-            LevelRow::F64(v) => v.len(),
-        };
+        let n = row.len();
         for start in (0..n).step_by(BLOCK) {
             let m = BLOCK.min(n - start);
             let range = start..start + m;
@@ -75,53 +72,15 @@ impl Codec {
     /// their float covariance into `s.truth`.
     fn fill(&self, row: LevelRow<'_>, range: std::ops::Range<usize>, s: &mut HalfScratch) {
         let m = range.len();
-        let bv = self.bv;
         s.t.resize(8 * m, 0.0);
         s.truth.clear();
-        let t = &mut s.t;
-        let mut put = |i: usize, v: [f32; 8]| {
+        let HalfScratch { t, truth, .. } = s;
+        self.texels(row, range, |i, v, cov| {
             for (c, x) in v.into_iter().enumerate() {
-                t[c * m + i] = x;
+                t[c * m + i] = x as f32;
             }
-        };
-        match row {
-            LevelRow::Normals(ns) if !self.f64_moments => {
-                let bvf = bv as f32;
-                for (i, &n) in ns[range].iter().enumerate() {
-                    let mut v = moments_of::<f32>(n);
-                    v[MXX] += bvf;
-                    v[MYY] += bvf;
-                    put(i, v);
-                }
-            }
-            LevelRow::Normals(ns) => {
-                for (i, &n) in ns[range].iter().enumerate() {
-                    let mut v = moments_of::<f64>(n);
-                    v[MXX] += bv;
-                    v[MYY] += bv;
-                    put(i, v.map(|x| x as f32));
-                }
-            }
-            LevelRow::F32(vs) => {
-                for (i, v) in vs[range].iter().enumerate() {
-                    let v = v.map(|c| c as f64);
-                    s.truth.push(covariance(&v, bv));
-                    let mut p = v;
-                    p[MXX] += bv;
-                    p[MYY] += bv;
-                    put(i, p.map(|x| x as f32));
-                }
-            }
-            LevelRow::F64(vs) => {
-                for (i, &v) in vs[range].iter().enumerate() {
-                    s.truth.push(covariance(&v, bv));
-                    let mut p = v;
-                    p[MXX] += bv;
-                    p[MYY] += bv;
-                    put(i, p.map(|x| x as f32));
-                }
-            }
-        }
+            truth.extend(cov);
+        });
     }
 }
 
@@ -215,7 +174,7 @@ fn encode_block(
     for i in 0..m {
         let truth = truth.get(i).copied().unwrap_or(level0_truth);
         let cov = cov_at(d, m, i);
-        let err = if cov[0] >= 0.0 && cov[1] >= 0.0 && cov[0] * cov[1] >= cov[2] * cov[2] {
+        let err = if is_psd(&cov) {
             cov_error(&cov, &truth)
         } else {
             let lin: [f64; 8] = std::array::from_fn(|c| d[c * m + i] as f64);
@@ -260,7 +219,5 @@ fn decode_m(h: &[f16], d: &mut [f32], m: usize) {
 /// The decoded covariance of texel `i` (in f64: products of halves are exact there).
 #[inline]
 fn cov_at(d: &[f32], m: usize, i: usize) -> [f64; 3] {
-    let at = |c: usize| d[c * m + i] as f64;
-    let (bx, by) = (at(BX), at(BY));
-    [at(MXX) - bx * bx, at(MYY) - by * by, at(MXY) - bx * by]
+    covariance(&std::array::from_fn(|c| d[c * m + i] as f64), 0.0)
 }
