@@ -226,6 +226,16 @@ pub struct PackedChain {
     pub psd_fixes: u64,
 }
 
+impl PackedChain {
+    /// What quantising the chain cost.
+    pub fn stats(&self) -> PackStats {
+        PackStats {
+            max_cov_error: self.max_cov_error,
+            psd_fixes: self.psd_fixes,
+        }
+    }
+}
+
 /// Quantises a chain band by band, for writers that stream (DDS) rather than hold the whole
 /// packed chain; [`StorageFormat::pack_chain`] is the same work all at once.
 pub struct Packer<'a> {

@@ -9,7 +9,7 @@ use serde::Serialize;
 
 use crate::input::RawImage;
 use crate::mip::{LeanChain, LevelRow};
-use crate::normal::{DecodeStats, NormalMap, YConvention};
+use crate::normal::{DecodeStats, YConvention};
 
 /// How serious a finding is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, PartialOrd, Ord)]
@@ -276,14 +276,9 @@ fn check_z_encoding(raw: &RawImage, stats: &DecodeStats) -> Option<Finding> {
     None
 }
 
-/// The curl test: correlation of `d(-Bx)/d row` with `d(By)/d column`, positive for an
-/// integrable slope field in the Y-up convention. `None` when the map is too small or flat.
-pub fn y_correlation(map: &NormalMap) -> Option<f64> {
-    let (w, h) = (map.width() as usize, map.height() as usize);
-    curl_correlation(map.data(), w, h, |n| [n.x / n.z, n.y / n.z])
-}
-
-/// The curl test on the mean slopes `B` of MIP level `k` (level 0: the normals' slopes).
+/// The curl test on the mean slopes `B` of MIP level `k` (level 0: the normals' slopes):
+/// correlation of `d(-Bx)/d row` with `d(By)/d column`, positive for an integrable slope field
+/// in the Y-up convention. `None` when the level is too small or flat.
 /// Coarser levels average away texel noise (JPEG blocks, 8-bit steps) that weakens it.
 pub fn y_correlation_at(chain: &LeanChain, k: usize) -> Option<f64> {
     let (w, h) = chain.level_dims(k);

@@ -53,7 +53,7 @@ impl Staged {
         fill: impl FnOnce(&mut BufWriter<File>, &mut BufWriter<File>) -> Result<T>,
     ) -> Result<T> {
         let mut wa = self.create(a)?;
-        let mut wb = self.create(b).map_err(|e| e.with_path(b))?;
+        let mut wb = self.create(b)?;
         let result = fill(&mut wa, &mut wb).and_then(|v| {
             wa.flush().map_err(|e| Error::Io(e).with_path(a))?;
             wb.flush().map_err(|e| Error::Io(e).with_path(b))?;

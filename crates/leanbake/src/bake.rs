@@ -7,7 +7,7 @@ use lean_core::Error;
 use lean_core::input::{self, RawImage};
 use lean_core::mip::{EdgeMode, LeanChain, Precision};
 use lean_core::normal::{self, DecodeOptions};
-use lean_core::storage::{PackOptions, PackStats, StorageFormat};
+use lean_core::storage::{PackOptions, StorageFormat};
 use lean_core::validate::{self, CheckOptions, Finding, Severity};
 use serde::Serialize;
 use sha2::{Digest, Sha256};
@@ -308,10 +308,7 @@ pub fn bake_file(
         staged.absorb(first?);
         staged.absorb(second?);
         timings.write_ms += ms(t);
-        PackStats {
-            max_cov_error: packed.max_cov_error,
-            psd_fixes: packed.psd_fixes,
-        }
+        packed.stats()
     };
 
     let t = Instant::now();
