@@ -194,14 +194,7 @@ fn plot_speed_error(
 
 /// The full profile as a 2D kernel at `pixel_mm` per pixel (brute force reference).
 fn brute_force(img: &Image<3>, profile: &Profile, pixel_mm: f64) -> Image<3> {
-    let reach = 3.0
-        * profile
-            .gaussians
-            .iter()
-            .map(|g| g.variance)
-            .fold(0.0, f64::max)
-            .sqrt()
-        / pixel_mm;
+    let reach = 3.0 * profile.widest_sigma() / pixel_mm;
     let r = reach.ceil() as i64;
     let mut kernel = Vec::new();
     let mut sum = [0.0f64; 3];

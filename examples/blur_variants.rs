@@ -12,7 +12,7 @@
 
 use std::path::PathBuf;
 
-use lean_core::profile::{Gaussian, Profile};
+use lean_core::profile::Profile;
 use lean_runtime::gpu::Gpu;
 use lean_runtime::renderer::{Mode, Renderer, Settings};
 use lean_runtime::scene::Scene;
@@ -54,18 +54,7 @@ fn main() {
     );
     for sigma in [2.0f32, 6.0, 12.0] {
         let v = (sigma / sss) as f64;
-        let profile = Profile {
-            gaussians: vec![
-                Gaussian {
-                    variance: 0.0,
-                    weights: [0.0; 3],
-                },
-                Gaussian {
-                    variance: v * v,
-                    weights: [1.0; 3],
-                },
-            ],
-        };
+        let profile = Profile::single(v * v);
         let mut r = Renderer::new(
             &gpu,
             w,
@@ -93,12 +82,7 @@ fn main() {
             w,
             h,
             Settings {
-                profile: Profile {
-                    gaussians: vec![Gaussian {
-                        variance: 0.0,
-                        weights: [1.0; 3],
-                    }],
-                },
+                profile: Profile::identity(),
                 ..Settings::default()
             },
         );

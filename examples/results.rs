@@ -16,7 +16,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use glam::{Mat4, Vec3};
-use lean_core::profile::{Gaussian, Profile};
+use lean_core::profile::Profile;
 use lean_runtime::gpu::Gpu;
 use lean_runtime::renderer::{Frame, Mode, Renderer, Settings};
 use lean_runtime::scene::Scene;
@@ -209,12 +209,7 @@ fn main() {
         w,
         h,
         Settings {
-            profile: Profile {
-                gaussians: vec![Gaussian {
-                    variance: 0.0,
-                    weights: [1.0; 3],
-                }],
-            },
+            profile: Profile::identity(),
             ..green_bg
         },
     );

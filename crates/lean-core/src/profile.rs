@@ -60,6 +60,42 @@ pub struct Fit {
 }
 
 impl Profile {
+    /// No scattering: all the weight in a Gaussian of variance 0, the identity.
+    pub fn identity() -> Self {
+        Self {
+            gaussians: vec![Gaussian {
+                variance: 0.0,
+                weights: [1.0; 3],
+            }],
+        }
+    }
+
+    /// All the weight in one Gaussian of `variance` (mm^2), after the identity term with
+    /// weight 0 (the narrowest entry a cascade starts from).
+    pub fn single(variance: f64) -> Self {
+        Self {
+            gaussians: vec![
+                Gaussian {
+                    variance: 0.0,
+                    weights: [0.0; 3],
+                },
+                Gaussian {
+                    variance,
+                    weights: [1.0; 3],
+                },
+            ],
+        }
+    }
+
+    /// Standard deviation (mm) of the widest Gaussian.
+    pub fn widest_sigma(&self) -> f64 {
+        self.gaussians
+            .iter()
+            .map(|g| g.variance)
+            .fold(0.0, f64::max)
+            .sqrt()
+    }
+
     /// d'Eon, Luebke & Enderton's skin (GPU Gems 3, ch. 14, table 14-1).
     pub fn skin() -> Self {
         let g = |v: f64, r: f64, gr: f64, b: f64| Gaussian {
@@ -238,13 +274,7 @@ fn pixel_kernel(p: &Profile, pixel_mm: f64, radius: i64) -> Vec<[f64; 3]> {
 }
 
 fn pixel_radius(p: &Profile, pixel_mm: f64) -> i64 {
-    let widest = p
-        .gaussians
-        .iter()
-        .map(|g| g.variance)
-        .fold(0.0, f64::max)
-        .sqrt()
-        / pixel_mm;
+    let widest = p.widest_sigma() / pixel_mm;
     (3.0 * widest).ceil().clamp(1.0, 256.0) as i64
 }
 

@@ -8,7 +8,7 @@
 use glam::{DMat3, DVec2, DVec3, Mat4, Vec2, Vec3};
 use lean_core::eval;
 use lean_core::mip::EdgeMode;
-use lean_core::profile::{Gaussian, Profile};
+use lean_core::profile::Profile;
 use lean_core::storage::{PackedChain, PackedLevel, StorageFormat};
 use lean_runtime::gpu::Gpu;
 use lean_runtime::material::Material;
@@ -106,15 +106,6 @@ fn scene(
     }
 }
 
-fn identity_profile() -> Profile {
-    Profile {
-        gaussians: vec![Gaussian {
-            variance: 0.0,
-            weights: [1.0; 3],
-        }],
-    }
-}
-
 /// The 8x8 two-colour checker the blur tests render.
 fn checker() -> image::RgbaImage {
     image::RgbaImage::from_fn(8, 8, |x, y| {
@@ -146,7 +137,7 @@ fn sharp_renderer(gpu: &Gpu, width: u32, height: u32) -> Renderer {
         width,
         height,
         Settings {
-            profile: identity_profile(),
+            profile: Profile::identity(),
             ..Settings::default()
         },
     )
@@ -175,7 +166,7 @@ fn projection_moves_moments_into_the_view_plane_like_the_cpu_reference() {
         model,
     );
     let settings = Settings {
-        profile: identity_profile(),
+        profile: Profile::identity(),
         ..Settings::default()
     };
     let base = 1.0 / (settings.specular_power as f64 + 2.0);
@@ -302,7 +293,7 @@ fn bilateral_blur_keeps_a_constant_image_constant() {
         &s,
         (48, 40),
         Settings {
-            profile: identity_profile(),
+            profile: Profile::identity(),
             ..Settings::default()
         },
     );
@@ -378,22 +369,11 @@ fn bilateral_blur_does_not_bleed_across_a_depth_step_unless_insensitive() {
         &s,
         size,
         Settings {
-            profile: identity_profile(),
+            profile: Profile::identity(),
             ..Settings::default()
         },
     );
-    let single = Profile {
-        gaussians: vec![
-            Gaussian {
-                variance: 0.0,
-                weights: [0.0; 3],
-            },
-            Gaussian {
-                variance: 0.01,
-                weights: [1.0; 3],
-            },
-        ],
-    };
+    let single = Profile::single(0.01);
     let blur = |sensitivity: f32| {
         blurred_diffuse(
             &gpu,
@@ -461,23 +441,12 @@ fn separable_blur_matches_a_brute_force_2d_gaussian_on_a_flat_plane() {
         &s,
         (size.0 as u32, size.1 as u32),
         Settings {
-            profile: identity_profile(),
+            profile: Profile::identity(),
             ..Settings::default()
         },
     );
     let sigma_mm = 0.05f64; // x sss_strength 40 = 2 px
-    let single = Profile {
-        gaussians: vec![
-            Gaussian {
-                variance: 0.0,
-                weights: [0.0; 3],
-            },
-            Gaussian {
-                variance: sigma_mm * sigma_mm,
-                weights: [1.0; 3],
-            },
-        ],
-    };
+    let single = Profile::single(sigma_mm * sigma_mm);
     let (_, blurred) = blurred_diffuse(
         &gpu,
         &s,
@@ -616,7 +585,7 @@ fn lbb_cascade_matches_the_cpu_reference_pixel_by_pixel() {
     let s = checker_scene(&gpu, 0.7, 1.4, &constant_lean([0.0, 0.0], [0.0, 0.0, 0.0]));
     let size = (48u32, 40u32);
     let sharp_settings = Settings {
-        profile: identity_profile(),
+        profile: Profile::identity(),
         ..Settings::default()
     };
     let (pos, sharp) = blurred_diffuse(&gpu, &s, size, sharp_settings);
@@ -806,18 +775,7 @@ fn control_blur_matches_the_cpu_reference() {
     let sigma_mm = 0.08f64;
     let settings = Settings {
         sss_strength: 31.5,
-        profile: Profile {
-            gaussians: vec![
-                Gaussian {
-                    variance: 0.0,
-                    weights: [0.0; 3],
-                },
-                Gaussian {
-                    variance: sigma_mm * sigma_mm,
-                    weights: [1.0; 3],
-                },
-            ],
-        },
+        profile: Profile::single(sigma_mm * sigma_mm),
         ..Settings::default()
     };
     let (_, steps) = lean_runtime::renderer::cascade(&settings);
