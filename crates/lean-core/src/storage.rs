@@ -401,6 +401,8 @@ trait Quanta {
     fn step_down(&self, q: u32) -> Option<u32>;
     /// Linear value of channel `c` from its bit code (the shader's unpack of one channel).
     fn value(&self, c: usize, q: u32) -> f64;
+    /// The code of channel `c` nearest to linear value `v`.
+    fn code_near(&self, c: usize, v: f64) -> u32;
 }
 
 impl Quanta for Codec {
@@ -413,6 +415,9 @@ impl Quanta for Codec {
     #[inline]
     fn value(&self, c: usize, q: u32) -> f64 {
         self.linear(c, self.dequantise(q))
+    }
+    fn code_near(&self, c: usize, v: f64) -> u32 {
+        self.quantise(self.pack(c, v))
     }
 }
 
@@ -448,6 +453,9 @@ impl Quanta for HalfCodes {
     fn value(&self, _c: usize, q: u32) -> f64 {
         f16::from_bits(q as u16).to_f64()
     }
+    fn code_near(&self, _c: usize, v: f64) -> u32 {
+        f16::from_f64(v).to_bits() as u32
+    }
 }
 
 /// Make one texel's decoded covariance PSD by nudging the codes of M by whole quanta.
@@ -474,6 +482,18 @@ fn fix_texel(c: &impl Quanta, lin: &[f64; 8], q: &mut [u32; 8], truth: &[f64; 3]
     }
     // Then the determinant: shrink |cov_xy| toward 0, or raise the smaller variance.
     let mut sxy = lin[MXY] - bx * by;
+    // Jump M.xy to the code nearest the boundary |cov_xy| = sqrt(var_x var_y) first: a float
+    // M.xy much smaller than B.x B.y has codes far finer than the distance to go (one texel
+    // needed 320 steps). The loop then steps to the first code inside, as it would have.
+    let [sxx, syy] = var;
+    if sxx >= 0.0 && syy >= 0.0 && sxx * syy - sxy * sxy < 0.0 {
+        let near = c.code_near(MXY, bx * by + sxy.signum() * (sxx * syy).sqrt());
+        let s2 = c.value(MXY, near) - bx * by;
+        if s2.abs() < sxy.abs() {
+            q[MXY] = near;
+            sxy = s2;
+        }
+    }
     for _ in 0..256 {
         let [sxx, syy] = var;
         if sxx * syy - sxy * sxy >= 0.0 {
@@ -784,5 +804,44 @@ impl Codec {
             };
             self.dequantise(q)
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A level-1 texel that proptest found: a strong negative covariance (-3.9) with a small
+    /// M.xy (0.39) next to B.x B.y = 4.3, so M.xy's half codes are ~16x finer than the error
+    /// to repair. The nudge loop alone ran out of steps and stored a negative determinant.
+    #[test]
+    fn the_determinant_repair_reaches_psd_when_m_xy_codes_are_fine() {
+        let q0: [u32; 8] = [9228, 15125, 11857, 13614, 14266, 18549, 19914, 21762];
+        let truth = [22.92, 0.66, -3.90];
+        fn repaired(c: &impl Quanta, q0: [u32; 8], truth: &[f64; 3]) -> [u32; 8] {
+            let mut q = q0;
+            fix_texel(c, &q0.map(|code| c.value(0, code)), &mut q, truth);
+            q
+        }
+        let half = Codec {
+            format: StorageFormat::Rgba16F,
+            sc: 1.0,
+            bv: 0.0,
+            f64_moments: false,
+        };
+        let cov = |q: [u32; 8]| covariance(&q.map(|c| HalfCodes.value(0, c)), 0.0);
+        assert!(!is_psd(&cov(q0)), "the case needs a repair");
+        for q in [
+            repaired(&HalfCodes, q0, &truth),
+            repaired(&half, q0, &truth),
+        ] {
+            assert!(is_psd(&cov(q)), "{:?}", cov(q));
+            // Only M.xy moved (the variances were fine), and only as far as needed.
+            assert_eq!(q[..3], q0[..3]);
+            assert_eq!(q[4..], q0[4..]);
+            let mut back = q;
+            back[MXY] = HalfCodes.step_down(q[MXY]).unwrap();
+            assert!(!is_psd(&cov(back)), "one code less is outside");
+        }
     }
 }
