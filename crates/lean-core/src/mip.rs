@@ -133,23 +133,19 @@ impl LeanChain {
             let (dw, dh) = (level_size(w, k), level_size(h, k));
             let data = match precision {
                 Precision::F32 => LevelData::F32(match upper.last() {
-                    None => downsample(sw, sh, dw, dh, |x, y| {
-                        moments_of::<f32>(normals.get(x as u32, y as u32))
-                    }),
+                    None => downsample(sw, sh, dw, dh, &FromNormals(&normals)),
                     Some(Level {
                         data: LevelData::F32(src),
                         ..
-                    }) => downsample(sw, sh, dw, dh, |x, y| src[y * sw as usize + x]),
+                    }) => downsample(sw, sh, dw, dh, &Stored(src, sw as usize)),
                     Some(_) => unreachable!("one precision per chain"),
                 }),
                 Precision::F64 => LevelData::F64(match upper.last() {
-                    None => downsample(sw, sh, dw, dh, |x, y| {
-                        moments_of::<f64>(normals.get(x as u32, y as u32))
-                    }),
+                    None => downsample(sw, sh, dw, dh, &FromNormals(&normals)),
                     Some(Level {
                         data: LevelData::F64(src),
                         ..
-                    }) => downsample(sw, sh, dw, dh, |x, y| src[y * sw as usize + x]),
+                    }) => downsample(sw, sh, dw, dh, &Stored(src, sw as usize)),
                     Some(_) => unreachable!("one precision per chain"),
                 }),
             };
@@ -194,26 +190,18 @@ impl LeanChain {
         self.precision
     }
 
-    /// All of level `k` as stored, rows top to bottom: normals at level 0, moments in the
-    /// chain's precision above (the fast path for whole-level passes).
-    pub fn level(&self, k: usize) -> LevelRow<'_> {
+    /// Row `y` of level `k`: normals at level 0 (borrowed, or decoded into `buf` when the
+    /// map holds its image), moments in the chain's precision above (`buf` unused).
+    pub fn row<'a>(&'a self, k: usize, y: u32, buf: &'a mut Vec<glam::Vec3>) -> LevelRow<'a> {
         if k == 0 {
-            return LevelRow::Normals(self.normals.data());
+            return LevelRow::Normals(self.normals.row(y, buf));
         }
-        match &self.upper[k - 1].data {
-            LevelData::F32(v) => LevelRow::F32(v),
-            LevelData::F64(v) => LevelRow::F64(v),
-        }
-    }
-
-    /// Row `y` of level `k` (see [`LeanChain::level`]).
-    pub fn row(&self, k: usize, y: u32) -> LevelRow<'_> {
-        let w = self.level_dims(k).0 as usize;
+        let l = &self.upper[k - 1];
+        let w = l.width as usize;
         let (a, b) = (y as usize * w, (y as usize + 1) * w);
-        match self.level(k) {
-            LevelRow::Normals(v) => LevelRow::Normals(&v[a..b]),
-            LevelRow::F32(v) => LevelRow::F32(&v[a..b]),
-            LevelRow::F64(v) => LevelRow::F64(&v[a..b]),
+        match &l.data {
+            LevelData::F32(v) => LevelRow::F32(&v[a..b]),
+            LevelData::F64(v) => LevelRow::F64(&v[a..b]),
         }
     }
 
@@ -246,14 +234,40 @@ impl LeanChain {
     }
 }
 
-/// One level of the box filter: `src(x, y)` gives the fine texels.
-fn downsample<T: Real>(
-    sw: u32,
-    sh: u32,
-    dw: u32,
-    dh: u32,
-    src: impl Fn(usize, usize) -> [T; 8] + Sync,
-) -> Vec<[T; 8]> {
+/// The rows of the level a filter step reads.
+trait FineRows<T>: Sync {
+    /// Per-thread buffers (one per row read at a time).
+    type Scratch: Default + Send;
+    /// Row `y`, as moments in layout order.
+    fn row<'a>(&'a self, y: usize, s: &'a mut Self::Scratch) -> &'a [[T; 8]];
+}
+
+/// A stored level (`.1` is its width).
+struct Stored<'a, T>(&'a [[T; 8]], usize);
+
+impl<T: Real> FineRows<T> for Stored<'_, T> {
+    type Scratch = ();
+    fn row<'a>(&'a self, y: usize, _: &'a mut ()) -> &'a [[T; 8]] {
+        &self.0[y * self.1..(y + 1) * self.1]
+    }
+}
+
+/// Level 0: the moments of the normals, row by row.
+struct FromNormals<'a>(&'a NormalMap);
+
+impl<T: Real> FineRows<T> for FromNormals<'_> {
+    type Scratch = (Vec<glam::Vec3>, Vec<[T; 8]>);
+    fn row<'a>(&'a self, y: usize, (ns, ms): &'a mut Self::Scratch) -> &'a [[T; 8]] {
+        let row = self.0.row(y as u32, ns);
+        ms.clear();
+        ms.extend(row.iter().map(|&n| moments_of::<T>(n)));
+        ms
+    }
+}
+
+/// One level of the box filter over the fine rows `src`. Each coarse texel sums its fine
+/// texels in a fixed order (rows, then columns), whatever the thread count.
+fn downsample<T: Real>(sw: u32, sh: u32, dw: u32, dh: u32, src: &impl FineRows<T>) -> Vec<[T; 8]> {
     let wx = axis_weights(sw, dw);
     let wy = axis_weights(sh, dh);
     let wx: Vec<(usize, Vec<T>)> = wx
@@ -264,18 +278,25 @@ fn downsample<T: Real>(
         .into_iter()
         .map(|(f, w)| (f, w.into_iter().map(T::from_f64).collect()))
         .collect();
+    // A coarse texel covers at most 3 fine rows (2 for even sizes).
+    let taps = wy.iter().map(|(_, w)| w.len()).max().unwrap_or(1);
     let mut out = vec![[T::default(); 8]; dw as usize * dh as usize];
-    out.par_chunks_mut(dw as usize)
-        .enumerate()
-        .for_each(|(oy, row)| {
+    out.par_chunks_mut(dw as usize).enumerate().for_each_init(
+        || (0..taps).map(|_| Default::default()).collect::<Vec<_>>(),
+        |scratch, (oy, row)| {
             let (fy, wys) = &wy[oy];
+            let fine: Vec<&[[T; 8]]> = scratch
+                .iter_mut()
+                .zip(0..wys.len())
+                .map(|(s, dy)| src.row(fy + dy, s))
+                .collect();
             for (ox, dst) in row.iter_mut().enumerate() {
                 let (fx, wxs) = &wx[ox];
                 let mut acc = [T::default(); 8];
-                for (dy, &wyv) in wys.iter().enumerate() {
+                for (&wyv, line) in wys.iter().zip(&fine) {
                     for (dx, &wxv) in wxs.iter().enumerate() {
                         let w = wyv * wxv;
-                        let t = src(fx + dx, fy + dy);
+                        let t = line[fx + dx];
                         for c in 0..8 {
                             acc[c] = acc[c] + w * t[c];
                         }
@@ -283,6 +304,7 @@ fn downsample<T: Real>(
                 }
                 *dst = acc;
             }
-        });
+        },
+    );
     out
 }

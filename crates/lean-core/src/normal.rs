@@ -1,5 +1,7 @@
 //! Decoding texels into unit tangent-space normals (SPEC section 1), counting every repair.
 
+use std::borrow::Cow;
+
 use glam::Vec3;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -101,11 +103,30 @@ impl DecodeStats {
 }
 
 /// A map of unit normals, row-major, top row first.
-#[derive(Debug, Clone, PartialEq)]
+///
+/// Held either as vectors, or as the decoded image itself with the normals computed from its
+/// samples whenever a row is read ([`decode_on_demand`]). The bake takes the second form: a
+/// 4096^2 map then costs its 48 MiB of 8-bit samples instead of 192 MiB of `Vec3`s, and
+/// decoding a row again is cheaper than first-touching and re-reading that memory.
+#[derive(Debug, Clone)]
 pub struct NormalMap {
     width: u32,
     height: u32,
-    data: Vec<Vec3>,
+    store: Store,
+    /// Largest `|n.x / n.z|` or `|n.y / n.z|`: what the storage formats' range checks read.
+    max_abs_slope: f32,
+}
+
+#[derive(Debug, Clone)]
+enum Store {
+    Vectors(Vec<Vec3>),
+    Image(Box<(RawImage, Sampler)>),
+}
+
+impl PartialEq for NormalMap {
+    fn eq(&self, o: &Self) -> bool {
+        self.width == o.width && self.height == o.height && *self.data() == *o.data()
+    }
 }
 
 impl NormalMap {
@@ -118,11 +139,20 @@ impl NormalMap {
                 data.len()
             )));
         }
-        Ok(Self {
+        Ok(Self::of_vectors(width, height, data))
+    }
+
+    fn of_vectors(width: u32, height: u32, data: Vec<Vec3>) -> Self {
+        let max_abs_slope = data
+            .par_iter()
+            .map(|&n| abs_slope(n))
+            .reduce(|| 0.0f32, f32::max);
+        Self {
             width,
             height,
-            data,
-        })
+            store: Store::Vectors(data),
+            max_abs_slope,
+        }
     }
 
     /// Build by evaluating `f(x, y)` per texel; the result is normalised.
@@ -131,11 +161,7 @@ impl NormalMap {
             .flat_map(|y| (0..width).map(move |x| (x, y)))
             .map(|(x, y)| f(x, y).normalize())
             .collect();
-        Self {
-            width,
-            height,
-            data,
-        }
+        Self::of_vectors(width, height, data)
     }
 
     pub fn width(&self) -> u32 {
@@ -144,15 +170,85 @@ impl NormalMap {
     pub fn height(&self) -> u32 {
         self.height
     }
-    /// All normals, row-major.
-    pub fn data(&self) -> &[Vec3] {
-        &self.data
+
+    /// All normals, row-major (decoded into a new vector when held as an image).
+    pub fn data(&self) -> Cow<'_, [Vec3]> {
+        match &self.store {
+            Store::Vectors(v) => Cow::Borrowed(v),
+            Store::Image(_) => {
+                let w = self.width as usize;
+                let mut out = vec![Vec3::Z; w * self.height as usize];
+                out.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+                    let mut buf = Vec::new();
+                    row.copy_from_slice(self.row(y as u32, &mut buf));
+                });
+                Cow::Owned(out)
+            }
+        }
     }
+
+    /// Row `y`: borrowed when the map holds vectors, else decoded into `buf`.
+    pub fn row<'a>(&'a self, y: u32, buf: &'a mut Vec<Vec3>) -> &'a [Vec3] {
+        let w = self.width as usize;
+        let y = y as usize;
+        match &self.store {
+            Store::Vectors(v) => &v[y * w..(y + 1) * w],
+            Store::Image(img) => {
+                let (raw, sampler) = &**img;
+                buf.resize(w, Vec3::Z);
+                let n = sampler.channels * w;
+                let range = y * n..(y + 1) * n;
+                let mut none = Tally::default();
+                match &raw.samples {
+                    Samples::U8(v) => sampler.decode_row::<_, false>(&v[range], buf, &mut none),
+                    Samples::U16(v) => sampler.decode_row::<_, false>(&v[range], buf, &mut none),
+                    Samples::F32(v) => sampler.decode_row::<_, false>(&v[range], buf, &mut none),
+                }
+                buf
+            }
+        }
+    }
+
     /// Normal at (x, y).
     #[inline]
     pub fn get(&self, x: u32, y: u32) -> Vec3 {
-        self.data[y as usize * self.width as usize + x as usize]
+        let i = y as usize * self.width as usize + x as usize;
+        match &self.store {
+            Store::Vectors(v) => v[i],
+            Store::Image(img) => {
+                let (raw, sampler) = &**img;
+                let px = i * sampler.channels..(i + 1) * sampler.channels;
+                let mut none = Tally::default();
+                let mut out = [Vec3::Z];
+                match &raw.samples {
+                    Samples::U8(v) => sampler.decode_row::<_, false>(&v[px], &mut out, &mut none),
+                    Samples::U16(v) => sampler.decode_row::<_, false>(&v[px], &mut out, &mut none),
+                    Samples::F32(v) => sampler.decode_row::<_, false>(&v[px], &mut out, &mut none),
+                }
+                out[0]
+            }
+        }
     }
+
+    /// Largest `|n.x / n.z|` or `|n.y / n.z|` over the map (the largest slope component).
+    pub fn max_abs_slope(&self) -> f32 {
+        self.max_abs_slope
+    }
+
+    /// The image the normals are decoded from, when the map holds one
+    /// ([`decode_on_demand`]).
+    pub fn source(&self) -> Option<&RawImage> {
+        match &self.store {
+            Store::Vectors(_) => None,
+            Store::Image(img) => Some(&img.0),
+        }
+    }
+}
+
+/// The slope component of largest magnitude (f32, as the range checks compare it).
+#[inline]
+fn abs_slope(n: Vec3) -> f32 {
+    (n.x / n.z).abs().max((n.y / n.z).abs())
 }
 
 /// Decode `raw` into unit normals.
@@ -161,81 +257,151 @@ impl NormalMap {
 /// for [`YConvention::YDown`], rebuild z for RG, replace non-finite or zero vectors by
 /// (0,0,1), normalise, and tilt normals below `z_min` back to `z_min`.
 pub fn decode_normals(raw: &RawImage, opts: &DecodeOptions) -> Result<(NormalMap, DecodeStats)> {
-    if !(opts.z_min > 0.0 && opts.z_min < 1.0) {
-        return Err(Error::Parameter(format!(
-            "z_min must be in (0, 1), got {}",
-            opts.z_min
-        )));
-    }
-    let layout = match opts.layout {
-        Some(l) => l,
-        None if raw.channels == 2 && raw.info.container == "exr" => ChannelLayout::Rg,
-        None => ChannelLayout::Rgb,
-    };
-    if !raw.has_color() && layout == ChannelLayout::Rgb {
-        return Err(Error::input(
-            "height-map",
-            "greyscale image: this is a height map, not a normal map (use --from-height)",
-        ));
-    }
-    let signed = raw.is_float() && float_is_signed(raw, opts.float_encoding);
-    let y_sign = if opts.y == YConvention::YDown {
-        -1.0
-    } else {
-        1.0
-    };
-    let z_min = opts.z_min;
-    let xy_max = (1.0 - z_min * z_min).sqrt();
-    let width = raw.width as usize;
-
-    let sampler = Sampler {
-        signed,
-        y_sign,
-        layout,
-        z_min,
-        xy_max,
-        channels: raw.channels as usize,
-        // The blue-as-z-in-0..1 hypothesis of `invalid-z` applies to integer RGB input.
-        count_blue_direct: !raw.is_float() && raw.channels >= 3 && layout == ChannelLayout::Rgb,
-    };
+    let sampler = Sampler::new(raw, opts)?;
     // Rows decode in parallel straight into the map; each yields its partial counts, reduced
     // in row order so the result does not depend on the thread count.
+    let width = raw.width as usize;
     let mut data = vec![Vec3::Z; raw.texels()];
     let row_len = width * sampler.channels;
-    let rows: Vec<(DecodeStats, f64)> = match &raw.samples {
-        Samples::U8(v) => sampler.decode(v, row_len, &mut data, width, |s| s as f32 / 255.0),
-        Samples::U16(v) => sampler.decode(v, row_len, &mut data, width, |s| s as f32 / 65535.0),
-        Samples::F32(v) => sampler.decode(v, row_len, &mut data, width, |s| s),
+    let rows: Vec<Tally> = match &raw.samples {
+        Samples::U8(v) => sampler.decode_all(v, row_len, &mut data, width),
+        Samples::U16(v) => sampler.decode_all(v, row_len, &mut data, width),
+        Samples::F32(v) => sampler.decode_all(v, row_len, &mut data, width),
     };
-    let mut stats = DecodeStats::default();
-    let mut length_sum = 0.0f64;
-    for (st, row_length_sum) in rows {
-        stats.texels += st.texels;
-        stats.non_finite += st.non_finite;
-        stats.zero_length += st.zero_length;
-        stats.z_nonpositive += st.z_nonpositive;
-        stats.clamped += st.clamped;
-        stats.non_unit += st.non_unit;
-        stats.blue_direct_unit += st.blue_direct_unit;
-        length_sum += row_length_sum;
-    }
-    let measured = stats.texels - stats.invalid();
-    stats.mean_length = if measured > 0 {
-        length_sum / measured as f64
-    } else {
-        0.0
+    let stats = Tally::total(rows);
+    Ok((NormalMap::of_vectors(raw.width, raw.height, data), stats))
+}
+
+/// As [`decode_normals`], but the map keeps `raw` and decodes rows when they are read: one
+/// counting pass now (the same normals, bit for bit), no `Vec3` per texel held.
+pub fn decode_on_demand(raw: RawImage, opts: &DecodeOptions) -> Result<(NormalMap, DecodeStats)> {
+    let sampler = Sampler::new(&raw, opts)?;
+    let width = raw.width as usize;
+    let row_len = width * sampler.channels;
+    let rows: Vec<Tally> = match &raw.samples {
+        Samples::U8(v) => sampler.count_all(v, row_len, width),
+        Samples::U16(v) => sampler.count_all(v, row_len, width),
+        Samples::F32(v) => sampler.count_all(v, row_len, width),
     };
+    let max_abs_slope = rows.iter().map(|t| t.max_abs_slope).fold(0.0f32, f32::max);
+    let stats = Tally::total(rows);
     Ok((
         NormalMap {
             width: raw.width,
             height: raw.height,
-            data,
+            store: Store::Image(Box::new((raw, sampler))),
+            max_abs_slope,
         },
         stats,
     ))
 }
 
+/// One row's counts while decoding.
+#[derive(Default)]
+struct Tally {
+    st: DecodeStats,
+    /// Sum of the decoded lengths of measured texels.
+    length_sum: f64,
+    max_abs_slope: f32,
+}
+
+impl Tally {
+    /// The rows' counts, summed in row order (independent of the thread count).
+    fn total(rows: Vec<Tally>) -> DecodeStats {
+        let mut stats = DecodeStats::default();
+        let mut length_sum = 0.0f64;
+        for t in rows {
+            let st = t.st;
+            stats.texels += st.texels;
+            stats.non_finite += st.non_finite;
+            stats.zero_length += st.zero_length;
+            stats.z_nonpositive += st.z_nonpositive;
+            stats.clamped += st.clamped;
+            stats.non_unit += st.non_unit;
+            stats.blue_direct_unit += st.blue_direct_unit;
+            length_sum += t.length_sum;
+        }
+        let measured = stats.texels - stats.invalid();
+        stats.mean_length = if measured > 0 {
+            length_sum / measured as f64
+        } else {
+            0.0
+        };
+        stats
+    }
+}
+
+/// A sample type of a decoded image, as a value in [0, 1] (integers) or as stored (float).
+trait Sample: Copy + Sync {
+    fn unit(self) -> f32;
+    /// The signed component `2 unit - 1` (integers), or `unit` itself when `signed`: looked
+    /// up in `table` when the sampler has one for this type (the same values, without a
+    /// division per sample).
+    fn component(self, signed: bool, table: &Components) -> f32;
+}
+impl Sample for u8 {
+    #[inline]
+    fn unit(self) -> f32 {
+        self as f32 / 255.0
+    }
+    #[inline]
+    fn component(self, _: bool, table: &Components) -> f32 {
+        table.u8[self as usize]
+    }
+}
+impl Sample for u16 {
+    #[inline]
+    fn unit(self) -> f32 {
+        self as f32 / 65535.0
+    }
+    #[inline]
+    fn component(self, _: bool, table: &Components) -> f32 {
+        match &table.u16 {
+            Some(t) => t[self as usize],
+            None => signed_code(self as i32, 65535),
+        }
+    }
+}
+impl Sample for f32 {
+    #[inline]
+    fn unit(self) -> f32 {
+        self
+    }
+    #[inline]
+    fn component(self, signed: bool, _: &Components) -> f32 {
+        if signed { self } else { 2.0 * self - 1.0 }
+    }
+}
+
+/// `2 c / max - 1` for an integer code `c`, correctly rounded: `(2c - max) / max` has an exact
+/// numerator. (Computing `2 (c / max) - 1` in f32 cancels near the middle code, where a
+/// near-flat normal's x and y live: up to 1.5e-5 relative error, which the z clamp
+/// magnifies into a visible turn of a downward normal's direction.)
+#[inline]
+fn signed_code(c: i32, max: i32) -> f32 {
+    (2 * c - max) as f32 / max as f32
+}
+
+/// `2 c / max - 1` for every integer code `c` (integer samples are never `signed`).
+#[derive(Debug, Clone)]
+struct Components {
+    u8: [f32; 256],
+    /// Only for 16-bit images (256 KiB).
+    u16: Option<Box<[f32]>>,
+}
+
+impl Components {
+    fn new(raw: &RawImage) -> Self {
+        Self {
+            u8: std::array::from_fn(|c| signed_code(c as i32, 255)),
+            u16: matches!(raw.samples, Samples::U16(_))
+                .then(|| (0..=65535).map(|c| signed_code(c, 65535)).collect()),
+        }
+    }
+}
+
 /// How one decode reads texels (the options, resolved once).
+#[derive(Debug, Clone)]
 struct Sampler {
     signed: bool,
     y_sign: f32,
@@ -244,81 +410,192 @@ struct Sampler {
     xy_max: f32,
     channels: usize,
     count_blue_direct: bool,
+    table: Components,
 }
 
 impl Sampler {
-    /// Decode all rows of `samples` (in the file's sample type `S`) into `out`.
-    fn decode<S: Copy + Sync>(
+    fn new(raw: &RawImage, opts: &DecodeOptions) -> Result<Self> {
+        if !(opts.z_min > 0.0 && opts.z_min < 1.0) {
+            return Err(Error::Parameter(format!(
+                "z_min must be in (0, 1), got {}",
+                opts.z_min
+            )));
+        }
+        let layout = match opts.layout {
+            Some(l) => l,
+            None if raw.channels == 2 && raw.info.container == "exr" => ChannelLayout::Rg,
+            None => ChannelLayout::Rgb,
+        };
+        if !raw.has_color() && layout == ChannelLayout::Rgb {
+            return Err(Error::input(
+                "height-map",
+                "greyscale image: this is a height map, not a normal map (use --from-height)",
+            ));
+        }
+        let z_min = opts.z_min;
+        Ok(Self {
+            signed: raw.is_float() && float_is_signed(raw, opts.float_encoding),
+            y_sign: if opts.y == YConvention::YDown {
+                -1.0
+            } else {
+                1.0
+            },
+            layout,
+            z_min,
+            xy_max: (1.0 - z_min * z_min).sqrt(),
+            channels: raw.channels as usize,
+            // The blue-as-z-in-0..1 hypothesis of `invalid-z` applies to integer RGB input.
+            count_blue_direct: !raw.is_float() && raw.channels >= 3 && layout == ChannelLayout::Rgb,
+            table: Components::new(raw),
+        })
+    }
+
+    /// Decode all rows of `samples` into `out`, rows in parallel, one tally per row.
+    fn decode_all<S: Sample>(
         &self,
         samples: &[S],
         row_len: usize,
         out: &mut [Vec3],
         width: usize,
-        unit: impl Fn(S) -> f32 + Sync,
-    ) -> Vec<(DecodeStats, f64)> {
+    ) -> Vec<Tally> {
         out.par_chunks_mut(width)
             .zip(samples.par_chunks(row_len))
             .map(|(out, row)| {
-                let mut st = DecodeStats {
-                    texels: width as u64,
-                    ..Default::default()
-                };
-                let mut length_sum = 0.0f64;
-                for (n, px) in out.iter_mut().zip(row.chunks_exact(self.channels)) {
-                    let read = |c: usize| {
-                        let v = unit(px[c]);
-                        if self.signed { v } else { 2.0 * v - 1.0 }
-                    };
-                    let x = read(0);
-                    let y = read(1) * self.y_sign;
-                    let z = match self.layout {
-                        ChannelLayout::Rgb => read(2),
-                        ChannelLayout::Rg => (1.0 - x * x - y * y).max(0.0).sqrt(),
-                    };
-                    if self.count_blue_direct {
-                        // |length - 1| < 0.05 with blue read as z itself.
-                        let b = unit(px[2]);
-                        let l2 = x * x + y * y + b * b;
-                        st.blue_direct_unit += (l2 > 0.9025 && l2 < 1.1025) as u64;
-                    }
-                    *n = repair(
-                        Vec3::new(x, y, z),
-                        self.z_min,
-                        self.xy_max,
-                        &mut st,
-                        &mut length_sum,
-                    );
-                }
-                (st, length_sum)
+                let mut t = Tally::default();
+                self.decode_row::<_, true>(row, out, &mut t);
+                t
             })
             .collect()
     }
+
+    /// Count all rows of `samples` without keeping the normals.
+    fn count_all<S: Sample>(&self, samples: &[S], row_len: usize, width: usize) -> Vec<Tally> {
+        samples
+            .par_chunks(row_len)
+            .map_init(
+                || vec![Vec3::Z; width],
+                |out, row| {
+                    let mut t = Tally::default();
+                    self.decode_row::<_, true>(row, out, &mut t);
+                    t
+                },
+            )
+            .collect()
+    }
+
+    /// Decode the texels of `px` (whole texels of interleaved samples) into `out`; with
+    /// `COUNT`, tally what was repaired (the one decode both map forms share, so they hold
+    /// the same normals bit for bit).
+    ///
+    /// Texels go [`LANES`] at a time: the common case (finite, non-zero, above `z_min`) is
+    /// straight-line arithmetic the compiler vectorises, and a group holding any other texel
+    /// is redone by [`repair`] one texel at a time (the same operations, so the same bits).
+    #[inline]
+    fn decode_row<S: Sample, const COUNT: bool>(&self, px: &[S], out: &mut [Vec3], t: &mut Tally) {
+        if COUNT {
+            t.st.texels += out.len() as u64;
+        }
+        let ch = self.channels;
+        let read = |s: S| s.component(self.signed, &self.table);
+        for (out, px) in out.chunks_mut(LANES).zip(px.chunks(LANES * ch)) {
+            let k = out.len();
+            let (mut x, mut y, mut z) = ([0.0f32; LANES], [0.0f32; LANES], [1.0f32; LANES]);
+            for i in 0..k {
+                x[i] = read(px[i * ch]);
+                y[i] = read(px[i * ch + 1]) * self.y_sign;
+                z[i] = match self.layout {
+                    ChannelLayout::Rgb => read(px[i * ch + 2]),
+                    ChannelLayout::Rg => (1.0 - x[i] * x[i] - y[i] * y[i]).max(0.0).sqrt(),
+                };
+            }
+            // Vec3::length and Vec3 / f32, written out lane-wise.
+            let mut len = [0.0f32; LANES];
+            let mut n = [[0.0f32; LANES]; 3];
+            let mut plain = true;
+            for i in 0..LANES {
+                len[i] = (x[i] * x[i] + y[i] * y[i] + z[i] * z[i]).sqrt();
+                n[0][i] = x[i] / len[i];
+                n[1][i] = y[i] / len[i];
+                n[2][i] = z[i] / len[i];
+                // NaN or Inf anywhere makes the length non-finite; NaN fails the comparisons.
+                plain &= len[i] <= f32::MAX && len[i] >= 1e-6 && n[2][i] >= self.z_min;
+            }
+            if !plain {
+                for i in 0..k {
+                    let v = Vec3::new(x[i], y[i], z[i]);
+                    out[i] = repair::<COUNT>(v, self.z_min, self.xy_max, t);
+                }
+            } else {
+                for i in 0..k {
+                    out[i] = Vec3::new(n[0][i], n[1][i], n[2][i]);
+                }
+                if COUNT {
+                    for &l in &len[..k] {
+                        t.length_sum += l as f64;
+                        t.st.non_unit += ((l - 1.0).abs() > UNIT_TOLERANCE) as u64;
+                    }
+                }
+            }
+            if COUNT {
+                for (i, n) in out.iter().enumerate() {
+                    t.max_abs_slope = t.max_abs_slope.max(abs_slope(*n));
+                    if self.count_blue_direct {
+                        // |length - 1| < 0.05 with blue read as z itself.
+                        let b = px[i * ch + 2].unit();
+                        let l2 = x[i] * x[i] + y[i] * y[i] + b * b;
+                        t.st.blue_direct_unit += (l2 > 0.9025 && l2 < 1.1025) as u64;
+                    }
+                }
+            }
+        }
+    }
 }
 
-/// One texel's repair; `length_sum` accumulates the decoded lengths of measured texels.
+/// Texels decoded together (two SSE or one AVX register of f32).
+const LANES: usize = 8;
+
+/// One texel's repair; with `COUNT`, tallied.
 #[inline]
-fn repair(v: Vec3, z_min: f32, xy_max: f32, st: &mut DecodeStats, length_sum: &mut f64) -> Vec3 {
+fn repair<const COUNT: bool>(v: Vec3, z_min: f32, xy_max: f32, t: &mut Tally) -> Vec3 {
     if !v.is_finite() {
-        st.non_finite += 1;
+        if COUNT {
+            t.st.non_finite += 1;
+        }
         return Vec3::Z;
     }
-    let len = v.length();
+    let mut len = v.length();
+    let mut v = v;
+    let mut scale = 1.0f32;
+    if len == f32::INFINITY {
+        // Finite components whose squares overflow (floats beyond ~1.8e19): normalise the
+        // vector scaled by its largest component instead.
+        scale = v.abs().max_element();
+        v /= scale;
+        len = v.length();
+    }
     if len < 1e-6 {
-        st.zero_length += 1;
+        if COUNT {
+            t.st.zero_length += 1;
+        }
         return Vec3::Z;
     }
-    *length_sum += len as f64;
-    if (len - 1.0).abs() > UNIT_TOLERANCE {
-        st.non_unit += 1;
+    if COUNT {
+        let true_len = len as f64 * scale as f64;
+        t.length_sum += true_len;
+        if (true_len - 1.0).abs() > UNIT_TOLERANCE as f64 {
+            t.st.non_unit += 1;
+        }
     }
     let n = v / len;
-    if n.z <= 0.0 {
-        st.z_nonpositive += 1;
+    if COUNT && n.z <= 0.0 {
+        t.st.z_nonpositive += 1;
     }
     if n.z >= z_min {
         return n;
     }
-    st.clamped += 1;
+    if COUNT {
+        t.st.clamped += 1;
+    }
     let xy = glam::Vec2::new(n.x, n.y);
     let l = xy.length();
     if l < 1e-12 {

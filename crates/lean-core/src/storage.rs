@@ -96,12 +96,7 @@ impl StorageFormat {
         if self.is_float() {
             return 1.0;
         }
-        let max_b = chain
-            .normals()
-            .data()
-            .par_iter()
-            .map(|n| (n.x / n.z).abs().max((n.y / n.z).abs()))
-            .reduce(|| 0.0f32, f32::max);
+        let max_b = chain.normals().max_abs_slope();
         // Round up a hair so that B/sc never exceeds 1 after f32 rounding.
         let bound = ((max_b as f64).powi(2) + base_variance).sqrt() as f32;
         (bound * (1.0 + 4.0 * f32::EPSILON)).max(1.0 / 64.0)
@@ -140,12 +135,8 @@ impl StorageFormat {
                     "--scale {s}: float formats store moments unscaled (sc = 1); the scale applies to rgba16 and rgba8"
                 )));
             }
-            let max_m = chain
-                .normals()
-                .data()
-                .par_iter()
-                .map(|n| (n.x / n.z).powi(2).max((n.y / n.z).powi(2)))
-                .reduce(|| 0.0f32, f32::max);
+            // Squaring is monotonic in f32, so this is the largest (n.x/n.z)^2 or (n.y/n.z)^2.
+            let max_m = chain.normals().max_abs_slope().powi(2);
             let max_m = max_m as f64 + bv;
             if max_m > self.max_value() {
                 return Err(Error::Parameter(format!(
@@ -312,15 +303,15 @@ impl Packer<'_> {
             .zip(lean2.par_chunks_mut(row_bytes))
             .enumerate()
             .fold(
-                || (RowScratch::default(), PackStats::default()),
-                |(mut scratch, mut st), (i, (r1, r2))| {
+                || (RowScratch::default(), Vec::new(), PackStats::default()),
+                |(mut scratch, mut normals, mut st), (i, (r1, r2))| {
                     let y = rows.start + i as u32;
-                    self.codec
-                        .encode_row(self.chain.row(k, y), r1, r2, &mut scratch, &mut st);
-                    (scratch, st)
+                    let row = self.chain.row(k, y, &mut normals);
+                    self.codec.encode_row(row, r1, r2, &mut scratch, &mut st);
+                    (scratch, normals, st)
                 },
             )
-            .map(|(_, st)| st)
+            .map(|(_, _, st)| st)
             .reduce(PackStats::default, PackStats::merge)
     }
 }

@@ -283,11 +283,14 @@ fn check_z_encoding(raw: &RawImage, stats: &DecodeStats) -> Option<Finding> {
 pub fn y_correlation_at(chain: &LeanChain, k: usize) -> Option<f64> {
     let (w, h) = chain.level_dims(k);
     let (w, h) = (w as usize, h as usize);
-    match chain.level(k) {
-        LevelRow::Normals(v) => curl_correlation(v, w, h, |n| [n.x / n.z, n.y / n.z]),
-        LevelRow::F32(v) => curl_correlation(v, w, h, |t| [t[4], t[5]]),
-        LevelRow::F64(v) => curl_correlation(v, w, h, |t| [t[4] as f32, t[5] as f32]),
-    }
+    curl_correlation(w, h, |y, normals, slopes| {
+        slopes.clear();
+        match chain.row(k, y as u32, normals) {
+            LevelRow::Normals(v) => slopes.extend(v.iter().map(|n| [n.x / n.z, n.y / n.z])),
+            LevelRow::F32(v) => slopes.extend(v.iter().map(|t| [t[4], t[5]])),
+            LevelRow::F64(v) => slopes.extend(v.iter().map(|t| [t[4] as f32, t[5] as f32])),
+        }
+    })
 }
 
 /// The MIP levels the `y-convention` check reads; it keeps the most decisive.
@@ -302,32 +305,42 @@ pub fn y_test(chain: &LeanChain) -> Option<f64> {
         .max_by(|a, b| a.abs().total_cmp(&b.abs()))
 }
 
-fn curl_correlation<T: Sync>(
-    data: &[T],
+/// `slopes(y, normals, out)` writes row `y`'s slopes into `out` (`normals` is its scratch).
+fn curl_correlation(
     w: usize,
     h: usize,
-    slope: impl Fn(&T) -> [f32; 2] + Sync,
+    slopes: impl Fn(usize, &mut Vec<glam::Vec3>, &mut Vec<[f32; 2]>) + Sync,
 ) -> Option<f64> {
     if w < 3 || h < 3 {
         return None;
     }
-    let sums = data[..w * (h - 1)]
-        .par_chunks(w)
-        .zip(data[w..].par_chunks(w))
-        .map(|(row, below)| {
-            let mut s = [0.0f64; 5];
-            for x in 0..w - 1 {
-                let (n, d, r) = (slope(&row[x]), slope(&below[x]), slope(&row[x + 1]));
-                let p_row = -(d[0] - n[0]) as f64;
-                let q_col = (r[1] - n[1]) as f64;
-                s[0] += p_row;
-                s[1] += q_col;
-                s[2] += p_row * p_row;
-                s[3] += q_col * q_col;
-                s[4] += p_row * q_col;
-            }
-            s
-        })
+    // Bands of row pairs in parallel; inside a band each row's slopes are read once.
+    const BAND: usize = 32;
+    let sums = (0..(h - 1).div_ceil(BAND))
+        .into_par_iter()
+        .map_init(
+            || (Vec::new(), Vec::new(), Vec::new()),
+            |(normals, row, below), band| {
+                let mut s = [0.0f64; 5];
+                let first = band * BAND;
+                slopes(first, normals, row);
+                for y in first..(first + BAND).min(h - 1) {
+                    slopes(y + 1, normals, below);
+                    for x in 0..w - 1 {
+                        let (n, d, r) = (row[x], below[x], row[x + 1]);
+                        let p_row = -(d[0] - n[0]) as f64;
+                        let q_col = (r[1] - n[1]) as f64;
+                        s[0] += p_row;
+                        s[1] += q_col;
+                        s[2] += p_row * p_row;
+                        s[3] += q_col * q_col;
+                        s[4] += p_row * q_col;
+                    }
+                    std::mem::swap(row, below);
+                }
+                s
+            },
+        )
         .reduce(|| [0.0; 5], |a, b| std::array::from_fn(|i| a[i] + b[i]));
     let n = ((w - 1) * (h - 1)) as f64;
     let (mp, mq) = (sums[0] / n, sums[1] / n);
@@ -384,7 +397,7 @@ pub fn softness(chain: &LeanChain, bit_depth: u8) -> Option<Softness> {
             .into_par_iter()
             .map(|y| {
                 let spread = |t: [f64; 8]| 1.0 - (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
-                match chain.row(k, y) {
+                match chain.row(k, y, &mut Vec::new()) {
                     LevelRow::F32(r) => r.iter().map(|t| spread(t.map(|c| c as f64))).sum(),
                     LevelRow::F64(r) => r.iter().map(|&t| spread(t)).sum::<f64>(),
                     LevelRow::Normals(_) => unreachable!("level 0 has no spread"),

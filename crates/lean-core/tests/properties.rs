@@ -93,3 +93,146 @@ proptest! {
         }
     }
 }
+
+/// A sample of an image under test: mostly ordinary values, with the hard ones mixed in.
+fn arb_float_sample() -> impl Strategy<Value = f32> {
+    prop_oneof![
+        8 => -1.2f32..1.2,
+        1 => Just(0.0f32),
+        1 => prop_oneof![Just(f32::NAN), Just(f32::INFINITY), Just(f32::NEG_INFINITY), Just(1e30f32), Just(-0.999f32)],
+    ]
+}
+
+/// A decoded image of random size, sample type and channel count (2 = R,G from an EXR).
+fn arb_raw() -> impl Strategy<Value = input::RawImage> {
+    (1u32..40, 1u32..5, 0usize..3, 2u8..5).prop_flat_map(|(w, h, kind, channels)| {
+        let n = (w * h * channels as u32) as usize;
+        let samples = match kind {
+            0 => proptest::collection::vec(any::<u8>(), n)
+                .prop_map(input::Samples::U8)
+                .boxed(),
+            1 => proptest::collection::vec(any::<u16>(), n)
+                .prop_map(input::Samples::U16)
+                .boxed(),
+            _ => proptest::collection::vec(arb_float_sample(), n)
+                .prop_map(input::Samples::F32)
+                .boxed(),
+        };
+        samples.prop_map(move |samples| {
+            let float = matches!(samples, input::Samples::F32(_));
+            // Integer images with two channels are grey + alpha: give them colour.
+            let channels = if float { channels } else { channels.max(3) };
+            let samples = match samples {
+                input::Samples::U8(v) => input::Samples::U8(
+                    v.into_iter()
+                        .cycle()
+                        .take((w * h) as usize * channels as usize)
+                        .collect(),
+                ),
+                input::Samples::U16(v) => input::Samples::U16(
+                    v.into_iter()
+                        .cycle()
+                        .take((w * h) as usize * channels as usize)
+                        .collect(),
+                ),
+                s => s,
+            };
+            input::RawImage {
+                width: w,
+                height: h,
+                channels,
+                channel_names: Vec::new(),
+                samples,
+                info: input::SourceInfo {
+                    container: if float { "exr" } else { "png" },
+                    ..Default::default()
+                },
+            }
+        })
+    })
+}
+
+/// The decode of SPEC section 1 in f64, written out here: components, Y flip, z rebuilt for
+/// R,G, non-finite or zero vectors flat, normalised, tilted back to `z_min`.
+fn reference_normal(
+    raw: &input::RawImage,
+    i: usize,
+    opts: &DecodeOptions,
+    signed: bool,
+) -> [f64; 3] {
+    let c = |k: usize| {
+        let j = i * raw.channels as usize + k;
+        let (v, int) = match &raw.samples {
+            input::Samples::U8(v) => (v[j] as f64 / 255.0, true),
+            input::Samples::U16(v) => (v[j] as f64 / 65535.0, true),
+            input::Samples::F32(v) => (v[j] as f64, false),
+        };
+        if int || !signed { 2.0 * v - 1.0 } else { v }
+    };
+    let (x, mut y) = (c(0), c(1));
+    if opts.y == lean_core::normal::YConvention::YDown {
+        y = -y;
+    }
+    let z = if raw.channels == 2 {
+        (1.0 - x * x - y * y).max(0.0).sqrt()
+    } else {
+        c(2)
+    };
+    let len = (x * x + y * y + z * z).sqrt();
+    if !len.is_finite() || len < 1e-6 {
+        return [0.0, 0.0, 1.0];
+    }
+    let n = [x / len, y / len, z / len];
+    if n[2] >= opts.z_min as f64 {
+        return n;
+    }
+    let l = n[0].hypot(n[1]);
+    if l < 1e-12 {
+        return [0.0, 0.0, 1.0];
+    }
+    let xy = (1.0 - (opts.z_min as f64).powi(2)).sqrt() / l;
+    [n[0] * xy, n[1] * xy, opts.z_min as f64]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// The bake's map decodes rows on demand from the image: it must hold the same normals,
+    /// bit for bit, and the same counts as the map decoded up front, and both must match the
+    /// f64 decode on hard samples (NaN, Inf, zero vectors, grazing and huge values, R,G
+    /// maps, odd widths that leave partial groups of texels).
+    #[test]
+    fn on_demand_decoding_matches_the_decoded_map_and_the_f64_reference(raw in arb_raw(), y_down in any::<bool>(), z_min in 0.05f32..0.5) {
+        let opts = DecodeOptions {
+            y: if y_down { lean_core::normal::YConvention::YDown } else { lean_core::normal::YConvention::YUp },
+            z_min,
+            float_encoding: lean_core::normal::FloatEncoding::Signed,
+            ..DecodeOptions::default()
+        };
+        let (eager, eager_stats) = decode_normals(&raw, &opts).unwrap();
+        let (lazy, lazy_stats) = lean_core::normal::decode_on_demand(raw.clone(), &opts).unwrap();
+        prop_assert_eq!(eager_stats, lazy_stats);
+        let bits = |v: &[Vec3]| v.iter().flat_map(|n| n.to_array().map(f32::to_bits)).collect::<Vec<_>>();
+        prop_assert_eq!(bits(&eager.data()), bits(&lazy.data()));
+        let mut buf = Vec::new();
+        for y in 0..raw.height {
+            prop_assert_eq!(bits(lazy.row(y, &mut buf)), bits(&eager.data()[(y * raw.width) as usize..((y + 1) * raw.width) as usize]));
+        }
+        let w = raw.width as usize;
+        let mut max_slope = 0.0f64;
+        for (i, n) in eager.data().iter().enumerate() {
+            prop_assert_eq!(lazy.get((i % w) as u32, (i / w) as u32).to_array().map(f32::to_bits), n.to_array().map(f32::to_bits));
+            let r = reference_normal(&raw, i, &opts, true);
+            for c in 0..3 {
+                prop_assert!((n[c] as f64 - r[c]).abs() < 2e-6, "texel {i}: {n:?} vs {r:?}, samples {:?}, z_min {z_min}", (0..raw.channels as usize).map(|k| raw.sample(i, k)).collect::<Vec<_>>());
+            }
+            max_slope = max_slope.max((r[0] / r[2]).abs()).max((r[1] / r[2]).abs());
+        }
+        for m in [&eager, &lazy] {
+            prop_assert!((m.max_abs_slope() as f64 - max_slope).abs() <= 1e-5 * (1.0 + max_slope));
+        }
+        let measured = eager_stats.texels - eager_stats.invalid();
+        prop_assert_eq!(eager_stats.texels, raw.texels() as u64);
+        prop_assert!(measured == 0 || eager_stats.mean_length > 0.0);
+    }
+}

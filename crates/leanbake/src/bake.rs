@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use lean_core::Error;
-use lean_core::input::{self, RawImage};
+use lean_core::input;
 use lean_core::mip::{EdgeMode, LeanChain, Precision};
 use lean_core::normal::{self, DecodeOptions};
 use lean_core::storage::{PackOptions, StorageFormat};
@@ -163,7 +163,8 @@ impl From<Error> for BakeFailure {
 /// A decoded, validated input ready to pack (exposed for `analyze` and tests).
 pub struct Prepared {
     pub bytes_hash: String,
-    pub raw: RawImage,
+    /// The chain; for a normal map its level 0 holds the decoded image
+    /// (`chain.normals().source()`).
     pub chain: LeanChain,
     pub stats: normal::DecodeStats,
     pub findings: Vec<Finding>,
@@ -204,7 +205,8 @@ pub fn prepare(
             };
             (map, stats)
         }
-        None => normal::decode_normals(&raw, &opts.decode).map_err(|e| e.with_path(input))?,
+        // The map keeps the image and decodes rows as they are read (no Vec3 per texel).
+        None => normal::decode_on_demand(raw, &opts.decode).map_err(|e| e.with_path(input))?,
     };
     timings.read_decode_ms += ms(t);
 
@@ -213,14 +215,13 @@ pub fn prepare(
     timings.mip_ms += ms(t);
 
     let t = Instant::now();
-    if opts.from_height.is_none() {
-        findings.extend(validate::check_normals(&raw, &chain, &stats, &check));
+    if let Some(raw) = chain.normals().source() {
+        findings.extend(validate::check_normals(raw, &chain, &stats, &check));
     }
     fail_on_errors(input, &findings, opts.deny_warnings)?;
     timings.validate_ms += ms(t);
     Ok(Prepared {
         bytes_hash: hash,
-        raw,
         chain,
         stats,
         findings,

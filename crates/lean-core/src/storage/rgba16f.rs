@@ -8,9 +8,7 @@
 use half::f16;
 use half::slice::HalfFloatSliceExt;
 
-use super::{
-    BX, BY, Codec, HalfCodes, MXX, MXY, MYY, PackStats, cov_error, covariance, fix_texel, is_psd,
-};
+use super::{BX, BY, Codec, HalfCodes, MXX, MXY, MYY, PackStats, cov_error, fix_texel, is_psd};
 use crate::mip::LevelRow;
 
 /// Texels per block: the scratch (about 100 bytes a texel) stays in the L2 cache.
@@ -37,6 +35,8 @@ pub(super) struct HalfScratch {
     sq_back: Vec<f32>,
     /// The float chain's covariance per texel (levels above 0).
     truth: Vec<[f64; 3]>,
+    /// Each texel's covariance error (NaN: to repair).
+    err: Vec<f64>,
 }
 
 impl Codec {
@@ -74,6 +74,28 @@ impl Codec {
         let m = range.len();
         s.t.resize(8 * m, 0.0);
         s.truth.clear();
+        if let (LevelRow::Normals(ns), false) = (row, self.f64_moments) {
+            // Level 0 of an f32 chain: `moments_of::<f32>` plus the base variance in f32, as
+            // the generic visitor computes them, written per channel.
+            let bv = self.bv as f32;
+            let ns = &ns[range];
+            let mut t = s.t.chunks_exact_mut(m);
+            let mut next = || t.next().expect("8 channels");
+            let (nx, ny, nz, mxy) = (next(), next(), next(), next());
+            let (bx, by, mxx, myy) = (next(), next(), next(), next());
+            for (i, n) in ns.iter().enumerate() {
+                let (x, y) = (n.x / n.z, n.y / n.z);
+                nx[i] = n.x;
+                ny[i] = n.y;
+                nz[i] = n.z;
+                mxy[i] = x * y;
+                bx[i] = x;
+                by[i] = y;
+                mxx[i] = x * x + bv;
+                myy[i] = y * y + bv;
+            }
+            return;
+        }
         let HalfScratch { t, truth, .. } = s;
         self.texels(row, range, |i, v, cov| {
             for (c, x) in v.into_iter().enumerate() {
@@ -94,6 +116,40 @@ fn encode_block(
     s: &mut HalfScratch,
     st: &mut PackStats,
 ) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        return unsafe { encode_block_avx2(m, level_zero, bv, out1, out2, s, st) };
+    }
+    encode_block_body(m, level_zero, bv, out1, out2, s, st)
+}
+
+/// [`encode_block_body`] compiled for AVX2: the same operations (no FMA contraction, so the
+/// same bits) on 256-bit registers.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn encode_block_avx2(
+    m: usize,
+    level_zero: bool,
+    bv: f64,
+    out1: &mut [u8],
+    out2: &mut [u8],
+    s: &mut HalfScratch,
+    st: &mut PackStats,
+) {
+    encode_block_body(m, level_zero, bv, out1, out2, s, st)
+}
+
+#[inline(always)]
+fn encode_block_body(
+    m: usize,
+    level_zero: bool,
+    bv: f64,
+    out1: &mut [u8],
+    out2: &mut [u8],
+    s: &mut HalfScratch,
+    st: &mut PackStats,
+) {
     let HalfScratch {
         t,
         h,
@@ -103,6 +159,7 @@ fn encode_block(
         sq_h,
         sq_back,
         truth,
+        err,
     } = s;
     h.resize(8 * m, f16::ZERO);
     d.resize(8 * m, 0.0);
@@ -123,10 +180,10 @@ fn encode_block(
         let (bx, by) = (&d[ch(BX)], &d[ch(BY)]);
         let (sxx, rest) = sq.split_at_mut(m);
         let (syy, sxy) = rest.split_at_mut(m);
-        for i in 0..m {
-            sxx[i] = bx[i] * bx[i];
-            syy[i] = by[i] * by[i];
-            sxy[i] = bx[i] * by[i];
+        for ((((sxx, syy), sxy), &x), &y) in sxx.iter_mut().zip(syy).zip(sxy).zip(bx).zip(by) {
+            *sxx = x * x;
+            *syy = y * y;
+            *sxy = x * y;
         }
     }
     sq_h.resize(3 * m, f16::ZERO);
@@ -135,8 +192,8 @@ fn encode_block(
     sq_h.convert_to_f32_slice(sq_back);
     for (j, c) in [MXX, MYY].into_iter().enumerate() {
         let (q, back, exact) = (&sq_h[ch(j)], &sq_back[ch(j)], &sq[ch(j)]);
-        for (i, cur) in h[ch(c)].iter_mut().enumerate() {
-            let up = (q[i].to_bits() + (back[i] < exact[i]) as u16).min(HALF_MAX);
+        for (((cur, q), &back), &exact) in h[ch(c)].iter_mut().zip(q).zip(back).zip(exact) {
+            let up = (q.to_bits() + (back < exact) as u16).min(HALF_MAX);
             // M >= 0, so a set sign bit can only be -0.
             let bits = cur.to_bits();
             let bits = bits * (bits & 0x8000 == 0) as u16;
@@ -154,13 +211,20 @@ fn encode_block(
     if level_zero {
         for _ in 0..2 {
             let mut any = false;
-            for i in 0..m {
-                let [vx, vy, cxy] = cov_at(d, m, i);
-                let fail = vx * vy < cxy * cxy;
-                any |= fail;
-                let c = if vx <= vy { MXX } else { MYY };
-                let k = c * m + i;
-                h[k] = f16::from_bits((h[k].to_bits() + fail as u16).min(HALF_MAX));
+            {
+                let dm = Channels::of(d, m);
+                let (hxx, hyy) = h[MXX * m..(MYY + 1) * m].split_at_mut(m);
+                for i in 0..m {
+                    let [vx, vy, cxy] = dm.cov(i);
+                    let fail = vx * vy < cxy * cxy;
+                    any |= fail;
+                    let x_smaller = vx <= vy;
+                    let up = |q: &mut f16, by: bool| {
+                        *q = f16::from_bits((q.to_bits() + by as u16).min(HALF_MAX));
+                    };
+                    up(&mut hxx[i], fail & x_smaller);
+                    up(&mut hyy[i], fail & !x_smaller);
+                }
             }
             if !any {
                 break;
@@ -169,44 +233,98 @@ fn encode_block(
         }
     }
 
+    // Each texel's covariance error, and whether its decoded covariance is PSD (a straight
+    // pass over the channels); the rest go through the nudge loop.
     let level0_truth = [bv, bv, 0.0];
-    let mut max_err = 0.0f64;
-    for i in 0..m {
-        let truth = truth.get(i).copied().unwrap_or(level0_truth);
-        let cov = cov_at(d, m, i);
-        let err = if is_psd(&cov) {
-            cov_error(&cov, &truth)
-        } else {
+    err.resize(m, 0.0);
+    let mut all_psd = true;
+    {
+        let dm = Channels::of(d, m);
+        for (i, e) in err.iter_mut().enumerate() {
+            let cov = dm.cov(i);
+            let truth = if level_zero { level0_truth } else { truth[i] };
+            let psd = is_psd(&cov);
+            all_psd &= psd;
+            // NaN marks a texel to repair (no finite error compares above it).
+            *e = if psd {
+                cov_error(&cov, &truth)
+            } else {
+                f64::NAN
+            };
+        }
+    }
+    if !all_psd {
+        for (i, e) in err.iter_mut().enumerate().filter(|(_, e)| e.is_nan()) {
             let lin: [f64; 8] = std::array::from_fn(|c| d[c * m + i] as f64);
             let mut q: [u32; 8] = std::array::from_fn(|c| h[c * m + i].to_bits() as u32);
-            let e = fix_texel(&HalfCodes, &lin, &mut q, &truth);
+            let truth = if level_zero { level0_truth } else { truth[i] };
+            *e = fix_texel(&HalfCodes, &lin, &mut q, &truth);
             for (c, &code) in q.iter().enumerate() {
                 h[c * m + i] = f16::from_bits(code as u16);
             }
-            e
-        };
-        max_err = max_err.max(err);
+        }
     }
+    let max_err = err.iter().fold(0.0f64, |a, &e| a.max(e));
     st.max_cov_error = st.max_cov_error.max(max_err);
-    st.psd_fixes += (0..m)
-        .filter(|&i| {
-            [MXY, MXX, MYY]
-                .iter()
-                .enumerate()
-                .any(|(j, &c)| h[c * m + i].to_bits() != nearest[j * m + i].to_bits())
-        })
+
+    // Texels whose M codes differ from plain rounding.
+    let moved = |c: usize, j: usize| {
+        h[ch(c)]
+            .iter()
+            .zip(&nearest[ch(j)])
+            .map(|(a, b)| a.to_bits() != b.to_bits())
+    };
+    st.psd_fixes += moved(MXY, 0)
+        .zip(moved(MXX, 1))
+        .zip(moved(MYY, 2))
+        .filter(|&((a, b), c)| a | b | c)
         .count() as u64;
 
     // Interleave: lean1 = channels 0..4, lean2 = channels 4..8, little-endian halves.
-    for (i, (o1, o2)) in out1
-        .chunks_exact_mut(8)
-        .zip(out2.chunks_exact_mut(8))
-        .enumerate()
-    {
-        for c in 0..4 {
-            o1[2 * c..2 * c + 2].copy_from_slice(&h[c * m + i].to_bits().to_le_bytes());
-            o2[2 * c..2 * c + 2].copy_from_slice(&h[(c + 4) * m + i].to_bits().to_le_bytes());
+    for (half, out) in [(&h[..4 * m], out1), (&h[4 * m..], out2)] {
+        let (c0, rest) = half.split_at(m);
+        let (c1, rest) = rest.split_at(m);
+        let (c2, c3) = rest.split_at(m);
+        for ((((o, a), b), c), e) in out.chunks_exact_mut(8).zip(c0).zip(c1).zip(c2).zip(c3) {
+            o[0..2].copy_from_slice(&a.to_bits().to_le_bytes());
+            o[2..4].copy_from_slice(&b.to_bits().to_le_bytes());
+            o[4..6].copy_from_slice(&c.to_bits().to_le_bytes());
+            o[6..8].copy_from_slice(&e.to_bits().to_le_bytes());
         }
+    }
+}
+
+/// The decoded B and M channels of a block, sliced once (no bounds checks in the loops).
+struct Channels<'a> {
+    bx: &'a [f32],
+    by: &'a [f32],
+    mxx: &'a [f32],
+    myy: &'a [f32],
+    mxy: &'a [f32],
+}
+
+impl<'a> Channels<'a> {
+    fn of(d: &'a [f32], m: usize) -> Self {
+        let c = |k: usize| &d[k * m..(k + 1) * m];
+        Self {
+            bx: c(BX),
+            by: c(BY),
+            mxx: c(MXX),
+            myy: c(MYY),
+            mxy: c(MXY),
+        }
+    }
+
+    /// The decoded covariance of texel `i`, as [`covariance`] computes it (in f64: products
+    /// of halves are exact there).
+    #[inline(always)]
+    fn cov(&self, i: usize) -> [f64; 3] {
+        let (bx, by) = (self.bx[i] as f64, self.by[i] as f64);
+        [
+            self.mxx[i] as f64 - bx * bx,
+            self.myy[i] as f64 - by * by,
+            self.mxy[i] as f64 - bx * by,
+        ]
     }
 }
 
@@ -214,10 +332,4 @@ fn encode_block(
 fn decode_m(h: &[f16], d: &mut [f32], m: usize) {
     h[MXY * m..(MXY + 1) * m].convert_to_f32_slice(&mut d[MXY * m..(MXY + 1) * m]);
     h[MXX * m..(MYY + 1) * m].convert_to_f32_slice(&mut d[MXX * m..(MYY + 1) * m]);
-}
-
-/// The decoded covariance of texel `i` (in f64: products of halves are exact there).
-#[inline]
-fn cov_at(d: &[f32], m: usize, i: usize) -> [f64; 3] {
-    covariance(&std::array::from_fn(|c| d[c * m + i] as f64), 0.0)
 }
