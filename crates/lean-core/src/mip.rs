@@ -15,8 +15,14 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
+use crate::error::Result;
+use crate::input::{RawImage, Samples};
 use crate::moments::{LeanTexel, Real, moments_of};
-use crate::normal::NormalMap;
+use crate::normal::{DecodeOptions, DecodeStats, NormalMap, Sample, Sampler, Tally};
+
+mod level_one;
+pub use level_one::CurlSums;
+use level_one::{FirstPass, first_pass};
 
 /// What lies beyond a texture's edge.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
@@ -115,6 +121,8 @@ pub struct LeanChain {
     upper: Vec<Level>,
     edge: EdgeMode,
     precision: Precision,
+    /// The curl test's sums over level 0, when the chain was built by [`LeanChain::decode`].
+    level0_curl: Option<CurlSums>,
 }
 
 impl LeanChain {
@@ -126,28 +134,101 @@ impl LeanChain {
     /// As [`LeanChain::build`], taking ownership of the normals (no copy).
     pub fn from_normals(normals: NormalMap, edge: EdgeMode, precision: Precision) -> Self {
         let (w, h) = (normals.width(), normals.height());
-        let count = level_count(w, h);
-        let mut upper: Vec<Level> = Vec::with_capacity(count as usize - 1);
-        for k in 1..count {
+        let mut upper = Vec::new();
+        if level_count(w, h) > 1 {
+            let (dw, dh) = (level_size(w, 1), level_size(h, 1));
+            let src = FromNormals(&normals);
+            let data = match precision {
+                Precision::F32 => LevelData::F32(downsample(w, h, dw, dh, &src)),
+                Precision::F64 => LevelData::F64(downsample(w, h, dw, dh, &src)),
+            };
+            upper.push(Level {
+                width: dw,
+                height: dh,
+                data,
+            });
+        }
+        Self::finish(normals, upper, edge, precision, None)
+    }
+
+    /// Decode `raw` into normals and filter the chain, reading the image once before
+    /// packing: level 1, the decode's counts and level 0's curl sums come from one pass
+    /// (see [`level_one`]). Level 0 stays the image, decoded again by whoever reads its rows.
+    /// The normals, counts and levels are bit for bit those of [`crate::normal::decode_normals`]
+    /// followed by [`LeanChain::from_normals`].
+    pub fn decode(
+        raw: RawImage,
+        opts: &DecodeOptions,
+        edge: EdgeMode,
+        precision: Precision,
+    ) -> Result<(Self, DecodeStats)> {
+        let sampler = Sampler::new(&raw, opts)?;
+        let n = raw.width as usize * sampler.channels();
+        let first = match &raw.samples {
+            Samples::U8(v) => {
+                Self::first_level(&sampler, &raw, precision, &|y| Some(&v[y * n..(y + 1) * n]))
+            }
+            Samples::U16(v) => {
+                Self::first_level(&sampler, &raw, precision, &|y| Some(&v[y * n..(y + 1) * n]))
+            }
+            Samples::F32(v) => {
+                Self::first_level(&sampler, &raw, precision, &|y| Some(&v[y * n..(y + 1) * n]))
+            }
+        }
+        .expect("a decoded image has every row");
+        Ok(first.into_chain(raw, edge))
+    }
+
+    /// The pass over level 0 of [`LeanChain::decode`] for an image whose rows may still be
+    /// arriving: `rows(y)` waits for row `y` (`None`: it never will). `header` gives the
+    /// size and layout; its samples are not read.
+    pub fn decode_rows<'r>(
+        header: &RawImage,
+        opts: &DecodeOptions,
+        precision: Precision,
+        rows: &(dyn Fn(usize) -> Option<&'r [u8]> + Sync),
+    ) -> Result<Option<LevelOne>> {
+        let sampler = Sampler::new(header, opts)?;
+        Ok(Self::first_level(&sampler, header, precision, rows))
+    }
+
+    fn first_level<'r, S: Sample + 'r>(
+        sampler: &Sampler,
+        raw: &RawImage,
+        precision: Precision,
+        rows: &(dyn Fn(usize) -> Option<&'r [S]> + Sync),
+    ) -> Option<LevelOne> {
+        let (w, h) = (raw.width, raw.height);
+        let pass = match precision {
+            Precision::F32 => Pass::F32(first_pass(sampler, w, h, rows)?),
+            Precision::F64 => Pass::F64(first_pass(sampler, w, h, rows)?),
+        };
+        Some(LevelOne {
+            sampler: sampler.clone(),
+            precision,
+            pass,
+        })
+    }
+
+    /// Filter levels 2 and up from the levels in `upper`.
+    fn finish(
+        normals: NormalMap,
+        mut upper: Vec<Level>,
+        edge: EdgeMode,
+        precision: Precision,
+        level0_curl: Option<CurlSums>,
+    ) -> Self {
+        let (w, h) = (normals.width(), normals.height());
+        for k in upper.len() as u32 + 1..level_count(w, h) {
             let (sw, sh) = (level_size(w, k - 1), level_size(h, k - 1));
             let (dw, dh) = (level_size(w, k), level_size(h, k));
-            let data = match precision {
-                Precision::F32 => LevelData::F32(match upper.last() {
-                    None => downsample(sw, sh, dw, dh, &FromNormals(&normals)),
-                    Some(Level {
-                        data: LevelData::F32(src),
-                        ..
-                    }) => downsample(sw, sh, dw, dh, &Stored(src, sw as usize)),
-                    Some(_) => unreachable!("one precision per chain"),
-                }),
-                Precision::F64 => LevelData::F64(match upper.last() {
-                    None => downsample(sw, sh, dw, dh, &FromNormals(&normals)),
-                    Some(Level {
-                        data: LevelData::F64(src),
-                        ..
-                    }) => downsample(sw, sh, dw, dh, &Stored(src, sw as usize)),
-                    Some(_) => unreachable!("one precision per chain"),
-                }),
+            let data = match &upper.last().expect("level 1 is filtered first").data {
+                LevelData::F32(src) => {
+                    LevelData::F32(downsample(sw, sh, dw, dh, &Stored(src, sw as usize)))
+                }
+                LevelData::F64(src) => {
+                    LevelData::F64(downsample(sw, sh, dw, dh, &Stored(src, sw as usize)))
+                }
             };
             upper.push(Level {
                 width: dw,
@@ -160,7 +241,14 @@ impl LeanChain {
             upper,
             edge,
             precision,
+            level0_curl,
         }
+    }
+
+    /// The curl test's sums over level 0, gathered while the chain was decoded
+    /// ([`LeanChain::decode`]); `None` for chains built from normals.
+    pub fn level0_curl(&self) -> Option<CurlSums> {
+        self.level0_curl
     }
 
     /// Number of levels (level 0 included).
@@ -231,6 +319,56 @@ impl LeanChain {
         out.clear();
         let (w, _) = self.level_dims(k);
         out.extend((0..w).map(|x| self.texel(k, x, y)));
+    }
+}
+
+/// Level 1 and what the pass over level 0 counted, waiting for the whole image
+/// ([`LeanChain::decode_rows`], then [`LevelOne::into_chain`]).
+pub struct LevelOne {
+    sampler: Sampler,
+    precision: Precision,
+    pass: Pass,
+}
+
+enum Pass {
+    F32(FirstPass<f32>),
+    F64(FirstPass<f64>),
+}
+
+impl LevelOne {
+    /// The chain of `raw` (the image whose rows the pass read) and its decode counts.
+    pub fn into_chain(self, raw: RawImage, edge: EdgeMode) -> (LeanChain, DecodeStats) {
+        let (w, h) = (raw.width, raw.height);
+        let (dw, dh) = (level_size(w, 1), level_size(h, 1));
+        let level = |data| Level {
+            width: dw,
+            height: dh,
+            data,
+        };
+        let (upper, tallies, curl, max_abs_slope) = match self.pass {
+            Pass::F32(p) => (
+                p.level1.map(|l| level(LevelData::F32(l))),
+                p.tallies,
+                p.curl,
+                p.max_abs_slope,
+            ),
+            Pass::F64(p) => (
+                p.level1.map(|l| level(LevelData::F64(l))),
+                p.tallies,
+                p.curl,
+                p.max_abs_slope,
+            ),
+        };
+        let stats = Tally::total(tallies);
+        let normals = NormalMap::from_image(raw, self.sampler, max_abs_slope);
+        let chain = LeanChain::finish(
+            normals,
+            upper.into_iter().collect(),
+            edge,
+            self.precision,
+            Some(curl),
+        );
+        (chain, stats)
     }
 }
 

@@ -230,6 +230,16 @@ impl NormalMap {
         }
     }
 
+    /// A map that decodes `raw` on demand, with its largest slope already measured.
+    pub(crate) fn from_image(raw: RawImage, sampler: Sampler, max_abs_slope: f32) -> Self {
+        Self {
+            width: raw.width,
+            height: raw.height,
+            store: Store::Image(Box::new((raw, sampler))),
+            max_abs_slope,
+        }
+    }
+
     /// Largest `|n.x / n.z|` or `|n.y / n.z|` over the map (the largest slope component).
     pub fn max_abs_slope(&self) -> f32 {
         self.max_abs_slope
@@ -272,42 +282,17 @@ pub fn decode_normals(raw: &RawImage, opts: &DecodeOptions) -> Result<(NormalMap
     Ok((NormalMap::of_vectors(raw.width, raw.height, data), stats))
 }
 
-/// As [`decode_normals`], but the map keeps `raw` and decodes rows when they are read: one
-/// counting pass now (the same normals, bit for bit), no `Vec3` per texel held.
-pub fn decode_on_demand(raw: RawImage, opts: &DecodeOptions) -> Result<(NormalMap, DecodeStats)> {
-    let sampler = Sampler::new(&raw, opts)?;
-    let width = raw.width as usize;
-    let row_len = width * sampler.channels;
-    let rows: Vec<Tally> = match &raw.samples {
-        Samples::U8(v) => sampler.count_all(v, row_len, width),
-        Samples::U16(v) => sampler.count_all(v, row_len, width),
-        Samples::F32(v) => sampler.count_all(v, row_len, width),
-    };
-    let max_abs_slope = rows.iter().map(|t| t.max_abs_slope).fold(0.0f32, f32::max);
-    let stats = Tally::total(rows);
-    Ok((
-        NormalMap {
-            width: raw.width,
-            height: raw.height,
-            store: Store::Image(Box::new((raw, sampler))),
-            max_abs_slope,
-        },
-        stats,
-    ))
-}
-
 /// One row's counts while decoding.
 #[derive(Default)]
-struct Tally {
+pub(crate) struct Tally {
     st: DecodeStats,
     /// Sum of the decoded lengths of measured texels.
     length_sum: f64,
-    max_abs_slope: f32,
 }
 
 impl Tally {
     /// The rows' counts, summed in row order (independent of the thread count).
-    fn total(rows: Vec<Tally>) -> DecodeStats {
+    pub(crate) fn total(rows: Vec<Tally>) -> DecodeStats {
         let mut stats = DecodeStats::default();
         let mut length_sum = 0.0f64;
         for t in rows {
@@ -332,7 +317,7 @@ impl Tally {
 }
 
 /// A sample type of a decoded image, as a value in [0, 1] (integers) or as stored (float).
-trait Sample: Copy + Sync {
+pub(crate) trait Sample: Copy + Sync {
     fn unit(self) -> f32;
     /// The signed component `2 unit - 1` (integers), or `unit` itself when `signed`: looked
     /// up in `table` when the sampler has one for this type (the same values, without a
@@ -384,7 +369,7 @@ fn signed_code(c: i32, max: i32) -> f32 {
 
 /// `2 c / max - 1` for every integer code `c` (integer samples are never `signed`).
 #[derive(Debug, Clone)]
-struct Components {
+pub(crate) struct Components {
     u8: [f32; 256],
     /// Only for 16-bit images (256 KiB).
     u16: Option<Box<[f32]>>,
@@ -402,7 +387,7 @@ impl Components {
 
 /// How one decode reads texels (the options, resolved once).
 #[derive(Debug, Clone)]
-struct Sampler {
+pub(crate) struct Sampler {
     signed: bool,
     y_sign: f32,
     layout: ChannelLayout,
@@ -414,7 +399,9 @@ struct Sampler {
 }
 
 impl Sampler {
-    fn new(raw: &RawImage, opts: &DecodeOptions) -> Result<Self> {
+    /// Resolve `opts` for `raw` (only its header is read, but for float samples, whose
+    /// encoding [`FloatEncoding::Auto`] decides from the data).
+    pub(crate) fn new(raw: &RawImage, opts: &DecodeOptions) -> Result<Self> {
         if !(opts.z_min > 0.0 && opts.z_min < 1.0) {
             return Err(Error::Parameter(format!(
                 "z_min must be in (0, 1), got {}",
@@ -450,6 +437,11 @@ impl Sampler {
         })
     }
 
+    /// Samples per texel.
+    pub(crate) fn channels(&self) -> usize {
+        self.channels
+    }
+
     /// Decode all rows of `samples` into `out`, rows in parallel, one tally per row.
     fn decode_all<S: Sample>(
         &self,
@@ -468,21 +460,6 @@ impl Sampler {
             .collect()
     }
 
-    /// Count all rows of `samples` without keeping the normals.
-    fn count_all<S: Sample>(&self, samples: &[S], row_len: usize, width: usize) -> Vec<Tally> {
-        samples
-            .par_chunks(row_len)
-            .map_init(
-                || vec![Vec3::Z; width],
-                |out, row| {
-                    let mut t = Tally::default();
-                    self.decode_row::<_, true>(row, out, &mut t);
-                    t
-                },
-            )
-            .collect()
-    }
-
     /// Decode the texels of `px` (whole texels of interleaved samples) into `out`; with
     /// `COUNT`, tally what was repaired (the one decode both map forms share, so they hold
     /// the same normals bit for bit).
@@ -491,7 +468,40 @@ impl Sampler {
     /// straight-line arithmetic the compiler vectorises, and a group holding any other texel
     /// is redone by [`repair`] one texel at a time (the same operations, so the same bits).
     #[inline]
-    fn decode_row<S: Sample, const COUNT: bool>(&self, px: &[S], out: &mut [Vec3], t: &mut Tally) {
+    pub(crate) fn decode_row<S: Sample, const COUNT: bool>(
+        &self,
+        px: &[S],
+        out: &mut [Vec3],
+        t: &mut Tally,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            return unsafe { self.decode_row_avx2::<S, COUNT>(px, out, t) };
+        }
+        self.decode_row_body::<S, COUNT>(px, out, t)
+    }
+
+    /// [`Sampler::decode_row_body`] compiled for AVX2 (the same operations, so the same bits,
+    /// on twice as many lanes).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn decode_row_avx2<S: Sample, const COUNT: bool>(
+        &self,
+        px: &[S],
+        out: &mut [Vec3],
+        t: &mut Tally,
+    ) {
+        self.decode_row_body::<S, COUNT>(px, out, t)
+    }
+
+    #[inline(always)]
+    fn decode_row_body<S: Sample, const COUNT: bool>(
+        &self,
+        px: &[S],
+        out: &mut [Vec3],
+        t: &mut Tally,
+    ) {
         if COUNT {
             t.st.texels += out.len() as u64;
         }
@@ -536,15 +546,12 @@ impl Sampler {
                     }
                 }
             }
-            if COUNT {
-                for (i, n) in out.iter().enumerate() {
-                    t.max_abs_slope = t.max_abs_slope.max(abs_slope(*n));
-                    if self.count_blue_direct {
-                        // |length - 1| < 0.05 with blue read as z itself.
-                        let b = px[i * ch + 2].unit();
-                        let l2 = x[i] * x[i] + y[i] * y[i] + b * b;
-                        t.st.blue_direct_unit += (l2 > 0.9025 && l2 < 1.1025) as u64;
-                    }
+            if COUNT && self.count_blue_direct {
+                for i in 0..k {
+                    // |length - 1| < 0.05 with blue read as z itself.
+                    let b = px[i * ch + 2].unit();
+                    let l2 = x[i] * x[i] + y[i] * y[i] + b * b;
+                    t.st.blue_direct_unit += (l2 > 0.9025 && l2 < 1.1025) as u64;
                 }
             }
         }

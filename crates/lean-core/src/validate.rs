@@ -8,7 +8,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::input::RawImage;
-use crate::mip::{LeanChain, LevelRow};
+use crate::mip::{CurlSums, LeanChain, LevelRow};
 use crate::normal::{DecodeStats, YConvention};
 
 /// How serious a finding is.
@@ -283,7 +283,14 @@ fn check_z_encoding(raw: &RawImage, stats: &DecodeStats) -> Option<Finding> {
 pub fn y_correlation_at(chain: &LeanChain, k: usize) -> Option<f64> {
     let (w, h) = chain.level_dims(k);
     let (w, h) = (w as usize, h as usize);
-    curl_correlation(w, h, |y, normals, slopes| {
+    if w < 3 || h < 3 {
+        return None;
+    }
+    if let (0, Some(sums)) = (k, chain.level0_curl()) {
+        // Gathered while level 1 was filtered.
+        return sums.correlation();
+    }
+    curl_sums(h, |y, normals, slopes| {
         slopes.clear();
         match chain.row(k, y as u32, normals) {
             LevelRow::Normals(v) => slopes.extend(v.iter().map(|n| [n.x / n.z, n.y / n.z])),
@@ -291,6 +298,7 @@ pub fn y_correlation_at(chain: &LeanChain, k: usize) -> Option<f64> {
             LevelRow::F64(v) => slopes.extend(v.iter().map(|t| [t[4] as f32, t[5] as f32])),
         }
     })
+    .correlation()
 }
 
 /// The MIP levels the `y-convention` check reads; it keeps the most decisive.
@@ -305,52 +313,32 @@ pub fn y_test(chain: &LeanChain) -> Option<f64> {
         .max_by(|a, b| a.abs().total_cmp(&b.abs()))
 }
 
-/// `slopes(y, normals, out)` writes row `y`'s slopes into `out` (`normals` is its scratch).
-fn curl_correlation(
-    w: usize,
+/// The curl sums of a level of `h` rows: `slopes(y, normals, out)` writes row `y`'s slopes
+/// into `out` (`normals` is its scratch). Bands of rows in parallel, summed in band order;
+/// inside a band each row is read once.
+fn curl_sums(
     h: usize,
     slopes: impl Fn(usize, &mut Vec<glam::Vec3>, &mut Vec<[f32; 2]>) + Sync,
-) -> Option<f64> {
-    if w < 3 || h < 3 {
-        return None;
-    }
-    // Bands of row pairs in parallel; inside a band each row's slopes are read once.
+) -> CurlSums {
     const BAND: usize = 32;
-    let sums = (0..(h - 1).div_ceil(BAND))
+    let bands: Vec<CurlSums> = (0..(h - 1).div_ceil(BAND))
         .into_par_iter()
         .map_init(
             || (Vec::new(), Vec::new(), Vec::new()),
             |(normals, row, below), band| {
-                let mut s = [0.0f64; 5];
+                let mut sums = CurlSums::default();
                 let first = band * BAND;
                 slopes(first, normals, row);
                 for y in first..(first + BAND).min(h - 1) {
                     slopes(y + 1, normals, below);
-                    for x in 0..w - 1 {
-                        let (n, d, r) = (row[x], below[x], row[x + 1]);
-                        let p_row = -(d[0] - n[0]) as f64;
-                        let q_col = (r[1] - n[1]) as f64;
-                        s[0] += p_row;
-                        s[1] += q_col;
-                        s[2] += p_row * p_row;
-                        s[3] += q_col * q_col;
-                        s[4] += p_row * q_col;
-                    }
+                    sums.add_rows(row, below);
                     std::mem::swap(row, below);
                 }
-                s
+                sums
             },
         )
-        .reduce(|| [0.0; 5], |a, b| std::array::from_fn(|i| a[i] + b[i]));
-    let n = ((w - 1) * (h - 1)) as f64;
-    let (mp, mq) = (sums[0] / n, sums[1] / n);
-    let vp = sums[2] / n - mp * mp;
-    let vq = sums[3] / n - mq * mq;
-    let cov = sums[4] / n - mp * mq;
-    if vp <= 1e-12 || vq <= 1e-12 {
-        return None;
-    }
-    Some(cov / (vp * vq).sqrt())
+        .collect();
+    bands.into_iter().fold(CurlSums::default(), CurlSums::merge)
 }
 
 /// Octave energies of the normal field and the two numbers the `pre-softened` test reads.

@@ -105,7 +105,7 @@ fn arb_float_sample() -> impl Strategy<Value = f32> {
 
 /// A decoded image of random size, sample type and channel count (2 = R,G from an EXR).
 fn arb_raw() -> impl Strategy<Value = input::RawImage> {
-    (1u32..40, 1u32..5, 0usize..3, 2u8..5).prop_flat_map(|(w, h, kind, channels)| {
+    (1u32..40, 1u32..48, 0usize..3, 2u8..5).prop_flat_map(|(w, h, kind, channels)| {
         let n = (w * h * channels as u32) as usize;
         let samples = match kind {
             0 => proptest::collection::vec(any::<u8>(), n)
@@ -197,26 +197,51 @@ fn reference_normal(
 proptest! {
     #![proptest_config(ProptestConfig { cases: 256, failure_persistence: None, ..ProptestConfig::default() })]
 
-    /// The bake's map decodes rows on demand from the image: it must hold the same normals,
-    /// bit for bit, and the same counts as the map decoded up front, and both must match the
-    /// f64 decode on hard samples (NaN, Inf, zero vectors, grazing and huge values, R,G
-    /// maps, odd widths that leave partial groups of texels).
+    /// The bake decodes the image in one pass that also filters level 1 and keeps the image
+    /// as level 0 ([`LeanChain::decode`]). It must hold the same normals, bit for bit, the
+    /// same counts and the same levels as the map decoded up front and filtered
+    /// ([`LeanChain::from_normals`]), and the normals must match an f64 decode written here,
+    /// on hard samples (NaN, Inf, zero vectors, grazing and huge values, R,G maps, odd sizes
+    /// that leave partial groups of texels and 3-row footprints).
     #[test]
-    fn on_demand_decoding_matches_the_decoded_map_and_the_f64_reference(raw in arb_raw(), y_down in any::<bool>(), z_min in 0.05f32..0.5) {
+    fn one_pass_decoding_matches_the_decoded_map_and_the_f64_reference(raw in arb_raw(), y_down in any::<bool>(), z_min in 0.05f32..0.5, f64_chain in any::<bool>()) {
         let opts = DecodeOptions {
             y: if y_down { lean_core::normal::YConvention::YDown } else { lean_core::normal::YConvention::YUp },
             z_min,
             float_encoding: lean_core::normal::FloatEncoding::Signed,
             ..DecodeOptions::default()
         };
+        let precision = if f64_chain { Precision::F64 } else { Precision::F32 };
         let (eager, eager_stats) = decode_normals(&raw, &opts).unwrap();
-        let (lazy, lazy_stats) = lean_core::normal::decode_on_demand(raw.clone(), &opts).unwrap();
-        prop_assert_eq!(eager_stats, lazy_stats);
+        let built = LeanChain::build(&eager, EdgeMode::Wrap, precision);
+        let (chain, stats) = LeanChain::decode(raw.clone(), &opts, EdgeMode::Wrap, precision).unwrap();
+        prop_assert_eq!(eager_stats, stats);
+        let lazy = chain.normals();
         let bits = |v: &[Vec3]| v.iter().flat_map(|n| n.to_array().map(f32::to_bits)).collect::<Vec<_>>();
         prop_assert_eq!(bits(&eager.data()), bits(&lazy.data()));
         let mut buf = Vec::new();
         for y in 0..raw.height {
             prop_assert_eq!(bits(lazy.row(y, &mut buf)), bits(&eager.data()[(y * raw.width) as usize..((y + 1) * raw.width) as usize]));
+        }
+        prop_assert_eq!(chain.level_count(), built.level_count());
+        for k in 1..chain.level_count() {
+            let (w, h) = chain.level_dims(k);
+            for y in 0..h {
+                for x in 0..w {
+                    prop_assert_eq!(chain.texel_f64(k, x, y).map(f64::to_bits), built.texel_f64(k, x, y).map(f64::to_bits), "level {} texel {},{}", k, x, y);
+                }
+            }
+        }
+        prop_assert_eq!(lazy.max_abs_slope().to_bits(), eager.max_abs_slope().to_bits());
+        // The curl sums gathered on the way give the correlation the level-0 test computes.
+        let (w, h) = chain.level_dims(0);
+        if w >= 3 && h >= 3 {
+            let from_pass = lean_core::validate::y_correlation_at(&chain, 0);
+            let direct = lean_core::validate::y_correlation_at(&built, 0);
+            prop_assert_eq!(from_pass.is_some(), direct.is_some());
+            if let (Some(a), Some(b)) = (from_pass, direct) {
+                prop_assert!((a - b).abs() < 1e-9, "{} vs {}", a, b);
+            }
         }
         let w = raw.width as usize;
         let mut max_slope = 0.0f64;
@@ -228,7 +253,7 @@ proptest! {
             }
             max_slope = max_slope.max((r[0] / r[2]).abs()).max((r[1] / r[2]).abs());
         }
-        for m in [&eager, &lazy] {
+        for m in [&eager, lazy] {
             prop_assert!((m.max_abs_slope() as f64 - max_slope).abs() <= 1e-5 * (1.0 + max_slope));
         }
         let measured = eager_stats.texels - eager_stats.invalid();

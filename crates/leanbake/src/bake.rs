@@ -114,8 +114,10 @@ impl Outputs {
 /// Milliseconds spent per stage.
 #[derive(Debug, Clone, Copy, Default, Serialize)]
 pub struct Timings {
+    /// Reading the file and decoding the image (PNG, EXR, ...).
     pub read_decode_ms: f64,
     pub validate_ms: f64,
+    /// Decoding the normals (one pass that also filters level 1) and the coarser levels.
     pub mip_ms: f64,
     /// Quantisation; for a DDS pair also the writing of both textures, which overlaps it
     /// (the pair is packed band by band straight into the files).
@@ -194,7 +196,7 @@ pub fn prepare(
     timings.validate_ms += ms(t);
 
     let t = Instant::now();
-    let (normals, stats) = match opts.from_height {
+    let (chain, stats) = match opts.from_height {
         Some(k) => {
             let map = lean_core::height::normals_from_height(&raw, k, opts.edge)
                 .map_err(|e| e.with_path(input))?;
@@ -203,15 +205,16 @@ pub fn prepare(
                 mean_length: 1.0,
                 ..Default::default()
             };
-            (map, stats)
+            (
+                LeanChain::from_normals(map, opts.edge, opts.precision),
+                stats,
+            )
         }
-        // The map keeps the image and decodes rows as they are read (no Vec3 per texel).
-        None => normal::decode_on_demand(raw, &opts.decode).map_err(|e| e.with_path(input))?,
+        // One pass over the image decodes, counts and filters level 1; the chain keeps the
+        // image as level 0 and decodes its rows again when they are packed.
+        None => LeanChain::decode(raw, &opts.decode, opts.edge, opts.precision)
+            .map_err(|e| e.with_path(input))?,
     };
-    timings.read_decode_ms += ms(t);
-
-    let t = Instant::now();
-    let chain = LeanChain::from_normals(normals, opts.edge, opts.precision);
     timings.mip_ms += ms(t);
 
     let t = Instant::now();

@@ -1,0 +1,265 @@
+//! The first filter step fused with decoding: one pass over the image's rows yields MIP level 1,
+//! the decode's counts and the curl test's sums for level 0, so level 0 (the largest level by
+//! far) is read once before packing.
+//!
+//! Coarse rows go in bands, one band per task. A band reads its fine rows once, in order, and
+//! adds each into the coarse rows it covers, so every coarse texel sums its fine texels in the
+//! order [`super::LeanChain::from_normals`] does (rows, then columns): the two give the same
+//! bits. Every fine row is counted by the band that owns it (the first one to cover it), so
+//! the counts, summed in row order, are those of [`crate::normal::decode_normals`].
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use super::{axis_weights, level_size};
+use crate::moments::{Real, moments_of};
+use crate::normal::{Sample, Sampler, Tally};
+
+/// Coarse rows per task.
+const BAND: usize = 8;
+
+/// Sums of the curl test over one level's mean slopes `B`: for each texel with a neighbour
+/// below and to the right, `p = -(Bx(below) - Bx)` and `q = By(right) - By`, and the sums of
+/// `p`, `q`, `p^2`, `q^2` and `p q`.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct CurlSums {
+    pairs: u64,
+    s: [f64; 5],
+}
+
+impl CurlSums {
+    /// Add the texels of `row` against `below` (`[Bx, By]` per texel, rows of equal length).
+    pub fn add_rows(&mut self, row: &[[f32; 2]], below: &[[f32; 2]]) {
+        for ((n, r), d) in row.iter().zip(&row[1..]).zip(below) {
+            let p_row = -(d[0] - n[0]) as f64;
+            let q_col = (r[1] - n[1]) as f64;
+            self.s[0] += p_row;
+            self.s[1] += q_col;
+            self.s[2] += p_row * p_row;
+            self.s[3] += q_col * q_col;
+            self.s[4] += p_row * q_col;
+        }
+        self.pairs += row.len().saturating_sub(1) as u64;
+    }
+
+    /// Both sets of pairs.
+    pub fn merge(self, o: Self) -> Self {
+        Self {
+            pairs: self.pairs + o.pairs,
+            s: std::array::from_fn(|i| self.s[i] + o.s[i]),
+        }
+    }
+
+    /// The correlation of `p` and `q`; `None` without pairs or when either is flat.
+    pub fn correlation(&self) -> Option<f64> {
+        if self.pairs == 0 {
+            return None;
+        }
+        let n = self.pairs as f64;
+        let (mp, mq) = (self.s[0] / n, self.s[1] / n);
+        let vp = self.s[2] / n - mp * mp;
+        let vq = self.s[3] / n - mq * mq;
+        let cov = self.s[4] / n - mp * mq;
+        if vp <= 1e-12 || vq <= 1e-12 {
+            return None;
+        }
+        Some(cov / (vp * vq).sqrt())
+    }
+}
+
+/// What the pass over level 0 found.
+pub(crate) struct FirstPass<T> {
+    /// Level 1, row-major; `None` for a 1x1 map (a chain of one level).
+    pub level1: Option<Vec<[T; 8]>>,
+    /// Decode counts per fine row, in row order.
+    pub tallies: Vec<Tally>,
+    /// The curl test's sums over level 0.
+    pub curl: CurlSums,
+    /// Largest `|B.x|` or `|B.y|` at level 0 (in f32).
+    pub max_abs_slope: f32,
+}
+
+/// Per-task buffers.
+#[derive(Default)]
+struct Scratch<T> {
+    normals: Vec<Vec3>,
+    moments: Vec<[T; 8]>,
+    slopes: Vec<[f32; 2]>,
+    above: Vec<[f32; 2]>,
+    /// Largest slope component of the rows read with a tally.
+    max_abs_slope: f32,
+}
+
+impl<T: Real> Scratch<T> {
+    /// Decode fine row `px` into normals, moments and slopes (counted into `tally` if given).
+    fn read<S: Sample>(
+        &mut self,
+        sampler: &Sampler,
+        px: &[S],
+        w: usize,
+        tally: Option<&mut Tally>,
+    ) {
+        self.normals.resize(w, Vec3::Z);
+        let counted = tally.is_some();
+        match tally {
+            Some(t) => sampler.decode_row::<S, true>(px, &mut self.normals, t),
+            None => sampler.decode_row::<S, false>(px, &mut self.normals, &mut Tally::default()),
+        }
+        self.moments.clear();
+        self.moments
+            .extend(self.normals.iter().map(|&n| moments_of::<T>(n)));
+        // B in f32: exact for an f32 chain; for f64 the correctly rounded f32 quotient.
+        self.slopes.clear();
+        self.slopes.extend(
+            self.moments
+                .iter()
+                .map(|m| [m[4].to_f64() as f32, m[5].to_f64() as f32]),
+        );
+        if counted {
+            let row_max = self
+                .slopes
+                .iter()
+                .fold(0.0f32, |a, b| a.max(b[0].abs().max(b[1].abs())));
+            self.max_abs_slope = self.max_abs_slope.max(row_max);
+        }
+    }
+}
+
+/// Filter level 1 from the `w` x `h` image whose fine row `y` has the samples `rows(y)`
+/// (which may wait for a decoder to reach it), decoding with `sampler`. `None` when `rows`
+/// reports a row that will never come (its decoder failed).
+pub(crate) fn first_pass<'r, T: Real, S: Sample + 'r>(
+    sampler: &Sampler,
+    w: u32,
+    h: u32,
+    rows: &(dyn Fn(usize) -> Option<&'r [S]> + Sync),
+) -> Option<FirstPass<T>> {
+    let (sw, sh) = (w as usize, h as usize);
+    if w == 1 && h == 1 {
+        let mut s = Scratch::<T>::default();
+        let mut t = Tally::default();
+        s.read(sampler, rows(0)?, 1, Some(&mut t));
+        return Some(FirstPass {
+            level1: None,
+            tallies: vec![t],
+            curl: CurlSums::default(),
+            max_abs_slope: s.max_abs_slope,
+        });
+    }
+    let (dw, dh) = (level_size(w, 1) as usize, level_size(h, 1) as usize);
+    let weights = |s: u32, d: usize| -> Vec<(usize, Vec<T>)> {
+        axis_weights(s, d as u32)
+            .into_iter()
+            .map(|(f, w)| (f, w.into_iter().map(T::from_f64).collect()))
+            .collect()
+    };
+    let (wx, wy) = (weights(w, dw), weights(h, dh));
+    let last = |oy: usize| wy[oy].0 + wy[oy].1.len() - 1;
+    // An even width: every coarse texel is two fine texels of weight 1/2.
+    let even_x = sw == 2 * dw;
+    let half = T::from_f64(0.5);
+
+    let mut level1 = vec![[T::default(); 8]; dw * dh];
+    let bands: Vec<Option<(Vec<Tally>, CurlSums, f32)>> = level1
+        .par_chunks_mut(dw * BAND)
+        .enumerate()
+        .map_init(Scratch::<T>::default, |s, (b, out)| {
+            let (oy0, oy1) = (b * BAND, (b * BAND + BAND).min(dh));
+            let (fine_lo, fine_hi) = (wy[oy0].0, last(oy1 - 1));
+            // The fine rows this band counts: those no earlier coarse row covers.
+            let own_lo = if oy0 == 0 { 0 } else { last(oy0 - 1) + 1 };
+            let mut tallies = Vec::with_capacity(fine_hi + 1 - own_lo);
+            let mut curl = CurlSums::default();
+            let mut have_above = false;
+            s.max_abs_slope = 0.0;
+            if own_lo > 0 && fine_lo == own_lo {
+                // The curl pair (own_lo - 1, own_lo) needs the row above this band.
+                s.read(sampler, rows(own_lo - 1)?, sw, None);
+                std::mem::swap(&mut s.slopes, &mut s.above);
+                have_above = true;
+            }
+            for y in fine_lo..=fine_hi {
+                let px = rows(y)?;
+                if y >= own_lo {
+                    tallies.push(Tally::default());
+                    s.read(sampler, px, sw, tallies.last_mut());
+                    if have_above {
+                        curl.add_rows(&s.above, &s.slopes);
+                    }
+                } else {
+                    s.read(sampler, px, sw, None);
+                }
+                std::mem::swap(&mut s.slopes, &mut s.above);
+                have_above = true;
+                for oy in oy0..oy1 {
+                    let (fy, wys) = &wy[oy];
+                    if y < *fy || y > last(oy) {
+                        continue;
+                    }
+                    let wyv = wys[y - fy];
+                    let acc = &mut out[(oy - oy0) * dw..(oy - oy0 + 1) * dw];
+                    add_row(acc, &s.moments, wyv, &wx, even_x.then_some(half), y == *fy);
+                }
+            }
+            Some((tallies, curl, s.max_abs_slope))
+        })
+        .collect();
+    let mut tallies = Vec::with_capacity(sh);
+    let mut curl = CurlSums::default();
+    let mut max_abs_slope = 0.0f32;
+    for band in bands {
+        let (t, c, m) = band?;
+        tallies.extend(t);
+        curl = curl.merge(c);
+        max_abs_slope = max_abs_slope.max(m);
+    }
+    debug_assert_eq!(tallies.len(), sh, "every fine row counted once");
+    Some(FirstPass {
+        level1: Some(level1),
+        tallies,
+        curl,
+        max_abs_slope,
+    })
+}
+
+/// `acc += wyv * (the x-filtered fine row)`, term by term in the order of the general filter:
+/// `acc = acc + (wyv * wx) * t` for each fine texel `t` left to right, starting from zero when
+/// `first` (the coarse row's first fine row). `half` is the x weight when the width is even
+/// (every coarse texel is two fine texels), the fast case.
+///
+/// The first row assigns rather than adds to what is there: the level's fresh memory is then
+/// first touched by a write. (Reading it first maps the kernel's shared zero page, and the
+/// write that follows copies it and flushes the other core's TLB: 20% of a 4096^2 bake.)
+#[inline]
+fn add_row<T: Real>(
+    acc: &mut [[T; 8]],
+    fine: &[[T; 8]],
+    wyv: T,
+    wx: &[(usize, Vec<T>)],
+    half: Option<T>,
+    first: bool,
+) {
+    let add = |a: &mut [T; 8], start: [T; 8], w: T, t: &[T; 8]| {
+        *a = std::array::from_fn(|c| start[c] + w * t[c]);
+    };
+    let zero = [T::default(); 8];
+    match half {
+        Some(h) => {
+            let w = wyv * h;
+            for (a, pair) in acc.iter_mut().zip(fine.chunks_exact(2)) {
+                let start = if first { zero } else { *a };
+                add(a, start, w, &pair[0]);
+                let start = *a;
+                add(a, start, w, &pair[1]);
+            }
+        }
+        None => {
+            for (a, (fx, wxs)) in acc.iter_mut().zip(wx) {
+                for (dx, &wxv) in wxs.iter().enumerate() {
+                    let start = if first && dx == 0 { zero } else { *a };
+                    add(a, start, wyv * wxv, &fine[fx + dx]);
+                }
+            }
+        }
+    }
+}
