@@ -11,6 +11,7 @@
 use std::io::Cursor;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
+use std::sync::OnceLock;
 
 use crate::error::{Error, Result};
 
@@ -104,6 +105,164 @@ pub fn load_with<T: Send>(
         || decode(&bytes, path).map_err(|e| e.with_path(path)),
     );
     Ok((t, image?))
+}
+
+/// Rows of an image still being decoded: `rows(y)` waits until row `y` is there and gives its
+/// samples, or `None` when it never will be (the decoder failed).
+pub type Rows<'a> = dyn Fn(usize) -> Option<&'a [u8]> + Sync + 'a;
+
+/// As [`load_with`], and for an 8-bit PNG that is not interlaced (the common normal map) the
+/// image is decoded row by row on a thread of its own while `consume` reads the rows already
+/// decoded: `consume(header, rows)` gets the image's size and layout (`header`, with no
+/// samples) and [`Rows`]. The bake filters level 1 there, so decoding the PNG and the first
+/// pass over its texels overlap. For any other file `consume` is not called (`None`), and
+/// whatever `consume` returned is dropped when the file turns out to be damaged.
+pub fn load_streaming<T: Send, R: Send>(
+    path: &Path,
+    side: impl FnOnce(&[u8]) -> T + Send,
+    consume: impl FnOnce(&RawImage, &Rows<'_>) -> R + Send,
+) -> Result<(T, RawImage, Option<R>)> {
+    let bytes = read_file(path)?;
+    let (t, image, r) = decode_streaming(&bytes, path, side, consume);
+    Ok((t, image.map_err(|e| e.with_path(path))?, r))
+}
+
+/// [`load_streaming`] of bytes already read (`path` names the file for its extension).
+pub fn decode_streaming<T: Send, R: Send>(
+    bytes: &[u8],
+    path: &Path,
+    side: impl FnOnce(&[u8]) -> T + Send,
+    consume: impl FnOnce(&RawImage, &Rows<'_>) -> R + Send,
+) -> (T, Result<RawImage>, Option<R>) {
+    match streamable_png(bytes) {
+        Some(header) => {
+            let (t, image, r) = stream_png(bytes, header, side, consume);
+            (t, image, Some(r))
+        }
+        None => {
+            let (t, image) = rayon::join(|| side(bytes), || decode(bytes, path));
+            (t, image, None)
+        }
+    }
+}
+
+/// Rows per published band of a streamed PNG.
+const STREAM_BAND: usize = 16;
+
+/// The header of a PNG [`stream_png`] can decode: 8 bits per sample after expansion (palette
+/// and low bit depths expand to 8-bit RGB(A)), RGB or RGBA, not interlaced, and within the
+/// decoding budget of the other formats. Others go through the `image` crate.
+fn streamable_png(bytes: &[u8]) -> Option<RawImage> {
+    if !bytes.starts_with(&[0x89, b'P', b'N', b'G', 0x0d, 0x0a, 0x1a, 0x0a]) {
+        return None;
+    }
+    let mut decoder = png::Decoder::new(Cursor::new(bytes));
+    decoder.set_transformations(png::Transformations::EXPAND);
+    let reader = catch_unwind(AssertUnwindSafe(|| decoder.read_info().ok())).ok()??;
+    let info = reader.info();
+    let (color, depth) = reader.output_color_type();
+    let channels: u8 = match color {
+        png::ColorType::Rgb => 3,
+        png::ColorType::Rgba => 4,
+        _ => return None,
+    };
+    let budget = 512u64 << 20; // the `image` crate's default allocation limit
+    let size = info.width as u64 * info.height as u64 * channels as u64;
+    if info.interlaced
+        || depth != png::BitDepth::Eight
+        || info.width == 0
+        || info.height == 0
+        || size > budget
+    {
+        return None;
+    }
+    let mut source = png_source_info(info);
+    source.has_alpha = channels == 4;
+    Some(RawImage {
+        width: info.width,
+        height: info.height,
+        channels,
+        channel_names: Vec::new(),
+        samples: Samples::U8(Vec::new()),
+        info: source,
+    })
+}
+
+/// Decode a [`streamable_png`] on a thread of its own, publishing bands of rows as they are
+/// done, while `side` and `consume` run in the thread pool.
+fn stream_png<T: Send, R: Send>(
+    bytes: &[u8],
+    header: RawImage,
+    side: impl FnOnce(&[u8]) -> T + Send,
+    consume: impl FnOnce(&RawImage, &Rows<'_>) -> R + Send,
+) -> (T, Result<RawImage>, R) {
+    let row_len = header.width as usize * header.channels as usize;
+    let height = header.height as usize;
+    let mut samples = vec![0u8; row_len * height];
+    let (t, decoded, r) = {
+        let bands: Vec<OnceLock<Option<&[u8]>>> = (0..height.div_ceil(STREAM_BAND))
+            .map(|_| OnceLock::new())
+            .collect();
+        let chunks = samples.chunks_mut(row_len * STREAM_BAND);
+        let rows = |y: usize| -> Option<&[u8]> {
+            let band = (*bands[y / STREAM_BAND].wait())?;
+            let at = (y % STREAM_BAND) * row_len;
+            Some(&band[at..at + row_len])
+        };
+        std::thread::scope(|scope| {
+            let decoder = scope.spawn(|| {
+                let result = catch_unwind(AssertUnwindSafe(|| {
+                    decode_png_rows(bytes, row_len, chunks, &bands)
+                }))
+                .unwrap_or_else(|_| {
+                    Err(Error::input(
+                        "corrupt",
+                        "the PNG decoder failed on this file",
+                    ))
+                });
+                // Whatever was not published never will be: release the readers.
+                for band in &bands {
+                    let _ = band.set(None);
+                }
+                result
+            });
+            let (t, r) = rayon::join(|| side(bytes), || consume(&header, &rows));
+            let decoded = decoder.join().unwrap_or_else(|_| {
+                Err(Error::input(
+                    "corrupt",
+                    "the PNG decoder failed on this file",
+                ))
+            });
+            (t, decoded, r)
+        })
+    };
+    let image = decoded.map(|()| RawImage {
+        samples: Samples::U8(samples),
+        ..header
+    });
+    (t, image, r)
+}
+
+/// Decode every row into `chunks` (bands of [`STREAM_BAND`] rows), publishing each band.
+fn decode_png_rows<'a>(
+    bytes: &[u8],
+    row_len: usize,
+    chunks: std::slice::ChunksMut<'a, u8>,
+    bands: &[OnceLock<Option<&'a [u8]>>],
+) -> Result<()> {
+    let corrupt = |e: png::DecodingError| Error::input("corrupt", format!("cannot decode: {e}"));
+    let mut decoder = png::Decoder::new(Cursor::new(bytes));
+    decoder.set_transformations(png::Transformations::EXPAND);
+    let mut reader = decoder.read_info().map_err(corrupt)?;
+    for (chunk, band) in chunks.zip(bands) {
+        for row in chunk.chunks_mut(row_len) {
+            if reader.read_row(row).map_err(corrupt)?.is_none() {
+                return Err(Error::input("corrupt", "the PNG ends before its last row"));
+            }
+        }
+        let _ = band.set(Some(chunk));
+    }
+    Ok(())
 }
 
 fn read_file(path: &Path) -> Result<Vec<u8>> {
@@ -248,7 +407,10 @@ fn png_info(bytes: &[u8]) -> Result<SourceInfo> {
     let reader = decoder
         .read_info()
         .map_err(|e| Error::input("corrupt", format!("cannot decode PNG header: {e}")))?;
-    let i = reader.info();
+    Ok(png_source_info(reader.info()))
+}
+
+fn png_source_info(i: &png::Info<'_>) -> SourceInfo {
     let srgb_tag = if i.srgb.is_some() {
         Some("sRGB chunk".to_string())
     } else if let Some(icc) = &i.icc_profile {
@@ -260,14 +422,14 @@ fn png_info(bytes: &[u8]) -> Result<SourceInfo> {
     } else {
         None
     };
-    Ok(SourceInfo {
+    SourceInfo {
         container: "png",
         bit_depth: i.bit_depth as u8,
         palette: i.color_type == png::ColorType::Indexed,
         interlaced: i.interlaced,
         has_alpha: false,
         srgb_tag,
-    })
+    }
 }
 
 /// An ICC profile is taken to mean sRGB unless its description says it is linear.

@@ -637,3 +637,56 @@ fn float_is_signed(raw: &RawImage, enc: FloatEncoding) -> bool {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The AVX2 build of the row decoder gives the portable build's normals and counts,
+    /// including hard texels (NaN, zero, downward, huge) and a partial group at the row's end.
+    #[test]
+    fn the_avx2_decoder_matches_the_portable_one() {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            let mut v: Vec<f32> = (0..3 * 61)
+                .map(|i| ((i * 7919) % 200) as f32 / 100.0 - 1.0)
+                .collect();
+            v[3..6].copy_from_slice(&[f32::NAN, 0.0, 1.0]);
+            v[6..9].copy_from_slice(&[0.0, 0.0, 0.0]);
+            v[9..12].copy_from_slice(&[0.1, 0.0, -1.0]);
+            v[12..15].copy_from_slice(&[3e19, 1e19, 1.0]);
+            let raw = RawImage {
+                width: 61,
+                height: 1,
+                channels: 3,
+                channel_names: Vec::new(),
+                samples: Samples::F32(v.clone()),
+                info: crate::input::SourceInfo {
+                    container: "exr",
+                    ..Default::default()
+                },
+            };
+            let opts = DecodeOptions {
+                float_encoding: FloatEncoding::Signed,
+                ..DecodeOptions::default()
+            };
+            let sampler = Sampler::new(&raw, &opts).unwrap();
+            let (mut a, mut b) = (vec![Vec3::ZERO; 61], vec![Vec3::ZERO; 61]);
+            let (mut ta, mut tb) = (Tally::default(), Tally::default());
+            sampler.decode_row_body::<f32, true>(&v, &mut a, &mut ta);
+            // SAFETY: AVX2 was checked above.
+            unsafe { sampler.decode_row_avx2::<f32, true>(&v, &mut b, &mut tb) };
+            let bits = |v: &[Vec3]| {
+                v.iter()
+                    .flat_map(|n| n.to_array().map(f32::to_bits))
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(bits(&a), bits(&b));
+            assert_eq!(ta.st, tb.st);
+            assert_eq!(ta.length_sum.to_bits(), tb.length_sum.to_bits());
+            assert!(ta.st.non_finite == 1 && ta.st.zero_length == 1 && ta.st.clamped >= 1);
+            return;
+        }
+        eprintln!("the_avx2_decoder_matches_the_portable_one: no AVX2 here, nothing to compare");
+    }
+}

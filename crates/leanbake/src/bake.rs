@@ -114,7 +114,8 @@ impl Outputs {
 /// Milliseconds spent per stage.
 #[derive(Debug, Clone, Copy, Default, Serialize)]
 pub struct Timings {
-    /// Reading the file and decoding the image (PNG, EXR, ...).
+    /// Reading the file and decoding the image (PNG, EXR, ...); for an 8-bit PNG, also the
+    /// pass over level 0 that overlaps it.
     pub read_decode_ms: f64,
     pub validate_ms: f64,
     /// Decoding the normals (one pass that also filters level 1) and the coarser levels.
@@ -179,7 +180,17 @@ pub fn prepare(
     timings: &mut Timings,
 ) -> std::result::Result<Prepared, BakeFailure> {
     let t = Instant::now();
-    let (hash, raw) = input::load_with(input, |bytes| hex(&Sha256::digest(bytes)))?;
+    let hash = |bytes: &[u8]| hex(&Sha256::digest(bytes));
+    // An 8-bit PNG streams: the pass over level 0 (decoding normals, filtering level 1) runs
+    // on the rows already decoded while the PNG decoder works on the next ones.
+    let (hash, raw, level_one) = if opts.from_height.is_none() {
+        input::load_streaming(input, hash, |header, rows| {
+            LeanChain::decode_rows(header, &opts.decode, opts.precision, rows)
+        })?
+    } else {
+        let (h, raw) = input::load_with(input, hash)?;
+        (h, raw, None)
+    };
     timings.read_decode_ms += ms(t);
 
     let t = Instant::now();
@@ -212,8 +223,12 @@ pub fn prepare(
         }
         // One pass over the image decodes, counts and filters level 1; the chain keeps the
         // image as level 0 and decodes its rows again when they are packed.
-        None => LeanChain::decode(raw, &opts.decode, opts.edge, opts.precision)
-            .map_err(|e| e.with_path(input))?,
+        None => match level_one {
+            Some(Ok(Some(first))) => first.into_chain(raw, opts.edge),
+            // Not streamed, or the pass refused the image (the error comes again here).
+            _ => LeanChain::decode(raw, &opts.decode, opts.edge, opts.precision)
+                .map_err(|e| e.with_path(input))?,
+        },
     };
     timings.mip_ms += ms(t);
 

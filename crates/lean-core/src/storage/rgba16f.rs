@@ -19,7 +19,7 @@ const HALF_MAX: u16 = 0x7bff;
 
 /// Reused buffers of one thread's blocks. `t`, `h` and `d` are channel-major: channel `c` of
 /// texel `i` is at `c * m + i` for a block of `m` texels.
-#[derive(Default)]
+#[derive(Default, Clone)]
 pub(super) struct HalfScratch {
     /// Values to store, per channel.
     t: Vec<f32>,
@@ -117,17 +117,18 @@ fn encode_block(
     st: &mut PackStats,
 ) {
     #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has AVX2 (checked just above).
+    if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("f16c") {
+        // SAFETY: the CPU has AVX2 and F16C (checked just above).
         return unsafe { encode_block_avx2(m, level_zero, bv, out1, out2, s, st) };
     }
-    encode_block_body(m, level_zero, bv, out1, out2, s, st)
+    encode_block_body::<Portable>(m, level_zero, bv, out1, out2, s, st)
 }
 
-/// [`encode_block_body`] compiled for AVX2: the same operations (no FMA contraction, so the
-/// same bits) on 256-bit registers.
+/// [`encode_block_body`] compiled for AVX2 with F16C conversions inlined: the same
+/// operations (no FMA contraction; F16C rounds to nearest even as `half` does), so the same
+/// bits, on 256-bit registers.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,f16c")]
 fn encode_block_avx2(
     m: usize,
     level_zero: bool,
@@ -137,11 +138,80 @@ fn encode_block_avx2(
     s: &mut HalfScratch,
     st: &mut PackStats,
 ) {
-    encode_block_body(m, level_zero, bv, out1, out2, s, st)
+    encode_block_body::<f16c::F16c>(m, level_zero, bv, out1, out2, s, st)
+}
+
+/// Half conversions of whole slices (of equal length).
+trait Convert {
+    fn to_half(src: &[f32], dst: &mut [f16]);
+    fn to_f32(src: &[f16], dst: &mut [f32]);
+}
+
+/// The `half` crate's slice conversions (F16C when the CPU has it, chosen per call).
+struct Portable;
+
+impl Convert for Portable {
+    fn to_half(src: &[f32], dst: &mut [f16]) {
+        dst.convert_from_f32_slice(src);
+    }
+    fn to_f32(src: &[f16], dst: &mut [f32]) {
+        src.convert_to_f32_slice(dst);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod f16c {
+    use std::arch::x86_64::{
+        __m128i, _MM_FROUND_TO_NEAREST_INT, _mm_loadu_si128, _mm_storeu_si128, _mm256_cvtph_ps,
+        _mm256_cvtps_ph, _mm256_loadu_ps, _mm256_storeu_ps,
+    };
+
+    use half::f16;
+
+    /// F16C conversions, 8 values per instruction, inlined into their AVX2 caller.
+    pub(super) struct F16c;
+
+    impl super::Convert for F16c {
+        #[inline(always)]
+        fn to_half(src: &[f32], dst: &mut [f16]) {
+            assert_eq!(src.len(), dst.len());
+            let mut s = src.chunks_exact(8);
+            let mut d = dst.chunks_exact_mut(8);
+            for (s, d) in (&mut s).zip(&mut d) {
+                // SAFETY: only reached from `encode_block_avx2`, compiled with F16C and AVX2
+                // (which its caller checked); both chunks hold exactly 8 values.
+                unsafe {
+                    let h =
+                        _mm256_cvtps_ph::<_MM_FROUND_TO_NEAREST_INT>(_mm256_loadu_ps(s.as_ptr()));
+                    _mm_storeu_si128(d.as_mut_ptr().cast::<__m128i>(), h);
+                }
+            }
+            for (s, d) in s.remainder().iter().zip(d.into_remainder()) {
+                *d = f16::from_f32(*s);
+            }
+        }
+
+        #[inline(always)]
+        fn to_f32(src: &[f16], dst: &mut [f32]) {
+            assert_eq!(src.len(), dst.len());
+            let mut s = src.chunks_exact(8);
+            let mut d = dst.chunks_exact_mut(8);
+            for (s, d) in (&mut s).zip(&mut d) {
+                // SAFETY: as in `to_half`.
+                unsafe {
+                    let v = _mm256_cvtph_ps(_mm_loadu_si128(s.as_ptr().cast::<__m128i>()));
+                    _mm256_storeu_ps(d.as_mut_ptr(), v);
+                }
+            }
+            for (s, d) in s.remainder().iter().zip(d.into_remainder()) {
+                *d = s.to_f32();
+            }
+        }
+    }
 }
 
 #[inline(always)]
-fn encode_block_body(
+fn encode_block_body<C: Convert>(
     m: usize,
     level_zero: bool,
     bv: f64,
@@ -163,8 +233,8 @@ fn encode_block_body(
     } = s;
     h.resize(8 * m, f16::ZERO);
     d.resize(8 * m, 0.0);
-    h.convert_from_f32_slice(t);
-    h.convert_to_f32_slice(d);
+    C::to_half(t, h);
+    C::to_f32(h, d);
     let ch = |c: usize| c * m..(c + 1) * m;
     nearest.clear();
     for c in [MXY, MXX, MYY] {
@@ -188,8 +258,8 @@ fn encode_block_body(
     }
     sq_h.resize(3 * m, f16::ZERO);
     sq_back.resize(3 * m, 0.0);
-    sq_h.convert_from_f32_slice(sq);
-    sq_h.convert_to_f32_slice(sq_back);
+    C::to_half(sq, sq_h);
+    C::to_f32(sq_h, sq_back);
     for (j, c) in [MXX, MYY].into_iter().enumerate() {
         let (q, back, exact) = (&sq_h[ch(j)], &sq_back[ch(j)], &sq[ch(j)]);
         for (((cur, q), &back), &exact) in h[ch(c)].iter_mut().zip(q).zip(back).zip(exact) {
@@ -203,7 +273,7 @@ fn encode_block_body(
     if level_zero {
         h[ch(MXY)].copy_from_slice(&sq_h[ch(2)]);
     }
-    decode_m(h, d, m);
+    decode_m::<C>(h, d, m);
 
     // The determinant, as the nudge loop repairs it once M.xy cannot get closer to B.x B.y:
     // raise the smaller variance by one code. At level 0 two branch-free rounds leave few
@@ -229,7 +299,7 @@ fn encode_block_body(
             if !any {
                 break;
             }
-            decode_m(h, d, m);
+            decode_m::<C>(h, d, m);
         }
     }
 
@@ -329,7 +399,100 @@ impl<'a> Channels<'a> {
 }
 
 /// Re-decode the M channels after their codes changed.
-fn decode_m(h: &[f16], d: &mut [f32], m: usize) {
-    h[MXY * m..(MXY + 1) * m].convert_to_f32_slice(&mut d[MXY * m..(MXY + 1) * m]);
-    h[MXX * m..(MYY + 1) * m].convert_to_f32_slice(&mut d[MXX * m..(MYY + 1) * m]);
+#[inline(always)]
+fn decode_m<C: Convert>(h: &[f16], d: &mut [f32], m: usize) {
+    C::to_f32(&h[MXY * m..(MXY + 1) * m], &mut d[MXY * m..(MXY + 1) * m]);
+    C::to_f32(&h[MXX * m..(MYY + 1) * m], &mut d[MXX * m..(MYY + 1) * m]);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A block of texels as the packer fills it: level-0 moments of random unit normals up to
+    /// grazing, or (above level 0) random means with a random spread, and their float
+    /// covariance.
+    fn block(m: usize, level_zero: bool, seed: u64) -> HalfScratch {
+        let mut state = seed | 1;
+        let mut rnd = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut s = HalfScratch::default();
+        s.t.resize(8 * m, 0.0);
+        for i in 0..m {
+            let (bx, by) = ((rnd() - 0.5) * 24.0, (rnd() - 0.5) * 24.0);
+            let (sx, sy, c) = if level_zero {
+                (0.0, 0.0, 0.0)
+            } else {
+                let (sx, sy) = (rnd() * 4.0, rnd() * 4.0);
+                (sx, sy, (rnd() - 0.5) * 2.0 * (sx * sy).sqrt())
+            };
+            let n = glam::DVec3::new(-bx, -by, 1.0).normalize();
+            let v = [
+                n.x,
+                n.y,
+                n.z,
+                bx * by + c,
+                bx,
+                by,
+                bx * bx + sx,
+                by * by + sy,
+            ];
+            for (ch, x) in v.into_iter().enumerate() {
+                s.t[ch * m + i] = x as f32;
+            }
+            if !level_zero {
+                s.truth.push([sx, sy, c]);
+            }
+        }
+        s
+    }
+
+    /// The AVX2 + F16C build of the block encoder gives the portable build's bytes and
+    /// counts, for full and partial blocks (a remainder of the 8-wide conversions).
+    #[test]
+    fn the_f16c_encoder_matches_the_portable_one() {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("f16c") {
+            let mut fixes = 0;
+            for (m, level_zero, seed) in [
+                (512, true, 1),
+                (512, false, 2),
+                (37, true, 3),
+                (5, false, 4),
+            ] {
+                let s0 = block(m, level_zero, seed);
+                let run = |avx: bool| {
+                    let mut s = s0.clone();
+                    let (mut o1, mut o2) = (vec![0u8; 8 * m], vec![0u8; 8 * m]);
+                    let mut st = PackStats::default();
+                    if avx {
+                        // SAFETY: the features were checked above.
+                        unsafe {
+                            encode_block_avx2(m, level_zero, 0.0, &mut o1, &mut o2, &mut s, &mut st)
+                        };
+                    } else {
+                        encode_block_body::<Portable>(
+                            m, level_zero, 0.0, &mut o1, &mut o2, &mut s, &mut st,
+                        );
+                    }
+                    (o1, o2, st)
+                };
+                let (a, b) = (run(false), run(true));
+                assert_eq!(a, b, "block of {m}, level zero {level_zero}");
+                fixes += a.2.psd_fixes;
+            }
+            assert!(
+                fixes > 100,
+                "the blocks exercise the repair ({fixes} texels)"
+            );
+            return;
+        }
+        eprintln!(
+            "the_f16c_encoder_matches_the_portable_one: no AVX2/F16C here, nothing to compare"
+        );
+    }
 }

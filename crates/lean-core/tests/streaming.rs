@@ -1,0 +1,191 @@
+//! The streamed PNG path (decoding rows on one thread while the first pass over level 0 reads
+//! them on others) against the whole-image path: the same image, counts and chain, bit for
+//! bit, and errors (never a hang or a panic) for damaged files.
+
+use std::path::Path;
+
+use lean_core::input::{self, RawImage, Samples};
+use lean_core::mip::{EdgeMode, LeanChain, Precision};
+use lean_core::normal::{DecodeOptions, DecodeStats};
+use proptest::prelude::*;
+
+fn shared(name: &str) -> Vec<u8> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/normal_maps");
+    std::fs::read(dir.join(name)).expect("shared test data")
+}
+
+/// A PNG of `w` x `h` written here: `kind` 0 RGB, 1 RGBA, 2 palette. (The `png` crate
+/// cannot write interlaced files; those are left to the `image` crate by a header check.)
+fn png_bytes(w: u32, h: u32, kind: u8) -> Vec<u8> {
+    let mut out = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut out, w, h);
+        enc.set_depth(png::BitDepth::Eight);
+        let texel = |x: u32, y: u32| {
+            let (u, v) = (x as f32 * 0.37, y as f32 * 0.23);
+            [
+                (128.0 + 90.0 * u.sin()) as u8,
+                (128.0 + 90.0 * v.cos()) as u8,
+                (200.0 + 40.0 * (u + v).sin()) as u8,
+            ]
+        };
+        let data: Vec<u8> = match kind {
+            0 => {
+                enc.set_color(png::ColorType::Rgb);
+                (0..h)
+                    .flat_map(|y| (0..w).flat_map(move |x| texel(x, y)))
+                    .collect()
+            }
+            1 => {
+                enc.set_color(png::ColorType::Rgba);
+                (0..h)
+                    .flat_map(|y| {
+                        (0..w).flat_map(move |x| [texel(x, y).as_slice(), &[255]].concat())
+                    })
+                    .collect()
+            }
+            _ => {
+                enc.set_color(png::ColorType::Indexed);
+                let palette: Vec<u8> = (0..=255u32).flat_map(|i| texel(i, 255 - i)).collect();
+                enc.set_palette(palette);
+                (0..h)
+                    .flat_map(|y| (0..w).map(move |x| ((x * 7 + y * 13) % 256) as u8))
+                    .collect()
+            }
+        };
+        let mut writer = enc.write_header().unwrap();
+        writer.write_image_data(&data).unwrap();
+    }
+    out
+}
+
+/// Both paths for `bytes`: (streamed?, image, chain and counts) each.
+type Decoded = (RawImage, LeanChain, DecodeStats);
+
+fn both(bytes: &[u8], precision: Precision) -> (bool, Decoded, Decoded) {
+    let opts = DecodeOptions::default();
+    let name = Path::new("map.png");
+    let (_, streamed, first) = input::decode_streaming(
+        bytes,
+        name,
+        |_| (),
+        |header, rows| LeanChain::decode_rows(header, &opts, precision, rows),
+    );
+    let streamed = streamed.unwrap();
+    let was_streamed = first.is_some();
+    let (chain, stats) = match first {
+        Some(first) => first
+            .unwrap()
+            .unwrap()
+            .into_chain(streamed.clone(), EdgeMode::Wrap),
+        None => LeanChain::decode(streamed.clone(), &opts, EdgeMode::Wrap, precision).unwrap(),
+    };
+    let whole = input::decode(bytes, name).unwrap();
+    let (whole_chain, whole_stats) =
+        LeanChain::decode(whole.clone(), &opts, EdgeMode::Wrap, precision).unwrap();
+    (
+        was_streamed,
+        (streamed, chain, stats),
+        (whole, whole_chain, whole_stats),
+    )
+}
+
+fn assert_same(what: &str, a: &Decoded, b: &Decoded) {
+    let ((ra, ca, sa), (rb, cb, sb)) = (a, b);
+    assert_eq!(
+        (ra.width, ra.height, ra.channels),
+        (rb.width, rb.height, rb.channels),
+        "{what}"
+    );
+    assert_eq!(ra.info, rb.info, "{what}: what the file says of itself");
+    match (&ra.samples, &rb.samples) {
+        (Samples::U8(x), Samples::U8(y)) => assert!(x == y, "{what}: samples differ"),
+        (Samples::U16(x), Samples::U16(y)) => assert!(x == y, "{what}: samples differ"),
+        _ => panic!("{what}: sample types differ"),
+    }
+    assert_eq!(sa, sb, "{what}: decode counts");
+    assert_eq!(ca.level_count(), cb.level_count(), "{what}");
+    for k in 0..ca.level_count() {
+        let (w, h) = ca.level_dims(k);
+        for y in 0..h {
+            for x in 0..w {
+                assert_eq!(
+                    ca.texel_f64(k, x, y).map(f64::to_bits),
+                    cb.texel_f64(k, x, y).map(f64::to_bits),
+                    "{what}: level {k} texel {x},{y}"
+                );
+            }
+        }
+    }
+    assert_eq!(ca.level0_curl(), cb.level0_curl(), "{what}: curl sums");
+}
+
+#[test]
+fn streamed_real_pngs_match_the_whole_image_path() {
+    for name in [
+        "r_normal_map.png",
+        "scifi_1_normal.png",
+        "FlightHelmet_Materials_LeatherPartsMat_Normal.png",
+    ] {
+        let (streamed, a, b) = both(&shared(name), Precision::F32);
+        assert!(streamed, "{name}: an 8-bit PNG streams");
+        assert_same(name, &a, &b);
+    }
+    // 16-bit PNGs take the image crate's path.
+    let (streamed, a, b) = both(&shared("ninja_normal_16bit.png"), Precision::F32);
+    assert!(!streamed, "a 16-bit PNG does not stream");
+    assert_same("ninja_normal_16bit.png", &a, &b);
+}
+
+#[test]
+fn streamed_generated_pngs_match_the_whole_image_path() {
+    // Odd sizes (3-row footprints, partial bands of rows), palette and alpha expansion, and an
+    // interlaced file (not streamed).
+    for (w, h, kind) in [
+        (37, 5, 0),
+        (3, 200, 1),
+        (1, 1, 0),
+        (1, 70, 2),
+        (129, 33, 2),
+        (64, 64, 3),
+        (255, 17, 1),
+    ] {
+        for precision in [Precision::F32, Precision::F64] {
+            let what = format!("{w}x{h} kind {kind} {precision:?}");
+            let (streamed, a, b) = both(&png_bytes(w, h, kind), precision);
+            assert!(streamed, "{what}: streams");
+            assert_same(&what, &a, &b);
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// A damaged PNG gives an error or the image the whole-image path decodes, never a hang
+    /// (the readers of rows that never come are released) or a panic.
+    #[test]
+    fn damaged_streamed_pngs_give_errors(cut in 0usize..3000, flips in proptest::collection::vec((0usize..30000, any::<u8>()), 0..6)) {
+        let mut bytes = shared("r_normal_map.png");
+        for (at, v) in &flips {
+            let i = 8 + at % (bytes.len() - 8);
+            bytes[i] ^= v;
+        }
+        bytes.truncate(bytes.len().saturating_sub(cut));
+        let opts = DecodeOptions::default();
+        let (_, image, first) = input::decode_streaming(&bytes, Path::new("map.png"), |_| (), |header, rows| {
+            LeanChain::decode_rows(header, &opts, Precision::F32, rows)
+        });
+        if let (Ok(image), Some(Ok(Some(first)))) = (image, first) {
+            let whole = input::decode(&bytes, Path::new("map.png"));
+            // What streams completely decodes the same way as a whole image (the image crate
+            // may refuse what the row decoder accepts: trailing damage after the last row).
+            if let Ok(whole) = whole {
+                let (a, sa) = first.into_chain(image, EdgeMode::Wrap);
+                let (b, sb) = LeanChain::decode(whole, &opts, EdgeMode::Wrap, Precision::F32).unwrap();
+                prop_assert_eq!(sa, sb);
+                prop_assert_eq!(a.texel_f64(a.level_count() - 1, 0, 0), b.texel_f64(b.level_count() - 1, 0, 0));
+            }
+        }
+    }
+}
