@@ -230,8 +230,39 @@ pub(crate) fn first_pass<'r, T: Real, S: Sample + 'r>(
 /// The first row assigns rather than adds to what is there: the level's fresh memory is then
 /// first touched by a write. (Reading it first maps the kernel's shared zero page, and the
 /// write that follows copies it and flushes the other core's TLB: 20% of a 4096^2 bake.)
-#[inline]
 fn add_row<T: Real>(
+    acc: &mut [[T; 8]],
+    fine: &[[T; 8]],
+    wyv: T,
+    wx: &[(usize, Vec<T>)],
+    half: Option<T>,
+    first: bool,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        return unsafe { add_row_avx2(acc, fine, wyv, wx, half, first) };
+    }
+    add_row_body(acc, fine, wyv, wx, half, first)
+}
+
+/// [`add_row_body`] for AVX2: a texel's 8 f32 moments are one register (same operations,
+/// same bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn add_row_avx2<T: Real>(
+    acc: &mut [[T; 8]],
+    fine: &[[T; 8]],
+    wyv: T,
+    wx: &[(usize, Vec<T>)],
+    half: Option<T>,
+    first: bool,
+) {
+    add_row_body(acc, fine, wyv, wx, half, first)
+}
+
+#[inline(always)]
+fn add_row_body<T: Real>(
     acc: &mut [[T; 8]],
     fine: &[[T; 8]],
     wyv: T,

@@ -8,7 +8,7 @@
 use half::f16;
 use half::slice::HalfFloatSliceExt;
 
-use super::{BX, BY, Codec, HalfCodes, MXX, MXY, MYY, PackStats, cov_error, fix_texel, is_psd};
+use super::{BX, BY, Codec, HalfCodes, MXX, MXY, MYY, PackStats, covariance, fix_texel};
 use crate::mip::LevelRow;
 
 /// Texels per block: the scratch (about 100 bytes a texel) stays in the L2 cache.
@@ -93,6 +93,25 @@ impl Codec {
                 by[i] = y;
                 mxx[i] = x * x + bv;
                 myy[i] = y * y + bv;
+            }
+            return;
+        }
+        if let LevelRow::F32(vs) = row {
+            // A coarser level of an f32 chain: the generic visitor's values (the base variance
+            // added in f64) and covariance, written per channel.
+            let bv = self.bv;
+            s.truth.extend(vs[range.clone()].iter().map(|v| covariance(&v.map(f64::from), bv)));
+            for (c, t) in s.t.chunks_exact_mut(m).enumerate() {
+                let vs = &vs[range.clone()];
+                if c == MXX || c == MYY {
+                    for (t, v) in t.iter_mut().zip(vs) {
+                        *t = (v[c] as f64 + bv) as f32;
+                    }
+                } else {
+                    for (t, v) in t.iter_mut().zip(vs) {
+                        *t = v[c];
+                    }
+                }
             }
             return;
         }
@@ -289,11 +308,9 @@ fn encode_block_body<C: Convert>(
                     let fail = vx * vy < cxy * cxy;
                     any |= fail;
                     let x_smaller = vx <= vy;
-                    let up = |q: &mut f16, by: bool| {
-                        *q = f16::from_bits((q.to_bits() + by as u16).min(HALF_MAX));
-                    };
-                    up(&mut hxx[i], fail & x_smaller);
-                    up(&mut hyy[i], fail & !x_smaller);
+                    let (ux, uy) = ((fail & x_smaller) as u16, (fail & !x_smaller) as u16);
+                    hxx[i] = f16::from_bits((hxx[i].to_bits() + ux).min(HALF_MAX));
+                    hyy[i] = f16::from_bits((hyy[i].to_bits() + uy).min(HALF_MAX));
                 }
             }
             if !any {
@@ -310,17 +327,18 @@ fn encode_block_body<C: Convert>(
     let mut all_psd = true;
     {
         let dm = Channels::of(d, m);
-        for (i, e) in err.iter_mut().enumerate() {
-            let cov = dm.cov(i);
-            let truth = if level_zero { level0_truth } else { truth[i] };
-            let psd = is_psd(&cov);
-            all_psd &= psd;
-            // NaN marks a texel to repair (no finite error compares above it).
-            *e = if psd {
-                cov_error(&cov, &truth)
-            } else {
-                f64::NAN
-            };
+        if level_zero {
+            for (i, e) in err.iter_mut().enumerate() {
+                let (psd, v) = dm.check(i, level0_truth);
+                all_psd &= psd;
+                *e = v;
+            }
+        } else {
+            for (i, (e, t)) in err.iter_mut().zip(&truth[..m]).enumerate() {
+                let (psd, v) = dm.check(i, *t);
+                all_psd &= psd;
+                *e = v;
+            }
         }
     }
     if !all_psd {
@@ -338,17 +356,18 @@ fn encode_block_body<C: Convert>(
     st.max_cov_error = st.max_cov_error.max(max_err);
 
     // Texels whose M codes differ from plain rounding.
-    let moved = |c: usize, j: usize| {
-        h[ch(c)]
-            .iter()
-            .zip(&nearest[ch(j)])
-            .map(|(a, b)| a.to_bits() != b.to_bits())
-    };
-    st.psd_fixes += moved(MXY, 0)
-        .zip(moved(MXX, 1))
-        .zip(moved(MYY, 2))
-        .filter(|&((a, b), c)| a | b | c)
-        .count() as u64;
+    {
+        let (hxy, hxx, hyy) = (&h[ch(MXY)], &h[ch(MXX)], &h[ch(MYY)]);
+        let (nxy, nxx, nyy) = (&nearest[ch(0)], &nearest[ch(1)], &nearest[ch(2)]);
+        let mut fixes = 0u32;
+        for i in 0..m {
+            let moved = (hxy[i].to_bits() != nxy[i].to_bits())
+                | (hxx[i].to_bits() != nxx[i].to_bits())
+                | (hyy[i].to_bits() != nyy[i].to_bits());
+            fixes += moved as u32;
+        }
+        st.psd_fixes += fixes as u64;
+    }
 
     // Interleave: lean1 = channels 0..4, lean2 = channels 4..8, little-endian halves.
     for (half, out) in [(&h[..4 * m], out1), (&h[4 * m..], out2)] {
@@ -383,6 +402,20 @@ impl<'a> Channels<'a> {
             myy: c(MYY),
             mxy: c(MXY),
         }
+    }
+
+    /// Texel `i`'s covariance error against `t` and whether its covariance is PSD (the error
+    /// is NaN where it is not: a texel to repair). Branch-free (`&`, selects) so that its loop
+    /// vectorises; the comparisons of `is_psd` and the error of `cov_error`.
+    #[inline(always)]
+    fn check(&self, i: usize, t: [f64; 3]) -> (bool, f64) {
+        let c = self.cov(i);
+        let psd = (c[0] >= 0.0) & (c[1] >= 0.0) & (c[0] * c[1] >= c[2] * c[2]);
+        let e = (c[0] - t[0])
+            .abs()
+            .max((c[1] - t[1]).abs())
+            .max((c[2] - t[2]).abs());
+        (psd, if psd { e } else { f64::NAN })
     }
 
     /// The decoded covariance of texel `i`, as [`covariance`] computes it (in f64: products
