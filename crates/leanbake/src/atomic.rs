@@ -21,6 +21,43 @@ pub fn is_temp(path: &Path) -> bool {
         .is_some_and(|n| n.contains(TEMP_MARKER))
 }
 
+/// Where a streamed writer puts its bytes: a file being staged, or memory (tests).
+pub trait Sink: Write + Send {
+    /// Start writing what has been written so far back to disk, without waiting for it.
+    /// Renaming a new file over an old one makes ext4 flush the new file first (its
+    /// `auto_da_alloc` guard against empty files after a crash); started while the rest is
+    /// still being computed, that flush overlaps the work instead of following it.
+    fn start_writeback(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+impl Sink for Vec<u8> {}
+
+impl Sink for BufWriter<File> {
+    fn start_writeback(&mut self) -> std::io::Result<()> {
+        self.flush()?;
+        #[cfg(target_os = "linux")]
+        {
+            use std::os::fd::AsRawFd;
+            // SAFETY: a valid open descriptor; SYNC_FILE_RANGE_WRITE only queues writeback of
+            // the dirty pages (offset 0, length 0: the whole file) and does not wait.
+            let rc = unsafe {
+                libc::sync_file_range(
+                    self.get_ref().as_raw_fd(),
+                    0,
+                    0,
+                    libc::SYNC_FILE_RANGE_WRITE,
+                )
+            };
+            if rc != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+        }
+        Ok(())
+    }
+}
+
 /// A set of files staged side by side and committed together.
 #[derive(Default)]
 pub struct Staged {

@@ -100,7 +100,11 @@ impl Codec {
             // A coarser level of an f32 chain: the generic visitor's values (the base variance
             // added in f64) and covariance, written per channel.
             let bv = self.bv;
-            s.truth.extend(vs[range.clone()].iter().map(|v| covariance(&v.map(f64::from), bv)));
+            s.truth.extend(
+                vs[range.clone()]
+                    .iter()
+                    .map(|v| covariance(&v.map(f64::from), bv)),
+            );
             for (c, t) in s.t.chunks_exact_mut(m).enumerate() {
                 let vs = &vs[range.clone()];
                 if c == MXX || c == MYY {

@@ -8,6 +8,7 @@ use lean_core::storage::{PackStats, PackedChain, Packer, StorageFormat};
 use lean_core::{Error, Result};
 
 use super::{LoadedTexture, Texture};
+use crate::atomic::Sink;
 
 /// The DXGI format of a storage format.
 pub fn dxgi_format(format: StorageFormat) -> DxgiFormat {
@@ -83,7 +84,7 @@ pub const BAND_BYTES: usize = 2 << 20;
 /// the copy into the page cache overlaps the packing. The bytes equal [`write`]'s of
 /// `pack_chain`'s result for any `band_bytes` (at least one row per band). Write errors name
 /// the file they happened in.
-pub fn write_pair_streamed<W: Write + Send>(
+pub fn write_pair_streamed<W: Sink>(
     packer: &Packer<'_>,
     lean1: (&Path, &mut W),
     lean2: (&Path, &mut W),
@@ -118,7 +119,12 @@ pub fn write_pair_streamed<W: Write + Send>(
         let (written, packed) = rayon::join(
             || {
                 put(p1, w1, &cur.0)?;
-                put(p2, w2, &cur.1)
+                put(p2, w2, &cur.1)?;
+                let back = |p: &Path, w: &mut W| {
+                    w.start_writeback().map_err(|e| Error::Io(e).with_path(p))
+                };
+                back(p1, w1)?;
+                back(p2, w2)
             },
             || bands.get(i + 1).map(|b| pack(b, &mut next)),
         );
