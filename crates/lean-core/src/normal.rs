@@ -323,6 +323,11 @@ pub(crate) trait Sample: Copy + Sync {
     /// up in `table` when the sampler has one for this type (the same values, without a
     /// division per sample).
     fn component(self, signed: bool, table: &Components) -> f32;
+    /// [`Sample::unit`], looked up where the table has this type.
+    fn unit_of(self, table: &Components) -> f32 {
+        let _ = table;
+        self.unit()
+    }
 }
 impl Sample for u8 {
     #[inline]
@@ -332,6 +337,10 @@ impl Sample for u8 {
     #[inline]
     fn component(self, _: bool, table: &Components) -> f32 {
         table.u8[self as usize]
+    }
+    #[inline]
+    fn unit_of(self, table: &Components) -> f32 {
+        table.u8_unit[self as usize]
     }
 }
 impl Sample for u16 {
@@ -371,6 +380,8 @@ fn signed_code(c: i32, max: i32) -> f32 {
 #[derive(Debug, Clone)]
 pub(crate) struct Components {
     u8: [f32; 256],
+    /// `c / 255` (the `invalid-z` hypothesis reads blue as z in 0..1).
+    u8_unit: [f32; 256],
     /// Only for 16-bit images (256 KiB).
     u16: Option<Box<[f32]>>,
 }
@@ -379,6 +390,7 @@ impl Components {
     fn new(raw: &RawImage) -> Self {
         Self {
             u8: std::array::from_fn(|c| signed_code(c as i32, 255)),
+            u8_unit: std::array::from_fn(|c| (c as u8).unit()),
             u16: matches!(raw.samples, Samples::U16(_))
                 .then(|| (0..=65535).map(|c| signed_code(c, 65535)).collect()),
         }
@@ -540,19 +552,30 @@ impl Sampler {
                     out[i] = Vec3::new(n[0][i], n[1][i], n[2][i]);
                 }
                 if COUNT {
+                    // The group's lengths summed in f64 (one add to the row's sum per group:
+                    // no chain of dependent adds per texel).
+                    let mut sum = 0.0f64;
+                    let mut non_unit = 0u32;
                     for &l in &len[..k] {
-                        t.length_sum += l as f64;
-                        t.st.non_unit += ((l - 1.0).abs() > UNIT_TOLERANCE) as u64;
+                        sum += l as f64;
+                        non_unit += ((l - 1.0).abs() > UNIT_TOLERANCE) as u32;
                     }
+                    t.length_sum += sum;
+                    t.st.non_unit += non_unit as u64;
                 }
             }
             if COUNT && self.count_blue_direct {
+                let mut b = [0.0f32; LANES];
+                for i in 0..k {
+                    b[i] = px[i * ch + 2].unit_of(&self.table);
+                }
+                let mut direct = 0u32;
                 for i in 0..k {
                     // |length - 1| < 0.05 with blue read as z itself.
-                    let b = px[i * ch + 2].unit();
-                    let l2 = x[i] * x[i] + y[i] * y[i] + b * b;
-                    t.st.blue_direct_unit += (l2 > 0.9025 && l2 < 1.1025) as u64;
+                    let l2 = x[i] * x[i] + y[i] * y[i] + b[i] * b[i];
+                    direct += ((l2 > 0.9025) & (l2 < 1.1025)) as u32;
                 }
+                t.st.blue_direct_unit += direct as u64;
             }
         }
     }

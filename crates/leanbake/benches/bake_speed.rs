@@ -12,7 +12,7 @@ use std::process::Command;
 use std::time::Instant;
 
 use lean_core::mip::{EdgeMode, LeanChain, Precision};
-use lean_core::normal::{DecodeOptions, decode_normals};
+use lean_core::normal::DecodeOptions;
 use lean_core::storage::{PackOptions, StorageFormat};
 use leanbake::atomic::Staged;
 use leanbake::bake::{BakeOptions, Outputs, bake_file};
@@ -72,22 +72,41 @@ fn real_imagemagick() -> bool {
 }
 
 fn stages(png: &Path) {
+    use lean_core::input::{RawImage, Samples};
     use lean_core::validate::{CheckOptions, check_normals, check_raw};
     let runs = 5;
     let dir = tempfile::tempdir().unwrap();
+    let opts = DecodeOptions::default();
     let load = time(runs, || {
         std::hint::black_box(lean_core::input::load(png).unwrap());
     });
+    let streamed = time(runs, || {
+        std::hint::black_box(
+            lean_core::input::load_streaming(
+                png,
+                |_| (),
+                |header, rows| LeanChain::decode_rows(header, &opts, Precision::F32, rows),
+            )
+            .unwrap(),
+        );
+    });
     let (_, raw) = lean_core::input::load(png).unwrap();
-    let opts = DecodeOptions::default();
-    let decode = time(runs, || {
-        std::hint::black_box(decode_normals(&raw, &opts).unwrap());
+    let Samples::U8(samples) = &raw.samples else {
+        panic!("the stage table is for 8-bit maps");
+    };
+    let header = RawImage {
+        samples: Samples::U8(Vec::new()),
+        ..raw.clone()
+    };
+    let n = raw.width as usize * raw.channels as usize;
+    let level0 = time(runs, || {
+        let rows = |y: usize| Some(&samples[y * n..(y + 1) * n]);
+        std::hint::black_box(
+            LeanChain::decode_rows(&header, &opts, Precision::F32, &rows).unwrap(),
+        );
     });
-    let (normals, stats) = decode_normals(&raw, &opts).unwrap();
-    let mip = time(runs, || {
-        std::hint::black_box(LeanChain::build(&normals, EdgeMode::Wrap, Precision::F32));
-    });
-    let chain = LeanChain::from_normals(normals, EdgeMode::Wrap, Precision::F32);
+    let (chain, stats) =
+        LeanChain::decode(raw.clone(), &opts, EdgeMode::Wrap, Precision::F32).unwrap();
     let check = CheckOptions::default();
     let validate = time(runs, || {
         std::hint::black_box(check_raw(&raw, &check));
@@ -120,11 +139,14 @@ fn stages(png: &Path) {
     });
     println!("| stage | ms |\n|---|---|");
     for (name, ms) in [
-        ("read + PNG decode", load),
-        ("decode normals", decode),
-        ("MIP chain", mip),
+        ("read + PNG decode (whole image)", load),
+        (
+            "read + PNG decode streamed, with the level-0 pass",
+            streamed,
+        ),
+        ("level-0 pass alone (decode, count, level 1, curl)", level0),
         ("validation", validate),
-        ("pack RGBA16F", pack),
+        ("pack RGBA16F (whole chain in memory)", pack),
         ("write two DDS", write),
     ] {
         println!("| {name} | {ms:.0} |");
@@ -175,8 +197,13 @@ fn main() {
             std::hint::black_box(raw);
         });
         let (_, raw) = lean_core::input::load(&png).unwrap();
-        let (normals, _) = decode_normals(&raw, &DecodeOptions::default()).unwrap();
-        let chain = LeanChain::from_normals(normals, EdgeMode::Wrap, Precision::F32);
+        let (chain, _) = LeanChain::decode(
+            raw,
+            &DecodeOptions::default(),
+            EdgeMode::Wrap,
+            Precision::F32,
+        )
+        .unwrap();
         let packed = StorageFormat::Rgba16F
             .pack_chain(&chain, &PackOptions::default())
             .unwrap();

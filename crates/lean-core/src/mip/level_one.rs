@@ -30,16 +30,52 @@ pub struct CurlSums {
 impl CurlSums {
     /// Add the texels of `row` against `below` (`[Bx, By]` per texel, rows of equal length).
     pub fn add_rows(&mut self, row: &[[f32; 2]], below: &[[f32; 2]]) {
-        for ((n, r), d) in row.iter().zip(&row[1..]).zip(below) {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            return unsafe { self.add_rows_avx2(row, below) };
+        }
+        self.add_rows_body(row, below)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn add_rows_avx2(&mut self, row: &[[f32; 2]], below: &[[f32; 2]]) {
+        self.add_rows_body(row, below)
+    }
+
+    /// The row's sums go in 4 lanes each (independent adds that vectorise), then into the
+    /// totals.
+    #[inline(always)]
+    fn add_rows_body(&mut self, row: &[[f32; 2]], below: &[[f32; 2]]) {
+        const L: usize = 4;
+        let mut acc = [[0.0f64; L]; 5];
+        let pairs = row.len().saturating_sub(1).min(below.len());
+        let term = |x: usize| {
+            let (n, r, d) = (row[x], row[x + 1], below[x]);
             let p_row = -(d[0] - n[0]) as f64;
             let q_col = (r[1] - n[1]) as f64;
-            self.s[0] += p_row;
-            self.s[1] += q_col;
-            self.s[2] += p_row * p_row;
-            self.s[3] += q_col * q_col;
-            self.s[4] += p_row * q_col;
+            [p_row, q_col, p_row * p_row, q_col * q_col, p_row * q_col]
+        };
+        let full = pairs / L * L;
+        for x0 in (0..full).step_by(L) {
+            for l in 0..L {
+                let t = term(x0 + l);
+                for k in 0..5 {
+                    acc[k][l] += t[k];
+                }
+            }
         }
-        self.pairs += row.len().saturating_sub(1) as u64;
+        for x in full..pairs {
+            let t = term(x);
+            for k in 0..5 {
+                acc[k][0] += t[k];
+            }
+        }
+        for k in 0..5 {
+            self.s[k] += (acc[k][0] + acc[k][1]) + (acc[k][2] + acc[k][3]);
+        }
+        self.pairs += pairs as u64;
     }
 
     /// Both sets of pairs.
@@ -90,7 +126,57 @@ struct Scratch<T> {
     max_abs_slope: f32,
 }
 
-impl<T: Real> Scratch<T> {
+/// A chain precision the pass can filter in: how a row of normals becomes moments and slopes.
+pub(crate) trait Moments: Real {
+    /// `moments[i] = moments_of(normals[i])` and `slopes[i]` its `B` in f32 (exact for an f32
+    /// chain; for f64, the correctly rounded f32 quotient, i.e. `n.x / n.z` in f32).
+    fn derive(normals: &[Vec3], moments: &mut Vec<[Self; 8]>, slopes: &mut Vec<[f32; 2]>) {
+        moments.clear();
+        moments.extend(normals.iter().map(|&n| moments_of::<Self>(n)));
+        slopes.clear();
+        slopes.extend(
+            moments
+                .iter()
+                .map(|m| [m[4].to_f64() as f32, m[5].to_f64() as f32]),
+        );
+    }
+}
+
+impl Moments for f64 {}
+
+impl Moments for f32 {
+    /// The slopes first (two divisions per texel, in a loop that vectorises), then the
+    /// moments from them: `moments_of::<f32>`'s values.
+    fn derive(normals: &[Vec3], moments: &mut Vec<[f32; 8]>, slopes: &mut Vec<[f32; 2]>) {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            return unsafe { derive_f32_avx2(normals, moments, slopes) };
+        }
+        derive_f32(normals, moments, slopes)
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn derive_f32_avx2(normals: &[Vec3], moments: &mut Vec<[f32; 8]>, slopes: &mut Vec<[f32; 2]>) {
+    derive_f32(normals, moments, slopes)
+}
+
+#[inline(always)]
+fn derive_f32(normals: &[Vec3], moments: &mut Vec<[f32; 8]>, slopes: &mut Vec<[f32; 2]>) {
+    slopes.clear();
+    slopes.extend(normals.iter().map(|n| [n.x / n.z, n.y / n.z]));
+    moments.clear();
+    moments.extend(
+        normals
+            .iter()
+            .zip(slopes.iter())
+            .map(|(n, &[x, y])| [n.x, n.y, n.z, x * y, x, y, x * x, y * y]),
+    );
+}
+
+impl<T: Moments> Scratch<T> {
     /// Decode fine row `px` into normals, moments and slopes (counted into `tally` if given).
     fn read<S: Sample>(
         &mut self,
@@ -105,16 +191,7 @@ impl<T: Real> Scratch<T> {
             Some(t) => sampler.decode_row::<S, true>(px, &mut self.normals, t),
             None => sampler.decode_row::<S, false>(px, &mut self.normals, &mut Tally::default()),
         }
-        self.moments.clear();
-        self.moments
-            .extend(self.normals.iter().map(|&n| moments_of::<T>(n)));
-        // B in f32: exact for an f32 chain; for f64 the correctly rounded f32 quotient.
-        self.slopes.clear();
-        self.slopes.extend(
-            self.moments
-                .iter()
-                .map(|m| [m[4].to_f64() as f32, m[5].to_f64() as f32]),
-        );
+        T::derive(&self.normals, &mut self.moments, &mut self.slopes);
         if counted {
             let row_max = self
                 .slopes
@@ -128,7 +205,7 @@ impl<T: Real> Scratch<T> {
 /// Filter level 1 from the `w` x `h` image whose fine row `y` has the samples `rows(y)`
 /// (which may wait for a decoder to reach it), decoding with `sampler`. `None` when `rows`
 /// reports a row that will never come (its decoder failed).
-pub(crate) fn first_pass<'r, T: Real, S: Sample + 'r>(
+pub(crate) fn first_pass<'r, T: Moments, S: Sample + 'r>(
     sampler: &Sampler,
     w: u32,
     h: u32,
