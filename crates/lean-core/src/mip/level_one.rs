@@ -59,21 +59,19 @@ impl CurlSums {
         };
         let full = pairs / L * L;
         for x0 in (0..full).step_by(L) {
-            for l in 0..L {
-                let t = term(x0 + l);
-                for k in 0..5 {
-                    acc[k][l] += t[k];
+            for (l, x) in (x0..x0 + L).enumerate() {
+                for (lanes, v) in acc.iter_mut().zip(term(x)) {
+                    lanes[l] += v;
                 }
             }
         }
         for x in full..pairs {
-            let t = term(x);
-            for k in 0..5 {
-                acc[k][0] += t[k];
+            for (lanes, v) in acc.iter_mut().zip(term(x)) {
+                lanes[0] += v;
             }
         }
-        for k in 0..5 {
-            self.s[k] += (acc[k][0] + acc[k][1]) + (acc[k][2] + acc[k][3]);
+        for (total, lanes) in self.s.iter_mut().zip(&acc) {
+            *total += (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]);
         }
         self.pairs += pairs as u64;
     }
