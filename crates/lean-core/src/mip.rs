@@ -5,8 +5,10 @@
 //! area-weighted box: for an even size it is the exact 2x2 box; for an odd size each coarse
 //! texel covers `w / floor(w/2)` fine texels and the texels it covers partly are weighted by
 //! the covered fraction, so no row or column is dropped. Level `k+1` is filtered from level `k`
-//! (level 0 is derived from the normals on the fly to save memory), rows in parallel, each
-//! coarse texel summed in a fixed order, so the result does not depend on the thread count.
+//! (level 0's moments are derived from the normals on the fly, never stored), rows in
+//! parallel, each coarse texel summed in a fixed order, so the result does not depend on the
+//! thread count. [`LeanChain::decode`] filters level 1 in the same pass that decodes the
+//! image (`level_one`), and its level 0 stays the image.
 //!
 //! The footprints partition the level above exactly, so the edge mode does not change the MIP
 //! values; it is recorded for the sampler the runtime uses and drives the height-map
@@ -77,7 +79,7 @@ pub fn axis_weights(src: u32, dst: u32) -> Vec<(usize, Vec<f64>)> {
         .collect()
 }
 
-/// A chain level or one of its rows, borrowed (see [`LeanChain::level`]).
+/// A row of a chain level, borrowed (see [`LeanChain::row`]).
 #[derive(Debug, Clone, Copy)]
 pub enum LevelRow<'a> {
     /// Level 0: unit normals (their moments are [`moments_of`] them).
@@ -153,7 +155,7 @@ impl LeanChain {
 
     /// Decode `raw` into normals and filter the chain, reading the image once before
     /// packing: level 1, the decode's counts and level 0's curl sums come from one pass
-    /// (see [`level_one`]). Level 0 stays the image, decoded again by whoever reads its rows.
+    /// (`mip/level_one.rs`). Level 0 stays the image, decoded again by whoever reads its rows.
     /// The normals, counts and levels are bit for bit those of [`crate::normal::decode_normals`]
     /// followed by [`LeanChain::from_normals`].
     pub fn decode(
