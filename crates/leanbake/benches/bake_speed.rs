@@ -1,12 +1,14 @@
 //! Bake throughput against its own I/O: `cargo bench -p leanbake --bench bake_speed`.
 //!
 //! For 2048^2 and 4096^2 8-bit PNG normal maps (generated, multi-octave), it measures in one
-//! run: decode only (read + PNG decode), write only (two RGBA16F DDS files with full chains
-//! from an already packed chain), and the full bake (`bake_file`), so the cost of the LEAN
-//! work itself is `full - decode - write`. It also times ImageMagick's DDS export of the same
+//! run: decode only (read + PNG decode), write only (the bytes of two RGBA16F DDS files with
+//! full chains, already in memory, written as the bake writes them: band by band, writeback
+//! started after each band, renamed over the previous pair), and the full bake (`bake_file`),
+//! so the cost of the LEAN work itself is `full - decode - write`. It also times ImageMagick's DDS export of the same
 //! file when a real `convert` is on PATH, and the peak resident memory of a full 4096^2 bake
 //! in a child process. Prints a Markdown table (docs/BENCHMARKS.md quotes it).
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
@@ -14,9 +16,10 @@ use std::time::Instant;
 use lean_core::mip::{EdgeMode, LeanChain, Precision};
 use lean_core::normal::DecodeOptions;
 use lean_core::storage::{PackOptions, StorageFormat};
-use leanbake::atomic::Staged;
+
+use leanbake::atomic::{Sink, Staged};
 use leanbake::bake::{BakeOptions, Outputs, bake_file};
-use leanbake::formats::{Container, Texture};
+use leanbake::formats::{Container, Texture, dds};
 
 fn make_png(path: &Path, size: u32) {
     let img = image::RgbImage::from_fn(size, size, |x, y| {
@@ -40,17 +43,22 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
+/// Median of `runs` timed calls after a warm-up; with `BAKE_SPEED_VERBOSE` set, every sample
+/// goes to stderr (the spread between runs on a shared VM is the number to quote beside it).
 fn time<F: FnMut()>(runs: usize, mut f: F) -> f64 {
     f(); // warm-up (page cache, allocator)
-    median(
-        (0..runs)
-            .map(|_| {
-                let t = Instant::now();
-                f();
-                t.elapsed().as_secs_f64() * 1000.0
-            })
-            .collect(),
-    )
+    let samples: Vec<f64> = (0..runs)
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64() * 1000.0
+        })
+        .collect();
+    if std::env::var_os("BAKE_SPEED_VERBOSE").is_some() {
+        let list: Vec<String> = samples.iter().map(|s| format!("{s:.0}")).collect();
+        eprintln!("samples (ms): {}", list.join(" "));
+    }
+    median(samples)
 }
 
 fn peak_rss_kib() -> Option<u64> {
@@ -184,7 +192,7 @@ fn main() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let runs = 5;
+    let runs = 7;
     println!(
         "| size | decode only (ms) | write only (ms) | full bake (ms) | LEAN work (ms) | full / (decode+write) | full MPix/s | ImageMagick DDS (ms) |"
     );
@@ -212,19 +220,30 @@ fn main() {
             lean1: dir.path().join("w1.dds"),
             lean2: dir.path().join("w2.dds"),
         };
+        // The bytes of both files, then written the way the bake writes them: both files in
+        // turn, a band at a time, writeback started after each band, renamed over the
+        // previous pair. The baseline gets every I/O advantage the bake has.
+        let bytes = |t| {
+            let mut v = std::io::Cursor::new(Vec::new());
+            Container::Dds.write(&packed, t, &mut v).unwrap();
+            v.into_inner()
+        };
+        let (b1, b2) = (bytes(Texture::Lean1), bytes(Texture::Lean2));
+        drop(packed);
         let write = time(runs, || {
             let mut s = Staged::new();
-            s.stage(&out.lean1, |w| {
-                Container::Dds.write(&packed, Texture::Lean1, w)
-            })
-            .unwrap();
-            s.stage(&out.lean2, |w| {
-                Container::Dds.write(&packed, Texture::Lean2, w)
+            s.stage_pair(&out.lean1, &out.lean2, |w1, w2| {
+                for (c1, c2) in b1.chunks(dds::BAND_BYTES).zip(b2.chunks(dds::BAND_BYTES)) {
+                    w1.write_all(c1)?;
+                    w2.write_all(c2)?;
+                    w1.start_writeback()?;
+                    w2.start_writeback()?;
+                }
+                Ok(())
             })
             .unwrap();
             s.commit().unwrap();
         });
-        drop(packed);
         let bake_out = Outputs {
             lean1: dir.path().join("b1.dds"),
             lean2: dir.path().join("b2.dds"),
