@@ -541,6 +541,7 @@ const MYY: usize = 7;
 
 impl Codec {
     /// Linear value -> normalised channel value `t` (before the bit encoding).
+    #[inline]
     fn pack(&self, c: usize, v: f64) -> f64 {
         if self.format.is_float() {
             return v;
@@ -574,6 +575,7 @@ impl Codec {
     }
 
     /// Bit code of a normalised value (nearest).
+    #[inline]
     fn quantise(&self, t: f64) -> u32 {
         match self.format {
             StorageFormat::Rgba32F => (t as f32).to_bits(),
@@ -584,6 +586,7 @@ impl Codec {
     }
 
     /// Normalised value of a bit code, as the GPU reads it (f32).
+    #[inline]
     fn dequantise(&self, q: u32) -> f64 {
         match self.format {
             StorageFormat::Rgba32F => f32::from_bits(q) as f64,
@@ -762,6 +765,7 @@ impl Codec {
         }
     }
 
+    #[inline]
     fn write4(&self, q: &[u32], out: &mut [u8]) {
         match self.format {
             StorageFormat::Rgba32F => {
