@@ -408,16 +408,8 @@ impl<T: Real> FineRows<T> for FromNormals<'_> {
 /// One level of the box filter over the fine rows `src`. Each coarse texel sums its fine
 /// texels in a fixed order (rows, then columns), whatever the thread count.
 fn downsample<T: Real>(sw: u32, sh: u32, dw: u32, dh: u32, src: &impl FineRows<T>) -> Vec<[T; 8]> {
-    let wx = axis_weights(sw, dw);
-    let wy = axis_weights(sh, dh);
-    let wx: Vec<(usize, Vec<T>)> = wx
-        .into_iter()
-        .map(|(f, w)| (f, w.into_iter().map(T::from_f64).collect()))
-        .collect();
-    let wy: Vec<(usize, Vec<T>)> = wy
-        .into_iter()
-        .map(|(f, w)| (f, w.into_iter().map(T::from_f64).collect()))
-        .collect();
+    let (wx, wy) = (weights::<T>(sw, dw), weights::<T>(sh, dh));
+    let half = (sw == 2 * dw).then(|| T::from_f64(0.5));
     // A coarse texel covers at most 3 fine rows (2 for even sizes).
     let taps = wy.iter().map(|(_, w)| w.len()).max().unwrap_or(1);
     let mut out = vec![[T::default(); 8]; dw as usize * dh as usize];
@@ -425,26 +417,18 @@ fn downsample<T: Real>(sw: u32, sh: u32, dw: u32, dh: u32, src: &impl FineRows<T
         || (0..taps).map(|_| Default::default()).collect::<Vec<_>>(),
         |scratch, (oy, row)| {
             let (fy, wys) = &wy[oy];
-            let fine: Vec<&[[T; 8]]> = scratch
-                .iter_mut()
-                .zip(0..wys.len())
-                .map(|(s, dy)| src.row(fy + dy, s))
-                .collect();
-            for (ox, dst) in row.iter_mut().enumerate() {
-                let (fx, wxs) = &wx[ox];
-                let mut acc = [T::default(); 8];
-                for (&wyv, line) in wys.iter().zip(&fine) {
-                    for (dx, &wxv) in wxs.iter().enumerate() {
-                        let w = wyv * wxv;
-                        let t = line[fx + dx];
-                        for c in 0..8 {
-                            acc[c] = acc[c] + w * t[c];
-                        }
-                    }
-                }
-                *dst = acc;
+            for (dy, (&wyv, s)) in wys.iter().zip(scratch.iter_mut()).enumerate() {
+                level_one::add_row(row, src.row(fy + dy, s), wyv, &wx, half, dy == 0);
             }
         },
     );
     out
+}
+
+/// [`axis_weights`] in the chain's precision.
+fn weights<T: Real>(src: u32, dst: u32) -> Vec<(usize, Vec<T>)> {
+    axis_weights(src, dst)
+        .into_iter()
+        .map(|(f, w)| (f, w.into_iter().map(T::from_f64).collect()))
+        .collect()
 }

@@ -316,38 +316,19 @@ impl Tally {
     }
 }
 
-/// A sample type of a decoded image, as a value in [0, 1] (integers) or as stored (float).
+/// A sample type of a decoded image: unorm integers, or floats.
 pub(crate) trait Sample: Copy + Sync {
-    fn unit(self) -> f32;
-    /// The signed component `2 unit - 1` (integers), or `unit` itself when `signed`: looked
-    /// up in `table` when the sampler has one for this type (the same values, without a
-    /// division per sample).
+    /// The signed component: `2 c / max - 1` for an integer code `c` (looked up in `table`,
+    /// see [`signed_code`]), a float as stored when `signed`, else `2 v - 1`.
     fn component(self, signed: bool, table: &Components) -> f32;
-    /// [`Sample::unit`], looked up where the table has this type.
-    fn unit_of(self, table: &Components) -> f32 {
-        let _ = table;
-        self.unit()
-    }
 }
 impl Sample for u8 {
-    #[inline]
-    fn unit(self) -> f32 {
-        self as f32 / 255.0
-    }
     #[inline]
     fn component(self, _: bool, table: &Components) -> f32 {
         table.u8[self as usize]
     }
-    #[inline]
-    fn unit_of(self, table: &Components) -> f32 {
-        table.u8_unit[self as usize]
-    }
 }
 impl Sample for u16 {
-    #[inline]
-    fn unit(self) -> f32 {
-        self as f32 / 65535.0
-    }
     #[inline]
     fn component(self, _: bool, table: &Components) -> f32 {
         match &table.u16 {
@@ -357,10 +338,6 @@ impl Sample for u16 {
     }
 }
 impl Sample for f32 {
-    #[inline]
-    fn unit(self) -> f32 {
-        self
-    }
     #[inline]
     fn component(self, signed: bool, _: &Components) -> f32 {
         if signed { self } else { 2.0 * self - 1.0 }
@@ -380,8 +357,6 @@ fn signed_code(c: i32, max: i32) -> f32 {
 #[derive(Debug, Clone)]
 pub(crate) struct Components {
     u8: [f32; 256],
-    /// `c / 255` (the `invalid-z` hypothesis reads blue as z in 0..1).
-    u8_unit: [f32; 256],
     /// Only for 16-bit images (256 KiB).
     u16: Option<Box<[f32]>>,
 }
@@ -390,7 +365,6 @@ impl Components {
     fn new(raw: &RawImage) -> Self {
         Self {
             u8: std::array::from_fn(|c| signed_code(c as i32, 255)),
-            u8_unit: std::array::from_fn(|c| (c as u8).unit()),
             u16: matches!(raw.samples, Samples::U16(_))
                 .then(|| (0..=65535).map(|c| signed_code(c, 65535)).collect()),
         }
@@ -554,25 +528,25 @@ impl Sampler {
                 if COUNT {
                     // The group's lengths summed in f64 (one add to the row's sum per group:
                     // no chain of dependent adds per texel).
-                    let mut sum = 0.0f64;
+                    let mut l64 = [0.0f64; LANES];
                     let mut non_unit = 0u32;
-                    for &l in &len[..k] {
-                        sum += l as f64;
+                    for (w, &l) in l64.iter_mut().zip(&len[..k]) {
+                        *w = l as f64;
                         non_unit += ((l - 1.0).abs() > UNIT_TOLERANCE) as u32;
                     }
-                    t.length_sum += sum;
+                    // A tree, not a chain of dependent adds.
+                    let [a, b, c, d, e, f, g, h] = l64;
+                    t.length_sum += ((a + b) + (c + d)) + ((e + f) + (g + h));
                     t.st.non_unit += non_unit as u64;
                 }
             }
             if COUNT && self.count_blue_direct {
-                let mut b = [0.0f32; LANES];
-                for i in 0..k {
-                    b[i] = px[i * ch + 2].unit_of(&self.table);
-                }
                 let mut direct = 0u32;
                 for i in 0..k {
-                    // |length - 1| < 0.05 with blue read as z itself.
-                    let l2 = x[i] * x[i] + y[i] * y[i] + b[i] * b[i];
+                    // |length - 1| < 0.05 with blue read as z itself: blue's unit value
+                    // c / max is (z + 1) / 2 to within an ulp, plenty for a 5% test.
+                    let b = 0.5 * z[i] + 0.5;
+                    let l2 = x[i] * x[i] + y[i] * y[i] + b * b;
                     direct += ((l2 > 0.9025) & (l2 < 1.1025)) as u32;
                 }
                 t.st.blue_direct_unit += direct as u64;

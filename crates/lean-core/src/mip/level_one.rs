@@ -11,7 +11,7 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
-use super::{axis_weights, level_size};
+use super::{level_size, weights};
 use crate::moments::{Real, moments_of};
 use crate::normal::{Sample, Sampler, Tally};
 
@@ -222,13 +222,7 @@ pub(crate) fn first_pass<'r, T: Moments, S: Sample + 'r>(
         });
     }
     let (dw, dh) = (level_size(w, 1) as usize, level_size(h, 1) as usize);
-    let weights = |s: u32, d: usize| -> Vec<(usize, Vec<T>)> {
-        axis_weights(s, d as u32)
-            .into_iter()
-            .map(|(f, w)| (f, w.into_iter().map(T::from_f64).collect()))
-            .collect()
-    };
-    let (wx, wy) = (weights(w, dw), weights(h, dh));
+    let (wx, wy) = (weights::<T>(w, dw as u32), weights::<T>(h, dh as u32));
     let last = |oy: usize| wy[oy].0 + wy[oy].1.len() - 1;
     // An even width: every coarse texel is two fine texels of weight 1/2.
     let even_x = sw == 2 * dw;
@@ -305,7 +299,7 @@ pub(crate) fn first_pass<'r, T: Moments, S: Sample + 'r>(
 /// The first row assigns rather than adds to what is there: the level's fresh memory is then
 /// first touched by a write. (Reading it first maps the kernel's shared zero page, and the
 /// write that follows copies it and flushes the other core's TLB: 20% of a 4096^2 bake.)
-fn add_row<T: Real>(
+pub(super) fn add_row<T: Real>(
     acc: &mut [[T; 8]],
     fine: &[[T; 8]],
     wyv: T,
