@@ -356,7 +356,20 @@ fn encode_block_body<C: Convert>(
             }
         }
     }
-    let max_err = err.iter().fold(0.0f64, |a, &e| a.max(e));
+    // In 4 lanes: one chain of dependent `max` per texel would cost more than the rest of
+    // this loop (no NaN is left, so the order does not matter).
+    let mut lanes = [0.0f64; 4];
+    let mut quads = err.chunks_exact(4);
+    for q in &mut quads {
+        for (l, &e) in lanes.iter_mut().zip(q) {
+            *l = l.max(e);
+        }
+    }
+    let max_err = quads
+        .remainder()
+        .iter()
+        .chain(&lanes)
+        .fold(0.0f64, |a, &e| a.max(e));
     st.max_cov_error = st.max_cov_error.max(max_err);
 
     // Texels whose M codes differ from plain rounding.
