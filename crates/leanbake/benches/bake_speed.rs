@@ -45,10 +45,14 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 /// Median of `runs` timed calls after a warm-up; with `BAKE_SPEED_VERBOSE` set, every sample
 /// goes to stderr (the spread between runs on a shared VM is the number to quote beside it).
+/// Every call starts from a quiet disk: `sync` (untimed) first, so that no sample pays for
+/// the writeback the one before it started.
 fn time<F: FnMut()>(runs: usize, mut f: F) -> f64 {
     f(); // warm-up (page cache, allocator)
     let samples: Vec<f64> = (0..runs)
         .map(|_| {
+            // SAFETY: sync(2) takes no arguments and cannot fail.
+            unsafe { libc::sync() };
             let t = Instant::now();
             f();
             t.elapsed().as_secs_f64() * 1000.0
@@ -192,7 +196,7 @@ fn main() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let runs = 7;
+    let runs = 9;
     println!(
         "| size | decode only (ms) | write only (ms) | full bake (ms) | LEAN work (ms) | full / (decode+write) | full MPix/s | ImageMagick DDS (ms) |"
     );
