@@ -367,6 +367,21 @@ impl Softness {
     }
 }
 
+/// The sum over a row of `1 - |N|^2` (the spread of the normals under each texel), in 4
+/// lanes.
+fn lane_sum<T>(row: &[T], texel: impl Fn(&T) -> [f64; 8]) -> f64 {
+    let spread = |t: [f64; 8]| 1.0 - (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
+    let mut lanes = [0.0f64; 4];
+    let mut quads = row.chunks_exact(4);
+    for q in &mut quads {
+        for (l, t) in lanes.iter_mut().zip(q) {
+            *l += spread(texel(t));
+        }
+    }
+    let rest: f64 = quads.remainder().iter().map(|t| spread(texel(t))).sum();
+    (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]) + rest
+}
+
 /// Measure [`Softness`] from the chain. The variance of unit normals under a footprint is
 /// `1 - |N|^2` (N the footprint mean the chain stores), so the variance an octave adds is the
 /// growth of the mean `1 - |N|^2` from one MIP level to the next. Normals (bounded) rather
@@ -381,18 +396,16 @@ pub fn softness(chain: &LeanChain, bit_depth: u8) -> Option<Softness> {
             return 0.0;
         }
         let (w, h) = chain.level_dims(k);
-        let sum: f64 = (0..h)
+        // Per row in 4 lanes (no chain of dependent adds), the rows summed in order.
+        let rows: Vec<f64> = (0..h)
             .into_par_iter()
-            .map(|y| {
-                let spread = |t: [f64; 8]| 1.0 - (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
-                match chain.row(k, y, &mut Vec::new()) {
-                    LevelRow::F32(r) => r.iter().map(|t| spread(t.map(|c| c as f64))).sum(),
-                    LevelRow::F64(r) => r.iter().map(|&t| spread(t)).sum::<f64>(),
-                    LevelRow::Normals(_) => unreachable!("level 0 has no spread"),
-                }
+            .map(|y| match chain.row(k, y, &mut Vec::new()) {
+                LevelRow::F32(r) => lane_sum(r, |t| t.map(|c| c as f64)),
+                LevelRow::F64(r) => lane_sum(r, |t| *t),
+                LevelRow::Normals(_) => unreachable!("level 0 has no spread"),
             })
-            .sum();
-        sum / (w as f64 * h as f64)
+            .collect();
+        rows.iter().sum::<f64>() / (w as f64 * h as f64)
     };
     let tr: Vec<f64> = (0..5).map(spread).collect();
     // White quantisation noise of the x, y channels adds (3/4) sigma^2 / 4^k to octave k;

@@ -49,28 +49,38 @@ impl CurlSums {
     #[inline(always)]
     fn add_rows_body(&mut self, row: &[[f32; 2]], below: &[[f32; 2]]) {
         const L: usize = 4;
-        let mut acc = [[0.0f64; L]; 5];
         let pairs = row.len().saturating_sub(1).min(below.len());
-        let term = |x: usize| {
-            let (n, r, d) = (row[x], row[x + 1], below[x]);
-            let p_row = -(d[0] - n[0]) as f64;
-            let q_col = (r[1] - n[1]) as f64;
-            [p_row, q_col, p_row * p_row, q_col * q_col, p_row * q_col]
+        let pq = |x: usize| {
+            let p_row = -(below[x][0] - row[x][0]) as f64;
+            let q_col = (row[x + 1][1] - row[x][1]) as f64;
+            (p_row, q_col)
         };
+        // One accumulator array per sum, lane `l` taking the pairs `x = l mod 4`.
+        let (mut sp, mut sq, mut spp, mut sqq, mut spq) =
+            ([0.0f64; L], [0.0; L], [0.0; L], [0.0; L], [0.0; L]);
         let full = pairs / L * L;
         for x0 in (0..full).step_by(L) {
-            for (l, x) in (x0..x0 + L).enumerate() {
-                for (lanes, v) in acc.iter_mut().zip(term(x)) {
-                    lanes[l] += v;
-                }
+            let (mut p, mut q) = ([0.0f64; L], [0.0f64; L]);
+            for l in 0..L {
+                (p[l], q[l]) = pq(x0 + l);
+            }
+            for l in 0..L {
+                sp[l] += p[l];
+                sq[l] += q[l];
+                spp[l] += p[l] * p[l];
+                sqq[l] += q[l] * q[l];
+                spq[l] += p[l] * q[l];
             }
         }
         for x in full..pairs {
-            for (lanes, v) in acc.iter_mut().zip(term(x)) {
-                lanes[0] += v;
-            }
+            let (p, q) = pq(x);
+            sp[0] += p;
+            sq[0] += q;
+            spp[0] += p * p;
+            sqq[0] += q * q;
+            spq[0] += p * q;
         }
-        for (total, lanes) in self.s.iter_mut().zip(&acc) {
+        for (total, lanes) in self.s.iter_mut().zip([sp, sq, spp, sqq, spq]) {
             *total += (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]);
         }
         self.pairs += pairs as u64;
@@ -191,10 +201,20 @@ impl<T: Moments> Scratch<T> {
         }
         T::derive(&self.normals, &mut self.moments, &mut self.slopes);
         if counted {
-            let row_max = self
-                .slopes
+            // In 8 lanes: a chain of dependent `max` per texel would cost more than the loop.
+            let mut lanes = [0.0f32; 8];
+            let mut groups = self.slopes.chunks_exact(4);
+            for g in &mut groups {
+                for (l, b) in lanes.chunks_exact_mut(2).zip(g) {
+                    l[0] = l[0].max(b[0].abs());
+                    l[1] = l[1].max(b[1].abs());
+                }
+            }
+            let rest = groups
+                .remainder()
                 .iter()
-                .fold(0.0f32, |a, b| a.max(b[0].abs().max(b[1].abs())));
+                .flat_map(|b| [b[0].abs(), b[1].abs()]);
+            let row_max = lanes.into_iter().chain(rest).fold(0.0f32, f32::max);
             self.max_abs_slope = self.max_abs_slope.max(row_max);
         }
     }
