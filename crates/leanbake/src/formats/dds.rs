@@ -81,7 +81,7 @@ pub const BAND_BYTES: usize = 2 << 20;
 /// Pack and write both textures of a chain as two DDS files at once. Each band of rows is
 /// quantised into a reused buffer and written while the next band is quantised, so the packed
 /// chain never sits in memory (at 4096^2 that is 358 MiB of fresh pages never touched) and
-/// the copy into the page cache overlaps the packing. The bytes equal [`write`]'s of
+/// the copy into the page cache overlaps the packing. The bytes equal [`write()`]'s of
 /// `pack_chain`'s result for any `band_bytes` (at least one row per band). Write errors name
 /// the file they happened in.
 pub fn write_pair_streamed<W: Sink>(
@@ -137,7 +137,7 @@ pub fn write_pair_streamed<W: Sink>(
     Ok(stats)
 }
 
-/// Read a DDS written by [`write`].
+/// Read a DDS written by [`write()`].
 pub fn read(bytes: &[u8]) -> Result<LoadedTexture> {
     let dds = Dds::read(bytes)
         .map_err(|e| Error::input("corrupt", format!("not a readable DDS: {e}")))?;

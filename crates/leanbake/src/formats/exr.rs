@@ -83,7 +83,7 @@ pub fn write(chain: &PackedChain, texture: Texture, w: &mut (impl Write + Seek))
         })
 }
 
-/// Read an EXR written by [`write`] (all levels, channels R, G, B, A).
+/// Read an EXR written by [`write()`] (all levels, channels R, G, B, A).
 pub fn read(bytes: &[u8]) -> Result<LoadedTexture> {
     let guarded = std::panic::catch_unwind(|| read_all_flat_layers_levels(bytes));
     let image = guarded
