@@ -347,20 +347,11 @@ impl LevelOne {
             height: dh,
             data,
         };
-        let (upper, tallies, curl, max_abs_slope) = match self.pass {
-            Pass::F32(p) => (
-                p.level1.map(|l| level(LevelData::F32(l))),
-                p.tallies,
-                p.curl,
-                p.max_abs_slope,
-            ),
-            Pass::F64(p) => (
-                p.level1.map(|l| level(LevelData::F64(l))),
-                p.tallies,
-                p.curl,
-                p.max_abs_slope,
-            ),
+        let (level1, tallies, curl, max_abs_slope) = match self.pass {
+            Pass::F32(p) => p.into_parts(LevelData::F32),
+            Pass::F64(p) => p.into_parts(LevelData::F64),
         };
+        let upper = level1.map(level);
         let stats = Tally::total(tallies);
         let normals = NormalMap::from_image(raw, self.sampler, max_abs_slope);
         let chain = LeanChain::finish(
@@ -376,7 +367,7 @@ impl LevelOne {
 
 /// The rows of the level a filter step reads.
 trait FineRows<T>: Sync {
-    /// Per-thread buffers (one per row read at a time).
+    /// Per-thread buffers.
     type Scratch: Default + Send;
     /// Row `y`, as moments in layout order.
     fn row<'a>(&'a self, y: usize, s: &'a mut Self::Scratch) -> &'a [[T; 8]];
@@ -410,15 +401,14 @@ impl<T: Real> FineRows<T> for FromNormals<'_> {
 fn downsample<T: Real>(sw: u32, sh: u32, dw: u32, dh: u32, src: &impl FineRows<T>) -> Vec<[T; 8]> {
     let (wx, wy) = (weights::<T>(sw, dw), weights::<T>(sh, dh));
     let half = (sw == 2 * dw).then(|| T::from_f64(0.5));
-    // A coarse texel covers at most 3 fine rows (2 for even sizes).
-    let taps = wy.iter().map(|(_, w)| w.len()).max().unwrap_or(1);
     let mut out = vec![[T::default(); 8]; dw as usize * dh as usize];
+    // Each fine row is added into the coarse row as soon as it is read: one scratch serves.
     out.par_chunks_mut(dw as usize).enumerate().for_each_init(
-        || (0..taps).map(|_| Default::default()).collect::<Vec<_>>(),
+        Default::default,
         |scratch, (oy, row)| {
             let (fy, wys) = &wy[oy];
-            for (dy, (&wyv, s)) in wys.iter().zip(scratch.iter_mut()).enumerate() {
-                level_one::add_row(row, src.row(fy + dy, s), wyv, &wx, half, dy == 0);
+            for (dy, &wyv) in wys.iter().enumerate() {
+                level_one::add_row(row, src.row(fy + dy, scratch), wyv, &wx, half, dy == 0);
             }
         },
     );

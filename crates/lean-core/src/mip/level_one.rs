@@ -114,13 +114,28 @@ impl CurlSums {
 /// What the pass over level 0 found.
 pub(crate) struct FirstPass<T> {
     /// Level 1, row-major; `None` for a 1x1 map (a chain of one level).
-    pub level1: Option<Vec<[T; 8]>>,
+    level1: Option<Vec<[T; 8]>>,
     /// Decode counts per fine row, in row order.
-    pub tallies: Vec<Tally>,
+    tallies: Vec<Tally>,
     /// The curl test's sums over level 0.
-    pub curl: CurlSums,
+    curl: CurlSums,
     /// Largest `|B.x|` or `|B.y|` at level 0 (in f32).
-    pub max_abs_slope: f32,
+    max_abs_slope: f32,
+}
+
+impl<T> FirstPass<T> {
+    /// Level 1 (wrapped by `level`), the tallies, the curl sums and the largest slope.
+    pub fn into_parts<L>(
+        self,
+        level: impl FnOnce(Vec<[T; 8]>) -> L,
+    ) -> (Option<L>, Vec<Tally>, CurlSums, f32) {
+        (
+            self.level1.map(level),
+            self.tallies,
+            self.curl,
+            self.max_abs_slope,
+        )
+    }
 }
 
 /// Per-task buffers.
@@ -130,100 +145,62 @@ struct Scratch<T> {
     moments: Vec<[T; 8]>,
     slopes: Vec<[f32; 2]>,
     above: Vec<[f32; 2]>,
-    /// Largest slope component of the rows read with a tally.
-    max_abs_slope: f32,
 }
 
-/// A chain precision the pass can filter in: how a row of normals becomes moments and slopes.
-pub(crate) trait Moments: Real {
-    /// `moments[i] = moments_of(normals[i])` and `slopes[i]` its `B` in f32 (exact for an f32
-    /// chain; for f64, the correctly rounded f32 quotient, i.e. `n.x / n.z` in f32).
-    fn derive(normals: &[Vec3], moments: &mut Vec<[Self; 8]>, slopes: &mut Vec<[f32; 2]>) {
-        moments.clear();
-        moments.extend(normals.iter().map(|&n| moments_of::<Self>(n)));
-        slopes.clear();
-        slopes.extend(
-            moments
-                .iter()
-                .map(|m| [m[4].to_f64() as f32, m[5].to_f64() as f32]),
-        );
-    }
-}
-
-impl Moments for f64 {}
-
-impl Moments for f32 {
-    /// The slopes first (two divisions per texel, in a loop that vectorises), then the
-    /// moments from them: `moments_of::<f32>`'s values.
-    fn derive(normals: &[Vec3], moments: &mut Vec<[f32; 8]>, slopes: &mut Vec<[f32; 2]>) {
-        #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2 (checked just above).
-            return unsafe { derive_f32_avx2(normals, moments, slopes) };
-        }
-        derive_f32(normals, moments, slopes)
-    }
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn derive_f32_avx2(normals: &[Vec3], moments: &mut Vec<[f32; 8]>, slopes: &mut Vec<[f32; 2]>) {
-    derive_f32(normals, moments, slopes)
-}
-
-#[inline(always)]
-fn derive_f32(normals: &[Vec3], moments: &mut Vec<[f32; 8]>, slopes: &mut Vec<[f32; 2]>) {
-    slopes.clear();
-    slopes.extend(normals.iter().map(|n| [n.x / n.z, n.y / n.z]));
+/// `moments[i] = moments_of(normals[i])` and `slopes[i]` its `B` in f32 (exact for an f32
+/// chain; for f64, the correctly rounded f32 quotient, i.e. `n.x / n.z` in f32).
+fn derive<T: Real>(normals: &[Vec3], moments: &mut Vec<[T; 8]>, slopes: &mut Vec<[f32; 2]>) {
     moments.clear();
-    moments.extend(
-        normals
+    moments.extend(normals.iter().map(|&n| moments_of::<T>(n)));
+    slopes.clear();
+    slopes.extend(
+        moments
             .iter()
-            .zip(slopes.iter())
-            .map(|(n, &[x, y])| [n.x, n.y, n.z, x * y, x, y, x * x, y * y]),
+            .map(|m| [m[4].to_f64() as f32, m[5].to_f64() as f32]),
     );
 }
 
-impl<T: Moments> Scratch<T> {
-    /// Decode fine row `px` into normals, moments and slopes (counted into `tally` if given).
+impl<T: Real> Scratch<T> {
+    /// Decode fine row `px` into normals, moments and slopes (counted into `tally` if given)
+    /// and return the row's largest slope component (0 when not counted).
     fn read<S: Sample>(
         &mut self,
         sampler: &Sampler,
         px: &[S],
         w: usize,
         tally: Option<&mut Tally>,
-    ) {
+    ) -> f32 {
         self.normals.resize(w, Vec3::Z);
         let counted = tally.is_some();
         match tally {
             Some(t) => sampler.decode_row::<S, true>(px, &mut self.normals, t),
             None => sampler.decode_row::<S, false>(px, &mut self.normals, &mut Tally::default()),
         }
-        T::derive(&self.normals, &mut self.moments, &mut self.slopes);
-        if counted {
-            // In 8 lanes: a chain of dependent `max` per texel would cost more than the loop.
-            let mut lanes = [0.0f32; 8];
-            let mut groups = self.slopes.chunks_exact(4);
-            for g in &mut groups {
-                for (l, b) in lanes.chunks_exact_mut(2).zip(g) {
-                    l[0] = l[0].max(b[0].abs());
-                    l[1] = l[1].max(b[1].abs());
-                }
-            }
-            let rest = groups
-                .remainder()
-                .iter()
-                .flat_map(|b| [b[0].abs(), b[1].abs()]);
-            let row_max = lanes.into_iter().chain(rest).fold(0.0f32, f32::max);
-            self.max_abs_slope = self.max_abs_slope.max(row_max);
+        derive(&self.normals, &mut self.moments, &mut self.slopes);
+        if !counted {
+            return 0.0;
         }
+        // In 8 lanes: a chain of dependent `max` per texel would cost more than the loop.
+        let mut lanes = [0.0f32; 8];
+        let mut groups = self.slopes.chunks_exact(4);
+        for g in &mut groups {
+            for (l, b) in lanes.chunks_exact_mut(2).zip(g) {
+                l[0] = l[0].max(b[0].abs());
+                l[1] = l[1].max(b[1].abs());
+            }
+        }
+        let rest = groups
+            .remainder()
+            .iter()
+            .flat_map(|b| [b[0].abs(), b[1].abs()]);
+        lanes.into_iter().chain(rest).fold(0.0f32, f32::max)
     }
 }
 
 /// Filter level 1 from the `w` x `h` image whose fine row `y` has the samples `rows(y)`
 /// (which may wait for a decoder to reach it), decoding with `sampler`. `None` when `rows`
 /// reports a row that will never come (its decoder failed).
-pub(crate) fn first_pass<'r, T: Moments, S: Sample + 'r>(
+pub(crate) fn first_pass<'r, T: Real, S: Sample + 'r>(
     sampler: &Sampler,
     w: u32,
     h: u32,
@@ -233,20 +210,19 @@ pub(crate) fn first_pass<'r, T: Moments, S: Sample + 'r>(
     if w == 1 && h == 1 {
         let mut s = Scratch::<T>::default();
         let mut t = Tally::default();
-        s.read(sampler, rows(0)?, 1, Some(&mut t));
+        let max_abs_slope = s.read(sampler, rows(0)?, 1, Some(&mut t));
         return Some(FirstPass {
             level1: None,
             tallies: vec![t],
             curl: CurlSums::default(),
-            max_abs_slope: s.max_abs_slope,
+            max_abs_slope,
         });
     }
     let (dw, dh) = (level_size(w, 1) as usize, level_size(h, 1) as usize);
     let (wx, wy) = (weights::<T>(w, dw as u32), weights::<T>(h, dh as u32));
     let last = |oy: usize| wy[oy].0 + wy[oy].1.len() - 1;
     // An even width: every coarse texel is two fine texels of weight 1/2.
-    let even_x = sw == 2 * dw;
-    let half = T::from_f64(0.5);
+    let half = (sw == 2 * dw).then(|| T::from_f64(0.5));
 
     let mut level1 = vec![[T::default(); 8]; dw * dh];
     let bands: Vec<Option<(Vec<Tally>, CurlSums, f32)>> = level1
@@ -260,7 +236,7 @@ pub(crate) fn first_pass<'r, T: Moments, S: Sample + 'r>(
             let mut tallies = Vec::with_capacity(fine_hi + 1 - own_lo);
             let mut curl = CurlSums::default();
             let mut have_above = false;
-            s.max_abs_slope = 0.0;
+            let mut max_abs_slope = 0.0f32;
             if own_lo > 0 && fine_lo == own_lo {
                 // The curl pair (own_lo - 1, own_lo) needs the row above this band.
                 s.read(sampler, rows(own_lo - 1)?, sw, None);
@@ -271,7 +247,7 @@ pub(crate) fn first_pass<'r, T: Moments, S: Sample + 'r>(
                 let px = rows(y)?;
                 if y >= own_lo {
                     tallies.push(Tally::default());
-                    s.read(sampler, px, sw, tallies.last_mut());
+                    max_abs_slope = max_abs_slope.max(s.read(sampler, px, sw, tallies.last_mut()));
                     if have_above {
                         curl.add_rows(&s.above, &s.slopes);
                     }
@@ -287,10 +263,10 @@ pub(crate) fn first_pass<'r, T: Moments, S: Sample + 'r>(
                     }
                     let wyv = wys[y - fy];
                     let acc = &mut out[(oy - oy0) * dw..(oy - oy0 + 1) * dw];
-                    add_row(acc, &s.moments, wyv, &wx, even_x.then_some(half), y == *fy);
+                    add_row(acc, &s.moments, wyv, &wx, half, y == *fy);
                 }
             }
-            Some((tallies, curl, s.max_abs_slope))
+            Some((tallies, curl, max_abs_slope))
         })
         .collect();
     let mut tallies = Vec::with_capacity(sh);
