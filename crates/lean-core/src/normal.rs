@@ -196,14 +196,7 @@ impl NormalMap {
             Store::Image(img) => {
                 let (raw, sampler) = &**img;
                 buf.resize(w, Vec3::Z);
-                let n = sampler.channels * w;
-                let range = y * n..(y + 1) * n;
-                let mut none = Tally::default();
-                match &raw.samples {
-                    Samples::U8(v) => sampler.decode_row::<_, false>(&v[range], buf, &mut none),
-                    Samples::U16(v) => sampler.decode_row::<_, false>(&v[range], buf, &mut none),
-                    Samples::F32(v) => sampler.decode_row::<_, false>(&v[range], buf, &mut none),
-                }
+                sampler.decode_texels(raw, y * w..(y + 1) * w, buf);
                 buf
             }
         }
@@ -217,14 +210,8 @@ impl NormalMap {
             Store::Vectors(v) => v[i],
             Store::Image(img) => {
                 let (raw, sampler) = &**img;
-                let px = i * sampler.channels..(i + 1) * sampler.channels;
-                let mut none = Tally::default();
                 let mut out = [Vec3::Z];
-                match &raw.samples {
-                    Samples::U8(v) => sampler.decode_row::<_, false>(&v[px], &mut out, &mut none),
-                    Samples::U16(v) => sampler.decode_row::<_, false>(&v[px], &mut out, &mut none),
-                    Samples::F32(v) => sampler.decode_row::<_, false>(&v[px], &mut out, &mut none),
-                }
+                sampler.decode_texels(raw, i..i + 1, &mut out);
                 out[0]
             }
         }
@@ -421,6 +408,17 @@ impl Sampler {
             count_blue_direct: !raw.is_float() && raw.channels >= 3 && layout == ChannelLayout::Rgb,
             table: Components::new(raw),
         })
+    }
+
+    /// Decode texels `texels` (row-major indices) of `raw` into `out`, without counting.
+    fn decode_texels(&self, raw: &RawImage, texels: std::ops::Range<usize>, out: &mut [Vec3]) {
+        let px = texels.start * self.channels..texels.end * self.channels;
+        let mut none = Tally::default();
+        match &raw.samples {
+            Samples::U8(v) => self.decode_row::<_, false>(&v[px], out, &mut none),
+            Samples::U16(v) => self.decode_row::<_, false>(&v[px], out, &mut none),
+            Samples::F32(v) => self.decode_row::<_, false>(&v[px], out, &mut none),
+        }
     }
 
     /// Samples per texel.

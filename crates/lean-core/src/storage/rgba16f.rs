@@ -10,6 +10,7 @@ use half::slice::HalfFloatSliceExt;
 
 use super::{BX, BY, Codec, HalfCodes, MXX, MXY, MYY, PackStats, covariance, fix_texel};
 use crate::mip::LevelRow;
+use crate::moments::moments_of;
 
 /// Texels per block: the scratch (about 100 bytes a texel) stays in the L2 cache.
 const BLOCK: usize = 512;
@@ -50,11 +51,11 @@ impl Codec {
         st: &mut PackStats,
     ) {
         let n = row.len();
+        let level_zero = matches!(row, LevelRow::Normals(_));
         for start in (0..n).step_by(BLOCK) {
             let m = BLOCK.min(n - start);
             let range = start..start + m;
             self.fill(row, range.clone(), s);
-            let level_zero = matches!(row, LevelRow::Normals(_));
             let bytes = range.start * 8..range.end * 8;
             encode_block(
                 m,
@@ -83,30 +84,21 @@ impl Codec {
             let mut next = || t.next().expect("8 channels");
             let (nx, ny, nz, mxy) = (next(), next(), next(), next());
             let (bx, by, mxx, myy) = (next(), next(), next(), next());
-            for (i, n) in ns.iter().enumerate() {
-                let (x, y) = (n.x / n.z, n.y / n.z);
-                nx[i] = n.x;
-                ny[i] = n.y;
-                nz[i] = n.z;
-                mxy[i] = x * y;
-                bx[i] = x;
-                by[i] = y;
-                mxx[i] = x * x + bv;
-                myy[i] = y * y + bv;
+            for (i, &n) in ns.iter().enumerate() {
+                let v = moments_of::<f32>(n);
+                (nx[i], ny[i], nz[i], mxy[i]) = (v[0], v[1], v[2], v[MXY]);
+                (bx[i], by[i]) = (v[BX], v[BY]);
+                (mxx[i], myy[i]) = (v[MXX] + bv, v[MYY] + bv);
             }
             return;
         }
         if let LevelRow::F32(vs) = row {
             // A coarser level of an f32 chain: the generic visitor's values (the base variance
             // added in f64) and covariance, written per channel.
-            let bv = self.bv;
-            s.truth.extend(
-                vs[range.clone()]
-                    .iter()
-                    .map(|v| covariance(&v.map(f64::from), bv)),
-            );
+            let (bv, vs) = (self.bv, &vs[range]);
+            s.truth
+                .extend(vs.iter().map(|v| covariance(&v.map(f64::from), bv)));
             for (c, t) in s.t.chunks_exact_mut(m).enumerate() {
-                let vs = &vs[range.clone()];
                 if c == MXX || c == MYY {
                     for (t, v) in t.iter_mut().zip(vs) {
                         *t = (v[c] as f64 + bv) as f32;
