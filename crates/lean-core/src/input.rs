@@ -135,8 +135,8 @@ pub fn decode_streaming<T: Send, R: Send>(
     consume: impl FnOnce(&RawImage, &Rows<'_>) -> R + Send,
 ) -> (T, Result<RawImage>, Option<R>) {
     match streamable_png(bytes) {
-        Some(header) => {
-            let (t, image, r) = stream_png(bytes, header, side, consume);
+        Some((header, reader)) => {
+            let (t, image, r) = stream_png(bytes, header, reader, side, consume);
             (t, image, Some(r))
         }
         None => {
@@ -152,7 +152,7 @@ const STREAM_BAND: usize = 16;
 /// The header of a PNG [`stream_png`] can decode: 8 bits per sample after expansion (palette
 /// and low bit depths expand to 8-bit RGB(A)), RGB or RGBA, not interlaced, and within the
 /// decoding budget of the other formats. Others go through the `image` crate.
-fn streamable_png(bytes: &[u8]) -> Option<RawImage> {
+fn streamable_png(bytes: &[u8]) -> Option<(RawImage, PngReader<'_>)> {
     if !bytes.starts_with(&[0x89, b'P', b'N', b'G', 0x0d, 0x0a, 0x1a, 0x0a]) {
         return None;
     }
@@ -178,21 +178,26 @@ fn streamable_png(bytes: &[u8]) -> Option<RawImage> {
     }
     let mut source = png_source_info(info);
     source.has_alpha = channels == 4;
-    Some(RawImage {
+    let header = RawImage {
         width: info.width,
         height: info.height,
         channels,
         channel_names: Vec::new(),
         samples: Samples::U8(Vec::new()),
         info: source,
-    })
+    };
+    Some((header, reader))
 }
 
-/// Decode a [`streamable_png`] on a thread of its own, publishing bands of rows as they are
-/// done, while `side` and `consume` run in the thread pool.
+/// A PNG reader past the header, with palette and low bit depths expanded.
+type PngReader<'a> = png::Reader<Cursor<&'a [u8]>>;
+
+/// Decode a [`streamable_png`] with its `reader` on a thread of its own, publishing bands of
+/// rows as they are done, while `side` and `consume` run in the thread pool.
 fn stream_png<T: Send, R: Send>(
     bytes: &[u8],
     header: RawImage,
+    reader: PngReader<'_>,
     side: impl FnOnce(&[u8]) -> T + Send,
     consume: impl FnOnce(&RawImage, &Rows<'_>) -> R + Send,
 ) -> (T, Result<RawImage>, R) {
@@ -209,17 +214,13 @@ fn stream_png<T: Send, R: Send>(
             let at = (y % STREAM_BAND) * row_len;
             Some(&band[at..at + row_len])
         };
+        let failed = || Error::input("corrupt", "the PNG decoder failed on this file");
         std::thread::scope(|scope| {
             let decoder = scope.spawn(|| {
                 let result = catch_unwind(AssertUnwindSafe(|| {
-                    decode_png_rows(bytes, row_len, chunks, &bands)
+                    decode_png_rows(reader, row_len, chunks, &bands)
                 }))
-                .unwrap_or_else(|_| {
-                    Err(Error::input(
-                        "corrupt",
-                        "the PNG decoder failed on this file",
-                    ))
-                });
+                .unwrap_or_else(|_| Err(failed()));
                 // Whatever was not published never will be: release the readers.
                 for band in &bands {
                     let _ = band.set(None);
@@ -227,12 +228,7 @@ fn stream_png<T: Send, R: Send>(
                 result
             });
             let (t, r) = rayon::join(|| side(bytes), || consume(&header, &rows));
-            let decoded = decoder.join().unwrap_or_else(|_| {
-                Err(Error::input(
-                    "corrupt",
-                    "the PNG decoder failed on this file",
-                ))
-            });
+            let decoded = decoder.join().unwrap_or_else(|_| Err(failed()));
             (t, decoded, r)
         })
     };
@@ -245,15 +241,12 @@ fn stream_png<T: Send, R: Send>(
 
 /// Decode every row into `chunks` (bands of [`STREAM_BAND`] rows), publishing each band.
 fn decode_png_rows<'a>(
-    bytes: &[u8],
+    mut reader: PngReader<'_>,
     row_len: usize,
     chunks: std::slice::ChunksMut<'a, u8>,
     bands: &[OnceLock<Option<&'a [u8]>>],
 ) -> Result<()> {
     let corrupt = |e: png::DecodingError| Error::input("corrupt", format!("cannot decode: {e}"));
-    let mut decoder = png::Decoder::new(Cursor::new(bytes));
-    decoder.set_transformations(png::Transformations::EXPAND);
-    let mut reader = decoder.read_info().map_err(corrupt)?;
     for (chunk, band) in chunks.zip(bands) {
         for row in chunk.chunks_mut(row_len) {
             if reader.read_row(row).map_err(corrupt)?.is_none() {

@@ -225,7 +225,8 @@ pub fn prepare(
         // image as level 0 and decodes its rows again when they are packed.
         None => match level_one {
             Some(Ok(Some(first))) => first.into_chain(raw, opts.edge),
-            // Not streamed, or the pass refused the image (the error comes again here).
+            Some(Err(e)) => return Err(e.with_path(input).into()),
+            // Not streamed (a streamed image that lost rows failed to load above).
             _ => LeanChain::decode(raw, &opts.decode, opts.edge, opts.precision)
                 .map_err(|e| e.with_path(input))?,
         },
