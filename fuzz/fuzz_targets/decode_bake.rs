@@ -23,7 +23,7 @@ fuzz_target!(|data: &[u8]| {
     let (_, raw, first) = lean_core::input::decode_streaming(bytes, path, |_| (), |header, rows| {
         // Keep iterations fast; size limits are the decoders' business.
         (header.texels() <= 1 << 20)
-            .then(|| LeanChain::decode_rows(header, &decode, Precision::F32, rows))
+            .then(|| LeanChain::decode_rows(header, &decode, Precision::F32, None, rows))
     });
     let Ok(raw) = raw else { return };
     if raw.texels() > 1 << 20 {

@@ -23,7 +23,7 @@ use crate::moments::{LeanTexel, Real, moments_of};
 use crate::normal::{DecodeOptions, DecodeStats, NormalMap, Sample, Sampler, Tally};
 
 mod level_one;
-pub use level_one::CurlSums;
+pub use level_one::{CurlSums, LevelZeroRows, LevelZeroSink};
 use level_one::{FirstPass, first_pass};
 
 /// What lies beyond a texture's edge.
@@ -164,46 +164,59 @@ impl LeanChain {
         edge: EdgeMode,
         precision: Precision,
     ) -> Result<(Self, DecodeStats)> {
+        Self::decode_with(raw, opts, edge, precision, None)
+    }
+
+    /// [`LeanChain::decode`], handing the decoded level-0 rows to `sink` as the pass goes.
+    pub fn decode_with(
+        raw: RawImage,
+        opts: &DecodeOptions,
+        edge: EdgeMode,
+        precision: Precision,
+        sink: Option<&dyn LevelZeroSink>,
+    ) -> Result<(Self, DecodeStats)> {
         let sampler = Sampler::new(&raw, opts)?;
         let n = raw.width as usize * sampler.channels();
         let first = match &raw.samples {
-            Samples::U8(v) => {
-                Self::first_level(&sampler, &raw, precision, &|y| Some(&v[y * n..(y + 1) * n]))
-            }
-            Samples::U16(v) => {
-                Self::first_level(&sampler, &raw, precision, &|y| Some(&v[y * n..(y + 1) * n]))
-            }
-            Samples::F32(v) => {
-                Self::first_level(&sampler, &raw, precision, &|y| Some(&v[y * n..(y + 1) * n]))
-            }
+            Samples::U8(v) => Self::first_level(&sampler, &raw, precision, sink, &|y| {
+                Some(&v[y * n..(y + 1) * n])
+            }),
+            Samples::U16(v) => Self::first_level(&sampler, &raw, precision, sink, &|y| {
+                Some(&v[y * n..(y + 1) * n])
+            }),
+            Samples::F32(v) => Self::first_level(&sampler, &raw, precision, sink, &|y| {
+                Some(&v[y * n..(y + 1) * n])
+            }),
         }
         .expect("a decoded image has every row");
         Ok(first.into_chain(raw, edge))
     }
 
-    /// The pass over level 0 of [`LeanChain::decode`] for an image whose rows may still be
-    /// arriving: `rows(y)` waits for row `y` (`None`: it never will). `header` gives the
+    /// The pass over level 0 of [`LeanChain::decode_with`] for an image whose rows may still
+    /// be arriving: `rows(y)` waits for row `y` (`None`: it never will). `header` gives the
     /// size and layout; its samples are not read.
     pub fn decode_rows<'r>(
         header: &RawImage,
         opts: &DecodeOptions,
         precision: Precision,
+        sink: Option<&dyn LevelZeroSink>,
         rows: &(dyn Fn(usize) -> Option<&'r [u8]> + Sync),
     ) -> Result<Option<LevelOne>> {
         let sampler = Sampler::new(header, opts)?;
-        Ok(Self::first_level(&sampler, header, precision, rows))
+        Ok(Self::first_level(&sampler, header, precision, sink, rows))
     }
 
     fn first_level<'r, S: Sample + 'r>(
         sampler: &Sampler,
         raw: &RawImage,
         precision: Precision,
+        sink: Option<&dyn LevelZeroSink>,
         rows: &(dyn Fn(usize) -> Option<&'r [S]> + Sync),
     ) -> Option<LevelOne> {
         let (w, h) = (raw.width, raw.height);
         let pass = match precision {
-            Precision::F32 => Pass::F32(first_pass(sampler, w, h, rows)?),
-            Precision::F64 => Pass::F64(first_pass(sampler, w, h, rows)?),
+            Precision::F32 => Pass::F32(first_pass(sampler, w, h, rows, sink)?),
+            Precision::F64 => Pass::F64(first_pass(sampler, w, h, rows, sink)?),
         };
         Some(LevelOne {
             sampler: sampler.clone(),

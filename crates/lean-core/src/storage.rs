@@ -18,7 +18,10 @@ use half::f16;
 use rayon::prelude::*;
 use serde::Serialize;
 
+mod level_zero;
 mod rgba16f;
+
+pub use level_zero::{LevelZeroPacker, PackScratch};
 
 use crate::error::{Error, Result};
 use crate::mip::{LeanChain, LevelRow, Precision};
@@ -93,10 +96,14 @@ impl StorageFormat {
     /// level 0 with `v` the baked base variance (coarser levels only average, so level 0
     /// bounds them: `|B| <= sc` and `M <= sc^2`), never below 1/64.
     pub fn auto_scale(self, chain: &LeanChain, base_variance: f64) -> f32 {
+        self.auto_scale_for(chain.normals().max_abs_slope(), base_variance)
+    }
+
+    /// [`StorageFormat::auto_scale`] for a map whose largest `|B.x|` or `|B.y|` is `max_b`.
+    fn auto_scale_for(self, max_b: f32, base_variance: f64) -> f32 {
         if self.is_float() {
             return 1.0;
         }
-        let max_b = chain.normals().max_abs_slope();
         // Round up a hair so that B/sc never exceeds 1 after f32 rounding.
         let bound = ((max_b as f64).powi(2) + base_variance).sqrt() as f32;
         (bound * (1.0 + 4.0 * f32::EPSILON)).max(1.0 / 64.0)
@@ -109,26 +116,19 @@ impl StorageFormat {
 
     /// A [`Packer`] for `chain`: the options checked and `sc` chosen, nothing quantised yet.
     pub fn packer<'a>(self, chain: &'a LeanChain, opts: &PackOptions) -> Result<Packer<'a>> {
-        let bv = opts.base_variance;
-        if !(bv.is_finite() && bv >= 0.0) {
-            return Err(Error::Parameter(format!(
-                "base variance {bv} must be finite and non-negative"
-            )));
-        }
-        let sc = self.check_scale(chain, opts.scale, bv)?;
+        let bv = check_base_variance(opts)?;
+        let sc = self.scale_for(chain.normals().max_abs_slope(), opts.scale, bv)?;
         Ok(Packer {
             chain,
             scale: sc,
-            codec: Codec {
-                format: self,
-                sc: sc as f64,
-                bv,
-                f64_moments: chain.precision() == Precision::F64,
-            },
+            codec: Codec::new(self, sc, bv, chain.precision()),
         })
     }
 
-    fn check_scale(self, chain: &LeanChain, scale: Option<f32>, bv: f64) -> Result<f32> {
+    /// The `sc` to pack a map whose largest `|B.x|` or `|B.y|` is `max_b` with: `scale` if
+    /// given (refused when values would clip), else [`StorageFormat::auto_scale`]'s. Float
+    /// formats take 1 and refuse second moments beyond their range.
+    fn scale_for(self, max_b: f32, scale: Option<f32>, bv: f64) -> Result<f32> {
         if self.is_float() {
             if let Some(s) = scale.filter(|&s| s != 1.0) {
                 return Err(Error::Parameter(format!(
@@ -136,7 +136,7 @@ impl StorageFormat {
                 )));
             }
             // Squaring is monotonic in f32, so this is the largest (n.x/n.z)^2 or (n.y/n.z)^2.
-            let max_m = chain.normals().max_abs_slope().powi(2);
+            let max_m = max_b.powi(2);
             let max_m = max_m as f64 + bv;
             if max_m > self.max_value() {
                 return Err(Error::Parameter(format!(
@@ -147,7 +147,7 @@ impl StorageFormat {
             }
             return Ok(1.0);
         }
-        let auto = self.auto_scale(chain, bv);
+        let auto = self.auto_scale_for(max_b, bv);
         match scale {
             None => Ok(auto),
             Some(s) if !(s.is_finite() && s > 0.0) => Err(Error::Parameter(format!(
@@ -182,6 +182,17 @@ impl StorageFormat {
             .map(|(a, b)| self.decode_texel(sc, a, b))
             .collect()
     }
+}
+
+/// The base variance of `opts`, refused unless finite and non-negative.
+fn check_base_variance(opts: &PackOptions) -> Result<f64> {
+    let bv = opts.base_variance;
+    if !(bv.is_finite() && bv >= 0.0) {
+        return Err(Error::Parameter(format!(
+            "base variance {bv} must be finite and non-negative"
+        )));
+    }
+    Ok(bv)
 }
 
 /// Options for [`StorageFormat::pack_chain`].
@@ -540,6 +551,16 @@ const MXX: usize = 6;
 const MYY: usize = 7;
 
 impl Codec {
+    /// The codec that packs a chain of `precision` in `format` at scale `sc`, adding `bv`.
+    fn new(format: StorageFormat, sc: f32, bv: f64, precision: Precision) -> Self {
+        Self {
+            format,
+            sc: sc as f64,
+            bv,
+            f64_moments: precision == Precision::F64,
+        }
+    }
+
     /// Linear value -> normalised channel value `t` (before the bit encoding).
     #[inline]
     fn pack(&self, c: usize, v: f64) -> f64 {

@@ -3,9 +3,9 @@
 
 use glam::Vec3;
 use lean_core::input;
-use lean_core::mip::{EdgeMode, LeanChain, Precision};
+use lean_core::mip::{EdgeMode, LeanChain, LevelZeroRows, LevelZeroSink, Precision};
 use lean_core::normal::{DEFAULT_Z_MIN, DecodeOptions, NormalMap, decode_normals};
-use lean_core::storage::{PackOptions, StorageFormat};
+use lean_core::storage::{PackOptions, PackScratch, StorageFormat};
 use proptest::prelude::*;
 
 fn arb_map() -> impl Strategy<Value = NormalMap> {
@@ -259,5 +259,105 @@ proptest! {
         let measured = eager_stats.texels - eager_stats.invalid();
         prop_assert_eq!(eager_stats.texels, raw.texels() as u64);
         prop_assert!(measured == 0 || eager_stats.mean_length > 0.0);
+    }
+}
+
+/// One band the pass over level 0 handed out: width, first row, normals, largest slope.
+type Band = (u32, u32, Vec<Vec3>, f32);
+
+/// Every band the pass handed out.
+#[derive(Default)]
+struct Collect(std::sync::Mutex<Vec<Band>>);
+
+impl LevelZeroSink for Collect {
+    fn rows(&self, r: LevelZeroRows<'_>) {
+        let band = (r.width, r.first_row, r.normals.to_vec(), r.max_abs_slope);
+        self.0.lock().unwrap().push(band);
+    }
+}
+
+fn normal_bits(v: &[Vec3]) -> Vec<u32> {
+    v.iter()
+        .flat_map(|n| n.to_array().map(f32::to_bits))
+        .collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 128, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// A bake packs level 0 while the pass over it decodes ([`LeanChain::decode_with`] with a
+    /// [`LevelZeroSink`]). Every row must come exactly once, with the normals of
+    /// `decode_normals` and its band's largest slope, and [`LevelZeroPacker`] must give each
+    /// band the bytes and counts of the chain's own packer, for every format that packs early
+    /// (float formats, unorm ones at a given scale); unorm at the auto scale must refuse.
+    #[test]
+    fn the_level_zero_sink_gets_every_row_once_and_packs_as_the_chain_does(raw in arb_raw(), f64_chain in any::<bool>(), bv in prop_oneof![Just(0.0f64), 0.0f64..0.05], z_min in prop_oneof![Just(DEFAULT_Z_MIN), 0.0005f32..0.01]) {
+        let opts = DecodeOptions {
+            z_min,
+            float_encoding: lean_core::normal::FloatEncoding::Signed,
+            ..DecodeOptions::default()
+        };
+        let precision = if f64_chain { Precision::F64 } else { Precision::F32 };
+        let sink = Collect::default();
+        let (chain, _) = LeanChain::decode_with(raw.clone(), &opts, EdgeMode::Wrap, precision, Some(&sink)).unwrap();
+        let (eager, _) = decode_normals(&raw, &opts).unwrap();
+        let data = eager.data();
+        let mut bands = sink.0.into_inner().unwrap();
+        bands.sort_by_key(|b| b.1);
+        let w = raw.width;
+        let mut next = 0u32;
+        for (bw, first, normals, slope) in &bands {
+            prop_assert_eq!(*bw, w);
+            prop_assert_eq!(*first, next, "every row once, in whole bands");
+            prop_assert!(!normals.is_empty() && normals.len() % w as usize == 0);
+            let rows = (normals.len() / w as usize) as u32;
+            let want = &data[(first * w) as usize..((first + rows) * w) as usize];
+            prop_assert_eq!(normal_bits(normals), normal_bits(want));
+            let max = want.iter().flat_map(|n| [(n.x / n.z).abs(), (n.y / n.z).abs()]).fold(0.0f32, f32::max);
+            prop_assert_eq!(slope.to_bits(), max.to_bits());
+            next = first + rows;
+        }
+        prop_assert_eq!(next, raw.height);
+
+        // A scale the unorm formats accept: above the map's largest slope.
+        let slope = chain.normals().max_abs_slope() as f64;
+        let scale = ((slope * slope + bv).sqrt() * 1.01 + 0.01) as f32;
+        for (format, scale) in [
+            (StorageFormat::Rgba16F, None),
+            (StorageFormat::Rgba32F, Some(1.0)),
+            (StorageFormat::Rgba16Unorm, Some(scale)),
+            (StorageFormat::Rgba8Unorm, Some(scale)),
+        ] {
+            let po = PackOptions { scale, base_variance: bv };
+            let early = format.level_zero_packer(&po, precision).unwrap().expect("packs early");
+            let mut scratch = PackScratch::default();
+            let mut refused = 0;
+            let packer = format.packer(&chain, &po);
+            for (_, first, normals, slope) in &bands {
+                let rows = (normals.len() / w as usize) as u32;
+                let n = early.row_bytes(w) * rows as usize;
+                let (mut a, mut b) = (vec![0u8; n], vec![0u8; n]);
+                let band = LevelZeroRows { width: w, first_row: *first, normals, max_abs_slope: *slope };
+                let got = early.pack(band, &mut a, &mut b, &mut scratch);
+                match (&packer, got) {
+                    (Ok(p), Some(st)) => {
+                        let (mut wa, mut wb) = (vec![0u8; n], vec![0u8; n]);
+                        let want = p.pack_rows(0, *first..first + rows, &mut wa, &mut wb);
+                        prop_assert!(a == wa && b == wb, "{} rows {}..", format.name(), first);
+                        prop_assert_eq!(st, want);
+                    }
+                    (Err(_), None) => refused += 1,
+                    (Ok(_), None) => prop_assert!(false, "{} refused a band the chain packs", format.name()),
+                    (Err(_), Some(_)) => {}
+                }
+            }
+            // A map the chain's packer refuses has a band the early packer refuses (and
+            // nothing early is kept).
+            prop_assert_eq!(packer.is_err(), refused > 0, "{}", format.name());
+        }
+        let auto = PackOptions { scale: None, base_variance: bv };
+        for format in [StorageFormat::Rgba16Unorm, StorageFormat::Rgba8Unorm] {
+            prop_assert!(format.level_zero_packer(&auto, precision).unwrap().is_none());
+        }
     }
 }

@@ -69,7 +69,7 @@ fn both(bytes: &[u8], precision: Precision) -> (bool, Decoded, Decoded) {
         bytes,
         name,
         |_| (),
-        |header, rows| LeanChain::decode_rows(header, &opts, precision, rows),
+        |header, rows| LeanChain::decode_rows(header, &opts, precision, None, rows),
     );
     let streamed = streamed.unwrap();
     let was_streamed = first.is_some();
@@ -174,7 +174,7 @@ proptest! {
         bytes.truncate(bytes.len().saturating_sub(cut));
         let opts = DecodeOptions::default();
         let (_, image, first) = input::decode_streaming(&bytes, Path::new("map.png"), |_| (), |header, rows| {
-            LeanChain::decode_rows(header, &opts, Precision::F32, rows)
+            LeanChain::decode_rows(header, &opts, Precision::F32, None, rows)
         });
         if let (Ok(image), Some(Ok(Some(first)))) = (image, first) {
             let whole = input::decode(&bytes, Path::new("map.png"));

@@ -97,7 +97,7 @@ fn stages(png: &Path) {
             lean_core::input::load_streaming(
                 png,
                 |_| (),
-                |header, rows| LeanChain::decode_rows(header, &opts, Precision::F32, rows),
+                |header, rows| LeanChain::decode_rows(header, &opts, Precision::F32, None, rows),
             )
             .unwrap(),
         );
@@ -114,7 +114,7 @@ fn stages(png: &Path) {
     let level0 = time(runs, || {
         let rows = |y: usize| Some(&samples[y * n..(y + 1) * n]);
         std::hint::black_box(
-            LeanChain::decode_rows(&header, &opts, Precision::F32, &rows).unwrap(),
+            LeanChain::decode_rows(&header, &opts, Precision::F32, None, &rows).unwrap(),
         );
     });
     let (chain, stats) =

@@ -60,7 +60,7 @@ pub fn analyze(
     samples: usize,
 ) -> Result<AnalyzeReport, BakeFailure> {
     let mut timings = Timings::default();
-    let prepared = bake::prepare(input, opts, &mut timings)?;
+    let prepared = bake::prepare(input, opts, &mut timings, None)?;
     let chain = prepared.chain;
     let (w, h) = chain.level_dims(0);
     let mpix = w as f64 * h as f64 / 1e6;

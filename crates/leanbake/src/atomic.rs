@@ -34,24 +34,59 @@ pub trait Sink: Write + Send {
 
 impl Sink for Vec<u8> {}
 
-impl Sink for BufWriter<File> {
+/// A file owned or borrowed (a borrowed one is shared with positional writers).
+impl<F: Write + Send + std::borrow::Borrow<File>> Sink for BufWriter<F> {
     fn start_writeback(&mut self) -> std::io::Result<()> {
         self.flush()?;
-        #[cfg(target_os = "linux")]
-        {
-            use std::os::fd::AsRawFd;
-            // SAFETY: a valid open descriptor; SYNC_FILE_RANGE_WRITE only queues writeback of
-            // the dirty pages (offset 0, length 0: the whole file) and does not wait.
-            let rc = unsafe {
-                libc::sync_file_range(
-                    self.get_ref().as_raw_fd(),
-                    0,
-                    0,
-                    libc::SYNC_FILE_RANGE_WRITE,
-                )
-            };
-            if rc != 0 {
-                return Err(std::io::Error::last_os_error());
+        // Length 0: from the offset to the end of the file.
+        start_writeback(self.get_ref().borrow(), 0, 0)
+    }
+}
+
+/// Queue `len` bytes of `file` from `offset` for writeback without waiting (see
+/// [`Sink::start_writeback`]); a no-op where the OS has no such call.
+pub fn start_writeback(file: &File, offset: u64, len: u64) -> std::io::Result<()> {
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::fd::AsRawFd;
+        // SAFETY: a valid open descriptor; SYNC_FILE_RANGE_WRITE only queues writeback of the
+        // dirty pages in the range and does not wait.
+        let rc = unsafe {
+            libc::sync_file_range(
+                file.as_raw_fd(),
+                offset as libc::off64_t,
+                len as libc::off64_t,
+                libc::SYNC_FILE_RANGE_WRITE,
+            )
+        };
+        if rc != 0 {
+            return Err(std::io::Error::last_os_error());
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = (file, offset, len);
+    Ok(())
+}
+
+/// Write all of `buf` at `offset` in `file`, leaving its cursor alone: threads write their
+/// parts of one file side by side, in any order.
+pub fn write_all_at(file: &File, buf: &[u8], offset: u64) -> std::io::Result<()> {
+    #[cfg(unix)]
+    {
+        std::os::unix::fs::FileExt::write_all_at(file, buf, offset)
+    }
+    #[cfg(windows)]
+    {
+        let (mut buf, mut offset) = (buf, offset);
+        while !buf.is_empty() {
+            match std::os::windows::fs::FileExt::seek_write(file, buf, offset) {
+                Ok(0) => return Err(std::io::ErrorKind::WriteZero.into()),
+                Ok(n) => {
+                    buf = &buf[n..];
+                    offset += n as u64;
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(e),
             }
         }
         Ok(())
@@ -99,9 +134,13 @@ impl Staged {
         result.map_err(|e| e.with_path(a))
     }
 
-    /// Create the temporary for `dest` and register it (so Drop removes it if anything fails
-    /// before the commit).
     fn create(&mut self, dest: &Path) -> Result<BufWriter<File>> {
+        Ok(BufWriter::with_capacity(1 << 20, self.create_file(dest)?))
+    }
+
+    /// Create the temporary for `dest` and register it (so Drop removes it if anything fails
+    /// before the commit). For writers that fill it other than front to back.
+    pub fn create_file(&mut self, dest: &Path) -> Result<File> {
         let dir = dest
             .parent()
             .filter(|p| !p.as_os_str().is_empty())
@@ -119,7 +158,7 @@ impl Staged {
         if file.is_ok() {
             self.files.push((tmp, dest.to_path_buf()));
         }
-        Ok(BufWriter::with_capacity(1 << 20, file?))
+        file
     }
 
     /// Take over the files another set staged (committed or dropped together with these).

@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use lean_core::Error;
 use lean_core::input;
-use lean_core::mip::{EdgeMode, LeanChain, Precision};
+use lean_core::mip::{EdgeMode, LeanChain, LevelZeroSink, Precision};
 use lean_core::normal::{self, DecodeOptions};
 use lean_core::storage::{PackOptions, StorageFormat};
 use lean_core::validate::{self, CheckOptions, Finding, Severity};
@@ -119,9 +119,13 @@ pub struct Timings {
     pub read_decode_ms: f64,
     pub validate_ms: f64,
     /// Decoding the normals (one pass that also filters level 1) and the coarser levels.
+    /// Where level 0 is packed early (a DDS pair in a float format, or unorm at a given
+    /// scale), the pass also packs and writes level 0: that time is in this stage, or in
+    /// `read_decode_ms` for an 8-bit PNG.
     pub mip_ms: f64,
     /// Quantisation; for a DDS pair also the writing of both textures, which overlaps it
-    /// (the pair is packed band by band straight into the files).
+    /// (the pair is packed band by band straight into the files); levels 1 and up only where
+    /// level 0 was packed early.
     pub pack_ms: f64,
     /// Writing the textures (other containers), the sidecar and the renames.
     pub write_ms: f64,
@@ -173,11 +177,14 @@ pub struct Prepared {
     pub findings: Vec<Finding>,
 }
 
-/// Read, check and filter an input. Errors among the findings abort with `BakeFailure`.
+/// Read, check and filter an input, handing level 0 to `sink` as it is decoded (a normal
+/// map; a height map's normals are computed whole). Errors among the findings abort with
+/// `BakeFailure`.
 pub fn prepare(
     input: &Path,
     opts: &BakeOptions,
     timings: &mut Timings,
+    sink: Option<&dyn LevelZeroSink>,
 ) -> std::result::Result<Prepared, BakeFailure> {
     let t = Instant::now();
     let hash = |bytes: &[u8]| hex(&Sha256::digest(bytes));
@@ -185,7 +192,7 @@ pub fn prepare(
     // on the rows already decoded while the PNG decoder works on the next ones.
     let (hash, raw, level_one) = if opts.from_height.is_none() {
         input::load_streaming(input, hash, |header, rows| {
-            LeanChain::decode_rows(header, &opts.decode, opts.precision, rows)
+            LeanChain::decode_rows(header, &opts.decode, opts.precision, sink, rows)
         })?
     } else {
         let (h, raw) = input::load_with(input, hash)?;
@@ -221,13 +228,14 @@ pub fn prepare(
                 stats,
             )
         }
-        // One pass over the image decodes, counts and filters level 1; the chain keeps the
-        // image as level 0 and decodes its rows again when they are packed.
+        // One pass over the image decodes, counts, filters level 1 and hands level 0 to the
+        // sink; the chain keeps the image as level 0, decoded again by whatever reads its
+        // rows later (the packer, where level 0 was not packed in the pass).
         None => match level_one {
             Some(Ok(Some(first))) => first.into_chain(raw, opts.edge),
             Some(Err(e)) => return Err(e.with_path(input).into()),
             // Not streamed (a streamed image that lost rows failed to load above).
-            _ => LeanChain::decode(raw, &opts.decode, opts.edge, opts.precision)
+            _ => LeanChain::decode_with(raw, &opts.decode, opts.edge, opts.precision, sink)
                 .map_err(|e| e.with_path(input))?,
         },
     };
@@ -285,21 +293,53 @@ pub fn bake_file(
     opts.check()?;
     let (c1, c2) = out.containers(opts.format)?;
     let mut timings = Timings::default();
-    let prepared = prepare(input, opts, &mut timings)?;
-
     let base_variance = opts.base_power.map(|s| 1.0 / s);
     let pack = PackOptions {
         scale: opts.scale,
         base_variance: base_variance.unwrap_or(0.0),
     };
+    let mut staged = Staged::new();
+    let dds_pair = (c1, c2) == (Container::Dds, Container::Dds);
+
+    // A DDS pair whose level-0 codes do not depend on the whole map is written from the pass
+    // over level 0 (`dds::LevelZeroWriter`): level 0 is decoded once, and its packing and
+    // writing overlap the image decoder. The pair's bytes are those of the path below.
+    let early = match opts.from_height {
+        None if dds_pair => opts
+            .format
+            .level_zero_packer(&pack, opts.precision)
+            .map_err(|e| e.with_path(input))?,
+        _ => None,
+    };
+    let files = match early {
+        Some(_) => Some((
+            staged.create_file(&out.lean1)?,
+            staged.create_file(&out.lean2)?,
+        )),
+        None => None,
+    };
+    let writer = early
+        .zip(files.as_ref())
+        .map(|(p, (f1, f2))| dds::LevelZeroWriter::new(p, (&out.lean1, f1), (&out.lean2, f2)));
+    let prepared = prepare(
+        input,
+        opts,
+        &mut timings,
+        writer.as_ref().map(|w| w as &dyn LevelZeroSink),
+    )?;
+
     let packer = opts
         .format
         .packer(&prepared.chain, &pack)
         .map_err(|e| e.with_path(input))?;
     let chain = packer.chain();
-    let mut staged = Staged::new();
     let t = Instant::now();
-    let stats = if (c1, c2) == (Container::Dds, Container::Dds) {
+    let stats = if let Some(writer) = writer {
+        // Level 0 is in the files already; the headers and the coarser levels follow.
+        let stats = writer.finish(&packer, dds::BAND_BYTES)?;
+        timings.pack_ms += ms(t);
+        stats
+    } else if dds_pair {
         // Packed band by band straight into both files: the timing covers both stages,
         // which overlap.
         let stats = staged.stage_pair(&out.lean1, &out.lean2, |w1, w2| {

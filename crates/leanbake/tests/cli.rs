@@ -337,3 +337,59 @@ fn json_report_lists_sizes_format_scale_counts_and_findings() {
         .collect();
     assert!(codes.contains(&"y-convention"), "{codes:?}");
 }
+
+/// A map whose second moments overflow rgba16f is refused only once its largest slope is
+/// known, after level 0 was already packed and written to the staged files (the pass over
+/// level 0 writes it as it decodes): the error must still name the file and the reason, and the
+/// previous outputs must survive with no temporary left.
+#[test]
+fn moments_beyond_half_are_refused_after_level_zero_was_written_and_nothing_is_lost() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("graze.png");
+    // Every other texel points below the horizon (z code 127): clamped to z_min = 0.001, its
+    // slope is ~1000 and M ~ 1e6, beyond half's 65504.
+    image::RgbImage::from_fn(64, 48, |x, y| {
+        image::Rgb(if (x + y) % 2 == 1 {
+            [255, 128, 127]
+        } else {
+            [128, 128, 255]
+        })
+    })
+    .save(&input)
+    .unwrap();
+    let (l1, l2) = (dir.path().join("l1.dds"), dir.path().join("l2.dds"));
+    std::fs::write(&l1, b"previous lean1").unwrap();
+    std::fs::write(&l2, b"previous lean2").unwrap();
+    let args = |extra: &[&str]| {
+        let mut v = vec![
+            input.as_os_str(),
+            "-o".as_ref(),
+            l1.as_os_str(),
+            l2.as_os_str(),
+            "--z-min".as_ref(),
+            "0.001".as_ref(),
+        ];
+        v.extend(extra.iter().map(std::ffi::OsStr::new));
+        leanbake(&v)
+    };
+    let out = args(&[]);
+    assert_eq!(out.code, 1, "{}", out.stderr);
+    assert!(out.stderr.contains("graze.png"), "{}", out.stderr);
+    assert!(out.stderr.contains("beyond rgba16f"), "{}", out.stderr);
+    assert_eq!(std::fs::read(&l1).unwrap(), b"previous lean1");
+    assert_eq!(std::fs::read(&l2).unwrap(), b"previous lean2");
+    assert_no_temporaries(dir.path());
+    // The same map at a scale below its slopes in rgba16 (also packed early) is refused too.
+    let out = args(&["--format", "rgba16", "--scale", "2"]);
+    assert_eq!(out.code, 1, "{}", out.stderr);
+    assert!(
+        out.stderr.contains("below the largest slope"),
+        "{}",
+        out.stderr
+    );
+    assert_eq!(std::fs::read(&l1).unwrap(), b"previous lean1");
+    assert_no_temporaries(dir.path());
+    // rgba32f holds it.
+    assert_eq!(args(&["--format", "rgba32f"]).code, 0);
+    assert_ne!(std::fs::read(&l1).unwrap(), b"previous lean1");
+}

@@ -7,6 +7,8 @@ use lean_core::normal::NormalMap;
 use lean_core::storage::{PackOptions, StorageFormat};
 use leanbake::formats::{Container, Texture, dds};
 
+mod common;
+
 fn map(w: u32, h: u32) -> NormalMap {
     NormalMap::from_fn(w, h, |x, y| {
         let (u, v) = (x as f32 * 0.91, y as f32 * 1.37);
@@ -59,4 +61,80 @@ fn streamed_pair_equals_the_in_memory_pair_for_any_band_size() {
             }
         }
     }
+}
+
+/// The DDS pair a bake writes holds the in-memory path's bytes (decode, `pack_chain`, one
+/// `write` per texture) whichever way it was written: level 0 packed and written from the
+/// pass over it (float formats, unorm at a given scale), or the whole chain after filtering
+/// (unorm at the auto scale). Streamed 8-bit PNGs, a 16-bit PNG (decoded whole), odd sizes and
+/// 1x1, f32 and f64 chains.
+#[test]
+fn baked_pairs_equal_the_in_memory_pair_however_level_zero_was_written() {
+    use leanbake::bake::{BakeOptions, Outputs, bake_file};
+
+    let dir = tempfile::tempdir().unwrap();
+    let mut inputs = vec![
+        common::shared("normal_maps/scifi_1_normal.png"),
+        common::shared("normal_maps/r_normal_map.png"),
+    ];
+    for (w, h) in [(37, 5), (1, 1), (3, 200), (130, 17)] {
+        let p = dir.path().join(format!("gen{w}x{h}.png"));
+        image::RgbImage::from_fn(w, h, |x, y| {
+            let n = map(w, h).get(x, y).normalize();
+            image::Rgb(
+                n.to_array()
+                    .map(|c| ((c * 0.5 + 0.5) * 255.0).round() as u8),
+            )
+        })
+        .save(&p)
+        .unwrap();
+        inputs.push(p);
+    }
+    let sixteen = common::shared("normal_maps/ninja_normal_16bit.png");
+    let runs = [
+        (StorageFormat::Rgba16F, None, Precision::F32),
+        (StorageFormat::Rgba16F, None, Precision::F64),
+        (StorageFormat::Rgba32F, None, Precision::F32),
+        (StorageFormat::Rgba16Unorm, Some(16.0), Precision::F32),
+        (StorageFormat::Rgba8Unorm, None, Precision::F32),
+    ];
+    let out = Outputs {
+        lean1: dir.path().join("a.lean1.dds"),
+        lean2: dir.path().join("a.lean2.dds"),
+    };
+    let check = |input: &std::path::Path, opts: &BakeOptions| {
+        let report = bake_file(input, &out, opts).map_err(|f| f.error).unwrap();
+        let (_, raw) = lean_core::input::load(input).unwrap();
+        let (chain, _) = LeanChain::decode(raw, &opts.decode, opts.edge, opts.precision).unwrap();
+        let pack = PackOptions {
+            scale: opts.scale,
+            base_variance: opts.base_power.map_or(0.0, |s| 1.0 / s),
+        };
+        let packed = opts.format.pack_chain(&chain, &pack).unwrap();
+        let what = format!("{} {:?}", input.display(), opts.format);
+        for (t, path) in [(Texture::Lean1, &out.lean1), (Texture::Lean2, &out.lean2)] {
+            let mut want = Vec::new();
+            Container::Dds
+                .write(&packed, t, &mut std::io::Cursor::new(&mut want))
+                .unwrap();
+            assert!(std::fs::read(path).unwrap() == want, "{t:?} of {what}");
+        }
+        assert_eq!(report.counts.psd_fixes, packed.psd_fixes, "{what}");
+        assert_eq!(report.max_covariance_error, packed.max_cov_error, "{what}");
+    };
+    for input in &inputs {
+        for (format, scale, precision) in runs {
+            let opts = BakeOptions {
+                format,
+                scale,
+                precision,
+                base_power: Some(64.0),
+                assume_linear: true,
+                ..BakeOptions::default()
+            };
+            check(input, &opts);
+        }
+    }
+    check(&sixteen, &BakeOptions::default());
+    common::assert_no_temporaries(dir.path());
 }

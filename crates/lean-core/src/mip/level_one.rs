@@ -111,6 +111,28 @@ impl CurlSums {
     }
 }
 
+/// Decoded level-0 rows handed out by the pass over level 0 while it runs.
+#[derive(Debug, Clone, Copy)]
+pub struct LevelZeroRows<'a> {
+    /// Texels per row (the width of level 0).
+    pub width: u32,
+    /// The first row of the band.
+    pub first_row: u32,
+    /// `normals.len() / width` whole rows of normals, row-major: bit for bit those of
+    /// [`crate::normal::decode_normals`].
+    pub normals: &'a [Vec3],
+    /// Largest `|B.x|` or `|B.y|` of these rows (in f32).
+    pub max_abs_slope: f32,
+}
+
+/// Receives level 0 while the pass over it decodes: every row exactly once, in bands of whole
+/// rows, in no particular order, from any of the pass's threads. A bake packs level 0 here, so
+/// that level 0 is decoded once and its packing overlaps the image decoder. A sink that fails
+/// keeps its error for its owner to collect: the pass does not stop.
+pub trait LevelZeroSink: Sync {
+    fn rows(&self, rows: LevelZeroRows<'_>);
+}
+
 /// What the pass over level 0 found.
 pub(crate) struct FirstPass<T> {
     /// Level 1, row-major; `None` for a 1x1 map (a chain of one level).
@@ -142,6 +164,8 @@ impl<T> FirstPass<T> {
 #[derive(Default)]
 struct Scratch<T> {
     normals: Vec<Vec3>,
+    /// The band's own rows, one after the other, for the level-0 sink.
+    band: Vec<Vec3>,
     moments: Vec<[T; 8]>,
     slopes: Vec<[f32; 2]>,
     above: Vec<[f32; 2]>,
@@ -161,22 +185,31 @@ fn derive<T: Real>(normals: &[Vec3], moments: &mut Vec<[T; 8]>, slopes: &mut Vec
 }
 
 impl<T: Real> Scratch<T> {
-    /// Decode fine row `px` into normals, moments and slopes (counted into `tally` if given)
-    /// and return the row's largest slope component (0 when not counted).
+    /// Decode fine row `px` into normals (appended to the band when `keep`), moments and
+    /// slopes (counted into `tally` if given) and return the row's largest slope component (0
+    /// when not counted).
     fn read<S: Sample>(
         &mut self,
         sampler: &Sampler,
         px: &[S],
         w: usize,
         tally: Option<&mut Tally>,
+        keep: bool,
     ) -> f32 {
-        self.normals.resize(w, Vec3::Z);
+        let normals = if keep {
+            let n = self.band.len();
+            self.band.resize(n + w, Vec3::Z);
+            &mut self.band[n..]
+        } else {
+            self.normals.resize(w, Vec3::Z);
+            &mut self.normals[..]
+        };
         let counted = tally.is_some();
         match tally {
-            Some(t) => sampler.decode_row::<S, true>(px, &mut self.normals, t),
-            None => sampler.decode_row::<S, false>(px, &mut self.normals, &mut Tally::default()),
+            Some(t) => sampler.decode_row::<S, true>(px, normals, t),
+            None => sampler.decode_row::<S, false>(px, normals, &mut Tally::default()),
         }
-        derive(&self.normals, &mut self.moments, &mut self.slopes);
+        derive(normals, &mut self.moments, &mut self.slopes);
         if !counted {
             return 0.0;
         }
@@ -198,19 +231,34 @@ impl<T: Real> Scratch<T> {
 }
 
 /// Filter level 1 from the `w` x `h` image whose fine row `y` has the samples `rows(y)`
-/// (which may wait for a decoder to reach it), decoding with `sampler`. `None` when `rows`
-/// reports a row that will never come (its decoder failed).
+/// (which may wait for a decoder to reach it), decoding with `sampler` and handing the decoded
+/// rows to `sink`. `None` when `rows` reports a row that will never come (its decoder failed).
 pub(crate) fn first_pass<'r, T: Real, S: Sample + 'r>(
     sampler: &Sampler,
     w: u32,
     h: u32,
     rows: &(dyn Fn(usize) -> Option<&'r [S]> + Sync),
+    sink: Option<&dyn LevelZeroSink>,
 ) -> Option<FirstPass<T>> {
     let (sw, sh) = (w as usize, h as usize);
+    let keep = sink.is_some();
+    // Hand the band's own rows to the sink.
+    let hand_over = |s: &mut Scratch<T>, first_row: usize, max_abs_slope: f32| {
+        if let Some(sink) = sink.filter(|_| !s.band.is_empty()) {
+            sink.rows(LevelZeroRows {
+                width: w,
+                first_row: first_row as u32,
+                normals: &s.band,
+                max_abs_slope,
+            });
+            s.band.clear();
+        }
+    };
     if w == 1 && h == 1 {
         let mut s = Scratch::<T>::default();
         let mut t = Tally::default();
-        let max_abs_slope = s.read(sampler, rows(0)?, 1, Some(&mut t));
+        let max_abs_slope = s.read(sampler, rows(0)?, 1, Some(&mut t), keep);
+        hand_over(&mut s, 0, max_abs_slope);
         return Some(FirstPass {
             level1: None,
             tallies: vec![t],
@@ -225,54 +273,67 @@ pub(crate) fn first_pass<'r, T: Real, S: Sample + 'r>(
     let half = (sw == 2 * dw).then(|| T::from_f64(0.5));
 
     let mut level1 = vec![[T::default(); 8]; dw * dh];
-    let bands: Vec<Option<(Vec<Tally>, CurlSums, f32)>> = level1
-        .par_chunks_mut(dw * BAND)
+    // Bands are handed out in row order, each to the next free thread (`par_bridge`): the rows
+    // arrive in that order from a streaming decoder. Splitting the range in halves instead
+    // would park one thread on the second half's rows until the decoder got there.
+    type Band = Option<(Vec<Tally>, CurlSums, f32)>;
+    let mut bands: Vec<(usize, Band)> = level1
+        .chunks_mut(dw * BAND)
         .enumerate()
+        .par_bridge()
         .map_init(Scratch::<T>::default, |s, (b, out)| {
-            let (oy0, oy1) = (b * BAND, (b * BAND + BAND).min(dh));
-            let (fine_lo, fine_hi) = (wy[oy0].0, last(oy1 - 1));
-            // The fine rows this band counts: those no earlier coarse row covers.
-            let own_lo = if oy0 == 0 { 0 } else { last(oy0 - 1) + 1 };
-            let mut tallies = Vec::with_capacity(fine_hi + 1 - own_lo);
-            let mut curl = CurlSums::default();
-            let mut have_above = false;
-            let mut max_abs_slope = 0.0f32;
-            if own_lo > 0 && fine_lo == own_lo {
-                // The curl pair (own_lo - 1, own_lo) needs the row above this band.
-                s.read(sampler, rows(own_lo - 1)?, sw, None);
-                std::mem::swap(&mut s.slopes, &mut s.above);
-                have_above = true;
-            }
-            for y in fine_lo..=fine_hi {
-                let px = rows(y)?;
-                if y >= own_lo {
-                    tallies.push(Tally::default());
-                    max_abs_slope = max_abs_slope.max(s.read(sampler, px, sw, tallies.last_mut()));
-                    if have_above {
-                        curl.add_rows(&s.above, &s.slopes);
-                    }
-                } else {
-                    s.read(sampler, px, sw, None);
+            let mut run = || -> Band {
+                let (oy0, oy1) = (b * BAND, (b * BAND + BAND).min(dh));
+                let (fine_lo, fine_hi) = (wy[oy0].0, last(oy1 - 1));
+                // The fine rows this band counts: those no earlier coarse row covers.
+                let own_lo = if oy0 == 0 { 0 } else { last(oy0 - 1) + 1 };
+                let mut tallies = Vec::with_capacity(fine_hi + 1 - own_lo);
+                let mut curl = CurlSums::default();
+                let mut have_above = false;
+                let mut max_abs_slope = 0.0f32;
+                // A band that failed midway (a lost row) leaves its rows behind.
+                s.band.clear();
+                if own_lo > 0 && fine_lo == own_lo {
+                    // The curl pair (own_lo - 1, own_lo) needs the row above this band.
+                    s.read(sampler, rows(own_lo - 1)?, sw, None, false);
+                    std::mem::swap(&mut s.slopes, &mut s.above);
+                    have_above = true;
                 }
-                std::mem::swap(&mut s.slopes, &mut s.above);
-                have_above = true;
-                for oy in oy0..oy1 {
-                    let (fy, wys) = &wy[oy];
-                    if y < *fy || y > last(oy) {
-                        continue;
+                for y in fine_lo..=fine_hi {
+                    let px = rows(y)?;
+                    if y >= own_lo {
+                        tallies.push(Tally::default());
+                        let m = s.read(sampler, px, sw, tallies.last_mut(), keep);
+                        max_abs_slope = max_abs_slope.max(m);
+                        if have_above {
+                            curl.add_rows(&s.above, &s.slopes);
+                        }
+                    } else {
+                        s.read(sampler, px, sw, None, false);
                     }
-                    let wyv = wys[y - fy];
-                    let acc = &mut out[(oy - oy0) * dw..(oy - oy0 + 1) * dw];
-                    add_row(acc, &s.moments, wyv, &wx, half, y == *fy);
+                    std::mem::swap(&mut s.slopes, &mut s.above);
+                    have_above = true;
+                    for oy in oy0..oy1 {
+                        let (fy, wys) = &wy[oy];
+                        if y < *fy || y > last(oy) {
+                            continue;
+                        }
+                        let wyv = wys[y - fy];
+                        let acc = &mut out[(oy - oy0) * dw..(oy - oy0 + 1) * dw];
+                        add_row(acc, &s.moments, wyv, &wx, half, y == *fy);
+                    }
                 }
-            }
-            Some((tallies, curl, max_abs_slope))
+                hand_over(s, own_lo, max_abs_slope);
+                Some((tallies, curl, max_abs_slope))
+            };
+            (b, run())
         })
         .collect();
+    bands.sort_unstable_by_key(|(b, _)| *b);
     let mut tallies = Vec::with_capacity(sh);
     let mut curl = CurlSums::default();
     let mut max_abs_slope = 0.0f32;
-    for band in bands {
+    for (_, band) in bands {
         let (t, c, m) = band?;
         tallies.extend(t);
         curl = curl.merge(c);

@@ -10,6 +10,9 @@ use lean_core::{Error, Result};
 use super::{LoadedTexture, Texture};
 use crate::atomic::Sink;
 
+mod level_zero;
+pub use level_zero::LevelZeroWriter;
+
 /// The DXGI format of a storage format.
 pub fn dxgi_format(format: StorageFormat) -> DxgiFormat {
     match format {
@@ -90,17 +93,40 @@ pub fn write_pair_streamed<W: Sink>(
     lean2: (&Path, &mut W),
     band_bytes: usize,
 ) -> Result<PackStats> {
+    let head = chain_header(packer)?;
+    let put = |(p, w): (&Path, &mut W)| w.write_all(&head).map_err(|e| Error::Io(e).with_path(p));
+    put((lean1.0, &mut *lean1.1))?;
+    put((lean2.0, &mut *lean2.1))?;
+    stream_levels(packer, 0, lean1, lean2, band_bytes)
+}
+
+/// The DDS header of a packer's chain.
+fn chain_header(packer: &Packer<'_>) -> Result<Vec<u8>> {
     let chain = packer.chain();
     let (w, h) = chain.level_dims(0);
-    let ((p1, w1), (p2, w2)) = (lean1, lean2);
     let (head, _) = header(w, h, chain.level_count(), packer.format())?;
+    debug_assert_eq!(head.len() as u64, HEADER_LEN);
+    Ok(head)
+}
+
+/// Bytes of the header before the first level: magic, `DDS_HEADER` and `DDS_HEADER_DXT10`.
+pub const HEADER_LEN: u64 = 4 + 124 + 20;
+
+/// Levels `first..` of [`write_pair_streamed`], appended to both writers.
+pub fn stream_levels<W: Sink>(
+    packer: &Packer<'_>,
+    first: usize,
+    lean1: (&Path, &mut W),
+    lean2: (&Path, &mut W),
+    band_bytes: usize,
+) -> Result<PackStats> {
+    let chain = packer.chain();
+    let ((p1, w1), (p2, w2)) = (lean1, lean2);
     let put = |p: &Path, w: &mut W, bytes: &[u8]| -> Result<()> {
         w.write_all(bytes).map_err(|e| Error::Io(e).with_path(p))
     };
-    put(p1, w1, &head)?;
-    put(p2, w2, &head)?;
     // Every (level, rows) band in file order.
-    let bands: Vec<(usize, std::ops::Range<u32>)> = (0..chain.level_count())
+    let bands: Vec<(usize, std::ops::Range<u32>)> = (first..chain.level_count())
         .flat_map(|k| {
             let rows = (band_bytes / packer.row_bytes(k)).max(1) as u32;
             let h = chain.level_dims(k).1;
@@ -113,8 +139,11 @@ pub fn write_pair_streamed<W: Sink>(
         buf.1.resize(n, 0);
         packer.pack_rows(*k, rows.clone(), &mut buf.0, &mut buf.1)
     };
+    let Some(band0) = bands.first() else {
+        return Ok(PackStats::default());
+    };
     let (mut cur, mut next) = Default::default();
-    let mut stats = pack(&bands[0], &mut cur);
+    let mut stats = pack(band0, &mut cur);
     for i in 0..bands.len() {
         let (written, packed) = rayon::join(
             || {

@@ -1,0 +1,143 @@
+//! Level 0 of a DDS pair written while the pass over level 0 decodes it: the writer is the
+//! pass's [`LevelZeroSink`]. Each band is packed on the thread that decoded it and written at
+//! its place in both files, in whatever order the bands finish; the headers and the coarser
+//! levels follow once the chain is filtered. Level 0 is three quarters of the pair, so most of
+//! the packing and the copying into the page cache overlaps the image decoder.
+
+use std::fs::File;
+use std::io::{BufWriter, Seek, SeekFrom, Write};
+use std::path::Path;
+use std::sync::Mutex;
+
+use lean_core::mip::{LevelZeroRows, LevelZeroSink};
+use lean_core::storage::{LevelZeroPacker, PackScratch, PackStats, Packer};
+use lean_core::{Error, Result};
+
+use super::{HEADER_LEN, chain_header, stream_levels};
+use crate::atomic::{start_writeback, write_all_at};
+
+/// Packs and writes level 0 of both textures as it is decoded (see the module docs).
+pub struct LevelZeroWriter<'a> {
+    packer: LevelZeroPacker,
+    files: [(&'a Path, &'a File); 2],
+    /// Band buffers, reused: fresh ones would be faulted in page by page for every band.
+    pool: Mutex<Vec<Band>>,
+    state: Mutex<State>,
+}
+
+#[derive(Default)]
+struct Band {
+    lean1: Vec<u8>,
+    lean2: Vec<u8>,
+    scratch: PackScratch,
+}
+
+#[derive(Default)]
+struct State {
+    stats: PackStats,
+    rows: u64,
+    /// The first write error.
+    error: Option<Error>,
+    /// A band beyond the format's range (the chain's packer refuses the map).
+    out_of_range: bool,
+}
+
+impl<'a> LevelZeroWriter<'a> {
+    /// A writer into two fresh files (staged temporaries), `packer` quantising.
+    pub fn new(
+        packer: LevelZeroPacker,
+        lean1: (&'a Path, &'a File),
+        lean2: (&'a Path, &'a File),
+    ) -> Self {
+        Self {
+            packer,
+            files: [lean1, lean2],
+            pool: Mutex::default(),
+            state: Mutex::default(),
+        }
+    }
+
+    /// After the pass: both headers and levels 1 and up (streamed as
+    /// [`super::write_pair_streamed`] streams them), and the whole pair's stats. The files then
+    /// hold [`super::write_pair_streamed`]'s bytes for `packer`, the chain's packer made with
+    /// the options of this writer's. Write errors of level 0 surface here.
+    pub fn finish(self, packer: &Packer<'_>, band_bytes: usize) -> Result<PackStats> {
+        let state = self.state.into_inner().unwrap_or_else(|e| e.into_inner());
+        if let Some(e) = state.error {
+            return Err(e);
+        }
+        let (w, h) = packer.chain().level_dims(0);
+        if state.out_of_range || state.rows != h as u64 || packer.format() != self.packer.format() {
+            return Err(Error::Unsupported(format!(
+                "level 0 was not written whole ({} of {h} rows)",
+                state.rows
+            )));
+        }
+        let head = chain_header(packer)?;
+        let end = HEADER_LEN + (self.packer.row_bytes(w) * h as usize) as u64;
+        let [(p1, f1), (p2, f2)] = self.files;
+        let open = |p: &Path, f: &'a File| -> Result<BufWriter<&'a File>> {
+            let io = |e| Error::Io(e).with_path(p);
+            write_all_at(f, &head, 0).map_err(io)?;
+            let mut f = f;
+            f.seek(SeekFrom::Start(end)).map_err(io)?;
+            Ok(BufWriter::with_capacity(1 << 20, f))
+        };
+        let (mut w1, mut w2) = (open(p1, f1)?, open(p2, f2)?);
+        let rest = stream_levels(packer, 1, (p1, &mut w1), (p2, &mut w2), band_bytes)?;
+        w1.flush().map_err(|e| Error::Io(e).with_path(p1))?;
+        w2.flush().map_err(|e| Error::Io(e).with_path(p2))?;
+        Ok(state.stats.merge(rest))
+    }
+
+    /// Pack and write one band; `Ok(None)` when it is beyond the format's range.
+    fn write_band(&self, rows: LevelZeroRows<'_>, band: &mut Band) -> Result<Option<PackStats>> {
+        let row_bytes = self.packer.row_bytes(rows.width);
+        let n = rows.normals.len() / rows.width as usize;
+        band.lean1.resize(n * row_bytes, 0);
+        band.lean2.resize(n * row_bytes, 0);
+        let Some(st) = self
+            .packer
+            .pack(rows, &mut band.lean1, &mut band.lean2, &mut band.scratch)
+        else {
+            return Ok(None);
+        };
+        let offset = HEADER_LEN + (rows.first_row as usize * row_bytes) as u64;
+        for ((p, f), bytes) in self.files.iter().zip([&band.lean1, &band.lean2]) {
+            let io = |e| Error::Io(e).with_path(p);
+            write_all_at(f, bytes, offset).map_err(io)?;
+            start_writeback(f, offset, bytes.len() as u64).map_err(io)?;
+        }
+        Ok(Some(st))
+    }
+}
+
+impl LevelZeroSink for LevelZeroWriter<'_> {
+    fn rows(&self, rows: LevelZeroRows<'_>) {
+        let lock = || self.state.lock().unwrap_or_else(|e| e.into_inner());
+        if lock().error.is_some() {
+            return;
+        }
+        let mut band = self
+            .pool
+            .lock()
+            .ok()
+            .and_then(|mut p| p.pop())
+            .unwrap_or_default();
+        let result = self.write_band(rows, &mut band);
+        if let Ok(mut pool) = self.pool.lock() {
+            pool.push(band);
+        }
+        let mut state = lock();
+        match result {
+            Ok(Some(st)) => {
+                state.stats = state.stats.merge(st);
+                state.rows += (rows.normals.len() / rows.width as usize) as u64;
+            }
+            Ok(None) => state.out_of_range = true,
+            Err(e) => {
+                state.error.get_or_insert(e);
+            }
+        }
+    }
+}
