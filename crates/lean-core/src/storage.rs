@@ -463,6 +463,7 @@ impl Quanta for HalfCodes {
 /// Make one texel's decoded covariance PSD by nudging the codes of M by whole quanta.
 /// `lin` holds the linear values `q` decodes to. Returns the covariance error against the
 /// float chain's value.
+#[inline(always)]
 fn fix_texel(c: &impl Quanta, lin: &[f64; 8], q: &mut [u32; 8], truth: &[f64; 3]) -> f64 {
     // B is never nudged: only M moves.
     let (bx, by) = (lin[BX], lin[BY]);

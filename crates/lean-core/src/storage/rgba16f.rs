@@ -50,6 +50,40 @@ impl Codec {
         s: &mut HalfScratch,
         st: &mut PackStats,
     ) {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("f16c") {
+            // SAFETY: the CPU has AVX2 and F16C (checked just above).
+            return unsafe { self.encode_half_row_avx2(row, out1, out2, s, st) };
+        }
+        self.encode_half_row_body::<Portable>(row, out1, out2, s, st)
+    }
+
+    /// [`Codec::encode_half_row_body`] compiled for AVX2 with F16C conversions inlined: the
+    /// same operations (no FMA contraction; F16C rounds to nearest even as `half` does), so
+    /// the same bits, on 256-bit registers. The fill (level 0's moments, the covariance of
+    /// the levels above) is compiled in too.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,f16c")]
+    fn encode_half_row_avx2(
+        &self,
+        row: LevelRow<'_>,
+        out1: &mut [u8],
+        out2: &mut [u8],
+        s: &mut HalfScratch,
+        st: &mut PackStats,
+    ) {
+        self.encode_half_row_body::<f16c::F16c>(row, out1, out2, s, st)
+    }
+
+    #[inline(always)]
+    fn encode_half_row_body<C: Convert>(
+        &self,
+        row: LevelRow<'_>,
+        out1: &mut [u8],
+        out2: &mut [u8],
+        s: &mut HalfScratch,
+        st: &mut PackStats,
+    ) {
         let n = row.len();
         let level_zero = matches!(row, LevelRow::Normals(_));
         for start in (0..n).step_by(BLOCK) {
@@ -57,7 +91,7 @@ impl Codec {
             let range = start..start + m;
             self.fill(row, range.clone(), s);
             let bytes = range.start * 8..range.end * 8;
-            encode_block(
+            encode_block::<C>(
                 m,
                 level_zero,
                 self.bv,
@@ -71,6 +105,7 @@ impl Codec {
 
     /// The values of texels `range` of `row`, channel-major into `s.t`, and (above level 0)
     /// their float covariance into `s.truth`.
+    #[inline(always)]
     fn fill(&self, row: LevelRow<'_>, range: std::ops::Range<usize>, s: &mut HalfScratch) {
         let m = range.len();
         s.t.resize(8 * m, 0.0);
@@ -121,41 +156,6 @@ impl Codec {
     }
 }
 
-/// Quantise a filled block of `m` texels into the two textures' bytes.
-fn encode_block(
-    m: usize,
-    level_zero: bool,
-    bv: f64,
-    out1: &mut [u8],
-    out2: &mut [u8],
-    s: &mut HalfScratch,
-    st: &mut PackStats,
-) {
-    #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("f16c") {
-        // SAFETY: the CPU has AVX2 and F16C (checked just above).
-        return unsafe { encode_block_avx2(m, level_zero, bv, out1, out2, s, st) };
-    }
-    encode_block_body::<Portable>(m, level_zero, bv, out1, out2, s, st)
-}
-
-/// [`encode_block_body`] compiled for AVX2 with F16C conversions inlined: the same
-/// operations (no FMA contraction; F16C rounds to nearest even as `half` does), so the same
-/// bits, on 256-bit registers.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,f16c")]
-fn encode_block_avx2(
-    m: usize,
-    level_zero: bool,
-    bv: f64,
-    out1: &mut [u8],
-    out2: &mut [u8],
-    s: &mut HalfScratch,
-    st: &mut PackStats,
-) {
-    encode_block_body::<f16c::F16c>(m, level_zero, bv, out1, out2, s, st)
-}
-
 /// Half conversions of whole slices (of equal length).
 trait Convert {
     fn to_half(src: &[f32], dst: &mut [f16]);
@@ -193,7 +193,7 @@ mod f16c {
             let mut s = src.chunks_exact(8);
             let mut d = dst.chunks_exact_mut(8);
             for (s, d) in (&mut s).zip(&mut d) {
-                // SAFETY: only reached from `encode_block_avx2`, compiled with F16C and AVX2
+                // SAFETY: only reached from `encode_half_row_avx2`, compiled with F16C and AVX2
                 // (which its caller checked); both chunks hold exactly 8 values.
                 unsafe {
                     let h =
@@ -225,8 +225,9 @@ mod f16c {
     }
 }
 
+/// Quantise a filled block of `m` texels into the two textures' bytes.
 #[inline(always)]
-fn encode_block_body<C: Convert>(
+fn encode_block<C: Convert>(
     m: usize,
     level_zero: bool,
     bv: f64,
@@ -450,11 +451,18 @@ fn decode_m<C: Convert>(h: &[f16], d: &mut [f32], m: usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mip::Precision;
+    use crate::storage::StorageFormat;
+    use glam::Vec3;
 
-    /// A block of texels as the packer fills it: level-0 moments of random unit normals up to
-    /// grazing, or (above level 0) random means with a random spread, and their float
-    /// covariance.
-    fn block(m: usize, level_zero: bool, seed: u64) -> HalfScratch {
+    /// A row as the packer reads it: level-0 unit normals up to grazing (slopes to 12), or
+    /// (above level 0) moments of random means with a random spread.
+    enum Row {
+        Normals(Vec<Vec3>),
+        Moments(Vec<[f32; 8]>),
+    }
+
+    fn row(n: usize, level_zero: bool, seed: u64) -> Row {
         let mut state = seed | 1;
         let mut rnd = move || {
             state ^= state << 13;
@@ -462,75 +470,87 @@ mod tests {
             state ^= state << 17;
             (state >> 11) as f64 / (1u64 << 53) as f64
         };
-        let mut s = HalfScratch::default();
-        s.t.resize(8 * m, 0.0);
-        for i in 0..m {
+        let mut texel = || {
             let (bx, by) = ((rnd() - 0.5) * 24.0, (rnd() - 0.5) * 24.0);
-            let (sx, sy, c) = if level_zero {
-                (0.0, 0.0, 0.0)
-            } else {
-                let (sx, sy) = (rnd() * 4.0, rnd() * 4.0);
-                (sx, sy, (rnd() - 0.5) * 2.0 * (sx * sy).sqrt())
-            };
-            let n = glam::DVec3::new(-bx, -by, 1.0).normalize();
-            let v = [
-                n.x,
-                n.y,
-                n.z,
-                bx * by + c,
-                bx,
-                by,
-                bx * bx + sx,
-                by * by + sy,
-            ];
-            for (ch, x) in v.into_iter().enumerate() {
-                s.t[ch * m + i] = x as f32;
-            }
-            if !level_zero {
-                s.truth.push([sx, sy, c]);
-            }
+            let (sx, sy) = (rnd() * 4.0, rnd() * 4.0);
+            let c = (rnd() - 0.5) * 2.0 * (sx * sy).sqrt();
+            (bx, by, sx, sy, c)
+        };
+        if level_zero {
+            Row::Normals(
+                (0..n)
+                    .map(|_| {
+                        let (bx, by, ..) = texel();
+                        Vec3::new(bx as f32, by as f32, 1.0).normalize()
+                    })
+                    .collect(),
+            )
+        } else {
+            Row::Moments(
+                (0..n)
+                    .map(|_| {
+                        let (bx, by, sx, sy, c) = texel();
+                        let n = glam::DVec3::new(-bx, -by, 1.0).normalize();
+                        [
+                            n.x,
+                            n.y,
+                            n.z,
+                            bx * by + c,
+                            bx,
+                            by,
+                            bx * bx + sx,
+                            by * by + sy,
+                        ]
+                        .map(|v| v as f32)
+                    })
+                    .collect(),
+            )
         }
-        s
     }
 
-    /// The AVX2 + F16C build of the block encoder gives the portable build's bytes and
-    /// counts, for full and partial blocks (a remainder of the 8-wide conversions).
+    /// The AVX2 + F16C build of the row encoder (fill included) gives the portable build's
+    /// bytes and counts, for rows of whole and partial blocks (and remainders of the 8-wide
+    /// conversions), at level 0 and above, with and without a base variance.
     #[test]
     fn the_f16c_encoder_matches_the_portable_one() {
         #[cfg(target_arch = "x86_64")]
         if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("f16c") {
             let mut fixes = 0;
-            for (m, level_zero, seed) in [
-                (512, true, 1),
-                (512, false, 2),
-                (37, true, 3),
-                (5, false, 4),
+            for (n, level_zero, seed, bv) in [
+                (512, true, 1, 0.0),
+                (512, false, 2, 0.0),
+                (1100, true, 3, 1.0 / 64.0),
+                (1100, false, 4, 1.0 / 64.0),
+                (37, true, 5, 0.0),
+                (5, false, 6, 0.0),
             ] {
-                let s0 = block(m, level_zero, seed);
+                let codec = Codec::new(StorageFormat::Rgba16F, 1.0, bv, Precision::F32);
+                let r = row(n, level_zero, seed);
+                let level = match &r {
+                    Row::Normals(v) => LevelRow::Normals(v),
+                    Row::Moments(v) => LevelRow::F32(v),
+                };
                 let run = |avx: bool| {
-                    let mut s = s0.clone();
-                    let (mut o1, mut o2) = (vec![0u8; 8 * m], vec![0u8; 8 * m]);
+                    let mut s = HalfScratch::default();
+                    let (mut o1, mut o2) = (vec![0u8; 8 * n], vec![0u8; 8 * n]);
                     let mut st = PackStats::default();
                     if avx {
                         // SAFETY: the features were checked above.
                         unsafe {
-                            encode_block_avx2(m, level_zero, 0.0, &mut o1, &mut o2, &mut s, &mut st)
+                            codec.encode_half_row_avx2(level, &mut o1, &mut o2, &mut s, &mut st)
                         };
                     } else {
-                        encode_block_body::<Portable>(
-                            m, level_zero, 0.0, &mut o1, &mut o2, &mut s, &mut st,
+                        codec.encode_half_row_body::<Portable>(
+                            level, &mut o1, &mut o2, &mut s, &mut st,
                         );
                     }
                     (o1, o2, st)
                 };
                 let (a, b) = (run(false), run(true));
-                assert_eq!(a, b, "block of {m}, level zero {level_zero}");
+                assert_eq!(a, b, "row of {n}, level zero {level_zero}");
                 fixes += a.2.psd_fixes;
             }
-            assert!(
-                fixes > 100,
-                "the blocks exercise the repair ({fixes} texels)"
-            );
+            assert!(fixes > 100, "the rows exercise the repair ({fixes} texels)");
             return;
         }
         eprintln!(
