@@ -1,12 +1,14 @@
 //! The first filter step fused with decoding: one pass over the image's rows yields MIP level 1,
-//! the decode's counts and the curl test's sums for level 0, so level 0 (the largest level by
-//! far) is read once before packing.
+//! the decode's counts and the curl test's sums for level 0, and hands the decoded rows to a
+//! [`LevelZeroSink`] (a bake packs and writes them there), so level 0 (the largest level by
+//! far) is decoded once.
 //!
-//! Coarse rows go in bands, one band per task. A band reads its fine rows once, in order, and
-//! adds each into the coarse rows it covers, so every coarse texel sums its fine texels in the
-//! order [`super::LeanChain::from_normals`] does (rows, then columns): the two give the same
-//! bits. Every fine row is counted by the band that owns it (the first one to cover it), so
-//! the counts, summed in row order, are those of [`crate::normal::decode_normals`].
+//! Coarse rows go in bands, one band per task, handed out in row order. A band reads its fine
+//! rows once, in order, and adds each into the coarse rows it covers, so every coarse texel
+//! sums its fine texels in the order [`super::LeanChain::from_normals`] does (rows, then
+//! columns): the two give the same bits. Every fine row is counted by the band that owns it
+//! (the first one to cover it), so the counts, summed in row order, are those of
+//! [`crate::normal::decode_normals`].
 
 use glam::Vec3;
 use rayon::prelude::*;
