@@ -1,16 +1,60 @@
 //! Decode + validate + bake arbitrary bytes the way `leanbake` does (an 8-bit PNG streamed
 //! into the pass over level 0, anything else decoded whole first): nothing may panic or hang,
-//! whatever decodes must pack to finite values, and a streamed PNG must give the counts of the
-//! whole-image path. `cargo fuzz run decode_bake` (nightly, or RUSTC_BOOTSTRAP=1).
+//! whatever decodes must pack to finite values, a streamed PNG must give the counts of the
+//! whole-image path, and level 0 packed during the pass (as the bake writes it) must hold the
+//! bytes of the chain's packer. `cargo fuzz run decode_bake` (nightly, or RUSTC_BOOTSTRAP=1).
 #![no_main]
 
 use std::path::Path;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
 
-use lean_core::mip::{EdgeMode, LeanChain, Precision};
+use lean_core::mip::{EdgeMode, LeanChain, LevelZeroRows, LevelZeroSink, Precision};
 use lean_core::normal::DecodeOptions;
-use lean_core::storage::{PackOptions, StorageFormat};
+use lean_core::storage::{LevelZeroPacker, PackOptions, PackScratch, StorageFormat};
 use lean_core::validate::{self, CheckOptions};
 use libfuzzer_sys::fuzz_target;
+
+/// Packs level 0 in RGBA16F as the bake's writer does, keeping the bands.
+struct Early {
+    packer: LevelZeroPacker,
+    bands: Mutex<Vec<(u32, Vec<u8>, Vec<u8>)>>,
+    refused: AtomicBool,
+}
+
+impl Early {
+    fn new() -> Self {
+        let packer = StorageFormat::Rgba16F
+            .level_zero_packer(&PackOptions::default(), Precision::F32)
+            .unwrap()
+            .expect("a float format packs early");
+        Self {
+            packer,
+            bands: Mutex::default(),
+            refused: AtomicBool::new(false),
+        }
+    }
+
+    /// Level 0 of both textures, the bands in row order.
+    fn level0(self) -> (Vec<u8>, Vec<u8>) {
+        let mut bands = self.bands.into_inner().unwrap();
+        bands.sort_by_key(|b| b.0);
+        let a = bands.iter().flat_map(|b| b.1.iter().copied()).collect();
+        let b = bands.iter().flat_map(|b| b.2.iter().copied()).collect();
+        (a, b)
+    }
+}
+
+impl LevelZeroSink for Early {
+    fn rows(&self, r: LevelZeroRows<'_>) {
+        let n = self.packer.row_bytes(r.width) * (r.normals.len() / r.width as usize);
+        let (mut a, mut b) = (vec![0; n], vec![0; n]);
+        match self.packer.pack(r, &mut a, &mut b, &mut PackScratch::default()) {
+            Some(_) => self.bands.lock().unwrap().push((r.first_row, a, b)),
+            None => self.refused.store(true, Ordering::Relaxed),
+        }
+    }
+}
 
 fuzz_target!(|data: &[u8]| {
     // The first byte picks the extension the decoder falls back on (TGA has no signature).
@@ -20,10 +64,12 @@ fuzz_target!(|data: &[u8]| {
     };
     let path = Path::new(name);
     let decode = DecodeOptions::default();
+    let (streamed_early, whole_early) = (Early::new(), Early::new());
     let (_, raw, first) = lean_core::input::decode_streaming(bytes, path, |_| (), |header, rows| {
         // Keep iterations fast; size limits are the decoders' business.
-        (header.texels() <= 1 << 20)
-            .then(|| LeanChain::decode_rows(header, &decode, Precision::F32, None, rows))
+        (header.texels() <= 1 << 20).then(|| {
+            LeanChain::decode_rows(header, &decode, Precision::F32, Some(&streamed_early), rows)
+        })
     });
     let Ok(raw) = raw else { return };
     if raw.texels() > 1 << 20 {
@@ -34,10 +80,16 @@ fuzz_target!(|data: &[u8]| {
     let whole = lean_core::input::decode(bytes, path)
         .ok()
         .and_then(|w| LeanChain::decode(w, &decode, EdgeMode::Wrap, Precision::F32).ok());
-    let (chain, stats) = match first {
-        Some(Some(Ok(Some(first)))) => first.into_chain(raw.clone(), EdgeMode::Wrap),
-        _ => match LeanChain::decode(raw.clone(), &decode, EdgeMode::Wrap, Precision::F32) {
-            Ok(c) => c,
+    let ((chain, stats), early) = match first {
+        Some(Some(Ok(Some(first)))) => (first.into_chain(raw.clone(), EdgeMode::Wrap), streamed_early),
+        _ => match LeanChain::decode_with(
+            raw.clone(),
+            &decode,
+            EdgeMode::Wrap,
+            Precision::F32,
+            Some(&whole_early),
+        ) {
+            Ok(c) => (c, whole_early),
             Err(_) => return,
         },
     };
@@ -46,6 +98,15 @@ fuzz_target!(|data: &[u8]| {
     }
     assert!(chain.normals().data().iter().all(|n| n.is_finite() && n.z > 0.0));
     let _ = validate::check_normals(&raw, &chain, &stats, &opts);
+    let refused = early.refused.load(Ordering::Relaxed);
+    match StorageFormat::Rgba16F.pack_chain(&chain, &PackOptions::default()) {
+        Ok(p) => {
+            assert!(!refused, "level 0 refused early but not by the chain's packer");
+            let level0 = early.level0();
+            assert!(level0 == (p.levels[0].lean1.clone(), p.levels[0].lean2.clone()), "level 0 packed early differs");
+        }
+        Err(_) => assert!(refused, "the chain's packer refused a map packed early"),
+    }
     for f in [StorageFormat::Rgba16F, StorageFormat::Rgba8Unorm] {
         if let Ok(p) = f.pack_chain(&chain, &PackOptions::default()) {
             for l in &p.levels {

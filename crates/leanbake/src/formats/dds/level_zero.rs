@@ -141,3 +141,69 @@ impl LevelZeroSink for LevelZeroWriter<'_> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use lean_core::input::{RawImage, Samples, SourceInfo};
+    use lean_core::mip::{EdgeMode, LeanChain, Precision};
+    use lean_core::normal::DecodeOptions;
+    use lean_core::storage::{PackOptions, StorageFormat};
+
+    /// A write that fails while the pass runs (here: a file opened read-only) is kept and
+    /// reported by `finish`, naming the file; the other file's bands do not hide it.
+    #[test]
+    fn a_failed_level_zero_write_surfaces_in_finish_naming_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b) = (dir.path().join("a.dds"), dir.path().join("b.dds"));
+        std::fs::write(&a, b"").unwrap();
+        std::fs::write(&b, b"").unwrap();
+        let fa = File::open(&a).unwrap();
+        let fb = File::options().write(true).open(&b).unwrap();
+        let opts = PackOptions::default();
+        let early = StorageFormat::Rgba16F
+            .level_zero_packer(&opts, Precision::F32)
+            .unwrap()
+            .unwrap();
+        let writer = LevelZeroWriter::new(early, (&a, &fa), (&b, &fb));
+        let (w, h) = (40u32, 37u32);
+        let raw = RawImage {
+            width: w,
+            height: h,
+            channels: 3,
+            channel_names: Vec::new(),
+            samples: Samples::U8(
+                (0..w * h)
+                    .flat_map(|i| [(i * 7 % 256) as u8, (i * 13 % 256) as u8, 230])
+                    .collect(),
+            ),
+            info: SourceInfo {
+                container: "png",
+                bit_depth: 8,
+                ..SourceInfo::default()
+            },
+        };
+        let (chain, _) = LeanChain::decode_with(
+            raw,
+            &DecodeOptions::default(),
+            EdgeMode::Wrap,
+            Precision::F32,
+            Some(&writer),
+        )
+        .unwrap();
+        let kept = writer
+            .state
+            .lock()
+            .unwrap()
+            .error
+            .as_ref()
+            .map(|e| e.to_string());
+        assert!(
+            kept.is_some_and(|e| e.contains("a.dds")),
+            "the pass's write error is kept"
+        );
+        let packer = StorageFormat::Rgba16F.packer(&chain, &opts).unwrap();
+        let err = writer.finish(&packer, 1 << 20).unwrap_err();
+        assert!(err.to_string().contains("a.dds"), "{err}");
+    }
+}
