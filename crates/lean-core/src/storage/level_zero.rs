@@ -8,7 +8,7 @@
 //! slope, known only once every row is decoded.
 
 use super::{Codec, PackOptions, PackStats, RowScratch, StorageFormat, check_base_variance};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::mip::{LevelRow, LevelZeroRows, Precision};
 
 /// Quantises level-0 rows exactly as [`super::Packer`] does for the chain of the same map,
@@ -32,21 +32,12 @@ impl StorageFormat {
         precision: Precision,
     ) -> Result<Option<LevelZeroPacker>> {
         let bv = check_base_variance(opts)?;
-        let sc = match (self.is_float(), opts.scale) {
-            (true, None | Some(1.0)) => 1.0,
-            (true, Some(s)) => {
-                return Err(Error::Parameter(format!(
-                    "--scale {s}: float formats store moments unscaled (sc = 1)"
-                )));
-            }
-            (false, Some(s)) if s.is_finite() && s > 0.0 => s,
-            (false, Some(s)) => {
-                return Err(Error::Parameter(format!(
-                    "--scale {s} must be a positive number"
-                )));
-            }
-            (false, None) => return Ok(None),
-        };
+        if !self.is_float() && opts.scale.is_none() {
+            return Ok(None);
+        }
+        // What can be checked without the map, with the chain packer's own messages; the
+        // slopes are checked band by band.
+        let sc = self.scale_for(0.0, opts.scale, bv)?;
         Ok(Some(LevelZeroPacker {
             codec: Codec::new(self, sc, bv, precision),
             scale: opts.scale,
