@@ -166,7 +166,8 @@ fn streamable_png(bytes: &[u8]) -> Option<(RawImage, PngReader<'_>)> {
         png::ColorType::Rgba => 4,
         _ => return None,
     };
-    let budget = 512u64 << 20; // the `image` crate's default allocation limit
+    // The budget the `image` crate gives the other formats (its default allocation limit).
+    let budget = image::Limits::default().max_alloc.unwrap_or(u64::MAX);
     let size = info.width as u64 * info.height as u64 * channels as u64;
     if info.interlaced
         || depth != png::BitDepth::Eight

@@ -11,6 +11,9 @@ use lean_core::{Error, Result};
 
 static COUNTER: AtomicU64 = AtomicU64::new(0);
 
+/// Buffer of every staged file's writer.
+pub const WRITE_BUFFER: usize = 1 << 20;
+
 /// Marker in every temporary file name (the watcher ignores such files).
 pub const TEMP_MARKER: &str = ".leanbake-tmp";
 
@@ -135,7 +138,10 @@ impl Staged {
     }
 
     fn create(&mut self, dest: &Path) -> Result<BufWriter<File>> {
-        Ok(BufWriter::with_capacity(1 << 20, self.create_file(dest)?))
+        Ok(BufWriter::with_capacity(
+            WRITE_BUFFER,
+            self.create_file(dest)?,
+        ))
     }
 
     /// Create the temporary for `dest` and register it (so Drop removes it if anything fails

@@ -94,10 +94,14 @@ pub fn write_pair_streamed<W: Sink>(
     band_bytes: usize,
 ) -> Result<PackStats> {
     let head = chain_header(packer)?;
-    let put = |(p, w): (&Path, &mut W)| w.write_all(&head).map_err(|e| Error::Io(e).with_path(p));
-    put((lean1.0, &mut *lean1.1))?;
-    put((lean2.0, &mut *lean2.1))?;
+    put(lean1.0, &mut *lean1.1, &head)?;
+    put(lean2.0, &mut *lean2.1, &head)?;
     stream_levels(packer, 0, lean1, lean2, band_bytes)
+}
+
+/// Write `bytes` to `w`; an error names `path`, the file `w` writes.
+fn put(path: &Path, w: &mut impl Write, bytes: &[u8]) -> Result<()> {
+    w.write_all(bytes).map_err(|e| Error::Io(e).with_path(path))
 }
 
 /// The DDS header of a packer's chain.
@@ -122,9 +126,6 @@ pub fn stream_levels<W: Sink>(
 ) -> Result<PackStats> {
     let chain = packer.chain();
     let ((p1, w1), (p2, w2)) = (lean1, lean2);
-    let put = |p: &Path, w: &mut W, bytes: &[u8]| -> Result<()> {
-        w.write_all(bytes).map_err(|e| Error::Io(e).with_path(p))
-    };
     // Every (level, rows) band in file order.
     let bands: Vec<(usize, std::ops::Range<u32>)> = (first..chain.level_count())
         .flat_map(|k| {

@@ -14,7 +14,7 @@ use lean_core::storage::{LevelZeroPacker, PackScratch, PackStats, Packer};
 use lean_core::{Error, Result};
 
 use super::{HEADER_LEN, chain_header, stream_levels};
-use crate::atomic::{start_writeback, write_all_at};
+use crate::atomic::{WRITE_BUFFER, start_writeback, write_all_at};
 
 /// Packs and writes level 0 of both textures as it is decoded (see the module docs).
 pub struct LevelZeroWriter<'a> {
@@ -81,7 +81,7 @@ impl<'a> LevelZeroWriter<'a> {
             write_all_at(f, &head, 0).map_err(io)?;
             let mut f = f;
             f.seek(SeekFrom::Start(end)).map_err(io)?;
-            Ok(BufWriter::with_capacity(1 << 20, f))
+            Ok(BufWriter::with_capacity(WRITE_BUFFER, f))
         };
         let (mut w1, mut w2) = (open(p1, f1)?, open(p2, f2)?);
         let rest = stream_levels(packer, 1, (p1, &mut w1), (p2, &mut w2), band_bytes)?;
@@ -203,7 +203,9 @@ mod tests {
             "the pass's write error is kept"
         );
         let packer = StorageFormat::Rgba16F.packer(&chain, &opts).unwrap();
-        let err = writer.finish(&packer, 1 << 20).unwrap_err();
+        let err = writer
+            .finish(&packer, crate::formats::dds::BAND_BYTES)
+            .unwrap_err();
         assert!(err.to_string().contains("a.dds"), "{err}");
     }
 }
