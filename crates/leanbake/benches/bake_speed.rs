@@ -4,9 +4,10 @@
 //! run: decode only (read + PNG decode), write only (the bytes of two RGBA16F DDS files with
 //! full chains, already in memory, written as the bake writes them: band by band, writeback
 //! started after each band, renamed over the previous pair), and the full bake (`bake_file`),
-//! so the cost of the LEAN work itself is `full - decode - write`. It also times ImageMagick's DDS export of the same
-//! file when a real `convert` is on PATH, and the peak resident memory of a full 4096^2 bake
-//! in a child process. Prints a Markdown table (docs/BENCHMARKS.md quotes it).
+//! so the cost of the LEAN work itself is `full - decode - write`. It also times
+//! ImageMagick's DDS export of the same file when a real `convert` is on PATH, and the peak
+//! resident memory of a full 4096^2 bake in a child process. Prints a Markdown table
+//! (docs/BENCHMARKS.md quotes it).
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -153,7 +154,7 @@ fn stages(png: &Path) {
     for (name, ms) in [
         ("read + PNG decode (whole image)", load),
         (
-            "read + PNG decode streamed, with the level-0 pass",
+            "read + PNG decode streamed, with the level-0 pass (no packing)",
             streamed,
         ),
         ("level-0 pass alone (decode, count, level 1, curl)", level0),
