@@ -9,43 +9,47 @@ use std::path::Path;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use lean_core::mip::{EdgeMode, LeanChain, LevelZeroRows, LevelZeroSink, Precision};
+use lean_core::mip::{EdgeMode, LeanChain, LevelOneRows, LevelZeroRows, PassSink, Precision};
 use lean_core::normal::DecodeOptions;
-use lean_core::storage::{LevelZeroPacker, PackOptions, PackScratch, StorageFormat};
+use lean_core::storage::{EarlyPacker, PackOptions, PackScratch, StorageFormat};
 use lean_core::validate::{self, CheckOptions};
 use libfuzzer_sys::fuzz_target;
 
-/// Packs level 0 in RGBA16F as the bake's writer does, keeping the bands.
+/// Packs levels 0 and 1 in RGBA16F as the bake's writer does, keeping the bands.
 struct Early {
-    packer: LevelZeroPacker,
+    packer: EarlyPacker,
     bands: Mutex<Vec<(u32, Vec<u8>, Vec<u8>)>>,
+    level1: Mutex<Vec<(u32, Vec<u8>, Vec<u8>)>>,
     refused: AtomicBool,
 }
 
 impl Early {
     fn new() -> Self {
         let packer = StorageFormat::Rgba16F
-            .level_zero_packer(&PackOptions::default(), Precision::F32)
+            .early_packer(&PackOptions::default(), Precision::F32)
             .unwrap()
             .expect("a float format packs early");
         Self {
             packer,
             bands: Mutex::default(),
+            level1: Mutex::default(),
             refused: AtomicBool::new(false),
         }
     }
 
-    /// Level 0 of both textures, the bands in row order.
-    fn level0(self) -> (Vec<u8>, Vec<u8>) {
-        let mut bands = self.bands.into_inner().unwrap();
-        bands.sort_by_key(|b| b.0);
-        let a = bands.iter().flat_map(|b| b.1.iter().copied()).collect();
-        let b = bands.iter().flat_map(|b| b.2.iter().copied()).collect();
-        (a, b)
+    /// Levels 0 and 1 of both textures, the bands in row order.
+    fn levels(self) -> [(Vec<u8>, Vec<u8>); 2] {
+        [self.bands, self.level1].map(|bands| {
+            let mut bands = bands.into_inner().unwrap();
+            bands.sort_by_key(|b| b.0);
+            let a = bands.iter().flat_map(|b| b.1.iter().copied()).collect();
+            let b = bands.iter().flat_map(|b| b.2.iter().copied()).collect();
+            (a, b)
+        })
     }
 }
 
-impl LevelZeroSink for Early {
+impl PassSink for Early {
     fn rows(&self, r: LevelZeroRows<'_>) {
         let n = self.packer.row_bytes(r.width) * (r.normals.len() / r.width as usize);
         let (mut a, mut b) = (vec![0; n], vec![0; n]);
@@ -53,6 +57,17 @@ impl LevelZeroSink for Early {
             Some(_) => self.bands.lock().unwrap().push((r.first_row, a, b)),
             None => self.refused.store(true, Ordering::Relaxed),
         }
+    }
+
+    fn takes_level_one(&self) -> bool {
+        true
+    }
+
+    fn level_one(&self, r: LevelOneRows<'_>) {
+        let n = self.packer.row_bytes(r.width) * (r.moments.len() / r.width as usize);
+        let (mut a, mut b) = (vec![0; n], vec![0; n]);
+        self.packer.pack_level_one(r, &mut a, &mut b, &mut PackScratch::default());
+        self.level1.lock().unwrap().push((r.first_row, a, b));
     }
 }
 
@@ -97,18 +112,39 @@ fuzz_target!(|data: &[u8]| {
         assert_eq!(&stats, whole_stats, "streamed and whole-image decodes disagree");
     }
     assert!(chain.normals().data().iter().all(|n| n.is_finite() && n.z > 0.0));
-    let _ = validate::check_normals(&raw, &chain, &stats, &opts);
+    // The same map with every level kept: what the sink took must not change a thing.
+    let (kept, _) = LeanChain::decode(raw.clone(), &decode, EdgeMode::Wrap, Precision::F32).unwrap();
+    assert_eq!(
+        validate::check_normals(&raw, &chain, &stats, &opts),
+        validate::check_normals(&raw, &kept, &stats, &opts),
+        "findings differ where level 1 went to the sink"
+    );
+    let handed = chain.level_count() > 1 && !chain.level_stored(1);
     let refused = early.refused.load(Ordering::Relaxed);
-    match StorageFormat::Rgba16F.pack_chain(&chain, &PackOptions::default()) {
+    match StorageFormat::Rgba16F.pack_chain(&kept, &PackOptions::default()) {
         Ok(p) => {
             assert!(!refused, "level 0 refused early but not by the chain's packer");
-            let level0 = early.level0();
-            assert!(level0 == (p.levels[0].lean1.clone(), p.levels[0].lean2.clone()), "level 0 packed early differs");
+            let levels = early.levels();
+            let level = |k: usize| (p.levels[k].lean1.clone(), p.levels[k].lean2.clone());
+            assert!(levels[0] == level(0), "level 0 packed early differs");
+            if handed {
+                assert!(levels[1] == level(1), "level 1 packed early differs");
+            } else {
+                assert!(levels[1].0.is_empty(), "level 1 handed over but kept");
+            }
+            let packer = StorageFormat::Rgba16F.packer(&chain, &PackOptions::default()).unwrap();
+            for k in 2..p.levels.len() {
+                let (w, h) = chain.level_dims(k);
+                let n = packer.row_bytes(k) * h as usize;
+                let (mut a, mut b) = (vec![0; n], vec![0; n]);
+                packer.pack_rows(k, 0..h, &mut a, &mut b);
+                assert!((a, b) == level(k), "level {k} ({w}x{h}) differs where level 1 was handed over");
+            }
         }
         Err(_) => assert!(refused, "the chain's packer refused a map packed early"),
     }
     for f in [StorageFormat::Rgba16F, StorageFormat::Rgba8Unorm] {
-        if let Ok(p) = f.pack_chain(&chain, &PackOptions::default()) {
+        if let Ok(p) = f.pack_chain(&kept, &PackOptions::default()) {
             for l in &p.levels {
                 for t in f.decode_level(p.scale, &l.lean1, &l.lean2) {
                     assert!(t.to_array().iter().all(|v| v.is_finite()));

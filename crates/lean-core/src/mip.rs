@@ -23,8 +23,9 @@ use crate::moments::{LeanTexel, Real, moments_of};
 use crate::normal::{DecodeOptions, DecodeStats, NormalMap, Sample, Sampler, Tally};
 
 mod level_one;
-pub use level_one::{CurlSums, LevelZeroRows, LevelZeroSink};
-use level_one::{FirstPass, first_pass};
+pub(crate) use level_one::{CURL_BAND, spread_sum};
+pub use level_one::{CurlSums, LevelOneRows, LevelZeroRows, PassSink};
+use level_one::{FirstPass, LevelSummary, first_pass};
 
 /// What lies beyond a texture's edge.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
@@ -109,6 +110,15 @@ impl LevelRow<'_> {
 enum LevelData {
     F32(Vec<[f32; 8]>),
     F64(Vec<[f64; 8]>),
+    /// Handed to a [`PassSink`] by the pass that filtered it, and not kept.
+    Handed,
+}
+
+/// The panic of reading a level that was handed to a sink.
+fn not_kept(k: usize) -> ! {
+    panic!(
+        "MIP level {k} was handed to the pass's sink and is not kept (see LeanChain::level_stored)"
+    )
 }
 
 struct Level {
@@ -125,6 +135,8 @@ pub struct LeanChain {
     precision: Precision,
     /// The curl test's sums over level 0, when the chain was built by [`LeanChain::decode`].
     level0_curl: Option<CurlSums>,
+    /// What validation reads of level 1 where the pass handed level 1 to its sink.
+    level1_summary: Option<LevelSummary>,
 }
 
 impl LeanChain {
@@ -150,7 +162,7 @@ impl LeanChain {
                 data,
             });
         }
-        Self::finish(normals, upper, edge, precision, None)
+        Self::finish(normals, upper, edge, precision, None, None)
     }
 
     /// Decode `raw` into normals and filter the chain, reading the image once before
@@ -173,7 +185,7 @@ impl LeanChain {
         opts: &DecodeOptions,
         edge: EdgeMode,
         precision: Precision,
-        sink: Option<&dyn LevelZeroSink>,
+        sink: Option<&dyn PassSink>,
     ) -> Result<(Self, DecodeStats)> {
         let sampler = Sampler::new(&raw, opts)?;
         let n = raw.width as usize * sampler.channels();
@@ -199,7 +211,7 @@ impl LeanChain {
         header: &RawImage,
         opts: &DecodeOptions,
         precision: Precision,
-        sink: Option<&dyn LevelZeroSink>,
+        sink: Option<&dyn PassSink>,
         rows: &(dyn Fn(usize) -> Option<&'r [u8]> + Sync),
     ) -> Result<Option<LevelOne>> {
         let sampler = Sampler::new(header, opts)?;
@@ -210,13 +222,17 @@ impl LeanChain {
         sampler: &Sampler,
         raw: &RawImage,
         precision: Precision,
-        sink: Option<&dyn LevelZeroSink>,
+        sink: Option<&dyn PassSink>,
         rows: &(dyn Fn(usize) -> Option<&'r [S]> + Sync),
     ) -> Option<LevelOne> {
         let (w, h) = (raw.width, raw.height);
         let pass = match precision {
-            Precision::F32 => Pass::F32(first_pass(sampler, w, h, rows, sink)?),
-            Precision::F64 => Pass::F64(first_pass(sampler, w, h, rows, sink)?),
+            Precision::F32 => {
+                Pass::F32(first_pass(sampler, w, h, rows, sink, |r| LevelRow::F32(r))?)
+            }
+            Precision::F64 => {
+                Pass::F64(first_pass(sampler, w, h, rows, sink, |r| LevelRow::F64(r))?)
+            }
         };
         Some(LevelOne {
             sampler: sampler.clone(),
@@ -232,6 +248,7 @@ impl LeanChain {
         edge: EdgeMode,
         precision: Precision,
         level0_curl: Option<CurlSums>,
+        level1_summary: Option<LevelSummary>,
     ) -> Self {
         let (w, h) = (normals.width(), normals.height());
         for k in upper.len() as u32 + 1..level_count(w, h) {
@@ -244,6 +261,7 @@ impl LeanChain {
                 LevelData::F64(src) => {
                     LevelData::F64(downsample(sw, sh, dw, dh, &Stored(src, sw as usize)))
                 }
+                LevelData::Handed => unreachable!("the level above a handed level is kept"),
             };
             upper.push(Level {
                 width: dw,
@@ -257,13 +275,39 @@ impl LeanChain {
             edge,
             precision,
             level0_curl,
+            level1_summary,
         }
     }
 
-    /// The curl test's sums over level 0, gathered while the chain was decoded
-    /// ([`LeanChain::decode`]); `None` for chains built from normals.
-    pub fn level0_curl(&self) -> Option<CurlSums> {
-        self.level0_curl
+    /// The curl test's sums over level `k` where the pass over level 0 gathered them: level 0
+    /// of a chain built by [`LeanChain::decode`], and level 1 where it was handed to the
+    /// pass's sink. `None` elsewhere (read the level's rows).
+    pub fn curl_sums(&self, k: usize) -> Option<CurlSums> {
+        match k {
+            0 => self.level0_curl,
+            1 => self.level1_summary.as_ref().map(|s| s.curl),
+            _ => None,
+        }
+    }
+
+    /// Per row of level `k`, the sum of `1 - |N|^2` (the spread of the normals under each
+    /// texel) where the level is not kept ([`LeanChain::level_stored`]); `None` elsewhere.
+    pub fn spread_rows(&self, k: usize) -> Option<&[f64]> {
+        (k == 1)
+            .then_some(self.level1_summary.as_ref())
+            .flatten()
+            .map(|s| &s.spread_rows[..])
+    }
+
+    /// Whether level `k` is in the chain and its texels can be read ([`LeanChain::row`],
+    /// [`LeanChain::texel`]): false beyond the last level, and for level 1 of a chain whose
+    /// pass handed it to a sink that took it ([`PassSink::takes_level_one`]).
+    pub fn level_stored(&self, k: usize) -> bool {
+        k == 0
+            || self
+                .upper
+                .get(k - 1)
+                .is_some_and(|l| !matches!(l.data, LevelData::Handed))
     }
 
     /// Number of levels (level 0 included).
@@ -294,7 +338,8 @@ impl LeanChain {
     }
 
     /// Row `y` of level `k`: normals at level 0 (borrowed, or decoded into `buf` when the
-    /// map holds its image), moments in the chain's precision above (`buf` unused).
+    /// map holds its image), moments in the chain's precision above (`buf` unused). Panics
+    /// for a level that is not kept ([`LeanChain::level_stored`]).
     pub fn row<'a>(&'a self, k: usize, y: u32, buf: &'a mut Vec<glam::Vec3>) -> LevelRow<'a> {
         if k == 0 {
             return LevelRow::Normals(self.normals.row(y, buf));
@@ -305,6 +350,7 @@ impl LeanChain {
         match &l.data {
             LevelData::F32(v) => LevelRow::F32(&v[a..b]),
             LevelData::F64(v) => LevelRow::F64(&v[a..b]),
+            LevelData::Handed => not_kept(k),
         }
     }
 
@@ -318,6 +364,7 @@ impl LeanChain {
         match &l.data {
             LevelData::F32(v) => v[i].map(|c| c as f64),
             LevelData::F64(v) => v[i],
+            LevelData::Handed => not_kept(k),
         }
     }
 
@@ -354,28 +401,41 @@ impl LevelOne {
     /// The chain of `raw` (the image whose rows the pass read) and its decode counts.
     pub fn into_chain(self, raw: RawImage, edge: EdgeMode) -> (LeanChain, DecodeStats) {
         let (w, h) = (raw.width, raw.height);
-        let (dw, dh) = (level_size(w, 1), level_size(h, 1));
-        let level = |data| Level {
-            width: dw,
-            height: dh,
-            data,
+        let (upper, summary, tallies, curl, max_abs_slope) = match self.pass {
+            Pass::F32(p) => upper_levels(p, w, h, LevelData::F32),
+            Pass::F64(p) => upper_levels(p, w, h, LevelData::F64),
         };
-        let (level1, tallies, curl, max_abs_slope) = match self.pass {
-            Pass::F32(p) => p.into_parts(LevelData::F32),
-            Pass::F64(p) => p.into_parts(LevelData::F64),
-        };
-        let upper = level1.map(level);
         let stats = Tally::total(tallies);
         let normals = NormalMap::from_image(raw, self.sampler, max_abs_slope);
-        let chain = LeanChain::finish(
-            normals,
-            upper.into_iter().collect(),
-            edge,
-            self.precision,
-            Some(curl),
-        );
+        let chain = LeanChain::finish(normals, upper, edge, self.precision, Some(curl), summary);
         (chain, stats)
     }
+}
+
+/// The levels a pass over the `w` x `h` level 0 filtered (`wrap` holds their data), and what
+/// else it found.
+fn upper_levels<T>(
+    p: FirstPass<T>,
+    w: u32,
+    h: u32,
+    wrap: fn(Vec<[T; 8]>) -> LevelData,
+) -> (Vec<Level>, Option<LevelSummary>, Vec<Tally>, CurlSums, f32) {
+    let level = |k, data| Level {
+        width: level_size(w, k),
+        height: level_size(h, k),
+        data,
+    };
+    let mut upper = Vec::new();
+    let mut summary = None;
+    if let Some(v) = p.level1 {
+        upper.push(level(1, wrap(v)));
+    }
+    if let Some((s, level2)) = p.handed {
+        upper.push(level(1, LevelData::Handed));
+        upper.push(level(2, wrap(level2)));
+        summary = Some(s);
+    }
+    (upper, summary, p.tallies, p.curl, p.max_abs_slope)
 }
 
 /// The rows of the level a filter step reads.

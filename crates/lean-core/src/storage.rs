@@ -18,10 +18,10 @@ use half::f16;
 use rayon::prelude::*;
 use serde::Serialize;
 
-mod level_zero;
+mod early;
 mod rgba16f;
 
-pub use level_zero::{LevelZeroPacker, PackScratch};
+pub use early::{EarlyPacker, PackScratch};
 
 use crate::error::{Error, Result};
 use crate::mip::{LeanChain, LevelRow, Precision};

@@ -8,7 +8,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::input::RawImage;
-use crate::mip::{CurlSums, LeanChain, LevelRow};
+use crate::mip::{CURL_BAND, CurlSums, LeanChain, LevelRow, spread_sum};
 use crate::normal::{DecodeStats, YConvention};
 
 /// How serious a finding is.
@@ -286,8 +286,8 @@ pub fn y_correlation_at(chain: &LeanChain, k: usize) -> Option<f64> {
     if w < 3 || h < 3 {
         return None;
     }
-    if let (0, Some(sums)) = (k, chain.level0_curl()) {
-        // Gathered while level 1 was filtered.
+    if let Some(sums) = chain.curl_sums(k) {
+        // Gathered by the pass over level 0, in the order of `curl_sums` below.
         return sums.correlation();
     }
     curl_sums(h, |y, normals, slopes| {
@@ -315,12 +315,13 @@ pub fn y_test(chain: &LeanChain) -> Option<f64> {
 
 /// The curl sums of a level of `h` rows: `slopes(y, normals, out)` writes row `y`'s slopes
 /// into `out` (`normals` is its scratch). Bands of rows in parallel, summed in band order;
-/// inside a band each row is read once.
+/// inside a band each row is read once. A level the pass hands to a sink is summed in this
+/// order too (`mip/level_one.rs`).
 fn curl_sums(
     h: usize,
     slopes: impl Fn(usize, &mut Vec<glam::Vec3>, &mut Vec<[f32; 2]>) + Sync,
 ) -> CurlSums {
-    const BAND: usize = 32;
+    const BAND: usize = CURL_BAND;
     let bands: Vec<CurlSums> = (0..(h - 1).div_ceil(BAND))
         .into_par_iter()
         .map_init(
@@ -367,21 +368,6 @@ impl Softness {
     }
 }
 
-/// The sum over a row of `1 - |N|^2` (the spread of the normals under each texel), in 4
-/// lanes.
-fn lane_sum<T>(row: &[T], texel: impl Fn(&T) -> [f64; 8]) -> f64 {
-    let spread = |t: [f64; 8]| 1.0 - (t[0] * t[0] + t[1] * t[1] + t[2] * t[2]);
-    let mut lanes = [0.0f64; 4];
-    let mut quads = row.chunks_exact(4);
-    for q in &mut quads {
-        for (l, t) in lanes.iter_mut().zip(q) {
-            *l += spread(texel(t));
-        }
-    }
-    let rest: f64 = quads.remainder().iter().map(|t| spread(texel(t))).sum();
-    (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]) + rest
-}
-
 /// Measure [`Softness`] from the chain. The variance of unit normals under a footprint is
 /// `1 - |N|^2` (N the footprint mean the chain stores), so the variance an octave adds is the
 /// growth of the mean `1 - |N|^2` from one MIP level to the next. Normals (bounded) rather
@@ -396,16 +382,21 @@ pub fn softness(chain: &LeanChain, bit_depth: u8) -> Option<Softness> {
             return 0.0;
         }
         let (w, h) = chain.level_dims(k);
+        let area = w as f64 * h as f64;
+        if let Some(rows) = chain.spread_rows(k) {
+            // Gathered by the pass over level 0 (a level it handed to a sink).
+            return rows.iter().sum::<f64>() / area;
+        }
         // Per row in 4 lanes (no chain of dependent adds), the rows summed in order.
         let rows: Vec<f64> = (0..h)
             .into_par_iter()
             .map(|y| match chain.row(k, y, &mut Vec::new()) {
-                LevelRow::F32(r) => lane_sum(r, |t| t.map(|c| c as f64)),
-                LevelRow::F64(r) => lane_sum(r, |t| *t),
+                LevelRow::F32(r) => spread_sum(r),
+                LevelRow::F64(r) => spread_sum(r),
                 LevelRow::Normals(_) => unreachable!("level 0 has no spread"),
             })
             .collect();
-        rows.iter().sum::<f64>() / (w as f64 * h as f64)
+        rows.iter().sum::<f64>() / area
     };
     let tr: Vec<f64> = (0..5).map(spread).collect();
     // White quantisation noise of the x, y channels adds (3/4) sigma^2 / 4^k to octave k;

@@ -3,7 +3,10 @@
 
 use glam::Vec3;
 use lean_core::input;
-use lean_core::mip::{EdgeMode, LeanChain, LevelZeroRows, LevelZeroSink, Precision};
+use lean_core::mip::{
+    EdgeMode, LeanChain, LevelOneRows, LevelRow, LevelZeroRows, PassSink, Precision, level_count,
+    level_size,
+};
 use lean_core::normal::{DEFAULT_Z_MIN, DecodeOptions, NormalMap, decode_normals};
 use lean_core::storage::{PackOptions, PackScratch, StorageFormat};
 use proptest::prelude::*;
@@ -269,7 +272,7 @@ type Band = (u32, u32, Vec<Vec3>, f32);
 #[derive(Default)]
 struct Collect(std::sync::Mutex<Vec<Band>>);
 
-impl LevelZeroSink for Collect {
+impl PassSink for Collect {
     fn rows(&self, r: LevelZeroRows<'_>) {
         let band = (r.width, r.first_row, r.normals.to_vec(), r.max_abs_slope);
         self.0.lock().unwrap().push(band);
@@ -286,8 +289,8 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 128, failure_persistence: None, ..ProptestConfig::default() })]
 
     /// A bake packs level 0 while the pass over it decodes ([`LeanChain::decode_with`] with a
-    /// [`LevelZeroSink`]). Every row must come exactly once, with the normals of
-    /// `decode_normals` and its band's largest slope, and [`LevelZeroPacker`] must give each
+    /// [`PassSink`]). Every row must come exactly once, with the normals of
+    /// `decode_normals` and its band's largest slope, and [`EarlyPacker`] must give each
     /// band the bytes and counts of the chain's own packer, for every format that packs early
     /// (float formats, unorm ones at a given scale); unorm at the auto scale must refuse.
     #[test]
@@ -329,7 +332,7 @@ proptest! {
             (StorageFormat::Rgba8Unorm, Some(scale)),
         ] {
             let po = PackOptions { scale, base_variance: bv };
-            let early = format.level_zero_packer(&po, precision).unwrap().expect("packs early");
+            let early = format.early_packer(&po, precision).unwrap().expect("packs early");
             let mut scratch = PackScratch::default();
             let mut refused = 0;
             let packer = format.packer(&chain, &po);
@@ -357,7 +360,147 @@ proptest! {
         }
         let auto = PackOptions { scale: None, base_variance: bv };
         for format in [StorageFormat::Rgba16Unorm, StorageFormat::Rgba8Unorm] {
-            prop_assert!(format.level_zero_packer(&auto, precision).unwrap().is_none());
+            prop_assert!(format.early_packer(&auto, precision).unwrap().is_none());
+        }
+    }
+}
+
+/// One band of level 1 the pass handed out: first row, rows' moments as f64 bits.
+type CoarseBand = (u32, Vec<[u64; 8]>);
+
+/// A sink that takes level 1 as well, keeping both levels' bands.
+#[derive(Default)]
+struct CollectBoth {
+    level0: Collect,
+    moments: std::sync::Mutex<Vec<CoarseBand>>,
+}
+
+impl PassSink for CollectBoth {
+    fn rows(&self, r: LevelZeroRows<'_>) {
+        self.level0.rows(r);
+    }
+    fn takes_level_one(&self) -> bool {
+        true
+    }
+    fn level_one(&self, r: LevelOneRows<'_>) {
+        let bits: Vec<[u64; 8]> = match r.moments {
+            LevelRow::F32(v) => v.iter().map(|t| t.map(|c| (c as f64).to_bits())).collect(),
+            LevelRow::F64(v) => v.iter().map(|t| t.map(f64::to_bits)).collect(),
+            LevelRow::Normals(_) => panic!("level 1 holds moments"),
+        };
+        assert_eq!(bits.len() % r.width as usize, 0, "whole rows");
+        self.moments.lock().unwrap().push((r.first_row, bits));
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 96, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// A sink that takes level 1 ([`PassSink::takes_level_one`], as a DDS bake's does) gets
+    /// every row of level 1 exactly once, with the bits of the chain that keeps it; the chain
+    /// then drops level 1 (always for an even level-1 height) and keeps the same coarser
+    /// levels, the same validation results (curl test and softness, which read level 1) and,
+    /// through [`EarlyPacker::pack_level_one`], the same packed level 1 in every format. Where
+    /// the pass cannot filter level 2 band by band the chain keeps level 1 and the sink gets
+    /// none of it.
+    #[test]
+    fn a_sink_that_takes_level_one_gets_the_kept_level_and_validation_is_unchanged(raw in arb_raw(), f64_chain in any::<bool>(), bv in prop_oneof![Just(0.0f64), 0.0f64..0.05]) {
+        let opts = DecodeOptions {
+            float_encoding: lean_core::normal::FloatEncoding::Signed,
+            ..DecodeOptions::default()
+        };
+        let precision = if f64_chain { Precision::F64 } else { Precision::F32 };
+        let sink = CollectBoth::default();
+        let (handed, hs) = LeanChain::decode_with(raw.clone(), &opts, EdgeMode::Wrap, precision, Some(&sink)).unwrap();
+        let (kept, ks) = LeanChain::decode(raw.clone(), &opts, EdgeMode::Wrap, precision).unwrap();
+        prop_assert_eq!(hs, ks);
+        let (w, h) = (raw.width, raw.height);
+        prop_assert_eq!(handed.level_count(), kept.level_count());
+        prop_assert!(kept.level_count() < 2 || kept.level_stored(1));
+        let mut bands = sink.moments.into_inner().unwrap();
+        bands.sort_by_key(|b| b.0);
+        let dropped = handed.level_count() > 1 && !handed.level_stored(1);
+        let (w1, h1) = (level_size(w, 1), level_size(h, 1));
+        if level_count(w, h) > 2 && h1 % 2 == 0 {
+            prop_assert!(dropped, "an even level-1 height is always handed over ({w}x{h})");
+        }
+        if !dropped {
+            prop_assert!(bands.is_empty(), "no level-1 rows where the chain keeps level 1");
+        } else {
+            let mut next = 0u32;
+            for (first, bits) in &bands {
+                prop_assert_eq!(*first, next, "every level-1 row once, in whole bands");
+                let rows = (bits.len() / w1 as usize) as u32;
+                for (i, t) in bits.iter().enumerate() {
+                    let (x, y) = (i as u32 % w1, first + i as u32 / w1);
+                    prop_assert_eq!(*t, kept.texel_f64(1, x, y).map(f64::to_bits), "level 1 texel {},{}", x, y);
+                }
+                next = first + rows;
+            }
+            prop_assert_eq!(next, h1);
+        }
+        for k in 2..kept.level_count() {
+            let (lw, lh) = kept.level_dims(k);
+            for y in 0..lh {
+                for x in 0..lw {
+                    prop_assert_eq!(handed.texel_f64(k, x, y).map(f64::to_bits), kept.texel_f64(k, x, y).map(f64::to_bits), "level {} texel {},{}", k, x, y);
+                }
+            }
+        }
+        // What the chain keeps of a dropped level 1: each row's spread of the normals,
+        // `sum(1 - |N|^2)`, here summed in f64 from the kept level.
+        match handed.spread_rows(1) {
+            Some(rows) => {
+                prop_assert!(dropped);
+                prop_assert_eq!(rows.len(), h1 as usize);
+                for (y, &got) in rows.iter().enumerate() {
+                    let want: f64 = (0..w1).map(|x| {
+                        let t = kept.texel_f64(1, x, y as u32);
+                        1.0 - (t[0] * t[0] + t[1] * t[1] + t[2] * t[2])
+                    }).sum();
+                    prop_assert!((got - want).abs() <= 1e-12 * (1.0 + want.abs()), "row {}: {} vs {}", y, got, want);
+                }
+            }
+            None => prop_assert!(!dropped),
+        }
+        // Validation reads levels 0 to 4; it must not see the difference.
+        use lean_core::validate;
+        for k in 0..kept.level_count().min(3) {
+            let a = validate::y_correlation_at(&handed, k).map(f64::to_bits);
+            prop_assert_eq!(a, validate::y_correlation_at(&kept, k).map(f64::to_bits), "curl test at level {}", k);
+        }
+        let depth = raw.info.bit_depth;
+        prop_assert_eq!(format!("{:?}", validate::softness(&handed, depth)), format!("{:?}", validate::softness(&kept, depth)));
+        let check = validate::CheckOptions::default();
+        prop_assert_eq!(validate::check_normals(&raw, &handed, &hs, &check), validate::check_normals(&raw, &kept, &ks, &check));
+
+        // The level-1 bands packed early are the kept chain's packed level 1.
+        if dropped {
+            let slope = kept.normals().max_abs_slope() as f64;
+            let scale = ((slope * slope + bv).sqrt() * 1.01 + 0.01) as f32;
+            for (format, scale) in [
+                (StorageFormat::Rgba16F, None),
+                (StorageFormat::Rgba32F, Some(1.0)),
+                (StorageFormat::Rgba16Unorm, Some(scale)),
+                (StorageFormat::Rgba8Unorm, Some(scale)),
+            ] {
+                let po = PackOptions { scale, base_variance: bv };
+                let Ok(packer) = format.packer(&kept, &po) else { continue };
+                let early = format.early_packer(&po, precision).unwrap().expect("packs early");
+                let mut scratch = PackScratch::default();
+                let n = early.row_bytes(w1) * h1 as usize;
+                let (mut a, mut b) = (vec![0u8; n], vec![0u8; n]);
+                let (mut wa, mut wb) = (vec![0u8; n], vec![0u8; n]);
+                let want = packer.pack_rows(1, 0..h1, &mut wa, &mut wb);
+                // The whole level as one band (a row's bytes do not depend on its band).
+                let level1: Vec<[f64; 8]> = (0..h1).flat_map(|y| (0..w1).map(move |x| (x, y))).map(|(x, y)| kept.texel_f64(1, x, y)).collect();
+                let level1_f32: Vec<[f32; 8]> = level1.iter().map(|t| t.map(|c| c as f32)).collect();
+                let moments = if f64_chain { LevelRow::F64(&level1) } else { LevelRow::F32(&level1_f32) };
+                let rows = LevelOneRows { level0: (w, h), width: w1, first_row: 0, moments };
+                let got = early.pack_level_one(rows, &mut a, &mut b, &mut scratch);
+                prop_assert!(a == wa && b == wb, "{}: level 1 packed early", format.name());
+                prop_assert_eq!(got, want);
+            }
         }
     }
 }

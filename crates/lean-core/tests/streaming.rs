@@ -117,7 +117,7 @@ fn assert_same(what: &str, a: &Decoded, b: &Decoded) {
             }
         }
     }
-    assert_eq!(ca.level0_curl(), cb.level0_curl(), "{what}: curl sums");
+    assert_eq!(ca.curl_sums(0), cb.curl_sums(0), "{what}: curl sums");
 }
 
 #[test]

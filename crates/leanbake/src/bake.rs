@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use lean_core::Error;
 use lean_core::input;
-use lean_core::mip::{EdgeMode, LeanChain, LevelZeroSink, Precision};
+use lean_core::mip::{EdgeMode, LeanChain, PassSink, Precision};
 use lean_core::normal::{self, DecodeOptions};
 use lean_core::storage::{PackOptions, StorageFormat};
 use lean_core::validate::{self, CheckOptions, Finding, Severity};
@@ -184,7 +184,7 @@ pub fn prepare(
     input: &Path,
     opts: &BakeOptions,
     timings: &mut Timings,
-    sink: Option<&dyn LevelZeroSink>,
+    sink: Option<&dyn PassSink>,
 ) -> std::result::Result<Prepared, BakeFailure> {
     let t = Instant::now();
     let hash = |bytes: &[u8]| hex(&Sha256::digest(bytes));
@@ -302,12 +302,12 @@ pub fn bake_file(
     let dds_pair = (c1, c2) == (Container::Dds, Container::Dds);
 
     // A DDS pair whose level-0 codes do not depend on the whole map is written from the pass
-    // over level 0 (`dds::LevelZeroWriter`): level 0 is decoded once, and its packing and
+    // over level 0 (`dds::EarlyWriter`): level 0 is decoded once, and its packing and
     // writing overlap the image decoder. The pair's bytes are those of the path below.
     let early = match opts.from_height {
         None if dds_pair => opts
             .format
-            .level_zero_packer(&pack, opts.precision)
+            .early_packer(&pack, opts.precision)
             .map_err(|e| e.with_path(input))?,
         _ => None,
     };
@@ -320,12 +320,12 @@ pub fn bake_file(
     };
     let writer = early
         .zip(files.as_ref())
-        .map(|(p, (f1, f2))| dds::LevelZeroWriter::new(p, (&out.lean1, f1), (&out.lean2, f2)));
+        .map(|(p, (f1, f2))| dds::EarlyWriter::new(p, (&out.lean1, f1), (&out.lean2, f2)));
     let prepared = prepare(
         input,
         opts,
         &mut timings,
-        writer.as_ref().map(|w| w as &dyn LevelZeroSink),
+        writer.as_ref().map(|w| w as &dyn PassSink),
     )?;
 
     let packer = opts

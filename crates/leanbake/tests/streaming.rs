@@ -64,12 +64,14 @@ fn streamed_pair_equals_the_in_memory_pair_for_any_band_size() {
 }
 
 /// The DDS pair a bake writes holds the in-memory path's bytes (decode, `pack_chain`, one
-/// `write` per texture) whichever way it was written: level 0 packed and written from the
-/// pass over it (float formats, unorm at a given scale), or the whole chain after filtering
-/// (unorm at the auto scale). Streamed 8-bit PNGs, a 16-bit PNG (decoded whole), odd sizes and
-/// 1x1, f32 and f64 chains.
+/// `write` per texture) whichever way it was written: levels 0 and 1 packed and written from
+/// the pass over level 0 (float formats, unorm at a given scale), level 1 kept and written
+/// with the coarser levels where the pass cannot filter level 2 band by band (30x18: a
+/// level-1 height of 9), or the whole chain after filtering (unorm at the auto scale).
+/// Streamed 8-bit PNGs, a 16-bit PNG (decoded whole), odd sizes (20x14: an odd level-1
+/// height handed over) and 1x1, f32 and f64 chains, the findings included.
 #[test]
-fn baked_pairs_equal_the_in_memory_pair_however_level_zero_was_written() {
+fn baked_pairs_equal_the_in_memory_pair_however_the_levels_were_written() {
     use leanbake::bake::{BakeOptions, Outputs, bake_file};
 
     let dir = tempfile::tempdir().unwrap();
@@ -77,7 +79,7 @@ fn baked_pairs_equal_the_in_memory_pair_however_level_zero_was_written() {
         common::shared("normal_maps/scifi_1_normal.png"),
         common::shared("normal_maps/r_normal_map.png"),
     ];
-    for (w, h) in [(37, 5), (1, 1), (3, 200), (130, 17)] {
+    for (w, h) in [(37, 5), (1, 1), (3, 200), (130, 17), (30, 18), (20, 14)] {
         let p = dir.path().join(format!("gen{w}x{h}.png"));
         image::RgbImage::from_fn(w, h, |x, y| {
             let n = map(w, h).get(x, y).normalize();
@@ -105,7 +107,16 @@ fn baked_pairs_equal_the_in_memory_pair_however_level_zero_was_written() {
     let check = |input: &std::path::Path, opts: &BakeOptions| {
         let report = bake_file(input, &out, opts).map_err(|f| f.error).unwrap();
         let (_, raw) = lean_core::input::load(input).unwrap();
-        let (chain, _) = LeanChain::decode(raw, &opts.decode, opts.edge, opts.precision).unwrap();
+        let (chain, stats) =
+            LeanChain::decode(raw.clone(), &opts.decode, opts.edge, opts.precision).unwrap();
+        let check = lean_core::validate::CheckOptions {
+            y: opts.decode.y,
+            assume_linear: opts.assume_linear,
+        };
+        let mut findings = lean_core::validate::check_raw(&raw, &check);
+        findings.extend(lean_core::validate::check_normals(
+            &raw, &chain, &stats, &check,
+        ));
         let pack = PackOptions {
             scale: opts.scale,
             base_variance: opts.base_power.map_or(0.0, |s| 1.0 / s),
@@ -119,6 +130,7 @@ fn baked_pairs_equal_the_in_memory_pair_however_level_zero_was_written() {
                 .unwrap();
             assert!(std::fs::read(path).unwrap() == want, "{t:?} of {what}");
         }
+        assert_eq!(report.findings, findings, "{what}");
         assert_eq!(report.counts.psd_fixes, packed.psd_fixes, "{what}");
         assert_eq!(report.max_covariance_error, packed.max_cov_error, "{what}");
     };

@@ -1,6 +1,6 @@
 //! The first filter step fused with decoding: one pass over the image's rows yields MIP level 1,
 //! the decode's counts and the curl test's sums for level 0, and hands the decoded rows to a
-//! [`LevelZeroSink`] (a bake packs and writes them there), so level 0 (the largest level by
+//! [`PassSink`] (a bake packs and writes them there), so level 0 (the largest level by
 //! far) is decoded once.
 //!
 //! Coarse rows go in bands, one band per task, handed out in row order. A band reads its fine
@@ -13,7 +13,7 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
-use super::{level_size, weights};
+use super::{LevelRow, level_size, weights};
 use crate::moments::{Real, moments_of};
 use crate::normal::{Sample, Sampler, Tally};
 
@@ -127,39 +127,98 @@ pub struct LevelZeroRows<'a> {
     pub max_abs_slope: f32,
 }
 
-/// Receives level 0 while the pass over it decodes: every row exactly once, in bands of whole
-/// rows, in no particular order, from any of the pass's threads. A bake packs level 0 here, so
-/// that level 0 is decoded once and its packing overlaps the image decoder. A sink that fails
-/// keeps its error for its owner to collect: the pass does not stop.
-pub trait LevelZeroSink: Sync {
+/// Rows of MIP level 1 handed out by the pass over level 0 as each band completes them, to a
+/// sink that takes them ([`PassSink::takes_level_one`]).
+#[derive(Debug, Clone, Copy)]
+pub struct LevelOneRows<'a> {
+    /// The size of level 0 (which precedes level 1 in a file).
+    pub level0: (u32, u32),
+    /// Texels per row (the width of level 1).
+    pub width: u32,
+    /// The first row of the band, in level 1.
+    pub first_row: u32,
+    /// Whole rows of level 1, row-major, in the chain's precision: bit for bit the rows a
+    /// chain that keeps level 1 holds.
+    pub moments: LevelRow<'a>,
+}
+
+/// Receives what the pass over level 0 produces while it runs: every row of level 0 exactly
+/// once, and, where the sink asks for them, every row of level 1 exactly once; in bands of
+/// whole rows, in no particular order, from any of the pass's threads. A bake packs and
+/// writes them there, so that level 0 is decoded once, its packing overlaps the image
+/// decoder, and level 1 (a third of level 0's size in the chain's precision) is never stored.
+/// A sink that fails keeps its error for its owner to collect: the pass does not stop.
+pub trait PassSink: Sync {
+    /// A band of level 0.
     fn rows(&self, rows: LevelZeroRows<'_>);
+
+    /// Whether the sink takes level 1 too. The chain then does not keep level 1 where the
+    /// pass can filter level 2 band by band (each level-2 row's level-1 rows inside one band,
+    /// as for any even level-1 height): it keeps level 2 and what validation reads of level 1
+    /// ([`super::LeanChain::curl_sums`], [`super::LeanChain::spread_rows`]), and
+    /// [`super::LeanChain::level_stored`] is false for level 1. Elsewhere the chain keeps
+    /// level 1 and the sink gets no level-1 rows.
+    fn takes_level_one(&self) -> bool {
+        false
+    }
+
+    /// A band of level 1 (only when [`PassSink::takes_level_one`]).
+    fn level_one(&self, _rows: LevelOneRows<'_>) {}
+}
+
+/// Rows of level 1 summed in bands of this many, the bands then summed in order: the order
+/// the curl test sums a stored level in (`validate::curl_sums`), so that a level handed to a
+/// sink gives the same bits.
+pub(crate) const CURL_BAND: usize = 32;
+
+/// The curl sums of a level from its rows' sums (`rows[y]`: the pairs of rows `y` and
+/// `y + 1`), added up in [`CURL_BAND`] bands as the curl test adds a stored level.
+fn curl_of_rows(rows: &[CurlSums]) -> CurlSums {
+    rows.chunks(CURL_BAND)
+        .map(|band| band.iter().fold(CurlSums::default(), |a, &r| a.merge(r)))
+        .fold(CurlSums::default(), CurlSums::merge)
+}
+
+/// The sum over a row of `1 - |N|^2` (the spread of the normals under each texel), in 4
+/// lanes (no chain of dependent adds). The softness test sums these per row, rows in order.
+pub(crate) fn spread_sum<T: Real>(row: &[[T; 8]]) -> f64 {
+    let spread = |t: &[T; 8]| {
+        let t = t.map(Real::to_f64);
+        1.0 - (t[0] * t[0] + t[1] * t[1] + t[2] * t[2])
+    };
+    let mut lanes = [0.0f64; 4];
+    let mut quads = row.chunks_exact(4);
+    for q in &mut quads {
+        for (l, t) in lanes.iter_mut().zip(q) {
+            *l += spread(t);
+        }
+    }
+    let rest: f64 = quads.remainder().iter().map(spread).sum();
+    (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]) + rest
+}
+
+/// What validation reads of a level the chain does not keep (level 1 handed to a sink).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub(crate) struct LevelSummary {
+    /// The curl test's sums over the level, in the order a stored level gives them.
+    pub curl: CurlSums,
+    /// [`spread_sum`] of each row, in row order.
+    pub spread_rows: Vec<f64>,
 }
 
 /// What the pass over level 0 found.
 pub(crate) struct FirstPass<T> {
-    /// Level 1, row-major; `None` for a 1x1 map (a chain of one level).
-    level1: Option<Vec<[T; 8]>>,
+    /// Level 1, row-major; `None` for a 1x1 map (a chain of one level) and where level 1 was
+    /// handed to the sink (then `handed` holds what the chain keeps instead).
+    pub level1: Option<Vec<[T; 8]>>,
+    /// Where level 1 went to the sink: its summary and level 2, filtered in the pass.
+    pub handed: Option<(LevelSummary, Vec<[T; 8]>)>,
     /// Decode counts per fine row, in row order.
-    tallies: Vec<Tally>,
+    pub tallies: Vec<Tally>,
     /// The curl test's sums over level 0.
-    curl: CurlSums,
+    pub curl: CurlSums,
     /// Largest `|B.x|` or `|B.y|` at level 0 (in f32).
-    max_abs_slope: f32,
-}
-
-impl<T> FirstPass<T> {
-    /// Level 1 (wrapped by `level`), the tallies, the curl sums and the largest slope.
-    pub fn into_parts<L>(
-        self,
-        level: impl FnOnce(Vec<[T; 8]>) -> L,
-    ) -> (Option<L>, Vec<Tally>, CurlSums, f32) {
-        (
-            self.level1.map(level),
-            self.tallies,
-            self.curl,
-            self.max_abs_slope,
-        )
-    }
+    pub max_abs_slope: f32,
 }
 
 /// Per-task buffers.
@@ -171,6 +230,8 @@ struct Scratch<T> {
     moments: Vec<[T; 8]>,
     slopes: Vec<[f32; 2]>,
     above: Vec<[f32; 2]>,
+    /// The band's level-1 rows where level 1 is not stored.
+    coarse: Vec<[T; 8]>,
 }
 
 /// `moments[i] = moments_of(normals[i])` and `slopes[i]` its `B` in f32 (exact for an f32
@@ -179,11 +240,12 @@ fn derive<T: Real>(normals: &[Vec3], moments: &mut Vec<[T; 8]>, slopes: &mut Vec
     moments.clear();
     moments.extend(normals.iter().map(|&n| moments_of::<T>(n)));
     slopes.clear();
-    slopes.extend(
-        moments
-            .iter()
-            .map(|m| [m[4].to_f64() as f32, m[5].to_f64() as f32]),
-    );
+    slopes.extend(moments.iter().map(slope_of));
+}
+
+/// A texel's mean slope `B` in f32, as the curl test reads it.
+fn slope_of<T: Real>(m: &[T; 8]) -> [f32; 2] {
+    [m[4].to_f64() as f32, m[5].to_f64() as f32]
 }
 
 impl<T: Real> Scratch<T> {
@@ -232,15 +294,37 @@ impl<T: Real> Scratch<T> {
     }
 }
 
+/// What one band of the pass found.
+struct BandOut {
+    /// Counts of the fine rows the band owns, in order.
+    tallies: Vec<Tally>,
+    curl: CurlSums,
+    max_abs_slope: f32,
+    /// Where level 1 is handed to the sink: what validation needs of the band's level-1 rows.
+    level1: Option<BandSummary>,
+}
+
+/// The band's share of a [`LevelSummary`]: the curl sums of its own pairs of rows, its rows'
+/// spreads, and its first and last rows' slopes for the pairs that straddle bands.
+struct BandSummary {
+    curl_rows: Vec<CurlSums>,
+    spread_rows: Vec<f64>,
+    first: Vec<[f32; 2]>,
+    last: Vec<[f32; 2]>,
+}
+
 /// Filter level 1 from the `w` x `h` image whose fine row `y` has the samples `rows(y)`
 /// (which may wait for a decoder to reach it), decoding with `sampler` and handing the decoded
-/// rows to `sink`. `None` when `rows` reports a row that will never come (its decoder failed).
+/// rows to `sink`; where the sink takes level 1, hand it level 1 too and filter level 2 in
+/// the pass instead of storing level 1 (`as_row` wraps level-1 rows for it). `None` when
+/// `rows` reports a row that will never come (its decoder failed).
 pub(crate) fn first_pass<'r, T: Real, S: Sample + 'r>(
     sampler: &Sampler,
     w: u32,
     h: u32,
     rows: &(dyn Fn(usize) -> Option<&'r [S]> + Sync),
-    sink: Option<&dyn LevelZeroSink>,
+    sink: Option<&dyn PassSink>,
+    as_row: for<'a> fn(&'a [[T; 8]]) -> LevelRow<'a>,
 ) -> Option<FirstPass<T>> {
     let (sw, sh) = (w as usize, h as usize);
     let keep = sink.is_some();
@@ -263,6 +347,7 @@ pub(crate) fn first_pass<'r, T: Real, S: Sample + 'r>(
         hand_over(&mut s, 0, max_abs_slope);
         return Some(FirstPass {
             level1: None,
+            handed: None,
             tallies: vec![t],
             curl: CurlSums::default(),
             max_abs_slope,
@@ -273,18 +358,44 @@ pub(crate) fn first_pass<'r, T: Real, S: Sample + 'r>(
     let last = |oy: usize| wy[oy].0 + wy[oy].1.len() - 1;
     // An even width: every coarse texel is two fine texels of weight 1/2.
     let half = (sw == 2 * dw).then(|| T::from_f64(0.5));
+    let bands = dh.div_ceil(BAND);
 
-    let mut level1 = vec![[T::default(); 8]; dw * dh];
+    // Level 2 from level 1 (used where level 1 is handed over): band `b` filters the level-2
+    // rows whose level-1 rows all lie in it.
+    let (dw2, dh2) = (level_size(w, 2) as usize, level_size(h, 2) as usize);
+    let (wx2, wy2) = (
+        weights::<T>(dw as u32, dw2 as u32),
+        weights::<T>(dh as u32, dh2 as u32),
+    );
+    let half2 = (dw == 2 * dw2).then(|| T::from_f64(0.5));
+    let fits = wy2
+        .iter()
+        .all(|(f, ws)| f / BAND == (f + ws.len() - 1) / BAND);
+    let hand_level_one =
+        fits && super::level_count(w, h) > 2 && sink.is_some_and(|s| s.takes_level_one());
+
+    let mut level1 = (!hand_level_one).then(|| vec![[T::default(); 8]; dw * dh]);
+    let mut level2 = hand_level_one.then(|| vec![[T::default(); 8]; dw2 * dh2]);
+    // Each band's slice of the levels it writes.
+    let l1_bands: Vec<Option<&mut [[T; 8]]>> = match &mut level1 {
+        Some(v) => v.chunks_mut(dw * BAND).map(Some).collect(),
+        None => (0..bands).map(|_| None).collect(),
+    };
+    let l2_bands = match level2.as_deref_mut() {
+        Some(level2) => split_level_two(level2, &wy2, dw2, bands),
+        None => (0..bands).map(|_| None).collect(),
+    };
+
     // Bands are handed out in row order, each to the next free thread (`par_bridge`): the rows
     // arrive in that order from a streaming decoder. Splitting the range in halves instead
     // would park one thread on the second half's rows until the decoder got there.
-    type Band = Option<(Vec<Tally>, CurlSums, f32)>;
-    let mut bands: Vec<(usize, Band)> = level1
-        .chunks_mut(dw * BAND)
+    let mut outs: Vec<(usize, Option<BandOut>)> = l1_bands
+        .into_iter()
+        .zip(l2_bands)
         .enumerate()
         .par_bridge()
-        .map_init(Scratch::<T>::default, |s, (b, out)| {
-            let mut run = || -> Band {
+        .map_init(Scratch::<T>::default, |s, (b, (out1, out2))| {
+            let run = || -> Option<BandOut> {
                 let (oy0, oy1) = (b * BAND, (b * BAND + BAND).min(dh));
                 let (fine_lo, fine_hi) = (wy[oy0].0, last(oy1 - 1));
                 // The fine rows this band counts: those no earlier coarse row covers.
@@ -295,6 +406,16 @@ pub(crate) fn first_pass<'r, T: Real, S: Sample + 'r>(
                 let mut max_abs_slope = 0.0f32;
                 // A band that failed midway (a lost row) leaves its rows behind.
                 s.band.clear();
+                // The band's level-1 rows: in level 1, or in the scratch where it is handed
+                // over (the first fine row of each coarse row assigns, so no clearing).
+                let mut coarse = std::mem::take(&mut s.coarse);
+                let out: &mut [[T; 8]] = match out1 {
+                    Some(out) => out,
+                    None => {
+                        coarse.resize((oy1 - oy0) * dw, [T::default(); 8]);
+                        &mut coarse
+                    }
+                };
                 if own_lo > 0 && fine_lo == own_lo {
                     // The curl pair (own_lo - 1, own_lo) needs the row above this band.
                     s.read(sampler, rows(own_lo - 1)?, sw, None, false);
@@ -326,28 +447,137 @@ pub(crate) fn first_pass<'r, T: Real, S: Sample + 'r>(
                     }
                 }
                 hand_over(s, own_lo, max_abs_slope);
-                Some((tallies, curl, max_abs_slope))
+                let level1 = match (sink, out2) {
+                    (
+                        Some(sink),
+                        Some(Level2Rows {
+                            first: r0,
+                            texels: out2,
+                        }),
+                    ) => {
+                        sink.level_one(LevelOneRows {
+                            level0: (w, h),
+                            width: dw as u32,
+                            first_row: oy0 as u32,
+                            moments: as_row(out),
+                        });
+                        // Level 2's rows of this band, in `downsample`'s order.
+                        for (i, acc) in out2.chunks_exact_mut(dw2).enumerate() {
+                            let (fy, wys) = &wy2[r0 + i];
+                            for (dy, &wyv) in wys.iter().enumerate() {
+                                let at = (fy + dy - oy0) * dw;
+                                add_row(acc, &out[at..at + dw], wyv, &wx2, half2, dy == 0);
+                            }
+                        }
+                        Some(summarise(out, dw, s))
+                    }
+                    _ => None,
+                };
+                s.coarse = coarse;
+                Some(BandOut {
+                    tallies,
+                    curl,
+                    max_abs_slope,
+                    level1,
+                })
             };
             (b, run())
         })
         .collect();
-    bands.sort_unstable_by_key(|(b, _)| *b);
+    outs.sort_unstable_by_key(|(b, _)| *b);
     let mut tallies = Vec::with_capacity(sh);
     let mut curl = CurlSums::default();
     let mut max_abs_slope = 0.0f32;
-    for (_, band) in bands {
-        let (t, c, m) = band?;
-        tallies.extend(t);
-        curl = curl.merge(c);
-        max_abs_slope = max_abs_slope.max(m);
+    let mut curl_rows = Vec::new();
+    let mut spread_rows = Vec::new();
+    let mut above: Option<Vec<[f32; 2]>> = None;
+    for (_, band) in outs {
+        let band = band?;
+        tallies.extend(band.tallies);
+        curl = curl.merge(band.curl);
+        max_abs_slope = max_abs_slope.max(band.max_abs_slope);
+        if let Some(l1) = band.level1 {
+            // The pair of the previous band's last row and this band's first.
+            if let Some(above) = above.take() {
+                let mut pair = CurlSums::default();
+                pair.add_rows(&above, &l1.first);
+                curl_rows.push(pair);
+            }
+            curl_rows.extend(l1.curl_rows);
+            spread_rows.extend(l1.spread_rows);
+            above = Some(l1.last);
+        }
     }
     debug_assert_eq!(tallies.len(), sh, "every fine row counted once");
+    let handed = level2.map(|level2| {
+        debug_assert_eq!(curl_rows.len(), dh - 1, "every pair of level-1 rows");
+        let curl = curl_of_rows(&curl_rows);
+        (LevelSummary { curl, spread_rows }, level2)
+    });
     Some(FirstPass {
-        level1: Some(level1),
+        level1,
+        handed,
         tallies,
         curl,
         max_abs_slope,
     })
+}
+
+/// Band `b`'s rows of level 2, where level 1 is handed over: its first row and the texels.
+struct Level2Rows<'a, T> {
+    first: usize,
+    texels: &'a mut [[T; 8]],
+}
+
+/// Split level 2 (`dw2` texels a row, `wy2` its weights over level 1) among the pass's
+/// `bands`: band `b` gets the rows whose level-1 rows start in it (they all lie in it).
+fn split_level_two<'a, T>(
+    mut rest: &'a mut [[T; 8]],
+    wy2: &[(usize, Vec<T>)],
+    dw2: usize,
+    bands: usize,
+) -> Vec<Option<Level2Rows<'a, T>>> {
+    let mut r0 = 0;
+    let out = (0..bands)
+        .map(|b| {
+            let n = wy2[r0..].iter().take_while(|(f, _)| f / BAND == b).count();
+            let (mine, after) = std::mem::take(&mut rest).split_at_mut(n * dw2);
+            let rows = Level2Rows {
+                first: r0,
+                texels: mine,
+            };
+            (rest, r0) = (after, r0 + n);
+            Some(rows)
+        })
+        .collect();
+    debug_assert_eq!(r0, wy2.len(), "every level-2 row in a band");
+    out
+}
+
+/// The band's share of the summary of level 1, from its rows `out` (`dw` texels each).
+fn summarise<T: Real>(out: &[[T; 8]], dw: usize, s: &mut Scratch<T>) -> BandSummary {
+    let slopes = |row: &[[T; 8]], v: &mut Vec<[f32; 2]>| {
+        v.clear();
+        v.extend(row.iter().map(slope_of));
+    };
+    let mut curl_rows = Vec::with_capacity(out.len() / dw);
+    let mut rows = out.chunks_exact(dw);
+    let first = rows.next().expect("a band has a row");
+    slopes(first, &mut s.above);
+    let first_slopes = s.above.clone();
+    for row in rows {
+        slopes(row, &mut s.slopes);
+        let mut pair = CurlSums::default();
+        pair.add_rows(&s.above, &s.slopes);
+        curl_rows.push(pair);
+        std::mem::swap(&mut s.slopes, &mut s.above);
+    }
+    BandSummary {
+        curl_rows,
+        spread_rows: out.chunks_exact(dw).map(spread_sum).collect(),
+        first: first_slopes,
+        last: s.above.clone(),
+    }
 }
 
 /// `acc += wyv * (the x-filtered fine row)`, term by term in the order of the general filter:

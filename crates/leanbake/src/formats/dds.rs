@@ -10,8 +10,8 @@ use lean_core::{Error, Result};
 use super::{LoadedTexture, Texture};
 use crate::atomic::Sink;
 
-mod level_zero;
-pub use level_zero::LevelZeroWriter;
+mod early;
+pub use early::EarlyWriter;
 
 /// The DXGI format of a storage format.
 pub fn dxgi_format(format: StorageFormat) -> DxgiFormat {

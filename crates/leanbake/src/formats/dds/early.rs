@@ -1,24 +1,26 @@
-//! Level 0 of a DDS pair written while the pass over level 0 decodes it: the writer is the
-//! pass's [`LevelZeroSink`]. Each band is packed on the thread that decoded it and written at
-//! its place in both files, in whatever order the bands finish; the headers and the coarser
-//! levels follow once the chain is filtered. Level 0 is three quarters of the pair, so most of
-//! the packing and the copying into the page cache overlaps the image decoder.
+//! Levels 0 and 1 of a DDS pair written while the pass over level 0 decodes and filters them:
+//! the writer is the pass's [`PassSink`]. Each band is packed on the thread that made it and
+//! written at its place in both files, in whatever order the bands finish; the headers and the
+//! coarser levels follow once the chain is filtered. Level 0 is three quarters of the pair, so
+//! most of the packing and the copying into the page cache overlaps the image decoder; level
+//! 1 taken from the pass is never stored (where the pass keeps it, it is written with the
+//! coarser levels instead).
 
 use std::fs::File;
 use std::io::{BufWriter, Seek, SeekFrom, Write};
 use std::path::Path;
 use std::sync::Mutex;
 
-use lean_core::mip::{LevelZeroRows, LevelZeroSink};
-use lean_core::storage::{LevelZeroPacker, PackScratch, PackStats, Packer};
+use lean_core::mip::{LevelOneRows, LevelZeroRows, PassSink, level_size};
+use lean_core::storage::{EarlyPacker, PackScratch, PackStats, Packer};
 use lean_core::{Error, Result};
 
 use super::{HEADER_LEN, chain_header, stream_levels};
 use crate::atomic::{WRITE_BUFFER, start_writeback, write_all_at};
 
 /// Packs and writes level 0 of both textures as it is decoded (see the module docs).
-pub struct LevelZeroWriter<'a> {
-    packer: LevelZeroPacker,
+pub struct EarlyWriter<'a> {
+    packer: EarlyPacker,
     files: [(&'a Path, &'a File); 2],
     /// Band buffers, reused: fresh ones would be faulted in page by page for every band.
     pool: Mutex<Vec<Band>>,
@@ -36,16 +38,18 @@ struct Band {
 struct State {
     stats: PackStats,
     rows: u64,
+    /// Rows of level 1 written.
+    level1_rows: u64,
     /// The first write error.
     error: Option<Error>,
     /// A band beyond the format's range (the chain's packer refuses the map).
     out_of_range: bool,
 }
 
-impl<'a> LevelZeroWriter<'a> {
+impl<'a> EarlyWriter<'a> {
     /// A writer into two fresh files (staged temporaries), `packer` quantising.
     pub fn new(
-        packer: LevelZeroPacker,
+        packer: EarlyPacker,
         lean1: (&'a Path, &'a File),
         lean2: (&'a Path, &'a File),
     ) -> Self {
@@ -73,8 +77,22 @@ impl<'a> LevelZeroWriter<'a> {
                 state.rows
             )));
         }
+        let chain = packer.chain();
+        // Level 1 is in the files too where the pass handed it over (and not kept).
+        let handed = chain.level_count() > 1 && !chain.level_stored(1);
+        let mut end = HEADER_LEN + (self.packer.row_bytes(w) * h as usize) as u64;
+        if handed {
+            let (w1, h1) = chain.level_dims(1);
+            if state.level1_rows != h1 as u64 {
+                return Err(Error::Unsupported(format!(
+                    "level 1 was not written whole ({} of {h1} rows)",
+                    state.level1_rows
+                )));
+            }
+            end += (self.packer.row_bytes(w1) * h1 as usize) as u64;
+        }
+        let first = if handed { 2 } else { 1 };
         let head = chain_header(packer)?;
-        let end = HEADER_LEN + (self.packer.row_bytes(w) * h as usize) as u64;
         let [(p1, f1), (p2, f2)] = self.files;
         let open = |p: &Path, f: &'a File| -> Result<BufWriter<&'a File>> {
             let io = |e| Error::Io(e).with_path(p);
@@ -84,61 +102,104 @@ impl<'a> LevelZeroWriter<'a> {
             Ok(BufWriter::with_capacity(WRITE_BUFFER, f))
         };
         let (mut w1, mut w2) = (open(p1, f1)?, open(p2, f2)?);
-        let rest = stream_levels(packer, 1, (p1, &mut w1), (p2, &mut w2), band_bytes)?;
+        let rest = stream_levels(packer, first, (p1, &mut w1), (p2, &mut w2), band_bytes)?;
         w1.flush().map_err(|e| Error::Io(e).with_path(p1))?;
         w2.flush().map_err(|e| Error::Io(e).with_path(p2))?;
         Ok(state.stats.merge(rest))
     }
 
-    /// Pack and write one band; `Ok(None)` when it is beyond the format's range.
-    fn write_band(&self, rows: LevelZeroRows<'_>, band: &mut Band) -> Result<Option<PackStats>> {
-        let row_bytes = self.packer.row_bytes(rows.width);
-        let n = rows.normals.len() / rows.width as usize;
-        band.lean1.resize(n * row_bytes, 0);
-        band.lean2.resize(n * row_bytes, 0);
-        let Some(st) = self
-            .packer
-            .pack(rows, &mut band.lean1, &mut band.lean2, &mut band.scratch)
-        else {
-            return Ok(None);
-        };
-        let offset = HEADER_LEN + (rows.first_row as usize * row_bytes) as u64;
-        for ((p, f), bytes) in self.files.iter().zip([&band.lean1, &band.lean2]) {
-            let io = |e| Error::Io(e).with_path(p);
-            write_all_at(f, bytes, offset).map_err(io)?;
-            start_writeback(f, offset, bytes.len() as u64).map_err(io)?;
-        }
-        Ok(Some(st))
-    }
-}
-
-impl LevelZeroSink for LevelZeroWriter<'_> {
-    fn rows(&self, rows: LevelZeroRows<'_>) {
-        let lock = || self.state.lock().unwrap_or_else(|e| e.into_inner());
-        if lock().error.is_some() {
-            return;
-        }
+    /// Pack one band of `n` rows of `row_bytes` with `pack` and write it at `offset` in both
+    /// files; `Ok(None)` when `pack` finds it beyond the format's range.
+    fn write_band(
+        &self,
+        n: usize,
+        row_bytes: usize,
+        offset: u64,
+        pack: impl FnOnce(&mut [u8], &mut [u8], &mut PackScratch) -> Option<PackStats>,
+    ) -> Result<Option<PackStats>> {
         let mut band = self
             .pool
             .lock()
             .ok()
             .and_then(|mut p| p.pop())
             .unwrap_or_default();
-        let result = self.write_band(rows, &mut band);
+        band.lean1.resize(n * row_bytes, 0);
+        band.lean2.resize(n * row_bytes, 0);
+        let result = match pack(&mut band.lean1, &mut band.lean2, &mut band.scratch) {
+            Some(st) => self.put_band(&band, offset).map(|()| Some(st)),
+            None => Ok(None),
+        };
         if let Ok(mut pool) = self.pool.lock() {
             pool.push(band);
         }
-        let mut state = lock();
+        result
+    }
+
+    fn put_band(&self, band: &Band, offset: u64) -> Result<()> {
+        for ((p, f), bytes) in self.files.iter().zip([&band.lean1, &band.lean2]) {
+            let io = |e| Error::Io(e).with_path(p);
+            write_all_at(f, bytes, offset).map_err(io)?;
+            start_writeback(f, offset, bytes.len() as u64).map_err(io)?;
+        }
+        Ok(())
+    }
+
+    /// Record a band's outcome: `rows` more rows of level 0 (`level1`: of level 1).
+    fn record(&self, result: Result<Option<PackStats>>, rows: u64, level1: bool) {
+        let mut state = self.lock();
         match result {
             Ok(Some(st)) => {
                 state.stats = state.stats.merge(st);
-                state.rows += (rows.normals.len() / rows.width as usize) as u64;
+                *(if level1 {
+                    &mut state.level1_rows
+                } else {
+                    &mut state.rows
+                }) += rows;
             }
             Ok(None) => state.out_of_range = true,
             Err(e) => {
                 state.error.get_or_insert(e);
             }
         }
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, State> {
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+impl PassSink for EarlyWriter<'_> {
+    fn rows(&self, rows: LevelZeroRows<'_>) {
+        if self.lock().error.is_some() {
+            return;
+        }
+        let row_bytes = self.packer.row_bytes(rows.width);
+        let n = rows.normals.len() / rows.width as usize;
+        let offset = HEADER_LEN + (rows.first_row as usize * row_bytes) as u64;
+        let result = self.write_band(n, row_bytes, offset, |l1, l2, scratch| {
+            self.packer.pack(rows, l1, l2, scratch)
+        });
+        self.record(result, n as u64, false);
+    }
+
+    fn takes_level_one(&self) -> bool {
+        true
+    }
+
+    fn level_one(&self, rows: LevelOneRows<'_>) {
+        if self.lock().error.is_some() {
+            return;
+        }
+        let (w0, h0) = rows.level0;
+        debug_assert_eq!(rows.width, level_size(w0, 1));
+        let level0_bytes = self.packer.row_bytes(w0) * h0 as usize;
+        let row_bytes = self.packer.row_bytes(rows.width);
+        let n = rows.moments.len() / rows.width as usize;
+        let offset = HEADER_LEN + (level0_bytes + rows.first_row as usize * row_bytes) as u64;
+        let result = self.write_band(n, row_bytes, offset, |l1, l2, scratch| {
+            Some(self.packer.pack_level_one(rows, l1, l2, scratch))
+        });
+        self.record(result, n as u64, true);
     }
 }
 
@@ -162,10 +223,10 @@ mod tests {
         let fb = File::options().write(true).open(&b).unwrap();
         let opts = PackOptions::default();
         let early = StorageFormat::Rgba16F
-            .level_zero_packer(&opts, Precision::F32)
+            .early_packer(&opts, Precision::F32)
             .unwrap()
             .unwrap();
-        let writer = LevelZeroWriter::new(early, (&a, &fa), (&b, &fb));
+        let writer = EarlyWriter::new(early, (&a, &fa), (&b, &fb));
         let (w, h) = (40u32, 37u32);
         let raw = RawImage {
             width: w,
