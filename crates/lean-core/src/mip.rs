@@ -105,6 +105,15 @@ impl LevelRow<'_> {
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
+
+    /// Texels `range` of the row (or level).
+    pub(crate) fn slice(self, range: std::ops::Range<usize>) -> Self {
+        match self {
+            LevelRow::Normals(v) => LevelRow::Normals(&v[range]),
+            LevelRow::F32(v) => LevelRow::F32(&v[range]),
+            LevelRow::F64(v) => LevelRow::F64(&v[range]),
+        }
+    }
 }
 
 enum LevelData {

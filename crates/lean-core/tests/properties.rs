@@ -279,6 +279,19 @@ impl PassSink for Collect {
     }
 }
 
+/// Every format that packs early, with the scale it is given: none or 1 for the float
+/// formats, and for the unorm ones a scale they accept (above the map's largest slope).
+fn early_formats(chain: &LeanChain, bv: f64) -> [(StorageFormat, Option<f32>); 4] {
+    let slope = chain.normals().max_abs_slope() as f64;
+    let scale = ((slope * slope + bv).sqrt() * 1.01 + 0.01) as f32;
+    [
+        (StorageFormat::Rgba16F, None),
+        (StorageFormat::Rgba32F, Some(1.0)),
+        (StorageFormat::Rgba16Unorm, Some(scale)),
+        (StorageFormat::Rgba8Unorm, Some(scale)),
+    ]
+}
+
 fn normal_bits(v: &[Vec3]) -> Vec<u32> {
     v.iter()
         .flat_map(|n| n.to_array().map(f32::to_bits))
@@ -322,15 +335,7 @@ proptest! {
         }
         prop_assert_eq!(next, raw.height);
 
-        // A scale the unorm formats accept: above the map's largest slope.
-        let slope = chain.normals().max_abs_slope() as f64;
-        let scale = ((slope * slope + bv).sqrt() * 1.01 + 0.01) as f32;
-        for (format, scale) in [
-            (StorageFormat::Rgba16F, None),
-            (StorageFormat::Rgba32F, Some(1.0)),
-            (StorageFormat::Rgba16Unorm, Some(scale)),
-            (StorageFormat::Rgba8Unorm, Some(scale)),
-        ] {
+        for (format, scale) in early_formats(&chain, bv) {
             let po = PackOptions { scale, base_variance: bv };
             let early = format.early_packer(&po, precision).unwrap().expect("packs early");
             let mut scratch = PackScratch::default();
@@ -476,14 +481,7 @@ proptest! {
 
         // The level-1 bands packed early are the kept chain's packed level 1.
         if dropped {
-            let slope = kept.normals().max_abs_slope() as f64;
-            let scale = ((slope * slope + bv).sqrt() * 1.01 + 0.01) as f32;
-            for (format, scale) in [
-                (StorageFormat::Rgba16F, None),
-                (StorageFormat::Rgba32F, Some(1.0)),
-                (StorageFormat::Rgba16Unorm, Some(scale)),
-                (StorageFormat::Rgba8Unorm, Some(scale)),
-            ] {
+            for (format, scale) in early_formats(&kept, bv) {
                 let po = PackOptions { scale, base_variance: bv };
                 let Ok(packer) = format.packer(&kept, &po) else { continue };
                 let early = format.early_packer(&po, precision).unwrap().expect("packs early");

@@ -57,10 +57,9 @@ impl EarlyPacker {
     }
 
     /// Quantise `rows` into `lean1` and `lean2` (exactly its rows each, tightly packed): the
-    /// bytes [`super::Packer::pack_rows`] gives for them. One row after the other: the pass
-    /// already runs its bands in parallel. `None`, and nothing written, where the rows exceed
-    /// what the format holds at this scale; the chain's [`StorageFormat::packer`] then refuses
-    /// the map and says why.
+    /// bytes [`super::Packer::pack_rows`] gives for them. `None`, and nothing written, where
+    /// the rows exceed what the format holds at this scale; the chain's
+    /// [`StorageFormat::packer`] then refuses the map and says why.
     pub fn pack(
         &self,
         rows: LevelZeroRows<'_>,
@@ -72,26 +71,13 @@ impl EarlyPacker {
         c.format
             .scale_for(rows.max_abs_slope, self.scale, c.bv)
             .ok()?;
-        let (w, row_bytes) = (rows.width as usize, self.row_bytes(rows.width));
-        assert!(
-            w > 0 && rows.normals.len() % w == 0,
-            "EarlyPacker::pack: whole rows"
-        );
-        let n = rows.normals.len() / w;
-        assert!(
-            lean1.len() == n * row_bytes && lean2.len() == n * row_bytes,
-            "EarlyPacker::pack: buffers must hold exactly {n} rows"
-        );
-        let mut st = PackStats::default();
-        for ((row, r1), r2) in rows
-            .normals
-            .chunks_exact(w)
-            .zip(lean1.chunks_exact_mut(row_bytes))
-            .zip(lean2.chunks_exact_mut(row_bytes))
-        {
-            c.encode_row(LevelRow::Normals(row), r1, r2, &mut scratch.0, &mut st);
-        }
-        Some(st)
+        Some(self.encode_band(
+            LevelRow::Normals(rows.normals),
+            rows.width,
+            lean1,
+            lean2,
+            scratch,
+        ))
     }
 
     /// Quantise level-1 `rows` into `lean1` and `lean2` (exactly its rows each): the bytes
@@ -104,15 +90,30 @@ impl EarlyPacker {
         lean2: &mut [u8],
         scratch: &mut PackScratch,
     ) -> PackStats {
-        let (w, row_bytes) = (rows.width as usize, self.row_bytes(rows.width));
-        let n = rows.moments.len() / w.max(1);
         assert!(
-            w > 0 && rows.moments.len() == n * w,
-            "EarlyPacker::pack_level_one: whole rows"
+            !matches!(rows.moments, LevelRow::Normals(_)),
+            "EarlyPacker::pack_level_one: level-1 moments"
         );
+        self.encode_band(rows.moments, rows.width, lean1, lean2, scratch)
+    }
+
+    /// Encode the whole rows of `band` (`width` texels each) into `lean1` and `lean2`, which
+    /// hold exactly that many rows, one row after the other (the pass already runs its bands
+    /// in parallel).
+    fn encode_band(
+        &self,
+        band: LevelRow<'_>,
+        width: u32,
+        lean1: &mut [u8],
+        lean2: &mut [u8],
+        scratch: &mut PackScratch,
+    ) -> PackStats {
+        let (w, row_bytes) = (width as usize, self.row_bytes(width));
+        let n = band.len() / w.max(1);
+        assert!(w > 0 && band.len() == n * w, "EarlyPacker: whole rows");
         assert!(
             lean1.len() == n * row_bytes && lean2.len() == n * row_bytes,
-            "EarlyPacker::pack_level_one: buffers must hold exactly {n} rows"
+            "EarlyPacker: buffers must hold exactly {n} rows"
         );
         let mut st = PackStats::default();
         for (y, (r1, r2)) in lean1
@@ -120,11 +121,7 @@ impl EarlyPacker {
             .zip(lean2.chunks_exact_mut(row_bytes))
             .enumerate()
         {
-            let row = match rows.moments {
-                LevelRow::F32(v) => LevelRow::F32(&v[y * w..(y + 1) * w]),
-                LevelRow::F64(v) => LevelRow::F64(&v[y * w..(y + 1) * w]),
-                LevelRow::Normals(_) => panic!("EarlyPacker::pack_level_one: level-1 moments"),
-            };
+            let row = band.slice(y * w..(y + 1) * w);
             self.codec.encode_row(row, r1, r2, &mut scratch.0, &mut st);
         }
         st
