@@ -146,7 +146,7 @@ pub struct LevelOneRows<'a> {
 /// once, and, where the sink asks for them, every row of level 1 exactly once; in bands of
 /// whole rows, in no particular order, from any of the pass's threads. A bake packs and
 /// writes them there, so that level 0 is decoded once, its packing overlaps the image
-/// decoder, and level 1 (a third of level 0's size in the chain's precision) is never stored.
+/// decoder, and level 1 (eight moments a texel: 128 MiB in f32 at 4096^2) is never stored.
 /// A sink that fails keeps its error for its owner to collect: the pass does not stop.
 pub trait PassSink: Sync {
     /// A band of level 0.
