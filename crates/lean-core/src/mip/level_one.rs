@@ -389,7 +389,7 @@ pub(crate) fn first_pass<'r, T: Real, S: Sample + 'r>(
     // Bands are handed out in row order, each to the next free thread (`par_bridge`): the rows
     // arrive in that order from a streaming decoder. Splitting the range in halves instead
     // would park one thread on the second half's rows until the decoder got there.
-    let mut outs: Vec<(usize, Option<BandOut>)> = l1_bands
+    let outs: Vec<(usize, Option<BandOut>)> = l1_bands
         .into_iter()
         .zip(l2_bands)
         .enumerate()
@@ -484,12 +484,45 @@ pub(crate) fn first_pass<'r, T: Real, S: Sample + 'r>(
             (b, run())
         })
         .collect();
+    let Gathered {
+        tallies,
+        curl,
+        max_abs_slope,
+        summary,
+    } = gather(outs)?;
+    debug_assert_eq!(tallies.len(), sh, "every fine row counted once");
+    let handed = level2.map(|level2| {
+        let summary = summary.expect("every band summarised level 1");
+        debug_assert_eq!(summary.spread_rows.len(), dh, "every level-1 row");
+        (summary, level2)
+    });
+    Some(FirstPass {
+        level1,
+        handed,
+        tallies,
+        curl,
+        max_abs_slope,
+    })
+}
+
+/// What the bands found, put together in row order.
+struct Gathered {
+    /// The counts of every fine row.
+    tallies: Vec<Tally>,
+    /// The curl sums of level 0.
+    curl: CurlSums,
+    max_abs_slope: f32,
+    /// Where level 1 was handed over, its summary.
+    summary: Option<LevelSummary>,
+}
+
+/// Put the bands' findings together in row order; `None` when a band lost a row.
+fn gather(mut outs: Vec<(usize, Option<BandOut>)>) -> Option<Gathered> {
     outs.sort_unstable_by_key(|(b, _)| *b);
-    let mut tallies = Vec::with_capacity(sh);
+    let mut tallies = Vec::new();
     let mut curl = CurlSums::default();
     let mut max_abs_slope = 0.0f32;
-    let mut curl_rows = Vec::new();
-    let mut spread_rows = Vec::new();
+    let (mut curl_rows, mut spread_rows) = (Vec::new(), Vec::new());
     let mut above: Option<Vec<[f32; 2]>> = None;
     for (_, band) in outs {
         let band = band?;
@@ -508,18 +541,18 @@ pub(crate) fn first_pass<'r, T: Real, S: Sample + 'r>(
             above = Some(l1.last);
         }
     }
-    debug_assert_eq!(tallies.len(), sh, "every fine row counted once");
-    let handed = level2.map(|level2| {
-        debug_assert_eq!(curl_rows.len(), dh - 1, "every pair of level-1 rows");
-        let curl = curl_of_rows(&curl_rows);
-        (LevelSummary { curl, spread_rows }, level2)
+    let summary = above.is_some().then(|| {
+        debug_assert_eq!(curl_rows.len() + 1, spread_rows.len(), "every pair of rows");
+        LevelSummary {
+            curl: curl_of_rows(&curl_rows),
+            spread_rows,
+        }
     });
-    Some(FirstPass {
-        level1,
-        handed,
+    Some(Gathered {
         tallies,
         curl,
         max_abs_slope,
+        summary,
     })
 }
 
