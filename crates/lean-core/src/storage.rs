@@ -104,9 +104,7 @@ impl StorageFormat {
         if self.is_float() {
             return 1.0;
         }
-        // Round up a hair so that B/sc never exceeds 1 after f32 rounding.
-        let bound = ((max_b as f64).powi(2) + base_variance).sqrt() as f32;
-        (bound * (1.0 + 4.0 * f32::EPSILON)).max(1.0 / 64.0)
+        (clip_bound(max_b, base_variance) * (1.0 + 4.0 * f32::EPSILON)).max(1.0 / 64.0)
     }
 
     /// Quantise the whole chain into this format.
@@ -147,15 +145,16 @@ impl StorageFormat {
             }
             return Ok(1.0);
         }
-        let auto = self.auto_scale_for(max_b, bv);
         match scale {
-            None => Ok(auto),
+            None => Ok(self.auto_scale_for(max_b, bv)),
             Some(s) if !(s.is_finite() && s > 0.0) => Err(Error::Parameter(format!(
                 "--scale {s} must be a positive number"
             ))),
-            Some(s) if s < auto / (1.0 + 4.0 * f32::EPSILON) => Err(Error::Parameter(format!(
+            // The 1/64 floor of the auto scale is a default, not a limit: a nearly flat map
+            // may be stored at a smaller scale the user chose.
+            Some(s) if s < clip_bound(max_b, bv) => Err(Error::Parameter(format!(
                 "--scale {s} is below the largest slope {:.6} in the map: values would clip",
-                auto / (1.0 + 4.0 * f32::EPSILON)
+                clip_bound(max_b, bv)
             ))),
             Some(s) => Ok(s),
         }
@@ -182,6 +181,13 @@ impl StorageFormat {
             .map(|(a, b)| self.decode_texel(sc, a, b))
             .collect()
     }
+}
+
+/// The smallest unorm `sc` that stores a map whose largest `|B.x|` or `|B.y|` is `max_b`
+/// without clipping: `sqrt(max_b^2 + bv)` (the auto scale rounds it up a hair and takes at
+/// least 1/64).
+fn clip_bound(max_b: f32, bv: f64) -> f32 {
+    ((max_b as f64).powi(2) + bv).sqrt() as f32
 }
 
 /// The base variance of `opts`, refused unless finite and non-negative.
@@ -827,6 +833,45 @@ impl Codec {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The auto scale's 1/64 floor is a default: a scale the user gives may be smaller for a
+    /// nearly flat map (finer codes for its slopes), and only a scale below the map's largest
+    /// slope is refused, naming that slope.
+    #[test]
+    fn a_given_scale_below_the_auto_floor_stores_a_nearly_flat_map() {
+        use crate::mip::{EdgeMode, LeanChain};
+        use crate::normal::NormalMap;
+        let map = NormalMap::from_fn(8, 6, |x, y| {
+            glam::Vec3::new(0.005 * (x % 2) as f32, -0.003 * (y % 3) as f32, 1.0)
+        });
+        let chain = LeanChain::build(&map, EdgeMode::Wrap, Precision::F32);
+        let max_b = map.max_abs_slope();
+        assert!(max_b > 0.0049 && max_b < 1.0 / 64.0, "{max_b}");
+        let format = StorageFormat::Rgba16Unorm;
+        assert_eq!(format.auto_scale(&chain, 0.0), 1.0 / 64.0);
+        let given = |scale| {
+            let opts = PackOptions {
+                scale: Some(scale),
+                base_variance: 0.0,
+            };
+            format.pack_chain(&chain, &opts)
+        };
+        let packed = given(0.01).expect("0.01 is above every slope");
+        assert_eq!(packed.scale, 0.01);
+        let level = &packed.levels[0];
+        let decoded = format.decode_level(packed.scale, &level.lean1, &level.lean2);
+        // Half a 16-bit code of B/sc, at sc = 0.01, plus f32 rounding.
+        let tol = 0.01 / 65535.0 + 1e-7;
+        for (t, n) in decoded.iter().zip(map.data().iter()) {
+            let (bx, by) = ((n.x / n.z) as f64, (n.y / n.z) as f64);
+            assert!((t.b[0] as f64 - bx).abs() <= tol && (t.b[1] as f64 - by).abs() <= tol);
+        }
+        let err = given(0.004).unwrap_err().to_string();
+        assert!(
+            err.contains(&format!("below the largest slope {max_b:.6}")),
+            "{err}"
+        );
+    }
 
     /// A level-1 texel that proptest found: a strong negative covariance (-3.9) with a small
     /// M.xy (0.39) next to B.x B.y = 4.3, so M.xy's half codes are ~16x finer than the error

@@ -280,7 +280,8 @@ impl PassSink for Collect {
 }
 
 /// Every format that packs early, with the scale it is given: none or 1 for the float
-/// formats, and for the unorm ones a scale they accept (above the map's largest slope).
+/// formats, and for the unorm ones a scale they accept (above the map's largest slope; a flat
+/// map gets 0.01, below the auto scale's 1/64 floor, which a scale the user gives may be).
 fn early_formats(chain: &LeanChain, bv: f64) -> [(StorageFormat, Option<f32>); 4] {
     let slope = chain.normals().max_abs_slope() as f64;
     let scale = ((slope * slope + bv).sqrt() * 1.01 + 0.01) as f32;
