@@ -145,6 +145,7 @@ impl StorageFormat {
             }
             return Ok(1.0);
         }
+        let clip = clip_bound(max_b, bv);
         match scale {
             None => Ok(self.auto_scale_for(max_b, bv)),
             Some(s) if !(s.is_finite() && s > 0.0) => Err(Error::Parameter(format!(
@@ -152,9 +153,8 @@ impl StorageFormat {
             ))),
             // The 1/64 floor of the auto scale is a default, not a limit: a nearly flat map
             // may be stored at a smaller scale the user chose.
-            Some(s) if s < clip_bound(max_b, bv) => Err(Error::Parameter(format!(
-                "--scale {s} is below the largest slope {:.6} in the map: values would clip",
-                clip_bound(max_b, bv)
+            Some(s) if s < clip => Err(Error::Parameter(format!(
+                "--scale {s} is below the largest slope {clip:.6} in the map: values would clip"
             ))),
             Some(s) => Ok(s),
         }

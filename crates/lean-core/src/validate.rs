@@ -321,16 +321,15 @@ fn curl_sums(
     h: usize,
     slopes: impl Fn(usize, &mut Vec<glam::Vec3>, &mut Vec<[f32; 2]>) + Sync,
 ) -> CurlSums {
-    const BAND: usize = CURL_BAND;
-    let bands: Vec<CurlSums> = (0..(h - 1).div_ceil(BAND))
+    let bands: Vec<CurlSums> = (0..(h - 1).div_ceil(CURL_BAND))
         .into_par_iter()
         .map_init(
             || (Vec::new(), Vec::new(), Vec::new()),
             |(normals, row, below), band| {
                 let mut sums = CurlSums::default();
-                let first = band * BAND;
+                let first = band * CURL_BAND;
                 slopes(first, normals, row);
-                for y in first..(first + BAND).min(h - 1) {
+                for y in first..(first + CURL_BAND).min(h - 1) {
                     slopes(y + 1, normals, below);
                     sums.add_rows(row, below);
                     std::mem::swap(row, below);

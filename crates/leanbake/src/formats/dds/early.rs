@@ -18,7 +18,8 @@ use lean_core::{Error, Result};
 use super::{HEADER_LEN, chain_header, stream_levels};
 use crate::atomic::{WRITE_BUFFER, start_writeback, write_all_at};
 
-/// Packs and writes level 0 of both textures as it is decoded (see the module docs).
+/// Packs and writes levels 0 and 1 of both textures as the pass makes them (see the module
+/// docs).
 pub struct EarlyWriter<'a> {
     packer: EarlyPacker,
     files: [(&'a Path, &'a File); 2],
@@ -37,9 +38,8 @@ struct Band {
 #[derive(Default)]
 struct State {
     stats: PackStats,
-    rows: u64,
-    /// Rows of level 1 written.
-    level1_rows: u64,
+    /// Rows written, of level 0 and of level 1.
+    rows: [u64; 2],
     /// The first write error.
     error: Option<Error>,
     /// A band beyond the format's range (the chain's packer refuses the map).
@@ -61,37 +61,41 @@ impl<'a> EarlyWriter<'a> {
         }
     }
 
-    /// After the pass: both headers and levels 1 and up (streamed as
-    /// [`super::write_pair_streamed`] streams them), and the whole pair's stats. The files then
-    /// hold [`super::write_pair_streamed`]'s bytes for `packer`, the chain's packer made with
-    /// the options of this writer's. Write errors of level 0 surface here.
+    /// After the pass: both headers and the levels the pass did not hand over (2 and up, or 1
+    /// and up where the chain kept level 1), streamed as [`super::write_pair_streamed`] streams
+    /// them, and the whole pair's stats. The files then hold [`super::write_pair_streamed`]'s
+    /// bytes for `packer`, the chain's packer made with the options of this writer's. Write
+    /// errors of the bands written during the pass surface here.
     pub fn finish(self, packer: &Packer<'_>, band_bytes: usize) -> Result<PackStats> {
         let state = self.state.into_inner().unwrap_or_else(|e| e.into_inner());
         if let Some(e) = state.error {
             return Err(e);
         }
-        let (w, h) = packer.chain().level_dims(0);
-        if state.out_of_range || state.rows != h as u64 || packer.format() != self.packer.format() {
+        let chain = packer.chain();
+        let h = chain.level_dims(0).1;
+        if state.out_of_range || packer.format() != self.packer.format() {
             return Err(Error::Unsupported(format!(
                 "level 0 was not written whole ({} of {h} rows)",
-                state.rows
+                state.rows[0]
             )));
         }
-        let chain = packer.chain();
         // Level 1 is in the files too where the pass handed it over (and not kept).
-        let handed = chain.level_count() > 1 && !chain.level_stored(1);
-        let mut end = HEADER_LEN + (self.packer.row_bytes(w) * h as usize) as u64;
-        if handed {
-            let (w1, h1) = chain.level_dims(1);
-            if state.level1_rows != h1 as u64 {
+        let first = if chain.level_count() > 1 && !chain.level_stored(1) {
+            2
+        } else {
+            1
+        };
+        let mut end = HEADER_LEN;
+        for k in 0..first {
+            let (w, h) = chain.level_dims(k);
+            if state.rows[k] != h as u64 {
                 return Err(Error::Unsupported(format!(
-                    "level 1 was not written whole ({} of {h1} rows)",
-                    state.level1_rows
+                    "level {k} was not written whole ({} of {h} rows)",
+                    state.rows[k]
                 )));
             }
-            end += (self.packer.row_bytes(w1) * h1 as usize) as u64;
+            end += (self.packer.row_bytes(w) * h as usize) as u64;
         }
-        let first = if handed { 2 } else { 1 };
         let head = chain_header(packer)?;
         let [(p1, f1), (p2, f2)] = self.files;
         let open = |p: &Path, f: &'a File| -> Result<BufWriter<&'a File>> {
@@ -108,15 +112,20 @@ impl<'a> EarlyWriter<'a> {
         Ok(state.stats.merge(rest))
     }
 
-    /// Pack one band of `n` rows of `row_bytes` with `pack` and write it at `offset` in both
-    /// files; `Ok(None)` when `pack` finds it beyond the format's range.
-    fn write_band(
+    /// Pack a band of `n` rows of level `k` (`row_bytes` each) with `pack`, write it at `offset`
+    /// in both files and record the outcome: the rows, or that `pack` found them beyond the
+    /// format's range, or the write error (after which no band is written).
+    fn take_band(
         &self,
+        k: usize,
         n: usize,
         row_bytes: usize,
         offset: u64,
         pack: impl FnOnce(&mut [u8], &mut [u8], &mut PackScratch) -> Option<PackStats>,
-    ) -> Result<Option<PackStats>> {
+    ) {
+        if self.lock().error.is_some() {
+            return;
+        }
         let mut band = self
             .pool
             .lock()
@@ -132,7 +141,17 @@ impl<'a> EarlyWriter<'a> {
         if let Ok(mut pool) = self.pool.lock() {
             pool.push(band);
         }
-        result
+        let mut state = self.lock();
+        match result {
+            Ok(Some(st)) => {
+                state.stats = state.stats.merge(st);
+                state.rows[k] += n as u64;
+            }
+            Ok(None) => state.out_of_range = true,
+            Err(e) => {
+                state.error.get_or_insert(e);
+            }
+        }
     }
 
     fn put_band(&self, band: &Band, offset: u64) -> Result<()> {
@@ -144,25 +163,6 @@ impl<'a> EarlyWriter<'a> {
         Ok(())
     }
 
-    /// Record a band's outcome: `rows` more rows of level 0 (`level1`: of level 1).
-    fn record(&self, result: Result<Option<PackStats>>, rows: u64, level1: bool) {
-        let mut state = self.lock();
-        match result {
-            Ok(Some(st)) => {
-                state.stats = state.stats.merge(st);
-                *(if level1 {
-                    &mut state.level1_rows
-                } else {
-                    &mut state.rows
-                }) += rows;
-            }
-            Ok(None) => state.out_of_range = true,
-            Err(e) => {
-                state.error.get_or_insert(e);
-            }
-        }
-    }
-
     fn lock(&self) -> std::sync::MutexGuard<'_, State> {
         self.state.lock().unwrap_or_else(|e| e.into_inner())
     }
@@ -170,16 +170,12 @@ impl<'a> EarlyWriter<'a> {
 
 impl PassSink for EarlyWriter<'_> {
     fn rows(&self, rows: LevelZeroRows<'_>) {
-        if self.lock().error.is_some() {
-            return;
-        }
         let row_bytes = self.packer.row_bytes(rows.width);
         let n = rows.normals.len() / rows.width as usize;
         let offset = HEADER_LEN + (rows.first_row as usize * row_bytes) as u64;
-        let result = self.write_band(n, row_bytes, offset, |l1, l2, scratch| {
+        self.take_band(0, n, row_bytes, offset, |l1, l2, scratch| {
             self.packer.pack(rows, l1, l2, scratch)
         });
-        self.record(result, n as u64, false);
     }
 
     fn takes_level_one(&self) -> bool {
@@ -187,19 +183,15 @@ impl PassSink for EarlyWriter<'_> {
     }
 
     fn level_one(&self, rows: LevelOneRows<'_>) {
-        if self.lock().error.is_some() {
-            return;
-        }
         let (w0, h0) = rows.level0;
         debug_assert_eq!(rows.width, level_size(w0, 1));
         let level0_bytes = self.packer.row_bytes(w0) * h0 as usize;
         let row_bytes = self.packer.row_bytes(rows.width);
         let n = rows.moments.len() / rows.width as usize;
         let offset = HEADER_LEN + (level0_bytes + rows.first_row as usize * row_bytes) as u64;
-        let result = self.write_band(n, row_bytes, offset, |l1, l2, scratch| {
+        self.take_band(1, n, row_bytes, offset, |l1, l2, scratch| {
             Some(self.packer.pack_level_one(rows, l1, l2, scratch))
         });
-        self.record(result, n as u64, true);
     }
 }
 
