@@ -185,10 +185,10 @@ fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
         let file = a.out.join(format!("{}.png", mode.name().to_lowercase()));
         first.image.save(&file)?;
         eprintln!("wrote {}", file.display());
-        if mode != Mode::C {
-            if let Some(mask) = renderer.mask(&gpu) {
-                mask.save(a.out.join("mask.png"))?;
-            }
+        if mode != Mode::C
+            && let Some(mask) = renderer.mask(&gpu)
+        {
+            mask.save(a.out.join("mask.png"))?;
         }
         images.insert(mode, first.image);
     }

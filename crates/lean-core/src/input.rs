@@ -15,6 +15,8 @@ use std::sync::OnceLock;
 
 use crate::error::{Error, Result};
 
+mod png_integrity;
+
 /// The samples of an image as the file stored them (no conversion to float).
 #[derive(Debug, Clone)]
 pub enum Samples {
@@ -88,7 +90,7 @@ impl RawImage {
 /// Read and decode an image file. Returns the file's bytes too (for hashing) so the file is
 /// read exactly once.
 pub fn load(path: &Path) -> Result<(Vec<u8>, RawImage)> {
-    let bytes = read_file(path)?;
+    let bytes = read_input(path)?;
     let image = decode(&bytes, path).map_err(|e| e.with_path(path))?;
     Ok((bytes, image))
 }
@@ -99,7 +101,7 @@ pub fn load_with<T: Send>(
     path: &Path,
     side: impl FnOnce(&[u8]) -> T + Send,
 ) -> Result<(T, RawImage)> {
-    let bytes = read_file(path)?;
+    let bytes = read_input(path)?;
     let (t, image) = rayon::join(
         || side(&bytes),
         || decode(&bytes, path).map_err(|e| e.with_path(path)),
@@ -122,7 +124,7 @@ pub fn load_streaming<T: Send, R: Send>(
     side: impl FnOnce(&[u8]) -> T + Send,
     consume: impl FnOnce(&RawImage, &Rows<'_>) -> R + Send,
 ) -> Result<(T, RawImage, Option<R>)> {
-    let bytes = read_file(path)?;
+    let bytes = read_input(path)?;
     let (t, image, r) = decode_streaming(&bytes, path, side, consume);
     Ok((t, image.map_err(|e| e.with_path(path))?, r))
 }
@@ -136,8 +138,10 @@ pub fn decode_streaming<T: Send, R: Send>(
 ) -> (T, Result<RawImage>, Option<R>) {
     match streamable_png(bytes) {
         Some((header, reader)) => {
-            let (t, image, r) = stream_png(bytes, header, reader, side, consume);
-            (t, image, Some(r))
+            // The file is checked to its end beside the decoder, which stops at the last row.
+            let side = |b: &[u8]| rayon::join(|| side(b), || png_integrity::check(b));
+            let ((t, whole), image, r) = stream_png(bytes, header, reader, side, consume);
+            (t, whole.and(image), Some(r))
         }
         None => {
             let (t, image) = rayon::join(|| side(bytes), || decode(bytes, path));
@@ -259,23 +263,67 @@ fn decode_png_rows<'a>(
     Ok(())
 }
 
-fn read_file(path: &Path) -> Result<Vec<u8>> {
-    let meta = std::fs::metadata(path).map_err(|e| {
-        let msg = match e.kind() {
-            std::io::ErrorKind::NotFound => "no such file".to_string(),
-            _ => format!("cannot read: {e}"),
-        };
-        Error::input("unreadable", msg).with_path(path)
-    })?;
+/// The largest input file read: the decoding budget of the largest format (EXR,
+/// [`MAX_EXR_DECODED_BYTES`]); a compressed file is smaller than its pixels.
+pub const MAX_INPUT_BYTES: u64 = MAX_EXR_DECODED_BYTES;
+
+/// Read an input file whole. Only a regular file is read (a link is followed): a FIFO, a
+/// device (`/dev/zero`) or a socket is refused as `unreadable` at once, without waiting for a
+/// writer, and a file over [`MAX_INPUT_BYTES`] as `too-large` before it is read.
+pub fn read_input(path: &Path) -> Result<Vec<u8>> {
+    use std::io::Read;
+    let unreadable = |msg: String| Error::input("unreadable", msg).with_path(path);
+    let cannot = |e: std::io::Error| match e.kind() {
+        std::io::ErrorKind::NotFound => unreadable("no such file".into()),
+        _ => unreadable(format!("cannot read: {e}")),
+    };
+    // Looked at before it is opened: opening a FIFO for reading blocks until a writer comes.
+    let meta = std::fs::metadata(path).map_err(cannot)?;
     if meta.is_dir() {
+        return Err(unreadable("is a directory, not an image file".into()));
+    }
+    if !meta.is_file() {
+        return Err(unreadable(
+            "is not a regular file (a pipe, device or socket): only image files are read".into(),
+        ));
+    }
+    let mut options = std::fs::OpenOptions::new();
+    options.read(true);
+    #[cfg(unix)]
+    {
+        // Swapped for a FIFO between the look and the open: do not wait for a writer.
+        use std::os::unix::fs::OpenOptionsExt;
+        options.custom_flags(libc::O_NONBLOCK);
+    }
+    let file = options.open(path).map_err(cannot)?;
+    let meta = file.metadata().map_err(cannot)?;
+    if !meta.is_file() {
+        return Err(unreadable("is not a regular file".into()));
+    }
+    if meta.len() > MAX_INPUT_BYTES {
+        return Err(Error::input(
+            "too-large",
+            format!(
+                "the file is {} MiB, over the {} MiB input limit",
+                meta.len() >> 20,
+                MAX_INPUT_BYTES >> 20
+            ),
+        )
+        .with_path(path));
+    }
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    // Bounded even if the file grows while it is read.
+    file.take(MAX_INPUT_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(cannot)?;
+    if bytes.len() as u64 > MAX_INPUT_BYTES {
         return Err(
-            Error::input("unreadable", "is a directory, not an image file").with_path(path),
+            Error::input("too-large", "the file grew past the input limit while read")
+                .with_path(path),
         );
     }
-    let bytes = std::fs::read(path)
-        .map_err(|e| Error::input("unreadable", format!("cannot read: {e}")).with_path(path))?;
     if bytes.is_empty() {
-        return Err(Error::input("unreadable", "file is empty").with_path(path));
+        return Err(unreadable("file is empty".into()));
     }
     Ok(bytes)
 }
@@ -284,6 +332,9 @@ fn read_file(path: &Path) -> Result<Vec<u8>> {
 pub fn decode(bytes: &[u8], path: &Path) -> Result<RawImage> {
     if bytes.is_empty() {
         return Err(Error::input("unreadable", "file is empty"));
+    }
+    if png_integrity::is_png(bytes) {
+        png_integrity::check(bytes)?;
     }
     let guarded = catch_unwind(AssertUnwindSafe(|| {
         if bytes.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {

@@ -210,20 +210,18 @@ pub fn check_normals(
             ),
         ));
     }
-    if let Some(c) = y_test(chain) {
-        if c < Y_CORRELATION_THRESHOLD {
-            let advice = match opts.y {
-                YConvention::YUp => "it looks like a DirectX (Y-down) map: bake it with --y-down",
-                YConvention::YDown => {
-                    "it looks like an OpenGL (Y-up) map: bake it without --y-down"
-                }
-            };
-            out.push(Finding::new(
-                "y-convention",
-                Severity::Warning,
-                format!("the slope field's curl test gives correlation {c:+.2} (an integrable map gives positive): {advice} (or its X channel is reversed)"),
-            ));
-        }
+    if let Some(c) = y_test(chain)
+        && c < Y_CORRELATION_THRESHOLD
+    {
+        let advice = match opts.y {
+            YConvention::YUp => "it looks like a DirectX (Y-down) map: bake it with --y-down",
+            YConvention::YDown => "it looks like an OpenGL (Y-up) map: bake it without --y-down",
+        };
+        out.push(Finding::new(
+            "y-convention",
+            Severity::Warning,
+            format!("the slope field's curl test gives correlation {c:+.2} (an integrable map gives positive): {advice} (or its X channel is reversed)"),
+        ));
     }
     if let Some(s) = softness(chain, raw.info.bit_depth).filter(Softness::pre_softened) {
         out.push(Finding::new(

@@ -83,7 +83,7 @@ impl Mesh {
         uvs: Option<Vec<Vec2>>,
         indices: Vec<u32>,
     ) -> std::result::Result<Self, String> {
-        if positions.is_empty() || indices.len() < 3 || indices.len() % 3 != 0 {
+        if positions.is_empty() || indices.len() < 3 || !indices.len().is_multiple_of(3) {
             return Err("mesh has no triangles".into());
         }
         if indices.iter().any(|&i| i as usize >= positions.len()) {
