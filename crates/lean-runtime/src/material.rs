@@ -5,8 +5,7 @@ use std::path::Path;
 
 use lean_core::mip::EdgeMode;
 use lean_core::storage::{PackedChain, StorageFormat};
-use leanbake::formats::{LoadedTexture, read_texture};
-use leanbake::sidecar::{self, Sidecar};
+use leanbake::formats::LoadedTexture;
 
 use crate::gpu::Gpu;
 use crate::{Error, Result};
@@ -29,43 +28,16 @@ impl Material {
     /// Load a LEAN pair through its sidecar (`<lean1>.json`, which names lean2) and a colour
     /// texture (sRGB). A missing or mismatched sidecar is an error naming the file.
     pub fn load(gpu: &Gpu, lean1: &Path, color: &Path) -> Result<Self> {
-        let side_path = sidecar::path_for(lean1);
-        let side = Sidecar::read(&side_path).map_err(|e| Error::Asset(e.to_string()))?;
-        let lean2 = lean1.with_file_name(&side.lean2);
-        let t1 = read_texture(lean1).map_err(|e| Error::Asset(e.to_string()))?;
-        let t2 = read_texture(&lean2).map_err(|e| Error::Asset(e.to_string()))?;
-        let format = side
-            .storage_format()
-            .map_err(|e| Error::Asset(e.to_string()))?;
-        for (t, p) in [(&t1, lean1), (&t2, lean2.as_path())] {
-            let top = &t.levels[0];
-            if t.format != format
-                || top.0 != side.width
-                || top.1 != side.height
-                || t.levels.len() as u32 != side.levels
-            {
-                return Err(Error::Asset(format!(
-                    "{}: does not match its sidecar {} ({:?} {}x{} {} levels, sidecar says {} {}x{} {} levels)",
-                    p.display(),
-                    side_path.display(),
-                    t.format,
-                    top.0,
-                    top.1,
-                    t.levels.len(),
-                    side.format,
-                    side.width,
-                    side.height,
-                    side.levels
-                )));
-            }
-        }
+        // Refuses a pair that is not one bake's (torn by a crash, or mixed by hand).
+        let pair = leanbake::pair::read(lean1).map_err(|e| Error::Asset(e.to_string()))?;
+        let (t1, t2, side) = (&pair.lean1, &pair.lean2, &pair.sidecar);
         let color = image::open(color)
             .map_err(|e| Error::Asset(format!("{}: {e}", color.display())))?
             .to_rgba8();
         Ok(Self::from_textures(
             gpu,
-            &t1,
-            &t2,
+            t1,
+            t2,
             side.scale,
             side.base_variance_baked.unwrap_or(0.0),
             side.edge_mode(),
@@ -98,6 +70,7 @@ impl Material {
                     )
                 })
                 .collect(),
+            bake_id: None,
         };
         Self::from_textures(
             gpu,

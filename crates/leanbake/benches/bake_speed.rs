@@ -144,7 +144,7 @@ fn stages(png: &Path) {
         let mut s = Staged::new();
         for (name, t) in [("s1.dds", Texture::Lean1), ("s2.dds", Texture::Lean2)] {
             s.stage(&dir.path().join(name), |w| {
-                Container::Dds.write(&packed, t, w)
+                Container::Dds.write(&packed, t, &Default::default(), w)
             })
             .unwrap();
         }
@@ -230,7 +230,9 @@ fn main() {
         // previous pair. The baseline gets every I/O advantage the bake has.
         let bytes = |t| {
             let mut v = std::io::Cursor::new(Vec::new());
-            Container::Dds.write(&packed, t, &mut v).unwrap();
+            Container::Dds
+                .write(&packed, t, &Default::default(), &mut v)
+                .unwrap();
             v.into_inner()
         };
         let (b1, b2) = (bytes(Texture::Lean1), bytes(Texture::Lean2));

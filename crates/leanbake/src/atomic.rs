@@ -1,6 +1,11 @@
 //! Outputs are written to a temporary file in the destination's folder and renamed over the
 //! destination only when everything succeeded, so a failed bake never leaves a partial file
 //! and never destroys the previous good one.
+//!
+//! Temporaries are named `.leanbake-tmp-PID-N` (short, whatever the destination's name, so a
+//! 250-byte output name still has a temporary name within 255). A process killed mid-bake
+//! leaves its temporaries behind; the next bake into the same folder removes those of
+//! processes that no longer run ([`remove_stale`]).
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
@@ -16,6 +21,72 @@ pub const WRITE_BUFFER: usize = 1 << 20;
 
 /// Marker in every temporary file name (the watcher ignores such files).
 pub const TEMP_MARKER: &str = ".leanbake-tmp";
+
+/// Refuse a destination that a rename cannot replace with a file: an existing folder (or
+/// anything but a file or a link). Checked when the temporary is created and again before
+/// the first rename, so a bake that cannot commit fails with the previous outputs whole.
+pub fn check_destination(dest: &Path) -> Result<()> {
+    match std::fs::symlink_metadata(dest) {
+        Ok(m) if m.is_dir() => Err(Error::input(
+            "unwritable",
+            "the output is an existing folder, not a file",
+        )
+        .with_path(dest)),
+        Ok(m) if !(m.is_file() || m.file_type().is_symlink()) => Err(Error::input(
+            "unwritable",
+            "the output exists and is not a regular file",
+        )
+        .with_path(dest)),
+        _ => Ok(()),
+    }
+}
+
+/// Remove the temporaries in `dir` left by processes that no longer run (killed mid-bake).
+/// Those of running processes, this one included, are left alone. Returns how many went.
+pub fn remove_stale(dir: &Path) -> usize {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return 0;
+    };
+    let mut removed = 0;
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let Some(pid) = name.to_str().and_then(temp_owner) else {
+            continue;
+        };
+        if !process_runs(pid) && std::fs::remove_file(entry.path()).is_ok() {
+            removed += 1;
+        }
+    }
+    removed
+}
+
+/// The process id in a temporary's name: `.leanbake-tmp-PID-N`, or the older
+/// `.NAME.leanbake-tmp-PID-N`.
+fn temp_owner(name: &str) -> Option<u32> {
+    let (_, rest) = name.split_once(TEMP_MARKER)?;
+    let mut parts = rest.strip_prefix('-')?.split('-');
+    let pid = parts.next()?.parse().ok()?;
+    parts.next()?.parse::<u64>().ok()?;
+    parts.next().is_none().then_some(pid)
+}
+
+/// Whether a process with this id runs (on this machine).
+fn process_runs(pid: u32) -> bool {
+    if pid == std::process::id() {
+        return true;
+    }
+    #[cfg(unix)]
+    {
+        // SAFETY: signal 0 sends nothing; it only asks whether the process exists.
+        let rc = unsafe { libc::kill(pid as libc::pid_t, 0) };
+        // EPERM: it exists but belongs to someone else.
+        rc == 0 || std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM)
+    }
+    #[cfg(not(unix))]
+    {
+        true // no cheap test: keep everything
+    }
+}
 
 /// True for paths this module creates as temporaries.
 pub fn is_temp(path: &Path) -> bool {
@@ -154,9 +225,9 @@ impl Staged {
         if !dir.is_dir() {
             return Err(Error::input("unwritable", "output folder does not exist").with_path(dir));
         }
-        let name = dest.file_name().and_then(|n| n.to_str()).unwrap_or("out");
+        check_destination(dest)?;
         let tmp = dir.join(format!(
-            ".{name}{TEMP_MARKER}-{}-{}",
+            "{TEMP_MARKER}-{}-{}",
             std::process::id(),
             COUNTER.fetch_add(1, Ordering::Relaxed)
         ));
@@ -172,8 +243,20 @@ impl Staged {
         self.files.append(&mut other.files);
     }
 
-    /// Rename every temporary over its destination.
+    /// The temporary that holds `dest`'s content until the commit.
+    pub fn temporary(&self, dest: &Path) -> Option<&Path> {
+        self.files
+            .iter()
+            .find(|(_, d)| d == dest)
+            .map(|(t, _)| t.as_path())
+    }
+
+    /// Rename every temporary over its destination, in the order staged. Every destination
+    /// is checked first, so what can be known to fail fails before anything is replaced.
     pub fn commit(mut self) -> Result<()> {
+        for (_, dest) in &self.files {
+            check_destination(dest)?;
+        }
         for (tmp, dest) in &self.files {
             std::fs::rename(tmp, dest).map_err(|e| Error::Io(e).with_path(dest))?;
         }

@@ -12,9 +12,13 @@ use lean_core::validate::{self, CheckOptions, Finding, Severity};
 use serde::Serialize;
 use sha2::{Digest, Sha256};
 
-use crate::atomic::Staged;
+use crate::atomic::{self, Staged};
+use crate::bake_id::BakeId;
+use crate::digest::FileDigest;
 use crate::formats::{Container, Texture, dds};
-use crate::sidecar::{self, Counts, InputInfo, Sidecar};
+use crate::identity;
+use crate::lock::OutputLock;
+use crate::sidecar::{self, Counts, InputInfo, Integrity, Sidecar};
 
 /// Everything that decides a bake's output.
 #[derive(Debug, Clone, Copy)]
@@ -32,6 +36,12 @@ pub struct BakeOptions {
     pub assume_linear: bool,
     /// Treat warnings as errors (nothing is written).
     pub deny_warnings: bool,
+    /// Called (once) when another bake of the same outputs has held them for a second and
+    /// this one waits for it ([`crate::lock`]).
+    pub on_wait: Option<fn(&Path)>,
+    /// Leave outputs alone that verify and were baked from the same input bytes with the
+    /// same bake id (same output options, same generator).
+    pub skip_unchanged: bool,
 }
 
 impl Default for BakeOptions {
@@ -46,6 +56,8 @@ impl Default for BakeOptions {
             from_height: None,
             assume_linear: false,
             deny_warnings: false,
+            on_wait: None,
+            skip_unchanged: false,
         }
     }
 }
@@ -62,6 +74,16 @@ impl BakeOptions {
                 "--base-power {s} must be a positive number"
             )));
         }
+        if let Some(s) = self.scale.filter(|s| !(s.is_finite() && *s > 0.0)) {
+            return Err(Error::Parameter(format!(
+                "--scale {s} must be a positive number"
+            )));
+        }
+        if let Some(k) = self.from_height.filter(|k| !(k.is_finite() && *k > 0.0)) {
+            return Err(Error::Parameter(format!(
+                "--height-scale {k} must be a positive number"
+            )));
+        }
         if self.format.is_float() && self.scale.is_some_and(|s| s != 1.0) {
             return Err(Error::Parameter(format!(
                 "--scale applies to the unorm formats (rgba16, rgba8); {} stores moments unscaled",
@@ -70,6 +92,35 @@ impl BakeOptions {
         }
         Ok(())
     }
+
+    /// The options that decide the output bytes, as a canonical text (part of the bake id:
+    /// options that only decide whether a bake is refused, such as `deny_warnings`, are not).
+    pub fn output_record(&self) -> String {
+        let d = &self.decode;
+        serde_json::json!({
+            "format": self.format.name(),
+            "precision": format!("{:?}", self.precision),
+            "scale": self.scale,
+            "base_power": self.base_power,
+            "from_height": self.from_height,
+            "y": sidecar::y_name(d.y),
+            "z_min": d.z_min,
+            "float_encoding": format!("{:?}", d.float_encoding),
+            "layout": format!("{:?}", d.layout),
+            "edge": sidecar::edge_name(self.edge),
+        })
+        .to_string()
+    }
+
+    /// The id of a bake of an input whose SHA-256 is `input_sha256` with these options.
+    pub fn bake_id(&self, input_sha256: &str) -> BakeId {
+        BakeId::derive(input_sha256, &self.output_record(), &generator())
+    }
+}
+
+/// The generator string of sidecars and bake ids.
+pub fn generator() -> String {
+    format!("leanbake {}", env!("CARGO_PKG_VERSION"))
 }
 
 /// Where one bake writes.
@@ -109,6 +160,22 @@ impl Outputs {
     pub fn sidecar(&self) -> PathBuf {
         sidecar::path_for(&self.lean1)
     }
+
+    /// Every file the bake replaces, with its role.
+    pub fn files(&self) -> [(&'static str, PathBuf); 3] {
+        [
+            ("lean1", self.lean1.clone()),
+            ("lean2", self.lean2.clone()),
+            ("sidecar", self.sidecar()),
+        ]
+    }
+
+    /// Refuse outputs that are one file, or one of `inputs` (compared by identity).
+    pub fn check_distinct(&self, inputs: &[&Path]) -> Result<(), Error> {
+        let files = self.files();
+        let outs: Vec<(&str, &Path)> = files.iter().map(|(r, p)| (*r, p.as_path())).collect();
+        identity::check_distinct(inputs, &outs)
+    }
 }
 
 /// Milliseconds spent per stage.
@@ -139,6 +206,10 @@ pub struct BakeReport {
     pub lean1: PathBuf,
     pub lean2: PathBuf,
     pub sidecar: PathBuf,
+    /// The id every output file carries.
+    pub bake_id: String,
+    /// Nothing was written: the outputs were up to date (`--skip-unchanged`).
+    pub skipped: bool,
     pub width: u32,
     pub height: u32,
     pub levels: u32,
@@ -187,16 +258,35 @@ pub fn prepare(
     sink: Option<&dyn PassSink>,
 ) -> std::result::Result<Prepared, BakeFailure> {
     let t = Instant::now();
-    let hash = |bytes: &[u8]| hex(&Sha256::digest(bytes));
+    let bytes = input::read_input(input)?;
+    timings.read_decode_ms += ms(t);
+    prepare_bytes(input, &bytes, opts, timings, sink)
+}
+
+/// The SHA-256 of an input's bytes, hex.
+pub fn input_hash(bytes: &[u8]) -> String {
+    hex(&Sha256::digest(bytes))
+}
+
+/// [`prepare`] of an input already read (`input` names it in errors and for its extension).
+pub fn prepare_bytes(
+    input: &Path,
+    bytes: &[u8],
+    opts: &BakeOptions,
+    timings: &mut Timings,
+    sink: Option<&dyn PassSink>,
+) -> std::result::Result<Prepared, BakeFailure> {
+    let t = Instant::now();
     // An 8-bit PNG streams: the pass over level 0 (decoding normals, filtering level 1) runs
     // on the rows already decoded while the PNG decoder works on the next ones.
     let (hash, raw, level_one) = if opts.from_height.is_none() {
-        input::load_streaming(input, hash, |header, rows| {
+        let (h, raw, r) = input::decode_streaming(bytes, input, input_hash, |header, rows| {
             LeanChain::decode_rows(header, &opts.decode, opts.precision, sink, rows)
-        })?
+        });
+        (h, raw.map_err(|e| e.with_path(input))?, r)
     } else {
-        let (h, raw) = input::load_with(input, hash)?;
-        (h, raw, None)
+        let (h, raw) = rayon::join(|| input_hash(bytes), || input::decode(bytes, input));
+        (h, raw.map_err(|e| e.with_path(input))?, None)
     };
     timings.read_decode_ms += ms(t);
 
@@ -283,7 +373,8 @@ fn fail_on_errors(
     Ok(())
 }
 
-/// Bake one input to a LEAN pair plus sidecar. Nothing is written unless everything succeeds.
+/// Bake one input to a LEAN pair plus sidecar. Nothing is written unless everything succeeds;
+/// bakes of the same outputs take turns ([`crate::lock`]); every file carries the bake id.
 pub fn bake_file(
     input: &Path,
     out: &Outputs,
@@ -291,8 +382,33 @@ pub fn bake_file(
 ) -> std::result::Result<BakeReport, BakeFailure> {
     let start = Instant::now();
     opts.check()?;
+    out.check_distinct(&[input])?;
     let (c1, c2) = out.containers(opts.format)?;
+    for (_, dest) in out.files() {
+        atomic::check_destination(&dest)?;
+    }
     let mut timings = Timings::default();
+    let t = Instant::now();
+    // Read before anything is created: an unreadable input leaves no trace.
+    let bytes = input::read_input(input)?;
+    timings.read_decode_ms += ms(t);
+
+    let _lock = OutputLock::acquire(&[&out.lean1, &out.lean2], |p| {
+        if let Some(on_wait) = opts.on_wait {
+            on_wait(p)
+        }
+    })?;
+    // Temporaries of bakes killed before their commit go now that no live bake can own them.
+    for dir in [&out.lean1, &out.lean2].map(|p| parent_dir(p)) {
+        atomic::remove_stale(&dir);
+    }
+    if opts.skip_unchanged {
+        let id = opts.bake_id(&input_hash(&bytes));
+        if let Some(side) = up_to_date(out, &id) {
+            return Ok(BakeReport::skipped(input, out, &side, ms(start)));
+        }
+    }
+
     let base_variance = opts.base_power.map(|s| 1.0 / s);
     let pack = PackOptions {
         scale: opts.scale,
@@ -321,12 +437,15 @@ pub fn bake_file(
     let writer = early
         .zip(files.as_ref())
         .map(|(p, (f1, f2))| dds::EarlyWriter::new(p, (&out.lean1, f1), (&out.lean2, f2)));
-    let prepared = prepare(
+    let prepared = prepare_bytes(
         input,
+        &bytes,
         opts,
         &mut timings,
         writer.as_ref().map(|w| w as &dyn PassSink),
     )?;
+    drop(bytes);
+    let id = opts.bake_id(&prepared.bytes_hash);
 
     let packer = opts
         .format
@@ -336,14 +455,20 @@ pub fn bake_file(
     let t = Instant::now();
     let stats = if let Some(writer) = writer {
         // Level 0 is in the files already; the headers and the coarser levels follow.
-        let stats = writer.finish(&packer, dds::BAND_BYTES)?;
+        let stats = writer.finish(&packer, &id, dds::BAND_BYTES)?;
         timings.pack_ms += ms(t);
         stats
     } else if dds_pair {
         // Packed band by band straight into both files: the timing covers both stages,
         // which overlap.
         let stats = staged.stage_pair(&out.lean1, &out.lean2, |w1, w2| {
-            dds::write_pair_streamed(&packer, (&out.lean1, w1), (&out.lean2, w2), dds::BAND_BYTES)
+            dds::write_pair_streamed(
+                &packer,
+                &id,
+                (&out.lean1, w1),
+                (&out.lean2, w2),
+                dds::BAND_BYTES,
+            )
         })?;
         timings.pack_ms += ms(t);
         stats
@@ -356,12 +481,12 @@ pub fn bake_file(
         let (first, second) = rayon::join(
             || {
                 let mut s = Staged::new();
-                s.stage(&out.lean1, |w| c1.write(&packed, Texture::Lean1, w))
+                s.stage(&out.lean1, |w| c1.write(&packed, Texture::Lean1, &id, w))
                     .map(|_| s)
             },
             || {
                 let mut s = Staged::new();
-                s.stage(&out.lean2, |w| c2.write(&packed, Texture::Lean2, w))
+                s.stage(&out.lean2, |w| c2.write(&packed, Texture::Lean2, &id, w))
                     .map(|_| s)
             },
         );
@@ -372,6 +497,12 @@ pub fn bake_file(
     };
 
     let t = Instant::now();
+    // The digests of the textures as written, read back from the page cache.
+    let digest = |dest: &Path| {
+        let tmp = staged.temporary(dest).expect("staged above");
+        FileDigest::of_file(tmp).map_err(|e| Error::Io(e).with_path(dest))
+    };
+    let (d1, d2) = rayon::join(|| digest(&out.lean1), || digest(&out.lean2));
     let (width, height) = chain.level_dims(0);
     let levels = chain.level_count() as u32;
     let counts = Counts::new(&prepared.stats, stats.psd_fixes);
@@ -382,7 +513,7 @@ pub fn bake_file(
     };
     let sidecar = Sidecar {
         layout_version: lean_core::LAYOUT_VERSION,
-        generator: format!("leanbake {}", env!("CARGO_PKG_VERSION")),
+        generator: generator(),
         format: opts.format.name().into(),
         scale: packer.scale(),
         input_y_convention: sidecar::y_name(opts.decode.y).into(),
@@ -402,6 +533,11 @@ pub fn bake_file(
         counts,
         max_supported_power: stats.max_power(),
         max_covariance_error: stats.max_cov_error,
+        integrity: Some(Integrity {
+            bake_id: id.to_hex(),
+            lean1: d1?,
+            lean2: d2?,
+        }),
     };
     let json = serde_json::to_vec_pretty(&sidecar).expect("sidecar serialises");
     staged.stage(&out.sidecar(), |w| {
@@ -419,6 +555,8 @@ pub fn bake_file(
         lean1: out.lean1.clone(),
         lean2: out.lean2.clone(),
         sidecar: out.sidecar(),
+        bake_id: id.to_hex(),
+        skipped: false,
         width,
         height,
         levels,
@@ -430,6 +568,59 @@ pub fn bake_file(
         findings: prepared.findings,
         timings,
     })
+}
+
+/// The sidecar of outputs that a bake with id `id` would write again byte for byte: they
+/// verify, carry that id, and have the names asked for.
+fn up_to_date(out: &Outputs, id: &BakeId) -> Option<Sidecar> {
+    let verified = crate::pair::verify(&out.lean1).ok()?;
+    let side = Sidecar::read(&verified.sidecar).ok()?;
+    let same_lean2 = crate::identity::FileKey::of(&verified.lean2)
+        .same(&crate::identity::FileKey::of(&out.lean2));
+    (verified.bake_id == id.to_hex() && same_lean2).then_some(side)
+}
+
+impl BakeReport {
+    /// The report of a bake skipped because its outputs are up to date (from their sidecar).
+    fn skipped(input: &Path, out: &Outputs, side: &Sidecar, total_ms: f64) -> Self {
+        let format = StorageFormat::ALL
+            .into_iter()
+            .find(|f| f.name() == side.format)
+            .map_or("unknown", |f| f.name());
+        Self {
+            input: input.to_path_buf(),
+            lean1: out.lean1.clone(),
+            lean2: out.lean2.clone(),
+            sidecar: out.sidecar(),
+            bake_id: side
+                .integrity
+                .as_ref()
+                .map(|i| i.bake_id.clone())
+                .unwrap_or_default(),
+            skipped: true,
+            width: side.width,
+            height: side.height,
+            levels: side.levels,
+            format,
+            scale: side.scale,
+            max_supported_power: side.max_supported_power,
+            max_covariance_error: side.max_covariance_error,
+            counts: side.counts,
+            findings: Vec::new(),
+            timings: Timings {
+                total_ms,
+                ..Timings::default()
+            },
+        }
+    }
+}
+
+/// The folder a path is in (`.` for a bare name).
+fn parent_dir(p: &Path) -> PathBuf {
+    match p.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
 }
 
 fn ms(t: Instant) -> f64 {

@@ -13,6 +13,7 @@ Examples:
   leanbake --watch textures/ --pattern '*_n.png' --out-dir baked/
   leanbake bump.png --from-height --height-scale 4 -o lean1.dds lean2.dds
   leanbake analyze normal.png --base-power 256 --json
+  leanbake verify lean1.dds
 
 Exit codes: 0 success (warnings allowed), 1 a file failed, 2 usage error.";
 
@@ -31,6 +32,20 @@ pub enum Command {
     /// Compare filtering methods (naive, Toksvig, LEAN in each format) with the ground-truth
     /// lobe mixture, level by level, with their costs, and recommend a format.
     Analyze(AnalyzeArgs),
+    /// Check that a LEAN pair and its sidecar come from one bake and are unchanged since:
+    /// exit 0 consistent, 1 torn or corrupt (the message names the file that does not belong).
+    Verify(VerifyArgs),
+}
+
+/// `leanbake verify`.
+#[derive(Debug, Args)]
+pub struct VerifyArgs {
+    /// The first texture of the pair (its sidecar `<LEAN1>.json` names the second).
+    #[arg(value_name = "LEAN1", required = true)]
+    pub lean1: Vec<std::path::PathBuf>,
+    /// Print the result as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `leanbake analyze`.
@@ -42,10 +57,20 @@ pub struct AnalyzeArgs {
     #[arg(long)]
     pub json: bool,
     /// Base Blinn-Phong exponent S of the material (base variance 1/S).
-    #[arg(long, value_name = "S", default_value_t = 256.0)]
+    #[arg(
+        long,
+        value_name = "S",
+        default_value_t = 256.0,
+        allow_negative_numbers = true
+    )]
     pub base_power: f64,
     /// Error budget for the recommendation: mean relative L2 error at every level.
-    #[arg(long, value_name = "E", default_value_t = 0.05)]
+    #[arg(
+        long,
+        value_name = "E",
+        default_value_t = 0.05,
+        allow_negative_numbers = true
+    )]
     pub max_error: f64,
     /// Texels sampled per level (every texel of smaller levels).
     #[arg(long, value_name = "N", default_value_t = 1024)]
@@ -61,7 +86,7 @@ pub struct InputArgs {
     #[arg(long)]
     pub y_down: bool,
     /// Normals are tilted back to at least this z (default cos 85 deg).
-    #[arg(long, value_name = "Z", default_value_t = lean_core::normal::DEFAULT_Z_MIN)]
+    #[arg(long, value_name = "Z", default_value_t = lean_core::normal::DEFAULT_Z_MIN, allow_negative_numbers = true)]
     pub z_min: f32,
     /// Read a PNG tagged sRGB as linear data anyway.
     #[arg(long)]
@@ -74,7 +99,8 @@ pub struct InputArgs {
         long,
         value_name = "K",
         default_value_t = 8.0,
-        requires = "from_height"
+        requires = "from_height",
+        allow_negative_numbers = true
     )]
     pub height_scale: f32,
     /// Edge behaviour of the texture (recorded for the sampler; used by --from-height).
@@ -95,17 +121,17 @@ pub struct BakeArgs {
     /// Batch: write <DIR>/<stem>.lean1.<ext> and <stem>.lean2.<ext> for every input.
     #[arg(long, value_name = "DIR")]
     pub out_dir: Option<PathBuf>,
-    /// Container for --out-dir.
-    #[arg(long, value_enum, default_value_t = Ext::Dds)]
-    pub ext: Ext,
+    /// Container for --out-dir (default dds).
+    #[arg(long, value_enum, requires = "out_dir")]
+    pub ext: Option<Ext>,
     /// Storage format of both textures.
     #[arg(long, value_enum, default_value_t = Format::Rgba16f)]
     pub format: Format,
     /// Unorm packing scale sc (default: the largest slope in the map).
-    #[arg(long, value_name = "X")]
+    #[arg(long, value_name = "X", allow_negative_numbers = true)]
     pub scale: Option<f32>,
     /// Bake the base variance 1/S of Blinn-Phong exponent S in (default: pure moments).
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub base_power: Option<f64>,
     /// Precision the MIP chain is filtered in.
     #[arg(long, value_enum, default_value_t = PrecisionArg::F32)]
@@ -119,9 +145,16 @@ pub struct BakeArgs {
     /// No progress bar and no per-file lines (warnings and errors still go to stderr).
     #[arg(short, long)]
     pub quiet: bool,
-    /// Worker threads (default: all cores).
-    #[arg(long, value_name = "N")]
-    pub threads: Option<usize>,
+    /// Worker threads, 1 to 256 (default: all cores).
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    pub threads: Option<i64>,
+    /// Do nothing where the outputs exist, verify, and were baked from the same input bytes
+    /// with the same options by this version (reported as skipped).
+    #[arg(long)]
+    pub skip_unchanged: bool,
+    /// Write a Make/Ninja depfile naming the outputs and every file read.
+    #[arg(long, value_name = "FILE")]
+    pub depfile: Option<PathBuf>,
     /// Bake, then re-bake every time the input (or a matching file in the folder) is saved.
     #[arg(long)]
     pub watch: bool,

@@ -7,6 +7,11 @@
 pub mod analyze;
 pub mod atomic;
 pub mod bake;
+pub mod bake_id;
+pub mod digest;
 pub mod formats;
+pub mod identity;
+pub mod lock;
+pub mod pair;
 pub mod sidecar;
 pub mod watch;

@@ -8,16 +8,45 @@ use std::process::ExitCode;
 use clap::Parser;
 
 fn main() -> ExitCode {
-    let cli = cli::Cli::parse();
+    // `--json` anywhere asks for a JSON error object on stdout too, parse errors included.
+    let json = std::env::args_os().any(|a| a == "--json");
+    let cli = match cli::Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) if e.use_stderr() => {
+            if json {
+                print_json_error("parameter", &e.kind().to_string(), 2);
+            }
+            e.exit() // clap prints its message; usage errors exit 2
+        }
+        Err(e) => e.exit(), // --help, --version
+    };
     match run::run(cli) {
         Ok(code) => ExitCode::from(code),
         Err(e) => {
             eprintln!("error[{}]: {e}", e.code());
-            ExitCode::from(if matches!(e, lean_core::Error::Parameter(_)) {
+            let code = if matches!(e, lean_core::Error::Parameter(_)) {
                 2
             } else {
                 1
-            })
+            };
+            if json {
+                print_json_error(e.code(), &e.to_string(), code);
+            }
+            ExitCode::from(code)
         }
     }
+}
+
+/// The `--json` form of an error that stops the command before any file is processed.
+fn print_json_error(code: &str, message: &str, exit_code: u8) {
+    let report = serde_json::json!({
+        "version": env!("CARGO_PKG_VERSION"),
+        "ok": false,
+        "exit_code": exit_code,
+        "error": {"code": code, "message": message},
+    });
+    println!(
+        "{}",
+        serde_json::to_string_pretty(&report).expect("serialises")
+    );
 }

@@ -14,17 +14,30 @@ use leanbake::watch::{self, Job, WatchTarget};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::cli::{AnalyzeArgs, BakeArgs, Cli, Command, Ext, Format, InputArgs, PrecisionArg, Wrap};
+use crate::cli::{
+    AnalyzeArgs, BakeArgs, Cli, Command, Ext, Format, InputArgs, PrecisionArg, VerifyArgs, Wrap,
+};
+use leanbake::pair;
+
+/// The most worker threads `--threads` takes.
+pub const MAX_THREADS: i64 = 256;
 
 /// Run the command; the returned code is the process exit code.
 pub fn run(cli: Cli) -> Result<u8> {
-    if let Some(Command::Analyze(a)) = cli.command {
-        return analyze(a);
+    match cli.command {
+        Some(Command::Analyze(a)) => return analyze(a),
+        Some(Command::Verify(v)) => return Ok(verify(&v)),
+        None => {}
     }
     let args = cli.bake;
     if let Some(n) = args.threads {
+        if !(1..=MAX_THREADS).contains(&n) {
+            return Err(Error::Parameter(format!(
+                "--threads {n} must be 1 to {MAX_THREADS}"
+            )));
+        }
         rayon::ThreadPoolBuilder::new()
-            .num_threads(n.max(1))
+            .num_threads(n as usize)
             .build_global()
             .map_err(|e| Error::Parameter(format!("--threads: {e}")))?;
     }
@@ -33,11 +46,95 @@ pub fn run(cli: Cli) -> Result<u8> {
         return Err(Error::Parameter("no input given (try --help)".into()));
     }
     if args.watch {
+        if args.depfile.is_some() {
+            return Err(Error::Parameter(
+                "--depfile is for one-shot bakes, not --watch".into(),
+            ));
+        }
         return watch_mode(&args, opts);
     }
     let jobs = jobs(&args)?;
     check_outputs(&jobs, &opts)?;
-    Ok(run_batch(&jobs, &opts, &args))
+    let code = run_batch(&jobs, &opts, &args);
+    if let Some(depfile) = &args.depfile {
+        write_depfile(depfile, &jobs)?;
+    }
+    Ok(code)
+}
+
+/// `leanbake verify`: 0 when every pair is consistent, 1 otherwise.
+fn verify(v: &VerifyArgs) -> u8 {
+    let results: Vec<_> = v.lean1.iter().map(|p| (p, pair::verify(p))).collect();
+    let mut failed = 0;
+    let mut entries = Vec::new();
+    for (path, r) in &results {
+        match r {
+            Ok(ok) => {
+                if !v.json {
+                    eprintln!(
+                        "ok: {}, {} and {} are one bake ({})",
+                        ok.lean1.display(),
+                        ok.lean2.display(),
+                        ok.sidecar.display(),
+                        ok.bake_id
+                    );
+                }
+                entries.push(serde_json::json!({"lean1": path, "ok": true, "bake_id": ok.bake_id}));
+            }
+            Err(e) => {
+                failed += 1;
+                eprintln!("error[{}]: {e}", e.code());
+                entries.push(serde_json::json!({
+                    "lean1": path,
+                    "ok": false,
+                    "error": {"code": e.code(), "file": e.path(), "message": e.message()},
+                }));
+            }
+        }
+    }
+    if v.json {
+        let report = serde_json::json!({
+            "version": env!("CARGO_PKG_VERSION"),
+            "ok": results.len() - failed,
+            "failed": failed,
+            "pairs": entries,
+        });
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&report).expect("serialises")
+        );
+    }
+    (failed > 0) as u8
+}
+
+/// A Make/Ninja depfile: per job, its outputs as targets and the files it read as
+/// prerequisites. Written atomically; the bakes' failures do not stop it.
+fn write_depfile(path: &Path, jobs: &[Job]) -> Result<()> {
+    // Make's escapes: a space or `#` takes a backslash, `$` doubles.
+    let esc = |p: &Path| {
+        let mut out = String::new();
+        for c in p.to_string_lossy().chars() {
+            match c {
+                ' ' | '#' | '\\' => {
+                    out.push('\\');
+                    out.push(c)
+                }
+                '$' => out.push_str("$$"),
+                c => out.push(c),
+            }
+        }
+        out
+    };
+    let mut text = String::new();
+    for j in jobs {
+        // The two textures: build graphs declare them (Ninja refuses a depfile that names
+        // an output the edge does not declare, such as the sidecar).
+        let targets = [esc(&j.outputs.lean1), esc(&j.outputs.lean2)];
+        text.push_str(&format!("{}: {}\n", targets.join(" "), esc(&j.input)));
+    }
+    let mut staged = leanbake::atomic::Staged::new();
+    staged.stage(path, |w| Ok(std::io::Write::write_all(w, text.as_bytes())?))?;
+    staged.commit()
 }
 
 fn input_options(a: &InputArgs) -> DecodeOptions {
@@ -69,6 +166,8 @@ fn bake_options(args: &BakeArgs) -> Result<BakeOptions> {
     };
     let opts = BakeOptions {
         decode,
+        on_wait: Some(announce_wait),
+        skip_unchanged: args.skip_unchanged,
         edge: edge(&args.input),
         format,
         precision: match args.precision {
@@ -85,8 +184,26 @@ fn bake_options(args: &BakeArgs) -> Result<BakeOptions> {
     Ok(opts)
 }
 
-/// Usage errors in the outputs are found before any bake starts (exit 2, nothing written).
+/// Said when a bake waits for another bake of the same outputs.
+fn announce_wait(lock: &Path) {
+    eprintln!(
+        "note: waiting for another bake of the same outputs to finish (lock {})",
+        lock.display()
+    );
+}
+
+/// Usage errors in the outputs are found before any bake starts (exit 2, nothing written):
+/// containers, and outputs that are one file or one of the inputs, compared by identity
+/// across every job.
 fn check_outputs(jobs: &[Job], opts: &BakeOptions) -> Result<()> {
+    let inputs: Vec<&Path> = jobs.iter().map(|j| j.input.as_path()).collect();
+    let files: Vec<[(&'static str, PathBuf); 3]> = jobs.iter().map(|j| j.outputs.files()).collect();
+    let outputs: Vec<(&str, &Path)> = files
+        .iter()
+        .flatten()
+        .map(|(r, p)| (*r, p.as_path()))
+        .collect();
+    leanbake::identity::check_distinct(&inputs, &outputs)?;
     for j in jobs {
         j.outputs.containers(opts.format)?;
     }
@@ -101,6 +218,11 @@ fn container(ext: Ext) -> Container {
 }
 
 fn jobs(args: &BakeArgs) -> Result<Vec<Job>> {
+    if args.ext.is_some() && args.output.is_some() {
+        return Err(Error::Parameter(
+            "--ext is for --out-dir; with -o the extensions of LEAN1 and LEAN2 choose".into(),
+        ));
+    }
     match (&args.output, &args.out_dir) {
         (Some(pair), None) => {
             if args.inputs.len() != 1 {
@@ -121,7 +243,7 @@ fn jobs(args: &BakeArgs) -> Result<Vec<Job>> {
             if !dir.is_dir() {
                 std::fs::create_dir_all(dir).map_err(|e| Error::Io(e).with_path(dir))?;
             }
-            let c = container(args.ext);
+            let c = container(args.ext.unwrap_or(Ext::Dds));
             let jobs: Vec<Job> = args
                 .inputs
                 .iter()
@@ -170,6 +292,8 @@ struct JsonReport<'a> {
     version: &'static str,
     ok: usize,
     failed: usize,
+    /// Of `ok`, how many were up to date and left alone (`--skip-unchanged`).
+    skipped: usize,
     files: Vec<FileEntry<'a>>,
 }
 
@@ -230,6 +354,10 @@ fn run_batch(jobs: &[Job], opts: &BakeOptions, args: &BakeArgs) -> u8 {
             version: env!("CARGO_PKG_VERSION"),
             ok: jobs.len() - failed,
             failed,
+            skipped: results
+                .iter()
+                .filter(|r| r.as_ref().is_ok_and(|r| r.skipped))
+                .count(),
             files,
         };
         println!(
@@ -260,6 +388,13 @@ pub fn print_result(input: &Path, r: &std::result::Result<BakeReport, BakeFailur
         eprintln!("{label}[{}]: {}: {}", f.code, input.display(), f.message);
     }
     match r {
+        Ok(rep) if rep.skipped && !quiet => eprintln!(
+            "skipped {}: {} and {} are up to date (bake {})",
+            input.display(),
+            rep.lean1.display(),
+            rep.lean2.display(),
+            rep.bake_id
+        ),
         Ok(rep) if !quiet => eprintln!(
             "baked {} -> {}, {} ({}x{}, {} levels, {}, sc {}, s_max {:.0}) in {:.1} ms",
             input.display(),
@@ -307,7 +442,7 @@ fn watch_mode(args: &BakeArgs, opts: BakeOptions) -> Result<u8> {
         WatchTarget::Folder {
             dir: input.clone(),
             out_dir,
-            container: container(args.ext),
+            container: container(args.ext.unwrap_or(Ext::Dds)),
             pattern,
         }
     } else {
@@ -316,7 +451,7 @@ fn watch_mode(args: &BakeArgs, opts: BakeOptions) -> Result<u8> {
         WatchTarget::File(job)
     };
     let quiet = args.quiet;
-    watch::watch(target, opts, &mut |input: &PathBuf, r| {
+    watch::watch(target, opts, quiet, &mut |input: &PathBuf, r| {
         print_result(input, r, quiet)
     })?;
     Ok(0)
@@ -339,6 +474,16 @@ fn analyze(a: AnalyzeArgs) -> Result<u8> {
         assume_linear: a.input_args.assume_linear,
         ..BakeOptions::default()
     };
+    opts.check()?;
+    if !(a.max_error.is_finite() && a.max_error > 0.0) {
+        return Err(Error::Parameter(format!(
+            "--max-error {} must be a positive number",
+            a.max_error
+        )));
+    }
+    if a.samples == 0 {
+        return Err(Error::Parameter("--samples must be at least 1".into()));
+    }
     match leanbake::analyze::analyze(&a.input, &opts, a.base_power, a.max_error, a.samples) {
         Ok(report) => {
             if a.json {
@@ -352,6 +497,19 @@ fn analyze(a: AnalyzeArgs) -> Result<u8> {
             Ok(0)
         }
         Err(f) => {
+            if a.json {
+                let report = serde_json::json!({
+                    "version": env!("CARGO_PKG_VERSION"),
+                    "ok": false,
+                    "input": a.input,
+                    "error": {"code": f.error.code(), "message": f.error.message()},
+                    "findings": f.findings,
+                });
+                println!(
+                    "{}",
+                    serde_json::to_string_pretty(&report).expect("serialises")
+                );
+            }
             print_result(&a.input, &Err(f), false);
             Ok(1)
         }

@@ -9,6 +9,8 @@ use lean_core::storage::StorageFormat;
 use lean_core::{Error, Result};
 use serde::{Deserialize, Serialize};
 
+use crate::digest::FileDigest;
+
 /// Contents of a sidecar.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -42,6 +44,20 @@ pub struct Sidecar {
     pub max_supported_power: f64,
     /// The covariance error that bound comes from.
     pub max_covariance_error: f64,
+    /// The bake's id (also in both textures' headers) and each texture's digest as written;
+    /// absent in sidecars written before bake ids, whose pairs cannot be verified.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub integrity: Option<Integrity>,
+}
+
+/// What ties the pair to one bake (docs/FORMATS.md, "Bake id").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Integrity {
+    /// 32 hex digits, [`crate::bake_id::BakeId`].
+    pub bake_id: String,
+    pub lean1: FileDigest,
+    pub lean2: FileDigest,
 }
 
 /// Where the textures came from.

@@ -131,7 +131,12 @@ fn same_dir(a: &Path, b: &Path) -> bool {
 pub type OnBake<'a> = dyn FnMut(&PathBuf, &std::result::Result<BakeReport, BakeFailure>) + 'a;
 
 /// Watch until Ctrl-C (SIGINT/SIGTERM). Returns `Ok` on a clean stop.
-pub fn watch(target: WatchTarget, opts: BakeOptions, on_bake: &mut OnBake<'_>) -> Result<()> {
+pub fn watch(
+    target: WatchTarget,
+    opts: BakeOptions,
+    quiet: bool,
+    on_bake: &mut OnBake<'_>,
+) -> Result<()> {
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = stop.clone();
@@ -156,7 +161,9 @@ pub fn watch(target: WatchTarget, opts: BakeOptions, on_bake: &mut OnBake<'_>) -
     for job in target.initial_jobs()? {
         bake_one(&job);
     }
-    eprintln!("watching {} (Ctrl-C to stop)", dir.display());
+    if !quiet {
+        eprintln!("watching {} (Ctrl-C to stop)", dir.display());
+    }
     while !stop.load(Ordering::SeqCst) {
         match rx.recv_timeout(Duration::from_millis(100)) {
             Ok(Ok(events)) => {
@@ -180,6 +187,8 @@ pub fn watch(target: WatchTarget, opts: BakeOptions, on_bake: &mut OnBake<'_>) -
             Err(mpsc::RecvTimeoutError::Disconnected) => break,
         }
     }
-    eprintln!("stopped watching {}", dir.display());
+    if !quiet {
+        eprintln!("stopped watching {}", dir.display());
+    }
     Ok(())
 }

@@ -198,7 +198,7 @@ fn bad_inputs_fail_with_the_file_named_and_leave_previous_outputs_intact() {
     let cases: Vec<(&Path, &str)> = vec![
         (&empty, "empty"),
         (&text, "signature"),
-        (&truncated, "cannot decode"),
+        (&truncated, "cut short"),
         (&bmp, "not a normal-map format"),
         (&missing, "no such file"),
         (dir.path(), "directory"),

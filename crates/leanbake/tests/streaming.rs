@@ -26,6 +26,7 @@ fn streamed_pair_equals_the_in_memory_pair_for_any_band_size() {
         scale: None,
         base_variance: 0.01,
     };
+    let id = leanbake::bake_id::BakeId([7; 16]);
     for (w, h) in [(64, 64), (37, 5), (3, 200), (1, 1), (130, 17)] {
         let chain = LeanChain::build(&map(w, h), EdgeMode::Wrap, Precision::F32);
         for format in StorageFormat::ALL {
@@ -33,7 +34,7 @@ fn streamed_pair_equals_the_in_memory_pair_for_any_band_size() {
             let want = |t| {
                 let mut v = Vec::new();
                 Container::Dds
-                    .write(&packed, t, &mut std::io::Cursor::new(&mut v))
+                    .write(&packed, t, &id, &mut std::io::Cursor::new(&mut v))
                     .unwrap();
                 v
             };
@@ -48,6 +49,7 @@ fn streamed_pair_equals_the_in_memory_pair_for_any_band_size() {
                 let (mut got1, mut got2) = (Vec::new(), Vec::new());
                 let stats = dds::write_pair_streamed(
                     &packer,
+                    &id,
                     ("a.dds".as_ref(), &mut got1),
                     ("b.dds".as_ref(), &mut got2),
                     band,
@@ -123,10 +125,12 @@ fn baked_pairs_equal_the_in_memory_pair_however_the_levels_were_written() {
         };
         let packed = opts.format.pack_chain(&chain, &pack).unwrap();
         let what = format!("{} {:?}", input.display(), opts.format);
+        let id = opts.bake_id(&leanbake::bake::input_hash(&std::fs::read(input).unwrap()));
+        assert_eq!(report.bake_id, id.to_hex(), "{what}");
         for (t, path) in [(Texture::Lean1, &out.lean1), (Texture::Lean2, &out.lean2)] {
             let mut want = Vec::new();
             Container::Dds
-                .write(&packed, t, &mut std::io::Cursor::new(&mut want))
+                .write(&packed, t, &id, &mut std::io::Cursor::new(&mut want))
                 .unwrap();
             assert!(std::fs::read(path).unwrap() == want, "{t:?} of {what}");
         }

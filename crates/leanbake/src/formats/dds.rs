@@ -9,6 +9,7 @@ use lean_core::{Error, Result};
 
 use super::{LoadedTexture, Texture};
 use crate::atomic::Sink;
+use crate::bake_id::BakeId;
 
 mod early;
 pub use early::EarlyWriter;
@@ -29,13 +30,39 @@ fn storage_format(dxgi: DxgiFormat) -> Option<StorageFormat> {
         .find(|&f| dxgi_format(f) == dxgi)
 }
 
+/// Where the bake id lives: `DDS_HEADER.dwReserved1[0..6]` (after the 4-byte magic and the
+/// header's first seven words), which no reader interprets and tools use for a signature
+/// (NVTT writes `NVTT` in word 9). Word 0 holds `LEAN`, word 1 the record's version (1),
+/// words 2-5 the 16 bytes of the id.
+const ID_AT: usize = 4 + 7 * 4;
+const ID_MAGIC: &[u8; 4] = b"LEAN";
+const ID_VERSION: u32 = 1;
+
+/// Write the bake id into a header's reserved words.
+fn stamp(header: &mut [u8], id: &BakeId) {
+    header[ID_AT..ID_AT + 4].copy_from_slice(ID_MAGIC);
+    header[ID_AT + 4..ID_AT + 8].copy_from_slice(&ID_VERSION.to_le_bytes());
+    header[ID_AT + 8..ID_AT + 24].copy_from_slice(&id.0);
+}
+
+/// The bake id in a DDS file's first bytes, if it carries one.
+pub fn bake_id(head: &[u8]) -> Option<BakeId> {
+    let rec = head.get(ID_AT..ID_AT + 24)?;
+    if !head.starts_with(b"DDS ") || &rec[..4] != ID_MAGIC || rec[4..8] != ID_VERSION.to_le_bytes()
+    {
+        return None;
+    }
+    Some(BakeId(rec[8..24].try_into().expect("16 bytes")))
+}
+
 /// The DX10 header of a `width` x `height` texture with `levels` MIP levels, via `ddsfile`,
-/// and the byte count of the data that must follow it.
+/// stamped with the bake id, and the byte count of the data that must follow it.
 fn header(
     width: u32,
     height: u32,
     levels: usize,
     format: StorageFormat,
+    id: &BakeId,
 ) -> Result<(Vec<u8>, usize)> {
     let mut dds = Dds::new_dxgi(NewDxgiParams {
         height,
@@ -55,13 +82,14 @@ fn header(
     let mut header = Vec::with_capacity(148);
     dds.write(&mut header)
         .map_err(|e| Error::Unsupported(format!("DDS header: {e}")))?;
+    stamp(&mut header, id);
     Ok((header, expected))
 }
 
 /// Write the header with `ddsfile`, then stream the levels (no second copy of the data).
-pub fn write(chain: &PackedChain, texture: Texture, w: &mut impl Write) -> Result<()> {
+pub fn write(chain: &PackedChain, texture: Texture, id: &BakeId, w: &mut impl Write) -> Result<()> {
     let top = &chain.levels[0];
-    let (header, expected) = header(top.width, top.height, chain.levels.len(), chain.format)?;
+    let (header, expected) = header(top.width, top.height, chain.levels.len(), chain.format, id)?;
     w.write_all(&header)?;
     let mut written = 0;
     for k in 0..chain.levels.len() {
@@ -89,11 +117,12 @@ pub const BAND_BYTES: usize = 2 << 20;
 /// the file they happened in.
 pub fn write_pair_streamed<W: Sink>(
     packer: &Packer<'_>,
+    id: &BakeId,
     lean1: (&Path, &mut W),
     lean2: (&Path, &mut W),
     band_bytes: usize,
 ) -> Result<PackStats> {
-    let head = chain_header(packer)?;
+    let head = chain_header(packer, id)?;
     put(lean1.0, &mut *lean1.1, &head)?;
     put(lean2.0, &mut *lean2.1, &head)?;
     stream_levels(packer, 0, lean1, lean2, band_bytes)
@@ -105,10 +134,10 @@ fn put(path: &Path, w: &mut impl Write, bytes: &[u8]) -> Result<()> {
 }
 
 /// The DDS header of a packer's chain.
-fn chain_header(packer: &Packer<'_>) -> Result<Vec<u8>> {
+fn chain_header(packer: &Packer<'_>, id: &BakeId) -> Result<Vec<u8>> {
     let chain = packer.chain();
     let (w, h) = chain.level_dims(0);
-    let (head, _) = header(w, h, chain.level_count(), packer.format())?;
+    let (head, _) = header(w, h, chain.level_count(), packer.format(), id)?;
     debug_assert_eq!(head.len() as u64, HEADER_LEN);
     Ok(head)
 }
@@ -198,5 +227,9 @@ pub fn read(bytes: &[u8]) -> Result<LoadedTexture> {
         levels.push((lw, lh, data.to_vec()));
         off += len;
     }
-    Ok(LoadedTexture { format, levels })
+    Ok(LoadedTexture {
+        format,
+        levels,
+        bake_id: bake_id(bytes),
+    })
 }

@@ -11,12 +11,21 @@ use lean_core::storage::{PackedChain, StorageFormat};
 use lean_core::{Error, Result};
 
 use super::{LoadedTexture, Texture};
+use crate::bake_id::BakeId;
 
 const TILE: usize = 64;
 const NAMES: [&str; 4] = ["R", "G", "B", "A"];
 
-/// Write one texture of a float-format chain.
-pub fn write(chain: &PackedChain, texture: Texture, w: &mut (impl Write + Seek)) -> Result<()> {
+/// The layer attribute that holds the bake id (32 hex digits, text).
+pub const ID_ATTRIBUTE: &str = "leanbakeBakeId";
+
+/// Write one texture of a float-format chain, its layer stamped with the bake id.
+pub fn write(
+    chain: &PackedChain,
+    texture: Texture,
+    id: &BakeId,
+    w: &mut (impl Write + Seek),
+) -> Result<()> {
     let half = match chain.format {
         StorageFormat::Rgba16F => true,
         StorageFormat::Rgba32F => false,
@@ -61,12 +70,17 @@ pub fn write(chain: &PackedChain, texture: Texture, w: &mut (impl Write + Seek))
         })
         .collect();
     let top = &chain.levels[0];
+    let mut attributes = LayerAttributes::named(match texture {
+        Texture::Lean1 => "lean1",
+        Texture::Lean2 => "lean2",
+    });
+    attributes.other.insert(
+        Text::new_or_panic(ID_ATTRIBUTE),
+        AttributeValue::Text(Text::new_or_panic(id.to_hex())),
+    );
     let layer = Layer::new(
         (top.width as usize, top.height as usize),
-        LayerAttributes::named(match texture {
-            Texture::Lean1 => "lean1",
-            Texture::Lean2 => "lean2",
-        }),
+        attributes,
         Encoding {
             compression: Compression::ZIP16,
             blocks: Blocks::Tiles(Vec2(TILE, TILE)),
@@ -134,7 +148,25 @@ pub fn read(bytes: &[u8]) -> Result<LoadedTexture> {
         }
         levels.push((lw, lh, out));
     }
-    Ok(LoadedTexture { format, levels })
+    Ok(LoadedTexture {
+        format,
+        levels,
+        bake_id: id_of(&image.layer_data.attributes),
+    })
+}
+
+fn id_of(attributes: &LayerAttributes) -> Option<BakeId> {
+    match attributes.other.get(&Text::new_or_panic(ID_ATTRIBUTE))? {
+        AttributeValue::Text(t) => BakeId::from_hex(&t.to_string()),
+        _ => None,
+    }
+}
+
+/// The bake id in an EXR file's header (only the header is read).
+pub fn bake_id(file: impl std::io::Read) -> Result<Option<BakeId>> {
+    let meta = exr::meta::MetaData::read_from_buffered(file, false)
+        .map_err(|e| Error::input("corrupt", format!("cannot read the EXR header: {e}")))?;
+    Ok(meta.headers.first().and_then(|h| id_of(&h.own_attributes)))
 }
 
 type MipImage = Image<Layer<AnyChannels<Levels<FlatSamples>>>>;

@@ -11,6 +11,9 @@ use std::path::Path;
 use lean_core::storage::{PackedChain, StorageFormat};
 use lean_core::{Error, Result};
 
+use crate::bake_id::BakeId;
+use crate::digest::FileDigest;
+
 /// Which texture of the pair.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Texture {
@@ -73,33 +76,60 @@ impl Container {
         Ok(())
     }
 
-    /// Write one texture of the chain to `w`.
+    /// Write one texture of the chain to `w`, stamped with the bake id.
     pub fn write(
         self,
         chain: &PackedChain,
         texture: Texture,
+        id: &BakeId,
         w: &mut (impl std::io::Write + std::io::Seek),
     ) -> Result<()> {
         match self {
-            Container::Dds => dds::write(chain, texture, w),
-            Container::Exr => exr::write(chain, texture, w),
+            Container::Dds => dds::write(chain, texture, id, w),
+            Container::Exr => exr::write(chain, texture, id, w),
         }
     }
 }
 
-/// A texture read back from a file: its format and each level's `(width, height, bytes)`.
+/// A texture read back from a file: its format, each level's `(width, height, bytes)` and
+/// the bake id it carries (`None`: written before bake ids, or not by leanbake).
 #[derive(Debug, Clone, PartialEq)]
 pub struct LoadedTexture {
     pub format: StorageFormat,
     pub levels: Vec<(u32, u32, Vec<u8>)>,
+    pub bake_id: Option<BakeId>,
+}
+
+/// The bake id of a texture file, reading only its header.
+pub fn read_bake_id(path: &Path) -> Result<Option<BakeId>> {
+    use std::io::Read;
+    let file = std::fs::File::open(path).map_err(|e| Error::Io(e).with_path(path))?;
+    let result = match Container::from_path(path)? {
+        Container::Dds => {
+            let mut head = Vec::with_capacity(dds::HEADER_LEN as usize);
+            file.take(dds::HEADER_LEN)
+                .read_to_end(&mut head)
+                .map_err(|e| Error::Io(e).with_path(path))?;
+            Ok(dds::bake_id(&head))
+        }
+        Container::Exr => exr::bake_id(std::io::BufReader::new(file)),
+    };
+    result.map_err(|e| e.with_path(path))
 }
 
 /// Read a texture written by [`Container::write`] (DDS or EXR by extension).
 pub fn read_texture(path: &Path) -> Result<LoadedTexture> {
+    read_texture_with_digest(path).map(|(t, _)| t)
+}
+
+/// [`read_texture`], and the digest of the file's bytes as read (the pair readers compare it
+/// with the sidecar's).
+pub fn read_texture_with_digest(path: &Path) -> Result<(LoadedTexture, FileDigest)> {
     let bytes = std::fs::read(path).map_err(|e| Error::Io(e).with_path(path))?;
     let result = match Container::from_path(path)? {
         Container::Dds => dds::read(&bytes),
         Container::Exr => exr::read(&bytes),
     };
-    result.map_err(|e| e.with_path(path))
+    let texture = result.map_err(|e| e.with_path(path))?;
+    Ok((texture, FileDigest::of_bytes(&bytes)))
 }

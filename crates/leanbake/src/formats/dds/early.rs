@@ -17,6 +17,7 @@ use lean_core::{Error, Result};
 
 use super::{HEADER_LEN, chain_header, stream_levels};
 use crate::atomic::{WRITE_BUFFER, start_writeback, write_all_at};
+use crate::bake_id::BakeId;
 
 /// Packs and writes levels 0 and 1 of both textures as the pass makes them (see the module
 /// docs).
@@ -66,7 +67,7 @@ impl<'a> EarlyWriter<'a> {
     /// them, and the whole pair's stats. The files then hold [`super::write_pair_streamed`]'s
     /// bytes for `packer`, the chain's packer made with the options of this writer's. Write
     /// errors of the bands written during the pass surface here.
-    pub fn finish(self, packer: &Packer<'_>, band_bytes: usize) -> Result<PackStats> {
+    pub fn finish(self, packer: &Packer<'_>, id: &BakeId, band_bytes: usize) -> Result<PackStats> {
         let state = self.state.into_inner().unwrap_or_else(|e| e.into_inner());
         if let Some(e) = state.error {
             return Err(e);
@@ -96,7 +97,7 @@ impl<'a> EarlyWriter<'a> {
             }
             end += (self.packer.row_bytes(w) * h as usize) as u64;
         }
-        let head = chain_header(packer)?;
+        let head = chain_header(packer, id)?;
         let [(p1, f1), (p2, f2)] = self.files;
         let open = |p: &Path, f: &'a File| -> Result<BufWriter<&'a File>> {
             let io = |e| Error::Io(e).with_path(p);
@@ -257,7 +258,7 @@ mod tests {
         );
         let packer = StorageFormat::Rgba16F.packer(&chain, &opts).unwrap();
         let err = writer
-            .finish(&packer, crate::formats::dds::BAND_BYTES)
+            .finish(&packer, &BakeId::default(), crate::formats::dds::BAND_BYTES)
             .unwrap_err();
         assert!(err.to_string().contains("a.dds"), "{err}");
     }

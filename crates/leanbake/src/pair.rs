@@ -1,0 +1,179 @@
+//! A LEAN pair as one thing: two textures and the sidecar beside the first, checked to come
+//! from one bake. POSIX cannot rename three files at once, so a bake killed between its
+//! renames (or a pair assembled by hand) can leave files of two bakes under the final names;
+//! the bake id in every file and the digests in the sidecar make that state detectable, and
+//! every reader here refuses it (docs/FORMATS.md states the guarantee).
+
+use std::path::{Path, PathBuf};
+
+use lean_core::{Error, Result};
+use serde::Serialize;
+
+use crate::bake_id::BakeId;
+use crate::digest::FileDigest;
+use crate::formats::{self, LoadedTexture};
+use crate::sidecar::{self, Integrity, Sidecar};
+
+/// A pair read whole and found consistent.
+#[derive(Debug, Clone)]
+pub struct Pair {
+    pub sidecar: Sidecar,
+    pub sidecar_path: PathBuf,
+    pub lean1: LoadedTexture,
+    pub lean2: LoadedTexture,
+    pub lean2_path: PathBuf,
+}
+
+/// What [`verify`] found consistent.
+#[derive(Debug, Clone, Serialize)]
+pub struct Verified {
+    pub lean1: PathBuf,
+    pub lean2: PathBuf,
+    pub sidecar: PathBuf,
+    pub bake_id: String,
+}
+
+/// The sidecar of `lean1` and the path of its lean2, checked to name `lean1`.
+fn sidecar_of(lean1: &Path) -> Result<(Sidecar, PathBuf, PathBuf, Integrity)> {
+    let side_path = sidecar::path_for(lean1);
+    let side = Sidecar::read(&side_path)?;
+    let named = lean1.file_name().map(|n| n.to_string_lossy().into_owned());
+    if named.as_deref() != Some(side.lean1.as_str()) {
+        return Err(Error::input(
+            "torn",
+            format!("the sidecar belongs to '{}', not to this file", side.lean1),
+        )
+        .with_path(lean1));
+    }
+    let lean2 = lean1.with_file_name(&side.lean2);
+    let Some(integrity) = side.integrity.clone() else {
+        return Err(Error::input(
+            "unverifiable",
+            "the sidecar has no bake id (written by a leanbake before bake ids): bake the pair again",
+        )
+        .with_path(&side_path));
+    };
+    Ok((side, side_path, lean2, integrity))
+}
+
+/// The id check of one texture against its sidecar.
+fn check_id(path: &Path, found: Option<BakeId>, side_path: &Path, want: &str) -> Result<()> {
+    match found {
+        Some(id) if id.to_hex() == want => Ok(()),
+        Some(id) => Err(Error::input(
+            "torn",
+            format!(
+                "this texture is from another bake (bake id {id}, {} says {want})",
+                side_path.display()
+            ),
+        )
+        .with_path(path)),
+        None => Err(Error::input(
+            "torn",
+            format!(
+                "this texture carries no bake id ({} says {want}): it is not from this bake",
+                side_path.display()
+            ),
+        )
+        .with_path(path)),
+    }
+}
+
+fn check_digest(path: &Path, found: &FileDigest, want: &FileDigest, side: &Path) -> Result<()> {
+    if found == want {
+        return Ok(());
+    }
+    let what = if found.bytes != want.bytes {
+        format!(
+            "{} bytes, {} says {}",
+            found.bytes,
+            side.display(),
+            want.bytes
+        )
+    } else {
+        format!(
+            "its content hash differs from the one in {}",
+            side.display()
+        )
+    };
+    Err(Error::input(
+        "corrupt",
+        format!("the texture changed after its bake: {what}"),
+    )
+    .with_path(path))
+}
+
+/// Check a pair against its sidecar without decoding it: both textures' bake ids (headers
+/// only) and digests (the whole files, read once). `Err` names the file that does not
+/// belong: code `torn` (a file from another bake), `corrupt` (changed since), `unverifiable`
+/// (no ids), or the reading error.
+pub fn verify(lean1: &Path) -> Result<Verified> {
+    let (_, side_path, lean2, integrity) = sidecar_of(lean1)?;
+    for (path, want) in [
+        (lean1, &integrity.lean1),
+        (lean2.as_path(), &integrity.lean2),
+    ] {
+        check_id(
+            path,
+            formats::read_bake_id(path)?,
+            &side_path,
+            &integrity.bake_id,
+        )?;
+        let found = FileDigest::of_file(path).map_err(|e| Error::Io(e).with_path(path))?;
+        check_digest(path, &found, want, &side_path)?;
+    }
+    Ok(Verified {
+        lean1: lean1.to_path_buf(),
+        lean2,
+        sidecar: side_path,
+        bake_id: integrity.bake_id,
+    })
+}
+
+/// Read a pair through the sidecar beside `lean1`, refusing one whose files are not all from
+/// one bake (the same errors as [`verify`]) or do not match the sidecar's description.
+pub fn read(lean1: &Path) -> Result<Pair> {
+    let (side, side_path, lean2, integrity) = sidecar_of(lean1)?;
+    let mut textures = Vec::with_capacity(2);
+    for (path, want) in [
+        (lean1, &integrity.lean1),
+        (lean2.as_path(), &integrity.lean2),
+    ] {
+        let (texture, digest) = formats::read_texture_with_digest(path)?;
+        check_id(path, texture.bake_id, &side_path, &integrity.bake_id)?;
+        check_digest(path, &digest, want, &side_path)?;
+        let format = side.storage_format()?;
+        let top = &texture.levels[0];
+        if texture.format != format
+            || (top.0, top.1) != (side.width, side.height)
+            || texture.levels.len() as u32 != side.levels
+        {
+            return Err(Error::input(
+                "torn",
+                format!(
+                    "does not match its sidecar {} ({} {}x{} {} levels, the sidecar says {} {}x{} {} levels)",
+                    side_path.display(),
+                    texture.format.name(),
+                    top.0,
+                    top.1,
+                    texture.levels.len(),
+                    side.format,
+                    side.width,
+                    side.height,
+                    side.levels
+                ),
+            )
+            .with_path(path));
+        }
+        textures.push(texture);
+    }
+    let lean2_texture = textures.pop().expect("two");
+    let lean1_texture = textures.pop().expect("two");
+    Ok(Pair {
+        sidecar: side,
+        sidecar_path: side_path,
+        lean1: lean1_texture,
+        lean2: lean2_texture,
+        lean2_path: lean2,
+    })
+}

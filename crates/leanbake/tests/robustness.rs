@@ -1,0 +1,630 @@
+//! The baker used as a hostile user and a busy build farm would use it: outputs over inputs,
+//! torn and mixed pairs, killed and concurrent bakes, leaked temporaries, damaged PNGs,
+//! non-regular inputs, usage errors. Each test drives the built binary.
+
+mod common;
+
+use std::ffi::OsStr;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use common::*;
+
+fn os(s: &str) -> &OsStr {
+    s.as_ref()
+}
+
+/// Bake `input` to `l1`, `l2` with extra flags (read as linear whatever its colour tag:
+/// half the real maps carry one).
+fn bake(input: &Path, l1: &Path, l2: &Path, extra: &[&str]) -> Output {
+    let mut args: Vec<&OsStr> = vec![
+        input.as_os_str(),
+        os("-o"),
+        l1.as_os_str(),
+        l2.as_os_str(),
+        os("--assume-linear"),
+    ];
+    args.extend(extra.iter().map(|s| os(s)));
+    leanbake(&args)
+}
+
+/// Every entry of a folder, sorted.
+fn entries(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+/// The entries that are neither lock files nor outputs a test made.
+fn non_lock_entries(dir: &Path) -> Vec<String> {
+    entries(dir)
+        .into_iter()
+        .filter(|n| !n.starts_with(leanbake::lock::LOCK_PREFIX))
+        .collect()
+}
+
+/// A 8-bit RGB normal-map PNG of `n` x `n` texels, different for each `seed`.
+fn noise_png(path: &Path, n: u32, seed: u32) {
+    let img = image::RgbImage::from_fn(n, n, |x, y| {
+        let h = (x.wrapping_mul(73856093) ^ y.wrapping_mul(19349663) ^ seed.wrapping_mul(83492791))
+            .wrapping_mul(2654435761);
+        let dx = ((h >> 8) & 63) as u8;
+        let dy = ((h >> 16) & 63) as u8;
+        image::Rgb([96 + dx, 96 + dy, 250])
+    });
+    img.save(path).unwrap();
+}
+
+#[test]
+fn an_output_that_is_an_input_or_another_output_is_refused_before_anything_is_made() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let input = d.join("n.png");
+    std::fs::copy(shared("normal_maps/water_normals.png"), &input).unwrap();
+    let original = std::fs::read(&input).unwrap();
+    std::fs::create_dir(d.join("sub")).unwrap();
+    #[cfg(unix)]
+    std::fs::hard_link(&input, d.join("hard.dds")).unwrap();
+    let spelled = |s: &str| d.join(s);
+    let mut cases = vec![
+        (spelled("n.png"), spelled("n2.dds"), "its own input"),
+        (spelled("a.dds"), spelled("./a.dds"), "are one file"),
+        (spelled("a.dds"), spelled("sub/../a.dds"), "are one file"),
+        // lean2 where lean1's sidecar goes.
+        (spelled("a.dds"), spelled("a.dds.json"), "are one file"),
+    ];
+    #[cfg(unix)]
+    cases.push((spelled("hard.dds"), spelled("b.dds"), "its own input"));
+    for (l1, l2, expect) in cases {
+        let before = entries(d);
+        let out = bake(&input, &l1, &l2, &[]);
+        assert_eq!(
+            out.code,
+            2,
+            "{} {}: {}",
+            l1.display(),
+            l2.display(),
+            out.stderr
+        );
+        assert!(out.stderr.contains(expect), "{}", out.stderr);
+        assert_eq!(entries(d), before, "nothing is created");
+        assert_eq!(
+            std::fs::read(&input).unwrap(),
+            original,
+            "the input is intact"
+        );
+    }
+    // The same refusal in watch mode, at once.
+    let out = leanbake(&[
+        os("--watch"),
+        input.as_os_str(),
+        os("-o"),
+        input.as_os_str(),
+        d.join("x.dds").as_os_str(),
+    ]);
+    assert_eq!(out.code, 2, "{}", out.stderr);
+    // Batch: two spellings of one input bake to one output set.
+    let out = leanbake(&[
+        input.as_os_str(),
+        d.join("sub/../n.png").as_os_str(),
+        os("--out-dir"),
+        d.join("baked").as_os_str(),
+    ]);
+    assert_eq!(out.code, 2, "{}", out.stderr);
+}
+
+#[test]
+fn a_destination_that_cannot_be_replaced_fails_before_any_rename() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (l1, l2) = (d.join("a.dds"), d.join("b.dds"));
+    let water = shared("normal_maps/water_normals.png");
+    assert_eq!(bake(&water, &l1, &l2, &[]).code, 0);
+    let before = std::fs::read(&l1).unwrap();
+    // lean2's name is now a folder, then the sidecar's.
+    for blocker in [d.join("c.dds"), d.join("a.dds.json")] {
+        let l2 = if blocker.ends_with("c.dds") {
+            blocker.clone()
+        } else {
+            l2.clone()
+        };
+        std::fs::remove_file(&blocker).ok();
+        std::fs::create_dir(&blocker).unwrap();
+        let out = bake(&shared("normal_maps/scifi_1_normal.png"), &l1, &l2, &[]);
+        assert_eq!(out.code, 1, "{}", out.stderr);
+        assert!(out.stderr.contains("folder"), "{}", out.stderr);
+        assert_eq!(std::fs::read(&l1).unwrap(), before, "lean1 untouched");
+        std::fs::remove_dir(&blocker).unwrap();
+        assert_no_temporaries(d);
+    }
+}
+
+#[test]
+fn verify_accepts_one_bake_and_names_the_file_that_does_not_belong() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (a1, a2) = (d.join("a1.dds"), d.join("a2.dds"));
+    let (b1, b2) = (d.join("b1.dds"), d.join("b2.dds"));
+    assert_eq!(
+        bake(&shared("normal_maps/water_normals.png"), &a1, &a2, &[]).code,
+        0
+    );
+    assert_eq!(
+        bake(&shared("normal_maps/scifi_1_normal.png"), &b1, &b2, &[]).code,
+        0
+    );
+    let verify = |p: &Path| leanbake(&[os("verify"), p.as_os_str()]);
+    let out = verify(&a1);
+    assert_eq!(out.code, 0, "{}", out.stderr);
+
+    // The bake id is in the DDS header's reserved words, read here without the project's
+    // reader: bytes 32..36 "LEAN", 36..40 version 1, 40..56 the id the sidecar records.
+    let head = std::fs::read(&a1).unwrap();
+    let side: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("a1.dds.json")).unwrap()).unwrap();
+    let id_hex: String = head[40..56].iter().map(|b| format!("{b:02x}")).collect();
+    assert_eq!(&head[32..36], b"LEAN");
+    assert_eq!(side["integrity"]["bake_id"], id_hex.as_str());
+    assert_eq!(
+        side["integrity"]["lean1"]["bytes"],
+        head.len() as u64,
+        "the sidecar records the file's length"
+    );
+
+    // lean2 from another bake, under a's name: torn, lean2 named.
+    std::fs::copy(&b2, &a2).unwrap();
+    let out = verify(&a1);
+    assert_eq!(out.code, 1, "{}", out.stderr);
+    assert!(
+        out.stderr.contains("error[torn]") && out.stderr.contains("a2.dds"),
+        "{}",
+        out.stderr
+    );
+    // The runtime's reader refuses it too, naming the file.
+    let e = leanbake::pair::read(&a1).unwrap_err();
+    assert_eq!(e.code(), "torn");
+    assert!(e.to_string().contains("a2.dds"), "{e}");
+
+    // Re-baking repairs it.
+    assert_eq!(
+        bake(&shared("normal_maps/water_normals.png"), &a1, &a2, &[]).code,
+        0
+    );
+    assert_eq!(verify(&a1).code, 0);
+
+    // One texel byte changed (the header is intact): corrupt, lean1 named.
+    let mut bytes = std::fs::read(&a1).unwrap();
+    let at = bytes.len() / 2;
+    bytes[at] ^= 0x10;
+    std::fs::write(&a1, &bytes).unwrap();
+    let out = verify(&a1);
+    assert_eq!(out.code, 1);
+    assert!(
+        out.stderr.contains("error[corrupt]") && out.stderr.contains("a1.dds"),
+        "{}",
+        out.stderr
+    );
+    assert_eq!(leanbake::pair::read(&a1).unwrap_err().code(), "corrupt");
+
+    // A sidecar from another bake beside lean1.
+    std::fs::copy(d.join("b1.dds.json"), d.join("a1.dds.json")).unwrap();
+    let out = verify(&a1);
+    assert_eq!(out.code, 1, "{}", out.stderr);
+
+    // No sidecar at all; and --json says which.
+    std::fs::remove_file(d.join("a1.dds.json")).unwrap();
+    let out = leanbake(&[os("verify"), a1.as_os_str(), os("--json")]);
+    assert_eq!(out.code, 1);
+    let v: serde_json::Value = serde_json::from_str(&out.stdout).unwrap();
+    assert_eq!(v["failed"], 1);
+    assert_eq!(v["pairs"][0]["error"]["code"], "bad-sidecar");
+}
+
+#[test]
+fn stale_temporaries_go_with_the_next_bake_and_long_names_bake() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A process id that no process has: above the largest pid_max Linux allows (2^22).
+    let dead = (1u32 << 22) + 17;
+    let stale_new = d.join(format!(".leanbake-tmp-{dead}-3"));
+    let stale_old = d.join(format!(".a.dds.leanbake-tmp-{dead}-0"));
+    let live = d.join(format!(".leanbake-tmp-{}-0", std::process::id()));
+    for p in [&stale_new, &stale_old, &live] {
+        std::fs::write(p, b"left by a killed bake").unwrap();
+    }
+    let (l1, l2) = (d.join("a.dds"), d.join("b.dds"));
+    let out = bake(&shared("normal_maps/water_normals.png"), &l1, &l2, &[]);
+    assert_eq!(out.code, 0, "{}", out.stderr);
+    assert!(
+        !stale_new.exists() && !stale_old.exists(),
+        "stale temporaries removed"
+    );
+    assert!(live.exists(), "a running process's temporary is left alone");
+    std::fs::remove_file(&live).unwrap();
+
+    // Output names of 240 and 250 bytes: the temporaries' names stay short.
+    let (l1, l2) = (
+        d.join(format!("{}.dds", "x".repeat(236))),
+        d.join(format!("{}.dds", "y".repeat(246))),
+    );
+    let out = bake(&shared("normal_maps/water_normals.png"), &l1, &l2, &[]);
+    // The sidecar's name (lean1's + ".json") is 245 bytes: within 255.
+    assert_eq!(out.code, 0, "{}", out.stderr);
+    assert_eq!(leanbake(&[os("verify"), l1.as_os_str()]).code, 0);
+}
+
+#[test]
+fn a_png_damaged_after_its_last_row_is_refused_as_corrupt() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let good = std::fs::read(shared("normal_maps/water_normals.png")).unwrap();
+    // The last IDAT chunk: flip a bit of its data, leaving the CRC as it was.
+    let mut at = 8;
+    let mut last_idat = None;
+    while at + 12 <= good.len() {
+        let len = u32::from_be_bytes(good[at..at + 4].try_into().unwrap()) as usize;
+        if &good[at + 4..at + 8] == b"IDAT" {
+            last_idat = Some((at, len));
+        }
+        at += 12 + len;
+    }
+    let (at, len) = last_idat.unwrap();
+    let mut bad = good.clone();
+    bad[at + 8 + len - 2] ^= 0x01;
+    let input = d.join("flipped.png");
+    std::fs::write(&input, &bad).unwrap();
+    let out = bake(&input, &d.join("a.dds"), &d.join("b.dds"), &[]);
+    assert_eq!(out.code, 1, "{}", out.stderr);
+    assert!(
+        out.stderr.contains("error[corrupt]") && out.stderr.contains("flipped.png"),
+        "{}",
+        out.stderr
+    );
+    assert_eq!(non_lock_entries(d), ["flipped.png"], "nothing written");
+}
+
+#[cfg(unix)]
+#[test]
+fn pipes_and_devices_are_refused_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let fifo = d.join("pipe.png");
+    let c = std::ffi::CString::new(fifo.as_os_str().as_encoded_bytes()).unwrap();
+    // SAFETY: a valid NUL-terminated path.
+    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o644) }, 0);
+    for input in [
+        fifo.as_path(),
+        Path::new("/dev/zero"),
+        Path::new("/dev/urandom"),
+    ] {
+        let t = Instant::now();
+        let out = bake(input, &d.join("a.dds"), &d.join("b.dds"), &[]);
+        assert_eq!(out.code, 1, "{}", out.stderr);
+        assert!(out.stderr.contains("error[unreadable]"), "{}", out.stderr);
+        assert!(out.stderr.contains("regular file"), "{}", out.stderr);
+        assert!(t.elapsed() < Duration::from_secs(1), "{:?}", t.elapsed());
+    }
+    assert!(!d.join("a.dds").exists());
+}
+
+#[test]
+fn usage_errors_exit_2_and_say_so_in_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let water = shared("normal_maps/water_normals.png");
+    let (l1, l2) = (d.join("a.dds"), d.join("b.dds"));
+    let bake_cases: &[&[&str]] = &[
+        &["--format", "rgba8", "--scale", "nan"],
+        &["--format", "rgba8", "--scale", "inf"],
+        &["--format", "rgba8", "--scale", "0"],
+        &["--format", "rgba8", "--scale=-1"],
+        &["--format", "rgba8", "--scale", "-1"],
+        &["--from-height", "--height-scale", "nan"],
+        &["--from-height", "--height-scale=-4"],
+        &["--threads", "100000"],
+        &["--threads", "0"],
+        &["--ext", "exr"],
+    ];
+    for extra in bake_cases {
+        let t = Instant::now();
+        let out = bake(&water, &l1, &l2, extra);
+        assert_eq!(out.code, 2, "{extra:?}: {}", out.stderr);
+        assert!(
+            t.elapsed() < Duration::from_secs(2),
+            "{extra:?} took {:?}",
+            t.elapsed()
+        );
+    }
+    let analyze_cases: &[&[&str]] = &[
+        &["--z-min", "2"],
+        &["--max-error", "nan"],
+        &["--samples", "0"],
+        &["--base-power", "-3"],
+    ];
+    for extra in analyze_cases {
+        let mut args = vec![os("analyze"), water.as_os_str()];
+        args.extend(extra.iter().map(|s| os(s)));
+        let out = leanbake(&args);
+        assert_eq!(out.code, 2, "analyze {extra:?}: {}", out.stderr);
+    }
+    // --json: a JSON error object on stdout, the exit code unchanged.
+    for args in [
+        vec![
+            water.as_os_str(),
+            os("--json"),
+            os("--scale"),
+            os("nan"),
+            os("-o"),
+            l1.as_os_str(),
+            l2.as_os_str(),
+        ],
+        vec![water.as_os_str(), os("--json"), os("--no-such-flag")],
+    ] {
+        let out = leanbake(&args);
+        assert_eq!(out.code, 2, "{}", out.stderr);
+        let v: serde_json::Value = serde_json::from_str(&out.stdout).expect("JSON on stdout");
+        assert_eq!(v["ok"], false);
+        assert_eq!(v["error"]["code"], "parameter");
+    }
+    let missing = d.join("missing.png");
+    let out = leanbake(&[os("analyze"), missing.as_os_str(), os("--json")]);
+    assert_eq!(out.code, 1);
+    let v: serde_json::Value = serde_json::from_str(&out.stdout).expect("JSON on stdout");
+    assert_eq!(v["error"]["code"], "unreadable");
+}
+
+/// The two reference pairs of the kill and concurrency tests: what a bake of each input
+/// writes, made once in a folder of its own.
+fn reference_pairs(d: &Path, inputs: &[PathBuf]) -> Vec<(Vec<u8>, Vec<u8>, Vec<u8>)> {
+    inputs
+        .iter()
+        .enumerate()
+        .map(|(i, input)| {
+            let r = d.join(format!("ref{i}"));
+            std::fs::create_dir(&r).unwrap();
+            let (l1, l2) = (r.join("lean1.dds"), r.join("lean2.dds"));
+            let out = bake(input, &l1, &l2, &[]);
+            assert_eq!(out.code, 0, "{}", out.stderr);
+            (
+                std::fs::read(&l1).unwrap(),
+                std::fs::read(&l2).unwrap(),
+                std::fs::read(r.join("lean1.dds.json")).unwrap(),
+            )
+        })
+        .collect()
+}
+
+/// The pair under `l1`, `l2`: one of the references whole (texel bytes, headers and
+/// sidecar), or refused by `leanbake verify`. Returns which reference, if any.
+fn one_bake_or_refused(
+    l1: &Path,
+    l2: &Path,
+    refs: &[(Vec<u8>, Vec<u8>, Vec<u8>)],
+) -> Option<usize> {
+    let got = (
+        std::fs::read(l1).unwrap(),
+        std::fs::read(l2).unwrap(),
+        std::fs::read(leanbake::sidecar::path_for(l1)).unwrap(),
+    );
+    let which = refs.iter().position(|r| {
+        // The sidecar names its files: compare everything but those names.
+        r.0 == got.0 && r.1 == got.1 && sidecar_digests(&r.2) == sidecar_digests(&got.2)
+    });
+    let verified = leanbake(&[os("verify"), l1.as_os_str()]);
+    match which {
+        Some(_) => assert_eq!(
+            verified.code, 0,
+            "one bake's pair verifies: {}",
+            verified.stderr
+        ),
+        None => assert_eq!(
+            verified.code, 1,
+            "a mixed pair is refused: {}",
+            verified.stdout
+        ),
+    }
+    which
+}
+
+fn sidecar_digests(json: &[u8]) -> serde_json::Value {
+    let v: serde_json::Value = serde_json::from_slice(json).unwrap();
+    serde_json::json!([v["integrity"], v["input"]["sha256"]])
+}
+
+#[cfg(unix)]
+#[test]
+fn a_bake_killed_at_any_moment_leaves_one_bakes_pair_or_a_refused_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (old_input, new_input) = (d.join("old.png"), d.join("new.png"));
+    noise_png(&old_input, 4096, 1);
+    noise_png(&new_input, 4096, 2);
+    let refs = reference_pairs(d, &[old_input.clone(), new_input.clone()]);
+    let out_dir = d.join("out");
+    std::fs::create_dir(&out_dir).unwrap();
+    let (l1, l2) = (out_dir.join("lean1.dds"), out_dir.join("lean2.dds"));
+    let t = Instant::now();
+    assert_eq!(bake(&new_input, &l1, &l2, &[]).code, 0);
+    let full = t.elapsed();
+    const KILLS: u32 = 12;
+    let mut outcomes = Vec::new();
+    for i in 0..KILLS {
+        // Start from the old input's pair, then kill a bake of the new one part way.
+        assert_eq!(bake(&old_input, &l1, &l2, &[]).code, 0);
+        let mut child = Command::new(env!("CARGO_BIN_EXE_leanbake"))
+            .args([
+                new_input.as_os_str(),
+                os("-o"),
+                l1.as_os_str(),
+                l2.as_os_str(),
+            ])
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        // Spread over the bake, past its end at the last tries (the renames come last).
+        std::thread::sleep(full.mul_f64(0.15 + 0.9 * i as f64 / KILLS as f64));
+        child.kill().unwrap(); // SIGKILL
+        child.wait().unwrap();
+        outcomes.push(one_bake_or_refused(&l1, &l2, &refs));
+    }
+    // The next bake leaves a consistent pair and no stale temporaries.
+    assert_eq!(bake(&new_input, &l1, &l2, &[]).code, 0);
+    assert_eq!(one_bake_or_refused(&l1, &l2, &refs), Some(1));
+    assert_no_temporaries(&out_dir);
+    eprintln!("outcomes (0 old pair, 1 new pair, None refused): {outcomes:?}");
+    assert!(
+        outcomes.contains(&Some(0)),
+        "some kills came before the commit"
+    );
+}
+
+#[test]
+fn concurrent_bakes_of_the_same_outputs_take_turns() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let inputs = [
+        shared("normal_maps/water_normals.png"),
+        shared("normal_maps/scifi_1_normal.png"),
+    ];
+    let refs = reference_pairs(d, &inputs);
+    let (l1, l2) = (d.join("lean1.dds"), d.join("lean2.dds"));
+    for round in 0..8 {
+        let children: Vec<_> = inputs
+            .iter()
+            .map(|input| {
+                Command::new(env!("CARGO_BIN_EXE_leanbake"))
+                    .args([input.as_os_str(), os("-o"), l1.as_os_str(), l2.as_os_str()])
+                    .arg("--assume-linear")
+                    .stderr(Stdio::null())
+                    .spawn()
+                    .unwrap()
+            })
+            .collect();
+        for mut c in children {
+            assert!(c.wait().unwrap().success(), "round {round}");
+        }
+        assert!(
+            one_bake_or_refused(&l1, &l2, &refs).is_some(),
+            "round {round}: the pair is one bake's"
+        );
+    }
+    assert_no_temporaries(d);
+}
+
+#[test]
+fn skip_unchanged_leaves_up_to_date_outputs_alone_and_rebakes_anything_else() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let input = d.join("n.png");
+    std::fs::copy(shared("normal_maps/water_normals.png"), &input).unwrap();
+    let (l1, l2) = (d.join("a.dds"), d.join("b.dds"));
+    let skip = |extra: &[&str]| {
+        let mut e = vec!["--skip-unchanged", "--json"];
+        e.extend_from_slice(extra);
+        let out = bake(&input, &l1, &l2, &e);
+        assert_eq!(out.code, 0, "{}", out.stderr);
+        let v: serde_json::Value = serde_json::from_str(&out.stdout).unwrap();
+        v["skipped"] == 1
+    };
+    assert!(!skip(&[]), "nothing to skip at first");
+    let modified = || std::fs::metadata(&l1).unwrap().modified().unwrap();
+    let first = modified();
+    std::thread::sleep(Duration::from_millis(20));
+    assert!(skip(&[]), "same input, same options");
+    assert_eq!(modified(), first, "files untouched");
+    assert!(!skip(&["--base-power", "64"]), "other options re-bake");
+    assert!(skip(&["--base-power", "64"]));
+    // A torn pair is re-baked, and repaired.
+    let other = d.join("o.dds");
+    assert_eq!(
+        bake(
+            &shared("normal_maps/scifi_1_normal.png"),
+            &other,
+            &d.join("o2.dds"),
+            &[]
+        )
+        .code,
+        0
+    );
+    std::fs::copy(d.join("o2.dds"), &l2).unwrap();
+    assert!(
+        !skip(&["--base-power", "64"]),
+        "a torn pair is not up to date"
+    );
+    assert_eq!(leanbake(&[os("verify"), l1.as_os_str()]).code, 0);
+    // New input bytes re-bake.
+    std::fs::copy(shared("normal_maps/scifi_1_normal.png"), &input).unwrap();
+    assert!(!skip(&["--base-power", "64"]));
+}
+
+#[test]
+fn a_depfile_names_the_outputs_and_the_input_and_ninja_rebakes_only_what_changed() {
+    let Some(ninja) = which("ninja") else {
+        if std::env::var_os("CI").is_some() {
+            panic!("ninja is not installed (.ci/run installs ninja-build)");
+        }
+        eprintln!("SKIPPED: ninja is not installed (apt-get install ninja-build)");
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let maps = [
+        "water_normals.png",
+        "scifi_1_normal.png",
+        "r_normal_map.png",
+    ];
+    for m in maps {
+        std::fs::copy(shared(&format!("normal_maps/{m}")), d.join(m)).unwrap();
+    }
+    let mut build = format!(
+        "rule lean\n  command = {} $in -o $out --depfile $dep --assume-linear -q\n  depfile = $dep\n",
+        env!("CARGO_BIN_EXE_leanbake")
+    );
+    for m in maps {
+        // Ninja's depfile target is the first output; the others follow it.
+        build.push_str(&format!(
+            "build {m}.1.dds {m}.2.dds: lean {m}\n  dep = {m}.d\n"
+        ));
+    }
+    std::fs::write(d.join("build.ninja"), build).unwrap();
+    let run = || {
+        let out = Command::new(&ninja)
+            .arg("-C")
+            .arg(d)
+            .arg("-v")
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stdout).matches(" -o ").count()
+    };
+    assert_eq!(run(), 3, "the first build bakes every map");
+    let dep = std::fs::read_to_string(d.join(format!("{}.d", maps[0]))).unwrap();
+    assert!(
+        dep.contains(&format!("{}.1.dds", maps[0])) && dep.contains(maps[0]),
+        "{dep}"
+    );
+    assert_eq!(run(), 0, "nothing changed");
+    std::thread::sleep(Duration::from_millis(1100));
+    let f = std::fs::File::options()
+        .append(true)
+        .open(d.join(maps[1]))
+        .unwrap();
+    f.set_modified(std::time::SystemTime::now()).unwrap();
+    assert_eq!(run(), 1, "touching one map re-bakes one");
+}
+
+fn which(tool: &str) -> Option<PathBuf> {
+    std::env::var_os("PATH")?
+        .to_str()?
+        .split(':')
+        .map(|p| Path::new(p).join(tool))
+        .find(|p| p.is_file())
+}
