@@ -13,7 +13,8 @@
 //! 6. [`eval`] evaluates the LEAN lobe with the numerical guards: the CPU reference for the
 //!    shaders.
 //!
-//! [`validate`] inspects inputs for the mistakes art pipelines make, [`height`] converts height
+//! [`validate`] inspects inputs for the mistakes art pipelines make ([`srgb`]: values pushed
+//! through the sRGB curve), [`height`] converts height
 //! maps to normals, [`accuracy`] compares filtering methods with the ground-truth mixture, and
 //! [`profile`] holds the sum-of-Gaussians diffusion profiles for the SSS passes.
 //!
@@ -38,6 +39,7 @@ pub mod moments;
 pub mod normal;
 pub mod profile;
 pub mod screen;
+pub mod srgb;
 pub mod storage;
 pub mod validate;
 

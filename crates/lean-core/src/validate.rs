@@ -46,7 +46,7 @@ impl Finding {
 pub struct CheckOptions {
     /// The Y convention being baked (`--y-down` or not).
     pub y: YConvention,
-    /// The user said the data is linear despite an sRGB tag.
+    /// The user said the data is linear despite a colour tag (silences `srgb-tagged`).
     pub assume_linear: bool,
 }
 
@@ -63,24 +63,25 @@ pub const KINK_THRESHOLD: f64 = 1.7;
 /// Checks on the file itself. Errors here mean the file is not a bakeable normal map.
 pub fn check_raw(raw: &RawImage, opts: &CheckOptions) -> Vec<Finding> {
     let mut out = Vec::new();
-    if let Some(tag) = &raw.info.srgb_tag {
-        if opts.assume_linear {
-            out.push(Finding::new(
-                "srgb-tagged",
-                Severity::Note,
-                format!(
-                    "file is tagged as sRGB ({tag}); read as linear data because of --assume-linear"
-                ),
-            ));
-        } else {
-            out.push(Finding::new(
-                "srgb-tagged",
-                Severity::Error,
-                format!(
-                    "file is tagged as sRGB ({tag}), but normal maps are linear data; re-export without the tag, or pass --assume-linear if the values are linear"
-                ),
-            ));
-        }
+    // A tag is not evidence (SPEC section 1): the values are read as linear either way.
+    if let Some(tag) = raw.info.srgb_tag.as_ref().filter(|_| !opts.assume_linear) {
+        out.push(Finding::new(
+            "srgb-tagged",
+            Severity::Warning,
+            format!(
+                "the file is tagged as colour data ({tag}); its values are read as linear, as normal maps are data (pass --assume-linear to silence this)"
+            ),
+        ));
+    }
+    if let Some(e) = crate::srgb::evidence(raw).filter(crate::srgb::Evidence::srgb_encoded) {
+        out.push(Finding::new(
+            "srgb-encoded",
+            Severity::Error,
+            format!(
+                "the values were pushed through the sRGB curve: read as linear the normals are too long and tilted towards +x +y (a flat normal reads as (0.47, 0.47, 1); length error plus mean tilt {:.3}), decoded through the curve they are unit normals ({:.3}); re-export the map as linear data, or bake it with --decode-srgb",
+                e.as_linear, e.through_curve
+            ),
+        ));
     }
     if raw.info.palette {
         out.push(Finding::new(

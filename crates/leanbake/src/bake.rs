@@ -34,6 +34,9 @@ pub struct BakeOptions {
     /// Convert a height map to normals first, with this height scale.
     pub from_height: Option<f32>,
     pub assume_linear: bool,
+    /// Decode the samples through the sRGB curve first (a map whose values were encoded
+    /// through it, `srgb-encoded`).
+    pub decode_srgb: bool,
     /// Treat warnings as errors (nothing is written).
     pub deny_warnings: bool,
     /// Called (once) when another bake of the same outputs has held them for a second and
@@ -55,6 +58,7 @@ impl Default for BakeOptions {
             base_power: None,
             from_height: None,
             assume_linear: false,
+            decode_srgb: false,
             deny_warnings: false,
             on_wait: None,
             skip_unchanged: false,
@@ -108,6 +112,7 @@ impl BakeOptions {
             "float_encoding": format!("{:?}", d.float_encoding),
             "layout": format!("{:?}", d.layout),
             "edge": sidecar::edge_name(self.edge),
+            "decode_srgb": self.decode_srgb,
         })
         .to_string()
     }
@@ -279,21 +284,28 @@ pub fn prepare_bytes(
     let t = Instant::now();
     // An 8-bit PNG streams: the pass over level 0 (decoding normals, filtering level 1) runs
     // on the rows already decoded while the PNG decoder works on the next ones.
-    let (hash, raw, level_one) = if opts.from_height.is_none() {
+    let (hash, raw, level_one) = if opts.from_height.is_none() && !opts.decode_srgb {
         let (h, raw, r) = input::decode_streaming(bytes, input, input_hash, |header, rows| {
             LeanChain::decode_rows(header, &opts.decode, opts.precision, sink, rows)
         });
         (h, raw.map_err(|e| e.with_path(input))?, r)
     } else {
         let (h, raw) = rayon::join(|| input_hash(bytes), || input::decode(bytes, input));
-        (h, raw.map_err(|e| e.with_path(input))?, None)
+        let raw = raw.map_err(|e| e.with_path(input))?;
+        let raw = if opts.decode_srgb {
+            lean_core::srgb::decode_curve(raw)
+        } else {
+            raw
+        };
+        (h, raw, None)
     };
     timings.read_decode_ms += ms(t);
 
     let t = Instant::now();
     let check = CheckOptions {
         y: opts.decode.y,
-        assume_linear: opts.assume_linear,
+        // Decoding through the curve is the user's answer to the tag too.
+        assume_linear: opts.assume_linear || opts.decode_srgb,
     };
     let mut findings = validate::check_raw(&raw, &check);
     if opts.from_height.is_some() {

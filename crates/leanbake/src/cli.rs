@@ -88,9 +88,12 @@ pub struct InputArgs {
     /// Normals are tilted back to at least this z (default cos 85 deg).
     #[arg(long, value_name = "Z", default_value_t = lean_core::normal::DEFAULT_Z_MIN, allow_negative_numbers = true)]
     pub z_min: f32,
-    /// Read a PNG tagged sRGB as linear data anyway.
+    /// Silence the warning about a colour tag (values are read as linear whatever the tag).
     #[arg(long)]
     pub assume_linear: bool,
+    /// The values were encoded through the sRGB curve: decode them through it first.
+    #[arg(long)]
+    pub decode_srgb: bool,
     /// The input is a height (bump) map: convert it to normals first.
     #[arg(long)]
     pub from_height: bool,

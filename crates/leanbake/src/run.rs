@@ -178,6 +178,7 @@ fn bake_options(args: &BakeArgs) -> Result<BakeOptions> {
         base_power: args.base_power,
         from_height: args.input.from_height.then_some(args.input.height_scale),
         assume_linear: args.input.assume_linear,
+        decode_srgb: args.input.decode_srgb,
         deny_warnings: args.deny_warnings,
     };
     opts.check()?;
@@ -472,6 +473,7 @@ fn analyze(a: AnalyzeArgs) -> Result<u8> {
             .from_height
             .then_some(a.input_args.height_scale),
         assume_linear: a.input_args.assume_linear,
+        decode_srgb: a.input_args.decode_srgb,
         ..BakeOptions::default()
     };
     opts.check()?;

@@ -214,14 +214,124 @@ fn invalid_z_flags_the_zero_bias_encoding() {
 }
 
 #[test]
-fn srgb_tag_is_refused_unless_assumed_linear() {
+fn a_colour_tag_is_a_warning_and_the_values_are_read_as_linear() {
     let tagged = shared("normal_maps/r_normal_map.png");
     let (code, codes) = codes_of(&tagged, &[]);
-    assert_eq!(code, 1);
+    assert_eq!(code, 0, "{codes:?}");
     assert!(has(&codes, "srgb-tagged"));
-    assert_eq!(codes_of(&tagged, &["--assume-linear"]).0, 0);
-    // An untagged PNG is never refused.
-    assert_eq!(codes_of(&shared("normal_maps/water_normals.png"), &[]).0, 0);
+    let (code, codes) = codes_of(&tagged, &["--assume-linear"]);
+    assert_eq!(code, 0);
+    assert!(!has(&codes, "srgb-tagged"), "--assume-linear silences it");
+    // Refused only where warnings are.
+    assert_eq!(codes_of(&tagged, &["--deny-warnings"]).0, 1);
+    assert!(!has(
+        &codes_of(&shared("normal_maps/water_normals.png"), &[]).1,
+        "srgb-tagged"
+    ));
+}
+
+/// The sRGB encoding curve, written here from IEC 61966-2-1 (independent of lean-core's
+/// decoding curve), for making sRGB-encoded copies of real maps.
+fn srgb_encode(linear: f64) -> f64 {
+    if linear <= 0.003_130_8 {
+        12.92 * linear
+    } else {
+        1.055 * linear.powf(1.0 / 2.4) - 0.055
+    }
+}
+
+/// Calibration of `srgb-encoded` (docs/VALIDATION.md quotes what this prints, with
+/// `-- --nocapture`): no real map fires it; an sRGB-encoded copy of each 8-bit RGB one does,
+/// and `--decode-srgb` bakes that copy to the slopes of the original.
+#[test]
+fn srgb_encoded_content_is_found_on_copies_and_never_on_the_real_maps() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut real = 0;
+    let mut copies = 0;
+    let mut entries: Vec<_> = std::fs::read_dir(shared("normal_maps"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    entries.sort();
+    for path in entries {
+        let raw = match input::load(&path) {
+            Ok((_, raw)) => raw,
+            Err(_) => continue,
+        };
+        let e = lean_core::srgb::evidence(&raw);
+        let (code, codes) = codes_of(&path, &["--assume-linear"]);
+        assert!(!has(&codes, "srgb-encoded"), "{}: {e:?}", path.display());
+        real += 1;
+        eprintln!("real {}: {e:?} -> exit {code}", path.display());
+        let input::Samples::U8(samples) = &raw.samples else {
+            continue;
+        };
+        if raw.channels != 3 && raw.channels != 4 {
+            continue;
+        }
+        let encoded: Vec<u8> = samples
+            .iter()
+            .map(|&q| (srgb_encode(q as f64 / 255.0) * 255.0).round() as u8)
+            .collect();
+        let copy = dir.path().join(format!("srgb_{copies}.png"));
+        let color = if raw.channels == 3 {
+            image::ExtendedColorType::Rgb8
+        } else {
+            image::ExtendedColorType::Rgba8
+        };
+        image::save_buffer(&copy, &encoded, raw.width, raw.height, color).unwrap();
+        let (code, codes) = codes_of(&copy, &[]);
+        let e2 = lean_core::srgb::evidence(&input::load(&copy).unwrap().1);
+        eprintln!("  sRGB-encoded copy: {e2:?} -> {codes:?}");
+        assert_eq!(code, 1, "{}: {codes:?}", path.display());
+        assert!(has(&codes, "srgb-encoded"), "{}: {codes:?}", path.display());
+        assert!(
+            !has(&codes, "not-unit-length"),
+            "the diagnosis is the curve"
+        );
+        // Decoded through the curve, the copy bakes to the original's slopes (8-bit
+        // round trips through the curve lose up to a code in the dark end).
+        let out = |name: &str| dir.path().join(name);
+        let bake = |input: &Path, extra: &[&str], a: &str, b: &str| {
+            let mut args: Vec<&std::ffi::OsStr> = vec![
+                input.as_os_str(),
+                "-o".as_ref(),
+                out(a).leak().as_os_str(),
+                out(b).leak().as_os_str(),
+                "--assume-linear".as_ref(),
+            ];
+            args.extend(extra.iter().map(std::ffi::OsStr::new));
+            let o = leanbake(&args);
+            assert_eq!(o.code, 0, "{}", o.stderr);
+        };
+        bake(&path, &[], "o1.dds", "o2.dds");
+        bake(&copy, &["--decode-srgb"], "c1.dds", "c2.dds");
+        let level0 = |a: &str, b: &str| {
+            let (t1, t2) = (
+                leanbake::formats::read_texture(&out(a)).unwrap(),
+                leanbake::formats::read_texture(&out(b)).unwrap(),
+            );
+            lean_core::storage::StorageFormat::Rgba16F.decode_level(
+                1.0,
+                &t1.levels[0].2,
+                &t2.levels[0].2,
+            )
+        };
+        let (orig, fixed) = (level0("o1.dds", "o2.dds"), level0("c1.dds", "c2.dds"));
+        let mean_error = orig
+            .iter()
+            .zip(&fixed)
+            .map(|(a, b)| ((a.n[0] - b.n[0]).abs() + (a.n[1] - b.n[1]).abs()) as f64)
+            .sum::<f64>()
+            / orig.len() as f64;
+        eprintln!("  --decode-srgb: mean |dN.xy| against the original {mean_error:.5}");
+        assert!(mean_error < 0.01, "{}: {mean_error}", path.display());
+        copies += 1;
+    }
+    assert!(
+        real >= 8 && copies >= 6,
+        "{real} real maps, {copies} copies"
+    );
 }
 
 #[test]
