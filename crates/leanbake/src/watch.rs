@@ -5,6 +5,12 @@
 //! and renaming the old file to a backup before writing a new one. Events are debounced, so a
 //! burst of writes is one bake. A save that leaves a broken file prints the error and keeps
 //! the last good outputs (bakes are atomic); the next good save re-bakes.
+//!
+//! Hostile circumstances: two inputs that would bake to the same outputs (`x.png` and
+//! `x.tga`) are reported and neither is baked until one goes; a file that is not a regular
+//! file (a FIFO named `*.png`) is refused at once by the bake and the watch goes on; the
+//! watched folder renamed away or deleted is reported, and watched again (all of it baked)
+//! when a folder of that name is back. Ctrl-C is answered within 100 ms, between bakes.
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -33,14 +39,19 @@ pub struct Job {
 pub enum WatchTarget {
     /// One file with its output pair.
     File(Job),
-    /// Every normal map in `dir` (matching `pattern`, if given), baked into `out_dir`.
+    /// Every normal map in `dir` (matching `pattern`, if given), baked into `out_dir`; with
+    /// `recursive`, in its subfolders too, baked into the same subfolders of `out_dir`.
     Folder {
         dir: PathBuf,
         out_dir: PathBuf,
         container: Container,
         pattern: Option<glob::Pattern>,
+        recursive: bool,
     },
 }
+
+/// Subfolder depth a recursive watch descends to.
+const MAX_DEPTH: usize = 32;
 
 /// Image extensions a folder watch picks up without a pattern.
 const IMAGE_EXTENSIONS: [&str; 7] = ["png", "tga", "tif", "tiff", "jpg", "jpeg", "exr"];
@@ -72,12 +83,10 @@ impl WatchTarget {
                 out_dir,
                 container,
                 pattern,
+                recursive,
             } => {
-                if !same_dir(&dir.join(name), path)
-                    || name.contains(".lean1.")
-                    || name.contains(".lean2.")
-                    || name.starts_with('.')
-                {
+                let sub = relative_folder(dir, path, *recursive)?;
+                if name.contains(".lean1.") || name.contains(".lean2.") || name.starts_with('.') {
                     return None;
                 }
                 let wanted = match pattern {
@@ -90,29 +99,76 @@ impl WatchTarget {
                         }),
                 };
                 wanted.then(|| Job {
-                    input: dir.join(name),
-                    outputs: Outputs::in_dir(out_dir, Path::new(name), *container),
+                    input: dir.join(&sub).join(name),
+                    outputs: Outputs::in_dir(&out_dir.join(&sub), Path::new(name), *container),
                 })
             }
         }
     }
 
-    /// The jobs that exist now (for the first bake).
+    /// The jobs that exist now (for the first bake, and when the folder comes back).
     fn initial_jobs(&self) -> Result<Vec<Job>> {
         match self {
             WatchTarget::File(j) => Ok(vec![j.clone()]),
-            WatchTarget::Folder { dir, .. } => {
-                let mut jobs: Vec<Job> = std::fs::read_dir(dir)
-                    .map_err(|e| Error::Io(e).with_path(dir))?
-                    .filter_map(|e| e.ok())
-                    .filter(|e| e.path().is_file())
-                    .filter_map(|e| self.job_for(&e.path()))
-                    .collect();
+            WatchTarget::Folder { dir, recursive, .. } => {
+                let mut files = Vec::new();
+                list_files(dir, if *recursive { MAX_DEPTH } else { 0 }, &mut files)?;
+                let mut jobs: Vec<Job> = files.iter().filter_map(|p| self.job_for(p)).collect();
                 jobs.sort_by(|a, b| a.input.cmp(&b.input));
                 Ok(jobs)
             }
         }
     }
+
+    /// Other inputs beside `job`'s that bake to the same outputs (`x.png` and `x.tga`).
+    fn rivals(&self, job: &Job) -> Vec<PathBuf> {
+        if matches!(self, WatchTarget::File(_)) {
+            return Vec::new();
+        }
+        let mut files = Vec::new();
+        let _ = list_files(&parent(&job.input), 0, &mut files);
+        let mut rivals: Vec<PathBuf> = files
+            .into_iter()
+            .filter(|p| p.file_name() != job.input.file_name())
+            .filter(|p| self.job_for(p).is_some_and(|j| j.outputs == job.outputs))
+            .collect();
+        rivals.sort();
+        rivals
+    }
+}
+
+/// The folder of `path` relative to `dir` (empty for `dir` itself): `None` when `path` is
+/// not inside `dir`, or is in a subfolder and the watch is not recursive.
+fn relative_folder(dir: &Path, path: &Path, recursive: bool) -> Option<PathBuf> {
+    let canon = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
+    let (root, folder) = (canon(dir), canon(&parent(path)));
+    let sub = folder.strip_prefix(&root).ok()?;
+    let hidden = sub
+        .components()
+        .any(|c| c.as_os_str().to_string_lossy().starts_with('.'));
+    let depth = sub.components().count();
+    (!hidden && (depth == 0 || (recursive && depth <= MAX_DEPTH))).then(|| sub.to_path_buf())
+}
+
+/// The regular files in `dir` (following links to files), and in its subfolders down to
+/// `depth` more levels (not following links to folders, so no loop).
+fn list_files(dir: &Path, depth: usize, out: &mut Vec<PathBuf>) -> Result<()> {
+    for entry in std::fs::read_dir(dir)
+        .map_err(|e| Error::Io(e).with_path(dir))?
+        .flatten()
+    {
+        let path = entry.path();
+        let is_dir = entry.file_type().is_ok_and(|t| t.is_dir());
+        if is_dir {
+            let hidden = entry.file_name().to_string_lossy().starts_with('.');
+            if depth > 0 && !hidden {
+                let _ = list_files(&path, depth - 1, out);
+            }
+        } else if path.is_file() {
+            out.push(path);
+        }
+    }
+    Ok(())
 }
 
 fn parent(p: &Path) -> PathBuf {
@@ -129,6 +185,26 @@ fn same_dir(a: &Path, b: &Path) -> bool {
 
 /// Callback for each finished bake.
 pub type OnBake<'a> = dyn FnMut(&PathBuf, &std::result::Result<BakeReport, BakeFailure>) + 'a;
+
+/// The identity of a folder: it changes when the folder is renamed away and another takes
+/// its name.
+fn folder_id(dir: &Path) -> Option<(u64, u64)> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        std::fs::metadata(dir)
+            .ok()
+            .filter(|m| m.is_dir())
+            .map(|m| (m.dev(), m.ino()))
+    }
+    #[cfg(not(unix))]
+    {
+        dir.is_dir().then_some((0, 0))
+    }
+}
+
+/// How often the watched folder's identity is looked at.
+const FOLDER_CHECK: Duration = Duration::from_millis(500);
 
 /// Watch until Ctrl-C (SIGINT/SIGTERM). Returns `Ok` on a clean stop.
 pub fn watch(
@@ -147,13 +223,33 @@ pub fn watch(
     let mut debouncer = new_debouncer(DEBOUNCE, None, tx)
         .map_err(|e| Error::Unsupported(format!("file watcher: {e}")))?;
     let dir = target.dir();
+    let mode = match target {
+        WatchTarget::Folder {
+            recursive: true, ..
+        } => RecursiveMode::Recursive,
+        _ => RecursiveMode::NonRecursive,
+    };
     debouncer
-        .watch(&dir, RecursiveMode::NonRecursive)
+        .watch(&dir, mode)
         .map_err(|e| Error::input("unreadable", format!("cannot watch: {e}")).with_path(&dir))?;
 
     let mut bake_one = |job: &Job| {
         if !job.input.exists() {
             return; // renamed away mid-save: the new file's event follows
+        }
+        let rivals = target.rivals(job);
+        if !rivals.is_empty() {
+            let names: Vec<String> = rivals.iter().map(|p| p.display().to_string()).collect();
+            eprintln!(
+                "error[collision]: {}: {} would bake to the same outputs ({}); neither is baked until one is renamed or removed",
+                job.input.display(),
+                names.join(", "),
+                job.outputs.lean1.display()
+            );
+            return;
+        }
+        if let Some(out_dir) = job.outputs.lean1.parent() {
+            let _ = std::fs::create_dir_all(out_dir);
         }
         let r = bake::bake_file(&job.input, &job.outputs, &opts);
         on_bake(&job.input, &r);
@@ -164,9 +260,11 @@ pub fn watch(
     if !quiet {
         eprintln!("watching {} (Ctrl-C to stop)", dir.display());
     }
+    let mut attached = folder_id(&dir);
+    let mut last_check = std::time::Instant::now();
     while !stop.load(Ordering::SeqCst) {
         match rx.recv_timeout(Duration::from_millis(100)) {
-            Ok(Ok(events)) => {
+            Ok(Ok(events)) if attached.is_some() => {
                 // One bake per job however many events a save produced.
                 let jobs: BTreeSet<Job> = events
                     .iter()
@@ -175,9 +273,13 @@ pub fn watch(
                     .filter_map(|p| target.job_for(p))
                     .collect();
                 for job in &jobs {
+                    if stop.load(Ordering::SeqCst) {
+                        break;
+                    }
                     bake_one(job);
                 }
             }
+            Ok(Ok(_)) => {}
             Ok(Err(errors)) => {
                 for e in errors {
                     eprintln!("warning[watch]: {}: {e}", dir.display());
@@ -185,6 +287,31 @@ pub fn watch(
             }
             Err(mpsc::RecvTimeoutError::Timeout) => {}
             Err(mpsc::RecvTimeoutError::Disconnected) => break,
+        }
+        if last_check.elapsed() < FOLDER_CHECK {
+            continue;
+        }
+        last_check = std::time::Instant::now();
+        let now = folder_id(&dir);
+        if now == attached {
+            continue;
+        }
+        // The folder went (renamed away, deleted) or another took its name: the old watch
+        // follows the old folder, so it is dropped, and a folder of that name is watched anew.
+        let _ = debouncer.unwatch(&dir);
+        if attached.is_some() {
+            eprintln!(
+                "warning[watch]: {}: the watched folder is gone; waiting for it to come back",
+                dir.display()
+            );
+        }
+        attached = None;
+        if now.is_some() && debouncer.watch(&dir, mode).is_ok() {
+            attached = now;
+            eprintln!("note: {} is back; watching it again", dir.display());
+            for job in target.initial_jobs().unwrap_or_default() {
+                bake_one(&job);
+            }
         }
     }
     if !quiet {

@@ -217,3 +217,111 @@ fn folder_watch_bakes_matching_files_only() {
     assert!(more.is_empty(), "non-matching file baked: {more:?}");
     assert_eq!(w.interrupt(), 0);
 }
+
+#[test]
+fn folder_watch_refuses_stem_collisions_survives_fifos_and_reattaches() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = dir.path().join("textures");
+    let out = dir.path().join("baked");
+    std::fs::create_dir_all(src.join("rocks")).unwrap();
+    let map = std::fs::read(shared("normal_maps/water_normals.png")).unwrap();
+    let tga = image::open(shared("normal_maps/water_normals.png"))
+        .unwrap()
+        .to_rgb8();
+    std::fs::write(src.join("stone.png"), &map).unwrap();
+    std::fs::write(src.join("rocks/pebble.png"), &map).unwrap();
+    let w = Watcher::start(&[
+        src.as_os_str(),
+        "--out-dir".as_ref(),
+        out.as_os_str(),
+        "--recursive".as_ref(),
+    ]);
+    w.expect("baked");
+    w.expect("baked");
+    w.expect("watching");
+    assert!(out.join("stone.lean1.dds").is_file());
+    assert!(out.join("rocks/pebble.lean1.dds").is_file(), "--recursive");
+
+    // x.png and x.tga bake to one pair: neither is baked, both are named.
+    std::fs::write(src.join("x.png"), &map).unwrap();
+    tga.save(src.join("x.tga")).unwrap();
+    let line = w.expect("error[collision]");
+    assert!(line.contains("x.png") && line.contains("x.tga"), "{line}");
+    let lines = w.drain(Duration::from_millis(1500));
+    assert!(
+        !lines
+            .iter()
+            .any(|l| l.starts_with("baked") && l.contains("x.")),
+        "a colliding input was baked: {lines:?}"
+    );
+    assert!(!out.join("x.lean1.dds").exists());
+    // Resolved: the other one bakes on its next save.
+    std::fs::remove_file(src.join("x.tga")).unwrap();
+    std::fs::write(src.join("x.png"), &map).unwrap();
+    let line = w.expect("baked");
+    assert!(line.contains("x.png"), "{line}");
+
+    // A FIFO named like a map: refused at once, the watch goes on.
+    #[cfg(unix)]
+    {
+        let fifo = src.join("pipe.png");
+        let c = std::ffi::CString::new(fifo.as_os_str().as_encoded_bytes()).unwrap();
+        // SAFETY: a valid NUL-terminated path.
+        assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o644) }, 0);
+        let line = w.expect("error[");
+        assert!(
+            line.contains("pipe.png") && line.contains("regular file"),
+            "{line}"
+        );
+        std::fs::remove_file(&fifo).unwrap();
+    }
+
+    // The folder renamed away and made again: said, and watched again.
+    std::fs::rename(&src, dir.path().join("moved")).unwrap();
+    w.expect("warning[watch]");
+    std::fs::create_dir(&src).unwrap();
+    w.expect("note:");
+    std::fs::write(src.join("fresh.png"), &map).unwrap();
+    let line = w.expect("baked");
+    assert!(line.contains("fresh.png"), "{line}");
+    assert_eq!(w.interrupt(), 0, "Ctrl-C answered");
+}
+
+#[test]
+fn quiet_watch_prints_no_start_and_stop_lines() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("n.png");
+    std::fs::copy(shared("normal_maps/water_normals.png"), &input).unwrap();
+    let (l1, l2) = (dir.path().join("a.dds"), dir.path().join("b.dds"));
+    let w = Watcher::start(&[
+        input.as_os_str(),
+        "-o".as_ref(),
+        l1.as_os_str(),
+        l2.as_os_str(),
+        "-q".as_ref(),
+    ]);
+    let deadline = Instant::now() + TIMEOUT;
+    while !dir.path().join("a.dds.json").exists() {
+        assert!(Instant::now() < deadline, "the first bake did not happen");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let early = w.drain(Duration::from_millis(700));
+    let Watcher { mut child, lines } = w;
+    let pid = child.id().to_string();
+    assert!(
+        Command::new("kill")
+            .args(["-INT", &pid])
+            .status()
+            .unwrap()
+            .success()
+    );
+    assert_eq!(child.wait().unwrap().code(), Some(0));
+    // The reader thread ends at the end of stderr, which closes the channel.
+    let all: Vec<String> = early.into_iter().chain(lines.iter()).collect();
+    assert!(
+        !all.iter().any(|l| l.starts_with("watching")
+            || l.starts_with("stopped")
+            || l.starts_with("baked")),
+        "-q printed {all:?}"
+    );
+}
