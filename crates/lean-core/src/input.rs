@@ -617,3 +617,53 @@ fn decode_exr(bytes: &[u8]) -> Result<RawImage> {
         },
     })
 }
+
+/// An image's size and decoded sample layout, read from its header only.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Dimensions {
+    pub width: u32,
+    pub height: u32,
+    /// Bytes per decoded texel (all channels), as [`decode`] stores them.
+    pub bytes_per_texel: u32,
+}
+
+/// The [`Dimensions`] of an image file's bytes without decoding its pixels (for budgets
+/// checked before anything is allocated). `path` gives the extension for TGA.
+pub fn dimensions(bytes: &[u8], path: &Path) -> Result<Dimensions> {
+    use image::{ImageDecoder, ImageFormat, ImageReader};
+    if bytes.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
+        let meta = exr::meta::MetaData::read_from_buffered(Cursor::new(bytes), false)
+            .map_err(|e| Error::input("corrupt", format!("cannot read the EXR header: {e}")))?;
+        let header = meta
+            .headers
+            .first()
+            .ok_or_else(|| Error::input("corrupt", "the EXR has no layer"))?;
+        // Decoded as f32, at most R, G, B (and A counted for the budget).
+        let channels = header.channels.list.len().min(4) as u32;
+        return Ok(Dimensions {
+            width: header.layer_size.x() as u32,
+            height: header.layer_size.y() as u32,
+            bytes_per_texel: 4 * channels,
+        });
+    }
+    let guarded = catch_unwind(AssertUnwindSafe(|| {
+        let mut reader = ImageReader::new(Cursor::new(bytes))
+            .with_guessed_format()
+            .ok()?;
+        if reader.format().is_none() {
+            reader.set_format(ImageFormat::from_path(path).ok()?);
+        }
+        let decoder = reader.into_decoder().ok()?;
+        let (width, height) = decoder.dimensions();
+        let bytes_per_texel = decoder.color_type().bytes_per_pixel() as u32;
+        Some(Dimensions {
+            width,
+            height,
+            bytes_per_texel,
+        })
+    }));
+    guarded
+        .ok()
+        .flatten()
+        .ok_or_else(|| Error::input("corrupt", "cannot read the image's header"))
+}

@@ -48,13 +48,20 @@ pub fn evidence(raw: &RawImage) -> Option<Evidence> {
     }
     let n = raw.texels();
     let step = n.div_ceil(SAMPLES).max(1);
+    // 8-bit codes through the curve from a table (65,536 texels x 3 powf otherwise).
+    let table: Option<Vec<f64>> = matches!(raw.samples, Samples::U8(_))
+        .then(|| (0..256).map(|q| to_linear(q as f64 / 255.0)).collect());
+    let curve = |c: f64| match &table {
+        Some(t) => t[(c * 255.0).round() as usize],
+        None => to_linear(c),
+    };
     // Per reading: summed length error, summed x, summed y.
     let mut sums = [[0.0f64; 3]; 2];
     let mut count = 0usize;
     for i in (0..n).step_by(step) {
         let c = [0, 1, 2].map(|k| raw.sample(i, k) as f64);
         for (sum, linear) in sums.iter_mut().zip([false, true]) {
-            let v = c.map(|c| 2.0 * if linear { to_linear(c) } else { c } - 1.0);
+            let v = c.map(|c| 2.0 * if linear { curve(c) } else { c } - 1.0);
             let length = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
             sum[0] += (length - 1.0).abs();
             sum[1] += v[0];

@@ -15,7 +15,7 @@ use sha2::{Digest, Sha256};
 use crate::atomic::{self, Staged};
 use crate::bake_id::BakeId;
 use crate::digest::FileDigest;
-use crate::formats::{Container, Texture, dds};
+use crate::formats::{Container, Texture, dds, exr};
 use crate::identity;
 use crate::lock::OutputLock;
 use crate::sidecar::{self, Counts, InputInfo, Integrity, Sidecar};
@@ -42,6 +42,9 @@ pub struct BakeOptions {
     /// Called (once) when another bake of the same outputs has held them for a second and
     /// this one waits for it ([`crate::lock`]).
     pub on_wait: Option<fn(&Path)>,
+    /// The most memory a bake may need, by [`estimated_peak`] (bytes); larger inputs are
+    /// refused as `too-large` before anything is allocated for them.
+    pub memory_budget: u64,
     /// Leave outputs alone that verify and were baked from the same input bytes with the
     /// same bake id (same output options, same generator).
     pub skip_unchanged: bool,
@@ -61,6 +64,7 @@ impl Default for BakeOptions {
             decode_srgb: false,
             deny_warnings: false,
             on_wait: None,
+            memory_budget: DEFAULT_MEMORY_BUDGET,
             skip_unchanged: false,
         }
     }
@@ -121,6 +125,36 @@ impl BakeOptions {
     pub fn bake_id(&self, input_sha256: &str) -> BakeId {
         BakeId::derive(input_sha256, &self.output_record(), &generator())
     }
+}
+
+/// The default of [`BakeOptions::memory_budget`]: 4 GiB, over the estimate of a 16384^2
+/// 8-bit RGB map baked to DDS (1.5 GiB) and to EXR (3.5 GiB).
+pub const DEFAULT_MEMORY_BUDGET: u64 = 4 << 30;
+
+/// An upper estimate of a bake's peak memory for an image of `dims`: the decoded image, the
+/// MIP chain's stored levels (8 moments a texel; level 1 only where the pass does not hand
+/// it to a DDS writer), a height map's normals, and 64 MiB of buffers. Measured peaks stay
+/// below it: a 4096^2 8-bit RGB bake is estimated at 155 MiB to DDS and 283 MiB to EXR, and
+/// peaked at 113-141 and 241-263 MiB (docs/BENCHMARKS.md).
+pub fn estimated_peak(dims: input::Dimensions, opts: &BakeOptions, dds_pair: bool) -> u64 {
+    let texels = dims.width as u64 * dims.height as u64;
+    let moment = match opts.precision {
+        Precision::F32 => 32,
+        Precision::F64 => 64,
+    };
+    let mut bytes = texels * dims.bytes_per_texel as u64;
+    if opts.decode_srgb {
+        bytes += texels * 8; // the 16-bit copy
+    }
+    if opts.from_height.is_some() {
+        bytes += texels * 12 * 2; // the normals and their gradients
+    }
+    let level_one = if dds_pair && opts.from_height.is_none() {
+        0
+    } else {
+        texels / 4 * moment
+    };
+    bytes + level_one + texels / 12 * moment + (64 << 20)
 }
 
 /// The generator string of sidecars and bake ids.
@@ -404,6 +438,23 @@ pub fn bake_file(
     // Read before anything is created: an unreadable input leaves no trace.
     let bytes = input::read_input(input)?;
     timings.read_decode_ms += ms(t);
+    // A header that cannot be read is left to the decoder, whose error says more.
+    let dims = input::dimensions(&bytes, input).ok();
+    let need = dims.map(|d| estimated_peak(d, opts, c1 == Container::Dds && c2 == Container::Dds));
+    if let (Some(dims), Some(need)) = (dims, need.filter(|&n| n > opts.memory_budget)) {
+        return Err(Error::input(
+            "too-large",
+            format!(
+                "a {}x{} map needs an estimated {} MiB, over the memory budget of {} MiB (raise it with --max-memory)",
+                dims.width,
+                dims.height,
+                need >> 20,
+                opts.memory_budget >> 20
+            ),
+        )
+        .with_path(input)
+        .into());
+    }
 
     let _lock = OutputLock::acquire(&[&out.lean1, &out.lean2], |p| {
         if let Some(on_wait) = opts.on_wait {
@@ -481,6 +532,14 @@ pub fn bake_file(
                 (&out.lean2, w2),
                 dds::BAND_BYTES,
             )
+        })?;
+        timings.pack_ms += ms(t);
+        stats
+    } else if (c1, c2) == (Container::Exr, Container::Exr) {
+        // Band by band into both files, as the DDS pair (the whole packed chain and the exr
+        // crate's per-channel copy of it held 6x the DDS bake's memory).
+        let stats = staged.stage_pair(&out.lean1, &out.lean2, |w1, w2| {
+            exr::write_pair_streamed(&packer, &id, (&out.lean1, w1), (&out.lean2, w2))
         })?;
         timings.pack_ms += ms(t);
         stats

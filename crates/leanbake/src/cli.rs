@@ -151,6 +151,10 @@ pub struct BakeArgs {
     /// Worker threads, 1 to 256 (default: all cores).
     #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub threads: Option<i64>,
+    /// Memory budget in MiB: a map whose bake is estimated to need more is refused
+    /// (too-large) before anything is allocated (default 4096).
+    #[arg(long, value_name = "MIB", allow_negative_numbers = true)]
+    pub max_memory: Option<i64>,
     /// Do nothing where the outputs exist, verify, and were baked from the same input bytes
     /// with the same options by this version (reported as skipped).
     #[arg(long)]
@@ -161,6 +165,10 @@ pub struct BakeArgs {
     /// Bake, then re-bake every time the input (or a matching file in the folder) is saved.
     #[arg(long)]
     pub watch: bool,
+    /// With --watch on a folder: its subfolders too, baked into the same subfolders of
+    /// --out-dir.
+    #[arg(long, requires = "watch")]
+    pub recursive: bool,
     /// With --watch on a folder: which file names to bake (glob).
     #[arg(long, value_name = "GLOB", requires = "watch")]
     pub pattern: Option<String>,

@@ -167,6 +167,15 @@ fn bake_options(args: &BakeArgs) -> Result<BakeOptions> {
     let opts = BakeOptions {
         decode,
         on_wait: Some(announce_wait),
+        memory_budget: match args.max_memory {
+            None => bake::DEFAULT_MEMORY_BUDGET,
+            Some(m) if m > 0 => (m as u64) << 20,
+            Some(m) => {
+                return Err(Error::Parameter(format!(
+                    "--max-memory {m} must be a positive number of MiB"
+                )));
+            }
+        },
         skip_unchanged: args.skip_unchanged,
         edge: edge(&args.input),
         format,
@@ -445,6 +454,7 @@ fn watch_mode(args: &BakeArgs, opts: BakeOptions) -> Result<u8> {
             out_dir,
             container: container(args.ext.unwrap_or(Ext::Dds)),
             pattern,
+            recursive: args.recursive,
         }
     } else {
         let job = jobs(args)?.remove(0);

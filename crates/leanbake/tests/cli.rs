@@ -203,7 +203,7 @@ fn bad_inputs_fail_with_the_file_named_and_leave_previous_outputs_intact() {
         (&missing, "no such file"),
         (dir.path(), "directory"),
         (&grey, "constant grey"),
-        (&hostile, "decoding limit"),
+        (&hostile, "too-large"),
     ];
     for (input, expect) in cases {
         let out = leanbake(&[

@@ -628,3 +628,133 @@ fn which(tool: &str) -> Option<PathBuf> {
         .map(|p| Path::new(p).join(tool))
         .find(|p| p.is_file())
 }
+
+/// Peak resident memory (KiB) of a bake in a child process, from `wait4`'s usage record of
+/// that child alone.
+#[cfg(target_os = "linux")]
+#[allow(clippy::zombie_processes)] // reaped by wait4, which reports its usage
+fn peak_kib_of_bake(input: &Path, l1: &Path, l2: &Path) -> i64 {
+    let child = Command::new(env!("CARGO_BIN_EXE_leanbake"))
+        .args([
+            input.as_os_str(),
+            os("-o"),
+            l1.as_os_str(),
+            l2.as_os_str(),
+            os("-q"),
+        ])
+        .arg("--assume-linear")
+        .spawn()
+        .unwrap();
+    let mut status = 0;
+    // SAFETY: an all-zero rusage is a valid value for wait4 to fill.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    // SAFETY: the pid is our child's, not yet waited for; both pointers are valid.
+    let pid = unsafe { libc::wait4(child.id() as libc::pid_t, &mut status, 0, &mut usage) };
+    assert_eq!(pid, child.id() as libc::pid_t);
+    assert!(
+        libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0,
+        "bake failed"
+    );
+    usage.ru_maxrss
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn an_exr_bake_peaks_within_twice_the_dds_bake() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let input = d.join("big.png");
+    noise_png(&input, 4096, 3);
+    let dds = peak_kib_of_bake(&input, &d.join("a.dds"), &d.join("b.dds"));
+    let exr = peak_kib_of_bake(&input, &d.join("a.exr"), &d.join("b.exr"));
+    eprintln!(
+        "peak resident memory, 4096^2: DDS {} MiB, EXR {} MiB",
+        dds >> 10,
+        exr >> 10
+    );
+    assert!(exr <= 2 * dds, "EXR {exr} KiB against DDS {dds} KiB");
+    // The EXR pair holds the DDS pair's levels (read by the exr crate's own reader).
+    let (t1, t2) = (
+        leanbake::formats::read_texture(&d.join("a.dds")).unwrap(),
+        leanbake::formats::read_texture(&d.join("a.exr")).unwrap(),
+    );
+    assert_eq!(t1.levels, t2.levels);
+    assert_eq!(
+        leanbake(&[os("verify"), d.join("a.exr").as_os_str()]).code,
+        0
+    );
+}
+
+#[test]
+fn a_map_over_the_memory_budget_is_refused_before_it_is_decoded() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A PNG header that declares 13000 x 13000 RGB, and no real image data: the budget is
+    // checked from the header, before any decoding or allocation.
+    let mut png = vec![0x89, b'P', b'N', b'G', 0x0d, 0x0a, 0x1a, 0x0a];
+    let mut chunk = |kind: &[u8], data: &[u8]| {
+        png.extend_from_slice(&(data.len() as u32).to_be_bytes());
+        let mut body = kind.to_vec();
+        body.extend_from_slice(data);
+        png.extend_from_slice(&body);
+        png.extend_from_slice(&crc32(&body).to_be_bytes());
+    };
+    let mut ihdr = Vec::new();
+    ihdr.extend_from_slice(&13000u32.to_be_bytes());
+    ihdr.extend_from_slice(&13000u32.to_be_bytes());
+    ihdr.extend_from_slice(&[8, 2, 0, 0, 0]);
+    chunk(b"IHDR", &ihdr);
+    chunk(b"IDAT", &[0x78, 0x9c, 0x03, 0x00]);
+    chunk(b"IEND", &[]);
+    let input = d.join("huge.png");
+    std::fs::write(&input, &png).unwrap();
+    let t = Instant::now();
+    let out = bake(
+        &input,
+        &d.join("a.dds"),
+        &d.join("b.dds"),
+        &["--max-memory", "500"],
+    );
+    assert_eq!(out.code, 1, "{}", out.stderr);
+    assert!(
+        out.stderr.contains("error[too-large]") && out.stderr.contains("13000x13000"),
+        "{}",
+        out.stderr
+    );
+    assert!(
+        out.stderr.contains("MiB"),
+        "the numbers are given: {}",
+        out.stderr
+    );
+    assert!(t.elapsed() < Duration::from_secs(1));
+    assert_eq!(non_lock_entries(d), ["huge.png"]);
+    // Under the default budget the same header passes the check and the damage is found.
+    let out = bake(&input, &d.join("a.dds"), &d.join("b.dds"), &[]);
+    assert!(out.stderr.contains("error[corrupt]"), "{}", out.stderr);
+    assert_eq!(
+        bake(
+            &input,
+            &d.join("a.dds"),
+            &d.join("b.dds"),
+            &["--max-memory", "0"]
+        )
+        .code,
+        2
+    );
+}
+
+/// CRC-32 (ISO 3309, as PNG uses), bit by bit: the test's own, independent of crc32fast.
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut crc = !0u32;
+    for &b in bytes {
+        crc ^= b as u32;
+        for _ in 0..8 {
+            crc = if crc & 1 != 0 {
+                (crc >> 1) ^ 0xEDB8_8320
+            } else {
+                crc >> 1
+            };
+        }
+    }
+    !crc
+}

@@ -3,11 +3,19 @@
 //! MIP levels (the exr crate panics on them), hence tiles.
 
 use std::io::{Cursor, Seek, Write};
+use std::path::Path;
 
+use exr::block::writer::{
+    ChunksWriter, ParallelBlocksCompressor, SequentialBlocksCompressor, write_chunks_with,
+};
+use exr::block::{BlockIndex, UncompressedBlock};
 use exr::math::RoundingMode;
+use exr::meta::attribute::{LevelMode, TileDescription};
+use exr::meta::header::Header;
+use exr::meta::{BlockDescription, TileIndices};
 use exr::prelude::*;
 use half::f16;
-use lean_core::storage::{PackedChain, StorageFormat};
+use lean_core::storage::{PackStats, PackedChain, Packer, StorageFormat};
 use lean_core::{Error, Result};
 
 use super::{LoadedTexture, Texture};
@@ -179,4 +187,194 @@ fn read_all_flat_layers_levels(bytes: &[u8]) -> exr::error::Result<MipImage> {
         .first_valid_layer()
         .all_attributes()
         .from_buffered(Cursor::new(bytes))
+}
+
+/// The header of one texture of a packer's chain, as [`write()`] makes it: tiled 64x64,
+/// MIP levels rounded down, ZIP16, channels A, B, G, R (sorted, as EXR stores them).
+fn chain_header(packer: &Packer<'_>, texture: Texture, id: &BakeId) -> Result<Header> {
+    let sample = match packer.format() {
+        StorageFormat::Rgba16F => SampleType::F16,
+        StorageFormat::Rgba32F => SampleType::F32,
+        other => {
+            return Err(Error::Parameter(format!(
+                "EXR cannot hold {} data",
+                other.name()
+            )));
+        }
+    };
+    let (w, h) = packer.chain().level_dims(0);
+    let channels = ["A", "B", "G", "R"]
+        .map(|n| ChannelDescription::named(n, sample))
+        .into_iter()
+        .collect();
+    let mut attributes = LayerAttributes::named(match texture {
+        Texture::Lean1 => "lean1",
+        Texture::Lean2 => "lean2",
+    });
+    attributes.other.insert(
+        Text::new_or_panic(ID_ATTRIBUTE),
+        AttributeValue::Text(Text::new_or_panic(id.to_hex())),
+    );
+    Ok(Header::new(
+        Text::new_or_panic("lean"),
+        (w as usize, h as usize),
+        channels,
+    )
+    .with_encoding(
+        Compression::ZIP16,
+        BlockDescription::Tiles(TileDescription {
+            tile_size: Vec2(TILE, TILE),
+            level_mode: LevelMode::MipMap,
+            rounding_mode: RoundingMode::Down,
+        }),
+        LineOrder::Increasing,
+    )
+    .with_attributes(attributes))
+}
+
+/// Pack and write both textures of a chain as two EXR files at once, one band of 64 rows
+/// (a row of tiles) of one level at a time, so neither the packed chain nor a second copy of
+/// it per channel is ever in memory (a 4096^2 pair held both: 912 MiB). Tiles are compressed
+/// on the exr crate's threads. The levels read back equal [`write()`]'s of `pack_chain`'s
+/// result.
+pub fn write_pair_streamed<W: Write + Seek>(
+    packer: &Packer<'_>,
+    id: &BakeId,
+    lean1: (&Path, &mut W),
+    lean2: (&Path, &mut W),
+) -> Result<PackStats> {
+    let h1 = chain_header(packer, Texture::Lean1, id)?;
+    let h2 = chain_header(packer, Texture::Lean2, id)?;
+    let bytes_per_sample = packer.format().bytes_per_texel() / 4;
+    let tiles: Vec<TileIndices> = h1.blocks_increasing_y_order().collect();
+    let exr_error = |path: &Path, e: exr::error::Error| match e {
+        exr::error::Error::Io(io) => Error::Io(io).with_path(path),
+        other => Error::Unsupported(format!("EXR write: {other}")).with_path(path),
+    };
+    let mut stats = PackStats::default();
+    let ((p1, w1), (p2, w2)) = (lean1, lean2);
+    let mut failure: Option<Error> = None;
+    let outer = write_chunks_with(w1, SmallVec::from_elem(h1, 1), true, |meta1, writer1| {
+        let inner = write_chunks_with(
+            &mut *w2,
+            SmallVec::from_elem(h2, 1),
+            true,
+            |meta2, writer2| {
+                let mut c1 = Compressor::new(&meta1, writer1)?;
+                let mut c2 = Compressor::new(&meta2, writer2)?;
+                // The band of packed rows the current tiles come from: (level, first row).
+                let mut band: Option<(usize, usize)> = None;
+                let (mut b1, mut b2) = (Vec::new(), Vec::new());
+                for (index, tile) in tiles.iter().enumerate() {
+                    let k = tile.location.level_index.x();
+                    let (x0, y0) = (
+                        tile.location.tile_index.x() * TILE,
+                        tile.location.tile_index.y() * TILE,
+                    );
+                    // The crate's tile list sizes edge tiles by their index, not their position:
+                    // the size is computed here.
+                    let (lw, lh) = packer.chain().level_dims(k);
+                    let size = Vec2(TILE.min(lw as usize - x0), TILE.min(lh as usize - y0));
+                    if band != Some((k, y0)) {
+                        let rows = y0 as u32..(y0 + size.height()) as u32;
+                        let n = packer.row_bytes(k) * rows.len();
+                        b1.resize(n, 0);
+                        b2.resize(n, 0);
+                        stats = stats.merge(packer.pack_rows(k, rows, &mut b1, &mut b2));
+                        band = Some((k, y0));
+                    }
+                    let row_bytes = packer.row_bytes(k);
+                    let block = |packed: &[u8]| UncompressedBlock {
+                        index: BlockIndex {
+                            layer: 0,
+                            pixel_position: Vec2(x0, y0),
+                            pixel_size: size,
+                            level: tile.location.level_index,
+                        },
+                        data: tile_data(packed, row_bytes, x0, size, bytes_per_sample),
+                    };
+                    c1.add(index, block(&b1))?;
+                    c2.add(index, block(&b2))?;
+                }
+                Ok(())
+            },
+        );
+        if let Err(e) = inner {
+            failure = Some(exr_error(p2, e));
+            return Err(exr::error::Error::Aborted);
+        }
+        Ok(())
+    });
+    match (failure, outer) {
+        (Some(e), _) => Err(e),
+        (None, Err(e)) => Err(exr_error(p1, e)),
+        (None, Ok(())) => Ok(stats),
+    }
+}
+
+/// The exr crate's tile compressor: on a pool of its own (as many threads as the bake's
+/// pool), or on this thread where it declines one.
+enum Compressor<'w, W: ChunksWriter> {
+    Parallel(ParallelBlocksCompressor<'w, W>),
+    Sequential(SequentialBlocksCompressor<'w, W>),
+}
+
+impl<'w, W: ChunksWriter> Compressor<'w, W> {
+    fn new(meta: &'w exr::meta::MetaData, writer: &'w mut W) -> exr::error::Result<Self> {
+        // The crate declines a pool for uncompressed files only; ask first, since a declined
+        // request keeps the writer borrowed.
+        if meta
+            .headers
+            .iter()
+            .all(|h| h.compression == Compression::Uncompressed)
+        {
+            return Ok(Compressor::Sequential(
+                writer.sequential_blocks_compressor(meta),
+            ));
+        }
+        let threads = rayon::current_num_threads();
+        ParallelBlocksCompressor::new_with_thread_pool(meta, writer, || {
+            rayon::ThreadPoolBuilder::new().num_threads(threads).build()
+        })
+        .map(Compressor::Parallel)
+        .ok_or_else(|| {
+            exr::error::Error::NotSupported("cannot start the EXR compression threads".into())
+        })
+    }
+
+    fn add(&mut self, index: usize, block: UncompressedBlock) -> exr::error::UnitResult {
+        match self {
+            Compressor::Parallel(p) => p.add_block_to_compression_queue(index, block),
+            Compressor::Sequential(s) => s.compress_block(index, block),
+        }
+    }
+}
+
+/// A tile's samples as EXR lays out an uncompressed block: line by line, each line the
+/// tile's A samples, then B, G, R (native endian), from rows of interleaved RGBA texels.
+fn tile_data(
+    rows: &[u8],
+    row_bytes: usize,
+    x0: usize,
+    size: Vec2<usize>,
+    bytes_per_sample: usize,
+) -> Vec<u8> {
+    let texel = 4 * bytes_per_sample;
+    let mut out = Vec::with_capacity(size.area() * texel);
+    for line in rows.chunks_exact(row_bytes).take(size.height()) {
+        let texels = &line[x0 * texel..(x0 + size.width()) * texel];
+        for channel in [3, 2, 1, 0] {
+            for t in texels.chunks_exact(texel) {
+                let s = &t[channel * bytes_per_sample..(channel + 1) * bytes_per_sample];
+                // Stored little-endian; EXR blocks take native-endian samples.
+                match bytes_per_sample {
+                    2 => out.extend_from_slice(&u16::from_le_bytes([s[0], s[1]]).to_ne_bytes()),
+                    _ => out.extend_from_slice(
+                        &u32::from_le_bytes(s.try_into().expect("4 bytes")).to_ne_bytes(),
+                    ),
+                }
+            }
+        }
+    }
+    out
 }
