@@ -3,8 +3,6 @@
 //! damaged last IDAT chunk (or a wrong checksum after the last row) would otherwise bake
 //! silently to different output; Pillow and libpng call such a file a broken data stream.
 
-use flate2::{Decompress, FlushDecompress, Status};
-
 use crate::error::{Error, Result};
 
 const SIGNATURE: [u8; 8] = [0x89, b'P', b'N', b'G', 0x0d, 0x0a, 0x1a, 0x0a];
@@ -66,66 +64,72 @@ pub fn check(bytes: &[u8]) -> Result<()> {
     inflater.finish()
 }
 
-/// The image data's zlib stream, inflated into a scratch buffer only to reach its end.
+/// The image data's zlib stream, inflated only to reach its end (fdeflate checks the
+/// Adler-32 there). fdeflate keeps no window of its own: the output buffer is its window, so
+/// the last 32 KiB move to its front whenever it fills.
 struct Inflater {
-    z: Decompress,
-    scratch: Vec<u8>,
-    done: bool,
+    z: fdeflate::Decompressor,
+    /// The IDAT data not yet consumed (a chunk may end inside a code).
+    pending: Vec<u8>,
+    out: Vec<u8>,
+    at: usize,
 }
+
+/// Deflate's back-reference distance.
+const WINDOW: usize = 32 << 10;
 
 impl Inflater {
     fn new() -> Self {
         Self {
-            z: Decompress::new(true),
-            scratch: vec![0; 1 << 18],
-            done: false,
+            z: fdeflate::Decompressor::new(),
+            pending: Vec::new(),
+            out: vec![0; (1 << 20) + WINDOW],
+            at: 0,
         }
     }
 
-    fn feed(&mut self, mut data: &[u8]) -> Result<()> {
-        while !data.is_empty() && !self.done {
-            let before = self.z.total_in();
-            let status = self
+    fn damaged(e: fdeflate::DecompressionError) -> Error {
+        Error::input(
+            "corrupt",
+            format!("the image data's zlib stream is damaged ({e:?})"),
+        )
+    }
+
+    /// Inflate what `data` completes; with `last`, to the end of the stream.
+    fn run(&mut self, data: &[u8], last: bool) -> Result<()> {
+        self.pending.extend_from_slice(data);
+        let mut used = 0;
+        while !self.z.is_done() {
+            if self.at == self.out.len() {
+                self.out.copy_within(self.at - WINDOW.., 0);
+                self.at = WINDOW;
+            }
+            let (consumed, produced) = self
                 .z
-                .decompress(data, &mut self.scratch, FlushDecompress::None)
-                .map_err(|e| {
-                    Error::input(
-                        "corrupt",
-                        format!("the image data's zlib stream is damaged ({e})"),
-                    )
-                })?;
-            data = &data[(self.z.total_in() - before) as usize..];
-            self.done = status == Status::StreamEnd;
+                .read(&self.pending[used..], &mut self.out, self.at, last)
+                .map_err(Self::damaged)?;
+            used += consumed;
+            self.at += produced;
+            if consumed == 0 && produced == 0 {
+                break; // needs more input than there is yet
+            }
         }
+        self.pending.drain(..used);
         Ok(())
+    }
+
+    fn feed(&mut self, data: &[u8]) -> Result<()> {
+        self.run(data, false)
     }
 
     fn finish(mut self) -> Result<()> {
-        // Output still inside the inflater's window comes out with empty input.
-        while !self.done {
-            let before = self.z.total_out();
-            self.feed_empty()?;
-            if self.z.total_out() == before && !self.done {
-                return Err(Error::input(
-                    "corrupt",
-                    "the image data ends before its zlib stream does (truncated, or no Adler-32)",
-                ));
-            }
+        self.run(&[], true)?;
+        if !self.z.is_done() {
+            return Err(Error::input(
+                "corrupt",
+                "the image data ends before its zlib stream does (truncated, or no Adler-32)",
+            ));
         }
-        Ok(())
-    }
-
-    fn feed_empty(&mut self) -> Result<()> {
-        let status = self
-            .z
-            .decompress(&[], &mut self.scratch, FlushDecompress::Finish)
-            .map_err(|e| {
-                Error::input(
-                    "corrupt",
-                    format!("the image data's zlib stream is damaged ({e})"),
-                )
-            })?;
-        self.done = status == Status::StreamEnd;
         Ok(())
     }
 }
