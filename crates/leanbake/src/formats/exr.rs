@@ -27,6 +27,19 @@ const NAMES: [&str; 4] = ["R", "G", "B", "A"];
 /// The layer attribute that holds the bake id (32 hex digits, text).
 pub const ID_ATTRIBUTE: &str = "leanbakeBakeId";
 
+/// The layer's name (`lean1`, `lean2`) and the bake id.
+fn layer_attributes(texture: Texture, id: &BakeId) -> LayerAttributes {
+    let mut attributes = LayerAttributes::named(match texture {
+        Texture::Lean1 => "lean1",
+        Texture::Lean2 => "lean2",
+    });
+    attributes.other.insert(
+        Text::new_or_panic(ID_ATTRIBUTE),
+        AttributeValue::Text(Text::new_or_panic(id.to_hex())),
+    );
+    attributes
+}
+
 /// Write one texture of a float-format chain, its layer stamped with the bake id.
 pub fn write(
     chain: &PackedChain,
@@ -78,14 +91,7 @@ pub fn write(
         })
         .collect();
     let top = &chain.levels[0];
-    let mut attributes = LayerAttributes::named(match texture {
-        Texture::Lean1 => "lean1",
-        Texture::Lean2 => "lean2",
-    });
-    attributes.other.insert(
-        Text::new_or_panic(ID_ATTRIBUTE),
-        AttributeValue::Text(Text::new_or_panic(id.to_hex())),
-    );
+    let attributes = layer_attributes(texture, id);
     let layer = Layer::new(
         (top.width as usize, top.height as usize),
         attributes,
@@ -207,14 +213,7 @@ fn chain_header(packer: &Packer<'_>, texture: Texture, id: &BakeId) -> Result<He
         .map(|n| ChannelDescription::named(n, sample))
         .into_iter()
         .collect();
-    let mut attributes = LayerAttributes::named(match texture {
-        Texture::Lean1 => "lean1",
-        Texture::Lean2 => "lean2",
-    });
-    attributes.other.insert(
-        Text::new_or_panic(ID_ATTRIBUTE),
-        AttributeValue::Text(Text::new_or_panic(id.to_hex())),
-    );
+    let attributes = layer_attributes(texture, id);
     Ok(Header::new(
         Text::new_or_panic("lean"),
         (w as usize, h as usize),
