@@ -645,19 +645,15 @@ pub fn bake_file(
 /// verify, carry that id, and have the names asked for.
 fn up_to_date(out: &Outputs, id: &BakeId) -> Option<Sidecar> {
     let verified = crate::pair::verify(&out.lean1).ok()?;
-    let side = Sidecar::read(&verified.sidecar).ok()?;
     let same_lean2 = crate::identity::FileKey::of(&verified.lean2)
         .same(&crate::identity::FileKey::of(&out.lean2));
-    (verified.bake_id == id.to_hex() && same_lean2).then_some(side)
+    (verified.bake_id == id.to_hex() && same_lean2).then_some(verified.sidecar_contents)
 }
 
 impl BakeReport {
     /// The report of a bake skipped because its outputs are up to date (from their sidecar).
     fn skipped(input: &Path, out: &Outputs, side: &Sidecar, total_ms: f64) -> Self {
-        let format = StorageFormat::ALL
-            .into_iter()
-            .find(|f| f.name() == side.format)
-            .map_or("unknown", |f| f.name());
+        let format = side.storage_format().map_or("unknown", |f| f.name());
         Self {
             input: input.to_path_buf(),
             lean1: out.lean1.clone(),

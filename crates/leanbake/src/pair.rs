@@ -31,6 +31,9 @@ pub struct Verified {
     pub lean2: PathBuf,
     pub sidecar: PathBuf,
     pub bake_id: String,
+    /// The sidecar as read (callers need not read it again).
+    #[serde(skip)]
+    pub sidecar_contents: Sidecar,
 }
 
 /// The sidecar of `lean1` and the path of its lean2, checked to name `lean1`.
@@ -108,7 +111,7 @@ fn check_digest(path: &Path, found: &FileDigest, want: &FileDigest, side: &Path)
 /// belong: code `torn` (a file from another bake), `corrupt` (changed since), `unverifiable`
 /// (no ids), or the reading error.
 pub fn verify(lean1: &Path) -> Result<Verified> {
-    let (_, side_path, lean2, integrity) = sidecar_of(lean1)?;
+    let (side, side_path, lean2, integrity) = sidecar_of(lean1)?;
     for (path, want) in [
         (lean1, &integrity.lean1),
         (lean2.as_path(), &integrity.lean2),
@@ -127,6 +130,7 @@ pub fn verify(lean1: &Path) -> Result<Verified> {
         lean2,
         sidecar: side_path,
         bake_id: integrity.bake_id,
+        sidecar_contents: side,
     })
 }
 
