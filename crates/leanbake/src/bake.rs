@@ -128,15 +128,19 @@ impl BakeOptions {
 }
 
 /// The default of [`BakeOptions::memory_budget`]: 4 GiB, over the estimate of a 16384^2
-/// 8-bit RGB map baked to DDS (1.5 GiB) and to EXR (3.5 GiB).
+/// 8-bit RGB map baked to DDS (1.5 GiB) and to EXR (2.5 GiB).
 pub const DEFAULT_MEMORY_BUDGET: u64 = 4 << 30;
 
-/// An upper estimate of a bake's peak memory for an image of `dims`: the decoded image, the
-/// MIP chain's stored levels (8 moments a texel; level 1 only where the pass does not hand
-/// it to a DDS writer), a height map's normals, and 64 MiB of buffers. Measured peaks stay
-/// below it: a 4096^2 8-bit RGB bake is estimated at 155 MiB to DDS and 283 MiB to EXR, and
-/// peaked at 113-141 and 241-263 MiB (docs/BENCHMARKS.md).
-pub fn estimated_peak(dims: input::Dimensions, opts: &BakeOptions, dds_pair: bool) -> u64 {
+/// An upper estimate of a bake's peak memory for an image of `dims` baked to `containers`:
+/// the decoded image, the MIP chain's stored levels (8 moments a texel; level 1 not at all
+/// where the pass hands it to a DDS writer, and packed where it hands it to an EXR pair), a
+/// height map's normals, and 64 MiB of buffers. Measured peaks stay below it
+/// (docs/BENCHMARKS.md).
+pub fn estimated_peak(
+    dims: input::Dimensions,
+    opts: &BakeOptions,
+    containers: (Container, Container),
+) -> u64 {
     let texels = dims.width as u64 * dims.height as u64;
     let moment = match opts.precision {
         Precision::F32 => 32,
@@ -149,12 +153,14 @@ pub fn estimated_peak(dims: input::Dimensions, opts: &BakeOptions, dds_pair: boo
     if opts.from_height.is_some() {
         bytes += texels * 12 * 2; // the normals and their gradients
     }
-    let level_one = if dds_pair && opts.from_height.is_none() {
-        0
-    } else {
-        texels / 4 * moment
+    // Whether the pass can pack level 1 (`StorageFormat::early_packer`).
+    let early = opts.from_height.is_none() && (opts.format.is_float() || opts.scale.is_some());
+    let level_one = match containers {
+        (Container::Dds, Container::Dds) if early => 0,
+        (Container::Exr, Container::Exr) if early => 2 * opts.format.bytes_per_texel() as u64,
+        _ => moment,
     };
-    bytes + level_one + texels / 12 * moment + (64 << 20)
+    bytes + texels / 4 * level_one + texels / 12 * moment + (64 << 20)
 }
 
 /// The generator string of sidecars and bake ids.
@@ -440,7 +446,7 @@ pub fn bake_file(
     timings.read_decode_ms += ms(t);
     // A header that cannot be read is left to the decoder, whose error says more.
     let dims = input::dimensions(&bytes, input).ok();
-    let need = dims.map(|d| estimated_peak(d, opts, c1 == Container::Dds && c2 == Container::Dds));
+    let need = dims.map(|d| estimated_peak(d, opts, (c1, c2)));
     if let (Some(dims), Some(need)) = (dims, need.filter(|&n| n > opts.memory_budget)) {
         return Err(Error::input(
             "too-large",
@@ -500,13 +506,23 @@ pub fn bake_file(
     let writer = early
         .zip(files.as_ref())
         .map(|(p, (f1, f2))| dds::EarlyWriter::new(p, (&out.lean1, f1), (&out.lean2, f2)));
-    let prepared = prepare_bytes(
-        input,
-        &bytes,
-        opts,
-        &mut timings,
-        writer.as_ref().map(|w| w as &dyn PassSink),
-    )?;
+    // An EXR pair is written after the pass, but level 1 is kept packed from it
+    // (`exr::LevelOneStore`), at half the memory of its moments or less.
+    let exr_pair = (c1, c2) == (Container::Exr, Container::Exr);
+    let level_one = match opts.from_height {
+        None if exr_pair => opts
+            .format
+            .early_packer(&pack, opts.precision)
+            .map_err(|e| e.with_path(input))?
+            .map(exr::LevelOneStore::new),
+        _ => None,
+    };
+    let sink: Option<&dyn PassSink> = match (&writer, &level_one) {
+        (Some(w), _) => Some(w),
+        (None, Some(s)) => Some(s),
+        (None, None) => None,
+    };
+    let prepared = prepare_bytes(input, &bytes, opts, &mut timings, sink)?;
     drop(bytes);
     let id = opts.bake_id(&prepared.bytes_hash);
 
@@ -535,11 +551,23 @@ pub fn bake_file(
         })?;
         timings.pack_ms += ms(t);
         stats
-    } else if (c1, c2) == (Container::Exr, Container::Exr) {
+    } else if exr_pair {
         // Band by band into both files, as the DDS pair (the whole packed chain and the exr
         // crate's per-channel copy of it held 6x the DDS bake's memory).
+        let level_one = match level_one {
+            Some(store) if chain.level_count() > 1 => store
+                .finish(chain.level_dims(1).1)
+                .map_err(|e| e.with_path(input))?,
+            _ => None,
+        };
         let stats = staged.stage_pair(&out.lean1, &out.lean2, |w1, w2| {
-            exr::write_pair_streamed(&packer, &id, (&out.lean1, w1), (&out.lean2, w2))
+            exr::write_pair_streamed(
+                &packer,
+                level_one.as_ref(),
+                &id,
+                (&out.lean1, w1),
+                (&out.lean2, w2),
+            )
         })?;
         timings.pack_ms += ms(t);
         stats

@@ -10,6 +10,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use common::*;
+use leanbake::formats::Container;
 
 fn os(s: &str) -> &OsStr {
     s.as_ref()
@@ -673,14 +674,26 @@ fn an_exr_bake_peaks_within_twice_the_dds_bake() {
         exr >> 10,
         exr as f64 / dds as f64
     );
-    // The goal is 2x; measured 1.87x on a quiet machine and 2.04x under the load of
-    // the whole suite (the EXR path keeps MIP level 1, 128 MiB here, which the DDS path hands
-    // to its writer during the pass). The bound asserted is what holds under load; before
-    // the streamed writer the ratio was 6.4x.
+    // Measured 1.42x (202 against 142 MiB); 1.87x before level 1 was kept packed from the
+    // pass, 6.4x before the streamed writer.
     assert!(
-        exr as f64 <= 2.5 * dds as f64,
+        exr as f64 <= 2.0 * dds as f64,
         "EXR {exr} KiB against DDS {dds} KiB"
     );
+    // The memory budget's estimate is an upper bound of both.
+    let dims = lean_core::input::dimensions(&std::fs::read(&input).unwrap(), &input).unwrap();
+    let opts = leanbake::bake::BakeOptions::default();
+    for (peak, pair) in [
+        (dds, (Container::Dds, Container::Dds)),
+        (exr, (Container::Exr, Container::Exr)),
+    ] {
+        let estimate = leanbake::bake::estimated_peak(dims, &opts, pair);
+        assert!(
+            (peak as u64) << 10 <= estimate,
+            "{pair:?}: peak {peak} KiB over the estimate {} KiB",
+            estimate >> 10
+        );
+    }
     // The EXR pair holds the DDS pair's levels (read by the exr crate's own reader).
     let (t1, t2) = (
         leanbake::formats::read_texture(&d.join("a.dds")).unwrap(),

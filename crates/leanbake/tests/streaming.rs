@@ -1,5 +1,6 @@
-//! The streamed DDS pair (packed band by band straight into both files) holds exactly the
-//! bytes of the in-memory path: `pack_chain` then one `write` per texture.
+//! The streamed pairs (packed band by band straight into both files, levels 0 and 1 packed
+//! during the pass over level 0 where they can be) hold the in-memory path's data:
+//! `pack_chain` then one `write` per texture (DDS: the same bytes; EXR: the same levels).
 
 use glam::Vec3;
 use lean_core::mip::{EdgeMode, LeanChain, Precision};
@@ -18,6 +19,30 @@ fn map(w: u32, h: u32) -> NormalMap {
             1.0,
         )
     })
+}
+
+/// Two real maps and generated 8-bit PNGs of the sizes where the pass's hand-over differs:
+/// odd, thin, 1x1, a level-1 height of 9 (level 1 kept: 30x18) and an odd level-1 height
+/// handed over (20x14).
+fn inputs(dir: &std::path::Path) -> Vec<std::path::PathBuf> {
+    let mut inputs = vec![
+        common::shared("normal_maps/scifi_1_normal.png"),
+        common::shared("normal_maps/r_normal_map.png"),
+    ];
+    for (w, h) in [(37, 5), (1, 1), (3, 200), (130, 17), (30, 18), (20, 14)] {
+        let p = dir.join(format!("gen{w}x{h}.png"));
+        image::RgbImage::from_fn(w, h, |x, y| {
+            let n = map(w, h).get(x, y).normalize();
+            image::Rgb(
+                n.to_array()
+                    .map(|c| ((c * 0.5 + 0.5) * 255.0).round() as u8),
+            )
+        })
+        .save(&p)
+        .unwrap();
+        inputs.push(p);
+    }
+    inputs
 }
 
 #[test]
@@ -77,23 +102,7 @@ fn baked_pairs_equal_the_in_memory_pair_however_the_levels_were_written() {
     use leanbake::bake::{BakeOptions, Outputs, bake_file};
 
     let dir = tempfile::tempdir().unwrap();
-    let mut inputs = vec![
-        common::shared("normal_maps/scifi_1_normal.png"),
-        common::shared("normal_maps/r_normal_map.png"),
-    ];
-    for (w, h) in [(37, 5), (1, 1), (3, 200), (130, 17), (30, 18), (20, 14)] {
-        let p = dir.path().join(format!("gen{w}x{h}.png"));
-        image::RgbImage::from_fn(w, h, |x, y| {
-            let n = map(w, h).get(x, y).normalize();
-            image::Rgb(
-                n.to_array()
-                    .map(|c| ((c * 0.5 + 0.5) * 255.0).round() as u8),
-            )
-        })
-        .save(&p)
-        .unwrap();
-        inputs.push(p);
-    }
+    let inputs = inputs(dir.path());
     let sixteen = common::shared("normal_maps/ninja_normal_16bit.png");
     let runs = [
         (StorageFormat::Rgba16F, None, Precision::F32),
@@ -152,5 +161,56 @@ fn baked_pairs_equal_the_in_memory_pair_however_the_levels_were_written() {
         }
     }
     check(&sixteen, &BakeOptions::default());
+    common::assert_no_temporaries(dir.path());
+}
+
+/// The EXR pair a bake writes holds the in-memory path's levels (decode, `pack_chain`), as
+/// the exr crate reads them back, whether level 1 was packed in the pass over level 0 or
+/// kept by the chain and packed with the coarser levels (30x18); both float formats, f32 and
+/// f64 chains.
+#[test]
+fn baked_exr_pairs_hold_the_in_memory_levels_however_level_one_was_packed() {
+    use leanbake::bake::{BakeOptions, Outputs, bake_file};
+
+    let dir = tempfile::tempdir().unwrap();
+    let out = Outputs {
+        lean1: dir.path().join("a.lean1.exr"),
+        lean2: dir.path().join("a.lean2.exr"),
+    };
+    for input in &inputs(dir.path()) {
+        for (format, precision) in [
+            (StorageFormat::Rgba16F, Precision::F32),
+            (StorageFormat::Rgba16F, Precision::F64),
+            (StorageFormat::Rgba32F, Precision::F32),
+        ] {
+            let opts = BakeOptions {
+                format,
+                precision,
+                base_power: Some(64.0),
+                assume_linear: true,
+                ..BakeOptions::default()
+            };
+            let report = bake_file(input, &out, &opts).map_err(|f| f.error).unwrap();
+            let (_, raw) = lean_core::input::load(input).unwrap();
+            let (chain, _) =
+                LeanChain::decode(raw, &opts.decode, opts.edge, opts.precision).unwrap();
+            let pack = PackOptions {
+                scale: None,
+                base_variance: 1.0 / 64.0,
+            };
+            let packed = format.pack_chain(&chain, &pack).unwrap();
+            let what = format!("{} {:?} {precision:?}", input.display(), format);
+            for (t, path) in [(Texture::Lean1, &out.lean1), (Texture::Lean2, &out.lean2)] {
+                let got = leanbake::formats::read_texture(path).unwrap();
+                assert_eq!(got.levels.len(), packed.levels.len(), "{what}");
+                for (k, (w, h, bytes)) in got.levels.iter().enumerate() {
+                    assert_eq!((*w, *h), chain.level_dims(k), "{what} level {k}");
+                    assert!(bytes == t.bytes(&packed, k), "{t:?} level {k} of {what}");
+                }
+            }
+            assert_eq!(report.counts.psd_fixes, packed.psd_fixes, "{what}");
+            assert_eq!(report.max_covariance_error, packed.max_cov_error, "{what}");
+        }
+    }
     common::assert_no_temporaries(dir.path());
 }

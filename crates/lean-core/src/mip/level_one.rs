@@ -142,14 +142,20 @@ pub struct LevelOneRows<'a> {
     pub moments: LevelRow<'a>,
 }
 
-/// Receives what the pass over level 0 produces while it runs: every row of level 0 exactly
-/// once, and, where the sink asks for them, every row of level 1 exactly once; in bands of
+/// Receives what the pass over level 0 produces while it runs: where the sink asks for them,
+/// every row of level 0 exactly once and every row of level 1 exactly once; in bands of
 /// whole rows, in no particular order, from any of the pass's threads. A bake packs and
 /// writes them there, so that level 0 is decoded once, its packing overlaps the image
 /// decoder, and level 1 (eight moments a texel: 128 MiB in f32 at 4096^2) is never stored.
 /// A sink that fails keeps its error for its owner to collect: the pass does not stop.
 pub trait PassSink: Sync {
-    /// A band of level 0.
+    /// Whether the sink takes level 0 (the default). A sink that takes only level 1 spares
+    /// the pass the copy of each band's normals.
+    fn takes_level_zero(&self) -> bool {
+        true
+    }
+
+    /// A band of level 0 (only when [`PassSink::takes_level_zero`]).
     fn rows(&self, rows: LevelZeroRows<'_>);
 
     /// Whether the sink takes level 1 too. The chain then does not keep level 1 where the
@@ -327,10 +333,10 @@ pub(crate) fn first_pass<'r, T: Real, S: Sample + 'r>(
     as_row: for<'a> fn(&'a [[T; 8]]) -> LevelRow<'a>,
 ) -> Option<FirstPass<T>> {
     let (sw, sh) = (w as usize, h as usize);
-    let keep = sink.is_some();
+    let keep = sink.is_some_and(|s| s.takes_level_zero());
     // Hand the band's own rows to the sink.
     let hand_over = |s: &mut Scratch<T>, first_row: usize, max_abs_slope: f32| {
-        if let Some(sink) = sink.filter(|_| !s.band.is_empty()) {
+        if let Some(sink) = sink.filter(|_| keep && !s.band.is_empty()) {
             sink.rows(LevelZeroRows {
                 width: w,
                 first_row: first_row as u32,

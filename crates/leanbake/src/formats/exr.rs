@@ -21,6 +21,9 @@ use lean_core::{Error, Result};
 use super::{LoadedTexture, Texture};
 use crate::bake_id::BakeId;
 
+mod level_one;
+pub use level_one::{LevelOneStore, PackedLevelOne};
+
 const TILE: usize = 64;
 const NAMES: [&str; 4] = ["R", "G", "B", "A"];
 
@@ -234,10 +237,12 @@ fn chain_header(packer: &Packer<'_>, texture: Texture, id: &BakeId) -> Result<He
 /// Pack and write both textures of a chain as two EXR files at once, one band of 64 rows
 /// (a row of tiles) of one level at a time, so neither the packed chain nor a second copy of
 /// it per channel is ever in memory (a 4096^2 pair held both: 912 MiB). Tiles are compressed
-/// on the exr crate's threads. The levels read back equal [`write()`]'s of `pack_chain`'s
+/// on the exr crate's threads. Level 1 comes from `level_one` where the pass packed it (the
+/// chain then does not keep it). The levels read back equal [`write()`]'s of `pack_chain`'s
 /// result.
 pub fn write_pair_streamed<W: Write + Seek>(
     packer: &Packer<'_>,
+    level_one: Option<&PackedLevelOne>,
     id: &BakeId,
     lean1: (&Path, &mut W),
     lean2: (&Path, &mut W),
@@ -274,14 +279,19 @@ pub fn write_pair_streamed<W: Write + Seek>(
                     // the size is computed here.
                     let (lw, lh) = packer.chain().level_dims(k);
                     let size = Vec2(TILE.min(lw as usize - x0), TILE.min(lh as usize - y0));
-                    if band != Some((k, y0)) {
+                    let packed = level_one.filter(|_| k == 1);
+                    if band != Some((k, y0)) && packed.is_none() {
                         let rows = y0 as u32..(y0 + size.height()) as u32;
                         let n = packer.row_bytes(k) * rows.len();
                         b1.resize(n, 0);
                         b2.resize(n, 0);
                         stats = stats.merge(packer.pack_rows(k, rows, &mut b1, &mut b2));
-                        band = Some((k, y0));
                     }
+                    band = Some((k, y0));
+                    let (s1, s2) = match packed {
+                        Some(p) => p.rows(y0, size.height()),
+                        None => (&b1[..], &b2[..]),
+                    };
                     let row_bytes = packer.row_bytes(k);
                     let block = |packed: &[u8]| UncompressedBlock {
                         index: BlockIndex {
@@ -292,8 +302,8 @@ pub fn write_pair_streamed<W: Write + Seek>(
                         },
                         data: tile_data(packed, row_bytes, x0, size, bytes_per_sample),
                     };
-                    c1.add(index, block(&b1))?;
-                    c2.add(index, block(&b2))?;
+                    c1.add(index, block(s1))?;
+                    c2.add(index, block(s2))?;
                 }
                 Ok(())
             },
@@ -304,6 +314,9 @@ pub fn write_pair_streamed<W: Write + Seek>(
         }
         Ok(())
     });
+    if let Some(p) = level_one {
+        stats = stats.merge(p.stats);
+    }
     match (failure, outer) {
         (Some(e), _) => Err(e),
         (None, Err(e)) => Err(exr_error(p1, e)),
