@@ -15,7 +15,6 @@ use std::path::PathBuf;
 use lean_core::profile::Profile;
 use lean_runtime::gpu::Gpu;
 use lean_runtime::renderer::{Mode, Renderer, Settings};
-use lean_runtime::scene::Scene;
 use lean_shaders::uniforms::BlurParams;
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -38,7 +37,7 @@ fn main() {
     }
     let bake = std::env::temp_dir().join(format!("leansss-blur-{}", std::process::id()));
     std::fs::create_dir_all(&bake).unwrap();
-    let scene = Scene::from_files(
+    let scene = leansss::scene_from_normal_map(
         &gpu,
         &mesh,
         &assets.join("water_normals.png"),

@@ -19,7 +19,6 @@ use clap::{Parser, ValueEnum};
 use lean_core::profile::Profile;
 use lean_runtime::gpu::Gpu;
 use lean_runtime::renderer::{Mode, Renderer, Settings};
-use lean_runtime::scene::Scene;
 use serde::Serialize;
 
 const ASSETS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/assets");
@@ -135,7 +134,8 @@ fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
     let gpu = Gpu::new()?;
     eprintln!("adapter: {}", gpu.describe());
     // Bakes the normal map with the project's own baker into the output folder.
-    let scene = Scene::from_files(&gpu, &mesh_path, &normal_path, &color_path, &a.out)?;
+    let scene =
+        leansss::scene_from_normal_map(&gpu, &mesh_path, &normal_path, &color_path, &a.out)?;
     let settings = Settings {
         sss_strength: a.sss_strength,
         sensitivity: a.sensitivity,

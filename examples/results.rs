@@ -188,7 +188,7 @@ fn main() {
     let (w, h, frames) = (1024u32, 768u32, 10usize);
     let gpu = Gpu::new().expect("a GPU adapter (lavapipe: apt-get install mesa-vulkan-drivers)");
     let bake = tempdir();
-    let mut scene = Scene::from_files(
+    let mut scene = leansss::scene_from_normal_map(
         &gpu,
         &mesh,
         &assets.join("water_normals.png"),

@@ -107,7 +107,7 @@ impl State {
         let bake = std::env::temp_dir().join(format!("leansss-window-{}", std::process::id()));
         std::fs::create_dir_all(&bake).unwrap();
         let assets = PathBuf::from(ASSETS);
-        let scene = Scene::from_files(
+        let scene = leansss::scene_from_normal_map(
             &gpu,
             &args.mesh,
             &assets.join("water_normals.png"),

@@ -1,13 +1,36 @@
 //! # leansss
 //!
-//! LEAN mapping with screen-space subsurface scattering: this facade re-exports the parts.
+//! LEAN mapping with screen-space subsurface scattering: this facade re-exports the parts
+//! and joins the baker to the runtime.
 //!
 //! * [`core`]: the math (decode, moments, MIP chains, storage, evaluation, validation, profiles).
-//! * [`bake`]: the offline baker's library (file formats, sidecar, pipeline, watch mode).
+//! * [`format`]: the files (DDS and EXR textures, the sidecar, bake ids, pair verification).
+//! * [`bake`]: the offline baker's library (pipeline, crash-safe output, watch mode).
 //! * [`shaders`]: the WGSL shader pack with validation and export.
 //! * [`runtime`]: the wgpu runtime that renders the thesis scene.
 
+use std::path::Path;
+
 pub use lean_core as core;
+pub use lean_format as format;
 pub use lean_runtime as runtime;
 pub use lean_shaders as shaders;
 pub use leanbake as bake;
+
+/// Bake `normal` with the default options to `lean1.dds` and `lean2.dds` in `bake_dir`, then load it with the
+/// mesh and the colour map as a framed scene ([`runtime::scene::Scene::from_files`]).
+pub fn scene_from_normal_map(
+    gpu: &runtime::gpu::Gpu,
+    mesh: &Path,
+    normal: &Path,
+    color: &Path,
+    bake_dir: &Path,
+) -> runtime::Result<runtime::scene::Scene> {
+    let out = bake::bake::Outputs {
+        lean1: bake_dir.join("lean1.dds"),
+        lean2: bake_dir.join("lean2.dds"),
+    };
+    bake::bake::bake_file(normal, &out, &Default::default())
+        .map_err(|f| runtime::Error::Asset(f.error.to_string()))?;
+    runtime::scene::Scene::from_files(gpu, mesh, &out.lean1, color)
+}

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use lean_core::mip::EdgeMode;
 use lean_core::storage::{PackedChain, StorageFormat};
-use leanbake::formats::LoadedTexture;
+use lean_format::LoadedTexture;
 
 use crate::gpu::Gpu;
 use crate::{Error, Result};
@@ -29,7 +29,7 @@ impl Material {
     /// texture (sRGB). A missing or mismatched sidecar is an error naming the file.
     pub fn load(gpu: &Gpu, lean1: &Path, color: &Path) -> Result<Self> {
         // Refuses a pair that is not one bake's (torn by a crash, or mixed by hand).
-        let pair = leanbake::pair::read(lean1).map_err(|e| Error::Asset(e.to_string()))?;
+        let pair = lean_format::pair::read(lean1).map_err(|e| Error::Asset(e.to_string()))?;
         let (t1, t2, side) = (&pair.lean1, &pair.lean2, &pair.sidecar);
         let color = image::open(color)
             .map_err(|e| Error::Asset(format!("{}: {e}", color.display())))?

@@ -64,24 +64,17 @@ impl Scene {
 }
 
 impl Scene {
-    /// The usual set-up from files: bake `normal` to a LEAN pair in `bake_dir` with the
-    /// project's baker (default options), load the mesh and colour map, frame the mesh.
+    /// The usual set-up from files: the LEAN pair whose lean1 is `lean1` (checked against
+    /// its sidecar, [`Material::load`]), the mesh and the colour map; the mesh framed. Baking
+    /// a normal map first is the baker's job (`leansss::scene_from_normal_map` does both).
     pub fn from_files(
         gpu: &Gpu,
         mesh: &std::path::Path,
-        normal: &std::path::Path,
+        lean1: &std::path::Path,
         color: &std::path::Path,
-        bake_dir: &std::path::Path,
     ) -> crate::Result<Self> {
-        use crate::Error;
-        let out = leanbake::bake::Outputs {
-            lean1: bake_dir.join("lean1.dds"),
-            lean2: bake_dir.join("lean2.dds"),
-        };
-        leanbake::bake::bake_file(normal, &out, &Default::default())
-            .map_err(|f| Error::Asset(f.error.to_string()))?;
         let mesh = Mesh::load_obj(mesh)?;
-        let material = Material::load(gpu, &out.lean1, color)?;
+        let material = Material::load(gpu, lean1, color)?;
         Ok(Self::framing(gpu, mesh, material))
     }
 }

@@ -18,9 +18,10 @@ use lean_core::mip::{EdgeMode, LeanChain, Precision};
 use lean_core::normal::DecodeOptions;
 use lean_core::storage::{PackOptions, StorageFormat};
 
-use leanbake::atomic::{Sink, Staged};
+use lean_format::io::Sink;
+use lean_format::{Container, Texture, dds};
+use leanbake::atomic::Staged;
 use leanbake::bake::{BakeOptions, Outputs, bake_file};
-use leanbake::formats::{Container, Texture, dds};
 
 fn make_png(path: &Path, size: u32) {
     let img = image::RgbImage::from_fn(size, size, |x, y| {

@@ -13,12 +13,12 @@ use serde::Serialize;
 use sha2::{Digest, Sha256};
 
 use crate::atomic::{self, Staged};
-use crate::bake_id::BakeId;
-use crate::digest::FileDigest;
-use crate::formats::{Container, Texture, dds, exr};
 use crate::identity;
 use crate::lock::OutputLock;
-use crate::sidecar::{self, Counts, InputInfo, Integrity, Sidecar};
+use lean_format::bake_id::BakeId;
+use lean_format::digest::FileDigest;
+use lean_format::sidecar::{self, Counts, InputInfo, Integrity, Sidecar};
+use lean_format::{Container, Texture, dds, exr};
 
 /// Everything that decides a bake's output.
 #[derive(Debug, Clone, Copy)]
@@ -672,7 +672,7 @@ pub fn bake_file(
 /// The sidecar of outputs that a bake with id `id` would write again byte for byte: they
 /// verify, carry that id, and have the names asked for.
 fn up_to_date(out: &Outputs, id: &BakeId) -> Option<Sidecar> {
-    let verified = crate::pair::verify(&out.lean1).ok()?;
+    let verified = lean_format::pair::verify(&out.lean1).ok()?;
     let same_lean2 = crate::identity::FileKey::of(&verified.lean2)
         .same(&crate::identity::FileKey::of(&out.lean2));
     (verified.bake_id == id.to_hex() && same_lean2).then_some(verified.sidecar_contents)

@@ -8,8 +8,8 @@ use lean_core::normal::{DecodeOptions, YConvention};
 use lean_core::storage::StorageFormat;
 use lean_core::validate::{Finding, Severity};
 use lean_core::{Error, Result};
+use lean_format::Container;
 use leanbake::bake::{self, BakeFailure, BakeOptions, BakeReport, Outputs};
-use leanbake::formats::Container;
 use leanbake::watch::{self, Job, WatchTarget};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -17,7 +17,7 @@ use serde::Serialize;
 use crate::cli::{
     AnalyzeArgs, BakeArgs, Cli, Command, Ext, Format, InputArgs, PrecisionArg, VerifyArgs, Wrap,
 };
-use leanbake::pair;
+use lean_format::pair;
 
 /// The most worker threads `--threads` takes.
 pub const MAX_THREADS: i64 = 256;

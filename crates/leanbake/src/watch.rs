@@ -25,7 +25,7 @@ use notify_debouncer_full::new_debouncer;
 
 use crate::atomic;
 use crate::bake::{self, BakeFailure, BakeOptions, BakeReport, Outputs};
-use crate::formats::Container;
+use lean_format::Container;
 
 /// One input and where it bakes to.
 #[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]

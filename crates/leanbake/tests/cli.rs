@@ -6,8 +6,8 @@ use std::path::Path;
 
 use common::*;
 use lean_core::storage::StorageFormat;
-use leanbake::formats::read_texture;
-use leanbake::sidecar::Sidecar;
+use lean_format::read_texture;
+use lean_format::sidecar::Sidecar;
 
 #[test]
 fn bakes_a_real_map_to_a_dds_pair_with_full_chains_and_sidecar() {

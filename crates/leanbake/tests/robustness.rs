@@ -10,7 +10,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use common::*;
-use leanbake::formats::Container;
+use lean_format::Container;
 
 fn os(s: &str) -> &OsStr {
     s.as_ref()
@@ -186,7 +186,7 @@ fn verify_accepts_one_bake_and_names_the_file_that_does_not_belong() {
         out.stderr
     );
     // The runtime's reader refuses it too, naming the file.
-    let e = leanbake::pair::read(&a1).unwrap_err();
+    let e = lean_format::pair::read(&a1).unwrap_err();
     assert_eq!(e.code(), "torn");
     assert!(e.to_string().contains("a2.dds"), "{e}");
 
@@ -209,7 +209,7 @@ fn verify_accepts_one_bake_and_names_the_file_that_does_not_belong() {
         "{}",
         out.stderr
     );
-    assert_eq!(leanbake::pair::read(&a1).unwrap_err().code(), "corrupt");
+    assert_eq!(lean_format::pair::read(&a1).unwrap_err().code(), "corrupt");
 
     // A sidecar from another bake beside lean1.
     std::fs::copy(d.join("b1.dds.json"), d.join("a1.dds.json")).unwrap();
@@ -409,7 +409,7 @@ fn one_bake_or_refused(
     let got = (
         std::fs::read(l1).unwrap(),
         std::fs::read(l2).unwrap(),
-        std::fs::read(leanbake::sidecar::path_for(l1)).unwrap(),
+        std::fs::read(lean_format::sidecar::path_for(l1)).unwrap(),
     );
     let which = refs.iter().position(|r| {
         // The sidecar names its files: compare everything but those names.
@@ -696,8 +696,8 @@ fn an_exr_bake_peaks_within_twice_the_dds_bake() {
     }
     // The EXR pair holds the DDS pair's levels (read by the exr crate's own reader).
     let (t1, t2) = (
-        leanbake::formats::read_texture(&d.join("a.dds")).unwrap(),
-        leanbake::formats::read_texture(&d.join("a.exr")).unwrap(),
+        lean_format::read_texture(&d.join("a.dds")).unwrap(),
+        lean_format::read_texture(&d.join("a.exr")).unwrap(),
     );
     assert_eq!(t1.levels, t2.levels);
     assert_eq!(

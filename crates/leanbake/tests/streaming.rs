@@ -6,7 +6,7 @@ use glam::Vec3;
 use lean_core::mip::{EdgeMode, LeanChain, Precision};
 use lean_core::normal::NormalMap;
 use lean_core::storage::{PackOptions, StorageFormat};
-use leanbake::formats::{Container, Texture, dds};
+use lean_format::{Container, Texture, dds};
 
 mod common;
 
@@ -51,7 +51,7 @@ fn streamed_pair_equals_the_in_memory_pair_for_any_band_size() {
         scale: None,
         base_variance: 0.01,
     };
-    let id = leanbake::bake_id::BakeId([7; 16]);
+    let id = lean_format::bake_id::BakeId([7; 16]);
     for (w, h) in [(64, 64), (37, 5), (3, 200), (1, 1), (130, 17)] {
         let chain = LeanChain::build(&map(w, h), EdgeMode::Wrap, Precision::F32);
         for format in StorageFormat::ALL {
@@ -201,7 +201,7 @@ fn baked_exr_pairs_hold_the_in_memory_levels_however_level_one_was_packed() {
             let packed = format.pack_chain(&chain, &pack).unwrap();
             let what = format!("{} {:?} {precision:?}", input.display(), format);
             for (t, path) in [(Texture::Lean1, &out.lean1), (Texture::Lean2, &out.lean2)] {
-                let got = leanbake::formats::read_texture(path).unwrap();
+                let got = lean_format::read_texture(path).unwrap();
                 assert_eq!(got.levels.len(), packed.levels.len(), "{what}");
                 for (k, (w, h, bytes)) in got.levels.iter().enumerate() {
                     assert_eq!((*w, *h), chain.level_dims(k), "{what} level {k}");

@@ -308,8 +308,8 @@ fn srgb_encoded_content_is_found_on_copies_and_never_on_the_real_maps() {
         bake(&copy, &["--decode-srgb"], "c1.dds", "c2.dds");
         let level0 = |a: &str, b: &str| {
             let (t1, t2) = (
-                leanbake::formats::read_texture(&out(a)).unwrap(),
-                leanbake::formats::read_texture(&out(b)).unwrap(),
+                lean_format::read_texture(&out(a)).unwrap(),
+                lean_format::read_texture(&out(b)).unwrap(),
             );
             lean_core::storage::StorageFormat::Rgba16F.decode_level(
                 1.0,
@@ -402,7 +402,7 @@ fn grazing_and_non_finite_texels_are_repaired_and_reported() {
         0
     );
     for t in [a, b] {
-        let tex = leanbake::formats::read_texture(&t).unwrap();
+        let tex = lean_format::read_texture(&t).unwrap();
         for (_, _, bytes) in &tex.levels {
             for v in bytes.chunks_exact(2) {
                 assert!(half::f16::from_le_bytes([v[0], v[1]]).is_finite());

@@ -16,8 +16,8 @@ use lean_core::storage::{EarlyPacker, PackScratch, PackStats, Packer};
 use lean_core::{Error, Result};
 
 use super::{HEADER_LEN, chain_header, stream_levels};
-use crate::atomic::{WRITE_BUFFER, start_writeback, write_all_at};
 use crate::bake_id::BakeId;
+use crate::io::{WRITE_BUFFER, start_writeback, write_all_at};
 
 /// Packs and writes levels 0 and 1 of both textures as the pass makes them (see the module
 /// docs).
@@ -258,7 +258,7 @@ mod tests {
         );
         let packer = StorageFormat::Rgba16F.packer(&chain, &opts).unwrap();
         let err = writer
-            .finish(&packer, &BakeId::default(), crate::formats::dds::BAND_BYTES)
+            .finish(&packer, &BakeId::default(), crate::dds::BAND_BYTES)
             .unwrap_err();
         assert!(err.to_string().contains("a.dds"), "{err}");
     }

@@ -7,9 +7,9 @@ use ddsfile::{AlphaMode, D3D10ResourceDimension, Dds, DxgiFormat, NewDxgiParams}
 use lean_core::storage::{PackStats, PackedChain, Packer, StorageFormat};
 use lean_core::{Error, Result};
 
-use super::{LoadedTexture, Texture};
-use crate::atomic::Sink;
 use crate::bake_id::BakeId;
+use crate::io::Sink;
+use crate::{LoadedTexture, Texture};
 
 mod early;
 pub use early::EarlyWriter;

@@ -1,10 +1,4 @@
-//! Containers for the LEAN pair: DDS (DX10 header) and tiled, MIP-mapped OpenEXR.
-//!
-//! Both writers take a [`PackedChain`] and one of its two textures; both readers return the
-//! levels' raw bytes in the chain's format so round trips compare byte for byte.
-
-pub mod dds;
-pub mod exr;
+//! Which container a file is, which texture of the pair, and reading either back.
 
 use std::path::Path;
 
@@ -13,6 +7,7 @@ use lean_core::{Error, Result};
 
 use crate::bake_id::BakeId;
 use crate::digest::FileDigest;
+use crate::{dds, exr};
 
 /// Which texture of the pair.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -69,7 +64,7 @@ impl Container {
     pub fn check_format(self, format: StorageFormat) -> Result<()> {
         if self == Container::Exr && !format.is_float() {
             return Err(Error::Parameter(format!(
-                "EXR stores half or float channels; --format {} is a unorm format (use .dds, or rgba16f/rgba32f)",
+                "EXR stores half or float channels; format {} is a unorm format (use .dds, or rgba16f/rgba32f)",
                 format.name()
             )));
         }

@@ -3,7 +3,8 @@
 //! bake) is detected by any reader.
 //!
 //! The id is a function of what decides the output bytes: the input's SHA-256, the options
-//! that change the output ([`crate::bake::BakeOptions::output_record`]) and the generator's
+//! that change the output (a canonical text the baker makes: leanbake's
+//! `BakeOptions::output_record`) and the generator's
 //! version. Bakes stay deterministic byte for byte, and two bakes with the same id wrote the
 //! same bytes, so mixing their files is harmless. Where each container keeps it:
 //! docs/FORMATS.md ("Bake id").

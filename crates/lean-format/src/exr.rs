@@ -18,8 +18,8 @@ use half::f16;
 use lean_core::storage::{PackStats, PackedChain, Packer, StorageFormat};
 use lean_core::{Error, Result};
 
-use super::{LoadedTexture, Texture};
 use crate::bake_id::BakeId;
+use crate::{LoadedTexture, Texture};
 
 mod level_one;
 pub use level_one::{LevelOneStore, PackedLevelOne};

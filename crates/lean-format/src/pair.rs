@@ -9,9 +9,9 @@ use std::path::{Path, PathBuf};
 use lean_core::{Error, Result};
 use serde::Serialize;
 
+use crate::LoadedTexture;
 use crate::bake_id::BakeId;
 use crate::digest::FileDigest;
-use crate::formats::{self, LoadedTexture};
 use crate::sidecar::{self, Integrity, Sidecar};
 
 /// A pair read whole and found consistent.
@@ -118,7 +118,7 @@ pub fn verify(lean1: &Path) -> Result<Verified> {
     ] {
         check_id(
             path,
-            formats::read_bake_id(path)?,
+            crate::read_bake_id(path)?,
             &side_path,
             &integrity.bake_id,
         )?;
@@ -143,7 +143,7 @@ pub fn read(lean1: &Path) -> Result<Pair> {
         (lean1, &integrity.lean1),
         (lean2.as_path(), &integrity.lean2),
     ] {
-        let (texture, digest) = formats::read_texture_with_digest(path)?;
+        let (texture, digest) = crate::read_texture_with_digest(path)?;
         check_id(path, texture.bake_id, &side_path, &integrity.bake_id)?;
         check_digest(path, &digest, want, &side_path)?;
         let format = side.storage_format()?;

@@ -1,0 +1,80 @@
+//! Writing texture files as a bake does: buffered, in bands at their places from several
+//! threads, writeback started as it goes.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+
+/// Buffer of every staged file's writer.
+pub const WRITE_BUFFER: usize = 1 << 20;
+
+/// Where a streamed writer puts its bytes: a file being staged, or memory (tests).
+pub trait Sink: Write + Send {
+    /// Start writing what has been written so far back to disk, without waiting for it.
+    /// Renaming a new file over an old one makes ext4 flush the new file first (its
+    /// `auto_da_alloc` guard against empty files after a crash); started while the rest is
+    /// still being computed, that flush overlaps the work instead of following it.
+    fn start_writeback(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+impl Sink for Vec<u8> {}
+
+/// A file owned or borrowed (a borrowed one is shared with positional writers).
+impl<F: Write + Send + std::borrow::Borrow<File>> Sink for BufWriter<F> {
+    fn start_writeback(&mut self) -> std::io::Result<()> {
+        self.flush()?;
+        // Length 0: from the offset to the end of the file.
+        start_writeback(self.get_ref().borrow(), 0, 0)
+    }
+}
+
+/// Queue `len` bytes of `file` from `offset` for writeback without waiting (see
+/// [`Sink::start_writeback`]); a no-op where the OS has no such call.
+pub fn start_writeback(file: &File, offset: u64, len: u64) -> std::io::Result<()> {
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::fd::AsRawFd;
+        // SAFETY: a valid open descriptor; SYNC_FILE_RANGE_WRITE only queues writeback of the
+        // dirty pages in the range and does not wait.
+        let rc = unsafe {
+            libc::sync_file_range(
+                file.as_raw_fd(),
+                offset as libc::off64_t,
+                len as libc::off64_t,
+                libc::SYNC_FILE_RANGE_WRITE,
+            )
+        };
+        if rc != 0 {
+            return Err(std::io::Error::last_os_error());
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = (file, offset, len);
+    Ok(())
+}
+
+/// Write all of `buf` at `offset` in `file`, leaving its cursor alone: threads write their
+/// parts of one file side by side, in any order.
+pub fn write_all_at(file: &File, buf: &[u8], offset: u64) -> std::io::Result<()> {
+    #[cfg(unix)]
+    {
+        std::os::unix::fs::FileExt::write_all_at(file, buf, offset)
+    }
+    #[cfg(windows)]
+    {
+        let (mut buf, mut offset) = (buf, offset);
+        while !buf.is_empty() {
+            match std::os::windows::fs::FileExt::seek_write(file, buf, offset) {
+                Ok(0) => return Err(std::io::ErrorKind::WriteZero.into()),
+                Ok(n) => {
+                    buf = &buf[n..];
+                    offset += n as u64;
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(e),
+            }
+        }
+        Ok(())
+    }
+}

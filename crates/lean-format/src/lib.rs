@@ -1,0 +1,22 @@
+//! # lean-format
+//!
+//! The files of a LEAN bake, for the baker that writes them and every program that reads
+//! them: the texture containers ([`dds`], [`exr`], chosen by [`Container`]), the sidecar
+//! beside them ([`sidecar`]), the bake id that ties a pair together ([`bake_id`]), the
+//! digests the sidecar records ([`digest`]), and the check that a pair on disk is one bake's
+//! ([`pair`]). Both writers take a [`lean_core::storage::PackedChain`] (or stream from a
+//! [`lean_core::storage::Packer`]); both readers return the levels' raw bytes in the chain's
+//! format, so round trips compare byte for byte. Layouts and guarantees: docs/FORMATS.md.
+
+pub mod bake_id;
+mod container;
+pub mod dds;
+pub mod digest;
+pub mod exr;
+pub mod io;
+pub mod pair;
+pub mod sidecar;
+
+pub use container::{
+    Container, LoadedTexture, Texture, read_bake_id, read_texture, read_texture_with_digest,
+};
