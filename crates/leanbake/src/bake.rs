@@ -134,8 +134,9 @@ pub const DEFAULT_MEMORY_BUDGET: u64 = 4 << 30;
 /// An upper estimate of a bake's peak memory for an image of `dims` baked to `containers`:
 /// the decoded image, the MIP chain's stored levels (8 moments a texel; level 1 not at all
 /// where the pass hands it to a DDS writer, and packed where it hands it to an EXR pair), a
-/// height map's normals, and 64 MiB of buffers. Measured peaks stay below it
-/// (docs/BENCHMARKS.md).
+/// height map's normals, and 96 MiB of buffers and allocator slack (a 4096^2 DDS bake
+/// peaked at 141 MiB alone and 175 MiB beside the test suite). Measured peaks stay below it
+/// (docs/FORMATS.md).
 pub fn estimated_peak(
     dims: input::Dimensions,
     opts: &BakeOptions,
@@ -160,7 +161,7 @@ pub fn estimated_peak(
         (Container::Exr, Container::Exr) if early => 2 * opts.format.bytes_per_texel() as u64,
         _ => moment,
     };
-    bytes + texels / 4 * level_one + texels / 12 * moment + (64 << 20)
+    bytes + texels / 4 * level_one + texels / 12 * moment + (96 << 20)
 }
 
 /// The generator string of sidecars and bake ids.
