@@ -16,13 +16,56 @@ pub enum Error {
     Unsupported(String),
     /// The caller asked for something impossible (bad option combination).
     Parameter(String),
+    /// A parameter's value is out of its range: `message` says how, starting with the
+    /// value (`0 must be a positive number`). Front ends name the parameter their own way
+    /// (the CLI by its flag); [`Param::name`] is the API's name.
+    Invalid { param: Param, message: String },
     /// Reading or writing failed.
     Io(std::io::Error),
     /// An error with the file it concerns.
     WithPath { path: PathBuf, source: Box<Error> },
 }
 
+/// A parameter of the core's and the baker's options, as errors about its value name it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Param {
+    /// The unorm formats' slope scale `sc` (`storage::PackOptions::scale`).
+    Scale,
+    /// A height map's slope scale (`height::normals_from_height`).
+    HeightScale,
+    /// The smallest z a decoded normal keeps (`normal::DecodeOptions::z_min`).
+    ZMin,
+    /// The base specular power a bake adds as variance `1 / s`.
+    BasePower,
+    /// The variance added to `M.xx`, `M.yy` (`storage::PackOptions::base_variance`).
+    BaseVariance,
+    /// The storage format (`storage::StorageFormat`).
+    Format,
+}
+
+impl Param {
+    /// The name in the API (the options field's name).
+    pub fn name(self) -> &'static str {
+        match self {
+            Param::Scale => "scale",
+            Param::HeightScale => "height_scale",
+            Param::ZMin => "z_min",
+            Param::BasePower => "base_power",
+            Param::BaseVariance => "base_variance",
+            Param::Format => "format",
+        }
+    }
+}
+
 impl Error {
+    /// An out-of-range value of `param`; `message` starts with the value.
+    pub fn invalid(param: Param, message: impl Into<String>) -> Self {
+        Error::Invalid {
+            param,
+            message: message.into(),
+        }
+    }
+
     /// An input error with a stable code.
     pub fn input(code: &'static str, message: impl Into<String>) -> Self {
         Error::Input {
@@ -47,7 +90,7 @@ impl Error {
         match self {
             Error::Input { code, .. } => code,
             Error::Unsupported(_) => "unsupported",
-            Error::Parameter(_) => "parameter",
+            Error::Parameter(_) | Error::Invalid { .. } => "parameter",
             Error::Io(_) => "io",
             Error::WithPath { source, .. } => source.code(),
         }
@@ -58,8 +101,18 @@ impl Error {
         match self {
             Error::Input { message, .. } => message.clone(),
             Error::Unsupported(m) | Error::Parameter(m) => m.clone(),
+            Error::Invalid { param, message } => format!("{} {message}", param.name()),
             Error::Io(e) => e.to_string(),
             Error::WithPath { source, .. } => source.message(),
+        }
+    }
+
+    /// Whether the caller's parameters are at fault (a usage error, not the input's).
+    pub fn is_parameter(&self) -> bool {
+        match self {
+            Error::Parameter(_) | Error::Invalid { .. } => true,
+            Error::WithPath { source, .. } => source.is_parameter(),
+            _ => false,
         }
     }
 

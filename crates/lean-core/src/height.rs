@@ -4,19 +4,26 @@
 use glam::Vec3;
 use rayon::prelude::*;
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Param, Result};
 use crate::input::RawImage;
 use crate::mip::EdgeMode;
 use crate::normal::NormalMap;
 
+/// Refuse a slope scale that is not a positive number.
+pub fn check_scale(scale: f32) -> Result<()> {
+    if !(scale.is_finite() && scale > 0.0) {
+        return Err(Error::invalid(
+            Param::HeightScale,
+            format!("{scale} must be a positive number"),
+        ));
+    }
+    Ok(())
+}
+
 /// Convert a height map to normals. `scale` is the height, in texels, of a full-range step
 /// (height 0 to 1). Colour images use their mean of R, G, B as height.
 pub fn normals_from_height(raw: &RawImage, scale: f32, edge: EdgeMode) -> Result<NormalMap> {
-    if !(scale.is_finite() && scale > 0.0) {
-        return Err(Error::Parameter(format!(
-            "--height-scale {scale} must be a positive number"
-        )));
-    }
+    check_scale(scale)?;
     let (w, h) = (raw.width as usize, raw.height as usize);
     let grey_channels = if raw.has_color() { 3 } else { 1 };
     let heights: Vec<f32> = (0..w * h)

@@ -43,7 +43,7 @@ pub mod srgb;
 pub mod storage;
 pub mod validate;
 
-pub use error::{Error, Result};
+pub use error::{Error, Param, Result};
 
 /// Version of the texture layout written by this crate (recorded in every sidecar).
 pub const LAYOUT_VERSION: u32 = 1;

@@ -6,7 +6,7 @@ use glam::Vec3;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Param, Result};
 use crate::input::{RawImage, Samples};
 
 /// Default `z_min`: cos 85 deg. Slopes stay below tan 85 deg ~ 11.4, so second moments
@@ -60,6 +60,19 @@ pub struct DecodeOptions {
     pub float_encoding: FloatEncoding,
     /// `None`: RGB when the image has three colour channels, RG for a two-channel EXR.
     pub layout: Option<ChannelLayout>,
+}
+
+impl DecodeOptions {
+    /// Refuse values no decode can use: `z_min` outside (0, 1).
+    pub fn check(&self) -> Result<()> {
+        if !(self.z_min > 0.0 && self.z_min < 1.0) {
+            return Err(Error::invalid(
+                Param::ZMin,
+                format!("{} must be in (0, 1)", self.z_min),
+            ));
+        }
+        Ok(())
+    }
 }
 
 impl Default for DecodeOptions {
@@ -375,12 +388,7 @@ impl Sampler {
     /// Resolve `opts` for `raw` (only its header is read, but for float samples, whose
     /// encoding [`FloatEncoding::Auto`] decides from the data).
     pub(crate) fn new(raw: &RawImage, opts: &DecodeOptions) -> Result<Self> {
-        if !(opts.z_min > 0.0 && opts.z_min < 1.0) {
-            return Err(Error::Parameter(format!(
-                "z_min must be in (0, 1), got {}",
-                opts.z_min
-            )));
-        }
+        opts.check()?;
         let layout = match opts.layout {
             Some(l) => l,
             None if raw.channels == 2 && raw.info.container == "exr" => ChannelLayout::Rg,
@@ -389,7 +397,7 @@ impl Sampler {
         if !raw.has_color() && layout == ChannelLayout::Rgb {
             return Err(Error::input(
                 "height-map",
-                "greyscale image: this is a height map, not a normal map (use --from-height)",
+                "greyscale image: this is a height map, not a normal map (convert it with height::normals_from_height)",
             ));
         }
         let z_min = opts.z_min;

@@ -23,7 +23,7 @@ mod rgba16f;
 
 pub use early::{EarlyPacker, PackScratch};
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Param, Result};
 use crate::mip::{LeanChain, LevelRow, Precision};
 use crate::moments::{LeanTexel, moments_of};
 
@@ -123,39 +123,55 @@ impl StorageFormat {
         })
     }
 
+    /// Refuse a scale this format cannot take whatever the map: one that is not a positive
+    /// number, or any but 1 for a float format (what can be checked before the map is read).
+    pub fn check_scale(self, scale: Option<f32>) -> Result<()> {
+        match scale {
+            Some(s) if !(s.is_finite() && s > 0.0) => Err(Error::invalid(
+                Param::Scale,
+                format!("{s} must be a positive number"),
+            )),
+            Some(s) if self.is_float() && s != 1.0 => Err(Error::invalid(
+                Param::Scale,
+                format!(
+                    "{s}: {} stores moments unscaled (sc = 1); the scale applies to rgba16 and rgba8",
+                    self.name()
+                ),
+            )),
+            _ => Ok(()),
+        }
+    }
+
     /// The `sc` to pack a map whose largest `|B.x|` or `|B.y|` is `max_b` with: `scale` if
     /// given (refused when values would clip), else [`StorageFormat::auto_scale`]'s. Float
     /// formats take 1 and refuse second moments beyond their range.
     fn scale_for(self, max_b: f32, scale: Option<f32>, bv: f64) -> Result<f32> {
+        self.check_scale(scale)?;
         if self.is_float() {
-            if let Some(s) = scale.filter(|&s| s != 1.0) {
-                return Err(Error::Parameter(format!(
-                    "--scale {s}: float formats store moments unscaled (sc = 1); the scale applies to rgba16 and rgba8"
-                )));
-            }
             // Squaring is monotonic in f32, so this is the largest (n.x/n.z)^2 or (n.y/n.z)^2.
             let max_m = max_b.powi(2);
             let max_m = max_m as f64 + bv;
             if max_m > self.max_value() {
-                return Err(Error::Parameter(format!(
-                    "second moments reach {max_m:.4e}, beyond {}'s largest value {:.4e}: raise --z-min or use rgba32f",
-                    self.name(),
-                    self.max_value()
-                )));
+                return Err(Error::invalid(
+                    Param::Format,
+                    format!(
+                        "{0}: second moments reach {max_m:.4e}, beyond {0}'s largest value {1:.4e} (use rgba32f, or a larger z_min)",
+                        self.name(),
+                        self.max_value()
+                    ),
+                ));
             }
             return Ok(1.0);
         }
         let clip = clip_bound(max_b, bv);
         match scale {
             None => Ok(self.auto_scale_for(max_b, bv)),
-            Some(s) if !(s.is_finite() && s > 0.0) => Err(Error::Parameter(format!(
-                "--scale {s} must be a positive number"
-            ))),
             // The 1/64 floor of the auto scale is a default, not a limit: a nearly flat map
             // may be stored at a smaller scale the user chose.
-            Some(s) if s < clip => Err(Error::Parameter(format!(
-                "--scale {s} is below the largest slope {clip:.6} in the map: values would clip"
-            ))),
+            Some(s) if s < clip => Err(Error::invalid(
+                Param::Scale,
+                format!("{s} is below the largest slope {clip:.6} in the map: values would clip"),
+            )),
             Some(s) => Ok(s),
         }
     }
@@ -194,9 +210,10 @@ fn clip_bound(max_b: f32, bv: f64) -> f32 {
 fn check_base_variance(opts: &PackOptions) -> Result<f64> {
     let bv = opts.base_variance;
     if !(bv.is_finite() && bv >= 0.0) {
-        return Err(Error::Parameter(format!(
-            "base variance {bv} must be finite and non-negative"
-        )));
+        return Err(Error::invalid(
+            Param::BaseVariance,
+            format!("{bv} must be finite and non-negative"),
+        ));
     }
     Ok(bv)
 }

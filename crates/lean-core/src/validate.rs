@@ -28,7 +28,27 @@ pub enum Severity {
 pub struct Finding {
     pub code: &'static str,
     pub severity: Severity,
+    /// What was found (naming no front end's flags: see `remedy`).
     pub message: String,
+    /// The option that answers it, where one does; front ends say it their own way.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub remedy: Option<Remedy>,
+}
+
+/// The option that answers a finding.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Remedy {
+    /// Read the values as linear without the warning ([`CheckOptions::assume_linear`]).
+    AssumeLinear,
+    /// Decode the values through the sRGB curve first ([`crate::srgb::decode_curve`]).
+    DecodeSrgb,
+    /// Convert the map as a height map ([`crate::height::normals_from_height`]).
+    FromHeight,
+    /// Decode as Y-down ([`YConvention::YDown`]).
+    YDown,
+    /// Decode as Y-up ([`YConvention::YUp`]).
+    YUp,
 }
 
 impl Finding {
@@ -37,6 +57,14 @@ impl Finding {
             code,
             severity,
             message: message.into(),
+            remedy: None,
+        }
+    }
+
+    fn answered_by(self, remedy: Remedy) -> Self {
+        Self {
+            remedy: Some(remedy),
+            ..self
         }
     }
 }
@@ -69,19 +97,19 @@ pub fn check_raw(raw: &RawImage, opts: &CheckOptions) -> Vec<Finding> {
             "srgb-tagged",
             Severity::Warning,
             format!(
-                "the file is tagged as colour data ({tag}); its values are read as linear, as normal maps are data (pass --assume-linear to silence this)"
+                "the file is tagged as colour data ({tag}); its values are read as linear, as normal maps are data"
             ),
-        ));
+        ).answered_by(Remedy::AssumeLinear));
     }
     if let Some(e) = crate::srgb::evidence(raw).filter(crate::srgb::Evidence::srgb_encoded) {
         out.push(Finding::new(
             "srgb-encoded",
             Severity::Error,
             format!(
-                "the values were pushed through the sRGB curve: read as linear the normals are too long and tilted towards +x +y (a flat normal reads as (0.47, 0.47, 1); length error plus mean tilt {:.3}), decoded through the curve they are unit normals ({:.3}); re-export the map as linear data, or bake it with --decode-srgb",
+                "the values were pushed through the sRGB curve: read as linear the normals are too long and tilted towards +x +y (a flat normal reads as (0.47, 0.47, 1); length error plus mean tilt {:.3}), decoded through the curve they are unit normals ({:.3}); re-export the map as linear data",
                 e.as_linear, e.through_curve
             ),
-        ));
+        ).answered_by(Remedy::DecodeSrgb));
     }
     if raw.info.palette {
         out.push(Finding::new(
@@ -110,11 +138,14 @@ pub fn check_raw(raw: &RawImage, opts: &CheckOptions) -> Vec<Finding> {
             Severity::Error,
             "constant grey image: no normals can be decoded from it",
         )),
-        GreyKind::Varying => out.push(Finding::new(
-            "height-map",
-            Severity::Error,
-            "greyscale image: this looks like a height (bump) map, not a normal map; bake it with --from-height [--height-scale K]",
-        )),
+        GreyKind::Varying => out.push(
+            Finding::new(
+                "height-map",
+                Severity::Error,
+                "greyscale image: this looks like a height (bump) map, not a normal map",
+            )
+            .answered_by(Remedy::FromHeight),
+        ),
         GreyKind::NotGrey => {}
     }
     out
@@ -214,15 +245,15 @@ pub fn check_normals(
     if let Some(c) = y_test(chain)
         && c < Y_CORRELATION_THRESHOLD
     {
-        let advice = match opts.y {
-            YConvention::YUp => "it looks like a DirectX (Y-down) map: bake it with --y-down",
-            YConvention::YDown => "it looks like an OpenGL (Y-up) map: bake it without --y-down",
+        let (looks, remedy) = match opts.y {
+            YConvention::YUp => ("a DirectX (Y-down) map", Remedy::YDown),
+            YConvention::YDown => ("an OpenGL (Y-up) map", Remedy::YUp),
         };
         out.push(Finding::new(
             "y-convention",
             Severity::Warning,
-            format!("the slope field's curl test gives correlation {c:+.2} (an integrable map gives positive): {advice} (or its X channel is reversed)"),
-        ));
+            format!("the slope field's curl test gives correlation {c:+.2} (an integrable map gives positive): it looks like {looks} (or its X channel is reversed)"),
+        ).answered_by(remedy));
     }
     if let Some(s) = softness(chain, raw.info.bit_depth).filter(Softness::pre_softened) {
         out.push(Finding::new(

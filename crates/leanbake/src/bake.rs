@@ -3,12 +3,12 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use lean_core::Error;
 use lean_core::input;
 use lean_core::mip::{EdgeMode, LeanChain, PassSink, Precision};
 use lean_core::normal::{self, DecodeOptions};
 use lean_core::storage::{PackOptions, StorageFormat};
 use lean_core::validate::{self, CheckOptions, Finding, Severity};
+use lean_core::{Error, Param};
 use serde::Serialize;
 use sha2::{Digest, Sha256};
 
@@ -71,32 +71,19 @@ impl Default for BakeOptions {
 }
 
 impl BakeOptions {
-    /// The caller's mistakes, found before any input is read (the CLI exits 2 on them).
+    /// The caller's mistakes, found before any input is read (the CLI exits 2 on them):
+    /// the core's own checks of each value, and the base power.
     pub fn check(&self) -> Result<(), Error> {
-        let z = self.decode.z_min;
-        if !(z > 0.0 && z < 1.0) {
-            return Err(Error::Parameter(format!("--z-min {z} must be in (0, 1)")));
-        }
+        self.decode.check()?;
         if let Some(s) = self.base_power.filter(|s| !(s.is_finite() && *s > 0.0)) {
-            return Err(Error::Parameter(format!(
-                "--base-power {s} must be a positive number"
-            )));
+            return Err(Error::invalid(
+                Param::BasePower,
+                format!("{s} must be a positive number"),
+            ));
         }
-        if let Some(s) = self.scale.filter(|s| !(s.is_finite() && *s > 0.0)) {
-            return Err(Error::Parameter(format!(
-                "--scale {s} must be a positive number"
-            )));
-        }
-        if let Some(k) = self.from_height.filter(|k| !(k.is_finite() && *k > 0.0)) {
-            return Err(Error::Parameter(format!(
-                "--height-scale {k} must be a positive number"
-            )));
-        }
-        if self.format.is_float() && self.scale.is_some_and(|s| s != 1.0) {
-            return Err(Error::Parameter(format!(
-                "--scale applies to the unorm formats (rgba16, rgba8); {} stores moments unscaled",
-                self.format.name()
-            )));
+        self.format.check_scale(self.scale)?;
+        if let Some(k) = self.from_height {
+            lean_core::height::check_scale(k)?;
         }
         Ok(())
     }
@@ -412,7 +399,7 @@ fn fail_on_errors(
         let code = f.code;
         let message = if f.severity == Severity::Warning {
             format!(
-                "{} (a warning, refused because of --deny-warnings)",
+                "{} (a warning, refused because warnings are denied)",
                 f.message
             )
         } else {

@@ -1,8 +1,74 @@
-//! Command-line definition. Parsing only: `main.rs` dispatches.
+//! Command-line definition: the flags, and how errors about the library's parameters name
+//! them. Parsing only: `main.rs` dispatches.
 
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use lean_core::validate::{Finding, Remedy};
+use lean_core::{Error, Param};
+use leanbake::bake::BakeFailure;
+
+/// The flag that sets each parameter the library's errors name.
+pub fn flag(param: Param) -> &'static str {
+    match param {
+        Param::Scale => "--scale",
+        Param::HeightScale => "--height-scale",
+        Param::ZMin => "--z-min",
+        // The CLI's base variance is 1 / --base-power.
+        Param::BasePower | Param::BaseVariance => "--base-power",
+        Param::Format => "--format",
+    }
+}
+
+/// An error's message as the command line says it: a parameter named by its flag.
+pub fn message(e: &Error) -> String {
+    match e {
+        Error::Invalid { param, message } => format!("{} {message}", flag(*param)),
+        Error::WithPath { source, .. } => self::message(source),
+        other => other.message(),
+    }
+}
+
+/// What the command line says of a finding's remedy.
+pub fn remedy(r: Remedy) -> &'static str {
+    match r {
+        Remedy::AssumeLinear => "pass --assume-linear to silence this",
+        Remedy::DecodeSrgb => "or bake it with --decode-srgb",
+        Remedy::FromHeight => "bake it with --from-height [--height-scale K]",
+        Remedy::YDown => "bake it with --y-down",
+        Remedy::YUp => "bake it without --y-down",
+    }
+}
+
+/// A finding's message as the command line says it: with its remedy's flags.
+pub fn finding(f: &Finding) -> String {
+    match f.remedy {
+        Some(r) => format!("{}; {}", f.message, remedy(r)),
+        None => f.message.clone(),
+    }
+}
+
+/// A failed bake's message as the command line says it: [`message`], with the remedy of
+/// the finding that stopped it.
+pub fn failure(f: &BakeFailure) -> String {
+    let remedy = f
+        .findings
+        .iter()
+        .find(|x| x.code == f.error.code())
+        .and_then(|x| x.remedy);
+    match remedy {
+        Some(r) => format!("{}; {}", message(&f.error), self::remedy(r)),
+        None => message(&f.error),
+    }
+}
+
+/// [`message`] after the file the error concerns, if known.
+pub fn describe(e: &Error) -> String {
+    match e.path() {
+        Some(p) => format!("{}: {}", p.display(), message(e)),
+        None => message(e),
+    }
+}
 
 const EXAMPLES: &str = "\
 Examples:

@@ -23,14 +23,17 @@ fn main() -> ExitCode {
     match run::run(cli) {
         Ok(code) => ExitCode::from(code),
         Err(e) => {
-            eprintln!("error[{}]: {e}", e.code());
-            let code = if matches!(e, lean_core::Error::Parameter(_)) {
+            eprintln!("error[{}]: {}", e.code(), cli::describe(&e));
+            let code = if matches!(
+                e,
+                lean_core::Error::Parameter(_) | lean_core::Error::Invalid { .. }
+            ) {
                 2
             } else {
                 1
             };
             if json {
-                print_json_error(e.code(), &e.to_string(), code);
+                print_json_error(e.code(), &cli::describe(&e), code);
             }
             ExitCode::from(code)
         }

@@ -15,7 +15,8 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::cli::{
-    AnalyzeArgs, BakeArgs, Cli, Command, Ext, Format, InputArgs, PrecisionArg, VerifyArgs, Wrap,
+    self, AnalyzeArgs, BakeArgs, Cli, Command, Ext, Format, InputArgs, PrecisionArg, VerifyArgs,
+    Wrap,
 };
 use lean_format::pair;
 
@@ -354,7 +355,7 @@ fn run_batch(jobs: &[Job], opts: &BakeOptions, args: &BakeArgs) -> u8 {
                     report: None,
                     error: Some(ErrorEntry {
                         code: f.error.code(),
-                        message: f.error.message(),
+                        message: cli::failure(f),
                     }),
                     findings: &f.findings,
                 },
@@ -395,7 +396,12 @@ pub fn print_result(input: &Path, r: &std::result::Result<BakeReport, BakeFailur
             Severity::Warning => "warning",
             Severity::Error => continue, // printed once below as the failure
         };
-        eprintln!("{label}[{}]: {}: {}", f.code, input.display(), f.message);
+        eprintln!(
+            "{label}[{}]: {}: {}",
+            f.code,
+            input.display(),
+            cli::finding(f)
+        );
     }
     match r {
         Ok(rep) if rep.skipped && !quiet => eprintln!(
@@ -420,10 +426,8 @@ pub fn print_result(input: &Path, r: &std::result::Result<BakeReport, BakeFailur
         ),
         Ok(_) => {}
         Err(f) => {
-            let shown = match f.error.path() {
-                Some(_) => f.error.to_string(),
-                None => format!("{}: {}", input.display(), f.error),
-            };
+            let file = f.error.path().unwrap_or(input);
+            let shown = format!("{}: {}", file.display(), cli::failure(f));
             eprintln!("error[{}]: {shown}", f.error.code());
         }
     }
@@ -514,7 +518,7 @@ fn analyze(a: AnalyzeArgs) -> Result<u8> {
                     "version": env!("CARGO_PKG_VERSION"),
                     "ok": false,
                     "input": a.input,
-                    "error": {"code": f.error.code(), "message": f.error.message()},
+                    "error": {"code": f.error.code(), "message": cli::failure(&f)},
                     "findings": f.findings,
                 });
                 println!(

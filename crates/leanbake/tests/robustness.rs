@@ -334,6 +334,15 @@ fn usage_errors_exit_2_and_say_so_in_json() {
         let t = Instant::now();
         let out = bake(&water, &l1, &l2, extra);
         assert_eq!(out.code, 2, "{extra:?}: {}", out.stderr);
+        // The message names the flag at fault (the library names its parameter; the CLI
+        // says the flag).
+        let flag = extra
+            .iter()
+            .rev()
+            .find(|a| a.starts_with("--"))
+            .map(|a| a.split('=').next().unwrap())
+            .unwrap();
+        assert!(out.stderr.contains(flag), "{extra:?}: {}", out.stderr);
         assert!(
             t.elapsed() < Duration::from_secs(2),
             "{extra:?} took {:?}",
@@ -351,6 +360,11 @@ fn usage_errors_exit_2_and_say_so_in_json() {
         args.extend(extra.iter().map(|s| os(s)));
         let out = leanbake(&args);
         assert_eq!(out.code, 2, "analyze {extra:?}: {}", out.stderr);
+        assert!(
+            out.stderr.contains(extra[0]),
+            "analyze {extra:?}: {}",
+            out.stderr
+        );
     }
     // --json: a JSON error object on stdout, the exit code unchanged.
     for args in [

@@ -449,3 +449,60 @@ fn the_real_upscaled_map_is_flagged_and_its_source_is_not() {
     assert!(!source.pre_softened(), "source {source:?}");
     assert!(upscaled.pre_softened(), "upscaled {upscaled:?}");
 }
+
+/// The library's findings name the option that answers them (`remedy` in `--json`); the
+/// command line says it with its flags, on the finding and on the error it stops a bake with.
+#[test]
+fn remedies_are_said_with_flags_on_the_command_line_and_named_in_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a.dds"), dir.path().join("b.dds"));
+    let bake = |input: &Path, extra: &[&str]| {
+        let mut args: Vec<&std::ffi::OsStr> = vec![
+            input.as_os_str(),
+            "-o".as_ref(),
+            a.as_os_str(),
+            b.as_os_str(),
+        ];
+        args.extend(extra.iter().map(std::ffi::OsStr::new));
+        leanbake(&args)
+    };
+    let dx = shared("normal_maps/r_normal_map_reversed_y.png");
+    let out = bake(&dx, &["--assume-linear"]);
+    assert!(
+        out.stderr.contains("warning[y-convention]")
+            && out.stderr.contains("; bake it with --y-down"),
+        "{}",
+        out.stderr
+    );
+    let out = bake(&dx, &["--assume-linear", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&out.stdout).unwrap();
+    let y = v["files"][0]["findings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|f| f["code"] == "y-convention")
+        .unwrap()
+        .clone();
+    assert_eq!(y["remedy"], "y-down");
+    assert!(!y["message"].as_str().unwrap().contains("--"), "{y}");
+    let gl = shared("normal_maps/r_normal_map.png");
+    let out = bake(&gl, &["--assume-linear", "--y-down"]);
+    assert!(
+        out.stderr.contains("; bake it without --y-down"),
+        "{}",
+        out.stderr
+    );
+    // An error finding: the failure's message carries the remedy too.
+    let grey = dir.path().join("bump.png");
+    image::GrayImage::from_fn(32, 32, |x, y| image::Luma([((x * 7 + y * 3) % 256) as u8]))
+        .save(&grey)
+        .unwrap();
+    let out = bake(&grey, &[]);
+    assert_eq!(out.code, 1, "{}", out.stderr);
+    assert!(
+        out.stderr.contains("error[height-map]")
+            && out.stderr.contains("bake it with --from-height"),
+        "{}",
+        out.stderr
+    );
+}
