@@ -36,6 +36,7 @@ pub mod height;
 pub mod input;
 pub mod mip;
 pub mod moments;
+pub mod names;
 pub mod normal;
 pub mod profile;
 pub mod screen;

@@ -15,7 +15,6 @@
 //! conversion and analysis stencils.
 
 use rayon::prelude::*;
-use serde::Serialize;
 
 use crate::error::Result;
 use crate::input::{RawImage, Samples};
@@ -28,8 +27,7 @@ pub use level_one::{CurlSums, LevelOneRows, LevelZeroRows, PassSink};
 use level_one::{FirstPass, LevelSummary, first_pass};
 
 /// What lies beyond a texture's edge.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum EdgeMode {
     /// Tiling texture (the default).
     #[default]
@@ -38,14 +36,17 @@ pub enum EdgeMode {
     Clamp,
 }
 
+crate::named!(EdgeMode, "edge mode", [EdgeMode::Wrap => "wrap", EdgeMode::Clamp => "clamp"]);
+
 /// Precision the chain is filtered and held in.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Precision {
     #[default]
     F32,
     F64,
 }
+
+crate::named!(Precision, "precision", [Precision::F32 => "f32", Precision::F64 => "f64"]);
 
 /// GPU MIP size rule: `max(1, floor(size / 2^level))`.
 pub fn level_size(size: u32, level: u32) -> u32 {

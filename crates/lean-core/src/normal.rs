@@ -18,8 +18,7 @@ pub const DEFAULT_Z_MIN: f32 = 0.087_155_74;
 pub const UNIT_TOLERANCE: f32 = 0.05;
 
 /// Y convention of the input's green channel.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum YConvention {
     /// OpenGL / glTF: green = +Y (the default, and what the outputs use).
     #[default]
@@ -27,6 +26,8 @@ pub enum YConvention {
     /// DirectX: green = -Y; converted by negating y on decode.
     YDown,
 }
+
+crate::named!(YConvention, "Y convention", [YConvention::YUp => "y-up", YConvention::YDown => "y-down"]);
 
 /// How float (EXR) samples encode a normal.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

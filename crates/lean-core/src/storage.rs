@@ -14,9 +14,9 @@
 //! stored chain shows against the float chain bounds the usable base specular power:
 //! `s_max = 1 / error`.
 
+use crate::names::Named;
 use half::f16;
 use rayon::prelude::*;
-use serde::Serialize;
 
 mod early;
 mod rgba16f;
@@ -31,8 +31,7 @@ use crate::moments::{LeanTexel, moments_of};
 pub const MAX_REPORTED_POWER: f64 = 1.0e6;
 
 /// GPU texel format of both LEAN textures.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default, Hash)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
 pub enum StorageFormat {
     /// Four half floats (the default: exact moments for slopes up to ~250, s in the thousands).
     #[default]
@@ -45,6 +44,13 @@ pub enum StorageFormat {
     Rgba8Unorm,
 }
 
+crate::named!(StorageFormat, "storage format", [
+    StorageFormat::Rgba16F => "rgba16f",
+    StorageFormat::Rgba32F => "rgba32f",
+    StorageFormat::Rgba16Unorm => "rgba16",
+    StorageFormat::Rgba8Unorm => "rgba8",
+]);
+
 impl StorageFormat {
     /// All formats, widest first.
     pub const ALL: [StorageFormat; 4] = [
@@ -53,21 +59,6 @@ impl StorageFormat {
         StorageFormat::Rgba16Unorm,
         StorageFormat::Rgba8Unorm,
     ];
-
-    /// Name used on the command line and in sidecars.
-    pub fn name(self) -> &'static str {
-        match self {
-            StorageFormat::Rgba16F => "rgba16f",
-            StorageFormat::Rgba32F => "rgba32f",
-            StorageFormat::Rgba16Unorm => "rgba16",
-            StorageFormat::Rgba8Unorm => "rgba8",
-        }
-    }
-
-    /// Parse a [`StorageFormat::name`].
-    pub fn from_name(s: &str) -> Option<Self> {
-        Self::ALL.into_iter().find(|f| f.name() == s)
-    }
 
     /// Bytes per texel of one texture.
     pub fn bytes_per_texel(self) -> usize {

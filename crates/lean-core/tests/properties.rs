@@ -7,6 +7,7 @@ use lean_core::mip::{
     EdgeMode, LeanChain, LevelOneRows, LevelRow, LevelZeroRows, PassSink, Precision, level_count,
     level_size,
 };
+use lean_core::names::Named;
 use lean_core::normal::{DEFAULT_Z_MIN, DecodeOptions, NormalMap, decode_normals};
 use lean_core::storage::{PackOptions, PackScratch, StorageFormat};
 use proptest::prelude::*;

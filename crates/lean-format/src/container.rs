@@ -1,5 +1,6 @@
 //! Which container a file is, which texture of the pair, and reading either back.
 
+use lean_core::names::Named;
 use std::path::Path;
 
 use lean_core::storage::{PackedChain, StorageFormat};
@@ -35,29 +36,25 @@ pub enum Container {
     Exr,
 }
 
+lean_core::named!(Container, "container", [Container::Dds => "dds", Container::Exr => "exr"]);
+
 impl Container {
     /// From a path's extension (case-insensitive).
     pub fn from_path(path: &Path) -> Result<Self> {
-        match path
-            .extension()
+        path.extension()
             .and_then(|e| e.to_str())
-            .map(|e| e.to_ascii_lowercase())
-        {
-            Some(e) if e == "dds" => Ok(Container::Dds),
-            Some(e) if e == "exr" => Ok(Container::Exr),
-            _ => Err(Error::Parameter(format!(
-                "{}: output extension must be .dds or .exr",
-                path.display()
-            ))),
-        }
+            .and_then(|e| Self::from_name(&e.to_ascii_lowercase()))
+            .ok_or_else(|| {
+                Error::Parameter(format!(
+                    "{}: output extension must be .dds or .exr",
+                    path.display()
+                ))
+            })
     }
 
-    /// Extension without the dot.
+    /// Extension without the dot (its name).
     pub fn extension(self) -> &'static str {
-        match self {
-            Container::Dds => "dds",
-            Container::Exr => "exr",
-        }
+        self.name()
     }
 
     /// Refuse format/container pairs that cannot hold the data exactly.

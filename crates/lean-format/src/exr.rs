@@ -2,6 +2,7 @@
 //! half (rgba16f) or float (rgba32f), ZIP compression (lossless). Scanline files cannot hold
 //! MIP levels (the exr crate panics on them), hence tiles.
 
+use lean_core::names::Named;
 use std::io::{Cursor, Seek, Write};
 use std::path::Path;
 

@@ -4,6 +4,7 @@
 //! the bake id in every file and the digests in the sidecar make that state detectable, and
 //! every reader here refuses it (docs/FORMATS.md states the guarantee).
 
+use lean_core::names::Named;
 use std::path::{Path, PathBuf};
 
 use lean_core::{Error, Result};
@@ -146,7 +147,7 @@ pub fn read(lean1: &Path) -> Result<Pair> {
         let (texture, digest) = crate::read_texture_with_digest(path)?;
         check_id(path, texture.bake_id, &side_path, &integrity.bake_id)?;
         check_digest(path, &digest, want, &side_path)?;
-        let format = side.storage_format()?;
+        let format = side.format;
         let top = &texture.levels[0];
         if texture.format != format
             || (top.0, top.1) != (side.width, side.height)
@@ -161,7 +162,7 @@ pub fn read(lean1: &Path) -> Result<Pair> {
                     top.0,
                     top.1,
                     texture.levels.len(),
-                    side.format,
+                    side.format.name(),
                     side.width,
                     side.height,
                     side.levels

@@ -19,18 +19,18 @@ pub struct Sidecar {
     pub layout_version: u32,
     /// `leanbake <version>`.
     pub generator: String,
-    /// Storage format name (`rgba16f`, `rgba32f`, `rgba16`, `rgba8`).
-    pub format: String,
+    /// Storage format (`rgba16f`, `rgba32f`, `rgba16`, `rgba8`).
+    pub format: StorageFormat,
     /// The thesis packing's `sc` (1 for float formats).
     pub scale: f32,
-    /// Y convention of the *input*; the textures are always Y-up.
-    pub input_y_convention: String,
+    /// Y convention of the *input* (`y-up`, `y-down`); the textures are always Y-up.
+    pub input_y_convention: YConvention,
     /// Base variance added to `M.xx`, `M.yy` at bake time; `null` for pure moments.
     pub base_variance_baked: Option<f64>,
     /// The `--base-power` it came from, if any.
     pub base_power_baked: Option<f64>,
     /// `wrap` or `clamp`: the sampler address mode the textures were made for.
-    pub wrap: String,
+    pub wrap: EdgeMode,
     pub z_min: f32,
     pub width: u32,
     pub height: u32,
@@ -104,21 +104,6 @@ pub fn path_for(lean1: &Path) -> PathBuf {
 }
 
 impl Sidecar {
-    /// The storage format, parsed.
-    pub fn storage_format(&self) -> Result<StorageFormat> {
-        StorageFormat::from_name(&self.format)
-            .ok_or_else(|| Error::input("bad-sidecar", format!("unknown format '{}'", self.format)))
-    }
-
-    /// The edge mode, parsed.
-    pub fn edge_mode(&self) -> EdgeMode {
-        if self.wrap == "clamp" {
-            EdgeMode::Clamp
-        } else {
-            EdgeMode::Wrap
-        }
-    }
-
     /// Read and check a sidecar.
     pub fn read(path: &Path) -> Result<Self> {
         let text = std::fs::read_to_string(path).map_err(|e| {
@@ -139,23 +124,6 @@ impl Sidecar {
             )
             .with_path(path));
         }
-        s.storage_format().map_err(|e| e.with_path(path))?;
         Ok(s)
-    }
-}
-
-/// Name of a Y convention as written in sidecars.
-pub fn y_name(y: YConvention) -> &'static str {
-    match y {
-        YConvention::YUp => "y-up",
-        YConvention::YDown => "y-down",
-    }
-}
-
-/// Name of an edge mode as written in sidecars.
-pub fn edge_name(e: EdgeMode) -> &'static str {
-    match e {
-        EdgeMode::Wrap => "wrap",
-        EdgeMode::Clamp => "clamp",
     }
 }

@@ -40,7 +40,7 @@ impl Material {
             t2,
             side.scale,
             side.base_variance_baked.unwrap_or(0.0),
-            side.edge_mode(),
+            side.wrap,
             &color,
         ))
     }

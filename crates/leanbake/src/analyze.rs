@@ -1,6 +1,7 @@
 //! `leanbake analyze`: each filtering method's error against the ground-truth mixture, level by
 //! level, with its cost beside it ("speed against error"), and a format recommendation.
 
+use lean_core::names::Named;
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Instant;

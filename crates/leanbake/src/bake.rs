@@ -1,5 +1,6 @@
 //! The bake pipeline: read, validate, decode, filter, pack, write (atomically), report.
 
+use lean_core::names::Named;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -98,11 +99,11 @@ impl BakeOptions {
             "scale": self.scale,
             "base_power": self.base_power,
             "from_height": self.from_height,
-            "y": sidecar::y_name(d.y),
+            "y": d.y.name(),
             "z_min": d.z_min,
             "float_encoding": format!("{:?}", d.float_encoding),
             "layout": format!("{:?}", d.layout),
-            "edge": sidecar::edge_name(self.edge),
+            "edge": self.edge.name(),
             "decode_srgb": self.decode_srgb,
         })
         .to_string()
@@ -246,7 +247,7 @@ pub struct BakeReport {
     pub width: u32,
     pub height: u32,
     pub levels: u32,
-    pub format: &'static str,
+    pub format: StorageFormat,
     pub scale: f32,
     pub max_supported_power: f64,
     pub max_covariance_error: f64,
@@ -601,12 +602,12 @@ pub fn bake_file(
     let sidecar = Sidecar {
         layout_version: lean_core::LAYOUT_VERSION,
         generator: generator(),
-        format: opts.format.name().into(),
+        format: opts.format,
         scale: packer.scale(),
-        input_y_convention: sidecar::y_name(opts.decode.y).into(),
+        input_y_convention: opts.decode.y,
         base_variance_baked: base_variance,
         base_power_baked: opts.base_power,
-        wrap: sidecar::edge_name(opts.edge).into(),
+        wrap: opts.edge,
         z_min: opts.decode.z_min,
         width,
         height,
@@ -647,7 +648,7 @@ pub fn bake_file(
         width,
         height,
         levels,
-        format: opts.format.name(),
+        format: opts.format,
         scale: packer.scale(),
         max_supported_power: stats.max_power(),
         max_covariance_error: stats.max_cov_error,
@@ -669,7 +670,6 @@ fn up_to_date(out: &Outputs, id: &BakeId) -> Option<Sidecar> {
 impl BakeReport {
     /// The report of a bake skipped because its outputs are up to date (from their sidecar).
     fn skipped(input: &Path, out: &Outputs, side: &Sidecar, total_ms: f64) -> Self {
-        let format = side.storage_format().map_or("unknown", |f| f.name());
         Self {
             input: input.to_path_buf(),
             lean1: out.lean1.clone(),
@@ -684,7 +684,7 @@ impl BakeReport {
             width: side.width,
             height: side.height,
             levels: side.levels,
-            format,
+            format: side.format,
             scale: side.scale,
             max_supported_power: side.max_supported_power,
             max_covariance_error: side.max_covariance_error,

@@ -3,9 +3,34 @@
 
 use std::path::PathBuf;
 
-use clap::{Args, Parser, Subcommand, ValueEnum};
+use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+use clap::{Args, Parser, Subcommand};
+use lean_core::mip::{EdgeMode, Precision};
+use lean_core::names::Named;
+use lean_core::storage::StorageFormat;
 use lean_core::validate::{Finding, Remedy};
 use lean_core::{Error, Param};
+use lean_format::Container;
+
+/// A flag's values from the enum's one name table (`lean_core::names`), with extra
+/// spellings the command line also accepts (`aliases`: kept for scripts written before).
+fn named<T: Named + Clone + Send + Sync>(
+    aliases: &'static [(&'static str, T)],
+) -> impl TypedValueParser<Value = T> {
+    let values = T::NAMES.iter().map(move |&(v, n)| {
+        let extra = aliases
+            .iter()
+            .filter(move |(_, a)| *a == v)
+            .map(|(s, _)| *s);
+        PossibleValue::new(n).aliases(extra)
+    });
+    // The parser hands back the spelling it matched: an alias is looked up here.
+    PossibleValuesParser::new(values).map(move |n| {
+        T::from_name(&n)
+            .or_else(|| aliases.iter().find(|(a, _)| *a == n).map(|&(_, v)| v))
+            .expect("a name of the table or an alias")
+    })
+}
 use leanbake::bake::BakeFailure;
 
 /// The flag that sets each parameter the library's errors name.
@@ -173,8 +198,8 @@ pub struct InputArgs {
     )]
     pub height_scale: f32,
     /// Edge behaviour of the texture (recorded for the sampler; used by --from-height).
-    #[arg(long, value_enum, default_value_t = Wrap::Repeat)]
-    pub wrap: Wrap,
+    #[arg(long, value_parser = named::<EdgeMode>(&[("repeat", EdgeMode::Wrap)]), default_value = "wrap")]
+    pub wrap: EdgeMode,
 }
 
 /// Baking (the default command).
@@ -191,11 +216,11 @@ pub struct BakeArgs {
     #[arg(long, value_name = "DIR")]
     pub out_dir: Option<PathBuf>,
     /// Container for --out-dir (default dds).
-    #[arg(long, value_enum, requires = "out_dir")]
-    pub ext: Option<Ext>,
+    #[arg(long, value_parser = named::<Container>(&[]), requires = "out_dir")]
+    pub ext: Option<Container>,
     /// Storage format of both textures.
-    #[arg(long, value_enum, default_value_t = Format::Rgba16f)]
-    pub format: Format,
+    #[arg(long, value_parser = named::<StorageFormat>(&[]), default_value = "rgba16f")]
+    pub format: StorageFormat,
     /// Unorm packing scale sc (default: the largest slope in the map).
     #[arg(long, value_name = "X", allow_negative_numbers = true)]
     pub scale: Option<f32>,
@@ -203,8 +228,8 @@ pub struct BakeArgs {
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub base_power: Option<f64>,
     /// Precision the MIP chain is filtered in.
-    #[arg(long, value_enum, default_value_t = PrecisionArg::F32)]
-    pub precision: PrecisionArg,
+    #[arg(long, value_parser = named::<Precision>(&[]), default_value = "f32")]
+    pub precision: Precision,
     /// Refuse (and write nothing for) inputs with warnings.
     #[arg(long)]
     pub deny_warnings: bool,
@@ -240,30 +265,4 @@ pub struct BakeArgs {
     pub pattern: Option<String>,
     #[command(flatten)]
     pub input: InputArgs,
-}
-
-#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
-pub enum Ext {
-    Dds,
-    Exr,
-}
-
-#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
-pub enum Format {
-    Rgba16f,
-    Rgba32f,
-    Rgba16,
-    Rgba8,
-}
-
-#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
-pub enum Wrap {
-    Repeat,
-    Clamp,
-}
-
-#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
-pub enum PrecisionArg {
-    F32,
-    F64,
 }

@@ -1,11 +1,10 @@
 //! Dispatch: turn parsed arguments into bake options and jobs, run them, print the results.
 
+use lean_core::names::Named;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
-use lean_core::mip::{EdgeMode, Precision};
 use lean_core::normal::{DecodeOptions, YConvention};
-use lean_core::storage::StorageFormat;
 use lean_core::validate::{Finding, Severity};
 use lean_core::{Error, Result};
 use lean_format::Container;
@@ -14,10 +13,7 @@ use leanbake::watch::{self, Job, WatchTarget};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::cli::{
-    self, AnalyzeArgs, BakeArgs, Cli, Command, Ext, Format, InputArgs, PrecisionArg, VerifyArgs,
-    Wrap,
-};
+use crate::cli::{self, AnalyzeArgs, BakeArgs, Cli, Command, InputArgs, VerifyArgs};
 use lean_format::pair;
 
 /// The most worker threads `--threads` takes.
@@ -150,21 +146,8 @@ fn input_options(a: &InputArgs) -> DecodeOptions {
     }
 }
 
-fn edge(a: &InputArgs) -> EdgeMode {
-    match a.wrap {
-        Wrap::Repeat => EdgeMode::Wrap,
-        Wrap::Clamp => EdgeMode::Clamp,
-    }
-}
-
 fn bake_options(args: &BakeArgs) -> Result<BakeOptions> {
     let decode = input_options(&args.input);
-    let format = match args.format {
-        Format::Rgba16f => StorageFormat::Rgba16F,
-        Format::Rgba32f => StorageFormat::Rgba32F,
-        Format::Rgba16 => StorageFormat::Rgba16Unorm,
-        Format::Rgba8 => StorageFormat::Rgba8Unorm,
-    };
     let opts = BakeOptions {
         decode,
         on_wait: Some(announce_wait),
@@ -178,12 +161,9 @@ fn bake_options(args: &BakeArgs) -> Result<BakeOptions> {
             }
         },
         skip_unchanged: args.skip_unchanged,
-        edge: edge(&args.input),
-        format,
-        precision: match args.precision {
-            PrecisionArg::F32 => Precision::F32,
-            PrecisionArg::F64 => Precision::F64,
-        },
+        edge: args.input.wrap,
+        format: args.format,
+        precision: args.precision,
         scale: args.scale,
         base_power: args.base_power,
         from_height: args.input.from_height.then_some(args.input.height_scale),
@@ -221,13 +201,6 @@ fn check_outputs(jobs: &[Job], opts: &BakeOptions) -> Result<()> {
     Ok(())
 }
 
-fn container(ext: Ext) -> Container {
-    match ext {
-        Ext::Dds => Container::Dds,
-        Ext::Exr => Container::Exr,
-    }
-}
-
 fn jobs(args: &BakeArgs) -> Result<Vec<Job>> {
     if args.ext.is_some() && args.output.is_some() {
         return Err(Error::Parameter(
@@ -254,7 +227,7 @@ fn jobs(args: &BakeArgs) -> Result<Vec<Job>> {
             if !dir.is_dir() {
                 std::fs::create_dir_all(dir).map_err(|e| Error::Io(e).with_path(dir))?;
             }
-            let c = container(args.ext.unwrap_or(Ext::Dds));
+            let c = args.ext.unwrap_or(Container::Dds);
             let jobs: Vec<Job> = args
                 .inputs
                 .iter()
@@ -419,7 +392,7 @@ pub fn print_result(input: &Path, r: &std::result::Result<BakeReport, BakeFailur
             rep.width,
             rep.height,
             rep.levels,
-            rep.format,
+            rep.format.name(),
             rep.scale,
             rep.max_supported_power,
             rep.timings.total_ms
@@ -456,7 +429,7 @@ fn watch_mode(args: &BakeArgs, opts: BakeOptions) -> Result<u8> {
         WatchTarget::Folder {
             dir: input.clone(),
             out_dir,
-            container: container(args.ext.unwrap_or(Ext::Dds)),
+            container: args.ext.unwrap_or(Container::Dds),
             pattern,
             recursive: args.recursive,
         }
@@ -481,7 +454,7 @@ fn analyze(a: AnalyzeArgs) -> Result<u8> {
     }
     let opts = BakeOptions {
         decode: input_options(&a.input_args),
-        edge: edge(&a.input_args),
+        edge: a.input_args.wrap,
         from_height: a
             .input_args
             .from_height

@@ -31,7 +31,16 @@ fn bakes_a_real_map_to_a_dds_pair_with_full_chains_and_sidecar() {
     }
     let side = Sidecar::read(&l1.with_file_name("lean1.dds.json")).unwrap();
     assert_eq!((side.width, side.height, side.levels), (512, 512, 10));
-    assert_eq!(side.format, "rgba16f");
+    assert_eq!(side.format, StorageFormat::Rgba16F);
+    // The names as written (FORMATS.md's spelling, read without the project's types).
+    let raw: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(l1.with_file_name("lean1.dds.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(
+        (&raw["format"], &raw["wrap"], &raw["input_y_convention"]),
+        (&"rgba16f".into(), &"wrap".into(), &"y-up".into())
+    );
     assert_eq!(side.lean2, "lean2.dds");
     assert_eq!(side.input.sha256.len(), 64);
     assert!(side.base_variance_baked.is_none());
@@ -392,4 +401,65 @@ fn moments_beyond_half_are_refused_after_level_zero_was_written_and_nothing_is_l
     // rgba32f holds it.
     assert_eq!(args(&["--format", "rgba32f"]).code, 0);
     assert_ne!(std::fs::read(&l1).unwrap(), b"previous lean1");
+}
+
+/// Each option enum has one spelling (`lean_core::names`): the flag takes it (and `repeat`,
+/// the old spelling of `--wrap wrap`), the sidecar writes it, and a sidecar with a name
+/// outside the table is refused instead of being read as a default.
+#[test]
+fn option_names_are_one_table_from_flag_to_sidecar() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = shared("normal_maps/water_normals.png");
+    let (l1, l2) = (dir.path().join("a.dds"), dir.path().join("b.dds"));
+    let side = l1.with_file_name("a.dds.json");
+    let bake = |extra: &[&str]| {
+        let mut v: Vec<&std::ffi::OsStr> = vec![
+            input.as_os_str(),
+            "-o".as_ref(),
+            l1.as_os_str(),
+            l2.as_os_str(),
+            "-q".as_ref(),
+            "--assume-linear".as_ref(),
+        ];
+        v.extend(extra.iter().map(std::ffi::OsStr::new));
+        leanbake(&v)
+    };
+    let field = |name: &str| {
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&side).unwrap()).unwrap();
+        v[name].as_str().unwrap().to_string()
+    };
+    for (flag, want) in [("repeat", "wrap"), ("wrap", "wrap"), ("clamp", "clamp")] {
+        let out = bake(&["--wrap", flag]);
+        assert_eq!(out.code, 0, "{}", out.stderr);
+        assert_eq!(field("wrap"), want, "--wrap {flag}");
+    }
+    for (format, want) in [
+        ("rgba8", "rgba8"),
+        ("rgba16", "rgba16"),
+        ("rgba32f", "rgba32f"),
+    ] {
+        assert_eq!(bake(&["--format", format]).code, 0);
+        assert_eq!(field("format"), want);
+    }
+    let out = bake(&["--format", "rgba9"]);
+    assert_eq!(out.code, 2);
+    assert!(
+        out.stderr.contains("rgba16f, rgba32f, rgba16, rgba8"),
+        "{}",
+        out.stderr
+    );
+    // An edge mode no table holds: refused as a bad sidecar (it used to read as wrap).
+    let text = std::fs::read_to_string(&side)
+        .unwrap()
+        .replace("\"wrap\": \"clamp\"", "\"wrap\": \"mirror\"")
+        .replace("\"wrap\": \"wrap\"", "\"wrap\": \"mirror\"");
+    std::fs::write(&side, text).unwrap();
+    let out = leanbake(&["verify".as_ref(), l1.as_os_str()]);
+    assert_eq!(out.code, 1, "{}", out.stderr);
+    assert!(
+        out.stderr.contains("bad-sidecar") && out.stderr.contains("unknown edge mode 'mirror'"),
+        "{}",
+        out.stderr
+    );
 }

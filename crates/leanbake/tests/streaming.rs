@@ -4,6 +4,7 @@
 
 use glam::Vec3;
 use lean_core::mip::{EdgeMode, LeanChain, Precision};
+use lean_core::names::Named;
 use lean_core::normal::NormalMap;
 use lean_core::storage::{PackOptions, StorageFormat};
 use lean_format::{Container, Texture, dds};
