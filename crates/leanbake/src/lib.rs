@@ -10,4 +10,5 @@ pub mod atomic;
 pub mod bake;
 pub mod identity;
 pub mod lock;
+pub mod report;
 pub mod watch;

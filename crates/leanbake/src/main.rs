@@ -41,15 +41,15 @@ fn main() -> ExitCode {
 }
 
 /// The `--json` form of an error that stops the command before any file is processed.
-fn print_json_error(code: &str, message: &str, exit_code: u8) {
-    let report = serde_json::json!({
-        "version": env!("CARGO_PKG_VERSION"),
-        "ok": false,
-        "exit_code": exit_code,
-        "error": {"code": code, "message": message},
+fn print_json_error(code: &'static str, message: &str, exit_code: u8) {
+    leanbake::report::print(&leanbake::report::StopReport {
+        version: leanbake::report::VERSION,
+        ok: false,
+        exit_code,
+        error: leanbake::report::ErrorEntry {
+            code,
+            file: None,
+            message: message.to_string(),
+        },
     });
-    println!(
-        "{}",
-        serde_json::to_string_pretty(&report).expect("serialises")
-    );
 }

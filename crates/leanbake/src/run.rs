@@ -5,13 +5,13 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 use lean_core::normal::{DecodeOptions, YConvention};
-use lean_core::validate::{Finding, Severity};
+use lean_core::validate::Severity;
 use lean_core::{Error, Result};
 use lean_format::Container;
 use leanbake::bake::{self, BakeFailure, BakeOptions, BakeReport, Outputs};
+use leanbake::report;
 use leanbake::watch::{self, Job, WatchTarget};
 use rayon::prelude::*;
-use serde::Serialize;
 
 use crate::cli::{self, AnalyzeArgs, BakeArgs, Cli, Command, InputArgs, VerifyArgs};
 use lean_format::pair;
@@ -76,30 +76,36 @@ fn verify(v: &VerifyArgs) -> u8 {
                         ok.bake_id
                     );
                 }
-                entries.push(serde_json::json!({"lean1": path, "ok": true, "bake_id": ok.bake_id}));
+                entries.push(report::PairEntry {
+                    lean1: path,
+                    ok: true,
+                    bake_id: Some(ok.bake_id.clone()),
+                    error: None,
+                });
             }
             Err(e) => {
                 failed += 1;
                 eprintln!("error[{}]: {e}", e.code());
-                entries.push(serde_json::json!({
-                    "lean1": path,
-                    "ok": false,
-                    "error": {"code": e.code(), "file": e.path(), "message": e.message()},
-                }));
+                entries.push(report::PairEntry {
+                    lean1: path,
+                    ok: false,
+                    bake_id: None,
+                    error: Some(report::ErrorEntry {
+                        code: e.code(),
+                        file: e.path(),
+                        message: cli::message(e),
+                    }),
+                });
             }
         }
     }
     if v.json {
-        let report = serde_json::json!({
-            "version": env!("CARGO_PKG_VERSION"),
-            "ok": results.len() - failed,
-            "failed": failed,
-            "pairs": entries,
+        report::print(&report::VerifyReport {
+            version: report::VERSION,
+            ok: results.len() - failed,
+            failed,
+            pairs: entries,
         });
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&report).expect("serialises")
-        );
     }
     (failed > 0) as u8
 }
@@ -253,34 +259,6 @@ fn jobs(args: &BakeArgs) -> Result<Vec<Job>> {
     }
 }
 
-/// One file's entry in the `--json` report.
-#[derive(Serialize)]
-struct FileEntry<'a> {
-    input: &'a Path,
-    ok: bool,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    report: Option<&'a BakeReport>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    error: Option<ErrorEntry>,
-    findings: &'a [Finding],
-}
-
-#[derive(Serialize)]
-struct ErrorEntry {
-    code: &'static str,
-    message: String,
-}
-
-#[derive(Serialize)]
-struct JsonReport<'a> {
-    version: &'static str,
-    ok: usize,
-    failed: usize,
-    /// Of `ok`, how many were up to date and left alone (`--skip-unchanged`).
-    skipped: usize,
-    files: Vec<FileEntry<'a>>,
-}
-
 fn run_batch(jobs: &[Job], opts: &BakeOptions, args: &BakeArgs) -> u8 {
     let show_bar = !args.quiet && !args.json && jobs.len() > 1 && std::io::stderr().is_terminal();
     let bar = show_bar.then(|| {
@@ -315,27 +293,28 @@ fn run_batch(jobs: &[Job], opts: &BakeOptions, args: &BakeArgs) -> u8 {
             .iter()
             .zip(&results)
             .map(|(j, r)| match r {
-                Ok(rep) => FileEntry {
+                Ok(rep) => report::FileEntry {
                     input: &j.input,
                     ok: true,
                     report: Some(rep),
                     error: None,
                     findings: &rep.findings,
                 },
-                Err(f) => FileEntry {
+                Err(f) => report::FileEntry {
                     input: &j.input,
                     ok: false,
                     report: None,
-                    error: Some(ErrorEntry {
+                    error: Some(report::ErrorEntry {
                         code: f.error.code(),
+                        file: None,
                         message: cli::failure(f),
                     }),
                     findings: &f.findings,
                 },
             })
             .collect();
-        let report = JsonReport {
-            version: env!("CARGO_PKG_VERSION"),
+        let report = report::BatchReport {
+            version: report::VERSION,
             ok: jobs.len() - failed,
             failed,
             skipped: results
@@ -344,10 +323,7 @@ fn run_batch(jobs: &[Job], opts: &BakeOptions, args: &BakeArgs) -> u8 {
                 .count(),
             files,
         };
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&report).expect("report serialises")
-        );
+        report::print(&report);
     }
     if failed > 0 { 1 } else { 0 }
 }
@@ -476,10 +452,7 @@ fn analyze(a: AnalyzeArgs) -> Result<u8> {
     match leanbake::analyze::analyze(&a.input, &opts, a.base_power, a.max_error, a.samples) {
         Ok(report) => {
             if a.json {
-                println!(
-                    "{}",
-                    serde_json::to_string_pretty(&report).expect("report serialises")
-                );
+                report::print(&report);
             } else {
                 print!("{}", leanbake::analyze::to_text(&report));
             }
@@ -487,17 +460,17 @@ fn analyze(a: AnalyzeArgs) -> Result<u8> {
         }
         Err(f) => {
             if a.json {
-                let report = serde_json::json!({
-                    "version": env!("CARGO_PKG_VERSION"),
-                    "ok": false,
-                    "input": a.input,
-                    "error": {"code": f.error.code(), "message": cli::failure(&f)},
-                    "findings": f.findings,
+                report::print(&report::AnalyzeFailure {
+                    version: report::VERSION,
+                    ok: false,
+                    input: &a.input,
+                    error: report::ErrorEntry {
+                        code: f.error.code(),
+                        file: None,
+                        message: cli::failure(&f),
+                    },
+                    findings: &f.findings,
                 });
-                println!(
-                    "{}",
-                    serde_json::to_string_pretty(&report).expect("serialises")
-                );
             }
             print_result(&a.input, &Err(f), false);
             Ok(1)
