@@ -10,6 +10,11 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use common::*;
+
+/// The memory test runs alone (write lock) while the other tests share (read lock): beside
+/// the kill and concurrency tests' bakes, a 4096^2 bake's peak rose from 141 to 175 MiB (DDS)
+/// and from 205 to 308 MiB (EXR).
+static MEASURING: std::sync::RwLock<()> = std::sync::RwLock::new(());
 use lean_format::Container;
 
 fn os(s: &str) -> &OsStr {
@@ -62,6 +67,7 @@ fn noise_png(path: &Path, n: u32, seed: u32) {
 
 #[test]
 fn an_output_that_is_an_input_or_another_output_is_refused_before_anything_is_made() {
+    let _shared = MEASURING.read().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let input = d.join("n.png");
@@ -120,6 +126,7 @@ fn an_output_that_is_an_input_or_another_output_is_refused_before_anything_is_ma
 
 #[test]
 fn a_destination_that_cannot_be_replaced_fails_before_any_rename() {
+    let _shared = MEASURING.read().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let (l1, l2) = (d.join("a.dds"), d.join("b.dds"));
@@ -146,6 +153,7 @@ fn a_destination_that_cannot_be_replaced_fails_before_any_rename() {
 
 #[test]
 fn verify_accepts_one_bake_and_names_the_file_that_does_not_belong() {
+    let _shared = MEASURING.read().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let (a1, a2) = (d.join("a1.dds"), d.join("a2.dds"));
@@ -227,6 +235,7 @@ fn verify_accepts_one_bake_and_names_the_file_that_does_not_belong() {
 
 #[test]
 fn stale_temporaries_go_with_the_next_bake_and_long_names_bake() {
+    let _shared = MEASURING.read().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     // A process id that no process has: above the largest pid_max Linux allows (2^22).
@@ -260,6 +269,7 @@ fn stale_temporaries_go_with_the_next_bake_and_long_names_bake() {
 
 #[test]
 fn a_png_damaged_after_its_last_row_is_refused_as_corrupt() {
+    let _shared = MEASURING.read().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let good = std::fs::read(shared("normal_maps/water_normals.png")).unwrap();
@@ -291,6 +301,7 @@ fn a_png_damaged_after_its_last_row_is_refused_as_corrupt() {
 #[cfg(unix)]
 #[test]
 fn pipes_and_devices_are_refused_at_once() {
+    let _shared = MEASURING.read().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let fifo = d.join("pipe.png");
@@ -314,6 +325,7 @@ fn pipes_and_devices_are_refused_at_once() {
 
 #[test]
 fn usage_errors_exit_2_and_say_so_in_json() {
+    let _shared = MEASURING.read().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let water = shared("normal_maps/water_normals.png");
@@ -453,6 +465,7 @@ fn sidecar_digests(json: &[u8]) -> serde_json::Value {
 #[cfg(unix)]
 #[test]
 fn a_bake_killed_at_any_moment_leaves_one_bakes_pair_or_a_refused_one() {
+    let _shared = MEASURING.read().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let (old_input, new_input) = (d.join("old.png"), d.join("new.png"));
@@ -499,6 +512,7 @@ fn a_bake_killed_at_any_moment_leaves_one_bakes_pair_or_a_refused_one() {
 
 #[test]
 fn concurrent_bakes_of_the_same_outputs_take_turns() {
+    let _shared = MEASURING.read().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let inputs = [
@@ -532,6 +546,7 @@ fn concurrent_bakes_of_the_same_outputs_take_turns() {
 
 #[test]
 fn skip_unchanged_leaves_up_to_date_outputs_alone_and_rebakes_anything_else() {
+    let _shared = MEASURING.read().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let input = d.join("n.png");
@@ -578,6 +593,7 @@ fn skip_unchanged_leaves_up_to_date_outputs_alone_and_rebakes_anything_else() {
 
 #[test]
 fn a_depfile_names_the_outputs_and_the_input_and_ninja_rebakes_only_what_changed() {
+    let _shared = MEASURING.read().unwrap_or_else(|e| e.into_inner());
     let Some(ninja) = which("ninja") else {
         if std::env::var_os("CI").is_some() {
             panic!("ninja is not installed (.ci/run installs ninja-build)");
@@ -676,6 +692,7 @@ fn peak_kib_of_bake(input: &Path, l1: &Path, l2: &Path) -> i64 {
 #[cfg(target_os = "linux")]
 #[test]
 fn an_exr_bake_peaks_within_twice_the_dds_bake() {
+    let _alone = MEASURING.write().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let input = d.join("big.png");
@@ -722,6 +739,7 @@ fn an_exr_bake_peaks_within_twice_the_dds_bake() {
 
 #[test]
 fn a_map_over_the_memory_budget_is_refused_before_it_is_decoded() {
+    let _shared = MEASURING.read().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     // A PNG header that declares 13000 x 13000 RGB, and no real image data: the budget is
