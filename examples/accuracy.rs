@@ -299,32 +299,27 @@ fn sss_section(out: &mut String) {
             "### {name}, {pixel_mm:.4} mm per pixel (brute force: {brute_ms:.0} ms)\n\n| Gaussians kept (budget) | taps | blurs | error | cascade ms |\n|---|---|---|---|---|"
         );
         for budget in [0.0, 0.02, 0.1] {
-            let fit = profile.for_pixel_scale(pixel_mm, budget);
-            let widths = fit.profile.cascade_widths();
-            let identity: [f32; 3] = fit
-                .profile
-                .gaussians
+            // The cascade the runtime runs, without its limit on the number of blurs.
+            let c = profile.cascade(pixel_mm, budget, usize::MAX);
+            let identity = c.identity.map(|w| w as f32);
+            let steps: Vec<(f32, [f32; 3])> = c
+                .steps
                 .iter()
-                .filter(|g| g.variance == 0.0)
-                .fold([0.0; 3], |a, g| {
-                    std::array::from_fn(|c| a[c] + g.weights[c] as f32)
-                });
-            let steps: Vec<(f32, [f32; 3])> = fit
-                .profile
-                .gaussians
-                .iter()
-                .filter(|g| g.variance > 0.0)
-                .zip(&widths)
-                .map(|(g, wmm)| ((wmm / pixel_mm) as f32, g.weights.map(|v| v as f32)))
+                .map(|st| {
+                    (
+                        (st.width_mm / pixel_mm) as f32,
+                        st.weights.map(|v| v as f32),
+                    )
+                })
                 .collect();
+            let kept = steps.len() + c.identity.iter().any(|&w| w != 0.0) as usize;
             for taps in [3u32, 5, 7, 9, 13] {
                 let t = Instant::now();
                 let got = screen::cascade(&img, &surf, identity, &steps, taps / 2, 0.0);
                 let ms = t.elapsed().as_secs_f64() * 1000.0;
                 let _ = writeln!(
                     out,
-                    "| {} ({budget}) | {taps} | {} | {:.4} | {ms:.1} |",
-                    fit.profile.gaussians.len(),
+                    "| {kept} ({budget}) | {taps} | {} | {:.4} | {ms:.1} |",
                     steps.len(),
                     rel_l2(&got, &reference)
                 );

@@ -211,6 +211,50 @@ impl Profile {
         Fit { profile, error }
     }
 
+    /// The cascade that runs this profile on screen at a pixel of `pixel_mm` millimetres:
+    /// [`Profile::for_pixel_scale`] within `budget`, then the two narrowest blurred
+    /// Gaussians merged (moment-preserving) until at most `max_blurs` blurs remain. The
+    /// runtime's passes and the CPU reference ([`crate::screen::cascade`]) both run this.
+    pub fn cascade(&self, pixel_mm: f64, budget: f64, max_blurs: usize) -> Cascade {
+        let mut fit = self.for_pixel_scale(pixel_mm, budget);
+        let gs = &mut fit.profile.gaussians;
+        while gs.iter().filter(|g| g.variance > 0.0).count() > max_blurs {
+            let i = gs
+                .iter()
+                .position(|g| g.variance > 0.0)
+                .expect("more blurred Gaussians than max_blurs");
+            let (a, b) = (gs[i], gs[i + 1]);
+            let (wa, wb): (f64, f64) = (a.weights.iter().sum(), b.weights.iter().sum());
+            gs[i] = Gaussian {
+                variance: (a.variance * wa + b.variance * wb) / (wa + wb).max(1e-300),
+                weights: std::array::from_fn(|c| a.weights[c] + b.weights[c]),
+            };
+            gs.remove(i + 1);
+        }
+        let widths = fit.profile.cascade_widths();
+        let gs = &fit.profile.gaussians;
+        let identity = gs
+            .iter()
+            .filter(|g| g.variance == 0.0)
+            .fold([0.0; 3], |acc, g| {
+                std::array::from_fn(|c| acc[c] + g.weights[c])
+            });
+        let steps = gs
+            .iter()
+            .filter(|g| g.variance > 0.0)
+            .zip(widths)
+            .map(|(g, width_mm)| CascadeStep {
+                width_mm,
+                weights: g.weights,
+            })
+            .collect();
+        Cascade {
+            identity,
+            steps,
+            error: fit.error,
+        }
+    }
+
     /// Standard deviations of the cascade's blurs, in mm: blur i widens the previous result by
     /// `sqrt(v_i - v_{i-1})` (the identity term, variance 0, needs no blur).
     pub fn cascade_widths(&self) -> Vec<f64> {
@@ -225,6 +269,27 @@ impl Profile {
             })
             .collect()
     }
+}
+
+/// A profile as the screen-space cascade runs it ([`Profile::cascade`]): the input times
+/// `identity`, plus each step's blur of the running image times its weights.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cascade {
+    /// RGB weights of the unblurred input (the Gaussians narrower than half a pixel).
+    pub identity: [f64; 3],
+    pub steps: Vec<CascadeStep>,
+    /// The fit's relative error before the merges down to `max_blurs`
+    /// ([`Fit::error`]).
+    pub error: f64,
+}
+
+/// One blur of a [`Cascade`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CascadeStep {
+    /// Standard deviation of this blur in mm (it widens the previous result).
+    pub width_mm: f64,
+    /// RGB weights of its result.
+    pub weights: [f64; 3],
 }
 
 fn merge_equal_variances(gs: &mut Vec<Gaussian>) {

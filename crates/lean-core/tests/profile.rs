@@ -95,3 +95,61 @@ fn coarse_pixels_need_fewer_gaussians_and_drop_sub_pixel_ones() {
             .count()
     );
 }
+
+/// The cascade of a profile keeps its total weight per channel (the merges preserve it), its
+/// blurs widen one another so that blur i's accumulated variance is the i-th blurred
+/// Gaussian's, Gaussians under half a pixel go to the identity, and `max_blurs` bounds the
+/// blurs, merging the narrowest first with the weight-averaged variance.
+#[test]
+fn the_cascade_keeps_weights_chains_variances_and_respects_the_blur_limit() {
+    use lean_core::profile::Gaussian;
+    let p = Profile {
+        gaussians: vec![
+            Gaussian {
+                variance: 0.0001,
+                weights: [0.2, 0.1, 0.1],
+            },
+            Gaussian {
+                variance: 0.04,
+                weights: [0.3, 0.2, 0.1],
+            },
+            Gaussian {
+                variance: 0.25,
+                weights: [0.1, 0.3, 0.2],
+            },
+            Gaussian {
+                variance: 1.0,
+                weights: [0.4, 0.4, 0.6],
+            },
+        ],
+    };
+    let pixel_mm = 0.1; // half a pixel: variance 0.0025; the first Gaussian is sub-pixel
+    let total = |c: &profile::Cascade| -> [f64; 3] {
+        std::array::from_fn(|k| c.identity[k] + c.steps.iter().map(|s| s.weights[k]).sum::<f64>())
+    };
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs().max(1.0);
+    // Budget 0: nothing merged but the sub-pixel Gaussian into the identity.
+    let full = p.cascade(pixel_mm, 0.0, usize::MAX);
+    assert_eq!(full.identity, [0.2, 0.1, 0.1]);
+    assert_eq!(full.steps.len(), 3);
+    let mut acc = 0.0;
+    for (s, v) in full.steps.iter().zip([0.04, 0.25, 1.0]) {
+        acc += s.width_mm * s.width_mm;
+        assert!(close(acc, v), "accumulated variance {acc} against {v}");
+    }
+    for k in 0..3 {
+        assert!(close(total(&full)[k], p.total()[k]));
+    }
+    // At most one blur: the three blurred Gaussians merged, weights kept, variance the
+    // weight-averaged one (merged narrowest first: ((0.04 w1 + 0.25 w2) / (w1 + w2)) then
+    // with the widest, which is the plain weighted mean of all three).
+    let one = p.cascade(pixel_mm, 0.0, 1);
+    assert_eq!(one.steps.len(), 1);
+    let w = [0.6, 0.6, 1.4];
+    let v = (0.04 * w[0] + 0.25 * w[1] + 1.0 * w[2]) / (w[0] + w[1] + w[2]);
+    assert!(close(one.steps[0].width_mm.powi(2), v), "{:?}", one.steps);
+    for k in 0..3 {
+        assert!(close(total(&one)[k], p.total()[k]));
+    }
+    assert_eq!(one.identity, full.identity);
+}

@@ -98,31 +98,12 @@ pub struct CascadeStep {
     pub weights: [f32; 4],
 }
 
-/// The cascade for the settings: the profile reduced to at most `max_blurs` blurs at a pixel
-/// of `1 / sss_strength` mm (Gaussians under half a pixel become the identity), returned as
-/// (identity weights, blurs).
+/// The cascade for the settings ([`lean_core::profile::Profile::cascade`] at a pixel of
+/// `1 / sss_strength` mm, at most `max_blurs` blurs), in the passes' form: (identity
+/// weights, blurs), each weight vector RGB plus their mean for the moments.
 pub fn cascade(settings: &Settings) -> ([f32; 4], Vec<CascadeStep>) {
     let pixel_mm = 1.0 / settings.sss_strength as f64;
-    let mut fit = settings.profile.for_pixel_scale(pixel_mm, 0.05);
-    while fit
-        .profile
-        .gaussians
-        .iter()
-        .filter(|g| g.variance > 0.0)
-        .count()
-        > settings.max_blurs
-    {
-        // Merge the two narrowest blurred Gaussians until the cascade fits.
-        let gs = &mut fit.profile.gaussians;
-        let i = gs.iter().position(|g| g.variance > 0.0).unwrap();
-        let (a, b) = (gs[i], gs[i + 1]);
-        let (wa, wb): (f64, f64) = (a.weights.iter().sum(), b.weights.iter().sum());
-        gs[i] = lean_core::profile::Gaussian {
-            variance: (a.variance * wa + b.variance * wb) / (wa + wb).max(1e-300),
-            weights: std::array::from_fn(|c| a.weights[c] + b.weights[c]),
-        };
-        gs.remove(i + 1);
-    }
+    let c = settings.profile.cascade(pixel_mm, 0.05, settings.max_blurs);
     let w4 = |w: [f64; 3]| {
         [
             w[0] as f32,
@@ -131,28 +112,15 @@ pub fn cascade(settings: &Settings) -> ([f32; 4], Vec<CascadeStep>) {
             ((w[0] + w[1] + w[2]) / 3.0) as f32,
         ]
     };
-    let identity = fit
-        .profile
-        .gaussians
+    let steps = c
+        .steps
         .iter()
-        .filter(|g| g.variance == 0.0)
-        .fold([0.0f32; 4], |acc, g| {
-            let w = w4(g.weights);
-            std::array::from_fn(|i| acc[i] + w[i])
-        });
-    let widths = fit.profile.cascade_widths();
-    let steps = fit
-        .profile
-        .gaussians
-        .iter()
-        .filter(|g| g.variance > 0.0)
-        .zip(widths)
-        .map(|(g, w)| CascadeStep {
-            sigma_px: (w * settings.sss_strength as f64) as f32,
-            weights: w4(g.weights),
+        .map(|st| CascadeStep {
+            sigma_px: (st.width_mm * settings.sss_strength as f64) as f32,
+            weights: w4(st.weights),
         })
         .collect();
-    (identity, steps)
+    (w4(c.identity), steps)
 }
 
 /// Builds the bind group of one cascade pass from (pipeline, direction, sigma_px, weights,
