@@ -123,7 +123,7 @@ pub const DEFAULT_MEMORY_BUDGET: u64 = 4 << 30;
 /// the decoded image, the MIP chain's stored levels (8 moments a texel; level 1 not at all
 /// where the pass hands it to a DDS writer, and packed where it hands it to an EXR pair), a
 /// height map's normals, and 96 MiB of buffers and allocator slack (a 4096^2 DDS bake
-/// peaked at 141 MiB alone and 175 MiB beside the test suite). Measured peaks stay below it
+/// peaked at 141-142 MiB against an estimate of 187). Measured peaks stay below it
 /// (docs/FORMATS.md).
 pub fn estimated_peak(
     dims: input::Dimensions,

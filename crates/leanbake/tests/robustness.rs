@@ -11,9 +11,8 @@ use std::time::{Duration, Instant};
 
 use common::*;
 
-/// The memory test runs alone (write lock) while the other tests share (read lock): beside
-/// the kill and concurrency tests' bakes, a 4096^2 bake's peak rose from 141 to 175 MiB (DDS)
-/// and from 205 to 308 MiB (EXR).
+/// The memory test runs alone (write lock) while the other tests share (read lock), so that
+/// no other test's bakes compete with the bake it measures.
 static MEASURING: std::sync::RwLock<()> = std::sync::RwLock::new(());
 use lean_format::Container;
 
@@ -661,19 +660,55 @@ fn which(tool: &str) -> Option<PathBuf> {
 }
 
 /// Peak resident memory (KiB) of a bake in a child process, from `wait4`'s usage record of
-/// that child alone.
+/// that child. The child is not this process's: Linux starts a child's peak at its parent's
+/// (the record survives `exec`, and std spawns with `CLONE_VM`, so the parent's high-water
+/// mark is the child's first), and this test process has held gigabytes for other tests.
+/// So a fresh, small process does the measuring: this test binary again, running only
+/// [`peak_helper`].
 #[cfg(target_os = "linux")]
-#[allow(clippy::zombie_processes)] // reaped by wait4, which reports its usage
 fn peak_kib_of_bake(input: &Path, l1: &Path, l2: &Path) -> i64 {
+    let args = [input, l1, l2].map(|p| p.to_str().expect("UTF-8 temp paths"));
+    let out = Command::new(std::env::current_exe().unwrap())
+        .args(["--exact", "peak_helper", "--ignored", "--nocapture"])
+        .args(["--test-threads", "1"])
+        .env(PEAK_ARGS, args.join("\n"))
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    stdout
+        .lines()
+        .find_map(|l| l.split("PEAK_KIB=").nth(1))
+        .unwrap_or_else(|| {
+            panic!(
+                "no peak from the helper: {stdout}\n{}",
+                String::from_utf8_lossy(&out.stderr)
+            )
+        })
+        .trim()
+        .parse()
+        .unwrap()
+}
+
+/// The input and outputs of the bake [`peak_helper`] measures, one per line.
+const PEAK_ARGS: &str = "LEANSSS_PEAK_OF_BAKE";
+
+/// Not a test: the measuring process of [`peak_kib_of_bake`] (it does nothing unless that
+/// function started it). Prints the bake's peak as `PEAK_KIB=n`.
+#[cfg(target_os = "linux")]
+#[test]
+#[ignore = "a helper process of an_exr_bake_peaks_within_twice_the_dds_bake"]
+#[allow(clippy::zombie_processes)] // reaped by wait4, which reports its usage
+fn peak_helper() {
+    let Ok(args) = std::env::var(PEAK_ARGS) else {
+        return;
+    };
+    let [input, l1, l2]: [&str; 3] = args
+        .lines()
+        .collect::<Vec<_>>()
+        .try_into()
+        .expect("three paths");
     let child = Command::new(env!("CARGO_BIN_EXE_leanbake"))
-        .args([
-            input.as_os_str(),
-            os("-o"),
-            l1.as_os_str(),
-            l2.as_os_str(),
-            os("-q"),
-        ])
-        .arg("--assume-linear")
+        .args([input, "-o", l1, l2, "-q", "--assume-linear"])
         .spawn()
         .unwrap();
     let mut status = 0;
@@ -686,7 +721,7 @@ fn peak_kib_of_bake(input: &Path, l1: &Path, l2: &Path) -> i64 {
         libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0,
         "bake failed"
     );
-    usage.ru_maxrss
+    println!("PEAK_KIB={}", usage.ru_maxrss);
 }
 
 #[cfg(target_os = "linux")]
