@@ -107,15 +107,6 @@ impl Error {
         }
     }
 
-    /// Whether the caller's parameters are at fault (a usage error, not the input's).
-    pub fn is_parameter(&self) -> bool {
-        match self {
-            Error::Parameter(_) | Error::Invalid { .. } => true,
-            Error::WithPath { source, .. } => source.is_parameter(),
-            _ => false,
-        }
-    }
-
     /// The file this error concerns, if known.
     pub fn path(&self) -> Option<&std::path::Path> {
         match self {

@@ -9,6 +9,7 @@
 //! format, so round trips compare byte for byte. Layouts and guarantees: docs/FORMATS.md.
 
 pub mod bake_id;
+mod band;
 mod container;
 pub mod dds;
 pub mod digest;

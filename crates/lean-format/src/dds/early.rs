@@ -17,6 +17,7 @@ use lean_core::{Error, Result};
 
 use super::{HEADER_LEN, chain_header, stream_levels};
 use crate::bake_id::BakeId;
+use crate::band::{Band, BandPool};
 use crate::io::{WRITE_BUFFER, start_writeback, write_all_at};
 
 /// Packs and writes levels 0 and 1 of both textures as the pass makes them (see the module
@@ -24,16 +25,8 @@ use crate::io::{WRITE_BUFFER, start_writeback, write_all_at};
 pub struct EarlyWriter<'a> {
     packer: EarlyPacker,
     files: [(&'a Path, &'a File); 2],
-    /// Band buffers, reused: fresh ones would be faulted in page by page for every band.
-    pool: Mutex<Vec<Band>>,
+    pool: BandPool,
     state: Mutex<State>,
-}
-
-#[derive(Default)]
-struct Band {
-    lean1: Vec<u8>,
-    lean2: Vec<u8>,
-    scratch: PackScratch,
 }
 
 #[derive(Default)]
@@ -57,7 +50,7 @@ impl<'a> EarlyWriter<'a> {
         Self {
             packer,
             files: [lean1, lean2],
-            pool: Mutex::default(),
+            pool: BandPool::default(),
             state: Mutex::default(),
         }
     }
@@ -127,21 +120,12 @@ impl<'a> EarlyWriter<'a> {
         if self.lock().error.is_some() {
             return;
         }
-        let mut band = self
-            .pool
-            .lock()
-            .ok()
-            .and_then(|mut p| p.pop())
-            .unwrap_or_default();
-        band.lean1.resize(n * row_bytes, 0);
-        band.lean2.resize(n * row_bytes, 0);
+        let mut band = self.pool.take(n * row_bytes);
         let result = match pack(&mut band.lean1, &mut band.lean2, &mut band.scratch) {
             Some(st) => self.put_band(&band, offset).map(|()| Some(st)),
             None => Ok(None),
         };
-        if let Ok(mut pool) = self.pool.lock() {
-            pool.push(band);
-        }
+        self.pool.give(band);
         let mut state = self.lock();
         match result {
             Ok(Some(st)) => {

@@ -7,22 +7,16 @@
 use std::sync::Mutex;
 
 use lean_core::mip::{LevelOneRows, LevelZeroRows, PassSink, level_size};
-use lean_core::storage::{EarlyPacker, PackScratch, PackStats};
+use lean_core::storage::{EarlyPacker, PackStats};
 use lean_core::{Error, Result};
+
+use crate::band::BandPool;
 
 /// Packs level 1 of both textures as the pass filters it (see the module docs).
 pub struct LevelOneStore {
     packer: EarlyPacker,
-    /// Band buffers of the packing threads, reused.
-    pool: Mutex<Vec<Band>>,
+    pool: BandPool,
     state: Mutex<PackedLevelOne>,
-}
-
-#[derive(Default)]
-struct Band {
-    lean1: Vec<u8>,
-    lean2: Vec<u8>,
-    scratch: PackScratch,
 }
 
 /// Level 1 of both textures, packed: rows of `row_bytes`, one after the other.
@@ -48,7 +42,7 @@ impl LevelOneStore {
     pub fn new(packer: EarlyPacker) -> Self {
         Self {
             packer,
-            pool: Mutex::default(),
+            pool: BandPool::default(),
             state: Mutex::default(),
         }
     }
@@ -81,14 +75,7 @@ impl PassSink for LevelOneStore {
     fn level_one(&self, rows: LevelOneRows<'_>) {
         let row_bytes = self.packer.row_bytes(rows.width);
         let n = rows.moments.len() / rows.width as usize;
-        let mut band = self
-            .pool
-            .lock()
-            .ok()
-            .and_then(|mut p| p.pop())
-            .unwrap_or_default();
-        band.lean1.resize(n * row_bytes, 0);
-        band.lean2.resize(n * row_bytes, 0);
+        let mut band = self.pool.take(n * row_bytes);
         let stats =
             self.packer
                 .pack_level_one(rows, &mut band.lean1, &mut band.lean2, &mut band.scratch);
@@ -108,8 +95,6 @@ impl PassSink for LevelOneStore {
             state.stats = state.stats.merge(stats);
             state.rows += n as u64;
         }
-        if let Ok(mut pool) = self.pool.lock() {
-            pool.push(band);
-        }
+        self.pool.give(band);
     }
 }
