@@ -15,7 +15,7 @@ use std::sync::OnceLock;
 
 use crate::error::{Error, Result};
 
-mod png_integrity;
+mod png_stream;
 
 /// The samples of an image as the file stored them (no conversion to float).
 #[derive(Debug, Clone)]
@@ -137,9 +137,13 @@ pub fn decode_streaming<T: Send, R: Send>(
     consume: impl FnOnce(&RawImage, &Rows<'_>) -> R + Send,
 ) -> (T, Result<RawImage>, Option<R>) {
     match streamable_png(bytes) {
+        Some((header, RowDecoder::Own(layout))) => {
+            let (t, image, r) = stream_png(bytes, header, RowDecoder::Own(layout), side, consume);
+            (t, image, Some(r))
+        }
         Some((header, reader)) => {
             // The file is checked to its end beside the decoder, which stops at the last row.
-            let side = |b: &[u8]| rayon::join(|| side(b), || png_integrity::check(b));
+            let side = |b: &[u8]| rayon::join(|| side(b), || png_stream::check(b));
             let ((t, whole), image, r) = stream_png(bytes, header, reader, side, consume);
             (t, whole.and(image), Some(r))
         }
@@ -156,7 +160,7 @@ const STREAM_BAND: usize = 16;
 /// The header of a PNG [`stream_png`] can decode: 8 bits per sample after expansion (palette
 /// and low bit depths expand to 8-bit RGB(A)), RGB or RGBA, not interlaced, and within the
 /// decoding budget of the other formats. Others go through the `image` crate.
-fn streamable_png(bytes: &[u8]) -> Option<(RawImage, PngReader<'_>)> {
+fn streamable_png(bytes: &[u8]) -> Option<(RawImage, RowDecoder<'_>)> {
     if !bytes.starts_with(&[0x89, b'P', b'N', b'G', 0x0d, 0x0a, 0x1a, 0x0a]) {
         return None;
     }
@@ -183,6 +187,11 @@ fn streamable_png(bytes: &[u8]) -> Option<(RawImage, PngReader<'_>)> {
     }
     let mut source = png_source_info(info);
     source.has_alpha = channels == 4;
+    // No expansion to do: our own decoder, whose one inflate also checks the whole file.
+    let stored_as_is = matches!(info.color_type, png::ColorType::Rgb | png::ColorType::Rgba)
+        && info.bit_depth == png::BitDepth::Eight
+        && info.trns.is_none();
+
     let header = RawImage {
         width: info.width,
         height: info.height,
@@ -191,18 +200,33 @@ fn streamable_png(bytes: &[u8]) -> Option<(RawImage, PngReader<'_>)> {
         samples: Samples::U8(Vec::new()),
         info: source,
     };
-    Some((header, reader))
+    let decoder = if stored_as_is {
+        RowDecoder::Own(png_stream::Layout {
+            width: header.width as usize,
+            height: header.height as usize,
+            channels: channels as usize,
+        })
+    } else {
+        RowDecoder::Crate(Box::new(reader))
+    };
+    Some((header, decoder))
 }
 
-/// A PNG reader past the header, with palette and low bit depths expanded.
-type PngReader<'a> = png::Reader<Cursor<&'a [u8]>>;
+/// What decodes the rows of a [`streamable_png`].
+enum RowDecoder<'a> {
+    /// [`png_stream::decode_rows`], which checks the file to its end as it goes.
+    Own(png_stream::Layout),
+    /// The `png` crate past the header, expanding palette, `tRNS` and low bit depths; it stops
+    /// at the last row, so the file must be [`png_stream::check`]ed beside it.
+    Crate(Box<png::Reader<Cursor<&'a [u8]>>>),
+}
 
 /// Decode a [`streamable_png`] with its `reader` on a thread of its own, publishing bands of
 /// rows as they are done, while `side` and `consume` run in the thread pool.
 fn stream_png<T: Send, R: Send>(
     bytes: &[u8],
     header: RawImage,
-    reader: PngReader<'_>,
+    decoder: RowDecoder<'_>,
     side: impl FnOnce(&[u8]) -> T + Send,
     consume: impl FnOnce(&RawImage, &Rows<'_>) -> R + Send,
 ) -> (T, Result<RawImage>, R) {
@@ -223,7 +247,7 @@ fn stream_png<T: Send, R: Send>(
         std::thread::scope(|scope| {
             let decoder = scope.spawn(|| {
                 let result = catch_unwind(AssertUnwindSafe(|| {
-                    decode_png_rows(reader, row_len, chunks, &bands)
+                    decode_png_rows(bytes, decoder, row_len, chunks, &bands)
                 }))
                 .unwrap_or_else(|_| Err(failed()));
                 // Whatever was not published never will be: release the readers.
@@ -246,11 +270,33 @@ fn stream_png<T: Send, R: Send>(
 
 /// Decode every row into `chunks` (bands of [`STREAM_BAND`] rows), publishing each band.
 fn decode_png_rows<'a>(
-    mut reader: PngReader<'_>,
+    bytes: &[u8],
+    decoder: RowDecoder<'_>,
     row_len: usize,
     chunks: std::slice::ChunksMut<'a, u8>,
     bands: &[OnceLock<Option<&'a [u8]>>],
 ) -> Result<()> {
+    let mut reader = match decoder {
+        RowDecoder::Crate(reader) => reader,
+        RowDecoder::Own(layout) => {
+            let mut bands = chunks.zip(bands);
+            let mut band = bands.next();
+            let mut filled = 0;
+            return png_stream::decode_rows(bytes, layout, |row| {
+                let (chunk, lock) = band.take().expect("no more rows than the header says");
+                chunk[filled..filled + row_len].copy_from_slice(row);
+                filled += row_len;
+                if filled == chunk.len() {
+                    let _ = lock.set(Some(chunk));
+                    band = bands.next();
+                    filled = 0;
+                } else {
+                    band = Some((chunk, lock));
+                }
+                Ok(())
+            });
+        }
+    };
     let corrupt = |e: png::DecodingError| Error::input("corrupt", format!("cannot decode: {e}"));
     for (chunk, band) in chunks.zip(bands) {
         for row in chunk.chunks_mut(row_len) {
@@ -333,10 +379,13 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<RawImage> {
     if bytes.is_empty() {
         return Err(Error::input("unreadable", "file is empty"));
     }
-    if png_integrity::is_png(bytes) {
-        png_integrity::check(bytes)?;
-    }
     let guarded = catch_unwind(AssertUnwindSafe(|| {
+        if png_stream::is_png(bytes) {
+            if let Some((header, RowDecoder::Own(layout))) = streamable_png(bytes) {
+                return decode_png_whole(bytes, header, layout);
+            }
+            png_stream::check(bytes)?;
+        }
         if bytes.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
             decode_exr(bytes)
         } else {
@@ -353,6 +402,23 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<RawImage> {
             "corrupt",
             format!("the decoder failed on this file ({what})"),
         ))
+    })
+}
+
+/// A PNG our own decoder takes, decoded whole (and so checked to its end).
+fn decode_png_whole(
+    bytes: &[u8],
+    header: RawImage,
+    layout: png_stream::Layout,
+) -> Result<RawImage> {
+    let mut samples = Vec::with_capacity(layout.width * layout.height * layout.channels);
+    png_stream::decode_rows(bytes, layout, |row| {
+        samples.extend_from_slice(row);
+        Ok(())
+    })?;
+    Ok(RawImage {
+        samples: Samples::U8(samples),
+        ..header
     })
 }
 

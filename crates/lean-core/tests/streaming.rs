@@ -90,6 +90,21 @@ fn both(bytes: &[u8], precision: Precision) -> (bool, Decoded, Decoded) {
     )
 }
 
+/// The samples as the `image` crate decodes `bytes`: an independent PNG decoder (both of
+/// the project's paths share its own row decoder for 8-bit RGB and RGBA).
+fn assert_image_crate_agrees(what: &str, bytes: &[u8], ours: &RawImage) {
+    let theirs = image::load_from_memory(bytes).unwrap();
+    let theirs = match ours.channels {
+        3 => theirs.to_rgb8().into_raw(),
+        4 => theirs.to_rgba8().into_raw(),
+        n => panic!("{what}: {n} channels"),
+    };
+    match &ours.samples {
+        Samples::U8(v) => assert!(*v == theirs, "{what}: differs from the image crate"),
+        _ => panic!("{what}: not 8-bit"),
+    }
+}
+
 fn assert_same(what: &str, a: &Decoded, b: &Decoded) {
     let ((ra, ca, sa), (rb, cb, sb)) = (a, b);
     assert_eq!(
@@ -130,6 +145,7 @@ fn streamed_real_pngs_match_the_whole_image_path() {
         let (streamed, a, b) = both(&shared(name), Precision::F32);
         assert!(streamed, "{name}: an 8-bit PNG streams");
         assert_same(name, &a, &b);
+        assert_image_crate_agrees(name, &shared(name), &b.0);
     }
     // 16-bit PNGs take the image crate's path.
     let (streamed, a, b) = both(&shared("ninja_normal_16bit.png"), Precision::F32);
@@ -152,9 +168,11 @@ fn streamed_generated_pngs_match_the_whole_image_path() {
     ] {
         for precision in [Precision::F32, Precision::F64] {
             let what = format!("{w}x{h} kind {kind} {precision:?}");
-            let (streamed, a, b) = both(&png_bytes(w, h, kind), precision);
+            let bytes = png_bytes(w, h, kind);
+            let (streamed, a, b) = both(&bytes, precision);
             assert!(streamed, "{what}: streams");
             assert_same(&what, &a, &b);
+            assert_image_crate_agrees(&what, &bytes, &b.0);
         }
     }
 }
