@@ -16,10 +16,11 @@ use sha2::{Digest, Sha256};
 use crate::atomic::{self, Staged};
 use crate::identity;
 use crate::lock::OutputLock;
+use crate::write::Plan;
+use lean_format::Container;
 use lean_format::bake_id::BakeId;
 use lean_format::digest::FileDigest;
 use lean_format::sidecar::{self, Counts, InputInfo, Integrity, Sidecar};
-use lean_format::{Container, Texture, dds, exr};
 
 /// Everything that decides a bake's output.
 #[derive(Debug, Clone, Copy)]
@@ -142,8 +143,8 @@ pub fn estimated_peak(
     if opts.from_height.is_some() {
         bytes += texels * 12 * 2; // the normals and their gradients
     }
-    // Whether the pass can pack level 1 (`StorageFormat::early_packer`).
-    let early = opts.from_height.is_none() && (opts.format.is_float() || opts.scale.is_some());
+    // Whether the pass can pack level 1 (`crate::write::Plan`).
+    let early = opts.from_height.is_none() && opts.format.packs_early(opts.scale);
     let level_one = match containers {
         (Container::Dds, Container::Dds) if early => 0,
         (Container::Exr, Container::Exr) if early => 2 * opts.format.bytes_per_texel() as u64,
@@ -473,45 +474,8 @@ pub fn bake_file(
         base_variance: base_variance.unwrap_or(0.0),
     };
     let mut staged = Staged::new();
-    let dds_pair = (c1, c2) == (Container::Dds, Container::Dds);
-
-    // A DDS pair whose level-0 codes do not depend on the whole map is written from the pass
-    // over level 0 (`dds::EarlyWriter`): level 0 is decoded once, and its packing and
-    // writing overlap the image decoder. The pair's bytes are those of the path below.
-    let early = match opts.from_height {
-        None if dds_pair => opts
-            .format
-            .early_packer(&pack, opts.precision)
-            .map_err(|e| e.with_path(input))?,
-        _ => None,
-    };
-    let files = match early {
-        Some(_) => Some((
-            staged.create_file(&out.lean1)?,
-            staged.create_file(&out.lean2)?,
-        )),
-        None => None,
-    };
-    let writer = early
-        .zip(files.as_ref())
-        .map(|(p, (f1, f2))| dds::EarlyWriter::new(p, (&out.lean1, f1), (&out.lean2, f2)));
-    // An EXR pair is written after the pass, but level 1 is kept packed from it
-    // (`exr::LevelOneStore`), at half the memory of its moments or less.
-    let exr_pair = (c1, c2) == (Container::Exr, Container::Exr);
-    let level_one = match opts.from_height {
-        None if exr_pair => opts
-            .format
-            .early_packer(&pack, opts.precision)
-            .map_err(|e| e.with_path(input))?
-            .map(exr::LevelOneStore::new),
-        _ => None,
-    };
-    let sink: Option<&dyn PassSink> = match (&writer, &level_one) {
-        (Some(w), _) => Some(w),
-        (None, Some(s)) => Some(s),
-        (None, None) => None,
-    };
-    let prepared = prepare_bytes(input, &bytes, opts, &mut timings, sink)?;
+    let plan = Plan::choose(input, out, (c1, c2), opts, &pack, &mut staged)?;
+    let prepared = prepare_bytes(input, &bytes, opts, &mut timings, plan.sink())?;
     drop(bytes);
     let id = opts.bake_id(&prepared.bytes_hash);
 
@@ -520,69 +484,7 @@ pub fn bake_file(
         .packer(&prepared.chain, &pack)
         .map_err(|e| e.with_path(input))?;
     let chain = packer.chain();
-    let t = Instant::now();
-    let stats = if let Some(writer) = writer {
-        // Level 0 is in the files already; the headers and the coarser levels follow.
-        let stats = writer.finish(&packer, &id, dds::BAND_BYTES)?;
-        timings.pack_ms += ms(t);
-        stats
-    } else if dds_pair {
-        // Packed band by band straight into both files: the timing covers both stages,
-        // which overlap.
-        let stats = staged.stage_pair(&out.lean1, &out.lean2, |w1, w2| {
-            dds::write_pair_streamed(
-                &packer,
-                &id,
-                (&out.lean1, w1),
-                (&out.lean2, w2),
-                dds::BAND_BYTES,
-            )
-        })?;
-        timings.pack_ms += ms(t);
-        stats
-    } else if exr_pair {
-        // Band by band into both files, as the DDS pair (the whole packed chain and the exr
-        // crate's per-channel copy of it held 6x the DDS bake's memory).
-        let level_one = match level_one {
-            Some(store) if chain.level_count() > 1 => store
-                .finish(chain.level_dims(1).1)
-                .map_err(|e| e.with_path(input))?,
-            _ => None,
-        };
-        let stats = staged.stage_pair(&out.lean1, &out.lean2, |w1, w2| {
-            exr::write_pair_streamed(
-                &packer,
-                level_one.as_ref(),
-                &id,
-                (&out.lean1, w1),
-                (&out.lean2, w2),
-            )
-        })?;
-        timings.pack_ms += ms(t);
-        stats
-    } else {
-        let packed = packer.pack_all();
-        timings.pack_ms += ms(t);
-        let t = Instant::now();
-        // The two textures are written by two threads (the copy into the page cache is
-        // the cost).
-        let (first, second) = rayon::join(
-            || {
-                let mut s = Staged::new();
-                s.stage(&out.lean1, |w| c1.write(&packed, Texture::Lean1, &id, w))
-                    .map(|_| s)
-            },
-            || {
-                let mut s = Staged::new();
-                s.stage(&out.lean2, |w| c2.write(&packed, Texture::Lean2, &id, w))
-                    .map(|_| s)
-            },
-        );
-        staged.absorb(first?);
-        staged.absorb(second?);
-        timings.write_ms += ms(t);
-        packed.stats()
-    };
+    let stats = plan.write(&packer, &id, &mut staged, &mut timings)?;
 
     let t = Instant::now();
     // The digests of the textures as written, read back from the page cache.
@@ -706,7 +608,7 @@ fn parent_dir(p: &Path) -> PathBuf {
     }
 }
 
-fn ms(t: Instant) -> f64 {
+pub(crate) fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1000.0
 }
 

@@ -12,3 +12,4 @@ pub mod identity;
 pub mod lock;
 pub mod report;
 pub mod watch;
+pub mod write;

@@ -25,6 +25,13 @@ pub struct EarlyPacker {
 pub struct PackScratch(RowScratch);
 
 impl StorageFormat {
+    /// Whether level 0's codes can be made before the whole map is decoded: a float format,
+    /// or a unorm format at a scale the caller gave (`scale`). Where this holds,
+    /// [`Self::early_packer`] gives a packer (or an error in the options).
+    pub fn packs_early(self, scale: Option<f32>) -> bool {
+        self.is_float() || scale.is_some()
+    }
+
     /// A [`EarlyPacker`] for a chain of `precision` packed with `opts`; `None` where level
     /// 0's codes depend on the whole map (a unorm format without an explicit scale).
     pub fn early_packer(
@@ -33,7 +40,7 @@ impl StorageFormat {
         precision: Precision,
     ) -> Result<Option<EarlyPacker>> {
         let bv = check_base_variance(opts)?;
-        if !self.is_float() && opts.scale.is_none() {
+        if !self.packs_early(opts.scale) {
             return Ok(None);
         }
         // What can be checked without the map, with the chain packer's own messages; the

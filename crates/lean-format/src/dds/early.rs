@@ -24,7 +24,8 @@ use crate::io::{WRITE_BUFFER, start_writeback, write_all_at};
 /// docs).
 pub struct EarlyWriter<'a> {
     packer: EarlyPacker,
-    files: [(&'a Path, &'a File); 2],
+    /// Each texture's path (for errors) and its staged temporary, written at offsets.
+    files: [(&'a Path, File); 2],
     pool: BandPool,
     state: Mutex<State>,
 }
@@ -42,11 +43,7 @@ struct State {
 
 impl<'a> EarlyWriter<'a> {
     /// A writer into two fresh files (staged temporaries), `packer` quantising.
-    pub fn new(
-        packer: EarlyPacker,
-        lean1: (&'a Path, &'a File),
-        lean2: (&'a Path, &'a File),
-    ) -> Self {
+    pub fn new(packer: EarlyPacker, lean1: (&'a Path, File), lean2: (&'a Path, File)) -> Self {
         Self {
             packer,
             files: [lean1, lean2],
@@ -92,10 +89,9 @@ impl<'a> EarlyWriter<'a> {
         }
         let head = chain_header(packer, id)?;
         let [(p1, f1), (p2, f2)] = self.files;
-        let open = |p: &Path, f: &'a File| -> Result<BufWriter<&'a File>> {
+        let open = |p: &Path, mut f: File| -> Result<BufWriter<File>> {
             let io = |e| Error::Io(e).with_path(p);
-            write_all_at(f, &head, 0).map_err(io)?;
-            let mut f = f;
+            write_all_at(&f, &head, 0).map_err(io)?;
             f.seek(SeekFrom::Start(end)).map_err(io)?;
             Ok(BufWriter::with_capacity(WRITE_BUFFER, f))
         };
@@ -203,7 +199,7 @@ mod tests {
             .early_packer(&opts, Precision::F32)
             .unwrap()
             .unwrap();
-        let writer = EarlyWriter::new(early, (&a, &fa), (&b, &fb));
+        let writer = EarlyWriter::new(early, (&a, fa), (&b, fb));
         let (w, h) = (40u32, 37u32);
         let raw = RawImage {
             width: w,

@@ -1,0 +1,161 @@
+//! How a bake's two textures reach their files: one [`Plan`], chosen once from the
+//! containers and options before the pass over level 0, which decides what the pass hands
+//! over ([`Plan::sink`]) and how the packed chain is written after it ([`Plan::write`]).
+//! Every plan writes the same bytes for the same containers; they differ in memory and in
+//! what overlaps what (docs/ARCHITECTURE.md, the bake's stages).
+
+use std::path::Path;
+use std::time::Instant;
+
+use lean_core::Error;
+use lean_core::mip::PassSink;
+use lean_core::storage::{PackOptions, PackStats, Packer};
+use lean_format::bake_id::BakeId;
+use lean_format::{Container, Texture, dds, exr};
+
+use crate::atomic::Staged;
+use crate::bake::{BakeOptions, Outputs, Timings, ms};
+
+/// Where and how one bake writes.
+pub struct Plan<'a> {
+    pub strategy: Strategy<'a>,
+    input: &'a Path,
+    out: &'a Outputs,
+    containers: (Container, Container),
+}
+
+/// The write strategy of one bake.
+pub enum Strategy<'a> {
+    /// A DDS pair whose level-0 codes do not depend on the whole map (a float format, or
+    /// unorm at a given scale): the pass packs levels 0 and 1 into the files as it makes them
+    /// ([`dds::EarlyWriter`]), so level 0 is decoded once and its writing overlaps the image
+    /// decoder; the headers and coarser levels follow the pass.
+    DdsFromPass(dds::EarlyWriter<'a>),
+    /// A DDS pair at the map's own scale: packed band by band straight into both files after
+    /// the pass.
+    DdsAfterPass,
+    /// An EXR pair, written band by band after the pass; level 1 kept packed from the pass
+    /// where its codes allow ([`exr::LevelOneStore`], half the memory of its moments or less).
+    ExrAfterPass(Option<exr::LevelOneStore>),
+    /// Two different containers: the whole chain packed, then both files by two threads.
+    Whole,
+}
+
+impl<'a> Plan<'a> {
+    /// The plan for `out` in `containers`, creating the early writer's staged temporaries in
+    /// `staged`. A height map's normals are computed whole, so nothing is handed over there.
+    pub fn choose(
+        input: &'a Path,
+        out: &'a Outputs,
+        containers: (Container, Container),
+        opts: &BakeOptions,
+        pack: &PackOptions,
+        staged: &mut Staged,
+    ) -> Result<Self, Error> {
+        let early = || match opts.from_height {
+            None => opts
+                .format
+                .early_packer(pack, opts.precision)
+                .map_err(|e| e.with_path(input)),
+            Some(_) => Ok(None),
+        };
+        let strategy = match containers {
+            (Container::Dds, Container::Dds) => match early()? {
+                Some(packer) => Strategy::DdsFromPass(dds::EarlyWriter::new(
+                    packer,
+                    (&out.lean1, staged.create_file(&out.lean1)?),
+                    (&out.lean2, staged.create_file(&out.lean2)?),
+                )),
+                None => Strategy::DdsAfterPass,
+            },
+            (Container::Exr, Container::Exr) => {
+                Strategy::ExrAfterPass(early()?.map(exr::LevelOneStore::new))
+            }
+            _ => Strategy::Whole,
+        };
+        Ok(Self {
+            strategy,
+            input,
+            out,
+            containers,
+        })
+    }
+
+    /// What the pass over level 0 hands its rows to, if anything.
+    pub fn sink(&self) -> Option<&dyn PassSink> {
+        match &self.strategy {
+            Strategy::DdsFromPass(writer) => Some(writer),
+            Strategy::ExrAfterPass(Some(store)) => Some(store),
+            _ => None,
+        }
+    }
+
+    /// Pack `packer`'s chain into both textures (staged in `staged`), each stamped with
+    /// `id`, adding the time to `timings` (pack_ms where packing and writing overlap).
+    pub fn write(
+        self,
+        packer: &Packer<'_>,
+        id: &BakeId,
+        staged: &mut Staged,
+        timings: &mut Timings,
+    ) -> Result<PackStats, Error> {
+        let (input, out) = (self.input, self.out);
+        let t = Instant::now();
+        let stats = match self.strategy {
+            // Level 0 is in the files already; the headers and the coarser levels follow.
+            Strategy::DdsFromPass(writer) => writer.finish(packer, id, dds::BAND_BYTES)?,
+            Strategy::DdsAfterPass => staged.stage_pair(&out.lean1, &out.lean2, |w1, w2| {
+                dds::write_pair_streamed(
+                    packer,
+                    id,
+                    (&out.lean1, w1),
+                    (&out.lean2, w2),
+                    dds::BAND_BYTES,
+                )
+            })?,
+            Strategy::ExrAfterPass(store) => {
+                let chain = packer.chain();
+                let level_one = match store {
+                    Some(store) if chain.level_count() > 1 => store
+                        .finish(chain.level_dims(1).1)
+                        .map_err(|e| e.with_path(input))?,
+                    _ => None,
+                };
+                staged.stage_pair(&out.lean1, &out.lean2, |w1, w2| {
+                    exr::write_pair_streamed(
+                        packer,
+                        level_one.as_ref(),
+                        id,
+                        (&out.lean1, w1),
+                        (&out.lean2, w2),
+                    )
+                })?
+            }
+            Strategy::Whole => {
+                let packed = packer.pack_all();
+                timings.pack_ms += ms(t);
+                let t = Instant::now();
+                let (c1, c2) = self.containers;
+                // The copy into the page cache is the cost: one thread a texture.
+                let (first, second) = rayon::join(
+                    || {
+                        let mut s = Staged::new();
+                        s.stage(&out.lean1, |w| c1.write(&packed, Texture::Lean1, id, w))
+                            .map(|_| s)
+                    },
+                    || {
+                        let mut s = Staged::new();
+                        s.stage(&out.lean2, |w| c2.write(&packed, Texture::Lean2, id, w))
+                            .map(|_| s)
+                    },
+                );
+                staged.absorb(first?);
+                staged.absorb(second?);
+                timings.write_ms += ms(t);
+                return Ok(packed.stats());
+            }
+        };
+        timings.pack_ms += ms(t);
+        Ok(stats)
+    }
+}
