@@ -20,12 +20,17 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use lean_core::accuracy::METHODS;
+use lean_core::accuracy::Method;
 use lean_core::profile::Profile;
 use lean_core::screen::{self, Image, Surface};
 use leanbake::analyze::{AnalyzeReport, analyze};
 use leanbake::bake::BakeOptions;
 use plotters::prelude::*;
+
+/// The report keys of the compared methods, in report order.
+fn methods() -> [&'static str; 6] {
+    Method::ALL.map(Method::name)
+}
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 const FONT: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
@@ -81,17 +86,17 @@ fn generated(dir: &Path) -> Vec<(String, PathBuf)> {
 
 fn level_table(r: &AnalyzeReport) -> String {
     let mut s = String::from("| level | size |");
-    for m in METHODS {
+    for m in methods() {
         let _ = write!(s, " {m} |");
     }
     s.push_str("\n|---|---|");
-    for _ in METHODS {
+    for _ in methods() {
         s.push_str("---|");
     }
     s.push('\n');
     for l in &r.levels {
         let _ = write!(s, "| {} | {}x{} |", l.level, l.size[0], l.size[1]);
-        for m in METHODS {
+        for m in methods() {
             let e = l.methods[m];
             let _ = write!(s, " {:.3} / {:.3} |", e.mean, e.p99);
         }
@@ -135,7 +140,7 @@ fn plot_levels(
         .x_desc("MIP level")
         .y_desc("mean relative L2 error")
         .draw()?;
-    for (m, color) in METHODS.iter().zip(COLORS) {
+    for (m, color) in methods().iter().zip(COLORS) {
         chart
             .draw_series(LineSeries::new(
                 r.levels
@@ -417,7 +422,7 @@ fn main() {
             doc,
             "## {name}\n\nAnalysed in {secs:.1} s. Recommended format (mean error <= 0.05 at every level): **{}**. Largest supported base power: {}.\n",
             r.recommended_format.as_deref().unwrap_or("none"),
-            METHODS
+            methods()
                 .iter()
                 .filter_map(|m| r.timing[*m]
                     .max_supported_power
@@ -438,7 +443,7 @@ fn main() {
         doc.push_str(&level_table(&r));
         doc.push('\n');
         if name == "NormalTangentTest_Normal" {
-            for m in METHODS {
+            for m in methods() {
                 let errs: Vec<f64> = r.levels[1..].iter().map(|l| l.methods[m].mean).collect();
                 speed_points.push((
                     m.to_string(),
@@ -451,7 +456,7 @@ fn main() {
                 doc,
                 "Costs on this map:\n\n| method | bake ms / MPix | bytes / texel | CPU ns / evaluation | s_max |\n|---|---|---|---|---|"
             );
-            for m in METHODS {
+            for m in methods() {
                 let c = &r.timing[m];
                 let _ = writeln!(
                     doc,

@@ -40,15 +40,49 @@ pub const MAX_COMPONENTS: usize = 2048;
 /// Most (texel x component) pairs evaluated per level: bounds the cost of coarse levels.
 pub const MAX_PAIRS_PER_LEVEL: usize = 1 << 19;
 
-/// The methods compared, in report order.
-pub const METHODS: [&str; 6] = [
-    "naive",
-    "toksvig",
-    "lean-f32",
-    "lean-f16",
-    "lean-unorm16",
-    "lean-unorm8",
+/// A way of filtering a normal map's MIP levels that the analysis compares.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    /// The averaged normal, renormalised, with the base lobe only.
+    Naive,
+    /// Toksvig's widening from the averaged normal's length.
+    Toksvig,
+    /// The LEAN moments as a storage format holds them.
+    Lean(StorageFormat),
+}
+
+/// The storage formats the analysis packs, in report order.
+pub const STORED: [StorageFormat; 4] = [
+    StorageFormat::Rgba32F,
+    StorageFormat::Rgba16F,
+    StorageFormat::Rgba16Unorm,
+    StorageFormat::Rgba8Unorm,
 ];
+
+impl Method {
+    /// Every method, in report order.
+    pub const ALL: [Method; 6] = [
+        Method::Naive,
+        Method::Toksvig,
+        Method::Lean(STORED[0]),
+        Method::Lean(STORED[1]),
+        Method::Lean(STORED[2]),
+        Method::Lean(STORED[3]),
+    ];
+
+    /// The name in reports: the keys of [`LevelReport::methods`] and of `leanbake analyze`'s
+    /// timing table.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Naive => "naive",
+            Method::Toksvig => "toksvig",
+            Method::Lean(StorageFormat::Rgba32F) => "lean-f32",
+            Method::Lean(StorageFormat::Rgba16F) => "lean-f16",
+            Method::Lean(StorageFormat::Rgba16Unorm) => "lean-unorm16",
+            Method::Lean(StorageFormat::Rgba8Unorm) => "lean-unorm8",
+        }
+    }
+}
 
 /// Mean and 99th percentile of one method's per-texel error at one level.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -64,7 +98,7 @@ pub struct LevelReport {
     pub size: [u32; 2],
     /// Texels evaluated (all of them when the level is small).
     pub sampled: usize,
-    /// Per method (keys of [`METHODS`]).
+    /// Per method (keys: [`Method::name`]).
     pub methods: std::collections::BTreeMap<String, ErrorStats>,
 }
 
@@ -76,15 +110,10 @@ pub struct StoredFormats {
 impl StoredFormats {
     /// Pack the chain in every format (pure moments).
     pub fn pack(chain: &LeanChain) -> Result<Self> {
-        let formats = [
-            StorageFormat::Rgba32F,
-            StorageFormat::Rgba16F,
-            StorageFormat::Rgba16Unorm,
-            StorageFormat::Rgba8Unorm,
-        ]
-        .into_iter()
-        .map(|f| f.pack_chain(chain, &PackOptions::default()).map(|p| (f, p)))
-        .collect::<Result<_>>()?;
+        let formats = STORED
+            .into_iter()
+            .map(|f| f.pack_chain(chain, &PackOptions::default()).map(|p| (f, p)))
+            .collect::<Result<_>>()?;
         Ok(Self { formats })
     }
 }
@@ -114,15 +143,15 @@ pub fn analyze(
                     texel_errors(chain, stored, k, x, y, v)
                 })
                 .collect();
-            let methods = METHODS
+            let methods = Method::ALL
                 .iter()
                 .enumerate()
-                .map(|(m, name)| {
+                .map(|(m, method)| {
                     let mut e: Vec<f64> = per_texel.iter().map(|t| t[m]).collect();
                     e.sort_by(|a, b| a.partial_cmp(b).unwrap());
                     let mean = e.iter().sum::<f64>() / e.len() as f64;
                     let p99 = e[((e.len() as f64 * 0.99).ceil() as usize).clamp(1, e.len()) - 1];
-                    (name.to_string(), ErrorStats { mean, p99 })
+                    (method.name().to_string(), ErrorStats { mean, p99 })
                 })
                 .collect();
             LevelReport {

@@ -7,7 +7,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use glam::{DVec2, DVec3};
-use lean_core::accuracy::{self, LevelReport, StoredFormats};
+use lean_core::accuracy::{self, LevelReport, Method, StoredFormats};
 use lean_core::eval::Lobe;
 use lean_core::mip::{LeanChain, Precision};
 use lean_core::storage::{PackOptions, StorageFormat};
@@ -43,15 +43,6 @@ pub struct AnalyzeReport {
     pub decode: Timings,
 }
 
-fn name_of(f: StorageFormat) -> &'static str {
-    match f {
-        StorageFormat::Rgba32F => "lean-f32",
-        StorageFormat::Rgba16F => "lean-f16",
-        StorageFormat::Rgba16Unorm => "lean-unorm16",
-        StorageFormat::Rgba8Unorm => "lean-unorm8",
-    }
-}
-
 /// Analyse one input.
 pub fn analyze(
     input: &Path,
@@ -73,19 +64,14 @@ pub fn analyze(
     drop(rebuilt);
     let mut timing = BTreeMap::new();
     let mut packs = Vec::new();
-    for f in [
-        StorageFormat::Rgba32F,
-        StorageFormat::Rgba16F,
-        StorageFormat::Rgba16Unorm,
-        StorageFormat::Rgba8Unorm,
-    ] {
+    for f in accuracy::STORED {
         let t = Instant::now();
         let p = f
             .pack_chain(&chain, &PackOptions::default())
             .map_err(|e| e.with_path(input))?;
         let pack_ms = t.elapsed().as_secs_f64() * 1000.0;
         timing.insert(
-            name_of(f).to_string(),
+            Method::Lean(f).name().to_string(),
             MethodCost {
                 bake_ms_per_mpix: (chain_ms + pack_ms) / mpix,
                 bytes_per_texel: 2 * f.bytes_per_texel(),
@@ -101,8 +87,8 @@ pub fn analyze(
         eval_ns: eval_ns(false),
         max_supported_power: None,
     };
-    timing.insert("naive".into(), plain.clone());
-    timing.insert("toksvig".into(), plain);
+    timing.insert(Method::Naive.name().into(), plain.clone());
+    timing.insert(Method::Toksvig.name().into(), plain);
     let stored = StoredFormats { formats: packs };
     let levels = accuracy::analyze(&chain, &stored, base_power, samples);
 
@@ -117,7 +103,7 @@ pub fn analyze(
     .find(|f| {
         levels
             .iter()
-            .all(|l| l.methods[name_of(*f)].mean <= max_error)
+            .all(|l| l.methods[Method::Lean(*f).name()].mean <= max_error)
     })
     .map(|f| f.name().to_string());
     Ok(AnalyzeReport {
@@ -160,7 +146,7 @@ pub fn to_text(r: &AnalyzeReport) -> String {
         r.input, r.base_power
     );
     let _ = write!(s, "{:>5} {:>11} {:>7}", "level", "size", "texels");
-    for m in accuracy::METHODS {
+    for m in Method::ALL.map(Method::name) {
         let _ = write!(s, " {m:>17}");
     }
     let _ = writeln!(s);
@@ -172,7 +158,7 @@ pub fn to_text(r: &AnalyzeReport) -> String {
             format!("{}x{}", l.size[0], l.size[1]),
             l.sampled
         );
-        for m in accuracy::METHODS {
+        for m in Method::ALL.map(Method::name) {
             let e = l.methods[m];
             let _ = write!(s, " {:>8.4}/{:<8.4}", e.mean, e.p99);
         }
@@ -183,7 +169,7 @@ pub fn to_text(r: &AnalyzeReport) -> String {
         "\n{:<14} {:>14} {:>10} {:>9} {:>10}",
         "method", "bake ms/MPix", "bytes/tx", "eval ns", "s_max"
     );
-    for m in accuracy::METHODS {
+    for m in Method::ALL.map(Method::name) {
         let c = &r.timing[m];
         let smax = c
             .max_supported_power
