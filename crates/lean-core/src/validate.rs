@@ -49,6 +49,9 @@ pub enum Remedy {
     YDown,
     /// Decode as Y-up ([`YConvention::YUp`]).
     YUp,
+    /// Allow the bake more memory than its estimate of the input's peak (a baker's budget:
+    /// nothing in this crate limits memory).
+    MemoryBudget,
 }
 
 impl Finding {

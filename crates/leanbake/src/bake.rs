@@ -8,7 +8,7 @@ use lean_core::input;
 use lean_core::mip::{EdgeMode, LeanChain, PassSink, Precision};
 use lean_core::normal::{self, DecodeOptions};
 use lean_core::storage::{PackOptions, StorageFormat};
-use lean_core::validate::{self, CheckOptions, Finding, Severity};
+use lean_core::validate::{self, CheckOptions, Finding, Remedy, Severity};
 use lean_core::{Error, Param};
 use serde::Serialize;
 use sha2::{Digest, Sha256};
@@ -262,6 +262,9 @@ pub struct BakeReport {
 pub struct BakeFailure {
     pub error: Error,
     pub findings: Vec<Finding>,
+    /// The option that would let this input bake, where one does (the remedy of the finding
+    /// that stopped it, or a larger [`BakeOptions::memory_budget`]).
+    pub remedy: Option<Remedy>,
 }
 
 impl From<Error> for BakeFailure {
@@ -269,6 +272,7 @@ impl From<Error> for BakeFailure {
         Self {
             error,
             findings: Vec::new(),
+            remedy: None,
         }
     }
 }
@@ -410,6 +414,7 @@ fn fail_on_errors(
         return Err(BakeFailure {
             error: Error::input(code, message).with_path(input),
             findings: findings.to_vec(),
+            remedy: f.remedy,
         });
     }
     Ok(())
@@ -438,18 +443,20 @@ pub fn bake_file(
     let dims = input::dimensions(&bytes, input).ok();
     let need = dims.map(|d| estimated_peak(d, opts, (c1, c2)));
     if let (Some(dims), Some(need)) = (dims, need.filter(|&n| n > opts.memory_budget)) {
-        return Err(Error::input(
+        let error = Error::input(
             "too-large",
             format!(
-                "a {}x{} map needs an estimated {} MiB, over the memory budget of {} MiB (raise it with --max-memory)",
+                "a {}x{} map needs an estimated {} MiB, over the memory budget of {} MiB",
                 dims.width,
                 dims.height,
                 need >> 20,
                 opts.memory_budget >> 20
             ),
-        )
-        .with_path(input)
-        .into());
+        );
+        return Err(BakeFailure {
+            remedy: Some(Remedy::MemoryBudget),
+            ..error.with_path(input).into()
+        });
     }
 
     let _lock = OutputLock::acquire(&[&out.lean1, &out.lean2], |p| {

@@ -62,6 +62,7 @@ pub fn remedy(r: Remedy) -> &'static str {
         Remedy::FromHeight => "bake it with --from-height [--height-scale K]",
         Remedy::YDown => "bake it with --y-down",
         Remedy::YUp => "bake it without --y-down",
+        Remedy::MemoryBudget => "raise the budget with --max-memory MIB",
     }
 }
 
@@ -73,15 +74,9 @@ pub fn finding(f: &Finding) -> String {
     }
 }
 
-/// A failed bake's message as the command line says it: [`message`], with the remedy of
-/// the finding that stopped it.
+/// A failed bake's message as the command line says it: [`message`], with its remedy.
 pub fn failure(f: &BakeFailure) -> String {
-    let remedy = f
-        .findings
-        .iter()
-        .find(|x| x.code == f.error.code())
-        .and_then(|x| x.remedy);
-    match remedy {
+    match f.remedy {
         Some(r) => format!("{}; {}", message(&f.error), self::remedy(r)),
         None => message(&f.error),
     }

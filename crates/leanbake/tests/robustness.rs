@@ -814,6 +814,11 @@ fn a_map_over_the_memory_budget_is_refused_before_it_is_decoded() {
         "the numbers are given: {}",
         out.stderr
     );
+    assert!(
+        out.stderr.contains("--max-memory"),
+        "the flag that answers it is named: {}",
+        out.stderr
+    );
     assert!(t.elapsed() < Duration::from_secs(1));
     assert_eq!(non_lock_entries(d), ["huge.png"]);
     // Under the default budget the same header passes the check and the damage is found.
@@ -829,6 +834,28 @@ fn a_map_over_the_memory_budget_is_refused_before_it_is_decoded() {
         .code,
         2
     );
+}
+
+/// The library names the parameter (and says which option answers the refusal); only the
+/// command line names a flag.
+#[test]
+fn the_library_refuses_over_budget_without_naming_a_flag() {
+    use leanbake::bake::{BakeOptions, Outputs, bake_file};
+    let dir = tempfile::tempdir().unwrap();
+    let out = Outputs {
+        lean1: dir.path().join("a.dds"),
+        lean2: dir.path().join("b.dds"),
+    };
+    let opts = BakeOptions {
+        memory_budget: 1 << 20,
+        ..BakeOptions::default()
+    };
+    let input = shared("normal_maps/r_normal_map.png");
+    let f = bake_file(&input, &out, &opts).unwrap_err();
+    assert_eq!(f.error.code(), "too-large");
+    assert_eq!(f.remedy, Some(lean_core::validate::Remedy::MemoryBudget));
+    let text = f.error.to_string();
+    assert!(text.contains("1 MiB") && !text.contains("--"), "{text}");
 }
 
 /// CRC-32 (ISO 3309, as PNG uses), bit by bit: the test's own, independent of crc32fast.
