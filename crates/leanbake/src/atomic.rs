@@ -20,10 +20,15 @@ static COUNTER: AtomicU64 = AtomicU64::new(0);
 /// Marker in every temporary file name (the watcher ignores such files).
 pub const TEMP_MARKER: &str = ".leanbake-tmp";
 
-/// Refuse a destination that a rename cannot replace with a file: an existing folder (or
-/// anything but a file or a link). Checked when the temporary is created and again before
-/// the first rename, so a bake that cannot commit fails with the previous outputs whole.
+/// Refuse a destination that a rename cannot replace with a file: one in a folder that does
+/// not exist, an existing folder (or anything but a file or a link). Checked before anything
+/// is created (the lock file included), when the temporary is created and again before the
+/// first rename, so a bake that cannot commit fails with the previous outputs whole.
 pub fn check_destination(dest: &Path) -> Result<()> {
+    let dir = folder_of(dest);
+    if !dir.is_dir() {
+        return Err(Error::input("unwritable", "the output folder does not exist").with_path(dir));
+    }
     match std::fs::symlink_metadata(dest) {
         Ok(m) if m.is_dir() => Err(Error::input(
             "unwritable",
@@ -37,6 +42,13 @@ pub fn check_destination(dest: &Path) -> Result<()> {
         .with_path(dest)),
         _ => Ok(()),
     }
+}
+
+/// The folder `dest` is in (`.` for a bare file name).
+fn folder_of(dest: &Path) -> &Path {
+    dest.parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."))
 }
 
 /// Remove the temporaries in `dir` left by processes that no longer run (killed mid-bake).
@@ -144,14 +156,8 @@ impl Staged {
     /// Create the temporary for `dest` and register it (so Drop removes it if anything fails
     /// before the commit). For writers that fill it other than front to back.
     pub fn create_file(&mut self, dest: &Path) -> Result<File> {
-        let dir = dest
-            .parent()
-            .filter(|p| !p.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
-        if !dir.is_dir() {
-            return Err(Error::input("unwritable", "output folder does not exist").with_path(dir));
-        }
         check_destination(dest)?;
+        let dir = folder_of(dest);
         let tmp = dir.join(format!(
             "{TEMP_MARKER}-{}-{}",
             std::process::id(),

@@ -148,6 +148,22 @@ fn a_destination_that_cannot_be_replaced_fails_before_any_rename() {
         std::fs::remove_dir(&blocker).unwrap();
         assert_no_temporaries(d);
     }
+    // lean2 in a folder that does not exist: that folder is named, and nothing is created
+    // (no lock file either).
+    let missing = d.join("no-such-folder");
+    let listed = entries(d);
+    let out = bake(&water, &l1, &missing.join("b.dds"), &[]);
+    assert_eq!(out.code, 1, "{}", out.stderr);
+    assert!(
+        out.stderr.contains(&format!(
+            "{}: the output folder does not exist",
+            missing.display()
+        )),
+        "{}",
+        out.stderr
+    );
+    assert_eq!(std::fs::read(&l1).unwrap(), before, "lean1 untouched");
+    assert_eq!(entries(d), listed);
 }
 
 #[test]
