@@ -40,6 +40,7 @@ pub mod names;
 pub mod normal;
 pub mod profile;
 pub mod screen;
+mod simd;
 pub mod srgb;
 pub mod storage;
 pub mod validate;

@@ -467,12 +467,10 @@ impl Sampler {
         out: &mut [Vec3],
         t: &mut Tally,
     ) {
-        #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2 (checked just above).
-            return unsafe { self.decode_row_avx2::<S, COUNT>(px, out, t) };
-        }
-        self.decode_row_body::<S, COUNT>(px, out, t)
+        crate::simd::dispatch!(
+            avx2 => self.decode_row_avx2::<S, COUNT>(px, out, t),
+            self.decode_row_body::<S, COUNT>(px, out, t),
+        )
     }
 
     /// [`Sampler::decode_row_body`] compiled for AVX2 (the same operations, so the same bits,
@@ -651,7 +649,7 @@ mod tests {
     #[test]
     fn the_avx2_decoder_matches_the_portable_one() {
         #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx2") {
+        if crate::simd::has_avx2() {
             let mut v: Vec<f32> = (0..3 * 61)
                 .map(|i| ((i * 7919) % 200) as f32 / 100.0 - 1.0)
                 .collect();

@@ -32,12 +32,10 @@ pub struct CurlSums {
 impl CurlSums {
     /// Add the texels of `row` against `below` (`[Bx, By]` per texel, rows of equal length).
     pub fn add_rows(&mut self, row: &[[f32; 2]], below: &[[f32; 2]]) {
-        #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2 (checked just above).
-            return unsafe { self.add_rows_avx2(row, below) };
-        }
-        self.add_rows_body(row, below)
+        crate::simd::dispatch!(
+            avx2 => self.add_rows_avx2(row, below),
+            self.add_rows_body(row, below),
+        )
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -635,12 +633,10 @@ pub(super) fn add_row<T: Real>(
     half: Option<T>,
     first: bool,
 ) {
-    #[cfg(target_arch = "x86_64")]
-    if std::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has AVX2 (checked just above).
-        return unsafe { add_row_avx2(acc, fine, wyv, wx, half, first) };
-    }
-    add_row_body(acc, fine, wyv, wx, half, first)
+    crate::simd::dispatch!(
+        avx2 => add_row_avx2(acc, fine, wyv, wx, half, first),
+        add_row_body(acc, fine, wyv, wx, half, first),
+    )
 }
 
 /// [`add_row_body`] for AVX2: a texel's 8 f32 moments are one register (same operations,

@@ -50,12 +50,10 @@ impl Codec {
         s: &mut HalfScratch,
         st: &mut PackStats,
     ) {
-        #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("f16c") {
-            // SAFETY: the CPU has AVX2 and F16C (checked just above).
-            return unsafe { self.encode_half_row_avx2(row, out1, out2, s, st) };
-        }
-        self.encode_half_row_body::<Portable>(row, out1, out2, s, st)
+        crate::simd::dispatch!(
+            avx2_f16c => self.encode_half_row_avx2(row, out1, out2, s, st),
+            self.encode_half_row_body::<Portable>(row, out1, out2, s, st),
+        )
     }
 
     /// [`Codec::encode_half_row_body`] compiled for AVX2 with F16C conversions inlined: the
@@ -514,7 +512,7 @@ mod tests {
     #[test]
     fn the_f16c_encoder_matches_the_portable_one() {
         #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("f16c") {
+        if crate::simd::has_avx2_f16c() {
             let mut fixes = 0;
             for (n, level_zero, seed, bv) in [
                 (512, true, 1, 0.0),
