@@ -8,12 +8,6 @@
 //                          must be lit here), second moment M.xy in a
 // The normal is not stored: it follows from mu (n ~ (mu, 1)).
 
-@group(1) @binding(0) var<uniform> material: Material;
-@group(1) @binding(1) var color_tex: texture_2d<f32>;
-@group(1) @binding(2) var lean1_tex: texture_2d<f32>;
-@group(1) @binding(3) var lean2_tex: texture_2d<f32>;
-@group(1) @binding(4) var material_sampler: sampler;
-
 @vertex
 fn vs_main(v: VertexIn) -> VertexOut {
     return to_view(v);

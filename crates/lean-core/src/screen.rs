@@ -129,7 +129,7 @@ fn bilinear<const C: usize>(img: &Image<C>, p: (f32, f32)) -> [f32; C] {
     })
 }
 
-/// One pass of `control.wgsl`'s Jimenez blur on a colour image whose alpha is the SSS strength
+/// One pass of `jimenez.wgsl`'s Jimenez blur on a colour image whose alpha is the SSS strength
 /// (`fs_blur_color`): step `dir * strength * width_px / depth` pixels, taps bilinear, taps across
 /// a depth difference lerped back to the centre by `min(0.0125 correction |dz|, 1)`. `depth` is
 /// linear depth per pixel (0: nothing drawn).

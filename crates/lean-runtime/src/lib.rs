@@ -22,9 +22,11 @@ pub mod generate;
 pub mod gpu;
 pub mod material;
 pub mod mesh;
+mod passes;
 pub mod readback;
 pub mod renderer;
 pub mod scene;
+mod targets;
 pub mod timing;
 
 /// Errors of the runtime, with what to do about them in the message.

@@ -8,18 +8,27 @@
 //! profile's unblurred share to the accumulators, then every Gaussian is a horizontal pass
 //! (source -> tmp) and a vertical pass (tmp -> source for the next blur, plus the weighted
 //! result added to the accumulators by blending). Every pass is timed with GPU timestamps.
+//!
+//! This module holds the modes, their targets and the order of their passes; each pass (its
+//! pipelines, bindings and recording) is a module of [`crate::passes`].
 
 use glam::{Mat4, Vec3};
 use lean_core::profile::Profile;
-use lean_shaders::Pass;
-use lean_shaders::uniforms::{self, BlurParams, ControlBlurParams, DiffParams};
-use wgpu::util::DeviceExt;
+use lean_shaders::uniforms;
 
 use crate::Result;
 use crate::gpu::Gpu;
-use crate::mesh::Vertex;
+use crate::passes::bilateral::Bilateral;
+use crate::passes::brdf::Brdf;
+use crate::passes::cascade::{self, CascadeTargets};
+use crate::passes::composite::Composite;
+use crate::passes::control::{Forward, Jimenez, Kernel};
+use crate::passes::diff::Diff;
+use crate::passes::projection::Projection;
+use crate::passes::{FrameUniforms, Recorder};
 use crate::readback;
 use crate::scene::Scene;
+use crate::targets::{ControlTargets, DEPTH, LeanTargets, OUTPUT, Target};
 use crate::timing::Timer;
 
 /// Rendering mode.
@@ -123,32 +132,6 @@ pub fn cascade(settings: &Settings) -> ([f32; 4], Vec<CascadeStep>) {
     (w4(c.identity), steps)
 }
 
-/// Builds the bind group of one cascade pass from (pipeline, direction, sigma_px, weights,
-/// accumulate, read from the tmp targets).
-type PassGroup<'a> =
-    dyn Fn(&wgpu::RenderPipeline, [f32; 2], f32, [f32; 4], bool, bool) -> wgpu::BindGroup + 'a;
-
-/// Parameters of one Jimenez blur pass matching a Gaussian of `sigma` pixels at depth `focus`:
-/// the 7-tap kernel's standard deviation is ~0.35 of its reach, and the reach scales with
-/// 1/depth.
-fn jimenez_params(
-    dir: [f32; 2],
-    sigma: f32,
-    weights: [f32; 4],
-    accumulate: bool,
-    focus: f32,
-    correction: f32,
-) -> ControlBlurParams {
-    ControlBlurParams {
-        weights,
-        direction: dir,
-        width_px: sigma * focus / 0.349,
-        correction,
-        accumulate: accumulate as u32,
-        _pad: [0; 3],
-    }
-}
-
 /// A rendered frame.
 pub struct Frame {
     pub image: image::RgbaImage,
@@ -156,63 +139,16 @@ pub struct Frame {
     pub passes: Vec<(String, f64)>,
 }
 
-const HDR: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
-const OUTPUT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
-const DEPTH: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
-
-struct Target {
-    texture: wgpu::Texture,
-    view: wgpu::TextureView,
-}
-
-fn target(gpu: &Gpu, label: &str, w: u32, h: u32, format: wgpu::TextureFormat) -> Target {
-    let texture = gpu.device.create_texture(&crate::gpu::texture_2d(
-        label,
-        w,
-        h,
-        1,
-        format,
-        wgpu::TextureUsages::RENDER_ATTACHMENT
-            | wgpu::TextureUsages::TEXTURE_BINDING
-            | wgpu::TextureUsages::COPY_SRC,
-    ));
-    let view = texture.create_view(&Default::default());
-    Target { texture, view }
-}
-
-/// Targets of the LEAN modes: position, the two blurred G-buffer targets (also the ping
-/// targets of the cascade), tmp and accumulators.
-struct LeanTargets {
-    position: Target,
-    lean: Target,
-    diffuse: Target,
-    tmp_lean: Target,
-    tmp_diffuse: Target,
-    acc_lean: Target,
-    acc_diffuse: Target,
-}
-
-/// Targets of the control mode.
-struct ControlTargets {
-    color: Target,
-    specular: Target,
-    depth: Target,
-    tmp: Target,
-    acc: Target,
-}
-
-struct Pipelines {
-    projection: wgpu::RenderPipeline,
-    blur_h: wgpu::RenderPipeline,
-    blur_v: wgpu::RenderPipeline,
-    brdf: wgpu::RenderPipeline,
-    forward: wgpu::RenderPipeline,
-    jimenez_color_h: wgpu::RenderPipeline,
-    jimenez_color_v: wgpu::RenderPipeline,
-    jimenez_gbuffer_h: wgpu::RenderPipeline,
-    jimenez_gbuffer_v: wgpu::RenderPipeline,
-    composite: wgpu::RenderPipeline,
-    diff: wgpu::RenderPipeline,
+/// Every pass's pipelines, built once.
+struct Passes {
+    projection: Projection,
+    bilateral: Bilateral,
+    jimenez_gbuffer: Jimenez,
+    brdf: Brdf,
+    forward: Forward,
+    jimenez_color: Jimenez,
+    composite: Composite,
+    diff: Diff,
 }
 
 /// Renders scenes at one size.
@@ -221,131 +157,16 @@ pub struct Renderer {
     pub height: u32,
     pub settings: Settings,
     position_format: wgpu::TextureFormat,
-    pipelines: Pipelines,
+    passes: Passes,
     depth: Target,
     output: Target,
     output_format: wgpu::TextureFormat,
-    /// Where the final pass writes during [`Renderer::render_into`].
-    target_override: Option<wgpu::TextureView>,
     /// Screen rectangle the blurs run in this frame: the object's projected bounding box
     /// (pixels outside it do not scatter), so blur cost follows the object's coverage.
     blur_rect: Option<[u32; 4]>,
     lean: Option<LeanTargets>,
     control: Option<ControlTargets>,
-    linear: wgpu::Sampler,
     timer: Timer,
-}
-
-fn module(gpu: &Gpu, pass: Pass) -> wgpu::ShaderModule {
-    gpu.device
-        .create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some(pass.name()),
-            source: wgpu::ShaderSource::Wgsl(pass.source().into()),
-        })
-}
-
-fn additive(format: wgpu::TextureFormat) -> Option<wgpu::ColorTargetState> {
-    let add = wgpu::BlendComponent {
-        src_factor: wgpu::BlendFactor::One,
-        dst_factor: wgpu::BlendFactor::One,
-        operation: wgpu::BlendOperation::Add,
-    };
-    Some(wgpu::ColorTargetState {
-        format,
-        blend: Some(wgpu::BlendState {
-            color: add,
-            alpha: add,
-        }),
-        write_mask: wgpu::ColorWrites::ALL,
-    })
-}
-
-fn plain(format: wgpu::TextureFormat) -> Option<wgpu::ColorTargetState> {
-    Some(format.into())
-}
-
-fn fullscreen_pipeline(
-    gpu: &Gpu,
-    m: &wgpu::ShaderModule,
-    entry: &str,
-    targets: &[Option<wgpu::ColorTargetState>],
-) -> wgpu::RenderPipeline {
-    gpu.device
-        .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some(entry),
-            layout: None,
-            vertex: wgpu::VertexState {
-                module: m,
-                entry_point: Some("vs_fullscreen"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            primitive: wgpu::PrimitiveState::default(),
-            depth_stencil: None,
-            multisample: wgpu::MultisampleState::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: m,
-                entry_point: Some(entry),
-                compilation_options: Default::default(),
-                targets,
-            }),
-            multiview_mask: None,
-            cache: None,
-        })
-}
-
-fn geometry_pipeline(
-    gpu: &Gpu,
-    m: &wgpu::ShaderModule,
-    vs: &str,
-    fs: &str,
-    targets: &[Option<wgpu::ColorTargetState>],
-) -> wgpu::RenderPipeline {
-    let attributes =
-        wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x4, 3 => Float32x2];
-    gpu.device
-        .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some(fs),
-            layout: None,
-            vertex: wgpu::VertexState {
-                module: m,
-                entry_point: Some(vs),
-                compilation_options: Default::default(),
-                buffers: &[Some(wgpu::VertexBufferLayout {
-                    array_stride: std::mem::size_of::<Vertex>() as u64,
-                    step_mode: wgpu::VertexStepMode::Vertex,
-                    attributes: &attributes,
-                })],
-            },
-            // The shared teapot is not closed: draw both sides (the shaders flip back faces).
-            primitive: wgpu::PrimitiveState {
-                cull_mode: None,
-                ..Default::default()
-            },
-            depth_stencil: Some(wgpu::DepthStencilState {
-                format: DEPTH,
-                depth_write_enabled: Some(true),
-                depth_compare: Some(wgpu::CompareFunction::Less),
-                stencil: Default::default(),
-                bias: Default::default(),
-            }),
-            multisample: wgpu::MultisampleState::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: m,
-                entry_point: Some(fs),
-                compilation_options: Default::default(),
-                targets,
-            }),
-            multiview_mask: None,
-            cache: None,
-        })
-}
-
-/// The uniform buffers of one frame.
-struct FrameUniforms<'a> {
-    frame: &'a wgpu::Buffer,
-    object: &'a wgpu::Buffer,
-    material: &'a wgpu::Buffer,
 }
 
 impl Renderer {
@@ -369,114 +190,30 @@ impl Renderer {
         } else {
             wgpu::TextureFormat::Rgba16Float
         };
-        let control_depth = position_format;
-        let projection = module(gpu, Pass::Projection);
-        let blur = module(gpu, Pass::Blur);
-        let brdf = module(gpu, Pass::Brdf);
-        let control = module(gpu, Pass::Control);
-        let diff = module(gpu, Pass::Diff);
-        let pipelines = Pipelines {
-            projection: geometry_pipeline(
-                gpu,
-                &projection,
-                "vs_main",
-                "fs_main",
-                &[plain(position_format), plain(HDR), plain(HDR)],
-            ),
-            blur_h: fullscreen_pipeline(gpu, &blur, "fs_blur", &[plain(HDR), plain(HDR)]),
-            blur_v: fullscreen_pipeline(
-                gpu,
-                &blur,
-                "fs_blur_accumulate",
-                &[plain(HDR), plain(HDR), additive(HDR), additive(HDR)],
-            ),
-            brdf: fullscreen_pipeline(gpu, &brdf, "fs_brdf", &[plain(format)]),
-            forward: geometry_pipeline(
-                gpu,
-                &control,
-                "vs_forward",
-                "fs_forward",
-                &[plain(HDR), plain(HDR), plain(control_depth)],
-            ),
-            jimenez_color_h: fullscreen_pipeline(gpu, &control, "fs_blur_color", &[plain(HDR)]),
-            jimenez_color_v: fullscreen_pipeline(
-                gpu,
-                &control,
-                "fs_blur_color_accumulate",
-                &[plain(HDR), additive(HDR)],
-            ),
-            jimenez_gbuffer_h: fullscreen_pipeline(
-                gpu,
-                &control,
-                "fs_blur_gbuffer",
-                &[plain(HDR), plain(HDR)],
-            ),
-            jimenez_gbuffer_v: fullscreen_pipeline(
-                gpu,
-                &control,
-                "fs_blur_gbuffer_accumulate",
-                &[plain(HDR), plain(HDR), additive(HDR), additive(HDR)],
-            ),
-            composite: fullscreen_pipeline(gpu, &control, "fs_composite", &[plain(format)]),
-            diff: fullscreen_pipeline(
-                gpu,
-                &diff,
-                "fs_diff",
-                &[plain(wgpu::TextureFormat::Rgba8Unorm)],
-            ),
-        };
-        let sampler = |filter| {
-            gpu.device.create_sampler(&wgpu::SamplerDescriptor {
-                mag_filter: filter,
-                min_filter: filter,
-                address_mode_u: wgpu::AddressMode::ClampToEdge,
-                address_mode_v: wgpu::AddressMode::ClampToEdge,
-                ..Default::default()
-            })
+        let passes = Passes {
+            projection: Projection::new(gpu, position_format),
+            bilateral: Bilateral::new(gpu),
+            jimenez_gbuffer: Jimenez::gbuffer(gpu),
+            brdf: Brdf::new(gpu, format),
+            // C's linear depth is in the position format.
+            forward: Forward::new(gpu, position_format),
+            jimenez_color: Jimenez::color(gpu),
+            composite: Composite::new(gpu, format),
+            diff: Diff::new(gpu),
         };
         Self {
             width,
             height,
             position_format,
-            depth: target(gpu, "depth", width, height, DEPTH),
-            output: target(gpu, "output", width, height, format),
+            depth: Target::new(gpu, "depth", width, height, DEPTH),
+            output: Target::new(gpu, "output", width, height, format),
             output_format: format,
-            target_override: None,
             blur_rect: None,
             lean: None,
             control: None,
-            linear: sampler(wgpu::FilterMode::Linear),
             timer: Timer::new(gpu, 64),
-            pipelines,
+            passes,
             settings,
-        }
-    }
-
-    fn lean_targets(&mut self, gpu: &Gpu) {
-        if self.lean.is_none() {
-            let (w, h) = (self.width, self.height);
-            self.lean = Some(LeanTargets {
-                position: target(gpu, "g.position", w, h, self.position_format),
-                lean: target(gpu, "g.lean", w, h, HDR),
-                diffuse: target(gpu, "g.diffuse", w, h, HDR),
-                tmp_lean: target(gpu, "tmp.lean", w, h, HDR),
-                tmp_diffuse: target(gpu, "tmp.diffuse", w, h, HDR),
-                acc_lean: target(gpu, "acc.lean", w, h, HDR),
-                acc_diffuse: target(gpu, "acc.diffuse", w, h, HDR),
-            });
-        }
-    }
-
-    fn control_targets(&mut self, gpu: &Gpu) {
-        if self.control.is_none() {
-            let (w, h) = (self.width, self.height);
-            self.control = Some(ControlTargets {
-                color: target(gpu, "c.color", w, h, HDR),
-                specular: target(gpu, "c.specular", w, h, HDR),
-                depth: target(gpu, "c.depth", w, h, self.position_format),
-                tmp: target(gpu, "c.tmp", w, h, HDR),
-                acc: target(gpu, "c.acc", w, h, HDR),
-            });
         }
     }
 
@@ -488,12 +225,18 @@ impl Renderer {
         } else {
             8
         };
-        let lean = self.lean.as_ref().map_or(0, |_| px * (pos + 6 * 8));
-        let control = self.control.as_ref().map_or(0, |_| px * (pos + 4 * 8));
+        let lean = self
+            .lean
+            .as_ref()
+            .map_or(0, |_| px * LeanTargets::bytes_per_pixel(pos));
+        let control = self
+            .control
+            .as_ref()
+            .map_or(0, |_| px * ControlTargets::bytes_per_pixel(pos));
         lean + control
     }
 
-    fn uniforms(&self, gpu: &Gpu, scene: &Scene) -> (wgpu::Buffer, wgpu::Buffer, wgpu::Buffer) {
+    fn uniforms(&self, gpu: &Gpu, scene: &Scene) -> FrameUniforms {
         let aspect = self.width as f32 / self.height as f32;
         let proj = Mat4::perspective_rh(scene.fov_y, aspect, scene.near, scene.far);
         let model_view = scene.view * scene.model;
@@ -537,16 +280,17 @@ impl Renderer {
             f0: uniforms::thesis::F0,
             phong_power: s.specular_power,
         };
-        (
-            gpu.uniform("frame", bytemuck::bytes_of(&frame)),
-            gpu.uniform("object", bytemuck::bytes_of(&object)),
-            gpu.uniform("material", bytemuck::bytes_of(&material)),
-        )
+        FrameUniforms {
+            frame: gpu.uniform("frame", bytemuck::bytes_of(&frame)),
+            object: gpu.uniform("object", bytemuck::bytes_of(&object)),
+            material: gpu.uniform("material", bytemuck::bytes_of(&material)),
+        }
     }
 
     /// Render one frame of `scene` in `mode` and read it back.
     pub fn render(&mut self, gpu: &Gpu, scene: &Scene, mode: Mode) -> Result<Frame> {
-        let passes = self.encode_frame(gpu, scene, mode);
+        let output = self.output.view.clone();
+        let passes = self.encode_frame(gpu, scene, mode, &output);
         let mut bytes = readback::read_texture(gpu, &self.output.texture, 4);
         if matches!(
             self.output_format,
@@ -570,10 +314,7 @@ impl Renderer {
         mode: Mode,
         view: &wgpu::TextureView,
     ) -> Vec<(String, f64)> {
-        self.target_override = Some(view.clone());
-        let passes = self.encode_frame(gpu, scene, mode);
-        self.target_override = None;
-        passes
+        self.encode_frame(gpu, scene, mode, view)
     }
 
     /// The object's bounding box projected to the screen, in pixels (`None`: whole screen).
@@ -612,163 +353,66 @@ impl Renderer {
         ])
     }
 
-    fn encode_frame(&mut self, gpu: &Gpu, scene: &Scene, mode: Mode) -> Vec<(String, f64)> {
+    fn encode_frame(
+        &mut self,
+        gpu: &Gpu,
+        scene: &Scene,
+        mode: Mode,
+        out: &wgpu::TextureView,
+    ) -> Vec<(String, f64)> {
         self.blur_rect = self.screen_rect(scene);
-        match mode {
-            Mode::C => self.control_targets(gpu),
-            _ => self.lean_targets(gpu),
-        }
-        let (frame, object, material) = self.uniforms(gpu, scene);
-        let u = FrameUniforms {
-            frame: &frame,
-            object: &object,
-            material: &material,
+        let size = (self.width, self.height);
+        let u = self.uniforms(gpu, scene);
+        let background = self.background();
+        let (identity, steps) = cascade(&self.settings);
+        let cascade = (identity, steps.as_slice());
+        let kernel = Kernel {
+            focus: scene.focus_depth,
+            correction: self.settings.correction,
         };
-        self.timer.reset();
-        let mut enc = gpu.device.create_command_encoder(&Default::default());
+        let (passes, rect, depth) = (&self.passes, self.blur_rect, &self.depth.view);
+        let mut rec = Recorder::new(gpu, &mut self.timer);
         match mode {
-            Mode::C => self.encode_control(gpu, &mut enc, scene, &u),
-            Mode::Lcb | Mode::Lbb => self.encode_lean(gpu, &mut enc, scene, &u, mode),
+            Mode::C => {
+                let t = self
+                    .control
+                    .get_or_insert_with(|| ControlTargets::new(gpu, size, self.position_format));
+                passes
+                    .forward
+                    .encode(&mut rec, scene, &u, t, depth, background);
+                let targets = CascadeTargets {
+                    source: &[&t.color.view],
+                    tmp: &[&t.tmp.view],
+                    acc: &[&t.acc.view],
+                };
+                let blur = passes.jimenez_color.bind_color(t, kernel);
+                cascade::encode(&mut rec, &blur, cascade, &targets, rect);
+                passes.composite.encode(&mut rec, &u, t, out);
+            }
+            Mode::Lcb | Mode::Lbb => {
+                let t = self
+                    .lean
+                    .get_or_insert_with(|| LeanTargets::new(gpu, size, self.position_format));
+                passes
+                    .projection
+                    .encode(&mut rec, scene, &u, t, depth, background);
+                let targets = CascadeTargets {
+                    source: &[&t.lean.view, &t.diffuse.view],
+                    tmp: &[&t.tmp_lean.view, &t.tmp_diffuse.view],
+                    acc: &[&t.acc_lean.view, &t.acc_diffuse.view],
+                };
+                if mode == Mode::Lbb {
+                    let s = &self.settings;
+                    let blur = passes.bilateral.bind(t, s.taps, s.sensitivity);
+                    cascade::encode(&mut rec, &blur, cascade, &targets, rect);
+                } else {
+                    let blur = passes.jimenez_gbuffer.bind_gbuffer(t, kernel);
+                    cascade::encode(&mut rec, &blur, cascade, &targets, rect);
+                }
+                passes.brdf.encode(&mut rec, &u, t, out);
+            }
         }
-        self.timer.resolve(&mut enc);
-        gpu.queue.submit([enc.finish()]);
-        self.timer.read(gpu)
-    }
-
-    /// Draw the object with a geometry pass's `pipeline` into `targets` (each cleared to its
-    /// colour), with the frame and material groups bound; `with_lean2` binds the second LEAN
-    /// texture (the projection pass reads both, the forward pass only lean1).
-    #[allow(clippy::too_many_arguments)]
-    fn draw_geometry(
-        &mut self,
-        gpu: &Gpu,
-        enc: &mut wgpu::CommandEncoder,
-        scene: &Scene,
-        u: &FrameUniforms<'_>,
-        name: &str,
-        pipeline: &wgpu::RenderPipeline,
-        with_lean2: bool,
-        targets: &[(&wgpu::TextureView, wgpu::Color)],
-    ) {
-        let bg0 = &Self::frame_group(gpu, pipeline, u.frame, u.object);
-        let bg1 = &self.material_group(gpu, pipeline, scene, u.material, with_lean2);
-        let attachments: Vec<Option<wgpu::RenderPassColorAttachment>> = targets
-            .iter()
-            .map(|(v, c)| {
-                Some(wgpu::RenderPassColorAttachment {
-                    view: v,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: wgpu::LoadOp::Clear(*c),
-                        store: wgpu::StoreOp::Store,
-                    },
-                })
-            })
-            .collect();
-        let depth_view = &self.depth.view;
-        let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some(name),
-            color_attachments: &attachments,
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: depth_view,
-                depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(1.0),
-                    store: wgpu::StoreOp::Store,
-                }),
-                stencil_ops: None,
-            }),
-            timestamp_writes: self.timer.render_pass(name),
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
-        pass.set_pipeline(pipeline);
-        pass.set_bind_group(0, bg0, &[]);
-        pass.set_bind_group(1, bg1, &[]);
-        pass.set_vertex_buffer(0, scene.mesh.vertices.slice(..));
-        pass.set_index_buffer(scene.mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
-        pass.draw_indexed(0..scene.mesh.index_count, 0, 0..1);
-    }
-
-    /// A fullscreen pass into `targets` (cleared to 0 unless `load` is set for them).
-    fn fullscreen(
-        &mut self,
-        enc: &mut wgpu::CommandEncoder,
-        name: &str,
-        pipeline: &wgpu::RenderPipeline,
-        bind: &wgpu::BindGroup,
-        targets: &[(&wgpu::TextureView, bool)],
-        scissor: Option<[u32; 4]>,
-    ) {
-        let attachments: Vec<Option<wgpu::RenderPassColorAttachment>> = targets
-            .iter()
-            .map(|(v, load)| {
-                Some(wgpu::RenderPassColorAttachment {
-                    view: v,
-                    depth_slice: None,
-                    resolve_target: None,
-                    ops: wgpu::Operations {
-                        load: if *load {
-                            wgpu::LoadOp::Load
-                        } else {
-                            wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT)
-                        },
-                        store: wgpu::StoreOp::Store,
-                    },
-                })
-            })
-            .collect();
-        let mut pass = enc.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some(name),
-            color_attachments: &attachments,
-            depth_stencil_attachment: None,
-            timestamp_writes: self.timer.render_pass(name),
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
-        pass.set_pipeline(pipeline);
-        pass.set_bind_group(0, bind, &[]);
-        if let Some([x, y, w, h]) = scissor {
-            pass.set_scissor_rect(x, y, w, h);
-        }
-        pass.draw(0..3, 0..1);
-    }
-
-    fn material_group(
-        &self,
-        gpu: &Gpu,
-        pipeline: &wgpu::RenderPipeline,
-        scene: &Scene,
-        material_buf: &wgpu::Buffer,
-        with_lean2: bool,
-    ) -> wgpu::BindGroup {
-        let m = &scene.material;
-        let mut res = vec![
-            (0, material_buf.as_entire_binding()),
-            (1, wgpu::BindingResource::TextureView(&m.color)),
-            (2, wgpu::BindingResource::TextureView(&m.lean1)),
-            (4, wgpu::BindingResource::Sampler(&m.sampler)),
-        ];
-        if with_lean2 {
-            res.push((3, wgpu::BindingResource::TextureView(&m.lean2)));
-        }
-        gpu.bind_group("material", &pipeline.get_bind_group_layout(1), &res)
-    }
-
-    fn frame_group(
-        gpu: &Gpu,
-        pipeline: &wgpu::RenderPipeline,
-        frame: &wgpu::Buffer,
-        object: &wgpu::Buffer,
-    ) -> wgpu::BindGroup {
-        gpu.bind_group(
-            "frame",
-            &pipeline.get_bind_group_layout(0),
-            &[
-                (0, frame.as_entire_binding()),
-                (1, object.as_entire_binding()),
-            ],
-        )
+        rec.submit()
     }
 
     fn background(&self) -> wgpu::Color {
@@ -781,284 +425,6 @@ impl Renderer {
         }
     }
 
-    /// The sum-of-Gaussians cascade shared by every mode: an identity pass adds the profile's
-    /// unblurred share to the accumulators, then each Gaussian is a horizontal pass (source ->
-    /// tmp) and a vertical pass (tmp -> source, adding its weighted result to the
-    /// accumulators). `group(pipeline, direction, sigma_px, weights, accumulate, from_tmp)`
-    /// builds a pass's bind group; `targets` are [source, tmp, accumulators].
-    fn encode_cascade(
-        &mut self,
-        enc: &mut wgpu::CommandEncoder,
-        (ph, pv): (&wgpu::RenderPipeline, &wgpu::RenderPipeline),
-        (identity, steps): ([f32; 4], &[CascadeStep]),
-        group: &PassGroup<'_>,
-        [source, tmp, acc]: [&[&wgpu::TextureView]; 3],
-    ) {
-        let with = |views: &[&wgpu::TextureView], load: bool| {
-            views
-                .iter()
-                .map(|v| ((*v).clone(), load))
-                .collect::<Vec<_>>()
-        };
-        let run = |me: &mut Self,
-                   enc: &mut wgpu::CommandEncoder,
-                   name: &str,
-                   pipeline: &wgpu::RenderPipeline,
-                   g: &wgpu::BindGroup,
-                   targets: Vec<(wgpu::TextureView, bool)>| {
-            let refs: Vec<(&wgpu::TextureView, bool)> =
-                targets.iter().map(|(t, l)| (t, *l)).collect();
-            let rect = me.blur_rect;
-            me.fullscreen(enc, name, pipeline, g, &refs, rect);
-        };
-        let identity_targets = [with(tmp, false), with(acc, false)].concat();
-        run(
-            self,
-            enc,
-            "identity",
-            pv,
-            &group(pv, [1.0, 0.0], 0.0, identity, true, false),
-            identity_targets,
-        );
-        for (i, s) in steps.iter().enumerate() {
-            run(
-                self,
-                enc,
-                &format!("blur {} horizontal", i + 1),
-                ph,
-                &group(ph, [1.0, 0.0], s.sigma_px, s.weights, false, false),
-                with(tmp, false),
-            );
-            let v_targets = [with(source, false), with(acc, true)].concat();
-            run(
-                self,
-                enc,
-                &format!("blur {} vertical", i + 1),
-                pv,
-                &group(pv, [0.0, 1.0], s.sigma_px, s.weights, true, true),
-                v_targets,
-            );
-        }
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn encode_lean(
-        &mut self,
-        gpu: &Gpu,
-        enc: &mut wgpu::CommandEncoder,
-        scene: &Scene,
-        u: &FrameUniforms<'_>,
-        mode: Mode,
-    ) {
-        let t = self.lean.take().expect("allocated");
-        let clear = wgpu::Color::TRANSPARENT;
-        let projection = self.pipelines.projection.clone();
-        let background = self.background();
-        self.draw_geometry(
-            gpu,
-            enc,
-            scene,
-            u,
-            "projection",
-            &projection,
-            true,
-            &[
-                (&t.position.view, clear),
-                (&t.lean.view, clear),
-                (&t.diffuse.view, background),
-            ],
-        );
-        let (frame, material) = (u.frame, u.material);
-
-        let (identity, steps) = cascade(&self.settings);
-        let half_taps = self.settings.taps / 2;
-        let lbb = mode == Mode::Lbb;
-        let focus = scene.focus_depth;
-        let (linear, sensitivity, correction) = (
-            self.linear.clone(),
-            self.settings.sensitivity,
-            self.settings.correction,
-        );
-        let make_group = |pipeline: &wgpu::RenderPipeline,
-                          params: &[u8],
-                          src_lean: &wgpu::TextureView,
-                          src_diffuse: &wgpu::TextureView| {
-            let buf = gpu.uniform("blur params", params);
-            let mut res = vec![
-                (0, buf.as_entire_binding()),
-                (1, wgpu::BindingResource::TextureView(src_lean)),
-                (2, wgpu::BindingResource::TextureView(src_diffuse)),
-                (3, wgpu::BindingResource::TextureView(&t.position.view)),
-            ];
-            if !lbb {
-                res.push((4, wgpu::BindingResource::Sampler(&linear)));
-            }
-            gpu.bind_group("blur", &pipeline.get_bind_group_layout(0), &res)
-        };
-        let (ph, pv) = if lbb {
-            (self.pipelines.blur_h.clone(), self.pipelines.blur_v.clone())
-        } else {
-            (
-                self.pipelines.jimenez_gbuffer_h.clone(),
-                self.pipelines.jimenez_gbuffer_v.clone(),
-            )
-        };
-        let params = |dir: [f32; 2], sigma: f32, weights: [f32; 4], accumulate: bool| -> Vec<u8> {
-            if lbb {
-                let p = BlurParams {
-                    weights,
-                    direction: dir,
-                    sigma_px: sigma,
-                    step_px: if half_taps > 0 {
-                        3.0 * sigma / half_taps as f32
-                    } else {
-                        0.0
-                    },
-                    sensitivity,
-                    half_taps: if sigma > 0.0 { half_taps } else { 0 },
-                    accumulate: accumulate as u32,
-                    _pad: 0,
-                };
-                bytemuck::bytes_of(&p).to_vec()
-            } else {
-                let p = jimenez_params(dir, sigma, weights, accumulate, focus, correction);
-                bytemuck::bytes_of(&p).to_vec()
-            }
-        };
-        let group = |pipeline: &wgpu::RenderPipeline,
-                     dir: [f32; 2],
-                     sigma: f32,
-                     weights: [f32; 4],
-                     accumulate: bool,
-                     from_tmp: bool| {
-            let (l, d) = if from_tmp {
-                (&t.tmp_lean.view, &t.tmp_diffuse.view)
-            } else {
-                (&t.lean.view, &t.diffuse.view)
-            };
-            make_group(pipeline, &params(dir, sigma, weights, accumulate), l, d)
-        };
-        self.encode_cascade(
-            enc,
-            (&ph, &pv),
-            (identity, &steps),
-            &group,
-            [
-                &[&t.lean.view, &t.diffuse.view],
-                &[&t.tmp_lean.view, &t.tmp_diffuse.view],
-                &[&t.acc_lean.view, &t.acc_diffuse.view],
-            ],
-        );
-        let brdf = self.pipelines.brdf.clone();
-        let g = gpu.bind_group(
-            "brdf",
-            &brdf.get_bind_group_layout(0),
-            &[
-                (0, frame.as_entire_binding()),
-                (1, material.as_entire_binding()),
-                (2, wgpu::BindingResource::TextureView(&t.position.view)),
-                (3, wgpu::BindingResource::TextureView(&t.acc_lean.view)),
-                (4, wgpu::BindingResource::TextureView(&t.acc_diffuse.view)),
-            ],
-        );
-        let out = self
-            .target_override
-            .clone()
-            .unwrap_or_else(|| self.output.view.clone());
-        self.fullscreen(enc, "brdf", &brdf, &g, &[(&out, false)], None);
-        self.lean = Some(t);
-    }
-
-    fn encode_control(
-        &mut self,
-        gpu: &Gpu,
-        enc: &mut wgpu::CommandEncoder,
-        scene: &Scene,
-        u: &FrameUniforms<'_>,
-    ) {
-        let t = self.control.take().expect("allocated");
-        let forward = self.pipelines.forward.clone();
-        let clear = wgpu::Color::TRANSPARENT;
-        let background = self.background();
-        self.draw_geometry(
-            gpu,
-            enc,
-            scene,
-            u,
-            "lighting",
-            &forward,
-            false,
-            &[
-                (&t.color.view, background),
-                (&t.specular.view, clear),
-                (&t.depth.view, clear),
-            ],
-        );
-        let frame = u.frame;
-        let (identity, steps) = cascade(&self.settings);
-        let focus = scene.focus_depth;
-        let (linear, correction) = (self.linear.clone(), self.settings.correction);
-        let make_group =
-            |pipeline: &wgpu::RenderPipeline, p: ControlBlurParams, src: &wgpu::TextureView| {
-                let buf = gpu.uniform("blur params", bytemuck::bytes_of(&p));
-                // The shared Jimenez kernel reads a second source; C has only colour.
-                gpu.bind_group(
-                    "jimenez",
-                    &pipeline.get_bind_group_layout(0),
-                    &[
-                        (0, buf.as_entire_binding()),
-                        (1, wgpu::BindingResource::TextureView(src)),
-                        (2, wgpu::BindingResource::TextureView(src)),
-                        (3, wgpu::BindingResource::TextureView(&t.depth.view)),
-                        (4, wgpu::BindingResource::Sampler(&linear)),
-                    ],
-                )
-            };
-        let p = |dir: [f32; 2], sigma: f32, weights: [f32; 4], acc: bool| {
-            jimenez_params(dir, sigma, weights, acc, focus, correction)
-        };
-        let (ph, pv) = (
-            self.pipelines.jimenez_color_h.clone(),
-            self.pipelines.jimenez_color_v.clone(),
-        );
-        let group = |pipeline: &wgpu::RenderPipeline,
-                     dir: [f32; 2],
-                     sigma: f32,
-                     weights: [f32; 4],
-                     accumulate: bool,
-                     from_tmp: bool| {
-            make_group(
-                pipeline,
-                p(dir, sigma, weights, accumulate),
-                if from_tmp { &t.tmp.view } else { &t.color.view },
-            )
-        };
-        self.encode_cascade(
-            enc,
-            (&ph, &pv),
-            (identity, &steps),
-            &group,
-            [&[&t.color.view], &[&t.tmp.view], &[&t.acc.view]],
-        );
-        let composite = self.pipelines.composite.clone();
-        let g = gpu.bind_group(
-            "composite",
-            &composite.get_bind_group_layout(0),
-            &[
-                (0, wgpu::BindingResource::TextureView(&t.acc.view)),
-                (1, wgpu::BindingResource::TextureView(&t.specular.view)),
-                (2, wgpu::BindingResource::TextureView(&t.depth.view)),
-                (3, frame.as_entire_binding()),
-            ],
-        );
-        let out = self
-            .target_override
-            .clone()
-            .unwrap_or_else(|| self.output.view.clone());
-        self.fullscreen(enc, "composite", &composite, &g, &[(&out, false)], None);
-        self.control = Some(t);
-    }
-
     /// |a - b| x scale of two rendered images (same size as the renderer).
     pub fn difference(
         &mut self,
@@ -1067,52 +433,7 @@ impl Renderer {
         b: &image::RgbaImage,
         scale: f32,
     ) -> image::RgbaImage {
-        let upload = |img: &image::RgbaImage| {
-            let tex = gpu.device.create_texture_with_data(
-                &gpu.queue,
-                &crate::gpu::texture_2d(
-                    "diff input",
-                    img.width(),
-                    img.height(),
-                    1,
-                    OUTPUT,
-                    wgpu::TextureUsages::TEXTURE_BINDING,
-                ),
-                wgpu::util::TextureDataOrder::LayerMajor,
-                img.as_raw(),
-            );
-            tex.create_view(&Default::default())
-        };
-        let (va, vb) = (upload(a), upload(b));
-        let out = target(
-            gpu,
-            "diff",
-            self.width,
-            self.height,
-            wgpu::TextureFormat::Rgba8Unorm,
-        );
-        let params = DiffParams {
-            scale,
-            heat: 0,
-            _pad: [0; 2],
-        };
-        let buf = gpu.uniform("diff", bytemuck::bytes_of(&params));
-        let diff = self.pipelines.diff.clone();
-        let g = gpu.bind_group(
-            "diff",
-            &diff.get_bind_group_layout(0),
-            &[
-                (0, buf.as_entire_binding()),
-                (1, wgpu::BindingResource::TextureView(&va)),
-                (2, wgpu::BindingResource::TextureView(&vb)),
-            ],
-        );
-        self.timer.reset();
-        let mut enc = gpu.device.create_command_encoder(&Default::default());
-        self.fullscreen(&mut enc, "diff", &diff, &g, &[(&out.view, false)], None);
-        gpu.queue.submit([enc.finish()]);
-        let bytes = readback::read_texture(gpu, &out.texture, 4);
-        image::RgbaImage::from_raw(self.width, self.height, bytes).expect("size matches")
+        self.passes.diff.run(gpu, &mut self.timer, a, b, scale)
     }
 
     /// Read a target of the position format (G-buffer position, control depth).

@@ -2,7 +2,8 @@
 //!
 //! The passes of the thesis pipeline as WGSL modules an engine can take as they are: the
 //! sources live in the repository's top-level `shaders/lean/` (one file per pass plus the
-//! shared `types.wgsl`, `functions.wgsl`, `fullscreen.wgsl` and `geometry.wgsl`), are embedded
+//! shared `types.wgsl`, `functions.wgsl`, `fullscreen.wgsl`, `geometry.wgsl`, `material.wgsl`
+//! and `blur_targets.wgsl`), are embedded
 //! here, and are
 //! composed by plain concatenation (no preprocessor: what naga validates is what ships).
 //!
@@ -21,6 +22,7 @@ const FUNCTIONS: &str = include_str!("../../../shaders/lean/functions.wgsl");
 const FULLSCREEN: &str = include_str!("../../../shaders/lean/fullscreen.wgsl");
 const GEOMETRY: &str = include_str!("../../../shaders/lean/geometry.wgsl");
 const BLUR_TARGETS: &str = include_str!("../../../shaders/lean/blur_targets.wgsl");
+const MATERIAL: &str = include_str!("../../../shaders/lean/material.wgsl");
 
 /// One shader module of the pack.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -33,8 +35,12 @@ pub enum Pass {
     BlurCompute,
     /// LEAN specular from the blurred moments plus the blurred diffuse.
     Brdf,
-    /// Control version C: forward Blinn-Phong, Jimenez's blur (also used by LCB), composite.
-    Control,
+    /// Control version C's lighting: forward Blinn-Phong with the LEAN mean normal.
+    Forward,
+    /// Jimenez's screen-space blur: C's on the lit colour, LCB's on the G-buffer.
+    Jimenez,
+    /// Control version C's final image: blurred diffuse plus specular.
+    Composite,
     /// Absolute difference of two images.
     Diff,
     /// LEAN map generation and MIP filtering at run time (compute).
@@ -43,13 +49,15 @@ pub enum Pass {
 
 impl Pass {
     /// Every module, in pipeline order.
-    pub const ALL: [Pass; 7] = [
+    pub const ALL: [Pass; 9] = [
         Pass::LeanGenerate,
         Pass::Projection,
         Pass::Blur,
         Pass::BlurCompute,
         Pass::Brdf,
-        Pass::Control,
+        Pass::Forward,
+        Pass::Jimenez,
+        Pass::Composite,
         Pass::Diff,
     ];
 
@@ -60,7 +68,9 @@ impl Pass {
             Pass::Blur => "blur",
             Pass::BlurCompute => "blur_compute",
             Pass::Brdf => "brdf",
-            Pass::Control => "control",
+            Pass::Forward => "forward",
+            Pass::Jimenez => "jimenez",
+            Pass::Composite => "composite",
             Pass::Diff => "diff",
             Pass::LeanGenerate => "lean_generate",
         }
@@ -72,7 +82,9 @@ impl Pass {
             Pass::Blur => include_str!("../../../shaders/lean/blur.wgsl"),
             Pass::BlurCompute => include_str!("../../../shaders/lean/blur_compute.wgsl"),
             Pass::Brdf => include_str!("../../../shaders/lean/brdf.wgsl"),
-            Pass::Control => include_str!("../../../shaders/lean/control.wgsl"),
+            Pass::Forward => include_str!("../../../shaders/lean/forward.wgsl"),
+            Pass::Jimenez => include_str!("../../../shaders/lean/jimenez.wgsl"),
+            Pass::Composite => include_str!("../../../shaders/lean/composite.wgsl"),
             Pass::Diff => include_str!("../../../shaders/lean/diff.wgsl"),
             Pass::LeanGenerate => include_str!("../../../shaders/lean/lean_generate.wgsl"),
         }
@@ -80,17 +92,21 @@ impl Pass {
 
     /// Screen-space passes draw a fullscreen triangle (`vs_fullscreen`).
     pub fn uses_fullscreen(self) -> bool {
-        matches!(self, Pass::Blur | Pass::Brdf | Pass::Control | Pass::Diff)
+        matches!(
+            self,
+            Pass::Blur | Pass::Brdf | Pass::Jimenez | Pass::Composite | Pass::Diff
+        )
     }
 
-    /// Geometry passes share the vertex stage and tangent frame (`geometry.wgsl`).
+    /// Geometry passes share the vertex stage and tangent frame (`geometry.wgsl`) and the
+    /// material's bindings (`material.wgsl`).
     pub fn uses_geometry(self) -> bool {
-        matches!(self, Pass::Projection | Pass::Control)
+        matches!(self, Pass::Projection | Pass::Forward)
     }
 
     /// G-buffer blurs share their output targets (`blur_targets.wgsl`).
     pub fn uses_blur_targets(self) -> bool {
-        matches!(self, Pass::Blur | Pass::Control)
+        matches!(self, Pass::Blur | Pass::Jimenez)
     }
 
     /// The composed WGSL source: shared types and functions, then the pass.
@@ -106,6 +122,8 @@ impl Pass {
         }
         if self.uses_geometry() {
             s.push_str(GEOMETRY);
+            s.push('\n');
+            s.push_str(MATERIAL);
             s.push('\n');
         }
         if self.uses_blur_targets() {

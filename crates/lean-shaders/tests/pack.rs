@@ -21,16 +21,15 @@ fn entry_points(pass: Pass) -> Vec<(&'static str, ShaderStage)> {
         ],
         Pass::BlurCompute => vec![("cs_blur", Compute)],
         Pass::Brdf => vec![("vs_fullscreen", Vertex), ("fs_brdf", Fragment)],
-        Pass::Control => vec![
-            ("vs_forward", Vertex),
-            ("fs_forward", Fragment),
+        Pass::Forward => vec![("vs_forward", Vertex), ("fs_forward", Fragment)],
+        Pass::Jimenez => vec![
             ("vs_fullscreen", Vertex),
             ("fs_blur_color", Fragment),
             ("fs_blur_color_accumulate", Fragment),
             ("fs_blur_gbuffer", Fragment),
             ("fs_blur_gbuffer_accumulate", Fragment),
-            ("fs_composite", Fragment),
         ],
+        Pass::Composite => vec![("vs_fullscreen", Vertex), ("fs_composite", Fragment)],
         Pass::Diff => vec![("vs_fullscreen", Vertex), ("fs_diff", Fragment)],
         Pass::LeanGenerate => vec![("cs_level0", Compute), ("cs_downsample", Compute)],
     }

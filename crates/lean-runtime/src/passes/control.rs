@@ -1,0 +1,207 @@
+//! The control version C's passes: the forward Blinn-Phong lighting (`forward.wgsl`) and
+//! Jimenez's screen-space blur (`jimenez.wgsl`), which LCB runs on the LEAN G-buffer as well.
+//! (The composite that ends C is [`super::composite`].)
+
+use lean_shaders::Pass;
+use lean_shaders::uniforms::ControlBlurParams;
+
+use super::cascade::{BlurPass, CascadeBlur, Reads};
+use super::geometry;
+use super::{FrameUniforms, Recorder, Slot, Start, additive, plain};
+use crate::gpu::Gpu;
+use crate::scene::Scene;
+use crate::targets::{ControlTargets, HDR, LeanTargets};
+
+pub(crate) const BLUR_PARAMS: Slot = Slot::new(0, 0, "blur");
+/// The blurred targets: the lit colour twice (C), or the two G-buffer targets (LCB).
+pub(crate) const BLUR_SRC0: Slot = Slot::new(0, 1, "blur_src0");
+pub(crate) const BLUR_SRC1: Slot = Slot::new(0, 2, "blur_src1");
+/// Linear depth (C) or the G-buffer position (LCB, depth in z).
+pub(crate) const BLUR_DEPTH: Slot = Slot::new(0, 3, "blur_depth");
+pub(crate) const BLUR_SAMPLER: Slot = Slot::new(0, 4, "blur_sampler");
+
+/// Every binding of the forward pass (`material.wgsl`'s lean2 included, which it does not
+/// read), for the test against the WGSL.
+#[cfg(test)]
+pub(crate) const FORWARD_SLOTS: &[Slot] = &[
+    geometry::FRAME,
+    geometry::OBJECT,
+    geometry::MATERIAL,
+    geometry::COLOR,
+    geometry::LEAN1,
+    geometry::LEAN2,
+    geometry::SAMPLER,
+];
+
+/// Every binding of the blur, for the test against the WGSL.
+#[cfg(test)]
+pub(crate) const JIMENEZ_SLOTS: &[Slot] =
+    &[BLUR_PARAMS, BLUR_SRC0, BLUR_SRC1, BLUR_DEPTH, BLUR_SAMPLER];
+
+/// Forward Blinn-Phong with the LEAN mean normal: lit colour, specular, linear depth.
+pub(crate) struct Forward {
+    pipeline: wgpu::RenderPipeline,
+}
+
+impl Forward {
+    pub fn new(gpu: &Gpu, depth_format: wgpu::TextureFormat) -> Self {
+        let m = super::module(gpu, Pass::Forward);
+        let targets = [plain(HDR), plain(HDR), plain(depth_format)];
+        Self {
+            pipeline: super::geometry_pipeline(gpu, &m, ("vs_forward", "fs_forward"), &targets),
+        }
+    }
+
+    pub fn encode(
+        &self,
+        rec: &mut Recorder<'_>,
+        scene: &Scene,
+        u: &FrameUniforms,
+        t: &ControlTargets,
+        depth: &wgpu::TextureView,
+        background: wgpu::Color,
+    ) {
+        let frame = geometry::frame_group(rec.gpu, &self.pipeline, u);
+        let material = geometry::material_group(rec.gpu, &self.pipeline, &scene.material, u, false);
+        rec.geometry(
+            "lighting",
+            &self.pipeline,
+            [&frame, &material],
+            &scene.mesh,
+            &[
+                (&t.color.view, Start::Clear(background)),
+                (&t.specular.view, Start::CLEAR),
+                (&t.depth.view, Start::CLEAR),
+            ],
+            depth,
+        );
+    }
+}
+
+/// Jimenez's 7-tap separable blur with its depth-difference correction, in the two forms
+/// the modes need: one colour target (C) or both G-buffer targets (LCB).
+pub(crate) struct Jimenez {
+    horizontal: wgpu::RenderPipeline,
+    vertical: wgpu::RenderPipeline,
+    linear: wgpu::Sampler,
+}
+
+impl Jimenez {
+    /// The colour form (C).
+    pub fn color(gpu: &Gpu) -> Self {
+        Self::new(
+            gpu,
+            ("fs_blur_color", "fs_blur_color_accumulate"),
+            &[plain(HDR)],
+            &[plain(HDR), additive(HDR)],
+        )
+    }
+
+    /// The G-buffer form (LCB).
+    pub fn gbuffer(gpu: &Gpu) -> Self {
+        Self::new(
+            gpu,
+            ("fs_blur_gbuffer", "fs_blur_gbuffer_accumulate"),
+            &[plain(HDR), plain(HDR)],
+            &[plain(HDR), plain(HDR), additive(HDR), additive(HDR)],
+        )
+    }
+
+    fn new(
+        gpu: &Gpu,
+        (h, v): (&str, &str),
+        h_targets: &[Option<wgpu::ColorTargetState>],
+        v_targets: &[Option<wgpu::ColorTargetState>],
+    ) -> Self {
+        let m = super::module(gpu, Pass::Jimenez);
+        Self {
+            horizontal: super::fullscreen_pipeline(gpu, &m, h, h_targets),
+            vertical: super::fullscreen_pipeline(gpu, &m, v, v_targets),
+            linear: gpu.device.create_sampler(&wgpu::SamplerDescriptor {
+                mag_filter: wgpu::FilterMode::Linear,
+                min_filter: wgpu::FilterMode::Linear,
+                address_mode_u: wgpu::AddressMode::ClampToEdge,
+                address_mode_v: wgpu::AddressMode::ClampToEdge,
+                ..Default::default()
+            }),
+        }
+    }
+
+    /// The colour form on C's targets.
+    pub fn bind_color<'a>(&'a self, t: &'a ControlTargets, k: Kernel) -> Bound<'a> {
+        Bound {
+            pass: self,
+            sources: [[&t.color.view; 2], [&t.tmp.view; 2]],
+            depth: &t.depth.view,
+            k,
+        }
+    }
+
+    /// The G-buffer form on LCB's targets.
+    pub fn bind_gbuffer<'a>(&'a self, t: &'a LeanTargets, k: Kernel) -> Bound<'a> {
+        Bound {
+            pass: self,
+            sources: [
+                [&t.lean.view, &t.diffuse.view],
+                [&t.tmp_lean.view, &t.tmp_diffuse.view],
+            ],
+            depth: &t.position.view,
+            k,
+        }
+    }
+}
+
+/// What scales Jimenez's kernel: the depth the profile's pixel size refers to, and the
+/// depth-difference correction.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Kernel {
+    pub focus: f32,
+    pub correction: f32,
+}
+
+impl Kernel {
+    /// The parameters of one pass matching a Gaussian of `sigma_px` pixels at the focus
+    /// depth: the 7-tap kernel's standard deviation is ~0.35 of its reach, and the reach
+    /// scales with 1/depth.
+    fn params(self, p: &BlurPass) -> ControlBlurParams {
+        ControlBlurParams {
+            weights: p.weights,
+            direction: p.direction,
+            width_px: p.sigma_px * self.focus / 0.349,
+            correction: self.correction,
+            accumulate: p.accumulate as u32,
+            _pad: [0; 3],
+        }
+    }
+}
+
+/// [`Jimenez`] on one frame's targets.
+pub(crate) struct Bound<'a> {
+    pass: &'a Jimenez,
+    /// The two sources read from the source targets, and from tmp.
+    sources: [[&'a wgpu::TextureView; 2]; 2],
+    depth: &'a wgpu::TextureView,
+    k: Kernel,
+}
+
+impl CascadeBlur for Bound<'_> {
+    fn pipelines(&self) -> [&wgpu::RenderPipeline; 2] {
+        [&self.pass.horizontal, &self.pass.vertical]
+    }
+
+    fn group(&self, gpu: &Gpu, pipeline: &wgpu::RenderPipeline, p: &BlurPass) -> wgpu::BindGroup {
+        let buf = gpu.uniform("blur params", bytemuck::bytes_of(&self.k.params(p)));
+        let [src0, src1] = self.sources[(p.reads == Reads::Tmp) as usize];
+        gpu.bind_group(
+            "jimenez",
+            &pipeline.get_bind_group_layout(BLUR_PARAMS.group),
+            &[
+                BLUR_PARAMS.bind(buf.as_entire_binding()),
+                BLUR_SRC0.bind(wgpu::BindingResource::TextureView(src0)),
+                BLUR_SRC1.bind(wgpu::BindingResource::TextureView(src1)),
+                BLUR_DEPTH.bind(wgpu::BindingResource::TextureView(self.depth)),
+                BLUR_SAMPLER.bind(wgpu::BindingResource::Sampler(&self.pass.linear)),
+            ],
+        )
+    }
+}

@@ -1,0 +1,100 @@
+// jimenez.wgsl: Jimenez et al.'s screen-space blur (2009), the control's: the step scaled by
+// 1/depth, taps across a large depth difference lerped back to the centre colour, the fixed
+// 7-tap kernel. On the lit colour it is C's blur; on the LEAN G-buffer targets, LCB's.
+
+@group(0) @binding(0) var<uniform> blur: ControlBlurParams;
+@group(0) @binding(1) var blur_src0: texture_2d<f32>;
+@group(0) @binding(2) var blur_src1: texture_2d<f32>;
+@group(0) @binding(3) var blur_depth: texture_2d<f32>;
+@group(0) @binding(4) var blur_sampler: sampler;
+
+const JIMENEZ_W = array<f32, 7>(0.006, 0.061, 0.242, 0.382, 0.242, 0.061, 0.006);
+const JIMENEZ_O = array<f32, 7>(-1.0, -0.6667, -0.3333, 0.0, 0.3333, 0.6667, 1.0);
+
+// Linear depth and SSS strength of a pixel. For C the depth target holds depth in r and the
+// colour's alpha the strength; for LCB the G-buffer position holds both (z, w).
+struct DepthMask {
+    depth: f32,
+    mask: f32,
+}
+
+fn depth_mask(q: vec2<i32>, gbuffer: bool) -> DepthMask {
+    let d = textureLoad(blur_depth, q, 0);
+    if gbuffer {
+        return DepthMask(-d.z, select(0.0, 1.0, d.w > 1.5));
+    }
+    return DepthMask(d.x, textureLoad(blur_src0, q, 0).a);
+}
+
+struct Pair {
+    a: vec4<f32>,
+    b: vec4<f32>,
+}
+
+fn jimenez(frag: vec2<f32>, gbuffer: bool) -> Pair {
+    let size = vec2<f32>(textureDimensions(blur_depth));
+    let c = vec2<i32>(frag);
+    let centre = depth_mask(c, gbuffer);
+    let a_m = textureLoad(blur_src0, c, 0);
+    let b_m = textureLoad(blur_src1, c, 0);
+    if centre.mask <= 0.0 || centre.depth <= 0.0 {
+        return Pair(a_m, b_m);
+    }
+    // The closer the pixel, the wider the blur: step scaled by 1 / depth (in pixels).
+    let step = blur.direction * (centre.mask * blur.width_px / centre.depth);
+    var acc_a = a_m * JIMENEZ_W[3];
+    var acc_b = b_m * JIMENEZ_W[3];
+    for (var i = 0; i < 7; i++) {
+        if i == 3 {
+            continue;
+        }
+        let offset = frag + JIMENEZ_O[i] * step;
+        let uv = offset / size;
+        var a = textureSampleLevel(blur_src0, blur_sampler, uv, 0.0);
+        var b = textureSampleLevel(blur_src1, blur_sampler, uv, 0.0);
+        let q = clamp(vec2<i32>(offset), vec2<i32>(0), vec2<i32>(size) - 1);
+        let tap = depth_mask(q, gbuffer);
+        // A large depth difference lerps the tap back to the centre value.
+        let s = min(0.0125 * blur.correction * abs(centre.depth - tap.depth), 1.0);
+        a = mix(a, a_m, s);
+        b = mix(b, b_m, s);
+        acc_a += JIMENEZ_W[i] * a;
+        acc_b += JIMENEZ_W[i] * b;
+    }
+    if !gbuffer {
+        acc_a.a = a_m.a; // keep the SSS strength
+    }
+    return Pair(acc_a, acc_b);
+}
+
+struct ColorOut {
+    @location(0) color: vec4<f32>,
+}
+
+struct ColorAccumOut {
+    @location(0) color: vec4<f32>,
+    @location(1) accum: vec4<f32>,
+}
+
+@fragment
+fn fs_blur_color(@builtin(position) frag: vec4<f32>) -> ColorOut {
+    return ColorOut(jimenez(frag.xy, false).a);
+}
+
+@fragment
+fn fs_blur_color_accumulate(@builtin(position) frag: vec4<f32>) -> ColorAccumOut {
+    let r = jimenez(frag.xy, false).a;
+    return ColorAccumOut(r, vec4<f32>(r.rgb * blur.weights.rgb, 0.0));
+}
+
+@fragment
+fn fs_blur_gbuffer(@builtin(position) frag: vec4<f32>) -> BlurTargets {
+    let r = jimenez(frag.xy, true);
+    return BlurTargets(r.a, r.b);
+}
+
+@fragment
+fn fs_blur_gbuffer_accumulate(@builtin(position) frag: vec4<f32>) -> BlurAccumTargets {
+    let r = jimenez(frag.xy, true);
+    return blur_accumulated(r.a, r.b, blur.weights);
+}
