@@ -53,6 +53,7 @@ pub fn decode_rows(
     let row_len = layout.width * layout.channels;
     let mut rows = unfilter::Rows::new(row_len, layout.channels);
     let mut done = 0;
+    let mut past_end = 0;
     let mut take = |out: &[u8]| -> Result<usize> {
         let mut used = 0;
         // Each filtered row is its filter type and then its bytes.
@@ -64,12 +65,20 @@ pub fn decode_rows(
             done += 1;
             used += 1 + row_len;
         }
-        // Data past the last row is inflated (to reach the Adler-32) and dropped, as libpng does.
-        Ok(if done == layout.height {
-            out.len()
-        } else {
-            used
-        })
+        if done < layout.height {
+            return Ok(used);
+        }
+        // Data past the last row is inflated (to reach the Adler-32) and dropped, as libpng
+        // does, up to a bound: a few bytes of padding are harmless, gigabytes of zeros after
+        // the image (a decompression bomb) would keep the check busy for minutes.
+        past_end += out.len() - used;
+        if past_end > MAX_PAST_END {
+            return Err(corrupt(format!(
+                "the image data goes on for more than {} MiB past its last row",
+                MAX_PAST_END >> 20
+            )));
+        }
+        Ok(out.len())
     };
     let mut inflater = Inflater::new(row_len + 1);
     walk(bytes, |data| inflater.run(data, false, &mut take))?;
@@ -82,6 +91,9 @@ pub fn decode_rows(
     }
     Ok(())
 }
+
+/// The most inflated data [`decode_rows`] accepts after the last row.
+const MAX_PAST_END: usize = 1 << 20;
 
 /// Every chunk from the signature to `IEND`, CRC-checked, with each `IDAT` chunk's data
 /// handed to `idat` in order.
@@ -392,7 +404,7 @@ mod tests {
     }
 
     #[test]
-    fn an_unknown_filter_type_and_missing_rows_are_corrupt() {
+    fn an_unknown_filter_type_missing_rows_and_a_trailing_bomb_are_corrupt() {
         // Two RGB rows of two texels; the second row's filter type is 5.
         let mut raw = vec![0, 1, 2, 3, 4, 5, 6, 5, 1, 2, 3, 4, 5, 6];
         let e = ours(&framed(2, 2, &raw), 2, 2, 3).unwrap_err().to_string();
@@ -400,6 +412,12 @@ mod tests {
         raw[7] = 1;
         let two = ours(&framed(2, 2, &raw), 2, 2, 3).unwrap();
         assert_eq!(two, [1, 2, 3, 4, 5, 6, 1, 2, 3, 5, 7, 9]);
+        // Padding after the last row is dropped; a bomb of zeros after it is refused.
+        let padded = [&raw[..], &[0; 1000]].concat();
+        assert_eq!(ours(&framed(2, 2, &padded), 2, 2, 3).unwrap(), two);
+        let bomb = [&raw[..], &vec![0; 4 << 20]].concat();
+        let e = ours(&framed(2, 2, &bomb), 2, 2, 3).unwrap_err().to_string();
+        assert!(e.contains("more than 1 MiB past its last row"), "{e}");
         // A whole, valid stream with one row too few.
         let e = ours(&framed(2, 2, &raw[..7]), 2, 2, 3)
             .unwrap_err()
