@@ -27,9 +27,43 @@ fn corrupt(message: impl Into<String>) -> Error {
 /// wrong and where.
 pub fn check(bytes: &[u8]) -> Result<()> {
     let mut inflater = Inflater::new(0);
-    let mut discard = |out: &[u8]| Ok(out.len());
+    // As in `decode_rows`: what follows the image data's end by more than MAX_PAST_END is a
+    // bomb (the bound is known for non-interlaced images with a readable header).
+    let limit = filtered_len(bytes).map(|n| n.saturating_add(MAX_PAST_END as u64));
+    let mut inflated = 0u64;
+    let mut discard = |out: &[u8]| {
+        inflated += out.len() as u64;
+        match limit {
+            Some(limit) if inflated > limit => Err(corrupt(format!(
+                "the image data goes on for more than {} MiB past its last row",
+                MAX_PAST_END >> 20
+            ))),
+            _ => Ok(out.len()),
+        }
+    };
     walk(bytes, |data| inflater.run(data, false, &mut discard))?;
     inflater.finish(&mut discard)
+}
+
+/// The length of the filtered image data a non-interlaced PNG's `IHDR` (its first chunk)
+/// promises: a filter byte and the packed samples per row. `None` for an interlaced image or
+/// a header that cannot be read (the decoder then says what is wrong).
+fn filtered_len(bytes: &[u8]) -> Option<u64> {
+    let ihdr = bytes.get(8..8 + 8 + 13).filter(|h| &h[4..8] == b"IHDR")?;
+    let be = |i: usize| u32::from_be_bytes(ihdr[i..i + 4].try_into().expect("4 bytes")) as u64;
+    let (width, height) = (be(8), be(12));
+    let (depth, color, interlace) = (ihdr[16] as u64, ihdr[17], ihdr[20]);
+    let channels = match color {
+        0 | 3 => 1,
+        4 => 2,
+        2 => 3,
+        6 => 4,
+        _ => return None,
+    };
+    if interlace != 0 {
+        return None;
+    }
+    Some(height * (1 + (width * channels * depth).div_ceil(8)))
 }
 
 /// The images [`decode_rows`] decodes: 8 bits per sample, RGB or RGBA, not interlaced.
@@ -381,6 +415,64 @@ mod tests {
         let mut short = good[..at].to_vec();
         short.extend_from_slice(&good[at + 12 + len..]);
         fails(&short, "zlib");
+    }
+
+    #[test]
+    fn every_pixel_format_checks_and_a_trailing_bomb_is_refused() {
+        use png::{BitDepth::*, ColorType::*};
+        // The image data's length as the header promises it, for every colour type and
+        // depth the png crate writes (an independent encoder), odd widths included.
+        for (color, depth) in [
+            (Grayscale, One),
+            (Grayscale, Two),
+            (Grayscale, Four),
+            (Grayscale, Eight),
+            (Grayscale, Sixteen),
+            (Indexed, One),
+            (Indexed, Four),
+            (Indexed, Eight),
+            (GrayscaleAlpha, Eight),
+            (GrayscaleAlpha, Sixteen),
+            (Rgb, Sixteen),
+            (Rgba, Sixteen),
+        ] {
+            for w in [1u32, 3, 13, 64] {
+                let mut buf = Vec::new();
+                let mut e = png::Encoder::new(&mut buf, w, 5);
+                e.set_color(color);
+                e.set_depth(depth);
+                if color == Indexed {
+                    e.set_palette(vec![0; 3 * (1 << (depth as u8).min(8))]);
+                }
+                let mut wr = e.write_header().unwrap();
+                let samples = color.samples() * depth as usize;
+                let data = texels(5 * (w as usize * samples).div_ceil(8));
+                wr.write_image_data(&data).unwrap();
+                drop(wr);
+                check(&buf).unwrap_or_else(|e| panic!("{color:?} {depth:?} {w}: {e}"));
+                let idat: Vec<u8> = chunks(&buf)
+                    .into_iter()
+                    .filter(|c| &c.2 == b"IDAT")
+                    .flat_map(|(at, len, _)| buf[at + 8..at + 8 + len].to_vec())
+                    .collect();
+                let inflated = fdeflate::decompress_to_vec(&idat).unwrap().len() as u64;
+                assert_eq!(
+                    filtered_len(&buf),
+                    Some(inflated),
+                    "{color:?} {depth:?} {w}"
+                );
+            }
+        }
+        // 4 MiB of zeros after the rows of a whole, valid stream.
+        let raw = [
+            &[0u8, 1, 2, 3, 4, 5, 6][..],
+            &[0, 1, 2, 3, 4, 5, 6],
+            &vec![0; 4 << 20],
+        ]
+        .concat();
+        let e = check(&framed(2, 2, &raw)).unwrap_err().to_string();
+        assert!(e.contains("more than 1 MiB past its last row"), "{e}");
+        check(&framed(2, 2, &raw[..14 + 1000])).unwrap();
     }
 
     /// A PNG whose zlib stream is `raw` (filter bytes and rows), framed by hand.
