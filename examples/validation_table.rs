@@ -48,10 +48,12 @@ const MAPS: [(&str, Option<bool>); 16] = [
 /// The softness, the `y-convention` correlation, and the curl test of level 0 alone.
 fn measure(map: NormalMap, bits: u8) -> (Option<Softness>, Option<f64>, Option<f64>) {
     let chain = LeanChain::from_normals(map, EdgeMode::Wrap, Precision::F64);
+    // Every level is held: the checks read them (no sums from a pass over level 0).
+    let sums = validate::PassSums::default();
     (
-        validate::softness(&chain, bits),
-        validate::y_test(&chain),
-        validate::y_correlation_at(&chain, 0),
+        validate::softness(&chain, &sums, bits),
+        validate::y_test(&chain, &sums),
+        validate::y_correlation_at(&chain, &sums, 0),
     )
 }
 

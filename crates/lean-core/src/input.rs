@@ -11,11 +11,10 @@
 use std::io::Cursor;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
-use std::sync::OnceLock;
 
 use crate::error::{Error, Result};
 
-mod png_stream;
+pub(crate) mod png_stream;
 
 /// The samples of an image as the file stored them (no conversion to float).
 #[derive(Debug, Clone)]
@@ -109,58 +108,10 @@ pub fn load_with<T: Send>(
     Ok((t, image?))
 }
 
-/// Rows of an image still being decoded: `rows(y)` waits until row `y` is there and gives its
-/// samples, or `None` when it never will be (the decoder failed).
-pub type Rows<'a> = dyn Fn(usize) -> Option<&'a [u8]> + Sync + 'a;
-
-/// As [`load_with`], and for an 8-bit PNG that is not interlaced (the common normal map) the
-/// image is decoded row by row on a thread of its own while `consume` reads the rows already
-/// decoded: `consume(header, rows)` gets the image's size and layout (`header`, with no
-/// samples) and [`Rows`]. The bake filters level 1 there, so decoding the PNG and the first
-/// pass over its texels overlap. For any other file `consume` is not called (`None`), and
-/// whatever `consume` returned is dropped when the file turns out to be damaged.
-pub fn load_streaming<T: Send, R: Send>(
-    path: &Path,
-    side: impl FnOnce(&[u8]) -> T + Send,
-    consume: impl FnOnce(&RawImage, &Rows<'_>) -> R + Send,
-) -> Result<(T, RawImage, Option<R>)> {
-    let bytes = read_input(path)?;
-    let (t, image, r) = decode_streaming(&bytes, path, side, consume);
-    Ok((t, image.map_err(|e| e.with_path(path))?, r))
-}
-
-/// [`load_streaming`] of bytes already read (`path` names the file for its extension).
-pub fn decode_streaming<T: Send, R: Send>(
-    bytes: &[u8],
-    path: &Path,
-    side: impl FnOnce(&[u8]) -> T + Send,
-    consume: impl FnOnce(&RawImage, &Rows<'_>) -> R + Send,
-) -> (T, Result<RawImage>, Option<R>) {
-    match streamable_png(bytes) {
-        Some((header, RowDecoder::Own(layout))) => {
-            let (t, image, r) = stream_png(bytes, header, RowDecoder::Own(layout), side, consume);
-            (t, image, Some(r))
-        }
-        Some((header, reader)) => {
-            // The file is checked to its end beside the decoder, which stops at the last row.
-            let side = |b: &[u8]| rayon::join(|| side(b), || png_stream::check(b));
-            let ((t, whole), image, r) = stream_png(bytes, header, reader, side, consume);
-            (t, whole.and(image), Some(r))
-        }
-        None => {
-            let (t, image) = rayon::join(|| side(bytes), || decode(bytes, path));
-            (t, image, None)
-        }
-    }
-}
-
-/// Rows per published band of a streamed PNG.
-const STREAM_BAND: usize = 16;
-
-/// The header of a PNG [`stream_png`] can decode: 8 bits per sample after expansion (palette
+/// The header of a PNG `crate::pass::stream` can decode: 8 bits per sample after expansion (palette
 /// and low bit depths expand to 8-bit RGB(A)), RGB or RGBA, not interlaced, and within the
 /// decoding budget of the other formats. Others go through the `image` crate.
-fn streamable_png(bytes: &[u8]) -> Option<(RawImage, RowDecoder<'_>)> {
+pub(crate) fn streamable_png(bytes: &[u8]) -> Option<(RawImage, RowDecoder<'_>)> {
     if !bytes.starts_with(&[0x89, b'P', b'N', b'G', 0x0d, 0x0a, 0x1a, 0x0a]) {
         return None;
     }
@@ -213,100 +164,12 @@ fn streamable_png(bytes: &[u8]) -> Option<(RawImage, RowDecoder<'_>)> {
 }
 
 /// What decodes the rows of a [`streamable_png`].
-enum RowDecoder<'a> {
+pub(crate) enum RowDecoder<'a> {
     /// [`png_stream::decode_rows`], which checks the file to its end as it goes.
     Own(png_stream::Layout),
     /// The `png` crate past the header, expanding palette, `tRNS` and low bit depths; it stops
     /// at the last row, so the file must be [`png_stream::check`]ed beside it.
     Crate(Box<png::Reader<Cursor<&'a [u8]>>>),
-}
-
-/// Decode a [`streamable_png`] with its `reader` on a thread of its own, publishing bands of
-/// rows as they are done, while `side` and `consume` run in the thread pool.
-fn stream_png<T: Send, R: Send>(
-    bytes: &[u8],
-    header: RawImage,
-    decoder: RowDecoder<'_>,
-    side: impl FnOnce(&[u8]) -> T + Send,
-    consume: impl FnOnce(&RawImage, &Rows<'_>) -> R + Send,
-) -> (T, Result<RawImage>, R) {
-    let row_len = header.width as usize * header.channels as usize;
-    let height = header.height as usize;
-    let mut samples = vec![0u8; row_len * height];
-    let (t, decoded, r) = {
-        let bands: Vec<OnceLock<Option<&[u8]>>> = (0..height.div_ceil(STREAM_BAND))
-            .map(|_| OnceLock::new())
-            .collect();
-        let chunks = samples.chunks_mut(row_len * STREAM_BAND);
-        let rows = |y: usize| -> Option<&[u8]> {
-            let band = (*bands[y / STREAM_BAND].wait())?;
-            let at = (y % STREAM_BAND) * row_len;
-            Some(&band[at..at + row_len])
-        };
-        let failed = || Error::input("corrupt", "the PNG decoder failed on this file");
-        std::thread::scope(|scope| {
-            let decoder = scope.spawn(|| {
-                let result = catch_unwind(AssertUnwindSafe(|| {
-                    decode_png_rows(bytes, decoder, row_len, chunks, &bands)
-                }))
-                .unwrap_or_else(|_| Err(failed()));
-                // Whatever was not published never will be: release the readers.
-                for band in &bands {
-                    let _ = band.set(None);
-                }
-                result
-            });
-            let (t, r) = rayon::join(|| side(bytes), || consume(&header, &rows));
-            let decoded = decoder.join().unwrap_or_else(|_| Err(failed()));
-            (t, decoded, r)
-        })
-    };
-    let image = decoded.map(|()| RawImage {
-        samples: Samples::U8(samples),
-        ..header
-    });
-    (t, image, r)
-}
-
-/// Decode every row into `chunks` (bands of [`STREAM_BAND`] rows), publishing each band.
-fn decode_png_rows<'a>(
-    bytes: &[u8],
-    decoder: RowDecoder<'_>,
-    row_len: usize,
-    chunks: std::slice::ChunksMut<'a, u8>,
-    bands: &[OnceLock<Option<&'a [u8]>>],
-) -> Result<()> {
-    let mut reader = match decoder {
-        RowDecoder::Crate(reader) => reader,
-        RowDecoder::Own(layout) => {
-            let mut bands = chunks.zip(bands);
-            let mut band = bands.next();
-            let mut filled = 0;
-            return png_stream::decode_rows(bytes, layout, |row| {
-                let (chunk, lock) = band.take().expect("no more rows than the header says");
-                chunk[filled..filled + row_len].copy_from_slice(row);
-                filled += row_len;
-                if filled == chunk.len() {
-                    let _ = lock.set(Some(chunk));
-                    band = bands.next();
-                    filled = 0;
-                } else {
-                    band = Some((chunk, lock));
-                }
-                Ok(())
-            });
-        }
-    };
-    let corrupt = |e: png::DecodingError| Error::input("corrupt", format!("cannot decode: {e}"));
-    for (chunk, band) in chunks.zip(bands) {
-        for row in chunk.chunks_mut(row_len) {
-            if reader.read_row(row).map_err(corrupt)?.is_none() {
-                return Err(Error::input("corrupt", "the PNG ends before its last row"));
-            }
-        }
-        let _ = band.set(Some(chunk));
-    }
-    Ok(())
 }
 
 /// The largest input file read: the decoding budget of the largest format (EXR,

@@ -38,6 +38,7 @@ pub mod mip;
 pub mod moments;
 pub mod names;
 pub mod normal;
+pub mod pass;
 pub mod profile;
 pub mod screen;
 mod simd;

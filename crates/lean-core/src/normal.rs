@@ -119,7 +119,7 @@ impl DecodeStats {
 /// A map of unit normals, row-major, top row first.
 ///
 /// Held either as vectors, or as the decoded image itself with the normals computed from its
-/// samples whenever a row is read ([`crate::mip::LeanChain::decode`]). The bake takes the
+/// samples whenever a row is read ([`crate::pass::decode`]). The bake takes the
 /// second form: a 4096^2 map then costs its 48 MiB of 8-bit samples instead of 192 MiB of
 /// `Vec3`s, and decoding a row again is cheaper than first-touching and re-reading that memory.
 #[derive(Debug, Clone)]
@@ -247,7 +247,7 @@ impl NormalMap {
     }
 
     /// The image the normals are decoded from, when the map holds one
-    /// ([`crate::mip::LeanChain::decode`]).
+    /// ([`crate::pass::decode`]).
     pub fn source(&self) -> Option<&RawImage> {
         match &self.store {
             Store::Vectors(_) => None,

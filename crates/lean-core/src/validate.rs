@@ -8,8 +8,12 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::input::RawImage;
-use crate::mip::{CURL_BAND, CurlSums, LeanChain, LevelRow, spread_sum};
+use crate::mip::{LeanChain, LevelRow};
 use crate::normal::{DecodeStats, YConvention};
+
+pub(crate) mod sums;
+use sums::{CURL_BAND, spread_sum};
+pub use sums::{CurlSums, PassSums};
 
 /// How serious a finding is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, PartialOrd, Ord)]
@@ -186,10 +190,12 @@ fn grey_kind(raw: &RawImage) -> GreyKind {
     }
 }
 
-/// Checks on decoded normals and their chain.
+/// Checks on decoded normals and their chain (`sums`: what the pass over level 0 summed,
+/// [`PassSums::default`] where it did not run or to read every level).
 pub fn check_normals(
     raw: &RawImage,
     chain: &LeanChain,
+    sums: &PassSums,
     stats: &DecodeStats,
     opts: &CheckOptions,
 ) -> Vec<Finding> {
@@ -245,7 +251,7 @@ pub fn check_normals(
             ),
         ));
     }
-    if let Some(c) = y_test(chain)
+    if let Some(c) = y_test(chain, sums)
         && c < Y_CORRELATION_THRESHOLD
     {
         let (looks, remedy) = match opts.y {
@@ -258,7 +264,7 @@ pub fn check_normals(
             format!("the slope field's curl test gives correlation {c:+.2} (an integrable map gives positive): it looks like {looks} (or its X channel is reversed)"),
         ).answered_by(remedy));
     }
-    if let Some(s) = softness(chain, raw.info.bit_depth).filter(Softness::pre_softened) {
+    if let Some(s) = softness(chain, sums, raw.info.bit_depth).filter(Softness::pre_softened) {
         out.push(Finding::new(
             "pre-softened",
             Severity::Warning,
@@ -313,13 +319,14 @@ fn check_z_encoding(raw: &RawImage, stats: &DecodeStats) -> Option<Finding> {
 /// correlation of `d(-Bx)/d row` with `d(By)/d column`, positive for an integrable slope field
 /// in the Y-up convention. `None` when the level is too small or flat.
 /// Coarser levels average away texel noise (JPEG blocks, 8-bit steps) that weakens it.
-pub fn y_correlation_at(chain: &LeanChain, k: usize) -> Option<f64> {
+/// `sums` holds the sums where the pass over level 0 gathered them (a level it did not keep).
+pub fn y_correlation_at(chain: &LeanChain, sums: &PassSums, k: usize) -> Option<f64> {
     let (w, h) = chain.level_dims(k);
     let (w, h) = (w as usize, h as usize);
     if w < 3 || h < 3 {
         return None;
     }
-    if let Some(sums) = chain.curl_sums(k) {
+    if let Some(sums) = sums.curl(k) {
         // Gathered by the pass over level 0, in the order of `curl_sums` below.
         return sums.correlation();
     }
@@ -340,16 +347,16 @@ pub const Y_TEST_LEVELS: usize = 3;
 /// The correlation the `y-convention` check judges: the curl test of levels
 /// `0..Y_TEST_LEVELS` with the largest magnitude (on every real map measured the levels agree
 /// in sign; a JPEG's block noise weakens level 0 most).
-pub fn y_test(chain: &LeanChain) -> Option<f64> {
+pub fn y_test(chain: &LeanChain, sums: &PassSums) -> Option<f64> {
     (0..Y_TEST_LEVELS.min(chain.level_count()))
-        .filter_map(|k| y_correlation_at(chain, k))
+        .filter_map(|k| y_correlation_at(chain, sums, k))
         .max_by(|a, b| a.abs().total_cmp(&b.abs()))
 }
 
 /// The curl sums of a level of `h` rows: `slopes(y, normals, out)` writes row `y`'s slopes
 /// into `out` (`normals` is its scratch). Bands of rows in parallel, summed in band order;
 /// inside a band each row is read once. A level the pass hands to a sink is summed in this
-/// order too (`mip/level_one.rs`).
+/// order too (`crate::pass`).
 fn curl_sums(
     h: usize,
     slopes: impl Fn(usize, &mut Vec<glam::Vec3>, &mut Vec<[f32; 2]>) + Sync,
@@ -405,7 +412,8 @@ impl Softness {
 /// growth of the mean `1 - |N|^2` from one MIP level to the next. Normals (bounded) rather
 /// than slopes keep a few grazing texels from dominating. `None` for small maps (under 32
 /// texels a side: 6 MIP levels are needed) or when the coarse octaves hold no variance.
-pub fn softness(chain: &LeanChain, bit_depth: u8) -> Option<Softness> {
+/// `sums` as for [`y_correlation_at`].
+pub fn softness(chain: &LeanChain, sums: &PassSums, bit_depth: u8) -> Option<Softness> {
     if chain.level_count() < 6 {
         return None;
     }
@@ -415,7 +423,7 @@ pub fn softness(chain: &LeanChain, bit_depth: u8) -> Option<Softness> {
         }
         let (w, h) = chain.level_dims(k);
         let area = w as f64 * h as f64;
-        if let Some(rows) = chain.spread_rows(k) {
+        if let Some(rows) = sums.spread_rows(k) {
             // Gathered by the pass over level 0 (a level it handed to a sink).
             return rows.iter().sum::<f64>() / area;
         }

@@ -3,12 +3,10 @@
 
 use glam::Vec3;
 use lean_core::input;
-use lean_core::mip::{
-    EdgeMode, LeanChain, LevelOneRows, LevelRow, LevelZeroRows, PassSink, Precision, level_count,
-    level_size,
-};
+use lean_core::mip::{EdgeMode, LeanChain, LevelRow, Precision, level_count, level_size};
 use lean_core::names::Named;
 use lean_core::normal::{DEFAULT_Z_MIN, DecodeOptions, NormalMap, decode_normals};
+use lean_core::pass::{self, Decoded, LevelOneRows, LevelZeroRows, PassSink};
 use lean_core::storage::{PackOptions, PackScratch, StorageFormat};
 use proptest::prelude::*;
 
@@ -202,7 +200,7 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 256, failure_persistence: None, ..ProptestConfig::default() })]
 
     /// The bake decodes the image in one pass that also filters level 1 and keeps the image
-    /// as level 0 ([`LeanChain::decode`]). It must hold the same normals, bit for bit, the
+    /// as level 0 ([`pass::decode`]). It must hold the same normals, bit for bit, the
     /// same counts and the same levels as the map decoded up front and filtered
     /// ([`LeanChain::from_normals`]), and the normals must match an f64 decode written here,
     /// on hard samples (NaN, Inf, zero vectors, grazing and huge values, R,G maps, odd sizes
@@ -218,7 +216,7 @@ proptest! {
         let precision = if f64_chain { Precision::F64 } else { Precision::F32 };
         let (eager, eager_stats) = decode_normals(&raw, &opts).unwrap();
         let built = LeanChain::build(&eager, EdgeMode::Wrap, precision);
-        let (chain, stats) = LeanChain::decode(raw.clone(), &opts, EdgeMode::Wrap, precision).unwrap();
+        let Decoded { chain, stats, sums } = pass::decode(raw.clone(), &opts, EdgeMode::Wrap, precision, None).unwrap();
         prop_assert_eq!(eager_stats, stats);
         let lazy = chain.normals();
         let bits = |v: &[Vec3]| v.iter().flat_map(|n| n.to_array().map(f32::to_bits)).collect::<Vec<_>>();
@@ -240,8 +238,8 @@ proptest! {
         // The curl sums gathered on the way give the correlation the level-0 test computes.
         let (w, h) = chain.level_dims(0);
         if w >= 3 && h >= 3 {
-            let from_pass = lean_core::validate::y_correlation_at(&chain, 0);
-            let direct = lean_core::validate::y_correlation_at(&built, 0);
+            let from_pass = lean_core::validate::y_correlation_at(&chain, &sums, 0);
+            let direct = lean_core::validate::y_correlation_at(&built, &Default::default(), 0);
             prop_assert_eq!(from_pass.is_some(), direct.is_some());
             if let (Some(a), Some(b)) = (from_pass, direct) {
                 prop_assert!((a - b).abs() < 1e-9, "{} vs {}", a, b);
@@ -303,7 +301,7 @@ fn normal_bits(v: &[Vec3]) -> Vec<u32> {
 proptest! {
     #![proptest_config(ProptestConfig { cases: 128, failure_persistence: None, ..ProptestConfig::default() })]
 
-    /// A bake packs level 0 while the pass over it decodes ([`LeanChain::decode_with`] with a
+    /// A bake packs level 0 while the pass over it decodes ([`pass::decode`] with a
     /// [`PassSink`]). Every row must come exactly once, with the normals of
     /// `decode_normals` and its band's largest slope, and [`EarlyPacker`] must give each
     /// band the bytes and counts of the chain's own packer, for every format that packs early
@@ -317,7 +315,7 @@ proptest! {
         };
         let precision = if f64_chain { Precision::F64 } else { Precision::F32 };
         let sink = Collect::default();
-        let (chain, _) = LeanChain::decode_with(raw.clone(), &opts, EdgeMode::Wrap, precision, Some(&sink)).unwrap();
+        let chain = pass::decode(raw.clone(), &opts, EdgeMode::Wrap, precision, Some(&sink)).unwrap().chain;
         let (eager, _) = decode_normals(&raw, &opts).unwrap();
         let data = eager.data();
         let mut bands = sink.0.into_inner().unwrap();
@@ -418,15 +416,15 @@ proptest! {
         };
         let precision = if f64_chain { Precision::F64 } else { Precision::F32 };
         let sink = CollectBoth::default();
-        let (handed, hs) = LeanChain::decode_with(raw.clone(), &opts, EdgeMode::Wrap, precision, Some(&sink)).unwrap();
-        let (kept, ks) = LeanChain::decode(raw.clone(), &opts, EdgeMode::Wrap, precision).unwrap();
+        let Decoded { chain: handed, stats: hs, sums: handed_sums } = pass::decode(raw.clone(), &opts, EdgeMode::Wrap, precision, Some(&sink)).unwrap();
+        let Decoded { chain: kept, stats: ks, sums: kept_sums } = pass::decode(raw.clone(), &opts, EdgeMode::Wrap, precision, None).unwrap();
         prop_assert_eq!(hs, ks);
         let (w, h) = (raw.width, raw.height);
         prop_assert_eq!(handed.level_count(), kept.level_count());
-        prop_assert!(kept.level_count() < 2 || kept.level_stored(1));
+        prop_assert_eq!(kept.first_stored(), 1);
         let mut bands = sink.moments.into_inner().unwrap();
         bands.sort_by_key(|b| b.0);
-        let dropped = handed.level_count() > 1 && !handed.level_stored(1);
+        let dropped = handed.first_stored() == 2;
         let (w1, h1) = (level_size(w, 1), level_size(h, 1));
         if level_count(w, h) > 2 && h1 % 2 == 0 {
             prop_assert!(dropped, "an even level-1 height is always handed over ({w}x{h})");
@@ -456,7 +454,7 @@ proptest! {
         }
         // What the chain keeps of a dropped level 1: each row's spread of the normals,
         // `sum(1 - |N|^2)`, here summed in f64 from the kept level.
-        match handed.spread_rows(1) {
+        match handed_sums.spread_rows(1) {
             Some(rows) => {
                 prop_assert!(dropped);
                 prop_assert_eq!(rows.len(), h1 as usize);
@@ -473,13 +471,13 @@ proptest! {
         // Validation reads levels 0 to 4; it must not see the difference.
         use lean_core::validate;
         for k in 0..kept.level_count().min(3) {
-            let a = validate::y_correlation_at(&handed, k).map(f64::to_bits);
-            prop_assert_eq!(a, validate::y_correlation_at(&kept, k).map(f64::to_bits), "curl test at level {}", k);
+            let a = validate::y_correlation_at(&handed, &handed_sums, k).map(f64::to_bits);
+            prop_assert_eq!(a, validate::y_correlation_at(&kept, &kept_sums, k).map(f64::to_bits), "curl test at level {}", k);
         }
         let depth = raw.info.bit_depth;
-        prop_assert_eq!(format!("{:?}", validate::softness(&handed, depth)), format!("{:?}", validate::softness(&kept, depth)));
+        prop_assert_eq!(format!("{:?}", validate::softness(&handed, &handed_sums, depth)), format!("{:?}", validate::softness(&kept, &kept_sums, depth)));
         let check = validate::CheckOptions::default();
-        prop_assert_eq!(validate::check_normals(&raw, &handed, &hs, &check), validate::check_normals(&raw, &kept, &ks, &check));
+        prop_assert_eq!(validate::check_normals(&raw, &handed, &handed_sums, &hs, &check), validate::check_normals(&raw, &kept, &kept_sums, &ks, &check));
 
         // The level-1 bands packed early are the kept chain's packed level 1.
         if dropped {

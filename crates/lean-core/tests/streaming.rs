@@ -5,8 +5,9 @@
 use std::path::Path;
 
 use lean_core::input::{self, RawImage, Samples};
-use lean_core::mip::{EdgeMode, LeanChain, Precision};
-use lean_core::normal::{DecodeOptions, DecodeStats};
+use lean_core::mip::{EdgeMode, Precision};
+use lean_core::normal::DecodeOptions;
+use lean_core::pass::{self, Decoded, Streamed};
 use proptest::prelude::*;
 
 fn shared(name: &str) -> Vec<u8> {
@@ -59,35 +60,24 @@ fn png_bytes(w: u32, h: u32, kind: u8) -> Vec<u8> {
     out
 }
 
-/// Both paths for `bytes`: (streamed?, image, chain and counts) each.
-type Decoded = (RawImage, LeanChain, DecodeStats);
+/// What one path gives for a file: the image and the pass's chain, counts and sums.
+type Pathway = (RawImage, Decoded);
 
-fn both(bytes: &[u8], precision: Precision) -> (bool, Decoded, Decoded) {
+/// Both paths for `bytes`: (streamed?, the streamed path, the whole-image path).
+fn both(bytes: &[u8], precision: Precision) -> (bool, Pathway, Pathway) {
     let opts = DecodeOptions::default();
     let name = Path::new("map.png");
-    let (_, streamed, first) = input::decode_streaming(
-        bytes,
-        name,
-        |_| (),
-        |header, rows| LeanChain::decode_rows(header, &opts, precision, None, rows),
-    );
-    let streamed = streamed.unwrap();
-    let was_streamed = first.is_some();
-    let (chain, stats) = match first {
-        Some(first) => first
-            .unwrap()
-            .unwrap()
-            .into_chain(streamed.clone(), EdgeMode::Wrap),
-        None => LeanChain::decode(streamed.clone(), &opts, EdgeMode::Wrap, precision).unwrap(),
+    let (_, streamed) = pass::decode_streaming(bytes, name, |_| (), &opts, precision, None);
+    let Streamed { image, outcome } = streamed.unwrap();
+    let was_streamed = outcome.is_some();
+    let decoded = match outcome {
+        Some(outcome) => outcome.into_chain(image.clone(), EdgeMode::Wrap),
+        None => pass::decode(image.clone(), &opts, EdgeMode::Wrap, precision, None).unwrap(),
     };
     let whole = input::decode(bytes, name).unwrap();
-    let (whole_chain, whole_stats) =
-        LeanChain::decode(whole.clone(), &opts, EdgeMode::Wrap, precision).unwrap();
-    (
-        was_streamed,
-        (streamed, chain, stats),
-        (whole, whole_chain, whole_stats),
-    )
+    let whole_decoded =
+        pass::decode(whole.clone(), &opts, EdgeMode::Wrap, precision, None).unwrap();
+    (was_streamed, (image, decoded), (whole, whole_decoded))
 }
 
 /// The samples as the `image` crate decodes `bytes`: an independent PNG decoder (both of
@@ -105,8 +95,10 @@ fn assert_image_crate_agrees(what: &str, bytes: &[u8], ours: &RawImage) {
     }
 }
 
-fn assert_same(what: &str, a: &Decoded, b: &Decoded) {
-    let ((ra, ca, sa), (rb, cb, sb)) = (a, b);
+fn assert_same(what: &str, a: &Pathway, b: &Pathway) {
+    let ((ra, da), (rb, db)) = (a, b);
+    let (ca, cb) = (&da.chain, &db.chain);
+    let (sa, sb) = (&da.stats, &db.stats);
     assert_eq!(
         (ra.width, ra.height, ra.channels),
         (rb.width, rb.height, rb.channels),
@@ -132,7 +124,7 @@ fn assert_same(what: &str, a: &Decoded, b: &Decoded) {
             }
         }
     }
-    assert_eq!(ca.curl_sums(0), cb.curl_sums(0), "{what}: curl sums");
+    assert_eq!(da.sums, db.sums, "{what}: the pass's sums");
 }
 
 #[test]
@@ -191,16 +183,14 @@ proptest! {
         }
         bytes.truncate(bytes.len().saturating_sub(cut));
         let opts = DecodeOptions::default();
-        let (_, image, first) = input::decode_streaming(&bytes, Path::new("map.png"), |_| (), |header, rows| {
-            LeanChain::decode_rows(header, &opts, Precision::F32, None, rows)
-        });
-        if let (Ok(image), Some(Ok(Some(first)))) = (image, first) {
+        let (_, streamed) = pass::decode_streaming(&bytes, Path::new("map.png"), |_| (), &opts, Precision::F32, None);
+        if let Ok(Streamed { image, outcome: Some(outcome) }) = streamed {
             let whole = input::decode(&bytes, Path::new("map.png"));
             // What streams completely decodes the same way as a whole image (the image crate
             // may refuse what the row decoder accepts: trailing damage after the last row).
             if let Ok(whole) = whole {
-                let (a, sa) = first.into_chain(image, EdgeMode::Wrap);
-                let (b, sb) = LeanChain::decode(whole, &opts, EdgeMode::Wrap, Precision::F32).unwrap();
+                let Decoded { chain: a, stats: sa, .. } = outcome.into_chain(image, EdgeMode::Wrap);
+                let Decoded { chain: b, stats: sb, .. } = pass::decode(whole, &opts, EdgeMode::Wrap, Precision::F32, None).unwrap();
                 prop_assert_eq!(sa, sb);
                 prop_assert_eq!(a.texel_f64(a.level_count() - 1, 0, 0), b.texel_f64(b.level_count() - 1, 0, 0));
             }

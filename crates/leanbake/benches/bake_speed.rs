@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
-use lean_core::mip::{EdgeMode, LeanChain, Precision};
+use lean_core::mip::{EdgeMode, Precision};
 use lean_core::normal::DecodeOptions;
 use lean_core::storage::{PackOptions, StorageFormat};
 
@@ -86,7 +86,8 @@ fn real_imagemagick() -> bool {
 }
 
 fn stages(png: &Path) {
-    use lean_core::input::{RawImage, Samples};
+    use lean_core::input::Samples;
+    use lean_core::pass;
     use lean_core::validate::{CheckOptions, check_normals, check_raw};
     let runs = 5;
     let dir = tempfile::tempdir().unwrap();
@@ -96,35 +97,23 @@ fn stages(png: &Path) {
     });
     let streamed = time(runs, || {
         std::hint::black_box(
-            lean_core::input::load_streaming(
-                png,
-                |_| (),
-                |header, rows| LeanChain::decode_rows(header, &opts, Precision::F32, None, rows),
-            )
-            .unwrap(),
+            pass::load_streaming(png, |_| (), &opts, Precision::F32, None).unwrap(),
         );
     });
     let (_, raw) = lean_core::input::load(png).unwrap();
-    let Samples::U8(samples) = &raw.samples else {
-        panic!("the stage table is for 8-bit maps");
-    };
-    let header = RawImage {
-        samples: Samples::U8(Vec::new()),
-        ..raw.clone()
-    };
-    let n = raw.width as usize * raw.channels as usize;
+    assert!(
+        matches!(raw.samples, Samples::U8(_)),
+        "the stage table is for 8-bit maps"
+    );
     let level0 = time(runs, || {
-        let rows = |y: usize| Some(&samples[y * n..(y + 1) * n]);
-        std::hint::black_box(
-            LeanChain::decode_rows(&header, &opts, Precision::F32, None, &rows).unwrap(),
-        );
+        std::hint::black_box(pass::over_image(&raw, &opts, Precision::F32, None).unwrap());
     });
-    let (chain, stats) =
-        LeanChain::decode(raw.clone(), &opts, EdgeMode::Wrap, Precision::F32).unwrap();
+    let pass::Decoded { chain, stats, sums } =
+        pass::decode(raw.clone(), &opts, EdgeMode::Wrap, Precision::F32, None).unwrap();
     let check = CheckOptions::default();
     let validate = time(runs, || {
         std::hint::black_box(check_raw(&raw, &check));
-        std::hint::black_box(check_normals(&raw, &chain, &stats, &check));
+        std::hint::black_box(check_normals(&raw, &chain, &sums, &stats, &check));
     });
     let runs = if std::env::var_os("BAKE_SPEED_PACK_ONLY").is_some() {
         20
@@ -211,13 +200,15 @@ fn main() {
             std::hint::black_box(raw);
         });
         let (_, raw) = lean_core::input::load(&png).unwrap();
-        let (chain, _) = LeanChain::decode(
+        let chain = lean_core::pass::decode(
             raw,
             &DecodeOptions::default(),
             EdgeMode::Wrap,
             Precision::F32,
+            None,
         )
-        .unwrap();
+        .unwrap()
+        .chain;
         let packed = StorageFormat::Rgba16F
             .pack_chain(&chain, &PackOptions::default())
             .unwrap();

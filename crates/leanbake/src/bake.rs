@@ -5,8 +5,9 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use lean_core::input;
-use lean_core::mip::{EdgeMode, LeanChain, PassSink, Precision};
+use lean_core::mip::{EdgeMode, LeanChain, Precision};
 use lean_core::normal::{self, DecodeOptions};
+use lean_core::pass::{self, PassSink, Streamed};
 use lean_core::storage::{PackOptions, StorageFormat};
 use lean_core::validate::{self, CheckOptions, Finding, Remedy, Severity};
 use lean_core::{Error, Param};
@@ -318,20 +319,26 @@ pub fn prepare_bytes(
     let t = Instant::now();
     // An 8-bit PNG streams: the pass over level 0 (decoding normals, filtering level 1) runs
     // on the rows already decoded while the PNG decoder works on the next ones.
-    let (hash, raw, level_one) = if opts.from_height.is_none() && !opts.decode_srgb {
-        let (h, raw, r) = input::decode_streaming(bytes, input, input_hash, |header, rows| {
-            LeanChain::decode_rows(header, &opts.decode, opts.precision, sink, rows)
-        });
-        (h, raw.map_err(|e| e.with_path(input))?, r)
+    let (
+        hash,
+        Streamed {
+            image: raw,
+            outcome,
+        },
+    ) = if opts.from_height.is_none() && !opts.decode_srgb {
+        let (h, streamed) =
+            pass::decode_streaming(bytes, input, input_hash, &opts.decode, opts.precision, sink);
+        (h, streamed.map_err(|e| e.with_path(input))?)
     } else {
         let (h, raw) = rayon::join(|| input_hash(bytes), || input::decode(bytes, input));
         let raw = raw.map_err(|e| e.with_path(input))?;
-        let raw = if opts.decode_srgb {
+        let image = if opts.decode_srgb {
             lean_core::srgb::decode_curve(raw)
         } else {
             raw
         };
-        (h, raw, None)
+        let outcome = None;
+        (h, Streamed { image, outcome })
     };
     timings.read_decode_ms += ms(t);
 
@@ -350,36 +357,38 @@ pub fn prepare_bytes(
     timings.validate_ms += ms(t);
 
     let t = Instant::now();
-    let (chain, stats) = match opts.from_height {
+    let decoded = match opts.from_height {
         Some(k) => {
             let map = lean_core::height::normals_from_height(&raw, k, opts.edge)
                 .map_err(|e| e.with_path(input))?;
-            let stats = normal::DecodeStats {
-                texels: raw.texels() as u64,
-                mean_length: 1.0,
-                ..Default::default()
-            };
-            (
-                LeanChain::from_normals(map, opts.edge, opts.precision),
-                stats,
-            )
+            pass::Decoded {
+                chain: LeanChain::from_normals(map, opts.edge, opts.precision),
+                stats: normal::DecodeStats {
+                    texels: raw.texels() as u64,
+                    mean_length: 1.0,
+                    ..Default::default()
+                },
+                sums: Default::default(),
+            }
         }
         // One pass over the image decodes, counts, filters level 1 and hands level 0 to the
         // sink; the chain keeps the image as level 0, decoded again by whatever reads its
         // rows later (the packer, where level 0 was not packed in the pass).
-        None => match level_one {
-            Some(Ok(Some(first))) => first.into_chain(raw, opts.edge),
-            Some(Err(e)) => return Err(e.with_path(input).into()),
-            // Not streamed (a streamed image that lost rows failed to load above).
-            _ => LeanChain::decode_with(raw, &opts.decode, opts.edge, opts.precision, sink)
-                .map_err(|e| e.with_path(input))?,
-        },
+        None => {
+            let outcome = match outcome {
+                Some(streamed) => streamed,
+                None => pass::over_image(&raw, &opts.decode, opts.precision, sink)
+                    .map_err(|e| e.with_path(input))?,
+            };
+            outcome.into_chain(raw, opts.edge)
+        }
     };
     timings.mip_ms += ms(t);
 
     let t = Instant::now();
+    let pass::Decoded { chain, stats, sums } = decoded;
     if let Some(raw) = chain.normals().source() {
-        findings.extend(validate::check_normals(raw, &chain, &stats, &check));
+        findings.extend(validate::check_normals(raw, &chain, &sums, &stats, &check));
     }
     fail_on_errors(input, &findings, opts.deny_warnings)?;
     timings.validate_ms += ms(t);

@@ -8,7 +8,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use lean_core::Error;
-use lean_core::mip::PassSink;
+use lean_core::pass::PassSink;
 use lean_core::storage::{PackOptions, PackStats, Packer};
 use lean_format::bake_id::BakeId;
 use lean_format::{Container, Texture, dds, exr};

@@ -5,7 +5,7 @@
 use glam::Vec3;
 use lean_core::mip::{EdgeMode, LeanChain, Precision};
 use lean_core::names::Named;
-use lean_core::normal::NormalMap;
+use lean_core::normal::{NormalMap, decode_normals};
 use lean_core::storage::{PackOptions, StorageFormat};
 use lean_format::{Container, Texture, dds};
 
@@ -119,15 +119,21 @@ fn baked_pairs_equal_the_in_memory_pair_however_the_levels_were_written() {
     let check = |input: &std::path::Path, opts: &BakeOptions| {
         let report = bake_file(input, &out, opts).map_err(|f| f.error).unwrap();
         let (_, raw) = lean_core::input::load(input).unwrap();
-        let (chain, stats) =
-            LeanChain::decode(raw.clone(), &opts.decode, opts.edge, opts.precision).unwrap();
+        // The reference: the normals decoded whole, the chain filtered from them, and the
+        // checks reading every level (no sums from a pass).
+        let (normals, stats) = decode_normals(&raw, &opts.decode).unwrap();
+        let chain = LeanChain::from_normals(normals, opts.edge, opts.precision);
         let check = lean_core::validate::CheckOptions {
             y: opts.decode.y,
             assume_linear: opts.assume_linear,
         };
         let mut findings = lean_core::validate::check_raw(&raw, &check);
         findings.extend(lean_core::validate::check_normals(
-            &raw, &chain, &stats, &check,
+            &raw,
+            &chain,
+            &Default::default(),
+            &stats,
+            &check,
         ));
         let pack = PackOptions {
             scale: opts.scale,
@@ -193,8 +199,8 @@ fn baked_exr_pairs_hold_the_in_memory_levels_however_level_one_was_packed() {
             };
             let report = bake_file(input, &out, &opts).map_err(|f| f.error).unwrap();
             let (_, raw) = lean_core::input::load(input).unwrap();
-            let (chain, _) =
-                LeanChain::decode(raw, &opts.decode, opts.edge, opts.precision).unwrap();
+            let (normals, _) = decode_normals(&raw, &opts.decode).unwrap();
+            let chain = LeanChain::from_normals(normals, opts.edge, opts.precision);
             let pack = PackOptions {
                 scale: None,
                 base_variance: 1.0 / 64.0,

@@ -61,7 +61,7 @@ const CRISP: [&str; 12] = [
 
 fn softness(map: NormalMap, bits: u8) -> validate::Softness {
     let chain = LeanChain::from_normals(map, EdgeMode::Wrap, Precision::F64);
-    validate::softness(&chain, bits).expect("measurable")
+    validate::softness(&chain, &Default::default(), bits).expect("measurable")
 }
 
 /// A crisp procedural map: value noise with a power-law octave sum (no blur anywhere).

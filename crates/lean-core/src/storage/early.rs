@@ -1,5 +1,5 @@
 //! Levels 0 and 1 packed before their chain exists. The pass over level 0 hands its decoded
-//! rows, and the level-1 rows it filters, to a [`crate::mip::PassSink`]; a bake quantises
+//! rows, and the level-1 rows it filters, to a [`crate::pass::PassSink`]; a bake quantises
 //! them there, so that level 0 (three quarters of the chain) is decoded once, its packing
 //! overlaps the image decoder instead of following the filtering, and level 1 need not be
 //! stored.
@@ -10,7 +10,8 @@
 
 use super::{Codec, PackOptions, PackStats, RowScratch, StorageFormat, check_base_variance};
 use crate::error::Result;
-use crate::mip::{LevelOneRows, LevelRow, LevelZeroRows, Precision};
+use crate::mip::{LevelRow, Precision};
+use crate::pass::{LevelOneRows, LevelZeroRows};
 
 /// Quantises level-0 and level-1 rows exactly as [`super::Packer`] does for the chain of the
 /// same map, precision and options (the same codec), without the chain.

@@ -11,7 +11,8 @@ use std::io::{BufWriter, Seek, SeekFrom, Write};
 use std::path::Path;
 use std::sync::Mutex;
 
-use lean_core::mip::{LevelOneRows, LevelZeroRows, PassSink, level_size};
+use lean_core::mip::level_size;
+use lean_core::pass::{LevelOneRows, LevelZeroRows, PassSink};
 use lean_core::storage::{EarlyPacker, PackScratch, PackStats, Packer};
 use lean_core::{Error, Result};
 
@@ -71,11 +72,7 @@ impl<'a> EarlyWriter<'a> {
             )));
         }
         // Level 1 is in the files too where the pass handed it over (and not kept).
-        let first = if chain.level_count() > 1 && !chain.level_stored(1) {
-            2
-        } else {
-            1
-        };
+        let first = chain.first_stored().min(chain.level_count());
         let mut end = HEADER_LEN;
         for k in 0..first {
             let (w, h) = chain.level_dims(k);
@@ -180,7 +177,7 @@ impl PassSink for EarlyWriter<'_> {
 mod tests {
     use super::*;
     use lean_core::input::{RawImage, Samples, SourceInfo};
-    use lean_core::mip::{EdgeMode, LeanChain, Precision};
+    use lean_core::mip::{EdgeMode, Precision};
     use lean_core::normal::DecodeOptions;
     use lean_core::storage::{PackOptions, StorageFormat};
 
@@ -217,14 +214,15 @@ mod tests {
                 ..SourceInfo::default()
             },
         };
-        let (chain, _) = LeanChain::decode_with(
+        let chain = lean_core::pass::decode(
             raw,
             &DecodeOptions::default(),
             EdgeMode::Wrap,
             Precision::F32,
             Some(&writer),
         )
-        .unwrap();
+        .unwrap()
+        .chain;
         let kept = writer
             .state
             .lock()

@@ -6,7 +6,8 @@
 
 use std::sync::Mutex;
 
-use lean_core::mip::{LevelOneRows, LevelZeroRows, PassSink, level_size};
+use lean_core::mip::level_size;
+use lean_core::pass::{LevelOneRows, LevelZeroRows, PassSink};
 use lean_core::storage::{EarlyPacker, PackStats};
 use lean_core::{Error, Result};
 
