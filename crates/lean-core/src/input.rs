@@ -108,11 +108,12 @@ pub fn load_with<T: Send>(
     Ok((t, image?))
 }
 
-/// The header of a PNG `crate::pass::stream` can decode: 8 bits per sample after expansion (palette
-/// and low bit depths expand to 8-bit RGB(A)), RGB or RGBA, not interlaced, and within the
-/// decoding budget of the other formats. Others go through the `image` crate.
+/// The header of a PNG that decodes row by row (`crate::pass::stream`, and [`decode`]): 8 bits
+/// per sample after expansion (palette and low bit depths expand to 8-bit RGB(A)), RGB or RGBA,
+/// not interlaced, and within the decoding budget of the other formats. Others go through the
+/// `image` crate.
 pub(crate) fn streamable_png(bytes: &[u8]) -> Option<(RawImage, RowDecoder<'_>)> {
-    if !bytes.starts_with(&[0x89, b'P', b'N', b'G', 0x0d, 0x0a, 0x1a, 0x0a]) {
+    if !png_stream::is_png(bytes) {
         return None;
     }
     let mut decoder = png::Decoder::new(Cursor::new(bytes));

@@ -34,10 +34,7 @@ pub fn check(bytes: &[u8]) -> Result<()> {
     let mut discard = |out: &[u8]| {
         inflated += out.len() as u64;
         match limit {
-            Some(limit) if inflated > limit => Err(corrupt(format!(
-                "the image data goes on for more than {} MiB past its last row",
-                MAX_PAST_END >> 20
-            ))),
+            Some(limit) if inflated > limit => Err(too_far_past_end()),
             _ => Ok(out.len()),
         }
     };
@@ -107,10 +104,7 @@ pub fn decode_rows(
         // the image (a decompression bomb) would keep the check busy for minutes.
         past_end += out.len() - used;
         if past_end > MAX_PAST_END {
-            return Err(corrupt(format!(
-                "the image data goes on for more than {} MiB past its last row",
-                MAX_PAST_END >> 20
-            )));
+            return Err(too_far_past_end());
         }
         Ok(out.len())
     };
@@ -126,8 +120,16 @@ pub fn decode_rows(
     Ok(())
 }
 
-/// The most inflated data [`decode_rows`] accepts after the last row.
+/// The most inflated data [`decode_rows`] and [`check`] accept after the last row.
 const MAX_PAST_END: usize = 1 << 20;
+
+/// The refusal of more than [`MAX_PAST_END`] bytes after the last row (a decompression bomb).
+fn too_far_past_end() -> Error {
+    corrupt(format!(
+        "the image data goes on for more than {} MiB past its last row",
+        MAX_PAST_END >> 20
+    ))
+}
 
 /// Every chunk from the signature to `IEND`, CRC-checked, with each `IDAT` chunk's data
 /// handed to `idat` in order.
