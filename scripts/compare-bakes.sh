@@ -1,0 +1,62 @@
+#!/bin/bash
+# Bake the same inputs with two leanbake binaries and compare every output byte for byte
+# (both textures, the sidecar, stderr and the exit code). For refactors that promise "no
+# behaviour change": build the old commit's binary in a worktree first.
+#
+#   scripts/compare-bakes.sh OLD_LEANBAKE NEW_LEANBAKE BAKE_SPEED_BENCH_BINARY [WORKDIR]
+#
+# The bench binary (target/release/deps/bake_speed-*) generates the synthetic maps
+# (`--make-png`); the real maps come from ../shared/data when it is there. Exit 1 on any
+# difference.
+set -u
+old=$(realpath "$1") new=$(realpath "$2") bench=$(realpath "$3")
+work=${4:-$(mktemp -d)}
+data=$(dirname "$(realpath "$0")")/../../shared/data
+mkdir -p "$work" && cd "$work" || exit 2
+for size in 4096 1023 37 1; do
+  [ -f "n$size.png" ] || "$bench" --make-png "$size" "n$size.png" >/dev/null
+done
+inputs=(n4096.png n1023.png n37.png n1.png)
+for f in normal_maps/r_normal_map.png normal_maps/Ground054_1K-JPG_NormalGL.jpg \
+  normal_maps/ninja_normal_16bit.png normal_maps/scifi_1_normal.png; do
+  [ -f "$data/$f" ] && inputs+=("$data/$f")
+done
+bake() { # binary dir input ext1 ext2 options...
+  local bin=$1 dir=$2 in=$3 e1=$4 e2=$5
+  shift 5
+  rm -rf "$dir" && mkdir -p "$dir"
+  "$bin" -q "$in" -o "$dir/a.lean1.$e1" "$dir/a.lean2.$e2" "$@" 2>"$dir/stderr"
+  echo $? >"$dir/rc"
+}
+fail=0 n=0
+compare() { # what
+  n=$((n + 1))
+  diff -r old new >/dev/null || { echo "DIFFERS: $*"; fail=1; }
+}
+for in in "${inputs[@]}"; do
+  for opts in "--format rgba16f" "--format rgba32f" "--format rgba16" "--format rgba8" \
+    "--format rgba8 --scale 3" "--format rgba16 --scale 2 --precision f64" \
+    "--format rgba16f --precision f64 --base-power 64"; do
+    for ext in "dds dds" "exr exr" "dds exr"; do
+      # The largest map only in the default format and container (it takes seconds a bake).
+      [ "$in" = n4096.png ] && [ "$ext $opts" != "dds dds --format rgba16f" ] && continue
+      # shellcheck disable=SC2086
+      bake "$old" old "$in" $ext $opts --assume-linear
+      # shellcheck disable=SC2086
+      bake "$new" new "$in" $ext $opts --assume-linear
+      compare "$in $opts $ext"
+    done
+  done
+done
+bump=$data/height_and_validation/r_bump_map.png
+if [ -f "$bump" ]; then
+  for opts in "--from-height" "--from-height --format rgba8"; do
+    # shellcheck disable=SC2086
+    bake "$old" old "$bump" dds dds $opts
+    # shellcheck disable=SC2086
+    bake "$new" new "$bump" dds dds $opts
+    compare "$bump $opts"
+  done
+fi
+echo "compared $n bakes: $([ $fail = 0 ] && echo identical || echo DIFFERENCES)"
+exit $fail
