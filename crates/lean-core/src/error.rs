@@ -41,6 +41,8 @@ pub enum Param {
     BaseVariance,
     /// The storage format (`storage::StorageFormat`).
     Format,
+    /// The perceptual roughness before normal variance (`roughness::BaseRoughness`).
+    BaseRoughness,
 }
 
 impl Param {
@@ -53,6 +55,7 @@ impl Param {
             Param::BasePower => "base_power",
             Param::BaseVariance => "base_variance",
             Param::Format => "format",
+            Param::BaseRoughness => "base_roughness",
         }
     }
 }

@@ -16,7 +16,8 @@
 //! [`validate`] inspects inputs for the mistakes art pipelines make ([`srgb`]: values pushed
 //! through the sRGB curve), [`height`] converts height
 //! maps to normals, [`accuracy`] compares filtering methods with the ground-truth mixture, and
-//! [`profile`] holds the sum-of-Gaussians diffusion profiles for the SSS passes.
+//! [`profile`] holds the sum-of-Gaussians diffusion profiles for the SSS passes;
+//! [`roughness`] exports the chain as a normal map plus the roughness each level needs.
 //!
 //! ```
 //! use lean_core::{mip::{LeanChain, EdgeMode}, normal::NormalMap, storage::StorageFormat};
@@ -40,6 +41,7 @@ pub mod names;
 pub mod normal;
 pub mod pass;
 pub mod profile;
+pub mod roughness;
 pub mod screen;
 mod simd;
 pub mod srgb;

@@ -42,6 +42,8 @@ pub fn flag(param: Param) -> &'static str {
         // The CLI's base variance is 1 / --base-power.
         Param::BasePower | Param::BaseVariance => "--base-power",
         Param::Format => "--format",
+        // Named by the roughness layout's flag (issue #14); no flag of today's CLI reaches it.
+        Param::BaseRoughness => "--base-roughness",
     }
 }
 

@@ -1,0 +1,196 @@
+//! The roughness export (SPEC section 8): for engines that shade a normal map plus a perceptual
+//! roughness map (glTF metallic-roughness, Bevy, three.js, Filament, Godot, Unreal), the normal
+//! and the roughness each MIP level needs, from the chain's exact moments.
+//!
+//! At level `k`, with `Sigma = M - B B^T` (diagonal clamped at 0):
+//! `var = (Sigma.xx + Sigma.yy) / 2`, `alpha^2 = E[r_base^4] + 2 var` (Beckmann's
+//! `alpha^2 = 2 sigma^2`), `r = clamp(alpha^(1/2), 0, 1)` and `n = normalize(B.x, B.y, 1)`, the
+//! normal LEAN's lobe is centred on. `E[r_base^4]` is the base roughness's fourth power under
+//! the texel's footprint, box-filtered with the chain's own weights ([`crate::mip::axis_weights`]).
+//! Level 0 has no variance of its own, so `r_0 = r_base` there exactly.
+//!
+//! Everything is computed in f64 from the chain's texels; the results are f32. The fourth root
+//! is steep near 0: the chain's rounding of `M - B^2`, a few ulps of `M`, becomes up to
+//! `(16 eps M)^(1/4)` of roughness where the base roughness is 0 and the footprint flat: 0.03
+//! for an f32 chain at slopes near 1, 2e-4 for an f64 chain. Filter the chain in f64
+//! ([`crate::mip::Precision::F64`]) for this export; where the base roughness is 0.2 or more
+//! the bound is under 1e-4 either way (tests/roughness.rs checks it).
+
+use crate::error::{Error, Param, Result};
+use crate::mip::{LeanChain, axis_weights, level_size};
+
+/// The roughness of the surface before any normal variance: one value, or one per texel of
+/// level 0.
+#[derive(Debug, Clone, PartialEq)]
+pub enum BaseRoughness {
+    /// The same perceptual roughness everywhere (0 to 1).
+    Constant(f32),
+    /// A perceptual roughness per texel (0 to 1), the size of the normal map.
+    Map(RoughnessMap),
+}
+
+/// Perceptual roughness per texel, row-major, top row first.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RoughnessMap {
+    width: u32,
+    height: u32,
+    values: Vec<f32>,
+}
+
+impl RoughnessMap {
+    /// A `width` x `height` map; every value must be in 0..=1 (NaN is refused).
+    pub fn new(width: u32, height: u32, values: Vec<f32>) -> Result<Self> {
+        if values.len() != width as usize * height as usize {
+            return Err(Error::Parameter(format!(
+                "a {width}x{height} roughness map needs {} values, not {}",
+                width as usize * height as usize,
+                values.len()
+            )));
+        }
+        if let Some((i, v)) = values
+            .iter()
+            .enumerate()
+            .find(|(_, v)| !(0.0..=1.0).contains(*v))
+        {
+            let (x, y) = (i % width as usize, i / width as usize);
+            return Err(Error::invalid(
+                Param::BaseRoughness,
+                format!("{v} at texel ({x}, {y}) is not a roughness between 0 and 1"),
+            ));
+        }
+        Ok(Self {
+            width,
+            height,
+            values,
+        })
+    }
+
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    pub fn values(&self) -> &[f32] {
+        &self.values
+    }
+}
+
+/// One MIP level of the export.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Level {
+    pub width: u32,
+    pub height: u32,
+    /// Unit normals `normalize(B.x, B.y, 1)`, row-major, in the chain's Y convention (Y-up).
+    pub normals: Vec<[f32; 3]>,
+    /// Perceptual roughness, 0 to 1, row-major.
+    pub roughness: Vec<f32>,
+}
+
+/// The normal and roughness of every level of `chain` (SPEC section 8). The chain must hold
+/// every level (a chain whose level 1 went to the pass's sink does not: see
+/// [`LeanChain::first_stored`]), and no base variance is in its moments (the chain never holds
+/// one; it is added at packing). Refuses a base roughness out of 0..=1 or a roughness map of
+/// another size than level 0.
+pub fn export(chain: &LeanChain, base: &BaseRoughness) -> Result<Vec<Level>> {
+    let (w, h) = chain.level_dims(0);
+    match base {
+        BaseRoughness::Constant(r) if !(0.0..=1.0).contains(r) => {
+            return Err(Error::invalid(
+                Param::BaseRoughness,
+                format!("{r} is not a roughness between 0 and 1"),
+            ));
+        }
+        BaseRoughness::Map(m) if (m.width, m.height) != (w, h) => {
+            return Err(Error::Parameter(format!(
+                "the roughness map is {}x{} and the normal map {w}x{h}: they must be the same size",
+                m.width, m.height
+            )));
+        }
+        _ => {}
+    }
+    if chain.first_stored() != 1 && chain.level_count() > 1 {
+        return Err(Error::Parameter(
+            "the chain does not hold MIP level 1 (it went to the pass's sink)".into(),
+        ));
+    }
+    let mut fourth = match base {
+        BaseRoughness::Constant(_) => None,
+        BaseRoughness::Map(m) => Some(
+            m.values
+                .iter()
+                .map(|&r| (r as f64).powi(4))
+                .collect::<Vec<_>>(),
+        ),
+    };
+    let mut out = Vec::with_capacity(chain.level_count());
+    for k in 0..chain.level_count() {
+        let (lw, lh) = chain.level_dims(k);
+        if k > 0 {
+            fourth = fourth.map(|f| {
+                let (sw, sh) = (level_size(w, k as u32 - 1), level_size(h, k as u32 - 1));
+                box_filter(&f, sw, sh, lw, lh)
+            });
+        }
+        let n = lw as usize * lh as usize;
+        let (mut normals, mut roughness) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        for y in 0..lh {
+            for x in 0..lw {
+                let t = chain.texel_f64(k, x, y);
+                let (bx, by) = (t[4], t[5]);
+                // Level 0 is one normal: no variance (its f32 moments would leave rounding).
+                let var = if k == 0 {
+                    0.0
+                } else {
+                    ((t[6] - bx * bx).max(0.0) + (t[7] - by * by).max(0.0)) / 2.0
+                };
+                let base4 = match (&fourth, base) {
+                    (Some(f), _) => f[y as usize * lw as usize + x as usize],
+                    (None, BaseRoughness::Constant(r)) => (*r as f64).powi(4),
+                    (None, BaseRoughness::Map(_)) => unreachable!("a map's fourth powers are kept"),
+                };
+                roughness.push(perceptual_roughness(base4, var) as f32);
+                let len = (bx * bx + by * by + 1.0).sqrt();
+                normals.push([(bx / len) as f32, (by / len) as f32, (1.0 / len) as f32]);
+            }
+        }
+        out.push(Level {
+            width: lw,
+            height: lh,
+            normals,
+            roughness,
+        });
+    }
+    Ok(out)
+}
+
+/// `clamp((E[r^4] + 2 var)^(1/4), 0, 1)`: the perceptual roughness whose `alpha^2` is the base
+/// roughness's plus the footprint's slope variance per axis (Beckmann's `alpha^2 = 2 sigma^2`).
+pub fn perceptual_roughness(base_fourth: f64, variance: f64) -> f64 {
+    (base_fourth + 2.0 * variance)
+        .max(0.0)
+        .sqrt()
+        .sqrt()
+        .min(1.0)
+}
+
+/// One box-filter step of a scalar level (`sw` x `sh` to `dw` x `dh`), with the chain's weights.
+fn box_filter(src: &[f64], sw: u32, sh: u32, dw: u32, dh: u32) -> Vec<f64> {
+    let (wx, wy) = (axis_weights(sw, dw), axis_weights(sh, dh));
+    let mut out = Vec::with_capacity(dw as usize * dh as usize);
+    for (fy, wys) in &wy {
+        for (fx, wxs) in &wx {
+            let mut acc = 0.0;
+            for (dy, wyv) in wys.iter().enumerate() {
+                let row = &src[(fy + dy) * sw as usize..];
+                for (dx, wxv) in wxs.iter().enumerate() {
+                    acc += wyv * wxv * row[fx + dx];
+                }
+            }
+            out.push(acc);
+        }
+    }
+    out
+}

@@ -1,0 +1,246 @@
+//! The roughness export (SPEC section 8) against a float64 reference written here: the
+//! moments of every level box-filtered from the level-0 normals with this file's own
+//! area weights, the roughness map's fourth power filtered alike, and the formula applied;
+//! plus analytic cases (a checkerboard of two slopes, a constant map), grazing slopes that
+//! clamp, 1x1 and odd sizes, and the refusals.
+
+use glam::Vec3;
+use lean_core::mip::{EdgeMode, LeanChain, Precision};
+use lean_core::normal::NormalMap;
+use lean_core::roughness::{BaseRoughness, RoughnessMap, export};
+use lean_core::{Error, Param};
+use proptest::prelude::*;
+
+/// Weights of fine texels under coarse texel `i` (of `d`) along an axis of `s` fine texels:
+/// the overlap of `[j, j + 1)` with `[i s / d, (i + 1) s / d)`, over the coarse width.
+fn weights(s: usize, d: usize, i: usize) -> Vec<(usize, f64)> {
+    let (lo, hi) = (
+        i as f64 * s as f64 / d as f64,
+        (i + 1) as f64 * s as f64 / d as f64,
+    );
+    (0..s)
+        .filter_map(|j| {
+            let overlap = hi.min(j as f64 + 1.0) - lo.max(j as f64);
+            (overlap > 1e-12).then(|| (j, overlap / (hi - lo)))
+        })
+        .collect()
+}
+
+/// Per texel `[bx, by, mxx, myy, r^4]`, one level from the level above (`w` x `h`).
+fn filter(src: &[[f64; 5]], w: usize, h: usize) -> (Vec<[f64; 5]>, usize, usize) {
+    let (dw, dh) = ((w / 2).max(1), (h / 2).max(1));
+    let mut out = Vec::new();
+    for y in 0..dh {
+        for x in 0..dw {
+            let mut acc = [0.0; 5];
+            for (fy, wy) in weights(h, dh, y) {
+                for (fx, wx) in weights(w, dw, x) {
+                    for c in 0..5 {
+                        acc[c] += wy * wx * src[fy * w + fx][c];
+                    }
+                }
+            }
+            out.push(acc);
+        }
+    }
+    (out, dw, dh)
+}
+
+/// The reference: per level, `(normal, roughness, M.xx + M.yy)` per texel.
+type Texel = ([f64; 3], f64, f64);
+
+fn reference(normals: &[Vec3], rough: &[f64], w: usize, h: usize) -> Vec<Vec<Texel>> {
+    let mut level: Vec<[f64; 5]> = normals
+        .iter()
+        .zip(rough)
+        .map(|(n, r)| {
+            let (bx, by) = (n.x as f64 / n.z as f64, n.y as f64 / n.z as f64);
+            [bx, by, bx * bx, by * by, r.powi(4)]
+        })
+        .collect();
+    let (mut w, mut h) = (w, h);
+    let mut out = Vec::new();
+    loop {
+        out.push(
+            level
+                .iter()
+                .map(|t| {
+                    let var = ((t[2] - t[0] * t[0]).max(0.0) + (t[3] - t[1] * t[1]).max(0.0)) / 2.0;
+                    let r = (t[4] + 2.0 * var).powf(0.25).min(1.0);
+                    let len = (t[0] * t[0] + t[1] * t[1] + 1.0).sqrt();
+                    ([t[0] / len, t[1] / len, 1.0 / len], r, t[2] + t[3])
+                })
+                .collect(),
+        );
+        if w == 1 && h == 1 {
+            return out;
+        }
+        (level, w, h) = filter(&level, w, h);
+    }
+}
+
+/// How far a chain of precision `eps` can put the roughness from the exact value at a texel
+/// whose `M.xx + M.yy` is `m`: the chain's rounding of `M - B^2` (a few ulps of `M`) goes
+/// through the fourth root, which is steep where the true `alpha^2` is near 0. An f32 chain
+/// can be 0.03 off a zero base roughness at slopes near 1; an f64 chain 2e-4.
+fn rounding_bound(eps: f64, m: f64) -> f64 {
+    (16.0 * eps * m).powf(0.25)
+}
+
+fn normal(bx: f32, by: f32) -> Vec3 {
+    Vec3::new(bx, by, 1.0).normalize()
+}
+
+fn arb_case() -> impl Strategy<Value = (u32, u32, Vec<Vec3>, Vec<f32>)> {
+    (1u32..24, 1u32..24).prop_flat_map(|(w, h)| {
+        let n = (w * h) as usize;
+        (
+            Just(w),
+            Just(h),
+            prop::collection::vec((-3.0f32..3.0, -3.0f32..3.0), n)
+                .prop_map(|v| v.into_iter().map(|(x, y)| normal(x, y)).collect()),
+            prop::collection::vec(0.0f32..=1.0, n),
+        )
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// Every level of a random map of any size (odd ones leave partial footprints), with a
+    /// random roughness map, matches the float64 reference: in an f64 chain to f32 rounding,
+    /// in an f32 chain to the cancellation `M - B^2` allows.
+    #[test]
+    fn every_level_matches_the_float64_reference((w, h, normals, rough) in arb_case(), f64_chain in any::<bool>()) {
+        let map = NormalMap::new(w, h, normals.clone()).unwrap();
+        let precision = if f64_chain { Precision::F64 } else { Precision::F32 };
+        let chain = LeanChain::from_normals(map.clone(), EdgeMode::Wrap, precision);
+        let base = BaseRoughness::Map(RoughnessMap::new(w, h, rough.clone()).unwrap());
+        let got = export(&chain, &base).unwrap();
+        let stored = map.data();
+        let want = reference(&stored, &rough.iter().map(|&r| r as f64).collect::<Vec<_>>(), w as usize, h as usize);
+        prop_assert_eq!(got.len(), want.len());
+        let eps = if f64_chain { f64::EPSILON } else { f32::EPSILON as f64 };
+        for (k, (g, r)) in got.iter().zip(&want).enumerate() {
+            prop_assert_eq!(g.roughness.len(), r.len());
+            for (i, (gn, gr)) in g.normals.iter().zip(&g.roughness).enumerate() {
+                let (rn, rr, m) = r[i];
+                let tol = 2e-6 + if k == 0 { 0.0 } else { rounding_bound(eps, m) };
+                prop_assert!((*gr as f64 - rr).abs() <= tol, "level {} texel {}: roughness {} vs {}", k, i, gr, rr);
+                for c in 0..3 {
+                    prop_assert!((gn[c] as f64 - rn[c]).abs() <= 2e-6, "level {} texel {}: normal {:?} vs {:?}", k, i, gn, rn);
+                }
+            }
+        }
+        // Level 0 is the base roughness and the map's own normals.
+        prop_assert_eq!(&got[0].roughness, &rough);
+    }
+}
+
+#[test]
+fn a_checkerboard_of_two_slopes_gets_its_variance_analytically() {
+    // Slopes +s and -s in x alternate: every 2x2 footprint has B = 0 and M.xx = s^2, so
+    // var = s^2 / 2 and alpha^2 = r^4 + s^2 at every level above 0.
+    for (s, r) in [(0.25f32, 0.3f32), (1.0, 0.0), (0.05, 0.8)] {
+        let map = NormalMap::from_fn(16, 16, |x, y| {
+            normal(if (x + y) % 2 == 0 { s } else { -s }, 0.0)
+        });
+        for precision in [Precision::F32, Precision::F64] {
+            let chain = LeanChain::from_normals(map.clone(), EdgeMode::Wrap, precision);
+            let levels = export(&chain, &BaseRoughness::Constant(r)).unwrap();
+            assert_eq!(levels.len(), 5);
+            let n0 = normal(s, 0.0);
+            assert!((levels[0].normals[0][0] - n0.x).abs() < 1e-6);
+            assert!(
+                levels[0].roughness.iter().all(|&v| v == r),
+                "level 0 is the base"
+            );
+            let want = ((r as f64).powi(4) + (s as f64).powi(2))
+                .powf(0.25)
+                .min(1.0);
+            for l in &levels[1..] {
+                for (n, &got) in l.normals.iter().zip(&l.roughness) {
+                    assert!(
+                        (got as f64 - want).abs() < 1e-5,
+                        "s {s} r {r}: {got} vs {want}"
+                    );
+                    assert!(n[0].abs() < 1e-6 && n[1].abs() < 1e-6 && (n[2] - 1.0).abs() < 1e-6);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn a_constant_map_keeps_its_normal_and_base_roughness_at_every_level() {
+    // No variance at any level: what the export adds is the chain's rounding alone, within
+    // `rounding_bound` (a zero base roughness is the steepest case).
+    let n = normal(0.4, -0.7);
+    let m = (0.4f64 * 0.4) + (0.7 * 0.7);
+    for (w, h) in [(1, 1), (7, 3), (32, 32), (1, 9)] {
+        let map = NormalMap::from_fn(w, h, |_, _| n);
+        for (precision, eps) in [
+            (Precision::F32, f32::EPSILON as f64),
+            (Precision::F64, f64::EPSILON),
+        ] {
+            let chain = LeanChain::from_normals(map.clone(), EdgeMode::Wrap, precision);
+            for r in [0.0f32, 0.5, 1.0] {
+                let levels = export(&chain, &BaseRoughness::Constant(r)).unwrap();
+                assert_eq!(levels.len(), chain.level_count());
+                assert!(
+                    levels[0].roughness.iter().all(|&v| v == r),
+                    "level 0 is the base"
+                );
+                let exact = (r as f64).powi(4);
+                for l in &levels {
+                    assert_eq!(l.roughness.len(), (l.width * l.height) as usize);
+                    for (nm, &got) in l.normals.iter().zip(&l.roughness) {
+                        // The bound on alpha^2's error, through the fourth root at this base.
+                        let worst = (exact + rounding_bound(eps, m).powi(4)).powf(0.25) - r as f64;
+                        assert!(
+                            (got as f64 - r as f64).abs() <= worst + 1e-6,
+                            "{w}x{h} {precision:?}: {got} vs {r}"
+                        );
+                        assert!((Vec3::from(*nm) - n).length() < 1e-6);
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn grazing_slopes_clamp_the_roughness_at_one() {
+    // z_min-like slopes (about 11.4): a variance far beyond alpha = 1.
+    let map = NormalMap::from_fn(8, 8, |x, _| {
+        normal(if x % 2 == 0 { 11.4 } else { -11.4 }, 0.0)
+    });
+    let chain = LeanChain::from_normals(map, EdgeMode::Wrap, Precision::F32);
+    let levels = export(&chain, &BaseRoughness::Constant(0.2)).unwrap();
+    assert!(levels[0].roughness.iter().all(|&r| r == 0.2));
+    for l in &levels[1..] {
+        assert!(l.roughness.iter().all(|&r| r == 1.0), "{:?}", l.roughness);
+        assert!(l.normals.iter().flatten().all(|c| c.is_finite()));
+    }
+}
+
+#[test]
+fn bad_base_roughness_is_refused_naming_the_parameter() {
+    let map = NormalMap::from_fn(4, 4, |_, _| Vec3::Z);
+    let chain = LeanChain::from_normals(map, EdgeMode::Wrap, Precision::F32);
+    for r in [-0.1f32, 1.5, f32::NAN, f32::INFINITY] {
+        match export(&chain, &BaseRoughness::Constant(r)) {
+            Err(Error::Invalid {
+                param: Param::BaseRoughness,
+                ..
+            }) => {}
+            other => panic!("{r}: {other:?}"),
+        }
+    }
+    let e = RoughnessMap::new(2, 2, vec![0.1, 0.2, 1.2, 0.0]).unwrap_err();
+    assert!(e.to_string().contains("texel (0, 1)"), "{e}");
+    assert!(RoughnessMap::new(2, 2, vec![0.1; 3]).is_err());
+    let wrong_size = BaseRoughness::Map(RoughnessMap::new(2, 2, vec![0.5; 4]).unwrap());
+    let e = export(&chain, &wrong_size).unwrap_err();
+    assert!(e.to_string().contains("same size"), "{e}");
+}
