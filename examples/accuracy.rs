@@ -28,7 +28,7 @@ use leanbake::bake::BakeOptions;
 use plotters::prelude::*;
 
 /// The report keys of the compared methods, in report order.
-fn methods() -> [&'static str; 6] {
+fn methods() -> [&'static str; Method::ALL.len()] {
     Method::ALL.map(Method::name)
 }
 
@@ -105,13 +105,14 @@ fn level_table(r: &AnalyzeReport) -> String {
     s
 }
 
-const COLORS: [RGBColor; 6] = [
+const COLORS: [RGBColor; Method::ALL.len()] = [
     RGBColor(200, 60, 40),
     RGBColor(230, 150, 30),
     RGBColor(30, 90, 200),
     RGBColor(40, 160, 200),
     RGBColor(60, 160, 60),
     RGBColor(140, 60, 160),
+    RGBColor(90, 90, 90),
 ];
 
 fn plot_levels(
@@ -481,7 +482,7 @@ fn main() {
     sss_section(&mut doc);
     let _ = writeln!(
         doc,
-        "\n## What this means for an artist\n\n* **rgba16f (the default)** matches float32 to the third digit on every map here at s = 256, at half the memory: pick it unless memory is tight.\n* **rgba8** quantises slopes to 1/255 of the map's largest slope: its `s_max` (printed per map above and in every bake's sidecar) is small for maps with steep texels, and its error is large at s = 256. Use it only for rough materials (low s) on gentle maps.\n* **rgba16** (unorm) sits between: exact enough, but rgba16f is as large and better behaved.\n* LEAN matters most at the middle MIP levels of maps whose slopes vary within a footprint (the generated Gaussian-slope map, ScratchedGold's scratches): there naive filtering and Toksvig lose the highlight's width or shape. At the coarsest levels of mostly flat maps with rare steep features (NormalTangentTest, the cube), one Gaussian cannot represent a spike plus a wide tail, and this L2 metric can favour naive filtering; the highlight there is tiny on screen."
+        "\n## What this means for an artist\n\n* **rgba16f (the default)** matches float32 to the third digit on every map here at s = 256, at half the memory: pick it unless memory is tight.\n* **rgba8** quantises slopes to 1/255 of the map's largest slope: its `s_max` (printed per map above and in every bake's sidecar) is small for maps with steep texels, and its error is large at s = 256. Use it only for rough materials (low s) on gentle maps.\n* **rgba16** (unorm) sits between: exact enough, but rgba16f is as large and better behaved.\n* **clean-f32** (CLEAN: one RGBA texture, half the bytes of the pair in the same precision) is LEAN where a footprint's slopes spread alike in x and y, and loses where they do not (scratches, ridges, brushed patterns): it keeps only the mean of the two variances and no correlation. It is analysed here, not yet baked (issue #14).\n* LEAN matters most at the middle MIP levels of maps whose slopes vary within a footprint (the generated Gaussian-slope map, ScratchedGold's scratches): there naive filtering and Toksvig lose the highlight's width or shape. At the coarsest levels of mostly flat maps with rare steep features (NormalTangentTest, the cube), one Gaussian cannot represent a spike plus a wide tail, and this L2 metric can favour naive filtering; the highlight there is tiny on screen."
     );
     std::fs::write(docs.join("ACCURACY.md"), doc).unwrap();
     let _ = std::fs::remove_dir_all(&tmp);

@@ -26,6 +26,7 @@ use glam::DVec2;
 use rayon::prelude::*;
 use serde::Serialize;
 
+use crate::clean::CleanTexel;
 use crate::error::Result;
 use crate::eval::Lobe;
 use crate::mip::LeanChain;
@@ -49,6 +50,8 @@ pub enum Method {
     Toksvig,
     /// The LEAN moments as a storage format holds them.
     Lean(StorageFormat),
+    /// CLEAN's isotropic lobe ([`crate::clean`]), its texture in f32.
+    Clean,
 }
 
 /// The storage formats the analysis packs, in report order.
@@ -61,13 +64,14 @@ pub const STORED: [StorageFormat; 4] = [
 
 impl Method {
     /// Every method, in report order.
-    pub const ALL: [Method; 6] = [
+    pub const ALL: [Method; 7] = [
         Method::Naive,
         Method::Toksvig,
         Method::Lean(STORED[0]),
         Method::Lean(STORED[1]),
         Method::Lean(STORED[2]),
         Method::Lean(STORED[3]),
+        Method::Clean,
     ];
 
     /// The name in reports: the keys of [`LevelReport::methods`] and of `leanbake analyze`'s
@@ -80,6 +84,7 @@ impl Method {
             Method::Lean(StorageFormat::Rgba16F) => "lean-f16",
             Method::Lean(StorageFormat::Rgba16Unorm) => "lean-unorm16",
             Method::Lean(StorageFormat::Rgba8Unorm) => "lean-unorm8",
+            Method::Clean => "clean-f32",
         }
     }
 }
@@ -136,7 +141,7 @@ pub fn analyze(
             let samples = samples.min((MAX_PAIRS_PER_LEVEL / footprint_texels).max(16));
             let stride = total.div_ceil(samples.max(1)).max(1);
             let picks: Vec<usize> = (0..total).step_by(stride).collect();
-            let per_texel: Vec<[f64; 6]> = picks
+            let per_texel: Vec<[f64; Method::ALL.len()]> = picks
                 .par_iter()
                 .map(|&i| {
                     let (x, y) = ((i % w as usize) as u32, (i / w as usize) as u32);
@@ -203,7 +208,7 @@ fn texel_errors(
     x: u32,
     y: u32,
     v: f64,
-) -> [f64; 6] {
+) -> [f64; Method::ALL.len()] {
     let comps = footprint(chain, k, x, y);
     let wsum: f64 = comps.iter().map(|c| c.1).sum();
     // Mixture mean and covariance (for the grid).
@@ -263,7 +268,8 @@ fn texel_errors(
     let s = 1.0 / v;
     let ft = len / (len + s * (1.0 - len));
     let toksvig = Lobe::from_covariance(b_naive, [0.0; 3], 1.0 / (ft * s).max(1e-9));
-    let mut out = [err(&naive), err(&toksvig), 0.0, 0.0, 0.0, 0.0];
+    let mut out = [0.0; Method::ALL.len()];
+    (out[0], out[1]) = (err(&naive), err(&toksvig));
     for (slot, (format, packed)) in stored.formats.iter().enumerate() {
         let lvl = &packed.levels[k];
         let bpt = format.bytes_per_texel();
@@ -276,6 +282,10 @@ fn texel_errors(
         );
         out[2 + slot] = err(&lobe);
     }
+    // CLEAN as an f32 texture holds it.
+    let c = CleanTexel::of_chain(chain, k, x, y).channels();
+    let clean = CleanTexel::from_channels(c.map(|v| v as f32 as f64));
+    out[2 + STORED.len()] = err(&clean.lobe(v));
     out
 }
 

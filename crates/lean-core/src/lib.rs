@@ -17,7 +17,8 @@
 //! through the sRGB curve), [`height`] converts height
 //! maps to normals, [`accuracy`] compares filtering methods with the ground-truth mixture, and
 //! [`profile`] holds the sum-of-Gaussians diffusion profiles for the SSS passes;
-//! [`roughness`] exports the chain as a normal map plus the roughness each level needs.
+//! [`roughness`] exports the chain as a normal map plus the roughness each level needs, and
+//! [`clean`] as CLEAN's one isotropic texture.
 //!
 //! ```
 //! use lean_core::{mip::{LeanChain, EdgeMode}, normal::NormalMap, storage::StorageFormat};
@@ -31,6 +32,7 @@
 //! ```
 
 pub mod accuracy;
+pub mod clean;
 pub mod error;
 pub mod eval;
 pub mod height;

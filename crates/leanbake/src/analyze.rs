@@ -89,6 +89,21 @@ pub fn analyze(
     };
     timing.insert(Method::Naive.name().into(), plain.clone());
     timing.insert(Method::Toksvig.name().into(), plain);
+    let t = Instant::now();
+    for k in 0..chain.level_count() {
+        std::hint::black_box(lean_core::clean::level(&chain, k));
+    }
+    let clean_ms = t.elapsed().as_secs_f64() * 1000.0;
+    timing.insert(
+        Method::Clean.name().into(),
+        MethodCost {
+            bake_ms_per_mpix: (chain_ms + clean_ms) / mpix,
+            // One RGBA32F texture.
+            bytes_per_texel: 16,
+            eval_ns: eval_ns(false),
+            max_supported_power: None,
+        },
+    );
     let stored = StoredFormats { formats: packs };
     let levels = accuracy::analyze(&chain, &stored, base_power, samples);
 

@@ -47,13 +47,14 @@ struct Cost {
     max_supported_power: Option<f64>,
 }
 
-const METHODS: [&str; 6] = [
+const METHODS: [&str; 7] = [
     "naive",
     "toksvig",
     "lean-f32",
     "lean-f16",
     "lean-unorm16",
     "lean-unorm8",
+    "clean-f32",
 ];
 
 #[test]
@@ -94,6 +95,7 @@ fn json_report_follows_the_schema_and_ranks_formats_by_precision() {
     }
     assert_eq!(r.timing["lean-unorm8"].bytes_per_texel, 8);
     assert_eq!(r.timing["lean-f32"].bytes_per_texel, 32);
+    assert_eq!(r.timing["clean-f32"].bytes_per_texel, 16);
     if let Some(f) = &r.recommended_format {
         assert!(["rgba8", "rgba16f", "rgba16", "rgba32f"].contains(&f.as_str()));
     }

@@ -1,10 +1,18 @@
-//! The roughness export (SPEC section 8) against a float64 reference written here: the
-//! moments of every level box-filtered from the level-0 normals with this file's own
-//! area weights, the roughness map's fourth power filtered alike, and the formula applied;
-//! plus analytic cases (a checkerboard of two slopes, a constant map), grazing slopes that
-//! clamp, 1x1 and odd sizes, and the refusals.
+//! The layouts other than the thesis pair against a float64 reference written here: the
+//! moments of every level box-filtered from the level-0 normals with this file's own area
+//! weights (and the roughness map's fourth power alike), the formulas applied.
+//!
+//! The roughness export (SPEC section 8): random maps of every small size, analytic cases (a
+//! checkerboard of two slopes, a constant map), grazing slopes that clamp, 1x1 and odd sizes,
+//! the refusals. CLEAN: its channels, its lobe against LEAN's where the footprint is isotropic
+//! and against the analytic mean variance where it is not, and the accuracy analysis seeing
+//! the anisotropy CLEAN gives up.
 
+use glam::DVec2;
 use glam::Vec3;
+use lean_core::accuracy;
+use lean_core::clean::{self, CleanTexel};
+use lean_core::eval::Lobe;
 use lean_core::mip::{EdgeMode, LeanChain, Precision};
 use lean_core::normal::NormalMap;
 use lean_core::roughness::{BaseRoughness, RoughnessMap, export};
@@ -46,10 +54,8 @@ fn filter(src: &[[f64; 5]], w: usize, h: usize) -> (Vec<[f64; 5]>, usize, usize)
     (out, dw, dh)
 }
 
-/// The reference: per level, `(normal, roughness, M.xx + M.yy)` per texel.
-type Texel = ([f64; 3], f64, f64);
-
-fn reference(normals: &[Vec3], rough: &[f64], w: usize, h: usize) -> Vec<Vec<Texel>> {
+/// Every level's `[bx, by, mxx, myy, r^4]` per texel, level 0 first.
+fn reference_levels(normals: &[Vec3], rough: &[f64], w: usize, h: usize) -> Vec<Vec<[f64; 5]>> {
     let mut level: Vec<[f64; 5]> = normals
         .iter()
         .zip(rough)
@@ -59,9 +65,21 @@ fn reference(normals: &[Vec3], rough: &[f64], w: usize, h: usize) -> Vec<Vec<Tex
         })
         .collect();
     let (mut w, mut h) = (w, h);
-    let mut out = Vec::new();
-    loop {
-        out.push(
+    let mut out = vec![level.clone()];
+    while w > 1 || h > 1 {
+        (level, w, h) = filter(&level, w, h);
+        out.push(level.clone());
+    }
+    out
+}
+
+/// The roughness reference: per level, `(normal, roughness, M.xx + M.yy)` per texel.
+type Texel = ([f64; 3], f64, f64);
+
+fn reference(normals: &[Vec3], rough: &[f64], w: usize, h: usize) -> Vec<Vec<Texel>> {
+    reference_levels(normals, rough, w, h)
+        .into_iter()
+        .map(|level| {
             level
                 .iter()
                 .map(|t| {
@@ -70,13 +88,9 @@ fn reference(normals: &[Vec3], rough: &[f64], w: usize, h: usize) -> Vec<Vec<Tex
                     let len = (t[0] * t[0] + t[1] * t[1] + 1.0).sqrt();
                     ([t[0] / len, t[1] / len, 1.0 / len], r, t[2] + t[3])
                 })
-                .collect(),
-        );
-        if w == 1 && h == 1 {
-            return out;
-        }
-        (level, w, h) = filter(&level, w, h);
-    }
+                .collect()
+        })
+        .collect()
 }
 
 /// How far a chain of precision `eps` can put the roughness from the exact value at a texel
@@ -243,4 +257,118 @@ fn bad_base_roughness_is_refused_naming_the_parameter() {
     let wrong_size = BaseRoughness::Map(RoughnessMap::new(2, 2, vec![0.5; 4]).unwrap());
     let e = export(&chain, &wrong_size).unwrap_err();
     assert!(e.to_string().contains("same size"), "{e}");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// CLEAN's channels `(B.x, B.y, (M.xx + M.yy) / 2, 1)` at every level of a random map of
+    /// any size match the float64 reference, and its variance is the reference's mean of
+    /// `Sigma.xx` and `Sigma.yy`.
+    #[test]
+    fn clean_channels_match_the_float64_reference((w, h, normals, _r) in arb_case(), f64_chain in any::<bool>()) {
+        let map = NormalMap::new(w, h, normals).unwrap();
+        let precision = if f64_chain { Precision::F64 } else { Precision::F32 };
+        let chain = LeanChain::from_normals(map.clone(), EdgeMode::Wrap, precision);
+        let want = reference_levels(&map.data(), &vec![0.0; (w * h) as usize], w as usize, h as usize);
+        let tol = if f64_chain { 1e-12 } else { 1e-5 };
+        for (k, level) in want.iter().enumerate() {
+            let stored = clean::level(&chain, k);
+            for (i, t) in level.iter().enumerate() {
+                let (lw, _) = chain.level_dims(k);
+                let (x, y) = ((i % lw as usize) as u32, (i / lw as usize) as u32);
+                let got = CleanTexel::of_chain(&chain, k, x, y);
+                let m = (t[2] + t[3]) / 2.0;
+                let scale = 1.0 + t[2] + t[3];
+                prop_assert!((got.b[0] - t[0]).abs() <= tol * scale && (got.b[1] - t[1]).abs() <= tol * scale, "level {} texel {}", k, i);
+                prop_assert!((got.m - m).abs() <= tol * scale, "level {} texel {}: m {} vs {}", k, i, got.m, m);
+                let var = (((t[2] - t[0] * t[0]) + (t[3] - t[1] * t[1])) / 2.0).max(0.0);
+                prop_assert!((got.variance() - var).abs() <= 4.0 * tol * scale, "level {} texel {}: variance", k, i);
+                let c = got.channels().map(|v| v as f32);
+                prop_assert_eq!(stored[i], c);
+                prop_assert_eq!(c[3], 1.0);
+            }
+        }
+    }
+}
+
+#[test]
+fn clean_is_lean_where_the_footprint_is_isotropic_and_the_mean_variance_where_not() {
+    let s = 0.3f32;
+    // A 2x2 footprint of slopes (+-s, 0) and (0, +-s): Sigma = diag(s^2/2, s^2/2), B = 0.
+    let iso = NormalMap::from_fn(2, 2, |x, y| match (x, y) {
+        (0, 0) => normal(s, 0.0),
+        (1, 0) => normal(0.0, s),
+        (0, 1) => normal(0.0, -s),
+        _ => normal(-s, 0.0),
+    });
+    // Ridges along y: slopes +-s in x only, Sigma = diag(s^2, 0).
+    let ridge = NormalMap::from_fn(2, 2, |x, _| normal(if x == 0 { s } else { -s }, 0.0));
+    let base = 1.0 / 256.0;
+    for precision in [Precision::F32, Precision::F64] {
+        let chain = LeanChain::from_normals(iso.clone(), EdgeMode::Wrap, precision);
+        let t = chain.texel_f64(1, 0, 0);
+        let lean = Lobe::from_moments(DVec2::new(t[4], t[5]), [t[6], t[7], t[3]], base);
+        let clean = CleanTexel::of_chain(&chain, 1, 0, 0).lobe(base);
+        for c in 0..3 {
+            assert!(
+                (lean.cov[c] - clean.cov[c]).abs() < 1e-7,
+                "{precision:?} {:?} vs {:?}",
+                lean.cov,
+                clean.cov
+            );
+        }
+        let want = (s as f64).powi(2) / 2.0 + base;
+        assert!((clean.cov[0] - want).abs() < 1e-7 && clean.cov[2] == 0.0);
+
+        let chain = LeanChain::from_normals(ridge.clone(), EdgeMode::Wrap, precision);
+        let clean = CleanTexel::of_chain(&chain, 1, 0, 0).lobe(base);
+        let want = (s as f64).powi(2) / 2.0 + base;
+        assert!((clean.cov[0] - want).abs() < 1e-7 && (clean.cov[1] - want).abs() < 1e-7);
+    }
+    // A flat map: no variance, the base lobe (with the lobe's own floor when the base is 0).
+    let flat = LeanChain::from_normals(
+        NormalMap::from_fn(4, 4, |_, _| normal(0.2, 0.1)),
+        EdgeMode::Wrap,
+        Precision::F32,
+    );
+    let t = CleanTexel::of_chain(&flat, 2, 0, 0);
+    assert!(t.variance() < 1e-7);
+    assert!((t.lobe(base).cov[0] - base).abs() < 1e-7);
+    assert_eq!(t.lobe(0.0).cov[0], lean_core::eval::MIN_VARIANCE);
+}
+
+#[test]
+fn the_accuracy_analysis_sees_the_anisotropy_clean_gives_up() {
+    // Ridges (slopes varying in x only) at every scale: LEAN's anisotropic lobe fits, CLEAN's
+    // isotropic one spreads half the variance into y. On a map of bumps in both directions
+    // with equal spread the two agree. (Measured here, levels 1-3: ridges 0.72 against 0.49,
+    // bumps 0.69 against 0.67.)
+    let ridges = NormalMap::from_fn(32, 32, |x, _| normal(0.4 * ((x as f32) * 0.9).sin(), 0.0));
+    let bumps = NormalMap::from_fn(32, 32, |x, y| {
+        normal(
+            0.4 * ((x as f32) * 0.9).sin(),
+            0.4 * ((y as f32) * 0.9).sin(),
+        )
+    });
+    let mean = |map: NormalMap, method: &str| {
+        let chain = LeanChain::from_normals(map, EdgeMode::Wrap, Precision::F32);
+        let stored = accuracy::StoredFormats::pack(&chain).unwrap();
+        let levels = accuracy::analyze(&chain, &stored, 256.0, 64);
+        levels[1..4]
+            .iter()
+            .map(|l| l.methods[method].mean)
+            .sum::<f64>()
+            / 3.0
+    };
+    let (ridge_lean, ridge_clean) = (mean(ridges.clone(), "lean-f32"), mean(ridges, "clean-f32"));
+    assert!(
+        ridge_clean > 1.3 * ridge_lean,
+        "ridges: clean {ridge_clean} vs lean {ridge_lean}"
+    );
+    let (bump_lean, bump_clean) = (mean(bumps.clone(), "lean-f32"), mean(bumps, "clean-f32"));
+    assert!(
+        (bump_clean - bump_lean).abs() < 0.25 * bump_lean + 0.02,
+        "bumps: clean {bump_clean} vs lean {bump_lean}"
+    );
 }
