@@ -421,8 +421,11 @@ fn main() {
         let secs = t.elapsed().as_secs_f64();
         let _ = writeln!(
             doc,
-            "## {name}\n\nAnalysed in {secs:.1} s. Recommended format (mean error <= 0.05 at every level): **{}**. Largest supported base power: {}.\n",
-            r.recommended_format.as_deref().unwrap_or("none"),
+            "## {name}\n\nAnalysed in {secs:.1} s. Recommended format (at most 0.05 above the best format at every level, `leanbake analyze`): **{}**. Largest supported base power: {}.\n",
+            r.recommendation
+                .as_ref()
+                .and_then(|r| r.format.as_deref())
+                .unwrap_or("none"),
             methods()
                 .iter()
                 .filter_map(|m| r.timing[*m]

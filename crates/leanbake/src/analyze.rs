@@ -1,7 +1,6 @@
 //! `leanbake analyze`: each filtering method's error against the ground-truth mixture, level by
 //! level, with its cost beside it ("speed against error"), and a format recommendation.
 
-use lean_core::names::Named;
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Instant;
@@ -10,10 +9,11 @@ use glam::{DVec2, DVec3};
 use lean_core::accuracy::{self, LevelReport, Method, StoredFormats};
 use lean_core::eval::Lobe;
 use lean_core::mip::{LeanChain, Precision};
-use lean_core::storage::{PackOptions, StorageFormat};
+use lean_core::storage::PackOptions;
 use serde::Serialize;
 
 use crate::bake::{self, BakeFailure, BakeOptions, Timings};
+use crate::recommend::{Recommendation, explain, recommend};
 
 /// Cost of one method.
 #[derive(Debug, Clone, Serialize)]
@@ -38,8 +38,9 @@ pub struct AnalyzeReport {
     pub max_error: f64,
     pub levels: Vec<LevelReport>,
     pub timing: BTreeMap<String, MethodCost>,
-    /// Smallest format whose mean error stays within `max_error` at every level, if any.
-    pub recommended_format: Option<String>,
+    /// The smallest format within `max_error` of the best format's shortfall, with the
+    /// reasons ([`crate::recommend`]).
+    pub recommendation: Option<Recommendation>,
     pub decode: Timings,
 }
 
@@ -107,27 +108,14 @@ pub fn analyze(
     let stored = StoredFormats { formats: packs };
     let levels = accuracy::analyze(&chain, &stored, base_power, samples);
 
-    // Smallest first: rgba8 (4 B), rgba16f (8 B, preferred over rgba16 at equal size), rgba16, rgba32f.
-    let recommended_format = [
-        StorageFormat::Rgba8Unorm,
-        StorageFormat::Rgba16F,
-        StorageFormat::Rgba16Unorm,
-        StorageFormat::Rgba32F,
-    ]
-    .into_iter()
-    .find(|f| {
-        levels
-            .iter()
-            .all(|l| l.methods[Method::Lean(*f).name()].mean <= max_error)
-    })
-    .map(|f| f.name().to_string());
+    let recommendation = recommend(&levels, max_error);
     Ok(AnalyzeReport {
         input: input.display().to_string(),
         base_power,
         max_error,
         levels,
         timing,
-        recommended_format,
+        recommendation,
         decode: timings,
     })
 }
@@ -195,13 +183,14 @@ pub fn to_text(r: &AnalyzeReport) -> String {
             m, c.bake_ms_per_mpix, c.bytes_per_texel, c.eval_ns, smax
         );
     }
-    let _ = writeln!(
-        s,
-        "\nrecommended: {} (smallest format with mean error <= {} at every level)",
-        r.recommended_format
-            .as_deref()
-            .unwrap_or("none meets the budget"),
-        r.max_error
-    );
+    let _ = writeln!(s);
+    match &r.recommendation {
+        Some(rec) => {
+            let _ = writeln!(s, "{}", explain(rec, r.max_error));
+        }
+        None => {
+            let _ = writeln!(s, "recommended: none (no levels)");
+        }
+    }
     s
 }

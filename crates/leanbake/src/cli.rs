@@ -152,7 +152,8 @@ pub struct AnalyzeArgs {
         allow_negative_numbers = true
     )]
     pub base_power: f64,
-    /// Error budget for the recommendation: mean relative L2 error at every level.
+    /// Error budget for the recommendation: how far above the best format's mean relative L2
+    /// error a format may lie at any level (its storage cost).
     #[arg(
         long,
         value_name = "E",

@@ -10,6 +10,7 @@ pub mod atomic;
 pub mod bake;
 pub mod identity;
 pub mod lock;
+pub mod recommend;
 pub mod report;
 pub mod watch;
 pub mod write;

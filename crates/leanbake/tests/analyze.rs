@@ -16,9 +16,35 @@ struct Report {
     max_error: f64,
     levels: Vec<Level>,
     timing: BTreeMap<String, Cost>,
-    recommended_format: Option<String>,
+    recommendation: Option<Recommendation>,
     #[allow(dead_code)]
     decode: serde_json::Value,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Recommendation {
+    format: Option<String>,
+    judged: Vec<Judged>,
+    model: Shortfall,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Judged {
+    format: String,
+    bytes_per_texel: usize,
+    excess: f64,
+    level: usize,
+    accepted: bool,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Shortfall {
+    shortfall: f64,
+    level: usize,
+    best_method: String,
 }
 
 #[derive(Deserialize)]
@@ -96,9 +122,44 @@ fn json_report_follows_the_schema_and_ranks_formats_by_precision() {
     assert_eq!(r.timing["lean-unorm8"].bytes_per_texel, 8);
     assert_eq!(r.timing["lean-f32"].bytes_per_texel, 32);
     assert_eq!(r.timing["clean-f32"].bytes_per_texel, 16);
-    if let Some(f) = &r.recommended_format {
-        assert!(["rgba8", "rgba16f", "rgba16", "rgba32f"].contains(&f.as_str()));
+    // The recommendation, recomputed here from the report's own levels: each format's
+    // excess over the best format at each level, the smallest format within --max-error.
+    let rec = r.recommendation.expect("a recommendation");
+    let formats = [
+        ("rgba8", "lean-unorm8", 8),
+        ("rgba16f", "lean-f16", 16),
+        ("rgba16", "lean-unorm16", 16),
+        ("rgba32f", "lean-f32", 32),
+    ];
+    let mut want = None;
+    for ((name, method, bytes), j) in formats.iter().zip(&rec.judged) {
+        let excess = |l: &Level| {
+            let best = formats
+                .iter()
+                .map(|f| l.methods[f.1].mean)
+                .fold(f64::INFINITY, f64::min);
+            l.methods[*method].mean - best
+        };
+        let worst = r
+            .levels
+            .iter()
+            .map(excess)
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert_eq!((j.format.as_str(), j.bytes_per_texel), (*name, *bytes));
+        assert!(
+            (j.excess - worst).abs() < 1e-12 && (excess(&r.levels[j.level]) - worst).abs() < 1e-12
+        );
+        assert_eq!(j.accepted, worst <= 0.1, "{name}");
+        if j.accepted && want.is_none() {
+            want = Some(name.to_string());
+        }
     }
+    assert_eq!(rec.format, want);
+    // On this real map something is recommended (the absolute budget of earlier versions
+    // recommended nothing on every real map), and it is not rgba8 at s = 128 (s_max ~30).
+    assert_eq!(rec.format.as_deref(), Some("rgba16f"));
+    assert!(rec.model.shortfall >= 0.0 && rec.model.level < r.levels.len());
+    assert!(METHODS.contains(&rec.model.best_method.as_str()));
 }
 
 #[test]
@@ -110,7 +171,12 @@ fn text_report_has_a_row_per_level_and_a_recommendation() {
         "--assume-linear".as_ref(),
     ]);
     assert_eq!(out.code, 0, "{}", out.stderr);
-    assert!(out.stdout.contains("recommended:"));
+    assert!(
+        out.stdout.contains("recommended: rgba16f"),
+        "{}",
+        out.stdout
+    );
+    assert!(out.stdout.contains("not rgba8"), "{}", out.stdout);
     assert_eq!(
         out.stdout
             .lines()

@@ -106,7 +106,7 @@ struct Analyze {
     max_error: f64,
     levels: Vec<serde_json::Value>,
     timing: BTreeMap<String, serde_json::Value>,
-    recommended_format: Option<String>,
+    recommendation: Option<serde_json::Value>,
     decode: BTreeMap<String, f64>,
 }
 
