@@ -67,6 +67,32 @@ fn time<F: FnMut()>(runs: usize, mut f: F) -> f64 {
     median(samples)
 }
 
+/// Time the `stages` in rounds, each round running every stage once in turn (each after a
+/// `sync`, after one warm-up round): a slow phase of the machine then lands on all stages of
+/// a round alike, and per-round ratios between stages cancel it. Samples per stage, in ms.
+fn interleaved<const N: usize>(runs: usize, stages: &mut [&mut dyn FnMut(); N]) -> [Vec<f64>; N] {
+    for f in stages.iter_mut() {
+        f();
+    }
+    let mut samples: [Vec<f64>; N] = std::array::from_fn(|_| Vec::with_capacity(runs));
+    for _ in 0..runs {
+        for (f, out) in stages.iter_mut().zip(&mut samples) {
+            // SAFETY: sync(2) takes no arguments and cannot fail.
+            unsafe { libc::sync() };
+            let t = Instant::now();
+            f();
+            out.push(t.elapsed().as_secs_f64() * 1000.0);
+        }
+    }
+    if std::env::var_os("BAKE_SPEED_VERBOSE").is_some() {
+        for s in &samples {
+            let list: Vec<String> = s.iter().map(|s| format!("{s:.0}")).collect();
+            eprintln!("samples (ms): {}", list.join(" "));
+        }
+    }
+    samples
+}
+
 fn peak_rss_kib() -> Option<u64> {
     let s = std::fs::read_to_string("/proc/self/status").ok()?;
     s.lines()
@@ -189,16 +215,12 @@ fn main() {
     let dir = tempfile::tempdir().unwrap();
     let runs = 9;
     println!(
-        "| size | decode only (ms) | write only (ms) | full bake (ms) | LEAN work (ms) | full / (decode+write) | full MPix/s | ImageMagick DDS (ms) |"
+        "| size | decode only (ms) | write only (ms) | full bake (ms) | LEAN work (ms) | full / (decode+write) | ratio, per round (min-max) | full MPix/s | ImageMagick DDS (ms) |"
     );
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|");
     for size in [2048u32, 4096] {
         let png = dir.path().join(format!("n{size}.png"));
         make_png(&png, size);
-        let decode = time(runs, || {
-            let (_, raw) = lean_core::input::load(&png).unwrap();
-            std::hint::black_box(raw);
-        });
         let (_, raw) = lean_core::input::load(&png).unwrap();
         let chain = lean_core::pass::decode(
             raw,
@@ -229,7 +251,11 @@ fn main() {
         };
         let (b1, b2) = (bytes(Texture::Lean1), bytes(Texture::Lean2));
         drop(packed);
-        let write = time(runs, || {
+        let mut decode = || {
+            let (_, raw) = lean_core::input::load(&png).unwrap();
+            std::hint::black_box(raw);
+        };
+        let mut write = || {
             let mut s = Staged::new();
             s.stage_pair(&out.lean1, &out.lean2, |w1, w2| {
                 for (c1, c2) in b1.chunks(dds::BAND_BYTES).zip(b2.chunks(dds::BAND_BYTES)) {
@@ -242,16 +268,25 @@ fn main() {
             })
             .unwrap();
             s.commit().unwrap();
-        });
+        };
         let bake_out = Outputs {
             lean1: dir.path().join("b1.dds"),
             lean2: dir.path().join("b2.dds"),
         };
-        let full = time(runs, || {
+        let mut full = || {
             bake_file(&png, &bake_out, &BakeOptions::default())
                 .map_err(|f| f.error)
                 .unwrap();
-        });
+        };
+        // The three in rounds: the ratio of each round, its median and range, say more on a
+        // noisy machine than the ratio of three medians taken at different times.
+        let [d, w, f] = interleaved(runs, &mut [&mut decode, &mut write, &mut full]);
+        let ratios: Vec<f64> = (0..runs).map(|i| f[i] / (d[i] + w[i])).collect();
+        let (lo, hi) = ratios
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(a, b), &r| (a.min(r), b.max(r)));
+        let ratio = median(ratios);
+        let (decode, write, full) = (median(d), median(w), median(f));
         let magick = if real_imagemagick() {
             let dst = dir.path().join("im.dds");
             format!(
@@ -277,7 +312,7 @@ fn main() {
         };
         let mpix = (size as f64 * size as f64) / 1e6;
         println!(
-            "| {size}x{size} | {decode:.0} | {write:.0} | {full:.0} | {:.0} | {:.2} | {:.1} | {magick} |",
+            "| {size}x{size} | {decode:.0} | {write:.0} | {full:.0} | {:.0} | {:.2} | {ratio:.2} ({lo:.2}-{hi:.2}) | {:.1} | {magick} |",
             full - decode - write,
             full / (decode + write),
             mpix / (full / 1000.0)
