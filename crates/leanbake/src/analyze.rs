@@ -9,11 +9,12 @@ use glam::{DVec2, DVec3};
 use lean_core::accuracy::{self, LevelReport, Method, StoredFormats};
 use lean_core::eval::Lobe;
 use lean_core::mip::{LeanChain, Precision};
-use lean_core::storage::PackOptions;
+use lean_core::names::Named;
+use lean_core::storage::{PackOptions, StorageFormat};
 use serde::Serialize;
 
 use crate::bake::{self, BakeFailure, BakeOptions, Timings};
-use crate::recommend::{Recommendation, explain, recommend};
+use crate::recommend::{Judged, Recommendation, explain, recommend};
 
 /// Cost of one method.
 #[derive(Debug, Clone, Serialize)]
@@ -186,7 +187,19 @@ pub fn to_text(r: &AnalyzeReport) -> String {
     let _ = writeln!(s);
     match &r.recommendation {
         Some(rec) => {
-            let _ = writeln!(s, "{}", explain(rec, r.max_error));
+            // A unorm format's packing scale can cap the specular power below the base power:
+            // then no level is exact, and that is the reason worth reading.
+            let why = |j: &Judged| {
+                let format = StorageFormat::from_name(&j.format)?;
+                let s_max = r.timing[Method::Lean(format).name()].max_supported_power?;
+                (s_max < r.base_power).then(|| {
+                    format!(
+                        "its largest supported power s_max = {s_max:.0} is below the base power {}",
+                        r.base_power
+                    )
+                })
+            };
+            let _ = writeln!(s, "{}", explain(rec, r.max_error, &why));
         }
         None => {
             let _ = writeln!(s, "recommended: none (no levels)");

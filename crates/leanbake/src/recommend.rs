@@ -114,9 +114,13 @@ pub fn recommend(levels: &[LevelReport], max_error: f64) -> Option<Recommendatio
     })
 }
 
-/// The decision in words: the format, why each smaller one was not taken, and the layout's
-/// own shortfall.
-pub fn explain(r: &Recommendation, max_error: f64) -> String {
+/// The decision in words: the format, why each smaller one was not taken (with `why(j)`
+/// appended where it says more), and the layout's own shortfall.
+pub fn explain(
+    r: &Recommendation,
+    max_error: f64,
+    why: &dyn Fn(&Judged) -> Option<String>,
+) -> String {
     use std::fmt::Write;
     let mut s = String::new();
     match r
@@ -148,6 +152,9 @@ pub fn explain(r: &Recommendation, max_error: f64) -> String {
             "\n  not {} ({} bytes/texel): {:.3} above the best format at level {}",
             j.format, j.bytes_per_texel, j.excess, j.level
         );
+        if let Some(why) = why(j) {
+            let _ = write!(s, "; {why}");
+        }
     }
     let m = &r.model;
     if m.shortfall > max_error {
@@ -214,7 +221,15 @@ mod tests {
         assert_eq!(r.format.as_deref(), Some("rgba16f"));
         assert_eq!((r.model.level, r.model.best_method.as_str()), (1, "naive"));
         assert!((r.model.shortfall - 0.5).abs() < 1e-12);
-        let text = explain(&r, 0.05);
+        let text = explain(&r, 0.05, &|j| {
+            (j.format == "rgba8").then(|| "a reason".into())
+        });
+        assert!(
+            text.contains(
+                "not rgba8 (8 bytes/texel): 0.600 above the best format at level 0; a reason"
+            ),
+            "{text}"
+        );
         assert!(text.contains("recommended: rgba16f"), "{text}");
         assert!(
             text.contains("not rgba8") && text.contains("above naive at level 1"),
@@ -231,7 +246,7 @@ mod tests {
         ];
         let r = recommend(&levels, 0.001).unwrap();
         assert_eq!(r.format, None);
-        assert!(explain(&r, 0.001).starts_with("recommended: none"));
+        assert!(explain(&r, 0.001, &|_| None).starts_with("recommended: none"));
         assert!(recommend(&[], 0.05).is_none());
     }
 }

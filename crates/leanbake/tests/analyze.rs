@@ -176,7 +176,12 @@ fn text_report_has_a_row_per_level_and_a_recommendation() {
         "{}",
         out.stdout
     );
-    assert!(out.stdout.contains("not rgba8"), "{}", out.stdout);
+    // rgba8's scale caps this map's specular power far below the default base power 256.
+    assert!(
+        out.stdout.contains("not rgba8") && out.stdout.contains("is below the base power 256"),
+        "{}",
+        out.stdout
+    );
     assert_eq!(
         out.stdout
             .lines()
