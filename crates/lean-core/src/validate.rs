@@ -12,7 +12,7 @@ use crate::mip::{LeanChain, LevelRow};
 use crate::normal::{DecodeStats, YConvention};
 
 pub(crate) mod sums;
-use sums::{CURL_BAND, spread_sum};
+use sums::{CURL_BAND, slope_of, spread_sum};
 pub use sums::{CurlSums, PassSums};
 
 /// How serious a finding is.
@@ -334,8 +334,8 @@ pub fn y_correlation_at(chain: &LeanChain, sums: &PassSums, k: usize) -> Option<
         slopes.clear();
         match chain.row(k, y as u32, normals) {
             LevelRow::Normals(v) => slopes.extend(v.iter().map(|n| [n.x / n.z, n.y / n.z])),
-            LevelRow::F32(v) => slopes.extend(v.iter().map(|t| [t[4], t[5]])),
-            LevelRow::F64(v) => slopes.extend(v.iter().map(|t| [t[4] as f32, t[5] as f32])),
+            LevelRow::F32(v) => slopes.extend(v.iter().map(slope_of)),
+            LevelRow::F64(v) => slopes.extend(v.iter().map(slope_of)),
         }
     })
     .correlation()
