@@ -50,20 +50,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 /// Every call starts from a quiet disk: `sync` (untimed) first, so that no sample pays for
 /// the writeback the one before it started.
 fn time<F: FnMut()>(runs: usize, mut f: F) -> f64 {
-    f(); // warm-up (page cache, allocator)
-    let samples: Vec<f64> = (0..runs)
-        .map(|_| {
-            // SAFETY: sync(2) takes no arguments and cannot fail.
-            unsafe { libc::sync() };
-            let t = Instant::now();
-            f();
-            t.elapsed().as_secs_f64() * 1000.0
-        })
-        .collect();
-    if std::env::var_os("BAKE_SPEED_VERBOSE").is_some() {
-        let list: Vec<String> = samples.iter().map(|s| format!("{s:.0}")).collect();
-        eprintln!("samples (ms): {}", list.join(" "));
-    }
+    let [samples] = interleaved(runs, &mut [&mut f]);
     median(samples)
 }
 
