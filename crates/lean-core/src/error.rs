@@ -43,6 +43,14 @@ pub enum Param {
     Format,
     /// The perceptual roughness before normal variance (`roughness::BaseRoughness`).
     BaseRoughness,
+    /// A roughness map as the base roughness (`roughness::RoughnessMap`).
+    RoughnessMap,
+    /// An occlusion-roughness-metallic texture as the base roughness (`roughness::Orm`).
+    OrmMap,
+    /// Which textures a bake writes (`layout::Layout`).
+    Layout,
+    /// The filtering precision of the chain (`mip::Precision`).
+    Precision,
 }
 
 impl Param {
@@ -56,6 +64,10 @@ impl Param {
             Param::BaseVariance => "base_variance",
             Param::Format => "format",
             Param::BaseRoughness => "base_roughness",
+            Param::RoughnessMap => "roughness_map",
+            Param::OrmMap => "orm_map",
+            Param::Layout => "layout",
+            Param::Precision => "precision",
         }
     }
 }

@@ -37,6 +37,7 @@ pub mod error;
 pub mod eval;
 pub mod height;
 pub mod input;
+pub mod layout;
 pub mod mip;
 pub mod moments;
 pub mod names;

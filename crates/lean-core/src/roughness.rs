@@ -16,7 +16,11 @@
 //! ([`crate::mip::Precision::F64`]) for this export; where the base roughness is 0.2 or more
 //! the bound is under 1e-4 either way (tests/roughness.rs checks it).
 
+mod textures;
+pub use textures::{OrmLevels, RoughnessTextures, textures};
+
 use crate::error::{Error, Param, Result};
+use crate::input::RawImage;
 use crate::mip::{LeanChain, axis_weights, level_size};
 
 /// The roughness of the surface before any normal variance: one value, or one per texel of
@@ -53,8 +57,8 @@ impl RoughnessMap {
             .find(|(_, v)| !(0.0..=1.0).contains(*v))
         {
             let (x, y) = (i % width as usize, i / width as usize);
-            return Err(Error::invalid(
-                Param::BaseRoughness,
+            return Err(Error::input(
+                "bad-roughness",
                 format!("{v} at texel ({x}, {y}) is not a roughness between 0 and 1"),
             ));
         }
@@ -63,6 +67,18 @@ impl RoughnessMap {
             height,
             values,
         })
+    }
+
+    /// The roughness in a decoded image: its one channel (grey, grey plus alpha, or a
+    /// one-channel EXR), or G where it has three or four (glTF's occlusion-roughness-metallic
+    /// convention, roughness in G). Unorm samples are read as stored (roughness maps are
+    /// data, not colour). Refuses values out of 0..=1, NaN included, naming the texel.
+    pub fn from_image(image: &RawImage) -> Result<Self> {
+        let channel = if image.channels >= 3 { 1 } else { 0 };
+        let values = (0..image.texels())
+            .map(|i| image.sample(i, channel))
+            .collect();
+        Self::new(image.width, image.height, values)
     }
 
     pub fn width(&self) -> u32 {
@@ -174,6 +190,21 @@ pub fn perceptual_roughness(base_fourth: f64, variance: f64) -> f64 {
         .sqrt()
         .sqrt()
         .min(1.0)
+}
+
+/// Every level of a scalar map of `width` x `height` (row-major, level 0 first), each
+/// box-filtered from the one above with the chain's weights: the channels an ORM texture
+/// carries through unchanged in meaning (occlusion, metallic).
+pub fn filter_levels(values: Vec<f64>, width: u32, height: u32) -> Vec<Vec<f64>> {
+    let count = crate::mip::level_count(width, height);
+    let mut out = vec![values];
+    for k in 1..count {
+        let (sw, sh) = (level_size(width, k - 1), level_size(height, k - 1));
+        let (dw, dh) = (level_size(width, k), level_size(height, k));
+        let next = box_filter(out.last().expect("level 0"), sw, sh, dw, dh);
+        out.push(next);
+    }
+    out
 }
 
 /// One box-filter step of a scalar level (`sw` x `sh` to `dw` x `dh`), with the chain's weights.

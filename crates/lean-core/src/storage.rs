@@ -19,9 +19,11 @@ use half::f16;
 use rayon::prelude::*;
 
 mod early;
+mod plain;
 mod rgba16f;
 
 pub use early::{EarlyPacker, PackScratch};
+pub use plain::{PlainLevel, PlainTexture, texel_type_name};
 
 use crate::error::{Error, Param, Result};
 use crate::mip::{LeanChain, LevelRow, Precision};

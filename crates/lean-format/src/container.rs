@@ -3,7 +3,7 @@
 use lean_core::names::Named;
 use std::path::Path;
 
-use lean_core::storage::{PackedChain, StorageFormat};
+use lean_core::storage::{PackedChain, PlainTexture, StorageFormat};
 use lean_core::{Error, Result};
 
 use crate::bake_id::BakeId;
@@ -25,6 +25,44 @@ impl Texture {
         match self {
             Texture::Lean1 => &chain.levels[level].lean1,
             Texture::Lean2 => &chain.levels[level].lean2,
+        }
+    }
+}
+
+/// Any texture's levels as a writer takes them: the texel type (a storage format's channel
+/// type, one or four channels a texel) and each level's `(width, height, bytes)`.
+#[derive(Debug, Clone)]
+pub struct TextureLevels<'a> {
+    pub format: StorageFormat,
+    pub channels: u8,
+    pub levels: Vec<(u32, u32, &'a [u8])>,
+}
+
+impl<'a> TextureLevels<'a> {
+    /// One texture of a packed LEAN chain.
+    pub fn of_chain(chain: &'a PackedChain, texture: Texture) -> Self {
+        Self {
+            format: chain.format,
+            channels: 4,
+            levels: (0..chain.levels.len())
+                .map(|k| {
+                    let l = &chain.levels[k];
+                    (l.width, l.height, texture.bytes(chain, k))
+                })
+                .collect(),
+        }
+    }
+
+    /// A plain texture of another layout.
+    pub fn of_plain(t: &'a PlainTexture) -> Self {
+        Self {
+            format: t.format,
+            channels: t.channels,
+            levels: t
+                .levels
+                .iter()
+                .map(|l| (l.width, l.height, &l.bytes[..]))
+                .collect(),
         }
     }
 }
@@ -81,13 +119,31 @@ impl Container {
             Container::Exr => exr::write(chain, texture, id, w),
         }
     }
+
+    /// Write a texture of another layout to `w` (its layer or role named `name`), stamped
+    /// with the bake id.
+    pub fn write_plain(
+        self,
+        texture: &PlainTexture,
+        name: &str,
+        id: &BakeId,
+        w: &mut (impl std::io::Write + std::io::Seek),
+    ) -> Result<()> {
+        let levels = TextureLevels::of_plain(texture);
+        match self {
+            Container::Dds => dds::write_levels(&levels, id, w),
+            Container::Exr => exr::write_levels(&levels, name, id, w),
+        }
+    }
 }
 
-/// A texture read back from a file: its format, each level's `(width, height, bytes)` and
-/// the bake id it carries (`None`: written before bake ids, or not by leanbake).
+/// A texture read back from a file: its texel type, each level's `(width, height, bytes)`
+/// and the bake id it carries (`None`: written before bake ids, or not by leanbake).
 #[derive(Debug, Clone, PartialEq)]
 pub struct LoadedTexture {
     pub format: StorageFormat,
+    /// Channels a texel: 4 (the LEAN pair, the normal texture) or 1 (the roughness texture).
+    pub channels: u8,
     pub levels: Vec<(u32, u32, Vec<u8>)>,
     pub bake_id: Option<BakeId>,
 }

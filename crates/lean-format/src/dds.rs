@@ -9,25 +9,36 @@ use lean_core::{Error, Result};
 
 use crate::bake_id::BakeId;
 use crate::io::Sink;
-use crate::{LoadedTexture, Texture};
+use crate::{LoadedTexture, Texture, TextureLevels};
 
 mod early;
 pub use early::EarlyWriter;
 
-/// The DXGI format of a storage format.
+/// The DXGI format of a storage format's four-channel texel type.
 pub fn dxgi_format(format: StorageFormat) -> DxgiFormat {
-    match format {
-        StorageFormat::Rgba16F => DxgiFormat::R16G16B16A16_Float,
-        StorageFormat::Rgba32F => DxgiFormat::R32G32B32A32_Float,
-        StorageFormat::Rgba16Unorm => DxgiFormat::R16G16B16A16_UNorm,
-        StorageFormat::Rgba8Unorm => DxgiFormat::R8G8B8A8_UNorm,
+    dxgi_format_of(format, 4)
+}
+
+/// The DXGI format of a storage format's texel type with `channels` (1 or 4) a texel.
+pub fn dxgi_format_of(format: StorageFormat, channels: u8) -> DxgiFormat {
+    match (channels, format) {
+        (1, StorageFormat::Rgba16F) => DxgiFormat::R16_Float,
+        (1, StorageFormat::Rgba32F) => DxgiFormat::R32_Float,
+        (1, StorageFormat::Rgba16Unorm) => DxgiFormat::R16_UNorm,
+        (1, StorageFormat::Rgba8Unorm) => DxgiFormat::R8_UNorm,
+        (_, StorageFormat::Rgba16F) => DxgiFormat::R16G16B16A16_Float,
+        (_, StorageFormat::Rgba32F) => DxgiFormat::R32G32B32A32_Float,
+        (_, StorageFormat::Rgba16Unorm) => DxgiFormat::R16G16B16A16_UNorm,
+        (_, StorageFormat::Rgba8Unorm) => DxgiFormat::R8G8B8A8_UNorm,
     }
 }
 
-fn storage_format(dxgi: DxgiFormat) -> Option<StorageFormat> {
+/// The texel type of a DXGI format this crate writes: `(format, channels)`.
+fn texel_type(dxgi: DxgiFormat) -> Option<(StorageFormat, u8)> {
     StorageFormat::ALL
         .into_iter()
-        .find(|&f| dxgi_format(f) == dxgi)
+        .flat_map(|f| [(f, 4), (f, 1)])
+        .find(|&(f, c)| dxgi_format_of(f, c) == dxgi)
 }
 
 /// Where the bake id lives: `DDS_HEADER.dwReserved1[0..6]` (after the 4-byte magic and the
@@ -61,14 +72,14 @@ fn header(
     width: u32,
     height: u32,
     levels: usize,
-    format: StorageFormat,
+    format: DxgiFormat,
     id: &BakeId,
 ) -> Result<(Vec<u8>, usize)> {
     let mut dds = Dds::new_dxgi(NewDxgiParams {
         height,
         width,
         depth: None,
-        format: dxgi_format(format),
+        format,
         mipmap_levels: Some(levels as u32),
         array_layers: None,
         caps2: None,
@@ -88,12 +99,17 @@ fn header(
 
 /// Write the header with `ddsfile`, then stream the levels (no second copy of the data).
 pub fn write(chain: &PackedChain, texture: Texture, id: &BakeId, w: &mut impl Write) -> Result<()> {
-    let top = &chain.levels[0];
-    let (header, expected) = header(top.width, top.height, chain.levels.len(), chain.format, id)?;
+    write_levels(&TextureLevels::of_chain(chain, texture), id, w)
+}
+
+/// Write any texture: the header for its texel type, then its levels in order.
+pub fn write_levels(data: &TextureLevels<'_>, id: &BakeId, w: &mut impl Write) -> Result<()> {
+    let (width, height, _) = data.levels[0];
+    let dxgi = dxgi_format_of(data.format, data.channels);
+    let (header, expected) = header(width, height, data.levels.len(), dxgi, id)?;
     w.write_all(&header)?;
     let mut written = 0;
-    for k in 0..chain.levels.len() {
-        let bytes = texture.bytes(chain, k);
+    for &(_, _, bytes) in &data.levels {
         w.write_all(bytes)?;
         written += bytes.len();
     }
@@ -137,7 +153,7 @@ fn put(path: &Path, w: &mut impl Write, bytes: &[u8]) -> Result<()> {
 fn chain_header(packer: &Packer<'_>, id: &BakeId) -> Result<Vec<u8>> {
     let chain = packer.chain();
     let (w, h) = chain.level_dims(0);
-    let (head, _) = header(w, h, chain.level_count(), packer.format(), id)?;
+    let (head, _) = header(w, h, chain.level_count(), dxgi_format(packer.format()), id)?;
     debug_assert_eq!(head.len() as u64, HEADER_LEN);
     Ok(head)
 }
@@ -203,15 +219,15 @@ pub fn read(bytes: &[u8]) -> Result<LoadedTexture> {
     let dxgi = dds
         .get_dxgi_format()
         .ok_or_else(|| Error::input("unsupported-format", "DDS has no DX10 header"))?;
-    let format = storage_format(dxgi).ok_or_else(|| {
+    let (format, channels) = texel_type(dxgi).ok_or_else(|| {
         Error::input(
             "unsupported-format",
-            format!("DDS format {dxgi:?} is not a LEAN storage format"),
+            format!("DDS format {dxgi:?} is not a texel type leanbake writes"),
         )
     })?;
     let (w, h) = (dds.get_width(), dds.get_height());
     let count = dds.get_num_mipmap_levels().max(1) as usize;
-    let bpt = format.bytes_per_texel();
+    let bpt = format.channel_bytes() * channels as usize;
     let mut levels = Vec::with_capacity(count);
     let mut off = 0usize;
     for k in 0..count as u32 {
@@ -229,6 +245,7 @@ pub fn read(bytes: &[u8]) -> Result<LoadedTexture> {
     }
     Ok(LoadedTexture {
         format,
+        channels,
         levels,
         bake_id: bake_id(bytes),
     })

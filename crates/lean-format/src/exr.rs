@@ -20,7 +20,7 @@ use lean_core::storage::{PackStats, PackedChain, Packer, StorageFormat};
 use lean_core::{Error, Result};
 
 use crate::bake_id::BakeId;
-use crate::{LoadedTexture, Texture};
+use crate::{LoadedTexture, Texture, TextureLevels};
 
 mod level_one;
 pub use level_one::{LevelOneStore, PackedLevelOne};
@@ -31,12 +31,9 @@ const NAMES: [&str; 4] = ["R", "G", "B", "A"];
 /// The layer attribute that holds the bake id (32 hex digits, text).
 pub const ID_ATTRIBUTE: &str = "leanbakeBakeId";
 
-/// The layer's name (`lean1`, `lean2`) and the bake id.
-fn layer_attributes(texture: Texture, id: &BakeId) -> LayerAttributes {
-    let mut attributes = LayerAttributes::named(match texture {
-        Texture::Lean1 => "lean1",
-        Texture::Lean2 => "lean2",
-    });
+/// The layer's name (`lean1`, `lean2`, `normal`, `roughness`) and the bake id.
+fn layer_attributes(name: &str, id: &BakeId) -> LayerAttributes {
+    let mut attributes = LayerAttributes::named(name);
     attributes.other.insert(
         Text::new_or_panic(ID_ATTRIBUTE),
         AttributeValue::Text(Text::new_or_panic(id.to_hex())),
@@ -51,7 +48,22 @@ pub fn write(
     id: &BakeId,
     w: &mut (impl Write + Seek),
 ) -> Result<()> {
-    let half = match chain.format {
+    let name = match texture {
+        Texture::Lean1 => "lean1",
+        Texture::Lean2 => "lean2",
+    };
+    write_levels(&TextureLevels::of_chain(chain, texture), name, id, w)
+}
+
+/// Write any texture in a float format, one channel (`R`) or four (`R`, `G`, `B`, `A`), in a
+/// layer named `name` stamped with the bake id.
+pub fn write_levels(
+    data: &TextureLevels<'_>,
+    name: &str,
+    id: &BakeId,
+    w: &mut (impl Write + Seek),
+) -> Result<()> {
+    let half = match data.format {
         StorageFormat::Rgba16F => true,
         StorageFormat::Rgba32F => false,
         other => {
@@ -61,25 +73,23 @@ pub fn write(
             )));
         }
     };
-    let channels: SmallVec<[AnyChannel<Levels<FlatSamples>>; 4]> = (0..4)
+    let n = data.channels as usize;
+    let cb = data.format.channel_bytes();
+    let channels: SmallVec<[AnyChannel<Levels<FlatSamples>>; 4]> = (0..n)
         .map(|c| {
-            let level_data = (0..chain.levels.len())
-                .map(|k| {
-                    let bytes = texture.bytes(chain, k);
+            let level_data = data
+                .levels
+                .iter()
+                .map(|&(_, _, bytes)| {
+                    let samples = bytes.chunks_exact(n * cb).map(|t| &t[c * cb..(c + 1) * cb]);
                     if half {
                         FlatSamples::F16(
-                            bytes
-                                .chunks_exact(8)
-                                .map(|t| f16::from_le_bytes([t[c * 2], t[c * 2 + 1]]))
-                                .collect(),
+                            samples.map(|s| f16::from_le_bytes([s[0], s[1]])).collect(),
                         )
                     } else {
                         FlatSamples::F32(
-                            bytes
-                                .chunks_exact(16)
-                                .map(|t| {
-                                    f32::from_le_bytes(t[c * 4..c * 4 + 4].try_into().unwrap())
-                                })
+                            samples
+                                .map(|s| f32::from_le_bytes(s.try_into().expect("4 bytes")))
                                 .collect(),
                         )
                     }
@@ -94,10 +104,10 @@ pub fn write(
             )
         })
         .collect();
-    let top = &chain.levels[0];
-    let attributes = layer_attributes(texture, id);
+    let (width, height, _) = data.levels[0];
+    let attributes = layer_attributes(name, id);
     let layer = Layer::new(
-        (top.width as usize, top.height as usize),
+        (width as usize, height as usize),
         attributes,
         Encoding {
             compression: Compression::ZIP16,
@@ -123,7 +133,13 @@ pub fn read(bytes: &[u8]) -> Result<LoadedTexture> {
         .map_err(|e| Error::input("corrupt", format!("cannot decode EXR: {e}")))?;
     let list = &image.layer_data.channel_data.list;
     let find = |n: &str| list.iter().find(|c| c.name.to_string() == n);
-    let chans: Vec<&AnyChannel<Levels<FlatSamples>>> = NAMES
+    // One channel (R) for the roughness texture, four for the others.
+    let names = if list.len() == 1 {
+        &NAMES[..1]
+    } else {
+        &NAMES[..]
+    };
+    let chans: Vec<&AnyChannel<Levels<FlatSamples>>> = names
         .iter()
         .map(|n| find(n).ok_or_else(|| Error::input("corrupt", format!("EXR lacks channel {n}"))))
         .collect::<Result<_>>()?;
@@ -143,7 +159,7 @@ pub fn read(bytes: &[u8]) -> Result<LoadedTexture> {
             lean_core::mip::level_size(size.y() as u32, k as u32),
         );
         let n = lw as usize * lh as usize;
-        let mut out = Vec::with_capacity(n * format.bytes_per_texel());
+        let mut out = Vec::with_capacity(n * format.channel_bytes() * names.len());
         let per: Vec<Vec<f32>> = level_maps
             .iter()
             .map(|l| l[k].values_as_f32().collect())
@@ -168,6 +184,7 @@ pub fn read(bytes: &[u8]) -> Result<LoadedTexture> {
     }
     Ok(LoadedTexture {
         format,
+        channels: names.len() as u8,
         levels,
         bake_id: id_of(&image.layer_data.attributes),
     })
@@ -217,7 +234,13 @@ fn chain_header(packer: &Packer<'_>, texture: Texture, id: &BakeId) -> Result<He
         .map(|n| ChannelDescription::named(n, sample))
         .into_iter()
         .collect();
-    let attributes = layer_attributes(texture, id);
+    let attributes = layer_attributes(
+        match texture {
+            Texture::Lean1 => "lean1",
+            Texture::Lean2 => "lean2",
+        },
+        id,
+    );
     Ok(Header::new(
         Text::new_or_panic("lean"),
         (w as usize, h as usize),

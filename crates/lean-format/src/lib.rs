@@ -15,9 +15,11 @@ pub mod dds;
 pub mod digest;
 pub mod exr;
 pub mod io;
+pub mod outputs;
 pub mod pair;
 pub mod sidecar;
 
 pub use container::{
-    Container, LoadedTexture, Texture, read_bake_id, read_texture, read_texture_with_digest,
+    Container, LoadedTexture, Texture, TextureLevels, read_bake_id, read_texture,
+    read_texture_with_digest,
 };

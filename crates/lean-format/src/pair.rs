@@ -13,7 +13,7 @@ use serde::Serialize;
 use crate::LoadedTexture;
 use crate::bake_id::BakeId;
 use crate::digest::FileDigest;
-use crate::sidecar::{self, Integrity, Sidecar};
+use crate::sidecar::{self, AnySidecar, Integrity, Sidecar};
 
 /// A pair read whole and found consistent.
 #[derive(Debug, Clone)]
@@ -40,7 +40,25 @@ pub struct Verified {
 /// The sidecar of `lean1` and the path of its lean2, checked to name `lean1`.
 fn sidecar_of(lean1: &Path) -> Result<(Sidecar, PathBuf, PathBuf, Integrity)> {
     let side_path = sidecar::path_for(lean1);
-    let side = Sidecar::read(&side_path)?;
+    let side = match sidecar::read_any(&side_path)? {
+        AnySidecar::Lean(side) => side,
+        AnySidecar::Layout(other) => {
+            return Err(Error::input(
+                "not-a-pair",
+                format!(
+                    "the sidecar describes a {} bake ({}), not a LEAN pair",
+                    other.layout.name(),
+                    other
+                        .textures
+                        .iter()
+                        .map(|t| t.role.as_str())
+                        .collect::<Vec<_>>()
+                        .join(" and ")
+                ),
+            )
+            .with_path(&side_path));
+        }
+    };
     let named = lean1.file_name().map(|n| n.to_string_lossy().into_owned());
     if named.as_deref() != Some(side.lean1.as_str()) {
         return Err(Error::input(
@@ -61,7 +79,12 @@ fn sidecar_of(lean1: &Path) -> Result<(Sidecar, PathBuf, PathBuf, Integrity)> {
 }
 
 /// The id check of one texture against its sidecar.
-fn check_id(path: &Path, found: Option<BakeId>, side_path: &Path, want: &str) -> Result<()> {
+pub(crate) fn check_id(
+    path: &Path,
+    found: Option<BakeId>,
+    side_path: &Path,
+    want: &str,
+) -> Result<()> {
     match found {
         Some(id) if id.to_hex() == want => Ok(()),
         Some(id) => Err(Error::input(
@@ -83,7 +106,12 @@ fn check_id(path: &Path, found: Option<BakeId>, side_path: &Path, want: &str) ->
     }
 }
 
-fn check_digest(path: &Path, found: &FileDigest, want: &FileDigest, side: &Path) -> Result<()> {
+pub(crate) fn check_digest(
+    path: &Path,
+    found: &FileDigest,
+    want: &FileDigest,
+    side: &Path,
+) -> Result<()> {
     if found == want {
         return Ok(());
     }

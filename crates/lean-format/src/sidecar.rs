@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+use lean_core::layout::Layout;
 use lean_core::mip::EdgeMode;
 use lean_core::normal::{DecodeStats, YConvention};
 use lean_core::storage::StorageFormat;
@@ -96,7 +97,109 @@ impl Counts {
     }
 }
 
-/// Sidecar path for a lean1 texture path.
+/// The sidecar of a bake in a layout other than the thesis pair (`<first texture>.json`):
+/// what an engine's importer needs, and what ties the textures to one bake.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LayoutSidecar {
+    /// [`lean_core::LAYOUT_VERSION`].
+    pub layout_version: u32,
+    pub generator: String,
+    /// Which textures these are (`roughness`).
+    pub layout: Layout,
+    /// The storage format the textures' texel types come from (`rgba16f`: the normal texture
+    /// in rgba16f, the roughness texture in r16f).
+    pub format: StorageFormat,
+    /// Y convention of the input.
+    pub input_y_convention: YConvention,
+    /// Y convention of the normal texture: the input's, kept so that an engine reads the
+    /// baked map as it read the input.
+    pub normal_y_convention: YConvention,
+    /// `wrap` or `clamp`: the sampler address mode the textures were made for.
+    pub wrap: EdgeMode,
+    pub z_min: f32,
+    pub width: u32,
+    pub height: u32,
+    pub levels: u32,
+    /// The constant base roughness (`--base-roughness`), if that was the base.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub base_roughness: Option<f32>,
+    /// The roughness map the base came from (`--roughness`), if it did.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub roughness_input: Option<InputInfo>,
+    /// Largest |stored - exact| roughness over every texel and level (the storage's cost).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_roughness_error: Option<f64>,
+    /// The textures in the order they were given, each with its digest as written.
+    pub textures: Vec<TextureRecord>,
+    pub input: InputInfo,
+    pub counts: Counts,
+    /// 32 hex digits, [`crate::bake_id::BakeId`], also in every texture's header.
+    pub bake_id: String,
+}
+
+/// One texture of a [`LayoutSidecar`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TextureRecord {
+    /// What it holds (`normal`, `roughness`: [`Layout::roles`]).
+    pub role: String,
+    /// File name, relative to the sidecar.
+    pub file: String,
+    /// Texel type (`rgba16f`, `r16f`, `rgba8`, `r8`, ...).
+    pub texel: String,
+    pub digest: FileDigest,
+}
+
+/// A sidecar of either kind, as read from a file.
+#[derive(Debug, Clone, PartialEq)]
+pub enum AnySidecar {
+    /// The thesis pair's (no `layout` field, or `lean`).
+    Lean(Sidecar),
+    Layout(LayoutSidecar),
+}
+
+/// Read a sidecar of either kind: one with a `layout` field is a [`LayoutSidecar`].
+pub fn read_any(path: &Path) -> Result<AnySidecar> {
+    let text = read_text(path)?;
+    let value: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| not_a_sidecar(path, e))?;
+    match value.get("layout").and_then(|l| l.as_str()) {
+        None => Sidecar::parse(&text, path).map(AnySidecar::Lean),
+        Some(_) => {
+            let s: LayoutSidecar =
+                serde_json::from_value(value).map_err(|e| not_a_sidecar(path, e))?;
+            check_version(s.layout_version, path)?;
+            Ok(AnySidecar::Layout(s))
+        }
+    }
+}
+
+fn read_text(path: &Path) -> Result<String> {
+    std::fs::read_to_string(path).map_err(|e| {
+        Error::input("bad-sidecar", format!("cannot read the LEAN sidecar: {e}")).with_path(path)
+    })
+}
+
+fn not_a_sidecar(path: &Path, e: serde_json::Error) -> Error {
+    Error::input("bad-sidecar", format!("not a LEAN sidecar: {e}")).with_path(path)
+}
+
+fn check_version(version: u32, path: &Path) -> Result<()> {
+    if version != lean_core::LAYOUT_VERSION {
+        return Err(Error::input(
+            "bad-sidecar",
+            format!(
+                "layout version {version} (this build reads {})",
+                lean_core::LAYOUT_VERSION
+            ),
+        )
+        .with_path(path));
+    }
+    Ok(())
+}
+
+/// Sidecar path for a lean1 texture path (or a layout's first texture).
 pub fn path_for(lean1: &Path) -> PathBuf {
     let mut name = lean1.file_name().unwrap_or_default().to_os_string();
     name.push(".json");
@@ -104,26 +207,14 @@ pub fn path_for(lean1: &Path) -> PathBuf {
 }
 
 impl Sidecar {
-    /// Read and check a sidecar.
+    /// Read and check a LEAN pair's sidecar.
     pub fn read(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            Error::input("bad-sidecar", format!("cannot read the LEAN sidecar: {e}"))
-                .with_path(path)
-        })?;
-        let s: Sidecar = serde_json::from_str(&text).map_err(|e| {
-            Error::input("bad-sidecar", format!("not a LEAN sidecar: {e}")).with_path(path)
-        })?;
-        if s.layout_version != lean_core::LAYOUT_VERSION {
-            return Err(Error::input(
-                "bad-sidecar",
-                format!(
-                    "layout version {} (this build reads {})",
-                    s.layout_version,
-                    lean_core::LAYOUT_VERSION
-                ),
-            )
-            .with_path(path));
-        }
+        Self::parse(&read_text(path)?, path)
+    }
+
+    fn parse(text: &str, path: &Path) -> Result<Self> {
+        let s: Sidecar = serde_json::from_str(text).map_err(|e| not_a_sidecar(path, e))?;
+        check_version(s.layout_version, path)?;
         Ok(s)
     }
 }

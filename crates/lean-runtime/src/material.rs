@@ -55,6 +55,7 @@ impl Material {
     ) -> Self {
         let tex = |first: bool| LoadedTexture {
             format: chain.format,
+            channels: 4,
             levels: chain
                 .levels
                 .iter()

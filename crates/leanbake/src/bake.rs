@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use lean_core::input;
+use lean_core::layout::Layout;
 use lean_core::mip::{EdgeMode, LeanChain, Precision};
 use lean_core::normal::{self, DecodeOptions};
 use lean_core::pass::{self, PassSink, Streamed};
@@ -21,11 +22,15 @@ use crate::write::Plan;
 use lean_format::Container;
 use lean_format::bake_id::BakeId;
 use lean_format::digest::FileDigest;
-use lean_format::sidecar::{self, Counts, InputInfo, Integrity, Sidecar};
+use lean_format::sidecar::{self, AnySidecar, Counts, InputInfo, Integrity, Sidecar};
 
 /// Everything that decides a bake's output.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct BakeOptions {
+    /// Which textures the bake writes.
+    pub layout: Layout,
+    /// The roughness layout's base roughness (required there, refused by the lean layout).
+    pub roughness: Option<RoughnessBase>,
     pub decode: DecodeOptions,
     pub edge: EdgeMode,
     pub format: StorageFormat,
@@ -56,6 +61,8 @@ pub struct BakeOptions {
 impl Default for BakeOptions {
     fn default() -> Self {
         Self {
+            layout: Layout::Lean,
+            roughness: None,
             decode: DecodeOptions::default(),
             edge: EdgeMode::Wrap,
             format: StorageFormat::Rgba16F,
@@ -88,14 +95,66 @@ impl BakeOptions {
         if let Some(k) = self.from_height {
             lean_core::height::check_scale(k)?;
         }
-        Ok(())
+        self.check_layout()
+    }
+
+    /// The options each layout takes, and only those.
+    fn check_layout(&self) -> Result<(), Error> {
+        match (self.layout, &self.roughness) {
+            (Layout::Lean, Some(base)) => Err(Error::invalid(
+                base.param(),
+                "applies to the roughness layout only",
+            )),
+            (Layout::Lean, None) => Ok(()),
+            (Layout::Roughness, None) => Err(Error::invalid(
+                Param::Layout,
+                "roughness needs the base roughness: a constant, a roughness map or an ORM texture",
+            )),
+            (Layout::Roughness, Some(base)) => {
+                if let RoughnessBase::Constant(r) = base
+                    && !(0.0..=1.0).contains(r)
+                {
+                    return Err(Error::invalid(
+                        Param::BaseRoughness,
+                        format!("{r} is not a roughness between 0 and 1"),
+                    ));
+                }
+                let lean_only = |param, why: &str| {
+                    Error::invalid(param, format!("applies to the lean layout only: {why}"))
+                };
+                if self.base_power.is_some() {
+                    return Err(lean_only(
+                        Param::BasePower,
+                        "the roughness layout's base is the base roughness",
+                    ));
+                }
+                if self.scale.is_some() {
+                    return Err(lean_only(
+                        Param::Scale,
+                        "the roughness layout stores normals as 0.5 n + 0.5",
+                    ));
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// The roles of the bake's two textures (`lean1` and `lean2`; `normal` and `roughness`
+    /// or `orm`).
+    pub fn roles(&self) -> [&'static str; 2] {
+        match (&self.roughness, self.layout) {
+            (Some(base), Layout::Roughness) => base.roles(),
+            _ => ["lean1", "lean2"],
+        }
     }
 
     /// The options that decide the output bytes, as a canonical text (part of the bake id:
     /// options that only decide whether a bake is refused, such as `deny_warnings`, are not).
-    pub fn output_record(&self) -> String {
+    /// `roughness_sha256` is the roughness map's hash where the base comes from one. The
+    /// lean layout's record has no layout fields: its ids are those of bakes before layouts.
+    pub fn output_record(&self, roughness_sha256: Option<&str>) -> String {
         let d = &self.decode;
-        serde_json::json!({
+        let mut record = serde_json::json!({
             "format": self.format.name(),
             "precision": format!("{:?}", self.precision),
             "scale": self.scale,
@@ -107,13 +166,69 @@ impl BakeOptions {
             "layout": format!("{:?}", d.layout),
             "edge": self.edge.name(),
             "decode_srgb": self.decode_srgb,
-        })
-        .to_string()
+        });
+        if self.layout != Layout::Lean {
+            record["layout"] = self.layout.name().into();
+            let (constant, orm) = match &self.roughness {
+                Some(RoughnessBase::Constant(r)) => (Some(*r), false),
+                Some(RoughnessBase::Orm(_)) => (None, true),
+                _ => (None, false),
+            };
+            record["base_roughness"] = constant.into();
+            record["orm"] = orm.into();
+            record["roughness_map_sha256"] = roughness_sha256.into();
+        }
+        record.to_string()
     }
 
-    /// The id of a bake of an input whose SHA-256 is `input_sha256` with these options.
-    pub fn bake_id(&self, input_sha256: &str) -> BakeId {
-        BakeId::derive(input_sha256, &self.output_record(), &generator())
+    /// The id of a bake of an input whose SHA-256 is `input_sha256` with these options (and
+    /// the roughness map whose SHA-256 is `roughness_sha256`, if any).
+    pub fn bake_id(&self, input_sha256: &str, roughness_sha256: Option<&str>) -> BakeId {
+        BakeId::derive(
+            input_sha256,
+            &self.output_record(roughness_sha256),
+            &generator(),
+        )
+    }
+}
+
+/// Where the roughness layout's base roughness comes from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RoughnessBase {
+    /// One perceptual roughness everywhere, 0 to 1.
+    Constant(f32),
+    /// A roughness map of the normal map's size: its one channel, or G of three or four.
+    Map(PathBuf),
+    /// glTF's occlusion-roughness-metallic texture: G is the base, and the bake's second
+    /// texture is an ORM texture (its occlusion and metallic box-filtered, G the roughness of
+    /// each level) in place of the one-channel roughness texture.
+    Orm(PathBuf),
+}
+
+impl RoughnessBase {
+    /// The file the base is read from, if any.
+    pub fn file(&self) -> Option<&Path> {
+        match self {
+            RoughnessBase::Constant(_) => None,
+            RoughnessBase::Map(p) | RoughnessBase::Orm(p) => Some(p),
+        }
+    }
+
+    /// The parameter an error about it names.
+    pub(crate) fn param(&self) -> Param {
+        match self {
+            RoughnessBase::Constant(_) => Param::BaseRoughness,
+            RoughnessBase::Map(_) => Param::RoughnessMap,
+            RoughnessBase::Orm(_) => Param::OrmMap,
+        }
+    }
+
+    /// The roles of the bake's two textures.
+    pub fn roles(&self) -> [&'static str; 2] {
+        match self {
+            RoughnessBase::Orm(_) => ["normal", "orm"],
+            _ => ["normal", "roughness"],
+        }
     }
 }
 
@@ -151,7 +266,26 @@ pub fn estimated_peak(
         (Container::Exr, Container::Exr) if early => 2 * opts.format.bytes_per_texel() as u64,
         _ => moment,
     };
-    bytes + texels / 4 * level_one + texels / 12 * moment + (96 << 20)
+    let chain = bytes + texels / 4 * level_one + texels / 12 * moment + (96 << 20);
+    match opts.layout {
+        Layout::Lean => chain,
+        // Level 1 is stored (nothing goes to a sink), then the export's normals and
+        // roughness (16 bytes a texel over the chain, 4/3 of level 0's texels), both
+        // textures encoded (eight channels at most), and a roughness map's fourth powers
+        // (f64) with its decoded samples (at most 4 float channels).
+        Layout::Roughness => {
+            let level_one = texels / 4 * moment;
+            let export = texels * 4 / 3 * 16;
+            let encoded = texels * 4 / 3 * 8 * opts.format.channel_bytes() as u64;
+            // An ORM texture's occlusion and metallic, every level in f64.
+            let map = match &opts.roughness {
+                Some(RoughnessBase::Map(_)) => texels * (8 + 16),
+                Some(RoughnessBase::Orm(_)) => texels * (8 + 16) + texels * 4 / 3 * 16,
+                _ => 0,
+            };
+            chain + level_one + export + encoded + map
+        }
+    }
 }
 
 /// The generator string of sidecars and bake ids.
@@ -159,7 +293,8 @@ pub fn generator() -> String {
     format!("leanbake {}", env!("CARGO_PKG_VERSION"))
 }
 
-/// Where one bake writes.
+/// Where one bake writes: its two textures (the LEAN pair, or the roughness layout's normal
+/// and roughness textures), the sidecar beside the first.
 #[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
 pub struct Outputs {
     pub lean1: PathBuf,
@@ -167,13 +302,15 @@ pub struct Outputs {
 }
 
 impl Outputs {
-    /// `<dir>/<stem>.lean1.<ext>` and `<dir>/<stem>.lean2.<ext>` for batch mode.
-    pub fn in_dir(dir: &Path, input: &Path, container: Container) -> Self {
+    /// `<dir>/<stem>.<role>.<ext>` for each of the bake's two textures, for batch mode
+    /// (`lean1` and `lean2`; `normal` and `roughness` or `orm`: [`BakeOptions::roles`]).
+    pub fn in_dir(dir: &Path, input: &Path, container: Container, roles: [&str; 2]) -> Self {
         let stem = input.file_stem().and_then(|s| s.to_str()).unwrap_or("out");
         let ext = container.extension();
+        let [first, second] = roles;
         Self {
-            lean1: dir.join(format!("{stem}.lean1.{ext}")),
-            lean2: dir.join(format!("{stem}.lean2.{ext}")),
+            lean1: dir.join(format!("{stem}.{first}.{ext}")),
+            lean2: dir.join(format!("{stem}.{second}.{ext}")),
         }
     }
 
@@ -239,6 +376,9 @@ pub struct Timings {
 #[derive(Debug, Clone, Serialize)]
 pub struct BakeReport {
     pub input: PathBuf,
+    /// Which textures `lean1` and `lean2` are (`lean`: the pair; `roughness`: the normal
+    /// and the roughness texture).
+    pub layout: Layout,
     pub lean1: PathBuf,
     pub lean2: PathBuf,
     pub sidecar: PathBuf,
@@ -251,8 +391,14 @@ pub struct BakeReport {
     pub levels: u32,
     pub format: StorageFormat,
     pub scale: f32,
-    pub max_supported_power: f64,
-    pub max_covariance_error: f64,
+    /// The lean layout's `s_max` and the covariance error it comes from.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_supported_power: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_covariance_error: Option<f64>,
+    /// The roughness layout's largest |stored - exact| roughness.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_roughness_error: Option<f64>,
     pub counts: Counts,
     pub findings: Vec<Finding>,
     pub timings: Timings,
@@ -429,8 +575,9 @@ fn fail_on_errors(
     Ok(())
 }
 
-/// Bake one input to a LEAN pair plus sidecar. Nothing is written unless everything succeeds;
-/// bakes of the same outputs take turns ([`crate::lock`]); every file carries the bake id.
+/// Bake one input to its layout's two textures plus sidecar. Nothing is written unless
+/// everything succeeds; bakes of the same outputs take turns ([`crate::lock`]); every file
+/// carries the bake id.
 pub fn bake_file(
     input: &Path,
     out: &Outputs,
@@ -438,8 +585,10 @@ pub fn bake_file(
 ) -> std::result::Result<BakeReport, BakeFailure> {
     let start = Instant::now();
     opts.check()?;
-    out.check_distinct(&[input])?;
-    let (c1, c2) = out.containers(opts.format)?;
+    let mut inputs = vec![input];
+    inputs.extend(opts.roughness.as_ref().and_then(|b| b.file()));
+    out.check_distinct(&inputs)?;
+    let containers = out.containers(opts.format)?;
     for (_, dest) in out.files() {
         atomic::check_destination(&dest)?;
     }
@@ -450,7 +599,7 @@ pub fn bake_file(
     timings.read_decode_ms += ms(t);
     // A header that cannot be read is left to the decoder, whose error says more.
     let dims = input::dimensions(&bytes, input).ok();
-    let need = dims.map(|d| estimated_peak(d, opts, (c1, c2)));
+    let need = dims.map(|d| estimated_peak(d, opts, containers));
     if let (Some(dims), Some(need)) = (dims, need.filter(|&n| n > opts.memory_budget)) {
         let error = Error::input(
             "too-large",
@@ -477,10 +626,79 @@ pub fn bake_file(
     for dir in [&out.lean1, &out.lean2].map(|p| parent_dir(p)) {
         atomic::remove_stale(&dir);
     }
+    let job = Started {
+        input,
+        out,
+        opts,
+        containers,
+        dims,
+        bytes,
+        timings,
+        start,
+    };
+    match opts.layout {
+        Layout::Lean => bake_pair(job),
+        Layout::Roughness => crate::roughness::bake(job),
+    }
+}
+
+/// A bake past its checks and its lock, its input read: what each layout's bake starts from.
+pub(crate) struct Started<'a> {
+    pub input: &'a Path,
+    pub out: &'a Outputs,
+    pub opts: &'a BakeOptions,
+    pub containers: (Container, Container),
+    /// The input's dimensions, where its header could be read.
+    pub dims: Option<input::Dimensions>,
+    pub bytes: Vec<u8>,
+    pub timings: Timings,
+    pub start: Instant,
+}
+
+/// The digest of `dest`'s staged temporary as written, read back from the page cache.
+pub(crate) fn staged_digest(staged: &Staged, dest: &Path) -> Result<FileDigest, Error> {
+    let tmp = staged.temporary(dest).expect("staged before its digest");
+    FileDigest::of_file(tmp).map_err(|e| Error::Io(e).with_path(dest))
+}
+
+/// Stage a sidecar (pretty JSON and a newline) at `path`.
+pub(crate) fn stage_sidecar(
+    staged: &mut Staged,
+    path: &Path,
+    sidecar: &impl Serialize,
+) -> Result<(), Error> {
+    let json = serde_json::to_vec_pretty(sidecar).expect("sidecar serialises");
+    staged.stage(path, |w| {
+        use std::io::Write;
+        w.write_all(&json)?;
+        w.write_all(b"\n")?;
+        Ok(())
+    })
+}
+
+/// A file's name as a sidecar records it (relative to the sidecar).
+pub(crate) fn file_name(p: &Path) -> String {
+    p.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}
+
+/// The lean layout's bake: the thesis pair.
+fn bake_pair(job: Started<'_>) -> std::result::Result<BakeReport, BakeFailure> {
+    let Started {
+        input,
+        out,
+        opts,
+        containers: (c1, c2),
+        bytes,
+        mut timings,
+        start,
+        ..
+    } = job;
     if opts.skip_unchanged {
-        let id = opts.bake_id(&input_hash(&bytes));
-        if let Some(side) = up_to_date(out, &id) {
-            return Ok(BakeReport::skipped(input, out, &side, ms(start)));
+        let id = opts.bake_id(&input_hash(&bytes), None);
+        if let Some(report) = skipped_report(input, out, &id, start) {
+            return Ok(report);
         }
     }
 
@@ -493,7 +711,7 @@ pub fn bake_file(
     let plan = Plan::choose(input, out, (c1, c2), opts, &pack, &mut staged)?;
     let prepared = prepare_bytes(input, &bytes, opts, &mut timings, plan.sink())?;
     drop(bytes);
-    let id = opts.bake_id(&prepared.bytes_hash);
+    let id = opts.bake_id(&prepared.bytes_hash, None);
 
     let packer = opts
         .format
@@ -503,20 +721,13 @@ pub fn bake_file(
     let stats = plan.write(&packer, &id, &mut staged, &mut timings)?;
 
     let t = Instant::now();
-    // The digests of the textures as written, read back from the page cache.
-    let digest = |dest: &Path| {
-        let tmp = staged.temporary(dest).expect("staged above");
-        FileDigest::of_file(tmp).map_err(|e| Error::Io(e).with_path(dest))
-    };
-    let (d1, d2) = rayon::join(|| digest(&out.lean1), || digest(&out.lean2));
+    let (d1, d2) = rayon::join(
+        || staged_digest(&staged, &out.lean1),
+        || staged_digest(&staged, &out.lean2),
+    );
     let (width, height) = chain.level_dims(0);
     let levels = chain.level_count() as u32;
     let counts = Counts::new(&prepared.stats, stats.psd_fixes);
-    let name = |p: &Path| {
-        p.file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default()
-    };
     let sidecar = Sidecar {
         layout_version: lean_core::LAYOUT_VERSION,
         generator: generator(),
@@ -530,10 +741,10 @@ pub fn bake_file(
         width,
         height,
         levels,
-        lean1: name(&out.lean1),
-        lean2: name(&out.lean2),
+        lean1: file_name(&out.lean1),
+        lean2: file_name(&out.lean2),
         input: InputInfo {
-            file: name(input),
+            file: file_name(input),
             sha256: prepared.bytes_hash.clone(),
         },
         counts,
@@ -545,72 +756,123 @@ pub fn bake_file(
             lean2: d2?,
         }),
     };
-    let json = serde_json::to_vec_pretty(&sidecar).expect("sidecar serialises");
-    staged.stage(&out.sidecar(), |w| {
-        use std::io::Write;
-        w.write_all(&json)?;
-        w.write_all(b"\n")?;
-        Ok(())
-    })?;
+    stage_sidecar(&mut staged, &out.sidecar(), &sidecar)?;
     staged.commit()?;
     timings.write_ms += ms(t);
     timings.total_ms = ms(start);
 
     Ok(BakeReport {
-        input: input.to_path_buf(),
-        lean1: out.lean1.clone(),
-        lean2: out.lean2.clone(),
-        sidecar: out.sidecar(),
-        bake_id: id.to_hex(),
-        skipped: false,
-        width,
-        height,
-        levels,
-        format: opts.format,
         scale: packer.scale(),
-        max_supported_power: stats.max_power(),
-        max_covariance_error: stats.max_cov_error,
+        max_supported_power: Some(stats.max_power()),
+        max_covariance_error: Some(stats.max_cov_error),
         counts,
         findings: prepared.findings,
         timings,
+        ..BakeReport::outline(
+            input,
+            out,
+            Layout::Lean,
+            id.to_hex(),
+            (width, height, levels),
+            opts.format,
+        )
     })
+}
+
+/// The report of a bake skipped because outputs with id `id` are there and verify
+/// (`--skip-unchanged`), if they are.
+pub(crate) fn skipped_report(
+    input: &Path,
+    out: &Outputs,
+    id: &BakeId,
+    start: Instant,
+) -> Option<BakeReport> {
+    let side = up_to_date(out, id)?;
+    Some(BakeReport::skipped(input, out, &side, ms(start)))
 }
 
 /// The sidecar of outputs that a bake with id `id` would write again byte for byte: they
 /// verify, carry that id, and have the names asked for.
-fn up_to_date(out: &Outputs, id: &BakeId) -> Option<Sidecar> {
-    let verified = lean_format::pair::verify(&out.lean1).ok()?;
-    let same_lean2 = crate::identity::FileKey::of(&verified.lean2)
-        .same(&crate::identity::FileKey::of(&out.lean2));
-    (verified.bake_id == id.to_hex() && same_lean2).then_some(verified.sidecar_contents)
+fn up_to_date(out: &Outputs, id: &BakeId) -> Option<AnySidecar> {
+    let verified = lean_format::outputs::verify(&out.lean1).ok()?;
+    let same_second = verified.textures.get(1).is_some_and(|second| {
+        crate::identity::FileKey::of(second).same(&crate::identity::FileKey::of(&out.lean2))
+    });
+    (verified.bake_id == id.to_hex() && same_second).then_some(verified.sidecar_contents)
 }
 
 impl BakeReport {
-    /// The report of a bake skipped because its outputs are up to date (from their sidecar).
-    fn skipped(input: &Path, out: &Outputs, side: &Sidecar, total_ms: f64) -> Self {
+    /// What every layout's report says: the files, the id, the size and the format; no
+    /// storage figures, counts, findings or timings yet.
+    pub(crate) fn outline(
+        input: &Path,
+        out: &Outputs,
+        layout: Layout,
+        bake_id: String,
+        (width, height, levels): (u32, u32, u32),
+        format: StorageFormat,
+    ) -> Self {
         Self {
             input: input.to_path_buf(),
+            layout,
             lean1: out.lean1.clone(),
             lean2: out.lean2.clone(),
             sidecar: out.sidecar(),
-            bake_id: side
-                .integrity
-                .as_ref()
-                .map(|i| i.bake_id.clone())
-                .unwrap_or_default(),
-            skipped: true,
-            width: side.width,
-            height: side.height,
-            levels: side.levels,
-            format: side.format,
-            scale: side.scale,
-            max_supported_power: side.max_supported_power,
-            max_covariance_error: side.max_covariance_error,
-            counts: side.counts,
+            bake_id,
+            skipped: false,
+            width,
+            height,
+            levels,
+            format,
+            scale: 1.0,
+            max_supported_power: None,
+            max_covariance_error: None,
+            max_roughness_error: None,
+            counts: Counts::new(&Default::default(), 0),
             findings: Vec::new(),
-            timings: Timings {
-                total_ms,
-                ..Timings::default()
+            timings: Timings::default(),
+        }
+    }
+
+    /// The report of a bake skipped because its outputs are up to date (from their sidecar).
+    fn skipped(input: &Path, out: &Outputs, side: &AnySidecar, total_ms: f64) -> Self {
+        let timings = Timings {
+            total_ms,
+            ..Timings::default()
+        };
+        match side {
+            AnySidecar::Lean(s) => Self {
+                skipped: true,
+                scale: s.scale,
+                max_supported_power: Some(s.max_supported_power),
+                max_covariance_error: Some(s.max_covariance_error),
+                counts: s.counts,
+                timings,
+                ..Self::outline(
+                    input,
+                    out,
+                    Layout::Lean,
+                    s.integrity
+                        .as_ref()
+                        .map(|i| i.bake_id.clone())
+                        .unwrap_or_default(),
+                    (s.width, s.height, s.levels),
+                    s.format,
+                )
+            },
+            AnySidecar::Layout(s) => Self {
+                skipped: true,
+                max_roughness_error: s.max_roughness_error,
+                counts: s.counts,
+                timings,
+                ..Self::outline(
+                    input,
+                    out,
+                    s.layout,
+                    s.bake_id.clone(),
+                    (s.width, s.height, s.levels),
+                    s.format,
+                )
             },
         }
     }

@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand};
+use lean_core::layout::Layout;
 use lean_core::mip::{EdgeMode, Precision};
 use lean_core::names::Named;
 use lean_core::storage::StorageFormat;
@@ -42,8 +43,11 @@ pub fn flag(param: Param) -> &'static str {
         // The CLI's base variance is 1 / --base-power.
         Param::BasePower | Param::BaseVariance => "--base-power",
         Param::Format => "--format",
-        // Named by the roughness layout's flag (issue #14); no flag of today's CLI reaches it.
         Param::BaseRoughness => "--base-roughness",
+        Param::RoughnessMap => "--roughness",
+        Param::OrmMap => "--orm",
+        Param::Layout => "--layout",
+        Param::Precision => "--precision",
     }
 }
 
@@ -100,6 +104,7 @@ Examples:
   leanbake --watch normal.png -o lean1.dds lean2.dds
   leanbake --watch textures/ --pattern '*_n.png' --out-dir baked/
   leanbake bump.png --from-height --height-scale 4 -o lean1.dds lean2.dds
+  leanbake rock_n.png --layout roughness --base-roughness 0.4 -o rock_n.dds rock_r.dds
   leanbake analyze normal.png --base-power 256 --json
   leanbake verify lean1.dds
 
@@ -120,15 +125,16 @@ pub enum Command {
     /// Compare filtering methods (naive, Toksvig, LEAN in each format) with the ground-truth
     /// lobe mixture, level by level, with their costs, and recommend a format.
     Analyze(AnalyzeArgs),
-    /// Check that a LEAN pair and its sidecar come from one bake and are unchanged since:
-    /// exit 0 consistent, 1 torn or corrupt (the message names the file that does not belong).
+    /// Check that a bake's textures and its sidecar come from one bake and are unchanged
+    /// since: exit 0 consistent, 1 torn or corrupt (the message names the file that does not
+    /// belong).
     Verify(VerifyArgs),
 }
 
 /// `leanbake verify`.
 #[derive(Debug, Args)]
 pub struct VerifyArgs {
-    /// The first texture of the pair (its sidecar `<LEAN1>.json` names the second).
+    /// The first texture of each bake (its sidecar `<LEAN1>.json` names the others).
     #[arg(value_name = "LEAN1", required = true)]
     pub lean1: Vec<std::path::PathBuf>,
     /// Print the result as JSON on stdout.
@@ -207,16 +213,42 @@ pub struct BakeArgs {
     /// file or one folder.
     #[arg(value_name = "INPUT")]
     pub inputs: Vec<PathBuf>,
-    /// Output pair for a single input: LEAN1 LEAN2 (.dds or .exr).
+    /// The two outputs of a single input (.dds or .exr): LEAN1 LEAN2, or with
+    /// --layout roughness the normal and the roughness texture.
     #[arg(short, long, num_args = 2, value_names = ["LEAN1", "LEAN2"], conflicts_with = "out_dir")]
     pub output: Option<Vec<PathBuf>>,
-    /// Batch: write <DIR>/<stem>.lean1.<ext> and <stem>.lean2.<ext> for every input.
+    /// Batch: write <DIR>/<stem>.lean1.<ext> and <stem>.lean2.<ext> for every input
+    /// (<stem>.normal.<ext> and <stem>.roughness.<ext> with --layout roughness).
     #[arg(long, value_name = "DIR")]
     pub out_dir: Option<PathBuf>,
+    /// What the outputs hold: the thesis pair (lean), or a normal map and a perceptual
+    /// roughness map whose every MIP level carries the normals' variance (roughness: for
+    /// glTF-style metallic-roughness materials).
+    #[arg(long, value_parser = named::<Layout>(&[]), default_value = "lean")]
+    pub layout: Layout,
+    /// With --layout roughness: the surface's perceptual roughness before normal variance,
+    /// 0 to 1, everywhere.
+    #[arg(
+        long,
+        value_name = "R",
+        allow_negative_numbers = true,
+        conflicts_with = "roughness"
+    )]
+    pub base_roughness: Option<f32>,
+    /// With --layout roughness: a roughness map of the normal map's size (one channel, or
+    /// roughness in G of three or four) as the base.
+    #[arg(long, value_name = "FILE", conflicts_with = "orm")]
+    pub roughness: Option<PathBuf>,
+    /// With --layout roughness: glTF's occlusion-roughness-metallic texture of the normal
+    /// map's size as the base (its G); the second output is then an ORM texture, its
+    /// occlusion and metallic filtered and G the roughness of each level.
+    #[arg(long, value_name = "FILE", conflicts_with = "base_roughness")]
+    pub orm: Option<PathBuf>,
     /// Container for --out-dir (default dds).
     #[arg(long, value_parser = named::<Container>(&[]), requires = "out_dir")]
     pub ext: Option<Container>,
-    /// Storage format of both textures.
+    /// Storage format of both textures (with --layout roughness: the normal texture's; the
+    /// roughness texture takes its one-channel type: r8, r16, r16f or r32f).
     #[arg(long, value_parser = named::<StorageFormat>(&[]), default_value = "rgba16f")]
     pub format: StorageFormat,
     /// Unorm packing scale sc (default: the largest slope in the map).
@@ -225,9 +257,10 @@ pub struct BakeArgs {
     /// Bake the base variance 1/S of Blinn-Phong exponent S in (default: pure moments).
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub base_power: Option<f64>,
-    /// Precision the MIP chain is filtered in.
-    #[arg(long, value_parser = named::<Precision>(&[]), default_value = "f32")]
-    pub precision: Precision,
+    /// Precision the MIP chain is filtered in (default f32; f64 for --layout roughness,
+    /// whose fourth root magnifies f32's rounding near roughness 0).
+    #[arg(long, value_parser = named::<Precision>(&[]))]
+    pub precision: Option<Precision>,
     /// Refuse (and write nothing for) inputs with warnings.
     #[arg(long)]
     pub deny_warnings: bool,

@@ -1,6 +1,7 @@
 //! # leanbake
 //!
-//! The offline LEAN baker: the bake pipeline ([`bake`]), crash-safe output ([`atomic`]),
+//! The offline LEAN baker: the bake pipeline ([`bake`]; the roughness layout's export and
+//! writing in `roughness`), crash-safe output ([`atomic`]),
 //! output identity and locking ([`identity`], [`lock`]), map analysis ([`analyze`]) and watch
 //! mode ([`watch`]) behind the `leanbake` command line; the files it writes are
 //! [`lean_format`]'s. The binary (`src/main.rs`, `src/cli.rs`) only parses and dispatches.
@@ -12,5 +13,6 @@ pub mod identity;
 pub mod lock;
 pub mod recommend;
 pub mod report;
+mod roughness;
 pub mod watch;
 pub mod write;

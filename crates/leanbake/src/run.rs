@@ -4,17 +4,19 @@ use lean_core::names::Named;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
+use lean_core::layout::Layout;
+use lean_core::mip::Precision;
 use lean_core::normal::{DecodeOptions, YConvention};
 use lean_core::validate::Severity;
 use lean_core::{Error, Result};
 use lean_format::Container;
-use leanbake::bake::{self, BakeFailure, BakeOptions, BakeReport, Outputs};
+use leanbake::bake::{self, BakeFailure, BakeOptions, BakeReport, Outputs, RoughnessBase};
 use leanbake::report;
 use leanbake::watch::{self, Job, WatchTarget};
 use rayon::prelude::*;
 
 use crate::cli::{self, AnalyzeArgs, BakeArgs, Cli, Command, InputArgs, VerifyArgs};
-use lean_format::pair;
+use lean_format::outputs;
 
 /// The most worker threads `--threads` takes.
 pub const MAX_THREADS: i64 = 256;
@@ -50,30 +52,39 @@ pub fn run(cli: Cli) -> Result<u8> {
         }
         return watch_mode(&args, opts);
     }
-    let jobs = jobs(&args)?;
+    let jobs = jobs(&args, &opts)?;
     check_outputs(&jobs, &opts)?;
     let code = run_batch(&jobs, &opts, &args);
     if let Some(depfile) = &args.depfile {
-        write_depfile(depfile, &jobs)?;
+        write_depfile(
+            depfile,
+            &jobs,
+            opts.roughness.as_ref().and_then(|b| b.file()),
+        )?;
     }
     Ok(code)
 }
 
 /// `leanbake verify`: 0 when every pair is consistent, 1 otherwise.
 fn verify(v: &VerifyArgs) -> u8 {
-    let results: Vec<_> = v.lean1.iter().map(|p| (p, pair::verify(p))).collect();
+    let results: Vec<_> = v.lean1.iter().map(|p| (p, outputs::verify(p))).collect();
     let mut failed = 0;
     let mut entries = Vec::new();
     for (path, r) in &results {
         match r {
             Ok(ok) => {
                 if !v.json {
+                    let files: Vec<String> = ok
+                        .textures
+                        .iter()
+                        .map(|t| t.display().to_string())
+                        .collect();
                     eprintln!(
-                        "ok: {}, {} and {} are one bake ({})",
-                        ok.lean1.display(),
-                        ok.lean2.display(),
+                        "ok: {} and {} are one bake ({}, {} layout)",
+                        files.join(", "),
                         ok.sidecar.display(),
-                        ok.bake_id
+                        ok.bake_id,
+                        ok.layout.name()
                     );
                 }
                 entries.push(report::PairEntry {
@@ -111,8 +122,9 @@ fn verify(v: &VerifyArgs) -> u8 {
 }
 
 /// A Make/Ninja depfile: per job, its outputs as targets and the files it read as
-/// prerequisites. Written atomically; the bakes' failures do not stop it.
-fn write_depfile(path: &Path, jobs: &[Job]) -> Result<()> {
+/// prerequisites (the input, and the roughness map where one is the base). Written
+/// atomically; the bakes' failures do not stop it.
+fn write_depfile(path: &Path, jobs: &[Job], roughness_map: Option<&Path>) -> Result<()> {
     // Make's escapes: a space or `#` takes a backslash, `$` doubles.
     let esc = |p: &Path| {
         let mut out = String::new();
@@ -133,7 +145,9 @@ fn write_depfile(path: &Path, jobs: &[Job]) -> Result<()> {
         // The two textures: build graphs declare them (Ninja refuses a depfile that names
         // an output the edge does not declare, such as the sidecar).
         let targets = [esc(&j.outputs.lean1), esc(&j.outputs.lean2)];
-        text.push_str(&format!("{}: {}\n", targets.join(" "), esc(&j.input)));
+        let mut read = vec![esc(&j.input)];
+        read.extend(roughness_map.map(esc));
+        text.push_str(&format!("{}: {}\n", targets.join(" "), read.join(" ")));
     }
     let mut staged = leanbake::atomic::Staged::new();
     staged.stage(path, |w| Ok(std::io::Write::write_all(w, text.as_bytes())?))?;
@@ -155,6 +169,13 @@ fn input_options(a: &InputArgs) -> DecodeOptions {
 fn bake_options(args: &BakeArgs) -> Result<BakeOptions> {
     let decode = input_options(&args.input);
     let opts = BakeOptions {
+        layout: args.layout,
+        roughness: match (args.base_roughness, &args.roughness, &args.orm) {
+            (Some(r), _, _) => Some(RoughnessBase::Constant(r)),
+            (None, Some(p), _) => Some(RoughnessBase::Map(p.clone())),
+            (None, None, Some(p)) => Some(RoughnessBase::Orm(p.clone())),
+            (None, None, None) => None,
+        },
         decode,
         on_wait: Some(announce_wait),
         memory_budget: match args.max_memory {
@@ -169,7 +190,12 @@ fn bake_options(args: &BakeArgs) -> Result<BakeOptions> {
         skip_unchanged: args.skip_unchanged,
         edge: args.input.wrap,
         format: args.format,
-        precision: args.precision,
+        // The roughness export's fourth root magnifies f32's rounding near roughness 0
+        // (lean_core::roughness): that layout filters in f64 unless told otherwise.
+        precision: args.precision.unwrap_or(match args.layout {
+            Layout::Lean => Precision::F32,
+            Layout::Roughness => Precision::F64,
+        }),
         scale: args.scale,
         base_power: args.base_power,
         from_height: args.input.from_height.then_some(args.input.height_scale),
@@ -207,7 +233,7 @@ fn check_outputs(jobs: &[Job], opts: &BakeOptions) -> Result<()> {
     Ok(())
 }
 
-fn jobs(args: &BakeArgs) -> Result<Vec<Job>> {
+fn jobs(args: &BakeArgs, opts: &BakeOptions) -> Result<Vec<Job>> {
     if args.ext.is_some() && args.output.is_some() {
         return Err(Error::Parameter(
             "--ext is for --out-dir; with -o the extensions of LEAN1 and LEAN2 choose".into(),
@@ -239,7 +265,7 @@ fn jobs(args: &BakeArgs) -> Result<Vec<Job>> {
                 .iter()
                 .map(|i| Job {
                     input: i.clone(),
-                    outputs: Outputs::in_dir(dir, i, c),
+                    outputs: Outputs::in_dir(dir, i, c, opts.roles()),
                 })
                 .collect();
             let mut seen = std::collections::HashSet::new();
@@ -360,19 +386,28 @@ pub fn print_result(input: &Path, r: &std::result::Result<BakeReport, BakeFailur
             rep.lean2.display(),
             rep.bake_id
         ),
-        Ok(rep) if !quiet => eprintln!(
-            "baked {} -> {}, {} ({}x{}, {} levels, {}, sc {}, s_max {:.0}) in {:.1} ms",
-            input.display(),
-            rep.lean1.display(),
-            rep.lean2.display(),
-            rep.width,
-            rep.height,
-            rep.levels,
-            rep.format.name(),
-            rep.scale,
-            rep.max_supported_power,
-            rep.timings.total_ms
-        ),
+        Ok(rep) if !quiet => {
+            // What the stored data is good for: the pair's s_max, the roughness's error.
+            let storage = match (rep.max_supported_power, rep.max_roughness_error) {
+                (Some(s), _) => format!("sc {}, s_max {s:.0}", rep.scale),
+                (None, Some(e)) => format!("roughness within {e:.2e}"),
+                (None, None) => String::new(),
+            };
+            let format = match rep.layout {
+                Layout::Lean => rep.format.name().to_string(),
+                other => format!("{} layout, {}", other.name(), rep.format.name()),
+            };
+            eprintln!(
+                "baked {} -> {}, {} ({}x{}, {} levels, {format}, {storage}) in {:.1} ms",
+                input.display(),
+                rep.lean1.display(),
+                rep.lean2.display(),
+                rep.width,
+                rep.height,
+                rep.levels,
+                rep.timings.total_ms
+            )
+        }
         Ok(_) => {}
         Err(f) => {
             let file = f.error.path().unwrap_or(input);
@@ -406,11 +441,12 @@ fn watch_mode(args: &BakeArgs, opts: BakeOptions) -> Result<u8> {
             dir: input.clone(),
             out_dir,
             container: args.ext.unwrap_or(Container::Dds),
+            roles: opts.roles(),
             pattern,
             recursive: args.recursive,
         }
     } else {
-        let job = jobs(args)?.remove(0);
+        let job = jobs(args, &opts)?.remove(0);
         check_outputs(std::slice::from_ref(&job), &opts)?;
         WatchTarget::File(job)
     };

@@ -25,6 +25,7 @@ use notify_debouncer_full::new_debouncer;
 
 use crate::atomic;
 use crate::bake::{self, BakeFailure, BakeOptions, BakeReport, Outputs};
+use lean_core::layout::Layout;
 use lean_format::Container;
 
 /// One input and where it bakes to.
@@ -45,6 +46,8 @@ pub enum WatchTarget {
         dir: PathBuf,
         out_dir: PathBuf,
         container: Container,
+        /// The roles of the two outputs: they name them (`<stem>.<role>.<ext>`).
+        roles: [&'static str; 2],
         pattern: Option<glob::Pattern>,
         recursive: bool,
     },
@@ -82,11 +85,18 @@ impl WatchTarget {
                 dir,
                 out_dir,
                 container,
+                roles,
                 pattern,
                 recursive,
             } => {
                 let sub = relative_folder(dir, path, *recursive)?;
-                if name.contains(".lean1.") || name.contains(".lean2.") || name.starts_with('.') {
+                // Every layout's outputs, whichever this watch bakes: a folder baked into
+                // itself must not bake its own outputs.
+                let output = Layout::ALL
+                    .iter()
+                    .flat_map(|l| l.role_sets().iter().copied().flatten())
+                    .any(|role| name.contains(&format!(".{role}.")));
+                if output || name.starts_with('.') {
                     return None;
                 }
                 let wanted = match pattern {
@@ -100,7 +110,12 @@ impl WatchTarget {
                 };
                 wanted.then(|| Job {
                     input: dir.join(&sub).join(name),
-                    outputs: Outputs::in_dir(&out_dir.join(&sub), Path::new(name), *container),
+                    outputs: Outputs::in_dir(
+                        &out_dir.join(&sub),
+                        Path::new(name),
+                        *container,
+                        *roles,
+                    ),
                 })
             }
         }

@@ -52,6 +52,7 @@ struct File {
 #[allow(dead_code)] // read to check the schema; not every field is asserted
 struct Report {
     input: PathBuf,
+    layout: String,
     lean1: PathBuf,
     lean2: PathBuf,
     sidecar: PathBuf,
@@ -62,8 +63,9 @@ struct Report {
     levels: u32,
     format: String,
     scale: f32,
-    max_supported_power: f64,
-    max_covariance_error: f64,
+    max_supported_power: Option<f64>,
+    max_covariance_error: Option<f64>,
+    max_roughness_error: Option<f64>,
     counts: BTreeMap<String, u64>,
     findings: Vec<Finding>,
     timings: BTreeMap<String, f64>,
@@ -197,6 +199,32 @@ fn every_json_report_follows_the_documented_schema() {
                 );
             }
         }
+    }
+
+    // The roughness layout's report: its own storage figure, not the pair's, then skipped
+    // from its sidecar with the same fields.
+    for round in 0..2 {
+        let mut extra = vec!["--layout", "roughness", "--base-roughness", "0.4"];
+        if round == 1 {
+            extra.push("--skip-unchanged");
+        }
+        let out = batch(&extra);
+        let r: Batch = parse(&out);
+        let rep = r.files[0].report.as_ref().unwrap();
+        assert_eq!(rep.layout, "roughness");
+        assert_eq!(rep.skipped, round == 1);
+        assert!(
+            rep.lean1.ends_with("water_normals.normal.dds"),
+            "{:?}",
+            rep.lean1
+        );
+        assert!(rep.lean2.ends_with("water_normals.roughness.dds"));
+        assert!(rep.max_roughness_error.is_some_and(|e| e < 1e-3), "{rep:?}");
+        assert_eq!(
+            (rep.max_supported_power, rep.max_covariance_error),
+            (None, None)
+        );
+        assert_eq!(rep.bake_id.len(), 32);
     }
 
     // verify: one consistent pair, one whose lean2 another bake replaced.

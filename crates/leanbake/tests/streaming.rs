@@ -141,7 +141,10 @@ fn baked_pairs_equal_the_in_memory_pair_however_the_levels_were_written() {
         };
         let packed = opts.format.pack_chain(&chain, &pack).unwrap();
         let what = format!("{} {:?}", input.display(), opts.format);
-        let id = opts.bake_id(&leanbake::bake::input_hash(&std::fs::read(input).unwrap()));
+        let id = opts.bake_id(
+            &leanbake::bake::input_hash(&std::fs::read(input).unwrap()),
+            None,
+        );
         assert_eq!(report.bake_id, id.to_hex(), "{what}");
         for (t, path) in [(Texture::Lean1, &out.lean1), (Texture::Lean2, &out.lean2)] {
             let mut want = Vec::new();
@@ -152,7 +155,11 @@ fn baked_pairs_equal_the_in_memory_pair_however_the_levels_were_written() {
         }
         assert_eq!(report.findings, findings, "{what}");
         assert_eq!(report.counts.psd_fixes, packed.psd_fixes, "{what}");
-        assert_eq!(report.max_covariance_error, packed.max_cov_error, "{what}");
+        assert_eq!(
+            report.max_covariance_error,
+            Some(packed.max_cov_error),
+            "{what}"
+        );
     };
     for input in &inputs {
         for (format, scale, precision) in runs {
@@ -216,7 +223,11 @@ fn baked_exr_pairs_hold_the_in_memory_levels_however_level_one_was_packed() {
                 }
             }
             assert_eq!(report.counts.psd_fixes, packed.psd_fixes, "{what}");
-            assert_eq!(report.max_covariance_error, packed.max_cov_error, "{what}");
+            assert_eq!(
+                report.max_covariance_error,
+                Some(packed.max_cov_error),
+                "{what}"
+            );
         }
     }
     common::assert_no_temporaries(dir.path());

@@ -1,0 +1,131 @@
+//! The roughness layout's two textures from the export's levels: what an engine's
+//! metallic-roughness material samples.
+//!
+//! The normal texture stores `0.5 n + 0.5` in RGB and 1 in A, in every texel type: engines
+//! sample normal maps as `2 t - 1` whether the texture is unorm or float (Bevy, three.js,
+//! Filament, glTF), so one encoding serves all. Its Y follows the input's convention, so an
+//! engine that read the input map reads this one the same way. The roughness texture stores
+//! `r` in its one channel; where the base came from glTF's occlusion-roughness-metallic
+//! texture, an ORM texture takes its place: the occlusion (R) and metallic (B) box-filtered
+//! like every other channel, G the roughness of the level, A 1.
+
+use super::{Level, filter_levels};
+use crate::error::{Error, Result};
+use crate::input::RawImage;
+use crate::normal::YConvention;
+use crate::storage::{PlainLevel, PlainTexture, StorageFormat};
+
+/// The two textures and what storing the roughness cost.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RoughnessTextures {
+    pub normal: PlainTexture,
+    /// The one-channel roughness texture, or the ORM texture where an [`OrmLevels`] was given.
+    pub roughness: PlainTexture,
+    /// Largest |stored roughness - exported roughness| over every texel and level.
+    pub max_error: f64,
+}
+
+/// The occlusion and metallic of an ORM texture at every level, box-filtered with the
+/// chain's weights ([`filter_levels`]), row-major, level 0 first.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OrmLevels {
+    pub occlusion: Vec<Vec<f64>>,
+    pub metallic: Vec<Vec<f64>>,
+}
+
+impl OrmLevels {
+    /// R (occlusion) and B (metallic) of an ORM image with three or four channels, every
+    /// level filtered. Refuses fewer channels, and values outside 0..=1 (NaN included),
+    /// naming the texel.
+    pub fn from_image(image: &RawImage) -> Result<Self> {
+        if image.channels < 3 {
+            return Err(Error::input(
+                "bad-orm",
+                format!(
+                    "an ORM texture has occlusion, roughness and metallic in R, G and B; this image has {} channel(s)",
+                    image.channels
+                ),
+            ));
+        }
+        let channel = |c: usize, what: &str| -> Result<Vec<Vec<f64>>> {
+            let mut values = Vec::with_capacity(image.texels());
+            for i in 0..image.texels() {
+                let v = image.sample(i, c);
+                if !(0.0..=1.0).contains(&v) {
+                    let (x, y) = (i % image.width as usize, i / image.width as usize);
+                    return Err(Error::input(
+                        "bad-orm",
+                        format!("{what} {v} at texel ({x}, {y}) is not between 0 and 1"),
+                    ));
+                }
+                values.push(v as f64);
+            }
+            Ok(filter_levels(values, image.width, image.height))
+        };
+        Ok(Self {
+            occlusion: channel(0, "occlusion")?,
+            metallic: channel(2, "metallic")?,
+        })
+    }
+}
+
+/// Encode `levels` in `format` (four channels for the normal; for the roughness one, or the
+/// ORM texture's four where `orm` is given), the normal's Y in convention `y`.
+pub fn textures(
+    levels: &[Level],
+    format: StorageFormat,
+    y: YConvention,
+    orm: Option<&OrmLevels>,
+) -> RoughnessTextures {
+    let y_sign = match y {
+        YConvention::YUp => 1.0,
+        YConvention::YDown => -1.0,
+    };
+    let cb = format.channel_bytes();
+    let channels = if orm.is_some() { 4 } else { 1 };
+    let mut max_error = 0.0f64;
+    let (mut normal, mut roughness) = (Vec::new(), Vec::new());
+    for (k, level) in levels.iter().enumerate() {
+        let mut nb = Vec::with_capacity(level.normals.len() * 4 * cb);
+        for n in &level.normals {
+            for c in [n[0], y_sign * n[1], n[2]] {
+                format.put_channel(0.5 * c + 0.5, &mut nb);
+            }
+            format.put_channel(1.0, &mut nb);
+        }
+        let mut rb = Vec::with_capacity(level.roughness.len() * channels * cb);
+        for (i, &r) in level.roughness.iter().enumerate() {
+            if let Some(o) = orm {
+                format.put_channel(o.occlusion[k][i] as f32, &mut rb);
+            }
+            let at = rb.len();
+            format.put_channel(r, &mut rb);
+            let stored = format.channel_value(&rb[at..]);
+            max_error = max_error.max((stored as f64 - r as f64).abs());
+            if let Some(o) = orm {
+                format.put_channel(o.metallic[k][i] as f32, &mut rb);
+                format.put_channel(1.0, &mut rb);
+            }
+        }
+        let dims = |bytes| PlainLevel {
+            width: level.width,
+            height: level.height,
+            bytes,
+        };
+        normal.push(dims(nb));
+        roughness.push(dims(rb));
+    }
+    RoughnessTextures {
+        normal: PlainTexture {
+            format,
+            channels: 4,
+            levels: normal,
+        },
+        roughness: PlainTexture {
+            format,
+            channels: channels as u8,
+            levels: roughness,
+        },
+        max_error,
+    }
+}

@@ -1,0 +1,112 @@
+//! Textures other than the thesis pair (the roughness layout's normal and roughness maps):
+//! each level's values in a storage format's channel type, one or four channels a texel.
+//! Unlike the pair they carry no packing scale: every value is already in the range its
+//! texel type stores (0..1 for unorm), and each channel is rounded to the nearest code.
+
+use half::f16;
+
+use super::StorageFormat;
+use crate::names::Named;
+
+/// One level of a [`PlainTexture`]: tightly packed rows, top row first, little-endian channels.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlainLevel {
+    pub width: u32,
+    pub height: u32,
+    pub bytes: Vec<u8>,
+}
+
+/// A texture with its MIP chain, in `format`'s channel type with `channels` (1 or 4) a texel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlainTexture {
+    pub format: StorageFormat,
+    pub channels: u8,
+    pub levels: Vec<PlainLevel>,
+}
+
+impl PlainTexture {
+    /// The texel type's name: the storage format's for four channels (`rgba16f`), and for one
+    /// `r8`, `r16`, `r16f` or `r32f`.
+    pub fn type_name(&self) -> &'static str {
+        texel_type_name(self.format, self.channels)
+    }
+
+    /// Bytes of one texel.
+    pub fn texel_bytes(&self) -> usize {
+        self.format.channel_bytes() * self.channels as usize
+    }
+}
+
+/// [`PlainTexture::type_name`] of a format and channel count.
+pub fn texel_type_name(format: StorageFormat, channels: u8) -> &'static str {
+    match (channels, format) {
+        (1, StorageFormat::Rgba8Unorm) => "r8",
+        (1, StorageFormat::Rgba16Unorm) => "r16",
+        (1, StorageFormat::Rgba16F) => "r16f",
+        (1, StorageFormat::Rgba32F) => "r32f",
+        _ => format.name(),
+    }
+}
+
+impl StorageFormat {
+    /// Bytes of one channel.
+    pub fn channel_bytes(self) -> usize {
+        self.bytes_per_texel() / 4
+    }
+
+    /// Append `v` as one channel: unorm clamps to 0..1 and rounds to the nearest code, half
+    /// and float round to nearest (a value beyond half's range becomes infinite: callers
+    /// store values in 0..1).
+    pub fn put_channel(self, v: f32, out: &mut Vec<u8>) {
+        match self {
+            StorageFormat::Rgba8Unorm => out.push((v.clamp(0.0, 1.0) * 255.0).round() as u8),
+            StorageFormat::Rgba16Unorm => {
+                out.extend_from_slice(&((v.clamp(0.0, 1.0) * 65535.0).round() as u16).to_le_bytes())
+            }
+            StorageFormat::Rgba16F => out.extend_from_slice(&f16::from_f32(v).to_le_bytes()),
+            StorageFormat::Rgba32F => out.extend_from_slice(&v.to_le_bytes()),
+        }
+    }
+
+    /// The value of one stored channel (the first [`StorageFormat::channel_bytes`] of `bytes`),
+    /// as a GPU sampling it reads it.
+    pub fn channel_value(self, bytes: &[u8]) -> f32 {
+        match self {
+            StorageFormat::Rgba8Unorm => bytes[0] as f32 / 255.0,
+            StorageFormat::Rgba16Unorm => u16::from_le_bytes([bytes[0], bytes[1]]) as f32 / 65535.0,
+            StorageFormat::Rgba16F => f16::from_le_bytes([bytes[0], bytes[1]]).to_f32(),
+            StorageFormat::Rgba32F => f32::from_le_bytes(bytes[..4].try_into().expect("4 bytes")),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn channels_round_to_the_nearest_code_and_read_back() {
+        for f in StorageFormat::ALL {
+            for v in [0.0f32, 1.0, 0.5, 0.123_456, 1.0 / 3.0] {
+                let mut b = Vec::new();
+                f.put_channel(v, &mut b);
+                assert_eq!(b.len(), f.channel_bytes());
+                let back = f.channel_value(&b);
+                // Half of one code: 1/510, 1/131070, half's relative 2^-11, float's exact.
+                let tol = match f {
+                    StorageFormat::Rgba8Unorm => 0.5 / 255.0,
+                    StorageFormat::Rgba16Unorm => 0.5 / 65535.0,
+                    StorageFormat::Rgba16F => v * 2f32.powi(-11),
+                    StorageFormat::Rgba32F => 0.0,
+                };
+                assert!((back - v).abs() <= tol + 1e-7, "{f:?} {v} -> {back}");
+            }
+        }
+        let mut b = Vec::new();
+        StorageFormat::Rgba8Unorm.put_channel(1.5, &mut b);
+        StorageFormat::Rgba8Unorm.put_channel(-0.5, &mut b);
+        assert_eq!(b, [255, 0], "unorm clamps");
+        assert_eq!(texel_type_name(StorageFormat::Rgba16F, 1), "r16f");
+        assert_eq!(texel_type_name(StorageFormat::Rgba16F, 4), "rgba16f");
+    }
+}
