@@ -51,6 +51,8 @@ pub enum Param {
     Layout,
     /// The filtering precision of the chain (`mip::Precision`).
     Precision,
+    /// The zstd supercompression level of KTX2 files.
+    Zstd,
 }
 
 impl Param {
@@ -68,6 +70,7 @@ impl Param {
             Param::OrmMap => "orm_map",
             Param::Layout => "layout",
             Param::Precision => "precision",
+            Param::Zstd => "zstd",
         }
     }
 }

@@ -1,4 +1,4 @@
-//! Which container a file is, which texture of the pair, and reading either back.
+//! Which container a file is, which texture of the pair, and reading any back.
 
 use lean_core::names::Named;
 use std::path::Path;
@@ -8,6 +8,7 @@ use lean_core::{Error, Result};
 
 use crate::bake_id::BakeId;
 use crate::digest::FileDigest;
+use crate::ktx2::{self, Ktx2Options};
 use crate::{dds, exr};
 
 /// Which texture of the pair.
@@ -72,9 +73,22 @@ impl<'a> TextureLevels<'a> {
 pub enum Container {
     Dds,
     Exr,
+    Ktx2,
 }
 
-lean_core::named!(Container, "container", [Container::Dds => "dds", Container::Exr => "exr"]);
+lean_core::named!(Container, "container", [
+    Container::Dds => "dds",
+    Container::Exr => "exr",
+    Container::Ktx2 => "ktx2",
+]);
+
+/// What a bake writes into each file beside its texels: the bake id every container carries,
+/// and what only KTX2 has room for (key-value entries, supercompression).
+#[derive(Debug, Clone, Default)]
+pub struct Stamp {
+    pub id: BakeId,
+    pub ktx2: Ktx2Options,
+}
 
 impl Container {
     /// From a path's extension (case-insensitive).
@@ -84,7 +98,7 @@ impl Container {
             .and_then(|e| Self::from_name(&e.to_ascii_lowercase()))
             .ok_or_else(|| {
                 Error::Parameter(format!(
-                    "{}: output extension must be .dds or .exr",
+                    "{}: output extension must be .dds, .exr or .ktx2",
                     path.display()
                 ))
             })
@@ -114,25 +128,47 @@ impl Container {
         id: &BakeId,
         w: &mut (impl std::io::Write + std::io::Seek),
     ) -> Result<()> {
+        let stamp = Stamp {
+            id: *id,
+            ..Stamp::default()
+        };
+        self.write_stamped(chain, texture, &stamp, w)
+    }
+
+    /// [`Container::write`] with everything the container can carry beside the texels.
+    pub fn write_stamped(
+        self,
+        chain: &PackedChain,
+        texture: Texture,
+        stamp: &Stamp,
+        w: &mut (impl std::io::Write + std::io::Seek),
+    ) -> Result<()> {
         match self {
-            Container::Dds => dds::write(chain, texture, id, w),
-            Container::Exr => exr::write(chain, texture, id, w),
+            Container::Dds => dds::write(chain, texture, &stamp.id, w),
+            Container::Exr => exr::write(chain, texture, &stamp.id, w),
+            Container::Ktx2 => ktx2::write_levels(
+                &TextureLevels::of_chain(chain, texture),
+                &stamp.id,
+                &stamp.ktx2,
+                w,
+            ),
         }
     }
 
-    /// Write a texture of another layout to `w` (its layer or role named `name`), stamped
-    /// with the bake id.
+    /// Write a texture of another layout to `w` (its layer or role named `name`), with the
+    /// stamp.
     pub fn write_plain(
         self,
         texture: &PlainTexture,
         name: &str,
-        id: &BakeId,
+        stamp: &Stamp,
         w: &mut (impl std::io::Write + std::io::Seek),
     ) -> Result<()> {
         let levels = TextureLevels::of_plain(texture);
         match self {
-            Container::Dds => dds::write_levels(&levels, id, w),
-            Container::Exr => exr::write_levels(&levels, name, id, w),
+            Container::Dds => dds::write_levels(&levels, &stamp.id, w),
+            Container::Exr => exr::write_levels(&levels, name, &stamp.id, w),
+            Container::Ktx2 => ktx2::write_levels(&levels, &stamp.id, &stamp.ktx2, w),
         }
     }
 }
@@ -161,6 +197,7 @@ pub fn read_bake_id(path: &Path) -> Result<Option<BakeId>> {
             Ok(dds::bake_id(&head))
         }
         Container::Exr => exr::bake_id(std::io::BufReader::new(file)),
+        Container::Ktx2 => ktx2::bake_id(&mut std::io::BufReader::new(file)),
     };
     result.map_err(|e| e.with_path(path))
 }
@@ -177,6 +214,7 @@ pub fn read_texture_with_digest(path: &Path) -> Result<(LoadedTexture, FileDiges
     let result = match Container::from_path(path)? {
         Container::Dds => dds::read(&bytes),
         Container::Exr => exr::read(&bytes),
+        Container::Ktx2 => ktx2::read(&bytes),
     };
     let texture = result.map_err(|e| e.with_path(path))?;
     Ok((texture, FileDigest::of_bytes(&bytes)))

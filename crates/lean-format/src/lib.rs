@@ -1,7 +1,7 @@
 //! # lean-format
 //!
 //! The files of a LEAN bake, for the baker that writes them and every program that reads
-//! them: the texture containers ([`dds`], [`exr`], chosen by [`Container`]), the sidecar
+//! them: the texture containers ([`dds`], [`exr`], [`ktx2`], chosen by [`Container`]), the sidecar
 //! beside them ([`sidecar`]), the bake id that ties a pair together ([`bake_id`]), the
 //! digests the sidecar records ([`digest`]), and the check that a pair on disk is one bake's
 //! ([`pair`]). Both writers take a [`lean_core::storage::PackedChain`] (or stream from a
@@ -15,11 +15,12 @@ pub mod dds;
 pub mod digest;
 pub mod exr;
 pub mod io;
+pub mod ktx2;
 pub mod outputs;
 pub mod pair;
 pub mod sidecar;
 
 pub use container::{
-    Container, LoadedTexture, Texture, TextureLevels, read_bake_id, read_texture,
+    Container, LoadedTexture, Stamp, Texture, TextureLevels, read_bake_id, read_texture,
     read_texture_with_digest,
 };

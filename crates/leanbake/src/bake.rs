@@ -19,10 +19,11 @@ use crate::atomic::{self, Staged};
 use crate::identity;
 use crate::lock::OutputLock;
 use crate::write::Plan;
-use lean_format::Container;
 use lean_format::bake_id::BakeId;
 use lean_format::digest::FileDigest;
+use lean_format::ktx2::Ktx2Options;
 use lean_format::sidecar::{self, AnySidecar, Counts, InputInfo, Integrity, Sidecar};
+use lean_format::{Container, Stamp};
 
 /// Everything that decides a bake's output.
 #[derive(Debug, Clone)]
@@ -56,6 +57,8 @@ pub struct BakeOptions {
     /// Leave outputs alone that verify and were baked from the same input bytes with the
     /// same bake id (same output options, same generator).
     pub skip_unchanged: bool,
+    /// zstd-supercompress KTX2 outputs at this level (1 to 22).
+    pub zstd: Option<i32>,
 }
 
 impl Default for BakeOptions {
@@ -76,6 +79,7 @@ impl Default for BakeOptions {
             on_wait: None,
             memory_budget: DEFAULT_MEMORY_BUDGET,
             skip_unchanged: false,
+            zstd: None,
         }
     }
 }
@@ -95,7 +99,54 @@ impl BakeOptions {
         if let Some(k) = self.from_height {
             lean_core::height::check_scale(k)?;
         }
+        if let Some(level) = self.zstd.filter(|l| !(1..=22).contains(l)) {
+            return Err(Error::invalid(
+                Param::Zstd,
+                format!("{level} is not a zstd level (1 to 22)"),
+            ));
+        }
         self.check_layout()
+    }
+
+    /// What the two textures' files carry beside their texels: the bake id, and for KTX2
+    /// the sidecar's essentials as key-value entries (`leanbake.*`: the layout, each
+    /// texture's role, and what reading its values needs) and the supercompression.
+    pub fn stamps(&self, id: &BakeId, scale: f32) -> [Stamp; 2] {
+        let mut common = vec![
+            ("layout", self.layout.name().to_string()),
+            ("layoutVersion", lean_core::LAYOUT_VERSION.to_string()),
+            ("wrap", self.edge.name().to_string()),
+            ("inputYConvention", self.decode.y.name().to_string()),
+        ];
+        match (self.layout, &self.roughness) {
+            (Layout::Lean, _) => {
+                common.push(("scale", scale.to_string()));
+                if let Some(s) = self.base_power {
+                    common.push(("baseVarianceBaked", (1.0 / s).to_string()));
+                }
+            }
+            (Layout::Roughness, base) => {
+                common.push(("normalYConvention", self.decode.y.name().to_string()));
+                if let Some(RoughnessBase::Constant(r)) = base {
+                    common.push(("baseRoughness", r.to_string()));
+                }
+            }
+        }
+        self.roles().map(|role| {
+            let mut metadata: Vec<(String, String)> = common
+                .iter()
+                .map(|(k, v)| (format!("leanbake.{k}"), v.clone()))
+                .collect();
+            metadata.push(("leanbake.role".into(), role.into()));
+            Stamp {
+                id: *id,
+                ktx2: Ktx2Options {
+                    zstd: self.zstd,
+                    metadata,
+                    writer: generator(),
+                },
+            }
+        })
     }
 
     /// The options each layout takes, and only those.
@@ -167,6 +218,9 @@ impl BakeOptions {
             "edge": self.edge.name(),
             "decode_srgb": self.decode_srgb,
         });
+        if let Some(level) = self.zstd {
+            record["zstd"] = level.into();
+        }
         if self.layout != Layout::Lean {
             record["layout"] = self.layout.name().into();
             let (constant, orm) = match &self.roughness {
@@ -266,7 +320,18 @@ pub fn estimated_peak(
         (Container::Exr, Container::Exr) if early => 2 * opts.format.bytes_per_texel() as u64,
         _ => moment,
     };
-    let chain = bytes + texels / 4 * level_one + texels / 12 * moment + (96 << 20);
+    // Other pairs of containers (KTX2 among them) pack the whole chain before writing it,
+    // and zstd's output is held beside it.
+    let packed = match containers {
+        (Container::Dds, Container::Dds) | (Container::Exr, Container::Exr) => 0,
+        _ => texels * 4 / 3 * 2 * opts.format.bytes_per_texel() as u64,
+    };
+    let packed = if opts.zstd.is_some() {
+        2 * packed
+    } else {
+        packed
+    };
+    let chain = bytes + texels / 4 * level_one + texels / 12 * moment + packed + (96 << 20);
     match opts.layout {
         Layout::Lean => chain,
         // Level 1 is stored (nothing goes to a sink), then the export's normals and
@@ -327,6 +392,17 @@ impl Outputs {
         c1.check_format(format)?;
         c2.check_format(format)?;
         Ok((c1, c2))
+    }
+
+    /// [`Outputs::containers`], and the container options `opts` asks for that they can
+    /// take (`zstd` needs a KTX2 output).
+    pub fn containers_for(&self, opts: &BakeOptions) -> Result<(Container, Container), Error> {
+        let containers = self.containers(opts.format)?;
+        let ktx2 = containers.0 == Container::Ktx2 || containers.1 == Container::Ktx2;
+        if opts.zstd.is_some() && !ktx2 {
+            return Err(Error::invalid(Param::Zstd, "applies to .ktx2 outputs only"));
+        }
+        Ok(containers)
     }
 
     /// The sidecar beside lean1.
@@ -588,7 +664,7 @@ pub fn bake_file(
     let mut inputs = vec![input];
     inputs.extend(opts.roughness.as_ref().and_then(|b| b.file()));
     out.check_distinct(&inputs)?;
-    let containers = out.containers(opts.format)?;
+    let containers = out.containers_for(opts)?;
     for (_, dest) in out.files() {
         atomic::check_destination(&dest)?;
     }
@@ -718,7 +794,8 @@ fn bake_pair(job: Started<'_>) -> std::result::Result<BakeReport, BakeFailure> {
         .packer(&prepared.chain, &pack)
         .map_err(|e| e.with_path(input))?;
     let chain = packer.chain();
-    let stats = plan.write(&packer, &id, &mut staged, &mut timings)?;
+    let stamps = opts.stamps(&id, packer.scale());
+    let stats = plan.write(&packer, &stamps, &mut staged, &mut timings)?;
 
     let t = Instant::now();
     let (d1, d2) = rayon::join(

@@ -48,6 +48,7 @@ pub fn flag(param: Param) -> &'static str {
         Param::OrmMap => "--orm",
         Param::Layout => "--layout",
         Param::Precision => "--precision",
+        Param::Zstd => "--zstd",
     }
 }
 
@@ -101,6 +102,7 @@ Examples:
   leanbake normal.png -o lean1.dds lean2.dds
   leanbake normal_dx.png --y-down --format rgba8 -o lean1.dds lean2.dds
   leanbake textures/*.png --out-dir baked/ --ext exr
+  leanbake normal.png --zstd 19 -o lean1.ktx2 lean2.ktx2
   leanbake --watch normal.png -o lean1.dds lean2.dds
   leanbake --watch textures/ --pattern '*_n.png' --out-dir baked/
   leanbake bump.png --from-height --height-scale 4 -o lean1.dds lean2.dds
@@ -244,7 +246,7 @@ pub struct BakeArgs {
     /// occlusion and metallic filtered and G the roughness of each level.
     #[arg(long, value_name = "FILE", conflicts_with = "base_roughness")]
     pub orm: Option<PathBuf>,
-    /// Container for --out-dir (default dds).
+    /// Container for --out-dir (default dds; ktx2 for KTX 2.0).
     #[arg(long, value_parser = named::<Container>(&[]), requires = "out_dir")]
     pub ext: Option<Container>,
     /// Storage format of both textures (with --layout roughness: the normal texture's; the
@@ -257,6 +259,10 @@ pub struct BakeArgs {
     /// Bake the base variance 1/S of Blinn-Phong exponent S in (default: pure moments).
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub base_power: Option<f64>,
+    /// Supercompress .ktx2 outputs with zstd at this level (1 to 22), each MIP level on its
+    /// own.
+    #[arg(long, value_name = "LEVEL", allow_negative_numbers = true)]
+    pub zstd: Option<i32>,
     /// Precision the MIP chain is filtered in (default f32; f64 for --layout roughness,
     /// whose fourth root magnifies f32's rounding near roughness 0).
     #[arg(long, value_parser = named::<Precision>(&[]))]

@@ -120,16 +120,21 @@ pub(crate) fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
     let t = Instant::now();
     let (normal, rough) = (&textures.normal, &textures.roughness);
     let [first_role, second_role] = opts.roles();
+    let stamps = opts.stamps(&id, 1.0);
     let (first, second) = rayon::join(
         || {
             let mut s = Staged::new();
-            s.stage(&out.lean1, |w| c1.write_plain(normal, first_role, &id, w))
-                .map(|_| s)
+            s.stage(&out.lean1, |w| {
+                c1.write_plain(normal, first_role, &stamps[0], w)
+            })
+            .map(|_| s)
         },
         || {
             let mut s = Staged::new();
-            s.stage(&out.lean2, |w| c2.write_plain(rough, second_role, &id, w))
-                .map(|_| s)
+            s.stage(&out.lean2, |w| {
+                c2.write_plain(rough, second_role, &stamps[1], w)
+            })
+            .map(|_| s)
         },
     );
     let mut staged = Staged::new();

@@ -188,6 +188,7 @@ fn bake_options(args: &BakeArgs) -> Result<BakeOptions> {
             }
         },
         skip_unchanged: args.skip_unchanged,
+        zstd: args.zstd,
         edge: args.input.wrap,
         format: args.format,
         // The roughness export's fourth root magnifies f32's rounding near roughness 0
@@ -228,7 +229,7 @@ fn check_outputs(jobs: &[Job], opts: &BakeOptions) -> Result<()> {
         .collect();
     leanbake::identity::check_distinct(&inputs, &outputs)?;
     for j in jobs {
-        j.outputs.containers(opts.format)?;
+        j.outputs.containers_for(opts)?;
     }
     Ok(())
 }

@@ -10,8 +10,7 @@ use std::time::Instant;
 use lean_core::Error;
 use lean_core::pass::PassSink;
 use lean_core::storage::{PackOptions, PackStats, Packer};
-use lean_format::bake_id::BakeId;
-use lean_format::{Container, Texture, dds, exr};
+use lean_format::{Container, Stamp, Texture, dds, exr};
 
 use crate::atomic::Staged;
 use crate::bake::{BakeOptions, Outputs, Timings, ms};
@@ -37,7 +36,9 @@ pub enum Strategy<'a> {
     /// An EXR pair, written band by band after the pass; level 1 kept packed from the pass
     /// where its codes allow ([`exr::LevelOneStore`], half the memory of its moments or less).
     ExrAfterPass(Option<exr::LevelOneStore>),
-    /// Two different containers: the whole chain packed, then both files by two threads.
+    /// Two different containers, or KTX2 (whose levels go smallest first, and may be
+    /// compressed before their offsets are known): the whole chain packed, then both files
+    /// by two threads.
     Whole,
 }
 
@@ -90,16 +91,18 @@ impl<'a> Plan<'a> {
         }
     }
 
-    /// Pack `packer`'s chain into both textures (staged in `staged`), each stamped with
-    /// `id`, adding the time to `timings` (pack_ms where packing and writing overlap).
+    /// Pack `packer`'s chain into both textures (staged in `staged`), each with its stamp
+    /// (the same bake id; KTX2's entries name each texture's role), adding the time to
+    /// `timings` (pack_ms where packing and writing overlap).
     pub fn write(
         self,
         packer: &Packer<'_>,
-        id: &BakeId,
+        stamps: &[Stamp; 2],
         staged: &mut Staged,
         timings: &mut Timings,
     ) -> Result<PackStats, Error> {
         let (input, out) = (self.input, self.out);
+        let id = &stamps[0].id;
         let t = Instant::now();
         let stats = match self.strategy {
             // Level 0 is in the files already; the headers and the coarser levels follow.
@@ -140,13 +143,17 @@ impl<'a> Plan<'a> {
                 let (first, second) = rayon::join(
                     || {
                         let mut s = Staged::new();
-                        s.stage(&out.lean1, |w| c1.write(&packed, Texture::Lean1, id, w))
-                            .map(|_| s)
+                        s.stage(&out.lean1, |w| {
+                            c1.write_stamped(&packed, Texture::Lean1, &stamps[0], w)
+                        })
+                        .map(|_| s)
                     },
                     || {
                         let mut s = Staged::new();
-                        s.stage(&out.lean2, |w| c2.write(&packed, Texture::Lean2, id, w))
-                            .map(|_| s)
+                        s.stage(&out.lean2, |w| {
+                            c2.write_stamped(&packed, Texture::Lean2, &stamps[1], w)
+                        })
+                        .map(|_| s)
                     },
                 );
                 staged.absorb(first?);

@@ -1,0 +1,530 @@
+//! KTX 2.0 (Khronos), one 2D texture with its full MIP chain: the header, the level index,
+//! a basic data format descriptor, key-value data carrying the bake id and the sidecar's
+//! essentials, and the levels smallest first as the specification orders them, optionally
+//! zstd-supercompressed one level at a time. Written and read here without a KTX library;
+//! the tests check every file with an independent parser (`ktx-parse`).
+
+use lean_core::storage::StorageFormat;
+use lean_core::{Error, Result};
+
+use crate::bake_id::BakeId;
+use crate::{LoadedTexture, TextureLevels};
+
+/// The file identifier: `«KTX 20»\r\n\x1A\n`.
+const IDENTIFIER: [u8; 12] = [
+    0xAB, 0x4B, 0x54, 0x58, 0x20, 0x32, 0x30, 0xBB, 0x0D, 0x0A, 0x1A, 0x0A,
+];
+
+/// Bytes before the level index: the identifier, nine header words, the index's four words
+/// and two double words.
+const LEVEL_INDEX_AT: usize = 12 + 9 * 4 + 4 * 4 + 2 * 8;
+
+/// The key of the bake id (32 hex digits). Keys starting `KTX`/`ktx` are the standard's;
+/// this project's start `leanbake.`.
+pub const ID_KEY: &str = "leanbake.bakeId";
+
+/// `supercompressionScheme` values this crate writes and reads.
+const SCHEME_NONE: u32 = 0;
+const SCHEME_ZSTD: u32 = 2;
+
+/// The most levels a 2D texture can have (a 2^31-wide one), and the largest key-value block
+/// a reader accepts: bounds against hostile files.
+const MAX_LEVELS: u32 = 32;
+const MAX_KVD_BYTES: u32 = 1 << 20;
+
+/// The Vulkan format of a storage format's texel type with `channels` (1 or 4) a texel.
+pub fn vk_format(format: StorageFormat, channels: u8) -> u32 {
+    match (channels, format) {
+        (1, StorageFormat::Rgba8Unorm) => 9,   // VK_FORMAT_R8_UNORM
+        (1, StorageFormat::Rgba16Unorm) => 70, // VK_FORMAT_R16_UNORM
+        (1, StorageFormat::Rgba16F) => 76,     // VK_FORMAT_R16_SFLOAT
+        (1, StorageFormat::Rgba32F) => 100,    // VK_FORMAT_R32_SFLOAT
+        (_, StorageFormat::Rgba8Unorm) => 37,  // VK_FORMAT_R8G8B8A8_UNORM
+        (_, StorageFormat::Rgba16Unorm) => 91, // VK_FORMAT_R16G16B16A16_UNORM
+        (_, StorageFormat::Rgba16F) => 97,     // VK_FORMAT_R16G16B16A16_SFLOAT
+        (_, StorageFormat::Rgba32F) => 109,    // VK_FORMAT_R32G32B32A32_SFLOAT
+    }
+}
+
+/// The texel type of a Vulkan format this crate writes.
+fn texel_type(vk: u32) -> Option<(StorageFormat, u8)> {
+    StorageFormat::ALL
+        .into_iter()
+        .flat_map(|f| [(f, 4), (f, 1)])
+        .find(|&(f, c)| vk_format(f, c) == vk)
+}
+
+/// How a KTX2 file is written beyond its texels.
+#[derive(Debug, Clone, Default)]
+pub struct Ktx2Options {
+    /// zstd-supercompress every level at this level (1 to 22); `None` stores them as they are.
+    pub zstd: Option<i32>,
+    /// Key-value entries besides the bake id (`leanbake.layout`, `leanbake.role`, ...),
+    /// written sorted by key as the specification requires.
+    pub metadata: Vec<(String, String)>,
+    /// `KTXwriter`: the program and version (empty: not written).
+    pub writer: String,
+}
+
+/// The basic data format descriptor of an uncompressed RGBA-family texel type: colour model
+/// RGBSDA, BT.709 primaries, linear transfer (the data is never sRGB), one sample per
+/// channel. A supercompressed file's descriptor is unsized (`bytesPlane0` 0), as the
+/// specification asks: its levels have no fixed texel size until inflated.
+fn data_format_descriptor(format: StorageFormat, channels: u8, supercompressed: bool) -> Vec<u8> {
+    let bytes = format.channel_bytes() as u32;
+    let float = format.is_float();
+    let samples = channels as u32;
+    let block_size = 24 + 16 * samples;
+    let mut d = Vec::with_capacity(4 + block_size as usize);
+    let word = |d: &mut Vec<u8>, v: u32| d.extend_from_slice(&v.to_le_bytes());
+    word(&mut d, 4 + block_size); // dfdTotalSize
+    word(&mut d, 0); // vendorId 0 (Khronos), descriptorType 0 (basic format)
+    word(&mut d, 2 | (block_size << 16)); // versionNumber 2 (1.3), descriptorBlockSize
+    // colorModel RGBSDA (1), colorPrimaries BT709 (1), transferFunction LINEAR (1), flags 0.
+    d.extend_from_slice(&[1, 1, 1, 0]);
+    d.extend_from_slice(&[0, 0, 0, 0]); // texelBlockDimension 1x1x1x1 (each minus 1)
+    let plane0 = if supercompressed { 0 } else { bytes * samples };
+    d.extend_from_slice(&[plane0 as u8, 0, 0, 0, 0, 0, 0, 0]); // bytesPlane0..7
+    for c in 0..samples {
+        // Channel ids: R 0, G 1, B 2, A 15; float samples are qualified FLOAT | SIGNED.
+        let id = if c == 3 { 15 } else { c };
+        let qualifiers = if float { 0x80 | 0x40 } else { 0 };
+        let bit_offset = c * bytes * 8;
+        let bit_length = bytes * 8 - 1;
+        word(
+            &mut d,
+            bit_offset | (bit_length << 16) | ((id | qualifiers) << 24),
+        );
+        word(&mut d, 0); // samplePosition 0..3
+        let (lower, upper) = if float {
+            ((-1.0f32).to_bits(), 1.0f32.to_bits())
+        } else {
+            (0, (1u32 << (bytes * 8)) - 1)
+        };
+        word(&mut d, lower);
+        word(&mut d, upper);
+    }
+    d
+}
+
+/// The key-value data: every entry `length, key NUL value NUL, padding to 4`, sorted by key.
+fn key_value_data(id: &BakeId, options: &Ktx2Options) -> Vec<u8> {
+    let mut entries: Vec<(String, String)> = options.metadata.clone();
+    if !options.writer.is_empty() {
+        entries.push(("KTXwriter".into(), options.writer.clone()));
+    }
+    // Rows are stored top to bottom: right, down.
+    entries.push(("KTXorientation".into(), "rd".into()));
+    entries.push((ID_KEY.into(), id.to_hex()));
+    entries.sort_by(|a, b| a.0.as_bytes().cmp(b.0.as_bytes()));
+    let mut out = Vec::new();
+    for (key, value) in entries {
+        let len = key.len() + 1 + value.len() + 1;
+        out.extend_from_slice(&(len as u32).to_le_bytes());
+        out.extend_from_slice(key.as_bytes());
+        out.push(0);
+        out.extend_from_slice(value.as_bytes());
+        out.push(0);
+        out.resize(out.len().next_multiple_of(4), 0);
+    }
+    out
+}
+
+/// Write a texture as a KTX2 file to `w`.
+pub fn write_levels(
+    data: &TextureLevels<'_>,
+    id: &BakeId,
+    options: &Ktx2Options,
+    w: &mut impl std::io::Write,
+) -> Result<()> {
+    let (width, height, _) = data.levels[0];
+    let count = data.levels.len();
+    let texel = data.format.channel_bytes() * data.channels as usize;
+    let payloads: Vec<std::borrow::Cow<'_, [u8]>> = match options.zstd {
+        None => data.levels.iter().map(|l| l.2.into()).collect(),
+        Some(level) => {
+            use rayon::prelude::*;
+            data.levels
+                .par_iter()
+                .map(|l| {
+                    zstd::bulk::compress(l.2, level)
+                        .map(Into::into)
+                        .map_err(|e| Error::Unsupported(format!("zstd: {e}")))
+                })
+                .collect::<Result<_>>()?
+        }
+    };
+    let dfd = data_format_descriptor(data.format, data.channels, options.zstd.is_some());
+    let kvd = key_value_data(id, options);
+    let dfd_at = LEVEL_INDEX_AT + 24 * count;
+    let kvd_at = dfd_at + dfd.len();
+    let mut at = kvd_at + kvd.len();
+    // Levels go smallest first; without supercompression each starts on a multiple of
+    // lcm(texel size, 4), with it anywhere.
+    let align = match options.zstd {
+        None => lcm(texel, 4),
+        Some(_) => 1,
+    };
+    let mut offsets = vec![0usize; count];
+    for k in (0..count).rev() {
+        at = at.next_multiple_of(align);
+        offsets[k] = at;
+        at += payloads[k].len();
+    }
+    let mut head = Vec::with_capacity(dfd_at);
+    head.extend_from_slice(&IDENTIFIER);
+    let scheme = if options.zstd.is_some() {
+        SCHEME_ZSTD
+    } else {
+        SCHEME_NONE
+    };
+    for v in [
+        vk_format(data.format, data.channels),
+        data.format.channel_bytes() as u32, // typeSize
+        width,
+        height,
+        0, // pixelDepth: 2D
+        0, // layerCount: not an array
+        1, // faceCount
+        count as u32,
+        scheme,
+        dfd_at as u32,
+        dfd.len() as u32,
+        kvd_at as u32,
+        kvd.len() as u32,
+    ] {
+        head.extend_from_slice(&v.to_le_bytes());
+    }
+    head.extend_from_slice(&0u64.to_le_bytes()); // sgdByteOffset: none
+    head.extend_from_slice(&0u64.to_le_bytes()); // sgdByteLength
+    for k in 0..count {
+        for v in [offsets[k], payloads[k].len(), data.levels[k].2.len()] {
+            head.extend_from_slice(&(v as u64).to_le_bytes());
+        }
+    }
+    head.extend_from_slice(&dfd);
+    head.extend_from_slice(&kvd);
+    w.write_all(&head)?;
+    let mut written = head.len();
+    for k in (0..count).rev() {
+        let pad = offsets[k] - written;
+        w.write_all(&[0u8; 16][..pad])?;
+        w.write_all(&payloads[k])?;
+        written = offsets[k] + payloads[k].len();
+    }
+    Ok(())
+}
+
+fn lcm(a: usize, b: usize) -> usize {
+    let gcd = |mut a: usize, mut b: usize| {
+        while b != 0 {
+            (a, b) = (b, a % b);
+        }
+        a
+    };
+    a / gcd(a, b) * b
+}
+
+/// The parsed header and index of a KTX2 file.
+struct Header {
+    vk_format: u32,
+    width: u32,
+    height: u32,
+    level_count: u32,
+    scheme: u32,
+    kvd: std::ops::Range<usize>,
+    /// Per level: `(byteOffset, byteLength, uncompressedByteLength)`.
+    levels: Vec<(u64, u64, u64)>,
+}
+
+fn corrupt(message: impl Into<String>) -> Error {
+    Error::input("corrupt", message)
+}
+
+fn u32_at(b: &[u8], at: usize) -> Result<u32> {
+    b.get(at..at + 4)
+        .map(|s| u32::from_le_bytes(s.try_into().expect("4 bytes")))
+        .ok_or_else(|| corrupt("KTX2 header is truncated"))
+}
+
+fn u64_at(b: &[u8], at: usize) -> Result<u64> {
+    b.get(at..at + 8)
+        .map(|s| u64::from_le_bytes(s.try_into().expect("8 bytes")))
+        .ok_or_else(|| corrupt("KTX2 header is truncated"))
+}
+
+/// The header and level index from a file's first bytes (at least the level index).
+fn header(b: &[u8]) -> Result<Header> {
+    if !b.starts_with(&IDENTIFIER) {
+        return Err(corrupt("not a KTX2 file (no KTX 20 identifier)"));
+    }
+    let word = |i: usize| u32_at(b, 12 + 4 * i);
+    let (vk_format, width, height) = (word(0)?, word(2)?, word(3)?);
+    let (depth, layers, faces, level_count, scheme) =
+        (word(4)?, word(5)?, word(6)?, word(7)?, word(8)?);
+    if depth != 0 || layers != 0 || faces != 1 {
+        return Err(Error::input(
+            "unsupported-format",
+            format!(
+                "KTX2 texture is not one 2D image (depth {depth}, layers {layers}, faces {faces})"
+            ),
+        ));
+    }
+    if width == 0 || height == 0 || level_count == 0 || level_count > MAX_LEVELS {
+        return Err(corrupt(format!(
+            "KTX2 header says {width}x{height} with {level_count} levels"
+        )));
+    }
+    let full = lean_core::mip::level_count(width, height);
+    if level_count != full {
+        return Err(Error::input(
+            "unsupported-format",
+            format!(
+                "KTX2 texture has {level_count} MIP levels; a full {width}x{height} chain has {full}"
+            ),
+        ));
+    }
+    if scheme != SCHEME_NONE && scheme != SCHEME_ZSTD {
+        return Err(Error::input(
+            "unsupported-format",
+            format!("KTX2 supercompression scheme {scheme} (this reader takes none and zstd)"),
+        ));
+    }
+    let (kvd_at, kvd_len) = (word(11)? as usize, word(12)?);
+    if kvd_len > MAX_KVD_BYTES {
+        return Err(corrupt(format!("KTX2 key-value data of {kvd_len} bytes")));
+    }
+    let levels = (0..level_count as usize)
+        .map(|k| {
+            let at = LEVEL_INDEX_AT + 24 * k;
+            Ok((u64_at(b, at)?, u64_at(b, at + 8)?, u64_at(b, at + 16)?))
+        })
+        .collect::<Result<_>>()?;
+    Ok(Header {
+        vk_format,
+        width,
+        height,
+        level_count,
+        scheme,
+        kvd: kvd_at..kvd_at + kvd_len as usize,
+        levels,
+    })
+}
+
+/// The key-value entries of a key-value block, values without their terminating NUL.
+fn entries(kvd: &[u8]) -> Result<Vec<(String, Vec<u8>)>> {
+    let mut out = Vec::new();
+    let mut at = 0;
+    while at + 4 <= kvd.len() {
+        let len = u32_at(kvd, at)? as usize;
+        let entry = kvd
+            .get(at + 4..at + 4 + len)
+            .ok_or_else(|| corrupt("KTX2 key-value entry runs past its block"))?;
+        let nul = entry
+            .iter()
+            .position(|&c| c == 0)
+            .ok_or_else(|| corrupt("KTX2 key without its NUL"))?;
+        let key = String::from_utf8_lossy(&entry[..nul]).into_owned();
+        let mut value = entry[nul + 1..].to_vec();
+        if value.last() == Some(&0) {
+            value.pop();
+        }
+        out.push((key, value));
+        at = (at + 4 + len).next_multiple_of(4);
+    }
+    Ok(out)
+}
+
+fn id_of(kvd: &[u8]) -> Result<Option<BakeId>> {
+    Ok(entries(kvd)?
+        .into_iter()
+        .find(|(k, _)| k == ID_KEY)
+        .and_then(|(_, v)| BakeId::from_hex(std::str::from_utf8(&v).ok()?)))
+}
+
+/// The bake id of a KTX2 file, reading its header, level index and key-value data only.
+pub fn bake_id(file: &mut (impl std::io::Read + std::io::Seek)) -> Result<Option<BakeId>> {
+    use std::io::SeekFrom;
+    let mut head = vec![0u8; LEVEL_INDEX_AT + 24 * MAX_LEVELS as usize];
+    let n = read_up_to(file, &mut head)?;
+    head.truncate(n);
+    let h = header(&head)?;
+    let mut kvd = vec![0u8; h.kvd.len()];
+    file.seek(SeekFrom::Start(h.kvd.start as u64))?;
+    file.read_exact(&mut kvd)
+        .map_err(|_| corrupt("KTX2 key-value data is truncated"))?;
+    id_of(&kvd)
+}
+
+fn read_up_to(r: &mut impl std::io::Read, buf: &mut [u8]) -> Result<usize> {
+    let mut n = 0;
+    while n < buf.len() {
+        match r.read(&mut buf[n..])? {
+            0 => break,
+            m => n += m,
+        }
+    }
+    Ok(n)
+}
+
+/// The key-value entries of a KTX2 file (for tools and tests).
+pub fn metadata(bytes: &[u8]) -> Result<Vec<(String, Vec<u8>)>> {
+    let h = header(bytes)?;
+    let kvd = bytes
+        .get(h.kvd.clone())
+        .ok_or_else(|| corrupt("KTX2 key-value data is truncated"))?;
+    entries(kvd)
+}
+
+/// Read a KTX2 file written by [`write_levels`] (any uncompressed texel type it writes,
+/// supercompressed or not). Every length is checked against the level's size before anything
+/// is allocated for it, so a hostile file costs at most its own size.
+pub fn read(bytes: &[u8]) -> Result<LoadedTexture> {
+    let h = header(bytes)?;
+    let (format, channels) = texel_type(h.vk_format).ok_or_else(|| {
+        Error::input(
+            "unsupported-format",
+            format!(
+                "KTX2 vkFormat {} is not a texel type leanbake writes",
+                h.vk_format
+            ),
+        )
+    })?;
+    let texel = format.channel_bytes() * channels as usize;
+    let mut levels = Vec::with_capacity(h.level_count as usize);
+    for (k, &(offset, length, raw)) in h.levels.iter().enumerate() {
+        let (lw, lh) = (
+            lean_core::mip::level_size(h.width, k as u32),
+            lean_core::mip::level_size(h.height, k as u32),
+        );
+        let want = lw as u64 * lh as u64 * texel as u64;
+        if raw != want {
+            return Err(corrupt(format!(
+                "KTX2 level {k} holds {raw} bytes, a {lw}x{lh} level {want}"
+            )));
+        }
+        let stored = usize::try_from(offset)
+            .ok()
+            .zip(usize::try_from(length).ok())
+            .and_then(|(o, l)| bytes.get(o..o.checked_add(l)?))
+            .ok_or_else(|| corrupt(format!("KTX2 is truncated in MIP level {k}")))?;
+        let data = match h.scheme {
+            SCHEME_ZSTD => {
+                let out = zstd::bulk::decompress(stored, want as usize)
+                    .map_err(|e| corrupt(format!("KTX2 level {k} does not decompress: {e}")))?;
+                if out.len() as u64 != want {
+                    return Err(corrupt(format!(
+                        "KTX2 level {k} decompresses to {} bytes, not {want}",
+                        out.len()
+                    )));
+                }
+                out
+            }
+            _ if length != want => {
+                return Err(corrupt(format!(
+                    "KTX2 level {k} stores {length} bytes, not {want}"
+                )));
+            }
+            _ => stored.to_vec(),
+        };
+        levels.push((lw, lh, data));
+    }
+    let kvd = bytes
+        .get(h.kvd.clone())
+        .ok_or_else(|| corrupt("KTX2 key-value data is truncated"))?;
+    Ok(LoadedTexture {
+        format,
+        channels,
+        levels,
+        bake_id: id_of(kvd)?,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample_file(zstd: Option<i32>) -> Vec<u8> {
+        let levels: Vec<Vec<u8>> = [(5u32, 3u32), (2, 1), (1, 1)]
+            .iter()
+            .map(|&(w, h)| (0..w * h * 8).map(|i| (i * 37 % 251) as u8).collect())
+            .collect();
+        let data = TextureLevels {
+            format: StorageFormat::Rgba16F,
+            channels: 4,
+            levels: vec![
+                (5, 3, &levels[0][..]),
+                (2, 1, &levels[1][..]),
+                (1, 1, &levels[2][..]),
+            ],
+        };
+        let options = Ktx2Options {
+            zstd,
+            metadata: vec![("leanbake.role".into(), "lean1".into())],
+            writer: "test".into(),
+        };
+        let mut out = Vec::new();
+        write_levels(&data, &BakeId([7; 16]), &options, &mut out).unwrap();
+        out
+    }
+
+    #[test]
+    fn hostile_files_are_refused_without_panicking() {
+        for zstd in [None, Some(3)] {
+            let good = sample_file(zstd);
+            let t = read(&good).unwrap();
+            assert_eq!(t.bake_id, Some(BakeId([7; 16])));
+            assert_eq!(t.levels.len(), 3);
+            // Every truncation is an error, never a panic.
+            for n in 0..good.len() {
+                assert!(read(&good[..n]).is_err(), "truncated at {n}");
+            }
+            // Every single-byte change is read or refused, never a panic.
+            for i in 0..good.len() {
+                let mut bad = good.clone();
+                bad[i] ^= 0xA5;
+                let _ = read(&bad);
+            }
+            // A changed format, size, level count or level length is refused.
+            for field in [12, 20, 24, 40, LEVEL_INDEX_AT + 16] {
+                let mut bad = good.clone();
+                bad[field] ^= 0x01;
+                assert!(
+                    read(&bad).is_err(),
+                    "field at byte {field} changed and read"
+                );
+            }
+        }
+        // A level index that claims more than the file holds allocates nothing.
+        let mut huge = sample_file(None);
+        huge[LEVEL_INDEX_AT + 16..LEVEL_INDEX_AT + 24].copy_from_slice(&u64::MAX.to_le_bytes());
+        assert!(read(&huge).is_err());
+    }
+
+    #[test]
+    fn the_descriptor_says_what_the_khronos_tables_say() {
+        // RGBA16F: 4 + 24 + 4 * 16 bytes, bytesPlane0 = 8, each sample 16 bits FLOAT|SIGNED.
+        let d = data_format_descriptor(StorageFormat::Rgba16F, 4, false);
+        assert_eq!(d.len(), 4 + 24 + 64);
+        assert_eq!(u32::from_le_bytes(d[0..4].try_into().unwrap()), 92);
+        assert_eq!(d[20], 8, "bytesPlane0");
+        let sample = u32::from_le_bytes(d[28..32].try_into().unwrap());
+        assert_eq!(sample & 0xffff, 0, "bit offset of R");
+        assert_eq!((sample >> 16) & 0xff, 15, "16 bits, stored minus one");
+        assert_eq!(sample >> 24, 0xC0, "R, float, signed");
+        let alpha = u32::from_le_bytes(d[28 + 48..32 + 48].try_into().unwrap());
+        assert_eq!(alpha & 0xffff, 48);
+        assert_eq!(alpha >> 24, 0xC0 | 15);
+        // R8: one sample of 8 bits, 0..255.
+        let d = data_format_descriptor(StorageFormat::Rgba8Unorm, 1, false);
+        assert_eq!(
+            data_format_descriptor(StorageFormat::Rgba8Unorm, 1, true)[20],
+            0,
+            "unsized"
+        );
+        assert_eq!(d.len(), 4 + 24 + 16);
+        assert_eq!(u32::from_le_bytes(d[40..44].try_into().unwrap()), 255);
+        assert_eq!(lcm(16, 4), 16);
+        assert_eq!(lcm(2, 4), 4);
+    }
+}
