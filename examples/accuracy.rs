@@ -113,6 +113,10 @@ const COLORS: [RGBColor; Method::ALL.len()] = [
     RGBColor(60, 160, 60),
     RGBColor(140, 60, 160),
     RGBColor(90, 90, 90),
+    RGBColor(120, 40, 20),
+    RGBColor(200, 90, 140),
+    RGBColor(150, 120, 40),
+    RGBColor(20, 120, 110),
 ];
 
 fn plot_levels(
@@ -159,6 +163,129 @@ fn plot_levels(
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
         .draw()?;
+    root.present()?;
+    Ok(())
+}
+
+/// Bytes per texel against error over the real maps, per bake output (layout and format).
+#[derive(Default)]
+struct SizeTable {
+    /// Per method: per level bucket (1, 2, 3, 4, 5+), the per-map means.
+    errors: std::collections::BTreeMap<String, [Vec<f64>; 5]>,
+    bytes: std::collections::BTreeMap<String, usize>,
+    maps: usize,
+}
+
+/// The bake outputs `leanbake` writes (and CLEAN, analysed only), smallest first.
+const SIZE_ROWS: [(&str, &str); 9] = [
+    ("roughness-unorm8", "roughness, rgba8 (+ r8)"),
+    ("lean-unorm8", "lean, rgba8"),
+    ("roughness-f16", "roughness, rgba16f (+ r16f)"),
+    ("roughness-unorm16", "roughness, rgba16 (+ r16)"),
+    ("lean-f16", "lean, rgba16f"),
+    ("lean-unorm16", "lean, rgba16"),
+    ("clean-f32", "clean, rgba32f (not a bake output yet)"),
+    ("roughness-f32", "roughness, rgba32f (+ r32f)"),
+    ("lean-f32", "lean, rgba32f"),
+];
+
+impl SizeTable {
+    fn add(&mut self, r: &AnalyzeReport) {
+        self.maps += 1;
+        for (m, _) in SIZE_ROWS {
+            self.bytes.insert(m.into(), r.timing[m].bytes_per_texel);
+            let row = self.errors.entry(m.into()).or_default();
+            let mut buckets: [Vec<f64>; 5] = Default::default();
+            for l in &r.levels[1..] {
+                buckets[(l.level - 1).min(4)].push(l.methods[m].mean);
+            }
+            for (b, e) in buckets.iter().enumerate() {
+                if !e.is_empty() {
+                    row[b].push(e.iter().sum::<f64>() / e.len() as f64);
+                }
+            }
+        }
+    }
+
+    fn mean(v: &[f64]) -> f64 {
+        v.iter().sum::<f64>() / v.len().max(1) as f64
+    }
+
+    fn write(&self, doc: &mut String, plot: Option<&Path>) {
+        if self.maps == 0 {
+            return;
+        }
+        let _ = writeln!(
+            doc,
+            "## Size against error\n\nMean error per MIP level over the {} real maps above (each map's level mean, averaged over the maps; levels 5 and coarser pooled), s = {BASE_POWER}, against the bytes per texel of each bake output (all its textures; the roughness layout's is the normal texture's four channels and the roughness texture's one). Level 0 is exact in every float format and left out.\n\n| bake output | bytes / texel | level 1 | level 2 | level 3 | level 4 | levels 5+ | levels 1+ |\n|---|---|---|---|---|---|---|---|",
+            self.maps
+        );
+        let mut points = Vec::new();
+        for (m, label) in SIZE_ROWS {
+            let row = &self.errors[m];
+            let all: Vec<f64> = row.iter().flatten().copied().collect();
+            let cells: Vec<String> = row
+                .iter()
+                .map(|b| format!("{:.3}", Self::mean(b)))
+                .collect();
+            let _ = writeln!(
+                doc,
+                "| {label} | {} | {} | {:.3} |",
+                self.bytes[m],
+                cells.join(" | "),
+                Self::mean(&all)
+            );
+            points.push((m.to_string(), self.bytes[m] as f64, Self::mean(&all)));
+        }
+        doc.push('\n');
+        if let Some(path) = plot {
+            plot_size_error(&points, path).unwrap();
+            let _ = writeln!(doc, "![size against error](accuracy/size_error.png)\n");
+        }
+    }
+}
+
+/// Mean error over levels >= 1 and the real maps against bytes per texel, one point per bake
+/// output.
+fn plot_size_error(
+    points: &[(String, f64, f64)],
+    path: &Path,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let root = BitMapBackend::new(path, (720, 420)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let ymax = points.iter().map(|p| p.2).fold(0.0f64, f64::max) * 1.2;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!("size against error (real maps, s = {BASE_POWER})"),
+            ("sans-serif", 18),
+        )
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(56)
+        .build_cartesian_2d(0.0..36.0, 0.0..ymax)?;
+    chart
+        .configure_mesh()
+        .x_desc("bytes per texel")
+        .y_desc("mean error, levels >= 1")
+        .draw()?;
+    for (i, (name, bytes, err)) in points.iter().enumerate() {
+        let color = COLORS[Method::ALL
+            .iter()
+            .position(|m| m.name() == name)
+            .expect("a method")];
+        // Outputs of one size share a column: their labels stack downwards.
+        let rank = points[..i].iter().filter(|p| p.1 == *bytes).count();
+        chart.draw_series(std::iter::once(Circle::new(
+            (*bytes, *err),
+            6,
+            color.filled(),
+        )))?;
+        chart.draw_series(std::iter::once(Text::new(
+            name.clone(),
+            (*bytes + 0.4, *err + ymax * (0.06 - 0.05 * rank as f64)),
+            ("sans-serif", 13).into_font().color(&color),
+        )))?;
+    }
     root.present()?;
     Ok(())
 }
@@ -394,6 +521,8 @@ fn main() {
         )
     })
     .collect();
+    // The real maps come first; the size table is over them alone.
+    let real_maps = inputs.len();
     inputs.extend(generated(&tmp));
     let opts = BakeOptions {
         assume_linear: true,
@@ -409,7 +538,8 @@ fn main() {
         "Each cell: mean / 99th percentile over the sampled texels of the per-texel relative L2 error between the method's slope density and the ground truth (the mixture of the footprint's base lobes, SPEC section 5), base power s = {BASE_POWER}. The grid, the sampling and the methods are documented in `crates/lean-core/src/accuracy.rs` (32x32 half-vector slopes centred on the mixture mean, +-4 mixture standard deviations; where that grid holds under half of the mixture's mass, as for footprints of far-apart grazing lobes, the exact integral in closed form instead; at most 1024 texels per level and 2048 base texels per footprint). Against a mixture of K base lobes, a lobe at least as wide as the base lobe has an error of at most sqrt(K + 1): the naive lobe between two grazing spikes scores sqrt(3) = 1.732.\n"
     );
     let mut speed_points = Vec::new();
-    for (name, path) in &inputs {
+    let mut sizes = SizeTable::default();
+    for (i, (name, path)) in inputs.iter().enumerate() {
         let t = Instant::now();
         let r = match analyze(path, &opts, BASE_POWER, 0.05, 512) {
             Ok(r) => r,
@@ -421,11 +551,15 @@ fn main() {
         let secs = t.elapsed().as_secs_f64();
         let _ = writeln!(
             doc,
-            "## {name}\n\nAnalysed in {secs:.1} s. Recommended format (at most 0.05 above the best format at every level, `leanbake analyze`): **{}**. Largest supported base power: {}.\n",
+            "## {name}\n\nAnalysed in {secs:.1} s. Recommended bake output (at most 0.05 above the best candidate at every level, `leanbake analyze`): **{}**. Largest supported base power: {}.\n",
             r.recommendation
                 .as_ref()
-                .and_then(|r| r.format.as_deref())
-                .unwrap_or("none"),
+                .and_then(|r| Some(format!(
+                    "--layout {} --format {}",
+                    r.layout.as_deref()?,
+                    r.format.as_deref()?
+                )))
+                .unwrap_or("none".into()),
             methods()
                 .iter()
                 .filter_map(|m| r.timing[*m]
@@ -446,6 +580,9 @@ fn main() {
         }
         doc.push_str(&level_table(&r));
         doc.push('\n');
+        if i < real_maps {
+            sizes.add(&r);
+        }
         if name == "NormalTangentTest_Normal" {
             for m in methods() {
                 let errs: Vec<f64> = r.levels[1..].iter().map(|l| l.methods[m].mean).collect();
@@ -482,10 +619,14 @@ fn main() {
             "## Speed against error\n\n![speed against error](accuracy/speed_error.png)\n"
         );
     }
+    sizes.write(
+        &mut doc,
+        can_plot.then(|| plots.join("size_error.png")).as_deref(),
+    );
     sss_section(&mut doc);
     let _ = writeln!(
         doc,
-        "\n## What this means for an artist\n\n* **rgba16f (the default)** matches float32 to the third digit on every map here at s = 256, at half the memory: pick it unless memory is tight.\n* **rgba8** quantises slopes to 1/255 of the map's largest slope: its `s_max` (printed per map above and in every bake's sidecar) is small for maps with steep texels, and its error is large at s = 256. Use it only for rough materials (low s) on gentle maps.\n* **rgba16** (unorm) sits between: exact enough, but rgba16f is as large and better behaved.\n* **clean-f32** (CLEAN: one RGBA texture, half the bytes of the pair in the same precision) is LEAN where a footprint's slopes spread alike in x and y, and loses where they do not (scratches, ridges, brushed patterns): it keeps only the mean of the two variances and no correlation. It is analysed here, not yet baked (issue #14).\n* LEAN matters most at the middle MIP levels of maps whose slopes vary within a footprint (the generated Gaussian-slope map, ScratchedGold's scratches): there naive filtering and Toksvig lose the highlight's width or shape. At the coarsest levels of mostly flat maps with rare steep features (NormalTangentTest, the cube), one Gaussian cannot represent a spike plus a wide tail, and this L2 metric can favour naive filtering; the highlight there is tiny on screen."
+        "\n## What this means for an artist\n\n* **rgba16f (the default)** matches float32 to the third digit on every map here at s = 256, at half the memory: pick it unless memory is tight.\n* **rgba8** quantises slopes to 1/255 of the map's largest slope: its `s_max` (printed per map above and in every bake's sidecar) is small for maps with steep texels, and its error is large at s = 256. Use it only for rough materials (low s) on gentle maps.\n* **rgba16** (unorm) sits between: exact enough, but rgba16f is as large and better behaved.\n* **clean-f32** (CLEAN: one RGBA texture, half the bytes of the pair in the same precision) is LEAN where a footprint's slopes spread alike in x and y, and loses where they do not (scratches, ridges, brushed patterns): it keeps only the mean of the two variances and no correlation. It is analysed here, not yet baked (issue #14).\n* **The roughness layout** (`--layout roughness`: a normal map and a roughness map for metallic-roughness engines) has CLEAN's isotropic lobe, with the base roughness `(2/s)^(1/4)` folded in; in rgba8 plus r8 it is 5 bytes a texel, the smallest output here, and its 8-bit normals cost little at these slopes. Where a map's footprints are anisotropic it loses what CLEAN loses; `leanbake analyze` weighs exactly that against the bytes and says which to bake.\n* LEAN matters most at the middle MIP levels of maps whose slopes vary within a footprint (the generated Gaussian-slope map, ScratchedGold's scratches): there naive filtering and Toksvig lose the highlight's width or shape. At the coarsest levels of mostly flat maps with rare steep features (NormalTangentTest, the cube), one Gaussian cannot represent a spike plus a wide tail, and this L2 metric can favour naive filtering; the highlight there is tiny on screen."
     );
     std::fs::write(docs.join("ACCURACY.md"), doc).unwrap();
     let _ = std::fs::remove_dir_all(&tmp);

@@ -4,7 +4,9 @@
 //!
 //! Methods: `naive` (average normal, renormalised, base variance only), `toksvig` (the
 //! averaged normal's shortening widens the lobe: `ft = |Na| / (|Na| + s (1 - |Na|))`,
-//! `s' = ft s`), and LEAN as stored in each format (decoded as a GPU reads it).
+//! `s' = ft s`), LEAN as stored in each format (decoded as a GPU reads it), CLEAN, and the
+//! roughness layout in each format (its normal and roughness textures decoded, the isotropic
+//! lobe they give: [`Method::Roughness`]).
 //!
 //! Error per texel: relative L2 distance between the method's slope density and the
 //! mixture's, `sqrt(sum (p - q)^2) / sqrt(sum q^2)`, over a grid of `GRID x GRID` half-vector
@@ -30,6 +32,8 @@ use crate::clean::CleanTexel;
 use crate::error::Result;
 use crate::eval::Lobe;
 use crate::mip::LeanChain;
+use crate::normal::YConvention;
+use crate::roughness::{self, BaseRoughness, RoughnessTextures};
 use crate::storage::{PackOptions, PackedChain, StorageFormat};
 
 /// Grid points per axis.
@@ -52,6 +56,11 @@ pub enum Method {
     Lean(StorageFormat),
     /// CLEAN's isotropic lobe ([`crate::clean`]), its texture in f32.
     Clean,
+    /// The roughness layout ([`crate::roughness`]) in a storage format: the isotropic lobe
+    /// centred on the stored normal's slope, its per-axis variance `r^4 / 2` from the stored
+    /// roughness (Beckmann's `alpha^2 = 2 sigma^2`), the base roughness `(2 v)^(1/4)` of the
+    /// base variance `v`.
+    Roughness(StorageFormat),
 }
 
 /// The storage formats the analysis packs, in report order.
@@ -64,7 +73,7 @@ pub const STORED: [StorageFormat; 4] = [
 
 impl Method {
     /// Every method, in report order.
-    pub const ALL: [Method; 7] = [
+    pub const ALL: [Method; 11] = [
         Method::Naive,
         Method::Toksvig,
         Method::Lean(STORED[0]),
@@ -72,6 +81,10 @@ impl Method {
         Method::Lean(STORED[2]),
         Method::Lean(STORED[3]),
         Method::Clean,
+        Method::Roughness(STORED[0]),
+        Method::Roughness(STORED[1]),
+        Method::Roughness(STORED[2]),
+        Method::Roughness(STORED[3]),
     ];
 
     /// The name in reports: the keys of [`LevelReport::methods`] and of `leanbake analyze`'s
@@ -85,6 +98,10 @@ impl Method {
             Method::Lean(StorageFormat::Rgba16Unorm) => "lean-unorm16",
             Method::Lean(StorageFormat::Rgba8Unorm) => "lean-unorm8",
             Method::Clean => "clean-f32",
+            Method::Roughness(StorageFormat::Rgba32F) => "roughness-f32",
+            Method::Roughness(StorageFormat::Rgba16F) => "roughness-f16",
+            Method::Roughness(StorageFormat::Rgba16Unorm) => "roughness-unorm16",
+            Method::Roughness(StorageFormat::Rgba8Unorm) => "roughness-unorm8",
         }
     }
 }
@@ -132,6 +149,7 @@ pub fn analyze(
     samples: usize,
 ) -> Vec<LevelReport> {
     let v = 1.0 / base_power;
+    let roughness = roughness_textures(chain, base_power);
     (0..chain.level_count())
         .map(|k| {
             let (w, h) = chain.level_dims(k);
@@ -145,7 +163,7 @@ pub fn analyze(
                 .par_iter()
                 .map(|&i| {
                     let (x, y) = ((i % w as usize) as u32, (i / w as usize) as u32);
-                    texel_errors(chain, stored, k, x, y, v)
+                    texel_errors(chain, stored, &roughness, k, x, y, v)
                 })
                 .collect();
             let methods = Method::ALL
@@ -201,9 +219,37 @@ fn footprint(chain: &LeanChain, k: usize, x: u32, y: u32) -> Vec<(DVec2, f64)> {
     out
 }
 
+/// The roughness layout's textures in every stored format, for a base variance `1 / s`
+/// (base roughness `(2 / s)^(1/4)`, at most 1).
+pub fn roughness_textures(
+    chain: &LeanChain,
+    base_power: f64,
+) -> Vec<(StorageFormat, RoughnessTextures)> {
+    let base = ((2.0 / base_power).powf(0.25).min(1.0)) as f32;
+    let levels = roughness::export(chain, &BaseRoughness::Constant(base))
+        .expect("a chain with every level and a base in 0..=1");
+    STORED
+        .into_iter()
+        .map(|f| (f, roughness::textures(&levels, f, YConvention::YUp, None)))
+        .collect()
+}
+
+/// The lobe a roughness-layout texel gives: centred on the stored normal's slope, isotropic
+/// with the per-axis variance `r^4 / 2` (the base's included).
+fn roughness_lobe(t: &RoughnessTextures, k: usize, i: usize) -> Lobe {
+    let f = t.normal.format;
+    let cb = f.channel_bytes();
+    let n = &t.normal.levels[k].bytes[i * 4 * cb..];
+    let c = |j: usize| 2.0 * f.channel_value(&n[j * cb..]) as f64 - 1.0;
+    let z = c(2).max(1e-6);
+    let r = f.channel_value(&t.roughness.levels[k].bytes[i * cb..]) as f64;
+    Lobe::from_covariance(DVec2::new(c(0) / z, c(1) / z), [0.0; 3], r.powi(4) / 2.0)
+}
+
 fn texel_errors(
     chain: &LeanChain,
     stored: &StoredFormats,
+    roughness: &[(StorageFormat, RoughnessTextures)],
     k: usize,
     x: u32,
     y: u32,
@@ -286,6 +332,11 @@ fn texel_errors(
     let c = CleanTexel::of_chain(chain, k, x, y).channels();
     let clean = CleanTexel::from_channels(c.map(|v| v as f32 as f64));
     out[2 + STORED.len()] = err(&clean.lobe(v));
+    // The roughness layout as each format stores it.
+    let i = y as usize * chain.level_dims(k).0 as usize + x as usize;
+    for (slot, (_, t)) in roughness.iter().enumerate() {
+        out[3 + STORED.len() + slot] = err(&roughness_lobe(t, k, i));
+    }
     out
 }
 

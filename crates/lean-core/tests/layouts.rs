@@ -283,14 +283,34 @@ fn the_accuracy_analysis_sees_the_anisotropy_clean_gives_up() {
             .sum::<f64>()
             / 3.0
     };
-    let (ridge_lean, ridge_clean) = (mean(ridges.clone(), "lean-f32"), mean(ridges, "clean-f32"));
+    let (ridge_lean, ridge_clean) = (
+        mean(ridges.clone(), "lean-f32"),
+        mean(ridges.clone(), "clean-f32"),
+    );
     assert!(
         ridge_clean > 1.3 * ridge_lean,
         "ridges: clean {ridge_clean} vs lean {ridge_lean}"
     );
-    let (bump_lean, bump_clean) = (mean(bumps.clone(), "lean-f32"), mean(bumps, "clean-f32"));
+    let (bump_lean, bump_clean) = (
+        mean(bumps.clone(), "lean-f32"),
+        mean(bumps.clone(), "clean-f32"),
+    );
     assert!(
         (bump_clean - bump_lean).abs() < 0.25 * bump_lean + 0.02,
         "bumps: clean {bump_clean} vs lean {bump_lean}"
+    );
+    // The roughness layout is CLEAN's lobe with the base variance folded into the roughness
+    // (r^4 = 2 v + 2 var, so its variance r^4 / 2 is CLEAN's plus v): in f32 it matches
+    // CLEAN, to f32 rounding of the texels (a float64 CLEAN lobe in the test would be the
+    // same computation).
+    let ridge_rough = mean(ridges, "roughness-f32");
+    assert!(
+        (ridge_rough - ridge_clean).abs() < 0.02 * ridge_clean + 1e-3,
+        "ridges: roughness {ridge_rough} vs clean {ridge_clean}"
+    );
+    let bump_rough = mean(bumps, "roughness-f32");
+    assert!(
+        (bump_rough - bump_clean).abs() < 0.02 * bump_clean + 1e-3,
+        "bumps: roughness {bump_rough} vs clean {bump_clean}"
     );
 }

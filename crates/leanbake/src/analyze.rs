@@ -10,6 +10,8 @@ use lean_core::accuracy::{self, LevelReport, Method, StoredFormats};
 use lean_core::eval::Lobe;
 use lean_core::mip::{LeanChain, Precision};
 use lean_core::names::Named;
+use lean_core::normal::YConvention;
+use lean_core::roughness::BaseRoughness;
 use lean_core::storage::{PackOptions, StorageFormat};
 use serde::Serialize;
 
@@ -106,6 +108,33 @@ pub fn analyze(
             max_supported_power: None,
         },
     );
+    // The roughness layout: the export once, then each format's two textures.
+    let t = Instant::now();
+    let base = (2.0 / base_power).powf(0.25).min(1.0) as f32;
+    let exported = lean_core::roughness::export(&chain, &BaseRoughness::Constant(base))
+        .map_err(|e| e.with_path(input))?;
+    let export_ms = t.elapsed().as_secs_f64() * 1000.0;
+    for f in accuracy::STORED {
+        let t = Instant::now();
+        std::hint::black_box(lean_core::roughness::textures(
+            &exported,
+            f,
+            YConvention::YUp,
+            None,
+        ));
+        let encode_ms = t.elapsed().as_secs_f64() * 1000.0;
+        timing.insert(
+            Method::Roughness(f).name().into(),
+            MethodCost {
+                bake_ms_per_mpix: (chain_ms + export_ms + encode_ms) / mpix,
+                // The normal texture's four channels and the roughness texture's one.
+                bytes_per_texel: 5 * f.channel_bytes(),
+                eval_ns: eval_ns(false),
+                max_supported_power: None,
+            },
+        );
+    }
+    drop(exported);
     let stored = StoredFormats { formats: packs };
     let levels = accuracy::analyze(&chain, &stored, base_power, samples);
 
@@ -170,7 +199,7 @@ pub fn to_text(r: &AnalyzeReport) -> String {
     }
     let _ = writeln!(
         s,
-        "\n{:<14} {:>14} {:>10} {:>9} {:>10}",
+        "\n{:<17} {:>14} {:>10} {:>9} {:>10}",
         "method", "bake ms/MPix", "bytes/tx", "eval ns", "s_max"
     );
     for m in Method::ALL.map(Method::name) {
@@ -180,7 +209,7 @@ pub fn to_text(r: &AnalyzeReport) -> String {
             .map_or("-".to_string(), |p| format!("{p:.0}"));
         let _ = writeln!(
             s,
-            "{:<14} {:>14.1} {:>10} {:>9.1} {:>10}",
+            "{:<17} {:>14.1} {:>10} {:>9.1} {:>10}",
             m, c.bake_ms_per_mpix, c.bytes_per_texel, c.eval_ns, smax
         );
     }
@@ -190,6 +219,9 @@ pub fn to_text(r: &AnalyzeReport) -> String {
             // A unorm format's packing scale can cap the specular power below the base power:
             // then no level is exact, and that is the reason worth reading.
             let why = |j: &Judged| {
+                if j.layout != "lean" {
+                    return None;
+                }
                 let format = StorageFormat::from_name(&j.format)?;
                 let s_max = r.timing[Method::Lean(format).name()].max_supported_power?;
                 (s_max < r.base_power).then(|| {

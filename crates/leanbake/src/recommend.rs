@@ -1,20 +1,24 @@
-//! Which storage format a map needs, from `analyze`'s errors.
+//! Which bake output a map needs, from `analyze`'s errors: a layout (the LEAN pair, or the
+//! roughness layout's normal and roughness textures) in a storage format.
 //!
-//! A format's error at a level is the layout's model error (one Gaussian per texel, the same
-//! in every format: `lean-f32`'s error) plus its storage cost (what its quantisation adds).
-//! Judging that sum against an absolute budget fails every real map, because the model error
-//! alone reaches 0.4-0.9 at the coarsest levels, where one Gaussian stands for a whole map. So
-//! the two are judged apart:
+//! A candidate's error at a level is its layout's model error (LEAN's anisotropic Gaussian
+//! per texel, or the roughness layout's isotropic one) plus its storage cost (what its
+//! quantisation adds). Judging that sum against an absolute budget fails every real map,
+//! because the model error alone reaches 0.4-0.9 at the coarsest levels, where one Gaussian
+//! stands for a whole map. So the candidates are judged against each other:
 //!
-//! * each format by its *excess*: at each level, how far its error lies above the best format's
-//!   there (which is `lean-f32`'s, the model error, up to sampling noise), the largest over the
-//!   levels. The recommendation is the smallest format whose excess is at most `max_error`.
-//! * the layout by its *shortfall*: at each level, how far the best format lies above the best
+//! * each by its *excess*: at each level, how far its error lies above the best candidate's
+//!   there, the largest over the levels. For the LEAN formats this is their storage cost
+//!   (`lean-f32` carries the model error); for the roughness layout it adds what an isotropic
+//!   lobe loses against LEAN's on anisotropic footprints. The recommendation is the smallest
+//!   candidate (bytes per texel) whose excess is at most `max_error`.
+//! * the best candidate by its *shortfall*: at each level, how far it lies above the best
 //!   method of all (naive and Toksvig included, which are not bake outputs). It is reported,
-//!   not used to reject a format: every format shares it. (Naive filtering wins the L2 metric
-//!   at the coarsest levels of mostly flat maps; docs/ACCURACY.md.)
+//!   not used to reject a candidate: every candidate shares it. (Naive filtering wins the L2
+//!   metric at the coarsest levels of mostly flat maps; docs/ACCURACY.md.)
 
-use lean_core::accuracy::{LevelReport, Method, STORED};
+use lean_core::accuracy::{LevelReport, Method};
+use lean_core::layout::Layout;
 use lean_core::names::Named;
 use lean_core::storage::StorageFormat;
 use serde::Serialize;
@@ -22,22 +26,28 @@ use serde::Serialize;
 /// The decision, with its reasons.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Recommendation {
-    /// The storage format recommended (a `--format` value); `None` when none is within
-    /// `max_error` of the best format at every level.
+    /// The layout recommended (a `--layout` value); `None` when no candidate is within
+    /// `max_error` of the best at every level.
+    pub layout: Option<String>,
+    /// Its storage format (a `--format` value).
     pub format: Option<String>,
-    /// Every format judged, smallest first.
+    /// Every candidate judged, smallest first.
     pub judged: Vec<Judged>,
-    /// The layout's largest shortfall against the best method of all.
+    /// The best candidate's largest shortfall against the best method of all.
     pub model: Shortfall,
 }
 
-/// One format's worst level against the best format there.
+/// One candidate's worst level against the best candidate there.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Judged {
+    pub layout: String,
     pub format: String,
-    /// Bytes per texel of the pair.
+    /// Its method in the level table (`lean-f16`, `roughness-unorm8`, ...).
+    pub method: String,
+    /// Bytes per texel of its textures together.
     pub bytes_per_texel: usize,
-    /// The largest amount by which its mean error exceeds the best format's, over the levels.
+    /// The largest amount by which its mean error exceeds the best candidate's, over the
+    /// levels.
     pub excess: f64,
     /// The level of that excess.
     pub level: usize,
@@ -45,7 +55,7 @@ pub struct Judged {
     pub accepted: bool,
 }
 
-/// How far the best format lies above the best method at its worst level.
+/// How far the best candidate lies above the best method at its worst level.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Shortfall {
     pub shortfall: f64,
@@ -54,25 +64,55 @@ pub struct Shortfall {
     pub best_method: String,
 }
 
-/// Formats smallest first; rgba16f before rgba16 at equal size (exact in floats, no scale).
-const BY_SIZE: [StorageFormat; 4] = [
-    StorageFormat::Rgba8Unorm,
-    StorageFormat::Rgba16F,
-    StorageFormat::Rgba16Unorm,
-    StorageFormat::Rgba32F,
+/// A bake output: a layout in a storage format.
+#[derive(Debug, Clone, Copy)]
+struct Candidate(Layout, StorageFormat);
+
+impl Candidate {
+    fn method(self) -> Method {
+        match self.0 {
+            Layout::Lean => Method::Lean(self.1),
+            Layout::Roughness => Method::Roughness(self.1),
+        }
+    }
+
+    /// The pair's two four-channel textures; the roughness layout's four channels and one.
+    fn bytes_per_texel(self) -> usize {
+        match self.0 {
+            Layout::Lean => 2 * self.1.bytes_per_texel(),
+            Layout::Roughness => 5 * self.1.channel_bytes(),
+        }
+    }
+}
+
+/// Candidates smallest first; at equal size rgba16f before rgba16 (exact in floats, no
+/// scale) and the roughness layout before the pair.
+const CANDIDATES: [Candidate; 8] = [
+    Candidate(Layout::Roughness, StorageFormat::Rgba8Unorm),
+    Candidate(Layout::Lean, StorageFormat::Rgba8Unorm),
+    Candidate(Layout::Roughness, StorageFormat::Rgba16F),
+    Candidate(Layout::Roughness, StorageFormat::Rgba16Unorm),
+    Candidate(Layout::Lean, StorageFormat::Rgba16F),
+    Candidate(Layout::Lean, StorageFormat::Rgba16Unorm),
+    Candidate(Layout::Roughness, StorageFormat::Rgba32F),
+    Candidate(Layout::Lean, StorageFormat::Rgba32F),
 ];
 
-/// Judge every stored format on `levels` (`None` without levels).
+/// Judge every candidate on `levels` (`None` without levels).
 pub fn recommend(levels: &[LevelReport], max_error: f64) -> Option<Recommendation> {
-    debug_assert!(BY_SIZE.iter().all(|f| STORED.contains(f)));
+    debug_assert!(
+        CANDIDATES
+            .windows(2)
+            .all(|w| w[0].bytes_per_texel() <= w[1].bytes_per_texel())
+    );
     if levels.is_empty() {
         return None;
     }
-    let error = |l: &LevelReport, f: StorageFormat| l.methods[Method::Lean(f).name()].mean;
-    let best_format = |l: &LevelReport| {
-        BY_SIZE
+    let error = |l: &LevelReport, c: Candidate| l.methods[c.method().name()].mean;
+    let best_candidate = |l: &LevelReport| {
+        CANDIDATES
             .iter()
-            .map(|&f| error(l, f))
+            .map(|&c| error(l, c))
             .fold(f64::INFINITY, f64::min)
     };
     // The worst level of `gap`, and the gap there (the first level on ties).
@@ -82,13 +122,15 @@ pub fn recommend(levels: &[LevelReport], max_error: f64) -> Option<Recommendatio
             .map(|l| (l.level, gap(l)))
             .fold((0, f64::NEG_INFINITY), |a, b| if b.1 > a.1 { b } else { a })
     };
-    let judged = BY_SIZE
+    let judged = CANDIDATES
         .iter()
-        .map(|&f| {
-            let (level, excess) = worst(&|l| error(l, f) - best_format(l));
+        .map(|&c| {
+            let (level, excess) = worst(&|l| error(l, c) - best_candidate(l));
             Judged {
-                format: f.name().to_string(),
-                bytes_per_texel: 2 * f.bytes_per_texel(),
+                layout: c.0.name().to_string(),
+                format: c.1.name().to_string(),
+                method: c.method().name().to_string(),
+                bytes_per_texel: c.bytes_per_texel(),
                 excess,
                 level,
                 accepted: excess <= max_error,
@@ -102,10 +144,12 @@ pub fn recommend(levels: &[LevelReport], max_error: f64) -> Option<Recommendatio
             .map(|(name, e)| (name.clone(), e.mean))
             .expect("a level has methods")
     };
-    let (level, shortfall) = worst(&|l| best_format(l) - best_method(l).1);
+    let (level, shortfall) = worst(&|l| best_candidate(l) - best_method(l).1);
+    let chosen = judged.iter().find(|j| j.accepted);
     Some(Recommendation {
-        format: judged.iter().find(|j| j.accepted).map(|j| j.format.clone()),
-        judged,
+        layout: chosen.map(|j| j.layout.clone()),
+        format: chosen.map(|j| j.format.clone()),
+        judged: judged.clone(),
         model: Shortfall {
             shortfall,
             level,
@@ -114,8 +158,8 @@ pub fn recommend(levels: &[LevelReport], max_error: f64) -> Option<Recommendatio
     })
 }
 
-/// The decision in words: the format, why each smaller one was not taken (with `why(j)`
-/// appended where it says more), and the layout's own shortfall.
+/// The decision in words: the candidate, why each smaller one was not taken (with `why(j)`
+/// appended where it says more), and the best candidate's own shortfall.
 pub fn explain(
     r: &Recommendation,
     max_error: f64,
@@ -123,34 +167,28 @@ pub fn explain(
 ) -> String {
     use std::fmt::Write;
     let mut s = String::new();
-    match r
-        .judged
-        .iter()
-        .find(|j| Some(&j.format) == r.format.as_ref())
-    {
+    let chosen =
+        |j: &&Judged| Some(&j.layout) == r.layout.as_ref() && Some(&j.format) == r.format.as_ref();
+    match r.judged.iter().find(chosen) {
         Some(j) => {
             let _ = write!(
                 s,
-                "recommended: {} ({} bytes/texel): at most {:.3} above the best format at any level (level {}), within {max_error}",
-                j.format, j.bytes_per_texel, j.excess, j.level
+                "recommended: --layout {} --format {} ({} bytes/texel): at most {:.3} above the best candidate at any level (level {}), within {max_error}",
+                j.layout, j.format, j.bytes_per_texel, j.excess, j.level
             );
         }
         None => {
             let _ = write!(
                 s,
-                "recommended: none: no format stays within {max_error} of the best at every level"
+                "recommended: none: no layout and format stays within {max_error} of the best at every level"
             );
         }
     }
-    for j in r
-        .judged
-        .iter()
-        .take_while(|j| Some(&j.format) != r.format.as_ref())
-    {
+    for j in r.judged.iter().take_while(|j| !chosen(j)) {
         let _ = write!(
             s,
-            "\n  not {} ({} bytes/texel): {:.3} above the best format at level {}",
-            j.format, j.bytes_per_texel, j.excess, j.level
+            "\n  not {} {} ({} bytes/texel): {:.3} above the best candidate at level {}",
+            j.layout, j.format, j.bytes_per_texel, j.excess, j.level
         );
         if let Some(why) = why(j) {
             let _ = write!(s, "; {why}");
@@ -160,7 +198,7 @@ pub fn explain(
     if m.shortfall > max_error {
         let _ = write!(
             s,
-            "\n  the LEAN layout itself: {:.3} above {} at level {} (one Gaussian per texel; every format shares this)",
+            "\n  the best bake output itself: {:.3} above {} at level {} (one Gaussian per texel; every candidate shares this)",
             m.shortfall, m.best_method, m.level
         );
     }
@@ -172,8 +210,10 @@ mod tests {
     use super::*;
     use lean_core::accuracy::ErrorStats;
 
-    /// A level whose methods have the mean errors `errors` (in [`Method::ALL`] order).
-    fn level(k: usize, errors: [f64; 7]) -> LevelReport {
+    /// A level whose methods have the mean errors `errors`: naive, toksvig, the LEAN formats
+    /// (f32, f16, unorm16, unorm8), clean, the roughness formats in the same order.
+    fn level(k: usize, errors: [f64; 11]) -> LevelReport {
+        assert_eq!(Method::ALL.len(), errors.len());
         LevelReport {
             level: k,
             size: [1, 1],
@@ -186,66 +226,122 @@ mod tests {
         }
     }
 
-    // Method::ALL order: naive, toksvig, lean-f32, lean-f16, lean-unorm16, lean-unorm8, clean.
-
     #[test]
-    fn the_smallest_format_within_the_budget_of_the_best_format_wins() {
+    fn the_smallest_candidate_within_the_budget_of_the_best_wins() {
+        // The roughness layout loses 0.2 at level 1 (an anisotropic footprint): the pair in
+        // rgba16f is the smallest within 0.05.
         let levels = [
-            level(0, [0.0, 0.0, 0.0, 0.01, 0.02, 0.30, 0.0]),
-            level(1, [0.4, 0.2, 0.10, 0.11, 0.12, 0.14, 0.12]),
+            level(
+                0,
+                [0.0, 0.0, 0.0, 0.01, 0.02, 0.30, 0.0, 0.0, 0.01, 0.02, 0.3],
+            ),
+            level(
+                1,
+                [0.4, 0.2, 0.10, 0.11, 0.12, 0.14, 0.12, 0.3, 0.3, 0.3, 0.35],
+            ),
         ];
         let r = recommend(&levels, 0.05).unwrap();
-        assert_eq!(r.format.as_deref(), Some("rgba16f"));
-        let rgba8 = &r.judged[0];
         assert_eq!(
-            (rgba8.format.as_str(), rgba8.level, rgba8.accepted),
-            ("rgba8", 0, false)
+            (r.layout.as_deref(), r.format.as_deref()),
+            (Some("lean"), Some("rgba16f"))
         );
-        assert!((rgba8.excess - 0.30).abs() < 1e-12);
-        // A looser budget takes rgba8; the layout is the best method at both levels.
+        let first = &r.judged[0];
         assert_eq!(
-            recommend(&levels, 0.35).unwrap().format.as_deref(),
-            Some("rgba8")
+            (
+                first.layout.as_str(),
+                first.format.as_str(),
+                first.bytes_per_texel
+            ),
+            ("roughness", "rgba8", 5)
+        );
+        assert!((first.excess - 0.30).abs() < 1e-12 && !first.accepted);
+        assert_eq!(r.judged[1].bytes_per_texel, 8);
+        // A looser budget takes the smallest candidate; the pair is the best method at both
+        // levels, so nothing falls short.
+        let loose = recommend(&levels, 0.35).unwrap();
+        assert_eq!(
+            (loose.layout.as_deref(), loose.format.as_deref()),
+            (Some("roughness"), Some("rgba8"))
         );
         assert!(r.model.shortfall.abs() < 1e-12);
     }
 
     #[test]
-    fn a_method_better_than_the_layout_is_reported_and_does_not_reject_the_formats() {
-        // Naive filtering wins level 1 by 0.5: no format could meet an absolute budget there.
+    fn an_isotropic_map_takes_the_roughness_layout() {
+        // Where the roughness layout is as good as the pair, its 5 bytes win.
         let levels = [
-            level(0, [0.0, 0.0, 0.0, 0.001, 0.02, 0.6, 0.0]),
-            level(1, [0.3, 0.7, 0.8, 0.8, 0.81, 0.9, 0.8]),
+            level(
+                0,
+                [0.0, 0.0, 0.0, 0.0, 0.01, 0.02, 0.0, 0.0, 0.0, 0.01, 0.03],
+            ),
+            level(
+                1,
+                [
+                    0.3, 0.2, 0.10, 0.10, 0.11, 0.12, 0.10, 0.10, 0.10, 0.11, 0.13,
+                ],
+            ),
+        ];
+        let r = recommend(&levels, 0.05).unwrap();
+        assert_eq!(
+            (r.layout.as_deref(), r.format.as_deref()),
+            (Some("roughness"), Some("rgba8"))
+        );
+        let text = explain(&r, 0.05, &|_| None);
+        assert!(
+            text.starts_with("recommended: --layout roughness --format rgba8 (5 bytes/texel)"),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn a_method_better_than_every_candidate_is_reported_and_rejects_none() {
+        // Naive filtering wins level 1 by 0.5: no candidate could meet an absolute budget.
+        let levels = [
+            level(
+                0,
+                [0.0, 0.0, 0.0, 0.001, 0.02, 0.6, 0.0, 0.3, 0.3, 0.3, 0.6],
+            ),
+            level(1, [0.3, 0.7, 0.8, 0.8, 0.81, 0.9, 0.8, 0.9, 0.9, 0.9, 0.9]),
         ];
         let r = recommend(&levels, 0.05).unwrap();
         assert_eq!(r.format.as_deref(), Some("rgba16f"));
         assert_eq!((r.model.level, r.model.best_method.as_str()), (1, "naive"));
         assert!((r.model.shortfall - 0.5).abs() < 1e-12);
         let text = explain(&r, 0.05, &|j| {
-            (j.format == "rgba8").then(|| "a reason".into())
+            (j.layout == "lean" && j.format == "rgba8").then(|| "a reason".into())
         });
         assert!(
             text.contains(
-                "not rgba8 (8 bytes/texel): 0.600 above the best format at level 0; a reason"
+                "not lean rgba8 (8 bytes/texel): 0.600 above the best candidate at level 0; a reason"
             ),
             "{text}"
         );
-        assert!(text.contains("recommended: rgba16f"), "{text}");
         assert!(
-            text.contains("not rgba8") && text.contains("above naive at level 1"),
+            text.contains("not roughness rgba8 (5 bytes/texel)"),
             "{text}"
         );
+        assert!(
+            text.contains("recommended: --layout lean --format rgba16f"),
+            "{text}"
+        );
+        assert!(text.contains("above naive at level 1"), "{text}");
     }
 
     #[test]
-    fn no_format_within_a_tiny_budget_is_said_so() {
-        // rgba16f best at level 0, rgba32f at level 1: each is above the other somewhere.
+    fn no_candidate_within_a_tiny_budget_is_said_so() {
+        // lean-f16 best at level 0, lean-f32 at level 1: each is above the other somewhere.
         let levels = [
-            level(0, [0.0, 0.0, 0.02, 0.01, 0.03, 0.3, 0.0]),
-            level(1, [0.4, 0.2, 0.10, 0.11, 0.12, 0.14, 0.12]),
+            level(
+                0,
+                [0.0, 0.0, 0.02, 0.01, 0.03, 0.3, 0.0, 0.5, 0.5, 0.5, 0.5],
+            ),
+            level(
+                1,
+                [0.4, 0.2, 0.10, 0.11, 0.12, 0.14, 0.12, 0.5, 0.5, 0.5, 0.5],
+            ),
         ];
         let r = recommend(&levels, 0.001).unwrap();
-        assert_eq!(r.format, None);
+        assert_eq!((r.layout.as_ref(), r.format.as_ref()), (None, None));
         assert!(explain(&r, 0.001, &|_| None).starts_with("recommended: none"));
         assert!(recommend(&[], 0.05).is_none());
     }

@@ -24,6 +24,7 @@ struct Report {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct Recommendation {
+    layout: Option<String>,
     format: Option<String>,
     judged: Vec<Judged>,
     model: Shortfall,
@@ -32,7 +33,9 @@ struct Recommendation {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct Judged {
+    layout: String,
     format: String,
+    method: String,
     bytes_per_texel: usize,
     excess: f64,
     level: usize,
@@ -73,7 +76,7 @@ struct Cost {
     max_supported_power: Option<f64>,
 }
 
-const METHODS: [&str; 7] = [
+const METHODS: [&str; 11] = [
     "naive",
     "toksvig",
     "lean-f32",
@@ -81,6 +84,10 @@ const METHODS: [&str; 7] = [
     "lean-unorm16",
     "lean-unorm8",
     "clean-f32",
+    "roughness-f32",
+    "roughness-f16",
+    "roughness-unorm16",
+    "roughness-unorm8",
 ];
 
 #[test]
@@ -122,21 +129,30 @@ fn json_report_follows_the_schema_and_ranks_formats_by_precision() {
     assert_eq!(r.timing["lean-unorm8"].bytes_per_texel, 8);
     assert_eq!(r.timing["lean-f32"].bytes_per_texel, 32);
     assert_eq!(r.timing["clean-f32"].bytes_per_texel, 16);
-    // The recommendation, recomputed here from the report's own levels: each format's
-    // excess over the best format at each level, the smallest format within --max-error.
+    // The roughness layout: four channels and one.
+    assert_eq!(r.timing["roughness-unorm8"].bytes_per_texel, 5);
+    assert_eq!(r.timing["roughness-f16"].bytes_per_texel, 10);
+    assert_eq!(r.timing["roughness-f32"].bytes_per_texel, 20);
+    // The recommendation, recomputed here from the report's own levels: each candidate's
+    // excess over the best candidate at each level, the smallest within --max-error.
     let rec = r.recommendation.expect("a recommendation");
-    let formats = [
-        ("rgba8", "lean-unorm8", 8),
-        ("rgba16f", "lean-f16", 16),
-        ("rgba16", "lean-unorm16", 16),
-        ("rgba32f", "lean-f32", 32),
+    let candidates = [
+        ("roughness", "rgba8", "roughness-unorm8", 5),
+        ("lean", "rgba8", "lean-unorm8", 8),
+        ("roughness", "rgba16f", "roughness-f16", 10),
+        ("roughness", "rgba16", "roughness-unorm16", 10),
+        ("lean", "rgba16f", "lean-f16", 16),
+        ("lean", "rgba16", "lean-unorm16", 16),
+        ("roughness", "rgba32f", "roughness-f32", 20),
+        ("lean", "rgba32f", "lean-f32", 32),
     ];
+    assert_eq!(rec.judged.len(), candidates.len());
     let mut want = None;
-    for ((name, method, bytes), j) in formats.iter().zip(&rec.judged) {
+    for ((layout, name, method, bytes), j) in candidates.iter().zip(&rec.judged) {
         let excess = |l: &Level| {
-            let best = formats
+            let best = candidates
                 .iter()
-                .map(|f| l.methods[f.1].mean)
+                .map(|c| l.methods[c.2].mean)
                 .fold(f64::INFINITY, f64::min);
             l.methods[*method].mean - best
         };
@@ -145,19 +161,28 @@ fn json_report_follows_the_schema_and_ranks_formats_by_precision() {
             .iter()
             .map(excess)
             .fold(f64::NEG_INFINITY, f64::max);
-        assert_eq!((j.format.as_str(), j.bytes_per_texel), (*name, *bytes));
+        assert_eq!(
+            (
+                j.layout.as_str(),
+                j.format.as_str(),
+                j.method.as_str(),
+                j.bytes_per_texel
+            ),
+            (*layout, *name, *method, *bytes)
+        );
         assert!(
             (j.excess - worst).abs() < 1e-12 && (excess(&r.levels[j.level]) - worst).abs() < 1e-12
         );
         assert_eq!(j.accepted, worst <= 0.1, "{name}");
         if j.accepted && want.is_none() {
-            want = Some(name.to_string());
+            want = Some((layout.to_string(), name.to_string()));
         }
     }
-    assert_eq!(rec.format, want);
+    assert_eq!(rec.layout.zip(rec.format), want);
     // On this real map something is recommended (the absolute budget of earlier versions
-    // recommended nothing on every real map), and it is not rgba8 at s = 128 (s_max ~30).
-    assert_eq!(rec.format.as_deref(), Some("rgba16f"));
+    // recommended nothing on every real map): the pair in rgba16f, since rgba8 caps the power
+    // at s_max ~25 and the roughness layout's isotropic lobe is 0.14 above LEAN's at level 3.
+    assert_eq!(want, Some(("lean".to_string(), "rgba16f".to_string())));
     assert!(rec.model.shortfall >= 0.0 && rec.model.level < r.levels.len());
     assert!(METHODS.contains(&rec.model.best_method.as_str()));
 }
@@ -172,13 +197,14 @@ fn text_report_has_a_row_per_level_and_a_recommendation() {
     ]);
     assert_eq!(out.code, 0, "{}", out.stderr);
     assert!(
-        out.stdout.contains("recommended: rgba16f"),
+        out.stdout
+            .contains("recommended: --layout lean --format rgba16f"),
         "{}",
         out.stdout
     );
     // rgba8's scale caps this map's specular power far below the default base power 256.
     assert!(
-        out.stdout.contains("not rgba8") && out.stdout.contains("is below the base power 256"),
+        out.stdout.contains("not lean rgba8") && out.stdout.contains("is below the base power 256"),
         "{}",
         out.stdout
     );
