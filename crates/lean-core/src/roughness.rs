@@ -21,7 +21,9 @@ pub use textures::{OrmLevels, RoughnessTextures, textures};
 
 use crate::error::{Error, Param, Result};
 use crate::input::RawImage;
-use crate::mip::{LeanChain, axis_weights, level_size};
+use crate::mip::{LeanChain, LevelRow, axis_weights, level_size};
+use crate::moments::moments_of;
+use rayon::prelude::*;
 
 /// The roughness of the surface before any normal variance: one value, or one per texel of
 /// level 0.
@@ -150,28 +152,41 @@ pub fn export(chain: &LeanChain, base: &BaseRoughness) -> Result<Vec<Level>> {
                 box_filter(&f, sw, sh, lw, lh)
             });
         }
+        // Rows in parallel, each read as a whole row (level 0 decoded once per row), written
+        // in place.
         let n = lw as usize * lh as usize;
-        let (mut normals, mut roughness) = (Vec::with_capacity(n), Vec::with_capacity(n));
-        for y in 0..lh {
-            for x in 0..lw {
-                let t = chain.texel_f64(k, x, y);
-                let (bx, by) = (t[4], t[5]);
-                // Level 0 is one normal: no variance (its f32 moments would leave rounding).
-                let var = if k == 0 {
-                    0.0
-                } else {
-                    ((t[6] - bx * bx).max(0.0) + (t[7] - by * by).max(0.0)) / 2.0
-                };
-                let base4 = match (&fourth, base) {
-                    (Some(f), _) => f[y as usize * lw as usize + x as usize],
-                    (None, BaseRoughness::Constant(r)) => (*r as f64).powi(4),
-                    (None, BaseRoughness::Map(_)) => unreachable!("a map's fourth powers are kept"),
-                };
-                roughness.push(perceptual_roughness(base4, var) as f32);
-                let len = (bx * bx + by * by + 1.0).sqrt();
-                normals.push([(bx / len) as f32, (by / len) as f32, (1.0 / len) as f32]);
-            }
-        }
+        let (mut normals, mut roughness) = (vec![[0.0f32; 3]; n], vec![0.0f32; n]);
+        normals
+            .par_chunks_mut(lw as usize)
+            .zip(roughness.par_chunks_mut(lw as usize))
+            .enumerate()
+            .for_each_init(Vec::new, |buf, (y, (normals, roughness))| {
+                let row = chain.row(k, y as u32, buf);
+                for x in 0..lw as usize {
+                    let t = match row {
+                        LevelRow::Normals(v) => moments_of::<f64>(v[x]),
+                        LevelRow::F32(v) => v[x].map(|c| c as f64),
+                        LevelRow::F64(v) => v[x],
+                    };
+                    let (bx, by) = (t[4], t[5]);
+                    // Level 0 is one normal: no variance (its f32 moments would leave rounding).
+                    let var = if k == 0 {
+                        0.0
+                    } else {
+                        ((t[6] - bx * bx).max(0.0) + (t[7] - by * by).max(0.0)) / 2.0
+                    };
+                    let base4 = match (&fourth, base) {
+                        (Some(f), _) => f[y * lw as usize + x],
+                        (None, BaseRoughness::Constant(r)) => (*r as f64).powi(4),
+                        (None, BaseRoughness::Map(_)) => {
+                            unreachable!("a map's fourth powers are kept")
+                        }
+                    };
+                    roughness[x] = perceptual_roughness(base4, var) as f32;
+                    let len = (bx * bx + by * by + 1.0).sqrt();
+                    normals[x] = [(bx / len) as f32, (by / len) as f32, (1.0 / len) as f32];
+                }
+            });
         out.push(Level {
             width: lw,
             height: lh,

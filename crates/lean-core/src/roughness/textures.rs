@@ -9,6 +9,8 @@
 //! texture, an ORM texture takes its place: the occlusion (R) and metallic (B) box-filtered
 //! like every other channel, G the roughness of the level, A 1.
 
+use rayon::prelude::*;
+
 use super::{Level, filter_levels};
 use crate::error::{Error, Result};
 use crate::input::RawImage;
@@ -86,27 +88,45 @@ pub fn textures(
     let mut max_error = 0.0f64;
     let (mut normal, mut roughness) = (Vec::new(), Vec::new());
     for (k, level) in levels.iter().enumerate() {
-        let mut nb = Vec::with_capacity(level.normals.len() * 4 * cb);
-        for n in &level.normals {
-            for c in [n[0], y_sign * n[1], n[2]] {
-                format.put_channel(0.5 * c + 0.5, &mut nb);
-            }
-            format.put_channel(1.0, &mut nb);
-        }
-        let mut rb = Vec::with_capacity(level.roughness.len() * channels * cb);
-        for (i, &r) in level.roughness.iter().enumerate() {
-            if let Some(o) = orm {
-                format.put_channel(o.occlusion[k][i] as f32, &mut rb);
-            }
-            let at = rb.len();
-            format.put_channel(r, &mut rb);
-            let stored = format.channel_value(&rb[at..]);
-            max_error = max_error.max((stored as f64 - r as f64).abs());
-            if let Some(o) = orm {
-                format.put_channel(o.metallic[k][i] as f32, &mut rb);
-                format.put_channel(1.0, &mut rb);
-            }
-        }
+        // Rows in parallel, written in place; each returns its largest error.
+        let w = level.width as usize;
+        let n = w * level.height as usize;
+        let (mut nb, mut rb) = (vec![0u8; n * 4 * cb], vec![0u8; n * channels * cb]);
+        let worst = nb
+            .par_chunks_mut(w * 4 * cb)
+            .zip(rb.par_chunks_mut(w * channels * cb))
+            .enumerate()
+            .map(|(y, (nrow, rrow))| {
+                let span = y * w..(y + 1) * w;
+                for (t, n) in nrow
+                    .chunks_exact_mut(4 * cb)
+                    .zip(&level.normals[span.clone()])
+                {
+                    for (c, v) in [n[0], y_sign * n[1], n[2]].into_iter().enumerate() {
+                        format.write_channel(0.5 * v + 0.5, &mut t[c * cb..]);
+                    }
+                    format.write_channel(1.0, &mut t[3 * cb..]);
+                }
+                let mut worst = 0.0f64;
+                for (t, i) in rrow.chunks_exact_mut(channels * cb).zip(span) {
+                    let r = level.roughness[i];
+                    let at = match orm {
+                        Some(o) => {
+                            format.write_channel(o.occlusion[k][i] as f32, t);
+                            format.write_channel(o.metallic[k][i] as f32, &mut t[2 * cb..]);
+                            format.write_channel(1.0, &mut t[3 * cb..]);
+                            cb
+                        }
+                        None => 0,
+                    };
+                    format.write_channel(r, &mut t[at..]);
+                    let stored = format.channel_value(&t[at..]);
+                    worst = worst.max((stored as f64 - r as f64).abs());
+                }
+                worst
+            })
+            .reduce(|| 0.0, f64::max);
+        max_error = max_error.max(worst);
         let dims = |bytes| PlainLevel {
             width: level.width,
             height: level.height,

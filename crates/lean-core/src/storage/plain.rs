@@ -58,13 +58,21 @@ impl StorageFormat {
     /// and float round to nearest (a value beyond half's range becomes infinite: callers
     /// store values in 0..1).
     pub fn put_channel(self, v: f32, out: &mut Vec<u8>) {
+        let at = out.len();
+        out.resize(at + self.channel_bytes(), 0);
+        self.write_channel(v, &mut out[at..]);
+    }
+
+    /// Write `v` as one channel into the first [`StorageFormat::channel_bytes`] of `out`,
+    /// rounded as [`StorageFormat::put_channel`] rounds it.
+    #[inline]
+    pub fn write_channel(self, v: f32, out: &mut [u8]) {
         match self {
-            StorageFormat::Rgba8Unorm => out.push((v.clamp(0.0, 1.0) * 255.0).round() as u8),
-            StorageFormat::Rgba16Unorm => {
-                out.extend_from_slice(&((v.clamp(0.0, 1.0) * 65535.0).round() as u16).to_le_bytes())
-            }
-            StorageFormat::Rgba16F => out.extend_from_slice(&f16::from_f32(v).to_le_bytes()),
-            StorageFormat::Rgba32F => out.extend_from_slice(&v.to_le_bytes()),
+            StorageFormat::Rgba8Unorm => out[0] = (v.clamp(0.0, 1.0) * 255.0).round() as u8,
+            StorageFormat::Rgba16Unorm => out[..2]
+                .copy_from_slice(&((v.clamp(0.0, 1.0) * 65535.0).round() as u16).to_le_bytes()),
+            StorageFormat::Rgba16F => out[..2].copy_from_slice(&f16::from_f32(v).to_le_bytes()),
+            StorageFormat::Rgba32F => out[..4].copy_from_slice(&v.to_le_bytes()),
         }
     }
 
