@@ -1,0 +1,44 @@
+#!/bin/bash
+# What each layout and container costs per megapixel: bakes INPUT with LEANBAKE in every
+# configuration, ROUNDS rounds with the configurations alternating (this VM's speed drifts
+# between phases, docs/BENCHMARKS.md), and prints each one's median wall time, ms per MPix
+# and output size.
+#
+#   scripts/layout-costs.sh LEANBAKE INPUT [ROUNDS] [WORKDIR]
+set -u
+bin=$(realpath "$1") input=$(realpath "$2") rounds=${3:-5}
+work=${4:-$(mktemp -d)}
+mkdir -p "$work" && cd "$work" || exit 2
+configs=(
+  "lean dds rgba16f|-o a.dds b.dds"
+  "lean ktx2 rgba16f|-o a.ktx2 b.ktx2"
+  "lean ktx2 rgba16f zstd 3|--zstd 3 -o a.ktx2 b.ktx2"
+  "lean ktx2 rgba16f zstd 9|--zstd 9 -o a.ktx2 b.ktx2"
+  "lean exr rgba16f|-o a.exr b.exr"
+  "roughness dds rgba16f|--layout roughness --base-roughness 0.4 -o a.dds b.dds"
+  "roughness dds rgba8|--layout roughness --base-roughness 0.4 --format rgba8 -o a.dds b.dds"
+  "roughness ktx2 rgba8 zstd 3|--layout roughness --base-roughness 0.4 --format rgba8 --zstd 3 -o a.ktx2 b.ktx2"
+)
+mpix=$(python3 -c "
+import struct,sys
+d=open(sys.argv[1],'rb').read(24)
+w,h=struct.unpack('>II',d[16:24]); print(w*h/1e6)" "$input")
+declare -A times sizes
+for ((r = 0; r < rounds; r++)); do
+  for c in "${configs[@]}"; do
+    name=${c%%|*} args=${c#*|}
+    rm -f a.* b.*
+    t0=$(date +%s%N)
+    # shellcheck disable=SC2086
+    "$bin" -q "$input" --assume-linear $args || exit 1
+    t1=$(date +%s%N)
+    times[$name]+="$(((t1 - t0) / 1000000)) "
+    sizes[$name]=$(($(stat -c %s a.* | paste -sd+ | bc) + $(stat -c %s b.* | paste -sd+ | bc)))
+  done
+done
+printf '%-32s %10s %10s %12s\n' configuration "median ms" "ms/MPix" "MB written"
+for c in "${configs[@]}"; do
+  name=${c%%|*}
+  med=$(echo "${times[$name]}" | tr ' ' '\n' | grep . | sort -n | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}')
+  printf '%-32s %10s %10.1f %12.1f\n' "$name" "$med" "$(echo "$med / $mpix" | bc -l)" "$(echo "${sizes[$name]} / 1000000" | bc -l)"
+done
