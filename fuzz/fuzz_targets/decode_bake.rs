@@ -3,14 +3,17 @@
 //! whatever decodes must pack to finite values, a streamed PNG must give the counts of the
 //! whole-image path, and level 0 packed during the pass (as the bake writes it) must hold the
 //! bytes of the chain's packer. `cargo fuzz run decode_bake` (nightly, or RUSTC_BOOTSTRAP=1).
+//! Compile-checked by `cargo check --manifest-path fuzz/Cargo.toml` (the fuzz crate is not in
+//! the workspace, so nothing else builds it).
 #![no_main]
 
 use std::path::Path;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use lean_core::mip::{EdgeMode, LeanChain, LevelOneRows, LevelZeroRows, PassSink, Precision};
+use lean_core::mip::{EdgeMode, Precision};
 use lean_core::normal::DecodeOptions;
+use lean_core::pass::{self, Decoded, LevelOneRows, LevelZeroRows, PassSink, Streamed};
 use lean_core::storage::{EarlyPacker, PackOptions, PackScratch, StorageFormat};
 use lean_core::validate::{self, CheckOptions};
 use libfuzzer_sys::fuzz_target;
@@ -78,15 +81,15 @@ fuzz_target!(|data: &[u8]| {
         None => return,
     };
     let path = Path::new(name);
+    // Keep iterations fast; size limits are the decoders' business.
+    if lean_core::input::dimensions(bytes, path).is_ok_and(|d| d.width as u64 * d.height as u64 > 1 << 20) {
+        return;
+    }
     let decode = DecodeOptions::default();
     let (streamed_early, whole_early) = (Early::new(), Early::new());
-    let (_, raw, first) = lean_core::input::decode_streaming(bytes, path, |_| (), |header, rows| {
-        // Keep iterations fast; size limits are the decoders' business.
-        (header.texels() <= 1 << 20).then(|| {
-            LeanChain::decode_rows(header, &decode, Precision::F32, Some(&streamed_early), rows)
-        })
-    });
-    let Ok(raw) = raw else { return };
+    let (_, streamed) =
+        pass::decode_streaming(bytes, path, |_| (), &decode, Precision::F32, Some(&streamed_early));
+    let Ok(Streamed { image: raw, outcome }) = streamed else { return };
     if raw.texels() > 1 << 20 {
         return;
     }
@@ -94,32 +97,27 @@ fuzz_target!(|data: &[u8]| {
     let _ = validate::check_raw(&raw, &opts);
     let whole = lean_core::input::decode(bytes, path)
         .ok()
-        .and_then(|w| LeanChain::decode(w, &decode, EdgeMode::Wrap, Precision::F32).ok());
-    let ((chain, stats), early) = match first {
-        Some(Some(Ok(Some(first)))) => (first.into_chain(raw.clone(), EdgeMode::Wrap), streamed_early),
-        _ => match LeanChain::decode_with(
-            raw.clone(),
-            &decode,
-            EdgeMode::Wrap,
-            Precision::F32,
-            Some(&whole_early),
-        ) {
-            Ok(c) => (c, whole_early),
+        .and_then(|w| pass::decode(w, &decode, EdgeMode::Wrap, Precision::F32, None).ok());
+    let (Decoded { chain, stats, sums }, early) = match outcome {
+        Some(outcome) => (outcome.into_chain(raw.clone(), EdgeMode::Wrap), streamed_early),
+        None => match pass::decode(raw.clone(), &decode, EdgeMode::Wrap, Precision::F32, Some(&whole_early)) {
+            Ok(d) => (d, whole_early),
             Err(_) => return,
         },
     };
-    if let Some((_, whole_stats)) = &whole {
-        assert_eq!(&stats, whole_stats, "streamed and whole-image decodes disagree");
+    if let Some(w) = &whole {
+        assert_eq!(&stats, &w.stats, "streamed and whole-image decodes disagree");
     }
     assert!(chain.normals().data().iter().all(|n| n.is_finite() && n.z > 0.0));
     // The same map with every level kept: what the sink took must not change a thing.
-    let (kept, _) = LeanChain::decode(raw.clone(), &decode, EdgeMode::Wrap, Precision::F32).unwrap();
+    let kept = pass::decode(raw.clone(), &decode, EdgeMode::Wrap, Precision::F32, None).unwrap();
     assert_eq!(
-        validate::check_normals(&raw, &chain, &stats, &opts),
-        validate::check_normals(&raw, &kept, &stats, &opts),
+        validate::check_normals(&raw, &chain, &sums, &stats, &opts),
+        validate::check_normals(&raw, &kept.chain, &kept.sums, &kept.stats, &opts),
         "findings differ where level 1 went to the sink"
     );
-    let handed = chain.level_count() > 1 && !chain.level_stored(1);
+    let kept = kept.chain;
+    let handed = chain.level_count() > 1 && chain.first_stored() == 2;
     let refused = early.refused.load(Ordering::Relaxed);
     match StorageFormat::Rgba16F.pack_chain(&kept, &PackOptions::default()) {
         Ok(p) => {
