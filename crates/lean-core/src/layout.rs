@@ -18,8 +18,8 @@ impl Layout {
     pub const ALL: [Layout; 2] = [Layout::Lean, Layout::Roughness];
 
     /// What each output of the layout holds, in the order the outputs are given: every
-    /// combination a bake can write, the usual one first (the roughness layout's second
-    /// texture is an occlusion-roughness-metallic texture where the base came from one).
+    /// combination a bake can write, the usual one first (the roughness layout's second set
+    /// has an occlusion-roughness-metallic texture, written where the base came from one).
     pub fn role_sets(self) -> &'static [&'static [&'static str]] {
         match self {
             Layout::Lean => &[&["lean1", "lean2"]],

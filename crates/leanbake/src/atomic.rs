@@ -146,6 +146,35 @@ impl Staged {
         result.map_err(|e| e.with_path(a))
     }
 
+    /// Stage two files at once, one thread each (for writers whose cost is the copy into
+    /// the page cache): `fill_a` writes `a`, `fill_b` writes `b`. If either fails, neither is
+    /// kept (a set dropped uncommitted removes its temporaries).
+    pub fn stage_parallel(
+        &mut self,
+        (a, fill_a): (
+            &Path,
+            impl FnOnce(&mut BufWriter<File>) -> Result<()> + Send,
+        ),
+        (b, fill_b): (
+            &Path,
+            impl FnOnce(&mut BufWriter<File>) -> Result<()> + Send,
+        ),
+    ) -> Result<()> {
+        fn one(
+            dest: &Path,
+            fill: impl FnOnce(&mut BufWriter<File>) -> Result<()>,
+        ) -> Result<Staged> {
+            let mut s = Staged::new();
+            s.stage(dest, fill)?;
+            Ok(s)
+        }
+        let (first, second) = rayon::join(|| one(a, fill_a), || one(b, fill_b));
+        let (first, second) = (first?, second?);
+        self.absorb(first);
+        self.absorb(second);
+        Ok(())
+    }
+
     fn create(&mut self, dest: &Path) -> Result<BufWriter<File>> {
         Ok(BufWriter::with_capacity(
             WRITE_BUFFER,

@@ -190,13 +190,15 @@ impl BakeOptions {
         }
     }
 
-    /// The roles of the bake's two textures (`lean1` and `lean2`; `normal` and `roughness`
-    /// or `orm`).
+    /// The roles of the bake's two textures (`lean1` and `lean2`; `normal` and `roughness`,
+    /// or `normal` and `orm` where the base is an ORM texture: [`Layout::role_sets`]).
     pub fn roles(&self) -> [&'static str; 2] {
-        match (&self.roughness, self.layout) {
-            (Some(base), Layout::Roughness) => base.roles(),
-            _ => ["lean1", "lean2"],
-        }
+        let sets = self.layout.role_sets();
+        let set = match (self.layout, &self.roughness) {
+            (Layout::Roughness, Some(RoughnessBase::Orm(_))) => sets[1],
+            _ => sets[0],
+        };
+        set.try_into().expect("every layout has two textures")
     }
 
     /// The options that decide the output bytes, as a canonical text (part of the bake id:
@@ -274,14 +276,6 @@ impl RoughnessBase {
             RoughnessBase::Constant(_) => Param::BaseRoughness,
             RoughnessBase::Map(_) => Param::RoughnessMap,
             RoughnessBase::Orm(_) => Param::OrmMap,
-        }
-    }
-
-    /// The roles of the bake's two textures.
-    pub fn roles(&self) -> [&'static str; 2] {
-        match self {
-            RoughnessBase::Orm(_) => ["normal", "orm"],
-            _ => ["normal", "roughness"],
         }
     }
 }
@@ -731,10 +725,39 @@ pub(crate) struct Started<'a> {
     pub start: Instant,
 }
 
-/// The digest of `dest`'s staged temporary as written, read back from the page cache.
-pub(crate) fn staged_digest(staged: &Staged, dest: &Path) -> Result<FileDigest, Error> {
-    let tmp = staged.temporary(dest).expect("staged before its digest");
-    FileDigest::of_file(tmp).map_err(|e| Error::Io(e).with_path(dest))
+impl Started<'_> {
+    /// With `--skip-unchanged`, the report of a bake skipped because outputs with this
+    /// bake's id are there and verify (`roughness_sha256`: the base map's hash, part of the
+    /// id where the base is a file).
+    pub fn skipped(&self, roughness_sha256: Option<&str>) -> Option<BakeReport> {
+        if !self.opts.skip_unchanged {
+            return None;
+        }
+        let id = self
+            .opts
+            .bake_id(&input_hash(&self.bytes), roughness_sha256);
+        let side = up_to_date(self.out, &id)?;
+        Some(BakeReport::skipped(
+            self.input,
+            self.out,
+            &side,
+            ms(self.start),
+        ))
+    }
+}
+
+/// The digests of both textures' staged temporaries as written, read back from the page
+/// cache, one thread each.
+pub(crate) fn staged_digests(
+    staged: &Staged,
+    out: &Outputs,
+) -> Result<(FileDigest, FileDigest), Error> {
+    let digest = |dest: &Path| {
+        let tmp = staged.temporary(dest).expect("staged before its digest");
+        FileDigest::of_file(tmp).map_err(|e| Error::Io(e).with_path(dest))
+    };
+    let (d1, d2) = rayon::join(|| digest(&out.lean1), || digest(&out.lean2));
+    Ok((d1?, d2?))
 }
 
 /// Stage a sidecar (pretty JSON and a newline) at `path`.
@@ -761,6 +784,9 @@ pub(crate) fn file_name(p: &Path) -> String {
 
 /// The lean layout's bake: the thesis pair.
 fn bake_pair(job: Started<'_>) -> std::result::Result<BakeReport, BakeFailure> {
+    if let Some(report) = job.skipped(None) {
+        return Ok(report);
+    }
     let Started {
         input,
         out,
@@ -771,12 +797,6 @@ fn bake_pair(job: Started<'_>) -> std::result::Result<BakeReport, BakeFailure> {
         start,
         ..
     } = job;
-    if opts.skip_unchanged {
-        let id = opts.bake_id(&input_hash(&bytes), None);
-        if let Some(report) = skipped_report(input, out, &id, start) {
-            return Ok(report);
-        }
-    }
 
     let base_variance = opts.base_power.map(|s| 1.0 / s);
     let pack = PackOptions {
@@ -798,10 +818,7 @@ fn bake_pair(job: Started<'_>) -> std::result::Result<BakeReport, BakeFailure> {
     let stats = plan.write(&packer, &stamps, &mut staged, &mut timings)?;
 
     let t = Instant::now();
-    let (d1, d2) = rayon::join(
-        || staged_digest(&staged, &out.lean1),
-        || staged_digest(&staged, &out.lean2),
-    );
+    let (d1, d2) = staged_digests(&staged, out)?;
     let (width, height) = chain.level_dims(0);
     let levels = chain.level_count() as u32;
     let counts = Counts::new(&prepared.stats, stats.psd_fixes);
@@ -829,8 +846,8 @@ fn bake_pair(job: Started<'_>) -> std::result::Result<BakeReport, BakeFailure> {
         max_covariance_error: stats.max_cov_error,
         integrity: Some(Integrity {
             bake_id: id.to_hex(),
-            lean1: d1?,
-            lean2: d2?,
+            lean1: d1,
+            lean2: d2,
         }),
     };
     stage_sidecar(&mut staged, &out.sidecar(), &sidecar)?;
@@ -854,18 +871,6 @@ fn bake_pair(job: Started<'_>) -> std::result::Result<BakeReport, BakeFailure> {
             opts.format,
         )
     })
-}
-
-/// The report of a bake skipped because outputs with id `id` are there and verify
-/// (`--skip-unchanged`), if they are.
-pub(crate) fn skipped_report(
-    input: &Path,
-    out: &Outputs,
-    id: &BakeId,
-    start: Instant,
-) -> Option<BakeReport> {
-    let side = up_to_date(out, id)?;
-    Some(BakeReport::skipped(input, out, &side, ms(start)))
 }
 
 /// The sidecar of outputs that a bake with id `id` would write again byte for byte: they

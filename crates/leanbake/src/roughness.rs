@@ -16,27 +16,26 @@ use lean_format::sidecar::{Counts, InputInfo, LayoutSidecar, TextureRecord};
 use crate::atomic::Staged;
 use crate::bake::{
     BakeFailure, BakeReport, RoughnessBase, Started, file_name, generator, input_hash, ms,
-    prepare_bytes, skipped_report, stage_sidecar, staged_digest,
+    prepare_bytes, stage_sidecar, staged_digests,
 };
 
-/// The base roughness the options name, with the record of the file it came from and an
-/// ORM texture's other channels: the file read, hashed, checked to be the normal map's size
-/// (from the headers, before decoding it) and decoded.
-fn base_roughness(job: &Started<'_>) -> Result<Base, Error> {
+/// The file the base roughness comes from, read and hashed (its hash is part of the bake id)
+/// and checked to be the normal map's size from the headers; decoded by [`decode_base`] only
+/// where the bake is not skipped.
+struct BaseFile<'a> {
+    path: &'a Path,
+    bytes: Vec<u8>,
+    info: InputInfo,
+}
+
+fn read_base<'a>(job: &Started<'a>) -> Result<Option<BaseFile<'a>>, Error> {
     let base = job
         .opts
         .roughness
         .as_ref()
         .expect("checked: the layout has a base");
-    let path = match base {
-        RoughnessBase::Constant(r) => {
-            return Ok(Base {
-                roughness: BaseRoughness::Constant(*r),
-                file: None,
-                orm: None,
-            });
-        }
-        RoughnessBase::Map(p) | RoughnessBase::Orm(p) => p,
+    let Some(path) = base.file() else {
+        return Ok(None);
     };
     let bytes = input::read_input(path)?;
     let dims = input::dimensions(&bytes, path).map_err(|e| e.with_path(path))?;
@@ -53,37 +52,42 @@ fn base_roughness(job: &Started<'_>) -> Result<Base, Error> {
         )
         .with_path(path));
     }
-    let (sha256, image) = rayon::join(|| input_hash(&bytes), || input::decode(&bytes, path));
-    let image = image.map_err(|e| e.with_path(path))?;
+    let info = InputInfo {
+        file: file_name(path),
+        sha256: input_hash(&bytes),
+    };
+    Ok(Some(BaseFile { path, bytes, info }))
+}
+
+/// The base roughness the options name, and an ORM texture's other channels.
+fn decode_base(
+    base: &RoughnessBase,
+    file: Option<&BaseFile<'_>>,
+) -> Result<(BaseRoughness, Option<OrmLevels>), Error> {
+    let f = match (base, file) {
+        (RoughnessBase::Constant(r), _) => return Ok((BaseRoughness::Constant(*r), None)),
+        (_, Some(f)) => f,
+        (_, None) => unreachable!("read_base reads a map's file"),
+    };
+    let image = input::decode(&f.bytes, f.path).map_err(|e| e.with_path(f.path))?;
     let orm = match base {
         RoughnessBase::Orm(_) => {
-            Some(OrmLevels::from_image(&image).map_err(|e| e.with_path(path))?)
+            Some(OrmLevels::from_image(&image).map_err(|e| e.with_path(f.path))?)
         }
         _ => None,
     };
-    let map = RoughnessMap::from_image(&image).map_err(|e| e.with_path(path))?;
-    Ok(Base {
-        roughness: BaseRoughness::Map(map),
-        file: Some(InputInfo {
-            file: file_name(path),
-            sha256,
-        }),
-        orm,
-    })
-}
-
-/// What [`base_roughness`] found.
-struct Base {
-    roughness: BaseRoughness,
-    /// The file it came from.
-    file: Option<InputInfo>,
-    /// An ORM texture's occlusion and metallic, every level.
-    orm: Option<OrmLevels>,
+    let map = RoughnessMap::from_image(&image).map_err(|e| e.with_path(f.path))?;
+    Ok((BaseRoughness::Map(map), orm))
 }
 
 /// Bake `job` in the roughness layout.
 pub(crate) fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
-    let base = base_roughness(&job)?;
+    let file = read_base(&job)?;
+    if let Some(report) = job.skipped(file.as_ref().map(|f| f.info.sha256.as_str())) {
+        return Ok(report);
+    }
+    let base_option = job.opts.roughness.as_ref().expect("checked: a base");
+    let (base, orm) = decode_base(base_option, file.as_ref())?;
     let Started {
         input,
         out,
@@ -94,26 +98,22 @@ pub(crate) fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
         start,
         ..
     } = job;
-    let map_sha = base.file.as_ref().map(|m| m.sha256.as_str());
-    if opts.skip_unchanged {
-        let id = opts.bake_id(&input_hash(&bytes), map_sha);
-        if let Some(report) = skipped_report(input, out, &id, start) {
-            return Ok(report);
-        }
-    }
+    // The map's bytes go; its record stays for the sidecar.
+    let map_info = file.map(|f| f.info);
+    let map_sha = map_info.as_ref().map(|m| m.sha256.as_str());
     // Every level is exported, so nothing goes to a sink: the chain keeps level 1.
     let prepared = prepare_bytes(input, &bytes, opts, &mut timings, None)?;
     drop(bytes);
     let id = opts.bake_id(&prepared.bytes_hash, map_sha);
 
     let t = Instant::now();
-    let levels = roughness::export(&prepared.chain, &base.roughness).map_err(|e| {
+    let levels = roughness::export(&prepared.chain, &base).map_err(|e| {
         match opts.roughness.as_ref().and_then(|b| b.file()) {
             Some(map) => e.with_path(map),
             None => e.with_path(input),
         }
     })?;
-    let textures = roughness::textures(&levels, opts.format, opts.decode.y, base.orm.as_ref());
+    let textures = roughness::textures(&levels, opts.format, opts.decode.y, orm.as_ref());
     drop(levels);
     timings.pack_ms += ms(t);
 
@@ -121,29 +121,16 @@ pub(crate) fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
     let (normal, rough) = (&textures.normal, &textures.roughness);
     let [first_role, second_role] = opts.roles();
     let stamps = opts.stamps(&id, 1.0);
-    let (first, second) = rayon::join(
-        || {
-            let mut s = Staged::new();
-            s.stage(&out.lean1, |w| {
-                c1.write_plain(normal, first_role, &stamps[0], w)
-            })
-            .map(|_| s)
-        },
-        || {
-            let mut s = Staged::new();
-            s.stage(&out.lean2, |w| {
-                c2.write_plain(rough, second_role, &stamps[1], w)
-            })
-            .map(|_| s)
-        },
-    );
     let mut staged = Staged::new();
-    staged.absorb(first?);
-    staged.absorb(second?);
-    let (d1, d2) = rayon::join(
-        || staged_digest(&staged, &out.lean1),
-        || staged_digest(&staged, &out.lean2),
-    );
+    staged.stage_parallel(
+        (&out.lean1, |w| {
+            c1.write_plain(normal, first_role, &stamps[0], w)
+        }),
+        (&out.lean2, |w| {
+            c2.write_plain(rough, second_role, &stamps[1], w)
+        }),
+    )?;
+    let (d1, d2) = staged_digests(&staged, out)?;
     let top = &normal.levels[0];
     let (width, height, count) = (top.width, top.height, normal.levels.len() as u32);
     let counts = Counts::new(&prepared.stats, 0);
@@ -169,11 +156,11 @@ pub(crate) fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
             Some(RoughnessBase::Constant(r)) => Some(r),
             _ => None,
         },
-        roughness_input: base.file,
+        roughness_input: map_info,
         max_roughness_error: Some(textures.max_error),
         textures: vec![
-            record(first_role, &out.lean1, normal.type_name(), d1?),
-            record(second_role, &out.lean2, rough.type_name(), d2?),
+            record(first_role, &out.lean1, normal.type_name(), d1),
+            record(second_role, &out.lean2, rough.type_name(), d2),
         ],
         input: InputInfo {
             file: file_name(input),

@@ -139,25 +139,14 @@ impl<'a> Plan<'a> {
                 timings.pack_ms += ms(t);
                 let t = Instant::now();
                 let (c1, c2) = self.containers;
-                // The copy into the page cache is the cost: one thread a texture.
-                let (first, second) = rayon::join(
-                    || {
-                        let mut s = Staged::new();
-                        s.stage(&out.lean1, |w| {
-                            c1.write_stamped(&packed, Texture::Lean1, &stamps[0], w)
-                        })
-                        .map(|_| s)
-                    },
-                    || {
-                        let mut s = Staged::new();
-                        s.stage(&out.lean2, |w| {
-                            c2.write_stamped(&packed, Texture::Lean2, &stamps[1], w)
-                        })
-                        .map(|_| s)
-                    },
-                );
-                staged.absorb(first?);
-                staged.absorb(second?);
+                staged.stage_parallel(
+                    (&out.lean1, |w| {
+                        c1.write_stamped(&packed, Texture::Lean1, &stamps[0], w)
+                    }),
+                    (&out.lean2, |w| {
+                        c2.write_stamped(&packed, Texture::Lean2, &stamps[1], w)
+                    }),
+                )?;
                 timings.write_ms += ms(t);
                 return Ok(packed.stats());
             }
