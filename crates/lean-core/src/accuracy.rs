@@ -127,6 +127,10 @@ pub struct LevelReport {
 /// The stored LEAN chains for every format, decoded.
 pub struct StoredFormats {
     pub formats: Vec<(StorageFormat, PackedChain)>,
+    /// The roughness layout's textures in every format and the base power they were made
+    /// for, where the caller made them already ([`roughness_textures`]); [`analyze`] makes
+    /// them otherwise.
+    pub roughness: Option<(f64, Vec<(StorageFormat, RoughnessTextures)>)>,
 }
 
 impl StoredFormats {
@@ -136,7 +140,10 @@ impl StoredFormats {
             .into_iter()
             .map(|f| f.pack_chain(chain, &PackOptions::default()).map(|p| (f, p)))
             .collect::<Result<_>>()?;
-        Ok(Self { formats })
+        Ok(Self {
+            formats,
+            roughness: None,
+        })
     }
 }
 
@@ -149,7 +156,14 @@ pub fn analyze(
     samples: usize,
 ) -> Vec<LevelReport> {
     let v = 1.0 / base_power;
-    let roughness = roughness_textures(chain, base_power);
+    let made;
+    let roughness = match &stored.roughness {
+        Some((s, textures)) if *s == base_power => textures,
+        _ => {
+            made = roughness_textures(chain, base_power);
+            &made
+        }
+    };
     (0..chain.level_count())
         .map(|k| {
             let (w, h) = chain.level_dims(k);
@@ -163,7 +177,7 @@ pub fn analyze(
                 .par_iter()
                 .map(|&i| {
                     let (x, y) = ((i % w as usize) as u32, (i / w as usize) as u32);
-                    texel_errors(chain, stored, &roughness, k, x, y, v)
+                    texel_errors(chain, stored, roughness, k, x, y, v)
                 })
                 .collect();
             let methods = Method::ALL
@@ -219,14 +233,19 @@ fn footprint(chain: &LeanChain, k: usize, x: u32, y: u32) -> Vec<(DVec2, f64)> {
     out
 }
 
+/// The base roughness of a base variance `1 / s`: `(2 / s)^(1/4)` (Beckmann's
+/// `alpha^2 = 2 sigma^2`, `r = alpha^(1/2)`), at most 1.
+pub fn base_roughness(base_power: f64) -> BaseRoughness {
+    BaseRoughness::Constant(((2.0 / base_power).powf(0.25).min(1.0)) as f32)
+}
+
 /// The roughness layout's textures in every stored format, for a base variance `1 / s`
-/// (base roughness `(2 / s)^(1/4)`, at most 1).
+/// ([`base_roughness`]).
 pub fn roughness_textures(
     chain: &LeanChain,
     base_power: f64,
 ) -> Vec<(StorageFormat, RoughnessTextures)> {
-    let base = ((2.0 / base_power).powf(0.25).min(1.0)) as f32;
-    let levels = roughness::export(chain, &BaseRoughness::Constant(base))
+    let levels = roughness::export(chain, &base_roughness(base_power))
         .expect("a chain with every level and a base in 0..=1");
     STORED
         .into_iter()

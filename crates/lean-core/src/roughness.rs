@@ -134,24 +134,19 @@ pub fn export(chain: &LeanChain, base: &BaseRoughness) -> Result<Vec<Level>> {
             "the chain does not hold MIP level 1 (it went to the pass's sink)".into(),
         ));
     }
-    let mut fourth = match base {
+    // The base roughness's fourth power at every level, filtered like the moments.
+    let fourth = match base {
         BaseRoughness::Constant(_) => None,
-        BaseRoughness::Map(m) => Some(
-            m.values
-                .iter()
-                .map(|&r| (r as f64).powi(4))
-                .collect::<Vec<_>>(),
-        ),
+        BaseRoughness::Map(m) => Some(filter_levels(
+            m.values.iter().map(|&r| (r as f64).powi(4)).collect(),
+            w,
+            h,
+        )),
     };
     let mut out = Vec::with_capacity(chain.level_count());
     for k in 0..chain.level_count() {
         let (lw, lh) = chain.level_dims(k);
-        if k > 0 {
-            fourth = fourth.map(|f| {
-                let (sw, sh) = (level_size(w, k as u32 - 1), level_size(h, k as u32 - 1));
-                box_filter(&f, sw, sh, lw, lh)
-            });
-        }
+        let fourth = fourth.as_ref().map(|f| &f[k]);
         // Rows in parallel, each read as a whole row (level 0 decoded once per row), written
         // in place.
         let n = lw as usize * lh as usize;
@@ -175,7 +170,7 @@ pub fn export(chain: &LeanChain, base: &BaseRoughness) -> Result<Vec<Level>> {
                     } else {
                         ((t[6] - bx * bx).max(0.0) + (t[7] - by * by).max(0.0)) / 2.0
                     };
-                    let base4 = match (&fourth, base) {
+                    let base4 = match (fourth, base) {
                         (Some(f), _) => f[y * lw as usize + x],
                         (None, BaseRoughness::Constant(r)) => (*r as f64).powi(4),
                         (None, BaseRoughness::Map(_)) => {

@@ -23,7 +23,7 @@ mod plain;
 mod rgba16f;
 
 pub use early::{EarlyPacker, PackScratch};
-pub use plain::{PlainLevel, PlainTexture, texel_type_name};
+pub use plain::{PlainLevel, PlainTexture, texel_type_name, texel_types};
 
 use crate::error::{Error, Param, Result};
 use crate::mip::{LeanChain, LevelRow, Precision};

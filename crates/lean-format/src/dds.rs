@@ -35,10 +35,7 @@ pub fn dxgi_format_of(format: StorageFormat, channels: u8) -> DxgiFormat {
 
 /// The texel type of a DXGI format this crate writes: `(format, channels)`.
 fn texel_type(dxgi: DxgiFormat) -> Option<(StorageFormat, u8)> {
-    StorageFormat::ALL
-        .into_iter()
-        .flat_map(|f| [(f, 4), (f, 1)])
-        .find(|&(f, c)| dxgi_format_of(f, c) == dxgi)
+    lean_core::storage::texel_types().find(|&(f, c)| dxgi_format_of(f, c) == dxgi)
 }
 
 /// Where the bake id lives: `DDS_HEADER.dwReserved1[0..6]` (after the 4-byte magic and the

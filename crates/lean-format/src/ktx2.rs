@@ -48,10 +48,7 @@ pub fn vk_format(format: StorageFormat, channels: u8) -> u32 {
 
 /// The texel type of a Vulkan format this crate writes.
 fn texel_type(vk: u32) -> Option<(StorageFormat, u8)> {
-    StorageFormat::ALL
-        .into_iter()
-        .flat_map(|f| [(f, 4), (f, 1)])
-        .find(|&(f, c)| vk_format(f, c) == vk)
+    lean_core::storage::texel_types().find(|&(f, c)| vk_format(f, c) == vk)
 }
 
 /// How a KTX2 file is written beyond its texels.

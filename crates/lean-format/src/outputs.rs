@@ -10,8 +10,7 @@ use lean_core::layout::Layout;
 use lean_core::{Error, Result};
 use serde::Serialize;
 
-use crate::digest::FileDigest;
-use crate::pair::{self, check_digest, check_id};
+use crate::pair::{self, check_file};
 use crate::sidecar::{self, AnySidecar, LayoutSidecar};
 
 /// What [`verify`] found consistent.
@@ -46,9 +45,7 @@ pub fn verify(first: &Path) -> Result<Verified> {
         AnySidecar::Layout(side) => {
             let textures = layout_textures(first, &side, &side_path)?;
             for (path, record) in textures.iter().zip(&side.textures) {
-                check_id(path, crate::read_bake_id(path)?, &side_path, &side.bake_id)?;
-                let found = FileDigest::of_file(path).map_err(|e| Error::Io(e).with_path(path))?;
-                check_digest(path, &found, &record.digest, &side_path)?;
+                check_file(path, &record.digest, &side_path, &side.bake_id)?;
             }
             Ok(Verified {
                 layout: side.layout,

@@ -135,6 +135,19 @@ pub(crate) fn check_digest(
     .with_path(path))
 }
 
+/// Check one texture against its sidecar without decoding it: its bake id (header only),
+/// then its digest (the whole file, read once).
+pub(crate) fn check_file(
+    path: &Path,
+    want: &FileDigest,
+    side_path: &Path,
+    bake_id: &str,
+) -> Result<()> {
+    check_id(path, crate::read_bake_id(path)?, side_path, bake_id)?;
+    let found = FileDigest::of_file(path).map_err(|e| Error::Io(e).with_path(path))?;
+    check_digest(path, &found, want, side_path)
+}
+
 /// Check a pair against its sidecar without decoding it: both textures' bake ids (headers
 /// only) and digests (the whole files, read once). `Err` names the file that does not
 /// belong: code `torn` (a file from another bake), `corrupt` (changed since), `unverifiable`
@@ -145,14 +158,7 @@ pub fn verify(lean1: &Path) -> Result<Verified> {
         (lean1, &integrity.lean1),
         (lean2.as_path(), &integrity.lean2),
     ] {
-        check_id(
-            path,
-            crate::read_bake_id(path)?,
-            &side_path,
-            &integrity.bake_id,
-        )?;
-        let found = FileDigest::of_file(path).map_err(|e| Error::Io(e).with_path(path))?;
-        check_digest(path, &found, want, &side_path)?;
+        check_file(path, want, &side_path, &integrity.bake_id)?;
     }
     Ok(Verified {
         lean1: lean1.to_path_buf(),

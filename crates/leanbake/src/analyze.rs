@@ -11,7 +11,6 @@ use lean_core::eval::Lobe;
 use lean_core::mip::{LeanChain, Precision};
 use lean_core::names::Named;
 use lean_core::normal::YConvention;
-use lean_core::roughness::BaseRoughness;
 use lean_core::storage::{PackOptions, StorageFormat};
 use serde::Serialize;
 
@@ -110,17 +109,15 @@ pub fn analyze(
     );
     // The roughness layout: the export once, then each format's two textures.
     let t = Instant::now();
-    let base = (2.0 / base_power).powf(0.25).min(1.0) as f32;
-    let exported = lean_core::roughness::export(&chain, &BaseRoughness::Constant(base))
+    let exported = lean_core::roughness::export(&chain, &accuracy::base_roughness(base_power))
         .map_err(|e| e.with_path(input))?;
     let export_ms = t.elapsed().as_secs_f64() * 1000.0;
+    let mut roughness = Vec::new();
     for f in accuracy::STORED {
         let t = Instant::now();
-        std::hint::black_box(lean_core::roughness::textures(
-            &exported,
+        roughness.push((
             f,
-            YConvention::YUp,
-            None,
+            lean_core::roughness::textures(&exported, f, YConvention::YUp, None),
         ));
         let encode_ms = t.elapsed().as_secs_f64() * 1000.0;
         timing.insert(
@@ -135,7 +132,11 @@ pub fn analyze(
         );
     }
     drop(exported);
-    let stored = StoredFormats { formats: packs };
+    // The analysis reads these textures rather than making them again.
+    let stored = StoredFormats {
+        formats: packs,
+        roughness: Some((base_power, roughness)),
+    };
     let levels = accuracy::analyze(&chain, &stored, base_power, samples);
 
     let recommendation = recommend(&levels, max_error);

@@ -37,6 +37,13 @@ impl PlainTexture {
     }
 }
 
+/// Every texel type a bake writes: each storage format with four channels, and with one.
+pub fn texel_types() -> impl Iterator<Item = (StorageFormat, u8)> {
+    StorageFormat::ALL
+        .into_iter()
+        .flat_map(|f| [(f, 4), (f, 1)])
+}
+
 /// [`PlainTexture::type_name`] of a format and channel count.
 pub fn texel_type_name(format: StorageFormat, channels: u8) -> &'static str {
     match (channels, format) {
