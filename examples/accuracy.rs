@@ -117,6 +117,7 @@ const COLORS: [RGBColor; Method::ALL.len()] = [
     RGBColor(200, 90, 140),
     RGBColor(150, 120, 40),
     RGBColor(20, 120, 110),
+    RGBColor(170, 170, 30),
 ];
 
 fn plot_levels(
@@ -172,12 +173,13 @@ fn plot_levels(
 struct SizeTable {
     /// Per method: per level bucket (1, 2, 3, 4, 5+), the per-map means.
     errors: std::collections::BTreeMap<String, [Vec<f64>; 5]>,
-    bytes: std::collections::BTreeMap<String, usize>,
+    bytes: std::collections::BTreeMap<String, f64>,
     maps: usize,
 }
 
 /// The bake outputs `leanbake` writes (and CLEAN, analysed only), smallest first.
-const SIZE_ROWS: [(&str, &str); 9] = [
+const SIZE_ROWS: [(&str, &str); 10] = [
+    ("roughness-bc", "roughness, bc (BC5 + BC4)"),
     ("roughness-unorm8", "roughness, rgba8 (+ r8)"),
     ("lean-unorm8", "lean, rgba8"),
     ("roughness-f16", "roughness, rgba16f (+ r16f)"),
@@ -217,7 +219,7 @@ impl SizeTable {
         }
         let _ = writeln!(
             doc,
-            "## Size against error\n\nMean error per MIP level over the {} real maps above (each map's level mean, averaged over the maps; levels 5 and coarser pooled), s = {BASE_POWER}, against the bytes per texel of each bake output (all its textures; the roughness layout's is the normal texture's four channels and the roughness texture's one). Level 0 is exact in every float format and left out.\n\n| bake output | bytes / texel | level 1 | level 2 | level 3 | level 4 | levels 5+ | levels 1+ |\n|---|---|---|---|---|---|---|---|",
+            "## Size against error\n\nMean error per MIP level over the {} real maps above (each map's level mean, averaged over the maps; levels 5 and coarser pooled), s = {BASE_POWER}, against the bytes per texel of each bake output (all its textures; the roughness layout's is the normal texture's four channels and the roughness texture's one, or a 16-byte BC5 and an 8-byte BC4 block per 16 texels). Level 0 is exact in every float format and left out.\n\n| bake output | bytes / texel | level 1 | level 2 | level 3 | level 4 | levels 5+ | levels 1+ |\n|---|---|---|---|---|---|---|---|",
             self.maps
         );
         let mut points = Vec::new();
@@ -235,7 +237,7 @@ impl SizeTable {
                 cells.join(" | "),
                 Self::mean(&all)
             );
-            points.push((m.to_string(), self.bytes[m] as f64, Self::mean(&all)));
+            points.push((m.to_string(), self.bytes[m], Self::mean(&all)));
         }
         doc.push('\n');
         if let Some(path) = plot {
@@ -588,7 +590,7 @@ fn main() {
                 let errs: Vec<f64> = r.levels[1..].iter().map(|l| l.methods[m].mean).collect();
                 speed_points.push((
                     m.to_string(),
-                    r.timing[m].bytes_per_texel as f64,
+                    r.timing[m].bytes_per_texel,
                     errs.iter().sum::<f64>() / errs.len() as f64,
                     r.timing[m].bake_ms_per_mpix,
                 ));

@@ -4,7 +4,7 @@
 # between phases, docs/BENCHMARKS.md), and prints each one's median wall time, ms per MPix
 # and output size.
 #
-#   scripts/layout-costs.sh LEANBAKE INPUT [ROUNDS] [WORKDIR]
+#   [ONLY=REGEX] scripts/layout-costs.sh LEANBAKE INPUT [ROUNDS] [WORKDIR]
 set -u
 bin=$(realpath "$1") input=$(realpath "$2") rounds=${3:-5}
 work=${4:-$(mktemp -d)}
@@ -18,7 +18,16 @@ configs=(
   "roughness dds rgba16f|--layout roughness --base-roughness 0.4 -o a.dds b.dds"
   "roughness dds rgba8|--layout roughness --base-roughness 0.4 --format rgba8 -o a.dds b.dds"
   "roughness ktx2 rgba8 zstd 3|--layout roughness --base-roughness 0.4 --format rgba8 --zstd 3 -o a.ktx2 b.ktx2"
+  "roughness dds bc|--layout roughness --base-roughness 0.4 --format bc -o a.dds b.dds"
+  "roughness ktx2 bc zstd 3|--layout roughness --base-roughness 0.4 --format bc --zstd 3 -o a.ktx2 b.ktx2"
 )
+# ONLY=regex keeps the configurations whose names match (the default bake always stays:
+# every ratio is against it).
+if [ -n "${ONLY:-}" ]; then
+  kept=("${configs[0]}")
+  for c in "${configs[@]:1}"; do [[ ${c%%|*} =~ $ONLY ]] && kept+=("$c"); done
+  configs=("${kept[@]}")
+fi
 mpix=$(python3 -c "
 import struct,sys
 d=open(sys.argv[1],'rb').read(24)

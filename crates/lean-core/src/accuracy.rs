@@ -34,7 +34,7 @@ use crate::eval::Lobe;
 use crate::mip::LeanChain;
 use crate::normal::YConvention;
 use crate::roughness::{self, BaseRoughness, RoughnessTextures};
-use crate::storage::{PackOptions, PackedChain, StorageFormat};
+use crate::storage::{PackOptions, PackedChain, StorageFormat, TextureFormat};
 
 /// Grid points per axis.
 pub const GRID: usize = 32;
@@ -60,7 +60,7 @@ pub enum Method {
     /// centred on the stored normal's slope, its per-axis variance `r^4 / 2` from the stored
     /// roughness (Beckmann's `alpha^2 = 2 sigma^2`), the base roughness `(2 v)^(1/4)` of the
     /// base variance `v`.
-    Roughness(StorageFormat),
+    Roughness(TextureFormat),
 }
 
 /// The storage formats the analysis packs, in report order.
@@ -71,9 +71,19 @@ pub const STORED: [StorageFormat; 4] = [
     StorageFormat::Rgba8Unorm,
 ];
 
+/// The roughness layout's formats the analysis encodes, in report order: the storage formats,
+/// then block compression.
+pub const ROUGHNESS_FORMATS: [TextureFormat; 5] = [
+    TextureFormat::Plain(STORED[0]),
+    TextureFormat::Plain(STORED[1]),
+    TextureFormat::Plain(STORED[2]),
+    TextureFormat::Plain(STORED[3]),
+    TextureFormat::Bc,
+];
+
 impl Method {
     /// Every method, in report order.
-    pub const ALL: [Method; 11] = [
+    pub const ALL: [Method; 12] = [
         Method::Naive,
         Method::Toksvig,
         Method::Lean(STORED[0]),
@@ -81,10 +91,11 @@ impl Method {
         Method::Lean(STORED[2]),
         Method::Lean(STORED[3]),
         Method::Clean,
-        Method::Roughness(STORED[0]),
-        Method::Roughness(STORED[1]),
-        Method::Roughness(STORED[2]),
-        Method::Roughness(STORED[3]),
+        Method::Roughness(ROUGHNESS_FORMATS[0]),
+        Method::Roughness(ROUGHNESS_FORMATS[1]),
+        Method::Roughness(ROUGHNESS_FORMATS[2]),
+        Method::Roughness(ROUGHNESS_FORMATS[3]),
+        Method::Roughness(ROUGHNESS_FORMATS[4]),
     ];
 
     /// The name in reports: the keys of [`LevelReport::methods`] and of `leanbake analyze`'s
@@ -98,10 +109,15 @@ impl Method {
             Method::Lean(StorageFormat::Rgba16Unorm) => "lean-unorm16",
             Method::Lean(StorageFormat::Rgba8Unorm) => "lean-unorm8",
             Method::Clean => "clean-f32",
-            Method::Roughness(StorageFormat::Rgba32F) => "roughness-f32",
-            Method::Roughness(StorageFormat::Rgba16F) => "roughness-f16",
-            Method::Roughness(StorageFormat::Rgba16Unorm) => "roughness-unorm16",
-            Method::Roughness(StorageFormat::Rgba8Unorm) => "roughness-unorm8",
+            Method::Roughness(TextureFormat::Plain(StorageFormat::Rgba32F)) => "roughness-f32",
+            Method::Roughness(TextureFormat::Plain(StorageFormat::Rgba16F)) => "roughness-f16",
+            Method::Roughness(TextureFormat::Plain(StorageFormat::Rgba16Unorm)) => {
+                "roughness-unorm16"
+            }
+            Method::Roughness(TextureFormat::Plain(StorageFormat::Rgba8Unorm)) => {
+                "roughness-unorm8"
+            }
+            Method::Roughness(TextureFormat::Bc) => "roughness-bc",
         }
     }
 }
@@ -130,7 +146,7 @@ pub struct StoredFormats {
     /// The roughness layout's textures in every format and the base power they were made
     /// for, where the caller made them already ([`roughness_textures`]); [`analyze`] makes
     /// them otherwise.
-    pub roughness: Option<(f64, Vec<(StorageFormat, RoughnessTextures)>)>,
+    pub roughness: Option<(f64, Vec<(TextureFormat, RoughnessTextures)>)>,
 }
 
 impl StoredFormats {
@@ -239,36 +255,59 @@ pub fn base_roughness(base_power: f64) -> BaseRoughness {
     BaseRoughness::Constant(((2.0 / base_power).powf(0.25).min(1.0)) as f32)
 }
 
-/// The roughness layout's textures in every stored format, for a base variance `1 / s`
-/// ([`base_roughness`]).
+/// The roughness layout's textures in every format of [`ROUGHNESS_FORMATS`], for a base
+/// variance `1 / s` ([`base_roughness`]).
 pub fn roughness_textures(
     chain: &LeanChain,
     base_power: f64,
-) -> Vec<(StorageFormat, RoughnessTextures)> {
+) -> Vec<(TextureFormat, RoughnessTextures)> {
     let levels = roughness::export(chain, &base_roughness(base_power))
         .expect("a chain with every level and a base in 0..=1");
-    STORED
+    ROUGHNESS_FORMATS
         .into_iter()
-        .map(|f| (f, roughness::textures(&levels, f, YConvention::YUp, None)))
+        .map(|f| {
+            let t = roughness::textures(&levels, f, YConvention::YUp, None)
+                .expect("every format holds a roughness texture");
+            (f, t)
+        })
         .collect()
 }
 
 /// The lobe a roughness-layout texel gives: centred on the stored normal's slope, isotropic
-/// with the per-axis variance `r^4 / 2` (the base's included).
-fn roughness_lobe(t: &RoughnessTextures, k: usize, i: usize) -> Lobe {
-    let f = t.normal.format;
-    let cb = f.channel_bytes();
-    let n = &t.normal.levels[k].bytes[i * 4 * cb..];
-    let c = |j: usize| 2.0 * f.channel_value(&n[j * cb..]) as f64 - 1.0;
-    let z = c(2).max(1e-6);
-    let r = f.channel_value(&t.roughness.levels[k].bytes[i * cb..]) as f64;
-    Lobe::from_covariance(DVec2::new(c(0) / z, c(1) / z), [0.0; 3], r.powi(4) / 2.0)
+/// with the per-axis variance `r^4 / 2` (the base's included). A BC5 normal's Z is rebuilt
+/// as engines rebuild it, `sqrt(1 - x^2 - y^2)`.
+fn roughness_lobe(t: &RoughnessTextures, k: usize, x: u32, y: u32) -> Lobe {
+    let (normal, r) = match (t.normal.block, t.roughness.block) {
+        (Some(nb), Some(rb)) => {
+            let (nl, rl) = (&t.normal.levels[k], &t.roughness.levels[k]);
+            let xy = nb.decode_texel(nl.width, &nl.bytes, x, y);
+            let (nx, ny) = (2.0 * xy[0] as f64 - 1.0, 2.0 * xy[1] as f64 - 1.0);
+            let nz = (1.0 - nx * nx - ny * ny).max(0.0).sqrt();
+            let r = rb.decode_texel(rl.width, &rl.bytes, x, y)[0] as f64;
+            ([nx, ny, nz], r)
+        }
+        _ => {
+            let f = t.normal.format;
+            let cb = f.channel_bytes();
+            let i = y as usize * t.normal.levels[k].width as usize + x as usize;
+            let n = &t.normal.levels[k].bytes[i * 4 * cb..];
+            let c = |j: usize| 2.0 * f.channel_value(&n[j * cb..]) as f64 - 1.0;
+            let r = f.channel_value(&t.roughness.levels[k].bytes[i * cb..]) as f64;
+            ([c(0), c(1), c(2)], r)
+        }
+    };
+    let z = normal[2].max(1e-6);
+    Lobe::from_covariance(
+        DVec2::new(normal[0] / z, normal[1] / z),
+        [0.0; 3],
+        r.powi(4) / 2.0,
+    )
 }
 
 fn texel_errors(
     chain: &LeanChain,
     stored: &StoredFormats,
-    roughness: &[(StorageFormat, RoughnessTextures)],
+    roughness: &[(TextureFormat, RoughnessTextures)],
     k: usize,
     x: u32,
     y: u32,
@@ -352,9 +391,8 @@ fn texel_errors(
     let clean = CleanTexel::from_channels(c.map(|v| v as f32 as f64));
     out[2 + STORED.len()] = err(&clean.lobe(v));
     // The roughness layout as each format stores it.
-    let i = y as usize * chain.level_dims(k).0 as usize + x as usize;
     for (slot, (_, t)) in roughness.iter().enumerate() {
-        out[3 + STORED.len() + slot] = err(&roughness_lobe(t, k, i));
+        out[3 + STORED.len() + slot] = err(&roughness_lobe(t, k, x, y));
     }
     out
 }

@@ -18,12 +18,17 @@ use crate::names::Named;
 use half::f16;
 use rayon::prelude::*;
 
+pub mod block;
 mod early;
 mod plain;
 mod rgba16f;
+mod texture_format;
 
 pub use early::{EarlyPacker, PackScratch};
-pub use plain::{PlainLevel, PlainTexture, texel_type_name, texel_types};
+pub use plain::{
+    MAX_TEXTURE_SIDE, PlainLevel, PlainTexture, level_bytes, texel_type_name, texel_types,
+};
+pub use texture_format::TextureFormat;
 
 use crate::error::{Error, Param, Result};
 use crate::mip::{LeanChain, LevelRow, Precision};

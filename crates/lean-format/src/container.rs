@@ -3,7 +3,8 @@
 use lean_core::names::Named;
 use std::path::Path;
 
-use lean_core::storage::{PackedChain, PlainTexture, StorageFormat};
+use lean_core::storage::block::BlockFormat;
+use lean_core::storage::{PackedChain, PlainTexture, StorageFormat, TextureFormat};
 use lean_core::{Error, Result};
 
 use crate::bake_id::BakeId;
@@ -31,11 +32,13 @@ impl Texture {
 }
 
 /// Any texture's levels as a writer takes them: the texel type (a storage format's channel
-/// type, one or four channels a texel) and each level's `(width, height, bytes)`.
+/// type, one or four channels a texel; or a block format, whose blocks decode to `channels`
+/// of 8-bit unorm `format`) and each level's `(width, height, bytes)`.
 #[derive(Debug, Clone)]
 pub struct TextureLevels<'a> {
     pub format: StorageFormat,
     pub channels: u8,
+    pub block: Option<BlockFormat>,
     pub levels: Vec<(u32, u32, &'a [u8])>,
 }
 
@@ -45,6 +48,7 @@ impl<'a> TextureLevels<'a> {
         Self {
             format: chain.format,
             channels: 4,
+            block: None,
             levels: (0..chain.levels.len())
                 .map(|k| {
                     let l = &chain.levels[k];
@@ -59,6 +63,7 @@ impl<'a> TextureLevels<'a> {
         Self {
             format: t.format,
             channels: t.channels,
+            block: t.block,
             levels: t
                 .levels
                 .iter()
@@ -110,10 +115,15 @@ impl Container {
     }
 
     /// Refuse format/container pairs that cannot hold the data exactly.
-    pub fn check_format(self, format: StorageFormat) -> Result<()> {
-        if self == Container::Exr && !format.is_float() {
+    pub fn check_format(self, format: impl Into<TextureFormat>) -> Result<()> {
+        let format = format.into();
+        if self == Container::Exr && !format.plain().is_some_and(StorageFormat::is_float) {
+            let what = match format {
+                TextureFormat::Bc => "block-compressed (use .dds or .ktx2)",
+                _ => "a unorm format (use .dds, or rgba16f/rgba32f)",
+            };
             return Err(Error::Parameter(format!(
-                "EXR stores half or float channels; format {} is a unorm format (use .dds, or rgba16f/rgba32f)",
+                "EXR stores half or float channels; format {} is {what}",
                 format.name()
             )));
         }
@@ -178,8 +188,11 @@ impl Container {
 #[derive(Debug, Clone, PartialEq)]
 pub struct LoadedTexture {
     pub format: StorageFormat,
-    /// Channels a texel: 4 (the LEAN pair, the normal texture) or 1 (the roughness texture).
+    /// Channels a texel: 4 (the LEAN pair, the normal texture) or 1 (the roughness texture);
+    /// for a block format those its blocks decode to.
     pub channels: u8,
+    /// The block format of a block-compressed texture (its levels hold 4x4 blocks).
+    pub block: Option<BlockFormat>,
     pub levels: Vec<(u32, u32, Vec<u8>)>,
     pub bake_id: Option<BakeId>,
 }

@@ -4,6 +4,7 @@ use std::io::Write;
 use std::path::Path;
 
 use ddsfile::{AlphaMode, D3D10ResourceDimension, Dds, DxgiFormat, NewDxgiParams};
+use lean_core::storage::block::BlockFormat;
 use lean_core::storage::{PackStats, PackedChain, Packer, StorageFormat};
 use lean_core::{Error, Result};
 
@@ -33,9 +34,33 @@ pub fn dxgi_format_of(format: StorageFormat, channels: u8) -> DxgiFormat {
     }
 }
 
-/// The texel type of a DXGI format this crate writes: `(format, channels)`.
-fn texel_type(dxgi: DxgiFormat) -> Option<(StorageFormat, u8)> {
-    lean_core::storage::texel_types().find(|&(f, c)| dxgi_format_of(f, c) == dxgi)
+/// The DXGI format of a block format.
+pub fn dxgi_block_format(block: BlockFormat) -> DxgiFormat {
+    match block {
+        BlockFormat::Bc4 => DxgiFormat::BC4_UNorm,
+        BlockFormat::Bc5 => DxgiFormat::BC5_UNorm,
+    }
+}
+
+/// The DXGI format of a texture's texel type.
+fn dxgi_of(data: &TextureLevels<'_>) -> DxgiFormat {
+    match data.block {
+        Some(b) => dxgi_block_format(b),
+        None => dxgi_format_of(data.format, data.channels),
+    }
+}
+
+/// The texel type of a DXGI format this crate writes: `(format, channels, block)`.
+fn texel_type(dxgi: DxgiFormat) -> Option<(StorageFormat, u8, Option<BlockFormat>)> {
+    let block = [BlockFormat::Bc4, BlockFormat::Bc5]
+        .into_iter()
+        .find(|&b| dxgi_block_format(b) == dxgi)
+        .map(|b| (StorageFormat::Rgba8Unorm, b.channels() as u8, Some(b)));
+    block.or_else(|| {
+        lean_core::storage::texel_types()
+            .find(|&(f, c)| dxgi_format_of(f, c) == dxgi)
+            .map(|(f, c)| (f, c, None))
+    })
 }
 
 /// Where the bake id lives: `DDS_HEADER.dwReserved1[0..6]` (after the 4-byte magic and the
@@ -102,8 +127,7 @@ pub fn write(chain: &PackedChain, texture: Texture, id: &BakeId, w: &mut impl Wr
 /// Write any texture: the header for its texel type, then its levels in order.
 pub fn write_levels(data: &TextureLevels<'_>, id: &BakeId, w: &mut impl Write) -> Result<()> {
     let (width, height, _) = data.levels[0];
-    let dxgi = dxgi_format_of(data.format, data.channels);
-    let (header, expected) = header(width, height, data.levels.len(), dxgi, id)?;
+    let (header, expected) = header(width, height, data.levels.len(), dxgi_of(data), id)?;
     w.write_all(&header)?;
     let mut written = 0;
     for &(_, _, bytes) in &data.levels {
@@ -216,15 +240,21 @@ pub fn read(bytes: &[u8]) -> Result<LoadedTexture> {
     let dxgi = dds
         .get_dxgi_format()
         .ok_or_else(|| Error::input("unsupported-format", "DDS has no DX10 header"))?;
-    let (format, channels) = texel_type(dxgi).ok_or_else(|| {
+    let (format, channels, block) = texel_type(dxgi).ok_or_else(|| {
         Error::input(
             "unsupported-format",
             format!("DDS format {dxgi:?} is not a texel type leanbake writes"),
         )
     })?;
     let (w, h) = (dds.get_width(), dds.get_height());
+    let side = 1..=lean_core::storage::MAX_TEXTURE_SIDE;
+    if !side.contains(&w) || !side.contains(&h) {
+        return Err(Error::input(
+            "corrupt",
+            format!("DDS header says {w}x{h}, not a texture size"),
+        ));
+    }
     let count = dds.get_num_mipmap_levels().max(1) as usize;
-    let bpt = format.channel_bytes() * channels as usize;
     let mut levels = Vec::with_capacity(count);
     let mut off = 0usize;
     for k in 0..count as u32 {
@@ -232,7 +262,7 @@ pub fn read(bytes: &[u8]) -> Result<LoadedTexture> {
             lean_core::mip::level_size(w, k),
             lean_core::mip::level_size(h, k),
         );
-        let len = lw as usize * lh as usize * bpt;
+        let len = lean_core::storage::level_bytes(format, channels, block, (lw, lh));
         let data = dds
             .data
             .get(off..off + len)
@@ -243,6 +273,7 @@ pub fn read(bytes: &[u8]) -> Result<LoadedTexture> {
     Ok(LoadedTexture {
         format,
         channels,
+        block,
         levels,
         bake_id: bake_id(bytes),
     })

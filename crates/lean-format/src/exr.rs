@@ -185,6 +185,7 @@ pub fn read(bytes: &[u8]) -> Result<LoadedTexture> {
     Ok(LoadedTexture {
         format,
         channels: names.len() as u8,
+        block: None,
         levels,
         bake_id: id_of(&image.layer_data.attributes),
     })

@@ -5,6 +5,7 @@
 //! the tests check every file with an independent parser (`ktx-parse`).
 
 use lean_core::storage::StorageFormat;
+use lean_core::storage::block::BlockFormat;
 use lean_core::{Error, Result};
 
 use crate::bake_id::BakeId;
@@ -46,9 +47,25 @@ pub fn vk_format(format: StorageFormat, channels: u8) -> u32 {
     }
 }
 
-/// The texel type of a Vulkan format this crate writes.
-fn texel_type(vk: u32) -> Option<(StorageFormat, u8)> {
-    lean_core::storage::texel_types().find(|&(f, c)| vk_format(f, c) == vk)
+/// The Vulkan format of a block format.
+pub fn vk_block_format(block: BlockFormat) -> u32 {
+    match block {
+        BlockFormat::Bc4 => 139, // VK_FORMAT_BC4_UNORM_BLOCK
+        BlockFormat::Bc5 => 141, // VK_FORMAT_BC5_UNORM_BLOCK
+    }
+}
+
+/// The texel type of a Vulkan format this crate writes: `(format, channels, block)`.
+fn texel_type(vk: u32) -> Option<(StorageFormat, u8, Option<BlockFormat>)> {
+    let block = [BlockFormat::Bc4, BlockFormat::Bc5]
+        .into_iter()
+        .find(|&b| vk_block_format(b) == vk)
+        .map(|b| (StorageFormat::Rgba8Unorm, b.channels() as u8, Some(b)));
+    block.or_else(|| {
+        lean_core::storage::texel_types()
+            .find(|&(f, c)| vk_format(f, c) == vk)
+            .map(|(f, c)| (f, c, None))
+    })
 }
 
 /// How a KTX2 file is written beyond its texels.
@@ -61,6 +78,40 @@ pub struct Ktx2Options {
     pub metadata: Vec<(String, String)>,
     /// `KTXwriter`: the program and version (empty: not written).
     pub writer: String,
+}
+
+/// The basic data format descriptor of a block format: colour model BC4 (131) or BC5 (132),
+/// BT.709, linear, 4x4 texel blocks, one sample of 64 bits per channel (BC5: red, then
+/// green at bit 64), lower 0 and upper `u32::MAX` as the Khronos Data Format specification
+/// gives them for unsigned BC formats. Unsized when supercompressed.
+fn block_format_descriptor(block: BlockFormat, supercompressed: bool) -> Vec<u8> {
+    let samples = block.channels() as u32;
+    let block_size = 24 + 16 * samples;
+    let mut d = Vec::with_capacity(4 + block_size as usize);
+    let word = |d: &mut Vec<u8>, v: u32| d.extend_from_slice(&v.to_le_bytes());
+    word(&mut d, 4 + block_size); // dfdTotalSize
+    word(&mut d, 0); // vendorId 0 (Khronos), descriptorType 0 (basic format)
+    word(&mut d, 2 | (block_size << 16)); // versionNumber 2 (1.3), descriptorBlockSize
+    let model = match block {
+        BlockFormat::Bc4 => 131,
+        BlockFormat::Bc5 => 132,
+    };
+    d.extend_from_slice(&[model, 1, 1, 0]); // colorModel, BT709, LINEAR, flags 0
+    d.extend_from_slice(&[3, 3, 0, 0]); // texelBlockDimension 4x4x1x1 (each minus 1)
+    let plane0 = if supercompressed {
+        0
+    } else {
+        block.block_bytes() as u8
+    };
+    d.extend_from_slice(&[plane0, 0, 0, 0, 0, 0, 0, 0]); // bytesPlane0..7
+    for c in 0..samples {
+        // Channel ids: red (BC4's data) 0, green 1.
+        word(&mut d, (c * 64) | (63 << 16) | (c << 24));
+        word(&mut d, 0); // samplePosition 0..3
+        word(&mut d, 0);
+        word(&mut d, u32::MAX);
+    }
+    d
 }
 
 /// The basic data format descriptor of an uncompressed RGBA-family texel type: colour model
@@ -136,7 +187,11 @@ pub fn write_levels(
 ) -> Result<()> {
     let (width, height, _) = data.levels[0];
     let count = data.levels.len();
-    let texel = data.format.channel_bytes() * data.channels as usize;
+    // The unit a level is made of: a texel, or a 4x4 block.
+    let texel = match data.block {
+        Some(b) => b.block_bytes(),
+        None => data.format.channel_bytes() * data.channels as usize,
+    };
     let payloads: Vec<std::borrow::Cow<'_, [u8]>> = match options.zstd {
         None => data.levels.iter().map(|l| l.2.into()).collect(),
         Some(level) => {
@@ -151,7 +206,10 @@ pub fn write_levels(
                 .collect::<Result<_>>()?
         }
     };
-    let dfd = data_format_descriptor(data.format, data.channels, options.zstd.is_some());
+    let dfd = match data.block {
+        Some(b) => block_format_descriptor(b, options.zstd.is_some()),
+        None => data_format_descriptor(data.format, data.channels, options.zstd.is_some()),
+    };
     let kvd = key_value_data(id, options);
     let dfd_at = LEVEL_INDEX_AT + 24 * count;
     let kvd_at = dfd_at + dfd.len();
@@ -175,9 +233,17 @@ pub fn write_levels(
     } else {
         SCHEME_NONE
     };
+    let (vk, type_size) = match data.block {
+        // typeSize 1 for block-compressed formats, as the specification requires.
+        Some(b) => (vk_block_format(b), 1),
+        None => (
+            vk_format(data.format, data.channels),
+            data.format.channel_bytes() as u32,
+        ),
+    };
     for v in [
-        vk_format(data.format, data.channels),
-        data.format.channel_bytes() as u32, // typeSize
+        vk,
+        type_size,
         width,
         height,
         0, // pixelDepth: 2D
@@ -267,7 +333,12 @@ fn header(b: &[u8]) -> Result<Header> {
             ),
         ));
     }
-    if width == 0 || height == 0 || level_count == 0 || level_count > MAX_LEVELS {
+    let side = 1..=lean_core::storage::MAX_TEXTURE_SIDE;
+    if !side.contains(&width)
+        || !side.contains(&height)
+        || level_count == 0
+        || level_count > MAX_LEVELS
+    {
         return Err(corrupt(format!(
             "KTX2 header says {width}x{height} with {level_count} levels"
         )));
@@ -378,7 +449,7 @@ pub fn metadata(bytes: &[u8]) -> Result<Vec<(String, Vec<u8>)>> {
 /// is allocated for it, so a hostile file costs at most its own size.
 pub fn read(bytes: &[u8]) -> Result<LoadedTexture> {
     let h = header(bytes)?;
-    let (format, channels) = texel_type(h.vk_format).ok_or_else(|| {
+    let (format, channels, block) = texel_type(h.vk_format).ok_or_else(|| {
         Error::input(
             "unsupported-format",
             format!(
@@ -387,14 +458,13 @@ pub fn read(bytes: &[u8]) -> Result<LoadedTexture> {
             ),
         )
     })?;
-    let texel = format.channel_bytes() * channels as usize;
     let mut levels = Vec::with_capacity(h.level_count as usize);
     for (k, &(offset, length, raw)) in h.levels.iter().enumerate() {
         let (lw, lh) = (
             lean_core::mip::level_size(h.width, k as u32),
             lean_core::mip::level_size(h.height, k as u32),
         );
-        let want = lw as u64 * lh as u64 * texel as u64;
+        let want = lean_core::storage::level_bytes(format, channels, block, (lw, lh)) as u64;
         if raw != want {
             return Err(corrupt(format!(
                 "KTX2 level {k} holds {raw} bytes, a {lw}x{lh} level {want}"
@@ -432,6 +502,7 @@ pub fn read(bytes: &[u8]) -> Result<LoadedTexture> {
     Ok(LoadedTexture {
         format,
         channels,
+        block,
         levels,
         bake_id: id_of(kvd)?,
     })
@@ -449,6 +520,7 @@ mod tests {
         let data = TextureLevels {
             format: StorageFormat::Rgba16F,
             channels: 4,
+            block: None,
             levels: vec![
                 (5, 3, &levels[0][..]),
                 (2, 1, &levels[1][..]),

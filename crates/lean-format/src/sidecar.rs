@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use lean_core::layout::Layout;
 use lean_core::mip::EdgeMode;
 use lean_core::normal::{DecodeStats, YConvention};
-use lean_core::storage::StorageFormat;
+use lean_core::storage::{StorageFormat, TextureFormat};
 use lean_core::{Error, Result};
 use serde::{Deserialize, Serialize};
 
@@ -107,9 +107,9 @@ pub struct LayoutSidecar {
     pub generator: String,
     /// Which textures these are (`roughness`).
     pub layout: Layout,
-    /// The storage format the textures' texel types come from (`rgba16f`: the normal texture
-    /// in rgba16f, the roughness texture in r16f).
-    pub format: StorageFormat,
+    /// The format the textures' texel types come from (`rgba16f`: the normal texture in
+    /// rgba16f, the roughness texture in r16f; `bc`: BC5 and BC4).
+    pub format: TextureFormat,
     /// Y convention of the input.
     pub input_y_convention: YConvention,
     /// Y convention of the normal texture: the input's, kept so that an engine reads the

@@ -54,6 +54,7 @@ impl Material {
         color: &image::RgbaImage,
     ) -> Self {
         let tex = |first: bool| LoadedTexture {
+            block: None,
             format: chain.format,
             channels: 4,
             levels: chain

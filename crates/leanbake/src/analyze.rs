@@ -23,8 +23,9 @@ pub struct MethodCost {
     /// Bake time per megapixel of input (MIP chain + packing; naive and Toksvig: chain of
     /// normals only), milliseconds.
     pub bake_ms_per_mpix: f64,
-    /// Bytes per texel of what the method stores (both textures for LEAN).
-    pub bytes_per_texel: usize,
+    /// Bytes per texel of what the method stores (both textures for LEAN; 1.5 for the
+    /// roughness layout's BC5 and BC4).
+    pub bytes_per_texel: f64,
     /// CPU time of one lobe evaluation (micro-benchmark), nanoseconds.
     pub eval_ns: f64,
     /// Largest base specular power the stored data supports (LEAN formats).
@@ -77,7 +78,7 @@ pub fn analyze(
             Method::Lean(f).name().to_string(),
             MethodCost {
                 bake_ms_per_mpix: (chain_ms + pack_ms) / mpix,
-                bytes_per_texel: 2 * f.bytes_per_texel(),
+                bytes_per_texel: 2.0 * f.bytes_per_texel() as f64,
                 eval_ns: eval_ns(true),
                 max_supported_power: Some(p.max_power),
             },
@@ -86,7 +87,7 @@ pub fn analyze(
     }
     let plain = MethodCost {
         bake_ms_per_mpix: chain_ms / mpix,
-        bytes_per_texel: 4,
+        bytes_per_texel: 4.0,
         eval_ns: eval_ns(false),
         max_supported_power: None,
     };
@@ -102,7 +103,7 @@ pub fn analyze(
         MethodCost {
             bake_ms_per_mpix: (chain_ms + clean_ms) / mpix,
             // One RGBA32F texture.
-            bytes_per_texel: 16,
+            bytes_per_texel: 16.0,
             eval_ns: eval_ns(false),
             max_supported_power: None,
         },
@@ -113,19 +114,22 @@ pub fn analyze(
         .map_err(|e| e.with_path(input))?;
     let export_ms = t.elapsed().as_secs_f64() * 1000.0;
     let mut roughness = Vec::new();
-    for f in accuracy::STORED {
+    for f in accuracy::ROUGHNESS_FORMATS {
         let t = Instant::now();
-        roughness.push((
-            f,
-            lean_core::roughness::textures(&exported, f, YConvention::YUp, None),
-        ));
+        let textures = lean_core::roughness::textures(&exported, f, YConvention::YUp, None)
+            .expect("every format holds a roughness texture");
+        roughness.push((f, textures));
         let encode_ms = t.elapsed().as_secs_f64() * 1000.0;
         timing.insert(
             Method::Roughness(f).name().into(),
             MethodCost {
                 bake_ms_per_mpix: (chain_ms + export_ms + encode_ms) / mpix,
-                // The normal texture's four channels and the roughness texture's one.
-                bytes_per_texel: 5 * f.channel_bytes(),
+                // The normal texture's four channels and the roughness texture's one; or a
+                // BC5 and a BC4 block a 4x4 block of texels.
+                bytes_per_texel: match f.plain() {
+                    Some(p) => 5.0 * p.channel_bytes() as f64,
+                    None => 1.5,
+                },
                 eval_ns: eval_ns(false),
                 max_supported_power: None,
             },

@@ -9,7 +9,7 @@ use lean_core::layout::Layout;
 use lean_core::mip::{EdgeMode, LeanChain, Precision};
 use lean_core::normal::{self, DecodeOptions};
 use lean_core::pass::{self, PassSink, Streamed};
-use lean_core::storage::{PackOptions, StorageFormat};
+use lean_core::storage::{PackOptions, StorageFormat, TextureFormat};
 use lean_core::validate::{self, CheckOptions, Finding, Remedy, Severity};
 use lean_core::{Error, Param};
 use serde::Serialize;
@@ -34,7 +34,8 @@ pub struct BakeOptions {
     pub roughness: Option<RoughnessBase>,
     pub decode: DecodeOptions,
     pub edge: EdgeMode,
-    pub format: StorageFormat,
+    /// The textures' format: uncompressed, or block-compressed (the roughness layout only).
+    pub format: TextureFormat,
     pub precision: Precision,
     /// Unorm `sc` override.
     pub scale: Option<f32>,
@@ -68,7 +69,7 @@ impl Default for BakeOptions {
             roughness: None,
             decode: DecodeOptions::default(),
             edge: EdgeMode::Wrap,
-            format: StorageFormat::Rgba16F,
+            format: TextureFormat::Plain(StorageFormat::Rgba16F),
             precision: Precision::F32,
             scale: None,
             base_power: None,
@@ -95,7 +96,7 @@ impl BakeOptions {
                 format!("{s} must be a positive number"),
             ));
         }
-        self.format.check_scale(self.scale)?;
+        self.storage_format().check_scale(self.scale)?;
         if let Some(k) = self.from_height {
             lean_core::height::check_scale(k)?;
         }
@@ -149,12 +150,23 @@ impl BakeOptions {
         })
     }
 
+    /// The uncompressed channel type the values are quantised to: the format itself, or
+    /// block compression's 8-bit input. The lean layout is never block-compressed (checked),
+    /// so there it is the pair's storage format.
+    pub fn storage_format(&self) -> StorageFormat {
+        self.format.channel_type()
+    }
+
     /// The options each layout takes, and only those.
     fn check_layout(&self) -> Result<(), Error> {
         match (self.layout, &self.roughness) {
             (Layout::Lean, Some(base)) => Err(Error::invalid(
                 base.param(),
                 "applies to the roughness layout only",
+            )),
+            (Layout::Lean, None) if self.format == TextureFormat::Bc => Err(Error::invalid(
+                Param::Format,
+                "bc applies to the roughness layout only: the pair's M - B^2 cancels in block compression (docs/ACCURACY.md)",
             )),
             (Layout::Lean, None) => Ok(()),
             (Layout::Roughness, None) => Err(Error::invalid(
@@ -185,7 +197,10 @@ impl BakeOptions {
                         "the roughness layout stores normals as 0.5 n + 0.5",
                     ));
                 }
-                Ok(())
+                lean_core::roughness::check_format(
+                    self.format,
+                    matches!(base, RoughnessBase::Orm(_)),
+                )
             }
         }
     }
@@ -308,17 +323,18 @@ pub fn estimated_peak(
         bytes += texels * 12 * 2; // the normals and their gradients
     }
     // Whether the pass can pack level 1 (`crate::write::Plan`).
-    let early = opts.from_height.is_none() && opts.format.packs_early(opts.scale);
+    let format = opts.storage_format();
+    let early = opts.from_height.is_none() && format.packs_early(opts.scale);
     let level_one = match containers {
         (Container::Dds, Container::Dds) if early => 0,
-        (Container::Exr, Container::Exr) if early => 2 * opts.format.bytes_per_texel() as u64,
+        (Container::Exr, Container::Exr) if early => 2 * format.bytes_per_texel() as u64,
         _ => moment,
     };
     // Other pairs of containers (KTX2 among them) pack the whole chain before writing it,
     // and zstd's output is held beside it.
     let packed = match containers {
         (Container::Dds, Container::Dds) | (Container::Exr, Container::Exr) => 0,
-        _ => texels * 4 / 3 * 2 * opts.format.bytes_per_texel() as u64,
+        _ => texels * 4 / 3 * 2 * format.bytes_per_texel() as u64,
     };
     let packed = if opts.zstd.is_some() {
         2 * packed
@@ -335,7 +351,7 @@ pub fn estimated_peak(
         Layout::Roughness => {
             let level_one = texels / 4 * moment;
             let export = texels * 4 / 3 * 16;
-            let encoded = texels * 4 / 3 * 8 * opts.format.channel_bytes() as u64;
+            let encoded = texels * 4 / 3 * 8 * format.channel_bytes() as u64;
             // An ORM texture's occlusion and metallic, every level in f64.
             let map = match &opts.roughness {
                 Some(RoughnessBase::Map(_)) => texels * (8 + 16),
@@ -375,7 +391,7 @@ impl Outputs {
 
     /// The containers named by the two extensions, both able to hold `format`, for two
     /// distinct files.
-    pub fn containers(&self, format: StorageFormat) -> Result<(Container, Container), Error> {
+    pub fn containers(&self, format: TextureFormat) -> Result<(Container, Container), Error> {
         if self.lean1 == self.lean2 {
             return Err(Error::Parameter(
                 "the two outputs must be different files".into(),
@@ -459,7 +475,7 @@ pub struct BakeReport {
     pub width: u32,
     pub height: u32,
     pub levels: u32,
-    pub format: StorageFormat,
+    pub format: TextureFormat,
     pub scale: f32,
     /// The lean layout's `s_max` and the covariance error it comes from.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -810,7 +826,7 @@ fn bake_pair(job: Started<'_>) -> std::result::Result<BakeReport, BakeFailure> {
     let id = opts.bake_id(&prepared.bytes_hash, None);
 
     let packer = opts
-        .format
+        .storage_format()
         .packer(&prepared.chain, &pack)
         .map_err(|e| e.with_path(input))?;
     let chain = packer.chain();
@@ -825,7 +841,7 @@ fn bake_pair(job: Started<'_>) -> std::result::Result<BakeReport, BakeFailure> {
     let sidecar = Sidecar {
         layout_version: lean_core::LAYOUT_VERSION,
         generator: generator(),
-        format: opts.format,
+        format: opts.storage_format(),
         scale: packer.scale(),
         input_y_convention: opts.decode.y,
         base_variance_baked: base_variance,
@@ -892,7 +908,7 @@ impl BakeReport {
         layout: Layout,
         bake_id: String,
         (width, height, levels): (u32, u32, u32),
-        format: StorageFormat,
+        format: impl Into<TextureFormat>,
     ) -> Self {
         Self {
             input: input.to_path_buf(),
@@ -905,7 +921,7 @@ impl BakeReport {
             width,
             height,
             levels,
-            format,
+            format: format.into(),
             scale: 1.0,
             max_supported_power: None,
             max_covariance_error: None,

@@ -8,7 +8,7 @@ use clap::{Args, Parser, Subcommand};
 use lean_core::layout::Layout;
 use lean_core::mip::{EdgeMode, Precision};
 use lean_core::names::Named;
-use lean_core::storage::StorageFormat;
+use lean_core::storage::TextureFormat;
 use lean_core::validate::{Finding, Remedy};
 use lean_core::{Error, Param};
 use lean_format::Container;
@@ -250,9 +250,10 @@ pub struct BakeArgs {
     #[arg(long, value_parser = named::<Container>(&[]), requires = "out_dir")]
     pub ext: Option<Container>,
     /// Storage format of both textures (with --layout roughness: the normal texture's; the
-    /// roughness texture takes its one-channel type: r8, r16, r16f or r32f).
-    #[arg(long, value_parser = named::<StorageFormat>(&[]), default_value = "rgba16f")]
-    pub format: StorageFormat,
+    /// roughness texture takes its one-channel type: r8, r16, r16f or r32f). bc: block
+    /// compression, with --layout roughness only (BC5 normals, BC4 roughness).
+    #[arg(long, value_parser = named::<TextureFormat>(&[]), default_value = "rgba16f")]
+    pub format: TextureFormat,
     /// Unorm packing scale sc (default: the largest slope in the map).
     #[arg(long, value_name = "X", allow_negative_numbers = true)]
     pub scale: Option<f32>,

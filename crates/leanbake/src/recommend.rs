@@ -1,5 +1,5 @@
 //! Which bake output a map needs, from `analyze`'s errors: a layout (the LEAN pair, or the
-//! roughness layout's normal and roughness textures) in a storage format.
+//! roughness layout's normal and roughness textures) in a format.
 //!
 //! A candidate's error at a level is its layout's model error (LEAN's anisotropic Gaussian
 //! per texel, or the roughness layout's isotropic one) plus its storage cost (what its
@@ -20,7 +20,7 @@
 use lean_core::accuracy::{LevelReport, Method};
 use lean_core::layout::Layout;
 use lean_core::names::Named;
-use lean_core::storage::StorageFormat;
+use lean_core::storage::{StorageFormat, TextureFormat};
 use serde::Serialize;
 
 /// The decision, with its reasons.
@@ -44,8 +44,8 @@ pub struct Judged {
     pub format: String,
     /// Its method in the level table (`lean-f16`, `roughness-unorm8`, ...).
     pub method: String,
-    /// Bytes per texel of its textures together.
-    pub bytes_per_texel: usize,
+    /// Bytes per texel of its textures together (1.5 for BC5 and BC4).
+    pub bytes_per_texel: f64,
     /// The largest amount by which its mean error exceeds the best candidate's, over the
     /// levels.
     pub excess: f64,
@@ -64,38 +64,45 @@ pub struct Shortfall {
     pub best_method: String,
 }
 
-/// A bake output: a layout in a storage format.
+/// A bake output: a layout in a format.
 #[derive(Debug, Clone, Copy)]
-struct Candidate(Layout, StorageFormat);
+struct Candidate(Layout, TextureFormat);
 
 impl Candidate {
     fn method(self) -> Method {
-        match self.0 {
-            Layout::Lean => Method::Lean(self.1),
-            Layout::Roughness => Method::Roughness(self.1),
+        match (self.0, self.1) {
+            (Layout::Lean, f) => Method::Lean(f.channel_type()),
+            (Layout::Roughness, f) => Method::Roughness(f),
         }
     }
 
-    /// The pair's two four-channel textures; the roughness layout's four channels and one.
-    fn bytes_per_texel(self) -> usize {
-        match self.0 {
-            Layout::Lean => 2 * self.1.bytes_per_texel(),
-            Layout::Roughness => 5 * self.1.channel_bytes(),
+    /// The pair's two four-channel textures; the roughness layout's four channels and one,
+    /// or a BC5 and a BC4 texture.
+    fn bytes_per_texel(self) -> f64 {
+        match (self.0, self.1) {
+            (Layout::Roughness, TextureFormat::Bc) => 1.5,
+            (Layout::Lean, f) => 2.0 * f.channel_type().bytes_per_texel() as f64,
+            (Layout::Roughness, f) => 5.0 * f.channel_type().channel_bytes() as f64,
         }
     }
 }
 
+const fn plain(layout: Layout, format: StorageFormat) -> Candidate {
+    Candidate(layout, TextureFormat::Plain(format))
+}
+
 /// Candidates smallest first; at equal size rgba16f before rgba16 (exact in floats, no
-/// scale) and the roughness layout before the pair.
-const CANDIDATES: [Candidate; 8] = [
-    Candidate(Layout::Roughness, StorageFormat::Rgba8Unorm),
-    Candidate(Layout::Lean, StorageFormat::Rgba8Unorm),
-    Candidate(Layout::Roughness, StorageFormat::Rgba16F),
-    Candidate(Layout::Roughness, StorageFormat::Rgba16Unorm),
-    Candidate(Layout::Lean, StorageFormat::Rgba16F),
-    Candidate(Layout::Lean, StorageFormat::Rgba16Unorm),
-    Candidate(Layout::Roughness, StorageFormat::Rgba32F),
-    Candidate(Layout::Lean, StorageFormat::Rgba32F),
+/// scale) and the roughness layout before the pair. The pair is never block-compressed.
+const CANDIDATES: [Candidate; 9] = [
+    Candidate(Layout::Roughness, TextureFormat::Bc),
+    plain(Layout::Roughness, StorageFormat::Rgba8Unorm),
+    plain(Layout::Lean, StorageFormat::Rgba8Unorm),
+    plain(Layout::Roughness, StorageFormat::Rgba16F),
+    plain(Layout::Roughness, StorageFormat::Rgba16Unorm),
+    plain(Layout::Lean, StorageFormat::Rgba16F),
+    plain(Layout::Lean, StorageFormat::Rgba16Unorm),
+    plain(Layout::Roughness, StorageFormat::Rgba32F),
+    plain(Layout::Lean, StorageFormat::Rgba32F),
 ];
 
 /// Judge every candidate on `levels` (`None` without levels).
@@ -211,8 +218,8 @@ mod tests {
     use lean_core::accuracy::ErrorStats;
 
     /// A level whose methods have the mean errors `errors`: naive, toksvig, the LEAN formats
-    /// (f32, f16, unorm16, unorm8), clean, the roughness formats in the same order.
-    fn level(k: usize, errors: [f64; 11]) -> LevelReport {
+    /// (f32, f16, unorm16, unorm8), clean, the roughness formats in the same order and bc.
+    fn level(k: usize, errors: [f64; 12]) -> LevelReport {
         assert_eq!(Method::ALL.len(), errors.len());
         LevelReport {
             level: k,
@@ -233,11 +240,15 @@ mod tests {
         let levels = [
             level(
                 0,
-                [0.0, 0.0, 0.0, 0.01, 0.02, 0.30, 0.0, 0.0, 0.01, 0.02, 0.3],
+                [
+                    0.0, 0.0, 0.0, 0.01, 0.02, 0.30, 0.0, 0.0, 0.01, 0.02, 0.3, 0.5,
+                ],
             ),
             level(
                 1,
-                [0.4, 0.2, 0.10, 0.11, 0.12, 0.14, 0.12, 0.3, 0.3, 0.3, 0.35],
+                [
+                    0.4, 0.2, 0.10, 0.11, 0.12, 0.14, 0.12, 0.3, 0.3, 0.3, 0.35, 0.4,
+                ],
             ),
         ];
         let r = recommend(&levels, 0.05).unwrap();
@@ -245,17 +256,12 @@ mod tests {
             (r.layout.as_deref(), r.format.as_deref()),
             (Some("lean"), Some("rgba16f"))
         );
-        let first = &r.judged[0];
-        assert_eq!(
-            (
-                first.layout.as_str(),
-                first.format.as_str(),
-                first.bytes_per_texel
-            ),
-            ("roughness", "rgba8", 5)
-        );
-        assert!((first.excess - 0.30).abs() < 1e-12 && !first.accepted);
-        assert_eq!(r.judged[1].bytes_per_texel, 8);
+        let names = |j: &Judged| (j.layout.clone(), j.format.clone(), j.bytes_per_texel);
+        assert_eq!(names(&r.judged[0]), ("roughness".into(), "bc".into(), 1.5));
+        let second = &r.judged[1];
+        assert_eq!(names(second), ("roughness".into(), "rgba8".into(), 5.0));
+        assert!((second.excess - 0.30).abs() < 1e-12 && !second.accepted);
+        assert_eq!(r.judged[2].bytes_per_texel, 8.0);
         // A looser budget takes the smallest candidate; the pair is the best method at both
         // levels, so nothing falls short.
         let loose = recommend(&levels, 0.35).unwrap();
@@ -272,12 +278,14 @@ mod tests {
         let levels = [
             level(
                 0,
-                [0.0, 0.0, 0.0, 0.0, 0.01, 0.02, 0.0, 0.0, 0.0, 0.01, 0.03],
+                [
+                    0.0, 0.0, 0.0, 0.0, 0.01, 0.02, 0.0, 0.0, 0.0, 0.01, 0.03, 0.1,
+                ],
             ),
             level(
                 1,
                 [
-                    0.3, 0.2, 0.10, 0.10, 0.11, 0.12, 0.10, 0.10, 0.10, 0.11, 0.13,
+                    0.3, 0.2, 0.10, 0.10, 0.11, 0.12, 0.10, 0.10, 0.10, 0.11, 0.13, 0.3,
                 ],
             ),
         ];
@@ -291,6 +299,42 @@ mod tests {
             text.starts_with("recommended: --layout roughness --format rgba8 (5 bytes/texel)"),
             "{text}"
         );
+        assert!(
+            text.contains(
+                "not roughness bc (1.5 bytes/texel): 0.200 above the best candidate at level 1"
+            ),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn block_compression_wins_where_it_costs_little() {
+        let levels = [
+            level(
+                0,
+                [
+                    0.0, 0.0, 0.0, 0.0, 0.01, 0.02, 0.0, 0.0, 0.0, 0.01, 0.03, 0.02,
+                ],
+            ),
+            level(
+                1,
+                [
+                    0.3, 0.2, 0.10, 0.10, 0.11, 0.12, 0.10, 0.10, 0.10, 0.11, 0.13, 0.12,
+                ],
+            ),
+        ];
+        let r = recommend(&levels, 0.05).unwrap();
+        assert_eq!(
+            (r.layout.as_deref(), r.format.as_deref()),
+            (Some("roughness"), Some("bc"))
+        );
+        let text = explain(&r, 0.05, &|_| None);
+        assert!(
+            text.starts_with(
+                "recommended: --layout roughness --format bc (1.5 bytes/texel): at most 0.020"
+            ),
+            "{text}"
+        );
     }
 
     #[test]
@@ -299,9 +343,14 @@ mod tests {
         let levels = [
             level(
                 0,
-                [0.0, 0.0, 0.0, 0.001, 0.02, 0.6, 0.0, 0.3, 0.3, 0.3, 0.6],
+                [
+                    0.0, 0.0, 0.0, 0.001, 0.02, 0.6, 0.0, 0.3, 0.3, 0.3, 0.6, 0.6,
+                ],
             ),
-            level(1, [0.3, 0.7, 0.8, 0.8, 0.81, 0.9, 0.8, 0.9, 0.9, 0.9, 0.9]),
+            level(
+                1,
+                [0.3, 0.7, 0.8, 0.8, 0.81, 0.9, 0.8, 0.9, 0.9, 0.9, 0.9, 0.9],
+            ),
         ];
         let r = recommend(&levels, 0.05).unwrap();
         assert_eq!(r.format.as_deref(), Some("rgba16f"));
@@ -333,11 +382,15 @@ mod tests {
         let levels = [
             level(
                 0,
-                [0.0, 0.0, 0.02, 0.01, 0.03, 0.3, 0.0, 0.5, 0.5, 0.5, 0.5],
+                [
+                    0.0, 0.0, 0.02, 0.01, 0.03, 0.3, 0.0, 0.5, 0.5, 0.5, 0.5, 0.5,
+                ],
             ),
             level(
                 1,
-                [0.4, 0.2, 0.10, 0.11, 0.12, 0.14, 0.12, 0.5, 0.5, 0.5, 0.5],
+                [
+                    0.4, 0.2, 0.10, 0.11, 0.12, 0.14, 0.12, 0.5, 0.5, 0.5, 0.5, 0.5,
+                ],
             ),
         ];
         let r = recommend(&levels, 0.001).unwrap();

@@ -113,7 +113,8 @@ pub(crate) fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
             None => e.with_path(input),
         }
     })?;
-    let textures = roughness::textures(&levels, opts.format, opts.decode.y, orm.as_ref());
+    let textures = roughness::textures(&levels, opts.format, opts.decode.y, orm.as_ref())
+        .map_err(|e| e.with_path(input))?;
     drop(levels);
     timings.pack_ms += ms(t);
 

@@ -55,7 +55,7 @@ impl<'a> Plan<'a> {
     ) -> Result<Self, Error> {
         let early = || match opts.from_height {
             None => opts
-                .format
+                .storage_format()
                 .early_packer(pack, opts.precision)
                 .map_err(|e| e.with_path(input)),
             Some(_) => Ok(None),

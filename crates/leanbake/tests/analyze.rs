@@ -36,7 +36,7 @@ struct Judged {
     layout: String,
     format: String,
     method: String,
-    bytes_per_texel: usize,
+    bytes_per_texel: f64,
     excess: f64,
     level: usize,
     accepted: bool,
@@ -70,13 +70,13 @@ struct Stats {
 #[serde(deny_unknown_fields)]
 struct Cost {
     bake_ms_per_mpix: f64,
-    bytes_per_texel: usize,
+    bytes_per_texel: f64,
     eval_ns: f64,
     #[serde(default)]
     max_supported_power: Option<f64>,
 }
 
-const METHODS: [&str; 11] = [
+const METHODS: [&str; 12] = [
     "naive",
     "toksvig",
     "lean-f32",
@@ -88,6 +88,7 @@ const METHODS: [&str; 11] = [
     "roughness-f16",
     "roughness-unorm16",
     "roughness-unorm8",
+    "roughness-bc",
 ];
 
 #[test]
@@ -123,28 +124,31 @@ fn json_report_follows_the_schema_and_ranks_formats_by_precision() {
     }
     for m in METHODS {
         let c = &r.timing[m];
-        assert!(c.bake_ms_per_mpix > 0.0 && c.eval_ns > 0.0 && c.bytes_per_texel > 0);
+        assert!(c.bake_ms_per_mpix > 0.0 && c.eval_ns > 0.0 && c.bytes_per_texel > 0.0);
         assert_eq!(c.max_supported_power.is_some(), m.starts_with("lean"));
     }
-    assert_eq!(r.timing["lean-unorm8"].bytes_per_texel, 8);
-    assert_eq!(r.timing["lean-f32"].bytes_per_texel, 32);
-    assert_eq!(r.timing["clean-f32"].bytes_per_texel, 16);
-    // The roughness layout: four channels and one.
-    assert_eq!(r.timing["roughness-unorm8"].bytes_per_texel, 5);
-    assert_eq!(r.timing["roughness-f16"].bytes_per_texel, 10);
-    assert_eq!(r.timing["roughness-f32"].bytes_per_texel, 20);
+    assert_eq!(r.timing["lean-unorm8"].bytes_per_texel, 8.0);
+    assert_eq!(r.timing["lean-f32"].bytes_per_texel, 32.0);
+    assert_eq!(r.timing["clean-f32"].bytes_per_texel, 16.0);
+    // The roughness layout: four channels and one; a BC5 block (16 bytes) and a BC4 block
+    // (8) for 16 texels.
+    assert_eq!(r.timing["roughness-unorm8"].bytes_per_texel, 5.0);
+    assert_eq!(r.timing["roughness-f16"].bytes_per_texel, 10.0);
+    assert_eq!(r.timing["roughness-f32"].bytes_per_texel, 20.0);
+    assert_eq!(r.timing["roughness-bc"].bytes_per_texel, 24.0 / 16.0);
     // The recommendation, recomputed here from the report's own levels: each candidate's
     // excess over the best candidate at each level, the smallest within --max-error.
     let rec = r.recommendation.expect("a recommendation");
     let candidates = [
-        ("roughness", "rgba8", "roughness-unorm8", 5),
-        ("lean", "rgba8", "lean-unorm8", 8),
-        ("roughness", "rgba16f", "roughness-f16", 10),
-        ("roughness", "rgba16", "roughness-unorm16", 10),
-        ("lean", "rgba16f", "lean-f16", 16),
-        ("lean", "rgba16", "lean-unorm16", 16),
-        ("roughness", "rgba32f", "roughness-f32", 20),
-        ("lean", "rgba32f", "lean-f32", 32),
+        ("roughness", "bc", "roughness-bc", 1.5),
+        ("roughness", "rgba8", "roughness-unorm8", 5.0),
+        ("lean", "rgba8", "lean-unorm8", 8.0),
+        ("roughness", "rgba16f", "roughness-f16", 10.0),
+        ("roughness", "rgba16", "roughness-unorm16", 10.0),
+        ("lean", "rgba16f", "lean-f16", 16.0),
+        ("lean", "rgba16", "lean-unorm16", 16.0),
+        ("roughness", "rgba32f", "roughness-f32", 20.0),
+        ("lean", "rgba32f", "lean-f32", 32.0),
     ];
     assert_eq!(rec.judged.len(), candidates.len());
     let mut want = None;

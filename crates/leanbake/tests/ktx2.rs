@@ -88,15 +88,23 @@ fn bake(input: &Path, outs: [&Path; 2], extra: &[&str]) {
     assert_eq!(out.code, 0, "{extra:?}: {}", out.stderr);
 }
 
-#[test]
-fn every_layout_and_format_parses_independently_and_holds_the_dds_levels() {
-    let Some(parser) = ktx_parse() else {
+/// [`ktx_parse`], or `None` after saying the test is skipped (a failure under CI).
+fn require_ktx_parse() -> Option<PathBuf> {
+    let parser = ktx_parse();
+    if parser.is_none() {
         if std::env::var_os("CI").is_some() {
             panic!("node or ktx-parse is missing (.ci/run installs ktx-parse into target/node)");
         }
         eprintln!(
             "SKIPPED: node or ktx-parse is missing (npm install --prefix target/node ktx-parse@2.0.0)"
         );
+    }
+    parser
+}
+
+#[test]
+fn every_layout_and_format_parses_independently_and_holds_the_dds_levels() {
+    let Some(parser) = require_ktx_parse() else {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
@@ -272,6 +280,108 @@ fn every_layout_and_format_parses_independently_and_holds_the_dds_levels() {
         let back = lean_format::read_texture(ktx).unwrap();
         assert_eq!(back.levels, want.levels, "{what}");
         assert_eq!((back.format, back.channels), (want.format, want.channels));
+    }
+}
+
+#[test]
+fn block_compressed_textures_parse_independently_and_hold_the_dds_blocks() {
+    let Some(parser) = require_ktx_parse() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let input = input(d);
+    let flags = [
+        "--layout",
+        "roughness",
+        "--base-roughness",
+        "0.3",
+        "--format",
+        "bc",
+    ];
+    let dds = [d.join("n.dds"), d.join("r.dds")];
+    bake(&input, [&dds[0], &dds[1]], &flags);
+    let mut cases = Vec::new();
+    for zstd in [None, Some("5")] {
+        let tag = if zstd.is_some() { "z" } else { "" };
+        let ktx = [
+            d.join(format!("n{tag}.ktx2")),
+            d.join(format!("r{tag}.ktx2")),
+        ];
+        let mut f = flags.to_vec();
+        f.extend(zstd.iter().flat_map(|l| ["--zstd", l]));
+        bake(&input, [&ktx[0], &ktx[1]], &f);
+        // BC5 (VK_FORMAT_BC5_UNORM_BLOCK 141, KHR_DF_MODEL_BC5 132, two 64-bit samples) for
+        // the normal, BC4 (139, 131, one) for the roughness.
+        cases.push((
+            ktx[0].clone(),
+            dds[0].clone(),
+            zstd.is_some(),
+            141,
+            132,
+            16u64,
+        ));
+        cases.push((
+            ktx[1].clone(),
+            dds[1].clone(),
+            zstd.is_some(),
+            139,
+            131,
+            8u64,
+        ));
+    }
+    let files: Vec<PathBuf> = cases.iter().map(|c| c.0.clone()).collect();
+    let parsed = parsed(&parser, &files);
+    for (p, (ktx, dds, zstd, vk, model, block)) in parsed.iter().zip(&cases) {
+        let what = format!("{}", ktx.display());
+        assert_eq!(p["vkFormat"], *vk, "{what}");
+        assert_eq!(p["typeSize"], 1, "{what}: 1 for block-compressed formats");
+        let dfd = &p["dfd"];
+        assert_eq!(dfd["colorModel"], *model, "{what}");
+        assert_eq!(dfd["texelBlockDimension"], serde_json::json!([3, 3, 0, 0]));
+        let plane0 = if *zstd { 0 } else { *block };
+        assert_eq!(dfd["bytesPlane"][0], plane0, "{what}");
+        let samples = dfd["samples"].as_array().unwrap();
+        assert_eq!(
+            samples.len() as u64,
+            block / 8,
+            "{what}: a sample per 64-bit half"
+        );
+        for (c, s) in samples.iter().enumerate() {
+            assert_eq!(
+                (
+                    s["bitOffset"].as_u64(),
+                    s["bitLength"].as_u64(),
+                    s["channelType"].as_u64()
+                ),
+                (Some(64 * c as u64), Some(63), Some(c as u64)),
+                "{what} sample {c}"
+            );
+            assert_eq!(
+                (s["lower"].as_u64(), s["upper"].as_u64()),
+                (Some(0), Some(u32::MAX as u64))
+            );
+        }
+        let want = lean_format::read_texture(dds).unwrap();
+        let levels = p["levels"].as_array().unwrap();
+        assert_eq!(levels.len(), want.levels.len(), "{what}: a full chain");
+        for (k, (l, (w, h, bytes))) in levels.iter().zip(&want.levels).enumerate() {
+            // Whole blocks: a 37x20 level 0 is 10x5 blocks, a 1x1 level one block.
+            let size = (w.div_ceil(4) * h.div_ceil(4)) as u64 * block;
+            assert_eq!(bytes.len() as u64, size, "{what} level {k}");
+            let stored = unhex(l["data"].as_str().unwrap());
+            let data = if *zstd {
+                zstd::bulk::decompress(&stored, bytes.len()).unwrap()
+            } else {
+                stored
+            };
+            assert_eq!(&data, bytes, "{what} level {k}");
+            if !*zstd {
+                assert_eq!(l["byteOffset"].as_u64().unwrap() % block, 0, "{what}");
+            }
+        }
+        let back = lean_format::read_texture(ktx).unwrap();
+        assert_eq!((back.block, &back.levels), (want.block, &want.levels));
     }
 }
 

@@ -139,7 +139,7 @@ fn baked_pairs_equal_the_in_memory_pair_however_the_levels_were_written() {
             scale: opts.scale,
             base_variance: opts.base_power.map_or(0.0, |s| 1.0 / s),
         };
-        let packed = opts.format.pack_chain(&chain, &pack).unwrap();
+        let packed = opts.storage_format().pack_chain(&chain, &pack).unwrap();
         let what = format!("{} {:?}", input.display(), opts.format);
         let id = opts.bake_id(
             &leanbake::bake::input_hash(&std::fs::read(input).unwrap()),
@@ -164,7 +164,7 @@ fn baked_pairs_equal_the_in_memory_pair_however_the_levels_were_written() {
     for input in &inputs {
         for (format, scale, precision) in runs {
             let opts = BakeOptions {
-                format,
+                format: format.into(),
                 scale,
                 precision,
                 base_power: Some(64.0),
@@ -198,7 +198,7 @@ fn baked_exr_pairs_hold_the_in_memory_levels_however_level_one_was_packed() {
             (StorageFormat::Rgba32F, Precision::F32),
         ] {
             let opts = BakeOptions {
-                format,
+                format: format.into(),
                 precision,
                 base_power: Some(64.0),
                 assume_linear: true,

@@ -12,10 +12,11 @@
 use rayon::prelude::*;
 
 use super::{Level, filter_levels};
-use crate::error::{Error, Result};
+use crate::error::{Error, Param, Result};
 use crate::input::RawImage;
 use crate::normal::YConvention;
-use crate::storage::{PlainLevel, PlainTexture, StorageFormat};
+use crate::storage::block::BlockFormat;
+use crate::storage::{PlainLevel, PlainTexture, StorageFormat, TextureFormat};
 
 /// The two textures and what storing the roughness cost.
 #[derive(Debug, Clone, PartialEq)]
@@ -72,17 +73,91 @@ impl OrmLevels {
 }
 
 /// Encode `levels` in `format` (four channels for the normal; for the roughness one, or the
-/// ORM texture's four where `orm` is given), the normal's Y in convention `y`.
+/// ORM texture's four where `orm` is given), the normal's Y in convention `y`. Block
+/// compression stores the normal's X and Y in BC5 and the roughness in BC4; it refuses an
+/// ORM texture (BC7 would hold it, and the baker cannot yet measure what BC7 costs).
 pub fn textures(
     levels: &[Level],
-    format: StorageFormat,
+    format: TextureFormat,
     y: YConvention,
     orm: Option<&OrmLevels>,
-) -> RoughnessTextures {
+) -> Result<RoughnessTextures> {
     let y_sign = match y {
         YConvention::YUp => 1.0,
         YConvention::YDown => -1.0,
     };
+    check_format(format, orm.is_some())?;
+    Ok(match format {
+        TextureFormat::Plain(f) => plain_textures(levels, f, y_sign, orm),
+        TextureFormat::Bc => block_textures(levels, y_sign),
+    })
+}
+
+/// Refuse a format that cannot hold the second texture (`orm`: an ORM texture).
+pub fn check_format(format: TextureFormat, orm: bool) -> Result<()> {
+    if format == TextureFormat::Bc && orm {
+        return Err(Error::invalid(
+            Param::Format,
+            "bc does not store an ORM texture (its occlusion and metallic would need BC7, whose error the baker cannot measure yet); give the ORM texture as the roughness map for a BC4 roughness texture, or choose an uncompressed format",
+        ));
+    }
+    Ok(())
+}
+
+/// BC5 normals (`0.5 n + 0.5` of X and Y) and BC4 roughness, the largest error measured on
+/// the decoded blocks.
+fn block_textures(levels: &[Level], y_sign: f32) -> RoughnessTextures {
+    let (mut normal, mut roughness) = (Vec::new(), Vec::new());
+    let mut max_error = 0.0f64;
+    for level in levels {
+        let (w, h) = (level.width, level.height);
+        let xy: Vec<f32> = level
+            .normals
+            .iter()
+            .flat_map(|n| [0.5 * n[0] + 0.5, 0.5 * y_sign * n[1] + 0.5])
+            .collect();
+        let (nb, rb) = rayon::join(
+            || BlockFormat::Bc5.encode(w, h, &xy),
+            || BlockFormat::Bc4.encode(w, h, &level.roughness),
+        );
+        let stored = BlockFormat::Bc4.decode(w, h, &rb);
+        let worst = stored
+            .iter()
+            .zip(&level.roughness)
+            .map(|(s, r)| (*s as f64 - *r as f64).abs())
+            .fold(0.0, f64::max);
+        max_error = max_error.max(worst);
+        normal.push(PlainLevel {
+            width: w,
+            height: h,
+            bytes: nb,
+        });
+        roughness.push(PlainLevel {
+            width: w,
+            height: h,
+            bytes: rb,
+        });
+    }
+    let texture = |block: BlockFormat, levels| PlainTexture {
+        format: StorageFormat::Rgba8Unorm,
+        channels: block.channels() as u8,
+        block: Some(block),
+        levels,
+    };
+    RoughnessTextures {
+        normal: texture(BlockFormat::Bc5, normal),
+        roughness: texture(BlockFormat::Bc4, roughness),
+        max_error,
+    }
+}
+
+/// The uncompressed textures.
+fn plain_textures(
+    levels: &[Level],
+    format: StorageFormat,
+    y_sign: f32,
+    orm: Option<&OrmLevels>,
+) -> RoughnessTextures {
     let cb = format.channel_bytes();
     let channels = if orm.is_some() { 4 } else { 1 };
     let mut max_error = 0.0f64;
@@ -139,11 +214,13 @@ pub fn textures(
         normal: PlainTexture {
             format,
             channels: 4,
+            block: None,
             levels: normal,
         },
         roughness: PlainTexture {
             format,
             channels: channels as u8,
+            block: None,
             levels: roughness,
         },
         max_error,

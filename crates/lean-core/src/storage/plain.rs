@@ -1,14 +1,17 @@
 //! Textures other than the thesis pair (the roughness layout's normal and roughness maps):
-//! each level's values in a storage format's channel type, one or four channels a texel.
-//! Unlike the pair they carry no packing scale: every value is already in the range its
-//! texel type stores (0..1 for unorm), and each channel is rounded to the nearest code.
+//! each level's values in a storage format's channel type, one or four channels a texel, or
+//! block-compressed ([`super::block`]). Unlike the pair they carry no packing scale: every
+//! value is already in the range its texel type stores (0..1 for unorm), and each channel is
+//! rounded to the nearest code.
 
 use half::f16;
 
 use super::StorageFormat;
+use super::block::BlockFormat;
 use crate::names::Named;
 
-/// One level of a [`PlainTexture`]: tightly packed rows, top row first, little-endian channels.
+/// One level of a [`PlainTexture`]: tightly packed rows, top row first, little-endian
+/// channels; or rows of 4x4 blocks, top first.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlainLevel {
     pub width: u32,
@@ -16,24 +19,25 @@ pub struct PlainLevel {
     pub bytes: Vec<u8>,
 }
 
-/// A texture with its MIP chain, in `format`'s channel type with `channels` (1 or 4) a texel.
+/// A texture with its MIP chain, in `format`'s channel type with `channels` (1 or 4) a texel,
+/// or compressed in `block` (then `format` is the 8-bit unorm its encoder took, and
+/// `channels` those the blocks decode to).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlainTexture {
     pub format: StorageFormat,
     pub channels: u8,
+    pub block: Option<BlockFormat>,
     pub levels: Vec<PlainLevel>,
 }
 
 impl PlainTexture {
-    /// The texel type's name: the storage format's for four channels (`rgba16f`), and for one
-    /// `r8`, `r16`, `r16f` or `r32f`.
+    /// The texel type's name: the storage format's for four channels (`rgba16f`), for one
+    /// `r8`, `r16`, `r16f` or `r32f`, and the block format's (`bc5`).
     pub fn type_name(&self) -> &'static str {
-        texel_type_name(self.format, self.channels)
-    }
-
-    /// Bytes of one texel.
-    pub fn texel_bytes(&self) -> usize {
-        self.format.channel_bytes() * self.channels as usize
+        match self.block {
+            Some(b) => b.name(),
+            None => texel_type_name(self.format, self.channels),
+        }
     }
 }
 
@@ -42,6 +46,24 @@ pub fn texel_types() -> impl Iterator<Item = (StorageFormat, u8)> {
     StorageFormat::ALL
         .into_iter()
         .flat_map(|f| [(f, 4), (f, 1)])
+}
+
+/// The widest side a texture file may claim: 65536 (twice any GPU's limit), so that a level's
+/// byte count (at most 2^36) is computed without overflow from a hostile header.
+pub const MAX_TEXTURE_SIDE: u32 = 1 << 16;
+
+/// Bytes of a `width` x `height` level of a texel type: `channels` of `format` a texel, or
+/// whole 4x4 blocks of `block`. Sides are at most [`MAX_TEXTURE_SIDE`].
+pub fn level_bytes(
+    format: StorageFormat,
+    channels: u8,
+    block: Option<BlockFormat>,
+    (width, height): (u32, u32),
+) -> usize {
+    match block {
+        Some(b) => b.level_bytes(width, height),
+        None => width as usize * height as usize * format.channel_bytes() * channels as usize,
+    }
 }
 
 /// [`PlainTexture::type_name`] of a format and channel count.

@@ -29,6 +29,7 @@ for (const file of process.argv.slice(3)) {
       colorModel: d.colorModel,
       colorPrimaries: d.colorPrimaries,
       transferFunction: d.transferFunction,
+      texelBlockDimension: Array.from(d.texelBlockDimension),
       bytesPlane: Array.from(d.bytesPlane),
       samples: d.samples.map((s) => ({
         bitOffset: s.bitOffset,

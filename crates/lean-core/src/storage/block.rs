@@ -1,0 +1,228 @@
+//! Block compression of the roughness layout's textures: BC5 for the normal texture (X and
+//! Y; engines rebuild Z) and BC4 for the roughness texture, the formats games ship normal
+//! and roughness maps in (1 and 0.5 bytes a texel). Encoding is Intel's ISPC texture
+//! compressor through `intel_tex_2` (docs/DEPENDENCIES.md says why); decoding is this
+//! module's own, as the D3D specification defines it, so the baker can measure what the
+//! compression cost.
+//!
+//! The encoder compresses whole 4x4 blocks only: a level whose sides are not multiples of 4
+//! (every level past 4x4, and odd sizes) is padded by repeating its last column and row, so
+//! the padding texels change no block's endpoints more than an edge texel would.
+
+use rayon::prelude::*;
+
+// The encoder's archive also holds its ASTC compressor, C++ whose unwinding tables name
+// libstdc++'s personality routine; on Linux nothing else links the C++ runtime.
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+#[link(name = "stdc++")]
+unsafe extern "C" {}
+
+/// A block-compressed texel type: 4x4 texels a block.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum BlockFormat {
+    /// One unorm channel, 8 bytes a block (two 8-bit endpoints, 3-bit indices).
+    Bc4,
+    /// Two BC4 blocks, red then green: 16 bytes a block.
+    Bc5,
+}
+
+crate::named!(BlockFormat, "block format", [BlockFormat::Bc4 => "bc4", BlockFormat::Bc5 => "bc5"]);
+
+impl BlockFormat {
+    /// Bytes of one 4x4 block.
+    pub fn block_bytes(self) -> usize {
+        match self {
+            BlockFormat::Bc4 => 8,
+            BlockFormat::Bc5 => 16,
+        }
+    }
+
+    /// Channels a texel decodes to.
+    pub fn channels(self) -> usize {
+        match self {
+            BlockFormat::Bc4 => 1,
+            BlockFormat::Bc5 => 2,
+        }
+    }
+
+    /// Bytes of a `width` x `height` level: whole blocks, a partial one rounded up.
+    pub fn level_bytes(self, width: u32, height: u32) -> usize {
+        blocks(width) * blocks(height) * self.block_bytes()
+    }
+
+    /// Compress a level: `channels()` values a texel in 0..1 (clamped), row-major. The
+    /// encoder takes 8-bit texels, so each value is first rounded to the nearest of 256
+    /// codes (half a code, 1/510, before the blocks' own error).
+    pub fn encode(self, width: u32, height: u32, values: &[f32]) -> Vec<u8> {
+        let c = self.channels();
+        assert_eq!(values.len(), width as usize * height as usize * c);
+        let (bw, bh) = (blocks(width), blocks(height));
+        let row_bytes = bw * self.block_bytes();
+        let mut out = vec![0u8; bh * row_bytes];
+        // One row of blocks at a time, in parallel: four padded texel rows, then the kernel.
+        out.par_chunks_mut(row_bytes)
+            .enumerate()
+            .for_each(|(by, dst)| {
+                let stride = bw * 4 * c;
+                let mut texels = vec![0u8; 4 * stride];
+                for row in 0..4 {
+                    let y = (by * 4 + row).min(height as usize - 1);
+                    for x in 0..bw * 4 {
+                        let sx = x.min(width as usize - 1);
+                        for ch in 0..c {
+                            let v = values[(y * width as usize + sx) * c + ch];
+                            texels[row * stride + x * c + ch] =
+                                (v.clamp(0.0, 1.0) * 255.0).round() as u8;
+                        }
+                    }
+                }
+                let (w, h, stride) = ((bw * 4) as u32, 4, stride as u32);
+                match self {
+                    BlockFormat::Bc4 => intel_tex_2::bc4::compress_blocks_into(
+                        &intel_tex_2::RSurface {
+                            data: &texels,
+                            width: w,
+                            height: h,
+                            stride,
+                        },
+                        dst,
+                    ),
+                    BlockFormat::Bc5 => intel_tex_2::bc5::compress_blocks_into(
+                        &intel_tex_2::RgSurface {
+                            data: &texels,
+                            width: w,
+                            height: h,
+                            stride,
+                        },
+                        dst,
+                    ),
+                }
+            });
+        out
+    }
+
+    /// Decode a level compressed by [`BlockFormat::encode`] (or any encoder) to
+    /// `channels()` values a texel, row-major, as a GPU samples them (unrounded).
+    pub fn decode(self, width: u32, height: u32, bytes: &[u8]) -> Vec<f32> {
+        assert_eq!(bytes.len(), self.level_bytes(width, height));
+        let (c, w) = (self.channels(), width as usize);
+        let mut out = vec![0.0f32; w * height as usize * c];
+        for (i, block) in bytes.chunks_exact(self.block_bytes()).enumerate() {
+            let (bx, by) = (i % blocks(width), i / blocks(width));
+            for ch in 0..c {
+                let texels = decode_bc4(block[ch * 8..ch * 8 + 8].try_into().expect("8 bytes"));
+                for (t, v) in texels.into_iter().enumerate() {
+                    let (x, y) = (bx * 4 + t % 4, by * 4 + t / 4);
+                    if x < w && y < height as usize {
+                        out[(y * w + x) * c + ch] = v;
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
+impl BlockFormat {
+    /// Texel `(x, y)` of a `width`-wide level's blocks, its `channels()` values (the rest 0).
+    pub fn decode_texel(self, width: u32, bytes: &[u8], x: u32, y: u32) -> [f32; 2] {
+        let (bx, by) = ((x / 4) as usize, (y / 4) as usize);
+        let at = (by * blocks(width) + bx) * self.block_bytes();
+        let t = ((y % 4) * 4 + x % 4) as usize;
+        let mut out = [0.0; 2];
+        for (ch, v) in out.iter_mut().enumerate().take(self.channels()) {
+            let block = bytes[at + ch * 8..at + ch * 8 + 8]
+                .try_into()
+                .expect("8 bytes");
+            *v = decode_bc4(block)[t];
+        }
+        out
+    }
+}
+
+/// Blocks along a side of `texels`.
+fn blocks(texels: u32) -> usize {
+    texels.div_ceil(4) as usize
+}
+
+/// One BC4 unorm block's 16 texels, row-major (D3D11 functional specification, 19.5.3):
+/// two endpoints and eight (r0 > r1) or six interpolated values plus 0 and 1.
+pub fn decode_bc4(block: [u8; 8]) -> [f32; 16] {
+    let (r0, r1) = (block[0] as f32 / 255.0, block[1] as f32 / 255.0);
+    let palette: [f32; 8] = if block[0] > block[1] {
+        std::array::from_fn(|i| match i {
+            0 => r0,
+            1 => r1,
+            i => ((8 - i) as f32 * r0 + (i - 1) as f32 * r1) / 7.0,
+        })
+    } else {
+        std::array::from_fn(|i| match i {
+            0 => r0,
+            1 => r1,
+            6 => 0.0,
+            7 => 1.0,
+            i => ((6 - i) as f32 * r0 + (i - 1) as f32 * r1) / 5.0,
+        })
+    };
+    let mut bits = [0u8; 8];
+    bits[..6].copy_from_slice(&block[2..]);
+    let indices = u64::from_le_bytes(bits);
+    std::array::from_fn(|t| palette[((indices >> (3 * t)) & 7) as usize])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bc4_palettes_follow_the_specification() {
+        // r0 > r1: index 2 is (6 r0 + r1) / 7; every texel index 2 here.
+        let idx2: u64 = (0..16).fold(0, |a, t| a | (2 << (3 * t)));
+        let mut b = [200u8, 60, 0, 0, 0, 0, 0, 0];
+        b[2..].copy_from_slice(&idx2.to_le_bytes()[..6]);
+        let v = decode_bc4(b);
+        assert!(
+            v.iter()
+                .all(|&x| (x - (6.0 * 200.0 + 60.0) / 7.0 / 255.0).abs() < 1e-6)
+        );
+        // r0 <= r1: indices 6 and 7 are 0 and 1, index 2 is (4 r0 + r1) / 5.
+        let mixed: u64 = 6 | (7 << 3) | (2 << 6);
+        let mut b = [60u8, 200, 0, 0, 0, 0, 0, 0];
+        b[2..].copy_from_slice(&mixed.to_le_bytes()[..6]);
+        let v = decode_bc4(b);
+        assert_eq!((v[0], v[1]), (0.0, 1.0));
+        assert!((v[2] - (4.0 * 60.0 + 200.0) / 5.0 / 255.0).abs() < 1e-6);
+        assert!((v[3] - 60.0 / 255.0).abs() < 1e-6, "index 0 is r0");
+    }
+
+    /// A smooth ramp, a step and constants survive within the bounds the format allows:
+    /// constants exactly (to the 8-bit code), a ramp within a block's range over 14.
+    #[test]
+    fn round_trips_odd_sizes_within_the_formats_error() {
+        for (w, h) in [(1, 1), (2, 3), (5, 7), (13, 6), (16, 16)] {
+            for f in [BlockFormat::Bc4, BlockFormat::Bc5] {
+                let c = f.channels();
+                let n = (w * h) as usize;
+                let ramp: Vec<f32> = (0..n * c)
+                    .map(|i| {
+                        let t = i / c;
+                        let (x, y) = (t % w as usize, t / w as usize);
+                        (x as f32 * 0.03 + y as f32 * 0.011 + (i % c) as f32 * 0.2).min(1.0)
+                    })
+                    .collect();
+                let bytes = f.encode(w, h, &ramp);
+                assert_eq!(bytes.len(), f.level_bytes(w, h));
+                let back = f.decode(w, h, &bytes);
+                // A block spans at most 3 * (0.03 + 0.011) = 0.123: 0.123 / 14 + 1/510 < 0.011.
+                for (a, b) in ramp.iter().zip(&back) {
+                    assert!((a - b).abs() < 0.011, "{f:?} {w}x{h}: {a} -> {b}");
+                }
+                let constant = vec![0.37f32; n * c];
+                let back = f.decode(w, h, &f.encode(w, h, &constant));
+                for b in back {
+                    assert!((b - 94.0 / 255.0).abs() < 1e-6, "{f:?} {w}x{h}: {b}");
+                }
+            }
+        }
+    }
+}
