@@ -87,13 +87,15 @@ fn main() {
         );
         g.render(&gpu, &scene, Mode::Lbb).unwrap();
         let [pos, lean, diffuse] = g.gbuffer(&gpu).unwrap();
+        // The taps the fragment pass uses for this blur (lean_core::screen::BlurTaps).
+        let taps = lean_core::screen::BlurTaps::new(sigma, 3);
         let params = BlurParams {
             weights: [0.0; 4],
             direction: [1.0, 0.0],
-            sigma_px: sigma,
-            step_px: sigma,
+            sigma_px: taps.weight_sigma_px,
+            step_px: taps.step_px,
             sensitivity: 10.0,
-            half_taps: 3,
+            half_taps: taps.half_taps,
             accumulate: 0,
             _pad: 0,
         };

@@ -1,7 +1,9 @@
 // blur.wgsl: the separable depth-aware bilateral blur of the thesis (section 8.1.2), on the
 // two G-buffer targets the BRDF needs (lean: mu.xy, M.xx, M.yy; diffuse: rgb, M.xy). Taps
-// at k * step_px (k = -half_taps..half_taps) along `direction`; weight = Gaussian of the
-// distance times a Gaussian of the linear-depth difference (sensitivity); taps on pixels
+// at the whole-pixel offsets round(k * step_px) (k = -half_taps..half_taps) along
+// `direction`; weight = Gaussian of the offset sampled (sigma_px is the weights' width, set
+// so the taps have the blur's variance: lean_core::screen::BlurTaps) times a Gaussian of the
+// linear-depth difference (sensitivity); taps on pixels
 // that do not scatter are dropped and the weights of the kept taps renormalised (no colour
 // shift at edges). Pixels that do not scatter pass through unchanged.
 // The vertical pass also adds its result, weighted, to two accumulation targets (additive
@@ -37,8 +39,8 @@ fn blur_at(frag: vec2<f32>) -> Blurred {
     var wsum = 0.0;
     let h = i32(params.half_taps);
     for (var k = -h; k <= h; k++) {
-        let d = f32(k) * params.step_px;
-        let q = clamp(c + vec2<i32>(round(d * params.direction)), vec2<i32>(0), size - 1);
+        let d = round(f32(k) * params.step_px);
+        let q = clamp(c + vec2<i32>(d * params.direction), vec2<i32>(0), size - 1);
         let p = textureLoad(position_tex, q, 0);
         if !scatters(p) {
             continue;

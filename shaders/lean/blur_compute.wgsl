@@ -59,8 +59,8 @@ fn cs_blur(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index
         var wsum = 0.0;
         let h = i32(params.half_taps);
         for (var k = -h; k <= h; k++) {
-            let d = f32(k) * params.step_px;
-            let o = clamp(i32(round(d)), -i32(APRON), i32(APRON));
+            let o = clamp(i32(round(f32(k) * params.step_px)), -i32(APRON), i32(APRON));
+            let d = f32(o);
             // Taps beyond the image edge clamp to it, like the fragment version.
             let s = centre_slot + clamp(a + o, 0, along - 1) - a;
             let p = tile_pos[s];

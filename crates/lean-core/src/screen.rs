@@ -16,20 +16,82 @@ pub struct Surface {
     pub scatters: bool,
 }
 
-/// One pass of `blur.wgsl` (`fs_blur`): taps at `k * step_px` (rounded to whole pixels,
-/// clamped to the image) for `k = -half_taps..=half_taps` along `dir`, weight
-/// `gauss(k step, sigma) * exp(-(dz sensitivity)^2 / 2)`, non-scattering taps dropped,
-/// weights renormalised, non-scattering centres passed through.
-#[allow(clippy::too_many_arguments)]
+/// Where one separable blur of standard deviation `sigma` pixels samples, and how it weighs
+/// its taps: `2 half_taps + 1` taps at the whole-pixel offsets `o = round(k step)`,
+/// `step = max(3 sigma / half_taps, 1)` (three standard deviations of reach, never two taps
+/// on one pixel), each weighted `exp(-o^2 / 2 s^2)` at the offset it samples, with `s` chosen
+/// so that the renormalised taps have variance `sigma^2`. Weighing a tap by the unrounded
+/// `k step` it stands for, as blurs here did before, gives a pixel the weight of a distance it
+/// is not at (at 9 taps a 0.68-pixel blur put the weights of 0.51 and 1.02 pixels both on
+/// pixel 1); and the 3-sigma truncation alone shrinks a Gaussian's variance by 2.7%, which a
+/// cascade of blurs accumulates. Matching the variance makes every blur, and so the cascade
+/// (variances add), as wide as the profile says.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BlurTaps {
+    pub half_taps: u32,
+    pub step_px: f32,
+    /// The `s` of the weights (0: no blur).
+    pub weight_sigma_px: f32,
+}
+
+impl BlurTaps {
+    pub fn new(sigma_px: f32, half_taps: u32) -> Self {
+        if half_taps == 0 || !(sigma_px > 0.0) {
+            return Self {
+                half_taps: 0,
+                step_px: 0.0,
+                weight_sigma_px: 0.0,
+            };
+        }
+        let step = (3.0 * sigma_px / half_taps as f32).max(1.0);
+        let offsets: Vec<f64> = (0..=half_taps as i64)
+            .map(|k| (k as f32 * step).round() as f64)
+            .collect();
+        // The taps' variance for weight width `s` (symmetric: the offsets >= 0 suffice).
+        let variance = |s: f64| {
+            let (mut num, mut den) = (0.0, 0.0);
+            for (i, o) in offsets.iter().enumerate() {
+                let g = (-o * o / (2.0 * s * s)).exp() * if i == 0 { 1.0 } else { 2.0 };
+                num += g * o * o;
+                den += g;
+            }
+            num / den
+        };
+        let target = (sigma_px as f64).powi(2);
+        // The variance rises with s, from 0 to the offsets' own spread (at least 3 sigma^2
+        // for 3 sigma of reach): bisect in log s.
+        let (mut lo, mut hi) = ((sigma_px as f64) * 1e-2, (sigma_px as f64) * 1e2);
+        for _ in 0..80 {
+            let mid = (lo * hi).sqrt();
+            if variance(mid) < target {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        Self {
+            half_taps,
+            step_px: step,
+            weight_sigma_px: (lo * hi).sqrt() as f32,
+        }
+    }
+}
+
+/// One pass of `blur.wgsl` (`fs_blur`): the taps of `taps` ([`BlurTaps`]) along `dir`,
+/// clamped to the image, weight `gauss(o, s) * exp(-(dz sensitivity)^2 / 2)`,
+/// non-scattering taps dropped, weights renormalised, non-scattering centres passed through.
 pub fn bilateral_pass<const C: usize>(
     src: &Image<C>,
     surf: &[Surface],
     dir: (i64, i64),
-    sigma_px: f32,
-    step_px: f32,
-    half_taps: u32,
+    taps: BlurTaps,
     sensitivity: f32,
 ) -> Image<C> {
+    let BlurTaps {
+        half_taps,
+        step_px,
+        weight_sigma_px: sigma_px,
+    } = taps;
     let (w, h) = (src.width as i64, src.height as i64);
     let mut out = src.clone();
     for y in 0..h {
@@ -42,8 +104,8 @@ pub fn bilateral_pass<const C: usize>(
             let mut acc = [0.0f32; C];
             let mut wsum = 0.0f32;
             for k in -(half_taps as i64)..=half_taps as i64 {
-                let d = k as f32 * step_px;
-                let o = d.round() as i64;
+                let o = (k as f32 * step_px).round() as i64;
+                let d = o as f32;
                 let (qx, qy) = (
                     (x + o * dir.0).clamp(0, w - 1),
                     (y + o * dir.1).clamp(0, h - 1),
@@ -68,7 +130,7 @@ pub fn bilateral_pass<const C: usize>(
 
 /// The cascade of the runtime on one image: `identity` weights times the input, plus for each
 /// `(sigma_px, weights)` the running image blurred horizontally then vertically (each blur
-/// widening the previous one), weighted per channel. Taps: `2 half_taps + 1`, `3 sigma` reach.
+/// widening the previous one), weighted per channel. Taps: [`BlurTaps`] of `half_taps`.
 pub fn cascade<const C: usize>(
     src: &Image<C>,
     surf: &[Surface],
@@ -88,13 +150,9 @@ pub fn cascade<const C: usize>(
     };
     let mut cur = src.clone();
     for &(sigma, weights) in steps {
-        let step = if half_taps > 0 {
-            3.0 * sigma / half_taps as f32
-        } else {
-            0.0
-        };
-        let tmp = bilateral_pass(&cur, surf, (1, 0), sigma, step, half_taps, sensitivity);
-        cur = bilateral_pass(&tmp, surf, (0, 1), sigma, step, half_taps, sensitivity);
+        let taps = BlurTaps::new(sigma, half_taps);
+        let tmp = bilateral_pass(&cur, surf, (1, 0), taps, sensitivity);
+        cur = bilateral_pass(&tmp, surf, (0, 1), taps, sensitivity);
         for (a, p) in acc.data.iter_mut().zip(&cur.data) {
             for ((a, p), w) in a.iter_mut().zip(p).zip(weights) {
                 *a += w * p;

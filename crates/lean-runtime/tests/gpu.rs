@@ -729,14 +729,15 @@ fn compute_blur_matches_the_cpu_reference() {
             scatters: p[3] > 1.5,
         })
         .collect();
+    let taps = screen::BlurTaps::new(3.0, 3);
     for dir in [[1.0f32, 0.0], [0.0, 1.0]] {
         let params = lean_shaders::uniforms::BlurParams {
             weights: [0.0; 4],
             direction: dir,
-            sigma_px: 3.0,
-            step_px: 3.0,
+            sigma_px: taps.weight_sigma_px,
+            step_px: taps.step_px,
             sensitivity: 10.0,
-            half_taps: 3,
+            half_taps: taps.half_taps,
             accumulate: 0,
             _pad: 0,
         };
@@ -749,7 +750,7 @@ fn compute_blur_matches_the_cpu_reference() {
                 height: h as usize,
                 data: src.clone(),
             };
-            let cpu = screen::bilateral_pass(&img, &surf, step, 3.0, 3.0, 3, 10.0);
+            let cpu = screen::bilateral_pass(&img, &surf, step, taps, 10.0);
             for i in 0..pos.len() {
                 for c in 0..4 {
                     let (g, e) = (gpu_out[i][c], cpu.data[i][c]);

@@ -62,19 +62,16 @@ impl CascadeBlur for Bound<'_> {
     }
 
     fn group(&self, gpu: &Gpu, pipeline: &wgpu::RenderPipeline, p: &BlurPass) -> wgpu::BindGroup {
-        // Taps reach three standard deviations; an identity pass has none.
-        let half_taps = self.half_taps;
+        // Taps reach three standard deviations, weighted to the blur's variance
+        // (lean_core::screen::BlurTaps); an identity pass has none.
+        let taps = lean_core::screen::BlurTaps::new(p.sigma_px, self.half_taps);
         let params = BlurParams {
             weights: p.weights,
             direction: p.direction,
-            sigma_px: p.sigma_px,
-            step_px: if half_taps > 0 {
-                3.0 * p.sigma_px / half_taps as f32
-            } else {
-                0.0
-            },
+            sigma_px: taps.weight_sigma_px,
+            step_px: taps.step_px,
             sensitivity: self.sensitivity,
-            half_taps: if p.sigma_px > 0.0 { half_taps } else { 0 },
+            half_taps: taps.half_taps,
             accumulate: p.accumulate as u32,
             _pad: 0,
         };
