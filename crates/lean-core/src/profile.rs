@@ -7,6 +7,10 @@
 
 use std::f64::consts::PI;
 
+pub mod fit;
+
+pub use fit::{FitMetric, SumFit, Weights, fit_sequence, fit_sum_of_gaussians};
+
 /// One Gaussian of a profile.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gaussian {
@@ -114,13 +118,27 @@ impl Profile {
         }
     }
 
-    /// Marble: `count` Gaussians fitted to the dipole of Jensen's marble, each channel
-    /// normalised to sum 1 (the albedo lives in the colour texture).
-    pub fn marble(count: usize) -> Fit {
+    /// Marble: at most `count` Gaussians fitted to the dipole of Jensen's marble over 0-60
+    /// mm, each channel normalised to sum 1 (the albedo lives in the colour texture). The fit
+    /// minimises the 2D L2 error of the kernel ([`FitMetric::Area`]), the norm in which
+    /// [`Profile::for_pixel_scale`]'s budget then measures what dropping Gaussians costs: one
+    /// norm from the fit to the image.
+    pub fn marble(count: usize) -> SumFit {
+        Self::marble_fits(count).pop().expect("at least one fit")
+    }
+
+    /// [`Profile::marble`] of 1, 2, ... up to `max_count` Gaussians, in one run.
+    pub fn marble_fits(max_count: usize) -> Vec<SumFit> {
         let target = |r: f64| -> [f64; 3] {
             std::array::from_fn(|c| dipole(r, MARBLE_SIGMA_S[c], MARBLE_SIGMA_A[c], MARBLE_ETA))
         };
-        fit_sum_of_gaussians(&target, count, 0.01, 400.0, 60.0)
+        fit_sequence(
+            &target,
+            max_count,
+            (0.01, 400.0),
+            60.0,
+            (FitMetric::Area, Weights::SumToOne),
+        )
     }
 
     /// `R(r)` per channel.
@@ -354,136 +372,4 @@ fn relative_error_flat(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-fn relative_error(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
-    // Samples are uniform in r: weight by r for the 2D integral (index + 0.5 ~ r).
-    (0..3)
-        .map(|c| {
-            let (mut num, mut den) = (0.0, 0.0);
-            for (i, (x, y)) in a.iter().zip(b).enumerate() {
-                let r = i as f64 + 0.5;
-                num += (x[c] - y[c]).powi(2) * r;
-                den += x[c] * x[c] * r;
-            }
-            if den > 0.0 { (num / den).sqrt() } else { 0.0 }
-        })
-        .fold(0.0, f64::max)
-}
 
-/// Fit `count` Gaussians (shared variances, per-channel non-negative weights) to `target`
-/// on `r` in `[0, r_max]` mm: non-negative least squares over a geometric grid of candidate
-/// variances from `v_min` to `v_max`, then moment-preserving merges down to `count`, then each
-/// channel normalised to sum 1. The error is measured against the normalised target.
-pub fn fit_sum_of_gaussians(
-    target: &dyn Fn(f64) -> [f64; 3],
-    count: usize,
-    v_min: f64,
-    v_max: f64,
-    r_max: f64,
-) -> Fit {
-    let n = 800;
-    let rs: Vec<f64> = (0..n)
-        .map(|i| (i as f64 + 0.5) / n as f64 * r_max)
-        .collect();
-    let grid = 28;
-    let vs: Vec<f64> = (0..grid)
-        .map(|i| v_min * (v_max / v_min).powf(i as f64 / (grid - 1) as f64))
-        .collect();
-    let t: Vec<[f64; 3]> = rs.iter().map(|&r| target(r)).collect();
-    // Normalise the target per channel to unit integral (2 pi int R r dr).
-    let dr = r_max / n as f64;
-    let norm: [f64; 3] = std::array::from_fn(|c| {
-        rs.iter().zip(&t).map(|(r, v)| v[c] * r).sum::<f64>() * dr * 2.0 * PI
-    });
-    let t: Vec<[f64; 3]> = t
-        .iter()
-        .map(|v| std::array::from_fn(|c| v[c] / norm[c]))
-        .collect();
-    let basis: Vec<Vec<f64>> = vs
-        .iter()
-        .map(|&v| rs.iter().map(|&r| gaussian(v, r)).collect())
-        .collect();
-    let mut weights = vec![[0.0; 3]; grid];
-    for c in 0..3 {
-        let y: Vec<f64> = t.iter().map(|v| v[c]).collect();
-        let w = nnls(&basis, &y, &rs);
-        for i in 0..grid {
-            weights[i][c] = w[i];
-        }
-    }
-    let mut gs: Vec<Gaussian> = vs
-        .iter()
-        .zip(&weights)
-        .filter(|(_, w)| w.iter().any(|&x| x > 1e-9))
-        .map(|(&v, w)| Gaussian {
-            variance: v,
-            weights: *w,
-        })
-        .collect();
-    // Merge the closest neighbours (log variance) until `count` remain.
-    while gs.len() > count.max(1) {
-        let i = (0..gs.len() - 1)
-            .min_by(|&a, &b| {
-                let d = |i: usize| gs[i + 1].variance / gs[i].variance;
-                d(a).partial_cmp(&d(b)).unwrap()
-            })
-            .unwrap();
-        let (a, b) = (gs[i], gs[i + 1]);
-        let (wa, wb): (f64, f64) = (a.weights.iter().sum(), b.weights.iter().sum());
-        gs[i] = Gaussian {
-            variance: (a.variance * wa + b.variance * wb) / (wa + wb),
-            weights: std::array::from_fn(|c| a.weights[c] + b.weights[c]),
-        };
-        gs.remove(i + 1);
-    }
-    // Refit the weights on the merged variances, then normalise each channel to 1.
-    let basis: Vec<Vec<f64>> = gs
-        .iter()
-        .map(|g| rs.iter().map(|&r| gaussian(g.variance, r)).collect())
-        .collect();
-    for c in 0..3 {
-        let y: Vec<f64> = t.iter().map(|v| v[c]).collect();
-        let w = nnls(&basis, &y, &rs);
-        let sum: f64 = w.iter().sum();
-        for (g, wi) in gs.iter_mut().zip(w) {
-            g.weights[c] = if sum > 0.0 { wi / sum } else { 0.0 };
-        }
-    }
-    let profile = Profile { gaussians: gs };
-    let fitted: Vec<[f64; 3]> = rs.iter().map(|&r| profile.eval(r)).collect();
-    let error = relative_error(&t, &fitted);
-    Fit { profile, error }
-}
-
-/// Non-negative least squares `min |sqrt(r) (A w - y)|` by projected coordinate descent
-/// (small, dense problems: a few dozen unknowns).
-fn nnls(basis: &[Vec<f64>], y: &[f64], r: &[f64]) -> Vec<f64> {
-    let k = basis.len();
-    let dot = |a: &[f64], b: &[f64]| {
-        a.iter()
-            .zip(b)
-            .zip(r)
-            .map(|((x, y), r)| x * y * r)
-            .sum::<f64>()
-    };
-    let gram: Vec<Vec<f64>> = (0..k)
-        .map(|i| (0..k).map(|j| dot(&basis[i], &basis[j])).collect())
-        .collect();
-    let rhs: Vec<f64> = (0..k).map(|i| dot(&basis[i], y)).collect();
-    let mut w = vec![0.0; k];
-    for _ in 0..20_000 {
-        let mut change = 0.0f64;
-        for i in 0..k {
-            if gram[i][i] <= 0.0 {
-                continue;
-            }
-            let g: f64 = (0..k).map(|j| gram[i][j] * w[j]).sum::<f64>() - rhs[i];
-            let new = (w[i] - g / gram[i][i]).max(0.0);
-            change = change.max((new - w[i]).abs());
-            w[i] = new;
-        }
-        if change < 1e-14 {
-            break;
-        }
-    }
-    w
-}

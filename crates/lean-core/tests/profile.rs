@@ -1,7 +1,7 @@
 //! Diffusion profiles: d'Eon's table, the marble fit against Jensen's dipole, and the
 //! pixel-scale fitter.
 
-use lean_core::profile::{self, Profile};
+use lean_core::profile::{self, FitMetric, Profile, Weights};
 
 #[test]
 fn skin_weights_sum_to_one_per_channel() {
@@ -39,20 +39,53 @@ fn dipole_is_positive_and_decreasing() {
 }
 
 #[test]
-fn marble_fit_error_falls_with_more_gaussians_and_six_fit_well() {
-    let errs: Vec<f64> = [2, 4, 6]
-        .iter()
-        .map(|&k| Profile::marble(k).error)
-        .collect();
-    assert!(errs[0] > errs[1] && errs[1] > errs[2], "{errs:?}");
-    assert!(errs[2] < 0.05, "six Gaussians: {errs:?}");
-    let fit = Profile::marble(6);
-    for c in fit.profile.total() {
-        assert!((c - 1.0).abs() < 1e-9);
+fn marble_fit_error_never_rises_with_more_gaussians_and_six_fit_well() {
+    let fits = Profile::marble_fits(8);
+    let errs: Vec<f64> = fits.iter().map(|f| f.area_error).collect();
+    // Strictly better up to six (each count has room to improve), never worse after.
+    assert!(errs[..6].windows(2).all(|w| w[1] < w[0]), "{errs:?}");
+    assert!(errs.windows(2).all(|w| w[1] <= w[0]), "{errs:?}");
+    assert!(errs[5] < 0.02, "six Gaussians: {errs:?}");
+    let fit = &fits[5].profile;
+    assert!(fit.gaussians.len() <= 6);
+    for c in fit.total() {
+        assert!((c - 1.0).abs() < 1e-9, "weights sum to 1: {c}");
     }
     // Marble scatters further than skin: its widest Gaussian is wider.
     let widest = |p: &Profile| p.gaussians.iter().map(|g| g.variance).fold(0.0, f64::max);
-    assert!(widest(&fit.profile) > widest(&Profile::skin()));
+    assert!(widest(fit) > widest(&Profile::skin()));
+}
+
+/// An independent least-squares fit of the same dipole (Jensen 2001's marble, red channel,
+/// `r R(r)` over 0-30 mm, free non-negative weights), quoted in issue #15: 45, 17, 7.0, 2.9,
+/// 1.3 and 0.54 % for 1 to 6 Gaussians. A fitter stuck in a local minimum lies above it.
+#[test]
+fn the_free_fit_reaches_an_independent_fits_errors_and_the_constraint_costs_what_it_must() {
+    let red = |r: f64| {
+        [profile::dipole(
+            r,
+            profile::MARBLE_SIGMA_S[0],
+            profile::MARBLE_SIGMA_A[0],
+            profile::MARBLE_ETA,
+        ); 3]
+    };
+    let fit = |w| profile::fit_sequence(&red, 6, (0.01, 400.0), 30.0, (FitMetric::Radial, w));
+    let (free, normalised) = (fit(Weights::Free), fit(Weights::SumToOne));
+    let theirs = [0.45, 0.17, 0.070, 0.029, 0.013, 0.0054];
+    for (k, t) in theirs.iter().enumerate() {
+        let ours = free[k].radial_error;
+        // Their figures have two digits: within 5%, above or below.
+        assert!(
+            (ours / t - 1.0).abs() < 0.05,
+            "{} Gaussians: {ours} against {t}",
+            k + 1
+        );
+        // Weights that must sum to 1 can only fit worse, and they too improve with the count.
+        assert!(normalised[k].radial_error >= ours - 1e-12);
+        if k > 0 {
+            assert!(normalised[k].radial_error < normalised[k - 1].radial_error);
+        }
+    }
 }
 
 #[test]
