@@ -470,7 +470,11 @@ fn sss_section(out: &mut String) {
                 })
                 .collect();
             let kept = steps.len() + c.identity.iter().any(|&w| w != 0.0) as usize;
-            let reference = brute_force(&img, &profile.for_pixel_scale(pixel_mm, budget).profile, pixel_mm);
+            let reference = brute_force(
+                &img,
+                &profile.for_pixel_scale(pixel_mm, budget).profile,
+                pixel_mm,
+            );
             let total_px = profile.widest_sigma().max(0.0) / pixel_mm;
             let margin = ((3.0 * total_px).ceil() as usize).min(200);
             for taps in [3u32, 5, 7, 9, 13, 17, 25] {

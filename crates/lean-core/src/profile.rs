@@ -371,5 +371,3 @@ fn relative_error_flat(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
         })
         .fold(0.0, f64::max)
 }
-
-

@@ -36,7 +36,7 @@ pub struct BlurTaps {
 
 impl BlurTaps {
     pub fn new(sigma_px: f32, half_taps: u32) -> Self {
-        if half_taps == 0 || !(sigma_px > 0.0) {
+        if half_taps == 0 || sigma_px.is_nan() || sigma_px <= 0.0 {
             return Self {
                 half_taps: 0,
                 step_px: 0.0,

@@ -31,7 +31,10 @@ fn every_blur_has_the_variance_asked_for_on_distinct_whole_pixels() {
             assert!(offsets.windows(2).all(|w| w[1] > w[0]), "{offsets:?}");
             // Three standard deviations of reach, or more where taps are a pixel apart.
             let reach = offsets.last().unwrap();
-            assert!(*reach >= (3.0 * sigma as f64).floor(), "{sigma} {half}: {reach}");
+            assert!(
+                *reach >= (3.0 * sigma as f64).floor(),
+                "{sigma} {half}: {reach}"
+            );
             let mean: f64 = taps.iter().map(|(o, w)| o * w).sum();
             let var: f64 = taps.iter().map(|(o, w)| o * o * w).sum();
             assert!(mean.abs() < 1e-9);
@@ -141,16 +144,19 @@ fn the_marble_cascade_converges_under_one_percent_with_taps() {
         for y in margin..h - margin {
             for x in margin..w - margin {
                 let i = y * w + x;
-                for c in 0..3 {
-                    num += (got.data[i][c] as f64 - want[i][c]).powi(2);
-                    den += want[i][c].powi(2);
+                for (g, e) in got.data[i].iter().zip(want[i]) {
+                    num += (*g as f64 - e).powi(2);
+                    den += e * e;
                 }
             }
         }
         (num / den).sqrt()
     };
     let errors: Vec<f64> = [1u32, 2, 4, 8].into_iter().map(error).collect();
-    assert!(errors[0] > 0.1, "3 taps cannot hold these blurs: {errors:?}");
+    assert!(
+        errors[0] > 0.1,
+        "3 taps cannot hold these blurs: {errors:?}"
+    );
     assert!(errors[2] < 0.01 && errors[3] < 0.01, "{errors:?}");
     assert!(errors[3] <= errors[1], "{errors:?}");
 }
