@@ -13,12 +13,13 @@ fuzz_target!(|data: &[u8]| {
     let _ = ktx2::bake_id(&mut std::io::Cursor::new(data));
     let Ok(t) = ktx2::read(data) else { return };
     for (k, (w, h, bytes)) in t.levels.iter().enumerate() {
-        let texel = t.format.channel_bytes() * t.channels as usize;
-        assert_eq!(bytes.len(), *w as usize * *h as usize * texel, "level {k}");
+        let want = lean_core::storage::level_bytes(t.format, t.channels, t.block, (*w, *h));
+        assert_eq!(bytes.len(), want, "level {k}");
     }
     let levels = TextureLevels {
         format: t.format,
         channels: t.channels,
+        block: t.block,
         levels: t.levels.iter().map(|(w, h, b)| (*w, *h, &b[..])).collect(),
     };
     let mut out = Vec::new();
@@ -26,5 +27,8 @@ fuzz_target!(|data: &[u8]| {
     ktx2::write_levels(&levels, &id, &Ktx2Options::default(), &mut out).unwrap();
     let back = ktx2::read(&out).unwrap();
     assert_eq!(back.levels, t.levels);
-    assert_eq!((back.format, back.channels), (t.format, t.channels));
+    assert_eq!(
+        (back.format, back.channels, back.block),
+        (t.format, t.channels, t.block)
+    );
 });

@@ -42,25 +42,17 @@ pub fn dxgi_block_format(block: BlockFormat) -> DxgiFormat {
     }
 }
 
-/// The DXGI format of a texture's texel type.
-fn dxgi_of(data: &TextureLevels<'_>) -> DxgiFormat {
-    match data.block {
+/// The DXGI format of a texel type `(format, channels, block)`.
+fn dxgi_of((format, channels, block): (StorageFormat, u8, Option<BlockFormat>)) -> DxgiFormat {
+    match block {
         Some(b) => dxgi_block_format(b),
-        None => dxgi_format_of(data.format, data.channels),
+        None => dxgi_format_of(format, channels),
     }
 }
 
 /// The texel type of a DXGI format this crate writes: `(format, channels, block)`.
 fn texel_type(dxgi: DxgiFormat) -> Option<(StorageFormat, u8, Option<BlockFormat>)> {
-    let block = [BlockFormat::Bc4, BlockFormat::Bc5]
-        .into_iter()
-        .find(|&b| dxgi_block_format(b) == dxgi)
-        .map(|b| (StorageFormat::Rgba8Unorm, b.channels() as u8, Some(b)));
-    block.or_else(|| {
-        lean_core::storage::texel_types()
-            .find(|&(f, c)| dxgi_format_of(f, c) == dxgi)
-            .map(|(f, c)| (f, c, None))
-    })
+    lean_core::storage::texel_types().find(|&t| dxgi_of(t) == dxgi)
 }
 
 /// Where the bake id lives: `DDS_HEADER.dwReserved1[0..6]` (after the 4-byte magic and the
@@ -127,7 +119,8 @@ pub fn write(chain: &PackedChain, texture: Texture, id: &BakeId, w: &mut impl Wr
 /// Write any texture: the header for its texel type, then its levels in order.
 pub fn write_levels(data: &TextureLevels<'_>, id: &BakeId, w: &mut impl Write) -> Result<()> {
     let (width, height, _) = data.levels[0];
-    let (header, expected) = header(width, height, data.levels.len(), dxgi_of(data), id)?;
+    let texel = (data.format, data.channels, data.block);
+    let (header, expected) = header(width, height, data.levels.len(), dxgi_of(texel), id)?;
     w.write_all(&header)?;
     let mut written = 0;
     for &(_, _, bytes) in &data.levels {

@@ -55,17 +55,17 @@ pub fn vk_block_format(block: BlockFormat) -> u32 {
     }
 }
 
+/// The Vulkan format of a texel type `(format, channels, block)`.
+fn vk_of((format, channels, block): (StorageFormat, u8, Option<BlockFormat>)) -> u32 {
+    match block {
+        Some(b) => vk_block_format(b),
+        None => vk_format(format, channels),
+    }
+}
+
 /// The texel type of a Vulkan format this crate writes: `(format, channels, block)`.
 fn texel_type(vk: u32) -> Option<(StorageFormat, u8, Option<BlockFormat>)> {
-    let block = [BlockFormat::Bc4, BlockFormat::Bc5]
-        .into_iter()
-        .find(|&b| vk_block_format(b) == vk)
-        .map(|b| (StorageFormat::Rgba8Unorm, b.channels() as u8, Some(b)));
-    block.or_else(|| {
-        lean_core::storage::texel_types()
-            .find(|&(f, c)| vk_format(f, c) == vk)
-            .map(|(f, c)| (f, c, None))
-    })
+    lean_core::storage::texel_types().find(|&t| vk_of(t) == vk)
 }
 
 /// How a KTX2 file is written beyond its texels.
@@ -80,30 +80,41 @@ pub struct Ktx2Options {
     pub writer: String,
 }
 
-/// The basic data format descriptor of a block format: colour model BC4 (131) or BC5 (132),
-/// BT.709, linear, 4x4 texel blocks, one sample of 64 bits per channel (BC5: red, then
-/// green at bit 64), lower 0 and upper `u32::MAX` as the Khronos Data Format specification
-/// gives them for unsigned BC formats. Unsized when supercompressed.
-fn block_format_descriptor(block: BlockFormat, supercompressed: bool) -> Vec<u8> {
-    let samples = block.channels() as u32;
+/// The start of a basic data format descriptor with `samples` samples to follow: its sizes,
+/// Khronos' basic descriptor type, version 1.3, colour model `model`, BT.709 primaries,
+/// linear transfer (the data is never sRGB), no flags, the texel block dimensions and
+/// `bytesPlane0`.
+fn descriptor_head(samples: u32, model: u8, block_dim: [u8; 4], plane0: u8) -> Vec<u8> {
     let block_size = 24 + 16 * samples;
     let mut d = Vec::with_capacity(4 + block_size as usize);
     let word = |d: &mut Vec<u8>, v: u32| d.extend_from_slice(&v.to_le_bytes());
     word(&mut d, 4 + block_size); // dfdTotalSize
     word(&mut d, 0); // vendorId 0 (Khronos), descriptorType 0 (basic format)
     word(&mut d, 2 | (block_size << 16)); // versionNumber 2 (1.3), descriptorBlockSize
+    d.extend_from_slice(&[model, 1, 1, 0]); // colorModel, BT709, LINEAR, flags 0
+    d.extend_from_slice(&block_dim);
+    d.extend_from_slice(&[plane0, 0, 0, 0, 0, 0, 0, 0]); // bytesPlane0..7
+    d
+}
+
+/// The basic data format descriptor of a block format: colour model BC4 (131) or BC5 (132),
+/// BT.709, linear, 4x4 texel blocks, one sample of 64 bits per channel (BC5: red, then
+/// green at bit 64), lower 0 and upper `u32::MAX` as the Khronos Data Format specification
+/// gives them for unsigned BC formats. Unsized when supercompressed.
+fn block_format_descriptor(block: BlockFormat, supercompressed: bool) -> Vec<u8> {
+    let samples = block.channels() as u32;
     let model = match block {
         BlockFormat::Bc4 => 131,
         BlockFormat::Bc5 => 132,
     };
-    d.extend_from_slice(&[model, 1, 1, 0]); // colorModel, BT709, LINEAR, flags 0
-    d.extend_from_slice(&[3, 3, 0, 0]); // texelBlockDimension 4x4x1x1 (each minus 1)
     let plane0 = if supercompressed {
         0
     } else {
         block.block_bytes() as u8
     };
-    d.extend_from_slice(&[plane0, 0, 0, 0, 0, 0, 0, 0]); // bytesPlane0..7
+    // texelBlockDimension 4x4x1x1 (each minus 1).
+    let mut d = descriptor_head(samples, model, [3, 3, 0, 0], plane0);
+    let word = |d: &mut Vec<u8>, v: u32| d.extend_from_slice(&v.to_le_bytes());
     for c in 0..samples {
         // Channel ids: red (BC4's data) 0, green 1.
         word(&mut d, (c * 64) | (63 << 16) | (c << 24));
@@ -122,17 +133,10 @@ fn data_format_descriptor(format: StorageFormat, channels: u8, supercompressed: 
     let bytes = format.channel_bytes() as u32;
     let float = format.is_float();
     let samples = channels as u32;
-    let block_size = 24 + 16 * samples;
-    let mut d = Vec::with_capacity(4 + block_size as usize);
-    let word = |d: &mut Vec<u8>, v: u32| d.extend_from_slice(&v.to_le_bytes());
-    word(&mut d, 4 + block_size); // dfdTotalSize
-    word(&mut d, 0); // vendorId 0 (Khronos), descriptorType 0 (basic format)
-    word(&mut d, 2 | (block_size << 16)); // versionNumber 2 (1.3), descriptorBlockSize
-    // colorModel RGBSDA (1), colorPrimaries BT709 (1), transferFunction LINEAR (1), flags 0.
-    d.extend_from_slice(&[1, 1, 1, 0]);
-    d.extend_from_slice(&[0, 0, 0, 0]); // texelBlockDimension 1x1x1x1 (each minus 1)
     let plane0 = if supercompressed { 0 } else { bytes * samples };
-    d.extend_from_slice(&[plane0 as u8, 0, 0, 0, 0, 0, 0, 0]); // bytesPlane0..7
+    // Colour model RGBSDA (1); texelBlockDimension 1x1x1x1 (each minus 1).
+    let mut d = descriptor_head(samples, 1, [0, 0, 0, 0], plane0 as u8);
+    let word = |d: &mut Vec<u8>, v: u32| d.extend_from_slice(&v.to_le_bytes());
     for c in 0..samples {
         // Channel ids: R 0, G 1, B 2, A 15; float samples are qualified FLOAT | SIGNED.
         let id = if c == 3 { 15 } else { c };
@@ -233,13 +237,11 @@ pub fn write_levels(
     } else {
         SCHEME_NONE
     };
-    let (vk, type_size) = match data.block {
-        // typeSize 1 for block-compressed formats, as the specification requires.
-        Some(b) => (vk_block_format(b), 1),
-        None => (
-            vk_format(data.format, data.channels),
-            data.format.channel_bytes() as u32,
-        ),
+    let vk = vk_of((data.format, data.channels, data.block));
+    // typeSize 1 for block-compressed formats, as the specification requires.
+    let type_size = match data.block {
+        Some(_) => 1,
+        None => data.format.channel_bytes() as u32,
     };
     for v in [
         vk,

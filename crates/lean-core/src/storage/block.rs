@@ -29,6 +29,8 @@ pub enum BlockFormat {
 crate::named!(BlockFormat, "block format", [BlockFormat::Bc4 => "bc4", BlockFormat::Bc5 => "bc5"]);
 
 impl BlockFormat {
+    pub const ALL: [BlockFormat; 2] = [BlockFormat::Bc4, BlockFormat::Bc5];
+
     /// Bytes of one 4x4 block.
     pub fn block_bytes(self) -> usize {
         match self {

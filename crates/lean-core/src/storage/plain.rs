@@ -41,11 +41,17 @@ impl PlainTexture {
     }
 }
 
-/// Every texel type a bake writes: each storage format with four channels, and with one.
-pub fn texel_types() -> impl Iterator<Item = (StorageFormat, u8)> {
-    StorageFormat::ALL
+/// Every texel type a bake writes, as `(format, channels, block)`: each storage format with
+/// four channels and with one, then the block formats (8-bit unorm, the channels their
+/// blocks decode to).
+pub fn texel_types() -> impl Iterator<Item = (StorageFormat, u8, Option<BlockFormat>)> {
+    let plain = StorageFormat::ALL
         .into_iter()
-        .flat_map(|f| [(f, 4), (f, 1)])
+        .flat_map(|f| [(f, 4, None), (f, 1, None)]);
+    let blocks = BlockFormat::ALL
+        .into_iter()
+        .map(|b| (StorageFormat::Rgba8Unorm, b.channels() as u8, Some(b)));
+    plain.chain(blocks)
 }
 
 /// The widest side a texture file may claim: 65536 (twice any GPU's limit), so that a level's
