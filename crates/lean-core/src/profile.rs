@@ -9,7 +9,7 @@ use std::f64::consts::PI;
 
 pub mod fit;
 
-pub use fit::{FitMetric, SumFit, Weights, fit_sequence, fit_sum_of_gaussians};
+pub use fit::{FitMetric, SumFit, Weights, fit_sequence};
 
 /// One Gaussian of a profile.
 #[derive(Debug, Clone, Copy, PartialEq)]

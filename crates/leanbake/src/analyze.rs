@@ -124,12 +124,7 @@ pub fn analyze(
             Method::Roughness(f).name().into(),
             MethodCost {
                 bake_ms_per_mpix: (chain_ms + export_ms + encode_ms) / mpix,
-                // The normal texture's four channels and the roughness texture's one; or a
-                // BC5 and a BC4 block a 4x4 block of texels.
-                bytes_per_texel: match f.plain() {
-                    Some(p) => 5.0 * p.channel_bytes() as f64,
-                    None => 1.5,
-                },
+                bytes_per_texel: lean_core::roughness::bytes_per_texel(f),
                 eval_ns: eval_ns(false),
                 max_supported_power: None,
             },

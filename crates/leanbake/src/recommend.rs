@@ -76,13 +76,12 @@ impl Candidate {
         }
     }
 
-    /// The pair's two four-channel textures; the roughness layout's four channels and one,
-    /// or a BC5 and a BC4 texture.
+    /// The pair's two four-channel textures; the roughness layout's
+    /// ([`lean_core::roughness::bytes_per_texel`]).
     fn bytes_per_texel(self) -> f64 {
-        match (self.0, self.1) {
-            (Layout::Roughness, TextureFormat::Bc) => 1.5,
-            (Layout::Lean, f) => 2.0 * f.channel_type().bytes_per_texel() as f64,
-            (Layout::Roughness, f) => 5.0 * f.channel_type().channel_bytes() as f64,
+        match self.0 {
+            Layout::Lean => 2.0 * self.1.channel_type().bytes_per_texel() as f64,
+            Layout::Roughness => lean_core::roughness::bytes_per_texel(self.1),
         }
     }
 }

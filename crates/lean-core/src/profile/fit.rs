@@ -163,23 +163,11 @@ impl Problem {
     }
 }
 
-/// Fit at most `count` (up to [`MAX_GAUSSIANS`]) Gaussians with variances in
+/// Fit 1, 2, ... up to `max_count` (at most [`MAX_GAUSSIANS`]) Gaussians with variances in
 /// `[v_min, v_max]` mm^2 to `target` on `r` in `[0, r_max]` mm, minimising `metric`, the
-/// target normalised to unit integral first. The error never rises with `count`.
-pub fn fit_sum_of_gaussians(
-    target: &dyn Fn(f64) -> [f64; 3],
-    count: usize,
-    range: (f64, f64),
-    r_max: f64,
-    how: (FitMetric, Weights),
-) -> SumFit {
-    fit_sequence(target, count, range, r_max, how)
-        .pop()
-        .expect("at least one fit")
-}
-
-/// The fits of 1, 2, ... up to `max_count` Gaussians of [`fit_sum_of_gaussians`], in one
-/// run: each count grows from the one before (a count that cannot improve on it repeats it).
+/// target normalised to unit integral first; the fits in one run, each count grown from the
+/// one before (a count that cannot improve on it repeats it), so the error never rises with
+/// the count.
 pub fn fit_sequence(
     target: &dyn Fn(f64) -> [f64; 3],
     max_count: usize,

@@ -93,6 +93,17 @@ pub fn textures(
     })
 }
 
+/// Bytes a texel of the two textures costs in `format`: the normal texture's four channels and
+/// the roughness texture's one, or a BC5 and a BC4 block for every 16 texels.
+pub fn bytes_per_texel(format: TextureFormat) -> f64 {
+    match format {
+        TextureFormat::Plain(f) => 5.0 * f.channel_bytes() as f64,
+        TextureFormat::Bc => {
+            (BlockFormat::Bc5.block_bytes() + BlockFormat::Bc4.block_bytes()) as f64 / 16.0
+        }
+    }
+}
+
 /// Refuse a format that cannot hold the second texture (`orm`: an ORM texture).
 pub fn check_format(format: TextureFormat, orm: bool) -> Result<()> {
     if format == TextureFormat::Bc && orm {

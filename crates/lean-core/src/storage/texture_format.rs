@@ -3,7 +3,6 @@
 //! roughness, [`super::block`]).
 
 use super::StorageFormat;
-use super::block::BlockFormat;
 
 /// A bake's texture format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -56,15 +55,5 @@ impl TextureFormat {
     /// for block compression (its encoder takes 8-bit texels).
     pub fn channel_type(self) -> StorageFormat {
         self.plain().unwrap_or(StorageFormat::Rgba8Unorm)
-    }
-
-    /// The block format of a texture with `channels` values a texel (4: a normal texture,
-    /// stored as its X and Y; 1: a roughness texture), where this is block compression.
-    pub fn block_for(self, channels: u8) -> Option<BlockFormat> {
-        match (self, channels) {
-            (TextureFormat::Plain(_), _) => None,
-            (TextureFormat::Bc, 1) => Some(BlockFormat::Bc4),
-            (TextureFormat::Bc, _) => Some(BlockFormat::Bc5),
-        }
     }
 }
