@@ -26,11 +26,8 @@ pub fn scene_from_normal_map(
     color: &Path,
     bake_dir: &Path,
 ) -> runtime::Result<runtime::scene::Scene> {
-    let out = bake::bake::Outputs {
-        lean1: bake_dir.join("lean1.dds"),
-        lean2: bake_dir.join("lean2.dds"),
-    };
+    let out = bake::bake::Outputs::pair(bake_dir.join("lean1.dds"), bake_dir.join("lean2.dds"));
     bake::bake::bake_file(normal, &out, &Default::default())
         .map_err(|f| runtime::Error::Asset(f.error.to_string()))?;
-    runtime::scene::Scene::from_files(gpu, mesh, &out.lean1, color)
+    runtime::scene::Scene::from_files(gpu, mesh, out.first(), color)
 }

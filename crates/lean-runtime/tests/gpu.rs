@@ -550,27 +550,24 @@ fn a_missing_or_mismatched_sidecar_is_a_clear_error() {
         env!("CARGO_MANIFEST_DIR"),
         "/../../examples/assets/Marble006_1K-JPG_Color.jpg"
     );
-    let out = leanbake::bake::Outputs {
-        lean1: dir.path().join("a.dds"),
-        lean2: dir.path().join("b.dds"),
-    };
+    let out = leanbake::bake::Outputs::pair(dir.path().join("a.dds"), dir.path().join("b.dds"));
     leanbake::bake::bake_file(normal.as_ref(), &out, &Default::default())
         .map_err(|f| f.error)
         .unwrap();
-    assert!(Material::load(&gpu, &out.lean1, color.as_ref()).is_ok());
+    assert!(Material::load(&gpu, out.first(), color.as_ref()).is_ok());
     // Mismatch: the sidecar claims another size.
     let side = out.sidecar();
     let text = std::fs::read_to_string(&side)
         .unwrap()
         .replace("\"width\": 512", "\"width\": 256");
     std::fs::write(&side, text).unwrap();
-    let e = Material::load(&gpu, &out.lean1, color.as_ref())
+    let e = Material::load(&gpu, out.first(), color.as_ref())
         .err()
         .expect("mismatch is an error")
         .to_string();
     assert!(e.contains("a.dds") && e.contains("does not match"), "{e}");
     std::fs::remove_file(&side).unwrap();
-    let e = Material::load(&gpu, &out.lean1, color.as_ref())
+    let e = Material::load(&gpu, out.first(), color.as_ref())
         .err()
         .expect("missing is an error")
         .to_string();

@@ -175,10 +175,7 @@ fn main() {
     if let Some(i) = args.iter().position(|a| a == "--child-bake") {
         let input = PathBuf::from(&args[i + 1]);
         let dir = PathBuf::from(&args[i + 2]);
-        let out = Outputs {
-            lean1: dir.join("m1.dds"),
-            lean2: dir.join("m2.dds"),
-        };
+        let out = Outputs::pair(dir.join("m1.dds"), dir.join("m2.dds"));
         bake_file(&input, &out, &BakeOptions::default())
             .map_err(|f| f.error)
             .unwrap();
@@ -222,10 +219,7 @@ fn main() {
             .pack_chain(&chain, &PackOptions::default())
             .unwrap();
         drop(chain);
-        let out = Outputs {
-            lean1: dir.path().join("w1.dds"),
-            lean2: dir.path().join("w2.dds"),
-        };
+        let out = Outputs::pair(dir.path().join("w1.dds"), dir.path().join("w2.dds"));
         // The bytes of both files, then written the way the bake writes them: both files in
         // turn, a band at a time, writeback started after each band, renamed over the
         // previous pair. The baseline gets every I/O advantage the bake has.
@@ -244,7 +238,7 @@ fn main() {
         };
         let mut write = || {
             let mut s = Staged::new();
-            s.stage_pair(&out.lean1, &out.lean2, |w1, w2| {
+            s.stage_pair(out.first(), out.textures()[1].as_path(), |w1, w2| {
                 for (c1, c2) in b1.chunks(dds::BAND_BYTES).zip(b2.chunks(dds::BAND_BYTES)) {
                     w1.write_all(c1)?;
                     w2.write_all(c2)?;
@@ -256,10 +250,7 @@ fn main() {
             .unwrap();
             s.commit().unwrap();
         };
-        let bake_out = Outputs {
-            lean1: dir.path().join("b1.dds"),
-            lean2: dir.path().join("b2.dds"),
-        };
+        let bake_out = Outputs::pair(dir.path().join("b1.dds"), dir.path().join("b2.dds"));
         let mut full = || {
             bake_file(&png, &bake_out, &BakeOptions::default())
                 .map_err(|f| f.error)

@@ -112,7 +112,7 @@ impl BakeOptions {
     /// What the two textures' files carry beside their texels: the bake id, and for KTX2
     /// the sidecar's essentials as key-value entries (`leanbake.*`: the layout, each
     /// texture's role, and what reading its values needs) and the supercompression.
-    pub fn stamps(&self, id: &BakeId, scale: f32) -> [Stamp; 2] {
+    pub fn stamps(&self, id: &BakeId, scale: f32) -> Vec<Stamp> {
         let mut common = vec![
             ("layout", self.layout.name().to_string()),
             ("layoutVersion", lean_core::LAYOUT_VERSION.to_string()),
@@ -133,21 +133,24 @@ impl BakeOptions {
                 }
             }
         }
-        self.roles().map(|role| {
-            let mut metadata: Vec<(String, String)> = common
-                .iter()
-                .map(|(k, v)| (format!("leanbake.{k}"), v.clone()))
-                .collect();
-            metadata.push(("leanbake.role".into(), role.into()));
-            Stamp {
-                id: *id,
-                ktx2: Ktx2Options {
-                    zstd: self.zstd,
-                    metadata,
-                    writer: generator(),
-                },
-            }
-        })
+        self.roles()
+            .iter()
+            .map(|role| {
+                let mut metadata: Vec<(String, String)> = common
+                    .iter()
+                    .map(|(k, v)| (format!("leanbake.{k}"), v.clone()))
+                    .collect();
+                metadata.push(("leanbake.role".into(), role.to_string()));
+                Stamp {
+                    id: *id,
+                    ktx2: Ktx2Options {
+                        zstd: self.zstd,
+                        metadata,
+                        writer: generator(),
+                    },
+                }
+            })
+            .collect()
     }
 
     /// The uncompressed channel type the values are quantised to: the format itself, or
@@ -205,15 +208,15 @@ impl BakeOptions {
         }
     }
 
-    /// The roles of the bake's two textures (`lean1` and `lean2`; `normal` and `roughness`,
-    /// or `normal` and `orm` where the base is an ORM texture: [`Layout::role_sets`]).
-    pub fn roles(&self) -> [&'static str; 2] {
+    /// The roles of the bake's textures, in the order they are given (`lean1` and `lean2`;
+    /// `normal` and `roughness`, or `normal` and `orm` where the base is an ORM texture:
+    /// [`Layout::role_sets`]).
+    pub fn roles(&self) -> &'static [&'static str] {
         let sets = self.layout.role_sets();
-        let set = match (self.layout, &self.roughness) {
+        match (self.layout, &self.roughness) {
             (Layout::Roughness, Some(RoughnessBase::Orm(_))) => sets[1],
             _ => sets[0],
-        };
-        set.try_into().expect("every layout has two textures")
+        }
     }
 
     /// The options that decide the output bytes, as a canonical text (part of the bake id:
@@ -308,7 +311,7 @@ pub const DEFAULT_MEMORY_BUDGET: u64 = 4 << 30;
 pub fn estimated_peak(
     dims: input::Dimensions,
     opts: &BakeOptions,
-    containers: (Container, Container),
+    containers: &[Container],
 ) -> u64 {
     let texels = dims.width as u64 * dims.height as u64;
     let moment = match opts.precision {
@@ -326,15 +329,15 @@ pub fn estimated_peak(
     let format = opts.storage_format();
     let early = opts.from_height.is_none() && format.packs_early(opts.scale);
     let level_one = match containers {
-        (Container::Dds, Container::Dds) if early => 0,
-        (Container::Exr, Container::Exr) if early => 2 * format.bytes_per_texel() as u64,
+        [Container::Dds, Container::Dds] if early => 0,
+        [Container::Exr, Container::Exr] if early => 2 * format.bytes_per_texel() as u64,
         _ => moment,
     };
     // Other pairs of containers (KTX2 among them) pack the whole chain before writing it,
     // and zstd's output is held beside it.
     let packed = match containers {
-        (Container::Dds, Container::Dds) | (Container::Exr, Container::Exr) => 0,
-        _ => texels * 4 / 3 * 2 * format.bytes_per_texel() as u64,
+        [Container::Dds, Container::Dds] | [Container::Exr, Container::Exr] => 0,
+        _ => texels * 4 / 3 * containers.len() as u64 * format.bytes_per_texel() as u64,
     };
     let packed = if opts.zstd.is_some() {
         2 * packed
@@ -368,65 +371,114 @@ pub fn generator() -> String {
     format!("leanbake {}", env!("CARGO_PKG_VERSION"))
 }
 
-/// Where one bake writes: its two textures (the LEAN pair, or the roughness layout's normal
-/// and roughness textures), the sidecar beside the first.
+/// Where one bake writes: its layout's textures in the order of its roles
+/// ([`BakeOptions::roles`]: the LEAN pair, the roughness layout's normal and roughness
+/// textures), the sidecar beside the first.
 #[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
 pub struct Outputs {
-    pub lean1: PathBuf,
-    pub lean2: PathBuf,
+    textures: Vec<PathBuf>,
 }
 
 impl Outputs {
-    /// `<dir>/<stem>.<role>.<ext>` for each of the bake's two textures, for batch mode
-    /// (`lean1` and `lean2`; `normal` and `roughness` or `orm`: [`BakeOptions::roles`]).
-    pub fn in_dir(dir: &Path, input: &Path, container: Container, roles: [&str; 2]) -> Self {
+    /// The textures at these paths, in role order (their count is checked against the
+    /// layout by [`Outputs::containers_for`]).
+    pub fn new(textures: Vec<PathBuf>) -> Self {
+        assert!(!textures.is_empty(), "a bake writes at least one texture");
+        Self { textures }
+    }
+
+    /// A two-texture bake's outputs (the pair; a normal and a roughness texture).
+    pub fn pair(first: impl Into<PathBuf>, second: impl Into<PathBuf>) -> Self {
+        Self::new(vec![first.into(), second.into()])
+    }
+
+    /// `<dir>/<stem>.<role>.<ext>` for each of the bake's textures, for batch mode.
+    pub fn in_dir(dir: &Path, input: &Path, container: Container, roles: &[&str]) -> Self {
         let stem = input.file_stem().and_then(|s| s.to_str()).unwrap_or("out");
         let ext = container.extension();
-        let [first, second] = roles;
-        Self {
-            lean1: dir.join(format!("{stem}.{first}.{ext}")),
-            lean2: dir.join(format!("{stem}.{second}.{ext}")),
+        Self::new(
+            roles
+                .iter()
+                .map(|role| dir.join(format!("{stem}.{role}.{ext}")))
+                .collect(),
+        )
+    }
+
+    /// Every texture, in role order.
+    pub fn textures(&self) -> &[PathBuf] {
+        &self.textures
+    }
+
+    /// The first texture: the one the sidecar sits beside and `verify` is given.
+    pub fn first(&self) -> &Path {
+        &self.textures[0]
+    }
+
+    /// A two-texture layout's textures (the count was checked by
+    /// [`Outputs::containers_for`] before any bake starts).
+    pub(crate) fn two(&self) -> (&Path, &Path) {
+        match self.textures.as_slice() {
+            [a, b] => (a, b),
+            _ => unreachable!("checked: the layout has two textures"),
         }
     }
 
-    /// The containers named by the two extensions, both able to hold `format`, for two
-    /// distinct files.
-    pub fn containers(&self, format: TextureFormat) -> Result<(Container, Container), Error> {
-        if self.lean1 == self.lean2 {
-            return Err(Error::Parameter(
-                "the two outputs must be different files".into(),
+    /// The containers named by the extensions, each able to hold `format`.
+    pub fn containers(&self, format: TextureFormat) -> Result<Vec<Container>, Error> {
+        self.textures
+            .iter()
+            .map(|p| {
+                let c = Container::from_path(p)?;
+                c.check_format(format)?;
+                Ok(c)
+            })
+            .collect()
+    }
+
+    /// [`Outputs::containers`] for a bake with `opts`: one output per role of its layout, and
+    /// the container options it asks for that they can take (`zstd` needs a KTX2 output).
+    pub fn containers_for(&self, opts: &BakeOptions) -> Result<Vec<Container>, Error> {
+        let roles = opts.roles();
+        if roles.len() != self.textures.len() {
+            let count = |n: usize, one: &str, many: &str| match n {
+                1 => format!("1 {one}"),
+                n => format!("{n} {many}"),
+            };
+            return Err(Error::invalid(
+                Param::Layout,
+                format!(
+                    "{} writes {} ({}), but {} given",
+                    opts.layout.name(),
+                    count(roles.len(), "texture", "textures"),
+                    roles.join(", "),
+                    count(self.textures.len(), "output was", "outputs were"),
+                ),
             ));
         }
-        let c1 = Container::from_path(&self.lean1)?;
-        let c2 = Container::from_path(&self.lean2)?;
-        c1.check_format(format)?;
-        c2.check_format(format)?;
-        Ok((c1, c2))
-    }
-
-    /// [`Outputs::containers`], and the container options `opts` asks for that they can
-    /// take (`zstd` needs a KTX2 output).
-    pub fn containers_for(&self, opts: &BakeOptions) -> Result<(Container, Container), Error> {
         let containers = self.containers(opts.format)?;
-        let ktx2 = containers.0 == Container::Ktx2 || containers.1 == Container::Ktx2;
-        if opts.zstd.is_some() && !ktx2 {
+        if opts.zstd.is_some() && !containers.contains(&Container::Ktx2) {
             return Err(Error::invalid(Param::Zstd, "applies to .ktx2 outputs only"));
         }
         Ok(containers)
     }
 
-    /// The sidecar beside lean1.
+    /// The sidecar beside the first texture.
     pub fn sidecar(&self) -> PathBuf {
-        sidecar::path_for(&self.lean1)
+        sidecar::path_for(self.first())
     }
 
-    /// Every file the bake replaces, with its role.
-    pub fn files(&self) -> [(&'static str, PathBuf); 3] {
-        [
-            ("lean1", self.lean1.clone()),
-            ("lean2", self.lean2.clone()),
-            ("sidecar", self.sidecar()),
-        ]
+    /// Every file the bake replaces, each with what an error calls it (`first`, `second`,
+    /// `sidecar`).
+    pub fn files(&self) -> Vec<(&'static str, PathBuf)> {
+        const ORDINALS: [&str; 3] = ["first", "second", "third"];
+        let mut files: Vec<(&'static str, PathBuf)> = self
+            .textures
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (ORDINALS.get(i).copied().unwrap_or("another"), p.clone()))
+            .collect();
+        files.push(("sidecar", self.sidecar()));
+        files
     }
 
     /// Refuse outputs that are one file, or one of `inputs` (compared by identity).
@@ -462,11 +514,16 @@ pub struct Timings {
 #[derive(Debug, Clone, Serialize)]
 pub struct BakeReport {
     pub input: PathBuf,
-    /// Which textures `lean1` and `lean2` are (`lean`: the pair; `roughness`: the normal
-    /// and the roughness texture).
+    /// Which textures the bake wrote (`lean`: the pair; `roughness`: the normal and the
+    /// roughness texture).
     pub layout: Layout,
+    /// Every texture, in role order.
+    pub textures: Vec<PathBuf>,
+    /// The first texture (the sidecar's), as reports named it before layouts.
     pub lean1: PathBuf,
-    pub lean2: PathBuf,
+    /// The second texture (every layout has one yet).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lean2: Option<PathBuf>,
     pub sidecar: PathBuf,
     /// The id every output file carries.
     pub bake_id: String,
@@ -661,7 +718,7 @@ fn fail_on_errors(
     Ok(())
 }
 
-/// Bake one input to its layout's two textures plus sidecar. Nothing is written unless
+/// Bake one input to its layout's textures plus sidecar. Nothing is written unless
 /// everything succeeds; bakes of the same outputs take turns ([`crate::lock`]); every file
 /// carries the bake id.
 pub fn bake_file(
@@ -685,7 +742,7 @@ pub fn bake_file(
     timings.read_decode_ms += ms(t);
     // A header that cannot be read is left to the decoder, whose error says more.
     let dims = input::dimensions(&bytes, input).ok();
-    let need = dims.map(|d| estimated_peak(d, opts, containers));
+    let need = dims.map(|d| estimated_peak(d, opts, &containers));
     if let (Some(dims), Some(need)) = (dims, need.filter(|&n| n > opts.memory_budget)) {
         let error = Error::input(
             "too-large",
@@ -703,13 +760,14 @@ pub fn bake_file(
         });
     }
 
-    let _lock = OutputLock::acquire(&[&out.lean1, &out.lean2], |p| {
+    let textures: Vec<&Path> = out.textures().iter().map(PathBuf::as_path).collect();
+    let _lock = OutputLock::acquire(&textures, |p| {
         if let Some(on_wait) = opts.on_wait {
             on_wait(p)
         }
     })?;
     // Temporaries of bakes killed before their commit go now that no live bake can own them.
-    for dir in [&out.lean1, &out.lean2].map(|p| parent_dir(p)) {
+    for dir in textures.iter().map(|p| parent_dir(p)) {
         atomic::remove_stale(&dir);
     }
     let job = Started {
@@ -733,7 +791,8 @@ pub(crate) struct Started<'a> {
     pub input: &'a Path,
     pub out: &'a Outputs,
     pub opts: &'a BakeOptions,
-    pub containers: (Container, Container),
+    /// One per output, in role order.
+    pub containers: Vec<Container>,
     /// The input's dimensions, where its header could be read.
     pub dims: Option<input::Dimensions>,
     pub bytes: Vec<u8>,
@@ -762,18 +821,17 @@ impl Started<'_> {
     }
 }
 
-/// The digests of both textures' staged temporaries as written, read back from the page
+/// The digests of every texture's staged temporary as written, read back from the page
 /// cache, one thread each.
-pub(crate) fn staged_digests(
-    staged: &Staged,
-    out: &Outputs,
-) -> Result<(FileDigest, FileDigest), Error> {
-    let digest = |dest: &Path| {
-        let tmp = staged.temporary(dest).expect("staged before its digest");
-        FileDigest::of_file(tmp).map_err(|e| Error::Io(e).with_path(dest))
-    };
-    let (d1, d2) = rayon::join(|| digest(&out.lean1), || digest(&out.lean2));
-    Ok((d1?, d2?))
+pub(crate) fn staged_digests(staged: &Staged, out: &Outputs) -> Result<Vec<FileDigest>, Error> {
+    use rayon::prelude::*;
+    out.textures()
+        .par_iter()
+        .map(|dest| {
+            let tmp = staged.temporary(dest).expect("staged before its digest");
+            FileDigest::of_file(tmp).map_err(|e| Error::Io(e).with_path(dest))
+        })
+        .collect()
 }
 
 /// Stage a sidecar (pretty JSON and a newline) at `path`.
@@ -807,12 +865,16 @@ fn bake_pair(job: Started<'_>) -> std::result::Result<BakeReport, BakeFailure> {
         input,
         out,
         opts,
-        containers: (c1, c2),
+        containers,
         bytes,
         mut timings,
         start,
         ..
     } = job;
+    let (lean1, lean2) = out.two();
+    let [c1, c2] = containers[..] else {
+        unreachable!("checked: one container per texture")
+    };
 
     let base_variance = opts.base_power.map(|s| 1.0 / s);
     let pack = PackOptions {
@@ -834,7 +896,9 @@ fn bake_pair(job: Started<'_>) -> std::result::Result<BakeReport, BakeFailure> {
     let stats = plan.write(&packer, &stamps, &mut staged, &mut timings)?;
 
     let t = Instant::now();
-    let (d1, d2) = staged_digests(&staged, out)?;
+    let [d1, d2]: [FileDigest; 2] = staged_digests(&staged, out)?
+        .try_into()
+        .expect("a digest per texture");
     let (width, height) = chain.level_dims(0);
     let levels = chain.level_count() as u32;
     let counts = Counts::new(&prepared.stats, stats.psd_fixes);
@@ -851,8 +915,8 @@ fn bake_pair(job: Started<'_>) -> std::result::Result<BakeReport, BakeFailure> {
         width,
         height,
         levels,
-        lean1: file_name(&out.lean1),
-        lean2: file_name(&out.lean2),
+        lean1: file_name(lean1),
+        lean2: file_name(lean2),
         input: InputInfo {
             file: file_name(input),
             sha256: prepared.bytes_hash.clone(),
@@ -892,11 +956,15 @@ fn bake_pair(job: Started<'_>) -> std::result::Result<BakeReport, BakeFailure> {
 /// The sidecar of outputs that a bake with id `id` would write again byte for byte: they
 /// verify, carry that id, and have the names asked for.
 fn up_to_date(out: &Outputs, id: &BakeId) -> Option<AnySidecar> {
-    let verified = lean_format::outputs::verify(&out.lean1).ok()?;
-    let same_second = verified.textures.get(1).is_some_and(|second| {
-        crate::identity::FileKey::of(second).same(&crate::identity::FileKey::of(&out.lean2))
-    });
-    (verified.bake_id == id.to_hex() && same_second).then_some(verified.sidecar_contents)
+    use crate::identity::FileKey;
+    let verified = lean_format::outputs::verify(out.first()).ok()?;
+    let same_files = verified.textures.len() == out.textures().len()
+        && verified
+            .textures
+            .iter()
+            .zip(out.textures())
+            .all(|(a, b)| FileKey::of(a).same(&FileKey::of(b)));
+    (verified.bake_id == id.to_hex() && same_files).then_some(verified.sidecar_contents)
 }
 
 impl BakeReport {
@@ -913,8 +981,9 @@ impl BakeReport {
         Self {
             input: input.to_path_buf(),
             layout,
-            lean1: out.lean1.clone(),
-            lean2: out.lean2.clone(),
+            textures: out.textures().to_vec(),
+            lean1: out.first().to_path_buf(),
+            lean2: out.textures().get(1).cloned(),
             sidecar: out.sidecar(),
             bake_id,
             skipped: false,

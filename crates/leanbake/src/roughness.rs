@@ -11,6 +11,7 @@ use lean_core::Error;
 use lean_core::input;
 use lean_core::layout::Layout;
 use lean_core::roughness::{self, BaseRoughness, OrmLevels, RoughnessMap};
+use lean_format::digest::FileDigest;
 use lean_format::sidecar::{Counts, InputInfo, LayoutSidecar, TextureRecord};
 
 use crate::atomic::Staged;
@@ -92,7 +93,7 @@ pub(crate) fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
         input,
         out,
         opts,
-        containers: (c1, c2),
+        containers,
         bytes,
         mut timings,
         start,
@@ -120,18 +121,24 @@ pub(crate) fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
 
     let t = Instant::now();
     let (normal, rough) = (&textures.normal, &textures.roughness);
-    let [first_role, second_role] = opts.roles();
+    let [first_role, second_role] = opts.roles() else {
+        unreachable!("the roughness layout has two textures")
+    };
+    let [c1, c2] = containers[..] else {
+        unreachable!("checked: one container per texture")
+    };
+    let (first, second) = out.two();
     let stamps = opts.stamps(&id, 1.0);
     let mut staged = Staged::new();
     staged.stage_parallel(
-        (&out.lean1, |w| {
-            c1.write_plain(normal, first_role, &stamps[0], w)
-        }),
-        (&out.lean2, |w| {
+        (first, |w| c1.write_plain(normal, first_role, &stamps[0], w)),
+        (second, |w| {
             c2.write_plain(rough, second_role, &stamps[1], w)
         }),
     )?;
-    let (d1, d2) = staged_digests(&staged, out)?;
+    let [d1, d2]: [FileDigest; 2] = staged_digests(&staged, out)?
+        .try_into()
+        .expect("a digest per texture");
     let top = &normal.levels[0];
     let (width, height, count) = (top.width, top.height, normal.levels.len() as u32);
     let counts = Counts::new(&prepared.stats, 0);
@@ -160,8 +167,8 @@ pub(crate) fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
         roughness_input: map_info,
         max_roughness_error: Some(textures.max_error),
         textures: vec![
-            record(first_role, &out.lean1, normal.type_name(), d1),
-            record(second_role, &out.lean2, rough.type_name(), d2),
+            record(first_role, first, normal.type_name(), d1),
+            record(second_role, second, rough.type_name(), d2),
         ],
         input: InputInfo {
             file: file_name(input),

@@ -142,9 +142,9 @@ fn write_depfile(path: &Path, jobs: &[Job], roughness_map: Option<&Path>) -> Res
     };
     let mut text = String::new();
     for j in jobs {
-        // The two textures: build graphs declare them (Ninja refuses a depfile that names
-        // an output the edge does not declare, such as the sidecar).
-        let targets = [esc(&j.outputs.lean1), esc(&j.outputs.lean2)];
+        // The textures: build graphs declare them (Ninja refuses a depfile that names an
+        // output the edge does not declare, such as the sidecar).
+        let targets: Vec<String> = j.outputs.textures().iter().map(|p| esc(p)).collect();
         let mut read = vec![esc(&j.input)];
         read.extend(roughness_map.map(esc));
         text.push_str(&format!("{}: {}\n", targets.join(" "), read.join(" ")));
@@ -221,7 +221,7 @@ fn announce_wait(lock: &Path) {
 /// across every job.
 fn check_outputs(jobs: &[Job], opts: &BakeOptions) -> Result<()> {
     let inputs: Vec<&Path> = jobs.iter().map(|j| j.input.as_path()).collect();
-    let files: Vec<[(&'static str, PathBuf); 3]> = jobs.iter().map(|j| j.outputs.files()).collect();
+    let files: Vec<Vec<(&'static str, PathBuf)>> = jobs.iter().map(|j| j.outputs.files()).collect();
     let outputs: Vec<(&str, &Path)> = files
         .iter()
         .flatten()
@@ -237,23 +237,20 @@ fn check_outputs(jobs: &[Job], opts: &BakeOptions) -> Result<()> {
 fn jobs(args: &BakeArgs, opts: &BakeOptions) -> Result<Vec<Job>> {
     if args.ext.is_some() && args.output.is_some() {
         return Err(Error::Parameter(
-            "--ext is for --out-dir; with -o the extensions of LEAN1 and LEAN2 choose".into(),
+            "--ext is for --out-dir; with -o the outputs' extensions choose".into(),
         ));
     }
     match (&args.output, &args.out_dir) {
-        (Some(pair), None) => {
+        (Some(paths), None) => {
             if args.inputs.len() != 1 {
                 return Err(Error::Parameter(format!(
-                    "-o names one output pair, but {} inputs were given (use --out-dir for batches)",
+                    "-o names one bake's outputs, but {} inputs were given (use --out-dir for batches)",
                     args.inputs.len()
                 )));
             }
             Ok(vec![Job {
                 input: args.inputs[0].clone(),
-                outputs: Outputs {
-                    lean1: pair[0].clone(),
-                    lean2: pair[1].clone(),
-                },
+                outputs: Outputs::new(paths.clone()),
             }])
         }
         (None, Some(dir)) => {
@@ -271,7 +268,7 @@ fn jobs(args: &BakeArgs, opts: &BakeOptions) -> Result<Vec<Job>> {
                 .collect();
             let mut seen = std::collections::HashSet::new();
             for j in &jobs {
-                if !seen.insert(j.outputs.lean1.clone()) {
+                if !seen.insert(j.outputs.first().to_path_buf()) {
                     return Err(Error::Parameter(format!(
                         "two inputs share the stem of {}: their outputs would collide",
                         j.input.display()
@@ -281,7 +278,7 @@ fn jobs(args: &BakeArgs, opts: &BakeOptions) -> Result<Vec<Job>> {
             Ok(jobs)
         }
         _ => Err(Error::Parameter(
-            "give either -o LEAN1 LEAN2 or --out-dir DIR".into(),
+            "give either -o OUTPUT... (lean1 lean2; normal roughness) or --out-dir DIR".into(),
         )),
     }
 }
@@ -381,10 +378,12 @@ pub fn print_result(input: &Path, r: &std::result::Result<BakeReport, BakeFailur
     }
     match r {
         Ok(rep) if rep.skipped && !quiet => eprintln!(
-            "skipped {}: {} and {} are up to date (bake {})",
+            "skipped {}: {} up to date (bake {})",
             input.display(),
-            rep.lean1.display(),
-            rep.lean2.display(),
+            match rep.textures.len() {
+                1 => format!("{} is", shown_paths(&rep.textures)),
+                _ => format!("{} are", shown_paths(&rep.textures)),
+            },
             rep.bake_id
         ),
         Ok(rep) if !quiet => {
@@ -399,10 +398,13 @@ pub fn print_result(input: &Path, r: &std::result::Result<BakeReport, BakeFailur
                 other => format!("{} layout, {}", other.name(), rep.format.name()),
             };
             eprintln!(
-                "baked {} -> {}, {} ({}x{}, {} levels, {format}, {storage}) in {:.1} ms",
+                "baked {} -> {} ({}x{}, {} levels, {format}, {storage}) in {:.1} ms",
                 input.display(),
-                rep.lean1.display(),
-                rep.lean2.display(),
+                rep.textures
+                    .iter()
+                    .map(|p| p.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", "),
                 rep.width,
                 rep.height,
                 rep.levels,
@@ -415,6 +417,16 @@ pub fn print_result(input: &Path, r: &std::result::Result<BakeReport, BakeFailur
             let shown = format!("{}: {}", file.display(), cli::failure(f));
             eprintln!("error[{}]: {shown}", f.error.code());
         }
+    }
+}
+
+/// `a and b`, `a`: the textures a message names.
+fn shown_paths(paths: &[PathBuf]) -> String {
+    let shown: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
+    match shown.split_last() {
+        Some((last, [])) => last.clone(),
+        Some((last, rest)) => format!("{} and {last}", rest.join(", ")),
+        None => String::new(),
     }
 }
 

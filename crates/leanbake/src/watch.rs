@@ -46,8 +46,8 @@ pub enum WatchTarget {
         dir: PathBuf,
         out_dir: PathBuf,
         container: Container,
-        /// The roles of the two outputs: they name them (`<stem>.<role>.<ext>`).
-        roles: [&'static str; 2],
+        /// The roles of the outputs: they name them (`<stem>.<role>.<ext>`).
+        roles: &'static [&'static str],
         pattern: Option<glob::Pattern>,
         recursive: bool,
     },
@@ -114,7 +114,7 @@ impl WatchTarget {
                         &out_dir.join(&sub),
                         Path::new(name),
                         *container,
-                        *roles,
+                        roles,
                     ),
                 })
             }
@@ -259,11 +259,11 @@ pub fn watch(
                 "error[collision]: {}: {} would bake to the same outputs ({}); neither is baked until one is renamed or removed",
                 job.input.display(),
                 names.join(", "),
-                job.outputs.lean1.display()
+                job.outputs.first().display()
             );
             return;
         }
-        if let Some(out_dir) = job.outputs.lean1.parent() {
+        if let Some(out_dir) = job.outputs.first().parent() {
             let _ = std::fs::create_dir_all(out_dir);
         }
         let r = bake::bake_file(&job.input, &job.outputs, &opts);

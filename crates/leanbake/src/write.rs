@@ -19,7 +19,8 @@ use crate::bake::{BakeOptions, Outputs, Timings, ms};
 pub struct Plan<'a> {
     pub strategy: Strategy<'a>,
     input: &'a Path,
-    out: &'a Outputs,
+    /// The pair's two files.
+    out: (&'a Path, &'a Path),
     containers: (Container, Container),
 }
 
@@ -60,12 +61,14 @@ impl<'a> Plan<'a> {
                 .map_err(|e| e.with_path(input)),
             Some(_) => Ok(None),
         };
+        let out = out.two();
+        let (lean1, lean2) = out;
         let strategy = match containers {
             (Container::Dds, Container::Dds) => match early()? {
                 Some(packer) => Strategy::DdsFromPass(dds::EarlyWriter::new(
                     packer,
-                    (&out.lean1, staged.create_file(&out.lean1)?),
-                    (&out.lean2, staged.create_file(&out.lean2)?),
+                    (lean1, staged.create_file(lean1)?),
+                    (lean2, staged.create_file(lean2)?),
                 )),
                 None => Strategy::DdsAfterPass,
             },
@@ -97,24 +100,18 @@ impl<'a> Plan<'a> {
     pub fn write(
         self,
         packer: &Packer<'_>,
-        stamps: &[Stamp; 2],
+        stamps: &[Stamp],
         staged: &mut Staged,
         timings: &mut Timings,
     ) -> Result<PackStats, Error> {
-        let (input, out) = (self.input, self.out);
+        let (input, (lean1, lean2)) = (self.input, self.out);
         let id = &stamps[0].id;
         let t = Instant::now();
         let stats = match self.strategy {
             // Level 0 is in the files already; the headers and the coarser levels follow.
             Strategy::DdsFromPass(writer) => writer.finish(packer, id, dds::BAND_BYTES)?,
-            Strategy::DdsAfterPass => staged.stage_pair(&out.lean1, &out.lean2, |w1, w2| {
-                dds::write_pair_streamed(
-                    packer,
-                    id,
-                    (&out.lean1, w1),
-                    (&out.lean2, w2),
-                    dds::BAND_BYTES,
-                )
+            Strategy::DdsAfterPass => staged.stage_pair(lean1, lean2, |w1, w2| {
+                dds::write_pair_streamed(packer, id, (lean1, w1), (lean2, w2), dds::BAND_BYTES)
             })?,
             Strategy::ExrAfterPass(store) => {
                 let chain = packer.chain();
@@ -124,13 +121,13 @@ impl<'a> Plan<'a> {
                         .map_err(|e| e.with_path(input))?,
                     _ => None,
                 };
-                staged.stage_pair(&out.lean1, &out.lean2, |w1, w2| {
+                staged.stage_pair(lean1, lean2, |w1, w2| {
                     exr::write_pair_streamed(
                         packer,
                         level_one.as_ref(),
                         id,
-                        (&out.lean1, w1),
-                        (&out.lean2, w2),
+                        (lean1, w1),
+                        (lean2, w2),
                     )
                 })?
             }
@@ -140,10 +137,10 @@ impl<'a> Plan<'a> {
                 let t = Instant::now();
                 let (c1, c2) = self.containers;
                 staged.stage_parallel(
-                    (&out.lean1, |w| {
+                    (lean1, |w| {
                         c1.write_stamped(&packed, Texture::Lean1, &stamps[0], w)
                     }),
-                    (&out.lean2, |w| {
+                    (lean2, |w| {
                         c2.write_stamped(&packed, Texture::Lean2, &stamps[1], w)
                     }),
                 )?;

@@ -80,10 +80,11 @@ fn input(dir: &Path) -> PathBuf {
     path
 }
 
-fn bake(input: &Path, outs: [&Path; 2], extra: &[&str]) {
+fn bake(input: &Path, outs: &[PathBuf], extra: &[&str]) {
     let mut args: Vec<&OsStr> = vec![input.as_os_str(), OsStr::new("-q")];
     args.extend(extra.iter().map(OsStr::new));
-    args.extend([OsStr::new("-o"), outs[0].as_os_str(), outs[1].as_os_str()]);
+    args.push(OsStr::new("-o"));
+    args.extend(outs.iter().map(|p| p.as_os_str()));
     let out = leanbake(&args);
     assert_eq!(out.code, 0, "{extra:?}: {}", out.stderr);
 }
@@ -110,34 +111,40 @@ fn every_layout_and_format_parses_independently_and_holds_the_dds_levels() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let input = input(d);
-    let layouts: [(&str, &[&str], [&str; 2]); 2] = [
-        ("lean", &[], ["lean1", "lean2"]),
+    const ALL_FORMATS: &[&str] = &["rgba8", "rgba16", "rgba16f", "rgba32f"];
+    type Case<'a> = (&'a str, &'a [&'a str], &'a [&'a str], &'a [&'a str]);
+    let layouts: [Case; 2] = [
+        ("lean", &[], &["lean1", "lean2"], ALL_FORMATS),
         (
             "roughness",
             &["--layout", "roughness", "--base-roughness", "0.3"],
-            ["normal", "roughness"],
+            &["normal", "roughness"],
+            ALL_FORMATS,
         ),
     ];
     let mut files = Vec::new();
     let mut cases = Vec::new();
-    for (layout, flags, roles) in layouts {
-        for format in ["rgba8", "rgba16", "rgba16f", "rgba32f"] {
+    for (layout, flags, roles, formats) in layouts {
+        for &format in formats {
             let name = |role: &str, ext: &str| d.join(format!("{layout}_{format}_{role}.{ext}"));
             let mut f: Vec<&str> = flags.to_vec();
             f.extend(["--format", format]);
-            let dds = roles.map(|r| name(r, "dds"));
-            bake(&input, [&dds[0], &dds[1]], &f);
+            let dds: Vec<PathBuf> = roles.iter().map(|r| name(r, "dds")).collect();
+            bake(&input, &dds, &f);
             for zstd in [None, Some("3")] {
                 let tag = if zstd.is_some() { "z" } else { "" };
-                let ktx = roles.map(|r| name(&format!("{r}{tag}"), "ktx2"));
+                let ktx: Vec<PathBuf> = roles
+                    .iter()
+                    .map(|r| name(&format!("{r}{tag}"), "ktx2"))
+                    .collect();
                 let mut f = f.clone();
                 if let Some(level) = zstd {
                     f.extend(["--zstd", level]);
                 }
-                bake(&input, [&ktx[0], &ktx[1]], &f);
+                bake(&input, &ktx, &f);
                 let v = leanbake(&[OsStr::new("verify"), ktx[0].as_os_str()]);
                 assert_eq!(v.code, 0, "{}", v.stderr);
-                for i in 0..2 {
+                for i in 0..roles.len() {
                     files.push(ktx[i].clone());
                     cases.push((
                         layout,
@@ -300,7 +307,7 @@ fn block_compressed_textures_parse_independently_and_hold_the_dds_blocks() {
         "bc",
     ];
     let dds = [d.join("n.dds"), d.join("r.dds")];
-    bake(&input, [&dds[0], &dds[1]], &flags);
+    bake(&input, &dds, &flags);
     let mut cases = Vec::new();
     for zstd in [None, Some("5")] {
         let tag = if zstd.is_some() { "z" } else { "" };
@@ -310,7 +317,7 @@ fn block_compressed_textures_parse_independently_and_hold_the_dds_blocks() {
         ];
         let mut f = flags.to_vec();
         f.extend(zstd.iter().flat_map(|l| ["--zstd", l]));
-        bake(&input, [&ktx[0], &ktx[1]], &f);
+        bake(&input, &ktx, &f);
         // BC5 (VK_FORMAT_BC5_UNORM_BLOCK 141, KHR_DF_MODEL_BC5 132, two 64-bit samples) for
         // the normal, BC4 (139, 131, one) for the roughness.
         cases.push((

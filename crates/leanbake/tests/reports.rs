@@ -53,8 +53,9 @@ struct File {
 struct Report {
     input: PathBuf,
     layout: String,
+    textures: Vec<PathBuf>,
     lean1: PathBuf,
-    lean2: PathBuf,
+    lean2: Option<PathBuf>,
     sidecar: PathBuf,
     bake_id: String,
     skipped: bool,
@@ -218,7 +219,16 @@ fn every_json_report_follows_the_documented_schema() {
             "{:?}",
             rep.lean1
         );
-        assert!(rep.lean2.ends_with("water_normals.roughness.dds"));
+        assert!(
+            rep.lean2
+                .as_ref()
+                .is_some_and(|p| p.ends_with("water_normals.roughness.dds"))
+        );
+        assert_eq!(
+            rep.textures,
+            [rep.lean1.clone(), rep.lean2.clone().unwrap()],
+            "the textures in role order"
+        );
         assert!(rep.max_roughness_error.is_some_and(|e| e < 1e-3), "{rep:?}");
         assert_eq!(
             (rep.max_supported_power, rep.max_covariance_error),

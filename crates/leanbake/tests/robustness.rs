@@ -766,10 +766,10 @@ fn an_exr_bake_peaks_within_twice_the_dds_bake() {
     let dims = lean_core::input::dimensions(&std::fs::read(&input).unwrap(), &input).unwrap();
     let opts = leanbake::bake::BakeOptions::default();
     for (peak, pair) in [
-        (dds, (Container::Dds, Container::Dds)),
-        (exr, (Container::Exr, Container::Exr)),
+        (dds, [Container::Dds, Container::Dds]),
+        (exr, [Container::Exr, Container::Exr]),
     ] {
-        let estimate = leanbake::bake::estimated_peak(dims, &opts, pair);
+        let estimate = leanbake::bake::estimated_peak(dims, &opts, &pair);
         assert!(
             (peak as u64) << 10 <= estimate,
             "{pair:?}: peak {peak} KiB over the estimate {} KiB",
@@ -858,10 +858,7 @@ fn a_map_over_the_memory_budget_is_refused_before_it_is_decoded() {
 fn the_library_refuses_over_budget_without_naming_a_flag() {
     use leanbake::bake::{BakeOptions, Outputs, bake_file};
     let dir = tempfile::tempdir().unwrap();
-    let out = Outputs {
-        lean1: dir.path().join("a.dds"),
-        lean2: dir.path().join("b.dds"),
-    };
+    let out = Outputs::pair(dir.path().join("a.dds"), dir.path().join("b.dds"));
     let opts = BakeOptions {
         memory_budget: 1 << 20,
         ..BakeOptions::default()

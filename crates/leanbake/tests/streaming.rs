@@ -112,10 +112,10 @@ fn baked_pairs_equal_the_in_memory_pair_however_the_levels_were_written() {
         (StorageFormat::Rgba16Unorm, Some(16.0), Precision::F32),
         (StorageFormat::Rgba8Unorm, None, Precision::F32),
     ];
-    let out = Outputs {
-        lean1: dir.path().join("a.lean1.dds"),
-        lean2: dir.path().join("a.lean2.dds"),
-    };
+    let out = Outputs::pair(
+        dir.path().join("a.lean1.dds"),
+        dir.path().join("a.lean2.dds"),
+    );
     let check = |input: &std::path::Path, opts: &BakeOptions| {
         let report = bake_file(input, &out, opts).map_err(|f| f.error).unwrap();
         let (_, raw) = lean_core::input::load(input).unwrap();
@@ -146,7 +146,10 @@ fn baked_pairs_equal_the_in_memory_pair_however_the_levels_were_written() {
             None,
         );
         assert_eq!(report.bake_id, id.to_hex(), "{what}");
-        for (t, path) in [(Texture::Lean1, &out.lean1), (Texture::Lean2, &out.lean2)] {
+        for (t, path) in [
+            (Texture::Lean1, out.first()),
+            (Texture::Lean2, out.textures()[1].as_path()),
+        ] {
             let mut want = Vec::new();
             Container::Dds
                 .write(&packed, t, &id, &mut std::io::Cursor::new(&mut want))
@@ -187,10 +190,10 @@ fn baked_exr_pairs_hold_the_in_memory_levels_however_level_one_was_packed() {
     use leanbake::bake::{BakeOptions, Outputs, bake_file};
 
     let dir = tempfile::tempdir().unwrap();
-    let out = Outputs {
-        lean1: dir.path().join("a.lean1.exr"),
-        lean2: dir.path().join("a.lean2.exr"),
-    };
+    let out = Outputs::pair(
+        dir.path().join("a.lean1.exr"),
+        dir.path().join("a.lean2.exr"),
+    );
     for input in &inputs(dir.path()) {
         for (format, precision) in [
             (StorageFormat::Rgba16F, Precision::F32),
@@ -214,7 +217,10 @@ fn baked_exr_pairs_hold_the_in_memory_levels_however_level_one_was_packed() {
             };
             let packed = format.pack_chain(&chain, &pack).unwrap();
             let what = format!("{} {:?} {precision:?}", input.display(), format);
-            for (t, path) in [(Texture::Lean1, &out.lean1), (Texture::Lean2, &out.lean2)] {
+            for (t, path) in [
+                (Texture::Lean1, out.first()),
+                (Texture::Lean2, out.textures()[1].as_path()),
+            ] {
                 let got = lean_format::read_texture(path).unwrap();
                 assert_eq!(got.levels.len(), packed.levels.len(), "{what}");
                 for (k, (w, h, bytes)) in got.levels.iter().enumerate() {
