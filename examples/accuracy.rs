@@ -113,6 +113,7 @@ const COLORS: [RGBColor; Method::ALL.len()] = [
     RGBColor(60, 160, 60),
     RGBColor(140, 60, 160),
     RGBColor(90, 90, 90),
+    RGBColor(150, 150, 150),
     RGBColor(120, 40, 20),
     RGBColor(200, 90, 140),
     RGBColor(150, 120, 40),
@@ -177,16 +178,17 @@ struct SizeTable {
     maps: usize,
 }
 
-/// The bake outputs `leanbake` writes (and CLEAN, analysed only), smallest first.
-const SIZE_ROWS: [(&str, &str); 10] = [
+/// The bake outputs `leanbake` writes, smallest first.
+const SIZE_ROWS: [(&str, &str); 11] = [
     ("roughness-bc", "roughness, bc (BC5 + BC4)"),
     ("roughness-unorm8", "roughness, rgba8 (+ r8)"),
+    ("clean-f16", "clean, rgba16f"),
     ("lean-unorm8", "lean, rgba8"),
     ("roughness-f16", "roughness, rgba16f (+ r16f)"),
     ("roughness-unorm16", "roughness, rgba16 (+ r16)"),
     ("lean-f16", "lean, rgba16f"),
     ("lean-unorm16", "lean, rgba16"),
-    ("clean-f32", "clean, rgba32f (not a bake output yet)"),
+    ("clean-f32", "clean, rgba32f"),
     ("roughness-f32", "roughness, rgba32f (+ r32f)"),
     ("lean-f32", "lean, rgba32f"),
 ];
@@ -662,7 +664,7 @@ fn main() {
     sss_section(&mut doc);
     let _ = writeln!(
         doc,
-        "\n## What this means for an artist\n\n* **rgba16f (the default)** matches float32 to the third digit on every map here at s = 256, at half the memory: pick it unless memory is tight.\n* **rgba8** quantises slopes to 1/255 of the map's largest slope: its `s_max` (printed per map above and in every bake's sidecar) is small for maps with steep texels, and its error is large at s = 256. Use it only for rough materials (low s) on gentle maps.\n* **rgba16** (unorm) sits between: exact enough, but rgba16f is as large and better behaved.\n* **clean-f32** (CLEAN: one RGBA texture, half the bytes of the pair in the same precision) is LEAN where a footprint's slopes spread alike in x and y, and loses where they do not (scratches, ridges, brushed patterns): it keeps only the mean of the two variances and no correlation. It is analysed here, not yet baked (issue #14).\n* **The roughness layout** (`--layout roughness`: a normal map and a roughness map for metallic-roughness engines) has CLEAN's isotropic lobe, with the base roughness `(2/s)^(1/4)` folded in; in rgba8 plus r8 it is 5 bytes a texel, the smallest output here, and its 8-bit normals cost little at these slopes. Where a map's footprints are anisotropic it loses what CLEAN loses; `leanbake analyze` weighs exactly that against the bytes and says which to bake.\n* LEAN matters most at the middle MIP levels of maps whose slopes vary within a footprint (the generated Gaussian-slope map, ScratchedGold's scratches): there naive filtering and Toksvig lose the highlight's width or shape. At the coarsest levels of mostly flat maps with rare steep features (NormalTangentTest, the cube), one Gaussian cannot represent a spike plus a wide tail, and this L2 metric can favour naive filtering; the highlight there is tiny on screen."
+        "\n## What this means for an artist\n\n* **rgba16f (the default)** matches float32 to the third digit on every map here at s = 256, at half the memory: pick it unless memory is tight.\n* **rgba8** quantises slopes to 1/255 of the map's largest slope: its `s_max` (printed per map above and in every bake's sidecar) is small for maps with steep texels, and its error is large at s = 256. Use it only for rough materials (low s) on gentle maps.\n* **rgba16** (unorm) sits between: exact enough, but rgba16f is as large and better behaved.\n* **clean** (`--layout clean`: one RGBA texture, half the bytes of the pair in the same precision; rgba16f or rgba32f) is LEAN where a footprint's slopes spread alike in x and y, and loses where they do not (scratches, ridges, brushed patterns): it keeps only the mean of the two variances and no correlation.\n* **The roughness layout** (`--layout roughness`: a normal map and a roughness map for metallic-roughness engines) has CLEAN's isotropic lobe, with the base roughness `(2/s)^(1/4)` folded in; in rgba8 plus r8 it is 5 bytes a texel, the smallest uncompressed output here (bc: 1.5), and its 8-bit normals cost little at these slopes. Where a map's footprints are anisotropic it loses what CLEAN loses; `leanbake analyze` weighs exactly that against the bytes and says which to bake.\n* LEAN matters most at the middle MIP levels of maps whose slopes vary within a footprint (the generated Gaussian-slope map, ScratchedGold's scratches): there naive filtering and Toksvig lose the highlight's width or shape. At the coarsest levels of mostly flat maps with rare steep features (NormalTangentTest, the cube), one Gaussian cannot represent a spike plus a wide tail, and this L2 metric can favour naive filtering; the highlight there is tiny on screen."
     );
     std::fs::write(docs.join("ACCURACY.md"), doc).unwrap();
     let _ = std::fs::remove_dir_all(&tmp);

@@ -4,9 +4,9 @@
 //!
 //! Methods: `naive` (average normal, renormalised, base variance only), `toksvig` (the
 //! averaged normal's shortening widens the lobe: `ft = |Na| / (|Na| + s (1 - |Na|))`,
-//! `s' = ft s`), LEAN as stored in each format (decoded as a GPU reads it), CLEAN, and the
-//! roughness layout in each format (its normal and roughness textures decoded, the isotropic
-//! lobe they give: [`Method::Roughness`]).
+//! `s' = ft s`), LEAN as stored in each format (decoded as a GPU reads it), CLEAN as each
+//! float format stores it, and the roughness layout in each format (its normal and roughness
+//! textures decoded, the isotropic lobe they give: [`Method::Roughness`]).
 //!
 //! Error per texel: relative L2 distance between the method's slope density and the
 //! mixture's, `sqrt(sum (p - q)^2) / sqrt(sum q^2)`, over a grid of `GRID x GRID` half-vector
@@ -28,7 +28,7 @@ use glam::DVec2;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::clean::CleanTexel;
+use crate::clean::{self, CleanTexel, CleanTexture};
 use crate::error::Result;
 use crate::eval::Lobe;
 use crate::mip::LeanChain;
@@ -54,8 +54,9 @@ pub enum Method {
     Toksvig,
     /// The LEAN moments as a storage format holds them.
     Lean(StorageFormat),
-    /// CLEAN's isotropic lobe ([`crate::clean`]), its texture in f32.
-    Clean,
+    /// CLEAN's isotropic lobe ([`crate::clean`]), its texture in a float format as the bake
+    /// stores it.
+    Clean(StorageFormat),
     /// The roughness layout ([`crate::roughness`]) in a storage format: the isotropic lobe
     /// centred on the stored normal's slope, its per-axis variance `r^4 / 2` from the stored
     /// roughness (Beckmann's `alpha^2 = 2 sigma^2`), the base roughness `(2 v)^(1/4)` of the
@@ -71,6 +72,9 @@ pub const STORED: [StorageFormat; 4] = [
     StorageFormat::Rgba8Unorm,
 ];
 
+/// The clean layout's formats (the float ones: `clean::check_format`), in report order.
+pub const CLEAN_FORMATS: [StorageFormat; 2] = [StorageFormat::Rgba32F, StorageFormat::Rgba16F];
+
 /// The roughness layout's formats the analysis encodes, in report order: the storage formats,
 /// then block compression.
 pub const ROUGHNESS_FORMATS: [TextureFormat; 5] = [
@@ -83,14 +87,15 @@ pub const ROUGHNESS_FORMATS: [TextureFormat; 5] = [
 
 impl Method {
     /// Every method, in report order.
-    pub const ALL: [Method; 12] = [
+    pub const ALL: [Method; 13] = [
         Method::Naive,
         Method::Toksvig,
         Method::Lean(STORED[0]),
         Method::Lean(STORED[1]),
         Method::Lean(STORED[2]),
         Method::Lean(STORED[3]),
-        Method::Clean,
+        Method::Clean(CLEAN_FORMATS[0]),
+        Method::Clean(CLEAN_FORMATS[1]),
         Method::Roughness(ROUGHNESS_FORMATS[0]),
         Method::Roughness(ROUGHNESS_FORMATS[1]),
         Method::Roughness(ROUGHNESS_FORMATS[2]),
@@ -108,7 +113,8 @@ impl Method {
             Method::Lean(StorageFormat::Rgba16F) => "lean-f16",
             Method::Lean(StorageFormat::Rgba16Unorm) => "lean-unorm16",
             Method::Lean(StorageFormat::Rgba8Unorm) => "lean-unorm8",
-            Method::Clean => "clean-f32",
+            Method::Clean(StorageFormat::Rgba16F) => "clean-f16",
+            Method::Clean(_) => "clean-f32",
             Method::Roughness(TextureFormat::Plain(StorageFormat::Rgba32F)) => "roughness-f32",
             Method::Roughness(TextureFormat::Plain(StorageFormat::Rgba16F)) => "roughness-f16",
             Method::Roughness(TextureFormat::Plain(StorageFormat::Rgba16Unorm)) => {
@@ -143,6 +149,8 @@ pub struct LevelReport {
 /// The stored LEAN chains for every format, decoded.
 pub struct StoredFormats {
     pub formats: Vec<(StorageFormat, PackedChain)>,
+    /// The CLEAN texture in every format of [`CLEAN_FORMATS`] (pure moments).
+    pub clean: Vec<(StorageFormat, CleanTexture)>,
     /// The roughness layout's textures in every format and the base power they were made
     /// for, where the caller made them already ([`roughness_textures`]); [`analyze`] makes
     /// them otherwise.
@@ -156,8 +164,13 @@ impl StoredFormats {
             .into_iter()
             .map(|f| f.pack_chain(chain, &PackOptions::default()).map(|p| (f, p)))
             .collect::<Result<_>>()?;
+        let clean = CLEAN_FORMATS
+            .into_iter()
+            .map(|f| clean::texture(chain, f.into(), 0.0).map(|t| (f, t)))
+            .collect::<Result<_>>()?;
         Ok(Self {
             formats,
+            clean,
             roughness: None,
         })
     }
@@ -386,13 +399,19 @@ fn texel_errors(
         );
         out[2 + slot] = err(&lobe);
     }
-    // CLEAN as an f32 texture holds it.
-    let c = CleanTexel::of_chain(chain, k, x, y).channels();
-    let clean = CleanTexel::from_channels(c.map(|v| v as f32 as f64));
-    out[2 + STORED.len()] = err(&clean.lobe(v));
+    // CLEAN as each format stores it.
+    for (slot, (format, t)) in stored.clean.iter().enumerate() {
+        let lvl = &t.texture.levels[k];
+        let cb = format.channel_bytes();
+        let i = (y as usize * lvl.width as usize + x as usize) * 4 * cb;
+        let c: [f64; 4] =
+            std::array::from_fn(|c| format.channel_value(&lvl.bytes[i + c * cb..]) as f64);
+        out[2 + STORED.len() + slot] = err(&CleanTexel::from_channels(c).lobe(v));
+    }
     // The roughness layout as each format stores it.
+    let at = 2 + STORED.len() + CLEAN_FORMATS.len();
     for (slot, (_, t)) in roughness.iter().enumerate() {
-        out[3 + STORED.len() + slot] = err(&roughness_lobe(t, k, x, y));
+        out[at + slot] = err(&roughness_lobe(t, k, x, y));
     }
     out
 }

@@ -5,6 +5,10 @@
 //! `Sigma.xx` and `Sigma.yy`): half the bytes of the pair, at the price of the covariance's
 //! anisotropy and correlation.
 
+mod texture;
+
+pub use texture::{CleanTexture, check_format, texture};
+
 use glam::DVec2;
 
 use crate::eval::Lobe;

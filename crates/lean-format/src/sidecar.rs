@@ -105,7 +105,7 @@ pub struct LayoutSidecar {
     /// [`lean_core::LAYOUT_VERSION`].
     pub layout_version: u32,
     pub generator: String,
-    /// Which textures these are (`roughness`).
+    /// Which textures these are (`roughness`, `clean`).
     pub layout: Layout,
     /// The format the textures' texel types come from (`rgba16f`: the normal texture in
     /// rgba16f, the roughness texture in r16f; `bc`: BC5 and BC4).
@@ -130,6 +130,16 @@ pub struct LayoutSidecar {
     /// Largest |stored - exact| roughness over every texel and level (the storage's cost).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_roughness_error: Option<f64>,
+    /// The clean layout's base variance `1/S` added to `m` (`--base-power S`), if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub base_variance_baked: Option<f64>,
+    /// The clean layout's largest base specular power its stored variance supports
+    /// (`1 / max_covariance_error`, capped as the pair's is).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_supported_power: Option<f64>,
+    /// The clean layout's largest |stored - exact| per-axis variance `m - |B|^2 / 2`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_covariance_error: Option<f64>,
     /// The textures in the order they were given, each with its digest as written.
     pub textures: Vec<TextureRecord>,
     pub input: InputInfo,

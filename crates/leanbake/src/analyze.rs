@@ -93,21 +93,24 @@ pub fn analyze(
     };
     timing.insert(Method::Naive.name().into(), plain.clone());
     timing.insert(Method::Toksvig.name().into(), plain);
-    let t = Instant::now();
-    for k in 0..chain.level_count() {
-        std::hint::black_box(lean_core::clean::level(&chain, k));
+    let mut clean = Vec::new();
+    for f in accuracy::CLEAN_FORMATS {
+        let t = Instant::now();
+        let texture =
+            lean_core::clean::texture(&chain, f.into(), 0.0).map_err(|e| e.with_path(input))?;
+        let clean_ms = t.elapsed().as_secs_f64() * 1000.0;
+        timing.insert(
+            Method::Clean(f).name().into(),
+            MethodCost {
+                bake_ms_per_mpix: (chain_ms + clean_ms) / mpix,
+                // One RGBA texture.
+                bytes_per_texel: f.bytes_per_texel() as f64,
+                eval_ns: eval_ns(false),
+                max_supported_power: Some(texture.stats.max_power()),
+            },
+        );
+        clean.push((f, texture));
     }
-    let clean_ms = t.elapsed().as_secs_f64() * 1000.0;
-    timing.insert(
-        Method::Clean.name().into(),
-        MethodCost {
-            bake_ms_per_mpix: (chain_ms + clean_ms) / mpix,
-            // One RGBA32F texture.
-            bytes_per_texel: 16.0,
-            eval_ns: eval_ns(false),
-            max_supported_power: None,
-        },
-    );
     // The roughness layout: the export once, then each format's two textures.
     let t = Instant::now();
     let exported = lean_core::roughness::export(&chain, &accuracy::base_roughness(base_power))
@@ -134,6 +137,7 @@ pub fn analyze(
     // The analysis reads these textures rather than making them again.
     let stored = StoredFormats {
         formats: packs,
+        clean,
         roughness: Some((base_power, roughness)),
     };
     let levels = accuracy::analyze(&chain, &stored, base_power, samples);

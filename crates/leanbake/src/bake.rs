@@ -126,6 +126,11 @@ impl BakeOptions {
                     common.push(("baseVarianceBaked", (1.0 / s).to_string()));
                 }
             }
+            (Layout::Clean, _) => {
+                if let Some(s) = self.base_power {
+                    common.push(("baseVarianceBaked", (1.0 / s).to_string()));
+                }
+            }
             (Layout::Roughness, base) => {
                 common.push(("normalYConvention", self.decode.y.name().to_string()));
                 if let Some(RoughnessBase::Constant(r)) = base {
@@ -172,6 +177,19 @@ impl BakeOptions {
                 "bc applies to the roughness layout only: the pair's M - B^2 cancels in block compression (docs/ACCURACY.md)",
             )),
             (Layout::Lean, None) => Ok(()),
+            (Layout::Clean, Some(base)) => Err(Error::invalid(
+                base.param(),
+                "applies to the roughness layout only",
+            )),
+            (Layout::Clean, None) => {
+                if self.scale.is_some() {
+                    return Err(Error::invalid(
+                        Param::Scale,
+                        "applies to the lean layout's unorm formats only: the clean texture is half or float",
+                    ));
+                }
+                lean_core::clean::check_format(self.format).map(|_| ())
+            }
             (Layout::Roughness, None) => Err(Error::invalid(
                 Param::Layout,
                 "roughness needs the base roughness: a constant, a roughness map or an ORM texture",
@@ -209,8 +227,8 @@ impl BakeOptions {
     }
 
     /// The roles of the bake's textures, in the order they are given (`lean1` and `lean2`;
-    /// `normal` and `roughness`, or `normal` and `orm` where the base is an ORM texture:
-    /// [`Layout::role_sets`]).
+    /// `normal` and `roughness`, or `normal` and `orm` where the base is an ORM texture;
+    /// `clean`: [`Layout::role_sets`]).
     pub fn roles(&self) -> &'static [&'static str] {
         let sets = self.layout.role_sets();
         match (self.layout, &self.roughness) {
@@ -346,7 +364,8 @@ pub fn estimated_peak(
     };
     let chain = bytes + texels / 4 * level_one + texels / 12 * moment + packed + (96 << 20);
     match opts.layout {
-        Layout::Lean => chain,
+        // The clean texture is the one packed output `chain` counts; level 1 is stored.
+        Layout::Lean | Layout::Clean => chain,
         // Level 1 is stored (nothing goes to a sink), then the export's normals and
         // roughness (16 bytes a texel over the chain, 4/3 of level 0's texels), both
         // textures encoded (eight channels at most), and a roughness map's fourth powers
@@ -373,7 +392,7 @@ pub fn generator() -> String {
 
 /// Where one bake writes: its layout's textures in the order of its roles
 /// ([`BakeOptions::roles`]: the LEAN pair, the roughness layout's normal and roughness
-/// textures), the sidecar beside the first.
+/// textures, the CLEAN texture), the sidecar beside the first.
 #[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
 pub struct Outputs {
     textures: Vec<PathBuf>,
@@ -515,13 +534,13 @@ pub struct Timings {
 pub struct BakeReport {
     pub input: PathBuf,
     /// Which textures the bake wrote (`lean`: the pair; `roughness`: the normal and the
-    /// roughness texture).
+    /// roughness texture; `clean`: one texture).
     pub layout: Layout,
     /// Every texture, in role order.
     pub textures: Vec<PathBuf>,
     /// The first texture (the sidecar's), as reports named it before layouts.
     pub lean1: PathBuf,
-    /// The second texture (every layout has one yet).
+    /// The second texture, where the layout has one.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub lean2: Option<PathBuf>,
     pub sidecar: PathBuf,
@@ -534,7 +553,8 @@ pub struct BakeReport {
     pub levels: u32,
     pub format: TextureFormat,
     pub scale: f32,
-    /// The lean layout's `s_max` and the covariance error it comes from.
+    /// The lean and clean layouts' `s_max` and the covariance error it comes from (for clean
+    /// the error of its per-axis variance).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_supported_power: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -783,6 +803,7 @@ pub fn bake_file(
     match opts.layout {
         Layout::Lean => bake_pair(job),
         Layout::Roughness => crate::roughness::bake(job),
+        Layout::Clean => crate::clean::bake(job),
     }
 }
 
@@ -1030,6 +1051,8 @@ impl BakeReport {
             AnySidecar::Layout(s) => Self {
                 skipped: true,
                 max_roughness_error: s.max_roughness_error,
+                max_supported_power: s.max_supported_power,
+                max_covariance_error: s.max_covariance_error,
                 counts: s.counts,
                 timings,
                 ..Self::outline(

@@ -102,11 +102,12 @@ Examples:
   leanbake normal.png -o lean1.dds lean2.dds
   leanbake normal_dx.png --y-down --format rgba8 -o lean1.dds lean2.dds
   leanbake textures/*.png --out-dir baked/ --ext exr
-  leanbake normal.png --zstd 19 -o lean1.ktx2 lean2.ktx2
+  leanbake normal.png --zstd 3 -o lean1.ktx2 lean2.ktx2
   leanbake --watch normal.png -o lean1.dds lean2.dds
   leanbake --watch textures/ --pattern '*_n.png' --out-dir baked/
   leanbake bump.png --from-height --height-scale 4 -o lean1.dds lean2.dds
   leanbake rock_n.png --layout roughness --base-roughness 0.4 -o rock_n.dds rock_r.dds
+  leanbake rock_n.png --layout clean -o rock_clean.ktx2
   leanbake analyze normal.png --base-power 256 --json
   leanbake verify lean1.dds
 
@@ -215,17 +216,19 @@ pub struct BakeArgs {
     /// file or one folder.
     #[arg(value_name = "INPUT")]
     pub inputs: Vec<PathBuf>,
-    /// The two outputs of a single input (.dds or .exr): LEAN1 LEAN2, or with
-    /// --layout roughness the normal and the roughness texture.
-    #[arg(short, long, num_args = 2, value_names = ["LEAN1", "LEAN2"], conflicts_with = "out_dir")]
+    /// The outputs of a single input (.dds, .ktx2 or .exr): LEAN1 LEAN2; with --layout
+    /// roughness the normal and the roughness texture; with --layout clean its one texture.
+    #[arg(short, long, num_args = 1..=2, value_names = ["LEAN1", "LEAN2"], conflicts_with = "out_dir")]
     pub output: Option<Vec<PathBuf>>,
     /// Batch: write <DIR>/<stem>.lean1.<ext> and <stem>.lean2.<ext> for every input
-    /// (<stem>.normal.<ext> and <stem>.roughness.<ext> with --layout roughness).
+    /// (<stem>.normal.<ext> and <stem>.roughness.<ext> with --layout roughness,
+    /// <stem>.clean.<ext> with --layout clean).
     #[arg(long, value_name = "DIR")]
     pub out_dir: Option<PathBuf>,
-    /// What the outputs hold: the thesis pair (lean), or a normal map and a perceptual
+    /// What the outputs hold: the thesis pair (lean); a normal map and a perceptual
     /// roughness map whose every MIP level carries the normals' variance (roughness: for
-    /// glTF-style metallic-roughness materials).
+    /// glTF-style metallic-roughness materials); or CLEAN's one isotropic texture (clean:
+    /// half the pair's bytes, rgba16f or rgba32f).
     #[arg(long, value_parser = named::<Layout>(&[]), default_value = "lean")]
     pub layout: Layout,
     /// With --layout roughness: the surface's perceptual roughness before normal variance,

@@ -1,7 +1,7 @@
 //! # leanbake
 //!
-//! The offline LEAN baker: the bake pipeline ([`bake`]; the roughness layout's export and
-//! writing in `roughness`), crash-safe output ([`atomic`]),
+//! The offline LEAN baker: the bake pipeline ([`bake`]; the other layouts' export and
+//! writing in `roughness` and `clean`), crash-safe output ([`atomic`]),
 //! output identity and locking ([`identity`], [`lock`]), map analysis ([`analyze`]) and watch
 //! mode ([`watch`]) behind the `leanbake` command line; the files it writes are
 //! [`lean_format`]'s. The binary (`src/main.rs`, `src/cli.rs`) only parses and dispatches.
@@ -9,6 +9,7 @@
 pub mod analyze;
 pub mod atomic;
 pub mod bake;
+mod clean;
 pub mod identity;
 pub mod lock;
 pub mod recommend;

@@ -73,15 +73,17 @@ impl Candidate {
         match (self.0, self.1) {
             (Layout::Lean, f) => Method::Lean(f.channel_type()),
             (Layout::Roughness, f) => Method::Roughness(f),
+            (Layout::Clean, f) => Method::Clean(f.channel_type()),
         }
     }
 
     /// The pair's two four-channel textures; the roughness layout's
-    /// ([`lean_core::roughness::bytes_per_texel`]).
+    /// ([`lean_core::roughness::bytes_per_texel`]); CLEAN's one four-channel texture.
     fn bytes_per_texel(self) -> f64 {
         match self.0 {
             Layout::Lean => 2.0 * self.1.channel_type().bytes_per_texel() as f64,
             Layout::Roughness => lean_core::roughness::bytes_per_texel(self.1),
+            Layout::Clean => self.1.channel_type().bytes_per_texel() as f64,
         }
     }
 }
@@ -90,15 +92,19 @@ const fn plain(layout: Layout, format: StorageFormat) -> Candidate {
     Candidate(layout, TextureFormat::Plain(format))
 }
 
-/// Candidates smallest first; at equal size rgba16f before rgba16 (exact in floats, no
-/// scale) and the roughness layout before the pair. The pair is never block-compressed.
-const CANDIDATES: [Candidate; 9] = [
+/// Candidates smallest first; at equal size the roughness layout first (any engine reads
+/// it), then float before unorm (exact in floats, no scale), then the pair before CLEAN (the
+/// pair's lobe is never the worse model). Only the roughness layout is block-compressed, and
+/// CLEAN is float only.
+const CANDIDATES: [Candidate; 11] = [
     Candidate(Layout::Roughness, TextureFormat::Bc),
     plain(Layout::Roughness, StorageFormat::Rgba8Unorm),
+    plain(Layout::Clean, StorageFormat::Rgba16F),
     plain(Layout::Lean, StorageFormat::Rgba8Unorm),
     plain(Layout::Roughness, StorageFormat::Rgba16F),
     plain(Layout::Roughness, StorageFormat::Rgba16Unorm),
     plain(Layout::Lean, StorageFormat::Rgba16F),
+    plain(Layout::Clean, StorageFormat::Rgba32F),
     plain(Layout::Lean, StorageFormat::Rgba16Unorm),
     plain(Layout::Roughness, StorageFormat::Rgba32F),
     plain(Layout::Lean, StorageFormat::Rgba32F),
@@ -217,8 +223,9 @@ mod tests {
     use lean_core::accuracy::ErrorStats;
 
     /// A level whose methods have the mean errors `errors`: naive, toksvig, the LEAN formats
-    /// (f32, f16, unorm16, unorm8), clean, the roughness formats in the same order and bc.
-    fn level(k: usize, errors: [f64; 12]) -> LevelReport {
+    /// (f32, f16, unorm16, unorm8), clean (f32, f16), the roughness formats in the same
+    /// order and bc.
+    fn level(k: usize, errors: [f64; 13]) -> LevelReport {
         assert_eq!(Method::ALL.len(), errors.len());
         LevelReport {
             level: k,
@@ -240,13 +247,13 @@ mod tests {
             level(
                 0,
                 [
-                    0.0, 0.0, 0.0, 0.01, 0.02, 0.30, 0.0, 0.0, 0.01, 0.02, 0.3, 0.5,
+                    0.0, 0.0, 0.0, 0.01, 0.02, 0.30, 0.0, 0.01, 0.0, 0.01, 0.02, 0.3, 0.5,
                 ],
             ),
             level(
                 1,
                 [
-                    0.4, 0.2, 0.10, 0.11, 0.12, 0.14, 0.12, 0.3, 0.3, 0.3, 0.35, 0.4,
+                    0.4, 0.2, 0.10, 0.11, 0.12, 0.14, 0.12, 0.3, 0.3, 0.3, 0.3, 0.35, 0.4,
                 ],
             ),
         ];
@@ -278,13 +285,13 @@ mod tests {
             level(
                 0,
                 [
-                    0.0, 0.0, 0.0, 0.0, 0.01, 0.02, 0.0, 0.0, 0.0, 0.01, 0.03, 0.1,
+                    0.0, 0.0, 0.0, 0.0, 0.01, 0.02, 0.0, 0.0, 0.0, 0.0, 0.01, 0.03, 0.1,
                 ],
             ),
             level(
                 1,
                 [
-                    0.3, 0.2, 0.10, 0.10, 0.11, 0.12, 0.10, 0.10, 0.10, 0.11, 0.13, 0.3,
+                    0.3, 0.2, 0.10, 0.10, 0.11, 0.12, 0.10, 0.10, 0.10, 0.10, 0.11, 0.13, 0.3,
                 ],
             ),
         ];
@@ -312,13 +319,13 @@ mod tests {
             level(
                 0,
                 [
-                    0.0, 0.0, 0.0, 0.0, 0.01, 0.02, 0.0, 0.0, 0.0, 0.01, 0.03, 0.02,
+                    0.0, 0.0, 0.0, 0.0, 0.01, 0.02, 0.0, 0.0, 0.0, 0.0, 0.01, 0.03, 0.02,
                 ],
             ),
             level(
                 1,
                 [
-                    0.3, 0.2, 0.10, 0.10, 0.11, 0.12, 0.10, 0.10, 0.10, 0.11, 0.13, 0.12,
+                    0.3, 0.2, 0.10, 0.10, 0.11, 0.12, 0.10, 0.10, 0.10, 0.10, 0.11, 0.13, 0.12,
                 ],
             ),
         ];
@@ -337,18 +344,54 @@ mod tests {
     }
 
     #[test]
+    fn clean_in_rgba16f_wins_where_the_roughness_textures_lose_and_the_footprints_are_isotropic() {
+        // The roughness layout loses 0.2 at level 1 (its normals' quantisation, say); CLEAN
+        // in half is as good as the pair: its 8 bytes beat the pair's 16.
+        let levels = [
+            level(
+                0,
+                [
+                    0.0, 0.0, 0.0, 0.0, 0.01, 0.02, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                ],
+            ),
+            level(
+                1,
+                [
+                    0.3, 0.2, 0.10, 0.10, 0.11, 0.12, 0.10, 0.11, 0.3, 0.3, 0.3, 0.3, 0.3,
+                ],
+            ),
+        ];
+        let r = recommend(&levels, 0.05).unwrap();
+        assert_eq!(
+            (r.layout.as_deref(), r.format.as_deref()),
+            (Some("clean"), Some("rgba16f"))
+        );
+        let text = explain(&r, 0.05, &|_| None);
+        assert!(
+            text.starts_with("recommended: --layout clean --format rgba16f (8 bytes/texel)"),
+            "{text}"
+        );
+        assert!(
+            text.contains("not roughness rgba8 (5 bytes/texel): 0.200 above"),
+            "{text}"
+        );
+    }
+
+    #[test]
     fn a_method_better_than_every_candidate_is_reported_and_rejects_none() {
         // Naive filtering wins level 1 by 0.5: no candidate could meet an absolute budget.
         let levels = [
             level(
                 0,
                 [
-                    0.0, 0.0, 0.0, 0.001, 0.02, 0.6, 0.0, 0.3, 0.3, 0.3, 0.6, 0.6,
+                    0.0, 0.0, 0.0, 0.001, 0.02, 0.6, 0.0, 0.1, 0.3, 0.3, 0.3, 0.6, 0.6,
                 ],
             ),
             level(
                 1,
-                [0.3, 0.7, 0.8, 0.8, 0.81, 0.9, 0.8, 0.9, 0.9, 0.9, 0.9, 0.9],
+                [
+                    0.3, 0.7, 0.8, 0.8, 0.81, 0.9, 0.8, 0.8, 0.9, 0.9, 0.9, 0.9, 0.9,
+                ],
             ),
         ];
         let r = recommend(&levels, 0.05).unwrap();
@@ -382,13 +425,13 @@ mod tests {
             level(
                 0,
                 [
-                    0.0, 0.0, 0.02, 0.01, 0.03, 0.3, 0.0, 0.5, 0.5, 0.5, 0.5, 0.5,
+                    0.0, 0.0, 0.02, 0.01, 0.03, 0.3, 0.0, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5,
                 ],
             ),
             level(
                 1,
                 [
-                    0.4, 0.2, 0.10, 0.11, 0.12, 0.14, 0.12, 0.5, 0.5, 0.5, 0.5, 0.5,
+                    0.4, 0.2, 0.10, 0.11, 0.12, 0.14, 0.12, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5,
                 ],
             ),
         ];

@@ -166,6 +166,9 @@ pub(crate) fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
         },
         roughness_input: map_info,
         max_roughness_error: Some(textures.max_error),
+        base_variance_baked: None,
+        max_supported_power: None,
+        max_covariance_error: None,
         textures: vec![
             record(first_role, first, normal.type_name(), d1),
             record(second_role, second, rough.type_name(), d2),

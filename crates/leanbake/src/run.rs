@@ -194,7 +194,7 @@ fn bake_options(args: &BakeArgs) -> Result<BakeOptions> {
         // The roughness export's fourth root magnifies f32's rounding near roughness 0
         // (lean_core::roughness): that layout filters in f64 unless told otherwise.
         precision: args.precision.unwrap_or(match args.layout {
-            Layout::Lean => Precision::F32,
+            Layout::Lean | Layout::Clean => Precision::F32,
             Layout::Roughness => Precision::F64,
         }),
         scale: args.scale,
@@ -278,7 +278,8 @@ fn jobs(args: &BakeArgs, opts: &BakeOptions) -> Result<Vec<Job>> {
             Ok(jobs)
         }
         _ => Err(Error::Parameter(
-            "give either -o OUTPUT... (lean1 lean2; normal roughness) or --out-dir DIR".into(),
+            "give either -o OUTPUT... (lean1 lean2; normal roughness; clean) or --out-dir DIR"
+                .into(),
         )),
     }
 }
@@ -387,11 +388,13 @@ pub fn print_result(input: &Path, r: &std::result::Result<BakeReport, BakeFailur
             rep.bake_id
         ),
         Ok(rep) if !quiet => {
-            // What the stored data is good for: the pair's s_max, the roughness's error.
-            let storage = match (rep.max_supported_power, rep.max_roughness_error) {
-                (Some(s), _) => format!("sc {}, s_max {s:.0}", rep.scale),
-                (None, Some(e)) => format!("roughness within {e:.2e}"),
-                (None, None) => String::new(),
+            // What the stored data is good for: the pair's scale and s_max, CLEAN's s_max,
+            // the roughness's error.
+            let storage = match (rep.layout, rep.max_supported_power, rep.max_roughness_error) {
+                (Layout::Lean, Some(s), _) => format!("sc {}, s_max {s:.0}", rep.scale),
+                (_, Some(s), _) => format!("s_max {s:.0}"),
+                (_, None, Some(e)) => format!("roughness within {e:.2e}"),
+                (_, None, None) => String::new(),
             };
             let format = match rep.layout {
                 Layout::Lean => rep.format.name().to_string(),

@@ -76,7 +76,7 @@ struct Cost {
     max_supported_power: Option<f64>,
 }
 
-const METHODS: [&str; 12] = [
+const METHODS: [&str; 13] = [
     "naive",
     "toksvig",
     "lean-f32",
@@ -84,6 +84,7 @@ const METHODS: [&str; 12] = [
     "lean-unorm16",
     "lean-unorm8",
     "clean-f32",
+    "clean-f16",
     "roughness-f32",
     "roughness-f16",
     "roughness-unorm16",
@@ -125,11 +126,15 @@ fn json_report_follows_the_schema_and_ranks_formats_by_precision() {
     for m in METHODS {
         let c = &r.timing[m];
         assert!(c.bake_ms_per_mpix > 0.0 && c.eval_ns > 0.0 && c.bytes_per_texel > 0.0);
-        assert_eq!(c.max_supported_power.is_some(), m.starts_with("lean"));
+        assert_eq!(
+            c.max_supported_power.is_some(),
+            m.starts_with("lean") || m.starts_with("clean")
+        );
     }
     assert_eq!(r.timing["lean-unorm8"].bytes_per_texel, 8.0);
     assert_eq!(r.timing["lean-f32"].bytes_per_texel, 32.0);
     assert_eq!(r.timing["clean-f32"].bytes_per_texel, 16.0);
+    assert_eq!(r.timing["clean-f16"].bytes_per_texel, 8.0);
     // The roughness layout: four channels and one; a BC5 block (16 bytes) and a BC4 block
     // (8) for 16 texels.
     assert_eq!(r.timing["roughness-unorm8"].bytes_per_texel, 5.0);
@@ -142,10 +147,12 @@ fn json_report_follows_the_schema_and_ranks_formats_by_precision() {
     let candidates = [
         ("roughness", "bc", "roughness-bc", 1.5),
         ("roughness", "rgba8", "roughness-unorm8", 5.0),
+        ("clean", "rgba16f", "clean-f16", 8.0),
         ("lean", "rgba8", "lean-unorm8", 8.0),
         ("roughness", "rgba16f", "roughness-f16", 10.0),
         ("roughness", "rgba16", "roughness-unorm16", 10.0),
         ("lean", "rgba16f", "lean-f16", 16.0),
+        ("clean", "rgba32f", "clean-f32", 16.0),
         ("lean", "rgba16", "lean-unorm16", 16.0),
         ("roughness", "rgba32f", "roughness-f32", 20.0),
         ("lean", "rgba32f", "lean-f32", 32.0),

@@ -113,13 +113,20 @@ fn every_layout_and_format_parses_independently_and_holds_the_dds_levels() {
     let input = input(d);
     const ALL_FORMATS: &[&str] = &["rgba8", "rgba16", "rgba16f", "rgba32f"];
     type Case<'a> = (&'a str, &'a [&'a str], &'a [&'a str], &'a [&'a str]);
-    let layouts: [Case; 2] = [
+    let layouts: [Case; 3] = [
         ("lean", &[], &["lean1", "lean2"], ALL_FORMATS),
         (
             "roughness",
             &["--layout", "roughness", "--base-roughness", "0.3"],
             &["normal", "roughness"],
             ALL_FORMATS,
+        ),
+        // CLEAN is float only (docs/FORMATS.md).
+        (
+            "clean",
+            &["--layout", "clean"],
+            &["clean"],
+            &["rgba16f", "rgba32f"],
         ),
     ];
     let mut files = Vec::new();
@@ -235,7 +242,11 @@ fn every_layout_and_format_parses_independently_and_holds_the_dds_levels() {
         let kv = &p["keyValue"];
         let side: Value = serde_json::from_str(
             &std::fs::read_to_string(lean_format::sidecar::path_for(&{
-                let first = if *layout == "lean" { "lean1" } else { "normal" };
+                let first = match *layout {
+                    "lean" => "lean1",
+                    "clean" => "clean",
+                    _ => "normal",
+                };
                 let tag = if *zstd { "z" } else { "" };
                 ktx.with_file_name(format!("{layout}_{format}_{first}{tag}.ktx2"))
             }))

@@ -1,0 +1,109 @@
+//! The CLEAN layout's bake (`--layout clean`): one texture, `(B.x, B.y, m, 1)` at every
+//! level, half the bytes of the pair at the price of the covariance's anisotropy
+//! (`lean_core::clean`). The chain is the pair's (same decode, checks and filtering); the
+//! texture is encoded whole, then written.
+
+use std::time::Instant;
+
+use lean_core::layout::Layout;
+use lean_core::normal::YConvention;
+use lean_format::sidecar::{Counts, InputInfo, LayoutSidecar, TextureRecord};
+
+use crate::atomic::Staged;
+use crate::bake::{
+    BakeFailure, BakeReport, Started, file_name, generator, ms, prepare_bytes, stage_sidecar,
+    staged_digests,
+};
+
+/// Bake `job` in the clean layout.
+pub(crate) fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
+    if let Some(report) = job.skipped(None) {
+        return Ok(report);
+    }
+    let Started {
+        input,
+        out,
+        opts,
+        containers,
+        bytes,
+        mut timings,
+        start,
+        ..
+    } = job;
+    // Every level is encoded from the chain, so nothing goes to a sink.
+    let prepared = prepare_bytes(input, &bytes, opts, &mut timings, None)?;
+    drop(bytes);
+    let id = opts.bake_id(&prepared.bytes_hash, None);
+
+    let t = Instant::now();
+    let base_variance = opts.base_power.map(|s| 1.0 / s);
+    let clean =
+        lean_core::clean::texture(&prepared.chain, opts.format, base_variance.unwrap_or(0.0))
+            .map_err(|e| e.with_path(input))?;
+    drop(prepared.chain);
+    timings.pack_ms += ms(t);
+
+    let t = Instant::now();
+    let (path, role) = (out.first(), opts.roles()[0]);
+    let stamps = opts.stamps(&id, 1.0);
+    let mut staged = Staged::new();
+    staged.stage(path, |w| {
+        containers[0].write_plain(&clean.texture, role, &stamps[0], w)
+    })?;
+    let digest = staged_digests(&staged, out)?.remove(0);
+    let top = &clean.texture.levels[0];
+    let (width, height, count) = (top.width, top.height, clean.texture.levels.len() as u32);
+    let counts = Counts::new(&prepared.stats, clean.stats.psd_fixes);
+    let sidecar = LayoutSidecar {
+        layout_version: lean_core::LAYOUT_VERSION,
+        generator: generator(),
+        layout: Layout::Clean,
+        format: opts.format,
+        input_y_convention: opts.decode.y,
+        // B is a slope in the chain's Y-up frame, as in the pair.
+        normal_y_convention: YConvention::YUp,
+        wrap: opts.edge,
+        z_min: opts.decode.z_min,
+        width,
+        height,
+        levels: count,
+        base_roughness: None,
+        roughness_input: None,
+        max_roughness_error: None,
+        base_variance_baked: base_variance,
+        max_supported_power: Some(clean.stats.max_power()),
+        max_covariance_error: Some(clean.stats.max_cov_error),
+        textures: vec![TextureRecord {
+            role: role.into(),
+            file: file_name(path),
+            texel: clean.texture.type_name().into(),
+            digest,
+        }],
+        input: InputInfo {
+            file: file_name(input),
+            sha256: prepared.bytes_hash.clone(),
+        },
+        counts,
+        bake_id: id.to_hex(),
+    };
+    stage_sidecar(&mut staged, &out.sidecar(), &sidecar)?;
+    staged.commit()?;
+    timings.write_ms += ms(t);
+    timings.total_ms = ms(start);
+
+    Ok(BakeReport {
+        max_supported_power: Some(clean.stats.max_power()),
+        max_covariance_error: Some(clean.stats.max_cov_error),
+        counts,
+        findings: prepared.findings,
+        timings,
+        ..BakeReport::outline(
+            input,
+            out,
+            Layout::Clean,
+            id.to_hex(),
+            (width, height, count),
+            opts.format,
+        )
+    })
+}
