@@ -9,7 +9,8 @@
 //! it) with the shipped CC0 marble colour map and MIT/Apache water normal map. Bakes the normal
 //! map with the project's own baker, renders each mode, and writes
 //! `c.png`, `lcb.png`, `lbb.png`, `diff_c_lbb.png`, `diff_lcb_lbb.png`, `mask.png` and
-//! `timings.json` (medians over `--frames` frames after one warm-up frame).
+//! `timings.json` (medians over `--frames` frames after one warm-up frame). `--layout clean`
+//! or `--layout roughness` bakes and renders the other layouts instead of the pair.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -58,6 +59,18 @@ struct Args {
     /// Full microfacet BRDF instead of the thesis's.
     #[arg(long)]
     microfacet: bool,
+    /// What the normal map is baked to: the LEAN pair, CLEAN's one texture, or the roughness
+    /// layout's normal and roughness textures (its base roughness matches the renderer's
+    /// base specular power). Every mode renders every layout.
+    #[arg(long, value_enum, default_value_t = LayoutArg::Lean)]
+    layout: LayoutArg,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum LayoutArg {
+    Lean,
+    Clean,
+    Roughness,
 }
 
 #[derive(Clone, Copy, ValueEnum, PartialEq)]
@@ -114,6 +127,28 @@ fn main() -> ExitCode {
     }
 }
 
+/// The bake of `layout`. The roughness layout carries its base in the roughness: the one
+/// whose variance `r^4 / 2` is the renderer's base variance `1 / (s + 2)`.
+fn bake_options(layout: LayoutArg, specular_power: f64) -> leansss::bake::bake::BakeOptions {
+    use leansss::bake::bake::{BakeOptions, RoughnessBase};
+    use leansss::core::layout::Layout;
+    use leansss::core::mip::Precision;
+    let base = (2.0 / (specular_power + 2.0)).powf(0.25) as f32;
+    match layout {
+        LayoutArg::Lean => BakeOptions::default(),
+        LayoutArg::Clean => BakeOptions {
+            layout: Layout::Clean,
+            ..BakeOptions::default()
+        },
+        LayoutArg::Roughness => BakeOptions {
+            layout: Layout::Roughness,
+            roughness: Some(RoughnessBase::Constant(base)),
+            precision: Precision::F64,
+            ..BakeOptions::default()
+        },
+    }
+}
+
 fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
     let (w, h) = a
         .size
@@ -133,9 +168,6 @@ fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
 
     let gpu = Gpu::new()?;
     eprintln!("adapter: {}", gpu.describe());
-    // Bakes the normal map with the project's own baker into the output folder.
-    let scene =
-        leansss::scene_from_normal_map(&gpu, &mesh_path, &normal_path, &color_path, &a.out)?;
     let settings = Settings {
         sss_strength: a.sss_strength,
         sensitivity: a.sensitivity,
@@ -146,6 +178,10 @@ fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
         brdf_mode: a.microfacet as u32,
         ..Settings::default()
     };
+    // Bakes the normal map with the project's own baker into the output folder.
+    let opts = bake_options(a.layout, settings.specular_power as f64);
+    let scene =
+        leansss::scene_from_bake(&gpu, &mesh_path, &normal_path, &color_path, &a.out, &opts)?;
     let mut renderer = Renderer::new(&gpu, w, h, settings);
     let modes: Vec<Mode> = match a.mode {
         ModeArg::All => Mode::ALL.to_vec(),

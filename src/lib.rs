@@ -17,8 +17,9 @@ pub use lean_runtime as runtime;
 pub use lean_shaders as shaders;
 pub use leanbake as bake;
 
-/// Bake `normal` with the default options to `lean1.dds` and `lean2.dds` in `bake_dir`, then load it with the
-/// mesh and the colour map as a framed scene ([`runtime::scene::Scene::from_files`]).
+/// Bake `normal` with the default options to `lean1.dds` and `lean2.dds` in `bake_dir`, then
+/// load it with the mesh and the colour map as a framed scene
+/// ([`runtime::scene::Scene::from_files`]).
 pub fn scene_from_normal_map(
     gpu: &runtime::gpu::Gpu,
     mesh: &Path,
@@ -26,8 +27,26 @@ pub fn scene_from_normal_map(
     color: &Path,
     bake_dir: &Path,
 ) -> runtime::Result<runtime::scene::Scene> {
-    let out = bake::bake::Outputs::pair(bake_dir.join("lean1.dds"), bake_dir.join("lean2.dds"));
-    bake::bake::bake_file(normal, &out, &Default::default())
+    scene_from_bake(gpu, mesh, normal, color, bake_dir, &Default::default())
+}
+
+/// [`scene_from_normal_map`] with any bake options (a layout among them): the textures are
+/// `<role>.dds` in `bake_dir` (`lean1.dds`, `clean.dds`, `normal.dds`, ...).
+pub fn scene_from_bake(
+    gpu: &runtime::gpu::Gpu,
+    mesh: &Path,
+    normal: &Path,
+    color: &Path,
+    bake_dir: &Path,
+    opts: &bake::bake::BakeOptions,
+) -> runtime::Result<runtime::scene::Scene> {
+    let files = opts
+        .roles()
+        .iter()
+        .map(|role| bake_dir.join(format!("{role}.dds")))
+        .collect();
+    let out = bake::bake::Outputs::new(files);
+    bake::bake::bake_file(normal, &out, opts)
         .map_err(|f| runtime::Error::Asset(f.error.to_string()))?;
     runtime::scene::Scene::from_files(gpu, mesh, out.first(), color)
 }

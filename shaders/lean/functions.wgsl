@@ -38,6 +38,37 @@ fn lean_unpack(t1: vec4<f32>, t2: vec4<f32>, sc: f32, packed: bool) -> LeanSampl
     return s;
 }
 
+// Which textures a material's two bindings hold (Material.texture_layout, docs/FORMATS.md "Layouts").
+const LAYOUT_LEAN: u32 = 0u;        // the pair: lean1, lean2
+const LAYOUT_CLEAN: u32 = 1u;       // (B.x, B.y, m, 1) in both bindings
+const LAYOUT_ROUGHNESS: u32 = 2u;   // 0.5 n + 0.5, and the roughness (R, or G of an ORM texture)
+
+// Any layout's filtered texel as LEAN moments, so every pass after it (the view-plane move,
+// the blurs, the BRDF) is the pair's. CLEAN's per-axis variance is m - |B|^2 / 2; the
+// roughness layout's is r^4 / 2 (Beckmann's alpha^2 = 2 sigma^2 with alpha = r^2, the base
+// roughness folded in), its normal's Y flipped by y_sign for a DirectX-convention texture.
+// CPU twins: lean_core::clean::CleanTexel::lobe and lean_core::roughness::texel_lobe.
+fn layout_sample(t1: vec4<f32>, t2: vec4<f32>, sc: f32, packed: bool, texture_layout: u32, y_sign: f32, rough_channel: u32) -> LeanSample {
+    if texture_layout == LAYOUT_LEAN {
+        return lean_unpack(t1, t2, sc, packed);
+    }
+    var s: LeanSample;
+    var v: f32;
+    if texture_layout == LAYOUT_CLEAN {
+        s.b = t1.xy;
+        v = max(t1.z - 0.5 * dot(s.b, s.b), 0.0);
+        s.n = vec3<f32>(s.b, 1.0);
+    } else {
+        let n = vec3<f32>(2.0 * t1.x - 1.0, y_sign * (2.0 * t1.y - 1.0), 2.0 * t1.z - 1.0);
+        s.b = n.xy / max(n.z, Z_EPS);
+        let r = select(t2.x, t2.y, rough_channel == 1u);
+        v = 0.5 * r * r * r * r;
+        s.n = n;
+    }
+    s.m = vec3<f32>(v + s.b.x * s.b.x, v + s.b.y * s.b.y, s.b.x * s.b.y);
+    return s;
+}
+
 // Covariance plus base variance, with the guards: negative variances clamp to 0, a
 // degenerate determinant falls back to the isotropic base lobe.
 fn lobe_from_covariance(mean: vec2<f32>, cov: vec3<f32>, base_variance: f32) -> Lobe {

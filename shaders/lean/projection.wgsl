@@ -1,7 +1,7 @@
 // projection.wgsl: the G-buffer pass of the thesis (its section 8.1.1), corrected.
-// Samples the LEAN pair with hardware MIP filtering, rebuilds N, B, M, moves the slope
-// distribution into the view plane (SPEC 7.1, J Sigma J^T; the thesis's literal matrix
-// multiply is projection_mode 1), and writes:
+// Samples the material's textures (any layout: functions.wgsl, layout_sample) with hardware
+// MIP filtering, rebuilds N, B, M, moves the slope distribution into the view plane (SPEC
+// 7.1, J Sigma J^T; the thesis's literal matrix multiply is projection_mode 1), and writes:
 //   location 0  position   view-space position xyz; w = 0 background, 1 + sss_mask geometry
 //   location 1  lean       view-plane mean slope mu.xy, second moments M.xx, M.yy
 //   location 2  diffuse    lit diffuse colour rgb (ambient + diffuse, as the thesis found it
@@ -35,11 +35,14 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> GBuffer {
     let n = frame_tbn[2];
 
     let albedo = textureSample(color_tex, material_sampler, in.uv).rgb;
-    let s = lean_unpack(
+    let s = layout_sample(
         textureSample(lean1_tex, material_sampler, in.uv),
         textureSample(lean2_tex, material_sampler, in.uv),
         material.lean_scale,
         material.lean_unorm == 1u,
+        material.texture_layout,
+        material.normal_y_sign,
+        material.roughness_channel,
     );
     let cov_t = vec3<f32>(s.m.x - s.b.x * s.b.x, s.m.y - s.b.y * s.b.y, s.m.z - s.b.x * s.b.y);
 

@@ -31,6 +31,10 @@ struct Material {
     brdf_mode: u32,             // 0: thesis (density x Fresnel); 1: full microfacet
     f0: f32,                    // Fresnel reflectance at normal incidence
     phong_power: f32,           // Blinn-Phong exponent of the control version C
+    texture_layout: u32,        // LAYOUT_LEAN, LAYOUT_CLEAN or LAYOUT_ROUGHNESS (functions.wgsl)
+    normal_y_sign: f32,         // roughness layout: -1 for a DirectX-convention normal texture
+    roughness_channel: u32,     // roughness layout: 0 roughness in R, 1 in G (an ORM texture)
+    _pad: u32,
 }
 
 // One separable bilateral blur pass (LBB).

@@ -309,12 +309,7 @@ fn roughness_lobe(t: &RoughnessTextures, k: usize, x: u32, y: u32) -> Lobe {
             ([c(0), c(1), c(2)], r)
         }
     };
-    let z = normal[2].max(1e-6);
-    Lobe::from_covariance(
-        DVec2::new(normal[0] / z, normal[1] / z),
-        [0.0; 3],
-        r.powi(4) / 2.0,
-    )
+    roughness::texel_lobe(normal, r)
 }
 
 fn texel_errors(

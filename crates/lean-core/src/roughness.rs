@@ -202,6 +202,19 @@ pub fn perceptual_roughness(base_fourth: f64, variance: f64) -> f64 {
         .min(1.0)
 }
 
+/// The lobe a shader rebuilds from a roughness-layout texel (the normal decoded from
+/// `0.5 n + 0.5`, Y-up; the roughness `r`): isotropic, centred on the normal's slope, per-axis
+/// variance `r^4 / 2` (the inverse of [`perceptual_roughness`]; the base roughness is in `r`,
+/// so no base variance is added). The CPU twin of functions.wgsl's `layout_sample`.
+pub fn texel_lobe(normal: [f64; 3], r: f64) -> crate::eval::Lobe {
+    let z = normal[2].max(1e-6);
+    crate::eval::Lobe::from_covariance(
+        glam::DVec2::new(normal[0] / z, normal[1] / z),
+        [0.0; 3],
+        r.powi(4) / 2.0,
+    )
+}
+
 /// Every level of a scalar map of `width` x `height` (row-major, level 0 first), each
 /// box-filtered from the one above with the chain's weights: the channels an ORM texture
 /// carries through unchanged in meaning (occlusion, metallic).

@@ -10,7 +10,8 @@ use lean_core::layout::Layout;
 use lean_core::{Error, Result};
 use serde::Serialize;
 
-use crate::pair::{self, check_file};
+use crate::LoadedTexture;
+use crate::pair::{self, check_digest, check_file, check_id};
 use crate::sidecar::{self, AnySidecar, LayoutSidecar};
 
 /// What [`verify`] found consistent.
@@ -56,6 +57,60 @@ pub fn verify(first: &Path) -> Result<Verified> {
             })
         }
     }
+}
+
+/// A bake of a layout other than the pair, read whole: its sidecar and every texture, in the
+/// sidecar's order.
+#[derive(Debug, Clone)]
+pub struct LayoutBake {
+    pub sidecar: LayoutSidecar,
+    pub textures: Vec<LoadedTexture>,
+}
+
+/// Read the bake whose first texture is `first` (a layout sidecar beside it), each texture
+/// checked against the sidecar as it is read: its bake id, and the digest of the bytes
+/// decoded (so a file replaced between a check and the read cannot slip through). A pair's
+/// sidecar is refused: [`crate::pair::read`] reads pairs.
+pub fn read_layout(first: &Path) -> Result<LayoutBake> {
+    let side_path = sidecar::path_for(first);
+    let side = match sidecar::read_any(&side_path)? {
+        AnySidecar::Layout(side) => side,
+        AnySidecar::Lean(_) => {
+            return Err(Error::input(
+                "bad-sidecar",
+                "this is a LEAN pair's sidecar (read it with pair::read)",
+            )
+            .with_path(&side_path));
+        }
+    };
+    let paths = layout_textures(first, &side, &side_path)?;
+    let mut textures = Vec::with_capacity(paths.len());
+    for (path, record) in paths.iter().zip(&side.textures) {
+        let (texture, digest) = crate::read_texture_with_digest(path)?;
+        check_id(path, texture.bake_id, &side_path, &side.bake_id)?;
+        check_digest(path, &digest, &record.digest, &side_path)?;
+        let top = texture.levels.first().map(|l| (l.0, l.1));
+        if top != Some((side.width, side.height)) || texture.levels.len() as u32 != side.levels {
+            return Err(Error::input(
+                "torn",
+                format!(
+                    "does not match its sidecar {} ({} levels from {:?}; the sidecar says {} from {}x{})",
+                    side_path.display(),
+                    texture.levels.len(),
+                    top,
+                    side.levels,
+                    side.width,
+                    side.height
+                ),
+            )
+            .with_path(path));
+        }
+        textures.push(texture);
+    }
+    Ok(LayoutBake {
+        sidecar: side,
+        textures,
+    })
 }
 
 /// The paths of a layout sidecar's textures, the first checked to be `first`.

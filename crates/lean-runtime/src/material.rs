@@ -1,19 +1,32 @@
-//! Materials: the LEAN pair (from the baker's DDS/EXR files and their sidecar) and a colour
-//! texture, uploaded with every MIP level.
+//! Materials: a bake in any layout (the LEAN pair, CLEAN's texture, or the roughness
+//! layout's normal and roughness textures, from the baker's files and their sidecar) and a
+//! colour texture, uploaded with every MIP level. The shaders rebuild LEAN moments from any
+//! layout (functions.wgsl, `layout_sample`), so every mode renders every layout.
 
 use std::path::Path;
 
+use lean_core::layout::Layout;
 use lean_core::mip::EdgeMode;
+use lean_core::normal::YConvention;
+use lean_core::storage::block::BlockFormat;
 use lean_core::storage::{PackedChain, StorageFormat};
 use lean_format::LoadedTexture;
+use lean_format::sidecar::{AnySidecar, LayoutSidecar};
 
 use crate::gpu::Gpu;
 use crate::{Error, Result};
 
 /// A material ready to bind.
 pub struct Material {
+    /// The layout's first texture (lean1, the CLEAN texture, the normal texture).
     pub lean1: wgpu::TextureView,
+    /// Its second (lean2, the roughness or ORM texture; CLEAN's one texture again).
     pub lean2: wgpu::TextureView,
+    pub layout: Layout,
+    /// The roughness layout's normal Y sign (-1: a DirectX-convention normal texture).
+    pub normal_y_sign: f32,
+    /// The roughness layout's roughness channel: 0 R (a roughness texture), 1 G (ORM).
+    pub roughness_channel: u32,
     pub color: wgpu::TextureView,
     pub sampler: wgpu::Sampler,
     /// `sc` of the packing.
@@ -22,27 +35,68 @@ pub struct Material {
     pub unorm: bool,
     /// Base variance already in the moments (0 if none was baked).
     pub baked_variance: f64,
+    /// The base lobe is in the data (a baked base power, or the roughness layout's base
+    /// roughness): the renderer adds none.
+    pub base_baked: bool,
 }
 
 impl Material {
-    /// Load a LEAN pair through its sidecar (`<lean1>.json`, which names lean2) and a colour
-    /// texture (sRGB). A missing or mismatched sidecar is an error naming the file.
-    pub fn load(gpu: &Gpu, lean1: &Path, color: &Path) -> Result<Self> {
-        // Refuses a pair that is not one bake's (torn by a crash, or mixed by hand).
-        let pair = lean_format::pair::read(lean1).map_err(|e| Error::Asset(e.to_string()))?;
-        let (t1, t2, side) = (&pair.lean1, &pair.lean2, &pair.sidecar);
+    /// Load a bake in any layout through its sidecar (`<first texture>.json`, which names
+    /// the others) and a colour texture (sRGB). A missing or mismatched sidecar, or textures
+    /// that are not one bake's (torn by a crash, or mixed by hand), are an error naming the
+    /// file.
+    pub fn load(gpu: &Gpu, first: &Path, color: &Path) -> Result<Self> {
+        let asset = |e: lean_core::Error| Error::Asset(e.to_string());
+        let side = lean_format::sidecar::read_any(&lean_format::sidecar::path_for(first))
+            .map_err(asset)?;
         let color = image::open(color)
             .map_err(|e| Error::Asset(format!("{}: {e}", color.display())))?
             .to_rgba8();
-        Ok(Self::from_textures(
+        if let AnySidecar::Lean(_) = side {
+            let pair = lean_format::pair::read(first).map_err(asset)?;
+            let (t1, t2, side) = (&pair.lean1, &pair.lean2, &pair.sidecar);
+            let baked = side.base_variance_baked.unwrap_or(0.0);
+            return Ok(Self::from_textures(
+                gpu,
+                (t1, t2),
+                side.scale,
+                baked,
+                side.wrap,
+                &color,
+            ));
+        }
+        let bake = lean_format::outputs::read_layout(first).map_err(asset)?;
+        Ok(Self::from_layout(
             gpu,
-            t1,
-            t2,
-            side.scale,
-            side.base_variance_baked.unwrap_or(0.0),
-            side.wrap,
+            &bake.sidecar,
+            &bake.textures,
             &color,
         ))
+    }
+
+    /// A CLEAN or roughness-layout bake: block-compressed textures are decoded here (to the
+    /// 8-bit texels their blocks hold, BC5's Z rebuilt), so no compression feature is needed.
+    fn from_layout(
+        gpu: &Gpu,
+        side: &LayoutSidecar,
+        textures: &[LoadedTexture],
+        color: &image::RgbaImage,
+    ) -> Self {
+        let plain: Vec<LoadedTexture> = textures.iter().map(decode_blocks).collect();
+        let (first, second) = (&plain[0], plain.get(1).unwrap_or(&plain[0]));
+        let baked = side.base_variance_baked.unwrap_or(0.0);
+        let mut m = Self::from_textures(gpu, (first, second), 1.0, baked, side.wrap, color);
+        m.layout = side.layout;
+        m.unorm = false;
+        if side.layout == Layout::Roughness {
+            m.base_baked = true;
+            m.normal_y_sign = match side.normal_y_convention {
+                YConvention::YUp => 1.0,
+                YConvention::YDown => -1.0,
+            };
+            m.roughness_channel = (second.channels == 4) as u32;
+        }
+        m
     }
 
     /// From a packed chain in memory (tests, run-time generated maps).
@@ -76,8 +130,7 @@ impl Material {
         };
         Self::from_textures(
             gpu,
-            &tex(true),
-            &tex(false),
+            (&tex(true), &tex(false)),
             chain.scale,
             baked_variance,
             edge,
@@ -87,8 +140,7 @@ impl Material {
 
     fn from_textures(
         gpu: &Gpu,
-        t1: &LoadedTexture,
-        t2: &LoadedTexture,
+        (t1, t2): (&LoadedTexture, &LoadedTexture),
         scale: f32,
         baked: f64,
         edge: EdgeMode,
@@ -119,26 +171,67 @@ impl Material {
                 &color_levels,
             ),
             sampler,
+            layout: Layout::Lean,
+            normal_y_sign: 1.0,
+            roughness_channel: 0,
             scale,
             unorm: !t1.format.is_float(),
             baked_variance: baked,
+            base_baked: baked > 0.0,
         }
     }
 }
 
-/// Upload a LEAN texture; rgba16 unorm becomes RGBA16F of its normalised values (wgpu needs
-/// an optional feature for 16-bit unorm), which the shader unpacks the same way.
+/// A block-compressed texture as the 8-bit texels its blocks decode to (BC4 one channel; BC5
+/// four, X and Y stored, Z rebuilt as engines do, A 1); an uncompressed one as it is.
+fn decode_blocks(t: &LoadedTexture) -> LoadedTexture {
+    let Some(block) = t.block else {
+        return t.clone();
+    };
+    let code = |v: f32| (v.clamp(0.0, 1.0) * 255.0).round() as u8;
+    let levels = t
+        .levels
+        .iter()
+        .map(|(w, h, bytes)| {
+            let values = block.decode(*w, *h, bytes);
+            let texels = match block {
+                BlockFormat::Bc4 => values.iter().map(|&v| code(v)).collect(),
+                BlockFormat::Bc5 => values
+                    .chunks_exact(2)
+                    .flat_map(|xy| {
+                        let (x, y) = (2.0 * xy[0] - 1.0, 2.0 * xy[1] - 1.0);
+                        let z = (1.0 - x * x - y * y).max(0.0).sqrt();
+                        [code(xy[0]), code(xy[1]), code(0.5 * z + 0.5), 255]
+                    })
+                    .collect(),
+            };
+            (*w, *h, texels)
+        })
+        .collect();
+    LoadedTexture {
+        format: StorageFormat::Rgba8Unorm,
+        channels: if block == BlockFormat::Bc4 { 1 } else { 4 },
+        block: None,
+        levels,
+        bake_id: t.bake_id,
+    }
+}
+
+/// Upload an uncompressed texture of four channels or one; 16-bit unorm becomes half floats
+/// of its normalised values (wgpu needs an optional feature for 16-bit unorm), which the
+/// shader reads the same way.
 fn upload(gpu: &Gpu, label: &str, t: &LoadedTexture) -> wgpu::TextureView {
+    use wgpu::TextureFormat as F;
+    let one = t.channels == 1;
+    let (format, bpt) = match (t.format, one) {
+        (StorageFormat::Rgba16F | StorageFormat::Rgba16Unorm, false) => (F::Rgba16Float, 8),
+        (StorageFormat::Rgba16F | StorageFormat::Rgba16Unorm, true) => (F::R16Float, 2),
+        (StorageFormat::Rgba32F, false) => (F::Rgba32Float, 16),
+        (StorageFormat::Rgba32F, true) => (F::R32Float, 4),
+        (StorageFormat::Rgba8Unorm, false) => (F::Rgba8Unorm, 4),
+        (StorageFormat::Rgba8Unorm, true) => (F::R8Unorm, 1),
+    };
     match t.format {
-        StorageFormat::Rgba16F => {
-            upload_raw(gpu, label, wgpu::TextureFormat::Rgba16Float, 8, &t.levels)
-        }
-        StorageFormat::Rgba32F => {
-            upload_raw(gpu, label, wgpu::TextureFormat::Rgba32Float, 16, &t.levels)
-        }
-        StorageFormat::Rgba8Unorm => {
-            upload_raw(gpu, label, wgpu::TextureFormat::Rgba8Unorm, 4, &t.levels)
-        }
         StorageFormat::Rgba16Unorm => {
             let levels: Vec<(u32, u32, Vec<u8>)> = t
                 .levels
@@ -154,8 +247,9 @@ fn upload(gpu: &Gpu, label: &str, t: &LoadedTexture) -> wgpu::TextureView {
                     (*w, *h, halves)
                 })
                 .collect();
-            upload_raw(gpu, label, wgpu::TextureFormat::Rgba16Float, 8, &levels)
+            upload_raw(gpu, label, format, bpt, &levels)
         }
+        _ => upload_raw(gpu, label, format, bpt, &t.levels),
     }
 }
 

@@ -264,7 +264,7 @@ impl Renderer {
         };
         let s = &self.settings;
         let m = &scene.material;
-        let base = if m.baked_variance > 0.0 {
+        let base = if m.base_baked {
             0.0
         } else {
             1.0 / (s.specular_power + 2.0)
@@ -279,6 +279,14 @@ impl Renderer {
             brdf_mode: s.brdf_mode,
             f0: uniforms::thesis::F0,
             phong_power: s.specular_power,
+            texture_layout: match m.layout {
+                lean_core::layout::Layout::Lean => 0,
+                lean_core::layout::Layout::Clean => 1,
+                lean_core::layout::Layout::Roughness => 2,
+            },
+            normal_y_sign: m.normal_y_sign,
+            roughness_channel: m.roughness_channel,
+            _pad: 0,
         };
         FrameUniforms {
             frame: gpu.uniform("frame", bytemuck::bytes_of(&frame)),

@@ -836,3 +836,209 @@ fn difference_pass_is_the_scaled_absolute_difference() {
         }
     }
 }
+
+/// Write a 4x4 16-bit PNG normal map of one normal everywhere (Y flipped for a DirectX map).
+fn constant_map(path: &std::path::Path, n: Vec3, y_down: bool) {
+    let y = if y_down { -n.y } else { n.y };
+    let code = |v: f32| ((0.5 * v + 0.5) * 65535.0).round() as u16;
+    image::ImageBuffer::<image::Rgb<u16>, _>::from_pixel(
+        4,
+        4,
+        image::Rgb([code(n.x), code(y), code(n.z)]),
+    )
+    .save(path)
+    .unwrap();
+}
+
+/// The view-plane G-buffer of `material` on the tilted quad of the projection test.
+fn gbuffer_of(gpu: &Gpu, material: Material, settings: Settings) -> [Vec<[f32; 4]>; 3] {
+    let model = Mat4::from_translation(Vec3::new(0.0, 0.0, -3.0)) * Mat4::from_rotation_y(0.6);
+    let mut s = scene(
+        gpu,
+        quad(),
+        &constant_lean([0.0, 0.0], [0.0; 3]),
+        &flat_color([200, 200, 200, 255]),
+        model,
+    );
+    s.material = material;
+    let mut r = Renderer::new(gpu, 64, 48, settings);
+    r.render(gpu, &s, Mode::Lbb).unwrap();
+    r.gbuffer(gpu).unwrap()
+}
+
+#[test]
+fn every_layout_rebuilds_the_moments_the_cpu_twins_give() {
+    use lean_core::layout::Layout;
+    use lean_core::storage::TextureFormat;
+    use leanbake::bake::{BakeOptions, Outputs, RoughnessBase, bake_file};
+    let Some(gpu) = gpu() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let color = d.join("color.png");
+    flat_color([200, 200, 200, 255]).save(&color).unwrap();
+    // One tilted normal everywhere: every level's footprint is that normal, so each layout's
+    // stored lobe is known in closed form (CLEAN: the baked base power's variance; the
+    // roughness layout: r^4 / 2 of its base roughness).
+    let normal = Vec3::new(0.3, -0.2, 1.0).normalize();
+    let slope = DVec2::new(
+        normal.x as f64 / normal.z as f64,
+        normal.y as f64 / normal.z as f64,
+    );
+    let orm = d.join("orm.png");
+    image::RgbImage::from_pixel(4, 4, image::Rgb([255, 153, 0]))
+        .save(&orm)
+        .unwrap();
+    let r_orm: f64 = 153.0 / 255.0;
+    let settings = Settings {
+        profile: Profile::identity(),
+        ..Settings::default()
+    };
+    let renderer_base = 1.0 / (settings.specular_power as f64 + 2.0);
+    let plain = |f: StorageFormat| TextureFormat::Plain(f);
+    // (name, layout, format, base, --base-power, y-down, expected per-axis variance and base
+    // the renderer adds, slope tolerance)
+    type Case = (
+        &'static str,
+        Layout,
+        TextureFormat,
+        Option<RoughnessBase>,
+        Option<f64>,
+        bool,
+        (f64, f64),
+        f64,
+    );
+    let cases: Vec<Case> = vec![
+        (
+            "lean",
+            Layout::Lean,
+            plain(StorageFormat::Rgba16F),
+            None,
+            None,
+            false,
+            (0.0, renderer_base),
+            2e-3,
+        ),
+        (
+            "clean",
+            Layout::Clean,
+            plain(StorageFormat::Rgba16F),
+            None,
+            Some(50.0),
+            false,
+            (1.0 / 50.0, 0.0),
+            2e-3,
+        ),
+        (
+            "clean32",
+            Layout::Clean,
+            plain(StorageFormat::Rgba32F),
+            None,
+            None,
+            false,
+            (0.0, renderer_base),
+            2e-3,
+        ),
+        (
+            "rough16f",
+            Layout::Roughness,
+            plain(StorageFormat::Rgba16F),
+            Some(RoughnessBase::Constant(0.5)),
+            None,
+            false,
+            (0.5f64.powi(4) / 2.0, 0.0),
+            4e-3,
+        ),
+        (
+            "rough8dx",
+            Layout::Roughness,
+            plain(StorageFormat::Rgba8Unorm),
+            Some(RoughnessBase::Constant(0.4)),
+            None,
+            true,
+            (0.4f64.powi(4) / 2.0, 0.0),
+            2e-2,
+        ),
+        (
+            "rough_orm",
+            Layout::Roughness,
+            plain(StorageFormat::Rgba32F),
+            Some(RoughnessBase::Orm(orm.clone())),
+            None,
+            false,
+            (r_orm.powi(4) / 2.0, 0.0),
+            2e-3,
+        ),
+        (
+            "rough_bc",
+            Layout::Roughness,
+            TextureFormat::Bc,
+            Some(RoughnessBase::Constant(0.6)),
+            None,
+            false,
+            (0.6f64.powi(4) / 2.0, 0.0),
+            2e-2,
+        ),
+    ];
+    let rot = DMat3::from_rotation_y(0.6);
+    let frame = DMat3::from_cols(rot * DVec3::X, rot * DVec3::Y, rot * DVec3::Z);
+    for (name, layout, format, base, base_power, y_down, (variance, base_added), tol) in cases {
+        let input = d.join(format!("{name}.png"));
+        constant_map(&input, normal, y_down);
+        let opts = BakeOptions {
+            layout,
+            format,
+            roughness: base,
+            base_power,
+            decode: lean_core::normal::DecodeOptions {
+                y: if y_down {
+                    lean_core::normal::YConvention::YDown
+                } else {
+                    lean_core::normal::YConvention::YUp
+                },
+                ..Default::default()
+            },
+            ..BakeOptions::default()
+        };
+        let files: Vec<std::path::PathBuf> = opts
+            .roles()
+            .iter()
+            .map(|r| d.join(format!("{name}.{r}.dds")))
+            .collect();
+        let out = Outputs::new(files);
+        bake_file(&input, &out, &opts).map_err(|f| f.error).unwrap();
+        let material = Material::load(&gpu, out.first(), &color).unwrap();
+        assert_eq!(material.layout, layout, "{name}");
+        let [pos, lean, diffuse] = gbuffer_of(&gpu, material, settings.clone());
+        let (mu, sv) = eval::to_view_plane(&frame, slope, [variance, variance, 0.0], base_added);
+        let want = [
+            mu.x,
+            mu.y,
+            sv[0] + mu.x * mu.x,
+            sv[1] + mu.y * mu.y,
+            sv[2] + mu.x * mu.y,
+        ];
+        let mut covered = 0;
+        for i in 0..pos.len() {
+            if pos[i][3] < 0.5 {
+                continue;
+            }
+            covered += 1;
+            let got = [
+                lean[i][0],
+                lean[i][1],
+                lean[i][2],
+                lean[i][3],
+                diffuse[i][3],
+            ];
+            for k in 0..5 {
+                assert!(
+                    (got[k] as f64 - want[k]).abs() < tol * (1.0 + want[k].abs()),
+                    "{name} pixel {i} channel {k}: GPU {} vs CPU {}",
+                    got[k],
+                    want[k]
+                );
+            }
+        }
+        assert!(covered > 300, "{name}: quad covers {covered} pixels");
+    }
+}

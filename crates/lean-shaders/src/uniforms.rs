@@ -37,6 +37,13 @@ pub struct Material {
     pub brdf_mode: u32,
     pub f0: f32,
     pub phong_power: f32,
+    /// 0 the LEAN pair, 1 CLEAN, 2 the roughness layout (`LAYOUT_*` in functions.wgsl).
+    pub texture_layout: u32,
+    /// The roughness layout's normal Y sign: -1 for a DirectX-convention texture.
+    pub normal_y_sign: f32,
+    /// The roughness layout's roughness channel: 0 R, 1 G (an ORM texture).
+    pub roughness_channel: u32,
+    pub _pad: u32,
 }
 
 /// One separable bilateral blur pass (`BlurParams`).

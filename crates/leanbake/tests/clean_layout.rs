@@ -245,6 +245,10 @@ fn verify_finds_a_changed_or_torn_clean_bake_and_skip_unchanged_skips() {
         "{}",
         again.stderr
     );
+    // The reader engines use reads it whole, checked as it reads.
+    let read = lean_format::outputs::read_layout(&out).unwrap();
+    assert_eq!(read.textures.len(), 1);
+    assert_eq!(read.textures[0].levels.len() as u32, read.sidecar.levels);
     // One texel changed: the digest no longer matches.
     let mut bytes = std::fs::read(&out).unwrap();
     let last = bytes.len() - 1;
@@ -253,6 +257,10 @@ fn verify_finds_a_changed_or_torn_clean_bake_and_skip_unchanged_skips() {
     let v = leanbake(&[os("verify"), out.as_os_str()]);
     assert_eq!(v.code, 1, "{}", v.stderr);
     assert!(v.stderr.contains("c.dds"), "{}", v.stderr);
+    let e = lean_format::outputs::read_layout(&out)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("c.dds"), "{e}");
     // Torn: another bake's texture beside this bake's sidecar.
     let other = d.join("other.dds");
     let n2 = normals(6, 6, 10);

@@ -20,8 +20,7 @@ pub(crate) const BLUR_SRC1: Slot = Slot::new(0, 2, "blur_src1");
 pub(crate) const BLUR_DEPTH: Slot = Slot::new(0, 3, "blur_depth");
 pub(crate) const BLUR_SAMPLER: Slot = Slot::new(0, 4, "blur_sampler");
 
-/// Every binding of the forward pass (`material.wgsl`'s lean2 included, which it does not
-/// read), for the test against the WGSL.
+/// Every binding of the forward pass, for the test against the WGSL.
 #[cfg(test)]
 pub(crate) const FORWARD_SLOTS: &[Slot] = &[
     geometry::FRAME,
@@ -62,7 +61,7 @@ impl Forward {
         background: wgpu::Color,
     ) {
         let frame = geometry::frame_group(rec.gpu, &self.pipeline, u);
-        let material = geometry::material_group(rec.gpu, &self.pipeline, &scene.material, u, false);
+        let material = geometry::material_group(rec.gpu, &self.pipeline, &scene.material, u);
         rec.geometry(
             "lighting",
             &self.pipeline,

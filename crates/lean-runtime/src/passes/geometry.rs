@@ -10,7 +10,8 @@ pub(crate) const OBJECT: Slot = Slot::new(0, 1, "object");
 pub(crate) const MATERIAL: Slot = Slot::new(1, 0, "material");
 pub(crate) const COLOR: Slot = Slot::new(1, 1, "color_tex");
 pub(crate) const LEAN1: Slot = Slot::new(1, 2, "lean1_tex");
-/// Only the projection reads lean2: the forward lighting needs the mean slope alone.
+/// The second texture: both passes read it (the roughness layout's normal needs its
+/// roughness texture beside it to give a lobe, and `layout_sample` reads both).
 pub(crate) const LEAN2: Slot = Slot::new(1, 3, "lean2_tex");
 pub(crate) const SAMPLER: Slot = Slot::new(1, 4, "material_sampler");
 
@@ -30,26 +31,22 @@ pub(crate) fn frame_group(
     )
 }
 
-/// Group 1: the material's uniforms and textures, lean2 where the pipeline reads it.
+/// Group 1: the material's uniforms and textures.
 pub(crate) fn material_group(
     gpu: &Gpu,
     pipeline: &wgpu::RenderPipeline,
     material: &Material,
     u: &FrameUniforms,
-    with_lean2: bool,
 ) -> wgpu::BindGroup {
-    let mut res = vec![
-        MATERIAL.bind(u.material.as_entire_binding()),
-        COLOR.bind(wgpu::BindingResource::TextureView(&material.color)),
-        LEAN1.bind(wgpu::BindingResource::TextureView(&material.lean1)),
-        SAMPLER.bind(wgpu::BindingResource::Sampler(&material.sampler)),
-    ];
-    if with_lean2 {
-        res.push(LEAN2.bind(wgpu::BindingResource::TextureView(&material.lean2)));
-    }
     gpu.bind_group(
         "material",
         &pipeline.get_bind_group_layout(MATERIAL.group),
-        &res,
+        &[
+            MATERIAL.bind(u.material.as_entire_binding()),
+            COLOR.bind(wgpu::BindingResource::TextureView(&material.color)),
+            LEAN1.bind(wgpu::BindingResource::TextureView(&material.lean1)),
+            SAMPLER.bind(wgpu::BindingResource::Sampler(&material.sampler)),
+            LEAN2.bind(wgpu::BindingResource::TextureView(&material.lean2)),
+        ],
     )
 }

@@ -40,7 +40,7 @@ impl Projection {
         background: wgpu::Color,
     ) {
         let frame = geometry::frame_group(rec.gpu, &self.pipeline, u);
-        let material = geometry::material_group(rec.gpu, &self.pipeline, &scene.material, u, true);
+        let material = geometry::material_group(rec.gpu, &self.pipeline, &scene.material, u);
         rec.geometry(
             "projection",
             &self.pipeline,
