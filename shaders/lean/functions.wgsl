@@ -121,6 +121,25 @@ fn lobe_ndf_view(l: Lobe, h: vec3<f32>) -> f32 {
     return lobe_density(l, h.xy / hz) / (hz * hz * hz * max(hn, Z_EPS));
 }
 
+// The roughness layout as an engine shades it (CPU twins in lean_core::ggx): the GGX NDF with
+// alpha^2 = r^4 from the baked perceptual roughness r.
+fn ggx_ndf(n_dot_h: f32, alpha2: f32) -> f32 {
+    if n_dot_h <= 0.0 {
+        return 0.0;
+    }
+    let d = n_dot_h * n_dot_h * (alpha2 - 1.0) + 1.0;
+    return alpha2 / (PI * d * d);
+}
+
+// Tokuyoshi & Kaplanyan 2019: alpha^2 widened by the shading normal's variance over the pixel
+// footprint, from its screen-space derivatives (dpdx/dpdy of the normal in a fragment shader):
+// sigma2 the pixel filter's variance (0.25 px^2 by default), kappa the clamp (0.18). The
+// baked roughness carries the normal map's variance; this adds the mesh's curvature.
+fn geometric_aa_alpha2(alpha2: f32, dndx: vec3<f32>, dndy: vec3<f32>, sigma2: f32, kappa: f32) -> f32 {
+    let variance = sigma2 * (dot(dndx, dndx) + dot(dndy, dndy));
+    return clamp(alpha2 + min(2.0 * variance, kappa), 0.0, 1.0);
+}
+
 fn schlick(f0: f32, v_dot_h: f32) -> f32 {
     let c = pow(1.0 - clamp(v_dot_h, 0.0, 1.0), 5.0);
     return f0 + (1.0 - f0) * c;

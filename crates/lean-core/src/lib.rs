@@ -35,6 +35,7 @@ pub mod accuracy;
 pub mod clean;
 pub mod error;
 pub mod eval;
+pub mod ggx;
 pub mod height;
 pub mod input;
 pub mod layout;

@@ -18,6 +18,7 @@
 //! LCB and LBB, [`timing`] reads GPU timestamps and [`readback`] copies textures to memory.
 
 pub mod compute_blur;
+pub mod evaluate;
 pub mod generate;
 pub mod gpu;
 pub mod material;

@@ -1042,3 +1042,57 @@ fn every_layout_rebuilds_the_moments_the_cpu_twins_give() {
         assert!(covered > 300, "{name}: quad covers {covered} pixels");
     }
 }
+
+#[test]
+fn ggx_and_the_geometric_term_match_their_cpu_twins() {
+    use lean_core::ggx::{self, TK_KAPPA, TK_SIGMA2};
+    use lean_runtime::evaluate::{GgxInput, ggx_terms};
+    let Some(gpu) = gpu() else { return };
+    // Roughness from mirror-like to fully rough, n.h from grazing to 1, derivatives from
+    // none to past the clamp; the knobs at their defaults and elsewhere.
+    let mut inputs = Vec::new();
+    for r in [0.03f32, 0.1, 0.3, 0.6, 1.0] {
+        for n_dot_h in [0.0f32, 0.2, 0.7, 0.95, 0.999, 1.0] {
+            for (d, sigma2, kappa) in [
+                (0.0f32, TK_SIGMA2 as f32, TK_KAPPA as f32),
+                (0.05, TK_SIGMA2 as f32, TK_KAPPA as f32),
+                (0.4, TK_SIGMA2 as f32, TK_KAPPA as f32),
+                (3.0, TK_SIGMA2 as f32, TK_KAPPA as f32),
+                (0.4, 0.5, 0.05),
+            ] {
+                inputs.push(GgxInput {
+                    n_dot_h,
+                    alpha2: r.powi(4),
+                    dndx: [d, -0.5 * d, 0.2 * d],
+                    dndy: [0.3 * d, d, 0.0],
+                    sigma2,
+                    kappa,
+                });
+            }
+        }
+    }
+    let got = ggx_terms(&gpu, &inputs);
+    assert_eq!(got.len(), inputs.len());
+    let v3 = |a: [f32; 3]| DVec3::new(a[0] as f64, a[1] as f64, a[2] as f64);
+    let close = |g: f32, w: f64, what: &str, x: &GgxInput| {
+        // f32 arithmetic: the NDF near a mirror's peak (alpha^2 ~ 1e-6) divides by a
+        // squared small number, so relative, not absolute.
+        assert!(
+            (g as f64 - w).abs() <= 2e-4 * w.abs() + 1e-6,
+            "{what}: GPU {g} vs CPU {w} at {x:?}"
+        );
+    };
+    for (x, g) in inputs.iter().zip(&got) {
+        let (nh, a2) = (x.n_dot_h as f64, x.alpha2 as f64);
+        let filtered =
+            ggx::geometric_aa_alpha2(a2, v3(x.dndx), v3(x.dndy), x.sigma2 as f64, x.kappa as f64);
+        close(g.ndf, ggx::ggx_ndf(nh, a2), "ndf", x);
+        close(g.filtered_alpha2, filtered, "filtered alpha^2", x);
+        close(
+            g.filtered_ndf,
+            ggx::ggx_ndf(nh, filtered),
+            "filtered ndf",
+            x,
+        );
+    }
+}

@@ -45,11 +45,14 @@ pub enum Pass {
     Diff,
     /// LEAN map generation and MIP filtering at run time (compute).
     LeanGenerate,
+    /// The roughness layout's shading functions (GGX, Tokuyoshi & Kaplanyan's term) at given
+    /// inputs (compute): what the tests check against the CPU twins.
+    Evaluate,
 }
 
 impl Pass {
     /// Every module, in pipeline order.
-    pub const ALL: [Pass; 9] = [
+    pub const ALL: [Pass; 10] = [
         Pass::LeanGenerate,
         Pass::Projection,
         Pass::Blur,
@@ -59,6 +62,7 @@ impl Pass {
         Pass::Jimenez,
         Pass::Composite,
         Pass::Diff,
+        Pass::Evaluate,
     ];
 
     /// Module name (file stem in `shaders/lean/` and in exports).
@@ -73,6 +77,7 @@ impl Pass {
             Pass::Composite => "composite",
             Pass::Diff => "diff",
             Pass::LeanGenerate => "lean_generate",
+            Pass::Evaluate => "evaluate",
         }
     }
 
@@ -87,6 +92,7 @@ impl Pass {
             Pass::Composite => include_str!("../../../shaders/lean/composite.wgsl"),
             Pass::Diff => include_str!("../../../shaders/lean/diff.wgsl"),
             Pass::LeanGenerate => include_str!("../../../shaders/lean/lean_generate.wgsl"),
+            Pass::Evaluate => include_str!("../../../shaders/lean/evaluate.wgsl"),
         }
     }
 

@@ -32,6 +32,7 @@ fn entry_points(pass: Pass) -> Vec<(&'static str, ShaderStage)> {
         Pass::Composite => vec![("vs_fullscreen", Vertex), ("fs_composite", Fragment)],
         Pass::Diff => vec![("vs_fullscreen", Vertex), ("fs_diff", Fragment)],
         Pass::LeanGenerate => vec![("cs_level0", Compute), ("cs_downsample", Compute)],
+        Pass::Evaluate => vec![("cs_evaluate", Compute)],
     }
 }
 

@@ -1,0 +1,111 @@
+//! The roughness layout's shading functions run on the GPU at given inputs
+//! (`evaluate.wgsl`): the WGSL that engines take, checked against its CPU twins
+//! (`lean_core::ggx`) on whatever adapter is present.
+
+use lean_shaders::Pass;
+use wgpu::util::DeviceExt;
+
+use crate::gpu::Gpu;
+
+/// One evaluation: `n.h`, `alpha^2`, the normal's screen-space derivatives and
+/// Tokuyoshi & Kaplanyan's `sigma^2` and `kappa`.
+#[derive(Debug, Clone, Copy)]
+pub struct GgxInput {
+    pub n_dot_h: f32,
+    pub alpha2: f32,
+    pub dndx: [f32; 3],
+    pub dndy: [f32; 3],
+    pub sigma2: f32,
+    pub kappa: f32,
+}
+
+/// What the GPU computed for one [`GgxInput`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GgxOutput {
+    /// `ggx_ndf(n.h, alpha^2)`.
+    pub ndf: f32,
+    /// `geometric_aa_alpha2(...)`.
+    pub filtered_alpha2: f32,
+    /// `ggx_ndf(n.h, filtered alpha^2)`.
+    pub filtered_ndf: f32,
+}
+
+/// Evaluate every input with `cs_evaluate`, in order.
+pub fn ggx_terms(gpu: &Gpu, inputs: &[GgxInput]) -> Vec<GgxOutput> {
+    if inputs.is_empty() {
+        return Vec::new();
+    }
+    let packed: Vec<f32> = inputs
+        .iter()
+        .flat_map(|x| {
+            let [dx, dy] = [x.dndx, x.dndy];
+            [
+                x.n_dot_h, x.alpha2, x.sigma2, x.kappa, dx[0], dx[1], dx[2], 0.0, dy[0], dy[1],
+                dy[2], 0.0,
+            ]
+        })
+        .collect();
+    let device = &gpu.device;
+    let input = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some("eval inputs"),
+        contents: bytemuck::cast_slice(&packed),
+        usage: wgpu::BufferUsages::STORAGE,
+    });
+    let size = (inputs.len() * 16) as u64;
+    let output = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("eval outputs"),
+        size,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+        mapped_at_creation: false,
+    });
+    let staging = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("eval readback"),
+        size,
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("evaluate"),
+        source: wgpu::ShaderSource::Wgsl(Pass::Evaluate.source().into()),
+    });
+    let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some("cs_evaluate"),
+        layout: None,
+        module: &module,
+        entry_point: Some("cs_evaluate"),
+        compilation_options: Default::default(),
+        cache: None,
+    });
+    let group = gpu.bind_group(
+        "evaluate",
+        &pipeline.get_bind_group_layout(0),
+        &[
+            (0, input.as_entire_binding()),
+            (1, output.as_entire_binding()),
+        ],
+    );
+    let mut enc = device.create_command_encoder(&Default::default());
+    {
+        let mut pass = enc.begin_compute_pass(&Default::default());
+        pass.set_pipeline(&pipeline);
+        pass.set_bind_group(0, &group, &[]);
+        pass.dispatch_workgroups((inputs.len() as u32).div_ceil(64), 1, 1);
+    }
+    enc.copy_buffer_to_buffer(&output, 0, &staging, 0, size);
+    gpu.queue.submit([enc.finish()]);
+    let slice = staging.slice(..);
+    slice.map_async(wgpu::MapMode::Read, |r| r.expect("map the readback buffer"));
+    gpu.wait();
+    let mapped = slice
+        .get_mapped_range()
+        .expect("the readback buffer is mapped");
+    let values: Vec<f32> = bytemuck::cast_slice(&mapped).to_vec();
+    values
+        .chunks_exact(4)
+        .map(|v| GgxOutput {
+            ndf: v[0],
+            filtered_alpha2: v[1],
+            filtered_ndf: v[2],
+        })
+        .collect()
+}
