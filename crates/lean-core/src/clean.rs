@@ -26,7 +26,11 @@ pub struct CleanTexel {
 impl CleanTexel {
     /// Texel `(x, y)` of level `k` of `chain`.
     pub fn of_chain(chain: &LeanChain, k: usize, x: u32, y: u32) -> Self {
-        let t = chain.texel_f64(k, x, y);
+        Self::from_moments(chain.texel_f64(k, x, y))
+    }
+
+    /// From a chain texel's eight moments (layout order).
+    pub fn from_moments(t: [f64; 8]) -> Self {
         Self {
             b: [t[4], t[5]],
             m: (t[6] + t[7]) / 2.0,

@@ -102,6 +102,15 @@ impl LevelRow<'_> {
         self.len() == 0
     }
 
+    /// Texel `x` as f64 moments, layout order (as [`LeanChain::texel_f64`] gives it).
+    pub fn texel_f64(&self, x: usize) -> [f64; 8] {
+        match self {
+            LevelRow::Normals(v) => moments_of::<f64>(v[x]),
+            LevelRow::F32(v) => v[x].map(|c| c as f64),
+            LevelRow::F64(v) => v[x],
+        }
+    }
+
     /// Texels `range` of the row (or level).
     pub(crate) fn slice(self, range: std::ops::Range<usize>) -> Self {
         match self {

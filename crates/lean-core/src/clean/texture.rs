@@ -73,10 +73,12 @@ pub fn texture(
         let level_stats = bytes
             .par_chunks_mut(row_bytes)
             .enumerate()
-            .map(|(y, row)| {
+            .map_init(Vec::new, |buf, (y, row)| {
                 let mut st = PackStats::default();
+                // A row at a time: level 0's normals are decoded once per row, not per texel.
+                let moments = chain.row(k, y as u32, buf);
                 for (x, t) in row.chunks_exact_mut(4 * cb).enumerate() {
-                    let texel = CleanTexel::of_chain(chain, k, x as u32, y as u32);
+                    let texel = CleanTexel::from_moments(moments.texel_f64(x));
                     let m = texel.m + base_variance;
                     let exact = m - (texel.b[0] * texel.b[0] + texel.b[1] * texel.b[1]) / 2.0;
                     let (variance, fixed) = store(format, texel.b, m, t);
