@@ -20,6 +20,9 @@ configs=(
   "roughness ktx2 rgba8 zstd 3|--layout roughness --base-roughness 0.4 --format rgba8 --zstd 3 -o a.ktx2 b.ktx2"
   "roughness dds bc|--layout roughness --base-roughness 0.4 --format bc -o a.dds b.dds"
   "roughness ktx2 bc zstd 3|--layout roughness --base-roughness 0.4 --format bc --zstd 3 -o a.ktx2 b.ktx2"
+  "clean dds rgba16f|--layout clean -o a.dds"
+  "clean ktx2 rgba16f zstd 3|--layout clean --zstd 3 -o a.ktx2"
+  "clean exr rgba16f|--layout clean -o a.exr"
 )
 # ONLY=regex keeps the configurations whose names match (the default bake always stays:
 # every ratio is against it).
@@ -42,7 +45,8 @@ for ((r = 0; r < rounds; r++)); do
     "$bin" -q "$input" --assume-linear $args || exit 1
     t1=$(date +%s%N)
     times[$name]+="$(((t1 - t0) / 1000000)) "
-    sizes[$name]=$(($(stat -c %s a.* | paste -sd+ | bc) + $(stat -c %s b.* | paste -sd+ | bc)))
+    # Every texture and sidecar written (a one-texture layout has no b.*).
+    sizes[$name]=$(stat -c %s a.* b.* 2>/dev/null | paste -sd+ | bc)
   done
 done
 printf '%-32s %10s %10s %12s\n' configuration "median ms" "ms/MPix" "MB written"
