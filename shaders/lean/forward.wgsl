@@ -21,15 +21,7 @@ fn fs_forward(in: VertexOut, @builtin(front_facing) front: bool) -> ForwardOut {
     let t = frame_tbn[0];
     let b = frame_tbn[1];
     let n = frame_tbn[2];
-    let s = layout_sample(
-        textureSample(lean1_tex, material_sampler, in.uv),
-        textureSample(lean2_tex, material_sampler, in.uv),
-        material.lean_scale,
-        material.lean_unorm == 1u,
-        material.texture_layout,
-        material.normal_y_sign,
-        material.roughness_channel,
-    );
+    let s = sample_material(in.uv);
     let nb = normalize(t * s.n.x + b * s.n.y + n * max(s.n.z, 1e-4));
     let albedo = textureSample(color_tex, material_sampler, in.uv).rgb;
     let to_light = frame.light_pos_view.xyz - in.view_pos;

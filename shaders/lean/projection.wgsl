@@ -1,5 +1,5 @@
 // projection.wgsl: the G-buffer pass of the thesis (its section 8.1.1), corrected.
-// Samples the material's textures (any layout: functions.wgsl, layout_sample) with hardware
+// Samples the material's textures (any layout: material.wgsl, sample_material) with hardware
 // MIP filtering, rebuilds N, B, M, moves the slope distribution into the view plane (SPEC
 // 7.1, J Sigma J^T; the thesis's literal matrix multiply is projection_mode 1), and writes:
 //   location 0  position   view-space position xyz; w = 0 background, 1 + sss_mask geometry
@@ -35,15 +35,7 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> GBuffer {
     let n = frame_tbn[2];
 
     let albedo = textureSample(color_tex, material_sampler, in.uv).rgb;
-    let s = layout_sample(
-        textureSample(lean1_tex, material_sampler, in.uv),
-        textureSample(lean2_tex, material_sampler, in.uv),
-        material.lean_scale,
-        material.lean_unorm == 1u,
-        material.texture_layout,
-        material.normal_y_sign,
-        material.roughness_channel,
-    );
+    let s = sample_material(in.uv);
     let cov_t = vec3<f32>(s.m.x - s.b.x * s.b.x, s.m.y - s.b.y * s.b.y, s.m.z - s.b.x * s.b.y);
 
     var vm: ViewMoments;

@@ -172,23 +172,36 @@ fn projection_moves_moments_into_the_view_plane_like_the_cpu_reference() {
     let base = 1.0 / (settings.specular_power as f64 + 2.0);
     let mut r = Renderer::new(&gpu, 64, 48, settings);
     r.render(&gpu, &s, Mode::Lbb).unwrap();
-    let [pos, lean, diffuse] = r.gbuffer(&gpu).unwrap();
+    let gbuffer = r.gbuffer(&gpu).unwrap();
     // The quad's tangent frame in view space: rotation about y.
     let rot = DMat3::from_rotation_y(angle as f64);
     let frame = DMat3::from_cols(rot * DVec3::X, rot * DVec3::Y, rot * DVec3::Z);
-    let (mu, sv) = eval::to_view_plane(
+    let want = view_plane_moments(
         &frame,
         DVec2::new(b[0] as f64, b[1] as f64),
         [cov[0] as f64, cov[1] as f64, cov[2] as f64],
         base,
     );
-    let want = [
+    assert_gbuffer_is(&gbuffer, want, 2e-3, "constant lean");
+}
+
+/// The view-plane `(mu.x, mu.y, M.xx, M.yy, M.xy)` of a tangent-space lobe (mean slope `b`,
+/// covariance `cov`, base variance `base`) on a surface of tangent frame `frame`.
+fn view_plane_moments(frame: &DMat3, b: DVec2, cov: [f64; 3], base: f64) -> [f64; 5] {
+    let (mu, sv) = eval::to_view_plane(frame, b, cov, base);
+    [
         mu.x,
         mu.y,
         sv[0] + mu.x * mu.x,
         sv[1] + mu.y * mu.y,
         sv[2] + mu.x * mu.y,
-    ];
+    ]
+}
+
+/// Every covered pixel of a G-buffer holds the view-plane moments `want` (relative `tol`),
+/// and the quad covers enough of them to mean something.
+fn assert_gbuffer_is(gbuffer: &[Vec<[f32; 4]>; 3], want: [f64; 5], tol: f64, what: &str) {
+    let [pos, lean, diffuse] = gbuffer;
     let mut covered = 0;
     for i in 0..pos.len() {
         if pos[i][3] < 0.5 {
@@ -204,14 +217,14 @@ fn projection_moves_moments_into_the_view_plane_like_the_cpu_reference() {
         ];
         for k in 0..5 {
             assert!(
-                (got[k] as f64 - want[k]).abs() < 2e-3 * (1.0 + want[k].abs()),
-                "pixel {i} channel {k}: GPU {} vs CPU {}",
+                (got[k] as f64 - want[k]).abs() < tol * (1.0 + want[k].abs()),
+                "{what} pixel {i} channel {k}: GPU {} vs CPU {}",
                 got[k],
                 want[k]
             );
         }
     }
-    assert!(covered > 300, "quad covers {covered} pixels");
+    assert!(covered > 300, "{what}: quad covers {covered} pixels");
 }
 
 #[test]
@@ -1008,38 +1021,9 @@ fn every_layout_rebuilds_the_moments_the_cpu_twins_give() {
         bake_file(&input, &out, &opts).map_err(|f| f.error).unwrap();
         let material = Material::load(&gpu, out.first(), &color).unwrap();
         assert_eq!(material.layout, layout, "{name}");
-        let [pos, lean, diffuse] = gbuffer_of(&gpu, material, settings.clone());
-        let (mu, sv) = eval::to_view_plane(&frame, slope, [variance, variance, 0.0], base_added);
-        let want = [
-            mu.x,
-            mu.y,
-            sv[0] + mu.x * mu.x,
-            sv[1] + mu.y * mu.y,
-            sv[2] + mu.x * mu.y,
-        ];
-        let mut covered = 0;
-        for i in 0..pos.len() {
-            if pos[i][3] < 0.5 {
-                continue;
-            }
-            covered += 1;
-            let got = [
-                lean[i][0],
-                lean[i][1],
-                lean[i][2],
-                lean[i][3],
-                diffuse[i][3],
-            ];
-            for k in 0..5 {
-                assert!(
-                    (got[k] as f64 - want[k]).abs() < tol * (1.0 + want[k].abs()),
-                    "{name} pixel {i} channel {k}: GPU {} vs CPU {}",
-                    got[k],
-                    want[k]
-                );
-            }
-        }
-        assert!(covered > 300, "{name}: quad covers {covered} pixels");
+        let gbuffer = gbuffer_of(&gpu, material, settings.clone());
+        let want = view_plane_moments(&frame, slope, [variance, variance, 0.0], base_added);
+        assert_gbuffer_is(&gbuffer, want, tol, name);
     }
 }
 
