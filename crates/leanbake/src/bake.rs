@@ -174,7 +174,7 @@ impl BakeOptions {
             )),
             (Layout::Lean, None) if self.format == TextureFormat::Bc => Err(Error::invalid(
                 Param::Format,
-                "bc applies to the roughness layout only: the pair's M - B^2 cancels in block compression (docs/ACCURACY.md)",
+                "bc applies to the roughness layout only: the pair's M - B^2 cancels in block compression (docs/FORMATS.md, Block compression)",
             )),
             (Layout::Lean, None) => Ok(()),
             (Layout::Clean, Some(base)) => Err(Error::invalid(
