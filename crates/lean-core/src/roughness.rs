@@ -17,7 +17,7 @@
 //! the bound is under 1e-4 either way (tests/roughness.rs checks it).
 
 mod textures;
-pub use textures::{OrmLevels, RoughnessTextures, bytes_per_texel, check_format, textures};
+pub use textures::{OrmLevels, RoughnessTextures, bytes_per_texel, textures};
 
 use crate::error::{Error, Param, Result};
 use crate::input::RawImage;

@@ -52,6 +52,7 @@ pub fn vk_block_format(block: BlockFormat) -> u32 {
     match block {
         BlockFormat::Bc4 => 139, // VK_FORMAT_BC4_UNORM_BLOCK
         BlockFormat::Bc5 => 141, // VK_FORMAT_BC5_UNORM_BLOCK
+        BlockFormat::Bc7 => 145, // VK_FORMAT_BC7_UNORM_BLOCK
     }
 }
 
@@ -97,15 +98,23 @@ fn descriptor_head(samples: u32, model: u8, block_dim: [u8; 4], plane0: u8) -> V
     d
 }
 
-/// The basic data format descriptor of a block format: colour model BC4 (131) or BC5 (132),
-/// BT.709, linear, 4x4 texel blocks, one sample of 64 bits per channel (BC5: red, then
-/// green at bit 64), lower 0 and upper `u32::MAX` as the Khronos Data Format specification
-/// gives them for unsigned BC formats. Unsized when supercompressed.
+/// The basic data format descriptor of a block format: colour model BC4 (131), BC5 (132) or
+/// BC7 (134), BT.709, linear, 4x4 texel blocks; one 64-bit sample per channel for BC4/BC5
+/// (BC5: red, then green at bit 64), one 128-bit sample (channel 0, the colour) for BC7;
+/// lower 0 and upper `u32::MAX` as the Khronos Data Format specification gives them for
+/// unsigned BC formats. Unsized when supercompressed.
 fn block_format_descriptor(block: BlockFormat, supercompressed: bool) -> Vec<u8> {
-    let samples = block.channels() as u32;
+    // (bitOffset, bitLength - 1, channel id) of each sample.
+    let sample_list: &[(u32, u32, u32)] = match block {
+        BlockFormat::Bc4 => &[(0, 63, 0)],
+        BlockFormat::Bc5 => &[(0, 63, 0), (64, 63, 1)],
+        BlockFormat::Bc7 => &[(0, 127, 0)],
+    };
+    let samples = sample_list.len() as u32;
     let model = match block {
         BlockFormat::Bc4 => 131,
         BlockFormat::Bc5 => 132,
+        BlockFormat::Bc7 => 134,
     };
     let plane0 = if supercompressed {
         0
@@ -115,9 +124,8 @@ fn block_format_descriptor(block: BlockFormat, supercompressed: bool) -> Vec<u8>
     // texelBlockDimension 4x4x1x1 (each minus 1).
     let mut d = descriptor_head(samples, model, [3, 3, 0, 0], plane0);
     let word = |d: &mut Vec<u8>, v: u32| d.extend_from_slice(&v.to_le_bytes());
-    for c in 0..samples {
-        // Channel ids: red (BC4's data) 0, green 1.
-        word(&mut d, (c * 64) | (63 << 16) | (c << 24));
+    for &(offset, length, channel) in sample_list {
+        word(&mut d, offset | (length << 16) | (channel << 24));
         word(&mut d, 0); // samplePosition 0..3
         word(&mut d, 0);
         word(&mut d, u32::MAX);

@@ -183,7 +183,8 @@ impl Material {
 }
 
 /// A block-compressed texture as the 8-bit texels its blocks decode to (BC4 one channel; BC5
-/// four, X and Y stored, Z rebuilt as engines do, A 1); an uncompressed one as it is.
+/// four, X and Y stored, Z rebuilt as engines do, A 1; BC7 its four); an uncompressed one as
+/// it is.
 fn decode_blocks(t: &LoadedTexture) -> LoadedTexture {
     let Some(block) = t.block else {
         return t.clone();
@@ -204,6 +205,7 @@ fn decode_blocks(t: &LoadedTexture) -> LoadedTexture {
                         [code(xy[0]), code(xy[1]), code(0.5 * z + 0.5), 255]
                     })
                     .collect(),
+                BlockFormat::Bc7 => values.iter().map(|&v| code(v)).collect(),
             };
             (*w, *h, texels)
         })

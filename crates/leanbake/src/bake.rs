@@ -218,10 +218,7 @@ impl BakeOptions {
                         "the roughness layout stores normals as 0.5 n + 0.5",
                     ));
                 }
-                lean_core::roughness::check_format(
-                    self.format,
-                    matches!(base, RoughnessBase::Orm(_)),
-                )
+                Ok(())
             }
         }
     }

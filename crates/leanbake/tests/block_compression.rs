@@ -269,14 +269,10 @@ fn bc_is_refused_where_it_cannot_hold_the_textures() {
     let n = normals(8, 8, 3);
     let input = d.join("in.exr");
     write_exr(&input, 8, 8, &n, false);
-    let orm = d.join("orm.png");
-    image::RgbImage::from_pixel(8, 8, image::Rgb([255, 128, 0]))
-        .save(&orm)
-        .unwrap();
     let (a, b) = (d.join("a.dds"), d.join("b.dds"));
     let (ae, be) = (d.join("a.exr"), d.join("b.exr"));
     let roughness = ["--layout", "roughness", "--base-roughness", "0.3"];
-    let cases: [(Vec<&str>, [&Path; 2], &str); 3] = [
+    let cases: [(Vec<&str>, [&Path; 2], &str); 2] = [
         (
             vec![],
             [&a, &b],
@@ -286,11 +282,6 @@ fn bc_is_refused_where_it_cannot_hold_the_textures() {
             roughness.to_vec(),
             [&ae, &be],
             "format bc is block-compressed",
-        ),
-        (
-            vec!["--layout", "roughness", "--orm", orm.to_str().unwrap()],
-            [&a, &b],
-            "--format bc does not store an ORM texture",
         ),
     ];
     for (flags, outs, says) in cases {
@@ -302,4 +293,121 @@ fn bc_is_refused_where_it_cannot_hold_the_textures() {
         assert!(out.stderr.contains(says), "{flags:?}: {}", out.stderr);
         assert!(!outs[0].exists() && !outs[1].exists(), "nothing written");
     }
+}
+
+#[test]
+fn an_orm_base_gives_a_bc7_orm_texture_that_decodes_independently() {
+    let Some(py) = decoder_path() else {
+        if std::env::var_os("CI").is_some() {
+            panic!("texture2ddecoder is missing (.ci/run installs it into target/python)");
+        }
+        eprintln!(
+            "SKIPPED: texture2ddecoder is missing (pip install --target target/python texture2ddecoder==1.0.6)"
+        );
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (w, h) = (13u32, 6u32);
+    let n = normals(w, h, 21);
+    let input = d.join("n.exr");
+    write_exr(&input, w, h, &n, false);
+    // As ORM maps are: occlusion and roughness varying smoothly and independently, metallic
+    // 0 or 1 by region with its edge inside a block (channels that do not vary together are
+    // BC7's hard case: its modes share one set of indices across them), as 16-bit codes.
+    let q = |v: f64| (v * 65535.0).round() / 65535.0;
+    let orm: Vec<[f64; 3]> = (0..w * h)
+        .map(|i| {
+            let (x, y) = ((i % w) as f64, (i / w) as f64);
+            let metal = if x < 6.0 { 0.0 } else { 1.0 };
+            [q(0.3 + 0.05 * x), q(0.8 - 0.1 * y), metal]
+        })
+        .collect();
+    let map = d.join("orm.png");
+    image::ImageBuffer::<image::Rgb<u16>, _>::from_fn(w, h, |x, y| {
+        let t = orm[(y * w + x) as usize];
+        image::Rgb(t.map(|v| (v * 65535.0).round() as u16))
+    })
+    .save(&map)
+    .unwrap();
+    let (np, op) = (d.join("n.dds"), d.join("orm.dds"));
+    let out = leanbake(&[
+        input.as_os_str(),
+        os("--layout"),
+        os("roughness"),
+        os("--orm"),
+        map.as_os_str(),
+        os("--format"),
+        os("bc"),
+        os("-o"),
+        np.as_os_str(),
+        op.as_os_str(),
+    ]);
+    assert_eq!(out.code, 0, "{}", out.stderr);
+    assert_eq!(dxgi_format(&op), 98, "DXGI_FORMAT_BC7_UNORM");
+    assert_eq!(dxgi_format(&np), 83, "DXGI_FORMAT_BC5_UNORM");
+    let t = lean_format::read_texture(&op).unwrap();
+    assert_eq!((t.block, t.channels), (Some(BlockFormat::Bc7), 4));
+    // The float64 reference: roughness per level, occlusion and metallic box-filtered.
+    let rough: Vec<f64> = orm.iter().map(|t| t[1]).collect();
+    let want = reference(&n, &rough, w as usize, h as usize);
+    let mut level: Vec<[f64; 5]> = orm.iter().map(|t| [t[0], t[2], 0.0, 0.0, 0.0]).collect();
+    let (mut lw, mut lh) = (w as usize, h as usize);
+    let requests: Vec<(BlockFormat, u32, u32, &[u8])> = t
+        .levels
+        .iter()
+        .map(|(lw, lh, b)| (BlockFormat::Bc7, *lw, *lh, &b[..]))
+        .collect();
+    let theirs = independent(&py, &requests);
+    let (mut worst_r, mut worst_other, mut sum, mut count) = (0.0f64, 0.0f64, 0.0f64, 0usize);
+    for (k, want_k) in want.iter().enumerate() {
+        if k > 0 {
+            (level, lw, lh) = roughness_reference::filter(&level, lw, lh);
+        }
+        let (tw, th, bytes) = &t.levels[k];
+        assert_eq!((*tw as usize, *th as usize), (lw, lh));
+        let ours = BlockFormat::Bc7.decode(*tw, *th, bytes);
+        for (i, (_, r, _)) in want_k.iter().enumerate() {
+            for c in 0..4 {
+                let (a, b) = (ours[i * 4 + c] as f64 * 255.0, theirs[k][i * 4 + c] as f64);
+                assert!(
+                    (a - b).abs() <= 1.0,
+                    "level {k} texel {i} channel {c}: ours {a}, texture2ddecoder {b}"
+                );
+            }
+            let got = |c: usize| theirs[k][i * 4 + c] as f64 / 255.0;
+            assert_eq!(theirs[k][i * 4 + 3], 255, "alpha is 1");
+            worst_r = worst_r.max((got(1) - r).abs());
+            for (c, expect) in [(0, level[i][0]), (2, level[i][1])] {
+                worst_other = worst_other.max((got(c) - expect).abs());
+                sum += (got(c) - expect).abs();
+                count += 1;
+            }
+            sum += (got(1) - r).abs();
+            count += 1;
+        }
+    }
+    // BC7 has no per-channel bound like BC4's (its indices are shared across channels): the
+    // decoded errors are held to a few 8-bit codes on smooth channels and a few hundredths at
+    // the metallic edge (measured 0.003 mean, 0.006 roughness, 0.028 occlusion/metallic), and
+    // the sidecar must report the roughness error the independent decoder finds.
+    let mean = sum / count as f64;
+    assert!(mean < 0.01, "mean |decoded - reference| {mean}");
+    assert!(worst_r < 0.03, "roughness {worst_r}");
+    assert!(worst_other < 0.08, "occlusion/metallic {worst_other}");
+    let AnySidecar::Layout(side) = read_any(&lean_format::sidecar::path_for(&np)).unwrap() else {
+        panic!("a layout sidecar")
+    };
+    let texels: Vec<&str> = side.textures.iter().map(|t| t.texel.as_str()).collect();
+    assert_eq!(texels, ["bc5", "bc7"]);
+    let reported = side.max_roughness_error.unwrap();
+    assert!(
+        (reported - worst_r).abs() <= 0.5 / 255.0 + 1e-6,
+        "reported {reported}, measured {worst_r}"
+    );
+    eprintln!(
+        "BC7 ORM: mean error {mean:.4}, worst roughness {worst_r:.4}, worst R/B {worst_other:.4}"
+    );
+    let v = leanbake(&[os("verify"), np.as_os_str()]);
+    assert_eq!(v.code, 0, "{}", v.stderr);
 }

@@ -348,6 +348,34 @@ fn block_compressed_textures_parse_independently_and_hold_the_dds_blocks() {
             8u64,
         ));
     }
+    // BC7 (VK_FORMAT_BC7_UNORM_BLOCK 145, KHR_DF_MODEL_BC7 134, one 128-bit sample) for an
+    // ORM texture.
+    let orm = d.join("orm.png");
+    image::RgbImage::from_fn(37, 20, |x, y| {
+        image::Rgb([200, (60 + 4 * y) as u8, (x * 6) as u8])
+    })
+    .save(&orm)
+    .unwrap();
+    let orm_flags = [
+        "--layout",
+        "roughness",
+        "--orm",
+        orm.to_str().unwrap(),
+        "--format",
+        "bc",
+    ];
+    let orm_dds = [d.join("on.dds"), d.join("orm.dds")];
+    bake(&input, &orm_dds, &orm_flags);
+    let orm_ktx = [d.join("on.ktx2"), d.join("orm.ktx2")];
+    bake(&input, &orm_ktx, &orm_flags);
+    cases.push((
+        orm_ktx[1].clone(),
+        orm_dds[1].clone(),
+        false,
+        145,
+        134,
+        16u64,
+    ));
     let files: Vec<PathBuf> = cases.iter().map(|c| c.0.clone()).collect();
     let parsed = parsed(&parser, &files);
     for (p, (ktx, dds, zstd, vk, model, block)) in parsed.iter().zip(&cases) {
@@ -360,11 +388,13 @@ fn block_compressed_textures_parse_independently_and_hold_the_dds_blocks() {
         let plane0 = if *zstd { 0 } else { *block };
         assert_eq!(dfd["bytesPlane"][0], plane0, "{what}");
         let samples = dfd["samples"].as_array().unwrap();
-        assert_eq!(
-            samples.len() as u64,
-            block / 8,
-            "{what}: a sample per 64-bit half"
-        );
+        // BC4/BC5: a 64-bit sample per channel; BC7: one 128-bit sample, channel 0.
+        let (count, length) = if *model == 134 {
+            (1, 127)
+        } else {
+            (block / 8, 63)
+        };
+        assert_eq!(samples.len() as u64, count, "{what}: samples");
         for (c, s) in samples.iter().enumerate() {
             assert_eq!(
                 (
@@ -372,7 +402,7 @@ fn block_compressed_textures_parse_independently_and_hold_the_dds_blocks() {
                     s["bitLength"].as_u64(),
                     s["channelType"].as_u64()
                 ),
-                (Some(64 * c as u64), Some(63), Some(c as u64)),
+                (Some(64 * c as u64), Some(length), Some(c as u64)),
                 "{what} sample {c}"
             );
             assert_eq!(

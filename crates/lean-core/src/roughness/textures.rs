@@ -12,7 +12,7 @@
 use rayon::prelude::*;
 
 use super::{Level, filter_levels};
-use crate::error::{Error, Param, Result};
+use crate::error::{Error, Result};
 use crate::input::RawImage;
 use crate::normal::YConvention;
 use crate::storage::block::BlockFormat;
@@ -74,8 +74,8 @@ impl OrmLevels {
 
 /// Encode `levels` in `format` (four channels for the normal; for the roughness one, or the
 /// ORM texture's four where `orm` is given), the normal's Y in convention `y`. Block
-/// compression stores the normal's X and Y in BC5 and the roughness in BC4; it refuses an
-/// ORM texture (BC7 would hold it, and the baker cannot yet measure what BC7 costs).
+/// compression stores the normal's X and Y in BC5, the roughness in BC4 and an ORM texture in
+/// BC7.
 pub fn textures(
     levels: &[Level],
     format: TextureFormat,
@@ -86,10 +86,9 @@ pub fn textures(
         YConvention::YUp => 1.0,
         YConvention::YDown => -1.0,
     };
-    check_format(format, orm.is_some())?;
     Ok(match format {
         TextureFormat::Plain(f) => plain_textures(levels, f, y_sign, orm),
-        TextureFormat::Bc => block_textures(levels, y_sign),
+        TextureFormat::Bc => block_textures(levels, y_sign, orm),
     })
 }
 
@@ -104,38 +103,45 @@ pub fn bytes_per_texel(format: TextureFormat) -> f64 {
     }
 }
 
-/// Refuse a format that cannot hold the second texture (`orm`: an ORM texture).
-pub fn check_format(format: TextureFormat, orm: bool) -> Result<()> {
-    if format == TextureFormat::Bc && orm {
-        return Err(Error::invalid(
-            Param::Format,
-            "bc does not store an ORM texture (its occlusion and metallic would need BC7, whose error the baker cannot measure yet); give the ORM texture as the roughness map for a BC4 roughness texture, or choose an uncompressed format",
-        ));
-    }
-    Ok(())
-}
-
-/// BC5 normals (`0.5 n + 0.5` of X and Y) and BC4 roughness, the largest error measured on
-/// the decoded blocks.
-fn block_textures(levels: &[Level], y_sign: f32) -> RoughnessTextures {
+/// BC5 normals (`0.5 n + 0.5` of X and Y) and BC4 roughness, or a BC7 ORM texture
+/// (occlusion, roughness, metallic, 1) where `orm` is given; the largest roughness error
+/// measured on the decoded blocks.
+fn block_textures(levels: &[Level], y_sign: f32, orm: Option<&OrmLevels>) -> RoughnessTextures {
     let (mut normal, mut roughness) = (Vec::new(), Vec::new());
     let mut max_error = 0.0f64;
-    for level in levels {
+    let second = if orm.is_some() {
+        BlockFormat::Bc7
+    } else {
+        BlockFormat::Bc4
+    };
+    for (k, level) in levels.iter().enumerate() {
         let (w, h) = (level.width, level.height);
         let xy: Vec<f32> = level
             .normals
             .iter()
             .flat_map(|n| [0.5 * n[0] + 0.5, 0.5 * y_sign * n[1] + 0.5])
             .collect();
+        let values: Vec<f32> = match orm {
+            Some(o) => (0..level.roughness.len())
+                .flat_map(|i| {
+                    let (ao, m) = (o.occlusion[k][i] as f32, o.metallic[k][i] as f32);
+                    [ao, level.roughness[i], m, 1.0]
+                })
+                .collect(),
+            None => level.roughness.clone(),
+        };
         let (nb, rb) = rayon::join(
             || BlockFormat::Bc5.encode(w, h, &xy),
-            || BlockFormat::Bc4.encode(w, h, &level.roughness),
+            || second.encode(w, h, &values),
         );
-        let stored = BlockFormat::Bc4.decode(w, h, &rb);
+        // The roughness as stored: BC4's one channel, or BC7's G.
+        let c = second.channels();
+        let at = if orm.is_some() { 1 } else { 0 };
+        let stored = second.decode(w, h, &rb);
         let worst = stored
-            .iter()
+            .chunks_exact(c)
             .zip(&level.roughness)
-            .map(|(s, r)| (*s as f64 - *r as f64).abs())
+            .map(|(s, r)| (s[at] as f64 - *r as f64).abs())
             .fold(0.0, f64::max);
         max_error = max_error.max(worst);
         normal.push(PlainLevel {
@@ -157,7 +163,7 @@ fn block_textures(levels: &[Level], y_sign: f32) -> RoughnessTextures {
     };
     RoughnessTextures {
         normal: texture(BlockFormat::Bc5, normal),
-        roughness: texture(BlockFormat::Bc4, roughness),
+        roughness: texture(second, roughness),
         max_error,
     }
 }

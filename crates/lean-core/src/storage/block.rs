@@ -1,9 +1,10 @@
 //! Block compression of the roughness layout's textures: BC5 for the normal texture (X and
-//! Y; engines rebuild Z) and BC4 for the roughness texture, the formats games ship normal
-//! and roughness maps in (1 and 0.5 bytes a texel). Encoding is Intel's ISPC texture
-//! compressor through `intel_tex_2` (docs/DEPENDENCIES.md says why); decoding is this
-//! module's own, as the D3D specification defines it, so the baker can measure what the
-//! compression cost.
+//! Y; engines rebuild Z), BC4 for the roughness texture and BC7 for an ORM texture, the
+//! formats games ship normal, roughness and packed material maps in (1, 0.5 and 1 bytes a
+//! texel). Encoding is Intel's ISPC texture compressor through `intel_tex_2`
+//! (docs/DEPENDENCIES.md says why); decoding, so the baker can measure what the compression
+//! cost, is this module's own for BC4/BC5 (the D3D specification's palette) and `bcdec_rs`'s
+//! for BC7 (eight modes and their partition tables).
 //!
 //! The encoder compresses whole 4x4 blocks only: a level whose sides are not multiples of 4
 //! (every level past 4x4, and odd sizes) is padded by repeating its last column and row, so
@@ -24,18 +25,24 @@ pub enum BlockFormat {
     Bc4,
     /// Two BC4 blocks, red then green: 16 bytes a block.
     Bc5,
+    /// Four unorm channels, 16 bytes a block (the encoder's opaque modes: A is 1).
+    Bc7,
 }
 
-crate::named!(BlockFormat, "block format", [BlockFormat::Bc4 => "bc4", BlockFormat::Bc5 => "bc5"]);
+crate::named!(BlockFormat, "block format", [
+    BlockFormat::Bc4 => "bc4",
+    BlockFormat::Bc5 => "bc5",
+    BlockFormat::Bc7 => "bc7",
+]);
 
 impl BlockFormat {
-    pub const ALL: [BlockFormat; 2] = [BlockFormat::Bc4, BlockFormat::Bc5];
+    pub const ALL: [BlockFormat; 3] = [BlockFormat::Bc4, BlockFormat::Bc5, BlockFormat::Bc7];
 
     /// Bytes of one 4x4 block.
     pub fn block_bytes(self) -> usize {
         match self {
             BlockFormat::Bc4 => 8,
-            BlockFormat::Bc5 => 16,
+            BlockFormat::Bc5 | BlockFormat::Bc7 => 16,
         }
     }
 
@@ -44,6 +51,7 @@ impl BlockFormat {
         match self {
             BlockFormat::Bc4 => 1,
             BlockFormat::Bc5 => 2,
+            BlockFormat::Bc7 => 4,
         }
     }
 
@@ -98,6 +106,16 @@ impl BlockFormat {
                         },
                         dst,
                     ),
+                    BlockFormat::Bc7 => intel_tex_2::bc7::compress_blocks_into(
+                        &intel_tex_2::bc7::opaque_basic_settings(),
+                        &intel_tex_2::RgbaSurface {
+                            data: &texels,
+                            width: w,
+                            height: h,
+                            stride,
+                        },
+                        dst,
+                    ),
                 }
             });
         out
@@ -111,13 +129,34 @@ impl BlockFormat {
         let mut out = vec![0.0f32; w * height as usize * c];
         for (i, block) in bytes.chunks_exact(self.block_bytes()).enumerate() {
             let (bx, by) = (i % blocks(width), i / blocks(width));
-            for ch in 0..c {
-                let texels = decode_bc4(block[ch * 8..ch * 8 + 8].try_into().expect("8 bytes"));
-                for (t, v) in texels.into_iter().enumerate() {
-                    let (x, y) = (bx * 4 + t % 4, by * 4 + t / 4);
-                    if x < w && y < height as usize {
-                        out[(y * w + x) * c + ch] = v;
+            let texels = self.decode_block(block);
+            for (t, v) in texels.iter().enumerate() {
+                let (x, y) = (bx * 4 + t % 4, by * 4 + t / 4);
+                if x < w && y < height as usize {
+                    out[(y * w + x) * c..][..c].copy_from_slice(&v[..c]);
+                }
+            }
+        }
+        out
+    }
+
+    /// One block's 16 texels, row-major, `channels()` values each (the rest 0).
+    fn decode_block(self, block: &[u8]) -> [[f32; 4]; 16] {
+        let mut out = [[0.0f32; 4]; 16];
+        match self {
+            BlockFormat::Bc4 | BlockFormat::Bc5 => {
+                for ch in 0..self.channels() {
+                    let texels = decode_bc4(block[ch * 8..ch * 8 + 8].try_into().expect("8 bytes"));
+                    for (t, v) in texels.into_iter().enumerate() {
+                        out[t][ch] = v;
                     }
+                }
+            }
+            BlockFormat::Bc7 => {
+                let mut rgba = [0u8; 64];
+                bcdec_rs::bc7(block, &mut rgba, 16);
+                for (t, px) in rgba.chunks_exact(4).enumerate() {
+                    out[t] = std::array::from_fn(|c| px[c] as f32 / 255.0);
                 }
             }
         }
@@ -127,18 +166,11 @@ impl BlockFormat {
 
 impl BlockFormat {
     /// Texel `(x, y)` of a `width`-wide level's blocks, its `channels()` values (the rest 0).
-    pub fn decode_texel(self, width: u32, bytes: &[u8], x: u32, y: u32) -> [f32; 2] {
+    pub fn decode_texel(self, width: u32, bytes: &[u8], x: u32, y: u32) -> [f32; 4] {
         let (bx, by) = ((x / 4) as usize, (y / 4) as usize);
         let at = (by * blocks(width) + bx) * self.block_bytes();
         let t = ((y % 4) * 4 + x % 4) as usize;
-        let mut out = [0.0; 2];
-        for (ch, v) in out.iter_mut().enumerate().take(self.channels()) {
-            let block = bytes[at + ch * 8..at + ch * 8 + 8]
-                .try_into()
-                .expect("8 bytes");
-            *v = decode_bc4(block)[t];
-        }
-        out
+        self.decode_block(&bytes[at..at + self.block_bytes()])[t]
     }
 }
 
@@ -198,18 +230,28 @@ mod tests {
     }
 
     /// A smooth ramp, a step and constants survive within the bounds the format allows:
-    /// constants exactly (to the 8-bit code), a ramp within a block's range over 14.
+    /// constants exactly (to the 8-bit code), a ramp within a block's range over 14. BC7's
+    /// alpha is 1 (the encoder's opaque modes), as an ORM texture's is.
     #[test]
     fn round_trips_odd_sizes_within_the_formats_error() {
         for (w, h) in [(1, 1), (2, 3), (5, 7), (13, 6), (16, 16)] {
-            for f in [BlockFormat::Bc4, BlockFormat::Bc5] {
+            for f in BlockFormat::ALL {
                 let c = f.channels();
                 let n = (w * h) as usize;
+                let opaque = |i: usize, v: f32| {
+                    if f == BlockFormat::Bc7 && i % c == 3 {
+                        1.0
+                    } else {
+                        v
+                    }
+                };
                 let ramp: Vec<f32> = (0..n * c)
                     .map(|i| {
                         let t = i / c;
                         let (x, y) = (t % w as usize, t / w as usize);
-                        (x as f32 * 0.03 + y as f32 * 0.011 + (i % c) as f32 * 0.2).min(1.0)
+                        let v =
+                            (x as f32 * 0.03 + y as f32 * 0.011 + (i % c) as f32 * 0.2).min(1.0);
+                        opaque(i, v)
                     })
                     .collect();
                 let bytes = f.encode(w, h, &ramp);
@@ -219,10 +261,11 @@ mod tests {
                 for (a, b) in ramp.iter().zip(&back) {
                     assert!((a - b).abs() < 0.011, "{f:?} {w}x{h}: {a} -> {b}");
                 }
-                let constant = vec![0.37f32; n * c];
+                let constant: Vec<f32> = (0..n * c).map(|i| opaque(i, 0.37)).collect();
                 let back = f.decode(w, h, &f.encode(w, h, &constant));
-                for b in back {
-                    assert!((b - 94.0 / 255.0).abs() < 1e-6, "{f:?} {w}x{h}: {b}");
+                for (a, b) in constant.iter().zip(back) {
+                    let want = (a * 255.0).round() / 255.0;
+                    assert!((b - want).abs() < 1e-6, "{f:?} {w}x{h}: {b}");
                 }
             }
         }
