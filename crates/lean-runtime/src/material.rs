@@ -160,9 +160,16 @@ impl Material {
             ..Default::default()
         });
         let color_levels = vec![(color.width(), color.height(), color.as_raw().clone())];
+        let lean1 = upload(gpu, "lean1", t1);
+        // CLEAN binds its one texture twice: upload it once.
+        let lean2 = if std::ptr::eq(t1, t2) {
+            lean1.clone()
+        } else {
+            upload(gpu, "lean2", t2)
+        };
         Self {
-            lean1: upload(gpu, "lean1", t1),
-            lean2: upload(gpu, "lean2", t2),
+            lean1,
+            lean2,
             color: upload_raw(
                 gpu,
                 "color",
