@@ -11,14 +11,21 @@
 //! `c.png`, `lcb.png`, `lbb.png`, `diff_c_lbb.png`, `diff_lcb_lbb.png`, `mask.png` and
 //! `timings.json` (medians over `--frames` frames after one warm-up frame). `--layout clean`
 //! or `--layout roughness` bakes and renders the other layouts instead of the pair.
+//!
+//! `--reference` also renders the supersampled ground truth of the same frame (SSS off;
+//! `--reference-samples N`: N x N jittered samples a pixel, default 16) as `reference.png`
+//! and linear `reference.exr`, with its standard error in `truth.json`; `--reference-check`
+//! renders it again with four times the samples and records how far the two differ.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::time::Instant;
 
 use clap::{Parser, ValueEnum};
 use lean_core::profile::Profile;
 use lean_runtime::gpu::Gpu;
+use lean_runtime::reference::{LevelZero, Sampling};
 use lean_runtime::renderer::{Mode, Renderer, Settings};
 use serde::Serialize;
 
@@ -64,6 +71,16 @@ struct Args {
     /// base specular power). Every mode renders every layout.
     #[arg(long, value_enum, default_value_t = LayoutArg::Lean)]
     layout: LayoutArg,
+    /// Also render the supersampled ground truth (reference.png, reference.exr, truth.json).
+    #[arg(long)]
+    reference: bool,
+    /// The reference's samples per pixel along each axis (N x N in all).
+    #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..=64))]
+    reference_samples: u32,
+    /// Bound the reference's own error: render it again with 2N x 2N samples and record the
+    /// difference in truth.json.
+    #[arg(long, requires = "reference")]
+    reference_check: bool,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -107,6 +124,41 @@ struct Timings {
     height: u32,
     frames: usize,
     modes: BTreeMap<String, ModeTimes>,
+}
+
+/// The reference's own accuracy, in truth.json.
+#[derive(Serialize)]
+struct ReferenceTruth {
+    samples_per_pixel: u32,
+    seed: u64,
+    /// Standard error of the pixel means (linear radiance): mean and largest over every
+    /// pixel's channels.
+    std_error_mean: f32,
+    std_error_max: f32,
+    gpu_ms: f64,
+    wall_ms: f64,
+    /// The same frame with four times the samples (`--reference-check`).
+    check: Option<ReferenceCheck>,
+}
+
+#[derive(Serialize)]
+struct ReferenceCheck {
+    samples_per_pixel: u32,
+    /// Over every pixel's channels, linear radiance clamped to the display's [0, 1].
+    rmse: f64,
+    max_abs: f64,
+    /// The largest difference in standard errors of the difference (both estimates'
+    /// errors combined): about 4 or less where the errors are what the estimate says.
+    max_sigmas: f64,
+    wall_ms: f64,
+}
+
+#[derive(Serialize)]
+struct Truth {
+    adapter: String,
+    width: u32,
+    height: u32,
+    reference: ReferenceTruth,
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -238,6 +290,19 @@ fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
                 .save(a.out.join(name))?;
         }
     }
+    if a.reference {
+        let level0 = leansss::reference_level0(&gpu, &normal_path, &opts)?;
+        let truth = reference(&gpu, &mut renderer, &scene, &level0, &a)?;
+        std::fs::write(
+            a.out.join("truth.json"),
+            serde_json::to_string_pretty(&Truth {
+                adapter: gpu.info.name.clone(),
+                width: w,
+                height: h,
+                reference: truth,
+            })?,
+        )?;
+    }
     let timings = Timings {
         adapter: gpu.info.name.clone(),
         backend: format!("{:?}", gpu.info.backend),
@@ -254,4 +319,83 @@ fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
         eprintln!("note: this adapter has no timestamp queries; timings.json holds no pass times");
     }
     Ok(())
+}
+
+/// Render the reference (and with `--reference-check` its 4x-samples twin), write
+/// reference.png and reference.exr, and say how accurate it is.
+fn reference(
+    gpu: &Gpu,
+    renderer: &mut Renderer,
+    scene: &lean_runtime::scene::Scene,
+    level0: &LevelZero,
+    a: &Args,
+) -> Result<ReferenceTruth, Box<dyn std::error::Error>> {
+    let sampling = Sampling {
+        per_axis: a.reference_samples,
+        ..Sampling::default()
+    };
+    let t = Instant::now();
+    let image = renderer.render_reference(gpu, scene, level0, &sampling)?;
+    let wall_ms = t.elapsed().as_secs_f64() * 1e3;
+    image.to_rgba8().save(a.out.join("reference.png"))?;
+    exr::prelude::write_rgb_file(
+        a.out.join("reference.exr"),
+        image.width as usize,
+        image.height as usize,
+        |x, y| {
+            let c = image.mean[y * image.width as usize + x];
+            (c[0], c[1], c[2])
+        },
+    )?;
+    eprintln!(
+        "wrote reference.png, reference.exr: {} samples a pixel, standard error mean {:.2e}, max {:.2e} ({:.1} s)",
+        image.samples,
+        image.mean_std_error(),
+        image.max_std_error(),
+        wall_ms / 1e3
+    );
+    let check = if a.reference_check {
+        let finer = Sampling {
+            per_axis: 2 * sampling.per_axis,
+            seed: sampling.seed + 1,
+        };
+        let t = Instant::now();
+        let fine = renderer.render_reference(gpu, scene, level0, &finer)?;
+        let wall_ms = t.elapsed().as_secs_f64() * 1e3;
+        let (mut sq, mut max_abs, mut max_sigmas) = (0.0f64, 0.0f64, 0.0f64);
+        for (i, (c, f)) in image.mean.iter().zip(&fine.mean).enumerate() {
+            for k in 0..3 {
+                let d = (c[k].clamp(0.0, 1.0) - f[k].clamp(0.0, 1.0)) as f64;
+                sq += d * d;
+                max_abs = max_abs.max(d.abs());
+                let e = (image.std_error[i][k] as f64).hypot(fine.std_error[i][k] as f64);
+                if e > 0.0 {
+                    max_sigmas = max_sigmas.max(d.abs() / e);
+                }
+            }
+        }
+        let rmse = (sq / (3 * image.mean.len()) as f64).sqrt();
+        eprintln!(
+            "reference check, {} against {} samples a pixel: RMSE {rmse:.2e}, max {max_abs:.2e}",
+            image.samples, fine.samples
+        );
+        Some(ReferenceCheck {
+            samples_per_pixel: fine.samples,
+            rmse,
+            max_abs,
+            max_sigmas,
+            wall_ms,
+        })
+    } else {
+        None
+    };
+    Ok(ReferenceTruth {
+        samples_per_pixel: image.samples,
+        seed: sampling.seed,
+        std_error_mean: image.mean_std_error(),
+        std_error_max: image.max_std_error(),
+        gpu_ms: image.gpu_ms,
+        wall_ms,
+        check,
+    })
 }

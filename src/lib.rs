@@ -50,3 +50,20 @@ pub fn scene_from_bake(
         .map_err(|f| runtime::Error::Asset(f.error.to_string()))?;
     runtime::scene::Scene::from_files(gpu, mesh, out.first(), color)
 }
+
+/// The level-0 normals of `normal` exactly as a bake with `opts` decodes them (Y convention,
+/// height conversion, sRGB repair), before any filtering, uploaded for
+/// [`runtime::renderer::Renderer::render_reference`].
+pub fn reference_level0(
+    gpu: &runtime::gpu::Gpu,
+    normal: &Path,
+    opts: &bake::bake::BakeOptions,
+) -> runtime::Result<runtime::reference::LevelZero> {
+    let prepared = bake::bake::prepare(normal, opts, &mut Default::default(), None)
+        .map_err(|f| runtime::Error::Asset(f.error.to_string()))?;
+    Ok(runtime::reference::LevelZero::new(
+        gpu,
+        prepared.chain.normals(),
+        opts.edge,
+    ))
+}

@@ -19,14 +19,6 @@ struct GBuffer {
     @location(2) diffuse: vec4<f32>,
 }
 
-// The lit diffuse colour for a shading normal (view space).
-fn lit_diffuse(albedo: vec3<f32>, n: vec3<f32>, pos: vec3<f32>) -> vec3<f32> {
-    let to_light = frame.light_pos_view.xyz - pos;
-    let d2 = max(dot(to_light, to_light), 1e-8);
-    let intensity = max(dot(n, to_light * inverseSqrt(d2)), 0.0);
-    return albedo * (frame.ambient.rgb + frame.light_color.rgb * intensity / d2);
-}
-
 @fragment
 fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> GBuffer {
     let frame_tbn = tangent_frame(in, front);

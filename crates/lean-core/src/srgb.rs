@@ -16,6 +16,17 @@ pub fn to_linear(c: f64) -> f64 {
     }
 }
 
+/// The sRGB encoding curve, linear in [0, 1] to encoded (values outside are clamped first,
+/// as a display does).
+pub fn from_linear(v: f64) -> f64 {
+    let v = v.clamp(0.0, 1.0);
+    if v <= 0.003_130_8 {
+        v * 12.92
+    } else {
+        1.055 * v.powf(1.0 / 2.4) - 0.055
+    }
+}
+
 /// How far from unit normals the texels decode, read both ways: the mean length error plus
 /// the mean tilt `|mean x| + |mean y|` (a real map's slopes average near zero; the curve
 /// pushes both towards +0.47).
@@ -122,5 +133,18 @@ mod tests {
         // Continuous at the junction.
         let j = 0.04045;
         assert!((j / 12.92 - ((j + 0.055) / 1.055f64).powf(2.4)).abs() < 1e-7);
+    }
+
+    #[test]
+    fn the_encoding_inverts_the_curve_and_clamps_like_a_display() {
+        // 0.2140 linear is 0.5 encoded (the standard's tables); below the junction it is x12.92.
+        assert!((from_linear(0.214_041) - 0.5).abs() < 1e-6);
+        assert!((from_linear(0.001) - 0.012_92).abs() < 1e-12);
+        for i in 0..=1000 {
+            let c = i as f64 / 1000.0;
+            assert!((from_linear(to_linear(c)) - c).abs() < 1e-9, "{c}");
+        }
+        assert_eq!(from_linear(-0.5), 0.0);
+        assert!((from_linear(7.0) - 1.0).abs() < 1e-12);
     }
 }

@@ -15,7 +15,8 @@
 //!
 //! [`gpu`] sets up the device, [`mesh`] and [`material`] load assets, [`scene`] holds camera
 //! and light, [`generate`] builds LEAN maps on the GPU, [`renderer`] wires the shader pack into the thesis pipeline for the modes C,
-//! LCB and LBB, [`timing`] reads GPU timestamps and [`readback`] copies textures to memory.
+//! LCB and LBB, [`reference`] renders the supersampled ground truth, [`timing`] reads GPU timestamps and
+//! [`readback`] copies textures to memory.
 
 pub mod compute_blur;
 pub mod evaluate;
@@ -25,6 +26,7 @@ pub mod material;
 pub mod mesh;
 mod passes;
 pub mod readback;
+pub mod reference;
 pub mod renderer;
 pub mod scene;
 mod targets;

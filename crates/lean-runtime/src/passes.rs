@@ -9,6 +9,7 @@
 //! * [`brdf`]: LEAN specular from the blurred moments, plus the blurred diffuse.
 //! * [`composite`]: the control's final image.
 //! * [`diff`]: the absolute difference of two images.
+//! * [`reference`]: the supersampled ground truth's samples and their sums.
 
 pub(crate) mod bilateral;
 pub(crate) mod brdf;
@@ -18,6 +19,7 @@ pub(crate) mod control;
 pub(crate) mod diff;
 pub(crate) mod geometry;
 pub(crate) mod projection;
+pub(crate) mod reference;
 
 use lean_shaders::Pass;
 
@@ -115,6 +117,23 @@ impl<'a> Recorder<'a> {
             pass.set_scissor_rect(x, y, w, h);
         }
         pass.draw(0..3, 0..1);
+    }
+
+    /// A compute pass of `pipeline` with bind group 0, `groups` workgroups in x and y.
+    pub fn compute(
+        &mut self,
+        name: &str,
+        pipeline: &wgpu::ComputePipeline,
+        group: &wgpu::BindGroup,
+        (x, y): (u32, u32),
+    ) {
+        let mut pass = self.enc.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some(name),
+            timestamp_writes: self.timer.compute_pass(name),
+        });
+        pass.set_pipeline(pipeline);
+        pass.set_bind_group(0, group, &[]);
+        pass.dispatch_workgroups(x, y, 1);
     }
 
     /// The mesh drawn with a geometry pass's `pipeline` and its two bind groups into
@@ -301,6 +320,8 @@ mod tests {
             (Pass::Blur, bilateral::SLOTS.to_vec()),
             (Pass::Brdf, brdf::SLOTS.to_vec()),
             (Pass::Diff, diff::SLOTS.to_vec()),
+            (Pass::Reference, reference::SLOTS.to_vec()),
+            (Pass::Accumulate, reference::ACCUMULATE_SLOTS.to_vec()),
         ] {
             let module = lean_shaders::validate(pass).unwrap().module;
             let mut declared: Vec<(u32, u32, String)> = reflect::bindings(&module)

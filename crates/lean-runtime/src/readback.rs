@@ -80,3 +80,21 @@ pub fn read_rgba16f(gpu: &Gpu, texture: &wgpu::Texture) -> Vec<[f32; 4]> {
 pub fn read_rgba32f(gpu: &Gpu, texture: &wgpu::Texture) -> Vec<[f32; 4]> {
     read_rgba32f_level(gpu, texture, 0)
 }
+
+/// Read a storage buffer (`COPY_SRC`) of `vec4<f32>`s.
+pub fn read_buffer_rgba32f(gpu: &Gpu, buffer: &wgpu::Buffer) -> Vec<[f32; 4]> {
+    let staging = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("readback"),
+        size: buffer.size(),
+        usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let mut enc = gpu.device.create_command_encoder(&Default::default());
+    enc.copy_buffer_to_buffer(buffer, 0, &staging, 0, buffer.size());
+    gpu.queue.submit([enc.finish()]);
+    let slice = staging.slice(..);
+    slice.map_async(wgpu::MapMode::Read, |_| {});
+    gpu.wait();
+    let data = slice.get_mapped_range().expect("mapped");
+    bytemuck::cast_slice::<u8, [f32; 4]>(&data).to_vec()
+}

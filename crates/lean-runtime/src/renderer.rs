@@ -25,8 +25,10 @@ use crate::passes::composite::Composite;
 use crate::passes::control::{Forward, Jimenez, Kernel};
 use crate::passes::diff::Diff;
 use crate::passes::projection::Projection;
+use crate::passes::reference::{Reference, SAMPLE_FORMAT};
 use crate::passes::{FrameUniforms, Recorder};
 use crate::readback;
+use crate::reference::{LevelZero, ReferenceImage, Sampling};
 use crate::scene::Scene;
 use crate::targets::{ControlTargets, DEPTH, LeanTargets, OUTPUT, Target};
 use crate::timing::Timer;
@@ -166,6 +168,8 @@ pub struct Renderer {
     blur_rect: Option<[u32; 4]>,
     lean: Option<LeanTargets>,
     control: Option<ControlTargets>,
+    /// The ground truth's pipelines, built on first use.
+    reference: Option<Reference>,
     timer: Timer,
 }
 
@@ -211,6 +215,7 @@ impl Renderer {
             blur_rect: None,
             lean: None,
             control: None,
+            reference: None,
             timer: Timer::new(gpu, 64),
             passes,
             settings,
@@ -236,11 +241,14 @@ impl Renderer {
         lean + control
     }
 
-    fn uniforms(&self, gpu: &Gpu, scene: &Scene) -> FrameUniforms {
-        let aspect = self.width as f32 / self.height as f32;
-        let proj = Mat4::perspective_rh(scene.fov_y, aspect, scene.near, scene.far);
-        let model_view = scene.view * scene.model;
-        let frame = uniforms::Frame {
+    /// The frame's uniforms, the projection shifted so that each pixel centre sees the scene
+    /// at `jitter` pixels from it (x right, y down; zero for the modes' frames).
+    fn frame_uniform(&self, scene: &Scene, jitter: [f32; 2]) -> uniforms::Frame {
+        let (w, h) = (self.width as f32, self.height as f32);
+        let shift =
+            Mat4::from_translation(Vec3::new(-2.0 * jitter[0] / w, 2.0 * jitter[1] / h, 0.0));
+        let proj = shift * Mat4::perspective_rh(scene.fov_y, w / h, scene.near, scene.far);
+        uniforms::Frame {
             view: scene.view.to_cols_array_2d(),
             proj: proj.to_cols_array_2d(),
             light_pos_view: scene
@@ -250,30 +258,34 @@ impl Renderer {
                 .into(),
             light_color: scene.light_color.extend(0.0).into(),
             ambient: scene.ambient.extend(0.0).into(),
-            viewport: [
-                self.width as f32,
-                self.height as f32,
-                1.0 / self.width as f32,
-                1.0 / self.height as f32,
-            ],
+            viewport: [w, h, 1.0 / w, 1.0 / h],
             background: self.settings.background.map(|c| c as f32),
-        };
-        let object = uniforms::Object {
-            model_view: model_view.to_cols_array_2d(),
-            normal_view: model_view.inverse().transpose().to_cols_array_2d(),
-        };
-        let s = &self.settings;
-        let m = &scene.material;
-        let base = if m.base_baked {
+        }
+    }
+
+    /// The base variance the renderer adds at shading: the Blinn-Phong exponent's, unless
+    /// the material carries its base already.
+    fn added_base_variance(&self, scene: &Scene) -> f32 {
+        if scene.material.base_baked {
             0.0
         } else {
-            1.0 / (s.specular_power + 2.0)
-        };
-        let material = uniforms::Material {
+            self.base_variance()
+        }
+    }
+
+    /// The base lobe's variance, `1 / (s + 2)` of the settings' exponent.
+    fn base_variance(&self) -> f32 {
+        1.0 / (self.settings.specular_power + 2.0)
+    }
+
+    fn material_uniform(&self, scene: &Scene, base_variance: f32) -> uniforms::Material {
+        let s = &self.settings;
+        let m = &scene.material;
+        uniforms::Material {
             specular_color: s.specular_color.extend(1.0).into(),
             lean_scale: m.scale,
             lean_unorm: m.unorm as u32,
-            base_variance: base,
+            base_variance,
             sss_mask: 1.0,
             projection_mode: s.projection_mode,
             brdf_mode: s.brdf_mode,
@@ -287,12 +299,98 @@ impl Renderer {
             normal_y_sign: m.normal_y_sign,
             roughness_channel: m.roughness_channel,
             _pad: 0,
-        };
-        FrameUniforms {
-            frame: gpu.uniform("frame", bytemuck::bytes_of(&frame)),
-            object: gpu.uniform("object", bytemuck::bytes_of(&object)),
-            material: gpu.uniform("material", bytemuck::bytes_of(&material)),
         }
+    }
+
+    fn object_uniform(scene: &Scene) -> uniforms::Object {
+        let model_view = scene.view * scene.model;
+        uniforms::Object {
+            model_view: model_view.to_cols_array_2d(),
+            normal_view: model_view.inverse().transpose().to_cols_array_2d(),
+        }
+    }
+
+    fn buffers(
+        gpu: &Gpu,
+        frame: &uniforms::Frame,
+        object: &uniforms::Object,
+        material: &uniforms::Material,
+    ) -> FrameUniforms {
+        FrameUniforms {
+            frame: gpu.uniform("frame", bytemuck::bytes_of(frame)),
+            object: gpu.uniform("object", bytemuck::bytes_of(object)),
+            material: gpu.uniform("material", bytemuck::bytes_of(material)),
+        }
+    }
+
+    fn uniforms(&self, gpu: &Gpu, scene: &Scene) -> FrameUniforms {
+        let material = self.material_uniform(scene, self.added_base_variance(scene));
+        let frame = self.frame_uniform(scene, [0.0, 0.0]);
+        Self::buffers(gpu, &frame, &Self::object_uniform(scene), &material)
+    }
+
+    /// The supersampled ground truth of the frame [`Renderer::render`] draws (SSS off):
+    /// `sampling.per_axis^2` jittered samples a pixel, each point shaded from `level0` (the
+    /// normal map before any filtering) with the settings' BRDF and the scene's light; the
+    /// material's textures other than its colour are not read. The base lobe is the
+    /// material's baked one where it has a measured variance, else the settings' exponent's.
+    pub fn render_reference(
+        &mut self,
+        gpu: &Gpu,
+        scene: &Scene,
+        level0: &LevelZero,
+        sampling: &Sampling,
+    ) -> Result<ReferenceImage> {
+        let (w, h) = (self.width, self.height);
+        let base = if scene.material.baked_variance > 0.0 {
+            scene.material.baked_variance as f32
+        } else {
+            self.base_variance()
+        };
+        let material = self.material_uniform(scene, base);
+        let object = Self::object_uniform(scene);
+        if self.reference.is_none() {
+            self.reference = Some(Reference::new(gpu));
+        }
+        let target = Target::new(gpu, "reference sample", w, h, SAMPLE_FORMAT);
+        let sums = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("reference sums"),
+            size: w as u64 * h as u64 * 32,
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        });
+        let offsets = sampling.offsets();
+        let background = self.background();
+        let mut gpu_ms = 0.0;
+        // Batches of samples per submission: two timed passes each, within the timer's slots.
+        for batch in offsets.chunks(16) {
+            let uniforms: Vec<FrameUniforms> = batch
+                .iter()
+                .map(|&jitter| {
+                    let frame = self.frame_uniform(scene, jitter);
+                    Self::buffers(gpu, &frame, &object, &material)
+                })
+                .collect();
+            let pass = self.reference.as_ref().expect("built above");
+            let mut rec = Recorder::new(gpu, &mut self.timer);
+            for u in &uniforms {
+                pass.encode_sample(
+                    &mut rec,
+                    scene,
+                    u,
+                    level0,
+                    &target,
+                    &self.depth.view,
+                    background,
+                );
+                pass.encode_accumulate(&mut rec, &target, &sums);
+            }
+            gpu_ms += rec.submit().iter().map(|p| p.1).sum::<f64>();
+        }
+        let values = readback::read_buffer_rgba32f(gpu, &sums);
+        let mut image = ReferenceImage::from_sums(w, h, offsets.len() as u32, &values);
+        image.gpu_ms = gpu_ms;
+        Ok(image)
     }
 
     /// Render one frame of `scene` in `mode` and read it back.

@@ -2,10 +2,9 @@
 //!
 //! The passes of the thesis pipeline as WGSL modules an engine can take as they are: the
 //! sources live in the repository's top-level `shaders/lean/` (one file per pass plus the
-//! shared `types.wgsl`, `functions.wgsl`, `fullscreen.wgsl`, `geometry.wgsl`, `material.wgsl`
-//! and `blur_targets.wgsl`), are embedded
-//! here, and are
-//! composed by plain concatenation (no preprocessor: what naga validates is what ships).
+//! shared `types.wgsl`, `functions.wgsl`, `fullscreen.wgsl`, `geometry.wgsl`, `material.wgsl`,
+//! `lighting.wgsl` and `blur_targets.wgsl`), are embedded here, and are composed by plain
+//! concatenation (no preprocessor: what naga validates is what ships).
 //!
 //! * [`Pass`] names each module and gives its composed source and entry points.
 //! * [`validate`] parses and validates a module with naga (`ValidationFlags::all()`).
@@ -23,6 +22,7 @@ const FULLSCREEN: &str = include_str!("../../../shaders/lean/fullscreen.wgsl");
 const GEOMETRY: &str = include_str!("../../../shaders/lean/geometry.wgsl");
 const BLUR_TARGETS: &str = include_str!("../../../shaders/lean/blur_targets.wgsl");
 const MATERIAL: &str = include_str!("../../../shaders/lean/material.wgsl");
+const LIGHTING: &str = include_str!("../../../shaders/lean/lighting.wgsl");
 
 /// One shader module of the pack.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -48,11 +48,16 @@ pub enum Pass {
     /// The roughness layout's shading functions (GGX, Tokuyoshi & Kaplanyan's term) at given
     /// inputs (compute): what the tests check against the CPU twins.
     Evaluate,
+    /// The supersampled ground truth: one jittered sample of every pixel, each point shaded
+    /// from the level-0 normal map with the modes' BRDF.
+    Reference,
+    /// Adds a sample image to the reference's running sums (compute).
+    Accumulate,
 }
 
 impl Pass {
     /// Every module, in pipeline order.
-    pub const ALL: [Pass; 10] = [
+    pub const ALL: [Pass; 12] = [
         Pass::LeanGenerate,
         Pass::Projection,
         Pass::Blur,
@@ -63,6 +68,8 @@ impl Pass {
         Pass::Composite,
         Pass::Diff,
         Pass::Evaluate,
+        Pass::Reference,
+        Pass::Accumulate,
     ];
 
     /// Module name (file stem in `shaders/lean/` and in exports).
@@ -78,6 +85,8 @@ impl Pass {
             Pass::Diff => "diff",
             Pass::LeanGenerate => "lean_generate",
             Pass::Evaluate => "evaluate",
+            Pass::Reference => "reference",
+            Pass::Accumulate => "accumulate",
         }
     }
 
@@ -93,6 +102,8 @@ impl Pass {
             Pass::Diff => include_str!("../../../shaders/lean/diff.wgsl"),
             Pass::LeanGenerate => include_str!("../../../shaders/lean/lean_generate.wgsl"),
             Pass::Evaluate => include_str!("../../../shaders/lean/evaluate.wgsl"),
+            Pass::Reference => include_str!("../../../shaders/lean/reference.wgsl"),
+            Pass::Accumulate => include_str!("../../../shaders/lean/accumulate.wgsl"),
         }
     }
 
@@ -104,10 +115,20 @@ impl Pass {
         )
     }
 
-    /// Geometry passes share the vertex stage and tangent frame (`geometry.wgsl`) and the
-    /// material's bindings (`material.wgsl`).
+    /// Geometry passes share the vertex stage and tangent frame (`geometry.wgsl`).
     pub fn uses_geometry(self) -> bool {
+        matches!(self, Pass::Projection | Pass::Forward | Pass::Reference)
+    }
+
+    /// The two mesh passes of the modes share the material's bindings (`material.wgsl`); the
+    /// reference binds the level-0 normal map instead.
+    pub fn uses_material(self) -> bool {
         matches!(self, Pass::Projection | Pass::Forward)
+    }
+
+    /// Passes that light with the modes' diffuse and specular terms (`lighting.wgsl`).
+    pub fn uses_lighting(self) -> bool {
+        matches!(self, Pass::Projection | Pass::Brdf | Pass::Reference)
     }
 
     /// G-buffer blurs share their output targets (`blur_targets.wgsl`).
@@ -129,7 +150,13 @@ impl Pass {
         if self.uses_geometry() {
             s.push_str(GEOMETRY);
             s.push('\n');
+        }
+        if self.uses_material() {
             s.push_str(MATERIAL);
+            s.push('\n');
+        }
+        if self.uses_lighting() {
+            s.push_str(LIGHTING);
             s.push('\n');
         }
         if self.uses_blur_targets() {

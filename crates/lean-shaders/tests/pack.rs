@@ -33,6 +33,8 @@ fn entry_points(pass: Pass) -> Vec<(&'static str, ShaderStage)> {
         Pass::Diff => vec![("vs_fullscreen", Vertex), ("fs_diff", Fragment)],
         Pass::LeanGenerate => vec![("cs_level0", Compute), ("cs_downsample", Compute)],
         Pass::Evaluate => vec![("cs_evaluate", Compute)],
+        Pass::Reference => vec![("vs_reference", Vertex), ("fs_reference", Fragment)],
+        Pass::Accumulate => vec![("cs_accumulate", Compute)],
     }
 }
 
