@@ -19,6 +19,29 @@ struct GBuffer {
     @location(2) diffuse: vec4<f32>,
 }
 
+// The filters LEAN is compared with (docs/RESULTS.md, "Image error"), from the pair's MIP-
+// filtered mean normal N: naive MIP mapping shades its direction with the base lobe only;
+// Toksvig (2005) adds the isotropic slope variance (1 - |N|) / |N| of its shortening.
+const FILTER_LEAN: u32 = 0u;
+const FILTER_NAIVE: u32 = 1u;
+const FILTER_TOKSVIG: u32 = 2u;
+
+fn normal_filter(s: LeanSample, kind: u32) -> LeanSample {
+    if kind == FILTER_LEAN {
+        return s;
+    }
+    let len = max(length(s.n), 1e-6);
+    var out: LeanSample;
+    out.n = s.n / len;
+    out.b = out.n.xy / max(out.n.z, Z_EPS);
+    var v = 0.0;
+    if kind == FILTER_TOKSVIG {
+        v = (1.0 - min(len, 1.0)) / len;
+    }
+    out.m = vec3<f32>(v + out.b.x * out.b.x, v + out.b.y * out.b.y, out.b.x * out.b.y);
+    return out;
+}
+
 @fragment
 fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> GBuffer {
     let frame_tbn = tangent_frame(in, front);
@@ -27,7 +50,7 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> GBuffer {
     let n = frame_tbn[2];
 
     let albedo = textureSample(color_tex, material_sampler, in.uv).rgb;
-    let s = sample_material(in.uv);
+    let s = normal_filter(sample_material(in.uv), material.normal_filter);
     let cov_t = vec3<f32>(s.m.x - s.b.x * s.b.x, s.m.y - s.b.y * s.b.y, s.m.z - s.b.x * s.b.y);
 
     var vm: ViewMoments;

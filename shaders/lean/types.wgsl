@@ -34,7 +34,7 @@ struct Material {
     texture_layout: u32,        // LAYOUT_LEAN, LAYOUT_CLEAN or LAYOUT_ROUGHNESS (functions.wgsl)
     normal_y_sign: f32,         // roughness layout: -1 for a DirectX-convention normal texture
     roughness_channel: u32,     // roughness layout: 0 roughness in R, 1 in G (an ORM texture)
-    _pad: u32,
+    normal_filter: u32,         // FILTER_LEAN, FILTER_NAIVE or FILTER_TOKSVIG (projection.wgsl)
 }
 
 // One separable bilateral blur pass (LBB).

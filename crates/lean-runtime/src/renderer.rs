@@ -80,6 +80,20 @@ pub struct Settings {
     pub specular_color: Vec3,
     /// Clear colour of the background (linear).
     pub background: [f64; 4],
+    /// How the LEAN modes filter the normal map: LEAN, or a filter it is compared with.
+    pub normal_filter: NormalFilter,
+}
+
+/// How the projection filters a LEAN pair's normals (projection.wgsl, `normal_filter`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum NormalFilter {
+    /// The moments: mean slope and covariance.
+    #[default]
+    Lean = 0,
+    /// The MIP-filtered normal's direction with the base lobe only.
+    Naive = 1,
+    /// Toksvig 2005: its direction, and the variance `(1 - |N|) / |N|` of its shortening.
+    Toksvig = 2,
 }
 
 impl Default for Settings {
@@ -96,6 +110,7 @@ impl Default for Settings {
             projection_mode: 0,
             specular_color: Vec3::splat(1.0),
             background: [0.02, 0.02, 0.025, 1.0],
+            normal_filter: NormalFilter::Lean,
         }
     }
 }
@@ -298,7 +313,7 @@ impl Renderer {
             },
             normal_y_sign: m.normal_y_sign,
             roughness_channel: m.roughness_channel,
-            _pad: 0,
+            normal_filter: s.normal_filter as u32,
         }
     }
 

@@ -43,7 +43,9 @@ pub struct Material {
     pub normal_y_sign: f32,
     /// The roughness layout's roughness channel: 0 R, 1 G (an ORM texture).
     pub roughness_channel: u32,
-    pub _pad: u32,
+    /// How the projection filters the normal map (`FILTER_*` in projection.wgsl): 0 LEAN,
+    /// 1 naive MIP-mapped normals, 2 Toksvig.
+    pub normal_filter: u32,
 }
 
 /// One separable bilateral blur pass (`BlurParams`).
