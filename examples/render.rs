@@ -14,8 +14,14 @@
 //!
 //! `--reference` also renders the supersampled ground truth of the same frame (SSS off;
 //! `--reference-samples N`: N x N jittered samples a pixel, default 16) as `reference.png`
-//! and linear `reference.exr`, with its standard error in `truth.json`; `--reference-check`
-//! renders it again with four times the samples and records how far the two differ.
+//! and linear `reference.exr`, and every filtering method with SSS off (naive MIP-mapped
+//! normals, Toksvig, LEAN, the roughness layout) as `spec_<method>.png`, with their RMSE and
+//! mean relative error against it in `truth.json` (`leansss::truth`). `--drift N` adds their
+//! shimmer over N frames of a 1/8-pixel camera drift, relative to the reference's own;
+//! `--sweep` measures from the object filling the frame down to 64 pixels across;
+//! `--reference-check` renders the reference again with four times the samples and records
+//! how far the two differ. `--distance`, `--background R,G,B` (sRGB) and `--size` set the
+//! frame.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -25,8 +31,9 @@ use std::time::Instant;
 use clap::{Parser, ValueEnum};
 use lean_core::profile::Profile;
 use lean_runtime::gpu::Gpu;
-use lean_runtime::reference::{LevelZero, Sampling};
+use lean_runtime::reference::{ReferenceImage, Sampling};
 use lean_runtime::renderer::{Mode, Renderer, Settings};
+use leansss::truth::{Bench, DistanceTruth};
 use serde::Serialize;
 
 const ASSETS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/assets");
@@ -81,6 +88,30 @@ struct Args {
     /// difference in truth.json.
     #[arg(long, requires = "reference")]
     reference_check: bool,
+    /// Camera distance from the object's centre (its radius is 1; default: the framing's 2.67).
+    #[arg(long)]
+    distance: Option<f32>,
+    /// With --reference: measure shimmer over N frames of a 1/8-pixel camera drift.
+    #[arg(long, default_value_t = 0, requires = "reference")]
+    drift: usize,
+    /// With --reference: measure every method from the object filling the frame down to 64
+    /// pixels across (truth.json "sweep").
+    #[arg(long, requires = "reference")]
+    sweep: bool,
+    /// Background colour, sRGB 0-1: R,G,B.
+    #[arg(long, value_parser = parse_rgb)]
+    background: Option<[f64; 3]>,
+}
+
+fn parse_rgb(s: &str) -> Result<[f64; 3], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|c| c.trim().parse::<f64>().map_err(|e| format!("{c:?}: {e}")))
+        .collect::<Result<_, _>>()?;
+    match v[..] {
+        [r, g, b] if v.iter().all(|c| (0.0..=1.0).contains(c)) => Ok([r, g, b]),
+        _ => Err("expected R,G,B, each in 0-1 (sRGB)".into()),
+    }
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -158,7 +189,12 @@ struct Truth {
     adapter: String,
     width: u32,
     height: u32,
+    /// The reference of the frame the modes drew, and its own accuracy.
     reference: ReferenceTruth,
+    /// Every filtering method against it, SSS off (spec_*.png).
+    frame: DistanceTruth,
+    /// `--sweep`: the same at every distance.
+    sweep: Vec<DistanceTruth>,
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -182,22 +218,14 @@ fn main() -> ExitCode {
 /// The bake of `layout`. The roughness layout carries its base in the roughness: the one
 /// whose variance `r^4 / 2` is the renderer's base variance `1 / (s + 2)`.
 fn bake_options(layout: LayoutArg, specular_power: f64) -> leansss::bake::bake::BakeOptions {
-    use leansss::bake::bake::{BakeOptions, RoughnessBase};
-    use leansss::core::layout::Layout;
-    use leansss::core::mip::Precision;
-    let base = (2.0 / (specular_power + 2.0)).powf(0.25) as f32;
+    use leansss::bake::bake::BakeOptions;
     match layout {
         LayoutArg::Lean => BakeOptions::default(),
         LayoutArg::Clean => BakeOptions {
-            layout: Layout::Clean,
+            layout: leansss::core::layout::Layout::Clean,
             ..BakeOptions::default()
         },
-        LayoutArg::Roughness => BakeOptions {
-            layout: Layout::Roughness,
-            roughness: Some(RoughnessBase::Constant(base)),
-            precision: Precision::F64,
-            ..BakeOptions::default()
-        },
+        LayoutArg::Roughness => leansss::truth::roughness_options(specular_power),
     }
 }
 
@@ -228,13 +256,23 @@ fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
             ProfileArg::Marble => Profile::marble(6).profile,
         },
         brdf_mode: a.microfacet as u32,
+        background: match a.background {
+            Some(c) => {
+                let [r, g, b] = c.map(lean_core::srgb::to_linear);
+                [r, g, b, 1.0]
+            }
+            None => Settings::default().background,
+        },
         ..Settings::default()
     };
     // Bakes the normal map with the project's own baker into the output folder.
     let opts = bake_options(a.layout, settings.specular_power as f64);
-    let scene =
+    let mut scene =
         leansss::scene_from_bake(&gpu, &mesh_path, &normal_path, &color_path, &a.out, &opts)?;
-    let mut renderer = Renderer::new(&gpu, w, h, settings);
+    if let Some(d) = a.distance {
+        scene.at_distance(d);
+    }
+    let mut renderer = Renderer::new(&gpu, w, h, settings.clone());
     let modes: Vec<Mode> = match a.mode {
         ModeArg::All => Mode::ALL.to_vec(),
         ModeArg::C => vec![Mode::C],
@@ -291,16 +329,17 @@ fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     if a.reference {
-        let level0 = leansss::reference_level0(&gpu, &normal_path, &opts)?;
-        let truth = reference(&gpu, &mut renderer, &scene, &level0, &a)?;
+        let inputs = (
+            mesh_path.as_path(),
+            normal_path.as_path(),
+            color_path.as_path(),
+        );
+        let mut bench = Bench::new(&gpu, inputs, &a.out, &opts, (w, h), settings)?;
+        bench.set_distance(scene.focus_depth);
+        let truth = truth(&gpu, &mut bench, &a)?;
         std::fs::write(
             a.out.join("truth.json"),
-            serde_json::to_string_pretty(&Truth {
-                adapter: gpu.info.name.clone(),
-                width: w,
-                height: h,
-                reference: truth,
-            })?,
+            serde_json::to_string_pretty(&truth)?,
         )?;
     }
     let timings = Timings {
@@ -321,22 +360,18 @@ fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
     Ok(())
 }
 
-/// Render the reference (and with `--reference-check` its 4x-samples twin), write
-/// reference.png and reference.exr, and say how accurate it is.
-fn reference(
-    gpu: &Gpu,
-    renderer: &mut Renderer,
-    scene: &lean_runtime::scene::Scene,
-    level0: &LevelZero,
-    a: &Args,
-) -> Result<ReferenceTruth, Box<dyn std::error::Error>> {
+/// The reference (and with `--reference-check` its 4x-samples twin) and every method at the
+/// scene's distance (with `--sweep`, at every distance): reference.png, reference.exr,
+/// spec_*.png and what truth.json holds.
+fn truth(gpu: &Gpu, bench: &mut Bench, a: &Args) -> Result<Truth, Box<dyn std::error::Error>> {
     let sampling = Sampling {
         per_axis: a.reference_samples,
         ..Sampling::default()
     };
     let t = Instant::now();
-    let image = renderer.render_reference(gpu, scene, level0, &sampling)?;
+    let measured = bench.measure(gpu, &sampling, a.drift)?;
     let wall_ms = t.elapsed().as_secs_f64() * 1e3;
+    let image = &measured.reference;
     image.to_rgba8().save(a.out.join("reference.png"))?;
     exr::prelude::write_rgb_file(
         a.out.join("reference.exr"),
@@ -347,49 +382,23 @@ fn reference(
             (c[0], c[1], c[2])
         },
     )?;
+    for f in &measured.frames {
+        f.image
+            .save(a.out.join(format!("spec_{}.png", f.method.name())))?;
+    }
     eprintln!(
-        "wrote reference.png, reference.exr: {} samples a pixel, standard error mean {:.2e}, max {:.2e} ({:.1} s)",
+        "wrote reference.png, reference.exr and spec_*.png: {} samples a pixel, standard error mean {:.2e}, max {:.2e}",
         image.samples,
         image.mean_std_error(),
         image.max_std_error(),
-        wall_ms / 1e3
     );
+    print_distance(&measured.truth);
     let check = if a.reference_check {
-        let finer = Sampling {
-            per_axis: 2 * sampling.per_axis,
-            seed: sampling.seed + 1,
-        };
-        let t = Instant::now();
-        let fine = renderer.render_reference(gpu, scene, level0, &finer)?;
-        let wall_ms = t.elapsed().as_secs_f64() * 1e3;
-        let (mut sq, mut max_abs, mut max_sigmas) = (0.0f64, 0.0f64, 0.0f64);
-        for (i, (c, f)) in image.mean.iter().zip(&fine.mean).enumerate() {
-            for k in 0..3 {
-                let d = (c[k].clamp(0.0, 1.0) - f[k].clamp(0.0, 1.0)) as f64;
-                sq += d * d;
-                max_abs = max_abs.max(d.abs());
-                let e = (image.std_error[i][k] as f64).hypot(fine.std_error[i][k] as f64);
-                if e > 0.0 {
-                    max_sigmas = max_sigmas.max(d.abs() / e);
-                }
-            }
-        }
-        let rmse = (sq / (3 * image.mean.len()) as f64).sqrt();
-        eprintln!(
-            "reference check, {} against {} samples a pixel: RMSE {rmse:.2e}, max {max_abs:.2e}",
-            image.samples, fine.samples
-        );
-        Some(ReferenceCheck {
-            samples_per_pixel: fine.samples,
-            rmse,
-            max_abs,
-            max_sigmas,
-            wall_ms,
-        })
+        Some(check_reference(gpu, bench, &sampling, image)?)
     } else {
         None
     };
-    Ok(ReferenceTruth {
+    let reference = ReferenceTruth {
         samples_per_pixel: image.samples,
         seed: sampling.seed,
         std_error_mean: image.mean_std_error(),
@@ -397,5 +406,84 @@ fn reference(
         gpu_ms: image.gpu_ms,
         wall_ms,
         check,
+    };
+    let mut sweep = Vec::new();
+    if a.sweep {
+        // From the object filling the frame's height down to 64 pixels across, in steps of
+        // sqrt(2) in size.
+        let h = bench.renderer.height as f64;
+        let tan = (bench.lean.fov_y as f64 / 2.0).tan();
+        let mut px = h;
+        while px >= 64.0 - 1e-9 {
+            bench.set_distance((h / (px * tan)) as f32);
+            let m = bench.measure(gpu, &sampling, a.drift)?;
+            print_distance(&m.truth);
+            sweep.push(m.truth);
+            px /= std::f64::consts::SQRT_2;
+        }
+    }
+    Ok(Truth {
+        adapter: gpu.info.name.clone(),
+        width: bench.renderer.width,
+        height: bench.renderer.height,
+        reference,
+        frame: measured.truth,
+        sweep,
+    })
+}
+
+fn print_distance(t: &DistanceTruth) {
+    eprintln!(
+        "distance {:.2} (object {:.0} px, {:.2} texels a pixel), 8-bit floor RMSE {:.4}:",
+        t.distance, t.object_px, t.texels_per_pixel, t.quantisation.rmse
+    );
+    for m in &t.methods {
+        let shimmer = m
+            .shimmer
+            .map_or(String::new(), |s| format!(", shimmer {s:.2}x"));
+        eprintln!(
+            "  {:9} RMSE {:.4}, mean relative error {:.4}{shimmer}",
+            m.method, m.error.rmse, m.error.mean_relative
+        );
+    }
+}
+
+/// The reference again with four times the samples: how far the two differ.
+fn check_reference(
+    gpu: &Gpu,
+    bench: &mut Bench,
+    sampling: &Sampling,
+    image: &ReferenceImage,
+) -> Result<ReferenceCheck, Box<dyn std::error::Error>> {
+    let finer = Sampling {
+        per_axis: 2 * sampling.per_axis,
+        seed: sampling.seed + 1,
+    };
+    let t = Instant::now();
+    let fine = bench.reference(gpu, &finer)?;
+    let wall_ms = t.elapsed().as_secs_f64() * 1e3;
+    let (mut sq, mut max_abs, mut max_sigmas) = (0.0f64, 0.0f64, 0.0f64);
+    for (i, (c, f)) in image.mean.iter().zip(&fine.mean).enumerate() {
+        for k in 0..3 {
+            let d = (c[k].clamp(0.0, 1.0) - f[k].clamp(0.0, 1.0)) as f64;
+            sq += d * d;
+            max_abs = max_abs.max(d.abs());
+            let e = (image.std_error[i][k] as f64).hypot(fine.std_error[i][k] as f64);
+            if e > 0.0 {
+                max_sigmas = max_sigmas.max(d.abs() / e);
+            }
+        }
+    }
+    let rmse = (sq / (3 * image.mean.len()) as f64).sqrt();
+    eprintln!(
+        "reference check, {} against {} samples a pixel: RMSE {rmse:.2e}, max {max_abs:.2e}",
+        image.samples, fine.samples
+    );
+    Ok(ReferenceCheck {
+        samples_per_pixel: fine.samples,
+        rmse,
+        max_abs,
+        max_sigmas,
+        wall_ms,
     })
 }

@@ -8,6 +8,7 @@
 //! * [`bake`]: the offline baker's library (pipeline, crash-safe output, watch mode).
 //! * [`shaders`]: the WGSL shader pack with validation and export.
 //! * [`runtime`]: the wgpu runtime that renders the thesis scene.
+//! * [`truth`]: every filtering method's image against the supersampled reference.
 
 use std::path::Path;
 
@@ -16,6 +17,8 @@ pub use lean_format as format;
 pub use lean_runtime as runtime;
 pub use lean_shaders as shaders;
 pub use leanbake as bake;
+
+pub mod truth;
 
 /// Bake `normal` with the default options to `lean1.dds` and `lean2.dds` in `bake_dir`, then
 /// load it with the mesh and the colour map as a framed scene

@@ -82,6 +82,9 @@ pub struct Settings {
     pub background: [f64; 4],
     /// How the LEAN modes filter the normal map: LEAN, or a filter it is compared with.
     pub normal_filter: NormalFilter,
+    /// The camera's sub-pixel shift, in pixels (x right, y down): a slow drift frame by frame
+    /// for measuring shimmer.
+    pub pixel_offset: [f32; 2],
 }
 
 /// How the projection filters a LEAN pair's normals (projection.wgsl, `normal_filter`).
@@ -111,6 +114,7 @@ impl Default for Settings {
             specular_color: Vec3::splat(1.0),
             background: [0.02, 0.02, 0.025, 1.0],
             normal_filter: NormalFilter::Lean,
+            pixel_offset: [0.0, 0.0],
         }
     }
 }
@@ -257,9 +261,12 @@ impl Renderer {
     }
 
     /// The frame's uniforms, the projection shifted so that each pixel centre sees the scene
-    /// at `jitter` pixels from it (x right, y down; zero for the modes' frames).
+    /// at `jitter` pixels from it (x right, y down; zero for the modes' frames), plus the
+    /// camera's drift.
     fn frame_uniform(&self, scene: &Scene, jitter: [f32; 2]) -> uniforms::Frame {
         let (w, h) = (self.width as f32, self.height as f32);
+        let o = self.settings.pixel_offset;
+        let jitter = [jitter[0] + o[0], jitter[1] + o[1]];
         let shift =
             Mat4::from_translation(Vec3::new(-2.0 * jitter[0] / w, 2.0 * jitter[1] / h, 0.0));
         let proj = shift * Mat4::perspective_rh(scene.fov_y, w / h, scene.near, scene.far);

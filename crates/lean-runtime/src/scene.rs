@@ -64,6 +64,17 @@ impl Scene {
 }
 
 impl Scene {
+    /// Move the camera to `distance` from the object's centre along its current direction
+    /// (the framing's is 2.67; the object's radius is 1), keeping the blur's reference depth
+    /// at the object.
+    pub fn at_distance(&mut self, distance: f32) {
+        let eye = self.view.inverse().transform_point3(Vec3::ZERO);
+        let eye = eye.normalize_or(Vec3::Z) * distance;
+        self.view = Mat4::look_at_rh(eye, Vec3::ZERO, Vec3::Y);
+        self.focus_depth = distance;
+        self.far = self.far.max(distance * 4.0);
+    }
+
     /// The usual set-up from files: the LEAN pair whose lean1 is `lean1` (checked against
     /// its sidecar, [`Material::load`]), the mesh and the colour map; the mesh framed. Baking
     /// a normal map first is the baker's job (`leansss::scene_from_normal_map` does both).
