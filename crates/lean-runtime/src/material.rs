@@ -1,6 +1,6 @@
 //! Materials: a bake in any layout (the LEAN pair, CLEAN's texture, or the roughness
 //! layout's normal and roughness textures, from the baker's files and their sidecar) and a
-//! colour texture, uploaded with every MIP level. The shaders rebuild LEAN moments from any
+//! colour texture, uploaded with every MIP level (the colour's averaged in linear light). The shaders rebuild LEAN moments from any
 //! layout (functions.wgsl, `layout_sample`), so every mode renders every layout.
 
 use std::path::Path;
@@ -159,7 +159,7 @@ impl Material {
             mipmap_filter: wgpu::MipmapFilterMode::Linear,
             ..Default::default()
         });
-        let color_levels = vec![(color.width(), color.height(), color.as_raw().clone())];
+        let color_levels = color_chain(color);
         let lean1 = upload(gpu, "lean1", t1);
         // CLEAN binds its one texture twice: upload it once.
         let lean2 = if std::ptr::eq(t1, t2) {
@@ -187,6 +187,79 @@ impl Material {
             base_baked: baked > 0.0,
         }
     }
+}
+
+/// The colour map's MIP chain, averaged in linear light (sRGB decoded, box-filtered with the
+/// LEAN chain's exact weights, odd sizes included, encoded again); alpha averaged as it is.
+/// Without it a minified colour map aliases, in every mode alike.
+pub fn color_chain(color: &image::RgbaImage) -> Vec<(u32, u32, Vec<u8>)> {
+    use lean_core::mip::{axis_weights, level_count, level_size};
+    use lean_core::srgb;
+    let (w0, h0) = color.dimensions();
+    let decode: Vec<f32> = (0..=255)
+        .map(|c| srgb::to_linear(c as f64 / 255.0) as f32)
+        .collect();
+    let mut level: Vec<[f32; 4]> = color
+        .pixels()
+        .map(|p| {
+            let c = p.0;
+            [
+                decode[c[0] as usize],
+                decode[c[1] as usize],
+                decode[c[2] as usize],
+                c[3] as f32 / 255.0,
+            ]
+        })
+        .collect();
+    let encode = |v: &[[f32; 4]]| -> Vec<u8> {
+        v.iter()
+            .flat_map(|c| {
+                let e = |x: f32| (srgb::from_linear(x as f64) * 255.0).round() as u8;
+                [
+                    e(c[0]),
+                    e(c[1]),
+                    e(c[2]),
+                    (c[3].clamp(0.0, 1.0) * 255.0).round() as u8,
+                ]
+            })
+            .collect()
+    };
+    let mut out = vec![(w0, h0, color.as_raw().clone())];
+    let (mut w, mut h) = (w0, h0);
+    for k in 1..level_count(w0, h0) {
+        let (dw, dh) = (level_size(w0, k), level_size(h0, k));
+        let (xs, ys) = (axis_weights(w, dw), axis_weights(h, dh));
+        // Rows first, then columns: the box filter is separable.
+        let mut rows = vec![[0f32; 4]; (dw * h) as usize];
+        for y in 0..h as usize {
+            for (x, (first, weights)) in xs.iter().enumerate() {
+                let mut acc = [0f32; 4];
+                for (j, wt) in weights.iter().enumerate() {
+                    let c = level[y * w as usize + first + j];
+                    for i in 0..4 {
+                        acc[i] += c[i] * *wt as f32;
+                    }
+                }
+                rows[y * dw as usize + x] = acc;
+            }
+        }
+        let mut next = vec![[0f32; 4]; (dw * dh) as usize];
+        for (y, (first, weights)) in ys.iter().enumerate() {
+            for x in 0..dw as usize {
+                let mut acc = [0f32; 4];
+                for (j, wt) in weights.iter().enumerate() {
+                    let c = rows[(first + j) * dw as usize + x];
+                    for i in 0..4 {
+                        acc[i] += c[i] * *wt as f32;
+                    }
+                }
+                next[y * dw as usize + x] = acc;
+            }
+        }
+        out.push((dw, dh, encode(&next)));
+        (w, h, level) = (dw, dh, next);
+    }
+    out
 }
 
 /// A block-compressed texture as the 8-bit texels its blocks decode to (BC4 one channel; BC5
@@ -300,4 +373,62 @@ fn upload_raw(
         );
     }
     tex.create_view(&wgpu::TextureViewDescriptor::default())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every level of a 5x3 two-colour map, against the area average in linear light
+    /// computed here texel by texel, down to 1x1.
+    #[test]
+    fn the_colour_chain_averages_in_linear_light_down_to_one_texel() {
+        let img = image::RgbaImage::from_fn(5, 3, |x, y| {
+            if (x + y) % 2 == 0 {
+                image::Rgba([255, 0, 40, 255])
+            } else {
+                image::Rgba([0, 255, 40, 0])
+            }
+        });
+        let chain = color_chain(&img);
+        let dims: Vec<(u32, u32)> = chain.iter().map(|l| (l.0, l.1)).collect();
+        assert_eq!(dims, [(5, 3), (2, 1), (1, 1)]);
+        assert_eq!(chain[0].2, *img.as_raw());
+        let lin = |c: u8| lean_core::srgb::to_linear(c as f64 / 255.0);
+        for (w, h, bytes) in &chain[1..] {
+            for ty in 0..*h {
+                for tx in 0..*w {
+                    // The coarse texel's footprint in fine texels, by area (1/1000 steps).
+                    let (sx, sy) = (5.0 / *w as f64, 3.0 / *h as f64);
+                    let mut acc = [0f64; 4];
+                    let n = 1000;
+                    for j in 0..n {
+                        for i in 0..n {
+                            let x = ((tx as f64 + (i as f64 + 0.5) / n as f64) * sx) as u32;
+                            let y = ((ty as f64 + (j as f64 + 0.5) / n as f64) * sy) as u32;
+                            let p = img.get_pixel(x, y).0;
+                            for c in 0..3 {
+                                acc[c] += lin(p[c]);
+                            }
+                            acc[3] += p[3] as f64 / 255.0;
+                        }
+                    }
+                    let i = ((ty * w + tx) * 4) as usize;
+                    for c in 0..4 {
+                        let mean = acc[c] / (n * n) as f64;
+                        let want = if c == 3 {
+                            mean
+                        } else {
+                            lean_core::srgb::from_linear(mean)
+                        };
+                        let got = bytes[i + c] as f64 / 255.0;
+                        assert!(
+                            (got - want).abs() <= 0.6 / 255.0,
+                            "{w}x{h} texel ({tx}, {ty}) c{c}: {got} vs {want}"
+                        );
+                    }
+                }
+            }
+        }
+    }
 }
