@@ -33,7 +33,7 @@ use lean_core::profile::Profile;
 use lean_runtime::gpu::Gpu;
 use lean_runtime::reference::{ReferenceImage, Sampling};
 use lean_runtime::renderer::{Mode, Renderer, Settings};
-use leansss::truth::{Bench, DistanceTruth};
+use leansss::truth::{Bench, DistanceTruth, Terms};
 use serde::Serialize;
 
 const ASSETS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/assets");
@@ -191,9 +191,11 @@ struct Truth {
     height: u32,
     /// The reference of the frame the modes drew, and its own accuracy.
     reference: ReferenceTruth,
-    /// Every filtering method against it, SSS off (spec_*.png).
-    frame: DistanceTruth,
-    /// `--sweep`: the same at every distance.
+    /// Every filtering method against it, SSS off: the frame as shown (lit_*.png) and its
+    /// specular alone on black (spec_*.png), where only the filtering differs.
+    lit: DistanceTruth,
+    specular: DistanceTruth,
+    /// `--sweep`: the specular at every distance.
     sweep: Vec<DistanceTruth>,
 }
 
@@ -369,6 +371,7 @@ fn truth(gpu: &Gpu, bench: &mut Bench, a: &Args) -> Result<Truth, Box<dyn std::e
         ..Sampling::default()
     };
     let t = Instant::now();
+    bench.set_terms(Terms::Lit);
     let measured = bench.measure(gpu, &sampling, a.drift)?;
     let wall_ms = t.elapsed().as_secs_f64() * 1e3;
     let image = &measured.reference;
@@ -384,15 +387,26 @@ fn truth(gpu: &Gpu, bench: &mut Bench, a: &Args) -> Result<Truth, Box<dyn std::e
     )?;
     for f in &measured.frames {
         f.image
-            .save(a.out.join(format!("spec_{}.png", f.method.name())))?;
+            .save(a.out.join(format!("lit_{}.png", f.method.name())))?;
     }
     eprintln!(
-        "wrote reference.png, reference.exr and spec_*.png: {} samples a pixel, standard error mean {:.2e}, max {:.2e}",
+        "wrote reference.png, reference.exr, lit_*.png: {} samples a pixel, standard error mean {:.2e}, max {:.2e}",
         image.samples,
         image.mean_std_error(),
         image.max_std_error(),
     );
-    print_distance(&measured.truth);
+    print_distance("lit", &measured.truth);
+    bench.set_terms(Terms::Specular);
+    let spec = bench.measure(gpu, &sampling, a.drift)?;
+    spec.reference
+        .to_rgba8()
+        .save(a.out.join("spec_reference.png"))?;
+    for f in &spec.frames {
+        f.image
+            .save(a.out.join(format!("spec_{}.png", f.method.name())))?;
+    }
+    print_distance("specular", &spec.truth);
+    bench.set_terms(Terms::Lit);
     let check = if a.reference_check {
         Some(check_reference(gpu, bench, &sampling, image)?)
     } else {
@@ -414,10 +428,11 @@ fn truth(gpu: &Gpu, bench: &mut Bench, a: &Args) -> Result<Truth, Box<dyn std::e
         let h = bench.renderer.height as f64;
         let tan = (bench.lean.fov_y as f64 / 2.0).tan();
         let mut px = h;
+        bench.set_terms(Terms::Specular);
         while px >= 64.0 - 1e-9 {
             bench.set_distance((h / (px * tan)) as f32);
             let m = bench.measure(gpu, &sampling, a.drift)?;
-            print_distance(&m.truth);
+            print_distance("specular", &m.truth);
             sweep.push(m.truth);
             px /= std::f64::consts::SQRT_2;
         }
@@ -427,14 +442,15 @@ fn truth(gpu: &Gpu, bench: &mut Bench, a: &Args) -> Result<Truth, Box<dyn std::e
         width: bench.renderer.width,
         height: bench.renderer.height,
         reference,
-        frame: measured.truth,
+        lit: measured.truth,
+        specular: spec.truth,
         sweep,
     })
 }
 
-fn print_distance(t: &DistanceTruth) {
+fn print_distance(terms: &str, t: &DistanceTruth) {
     eprintln!(
-        "distance {:.2} (object {:.0} px, {:.2} texels a pixel), 8-bit floor RMSE {:.4}:",
+        "{terms} at distance {:.2} (object {:.0} px, {:.2} texels a pixel), 8-bit floor RMSE {:.4}:",
         t.distance, t.object_px, t.texels_per_pixel, t.quantisation.rmse
     );
     for m in &t.methods {

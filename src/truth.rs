@@ -160,6 +160,16 @@ pub fn texels_per_pixel(mesh: &Mesh, scene: &Scene, size: (u32, u32), texture: (
     }
 }
 
+/// Which terms of the lighting the images hold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Terms {
+    /// Ambient, diffuse and specular, on the settings' background: the frame as shown.
+    Lit,
+    /// Specular only, on black (albedo and background black): where the methods differ,
+    /// without the colour's, the silhouettes' and the diffuse's error they share.
+    Specular,
+}
+
 /// The scenes and renderer every method is measured with: the LEAN bake (naive, Toksvig and
 /// LEAN read it), the roughness layout's, the level-0 normals, one renderer with SSS off.
 pub struct Bench {
@@ -171,6 +181,10 @@ pub struct Bench {
     pub mesh: Mesh,
     /// The normal map's size.
     pub texture: (u32, u32),
+    /// The colour map and a black one, with the settings' background ([`Bench::set_terms`]).
+    color: wgpu::TextureView,
+    black: wgpu::TextureView,
+    background: [f64; 4],
 }
 
 /// One method's image of a frame and its GPU time.
@@ -206,7 +220,11 @@ impl Bench {
             profile: lean_core::profile::Profile::identity(),
             ..settings
         };
+        let black = image::RgbaImage::from_pixel(1, 1, image::Rgba([0, 0, 0, 255]));
         Ok(Self {
+            color: lean.material.color.clone(),
+            black: runtime::material::color_texture(gpu, &black),
+            background: settings.background,
             lean,
             roughness,
             level0,
@@ -214,6 +232,17 @@ impl Bench {
             mesh: Mesh::load_obj(mesh)?,
             texture,
         })
+    }
+
+    /// Render the lighting's `terms` from now on.
+    pub fn set_terms(&mut self, terms: Terms) {
+        let (color, background) = match terms {
+            Terms::Lit => (&self.color, self.background),
+            Terms::Specular => (&self.black, [0.0, 0.0, 0.0, 1.0]),
+        };
+        self.lean.material.color = color.clone();
+        self.roughness.material.color = color.clone();
+        self.renderer.settings.background = background;
     }
 
     /// Move both scenes' camera ([`Scene::at_distance`]).
@@ -311,7 +340,13 @@ impl Bench {
         self.set_pixel_offset([0.0, 0.0]);
         let reference = self.reference(gpu, sampling)?;
         let frames = self.methods(gpu)?;
-        let mask = coverage(&reference, self.renderer.settings.background);
+        // The object's pixels: its geometry at the pixel centres, or any reference sample.
+        let centres = self.renderer.mask(gpu).expect("a LEAN frame was drawn");
+        let mask: Vec<bool> = coverage(&reference, self.renderer.settings.background)
+            .into_iter()
+            .zip(centres.pixels())
+            .map(|(any, c)| any || c[0] > 0)
+            .collect();
         let truth_img = displayed(&reference);
         let quantisation = image_error(&linear(&reference.to_rgba8()), &truth_img, &mask);
         let mut methods: Vec<MethodTruth> = frames

@@ -159,7 +159,6 @@ impl Material {
             mipmap_filter: wgpu::MipmapFilterMode::Linear,
             ..Default::default()
         });
-        let color_levels = color_chain(color);
         let lean1 = upload(gpu, "lean1", t1);
         // CLEAN binds its one texture twice: upload it once.
         let lean2 = if std::ptr::eq(t1, t2) {
@@ -170,13 +169,7 @@ impl Material {
         Self {
             lean1,
             lean2,
-            color: upload_raw(
-                gpu,
-                "color",
-                wgpu::TextureFormat::Rgba8UnormSrgb,
-                4,
-                &color_levels,
-            ),
+            color: color_texture(gpu, color),
             sampler,
             layout: Layout::Lean,
             normal_y_sign: 1.0,
@@ -187,6 +180,19 @@ impl Material {
             base_baked: baked > 0.0,
         }
     }
+}
+
+/// A colour map (sRGB) uploaded with its chain ([`color_chain`]), as [`Material::color`]
+/// binds it.
+pub fn color_texture(gpu: &Gpu, color: &image::RgbaImage) -> wgpu::TextureView {
+    let levels = color_chain(color);
+    upload_raw(
+        gpu,
+        "color",
+        wgpu::TextureFormat::Rgba8UnormSrgb,
+        4,
+        &levels,
+    )
 }
 
 /// The colour map's MIP chain, averaged in linear light (sRGB decoded, box-filtered with the
