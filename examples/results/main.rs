@@ -8,8 +8,9 @@
 //! shipped spot) in C, LCB and LBB, then measures: the halo (colour deviation from the
 //! background in a ring just outside the silhouette), the bleed (how far pixels just inside
 //! the silhouette, and in thin parts, moved toward the background colour compared with the
-//! same mode rendered without SSS), the per-pass GPU times with the LBB/C ratio, and how the
-//! blur cost follows the number of SSS pixels.
+//! same mode rendered without SSS), the per-pass GPU times with the LBB/C ratio, how the
+//! blur cost follows the number of SSS pixels, and (truth.rs) every normal filter's image
+//! error and shimmer against the supersampled reference over a distance sweep.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -20,6 +21,8 @@ use lean_core::profile::Profile;
 use lean_runtime::gpu::Gpu;
 use lean_runtime::renderer::{Frame, Mode, Renderer, Settings};
 use lean_runtime::scene::Scene;
+
+mod truth;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
@@ -357,6 +360,11 @@ fn main() {
     let _ = writeln!(
         doc,
         "## Blur cost follows the number of SSS pixels\n\nThe blurs run only inside the object's projected bounding box (a scissor rectangle) and return at once for pixels that do not scatter, so their cost follows the object's screen coverage, above a fixed cost per pass:\n\n{cost}"
+    );
+    let _ = writeln!(
+        doc,
+        "{}",
+        truth::section(&gpu, &mesh, &assets, &bake, &img_dir)
     );
     std::fs::write(out_docs.join("RESULTS.md"), doc).unwrap();
     println!("wrote docs/RESULTS.md and docs/results/*.png (LBB/C = {ratio:.2})");
