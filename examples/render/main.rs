@@ -12,7 +12,9 @@
 //! `timings.json` (medians over `--frames` frames after one warm-up frame). `--layout clean`
 //! or `--layout roughness` bakes and renders the other layouts instead of the pair.
 //!
-//! `--reference` also renders the supersampled ground truth of the same frame (SSS off;
+//! `--reference` also writes `compare.png` (C | LCB | LBB | reference, labelled, with 4x
+//! insets of a silhouette and the brightest highlight, and each mode's difference from the
+//! reference) and renders the supersampled ground truth of the same frame (SSS off;
 //! `--reference-samples N`: N x N jittered samples a pixel, default 16) as `reference.png`
 //! and linear `reference.exr`, and every filtering method with SSS off (naive MIP-mapped
 //! normals, Toksvig, LEAN, the roughness layout) as `spec_<method>.png`, with their RMSE and
@@ -22,6 +24,8 @@
 //! `--reference-check` renders the reference again with four times the samples and records
 //! how far the two differ. `--distance`, `--background R,G,B` (sRGB) and `--size` set the
 //! frame.
+
+mod compare;
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -338,7 +342,7 @@ fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
         );
         let mut bench = Bench::new(&gpu, inputs, &a.out, &opts, (w, h), settings)?;
         bench.set_distance(scene.focus_depth);
-        let truth = truth(&gpu, &mut bench, &a)?;
+        let truth = truth(&gpu, &mut bench, &a, &images)?;
         std::fs::write(
             a.out.join("truth.json"),
             serde_json::to_string_pretty(&truth)?,
@@ -365,7 +369,12 @@ fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
 /// The reference (and with `--reference-check` its 4x-samples twin) and every method at the
 /// scene's distance (with `--sweep`, at every distance): reference.png, reference.exr,
 /// spec_*.png and what truth.json holds.
-fn truth(gpu: &Gpu, bench: &mut Bench, a: &Args) -> Result<Truth, Box<dyn std::error::Error>> {
+fn truth(
+    gpu: &Gpu,
+    bench: &mut Bench,
+    a: &Args,
+    modes: &BTreeMap<Mode, image::RgbaImage>,
+) -> Result<Truth, Box<dyn std::error::Error>> {
     let sampling = Sampling {
         per_axis: a.reference_samples,
         ..Sampling::default()
@@ -396,6 +405,13 @@ fn truth(gpu: &Gpu, bench: &mut Bench, a: &Args) -> Result<Truth, Box<dyn std::e
         image.max_std_error(),
     );
     print_distance("lit", &measured.truth);
+    let shown = image.to_rgba8();
+    let mut panels: Vec<(&str, &image::RgbaImage)> =
+        modes.iter().map(|(m, img)| (m.name(), img)).collect();
+    panels.push(("reference", &shown));
+    let mask = leansss::truth::coverage(image, bench.renderer.settings.background);
+    compare::sheet(&panels, &mask).save(a.out.join("compare.png"))?;
+    eprintln!("wrote compare.png");
     bench.set_terms(Terms::Specular);
     let spec = bench.measure(gpu, &sampling, a.drift)?;
     spec.reference
