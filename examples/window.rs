@@ -3,12 +3,15 @@
 //!
 //! ```sh
 //! cargo run --release --example window [-- --mesh ../shared/data/models/teapot.obj] [--frames N]
+//!     [--size WxH] [--distance D] [--background R,G,B] [--drift N]
 //! ```
 //!
 //! Keys: 1 / 2 / 3 = C / LCB / LBB, M = thesis or microfacet BRDF, P = correct or thesis
 //! projection, + / - = sssStrength, [ / ] = sensitivity, Esc = quit. Drag to orbit, wheel to
 //! zoom. Every 60 frames the per-pass GPU times are printed. `--frames N` quits after N
-//! frames (how the tests run it under Xvfb).
+//! frames (how the tests run it under Xvfb). As in the render example: `--size` the window,
+//! `--distance` the camera's start, `--background` sRGB 0-1, and `--drift N` moves the
+//! camera 1/8 pixel a frame to the right, back every N frames, to watch shimmer.
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -28,20 +31,46 @@ const ASSETS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/assets");
 struct Args {
     mesh: PathBuf,
     frames: Option<usize>,
+    size: (u32, u32),
+    distance: f32,
+    /// Linear.
+    background: Option<[f64; 4]>,
+    drift: Option<usize>,
 }
 
 fn parse_args() -> Args {
     let mut args = Args {
         mesh: PathBuf::from(ASSETS).join("spot.obj"),
         frames: None,
+        size: (1024, 768),
+        distance: 2.6,
+        background: None,
+        drift: None,
     };
     let mut it = std::env::args().skip(1);
     while let Some(a) = it.next() {
+        let mut value = |what: &str| it.next().unwrap_or_else(|| panic!("{a} {what}"));
         match a.as_str() {
-            "--mesh" => args.mesh = it.next().expect("--mesh PATH").into(),
-            "--frames" => {
-                args.frames = Some(it.next().and_then(|n| n.parse().ok()).expect("--frames N"))
+            "--mesh" => args.mesh = value("PATH").into(),
+            "--frames" => args.frames = Some(value("N").parse().expect("--frames N")),
+            "--size" => {
+                let v = value("WxH");
+                args.size = v
+                    .split_once('x')
+                    .and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?)))
+                    .expect("--size WxH, e.g. 1024x768");
             }
+            "--distance" => args.distance = value("D").parse().expect("--distance D"),
+            "--background" => {
+                let c: Vec<f64> = value("R,G,B")
+                    .split(',')
+                    .map(|c| c.trim().parse().expect("--background R,G,B (sRGB 0-1)"))
+                    .collect();
+                assert!(c.len() == 3, "--background R,G,B (sRGB 0-1)");
+                let l = |v: f64| lean_core::srgb::to_linear(v.clamp(0.0, 1.0));
+                args.background = Some([l(c[0]), l(c[1]), l(c[2]), 1.0]);
+            }
+            "--drift" => args.drift = Some(value("N").parse().expect("--drift N")),
             other => panic!("unknown argument {other} (see the example's doc comment)"),
         }
     }
@@ -59,6 +88,9 @@ struct State {
     yaw: f32,
     pitch: f32,
     distance: f32,
+    /// `--drift N`: frames before the drift starts over.
+    drift: Option<usize>,
+    frame: usize,
     drag: Option<(f64, f64)>,
     cursor: (f64, f64),
     last_passes: Vec<(String, f64)>,
@@ -76,7 +108,7 @@ impl State {
             el.create_window(
                 Window::default_attributes()
                     .with_title("leansss")
-                    .with_inner_size(winit::dpi::PhysicalSize::new(1024, 768)),
+                    .with_inner_size(winit::dpi::PhysicalSize::new(args.size.0, args.size.1)),
             )
             .expect("create window"),
         );
@@ -115,11 +147,15 @@ impl State {
             &bake,
         )
         .expect("load the scene");
+        let settings = Settings {
+            background: args.background.unwrap_or(Settings::default().background),
+            ..Settings::default()
+        };
         let renderer = Renderer::with_output_format(
             &gpu,
             config.width,
             config.height,
-            Settings::default(),
+            settings,
             config.format,
         );
         Self {
@@ -132,7 +168,9 @@ impl State {
             mode: Mode::Lbb,
             yaw: 0.0,
             pitch: 0.25,
-            distance: 2.6,
+            distance: args.distance,
+            drift: args.drift,
+            frame: 0,
             drag: None,
             cursor: (0.0, 0.0),
             last_passes: Vec::new(),
@@ -186,6 +224,10 @@ impl State {
         ) * self.distance;
         self.scene.view = Mat4::look_at_rh(eye, Vec3::ZERO, Vec3::Y);
         self.scene.focus_depth = self.distance;
+        if let Some(n) = self.drift {
+            self.renderer.settings.pixel_offset = [(self.frame % n.max(1)) as f32 / 8.0, 0.0];
+        }
+        self.frame += 1;
         let frame = match self.surface.get_current_texture() {
             wgpu::CurrentSurfaceTexture::Success(f)
             | wgpu::CurrentSurfaceTexture::Suboptimal(f) => f,

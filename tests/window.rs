@@ -51,7 +51,18 @@ fn window_example_renders_frames_under_xvfb() {
         .unwrap();
     std::thread::sleep(Duration::from_millis(800));
     let mut child = Command::new(&bin)
-        .args(["--frames", "3"])
+        .args([
+            "--frames",
+            "3",
+            "--size",
+            "320x240",
+            "--distance",
+            "4",
+            "--background",
+            "0,1,0",
+            "--drift",
+            "2",
+        ])
         .env("DISPLAY", &display)
         .stderr(Stdio::piped())
         .spawn()
