@@ -25,7 +25,7 @@ use crate::passes::composite::Composite;
 use crate::passes::control::{Forward, Jimenez, Kernel};
 use crate::passes::diff::Diff;
 use crate::passes::projection::Projection;
-use crate::passes::reference::{Reference, SAMPLE_FORMAT};
+use crate::passes::reference::Reference;
 use crate::passes::{FrameUniforms, Recorder};
 use crate::readback;
 use crate::reference::{LevelZero, ReferenceImage, Sampling};
@@ -371,10 +371,11 @@ impl Renderer {
         };
         let material = self.material_uniform(scene, base);
         let object = Self::object_uniform(scene);
-        if self.reference.is_none() {
-            self.reference = Some(Reference::new(gpu));
-        }
-        let target = Target::new(gpu, "reference sample", w, h, SAMPLE_FORMAT);
+        let format = self
+            .reference
+            .get_or_insert_with(|| Reference::new(gpu))
+            .format;
+        let target = Target::new(gpu, "reference sample", w, h, format);
         let sums = gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("reference sums"),
             size: w as u64 * h as u64 * 32,

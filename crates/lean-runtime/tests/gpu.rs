@@ -17,7 +17,19 @@ use lean_runtime::renderer::{Mode, Renderer, Settings};
 use lean_runtime::scene::{Scene, upload_mesh};
 
 fn gpu() -> Option<Gpu> {
-    match Gpu::new() {
+    // The tests' materials are rgba32f, sampled with filtering: an adapter without it (a GL
+    // fallback where no Vulkan driver is installed) cannot run them.
+    let suitable = Gpu::new().and_then(|g| {
+        if g.float32_filterable {
+            Ok(g)
+        } else {
+            Err(lean_runtime::Error::NoAdapter(format!(
+                "{} cannot filter 32-bit float textures (install lavapipe: mesa-vulkan-drivers)",
+                g.describe()
+            )))
+        }
+    });
+    match suitable {
         Ok(g) => Some(g),
         Err(e) => {
             if std::env::var("LEANSSS_REQUIRE_GPU").is_ok_and(|v| v == "1") {

@@ -31,23 +31,34 @@ pub(crate) const SLOTS: &[Slot] = &[
 #[cfg(test)]
 pub(crate) const ACCUMULATE_SLOTS: &[Slot] = &[SAMPLE, SUMS];
 
-/// What one sample is drawn into: linear radiance, unclamped.
-pub(crate) const SAMPLE_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba32Float;
+/// What one sample is drawn into: linear radiance, unclamped, in 32-bit floats where the
+/// adapter renders them (GL ES needs an extension for it), else in half floats (a sample's
+/// rounding, about 5e-4 of its value, averages down over the samples; the sums are f32).
+pub(crate) fn sample_format(gpu: &Gpu) -> wgpu::TextureFormat {
+    let f32s = wgpu::TextureFormat::Rgba32Float;
+    let usages = gpu.adapter.get_texture_format_features(f32s).allowed_usages;
+    if usages
+        .contains(wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING)
+    {
+        f32s
+    } else {
+        wgpu::TextureFormat::Rgba16Float
+    }
+}
 
 pub(crate) struct Reference {
     shade: wgpu::RenderPipeline,
     accumulate: wgpu::ComputePipeline,
+    /// [`sample_format`].
+    pub format: wgpu::TextureFormat,
 }
 
 impl Reference {
     pub fn new(gpu: &Gpu) -> Self {
         let m = super::module(gpu, Pass::Reference);
-        let shade = super::geometry_pipeline(
-            gpu,
-            &m,
-            ("vs_reference", "fs_reference"),
-            &[plain(SAMPLE_FORMAT)],
-        );
+        let format = sample_format(gpu);
+        let shade =
+            super::geometry_pipeline(gpu, &m, ("vs_reference", "fs_reference"), &[plain(format)]);
         let m = super::module(gpu, Pass::Accumulate);
         let accumulate = gpu
             .device
@@ -59,7 +70,11 @@ impl Reference {
                 compilation_options: Default::default(),
                 cache: None,
             });
-        Self { shade, accumulate }
+        Self {
+            shade,
+            accumulate,
+            format,
+        }
     }
 
     /// Draw one sample of `scene` (its jitter is in `u`'s projection) into `target`, cleared
