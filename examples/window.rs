@@ -2,14 +2,15 @@
 //! switchable while it runs:
 //!
 //! ```sh
-//! cargo run --release --example window [-- --mesh ../shared/data/models/teapot.obj] [--frames N]
+//! cargo run --release --example window [-- --scene showcase|thesis] [--mesh PATH] [--frames N]
 //!     [--size WxH] [--distance D] [--background R,G,B] [--drift N]
 //! ```
 //!
 //! Keys: 1 / 2 / 3 = C / LCB / LBB, M = thesis or microfacet BRDF, P = correct or thesis
 //! projection, + / - = sssStrength, [ / ] = sensitivity, Esc = quit. Drag to orbit, wheel to
 //! zoom. Every 60 frames the per-pass GPU times are printed. `--frames N` quits after N
-//! frames (how the tests run it under Xvfb). As in the render example: `--size` the window,
+//! frames (how the tests run it under Xvfb). As in the render example: `--scene` the
+//! showcase cow (default) or the thesis's teapot and marble, `--size` the window,
 //! `--distance` the camera's start, `--background` sRGB 0-1, and `--drift N` moves the
 //! camera 1/8 pixel a frame to the right, back every N frames, to watch shimmer.
 
@@ -19,7 +20,7 @@ use std::sync::Arc;
 use glam::{Mat4, Vec3};
 use lean_runtime::gpu::Gpu;
 use lean_runtime::renderer::{Mode, Renderer, Settings};
-use lean_runtime::scene::Scene;
+use lean_runtime::scene::{Scene, Stage};
 use winit::application::ApplicationHandler;
 use winit::event::{ElementState, KeyEvent, MouseButton, MouseScrollDelta, WindowEvent};
 use winit::event_loop::{ActiveEventLoop, EventLoop};
@@ -27,12 +28,18 @@ use winit::keyboard::{Key, NamedKey};
 use winit::window::{Window, WindowId};
 
 const ASSETS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/assets");
+/// The thesis's mesh, from the shared data (no verified licence: not shipped).
+const TEAPOT: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../shared/data/models/teapot.obj"
+);
 
 struct Args {
-    mesh: PathBuf,
+    stage: Stage,
+    mesh: Option<PathBuf>,
     frames: Option<usize>,
     size: (u32, u32),
-    distance: f32,
+    distance: Option<f32>,
     /// Linear.
     background: Option<[f64; 4]>,
     drift: Option<usize>,
@@ -40,10 +47,11 @@ struct Args {
 
 fn parse_args() -> Args {
     let mut args = Args {
-        mesh: PathBuf::from(ASSETS).join("spot.obj"),
+        stage: Stage::Showcase,
+        mesh: None,
         frames: None,
         size: (1024, 768),
-        distance: 2.6,
+        distance: None,
         background: None,
         drift: None,
     };
@@ -51,7 +59,14 @@ fn parse_args() -> Args {
     while let Some(a) = it.next() {
         let mut value = |what: &str| it.next().unwrap_or_else(|| panic!("{a} {what}"));
         match a.as_str() {
-            "--mesh" => args.mesh = value("PATH").into(),
+            "--scene" => {
+                args.stage = match value("showcase|thesis").as_str() {
+                    "showcase" => Stage::Showcase,
+                    "thesis" => Stage::Thesis,
+                    other => panic!("--scene showcase|thesis, not {other}"),
+                }
+            }
+            "--mesh" => args.mesh = Some(value("PATH").into()),
             "--frames" => args.frames = Some(value("N").parse().expect("--frames N")),
             "--size" => {
                 let v = value("WxH");
@@ -60,7 +75,7 @@ fn parse_args() -> Args {
                     .and_then(|(w, h)| Some((w.parse().ok()?, h.parse().ok()?)))
                     .expect("--size WxH, e.g. 1024x768");
             }
-            "--distance" => args.distance = value("D").parse().expect("--distance D"),
+            "--distance" => args.distance = Some(value("D").parse().expect("--distance D")),
             "--background" => {
                 let c: Vec<f64> = value("R,G,B")
                     .split(',')
@@ -139,14 +154,25 @@ impl State {
         let bake = std::env::temp_dir().join(format!("leansss-window-{}", std::process::id()));
         std::fs::create_dir_all(&bake).unwrap();
         let assets = PathBuf::from(ASSETS);
-        let scene = leansss::scene_from_normal_map(
+        let (mesh, color) = match args.stage {
+            Stage::Showcase => (assets.join("spot.obj"), "spot_texture.png"),
+            Stage::Thesis if PathBuf::from(TEAPOT).exists() => {
+                (PathBuf::from(TEAPOT), "Marble006_1K-JPG_Color.jpg")
+            }
+            Stage::Thesis => (assets.join("spot.obj"), "Marble006_1K-JPG_Color.jpg"),
+        };
+        let mut scene = leansss::scene_from_normal_map(
             &gpu,
-            &args.mesh,
+            args.mesh.as_ref().unwrap_or(&mesh),
             &assets.join("water_normals.png"),
-            &assets.join("Marble006_1K-JPG_Color.jpg"),
+            &assets.join(color),
             &bake,
         )
         .expect("load the scene");
+        scene.stage(args.stage);
+        // The orbit starts where the stage put the camera.
+        let eye = scene.view.inverse().transform_point3(Vec3::ZERO);
+        let distance = args.distance.unwrap_or(eye.length());
         let settings = Settings {
             background: args.background.unwrap_or(Settings::default().background),
             ..Settings::default()
@@ -166,9 +192,9 @@ impl State {
             renderer,
             scene,
             mode: Mode::Lbb,
-            yaw: 0.0,
-            pitch: 0.25,
-            distance: args.distance,
+            yaw: eye.x.atan2(eye.z),
+            pitch: (eye.y / eye.length()).asin(),
+            distance,
             drift: args.drift,
             frame: 0,
             drag: None,

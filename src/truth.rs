@@ -245,6 +245,12 @@ impl Bench {
         self.renderer.settings.background = background;
     }
 
+    /// Pose both scenes as `stage` does ([`Scene::stage`]).
+    pub fn set_stage(&mut self, stage: runtime::scene::Stage) {
+        self.lean.stage(stage);
+        self.roughness.stage(stage);
+    }
+
     /// Move both scenes' camera ([`Scene::at_distance`]).
     pub fn set_distance(&mut self, distance: f32) {
         self.lean.at_distance(distance);

@@ -4,10 +4,16 @@
 //! cargo run --release --example render -- --out out/
 //! ```
 //!
-//! The default scene is the thesis's: the Newell teapot (read from ../shared/data, whose copy
-//! has no verified licence and is not shipped; the public-domain spot.obj stands in without
-//! it) with the shipped CC0 marble colour map and MIT/Apache water normal map. Bakes the normal
-//! map with the project's own baker, renders each mode, and writes
+//! The default scene (`--scene showcase`) is the public-domain spot cow with its own light
+//! colour map and the shipped MIT/Apache water normal map, seen three-quarter from the front
+//! and lit by one key light with little ambient, so that the highlight and the profile's red
+//! scattering at the terminator show in every mode (`lean_runtime::scene::Stage`).
+//! `--scene thesis` is the thesis's: the Newell teapot (read from ../shared/data, whose copy
+//! has no verified licence and is not shipped; spot stands in without it), the CC0 black
+//! marble colour map, its camera and light. Neither scene has a tone curve: linear radiance
+//! is clamped to [0, 1] and stored as sRGB (exposure 1), so image errors are measured on the
+//! values shown. Bakes the normal map with the project's own baker, renders each mode, and
+//! writes
 //! `c.png`, `lcb.png`, `lbb.png`, `diff_c_lbb.png`, `diff_lcb_lbb.png`, `mask.png` and
 //! `timings.json` (medians over `--frames` frames after one warm-up frame). `--layout clean`
 //! or `--layout roughness` bakes and renders the other layouts instead of the pair.
@@ -25,10 +31,12 @@
 //! how far the two differ. `--distance`, `--background R,G,B` (sRGB) and `--size` set the
 //! frame.
 
+#[path = "../common/args.rs"]
+mod args;
 mod compare;
 
 use std::collections::BTreeMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -37,10 +45,16 @@ use lean_core::profile::Profile;
 use lean_runtime::gpu::Gpu;
 use lean_runtime::reference::{ReferenceImage, Sampling};
 use lean_runtime::renderer::{Mode, Renderer, Settings};
+use lean_runtime::scene::Stage;
 use leansss::truth::{Bench, DistanceTruth, Terms};
 use serde::Serialize;
 
 const ASSETS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/assets");
+/// The thesis's mesh, from the shared data (no verified licence: not shipped).
+const TEAPOT: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../shared/data/models/teapot.obj"
+);
 
 #[derive(Parser)]
 #[command(about = "Render the leansss example scene in modes C, LCB and LBB")]
@@ -48,14 +62,17 @@ struct Args {
     /// Output folder.
     #[arg(long, default_value = "out")]
     out: PathBuf,
-    /// OBJ mesh (default: the thesis's teapot from ../shared/data/models/teapot.obj when
-    /// present, else the shipped, public-domain spot.obj).
+    /// How the scene is posed, lit and dressed.
+    #[arg(long, value_enum, default_value_t = SceneArg::Showcase)]
+    scene: SceneArg,
+    /// OBJ mesh (default: spot.obj; with --scene thesis the teapot from
+    /// ../shared/data/models/teapot.obj when present).
     #[arg(long)]
     mesh: Option<PathBuf>,
     /// Normal map, baked to LEAN with leanbake first.
     #[arg(long)]
     normal: Option<PathBuf>,
-    /// Colour map.
+    /// Colour map (default: spot's own; with --scene thesis the black marble).
     #[arg(long)]
     color: Option<PathBuf>,
     /// Render size WxH.
@@ -65,9 +82,11 @@ struct Args {
     mode: ModeArg,
     #[arg(long, value_enum, default_value_t = ProfileArg::Skin)]
     profile: ProfileArg,
-    /// Pixels per mm of the profile (thesis sssStrength).
-    #[arg(long, default_value_t = 31.5)]
-    sss_strength: f32,
+    /// Pixels per mm of the profile (thesis sssStrength; default: the thesis's 31.5 at a
+    /// 768-pixel-high frame, scaled with the frame's height, so that the object's size in
+    /// millimetres, and so how far light scatters across it, stays the same at every size).
+    #[arg(long)]
+    sss_strength: Option<f32>,
     /// Depth sensitivity of the bilateral blur.
     #[arg(long, default_value_t = 10.0)]
     sensitivity: f32,
@@ -103,19 +122,16 @@ struct Args {
     #[arg(long, requires = "reference")]
     sweep: bool,
     /// Background colour, sRGB 0-1: R,G,B.
-    #[arg(long, value_parser = parse_rgb)]
+    #[arg(long, value_parser = args::parse_rgb)]
     background: Option<[f64; 3]>,
 }
 
-fn parse_rgb(s: &str) -> Result<[f64; 3], String> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|c| c.trim().parse::<f64>().map_err(|e| format!("{c:?}: {e}")))
-        .collect::<Result<_, _>>()?;
-    match v[..] {
-        [r, g, b] if v.iter().all(|c| (0.0..=1.0).contains(c)) => Ok([r, g, b]),
-        _ => Err("expected R,G,B, each in 0-1 (sRGB)".into()),
-    }
+#[derive(Clone, Copy, ValueEnum, PartialEq)]
+enum SceneArg {
+    /// A light cow under a key light: highlight and scattering visible in every mode.
+    Showcase,
+    /// The thesis's teapot, dark marble, camera and light.
+    Thesis,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -246,16 +262,25 @@ fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
         p.clone()
             .unwrap_or_else(|| PathBuf::from(ASSETS).join(default))
     };
+    let (stage, mesh_default, color_default) = match a.scene {
+        SceneArg::Showcase => (Stage::Showcase, "spot.obj", "spot_texture.png"),
+        SceneArg::Thesis if Path::new(TEAPOT).exists() => {
+            (Stage::Thesis, TEAPOT, "Marble006_1K-JPG_Color.jpg")
+        }
+        SceneArg::Thesis => (Stage::Thesis, "spot.obj", "Marble006_1K-JPG_Color.jpg"),
+    };
     let (mesh_path, normal_path, color_path) = (
-        asset(&a.mesh, "spot.obj"),
+        asset(&a.mesh, mesh_default),
         asset(&a.normal, "water_normals.png"),
-        asset(&a.color, "Marble006_1K-JPG_Color.jpg"),
+        asset(&a.color, color_default),
     );
 
     let gpu = Gpu::new()?;
     eprintln!("adapter: {}", gpu.describe());
     let settings = Settings {
-        sss_strength: a.sss_strength,
+        sss_strength: a
+            .sss_strength
+            .unwrap_or(Settings::default().sss_strength * h as f32 / 768.0),
         sensitivity: a.sensitivity,
         profile: match a.profile {
             ProfileArg::Skin => Profile::skin(),
@@ -275,6 +300,7 @@ fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
     let opts = bake_options(a.layout, settings.specular_power as f64);
     let mut scene =
         leansss::scene_from_bake(&gpu, &mesh_path, &normal_path, &color_path, &a.out, &opts)?;
+    scene.stage(stage);
     if let Some(d) = a.distance {
         scene.at_distance(d);
     }
@@ -341,6 +367,7 @@ fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
             color_path.as_path(),
         );
         let mut bench = Bench::new(&gpu, inputs, &a.out, &opts, (w, h), settings)?;
+        bench.set_stage(stage);
         bench.set_distance(scene.focus_depth);
         let truth = truth(&gpu, &mut bench, &a, &images)?;
         std::fs::write(

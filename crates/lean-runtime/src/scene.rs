@@ -37,29 +37,82 @@ pub struct Scene {
     pub focus_depth: f32,
 }
 
+/// How a scene is posed and lit. The object is scaled to radius 1 about the origin.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Stage {
+    /// The thesis's experiment: the camera in front and slightly above, the light above and
+    /// to the left of it (the thesis lights from (-3, 0, -10) toward the object), a strong
+    /// ambient term (0.35) and a light of 40 at about 4.5 units: made for its dark marble.
+    #[default]
+    Thesis,
+    /// A scene that shows what the modes do to a light material: a three-quarter view of the
+    /// object's -Z side (spot's face), one key light up and to the left of the camera that
+    /// puts a highlight on the body, and little ambient (0.04), so that the terminator, where
+    /// the profile's red scattering shows, crosses the object. The light (9 at about 4 units)
+    /// keeps a 0.9 albedo's lit diffuse near 0.5, so the highlight (the thesis BRDF's does not
+    /// fall off with the light's distance or strength) is not lost to the clamp at 1.
+    Showcase,
+}
+
+/// Where a stage puts the camera and the light, and how strong the light is.
+struct Staging {
+    eye: Vec3,
+    light_pos: Vec3,
+    light: f32,
+    ambient: f32,
+}
+
+impl Stage {
+    fn staging(self) -> Staging {
+        match self {
+            Stage::Thesis => Staging {
+                eye: Vec3::new(0.0, 0.6, 2.6),
+                light_pos: Vec3::new(-2.0, 2.5, 3.0),
+                light: 40.0,
+                ambient: 0.35,
+            },
+            Stage::Showcase => Staging {
+                eye: Vec3::new(-1.7, 0.7, -2.0),
+                light_pos: Vec3::new(-3.4, 2.2, -1.2),
+                light: 9.0,
+                ambient: 0.04,
+            },
+        }
+    }
+}
+
 impl Scene {
-    /// Frame `mesh` from the front, slightly above, with the light above and to the left of
-    /// the camera (the thesis lights from (-3, 0, -10) toward the object).
+    /// Frame `mesh` as the thesis does ([`Stage::Thesis`]; [`Scene::stage`] poses it
+    /// otherwise).
     pub fn framing(gpu: &Gpu, mesh: Mesh, material: Material) -> Self {
         let (centre, radius) = mesh.bounds();
         let model =
             Mat4::from_scale(Vec3::splat(1.0 / radius.max(1e-6))) * Mat4::from_translation(-centre);
-        let eye = Vec3::new(0.0, 0.6, 2.6);
-        let view = Mat4::look_at_rh(eye, Vec3::ZERO, Vec3::Y);
-        let light_pos = Vec3::new(-2.0, 2.5, 3.0);
-        Self {
+        let mut scene = Self {
             mesh: upload_mesh(gpu, &mesh),
             material,
             model,
-            view,
+            view: Mat4::IDENTITY,
             fov_y: 40f32.to_radians(),
             near: 0.1,
             far: 20.0,
-            light_pos,
-            light_color: Vec3::splat(40.0),
-            ambient: Vec3::splat(0.35),
-            focus_depth: eye.length(),
-        }
+            light_pos: Vec3::ZERO,
+            light_color: Vec3::ZERO,
+            ambient: Vec3::ZERO,
+            focus_depth: 1.0,
+        };
+        scene.stage(Stage::Thesis);
+        scene
+    }
+
+    /// Pose the camera and the light as `stage` does (the camera at the stage's distance).
+    pub fn stage(&mut self, stage: Stage) {
+        let s = stage.staging();
+        self.view = Mat4::look_at_rh(s.eye, Vec3::ZERO, Vec3::Y);
+        self.focus_depth = s.eye.length();
+        self.light_pos = s.light_pos;
+        self.light_color = Vec3::splat(s.light);
+        self.ambient = Vec3::splat(s.ambient);
     }
 }
 
