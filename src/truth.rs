@@ -115,6 +115,39 @@ pub fn image_error(image: &[[f32; 3]], truth: &[[f32; 3]], mask: &[bool]) -> Ima
     }
 }
 
+/// City-block distance (in pixels) from each pixel where `mask` is `want` to the nearest
+/// where it is not (0 at the others): for `want = true`, how deep inside the outline.
+pub fn edge_distance(mask: &[bool], w: usize, h: usize, want: bool) -> Vec<u32> {
+    let inf = u32::MAX / 2;
+    let mut d: Vec<u32> = mask
+        .iter()
+        .map(|&m| if m == want { inf } else { 0 })
+        .collect();
+    for y in 0..h {
+        for x in 0..w {
+            let i = y * w + x;
+            if x > 0 {
+                d[i] = d[i].min(d[i - 1] + 1);
+            }
+            if y > 0 {
+                d[i] = d[i].min(d[i - w] + 1);
+            }
+        }
+    }
+    for y in (0..h).rev() {
+        for x in (0..w).rev() {
+            let i = y * w + x;
+            if x + 1 < w {
+                d[i] = d[i].min(d[i + 1] + 1);
+            }
+            if y + 1 < h {
+                d[i] = d[i].min(d[i + w] + 1);
+            }
+        }
+    }
+    d
+}
+
 /// Mean absolute change of the covered pixels' channels from one frame to the next.
 pub fn frame_change(frames: &[Linear], mask: &[bool]) -> f64 {
     let (mut total, mut n) = (0.0f64, 0usize);

@@ -1,16 +1,18 @@
 //! Regenerate docs/RESULTS.md and docs/results/*.png:
 //!
 //! ```sh
-//! cargo run --release --example results
+//! cargo run --release --example results [-- --background R,G,B]
 //! ```
 //!
 //! Renders the thesis scene (the Newell teapot from ../shared/data when present, else the
 //! shipped spot) in C, LCB and LBB, then measures: the halo (colour deviation from the
 //! background in a ring just outside the silhouette), the bleed (how far pixels just inside
 //! the silhouette, and in thin parts, moved toward the background colour compared with the
-//! same mode rendered without SSS), the per-pass GPU times with the LBB/C ratio, how the
-//! blur cost follows the number of SSS pixels, and (truth.rs) every normal filter's image
-//! error and shimmer against the supersampled reference over a distance sweep.
+//! same mode rendered without SSS), on the background `--background` gives (sRGB 0-1,
+//! default pure green, where a mix with the grey-black marble is plain), the per-pass GPU
+//! times with the LBB/C ratio, how the blur cost follows the number of SSS pixels, and
+//! (truth.rs) every normal filter's image error and shimmer against the supersampled
+//! reference over a distance sweep.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -22,45 +24,23 @@ use lean_runtime::gpu::Gpu;
 use lean_runtime::renderer::{Frame, Mode, Renderer, Settings};
 use lean_runtime::scene::Scene;
 
+#[path = "../common/args.rs"]
+mod args;
 mod truth;
+
+/// Regenerate docs/RESULTS.md.
+#[derive(clap::Parser)]
+struct Args {
+    /// The background halo and bleed are measured on, sRGB 0-1: R,G,B.
+    #[arg(long, value_parser = args::parse_rgb, default_value = "0,1,0")]
+    background: [f64; 3],
+}
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.partial_cmp(b).unwrap());
     v[v.len() / 2]
-}
-
-/// City-block distance (in pixels) to the nearest pixel where `inside(p) != want`.
-fn distance(mask: &[bool], w: usize, h: usize, want: bool) -> Vec<u32> {
-    let inf = u32::MAX / 2;
-    let mut d: Vec<u32> = mask
-        .iter()
-        .map(|&m| if m == want { inf } else { 0 })
-        .collect();
-    for y in 0..h {
-        for x in 0..w {
-            let i = y * w + x;
-            if x > 0 {
-                d[i] = d[i].min(d[i - 1] + 1);
-            }
-            if y > 0 {
-                d[i] = d[i].min(d[i - w] + 1);
-            }
-        }
-    }
-    for y in (0..h).rev() {
-        for x in (0..w).rev() {
-            let i = y * w + x;
-            if x + 1 < w {
-                d[i] = d[i].min(d[i + 1] + 1);
-            }
-            if y + 1 < h {
-                d[i] = d[i].min(d[i + w] + 1);
-            }
-        }
-    }
-    d
 }
 
 /// Shortest of the horizontal and vertical mask runs through each pixel (0 outside).
@@ -108,35 +88,49 @@ struct Metrics {
     bleed_thin: f64,
 }
 
-/// Green excess `g - (r + b) / 2` of a pixel: the background is pure green, so background
-/// colour mixed into the object shows as green excess.
-fn green(c: [f64; 3]) -> f64 {
-    c[1] - 0.5 * (c[0] + c[2])
+/// RGB distance scaled to 0-1 (the root mean square over the channels).
+fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>() / 3.0).sqrt()
 }
 
-/// Halo: over the ring 1..=4 px outside the silhouette, the mean loss of green excess against
-/// the pure background (object colour spread outward). Bleed: over pixels 1..=3 px inside
-/// (all, and those in parts thinner than 24 px), the mean gain of green excess against the
-/// same mode rendered without SSS (background colour pulled inward).
+/// How far `c` moved from `sharp` toward `bg`, on the same scale as [`dist`]; `None` where
+/// the two colours are too close to tell a move toward the background from any other.
+fn toward(c: [f64; 3], sharp: [f64; 3], bg: [f64; 3]) -> Option<f64> {
+    let span = dist(bg, sharp);
+    if span < 0.02 {
+        return None;
+    }
+    let along = (0..3)
+        .map(|k| (c[k] - sharp[k]) * (bg[k] - sharp[k]))
+        .sum::<f64>();
+    Some((along / 3.0 / span).max(0.0))
+}
+
+/// Halo: over the ring 1..=4 px outside the silhouette, the mean distance from the background
+/// colour `bg` (object colour spread outward). Bleed: over pixels 1..=3 px inside (all, and
+/// those in parts thinner than 24 px), how far each moved toward the background against the
+/// same mode rendered without SSS (background colour pulled inward). sRGB values, 0-1.
 fn metrics(
     img: &image::RgbaImage,
     sharp: &image::RgbaImage,
     mask: &[bool],
-    w: usize,
-    h: usize,
+    (w, h): (usize, usize),
+    bg: [f64; 3],
 ) -> Metrics {
-    let outside = distance(mask, w, h, false);
-    let inside = distance(mask, w, h, true);
+    let outside = leansss::truth::edge_distance(mask, w, h, false);
+    let inside = leansss::truth::edge_distance(mask, w, h, true);
     let thick = thickness(mask, w, h);
     let (mut halo, mut nh) = (0.0, 0usize);
     let (mut be, mut ne, mut bt, mut nt) = (0.0, 0usize, 0.0, 0usize);
     for i in 0..w * h {
         if !mask[i] && (1..=4).contains(&outside[i]) {
-            halo += (1.0 - green(rgb(img, i))).max(0.0);
+            halo += dist(rgb(img, i), bg);
             nh += 1;
         }
-        if mask[i] && (1..=3).contains(&inside[i]) {
-            let f = (green(rgb(img, i)) - green(rgb(sharp, i))).max(0.0);
+        if mask[i]
+            && (1..=3).contains(&inside[i])
+            && let Some(f) = toward(rgb(img, i), rgb(sharp, i), bg)
+        {
             be += f;
             ne += 1;
             if thick[i] <= 24 {
@@ -178,6 +172,7 @@ fn timed(
 }
 
 fn main() {
+    let args = <Args as clap::Parser>::parse();
     let out_docs = PathBuf::from(ROOT).join("docs");
     let img_dir = out_docs.join("results");
     std::fs::create_dir_all(&img_dir).unwrap();
@@ -201,19 +196,20 @@ fn main() {
     .unwrap();
     let settings = Settings::default();
     let mut r = Renderer::new(&gpu, w, h, settings.clone());
-    // Halo and bleed are measured against a pure green background.
-    let green_bg = Settings {
-        background: [0.0, 1.0, 0.0, 1.0],
+    // Halo and bleed are measured on the background given.
+    let [br, bgg, bb] = args.background.map(lean_core::srgb::to_linear);
+    let bg_settings = Settings {
+        background: [br, bgg, bb, 1.0],
         ..settings.clone()
     };
-    let mut green_r = Renderer::new(&gpu, w, h, green_bg.clone());
+    let mut bg_r = Renderer::new(&gpu, w, h, bg_settings.clone());
     let mut sharp_r = Renderer::new(
         &gpu,
         w,
         h,
         Settings {
             profile: Profile::identity(),
-            ..green_bg
+            ..bg_settings
         },
     );
 
@@ -228,21 +224,29 @@ fn main() {
     let mask_img = r.mask(&gpu).unwrap();
     let mask: Vec<bool> = mask_img.as_raw().iter().map(|&v| v > 127).collect();
     mask_img.save(img_dir.join("mask.png")).unwrap();
+    let bg_arg = args.background.map(|c| c.to_string()).join(",");
     let mut table = String::new();
     let _ = writeln!(
         table,
-        "Measured on renders with a pure green background (green excess `g - (r+b)/2`, sRGB values in 0..1).\n"
+        "Measured on renders with the background `--background {}` (sRGB); distances are RGB root mean squares of sRGB values in 0-1.\n",
+        bg_arg
     );
     let _ = writeln!(
         table,
-        "| mode | halo: green lost in the ring 1-4 px outside | bleed: green gained 1-3 px inside | bleed in thin parts (< 24 px) |"
+        "| mode | halo: distance from the background in the ring 1-4 px outside | bleed: move toward the background 1-3 px inside | bleed in thin parts (< 24 px) |"
     );
     let _ = writeln!(table, "|---|---|---|---|");
     for mode in Mode::ALL {
         let f = &frames_by_mode[&mode];
         let sharp = sharp_r.render(&gpu, &scene, mode).unwrap().image;
-        let on_green = green_r.render(&gpu, &scene, mode).unwrap().image;
-        let m = metrics(&on_green, &sharp, &mask, w as usize, h as usize);
+        let on_bg = bg_r.render(&gpu, &scene, mode).unwrap().image;
+        let m = metrics(
+            &on_bg,
+            &sharp,
+            &mask,
+            (w as usize, h as usize),
+            args.background,
+        );
         let _ = writeln!(
             table,
             "| {} | {:.4} | {:.4} | {:.4} |",
@@ -319,7 +323,7 @@ fn main() {
     let _ = writeln!(doc, "# Results: C, LCB and LBB\n");
     let _ = writeln!(
         doc,
-        "Generated by `cargo run --release --example results` (examples/results/); do not edit by hand.\n"
+        "Generated by `cargo run --release --example results -- --background {bg_arg}` (examples/results/); do not edit by hand.\n"
     );
     let _ = writeln!(
         doc,
