@@ -9,6 +9,7 @@
 //! * [`shaders`]: the WGSL shader pack with validation and export.
 //! * [`runtime`]: the wgpu runtime that renders the thesis scene.
 //! * [`truth`]: every filtering method's image against the supersampled reference.
+//! * [`subsurface`]: the screen-space scattering against a surface-space reference.
 
 use std::path::Path;
 
@@ -18,6 +19,7 @@ pub use lean_runtime as runtime;
 pub use lean_shaders as shaders;
 pub use leanbake as bake;
 
+pub mod subsurface;
 pub mod truth;
 
 /// Bake `normal` with the default options to `lean1.dds` and `lean2.dds` in `bake_dir`, then
@@ -43,6 +45,20 @@ pub fn scene_from_bake(
     bake_dir: &Path,
     opts: &bake::bake::BakeOptions,
 ) -> runtime::Result<runtime::scene::Scene> {
+    let material = material_from_bake(gpu, normal, color, bake_dir, opts)?;
+    let mesh = runtime::mesh::Mesh::load_obj(mesh)?;
+    Ok(runtime::scene::Scene::framing(gpu, mesh, material))
+}
+
+/// Bake `normal` with `opts` into `bake_dir` (`<role>.dds`) and load the bake with the colour
+/// map as a material.
+pub fn material_from_bake(
+    gpu: &runtime::gpu::Gpu,
+    normal: &Path,
+    color: &Path,
+    bake_dir: &Path,
+    opts: &bake::bake::BakeOptions,
+) -> runtime::Result<runtime::material::Material> {
     let files = opts
         .roles()
         .iter()
@@ -51,7 +67,7 @@ pub fn scene_from_bake(
     let out = bake::bake::Outputs::new(files);
     bake::bake::bake_file(normal, &out, opts)
         .map_err(|f| runtime::Error::Asset(f.error.to_string()))?;
-    runtime::scene::Scene::from_files(gpu, mesh, out.first(), color)
+    runtime::material::Material::load(gpu, out.first(), color)
 }
 
 /// The level-0 normals of `normal` exactly as a bake with `opts` decodes them (Y convention,

@@ -12,7 +12,8 @@
 //! default pure green, where a mix with the grey-black marble is plain), the per-pass GPU
 //! times with the LBB/C ratio, how the blur cost follows the number of SSS pixels, and
 //! (truth.rs) every normal filter's image error and shimmer against the supersampled
-//! reference over a distance sweep.
+//! reference over a distance sweep, and (scatter.rs) C, LCB and LBB against a surface-space
+//! scattering reference.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -26,6 +27,7 @@ use lean_runtime::scene::Scene;
 
 #[path = "../common/args.rs"]
 mod args;
+mod scatter;
 mod truth;
 
 /// Regenerate docs/RESULTS.md.
@@ -370,6 +372,7 @@ fn main() {
         "{}",
         truth::section(&gpu, &mesh, &assets, &bake, &img_dir)
     );
+    let _ = writeln!(doc, "{}", scatter::section(&gpu, &assets, &bake, &img_dir));
     std::fs::write(out_docs.join("RESULTS.md"), doc).unwrap();
     println!("wrote docs/RESULTS.md and docs/results/*.png (LBB/C = {ratio:.2})");
 }

@@ -8,6 +8,7 @@
 use std::f64::consts::PI;
 
 pub mod fit;
+pub mod surface;
 
 pub use fit::{FitMetric, SumFit, Weights, fit_sequence};
 

@@ -75,6 +75,34 @@ impl Mesh {
             .map_err(|e| Error::Asset(format!("{}: {e}", path.display())))
     }
 
+    /// A flat square, side 2 (x and y in -1..1, z = 0), facing +z, UVs 0..1 with u along +x
+    /// and v down the image (along -y): the patch the surface scattering reference is
+    /// defined on (`leansss::subsurface`). `cells` x `cells` quads.
+    pub fn square(cells: u32) -> Self {
+        let n = cells.max(1);
+        let mut positions = Vec::new();
+        let mut uvs = Vec::new();
+        for j in 0..=n {
+            for i in 0..=n {
+                let (u, v) = (i as f32 / n as f32, j as f32 / n as f32);
+                positions.push(Vec3::new(2.0 * u - 1.0, 1.0 - 2.0 * v, 0.0));
+                uvs.push(Vec2::new(u, v));
+            }
+        }
+        let mut indices = Vec::new();
+        for j in 0..n {
+            for i in 0..n {
+                let a = j * (n + 1) + i;
+                let (b, c, d) = (a + 1, a + n + 1, a + n + 2);
+                // Counter-clockwise seen from +z (y up): a (top left), c (below), b (right).
+                indices.extend_from_slice(&[a, c, b, b, c, d]);
+            }
+        }
+        let normals = vec![Vec3::Z; positions.len()];
+        Self::from_parts(positions, Some(normals), Some(uvs), indices)
+            .expect("a square is a valid mesh")
+    }
+
     /// Build from positions and indices; missing normals and UVs are generated, tangents
     /// always come from mikktspace.
     pub fn from_parts(

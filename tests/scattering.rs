@@ -1,0 +1,163 @@
+//! The surface scattering reference (`leansss::subsurface`) against what it must agree with:
+//! without scattering, the GPU's supersampled reference of the same frame (a different code
+//! path: the mesh rasterised, shaded per sample in WGSL); with one Gaussian on a patch facing
+//! the camera, the control mode, whose screen-space blur is then the surface's.
+
+use std::path::Path;
+
+use glam::Vec3;
+use lean_core::profile::Profile;
+use lean_runtime::gpu::Gpu;
+use lean_runtime::reference::Sampling;
+use lean_runtime::renderer::{Mode, Renderer, Settings};
+use leansss::subsurface::PatchBench;
+use leansss::truth::{edge_distance, image_error, linear};
+
+fn gpu() -> Option<Gpu> {
+    match Gpu::new() {
+        Ok(g) if g.float32_filterable => Some(g),
+        other => {
+            let why = match other {
+                Ok(g) => format!("{} cannot filter 32-bit float textures", g.describe()),
+                Err(e) => e.to_string(),
+            };
+            if std::env::var("LEANSSS_REQUIRE_GPU").is_ok_and(|v| v == "1") {
+                panic!("LEANSSS_REQUIRE_GPU=1 but {why}");
+            }
+            eprintln!("\n*** SKIPPED: GPU test needs an adapter: {why} ***\n");
+            None
+        }
+    }
+}
+
+/// A smooth 64x64 bump map (8-bit, Y up): slopes of a product of sines, period 32 texels.
+fn bumps(dir: &Path) -> std::path::PathBuf {
+    let path = dir.join("bumps.png");
+    let img = image::RgbImage::from_fn(64, 64, |x, y| {
+        let k = std::f64::consts::TAU / 32.0;
+        let (fx, fy) = (k * (x as f64 + 0.5), k * (y as f64 + 0.5));
+        // Height 0.8 sin(kx) cos(ky) texels, y up the image: slopes in texel units.
+        let sx = 0.8 * k * fx.cos() * fy.cos();
+        let sy = 0.8 * k * fx.sin() * fy.sin();
+        let n = Vec3::new(-sx as f32, -sy as f32, 1.0).normalize();
+        image::Rgb([n.x, n.y, n.z].map(|c| ((c * 0.5 + 0.5) * 255.0).round() as u8))
+    });
+    img.save(&path).unwrap();
+    path
+}
+
+fn color(dir: &Path, f: impl Fn(u32, u32) -> [u8; 3]) -> std::path::PathBuf {
+    let path = dir.join("color.png");
+    image::RgbaImage::from_fn(64, 64, |x, y| {
+        let [r, g, b] = f(x, y);
+        image::Rgba([r, g, b, 255])
+    })
+    .save(&path)
+    .unwrap();
+    path
+}
+
+#[test]
+fn without_scattering_the_surface_reference_is_the_gpus_supersampled_frame() {
+    let Some(gpu) = gpu() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let normal = bumps(dir.path());
+    let color = color(dir.path(), |_, _| [200, 160, 140]);
+    let size = (160, 120);
+    let settings = Settings {
+        profile: Profile::identity(),
+        specular_color: Vec3::ZERO,
+        ..Settings::default()
+    };
+    for tilt_deg in [0.0f32, 50.0] {
+        let bench =
+            PatchBench::new(&gpu, &normal, &color, dir.path(), tilt_deg.to_radians()).unwrap();
+        let cpu = bench.reference(&settings, size, 4);
+        let level0 = leansss::reference_level0(&gpu, &normal, &Default::default()).unwrap();
+        let mut r = Renderer::new(&gpu, size.0, size.1, settings.clone());
+        let sampling = Sampling {
+            per_axis: 4,
+            ..Sampling::default()
+        };
+        let gpu_ref = r
+            .render_reference(&gpu, &bench.scene, &level0, &sampling)
+            .unwrap();
+        let inside: Vec<bool> = cpu.coverage.iter().map(|&c| c >= 1.0).collect();
+        // Away from the outline, where the two sample a pixel's coverage differently.
+        let depth = edge_distance(&inside, size.0 as usize, size.1 as usize, true);
+        let mask: Vec<bool> = depth.iter().map(|&d| d >= 2).collect();
+        let n = mask.iter().filter(|&&m| m).count();
+        assert!(n > 3000, "the patch covers {n} pixels");
+        let (mut max, mut sum) = (0.0f32, 0.0f64);
+        for i in (0..mask.len()).filter(|&i| mask[i]) {
+            for k in 0..3 {
+                let d = (cpu.mean[i][k] - gpu_ref.mean[i][k]).abs();
+                max = max.max(d);
+                sum += d as f64;
+            }
+        }
+        let mean = sum / (3 * n) as f64;
+        eprintln!("tilt {tilt_deg}: {n} px, max |cpu - gpu| {max:.2e}, mean {mean:.2e}");
+        assert!(
+            max < 6e-3 && mean < 6e-4,
+            "tilt {tilt_deg}: max {max}, mean {mean}"
+        );
+    }
+}
+
+#[test]
+fn facing_the_camera_the_control_modes_blur_is_the_surfaces() {
+    // One Gaussian of 3 pixels at the focus depth across a step in albedo: on a patch facing
+    // the camera, a millimetre on the surface is `sss_strength` pixels, so C's blur and the
+    // surface reference spread the step alike; the unscattered frame differs from both.
+    let Some(gpu) = gpu() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let normal = bumps(dir.path());
+    let color = color(dir.path(), |x, _| {
+        if x < 32 {
+            [230, 220, 210]
+        } else {
+            [40, 40, 40]
+        }
+    });
+    let size = (200, 150);
+    let sss_strength = 20.0f32;
+    let sigma_mm = 3.0 / sss_strength as f64;
+    let settings = Settings {
+        profile: Profile::single(sigma_mm * sigma_mm),
+        sss_strength,
+        specular_color: Vec3::ZERO,
+        ..Settings::default()
+    };
+    let bench = PatchBench::new(&gpu, &normal, &color, dir.path(), 0.0).unwrap();
+    let reference = bench.reference(&settings, size, 4);
+    let sharp = bench.reference(
+        &Settings {
+            profile: Profile::identity(),
+            ..settings.clone()
+        },
+        size,
+        4,
+    );
+    let mut r = Renderer::new(&gpu, size.0, size.1, settings.clone());
+    let c = linear(&r.render(&gpu, &bench.scene, Mode::C).unwrap().image);
+    let inside: Vec<bool> = reference.coverage.iter().map(|&v| v >= 1.0).collect();
+    let depth = edge_distance(&inside, size.0 as usize, size.1 as usize, true);
+    let interior: Vec<bool> = depth.iter().map(|&d| d >= 12).collect();
+    let shown = |v: &[[f32; 3]]| -> Vec<[f32; 3]> {
+        v.iter().map(|c| c.map(|x| x.clamp(0.0, 1.0))).collect()
+    };
+    let against_reference = image_error(&c, &shown(&reference.mean), &interior);
+    let against_sharp = image_error(&c, &shown(&sharp.mean), &interior);
+    eprintln!(
+        "C against the surface reference {against_reference:?}, against no scattering {against_sharp:?}"
+    );
+    assert!(
+        against_reference.rmse < 0.01,
+        "C against the reference: {against_reference:?}"
+    );
+    assert!(
+        against_sharp.rmse > 3.0 * against_reference.rmse,
+        "the step's blur is not what tells them apart: {against_sharp:?}"
+    );
+}
