@@ -11,7 +11,7 @@ use lean_core::{Error, Result};
 use serde::Serialize;
 
 use crate::LoadedTexture;
-use crate::pair::{self, check_digest, check_file, check_id};
+use crate::pair::{self, check_file};
 use crate::sidecar::{self, AnySidecar, LayoutSidecar};
 
 /// What [`verify`] found consistent.
@@ -33,8 +33,8 @@ pub struct Verified {
 pub fn verify(first: &Path) -> Result<Verified> {
     let side_path = sidecar::path_for(first);
     match sidecar::read_any(&side_path)? {
-        AnySidecar::Lean(_) => {
-            let v = pair::verify(first)?;
+        AnySidecar::Lean(side) => {
+            let v = pair::verify_with(first, side, side_path)?;
             Ok(Verified {
                 layout: Layout::Lean,
                 textures: vec![v.lean1, v.lean2],
@@ -67,46 +67,58 @@ pub struct LayoutBake {
     pub textures: Vec<LoadedTexture>,
 }
 
+/// A bake read whole, in any layout.
+#[derive(Debug, Clone)]
+pub enum Bake {
+    Pair(pair::Pair),
+    Layout(LayoutBake),
+}
+
+/// Read the bake whose first texture is `first` through the sidecar beside it, read once:
+/// a LEAN pair ([`pair::read`]) or another layout ([`read_layout`]), with their checks.
+pub fn read(first: &Path) -> Result<Bake> {
+    let side_path = sidecar::path_for(first);
+    match sidecar::read_any(&side_path)? {
+        AnySidecar::Lean(side) => pair::read_with(first, side, side_path).map(Bake::Pair),
+        AnySidecar::Layout(side) => read_layout_with(first, side, side_path).map(Bake::Layout),
+    }
+}
+
 /// Read the bake whose first texture is `first` (a layout sidecar beside it), each texture
-/// checked against the sidecar as it is read: its bake id, and the digest of the bytes
-/// decoded (so a file replaced between a check and the read cannot slip through). A pair's
-/// sidecar is refused: [`crate::pair::read`] reads pairs.
+/// checked against the sidecar as it is read: its bake id, the digest of the bytes decoded,
+/// its size and level count. A pair's sidecar is refused: [`crate::pair::read`] reads pairs.
 pub fn read_layout(first: &Path) -> Result<LayoutBake> {
     let side_path = sidecar::path_for(first);
-    let side = match sidecar::read_any(&side_path)? {
-        AnySidecar::Layout(side) => side,
-        AnySidecar::Lean(_) => {
-            return Err(Error::input(
-                "bad-sidecar",
-                "this is a LEAN pair's sidecar (read it with pair::read)",
-            )
-            .with_path(&side_path));
-        }
-    };
-    let paths = layout_textures(first, &side, &side_path)?;
-    let mut textures = Vec::with_capacity(paths.len());
-    for (path, record) in paths.iter().zip(&side.textures) {
-        let (texture, digest) = crate::read_texture_with_digest(path)?;
-        check_id(path, texture.bake_id, &side_path, &side.bake_id)?;
-        check_digest(path, &digest, &record.digest, &side_path)?;
-        let top = texture.levels.first().map(|l| (l.0, l.1));
-        if top != Some((side.width, side.height)) || texture.levels.len() as u32 != side.levels {
-            return Err(Error::input(
-                "torn",
-                format!(
-                    "does not match its sidecar {} ({} levels from {:?}; the sidecar says {} from {}x{})",
-                    side_path.display(),
-                    texture.levels.len(),
-                    top,
-                    side.levels,
-                    side.width,
-                    side.height
-                ),
-            )
-            .with_path(path));
-        }
-        textures.push(texture);
+    match sidecar::read_any(&side_path)? {
+        AnySidecar::Layout(side) => read_layout_with(first, side, side_path),
+        AnySidecar::Lean(_) => Err(Error::input(
+            "bad-sidecar",
+            "this is a LEAN pair's sidecar (read it with pair::read)",
+        )
+        .with_path(&side_path)),
     }
+}
+
+fn read_layout_with(first: &Path, side: LayoutSidecar, side_path: PathBuf) -> Result<LayoutBake> {
+    let paths = layout_textures(first, &side, &side_path)?;
+    let textures = paths
+        .iter()
+        .zip(&side.textures)
+        .map(|(path, record)| {
+            pair::read_described(
+                path,
+                &pair::Described {
+                    side_path: &side_path,
+                    bake_id: &side.bake_id,
+                    digest: &record.digest,
+                    // A layout's textures differ in type (a normal and a roughness texture).
+                    format: None,
+                    size: (side.width, side.height),
+                    levels: side.levels,
+                },
+            )
+        })
+        .collect::<Result<Vec<_>>>()?;
     Ok(LayoutBake {
         sidecar: side,
         textures,

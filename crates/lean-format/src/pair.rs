@@ -4,9 +4,10 @@
 //! the bake id in every file and the digests in the sidecar make that state detectable, and
 //! every reader here refuses it (docs/FORMATS.md states the guarantee).
 
-use lean_core::names::Named;
 use std::path::{Path, PathBuf};
 
+use lean_core::names::Named;
+use lean_core::storage::StorageFormat;
 use lean_core::{Error, Result};
 use serde::Serialize;
 
@@ -59,6 +60,13 @@ fn sidecar_of(lean1: &Path) -> Result<(Sidecar, PathBuf, PathBuf, Integrity)> {
             .with_path(&side_path));
         }
     };
+    let (lean2, integrity) = pair_of(lean1, &side, &side_path)?;
+    Ok((side, side_path, lean2, integrity))
+}
+
+/// The path of lean2 and the integrity record of a pair's sidecar `side` (read from
+/// `side_path`), checked to name `lean1`.
+fn pair_of(lean1: &Path, side: &Sidecar, side_path: &Path) -> Result<(PathBuf, Integrity)> {
     let named = lean1.file_name().map(|n| n.to_string_lossy().into_owned());
     if named.as_deref() != Some(side.lean1.as_str()) {
         return Err(Error::input(
@@ -73,9 +81,9 @@ fn sidecar_of(lean1: &Path) -> Result<(Sidecar, PathBuf, PathBuf, Integrity)> {
             "unverifiable",
             "the sidecar has no bake id (written by a leanbake before bake ids): bake the pair again",
         )
-        .with_path(&side_path));
+        .with_path(side_path));
     };
-    Ok((side, side_path, lean2, integrity))
+    Ok((lean2, integrity))
 }
 
 /// The id check of one texture against its sidecar.
@@ -153,7 +161,13 @@ pub(crate) fn check_file(
 /// belong: code `torn` (a file from another bake), `corrupt` (changed since), `unverifiable`
 /// (no ids), or the reading error.
 pub fn verify(lean1: &Path) -> Result<Verified> {
-    let (side, side_path, lean2, integrity) = sidecar_of(lean1)?;
+    let (side, side_path, ..) = sidecar_of(lean1)?;
+    verify_with(lean1, side, side_path)
+}
+
+/// [`verify`] with the pair's sidecar already read (from `side_path`).
+pub(crate) fn verify_with(lean1: &Path, side: Sidecar, side_path: PathBuf) -> Result<Verified> {
+    let (lean2, integrity) = pair_of(lean1, &side, &side_path)?;
     for (path, want) in [
         (lean1, &integrity.lean1),
         (lean2.as_path(), &integrity.lean2),
@@ -172,42 +186,28 @@ pub fn verify(lean1: &Path) -> Result<Verified> {
 /// Read a pair through the sidecar beside `lean1`, refusing one whose files are not all from
 /// one bake (the same errors as [`verify`]) or do not match the sidecar's description.
 pub fn read(lean1: &Path) -> Result<Pair> {
-    let (side, side_path, lean2, integrity) = sidecar_of(lean1)?;
-    let mut textures = Vec::with_capacity(2);
-    for (path, want) in [
-        (lean1, &integrity.lean1),
-        (lean2.as_path(), &integrity.lean2),
-    ] {
-        let (texture, digest) = crate::read_texture_with_digest(path)?;
-        check_id(path, texture.bake_id, &side_path, &integrity.bake_id)?;
-        check_digest(path, &digest, want, &side_path)?;
-        let format = side.format;
-        let top = &texture.levels[0];
-        if texture.format != format
-            || (top.0, top.1) != (side.width, side.height)
-            || texture.levels.len() as u32 != side.levels
-        {
-            return Err(Error::input(
-                "torn",
-                format!(
-                    "does not match its sidecar {} ({} {}x{} {} levels, the sidecar says {} {}x{} {} levels)",
-                    side_path.display(),
-                    texture.format.name(),
-                    top.0,
-                    top.1,
-                    texture.levels.len(),
-                    side.format.name(),
-                    side.width,
-                    side.height,
-                    side.levels
-                ),
-            )
-            .with_path(path));
-        }
-        textures.push(texture);
-    }
-    let lean2_texture = textures.pop().expect("two");
-    let lean1_texture = textures.pop().expect("two");
+    let (side, side_path, ..) = sidecar_of(lean1)?;
+    read_with(lean1, side, side_path)
+}
+
+/// [`read`] with the pair's sidecar already read (from `side_path`).
+pub(crate) fn read_with(lean1: &Path, side: Sidecar, side_path: PathBuf) -> Result<Pair> {
+    let (lean2, integrity) = pair_of(lean1, &side, &side_path)?;
+    let texture = |path: &Path, digest: &FileDigest| {
+        read_described(
+            path,
+            &Described {
+                side_path: &side_path,
+                bake_id: &integrity.bake_id,
+                digest,
+                format: Some(side.format),
+                size: (side.width, side.height),
+                levels: side.levels,
+            },
+        )
+    };
+    let lean1_texture = texture(lean1, &integrity.lean1)?;
+    let lean2_texture = texture(&lean2, &integrity.lean2)?;
     Ok(Pair {
         sidecar: side,
         sidecar_path: side_path,
@@ -215,4 +215,47 @@ pub fn read(lean1: &Path) -> Result<Pair> {
         lean2: lean2_texture,
         lean2_path: lean2,
     })
+}
+
+/// One texture of a bake as its sidecar describes it.
+pub(crate) struct Described<'a> {
+    pub side_path: &'a Path,
+    pub bake_id: &'a str,
+    pub digest: &'a FileDigest,
+    /// Its texel format, where the sidecar names it (a pair's two textures share one).
+    pub format: Option<StorageFormat>,
+    pub size: (u32, u32),
+    pub levels: u32,
+}
+
+/// Read `path`, checked against its sidecar as it is read: the bake id, the digest of the
+/// very bytes decoded (a file replaced between a check and the read cannot slip through),
+/// the texel format where known, the size and the level count.
+pub(crate) fn read_described(path: &Path, want: &Described) -> Result<LoadedTexture> {
+    let (texture, digest) = crate::read_texture_with_digest(path)?;
+    check_id(path, texture.bake_id, want.side_path, want.bake_id)?;
+    check_digest(path, &digest, want.digest, want.side_path)?;
+    let top = texture.levels.first().map_or((0, 0), |l| (l.0, l.1));
+    let levels = texture.levels.len() as u32;
+    if want.format.is_some_and(|f| f != texture.format) || top != want.size || levels != want.levels
+    {
+        let format =
+            |f: Option<StorageFormat>| f.map_or(String::new(), |f| format!("{} ", f.name()));
+        return Err(Error::input(
+            "torn",
+            format!(
+                "does not match its sidecar {} ({}{}x{}, {levels} levels; the sidecar says {}{}x{}, {} levels)",
+                want.side_path.display(),
+                format(want.format.map(|_| texture.format)),
+                top.0,
+                top.1,
+                format(want.format),
+                want.size.0,
+                want.size.1,
+                want.levels
+            ),
+        )
+        .with_path(path));
+    }
+    Ok(texture)
 }

@@ -11,7 +11,8 @@ use lean_core::normal::YConvention;
 use lean_core::storage::block::BlockFormat;
 use lean_core::storage::{PackedChain, StorageFormat};
 use lean_format::LoadedTexture;
-use lean_format::sidecar::{AnySidecar, LayoutSidecar};
+use lean_format::outputs::Bake;
+use lean_format::sidecar::LayoutSidecar;
 
 use crate::gpu::Gpu;
 use crate::{Error, Result};
@@ -46,32 +47,29 @@ impl Material {
     /// that are not one bake's (torn by a crash, or mixed by hand), are an error naming the
     /// file.
     pub fn load(gpu: &Gpu, first: &Path, color: &Path) -> Result<Self> {
-        let asset = |e: lean_core::Error| Error::Asset(e.to_string());
-        let side = lean_format::sidecar::read_any(&lean_format::sidecar::path_for(first))
-            .map_err(asset)?;
         let color = image::open(color)
             .map_err(|e| Error::Asset(format!("{}: {e}", color.display())))?
             .to_rgba8();
-        if let AnySidecar::Lean(_) = side {
-            let pair = lean_format::pair::read(first).map_err(asset)?;
-            let (t1, t2, side) = (&pair.lean1, &pair.lean2, &pair.sidecar);
-            let baked = side.base_variance_baked.unwrap_or(0.0);
-            return Ok(Self::from_textures(
+        match lean_format::outputs::read(first).map_err(|e| Error::Asset(e.to_string()))? {
+            Bake::Pair(pair) => {
+                let (t1, t2, side) = (&pair.lean1, &pair.lean2, &pair.sidecar);
+                let baked = side.base_variance_baked.unwrap_or(0.0);
+                Ok(Self::from_textures(
+                    gpu,
+                    (t1, t2),
+                    side.scale,
+                    baked,
+                    side.wrap,
+                    &color,
+                ))
+            }
+            Bake::Layout(bake) => Ok(Self::from_layout(
                 gpu,
-                (t1, t2),
-                side.scale,
-                baked,
-                side.wrap,
+                &bake.sidecar,
+                &bake.textures,
                 &color,
-            ));
+            )),
         }
-        let bake = lean_format::outputs::read_layout(first).map_err(asset)?;
-        Ok(Self::from_layout(
-            gpu,
-            &bake.sidecar,
-            &bake.textures,
-            &color,
-        ))
     }
 
     /// A CLEAN or roughness-layout bake: block-compressed textures are decoded here (to the

@@ -886,3 +886,50 @@ fn crc32(bytes: &[u8]) -> u32 {
     }
     !crc
 }
+
+/// A sidecar whose digests and ids match its textures but whose description does not (a
+/// hand-edited or half-migrated one) is refused by the readers, which check what they decode
+/// against it: the pair's format, size and level count, and a layout's size and levels.
+#[test]
+fn a_sidecar_that_misdescribes_its_textures_is_refused_by_the_readers() {
+    let _shared = MEASURING.read().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let input = shared("normal_maps/water_normals.png");
+    let (l1, l2) = (d.join("l1.dds"), d.join("l2.dds"));
+    assert_eq!(bake(&input, &l1, &l2, &[]).code, 0);
+    let clean = d.join("c.dds");
+    let out = leanbake(&[
+        input.as_os_str(),
+        os("-o"),
+        clean.as_os_str(),
+        os("--layout"),
+        os("clean"),
+        os("--assume-linear"),
+    ]);
+    assert_eq!(out.code, 0, "{}", out.stderr);
+    for (first, field, value) in [
+        (&l1, "format", serde_json::json!("rgba32f")),
+        (&l1, "levels", serde_json::json!(3)),
+        (&l1, "width", serde_json::json!(256)),
+        (&clean, "levels", serde_json::json!(2)),
+        (&clean, "height", serde_json::json!(100)),
+    ] {
+        let side_path = first.with_extension("dds.json");
+        let original = std::fs::read(&side_path).unwrap();
+        let mut side: serde_json::Value = serde_json::from_slice(&original).unwrap();
+        side[field] = value.clone();
+        std::fs::write(&side_path, serde_json::to_vec_pretty(&side).unwrap()).unwrap();
+        // Ids and digests still match: only the description is wrong.
+        lean_format::outputs::verify(first).unwrap();
+        let e = lean_format::outputs::read(first).unwrap_err();
+        assert_eq!(e.code(), "torn", "{field} = {value}: {e}");
+        let text = e.to_string();
+        assert!(
+            text.contains("does not match its sidecar") && text.contains(".dds"),
+            "{field} = {value}: {text}"
+        );
+        std::fs::write(&side_path, &original).unwrap();
+        assert!(lean_format::outputs::read(first).is_ok());
+    }
+}
