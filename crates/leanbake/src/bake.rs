@@ -22,7 +22,9 @@ use crate::write::Plan;
 use lean_format::bake_id::BakeId;
 use lean_format::digest::FileDigest;
 use lean_format::ktx2::Ktx2Options;
-use lean_format::sidecar::{self, AnySidecar, Counts, InputInfo, Integrity, Sidecar};
+use lean_format::sidecar::{
+    self, AnySidecar, Counts, InputInfo, Integrity, LayoutSidecar, Sidecar,
+};
 use lean_format::{Container, Stamp};
 
 /// Everything that decides a bake's output.
@@ -983,6 +985,44 @@ fn up_to_date(out: &Outputs, id: &BakeId) -> Option<AnySidecar> {
             .zip(out.textures())
             .all(|(a, b)| FileKey::of(a).same(&FileKey::of(b)));
     (verified.bake_id == id.to_hex() && same_files).then_some(verified.sidecar_contents)
+}
+
+/// What every layout's sidecar says (the layout, format, decode, size, input, counts and
+/// id); no textures and no layout-specific figures yet (the callers add theirs).
+pub(crate) fn layout_sidecar(
+    layout: Layout,
+    opts: &BakeOptions,
+    (input, bytes_hash): (&Path, &str),
+    (width, height, levels): (u32, u32, u32),
+    counts: Counts,
+    bake_id: &BakeId,
+) -> LayoutSidecar {
+    LayoutSidecar {
+        layout_version: lean_core::LAYOUT_VERSION,
+        generator: generator(),
+        layout,
+        format: opts.format,
+        input_y_convention: opts.decode.y,
+        normal_y_convention: opts.decode.y,
+        wrap: opts.edge,
+        z_min: opts.decode.z_min,
+        width,
+        height,
+        levels,
+        base_roughness: None,
+        roughness_input: None,
+        max_roughness_error: None,
+        base_variance_baked: None,
+        max_supported_power: None,
+        max_covariance_error: None,
+        textures: Vec::new(),
+        input: InputInfo {
+            file: file_name(input),
+            sha256: bytes_hash.to_string(),
+        },
+        counts,
+        bake_id: bake_id.to_hex(),
+    }
 }
 
 impl BakeReport {

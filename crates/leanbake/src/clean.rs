@@ -7,11 +7,11 @@ use std::time::Instant;
 
 use lean_core::layout::Layout;
 use lean_core::normal::YConvention;
-use lean_format::sidecar::{Counts, InputInfo, LayoutSidecar, TextureRecord};
+use lean_format::sidecar::{Counts, LayoutSidecar, TextureRecord};
 
 use crate::atomic::Staged;
 use crate::bake::{
-    BakeFailure, BakeReport, Started, file_name, generator, ms, prepare_bytes, stage_sidecar,
+    BakeFailure, BakeReport, Started, file_name, layout_sidecar, ms, prepare_bytes, stage_sidecar,
     staged_digests,
 };
 
@@ -55,21 +55,8 @@ pub(crate) fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
     let (width, height, count) = (top.width, top.height, clean.texture.levels.len() as u32);
     let counts = Counts::new(&prepared.stats, clean.stats.psd_fixes);
     let sidecar = LayoutSidecar {
-        layout_version: lean_core::LAYOUT_VERSION,
-        generator: generator(),
-        layout: Layout::Clean,
-        format: opts.format,
-        input_y_convention: opts.decode.y,
         // B is a slope in the chain's Y-up frame, as in the pair.
         normal_y_convention: YConvention::YUp,
-        wrap: opts.edge,
-        z_min: opts.decode.z_min,
-        width,
-        height,
-        levels: count,
-        base_roughness: None,
-        roughness_input: None,
-        max_roughness_error: None,
         base_variance_baked: base_variance,
         max_supported_power: Some(clean.stats.max_power()),
         max_covariance_error: Some(clean.stats.max_cov_error),
@@ -79,12 +66,14 @@ pub(crate) fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
             texel: clean.texture.type_name().into(),
             digest,
         }],
-        input: InputInfo {
-            file: file_name(input),
-            sha256: prepared.bytes_hash.clone(),
-        },
-        counts,
-        bake_id: id.to_hex(),
+        ..layout_sidecar(
+            Layout::Clean,
+            opts,
+            (input, &prepared.bytes_hash),
+            (width, height, count),
+            counts,
+            &id,
+        )
     };
     stage_sidecar(&mut staged, &out.sidecar(), &sidecar)?;
     staged.commit()?;

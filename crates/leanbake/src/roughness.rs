@@ -16,7 +16,7 @@ use lean_format::sidecar::{Counts, InputInfo, LayoutSidecar, TextureRecord};
 
 use crate::atomic::Staged;
 use crate::bake::{
-    BakeFailure, BakeReport, RoughnessBase, Started, file_name, generator, input_hash, ms,
+    BakeFailure, BakeReport, RoughnessBase, Started, file_name, input_hash, layout_sidecar, ms,
     prepare_bytes, stage_sidecar, staged_digests,
 };
 
@@ -149,36 +149,24 @@ pub(crate) fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
         digest,
     };
     let sidecar = LayoutSidecar {
-        layout_version: lean_core::LAYOUT_VERSION,
-        generator: generator(),
-        layout: Layout::Roughness,
-        format: opts.format,
-        input_y_convention: opts.decode.y,
-        normal_y_convention: opts.decode.y,
-        wrap: opts.edge,
-        z_min: opts.decode.z_min,
-        width,
-        height,
-        levels: count,
         base_roughness: match opts.roughness {
             Some(RoughnessBase::Constant(r)) => Some(r),
             _ => None,
         },
         roughness_input: map_info,
         max_roughness_error: Some(textures.max_error),
-        base_variance_baked: None,
-        max_supported_power: None,
-        max_covariance_error: None,
         textures: vec![
             record(first_role, first, normal.type_name(), d1),
             record(second_role, second, rough.type_name(), d2),
         ],
-        input: InputInfo {
-            file: file_name(input),
-            sha256: prepared.bytes_hash.clone(),
-        },
-        counts,
-        bake_id: id.to_hex(),
+        ..layout_sidecar(
+            Layout::Roughness,
+            opts,
+            (input, &prepared.bytes_hash),
+            (width, height, count),
+            counts,
+            &id,
+        )
     };
     stage_sidecar(&mut staged, &out.sidecar(), &sidecar)?;
     staged.commit()?;
