@@ -290,24 +290,16 @@ pub fn roughness_textures(
 /// with the per-axis variance `r^4 / 2` (the base's included). A BC5 normal's Z is rebuilt
 /// as engines rebuild it, `sqrt(1 - x^2 - y^2)`.
 fn roughness_lobe(t: &RoughnessTextures, k: usize, x: u32, y: u32) -> Lobe {
-    let (normal, r) = match (t.normal.block, t.roughness.block) {
-        (Some(nb), Some(rb)) => {
-            let (nl, rl) = (&t.normal.levels[k], &t.roughness.levels[k]);
-            let xy = nb.decode_texel(nl.width, &nl.bytes, x, y);
-            let (nx, ny) = (2.0 * xy[0] as f64 - 1.0, 2.0 * xy[1] as f64 - 1.0);
-            let nz = (1.0 - nx * nx - ny * ny).max(0.0).sqrt();
-            let r = rb.decode_texel(rl.width, &rl.bytes, x, y)[0] as f64;
-            ([nx, ny, nz], r)
-        }
-        _ => {
-            let f = t.normal.format;
-            let cb = f.channel_bytes();
-            let i = y as usize * t.normal.levels[k].width as usize + x as usize;
-            let n = &t.normal.levels[k].bytes[i * 4 * cb..];
-            let c = |j: usize| 2.0 * f.channel_value(&n[j * cb..]) as f64 - 1.0;
-            let r = f.channel_value(&t.roughness.levels[k].bytes[i * cb..]) as f64;
-            ([c(0), c(1), c(2)], r)
-        }
+    let n = t.normal.texel(k, x, y).map(|c| 2.0 * c as f64 - 1.0);
+    let r = t.roughness.texel(k, x, y)[0] as f64;
+    let normal = match t.normal.block {
+        // BC5 stores X and Y only.
+        Some(_) => [
+            n[0],
+            n[1],
+            (1.0 - n[0] * n[0] - n[1] * n[1]).max(0.0).sqrt(),
+        ],
+        None => [n[0], n[1], n[2]],
     };
     roughness::texel_lobe(normal, r)
 }
@@ -395,12 +387,8 @@ fn texel_errors(
         out[2 + slot] = err(&lobe);
     }
     // CLEAN as each format stores it.
-    for (slot, (format, t)) in stored.clean.iter().enumerate() {
-        let lvl = &t.texture.levels[k];
-        let cb = format.channel_bytes();
-        let i = (y as usize * lvl.width as usize + x as usize) * 4 * cb;
-        let c: [f64; 4] =
-            std::array::from_fn(|c| format.channel_value(&lvl.bytes[i + c * cb..]) as f64);
+    for (slot, (_, t)) in stored.clean.iter().enumerate() {
+        let c = t.texture.texel(k, x, y).map(f64::from);
         out[2 + STORED.len() + slot] = err(&CleanTexel::from_channels(c).lobe(v));
     }
     // The roughness layout as each format stores it.

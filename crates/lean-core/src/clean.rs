@@ -63,16 +63,3 @@ impl CleanTexel {
         Lobe::from_covariance(DVec2::from(self.b), [v, v, 0.0], base_variance)
     }
 }
-
-/// Every texel of level `k` as stored channels, row-major, rounded to f32 (a float texture).
-pub fn level(chain: &LeanChain, k: usize) -> Vec<[f32; 4]> {
-    let (w, h) = chain.level_dims(k);
-    (0..h)
-        .flat_map(|y| (0..w).map(move |x| (x, y)))
-        .map(|(x, y)| {
-            CleanTexel::of_chain(chain, k, x, y)
-                .channels()
-                .map(|c| c as f32)
-        })
-        .collect()
-}

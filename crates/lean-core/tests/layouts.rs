@@ -16,6 +16,7 @@ use lean_core::eval::Lobe;
 use lean_core::mip::{EdgeMode, LeanChain, Precision};
 use lean_core::normal::NormalMap;
 use lean_core::roughness::{BaseRoughness, RoughnessMap, export};
+use lean_core::storage::StorageFormat;
 use lean_core::{Error, Param};
 use proptest::prelude::*;
 
@@ -186,7 +187,8 @@ proptest! {
 
     /// CLEAN's channels `(B.x, B.y, (M.xx + M.yy) / 2, 1)` at every level of a random map of
     /// any size match the float64 reference, and its variance is the reference's mean of
-    /// `Sigma.xx` and `Sigma.yy`.
+    /// `Sigma.xx` and `Sigma.yy`; the float texture the bake writes holds them, its stored
+    /// variance `m - |B|^2 / 2` never negative (the repair raises `m` by at most an f32 step).
     #[test]
     fn clean_channels_match_the_float64_reference((w, h, normals, _r) in arb_case(), f64_chain in any::<bool>()) {
         let map = NormalMap::new(w, h, normals).unwrap();
@@ -194,8 +196,8 @@ proptest! {
         let chain = LeanChain::from_normals(map.clone(), EdgeMode::Wrap, precision);
         let want = reference_levels(&map.data(), &vec![0.0; (w * h) as usize], w as usize, h as usize);
         let tol = if f64_chain { 1e-12 } else { 1e-5 };
+        let texture = clean::texture(&chain, StorageFormat::Rgba32F.into(), 0.0).unwrap().texture;
         for (k, level) in want.iter().enumerate() {
-            let stored = clean::level(&chain, k);
             for (i, t) in level.iter().enumerate() {
                 let (lw, _) = chain.level_dims(k);
                 let (x, y) = ((i % lw as usize) as u32, (i / lw as usize) as u32);
@@ -206,9 +208,14 @@ proptest! {
                 prop_assert!((got.m - m).abs() <= tol * scale, "level {} texel {}: m {} vs {}", k, i, got.m, m);
                 let var = (((t[2] - t[0] * t[0]) + (t[3] - t[1] * t[1])) / 2.0).max(0.0);
                 prop_assert!((got.variance() - var).abs() <= 4.0 * tol * scale, "level {} texel {}: variance", k, i);
-                let c = got.channels().map(|v| v as f32);
-                prop_assert_eq!(stored[i], c);
-                prop_assert_eq!(c[3], 1.0);
+                let stored = texture.texel(k, x, y).map(f64::from);
+                // f32 storage: B rounds to its nearest float, m up to one step more.
+                let f32_step = 2.0 * f32::EPSILON as f64 * scale;
+                prop_assert!((stored[0] - t[0]).abs() <= tol * scale + f32_step && (stored[1] - t[1]).abs() <= tol * scale + f32_step, "level {} texel {}: stored B", k, i);
+                prop_assert!((stored[2] - m).abs() <= tol * scale + 2.0 * f32_step, "level {} texel {}: stored m {} vs {}", k, i, stored[2], m);
+                let stored_var = stored[2] - (stored[0] * stored[0] + stored[1] * stored[1]) / 2.0;
+                prop_assert!(stored_var >= 0.0, "level {} texel {}: stored variance {}", k, i, stored_var);
+                prop_assert_eq!(stored[3], 1.0);
             }
         }
     }

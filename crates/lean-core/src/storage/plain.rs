@@ -31,6 +31,25 @@ pub struct PlainTexture {
 }
 
 impl PlainTexture {
+    /// The channels of texel `(x, y)` of level `k` as stored, in the texel type's units
+    /// (unorm in 0..1, floats as they are; a block texture's decoded), the channels a texel
+    /// lacks 0.
+    pub fn texel(&self, k: usize, x: u32, y: u32) -> [f32; 4] {
+        let level = &self.levels[k];
+        if let Some(block) = self.block {
+            return block.decode_texel(level.width, &level.bytes, x, y);
+        }
+        let (cb, n) = (self.format.channel_bytes(), self.channels as usize);
+        let at = (y as usize * level.width as usize + x as usize) * n * cb;
+        std::array::from_fn(|c| {
+            if c < n {
+                self.format.channel_value(&level.bytes[at + c * cb..])
+            } else {
+                0.0
+            }
+        })
+    }
+
     /// The texel type's name: the storage format's for four channels (`rgba16f`), for one
     /// `r8`, `r16`, `r16f` or `r32f`, and the block format's (`bc5`).
     pub fn type_name(&self) -> &'static str {
