@@ -121,6 +121,9 @@ struct Args {
     /// pixels across (truth.json "sweep").
     #[arg(long, requires = "reference")]
     sweep: bool,
+    /// MIP level bias of the normal-map fetches (negative: finer levels; 0 the hardware's).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    lod_bias: f32,
     /// Background colour, sRGB 0-1: R,G,B.
     #[arg(long, value_parser = args::parse_rgb)]
     background: Option<[f64; 3]>,
@@ -287,6 +290,7 @@ fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
             ProfileArg::Marble => Profile::marble(6).profile,
         },
         brdf_mode: a.microfacet as u32,
+        lod_bias: a.lod_bias,
         background: match a.background {
             Some(c) => {
                 let [r, g, b] = c.map(lean_core::srgb::to_linear);

@@ -8,11 +8,13 @@
 @group(1) @binding(3) var lean2_tex: texture_2d<f32>;
 @group(1) @binding(4) var material_sampler: sampler;
 
-// The material's filtered texel at uv as LEAN moments, whatever its layout.
+// The material's filtered texel at uv as LEAN moments, whatever its layout. The LOD bias
+// moves the MIP level the footprint picks (negative: a finer level, less of the filter's
+// own blur in the moments, more aliasing; docs/RESULTS.md measures both).
 fn sample_material(uv: vec2<f32>) -> LeanSample {
     return layout_sample(
-        textureSample(lean1_tex, material_sampler, uv),
-        textureSample(lean2_tex, material_sampler, uv),
+        textureSampleBias(lean1_tex, material_sampler, uv, material.lod_bias),
+        textureSampleBias(lean2_tex, material_sampler, uv, material.lod_bias),
         material.lean_scale,
         material.lean_unorm == 1u,
         material.texture_layout,

@@ -35,6 +35,10 @@ struct Material {
     normal_y_sign: f32,         // roughness layout: -1 for a DirectX-convention normal texture
     roughness_channel: u32,     // roughness layout: 0 roughness in R, 1 in G (an ORM texture)
     normal_filter: u32,         // FILTER_LEAN, FILTER_NAIVE or FILTER_TOKSVIG (projection.wgsl)
+    lod_bias: f32,              // MIP level bias of the material's normal-map textures
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 // One separable bilateral blur pass (LBB).

@@ -85,6 +85,8 @@ pub struct Settings {
     /// The camera's sub-pixel shift, in pixels (x right, y down): a slow drift frame by frame
     /// for measuring shimmer.
     pub pixel_offset: [f32; 2],
+    /// MIP level bias of the normal-map textures' fetches (0: the hardware's choice).
+    pub lod_bias: f32,
 }
 
 /// How the projection filters a LEAN pair's normals (projection.wgsl, `normal_filter`).
@@ -115,6 +117,7 @@ impl Default for Settings {
             background: [0.02, 0.02, 0.025, 1.0],
             normal_filter: NormalFilter::Lean,
             pixel_offset: [0.0, 0.0],
+            lod_bias: 0.0,
         }
     }
 }
@@ -321,6 +324,8 @@ impl Renderer {
             normal_y_sign: m.normal_y_sign,
             roughness_channel: m.roughness_channel,
             normal_filter: s.normal_filter as u32,
+            lod_bias: s.lod_bias,
+            _pad: [0; 3],
         }
     }
 

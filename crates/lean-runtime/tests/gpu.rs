@@ -1426,3 +1426,55 @@ fn the_filters_agree_under_a_texel_and_part_over_many() {
         "Toksvig sits between: {toksvig:?} vs {naive:?}"
     );
 }
+
+/// The LOD bias moves the fetch to another MIP level: period-2 stripes seen at about 2.7
+/// texels a pixel read levels whose mean normal is flat; a bias of -4 reads level 0, whose
+/// normals are tilted, so the naive filter's image changes, and a bias of 0 is the default.
+#[test]
+fn a_negative_lod_bias_reads_the_finer_levels() {
+    use lean_runtime::renderer::NormalFilter;
+    let Some(gpu) = gpu() else { return };
+    let bg8 =
+        [0.02f64, 0.02, 0.025].map(|c| (lean_core::srgb::from_linear(c) * 255.0).round() as u8);
+    let stripes = striped_chain(2.0, 0.4);
+    let render = |lod_bias: f32| {
+        let s = scene(
+            &gpu,
+            quad(),
+            &stripes,
+            &flat_color([90, 90, 90, 255]),
+            turned(0.3, 1.0),
+        );
+        let settings = Settings {
+            profile: Profile::identity(),
+            normal_filter: NormalFilter::Naive,
+            lod_bias,
+            ..Settings::default()
+        };
+        let mut r = Renderer::new(&gpu, 32, 24, settings);
+        r.render(&gpu, &s, Mode::Lbb).unwrap().image
+    };
+    let unbiased = render(0.0);
+    let default = {
+        let s = scene(
+            &gpu,
+            quad(),
+            &stripes,
+            &flat_color([90, 90, 90, 255]),
+            turned(0.3, 1.0),
+        );
+        let settings = Settings {
+            profile: Profile::identity(),
+            normal_filter: NormalFilter::Naive,
+            ..Settings::default()
+        };
+        Renderer::new(&gpu, 32, 24, settings)
+            .render(&gpu, &s, Mode::Lbb)
+            .unwrap()
+            .image
+    };
+    assert_eq!(code_difference(&default, &unbiased, bg8).1, 0);
+    let finer = code_difference(&render(-4.0), &unbiased, bg8);
+    eprintln!("bias -4 against 0: {finer:?}");
+    assert!(finer.0 > 3.0, "a -4 bias should read level 0: {finer:?}");
+}

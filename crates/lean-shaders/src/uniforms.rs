@@ -46,6 +46,9 @@ pub struct Material {
     /// How the projection filters the normal map (`FILTER_*` in projection.wgsl): 0 LEAN,
     /// 1 naive MIP-mapped normals, 2 Toksvig.
     pub normal_filter: u32,
+    /// MIP level bias of the normal-map textures' fetches (0: the hardware's choice).
+    pub lod_bias: f32,
+    pub _pad: [u32; 3],
 }
 
 /// One separable bilateral blur pass (`BlurParams`).

@@ -117,6 +117,7 @@ fn rust_layouts() -> Vec<RustLayout> {
                 ("brdf_mode", offset_of!(Material, brdf_mode)),
                 ("f0", offset_of!(Material, f0)),
                 ("phong_power", offset_of!(Material, phong_power)),
+                ("lod_bias", offset_of!(Material, lod_bias)),
             ],
         ),
         (
