@@ -27,12 +27,8 @@ use winit::event_loop::{ActiveEventLoop, EventLoop};
 use winit::keyboard::{Key, NamedKey};
 use winit::window::{Window, WindowId};
 
-const ASSETS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/assets");
-/// The thesis's mesh, from the shared data (no verified licence: not shipped).
-const TEAPOT: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/../shared/data/models/teapot.obj"
-);
+#[path = "common/scenes.rs"]
+mod scenes;
 
 struct Args {
     stage: Stage,
@@ -153,19 +149,12 @@ impl State {
         surface.configure(&gpu.device, &config);
         let bake = std::env::temp_dir().join(format!("leansss-window-{}", std::process::id()));
         std::fs::create_dir_all(&bake).unwrap();
-        let assets = PathBuf::from(ASSETS);
-        let (mesh, color) = match args.stage {
-            Stage::Showcase => (assets.join("spot.obj"), "spot_texture.png"),
-            Stage::Thesis if PathBuf::from(TEAPOT).exists() => {
-                (PathBuf::from(TEAPOT), "Marble006_1K-JPG_Color.jpg")
-            }
-            Stage::Thesis => (assets.join("spot.obj"), "Marble006_1K-JPG_Color.jpg"),
-        };
+        let (mesh, color) = scenes::dressing(args.stage);
         let mut scene = leansss::scene_from_normal_map(
             &gpu,
             args.mesh.as_ref().unwrap_or(&mesh),
-            &assets.join("water_normals.png"),
-            &assets.join(color),
+            &PathBuf::from(scenes::ASSETS).join("water_normals.png"),
+            &color,
             &bake,
         )
         .expect("load the scene");

@@ -34,6 +34,8 @@
 #[path = "../common/args.rs"]
 mod args;
 mod compare;
+#[path = "../common/scenes.rs"]
+mod scenes;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -48,13 +50,6 @@ use lean_runtime::renderer::{Mode, Renderer, Settings};
 use lean_runtime::scene::Stage;
 use leansss::truth::{Bench, DistanceTruth, Terms};
 use serde::Serialize;
-
-const ASSETS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/assets");
-/// The thesis's mesh, from the shared data (no verified licence: not shipped).
-const TEAPOT: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/../shared/data/models/teapot.obj"
-);
 
 #[derive(Parser)]
 #[command(about = "Render the leansss example scene in modes C, LCB and LBB")]
@@ -261,21 +256,17 @@ fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
         .and_then(|(w, h)| Some((w.parse::<u32>().ok()?, h.parse::<u32>().ok()?)))
         .ok_or("--size must be WxH, e.g. 1024x768")?;
     std::fs::create_dir_all(&a.out)?;
-    let asset = |p: &Option<PathBuf>, default: &str| {
-        p.clone()
-            .unwrap_or_else(|| PathBuf::from(ASSETS).join(default))
+    let stage = match a.scene {
+        SceneArg::Showcase => Stage::Showcase,
+        SceneArg::Thesis => Stage::Thesis,
     };
-    let (stage, mesh_default, color_default) = match a.scene {
-        SceneArg::Showcase => (Stage::Showcase, "spot.obj", "spot_texture.png"),
-        SceneArg::Thesis if Path::new(TEAPOT).exists() => {
-            (Stage::Thesis, TEAPOT, "Marble006_1K-JPG_Color.jpg")
-        }
-        SceneArg::Thesis => (Stage::Thesis, "spot.obj", "Marble006_1K-JPG_Color.jpg"),
-    };
+    let (mesh_default, color_default) = scenes::dressing(stage);
     let (mesh_path, normal_path, color_path) = (
-        asset(&a.mesh, mesh_default),
-        asset(&a.normal, "water_normals.png"),
-        asset(&a.color, color_default),
+        a.mesh.clone().unwrap_or(mesh_default),
+        a.normal
+            .clone()
+            .unwrap_or_else(|| Path::new(scenes::ASSETS).join("water_normals.png")),
+        a.color.clone().unwrap_or(color_default),
     );
 
     let gpu = Gpu::new()?;

@@ -28,6 +28,8 @@ use lean_runtime::scene::Scene;
 #[path = "../common/args.rs"]
 mod args;
 mod scatter;
+#[path = "../common/scenes.rs"]
+mod scenes;
 mod truth;
 
 /// Regenerate docs/RESULTS.md.
@@ -178,12 +180,7 @@ fn main() {
     let out_docs = PathBuf::from(ROOT).join("docs");
     let img_dir = out_docs.join("results");
     std::fs::create_dir_all(&img_dir).unwrap();
-    let teapot = PathBuf::from(ROOT).join("../shared/data/models/teapot.obj");
-    let mesh = if teapot.exists() {
-        teapot
-    } else {
-        PathBuf::from(ROOT).join("examples/assets/spot.obj")
-    };
+    let (mesh, color) = scenes::dressing(lean_runtime::scene::Stage::Thesis);
     let assets = Path::new(ROOT).join("examples/assets");
     let (w, h, frames) = (1024u32, 768u32, 10usize);
     let gpu = Gpu::new().expect("a GPU adapter (lavapipe: apt-get install mesa-vulkan-drivers)");
@@ -192,7 +189,7 @@ fn main() {
         &gpu,
         &mesh,
         &assets.join("water_normals.png"),
-        &assets.join("Marble006_1K-JPG_Color.jpg"),
+        &color,
         &bake,
     )
     .unwrap();
