@@ -31,11 +31,16 @@ use lean_runtime::scene::Scene;
 use crate::truth::{ImageError, image_error, linear};
 use crate::{bake, runtime};
 
-/// The patch at `tilt` radians about the x axis (its top edge away from the camera), the
+/// The patch ([`Mesh::square`]) at `tilt` radians about the x axis (its top edge away from the camera), the
 /// camera in front at the distance where the untilted patch fills 70% of the frame's height,
 /// one light up and to the left of the camera, little ambient.
-pub fn patch_scene(gpu: &Gpu, material: runtime::material::Material, tilt: f32) -> Scene {
-    let mut scene = Scene::framing(gpu, Mesh::square(8), material);
+pub fn patch_scene(
+    gpu: &Gpu,
+    patch: Mesh,
+    material: runtime::material::Material,
+    tilt: f32,
+) -> Scene {
+    let mut scene = Scene::framing(gpu, patch, material);
     scene.model = Mat4::from_rotation_x(-tilt) * scene.model;
     // framing scales the square (half-diagonal sqrt 2) to radius 1: its side is sqrt 2.
     let side = std::f32::consts::SQRT_2;
@@ -298,9 +303,10 @@ impl PatchBench {
             .map_err(|e| runtime::Error::Asset(format!("{}: {e}", color.display())))?
             .to_rgba8();
         let albedo = albedo_grid(&color, normals.width() as usize, normals.height() as usize);
+        let mesh = Mesh::square(8);
         Ok(Self {
-            scene: patch_scene(gpu, material, tilt),
-            mesh: Mesh::square(8),
+            scene: patch_scene(gpu, mesh.clone(), material, tilt),
+            mesh,
             normals,
             albedo,
         })

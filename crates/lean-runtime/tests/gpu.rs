@@ -1437,7 +1437,7 @@ fn a_negative_lod_bias_reads_the_finer_levels() {
     let bg8 =
         [0.02f64, 0.02, 0.025].map(|c| (lean_core::srgb::from_linear(c) * 255.0).round() as u8);
     let stripes = striped_chain(2.0, 0.4);
-    let render = |lod_bias: f32| {
+    let render = |settings: Settings| {
         let s = scene(
             &gpu,
             quad(),
@@ -1445,36 +1445,24 @@ fn a_negative_lod_bias_reads_the_finer_levels() {
             &flat_color([90, 90, 90, 255]),
             turned(0.3, 1.0),
         );
-        let settings = Settings {
-            profile: Profile::identity(),
-            normal_filter: NormalFilter::Naive,
-            lod_bias,
-            ..Settings::default()
-        };
         let mut r = Renderer::new(&gpu, 32, 24, settings);
         r.render(&gpu, &s, Mode::Lbb).unwrap().image
     };
-    let unbiased = render(0.0);
-    let default = {
-        let s = scene(
-            &gpu,
-            quad(),
-            &stripes,
-            &flat_color([90, 90, 90, 255]),
-            turned(0.3, 1.0),
-        );
-        let settings = Settings {
-            profile: Profile::identity(),
-            normal_filter: NormalFilter::Naive,
-            ..Settings::default()
-        };
-        Renderer::new(&gpu, 32, 24, settings)
-            .render(&gpu, &s, Mode::Lbb)
-            .unwrap()
-            .image
+    let naive = Settings {
+        profile: Profile::identity(),
+        normal_filter: NormalFilter::Naive,
+        ..Settings::default()
     };
+    let biased = |lod_bias: f32| {
+        render(Settings {
+            lod_bias,
+            ..naive.clone()
+        })
+    };
+    let default = render(naive.clone());
+    let unbiased = biased(0.0);
     assert_eq!(code_difference(&default, &unbiased, bg8).1, 0);
-    let finer = code_difference(&render(-4.0), &unbiased, bg8);
+    let finer = code_difference(&biased(-4.0), &unbiased, bg8);
     eprintln!("bias -4 against 0: {finer:?}");
     assert!(finer.0 > 3.0, "a -4 bias should read level 0: {finer:?}");
 }
