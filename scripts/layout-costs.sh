@@ -23,6 +23,7 @@ configs=(
   "clean dds rgba16f|--layout clean -o a.dds"
   "clean ktx2 rgba16f zstd 3|--layout clean --zstd 3 -o a.ktx2"
   "clean exr rgba16f|--layout clean -o a.exr"
+  "clean dds bc|--layout clean --format bc -o a.dds"
 )
 # ONLY=regex keeps the configurations whose names match (the default bake always stays:
 # every ratio is against it).

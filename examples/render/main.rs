@@ -96,6 +96,10 @@ struct Args {
     /// base specular power). Every mode renders every layout.
     #[arg(long, value_enum, default_value_t = LayoutArg::Lean)]
     layout: LayoutArg,
+    /// The bake's format, as `leanbake --format` takes it (rgba16f, rgba32f, rgba16, rgba8,
+    /// bc: BC6H for --layout clean, BC5 + BC4 for --layout roughness).
+    #[arg(long, default_value = "rgba16f")]
+    format: String,
     /// Also render the supersampled ground truth (reference.png, reference.exr, truth.json).
     #[arg(long)]
     reference: bool,
@@ -237,16 +241,24 @@ fn main() -> ExitCode {
 
 /// The bake of `layout`. The roughness layout carries its base in the roughness: the one
 /// whose variance `r^4 / 2` is the renderer's base variance `1 / (s + 2)`.
-fn bake_options(layout: LayoutArg, specular_power: f64) -> leansss::bake::bake::BakeOptions {
+fn bake_options(
+    layout: LayoutArg,
+    format: &str,
+    specular_power: f64,
+) -> Result<leansss::bake::bake::BakeOptions, String> {
     use leansss::bake::bake::BakeOptions;
-    match layout {
+    use leansss::core::names::Named;
+    let format = leansss::core::storage::TextureFormat::from_name(format)
+        .ok_or_else(|| format!("--format {format}: rgba16f, rgba32f, rgba16, rgba8 or bc"))?;
+    let opts = match layout {
         LayoutArg::Lean => BakeOptions::default(),
         LayoutArg::Clean => BakeOptions {
             layout: leansss::core::layout::Layout::Clean,
             ..BakeOptions::default()
         },
         LayoutArg::Roughness => leansss::truth::roughness_options(specular_power),
-    }
+    };
+    Ok(BakeOptions { format, ..opts })
 }
 
 fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
@@ -292,7 +304,7 @@ fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
         ..Settings::default()
     };
     // Bakes the normal map with the project's own baker into the output folder.
-    let opts = bake_options(a.layout, settings.specular_power as f64);
+    let opts = bake_options(a.layout, &a.format, settings.specular_power as f64)?;
     let mut scene =
         leansss::scene_from_bake(&gpu, &mesh_path, &normal_path, &color_path, &a.out, &opts)?;
     scene.stage(stage);

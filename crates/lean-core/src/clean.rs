@@ -7,7 +7,18 @@
 
 mod texture;
 
-pub use texture::{CleanTexture, check_format, texture};
+pub use texture::{CleanStorage, CleanTexture, check_format, texture};
+
+use crate::storage::TextureFormat;
+
+/// Bytes a texel of a CLEAN texture in `format`: one RGBA texel, or a 16-byte BC6H block
+/// per 16 texels.
+pub fn bytes_per_texel(format: TextureFormat) -> f64 {
+    match format {
+        TextureFormat::Plain(f) => f.bytes_per_texel() as f64,
+        TextureFormat::Bc => 1.0,
+    }
+}
 
 use glam::DVec2;
 

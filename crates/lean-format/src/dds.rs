@@ -40,6 +40,7 @@ pub fn dxgi_block_format(block: BlockFormat) -> DxgiFormat {
         BlockFormat::Bc4 => DxgiFormat::BC4_UNorm,
         BlockFormat::Bc5 => DxgiFormat::BC5_UNorm,
         BlockFormat::Bc7 => DxgiFormat::BC7_UNorm,
+        BlockFormat::Bc6h => DxgiFormat::BC6H_UF16,
     }
 }
 

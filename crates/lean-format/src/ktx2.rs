@@ -50,9 +50,10 @@ pub fn vk_format(format: StorageFormat, channels: u8) -> u32 {
 /// The Vulkan format of a block format.
 pub fn vk_block_format(block: BlockFormat) -> u32 {
     match block {
-        BlockFormat::Bc4 => 139, // VK_FORMAT_BC4_UNORM_BLOCK
-        BlockFormat::Bc5 => 141, // VK_FORMAT_BC5_UNORM_BLOCK
-        BlockFormat::Bc7 => 145, // VK_FORMAT_BC7_UNORM_BLOCK
+        BlockFormat::Bc4 => 139,  // VK_FORMAT_BC4_UNORM_BLOCK
+        BlockFormat::Bc5 => 141,  // VK_FORMAT_BC5_UNORM_BLOCK
+        BlockFormat::Bc7 => 145,  // VK_FORMAT_BC7_UNORM_BLOCK
+        BlockFormat::Bc6h => 143, // VK_FORMAT_BC6H_UFLOAT_BLOCK
     }
 }
 
@@ -98,23 +99,30 @@ fn descriptor_head(samples: u32, model: u8, block_dim: [u8; 4], plane0: u8) -> V
     d
 }
 
-/// The basic data format descriptor of a block format: colour model BC4 (131), BC5 (132) or
-/// BC7 (134), BT.709, linear, 4x4 texel blocks; one 64-bit sample per channel for BC4/BC5
-/// (BC5: red, then green at bit 64), one 128-bit sample (channel 0, the colour) for BC7;
-/// lower 0 and upper `u32::MAX` as the Khronos Data Format specification gives them for
-/// unsigned BC formats. Unsized when supercompressed.
+/// The basic data format descriptor of a block format: colour model BC4 (131), BC5 (132),
+/// BC6H (133) or BC7 (134), BT.709, linear, 4x4 texel blocks; one 64-bit sample per channel
+/// for BC4/BC5 (BC5: red, then green at bit 64), one 128-bit sample (channel 0, the colour)
+/// for BC6H and BC7; lower 0 and upper `u32::MAX` as the Khronos Data Format specification
+/// gives them for unsigned normalised BC formats, and for BC6H's unsigned floats the FLOAT
+/// qualifier with lower 0.0 and upper 1.0. Unsized when supercompressed.
 fn block_format_descriptor(block: BlockFormat, supercompressed: bool) -> Vec<u8> {
     // (bitOffset, bitLength - 1, channel id) of each sample.
     let sample_list: &[(u32, u32, u32)] = match block {
         BlockFormat::Bc4 => &[(0, 63, 0)],
         BlockFormat::Bc5 => &[(0, 63, 0), (64, 63, 1)],
-        BlockFormat::Bc7 => &[(0, 127, 0)],
+        BlockFormat::Bc7 | BlockFormat::Bc6h => &[(0, 127, 0)],
     };
     let samples = sample_list.len() as u32;
     let model = match block {
         BlockFormat::Bc4 => 131,
         BlockFormat::Bc5 => 132,
+        BlockFormat::Bc6h => 133,
         BlockFormat::Bc7 => 134,
+    };
+    // (qualifiers, sampleLower, sampleUpper).
+    let (qualifiers, lower, upper) = match block {
+        BlockFormat::Bc6h => (0x80, 0.0f32.to_bits(), 1.0f32.to_bits()),
+        _ => (0, 0, u32::MAX),
     };
     let plane0 = if supercompressed {
         0
@@ -125,10 +133,13 @@ fn block_format_descriptor(block: BlockFormat, supercompressed: bool) -> Vec<u8>
     let mut d = descriptor_head(samples, model, [3, 3, 0, 0], plane0);
     let word = |d: &mut Vec<u8>, v: u32| d.extend_from_slice(&v.to_le_bytes());
     for &(offset, length, channel) in sample_list {
-        word(&mut d, offset | (length << 16) | (channel << 24));
+        word(
+            &mut d,
+            offset | (length << 16) | ((channel | qualifiers) << 24),
+        );
         word(&mut d, 0); // samplePosition 0..3
-        word(&mut d, 0);
-        word(&mut d, u32::MAX);
+        word(&mut d, lower);
+        word(&mut d, upper);
     }
     d
 }

@@ -140,6 +140,13 @@ pub struct LayoutSidecar {
     /// The clean layout's largest |stored - exact| per-axis variance `m - |B|^2 / 2`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_covariance_error: Option<f64>,
+    /// The clean layout in BC6H: what a reader subtracts from R and G to get `B` (unsigned
+    /// BC6H holds no negative slopes).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub slope_offset: Option<f64>,
+    /// The clean layout in BC6H: what a reader subtracts from B (the channel) to get `m`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub moment_offset: Option<f64>,
     /// The textures in the order they were given, each with its digest as written.
     pub textures: Vec<TextureRecord>,
     pub input: InputInfo,

@@ -73,14 +73,20 @@ impl Material {
     }
 
     /// A CLEAN or roughness-layout bake: block-compressed textures are decoded here (to the
-    /// 8-bit texels their blocks hold, BC5's Z rebuilt), so no compression feature is needed.
+    /// 8-bit texels their blocks hold, BC5's Z rebuilt; BC6H to floats, the slope offset
+    /// taken off), so no compression feature is needed.
     fn from_layout(
         gpu: &Gpu,
         side: &LayoutSidecar,
         textures: &[LoadedTexture],
         color: &image::RgbaImage,
     ) -> Self {
-        let plain: Vec<LoadedTexture> = textures.iter().map(decode_blocks).collect();
+        let offsets = [
+            side.slope_offset.unwrap_or(0.0) as f32,
+            side.moment_offset.unwrap_or(0.0) as f32,
+        ];
+        let plain: Vec<LoadedTexture> =
+            textures.iter().map(|t| decode_blocks(t, offsets)).collect();
         let (first, second) = (&plain[0], plain.get(1).unwrap_or(&plain[0]));
         let baked = side.base_variance_baked.unwrap_or(0.0);
         let mut m = Self::from_textures(gpu, (first, second), 1.0, baked, side.wrap, color);
@@ -267,12 +273,42 @@ pub fn color_chain(color: &image::RgbaImage) -> Vec<(u32, u32, Vec<u8>)> {
 }
 
 /// A block-compressed texture as the 8-bit texels its blocks decode to (BC4 one channel; BC5
-/// four, X and Y stored, Z rebuilt as engines do, A 1; BC7 its four); an uncompressed one as
-/// it is.
-fn decode_blocks(t: &LoadedTexture) -> LoadedTexture {
+/// four, X and Y stored, Z rebuilt as engines do, A 1; BC7 its four), BC6H as floats (the
+/// CLEAN texture's slope offset taken off R and G, its moment offset off B, A 1); an
+/// uncompressed one as it is.
+fn decode_blocks(t: &LoadedTexture, [slope_offset, moment_offset]: [f32; 2]) -> LoadedTexture {
     let Some(block) = t.block else {
         return t.clone();
     };
+    if block == BlockFormat::Bc6h {
+        let levels = t
+            .levels
+            .iter()
+            .map(|(w, h, bytes)| {
+                let values = block.decode(*w, *h, bytes);
+                let texels = values
+                    .chunks_exact(3)
+                    .flat_map(|c| {
+                        [
+                            c[0] - slope_offset,
+                            c[1] - slope_offset,
+                            c[2] - moment_offset,
+                            1.0,
+                        ]
+                    })
+                    .flat_map(f32::to_le_bytes)
+                    .collect();
+                (*w, *h, texels)
+            })
+            .collect();
+        return LoadedTexture {
+            format: StorageFormat::Rgba32F,
+            channels: 4,
+            block: None,
+            levels,
+            bake_id: t.bake_id,
+        };
+    }
     let code = |v: f32| (v.clamp(0.0, 1.0) * 255.0).round() as u8;
     let levels = t
         .levels
@@ -290,6 +326,7 @@ fn decode_blocks(t: &LoadedTexture) -> LoadedTexture {
                     })
                     .collect(),
                 BlockFormat::Bc7 => values.iter().map(|&v| code(v)).collect(),
+                BlockFormat::Bc6h => unreachable!("decoded to floats above"),
             };
             (*w, *h, texels)
         })

@@ -953,6 +953,18 @@ fn every_layout_rebuilds_the_moments_the_cpu_twins_give() {
             (1.0 / 50.0, 0.0),
             2e-3,
         ),
+        // BC6H: the offsets come off on load (a constant map's blocks are constant, so
+        // within a few half-float steps).
+        (
+            "clean_bc",
+            Layout::Clean,
+            TextureFormat::Bc,
+            None,
+            Some(50.0),
+            false,
+            (1.0 / 50.0, 0.0),
+            5e-3,
+        ),
         (
             "clean32",
             Layout::Clean,

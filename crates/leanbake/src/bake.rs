@@ -176,7 +176,7 @@ impl BakeOptions {
             )),
             (Layout::Lean, None) if self.format == TextureFormat::Bc => Err(Error::invalid(
                 Param::Format,
-                "bc applies to the roughness layout only: the pair's M - B^2 cancels in block compression (docs/FORMATS.md, Block compression)",
+                "bc applies to the roughness and clean layouts only: the pair's M - B^2 cancels in block compression (docs/FORMATS.md, Block compression)",
             )),
             (Layout::Lean, None) => Ok(()),
             (Layout::Clean, Some(base)) => Err(Error::invalid(
@@ -1015,6 +1015,8 @@ pub(crate) fn layout_sidecar(
         base_variance_baked: None,
         max_supported_power: None,
         max_covariance_error: None,
+        slope_offset: None,
+        moment_offset: None,
         textures: Vec::new(),
         input: InputInfo {
             file: file_name(input),

@@ -45,7 +45,20 @@ pub(crate) fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
 
     let t = Instant::now();
     let (path, role) = (out.first(), opts.roles()[0]);
-    let stamps = opts.stamps(&id, 1.0);
+    let mut stamps = opts.stamps(&id, 1.0);
+    // Only the blocks are offset; the float formats store the moments as they are.
+    let offsets = clean
+        .texture
+        .block
+        .map(|_| (clean.slope_offset, clean.moment_offset));
+    if let Some((c, d)) = offsets {
+        for s in &mut stamps {
+            s.ktx2.metadata.extend([
+                ("leanbake.slopeOffset".into(), c.to_string()),
+                ("leanbake.momentOffset".into(), d.to_string()),
+            ]);
+        }
+    }
     let mut staged = Staged::new();
     staged.stage(path, |w| {
         containers[0].write_plain(&clean.texture, role, &stamps[0], w)
@@ -60,6 +73,8 @@ pub(crate) fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
         base_variance_baked: base_variance,
         max_supported_power: Some(clean.stats.max_power()),
         max_covariance_error: Some(clean.stats.max_cov_error),
+        slope_offset: offsets.map(|o| o.0),
+        moment_offset: offsets.map(|o| o.1),
         textures: vec![TextureRecord {
             role: role.into(),
             file: file_name(path),

@@ -254,8 +254,8 @@ pub struct BakeArgs {
     pub ext: Option<Container>,
     /// Storage format of both textures (with --layout roughness: the normal texture's; the
     /// roughness texture takes its one-channel type: r8, r16, r16f or r32f). bc: block
-    /// compression, with --layout roughness only (BC5 normals, BC4 roughness; BC7 for
-    /// the ORM texture with --orm).
+    /// compression, with --layout roughness (BC5 normals, BC4 roughness; BC7 for the ORM
+    /// texture with --orm) or --layout clean (BC6H, slopes offset to be positive).
     #[arg(long, value_parser = named::<TextureFormat>(&[]), default_value = "rgba16f")]
     pub format: TextureFormat,
     /// Unorm packing scale sc (default: the largest slope in the map).

@@ -276,7 +276,7 @@ fn bc_is_refused_where_it_cannot_hold_the_textures() {
         (
             vec![],
             [&a, &b],
-            "--format bc applies to the roughness layout only",
+            "--format bc applies to the roughness and clean layouts only",
         ),
         (
             roughness.to_vec(),

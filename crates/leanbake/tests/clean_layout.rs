@@ -162,6 +162,151 @@ fn every_format_and_container_matches_the_float64_reference() {
     }
 }
 
+/// Every level of a BC6H clean texture, decoded by `bcdec_rs` (independent of the encoder,
+/// Intel's ISPC compressor): per texel `(R, G, B)` as floats.
+fn decoded_bc6h(path: &Path) -> Vec<(u32, u32, Vec<[f64; 3]>)> {
+    let t = lean_format::read_texture(path).unwrap();
+    assert_eq!(
+        (t.channels, t.block),
+        (3, Some(lean_core::storage::block::BlockFormat::Bc6h)),
+        "{}",
+        path.display()
+    );
+    t.levels
+        .iter()
+        .map(|(w, h, bytes)| {
+            let bw = w.div_ceil(4) as usize;
+            assert_eq!(
+                bytes.len(),
+                bw * h.div_ceil(4) as usize * 16,
+                "whole blocks"
+            );
+            let texels = (0..*h as usize)
+                .flat_map(|y| (0..*w as usize).map(move |x| (x, y)))
+                .map(|(x, y)| {
+                    let at = ((y / 4) * bw + x / 4) * 16;
+                    let mut rgb = [0f32; 48];
+                    bcdec_rs::bc6h_float(&bytes[at..at + 16], &mut rgb, 12, false);
+                    let t = ((y % 4) * 4 + x % 4) * 3;
+                    [rgb[t] as f64, rgb[t + 1] as f64, rgb[t + 2] as f64]
+                })
+                .collect();
+            (*w, *h, texels)
+        })
+        .collect()
+}
+
+/// `--format bc`: `(B.x + c, B.y + c, m + d)` in unsigned BC6H, `c` twice the largest |B|
+/// and `d` the largest `m` of the float64 chain (rounded to half), recorded in the sidecar
+/// and the KTX2 keys; every level in whole blocks (odd sizes and 1x1 padded); the sidecar's
+/// variance error the one the test measures on the decoded blocks against the float64
+/// reference. BC6H has no per-texel bound (one palette index per texel for all three
+/// channels: slopes that vary in x and y across a block are off its line), but a decoded
+/// channel stays near its block's range of true values: within half that range beyond it
+/// (the encoder's least-squares endpoints may overshoot the values they fit), plus the
+/// endpoints' rounding (at worst 10-bit endpoints, 31 half-float steps, 3% of the value).
+#[test]
+fn bc_stores_offset_slopes_in_bc6h_that_decode_independently() {
+    let dir = tempfile::tempdir().unwrap();
+    let smooth = |x: u32, y: u32| {
+        let (u, v) = (x as f32 / 32.0, y as f32 / 16.0);
+        Vec3::new(
+            0.3 * (std::f32::consts::TAU * u).sin(),
+            0.2 * (std::f32::consts::TAU * v).cos(),
+            1.0,
+        )
+        .normalize()
+    };
+    let cases: Vec<(&str, u32, u32, Vec<Vec3>)> = vec![
+        (
+            "smooth",
+            32,
+            16,
+            (0..32 * 16).map(|i| smooth(i % 32, i / 32)).collect(),
+        ),
+        ("rough", 13, 6, normals(13, 6, 3)),
+        ("single", 1, 1, normals(1, 1, 4)),
+    ];
+    for (name, w, h, n) in cases {
+        let input = dir.path().join(format!("{name}.exr"));
+        write_exr(&input, w, h, &n, false);
+        let want = reference_levels(&n, &vec![0.0; n.len()], w as usize, h as usize);
+        let largest = want
+            .iter()
+            .flatten()
+            .fold(0.0f64, |a, r| a.max(r[0].abs()).max(r[1].abs()));
+        let largest_m = want
+            .iter()
+            .flatten()
+            .fold(0.0f64, |a, r| a.max((r[2] + r[3]) / 2.0));
+        for ext in ["dds", "ktx2"] {
+            let out = dir.path().join(format!("{name}.{ext}"));
+            let r = bake(&input, &out, &["--format", "bc"]);
+            assert_eq!(r.code, 0, "{name} {ext}: {}", r.stderr);
+            let side = sidecar(&out);
+            assert_eq!(side.textures[0].texel, "bc6h");
+            let c = side.slope_offset.expect("bc records its slope offset");
+            assert!(
+                (c - 2.0 * largest).abs() <= 2.0 * largest * 2f64.powi(-11) + 1e-7,
+                "{name}: offset {c} for largest |B| {largest}"
+            );
+            let d = side.moment_offset.expect("bc records its moment offset");
+            assert!(
+                (d - largest_m).abs() <= largest_m * 2f64.powi(-11) + 1e-7,
+                "{name}: offset {d} for largest m {largest_m}"
+            );
+            let got = decoded_bc6h(&out);
+            assert_eq!(got.len(), want.len(), "{name}: a full chain");
+            let (mut worst, mut b_err) = (0.0f64, 0.0f64);
+            for (k, (level, (lw, lh, texels))) in want.iter().zip(&got).enumerate() {
+                assert_eq!((*lw, *lh), ((w >> k).max(1), (h >> k).max(1)));
+                let stored = |r: &[f64]| [r[0] + c, r[1] + c, (r[2] + r[3]) / 2.0 + d];
+                for (i, (r, s)) in level.iter().zip(texels).enumerate() {
+                    let (m, b) = ((r[2] + r[3]) / 2.0, [s[0] - c, s[1] - c]);
+                    let exact = m - (r[0] * r[0] + r[1] * r[1]) / 2.0;
+                    let v = s[2] - d - (b[0] * b[0] + b[1] * b[1]) / 2.0;
+                    worst = worst.max((v - exact).abs());
+                    b_err = b_err.max((b[0] - r[0]).abs()).max((b[1] - r[1]).abs());
+                    // The texel's block: its true values' range per channel.
+                    let (x, y) = (i as u32 % lw, i as u32 / lw);
+                    let block: Vec<[f64; 3]> = level
+                        .iter()
+                        .enumerate()
+                        .filter(|(j, _)| {
+                            let (bx, by) = (*j as u32 % lw, *j as u32 / lw);
+                            (bx / 4, by / 4) == (x / 4, y / 4)
+                        })
+                        .map(|(_, r)| stored(r))
+                        .collect();
+                    for ch in 0..3 {
+                        let lo = block.iter().map(|v| v[ch]).fold(f64::INFINITY, f64::min);
+                        let hi = block
+                            .iter()
+                            .map(|v| v[ch])
+                            .fold(f64::NEG_INFINITY, f64::max);
+                        let slack = 0.5 * (hi - lo) + 0.031 * hi + 1e-6;
+                        assert!(
+                            (lo - slack..=hi + slack).contains(&s[ch]),
+                            "{name} {ext} level {k} texel {i} channel {ch}: {} outside its block's {lo}..{hi}",
+                            s[ch]
+                        );
+                    }
+                }
+            }
+            let reported = side.max_covariance_error.unwrap();
+            assert!(
+                (reported - worst).abs() <= 1e-5 * (1.0 + worst),
+                "{name} {ext}: sidecar {reported} against measured {worst}"
+            );
+            eprintln!("{name} {ext}: largest slope error {b_err:.4}, variance error {worst:.2e}");
+        }
+        // The DDS and KTX2 files hold the same blocks.
+        let dds = lean_format::read_texture(&dir.path().join(format!("{name}.dds"))).unwrap();
+        let ktx = lean_format::read_texture(&dir.path().join(format!("{name}.ktx2"))).unwrap();
+        assert_eq!(dds.levels, ktx.levels, "{name}");
+    }
+}
+
 /// Write `n` (one normal everywhere, or per texel) as an EXR.
 fn map(dir: &Path, name: &str, w: u32, h: u32, texel: impl Fn(u32, u32) -> Vec3) -> PathBuf {
     let n: Vec<Vec3> = (0..w * h).map(|i| texel(i % w, i / w)).collect();
@@ -317,8 +462,7 @@ fn what_clean_cannot_hold_is_refused_before_anything_is_written() {
     let out = d.join("c.dds");
     for (flags, says) in [
         (&["--format", "rgba8"][..], "--format rgba8 is a unorm type"),
-        (&["--format", "rgba16"][..], "rgba16f or rgba32f"),
-        (&["--format", "bc"][..], "BC6H"),
+        (&["--format", "rgba16"][..], "rgba16f, rgba32f or bc"),
         (&["--scale", "2"][..], "--scale"),
         (&["--base-roughness", "0.5"][..], "roughness layout only"),
     ] {
@@ -352,6 +496,11 @@ fn what_clean_cannot_hold_is_refused_before_anything_is_written() {
         r.stderr
     );
     // EXR holds only the float formats it is offered in; an output over the input is refused.
+    let exr = d.join("c.exr");
+    let r = bake(&input, &exr, &["--format", "bc"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("block-compressed"), "{}", r.stderr);
+    assert!(!exr.exists());
     let r = bake(&input, &input, &[]);
     assert_eq!(r.code, 2, "{}", r.stderr);
     assert!(r.stderr.contains("its own input"), "{}", r.stderr);

@@ -376,6 +376,21 @@ fn block_compressed_textures_parse_independently_and_hold_the_dds_blocks() {
         134,
         16u64,
     ));
+    // BC6H (VK_FORMAT_BC6H_UFLOAT_BLOCK 143, KHR_DF_MODEL_BC6H 133, one 128-bit sample, its
+    // channel qualified FLOAT) for the clean texture, with the slope offset as a key.
+    let clean_dds = d.join("clean.dds");
+    bake(
+        &input,
+        std::slice::from_ref(&clean_dds),
+        &["--layout", "clean", "--format", "bc"],
+    );
+    let clean_ktx = d.join("clean.ktx2");
+    bake(
+        &input,
+        std::slice::from_ref(&clean_ktx),
+        &["--layout", "clean", "--format", "bc"],
+    );
+    cases.push((clean_ktx.clone(), clean_dds, false, 143, 133, 16u64));
     let files: Vec<PathBuf> = cases.iter().map(|c| c.0.clone()).collect();
     let parsed = parsed(&parser, &files);
     for (p, (ktx, dds, zstd, vk, model, block)) in parsed.iter().zip(&cases) {
@@ -388,11 +403,18 @@ fn block_compressed_textures_parse_independently_and_hold_the_dds_blocks() {
         let plane0 = if *zstd { 0 } else { *block };
         assert_eq!(dfd["bytesPlane"][0], plane0, "{what}");
         let samples = dfd["samples"].as_array().unwrap();
-        // BC4/BC5: a 64-bit sample per channel; BC7: one 128-bit sample, channel 0.
-        let (count, length) = if *model == 134 {
+        // BC4/BC5: a 64-bit sample per channel; BC6H and BC7: one 128-bit sample, channel 0.
+        let (count, length) = if *model >= 133 {
             (1, 127)
         } else {
             (block / 8, 63)
+        };
+        // Unsigned normalised: lower 0, upper all ones; BC6H's floats: FLOAT (0x80), 0.0
+        // and 1.0.
+        let (qualifiers, lower, upper) = if *model == 133 {
+            (0x80, 0, 1.0f32.to_bits() as u64)
+        } else {
+            (0, 0, u32::MAX as u64)
         };
         assert_eq!(samples.len() as u64, count, "{what}: samples");
         for (c, s) in samples.iter().enumerate() {
@@ -402,12 +424,17 @@ fn block_compressed_textures_parse_independently_and_hold_the_dds_blocks() {
                     s["bitLength"].as_u64(),
                     s["channelType"].as_u64()
                 ),
-                (Some(64 * c as u64), Some(length), Some(c as u64)),
+                (
+                    Some(64 * c as u64),
+                    Some(length),
+                    Some(c as u64 | qualifiers)
+                ),
                 "{what} sample {c}"
             );
             assert_eq!(
                 (s["lower"].as_u64(), s["upper"].as_u64()),
-                (Some(0), Some(u32::MAX as u64))
+                (Some(lower), Some(upper)),
+                "{what} sample {c}"
             );
         }
         let want = lean_format::read_texture(dds).unwrap();
@@ -431,6 +458,21 @@ fn block_compressed_textures_parse_independently_and_hold_the_dds_blocks() {
         let back = lean_format::read_texture(ktx).unwrap();
         assert_eq!((back.block, &back.levels), (want.block, &want.levels));
     }
+    // The clean file's keys carry the offset its sidecar records.
+    let clean = parsed.last().unwrap();
+    let side = match lean_format::sidecar::read_any(&lean_format::sidecar::path_for(&clean_ktx)) {
+        Ok(lean_format::sidecar::AnySidecar::Layout(s)) => s,
+        other => panic!("a layout sidecar: {other:?}"),
+    };
+    let key = |k: &str| {
+        clean["keyValue"][k]
+            .as_str()
+            .unwrap()
+            .parse::<f64>()
+            .unwrap()
+    };
+    assert_eq!(key("leanbake.slopeOffset"), side.slope_offset.unwrap());
+    assert_eq!(key("leanbake.momentOffset"), side.moment_offset.unwrap());
 }
 
 #[test]

@@ -1,5 +1,7 @@
 //! The CLEAN layout's one texture: `(B.x, B.y, m, 1)` per texel, every level of the exact
-//! chain, in a float type (half or float; the unorm types and block compression are refused,
+//! chain, in a float type (half or float), or `(B.x + c, B.y + c, m + d)` in unsigned BC6H
+//! blocks, `c` a slope offset that makes the slopes positive and `d` a moment offset that
+//! keeps `m` out of the range near 0 where half floats crowd (the unorm types are refused,
 //! docs/FORMATS.md says why).
 //!
 //! Storing rounds `B` and `m` separately, so the per-axis variance a shader rebuilds,
@@ -7,7 +9,9 @@
 //! `M - B^2` does: the error is measured against the f64 chain and reported as the pair's is
 //! (`max_cov_error`, and `s_max` from it). Where rounding leaves the stored variance negative
 //! (a nearly flat footprint), `m` is raised to the nearest value that keeps it at least 0
-//! (the pair's PSD repair, counted in `psd_fixes`).
+//! (the pair's PSD repair, counted in `psd_fixes`). Blocks cannot be nudged texel by texel:
+//! there `psd_fixes` counts the texels whose decoded variance is negative, which every
+//! reader clamps to 0 (the shader pack's `layout_sample`, [`CleanTexel::variance`]).
 
 use half::f16;
 use rayon::prelude::*;
@@ -16,6 +20,7 @@ use super::CleanTexel;
 use crate::error::{Error, Param, Result};
 use crate::mip::LeanChain;
 use crate::names::Named;
+use crate::storage::block::BlockFormat;
 use crate::storage::{PackStats, PlainLevel, PlainTexture, StorageFormat, TextureFormat};
 
 /// The texture and what storing it cost.
@@ -25,44 +30,63 @@ pub struct CleanTexture {
     /// Largest |stored - exact| per-axis variance over every texel and level
     /// (`max_cov_error`), and the texels whose `m` was raised (`psd_fixes`).
     pub stats: PackStats,
+    /// What a reader subtracts from the first two channels to get `B`: 0 in the float
+    /// formats; in BC6H, which holds no negative values, twice the largest |B| of the chain.
+    pub slope_offset: f64,
+    /// What a reader subtracts from the third channel to get `m`: 0 in the float formats;
+    /// in BC6H the largest `m` of the chain (base variance included).
+    pub moment_offset: f64,
 }
 
-/// The storage format of a CLEAN texture in `format`: half or float. Unorm would need the
+/// How a CLEAN texture stores its texels.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CleanStorage {
+    /// Half or float channels.
+    Float(StorageFormat),
+    /// Unsigned BC6H blocks with a slope offset.
+    Bc6h,
+}
+
+/// The storage of a CLEAN texture in `format`: half, float or BC6H. Unorm would need the
 /// pair's packing scale for `B` and a second one for `m`, and its 8 bits cancel worse than
-/// half's 11 (not offered); block compression would need BC6H, whose error the baker cannot
-/// measure yet.
-pub fn check_format(format: TextureFormat) -> Result<StorageFormat> {
+/// half's 11 (not offered).
+pub fn check_format(format: TextureFormat) -> Result<CleanStorage> {
     match format {
-        TextureFormat::Plain(f) if f.is_float() => Ok(f),
+        TextureFormat::Plain(f) if f.is_float() => Ok(CleanStorage::Float(f)),
         TextureFormat::Plain(f) => Err(Error::invalid(
             Param::Format,
             format!(
-                "{} is a unorm type; the clean layout stores signed slopes and their unbounded second moment in rgba16f or rgba32f",
+                "{} is a unorm type; the clean layout stores signed slopes and their unbounded second moment in rgba16f, rgba32f or bc (BC6H)",
                 f.name()
             ),
         )),
-        TextureFormat::Bc => Err(Error::invalid(
-            Param::Format,
-            "bc applies to the roughness layout only: the clean texture would need BC6H, in which m - |B|^2/2 cancels, and the baker cannot measure BC6H yet",
-        )),
+        TextureFormat::Bc => Ok(CleanStorage::Bc6h),
     }
 }
 
-/// Every level of `chain` as a CLEAN texture in `format` (half or float: [`check_format`]),
-/// `base_variance` added to `m` (a base specular power baked in, as the pair's
-/// `PackOptions::base_variance` adds it to `M.xx` and `M.yy`).
+/// Every level of `chain` as a CLEAN texture in `format` (half, float or BC6H:
+/// [`check_format`]), `base_variance` added to `m` (a base specular power baked in, as the
+/// pair's `PackOptions::base_variance` adds it to `M.xx` and `M.yy`).
 pub fn texture(
     chain: &LeanChain,
     format: TextureFormat,
     base_variance: f64,
 ) -> Result<CleanTexture> {
-    let format = check_format(format)?;
+    let storage = check_format(format)?;
     if !(base_variance.is_finite() && base_variance >= 0.0) {
         return Err(Error::invalid(
             Param::BaseVariance,
             format!("{base_variance} must be a finite variance, 0 or more"),
         ));
     }
+    match storage {
+        CleanStorage::Float(f) => Ok(float_texture(chain, f, base_variance)),
+        CleanStorage::Bc6h => Ok(bc6h_texture(chain, base_variance)),
+    }
+}
+
+/// [`texture`] in half or float.
+fn float_texture(chain: &LeanChain, format: StorageFormat, base_variance: f64) -> CleanTexture {
     let cb = format.channel_bytes();
     let mut stats = PackStats::default();
     let mut levels = Vec::with_capacity(chain.level_count());
@@ -95,7 +119,7 @@ pub fn texture(
             bytes,
         });
     }
-    Ok(CleanTexture {
+    CleanTexture {
         texture: PlainTexture {
             format,
             channels: 4,
@@ -103,7 +127,98 @@ pub fn texture(
             levels,
         },
         stats,
-    })
+        slope_offset: 0.0,
+        moment_offset: 0.0,
+    }
+}
+
+/// [`texture`] in BC6H: `(B.x + c, B.y + c, m + d)`, `c` twice the chain's largest |B| and
+/// `d` its largest `m`. BC6H interpolates the bit patterns of half floats, so its palette is
+/// roughly logarithmic, and one block's three channels share each texel's index: a slope
+/// straddling 0, or an `m` spanning decades near 0, would bend that shared line and cost the
+/// other channels. Offset, every slope lies in `[c/2, 3c/2]` and every `m` in `[d, 2d]`,
+/// where the palette is nearly uniform. The offsets are linear: a filtered texel minus them
+/// is the filtered moments. Encoded a row of blocks at a time, each band decoded again to
+/// measure what it cost.
+fn bc6h_texture(chain: &LeanChain, base_variance: f64) -> CleanTexture {
+    let (largest_b, largest_m) = (0..chain.level_count())
+        .into_par_iter()
+        .map_init(Vec::new, |buf, k| {
+            let (w, h) = chain.level_dims(k);
+            let (mut b, mut m) = (0.0f64, 0.0f64);
+            for y in 0..h {
+                let row = chain.row(k, y, buf);
+                for x in 0..w as usize {
+                    let t = CleanTexel::from_moments(row.texel_f64(x));
+                    b = b.max(t.b[0].abs()).max(t.b[1].abs());
+                    m = m.max(t.m + base_variance);
+                }
+            }
+            (b, m)
+        })
+        .reduce(|| (0.0, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1)));
+    // Rounded to half so that they are exact in every reader's arithmetic.
+    let offset = f16::from_f64(2.0 * largest_b).to_f64();
+    let moment_offset = f16::from_f64(largest_m).to_f64();
+    let block = BlockFormat::Bc6h;
+    let mut stats = PackStats::default();
+    let mut levels = Vec::with_capacity(chain.level_count());
+    for k in 0..chain.level_count() {
+        let (w, h) = chain.level_dims(k);
+        let bands: Vec<(Vec<u8>, PackStats)> = (0..h.div_ceil(4))
+            .into_par_iter()
+            .map_init(Vec::new, |buf, band| {
+                let rows = (h - band * 4).min(4);
+                let mut values = Vec::with_capacity(w as usize * rows as usize * 3);
+                let mut exact = Vec::with_capacity(w as usize * rows as usize);
+                for y in band * 4..band * 4 + rows {
+                    let moments = chain.row(k, y, buf);
+                    for x in 0..w as usize {
+                        let t = CleanTexel::from_moments(moments.texel_f64(x));
+                        let m = t.m + base_variance;
+                        values.extend([
+                            (t.b[0] + offset) as f32,
+                            (t.b[1] + offset) as f32,
+                            (m + moment_offset) as f32,
+                        ]);
+                        exact.push(m - (t.b[0] * t.b[0] + t.b[1] * t.b[1]) / 2.0);
+                    }
+                }
+                let bytes = block.encode(w, rows, &values);
+                let decoded = block.decode(w, rows, &bytes);
+                let mut st = PackStats::default();
+                for (d, e) in decoded.chunks_exact(3).zip(&exact) {
+                    let b = [d[0] as f64 - offset, d[1] as f64 - offset];
+                    let m = d[2] as f64 - moment_offset;
+                    let variance = m - (b[0] * b[0] + b[1] * b[1]) / 2.0;
+                    st.max_cov_error = st.max_cov_error.max((variance - e).abs());
+                    st.psd_fixes += (variance < 0.0) as u64;
+                }
+                (bytes, st)
+            })
+            .collect();
+        let mut bytes = Vec::with_capacity(block.level_bytes(w, h));
+        for (b, st) in bands {
+            bytes.extend(b);
+            stats = stats.merge(st);
+        }
+        levels.push(PlainLevel {
+            width: w,
+            height: h,
+            bytes,
+        });
+    }
+    CleanTexture {
+        texture: PlainTexture {
+            format: block.source_format(),
+            channels: 3,
+            block: Some(block),
+            levels,
+        },
+        stats,
+        slope_offset: offset,
+        moment_offset,
+    }
 }
 
 /// Write one texel `(b, m, 1)` into `t` and return the per-axis variance it stores, raising
@@ -134,6 +249,19 @@ fn step_up(format: StorageFormat, channel: &mut [u8]) {
             let v = f32::from_le_bytes(channel[..4].try_into().expect("four bytes"));
             channel[..4].copy_from_slice(&v.next_up().to_le_bytes());
         }
-        _ => unreachable!("checked: a float format"),
+        _ => unreachable!("a float format"),
+    }
+}
+
+impl CleanTexture {
+    /// Texel `(x, y)` of level `k` as stored, the offsets taken off.
+    pub fn texel(&self, k: usize, x: u32, y: u32) -> CleanTexel {
+        let c = self.texture.texel(k, x, y).map(f64::from);
+        CleanTexel::from_channels([
+            c[0] - self.slope_offset,
+            c[1] - self.slope_offset,
+            c[2] - self.moment_offset,
+            1.0,
+        ])
     }
 }

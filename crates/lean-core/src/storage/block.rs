@@ -1,16 +1,18 @@
-//! Block compression of the roughness layout's textures: BC5 for the normal texture (X and
-//! Y; engines rebuild Z), BC4 for the roughness texture and BC7 for an ORM texture, the
-//! formats games ship normal, roughness and packed material maps in (1, 0.5 and 1 bytes a
-//! texel). Encoding is Intel's ISPC texture compressor through `intel_tex_2`
-//! (docs/DEPENDENCIES.md says why); decoding, so the baker can measure what the compression
-//! cost, is this module's own for BC4/BC5 (the D3D specification's palette) and `bcdec_rs`'s
-//! for BC7 (eight modes and their partition tables).
+//! Block compression: BC5 for the roughness layout's normal texture (X and Y; engines
+//! rebuild Z), BC4 for its roughness texture and BC7 for an ORM texture, the formats games
+//! ship normal, roughness and packed material maps in (1, 0.5 and 1 bytes a texel), and
+//! BC6H (unsigned half floats) for the CLEAN texture's moments (1 byte a texel). Encoding is
+//! Intel's ISPC texture compressor through `intel_tex_2` (docs/DEPENDENCIES.md says why).
+//! Decoding, so the baker can measure what the compression cost, is this module's own for
+//! BC4/BC5 (the D3D specification's palette) and `bcdec_rs`'s for BC6H and BC7 (modes and partition tables).
 //!
 //! The encoder compresses whole 4x4 blocks only: a level whose sides are not multiples of 4
 //! (every level past 4x4, and odd sizes) is padded by repeating its last column and row, so
 //! the padding texels change no block's endpoints more than an edge texel would.
 
 use rayon::prelude::*;
+
+use super::StorageFormat;
 
 // The encoder's archive also holds its ASTC compressor, C++ whose unwinding tables name
 // libstdc++'s personality routine; on Linux nothing else links the C++ runtime.
@@ -27,22 +29,30 @@ pub enum BlockFormat {
     Bc5,
     /// Four unorm channels, 16 bytes a block (the encoder's opaque modes: A is 1).
     Bc7,
+    /// Three unsigned half-float channels, 16 bytes a block (`BC6H_UF16`; no alpha).
+    Bc6h,
 }
 
 crate::named!(BlockFormat, "block format", [
     BlockFormat::Bc4 => "bc4",
     BlockFormat::Bc5 => "bc5",
     BlockFormat::Bc7 => "bc7",
+    BlockFormat::Bc6h => "bc6h",
 ]);
 
 impl BlockFormat {
-    pub const ALL: [BlockFormat; 3] = [BlockFormat::Bc4, BlockFormat::Bc5, BlockFormat::Bc7];
+    pub const ALL: [BlockFormat; 4] = [
+        BlockFormat::Bc4,
+        BlockFormat::Bc5,
+        BlockFormat::Bc7,
+        BlockFormat::Bc6h,
+    ];
 
     /// Bytes of one 4x4 block.
     pub fn block_bytes(self) -> usize {
         match self {
             BlockFormat::Bc4 => 8,
-            BlockFormat::Bc5 | BlockFormat::Bc7 => 16,
+            BlockFormat::Bc5 | BlockFormat::Bc7 | BlockFormat::Bc6h => 16,
         }
     }
 
@@ -52,6 +62,15 @@ impl BlockFormat {
             BlockFormat::Bc4 => 1,
             BlockFormat::Bc5 => 2,
             BlockFormat::Bc7 => 4,
+            BlockFormat::Bc6h => 3,
+        }
+    }
+
+    /// The channel type its encoder takes: 8-bit unorm, or half floats for BC6H.
+    pub fn source_format(self) -> StorageFormat {
+        match self {
+            BlockFormat::Bc6h => StorageFormat::Rgba16F,
+            _ => StorageFormat::Rgba8Unorm,
         }
     }
 
@@ -60,12 +79,17 @@ impl BlockFormat {
         blocks(width) * blocks(height) * self.block_bytes()
     }
 
-    /// Compress a level: `channels()` values a texel in 0..1 (clamped), row-major. The
-    /// encoder takes 8-bit texels, so each value is first rounded to the nearest of 256
-    /// codes (half a code, 1/510, before the blocks' own error).
+    /// Compress a level: `channels()` values a texel, row-major. The unorm formats take
+    /// values in 0..1 (clamped), each first rounded to the nearest of 256 codes (half a
+    /// code, 1/510, before the blocks' own error); BC6H takes values of 0 or more, each
+    /// first rounded to half (a negative or non-finite one is stored as 0, one past 65504
+    /// as 65504).
     pub fn encode(self, width: u32, height: u32, values: &[f32]) -> Vec<u8> {
         let c = self.channels();
         assert_eq!(values.len(), width as usize * height as usize * c);
+        if self == BlockFormat::Bc6h {
+            return encode_bc6h(width, height, values);
+        }
         let (bw, bh) = (blocks(width), blocks(height));
         let row_bytes = bw * self.block_bytes();
         let mut out = vec![0u8; bh * row_bytes];
@@ -106,6 +130,7 @@ impl BlockFormat {
                         },
                         dst,
                     ),
+                    BlockFormat::Bc6h => unreachable!("encoded by encode_bc6h"),
                     BlockFormat::Bc7 => intel_tex_2::bc7::compress_blocks_into(
                         &intel_tex_2::bc7::opaque_basic_settings(),
                         &intel_tex_2::RgbaSurface {
@@ -152,6 +177,13 @@ impl BlockFormat {
                     }
                 }
             }
+            BlockFormat::Bc6h => {
+                let mut rgb = [0f32; 48];
+                bcdec_rs::bc6h_float(block, &mut rgb, 12, false);
+                for (t, px) in rgb.chunks_exact(3).enumerate() {
+                    out[t][..3].copy_from_slice(px);
+                }
+            }
             BlockFormat::Bc7 => {
                 let mut rgba = [0u8; 64];
                 bcdec_rs::bc7(block, &mut rgba, 16);
@@ -172,6 +204,49 @@ impl BlockFormat {
         let t = ((y % 4) * 4 + x % 4) as usize;
         self.decode_block(&bytes[at..at + self.block_bytes()])[t]
     }
+}
+
+/// [`BlockFormat::encode`] for BC6H: the level padded to whole blocks as the others are,
+/// in half floats (four channels a texel, A 1, as the encoder reads them), in rows of
+/// blocks in parallel.
+fn encode_bc6h(width: u32, height: u32, values: &[f32]) -> Vec<u8> {
+    let (bw, bh) = (blocks(width), blocks(height));
+    let row_bytes = bw * 16;
+    let mut out = vec![0u8; bh * row_bytes];
+    out.par_chunks_mut(row_bytes)
+        .enumerate()
+        .for_each(|(by, dst)| {
+            let stride = bw * 4 * 8;
+            let mut texels = vec![0u8; 4 * stride];
+            for row in 0..4 {
+                let y = (by * 4 + row).min(height as usize - 1);
+                for x in 0..bw * 4 {
+                    let sx = x.min(width as usize - 1);
+                    let at = (y * width as usize + sx) * 3;
+                    let rgba = [values[at], values[at + 1], values[at + 2], 1.0];
+                    for (c, v) in rgba.into_iter().enumerate() {
+                        let v = if v.is_finite() {
+                            v.clamp(0.0, 65504.0)
+                        } else {
+                            0.0
+                        };
+                        texels[row * stride + x * 8 + c * 2..][..2]
+                            .copy_from_slice(&half::f16::from_f32(v).to_le_bytes());
+                    }
+                }
+            }
+            intel_tex_2::bc6h::compress_blocks_into(
+                &intel_tex_2::bc6h::basic_settings(),
+                &intel_tex_2::RgbaSurface {
+                    data: &texels,
+                    width: (bw * 4) as u32,
+                    height: 4,
+                    stride: stride as u32,
+                },
+                dst,
+            );
+        });
+    out
 }
 
 /// Blocks along a side of `texels`.
@@ -229,13 +304,47 @@ mod tests {
         assert!((v[3] - 60.0 / 255.0).abs() < 1e-6, "index 0 is r0");
     }
 
+    /// BC6H: a constant within a half-float step, a smooth ramp of positive values within
+    /// a few per cent (the encoder's palette interpolates the half-float bit patterns, so its
+    /// steps are relative), negatives stored as 0.
+    #[test]
+    fn bc6h_holds_positive_halves_on_odd_sizes() {
+        let f = BlockFormat::Bc6h;
+        for (w, h) in [(1, 1), (2, 3), (5, 7), (13, 6)] {
+            let n = (w * h) as usize;
+            let constant: Vec<f32> = (0..n).flat_map(|_| [3.25f32, 0.0071, 1000.0]).collect();
+            let back = f.decode(w, h, &f.encode(w, h, &constant));
+            for (a, b) in constant.iter().zip(&back) {
+                assert!((a - b).abs() <= a * 2e-3, "{w}x{h}: {a} -> {b}");
+            }
+            let ramp: Vec<f32> = (0..n * 3)
+                .map(|i| {
+                    let t = i / 3;
+                    let (x, y) = ((t % w as usize) as f32, (t / w as usize) as f32);
+                    2.0 + 0.05 * x + 0.02 * y + (i % 3) as f32
+                })
+                .collect();
+            let back = f.decode(w, h, &f.encode(w, h, &ramp));
+            for (a, b) in ramp.iter().zip(&back) {
+                assert!((a - b).abs() <= 0.02 * a, "{w}x{h}: {a} -> {b}");
+            }
+        }
+        let back = f.decode(1, 1, &f.encode(1, 1, &[-1.0, f32::NAN, 70000.0]));
+        assert_eq!(&back[..2], &[0.0, 0.0]);
+        assert!((back[2] - 65504.0).abs() <= 65504.0 * 2e-3);
+    }
+
     /// A smooth ramp, a step and constants survive within the bounds the format allows:
     /// constants exactly (to the 8-bit code), a ramp within a block's range over 14. BC7's
     /// alpha is 1 (the encoder's opaque modes), as an ORM texture's is.
     #[test]
     fn round_trips_odd_sizes_within_the_formats_error() {
         for (w, h) in [(1, 1), (2, 3), (5, 7), (13, 6), (16, 16)] {
-            for f in BlockFormat::ALL {
+            // BC6H's palette is not uniform in value (bc6h.rs tests it).
+            for f in BlockFormat::ALL
+                .into_iter()
+                .filter(|&f| f != BlockFormat::Bc6h)
+            {
                 let c = f.channels();
                 let n = (w * h) as usize;
                 let opaque = |i: usize, v: f32| {
