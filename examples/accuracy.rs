@@ -119,6 +119,10 @@ const COLORS: [RGBColor; Method::ALL.len()] = [
     RGBColor(150, 120, 40),
     RGBColor(20, 120, 110),
     RGBColor(170, 170, 30),
+    RGBColor(0, 0, 0),
+    RGBColor(255, 0, 200),
+    RGBColor(0, 200, 120),
+    RGBColor(120, 120, 255),
 ];
 
 fn plot_levels(
@@ -169,6 +173,25 @@ fn plot_levels(
     Ok(())
 }
 
+/// What `clean-bc6h-variance` misses under bilinear filtering, per level (mean / p99 of the
+/// relative deficit at the sampled quads' centres, `lean_core::accuracy::quad_deficit`).
+fn deficit_line(doc: &mut String, r: &AnalyzeReport) {
+    let cells: Vec<String> = r
+        .levels
+        .iter()
+        .filter(|l| l.size[0] > 1 && l.size[1] > 1)
+        .map(|l| {
+            let d = l.variance_filter_deficit;
+            format!("{} {:.3} / {:.3}", l.level, d.mean, d.p99)
+        })
+        .collect();
+    let _ = writeln!(
+        doc,
+        "The variance stored after the cancellation (`clean-bc6h-variance`) under bilinear filtering: the share of the exact variance (plus the base variance) that averaging four texels' variances misses, mean / p99 per level: {}.\n",
+        cells.join("; ")
+    );
+}
+
 /// Bytes per texel against error over the real maps, per bake output (layout and format).
 #[derive(Default)]
 struct SizeTable {
@@ -179,8 +202,21 @@ struct SizeTable {
 }
 
 /// The bake outputs `leanbake` writes, smallest first.
-const SIZE_ROWS: [(&str, &str); 11] = [
+const SIZE_ROWS: [(&str, &str); 15] = [
+    ("clean-bc", "clean, bc (BC6H, slopes offset)"),
+    (
+        "clean-bc6h-signed",
+        "study: clean in signed BC6H (not offered)",
+    ),
+    (
+        "clean-bc6h-variance",
+        "study: clean's variance in BC6H (not offered)",
+    ),
     ("roughness-bc", "roughness, bc (BC5 + BC4)"),
+    (
+        "lean-bc6h",
+        "study: the pair's moments in 2 BC6H (not offered)",
+    ),
     ("roughness-unorm8", "roughness, rgba8 (+ r8)"),
     ("clean-f16", "clean, rgba16f"),
     ("lean-unorm8", "lean, rgba8"),
@@ -618,6 +654,7 @@ fn main() {
         }
         doc.push_str(&level_table(&r));
         doc.push('\n');
+        deficit_line(&mut doc, &r);
         if i < real_maps {
             sizes.add(&r);
         }
@@ -664,7 +701,7 @@ fn main() {
     sss_section(&mut doc);
     let _ = writeln!(
         doc,
-        "\n## What this means for an artist\n\n* **rgba16f (the default)** matches float32 to the third digit on every map here at s = 256, at half the memory: pick it unless memory is tight.\n* **rgba8** quantises slopes to 1/255 of the map's largest slope: its `s_max` (printed per map above and in every bake's sidecar) is small for maps with steep texels, and its error is large at s = 256. Use it only for rough materials (low s) on gentle maps.\n* **rgba16** (unorm) sits between: exact enough, but rgba16f is as large and better behaved.\n* **clean** (`--layout clean`: one RGBA texture, half the bytes of the pair in the same precision; rgba16f or rgba32f) is LEAN where a footprint's slopes spread alike in x and y, and loses where they do not (scratches, ridges, brushed patterns): it keeps only the mean of the two variances and no correlation.\n* **The roughness layout** (`--layout roughness`: a normal map and a roughness map for metallic-roughness engines) has CLEAN's isotropic lobe, with the base roughness `(2/s)^(1/4)` folded in; in rgba8 plus r8 it is 5 bytes a texel, the smallest uncompressed output here (bc: 1.5), and its 8-bit normals cost little at these slopes. Where a map's footprints are anisotropic it loses what CLEAN loses; `leanbake analyze` weighs exactly that against the bytes and says which to bake.\n* LEAN matters most at the middle MIP levels of maps whose slopes vary within a footprint (the generated Gaussian-slope map, ScratchedGold's scratches): there naive filtering and Toksvig lose the highlight's width or shape. At the coarsest levels of mostly flat maps with rare steep features (NormalTangentTest, the cube), one Gaussian cannot represent a spike plus a wide tail, and this L2 metric can favour naive filtering; the highlight there is tiny on screen."
+        "\n## What this means for an artist\n\n* **rgba16f (the default)** matches float32 to the third digit on every map here at s = 256, at half the memory: pick it unless memory is tight.\n* **rgba8** quantises slopes to 1/255 of the map's largest slope: its `s_max` (printed per map above and in every bake's sidecar) is small for maps with steep texels, and its error is large at s = 256. Use it only for rough materials (low s) on gentle maps.\n* **rgba16** (unorm) sits between: exact enough, but rgba16f is as large and better behaved.\n* **clean** (`--layout clean`: one RGBA texture, half the bytes of the pair in the same precision; rgba16f or rgba32f) is LEAN where a footprint's slopes spread alike in x and y, and loses where they do not (scratches, ridges, brushed patterns): it keeps only the mean of the two variances and no correlation.\n* **clean in BC6H** (`--layout clean --format bc`, 1 byte a texel) is the smallest output and the worst here (0.49 over levels 1 and up, `s_max` 0 to 20 on the real maps): BC6H gives a block's three channels one palette index per texel, which slopes varying in x and y cannot share, and `m - |B|^2/2` cancels on top; `leanbake analyze` rejects it on every real map. The study rows (signed BC6H, the variance stored after the cancellation, the pair in two BC6H textures) are what else was tried (docs/FORMATS.md, \"Block compression\"): none comes near the roughness layout's BC5 + BC4 at 1.5 bytes, which is the block-compressed output to ship.\n* **The roughness layout** (`--layout roughness`: a normal map and a roughness map for metallic-roughness engines) has CLEAN's isotropic lobe, with the base roughness `(2/s)^(1/4)` folded in; in rgba8 plus r8 it is 5 bytes a texel, the smallest uncompressed output here (bc: 1.5), and its 8-bit normals cost little at these slopes. Where a map's footprints are anisotropic it loses what CLEAN loses; `leanbake analyze` weighs exactly that against the bytes and says which to bake.\n* LEAN matters most at the middle MIP levels of maps whose slopes vary within a footprint (the generated Gaussian-slope map, ScratchedGold's scratches): there naive filtering and Toksvig lose the highlight's width or shape. At the coarsest levels of mostly flat maps with rare steep features (NormalTangentTest, the cube), one Gaussian cannot represent a spike plus a wide tail, and this L2 metric can favour naive filtering; the highlight there is tiny on screen."
     );
     std::fs::write(docs.join("ACCURACY.md"), doc).unwrap();
     let _ = std::fs::remove_dir_all(&tmp);

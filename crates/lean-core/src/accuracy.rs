@@ -28,13 +28,17 @@ use glam::DVec2;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::clean::{self, CleanTexel, CleanTexture};
+use crate::clean::{self, CleanTexture};
 use crate::error::Result;
 use crate::eval::Lobe;
 use crate::mip::LeanChain;
 use crate::normal::YConvention;
 use crate::roughness::{self, BaseRoughness, RoughnessTextures};
 use crate::storage::{PackOptions, PackedChain, StorageFormat, TextureFormat};
+
+mod bc6h;
+
+pub use bc6h::{Bc6hStudy, Bc6hVariant, quad_deficit};
 
 /// Grid points per axis.
 pub const GRID: usize = 32;
@@ -54,14 +58,16 @@ pub enum Method {
     Toksvig,
     /// The LEAN moments as a storage format holds them.
     Lean(StorageFormat),
-    /// CLEAN's isotropic lobe ([`crate::clean`]), its texture in a float format as the bake
-    /// stores it.
-    Clean(StorageFormat),
+    /// CLEAN's isotropic lobe ([`crate::clean`]), its texture in a float format or BC6H as
+    /// the bake stores it.
+    Clean(TextureFormat),
     /// The roughness layout ([`crate::roughness`]) in a storage format: the isotropic lobe
     /// centred on the stored normal's slope, its per-axis variance `r^4 / 2` from the stored
     /// roughness (Beckmann's `alpha^2 = 2 sigma^2`), the base roughness `(2 v)^(1/4)` of the
     /// base variance `v`.
     Roughness(TextureFormat),
+    /// A BC6H storage the baker does not offer, measured beside it ([`Bc6hVariant`]).
+    Study(Bc6hVariant),
 }
 
 /// The storage formats the analysis packs, in report order.
@@ -72,8 +78,12 @@ pub const STORED: [StorageFormat; 4] = [
     StorageFormat::Rgba8Unorm,
 ];
 
-/// The clean layout's formats (the float ones: `clean::check_format`), in report order.
-pub const CLEAN_FORMATS: [StorageFormat; 2] = [StorageFormat::Rgba32F, StorageFormat::Rgba16F];
+/// The clean layout's formats (`clean::check_format`), in report order.
+pub const CLEAN_FORMATS: [TextureFormat; 3] = [
+    TextureFormat::Plain(StorageFormat::Rgba32F),
+    TextureFormat::Plain(StorageFormat::Rgba16F),
+    TextureFormat::Bc,
+];
 
 /// The roughness layout's formats the analysis encodes, in report order: the storage formats,
 /// then block compression.
@@ -87,7 +97,7 @@ pub const ROUGHNESS_FORMATS: [TextureFormat; 5] = [
 
 impl Method {
     /// Every method, in report order.
-    pub const ALL: [Method; 13] = [
+    pub const ALL: [Method; 17] = [
         Method::Naive,
         Method::Toksvig,
         Method::Lean(STORED[0]),
@@ -96,11 +106,15 @@ impl Method {
         Method::Lean(STORED[3]),
         Method::Clean(CLEAN_FORMATS[0]),
         Method::Clean(CLEAN_FORMATS[1]),
+        Method::Clean(CLEAN_FORMATS[2]),
         Method::Roughness(ROUGHNESS_FORMATS[0]),
         Method::Roughness(ROUGHNESS_FORMATS[1]),
         Method::Roughness(ROUGHNESS_FORMATS[2]),
         Method::Roughness(ROUGHNESS_FORMATS[3]),
         Method::Roughness(ROUGHNESS_FORMATS[4]),
+        Method::Study(Bc6hVariant::ALL[0]),
+        Method::Study(Bc6hVariant::ALL[1]),
+        Method::Study(Bc6hVariant::ALL[2]),
     ];
 
     /// The name in reports: the keys of [`LevelReport::methods`] and of `leanbake analyze`'s
@@ -113,7 +127,8 @@ impl Method {
             Method::Lean(StorageFormat::Rgba16F) => "lean-f16",
             Method::Lean(StorageFormat::Rgba16Unorm) => "lean-unorm16",
             Method::Lean(StorageFormat::Rgba8Unorm) => "lean-unorm8",
-            Method::Clean(StorageFormat::Rgba16F) => "clean-f16",
+            Method::Clean(TextureFormat::Plain(StorageFormat::Rgba16F)) => "clean-f16",
+            Method::Clean(TextureFormat::Bc) => "clean-bc",
             Method::Clean(_) => "clean-f32",
             Method::Roughness(TextureFormat::Plain(StorageFormat::Rgba32F)) => "roughness-f32",
             Method::Roughness(TextureFormat::Plain(StorageFormat::Rgba16F)) => "roughness-f16",
@@ -124,6 +139,7 @@ impl Method {
                 "roughness-unorm8"
             }
             Method::Roughness(TextureFormat::Bc) => "roughness-bc",
+            Method::Study(v) => v.name(),
         }
     }
 }
@@ -135,6 +151,22 @@ pub struct ErrorStats {
     pub p99: f64,
 }
 
+impl ErrorStats {
+    /// Mean and 99th percentile of `e` (both 0 when it is empty).
+    fn of(mut e: Vec<f64>) -> Self {
+        if e.is_empty() {
+            return Self {
+                mean: 0.0,
+                p99: 0.0,
+            };
+        }
+        e.sort_by(f64::total_cmp);
+        let mean = e.iter().sum::<f64>() / e.len() as f64;
+        let p99 = e[((e.len() as f64 * 0.99).ceil() as usize).clamp(1, e.len()) - 1];
+        Self { mean, p99 }
+    }
+}
+
 /// One MIP level's errors.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct LevelReport {
@@ -144,13 +176,18 @@ pub struct LevelReport {
     pub sampled: usize,
     /// Per method (keys: [`Method::name`]).
     pub methods: std::collections::BTreeMap<String, ErrorStats>,
+    /// `clean-bc6h-variance`'s deficit under bilinear filtering ([`quad_deficit`]) over the
+    /// sampled texels' quads (0 where the level is under 2x2).
+    pub variance_filter_deficit: ErrorStats,
 }
 
 /// The stored LEAN chains for every format, decoded.
 pub struct StoredFormats {
     pub formats: Vec<(StorageFormat, PackedChain)>,
     /// The CLEAN texture in every format of [`CLEAN_FORMATS`] (pure moments).
-    pub clean: Vec<(StorageFormat, CleanTexture)>,
+    pub clean: Vec<(TextureFormat, CleanTexture)>,
+    /// Every variant of the BC6H study (pure moments).
+    pub studies: Vec<Bc6hStudy>,
     /// The roughness layout's textures in every format and the base power they were made
     /// for, where the caller made them already ([`roughness_textures`]); [`analyze`] makes
     /// them otherwise.
@@ -166,14 +203,23 @@ impl StoredFormats {
             .collect::<Result<_>>()?;
         let clean = CLEAN_FORMATS
             .into_iter()
-            .map(|f| clean::texture(chain, f.into(), 0.0).map(|t| (f, t)))
+            .map(|f| clean::texture(chain, f, 0.0).map(|t| (f, t)))
             .collect::<Result<_>>()?;
         Ok(Self {
             formats,
             clean,
+            studies: studies(chain),
             roughness: None,
         })
     }
+}
+
+/// Every variant of the BC6H study, encoded.
+pub fn studies(chain: &LeanChain) -> Vec<Bc6hStudy> {
+    Bc6hVariant::ALL
+        .into_iter()
+        .map(|v| Bc6hStudy::encode(chain, v))
+        .collect()
 }
 
 /// Error of every method at every level (level 0 included: there all methods are exact up
@@ -213,11 +259,15 @@ pub fn analyze(
                 .iter()
                 .enumerate()
                 .map(|(m, method)| {
-                    let mut e: Vec<f64> = per_texel.iter().map(|t| t[m]).collect();
-                    e.sort_by(|a, b| a.partial_cmp(b).unwrap());
-                    let mean = e.iter().sum::<f64>() / e.len() as f64;
-                    let p99 = e[((e.len() as f64 * 0.99).ceil() as usize).clamp(1, e.len()) - 1];
-                    (method.name().to_string(), ErrorStats { mean, p99 })
+                    let e = per_texel.iter().map(|t| t[m]).collect();
+                    (method.name().to_string(), ErrorStats::of(e))
+                })
+                .collect();
+            let deficits: Vec<f64> = picks
+                .par_iter()
+                .filter_map(|&i| {
+                    let (x, y) = ((i % w as usize) as u32, (i / w as usize) as u32);
+                    quad_deficit(chain, k, (x, y), v)
                 })
                 .collect();
             LevelReport {
@@ -225,6 +275,7 @@ pub fn analyze(
                 size: [w, h],
                 sampled: picks.len(),
                 methods,
+                variance_filter_deficit: ErrorStats::of(deficits),
             }
         })
         .collect()
@@ -388,13 +439,16 @@ fn texel_errors(
     }
     // CLEAN as each format stores it.
     for (slot, (_, t)) in stored.clean.iter().enumerate() {
-        let c = t.texture.texel(k, x, y).map(f64::from);
-        out[2 + STORED.len() + slot] = err(&CleanTexel::from_channels(c).lobe(v));
+        out[2 + STORED.len() + slot] = err(&t.texel(k, x, y).lobe(v));
     }
     // The roughness layout as each format stores it.
     let at = 2 + STORED.len() + CLEAN_FORMATS.len();
     for (slot, (_, t)) in roughness.iter().enumerate() {
         out[at + slot] = err(&roughness_lobe(t, k, x, y));
+    }
+    let at = at + ROUGHNESS_FORMATS.len();
+    for (slot, study) in stored.studies.iter().enumerate() {
+        out[at + slot] = err(&study.lobe(k, x, y, v));
     }
     out
 }

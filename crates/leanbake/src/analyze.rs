@@ -6,7 +6,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use glam::{DVec2, DVec3};
-use lean_core::accuracy::{self, LevelReport, Method, StoredFormats};
+use lean_core::accuracy::{self, Bc6hStudy, Bc6hVariant, LevelReport, Method, StoredFormats};
 use lean_core::eval::Lobe;
 use lean_core::mip::{LeanChain, Precision};
 use lean_core::names::Named;
@@ -96,15 +96,14 @@ pub fn analyze(
     let mut clean = Vec::new();
     for f in accuracy::CLEAN_FORMATS {
         let t = Instant::now();
-        let texture =
-            lean_core::clean::texture(&chain, f.into(), 0.0).map_err(|e| e.with_path(input))?;
+        let texture = lean_core::clean::texture(&chain, f, 0.0).map_err(|e| e.with_path(input))?;
         let clean_ms = t.elapsed().as_secs_f64() * 1000.0;
         timing.insert(
             Method::Clean(f).name().into(),
             MethodCost {
                 bake_ms_per_mpix: (chain_ms + clean_ms) / mpix,
-                // One RGBA texture.
-                bytes_per_texel: f.bytes_per_texel() as f64,
+                // One RGBA texture, or a BC6H block per 16 texels.
+                bytes_per_texel: lean_core::clean::bytes_per_texel(f),
                 eval_ns: eval_ns(false),
                 max_supported_power: Some(texture.stats.max_power()),
             },
@@ -134,10 +133,27 @@ pub fn analyze(
         );
     }
     drop(exported);
+    let mut studies = Vec::new();
+    for v in Bc6hVariant::ALL {
+        let t = Instant::now();
+        let study = Bc6hStudy::encode(&chain, v);
+        let study_ms = t.elapsed().as_secs_f64() * 1000.0;
+        timing.insert(
+            Method::Study(v).name().into(),
+            MethodCost {
+                bake_ms_per_mpix: (chain_ms + study_ms) / mpix,
+                bytes_per_texel: v.bytes_per_texel(),
+                eval_ns: eval_ns(v == Bc6hVariant::LeanPair),
+                max_supported_power: Some(study.max_power()),
+            },
+        );
+        studies.push(study);
+    }
     // The analysis reads these textures rather than making them again.
     let stored = StoredFormats {
         formats: packs,
         clean,
+        studies,
         roughness: Some((base_power, roughness)),
     };
     let levels = accuracy::analyze(&chain, &stored, base_power, samples);

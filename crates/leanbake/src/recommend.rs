@@ -73,17 +73,18 @@ impl Candidate {
         match (self.0, self.1) {
             (Layout::Lean, f) => Method::Lean(f.channel_type()),
             (Layout::Roughness, f) => Method::Roughness(f),
-            (Layout::Clean, f) => Method::Clean(f.channel_type()),
+            (Layout::Clean, f) => Method::Clean(f),
         }
     }
 
     /// The pair's two four-channel textures; the roughness layout's
-    /// ([`lean_core::roughness::bytes_per_texel`]); CLEAN's one four-channel texture.
+    /// ([`lean_core::roughness::bytes_per_texel`]); CLEAN's one texture
+    /// ([`lean_core::clean::bytes_per_texel`]).
     fn bytes_per_texel(self) -> f64 {
         match self.0 {
             Layout::Lean => 2.0 * self.1.channel_type().bytes_per_texel() as f64,
             Layout::Roughness => lean_core::roughness::bytes_per_texel(self.1),
-            Layout::Clean => self.1.channel_type().bytes_per_texel() as f64,
+            Layout::Clean => lean_core::clean::bytes_per_texel(self.1),
         }
     }
 }
@@ -94,9 +95,10 @@ const fn plain(layout: Layout, format: StorageFormat) -> Candidate {
 
 /// Candidates smallest first; at equal size the roughness layout first (any engine reads
 /// it), then float before unorm (exact in floats, no scale), then the pair before CLEAN (the
-/// pair's lobe is never the worse model). Only the roughness layout is block-compressed, and
-/// CLEAN is float only.
-const CANDIDATES: [Candidate; 11] = [
+/// pair's lobe is never the worse model). The pair is never block-compressed, and CLEAN is
+/// float or BC6H.
+const CANDIDATES: [Candidate; 12] = [
+    Candidate(Layout::Clean, TextureFormat::Bc),
     Candidate(Layout::Roughness, TextureFormat::Bc),
     plain(Layout::Roughness, StorageFormat::Rgba8Unorm),
     plain(Layout::Clean, StorageFormat::Rgba16F),
@@ -165,7 +167,7 @@ pub fn recommend(levels: &[LevelReport], max_error: f64) -> Option<Recommendatio
         model: Shortfall {
             shortfall,
             level,
-            best_method: best_method(&levels[level]).0,
+            best_method: best_method(levels.iter().find(|l| l.level == level).expect("a level")).0,
         },
     })
 }
@@ -224,18 +226,48 @@ mod tests {
 
     /// A level whose methods have the mean errors `errors`: naive, toksvig, the LEAN formats
     /// (f32, f16, unorm16, unorm8), clean (f32, f16), the roughness formats in the same
-    /// order and bc.
+    /// order and bc; clean in bc and the BC6H study's variants far off (1.0).
     fn level(k: usize, errors: [f64; 13]) -> LevelReport {
-        assert_eq!(Method::ALL.len(), errors.len());
+        level_with_clean_bc(k, errors, 1.0)
+    }
+
+    /// [`level`] with clean in bc at `clean_bc`.
+    fn level_with_clean_bc(k: usize, errors: [f64; 13], clean_bc: f64) -> LevelReport {
+        let mut named: Vec<(&str, f64)> = [
+            "naive",
+            "toksvig",
+            "lean-f32",
+            "lean-f16",
+            "lean-unorm16",
+            "lean-unorm8",
+            "clean-f32",
+            "clean-f16",
+            "roughness-f32",
+            "roughness-f16",
+            "roughness-unorm16",
+            "roughness-unorm8",
+            "roughness-bc",
+        ]
+        .into_iter()
+        .zip(errors)
+        .collect();
+        named.push(("clean-bc", clean_bc));
+        let methods: std::collections::BTreeMap<String, ErrorStats> = Method::ALL
+            .iter()
+            .map(|m| {
+                let mean = named.iter().find(|n| n.0 == m.name()).map_or(1.0, |n| n.1);
+                (m.name().to_string(), ErrorStats { mean, p99: mean })
+            })
+            .collect();
         LevelReport {
             level: k,
             size: [1, 1],
             sampled: 1,
-            methods: Method::ALL
-                .iter()
-                .zip(errors)
-                .map(|(m, mean)| (m.name().to_string(), ErrorStats { mean, p99: mean }))
-                .collect(),
+            methods,
+            variance_filter_deficit: ErrorStats {
+                mean: 0.0,
+                p99: 0.0,
+            },
         }
     }
 
@@ -263,11 +295,12 @@ mod tests {
             (Some("lean"), Some("rgba16f"))
         );
         let names = |j: &Judged| (j.layout.clone(), j.format.clone(), j.bytes_per_texel);
-        assert_eq!(names(&r.judged[0]), ("roughness".into(), "bc".into(), 1.5));
-        let second = &r.judged[1];
-        assert_eq!(names(second), ("roughness".into(), "rgba8".into(), 5.0));
-        assert!((second.excess - 0.30).abs() < 1e-12 && !second.accepted);
-        assert_eq!(r.judged[2].bytes_per_texel, 8.0);
+        assert_eq!(names(&r.judged[0]), ("clean".into(), "bc".into(), 1.0));
+        assert_eq!(names(&r.judged[1]), ("roughness".into(), "bc".into(), 1.5));
+        let third = &r.judged[2];
+        assert_eq!(names(third), ("roughness".into(), "rgba8".into(), 5.0));
+        assert!((third.excess - 0.30).abs() < 1e-12 && !third.accepted);
+        assert_eq!(r.judged[3].bytes_per_texel, 8.0);
         // A looser budget takes the smallest candidate; the pair is the best method at both
         // levels, so nothing falls short.
         let loose = recommend(&levels, 0.35).unwrap();
@@ -341,6 +374,29 @@ mod tests {
             ),
             "{text}"
         );
+    }
+
+    #[test]
+    fn clean_in_bc6h_wins_where_its_blocks_cost_little() {
+        let errors = [
+            0.3, 0.2, 0.10, 0.10, 0.11, 0.12, 0.10, 0.10, 0.10, 0.10, 0.11, 0.13, 0.12,
+        ];
+        let r = recommend(&[level_with_clean_bc(1, errors, 0.13)], 0.05).unwrap();
+        assert_eq!(
+            (r.layout.as_deref(), r.format.as_deref()),
+            (Some("clean"), Some("bc"))
+        );
+        assert!(
+            explain(&r, 0.05, &|_| None)
+                .starts_with("recommended: --layout clean --format bc (1 bytes/texel)")
+        );
+        // 0.06 above the pair: rejected, and the next smallest, roughness in bc, wins.
+        let r = recommend(&[level_with_clean_bc(1, errors, 0.16)], 0.05).unwrap();
+        assert_eq!(
+            (r.layout.as_deref(), r.format.as_deref()),
+            (Some("roughness"), Some("bc"))
+        );
+        assert!(explain(&r, 0.05, &|_| None).contains("not clean bc (1 bytes/texel): 0.060 above"));
     }
 
     #[test]

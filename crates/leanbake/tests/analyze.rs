@@ -57,6 +57,7 @@ struct Level {
     size: [u32; 2],
     sampled: usize,
     methods: BTreeMap<String, Stats>,
+    variance_filter_deficit: Stats,
 }
 
 #[derive(Deserialize, Clone, Copy)]
@@ -76,7 +77,7 @@ struct Cost {
     max_supported_power: Option<f64>,
 }
 
-const METHODS: [&str; 13] = [
+const METHODS: [&str; 17] = [
     "naive",
     "toksvig",
     "lean-f32",
@@ -85,11 +86,15 @@ const METHODS: [&str; 13] = [
     "lean-unorm8",
     "clean-f32",
     "clean-f16",
+    "clean-bc",
     "roughness-f32",
     "roughness-f16",
     "roughness-unorm16",
     "roughness-unorm8",
     "roughness-bc",
+    "clean-bc6h-signed",
+    "clean-bc6h-variance",
+    "lean-bc6h",
 ];
 
 #[test]
@@ -122,13 +127,20 @@ fn json_report_follows_the_schema_and_ranks_formats_by_precision() {
             l.methods["lean-f32"].mean <= l.methods["lean-unorm8"].mean + 1e-9,
             "level {k}"
         );
+        // Half the spread of B over a quad, relative to the quad's variance: in 0..1.
+        let d = l.variance_filter_deficit;
+        assert!(
+            (0.0..=1.0).contains(&d.mean) && d.mean <= d.p99 + 1e-12,
+            "level {k}"
+        );
     }
     for m in METHODS {
         let c = &r.timing[m];
         assert!(c.bake_ms_per_mpix > 0.0 && c.eval_ns > 0.0 && c.bytes_per_texel > 0.0);
         assert_eq!(
             c.max_supported_power.is_some(),
-            m.starts_with("lean") || m.starts_with("clean")
+            m.starts_with("lean") || m.starts_with("clean"),
+            "{m}"
         );
     }
     assert_eq!(r.timing["lean-unorm8"].bytes_per_texel, 8.0);
@@ -141,10 +153,14 @@ fn json_report_follows_the_schema_and_ranks_formats_by_precision() {
     assert_eq!(r.timing["roughness-f16"].bytes_per_texel, 10.0);
     assert_eq!(r.timing["roughness-f32"].bytes_per_texel, 20.0);
     assert_eq!(r.timing["roughness-bc"].bytes_per_texel, 24.0 / 16.0);
+    // BC6H: a 16-byte block for 16 texels, per texture.
+    assert_eq!(r.timing["clean-bc"].bytes_per_texel, 1.0);
+    assert_eq!(r.timing["lean-bc6h"].bytes_per_texel, 2.0);
     // The recommendation, recomputed here from the report's own levels: each candidate's
     // excess over the best candidate at each level, the smallest within --max-error.
     let rec = r.recommendation.expect("a recommendation");
     let candidates = [
+        ("clean", "bc", "clean-bc", 1.0),
         ("roughness", "bc", "roughness-bc", 1.5),
         ("roughness", "rgba8", "roughness-unorm8", 5.0),
         ("clean", "rgba16f", "clean-f16", 8.0),

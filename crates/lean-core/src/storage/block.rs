@@ -2,9 +2,10 @@
 //! rebuild Z), BC4 for its roughness texture and BC7 for an ORM texture, the formats games
 //! ship normal, roughness and packed material maps in (1, 0.5 and 1 bytes a texel), and
 //! BC6H (unsigned half floats) for the CLEAN texture's moments (1 byte a texel). Encoding is
-//! Intel's ISPC texture compressor through `intel_tex_2` (docs/DEPENDENCIES.md says why).
-//! Decoding, so the baker can measure what the compression cost, is this module's own for
-//! BC4/BC5 (the D3D specification's palette) and `bcdec_rs`'s for BC6H and BC7 (modes and partition tables).
+//! Intel's ISPC texture compressor through `intel_tex_2` (docs/DEPENDENCIES.md says why);
+//! it lacks signed BC6H, which [`bc6h`] encodes for the accuracy study. Decoding, so the
+//! baker can measure what the compression cost, is this module's own for BC4/BC5 (the D3D
+//! specification's palette) and `bcdec_rs`'s for BC6H and BC7 (modes and partition tables).
 //!
 //! The encoder compresses whole 4x4 blocks only: a level whose sides are not multiples of 4
 //! (every level past 4x4, and odd sizes) is padded by repeating its last column and row, so
@@ -13,6 +14,8 @@
 use rayon::prelude::*;
 
 use super::StorageFormat;
+
+pub mod bc6h;
 
 // The encoder's archive also holds its ASTC compressor, C++ whose unwinding tables name
 // libstdc++'s personality routine; on Linux nothing else links the C++ runtime.
