@@ -123,6 +123,7 @@ const COLORS: [RGBColor; Method::ALL.len()] = [
     RGBColor(255, 0, 200),
     RGBColor(0, 200, 120),
     RGBColor(120, 120, 255),
+    RGBColor(255, 140, 0),
 ];
 
 fn plot_levels(
@@ -202,7 +203,7 @@ struct SizeTable {
 }
 
 /// The bake outputs `leanbake` writes, smallest first.
-const SIZE_ROWS: [(&str, &str); 15] = [
+const SIZE_ROWS: [(&str, &str); 16] = [
     ("clean-bc", "clean, bc (BC6H, slopes offset)"),
     (
         "clean-bc6h-signed",
@@ -217,6 +218,7 @@ const SIZE_ROWS: [(&str, &str); 15] = [
         "lean-bc6h",
         "study: the pair's moments in 2 BC6H (not offered)",
     ),
+    ("roughness-bc-orm", "roughness, bc with --orm (BC5 + BC7)"),
     ("roughness-unorm8", "roughness, rgba8 (+ r8)"),
     ("clean-f16", "clean, rgba16f"),
     ("lean-unorm8", "lean, rgba8"),
@@ -257,7 +259,7 @@ impl SizeTable {
         }
         let _ = writeln!(
             doc,
-            "## Size against error\n\nMean error per MIP level over the {} real maps above (each map's level mean, averaged over the maps; levels 5 and coarser pooled), s = {BASE_POWER}, against the bytes per texel of each bake output (all its textures; the roughness layout's is the normal texture's four channels and the roughness texture's one, or a 16-byte BC5 and an 8-byte BC4 block per 16 texels). Level 0 is exact in every float format and left out.\n\n| bake output | bytes / texel | level 1 | level 2 | level 3 | level 4 | levels 5+ | levels 1+ |\n|---|---|---|---|---|---|---|---|",
+            "## Size against error\n\nMean error per MIP level over the {} real maps above (each map's level mean, averaged over the maps; levels 5 and coarser pooled), s = {BASE_POWER}, against the bytes per texel of each bake output (all its textures; the roughness layout's is the normal texture's four channels and the roughness texture's one, or a 16-byte BC5 and an 8-byte BC4 block per 16 texels; BC6H and BC7 blocks are 16 bytes). Level 0 is exact in every float format and left out.\n\n| bake output | bytes / texel | level 1 | level 2 | level 3 | level 4 | levels 5+ | levels 1+ |\n|---|---|---|---|---|---|---|---|",
             self.maps
         );
         let mut points = Vec::new();

@@ -68,6 +68,10 @@ pub enum Method {
     Roughness(TextureFormat),
     /// A BC6H storage the baker does not offer, measured beside it ([`Bc6hVariant`]).
     Study(Bc6hVariant),
+    /// The roughness layout with `--orm` in bc: BC5 normals and a BC7 ORM texture, the
+    /// roughness read from its G. Measured with occlusion 1 and metallic 0 (an ORM map's other
+    /// channels share BC7's indices with the roughness and cost it more where they vary).
+    RoughnessOrmBc,
 }
 
 /// The storage formats the analysis packs, in report order.
@@ -97,7 +101,7 @@ pub const ROUGHNESS_FORMATS: [TextureFormat; 5] = [
 
 impl Method {
     /// Every method, in report order.
-    pub const ALL: [Method; 17] = [
+    pub const ALL: [Method; 18] = [
         Method::Naive,
         Method::Toksvig,
         Method::Lean(STORED[0]),
@@ -115,6 +119,7 @@ impl Method {
         Method::Study(Bc6hVariant::ALL[0]),
         Method::Study(Bc6hVariant::ALL[1]),
         Method::Study(Bc6hVariant::ALL[2]),
+        Method::RoughnessOrmBc,
     ];
 
     /// The name in reports: the keys of [`LevelReport::methods`] and of `leanbake analyze`'s
@@ -140,6 +145,7 @@ impl Method {
             }
             Method::Roughness(TextureFormat::Bc) => "roughness-bc",
             Method::Study(v) => v.name(),
+            Method::RoughnessOrmBc => "roughness-bc-orm",
         }
     }
 }
@@ -188,10 +194,11 @@ pub struct StoredFormats {
     pub clean: Vec<(TextureFormat, CleanTexture)>,
     /// Every variant of the BC6H study (pure moments).
     pub studies: Vec<Bc6hStudy>,
-    /// The roughness layout's textures in every format and the base power they were made
-    /// for, where the caller made them already ([`roughness_textures`]); [`analyze`] makes
-    /// them otherwise.
-    pub roughness: Option<(f64, Vec<(TextureFormat, RoughnessTextures)>)>,
+    /// The roughness layout's textures for each of its methods ([`Method::Roughness`] in
+    /// every format, [`Method::RoughnessOrmBc`]) and the base power they were made for, where
+    /// the caller made them already ([`roughness_textures`]); [`analyze`] makes them
+    /// otherwise.
+    pub roughness: Option<(f64, Vec<(Method, RoughnessTextures)>)>,
 }
 
 impl StoredFormats {
@@ -319,22 +326,38 @@ pub fn base_roughness(base_power: f64) -> BaseRoughness {
     BaseRoughness::Constant(((2.0 / base_power).powf(0.25).min(1.0)) as f32)
 }
 
-/// The roughness layout's textures in every format of [`ROUGHNESS_FORMATS`], for a base
-/// variance `1 / s` ([`base_roughness`]).
-pub fn roughness_textures(
-    chain: &LeanChain,
-    base_power: f64,
-) -> Vec<(TextureFormat, RoughnessTextures)> {
+/// The roughness layout's textures for each of its methods (every format of
+/// [`ROUGHNESS_FORMATS`], then the ORM texture in bc), for a base variance `1 / s`
+/// ([`base_roughness`]).
+pub fn roughness_textures(chain: &LeanChain, base_power: f64) -> Vec<(Method, RoughnessTextures)> {
     let levels = roughness::export(chain, &base_roughness(base_power))
         .expect("a chain with every level and a base in 0..=1");
-    ROUGHNESS_FORMATS
+    let mut out: Vec<(Method, RoughnessTextures)> = ROUGHNESS_FORMATS
         .into_iter()
         .map(|f| {
             let t = roughness::textures(&levels, f, YConvention::YUp, None)
                 .expect("every format holds a roughness texture");
-            (f, t)
+            (Method::Roughness(f), t)
         })
-        .collect()
+        .collect();
+    out.push((Method::RoughnessOrmBc, orm_bc_textures(&levels)));
+    out
+}
+
+/// [`Method::RoughnessOrmBc`]'s textures: the exported levels with occlusion 1 and metallic 0.
+pub fn orm_bc_textures(levels: &[roughness::Level]) -> RoughnessTextures {
+    let orm = roughness::OrmLevels {
+        occlusion: levels
+            .iter()
+            .map(|l| vec![1.0; l.roughness.len()])
+            .collect(),
+        metallic: levels
+            .iter()
+            .map(|l| vec![0.0; l.roughness.len()])
+            .collect(),
+    };
+    roughness::textures(levels, TextureFormat::Bc, YConvention::YUp, Some(&orm))
+        .expect("an ORM texture in bc")
 }
 
 /// The lobe a roughness-layout texel gives: centred on the stored normal's slope, isotropic
@@ -342,7 +365,8 @@ pub fn roughness_textures(
 /// as engines rebuild it, `sqrt(1 - x^2 - y^2)`.
 fn roughness_lobe(t: &RoughnessTextures, k: usize, x: u32, y: u32) -> Lobe {
     let n = t.normal.texel(k, x, y).map(|c| 2.0 * c as f64 - 1.0);
-    let r = t.roughness.texel(k, x, y)[0] as f64;
+    // A roughness texture's R, or an ORM texture's G.
+    let r = t.roughness.texel(k, x, y)[(t.roughness.channels == 4) as usize] as f64;
     let normal = match t.normal.block {
         // BC5 stores X and Y only.
         Some(_) => [
@@ -358,7 +382,7 @@ fn roughness_lobe(t: &RoughnessTextures, k: usize, x: u32, y: u32) -> Lobe {
 fn texel_errors(
     chain: &LeanChain,
     stored: &StoredFormats,
-    roughness: &[(TextureFormat, RoughnessTextures)],
+    roughness: &[(Method, RoughnessTextures)],
     k: usize,
     x: u32,
     y: u32,
@@ -441,12 +465,15 @@ fn texel_errors(
     for (slot, (_, t)) in stored.clean.iter().enumerate() {
         out[2 + STORED.len() + slot] = err(&t.texel(k, x, y).lobe(v));
     }
-    // The roughness layout as each format stores it.
-    let at = 2 + STORED.len() + CLEAN_FORMATS.len();
-    for (slot, (_, t)) in roughness.iter().enumerate() {
-        out[at + slot] = err(&roughness_lobe(t, k, x, y));
+    // The roughness layout as each of its methods stores it.
+    for (method, t) in roughness {
+        let slot = Method::ALL
+            .iter()
+            .position(|m| m == method)
+            .expect("a method");
+        out[slot] = err(&roughness_lobe(t, k, x, y));
     }
-    let at = at + ROUGHNESS_FORMATS.len();
+    let at = 2 + STORED.len() + CLEAN_FORMATS.len() + ROUGHNESS_FORMATS.len();
     for (slot, study) in stored.studies.iter().enumerate() {
         out[at + slot] = err(&study.lobe(k, x, y, v));
     }

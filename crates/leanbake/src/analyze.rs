@@ -120,7 +120,7 @@ pub fn analyze(
         let t = Instant::now();
         let textures = lean_core::roughness::textures(&exported, f, YConvention::YUp, None)
             .expect("every format holds a roughness texture");
-        roughness.push((f, textures));
+        roughness.push((Method::Roughness(f), textures));
         let encode_ms = t.elapsed().as_secs_f64() * 1000.0;
         timing.insert(
             Method::Roughness(f).name().into(),
@@ -132,6 +132,19 @@ pub fn analyze(
             },
         );
     }
+    let t = Instant::now();
+    roughness.push((Method::RoughnessOrmBc, accuracy::orm_bc_textures(&exported)));
+    let encode_ms = t.elapsed().as_secs_f64() * 1000.0;
+    timing.insert(
+        Method::RoughnessOrmBc.name().into(),
+        MethodCost {
+            bake_ms_per_mpix: (chain_ms + export_ms + encode_ms) / mpix,
+            // A BC5 and a BC7 block per 16 texels.
+            bytes_per_texel: 2.0,
+            eval_ns: eval_ns(false),
+            max_supported_power: None,
+        },
+    );
     drop(exported);
     let mut studies = Vec::new();
     for v in Bc6hVariant::ALL {

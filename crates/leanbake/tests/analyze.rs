@@ -77,7 +77,7 @@ struct Cost {
     max_supported_power: Option<f64>,
 }
 
-const METHODS: [&str; 17] = [
+const METHODS: [&str; 18] = [
     "naive",
     "toksvig",
     "lean-f32",
@@ -95,6 +95,7 @@ const METHODS: [&str; 17] = [
     "clean-bc6h-signed",
     "clean-bc6h-variance",
     "lean-bc6h",
+    "roughness-bc-orm",
 ];
 
 #[test]
@@ -156,6 +157,8 @@ fn json_report_follows_the_schema_and_ranks_formats_by_precision() {
     // BC6H: a 16-byte block for 16 texels, per texture.
     assert_eq!(r.timing["clean-bc"].bytes_per_texel, 1.0);
     assert_eq!(r.timing["lean-bc6h"].bytes_per_texel, 2.0);
+    // BC5 and a BC7 ORM block.
+    assert_eq!(r.timing["roughness-bc-orm"].bytes_per_texel, 2.0);
     // The recommendation, recomputed here from the report's own levels: each candidate's
     // excess over the best candidate at each level, the smallest within --max-error.
     let rec = r.recommendation.expect("a recommendation");
