@@ -36,9 +36,9 @@ struct Material {
     roughness_channel: u32,     // roughness layout: 0 roughness in R, 1 in G (an ORM texture)
     normal_filter: u32,         // FILTER_LEAN, FILTER_NAIVE or FILTER_TOKSVIG (projection.wgsl)
     lod_bias: f32,              // MIP level bias of the material's normal-map textures
-    _pad0: u32,
-    _pad1: u32,
-    _pad2: u32,
+    normal_from_xy: u32,        // 1: the first texture is BC5 sampled as it is (rebuild Z)
+    slope_offset: f32,          // subtracted from the first texture's R and G (CLEAN in BC6H)
+    moment_offset: f32,         // subtracted from its B (CLEAN in BC6H)
 }
 
 // One separable bilateral blur pass (LBB).

@@ -15,6 +15,9 @@ pub struct Gpu {
     /// 32-bit float textures can be sampled with filtering (the G-buffer position target is
     /// RGBA32F when this holds, RGBA16F otherwise).
     pub float32_filterable: bool,
+    /// BC1-7 textures can be sampled (materials upload block-compressed bakes as they are;
+    /// without it they are decoded on the CPU first).
+    pub block_compression: bool,
 }
 
 impl Gpu {
@@ -54,6 +57,7 @@ impl Gpu {
         for f in [
             wgpu::Features::TIMESTAMP_QUERY,
             wgpu::Features::FLOAT32_FILTERABLE,
+            wgpu::Features::TEXTURE_COMPRESSION_BC,
         ] {
             if available.contains(f) {
                 features |= f;
@@ -74,6 +78,7 @@ impl Gpu {
             queue,
             timestamps: features.contains(wgpu::Features::TIMESTAMP_QUERY),
             float32_filterable: features.contains(wgpu::Features::FLOAT32_FILTERABLE),
+            block_compression: features.contains(wgpu::Features::TEXTURE_COMPRESSION_BC),
             info,
         })
     }

@@ -39,6 +39,31 @@ pub struct Material {
     /// The base lobe is in the data (a baked base power, or the roughness layout's base
     /// roughness): the renderer adds none.
     pub base_baked: bool,
+    /// How the shaders read block-compressed textures sampled as they are: BC5 normals
+    /// carry X and Y only (the shader rebuilds Z), and a BC6H CLEAN texture its offsets.
+    pub blocks: BlockReading,
+}
+
+/// What the shaders undo of a block-compressed texture uploaded as it is (all zero where
+/// the blocks were decoded on the CPU, or there are none).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct BlockReading {
+    /// The first texture is BC5: rebuild Z from X and Y.
+    pub normal_from_xy: bool,
+    /// Subtracted from the first texture's R and G (the CLEAN texture in BC6H).
+    pub slope_offset: f32,
+    /// Subtracted from its B.
+    pub moment_offset: f32,
+}
+
+/// How a material's block-compressed textures reach the GPU.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BlockUpload {
+    /// As they are where the adapter samples BC formats and level 0 is whole blocks (what
+    /// an engine does), decoded on the CPU otherwise.
+    Native,
+    /// Always decoded on the CPU (the comparison the tests make).
+    Decoded,
 }
 
 impl Material {
@@ -47,6 +72,11 @@ impl Material {
     /// that are not one bake's (torn by a crash, or mixed by hand), are an error naming the
     /// file.
     pub fn load(gpu: &Gpu, first: &Path, color: &Path) -> Result<Self> {
+        Self::load_with(gpu, first, color, BlockUpload::Native)
+    }
+
+    /// [`Material::load`], choosing how block-compressed textures are uploaded.
+    pub fn load_with(gpu: &Gpu, first: &Path, color: &Path, blocks: BlockUpload) -> Result<Self> {
         let color = image::open(color)
             .map_err(|e| Error::Asset(format!("{}: {e}", color.display())))?
             .to_rgba8();
@@ -68,36 +98,57 @@ impl Material {
                 &bake.sidecar,
                 &bake.textures,
                 &color,
+                blocks,
             )),
         }
     }
 
-    /// A CLEAN or roughness-layout bake: block-compressed textures are decoded here (to the
-    /// 8-bit texels their blocks hold, BC5's Z rebuilt; BC6H to floats, the slope offset
-    /// taken off), so no compression feature is needed.
+    /// A CLEAN or roughness-layout bake. Block-compressed textures go to the GPU as they are
+    /// where it samples them ([`BlockUpload::Native`]); otherwise they are decoded here (to
+    /// the 8-bit texels their blocks hold, BC5's Z rebuilt; BC6H to floats, its offsets taken
+    /// off), so no compression feature is needed.
     fn from_layout(
         gpu: &Gpu,
         side: &LayoutSidecar,
         textures: &[LoadedTexture],
         color: &image::RgbaImage,
+        blocks: BlockUpload,
     ) -> Self {
         let offsets = [
             side.slope_offset.unwrap_or(0.0) as f32,
             side.moment_offset.unwrap_or(0.0) as f32,
         ];
-        let plain: Vec<LoadedTexture> =
-            textures.iter().map(|t| decode_blocks(t, offsets)).collect();
+        // Level 0 in whole blocks, as WebGPU asks of a block-compressed texture.
+        let native = blocks == BlockUpload::Native
+            && gpu.block_compression
+            && textures.iter().all(|t| {
+                let (w, h, _) = t.levels[0];
+                t.block.is_none() || (w % 4 == 0 && h % 4 == 0)
+            });
+        let plain: Vec<LoadedTexture> = if native {
+            textures.to_vec()
+        } else {
+            textures.iter().map(|t| decode_blocks(t, offsets)).collect()
+        };
         let (first, second) = (&plain[0], plain.get(1).unwrap_or(&plain[0]));
         let baked = side.base_variance_baked.unwrap_or(0.0);
         let mut m = Self::from_textures(gpu, (first, second), 1.0, baked, side.wrap, color);
         m.layout = side.layout;
         m.unorm = false;
+        if native {
+            m.blocks = BlockReading {
+                normal_from_xy: first.block == Some(BlockFormat::Bc5),
+                slope_offset: offsets[0],
+                moment_offset: offsets[1],
+            };
+        }
         if side.layout == Layout::Roughness {
             m.base_baked = true;
             m.normal_y_sign = match side.normal_y_convention {
                 YConvention::YUp => 1.0,
                 YConvention::YDown => -1.0,
             };
+            // An ORM texture has four channels (BC7's too).
             m.roughness_channel = (second.channels == 4) as u32;
         }
         m
@@ -182,6 +233,7 @@ impl Material {
             unorm: !t1.format.is_float(),
             baked_variance: baked,
             base_baked: baked > 0.0,
+            blocks: BlockReading::default(),
         }
     }
 }
@@ -345,6 +397,15 @@ fn decode_blocks(t: &LoadedTexture, [slope_offset, moment_offset]: [f32; 2]) -> 
 /// shader reads the same way.
 fn upload(gpu: &Gpu, label: &str, t: &LoadedTexture) -> wgpu::TextureView {
     use wgpu::TextureFormat as F;
+    if let Some(block) = t.block {
+        let format = match block {
+            BlockFormat::Bc4 => F::Bc4RUnorm,
+            BlockFormat::Bc5 => F::Bc5RgUnorm,
+            BlockFormat::Bc7 => F::Bc7RgbaUnorm,
+            BlockFormat::Bc6h => F::Bc6hRgbUfloat,
+        };
+        return upload_raw(gpu, label, format, block.block_bytes() as u32, &t.levels);
+    }
     let one = t.channels == 1;
     let (format, bpt) = match (t.format, one) {
         (StorageFormat::Rgba16F | StorageFormat::Rgba16Unorm, false) => (F::Rgba16Float, 8),
@@ -376,6 +437,9 @@ fn upload(gpu: &Gpu, label: &str, t: &LoadedTexture) -> wgpu::TextureView {
     }
 }
 
+/// Upload every level; `bpt` is the bytes of a texel, or of a 4x4 block for a
+/// block-compressed format (whose rows are rows of blocks, and whose levels under 4x4 are
+/// copied as the whole block they occupy).
 fn upload_raw(
     gpu: &Gpu,
     label: &str,
@@ -383,6 +447,7 @@ fn upload_raw(
     bpt: u32,
     levels: &[(u32, u32, Vec<u8>)],
 ) -> wgpu::TextureView {
+    let (bw, bh) = format.block_dimensions();
     let (w, h, _) = levels[0];
     let tex = gpu.device.create_texture(&crate::gpu::texture_2d(
         label,
@@ -403,12 +468,12 @@ fn upload_raw(
             bytes,
             wgpu::TexelCopyBufferLayout {
                 offset: 0,
-                bytes_per_row: Some(lw * bpt),
-                rows_per_image: Some(*lh),
+                bytes_per_row: Some(lw.div_ceil(bw) * bpt),
+                rows_per_image: Some(lh.div_ceil(bh)),
             },
             wgpu::Extent3d {
-                width: *lw,
-                height: *lh,
+                width: lw.div_ceil(bw) * bw,
+                height: lh.div_ceil(bh) * bh,
                 depth_or_array_layers: 1,
             },
         );

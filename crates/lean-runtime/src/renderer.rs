@@ -325,7 +325,9 @@ impl Renderer {
             roughness_channel: m.roughness_channel,
             normal_filter: s.normal_filter as u32,
             lod_bias: s.lod_bias,
-            _pad: [0; 3],
+            normal_from_xy: m.blocks.normal_from_xy as u32,
+            slope_offset: m.blocks.slope_offset,
+            moment_offset: m.blocks.moment_offset,
         }
     }
 

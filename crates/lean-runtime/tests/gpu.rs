@@ -1051,6 +1051,107 @@ fn every_layout_rebuilds_the_moments_the_cpu_twins_give() {
     }
 }
 
+/// Block-compressed bakes sampled as they are (what an engine does: the adapter's own BC
+/// decoder, BC5's Z and BC6H's offsets undone in the shader after filtering) against the
+/// same files decoded on the CPU (lean-core's decoders, undone per texel): the G-buffer's
+/// view-plane moments agree, on a map whose normals vary across every block, for BC5 + BC4,
+/// BC5 + a BC7 ORM texture and the CLEAN texture in BC6H.
+#[test]
+fn block_compressed_bakes_sampled_as_they_are_match_their_cpu_decoding() {
+    use lean_core::layout::Layout;
+    use lean_core::storage::TextureFormat;
+    use lean_runtime::material::BlockUpload;
+    use leanbake::bake::{BakeOptions, Outputs, RoughnessBase, bake_file};
+    let Some(gpu) = gpu() else { return };
+    if !gpu.block_compression {
+        eprintln!("SKIPPED: {} samples no BC textures", gpu.info.name);
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let color = d.join("color.png");
+    flat_color([200, 200, 200, 255]).save(&color).unwrap();
+    let input = d.join("waves.png");
+    image::ImageBuffer::<image::Rgb<u16>, _>::from_fn(32, 32, |x, y| {
+        let (u, v) = (x as f32 / 32.0, y as f32 / 32.0);
+        let n = Vec3::new(
+            0.4 * (std::f32::consts::TAU * 2.0 * u).sin(),
+            0.3 * (std::f32::consts::TAU * 3.0 * v).cos(),
+            1.0,
+        )
+        .normalize();
+        image::Rgb(
+            n.to_array()
+                .map(|c| ((0.5 * c + 0.5) * 65535.0).round() as u16),
+        )
+    })
+    .save(&input)
+    .unwrap();
+    let orm = d.join("orm.png");
+    image::RgbImage::from_fn(32, 32, |x, _| image::Rgb([255, (80 + 4 * x) as u8, 0]))
+        .save(&orm)
+        .unwrap();
+    let settings = Settings {
+        profile: Profile::identity(),
+        ..Settings::default()
+    };
+    let cases = [
+        (
+            "bc5_bc4",
+            Layout::Roughness,
+            Some(RoughnessBase::Constant(0.4)),
+        ),
+        ("bc5_bc7", Layout::Roughness, Some(RoughnessBase::Orm(orm))),
+        ("bc6h", Layout::Clean, None),
+    ];
+    for (name, layout, base) in cases {
+        let opts = BakeOptions {
+            layout,
+            format: TextureFormat::Bc,
+            roughness: base,
+            ..BakeOptions::default()
+        };
+        let files = opts
+            .roles()
+            .iter()
+            .map(|r| d.join(format!("{name}.{r}.dds")))
+            .collect();
+        let out = Outputs::new(files);
+        bake_file(&input, &out, &opts).map_err(|f| f.error).unwrap();
+        let native = Material::load_with(&gpu, out.first(), &color, BlockUpload::Native).unwrap();
+        assert_ne!(
+            native.blocks,
+            Default::default(),
+            "{name}: sampled as blocks"
+        );
+        let decoded = Material::load_with(&gpu, out.first(), &color, BlockUpload::Decoded).unwrap();
+        let [pos, a, _] = gbuffer_of(&gpu, native, settings.clone());
+        let [_, b, _] = gbuffer_of(&gpu, decoded, settings.clone());
+        let (mut worst, mut sum, mut n) = (0.0f32, 0.0f32, 0);
+        for i in (0..pos.len()).filter(|&i| pos[i][3] >= 0.5) {
+            for c in 0..4 {
+                let e = (a[i][c] - b[i][c]).abs() / (1.0 + b[i][c].abs());
+                (worst, sum, n) = (worst.max(e), sum + e, n + 1);
+            }
+        }
+        let mean = sum / n as f32;
+        eprintln!("{name}: relative difference mean {mean:.2e}, largest {worst:.2e}");
+        // BC6H decodes to the same half floats either way. BC4/BC5/BC7 decoders may differ by
+        // a code of their 8-bit palette (lavapipe's is integer), and the shader rebuilds
+        // BC5's Z after filtering where the CPU path rebuilt it per texel: measured 3.2e-2 at
+        // the quad's grazing far edge, 2.5e-3 on average.
+        let (mean_tol, worst_tol) = if name == "bc6h" {
+            (1e-6, 1e-3)
+        } else {
+            (5e-3, 5e-2)
+        };
+        assert!(
+            mean < mean_tol && worst < worst_tol,
+            "{name}: {mean} {worst}"
+        );
+    }
+}
+
 #[test]
 fn ggx_and_the_geometric_term_match_their_cpu_twins() {
     use lean_core::ggx::{self, TK_KAPPA, TK_SIGMA2};

@@ -48,7 +48,12 @@ pub struct Material {
     pub normal_filter: u32,
     /// MIP level bias of the normal-map textures' fetches (0: the hardware's choice).
     pub lod_bias: f32,
-    pub _pad: [u32; 3],
+    /// 1 where the first texture is BC5 sampled as it is: the shader rebuilds Z.
+    pub normal_from_xy: u32,
+    /// Subtracted from the first texture's R and G (the CLEAN texture in BC6H).
+    pub slope_offset: f32,
+    /// Subtracted from its B.
+    pub moment_offset: f32,
 }
 
 /// One separable bilateral blur pass (`BlurParams`).
