@@ -77,6 +77,36 @@ impl BlockFormat {
         }
     }
 
+    /// Bytes of one texel of the surface the encoder reads: a byte a channel, or BC6H's four
+    /// half floats (RGB and an alpha it ignores).
+    fn surface_texel_bytes(self) -> usize {
+        match self {
+            BlockFormat::Bc6h => 8,
+            _ => self.channels(),
+        }
+    }
+
+    /// One texel's `channels()` values as the encoder reads them: 8-bit codes of values
+    /// clamped to 0..1, or for BC6H halves of values clamped to 0..65504 (a non-finite one
+    /// 0) and an alpha of 1.
+    fn put_surface_texel(self, values: &[f32], out: &mut [u8]) {
+        if self == BlockFormat::Bc6h {
+            let rgba = [values[0], values[1], values[2], 1.0];
+            for (c, v) in rgba.into_iter().enumerate() {
+                let v = if v.is_finite() {
+                    v.clamp(0.0, 65504.0)
+                } else {
+                    0.0
+                };
+                out[c * 2..c * 2 + 2].copy_from_slice(&half::f16::from_f32(v).to_le_bytes());
+            }
+        } else {
+            for (o, v) in out.iter_mut().zip(values) {
+                *o = (v.clamp(0.0, 1.0) * 255.0).round() as u8;
+            }
+        }
+    }
+
     /// Bytes of a `width` x `height` level: whole blocks, a partial one rounded up.
     pub fn level_bytes(self, width: u32, height: u32) -> usize {
         blocks(width) * blocks(height) * self.block_bytes()
@@ -90,27 +120,25 @@ impl BlockFormat {
     pub fn encode(self, width: u32, height: u32, values: &[f32]) -> Vec<u8> {
         let c = self.channels();
         assert_eq!(values.len(), width as usize * height as usize * c);
-        if self == BlockFormat::Bc6h {
-            return encode_bc6h(width, height, values);
-        }
         let (bw, bh) = (blocks(width), blocks(height));
         let row_bytes = bw * self.block_bytes();
+        let texel_bytes = self.surface_texel_bytes();
         let mut out = vec![0u8; bh * row_bytes];
         // One row of blocks at a time, in parallel: four padded texel rows, then the kernel.
         out.par_chunks_mut(row_bytes)
             .enumerate()
             .for_each(|(by, dst)| {
-                let stride = bw * 4 * c;
+                let stride = bw * 4 * texel_bytes;
                 let mut texels = vec![0u8; 4 * stride];
                 for row in 0..4 {
                     let y = (by * 4 + row).min(height as usize - 1);
                     for x in 0..bw * 4 {
                         let sx = x.min(width as usize - 1);
-                        for ch in 0..c {
-                            let v = values[(y * width as usize + sx) * c + ch];
-                            texels[row * stride + x * c + ch] =
-                                (v.clamp(0.0, 1.0) * 255.0).round() as u8;
-                        }
+                        let at = (y * width as usize + sx) * c;
+                        self.put_surface_texel(
+                            &values[at..at + c],
+                            &mut texels[row * stride + x * texel_bytes..][..texel_bytes],
+                        );
                     }
                 }
                 let (w, h, stride) = ((bw * 4) as u32, 4, stride as u32);
@@ -133,7 +161,16 @@ impl BlockFormat {
                         },
                         dst,
                     ),
-                    BlockFormat::Bc6h => unreachable!("encoded by encode_bc6h"),
+                    BlockFormat::Bc6h => intel_tex_2::bc6h::compress_blocks_into(
+                        &intel_tex_2::bc6h::basic_settings(),
+                        &intel_tex_2::RgbaSurface {
+                            data: &texels,
+                            width: w,
+                            height: h,
+                            stride,
+                        },
+                        dst,
+                    ),
                     BlockFormat::Bc7 => intel_tex_2::bc7::compress_blocks_into(
                         &intel_tex_2::bc7::opaque_basic_settings(),
                         &intel_tex_2::RgbaSurface {
@@ -207,49 +244,6 @@ impl BlockFormat {
         let t = ((y % 4) * 4 + x % 4) as usize;
         self.decode_block(&bytes[at..at + self.block_bytes()])[t]
     }
-}
-
-/// [`BlockFormat::encode`] for BC6H: the level padded to whole blocks as the others are,
-/// in half floats (four channels a texel, A 1, as the encoder reads them), in rows of
-/// blocks in parallel.
-fn encode_bc6h(width: u32, height: u32, values: &[f32]) -> Vec<u8> {
-    let (bw, bh) = (blocks(width), blocks(height));
-    let row_bytes = bw * 16;
-    let mut out = vec![0u8; bh * row_bytes];
-    out.par_chunks_mut(row_bytes)
-        .enumerate()
-        .for_each(|(by, dst)| {
-            let stride = bw * 4 * 8;
-            let mut texels = vec![0u8; 4 * stride];
-            for row in 0..4 {
-                let y = (by * 4 + row).min(height as usize - 1);
-                for x in 0..bw * 4 {
-                    let sx = x.min(width as usize - 1);
-                    let at = (y * width as usize + sx) * 3;
-                    let rgba = [values[at], values[at + 1], values[at + 2], 1.0];
-                    for (c, v) in rgba.into_iter().enumerate() {
-                        let v = if v.is_finite() {
-                            v.clamp(0.0, 65504.0)
-                        } else {
-                            0.0
-                        };
-                        texels[row * stride + x * 8 + c * 2..][..2]
-                            .copy_from_slice(&half::f16::from_f32(v).to_le_bytes());
-                    }
-                }
-            }
-            intel_tex_2::bc6h::compress_blocks_into(
-                &intel_tex_2::bc6h::basic_settings(),
-                &intel_tex_2::RgbaSurface {
-                    data: &texels,
-                    width: (bw * 4) as u32,
-                    height: 4,
-                    stride: stride as u32,
-                },
-                dst,
-            );
-        });
-    out
 }
 
 /// Blocks along a side of `texels`.
