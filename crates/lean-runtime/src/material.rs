@@ -332,13 +332,23 @@ fn decode_blocks(t: &LoadedTexture, [slope_offset, moment_offset]: [f32; 2]) -> 
     let Some(block) = t.block else {
         return t.clone();
     };
-    if block == BlockFormat::Bc6h {
-        let levels = t
-            .levels
-            .iter()
-            .map(|(w, h, bytes)| {
-                let values = block.decode(*w, *h, bytes);
-                let texels = values
+    let code = |v: f32| (v.clamp(0.0, 1.0) * 255.0).round() as u8;
+    let levels = t
+        .levels
+        .iter()
+        .map(|(w, h, bytes)| {
+            let values = block.decode(*w, *h, bytes);
+            let texels = match block {
+                BlockFormat::Bc4 | BlockFormat::Bc7 => values.iter().map(|&v| code(v)).collect(),
+                BlockFormat::Bc5 => values
+                    .chunks_exact(2)
+                    .flat_map(|xy| {
+                        let (x, y) = (2.0 * xy[0] - 1.0, 2.0 * xy[1] - 1.0);
+                        let z = (1.0 - x * x - y * y).max(0.0).sqrt();
+                        [code(xy[0]), code(xy[1]), code(0.5 * z + 0.5), 255]
+                    })
+                    .collect(),
+                BlockFormat::Bc6h => values
                     .chunks_exact(3)
                     .flat_map(|c| {
                         [
@@ -349,43 +359,19 @@ fn decode_blocks(t: &LoadedTexture, [slope_offset, moment_offset]: [f32; 2]) -> 
                         ]
                     })
                     .flat_map(f32::to_le_bytes)
-                    .collect();
-                (*w, *h, texels)
-            })
-            .collect();
-        return LoadedTexture {
-            format: StorageFormat::Rgba32F,
-            channels: 4,
-            block: None,
-            levels,
-            bake_id: t.bake_id,
-        };
-    }
-    let code = |v: f32| (v.clamp(0.0, 1.0) * 255.0).round() as u8;
-    let levels = t
-        .levels
-        .iter()
-        .map(|(w, h, bytes)| {
-            let values = block.decode(*w, *h, bytes);
-            let texels = match block {
-                BlockFormat::Bc4 => values.iter().map(|&v| code(v)).collect(),
-                BlockFormat::Bc5 => values
-                    .chunks_exact(2)
-                    .flat_map(|xy| {
-                        let (x, y) = (2.0 * xy[0] - 1.0, 2.0 * xy[1] - 1.0);
-                        let z = (1.0 - x * x - y * y).max(0.0).sqrt();
-                        [code(xy[0]), code(xy[1]), code(0.5 * z + 0.5), 255]
-                    })
                     .collect(),
-                BlockFormat::Bc7 => values.iter().map(|&v| code(v)).collect(),
-                BlockFormat::Bc6h => unreachable!("decoded to floats above"),
             };
             (*w, *h, texels)
         })
         .collect();
+    let (format, channels) = match block {
+        BlockFormat::Bc4 => (StorageFormat::Rgba8Unorm, 1),
+        BlockFormat::Bc6h => (StorageFormat::Rgba32F, 4),
+        BlockFormat::Bc5 | BlockFormat::Bc7 => (StorageFormat::Rgba8Unorm, 4),
+    };
     LoadedTexture {
-        format: StorageFormat::Rgba8Unorm,
-        channels: if block == BlockFormat::Bc4 { 1 } else { 4 },
+        format,
+        channels,
         block: None,
         levels,
         bake_id: t.bake_id,
