@@ -7,28 +7,14 @@ use std::path::Path;
 
 use glam::Vec3;
 use lean_core::profile::Profile;
-use lean_runtime::gpu::Gpu;
 use lean_runtime::reference::Sampling;
 use lean_runtime::renderer::{Mode, Renderer, Settings};
 use leansss::subsurface::PatchBench;
 use leansss::truth::{edge_distance, image_error, linear};
 
-fn gpu() -> Option<Gpu> {
-    match Gpu::new() {
-        Ok(g) if g.float32_filterable => Some(g),
-        other => {
-            let why = match other {
-                Ok(g) => format!("{} cannot filter 32-bit float textures", g.describe()),
-                Err(e) => e.to_string(),
-            };
-            if std::env::var("LEANSSS_REQUIRE_GPU").is_ok_and(|v| v == "1") {
-                panic!("LEANSSS_REQUIRE_GPU=1 but {why}");
-            }
-            eprintln!("\n*** SKIPPED: GPU test needs an adapter: {why} ***\n");
-            None
-        }
-    }
-}
+#[path = "../crates/lean-runtime/tests/support/gpu.rs"]
+mod support;
+use support::gpu;
 
 /// A smooth 64x64 bump map (8-bit, Y up): slopes of a product of sines, period 32 texels.
 fn bumps(dir: &Path) -> std::path::PathBuf {

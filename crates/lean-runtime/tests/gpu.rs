@@ -16,30 +16,9 @@ use lean_runtime::mesh::Mesh;
 use lean_runtime::renderer::{Mode, Renderer, Settings};
 use lean_runtime::scene::{Scene, upload_mesh};
 
-fn gpu() -> Option<Gpu> {
-    // The tests' materials are rgba32f, sampled with filtering: an adapter without it (a GL
-    // fallback where no Vulkan driver is installed) cannot run them.
-    let suitable = Gpu::new().and_then(|g| {
-        if g.float32_filterable {
-            Ok(g)
-        } else {
-            Err(lean_runtime::Error::NoAdapter(format!(
-                "{} cannot filter 32-bit float textures (install lavapipe: mesa-vulkan-drivers)",
-                g.describe()
-            )))
-        }
-    });
-    match suitable {
-        Ok(g) => Some(g),
-        Err(e) => {
-            if std::env::var("LEANSSS_REQUIRE_GPU").is_ok_and(|v| v == "1") {
-                panic!("LEANSSS_REQUIRE_GPU=1 but {e}");
-            }
-            eprintln!("\n*** SKIPPED: GPU test needs an adapter: {e} ***\n");
-            None
-        }
-    }
-}
+#[path = "support/gpu.rs"]
+mod support;
+use support::gpu;
 
 /// A constant LEAN texture (rgba32f, 4x4 with its chain) of mean slope `b`, covariance `cov`.
 fn constant_lean(b: [f32; 2], cov: [f32; 3]) -> PackedChain {
@@ -875,6 +854,25 @@ fn constant_map(path: &std::path::Path, n: Vec3, y_down: bool) {
     .unwrap();
 }
 
+/// Bake `input` with `opts` into `dir`, one DDS file a texture (`<name>.<role>.dds`).
+fn bake_dds(
+    input: &std::path::Path,
+    dir: &std::path::Path,
+    name: &str,
+    opts: &leanbake::bake::BakeOptions,
+) -> leanbake::bake::Outputs {
+    let files = opts
+        .roles()
+        .iter()
+        .map(|r| dir.join(format!("{name}.{r}.dds")))
+        .collect();
+    let out = leanbake::bake::Outputs::new(files);
+    leanbake::bake::bake_file(input, &out, opts)
+        .map_err(|f| f.error)
+        .unwrap();
+    out
+}
+
 /// The view-plane G-buffer of `material` on the tilted quad of the projection test.
 fn gbuffer_of(gpu: &Gpu, material: Material, settings: Settings) -> [Vec<[f32; 4]>; 3] {
     let model = Mat4::from_translation(Vec3::new(0.0, 0.0, -3.0)) * Mat4::from_rotation_y(0.6);
@@ -895,7 +893,7 @@ fn gbuffer_of(gpu: &Gpu, material: Material, settings: Settings) -> [Vec<[f32; 4
 fn every_layout_rebuilds_the_moments_the_cpu_twins_give() {
     use lean_core::layout::Layout;
     use lean_core::storage::TextureFormat;
-    use leanbake::bake::{BakeOptions, Outputs, RoughnessBase, bake_file};
+    use leanbake::bake::{BakeOptions, RoughnessBase};
     let Some(gpu) = gpu() else { return };
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
@@ -1036,13 +1034,7 @@ fn every_layout_rebuilds_the_moments_the_cpu_twins_give() {
             },
             ..BakeOptions::default()
         };
-        let files: Vec<std::path::PathBuf> = opts
-            .roles()
-            .iter()
-            .map(|r| d.join(format!("{name}.{r}.dds")))
-            .collect();
-        let out = Outputs::new(files);
-        bake_file(&input, &out, &opts).map_err(|f| f.error).unwrap();
+        let out = bake_dds(&input, d, name, &opts);
         let material = Material::load(&gpu, out.first(), &color).unwrap();
         assert_eq!(material.layout, layout, "{name}");
         let gbuffer = gbuffer_of(&gpu, material, settings.clone());
@@ -1061,10 +1053,10 @@ fn block_compressed_bakes_sampled_as_they_are_match_their_cpu_decoding() {
     use lean_core::layout::Layout;
     use lean_core::storage::TextureFormat;
     use lean_runtime::material::BlockUpload;
-    use leanbake::bake::{BakeOptions, Outputs, RoughnessBase, bake_file};
+    use leanbake::bake::{BakeOptions, RoughnessBase};
     let Some(gpu) = gpu() else { return };
     if !gpu.block_compression {
-        eprintln!("SKIPPED: {} samples no BC textures", gpu.info.name);
+        support::skip(&format!("{} samples no BC textures", gpu.info.name));
         return;
     }
     let dir = tempfile::tempdir().unwrap();
@@ -1111,13 +1103,7 @@ fn block_compressed_bakes_sampled_as_they_are_match_their_cpu_decoding() {
             roughness: base,
             ..BakeOptions::default()
         };
-        let files = opts
-            .roles()
-            .iter()
-            .map(|r| d.join(format!("{name}.{r}.dds")))
-            .collect();
-        let out = Outputs::new(files);
-        bake_file(&input, &out, &opts).map_err(|f| f.error).unwrap();
+        let out = bake_dds(&input, d, name, &opts);
         let native = Material::load_with(&gpu, out.first(), &color, BlockUpload::Native).unwrap();
         assert_ne!(
             native.blocks,
