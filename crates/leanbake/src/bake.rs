@@ -111,10 +111,11 @@ impl BakeOptions {
         self.check_layout()
     }
 
-    /// What the two textures' files carry beside their texels: the bake id, and for KTX2
-    /// the sidecar's essentials as key-value entries (`leanbake.*`: the layout, each
-    /// texture's role, and what reading its values needs) and the supercompression.
-    pub fn stamps(&self, id: &BakeId, scale: f32) -> Vec<Stamp> {
+    /// What the textures' files carry beside their texels: the bake id, and for KTX2 the
+    /// sidecar's essentials as key-value entries (`leanbake.*`: the layout, each texture's
+    /// role, what reading its values needs, `measured` among it: what the bake found in the
+    /// data, such as the pair's packing scale) and the supercompression.
+    pub fn stamps(&self, id: &BakeId, measured: &[(&'static str, String)]) -> Vec<Stamp> {
         let mut common = vec![
             ("layout", self.layout.name().to_string()),
             ("layoutVersion", lean_core::LAYOUT_VERSION.to_string()),
@@ -123,7 +124,6 @@ impl BakeOptions {
         ];
         match (self.layout, &self.roughness) {
             (Layout::Lean, _) => {
-                common.push(("scale", scale.to_string()));
                 if let Some(s) = self.base_power {
                     common.push(("baseVarianceBaked", (1.0 / s).to_string()));
                 }
@@ -140,6 +140,7 @@ impl BakeOptions {
                 }
             }
         }
+        common.extend(measured.iter().cloned());
         self.roles()
             .iter()
             .map(|role| {
@@ -912,7 +913,7 @@ fn bake_pair(job: Started<'_>) -> std::result::Result<BakeReport, BakeFailure> {
         .packer(&prepared.chain, &pack)
         .map_err(|e| e.with_path(input))?;
     let chain = packer.chain();
-    let stamps = opts.stamps(&id, packer.scale());
+    let stamps = opts.stamps(&id, &[("scale", packer.scale().to_string())]);
     let stats = plan.write(&packer, &stamps, &mut staged, &mut timings)?;
 
     let t = Instant::now();

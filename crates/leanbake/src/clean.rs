@@ -45,20 +45,21 @@ pub(crate) fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
 
     let t = Instant::now();
     let (path, role) = (out.first(), opts.roles()[0]);
-    let mut stamps = opts.stamps(&id, 1.0);
     // Only the blocks are offset; the float formats store the moments as they are.
     let offsets = clean
         .texture
         .block
         .map(|_| (clean.slope_offset, clean.moment_offset));
-    if let Some((c, d)) = offsets {
-        for s in &mut stamps {
-            s.ktx2.metadata.extend([
-                ("leanbake.slopeOffset".into(), c.to_string()),
-                ("leanbake.momentOffset".into(), d.to_string()),
-            ]);
-        }
-    }
+    let measured: Vec<(&'static str, String)> = offsets
+        .iter()
+        .flat_map(|(c, d)| {
+            [
+                ("slopeOffset", c.to_string()),
+                ("momentOffset", d.to_string()),
+            ]
+        })
+        .collect();
+    let stamps = opts.stamps(&id, &measured);
     let mut staged = Staged::new();
     staged.stage(path, |w| {
         containers[0].write_plain(&clean.texture, role, &stamps[0], w)

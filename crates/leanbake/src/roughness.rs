@@ -128,7 +128,7 @@ pub(crate) fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
         unreachable!("checked: one container per texture")
     };
     let (first, second) = out.two();
-    let stamps = opts.stamps(&id, 1.0);
+    let stamps = opts.stamps(&id, &[]);
     let mut staged = Staged::new();
     staged.stage_parallel(
         (first, |w| c1.write_plain(normal, first_role, &stamps[0], w)),
