@@ -122,6 +122,14 @@ impl Method {
         Method::RoughnessOrmBc,
     ];
 
+    /// Its index in [`Method::ALL`] (and in a texel's errors).
+    fn slot(self) -> usize {
+        Method::ALL
+            .iter()
+            .position(|m| *m == self)
+            .expect("every method is in ALL")
+    }
+
     /// The name in reports: the keys of [`LevelReport::methods`] and of `leanbake analyze`'s
     /// timing table.
     pub fn name(self) -> &'static str {
@@ -448,8 +456,8 @@ fn texel_errors(
     let ft = len / (len + s * (1.0 - len));
     let toksvig = Lobe::from_covariance(b_naive, [0.0; 3], 1.0 / (ft * s).max(1e-9));
     let mut out = [0.0; Method::ALL.len()];
-    (out[0], out[1]) = (err(&naive), err(&toksvig));
-    for (slot, (format, packed)) in stored.formats.iter().enumerate() {
+    (out[Method::Naive.slot()], out[Method::Toksvig.slot()]) = (err(&naive), err(&toksvig));
+    for (format, packed) in &stored.formats {
         let lvl = &packed.levels[k];
         let bpt = format.bytes_per_texel();
         let i = (y as usize * lvl.width as usize + x as usize) * bpt;
@@ -459,23 +467,18 @@ fn texel_errors(
             [d.m_xx as f64, d.m_yy as f64, d.m_xy as f64],
             v,
         );
-        out[2 + slot] = err(&lobe);
+        out[Method::Lean(*format).slot()] = err(&lobe);
     }
     // CLEAN as each format stores it.
-    for (slot, (_, t)) in stored.clean.iter().enumerate() {
-        out[2 + STORED.len() + slot] = err(&t.texel(k, x, y).lobe(v));
+    for (format, t) in &stored.clean {
+        out[Method::Clean(*format).slot()] = err(&t.texel(k, x, y).lobe(v));
     }
     // The roughness layout as each of its methods stores it.
     for (method, t) in roughness {
-        let slot = Method::ALL
-            .iter()
-            .position(|m| m == method)
-            .expect("a method");
-        out[slot] = err(&roughness_lobe(t, k, x, y));
+        out[method.slot()] = err(&roughness_lobe(t, k, x, y));
     }
-    let at = 2 + STORED.len() + CLEAN_FORMATS.len() + ROUGHNESS_FORMATS.len();
-    for (slot, study) in stored.studies.iter().enumerate() {
-        out[at + slot] = err(&study.lobe(k, x, y, v));
+    for study in &stored.studies {
+        out[Method::Study(study.variant).slot()] = err(&study.lobe(k, x, y, v));
     }
     out
 }

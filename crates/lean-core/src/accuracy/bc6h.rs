@@ -90,17 +90,47 @@ fn signed(variant: Bc6hVariant) -> [[bool; 3]; 2] {
     }
 }
 
+/// The values `variant` stores for every texel of level `k`, row-major, before any offset
+/// (a row of the chain at a time: level 0's normals are decoded once).
+fn level_channels(chain: &LeanChain, k: usize, variant: Bc6hVariant) -> Vec<[[f64; 3]; 2]> {
+    let (w, h) = chain.level_dims(k);
+    (0..h)
+        .into_par_iter()
+        .map_init(Vec::new, |buf, y| {
+            let row = chain.row(k, y, buf);
+            (0..w as usize)
+                .map(|x| channels(variant, row.texel_f64(x)))
+                .collect::<Vec<_>>()
+        })
+        .flatten()
+        .collect()
+}
+
+/// The mean slope and covariance `(xx, yy, xy)` a variant's stored values give, the offsets
+/// taken off (`second` unread where the variant has one texture).
+fn covariance(variant: Bc6hVariant, first: [f64; 3], second: [f64; 3]) -> (DVec2, [f64; 3]) {
+    let b = DVec2::new(first[0], first[1]);
+    let cov = match variant {
+        Bc6hVariant::CleanSigned => {
+            let v = first[2] - b.length_squared() / 2.0;
+            [v, v, 0.0]
+        }
+        Bc6hVariant::CleanVariance => [first[2], first[2], 0.0],
+        Bc6hVariant::LeanPair => [
+            second[0] - b.x * b.x,
+            second[1] - b.y * b.y,
+            second[2] - b.x * b.y,
+        ],
+    };
+    (b, cov)
+}
+
 impl Bc6hStudy {
     /// Encode every level of `chain` in `variant`.
     pub fn encode(chain: &LeanChain, variant: Bc6hVariant) -> Self {
-        let texels = |k: usize| {
-            let (w, h) = chain.level_dims(k);
-            (0..h).flat_map(move |y| (0..w).map(move |x| chain.texel_f64(k, x, y)))
-        };
         let mut largest = [[0.0f64; 3]; 2];
         for k in 0..chain.level_count() {
-            for t in texels(k) {
-                let c = channels(variant, t);
+            for c in level_channels(chain, k, variant) {
                 for i in 0..2 {
                     for ch in 0..3 {
                         largest[i][ch] = largest[i][ch].max(c[i][ch].abs());
@@ -131,8 +161,8 @@ impl Bc6hStudy {
         };
         for k in 0..chain.level_count() {
             let (w, h) = chain.level_dims(k);
-            let values: Vec<[[f64; 3]; 2]> = texels(k).map(|t| channels(variant, t)).collect();
-            let textures = (0..count)
+            let values = level_channels(chain, k, variant);
+            let textures: Vec<Vec<u8>> = (0..count)
                 .map(|i| {
                     let flat: Vec<f32> = values
                         .iter()
@@ -144,17 +174,32 @@ impl Bc6hStudy {
                     }
                 })
                 .collect();
-            study.levels.push((w, h, textures));
-            let s = &study;
-            let err = (0..h)
+            // Each texture decoded once, texel by texel against the exact channels.
+            let decoded: Vec<Vec<f32>> = textures
+                .iter()
+                .map(|t| match variant {
+                    Bc6hVariant::CleanSigned => bc6h::decode_level(w, h, t),
+                    _ => BlockFormat::Bc6h.decode(w, h, t),
+                })
+                .collect();
+            let stored = |i: usize, t: usize| -> [f64; 3] {
+                match decoded.get(i) {
+                    Some(d) => std::array::from_fn(|ch| d[t * 3 + ch] as f64 - offsets[i][ch]),
+                    None => [0.0; 3],
+                }
+            };
+            let err = (0..values.len())
                 .into_par_iter()
-                .map(|y| {
-                    (0..w)
-                        .map(|x| s.covariance_error(k, x, y, chain.texel_f64(k, x, y)))
+                .map(|t| {
+                    let (_, got) = covariance(variant, stored(0, t), stored(1, t));
+                    let (_, exact) = covariance(variant, values[t][0], values[t][1]);
+                    (0..3)
+                        .map(|i| (got[i] - exact[i]).abs())
                         .fold(0.0, f64::max)
                 })
                 .reduce(|| 0.0, f64::max);
             study.max_variance_error = study.max_variance_error.max(err);
+            study.levels.push((w, h, textures));
         }
         study
     }
@@ -162,50 +207,20 @@ impl Bc6hStudy {
     /// The stored `B` and covariance `(xx, yy, xy)` of texel `(x, y)` of level `k`.
     fn moments(&self, k: usize, x: u32, y: u32) -> (DVec2, [f64; 3]) {
         let (w, _, textures) = &self.levels[k];
-        let read = |i: usize| {
-            match self.variant {
-                Bc6hVariant::CleanSigned => bc6h::decode_texel(*w, &textures[i], x, y),
+        let read = |i: usize| -> [f64; 3] {
+            let Some(t) = textures.get(i) else {
+                return [0.0; 3];
+            };
+            let v = match self.variant {
+                Bc6hVariant::CleanSigned => bc6h::decode_texel(*w, t, x, y),
                 _ => {
-                    let t = BlockFormat::Bc6h.decode_texel(*w, &textures[i], x, y);
-                    [t[0], t[1], t[2]]
+                    let d = BlockFormat::Bc6h.decode_texel(*w, t, x, y);
+                    [d[0], d[1], d[2]]
                 }
-            }
-            .map(f64::from)
+            };
+            std::array::from_fn(|ch| v[ch] as f64 - self.offsets[i][ch])
         };
-        let o = self.offsets;
-        let first = read(0);
-        let b = DVec2::new(first[0] - o[0][0], first[1] - o[0][1]);
-        let third = first[2] - o[0][2];
-        let cov = match self.variant {
-            Bc6hVariant::CleanSigned => {
-                let v = third - b.length_squared() / 2.0;
-                [v, v, 0.0]
-            }
-            Bc6hVariant::CleanVariance => [third, third, 0.0],
-            Bc6hVariant::LeanPair => {
-                let s = read(1);
-                let m = [s[0] - o[1][0], s[1] - o[1][1], s[2] - o[1][2]];
-                [m[0] - b.x * b.x, m[1] - b.y * b.y, m[2] - b.x * b.y]
-            }
-        };
-        (b, cov)
-    }
-
-    /// Largest |stored - exact| entry of the covariance the variant models (CLEAN's per-axis
-    /// variance, or the pair's full covariance) at one texel.
-    fn covariance_error(&self, k: usize, x: u32, y: u32, t: [f64; 8]) -> f64 {
-        let (_, cov) = self.moments(k, x, y);
-        let (bx, by) = (t[4], t[5]);
-        let exact = match self.variant {
-            Bc6hVariant::LeanPair => [t[6] - bx * bx, t[7] - by * by, t[3] - bx * by],
-            _ => {
-                let v = (t[6] + t[7]) / 2.0 - (bx * bx + by * by) / 2.0;
-                [v, v, 0.0]
-            }
-        };
-        (0..3)
-            .map(|i| (cov[i] - exact[i]).abs())
-            .fold(0.0, f64::max)
+        covariance(self.variant, read(0), read(1))
     }
 
     /// The lobe a shader would build from texel `(x, y)` of level `k`, base variance `v`.

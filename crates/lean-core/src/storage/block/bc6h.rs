@@ -76,10 +76,34 @@ pub fn encode_level(width: u32, height: u32, values: &[f32]) -> Vec<u8> {
 /// Texel `(x, y)` of a level [`encode_level`] wrote, decoded signed (`bcdec_rs`).
 pub fn decode_texel(width: u32, bytes: &[u8], x: u32, y: u32) -> [f32; 3] {
     let at = ((y / 4) as usize * width.div_ceil(4) as usize + (x / 4) as usize) * 16;
-    let mut out = [0f32; 48];
-    bcdec_rs::bc6h_float(&bytes[at..at + 16], &mut out, 12, true);
+    let block = decode_block(&bytes[at..at + 16]);
     let t = ((y % 4) * 4 + x % 4) as usize * 3;
-    [out[t], out[t + 1], out[t + 2]]
+    [block[t], block[t + 1], block[t + 2]]
+}
+
+/// Every texel of a level [`encode_level`] wrote, three values each, row-major, each block
+/// decoded once.
+pub fn decode_level(width: u32, height: u32, bytes: &[u8]) -> Vec<f32> {
+    let (w, bw) = (width as usize, width.div_ceil(4) as usize);
+    let mut out = vec![0f32; w * height as usize * 3];
+    for (i, block) in bytes.chunks_exact(16).enumerate() {
+        let texels = decode_block(block);
+        let (bx, by) = (i % bw, i / bw);
+        for t in 0..16 {
+            let (x, y) = (bx * 4 + t % 4, by * 4 + t / 4);
+            if x < w && y < height as usize {
+                out[(y * w + x) * 3..][..3].copy_from_slice(&texels[t * 3..t * 3 + 3]);
+            }
+        }
+    }
+    out
+}
+
+/// One block's 16 texels, row-major, decoded signed (`bcdec_rs`).
+fn decode_block(block: &[u8]) -> [f32; 48] {
+    let mut out = [0f32; 48];
+    bcdec_rs::bc6h_float(block, &mut out, 12, true);
+    out
 }
 
 /// Encode one 4x4 block: 16 texels row-major, three channels each. Non-finite values are
