@@ -854,19 +854,20 @@ fn constant_map(path: &std::path::Path, n: Vec3, y_down: bool) {
     .unwrap();
 }
 
-/// Bake `input` with `opts` into `dir`, one DDS file a texture (`<name>.<role>.dds`).
+/// Bake `input` with `opts` into `dir`, one DDS file a texture (`<name>.<role>.dds`, the
+/// baker's batch naming).
 fn bake_dds(
     input: &std::path::Path,
     dir: &std::path::Path,
     name: &str,
     opts: &leanbake::bake::BakeOptions,
 ) -> leanbake::bake::Outputs {
-    let files = opts
-        .roles()
-        .iter()
-        .map(|r| dir.join(format!("{name}.{r}.dds")))
-        .collect();
-    let out = leanbake::bake::Outputs::new(files);
+    let out = leanbake::bake::Outputs::in_dir(
+        dir,
+        std::path::Path::new(name),
+        lean_format::Container::Dds,
+        opts.roles(),
+    );
     leanbake::bake::bake_file(input, &out, opts)
         .map_err(|f| f.error)
         .unwrap();
