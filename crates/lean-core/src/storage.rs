@@ -16,11 +16,13 @@
 
 use crate::names::Named;
 use half::f16;
+use psd::{cov_error, fix_texel, is_psd};
 use rayon::prelude::*;
 
 pub mod block;
 mod early;
 mod plain;
+mod psd;
 mod rgba16f;
 mod texture_format;
 
@@ -400,160 +402,6 @@ fn covariance(v: &[f64; 8], bv: f64) -> [f64; 3] {
     ]
 }
 
-/// A covariance `(xx, yy, xy)` is positive semi-definite.
-#[inline]
-fn is_psd(cov: &[f64; 3]) -> bool {
-    cov[0] >= 0.0 && cov[1] >= 0.0 && cov[0] * cov[1] >= cov[2] * cov[2]
-}
-
-/// Largest entry-wise difference of two covariances.
-#[inline]
-fn cov_error(a: &[f64; 3], b: &[f64; 3]) -> f64 {
-    (a[0] - b[0])
-        .abs()
-        .max((a[1] - b[1]).abs())
-        .max((a[2] - b[2]).abs())
-}
-
-/// Stepping between adjacent codes of one channel encoding, and decoding a code (what the
-/// PSD repair needs). [`Codec`] covers every format; [`HalfCodes`] is RGBA16F's fast path.
-trait Quanta {
-    /// The next code up (larger value), if any.
-    fn step_up(&self, q: u32) -> Option<u32>;
-    /// The next code down (smaller value), if any.
-    fn step_down(&self, q: u32) -> Option<u32>;
-    /// Linear value of channel `c` from its bit code (the shader's unpack of one channel).
-    fn value(&self, c: usize, q: u32) -> f64;
-    /// The code of channel `c` nearest to linear value `v`.
-    fn code_near(&self, c: usize, v: f64) -> u32;
-}
-
-impl Quanta for Codec {
-    fn step_up(&self, q: u32) -> Option<u32> {
-        self.code_of_ordered(self.ordered(q) + 1)
-    }
-    fn step_down(&self, q: u32) -> Option<u32> {
-        self.code_of_ordered(self.ordered(q) - 1)
-    }
-    #[inline]
-    fn value(&self, c: usize, q: u32) -> f64 {
-        self.linear(c, self.dequantise(q))
-    }
-    fn code_near(&self, c: usize, v: f64) -> u32 {
-        self.quantise(self.pack(c, v))
-    }
-}
-
-/// RGBA16F codes: unscaled, sign-magnitude halves, never stepping into Inf or NaN.
-struct HalfCodes;
-
-impl HalfCodes {
-    #[inline]
-    fn ordered(q: u32) -> i32 {
-        let mag = (q & 0x7fff) as i32;
-        if q & 0x8000 != 0 { -mag } else { mag }
-    }
-    #[inline]
-    fn code(o: i32) -> Option<u32> {
-        match o {
-            o if o.abs() > 0x7bff => None,
-            o if o >= 0 => Some(o as u32),
-            o => Some(0x8000 | (-o) as u32),
-        }
-    }
-}
-
-impl Quanta for HalfCodes {
-    #[inline]
-    fn step_up(&self, q: u32) -> Option<u32> {
-        Self::code(Self::ordered(q) + 1)
-    }
-    #[inline]
-    fn step_down(&self, q: u32) -> Option<u32> {
-        Self::code(Self::ordered(q) - 1)
-    }
-    #[inline]
-    fn value(&self, _c: usize, q: u32) -> f64 {
-        f16::from_bits(q as u16).to_f64()
-    }
-    fn code_near(&self, _c: usize, v: f64) -> u32 {
-        f16::from_f64(v).to_bits() as u32
-    }
-}
-
-/// Make one texel's decoded covariance PSD by nudging the codes of M by whole quanta.
-/// `lin` holds the linear values `q` decodes to. Returns the covariance error against the
-/// float chain's value.
-#[inline(always)]
-fn fix_texel(c: &impl Quanta, lin: &[f64; 8], q: &mut [u32; 8], truth: &[f64; 3]) -> f64 {
-    // B is never nudged: only M moves.
-    let (bx, by) = (lin[BX], lin[BY]);
-    // Diagonals first: M.xx >= B.x^2 after decoding. A larger M.xx raises the variance.
-    let mut var = [0.0f64; 2];
-    for (slot, (m, b)) in [(MXX, bx), (MYY, by)].into_iter().enumerate() {
-        let mut v = lin[m] - b * b;
-        for _ in 0..64 {
-            if v >= 0.0 {
-                break;
-            }
-            match c.step_up(q[m]) {
-                Some(n) => q[m] = n,
-                None => break,
-            }
-            v = c.value(m, q[m]) - b * b;
-        }
-        var[slot] = v;
-    }
-    // Then the determinant: shrink |cov_xy| toward 0, or raise the smaller variance.
-    let mut sxy = lin[MXY] - bx * by;
-    // Jump M.xy to the code nearest the boundary |cov_xy| = sqrt(var_x var_y) first: a float
-    // M.xy much smaller than B.x B.y has codes far finer than the distance to go (one texel
-    // needed 320 steps). The loop then steps to the first code inside, as it would have.
-    let [sxx, syy] = var;
-    if sxx >= 0.0 && syy >= 0.0 && sxx * syy - sxy * sxy < 0.0 {
-        let near = c.code_near(MXY, bx * by + sxy.signum() * (sxx * syy).sqrt());
-        let s2 = c.value(MXY, near) - bx * by;
-        if s2.abs() < sxy.abs() {
-            q[MXY] = near;
-            sxy = s2;
-        }
-    }
-    for _ in 0..256 {
-        let [sxx, syy] = var;
-        if sxx * syy - sxy * sxy >= 0.0 {
-            break;
-        }
-        let toward = if sxy > 0.0 {
-            c.step_down(q[MXY])
-        } else {
-            c.step_up(q[MXY])
-        };
-        let improved = toward.and_then(|n| {
-            let sxy2 = c.value(MXY, n) - bx * by;
-            (sxy2.abs() < sxy.abs()).then_some((n, sxy2))
-        });
-        match improved {
-            Some((n, s2)) => {
-                q[MXY] = n;
-                sxy = s2;
-            }
-            None => {
-                let (slot, m, b) = if sxx <= syy {
-                    (0, MXX, bx)
-                } else {
-                    (1, MYY, by)
-                };
-                match c.step_up(q[m]) {
-                    Some(n) => q[m] = n,
-                    None => break,
-                }
-                var[slot] = c.value(m, q[m]) - b * b;
-            }
-        }
-    }
-    cov_error(&[var[0], var[1], sxy], truth)
-}
-
 /// Channel encoding of one format at one scale (plus, when packing, what is added to the
 /// moments and the precision level 0's are computed in).
 struct Codec {
@@ -886,39 +734,5 @@ mod tests {
             err.contains(&format!("below the largest slope {max_b:.6}")),
             "{err}"
         );
-    }
-
-    /// A level-1 texel that proptest found: a strong negative covariance (-3.9) with a small
-    /// M.xy (0.39) next to B.x B.y = 4.3, so M.xy's half codes are ~16x finer than the error
-    /// to repair. The nudge loop alone ran out of steps and stored a negative determinant.
-    #[test]
-    fn the_determinant_repair_reaches_psd_when_m_xy_codes_are_fine() {
-        let q0: [u32; 8] = [9228, 15125, 11857, 13614, 14266, 18549, 19914, 21762];
-        let truth = [22.92, 0.66, -3.90];
-        fn repaired(c: &impl Quanta, q0: [u32; 8], truth: &[f64; 3]) -> [u32; 8] {
-            let mut q = q0;
-            fix_texel(c, &q0.map(|code| c.value(0, code)), &mut q, truth);
-            q
-        }
-        let half = Codec {
-            format: StorageFormat::Rgba16F,
-            sc: 1.0,
-            bv: 0.0,
-            f64_moments: false,
-        };
-        let cov = |q: [u32; 8]| covariance(&q.map(|c| HalfCodes.value(0, c)), 0.0);
-        assert!(!is_psd(&cov(q0)), "the case needs a repair");
-        for q in [
-            repaired(&HalfCodes, q0, &truth),
-            repaired(&half, q0, &truth),
-        ] {
-            assert!(is_psd(&cov(q)), "{:?}", cov(q));
-            // Only M.xy moved (the variances were fine), and only as far as needed.
-            assert_eq!(q[..3], q0[..3]);
-            assert_eq!(q[4..], q0[4..]);
-            let mut back = q;
-            back[MXY] = HalfCodes.step_down(q[MXY]).unwrap();
-            assert!(!is_psd(&cov(back)), "one code less is outside");
-        }
     }
 }

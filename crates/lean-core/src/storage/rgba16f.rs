@@ -8,7 +8,8 @@
 use half::f16;
 use half::slice::HalfFloatSliceExt;
 
-use super::{BX, BY, Codec, HalfCodes, MXX, MXY, MYY, PackStats, covariance, fix_texel};
+use super::psd::{HalfCodes, fix_texel};
+use super::{BX, BY, Codec, MXX, MXY, MYY, PackStats, covariance};
 use crate::mip::LevelRow;
 use crate::moments::moments_of;
 

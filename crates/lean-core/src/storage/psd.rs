@@ -1,0 +1,381 @@
+//! The PSD repair: rounding the moments to their stored codes can leave `M - B B^T`
+//! indefinite (at level 0, where the true covariance is zero, it often does). A texel that
+//! is not PSD moves to the PSD texel nearest the exact one: B as stored, the codes of M
+//! chosen so that the covariance error (the entry-wise largest difference from the float
+//! chain's covariance, the error `s_max` comes from) is the least any PSD choice has.
+
+use half::f16;
+
+use super::{BX, BY, Codec, MXX, MXY, MYY};
+
+/// A covariance `(xx, yy, xy)` is positive semi-definite.
+#[inline]
+pub(super) fn is_psd(cov: &[f64; 3]) -> bool {
+    cov[0] >= 0.0 && cov[1] >= 0.0 && cov[0] * cov[1] >= cov[2] * cov[2]
+}
+
+/// Largest entry-wise difference of two covariances.
+#[inline]
+pub(super) fn cov_error(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    (a[0] - b[0])
+        .abs()
+        .max((a[1] - b[1]).abs())
+        .max((a[2] - b[2]).abs())
+}
+
+/// Stepping between adjacent codes of one channel encoding, and decoding a code (what the
+/// PSD repair needs). [`Codec`] covers every format; [`HalfCodes`] is RGBA16F's fast path.
+pub(super) trait Quanta {
+    /// The next code up (larger value), if any.
+    fn step_up(&self, q: u32) -> Option<u32>;
+    /// The next code down (smaller value), if any.
+    fn step_down(&self, q: u32) -> Option<u32>;
+    /// Linear value of channel `c` from its bit code (the shader's unpack of one channel).
+    fn value(&self, c: usize, q: u32) -> f64;
+    /// The code of channel `c` nearest to linear value `v`.
+    fn code_near(&self, c: usize, v: f64) -> u32;
+}
+
+impl Quanta for Codec {
+    fn step_up(&self, q: u32) -> Option<u32> {
+        self.code_of_ordered(self.ordered(q) + 1)
+    }
+    fn step_down(&self, q: u32) -> Option<u32> {
+        self.code_of_ordered(self.ordered(q) - 1)
+    }
+    #[inline]
+    fn value(&self, c: usize, q: u32) -> f64 {
+        self.linear(c, self.dequantise(q))
+    }
+    fn code_near(&self, c: usize, v: f64) -> u32 {
+        self.quantise(self.pack(c, v))
+    }
+}
+
+/// RGBA16F codes: unscaled, sign-magnitude halves, never stepping into Inf or NaN.
+pub(super) struct HalfCodes;
+
+impl HalfCodes {
+    #[inline]
+    fn ordered(q: u32) -> i32 {
+        let mag = (q & 0x7fff) as i32;
+        if q & 0x8000 != 0 { -mag } else { mag }
+    }
+    #[inline]
+    fn code(o: i32) -> Option<u32> {
+        match o {
+            o if o.abs() > 0x7bff => None,
+            o if o >= 0 => Some(o as u32),
+            o => Some(0x8000 | (-o) as u32),
+        }
+    }
+}
+
+impl Quanta for HalfCodes {
+    #[inline]
+    fn step_up(&self, q: u32) -> Option<u32> {
+        Self::code(Self::ordered(q) + 1)
+    }
+    #[inline]
+    fn step_down(&self, q: u32) -> Option<u32> {
+        Self::code(Self::ordered(q) - 1)
+    }
+    #[inline]
+    fn value(&self, _c: usize, q: u32) -> f64 {
+        f16::from_bits(q as u16).to_f64()
+    }
+    fn code_near(&self, _c: usize, v: f64) -> u32 {
+        f16::from_f64(v).to_bits() as u32
+    }
+}
+
+/// Codes a diagonal's search goes from the code nearest its target (each way).
+const REACH: usize = 64;
+
+/// Make one texel's decoded covariance PSD with the least covariance error against
+/// `truth`: B stays as stored, M's codes move to the nearest PSD texel (ties: the first
+/// found, smallest variance errors first). `lin` holds the linear values `q` decodes to.
+/// Returns the covariance error.
+pub(super) fn fix_texel(
+    c: &impl Quanta,
+    lin: &[f64; 8],
+    q: &mut [u32; 8],
+    truth: &[f64; 3],
+) -> f64 {
+    let (bx, by) = (lin[BX], lin[BY]);
+    let xs = diagonal(c, MXX, bx * bx, truth[0]);
+    let ys = diagonal(c, MYY, by * by, truth[1]);
+    let mut best: Option<(f64, [u32; 3])> = None;
+    for &(kx, vx, ex) in &xs {
+        if best.is_some_and(|(e, _)| ex >= e) {
+            break; // sorted by error: no later x can do better
+        }
+        for &(ky, vy, ey) in &ys {
+            let bound = best.map_or(f64::INFINITY, |(e, _)| e);
+            if ey >= bound {
+                break;
+            }
+            if let Some((kxy, exy)) = off_diagonal(c, bx * by, vx, vy, truth[2]) {
+                let e = ex.max(ey).max(exy);
+                if e < bound {
+                    best = Some((e, [kx, ky, kxy]));
+                }
+            }
+        }
+    }
+    match best {
+        Some((e, [kx, ky, kxy])) => {
+            q[MXX] = kx;
+            q[MYY] = ky;
+            q[MXY] = kxy;
+            e
+        }
+        None => nudge_texel(c, lin, q, truth),
+    }
+}
+
+/// The codes of diagonal channel `m` (whose slope square is `b2`) with a variance >= 0
+/// within [`REACH`] of the code nearest `target`: (code, variance, |variance - target|),
+/// least error first.
+fn diagonal(c: &impl Quanta, m: usize, b2: f64, target: f64) -> Vec<(u32, f64, f64)> {
+    let start = c.code_near(m, target.max(0.0) + b2);
+    let mut out = Vec::with_capacity(2 * REACH);
+    let mut push = |k: u32| {
+        let v = c.value(m, k) - b2;
+        (v >= 0.0).then(|| out.push((k, v, (v - target).abs())))
+    };
+    let mut code = Some(start);
+    for _ in 0..REACH {
+        let Some(k) = code else { break };
+        push(k);
+        code = c.step_up(k);
+    }
+    let mut code = c.step_down(start);
+    for _ in 0..REACH {
+        let Some(k) = code else { break };
+        if push(k).is_none() {
+            break; // below here every variance is negative too
+        }
+        code = c.step_down(k);
+    }
+    out.sort_by(|a, b| a.2.total_cmp(&b.2));
+    out
+}
+
+/// The M.xy code whose covariance `value - bxy` keeps the texel with variances `vx`, `vy`
+/// PSD and is nearest `target`: (code, error); `None` where no code fits.
+fn off_diagonal(c: &impl Quanta, bxy: f64, vx: f64, vy: f64, target: f64) -> Option<(u32, f64)> {
+    let r = (vx * vy).sqrt();
+    let k0 = c.code_near(MXY, bxy + target.clamp(-r, r));
+    // The nearest fitting code is within two of the one nearest the clamped target.
+    let mut candidates = [Some(k0), None, None, None, None];
+    candidates[1] = c.step_up(k0);
+    candidates[2] = candidates[1].and_then(|k| c.step_up(k));
+    candidates[3] = c.step_down(k0);
+    candidates[4] = candidates[3].and_then(|k| c.step_down(k));
+    candidates
+        .into_iter()
+        .flatten()
+        .filter_map(|k| {
+            let s = c.value(MXY, k) - bxy;
+            is_psd(&[vx, vy, s]).then(|| (k, (s - target).abs()))
+        })
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+}
+
+/// The nudge loop: step the codes of M by whole quanta until the covariance is PSD (the
+/// variances up first, then M.xy toward B.x B.y or the smaller variance up). What
+/// [`fix_texel`] falls back on where no PSD texel lies within [`REACH`] codes.
+fn nudge_texel(c: &impl Quanta, lin: &[f64; 8], q: &mut [u32; 8], truth: &[f64; 3]) -> f64 {
+    // B is never nudged: only M moves.
+    let (bx, by) = (lin[BX], lin[BY]);
+    // Diagonals first: M.xx >= B.x^2 after decoding. A larger M.xx raises the variance.
+    let mut var = [0.0f64; 2];
+    for (slot, (m, b)) in [(MXX, bx), (MYY, by)].into_iter().enumerate() {
+        let mut v = lin[m] - b * b;
+        for _ in 0..64 {
+            if v >= 0.0 {
+                break;
+            }
+            match c.step_up(q[m]) {
+                Some(n) => q[m] = n,
+                None => break,
+            }
+            v = c.value(m, q[m]) - b * b;
+        }
+        var[slot] = v;
+    }
+    // Then the determinant: shrink |cov_xy| toward 0, or raise the smaller variance.
+    let mut sxy = lin[MXY] - bx * by;
+    // Jump M.xy to the code nearest the boundary |cov_xy| = sqrt(var_x var_y) first: a float
+    // M.xy much smaller than B.x B.y has codes far finer than the distance to go (one texel
+    // needed 320 steps). The loop then steps to the first code inside, as it would have.
+    let [sxx, syy] = var;
+    if sxx >= 0.0 && syy >= 0.0 && sxx * syy - sxy * sxy < 0.0 {
+        let near = c.code_near(MXY, bx * by + sxy.signum() * (sxx * syy).sqrt());
+        let s2 = c.value(MXY, near) - bx * by;
+        if s2.abs() < sxy.abs() {
+            q[MXY] = near;
+            sxy = s2;
+        }
+    }
+    for _ in 0..256 {
+        let [sxx, syy] = var;
+        if sxx * syy - sxy * sxy >= 0.0 {
+            break;
+        }
+        let toward = if sxy > 0.0 {
+            c.step_down(q[MXY])
+        } else {
+            c.step_up(q[MXY])
+        };
+        let improved = toward.and_then(|n| {
+            let sxy2 = c.value(MXY, n) - bx * by;
+            (sxy2.abs() < sxy.abs()).then_some((n, sxy2))
+        });
+        match improved {
+            Some((n, s2)) => {
+                q[MXY] = n;
+                sxy = s2;
+            }
+            None => {
+                let (slot, m, b) = if sxx <= syy {
+                    (0, MXX, bx)
+                } else {
+                    (1, MYY, by)
+                };
+                match c.step_up(q[m]) {
+                    Some(n) => q[m] = n,
+                    None => break,
+                }
+                var[slot] = c.value(m, q[m]) - b * b;
+            }
+        }
+    }
+    cov_error(&[var[0], var[1], sxy], truth)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::storage::{StorageFormat, covariance};
+
+    /// A level-1 texel that proptest found: a strong negative covariance (-3.9) with a small
+    /// M.xy (0.39) next to B.x B.y = 4.3, so M.xy's half codes are ~16x finer than the error
+    /// to repair. The nudge loop alone ran out of steps and stored a negative determinant.
+    #[test]
+    fn the_repair_reaches_psd_when_m_xy_codes_are_fine() {
+        let q0: [u32; 8] = [9228, 15125, 11857, 13614, 14266, 18549, 19914, 21762];
+        let truth = [22.92, 0.66, -3.90];
+        fn repaired(c: &impl Quanta, q0: [u32; 8], truth: &[f64; 3]) -> [u32; 8] {
+            let mut q = q0;
+            fix_texel(c, &q0.map(|code| c.value(0, code)), &mut q, truth);
+            q
+        }
+        let half = Codec {
+            format: StorageFormat::Rgba16F,
+            sc: 1.0,
+            bv: 0.0,
+            f64_moments: false,
+        };
+        let cov = |q: [u32; 8]| covariance(&q.map(|c| HalfCodes.value(0, c)), 0.0);
+        assert!(!is_psd(&cov(q0)), "the case needs a repair");
+        for q in [
+            repaired(&HalfCodes, q0, &truth),
+            repaired(&half, q0, &truth),
+        ] {
+            assert!(is_psd(&cov(q)), "{:?}", cov(q));
+            // B and N untouched; no PSD texel within a window of codes is nearer.
+            assert_eq!(q[..3], q0[..3]);
+            assert_eq!(q[4..6], q0[4..6]);
+            assert_nearest(&HalfCodes, &q, &truth, 8);
+        }
+    }
+
+    /// Every PSD texel whose M codes lie within `w` codes of `q`'s in each channel has a
+    /// covariance error at least `q`'s (brute force, independent of the search).
+    fn assert_nearest(c: &impl Quanta, q: &[u32; 8], truth: &[f64; 3], w: usize) {
+        let lin = |q: &[u32; 8]| -> [f64; 8] { std::array::from_fn(|i| c.value(i, q[i])) };
+        let cov = covariance(&lin(q), 0.0);
+        assert!(is_psd(&cov), "{cov:?}");
+        let mine = cov_error(&cov, truth);
+        let around = |k: u32| {
+            let mut v = vec![k];
+            let (mut up, mut down) = (Some(k), Some(k));
+            for _ in 0..w {
+                up = up.and_then(|k| c.step_up(k));
+                down = down.and_then(|k| c.step_down(k));
+                v.extend(up.into_iter().chain(down));
+            }
+            v
+        };
+        for &kx in &around(q[MXX]) {
+            for &ky in &around(q[MYY]) {
+                for &kxy in &around(q[MXY]) {
+                    let mut o = *q;
+                    (o[MXX], o[MYY], o[MXY]) = (kx, ky, kxy);
+                    let cv = covariance(&lin(&o), 0.0);
+                    if is_psd(&cv) {
+                        let e = cov_error(&cv, truth);
+                        assert!(e >= mine, "{o:?} is PSD with error {e} < {mine} of {q:?}");
+                    }
+                }
+            }
+        }
+    }
+
+    /// Texels rounded from exact moments near the PSD boundary (a small random covariance,
+    /// often zero as at level 0), in half and in unorm: the repair reaches PSD and no PSD
+    /// texel within 6 codes a channel is nearer the exact covariance.
+    #[test]
+    fn the_repair_is_the_nearest_psd_texel_in_every_format() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut rand = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut repaired = 0;
+        for format in [
+            StorageFormat::Rgba16F,
+            StorageFormat::Rgba16Unorm,
+            StorageFormat::Rgba8Unorm,
+        ] {
+            let codec = Codec {
+                format,
+                sc: 2.0,
+                bv: 0.0,
+                f64_moments: true,
+            };
+            for _ in 0..400 {
+                let b = [rand() * 3.6 - 1.8, rand() * 3.6 - 1.8];
+                let spread = if rand() < 0.3 { 0.0 } else { rand() * 0.05 };
+                let (sx, sy) = (spread * rand(), spread * rand());
+                let sxy = (sx * sy).sqrt() * (2.0 * rand() - 1.0);
+                let exact = [
+                    0.0,
+                    0.0,
+                    1.0,
+                    b[0] * b[1] + sxy,
+                    b[0],
+                    b[1],
+                    b[0] * b[0] + sx,
+                    b[1] * b[1] + sy,
+                ];
+                let mut q: [u32; 8] = std::array::from_fn(|i| codec.code_near(i, exact[i]));
+                let lin: [f64; 8] = std::array::from_fn(|i| codec.value(i, q[i]));
+                if is_psd(&covariance(&lin, 0.0)) {
+                    continue;
+                }
+                let truth = [sx, sy, sxy];
+                let e = fix_texel(&codec, &lin, &mut q, &truth);
+                assert_nearest(&codec, &q, &truth, 6);
+                let lin: [f64; 8] = std::array::from_fn(|i| codec.value(i, q[i]));
+                assert_eq!(e, cov_error(&covariance(&lin, 0.0), &truth));
+                repaired += 1;
+            }
+        }
+        assert!(repaired > 300, "the cases need repairs: {repaired}");
+    }
+}
