@@ -116,7 +116,7 @@ pub(crate) fn streamable_png(bytes: &[u8]) -> Option<(RawImage, RowDecoder<'_>)>
     if !png_stream::is_png(bytes) {
         return None;
     }
-    let mut decoder = png::Decoder::new(Cursor::new(bytes));
+    let mut decoder = png_decoder(bytes);
     decoder.set_transformations(png::Transformations::EXPAND);
     let reader = catch_unwind(AssertUnwindSafe(|| decoder.read_info().ok())).ok()??;
     let info = reader.info();
@@ -137,7 +137,7 @@ pub(crate) fn streamable_png(bytes: &[u8]) -> Option<(RawImage, RowDecoder<'_>)>
     {
         return None;
     }
-    let mut source = png_source_info(info);
+    let mut source = png_source_info(info, bytes);
     source.has_alpha = channels == 4;
     // No expansion to do: our own decoder, whose one inflate also checks the whole file.
     let stored_as_is = matches!(info.color_type, png::ColorType::Rgb | png::ColorType::Rgba)
@@ -288,6 +288,8 @@ fn decode_png_whole(
 
 fn decode_with_image(bytes: &[u8], path: &Path) -> Result<RawImage> {
     use image::{DynamicImage, ImageFormat, ImageReader};
+    let original = bytes;
+    let bytes = &*png_stream::without_inflated_ancillary(bytes);
     let mut reader = ImageReader::new(Cursor::new(bytes))
         .with_guessed_format()
         .map_err(|e| Error::input("unreadable", e.to_string()))?;
@@ -328,7 +330,7 @@ fn decode_with_image(bytes: &[u8], path: &Path) -> Result<RawImage> {
         }
     };
     let mut info = if container == "png" {
-        png_info(bytes)?
+        png_info(original)?
     } else {
         SourceInfo::default()
     };
@@ -376,20 +378,34 @@ fn decode_with_image(bytes: &[u8], path: &Path) -> Result<RawImage> {
     })
 }
 
-/// The PNG chunks `image` does not report.
-fn png_info(bytes: &[u8]) -> Result<SourceInfo> {
-    let decoder = png::Decoder::new(Cursor::new(bytes));
-    let reader = decoder
-        .read_info()
-        .map_err(|e| Error::input("corrupt", format!("cannot decode PNG header: {e}")))?;
-    Ok(png_source_info(reader.info()))
+/// A `png` decoder that skips the ancillary chunks it would inflate whole (an `iCCP` or
+/// `zTXt` bomb): the colour profile is read, bounded, by [`png_stream::icc_profile`].
+fn png_decoder(bytes: &[u8]) -> png::Decoder<Cursor<&[u8]>> {
+    let mut decoder = png::Decoder::new(Cursor::new(bytes));
+    decoder.set_ignore_iccp_chunk(true);
+    decoder.set_ignore_text_chunk(true);
+    decoder
 }
 
-fn png_source_info(i: &png::Info<'_>) -> SourceInfo {
+/// The PNG chunks `image` does not report.
+fn png_info(bytes: &[u8]) -> Result<SourceInfo> {
+    let reader = png_decoder(bytes)
+        .read_info()
+        .map_err(|e| Error::input("corrupt", format!("cannot decode PNG header: {e}")))?;
+    Ok(png_source_info(reader.info(), bytes))
+}
+
+fn png_source_info(i: &png::Info<'_>, bytes: &[u8]) -> SourceInfo {
     let srgb_tag = if i.srgb.is_some() {
         Some("sRGB chunk".to_string())
-    } else if let Some(icc) = &i.icc_profile {
-        icc_says_srgb(icc)
+    } else if let Some(icc) = png_stream::icc_profile(bytes) {
+        match icc {
+            png_stream::Icc::Profile(p) => icc_says_srgb(&p),
+            png_stream::Icc::Unread => Some(format!(
+                "iCCP profile (over {} KiB inflated, not read)",
+                png_stream::MAX_ICC_BYTES >> 10
+            )),
+        }
     } else if let Some(g) = i.source_gamma {
         // gAMA stores the encoding exponent: 0.45455 for sRGB-like, 1.0 for linear data.
         let g = g.into_value();
@@ -442,6 +458,39 @@ fn check_exr_size(bytes: &[u8]) -> Result<()> {
         .map_err(|e| Error::input("corrupt", format!("cannot read the EXR header: {e}")))?;
     for header in meta.headers.iter() {
         let size = header.layer_size;
+        let side = crate::storage::MAX_TEXTURE_SIDE as usize;
+        if size.x() > side || size.y() > side {
+            return Err(Error::input(
+                "too-large",
+                format!(
+                    "the EXR header declares a {}x{} layer: no texture side may exceed {side}",
+                    size.x(),
+                    size.y()
+                ),
+            ));
+        }
+        if header.deep {
+            return Err(Error::input(
+                "unsupported-format",
+                "a deep EXR image (samples per pixel vary): leanbake reads flat images",
+            ));
+        }
+        if let Some(c) = header
+            .channels
+            .list
+            .iter()
+            .find(|c| c.sampling.x() != 1 || c.sampling.y() != 1)
+        {
+            return Err(Error::input(
+                "unsupported-format",
+                format!(
+                    "EXR channel {} is subsampled ({}x{}): leanbake reads full-resolution channels",
+                    c.name,
+                    c.sampling.x(),
+                    c.sampling.y()
+                ),
+            ));
+        }
         let per_texel: u64 = header
             .channels
             .list
@@ -576,6 +625,7 @@ pub fn dimensions(bytes: &[u8], path: &Path) -> Result<Dimensions> {
             bytes_per_texel: 4 * channels,
         });
     }
+    let bytes = &*png_stream::without_inflated_ancillary(bytes);
     let guarded = catch_unwind(AssertUnwindSafe(|| {
         let mut reader = ImageReader::new(Cursor::new(bytes))
             .with_guessed_format()

@@ -122,10 +122,13 @@ pub fn export(chain: &LeanChain, base: &BaseRoughness) -> Result<Vec<Level>> {
             ));
         }
         BaseRoughness::Map(m) if (m.width, m.height) != (w, h) => {
-            return Err(Error::Parameter(format!(
-                "the roughness map is {}x{} and the normal map {w}x{h}: they must be the same size",
-                m.width, m.height
-            )));
+            return Err(Error::input(
+                "size-mismatch",
+                format!(
+                    "the roughness map is {}x{} and the normal map {w}x{h}: they must be the same size",
+                    m.width, m.height
+                ),
+            ));
         }
         _ => {}
     }

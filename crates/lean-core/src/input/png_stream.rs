@@ -124,6 +124,74 @@ pub fn decode_rows(
 const MAX_PAST_END: usize = 1 << 20;
 
 /// The refusal of more than [`MAX_PAST_END`] bytes after the last row (a decompression bomb).
+/// The most bytes of an ICC profile inflated: only its description is looked at (sRGB
+/// profiles are about 3 KiB, the largest printer profiles a few hundred), so a profile that
+/// inflates past this is a bomb and is not read further.
+pub const MAX_ICC_BYTES: usize = 1 << 20;
+
+/// A PNG's `iCCP` profile as far as it is read.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Icc {
+    Profile(Vec<u8>),
+    /// It inflates past [`MAX_ICC_BYTES`] (or does not inflate): not read.
+    Unread,
+}
+
+/// The chunks before `IEND` as (type, data), without CRC checks ([`check`] makes those); a
+/// damaged layout ends the list.
+fn chunks(bytes: &[u8]) -> impl Iterator<Item = ([u8; 4], &[u8], std::ops::Range<usize>)> {
+    let mut at = is_png(bytes).then_some(SIGNATURE.len());
+    std::iter::from_fn(move || {
+        let start = at?;
+        let head = bytes.get(start..start + 8)?;
+        let len = u32::from_be_bytes(head[..4].try_into().expect("4 bytes")) as usize;
+        let kind: [u8; 4] = head[4..8].try_into().expect("4 bytes");
+        let end = start.checked_add(12)?.checked_add(len)?;
+        let data = bytes.get(start + 8..end.checked_sub(4)?)?;
+        at = (&kind != b"IEND").then_some(end);
+        Some((kind, data, start..end))
+    })
+}
+
+/// The `iCCP` profile of a PNG, inflated to at most [`MAX_ICC_BYTES`]; `None` without one.
+/// Decoders are told to skip the chunk (they would inflate it whole).
+pub fn icc_profile(bytes: &[u8]) -> Option<Icc> {
+    let (_, data, _) = chunks(bytes).find(|(k, _, _)| k == b"iCCP")?;
+    // A keyword of 1-79 bytes, its NUL, the compression method (0: zlib), the stream.
+    let nul = data.iter().take(80).position(|&b| b == 0)?;
+    let stream = data.get(nul + 2..)?;
+    Some(
+        match fdeflate::decompress_to_vec_bounded(stream, MAX_ICC_BYTES) {
+            Ok(profile) => Icc::Profile(profile),
+            Err(_) => Icc::Unread,
+        },
+    )
+}
+
+/// Ancillary chunks that decoders inflate whole: colour profiles and compressed text.
+const INFLATED_ANCILLARY: [&[u8; 4]; 3] = [b"iCCP", b"zTXt", b"iTXt"];
+
+/// The PNG without its [`INFLATED_ANCILLARY`] chunks, for a decoder that cannot be told to
+/// skip them (a 3 MB `iCCP` can inflate to 600 MB); borrowed when it has none.
+pub fn without_inflated_ancillary(bytes: &[u8]) -> std::borrow::Cow<'_, [u8]> {
+    let drop = |k: &[u8; 4]| INFLATED_ANCILLARY.contains(&k);
+    if !chunks(bytes).any(|(k, _, _)| drop(&k)) {
+        return std::borrow::Cow::Borrowed(bytes);
+    }
+    let mut out = Vec::with_capacity(bytes.len());
+    out.extend_from_slice(&SIGNATURE);
+    let mut end = SIGNATURE.len();
+    for (kind, _, range) in chunks(bytes) {
+        if !drop(&kind) {
+            out.extend_from_slice(&bytes[range.clone()]);
+        }
+        end = range.end;
+    }
+    // Whatever follows (damage, trailing bytes) stays for the decoder to judge.
+    out.extend_from_slice(bytes.get(end..).unwrap_or_default());
+    std::borrow::Cow::Owned(out)
+}
+
 fn too_far_past_end() -> Error {
     corrupt(format!(
         "the image data goes on for more than {} MiB past its last row",
@@ -329,6 +397,49 @@ mod tests {
     }
 
     /// (offset, length, type) of every chunk.
+    #[test]
+    fn an_icc_bomb_is_not_inflated_and_is_left_out_for_other_decoders() {
+        let base = png(16, 16);
+        // An iCCP chunk right after IHDR whose profile inflates to 64 MiB of zeros.
+        let profile = vec![0u8; 64 << 20];
+        let mut body = b"iCCPbomb\0\0".to_vec();
+        body.extend(fdeflate::compress_to_vec(&profile));
+        let mut chunk = (body.len() as u32 - 4).to_be_bytes().to_vec();
+        chunk.extend(&body);
+        chunk.extend(crc32fast::hash(&body).to_be_bytes());
+        let ihdr_end = 8 + 12 + 13;
+        let mut bomb = base[..ihdr_end].to_vec();
+        bomb.extend(&chunk);
+        bomb.extend(&base[ihdr_end..]);
+        assert!(bomb.len() < (1 << 20), "the bomb is small on disk");
+        check(&bomb).unwrap();
+        assert_eq!(icc_profile(&bomb), Some(Icc::Unread));
+        assert_eq!(icc_profile(&base), None);
+        let stripped = without_inflated_ancillary(&bomb);
+        assert_eq!(
+            &*stripped,
+            &base[..],
+            "the file without the chunk, byte for byte"
+        );
+        assert!(matches!(
+            without_inflated_ancillary(&base),
+            std::borrow::Cow::Borrowed(_)
+        ));
+        // A small profile is read whole.
+        let mut small = b"iCCPsRGB\0\0".to_vec();
+        small.extend(fdeflate::compress_to_vec(b"sRGB IEC61966-2.1"));
+        let mut chunk = (small.len() as u32 - 4).to_be_bytes().to_vec();
+        chunk.extend(&small);
+        chunk.extend(crc32fast::hash(&small).to_be_bytes());
+        let mut tagged = base[..ihdr_end].to_vec();
+        tagged.extend(&chunk);
+        tagged.extend(&base[ihdr_end..]);
+        assert_eq!(
+            icc_profile(&tagged),
+            Some(Icc::Profile(b"sRGB IEC61966-2.1".to_vec()))
+        );
+    }
+
     fn chunks(b: &[u8]) -> Vec<(usize, usize, [u8; 4])> {
         let mut v = Vec::new();
         let mut i = 8;
