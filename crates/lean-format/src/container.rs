@@ -197,11 +197,30 @@ pub struct LoadedTexture {
     pub bake_id: Option<BakeId>,
 }
 
+/// The bytes a texture reader reads before it knows how long the file may be: every header
+/// this crate writes fits (a KTX2 level index of 15 levels, an EXR header of 16 levels).
+const HEAD_BYTES: u64 = 64 << 10;
+
+impl Container {
+    /// The longest a file of this container with this header (its first bytes, up to
+    /// [`HEAD_BYTES`]) can be: DDS and KTX2 exactly from the header, EXR from the size its
+    /// uncompressed chunks would have. A header that breaks its container's rules or names a
+    /// texel type no reader here takes is refused from these bytes alone.
+    pub fn length_bound(self, head: &[u8]) -> Result<u64> {
+        match self {
+            Container::Dds => dds::length_bound(head),
+            Container::Ktx2 => ktx2::length_bound(head),
+            Container::Exr => exr::length_bound(head),
+        }
+    }
+}
+
 /// The bake id of a texture file, reading only its header.
 pub fn read_bake_id(path: &Path) -> Result<Option<BakeId>> {
     use std::io::Read;
-    let file = std::fs::File::open(path).map_err(|e| Error::Io(e).with_path(path))?;
-    let result = match Container::from_path(path)? {
+    let container = Container::from_path(path)?;
+    let (file, _) = crate::io::open_regular(path)?;
+    let result = match container {
         Container::Dds => {
             let mut head = Vec::with_capacity(dds::HEADER_LEN as usize);
             file.take(dds::HEADER_LEN)
@@ -223,8 +242,25 @@ pub fn read_texture(path: &Path) -> Result<LoadedTexture> {
 /// [`read_texture`], and the digest of the file's bytes as read (the pair readers compare it
 /// with the sidecar's).
 pub fn read_texture_with_digest(path: &Path) -> Result<(LoadedTexture, FileDigest)> {
-    let bytes = std::fs::read(path).map_err(|e| Error::Io(e).with_path(path))?;
-    let result = match Container::from_path(path)? {
+    let container = Container::from_path(path)?;
+    let (mut file, len) = crate::io::open_regular(path)?;
+    let io = |e: std::io::Error| Error::Io(e).with_path(path);
+    // What the header says the file holds bounds what is read: a damaged or hostile header
+    // is refused from its first bytes, a file longer than its header says is not read whole.
+    let mut bytes = crate::io::read_head(&mut file, len.min(HEAD_BYTES)).map_err(io)?;
+    let bound = container
+        .length_bound(&bytes)
+        .map_err(|e| e.with_path(path))?;
+    if len > bound {
+        return Err(Error::input(
+            "corrupt",
+            format!("the file is {len} bytes, but its header describes at most {bound}"),
+        )
+        .with_path(path));
+    }
+    std::io::Read::read_to_end(&mut std::io::Read::take(&mut file, bound), &mut bytes)
+        .map_err(io)?;
+    let result = match container {
         Container::Dds => dds::read(&bytes),
         Container::Exr => exr::read(&bytes),
         Container::Ktx2 => ktx2::read(&bytes),

@@ -82,6 +82,19 @@ pub fn bake_id(head: &[u8]) -> Option<BakeId> {
     Some(BakeId(rec[8..24].try_into().expect("16 bytes")))
 }
 
+/// `DDS_PIXELFORMAT.dwFlags` (file offset 80) and the bit count and masks after the FourCC.
+const PIXEL_FORMAT_FLAGS_AT: usize = 4 + 72 + 4;
+const DDPF_FOURCC: u32 = 0x4;
+
+/// With a DX10 header the pixel format says FourCC and nothing else: `ddsfile` also sets
+/// DDPF_RGB with zero masks, which Pillow and ImageMagick then follow and read as zeros.
+fn fourcc_only(header: &mut [u8]) {
+    let at = PIXEL_FORMAT_FLAGS_AT;
+    header[at..at + 4].copy_from_slice(&DDPF_FOURCC.to_le_bytes());
+    // dwRGBBitCount and the four masks follow the FourCC (at 84).
+    header[at + 8..at + 28].fill(0);
+}
+
 /// The DX10 header of a `width` x `height` texture with `levels` MIP levels, via `ddsfile`,
 /// stamped with the bake id, and the byte count of the data that must follow it.
 fn header(
@@ -109,6 +122,7 @@ fn header(
     let mut header = Vec::with_capacity(148);
     dds.write(&mut header)
         .map_err(|e| Error::Unsupported(format!("DDS header: {e}")))?;
+    fourcc_only(&mut header);
     stamp(&mut header, id);
     Ok((header, expected))
 }
@@ -226,6 +240,93 @@ pub fn stream_levels<W: Sink>(
         std::mem::swap(&mut cur, &mut next);
     }
     Ok(stats)
+}
+
+/// The exact length of a DDS file of a texel type leanbake writes, from its first 148 bytes
+/// ([`crate::Container::length_bound`]).
+pub fn length_bound(head: &[u8]) -> Result<u64> {
+    let h = parse_head(head)?;
+    let data: u64 = (0..h.levels)
+        .map(|k| {
+            let dims = (
+                lean_core::mip::level_size(h.width, k),
+                lean_core::mip::level_size(h.height, k),
+            );
+            lean_core::storage::level_bytes(h.texel.0, h.texel.1, h.texel.2, dims) as u64
+        })
+        .sum();
+    Ok(HEADER_LEN + data)
+}
+
+/// What a DDS header says, for [`crate::describe`].
+pub(crate) fn describe(head: &[u8]) -> Result<crate::describe::Facts> {
+    let h = parse_head(head)?;
+    Ok(crate::describe::Facts {
+        texel: h.texel,
+        width: h.width,
+        height: h.height,
+        levels: h.levels,
+        compression: None,
+        bake_id: bake_id(head),
+        role: None,
+        length: length_bound(head)?,
+    })
+}
+
+/// What a DDS header says: size, level count and texel type.
+pub(crate) struct Head {
+    pub width: u32,
+    pub height: u32,
+    pub levels: u32,
+    pub texel: (StorageFormat, u8, Option<BlockFormat>),
+}
+
+/// The header of a DDS file of a texel type leanbake writes, checked: a DX10 header for one
+/// 2D texture, a size and level count a texture can have.
+pub(crate) fn parse_head(head: &[u8]) -> Result<Head> {
+    let word = |at: usize| {
+        head.get(at..at + 4)
+            .map(|b| u32::from_le_bytes(b.try_into().expect("4 bytes")))
+    };
+    if !head.starts_with(b"DDS ") {
+        return Err(Error::input("corrupt", "not a DDS file (no DDS magic)"));
+    }
+    if word(84) != Some(u32::from_le_bytes(*b"DX10")) {
+        return Err(Error::input("unsupported-format", "DDS has no DX10 header"));
+    }
+    let (Some(h), Some(w), Some(mips), Some(raw)) = (word(12), word(16), word(28), word(128))
+    else {
+        return Err(Error::input("corrupt", "DDS is truncated in its header"));
+    };
+    let (dimension, array) = (word(132).unwrap_or(0), word(140).unwrap_or(0));
+    if dimension != D3D10ResourceDimension::Texture2D as u32 || array > 1 {
+        return Err(Error::input(
+            "unsupported-format",
+            format!("DDS is not one 2D texture (dimension {dimension}, array size {array})"),
+        ));
+    }
+    let texel = lean_core::storage::texel_types()
+        .find(|&t| dxgi_of(t) as u32 == raw)
+        .ok_or_else(|| {
+            Error::input(
+                "unsupported-format",
+                format!("DDS format {raw} is not a texel type leanbake writes"),
+            )
+        })?;
+    let side = 1..=lean_core::storage::MAX_TEXTURE_SIDE;
+    let full = lean_core::mip::level_count(w.max(1), h.max(1));
+    if !side.contains(&w) || !side.contains(&h) || mips > full {
+        return Err(Error::input(
+            "corrupt",
+            format!("DDS header says {w}x{h} with {mips} levels, not a texture"),
+        ));
+    }
+    Ok(Head {
+        width: w,
+        height: h,
+        levels: mips.max(1),
+        texel,
+    })
 }
 
 /// Read a DDS written by [`write()`].

@@ -30,7 +30,11 @@ impl FileDigest {
 
     /// The digest of a file, read in blocks.
     pub fn of_file(path: &Path) -> std::io::Result<Self> {
-        let mut file = std::fs::File::open(path)?;
+        Self::of_reader(std::fs::File::open(path)?)
+    }
+
+    /// The digest of everything `reader` yields.
+    pub fn of_reader(mut file: impl Read) -> std::io::Result<Self> {
         let mut hasher = Xxh3::new();
         let mut buf = vec![0u8; 1 << 20];
         let mut bytes = 0u64;

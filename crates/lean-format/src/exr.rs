@@ -205,6 +205,91 @@ pub fn bake_id(file: impl std::io::Read) -> Result<Option<BakeId>> {
     Ok(meta.headers.first().and_then(|h| id_of(&h.own_attributes)))
 }
 
+/// The longest an EXR file with this header can be: the header, each part's offset table,
+/// and its chunks uncompressed with their headers (EXR stores a chunk raw where compression
+/// would not shrink it, so no chunk is longer). Deep and subsampled images are refused here
+/// as `unsupported-format`: no texture this crate writes is either.
+pub fn length_bound(head: &[u8]) -> Result<u64> {
+    let guarded = std::panic::catch_unwind(|| {
+        exr::meta::MetaData::read_from_buffered(Cursor::new(head), false)
+    });
+    let meta = guarded
+        .map_err(|_| Error::input("corrupt", "the EXR decoder failed on this header"))?
+        .map_err(|e| Error::input("corrupt", format!("cannot read the EXR header: {e}")))?;
+    let mut bound = head.len() as u64;
+    for h in &meta.headers {
+        if h.deep {
+            return Err(Error::input(
+                "unsupported-format",
+                "a deep EXR image (samples per pixel vary): leanbake reads flat images",
+            ));
+        }
+        if let Some(c) = h.channels.list.iter().find(|c| c.sampling != Vec2(1, 1)) {
+            return Err(Error::input(
+                "unsupported-format",
+                format!(
+                    "EXR channel {} is subsampled ({}x{}): leanbake reads full-resolution channels",
+                    c.name, c.sampling.0, c.sampling.1
+                ),
+            ));
+        }
+        bound += h.chunk_count as u64 * 8 + h.max_pixel_file_bytes() as u64;
+    }
+    Ok(bound)
+}
+
+/// What an EXR header says, for [`crate::describe`]: the texel type its R (G, B, A)
+/// channels make, size, levels, compression and bake id. `length` is the upper bound of
+/// [`length_bound`].
+pub(crate) fn describe(head: &[u8]) -> Result<crate::describe::Facts> {
+    let length = length_bound(head)?;
+    let meta = exr::meta::MetaData::read_from_buffered(Cursor::new(head), false)
+        .map_err(|e| Error::input("corrupt", format!("cannot read the EXR header: {e}")))?;
+    let h = meta
+        .headers
+        .first()
+        .ok_or_else(|| Error::input("corrupt", "the EXR has no layer"))?;
+    let list = &h.channels.list;
+    let names: Vec<String> = list.iter().map(|c| c.name.to_string()).collect();
+    let channels = match names.len() {
+        1 if names[0] == "R" => 1,
+        4 if NAMES.iter().all(|n| names.iter().any(|m| m == n)) => 4,
+        _ => {
+            return Err(Error::input(
+                "unsupported-format",
+                format!("EXR channels {names:?}: leanbake writes R, or R, G, B and A"),
+            ));
+        }
+    };
+    let format = match list[0].sample_type {
+        SampleType::F16 => StorageFormat::Rgba16F,
+        SampleType::F32 => StorageFormat::Rgba32F,
+        SampleType::U32 => {
+            return Err(Error::input(
+                "unsupported-format",
+                "EXR samples of type u32: leanbake writes half or float",
+            ));
+        }
+    };
+    let (width, height) = (h.layer_size.x() as u32, h.layer_size.y() as u32);
+    let levels = match h.blocks {
+        BlockDescription::Tiles(t) if t.level_mode == LevelMode::MipMap => {
+            lean_core::mip::level_count(width.max(1), height.max(1))
+        }
+        _ => 1,
+    };
+    Ok(crate::describe::Facts {
+        texel: (format, channels, None),
+        width,
+        height,
+        levels,
+        compression: Some(format!("{:?}", h.compression).to_lowercase()),
+        bake_id: id_of(&h.own_attributes),
+        role: None,
+        length,
+    })
+}
+
 type MipImage = Image<Layer<AnyChannels<Levels<FlatSamples>>>>;
 
 fn read_all_flat_layers_levels(bytes: &[u8]) -> exr::error::Result<MipImage> {

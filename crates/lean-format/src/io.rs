@@ -78,3 +78,40 @@ pub fn write_all_at(file: &File, buf: &[u8], offset: u64) -> std::io::Result<()>
         Ok(())
     }
 }
+
+/// Open `path` for reading, if it is a regular file (symbolic links followed). A FIFO, a
+/// device or a socket is refused without blocking on it (the open itself does not wait for
+/// a writer) and without reading a byte: `unreadable`, naming the file. Returns the file and
+/// its length.
+pub fn open_regular(path: &std::path::Path) -> lean_core::Result<(File, u64)> {
+    use lean_core::Error;
+    let mut options = std::fs::OpenOptions::new();
+    options.read(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        // Opening a FIFO for reading waits for a writer unless non-blocking; a regular
+        // file ignores the flag.
+        options.custom_flags(libc::O_NONBLOCK);
+    }
+    let file = options
+        .open(path)
+        .map_err(|e| Error::Io(e).with_path(path))?;
+    let meta = file.metadata().map_err(|e| Error::Io(e).with_path(path))?;
+    if !meta.is_file() {
+        return Err(Error::input(
+            "unreadable",
+            "not a regular file (a FIFO, device, socket or folder): refused without reading it",
+        )
+        .with_path(path));
+    }
+    Ok((file, meta.len()))
+}
+
+/// Read the first `len` bytes of `file` (fewer if it ends first).
+pub fn read_head(file: &mut File, len: u64) -> std::io::Result<Vec<u8>> {
+    use std::io::Read;
+    let mut head = Vec::with_capacity(len.min(1 << 20) as usize);
+    std::io::Read::take(&mut *file, len).read_to_end(&mut head)?;
+    Ok(head)
+}

@@ -12,7 +12,7 @@ use crate::bake_id::BakeId;
 use crate::{LoadedTexture, TextureLevels};
 
 /// The file identifier: `«KTX 20»\r\n\x1A\n`.
-const IDENTIFIER: [u8; 12] = [
+pub(crate) const IDENTIFIER: [u8; 12] = [
     0xAB, 0x4B, 0x54, 0x58, 0x20, 0x32, 0x30, 0xBB, 0x0D, 0x0A, 0x1A, 0x0A,
 ];
 
@@ -337,51 +337,110 @@ fn u64_at(b: &[u8], at: usize) -> Result<u64> {
         .ok_or_else(|| corrupt("KTX2 header is truncated"))
 }
 
-/// The header and level index from a file's first bytes (at least the level index).
+/// The largest data format descriptor a reader takes (this crate's are under 100 bytes).
+const MAX_DFD_BYTES: u32 = 4096;
+
+fn unsupported(message: impl Into<String>) -> Error {
+    Error::input("unsupported-format", message)
+}
+
+/// The header and level index from a file's first bytes (at least the level index and the
+/// data format descriptor). What the file is comes before whether it is sound: a valid file
+/// this reader does not take (1D, 3D, an array, a cube, `levelCount` 0, a format or
+/// descriptor leanbake does not write) is `unsupported-format`, never `corrupt`.
 fn header(b: &[u8]) -> Result<Header> {
     if !b.starts_with(&IDENTIFIER) {
         return Err(corrupt("not a KTX2 file (no KTX 20 identifier)"));
     }
     let word = |i: usize| u32_at(b, 12 + 4 * i);
-    let (vk_format, width, height) = (word(0)?, word(2)?, word(3)?);
+    let (vk_format, type_size, width, height) = (word(0)?, word(1)?, word(2)?, word(3)?);
     let (depth, layers, faces, level_count, scheme) =
         (word(4)?, word(5)?, word(6)?, word(7)?, word(8)?);
-    if depth != 0 || layers != 0 || faces != 1 {
-        return Err(Error::input(
-            "unsupported-format",
-            format!(
-                "KTX2 texture is not one 2D image (depth {depth}, layers {layers}, faces {faces})"
-            ),
+    let kind = match (height, depth, layers, faces) {
+        (0, ..) => Some("a 1D texture".to_string()),
+        (_, d, ..) if d > 0 => Some(format!("a 3D texture ({width}x{height}x{d})")),
+        (_, _, l, _) if l > 0 => Some(format!("an array of {l} layers")),
+        (.., 6) => Some("a cube map".to_string()),
+        (.., 1) => None,
+        (.., f) => return Err(corrupt(format!("KTX2 faceCount {f} (1 or 6)"))),
+    };
+    if let Some(kind) = kind {
+        return Err(unsupported(format!(
+            "KTX2 file holds {kind}: leanbake reads one 2D texture"
+        )));
+    }
+    if level_count == 0 {
+        return Err(unsupported(
+            "KTX2 levelCount 0 asks the loader to make the MIP levels: leanbake reads stored levels",
         ));
     }
+    if scheme != SCHEME_NONE && scheme != SCHEME_ZSTD {
+        return Err(unsupported(format!(
+            "KTX2 supercompression scheme {scheme} (this reader takes none and zstd)"
+        )));
+    }
+    let texel = texel_type(vk_format).ok_or_else(|| {
+        unsupported(format!(
+            "KTX2 vkFormat {vk_format} is not a texel type leanbake writes"
+        ))
+    })?;
     let side = 1..=lean_core::storage::MAX_TEXTURE_SIDE;
-    if !side.contains(&width)
-        || !side.contains(&height)
-        || level_count == 0
-        || level_count > MAX_LEVELS
-    {
+    if !side.contains(&width) || !side.contains(&height) || level_count > MAX_LEVELS {
         return Err(corrupt(format!(
             "KTX2 header says {width}x{height} with {level_count} levels"
         )));
     }
     let full = lean_core::mip::level_count(width, height);
-    if level_count != full {
-        return Err(Error::input(
-            "unsupported-format",
-            format!(
-                "KTX2 texture has {level_count} MIP levels; a full {width}x{height} chain has {full}"
-            ),
-        ));
+    if level_count > full {
+        return Err(corrupt(format!(
+            "KTX2 texture has {level_count} MIP levels; a {width}x{height} chain has at most {full}"
+        )));
     }
-    if scheme != SCHEME_NONE && scheme != SCHEME_ZSTD {
-        return Err(Error::input(
-            "unsupported-format",
-            format!("KTX2 supercompression scheme {scheme} (this reader takes none and zstd)"),
-        ));
+    let want_type_size = match texel.2 {
+        Some(_) => 1,
+        None => texel.0.channel_bytes() as u32,
+    };
+    if type_size != want_type_size {
+        return Err(corrupt(format!(
+            "KTX2 typeSize {type_size}; vkFormat {vk_format} has {want_type_size}"
+        )));
     }
+    let (dfd_at, dfd_len) = (word(9)? as usize, word(10)?);
+    if dfd_at != LEVEL_INDEX_AT + 24 * level_count as usize {
+        return Err(corrupt(format!(
+            "KTX2 data format descriptor at byte {dfd_at}, not right after the level index"
+        )));
+    }
+    if dfd_len > MAX_DFD_BYTES {
+        return Err(unsupported(format!(
+            "KTX2 data format descriptor of {dfd_len} bytes"
+        )));
+    }
+    let dfd = b
+        .get(dfd_at..dfd_at + dfd_len as usize)
+        .ok_or_else(|| corrupt("KTX2 data format descriptor is truncated"))?;
+    check_descriptor(dfd, texel, scheme != SCHEME_NONE)?;
     let (kvd_at, kvd_len) = (word(11)? as usize, word(12)?);
     if kvd_len > MAX_KVD_BYTES {
         return Err(corrupt(format!("KTX2 key-value data of {kvd_len} bytes")));
+    }
+    // The key-value data follows the descriptor, or is absent with offset 0; supercompression
+    // global data is BasisLZ's only.
+    let kvd_where = if kvd_len == 0 {
+        0
+    } else {
+        dfd_at + dfd_len as usize
+    };
+    if kvd_at != kvd_where {
+        return Err(corrupt(format!(
+            "KTX2 key-value data at byte {kvd_at}, where it must be at {kvd_where}"
+        )));
+    }
+    let (sgd_at, sgd_len) = (u64_at(b, 64)?, u64_at(b, 72)?);
+    if sgd_at != 0 || sgd_len != 0 {
+        return Err(corrupt(format!(
+            "KTX2 supercompression global data ({sgd_len} bytes at {sgd_at}) without BasisLZ"
+        )));
     }
     let levels = (0..level_count as usize)
         .map(|k| {
@@ -400,9 +459,89 @@ fn header(b: &[u8]) -> Result<Header> {
     })
 }
 
-/// The key-value entries of a key-value block, values without their terminating NUL.
+/// Refuse a data format descriptor that does not describe `texel` as this crate writes it:
+/// the colour model, the transfer function (linear: a normal, moment or roughness texture
+/// is never sRGB), `bytesPlane0` and each sample's bits, channel and float/signed
+/// qualifiers (sample bounds, primaries and flags are not read). A descriptor that does not
+/// hold together is `corrupt`; a sound one of another kind is `unsupported-format`.
+fn check_descriptor(
+    dfd: &[u8],
+    texel: (StorageFormat, u8, Option<BlockFormat>),
+    supercompressed: bool,
+) -> Result<()> {
+    let total = u32_at(dfd, 0).map_err(|_| corrupt("KTX2 data format descriptor is empty"))?;
+    let version_and_size = u32_at(dfd, 8)?;
+    let block_size = (version_and_size >> 16) as usize;
+    // One basic block: 24 bytes and 16 a sample, dfdTotalSize four more.
+    if total as usize != dfd.len()
+        || block_size + 4 != dfd.len()
+        || block_size < 24 + 16
+        || !(block_size - 24).is_multiple_of(16)
+    {
+        return Err(corrupt(format!(
+            "KTX2 data format descriptor sizes disagree (dfdTotalSize {total}, block {block_size}, {} bytes)",
+            dfd.len()
+        )));
+    }
+    if u32_at(dfd, 4)? == 0 && version_and_size & 0xffff != 2 {
+        return Err(corrupt(format!(
+            "KTX2 basic descriptor version {} (the specification's is 2, KDF 1.3)",
+            version_and_size & 0xffff
+        )));
+    }
+    // Colour primaries are enumerated 0 to 12; bytesPlane1..7 are 0 (one plane).
+    if dfd[13] > 12 || dfd[21..28].iter().any(|&b| b != 0) {
+        return Err(corrupt(format!(
+            "KTX2 data format descriptor with colour primaries {} or a second plane",
+            dfd[13]
+        )));
+    }
+    let want = match texel.2 {
+        Some(b) => block_format_descriptor(b, supercompressed),
+        None => data_format_descriptor(texel.0, texel.1, supercompressed),
+    };
+    // Each sample: bitOffset, bitLength, channel id and qualifiers (its first word).
+    let samples = |d: &[u8], size: usize| -> Vec<u32> {
+        (0..(size - 24) / 16)
+            .map(|i| u32_at(d, 4 + 24 + 16 * i).unwrap_or(0))
+            .collect()
+    };
+    let want_size = (u32_at(&want, 8)? >> 16) as usize;
+    let (model, transfer, plane0) = (dfd[12], dfd[14], dfd[20]);
+    let what = if u32_at(dfd, 4)? != 0 {
+        "a vendor or type other than Khronos' basic descriptor".to_string()
+    } else if model != want[12] {
+        format!("colour model {model} (leanbake writes {})", want[12])
+    } else if transfer != 1 {
+        format!("transfer function {transfer} (leanbake writes 1, linear)")
+    } else if plane0 != want[20] && !(supercompressed && plane0 == sized_plane0(texel)) {
+        format!("bytesPlane0 {plane0} (leanbake writes {})", want[20])
+    } else if samples(dfd, block_size) != samples(&want, want_size) {
+        "samples other than those leanbake writes".to_string()
+    } else {
+        return Ok(());
+    };
+    Err(unsupported(format!(
+        "KTX2 data format descriptor with {what} for this vkFormat"
+    )))
+}
+
+/// `bytesPlane0` of an uncompressed texel type (a block's bytes for a block format). A
+/// supercompressed file may give it (KTX 2.0.3 does) or 0 (what this crate writes).
+fn sized_plane0((format, channels, block): (StorageFormat, u8, Option<BlockFormat>)) -> u8 {
+    match block {
+        Some(b) => b.block_bytes() as u8,
+        None => (format.channel_bytes() * channels as usize) as u8,
+    }
+}
+
+/// The key-value entries of a key-value block, values without their terminating NUL,
+/// checked against the specification's rules (section 3.11 and the `KTX` keys of 3.12):
+/// keys UTF-8, unique and sorted by their bytes; keys starting with `KTX` or `ktx` only the
+/// specification's, with the values it allows. A 2D texture's `KTXorientation` other than
+/// `rd` (rows top to bottom) and `KTXcubemapIncomplete` are `unsupported-format`.
 fn entries(kvd: &[u8]) -> Result<Vec<(String, Vec<u8>)>> {
-    let mut out = Vec::new();
+    let mut out: Vec<(String, Vec<u8>)> = Vec::new();
     let mut at = 0;
     while at + 4 <= kvd.len() {
         let len = u32_at(kvd, at)? as usize;
@@ -413,15 +552,86 @@ fn entries(kvd: &[u8]) -> Result<Vec<(String, Vec<u8>)>> {
             .iter()
             .position(|&c| c == 0)
             .ok_or_else(|| corrupt("KTX2 key without its NUL"))?;
-        let key = String::from_utf8_lossy(&entry[..nul]).into_owned();
-        let mut value = entry[nul + 1..].to_vec();
+        let key = std::str::from_utf8(&entry[..nul])
+            .map_err(|_| corrupt("KTX2 key is not UTF-8"))?
+            .to_string();
+        if nul == 0 {
+            return Err(corrupt("KTX2 key-value entry with an empty key"));
+        }
+        if let Some((last, _)) = out.last()
+            && last.as_bytes() >= key.as_bytes()
+        {
+            return Err(corrupt(format!(
+                "KTX2 keys out of order or repeated: '{key}' after '{last}'"
+            )));
+        }
+        let raw = &entry[nul + 1..];
+        check_reserved(&key, raw)?;
+        let mut value = raw.to_vec();
         if value.last() == Some(&0) {
             value.pop();
         }
         out.push((key, value));
         at = (at + 4 + len).next_multiple_of(4);
     }
+    check_writer(&out)?;
     Ok(out)
+}
+
+/// The specification's rules for the keys it reserves (`KTX...`, and no other `ktx...`).
+fn check_reserved(key: &str, raw: &[u8]) -> Result<()> {
+    let text = || -> Result<&str> {
+        let Some((&0, body)) = raw.split_last() else {
+            return Err(corrupt(format!("KTX2 {key} value without its NUL")));
+        };
+        std::str::from_utf8(body).map_err(|_| corrupt(format!("KTX2 {key} value is not UTF-8")))
+    };
+    match key {
+        "KTXorientation" => match text()? {
+            "rd" => Ok(()),
+            o if o.len() == 2
+                && matches!(o.as_bytes()[0], b'r' | b'l')
+                && matches!(o.as_bytes()[1], b'd' | b'u') =>
+            {
+                Err(unsupported(format!(
+                    "KTX2 orientation '{o}': leanbake reads rows top to bottom, left to right (rd)"
+                )))
+            }
+            o => Err(corrupt(format!(
+                "KTX2 KTXorientation '{o}' is not a 2D orientation"
+            ))),
+        },
+        "KTXswizzle" => match text()? {
+            s if s.len() == 4 && s.bytes().all(|c| b"rgba01".contains(&c)) => Ok(()),
+            s => Err(corrupt(format!(
+                "KTX2 KTXswizzle '{s}' (4 of r, g, b, a, 0, 1)"
+            ))),
+        },
+        "KTXwriter" | "KTXwriterScParams" => text().map(|_| ()),
+        "KTXglFormat" | "KTXdxgiFormat__" | "KTXmetalPixelFormat" => Err(corrupt(format!(
+            "KTX2 {key} is only for vkFormat 0 (VK_FORMAT_UNDEFINED)"
+        ))),
+        "KTXcubemapIncomplete" => Err(unsupported(
+            "KTX2 incomplete cube map: leanbake reads one 2D texture",
+        )),
+        "KTXmapRange" => Err(unsupported(
+            "KTX2 values remapped by KTXmapRange: leanbake reads the stored values as they are",
+        )),
+        "KTXanimData" | "KTXastcDecodeMode" => Ok(()),
+        k if k.len() >= 3 && k[..3].eq_ignore_ascii_case("ktx") => Err(corrupt(format!(
+            "KTX2 key '{k}' is reserved by the specification but not one of its keys"
+        ))),
+        _ => Ok(()),
+    }
+}
+
+/// `KTXwriterScParams` needs `KTXwriter` beside it.
+fn check_writer(entries: &[(String, Vec<u8>)]) -> Result<()> {
+    let has = |k: &str| entries.iter().any(|(key, _)| key == k);
+    if has("KTXwriterScParams") && !has("KTXwriter") {
+        return Err(corrupt("KTX2 KTXwriterScParams without KTXwriter"));
+    }
+    Ok(())
 }
 
 fn id_of(kvd: &[u8]) -> Result<Option<BakeId>> {
@@ -434,7 +644,7 @@ fn id_of(kvd: &[u8]) -> Result<Option<BakeId>> {
 /// The bake id of a KTX2 file, reading its header, level index and key-value data only.
 pub fn bake_id(file: &mut (impl std::io::Read + std::io::Seek)) -> Result<Option<BakeId>> {
     use std::io::SeekFrom;
-    let mut head = vec![0u8; LEVEL_INDEX_AT + 24 * MAX_LEVELS as usize];
+    let mut head = vec![0u8; LEVEL_INDEX_AT + 24 * MAX_LEVELS as usize + MAX_DFD_BYTES as usize];
     let n = read_up_to(file, &mut head)?;
     head.truncate(n);
     let h = header(&head)?;
@@ -443,6 +653,44 @@ pub fn bake_id(file: &mut (impl std::io::Read + std::io::Seek)) -> Result<Option
     file.read_exact(&mut kvd)
         .map_err(|_| corrupt("KTX2 key-value data is truncated"))?;
     id_of(&kvd)
+}
+
+/// The length a KTX2 file needs, from its header and level index: the end of its last level
+/// or of its key-value data, whichever is later ([`crate::Container::length_bound`]).
+pub fn length_bound(head: &[u8]) -> Result<u64> {
+    let h = header(head)?;
+    let levels = h
+        .levels
+        .iter()
+        .map(|&(offset, length, _)| offset.checked_add(length))
+        .try_fold(h.kvd.end as u64, |end, e| e.map(|e| end.max(e)))
+        .ok_or_else(|| corrupt("KTX2 level index points past any file"))?;
+    Ok(levels)
+}
+
+/// What a KTX2 header says, for [`crate::describe`]: the texel type, size, levels,
+/// supercompression, bake id and `leanbake.role` (where the key-value data is in `head`).
+pub(crate) fn describe(head: &[u8]) -> Result<crate::describe::Facts> {
+    let h = header(head)?;
+    let texel = texel_type(h.vk_format).expect("checked by the header");
+    let kvd = head.get(h.kvd.clone());
+    let entries = kvd.map(entries).transpose()?.unwrap_or_default();
+    let value = |key: &str| {
+        entries
+            .iter()
+            .find(|(k, _)| k == key)
+            .and_then(|(_, v)| String::from_utf8(v.clone()).ok())
+    };
+    Ok(crate::describe::Facts {
+        texel,
+        width: h.width,
+        height: h.height,
+        levels: h.level_count,
+        compression: (h.scheme == SCHEME_ZSTD).then(|| "zstd".to_string()),
+        bake_id: value(ID_KEY).and_then(|v| BakeId::from_hex(&v)),
+        role: value("leanbake.role"),
+        length: length_bound(head)?,
+    })
 }
 
 fn read_up_to(r: &mut impl std::io::Read, buf: &mut [u8]) -> Result<usize> {

@@ -12,6 +12,7 @@ pub mod bake_id;
 mod band;
 mod container;
 pub mod dds;
+pub mod describe;
 pub mod digest;
 pub mod exr;
 pub mod io;

@@ -152,7 +152,19 @@ pub(crate) fn check_file(
     bake_id: &str,
 ) -> Result<()> {
     check_id(path, crate::read_bake_id(path)?, side_path, bake_id)?;
-    let found = FileDigest::of_file(path).map_err(|e| Error::Io(e).with_path(path))?;
+    // A regular file only, and its length first: a file of another length is refused
+    // without reading it (a sparse file of gigabytes costs nothing), and the hash reads at
+    // most one byte more than the sidecar records from the handle whose length was checked.
+    let (file, len) = crate::io::open_regular(path)?;
+    let found = if len != want.bytes {
+        FileDigest {
+            bytes: len,
+            xxh3_128: String::new(),
+        }
+    } else {
+        FileDigest::of_reader(std::io::Read::take(file, want.bytes + 1))
+            .map_err(|e| Error::Io(e).with_path(path))?
+    };
     check_digest(path, &found, want, side_path)
 }
 

@@ -49,6 +49,10 @@ pub struct Sidecar {
     /// absent in sidecars written before bake ids, whose pairs cannot be verified.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub integrity: Option<Integrity>,
+    /// [`seal`] of every other field: an edit of any of them (a reader unpacks with
+    /// `scale`, `format`, `wrap`, ...) makes the bake `corrupt`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seal: Option<String>,
 }
 
 /// What ties the pair to one bake (docs/FORMATS.md, "Bake id").
@@ -153,6 +157,9 @@ pub struct LayoutSidecar {
     pub counts: Counts,
     /// 32 hex digits, [`crate::bake_id::BakeId`], also in every texture's header.
     pub bake_id: String,
+    /// [`seal`] of every other field, as in [`Sidecar::seal`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seal: Option<String>,
 }
 
 /// One texture of a [`LayoutSidecar`].
@@ -187,14 +194,51 @@ pub fn read_any(path: &Path) -> Result<AnySidecar> {
             let s: LayoutSidecar =
                 serde_json::from_value(value).map_err(|e| not_a_sidecar(path, e))?;
             check_version(s.layout_version, path)?;
+            s.check_seal(path)?;
             Ok(AnySidecar::Layout(s))
         }
     }
 }
 
+/// The most bytes a sidecar may have: the baker's are about 2 KiB, so anything near this is
+/// not one (and is refused before it is read).
+pub const MAX_SIDECAR_BYTES: u64 = 1 << 20;
+
 fn read_text(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|e| {
+    let cannot = |e: std::io::Error| {
         Error::input("bad-sidecar", format!("cannot read the LEAN sidecar: {e}")).with_path(path)
+    };
+    let (mut file, len) = crate::io::open_regular(path).map_err(|e| match e {
+        Error::WithPath { source, .. } => match *source {
+            Error::Io(io) => cannot(io),
+            other => Error::input(
+                "bad-sidecar",
+                format!("the LEAN sidecar is {}", other.message()),
+            )
+            .with_path(path),
+        },
+        other => other,
+    })?;
+    let too_large = |len: u64| {
+        Error::input(
+            "bad-sidecar",
+            format!(
+                "{len} bytes: not a LEAN sidecar (they are at most {} KiB)",
+                MAX_SIDECAR_BYTES >> 10
+            ),
+        )
+        .with_path(path)
+    };
+    if len > MAX_SIDECAR_BYTES {
+        return Err(too_large(len));
+    }
+    // One byte past the ceiling tells a file that grew since its length was read.
+    let bytes = crate::io::read_head(&mut file, MAX_SIDECAR_BYTES + 1).map_err(cannot)?;
+    if bytes.len() as u64 > MAX_SIDECAR_BYTES {
+        return Err(too_large(bytes.len() as u64));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        Error::input("bad-sidecar", format!("not a LEAN sidecar: {e}")).with_path(path)
     })
 }
 
@@ -216,6 +260,124 @@ fn check_version(version: u32, path: &Path) -> Result<()> {
     Ok(())
 }
 
+/// The generator of sidecars written before seals: theirs verify without one.
+pub const UNSEALED_GENERATOR: &str = "leanbake 0.1.0";
+
+/// The seal of a sidecar's fields (given as JSON without the `seal` field): SHA-256 of their
+/// canonical text (keys sorted at every depth, no white space, numbers as serde_json writes
+/// them), the first 16 bytes in hex. The textures' digests and the bake id are among the
+/// fields, so a sealed sidecar binds everything a reader unpacks with to the textures.
+pub fn seal(fields: &serde_json::Value) -> String {
+    use sha2::{Digest, Sha256};
+    let mut text = String::new();
+    canonical(fields, &mut text);
+    let digest = Sha256::digest(format!("leanbake sidecar seal 1\n{text}").as_bytes());
+    digest[..16].iter().map(|b| format!("{b:02x}")).collect()
+}
+
+fn canonical(v: &serde_json::Value, out: &mut String) {
+    use serde_json::Value;
+    match v {
+        Value::Object(map) => {
+            let mut keys: Vec<&String> = map.keys().collect();
+            keys.sort();
+            out.push('{');
+            for (i, k) in keys.into_iter().enumerate() {
+                if i > 0 {
+                    out.push(',');
+                }
+                out.push_str(&Value::String(k.clone()).to_string());
+                out.push(':');
+                canonical(&map[k], out);
+            }
+            out.push('}');
+        }
+        Value::Array(items) => {
+            out.push('[');
+            for (i, item) in items.iter().enumerate() {
+                if i > 0 {
+                    out.push(',');
+                }
+                canonical(item, out);
+            }
+            out.push(']');
+        }
+        other => out.push_str(&other.to_string()),
+    }
+}
+
+/// What both sidecar types share for sealing.
+trait Sealable: Serialize + Clone {
+    fn seal_field(&mut self) -> &mut Option<String>;
+    fn seal_value(&self) -> Option<&str>;
+    fn generator(&self) -> &str;
+
+    /// The seal its other fields call for.
+    fn expected_seal(&self) -> String {
+        let mut unsealed = self.clone();
+        *unsealed.seal_field() = None;
+        // Through the text, as the file holds it: `to_value` would widen an f32 field to
+        // the f64 it converts to, which the file's shortest f32 digits do not parse back to.
+        let text = serde_json::to_string(&unsealed).expect("a sidecar serialises");
+        seal(&serde_json::from_str(&text).expect("serde_json reads what it writes"))
+    }
+
+    /// `corrupt` where the seal does not match (a field was edited), or is missing from a
+    /// sidecar of a generator that seals.
+    fn check_seal(&self, path: &Path) -> Result<()> {
+        let expected = self.expected_seal();
+        match self.seal_value() {
+            Some(s) if s == expected => Ok(()),
+            Some(_) => Err(Error::input(
+                "corrupt",
+                "the sidecar was edited after its bake: its fields do not match its seal",
+            )
+            .with_path(path)),
+            None if self.generator() == UNSEALED_GENERATOR => Ok(()),
+            None => Err(Error::input(
+                "corrupt",
+                format!(
+                    "the sidecar has no seal, but its generator ({}) writes one: it was edited",
+                    self.generator()
+                ),
+            )
+            .with_path(path)),
+        }
+    }
+}
+
+impl Sealable for Sidecar {
+    fn seal_field(&mut self) -> &mut Option<String> {
+        &mut self.seal
+    }
+    fn seal_value(&self) -> Option<&str> {
+        self.seal.as_deref()
+    }
+    fn generator(&self) -> &str {
+        &self.generator
+    }
+}
+
+impl Sealable for LayoutSidecar {
+    fn seal_field(&mut self) -> &mut Option<String> {
+        &mut self.seal
+    }
+    fn seal_value(&self) -> Option<&str> {
+        self.seal.as_deref()
+    }
+    fn generator(&self) -> &str {
+        &self.generator
+    }
+}
+
+impl LayoutSidecar {
+    /// This sidecar with its [`seal`] set (the last step before it is written).
+    pub fn sealed(mut self) -> Self {
+        self.seal = Some(self.expected_seal());
+        self
+    }
+}
+
 /// Sidecar path for a lean1 texture path (or a layout's first texture).
 pub fn path_for(lean1: &Path) -> PathBuf {
     let mut name = lean1.file_name().unwrap_or_default().to_os_string();
@@ -224,6 +386,12 @@ pub fn path_for(lean1: &Path) -> PathBuf {
 }
 
 impl Sidecar {
+    /// This sidecar with its [`seal`] set (the last step before it is written).
+    pub fn sealed(mut self) -> Self {
+        self.seal = Some(self.expected_seal());
+        self
+    }
+
     /// Read and check a LEAN pair's sidecar.
     pub fn read(path: &Path) -> Result<Self> {
         Self::parse(&read_text(path)?, path)
@@ -232,6 +400,7 @@ impl Sidecar {
     fn parse(text: &str, path: &Path) -> Result<Self> {
         let s: Sidecar = serde_json::from_str(text).map_err(|e| not_a_sidecar(path, e))?;
         check_version(s.layout_version, path)?;
+        s.check_seal(path)?;
         Ok(s)
     }
 }
