@@ -29,6 +29,24 @@ pub fn check_destination(dest: &Path) -> Result<()> {
     if !dir.is_dir() {
         return Err(Error::input("unwritable", "the output folder does not exist").with_path(dir));
     }
+    // A name the file system cannot hold fails its rename, after earlier renames replaced
+    // files: refuse it before anything is created.
+    let name_len = dest.file_name().map_or(0, |n| n.len());
+    let name_max = name_max(dir);
+    if name_len > name_max {
+        return Err(Error::input(
+            "unwritable",
+            format!("the file name is {name_len} bytes, over this folder's limit of {name_max}"),
+        )
+        .with_path(dest));
+    }
+    if dest.as_os_str().len() >= PATH_MAX {
+        return Err(Error::input(
+            "unwritable",
+            format!("the path is over the system's limit of {PATH_MAX} bytes"),
+        )
+        .with_path(dest));
+    }
     match std::fs::symlink_metadata(dest) {
         Ok(m) if m.is_dir() => Err(Error::input(
             "unwritable",
@@ -42,6 +60,25 @@ pub fn check_destination(dest: &Path) -> Result<()> {
         .with_path(dest)),
         _ => Ok(()),
     }
+}
+
+/// The longest path a system call takes (Linux's `PATH_MAX`, with its terminating zero).
+const PATH_MAX: usize = 4096;
+
+/// The longest file name `dir`'s file system holds (255 where it cannot say).
+fn name_max(dir: &Path) -> usize {
+    #[cfg(unix)]
+    {
+        use std::os::unix::ffi::OsStrExt;
+        if let Ok(c) = std::ffi::CString::new(dir.as_os_str().as_bytes()) {
+            // SAFETY: a valid NUL-terminated path; pathconf only reads it.
+            let n = unsafe { libc::pathconf(c.as_ptr(), libc::_PC_NAME_MAX) };
+            if n > 0 {
+                return n as usize;
+            }
+        }
+    }
+    255
 }
 
 /// The folder `dest` is in (`.` for a bare file name).

@@ -950,8 +950,9 @@ fn bake_pair(job: Started<'_>) -> std::result::Result<BakeReport, BakeFailure> {
             lean1: d1,
             lean2: d2,
         }),
+        seal: None,
     };
-    stage_sidecar(&mut staged, &out.sidecar(), &sidecar)?;
+    stage_sidecar(&mut staged, &out.sidecar(), &sidecar.sealed())?;
     staged.commit()?;
     timings.write_ms += ms(t);
     timings.total_ms = ms(start);
@@ -1025,6 +1026,7 @@ pub(crate) fn layout_sidecar(
         },
         counts,
         bake_id: bake_id.to_hex(),
+        seal: None,
     }
 }
 

@@ -91,7 +91,7 @@ pub(crate) fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
             &id,
         )
     };
-    stage_sidecar(&mut staged, &out.sidecar(), &sidecar)?;
+    stage_sidecar(&mut staged, &out.sidecar(), &sidecar.sealed())?;
     staged.commit()?;
     timings.write_ms += ms(t);
     timings.total_ms = ms(start);

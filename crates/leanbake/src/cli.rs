@@ -132,6 +132,21 @@ pub enum Command {
     /// since: exit 0 consistent, 1 torn or corrupt (the message names the file that does not
     /// belong).
     Verify(VerifyArgs),
+    /// Describe DDS, KTX2 or EXR files from their headers: container, texel type, size,
+    /// levels, compression, bake id, role, and whether the bake they belong to is whole.
+    /// Exit 1 when a file cannot be described or its bake is torn or corrupt.
+    Info(InfoArgs),
+}
+
+/// `leanbake info`.
+#[derive(Debug, Args)]
+pub struct InfoArgs {
+    /// The texture files.
+    #[arg(value_name = "FILE", required = true)]
+    pub files: Vec<std::path::PathBuf>,
+    /// Print one JSON object with an entry per file on stdout.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `leanbake verify`.

@@ -68,6 +68,27 @@ pub struct PairEntry<'a> {
     pub error: Option<ErrorEntry<'a>>,
 }
 
+/// `leanbake info FILE... --json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct InfoReport<'a> {
+    pub version: &'static str,
+    pub ok: usize,
+    pub failed: usize,
+    pub files: Vec<InfoEntry<'a>>,
+}
+
+/// One file of an [`InfoReport`]: what it is, or why it cannot be described. `ok` is false
+/// also where the file is described but its bake is torn or corrupt.
+#[derive(Debug, Clone, Serialize)]
+pub struct InfoEntry<'a> {
+    pub file: &'a Path,
+    pub ok: bool,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub info: Option<&'a crate::info::Info>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<ErrorEntry<'a>>,
+}
+
 /// `leanbake analyze INPUT --json` when the input cannot be analysed.
 #[derive(Debug, Clone, Serialize)]
 pub struct AnalyzeFailure<'a> {

@@ -44,10 +44,11 @@ fn read_base<'a>(job: &Started<'a>) -> Result<Option<BaseFile<'a>>, Error> {
         .dims
         .filter(|n| (n.width, n.height) != (dims.width, dims.height))
     {
-        return Err(Error::invalid(
-            base.param(),
+        // The files disagree, not the options: an input error (exit 1), naming the map.
+        return Err(Error::input(
+            "size-mismatch",
             format!(
-                "is {}x{} and the normal map {}x{}: they must be the same size",
+                "the map is {}x{} and the normal map {}x{}: they must be the same size",
                 dims.width, dims.height, n.width, n.height
             ),
         )
@@ -168,7 +169,7 @@ pub(crate) fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
             &id,
         )
     };
-    stage_sidecar(&mut staged, &out.sidecar(), &sidecar)?;
+    stage_sidecar(&mut staged, &out.sidecar(), &sidecar.sealed())?;
     staged.commit()?;
     timings.write_ms += ms(t);
     timings.total_ms = ms(start);

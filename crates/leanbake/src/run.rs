@@ -15,7 +15,7 @@ use leanbake::report;
 use leanbake::watch::{self, Job, WatchTarget};
 use rayon::prelude::*;
 
-use crate::cli::{self, AnalyzeArgs, BakeArgs, Cli, Command, InputArgs, VerifyArgs};
+use crate::cli::{self, AnalyzeArgs, BakeArgs, Cli, Command, InfoArgs, InputArgs, VerifyArgs};
 use lean_format::outputs;
 
 /// The most worker threads `--threads` takes.
@@ -26,6 +26,7 @@ pub fn run(cli: Cli) -> Result<u8> {
     match cli.command {
         Some(Command::Analyze(a)) => return analyze(a),
         Some(Command::Verify(v)) => return Ok(verify(&v)),
+        Some(Command::Info(i)) => return Ok(info(&i)),
         None => {}
     }
     let args = cli.bake;
@@ -53,7 +54,11 @@ pub fn run(cli: Cli) -> Result<u8> {
         return watch_mode(&args, opts);
     }
     let jobs = jobs(&args, &opts)?;
-    check_outputs(&jobs, &opts)?;
+    check_outputs(&jobs, &opts, args.depfile.as_deref())?;
+    if let Some(depfile) = &args.depfile {
+        leanbake::atomic::check_destination(depfile)?;
+    }
+    create_out_dir(&args)?;
     let code = run_batch(&jobs, &opts, &args);
     if let Some(depfile) = &args.depfile {
         write_depfile(
@@ -119,6 +124,83 @@ fn verify(v: &VerifyArgs) -> u8 {
         });
     }
     (failed > 0) as u8
+}
+
+fn info(args: &InfoArgs) -> u8 {
+    let results: Vec<_> = args
+        .files
+        .iter()
+        .map(|p| (p, leanbake::info::info(p)))
+        .collect();
+    let whole =
+        |r: &Result<leanbake::info::Info>| matches!(r, Ok(i) if i.bake == "ok" || i.bake == "none");
+    for (path, result) in &results {
+        match result {
+            Ok(i) if !args.json => println!("{}", info_line(path, i)),
+            Err(e) if !args.json => eprintln!("error[{}]: {e}", e.code()),
+            _ => {}
+        }
+    }
+    let failed = results.iter().filter(|(_, r)| !whole(r)).count();
+    if args.json {
+        let files = results
+            .iter()
+            .map(|(path, result)| report::InfoEntry {
+                file: path,
+                ok: whole(result),
+                info: result.as_ref().ok(),
+                error: result.as_ref().err().map(|e| report::ErrorEntry {
+                    code: e.code(),
+                    file: e.path(),
+                    message: cli::message(e),
+                }),
+            })
+            .collect();
+        report::print(&report::InfoReport {
+            version: report::VERSION,
+            ok: results.len() - failed,
+            failed,
+            files,
+        });
+    }
+    (failed > 0) as u8
+}
+
+/// One line a file: what it is, then which bake it belongs to and whether that is whole.
+fn info_line(path: &Path, i: &leanbake::info::Info) -> String {
+    let levels = if i.full_chain {
+        format!("{} levels (full chain)", i.levels)
+    } else {
+        format!("{} levels (partial chain)", i.levels)
+    };
+    let compression = i
+        .compression
+        .as_deref()
+        .filter(|c| *c != "uncompressed")
+        .map(|c| format!(", {c}"))
+        .unwrap_or_default();
+    let bake = match (&i.sidecar, i.layout) {
+        (Some(side), Some(layout)) => format!(
+            "; {} of a {layout} bake, sidecar {}: {}",
+            i.role.as_deref().unwrap_or("texture"),
+            side.display(),
+            i.bake_error.as_deref().unwrap_or("ok")
+        ),
+        _ => "; no sidecar lists it".to_string(),
+    };
+    let id = i
+        .bake_id
+        .as_deref()
+        .map(|id| format!(", bake id {id}"))
+        .unwrap_or_default();
+    format!(
+        "{}: {} {} {}x{}, {levels}{compression}{id}{bake}",
+        path.display(),
+        i.container,
+        i.texel,
+        i.width,
+        i.height
+    )
 }
 
 /// A Make/Ninja depfile: per job, its outputs as targets and the files it read as
@@ -217,16 +299,19 @@ fn announce_wait(lock: &Path) {
 }
 
 /// Usage errors in the outputs are found before any bake starts (exit 2, nothing written):
-/// containers, and outputs that are one file or one of the inputs, compared by identity
-/// across every job.
-fn check_outputs(jobs: &[Job], opts: &BakeOptions) -> Result<()> {
-    let inputs: Vec<&Path> = jobs.iter().map(|j| j.input.as_path()).collect();
+/// containers, and destinations (every job's textures and sidecar, the depfile) that are one
+/// file or one of the files read (every job's input, the roughness or ORM map), compared by
+/// identity across every job.
+fn check_outputs(jobs: &[Job], opts: &BakeOptions, depfile: Option<&Path>) -> Result<()> {
+    let mut inputs: Vec<&Path> = jobs.iter().map(|j| j.input.as_path()).collect();
+    inputs.extend(opts.roughness.as_ref().and_then(|b| b.file()));
     let files: Vec<Vec<(&'static str, PathBuf)>> = jobs.iter().map(|j| j.outputs.files()).collect();
-    let outputs: Vec<(&str, &Path)> = files
+    let mut outputs: Vec<(&str, &Path)> = files
         .iter()
         .flatten()
         .map(|(r, p)| (*r, p.as_path()))
         .collect();
+    outputs.extend(depfile.map(|p| ("depfile", p)));
     leanbake::identity::check_distinct(&inputs, &outputs)?;
     for j in jobs {
         j.outputs.containers_for(opts)?;
@@ -254,9 +339,6 @@ fn jobs(args: &BakeArgs, opts: &BakeOptions) -> Result<Vec<Job>> {
             }])
         }
         (None, Some(dir)) => {
-            if !dir.is_dir() {
-                std::fs::create_dir_all(dir).map_err(|e| Error::Io(e).with_path(dir))?;
-            }
             let c = args.ext.unwrap_or(Container::Dds);
             let jobs: Vec<Job> = args
                 .inputs
@@ -281,6 +363,16 @@ fn jobs(args: &BakeArgs, opts: &BakeOptions) -> Result<Vec<Job>> {
             "give either -o OUTPUT... (lean1 lean2; normal roughness; clean) or --out-dir DIR"
                 .into(),
         )),
+    }
+}
+
+/// `--out-dir`, made once every usage check has passed (a refused command creates nothing).
+fn create_out_dir(args: &BakeArgs) -> Result<()> {
+    match &args.out_dir {
+        Some(dir) if !dir.is_dir() => {
+            std::fs::create_dir_all(dir).map_err(|e| Error::Io(e).with_path(dir))
+        }
+        _ => Ok(()),
     }
 }
 
@@ -463,7 +555,8 @@ fn watch_mode(args: &BakeArgs, opts: BakeOptions) -> Result<u8> {
         }
     } else {
         let job = jobs(args, &opts)?.remove(0);
-        check_outputs(std::slice::from_ref(&job), &opts)?;
+        check_outputs(std::slice::from_ref(&job), &opts, None)?;
+        create_out_dir(args)?;
         WatchTarget::File(job)
     };
     let quiet = args.quiet;

@@ -23,10 +23,13 @@ use lean_core::{Error, Result};
 use notify::RecursiveMode;
 use notify_debouncer_full::new_debouncer;
 
-use crate::atomic;
 use crate::bake::{self, BakeFailure, BakeOptions, BakeReport, Outputs};
+use crate::{atomic, identity};
 use lean_core::layout::Layout;
 use lean_format::Container;
+
+/// A file a folder watch does not bake, and why.
+type Skipped = (PathBuf, String);
 
 /// One input and where it bakes to.
 #[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
@@ -73,10 +76,70 @@ impl WatchTarget {
 
     /// The job for a changed path, if it is one of ours (and not our own output or a temp).
     fn job_for(&self, path: &Path) -> Option<Job> {
-        if atomic::is_temp(path) {
-            return None;
+        match self.pick(path, &[]) {
+            Pick::Bake(job) => Some(job),
+            Pick::Skip(_) | Pick::Ignore => None,
         }
-        let name = path.file_name()?.to_str()?;
+    }
+
+    /// What a folder watch does with `path`: bake it, skip it with a reason worth saying (a
+    /// name of the kind baked that it will not bake), or ignore it (not an input at all).
+    /// `deps` are the files every bake reads beside its input (the roughness or ORM map).
+    fn pick(&self, path: &Path, deps: &[identity::FileKey]) -> Pick {
+        if atomic::is_temp(path) {
+            return Pick::Ignore;
+        }
+        let Some(name) = path.file_name().and_then(|n| n.to_str()) else {
+            return Pick::Ignore;
+        };
+        let Some(job) = self.job_named(path, name) else {
+            return Pick::Ignore;
+        };
+        let WatchTarget::Folder {
+            out_dir,
+            container,
+            roles,
+            pattern,
+            ..
+        } = self
+        else {
+            return Pick::Bake(job);
+        };
+        let key = identity::FileKey::of(path);
+        if deps.iter().any(|d| d.same(&key)) {
+            return Pick::Skip(
+                "it is the base roughness every bake reads, not a normal map".into(),
+            );
+        }
+        // What this watch writes is never baked, whatever the pattern (a folder baked into
+        // itself would bake forever).
+        let ext = container.extension();
+        let written = roles.iter().any(|role| {
+            name.ends_with(&format!(".{role}.{ext}"))
+                || name.ends_with(&format!(".{role}.{ext}.json"))
+        });
+        if written && inside(path, out_dir) {
+            return Pick::Skip(format!(
+                "its name is one this watch writes into {}",
+                out_dir.display()
+            ));
+        }
+        // Without a pattern, names of any layout's outputs are not taken for normal maps; an
+        // explicit pattern says what is one.
+        let output_role = Layout::ALL
+            .iter()
+            .flat_map(|l| l.role_sets().iter().copied().flatten())
+            .find(|role| name.contains(&format!(".{role}.")));
+        match (pattern, output_role) {
+            (None, Some(role)) => Pick::Skip(format!(
+                "'.{role}.' in its name marks a baked output (give --pattern to bake such names)"
+            )),
+            _ => Pick::Bake(job),
+        }
+    }
+
+    /// The job a path would be, by folder, name and pattern alone.
+    fn job_named(&self, path: &Path, name: &str) -> Option<Job> {
         match self {
             WatchTarget::File(j) => (j.input.file_name()? == path.file_name()?
                 && same_dir(&j.input, path))
@@ -90,13 +153,7 @@ impl WatchTarget {
                 recursive,
             } => {
                 let sub = relative_folder(dir, path, *recursive)?;
-                // Every layout's outputs, whichever this watch bakes: a folder baked into
-                // itself must not bake its own outputs.
-                let output = Layout::ALL
-                    .iter()
-                    .flat_map(|l| l.role_sets().iter().copied().flatten())
-                    .any(|role| name.contains(&format!(".{role}.")));
-                if output || name.starts_with('.') {
+                if name.starts_with('.') {
                     return None;
                 }
                 let wanted = match pattern {
@@ -121,16 +178,25 @@ impl WatchTarget {
         }
     }
 
-    /// The jobs that exist now (for the first bake, and when the folder comes back).
-    fn initial_jobs(&self) -> Result<Vec<Job>> {
+    /// The jobs that exist now (for the first bake, and when the folder comes back), and the
+    /// files skipped with their reasons.
+    fn initial_jobs(&self, deps: &[identity::FileKey]) -> Result<(Vec<Job>, Vec<Skipped>)> {
         match self {
-            WatchTarget::File(j) => Ok(vec![j.clone()]),
+            WatchTarget::File(j) => Ok((vec![j.clone()], Vec::new())),
             WatchTarget::Folder { dir, recursive, .. } => {
                 let mut files = Vec::new();
                 list_files(dir, if *recursive { MAX_DEPTH } else { 0 }, &mut files)?;
-                let mut jobs: Vec<Job> = files.iter().filter_map(|p| self.job_for(p)).collect();
+                let (mut jobs, mut skipped) = (Vec::new(), Vec::new());
+                for p in files {
+                    match self.pick(&p, deps) {
+                        Pick::Bake(job) => jobs.push(job),
+                        Pick::Skip(why) => skipped.push((p, why)),
+                        Pick::Ignore => {}
+                    }
+                }
                 jobs.sort_by(|a, b| a.input.cmp(&b.input));
-                Ok(jobs)
+                skipped.sort();
+                Ok((jobs, skipped))
             }
         }
     }
@@ -150,6 +216,19 @@ impl WatchTarget {
         rivals.sort();
         rivals
     }
+}
+
+/// What a folder watch does with a file ([`WatchTarget::pick`]).
+enum Pick {
+    Bake(Job),
+    Skip(String),
+    Ignore,
+}
+
+/// Whether `path` is in `dir` or below it (links resolved).
+fn inside(path: &Path, dir: &Path) -> bool {
+    let canon = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
+    canon(&parent(path)).starts_with(canon(dir))
 }
 
 /// The folder of `path` relative to `dir` (empty for `dir` itself): `None` when `path` is
@@ -247,6 +326,41 @@ pub fn watch(
     debouncer
         .watch(&dir, mode)
         .map_err(|e| Error::input("unreadable", format!("cannot watch: {e}")).with_path(&dir))?;
+    // Every file a bake reads is watched: the roughness or ORM map may live elsewhere.
+    let deps: Vec<PathBuf> = opts
+        .roughness
+        .as_ref()
+        .and_then(|b| b.file())
+        .map(Path::to_path_buf)
+        .into_iter()
+        .collect();
+    let dep_keys: Vec<identity::FileKey> = deps.iter().map(|d| identity::FileKey::of(d)).collect();
+    for dep in &deps {
+        let folder = parent(dep);
+        let covered = match mode {
+            RecursiveMode::Recursive => inside(dep, &dir),
+            RecursiveMode::NonRecursive => same_dir(dep, &dir.join("x")),
+        };
+        if !covered {
+            debouncer
+                .watch(&folder, RecursiveMode::NonRecursive)
+                .map_err(|e| {
+                    Error::input("unreadable", format!("cannot watch: {e}")).with_path(&folder)
+                })?;
+        }
+    }
+    let is_dep = |p: &Path| {
+        let key = identity::FileKey::of(p);
+        dep_keys.iter().any(|d| d.same(&key))
+    };
+    let mut said = BTreeSet::new();
+    let mut say_skipped = |skipped: Vec<Skipped>| {
+        for (path, why) in skipped {
+            if !quiet && said.insert(path.clone()) {
+                eprintln!("note: skipping {}: {why}", path.display());
+            }
+        }
+    };
 
     let mut bake_one = |job: &Job| {
         if !job.input.exists() {
@@ -269,7 +383,9 @@ pub fn watch(
         let r = bake::bake_file(&job.input, &job.outputs, &opts);
         on_bake(&job.input, &r);
     };
-    for job in target.initial_jobs()? {
+    let (jobs, skipped) = target.initial_jobs(&dep_keys)?;
+    say_skipped(skipped);
+    for job in jobs {
         bake_one(&job);
     }
     if !quiet {
@@ -280,13 +396,27 @@ pub fn watch(
     while !stop.load(Ordering::SeqCst) {
         match rx.recv_timeout(Duration::from_millis(100)) {
             Ok(Ok(events)) if attached.is_some() => {
-                // One bake per job however many events a save produced.
-                let jobs: BTreeSet<Job> = events
+                // One bake per job however many events a save produced; a saved dependency
+                // re-bakes every job.
+                let paths: Vec<&PathBuf> = events
                     .iter()
                     .filter(|e| !e.kind.is_access())
                     .flat_map(|e| e.paths.iter())
-                    .filter_map(|p| target.job_for(p))
                     .collect();
+                let mut jobs = BTreeSet::new();
+                if paths.iter().any(|p| is_dep(p)) {
+                    let (all, _) = target.initial_jobs(&dep_keys).unwrap_or_default();
+                    jobs.extend(all);
+                }
+                for p in paths {
+                    match target.pick(p, &dep_keys) {
+                        Pick::Bake(job) => {
+                            jobs.insert(job);
+                        }
+                        Pick::Skip(why) => say_skipped(vec![(p.clone(), why)]),
+                        Pick::Ignore => {}
+                    }
+                }
                 for job in &jobs {
                     if stop.load(Ordering::SeqCst) {
                         break;
@@ -324,7 +454,9 @@ pub fn watch(
         if now.is_some() && debouncer.watch(&dir, mode).is_ok() {
             attached = now;
             eprintln!("note: {} is back; watching it again", dir.display());
-            for job in target.initial_jobs().unwrap_or_default() {
+            let (jobs, skipped) = target.initial_jobs(&dep_keys).unwrap_or_default();
+            say_skipped(skipped);
+            for job in jobs {
                 bake_one(&job);
             }
         }

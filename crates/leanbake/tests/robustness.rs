@@ -683,7 +683,15 @@ fn which(tool: &str) -> Option<PathBuf> {
 /// [`peak_helper`].
 #[cfg(target_os = "linux")]
 fn peak_kib_of_bake(input: &Path, l1: &Path, l2: &Path) -> i64 {
-    let args = [input, l1, l2].map(|p| p.to_str().expect("UTF-8 temp paths"));
+    let [input, l1, l2] = [input, l1, l2].map(|p| p.to_str().expect("UTF-8 temp paths"));
+    let (peak, code) = peak_kib_of(&[input, "-o", l1, l2, "-q", "--assume-linear"]);
+    assert_eq!(code, 0, "bake failed");
+    peak
+}
+
+/// Peak resident memory (KiB) and exit code of `leanbake ARGS` (see [`peak_kib_of_bake`]).
+#[cfg(target_os = "linux")]
+fn peak_kib_of(args: &[&str]) -> (i64, i32) {
     let out = Command::new(std::env::current_exe().unwrap())
         .args(["--exact", "peak_helper", "--ignored", "--nocapture"])
         .args(["--test-threads", "1"])
@@ -691,40 +699,39 @@ fn peak_kib_of_bake(input: &Path, l1: &Path, l2: &Path) -> i64 {
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
-    stdout
-        .lines()
-        .find_map(|l| l.split("PEAK_KIB=").nth(1))
-        .unwrap_or_else(|| {
-            panic!(
-                "no peak from the helper: {stdout}\n{}",
-                String::from_utf8_lossy(&out.stderr)
-            )
-        })
-        .trim()
-        .parse()
-        .unwrap()
+    let field = |name: &str| -> i64 {
+        stdout
+            .lines()
+            .find_map(|l| l.split(name).nth(1))
+            .unwrap_or_else(|| {
+                panic!(
+                    "no {name} from the helper: {stdout}\n{}",
+                    String::from_utf8_lossy(&out.stderr)
+                )
+            })
+            .trim()
+            .parse()
+            .unwrap()
+    };
+    (field("PEAK_KIB="), field("EXIT=") as i32)
 }
 
-/// The input and outputs of the bake [`peak_helper`] measures, one per line.
+/// The arguments of the `leanbake` run [`peak_helper`] measures, one per line.
 const PEAK_ARGS: &str = "LEANSSS_PEAK_OF_BAKE";
 
 /// Not a test: the measuring process of [`peak_kib_of_bake`] (it does nothing unless that
-/// function started it). Prints the bake's peak as `PEAK_KIB=n`.
+/// function started it). Prints the run's peak as `PEAK_KIB=n` and its exit code as `EXIT=c`.
 #[cfg(target_os = "linux")]
 #[test]
-#[ignore = "a helper process of an_exr_bake_peaks_within_twice_the_dds_bake"]
+#[ignore = "a helper process of the tests that measure a bake's peak memory"]
 #[allow(clippy::zombie_processes)] // reaped by wait4, which reports its usage
 fn peak_helper() {
     let Ok(args) = std::env::var(PEAK_ARGS) else {
         return;
     };
-    let [input, l1, l2]: [&str; 3] = args
-        .lines()
-        .collect::<Vec<_>>()
-        .try_into()
-        .expect("three paths");
     let child = Command::new(env!("CARGO_BIN_EXE_leanbake"))
-        .args([input, "-o", l1, l2, "-q", "--assume-linear"])
+        .args(args.lines())
+        .stderr(Stdio::null())
         .spawn()
         .unwrap();
     let mut status = 0;
@@ -733,11 +740,13 @@ fn peak_helper() {
     // SAFETY: the pid is our child's, not yet waited for; both pointers are valid.
     let pid = unsafe { libc::wait4(child.id() as libc::pid_t, &mut status, 0, &mut usage) };
     assert_eq!(pid, child.id() as libc::pid_t);
-    assert!(
-        libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0,
-        "bake failed"
-    );
+    let code = if libc::WIFEXITED(status) {
+        libc::WEXITSTATUS(status)
+    } else {
+        -1
+    };
     println!("PEAK_KIB={}", usage.ru_maxrss);
+    println!("EXIT={code}");
 }
 
 #[cfg(target_os = "linux")]
@@ -919,6 +928,9 @@ fn a_sidecar_that_misdescribes_its_textures_is_refused_by_the_readers() {
         let original = std::fs::read(&side_path).unwrap();
         let mut side: serde_json::Value = serde_json::from_slice(&original).unwrap();
         side[field] = value.clone();
+        // Resealed (the seal alone would refuse it): the readers' own checks are tested.
+        side.as_object_mut().unwrap().remove("seal");
+        side["seal"] = lean_format::sidecar::seal(&side).into();
         std::fs::write(&side_path, serde_json::to_vec_pretty(&side).unwrap()).unwrap();
         // Ids and digests still match: only the description is wrong.
         lean_format::outputs::verify(first).unwrap();
@@ -932,4 +944,114 @@ fn a_sidecar_that_misdescribes_its_textures_is_refused_by_the_readers() {
         std::fs::write(&side_path, &original).unwrap();
         assert!(lean_format::outputs::read(first).is_ok());
     }
+}
+
+/// A PNG chunk: length, type, data, CRC.
+fn png_chunk(png: &mut Vec<u8>, kind: &[u8], data: &[u8]) {
+    png.extend_from_slice(&(data.len() as u32).to_be_bytes());
+    let start = png.len();
+    png.extend_from_slice(kind);
+    png.extend_from_slice(data);
+    let crc = crc32fast::hash(&png[start..]);
+    png.extend_from_slice(&crc.to_be_bytes());
+}
+
+/// An ICC profile chunk that inflates to 600 MB (a decompression bomb in an ancillary chunk
+/// decoders inflate whole) does not cost its inflated size: a 64x64 map bakes under
+/// `--max-memory 200` at the peak of a small map.
+#[cfg(target_os = "linux")]
+#[test]
+fn an_icc_bomb_in_a_png_bakes_within_the_memory_budget() {
+    let _alone = MEASURING.write().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let plain = d.join("plain.png");
+    noise_png(&plain, 64, 5);
+    let bytes = std::fs::read(&plain).unwrap();
+    // iCCP: name, NUL, method 0, a zlib stream of 600 MB of zeros.
+    let mut z = fdeflate::Compressor::new(Vec::new()).unwrap();
+    let zeros = vec![0u8; 1 << 20];
+    for _ in 0..600 {
+        z.write_data(&zeros).unwrap();
+    }
+    let mut iccp = b"bomb\0\0".to_vec();
+    iccp.extend(z.finish().unwrap());
+    // After IHDR (8 bytes of signature, 25 of IHDR), before the image data.
+    let mut png = bytes[..33].to_vec();
+    png_chunk(&mut png, b"iCCP", &iccp);
+    png.extend_from_slice(&bytes[33..]);
+    let bomb = d.join("bomb.png");
+    std::fs::write(&bomb, &png).unwrap();
+    let (a, b) = (d.join("a.dds"), d.join("b.dds"));
+    let [input, l1, l2] = [&bomb, &a, &b].map(|p| p.to_str().unwrap());
+    let args = [
+        input,
+        "-o",
+        l1,
+        l2,
+        "-q",
+        "--assume-linear",
+        "--max-memory",
+        "200",
+    ];
+    let (bomb_peak, code) = peak_kib_of(&args);
+    assert_eq!(code, 0, "the bomb's map did not bake");
+    let (plain_peak, code) = peak_kib_of(&[plain.to_str().unwrap(), "-o", l1, l2, "-q"]);
+    assert_eq!(code, 0);
+    eprintln!("peak: {bomb_peak} KiB with the bomb, {plain_peak} KiB without");
+    assert!(
+        bomb_peak < plain_peak + (16 << 10),
+        "the ICC bomb cost {bomb_peak} KiB against {plain_peak} KiB"
+    );
+    // And the bake is the plain map's: the profile is not what the texels depend on.
+    let baked = lean_format::read_texture(&d.join("a.dds")).unwrap();
+    assert_eq!(baked.levels[0].0, 64);
+}
+
+/// An EXR whose header claims 100663297 x 1 texels is refused from the header: no memory is
+/// spent on the size it claims.
+#[cfg(target_os = "linux")]
+#[test]
+fn an_exr_header_that_claims_a_huge_size_is_refused_from_the_header() {
+    let _alone = MEASURING.write().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let small = d.join("small.exr");
+    exr::prelude::write_rgb_file(&small, 4, 1, |_, _| (0.5f32, 0.5, 1.0)).unwrap();
+    let mut bytes = std::fs::read(&small).unwrap();
+    // Every box2i attribute (dataWindow, displayWindow): xMax becomes 100663296.
+    for name in [&b"dataWindow\0box2i\0"[..], &b"displayWindow\0box2i\0"[..]] {
+        let at = bytes
+            .windows(name.len())
+            .position(|w| w == name)
+            .expect("the attribute")
+            + name.len()
+            + 4; // the attribute's size
+        bytes[at + 8..at + 12].copy_from_slice(&100_663_296i32.to_le_bytes());
+    }
+    let huge = d.join("huge.exr");
+    std::fs::write(&huge, &bytes).unwrap();
+    let start = Instant::now();
+    let out = leanbake(&[
+        huge.as_os_str(),
+        os("-o"),
+        d.join("a.dds").as_os_str(),
+        d.join("b.dds").as_os_str(),
+    ]);
+    assert!(
+        start.elapsed() < Duration::from_secs(1),
+        "{:?}",
+        start.elapsed()
+    );
+    assert_eq!(out.code, 1, "{}", out.stderr);
+    assert!(
+        out.stderr.contains("huge.exr") && out.stderr.contains("too-large"),
+        "{}",
+        out.stderr
+    );
+    let (a, b) = (d.join("a.dds"), d.join("b.dds"));
+    let [input, l1, l2] = [&huge, &a, &b].map(|p| p.to_str().unwrap());
+    let (peak, code) = peak_kib_of(&[input, "-o", l1, l2]);
+    assert_eq!(code, 1);
+    assert!(peak < 64 << 10, "peak {peak} KiB before the refusal");
 }

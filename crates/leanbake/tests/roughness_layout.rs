@@ -316,7 +316,9 @@ fn bad_roughness_maps_and_flags_are_refused_naming_the_file_or_flag() {
     );
     assert_eq!(out.code, 1, "{}", out.stderr);
     assert!(
-        out.stderr.contains("small.png") && out.stderr.contains("same size"),
+        out.stderr.contains("error[size-mismatch]")
+            && out.stderr.contains("small.png")
+            && out.stderr.contains("same size"),
         "{}",
         out.stderr
     );

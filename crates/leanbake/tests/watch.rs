@@ -52,6 +52,25 @@ impl Watcher {
         }
     }
 
+    /// Every line up to and including the first starting with `prefix`.
+    fn until(&self, prefix: &str) -> Vec<String> {
+        let deadline = Instant::now() + TIMEOUT;
+        let mut out = Vec::new();
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            match self.lines.recv_timeout(left) {
+                Ok(l) => {
+                    let done = l.starts_with(prefix);
+                    out.push(l);
+                    if done {
+                        return out;
+                    }
+                }
+                Err(_) => panic!("no line starting with '{prefix}' within {TIMEOUT:?}: {out:?}"),
+            }
+        }
+    }
+
     /// Lines that arrive within `d` (for checking that nothing more happens).
     fn drain(&self, d: Duration) -> Vec<String> {
         let deadline = Instant::now() + d;
@@ -324,4 +343,125 @@ fn quiet_watch_prints_no_start_and_stop_lines() {
             || l.starts_with("baked")),
         "-q printed {all:?}"
     );
+}
+
+fn grey_png(path: &Path, n: u32, value: u8) {
+    image::GrayImage::from_pixel(n, n, image::Luma([value]))
+        .save(path)
+        .unwrap();
+}
+
+#[test]
+fn a_saved_roughness_map_rebakes_the_file_that_reads_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::create_dir(d.join("maps")).unwrap();
+    let input = d.join("n.png");
+    std::fs::copy(shared("normal_maps/water_normals.png"), &input).unwrap();
+    // The roughness map in another folder than the normal map's.
+    let rough = d.join("maps/r.png");
+    grey_png(&rough, 512, 100);
+    let (n, r) = (d.join("n.dds"), d.join("r.dds"));
+    let sidecar = d.join("n.dds.json");
+    let w = Watcher::start(&[
+        input.as_os_str(),
+        "--assume-linear".as_ref(),
+        "--layout".as_ref(),
+        "roughness".as_ref(),
+        "--roughness".as_ref(),
+        rough.as_os_str(),
+        "-o".as_ref(),
+        n.as_os_str(),
+        r.as_os_str(),
+    ]);
+    w.expect("baked");
+    w.expect("watching");
+    let base_hash = |p: &Path| {
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+        v["roughness_input"]["sha256"].as_str().unwrap().to_string()
+    };
+    assert_eq!(base_hash(&sidecar), sha_of(&std::fs::read(&rough).unwrap()));
+    grey_png(&rough, 512, 200);
+    w.expect("baked");
+    assert_eq!(
+        base_hash(&sidecar),
+        sha_of(&std::fs::read(&rough).unwrap()),
+        "the new roughness map was baked"
+    );
+    assert_eq!(w.interrupt(), 0);
+}
+
+#[test]
+fn a_folder_watch_says_what_it_skips_and_an_explicit_pattern_wins() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (src, out) = (d.join("src"), d.join("out"));
+    std::fs::create_dir(&src).unwrap();
+    let map = std::fs::read(shared("normal_maps/water_normals.png")).unwrap();
+    std::fs::write(src.join("rock.normal.png"), &map).unwrap();
+    std::fs::write(src.join("sand.png"), &map).unwrap();
+    grey_png(&src.join("r.png"), 512, 90);
+    // No pattern: the output-like name is skipped, once, with the reason; so is the
+    // roughness map every bake reads; editing the map re-bakes the normal map.
+    let w = Watcher::start(&[
+        src.as_os_str(),
+        "--assume-linear".as_ref(),
+        "--out-dir".as_ref(),
+        out.as_os_str(),
+        "--layout".as_ref(),
+        "roughness".as_ref(),
+        "--roughness".as_ref(),
+        src.join("r.png").as_os_str(),
+    ]);
+    let mut lines = w.until("watching");
+    lines.extend(w.drain(Duration::from_millis(500)));
+    let notes: Vec<&String> = lines
+        .iter()
+        .filter(|l| l.starts_with("note: skipping"))
+        .collect();
+    assert!(
+        notes
+            .iter()
+            .any(|l| l.contains("rock.normal.png") && l.contains("--pattern")),
+        "{lines:?}"
+    );
+    assert!(
+        notes
+            .iter()
+            .any(|l| l.contains("r.png") && l.contains("base roughness")),
+        "{lines:?}"
+    );
+    assert!(out.join("sand.normal.dds").exists());
+    assert!(
+        !out.join("r.normal.dds").exists(),
+        "the roughness map is not a normal map"
+    );
+    assert!(!out.join("rock.normal.normal.dds").exists());
+    grey_png(&src.join("r.png"), 512, 180);
+    let baked = w.expect("baked");
+    assert!(baked.contains("sand.png"), "{baked}");
+    let again = w.drain(Duration::from_millis(800));
+    assert!(
+        !again
+            .iter()
+            .any(|l| l.contains("note: skipping") && l.contains("r.png")),
+        "said once: {again:?}"
+    );
+    assert_eq!(w.interrupt(), 0);
+
+    // An explicit pattern bakes the name batch mode bakes.
+    let w = Watcher::start(&[
+        src.as_os_str(),
+        "--assume-linear".as_ref(),
+        "--out-dir".as_ref(),
+        out.as_os_str(),
+        "--pattern".as_ref(),
+        "*.normal.png".as_ref(),
+    ]);
+    let baked = w.expect("baked");
+    assert!(baked.contains("rock.normal.png"), "{baked}");
+    w.expect("watching");
+    assert!(out.join("rock.normal.lean1.dds").exists());
+    assert_eq!(w.interrupt(), 0);
 }

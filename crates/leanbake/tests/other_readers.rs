@@ -1,0 +1,128 @@
+//! The baker's outputs as readers nobody here wrote see them: Pillow (pip, which `.ci/run`
+//! installs into `target/python`) opens every uncompressed DDS. It must read rgba8 texel for
+//! texel, and the other texel types (Pillow 13 knows no 16-bit, float or R8 DXGI format)
+//! exactly or not at all: never as zeros.
+
+mod common;
+
+use std::ffi::OsStr;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use common::*;
+
+/// Where `.ci/run` installs Pillow (or `LEANSSS_PYTHONPATH`), if python can import it there.
+fn pillow_path() -> Option<PathBuf> {
+    let p = std::env::var_os("LEANSSS_PYTHONPATH")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/python"));
+    let ok = Command::new("python3")
+        .args(["-c", "import PIL"])
+        .env("PYTHONPATH", &p)
+        .status()
+        .is_ok_and(|s| s.success());
+    ok.then_some(p)
+}
+
+fn pillow_read(python: &Path, files: &[PathBuf]) -> Vec<serde_json::Value> {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/support/pillow_read.py");
+    let out = Command::new("python3")
+        .arg(script)
+        .args(files)
+        .env("PYTHONPATH", python)
+        .output()
+        .expect("run python3");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+#[test]
+fn pillow_reads_rgba8_dds_texel_for_texel_and_never_zeros() {
+    let Some(python) = pillow_path() else {
+        if std::env::var_os("CI").is_some() {
+            panic!("Pillow is missing (.ci/run installs it into target/python)");
+        }
+        eprintln!(
+            "SKIPPED: Pillow is missing (python3 -m pip install --target target/python Pillow)"
+        );
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let input = shared("normal_maps/water_normals.png");
+    let mut files = Vec::new();
+    for format in ["rgba8", "rgba16", "rgba16f", "rgba32f"] {
+        let (a, b) = (
+            d.join(format!("{format}.1.dds")),
+            d.join(format!("{format}.2.dds")),
+        );
+        let out = leanbake(&[
+            input.as_os_str(),
+            OsStr::new("--format"),
+            OsStr::new(format),
+            OsStr::new("-o"),
+            a.as_os_str(),
+            b.as_os_str(),
+        ]);
+        assert_eq!(out.code, 0, "{}", out.stderr);
+        files.push((format, a));
+        files.push((format, b));
+    }
+    // The roughness layout's one-channel texture too.
+    let (n, r) = (d.join("n.dds"), d.join("r.dds"));
+    let out = leanbake(&[
+        input.as_os_str(),
+        OsStr::new("--layout"),
+        OsStr::new("roughness"),
+        OsStr::new("--base-roughness"),
+        OsStr::new("0.3"),
+        OsStr::new("--format"),
+        OsStr::new("rgba8"),
+        OsStr::new("-o"),
+        n.as_os_str(),
+        r.as_os_str(),
+    ]);
+    assert_eq!(out.code, 0, "{}", out.stderr);
+    files.push(("rgba8", n));
+    files.push(("r8", r));
+    let paths: Vec<PathBuf> = files.iter().map(|(_, p)| p.clone()).collect();
+    let seen = pillow_read(&python, &paths);
+    let mut read_exactly = 0;
+    for ((format, path), got) in files.iter().zip(&seen) {
+        let ours = lean_format::read_texture(path).unwrap();
+        let (w, h, level0) = &ours.levels[0];
+        if let Some(e) = got.get("error") {
+            assert!(
+                !format.starts_with("rgba8"),
+                "Pillow refuses {}: {e}",
+                path.display()
+            );
+            eprintln!("Pillow refuses {format} ({}): {e}", path.display());
+            continue;
+        }
+        assert_eq!(got["size"], serde_json::json!([w, h]), "{}", path.display());
+        let data = got["data"].as_str().unwrap();
+        assert!(
+            data.chars().any(|c| c != '0'),
+            "Pillow read {} as zeros",
+            path.display()
+        );
+        assert_eq!(
+            data,
+            hex(level0),
+            "Pillow reads {} ({format}, mode {}) as other texels",
+            path.display(),
+            got["mode"]
+        );
+        read_exactly += 1;
+    }
+    assert!(read_exactly >= 3, "the rgba8 textures at least");
+}
