@@ -8,8 +8,11 @@
 @group(0) @binding(3) var blur_depth: texture_2d<f32>;
 @group(0) @binding(4) var blur_sampler: sampler;
 
-const JIMENEZ_W = array<f32, 7>(0.006, 0.061, 0.242, 0.382, 0.242, 0.061, 0.006);
-const JIMENEZ_O = array<f32, 7>(-1.0, -0.6667, -0.3333, 0.0, 0.3333, 0.6667, 1.0);
+// The symmetric 7-tap kernel by distance from the centre tap (weights 0.006, 0.061, 0.242,
+// 0.382, 0.242, ...; offsets -1 .. 1). Vectors, not constant arrays: HLSL exports of a
+// constant array become an array-valued constructor function that glslang rejects.
+const JIMENEZ_W = vec4<f32>(0.382, 0.242, 0.061, 0.006);
+const JIMENEZ_O = vec4<f32>(0.0, 0.3333, 0.6667, 1.0);
 
 // Linear depth and SSS strength of a pixel. For C the depth target holds depth in r and the
 // colour's alpha the strength; for LCB the G-buffer position holds both (z, w).
@@ -42,13 +45,14 @@ fn jimenez(frag: vec2<f32>, gbuffer: bool) -> Pair {
     }
     // The closer the pixel, the wider the blur: step scaled by 1 / depth (in pixels).
     let step = blur.direction * (centre.mask * blur.width_px / centre.depth);
-    var acc_a = a_m * JIMENEZ_W[3];
-    var acc_b = b_m * JIMENEZ_W[3];
+    var acc_a = a_m * JIMENEZ_W[0];
+    var acc_b = b_m * JIMENEZ_W[0];
     for (var i = 0; i < 7; i++) {
         if i == 3 {
             continue;
         }
-        let offset = frag + JIMENEZ_O[i] * step;
+        let d = abs(i - 3);
+        let offset = frag + (f32(sign(i - 3)) * JIMENEZ_O[d]) * step;
         let uv = offset / size;
         var a = textureSampleLevel(blur_src0, blur_sampler, uv, 0.0);
         var b = textureSampleLevel(blur_src1, blur_sampler, uv, 0.0);
@@ -58,8 +62,8 @@ fn jimenez(frag: vec2<f32>, gbuffer: bool) -> Pair {
         let s = min(0.0125 * blur.correction * abs(centre.depth - tap.depth), 1.0);
         a = mix(a, a_m, s);
         b = mix(b, b_m, s);
-        acc_a += JIMENEZ_W[i] * a;
-        acc_b += JIMENEZ_W[i] * b;
+        acc_a += JIMENEZ_W[d] * a;
+        acc_b += JIMENEZ_W[d] * b;
     }
     if !gbuffer {
         acc_a.a = a_m.a; // keep the SSS strength

@@ -30,7 +30,7 @@ fn repair(v: vec3<f32>) -> vec3<f32> {
 }
 
 @compute @workgroup_size(8, 8, 1)
-fn cs_level0(@builtin(global_invocation_id) id: vec3<u32>) {
+fn cs_base_level(@builtin(global_invocation_id) id: vec3<u32>) {
     if any(id.xy >= params.dst_size) {
         return;
     }

@@ -58,7 +58,7 @@ pub fn generate(
                 cache: None,
             })
     };
-    let (level0, down) = (pipeline("cs_level0"), pipeline("cs_downsample"));
+    let (level0, down) = (pipeline("cs_base_level"), pipeline("cs_downsample"));
     let input = gpu.device.create_texture_with_data(
         &gpu.queue,
         &crate::gpu::texture_2d(

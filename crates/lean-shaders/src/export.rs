@@ -89,6 +89,10 @@ pub fn translate(
         Target::Hlsl => {
             let options = back::hlsl::Options {
                 shader_model: hlsl_model,
+                // naga zero-fills workgroup arrays with `(T[n])0`, which glslang's HLSL front
+                // end rejects; the one pass with workgroup memory (blur_compute) writes every
+                // element before the barrier that precedes any read, so nothing is lost.
+                zero_initialize_workgroup_memory: false,
                 ..Default::default()
             };
             let mut s = String::new();

@@ -181,14 +181,19 @@ pub struct Validated {
 
 /// Parse and validate a pass with every naga check enabled.
 pub fn validate(pass: Pass) -> Result<Validated, String> {
-    let source = pass.source();
-    let module = naga::front::wgsl::parse_str(&source)
-        .map_err(|e| format!("{}: {}", pass.name(), e.emit_to_string(&source)))?;
+    validate_source(pass.name(), &pass.source())
+}
+
+/// [`validate`] of any WGSL source (a pass edited or composed by an engine): parsed, then
+/// validated with every check; errors start with `name` and quote the source.
+pub fn validate_source(name: &str, source: &str) -> Result<Validated, String> {
+    let module = naga::front::wgsl::parse_str(source)
+        .map_err(|e| format!("{name}: {}", e.emit_to_string(source)))?;
     let info = naga::valid::Validator::new(
         naga::valid::ValidationFlags::all(),
         naga::valid::Capabilities::default(),
     )
     .validate(&module)
-    .map_err(|e| format!("{}: {}", pass.name(), e.emit_to_string(&source)))?;
+    .map_err(|e| format!("{name}: {}", e.emit_to_string(source)))?;
     Ok(Validated { module, info })
 }

@@ -7,7 +7,7 @@ use std::process::Command;
 
 use lean_shaders::export::{self, Target};
 use lean_shaders::reflect::{self, BindingKind};
-use lean_shaders::{Pass, uniforms, validate};
+use lean_shaders::{Pass, uniforms, validate, validate_source};
 use naga::ShaderStage;
 
 fn entry_points(pass: Pass) -> Vec<(&'static str, ShaderStage)> {
@@ -31,7 +31,7 @@ fn entry_points(pass: Pass) -> Vec<(&'static str, ShaderStage)> {
         ],
         Pass::Composite => vec![("vs_fullscreen", Vertex), ("fs_composite", Fragment)],
         Pass::Diff => vec![("vs_fullscreen", Vertex), ("fs_diff", Fragment)],
-        Pass::LeanGenerate => vec![("cs_level0", Compute), ("cs_downsample", Compute)],
+        Pass::LeanGenerate => vec![("cs_base_level", Compute), ("cs_downsample", Compute)],
         Pass::Evaluate => vec![("cs_evaluate", Compute)],
         Pass::Reference => vec![("vs_reference", Vertex), ("fs_reference", Fragment)],
         Pass::Accumulate => vec![("cs_accumulate", Compute)],
@@ -57,24 +57,23 @@ fn every_module_validates_with_all_checks_and_has_its_entry_points() {
 
 #[test]
 fn a_broken_module_is_rejected() {
-    // The validator is really on: an undefined identifier in a pass body fails.
-    let bad = Pass::Diff
-        .source()
-        .replace("params.scale", "params.missing_field");
-    assert!(naga::front::wgsl::parse_str(&bad).is_err());
-    let type_error = Pass::Diff
-        .source()
-        .replace("* params.scale", "* params.heat");
-    let m = naga::front::wgsl::parse_str(&type_error);
-    let rejected = match m {
-        Err(_) => true,
-        Ok(m) => {
-            naga::valid::Validator::new(naga::valid::ValidationFlags::all(), Default::default())
-                .validate(&m)
-                .is_err()
-        }
-    };
-    assert!(rejected, "f32 * u32 must not validate");
+    // The crate's own entry point refuses what naga's parser and validator refuse: an
+    // undefined field, and a type error that parses (f32 * u32) but must not validate.
+    let source = Pass::Diff.source();
+    assert!(validate_source("diff", &source).is_ok());
+    for (from, to, says) in [
+        ("params.scale", "params.missing_field", "missing_field"),
+        ("* params.scale", "* params.heat", "diff"),
+    ] {
+        assert!(source.contains(from), "the pass still has {from}");
+        let e = validate_source("diff", &source.replace(from, to))
+            .err()
+            .unwrap_or_else(|| panic!("{to} must not validate"));
+        assert!(e.starts_with("diff: ") && e.contains(says), "{e}");
+    }
+    // And the type error parses: it is the validator that refuses it.
+    let type_error = source.replace("* params.scale", "* params.heat");
+    assert!(naga::front::wgsl::parse_str(&type_error).is_ok());
 }
 
 /// A WGSL struct name, the Rust mirror's size, and its field offsets by member name.
@@ -261,8 +260,40 @@ fn every_target_exports_with_pass_names_and_glsl_spirv_pass_the_reference_valida
                 }
             }
             Target::Hlsl => {
-                let text = std::fs::read_to_string(out.join("projection.hlsl")).unwrap();
-                assert!(text.contains("fs_main") && text.contains("vs_main"));
+                // Every entry point keeps its WGSL name, and compiles with glslang's HLSL
+                // front end (the HLSL compiler these machines have).
+                let check = tool("glslangValidator");
+                for pass in Pass::ALL {
+                    let file = out.join(format!("{}.hlsl", pass.name()));
+                    let text = std::fs::read_to_string(&file).unwrap();
+                    for (entry, stage) in entry_points(pass) {
+                        assert!(
+                            text.contains(&format!(" {entry}(")),
+                            "{}: no entry point named {entry}",
+                            file.display()
+                        );
+                        if !check {
+                            continue;
+                        }
+                        let stage = match stage {
+                            ShaderStage::Vertex => "vert",
+                            ShaderStage::Fragment => "frag",
+                            _ => "comp",
+                        };
+                        let out = Command::new("glslangValidator")
+                            .args(["-D", "-V", "-S", stage, "-e", entry, "-o"])
+                            .arg(dir.path().join("out.spv"))
+                            .arg(&file)
+                            .output()
+                            .unwrap();
+                        assert!(
+                            out.status.success(),
+                            "{} {entry}: {}",
+                            file.display(),
+                            String::from_utf8_lossy(&out.stdout)
+                        );
+                    }
+                }
             }
             _ => {}
         }
