@@ -560,11 +560,15 @@ fn a_missing_or_mismatched_sidecar_is_a_clear_error() {
         .unwrap();
     assert!(Material::load(&gpu, out.first(), color.as_ref()).is_ok());
     // Mismatch: the sidecar claims another size.
+    // Resealed, as a tool that rewrites sidecars would: the loader's own size check is what
+    // is tested, not the seal.
     let side = out.sidecar();
-    let text = std::fs::read_to_string(&side)
-        .unwrap()
-        .replace("\"width\": 512", "\"width\": 256");
-    std::fs::write(&side, text).unwrap();
+    let mut fields: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&side).unwrap()).unwrap();
+    fields["width"] = 256.into();
+    fields.as_object_mut().unwrap().remove("seal");
+    fields["seal"] = lean_format::sidecar::seal(&fields).into();
+    std::fs::write(&side, serde_json::to_vec_pretty(&fields).unwrap()).unwrap();
     let e = Material::load(&gpu, out.first(), color.as_ref())
         .err()
         .expect("mismatch is an error")
