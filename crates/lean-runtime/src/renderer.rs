@@ -193,6 +193,34 @@ pub struct Renderer {
     /// The ground truth's pipelines, built on first use.
     reference: Option<Reference>,
     timer: Timer,
+    /// The cascade of the settings it was fitted for: fitting a profile to the pixel scale
+    /// costs milliseconds of CPU, so a frame refits only when the settings change.
+    cascade: Option<FittedCascade>,
+}
+
+/// A cascade ([`cascade`]) and the settings it was fitted for.
+struct FittedCascade {
+    inputs: CascadeInputs,
+    identity: [f32; 4],
+    steps: Vec<CascadeStep>,
+}
+
+/// What [`cascade`] reads of the settings.
+#[derive(Debug, Clone, PartialEq)]
+struct CascadeInputs {
+    profile: Profile,
+    sss_strength: f32,
+    max_blurs: usize,
+}
+
+impl CascadeInputs {
+    fn of(s: &Settings) -> Self {
+        Self {
+            profile: s.profile.clone(),
+            sss_strength: s.sss_strength,
+            max_blurs: s.max_blurs,
+        }
+    }
 }
 
 impl Renderer {
@@ -239,6 +267,7 @@ impl Renderer {
             control: None,
             reference: None,
             timer: Timer::new(gpu, 64),
+            cascade: None,
             passes,
             settings,
         }
@@ -500,8 +529,17 @@ impl Renderer {
         let size = (self.width, self.height);
         let u = self.uniforms(gpu, scene);
         let background = self.background();
-        let (identity, steps) = cascade(&self.settings);
-        let cascade = (identity, steps.as_slice());
+        let inputs = CascadeInputs::of(&self.settings);
+        if self.cascade.as_ref().is_none_or(|c| c.inputs != inputs) {
+            let (identity, steps) = cascade(&self.settings);
+            self.cascade = Some(FittedCascade {
+                inputs,
+                identity,
+                steps,
+            });
+        }
+        let fitted = self.cascade.as_ref().expect("fitted above");
+        let cascade = (fitted.identity, fitted.steps.as_slice());
         let kernel = Kernel {
             focus: scene.focus_depth,
             correction: self.settings.correction,

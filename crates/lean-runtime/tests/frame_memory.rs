@@ -47,8 +47,9 @@ fn flat_lean() -> PackedChain {
     }
 }
 
-// Fails today on lavapipe (C: about 95 MiB, LBB about 530 MiB over 200 frames at 128x96);
-// run it with --ignored while the cause is found.
+// Fails today on lavapipe (C: about 107 MiB, LBB several times that over 200 frames at
+// 128x96, all of it allocated inside libvulkan_lvp.so: docs/SHADERS.md, "Memory over
+// frames"); run it with --ignored while the cause is found.
 #[cfg(target_os = "linux")]
 #[test]
 #[ignore = "the runtime's memory still grows with frames on lavapipe (issue 27, open)"]

@@ -512,6 +512,40 @@ fn renders_repeat_exactly_and_odd_sizes_work() {
     }
 }
 
+/// The renderer fits the diffusion cascade once per settings, not once per frame: changing
+/// `settings` between frames must still give exactly a fresh renderer's image.
+#[test]
+fn changed_settings_take_effect_on_the_next_frame() {
+    let Some(gpu) = gpu() else { return };
+    let s = checker_scene(
+        &gpu,
+        0.3,
+        1.0,
+        &constant_lean([0.0, 0.0], [0.01, 0.01, 0.0]),
+    );
+    let wider = |settings: &Settings| Settings {
+        sss_strength: settings.sss_strength * 3.0,
+        max_blurs: 2,
+        ..settings.clone()
+    };
+    for mode in Mode::ALL {
+        let mut r = Renderer::new(&gpu, 48, 40, Settings::default());
+        let before = r.render(&gpu, &s, mode).unwrap().image;
+        r.settings = wider(&r.settings);
+        let after = r.render(&gpu, &s, mode).unwrap().image;
+        let mut fresh = Renderer::new(&gpu, 48, 40, wider(&Settings::default()));
+        let want = fresh.render(&gpu, &s, mode).unwrap().image;
+        assert!(
+            after == want,
+            "{mode:?}: the changed settings were not used"
+        );
+        assert!(
+            before != after,
+            "{mode:?}: the settings change shows in the image"
+        );
+    }
+}
+
 #[test]
 fn only_the_targets_a_mode_needs_are_allocated() {
     let Some(gpu) = gpu() else { return };
