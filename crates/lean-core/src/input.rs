@@ -547,21 +547,35 @@ fn decode_exr(bytes: &[u8]) -> Result<RawImage> {
         .filter_map(|n| find(n).map(|i| (n.to_string(), i)))
         .collect();
     let has = |n: &str| picked.iter().any(|(p, _)| p == n);
-    if !(has("R") && has("G")) {
-        let names: Vec<String> = list.iter().map(|c| c.name.to_string()).collect();
-        return Err(Error::input(
-            "unsupported-format",
-            format!("EXR needs channels R and G (and usually B); found {names:?}"),
-        ));
-    }
     let (has_b, has_a) = (has("B"), has("A"));
-    let chosen: Vec<(String, usize)> = if has_b {
-        picked.into_iter().filter(|(n, _)| n != "A").collect()
+    let chosen: Vec<(String, usize)> = if has("R") && has("G") {
+        if has_b {
+            picked.into_iter().filter(|(n, _)| n != "A").collect()
+        } else {
+            picked
+                .into_iter()
+                .filter(|(n, _)| n == "R" || n == "G")
+                .collect()
+        }
     } else {
-        picked
-            .into_iter()
-            .filter(|(n, _)| n == "R" || n == "G")
-            .collect()
+        // One channel (R, luminance Y, or the only one there is): a grey image, as a
+        // roughness map (the baker's own roughness EXR) or a height map is.
+        let single = find("R")
+            .map(|i| ("R", i))
+            .or_else(|| find("Y").map(|i| ("Y", i)))
+            .or_else(|| (list.len() == 1).then_some(("Y", 0)));
+        match single {
+            Some((name, i)) => vec![(name.to_string(), i)],
+            None => {
+                let names: Vec<String> = list.iter().map(|c| c.name.to_string()).collect();
+                return Err(Error::input(
+                    "unsupported-format",
+                    format!(
+                        "EXR needs channels R and G (a normal map) or one channel (R or Y); found {names:?}"
+                    ),
+                ));
+            }
+        }
     };
     let channels = chosen.len();
     let texels = width * height;

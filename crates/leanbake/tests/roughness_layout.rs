@@ -219,6 +219,59 @@ fn a_roughness_map_is_filtered_as_its_fourth_power() {
     }
 }
 
+/// The roughness texture a bake writes to EXR (one channel, R) is itself a roughness map:
+/// baked again as `--roughness`, its level 0 comes back bit for bit, and the result matches
+/// the float64 reference of that map.
+#[test]
+fn the_bakers_own_one_channel_roughness_exr_is_a_roughness_map() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (w, h) = (11, 7);
+    let n = normals(w, h, 5);
+    let input = d.join("normals.exr");
+    write_exr(&input, w, h, &n, false);
+    let rough: Vec<f64> = (0..w * h)
+        .map(|i| ((i % w) as f64 / (w - 1) as f64 * 65535.0).round() / 65535.0)
+        .collect();
+    let map = d.join("rough.png");
+    write_roughness_png(&map, w, h, &rough, false);
+    let first = d.join("first");
+    std::fs::create_dir(&first).unwrap();
+    let (_, r1, out) = bake(
+        &first,
+        &input,
+        "exr",
+        &["--roughness", map.to_str().unwrap()],
+    );
+    assert_eq!(out.code, 0, "{}", out.stderr);
+    let (_, r2, out) = bake(d, &input, "exr", &["--roughness", r1.to_str().unwrap()]);
+    assert_eq!(
+        out.code, 0,
+        "the one-channel EXR is refused: {}",
+        out.stderr
+    );
+    let (t1, t2) = (
+        lean_format::read_texture(&r1).unwrap(),
+        lean_format::read_texture(&r2).unwrap(),
+    );
+    assert_eq!(t1.channels, 1);
+    assert_eq!(t1.levels[0], t2.levels[0], "level 0 is the map's roughness");
+    // The second bake's base is what the first stored: rgba16f roughness, exact in f16.
+    let stored: Vec<f64> = t1.levels[0]
+        .2
+        .chunks_exact(2)
+        .map(|c| half::f16::from_le_bytes([c[0], c[1]]).to_f64())
+        .collect();
+    let (n2, r2b, out) = bake(
+        d,
+        &input,
+        "dds",
+        &["--roughness", r1.to_str().unwrap(), "--format", "rgba32f"],
+    );
+    assert_eq!(out.code, 0, "{}", out.stderr);
+    check_against_reference((&n2, &r2b), (w, h), &n, &stored, "rgba32f", false);
+}
+
 #[test]
 fn an_orm_base_gives_an_orm_texture_with_occlusion_and_metallic_filtered() {
     let dir = tempfile::tempdir().unwrap();
