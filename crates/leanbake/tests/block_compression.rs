@@ -376,7 +376,8 @@ fn an_orm_base_gives_a_bc7_orm_texture_that_decodes_independently() {
                 );
             }
             let got = |c: usize| theirs[k][i * 4 + c] as f64 / 255.0;
-            assert_eq!(theirs[k][i * 4 + 3], 255, "alpha is 1");
+            // Mode 6 shares a p-bit between colour and alpha: 254 or 255, never less.
+            assert!(theirs[k][i * 4 + 3] >= 254, "alpha is within a code of 1");
             worst_r = worst_r.max((got(1) - r).abs());
             for (c, expect) in [(0, level[i][0]), (2, level[i][1])] {
                 worst_other = worst_other.max((got(c) - expect).abs());

@@ -30,7 +30,8 @@ pub enum BlockFormat {
     Bc4,
     /// Two BC4 blocks, red then green: 16 bytes a block.
     Bc5,
-    /// Four unorm channels, 16 bytes a block (the encoder's opaque modes: A is 1).
+    /// Four unorm channels, 16 bytes a block (the encoder's opaque settings: A decodes to
+    /// 254/255 or 1, as mode 6's shared p-bit leaves it; an ORM texture's A is not read).
     Bc7,
     /// Three unsigned half-float channels, 16 bytes a block (`BC6H_UF16`; no alpha).
     Bc6h,
@@ -333,7 +334,7 @@ mod tests {
 
     /// A smooth ramp, a step and constants survive within the bounds the format allows:
     /// constants exactly (to the 8-bit code), a ramp within a block's range over 14. BC7's
-    /// alpha is 1 (the encoder's opaque modes), as an ORM texture's is.
+    /// alpha is within one code of 1 (the encoder's opaque settings), as an ORM texture's is.
     #[test]
     fn round_trips_odd_sizes_within_the_formats_error() {
         for (w, h) in [(1, 1), (2, 3), (5, 7), (13, 6), (16, 16)] {
