@@ -649,7 +649,7 @@ mod tests {
     #[test]
     fn the_avx2_decoder_matches_the_portable_one() {
         #[cfg(target_arch = "x86_64")]
-        if crate::simd::has_avx2() {
+        if crate::simd::for_test("avx2", crate::simd::has_avx2()) {
             let mut v: Vec<f32> = (0..3 * 61)
                 .map(|i| ((i * 7919) % 200) as f32 / 100.0 - 1.0)
                 .collect();

@@ -20,6 +20,21 @@ pub(crate) fn has_avx2_f16c() -> bool {
     has_avx2() && std::is_x86_feature_detected!("f16c")
 }
 
+/// For the tests that compare a SIMD build with the portable one: `has` (whether this CPU
+/// has `features`). Where it has not, the test says it is skipped, or fails under CI (`CI`
+/// set), so that the SIMD builds are never untested there unnoticed.
+#[cfg(all(test, target_arch = "x86_64"))]
+pub(crate) fn for_test(features: &str, has: bool) -> bool {
+    if !has {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI runs on a CPU without {features}: the {features} build goes untested"
+        );
+        eprintln!("SKIPPED: this CPU lacks {features}; only the portable build runs");
+    }
+    has
+}
+
 /// `dispatch!(avx2 => fast, portable)` (or `avx2_f16c => ...`): evaluate `fast`, a call of a
 /// wrapper whose `#[target_feature]` list is exactly the named set, where the CPU has that set,
 /// else `portable`. Used as a function's whole body.

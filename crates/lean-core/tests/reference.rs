@@ -179,10 +179,31 @@ fn tolerance(format: StorageFormat, sc: f64) -> (f64, f64) {
         StorageFormat::Rgba32F => (1e-6, 1e-6),
         // Rounding of M plus a PSD nudge that covers the rounding of B^2: ~3 half ulps.
         StorageFormat::Rgba16F => (1e-4, 3.0 / 1024.0),
-        // Unorm: one rounding step of 2*sc*q for B, sc^2*q for M; plus one PSD nudge.
-        StorageFormat::Rgba16Unorm => (4.0 * sc * sc.max(1.0) / 65535.0, 0.0),
-        StorageFormat::Rgba8Unorm => (4.0 * sc * sc.max(1.0) / 255.0, 0.0),
+        _ => (unorm_bound(format, sc, 0), 0.0),
     }
+}
+
+/// A unorm channel's bound, in linear units: half of its own code step (rounding), and for
+/// the second moments what the PSD repair may add: the stored B's rounding moves B^2 (and
+/// B.x B.y) by up to `2 |B| dB <= sc * Bstep`, two codes of M.xx (one of M.xy), and the
+/// repair steps one code past that. Steps: N.x, N.y `2q`, N.z `q`, B `2q sc`, M.xx, M.yy
+/// `q sc^2`, M.xy `2q sc^2`, with `q = 1 / (2^bits - 1)`.
+fn unorm_bound(format: StorageFormat, sc: f64, c: usize) -> f64 {
+    let q = match format {
+        StorageFormat::Rgba16Unorm => 1.0 / 65535.0,
+        StorageFormat::Rgba8Unorm => 1.0 / 255.0,
+        _ => unreachable!("float formats have their own tolerance"),
+    };
+    let sc2 = sc * sc;
+    let (step, repair_steps) = match c {
+        0 | 1 => (2.0 * q, 0.0),
+        2 => (q, 0.0),
+        4 | 5 => (2.0 * q * sc, 0.0),
+        3 => (2.0 * q * sc2, 2.0),
+        _ => (q * sc2, 3.0),
+    };
+    // f32 decoding of the stored codes adds a few ulps.
+    step * (0.5 + repair_steps) + 1e-6 * sc2.max(1.0)
 }
 
 #[test]
@@ -214,17 +235,23 @@ fn every_format_stores_the_reference_within_its_precision_and_psd() {
                 for (i, (d, want)) in decoded.iter().zip(texels).enumerate() {
                     let got = d.to_array();
                     for c in 0..8 {
-                        // Second moments carry the magnitude of slopes squared.
-                        let mag = if matches!(c, 3 | 6 | 7) {
-                            1.0f64.max(max_b * max_b)
+                        let abs = if format.is_float() {
+                            // Second moments carry the magnitude of slopes squared.
+                            let mag = if matches!(c, 3 | 6 | 7) {
+                                1.0f64.max(max_b * max_b)
+                            } else {
+                                1.0f64.max(max_b)
+                            };
+                            abs * mag
                         } else {
-                            1.0f64.max(max_b)
+                            // Each channel by its own code step: the scale is already in it.
+                            unorm_bound(format, sc, c)
                         };
                         assert_close(
                             &format!("{name} {format:?} L{k} #{i} c{c}"),
                             got[c] as f64,
                             want[c],
-                            abs * mag,
+                            abs,
                             rel,
                         );
                     }

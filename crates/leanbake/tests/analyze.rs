@@ -98,6 +98,41 @@ const METHODS: [&str; 18] = [
     "roughness-bc-orm",
 ];
 
+/// The recommendation's candidates, cheapest first: (layout, format, method, bytes/texel).
+const CANDIDATES: [(&str, &str, &str, f64); 12] = [
+    ("clean", "bc", "clean-bc", 1.0),
+    ("roughness", "bc", "roughness-bc", 1.5),
+    ("roughness", "rgba8", "roughness-unorm8", 5.0),
+    ("clean", "rgba16f", "clean-f16", 8.0),
+    ("lean", "rgba8", "lean-unorm8", 8.0),
+    ("roughness", "rgba16f", "roughness-f16", 10.0),
+    ("roughness", "rgba16", "roughness-unorm16", 10.0),
+    ("lean", "rgba16f", "lean-f16", 16.0),
+    ("clean", "rgba32f", "clean-f32", 16.0),
+    ("lean", "rgba16", "lean-unorm16", 16.0),
+    ("roughness", "rgba32f", "roughness-f32", 20.0),
+    ("lean", "rgba32f", "lean-f32", 32.0),
+];
+
+/// The recommendation recomputed from a report's levels: the cheapest candidate whose mean
+/// error at every level is within `max_error` of the best candidate's there.
+fn recomputed(r: &Report) -> Option<(String, String)> {
+    CANDIDATES.iter().find_map(|(layout, format, method, _)| {
+        let worst = r
+            .levels
+            .iter()
+            .map(|l| {
+                let best = CANDIDATES
+                    .iter()
+                    .map(|c| l.methods[c.2].mean)
+                    .fold(f64::INFINITY, f64::min);
+                l.methods[*method].mean - best
+            })
+            .fold(f64::NEG_INFINITY, f64::max);
+        (worst <= r.max_error).then(|| (layout.to_string(), format.to_string()))
+    })
+}
+
 #[test]
 fn json_report_follows_the_schema_and_ranks_formats_by_precision() {
     let input = shared("normal_maps/water_normals.png");
@@ -161,21 +196,9 @@ fn json_report_follows_the_schema_and_ranks_formats_by_precision() {
     assert_eq!(r.timing["roughness-bc-orm"].bytes_per_texel, 2.0);
     // The recommendation, recomputed here from the report's own levels: each candidate's
     // excess over the best candidate at each level, the smallest within --max-error.
+    let expected = recomputed(&r);
     let rec = r.recommendation.expect("a recommendation");
-    let candidates = [
-        ("clean", "bc", "clean-bc", 1.0),
-        ("roughness", "bc", "roughness-bc", 1.5),
-        ("roughness", "rgba8", "roughness-unorm8", 5.0),
-        ("clean", "rgba16f", "clean-f16", 8.0),
-        ("lean", "rgba8", "lean-unorm8", 8.0),
-        ("roughness", "rgba16f", "roughness-f16", 10.0),
-        ("roughness", "rgba16", "roughness-unorm16", 10.0),
-        ("lean", "rgba16f", "lean-f16", 16.0),
-        ("clean", "rgba32f", "clean-f32", 16.0),
-        ("lean", "rgba16", "lean-unorm16", 16.0),
-        ("roughness", "rgba32f", "roughness-f32", 20.0),
-        ("lean", "rgba32f", "lean-f32", 32.0),
-    ];
+    let candidates = CANDIDATES;
     assert_eq!(rec.judged.len(), candidates.len());
     let mut want = None;
     for ((layout, name, method, bytes), j) in candidates.iter().zip(&rec.judged) {
@@ -209,6 +232,7 @@ fn json_report_follows_the_schema_and_ranks_formats_by_precision() {
         }
     }
     assert_eq!(rec.layout.zip(rec.format), want);
+    assert_eq!(expected, want);
     // On this real map something is recommended (the absolute budget of earlier versions
     // recommended nothing on every real map): the pair in rgba16f, since rgba8 caps the power
     // at s_max ~25 and the roughness layout's isotropic lobe is 0.14 above LEAN's at level 3.
@@ -226,10 +250,20 @@ fn text_report_has_a_row_per_level_and_a_recommendation() {
         "--assume-linear".as_ref(),
     ]);
     assert_eq!(out.code, 0, "{}", out.stderr);
+    // The line names what the report's own numbers call for (recomputed from --json).
+    let json = leanbake(&[
+        std::ffi::OsStr::new("analyze"),
+        input.as_os_str(),
+        "--assume-linear".as_ref(),
+        "--json".as_ref(),
+    ]);
+    let report: Report = serde_json::from_str(&json.stdout).expect("schema");
+    let (layout, format) = recomputed(&report).expect("something is recommended");
     assert!(
-        out.stdout
-            .contains("recommended: --layout lean --format rgba16f"),
-        "{}",
+        out.stdout.contains(&format!(
+            "recommended: --layout {layout} --format {format} ("
+        )),
+        "{layout} {format}: {}",
         out.stdout
     );
     // rgba8's scale caps this map's specular power far below the default base power 256.

@@ -513,7 +513,7 @@ mod tests {
     #[test]
     fn the_f16c_encoder_matches_the_portable_one() {
         #[cfg(target_arch = "x86_64")]
-        if crate::simd::has_avx2_f16c() {
+        if crate::simd::for_test("avx2 and f16c", crate::simd::has_avx2_f16c()) {
             let mut fixes = 0;
             for (n, level_zero, seed, bv) in [
                 (512, true, 1, 0.0),
