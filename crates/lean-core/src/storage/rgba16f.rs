@@ -256,10 +256,12 @@ fn encode_block<C: Convert>(
         nearest.extend_from_slice(&h[ch(c)]);
     }
 
-    // The PSD repair's diagonal: M.xx = max(nearest(M.xx), roundup(B.x^2)) with B.x as decoded,
-    // exactly where the nudge loop stops (likewise M.yy). At level 0 the float covariance is
-    // exactly diagonal, so M.xy = nearest(B.x B.y), the code closest to a zero stored
-    // covariance. Products of two halves have 22 significant bits: exact in f32.
+    // Level 0's fast repair: M.xx = max(nearest(M.xx), roundup(B.x^2)) with B.x as decoded
+    // (likewise M.yy), and, the float covariance being exactly diagonal there, M.xy =
+    // nearest(B.x B.y), the code closest to a zero stored covariance. Above level 0 the
+    // covariance is not zero and a raised diagonal need not be the nearest PSD texel: those
+    // levels keep plain rounding, and the texels it leaves indefinite go to the nearest-PSD
+    // search. Products of two halves have 22 significant bits: exact in f32.
     sq.resize(3 * m, 0.0);
     {
         let (bx, by) = (&d[ch(BX)], &d[ch(BY)]);
@@ -275,7 +277,7 @@ fn encode_block<C: Convert>(
     sq_back.resize(3 * m, 0.0);
     C::to_half(sq, sq_h);
     C::to_f32(sq_h, sq_back);
-    for (j, c) in [MXX, MYY].into_iter().enumerate() {
+    for (j, c) in [MXX, MYY].into_iter().enumerate().filter(|_| level_zero) {
         let (q, back, exact) = (&sq_h[ch(j)], &sq_back[ch(j)], &sq[ch(j)]);
         for (((cur, q), &back), &exact) in h[ch(c)].iter_mut().zip(q).zip(back).zip(exact) {
             let up = (q.to_bits() + (back < exact) as u16).min(HALF_MAX);
