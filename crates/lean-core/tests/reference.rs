@@ -349,8 +349,36 @@ fn supported_power_follows_format_precision() {
         power(StorageFormat::Rgba16F),
         power(StorageFormat::Rgba32F),
     );
-    assert!((40.0..400.0).contains(&p8), "unorm8 s_max {p8}");
-    assert!(ph > 300.0, "f16 s_max {ph}");
+    // Each format's power is 1 / its largest covariance error: recomputed here from the
+    // decoded levels against the float64 reference chain (the packer measures against the
+    // f32 chain, which differs by far less than these formats' errors).
+    let reference = reference_chain(&map);
+    for (format, power) in [
+        (StorageFormat::Rgba8Unorm, p8),
+        (StorageFormat::Rgba16Unorm, p16),
+        (StorageFormat::Rgba16F, ph),
+    ] {
+        let packed = format.pack_chain(&chain, &PackOptions::default()).unwrap();
+        let mut worst = 0.0f64;
+        for (k, (_, _, texels)) in reference.iter().enumerate() {
+            let l = &packed.levels[k];
+            let decoded = format.decode_level(packed.scale, &l.lean1, &l.lean2);
+            for (d, t) in decoded.iter().zip(texels) {
+                let got = d.covariance().map(|c| c as f64);
+                let want = [t[6] - t[4] * t[4], t[7] - t[5] * t[5], t[3] - t[4] * t[5]];
+                for c in 0..3 {
+                    worst = worst.max((got[c] - want[c]).abs());
+                }
+            }
+        }
+        assert!(
+            (power * worst - 1.0).abs() < 0.02,
+            "{format:?}: s_max {power}, but the largest covariance error is {worst} (1/{})",
+            1.0 / worst
+        );
+    }
+    // SPEC: unorm8 caps s near 128 on slopes in [-1, 1]; float16 supports thousands.
+    assert!(p8 < 1000.0 && ph > 300.0, "unorm8 {p8}, f16 {ph}");
     assert!(p16 > 30.0 * p8, "unorm16 {p16} vs unorm8 {p8}");
     assert!(pf > 100.0 * ph, "f32 {pf} vs f16 {ph}");
 }
@@ -374,16 +402,28 @@ fn baked_base_variance_adds_to_the_diagonal_only() {
         let (a, b) = (&pure.levels[0], &baked.levels[0]);
         let da = format.decode_level(pure.scale, &a.lean1, &a.lean2);
         let db = format.decode_level(baked.scale, &b.lean1, &b.lean2);
+        let sc = baked.scale as f64;
         for (p, q) in da.iter().zip(&db) {
-            let (cp, cq) = (p.covariance(), q.covariance());
-            let tol = if format == StorageFormat::Rgba8Unorm {
-                0.02
-            } else {
-                2e-3
+            // Level 0 holds one normal a texel: its stored covariance is the baked variance
+            // alone, within what the format stores of M (and its repair).
+            let cq = q.covariance().map(|c| c as f64);
+            let m = q.to_array();
+            let (diagonal, off) = match format {
+                StorageFormat::Rgba32F => (1e-6, 1e-6),
+                StorageFormat::Rgba16F => {
+                    // A few half ulps of the moments, which carry B^2 beside v.
+                    let ulp = 2f64.powi(-10) * (m[6].max(m[7]) as f64).max(v);
+                    (3.0 * ulp, 3.0 * ulp)
+                }
+                _ => (unorm_bound(format, sc, 6), unorm_bound(format, sc, 3)),
             };
-            assert_close("xx", cq[0] - cp[0], v, tol, 0.0);
-            assert_close("yy", cq[1] - cp[1], v, tol, 0.0);
-            assert_close("xy", cq[2] - cp[2], 0.0, tol, 0.0);
+            assert!(diagonal < v / 2.0, "{format:?}: a bound {diagonal} that cannot see v");
+            assert_close(&format!("{format:?} xx"), cq[0], v, diagonal, 0.0);
+            assert_close(&format!("{format:?} yy"), cq[1], v, diagonal, 0.0);
+            assert_close(&format!("{format:?} xy"), cq[2], 0.0, off, 0.0);
+            // And the unbaked texel's is zero: the difference is the baked variance alone.
+            let cp = p.covariance().map(|c| c as f64);
+            assert_close(&format!("{format:?} pure xx"), cp[0], 0.0, diagonal, 0.0);
         }
     }
 }
