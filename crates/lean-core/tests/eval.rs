@@ -187,3 +187,47 @@ fn view_ndf_reduces_to_the_tangent_ndf_when_frames_agree() {
         assert!((a - b).abs() < 1e-9 * b.max(1.0), "{a} vs {b}");
     }
 }
+
+/// With a mean slope the two NDFs differ (the view NDF is measured against the mean normal
+/// `n`), and each keeps its own normalisation, checked by brute force over the hemisphere:
+/// `int D_v(h) (h . n) dw = 1` and `int D(h) h.z dw = 1`, for a tilted, anisotropic,
+/// correlated lobe.
+#[test]
+fn the_view_ndf_of_a_tilted_lobe_is_normalised_against_its_mean_normal() {
+    let mean = DVec2::new(0.3, -0.2);
+    let lobe = Lobe::from_covariance(mean, [0.02, 0.01, 0.004], 0.0);
+    let n = DVec3::new(mean.x, mean.y, 1.0).normalize();
+    let (nt, np) = (1500, 1500);
+    let (dt, dp) = (
+        std::f64::consts::FRAC_PI_2 / nt as f64,
+        2.0 * std::f64::consts::PI / np as f64,
+    );
+    let (mut view, mut tangent, mut differ) = (0.0, 0.0, 0.0f64);
+    for i in 0..nt {
+        let theta = (i as f64 + 0.5) * dt;
+        let dw = theta.sin() * dt * dp;
+        for j in 0..np {
+            let phi = (j as f64 + 0.5) * dp;
+            let h = DVec3::new(
+                theta.sin() * phi.cos(),
+                theta.sin() * phi.sin(),
+                theta.cos(),
+            );
+            let (a, b) = (eval::ndf_view(&lobe, h), lobe.ndf(h));
+            view += a * h.dot(n).max(0.0) * dw;
+            tangent += b * h.z * dw;
+            differ = differ.max((a - b).abs() / b.max(1e-300));
+        }
+    }
+    assert!((view - 1.0).abs() < 2e-3, "int D_v (h.n) dw = {view}");
+    assert!((tangent - 1.0).abs() < 2e-3, "int D h.z dw = {tangent}");
+    // At the mean's direction D_v / D = h.z / (h . n) = n.z: a test that both are not one
+    // expression.
+    assert!(
+        differ > 0.01,
+        "the view NDF equals the tangent NDF: {differ}"
+    );
+    let h = n;
+    let ratio = eval::ndf_view(&lobe, h) / lobe.ndf(h);
+    assert!((ratio - h.z / h.dot(n)).abs() < 1e-12, "{ratio}");
+}

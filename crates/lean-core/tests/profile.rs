@@ -38,6 +38,46 @@ fn dipole_is_positive_and_decreasing() {
     }
 }
 
+/// The dipole's profile integrates over the plane to Jensen et al. 2001's closed form of the
+/// total diffuse reflectance, `R_d = a'/2 (1 + exp(-4/3 A sqrt(3(1 - a')))) exp(-sqrt(3(1 -
+/// a')))` (their equation 6 integrated: a separate expression, not the profile's), for
+/// marble's three channels and for a thin, bright and a dark material.
+#[test]
+fn the_dipole_integrates_to_jensens_total_diffuse_reflectance() {
+    let mut media: Vec<(f64, f64, f64)> = (0..3)
+        .map(|c| {
+            (
+                profile::MARBLE_SIGMA_S[c],
+                profile::MARBLE_SIGMA_A[c],
+                profile::MARBLE_ETA,
+            )
+        })
+        .collect();
+    media.extend([(0.74, 0.032, 1.3), (1.0, 0.5, 1.5)]);
+    for (sigma_s, sigma_a, eta) in media {
+        let alpha = sigma_s / (sigma_s + sigma_a);
+        let f_dr = -1.440 / (eta * eta) + 0.710 / eta + 0.668 + 0.0636 * eta;
+        let a = (1.0 + f_dr) / (1.0 - f_dr);
+        let s = (3.0 * (1.0 - alpha)).sqrt();
+        let closed = alpha / 2.0 * (1.0 + (-4.0 / 3.0 * a * s).exp()) * (-s).exp();
+        // int 2 pi r R(r) dr = int 2 pi r^2 R(r) d(ln r): trapezoids in ln r from 1e-6 mm to
+        // 1e5 mm, where the profile is negligible at both ends.
+        let (lo, hi, n) = (1e-6f64.ln(), 1e5f64.ln(), 200_000);
+        let h = (hi - lo) / n as f64;
+        let f = |u: f64| {
+            let r = u.exp();
+            2.0 * std::f64::consts::PI * r * r * profile::dipole(r, sigma_s, sigma_a, eta)
+        };
+        let sum: f64 = (1..n).map(|i| f(lo + i as f64 * h)).sum::<f64>() + 0.5 * (f(lo) + f(hi));
+        let integral = sum * h;
+        assert!(
+            (integral / closed - 1.0).abs() < 1e-4,
+            "sigma_s' {sigma_s}, sigma_a {sigma_a}: the profile integrates to {integral}, \
+             Jensen's R_d is {closed}"
+        );
+    }
+}
+
 #[test]
 fn marble_fit_error_never_rises_with_more_gaussians_and_six_fit_well() {
     let fits = Profile::marble_fits(8);

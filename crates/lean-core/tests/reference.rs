@@ -364,7 +364,7 @@ fn supported_power_follows_format_precision() {
             let l = &packed.levels[k];
             let decoded = format.decode_level(packed.scale, &l.lean1, &l.lean2);
             for (d, t) in decoded.iter().zip(texels) {
-                let got = d.covariance().map(|c| c as f64);
+                let got = d.covariance();
                 let want = [t[6] - t[4] * t[4], t[7] - t[5] * t[5], t[3] - t[4] * t[5]];
                 for c in 0..3 {
                     worst = worst.max((got[c] - want[c]).abs());
@@ -406,7 +406,7 @@ fn baked_base_variance_adds_to_the_diagonal_only() {
         for (p, q) in da.iter().zip(&db) {
             // Level 0 holds one normal a texel: its stored covariance is the baked variance
             // alone, within what the format stores of M (and its repair).
-            let cq = q.covariance().map(|c| c as f64);
+            let cq = q.covariance();
             let m = q.to_array();
             let (diagonal, off) = match format {
                 StorageFormat::Rgba32F => (1e-6, 1e-6),
@@ -417,12 +417,15 @@ fn baked_base_variance_adds_to_the_diagonal_only() {
                 }
                 _ => (unorm_bound(format, sc, 6), unorm_bound(format, sc, 3)),
             };
-            assert!(diagonal < v / 2.0, "{format:?}: a bound {diagonal} that cannot see v");
+            assert!(
+                diagonal < v / 2.0,
+                "{format:?}: a bound {diagonal} that cannot see v"
+            );
             assert_close(&format!("{format:?} xx"), cq[0], v, diagonal, 0.0);
             assert_close(&format!("{format:?} yy"), cq[1], v, diagonal, 0.0);
             assert_close(&format!("{format:?} xy"), cq[2], 0.0, off, 0.0);
             // And the unbaked texel's is zero: the difference is the baked variance alone.
-            let cp = p.covariance().map(|c| c as f64);
+            let cp = p.covariance();
             assert_close(&format!("{format:?} pure xx"), cp[0], 0.0, diagonal, 0.0);
         }
     }
