@@ -76,21 +76,48 @@ proptest! {
         }
     }
 
+    /// Damaged files give input errors with the codes VALIDATION.md lists, never a panic. A
+    /// PNG has a CRC over every byte after its signature and must end with IEND: any damage
+    /// is refused as `corrupt` (or, where the signature itself changed, as not a PNG). A JPEG
+    /// has no checksum: what still decodes must have the original's size and decode to unit
+    /// normals.
     #[test]
     fn damaged_files_give_errors_not_panics(cut in 0usize..4000, flips in proptest::collection::vec((0usize..40000, any::<u8>()), 0..8)) {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/normal_maps");
         for name in ["r_normal_map.png", "Ground054_1K-JPG_NormalGL.jpg"] {
-            let mut bytes = std::fs::read(dir.join(name)).expect("shared test data");
+            let original = std::fs::read(dir.join(name)).expect("shared test data");
+            let mut bytes = original.clone();
             for (at, v) in &flips {
-                if !bytes.is_empty() {
-                    let i = at % bytes.len();
-                    bytes[i] ^= v;
-                }
+                let i = at % bytes.len();
+                bytes[i] ^= v;
             }
             bytes.truncate(bytes.len().saturating_sub(cut));
-            if let Ok(raw) = input::decode(&bytes, std::path::Path::new(name)) {
-                // Whatever decodes must also decode as normals without panicking.
-                let _ = decode_normals(&raw, &DecodeOptions::default());
+            let path = std::path::Path::new(name);
+            let result = input::decode(&bytes, path);
+            let png = name.ends_with(".png");
+            match result {
+                Err(e) => prop_assert!(
+                    matches!(e.code(), "corrupt" | "unsupported-format" | "too-large" | "unreadable"),
+                    "{name}: an error outside the documented codes: {e}"
+                ),
+                Ok(_) if png && bytes != original => {
+                    prop_assert!(false, "{name}: a damaged PNG was read");
+                }
+                Ok(raw) => {
+                    let whole = input::decode(&original, path).unwrap();
+                    prop_assert_eq!((raw.width, raw.height), (whole.width, whole.height));
+                    match decode_normals(&raw, &DecodeOptions::default()) {
+                        Ok((normals, _)) => {
+                            for n in normals.data().iter() {
+                                prop_assert!(
+                                    n.is_finite() && (n.length() - 1.0).abs() < 1e-3,
+                                    "{name}: {n}"
+                                );
+                            }
+                        }
+                        Err(e) => prop_assert!(!e.code().is_empty(), "{name}: {e}"),
+                    }
+                }
             }
         }
     }

@@ -172,27 +172,53 @@ fn streamed_generated_pngs_match_the_whole_image_path() {
 proptest! {
     #![proptest_config(ProptestConfig { cases: 48, failure_persistence: None, ..ProptestConfig::default() })]
 
-    /// A damaged PNG gives an error or the image the whole-image path decodes, never a hang
-    /// (the readers of rows that never come are released) or a panic.
+    /// A damaged PNG (cut short, or bytes changed after the signature: every such byte is
+    /// under a chunk CRC) is refused by both paths as `corrupt`, never a hang (the readers
+    /// of rows that never come are released) or a panic; an undamaged one streams to the
+    /// whole-image path's chain, every level.
     #[test]
     fn damaged_streamed_pngs_give_errors(cut in 0usize..3000, flips in proptest::collection::vec((0usize..30000, any::<u8>()), 0..6)) {
-        let mut bytes = shared("r_normal_map.png");
+        let original = shared("r_normal_map.png");
+        let mut bytes = original.clone();
         for (at, v) in &flips {
             let i = 8 + at % (bytes.len() - 8);
             bytes[i] ^= v;
         }
         bytes.truncate(bytes.len().saturating_sub(cut));
+        let damaged = bytes != original;
         let opts = DecodeOptions::default();
-        let (_, streamed) = pass::decode_streaming(&bytes, Path::new("map.png"), |_| (), &opts, Precision::F32, None);
-        if let Ok(Streamed { image, outcome: Some(outcome) }) = streamed {
-            let whole = input::decode(&bytes, Path::new("map.png"));
-            // What streams completely decodes the same way as a whole image (the image crate
-            // may refuse what the row decoder accepts: trailing damage after the last row).
-            if let Ok(whole) = whole {
-                let Decoded { chain: a, stats: sa, .. } = outcome.into_chain(image, EdgeMode::Wrap);
-                let Decoded { chain: b, stats: sb, .. } = pass::decode(whole, &opts, EdgeMode::Wrap, Precision::F32, None).unwrap();
-                prop_assert_eq!(sa, sb);
-                prop_assert_eq!(a.texel_f64(a.level_count() - 1, 0, 0), b.texel_f64(b.level_count() - 1, 0, 0));
+        let name = Path::new("map.png");
+        let (_, streamed) = pass::decode_streaming(&bytes, name, |_| (), &opts, Precision::F32, None);
+        let whole = input::decode(&bytes, name);
+        if damaged {
+            // The streamed path may stop at the header (a damaged IHDR) or at the rows.
+            let streamed_error = match streamed {
+                Err(e) => Some(e),
+                Ok(Streamed { outcome: Some(_), .. }) => None,
+                Ok(Streamed { image, outcome: None }) => {
+                    pass::decode(image, &opts, EdgeMode::Wrap, Precision::F32, None).err()
+                }
+            };
+            for (path, e) in [("streamed", streamed_error), ("whole", whole.err())] {
+                let e = e.unwrap_or_else(|| panic!("the {path} path read a damaged PNG"));
+                prop_assert!(
+                    matches!(e.code(), "corrupt" | "unsupported-format" | "too-large"),
+                    "{path}: {e}"
+                );
+            }
+        } else {
+            let Ok(Streamed { image, outcome: Some(outcome) }) = streamed else {
+                panic!("the undamaged map did not stream");
+            };
+            let Decoded { chain: a, stats: sa, .. } = outcome.into_chain(image, EdgeMode::Wrap);
+            let Decoded { chain: b, stats: sb, .. } =
+                pass::decode(whole.unwrap(), &opts, EdgeMode::Wrap, Precision::F32, None).unwrap();
+            prop_assert_eq!(sa, sb);
+            for k in 1..a.level_count() {
+                let (w, h) = a.level_dims(k);
+                for (x, y) in (0..h).flat_map(|y| (0..w).map(move |x| (x, y))) {
+                    prop_assert_eq!(a.texel_f64(k, x, y), b.texel_f64(k, x, y));
+                }
             }
         }
     }
