@@ -1575,17 +1575,18 @@ fn a_negative_lod_bias_reads_the_finer_levels() {
     let bg8 =
         [0.02f64, 0.02, 0.025].map(|c| (lean_core::srgb::from_linear(c) * 255.0).round() as u8);
     let stripes = striped_chain(2.0, 0.4);
-    let render = |settings: Settings| {
+    let render_chain = |chain: &PackedChain, settings: Settings| {
         let s = scene(
             &gpu,
             quad(),
-            &stripes,
+            chain,
             &flat_color([90, 90, 90, 255]),
             turned(0.3, 1.0),
         );
         let mut r = Renderer::new(&gpu, 32, 24, settings);
         r.render(&gpu, &s, Mode::Lbb).unwrap().image
     };
+    let render = |settings: Settings| render_chain(&stripes, settings);
     let naive = Settings {
         profile: Profile::identity(),
         normal_filter: NormalFilter::Naive,
@@ -1603,4 +1604,10 @@ fn a_negative_lod_bias_reads_the_finer_levels() {
     let finer = code_difference(&biased(-4.0), &unbiased, bg8);
     eprintln!("bias -4 against 0: {finer:?}");
     assert!(finer.0 > 3.0, "a -4 bias should read level 0: {finer:?}");
+    // A bias past the chain reads level 0 alone: the image of the chain cut to level 0.
+    let mut level0 = stripes.clone();
+    level0.levels.truncate(1);
+    let cut = render_chain(&level0, naive.clone());
+    let (_, max) = code_difference(&biased(-16.0), &cut, bg8);
+    assert_eq!(max, 0, "a -16 bias differs from the chain cut to level 0");
 }
