@@ -84,6 +84,46 @@ fn a_fifo_or_device_in_place_of_any_file_of_a_bake_is_refused_without_waiting() 
     assert_eq!(verify_quickly(&l1).code, 0);
 }
 
+/// `--skip-unchanged` reads the outputs' sidecar and headers before deciding: a FIFO there
+/// neither hangs it nor is taken for a bake. Nor is it replaced: a destination that is not
+/// a regular file is refused (`unwritable`), and the textures stay as they were.
+#[cfg(unix)]
+#[test]
+fn skip_unchanged_does_not_wait_on_a_fifo_where_the_sidecar_was() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (l1, l2) = pair(d, &[]);
+    let side = d.join("l1.dds.json");
+    std::fs::remove_file(&side).unwrap();
+    make_fifo(&side);
+    let input = shared("normal_maps/water_normals.png");
+    let before = (std::fs::read(&l1).unwrap(), std::fs::read(&l2).unwrap());
+    let start = Instant::now();
+    let out = leanbake(&[
+        input.as_os_str(),
+        os("-o"),
+        l1.as_os_str(),
+        l2.as_os_str(),
+        os("--assume-linear"),
+        os("--skip-unchanged"),
+    ]);
+    assert!(
+        start.elapsed() < Duration::from_secs(5),
+        "{:?}",
+        start.elapsed()
+    );
+    assert_eq!(out.code, 1, "{}", out.stderr);
+    assert!(
+        out.stderr.contains("unwritable") && out.stderr.contains("l1.dds.json"),
+        "{}",
+        out.stderr
+    );
+    assert_eq!(
+        (std::fs::read(&l1).unwrap(), std::fs::read(&l2).unwrap()),
+        before
+    );
+}
+
 #[cfg(unix)]
 fn make_fifo(p: &Path) {
     let c = std::ffi::CString::new(p.as_os_str().as_encoded_bytes()).unwrap();

@@ -1055,3 +1055,44 @@ fn an_exr_header_that_claims_a_huge_size_is_refused_from_the_header() {
     assert_eq!(code, 1);
     assert!(peak < 64 << 10, "peak {peak} KiB before the refusal");
 }
+
+/// A valid EXR whose channels are subsampled is a file leanbake does not read, not a damaged
+/// one: `unsupported-format`, from the header.
+#[test]
+fn a_subsampled_exr_is_unsupported_not_corrupt() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let plain = d.join("plain.exr");
+    exr::prelude::write_rgb_file(&plain, 4, 2, |_, _| (0.5f32, 0.5, 1.0)).unwrap();
+    let mut bytes = std::fs::read(&plain).unwrap();
+    // The channel list holds "B\0", then pixel type (4 bytes), pLinear and 3 reserved bytes,
+    // then xSampling and ySampling: B becomes sampled every second texel both ways.
+    let list = bytes
+        .windows(7)
+        .position(|w| w == b"chlist\0")
+        .expect("a channel list");
+    let b = list
+        + bytes[list..]
+            .windows(2)
+            .position(|w| w == b"B\0")
+            .expect("channel B");
+    let sampling = b + 2 + 4 + 4;
+    bytes[sampling..sampling + 4].copy_from_slice(&2i32.to_le_bytes());
+    bytes[sampling + 4..sampling + 8].copy_from_slice(&2i32.to_le_bytes());
+    let sub = d.join("sub.exr");
+    std::fs::write(&sub, &bytes).unwrap();
+    let out = leanbake(&[
+        sub.as_os_str(),
+        os("-o"),
+        d.join("a.dds").as_os_str(),
+        d.join("b.dds").as_os_str(),
+    ]);
+    assert_eq!(out.code, 1, "{}", out.stderr);
+    assert!(
+        out.stderr.contains("sub.exr")
+            && out.stderr.contains("unsupported-format")
+            && out.stderr.contains("subsampled"),
+        "{}",
+        out.stderr
+    );
+}
