@@ -251,6 +251,34 @@ fn a_sidecar_edited_in_any_field_is_refused() {
     );
 }
 
+/// Sidecars written before seals (generator `leanbake 0.1.0`) carry none and still verify;
+/// the same sidecar claiming a sealing generator without a seal is refused.
+#[test]
+fn an_unsealed_sidecar_of_the_version_before_seals_still_verifies() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (l1, _) = pair(d, &[]);
+    let side_path = lean_format::sidecar::path_for(&l1);
+    let mut side: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&side_path).unwrap()).unwrap();
+    side.as_object_mut()
+        .unwrap()
+        .remove("seal")
+        .expect("a seal");
+    side["generator"] = lean_format::sidecar::UNSEALED_GENERATOR.into();
+    std::fs::write(&side_path, serde_json::to_vec_pretty(&side).unwrap()).unwrap();
+    let out = verify_quickly(&l1);
+    assert_eq!(out.code, 0, "{}", out.stderr);
+    side["generator"] = "leanbake 0.2.0".into();
+    std::fs::write(&side_path, serde_json::to_vec_pretty(&side).unwrap()).unwrap();
+    let out = verify_quickly(&l1);
+    assert!(
+        out.code == 1 && out.stderr.contains("no seal"),
+        "{}",
+        out.stderr
+    );
+}
+
 #[test]
 fn info_describes_each_file_and_whether_its_bake_is_whole() {
     let dir = tempfile::tempdir().unwrap();
