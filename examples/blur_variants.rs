@@ -23,6 +23,8 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn main() {
+    // SAFETY: the first statement of main: no other thread exists yet.
+    unsafe { lean_runtime::gpu::quiet_headless_device_probe() };
     let assets = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples/assets");
     let teapot = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/models/teapot.obj");
     let mesh = if teapot.exists() {

@@ -176,6 +176,8 @@ fn timed(
 }
 
 fn main() {
+    // SAFETY: the first statement of main: no other thread exists yet.
+    unsafe { lean_runtime::gpu::quiet_headless_device_probe() };
     let args = <Args as clap::Parser>::parse();
     let out_docs = PathBuf::from(ROOT).join("docs");
     let img_dir = out_docs.join("results");

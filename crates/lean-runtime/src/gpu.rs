@@ -4,6 +4,25 @@
 
 use crate::{Error, Result};
 
+/// For a headless program without a Wayland session: keep Mesa's device-select layer (an
+/// implicit Vulkan layer) from probing for a Wayland display while it enumerates devices,
+/// which makes libwayland print `error: XDG_RUNTIME_DIR is invalid or not set` twice on a
+/// run that succeeds. It sets `NODEVICE_SELECT=1` where neither `WAYLAND_DISPLAY` nor
+/// `XDG_RUNTIME_DIR` is set and the variable is not set already; the layer only picks the
+/// display's GPU, which a headless program has no use for.
+///
+/// # Safety
+///
+/// It changes the process environment: call it at the start of `main`, before any other
+/// thread exists (the rule of [`std::env::set_var`]).
+pub unsafe fn quiet_headless_device_probe() {
+    let unset = |k: &str| std::env::var_os(k).is_none();
+    if unset("WAYLAND_DISPLAY") && unset("XDG_RUNTIME_DIR") && unset("NODEVICE_SELECT") {
+        // SAFETY: the caller guarantees no other thread reads or writes the environment.
+        unsafe { std::env::set_var("NODEVICE_SELECT", "1") };
+    }
+}
+
 /// A device, its queue, and what it can do.
 pub struct Gpu {
     pub adapter: wgpu::Adapter,
