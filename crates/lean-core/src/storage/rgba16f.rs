@@ -261,36 +261,37 @@ fn encode_block<C: Convert>(
     // nearest(B.x B.y), the code closest to a zero stored covariance. Above level 0 the
     // covariance is not zero and a raised diagonal need not be the nearest PSD texel: those
     // levels keep plain rounding, and the texels it leaves indefinite go to the nearest-PSD
-    // search. Products of two halves have 22 significant bits: exact in f32.
-    sq.resize(3 * m, 0.0);
-    {
-        let (bx, by) = (&d[ch(BX)], &d[ch(BY)]);
-        let (sxx, rest) = sq.split_at_mut(m);
-        let (syy, sxy) = rest.split_at_mut(m);
-        for ((((sxx, syy), sxy), &x), &y) in sxx.iter_mut().zip(syy).zip(sxy).zip(bx).zip(by) {
-            *sxx = x * x;
-            *syy = y * y;
-            *sxy = x * y;
-        }
-    }
-    sq_h.resize(3 * m, f16::ZERO);
-    sq_back.resize(3 * m, 0.0);
-    C::to_half(sq, sq_h);
-    C::to_f32(sq_h, sq_back);
-    for (j, c) in [MXX, MYY].into_iter().enumerate().filter(|_| level_zero) {
-        let (q, back, exact) = (&sq_h[ch(j)], &sq_back[ch(j)], &sq[ch(j)]);
-        for (((cur, q), &back), &exact) in h[ch(c)].iter_mut().zip(q).zip(back).zip(exact) {
-            let up = (q.to_bits() + (back < exact) as u16).min(HALF_MAX);
-            // M >= 0, so a set sign bit can only be -0.
-            let bits = cur.to_bits();
-            let bits = bits * (bits & 0x8000 == 0) as u16;
-            *cur = f16::from_bits(up.max(bits));
-        }
-    }
+    // search (with `d` as decoded above). Products of two halves have 22 significant bits:
+    // exact in f32.
     if level_zero {
+        sq.resize(3 * m, 0.0);
+        {
+            let (bx, by) = (&d[ch(BX)], &d[ch(BY)]);
+            let (sxx, rest) = sq.split_at_mut(m);
+            let (syy, sxy) = rest.split_at_mut(m);
+            for ((((sxx, syy), sxy), &x), &y) in sxx.iter_mut().zip(syy).zip(sxy).zip(bx).zip(by) {
+                *sxx = x * x;
+                *syy = y * y;
+                *sxy = x * y;
+            }
+        }
+        sq_h.resize(3 * m, f16::ZERO);
+        sq_back.resize(3 * m, 0.0);
+        C::to_half(sq, sq_h);
+        C::to_f32(sq_h, sq_back);
+        for (j, c) in [MXX, MYY].into_iter().enumerate() {
+            let (q, back, exact) = (&sq_h[ch(j)], &sq_back[ch(j)], &sq[ch(j)]);
+            for (((cur, q), &back), &exact) in h[ch(c)].iter_mut().zip(q).zip(back).zip(exact) {
+                let up = (q.to_bits() + (back < exact) as u16).min(HALF_MAX);
+                // M >= 0, so a set sign bit can only be -0.
+                let bits = cur.to_bits();
+                let bits = bits * (bits & 0x8000 == 0) as u16;
+                *cur = f16::from_bits(up.max(bits));
+            }
+        }
         h[ch(MXY)].copy_from_slice(&sq_h[ch(2)]);
+        decode_m::<C>(h, d, m);
     }
-    decode_m::<C>(h, d, m);
 
     // The determinant, as the nudge loop repairs it once M.xy cannot get closer to B.x B.y:
     // raise the smaller variance by one code. At level 0 two branch-free rounds leave few
