@@ -238,6 +238,9 @@ pub fn read_input(path: &Path) -> Result<Vec<u8>> {
     Ok(bytes)
 }
 
+/// The first bytes of every OpenEXR file.
+pub const EXR_MAGIC: [u8; 4] = [0x76, 0x2f, 0x31, 0x01];
+
 /// Decode bytes; `path` is used for the extension when the content has no magic (TGA).
 pub fn decode(bytes: &[u8], path: &Path) -> Result<RawImage> {
     if bytes.is_empty() {
@@ -250,7 +253,7 @@ pub fn decode(bytes: &[u8], path: &Path) -> Result<RawImage> {
             }
             png_stream::check(bytes)?;
         }
-        if bytes.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
+        if bytes.starts_with(&EXR_MAGIC) {
             decode_exr(bytes)
         } else {
             decode_with_image(bytes, path)
@@ -624,7 +627,7 @@ pub struct Dimensions {
 /// checked before anything is allocated). `path` gives the extension for TGA.
 pub fn dimensions(bytes: &[u8], path: &Path) -> Result<Dimensions> {
     use image::{ImageDecoder, ImageFormat, ImageReader};
-    if bytes.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
+    if bytes.starts_with(&EXR_MAGIC) {
         let meta = exr::meta::MetaData::read_from_buffered(Cursor::new(bytes), false)
             .map_err(|e| Error::input("corrupt", format!("cannot read the EXR header: {e}")))?;
         let header = meta

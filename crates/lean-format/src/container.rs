@@ -199,7 +199,7 @@ pub struct LoadedTexture {
 
 /// The bytes a texture reader reads before it knows how long the file may be: every header
 /// this crate writes fits (a KTX2 level index of 15 levels, an EXR header of 16 levels).
-const HEAD_BYTES: u64 = 64 << 10;
+pub(crate) const HEAD_BYTES: u64 = 64 << 10;
 
 impl Container {
     /// The longest a file of this container with this header (its first bytes, up to
@@ -217,21 +217,23 @@ impl Container {
 
 /// The bake id of a texture file, reading only its header.
 pub fn read_bake_id(path: &Path) -> Result<Option<BakeId>> {
-    use std::io::Read;
     let container = Container::from_path(path)?;
-    let (file, _) = crate::io::open_regular(path)?;
-    let result = match container {
+    let (mut file, _) = crate::io::open_regular(path)?;
+    bake_id_of(container, &mut file).map_err(|e| e.with_path(path))
+}
+
+/// [`read_bake_id`] of a file already open, from its current position (its start).
+pub(crate) fn bake_id_of(container: Container, file: &mut std::fs::File) -> Result<Option<BakeId>> {
+    use std::io::Read;
+    match container {
         Container::Dds => {
             let mut head = Vec::with_capacity(dds::HEADER_LEN as usize);
-            file.take(dds::HEADER_LEN)
-                .read_to_end(&mut head)
-                .map_err(|e| Error::Io(e).with_path(path))?;
+            file.take(dds::HEADER_LEN).read_to_end(&mut head)?;
             Ok(dds::bake_id(&head))
         }
         Container::Exr => exr::bake_id(std::io::BufReader::new(file)),
         Container::Ktx2 => ktx2::bake_id(&mut std::io::BufReader::new(file)),
-    };
-    result.map_err(|e| e.with_path(path))
+    }
 }
 
 /// Read a texture written by [`Container::write`] (DDS or EXR by extension).

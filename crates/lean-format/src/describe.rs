@@ -10,6 +10,7 @@ use lean_core::{Error, Result};
 
 use crate::Container;
 use crate::bake_id::BakeId;
+use crate::container::HEAD_BYTES;
 use crate::{dds, exr, ktx2};
 
 /// The facts a texture file's header states.
@@ -38,16 +39,13 @@ pub struct Description {
     pub file_length: u64,
 }
 
-/// The bytes read: every header this crate writes fits.
-const HEAD_BYTES: u64 = 64 << 10;
-
 /// The container whose magic bytes start `head`.
 pub fn sniff(head: &[u8]) -> Option<Container> {
     if head.starts_with(b"DDS ") {
         Some(Container::Dds)
     } else if head.starts_with(&ktx2::IDENTIFIER) {
         Some(Container::Ktx2)
-    } else if head.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
+    } else if head.starts_with(&lean_core::input::EXR_MAGIC) {
         Some(Container::Exr)
     } else {
         None

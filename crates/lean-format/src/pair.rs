@@ -151,11 +151,14 @@ pub(crate) fn check_file(
     side_path: &Path,
     bake_id: &str,
 ) -> Result<()> {
-    check_id(path, crate::read_bake_id(path)?, side_path, bake_id)?;
-    // A regular file only, and its length first: a file of another length is refused
-    // without reading it (a sparse file of gigabytes costs nothing), and the hash reads at
-    // most one byte more than the sidecar records from the handle whose length was checked.
-    let (file, len) = crate::io::open_regular(path)?;
+    // One open for the id, the length and the hash: a regular file only; a file of another
+    // length than the sidecar records is refused without being read (a sparse file of
+    // gigabytes costs nothing), and the hash reads at most one byte more than it records.
+    let (mut file, len) = crate::io::open_regular(path)?;
+    let container = crate::Container::from_path(path)?;
+    let id = crate::container::bake_id_of(container, &mut file).map_err(|e| e.with_path(path))?;
+    check_id(path, id, side_path, bake_id)?;
+    std::io::Seek::rewind(&mut file).map_err(|e| Error::Io(e).with_path(path))?;
     let found = if len != want.bytes {
         FileDigest {
             bytes: len,

@@ -346,37 +346,33 @@ trait Sealable: Serialize + Clone {
     }
 }
 
-impl Sealable for Sidecar {
-    fn seal_field(&mut self) -> &mut Option<String> {
-        &mut self.seal
-    }
-    fn seal_value(&self) -> Option<&str> {
-        self.seal.as_deref()
-    }
-    fn generator(&self) -> &str {
-        &self.generator
-    }
+/// Both sidecar types hold `seal` and `generator` fields: one implementation serves them,
+/// with the public `sealed` the bake calls.
+macro_rules! sealable {
+    ($($t:ty),*) => {$(
+        impl Sealable for $t {
+            fn seal_field(&mut self) -> &mut Option<String> {
+                &mut self.seal
+            }
+            fn seal_value(&self) -> Option<&str> {
+                self.seal.as_deref()
+            }
+            fn generator(&self) -> &str {
+                &self.generator
+            }
+        }
+
+        impl $t {
+            /// This sidecar with its [`seal`] set (the last step before it is written).
+            pub fn sealed(mut self) -> Self {
+                self.seal = Some(self.expected_seal());
+                self
+            }
+        }
+    )*};
 }
 
-impl Sealable for LayoutSidecar {
-    fn seal_field(&mut self) -> &mut Option<String> {
-        &mut self.seal
-    }
-    fn seal_value(&self) -> Option<&str> {
-        self.seal.as_deref()
-    }
-    fn generator(&self) -> &str {
-        &self.generator
-    }
-}
-
-impl LayoutSidecar {
-    /// This sidecar with its [`seal`] set (the last step before it is written).
-    pub fn sealed(mut self) -> Self {
-        self.seal = Some(self.expected_seal());
-        self
-    }
-}
+sealable!(Sidecar, LayoutSidecar);
 
 /// Sidecar path for a lean1 texture path (or a layout's first texture).
 pub fn path_for(lean1: &Path) -> PathBuf {
@@ -386,12 +382,6 @@ pub fn path_for(lean1: &Path) -> PathBuf {
 }
 
 impl Sidecar {
-    /// This sidecar with its [`seal`] set (the last step before it is written).
-    pub fn sealed(mut self) -> Self {
-        self.seal = Some(self.expected_seal());
-        self
-    }
-
     /// Read and check a LEAN pair's sidecar.
     pub fn read(path: &Path) -> Result<Self> {
         Self::parse(&read_text(path)?, path)
