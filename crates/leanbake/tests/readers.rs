@@ -45,6 +45,15 @@ fn verify_quickly(first: &Path) -> Output {
     out
 }
 
+/// A sidecar (or any JSON file) as a JSON value, to edit.
+fn read_json(path: &Path) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+}
+
+fn write_json(path: &Path, value: &serde_json::Value) {
+    std::fs::write(path, serde_json::to_vec_pretty(value).unwrap()).unwrap();
+}
+
 #[cfg(unix)]
 #[test]
 fn a_fifo_or_device_in_place_of_any_file_of_a_bake_is_refused_without_waiting() {
@@ -217,11 +226,11 @@ fn a_sidecar_edited_in_any_field_is_refused() {
     for (first, field, value) in edits {
         let side_path = lean_format::sidecar::path_for(first);
         let original = std::fs::read(&side_path).unwrap();
-        let mut side: serde_json::Value = serde_json::from_slice(&original).unwrap();
+        let mut side = read_json(&side_path);
         assert!(side.get(field).is_some(), "{field} is not in the sidecar");
         assert_ne!(side[field], value, "{field}: not an edit");
         side[field] = value.clone();
-        std::fs::write(&side_path, serde_json::to_vec_pretty(&side).unwrap()).unwrap();
+        write_json(&side_path, &side);
         let out = verify_quickly(first);
         assert_eq!(out.code, 1, "{field} = {value}: {}", out.stderr);
         assert!(
@@ -234,21 +243,7 @@ fn a_sidecar_edited_in_any_field_is_refused() {
         std::fs::write(&side_path, &original).unwrap();
         assert_eq!(verify_quickly(first).code, 0);
     }
-    // The seal itself removed: the generator writes one, so this is an edit too.
-    let side_path = lean_format::sidecar::path_for(&l1);
-    let mut side: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(&side_path).unwrap()).unwrap();
-    side.as_object_mut()
-        .unwrap()
-        .remove("seal")
-        .expect("a seal");
-    std::fs::write(&side_path, serde_json::to_vec_pretty(&side).unwrap()).unwrap();
-    let out = verify_quickly(&l1);
-    assert!(
-        out.code == 1 && out.stderr.contains("no seal"),
-        "{}",
-        out.stderr
-    );
+    // The seal itself removed: an_unsealed_sidecar_of_the_version_before_seals_still_verifies.
 }
 
 /// Sidecars written before seals (generator `leanbake 0.1.0`) carry none and still verify;
@@ -259,18 +254,19 @@ fn an_unsealed_sidecar_of_the_version_before_seals_still_verifies() {
     let d = dir.path();
     let (l1, _) = pair(d, &[]);
     let side_path = lean_format::sidecar::path_for(&l1);
-    let mut side: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(&side_path).unwrap()).unwrap();
+    let mut side = read_json(&side_path);
     side.as_object_mut()
         .unwrap()
         .remove("seal")
         .expect("a seal");
+    let generator = side["generator"].clone();
     side["generator"] = lean_format::sidecar::UNSEALED_GENERATOR.into();
-    std::fs::write(&side_path, serde_json::to_vec_pretty(&side).unwrap()).unwrap();
+    write_json(&side_path, &side);
     let out = verify_quickly(&l1);
     assert_eq!(out.code, 0, "{}", out.stderr);
-    side["generator"] = "leanbake 0.2.0".into();
-    std::fs::write(&side_path, serde_json::to_vec_pretty(&side).unwrap()).unwrap();
+    // The same sidecar from a generator that seals (this one) is an edited one.
+    side["generator"] = generator;
+    write_json(&side_path, &side);
     let out = verify_quickly(&l1);
     assert!(
         out.code == 1 && out.stderr.contains("no seal"),
@@ -314,8 +310,7 @@ fn info_describes_each_file_and_whether_its_bake_is_whole() {
     let report: serde_json::Value = serde_json::from_str(&out.stdout).unwrap();
     let files = report["files"].as_array().unwrap();
     // The facts, against the files' own readers and the sidecar.
-    let side: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(d.join("l1.dds.json")).unwrap()).unwrap();
+    let side = read_json(&d.join("l1.dds.json"));
     let bake_id = side["integrity"]["bake_id"].as_str().unwrap();
     for (entry, role) in files[..2].iter().zip(["lean1", "lean2"]) {
         let i = &entry["info"];
