@@ -44,6 +44,7 @@ pub mod moments;
 pub mod names;
 pub mod normal;
 pub mod pass;
+pub mod pixel;
 pub mod profile;
 pub mod roughness;
 pub mod screen;
