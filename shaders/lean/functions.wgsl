@@ -200,6 +200,103 @@ fn to_view_plane(t: vec3<f32>, b: vec3<f32>, n: vec3<f32>, mean: vec2<f32>, cov_
     return out;
 }
 
+// SPEC section 9: the variance a pixel sees. CPU twins in lean_core::pixel.
+
+// The footprint of a pixel in texture space, as a fetch that matches it (CPU twin:
+// lean_core::pixel::Footprint). A box pixel's footprint has covariance
+// K = (ddx ddx^T + ddy ddy^T) / 12 (in texels^2, ddx and ddy the texel-space derivatives).
+// Bilinear filtering at a level of texel size s mixes the texel's own content, a box of s,
+// with a tent of s: spatial variance s^2 / 4 per axis. So the level is the one with
+// s^2 / 4 = K's minor eigenvalue, and `taps` samples spaced `spacing` along the major axis
+// (variance spacing^2 (taps^2 - 1) / 12) add the rest; taps never leave a gap wider than a
+// texel, and past FOOTPRINT_MAX_TAPS the level coarsens instead. Magnified, one tap.
+const FOOTPRINT_MAX_TAPS: u32 = 8u;
+
+struct Footprint {
+    level: f32,                 // log2 s (below 0: level 0, magnified)
+    axis: vec2<f32>,            // the major axis, unit, in texels
+    spacing: f32,               // between taps, in texels
+    taps: u32,
+}
+
+fn pixel_footprint(ddx: vec2<f32>, ddy: vec2<f32>) -> Footprint {
+    let kxx = (ddx.x * ddx.x + ddy.x * ddy.x) / 12.0;
+    let kyy = (ddx.y * ddx.y + ddy.y * ddy.y) / 12.0;
+    let kxy = (ddx.x * ddx.y + ddy.x * ddy.y) / 12.0;
+    let half_trace = 0.5 * (kxx + kyy);
+    let d = sqrt(max(0.25 * (kxx - kyy) * (kxx - kyy) + kxy * kxy, 0.0));
+    let major = half_trace + d;
+    let minor = max(half_trace - d, 0.0);
+    var f: Footprint;
+    f.axis = vec2<f32>(1.0, 0.0);
+    if abs(kxy) > 1e-20 {
+        f.axis = normalize(vec2<f32>(major - kyy, kxy));
+    } else if kyy > kxx {
+        f.axis = vec2<f32>(0.0, 1.0);
+    }
+    var s = max(2.0 * sqrt(minor), 1e-6);
+    let extra = major - minor;
+    // The fewest taps no more than s apart: spacing^2 (taps^2 - 1) / 12 = extra.
+    let needed = ceil(sqrt(12.0 * extra / (s * s) + 1.0) - 1e-4);
+    f.taps = u32(clamp(needed, 1.0, f32(FOOTPRINT_MAX_TAPS)));
+    let n2 = f32(f.taps * f.taps);
+    if f.taps == 1u {
+        f.spacing = 0.0;
+    } else {
+        f.spacing = sqrt(12.0 * extra / (n2 - 1.0));
+        if f.spacing > s {
+            // Too long for the taps: the level coarsens until they reach, spacing = s, and
+            // s^2 / 4 + s^2 (taps^2 - 1) / 12 = major.
+            s = sqrt(12.0 * major / (n2 + 2.0));
+            f.spacing = s;
+        }
+    }
+    f.level = log2(s);
+    if f.level <= 0.0 {
+        // Level 0 holds no spread of its own: one fetch, whose bilinear spread comes off, and
+        // the smooth term carries the map's variation over the whole footprint
+        // (projection.wgsl).
+        f.taps = 1u;
+        f.spacing = 0.0;
+    }
+    return f;
+}
+
+// The spread bilinear filtering adds by mixing four texels of means (x[i], y[i]) with
+// weights w: sum w m m^T - (sum w m)(sum w m)^T, as (xx, yy, xy).
+fn bilinear_spread(x: vec4<f32>, y: vec4<f32>, w: vec4<f32>) -> vec3<f32> {
+    let mx = dot(w, x);
+    let my = dot(w, y);
+    let dx = x - mx;
+    let dy = y - my;
+    return vec3<f32>(dot(w, dx * dx), dot(w, dy * dy), dot(w, dx * dy));
+}
+
+// The change of the view-plane mean slope mu = m.xy / m.z, m = t b_x + b b_y + n, for changes
+// dt, db, dn of the frame and dmean of the tangent-space mean slope (to first order).
+fn view_slope_change(t: vec3<f32>, b: vec3<f32>, n: vec3<f32>, mean: vec2<f32>, dt: vec3<f32>, db: vec3<f32>, dn: vec3<f32>, dmean: vec2<f32>) -> vec2<f32> {
+    let m = t * mean.x + b * mean.y + n;
+    let mz = guard_z(m.z);
+    let dm = dt * mean.x + db * mean.y + dn + t * dmean.x + b * dmean.y;
+    return (dm.xy - (m.xy / mz) * dm.z) / mz;
+}
+
+// Sigma_smooth = k (d mu/dx d mu/dx^T + d mu/dy d mu/dy^T) for a pixel filter of variance k
+// (px^2 per axis), its trace clamped to kappa so that a silhouette or a depth step, where the
+// derivatives jump, cannot blow a lobe up. As (xx, yy, xy).
+fn smooth_variance(dmu_dx: vec2<f32>, dmu_dy: vec2<f32>, k: f32, kappa: f32) -> vec3<f32> {
+    let c = k * vec3<f32>(
+        dmu_dx.x * dmu_dx.x + dmu_dy.x * dmu_dy.x,
+        dmu_dx.y * dmu_dx.y + dmu_dy.y * dmu_dy.y,
+        dmu_dx.x * dmu_dx.y + dmu_dy.x * dmu_dy.y,
+    );
+    let trace = c.x + c.y;
+    if trace > kappa {
+        return c * (kappa / trace);
+    }
+    return c;
+}
+
 // Gaussian weight of a tap at distance x (unnormalised: weights are renormalised anyway).
 fn gauss(x: f32, sigma: f32) -> f32 {
     return exp(-0.5 * x * x / max(sigma * sigma, 1e-12));

@@ -48,10 +48,53 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> GBuffer {
     let t = frame_tbn[0];
     let b = frame_tbn[1];
     let n = frame_tbn[2];
+    // Derivatives before any branch: they need uniform control flow.
+    let duv_dx = dpdxFine(in.uv);
+    let duv_dy = dpdyFine(in.uv);
 
     let albedo = textureSample(color_tex, material_sampler, in.uv).rgb;
-    let s = normal_filter(sample_material(in.uv), material.normal_filter);
-    let cov_t = vec3<f32>(s.m.x - s.b.x * s.b.x, s.m.y - s.b.y * s.b.y, s.m.z - s.b.x * s.b.y);
+    // SPEC 9 applies to the moment layouts under LEAN filtering; the filters LEAN is compared
+    // with, and the roughness layout, sample as engines do.
+    let moments = material.normal_filter == FILTER_LEAN && material.texture_layout != LAYOUT_ROUGHNESS;
+    let footprint = moments && material.pixel_footprint == 1u;
+    var s: LeanSample;
+    var level = 0.0;
+    if footprint {
+        let fs = sample_material_footprint(in.uv, duv_dx, duv_dy);
+        s = fs.s;
+        level = fs.level;
+    } else {
+        s = normal_filter(sample_material(in.uv), material.normal_filter);
+    }
+    var cov_t = vec3<f32>(s.m.x - s.b.x * s.b.x, s.m.y - s.b.y * s.b.y, s.m.z - s.b.x * s.b.y);
+    let db_dx = dpdxFine(s.b);
+    let db_dy = dpdyFine(s.b);
+    // Shading normal of the mean bump for the diffuse term (and the roughness layout's
+    // curvature term).
+    let nb = normalize(t * s.n.x + b * s.n.y + n * max(s.n.z, 1e-4));
+    let dnb_dx = dpdxFine(nb);
+    let dnb_dy = dpdyFine(nb);
+    let dframe_dx = mat3x3<f32>(dpdxFine(t), dpdxFine(b), dpdxFine(n));
+    let dframe_dy = mat3x3<f32>(dpdyFine(t), dpdyFine(b), dpdyFine(n));
+
+    // Where the fetch reads level 0, bilinear mixing of its texels counts the spread between
+    // them as roughness, which the interpolated surface does not have: take it away, and let
+    // the smooth term below carry the map's variation across the pixel instead. Above level 1
+    // the MIP level's own covariance holds it.
+    var map_share = 0.0;
+    if footprint {
+        map_share = 1.0 - clamp(level, 0.0, 1.0);
+        if map_share > 0.0 {
+            let q = level0_quad(in.uv);
+            cov_t -= map_share * bilinear_spread(q.x, q.y, q.w);
+        }
+    }
+    if material.texture_layout == LAYOUT_ROUGHNESS && material.normal_filter == FILTER_LEAN && material.pixel_variance > 0.0 {
+        // Tokuyoshi & Kaplanyan 2019, as engines add it to a roughness map: isotropic, from
+        // the shading normal's derivatives (alpha^2 = 2 variance).
+        let v = 0.5 * (geometric_aa_alpha2(0.0, dnb_dx, dnb_dy, material.pixel_variance, material.smooth_clamp));
+        cov_t += vec3<f32>(v, v, 0.0);
+    }
 
     var vm: ViewMoments;
     if material.projection_mode == 1u {
@@ -64,9 +107,15 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> GBuffer {
     } else {
         vm = to_view_plane(t, b, n, s.b, cov_t, material.base_variance);
     }
+    if moments && material.pixel_variance > 0.0 {
+        // The mesh's curvature (and, at level 0, the map's own smooth variation) across the
+        // pixel: SPEC 9's Sigma_smooth in the view plane, written with the moments so that
+        // the blurs and the BRDF pass see the total.
+        let dmu_dx = view_slope_change(t, b, n, s.b, dframe_dx[0], dframe_dx[1], dframe_dx[2], db_dx * map_share);
+        let dmu_dy = view_slope_change(t, b, n, s.b, dframe_dy[0], dframe_dy[1], dframe_dy[2], db_dy * map_share);
+        vm.m += smooth_variance(dmu_dx, dmu_dy, material.pixel_variance, material.smooth_clamp);
+    }
 
-    // Shading normal of the mean bump for the diffuse term.
-    let nb = normalize(t * s.n.x + b * s.n.y + n * max(s.n.z, 1e-4));
     var out: GBuffer;
     out.position = vec4<f32>(in.view_pos, 1.0 + material.sss_mask);
     out.lean = vec4<f32>(vm.mu, vm.m.x, vm.m.y);

@@ -39,6 +39,10 @@ struct Material {
     normal_from_xy: u32,        // 1: the first texture is BC5 sampled as it is (rebuild Z)
     slope_offset: f32,          // subtracted from the first texture's R and G (CLEAN in BC6H)
     moment_offset: f32,         // subtracted from its B (CLEAN in BC6H)
+    pixel_footprint: u32,       // 1: moments fetched to match the pixel's footprint (SPEC 9)
+    pixel_variance: f32,        // pixel filter variance k (px^2) of the smooth term; 0: none
+    smooth_clamp: f32,          // the smooth term's clamp kappa (trace of a slope covariance)
+    _pad0: u32,
 }
 
 // One separable bilateral blur pass (LBB).

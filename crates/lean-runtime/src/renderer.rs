@@ -87,6 +87,44 @@ pub struct Settings {
     pub pixel_offset: [f32; 2],
     /// MIP level bias of the normal-map textures' fetches (0: the hardware's choice).
     pub lod_bias: f32,
+    /// What the LEAN lobe adds for the pixel it shades (SPEC section 9).
+    pub pixel: PixelTerms,
+}
+
+/// SPEC section 9, the variance a pixel sees, in the projection pass (projection.wgsl):
+/// [`PixelTerms::default`] is the default LEAN path, [`PixelTerms::THESIS`] the thesis's LEAN
+/// without them. The roughness layout takes `filter_variance` and `clamp` for its
+/// Tokuyoshi & Kaplanyan term; naive and Toksvig take nothing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PixelTerms {
+    /// Fetch the moments at the level whose filter matches the pixel's footprint, and take
+    /// away the spread bilinear mixing of level-0 texels invents.
+    pub footprint: bool,
+    /// The pixel filter's variance `k` (px^2 per axis) of the smooth (curvature) term; 0: none.
+    pub filter_variance: f32,
+    /// The smooth term's clamp `kappa` on its trace.
+    pub clamp: f32,
+}
+
+impl PixelTerms {
+    /// The thesis's LEAN: the hardware's trilinear fetch, no smooth term.
+    pub const THESIS: Self = Self {
+        footprint: false,
+        filter_variance: 0.0,
+        clamp: 0.0,
+    };
+}
+
+impl Default for PixelTerms {
+    /// A box pixel (`k = 1/12`, the filter of `render --reference`), Tokuyoshi & Kaplanyan's
+    /// clamp 0.18.
+    fn default() -> Self {
+        Self {
+            footprint: true,
+            filter_variance: 1.0 / 12.0,
+            clamp: 0.18,
+        }
+    }
 }
 
 /// How the projection filters a LEAN pair's normals (projection.wgsl, `normal_filter`).
@@ -118,6 +156,7 @@ impl Default for Settings {
             normal_filter: NormalFilter::Lean,
             pixel_offset: [0.0, 0.0],
             lod_bias: 0.0,
+            pixel: PixelTerms::default(),
         }
     }
 }
@@ -357,6 +396,10 @@ impl Renderer {
             normal_from_xy: m.blocks.normal_from_xy as u32,
             slope_offset: m.blocks.slope_offset,
             moment_offset: m.blocks.moment_offset,
+            pixel_footprint: s.pixel.footprint as u32,
+            pixel_variance: s.pixel.filter_variance,
+            smooth_clamp: s.pixel.clamp,
+            _pad0: 0,
         }
     }
 

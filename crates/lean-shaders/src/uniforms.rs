@@ -54,6 +54,13 @@ pub struct Material {
     pub slope_offset: f32,
     /// Subtracted from its B.
     pub moment_offset: f32,
+    /// 1: the moments are fetched to match the pixel's footprint (SPEC section 9).
+    pub pixel_footprint: u32,
+    /// The pixel filter's variance `k` (px^2 per axis) of the smooth term; 0: none.
+    pub pixel_variance: f32,
+    /// The smooth term's clamp `kappa` (trace of a slope covariance).
+    pub smooth_clamp: f32,
+    pub _pad0: u32,
 }
 
 /// One separable bilateral blur pass (`BlurParams`).
