@@ -9,7 +9,7 @@ use lean_core::srgb;
 use lean_runtime::gpu::Gpu;
 use lean_runtime::mesh::Mesh;
 use lean_runtime::reference::{LevelZero, ReferenceImage, Sampling};
-use lean_runtime::renderer::{Mode, NormalFilter, Renderer, Settings};
+use lean_runtime::renderer::{Mode, NormalFilter, PixelTerms, Renderer, Settings};
 use lean_runtime::scene::Scene;
 
 use crate::{bake, runtime};
@@ -21,17 +21,22 @@ pub enum Method {
     Naive,
     /// Toksvig 2005: the MIP-mapped normal's shortening as isotropic variance.
     Toksvig,
-    /// The LEAN pair's moments (the LCB/LBB lighting with the blur off).
+    /// The LEAN pair's moments (the LCB/LBB lighting with the blur off), with the pixel's
+    /// terms of SPEC section 9 as the settings give them (the default path).
     Lean,
+    /// The thesis's LEAN: the same moments fetched by the hardware's trilinear filter, with
+    /// no pixel terms ([`PixelTerms::THESIS`]).
+    LeanThesis,
     /// The roughness layout (SPEC section 8): LEAN's variance baked into the roughness.
     Roughness,
 }
 
 impl Method {
-    pub const ALL: [Method; 4] = [
+    pub const ALL: [Method; 5] = [
         Method::Naive,
         Method::Toksvig,
         Method::Lean,
+        Method::LeanThesis,
         Method::Roughness,
     ];
 
@@ -40,6 +45,7 @@ impl Method {
             Method::Naive => "naive",
             Method::Toksvig => "toksvig",
             Method::Lean => "lean",
+            Method::LeanThesis => "lean_thesis",
             Method::Roughness => "roughness",
         }
     }
@@ -293,14 +299,19 @@ impl Bench {
     /// Every method's image of the current frame (LBB with the blur off).
     pub fn methods(&mut self, gpu: &Gpu) -> runtime::Result<Vec<MethodFrame>> {
         let mut out = Vec::new();
+        let pixel = self.renderer.settings.pixel;
         for method in Method::ALL {
             let (scene, filter) = match method {
                 Method::Naive => (&self.lean, NormalFilter::Naive),
                 Method::Toksvig => (&self.lean, NormalFilter::Toksvig),
-                Method::Lean => (&self.lean, NormalFilter::Lean),
+                Method::Lean | Method::LeanThesis => (&self.lean, NormalFilter::Lean),
                 Method::Roughness => (&self.roughness, NormalFilter::Lean),
             };
             self.renderer.settings.normal_filter = filter;
+            self.renderer.settings.pixel = match method {
+                Method::LeanThesis => PixelTerms::THESIS,
+                _ => pixel,
+            };
             self.renderer.render(gpu, scene, Mode::Lbb)?; // warm-up
             let frame = self.renderer.render(gpu, scene, Mode::Lbb)?;
             out.push(MethodFrame {
@@ -310,6 +321,7 @@ impl Bench {
             });
         }
         self.renderer.settings.normal_filter = NormalFilter::Lean;
+        self.renderer.settings.pixel = pixel;
         Ok(out)
     }
 
@@ -329,14 +341,23 @@ impl Bench {
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct MethodTruth {
     pub method: &'static str,
+    /// Over every pixel the object touches.
     #[serde(flatten)]
     pub error: ImageError,
+    /// Over its interior: the coverage eroded by [`BAND_PX`] pixels, where no normal filter
+    /// has silhouette coverage to get wrong.
+    pub interior: ImageError,
+    /// Over the silhouette band: the covered pixels within [`BAND_PX`] of the outline.
+    pub band: ImageError,
     /// Mean frame-to-frame change under the drift over the reference's own (1: as steady as
     /// the truth); absent without a drift.
     pub shimmer: Option<f64>,
     /// GPU time of the frame (0 without timestamps).
     pub gpu_ms: f64,
 }
+
+/// Width of the silhouette band, in pixels, that [`MethodTruth::interior`] leaves out.
+pub const BAND_PX: u32 = 2;
 
 /// Every method at one camera distance.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -388,11 +409,17 @@ impl Bench {
             .collect();
         let truth_img = displayed(&reference);
         let quantisation = image_error(&linear(&reference.to_rgba8()), &truth_img, &mask);
+        let (cols, rows) = (self.renderer.width as usize, self.renderer.height as usize);
+        let depth = edge_distance(&mask, cols, rows, true);
+        let interior: Vec<bool> = depth.iter().map(|&d| d > BAND_PX).collect();
+        let band: Vec<bool> = mask.iter().zip(&interior).map(|(&m, &i)| m && !i).collect();
         let mut methods: Vec<MethodTruth> = frames
             .iter()
             .map(|f| MethodTruth {
                 method: f.method.name(),
                 error: image_error(&linear(&f.image), &truth_img, &mask),
+                interior: image_error(&linear(&f.image), &truth_img, &interior),
+                band: image_error(&linear(&f.image), &truth_img, &band),
                 shimmer: None,
                 gpu_ms: f.gpu_ms,
             })
@@ -410,10 +437,11 @@ impl Bench {
                 }
             }
             self.set_pixel_offset([0.0, 0.0]);
-            let base = frame_change(&refs, &mask);
+            // Shimmer over the interior too: the silhouette's own crawl is the same for all.
+            let base = frame_change(&refs, &interior);
             reference_change = Some(base);
             for (m, images) in methods.iter_mut().zip(&per_method) {
-                m.shimmer = Some(frame_change(images, &mask) / base.max(1e-12));
+                m.shimmer = Some(frame_change(images, &interior) / base.max(1e-12));
             }
         }
         let (w, h) = (self.renderer.width, self.renderer.height);

@@ -46,7 +46,7 @@ use clap::{Parser, ValueEnum};
 use lean_core::profile::Profile;
 use lean_runtime::gpu::Gpu;
 use lean_runtime::reference::{ReferenceImage, Sampling};
-use lean_runtime::renderer::{Mode, Renderer, Settings};
+use lean_runtime::renderer::{Mode, PixelTerms, Renderer, Settings};
 use lean_runtime::scene::Stage;
 use leansss::truth::{Bench, DistanceTruth, Terms};
 use serde::Serialize;
@@ -123,6 +123,10 @@ struct Args {
     /// MIP level bias of the normal-map fetches (negative: finer levels; 0 the hardware's).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     lod_bias: f32,
+    /// Shade LEAN as the thesis does: the hardware's trilinear fetch of the moments, without
+    /// the pixel's footprint and curvature terms (SPEC section 9).
+    #[arg(long)]
+    thesis_lean: bool,
     /// Background colour, sRGB 0-1: R,G,B.
     #[arg(long, value_parser = args::parse_rgb)]
     background: Option<[f64; 3]>,
@@ -296,6 +300,11 @@ fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
         },
         brdf_mode: a.microfacet as u32,
         lod_bias: a.lod_bias,
+        pixel: if a.thesis_lean {
+            PixelTerms::THESIS
+        } else {
+            PixelTerms::default()
+        },
         background: match a.background {
             Some(c) => {
                 let [r, g, b] = c.map(lean_core::srgb::to_linear);
@@ -510,8 +519,8 @@ fn print_distance(terms: &str, t: &DistanceTruth) {
             .shimmer
             .map_or(String::new(), |s| format!(", shimmer {s:.2}x"));
         eprintln!(
-            "  {:9} RMSE {:.4}, mean relative error {:.4}{shimmer}",
-            m.method, m.error.rmse, m.error.mean_relative
+            "  {:11} RMSE {:.4} (interior {:.4}, silhouette band {:.4}), mean relative error {:.4}{shimmer}",
+            m.method, m.error.rmse, m.interior.rmse, m.band.rmse, m.error.mean_relative
         );
     }
 }
