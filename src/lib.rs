@@ -10,6 +10,7 @@
 //! * [`runtime`]: the wgpu runtime that renders the thesis scene.
 //! * [`truth`]: every filtering method's image against the supersampled reference.
 //! * [`subsurface`]: the screen-space scattering against a surface-space reference.
+//! * [`procedural`]: the generated test assets (a grooved normal map, a torus).
 
 use std::path::Path;
 
@@ -19,6 +20,7 @@ pub use lean_runtime as runtime;
 pub use lean_shaders as shaders;
 pub use leanbake as bake;
 
+pub mod procedural;
 pub mod subsurface;
 pub mod truth;
 
