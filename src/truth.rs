@@ -352,6 +352,10 @@ pub struct MethodTruth {
     /// Mean frame-to-frame change under the drift over the reference's own (1: as steady as
     /// the truth); absent without a drift.
     pub shimmer: Option<f64>,
+    /// Mean frame-to-frame change of the error (the image minus the reference) under the
+    /// drift, over the reference's own change: the flicker a viewer sees that the truth does
+    /// not have (0: none). Shimmer cannot go below the truth's own motion; this can.
+    pub flicker: Option<f64>,
     /// GPU time of the frame (0 without timestamps).
     pub gpu_ms: f64,
 }
@@ -421,6 +425,7 @@ impl Bench {
                 interior: image_error(&linear(&f.image), &truth_img, &interior),
                 band: image_error(&linear(&f.image), &truth_img, &band),
                 shimmer: None,
+                flicker: None,
                 gpu_ms: f.gpu_ms,
             })
             .collect();
@@ -442,6 +447,17 @@ impl Bench {
             reference_change = Some(base);
             for (m, images) in methods.iter_mut().zip(&per_method) {
                 m.shimmer = Some(frame_change(images, &interior) / base.max(1e-12));
+                let errors: Vec<Linear> = images
+                    .iter()
+                    .zip(&refs)
+                    .map(|(a, r)| {
+                        a.iter()
+                            .zip(r)
+                            .map(|(a, r)| [0, 1, 2].map(|k| a[k] - r[k]))
+                            .collect()
+                    })
+                    .collect();
+                m.flicker = Some(frame_change(&errors, &interior) / base.max(1e-12));
             }
         }
         let (w, h) = (self.renderer.width, self.renderer.height);

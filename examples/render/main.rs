@@ -515,9 +515,10 @@ fn print_distance(terms: &str, t: &DistanceTruth) {
         t.distance, t.object_px, t.texels_per_pixel, t.quantisation.rmse
     );
     for m in &t.methods {
-        let shimmer = m
-            .shimmer
-            .map_or(String::new(), |s| format!(", shimmer {s:.2}x"));
+        let shimmer = match (m.shimmer, m.flicker) {
+            (Some(s), Some(f)) => format!(", shimmer {s:.2}x, flicker {f:.2}x"),
+            _ => String::new(),
+        };
         eprintln!(
             "  {:11} RMSE {:.4} (interior {:.4}, silhouette band {:.4}), mean relative error {:.4}{shimmer}",
             m.method, m.error.rmse, m.interior.rmse, m.band.rmse, m.error.mean_relative

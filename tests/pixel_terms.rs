@@ -1,0 +1,121 @@
+//! SPEC section 9 in the picture: the default LEAN path (the pixel's footprint and curvature)
+//! against the supersampled reference (`render --reference`'s ground truth) on a mesh and
+//! maps the terms were not tuned on: the generated torus, curved both ways, carrying the
+//! grooved map minified (anisotropic detail under every pixel) and a smooth bump map
+//! magnified (a texel over several pixels). Errors are over the object's interior.
+
+use std::path::{Path, PathBuf};
+
+use glam::Vec3;
+use lean_runtime::reference::Sampling;
+use lean_runtime::renderer::Settings;
+use lean_runtime::scene::Stage;
+use leansss::truth::{Bench, DistanceTruth, Terms};
+
+#[path = "../crates/lean-runtime/tests/support/gpu.rs"]
+mod support;
+use support::gpu;
+
+fn assets() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/assets")
+}
+
+/// A smooth 32 x 32 bump map (8-bit, Y up), period 16 texels: magnified on the torus.
+fn bumps(dir: &Path) -> PathBuf {
+    let path = dir.join("bumps.png");
+    image::RgbImage::from_fn(32, 32, |x, y| {
+        let k = std::f64::consts::TAU / 16.0;
+        let (fx, fy) = (k * (x as f64 + 0.5), k * (y as f64 + 0.5));
+        let sx = 1.5 * k * fx.cos() * fy.cos();
+        let sy = -1.5 * k * fx.sin() * fy.sin();
+        let n = Vec3::new(-sx as f32, sy as f32, 1.0).normalize();
+        image::Rgb([n.x, n.y, n.z].map(|c| ((c * 0.5 + 0.5) * 255.0).round() as u8))
+    })
+    .save(&path)
+    .unwrap();
+    path
+}
+
+fn measure(normal: &Path, distance: f32) -> Option<DistanceTruth> {
+    let gpu = gpu()?;
+    let dir = tempfile::tempdir().unwrap();
+    let color = assets().join("spot_texture.png");
+    let inputs = (&*assets().join("torus.obj"), normal, &*color);
+    let size = (192, 144);
+    let mut bench = Bench::new(
+        &gpu,
+        inputs,
+        dir.path(),
+        &Default::default(),
+        size,
+        Settings::default(),
+    )
+    .unwrap();
+    bench.set_stage(Stage::Showcase);
+    bench.set_distance(distance);
+    bench.set_terms(Terms::Specular);
+    let sampling = Sampling {
+        per_axis: 6,
+        ..Sampling::default()
+    };
+    Some(bench.measure(&gpu, &sampling, 1).unwrap().truth)
+}
+
+fn interior_rmse(t: &DistanceTruth, method: &str) -> f64 {
+    t.methods
+        .iter()
+        .find(|m| m.method == method)
+        .unwrap()
+        .interior
+        .rmse
+}
+
+#[test]
+fn minified_grooves_lean_beats_every_other_filter() {
+    let Some(t) = measure(&assets().join("grooves_normals.png"), 3.0) else {
+        return;
+    };
+    let r = |m| interior_rmse(&t, m);
+    eprintln!(
+        "{:.1} texels a pixel: naive {:.4}, Toksvig {:.4}, roughness {:.4}, LEAN {:.4}, thesis LEAN {:.4}",
+        t.texels_per_pixel,
+        r("naive"),
+        r("toksvig"),
+        r("roughness"),
+        r("lean"),
+        r("lean_thesis")
+    );
+    assert!(
+        t.texels_per_pixel > 3.0,
+        "{} texels a pixel",
+        t.texels_per_pixel
+    );
+    assert!(r("lean") < 0.5 * r("naive"));
+    assert!(r("lean") < 0.85 * r("toksvig"));
+    assert!(r("lean") < 0.85 * r("roughness"));
+    assert!(r("lean") < r("lean_thesis"));
+}
+
+#[test]
+fn magnified_bumps_lean_is_no_worse_than_naive() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some(t) = measure(&bumps(dir.path()), 3.0) else {
+        return;
+    };
+    let r = |m| interior_rmse(&t, m);
+    eprintln!(
+        "{:.2} texels a pixel: naive {:.4}, LEAN {:.4}, thesis LEAN {:.4}",
+        t.texels_per_pixel,
+        r("naive"),
+        r("lean"),
+        r("lean_thesis")
+    );
+    assert!(
+        t.texels_per_pixel < 1.0,
+        "{} texels a pixel",
+        t.texels_per_pixel
+    );
+    assert!(r("lean") <= 1.05 * r("naive"));
+    // The thesis's LEAN counts the mixing between texels as roughness.
+    assert!(r("lean") < 0.8 * r("lean_thesis"));
+}
