@@ -1,6 +1,8 @@
 //! compare.png: C | LCB | LBB | reference side by side, labelled, with 4x insets of a
 //! silhouette (where bleed and halo show) and of the brightest highlight (where aliasing
-//! shows), and each mode's difference from the reference beneath.
+//! shows), and beneath, each mode's specular alone against the reference's specular (like
+//! with like: the reference has no scattering, so the lit frames' difference would show the
+//! scattering, not the filtering), under the reference its specular itself.
 
 use image::{Rgb, RgbImage, RgbaImage, imageops};
 use plotters::prelude::*;
@@ -10,9 +12,10 @@ const FONT: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
 const CROP: u32 = 32;
 const ZOOM: u32 = 4;
 
-/// The sheet of `panels` (name, image; the last is the reference), `mask` the object's
-/// pixels. Labels need the DejaVu font; without it the sheet is written unlabelled.
-pub fn sheet(panels: &[(&str, &RgbaImage)], mask: &[bool]) -> RgbImage {
+/// The sheet of `panels` (name, image; the last is the reference) and their `speculars`
+/// (the same frames' specular alone, in the same order), `mask` the object's pixels. Labels
+/// need the DejaVu font; without it the sheet is written unlabelled.
+pub fn sheet(panels: &[(&str, &RgbaImage)], speculars: &[&RgbaImage], mask: &[bool]) -> RgbImage {
     let (w, h) = panels[0].1.dimensions();
     let reference = panels.last().expect("a reference").1;
     let (pw, ph) = (w / 2, h / 2);
@@ -31,11 +34,14 @@ pub fn sheet(panels: &[(&str, &RgbaImage)], mask: &[bool]) -> RgbImage {
             let zoom = crop_zoom(img, at);
             paste(&mut out, &zoom, x + k as u32 * inset, ph + 2 * LABEL);
         }
-        if i + 1 < panels.len() {
-            let diff = difference(img, reference, 4.0);
-            let small = imageops::resize(&diff, pw, ph, imageops::FilterType::Triangle);
-            paste(&mut out, &small, x, ph + inset + 3 * LABEL);
-        }
+        let reference_spec = speculars.last().expect("the reference's specular");
+        let shown = if i + 1 < panels.len() {
+            difference(speculars[i], reference_spec, 4.0)
+        } else {
+            (*reference_spec).clone()
+        };
+        let small = imageops::resize(&shown, pw, ph, imageops::FilterType::Triangle);
+        paste(&mut out, &small, x, ph + inset + 3 * LABEL);
     }
     let names: Vec<&str> = panels.iter().map(|p| p.0).collect();
     let _ = label(
@@ -75,13 +81,12 @@ fn label(
             (x, strips[1] as i32 + 3),
             style.clone(),
         ))?;
-        if !last {
-            root.draw(&Text::new(
-                format!("|{name} - reference| x4"),
-                (x, strips[2] as i32 + 3),
-                style.clone(),
-            ))?;
-        }
+        let below = if last {
+            "reference: specular".to_string()
+        } else {
+            format!("|{name} - reference| specular x4")
+        };
+        root.draw(&Text::new(below, (x, strips[2] as i32 + 3), style.clone()))?;
     }
     root.present()?;
     Ok(())

@@ -455,18 +455,24 @@ fn truth(
         modes.iter().map(|(m, img)| (m.name(), img)).collect();
     panels.push(("reference", &shown));
     let mask = leansss::truth::coverage(image, bench.renderer.settings.background);
-    compare::sheet(&panels, &mask).save(a.out.join("compare.png"))?;
-    eprintln!("wrote compare.png");
     bench.set_terms(Terms::Specular);
     let spec = bench.measure(gpu, &sampling, a.drift)?;
-    spec.reference
-        .to_rgba8()
-        .save(a.out.join("spec_reference.png"))?;
+    let spec_reference = spec.reference.to_rgba8();
+    spec_reference.save(a.out.join("spec_reference.png"))?;
     for f in &spec.frames {
         f.image
             .save(a.out.join(format!("spec_{}.png", f.method.name())))?;
     }
     print_distance("specular", &spec.truth);
+    // Each mode's specular alone (the bench renders with scattering off) for compare.png.
+    let mut speculars = Vec::new();
+    for mode in modes.keys() {
+        speculars.push(bench.renderer.render(gpu, &bench.lean, *mode)?.image);
+    }
+    let mut spec_panels: Vec<&image::RgbaImage> = speculars.iter().collect();
+    spec_panels.push(&spec_reference);
+    compare::sheet(&panels, &spec_panels, &mask).save(a.out.join("compare.png"))?;
+    eprintln!("wrote compare.png");
     bench.set_terms(Terms::Lit);
     let check = if a.reference_check {
         Some(check_reference(gpu, bench, &sampling, image)?)
