@@ -1,8 +1,12 @@
-// evaluate.wgsl: the roughness layout's shading functions (functions.wgsl: ggx_ndf,
-// geometric_aa_alpha2) evaluated at given inputs, one invocation each. The runtime's tests run
-// it against the CPU twins (lean_core::ggx); an engine can run it to check its own port.
+// evaluate.wgsl: shading functions of functions.wgsl evaluated at given inputs, one
+// invocation each. The runtime's tests run them against their CPU twins; an engine can run
+// them to check its own port.
+// cs_evaluate, the roughness layout's (ggx_ndf, geometric_aa_alpha2; lean_core::ggx):
 //   input.a = (n.h, alpha^2, sigma^2, kappa), input.b.xyz = dn/dx, input.c.xyz = dn/dy
 //   output  = (D(n.h, alpha^2), filtered alpha^2, D(n.h, filtered alpha^2), 0)
+// cs_evaluate_pixel, the pixel terms' (pixel_footprint, smooth_variance; lean_core::pixel):
+//   input.a = (ddx.xy, ddy.xy) in texels, input.b = (dmu/dx.xy, dmu/dy.xy), input.c.xy = (k, kappa)
+//   output[2i] = (level, axis.xy, spacing), output[2i + 1] = (taps, Sigma_smooth xx, yy, xy)
 
 struct EvalInput {
     a: vec4<f32>,
@@ -22,4 +26,17 @@ fn cs_evaluate(@builtin(global_invocation_id) id: vec3<u32>) {
     let x = eval_inputs[i];
     let filtered = geometric_aa_alpha2(x.a.y, x.b.xyz, x.c.xyz, x.a.z, x.a.w);
     eval_outputs[i] = vec4<f32>(ggx_ndf(x.a.x, x.a.y), filtered, ggx_ndf(x.a.x, filtered), 0.0);
+}
+
+@compute @workgroup_size(64)
+fn cs_evaluate_pixel(@builtin(global_invocation_id) id: vec3<u32>) {
+    let i = id.x;
+    if i >= arrayLength(&eval_inputs) {
+        return;
+    }
+    let x = eval_inputs[i];
+    let f = pixel_footprint(x.a.xy, x.a.zw);
+    let c = smooth_variance(x.b.xy, x.b.zw, x.c.x, x.c.y);
+    eval_outputs[2u * i] = vec4<f32>(f.level, f.axis, f.spacing);
+    eval_outputs[2u * i + 1u] = vec4<f32>(f32(f.taps), c);
 }

@@ -1,6 +1,6 @@
-//! The roughness layout's shading functions run on the GPU at given inputs
-//! (`evaluate.wgsl`): the WGSL that engines take, checked against its CPU twins
-//! (`lean_core::ggx`) on whatever adapter is present.
+//! Shading functions run on the GPU at given inputs (`evaluate.wgsl`): the WGSL that engines
+//! take, checked against its CPU twins on whatever adapter is present. The roughness
+//! layout's (`lean_core::ggx`) and the pixel terms' (`lean_core::pixel`).
 
 use lean_shaders::Pass;
 use wgpu::util::DeviceExt;
@@ -32,12 +32,9 @@ pub struct GgxOutput {
 
 /// Evaluate every input with `cs_evaluate`, in order.
 pub fn ggx_terms(gpu: &Gpu, inputs: &[GgxInput]) -> Vec<GgxOutput> {
-    if inputs.is_empty() {
-        return Vec::new();
-    }
-    let packed: Vec<f32> = inputs
+    let packed: Vec<[f32; 12]> = inputs
         .iter()
-        .flat_map(|x| {
+        .map(|x| {
             let [dx, dy] = [x.dndx, x.dndy];
             [
                 x.n_dot_h, x.alpha2, x.sigma2, x.kappa, dx[0], dx[1], dx[2], 0.0, dy[0], dy[1],
@@ -45,13 +42,85 @@ pub fn ggx_terms(gpu: &Gpu, inputs: &[GgxInput]) -> Vec<GgxOutput> {
             ]
         })
         .collect();
+    run(gpu, "cs_evaluate", &packed, 1)
+        .iter()
+        .map(|v| GgxOutput {
+            ndf: v[0],
+            filtered_alpha2: v[1],
+            filtered_ndf: v[2],
+        })
+        .collect()
+}
+
+/// One evaluation of the pixel terms: a pixel's texel-space UV derivatives, and its
+/// view-plane mean slope's derivatives with the smooth term's `k` and `kappa`.
+#[derive(Debug, Clone, Copy)]
+pub struct PixelInput {
+    pub ddx: [f32; 2],
+    pub ddy: [f32; 2],
+    pub dmu_dx: [f32; 2],
+    pub dmu_dy: [f32; 2],
+    pub k: f32,
+    pub kappa: f32,
+}
+
+/// What the GPU computed for one [`PixelInput`]: `pixel_footprint` and `smooth_variance`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PixelOutput {
+    pub level: f32,
+    pub axis: [f32; 2],
+    pub spacing: f32,
+    pub taps: u32,
+    /// `[xx, yy, xy]`.
+    pub smooth: [f32; 3],
+}
+
+/// Evaluate every input with `cs_evaluate_pixel`, in order.
+pub fn pixel_terms(gpu: &Gpu, inputs: &[PixelInput]) -> Vec<PixelOutput> {
+    let packed: Vec<[f32; 12]> = inputs
+        .iter()
+        .map(|x| {
+            [
+                x.ddx[0],
+                x.ddx[1],
+                x.ddy[0],
+                x.ddy[1],
+                x.dmu_dx[0],
+                x.dmu_dx[1],
+                x.dmu_dy[0],
+                x.dmu_dy[1],
+                x.k,
+                x.kappa,
+                0.0,
+                0.0,
+            ]
+        })
+        .collect();
+    run(gpu, "cs_evaluate_pixel", &packed, 2)
+        .chunks_exact(2)
+        .map(|v| PixelOutput {
+            level: v[0][0],
+            axis: [v[0][1], v[0][2]],
+            spacing: v[0][3],
+            taps: v[1][0] as u32,
+            smooth: [v[1][1], v[1][2], v[1][3]],
+        })
+        .collect()
+}
+
+/// Run `entry` of evaluate.wgsl over `inputs` (three vec4s each) and read back `per_input`
+/// vec4s for each.
+fn run(gpu: &Gpu, entry: &str, inputs: &[[f32; 12]], per_input: usize) -> Vec<[f32; 4]> {
+    if inputs.is_empty() {
+        return Vec::new();
+    }
     let device = &gpu.device;
     let input = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
         label: Some("eval inputs"),
-        contents: bytemuck::cast_slice(&packed),
+        contents: bytemuck::cast_slice(inputs),
         usage: wgpu::BufferUsages::STORAGE,
     });
-    let size = (inputs.len() * 16) as u64;
+    let size = (inputs.len() * per_input * 16) as u64;
     let output = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("eval outputs"),
         size,
@@ -69,10 +138,10 @@ pub fn ggx_terms(gpu: &Gpu, inputs: &[GgxInput]) -> Vec<GgxOutput> {
         source: wgpu::ShaderSource::Wgsl(Pass::Evaluate.source().into()),
     });
     let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-        label: Some("cs_evaluate"),
+        label: Some(entry),
         layout: None,
         module: &module,
-        entry_point: Some("cs_evaluate"),
+        entry_point: Some(entry),
         compilation_options: Default::default(),
         cache: None,
     });
@@ -102,10 +171,6 @@ pub fn ggx_terms(gpu: &Gpu, inputs: &[GgxInput]) -> Vec<GgxOutput> {
     let values: Vec<f32> = bytemuck::cast_slice(&mapped).to_vec();
     values
         .chunks_exact(4)
-        .map(|v| GgxOutput {
-            ndf: v[0],
-            filtered_alpha2: v[1],
-            filtered_ndf: v[2],
-        })
+        .map(|v| [v[0], v[1], v[2], v[3]])
         .collect()
 }

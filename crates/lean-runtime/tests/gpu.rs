@@ -1537,3 +1537,65 @@ fn a_negative_lod_bias_reads_the_finer_levels() {
     let (_, max) = code_difference(&biased(-16.0), &cut, bg8);
     assert_eq!(max, 0, "a -16 bias differs from the chain cut to level 0");
 }
+
+#[test]
+fn the_pixel_footprint_and_smooth_term_match_their_cpu_twins() {
+    use lean_core::pixel::{Footprint, smooth_variance};
+    use lean_runtime::evaluate::{PixelInput, pixel_terms};
+    let Some(gpu) = gpu() else { return };
+    // Footprints from magnified to minified, square to 40:1 oblique, at several turns;
+    // smooth terms under and past the clamp.
+    let mut inputs = Vec::new();
+    for minor in [0.3f32, 1.0, 2.5, 7.0, 30.0] {
+        for ratio in [1.0f32, 1.7, 4.0, 12.0, 40.0] {
+            for turn in [0.0f32, 0.4, 1.1, 2.7] {
+                let (c, s) = (turn.cos(), turn.sin());
+                let d = minor * ratio * 0.05;
+                inputs.push(PixelInput {
+                    ddx: [c * minor * ratio, s * minor * ratio],
+                    ddy: [-s * minor, c * minor],
+                    dmu_dx: [d, -0.3 * d],
+                    dmu_dy: [0.2 * d, d],
+                    k: 1.0 / 12.0,
+                    kappa: 0.18,
+                });
+            }
+        }
+    }
+    let got = pixel_terms(&gpu, &inputs);
+    assert_eq!(got.len(), inputs.len());
+    let v2 = |a: [f32; 2]| DVec2::new(a[0] as f64, a[1] as f64);
+    for (x, g) in inputs.iter().zip(&got) {
+        let f = Footprint::of(v2(x.ddx), v2(x.ddy));
+        assert_eq!(g.taps, f.taps, "{x:?}: {g:?} vs {f:?}");
+        assert!(
+            (g.level as f64 - f.level).abs() < 1e-4,
+            "{x:?}: {g:?} vs {f:?}"
+        );
+        let s = 2f64.powf(f.level);
+        assert!(
+            (g.spacing as f64 - f.spacing).abs() < 1e-4 * s.max(1.0),
+            "{g:?} vs {f:?}"
+        );
+        // The axis is a direction: either sign.
+        let dot = v2(g.axis).dot(f.axis).abs();
+        assert!(dot > 1.0 - 1e-4 || ratio_of(x) < 1.0001, "{g:?} vs {f:?}");
+        let want = smooth_variance(v2(x.dmu_dx), v2(x.dmu_dy), x.k as f64, x.kappa as f64);
+        for k in 0..3 {
+            assert!(
+                (g.smooth[k] as f64 - want[k]).abs() <= 1e-5 * (want[0] + want[1]) + 1e-9,
+                "{x:?}: {:?} vs {want:?}",
+                g.smooth
+            );
+        }
+    }
+}
+
+/// A footprint's major over minor axis length (1: square, its axis arbitrary).
+fn ratio_of(x: &lean_runtime::evaluate::PixelInput) -> f64 {
+    let (a, b) = (
+        DVec2::new(x.ddx[0] as f64, x.ddx[1] as f64).length(),
+        DVec2::new(x.ddy[0] as f64, x.ddy[1] as f64).length(),
+    );
+    a.max(b) / a.min(b)
+}

@@ -32,7 +32,7 @@ fn entry_points(pass: Pass) -> Vec<(&'static str, ShaderStage)> {
         Pass::Composite => vec![("vs_fullscreen", Vertex), ("fs_composite", Fragment)],
         Pass::Diff => vec![("vs_fullscreen", Vertex), ("fs_diff", Fragment)],
         Pass::LeanGenerate => vec![("cs_base_level", Compute), ("cs_downsample", Compute)],
-        Pass::Evaluate => vec![("cs_evaluate", Compute)],
+        Pass::Evaluate => vec![("cs_evaluate", Compute), ("cs_evaluate_pixel", Compute)],
         Pass::Reference => vec![("vs_reference", Vertex), ("fs_reference", Fragment)],
         Pass::Accumulate => vec![("cs_accumulate", Compute)],
     }
