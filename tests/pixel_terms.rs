@@ -1,8 +1,8 @@
 //! SPEC section 9 in the picture: the default LEAN path (the pixel's footprint and curvature)
 //! against the supersampled reference (`render --reference`'s ground truth) on a mesh and
 //! maps the terms were not tuned on: the generated torus, curved both ways, carrying the
-//! grooved map minified (anisotropic detail under every pixel) and a smooth bump map
-//! magnified (a texel over several pixels). Errors are over the object's interior.
+//! grooved map minified (anisotropic detail under every pixel), the water map minified
+//! (isotropic detail) and a smooth bump map magnified (a texel over several pixels). Errors are over the object's interior.
 
 use std::path::{Path, PathBuf};
 
@@ -93,6 +93,27 @@ fn minified_grooves_lean_beats_every_other_filter() {
     assert!(r("lean") < 0.5 * r("naive"));
     assert!(r("lean") < 0.85 * r("toksvig"));
     assert!(r("lean") < 0.85 * r("roughness"));
+    assert!(r("lean") < r("lean_thesis"));
+}
+
+#[test]
+fn minified_isotropic_detail_lean_halves_naives_error() {
+    let Some(t) = measure(&assets().join("water_normals.png"), 3.0) else {
+        return;
+    };
+    let r = |m| interior_rmse(&t, m);
+    eprintln!(
+        "{:.1} texels a pixel: naive {:.4}, Toksvig {:.4}, roughness {:.4}, LEAN {:.4}, thesis LEAN {:.4}",
+        t.texels_per_pixel,
+        r("naive"),
+        r("toksvig"),
+        r("roughness"),
+        r("lean"),
+        r("lean_thesis")
+    );
+    assert!(t.texels_per_pixel > 3.0, "{} texels a pixel", t.texels_per_pixel);
+    assert!(r("lean") < 0.5 * r("naive"));
+    assert!(r("lean") < r("toksvig") && r("lean") < r("roughness"));
     assert!(r("lean") < r("lean_thesis"));
 }
 
