@@ -163,6 +163,31 @@ fn pre_softened_catches_a_blurred_and_an_upscaled_real_map_end_to_end() {
 }
 
 #[test]
+fn pre_softened_holds_on_a_map_the_thresholds_were_not_tuned_on() {
+    // The grooved map (examples/assets, generated after the thresholds were set; anisotropic,
+    // unlike every map above): crisp as shipped, softened once blurred or upscaled.
+    let dir = tempfile::tempdir().unwrap();
+    let shipped =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/assets/grooves_normals.png");
+    let src = image::open(&shipped).unwrap().to_rgb8();
+    let (w, h) = src.dimensions();
+    let (code, codes) = codes_of(&shipped, &[]);
+    assert_eq!(code, 0, "{codes:?}");
+    assert!(!has(&codes, "pre-softened"), "as shipped: {codes:?}");
+    let blurred = dir.path().join("blurred.png");
+    image::imageops::blur(&src, 1.5).save(&blurred).unwrap();
+    let upscaled = dir.path().join("upscaled.png");
+    image::imageops::resize(&src, w * 2, h * 2, image::imageops::FilterType::CatmullRom)
+        .save(&upscaled)
+        .unwrap();
+    for f in [&blurred, &upscaled] {
+        let (code, codes) = codes_of(f, &[]);
+        assert_eq!(code, 0, "a warning, not an error: {codes:?}");
+        assert!(has(&codes, "pre-softened"), "{}: {codes:?}", f.display());
+    }
+}
+
+#[test]
 fn y_convention_warns_only_when_the_flag_does_not_match() {
     // The stated-DirectX maps (SOURCES.md) and their OpenGL twins: the PNG pair of the USD
     // working group and ambientCG's JPEG pair (whose block noise needs the coarser levels).
