@@ -95,7 +95,7 @@ pub fn coverage(reference: &ReferenceImage, background: [f64; 4]) -> Vec<bool> {
 }
 
 /// Error of an image against the reference over the covered pixels.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ImageError {
     /// Root mean square difference over the covered pixels' channels (linear, 0..1).
     pub rmse: f64,
@@ -338,9 +338,10 @@ impl Bench {
 }
 
 /// One method's figures at one camera distance.
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct MethodTruth {
-    pub method: &'static str,
+    /// [`Method::name`].
+    pub method: String,
     /// Over every pixel the object touches.
     #[serde(flatten)]
     pub error: ImageError,
@@ -364,7 +365,7 @@ pub struct MethodTruth {
 pub const BAND_PX: u32 = 2;
 
 /// Every method at one camera distance.
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct DistanceTruth {
     /// Camera to object centre (the object's radius is 1).
     pub distance: f32,
@@ -420,7 +421,7 @@ impl Bench {
         let mut methods: Vec<MethodTruth> = frames
             .iter()
             .map(|f| MethodTruth {
-                method: f.method.name(),
+                method: f.method.name().to_string(),
                 error: image_error(&linear(&f.image), &truth_img, &mask),
                 interior: image_error(&linear(&f.image), &truth_img, &interior),
                 band: image_error(&linear(&f.image), &truth_img, &band),

@@ -111,7 +111,11 @@ fn minified_isotropic_detail_lean_halves_naives_error() {
         r("lean"),
         r("lean_thesis")
     );
-    assert!(t.texels_per_pixel > 3.0, "{} texels a pixel", t.texels_per_pixel);
+    assert!(
+        t.texels_per_pixel > 3.0,
+        "{} texels a pixel",
+        t.texels_per_pixel
+    );
     assert!(r("lean") < 0.5 * r("naive"));
     assert!(r("lean") < r("toksvig") && r("lean") < r("roughness"));
     assert!(r("lean") < r("lean_thesis"));

@@ -22,7 +22,7 @@ use std::path::{Path, PathBuf};
 use glam::{Mat4, Vec3};
 use lean_core::profile::Profile;
 use lean_runtime::gpu::Gpu;
-use lean_runtime::renderer::{Frame, Mode, Renderer, Settings};
+use lean_runtime::renderer::{Frame, Mode, PixelTerms, Renderer, Settings};
 use lean_runtime::scene::Scene;
 
 #[path = "../common/args.rs"]
@@ -178,6 +178,14 @@ fn timed(
 fn main() {
     // SAFETY: the first statement of main: no other thread exists yet.
     unsafe { lean_runtime::gpu::quiet_headless_device_probe() };
+    let argv: Vec<String> = std::env::args().collect();
+    if argv.get(1).map(String::as_str) == Some(truth::POINT_FLAG) {
+        if let Err(e) = truth::point_main(&argv[2..]) {
+            eprintln!("error: {e}");
+            std::process::exit(1);
+        }
+        return;
+    }
     let args = <Args as clap::Parser>::parse();
     let out_docs = PathBuf::from(ROOT).join("docs");
     let img_dir = out_docs.join("results");
@@ -289,6 +297,33 @@ fn main() {
         }
     }
 
+    // What the pixel terms (SPEC 9) cost: LBB with and without them, interleaved rounds of
+    // the same run, medians.
+    let (mut with, mut without) = (Vec::new(), Vec::new());
+    for _ in 0..4 {
+        for (terms, out) in [
+            (PixelTerms::default(), &mut with),
+            (PixelTerms::THESIS, &mut without),
+        ] {
+            r.settings.pixel = terms;
+            let (_, t) = timed(&gpu, &mut r, &scene, Mode::Lbb, frames);
+            let projection = t.iter().find(|p| p.0 == "projection").map_or(0.0, |p| p.1);
+            out.push((t.iter().map(|p| p.1).sum::<f64>(), projection));
+        }
+    }
+    r.settings.pixel = PixelTerms::default();
+    let med = |v: &[(f64, f64)], k: usize| {
+        median(v.iter().map(|p| if k == 0 { p.0 } else { p.1 }).collect())
+    };
+    let pixel_cost = format!(
+        "LBB frame with the pixel terms over without: **{:.3}** ({:.2} ms against {:.2} ms; the projection pass {:.2} ms against {:.2} ms); medians of four interleaved rounds of {frames} frames, same run.\n",
+        med(&with, 0) / med(&without, 0).max(1e-9),
+        med(&with, 0),
+        med(&without, 0),
+        med(&with, 1),
+        med(&without, 1),
+    );
+
     // Blur cost against SSS pixels: the object large and small on screen.
     let blur_ms = |t: &[(String, f64)]| {
         t.iter()
@@ -362,6 +397,7 @@ fn main() {
             ""
         }
     );
+    let _ = writeln!(doc, "## What the pixel terms cost\n\n{pixel_cost}");
     let _ = writeln!(
         doc,
         "## Blur cost follows the number of SSS pixels\n\nThe blurs run only inside the object's projected bounding box (a scissor rectangle) and return at once for pixels that do not scatter, so their cost follows the object's screen coverage, above a fixed cost per pass:\n\n{cost}"
@@ -369,7 +405,7 @@ fn main() {
     let _ = writeln!(
         doc,
         "{}",
-        truth::section(&gpu, &mesh, &assets, &bake, &img_dir)
+        truth::section(&gpu, &assets, &mesh, &bake, &img_dir)
     );
     let _ = writeln!(doc, "{}", scatter::section(&gpu, &assets, &bake, &img_dir));
     std::fs::write(out_docs.join("RESULTS.md"), doc).unwrap();
