@@ -40,6 +40,17 @@ impl Method {
         Method::Roughness,
     ];
 
+    /// The name a figure labels it with.
+    pub fn label(self) -> &'static str {
+        match self {
+            Method::Naive => "naive",
+            Method::Toksvig => "Toksvig",
+            Method::Lean => "LEAN",
+            Method::LeanThesis => "thesis LEAN",
+            Method::Roughness => "roughness layout",
+        }
+    }
+
     pub fn name(self) -> &'static str {
         match self {
             Method::Naive => "naive",

@@ -144,3 +144,50 @@ fn difference(a: &RgbaImage, b: &RgbaImage, scale: f32) -> RgbaImage {
         image::Rgba([d(0), d(1), d(2), 255])
     })
 }
+
+/// spec_compare.png: the specular images `panels` (name, image) side by side, each cropped to
+/// the object's bounding box in `mask` (with a margin), labelled beneath.
+pub fn strip(panels: &[(&str, &RgbaImage)], mask: &[bool]) -> RgbImage {
+    let (w, h) = panels[0].1.dimensions();
+    let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
+    for y in 0..h {
+        for x in 0..w {
+            if mask[(y * w + x) as usize] {
+                (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x), y1.max(y));
+            }
+        }
+    }
+    if x1 < x0 {
+        (x0, y0, x1, y1) = (0, 0, w - 1, h - 1);
+    }
+    let m = 8;
+    let (x0, y0) = (x0.saturating_sub(m), y0.saturating_sub(m));
+    let (cw, ch) = ((x1 + m + 1).min(w) - x0, (y1 + m + 1).min(h) - y0);
+    let mut out = RgbImage::from_pixel(cw * panels.len() as u32, ch + LABEL, Rgb([255; 3]));
+    for (i, (_, img)) in panels.iter().enumerate() {
+        let crop = imageops::crop_imm(*img, x0, y0, cw, ch).to_image();
+        paste(&mut out, &crop, i as u32 * cw, 0);
+    }
+    let _ = strip_labels(&mut out, panels, cw, ch);
+    out
+}
+
+fn strip_labels(
+    out: &mut RgbImage,
+    panels: &[(&str, &RgbaImage)],
+    col: u32,
+    y: u32,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let bytes = std::fs::read(FONT)?;
+    let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+    plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).map_err(|_| "font")?;
+    let (w, h) = out.dimensions();
+    let root = BitMapBackend::with_buffer(out.as_mut(), (w, h)).into_drawing_area();
+    let style = ("sans-serif", 16).into_font().color(&BLACK);
+    for (i, (name, _)) in panels.iter().enumerate() {
+        let at = ((i as u32 * col + 6) as i32, y as i32 + 3);
+        root.draw(&Text::new(name.to_string(), at, style.clone()))?;
+    }
+    root.present()?;
+    Ok(())
+}

@@ -23,8 +23,10 @@
 //! reference) and renders the supersampled ground truth of the same frame (SSS off;
 //! `--reference-samples N`: N x N jittered samples a pixel, default 16) as `reference.png`
 //! and linear `reference.exr`, and every filtering method with SSS off (naive MIP-mapped
-//! normals, Toksvig, LEAN, the roughness layout) as `spec_<method>.png`, with their RMSE and
-//! mean relative error against it in `truth.json` (`leansss::truth`). `--drift N` adds their
+//! normals, Toksvig, LEAN, the thesis's LEAN, the roughness layout) as `spec_<method>.png` and
+//! side by side, cropped to the object, as `spec_compare.png`, with their RMSE and mean
+//! relative error (over the interior and the silhouette band) in `truth.json`
+//! (`leansss::truth`). `--drift N` adds their
 //! shimmer over N frames of a 1/8-pixel camera drift, relative to the reference's own;
 //! `--sweep` measures from the object filling the frame down to 64 pixels across;
 //! `--reference-check` renders the reference again with four times the samples and records
@@ -48,7 +50,7 @@ use lean_runtime::gpu::Gpu;
 use lean_runtime::reference::{ReferenceImage, Sampling};
 use lean_runtime::renderer::{Mode, PixelTerms, Renderer, Settings};
 use lean_runtime::scene::Stage;
-use leansss::truth::{Bench, DistanceTruth, Terms};
+use leansss::truth::{Bench, DistanceTruth, Method, Terms};
 use serde::Serialize;
 
 #[derive(Parser)]
@@ -464,6 +466,25 @@ fn truth(
             .save(a.out.join(format!("spec_{}.png", f.method.name())))?;
     }
     print_distance("specular", &spec.truth);
+    // spec_compare.png: the reference, then LEAN beside what engines ship, then the rest.
+    let object: Vec<bool> = bench
+        .renderer
+        .mask(gpu)
+        .map(|m| m.pixels().map(|p| p[0] > 0).collect())
+        .unwrap_or_else(|| leansss::truth::coverage(&spec.reference, [0.0, 0.0, 0.0, 1.0]));
+    let mut strip: Vec<(&str, &image::RgbaImage)> = vec![("reference", &spec_reference)];
+    for m in [
+        Method::Lean,
+        Method::Roughness,
+        Method::Toksvig,
+        Method::LeanThesis,
+        Method::Naive,
+    ] {
+        if let Some(f) = spec.frames.iter().find(|f| f.method == m) {
+            strip.push((m.label(), &f.image));
+        }
+    }
+    compare::strip(&strip, &object).save(a.out.join("spec_compare.png"))?;
     // Each mode's specular alone (the bench renders with scattering off) for compare.png.
     let mut speculars = Vec::new();
     for mode in modes.keys() {
