@@ -262,6 +262,12 @@ fn pixel_footprint(ddx: vec2<f32>, ddy: vec2<f32>) -> Footprint {
     return f;
 }
 
+// The share of level 0 in a footprint fetch at `level` (trilinear's weight): there the
+// bilinear spread comes off and the map's variation joins the smooth term.
+fn level0_share(level: f32) -> f32 {
+    return 1.0 - clamp(level, 0.0, 1.0);
+}
+
 // The spread bilinear filtering adds by mixing four texels of means (x[i], y[i]) with
 // weights w: sum w m m^T - (sum w m)(sum w m)^T, as (xx, yy, xy).
 fn bilinear_spread(x: vec4<f32>, y: vec4<f32>, w: vec4<f32>) -> vec3<f32> {

@@ -67,15 +67,9 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> GBuffer {
         s = normal_filter(sample_material(in.uv), material.normal_filter);
     }
     var cov_t = vec3<f32>(s.m.x - s.b.x * s.b.x, s.m.y - s.b.y * s.b.y, s.m.z - s.b.x * s.b.y);
-    let db_dx = dpdxFine(s.b);
-    let db_dy = dpdyFine(s.b);
     // Shading normal of the mean bump for the diffuse term (and the roughness layout's
     // curvature term).
     let nb = normalize(t * s.n.x + b * s.n.y + n * max(s.n.z, 1e-4));
-    let dnb_dx = dpdxFine(nb);
-    let dnb_dy = dpdyFine(nb);
-    let dframe_dx = mat3x3<f32>(dpdxFine(t), dpdxFine(b), dpdxFine(n));
-    let dframe_dy = mat3x3<f32>(dpdyFine(t), dpdyFine(b), dpdyFine(n));
 
     // Where the fetch reads level 0, bilinear mixing of its texels counts the spread between
     // them as roughness, which the interpolated surface does not have: take it away, and let
@@ -83,16 +77,18 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> GBuffer {
     // the MIP level's own covariance holds it.
     var map_share = 0.0;
     if footprint {
-        map_share = 1.0 - clamp(level, 0.0, 1.0);
+        map_share = level0_share(level);
         if map_share > 0.0 {
             let q = level0_quad(in.uv);
             cov_t -= map_share * bilinear_spread(q.x, q.y, q.w);
         }
     }
+    // The derivatives below sit in branches on uniforms only (uniform control flow), so the
+    // methods that use none of them pay for none.
     if material.texture_layout == LAYOUT_ROUGHNESS && material.normal_filter == FILTER_LEAN && material.pixel_variance > 0.0 {
         // Tokuyoshi & Kaplanyan 2019, as engines add it to a roughness map: isotropic, from
         // the shading normal's derivatives (alpha^2 = 2 variance).
-        let v = 0.5 * (geometric_aa_alpha2(0.0, dnb_dx, dnb_dy, material.pixel_variance, material.smooth_clamp));
+        let v = 0.5 * (geometric_aa_alpha2(0.0, dpdxFine(nb), dpdyFine(nb), material.pixel_variance, material.smooth_clamp));
         cov_t += vec3<f32>(v, v, 0.0);
     }
 
@@ -111,8 +107,8 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> GBuffer {
         // The mesh's curvature (and, at level 0, the map's own smooth variation) across the
         // pixel: SPEC 9's Sigma_smooth in the view plane, written with the moments so that
         // the blurs and the BRDF pass see the total.
-        let dmu_dx = view_slope_change(t, b, n, s.b, dframe_dx[0], dframe_dx[1], dframe_dx[2], db_dx * map_share);
-        let dmu_dy = view_slope_change(t, b, n, s.b, dframe_dy[0], dframe_dy[1], dframe_dy[2], db_dy * map_share);
+        let dmu_dx = view_slope_change(t, b, n, s.b, dpdxFine(t), dpdxFine(b), dpdxFine(n), dpdxFine(s.b) * map_share);
+        let dmu_dy = view_slope_change(t, b, n, s.b, dpdyFine(t), dpdyFine(b), dpdyFine(n), dpdyFine(s.b) * map_share);
         vm.m += smooth_variance(dmu_dx, dmu_dy, material.pixel_variance, material.smooth_clamp);
     }
 

@@ -155,7 +155,7 @@ pub fn view_slope(frame: &DMat3, x: DVec2) -> DVec2 {
 }
 
 /// `m.z` pushed at least [`VIEW_MZ_MIN`] away from zero (keeping its sign) near silhouettes.
-fn guard_z(z: f64) -> f64 {
+pub(crate) fn guard_z(z: f64) -> f64 {
     if z.abs() >= VIEW_MZ_MIN {
         z
     } else {

@@ -1,5 +1,5 @@
 //! The variance a pixel sees (SPEC section 9): the CPU twins of projection.wgsl's pixel
-//! terms (`FOOTPRINT_SCALE`, `footprint_level`, `bilinear_spread`, `view_slope_change`,
+//! terms (`pixel_footprint`, `level0_share`, `bilinear_spread`, `view_slope_change`,
 //! `smooth_variance` in shaders/lean/functions.wgsl), with the same guards and constants.
 //!
 //! A MIP level's covariance holds the slopes under each of its texels; a pixel sees those
@@ -8,7 +8,7 @@
 
 use glam::{DMat3, DVec2, DVec3};
 
-use crate::eval::VIEW_MZ_MIN;
+use crate::eval::guard_z;
 
 /// The texel size of the level a square pixel's footprint takes, over the pixel's size in
 /// texels. Bilinear filtering at a level of texel size `s` (in level-0 texels) mixes the
@@ -131,11 +131,7 @@ pub fn bilinear_spread(m: [DVec2; 4], w: [f64; 4]) -> [f64; 3] {
 /// tangent-space mean slope.
 pub fn view_slope_change(frame: &DMat3, mean: DVec2, dframe: &DMat3, dmean: DVec2) -> DVec2 {
     let m = *frame * DVec3::new(mean.x, mean.y, 1.0);
-    let mz = if m.z.abs() >= VIEW_MZ_MIN {
-        m.z
-    } else {
-        VIEW_MZ_MIN.copysign(if m.z == 0.0 { 1.0 } else { m.z })
-    };
+    let mz = guard_z(m.z);
     let dm =
         *dframe * DVec3::new(mean.x, mean.y, 1.0) + frame.x_axis * dmean.x + frame.y_axis * dmean.y;
     (DVec2::new(dm.x, dm.y) - DVec2::new(m.x, m.y) / mz * dm.z) / mz
@@ -157,8 +153,8 @@ pub fn smooth_variance(dmu_dx: DVec2, dmu_dy: DVec2, k: f64, kappa: f64) -> [f64
     }
 }
 
-/// The share of level 0 in a footprint-matched fetch (`level` from [`Footprint`]): 1 at or below level 0, 0 from level 1, linear between (trilinear's
-/// weight). Where level 0 is read, [`bilinear_spread`] comes off and the map's smooth
+/// The share of level 0 in a footprint-matched fetch (`level` from [`Footprint`]): 1 at or
+/// below level 0, 0 from level 1, linear between (trilinear's weight). Where level 0 is read, [`bilinear_spread`] comes off and the map's smooth
 /// variation joins the smooth term in its place.
 pub fn level0_share(level: f64) -> f64 {
     1.0 - level.clamp(0.0, 1.0)

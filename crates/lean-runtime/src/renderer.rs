@@ -121,8 +121,8 @@ impl Default for PixelTerms {
     fn default() -> Self {
         Self {
             footprint: true,
-            filter_variance: 1.0 / 12.0,
-            clamp: 0.18,
+            filter_variance: lean_core::pixel::BOX_PIXEL_VARIANCE as f32,
+            clamp: lean_core::pixel::SMOOTH_CLAMP as f32,
         }
     }
 }
