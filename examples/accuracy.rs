@@ -16,6 +16,9 @@
 // Channel loops index three parallel arrays; indices read clearer than zips here.
 #![allow(clippy::needless_range_loop)]
 
+#[path = "common/font.rs"]
+mod font;
+
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -33,7 +36,6 @@ fn methods() -> [&'static str; Method::ALL.len()] {
 }
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
-const FONT: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
 const BASE_POWER: f64 = 256.0;
 
 fn shared(rel: &str) -> PathBuf {
@@ -570,11 +572,7 @@ fn main() {
     let docs = Path::new(ROOT).join("docs");
     let plots = docs.join("accuracy");
     std::fs::create_dir_all(&plots).unwrap();
-    let fonts = std::fs::read(FONT).ok().map(|b| {
-        let bytes: &'static [u8] = Box::leak(b.into_boxed_slice());
-        plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).is_ok()
-    });
-    let can_plot = fonts == Some(true);
+    let can_plot = font::sans().is_ok();
     let tmp = std::env::temp_dir().join(format!("leansss-accuracy-{}", std::process::id()));
     std::fs::create_dir_all(&tmp).unwrap();
     let mut inputs: Vec<(String, PathBuf)> = [

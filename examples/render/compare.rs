@@ -7,7 +7,6 @@
 use image::{Rgb, RgbImage, RgbaImage, imageops};
 use plotters::prelude::*;
 
-const FONT: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
 /// Side of an inset's crop, in pixels of the frame (shown 4x).
 const CROP: u32 = 32;
 const ZOOM: u32 = 4;
@@ -62,9 +61,7 @@ fn label(
     col: u32,
     strips: [u32; 3],
 ) -> Result<(), Box<dyn std::error::Error>> {
-    let bytes = std::fs::read(FONT)?;
-    let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-    plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).map_err(|_| "font")?;
+    crate::font::sans()?;
     let (w, h) = out.dimensions();
     let root = BitMapBackend::with_buffer(out.as_mut(), (w, h)).into_drawing_area();
     let style = ("sans-serif", 16).into_font().color(&BLACK);
@@ -178,9 +175,7 @@ fn strip_labels(
     col: u32,
     y: u32,
 ) -> Result<(), Box<dyn std::error::Error>> {
-    let bytes = std::fs::read(FONT)?;
-    let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-    plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).map_err(|_| "font")?;
+    crate::font::sans()?;
     let (w, h) = out.dimensions();
     let root = BitMapBackend::with_buffer(out.as_mut(), (w, h)).into_drawing_area();
     let style = ("sans-serif", 16).into_font().color(&BLACK);

@@ -36,6 +36,8 @@
 #[path = "../common/args.rs"]
 mod args;
 mod compare;
+#[path = "../common/font.rs"]
+mod font;
 #[path = "../common/scenes.rs"]
 mod scenes;
 

@@ -27,6 +27,8 @@ use lean_runtime::scene::Scene;
 
 #[path = "../common/args.rs"]
 mod args;
+#[path = "../common/font.rs"]
+mod font;
 mod scatter;
 #[path = "../common/scenes.rs"]
 mod scenes;

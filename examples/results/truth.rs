@@ -14,7 +14,6 @@ use lean_runtime::scene::Stage;
 use leansss::truth::{BAND_PX, Bench, DistanceTruth, Method, MethodTruth, Terms};
 use plotters::prelude::*;
 
-const FONT: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
 const COLORS: [RGBColor; 5] = [
     RGBColor(200, 60, 40),
     RGBColor(230, 150, 30),
@@ -396,9 +395,7 @@ fn plot_error(
     sweep: &[DistanceTruth],
     dir: &Path,
 ) -> Result<(), Box<dyn std::error::Error>> {
-    let bytes = std::fs::read(FONT)?;
-    let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-    plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).map_err(|_| "font")?;
+    super::font::sans()?;
     let path = dir.join(format!("truth_error_{}.png", scene.key));
     let root = BitMapBackend::new(&path, (720, 420)).into_drawing_area();
     root.fill(&WHITE)?;
@@ -451,6 +448,7 @@ fn plot_error(
 
 /// Frame time against the error averaged over the showcase's sweep, per method.
 fn plot_speed(sweep: &[DistanceTruth], dir: &Path) -> Result<(), Box<dyn std::error::Error>> {
+    super::font::sans()?;
     let path = dir.join("truth_speed.png");
     let root = BitMapBackend::new(&path, (720, 420)).into_drawing_area();
     root.fill(&WHITE)?;
