@@ -70,21 +70,27 @@ fn interior_rmse(t: &DistanceTruth, method: &str) -> f64 {
         .rmse
 }
 
+/// The point's footprint and every method's interior RMSE, on stderr.
+fn report(t: &DistanceTruth) {
+    let all: Vec<String> = t
+        .methods
+        .iter()
+        .map(|m| format!("{} {:.4}", m.method, m.interior.rmse))
+        .collect();
+    eprintln!(
+        "{:.2} texels a pixel: {}",
+        t.texels_per_pixel,
+        all.join(", ")
+    );
+}
+
 #[test]
 fn minified_grooves_lean_beats_every_other_filter() {
     let Some(t) = measure(&assets().join("grooves_normals.png"), 3.0) else {
         return;
     };
     let r = |m| interior_rmse(&t, m);
-    eprintln!(
-        "{:.1} texels a pixel: naive {:.4}, Toksvig {:.4}, roughness {:.4}, LEAN {:.4}, thesis LEAN {:.4}",
-        t.texels_per_pixel,
-        r("naive"),
-        r("toksvig"),
-        r("roughness"),
-        r("lean"),
-        r("lean_thesis")
-    );
+    report(&t);
     assert!(
         t.texels_per_pixel > 3.0,
         "{} texels a pixel",
@@ -102,15 +108,7 @@ fn minified_isotropic_detail_lean_halves_naives_error() {
         return;
     };
     let r = |m| interior_rmse(&t, m);
-    eprintln!(
-        "{:.1} texels a pixel: naive {:.4}, Toksvig {:.4}, roughness {:.4}, LEAN {:.4}, thesis LEAN {:.4}",
-        t.texels_per_pixel,
-        r("naive"),
-        r("toksvig"),
-        r("roughness"),
-        r("lean"),
-        r("lean_thesis")
-    );
+    report(&t);
     assert!(
         t.texels_per_pixel > 3.0,
         "{} texels a pixel",
@@ -128,13 +126,7 @@ fn magnified_bumps_lean_is_no_worse_than_naive() {
         return;
     };
     let r = |m| interior_rmse(&t, m);
-    eprintln!(
-        "{:.2} texels a pixel: naive {:.4}, LEAN {:.4}, thesis LEAN {:.4}",
-        t.texels_per_pixel,
-        r("naive"),
-        r("lean"),
-        r("lean_thesis")
-    );
+    report(&t);
     assert!(
         t.texels_per_pixel < 1.0,
         "{} texels a pixel",

@@ -140,18 +140,15 @@ fn pre_softened_separates_generated_crisp_from_blurred_and_spares_real_crisp_map
     }
 }
 
-#[test]
-fn pre_softened_catches_a_blurred_and_an_upscaled_real_map_end_to_end() {
-    // What an artist's tool does to a crisp map, saved as an 8-bit PNG: a Gaussian blur of
-    // sigma 2 (the case the first measure missed) and a 2x Catmull-Rom upscale.
-    let dir = tempfile::tempdir().unwrap();
-    let src = image::open(shared("normal_maps/ScratchedGold-Normal.png"))
-        .unwrap()
-        .to_rgb8();
+/// What an artist's tool does to a crisp map, saved as an 8-bit PNG in `dir`: a Gaussian blur
+/// of `sigma` and a 2x Catmull-Rom upscale. The baker must warn `pre-softened` on both, and
+/// only warn.
+fn assert_softened_copies_are_caught(src: &Path, sigma: f32, dir: &Path) {
+    let src = image::open(src).unwrap().to_rgb8();
     let (w, h) = src.dimensions();
-    let blurred = dir.path().join("blurred.png");
-    image::imageops::blur(&src, 2.0).save(&blurred).unwrap();
-    let upscaled = dir.path().join("upscaled.png");
+    let blurred = dir.join("blurred.png");
+    image::imageops::blur(&src, sigma).save(&blurred).unwrap();
+    let upscaled = dir.join("upscaled.png");
     image::imageops::resize(&src, w * 2, h * 2, image::imageops::FilterType::CatmullRom)
         .save(&upscaled)
         .unwrap();
@@ -163,28 +160,24 @@ fn pre_softened_catches_a_blurred_and_an_upscaled_real_map_end_to_end() {
 }
 
 #[test]
+fn pre_softened_catches_a_blurred_and_an_upscaled_real_map_end_to_end() {
+    // A blur of sigma 2 is the case the first measure missed.
+    let dir = tempfile::tempdir().unwrap();
+    let src = shared("normal_maps/ScratchedGold-Normal.png");
+    assert_softened_copies_are_caught(&src, 2.0, dir.path());
+}
+
+#[test]
 fn pre_softened_holds_on_a_map_the_thresholds_were_not_tuned_on() {
     // The grooved map (examples/assets, generated after the thresholds were set; anisotropic,
     // unlike every map above): crisp as shipped, softened once blurred or upscaled.
     let dir = tempfile::tempdir().unwrap();
     let shipped =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/assets/grooves_normals.png");
-    let src = image::open(&shipped).unwrap().to_rgb8();
-    let (w, h) = src.dimensions();
     let (code, codes) = codes_of(&shipped, &[]);
     assert_eq!(code, 0, "{codes:?}");
     assert!(!has(&codes, "pre-softened"), "as shipped: {codes:?}");
-    let blurred = dir.path().join("blurred.png");
-    image::imageops::blur(&src, 1.5).save(&blurred).unwrap();
-    let upscaled = dir.path().join("upscaled.png");
-    image::imageops::resize(&src, w * 2, h * 2, image::imageops::FilterType::CatmullRom)
-        .save(&upscaled)
-        .unwrap();
-    for f in [&blurred, &upscaled] {
-        let (code, codes) = codes_of(f, &[]);
-        assert_eq!(code, 0, "a warning, not an error: {codes:?}");
-        assert!(has(&codes, "pre-softened"), "{}: {codes:?}", f.display());
-    }
+    assert_softened_copies_are_caught(&shipped, 1.5, dir.path());
 }
 
 #[test]
