@@ -1,8 +1,9 @@
-//! The PSD repair on a real map: the 16-bit ninja map in rgba16f, whose levels 1-3 need
-//! hundreds of repairs. Every repaired texel is checked by brute force over the half-float
-//! codes of M.xx, M.yy and M.xy around the nearest ones to the float chain's values: no PSD
-//! choice among them has a smaller covariance error than the one the packer stored. (Level
-//! 0, where the exact covariance is zero, keeps rgba16f's branch-free repair: docs/FORMATS.md.)
+//! The PSD repair on a real map: the 16-bit ninja map in rgba16f, whose level 0 needs a
+//! repair in most texels and levels 1-3 in hundreds. Every repaired texel is checked by
+//! brute force over the half-float codes of M.xx, M.yy and M.xy around the nearest ones to
+//! the float chain's values: no PSD choice among them has a smaller covariance error than
+//! the one the packer stored. At level 0 the exact covariance is zero (a unit normal has no
+//! spread), whatever rounding the float chain did.
 
 use std::path::Path;
 
@@ -59,14 +60,18 @@ fn every_repaired_texel_of_a_real_map_is_the_nearest_psd_one() {
     let packed = StorageFormat::Rgba16F
         .pack_chain(&chain, &PackOptions::default())
         .unwrap();
-    let mut repaired = 0;
-    for k in 1..=3usize {
+    let mut repaired = [0usize; 4];
+    for (k, repaired) in repaired.iter_mut().enumerate() {
         let level = &packed.levels[k];
         for y in 0..level.height {
             for x in 0..level.width {
                 let i = (y * level.width + x) as usize;
                 let t = chain.texel_f64(k, x, y);
-                let truth = [t[6] - t[4] * t[4], t[7] - t[5] * t[5], t[3] - t[4] * t[5]];
+                let truth = if k == 0 {
+                    [0.0; 3]
+                } else {
+                    [t[6] - t[4] * t[4], t[7] - t[5] * t[5], t[3] - t[4] * t[5]]
+                };
                 let (bx, by) = (half(&level.lean2, 4 * i).1, half(&level.lean2, 4 * i + 1).1);
                 let (mxy_bits, mxy) = half(&level.lean1, 4 * i + 3);
                 let (mxx_bits, mxx) = half(&level.lean2, 4 * i + 2);
@@ -75,7 +80,7 @@ fn every_repaired_texel_of_a_real_map_is_the_nearest_psd_one() {
                 if nearest == [mxx_bits, myy_bits, mxy_bits] {
                     continue; // plain rounding: not a repair
                 }
-                repaired += 1;
+                *repaired += 1;
                 let stored = [mxx - bx * bx, myy - by * by, mxy - bx * by];
                 assert!(psd(stored), "L{k} ({x}, {y}): the repair is not PSD");
                 let stored_error = error(stored, truth);
@@ -105,5 +110,11 @@ fn every_repaired_texel_of_a_real_map_is_the_nearest_psd_one() {
             }
         }
     }
-    assert!(repaired > 100, "only {repaired} repairs in levels 1-3");
+    assert!(
+        repaired[0] > 10_000,
+        "only {} repairs at level 0",
+        repaired[0]
+    );
+    let above: usize = repaired[1..].iter().sum();
+    assert!(above > 100, "only {above} repairs in levels 1-3");
 }

@@ -183,6 +183,12 @@ fn tolerance(format: StorageFormat, sc: f64) -> (f64, f64) {
     }
 }
 
+/// The spacing of half floats at `v` (subnormal spacing below the normal range).
+fn half_step(v: f64) -> f64 {
+    let e = v.abs().max(2f64.powi(-14)).log2().floor() as i32;
+    2f64.powi(e - 10)
+}
+
 /// A unorm channel's bound, in linear units: half of its own code step (rounding), and for
 /// the second moments what the PSD repair may add: the stored B's rounding moves B^2 (and
 /// B.x B.y) by up to `2 |B| dB <= sc * Bstep`, two codes of M.xx (one of M.xy), and the
@@ -247,11 +253,19 @@ fn every_format_stores_the_reference_within_its_precision_and_psd() {
                             // Each channel by its own code step: the scale is already in it.
                             unorm_bound(format, sc, c)
                         };
+                        // Half codes are not evenly spaced: where the determinant needs a
+                        // raise, the nearest PSD texel may move one diagonal by up to the
+                        // other's code step (whichever costs less covariance error).
+                        let trade = if format == StorageFormat::Rgba16F && matches!(c, 6 | 7) {
+                            half_step(want[6]).max(half_step(want[7]))
+                        } else {
+                            0.0
+                        };
                         assert_close(
                             &format!("{name} {format:?} L{k} #{i} c{c}"),
                             got[c] as f64,
                             want[c],
-                            abs,
+                            abs + trade,
                             rel,
                         );
                     }

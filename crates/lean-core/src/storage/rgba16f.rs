@@ -256,13 +256,17 @@ fn encode_block<C: Convert>(
         nearest.extend_from_slice(&h[ch(c)]);
     }
 
-    // Level 0's fast repair: M.xx = max(nearest(M.xx), roundup(B.x^2)) with B.x as decoded
-    // (likewise M.yy), and, the float covariance being exactly diagonal there, M.xy =
-    // nearest(B.x B.y), the code closest to a zero stored covariance. Above level 0 the
-    // covariance is not zero and a raised diagonal need not be the nearest PSD texel: those
-    // levels keep plain rounding, and the texels it leaves indefinite go to the nearest-PSD
-    // search (with `d` as decoded above). Products of two halves have 22 significant bits:
-    // exact in f32.
+    // Level 0's fast repair, which is the nearest PSD texel. The float covariance there is
+    // exactly diagonal, `(bv, bv, 0)`, so with B as decoded: M.xy = nearest(B.x B.y) (the
+    // least |covariance|, which also relaxes the determinant most); each diagonal starts at
+    // the code nearest `B.x^2 + bv` raised to at least `roundup(B.x^2)` (no code below
+    // either has less error and stays non-negative); while the determinant is negative,
+    // the diagonal whose next code has the smaller error moves up. Visiting the codes of
+    // both diagonals in order of error, the first PSD texel has the least error (a larger
+    // code is never less PSD). Above level 0 the covariance is not zero: those levels keep
+    // plain rounding, and the texels it leaves indefinite go to the nearest-PSD search
+    // (with `d` as decoded above). Products of two halves have 22 significant bits: exact
+    // in f32.
     if level_zero {
         sq.resize(3 * m, 0.0);
         {
@@ -279,37 +283,51 @@ fn encode_block<C: Convert>(
         sq_back.resize(3 * m, 0.0);
         C::to_half(sq, sq_h);
         C::to_f32(sq_h, sq_back);
+        let bv32 = bv as f32;
         for (j, c) in [MXX, MYY].into_iter().enumerate() {
             let (q, back, exact) = (&sq_h[ch(j)], &sq_back[ch(j)], &sq[ch(j)]);
             for (((cur, q), &back), &exact) in h[ch(c)].iter_mut().zip(q).zip(back).zip(exact) {
                 let up = (q.to_bits() + (back < exact) as u16).min(HALF_MAX);
-                // M >= 0, so a set sign bit can only be -0.
-                let bits = cur.to_bits();
-                let bits = bits * (bits & 0x8000 == 0) as u16;
-                *cur = f16::from_bits(up.max(bits));
+                // With no base variance the nearest code to B.x^2 is at most `up`.
+                let near = if bv32 > 0.0 {
+                    f16::from_f32(exact + bv32).to_bits()
+                } else {
+                    0
+                };
+                *cur = f16::from_bits(up.max(near));
             }
         }
         h[ch(MXY)].copy_from_slice(&sq_h[ch(2)]);
         decode_m::<C>(h, d, m);
-    }
 
-    // The determinant, as the nudge loop repairs it once M.xy cannot get closer to B.x B.y:
-    // raise the smaller variance by one code. At level 0 two branch-free rounds leave few
-    // texels for the loop (above level 0 the loop first moves M.xy, so it keeps them all).
-    if level_zero {
+        // Two branch-free rounds over the block leave few texels for the search. The next
+        // codes of both diagonals are decoded in bulk (into the squares' scratch, no longer
+        // needed); their errors against `B^2 + bv` pick the one to raise.
         for _ in 0..2 {
+            for (j, c) in [MXX, MYY].into_iter().enumerate() {
+                for (next, cur) in sq_h[ch(j)].iter_mut().zip(&h[ch(c)]) {
+                    *next = f16::from_bits((cur.to_bits() + 1).min(HALF_MAX));
+                }
+            }
+            C::to_f32(&sq_h[..2 * m], &mut sq_back[..2 * m]);
             let mut any = false;
             {
                 let dm = Channels::of(d, m);
                 let (hxx, hyy) = h[MXX * m..(MYY + 1) * m].split_at_mut(m);
+                let (nxx, nyy) = sq_h[..2 * m].split_at(m);
+                let (vxx, vyy) = sq_back[..2 * m].split_at(m);
+                let (sxx, syy) = sq[..2 * m].split_at(m);
                 for i in 0..m {
                     let [vx, vy, cxy] = dm.cov(i);
                     let fail = vx * vy < cxy * cxy;
                     any |= fail;
-                    let x_smaller = vx <= vy;
-                    let (ux, uy) = ((fail & x_smaller) as u16, (fail & !x_smaller) as u16);
-                    hxx[i] = f16::from_bits((hxx[i].to_bits() + ux).min(HALF_MAX));
-                    hyy[i] = f16::from_bits((hyy[i].to_bits() + uy).min(HALF_MAX));
+                    let ex = (vxx[i] - sxx[i] - bv32).abs();
+                    let ey = (vyy[i] - syy[i] - bv32).abs();
+                    // Bit masks, not branches: about half the texels fail at random.
+                    let mx = ((fail & (ex <= ey)) as u16).wrapping_neg();
+                    let my = ((fail & (ex > ey)) as u16).wrapping_neg();
+                    hxx[i] = f16::from_bits((nxx[i].to_bits() & mx) | (hxx[i].to_bits() & !mx));
+                    hyy[i] = f16::from_bits((nyy[i].to_bits() & my) | (hyy[i].to_bits() & !my));
                 }
             }
             if !any {
@@ -344,8 +362,12 @@ fn encode_block<C: Convert>(
         for (i, e) in err.iter_mut().enumerate().filter(|(_, e)| e.is_nan()) {
             let lin: [f64; 8] = std::array::from_fn(|c| d[c * m + i] as f64);
             let mut q: [u32; 8] = std::array::from_fn(|c| h[c * m + i].to_bits() as u32);
-            let truth = if level_zero { level0_truth } else { truth[i] };
-            *e = fix_texel(&HalfCodes, &lin, &mut q, &truth);
+            if level_zero && let Some(v) = finish_level0(&lin, &mut q, bv) {
+                *e = v;
+            } else {
+                let truth = if level_zero { level0_truth } else { truth[i] };
+                *e = fix_texel(&HalfCodes, &lin, &mut q, &truth);
+            }
             for (c, &code) in q.iter().enumerate() {
                 h[c * m + i] = f16::from_bits(code as u16);
             }
@@ -441,6 +463,52 @@ impl<'a> Channels<'a> {
             self.mxy[i] as f64 - bx * by,
         ]
     }
+}
+
+/// Level 0's repair, finished for a texel the block's rounds left indefinite: the same
+/// merge of both diagonals' codes in order of error, in jumps (one diagonal straight to the
+/// code the determinant needs, or as far as the other's next code has no more error). Only
+/// M.xx and M.yy move (M.xy is already the least covariance). Returns the covariance error,
+/// or `None` where it runs out of codes or rounds (the general search takes over).
+fn finish_level0(lin: &[f64; 8], q: &mut [u32; 8], bv: f64) -> Option<f64> {
+    let value = |code: u32| f16::from_bits(code as u16).to_f64();
+    let next = |code: u32| (code < HALF_MAX as u32).then_some(code + 1);
+    // The smallest code whose value is at least `t` (t > 0).
+    let roundup = |t: f64| {
+        let k = f16::from_f64(t).to_bits() as u32;
+        if value(k) < t { k + 1 } else { k }
+    };
+    let (bx, by) = (lin[BX], lin[BY]);
+    let (sxx, syy) = (bx * bx, by * by);
+    let cxy = value(q[MXY]) - bx * by;
+    let c2 = cxy * cxy;
+    for _ in 0..16 {
+        let (vx, vy) = (value(q[MXX]) - sxx, value(q[MYY]) - syy);
+        if vx >= 0.0 && vy >= 0.0 && vx * vy >= c2 {
+            return Some((vx - bv).abs().max((vy - bv).abs()).max(cxy.abs()));
+        }
+        let (nx, ny) = (next(q[MXX])?, next(q[MYY])?);
+        let (ex, ey) = ((value(nx) - sxx - bv).abs(), (value(ny) - syy - bv).abs());
+        // Raise the diagonal whose next code has less error: to the code the determinant
+        // needs, but past no code with more error than the other diagonal's next.
+        let (c, s, other, e_other) = if ex <= ey {
+            (MXX, sxx, vy, ey)
+        } else {
+            (MYY, syy, vx, ex)
+        };
+        let cap = s + bv + e_other;
+        let need = if other > 0.0 {
+            s + c2 / other
+        } else {
+            f64::INFINITY
+        };
+        let mut k = roundup(need.min(cap)).min(HALF_MAX as u32);
+        if value(k) > cap {
+            k -= 1;
+        }
+        q[c] = k.max(if c == MXX { nx } else { ny });
+    }
+    None
 }
 
 /// Re-decode the M channels after their codes changed.
