@@ -1,4 +1,4 @@
-//! Band buffers of the pass sinks (`dds::EarlyWriter`, `exr::LevelOneStore`), reused: fresh
+//! Band buffers of the pass sinks (`dds::EarlyWriter`, `level_one::LevelOneStore`), reused: fresh
 //! ones would be faulted in page by page for every band.
 
 use std::sync::Mutex;

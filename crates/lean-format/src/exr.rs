@@ -22,8 +22,7 @@ use lean_core::{Error, Result};
 use crate::bake_id::BakeId;
 use crate::{LoadedTexture, Texture, TextureLevels};
 
-mod level_one;
-pub use level_one::{LevelOneStore, PackedLevelOne};
+pub use crate::level_one::{LevelOneStore, PackedLevelOne};
 
 const TILE: usize = 64;
 const NAMES: [&str; 4] = ["R", "G", "B", "A"];

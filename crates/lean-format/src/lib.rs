@@ -17,6 +17,7 @@ pub mod digest;
 pub mod exr;
 pub mod io;
 pub mod ktx2;
+pub mod level_one;
 pub mod outputs;
 pub mod pair;
 pub mod sidecar;

@@ -1,8 +1,8 @@
-//! Level 1 of an EXR pair packed while the pass over level 0 filters it: the pass's
-//! [`PassSink`] for EXR outputs. An EXR file is written after the pass (its tiles are
-//! compressed in file order), so level 0 is packed from the chain then; but level 1, kept as
-//! eight moments a texel (128 MiB in f32 at 4096^2), is kept packed instead (64 MiB for an
-//! rgba16f pair), the form the writer needs anyway.
+//! Level 1 of a pair packed while the pass over level 0 filters it: the pass's [`PassSink`]
+//! for the containers written after the pass (EXR, whose tiles are compressed in file
+//! order; KTX2, whose levels go smallest first). Level 0 is packed from the chain then; but
+//! level 1, kept as eight moments a texel (128 MiB in f32 at 4096^2), is kept packed
+//! instead (64 MiB for an rgba16f pair), the form the writers need anyway.
 
 use std::sync::Mutex;
 
