@@ -1,8 +1,9 @@
 #!/bin/bash
 # What each layout and container costs per megapixel: bakes INPUT with LEANBAKE in every
 # configuration, ROUNDS rounds with the configurations alternating (this VM's speed drifts
-# between phases, docs/BENCHMARKS.md), and prints each one's median wall time, ms per MPix
-# and output size.
+# between phases, docs/BENCHMARKS.md), and prints each one's median wall time, ms per MPix,
+# output size and median peak resident memory (GNU time's %M), with time and memory as
+# ratios to the default bake's (the first configuration) in the same run.
 #
 #   [ONLY=REGEX] scripts/layout-costs.sh LEANBAKE INPUT [ROUNDS] [WORKDIR]
 set -u
@@ -36,23 +37,30 @@ mpix=$(python3 -c "
 import struct,sys
 d=open(sys.argv[1],'rb').read(24)
 w,h=struct.unpack('>II',d[16:24]); print(w*h/1e6)" "$input")
-declare -A times sizes
+declare -A times sizes peaks
+command -v /usr/bin/time >/dev/null || { echo "needs GNU time (apt-get install time)" >&2; exit 2; }
 for ((r = 0; r < rounds; r++)); do
   for c in "${configs[@]}"; do
     name=${c%%|*} args=${c#*|}
     rm -f a.* b.*
     t0=$(date +%s%N)
     # shellcheck disable=SC2086
-    "$bin" -q "$input" --assume-linear $args || exit 1
+    /usr/bin/time -o peak.txt -f %M "$bin" -q "$input" --assume-linear $args || exit 1
     t1=$(date +%s%N)
     times[$name]+="$(((t1 - t0) / 1000000)) "
+    peaks[$name]+="$(cat peak.txt) "
     # Every texture and sidecar written (a one-texture layout has no b.*).
     sizes[$name]=$(stat -c %s a.* b.* 2>/dev/null | paste -sd+ | bc)
   done
 done
-printf '%-32s %10s %10s %12s\n' configuration "median ms" "ms/MPix" "MB written"
+median() { echo "$1" | tr ' ' '\n' | grep . | sort -n | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
+first=${configs[0]%%|*}
+t_ref=$(median "${times[$first]}") m_ref=$(median "${peaks[$first]}")
+printf '%-32s %10s %7s %10s %12s %9s %7s\n' configuration "median ms" "time" "ms/MPix" "MB written" "peak MiB" "memory"
 for c in "${configs[@]}"; do
   name=${c%%|*}
-  med=$(echo "${times[$name]}" | tr ' ' '\n' | grep . | sort -n | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}')
-  printf '%-32s %10s %10.1f %12.1f\n' "$name" "$med" "$(echo "$med / $mpix" | bc -l)" "$(echo "${sizes[$name]} / 1000000" | bc -l)"
+  med=$(median "${times[$name]}") peak=$(median "${peaks[$name]}")
+  printf '%-32s %10s %6.2fx %10.1f %12.1f %9d %6.2fx\n' "$name" "$med" "$(echo "$med / $t_ref" | bc -l)" \
+    "$(echo "$med / $mpix" | bc -l)" "$(echo "${sizes[$name]} / 1000000" | bc -l)" "$((peak / 1024))" \
+    "$(echo "$peak / $m_ref" | bc -l)"
 done

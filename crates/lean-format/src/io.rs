@@ -20,6 +20,9 @@ pub trait Sink: Write + Send {
 
 impl Sink for Vec<u8> {}
 
+/// In memory with a position (the KTX2 writer returns to its header).
+impl Sink for std::io::Cursor<Vec<u8>> {}
+
 /// A file owned or borrowed (a borrowed one is shared with positional writers).
 impl<F: Write + Send + std::borrow::Borrow<File>> Sink for BufWriter<F> {
     fn start_writeback(&mut self) -> std::io::Result<()> {

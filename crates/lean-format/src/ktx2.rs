@@ -11,6 +11,9 @@ use lean_core::{Error, Result};
 use crate::bake_id::BakeId;
 use crate::{LoadedTexture, TextureLevels};
 
+mod stream;
+pub use stream::write_pair_streamed;
+
 /// The file identifier: `«KTX 20»\r\n\x1A\n`.
 pub(crate) const IDENTIFIER: [u8; 12] = [
     0xAB, 0x4B, 0x54, 0x58, 0x20, 0x32, 0x30, 0xBB, 0x0D, 0x0A, 0x1A, 0x0A,
@@ -224,7 +227,7 @@ pub fn write_levels(
                 .map(|l| {
                     zstd::bulk::compress(l.2, level)
                         .map(Into::into)
-                        .map_err(|e| Error::Unsupported(format!("zstd: {e}")))
+                        .map_err(zstd_error)
                 })
                 .collect::<Result<_>>()?
         }
@@ -234,36 +237,75 @@ pub fn write_levels(
         None => data_format_descriptor(data.format, data.channels, options.zstd.is_some()),
     };
     let kvd = key_value_data(id, options);
-    let dfd_at = LEVEL_INDEX_AT + 24 * count;
-    let kvd_at = dfd_at + dfd.len();
-    let mut at = kvd_at + kvd.len();
+    let mut at = head_len(count, &dfd, &kvd);
     // Levels go smallest first; without supercompression each starts on a multiple of
     // lcm(texel size, 4), with it anywhere.
-    let align = match options.zstd {
-        None => lcm(texel, 4),
-        Some(_) => 1,
-    };
+    let align = level_alignment(texel, options);
     let mut offsets = vec![0usize; count];
     for k in (0..count).rev() {
         at = at.next_multiple_of(align);
         offsets[k] = at;
         at += payloads[k].len();
     }
-    let mut head = Vec::with_capacity(dfd_at);
+    let index: Vec<[u64; 3]> = (0..count)
+        .map(|k| [offsets[k], payloads[k].len(), data.levels[k].2.len()].map(|v| v as u64))
+        .collect();
+    let texel_type = (data.format, data.channels, data.block);
+    let head = head_bytes(texel_type, (width, height), options, &index, &dfd, &kvd);
+    w.write_all(&head)?;
+    let mut written = head.len();
+    for k in (0..count).rev() {
+        let pad = offsets[k] - written;
+        w.write_all(&[0u8; 16][..pad])?;
+        w.write_all(&payloads[k])?;
+        written = offsets[k] + payloads[k].len();
+    }
+    Ok(())
+}
+
+/// Where a file's first level may start: the header, the level index, the descriptor and
+/// the key-value data come first.
+fn head_len(count: usize, dfd: &[u8], kvd: &[u8]) -> usize {
+    LEVEL_INDEX_AT + 24 * count + dfd.len() + kvd.len()
+}
+
+/// The alignment of each level's data: lcm(texel or block size, 4), or none under
+/// supercompression.
+fn level_alignment(texel: usize, options: &Ktx2Options) -> usize {
+    match options.zstd {
+        None => lcm(texel, 4),
+        Some(_) => 1,
+    }
+}
+
+/// Everything before the first level: the header, the level index (per level
+/// `[byteOffset, byteLength, uncompressedByteLength]`), `dfd` and `kvd`.
+fn head_bytes(
+    texel_type: (StorageFormat, u8, Option<BlockFormat>),
+    (width, height): (u32, u32),
+    options: &Ktx2Options,
+    index: &[[u64; 3]],
+    dfd: &[u8],
+    kvd: &[u8],
+) -> Vec<u8> {
+    let count = index.len();
+    let dfd_at = LEVEL_INDEX_AT + 24 * count;
+    let kvd_at = dfd_at + dfd.len();
+    let mut head = Vec::with_capacity(kvd_at + kvd.len());
     head.extend_from_slice(&IDENTIFIER);
     let scheme = if options.zstd.is_some() {
         SCHEME_ZSTD
     } else {
         SCHEME_NONE
     };
-    let vk = vk_of((data.format, data.channels, data.block));
+    let (format, _, block) = texel_type;
     // typeSize 1 for block-compressed formats, as the specification requires.
-    let type_size = match data.block {
+    let type_size = match block {
         Some(_) => 1,
-        None => data.format.channel_bytes() as u32,
+        None => format.channel_bytes() as u32,
     };
     for v in [
-        vk,
+        vk_of(texel_type),
         type_size,
         width,
         height,
@@ -281,22 +323,18 @@ pub fn write_levels(
     }
     head.extend_from_slice(&0u64.to_le_bytes()); // sgdByteOffset: none
     head.extend_from_slice(&0u64.to_le_bytes()); // sgdByteLength
-    for k in 0..count {
-        for v in [offsets[k], payloads[k].len(), data.levels[k].2.len()] {
-            head.extend_from_slice(&(v as u64).to_le_bytes());
+    for level in index {
+        for v in level {
+            head.extend_from_slice(&v.to_le_bytes());
         }
     }
-    head.extend_from_slice(&dfd);
-    head.extend_from_slice(&kvd);
-    w.write_all(&head)?;
-    let mut written = head.len();
-    for k in (0..count).rev() {
-        let pad = offsets[k] - written;
-        w.write_all(&[0u8; 16][..pad])?;
-        w.write_all(&payloads[k])?;
-        written = offsets[k] + payloads[k].len();
-    }
-    Ok(())
+    head.extend_from_slice(dfd);
+    head.extend_from_slice(kvd);
+    head
+}
+
+fn zstd_error(e: std::io::Error) -> Error {
+    Error::Unsupported(format!("zstd: {e}"))
 }
 
 fn lcm(a: usize, b: usize) -> usize {

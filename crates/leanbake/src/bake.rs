@@ -348,13 +348,17 @@ pub fn estimated_peak(
     let early = opts.from_height.is_none() && format.packs_early(opts.scale);
     let level_one = match containers {
         [Container::Dds, Container::Dds] if early => 0,
-        [Container::Exr, Container::Exr] if early => 2 * format.bytes_per_texel() as u64,
+        [Container::Exr, Container::Exr] | [Container::Ktx2, Container::Ktx2] if early => {
+            2 * format.bytes_per_texel() as u64
+        }
         _ => moment,
     };
-    // Other pairs of containers (KTX2 among them) pack the whole chain before writing it,
-    // and zstd's output is held beside it.
+    // Mixed pairs of containers pack the whole chain before writing it, and zstd's output
+    // is held beside it; pairs of one container stream.
     let packed = match containers {
-        [Container::Dds, Container::Dds] | [Container::Exr, Container::Exr] => 0,
+        [Container::Dds, Container::Dds]
+        | [Container::Exr, Container::Exr]
+        | [Container::Ktx2, Container::Ktx2] => 0,
         _ => texels * 4 / 3 * containers.len() as u64 * format.bytes_per_texel() as u64,
     };
     let packed = if opts.zstd.is_some() {

@@ -10,7 +10,8 @@ use std::time::Instant;
 use lean_core::Error;
 use lean_core::pass::PassSink;
 use lean_core::storage::{PackOptions, PackStats, Packer};
-use lean_format::{Container, Stamp, Texture, dds, exr};
+use lean_format::level_one::{LevelOneStore, PackedLevelOne};
+use lean_format::{Container, Stamp, Texture, dds, exr, ktx2};
 
 use crate::atomic::Staged;
 use crate::bake::{BakeOptions, Outputs, Timings, ms};
@@ -36,10 +37,12 @@ pub enum Strategy<'a> {
     DdsAfterPass,
     /// An EXR pair, written band by band after the pass; level 1 kept packed from the pass
     /// where its codes allow ([`exr::LevelOneStore`], half the memory of its moments or less).
-    ExrAfterPass(Option<exr::LevelOneStore>),
-    /// Two different containers, or KTX2 (whose levels go smallest first, and may be
-    /// compressed before their offsets are known): the whole chain packed, then both files
-    /// by two threads.
+    ExrAfterPass(Option<LevelOneStore>),
+    /// A KTX2 pair, written band by band after the pass, smallest level first, each file's
+    /// header last (under zstd a level's length is known once it is compressed); level 1
+    /// kept packed from the pass as for EXR.
+    Ktx2AfterPass(Option<LevelOneStore>),
+    /// Two different containers: the whole chain packed, then both files by two threads.
     Whole,
 }
 
@@ -73,7 +76,10 @@ impl<'a> Plan<'a> {
                 None => Strategy::DdsAfterPass,
             },
             (Container::Exr, Container::Exr) => {
-                Strategy::ExrAfterPass(early()?.map(exr::LevelOneStore::new))
+                Strategy::ExrAfterPass(early()?.map(LevelOneStore::new))
+            }
+            (Container::Ktx2, Container::Ktx2) => {
+                Strategy::Ktx2AfterPass(early()?.map(LevelOneStore::new))
             }
             _ => Strategy::Whole,
         };
@@ -89,7 +95,9 @@ impl<'a> Plan<'a> {
     pub fn sink(&self) -> Option<&dyn PassSink> {
         match &self.strategy {
             Strategy::DdsFromPass(writer) => Some(writer),
-            Strategy::ExrAfterPass(Some(store)) => Some(store),
+            Strategy::ExrAfterPass(Some(store)) | Strategy::Ktx2AfterPass(Some(store)) => {
+                Some(store)
+            }
             _ => None,
         }
     }
@@ -113,14 +121,21 @@ impl<'a> Plan<'a> {
             Strategy::DdsAfterPass => staged.stage_pair(lean1, lean2, |w1, w2| {
                 dds::write_pair_streamed(packer, id, (lean1, w1), (lean2, w2), dds::BAND_BYTES)
             })?,
+            Strategy::Ktx2AfterPass(store) => {
+                let level_one = level_one_of(store, packer, input)?;
+                staged.stage_pair(lean1, lean2, |w1, w2| {
+                    ktx2::write_pair_streamed(
+                        packer,
+                        level_one.as_ref(),
+                        id,
+                        (lean1, &stamps[0].ktx2, w1),
+                        (lean2, &stamps[1].ktx2, w2),
+                        dds::BAND_BYTES,
+                    )
+                })?
+            }
             Strategy::ExrAfterPass(store) => {
-                let chain = packer.chain();
-                let level_one = match store {
-                    Some(store) if chain.level_count() > 1 => store
-                        .finish(chain.level_dims(1).1)
-                        .map_err(|e| e.with_path(input))?,
-                    _ => None,
-                };
+                let level_one = level_one_of(store, packer, input)?;
                 staged.stage_pair(lean1, lean2, |w1, w2| {
                     exr::write_pair_streamed(
                         packer,
@@ -150,5 +165,20 @@ impl<'a> Plan<'a> {
         };
         timings.pack_ms += ms(t);
         Ok(stats)
+    }
+}
+
+/// Level 1 as the pass packed it into `store`, if it did.
+fn level_one_of(
+    store: Option<LevelOneStore>,
+    packer: &Packer<'_>,
+    input: &Path,
+) -> Result<Option<PackedLevelOne>, Error> {
+    let chain = packer.chain();
+    match store {
+        Some(store) if chain.level_count() > 1 => store
+            .finish(chain.level_dims(1).1)
+            .map_err(|e| e.with_path(input)),
+        _ => Ok(None),
     }
 }

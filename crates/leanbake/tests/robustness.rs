@@ -751,7 +751,7 @@ fn peak_helper() {
 
 #[cfg(target_os = "linux")]
 #[test]
-fn an_exr_bake_peaks_within_twice_the_dds_bake() {
+fn exr_and_ktx2_bakes_peak_within_twice_the_dds_bake() {
     let _alone = MEASURING.write().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
@@ -759,32 +759,51 @@ fn an_exr_bake_peaks_within_twice_the_dds_bake() {
     noise_png(&input, 4096, 3);
     let dds = peak_kib_of_bake(&input, &d.join("a.dds"), &d.join("b.dds"));
     let exr = peak_kib_of_bake(&input, &d.join("a.exr"), &d.join("b.exr"));
+    let [i, k1, k2] = [&input, &d.join("a.ktx2"), &d.join("b.ktx2")]
+        .map(|p| p.to_str().expect("UTF-8 temp paths").to_string());
+    let (ktx2, code) = peak_kib_of(&[&i, "-o", &k1, &k2, "-q", "--assume-linear", "--zstd", "3"]);
+    assert_eq!(code, 0, "the KTX2 bake failed");
     eprintln!(
-        "peak resident memory, 4096^2: DDS {} MiB, EXR {} MiB ({:.2}x)",
+        "peak resident memory, 4096^2: DDS {} MiB, EXR {} MiB ({:.2}x), KTX2 zstd {} MiB ({:.2}x)",
         dds >> 10,
         exr >> 10,
-        exr as f64 / dds as f64
+        exr as f64 / dds as f64,
+        ktx2 >> 10,
+        ktx2 as f64 / dds as f64
     );
-    // Measured 1.42x (202 against 142 MiB); 1.87x before level 1 was kept packed from the
-    // pass, 6.4x before the streamed writer.
-    assert!(
-        exr as f64 <= 2.0 * dds as f64,
-        "EXR {exr} KiB against DDS {dds} KiB"
-    );
-    // The memory budget's estimate is an upper bound of both.
+    // Measured 1.42x for EXR (202 against 142 MiB); 1.87x before level 1 was kept packed
+    // from the pass, 6.4x before the streamed writer. KTX2 with zstd: 5.6x while its pair
+    // was packed whole and compressed beside it.
+    for (what, peak) in [("EXR", exr), ("KTX2", ktx2)] {
+        assert!(
+            peak as f64 <= 2.0 * dds as f64,
+            "{what} {peak} KiB against DDS {dds} KiB"
+        );
+    }
+    // The memory budget's estimate is an upper bound of each.
     let dims = lean_core::input::dimensions(&std::fs::read(&input).unwrap(), &input).unwrap();
     let opts = leanbake::bake::BakeOptions::default();
-    for (peak, pair) in [
-        (dds, [Container::Dds, Container::Dds]),
-        (exr, [Container::Exr, Container::Exr]),
+    let zstd = leanbake::bake::BakeOptions {
+        zstd: Some(3),
+        ..Default::default()
+    };
+    for (peak, pair, opts) in [
+        (dds, [Container::Dds, Container::Dds], &opts),
+        (exr, [Container::Exr, Container::Exr], &opts),
+        (ktx2, [Container::Ktx2, Container::Ktx2], &zstd),
     ] {
-        let estimate = leanbake::bake::estimated_peak(dims, &opts, &pair);
+        let estimate = leanbake::bake::estimated_peak(dims, opts, &pair);
         assert!(
             (peak as u64) << 10 <= estimate,
             "{pair:?}: peak {peak} KiB over the estimate {} KiB",
             estimate >> 10
         );
     }
+    // The KTX2 pair holds the DDS pair's levels.
+    assert_eq!(
+        lean_format::read_texture(&d.join("a.dds")).unwrap().levels,
+        lean_format::read_texture(&d.join("a.ktx2")).unwrap().levels
+    );
     // The EXR pair holds the DDS pair's levels (read by the exr crate's own reader).
     let (t1, t2) = (
         lean_format::read_texture(&d.join("a.dds")).unwrap(),

@@ -91,6 +91,87 @@ fn streamed_pair_equals_the_in_memory_pair_for_any_band_size() {
     }
 }
 
+/// The streamed KTX2 pair holds the in-memory path's file: the same bytes without
+/// supercompression, and with zstd the same levels (each level one frame, whatever the band
+/// size that fed it), for every format, odd sizes and 1x1.
+#[test]
+fn streamed_ktx2_pair_equals_the_in_memory_pair_for_any_band_size() {
+    use lean_format::ktx2::{self, Ktx2Options};
+    use lean_format::{Stamp, TextureLevels};
+
+    let opts = PackOptions {
+        scale: None,
+        base_variance: 0.01,
+    };
+    let id = lean_format::bake_id::BakeId([7; 16]);
+    for (w, h) in [(64, 64), (37, 5), (3, 200), (1, 1), (130, 17)] {
+        let chain = LeanChain::build(&map(w, h), EdgeMode::Wrap, Precision::F32);
+        for format in StorageFormat::ALL {
+            let packed = format.pack_chain(&chain, &opts).unwrap();
+            let packer = format.packer(&chain, &opts).unwrap();
+            for zstd in [None, Some(3)] {
+                let options = |role: &str| Ktx2Options {
+                    zstd,
+                    metadata: vec![("leanbake.role".into(), role.into())],
+                    writer: "test".into(),
+                };
+                let (o1, o2) = (options("lean1"), options("lean2"));
+                let want = |t, o: &Ktx2Options| {
+                    let stamp = Stamp {
+                        id,
+                        ktx2: o.clone(),
+                    };
+                    let mut v = Vec::new();
+                    Container::Ktx2
+                        .write_stamped(&packed, t, &stamp, &mut std::io::Cursor::new(&mut v))
+                        .unwrap();
+                    v
+                };
+                let (want1, want2) = (want(Texture::Lean1, &o1), want(Texture::Lean2, &o2));
+                for band in [
+                    1,
+                    3 * w as usize * format.bytes_per_texel(),
+                    dds::BAND_BYTES,
+                ] {
+                    let (mut got1, mut got2) = (
+                        std::io::Cursor::new(Vec::new()),
+                        std::io::Cursor::new(Vec::new()),
+                    );
+                    let stats = ktx2::write_pair_streamed(
+                        &packer,
+                        None,
+                        &id,
+                        ("a.ktx2".as_ref(), &o1, &mut got1),
+                        ("b.ktx2".as_ref(), &o2, &mut got2),
+                        band,
+                    )
+                    .unwrap();
+                    let (got1, got2) = (got1.into_inner(), got2.into_inner());
+                    let what = format!("{w}x{h} {} zstd {zstd:?} band {band}", format.name());
+                    if zstd.is_none() {
+                        assert!(got1 == want1, "lean1 {what}");
+                        assert!(got2 == want2, "lean2 {what}");
+                    }
+                    for (t, got, want) in [
+                        (Texture::Lean1, &got1, &want1),
+                        (Texture::Lean2, &got2, &want2),
+                    ] {
+                        let (got, want) = (ktx2::read(got).unwrap(), ktx2::read(want).unwrap());
+                        assert_eq!(got, want, "{t:?} {what}");
+                        let levels = TextureLevels::of_chain(&packed, t).levels;
+                        assert_eq!(got.levels.len(), levels.len(), "{what}");
+                        for (k, (g, l)) in got.levels.iter().zip(&levels).enumerate() {
+                            assert!(g.2 == l.2, "{t:?} level {k} of {what}");
+                        }
+                    }
+                    assert_eq!(stats.psd_fixes, packed.psd_fixes, "{what}");
+                    assert_eq!(stats.max_cov_error, packed.max_cov_error, "{what}");
+                }
+            }
+        }
+    }
+}
+
 /// The DDS pair a bake writes holds the in-memory path's bytes (decode, `pack_chain`, one
 /// `write` per texture) whichever way it was written: levels 0 and 1 packed and written from
 /// the pass over level 0 (float formats, unorm at a given scale), level 1 kept and written
@@ -181,28 +262,57 @@ fn baked_pairs_equal_the_in_memory_pair_however_the_levels_were_written() {
     common::assert_no_temporaries(dir.path());
 }
 
-/// The EXR pair a bake writes holds the in-memory path's levels (decode, `pack_chain`), as
-/// the exr crate reads them back, whether level 1 was packed in the pass over level 0 or
-/// kept by the chain and packed with the coarser levels (30x18); both float formats, f32 and
-/// f64 chains.
+/// The EXR and KTX2 pairs a bake writes hold the in-memory path's levels (decode,
+/// `pack_chain`), as the exr crate and the KTX2 reader read them back, whether level 1 was
+/// packed in the pass over level 0 or kept by the chain and packed with the coarser levels
+/// (30x18); both float formats and a unorm one at a given scale, f32 and f64 chains, KTX2
+/// with and without zstd.
 #[test]
-fn baked_exr_pairs_hold_the_in_memory_levels_however_level_one_was_packed() {
+fn baked_exr_and_ktx2_pairs_hold_the_in_memory_levels_however_level_one_was_packed() {
     use leanbake::bake::{BakeOptions, Outputs, bake_file};
 
     let dir = tempfile::tempdir().unwrap();
-    let out = Outputs::pair(
-        dir.path().join("a.lean1.exr"),
-        dir.path().join("a.lean2.exr"),
-    );
+    let pair = |ext: &str| {
+        Outputs::pair(
+            dir.path().join(format!("a.lean1.{ext}")),
+            dir.path().join(format!("a.lean2.{ext}")),
+        )
+    };
+    let runs = [
+        ("exr", None, StorageFormat::Rgba16F, None, Precision::F32),
+        ("exr", None, StorageFormat::Rgba16F, None, Precision::F64),
+        ("exr", None, StorageFormat::Rgba32F, None, Precision::F32),
+        ("ktx2", None, StorageFormat::Rgba16F, None, Precision::F32),
+        (
+            "ktx2",
+            Some(3),
+            StorageFormat::Rgba16F,
+            None,
+            Precision::F64,
+        ),
+        (
+            "ktx2",
+            Some(3),
+            StorageFormat::Rgba32F,
+            None,
+            Precision::F32,
+        ),
+        (
+            "ktx2",
+            Some(1),
+            StorageFormat::Rgba8Unorm,
+            Some(4.0),
+            Precision::F32,
+        ),
+    ];
     for input in &inputs(dir.path()) {
-        for (format, precision) in [
-            (StorageFormat::Rgba16F, Precision::F32),
-            (StorageFormat::Rgba16F, Precision::F64),
-            (StorageFormat::Rgba32F, Precision::F32),
-        ] {
+        for (ext, zstd, format, scale, precision) in runs {
+            let out = pair(ext);
             let opts = BakeOptions {
                 format: format.into(),
                 precision,
+                scale,
+                zstd,
                 base_power: Some(64.0),
                 assume_linear: true,
                 ..BakeOptions::default()
@@ -212,11 +322,14 @@ fn baked_exr_pairs_hold_the_in_memory_levels_however_level_one_was_packed() {
             let (normals, _) = decode_normals(&raw, &opts.decode).unwrap();
             let chain = LeanChain::from_normals(normals, opts.edge, opts.precision);
             let pack = PackOptions {
-                scale: None,
+                scale,
                 base_variance: 1.0 / 64.0,
             };
             let packed = format.pack_chain(&chain, &pack).unwrap();
-            let what = format!("{} {:?} {precision:?}", input.display(), format);
+            let what = format!(
+                "{} {ext} zstd {zstd:?} {format:?} {precision:?}",
+                input.display()
+            );
             for (t, path) in [
                 (Texture::Lean1, out.first()),
                 (Texture::Lean2, out.textures()[1].as_path()),

@@ -1,0 +1,246 @@
+//! Both KTX2 files of a LEAN pair, written band by band from the packer after the pass, as
+//! the DDS and EXR pairs are: no texture is ever held whole. The levels go smallest first
+//! and, under zstd, their lengths are known only once they are compressed, so each file
+//! starts with room for its header, takes its levels in file order (each level one zstd
+//! frame, fed band by band), and gets its header last. The two files' bands are compressed
+//! on two threads while the next band is packed.
+
+use std::io::{Seek, SeekFrom, Write};
+use std::path::Path;
+
+use lean_core::storage::{PackStats, Packer};
+use lean_core::{Error, Result};
+
+use super::{Ktx2Options, data_format_descriptor, head_bytes, head_len, key_value_data};
+use super::{level_alignment, zstd_error};
+use crate::bake_id::BakeId;
+use crate::io::Sink;
+use crate::level_one::PackedLevelOne;
+
+/// Both textures of `packer`'s chain as KTX2 files, each with its options (the same bake
+/// id, each its own role); level 1 from `level_one` where the pass packed it. Returns the
+/// quantisation statistics. Bytes of one band a texture: `band_bytes` (at least a row).
+pub fn write_pair_streamed<W: Sink + Seek>(
+    packer: &Packer<'_>,
+    level_one: Option<&PackedLevelOne>,
+    id: &BakeId,
+    (lean1, o1, w1): (&Path, &Ktx2Options, &mut W),
+    (lean2, o2, w2): (&Path, &Ktx2Options, &mut W),
+    band_bytes: usize,
+) -> Result<PackStats> {
+    let chain = packer.chain();
+    let count = chain.level_count();
+    let mut f1 = LevelFile::start(packer, id, o1, lean1, w1)?;
+    let mut f2 = LevelFile::start(packer, id, o2, lean2, w2)?;
+    // Every (level, rows) band in file order: the smallest level first.
+    let bands: Vec<(usize, std::ops::Range<u32>)> = (0..count)
+        .rev()
+        .flat_map(|k| {
+            let rows = (band_bytes / packer.row_bytes(k)).max(1) as u32;
+            let h = chain.level_dims(k).1;
+            (0..h.div_ceil(rows)).map(move |b| (k, b * rows..((b + 1) * rows).min(h)))
+        })
+        .collect();
+    let packed_one = level_one.filter(|_| count > 1);
+    let pack = |(k, rows): &(usize, std::ops::Range<u32>), buf: &mut (Vec<u8>, Vec<u8>)| {
+        if let (1, Some(p)) = (*k, packed_one) {
+            let (a, b) = p.rows(rows.start as usize, rows.len());
+            buf.0.clear();
+            buf.0.extend_from_slice(a);
+            buf.1.clear();
+            buf.1.extend_from_slice(b);
+            return PackStats::default();
+        }
+        let n = packer.row_bytes(*k) * rows.len();
+        buf.0.resize(n, 0);
+        buf.1.resize(n, 0);
+        packer.pack_rows(*k, rows.clone(), &mut buf.0, &mut buf.1)
+    };
+    let mut stats = packed_one.map_or_else(PackStats::default, |p| p.stats);
+    let Some(first) = bands.first() else {
+        return Err(Error::Unsupported("a KTX2 file needs a level".into()));
+    };
+    let (mut cur, mut next) = <((Vec<u8>, Vec<u8>), (Vec<u8>, Vec<u8>))>::default();
+    stats = stats.merge(pack(first, &mut cur));
+    for (i, (k, rows)) in bands.iter().enumerate() {
+        let last_of_level = bands.get(i + 1).is_none_or(|(n, _)| n != k);
+        let level_bytes = packer.row_bytes(*k) as u64 * chain.level_dims(*k).1 as u64;
+        let band = |f: &mut LevelFile<'_, W>, bytes: &[u8]| {
+            if rows.start == 0 {
+                f.begin_level(*k, level_bytes)?;
+            }
+            f.put(bytes)?;
+            if last_of_level {
+                f.end_level(*k)
+            } else {
+                Ok(())
+            }
+        };
+        let (written, packed) = rayon::join(
+            || rayon::join(|| band(&mut f1, &cur.0), || band(&mut f2, &cur.1)),
+            || bands.get(i + 1).map(|b| pack(b, &mut next)),
+        );
+        written.0?;
+        written.1?;
+        if let Some(st) = packed {
+            stats = stats.merge(st);
+        }
+        std::mem::swap(&mut cur, &mut next);
+    }
+    f1.finish(packer)?;
+    f2.finish(packer)?;
+    Ok(stats)
+}
+
+/// One file being written: where its next byte goes, its level index so far, and the
+/// level being compressed.
+struct LevelFile<'w, W: Sink + Seek> {
+    path: &'w Path,
+    options: &'w Ktx2Options,
+    dfd: Vec<u8>,
+    kvd: Vec<u8>,
+    /// Bytes of a texel (the pair's four channels).
+    texel: usize,
+    /// Bytes written so far (the file's length).
+    at: u64,
+    /// Per level `[byteOffset, byteLength, uncompressedByteLength]`.
+    index: Vec<[u64; 3]>,
+    /// The writer, or the zstd frame of the level under way that holds it.
+    out: Out<'w, W>,
+}
+
+enum Out<'w, W: Write> {
+    Plain(&'w mut W),
+    Zstd(zstd::stream::write::Encoder<'static, Counted<&'w mut W>>),
+    /// Only while switching between the two.
+    Moving,
+}
+
+/// A writer that counts what passes through it (a zstd frame's compressed length).
+struct Counted<W> {
+    inner: W,
+    bytes: u64,
+}
+
+impl<W: Write> Write for Counted<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        self.bytes += n as u64;
+        Ok(n)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+impl<'w, W: Sink + Seek> LevelFile<'w, W> {
+    /// Room for the header (written last, at 0).
+    fn start(
+        packer: &Packer<'_>,
+        id: &BakeId,
+        options: &'w Ktx2Options,
+        path: &'w Path,
+        w: &'w mut W,
+    ) -> Result<Self> {
+        let count = packer.chain().level_count();
+        let dfd = data_format_descriptor(packer.format(), 4, options.zstd.is_some());
+        let kvd = key_value_data(id, options);
+        let len = head_len(count, &dfd, &kvd);
+        w.write_all(&vec![0u8; len]).map_err(|e| io(path, e))?;
+        Ok(Self {
+            path,
+            options,
+            dfd,
+            kvd,
+            texel: packer.format().bytes_per_texel(),
+            at: len as u64,
+            index: vec![[0; 3]; count],
+            out: Out::Plain(w),
+        })
+    }
+
+    /// Level `k` starts: aligned, and under zstd a frame of `raw` bytes opens.
+    fn begin_level(&mut self, k: usize, raw: u64) -> Result<()> {
+        let Out::Plain(w) = std::mem::replace(&mut self.out, Out::Moving) else {
+            unreachable!("a level starts after the one before it ended")
+        };
+        let aligned = self
+            .at
+            .next_multiple_of(level_alignment(self.texel, self.options) as u64);
+        let pad = (aligned - self.at) as usize;
+        w.write_all(&[0u8; 16][..pad])
+            .map_err(|e| io(self.path, e))?;
+        self.at = aligned;
+        self.index[k] = [aligned, 0, raw];
+        self.out = match self.options.zstd {
+            None => Out::Plain(w),
+            Some(level) => {
+                let mut e =
+                    zstd::stream::write::Encoder::new(Counted { inner: w, bytes: 0 }, level)
+                        .map_err(zstd_error)?;
+                // The frame header records the level's length, as one-shot compression does.
+                e.set_pledged_src_size(Some(raw)).map_err(zstd_error)?;
+                e.include_contentsize(true).map_err(zstd_error)?;
+                Out::Zstd(e)
+            }
+        };
+        Ok(())
+    }
+
+    /// A band of the level under way.
+    fn put(&mut self, bytes: &[u8]) -> Result<()> {
+        match &mut self.out {
+            Out::Plain(w) => {
+                w.write_all(bytes).map_err(|e| io(self.path, e))?;
+                self.at += bytes.len() as u64;
+                w.start_writeback().map_err(|e| io(self.path, e))
+            }
+            Out::Zstd(e) => e.write_all(bytes).map_err(|e| io(self.path, e)),
+            Out::Moving => unreachable!("a band goes to a level under way"),
+        }
+    }
+
+    /// Level `k` ends: its frame closes and its length goes to the index.
+    fn end_level(&mut self, k: usize) -> Result<()> {
+        match std::mem::replace(&mut self.out, Out::Moving) {
+            Out::Plain(w) => {
+                self.index[k][1] = self.at - self.index[k][0];
+                self.out = Out::Plain(w);
+            }
+            Out::Zstd(e) => {
+                let Counted { inner, bytes } = e.finish().map_err(|e| io(self.path, e))?;
+                self.at += bytes;
+                self.index[k][1] = bytes;
+                inner.start_writeback().map_err(|e| io(self.path, e))?;
+                self.out = Out::Plain(inner);
+            }
+            Out::Moving => unreachable!("a level ends once"),
+        }
+        Ok(())
+    }
+
+    /// The header, at the start of the file, now that every level's place is known.
+    fn finish(self, packer: &Packer<'_>) -> Result<()> {
+        let Out::Plain(w) = self.out else {
+            unreachable!("every level ended")
+        };
+        let chain = packer.chain();
+        let head = head_bytes(
+            (packer.format(), 4, None),
+            chain.level_dims(0),
+            self.options,
+            &self.index,
+            &self.dfd,
+            &self.kvd,
+        );
+        let at_end = |e| io(self.path, e);
+        w.seek(SeekFrom::Start(0)).map_err(at_end)?;
+        w.write_all(&head).map_err(at_end)?;
+        w.seek(SeekFrom::Start(self.at)).map_err(at_end)?;
+        w.flush().map_err(at_end)
+    }
+}
+
+fn io(path: &Path, e: std::io::Error) -> Error {
+    Error::Io(e).with_path(path)
+}
