@@ -53,6 +53,8 @@ pub enum Param {
     Precision,
     /// The zstd supercompression level of KTX2 files.
     Zstd,
+    /// The compression of EXR files.
+    ExrCompression,
 }
 
 impl Param {
@@ -71,6 +73,7 @@ impl Param {
             Param::Layout => "layout",
             Param::Precision => "precision",
             Param::Zstd => "zstd",
+            Param::ExrCompression => "exr_compression",
         }
     }
 }

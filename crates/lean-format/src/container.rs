@@ -8,9 +8,10 @@ use lean_core::storage::{PackedChain, PlainTexture, StorageFormat, TextureFormat
 use lean_core::{Error, Result};
 
 use crate::bake_id::BakeId;
+use crate::dds;
 use crate::digest::FileDigest;
+use crate::exr::{self, ExrCompression};
 use crate::ktx2::{self, Ktx2Options};
-use crate::{dds, exr};
 
 /// Which texture of the pair.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -88,11 +89,14 @@ lean_core::named!(Container, "container", [
 ]);
 
 /// What a bake writes into each file beside its texels: the bake id every container carries,
-/// and what only KTX2 has room for (key-value entries, supercompression).
+/// what only KTX2 has room for (key-value entries, supercompression), and how EXR files are
+/// compressed.
 #[derive(Debug, Clone, Default)]
 pub struct Stamp {
     pub id: BakeId,
     pub ktx2: Ktx2Options,
+    /// How EXR files' tiles are compressed.
+    pub exr: ExrCompression,
 }
 
 impl Container {
@@ -155,7 +159,7 @@ impl Container {
     ) -> Result<()> {
         match self {
             Container::Dds => dds::write(chain, texture, &stamp.id, w),
-            Container::Exr => exr::write(chain, texture, &stamp.id, w),
+            Container::Exr => exr::write(chain, texture, &stamp.id, stamp.exr, w),
             Container::Ktx2 => ktx2::write_levels(
                 &TextureLevels::of_chain(chain, texture),
                 &stamp.id,
@@ -177,7 +181,7 @@ impl Container {
         let levels = TextureLevels::of_plain(texture);
         match self {
             Container::Dds => dds::write_levels(&levels, &stamp.id, w),
-            Container::Exr => exr::write_levels(&levels, name, &stamp.id, w),
+            Container::Exr => exr::write_levels(&levels, name, &stamp.id, stamp.exr, w),
             Container::Ktx2 => ktx2::write_levels(&levels, &stamp.id, &stamp.ktx2, w),
         }
     }

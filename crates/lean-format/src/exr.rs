@@ -6,6 +6,7 @@ use lean_core::names::Named;
 use std::io::{Cursor, Seek, Write};
 use std::path::Path;
 
+use exr::block::chunk::{Chunk, CompressedBlock, CompressedTileBlock, TileCoordinates};
 use exr::block::writer::{
     ChunksWriter, ParallelBlocksCompressor, SequentialBlocksCompressor, write_chunks_with,
 };
@@ -24,8 +25,42 @@ use crate::{LoadedTexture, Texture, TextureLevels};
 
 pub use crate::level_one::{LevelOneStore, PackedLevelOne};
 
+mod zip;
+
 const TILE: usize = 64;
 const NAMES: [&str; 4] = ["R", "G", "B", "A"];
+
+/// How an EXR file's tiles are compressed; every choice is lossless.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ExrCompression {
+    /// Deflate over blocks of 16 lines (OpenEXR's ZIP).
+    #[default]
+    Zip,
+    /// Wavelet transform and Huffman coding (OpenEXR's PIZ).
+    Piz,
+    /// Run-length encoding.
+    Rle,
+    /// Stored as they are.
+    None,
+}
+
+lean_core::named!(ExrCompression, "EXR compression", [
+    ExrCompression::Zip => "zip",
+    ExrCompression::Piz => "piz",
+    ExrCompression::Rle => "rle",
+    ExrCompression::None => "none",
+]);
+
+impl ExrCompression {
+    fn exr(self) -> Compression {
+        match self {
+            ExrCompression::Zip => Compression::ZIP16,
+            ExrCompression::Piz => Compression::PIZ,
+            ExrCompression::Rle => Compression::RLE,
+            ExrCompression::None => Compression::Uncompressed,
+        }
+    }
+}
 
 /// The layer attribute that holds the bake id (32 hex digits, text).
 pub const ID_ATTRIBUTE: &str = "leanbakeBakeId";
@@ -45,13 +80,20 @@ pub fn write(
     chain: &PackedChain,
     texture: Texture,
     id: &BakeId,
+    compression: ExrCompression,
     w: &mut (impl Write + Seek),
 ) -> Result<()> {
     let name = match texture {
         Texture::Lean1 => "lean1",
         Texture::Lean2 => "lean2",
     };
-    write_levels(&TextureLevels::of_chain(chain, texture), name, id, w)
+    write_levels(
+        &TextureLevels::of_chain(chain, texture),
+        name,
+        id,
+        compression,
+        w,
+    )
 }
 
 /// Write any texture in a float format, one channel (`R`) or four (`R`, `G`, `B`, `A`), in a
@@ -60,6 +102,7 @@ pub fn write_levels(
     data: &TextureLevels<'_>,
     name: &str,
     id: &BakeId,
+    compression: ExrCompression,
     w: &mut (impl Write + Seek),
 ) -> Result<()> {
     let half = match data.format {
@@ -109,7 +152,7 @@ pub fn write_levels(
         (width as usize, height as usize),
         attributes,
         Encoding {
-            compression: Compression::ZIP16,
+            compression: compression.exr(),
             blocks: Blocks::Tiles(Vec2(TILE, TILE)),
             line_order: LineOrder::Increasing,
         },
@@ -303,7 +346,12 @@ fn read_all_flat_layers_levels(bytes: &[u8]) -> exr::error::Result<MipImage> {
 
 /// The header of one texture of a packer's chain, as [`write()`] makes it: tiled 64x64,
 /// MIP levels rounded down, ZIP16, channels A, B, G, R (sorted, as EXR stores them).
-fn chain_header(packer: &Packer<'_>, texture: Texture, id: &BakeId) -> Result<Header> {
+fn chain_header(
+    packer: &Packer<'_>,
+    texture: Texture,
+    id: &BakeId,
+    compression: ExrCompression,
+) -> Result<Header> {
     let sample = match packer.format() {
         StorageFormat::Rgba16F => SampleType::F16,
         StorageFormat::Rgba32F => SampleType::F32,
@@ -332,7 +380,7 @@ fn chain_header(packer: &Packer<'_>, texture: Texture, id: &BakeId) -> Result<He
         channels,
     )
     .with_encoding(
-        Compression::ZIP16,
+        compression.exr(),
         BlockDescription::Tiles(TileDescription {
             tile_size: Vec2(TILE, TILE),
             level_mode: LevelMode::MipMap,
@@ -353,11 +401,12 @@ pub fn write_pair_streamed<W: Write + Seek>(
     packer: &Packer<'_>,
     level_one: Option<&PackedLevelOne>,
     id: &BakeId,
+    compression: ExrCompression,
     lean1: (&Path, &mut W),
     lean2: (&Path, &mut W),
 ) -> Result<PackStats> {
-    let h1 = chain_header(packer, Texture::Lean1, id)?;
-    let h2 = chain_header(packer, Texture::Lean2, id)?;
+    let h1 = chain_header(packer, Texture::Lean1, id, compression)?;
+    let h2 = chain_header(packer, Texture::Lean2, id, compression)?;
     let bytes_per_sample = packer.format().bytes_per_texel() / 4;
     let tiles: Vec<TileIndices> = h1.blocks_increasing_y_order().collect();
     let exr_error = |path: &Path, e: exr::error::Error| match e {
@@ -373,46 +422,85 @@ pub fn write_pair_streamed<W: Write + Seek>(
             SmallVec::from_elem(h2, 1),
             true,
             |meta2, writer2| {
-                let mut c1 = Compressor::new(&meta1, writer1)?;
-                let mut c2 = Compressor::new(&meta2, writer2)?;
-                // The band of packed rows the current tiles come from: (level, first row).
-                let mut band: Option<(usize, usize)> = None;
-                let (mut b1, mut b2) = (Vec::new(), Vec::new());
-                for (index, tile) in tiles.iter().enumerate() {
-                    let k = tile.location.level_index.x();
-                    let (x0, y0) = (
-                        tile.location.tile_index.x() * TILE,
-                        tile.location.tile_index.y() * TILE,
-                    );
-                    // The crate's tile list sizes edge tiles by their index, not their position:
-                    // the size is computed here.
-                    let (lw, lh) = packer.chain().level_dims(k);
-                    let size = Vec2(TILE.min(lw as usize - x0), TILE.min(lh as usize - y0));
-                    let packed = level_one.filter(|_| k == 1);
-                    if band != Some((k, y0)) && packed.is_none() {
-                        let rows = y0 as u32..(y0 + size.height()) as u32;
-                        let n = packer.row_bytes(k) * rows.len();
-                        b1.resize(n, 0);
-                        b2.resize(n, 0);
-                        stats = stats.merge(packer.pack_rows(k, rows, &mut b1, &mut b2));
+                let mut c1 = Compressor::new(&meta1, writer1, compression)?;
+                let mut c2 = Compressor::new(&meta2, writer2, compression)?;
+                // The bands of packed rows, in file order: (first tile, end, level, first row).
+                let band_of = |t: &TileIndices| {
+                    (t.location.level_index.x(), t.location.tile_index.y() * TILE)
+                };
+                let mut bands = Vec::new();
+                let mut start = 0;
+                while start < tiles.len() {
+                    let (k, y0) = band_of(&tiles[start]);
+                    let n = tiles[start..]
+                        .iter()
+                        .take_while(|t| band_of(t) == (k, y0))
+                        .count();
+                    bands.push((start, start + n, k, y0));
+                    start += n;
+                }
+                // The crate's tile list sizes edge tiles by their index, not their position:
+                // the sizes are computed here.
+                let height =
+                    |k: usize, y0: usize| TILE.min(packer.chain().level_dims(k).1 as usize - y0);
+                let pack = |&(_, _, k, y0): &(usize, usize, usize, usize),
+                            buf: &mut (Vec<u8>, Vec<u8>)| {
+                    if k == 1 && level_one.is_some() {
+                        return PackStats::default();
                     }
-                    band = Some((k, y0));
-                    let (s1, s2) = match packed {
-                        Some(p) => p.rows(y0, size.height()),
-                        None => (&b1[..], &b2[..]),
+                    let rows = y0 as u32..(y0 + height(k, y0)) as u32;
+                    let n = packer.row_bytes(k) * rows.len();
+                    buf.0.resize(n, 0);
+                    buf.1.resize(n, 0);
+                    packer.pack_rows(k, rows, &mut buf.0, &mut buf.1)
+                };
+                let Some(first) = bands.first() else {
+                    return Ok(());
+                };
+                let (mut cur, mut next) = <((Vec<u8>, Vec<u8>), (Vec<u8>, Vec<u8>))>::default();
+                stats = stats.merge(pack(first, &mut cur));
+                for (i, &(start, end, k, y0)) in bands.iter().enumerate() {
+                    let h = height(k, y0);
+                    let (s1, s2) = match level_one.filter(|_| k == 1) {
+                        Some(p) => p.rows(y0, h),
+                        None => (&cur.0[..], &cur.1[..]),
                     };
+                    let lw = packer.chain().level_dims(k).0 as usize;
                     let row_bytes = packer.row_bytes(k);
-                    let block = |packed: &[u8]| UncompressedBlock {
-                        index: BlockIndex {
-                            layer: 0,
-                            pixel_position: Vec2(x0, y0),
-                            pixel_size: size,
-                            level: tile.location.level_index,
-                        },
-                        data: tile_data(packed, row_bytes, x0, size, bytes_per_sample),
+                    let blocks = |packed: &[u8]| -> Vec<Tile> {
+                        (start..end)
+                            .map(|index| {
+                                let location = tiles[index].location;
+                                let x0 = location.tile_index.x() * TILE;
+                                let size = Vec2(TILE.min(lw - x0), h);
+                                let block = UncompressedBlock {
+                                    index: BlockIndex {
+                                        layer: 0,
+                                        pixel_position: Vec2(x0, y0),
+                                        pixel_size: size,
+                                        level: location.level_index,
+                                    },
+                                    data: tile_data(packed, row_bytes, x0, size, bytes_per_sample),
+                                };
+                                (index, location, block)
+                            })
+                            .collect()
                     };
-                    c1.add(index, block(s1))?;
-                    c2.add(index, block(s2))?;
+                    // The next band is packed on the pool while this one is compressed and
+                    // written (the compressors stay on this thread: in_place_scope).
+                    let mut packed = None;
+                    rayon::in_place_scope(|scope| {
+                        if let Some(b) = bands.get(i + 1) {
+                            let (packed, next) = (&mut packed, &mut next);
+                            scope.spawn(move |_| *packed = Some(pack(b, next)));
+                        }
+                        c1.add_band(blocks(s1))?;
+                        c2.add_band(blocks(s2))
+                    })?;
+                    if let Some(st) = packed {
+                        stats = stats.merge(st);
+                    }
+                    std::mem::swap(&mut cur, &mut next);
                 }
                 Ok(())
             },
@@ -433,25 +521,34 @@ pub fn write_pair_streamed<W: Write + Seek>(
     }
 }
 
-/// The exr crate's tile compressor: on a pool of its own (as many threads as the bake's
-/// pool), or on this thread where it declines one.
+/// One tile of a band: its index in the file's chunk order, its coordinates and its data.
+type Tile = (usize, TileCoordinates, UncompressedBlock);
+
+/// The tile compressor of one file: ZIP done here on rayon's pool ([`zip`], a faster deflate
+/// than the crate's), or the exr crate's for the other compressions, on a pool of its own
+/// (as many threads as the bake's pool) or on this thread where it declines one.
 enum Compressor<'w, W: ChunksWriter> {
+    Zip(&'w mut W),
     Parallel(ParallelBlocksCompressor<'w, W>),
     Sequential(SequentialBlocksCompressor<'w, W>),
 }
 
 impl<'w, W: ChunksWriter> Compressor<'w, W> {
-    fn new(meta: &'w exr::meta::MetaData, writer: &'w mut W) -> exr::error::Result<Self> {
-        // The crate declines a pool for uncompressed files only; ask first, since a declined
-        // request keeps the writer borrowed.
-        if meta
-            .headers
-            .iter()
-            .all(|h| h.compression == Compression::Uncompressed)
-        {
-            return Ok(Compressor::Sequential(
-                writer.sequential_blocks_compressor(meta),
-            ));
+    fn new(
+        meta: &'w exr::meta::MetaData,
+        writer: &'w mut W,
+        compression: ExrCompression,
+    ) -> exr::error::Result<Self> {
+        match compression {
+            ExrCompression::Zip => return Ok(Compressor::Zip(writer)),
+            // The crate declines a pool for uncompressed files only; ask first, since a
+            // declined request keeps the writer borrowed.
+            ExrCompression::None => {
+                return Ok(Compressor::Sequential(
+                    writer.sequential_blocks_compressor(meta),
+                ));
+            }
+            ExrCompression::Piz | ExrCompression::Rle => {}
         }
         let threads = rayon::current_num_threads();
         ParallelBlocksCompressor::new_with_thread_pool(meta, writer, || {
@@ -463,10 +560,36 @@ impl<'w, W: ChunksWriter> Compressor<'w, W> {
         })
     }
 
-    fn add(&mut self, index: usize, block: UncompressedBlock) -> exr::error::UnitResult {
+    /// A band's tiles, compressed and written in file order.
+    fn add_band(&mut self, tiles: Vec<Tile>) -> exr::error::UnitResult {
         match self {
-            Compressor::Parallel(p) => p.add_block_to_compression_queue(index, block),
-            Compressor::Sequential(s) => s.compress_block(index, block),
+            Compressor::Zip(writer) => {
+                use rayon::prelude::*;
+                let chunks: Vec<(usize, Chunk)> = tiles
+                    .into_par_iter()
+                    .map(|(index, coordinates, block)| {
+                        let compressed_block = CompressedBlock::Tile(CompressedTileBlock {
+                            coordinates,
+                            compressed_pixels_le: zip::compress(&block.data),
+                        });
+                        let chunk = Chunk {
+                            layer_index: 0,
+                            compressed_block,
+                        };
+                        (index, chunk)
+                    })
+                    .collect();
+                for (index, chunk) in chunks {
+                    writer.write_chunk(index, chunk)?;
+                }
+                Ok(())
+            }
+            Compressor::Parallel(p) => tiles
+                .into_iter()
+                .try_for_each(|(index, _, block)| p.add_block_to_compression_queue(index, block)),
+            Compressor::Sequential(s) => tiles
+                .into_iter()
+                .try_for_each(|(index, _, block)| s.compress_block(index, block)),
         }
     }
 }

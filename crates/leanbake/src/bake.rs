@@ -21,6 +21,7 @@ use crate::lock::OutputLock;
 use crate::write::Plan;
 use lean_format::bake_id::BakeId;
 use lean_format::digest::FileDigest;
+use lean_format::exr::ExrCompression;
 use lean_format::ktx2::Ktx2Options;
 use lean_format::sidecar::{
     self, AnySidecar, Counts, InputInfo, Integrity, LayoutSidecar, Sidecar,
@@ -62,6 +63,8 @@ pub struct BakeOptions {
     pub skip_unchanged: bool,
     /// zstd-supercompress KTX2 outputs at this level (1 to 22).
     pub zstd: Option<i32>,
+    /// How EXR outputs are compressed (`None`: the default, ZIP).
+    pub exr_compression: Option<ExrCompression>,
 }
 
 impl Default for BakeOptions {
@@ -83,6 +86,7 @@ impl Default for BakeOptions {
             memory_budget: DEFAULT_MEMORY_BUDGET,
             skip_unchanged: false,
             zstd: None,
+            exr_compression: None,
         }
     }
 }
@@ -156,6 +160,7 @@ impl BakeOptions {
                         metadata,
                         writer: generator(),
                     },
+                    exr: self.exr_compression.unwrap_or_default(),
                 }
             })
             .collect()
@@ -258,6 +263,14 @@ impl BakeOptions {
         });
         if let Some(level) = self.zstd {
             record["zstd"] = level.into();
+        }
+        // The default compression is left out: bake ids stay those of bakes before the
+        // option.
+        if let Some(c) = self
+            .exr_compression
+            .filter(|c| *c != ExrCompression::default())
+        {
+            record["exr_compression"] = c.name().into();
         }
         if self.layout != Layout::Lean {
             record["layout"] = self.layout.name().into();
@@ -481,6 +494,14 @@ impl Outputs {
         let containers = self.containers(opts.format)?;
         if opts.zstd.is_some() && !containers.contains(&Container::Ktx2) {
             return Err(Error::invalid(Param::Zstd, "applies to .ktx2 outputs only"));
+        }
+        if let Some(c) = opts.exr_compression
+            && !containers.contains(&Container::Exr)
+        {
+            return Err(Error::invalid(
+                Param::ExrCompression,
+                format!("{} applies to .exr outputs only", c.name()),
+            ));
         }
         Ok(containers)
     }

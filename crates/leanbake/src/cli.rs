@@ -12,6 +12,7 @@ use lean_core::storage::TextureFormat;
 use lean_core::validate::{Finding, Remedy};
 use lean_core::{Error, Param};
 use lean_format::Container;
+use lean_format::exr::ExrCompression;
 
 /// A flag's values from the enum's one name table (`lean_core::names`), with extra
 /// spellings the command line also accepts (`aliases`: kept for scripts written before).
@@ -49,6 +50,7 @@ pub fn flag(param: Param) -> &'static str {
         Param::Layout => "--layout",
         Param::Precision => "--precision",
         Param::Zstd => "--zstd",
+        Param::ExrCompression => "--exr-compression",
     }
 }
 
@@ -283,6 +285,10 @@ pub struct BakeArgs {
     /// own.
     #[arg(long, value_name = "LEVEL", allow_negative_numbers = true)]
     pub zstd: Option<i32>,
+    /// Compression of .exr outputs' tiles, all lossless: zip (deflate, 16 lines a block;
+    /// the default), piz (wavelet and Huffman), rle, or none.
+    #[arg(long, value_parser = named::<ExrCompression>(&[]))]
+    pub exr_compression: Option<ExrCompression>,
     /// Precision the MIP chain is filtered in (default f32; f64 for --layout roughness,
     /// whose fourth root magnifies f32's rounding near roughness 0).
     #[arg(long, value_parser = named::<Precision>(&[]))]

@@ -141,6 +141,7 @@ impl<'a> Plan<'a> {
                         packer,
                         level_one.as_ref(),
                         id,
+                        stamps[0].exr,
                         (lean1, w1),
                         (lean2, w2),
                     )

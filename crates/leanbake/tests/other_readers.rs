@@ -126,3 +126,136 @@ fn pillow_reads_rgba8_dds_texel_for_texel_and_never_zeros() {
     }
     assert!(read_exactly >= 3, "the rgba8 textures at least");
 }
+
+/// Where `.ci/run` installs the OpenEXR python module (or `LEANSSS_PYTHONPATH`), if python
+/// can import it there.
+fn openexr_path() -> Option<PathBuf> {
+    let p = std::env::var_os("LEANSSS_PYTHONPATH")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/python"));
+    let ok = Command::new("python3")
+        .args(["-c", "import OpenEXR, numpy"])
+        .env("PYTHONPATH", &p)
+        .status()
+        .is_ok_and(|s| s.success());
+    ok.then_some(p)
+}
+
+/// Every `--exr-compression` reads in OpenEXR itself (its python binding) as the
+/// compression asked for, with level 0 texel for texel the DDS pair's (its bytes after the
+/// 148-byte header, read without any code of ours); the exr crate reads every level equal
+/// to the DDS's. The default is ZIP, and naming it keeps the bake id; another changes it.
+#[test]
+fn openexr_reads_every_exr_compression_texel_for_texel() {
+    let Some(python) = openexr_path() else {
+        if std::env::var_os("CI").is_some() {
+            panic!("the OpenEXR python module is missing (.ci/run installs it into target/python)");
+        }
+        eprintln!(
+            "SKIPPED: OpenEXR is missing (python3 -m pip install --target target/python OpenEXR==3.5.5)"
+        );
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let input = shared("normal_maps/water_normals.png");
+    let bake = |outs: [&Path; 2], extra: &[&str]| {
+        let mut args: Vec<&OsStr> = vec![input.as_os_str(), OsStr::new("-q")];
+        args.extend(extra.iter().map(OsStr::new));
+        args.push(OsStr::new("-o"));
+        args.extend(outs.iter().map(|p| p.as_os_str()));
+        let out = leanbake(&args);
+        assert_eq!(out.code, 0, "{extra:?}: {}", out.stderr);
+    };
+    let bake_id = |path: &Path| {
+        lean_format::read_bake_id(path)
+            .unwrap()
+            .expect("a bake id")
+            .to_hex()
+    };
+    for format in ["rgba16f", "rgba32f"] {
+        let dds = [
+            d.join(format!("{format}.1.dds")),
+            d.join(format!("{format}.2.dds")),
+        ];
+        bake([&dds[0], &dds[1]], &["--format", format]);
+        let default = [
+            d.join(format!("{format}.1.exr")),
+            d.join(format!("{format}.2.exr")),
+        ];
+        bake([&default[0], &default[1]], &["--format", format]);
+        let texel = if format == "rgba16f" { 8 } else { 16 };
+        let mut files = Vec::new();
+        let mut cases = Vec::new();
+        for (name, openexr) in [
+            ("zip", "ZIP_COMPRESSION"),
+            ("piz", "PIZ_COMPRESSION"),
+            ("rle", "RLE_COMPRESSION"),
+            ("none", "NO_COMPRESSION"),
+        ] {
+            let exr = [
+                d.join(format!("{format}.{name}.1.exr")),
+                d.join(format!("{format}.{name}.2.exr")),
+            ];
+            bake(
+                [&exr[0], &exr[1]],
+                &["--format", format, "--exr-compression", name],
+            );
+            let same_id = bake_id(&exr[0]) == bake_id(&default[0]);
+            assert_eq!(same_id, name == "zip", "{format} {name}: the bake id");
+            for (e, dds) in exr.iter().zip(&dds) {
+                files.push(e.clone());
+                cases.push((name, openexr, dds.clone(), e.clone()));
+            }
+        }
+        let read = openexr_read(&python, &files);
+        assert_eq!(read.len(), cases.len());
+        for (r, (name, openexr, dds, exr)) in read.iter().zip(&cases) {
+            let what = format!("{format} --exr-compression {name}: {}", exr.display());
+            assert!(r["error"].is_null(), "{what}: {}", r["error"]);
+            assert_eq!(r["compression"], format!("Compression.{openexr}"), "{what}");
+            assert_eq!(r["size"], serde_json::json!([512, 512]), "{what}");
+            let bytes = std::fs::read(dds).unwrap();
+            let level0 = &bytes[148..148 + 512 * 512 * texel];
+            assert_eq!(
+                r["sha256"].as_str(),
+                Some(leanbake::bake::input_hash(level0).as_str()),
+                "{what}: level 0"
+            );
+            let (want, got) = (
+                lean_format::read_texture(dds).unwrap(),
+                lean_format::read_texture(exr).unwrap(),
+            );
+            assert_eq!(want.levels, got.levels, "{what}: every level");
+        }
+    }
+    // Asked of a bake with no EXR output, it is refused as a usage error.
+    let (a, b) = (d.join("x.1.dds"), d.join("x.2.dds"));
+    let out = leanbake(&[
+        input.as_os_str(),
+        OsStr::new("--exr-compression"),
+        OsStr::new("piz"),
+        OsStr::new("-o"),
+        a.as_os_str(),
+        b.as_os_str(),
+    ]);
+    assert_eq!(out.code, 2, "{}", out.stderr);
+    assert!(out.stderr.contains("--exr-compression"), "{}", out.stderr);
+    assert!(!a.exists() && !b.exists());
+}
+
+fn openexr_read(python: &Path, files: &[PathBuf]) -> Vec<serde_json::Value> {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/support/openexr_read.py");
+    let out = Command::new("python3")
+        .arg(script)
+        .args(files)
+        .env("PYTHONPATH", python)
+        .output()
+        .expect("run python3");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}

@@ -120,6 +120,7 @@ fn streamed_ktx2_pair_equals_the_in_memory_pair_for_any_band_size() {
                     let stamp = Stamp {
                         id,
                         ktx2: o.clone(),
+                        ..Stamp::default()
                     };
                     let mut v = Vec::new();
                     Container::Ktx2
