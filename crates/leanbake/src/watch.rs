@@ -2,8 +2,10 @@
 //!
 //! The parent folder is watched (not the file), and events are matched by path, so every way
 //! editors save works: writing in place, writing a temporary and renaming it over the target,
-//! and renaming the old file to a backup before writing a new one. Events are debounced, so a
-//! burst of writes is one bake. A save that leaves a broken file prints the error and keeps
+//! and renaming the old file to a backup before writing a new one. A save is baked once it
+//! has settled ([`crate::settle`]): 30 ms after the writer closed the file or renamed it into
+//! place, so that a burst of saves is one bake, or 250 ms after the last write where the
+//! file says nothing of being finished. A save that leaves a broken file prints the error and keeps
 //! the last good outputs (bakes are atomic); the next good save re-bakes.
 //!
 //! Hostile circumstances: two inputs that would bake to the same outputs (`x.png` and
@@ -20,10 +22,10 @@ use std::sync::mpsc;
 use std::time::Duration;
 
 use lean_core::{Error, Result};
-use notify::RecursiveMode;
-use notify_debouncer_full::new_debouncer;
+use notify::{RecursiveMode, Watcher};
 
 use crate::bake::{self, BakeFailure, BakeOptions, BakeReport, Outputs};
+use crate::settle::Settle;
 use crate::{atomic, identity};
 use lean_core::layout::Layout;
 use lean_format::Container;
@@ -61,9 +63,6 @@ const MAX_DEPTH: usize = 32;
 
 /// Image extensions a folder watch picks up without a pattern.
 const IMAGE_EXTENSIONS: [&str; 7] = ["png", "tga", "tif", "tiff", "jpg", "jpeg", "exr"];
-
-/// Debounce window: editors write in bursts well inside this.
-pub const DEBOUNCE: Duration = Duration::from_millis(250);
 
 impl WatchTarget {
     /// The folder to watch.
@@ -314,8 +313,10 @@ pub fn watch(
             .map_err(|e| Error::Unsupported(format!("cannot install the Ctrl-C handler: {e}")))?;
     }
     let (tx, rx) = mpsc::channel();
-    let mut debouncer = new_debouncer(DEBOUNCE, None, tx)
-        .map_err(|e| Error::Unsupported(format!("file watcher: {e}")))?;
+    let mut debouncer = notify::recommended_watcher(move |event| {
+        let _ = tx.send(event);
+    })
+    .map_err(|e| Error::Unsupported(format!("file watcher: {e}")))?;
     let dir = target.dir();
     let mode = match target {
         WatchTarget::Folder {
@@ -393,16 +394,35 @@ pub fn watch(
     }
     let mut attached = folder_id(&dir);
     let mut last_check = std::time::Instant::now();
+    let mut settle = Settle::default();
     while !stop.load(Ordering::SeqCst) {
-        match rx.recv_timeout(Duration::from_millis(100)) {
-            Ok(Ok(events)) if attached.is_some() => {
+        // Ctrl-C is looked at every 100 ms at most; a settling save wakes the loop sooner.
+        let now = std::time::Instant::now();
+        let wait = settle.next_in(now).map_or(Duration::from_millis(100), |d| {
+            d.min(Duration::from_millis(100))
+        });
+        match rx.recv_timeout(wait) {
+            Ok(Ok(event)) if attached.is_some() => {
+                settle.note(&event, std::time::Instant::now());
+                // Take every event already queued before looking for settled saves.
+                while let Ok(more) = rx.try_recv() {
+                    match more {
+                        Ok(event) => settle.note(&event, std::time::Instant::now()),
+                        Err(e) => eprintln!("warning[watch]: {}: {e}", dir.display()),
+                    }
+                }
+            }
+            Ok(Ok(_)) => {}
+            Ok(Err(e)) => eprintln!("warning[watch]: {}: {e}", dir.display()),
+            Err(mpsc::RecvTimeoutError::Timeout) => {}
+            Err(mpsc::RecvTimeoutError::Disconnected) => break,
+        }
+        let settled = settle.take_settled(std::time::Instant::now());
+        if !settled.is_empty() && attached.is_some() {
+            {
                 // One bake per job however many events a save produced; a saved dependency
                 // re-bakes every job.
-                let paths: Vec<&PathBuf> = events
-                    .iter()
-                    .filter(|e| !e.kind.is_access())
-                    .flat_map(|e| e.paths.iter())
-                    .collect();
+                let paths: Vec<&PathBuf> = settled.iter().collect();
                 let mut jobs = BTreeSet::new();
                 if paths.iter().any(|p| is_dep(p)) {
                     let (all, _) = target.initial_jobs(&dep_keys).unwrap_or_default();
@@ -424,14 +444,6 @@ pub fn watch(
                     bake_one(job);
                 }
             }
-            Ok(Ok(_)) => {}
-            Ok(Err(errors)) => {
-                for e in errors {
-                    eprintln!("warning[watch]: {}: {e}", dir.display());
-                }
-            }
-            Err(mpsc::RecvTimeoutError::Timeout) => {}
-            Err(mpsc::RecvTimeoutError::Disconnected) => break,
         }
         if last_check.elapsed() < FOLDER_CHECK {
             continue;
