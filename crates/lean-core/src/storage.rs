@@ -16,7 +16,7 @@
 
 use crate::names::Named;
 use half::f16;
-use psd::{cov_error, fix_texel, is_psd};
+use psd::{cov_error, fix_texel, is_psd, level0_nearest};
 use rayon::prelude::*;
 
 pub mod block;
@@ -605,6 +605,7 @@ impl Codec {
             truth.extend(cov);
         });
         let level0 = [self.bv, self.bv, 0.0];
+        let level_zero = s.truth.is_empty();
         let n = s.t.len();
         s.codes.resize(n, 0);
         s.dec.resize(n, 0.0);
@@ -629,7 +630,7 @@ impl Codec {
             } else {
                 std::array::from_fn(|c| self.linear(c, d[c] as f64))
             };
-            let err = self.checked_error(&lin, &mut q, &truth, st);
+            let err = self.checked_error(&lin, &mut q, &truth, level_zero, st);
             st.max_cov_error = st.max_cov_error.max(err);
             let off = x * bpt;
             self.write4(&q[0..4], &mut out1[off..off + bpt]);
@@ -638,22 +639,25 @@ impl Codec {
     }
 
     /// The covariance error of a texel whose codes `q` decode to `lin`, after the PSD repair
-    /// where it is needed (the rare slow path).
+    /// where it is needed (level 0's in closed form, the search above it).
     #[inline]
     fn checked_error(
         &self,
         lin: &[f64; 8],
         q: &mut [u32; 8],
         truth: &[f64; 3],
+        level_zero: bool,
         st: &mut PackStats,
     ) -> f64 {
         let cov = covariance(lin, 0.0);
         if is_psd(&cov) {
-            cov_error(&cov, truth)
-        } else {
-            st.psd_fixes += 1;
-            fix_texel(self, lin, q, truth)
+            return cov_error(&cov, truth);
         }
+        st.psd_fixes += 1;
+        if level_zero && let Some(e) = level0_nearest(self, lin, q, self.bv) {
+            return e;
+        }
+        fix_texel(self, lin, q, truth)
     }
 
     #[inline]

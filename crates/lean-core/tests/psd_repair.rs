@@ -118,3 +118,159 @@ fn every_repaired_texel_of_a_real_map_is_the_nearest_psd_one() {
     let above: usize = repaired[1..].iter().sum();
     assert!(above > 100, "only {above} repairs in levels 1-3");
 }
+
+/// A stored channel code `o` codes from `code`, where it exists: unorm codes are integers up
+/// to `max`; f32 codes are bit patterns in value order (finite only).
+fn step_code(code: u32, o: i32, max: Option<u32>) -> Option<u32> {
+    match max {
+        Some(max) => {
+            let k = code as i64 + o as i64;
+            (0..=max as i64).contains(&k).then_some(k as u32)
+        }
+        None => {
+            let ordered = if code & 0x8000_0000 != 0 {
+                -((code & 0x7fff_ffff) as i64)
+            } else {
+                code as i64
+            } + o as i64;
+            let bits = if ordered >= 0 {
+                ordered as u32
+            } else {
+                0x8000_0000 | (-ordered) as u32
+            };
+            f32::from_bits(bits).is_finite().then_some(bits)
+        }
+    }
+}
+
+/// The other formats' level 0 (rgba16f's is checked above): every repaired texel (its codes
+/// not plain rounding's) of a sample of the ninja map's level 0 is the nearest PSD texel among the codes of M.xx, M.yy and
+/// M.xy around it, decoded here from the bytes as the shader unpacks them (unorm: `v` the
+/// code over its maximum in f32, `(2v - 1) sc` for B, `v sc^2` for M.xx and M.yy,
+/// `(2v - 1) sc^2` for M.xy). The exact
+/// covariance is zero there.
+#[test]
+fn every_format_repairs_level_zero_to_the_nearest_psd_texel() {
+    const W: i32 = 3;
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/normal_maps/ninja_normal_16bit.png");
+    let bytes = std::fs::read(&path).expect("../shared/data beside the repository");
+    let raw = lean_core::input::decode(&bytes, &path).unwrap();
+    let chain = pass::decode(
+        raw,
+        &DecodeOptions::default(),
+        EdgeMode::Wrap,
+        Precision::F32,
+        None,
+    )
+    .unwrap()
+    .chain;
+    for format in [
+        StorageFormat::Rgba32F,
+        StorageFormat::Rgba16Unorm,
+        StorageFormat::Rgba8Unorm,
+    ] {
+        let packed = format.pack_chain(&chain, &PackOptions::default()).unwrap();
+        let sc = packed.scale as f64;
+        let (bytes_per, max) = match format {
+            StorageFormat::Rgba32F => (4, None),
+            StorageFormat::Rgba16Unorm => (2, Some(65535u32)),
+            _ => (1, Some(255u32)),
+        };
+        let code_at = |b: &[u8], i: usize| -> u32 {
+            let s = &b[i * bytes_per..(i + 1) * bytes_per];
+            match bytes_per {
+                4 => u32::from_le_bytes(s.try_into().unwrap()),
+                2 => u16::from_le_bytes(s.try_into().unwrap()) as u32,
+                _ => s[0] as u32,
+            }
+        };
+        // Linear values: `kind` 0 for B, 1 for M.xx and M.yy, 2 for M.xy.
+        let value = |code: u32, kind: u8| -> f64 {
+            match max {
+                None => f32::from_bits(code) as f64,
+                Some(m) => {
+                    // The GPU's unorm conversion: the code over its maximum, in f32.
+                    let v = (code as f32 / m as f32) as f64;
+                    match kind {
+                        0 => (2.0 * v - 1.0) * sc,
+                        1 => v * sc * sc,
+                        _ => (2.0 * v - 1.0) * sc * sc,
+                    }
+                }
+            }
+        };
+        // The codes plain rounding gives the float chain's M (`kind` as for `value`).
+        let rounded = |v: f64, kind: u8| -> u32 {
+            match max {
+                None => (v as f32).to_bits(),
+                Some(m) => {
+                    let n = match kind {
+                        1 => v / (sc * sc),
+                        _ => (v / (sc * sc)) * 0.5 + 0.5,
+                    };
+                    (n.clamp(0.0, 1.0) * m as f64).round() as u32
+                }
+            }
+        };
+        let level = &packed.levels[0];
+        let (mut repaired, mut checked) = (0, 0);
+        for i in (0..(level.width * level.height) as usize).step_by(5) {
+            let (bx, by) = (
+                value(code_at(&level.lean2, 4 * i), 0),
+                value(code_at(&level.lean2, 4 * i + 1), 0),
+            );
+            let codes = [
+                code_at(&level.lean2, 4 * i + 2),
+                code_at(&level.lean2, 4 * i + 3),
+                code_at(&level.lean1, 4 * i + 3),
+            ];
+            let cov = |k: [u32; 3]| {
+                [
+                    value(k[0], 1) - bx * bx,
+                    value(k[1], 1) - by * by,
+                    value(k[2], 2) - bx * by,
+                ]
+            };
+            let stored = cov(codes);
+            assert!(psd(stored), "{format:?} #{i}: not PSD");
+            checked += 1;
+            let (x, y) = (i as u32 % level.width, i as u32 / level.width);
+            let t = chain.texel_f64(0, x, y);
+            if codes == [rounded(t[6], 1), rounded(t[7], 1), rounded(t[3], 2)] {
+                continue; // plain rounding: not a repair
+            }
+            repaired += 1;
+            let e = error(stored, [0.0; 3]);
+            let mut moved = false;
+            for dxx in -W..=W {
+                for dyy in -W..=W {
+                    for dxy in -W..=W {
+                        let (Some(a), Some(b), Some(c)) = (
+                            step_code(codes[0], dxx, max),
+                            step_code(codes[1], dyy, max),
+                            step_code(codes[2], dxy, max),
+                        ) else {
+                            continue;
+                        };
+                        let other = cov([a, b, c]);
+                        if psd(other) {
+                            let e2 = error(other, [0.0; 3]);
+                            moved |= e2 < e;
+                            assert!(
+                                e2 >= e * (1.0 - 1e-9),
+                                "{format:?} #{i}: codes ({dxx}, {dyy}, {dxy}) away are PSD \
+                                 with error {e2}, the stored texel's is {e}"
+                            );
+                        }
+                    }
+                }
+            }
+            assert!(!moved);
+        }
+        assert!(
+            repaired > checked / 10,
+            "{format:?}: only {repaired} of {checked} sampled texels were repaired"
+        );
+    }
+}

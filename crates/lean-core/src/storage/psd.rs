@@ -134,6 +134,76 @@ pub(super) fn fix_texel(
     }
 }
 
+/// Level 0's nearest PSD texel in closed form, in any format: there the float covariance
+/// is exactly `(bv, bv, 0)`. With B as stored, M.xy takes the code nearest `B.x B.y` (the
+/// least |covariance|, which also relaxes the determinant most); each diagonal starts at
+/// the code nearest `B.x^2 + bv`, raised to at least the first code whose variance is
+/// non-negative (no code below either has less error and stays non-negative); while the
+/// determinant is negative, the diagonal whose next code has the smaller error moves up,
+/// in jumps (straight to the code the determinant needs, or as far as the other diagonal's
+/// next code has no more error). Visiting both diagonals' codes in order of error, the
+/// first PSD texel is the nearest (a larger code is never less PSD). Returns the covariance
+/// error, or `None` where it runs out of codes or rounds (the search takes over).
+pub(super) fn level0_nearest(
+    c: &impl Quanta,
+    lin: &[f64; 8],
+    q: &mut [u32; 8],
+    bv: f64,
+) -> Option<f64> {
+    // The first code of channel `m` whose value is at least `t`.
+    let roundup = |m: usize, t: f64| {
+        let k = c.code_near(m, t);
+        if c.value(m, k) < t {
+            c.step_up(k)
+        } else {
+            Some(k)
+        }
+    };
+    let (bx, by) = (lin[BX], lin[BY]);
+    let (sxx, syy) = (bx * bx, by * by);
+    q[MXY] = c.code_near(MXY, bx * by);
+    let cxy = c.value(MXY, q[MXY]) - bx * by;
+    let c2 = cxy * cxy;
+    for (m, s) in [(MXX, sxx), (MYY, syy)] {
+        let (near, up) = (c.code_near(m, s + bv), roundup(m, s)?);
+        q[m] = if c.value(m, near) >= c.value(m, up) {
+            near
+        } else {
+            up
+        };
+    }
+    for _ in 0..16 {
+        let (vx, vy) = (c.value(MXX, q[MXX]) - sxx, c.value(MYY, q[MYY]) - syy);
+        if vx >= 0.0 && vy >= 0.0 && vx * vy >= c2 {
+            return Some((vx - bv).abs().max((vy - bv).abs()).max(cxy.abs()));
+        }
+        let (nx, ny) = (c.step_up(q[MXX])?, c.step_up(q[MYY])?);
+        let ex = (c.value(MXX, nx) - sxx - bv).abs();
+        let ey = (c.value(MYY, ny) - syy - bv).abs();
+        let (m, s, other, e_other, next) = if ex <= ey {
+            (MXX, sxx, vy, ey, nx)
+        } else {
+            (MYY, syy, vx, ex, ny)
+        };
+        let cap = s + bv + e_other;
+        let need = if other > 0.0 {
+            s + c2 / other
+        } else {
+            f64::INFINITY
+        };
+        let mut k = roundup(m, need.min(cap)).unwrap_or(next);
+        if c.value(m, k) > cap {
+            k = c.step_down(k).unwrap_or(k);
+        }
+        q[m] = if c.value(m, k) > c.value(m, next) {
+            k
+        } else {
+            next
+        };
+    }
+    None
+}
+
 /// The codes of diagonal channel `m` (whose slope square is `b2`) with a variance >= 0
 /// within [`REACH`] of the code nearest `target`: (code, variance, |variance - target|),
 /// least error first.

@@ -8,7 +8,7 @@
 use half::f16;
 use half::slice::HalfFloatSliceExt;
 
-use super::psd::{HalfCodes, fix_texel};
+use super::psd::{HalfCodes, fix_texel, level0_nearest};
 use super::{BX, BY, Codec, MXX, MXY, MYY, PackStats, covariance};
 use crate::mip::LevelRow;
 use crate::moments::moments_of;
@@ -362,7 +362,7 @@ fn encode_block<C: Convert>(
         for (i, e) in err.iter_mut().enumerate().filter(|(_, e)| e.is_nan()) {
             let lin: [f64; 8] = std::array::from_fn(|c| d[c * m + i] as f64);
             let mut q: [u32; 8] = std::array::from_fn(|c| h[c * m + i].to_bits() as u32);
-            if level_zero && let Some(v) = finish_level0(&lin, &mut q, bv) {
+            if level_zero && let Some(v) = level0_nearest(&HalfCodes, &lin, &mut q, bv) {
                 *e = v;
             } else {
                 let truth = if level_zero { level0_truth } else { truth[i] };
@@ -463,52 +463,6 @@ impl<'a> Channels<'a> {
             self.mxy[i] as f64 - bx * by,
         ]
     }
-}
-
-/// Level 0's repair, finished for a texel the block's rounds left indefinite: the same
-/// merge of both diagonals' codes in order of error, in jumps (one diagonal straight to the
-/// code the determinant needs, or as far as the other's next code has no more error). Only
-/// M.xx and M.yy move (M.xy is already the least covariance). Returns the covariance error,
-/// or `None` where it runs out of codes or rounds (the general search takes over).
-fn finish_level0(lin: &[f64; 8], q: &mut [u32; 8], bv: f64) -> Option<f64> {
-    let value = |code: u32| f16::from_bits(code as u16).to_f64();
-    let next = |code: u32| (code < HALF_MAX as u32).then_some(code + 1);
-    // The smallest code whose value is at least `t` (t > 0).
-    let roundup = |t: f64| {
-        let k = f16::from_f64(t).to_bits() as u32;
-        if value(k) < t { k + 1 } else { k }
-    };
-    let (bx, by) = (lin[BX], lin[BY]);
-    let (sxx, syy) = (bx * bx, by * by);
-    let cxy = value(q[MXY]) - bx * by;
-    let c2 = cxy * cxy;
-    for _ in 0..16 {
-        let (vx, vy) = (value(q[MXX]) - sxx, value(q[MYY]) - syy);
-        if vx >= 0.0 && vy >= 0.0 && vx * vy >= c2 {
-            return Some((vx - bv).abs().max((vy - bv).abs()).max(cxy.abs()));
-        }
-        let (nx, ny) = (next(q[MXX])?, next(q[MYY])?);
-        let (ex, ey) = ((value(nx) - sxx - bv).abs(), (value(ny) - syy - bv).abs());
-        // Raise the diagonal whose next code has less error: to the code the determinant
-        // needs, but past no code with more error than the other diagonal's next.
-        let (c, s, other, e_other) = if ex <= ey {
-            (MXX, sxx, vy, ey)
-        } else {
-            (MYY, syy, vx, ex)
-        };
-        let cap = s + bv + e_other;
-        let need = if other > 0.0 {
-            s + c2 / other
-        } else {
-            f64::INFINITY
-        };
-        let mut k = roundup(need.min(cap)).min(HALF_MAX as u32);
-        if value(k) > cap {
-            k -= 1;
-        }
-        q[c] = k.max(if c == MXX { nx } else { ny });
-    }
-    None
 }
 
 /// Re-decode the M channels after their codes changed.
