@@ -103,17 +103,70 @@ pub(super) fn fix_texel(
     truth: &[f64; 3],
 ) -> f64 {
     let (bx, by) = (lin[BX], lin[BY]);
-    let xs = diagonal(c, MXX, bx * bx, truth[0]);
-    let ys = diagonal(c, MYY, by * by, truth[1]);
+    let mut xs = Diagonal::new(c, MXX, bx * bx, truth[0]);
+    let mut ys = Diagonal::new(c, MYY, by * by, truth[1]);
     let mut best: Option<(f64, [u32; 3])> = None;
-    for &(kx, vx, ex) in &xs {
-        if best.is_some_and(|(e, _)| ex >= e) {
-            break; // sorted by error: no later x can do better
+    // No M.xy code gives a covariance nearer 0 than the code nearest B.x B.y: a pair of
+    // variances whose product is below its square fits no M.xy (the common case, skipped
+    // before the codes around are tried).
+    let s_min = {
+        let bxy = bx * by;
+        let k = c.code_near(MXY, bxy);
+        [Some(k), c.step_up(k), c.step_down(k)]
+            .into_iter()
+            .flatten()
+            .map(|k| (c.value(MXY, k) - bxy).abs())
+            .fold(f64::INFINITY, f64::min)
+    };
+    // A first bound: each diagonal's nearest code with the other raised straight to what
+    // the determinant needs. The search below only looks at pairs that can beat it.
+    let raised = |m: usize, b2: f64, need: f64, target: f64| -> Option<(u32, f64, f64)> {
+        if !need.is_finite() {
+            return None;
         }
-        for &(ky, vy, ey) in &ys {
+        let mut k = c.code_near(m, b2 + need);
+        while c.value(m, k) - b2 < need {
+            k = c.step_up(k)?;
+        }
+        let v = c.value(m, k) - b2;
+        v.is_finite().then(|| (k, v, (v - target).abs()))
+    };
+    let need = |v: f64| {
+        if v > 0.0 {
+            s_min * s_min / v
+        } else {
+            f64::INFINITY
+        }
+    };
+    if let (Some((kx, vx, ex)), Some((ky, vy, ey))) = (xs.get(0), ys.get(0)) {
+        let pairs = [
+            raised(MYY, by * by, need(vx).max(0.0), truth[1]).map(|y| ((kx, vx, ex), y)),
+            raised(MXX, bx * bx, need(vy).max(0.0), truth[0]).map(|x| (x, (ky, vy, ey))),
+        ];
+        for ((kx, vx, ex), (ky, vy, ey)) in pairs.into_iter().flatten() {
+            if let Some((kxy, exy)) = off_diagonal(c, bx * by, vx, vy, truth[2]) {
+                let e = ex.max(ey).max(exy);
+                if best.is_none_or(|(b, _)| e < b) {
+                    best = Some((e, [kx, ky, kxy]));
+                }
+            }
+        }
+    }
+    let mut i = 0;
+    while let Some((kx, vx, ex)) = xs.get(i) {
+        i += 1;
+        if best.is_some_and(|(e, _)| ex >= e) {
+            break; // in order of error: no later x can do better
+        }
+        let mut j = 0;
+        while let Some((ky, vy, ey)) = ys.get(j) {
+            j += 1;
             let bound = best.map_or(f64::INFINITY, |(e, _)| e);
             if ey >= bound {
                 break;
+            }
+            if vx * vy < s_min * s_min {
+                continue;
             }
             if let Some((kxy, exy)) = off_diagonal(c, bx * by, vx, vy, truth[2]) {
                 let e = ex.max(ey).max(exy);
@@ -205,31 +258,111 @@ pub(super) fn level0_nearest(
 }
 
 /// The codes of diagonal channel `m` (whose slope square is `b2`) with a variance >= 0
-/// within [`REACH`] of the code nearest `target`: (code, variance, |variance - target|),
-/// least error first.
-fn diagonal(c: &impl Quanta, m: usize, b2: f64, target: f64) -> Vec<(u32, f64, f64)> {
-    let start = c.code_near(m, target.max(0.0) + b2);
-    let mut out = Vec::with_capacity(2 * REACH);
-    let mut push = |k: u32| {
-        let v = c.value(m, k) - b2;
-        (v >= 0.0).then(|| out.push((k, v, (v - target).abs())))
-    };
-    let mut code = Some(start);
-    for _ in 0..REACH {
-        let Some(k) = code else { break };
-        push(k);
-        code = c.step_up(k);
-    }
-    let mut code = c.step_down(start);
-    for _ in 0..REACH {
-        let Some(k) = code else { break };
-        if push(k).is_none() {
-            break; // below here every variance is negative too
+/// within [`REACH`] of the code nearest `target` each way, as (code, variance,
+/// |variance - target|), least error first, made as they are asked for: the errors grow
+/// away from the nearest code on either side, so merging the two sides orders them (ties:
+/// the upper side first), and the search usually stops after a few.
+struct Diagonal<'c, C: Quanta> {
+    c: &'c C,
+    m: usize,
+    b2: f64,
+    target: f64,
+    /// The next code up and how many codes up are left to look at.
+    up: (Option<u32>, usize),
+    /// The next code down and how many are left; `None` once a variance went negative.
+    down: (Option<u32>, usize),
+    peeked_up: Option<(u32, f64, f64)>,
+    peeked_down: Option<(u32, f64, f64)>,
+    items: Vec<(u32, f64, f64)>,
+}
+
+impl<'c, C: Quanta> Diagonal<'c, C> {
+    fn new(c: &'c C, m: usize, b2: f64, target: f64) -> Self {
+        let error = |k: u32| (c.value(m, k) - b2 - target).abs();
+        // The nearest code, exactly: a codec's rounding may land one off (unorm codes
+        // decode through f32), and the merge needs errors that grow away from it.
+        let mut start = c.code_near(m, target.max(0.0) + b2);
+        for step in [Quanta::step_up, Quanta::step_down] {
+            while let Some(n) = step(c, start).filter(|&n| error(n) < error(start)) {
+                start = n;
+            }
         }
-        code = c.step_down(k);
+        let mut d = Self {
+            c,
+            m,
+            b2,
+            target,
+            up: (Some(start), REACH),
+            down: (c.step_down(start), REACH),
+            peeked_up: None,
+            peeked_down: None,
+            items: Vec::new(),
+        };
+        d.peeked_up = d.next_up();
+        d.peeked_down = d.next_down();
+        d
     }
-    out.sort_by(|a, b| a.2.total_cmp(&b.2));
-    out
+
+    fn item(&self, k: u32) -> (u32, f64, f64) {
+        let v = self.c.value(self.m, k) - self.b2;
+        (k, v, (v - self.target).abs())
+    }
+
+    /// The next code up with a variance >= 0 (below it, variances are negative).
+    fn next_up(&mut self) -> Option<(u32, f64, f64)> {
+        while let (Some(k), left @ 1..) = self.up {
+            self.up = (self.c.step_up(k), left - 1);
+            let item = self.item(k);
+            if item.1 >= 0.0 {
+                return Some(item);
+            }
+        }
+        None
+    }
+
+    /// The next code down, until a variance is negative (every one below is too).
+    fn next_down(&mut self) -> Option<(u32, f64, f64)> {
+        let (Some(k), left @ 1..) = self.down else {
+            return None;
+        };
+        let item = self.item(k);
+        if item.1 < 0.0 {
+            self.down = (None, 0);
+            return None;
+        }
+        self.down = (self.c.step_down(k), left - 1);
+        Some(item)
+    }
+
+    /// The `i`-th code in order of error, if there are that many.
+    fn get(&mut self, i: usize) -> Option<(u32, f64, f64)> {
+        if self.target < 0.0 && self.items.is_empty() {
+            // Below a negative target every error is `v - target`: smallest at the lowest
+            // variance, so the lower side comes first, reversed (rare: a float covariance
+            // rounded below zero).
+            let mut down = Vec::new();
+            while let Some(item) = self.peeked_down.take() {
+                down.push(item);
+                self.peeked_down = self.next_down();
+            }
+            self.items.extend(down.into_iter().rev());
+        }
+        while self.items.len() <= i {
+            let take_up = match (self.peeked_up, self.peeked_down) {
+                (None, None) => return None,
+                (Some(u), Some(d)) => u.2 <= d.2,
+                (u, _) => u.is_some(),
+            };
+            if take_up {
+                self.items.push(self.peeked_up.take().expect("peeked"));
+                self.peeked_up = self.next_up();
+            } else {
+                self.items.push(self.peeked_down.take().expect("peeked"));
+                self.peeked_down = self.next_down();
+            }
+        }
+        Some(self.items[i])
+    }
 }
 
 /// The M.xy code whose covariance `value - bxy` keeps the texel with variances `vx`, `vy`
