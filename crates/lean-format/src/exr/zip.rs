@@ -11,8 +11,8 @@ const _: () = assert!(
     "EXR blocks are written little-endian"
 );
 
-/// zlib's level 2: within 4% of level 4's size on LEAN moments at well under half the time
-/// (measured on a 4096^2 pair's tiles).
+/// zlib's level 2: on a 4096^2 pair's tiles, a few percent more bytes than level 4 in well
+/// under half the time; level 1 is faster still but stores about a fifth more.
 const LEVEL: i32 = 2;
 
 /// The bytes of the compressed block (or `block` itself where compression does not pay).
