@@ -749,6 +749,107 @@ fn peak_helper() {
     println!("EXIT={code}");
 }
 
+/// The other layouts are not streamed (docs/BENCHMARKS.md: 2-8x the pair's peak), so the
+/// memory budget must count what they hold: for the roughness layout (its f64 chain with
+/// level 1, the export, both encodings) and the clean layout, uncompressed and
+/// block-compressed, the estimate is an upper bound of the measured peak of a 4096^2 bake.
+#[cfg(target_os = "linux")]
+#[test]
+fn the_memory_estimate_bounds_every_layouts_peak() {
+    use lean_core::layout::Layout;
+    use lean_core::mip::Precision;
+    use lean_core::storage::TextureFormat;
+    use leanbake::bake::{BakeOptions, RoughnessBase};
+
+    let _alone = MEASURING.write().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let input = d.join("big.png");
+    noise_png(&input, 4096, 5);
+    let dims = lean_core::input::dimensions(&std::fs::read(&input).unwrap(), &input).unwrap();
+    let path = |name: &str| d.join(name).to_str().expect("UTF-8 temp paths").to_string();
+    let rough = BakeOptions {
+        layout: Layout::Roughness,
+        roughness: Some(RoughnessBase::Constant(0.4)),
+        // As the command line filters this layout.
+        precision: Precision::F64,
+        ..Default::default()
+    };
+    let clean = BakeOptions {
+        layout: Layout::Clean,
+        ..Default::default()
+    };
+    let bc = |o: &BakeOptions| BakeOptions {
+        format: TextureFormat::Bc,
+        ..o.clone()
+    };
+    // What, the options as the estimate takes them, the flags, the outputs, their containers.
+    type Case<'a> = (
+        &'a str,
+        BakeOptions,
+        &'a [&'a str],
+        Vec<String>,
+        Vec<Container>,
+    );
+    let cases: [Case; 4] = [
+        (
+            "roughness",
+            rough.clone(),
+            &["--layout", "roughness", "--base-roughness", "0.4"],
+            vec![path("n.dds"), path("r.dds")],
+            vec![Container::Dds, Container::Dds],
+        ),
+        (
+            "roughness bc",
+            bc(&rough),
+            &[
+                "--layout",
+                "roughness",
+                "--base-roughness",
+                "0.4",
+                "--format",
+                "bc",
+            ],
+            vec![path("n.ktx2"), path("r.ktx2")],
+            vec![Container::Ktx2, Container::Ktx2],
+        ),
+        (
+            "clean",
+            clean.clone(),
+            &["--layout", "clean"],
+            vec![path("c.dds")],
+            vec![Container::Dds],
+        ),
+        (
+            "clean bc",
+            bc(&clean),
+            &["--layout", "clean", "--format", "bc"],
+            vec![path("c.dds")],
+            vec![Container::Dds],
+        ),
+    ];
+    let i = input.to_str().unwrap().to_string();
+    for (what, opts, flags, outs, containers) in cases {
+        let mut args: Vec<&str> = vec![&i, "-q", "--assume-linear"];
+        args.extend(flags.iter().copied());
+        args.push("-o");
+        args.extend(outs.iter().map(String::as_str));
+        let (peak, code) = peak_kib_of(&args);
+        assert_eq!(code, 0, "{what}: the bake failed");
+        let estimate = leanbake::bake::estimated_peak(dims, &opts, &containers);
+        eprintln!(
+            "{what}: peak {} MiB, estimate {} MiB",
+            peak >> 10,
+            estimate >> 20
+        );
+        assert!(
+            (peak as u64) << 10 <= estimate,
+            "{what}: peak {peak} KiB over the estimate {} KiB",
+            estimate >> 10
+        );
+    }
+}
+
 #[cfg(target_os = "linux")]
 #[test]
 fn exr_and_ktx2_bakes_peak_within_twice_the_dds_bake() {
