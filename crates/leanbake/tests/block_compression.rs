@@ -17,24 +17,20 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-use common::leanbake;
+use common::{leanbake, python_with};
 use lean_core::storage::block::BlockFormat;
 use lean_format::sidecar::{AnySidecar, read_any};
 use maps::{normals, write_exr};
 use roughness_reference::reference;
 
-/// Where `.ci/run` installs texture2ddecoder (or `LEANSSS_PYTHONPATH`), if python can import
-/// it from there.
+/// Where `.ci/run` installs texture2ddecoder, or `None` after saying the test is skipped (a
+/// failure under CI).
 fn decoder_path() -> Option<PathBuf> {
-    let p = std::env::var_os("LEANSSS_PYTHONPATH")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/python"));
-    let ok = Command::new("python3")
-        .args(["-c", "import texture2ddecoder"])
-        .env("PYTHONPATH", &p)
-        .status()
-        .is_ok_and(|s| s.success());
-    ok.then_some(p)
+    python_with(
+        "texture2ddecoder",
+        "texture2ddecoder",
+        "python3 -m pip install --target target/python texture2ddecoder==1.0.6",
+    )
 }
 
 /// Each level decoded by texture2ddecoder: 8-bit codes, `channels()` a texel.
@@ -115,14 +111,6 @@ fn smooth_normals(w: u32, h: u32) -> Vec<glam::Vec3> {
 #[test]
 fn bc_textures_decode_independently_to_the_float64_reference() {
     let Some(python) = decoder_path() else {
-        if std::env::var_os("CI").is_some() {
-            panic!(
-                "python3 or texture2ddecoder is missing (.ci/run installs it into target/python)"
-            );
-        }
-        eprintln!(
-            "SKIPPED: texture2ddecoder is missing (python3 -m pip install --target target/python texture2ddecoder==1.0.6)"
-        );
         return;
     };
     let dir = tempfile::tempdir().unwrap();
@@ -298,12 +286,6 @@ fn bc_is_refused_where_it_cannot_hold_the_textures() {
 #[test]
 fn an_orm_base_gives_a_bc7_orm_texture_that_decodes_independently() {
     let Some(py) = decoder_path() else {
-        if std::env::var_os("CI").is_some() {
-            panic!("texture2ddecoder is missing (.ci/run installs it into target/python)");
-        }
-        eprintln!(
-            "SKIPPED: texture2ddecoder is missing (pip install --target target/python texture2ddecoder==1.0.6)"
-        );
         return;
     };
     let dir = tempfile::tempdir().unwrap();

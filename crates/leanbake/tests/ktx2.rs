@@ -11,7 +11,7 @@ use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use common::leanbake;
+use common::{bake_ok, leanbake};
 use serde_json::Value;
 
 /// ktx-parse's entry point, where `.ci/run` installs it (or `LEANSSS_KTX_PARSE`).
@@ -80,15 +80,6 @@ fn input(dir: &Path) -> PathBuf {
     path
 }
 
-fn bake(input: &Path, outs: &[PathBuf], extra: &[&str]) {
-    let mut args: Vec<&OsStr> = vec![input.as_os_str(), OsStr::new("-q")];
-    args.extend(extra.iter().map(OsStr::new));
-    args.push(OsStr::new("-o"));
-    args.extend(outs.iter().map(|p| p.as_os_str()));
-    let out = leanbake(&args);
-    assert_eq!(out.code, 0, "{extra:?}: {}", out.stderr);
-}
-
 /// [`ktx_parse`], or `None` after saying the test is skipped (a failure under CI).
 fn require_ktx_parse() -> Option<PathBuf> {
     let parser = ktx_parse();
@@ -137,7 +128,7 @@ fn every_layout_and_format_parses_independently_and_holds_the_dds_levels() {
             let mut f: Vec<&str> = flags.to_vec();
             f.extend(["--format", format]);
             let dds: Vec<PathBuf> = roles.iter().map(|r| name(r, "dds")).collect();
-            bake(&input, &dds, &f);
+            bake_ok(&input, &dds, &f);
             for zstd in [None, Some("3")] {
                 let tag = if zstd.is_some() { "z" } else { "" };
                 let ktx: Vec<PathBuf> = roles
@@ -148,7 +139,7 @@ fn every_layout_and_format_parses_independently_and_holds_the_dds_levels() {
                 if let Some(level) = zstd {
                     f.extend(["--zstd", level]);
                 }
-                bake(&input, &ktx, &f);
+                bake_ok(&input, &ktx, &f);
                 let v = leanbake(&[OsStr::new("verify"), ktx[0].as_os_str()]);
                 assert_eq!(v.code, 0, "{}", v.stderr);
                 for i in 0..roles.len() {
@@ -318,7 +309,7 @@ fn block_compressed_textures_parse_independently_and_hold_the_dds_blocks() {
         "bc",
     ];
     let dds = [d.join("n.dds"), d.join("r.dds")];
-    bake(&input, &dds, &flags);
+    bake_ok(&input, &dds, &flags);
     let mut cases = Vec::new();
     for zstd in [None, Some("5")] {
         let tag = if zstd.is_some() { "z" } else { "" };
@@ -328,7 +319,7 @@ fn block_compressed_textures_parse_independently_and_hold_the_dds_blocks() {
         ];
         let mut f = flags.to_vec();
         f.extend(zstd.iter().flat_map(|l| ["--zstd", l]));
-        bake(&input, &ktx, &f);
+        bake_ok(&input, &ktx, &f);
         // BC5 (VK_FORMAT_BC5_UNORM_BLOCK 141, KHR_DF_MODEL_BC5 132, two 64-bit samples) for
         // the normal, BC4 (139, 131, one) for the roughness.
         cases.push((
@@ -365,9 +356,9 @@ fn block_compressed_textures_parse_independently_and_hold_the_dds_blocks() {
         "bc",
     ];
     let orm_dds = [d.join("on.dds"), d.join("orm.dds")];
-    bake(&input, &orm_dds, &orm_flags);
+    bake_ok(&input, &orm_dds, &orm_flags);
     let orm_ktx = [d.join("on.ktx2"), d.join("orm.ktx2")];
-    bake(&input, &orm_ktx, &orm_flags);
+    bake_ok(&input, &orm_ktx, &orm_flags);
     cases.push((
         orm_ktx[1].clone(),
         orm_dds[1].clone(),
@@ -379,13 +370,13 @@ fn block_compressed_textures_parse_independently_and_hold_the_dds_blocks() {
     // BC6H (VK_FORMAT_BC6H_UFLOAT_BLOCK 143, KHR_DF_MODEL_BC6H 133, one 128-bit sample, its
     // channel qualified FLOAT) for the clean texture, with the slope offset as a key.
     let clean_dds = d.join("clean.dds");
-    bake(
+    bake_ok(
         &input,
         std::slice::from_ref(&clean_dds),
         &["--layout", "clean", "--format", "bc"],
     );
     let clean_ktx = d.join("clean.ktx2");
-    bake(
+    bake_ok(
         &input,
         std::slice::from_ref(&clean_ktx),
         &["--layout", "clean", "--format", "bc"],

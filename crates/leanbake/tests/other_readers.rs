@@ -1,44 +1,15 @@
-//! The baker's outputs as readers nobody here wrote see them: Pillow (pip, which `.ci/run`
-//! installs into `target/python`) opens every uncompressed DDS. It must read rgba8 texel for
-//! texel, and the other texel types (Pillow 13 knows no 16-bit, float or R8 DXGI format)
-//! exactly or not at all: never as zeros.
+//! The baker's outputs as readers nobody here wrote see them (pip packages, which `.ci/run`
+//! installs into `target/python`): Pillow opens every uncompressed DDS and must read rgba8
+//! texel for texel, and the other texel types (Pillow 13 knows no 16-bit, float or R8 DXGI
+//! format) exactly or not at all: never as zeros; OpenEXR's binding reads every EXR
+//! compression.
 
 mod common;
 
 use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use common::*;
-
-/// Where `.ci/run` installs Pillow (or `LEANSSS_PYTHONPATH`), if python can import it there.
-fn pillow_path() -> Option<PathBuf> {
-    let p = std::env::var_os("LEANSSS_PYTHONPATH")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/python"));
-    let ok = Command::new("python3")
-        .args(["-c", "import PIL"])
-        .env("PYTHONPATH", &p)
-        .status()
-        .is_ok_and(|s| s.success());
-    ok.then_some(p)
-}
-
-fn pillow_read(python: &Path, files: &[PathBuf]) -> Vec<serde_json::Value> {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/support/pillow_read.py");
-    let out = Command::new("python3")
-        .arg(script)
-        .args(files)
-        .env("PYTHONPATH", python)
-        .output()
-        .expect("run python3");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
-}
 
 fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
@@ -46,13 +17,11 @@ fn hex(bytes: &[u8]) -> String {
 
 #[test]
 fn pillow_reads_rgba8_dds_texel_for_texel_and_never_zeros() {
-    let Some(python) = pillow_path() else {
-        if std::env::var_os("CI").is_some() {
-            panic!("Pillow is missing (.ci/run installs it into target/python)");
-        }
-        eprintln!(
-            "SKIPPED: Pillow is missing (python3 -m pip install --target target/python Pillow)"
-        );
+    let Some(python) = python_with(
+        "PIL",
+        "Pillow",
+        "python3 -m pip install --target target/python Pillow==13.0.0",
+    ) else {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
@@ -94,7 +63,7 @@ fn pillow_reads_rgba8_dds_texel_for_texel_and_never_zeros() {
     files.push(("rgba8", n));
     files.push(("r8", r));
     let paths: Vec<PathBuf> = files.iter().map(|(_, p)| p.clone()).collect();
-    let seen = pillow_read(&python, &paths);
+    let seen = python_json("pillow_read.py", &python, &paths);
     let mut read_exactly = 0;
     for ((format, path), got) in files.iter().zip(&seen) {
         let ours = lean_format::read_texture(path).unwrap();
@@ -127,46 +96,22 @@ fn pillow_reads_rgba8_dds_texel_for_texel_and_never_zeros() {
     assert!(read_exactly >= 3, "the rgba8 textures at least");
 }
 
-/// Where `.ci/run` installs the OpenEXR python module (or `LEANSSS_PYTHONPATH`), if python
-/// can import it there.
-fn openexr_path() -> Option<PathBuf> {
-    let p = std::env::var_os("LEANSSS_PYTHONPATH")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/python"));
-    let ok = Command::new("python3")
-        .args(["-c", "import OpenEXR, numpy"])
-        .env("PYTHONPATH", &p)
-        .status()
-        .is_ok_and(|s| s.success());
-    ok.then_some(p)
-}
-
 /// Every `--exr-compression` reads in OpenEXR itself (its python binding) as the
 /// compression asked for, with level 0 texel for texel the DDS pair's (its bytes after the
 /// 148-byte header, read without any code of ours); the exr crate reads every level equal
 /// to the DDS's. The default is ZIP, and naming it keeps the bake id; another changes it.
 #[test]
 fn openexr_reads_every_exr_compression_texel_for_texel() {
-    let Some(python) = openexr_path() else {
-        if std::env::var_os("CI").is_some() {
-            panic!("the OpenEXR python module is missing (.ci/run installs it into target/python)");
-        }
-        eprintln!(
-            "SKIPPED: OpenEXR is missing (python3 -m pip install --target target/python OpenEXR==3.5.5)"
-        );
+    let Some(python) = python_with(
+        "OpenEXR, numpy",
+        "the OpenEXR python module",
+        "python3 -m pip install --target target/python OpenEXR==3.5.5 numpy==2.4.6",
+    ) else {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let input = shared("normal_maps/water_normals.png");
-    let bake = |outs: [&Path; 2], extra: &[&str]| {
-        let mut args: Vec<&OsStr> = vec![input.as_os_str(), OsStr::new("-q")];
-        args.extend(extra.iter().map(OsStr::new));
-        args.push(OsStr::new("-o"));
-        args.extend(outs.iter().map(|p| p.as_os_str()));
-        let out = leanbake(&args);
-        assert_eq!(out.code, 0, "{extra:?}: {}", out.stderr);
-    };
     let bake_id = |path: &Path| {
         lean_format::read_bake_id(path)
             .unwrap()
@@ -178,12 +123,12 @@ fn openexr_reads_every_exr_compression_texel_for_texel() {
             d.join(format!("{format}.1.dds")),
             d.join(format!("{format}.2.dds")),
         ];
-        bake([&dds[0], &dds[1]], &["--format", format]);
+        bake_ok(&input, &dds, &["--format", format]);
         let default = [
             d.join(format!("{format}.1.exr")),
             d.join(format!("{format}.2.exr")),
         ];
-        bake([&default[0], &default[1]], &["--format", format]);
+        bake_ok(&input, &default, &["--format", format]);
         let texel = if format == "rgba16f" { 8 } else { 16 };
         let mut files = Vec::new();
         let mut cases = Vec::new();
@@ -197,8 +142,9 @@ fn openexr_reads_every_exr_compression_texel_for_texel() {
                 d.join(format!("{format}.{name}.1.exr")),
                 d.join(format!("{format}.{name}.2.exr")),
             ];
-            bake(
-                [&exr[0], &exr[1]],
+            bake_ok(
+                &input,
+                &exr,
                 &["--format", format, "--exr-compression", name],
             );
             let same_id = bake_id(&exr[0]) == bake_id(&default[0]);
@@ -208,7 +154,7 @@ fn openexr_reads_every_exr_compression_texel_for_texel() {
                 cases.push((name, openexr, dds.clone(), e.clone()));
             }
         }
-        let read = openexr_read(&python, &files);
+        let read = python_json("openexr_read.py", &python, &files);
         assert_eq!(read.len(), cases.len());
         for (r, (name, openexr, dds, exr)) in read.iter().zip(&cases) {
             let what = format!("{format} --exr-compression {name}: {}", exr.display());
@@ -242,20 +188,4 @@ fn openexr_reads_every_exr_compression_texel_for_texel() {
     assert_eq!(out.code, 2, "{}", out.stderr);
     assert!(out.stderr.contains("--exr-compression"), "{}", out.stderr);
     assert!(!a.exists() && !b.exists());
-}
-
-fn openexr_read(python: &Path, files: &[PathBuf]) -> Vec<serde_json::Value> {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/support/openexr_read.py");
-    let out = Command::new("python3")
-        .arg(script)
-        .args(files)
-        .env("PYTHONPATH", python)
-        .output()
-        .expect("run python3");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
 }

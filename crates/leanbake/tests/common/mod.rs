@@ -37,6 +37,16 @@ pub fn leanbake(args: &[&OsStr]) -> Output {
     }
 }
 
+/// Bake `input` quietly into `outs` with the flags `extra`, which must succeed.
+pub fn bake_ok(input: &Path, outs: &[PathBuf], extra: &[&str]) {
+    let mut args: Vec<&OsStr> = vec![input.as_os_str(), OsStr::new("-q")];
+    args.extend(extra.iter().map(OsStr::new));
+    args.push(OsStr::new("-o"));
+    args.extend(outs.iter().map(|p| p.as_os_str()));
+    let out = leanbake(&args);
+    assert_eq!(out.code, 0, "{extra:?}: {}", out.stderr);
+}
+
 /// No staged temporary survives a bake, failed or not.
 pub fn assert_no_temporaries(dir: &Path) {
     for e in std::fs::read_dir(dir).unwrap() {
@@ -46,4 +56,46 @@ pub fn assert_no_temporaries(dir: &Path) {
             "temporary left behind: {name}"
         );
     }
+}
+
+/// Where `.ci/run` installs the Python readers the tests drive (or `LEANSSS_PYTHONPATH`),
+/// if python can run `import IMPORTS` there. Where it cannot, the test is skipped loudly on
+/// a developer machine (`install` says how to get `what`) and fails under CI.
+pub fn python_with(imports: &str, what: &str, install: &str) -> Option<PathBuf> {
+    let p = std::env::var_os("LEANSSS_PYTHONPATH")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/python"));
+    let ok = Command::new("python3")
+        .args(["-c", &format!("import {imports}")])
+        .env("PYTHONPATH", &p)
+        .status()
+        .is_ok_and(|s| s.success());
+    if ok {
+        return Some(p);
+    }
+    if std::env::var_os("CI").is_some() {
+        panic!("python3 or {what} is missing (.ci/run installs it into target/python)");
+    }
+    eprintln!("SKIPPED: {what} is missing ({install})");
+    None
+}
+
+/// Run `tests/support/SCRIPT` on `files` with the readers of `python`: its JSON list, one
+/// entry per file.
+pub fn python_json(script: &str, python: &Path, files: &[PathBuf]) -> Vec<serde_json::Value> {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/support")
+        .join(script);
+    let out = Command::new("python3")
+        .arg(script)
+        .args(files)
+        .env("PYTHONPATH", python)
+        .output()
+        .expect("run python3");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
 }
