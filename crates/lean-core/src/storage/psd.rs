@@ -124,10 +124,7 @@ pub(super) fn fix_texel(
         if !need.is_finite() {
             return None;
         }
-        let mut k = c.code_near(m, b2 + need);
-        while c.value(m, k) - b2 < need {
-            k = c.step_up(k)?;
-        }
+        let k = first_code_above(c, m, b2, need)?;
         let v = c.value(m, k) - b2;
         v.is_finite().then(|| (k, v, (v - target).abs()))
     };
@@ -187,6 +184,15 @@ pub(super) fn fix_texel(
     }
 }
 
+/// The first code of channel `m` whose value less `offset` is at least `t`.
+fn first_code_above(c: &impl Quanta, m: usize, offset: f64, t: f64) -> Option<u32> {
+    let mut k = c.code_near(m, offset + t);
+    while c.value(m, k) - offset < t {
+        k = c.step_up(k)?;
+    }
+    Some(k)
+}
+
 /// Level 0's nearest PSD texel in closed form, in any format: there the float covariance
 /// is exactly `(bv, bv, 0)`. With B as stored, M.xy takes the code nearest `B.x B.y` (the
 /// least |covariance|, which also relaxes the determinant most); each diagonal starts at
@@ -204,14 +210,7 @@ pub(super) fn level0_nearest(
     bv: f64,
 ) -> Option<f64> {
     // The first code of channel `m` whose value is at least `t`.
-    let roundup = |m: usize, t: f64| {
-        let k = c.code_near(m, t);
-        if c.value(m, k) < t {
-            c.step_up(k)
-        } else {
-            Some(k)
-        }
-    };
+    let roundup = |m: usize, t: f64| first_code_above(c, m, 0.0, t);
     let (bx, by) = (lin[BX], lin[BY]);
     let (sxx, syy) = (bx * bx, by * by);
     q[MXY] = c.code_near(MXY, bx * by);
