@@ -313,7 +313,7 @@ pub fn watch(
             .map_err(|e| Error::Unsupported(format!("cannot install the Ctrl-C handler: {e}")))?;
     }
     let (tx, rx) = mpsc::channel();
-    let mut debouncer = notify::recommended_watcher(move |event| {
+    let mut watcher = notify::recommended_watcher(move |event| {
         let _ = tx.send(event);
     })
     .map_err(|e| Error::Unsupported(format!("file watcher: {e}")))?;
@@ -324,7 +324,7 @@ pub fn watch(
         } => RecursiveMode::Recursive,
         _ => RecursiveMode::NonRecursive,
     };
-    debouncer
+    watcher
         .watch(&dir, mode)
         .map_err(|e| Error::input("unreadable", format!("cannot watch: {e}")).with_path(&dir))?;
     // Every file a bake reads is watched: the roughness or ORM map may live elsewhere.
@@ -343,7 +343,7 @@ pub fn watch(
             RecursiveMode::NonRecursive => same_dir(dep, &dir.join("x")),
         };
         if !covered {
-            debouncer
+            watcher
                 .watch(&folder, RecursiveMode::NonRecursive)
                 .map_err(|e| {
                     Error::input("unreadable", format!("cannot watch: {e}")).with_path(&folder)
@@ -419,30 +419,27 @@ pub fn watch(
         }
         let settled = settle.take_settled(std::time::Instant::now());
         if !settled.is_empty() && attached.is_some() {
-            {
-                // One bake per job however many events a save produced; a saved dependency
-                // re-bakes every job.
-                let paths: Vec<&PathBuf> = settled.iter().collect();
-                let mut jobs = BTreeSet::new();
-                if paths.iter().any(|p| is_dep(p)) {
-                    let (all, _) = target.initial_jobs(&dep_keys).unwrap_or_default();
-                    jobs.extend(all);
-                }
-                for p in paths {
-                    match target.pick(p, &dep_keys) {
-                        Pick::Bake(job) => {
-                            jobs.insert(job);
-                        }
-                        Pick::Skip(why) => say_skipped(vec![(p.clone(), why)]),
-                        Pick::Ignore => {}
+            // One bake per job however many events a save produced; a saved dependency
+            // re-bakes every job.
+            let mut jobs = BTreeSet::new();
+            if settled.iter().any(|p| is_dep(p)) {
+                let (all, _) = target.initial_jobs(&dep_keys).unwrap_or_default();
+                jobs.extend(all);
+            }
+            for p in &settled {
+                match target.pick(p, &dep_keys) {
+                    Pick::Bake(job) => {
+                        jobs.insert(job);
                     }
+                    Pick::Skip(why) => say_skipped(vec![(p.clone(), why)]),
+                    Pick::Ignore => {}
                 }
-                for job in &jobs {
-                    if stop.load(Ordering::SeqCst) {
-                        break;
-                    }
-                    bake_one(job);
+            }
+            for job in &jobs {
+                if stop.load(Ordering::SeqCst) {
+                    break;
                 }
+                bake_one(job);
             }
         }
         if last_check.elapsed() < FOLDER_CHECK {
@@ -455,7 +452,7 @@ pub fn watch(
         }
         // The folder went (renamed away, deleted) or another took its name: the old watch
         // follows the old folder, so it is dropped, and a folder of that name is watched anew.
-        let _ = debouncer.unwatch(&dir);
+        let _ = watcher.unwatch(&dir);
         if attached.is_some() {
             eprintln!(
                 "warning[watch]: {}: the watched folder is gone; waiting for it to come back",
@@ -463,7 +460,7 @@ pub fn watch(
             );
         }
         attached = None;
-        if now.is_some() && debouncer.watch(&dir, mode).is_ok() {
+        if now.is_some() && watcher.watch(&dir, mode).is_ok() {
             attached = now;
             eprintln!("note: {} is back; watching it again", dir.display());
             let (jobs, skipped) = target.initial_jobs(&dep_keys).unwrap_or_default();
