@@ -330,60 +330,43 @@ fn uniform_buffer(device: &wgpu::Device, queue: &wgpu::Queue) -> wgpu::Buffer {
     params
 }
 
-/// Only the variants that sample read the texture: a binding the shader does not use is
-/// not in its derived layout.
+/// The bindings each variant's shader uses: a binding a shader does not use is not in its
+/// derived layout.
 fn bindings<'a>(
     entry: &str,
     view: &'a wgpu::TextureView,
     sampler: &'a wgpu::Sampler,
     params: &'a wgpu::Buffer,
 ) -> Vec<wgpu::BindGroupEntry<'a>> {
-    let uniform = wgpu::BindGroupEntry {
-        binding: 2,
-        resource: params.as_entire_binding(),
+    // (texture and sampler, uniforms, second texture)
+    let (samples, uniform, second) = match entry {
+        "fs_branches" => (true, true, true),
+        "fs_bias" | "fs_light" => (true, true, false),
+        "fs_rotate" | "fs_sample" => (true, false, false),
+        _ => (false, false, false),
     };
-    if entry == "fs_branches" {
-        vec![
-            wgpu::BindGroupEntry {
-                binding: 0,
-                resource: wgpu::BindingResource::TextureView(view),
-            },
-            wgpu::BindGroupEntry {
-                binding: 1,
-                resource: wgpu::BindingResource::Sampler(sampler),
-            },
-            uniform,
-            wgpu::BindGroupEntry {
-                binding: 3,
-                resource: wgpu::BindingResource::TextureView(view),
-            },
-        ]
-    } else if matches!(entry, "fs_bias" | "fs_light") {
-        vec![
-            wgpu::BindGroupEntry {
-                binding: 0,
-                resource: wgpu::BindingResource::TextureView(view),
-            },
-            wgpu::BindGroupEntry {
-                binding: 1,
-                resource: wgpu::BindingResource::Sampler(sampler),
-            },
-            uniform,
-        ]
-    } else if matches!(entry, "fs_rotate" | "fs_sample") {
-        vec![
-            wgpu::BindGroupEntry {
-                binding: 0,
-                resource: wgpu::BindingResource::TextureView(view),
-            },
-            wgpu::BindGroupEntry {
-                binding: 1,
-                resource: wgpu::BindingResource::Sampler(sampler),
-            },
-        ]
-    } else {
-        Vec::new()
+    let texture = |binding| wgpu::BindGroupEntry {
+        binding,
+        resource: wgpu::BindingResource::TextureView(view),
+    };
+    let mut entries = Vec::new();
+    if samples {
+        entries.push(texture(0));
+        entries.push(wgpu::BindGroupEntry {
+            binding: 1,
+            resource: wgpu::BindingResource::Sampler(sampler),
+        });
     }
+    if uniform {
+        entries.push(wgpu::BindGroupEntry {
+            binding: 2,
+            resource: params.as_entire_binding(),
+        });
+    }
+    if second {
+        entries.push(texture(3));
+    }
+    entries
 }
 
 fn pipeline(device: &wgpu::Device, module: &wgpu::ShaderModule, fs: &str) -> wgpu::RenderPipeline {
