@@ -1,7 +1,7 @@
 #!/bin/bash
 # Bake the same inputs with two leanbake binaries and compare every output byte for byte
-# (both textures, the sidecar, stderr and the exit code). For refactors that promise "no
-# behaviour change": build the old commit's binary in a worktree first.
+# (every texture, the sidecar, stderr and the exit code), in every layout, format and
+# container. For refactors that promise "no behaviour change": build the old commit's binary in a worktree first.
 #
 #   scripts/compare-bakes.sh OLD_LEANBAKE NEW_LEANBAKE BAKE_SPEED_BENCH_BINARY [WORKDIR]
 #
@@ -47,6 +47,46 @@ for in in "${inputs[@]}"; do
       compare "$in $opts $ext"
     done
   done
+done
+# The other layouts, on the odd and tiny maps and one real map (each map is its own
+# roughness and ORM base: any image of the normal map's size is one).
+bake_layout() { # binary dir input outputs... -- options...
+  local bin=$1 dir=$2 in=$3
+  shift 3
+  local outs=()
+  while [ "$1" != -- ]; do outs+=("$dir/$1"); shift; done
+  shift
+  rm -rf "$dir" && mkdir -p "$dir"
+  "$bin" -q "$in" -o "${outs[@]}" "$@" 2>"$dir/stderr"
+  echo $? >"$dir/rc"
+}
+for in in n1023.png n37.png n1.png "$data/normal_maps/r_normal_map.png"; do
+  [ -f "$in" ] || continue
+  base=$(realpath "$in")
+  while IFS='|' read -r outs opts; do
+    for side in old new; do
+      bin=$old && [ $side = new ] && bin=$new
+      # shellcheck disable=SC2086
+      bake_layout "$bin" $side "$in" $outs -- ${opts//@/$base} --assume-linear
+    done
+    # Every entry of this matrix is meant to bake: a refusal would compare nothing.
+    [ "$(cat old/rc)" = 0 ] || { echo "REFUSED: $in $outs $opts: $(cat old/stderr)"; fail=1; }
+    compare "$in $outs $opts"
+  done <<'MATRIX'
+a.normal.dds a.roughness.dds|--layout roughness --base-roughness 0.4
+a.normal.ktx2 a.roughness.ktx2|--layout roughness --base-roughness 0.4 --format bc --zstd 3
+a.normal.dds a.roughness.dds|--layout roughness --roughness @ --format rgba8
+a.normal.ktx2 a.orm.ktx2|--layout roughness --orm @ --format bc
+a.normal.exr a.orm.exr|--layout roughness --orm @ --format rgba16f
+a.clean.dds|--layout clean
+a.clean.exr|--layout clean --format rgba32f --base-power 64
+a.clean.dds|--layout clean --format bc
+a.clean.ktx2|--layout clean --format bc --zstd 5
+a.lean1.ktx2 a.lean2.ktx2|--format rgba16f
+a.lean1.ktx2 a.lean2.ktx2|--format rgba8 --zstd 3
+a.lean1.exr a.lean2.exr|--format rgba16f --exr-compression piz
+a.lean1.ktx2 a.lean2.dds|--format rgba16
+MATRIX
 done
 bump=$data/height_and_validation/r_bump_map.png
 if [ -f "$bump" ]; then
