@@ -1,22 +1,28 @@
 //! # leanbake
 //!
-//! The offline LEAN baker: the bake pipeline ([`bake`]; the other layouts' export and
-//! writing in `roughness` and `clean`), crash-safe output ([`atomic`]),
-//! output identity and locking ([`identity`], [`lock`]), map analysis ([`analyze`]), file
-//! descriptions ([`info`]) and watch
-//! mode ([`watch`], its saves settled by [`settle`]) behind the `leanbake` command line; the files it writes are
-//! [`lean_format`]'s. The binary (`src/main.rs`, `src/cli.rs`) only parses and dispatches.
+//! The offline LEAN baker behind the `leanbake` command line. A bake ([`bake`]) runs its
+//! options' checks ([`options`]), its outputs' ([`outputs`]) and the memory estimate
+//! ([`estimate`]), takes the outputs' lock ([`lock`]), prepares the input ([`prepare`]) and
+//! hands over to its layout (`layout`: the pair, the roughness layout and CLEAN, peers behind
+//! one interface), whose staged files one shared tail commits (`commit`, through [`atomic`]);
+//! [`report`] holds what it says. Beside it: output identity ([`identity`]), map analysis
+//! ([`analyze`], [`recommend`]), file descriptions ([`info`]) and watch mode ([`watch`], its
+//! saves settled by [`settle`]). The files it writes are [`lean_format`]'s. The binary
+//! (`src/main.rs`, `src/cli.rs`, `src/run.rs`) only parses and dispatches.
 
 pub mod analyze;
 pub mod atomic;
 pub mod bake;
-mod clean;
+mod commit;
+pub mod estimate;
 pub mod identity;
 pub mod info;
+mod layout;
 pub mod lock;
+pub mod options;
+pub mod outputs;
+pub mod prepare;
 pub mod recommend;
 pub mod report;
-mod roughness;
 pub mod settle;
 pub mod watch;
-pub mod write;

@@ -1,14 +1,20 @@
 //! The `--json` reports the command line prints on stdout, as types: a tool that reads them
 //! can build against these, and docs/REPORTS.md is their schema (a test reads every report
 //! into its own types, built from that schema, refusing unknown fields). The per-file part of
-//! a bake is [`crate::bake::BakeReport`]; `analyze` prints [`crate::analyze::AnalyzeReport`].
+//! a bake is [`BakeReport`] (with its [`Timings`]; a failed one is a [`BakeFailure`]);
+//! `analyze` prints [`crate::analyze::AnalyzeReport`].
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
 
-use lean_core::validate::Finding;
+use lean_core::Error;
+use lean_core::layout::Layout;
+use lean_core::storage::TextureFormat;
+use lean_core::validate::{Finding, Remedy};
+use lean_format::sidecar::{AnySidecar, Counts};
 use serde::Serialize;
 
-use crate::bake::BakeReport;
+use crate::outputs::Outputs;
 
 /// The version every report starts with (the baker's).
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
@@ -117,4 +123,168 @@ pub fn print(report: &impl Serialize) {
         "{}",
         serde_json::to_string_pretty(report).expect("reports serialise")
     );
+}
+
+/// Milliseconds spent per stage.
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct Timings {
+    /// Reading the file and decoding the image (PNG, EXR, ...); for an 8-bit PNG, also the
+    /// pass over level 0 that overlaps it.
+    pub read_decode_ms: f64,
+    pub validate_ms: f64,
+    /// Decoding the normals (one pass that also filters level 1) and the coarser levels.
+    /// Where level 0 is packed early (a DDS pair in a float format, or unorm at a given
+    /// scale), the pass also packs and writes level 0: that time is in this stage, or in
+    /// `read_decode_ms` for an 8-bit PNG.
+    pub mip_ms: f64,
+    /// Quantisation; for a DDS pair also the writing of both textures, which overlaps it
+    /// (the pair is packed band by band straight into the files); levels 1 and up only where
+    /// level 0 was packed early.
+    pub pack_ms: f64,
+    /// Writing the textures (other containers), the sidecar and the renames.
+    pub write_ms: f64,
+    pub total_ms: f64,
+}
+
+/// What a successful bake did (the per-file part of `--json`).
+#[derive(Debug, Clone, Serialize)]
+pub struct BakeReport {
+    pub input: PathBuf,
+    /// Which textures the bake wrote (`lean`: the pair; `roughness`: the normal and the
+    /// roughness texture; `clean`: one texture).
+    pub layout: Layout,
+    /// Every texture, in role order.
+    pub textures: Vec<PathBuf>,
+    /// The first texture (the sidecar's), as reports named it before layouts.
+    pub lean1: PathBuf,
+    /// The second texture, where the layout has one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lean2: Option<PathBuf>,
+    pub sidecar: PathBuf,
+    /// The id every output file carries.
+    pub bake_id: String,
+    /// Nothing was written: the outputs were up to date (`--skip-unchanged`).
+    pub skipped: bool,
+    pub width: u32,
+    pub height: u32,
+    pub levels: u32,
+    pub format: TextureFormat,
+    pub scale: f32,
+    /// The lean and clean layouts' `s_max` and the covariance error it comes from (for clean
+    /// the error of its per-axis variance).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_supported_power: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_covariance_error: Option<f64>,
+    /// The roughness layout's largest |stored - exact| roughness.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_roughness_error: Option<f64>,
+    pub counts: Counts,
+    pub findings: Vec<Finding>,
+    pub timings: Timings,
+}
+
+/// A failed bake: the error and any findings gathered before it.
+#[derive(Debug)]
+pub struct BakeFailure {
+    pub error: Error,
+    pub findings: Vec<Finding>,
+    /// The option that would let this input bake, where one does (the remedy of the finding
+    /// that stopped it, or a larger [`BakeOptions::memory_budget`]).
+    pub remedy: Option<Remedy>,
+}
+
+impl From<Error> for BakeFailure {
+    fn from(error: Error) -> Self {
+        Self {
+            error,
+            findings: Vec::new(),
+            remedy: None,
+        }
+    }
+}
+
+impl BakeReport {
+    /// What every layout's report says: the files, the id, the size and the format; no
+    /// storage figures, counts, findings or timings yet.
+    pub(crate) fn outline(
+        input: &Path,
+        out: &Outputs,
+        layout: Layout,
+        bake_id: String,
+        (width, height, levels): (u32, u32, u32),
+        format: impl Into<TextureFormat>,
+    ) -> Self {
+        Self {
+            input: input.to_path_buf(),
+            layout,
+            textures: out.textures().to_vec(),
+            lean1: out.first().to_path_buf(),
+            lean2: out.textures().get(1).cloned(),
+            sidecar: out.sidecar(),
+            bake_id,
+            skipped: false,
+            width,
+            height,
+            levels,
+            format: format.into(),
+            scale: 1.0,
+            max_supported_power: None,
+            max_covariance_error: None,
+            max_roughness_error: None,
+            counts: Counts::new(&Default::default(), 0),
+            findings: Vec::new(),
+            timings: Timings::default(),
+        }
+    }
+
+    /// The report of a bake skipped because its outputs are up to date (from their sidecar).
+    pub(crate) fn skipped(input: &Path, out: &Outputs, side: &AnySidecar, total_ms: f64) -> Self {
+        let timings = Timings {
+            total_ms,
+            ..Timings::default()
+        };
+        match side {
+            AnySidecar::Lean(s) => Self {
+                skipped: true,
+                scale: s.scale,
+                max_supported_power: Some(s.max_supported_power),
+                max_covariance_error: Some(s.max_covariance_error),
+                counts: s.counts,
+                timings,
+                ..Self::outline(
+                    input,
+                    out,
+                    Layout::Lean,
+                    s.integrity
+                        .as_ref()
+                        .map(|i| i.bake_id.clone())
+                        .unwrap_or_default(),
+                    (s.width, s.height, s.levels),
+                    s.format,
+                )
+            },
+            AnySidecar::Layout(s) => Self {
+                skipped: true,
+                max_roughness_error: s.max_roughness_error,
+                max_supported_power: s.max_supported_power,
+                max_covariance_error: s.max_covariance_error,
+                counts: s.counts,
+                timings,
+                ..Self::outline(
+                    input,
+                    out,
+                    s.layout,
+                    s.bake_id.clone(),
+                    (s.width, s.height, s.levels),
+                    s.format,
+                )
+            },
+        }
+    }
+}
+
+/// Milliseconds since `t`.
+pub(crate) fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1000.0
 }

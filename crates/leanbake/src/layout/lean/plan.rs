@@ -14,10 +14,12 @@ use lean_format::level_one::{LevelOneStore, PackedLevelOne};
 use lean_format::{Container, Stamp, Texture, dds, exr, ktx2};
 
 use crate::atomic::Staged;
-use crate::bake::{BakeOptions, Outputs, Timings, ms};
+use crate::options::BakeOptions;
+use crate::outputs::Outputs;
+use crate::report::{Timings, ms};
 
 /// Where and how one bake writes.
-pub struct Plan<'a> {
+pub(crate) struct Plan<'a> {
     pub strategy: Strategy<'a>,
     input: &'a Path,
     /// The pair's two files.
@@ -26,7 +28,7 @@ pub struct Plan<'a> {
 }
 
 /// The write strategy of one bake.
-pub enum Strategy<'a> {
+pub(crate) enum Strategy<'a> {
     /// A DDS pair whose level-0 codes do not depend on the whole map (a float format, or
     /// unorm at a given scale): the pass packs levels 0 and 1 into the files as it makes them
     /// ([`dds::EarlyWriter`]), so level 0 is decoded once and its writing overlaps the image

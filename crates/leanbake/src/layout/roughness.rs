@@ -14,11 +14,103 @@ use lean_core::roughness::{self, BaseRoughness, OrmLevels, RoughnessMap};
 use lean_format::digest::FileDigest;
 use lean_format::sidecar::{Counts, InputInfo, LayoutSidecar, TextureRecord};
 
+use lean_core::Param;
+use lean_core::names::Named;
+
+use super::{LayoutBake, Started, layout_record, layout_sidecar};
 use crate::atomic::Staged;
-use crate::bake::{
-    BakeFailure, BakeReport, RoughnessBase, Started, file_name, input_hash, layout_sidecar, ms,
-    prepare_bytes, stage_sidecar, staged_digests,
-};
+use crate::commit::{self, file_name};
+use crate::options::{BakeOptions, RoughnessBase};
+use crate::prepare::{input_hash, prepare_bytes};
+use crate::report::{BakeFailure, BakeReport, ms};
+
+pub(crate) struct Roughness;
+
+impl LayoutBake for Roughness {
+    fn layout(&self) -> Layout {
+        Layout::Roughness
+    }
+
+    fn check(&self, opts: &BakeOptions) -> Result<(), Error> {
+        let Some(base) = &opts.roughness else {
+            return Err(Error::invalid(
+                Param::Layout,
+                "roughness needs the base roughness: a constant, a roughness map or an ORM texture",
+            ));
+        };
+        if let RoughnessBase::Constant(r) = base
+            && !(0.0..=1.0).contains(r)
+        {
+            return Err(Error::invalid(
+                Param::BaseRoughness,
+                format!("{r} is not a roughness between 0 and 1"),
+            ));
+        }
+        let lean_only = |param, why: &str| {
+            Error::invalid(param, format!("applies to the lean layout only: {why}"))
+        };
+        if opts.base_power.is_some() {
+            return Err(lean_only(
+                Param::BasePower,
+                "the roughness layout's base is the base roughness",
+            ));
+        }
+        if opts.scale.is_some() {
+            return Err(lean_only(
+                Param::Scale,
+                "the roughness layout stores normals as 0.5 n + 0.5",
+            ));
+        }
+        Ok(())
+    }
+
+    /// `normal` and `roughness`, or `normal` and `orm` where the base is an ORM texture.
+    fn roles(&self, opts: &BakeOptions) -> &'static [&'static str] {
+        let sets = Layout::Roughness.role_sets();
+        match opts.roughness {
+            Some(RoughnessBase::Orm(_)) => sets[1],
+            _ => sets[0],
+        }
+    }
+
+    fn stamp_fields(&self, opts: &BakeOptions) -> Vec<(&'static str, String)> {
+        let mut fields = vec![("normalYConvention", opts.decode.y.name().to_string())];
+        if let Some(RoughnessBase::Constant(r)) = opts.roughness {
+            fields.push(("baseRoughness", r.to_string()));
+        }
+        fields
+    }
+
+    fn record_fields(
+        &self,
+        opts: &BakeOptions,
+        roughness_sha256: Option<&str>,
+        record: &mut serde_json::Value,
+    ) {
+        layout_record(opts, roughness_sha256, record);
+    }
+
+    /// Level 1 is stored (nothing goes to a sink), then the export's normals and roughness
+    /// (16 bytes a texel over the chain, 4/3 of level 0's texels), both textures encoded
+    /// (eight channels at most), and a roughness map's fourth powers (f64) with its decoded
+    /// samples (at most 4 float channels); an ORM texture's occlusion and metallic, every
+    /// level in f64.
+    fn peak_beyond_chain(&self, opts: &BakeOptions, texels: u64, moment: u64) -> u64 {
+        let level_one = texels / 4 * moment;
+        let export = texels * 4 / 3 * 16;
+        let encoded = texels * 4 / 3 * 8 * opts.storage_format().channel_bytes() as u64;
+        let map = match &opts.roughness {
+            Some(RoughnessBase::Map(_)) => texels * (8 + 16),
+            Some(RoughnessBase::Orm(_)) => texels * (8 + 16) + texels * 4 / 3 * 16,
+            _ => 0,
+        };
+        level_one + export + encoded + map
+    }
+
+    fn bake(&self, job: Started<'_>) -> Result<BakeReport, BakeFailure> {
+        bake(job)
+    }
+}
 
 /// The file the base roughness comes from, read and hashed (its hash is part of the bake id)
 /// and checked to be the normal map's size from the headers; decoded by [`decode_base`] only
@@ -83,7 +175,7 @@ fn decode_base(
 }
 
 /// Bake `job` in the roughness layout.
-pub(crate) fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
+fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
     let file = read_base(&job)?;
     if let Some(report) = job.skipped(file.as_ref().map(|f| f.info.sha256.as_str())) {
         return Ok(report);
@@ -137,7 +229,7 @@ pub(crate) fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
             c2.write_plain(rough, second_role, &stamps[1], w)
         }),
     )?;
-    let [d1, d2]: [FileDigest; 2] = staged_digests(&staged, out)?
+    let [d1, d2]: [FileDigest; 2] = commit::staged_digests(&staged, out)?
         .try_into()
         .expect("a digest per texture");
     let top = &normal.levels[0];
@@ -169,10 +261,7 @@ pub(crate) fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
             &id,
         )
     };
-    stage_sidecar(&mut staged, &out.sidecar(), &sidecar.sealed())?;
-    staged.commit()?;
-    timings.write_ms += ms(t);
-    timings.total_ms = ms(start);
+    commit::finish(staged, out, &sidecar.sealed(), &mut timings, (t, start))?;
 
     Ok(BakeReport {
         max_roughness_error: Some(textures.max_error),

@@ -7,16 +7,65 @@ use std::time::Instant;
 
 use lean_core::layout::Layout;
 use lean_core::normal::YConvention;
+use lean_core::{Error, Param};
 use lean_format::sidecar::{Counts, LayoutSidecar, TextureRecord};
 
+use super::lean::base_variance_stamp;
+use super::{LayoutBake, Started, layout_record, layout_sidecar};
 use crate::atomic::Staged;
-use crate::bake::{
-    BakeFailure, BakeReport, Started, file_name, layout_sidecar, ms, prepare_bytes, stage_sidecar,
-    staged_digests,
-};
+use crate::commit::{self, file_name};
+use crate::options::BakeOptions;
+use crate::prepare::prepare_bytes;
+use crate::report::{BakeFailure, BakeReport, ms};
+
+pub(crate) struct Clean;
+
+impl LayoutBake for Clean {
+    fn layout(&self) -> Layout {
+        Layout::Clean
+    }
+
+    fn check(&self, opts: &BakeOptions) -> Result<(), Error> {
+        if let Some(base) = &opts.roughness {
+            return Err(Error::invalid(
+                base.param(),
+                "applies to the roughness layout only",
+            ));
+        }
+        if opts.scale.is_some() {
+            return Err(Error::invalid(
+                Param::Scale,
+                "applies to the lean layout's unorm formats only: the clean texture is half or float",
+            ));
+        }
+        lean_core::clean::check_format(opts.format).map(|_| ())
+    }
+
+    fn stamp_fields(&self, opts: &BakeOptions) -> Vec<(&'static str, String)> {
+        base_variance_stamp(opts)
+    }
+
+    fn record_fields(
+        &self,
+        opts: &BakeOptions,
+        roughness_sha256: Option<&str>,
+        record: &mut serde_json::Value,
+    ) {
+        layout_record(opts, roughness_sha256, record);
+    }
+
+    fn peak_beyond_chain(&self, _: &BakeOptions, _: u64, _: u64) -> u64 {
+        // The clean texture is the one packed output the chain's estimate counts.
+        0
+    }
+
+    fn bake(&self, job: Started<'_>) -> Result<BakeReport, BakeFailure> {
+        bake(job)
+    }
+}
 
 /// Bake `job` in the clean layout.
-pub(crate) fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
+fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
     if let Some(report) = job.skipped(None) {
         return Ok(report);
     }
@@ -64,7 +113,7 @@ pub(crate) fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
     staged.stage(path, |w| {
         containers[0].write_plain(&clean.texture, role, &stamps[0], w)
     })?;
-    let digest = staged_digests(&staged, out)?.remove(0);
+    let digest = commit::staged_digests(&staged, out)?.remove(0);
     let top = &clean.texture.levels[0];
     let (width, height, count) = (top.width, top.height, clean.texture.levels.len() as u32);
     let counts = Counts::new(&prepared.stats, clean.stats.psd_fixes);
@@ -91,10 +140,7 @@ pub(crate) fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
             &id,
         )
     };
-    stage_sidecar(&mut staged, &out.sidecar(), &sidecar.sealed())?;
-    staged.commit()?;
-    timings.write_ms += ms(t);
-    timings.total_ms = ms(start);
+    commit::finish(staged, out, &sidecar.sealed(), &mut timings, (t, start))?;
 
     Ok(BakeReport {
         max_supported_power: Some(clean.stats.max_power()),

@@ -1,0 +1,64 @@
+//! The memory a bake is estimated to need, checked against `--max-memory` before anything
+//! is allocated for the input.
+
+use lean_core::input;
+use lean_core::mip::Precision;
+use lean_format::Container;
+
+use crate::layout;
+use crate::options::BakeOptions;
+
+/// The default of [`BakeOptions::memory_budget`]: 4 GiB, over the estimate of a 16384^2
+/// 8-bit RGB map baked to DDS (1.5 GiB) and to EXR (2.5 GiB).
+pub const DEFAULT_MEMORY_BUDGET: u64 = 4 << 30;
+
+/// An upper estimate of a bake's peak memory for an image of `dims` baked to `containers`:
+/// the decoded image, the MIP chain's stored levels (8 moments a texel; level 1 not at all
+/// where the pass hands it to a DDS writer, and packed where it hands it to an EXR pair), a
+/// height map's normals, and 96 MiB of buffers and allocator slack (a 4096^2 DDS bake
+/// peaked at 141-142 MiB against an estimate of 187). Measured peaks stay below it
+/// (docs/FORMATS.md). The layout adds what its bake holds beside the chain
+/// ([`crate::layout::LayoutBake::peak_beyond_chain`]).
+pub fn estimated_peak(
+    dims: input::Dimensions,
+    opts: &BakeOptions,
+    containers: &[Container],
+) -> u64 {
+    let texels = dims.width as u64 * dims.height as u64;
+    let moment = match opts.precision {
+        Precision::F32 => 32,
+        Precision::F64 => 64,
+    };
+    let mut bytes = texels * dims.bytes_per_texel as u64;
+    if opts.decode_srgb {
+        bytes += texels * 8; // the 16-bit copy
+    }
+    if opts.from_height.is_some() {
+        bytes += texels * 12 * 2; // the normals and their gradients
+    }
+    // Whether the pass can pack level 1 (`crate::layout::lean`'s plan).
+    let format = opts.storage_format();
+    let early = opts.from_height.is_none() && format.packs_early(opts.scale);
+    let level_one = match containers {
+        [Container::Dds, Container::Dds] if early => 0,
+        [Container::Exr, Container::Exr] | [Container::Ktx2, Container::Ktx2] if early => {
+            2 * format.bytes_per_texel() as u64
+        }
+        _ => moment,
+    };
+    // Mixed pairs of containers pack the whole chain before writing it, and zstd's output
+    // is held beside it; pairs of one container stream.
+    let packed = match containers {
+        [Container::Dds, Container::Dds]
+        | [Container::Exr, Container::Exr]
+        | [Container::Ktx2, Container::Ktx2] => 0,
+        _ => texels * 4 / 3 * containers.len() as u64 * format.bytes_per_texel() as u64,
+    };
+    let packed = if opts.zstd.is_some() {
+        2 * packed
+    } else {
+        packed
+    };
+    let chain = bytes + texels / 4 * level_one + texels / 12 * moment + packed + (96 << 20);
+    chain + layout::of(opts.layout).peak_beyond_chain(opts, texels, moment)
+}

@@ -1,0 +1,158 @@
+//! The lean layout: the thesis pair (`lean1`: `B.x B.y M.xx M.yy`, `lean2`: `M.xy`, at
+//! every level), written band by band as the chain comes out of the pass ([`plan`]).
+
+use std::time::Instant;
+
+use lean_core::layout::Layout;
+use lean_core::storage::{PackOptions, TextureFormat};
+use lean_core::{Error, Param};
+use lean_format::digest::FileDigest;
+use lean_format::sidecar::{Counts, InputInfo, Integrity, Sidecar};
+
+use super::{LayoutBake, Started};
+use crate::atomic::Staged;
+use crate::commit::{self, file_name};
+use crate::options::{BakeOptions, generator};
+use crate::prepare::prepare_bytes;
+use crate::report::{BakeFailure, BakeReport};
+use plan::Plan;
+
+mod plan;
+
+pub(crate) struct Lean;
+
+impl LayoutBake for Lean {
+    fn layout(&self) -> Layout {
+        Layout::Lean
+    }
+
+    fn check(&self, opts: &BakeOptions) -> Result<(), Error> {
+        if let Some(base) = &opts.roughness {
+            return Err(Error::invalid(
+                base.param(),
+                "applies to the roughness layout only",
+            ));
+        }
+        if opts.format == TextureFormat::Bc {
+            return Err(Error::invalid(
+                Param::Format,
+                "bc applies to the roughness and clean layouts only: the pair's M - B^2 cancels in block compression (docs/FORMATS.md, Block compression)",
+            ));
+        }
+        Ok(())
+    }
+
+    fn stamp_fields(&self, opts: &BakeOptions) -> Vec<(&'static str, String)> {
+        base_variance_stamp(opts)
+    }
+
+    fn record_fields(&self, _: &BakeOptions, _: Option<&str>, _: &mut serde_json::Value) {
+        // None: the pair's bake ids are those of bakes before layouts.
+    }
+
+    fn peak_beyond_chain(&self, _: &BakeOptions, _: u64, _: u64) -> u64 {
+        0
+    }
+
+    fn bake(&self, job: Started<'_>) -> Result<BakeReport, BakeFailure> {
+        if let Some(report) = job.skipped(None) {
+            return Ok(report);
+        }
+        let Started {
+            input,
+            out,
+            opts,
+            containers,
+            bytes,
+            mut timings,
+            start,
+            ..
+        } = job;
+        let (lean1, lean2) = out.two();
+        let [c1, c2] = containers[..] else {
+            unreachable!("checked: one container per texture")
+        };
+
+        let base_variance = opts.base_power.map(|s| 1.0 / s);
+        let pack = PackOptions {
+            scale: opts.scale,
+            base_variance: base_variance.unwrap_or(0.0),
+        };
+        let mut staged = Staged::new();
+        let plan = Plan::choose(input, out, (c1, c2), opts, &pack, &mut staged)?;
+        let prepared = prepare_bytes(input, &bytes, opts, &mut timings, plan.sink())?;
+        drop(bytes);
+        let id = opts.bake_id(&prepared.bytes_hash, None);
+
+        let packer = opts
+            .storage_format()
+            .packer(&prepared.chain, &pack)
+            .map_err(|e| e.with_path(input))?;
+        let chain = packer.chain();
+        let stamps = opts.stamps(&id, &[("scale", packer.scale().to_string())]);
+        let stats = plan.write(&packer, &stamps, &mut staged, &mut timings)?;
+
+        let t = Instant::now();
+        let [d1, d2]: [FileDigest; 2] = commit::staged_digests(&staged, out)?
+            .try_into()
+            .expect("a digest per texture");
+        let (width, height) = chain.level_dims(0);
+        let levels = chain.level_count() as u32;
+        let counts = Counts::new(&prepared.stats, stats.psd_fixes);
+        let sidecar = Sidecar {
+            layout_version: lean_core::LAYOUT_VERSION,
+            generator: generator(),
+            format: opts.storage_format(),
+            scale: packer.scale(),
+            input_y_convention: opts.decode.y,
+            base_variance_baked: base_variance,
+            base_power_baked: opts.base_power,
+            wrap: opts.edge,
+            z_min: opts.decode.z_min,
+            width,
+            height,
+            levels,
+            lean1: file_name(lean1),
+            lean2: file_name(lean2),
+            input: InputInfo {
+                file: file_name(input),
+                sha256: prepared.bytes_hash.clone(),
+            },
+            counts,
+            max_supported_power: stats.max_power(),
+            max_covariance_error: stats.max_cov_error,
+            integrity: Some(Integrity {
+                bake_id: id.to_hex(),
+                lean1: d1,
+                lean2: d2,
+            }),
+            seal: None,
+        };
+        commit::finish(staged, out, &sidecar.sealed(), &mut timings, (t, start))?;
+
+        Ok(BakeReport {
+            scale: packer.scale(),
+            max_supported_power: Some(stats.max_power()),
+            max_covariance_error: Some(stats.max_cov_error),
+            counts,
+            findings: prepared.findings,
+            timings,
+            ..BakeReport::outline(
+                input,
+                out,
+                Layout::Lean,
+                id.to_hex(),
+                (width, height, levels),
+                opts.format,
+            )
+        })
+    }
+}
+
+/// The base variance baked in (`--base-power S`: `1/S`), as the lean and clean layouts stamp it.
+pub(super) fn base_variance_stamp(opts: &BakeOptions) -> Vec<(&'static str, String)> {
+    opts.base_power
+        .map(|s| ("baseVarianceBaked", (1.0 / s).to_string()))
+        .into_iter()
+        .collect()
+}
