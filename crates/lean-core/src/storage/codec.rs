@@ -1,0 +1,316 @@
+//! The channel encoding of one storage format at one scale: linear moments to normalised
+//! channel values to codes and back, row by row, with the PSD repair ([`super::psd`]) on
+//! every texel whose rounded covariance is not positive semi-definite.
+
+use half::f16;
+
+use super::StorageFormat;
+use super::packer::{PackStats, RowScratch};
+use super::psd::{cov_error, fix_texel, is_psd, level0_nearest};
+use crate::mip::{LevelRow, Precision};
+use crate::moments::moments_of;
+
+/// Covariance `(xx, yy, xy)` of a layout-order texel, plus `bv` on the diagonal.
+#[inline]
+pub(super) fn covariance(v: &[f64; 8], bv: f64) -> [f64; 3] {
+    [
+        v[MXX] + bv - v[BX] * v[BX],
+        v[MYY] + bv - v[BY] * v[BY],
+        v[MXY] - v[BX] * v[BY],
+    ]
+}
+
+/// Channel encoding of one format at one scale (plus, when packing, what is added to the
+/// moments and the precision level 0's are computed in).
+pub(super) struct Codec {
+    pub(super) format: StorageFormat,
+    pub(super) sc: f64,
+    /// Base variance baked into M.xx and M.yy.
+    pub(super) bv: f64,
+    /// Level-0 moments in f64 (a chain filtered in f64) rather than f32.
+    pub(super) f64_moments: bool,
+}
+
+/// Channel indices in layout order: lean1 = 0..4, lean2 = 4..8.
+pub(super) const MXY: usize = 3;
+pub(super) const BX: usize = 4;
+pub(super) const BY: usize = 5;
+pub(super) const MXX: usize = 6;
+pub(super) const MYY: usize = 7;
+
+impl Codec {
+    /// The codec that packs a chain of `precision` in `format` at scale `sc`, adding `bv`.
+    pub(super) fn new(format: StorageFormat, sc: f32, bv: f64, precision: Precision) -> Self {
+        Self {
+            format,
+            sc: sc as f64,
+            bv,
+            f64_moments: precision == Precision::F64,
+        }
+    }
+
+    /// Linear value -> normalised channel value `t` (before the bit encoding).
+    #[inline]
+    pub(super) fn pack(&self, c: usize, v: f64) -> f64 {
+        if self.format.is_float() {
+            return v;
+        }
+        let sc2 = self.sc * self.sc;
+        match c {
+            0 | 1 => v * 0.5 + 0.5,
+            2 => v,
+            MXY => (v / sc2) * 0.5 + 0.5,
+            BX | BY => (v / self.sc) * 0.5 + 0.5,
+            _ => v / sc2,
+        }
+    }
+
+    /// Normalised channel values of both textures -> linear values (the shader's unpack).
+    pub(super) fn unpack(&self, a: [f64; 4], b: [f64; 4]) -> [f64; 8] {
+        if self.format.is_float() {
+            return [a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3]];
+        }
+        let (sc, sc2) = (self.sc, self.sc * self.sc);
+        [
+            2.0 * a[0] - 1.0,
+            2.0 * a[1] - 1.0,
+            a[2],
+            (2.0 * a[3] - 1.0) * sc2,
+            (2.0 * b[0] - 1.0) * sc,
+            (2.0 * b[1] - 1.0) * sc,
+            b[2] * sc2,
+            b[3] * sc2,
+        ]
+    }
+
+    /// Bit code of a normalised value (nearest).
+    #[inline]
+    pub(super) fn quantise(&self, t: f64) -> u32 {
+        match self.format {
+            StorageFormat::Rgba32F => (t as f32).to_bits(),
+            StorageFormat::Rgba16F => f16::from_f32(t as f32).to_bits() as u32,
+            StorageFormat::Rgba16Unorm => (t.clamp(0.0, 1.0) * 65535.0).round() as u32,
+            StorageFormat::Rgba8Unorm => (t.clamp(0.0, 1.0) * 255.0).round() as u32,
+        }
+    }
+
+    /// Normalised value of a bit code, as the GPU reads it (f32).
+    #[inline]
+    pub(super) fn dequantise(&self, q: u32) -> f64 {
+        match self.format {
+            StorageFormat::Rgba32F => f32::from_bits(q) as f64,
+            StorageFormat::Rgba16F => f16::from_bits(q as u16).to_f32() as f64,
+            StorageFormat::Rgba16Unorm => (q as f32 / 65535.0) as f64,
+            StorageFormat::Rgba8Unorm => (q as f32 / 255.0) as f64,
+        }
+    }
+
+    /// Codes in value order: unorm codes already are; float codes are sign-magnitude, so map
+    /// them to signed integers (both zeros to 0).
+    pub(super) fn ordered(&self, q: u32) -> i64 {
+        let (sign, mag) = match self.format {
+            StorageFormat::Rgba32F => (q >> 31, q & 0x7fff_ffff),
+            StorageFormat::Rgba16F => (q >> 15, q & 0x7fff),
+            _ => return q as i64,
+        };
+        if sign == 1 { -(mag as i64) } else { mag as i64 }
+    }
+
+    pub(super) fn code_of_ordered(&self, o: i64) -> Option<u32> {
+        let (sign_bit, max) = match self.format {
+            StorageFormat::Rgba32F => (0x8000_0000u32, 0x7f7f_ffffi64),
+            StorageFormat::Rgba16F => (0x8000, 0x7bff),
+            StorageFormat::Rgba16Unorm => return (0..=65535).contains(&o).then_some(o as u32),
+            StorageFormat::Rgba8Unorm => return (0..=255).contains(&o).then_some(o as u32),
+        };
+        // `max` is the largest finite magnitude: never step into Inf or NaN.
+        if o.abs() > max {
+            None
+        } else if o >= 0 {
+            Some(o as u32)
+        } else {
+            Some(sign_bit | (-o) as u32)
+        }
+    }
+
+    /// Linear value of channel `c` from its normalised value `t`.
+    #[inline]
+    pub(super) fn linear(&self, c: usize, t: f64) -> f64 {
+        if self.format.is_float() {
+            return t;
+        }
+        let (sc, sc2) = (self.sc, self.sc * self.sc);
+        match c {
+            0 | 1 => 2.0 * t - 1.0,
+            2 => t,
+            MXY => (2.0 * t - 1.0) * sc2,
+            BX | BY => (2.0 * t - 1.0) * sc,
+            _ => t * sc2,
+        }
+    }
+
+    /// Visit texels `range` of `row` as the values to store (base variance added to M.xx and
+    /// M.yy) with the float chain's covariance, or `None` at level 0, where it is exactly
+    /// `(bv, bv, 0)`: a single normal has no spread. A float format storing an f32 chain gets
+    /// level-0 moments computed in f32, the values it stores (they widen to f64 exactly).
+    pub(super) fn texels(
+        &self,
+        row: LevelRow<'_>,
+        range: std::ops::Range<usize>,
+        mut visit: impl FnMut(usize, [f64; 8], Option<[f64; 3]>),
+    ) {
+        let bv = self.bv;
+        let with_bv = |mut v: [f64; 8]| {
+            v[MXX] += bv;
+            v[MYY] += bv;
+            v
+        };
+        match row {
+            LevelRow::Normals(ns) if self.format.is_float() && !self.f64_moments => {
+                let bvf = bv as f32;
+                for (i, &n) in ns[range].iter().enumerate() {
+                    let mut v = moments_of::<f32>(n);
+                    v[MXX] += bvf;
+                    v[MYY] += bvf;
+                    visit(i, v.map(f64::from), None);
+                }
+            }
+            LevelRow::Normals(ns) => {
+                for (i, &n) in ns[range].iter().enumerate() {
+                    visit(i, with_bv(moments_of::<f64>(n)), None);
+                }
+            }
+            LevelRow::F32(vs) => {
+                for (i, v) in vs[range].iter().enumerate() {
+                    let v = v.map(f64::from);
+                    visit(i, with_bv(v), Some(covariance(&v, bv)));
+                }
+            }
+            LevelRow::F64(vs) => {
+                for (i, &v) in vs[range].iter().enumerate() {
+                    visit(i, with_bv(v), Some(covariance(&v, bv)));
+                }
+            }
+        }
+    }
+
+    /// Quantise one row of a level. The bulk of the work is vectorised (half conversion of the
+    /// whole row at once) and checked in a fast path; texels whose decoded covariance is not
+    /// PSD take the slow path that nudges their codes.
+    pub(super) fn encode_row(
+        &self,
+        row: LevelRow<'_>,
+        out1: &mut [u8],
+        out2: &mut [u8],
+        s: &mut RowScratch,
+        st: &mut PackStats,
+    ) {
+        if self.format == StorageFormat::Rgba16F {
+            return self.encode_half_row(row, out1, out2, &mut s.half, st);
+        }
+        let float = self.format.is_float();
+        s.t.clear();
+        s.truth.clear();
+        // Normalised channel values (f32, as the bit encoding takes them) and, above level 0,
+        // the float chain's covariance the stored texel is measured against.
+        let RowScratch { t, truth, .. } = s;
+        self.texels(row, 0..row.len(), |_, v, cov| {
+            if float {
+                t.extend(v.iter().map(|&x| x as f32));
+            } else {
+                t.extend((0..8).map(|c| self.pack(c, v[c]) as f32));
+            }
+            truth.extend(cov);
+        });
+        let level0 = [self.bv, self.bv, 0.0];
+        let level_zero = s.truth.is_empty();
+        let n = s.t.len();
+        s.codes.resize(n, 0);
+        s.dec.resize(n, 0.0);
+        if self.format == StorageFormat::Rgba32F {
+            for ((c, d), &t) in s.codes.iter_mut().zip(s.dec.iter_mut()).zip(&s.t) {
+                *c = t.to_bits();
+                *d = t;
+            }
+        } else {
+            for ((c, d), &t) in s.codes.iter_mut().zip(s.dec.iter_mut()).zip(&s.t) {
+                *c = self.quantise(t as f64);
+                *d = self.dequantise(*c) as f32;
+            }
+        }
+        let bpt = self.format.bytes_per_texel();
+        for x in 0..n / 8 {
+            let mut q: [u32; 8] = s.codes[x * 8..x * 8 + 8].try_into().unwrap();
+            let d: [f32; 8] = s.dec[x * 8..x * 8 + 8].try_into().unwrap();
+            let truth = s.truth.get(x).copied().unwrap_or(level0);
+            let lin: [f64; 8] = if float {
+                d.map(|v| v as f64)
+            } else {
+                std::array::from_fn(|c| self.linear(c, d[c] as f64))
+            };
+            let err = self.checked_error(&lin, &mut q, &truth, level_zero, st);
+            st.max_cov_error = st.max_cov_error.max(err);
+            let off = x * bpt;
+            self.write4(&q[0..4], &mut out1[off..off + bpt]);
+            self.write4(&q[4..8], &mut out2[off..off + bpt]);
+        }
+    }
+
+    /// The covariance error of a texel whose codes `q` decode to `lin`, after the PSD repair
+    /// where it is needed (level 0's in closed form, the search above it).
+    #[inline]
+    pub(super) fn checked_error(
+        &self,
+        lin: &[f64; 8],
+        q: &mut [u32; 8],
+        truth: &[f64; 3],
+        level_zero: bool,
+        st: &mut PackStats,
+    ) -> f64 {
+        let cov = covariance(lin, 0.0);
+        if is_psd(&cov) {
+            return cov_error(&cov, truth);
+        }
+        st.psd_fixes += 1;
+        if level_zero && let Some(e) = level0_nearest(self, lin, q, self.bv) {
+            return e;
+        }
+        fix_texel(self, lin, q, truth)
+    }
+
+    #[inline]
+    pub(super) fn write4(&self, q: &[u32], out: &mut [u8]) {
+        match self.format {
+            StorageFormat::Rgba32F => {
+                for (i, v) in q.iter().enumerate() {
+                    out[i * 4..i * 4 + 4].copy_from_slice(&v.to_le_bytes());
+                }
+            }
+            StorageFormat::Rgba16F | StorageFormat::Rgba16Unorm => {
+                for (i, v) in q.iter().enumerate() {
+                    out[i * 2..i * 2 + 2].copy_from_slice(&(*v as u16).to_le_bytes());
+                }
+            }
+            StorageFormat::Rgba8Unorm => {
+                for (i, v) in q.iter().enumerate() {
+                    out[i] = *v as u8;
+                }
+            }
+        }
+    }
+
+    pub(super) fn read4(&self, bytes: &[u8]) -> [f64; 4] {
+        std::array::from_fn(|i| {
+            let q = match self.format {
+                StorageFormat::Rgba32F => {
+                    u32::from_le_bytes(bytes[i * 4..i * 4 + 4].try_into().unwrap())
+                }
+                StorageFormat::Rgba16F | StorageFormat::Rgba16Unorm => {
+                    u16::from_le_bytes(bytes[i * 2..i * 2 + 2].try_into().unwrap()) as u32
+                }
+                StorageFormat::Rgba8Unorm => bytes[i] as u32,
+            };
+            self.dequantise(q)
+        })
+    }
+}
