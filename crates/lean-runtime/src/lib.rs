@@ -18,13 +18,11 @@
 //! LCB and LBB, [`reference`] renders the supersampled ground truth, [`timing`] reads GPU timestamps and
 //! [`readback`] copies textures to memory.
 
-pub mod compute_blur;
-pub mod evaluate;
-pub mod generate;
 pub mod gpu;
 pub mod material;
 pub mod mesh;
 mod passes;
+pub use passes::{compute_blur, evaluate, generate};
 pub mod readback;
 pub mod reference;
 pub mod renderer;

@@ -10,13 +10,23 @@
 //! * [`composite`]: the control's final image.
 //! * [`diff`]: the absolute difference of two images.
 //! * [`reference`]: the supersampled ground truth's samples and their sums.
+//!
+//! The compute passes, run on their own rather than in a frame (public, re-exported at the
+//! crate root):
+//!
+//! * [`compute_blur`]: the bilateral blur's compute variant, one direction, timed.
+//! * [`generate`]: the LEAN pair's MIP chain generated on the GPU.
+//! * [`evaluate`]: the shading functions evaluated on given inputs, for their CPU twins.
 
 pub(crate) mod bilateral;
 pub(crate) mod brdf;
 pub(crate) mod cascade;
 pub(crate) mod composite;
+pub mod compute_blur;
 pub(crate) mod control;
 pub(crate) mod diff;
+pub mod evaluate;
+pub mod generate;
 pub(crate) mod geometry;
 pub(crate) mod projection;
 pub(crate) mod reference;
@@ -203,6 +213,23 @@ pub(crate) fn module(gpu: &Gpu, pass: Pass) -> wgpu::ShaderModule {
         })
 }
 
+/// A compute pipeline of `m` at `entry`, its layout from the shader.
+pub(crate) fn compute_pipeline(
+    gpu: &Gpu,
+    m: &wgpu::ShaderModule,
+    entry: &str,
+) -> wgpu::ComputePipeline {
+    gpu.device
+        .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+            label: Some(entry),
+            layout: None,
+            module: m,
+            entry_point: Some(entry),
+            compilation_options: Default::default(),
+            cache: None,
+        })
+}
+
 /// A colour target the pass adds to (the cascade's accumulators).
 pub(crate) fn additive(format: wgpu::TextureFormat) -> Option<wgpu::ColorTargetState> {
     let add = wgpu::BlendComponent {
@@ -322,6 +349,9 @@ mod tests {
             (Pass::Diff, diff::SLOTS.to_vec()),
             (Pass::Reference, reference::SLOTS.to_vec()),
             (Pass::Accumulate, reference::ACCUMULATE_SLOTS.to_vec()),
+            (Pass::BlurCompute, compute_blur::SLOTS.to_vec()),
+            (Pass::LeanGenerate, generate::SLOTS.to_vec()),
+            (Pass::Evaluate, evaluate::SLOTS.to_vec()),
         ] {
             let module = lean_shaders::validate(pass).unwrap().module;
             let mut declared: Vec<(u32, u32, String)> = reflect::bindings(&module)

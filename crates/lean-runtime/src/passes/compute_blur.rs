@@ -7,9 +7,33 @@ use lean_shaders::Pass;
 use lean_shaders::uniforms::BlurParams;
 use wgpu::util::DeviceExt;
 
+use super::{Slot, compute_pipeline, module};
 use crate::gpu::Gpu;
 use crate::readback;
 use crate::timing::Timer;
+
+pub(crate) const PARAMS: Slot = Slot::new(0, 0, "params");
+/// The inputs the blur reads, in binding order.
+const SOURCES: [Slot; 3] = [
+    Slot::new(0, 1, "src_lean"),
+    Slot::new(0, 2, "src_diffuse"),
+    Slot::new(0, 3, "position_tex"),
+];
+/// What it writes and accumulates, in binding order.
+const TARGETS: [Slot; 6] = [
+    Slot::new(0, 4, "dst_lean"),
+    Slot::new(0, 5, "dst_diffuse"),
+    Slot::new(0, 6, "accum_lean_in"),
+    Slot::new(0, 7, "accum_diffuse_in"),
+    Slot::new(0, 8, "accum_lean_out"),
+    Slot::new(0, 9, "accum_diffuse_out"),
+];
+/// Every binding of `blur_compute.wgsl` (checked against it in [`super::tests`]).
+#[cfg(test)]
+pub(crate) const SLOTS: &[Slot] = &[
+    PARAMS, SOURCES[0], SOURCES[1], SOURCES[2], TARGETS[0], TARGETS[1], TARGETS[2], TARGETS[3],
+    TARGETS[4], TARGETS[5],
+];
 
 /// Largest blur reach (half_taps * step_px) the compute variant's tile apron holds, in pixels.
 pub const APRON: f32 = 48.0;
@@ -97,22 +121,8 @@ pub fn blur_pass(
         "acc out d",
     ]
     .map(|l| texture(gpu, l, w, h, f16, None));
-    let module = gpu
-        .device
-        .create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("blur_compute"),
-            source: wgpu::ShaderSource::Wgsl(Pass::BlurCompute.source().into()),
-        });
-    let pipeline = gpu
-        .device
-        .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-            label: Some("cs_blur"),
-            layout: None,
-            module: &module,
-            entry_point: Some("cs_blur"),
-            compilation_options: Default::default(),
-            cache: None,
-        });
+    let module = module(gpu, Pass::BlurCompute);
+    let pipeline = compute_pipeline(gpu, &module, "cs_blur");
     let buf = gpu.uniform("params", bytemuck::bytes_of(&params));
     let v = |t: &wgpu::Texture| t.create_view(&Default::default());
     let views = [
@@ -126,11 +136,13 @@ pub fn blur_pass(
         v(&acc_out_l),
         v(&acc_out_d),
     ];
-    let mut res = vec![(0, buf.as_entire_binding())];
+    let mut res = vec![PARAMS.bind(buf.as_entire_binding())];
     res.extend(
-        (1..)
+        SOURCES
+            .iter()
+            .chain(&TARGETS)
             .zip(&views)
-            .map(|(i, view)| (i, wgpu::BindingResource::TextureView(view))),
+            .map(|(slot, view)| slot.bind(wgpu::BindingResource::TextureView(view))),
     );
     let group = gpu.bind_group("cs_blur", &pipeline.get_bind_group_layout(0), &res);
     let mut timer = Timer::new(gpu, 1);

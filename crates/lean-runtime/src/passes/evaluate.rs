@@ -5,7 +5,14 @@
 use lean_shaders::Pass;
 use wgpu::util::DeviceExt;
 
+use super::{Slot, compute_pipeline, module};
 use crate::gpu::Gpu;
+
+pub(crate) const INPUTS: Slot = Slot::new(0, 0, "eval_inputs");
+pub(crate) const OUTPUTS: Slot = Slot::new(0, 1, "eval_outputs");
+/// Every binding of `evaluate.wgsl` (checked against it in [`super::tests`]).
+#[cfg(test)]
+pub(crate) const SLOTS: &[Slot] = &[INPUTS, OUTPUTS];
 
 /// One evaluation: `n.h`, `alpha^2`, the normal's screen-space derivatives and
 /// Tokuyoshi & Kaplanyan's `sigma^2` and `kappa`.
@@ -133,24 +140,14 @@ fn run(gpu: &Gpu, entry: &str, inputs: &[[f32; 12]], per_input: usize) -> Vec<[f
         usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
         mapped_at_creation: false,
     });
-    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-        label: Some("evaluate"),
-        source: wgpu::ShaderSource::Wgsl(Pass::Evaluate.source().into()),
-    });
-    let pipeline = device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-        label: Some(entry),
-        layout: None,
-        module: &module,
-        entry_point: Some(entry),
-        compilation_options: Default::default(),
-        cache: None,
-    });
+    let module = module(gpu, Pass::Evaluate);
+    let pipeline = compute_pipeline(gpu, &module, entry);
     let group = gpu.bind_group(
         "evaluate",
         &pipeline.get_bind_group_layout(0),
         &[
-            (0, input.as_entire_binding()),
-            (1, output.as_entire_binding()),
+            INPUTS.bind(input.as_entire_binding()),
+            OUTPUTS.bind(output.as_entire_binding()),
         ],
     );
     let mut enc = device.create_command_encoder(&Default::default());

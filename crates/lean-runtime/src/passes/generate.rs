@@ -5,8 +5,23 @@ use lean_shaders::Pass;
 use lean_shaders::uniforms::GenerateParams;
 use wgpu::util::DeviceExt;
 
+use super::{Slot, compute_pipeline, module};
 use crate::gpu::Gpu;
 use crate::readback;
+
+pub(crate) const PARAMS: Slot = Slot::new(0, 0, "params");
+/// Level 0's source: the normal map.
+pub(crate) const NORMAL_MAP: Slot = Slot::new(0, 1, "normal_map");
+/// A coarser level's source: the level above it.
+pub(crate) const SRC_LEAN1: Slot = Slot::new(0, 2, "src_lean1");
+pub(crate) const SRC_LEAN2: Slot = Slot::new(0, 3, "src_lean2");
+pub(crate) const DST_LEAN1: Slot = Slot::new(0, 4, "dst_lean1");
+pub(crate) const DST_LEAN2: Slot = Slot::new(0, 5, "dst_lean2");
+/// Every binding of `lean_generate.wgsl` (checked against it in [`super::tests`]).
+#[cfg(test)]
+pub(crate) const SLOTS: &[Slot] = &[
+    PARAMS, NORMAL_MAP, SRC_LEAN1, SRC_LEAN2, DST_LEAN1, DST_LEAN2,
+];
 
 /// A generated pair: per level `(width, height, lean1 texels, lean2 texels)`, linear floats.
 pub type GeneratedLevels = Vec<(u32, u32, Vec<[f32; 4]>, Vec<[f32; 4]>)>;
@@ -41,23 +56,8 @@ pub fn generate(
 ) -> GeneratedLevels {
     let (w, h) = normal_map.dimensions();
     let count = lean_core::mip::level_count(w, h);
-    let module = gpu
-        .device
-        .create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("lean_generate"),
-            source: wgpu::ShaderSource::Wgsl(Pass::LeanGenerate.source().into()),
-        });
-    let pipeline = |entry: &str| {
-        gpu.device
-            .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(entry),
-                layout: None,
-                module: &module,
-                entry_point: Some(entry),
-                compilation_options: Default::default(),
-                cache: None,
-            })
-    };
+    let module = module(gpu, Pass::LeanGenerate);
+    let pipeline = |entry: &str| compute_pipeline(gpu, &module, entry);
     let (level0, down) = (pipeline("cs_base_level"), pipeline("cs_downsample"));
     let input = gpu.device.create_texture_with_data(
         &gpu.queue,
@@ -106,16 +106,17 @@ pub fn generate(
         } else {
             Some((level_view(&t1, k - 1), level_view(&t2, k - 1)))
         };
+        let view = wgpu::BindingResource::TextureView;
         let mut res = vec![
-            (0, buf.as_entire_binding()),
-            (4, wgpu::BindingResource::TextureView(&d1)),
-            (5, wgpu::BindingResource::TextureView(&d2)),
+            PARAMS.bind(buf.as_entire_binding()),
+            DST_LEAN1.bind(view(&d1)),
+            DST_LEAN2.bind(view(&d2)),
         ];
         match &src {
-            None => res.push((1, wgpu::BindingResource::TextureView(&input_view))),
+            None => res.push(NORMAL_MAP.bind(view(&input_view))),
             Some((s1, s2)) => {
-                res.push((2, wgpu::BindingResource::TextureView(s1)));
-                res.push((3, wgpu::BindingResource::TextureView(s2)));
+                res.push(SRC_LEAN1.bind(view(s1)));
+                res.push(SRC_LEAN2.bind(view(s2)));
             }
         }
         let group = gpu.bind_group("generate", &p.get_bind_group_layout(0), &res);
