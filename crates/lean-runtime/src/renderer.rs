@@ -20,6 +20,7 @@ use crate::Result;
 use crate::gpu::Gpu;
 use crate::passes::bilateral::Bilateral;
 use crate::passes::brdf::Brdf;
+pub use crate::passes::cascade::ScreenBlur;
 use crate::passes::cascade::{self, CascadeTargets};
 use crate::passes::composite::Composite;
 use crate::passes::control::{Forward, Jimenez, Kernel};
@@ -161,19 +162,11 @@ impl Default for Settings {
     }
 }
 
-/// One blur of the cascade: screen-space standard deviation and accumulation weights.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CascadeStep {
-    /// Standard deviation of this blur in pixels (it widens the previous result).
-    pub sigma_px: f32,
-    /// RGB weights and the scalar weight for moments (mean of RGB).
-    pub weights: [f32; 4],
-}
-
-/// The cascade for the settings ([`lean_core::profile::Profile::cascade`] at a pixel of
+/// The cascade for the settings ([`lean_core::profile::Profile::cascade`], whose steps are
+/// in millimetres, at a pixel of
 /// `1 / sss_strength` mm, at most `max_blurs` blurs), in the passes' form: (identity
 /// weights, blurs), each weight vector RGB plus their mean for the moments.
-pub fn cascade(settings: &Settings) -> ([f32; 4], Vec<CascadeStep>) {
+pub fn cascade(settings: &Settings) -> ([f32; 4], Vec<ScreenBlur>) {
     let pixel_mm = 1.0 / settings.sss_strength as f64;
     let c = settings.profile.cascade(pixel_mm, 0.05, settings.max_blurs);
     let w4 = |w: [f64; 3]| {
@@ -187,7 +180,7 @@ pub fn cascade(settings: &Settings) -> ([f32; 4], Vec<CascadeStep>) {
     let steps = c
         .steps
         .iter()
-        .map(|st| CascadeStep {
+        .map(|st| ScreenBlur {
             sigma_px: (st.width_mm * settings.sss_strength as f64) as f32,
             weights: w4(st.weights),
         })
@@ -241,7 +234,7 @@ pub struct Renderer {
 struct FittedCascade {
     inputs: CascadeInputs,
     identity: [f32; 4],
-    steps: Vec<CascadeStep>,
+    steps: Vec<ScreenBlur>,
 }
 
 /// What [`cascade`] reads of the settings.

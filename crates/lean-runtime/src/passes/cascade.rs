@@ -6,7 +6,17 @@
 
 use super::{Recorder, Start};
 use crate::gpu::Gpu;
-use crate::renderer::CascadeStep;
+
+/// One blur of the cascade on screen: its standard deviation in pixels and its accumulation
+/// weights (the passes' form of a [`lean_core::profile::CascadeStep`], whose width is in
+/// millimetres on the surface).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScreenBlur {
+    /// Standard deviation of this blur in pixels (it widens the previous result).
+    pub sigma_px: f32,
+    /// RGB weights and the scalar weight for moments (mean of RGB).
+    pub weights: [f32; 4],
+}
 
 /// One pass of the cascade, as the blur's parameters see it.
 #[derive(Debug, Clone, Copy)]
@@ -51,7 +61,7 @@ pub(crate) struct CascadeTargets<'a> {
 pub(crate) fn encode<'a>(
     rec: &mut Recorder<'_>,
     blur: &dyn CascadeBlur,
-    (identity, steps): ([f32; 4], &[CascadeStep]),
+    (identity, steps): ([f32; 4], &[ScreenBlur]),
     t: &CascadeTargets<'a>,
     rect: Option<[u32; 4]>,
 ) {
