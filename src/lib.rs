@@ -67,8 +67,7 @@ pub fn material_from_bake(
         .map(|role| bake_dir.join(format!("{role}.dds")))
         .collect();
     let out = bake::bake::Outputs::new(files);
-    bake::bake::bake_file(normal, &out, opts)
-        .map_err(|f| runtime::Error::Asset(f.error.to_string()))?;
+    bake::bake::bake_file(normal, &out, opts).map_err(|f| runtime::Error::Bake(f.error))?;
     runtime::material::Material::load(gpu, out.first(), color)
 }
 
@@ -81,7 +80,7 @@ pub fn reference_level0(
     opts: &bake::bake::BakeOptions,
 ) -> runtime::Result<runtime::reference::LevelZero> {
     let prepared = bake::bake::prepare(normal, opts, &mut Default::default(), None)
-        .map_err(|f| runtime::Error::Asset(f.error.to_string()))?;
+        .map_err(|f| runtime::Error::Bake(f.error))?;
     Ok(runtime::reference::LevelZero::new(
         gpu,
         prepared.chain.normals(),

@@ -297,7 +297,7 @@ impl PatchBench {
         let opts = bake::bake::BakeOptions::default();
         let material = crate::material_from_bake(gpu, normal, color, bake_dir, &opts)?;
         let prepared = bake::bake::prepare(normal, &opts, &mut Default::default(), None)
-            .map_err(|f| runtime::Error::Asset(f.error.to_string()))?;
+            .map_err(|f| runtime::Error::Bake(f.error))?;
         let normals = prepared.chain.normals().clone();
         let color = image::open(color)
             .map_err(|e| runtime::Error::Asset(format!("{}: {e}", color.display())))?

@@ -35,10 +35,26 @@ pub mod timing;
 pub enum Error {
     /// No GPU adapter (not even a software one) is available.
     NoAdapter(String),
-    /// An asset could not be loaded.
+    /// An asset other than a bake (a mesh, a colour texture) could not be loaded.
     Asset(String),
+    /// A bake could not be read or baked: the bake's own error, with its stable code
+    /// (`torn`, `corrupt`, `bad-sidecar`, ...: docs/VALIDATION.md) and the file it names.
+    Bake(lean_core::Error),
     /// The GPU reported an error.
     Gpu(String),
+}
+
+impl Error {
+    /// The stable code of the error: a bake's own code ([`lean_core::Error::code`]), else
+    /// `no-adapter`, `asset` or `gpu`.
+    pub fn code(&self) -> &'static str {
+        match self {
+            Error::NoAdapter(_) => "no-adapter",
+            Error::Asset(_) => "asset",
+            Error::Bake(e) => e.code(),
+            Error::Gpu(_) => "gpu",
+        }
+    }
 }
 
 impl std::fmt::Display for Error {
@@ -46,11 +62,25 @@ impl std::fmt::Display for Error {
         match self {
             Error::NoAdapter(m) => write!(f, "no GPU adapter: {m}"),
             Error::Asset(m) => write!(f, "{m}"),
+            Error::Bake(e) => write!(f, "{e}"),
             Error::Gpu(m) => write!(f, "GPU error: {m}"),
         }
     }
 }
 
-impl std::error::Error for Error {}
+impl std::error::Error for Error {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            Error::Bake(e) => Some(e),
+            _ => None,
+        }
+    }
+}
+
+impl From<lean_core::Error> for Error {
+    fn from(e: lean_core::Error) -> Self {
+        Error::Bake(e)
+    }
+}
 
 pub type Result<T> = std::result::Result<T, Error>;

@@ -80,7 +80,7 @@ impl Material {
         let color = image::open(color)
             .map_err(|e| Error::Asset(format!("{}: {e}", color.display())))?
             .to_rgba8();
-        match lean_format::outputs::read(first).map_err(|e| Error::Asset(e.to_string()))? {
+        match lean_format::outputs::read(first)? {
             Bake::Pair(pair) => {
                 let (t1, t2, side) = (&pair.lean1, &pair.lean2, &pair.sidecar);
                 let baked = side.base_variance_baked.unwrap_or(0.0);

@@ -503,7 +503,7 @@ fn only_the_targets_a_mode_needs_are_allocated() {
 }
 
 #[test]
-fn a_missing_or_mismatched_sidecar_is_a_clear_error() {
+fn a_missing_or_mismatched_sidecar_is_a_clear_error_with_its_code() {
     let Some(gpu) = gpu() else { return };
     let dir = tempfile::tempdir().unwrap();
     let normal = concat!(
@@ -529,17 +529,23 @@ fn a_missing_or_mismatched_sidecar_is_a_clear_error() {
     fields.as_object_mut().unwrap().remove("seal");
     fields["seal"] = lean_format::sidecar::seal(&fields).into();
     std::fs::write(&side, serde_json::to_vec_pretty(&fields).unwrap()).unwrap();
+    // The bake's own codes come through (docs/VALIDATION.md: a texture that does not match
+    // its sidecar is `torn`, no readable sidecar is `bad-sidecar`), with the file named.
     let e = Material::load(&gpu, out.first(), color.as_ref())
         .err()
-        .expect("mismatch is an error")
-        .to_string();
-    assert!(e.contains("a.dds") && e.contains("does not match"), "{e}");
+        .expect("mismatch is an error");
+    assert_eq!(e.code(), "torn", "{e}");
+    let message = e.to_string();
+    assert!(
+        message.contains("a.dds") && message.contains("does not match"),
+        "{message}"
+    );
     std::fs::remove_file(&side).unwrap();
     let e = Material::load(&gpu, out.first(), color.as_ref())
         .err()
-        .expect("missing is an error")
-        .to_string();
-    assert!(e.contains("a.dds.json"), "{e}");
+        .expect("missing is an error");
+    assert_eq!(e.code(), "bad-sidecar", "{e}");
+    assert!(e.to_string().contains("a.dds.json"), "{e}");
 }
 
 #[test]
