@@ -1,9 +1,9 @@
-//! Which container a file is, which texture of the pair, and reading any back.
+//! Which container a file is, what a bake stamps into each, and reading any back: the
+//! dispatch to the codecs ([`crate::dds`], [`crate::exr`], [`crate::ktx2`]).
 
 use lean_core::names::Named;
 use std::path::Path;
 
-use lean_core::storage::block::BlockFormat;
 use lean_core::storage::{PackedChain, PlainTexture, StorageFormat, TextureFormat};
 use lean_core::{Error, Result};
 
@@ -12,67 +12,7 @@ use crate::dds;
 use crate::digest::FileDigest;
 use crate::exr::{self, ExrCompression};
 use crate::ktx2::{self, Ktx2Options};
-
-/// Which texture of the pair.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Texture {
-    /// `(N.x, N.y, N.z, M.xy)`
-    Lean1,
-    /// `(B.x, B.y, M.xx, M.yy)`
-    Lean2,
-}
-
-impl Texture {
-    /// The level bytes of this texture in a packed chain.
-    pub fn bytes<'a>(&self, chain: &'a PackedChain, level: usize) -> &'a [u8] {
-        match self {
-            Texture::Lean1 => &chain.levels[level].lean1,
-            Texture::Lean2 => &chain.levels[level].lean2,
-        }
-    }
-}
-
-/// Any texture's levels as a writer takes them: the texel type (a storage format's channel
-/// type, one or four channels a texel; or a block format, whose blocks decode to `channels`
-/// of 8-bit unorm `format`) and each level's `(width, height, bytes)`.
-#[derive(Debug, Clone)]
-pub struct TextureLevels<'a> {
-    pub format: StorageFormat,
-    pub channels: u8,
-    pub block: Option<BlockFormat>,
-    pub levels: Vec<(u32, u32, &'a [u8])>,
-}
-
-impl<'a> TextureLevels<'a> {
-    /// One texture of a packed LEAN chain.
-    pub fn of_chain(chain: &'a PackedChain, texture: Texture) -> Self {
-        Self {
-            format: chain.format,
-            channels: 4,
-            block: None,
-            levels: (0..chain.levels.len())
-                .map(|k| {
-                    let l = &chain.levels[k];
-                    (l.width, l.height, texture.bytes(chain, k))
-                })
-                .collect(),
-        }
-    }
-
-    /// A plain texture of another layout.
-    pub fn of_plain(t: &'a PlainTexture) -> Self {
-        Self {
-            format: t.format,
-            channels: t.channels,
-            block: t.block,
-            levels: t
-                .levels
-                .iter()
-                .map(|l| (l.width, l.height, &l.bytes[..]))
-                .collect(),
-        }
-    }
-}
+use crate::texture::{LoadedTexture, Texture, TextureLevels};
 
 /// A file container, chosen from the output's extension.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -185,20 +125,6 @@ impl Container {
             Container::Ktx2 => ktx2::write_levels(&levels, &stamp.id, &stamp.ktx2, w),
         }
     }
-}
-
-/// A texture read back from a file: its texel type, each level's `(width, height, bytes)`
-/// and the bake id it carries (`None`: written before bake ids, or not by leanbake).
-#[derive(Debug, Clone, PartialEq)]
-pub struct LoadedTexture {
-    pub format: StorageFormat,
-    /// Channels a texel: 4 (the LEAN pair, the normal texture) or 1 (the roughness texture);
-    /// for a block format those its blocks decode to.
-    pub channels: u8,
-    /// The block format of a block-compressed texture (its levels hold 4x4 blocks).
-    pub block: Option<BlockFormat>,
-    pub levels: Vec<(u32, u32, Vec<u8>)>,
-    pub bake_id: Option<BakeId>,
 }
 
 /// The bytes a texture reader reads before it knows how long the file may be: every header

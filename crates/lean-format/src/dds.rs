@@ -10,7 +10,7 @@ use lean_core::{Error, Result};
 
 use crate::bake_id::BakeId;
 use crate::io::Sink;
-use crate::{LoadedTexture, Texture, TextureLevels};
+use crate::texture::{LoadedTexture, Texture, TextureLevels};
 
 mod early;
 pub use early::EarlyWriter;

@@ -21,7 +21,7 @@ use lean_core::storage::{PackStats, PackedChain, Packer, StorageFormat};
 use lean_core::{Error, Result};
 
 use crate::bake_id::BakeId;
-use crate::{LoadedTexture, Texture, TextureLevels};
+use crate::texture::{LoadedTexture, Texture, TextureLevels};
 
 pub use crate::level_one::{LevelOneStore, PackedLevelOne};
 

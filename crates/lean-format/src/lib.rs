@@ -21,8 +21,7 @@ pub mod level_one;
 pub mod outputs;
 pub mod pair;
 pub mod sidecar;
+mod texture;
 
-pub use container::{
-    Container, LoadedTexture, Stamp, Texture, TextureLevels, read_bake_id, read_texture,
-    read_texture_with_digest,
-};
+pub use container::{Container, Stamp, read_bake_id, read_texture, read_texture_with_digest};
+pub use texture::{LoadedTexture, Texture, TextureLevels};

@@ -10,9 +10,9 @@ use lean_core::layout::Layout;
 use lean_core::{Error, Result};
 use serde::Serialize;
 
-use crate::LoadedTexture;
 use crate::pair::{self, check_file};
 use crate::sidecar::{self, AnySidecar, LayoutSidecar};
+use crate::texture::LoadedTexture;
 
 /// What [`verify`] found consistent.
 #[derive(Debug, Clone, Serialize)]

@@ -11,10 +11,10 @@ use lean_core::storage::StorageFormat;
 use lean_core::{Error, Result};
 use serde::Serialize;
 
-use crate::LoadedTexture;
 use crate::bake_id::BakeId;
 use crate::digest::FileDigest;
 use crate::sidecar::{self, AnySidecar, Integrity, Sidecar};
+use crate::texture::LoadedTexture;
 
 /// A pair read whole and found consistent.
 #[derive(Debug, Clone)]
