@@ -11,13 +11,15 @@
 //! * [`reflect`] lists a module's bindings and the layout of its uniform structs.
 //! * [`uniforms`] holds the `#[repr(C)]` Rust mirrors of the WGSL uniform structs.
 //! * [`export`] writes WGSL, HLSL, GLSL, SPIR-V or MSL for engines.
+//! * [`composable`] gives the shared functions as a naga_oil module (`leansss::lean`).
 
+pub mod composable;
 pub mod export;
 pub mod reflect;
 pub mod uniforms;
 
 const TYPES: &str = include_str!("../../../shaders/lean/types.wgsl");
-const FUNCTIONS: &str = include_str!("../../../shaders/lean/functions.wgsl");
+pub(crate) const FUNCTIONS: &str = include_str!("../../../shaders/lean/functions.wgsl");
 const FULLSCREEN: &str = include_str!("../../../shaders/lean/fullscreen.wgsl");
 const GEOMETRY: &str = include_str!("../../../shaders/lean/geometry.wgsl");
 const BLUR_TARGETS: &str = include_str!("../../../shaders/lean/blur_targets.wgsl");

@@ -17,7 +17,9 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Write every module in one language: <module>.wgsl|hlsl|spv|metal, or for GLSL one
-    /// file per entry point, <module>.<entry>.vert|frag|comp (desktop GLSL 450).
+    /// file per entry point, <module>.<entry>.vert|frag|comp (desktop GLSL 450); naga-oil:
+    /// the shared functions as one composable module (leansss_lean.wgsl, import path
+    /// leansss::lean).
     Export {
         #[arg(long, value_enum)]
         target: TargetArg,
@@ -38,6 +40,7 @@ enum TargetArg {
     Glsl,
     Spirv,
     Msl,
+    NagaOil,
 }
 
 fn main() -> ExitCode {
@@ -53,24 +56,14 @@ fn main() -> ExitCode {
                 return ExitCode::from(2);
             };
             let target = match target {
+                TargetArg::NagaOil => return written(lean_shaders::composable::export(&out)),
                 TargetArg::Wgsl => Target::Wgsl,
                 TargetArg::Hlsl => Target::Hlsl,
                 TargetArg::Glsl => Target::Glsl,
                 TargetArg::Spirv => Target::Spirv,
                 TargetArg::Msl => Target::Msl,
             };
-            match export::export_all(target, &out, model) {
-                Ok(files) => {
-                    for f in files {
-                        println!("{}", f.display());
-                    }
-                    ExitCode::SUCCESS
-                }
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    ExitCode::from(1)
-                }
-            }
+            written(export::export_all(target, &out, model))
         }
         Command::Check => {
             let mut failed = false;
@@ -96,6 +89,22 @@ fn main() -> ExitCode {
             } else {
                 ExitCode::SUCCESS
             }
+        }
+    }
+}
+
+/// List the files an export wrote (exit 0), or say why it failed (exit 1).
+fn written(result: Result<Vec<PathBuf>, String>) -> ExitCode {
+    match result {
+        Ok(files) => {
+            for f in files {
+                println!("{}", f.display());
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
         }
     }
 }
