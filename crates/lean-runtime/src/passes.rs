@@ -3,8 +3,9 @@
 //! [`crate::renderer`] keeps the modes, the targets and the pass order.
 //!
 //! * [`projection`]: the LEAN G-buffer (geometry; groups of [`geometry`]).
-//! * [`control`]: the control's forward lighting (geometry) and Jimenez's blur.
-//! * [`bilateral`]: the thesis's bilateral blur.
+//! * [`forward`]: the control's forward lighting (geometry).
+//! * [`jimenez`]: Jimenez's blur, C's and LCB's.
+//! * [`blur`]: the thesis's bilateral blur.
 //! * [`cascade`]: the sum-of-Gaussians cascade either blur runs in.
 //! * [`brdf`]: LEAN specular from the blurred moments, plus the blurred diffuse.
 //! * [`composite`]: the control's final image.
@@ -18,16 +19,17 @@
 //! * [`generate`]: the LEAN pair's MIP chain generated on the GPU.
 //! * [`evaluate`]: the shading functions evaluated on given inputs, for their CPU twins.
 
-pub(crate) mod bilateral;
+pub(crate) mod blur;
 pub(crate) mod brdf;
 pub(crate) mod cascade;
 pub(crate) mod composite;
 pub mod compute_blur;
-pub(crate) mod control;
 pub(crate) mod diff;
 pub mod evaluate;
+pub(crate) mod forward;
 pub mod generate;
 pub(crate) mod geometry;
+pub(crate) mod jimenez;
 pub(crate) mod projection;
 pub(crate) mod reference;
 
@@ -341,10 +343,10 @@ mod tests {
     fn every_slot_matches_the_wgsl() {
         for (pass, slots) in [
             (Pass::Projection, projection::SLOTS.to_vec()),
-            (Pass::Forward, control::FORWARD_SLOTS.to_vec()),
-            (Pass::Jimenez, control::JIMENEZ_SLOTS.to_vec()),
+            (Pass::Forward, forward::SLOTS.to_vec()),
+            (Pass::Jimenez, jimenez::SLOTS.to_vec()),
             (Pass::Composite, composite::SLOTS.to_vec()),
-            (Pass::Blur, bilateral::SLOTS.to_vec()),
+            (Pass::Blur, blur::SLOTS.to_vec()),
             (Pass::Brdf, brdf::SLOTS.to_vec()),
             (Pass::Diff, diff::SLOTS.to_vec()),
             (Pass::Reference, reference::SLOTS.to_vec()),

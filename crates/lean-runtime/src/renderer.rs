@@ -18,13 +18,14 @@ use lean_shaders::uniforms;
 
 use crate::Result;
 use crate::gpu::Gpu;
-use crate::passes::bilateral::Bilateral;
+use crate::passes::blur::Bilateral;
 use crate::passes::brdf::Brdf;
 pub use crate::passes::cascade::ScreenBlur;
 use crate::passes::cascade::{self, CascadeTargets};
 use crate::passes::composite::Composite;
-use crate::passes::control::{Forward, Jimenez, Kernel};
 use crate::passes::diff::Diff;
+use crate::passes::forward::Forward;
+use crate::passes::jimenez::{Jimenez, Kernel};
 use crate::passes::projection::Projection;
 use crate::passes::reference::Reference;
 use crate::passes::{FrameUniforms, Recorder};

@@ -1,15 +1,12 @@
-//! The control version C's passes: the forward Blinn-Phong lighting (`forward.wgsl`) and
-//! Jimenez's screen-space blur (`jimenez.wgsl`), which LCB runs on the LEAN G-buffer as well.
-//! (The composite that ends C is [`super::composite`].)
+//! Jimenez's screen-space blur (`jimenez.wgsl`): C's on the lit colour, LCB's on the LEAN
+//! G-buffer.
 
 use lean_shaders::Pass;
 use lean_shaders::uniforms::ControlBlurParams;
 
 use super::cascade::{BlurPass, CascadeBlur, Reads};
-use super::geometry;
-use super::{FrameUniforms, Recorder, Slot, Start, additive, plain};
+use super::{Slot, additive, plain};
 use crate::gpu::Gpu;
-use crate::scene::Scene;
 use crate::targets::{ControlTargets, HDR, LeanTargets};
 
 pub(crate) const BLUR_PARAMS: Slot = Slot::new(0, 0, "blur");
@@ -20,62 +17,9 @@ pub(crate) const BLUR_SRC1: Slot = Slot::new(0, 2, "blur_src1");
 pub(crate) const BLUR_DEPTH: Slot = Slot::new(0, 3, "blur_depth");
 pub(crate) const BLUR_SAMPLER: Slot = Slot::new(0, 4, "blur_sampler");
 
-/// Every binding of the forward pass, for the test against the WGSL.
-#[cfg(test)]
-pub(crate) const FORWARD_SLOTS: &[Slot] = &[
-    geometry::FRAME,
-    geometry::OBJECT,
-    geometry::MATERIAL,
-    geometry::COLOR,
-    geometry::LEAN1,
-    geometry::LEAN2,
-    geometry::SAMPLER,
-];
-
 /// Every binding of the blur, for the test against the WGSL.
 #[cfg(test)]
-pub(crate) const JIMENEZ_SLOTS: &[Slot] =
-    &[BLUR_PARAMS, BLUR_SRC0, BLUR_SRC1, BLUR_DEPTH, BLUR_SAMPLER];
-
-/// Forward Blinn-Phong with the LEAN mean normal: lit colour, specular, linear depth.
-pub(crate) struct Forward {
-    pipeline: wgpu::RenderPipeline,
-}
-
-impl Forward {
-    pub fn new(gpu: &Gpu, depth_format: wgpu::TextureFormat) -> Self {
-        let m = super::module(gpu, Pass::Forward);
-        let targets = [plain(HDR), plain(HDR), plain(depth_format)];
-        Self {
-            pipeline: super::geometry_pipeline(gpu, &m, ("vs_forward", "fs_forward"), &targets),
-        }
-    }
-
-    pub fn encode(
-        &self,
-        rec: &mut Recorder<'_>,
-        scene: &Scene,
-        u: &FrameUniforms,
-        t: &ControlTargets,
-        depth: &wgpu::TextureView,
-        background: wgpu::Color,
-    ) {
-        let frame = geometry::frame_group(rec.gpu, &self.pipeline, u);
-        let material = geometry::material_group(rec.gpu, &self.pipeline, &scene.material, u);
-        rec.geometry(
-            "lighting",
-            &self.pipeline,
-            [&frame, &material],
-            &scene.mesh,
-            &[
-                (&t.color.view, Start::Clear(background)),
-                (&t.specular.view, Start::CLEAR),
-                (&t.depth.view, Start::CLEAR),
-            ],
-            depth,
-        );
-    }
-}
+pub(crate) const SLOTS: &[Slot] = &[BLUR_PARAMS, BLUR_SRC0, BLUR_SRC1, BLUR_DEPTH, BLUR_SAMPLER];
 
 /// Jimenez's 7-tap separable blur with its depth-difference correction, in the two forms
 /// the modes need: one colour target (C) or both G-buffer targets (LCB).
