@@ -47,8 +47,10 @@ for ((r = 0; r < rounds; r++)); do
     name=${c%%|*} args=${c#*|}
     rm -f a.* b.*
     t0=$(date +%s%N)
+    # No memory budget: the script measures what a bake takes (at 8192^2 the default budget
+    # refuses the layouts that are not streamed), it does not guard against it.
     # shellcheck disable=SC2086
-    /usr/bin/time -o peak.txt -f %M "$bin" -q "$input" --assume-linear $args || exit 1
+    /usr/bin/time -o peak.txt -f %M "$bin" -q "$input" --assume-linear --max-memory 1048576 $args || exit 1
     t1=$(date +%s%N)
     times[$name]+="$(((t1 - t0) / 1000000)) "
     peaks[$name]+="$(cat peak.txt) "
