@@ -59,6 +59,20 @@ pub fn estimated_peak(
     } else {
         packed
     };
+    // A mixed pair's EXR texture is written whole through the exr crate, which holds its own
+    // copy of the levels as it compresses them (a DDS + EXR pair at 4096^2 peaked at 742 MiB
+    // against 655 without this term).
+    let mixed = !matches!(
+        containers,
+        [Container::Dds, Container::Dds]
+            | [Container::Exr, Container::Exr]
+            | [Container::Ktx2, Container::Ktx2]
+    );
+    let packed = if mixed && containers.contains(&Container::Exr) {
+        packed + texels * 4 / 3 * format.bytes_per_texel() as u64
+    } else {
+        packed
+    };
     let chain = bytes + texels / 4 * level_one + texels / 12 * moment + packed + (96 << 20);
     chain + layout::of(opts.layout).peak_beyond_chain(opts, texels, moment)
 }

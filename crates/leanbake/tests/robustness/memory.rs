@@ -86,8 +86,9 @@ fn peak_helper() {
 
 /// The other layouts are not streamed (docs/BENCHMARKS.md: 2-8x the pair's peak), so the
 /// memory budget must count what they hold: for the roughness layout (its f64 chain with
-/// level 1, the export, both encodings) and the clean layout, uncompressed and
-/// block-compressed, the estimate is an upper bound of the measured peak of a 4096^2 bake.
+/// level 1, the export, both encodings; with a constant, an ORM or a map base), the clean
+/// layout, uncompressed and block-compressed, and a pair of mixed containers (packed whole),
+/// the estimate is an upper bound of the measured peak of a 4096^2 bake.
 #[cfg(target_os = "linux")]
 #[test]
 fn the_memory_estimate_bounds_every_layouts_peak() {
@@ -126,7 +127,18 @@ fn the_memory_estimate_bounds_every_layouts_peak() {
         Vec<String>,
         Vec<Container>,
     );
-    let cases: [Case; 4] = [
+    let base = input.to_path_buf();
+    let orm = BakeOptions {
+        roughness: Some(RoughnessBase::Orm(base.clone())),
+        ..rough.clone()
+    };
+    let map = BakeOptions {
+        roughness: Some(RoughnessBase::Map(base)),
+        ..rough.clone()
+    };
+    // The map is its own ORM texture and roughness map: any image of its size is one.
+    let i = input.to_str().unwrap().to_string();
+    let cases: [Case; 7] = [
         (
             "roughness",
             rough.clone(),
@@ -149,6 +161,27 @@ fn the_memory_estimate_bounds_every_layouts_peak() {
             vec![Container::Ktx2, Container::Ktx2],
         ),
         (
+            "roughness, ORM base",
+            orm,
+            &["--layout", "roughness", "--orm", &i],
+            vec![path("n.dds"), path("o.dds")],
+            vec![Container::Dds, Container::Dds],
+        ),
+        (
+            "roughness, map base",
+            map,
+            &["--layout", "roughness", "--roughness", &i],
+            vec![path("n.dds"), path("r.dds")],
+            vec![Container::Dds, Container::Dds],
+        ),
+        (
+            "lean, mixed containers",
+            BakeOptions::default(),
+            &[],
+            vec![path("a.dds"), path("b.exr")],
+            vec![Container::Dds, Container::Exr],
+        ),
+        (
             "clean",
             clean.clone(),
             &["--layout", "clean"],
@@ -163,7 +196,6 @@ fn the_memory_estimate_bounds_every_layouts_peak() {
             vec![Container::Dds],
         ),
     ];
-    let i = input.to_str().unwrap().to_string();
     for (what, opts, flags, outs, containers) in cases {
         let mut args: Vec<&str> = vec![&i, "-q", "--assume-linear"];
         args.extend(flags.iter().copied());
