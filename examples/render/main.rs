@@ -243,7 +243,12 @@ fn main() -> ExitCode {
     match run(Args::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            // The runtime's errors carry a stable code (a bake's own where it is one), as
+            // leanbake prints its own.
+            match e.downcast_ref::<lean_runtime::Error>() {
+                Some(r) => eprintln!("error[{}]: {r}", r.code()),
+                None => eprintln!("error: {e}"),
+            }
             ExitCode::from(1)
         }
     }
