@@ -46,33 +46,29 @@ pub fn estimated_peak(
         }
         _ => moment,
     };
-    // Mixed pairs of containers pack the whole chain before writing it, and zstd's output
-    // is held beside it; pairs of one container stream.
-    let packed = match containers {
-        [Container::Dds, Container::Dds]
-        | [Container::Exr, Container::Exr]
-        | [Container::Ktx2, Container::Ktx2] => 0,
-        _ => texels * 4 / 3 * containers.len() as u64 * format.bytes_per_texel() as u64,
-    };
-    let packed = if opts.zstd.is_some() {
-        2 * packed
-    } else {
-        packed
-    };
-    // A mixed pair's EXR texture is written whole through the exr crate, which holds its own
-    // copy of the levels as it compresses them (a DDS + EXR pair at 4096^2 peaked at 742 MiB
-    // against 655 without this term).
-    let mixed = !matches!(
+    // Pairs of one container stream; anything else (a mixed pair, the other layouts'
+    // textures) is packed whole before it is written, and zstd's output is held beside it.
+    let streamed = matches!(
         containers,
         [Container::Dds, Container::Dds]
             | [Container::Exr, Container::Exr]
             | [Container::Ktx2, Container::Ktx2]
     );
-    let packed = if mixed && containers.contains(&Container::Exr) {
-        packed + texels * 4 / 3 * format.bytes_per_texel() as u64
+    let texture = texels * 4 / 3 * format.bytes_per_texel() as u64;
+    let mut packed = if streamed {
+        0
     } else {
-        packed
+        texture * containers.len() as u64
     };
+    if opts.zstd.is_some() {
+        packed *= 2;
+    }
+    // A texture written whole to EXR goes through the exr crate, which holds its own copy of
+    // the levels as it compresses them (a DDS + EXR pair at 4096^2 peaked at 742 MiB against
+    // 655 without this term).
+    if !streamed && containers.contains(&Container::Exr) {
+        packed += texture;
+    }
     let chain = bytes + texels / 4 * level_one + texels / 12 * moment + packed + (96 << 20);
     chain + layout::of(opts.layout).peak_beyond_chain(opts, texels, moment)
 }
