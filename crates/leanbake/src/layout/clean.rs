@@ -11,7 +11,7 @@ use lean_core::{Error, Param};
 use lean_format::sidecar::{Counts, LayoutSidecar, TextureRecord};
 
 use super::lean::base_variance_stamp;
-use super::{LayoutBake, Started, layout_record, layout_sidecar};
+use super::{LayoutBake, Started, layout_sidecar, refuse_base};
 use crate::atomic::Staged;
 use crate::commit::{self, file_name};
 use crate::options::BakeOptions;
@@ -26,12 +26,7 @@ impl LayoutBake for Clean {
     }
 
     fn check(&self, opts: &BakeOptions) -> Result<(), Error> {
-        if let Some(base) = &opts.roughness {
-            return Err(Error::invalid(
-                base.param(),
-                "applies to the roughness layout only",
-            ));
-        }
+        refuse_base(opts)?;
         if opts.scale.is_some() {
             return Err(Error::invalid(
                 Param::Scale,
@@ -43,20 +38,6 @@ impl LayoutBake for Clean {
 
     fn stamp_fields(&self, opts: &BakeOptions) -> Vec<(&'static str, String)> {
         base_variance_stamp(opts)
-    }
-
-    fn record_fields(
-        &self,
-        opts: &BakeOptions,
-        roughness_sha256: Option<&str>,
-        record: &mut serde_json::Value,
-    ) {
-        layout_record(opts, roughness_sha256, record);
-    }
-
-    fn peak_beyond_chain(&self, _: &BakeOptions, _: u64, _: u64) -> u64 {
-        // The clean texture is the one packed output the chain's estimate counts.
-        0
     }
 
     fn bake(&self, job: Started<'_>) -> Result<BakeReport, BakeFailure> {

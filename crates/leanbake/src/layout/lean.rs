@@ -9,7 +9,7 @@ use lean_core::{Error, Param};
 use lean_format::digest::FileDigest;
 use lean_format::sidecar::{Counts, InputInfo, Integrity, Sidecar};
 
-use super::{LayoutBake, Started};
+use super::{LayoutBake, Started, refuse_base};
 use crate::atomic::Staged;
 use crate::commit::{self, file_name};
 use crate::options::{BakeOptions, generator};
@@ -27,12 +27,7 @@ impl LayoutBake for Lean {
     }
 
     fn check(&self, opts: &BakeOptions) -> Result<(), Error> {
-        if let Some(base) = &opts.roughness {
-            return Err(Error::invalid(
-                base.param(),
-                "applies to the roughness layout only",
-            ));
-        }
+        refuse_base(opts)?;
         if opts.format == TextureFormat::Bc {
             return Err(Error::invalid(
                 Param::Format,
@@ -48,10 +43,6 @@ impl LayoutBake for Lean {
 
     fn record_fields(&self, _: &BakeOptions, _: Option<&str>, _: &mut serde_json::Value) {
         // None: the pair's bake ids are those of bakes before layouts.
-    }
-
-    fn peak_beyond_chain(&self, _: &BakeOptions, _: u64, _: u64) -> u64 {
-        0
     }
 
     fn bake(&self, job: Started<'_>) -> Result<BakeReport, BakeFailure> {

@@ -43,17 +43,24 @@ pub(crate) trait LayoutBake: Sync {
     fn stamp_fields(&self, opts: &BakeOptions) -> Vec<(&'static str, String)>;
 
     /// Its fields in the bake id's record of output options (`roughness_sha256`: the base
-    /// map's hash where the base comes from one).
+    /// map's hash where the base comes from one): by default the layout and where the base
+    /// roughness came from ([`layout_record`]).
     fn record_fields(
         &self,
         opts: &BakeOptions,
         roughness_sha256: Option<&str>,
         record: &mut serde_json::Value,
-    );
+    ) {
+        layout_record(opts, roughness_sha256, record);
+    }
 
     /// The memory its bake needs beyond the shared chain's estimate, for `texels` texels
-    /// whose filtered moments take `moment` bytes each ([`crate::estimate`]).
-    fn peak_beyond_chain(&self, opts: &BakeOptions, texels: u64, moment: u64) -> u64;
+    /// whose filtered moments take `moment` bytes each ([`crate::estimate`]); by default
+    /// none (the chain's estimate counts one packed output).
+    fn peak_beyond_chain(&self, opts: &BakeOptions, texels: u64, moment: u64) -> u64 {
+        let _ = (opts, texels, moment);
+        0
+    }
 
     /// Bake `job`: prepare the input, encode and stage the textures, then hand the sidecar to
     /// [`commit::finish`].
@@ -101,6 +108,17 @@ impl Started<'_> {
             &side,
             ms(self.start),
         ))
+    }
+}
+
+/// Refuse a base roughness: only the roughness layout takes one.
+fn refuse_base(opts: &BakeOptions) -> Result<(), Error> {
+    match &opts.roughness {
+        Some(base) => Err(Error::invalid(
+            base.param(),
+            "applies to the roughness layout only",
+        )),
+        None => Ok(()),
     }
 }
 

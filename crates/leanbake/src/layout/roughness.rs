@@ -17,7 +17,7 @@ use lean_format::sidecar::{Counts, InputInfo, LayoutSidecar, TextureRecord};
 use lean_core::Param;
 use lean_core::names::Named;
 
-use super::{LayoutBake, Started, layout_record, layout_sidecar};
+use super::{LayoutBake, Started, layout_sidecar};
 use crate::atomic::Staged;
 use crate::commit::{self, file_name};
 use crate::options::{BakeOptions, RoughnessBase};
@@ -79,15 +79,6 @@ impl LayoutBake for Roughness {
             fields.push(("baseRoughness", r.to_string()));
         }
         fields
-    }
-
-    fn record_fields(
-        &self,
-        opts: &BakeOptions,
-        roughness_sha256: Option<&str>,
-        record: &mut serde_json::Value,
-    ) {
-        layout_record(opts, roughness_sha256, record);
     }
 
     /// Level 1 is stored (nothing goes to a sink), then the export's normals and roughness
