@@ -11,8 +11,7 @@ use lean_core::normal::YConvention;
 use lean_core::storage::block::BlockFormat;
 use lean_core::storage::{PackedChain, StorageFormat};
 use lean_format::LoadedTexture;
-use lean_format::outputs::Bake;
-use lean_format::sidecar::LayoutSidecar;
+use lean_format::sidecar::Sidecar;
 
 use crate::gpu::Gpu;
 use crate::{Error, Result};
@@ -80,27 +79,21 @@ impl Material {
         let color = image::open(color)
             .map_err(|e| Error::Asset(format!("{}: {e}", color.display())))?
             .to_rgba8();
-        match lean_format::outputs::read(first)? {
-            Bake::Pair(pair) => {
-                let (t1, t2, side) = (&pair.lean1, &pair.lean2, &pair.sidecar);
-                let baked = side.base_variance_baked.unwrap_or(0.0);
-                Ok(Self::from_textures(
-                    gpu,
-                    (t1, t2),
-                    side.scale,
-                    baked,
-                    side.wrap,
-                    &color,
-                ))
-            }
-            Bake::Layout(bake) => Ok(Self::from_layout(
+        let bake = lean_format::outputs::read(first)?;
+        let side = &bake.sidecar;
+        Ok(match side.layout {
+            Layout::Lean => Self::from_textures(
                 gpu,
-                &bake.sidecar,
-                &bake.textures,
+                (&bake.textures[0], &bake.textures[1]),
+                side.scale(),
+                side.base_variance_baked.unwrap_or(0.0),
+                side.wrap,
                 &color,
-                blocks,
-            )),
-        }
+            ),
+            Layout::Roughness | Layout::Clean => {
+                Self::from_layout(gpu, side, &bake.textures, &color, blocks)
+            }
+        })
     }
 
     /// A CLEAN or roughness-layout bake. Block-compressed textures go to the GPU as they are
@@ -109,7 +102,7 @@ impl Material {
     /// off), so no compression feature is needed.
     fn from_layout(
         gpu: &Gpu,
-        side: &LayoutSidecar,
+        side: &Sidecar,
         textures: &[LoadedTexture],
         color: &image::RgbaImage,
         blocks: BlockUpload,

@@ -8,7 +8,7 @@ use std::time::Instant;
 use lean_core::Error;
 use lean_format::bake_id::BakeId;
 use lean_format::digest::FileDigest;
-use lean_format::sidecar::AnySidecar;
+use lean_format::sidecar::Sidecar;
 use serde::Serialize;
 
 use crate::atomic::Staged;
@@ -65,7 +65,7 @@ pub(crate) fn file_name(p: &Path) -> String {
 
 /// The sidecar of outputs that a bake with id `id` would write again byte for byte: they
 /// verify, carry that id, and have the names asked for.
-pub(crate) fn up_to_date(out: &Outputs, id: &BakeId) -> Option<AnySidecar> {
+pub(crate) fn up_to_date(out: &Outputs, id: &BakeId) -> Option<Sidecar> {
     use crate::identity::FileKey;
     let verified = lean_format::outputs::verify(out.first()).ok()?;
     let same_files = verified.textures.len() == out.textures().len()

@@ -10,7 +10,7 @@ use lean_core::names::Named;
 use lean_core::storage::texel_type_name;
 use lean_format::describe::{self, Description};
 use lean_format::outputs;
-use lean_format::sidecar::{self, AnySidecar};
+use lean_format::sidecar::{self, Sidecar};
 use serde::Serialize;
 
 /// How many files of a folder are looked at for a sidecar naming the file: a folder of
@@ -129,21 +129,9 @@ fn listed(side: &Path, name: &str) -> Option<Found> {
         layout,
         role: role.to_string(),
     };
-    match sidecar::read_any(side).ok()? {
-        AnySidecar::Lean(s) => {
-            let lean1 = first.file_name()?.to_string_lossy().into_owned();
-            if name == lean1 {
-                Some(found("lean", "lean1"))
-            } else if name == s.lean2 {
-                Some(found("lean", "lean2"))
-            } else {
-                None
-            }
-        }
-        AnySidecar::Layout(s) => s
-            .textures
-            .iter()
-            .find(|t| t.file == name)
-            .map(|t| found(s.layout.name(), &t.role)),
-    }
+    let s = Sidecar::read(side).ok()?;
+    s.textures
+        .iter()
+        .find(|t| t.file == name)
+        .map(|t| found(s.layout.name(), &t.role))
 }

@@ -11,7 +11,7 @@ use lean_core::Error;
 use lean_core::layout::Layout;
 use lean_core::storage::TextureFormat;
 use lean_core::validate::{Finding, Remedy};
-use lean_format::sidecar::{AnySidecar, Counts};
+use lean_format::sidecar::{Counts, Sidecar};
 use serde::Serialize;
 
 use crate::outputs::Outputs;
@@ -239,47 +239,26 @@ impl BakeReport {
     }
 
     /// The report of a bake skipped because its outputs are up to date (from their sidecar).
-    pub(crate) fn skipped(input: &Path, out: &Outputs, side: &AnySidecar, total_ms: f64) -> Self {
-        let timings = Timings {
-            total_ms,
-            ..Timings::default()
-        };
-        match side {
-            AnySidecar::Lean(s) => Self {
-                skipped: true,
-                scale: s.scale,
-                max_supported_power: Some(s.max_supported_power),
-                max_covariance_error: Some(s.max_covariance_error),
-                counts: s.counts,
-                timings,
-                ..Self::outline(
-                    input,
-                    out,
-                    Layout::Lean,
-                    s.integrity
-                        .as_ref()
-                        .map(|i| i.bake_id.clone())
-                        .unwrap_or_default(),
-                    (s.width, s.height, s.levels),
-                    s.format,
-                )
+    pub(crate) fn skipped(input: &Path, out: &Outputs, side: &Sidecar, total_ms: f64) -> Self {
+        Self {
+            skipped: true,
+            scale: side.scale(),
+            max_roughness_error: side.max_roughness_error,
+            max_supported_power: side.max_supported_power,
+            max_covariance_error: side.max_covariance_error,
+            counts: side.counts,
+            timings: Timings {
+                total_ms,
+                ..Timings::default()
             },
-            AnySidecar::Layout(s) => Self {
-                skipped: true,
-                max_roughness_error: s.max_roughness_error,
-                max_supported_power: s.max_supported_power,
-                max_covariance_error: s.max_covariance_error,
-                counts: s.counts,
-                timings,
-                ..Self::outline(
-                    input,
-                    out,
-                    s.layout,
-                    s.bake_id.clone(),
-                    (s.width, s.height, s.levels),
-                    s.format,
-                )
-            },
+            ..Self::outline(
+                input,
+                out,
+                side.layout,
+                side.bake_id.clone(),
+                (side.width, side.height, side.levels),
+                side.format,
+            )
         }
     }
 }

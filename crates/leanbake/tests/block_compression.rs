@@ -19,7 +19,7 @@ use std::process::{Command, Stdio};
 
 use common::{leanbake, python_with};
 use lean_core::storage::block::BlockFormat;
-use lean_format::sidecar::{AnySidecar, read_any};
+use lean_format::sidecar::Sidecar;
 use maps::{normals, write_exr};
 use roughness_reference::reference;
 
@@ -234,10 +234,7 @@ fn bc_textures_decode_independently_to_the_float64_reference() {
             }
         }
         // The sidecar names the block formats and reports the error measured here.
-        let AnySidecar::Layout(side) = read_any(&lean_format::sidecar::path_for(dds_n)).unwrap()
-        else {
-            panic!("a layout sidecar")
-        };
+        let side = Sidecar::read(&lean_format::sidecar::path_for(dds_n)).unwrap();
         let texels: Vec<&str> = side.textures.iter().map(|t| t.texel.as_str()).collect();
         assert_eq!(texels, ["bc5", "bc4"]);
         assert_eq!(lean_core::names::Named::name(side.format), "bc");
@@ -378,9 +375,7 @@ fn an_orm_base_gives_a_bc7_orm_texture_that_decodes_independently() {
     assert!(mean < 0.01, "mean |decoded - reference| {mean}");
     assert!(worst_r < 0.03, "roughness {worst_r}");
     assert!(worst_other < 0.08, "occlusion/metallic {worst_other}");
-    let AnySidecar::Layout(side) = read_any(&lean_format::sidecar::path_for(&np)).unwrap() else {
-        panic!("a layout sidecar")
-    };
+    let side = Sidecar::read(&lean_format::sidecar::path_for(&np)).unwrap();
     let texels: Vec<&str> = side.textures.iter().map(|t| t.texel.as_str()).collect();
     assert_eq!(texels, ["bc5", "bc7"]);
     let reported = side.max_roughness_error.unwrap();

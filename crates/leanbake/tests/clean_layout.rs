@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 
 use common::{assert_no_temporaries, leanbake};
 use glam::Vec3;
-use lean_format::sidecar::{AnySidecar, LayoutSidecar, read_any};
+use lean_format::sidecar::Sidecar;
 use maps::{normals, write_exr};
 use roughness_reference::reference_levels;
 
@@ -33,11 +33,8 @@ fn bake(input: &Path, out: &Path, extra: &[&str]) -> common::Output {
     leanbake(&args)
 }
 
-fn sidecar(texture: &Path) -> LayoutSidecar {
-    match read_any(&lean_format::sidecar::path_for(texture)).unwrap() {
-        AnySidecar::Layout(s) => s,
-        AnySidecar::Lean(_) => panic!("a layout sidecar"),
-    }
+fn sidecar(texture: &Path) -> Sidecar {
+    Sidecar::read(&lean_format::sidecar::path_for(texture)).unwrap()
 }
 
 /// Relative rounding of one stored channel.
@@ -391,7 +388,7 @@ fn verify_finds_a_changed_or_torn_clean_bake_and_skip_unchanged_skips() {
         again.stderr
     );
     // The reader engines use reads it whole, checked as it reads.
-    let read = lean_format::outputs::read_layout(&out).unwrap();
+    let read = lean_format::outputs::read(&out).unwrap();
     assert_eq!(read.textures.len(), 1);
     assert_eq!(read.textures[0].levels.len() as u32, read.sidecar.levels);
     // One texel changed: the digest no longer matches.
@@ -402,9 +399,7 @@ fn verify_finds_a_changed_or_torn_clean_bake_and_skip_unchanged_skips() {
     let v = leanbake(&[os("verify"), out.as_os_str()]);
     assert_eq!(v.code, 1, "{}", v.stderr);
     assert!(v.stderr.contains("c.dds"), "{}", v.stderr);
-    let e = lean_format::outputs::read_layout(&out)
-        .unwrap_err()
-        .to_string();
+    let e = lean_format::outputs::read(&out).unwrap_err().to_string();
     assert!(e.contains("c.dds"), "{e}");
     // Torn: another bake's texture beside this bake's sidecar.
     let other = d.join("other.dds");

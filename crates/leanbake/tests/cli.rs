@@ -31,7 +31,7 @@ fn bakes_a_real_map_to_a_dds_pair_with_full_chains_and_sidecar() {
     }
     let side = Sidecar::read(&l1.with_file_name("lean1.dds.json")).unwrap();
     assert_eq!((side.width, side.height, side.levels), (512, 512, 10));
-    assert_eq!(side.format, StorageFormat::Rgba16F);
+    assert_eq!(side.storage_format(), Some(StorageFormat::Rgba16F));
     // The names as written (FORMATS.md's spelling, read without the project's types).
     let raw: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(l1.with_file_name("lean1.dds.json")).unwrap(),
@@ -41,7 +41,16 @@ fn bakes_a_real_map_to_a_dds_pair_with_full_chains_and_sidecar() {
         (&raw["format"], &raw["wrap"], &raw["input_y_convention"]),
         (&"rgba16f".into(), &"wrap".into(), &"y-up".into())
     );
-    assert_eq!(side.lean2, "lean2.dds");
+    let files: Vec<(&str, &str)> = side
+        .textures
+        .iter()
+        .map(|t| (t.role.as_str(), t.file.as_str()))
+        .collect();
+    assert_eq!(files, [("lean1", "lean1.dds"), ("lean2", "lean2.dds")]);
+    assert_eq!(
+        (&raw["sidecar_version"], &raw["layout"]),
+        (&2.into(), &"lean".into())
+    );
     assert_eq!(side.input.sha256.len(), 64);
     assert!(side.base_variance_baked.is_none());
     // Level 0 against an independent decode of the PNG (image crate + the definitions).

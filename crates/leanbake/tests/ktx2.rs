@@ -244,10 +244,7 @@ fn every_layout_and_format_parses_independently_and_holds_the_dds_levels() {
             .unwrap(),
         )
         .unwrap();
-        let id = side["integrity"]["bake_id"]
-            .as_str()
-            .or(side["bake_id"].as_str())
-            .unwrap();
+        let id = side["bake_id"].as_str().unwrap();
         assert_eq!(kv["leanbake.bakeId"], id, "{what}");
         assert_eq!(kv["leanbake.layout"], *layout);
         assert_eq!(kv["leanbake.role"], *role);
@@ -451,10 +448,8 @@ fn block_compressed_textures_parse_independently_and_hold_the_dds_blocks() {
     }
     // The clean file's keys carry the offset its sidecar records.
     let clean = parsed.last().unwrap();
-    let side = match lean_format::sidecar::read_any(&lean_format::sidecar::path_for(&clean_ktx)) {
-        Ok(lean_format::sidecar::AnySidecar::Layout(s)) => s,
-        other => panic!("a layout sidecar: {other:?}"),
-    };
+    let side =
+        lean_format::sidecar::Sidecar::read(&lean_format::sidecar::path_for(&clean_ktx)).unwrap();
     let key = |k: &str| {
         clean["keyValue"][k]
             .as_str()

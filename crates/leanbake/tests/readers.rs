@@ -208,7 +208,7 @@ fn a_sidecar_edited_in_any_field_is_refused() {
         os("--assume-linear"),
     ]);
     assert_eq!(out.code, 0, "{}", out.stderr);
-    let edits: [(&Path, &str, serde_json::Value); 13] = [
+    let edits: [(&Path, &str, serde_json::Value); 14] = [
         (&l1, "scale", 2.5.into()),
         (&l1, "width", 256.into()),
         (&l1, "height", 256.into()),
@@ -218,7 +218,8 @@ fn a_sidecar_edited_in_any_field_is_refused() {
         (&l1, "input_y_convention", "y-down".into()),
         (&l1, "base_variance_baked", 0.5.into()),
         (&l1, "z_min", 0.5.into()),
-        (&l1, "lean2", "r2.dds".into()),
+        (&l1, "base_power_baked", 32.into()),
+        (&l1, "textures/1/file", "r2.dds".into()),
         (&rough, "base_roughness", 0.9.into()),
         (&rough, "wrap", "clamp".into()),
         (&rough, "normal_y_convention", "y-down".into()),
@@ -227,9 +228,11 @@ fn a_sidecar_edited_in_any_field_is_refused() {
         let side_path = lean_format::sidecar::path_for(first);
         let original = std::fs::read(&side_path).unwrap();
         let mut side = read_json(&side_path);
-        assert!(side.get(field).is_some(), "{field} is not in the sidecar");
-        assert_ne!(side[field], value, "{field}: not an edit");
-        side[field] = value.clone();
+        let slot = side
+            .pointer_mut(&format!("/{field}"))
+            .unwrap_or_else(|| panic!("{field} is not in the sidecar"));
+        assert_ne!(*slot, value, "{field}: not an edit");
+        *slot = value.clone();
         write_json(&side_path, &side);
         let out = verify_quickly(first);
         assert_eq!(out.code, 1, "{field} = {value}: {}", out.stderr);
@@ -311,7 +314,7 @@ fn info_describes_each_file_and_whether_its_bake_is_whole() {
     let files = report["files"].as_array().unwrap();
     // The facts, against the files' own readers and the sidecar.
     let side = read_json(&d.join("l1.dds.json"));
-    let bake_id = side["integrity"]["bake_id"].as_str().unwrap();
+    let bake_id = side["bake_id"].as_str().unwrap();
     for (entry, role) in files[..2].iter().zip(["lean1", "lean2"]) {
         let i = &entry["info"];
         assert_eq!(i["container"], "dds");

@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 
 use common::leanbake;
 use glam::Vec3;
-use lean_format::sidecar::{AnySidecar, read_any};
+use lean_format::sidecar::Sidecar;
 use maps::{normals, write_exr};
 use roughness_reference::reference;
 
@@ -126,10 +126,7 @@ fn every_format_and_container_matches_the_float64_reference() {
             let v = leanbake(&[os("verify"), np.as_os_str()]);
             assert_eq!(v.code, 0, "{}", v.stderr);
             assert!(v.stderr.contains("roughness layout"), "{}", v.stderr);
-            let AnySidecar::Layout(side) = read_any(&lean_format::sidecar::path_for(&np)).unwrap()
-            else {
-                panic!("a layout sidecar")
-            };
+            let side = Sidecar::read(&lean_format::sidecar::path_for(&np)).unwrap();
             let texels: Vec<&str> = side.textures.iter().map(|t| t.texel.as_str()).collect();
             let one = match format {
                 "rgba8" => "r8",
@@ -160,9 +157,7 @@ fn a_directx_map_keeps_its_y_convention_in_the_normal_texture() {
     assert_eq!(out.code, 0, "{}", out.stderr);
     // The reference is Y-up; the texture stores the input's -Y, as the input map did.
     check_against_reference((&np, &rp), (w, h), &n, &vec![0.5; n.len()], "rgba32f", true);
-    let AnySidecar::Layout(side) = read_any(&lean_format::sidecar::path_for(&np)).unwrap() else {
-        panic!()
-    };
+    let side = Sidecar::read(&lean_format::sidecar::path_for(&np)).unwrap();
     assert_eq!(
         lean_core::names::Named::name(side.normal_y_convention),
         "y-down"
@@ -209,10 +204,7 @@ fn a_roughness_map_is_filtered_as_its_fourth_power() {
         );
         assert_eq!(out.code, 0, "{}", out.stderr);
         check_against_reference((&np, &rp), (w, h), &n, &rough, "rgba32f", false);
-        let AnySidecar::Layout(side) = read_any(&lean_format::sidecar::path_for(&np)).unwrap()
-        else {
-            panic!()
-        };
+        let side = Sidecar::read(&lean_format::sidecar::path_for(&np)).unwrap();
         let rec = side.roughness_input.expect("the map is recorded");
         assert_eq!(rec.file, map.file_name().unwrap().to_str().unwrap());
         assert_eq!(side.base_roughness, None);
@@ -327,9 +319,7 @@ fn an_orm_base_gives_an_orm_texture_with_occlusion_and_metallic_filtered() {
             }
         }
     }
-    let AnySidecar::Layout(side) = read_any(&lean_format::sidecar::path_for(&np)).unwrap() else {
-        panic!()
-    };
+    let side = Sidecar::read(&lean_format::sidecar::path_for(&np)).unwrap();
     let roles: Vec<&str> = side.textures.iter().map(|t| t.role.as_str()).collect();
     assert_eq!(roles, ["normal", "orm"]);
     assert_eq!(side.textures[1].texel, "rgba32f");

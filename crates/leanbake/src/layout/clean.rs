@@ -8,7 +8,7 @@ use std::time::Instant;
 use lean_core::layout::Layout;
 use lean_core::normal::YConvention;
 use lean_core::{Error, Param};
-use lean_format::sidecar::{Counts, LayoutSidecar, TextureRecord};
+use lean_format::sidecar::{Counts, Sidecar, TextureRecord};
 
 use super::lean::base_variance_stamp;
 use super::{LayoutBake, Started, layout_sidecar, refuse_base};
@@ -98,7 +98,7 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
     let top = &clean.texture.levels[0];
     let (width, height, count) = (top.width, top.height, clean.texture.levels.len() as u32);
     let counts = Counts::new(&prepared.stats, clean.stats.psd_fixes);
-    let sidecar = LayoutSidecar {
+    let sidecar = Sidecar {
         // B is a slope in the chain's Y-up frame, as in the pair.
         normal_y_convention: YConvention::YUp,
         base_variance_baked: base_variance,

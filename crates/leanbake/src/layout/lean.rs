@@ -4,15 +4,17 @@
 use std::time::Instant;
 
 use lean_core::layout::Layout;
+use lean_core::names::Named;
+use lean_core::normal::YConvention;
 use lean_core::storage::{PackOptions, TextureFormat};
 use lean_core::{Error, Param};
 use lean_format::digest::FileDigest;
-use lean_format::sidecar::{Counts, InputInfo, Integrity, Sidecar};
+use lean_format::sidecar::{Counts, Sidecar, TextureRecord};
 
-use super::{LayoutBake, Started, refuse_base};
+use super::{LayoutBake, Started, layout_sidecar, refuse_base};
 use crate::atomic::Staged;
 use crate::commit::{self, file_name};
-use crate::options::{BakeOptions, generator};
+use crate::options::BakeOptions;
 use crate::prepare::prepare_bytes;
 use crate::report::{BakeFailure, BakeReport};
 use plan::Plan;
@@ -90,34 +92,31 @@ impl LayoutBake for Lean {
         let (width, height) = chain.level_dims(0);
         let levels = chain.level_count() as u32;
         let counts = Counts::new(&prepared.stats, stats.psd_fixes);
+        let texel = opts.storage_format().name();
+        let record = |role: &str, path: &std::path::Path, digest| TextureRecord {
+            role: role.into(),
+            file: file_name(path),
+            texel: texel.into(),
+            digest,
+        };
         let sidecar = Sidecar {
-            layout_version: lean_core::LAYOUT_VERSION,
-            generator: generator(),
-            format: opts.storage_format(),
-            scale: packer.scale(),
-            input_y_convention: opts.decode.y,
+            format: opts.storage_format().into(),
+            // The chain's frame is Y-up whatever the input's convention.
+            normal_y_convention: YConvention::YUp,
+            scale: Some(packer.scale()),
             base_variance_baked: base_variance,
             base_power_baked: opts.base_power,
-            wrap: opts.edge,
-            z_min: opts.decode.z_min,
-            width,
-            height,
-            levels,
-            lean1: file_name(lean1),
-            lean2: file_name(lean2),
-            input: InputInfo {
-                file: file_name(input),
-                sha256: prepared.bytes_hash.clone(),
-            },
-            counts,
-            max_supported_power: stats.max_power(),
-            max_covariance_error: stats.max_cov_error,
-            integrity: Some(Integrity {
-                bake_id: id.to_hex(),
-                lean1: d1,
-                lean2: d2,
-            }),
-            seal: None,
+            max_supported_power: Some(stats.max_power()),
+            max_covariance_error: Some(stats.max_cov_error),
+            textures: vec![record("lean1", lean1, d1), record("lean2", lean2, d2)],
+            ..layout_sidecar(
+                Layout::Lean,
+                opts,
+                (input, &prepared.bytes_hash),
+                (width, height, levels),
+                counts,
+                &id,
+            )
         };
         commit::finish(staged, out, &sidecar.sealed(), &mut timings, (t, start))?;
 

@@ -12,7 +12,7 @@ use lean_core::names::Named;
 use lean_core::{Error, input};
 use lean_format::Container;
 use lean_format::bake_id::BakeId;
-use lean_format::sidecar::{Counts, InputInfo, LayoutSidecar};
+use lean_format::sidecar::{Counts, InputInfo, SIDECAR_VERSION, Sidecar};
 
 use crate::commit;
 use crate::options::{BakeOptions, generator};
@@ -150,8 +150,9 @@ fn layout_sidecar(
     (width, height, levels): (u32, u32, u32),
     counts: Counts,
     bake_id: &BakeId,
-) -> LayoutSidecar {
-    LayoutSidecar {
+) -> Sidecar {
+    Sidecar {
+        sidecar_version: SIDECAR_VERSION,
         layout_version: lean_core::LAYOUT_VERSION,
         generator: generator(),
         layout,
@@ -163,6 +164,8 @@ fn layout_sidecar(
         width,
         height,
         levels,
+        scale: None,
+        base_power_baked: None,
         base_roughness: None,
         roughness_input: None,
         max_roughness_error: None,

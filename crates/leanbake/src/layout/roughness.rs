@@ -12,7 +12,7 @@ use lean_core::input;
 use lean_core::layout::Layout;
 use lean_core::roughness::{self, BaseRoughness, OrmLevels, RoughnessMap};
 use lean_format::digest::FileDigest;
-use lean_format::sidecar::{Counts, InputInfo, LayoutSidecar, TextureRecord};
+use lean_format::sidecar::{Counts, InputInfo, Sidecar, TextureRecord};
 
 use lean_core::Param;
 use lean_core::names::Named;
@@ -232,7 +232,7 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
         texel: texel.into(),
         digest,
     };
-    let sidecar = LayoutSidecar {
+    let sidecar = Sidecar {
         base_roughness: match opts.roughness {
             Some(RoughnessBase::Constant(r)) => Some(r),
             _ => None,

@@ -63,7 +63,7 @@ fn one_bake_or_refused(
 
 fn sidecar_digests(json: &[u8]) -> serde_json::Value {
     let v: serde_json::Value = serde_json::from_slice(json).unwrap();
-    serde_json::json!([v["integrity"], v["input"]["sha256"]])
+    serde_json::json!([v["bake_id"], v["textures"], v["input"]["sha256"]])
 }
 
 #[cfg(unix)]

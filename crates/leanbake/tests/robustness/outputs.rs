@@ -134,9 +134,10 @@ fn verify_accepts_one_bake_and_names_the_file_that_does_not_belong() {
         serde_json::from_slice(&std::fs::read(d.join("a1.dds.json")).unwrap()).unwrap();
     let id_hex: String = head[40..56].iter().map(|b| format!("{b:02x}")).collect();
     assert_eq!(&head[32..36], b"LEAN");
-    assert_eq!(side["integrity"]["bake_id"], id_hex.as_str());
+    assert_eq!(side["bake_id"], id_hex.as_str());
+    assert_eq!(side["textures"][0]["role"], "lean1");
     assert_eq!(
-        side["integrity"]["lean1"]["bytes"],
+        side["textures"][0]["digest"]["bytes"],
         head.len() as u64,
         "the sidecar records the file's length"
     );
