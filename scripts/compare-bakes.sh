@@ -8,7 +8,13 @@
 # The bench binary (target/release/deps/bake_speed-*) generates the synthetic maps
 # (`--make-png`); the real maps come from ../shared/data when it is there. Exit 1 on any
 # difference.
+#
+# SIDECARS=skip leaves the sidecars out, for a change of their schema made on purpose (the
+# texture bytes, stderr and exit codes must still match; tests/sidecar_schema.rs checks that
+# the new sidecars hold the same bake as the old).
 set -u
+exclude=()
+[ "${SIDECARS:-}" = skip ] && exclude=(--exclude='*.json')
 old=$(realpath "$1") new=$(realpath "$2") bench=$(realpath "$3")
 work=${4:-$(mktemp -d)}
 data=$(dirname "$(realpath "$0")")/../../shared/data
@@ -31,7 +37,7 @@ bake() { # binary dir input ext1 ext2 options...
 fail=0 n=0
 compare() { # what
   n=$((n + 1))
-  diff -r old new >/dev/null || { echo "DIFFERS: $*"; fail=1; }
+  diff -r ${exclude[@]+"${exclude[@]}"} old new >/dev/null || { echo "DIFFERS: $*"; fail=1; }
 }
 for in in "${inputs[@]}"; do
   for opts in "--format rgba16f" "--format rgba32f" "--format rgba16" "--format rgba8" \
