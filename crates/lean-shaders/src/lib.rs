@@ -11,7 +11,8 @@
 //! * [`reflect`] lists a module's bindings and the layout of its uniform structs.
 //! * [`uniforms`] holds the `#[repr(C)]` Rust mirrors of the WGSL uniform structs.
 //! * [`export`] writes WGSL, HLSL, GLSL, SPIR-V or MSL for engines.
-//! * [`composable`] gives the shared functions as a naga_oil module (`leansss::lean`).
+//! * [`composable`] gives the shared functions as a naga_oil module (`leansss::lean`) and
+//!   as a WESL module (`leansss/lean.wesl`, for Bevy 0.20's shader system).
 
 pub mod composable;
 pub mod export;

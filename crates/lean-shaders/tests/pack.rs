@@ -332,3 +332,29 @@ fn the_binary_exports_and_refuses_a_bad_shader_model() {
         .unwrap();
     assert_eq!(bad.code(), Some(2));
 }
+
+/// The module targets write the shared functions where an engine's composer looks: naga_oil's
+/// file with its import path first, WESL's as `leansss/lean.wesl` (its module path is its
+/// file's), both with `functions.wgsl`'s text after that.
+#[test]
+fn the_binary_exports_the_modules_engines_import() {
+    let functions = include_str!("../../../shaders/lean/functions.wgsl");
+    for (target, file, head) in [
+        (
+            "naga-oil",
+            "leansss_lean.wgsl",
+            "#define_import_path leansss::lean\n\n",
+        ),
+        ("wesl", "leansss/lean.wesl", ""),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let ok = Command::new(env!("CARGO_BIN_EXE_lean-shaders"))
+            .args(["export", "--target", target, "--out"])
+            .arg(dir.path())
+            .status()
+            .unwrap();
+        assert!(ok.success(), "{target}");
+        let written = std::fs::read_to_string(dir.path().join(file)).unwrap();
+        assert_eq!(written, format!("{head}{functions}"), "{target}");
+    }
+}

@@ -19,7 +19,7 @@ enum Command {
     /// Write every module in one language: <module>.wgsl|hlsl|spv|metal, or for GLSL one
     /// file per entry point, <module>.<entry>.vert|frag|comp (desktop GLSL 450); naga-oil:
     /// the shared functions as one composable module (leansss_lean.wgsl, import path
-    /// leansss::lean).
+    /// leansss::lean); wesl: the same as a WESL module (leansss/lean.wesl, for Bevy 0.20).
     Export {
         #[arg(long, value_enum)]
         target: TargetArg,
@@ -41,6 +41,7 @@ enum TargetArg {
     Spirv,
     Msl,
     NagaOil,
+    Wesl,
 }
 
 fn main() -> ExitCode {
@@ -57,6 +58,7 @@ fn main() -> ExitCode {
             };
             let target = match target {
                 TargetArg::NagaOil => return written(lean_shaders::composable::export(&out)),
+                TargetArg::Wesl => return written(lean_shaders::composable::export_wesl(&out)),
                 TargetArg::Wgsl => Target::Wgsl,
                 TargetArg::Hlsl => Target::Hlsl,
                 TargetArg::Glsl => Target::Glsl,
