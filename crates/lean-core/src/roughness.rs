@@ -17,7 +17,7 @@
 //! the bound is under 1e-4 either way (tests/roughness.rs checks it).
 
 mod textures;
-pub use textures::{OrmLevels, RoughnessTextures, bytes_per_texel, textures};
+pub use textures::{OrmLevels, RoughnessTextures, bytes_per_texel, textures, textures_of_chain};
 
 use crate::error::{Error, Param, Result};
 use crate::input::RawImage;
@@ -113,6 +113,19 @@ pub struct Level {
 /// one; it is added at packing). Refuses a base roughness out of 0..=1 or a roughness map of
 /// another size than level 0.
 pub fn export(chain: &LeanChain, base: &BaseRoughness) -> Result<Vec<Level>> {
+    let mut out = Vec::with_capacity(chain.level_count());
+    export_each(chain, base, |_, level| out.push(level))?;
+    Ok(out)
+}
+
+/// [`export`] one level at a time: each level, finest first, handed to `take` with its index
+/// as soon as it is computed, so that a caller that packs and drops it holds one level of the
+/// export, not the chain's worth. The same checks and the same values as [`export`].
+pub fn export_each(
+    chain: &LeanChain,
+    base: &BaseRoughness,
+    mut take: impl FnMut(usize, Level),
+) -> Result<()> {
     let (w, h) = chain.level_dims(0);
     match base {
         BaseRoughness::Constant(r) if !(0.0..=1.0).contains(r) => {
@@ -137,62 +150,75 @@ pub fn export(chain: &LeanChain, base: &BaseRoughness) -> Result<Vec<Level>> {
             "the chain does not hold MIP level 1 (it went to the pass's sink)".into(),
         ));
     }
-    // The base roughness's fourth power at every level, filtered like the moments.
-    let fourth = match base {
+    // The base roughness's fourth power, filtered like the moments level by level: each
+    // level's from the one before, which is then dropped.
+    let mut fourth = match base {
         BaseRoughness::Constant(_) => None,
-        BaseRoughness::Map(m) => Some(filter_levels(
-            m.values.iter().map(|&r| (r as f64).powi(4)).collect(),
-            w,
-            h,
-        )),
+        BaseRoughness::Map(m) => Some(m.values.iter().map(|&r| (r as f64).powi(4)).collect()),
     };
-    let mut out = Vec::with_capacity(chain.level_count());
-    for k in 0..chain.level_count() {
-        let (lw, lh) = chain.level_dims(k);
-        let fourth = fourth.as_ref().map(|f| &f[k]);
-        // Rows in parallel, each read as a whole row (level 0 decoded once per row), written
-        // in place.
-        let n = lw as usize * lh as usize;
-        let (mut normals, mut roughness) = (vec![[0.0f32; 3]; n], vec![0.0f32; n]);
-        normals
-            .par_chunks_mut(lw as usize)
-            .zip(roughness.par_chunks_mut(lw as usize))
-            .enumerate()
-            .for_each_init(Vec::new, |buf, (y, (normals, roughness))| {
-                let row = chain.row(k, y as u32, buf);
-                for x in 0..lw as usize {
-                    let t = match row {
-                        LevelRow::Normals(v) => moments_of::<f64>(v[x]),
-                        LevelRow::F32(v) => v[x].map(|c| c as f64),
-                        LevelRow::F64(v) => v[x],
-                    };
-                    let (bx, by) = (t[4], t[5]);
-                    // Level 0 is one normal: no variance (its f32 moments would leave rounding).
-                    let var = if k == 0 {
-                        0.0
-                    } else {
-                        ((t[6] - bx * bx).max(0.0) + (t[7] - by * by).max(0.0)) / 2.0
-                    };
-                    let base4 = match (fourth, base) {
-                        (Some(f), _) => f[y * lw as usize + x],
-                        (None, BaseRoughness::Constant(r)) => (*r as f64).powi(4),
-                        (None, BaseRoughness::Map(_)) => {
-                            unreachable!("a map's fourth powers are kept")
-                        }
-                    };
-                    roughness[x] = perceptual_roughness(base4, var) as f32;
-                    let len = (bx * bx + by * by + 1.0).sqrt();
-                    normals[x] = [(bx / len) as f32, (by / len) as f32, (1.0 / len) as f32];
-                }
-            });
-        out.push(Level {
-            width: lw,
-            height: lh,
-            normals,
-            roughness,
-        });
+    let count = chain.level_count();
+    for k in 0..count {
+        take(k, export_level(chain, base, fourth.as_ref(), k));
+        if let Some(f) = fourth.as_mut()
+            && k + 1 < count
+        {
+            let (sw, sh) = chain.level_dims(k);
+            let (dw, dh) = chain.level_dims(k + 1);
+            *f = box_filter(f, sw, sh, dw, dh);
+        }
     }
-    Ok(out)
+    Ok(())
+}
+
+/// Level `k` of the export, with `fourth` the base's fourth powers at that level (a map's).
+fn export_level(
+    chain: &LeanChain,
+    base: &BaseRoughness,
+    fourth: Option<&Vec<f64>>,
+    k: usize,
+) -> Level {
+    let (lw, lh) = chain.level_dims(k);
+    // Rows in parallel, each read as a whole row (level 0 decoded once per row), written
+    // in place.
+    let n = lw as usize * lh as usize;
+    let (mut normals, mut roughness) = (vec![[0.0f32; 3]; n], vec![0.0f32; n]);
+    normals
+        .par_chunks_mut(lw as usize)
+        .zip(roughness.par_chunks_mut(lw as usize))
+        .enumerate()
+        .for_each_init(Vec::new, |buf, (y, (normals, roughness))| {
+            let row = chain.row(k, y as u32, buf);
+            for x in 0..lw as usize {
+                let t = match row {
+                    LevelRow::Normals(v) => moments_of::<f64>(v[x]),
+                    LevelRow::F32(v) => v[x].map(|c| c as f64),
+                    LevelRow::F64(v) => v[x],
+                };
+                let (bx, by) = (t[4], t[5]);
+                // Level 0 is one normal: no variance (its f32 moments would leave rounding).
+                let var = if k == 0 {
+                    0.0
+                } else {
+                    ((t[6] - bx * bx).max(0.0) + (t[7] - by * by).max(0.0)) / 2.0
+                };
+                let base4 = match (fourth, base) {
+                    (Some(f), _) => f[y * lw as usize + x],
+                    (None, BaseRoughness::Constant(r)) => (*r as f64).powi(4),
+                    (None, BaseRoughness::Map(_)) => {
+                        unreachable!("a map's fourth powers are kept")
+                    }
+                };
+                roughness[x] = perceptual_roughness(base4, var) as f32;
+                let len = (bx * bx + by * by + 1.0).sqrt();
+                normals[x] = [(bx / len) as f32, (by / len) as f32, (1.0 / len) as f32];
+            }
+        });
+    Level {
+        width: lw,
+        height: lh,
+        normals,
+        roughness,
+    }
 }
 
 /// `clamp((E[r^4] + 2 var)^(1/4), 0, 1)`: the perceptual roughness whose `alpha^2` is the base
@@ -229,6 +255,27 @@ pub fn filter_levels(values: Vec<f64>, width: u32, height: u32) -> Vec<Vec<f64>>
         let (dw, dh) = (level_size(width, k), level_size(height, k));
         let next = box_filter(out.last().expect("level 0"), sw, sh, dw, dh);
         out.push(next);
+    }
+    out
+}
+
+/// [`filter_levels`] with each level kept as f32 once the next is filtered from it in f64: the
+/// same values as `filter_levels(..)` cast to f32, holding one f64 level at a time.
+pub fn filter_levels_f32(values: Vec<f64>, width: u32, height: u32) -> Vec<Vec<f32>> {
+    let count = crate::mip::level_count(width, height);
+    let mut out = Vec::with_capacity(count as usize);
+    let mut current = values;
+    for k in 1..=count {
+        let next = (k < count).then(|| {
+            let (sw, sh) = (level_size(width, k - 1), level_size(height, k - 1));
+            let (dw, dh) = (level_size(width, k), level_size(height, k));
+            box_filter(&current, sw, sh, dw, dh)
+        });
+        out.push(current.iter().map(|&v| v as f32).collect());
+        match next {
+            Some(next) => current = next,
+            None => break,
+        }
     }
     out
 }

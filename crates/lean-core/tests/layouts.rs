@@ -321,3 +321,35 @@ fn the_accuracy_analysis_sees_the_anisotropy_clean_gives_up() {
         "bumps: roughness {bump_rough} vs clean {bump_clean}"
     );
 }
+
+/// The bake's path, which exports, encodes and drops one level at a time, writes the textures
+/// the whole export gives, for a map base (filtered level by level) on odd sizes, in every
+/// texel type; and the f32 levels of an ORM channel are the f64 ones, rounded once.
+#[test]
+fn the_roughness_textures_level_by_level_equal_those_of_the_whole_export() {
+    use lean_core::normal::YConvention;
+    use lean_core::roughness::{filter_levels, filter_levels_f32, textures, textures_of_chain};
+    use lean_core::storage::TextureFormat;
+    for (w, h) in [(37, 23), (1, 9), (16, 16)] {
+        let map = NormalMap::from_fn(w, h, |x, y| {
+            normal(0.6 * (x as f32 * 0.9).sin(), 0.4 * (y as f32 * 1.7).cos())
+        });
+        let chain = LeanChain::from_normals(map, EdgeMode::Wrap, Precision::F64);
+        let values: Vec<f32> = (0..w * h).map(|i| (i % 7) as f32 / 6.0).collect();
+        let base = BaseRoughness::Map(RoughnessMap::new(w, h, values.clone()).unwrap());
+        let levels = export(&chain, &base).unwrap();
+        for format in TextureFormat::ALL {
+            for y in [YConvention::YUp, YConvention::YDown] {
+                let whole = textures(&levels, format, y, None).unwrap();
+                let streamed = textures_of_chain(&chain, &base, format, y, None).unwrap();
+                assert_eq!(whole, streamed, "{w}x{h} {format:?} {y:?}");
+            }
+        }
+        let wide: Vec<f64> = values.iter().map(|&v| v as f64).collect();
+        let expected: Vec<Vec<f32>> = filter_levels(wide.clone(), w, h)
+            .into_iter()
+            .map(|l| l.into_iter().map(|v| v as f32).collect())
+            .collect();
+        assert_eq!(filter_levels_f32(wide, w, h), expected, "{w}x{h}");
+    }
+}

@@ -11,7 +11,7 @@
 
 use rayon::prelude::*;
 
-use super::{Level, filter_levels};
+use super::{Level, filter_levels_f32};
 use crate::error::{Error, Result};
 use crate::input::RawImage;
 use crate::normal::YConvention;
@@ -29,11 +29,12 @@ pub struct RoughnessTextures {
 }
 
 /// The occlusion and metallic of an ORM texture at every level, box-filtered with the
-/// chain's weights ([`filter_levels`]), row-major, level 0 first.
+/// chain's weights in f64 ([`filter_levels_f32`]), kept as the f32 the textures store,
+/// row-major, level 0 first.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OrmLevels {
-    pub occlusion: Vec<Vec<f64>>,
-    pub metallic: Vec<Vec<f64>>,
+    pub occlusion: Vec<Vec<f32>>,
+    pub metallic: Vec<Vec<f32>>,
 }
 
 impl OrmLevels {
@@ -50,7 +51,7 @@ impl OrmLevels {
                 ),
             ));
         }
-        let channel = |c: usize, what: &str| -> Result<Vec<Vec<f64>>> {
+        let channel = |c: usize, what: &str| -> Result<Vec<Vec<f32>>> {
             let mut values = Vec::with_capacity(image.texels());
             for i in 0..image.texels() {
                 let v = image.sample(i, c);
@@ -63,7 +64,7 @@ impl OrmLevels {
                 }
                 values.push(v as f64);
             }
-            Ok(filter_levels(values, image.width, image.height))
+            Ok(filter_levels_f32(values, image.width, image.height))
         };
         Ok(Self {
             occlusion: channel(0, "occlusion")?,
@@ -82,14 +83,100 @@ pub fn textures(
     y: YConvention,
     orm: Option<&OrmLevels>,
 ) -> Result<RoughnessTextures> {
-    let y_sign = match y {
-        YConvention::YUp => 1.0,
-        YConvention::YDown => -1.0,
-    };
-    Ok(match format {
-        TextureFormat::Plain(f) => plain_textures(levels, f, y_sign, orm),
-        TextureFormat::Bc => block_textures(levels, y_sign, orm),
-    })
+    let mut packer = Packer::new(format, y, orm);
+    for (k, level) in levels.iter().enumerate() {
+        packer.level(k, level);
+    }
+    Ok(packer.finish())
+}
+
+/// [`textures`] of [`super::export`]'s levels, each level exported, encoded and dropped
+/// before the next: the bake's path, which holds one level of the export at a time. The same
+/// bytes as `textures(&export(chain, base)?, ..)`.
+pub fn textures_of_chain(
+    chain: &crate::mip::LeanChain,
+    base: &super::BaseRoughness,
+    format: TextureFormat,
+    y: YConvention,
+    orm: Option<&OrmLevels>,
+) -> Result<RoughnessTextures> {
+    let mut packer = Packer::new(format, y, orm);
+    super::export_each(chain, base, |k, level| packer.level(k, &level))?;
+    Ok(packer.finish())
+}
+
+/// The two textures, built level by level.
+struct Packer<'a> {
+    format: TextureFormat,
+    y_sign: f32,
+    orm: Option<&'a OrmLevels>,
+    normal: Vec<PlainLevel>,
+    roughness: Vec<PlainLevel>,
+    max_error: f64,
+}
+
+impl<'a> Packer<'a> {
+    fn new(format: TextureFormat, y: YConvention, orm: Option<&'a OrmLevels>) -> Self {
+        let y_sign = match y {
+            YConvention::YUp => 1.0,
+            YConvention::YDown => -1.0,
+        };
+        Self {
+            format,
+            y_sign,
+            orm,
+            normal: Vec::new(),
+            roughness: Vec::new(),
+            max_error: 0.0,
+        }
+    }
+
+    /// Encode level `k`.
+    fn level(&mut self, k: usize, level: &Level) {
+        let (normal, roughness, worst) = match self.format {
+            TextureFormat::Plain(f) => plain_level(level, k, f, self.y_sign, self.orm),
+            TextureFormat::Bc => block_level(level, k, self.y_sign, self.orm),
+        };
+        self.normal.push(normal);
+        self.roughness.push(roughness);
+        self.max_error = self.max_error.max(worst);
+    }
+
+    fn finish(self) -> RoughnessTextures {
+        let (normal, roughness) = match self.format {
+            TextureFormat::Plain(format) => (
+                PlainTexture {
+                    format,
+                    channels: 4,
+                    block: None,
+                    levels: self.normal,
+                },
+                PlainTexture {
+                    format,
+                    channels: if self.orm.is_some() { 4 } else { 1 },
+                    block: None,
+                    levels: self.roughness,
+                },
+            ),
+            TextureFormat::Bc => {
+                let texture = |block: BlockFormat, levels| PlainTexture {
+                    format: StorageFormat::Rgba8Unorm,
+                    channels: block.channels() as u8,
+                    block: Some(block),
+                    levels,
+                };
+                (
+                    texture(BlockFormat::Bc5, self.normal),
+                    texture(second_block(self.orm), self.roughness),
+                )
+            }
+        };
+        RoughnessTextures {
+            normal,
+            roughness,
+            max_error: self.max_error,
+        }
+    }
 }
 
 /// Bytes a texel of the two textures costs in `format`: the normal texture's four channels and
@@ -103,143 +190,112 @@ pub fn bytes_per_texel(format: TextureFormat) -> f64 {
     }
 }
 
-/// BC5 normals (`0.5 n + 0.5` of X and Y) and BC4 roughness, or a BC7 ORM texture
-/// (occlusion, roughness, metallic, 1) where `orm` is given; the largest roughness error
-/// measured on the decoded blocks.
-fn block_textures(levels: &[Level], y_sign: f32, orm: Option<&OrmLevels>) -> RoughnessTextures {
-    let (mut normal, mut roughness) = (Vec::new(), Vec::new());
-    let mut max_error = 0.0f64;
-    let second = if orm.is_some() {
+/// The second texture's block format: BC7 for an ORM texture, BC4 for roughness alone.
+fn second_block(orm: Option<&OrmLevels>) -> BlockFormat {
+    if orm.is_some() {
         BlockFormat::Bc7
     } else {
         BlockFormat::Bc4
-    };
-    for (k, level) in levels.iter().enumerate() {
-        let (w, h) = (level.width, level.height);
-        let xy: Vec<f32> = level
-            .normals
-            .iter()
-            .flat_map(|n| [0.5 * n[0] + 0.5, 0.5 * y_sign * n[1] + 0.5])
-            .collect();
-        let values: Vec<f32> = match orm {
-            Some(o) => (0..level.roughness.len())
-                .flat_map(|i| {
-                    let (ao, m) = (o.occlusion[k][i] as f32, o.metallic[k][i] as f32);
-                    [ao, level.roughness[i], m, 1.0]
-                })
-                .collect(),
-            None => level.roughness.clone(),
-        };
-        let (nb, rb) = rayon::join(
-            || BlockFormat::Bc5.encode(w, h, &xy),
-            || second.encode(w, h, &values),
-        );
-        // The roughness as stored: BC4's one channel, or BC7's G.
-        let c = second.channels();
-        let at = if orm.is_some() { 1 } else { 0 };
-        let stored = second.decode(w, h, &rb);
-        let worst = stored
-            .chunks_exact(c)
-            .zip(&level.roughness)
-            .map(|(s, r)| (s[at] as f64 - *r as f64).abs())
-            .fold(0.0, f64::max);
-        max_error = max_error.max(worst);
-        normal.push(PlainLevel {
-            width: w,
-            height: h,
-            bytes: nb,
-        });
-        roughness.push(PlainLevel {
-            width: w,
-            height: h,
-            bytes: rb,
-        });
-    }
-    let texture = |block: BlockFormat, levels| PlainTexture {
-        format: StorageFormat::Rgba8Unorm,
-        channels: block.channels() as u8,
-        block: Some(block),
-        levels,
-    };
-    RoughnessTextures {
-        normal: texture(BlockFormat::Bc5, normal),
-        roughness: texture(second, roughness),
-        max_error,
     }
 }
 
-/// The uncompressed textures.
-fn plain_textures(
-    levels: &[Level],
+/// Level `k` in BC5 normals (`0.5 n + 0.5` of X and Y) and BC4 roughness, or a BC7 ORM
+/// texture (occlusion, roughness, metallic, 1) where `orm` is given; the largest roughness
+/// error measured on the decoded blocks.
+fn block_level(
+    level: &Level,
+    k: usize,
+    y_sign: f32,
+    orm: Option<&OrmLevels>,
+) -> (PlainLevel, PlainLevel, f64) {
+    let second = second_block(orm);
+    let (w, h) = (level.width, level.height);
+    let xy: Vec<f32> = level
+        .normals
+        .iter()
+        .flat_map(|n| [0.5 * n[0] + 0.5, 0.5 * y_sign * n[1] + 0.5])
+        .collect();
+    let values: Vec<f32> = match orm {
+        Some(o) => (0..level.roughness.len())
+            .flat_map(|i| {
+                let (ao, m) = (o.occlusion[k][i], o.metallic[k][i]);
+                [ao, level.roughness[i], m, 1.0]
+            })
+            .collect(),
+        None => level.roughness.clone(),
+    };
+    let (nb, rb) = rayon::join(
+        || BlockFormat::Bc5.encode(w, h, &xy),
+        || second.encode(w, h, &values),
+    );
+    let c = second.channels();
+    let at = if orm.is_some() { 1 } else { 0 };
+    let stored = second.decode(w, h, &rb);
+    let worst = stored
+        .chunks_exact(c)
+        .zip(&level.roughness)
+        .map(|(s, r)| (s[at] as f64 - *r as f64).abs())
+        .fold(0.0, f64::max);
+    let dims = |bytes| PlainLevel {
+        width: w,
+        height: h,
+        bytes,
+    };
+    (dims(nb), dims(rb), worst)
+}
+
+/// Level `k` uncompressed in `format`: the normal's four channels and the roughness's one (or
+/// the ORM texture's four); the largest roughness error of the stored values.
+fn plain_level(
+    level: &Level,
+    k: usize,
     format: StorageFormat,
     y_sign: f32,
     orm: Option<&OrmLevels>,
-) -> RoughnessTextures {
+) -> (PlainLevel, PlainLevel, f64) {
     let cb = format.channel_bytes();
     let channels = if orm.is_some() { 4 } else { 1 };
-    let mut max_error = 0.0f64;
-    let (mut normal, mut roughness) = (Vec::new(), Vec::new());
-    for (k, level) in levels.iter().enumerate() {
-        // Rows in parallel, written in place; each returns its largest error.
-        let w = level.width as usize;
-        let n = w * level.height as usize;
-        let (mut nb, mut rb) = (vec![0u8; n * 4 * cb], vec![0u8; n * channels * cb]);
-        let worst = nb
-            .par_chunks_mut(w * 4 * cb)
-            .zip(rb.par_chunks_mut(w * channels * cb))
-            .enumerate()
-            .map(|(y, (nrow, rrow))| {
-                let span = y * w..(y + 1) * w;
-                for (t, n) in nrow
-                    .chunks_exact_mut(4 * cb)
-                    .zip(&level.normals[span.clone()])
-                {
-                    for (c, v) in [n[0], y_sign * n[1], n[2]].into_iter().enumerate() {
-                        format.write_channel(0.5 * v + 0.5, &mut t[c * cb..]);
+    let w = level.width as usize;
+    let n = w * level.height as usize;
+    let (mut nb, mut rb) = (vec![0u8; n * 4 * cb], vec![0u8; n * channels * cb]);
+    let worst = nb
+        .par_chunks_mut(w * 4 * cb)
+        .zip(rb.par_chunks_mut(w * channels * cb))
+        .enumerate()
+        .map(|(y, (nrow, rrow))| {
+            let span = y * w..(y + 1) * w;
+            for (t, n) in nrow
+                .chunks_exact_mut(4 * cb)
+                .zip(&level.normals[span.clone()])
+            {
+                for (c, v) in [n[0], y_sign * n[1], n[2]].into_iter().enumerate() {
+                    format.write_channel(0.5 * v + 0.5, &mut t[c * cb..]);
+                }
+                format.write_channel(1.0, &mut t[3 * cb..]);
+            }
+            let mut worst = 0.0f64;
+            for (t, i) in rrow.chunks_exact_mut(channels * cb).zip(span) {
+                let r = level.roughness[i];
+                let at = match orm {
+                    Some(o) => {
+                        format.write_channel(o.occlusion[k][i], t);
+                        format.write_channel(o.metallic[k][i], &mut t[2 * cb..]);
+                        format.write_channel(1.0, &mut t[3 * cb..]);
+                        cb
                     }
-                    format.write_channel(1.0, &mut t[3 * cb..]);
-                }
-                let mut worst = 0.0f64;
-                for (t, i) in rrow.chunks_exact_mut(channels * cb).zip(span) {
-                    let r = level.roughness[i];
-                    let at = match orm {
-                        Some(o) => {
-                            format.write_channel(o.occlusion[k][i] as f32, t);
-                            format.write_channel(o.metallic[k][i] as f32, &mut t[2 * cb..]);
-                            format.write_channel(1.0, &mut t[3 * cb..]);
-                            cb
-                        }
-                        None => 0,
-                    };
-                    format.write_channel(r, &mut t[at..]);
-                    let stored = format.channel_value(&t[at..]);
-                    worst = worst.max((stored as f64 - r as f64).abs());
-                }
-                worst
-            })
-            .reduce(|| 0.0, f64::max);
-        max_error = max_error.max(worst);
-        let dims = |bytes| PlainLevel {
-            width: level.width,
-            height: level.height,
-            bytes,
-        };
-        normal.push(dims(nb));
-        roughness.push(dims(rb));
-    }
-    RoughnessTextures {
-        normal: PlainTexture {
-            format,
-            channels: 4,
-            block: None,
-            levels: normal,
-        },
-        roughness: PlainTexture {
-            format,
-            channels: channels as u8,
-            block: None,
-            levels: roughness,
-        },
-        max_error,
-    }
+                    None => 0,
+                };
+                format.write_channel(r, &mut t[at..]);
+                let stored = format.channel_value(&t[at..]);
+                worst = worst.max((stored as f64 - r as f64).abs());
+            }
+            worst
+        })
+        .reduce(|| 0.0, f64::max);
+    let dims = |bytes| PlainLevel {
+        width: level.width,
+        height: level.height,
+        bytes,
+    };
+    (dims(nb), dims(rb), worst)
 }

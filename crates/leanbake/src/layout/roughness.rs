@@ -81,18 +81,18 @@ impl LayoutBake for Roughness {
         fields
     }
 
-    /// Level 1 is stored (nothing goes to a sink), then the export's normals and roughness
-    /// (16 bytes a texel over the chain, 4/3 of level 0's texels), both textures encoded
-    /// (eight channels at most), and a roughness map's fourth powers (f64) with its decoded
-    /// samples (at most 4 float channels); an ORM texture's occlusion and metallic, every
-    /// level in f64.
+    /// Level 1 is stored (nothing goes to a sink), then one level of the export's normals and
+    /// roughness at a time (16 bytes a texel of level 0 at most), both textures encoded
+    /// (eight channels at most, every level), and a roughness map's fourth powers (f64, two
+    /// levels at a time) with its decoded samples (at most 4 float channels); an ORM
+    /// texture's occlusion and metallic, every level in f32, filtered from f64 level 0.
     fn peak_beyond_chain(&self, opts: &BakeOptions, texels: u64, moment: u64) -> u64 {
         let level_one = texels / 4 * moment;
-        let export = texels * 4 / 3 * 16;
+        let export = texels * 16;
         let encoded = texels * 4 / 3 * 8 * opts.storage_format().channel_bytes() as u64;
         let map = match &opts.roughness {
             Some(RoughnessBase::Map(_)) => texels * (8 + 16),
-            Some(RoughnessBase::Orm(_)) => texels * (8 + 16) + texels * 4 / 3 * 16,
+            Some(RoughnessBase::Orm(_)) => texels * (8 + 16) + texels * 4 / 3 * 8 + texels * 8,
             _ => 0,
         };
         level_one + export + encoded + map
@@ -192,15 +192,22 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
     let id = opts.bake_id(&prepared.bytes_hash, map_sha);
 
     let t = Instant::now();
-    let levels = roughness::export(&prepared.chain, &base).map_err(|e| {
-        match opts.roughness.as_ref().and_then(|b| b.file()) {
-            Some(map) => e.with_path(map),
-            None => e.with_path(input),
+    // Level by level: each level's normals and roughness are encoded and dropped before the
+    // next is exported, so one level of the export is held, not the chain's worth.
+    let textures = roughness::textures_of_chain(
+        &prepared.chain,
+        &base,
+        opts.format,
+        opts.decode.y,
+        orm.as_ref(),
+    )
+    .map_err(|e| {
+        // The export's refusals are of the base (a map of another size); encoding's of the input.
+        match (e.code(), opts.roughness.as_ref().and_then(|b| b.file())) {
+            ("size-mismatch", Some(map)) => e.with_path(map),
+            _ => e.with_path(input),
         }
     })?;
-    let textures = roughness::textures(&levels, opts.format, opts.decode.y, orm.as_ref())
-        .map_err(|e| e.with_path(input))?;
-    drop(levels);
     timings.pack_ms += ms(t);
 
     let t = Instant::now();
