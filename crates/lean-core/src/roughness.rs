@@ -118,14 +118,52 @@ pub fn export(chain: &LeanChain, base: &BaseRoughness) -> Result<Vec<Level>> {
     Ok(out)
 }
 
-/// [`export`] one level at a time: each level, finest first, handed to `take` with its index
-/// as soon as it is computed, so that a caller that packs and drops it holds one level of the
-/// export, not the chain's worth. The same checks and the same values as [`export`].
+/// [`export`] one level at a time: each level, finest first, handed to `take` with its index.
+/// The same checks and the same values as [`export`].
 pub fn export_each(
     chain: &LeanChain,
     base: &BaseRoughness,
     mut take: impl FnMut(usize, Level),
 ) -> Result<()> {
+    let mut level: Option<Level> = None;
+    export_bands(chain, base, u32::MAX, |band| {
+        match level.as_mut() {
+            Some(l) => {
+                l.height += band.level.height;
+                l.normals.extend_from_slice(&band.level.normals);
+                l.roughness.extend_from_slice(&band.level.roughness);
+            }
+            None => level = Some(band.level),
+        }
+        if band.last {
+            take(band.k, level.take().expect("a band"));
+        }
+    })
+}
+
+/// A band of rows of one level of the export, as [`export_bands`] hands it over.
+pub struct Band {
+    /// The level.
+    pub k: usize,
+    /// Its first row in the level.
+    pub y: u32,
+    /// Its rows (`level.height` of them).
+    pub level: Level,
+    /// Whether it is the level's last.
+    pub last: bool,
+}
+
+/// [`export`] in bands of `rows` rows (the last band of a level may have fewer), level by
+/// level, finest first, each handed to `take` as soon as it is computed: a caller that
+/// encodes and drops each band holds one band of the export, not a level's worth. The same
+/// checks and values as [`export`].
+pub fn export_bands(
+    chain: &LeanChain,
+    base: &BaseRoughness,
+    rows: u32,
+    mut take: impl FnMut(Band),
+) -> Result<()> {
+    let rows = rows.max(1);
     let (w, h) = chain.level_dims(0);
     match base {
         BaseRoughness::Constant(r) if !(0.0..=1.0).contains(r) => {
@@ -158,7 +196,18 @@ pub fn export_each(
     };
     let count = chain.level_count();
     for k in 0..count {
-        take(k, export_level(chain, base, fourth.as_ref(), k));
+        let (_, lh) = chain.level_dims(k);
+        let mut y = 0;
+        while y < lh {
+            let end = y.saturating_add(rows).min(lh);
+            take(Band {
+                k,
+                y,
+                level: export_rows(chain, base, fourth.as_ref(), k, y..end),
+                last: end == lh,
+            });
+            y = end;
+        }
         if let Some(f) = fourth.as_mut()
             && k + 1 < count
         {
@@ -170,14 +219,17 @@ pub fn export_each(
     Ok(())
 }
 
-/// Level `k` of the export, with `fourth` the base's fourth powers at that level (a map's).
-fn export_level(
+/// Rows `rows` of level `k` of the export (a band, as a [`Level`] of that many rows), with
+/// `fourth` the base's fourth powers at that level (a map's).
+fn export_rows(
     chain: &LeanChain,
     base: &BaseRoughness,
     fourth: Option<&Vec<f64>>,
     k: usize,
+    rows: std::ops::Range<u32>,
 ) -> Level {
-    let (lw, lh) = chain.level_dims(k);
+    let (lw, _) = chain.level_dims(k);
+    let lh = rows.len() as u32;
     // Rows in parallel, each read as a whole row (level 0 decoded once per row), written
     // in place.
     let n = lw as usize * lh as usize;
@@ -186,7 +238,8 @@ fn export_level(
         .par_chunks_mut(lw as usize)
         .zip(roughness.par_chunks_mut(lw as usize))
         .enumerate()
-        .for_each_init(Vec::new, |buf, (y, (normals, roughness))| {
+        .for_each_init(Vec::new, |buf, (band_y, (normals, roughness))| {
+            let y = rows.start as usize + band_y;
             let row = chain.row(k, y as u32, buf);
             for x in 0..lw as usize {
                 let t = match row {

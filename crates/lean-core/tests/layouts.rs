@@ -322,15 +322,16 @@ fn the_accuracy_analysis_sees_the_anisotropy_clean_gives_up() {
     );
 }
 
-/// The bake's path, which exports, encodes and drops one level at a time, writes the textures
-/// the whole export gives, for a map base (filtered level by level) on odd sizes, in every
+/// The bake's path, which exports, encodes and drops one band of rows at a time, writes the
+/// textures the whole export gives, for a map base (filtered level by level) on odd sizes, in every
 /// texel type; and the f32 levels of an ORM channel are the f64 ones, rounded once.
 #[test]
 fn the_roughness_textures_level_by_level_equal_those_of_the_whole_export() {
     use lean_core::normal::YConvention;
     use lean_core::roughness::{filter_levels, filter_levels_f32, textures, textures_of_chain};
     use lean_core::storage::TextureFormat;
-    for (w, h) in [(37, 23), (1, 9), (16, 16)] {
+    // 150 and 131 rows: levels of several bands of 64, the last short and not a multiple of 4.
+    for (w, h) in [(37, 23), (1, 9), (16, 16), (5, 150), (70, 131)] {
         let map = NormalMap::from_fn(w, h, |x, y| {
             normal(0.6 * (x as f32 * 0.9).sin(), 0.4 * (y as f32 * 1.7).cos())
         });

@@ -70,5 +70,5 @@ pub fn estimated_peak(
         packed += texture;
     }
     let chain = bytes + texels / 4 * level_one + texels / 12 * moment + packed + (96 << 20);
-    chain + layout::of(opts.layout).peak_beyond_chain(opts, texels, moment)
+    chain + layout::of(opts.layout).peak_beyond_chain(opts, dims, moment)
 }

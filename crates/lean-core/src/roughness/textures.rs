@@ -85,14 +85,19 @@ pub fn textures(
 ) -> Result<RoughnessTextures> {
     let mut packer = Packer::new(format, y, orm);
     for (k, level) in levels.iter().enumerate() {
-        packer.level(k, level);
+        packer.band(k, 0, level, true);
     }
     Ok(packer.finish())
 }
 
-/// [`textures`] of [`super::export`]'s levels, each level exported, encoded and dropped
-/// before the next: the bake's path, which holds one level of the export at a time. The same
-/// bytes as `textures(&export(chain, base)?, ..)`.
+/// Rows of the export [`textures_of_chain`] holds at a time: a multiple of 4, so that BC
+/// blocks never straddle two bands.
+const BAND_ROWS: u32 = 64;
+
+/// [`textures`] of [`super::export`]'s levels, exported, encoded and dropped band by band
+/// ([`BAND_ROWS`] rows): the bake's path, which holds one band of the export at a time. The
+/// same bytes as `textures(&export(chain, base)?, ..)`: each band is encoded as the rows of
+/// the whole level would be (BC blocks a row of blocks at a time, the last padded alike).
 pub fn textures_of_chain(
     chain: &crate::mip::LeanChain,
     base: &super::BaseRoughness,
@@ -101,11 +106,13 @@ pub fn textures_of_chain(
     orm: Option<&OrmLevels>,
 ) -> Result<RoughnessTextures> {
     let mut packer = Packer::new(format, y, orm);
-    super::export_each(chain, base, |k, level| packer.level(k, &level))?;
+    super::export_bands(chain, base, BAND_ROWS, |b| {
+        packer.band(b.k, b.y, &b.level, b.last)
+    })?;
     Ok(packer.finish())
 }
 
-/// The two textures, built level by level.
+/// The two textures, built band by band.
 struct Packer<'a> {
     format: TextureFormat,
     y_sign: f32,
@@ -113,6 +120,10 @@ struct Packer<'a> {
     normal: Vec<PlainLevel>,
     roughness: Vec<PlainLevel>,
     max_error: f64,
+    /// The level being built: its rows so far and both textures' bytes.
+    rows: u32,
+    normal_bytes: Vec<u8>,
+    roughness_bytes: Vec<u8>,
 }
 
 impl<'a> Packer<'a> {
@@ -128,18 +139,41 @@ impl<'a> Packer<'a> {
             normal: Vec::new(),
             roughness: Vec::new(),
             max_error: 0.0,
+            rows: 0,
+            normal_bytes: Vec::new(),
+            roughness_bytes: Vec::new(),
         }
     }
 
-    /// Encode level `k`.
-    fn level(&mut self, k: usize, level: &Level) {
+    /// Encode the rows `band` of level `k` from row `y` (the level's last rows if `last`).
+    fn band(&mut self, k: usize, y: u32, band: &Level, last: bool) {
+        let offset = y as usize * band.width as usize;
         let (normal, roughness, worst) = match self.format {
-            TextureFormat::Plain(f) => plain_level(level, k, f, self.y_sign, self.orm),
-            TextureFormat::Bc => block_level(level, k, self.y_sign, self.orm),
+            TextureFormat::Plain(f) => plain_level(band, k, offset, f, self.y_sign, self.orm),
+            TextureFormat::Bc => block_level(band, k, offset, self.y_sign, self.orm),
         };
-        self.normal.push(normal);
-        self.roughness.push(roughness);
         self.max_error = self.max_error.max(worst);
+        if self.rows == 0 && last {
+            // A level in one band: its bytes as they are.
+            self.normal.push(normal);
+            self.roughness.push(roughness);
+            return;
+        }
+        self.rows += band.height;
+        self.normal_bytes.extend_from_slice(&normal.bytes);
+        self.roughness_bytes.extend_from_slice(&roughness.bytes);
+        if last {
+            let level = |bytes| PlainLevel {
+                width: band.width,
+                height: self.rows,
+                bytes,
+            };
+            self.normal
+                .push(level(std::mem::take(&mut self.normal_bytes)));
+            self.roughness
+                .push(level(std::mem::take(&mut self.roughness_bytes)));
+            self.rows = 0;
+        }
     }
 
     fn finish(self) -> RoughnessTextures {
@@ -199,12 +233,13 @@ fn second_block(orm: Option<&OrmLevels>) -> BlockFormat {
     }
 }
 
-/// Level `k` in BC5 normals (`0.5 n + 0.5` of X and Y) and BC4 roughness, or a BC7 ORM
+/// Level `k` (or the band of its rows from texel `offset` on) in BC5 normals (`0.5 n + 0.5` of X and Y) and BC4 roughness, or a BC7 ORM
 /// texture (occlusion, roughness, metallic, 1) where `orm` is given; the largest roughness
 /// error measured on the decoded blocks.
 fn block_level(
     level: &Level,
     k: usize,
+    offset: usize,
     y_sign: f32,
     orm: Option<&OrmLevels>,
 ) -> (PlainLevel, PlainLevel, f64) {
@@ -218,7 +253,7 @@ fn block_level(
     let values: Vec<f32> = match orm {
         Some(o) => (0..level.roughness.len())
             .flat_map(|i| {
-                let (ao, m) = (o.occlusion[k][i], o.metallic[k][i]);
+                let (ao, m) = (o.occlusion[k][offset + i], o.metallic[k][offset + i]);
                 [ao, level.roughness[i], m, 1.0]
             })
             .collect(),
@@ -244,11 +279,12 @@ fn block_level(
     (dims(nb), dims(rb), worst)
 }
 
-/// Level `k` uncompressed in `format`: the normal's four channels and the roughness's one (or
+/// Level `k` (or the band of its rows from texel `offset` on) uncompressed in `format`: the normal's four channels and the roughness's one (or
 /// the ORM texture's four); the largest roughness error of the stored values.
 fn plain_level(
     level: &Level,
     k: usize,
+    offset: usize,
     format: StorageFormat,
     y_sign: f32,
     orm: Option<&OrmLevels>,
@@ -278,8 +314,8 @@ fn plain_level(
                 let r = level.roughness[i];
                 let at = match orm {
                     Some(o) => {
-                        format.write_channel(o.occlusion[k][i], t);
-                        format.write_channel(o.metallic[k][i], &mut t[2 * cb..]);
+                        format.write_channel(o.occlusion[k][offset + i], t);
+                        format.write_channel(o.metallic[k][offset + i], &mut t[2 * cb..]);
                         format.write_channel(1.0, &mut t[3 * cb..]);
                         cb
                     }

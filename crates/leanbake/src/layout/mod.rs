@@ -54,11 +54,16 @@ pub(crate) trait LayoutBake: Sync {
         layout_record(opts, roughness_sha256, record);
     }
 
-    /// The memory its bake needs beyond the shared chain's estimate, for `texels` texels
-    /// whose filtered moments take `moment` bytes each ([`crate::estimate`]); by default
+    /// The memory its bake needs beyond the shared chain's estimate, for a map of `dims`
+    /// whose filtered moments take `moment` bytes a texel ([`crate::estimate`]); by default
     /// none (the chain's estimate counts one packed output).
-    fn peak_beyond_chain(&self, opts: &BakeOptions, texels: u64, moment: u64) -> u64 {
-        let _ = (opts, texels, moment);
+    fn peak_beyond_chain(
+        &self,
+        opts: &BakeOptions,
+        dims: lean_core::input::Dimensions,
+        moment: u64,
+    ) -> u64 {
+        let _ = (opts, dims, moment);
         0
     }
 

@@ -81,14 +81,21 @@ impl LayoutBake for Roughness {
         fields
     }
 
-    /// Level 1 is stored (nothing goes to a sink), then one level of the export's normals and
-    /// roughness at a time (16 bytes a texel of level 0 at most), both textures encoded
-    /// (eight channels at most, every level), and a roughness map's fourth powers (f64, two
-    /// levels at a time) with its decoded samples (at most 4 float channels); an ORM
-    /// texture's occlusion and metallic, every level in f32, filtered from f64 level 0.
-    fn peak_beyond_chain(&self, opts: &BakeOptions, texels: u64, moment: u64) -> u64 {
+    /// Level 1 is stored (nothing goes to a sink), then one band of the export's normals and
+    /// roughness at a time (64 rows of 16 bytes a texel, and BC's inputs beside them), both
+    /// textures encoded (eight channels at most, every level), and a roughness map's fourth
+    /// powers (f64, two levels at a time) with its decoded samples (at most 4 float
+    /// channels); an ORM texture's occlusion and metallic, every level in f32, filtered from
+    /// f64 level 0.
+    fn peak_beyond_chain(
+        &self,
+        opts: &BakeOptions,
+        dims: lean_core::input::Dimensions,
+        moment: u64,
+    ) -> u64 {
+        let texels = dims.width as u64 * dims.height as u64;
         let level_one = texels / 4 * moment;
-        let export = texels * 16;
+        let export = texels.min(64 * dims.width as u64) * (16 + 16);
         let encoded = texels * 4 / 3 * 8 * opts.storage_format().channel_bytes() as u64;
         let map = match &opts.roughness {
             Some(RoughnessBase::Map(_)) => texels * (8 + 16),
