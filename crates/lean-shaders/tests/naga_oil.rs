@@ -8,41 +8,16 @@ use naga_oil::compose::{
     ComposableModuleDescriptor, Composer, NagaModuleDescriptor, ShaderLanguage, ShaderType,
 };
 
-/// A fragment shader an engine's material would be: sample the pair, build the lobe in the
-/// view plane, shade, and weigh a blur tap.
-const MATERIAL: &str = r#"
-#import leansss::lean::{lean_unpack, lobe_from_moments, lobe_ndf_view, to_view_plane, ggx_ndf, geometric_aa_alpha2, gauss}
+/// The functions the material shader (`material.wgsl`) imports.
+const IMPORTED: &str = "lean_unpack, lobe_from_moments, lobe_ndf_view, to_view_plane, ggx_ndf, geometric_aa_alpha2, gauss";
 
-@group(2) @binding(0) var lean1: texture_2d<f32>;
-@group(2) @binding(1) var lean2: texture_2d<f32>;
-@group(2) @binding(2) var lean_sampler: sampler;
-
-struct VertexOutput {
-    @builtin(position) position: vec4<f32>,
-    @location(0) uv: vec2<f32>,
-    @location(1) tangent: vec3<f32>,
-    @location(2) bitangent: vec3<f32>,
-    @location(3) normal: vec3<f32>,
-    @location(4) half_vector: vec3<f32>,
+/// The material shader with naga_oil's import line.
+fn material() -> String {
+    format!(
+        "#import leansss::lean::{{{IMPORTED}}}\n{}",
+        include_str!("material.wgsl")
+    )
 }
-
-@fragment
-fn fragment(in: VertexOutput) -> @location(0) vec4<f32> {
-    let s = lean_unpack(
-        textureSample(lean1, lean_sampler, in.uv),
-        textureSample(lean2, lean_sampler, in.uv),
-        1.0,
-        false,
-    );
-    let cov = s.m - vec3<f32>(s.b.x * s.b.x, s.b.y * s.b.y, s.b.x * s.b.y);
-    let view = to_view_plane(in.tangent, in.bitangent, in.normal, s.b, cov, 1.0 / 64.0);
-    let lobe = lobe_from_moments(view.mu, view.m, 0.0);
-    let lean = lobe_ndf_view(lobe, normalize(in.half_vector));
-    let alpha2 = geometric_aa_alpha2(0.25, dpdx(in.normal), dpdy(in.normal), 0.25, 0.18);
-    let ggx = ggx_ndf(dot(normalize(in.normal), normalize(in.half_vector)), alpha2);
-    return vec4<f32>(lean, ggx, gauss(1.0, 2.0), 1.0);
-}
-"#;
 
 fn composer_with_the_pack() -> Composer {
     let dir = tempfile::tempdir().unwrap();
@@ -77,7 +52,7 @@ fn compose(composer: &mut Composer, source: &str) -> Result<naga::Module, String
 #[test]
 fn a_material_shader_imports_the_lean_functions_and_validates() {
     let mut composer = composer_with_the_pack();
-    let module = compose(&mut composer, MATERIAL).unwrap_or_else(|e| panic!("{e}"));
+    let module = compose(&mut composer, &material()).unwrap_or_else(|e| panic!("{e}"));
     assert!(
         module.entry_points.iter().any(|e| e.name == "fragment"),
         "the material's entry point"
@@ -107,7 +82,7 @@ fn a_material_shader_imports_the_lean_functions_and_validates() {
 #[test]
 fn an_import_the_module_does_not_have_is_refused() {
     let mut composer = composer_with_the_pack();
-    let wrong = MATERIAL.replace("gauss}", "gauss, no_such_function}");
+    let wrong = material().replace("gauss}", "gauss, no_such_function}");
     let wrong = wrong.replace("gauss(1.0, 2.0)", "gauss(1.0, 2.0) + no_such_function(1.0)");
     let e = compose(&mut composer, &wrong).expect_err("a missing import");
     assert!(e.contains("no_such_function"), "{e}");

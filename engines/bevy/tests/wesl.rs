@@ -12,40 +12,15 @@ use wesl::syntax::{ModulePath, PathOrigin};
 use wesl::{CompileOptions, Feature};
 
 /// A material shader that imports the lobe, the view-plane transform, the roughness
-/// layout's GGX with its curvature term and the blur weights.
-const MATERIAL: &str = r#"
-import package::leansss::lean::{lean_unpack, lobe_from_moments, lobe_ndf_view, to_view_plane, ggx_ndf, geometric_aa_alpha2, gauss};
-
-@group(2) @binding(0) var lean1: texture_2d<f32>;
-@group(2) @binding(1) var lean2: texture_2d<f32>;
-@group(2) @binding(2) var lean_sampler: sampler;
-
-struct VertexOutput {
-    @builtin(position) position: vec4<f32>,
-    @location(0) uv: vec2<f32>,
-    @location(1) tangent: vec3<f32>,
-    @location(2) bitangent: vec3<f32>,
-    @location(3) normal: vec3<f32>,
-    @location(4) half_vector: vec3<f32>,
+/// layout's GGX with its curvature term and the blur weights: the body lean-shaders' naga_oil
+/// test composes, with WESL's import line.
+fn material() -> String {
+    format!(
+        "import package::leansss::lean::{{lean_unpack, lobe_from_moments, lobe_ndf_view, \
+         to_view_plane, ggx_ndf, geometric_aa_alpha2, gauss}};\n{}",
+        include_str!("../../../crates/lean-shaders/tests/material.wgsl")
+    )
 }
-
-@fragment
-fn fragment(in: VertexOutput) -> @location(0) vec4<f32> {
-    let s = lean_unpack(
-        textureSample(lean1, lean_sampler, in.uv),
-        textureSample(lean2, lean_sampler, in.uv),
-        1.0,
-        false,
-    );
-    let cov = s.m - vec3<f32>(s.b.x * s.b.x, s.b.y * s.b.y, s.b.x * s.b.y);
-    let view = to_view_plane(in.tangent, in.bitangent, in.normal, s.b, cov, 1.0 / 64.0);
-    let lobe = lobe_from_moments(view.mu, view.m, 0.0);
-    let lean = lobe_ndf_view(lobe, normalize(in.half_vector));
-    let alpha2 = geometric_aa_alpha2(0.25, dpdx(in.normal), dpdy(in.normal), 0.25, 0.18);
-    let ggx = ggx_ndf(dot(normalize(in.normal), normalize(in.half_vector)), alpha2);
-    return vec4<f32>(lean, ggx, gauss(1.0, 2.0), 1.0);
-}
-"#;
 
 /// The options bevy_shader 0.20 compiles WESL with, and the mesh's vertex attributes as
 /// feature flags (every other flag off), as Bevy sets them for a mesh with UVs and tangents.
@@ -98,7 +73,7 @@ fn compile(resolver: &VirtualResolver, main: &str) -> String {
 fn a_material_shader_imports_the_pack_as_a_wesl_module() {
     let mut resolver = VirtualResolver::new();
     add_the_pack(&mut resolver, &[]);
-    resolver.add_module("package::material".parse().unwrap(), MATERIAL.into());
+    resolver.add_module("package::material".parse().unwrap(), material().into());
     let wgsl = compile(&resolver, "package::material");
     let v = lean_shaders::validate_source("material", &wgsl).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(v.module.entry_points.len(), 1);
