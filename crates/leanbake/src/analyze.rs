@@ -202,49 +202,84 @@ fn eval_ns(anisotropic: bool) -> f64 {
     t.elapsed().as_secs_f64() * 1e9 / n as f64
 }
 
-/// The report as a plain-text table.
-pub fn to_text(r: &AnalyzeReport) -> String {
+/// Columns the text report keeps within (a terminal's usual width).
+const TEXT_WIDTH: usize = 100;
+
+/// Methods per block of the per-level table, so that a block fits [`TEXT_WIDTH`].
+const METHODS_PER_BLOCK: usize = 4;
+
+/// The report as text: a summary of every method (its mean error over the filtered levels,
+/// its worst, its cost) and the recommendation; with `levels`, every level's errors too, in
+/// blocks of a few methods. Every line fits [`TEXT_WIDTH`] columns; `--json` has it all.
+pub fn to_text(r: &AnalyzeReport, levels: bool) -> String {
     use std::fmt::Write;
     let mut s = String::new();
+    let filtered: Vec<&LevelReport> = r.levels.iter().filter(|l| l.level > 0).collect();
+    // The file's name: its full path (in `--json`) can be wider than the terminal.
+    let name = Path::new(&r.input)
+        .file_name()
+        .map_or(r.input.clone(), |n| n.to_string_lossy().into_owned());
     let _ = writeln!(
         s,
-        "{}: base power {}, mean / p99 relative L2 error of the slope density per level",
-        r.input, r.base_power
+        "{name}: base power {}, relative L2 error of the slope density",
+        r.base_power
     );
-    let _ = write!(s, "{:>5} {:>11} {:>7}", "level", "size", "texels");
-    for m in Method::ALL.map(Method::name) {
-        let _ = write!(s, " {m:>17}");
-    }
-    let _ = writeln!(s);
-    for l in &r.levels {
-        let _ = write!(
-            s,
-            "{:>5} {:>11} {:>7}",
-            l.level,
-            format!("{}x{}", l.size[0], l.size[1]),
-            l.sampled
-        );
-        for m in Method::ALL.map(Method::name) {
-            let e = l.methods[m];
-            let _ = write!(s, " {:>8.4}/{:<8.4}", e.mean, e.p99);
-        }
-        let _ = writeln!(s);
-    }
     let _ = writeln!(
         s,
-        "\n{:<17} {:>14} {:>10} {:>9} {:>10}",
-        "method", "bake ms/MPix", "bytes/tx", "eval ns", "s_max"
+        "(mean: of each level's mean over levels 1-{}; worst: the largest p99 of any level)\n",
+        r.levels.len().saturating_sub(1)
+    );
+    let _ = writeln!(
+        s,
+        "{:<20} {:>7} {:>7} {:>13} {:>9} {:>8} {:>8}",
+        "method", "mean", "worst", "bake ms/MPix", "bytes/tx", "eval ns", "s_max"
     );
     for m in Method::ALL.map(Method::name) {
+        let mean = if filtered.is_empty() {
+            0.0
+        } else {
+            filtered.iter().map(|l| l.methods[m].mean).sum::<f64>() / filtered.len() as f64
+        };
+        let worst = r
+            .levels
+            .iter()
+            .map(|l| l.methods[m].p99)
+            .fold(0.0, f64::max);
         let c = &r.timing[m];
         let smax = c
             .max_supported_power
             .map_or("-".to_string(), |p| format!("{p:.0}"));
         let _ = writeln!(
             s,
-            "{:<17} {:>14.1} {:>10} {:>9.1} {:>10}",
-            m, c.bake_ms_per_mpix, c.bytes_per_texel, c.eval_ns, smax
+            "{:<20} {:>7.4} {:>7.4} {:>13.1} {:>9} {:>8.1} {:>8}",
+            m, mean, worst, c.bake_ms_per_mpix, c.bytes_per_texel, c.eval_ns, smax
         );
+    }
+    if levels {
+        for block in Method::ALL.chunks(METHODS_PER_BLOCK) {
+            let _ = write!(s, "\n{:>5} {:>11} {:>7}", "level", "size", "texels");
+            for m in block.iter().map(|m| m.name()) {
+                let _ = write!(s, " {m:>17}");
+            }
+            let _ = writeln!(s);
+            for l in &r.levels {
+                let _ = write!(
+                    s,
+                    "{:>5} {:>11} {:>7}",
+                    l.level,
+                    format!("{}x{}", l.size[0], l.size[1]),
+                    l.sampled
+                );
+                for m in block.iter().map(|m| m.name()) {
+                    let e = l.methods[m];
+                    let _ = write!(s, " {:>8.4}/{:<8.4}", e.mean, e.p99);
+                }
+                let _ = writeln!(s);
+            }
+        }
+        let _ = writeln!(s, "\n(each level: mean / p99 of the sampled texels)");
+    } else {
+        let _ = writeln!(s, "(every level's errors: --levels; everything: --json)");
     }
     let _ = writeln!(s);
     match &r.recommendation {
@@ -264,11 +299,35 @@ pub fn to_text(r: &AnalyzeReport) -> String {
                     )
                 })
             };
-            let _ = writeln!(s, "{}", explain(rec, r.max_error, &why));
+            for line in explain(rec, r.max_error, &why).lines() {
+                let _ = writeln!(s, "{}", wrap(line, TEXT_WIDTH));
+            }
         }
         None => {
             let _ = writeln!(s, "recommended: none (no levels)");
         }
     }
     s
+}
+
+/// `line` broken at spaces into lines of at most `width` columns (a word longer than that
+/// stays whole), the continuations indented under the line's own indent plus two.
+fn wrap(line: &str, width: usize) -> String {
+    let indent = line.len() - line.trim_start().len();
+    let pad = " ".repeat(indent + 2);
+    let mut out = String::new();
+    let mut current = String::from(&line[..indent]);
+    for word in line.split_whitespace() {
+        let fresh = current.trim().is_empty();
+        if !fresh && current.len() + 1 + word.len() > width {
+            out.push_str(&current);
+            out.push('\n');
+            current = pad.clone();
+        } else if !fresh {
+            current.push(' ');
+        }
+        current.push_str(word);
+    }
+    out.push_str(&current);
+    out
 }

@@ -170,6 +170,9 @@ pub struct AnalyzeArgs {
     /// Print the report as JSON on stdout.
     #[arg(long)]
     pub json: bool,
+    /// Print every level's errors too (mean and p99 per method), not only the summary.
+    #[arg(long)]
+    pub levels: bool,
     /// Base Blinn-Phong exponent S of the material (base variance 1/S).
     #[arg(
         long,

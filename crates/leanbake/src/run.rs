@@ -600,7 +600,7 @@ fn analyze(a: AnalyzeArgs) -> Result<u8> {
             if a.json {
                 report::print(&report);
             } else {
-                print!("{}", leanbake::analyze::to_text(&report));
+                print!("{}", leanbake::analyze::to_text(&report, a.levels));
             }
             Ok(0)
         }

@@ -242,7 +242,7 @@ fn json_report_follows_the_schema_and_ranks_formats_by_precision() {
 }
 
 #[test]
-fn text_report_has_a_row_per_level_and_a_recommendation() {
+fn text_report_summarises_every_method_within_100_columns_and_recommends() {
     let input = shared("normal_maps/r_normal_map.png");
     let out = leanbake(&[
         std::ffi::OsStr::new("analyze"),
@@ -272,15 +272,45 @@ fn text_report_has_a_row_per_level_and_a_recommendation() {
         "{}",
         out.stdout
     );
-    assert_eq!(
-        out.stdout
-            .lines()
+    // A summary that fits a terminal: no level rows, a row per method whose mean is the
+    // mean of the levels' means from level 1 on (recomputed from --json), 100 columns at most.
+    let level_rows = |text: &str| {
+        text.lines()
             .filter(|l| l.trim_start().starts_with(char::is_numeric))
-            .count(),
-        9,
+            .count()
+    };
+    assert_eq!(level_rows(&out.stdout), 0, "{}", out.stdout);
+    let widest = |text: &str| text.lines().map(|l| l.chars().count()).max().unwrap_or(0);
+    assert!(widest(&out.stdout) <= 100, "{}", out.stdout);
+    for m in METHODS {
+        let filtered: Vec<f64> = report.levels[1..]
+            .iter()
+            .map(|l| l.methods[m].mean)
+            .collect();
+        let mean = filtered.iter().sum::<f64>() / filtered.len() as f64;
+        let row = out
+            .stdout
+            .lines()
+            .find(|l| l.split_whitespace().next() == Some(m))
+            .unwrap_or_else(|| panic!("no row for {m}: {}", out.stdout));
+        let shown: f64 = row.split_whitespace().nth(1).unwrap().parse().unwrap();
+        assert!((shown - mean).abs() <= 5e-5, "{m}: {shown} vs {mean}");
+    }
+    // --levels adds every level, in blocks of methods that fit the same width.
+    let detail = leanbake(&[
+        std::ffi::OsStr::new("analyze"),
+        input.as_os_str(),
+        "--assume-linear".as_ref(),
+        "--levels".as_ref(),
+    ]);
+    assert_eq!(detail.code, 0, "{}", detail.stderr);
+    assert_eq!(
+        level_rows(&detail.stdout),
+        report.levels.len() * METHODS.len().div_ceil(4),
         "{}",
-        out.stdout
+        detail.stdout
     );
+    assert!(widest(&detail.stdout) <= 100, "{}", detail.stdout);
     // A bad input is an error naming the file.
     let out = leanbake(&[std::ffi::OsStr::new("analyze"), "missing.png".as_ref()]);
     assert_eq!(out.code, 1);
