@@ -17,7 +17,10 @@
 //! the bound is under 1e-4 either way (tests/roughness.rs checks it).
 
 mod textures;
-pub use textures::{OrmLevels, RoughnessTextures, bytes_per_texel, textures, textures_of_chain};
+pub use textures::{
+    EncodedLevel, LevelOneEncoder, OrmLevels, RoughnessTextures, bytes_per_texel, textures,
+    textures_of_chain, textures_with_level_one,
+};
 
 use crate::error::{Error, Param, Result};
 use crate::input::RawImage;
@@ -161,6 +164,18 @@ pub fn export_bands(
     chain: &LeanChain,
     base: &BaseRoughness,
     rows: u32,
+    take: impl FnMut(Band),
+) -> Result<()> {
+    export_bands_from(chain, base, rows, false, take)
+}
+
+/// [`export_bands`], where `level_one_elsewhere` says that a chain without level 1 (its level
+/// 1 went to the pass's sink, a [`LevelOneEncoder`]) is expected: its bands are then skipped.
+pub(crate) fn export_bands_from(
+    chain: &LeanChain,
+    base: &BaseRoughness,
+    rows: u32,
+    level_one_elsewhere: bool,
     mut take: impl FnMut(Band),
 ) -> Result<()> {
     let rows = rows.max(1);
@@ -183,7 +198,8 @@ pub fn export_bands(
         }
         _ => {}
     }
-    if chain.first_stored() != 1 && chain.level_count() > 1 {
+    let skip_one = chain.first_stored() != 1 && chain.level_count() > 1;
+    if skip_one && !level_one_elsewhere {
         return Err(Error::Parameter(
             "the chain does not hold MIP level 1 (it went to the pass's sink)".into(),
         ));
@@ -197,7 +213,7 @@ pub fn export_bands(
     let count = chain.level_count();
     for k in 0..count {
         let (_, lh) = chain.level_dims(k);
-        let mut y = 0;
+        let mut y = if skip_one && k == 1 { lh } else { 0 };
         while y < lh {
             let end = y.saturating_add(rows).min(lh);
             take(Band {
@@ -247,23 +263,8 @@ fn export_rows(
                     LevelRow::F32(v) => v[x].map(|c| c as f64),
                     LevelRow::F64(v) => v[x],
                 };
-                let (bx, by) = (t[4], t[5]);
-                // Level 0 is one normal: no variance (its f32 moments would leave rounding).
-                let var = if k == 0 {
-                    0.0
-                } else {
-                    ((t[6] - bx * bx).max(0.0) + (t[7] - by * by).max(0.0)) / 2.0
-                };
-                let base4 = match (fourth, base) {
-                    (Some(f), _) => f[y * lw as usize + x],
-                    (None, BaseRoughness::Constant(r)) => (*r as f64).powi(4),
-                    (None, BaseRoughness::Map(_)) => {
-                        unreachable!("a map's fourth powers are kept")
-                    }
-                };
-                roughness[x] = perceptual_roughness(base4, var) as f32;
-                let len = (bx * bx + by * by + 1.0).sqrt();
-                normals[x] = [(bx / len) as f32, (by / len) as f32, (1.0 / len) as f32];
+                let base4 = base_fourth(base, fourth, y * lw as usize + x);
+                (normals[x], roughness[x]) = texel(t, k, base4);
             }
         });
     Level {
@@ -272,6 +273,77 @@ fn export_rows(
         normals,
         roughness,
     }
+}
+
+/// The base's fourth powers at level 1 (a map's: box-filtered from level 0's as
+/// [`export_bands`] filters them), for a [`LevelOneEncoder`].
+pub(crate) fn fourth_at_level_one(base: &BaseRoughness) -> Option<Vec<f64>> {
+    let BaseRoughness::Map(m) = base else {
+        return None;
+    };
+    let (w, h) = (m.width, m.height);
+    let fourth: Vec<f64> = m.values.iter().map(|&r| (r as f64).powi(4)).collect();
+    Some(box_filter(
+        &fourth,
+        w,
+        h,
+        level_size(w, 1),
+        level_size(h, 1),
+    ))
+}
+
+/// A band of level 1 of the export from the pass's level-1 rows, as [`export_bands`] gives it
+/// from a chain that keeps level 1, `fourth` the base's fourth powers at level 1.
+pub(crate) fn level_one_rows(
+    rows: &crate::pass::LevelOneRows<'_>,
+    base: &BaseRoughness,
+    fourth: Option<&Vec<f64>>,
+) -> Level {
+    let w = rows.width as usize;
+    let n = rows.moments.len();
+    let (mut normals, mut roughness) = (vec![[0.0f32; 3]; n], vec![0.0f32; n]);
+    normals
+        .par_chunks_mut(w)
+        .zip(roughness.par_chunks_mut(w))
+        .enumerate()
+        .for_each(|(band_y, (normals, roughness))| {
+            let y = rows.first_row as usize + band_y;
+            for x in 0..w {
+                let t = rows.moments.texel_f64(band_y * w + x);
+                (normals[x], roughness[x]) = texel(t, 1, base_fourth(base, fourth, y * w + x));
+            }
+        });
+    Level {
+        width: rows.width,
+        height: (n / w) as u32,
+        normals,
+        roughness,
+    }
+}
+
+/// The base's fourth power at texel `i` of a level, from that level's `fourth` (a map's).
+fn base_fourth(base: &BaseRoughness, fourth: Option<&Vec<f64>>, i: usize) -> f64 {
+    match (fourth, base) {
+        (Some(f), _) => f[i],
+        (None, BaseRoughness::Constant(r)) => (*r as f64).powi(4),
+        (None, BaseRoughness::Map(_)) => unreachable!("a map's fourth powers are kept"),
+    }
+}
+
+/// The normal and roughness of a texel of level `k` with moments `t` and base `base4`.
+fn texel(t: [f64; 8], k: usize, base4: f64) -> ([f32; 3], f32) {
+    let (bx, by) = (t[4], t[5]);
+    // Level 0 is one normal: no variance (its f32 moments would leave rounding).
+    let var = if k == 0 {
+        0.0
+    } else {
+        ((t[6] - bx * bx).max(0.0) + (t[7] - by * by).max(0.0)) / 2.0
+    };
+    let len = (bx * bx + by * by + 1.0).sqrt();
+    (
+        [(bx / len) as f32, (by / len) as f32, (1.0 / len) as f32],
+        perceptual_roughness(base4, var) as f32,
+    )
 }
 
 /// `clamp((E[r^4] + 2 var)^(1/4), 0, 1)`: the perceptual roughness whose `alpha^2` is the base

@@ -9,12 +9,15 @@
 //! texture, an ORM texture takes its place: the occlusion (R) and metallic (B) box-filtered
 //! like every other channel, G the roughness of the level, A 1.
 
+use std::sync::Mutex;
+
 use rayon::prelude::*;
 
 use super::{Level, filter_levels_f32};
 use crate::error::{Error, Result};
 use crate::input::RawImage;
 use crate::normal::YConvention;
+use crate::pass::{LevelOneRows, LevelZeroRows, PassSink};
 use crate::storage::block::BlockFormat;
 use crate::storage::{PlainLevel, PlainTexture, StorageFormat, TextureFormat};
 
@@ -105,11 +108,143 @@ pub fn textures_of_chain(
     y: YConvention,
     orm: Option<&OrmLevels>,
 ) -> Result<RoughnessTextures> {
+    textures_with_level_one(chain, base, format, y, orm, None)
+}
+
+/// [`textures_of_chain`] of a chain whose level 1 went to the pass's sink, a
+/// [`LevelOneEncoder`], which encoded it (`level_one`: its [`LevelOneEncoder::finish`]);
+/// with `None`, [`textures_of_chain`].
+pub fn textures_with_level_one(
+    chain: &crate::mip::LeanChain,
+    base: &super::BaseRoughness,
+    format: TextureFormat,
+    y: YConvention,
+    orm: Option<&OrmLevels>,
+    mut level_one: Option<EncodedLevel>,
+) -> Result<RoughnessTextures> {
     let mut packer = Packer::new(format, y, orm);
-    super::export_bands(chain, base, BAND_ROWS, |b| {
-        packer.band(b.k, b.y, &b.level, b.last)
+    let elsewhere = level_one.is_some();
+    super::export_bands_from(chain, base, BAND_ROWS, elsewhere, |b| {
+        packer.band(b.k, b.y, &b.level, b.last);
+        if b.k == 0
+            && b.last
+            && let Some((normal, roughness, worst)) = level_one.take()
+        {
+            packer.normal.push(normal);
+            packer.roughness.push(roughness);
+            packer.max_error = packer.max_error.max(worst);
+        }
     })?;
     Ok(packer.finish())
+}
+
+/// One level of both textures, encoded, and its largest roughness error.
+pub type EncodedLevel = (PlainLevel, PlainLevel, f64);
+
+/// Level 1 of both textures, encoded from the pass's level-1 rows as they come (a
+/// [`PassSink`] that takes level 1 and not level 0), so that the chain need not keep level 1
+/// (eight moments a texel, a quarter of level 0's texels: 1 GiB in f64 at 8192^2). Each band
+/// (8 rows, a multiple of 4: BC blocks never straddle two) is encoded as the whole level's
+/// rows would be, on the thread that made it, and copied to its place.
+pub struct LevelOneEncoder<'a> {
+    base: &'a super::BaseRoughness,
+    fourth: Option<Vec<f64>>,
+    format: TextureFormat,
+    y_sign: f32,
+    orm: Option<&'a OrmLevels>,
+    /// Level 1's size.
+    size: (u32, u32),
+    state: Mutex<LevelOneState>,
+}
+
+#[derive(Default)]
+struct LevelOneState {
+    normal: Vec<u8>,
+    roughness: Vec<u8>,
+    rows: u32,
+    max_error: f64,
+}
+
+impl<'a> LevelOneEncoder<'a> {
+    /// The encoder of level 1 of a `level0`-sized map's textures.
+    pub fn new(
+        level0: (u32, u32),
+        base: &'a super::BaseRoughness,
+        format: TextureFormat,
+        y: YConvention,
+        orm: Option<&'a OrmLevels>,
+    ) -> Self {
+        Self {
+            base,
+            fourth: super::fourth_at_level_one(base),
+            format,
+            y_sign: y_sign(y),
+            orm,
+            size: (
+                crate::mip::level_size(level0.0, 1),
+                crate::mip::level_size(level0.1, 1),
+            ),
+            state: Mutex::new(LevelOneState::default()),
+        }
+    }
+
+    /// Level 1 encoded, where the pass handed every row of it (else `None`: the chain kept
+    /// level 1, and [`textures_of_chain`] encodes it).
+    pub fn finish(self) -> Option<EncodedLevel> {
+        let state = self.state.into_inner().unwrap_or_else(|e| e.into_inner());
+        let (w, h) = self.size;
+        (state.rows == h && h > 0).then(|| {
+            let level = |bytes| PlainLevel {
+                width: w,
+                height: h,
+                bytes,
+            };
+            (level(state.normal), level(state.roughness), state.max_error)
+        })
+    }
+}
+
+impl PassSink for LevelOneEncoder<'_> {
+    fn takes_level_zero(&self) -> bool {
+        false
+    }
+
+    fn rows(&self, _rows: LevelZeroRows<'_>) {}
+
+    fn takes_level_one(&self) -> bool {
+        true
+    }
+
+    fn level_one(&self, rows: LevelOneRows<'_>) {
+        let band = super::level_one_rows(&rows, self.base, self.fourth.as_ref());
+        let offset = rows.first_row as usize * band.width as usize;
+        let (normal, roughness, worst) = match self.format {
+            TextureFormat::Plain(f) => plain_level(&band, 1, offset, f, self.y_sign, self.orm),
+            TextureFormat::Bc => block_level(&band, 1, offset, self.y_sign, self.orm),
+        };
+        // Rows a byte unit spans: one texel row uncompressed, one row of blocks in BC.
+        let unit = match self.format {
+            TextureFormat::Plain(_) => 1,
+            TextureFormat::Bc => 4,
+        };
+        let (h, units) = (self.size.1, band.height.div_ceil(unit) as usize);
+        let total_units = h.div_ceil(unit) as usize;
+        let at_unit = (rows.first_row / unit) as usize;
+        let mut guard = self.state.lock().unwrap_or_else(|e| e.into_inner());
+        let state = &mut *guard;
+        for (dst, src) in [
+            (&mut state.normal, &normal.bytes),
+            (&mut state.roughness, &roughness.bytes),
+        ] {
+            let per_unit = src.len() / units;
+            if dst.is_empty() {
+                *dst = vec![0; per_unit * total_units];
+            }
+            dst[at_unit * per_unit..][..src.len()].copy_from_slice(src);
+        }
+        state.rows += band.height;
+        state.max_error = state.max_error.max(worst);
+    }
 }
 
 /// The two textures, built band by band.
@@ -128,13 +263,9 @@ struct Packer<'a> {
 
 impl<'a> Packer<'a> {
     fn new(format: TextureFormat, y: YConvention, orm: Option<&'a OrmLevels>) -> Self {
-        let y_sign = match y {
-            YConvention::YUp => 1.0,
-            YConvention::YDown => -1.0,
-        };
         Self {
             format,
-            y_sign,
+            y_sign: y_sign(y),
             orm,
             normal: Vec::new(),
             roughness: Vec::new(),
@@ -210,6 +341,14 @@ impl<'a> Packer<'a> {
             roughness,
             max_error: self.max_error,
         }
+    }
+}
+
+/// The sign the normal's stored Y takes in convention `y`.
+fn y_sign(y: YConvention) -> f32 {
+    match y {
+        YConvention::YUp => 1.0,
+        YConvention::YDown => -1.0,
     }
 }
 

@@ -10,7 +10,8 @@ use std::time::Instant;
 use lean_core::Error;
 use lean_core::input;
 use lean_core::layout::Layout;
-use lean_core::roughness::{self, BaseRoughness, OrmLevels, RoughnessMap};
+use lean_core::pass::PassSink;
+use lean_core::roughness::{self, BaseRoughness, LevelOneEncoder, OrmLevels, RoughnessMap};
 use lean_format::digest::FileDigest;
 use lean_format::sidecar::{Counts, InputInfo, Sidecar, TextureRecord};
 
@@ -81,12 +82,14 @@ impl LayoutBake for Roughness {
         fields
     }
 
-    /// Level 1 is stored (nothing goes to a sink), then one band of the export's normals and
-    /// roughness at a time (64 rows of 16 bytes a texel, and BC's inputs beside them), both
-    /// textures encoded (eight channels at most, every level), and a roughness map's fourth
-    /// powers (f64, two levels at a time) with its decoded samples (at most 4 float
-    /// channels); an ORM texture's occlusion and metallic, every level in f32, filtered from
-    /// f64 level 0.
+    /// Level 1 where the chain keeps it (the pass hands it to the layout's encoder where each
+    /// level-2 row's level-1 rows lie in one band: an even level-1 height), then one band of
+    /// the export's normals and roughness at a time (64 rows of 16 bytes a texel, and BC's
+    /// inputs beside them), both textures encoded (eight channels at most, or 2 bytes a texel
+    /// in BC, every level), and
+    /// a roughness map's fourth powers (f64, two levels at a time) with its decoded samples
+    /// (at most 4 float channels); an ORM texture's occlusion and metallic, every level in
+    /// f32, filtered from f64 level 0.
     fn peak_beyond_chain(
         &self,
         opts: &BakeOptions,
@@ -94,9 +97,17 @@ impl LayoutBake for Roughness {
         moment: u64,
     ) -> u64 {
         let texels = dims.width as u64 * dims.height as u64;
-        let level_one = texels / 4 * moment;
+        let handed = lean_core::mip::level_count(dims.width, dims.height) > 2
+            && lean_core::mip::level_size(dims.height, 1).is_multiple_of(2);
+        let level_one = if handed { 0 } else { texels / 4 * moment };
         let export = texels.min(64 * dims.width as u64) * (16 + 16);
-        let encoded = texels * 4 / 3 * 8 * opts.storage_format().channel_bytes() as u64;
+        let encoded = match opts.format {
+            // BC5 and BC4 or BC7: at most 2 bytes a texel.
+            lean_core::storage::TextureFormat::Bc => texels * 4 / 3 * 2,
+            lean_core::storage::TextureFormat::Plain(f) => {
+                texels * 4 / 3 * 8 * f.channel_bytes() as u64
+            }
+        };
         let map = match &opts.roughness {
             Some(RoughnessBase::Map(_)) => texels * (8 + 16),
             Some(RoughnessBase::Orm(_)) => texels * (8 + 16) + texels * 4 / 3 * 8 + texels * 8,
@@ -186,6 +197,7 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
         opts,
         containers,
         bytes,
+        dims,
         mut timings,
         start,
         ..
@@ -193,20 +205,35 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
     // The map's bytes go; its record stays for the sidecar.
     let map_info = file.map(|f| f.info);
     let map_sha = map_info.as_ref().map(|m| m.sha256.as_str());
-    // Every level is exported, so nothing goes to a sink: the chain keeps level 1.
-    let prepared = prepare_bytes(input, &bytes, opts, &mut timings, None)?;
+    // Level 1 is encoded as the pass filters it (where the pass can hand it over), so the
+    // chain need not keep it; every other level is exported from the chain.
+    let level_one = dims.map(|d| {
+        LevelOneEncoder::new(
+            (d.width, d.height),
+            &base,
+            opts.format,
+            opts.decode.y,
+            orm.as_ref(),
+        )
+    });
+    let sink = level_one.as_ref().map(|e| e as &dyn PassSink);
+    let prepared = prepare_bytes(input, &bytes, opts, &mut timings, sink)?;
     drop(bytes);
     let id = opts.bake_id(&prepared.bytes_hash, map_sha);
 
     let t = Instant::now();
     // Level by level: each level's normals and roughness are encoded and dropped before the
     // next is exported, so one level of the export is held, not the chain's worth.
-    let textures = roughness::textures_of_chain(
+    let level_one = level_one
+        .and_then(LevelOneEncoder::finish)
+        .filter(|_| prepared.chain.first_stored() == 2);
+    let textures = roughness::textures_with_level_one(
         &prepared.chain,
         &base,
         opts.format,
         opts.decode.y,
         orm.as_ref(),
+        level_one,
     )
     .map_err(|e| {
         // The export's refusals are of the base (a map of another size); encoding's of the input.
