@@ -7,7 +7,9 @@
 
 mod texture;
 
-pub use texture::{CleanStorage, CleanTexture, check_format, texture};
+pub use texture::{
+    CleanLevelOne, CleanStorage, CleanTexture, check_format, texture, texture_with_level_one,
+};
 
 use crate::storage::TextureFormat;
 

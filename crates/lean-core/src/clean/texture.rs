@@ -13,13 +13,16 @@
 //! there `psd_fixes` counts the texels whose decoded variance is negative, which every
 //! reader clamps to 0 (the shader pack's `layout_sample`, [`CleanTexel::variance`]).
 
+use std::sync::Mutex;
+
 use half::f16;
 use rayon::prelude::*;
 
 use super::CleanTexel;
 use crate::error::{Error, Param, Result};
-use crate::mip::LeanChain;
+use crate::mip::{LeanChain, LevelRow};
 use crate::names::Named;
+use crate::pass::{LevelOneRows, LevelZeroRows, PassSink};
 use crate::storage::block::BlockFormat;
 use crate::storage::{PackStats, PlainLevel, PlainTexture, StorageFormat, TextureFormat};
 
@@ -80,17 +83,141 @@ pub fn texture(
         ));
     }
     match storage {
-        CleanStorage::Float(f) => Ok(float_texture(chain, f, base_variance)),
+        CleanStorage::Float(f) => Ok(float_texture(chain, f, base_variance, None)),
         CleanStorage::Bc6h => Ok(bc6h_texture(chain, base_variance)),
     }
 }
 
-/// [`texture`] in half or float.
-fn float_texture(chain: &LeanChain, format: StorageFormat, base_variance: f64) -> CleanTexture {
+/// [`texture`] of a chain whose level 1 went to the pass's sink, a [`CleanLevelOne`], which
+/// packed it (`level_one`: its [`CleanLevelOne::finish`]).
+pub fn texture_with_level_one(
+    chain: &LeanChain,
+    format: StorageFormat,
+    base_variance: f64,
+    level_one: (PlainLevel, PackStats),
+) -> CleanTexture {
+    float_texture(chain, format, base_variance, Some(level_one))
+}
+
+/// Level 1 of a CLEAN texture in half or float, packed from the pass's level-1 rows as they
+/// come (a [`PassSink`] that takes level 1 and not level 0), so that the chain need not keep
+/// level 1. BC6H needs the whole chain's largest slope and moment before its first block, so
+/// it has none.
+pub struct CleanLevelOne {
+    format: StorageFormat,
+    base_variance: f64,
+    /// Level 1's size.
+    size: (u32, u32),
+    state: Mutex<(Vec<u8>, PackStats, u32)>,
+}
+
+impl CleanLevelOne {
+    /// The packer of level 1 of a `level0`-sized map's texture in `format`, where it is half
+    /// or float.
+    pub fn new(level0: (u32, u32), format: TextureFormat, base_variance: f64) -> Option<Self> {
+        let CleanStorage::Float(format) = check_format(format).ok()? else {
+            return None;
+        };
+        Some(Self {
+            format,
+            base_variance,
+            size: (
+                crate::mip::level_size(level0.0, 1),
+                crate::mip::level_size(level0.1, 1),
+            ),
+            state: Mutex::new((Vec::new(), PackStats::default(), 0)),
+        })
+    }
+
+    /// Level 1 packed and what storing it cost, where the pass handed every row of it.
+    pub fn finish(self) -> Option<(PlainLevel, PackStats)> {
+        let (bytes, stats, rows) = self.state.into_inner().unwrap_or_else(|e| e.into_inner());
+        let (width, height) = self.size;
+        (rows == height && height > 0).then_some((
+            PlainLevel {
+                width,
+                height,
+                bytes,
+            },
+            stats,
+        ))
+    }
+}
+
+impl PassSink for CleanLevelOne {
+    fn takes_level_zero(&self) -> bool {
+        false
+    }
+
+    fn rows(&self, _rows: LevelZeroRows<'_>) {}
+
+    fn takes_level_one(&self) -> bool {
+        true
+    }
+
+    fn level_one(&self, rows: LevelOneRows<'_>) {
+        let w = rows.width as usize;
+        let row_bytes = w * 4 * self.format.channel_bytes();
+        let n = rows.moments.len() / w;
+        let mut band = vec![0u8; n * row_bytes];
+        let stats = band
+            .par_chunks_mut(row_bytes)
+            .enumerate()
+            .map(|(y, row)| {
+                let moments = rows.moments.slice(y * w..(y + 1) * w);
+                pack_row(self.format, self.base_variance, moments, row)
+            })
+            .reduce(PackStats::default, PackStats::merge);
+        let mut state = self.state.lock().unwrap_or_else(|e| e.into_inner());
+        if state.0.is_empty() {
+            state.0 = vec![0; self.size.1 as usize * row_bytes];
+        }
+        let at = rows.first_row as usize * row_bytes;
+        state.0[at..at + band.len()].copy_from_slice(&band);
+        state.1 = state.1.merge(stats);
+        state.2 += n as u32;
+    }
+}
+
+/// One row of a level in half or float from its moments, into `row`; what storing it cost.
+fn pack_row(
+    format: StorageFormat,
+    base_variance: f64,
+    moments: LevelRow,
+    row: &mut [u8],
+) -> PackStats {
+    let cb = format.channel_bytes();
+    let mut st = PackStats::default();
+    for (x, t) in row.chunks_exact_mut(4 * cb).enumerate() {
+        let texel = CleanTexel::from_moments(moments.texel_f64(x));
+        let m = texel.m + base_variance;
+        let exact = m - (texel.b[0] * texel.b[0] + texel.b[1] * texel.b[1]) / 2.0;
+        let (variance, fixed) = store(format, texel.b, m, t);
+        st.max_cov_error = st.max_cov_error.max((variance - exact).abs());
+        st.psd_fixes += fixed as u64;
+    }
+    st
+}
+
+/// [`texture`] in half or float; level 1 from `level_one` where given (the chain's is then
+/// not read).
+fn float_texture(
+    chain: &LeanChain,
+    format: StorageFormat,
+    base_variance: f64,
+    mut level_one: Option<(PlainLevel, PackStats)>,
+) -> CleanTexture {
     let cb = format.channel_bytes();
     let mut stats = PackStats::default();
     let mut levels = Vec::with_capacity(chain.level_count());
     for k in 0..chain.level_count() {
+        if k == 1
+            && let Some((level, level_stats)) = level_one.take()
+        {
+            stats = stats.merge(level_stats);
+            levels.push(level);
+            continue;
+        }
         let (w, h) = chain.level_dims(k);
         let row_bytes = w as usize * 4 * cb;
         let mut bytes = vec![0u8; row_bytes * h as usize];
@@ -98,18 +225,8 @@ fn float_texture(chain: &LeanChain, format: StorageFormat, base_variance: f64) -
             .par_chunks_mut(row_bytes)
             .enumerate()
             .map_init(Vec::new, |buf, (y, row)| {
-                let mut st = PackStats::default();
                 // A row at a time: level 0's normals are decoded once per row, not per texel.
-                let moments = chain.row(k, y as u32, buf);
-                for (x, t) in row.chunks_exact_mut(4 * cb).enumerate() {
-                    let texel = CleanTexel::from_moments(moments.texel_f64(x));
-                    let m = texel.m + base_variance;
-                    let exact = m - (texel.b[0] * texel.b[0] + texel.b[1] * texel.b[1]) / 2.0;
-                    let (variance, fixed) = store(format, texel.b, m, t);
-                    st.max_cov_error = st.max_cov_error.max((variance - exact).abs());
-                    st.psd_fixes += fixed as u64;
-                }
-                st
+                pack_row(format, base_variance, chain.row(k, y as u32, buf), row)
             })
             .reduce(PackStats::default, PackStats::merge);
         stats = stats.merge(level_stats);

@@ -5,8 +5,11 @@
 
 use std::time::Instant;
 
+use lean_core::clean::{self, CleanLevelOne};
 use lean_core::layout::Layout;
 use lean_core::normal::YConvention;
+use lean_core::pass::PassSink;
+use lean_core::storage::TextureFormat;
 use lean_core::{Error, Param};
 use lean_format::sidecar::{Counts, Sidecar, TextureRecord};
 
@@ -56,20 +59,40 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
         opts,
         containers,
         bytes,
+        dims,
         mut timings,
         start,
         ..
     } = job;
-    // Every level is encoded from the chain, so nothing goes to a sink.
-    let prepared = prepare_bytes(input, &bytes, opts, &mut timings, None)?;
+    // In half or float, level 1 is packed as the pass filters it (where the pass can hand it
+    // over), so the chain need not keep it; BC6H needs the whole chain first.
+    let base_variance = opts.base_power.map(|s| 1.0 / s);
+    let level_one = dims.and_then(|d| {
+        CleanLevelOne::new(
+            (d.width, d.height),
+            opts.format,
+            base_variance.unwrap_or(0.0),
+        )
+    });
+    let sink = level_one.as_ref().map(|s| s as &dyn PassSink);
+    let prepared = prepare_bytes(input, &bytes, opts, &mut timings, sink)?;
     drop(bytes);
     let id = opts.bake_id(&prepared.bytes_hash, None);
 
     let t = Instant::now();
-    let base_variance = opts.base_power.map(|s| 1.0 / s);
-    let clean =
-        lean_core::clean::texture(&prepared.chain, opts.format, base_variance.unwrap_or(0.0))
-            .map_err(|e| e.with_path(input))?;
+    let handed = level_one
+        .and_then(CleanLevelOne::finish)
+        .filter(|_| prepared.chain.first_stored() == 2);
+    let clean = match (handed, opts.format) {
+        (Some(level_one), TextureFormat::Plain(format)) => clean::texture_with_level_one(
+            &prepared.chain,
+            format,
+            base_variance.unwrap_or(0.0),
+            level_one,
+        ),
+        _ => clean::texture(&prepared.chain, opts.format, base_variance.unwrap_or(0.0))
+            .map_err(|e| e.with_path(input))?,
+    };
     drop(prepared.chain);
     timings.pack_ms += ms(t);
 
