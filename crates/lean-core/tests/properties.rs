@@ -79,8 +79,9 @@ proptest! {
     /// Damaged files give input errors with the codes VALIDATION.md lists, never a panic. A
     /// PNG has a CRC over every byte after its signature and must end with IEND: any damage
     /// is refused as `corrupt` (or, where the signature itself changed, as not a PNG). A JPEG
-    /// has no checksum: what still decodes must have the original's size and decode to unit
-    /// normals.
+    /// has no checksum: what still decodes must decode to unit normals, and keep the
+    /// original's size unless the damage reached the frame header that holds it (a flipped
+    /// height byte there is a valid JPEG of another height).
     #[test]
     fn damaged_files_give_errors_not_panics(cut in 0usize..4000, flips in proptest::collection::vec((0usize..40000, any::<u8>()), 0..8)) {
         let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/normal_maps");
@@ -105,7 +106,16 @@ proptest! {
                 }
                 Ok(raw) => {
                     let whole = input::decode(&original, path).unwrap();
-                    prop_assert_eq!((raw.width, raw.height), (whole.width, whole.height));
+                    // The SOF0-3 frame header: FF C0..C3, length, precision, height, width.
+                    let sof = original
+                        .windows(2)
+                        .position(|w| w[0] == 0xFF && (0xC0..=0xC3).contains(&w[1]))
+                        .expect("a JPEG frame header");
+                    let header = sof..sof + 9;
+                    let size_bytes_changed = header.clone().any(|i| bytes.get(i) != original.get(i));
+                    if !size_bytes_changed {
+                        prop_assert_eq!((raw.width, raw.height), (whole.width, whole.height));
+                    }
                     match decode_normals(&raw, &DecodeOptions::default()) {
                         Ok((normals, _)) => {
                             for n in normals.data().iter() {
