@@ -205,60 +205,47 @@ impl From<Error> for BakeFailure {
 }
 
 impl BakeReport {
-    /// What every layout's report says: the files, the id, the size and the format; no
-    /// storage figures, counts, findings or timings yet.
-    pub(crate) fn outline(
+    /// The report of a bake whose sidecar is `side`: its figures are the sidecar's, so the
+    /// two always agree (a bake just written, or one skipped as up to date).
+    pub(crate) fn of_sidecar(
         input: &Path,
         out: &Outputs,
-        layout: Layout,
-        bake_id: String,
-        (width, height, levels): (u32, u32, u32),
-        format: impl Into<TextureFormat>,
+        side: &Sidecar,
+        findings: Vec<Finding>,
+        timings: Timings,
     ) -> Self {
         Self {
             input: input.to_path_buf(),
-            layout,
+            layout: side.layout,
             textures: out.textures().to_vec(),
             lean1: out.first().to_path_buf(),
             lean2: out.textures().get(1).cloned(),
             sidecar: out.sidecar(),
-            bake_id,
+            bake_id: side.bake_id.clone(),
             skipped: false,
-            width,
-            height,
-            levels,
-            format: format.into(),
-            scale: 1.0,
-            max_supported_power: None,
-            max_covariance_error: None,
-            max_roughness_error: None,
-            counts: Counts::new(&Default::default(), 0),
-            findings: Vec::new(),
-            timings: Timings::default(),
+            width: side.width,
+            height: side.height,
+            levels: side.levels,
+            format: side.format,
+            scale: side.scale(),
+            max_supported_power: side.max_supported_power,
+            max_covariance_error: side.max_covariance_error,
+            max_roughness_error: side.max_roughness_error,
+            counts: side.counts,
+            findings,
+            timings,
         }
     }
 
     /// The report of a bake skipped because its outputs are up to date (from their sidecar).
     pub(crate) fn skipped(input: &Path, out: &Outputs, side: &Sidecar, total_ms: f64) -> Self {
+        let timings = Timings {
+            total_ms,
+            ..Timings::default()
+        };
         Self {
             skipped: true,
-            scale: side.scale(),
-            max_roughness_error: side.max_roughness_error,
-            max_supported_power: side.max_supported_power,
-            max_covariance_error: side.max_covariance_error,
-            counts: side.counts,
-            timings: Timings {
-                total_ms,
-                ..Timings::default()
-            },
-            ..Self::outline(
-                input,
-                out,
-                side.layout,
-                side.bake_id.clone(),
-                (side.width, side.height, side.levels),
-                side.format,
-            )
+            ..Self::of_sidecar(input, out, side, Vec::new(), timings)
         }
     }
 }

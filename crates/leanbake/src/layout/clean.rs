@@ -144,21 +144,13 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
             &id,
         )
     };
-    commit::finish(staged, out, &sidecar.sealed(), &mut timings, (t, start))?;
-
-    Ok(BakeReport {
-        max_supported_power: Some(clean.stats.max_power()),
-        max_covariance_error: Some(clean.stats.max_cov_error),
-        counts,
-        findings: prepared.findings,
+    let sidecar = sidecar.sealed();
+    commit::finish(staged, out, &sidecar, &mut timings, (t, start))?;
+    Ok(BakeReport::of_sidecar(
+        input,
+        out,
+        &sidecar,
+        prepared.findings,
         timings,
-        ..BakeReport::outline(
-            input,
-            out,
-            Layout::Clean,
-            id.to_hex(),
-            (width, height, count),
-            opts.format,
-        )
-    })
+    ))
 }

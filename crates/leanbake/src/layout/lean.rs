@@ -118,24 +118,15 @@ impl LayoutBake for Lean {
                 &id,
             )
         };
-        commit::finish(staged, out, &sidecar.sealed(), &mut timings, (t, start))?;
-
-        Ok(BakeReport {
-            scale: packer.scale(),
-            max_supported_power: Some(stats.max_power()),
-            max_covariance_error: Some(stats.max_cov_error),
-            counts,
-            findings: prepared.findings,
+        let sidecar = sidecar.sealed();
+        commit::finish(staged, out, &sidecar, &mut timings, (t, start))?;
+        Ok(BakeReport::of_sidecar(
+            input,
+            out,
+            &sidecar,
+            prepared.findings,
             timings,
-            ..BakeReport::outline(
-                input,
-                out,
-                Layout::Lean,
-                id.to_hex(),
-                (width, height, levels),
-                opts.format,
-            )
-        })
+        ))
     }
 }
 

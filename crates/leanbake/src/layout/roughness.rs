@@ -293,20 +293,13 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
             &id,
         )
     };
-    commit::finish(staged, out, &sidecar.sealed(), &mut timings, (t, start))?;
-
-    Ok(BakeReport {
-        max_roughness_error: Some(textures.max_error),
-        counts,
-        findings: prepared.findings,
+    let sidecar = sidecar.sealed();
+    commit::finish(staged, out, &sidecar, &mut timings, (t, start))?;
+    Ok(BakeReport::of_sidecar(
+        input,
+        out,
+        &sidecar,
+        prepared.findings,
         timings,
-        ..BakeReport::outline(
-            input,
-            out,
-            Layout::Roughness,
-            id.to_hex(),
-            (width, height, count),
-            opts.format,
-        )
-    })
+    ))
 }
