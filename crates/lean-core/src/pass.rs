@@ -13,6 +13,7 @@ mod bands;
 mod sink;
 pub mod stream;
 
+pub use bands::hands_level_one;
 pub use sink::{LevelOneRows, LevelZeroRows, PassSink};
 pub use stream::{Streamed, decode_streaming, load_streaming};
 

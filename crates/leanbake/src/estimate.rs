@@ -36,9 +36,12 @@ pub fn estimated_peak(
     if opts.from_height.is_some() {
         bytes += texels * 12 * 2; // the normals and their gradients
     }
-    // Whether the pass can pack level 1 (`crate::layout::lean`'s plan).
+    // Whether the pass can pack level 1 (`crate::layout::lean`'s plan): the format packs
+    // early and the pass hands level 1 over at this size (else the chain keeps it).
     let format = opts.storage_format();
-    let early = opts.from_height.is_none() && format.packs_early(opts.scale);
+    let early = opts.from_height.is_none()
+        && format.packs_early(opts.scale)
+        && lean_core::pass::hands_level_one(dims.width, dims.height);
     let level_one = match containers {
         [Container::Dds, Container::Dds] if early => 0,
         [Container::Exr, Container::Exr] | [Container::Ktx2, Container::Ktx2] if early => {

@@ -117,6 +117,17 @@ struct BandSummary {
     last: Vec<[f32; 2]>,
 }
 
+/// Whether the pass over level 0 of a `w` x `h` map hands level 1 to a sink that takes it
+/// ([`PassSink::takes_level_one`]): where there is a level 2 and each level-2 row's level-1
+/// rows lie in one band. Elsewhere the chain keeps level 1 (memory estimates ask this too).
+pub fn hands_level_one(w: u32, h: u32) -> bool {
+    let (h1, h2) = (level_size(h, 1), level_size(h, 2));
+    level_count(w, h) > 2
+        && crate::mip::axis_weights(h1, h2)
+            .iter()
+            .all(|(f, ws)| f / BAND == (f + ws.len() - 1) / BAND)
+}
+
 /// One filter step of the pass: `src` rows of `sw` texels to `dw` x `dh`.
 struct Step<T> {
     dw: usize,
@@ -194,13 +205,7 @@ pub(super) fn run<'r, T: Real, S: Sample + 'r>(
     }
     let (dw, dh) = (pass.one.dw, pass.one.dh);
     let bands = dh.div_ceil(BAND);
-    // Level 1 can go to the sink where each level-2 row's level-1 rows lie in one band.
-    let fits = pass
-        .two
-        .wy
-        .iter()
-        .all(|(f, ws)| f / BAND == (f + ws.len() - 1) / BAND);
-    let hand_level_one = fits && level_count(w, h) > 2 && sink.is_some_and(|s| s.takes_level_one());
+    let hand_level_one = hands_level_one(w, h) && sink.is_some_and(|s| s.takes_level_one());
 
     let mut level1 = (!hand_level_one).then(|| vec![[T::default(); 8]; dw * dh]);
     let mut level2 = hand_level_one.then(|| vec![[T::default(); 8]; pass.two.dw * pass.two.dh]);

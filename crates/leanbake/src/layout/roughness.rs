@@ -82,8 +82,8 @@ impl LayoutBake for Roughness {
         fields
     }
 
-    /// Level 1 where the chain keeps it (the pass hands it to the layout's encoder where each
-    /// level-2 row's level-1 rows lie in one band: an even level-1 height), then one band of
+    /// Level 1 where the chain keeps it (where the pass does not hand it to the layout's
+    /// encoder: [`lean_core::pass::hands_level_one`]), then one band of
     /// the export's normals and roughness at a time (64 rows of 16 bytes a texel, and BC's
     /// inputs beside them), both textures encoded (eight channels at most, or 2 bytes a texel
     /// in BC, every level), and
@@ -97,8 +97,7 @@ impl LayoutBake for Roughness {
         moment: u64,
     ) -> u64 {
         let texels = dims.width as u64 * dims.height as u64;
-        let handed = lean_core::mip::level_count(dims.width, dims.height) > 2
-            && lean_core::mip::level_size(dims.height, 1).is_multiple_of(2);
+        let handed = lean_core::pass::hands_level_one(dims.width, dims.height);
         let level_one = if handed { 0 } else { texels / 4 * moment };
         let export = texels.min(64 * dims.width as u64) * (16 + 16);
         let encoded = match opts.format {

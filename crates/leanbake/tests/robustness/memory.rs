@@ -88,7 +88,8 @@ fn peak_helper() {
 /// memory budget must count what they hold: for the roughness layout (its f64 chain with
 /// level 1, the export, both encodings; with a constant, an ORM or a map base), the clean
 /// layout, uncompressed and block-compressed, and a pair of mixed containers (packed whole),
-/// the estimate is an upper bound of the measured peak of a 4096^2 bake.
+/// the estimate is an upper bound of the measured peak of a 4096^2 bake, and of a default
+/// bake at 4094^2, where the pass keeps level 1.
 #[cfg(target_os = "linux")]
 #[test]
 fn the_memory_estimate_bounds_every_layouts_peak() {
@@ -196,8 +197,8 @@ fn the_memory_estimate_bounds_every_layouts_peak() {
             vec![Container::Dds],
         ),
     ];
-    for (what, opts, flags, outs, containers) in cases {
-        let mut args: Vec<&str> = vec![&i, "-q", "--assume-linear"];
+    let measure = |input: &str, dims, (what, opts, flags, outs, containers): Case| {
+        let mut args: Vec<&str> = vec![input, "-q", "--assume-linear"];
         args.extend(flags.iter().copied());
         args.push("-o");
         args.extend(outs.iter().map(String::as_str));
@@ -214,7 +215,27 @@ fn the_memory_estimate_bounds_every_layouts_peak() {
             "{what}: peak {peak} KiB over the estimate {} KiB",
             estimate >> 10
         );
+    };
+    for case in cases {
+        measure(&i, dims, case);
     }
+    // 4094^2: level 1 is 2047 rows high, which the pass cannot hand over band by band, so
+    // the chain keeps it (lean_core::pass::hands_level_one); the default pair's estimate
+    // counts it there.
+    let odd = d.join("odd.png");
+    noise_png(&odd, 4094, 5);
+    let odd_dims = lean_core::input::dimensions(&std::fs::read(&odd).unwrap(), &odd).unwrap();
+    measure(
+        odd.to_str().unwrap(),
+        odd_dims,
+        (
+            "lean, 4094^2",
+            BakeOptions::default(),
+            &[],
+            vec![path("odd1.dds"), path("odd2.dds")],
+            vec![Container::Dds, Container::Dds],
+        ),
+    );
 }
 
 #[cfg(target_os = "linux")]
