@@ -7,9 +7,7 @@
 
 mod texture;
 
-pub use texture::{
-    CleanLevelOne, CleanStorage, CleanTexture, check_format, texture, texture_with_level_one,
-};
+pub use texture::{CleanLevelOne, CleanStorage, CleanTexture, check_format, texture, texture_with};
 
 use crate::storage::TextureFormat;
 

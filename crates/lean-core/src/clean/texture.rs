@@ -75,6 +75,18 @@ pub fn texture(
     format: TextureFormat,
     base_variance: f64,
 ) -> Result<CleanTexture> {
+    texture_with(chain, format, base_variance, None)
+}
+
+/// [`texture`], with level 1 from `level_one` where the chain's went to the pass's sink, a
+/// [`CleanLevelOne`], which packed it (its [`CleanLevelOne::finish`]; only in half or float,
+/// the formats it packs).
+pub fn texture_with(
+    chain: &LeanChain,
+    format: TextureFormat,
+    base_variance: f64,
+    level_one: Option<(PlainLevel, PackStats)>,
+) -> Result<CleanTexture> {
     let storage = check_format(format)?;
     if !(base_variance.is_finite() && base_variance >= 0.0) {
         return Err(Error::invalid(
@@ -83,20 +95,12 @@ pub fn texture(
         ));
     }
     match storage {
-        CleanStorage::Float(f) => Ok(float_texture(chain, f, base_variance, None)),
-        CleanStorage::Bc6h => Ok(bc6h_texture(chain, base_variance)),
+        CleanStorage::Float(f) => Ok(float_texture(chain, f, base_variance, level_one)),
+        CleanStorage::Bc6h => {
+            assert!(level_one.is_none(), "BC6H packs level 1 from the chain");
+            Ok(bc6h_texture(chain, base_variance))
+        }
     }
-}
-
-/// [`texture`] of a chain whose level 1 went to the pass's sink, a [`CleanLevelOne`], which
-/// packed it (`level_one`: its [`CleanLevelOne::finish`]).
-pub fn texture_with_level_one(
-    chain: &LeanChain,
-    format: StorageFormat,
-    base_variance: f64,
-    level_one: (PlainLevel, PackStats),
-) -> CleanTexture {
-    float_texture(chain, format, base_variance, Some(level_one))
 }
 
 /// Level 1 of a CLEAN texture in half or float, packed from the pass's level-1 rows as they

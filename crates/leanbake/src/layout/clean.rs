@@ -9,7 +9,6 @@ use lean_core::clean::{self, CleanLevelOne};
 use lean_core::layout::Layout;
 use lean_core::normal::YConvention;
 use lean_core::pass::PassSink;
-use lean_core::storage::TextureFormat;
 use lean_core::{Error, Param};
 use lean_format::sidecar::{Counts, Sidecar, TextureRecord};
 
@@ -83,16 +82,13 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
     let handed = level_one
         .and_then(CleanLevelOne::finish)
         .filter(|_| prepared.chain.first_stored() == 2);
-    let clean = match (handed, opts.format) {
-        (Some(level_one), TextureFormat::Plain(format)) => clean::texture_with_level_one(
-            &prepared.chain,
-            format,
-            base_variance.unwrap_or(0.0),
-            level_one,
-        ),
-        _ => clean::texture(&prepared.chain, opts.format, base_variance.unwrap_or(0.0))
-            .map_err(|e| e.with_path(input))?,
-    };
+    let clean = clean::texture_with(
+        &prepared.chain,
+        opts.format,
+        base_variance.unwrap_or(0.0),
+        handed,
+    )
+    .map_err(|e| e.with_path(input))?;
     drop(prepared.chain);
     timings.pack_ms += ms(t);
 
