@@ -117,31 +117,9 @@ pub struct Level {
 /// another size than level 0.
 pub fn export(chain: &LeanChain, base: &BaseRoughness) -> Result<Vec<Level>> {
     let mut out = Vec::with_capacity(chain.level_count());
-    export_each(chain, base, |_, level| out.push(level))?;
+    // Bands as tall as any level: one band a level.
+    export_bands(chain, base, u32::MAX, |band| out.push(band.level))?;
     Ok(out)
-}
-
-/// [`export`] one level at a time: each level, finest first, handed to `take` with its index.
-/// The same checks and the same values as [`export`].
-pub fn export_each(
-    chain: &LeanChain,
-    base: &BaseRoughness,
-    mut take: impl FnMut(usize, Level),
-) -> Result<()> {
-    let mut level: Option<Level> = None;
-    export_bands(chain, base, u32::MAX, |band| {
-        match level.as_mut() {
-            Some(l) => {
-                l.height += band.level.height;
-                l.normals.extend_from_slice(&band.level.normals);
-                l.roughness.extend_from_slice(&band.level.roughness);
-            }
-            None => level = Some(band.level),
-        }
-        if band.last {
-            take(band.k, level.take().expect("a band"));
-        }
-    })
 }
 
 /// A band of rows of one level of the export, as [`export_bands`] hands it over.
