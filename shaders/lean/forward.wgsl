@@ -17,11 +17,21 @@ struct ForwardOut {
 
 @fragment
 fn fs_forward(in: VertexOut, @builtin(front_facing) front: bool) -> ForwardOut {
+    // Derivatives before any branch: they need uniform control flow.
+    let duv_dx = dpdxFine(in.uv);
+    let duv_dy = dpdyFine(in.uv);
     let frame_tbn = tangent_frame(in, front);
     let t = frame_tbn[0];
     let b = frame_tbn[1];
     let n = frame_tbn[2];
-    let s = sample_material(in.uv);
+    // The mean normal over the pixel's footprint where the LEAN path fetches so (SPEC 9): a
+    // tilted surface's isotropic trilinear fetch would blur the normals the light sees.
+    var s: LeanSample;
+    if material.pixel_footprint == 1u && material.texture_layout != LAYOUT_ROUGHNESS {
+        s = sample_material_footprint(in.uv, duv_dx, duv_dy).s;
+    } else {
+        s = sample_material(in.uv);
+    }
     let nb = normalize(t * s.n.x + b * s.n.y + n * max(s.n.z, 1e-4));
     let albedo = textureSample(color_tex, material_sampler, in.uv).rgb;
     let to_light = frame.light_pos_view.xyz - in.view_pos;
