@@ -99,7 +99,12 @@ fn main() {
             sensitivity: 10.0,
             half_taps: taps.half_taps,
             accumulate: 0,
-            _pad: 0,
+            // The thesis's kernel in pixels: the uniform's taps, no camera needed.
+            rays: [0.0; 4],
+            kernel: lean_shaders::uniforms::KERNEL_SCREEN,
+            blur_sigma_px: 0.0,
+            focus: 0.0,
+            _pad: [0; 2],
         };
         let comp: Vec<f64> = (0..11)
             .map(|_| {

@@ -8,7 +8,7 @@ use std::path::Path;
 use glam::Vec3;
 use lean_core::profile::Profile;
 use lean_runtime::reference::Sampling;
-use lean_runtime::renderer::{Mode, Renderer, Settings};
+use lean_runtime::renderer::{BlurSpace, Mode, Renderer, Settings};
 use leansss::subsurface::PatchBench;
 use leansss::truth::{edge_distance, image_error, linear};
 
@@ -145,5 +145,60 @@ fn facing_the_camera_the_control_modes_blur_is_the_surfaces() {
     assert!(
         against_sharp.rmse > 3.0 * against_reference.rmse,
         "the step's blur is not what tells them apart: {against_sharp:?}"
+    );
+}
+
+#[test]
+fn on_a_steep_patch_the_blurs_follow_the_surface() {
+    // Tilted back 70 degrees, the patch is a third as tall on screen as on the surface. With
+    // the kernels laid on the surface, C's and LBB's interior error stays near what it is
+    // facing the camera (a tenth of doing nothing); with the thesis's kernels in pixels they
+    // scatter up to three times too far across the tilt.
+    let Some(gpu) = gpu() else { return };
+    let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/assets");
+    let dir = tempfile::tempdir().unwrap();
+    let size = (512, 384);
+    let tilt = 70f32.to_radians();
+    let bench = PatchBench::new(
+        &gpu,
+        &assets.join("water_normals.png"),
+        &assets.join("spot_texture.png"),
+        dir.path(),
+        tilt,
+    )
+    .unwrap();
+    let base = Settings {
+        sss_strength: Settings::default().sss_strength * size.1 as f32 / 768.0,
+        ..Settings::default()
+    };
+    let reference = bench.reference(&base, size, 4);
+    let mut shares = Vec::new();
+    for space in [BlurSpace::Surface, BlurSpace::Screen] {
+        let mut r = Renderer::new(
+            &gpu,
+            size.0,
+            size.1,
+            Settings {
+                blur_space: space,
+                ..base.clone()
+            },
+        );
+        let m = leansss::subsurface::compare(&gpu, &mut r, &bench, &reference, tilt).unwrap();
+        let interior = |name: &str| {
+            m.modes
+                .iter()
+                .find(|x| x.mode == name)
+                .map(|x| x.interior.rmse)
+                .unwrap()
+        };
+        let none = interior(leansss::subsurface::NONE);
+        shares.push((space, interior("C") / none, interior("LBB") / none));
+    }
+    eprintln!("interior RMSE over no scattering's: {shares:?}");
+    let [(_, c, lbb), (_, c_px, lbb_px)] = [shares[0], shares[1]];
+    assert!(c <= 0.12 && lbb <= 0.12, "on the surface: C {c}, LBB {lbb}");
+    assert!(
+        c_px > 1.5 * c && lbb_px > 2.0 * lbb,
+        "in pixels: C {c_px}, LBB {lbb_px}"
     );
 }

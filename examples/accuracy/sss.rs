@@ -5,7 +5,7 @@ use std::fmt::Write as _;
 use std::time::Instant;
 
 use lean_core::profile::Profile;
-use lean_core::screen::{self, Image, Surface};
+use lean_core::screen::{self, Image, KernelSpace, Surface};
 
 /// `erf` to 1.2e-7 (Numerical Recipes' Chebyshev fit of `erfc`).
 fn erf(x: f64) -> f64 {
@@ -108,13 +108,7 @@ pub fn sss_section(out: &mut String) {
             })
             .collect::<Vec<[f32; 3]>>(),
     };
-    let surf = vec![
-        Surface {
-            depth: 1.0,
-            scatters: true
-        };
-        w * h
-    ];
+    let surf = vec![Surface::facing(1.0, true); w * h];
     let _ = writeln!(
         out,
         "\n## Subsurface scattering: separable cascade against brute force\n"
@@ -159,7 +153,14 @@ pub fn sss_section(out: &mut String) {
             let margin = ((3.0 * total_px).ceil() as usize).min(200);
             for taps in [3u32, 5, 7, 9, 13, 17, 25] {
                 let t = Instant::now();
-                let got = screen::cascade(&img, &surf, identity, &steps, taps / 2, 0.0);
+                let got = screen::cascade(
+                    &img,
+                    &surf,
+                    identity,
+                    &steps,
+                    (taps / 2, 0.0),
+                    KernelSpace::Screen,
+                );
                 let ms = t.elapsed().as_secs_f64() * 1000.0;
                 let _ = writeln!(
                     out,

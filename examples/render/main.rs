@@ -50,7 +50,7 @@ use clap::{Parser, ValueEnum};
 use lean_core::profile::Profile;
 use lean_runtime::gpu::Gpu;
 use lean_runtime::reference::{ReferenceImage, Sampling};
-use lean_runtime::renderer::{Mode, PixelTerms, Renderer, Settings};
+use lean_runtime::renderer::{BlurSpace, Mode, PixelTerms, Renderer, Settings};
 use lean_runtime::scene::Stage;
 use leansss::truth::{Bench, DistanceTruth, Method, Terms};
 use serde::Serialize;
@@ -131,6 +131,11 @@ struct Args {
     /// the pixel's footprint and curvature terms (SPEC section 9).
     #[arg(long)]
     thesis_lean: bool,
+    /// Lay the blurs' kernels as the thesis does: in pixels, isotropic on screen however the
+    /// surface is tilted (LBB's a fixed width, C's and LCB's scaled by 1/depth), not in
+    /// millimetres on the surface.
+    #[arg(long)]
+    thesis_blur: bool,
     /// Background colour, sRGB 0-1: R,G,B.
     #[arg(long, value_parser = args::parse_rgb)]
     background: Option<[f64; 3]>,
@@ -313,6 +318,11 @@ fn run(a: Args) -> Result<(), Box<dyn std::error::Error>> {
             PixelTerms::THESIS
         } else {
             PixelTerms::default()
+        },
+        blur_space: if a.thesis_blur {
+            BlurSpace::Screen
+        } else {
+            BlurSpace::Surface
         },
         background: match a.background {
             Some(c) => {

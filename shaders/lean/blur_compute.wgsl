@@ -10,7 +10,7 @@ const APRON: u32 = 48u;          // largest half_taps * step_px supported, in pi
 @group(0) @binding(0) var<uniform> params: BlurParams;
 @group(0) @binding(1) var src_lean: texture_2d<f32>;
 @group(0) @binding(2) var src_diffuse: texture_2d<f32>;
-@group(0) @binding(3) var position_tex: texture_2d<f32>;
+@group(0) @binding(3) var surface_tex: texture_2d<f32>;
 @group(0) @binding(4) var dst_lean: texture_storage_2d<rgba16float, write>;
 @group(0) @binding(5) var dst_diffuse: texture_storage_2d<rgba16float, write>;
 @group(0) @binding(6) var accum_lean_in: texture_2d<f32>;
@@ -24,7 +24,7 @@ var<workgroup> tile_pos: array<vec2<f32>, 160>;   // linear depth, mask
 
 @compute @workgroup_size(64, 1, 1)
 fn cs_blur(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) li: u32) {
-    let size = vec2<i32>(textureDimensions(position_tex));
+    let size = vec2<i32>(textureDimensions(surface_tex));
     let horizontal = params.direction.x > 0.5;
     // Workgroup wg covers TILE pixels of one line: (x0 .. x0+TILE) in line `line`.
     let line = i32(wg.y);
@@ -36,10 +36,10 @@ fn cs_blur(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index
         if slot < TILE + 2u * APRON {
             let a = clamp(x0 + i32(slot) - i32(APRON), 0, along - 1);
             let q = select(vec2<i32>(line, a), vec2<i32>(a, line), horizontal);
-            let p = textureLoad(position_tex, q, 0);
+            let p = textureLoad(surface_tex, q, 0);
             tile_lean[slot] = textureLoad(src_lean, q, 0);
             tile_diffuse[slot] = textureLoad(src_diffuse, q, 0);
-            tile_pos[slot] = vec2<f32>(-p.z, p.w);
+            tile_pos[slot] = p.xw;
         }
     }
     workgroupBarrier();
@@ -54,21 +54,32 @@ fn cs_blur(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index
     var lean = tile_lean[centre_slot];
     var diffuse = tile_diffuse[centre_slot];
     if centre.y > 1.5 {
+        // The taps as in blur.wgsl: the uniform's in pixels, this pixel's on the surface.
+        var taps = vec2<f32>(params.step_px, params.sigma_px);
+        var slope = 0.0;
+        if params.kernel == KERNEL_SURFACE {
+            let g = textureLoad(surface_tex, q, 0).yz;
+            let frag = vec2<f32>(q) + 0.5;
+            let scale = surface_scale(frag, centre.x, g, params.direction, params.rays, params.focus);
+            taps = local_taps(params.blur_sigma_px * scale, params.half_taps);
+            slope = dot(g, params.direction);
+        }
         var sl = vec4<f32>(0.0);
         var sd = vec4<f32>(0.0);
         var wsum = 0.0;
-        let h = i32(params.half_taps);
+        let h = select(0, i32(params.half_taps), taps.y > 0.0);
         for (var k = -h; k <= h; k++) {
-            let o = clamp(i32(round(f32(k) * params.step_px)), -i32(APRON), i32(APRON));
+            let o = clamp(i32(round(f32(k) * taps.x)), -i32(APRON), i32(APRON));
             let d = f32(o);
             // Taps beyond the image edge clamp to it, like the fragment version.
-            let s = centre_slot + clamp(a + o, 0, along - 1) - a;
+            let t = clamp(a + o, 0, along - 1);
+            let s = centre_slot + t - a;
             let p = tile_pos[s];
             if p.y <= 1.5 {
                 continue;
             }
-            let dz = (p.x - centre.x) * params.sensitivity;
-            let w = gauss(d, params.sigma_px) * exp(-0.5 * dz * dz);
+            let dz = (p.x - centre.x - f32(t - a) * slope) * params.sensitivity;
+            let w = gauss(d, taps.y) * exp(-0.5 * dz * dz);
             sl += w * tile_lean[s];
             sd += w * tile_diffuse[s];
             wsum += w;

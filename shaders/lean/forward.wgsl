@@ -12,12 +12,14 @@ fn vs_forward(v: VertexIn) -> VertexOut {
 struct ForwardOut {
     @location(0) color: vec4<f32>,     // lit diffuse rgb, a = SSS strength (mask)
     @location(1) specular: vec4<f32>,  // rgb specular, added after the blur
-    @location(2) depth: vec4<f32>,     // r = linear depth (0 for background)
+    @location(2) depth: vec4<f32>,     // r = linear depth (0 for background), gb its gradient
 }
 
 @fragment
 fn fs_forward(in: VertexOut, @builtin(front_facing) front: bool) -> ForwardOut {
     // Derivatives before any branch: they need uniform control flow.
+    let depth = -in.view_pos.z;
+    let depth_gradient = vec2<f32>(dpdxFine(depth), dpdyFine(depth));
     let duv_dx = dpdxFine(in.uv);
     let duv_dy = dpdyFine(in.uv);
     let frame_tbn = tangent_frame(in, front);
@@ -48,6 +50,6 @@ fn fs_forward(in: VertexOut, @builtin(front_facing) front: bool) -> ForwardOut {
     var out: ForwardOut;
     out.color = vec4<f32>(diffuse, material.sss_mask);
     out.specular = vec4<f32>(spec * radiance * material.specular_color.rgb, 1.0);
-    out.depth = vec4<f32>(-in.view_pos.z, 0.0, 0.0, 1.0);
+    out.depth = vec4<f32>(depth, depth_gradient, 1.0);
     return out;
 }

@@ -307,3 +307,62 @@ fn smooth_variance(dmu_dx: vec2<f32>, dmu_dy: vec2<f32>, k: f32, kappa: f32) -> 
 fn gauss(x: f32, sigma: f32) -> f32 {
     return exp(-0.5 * x * x / max(sigma * sigma, 1e-12));
 }
+
+// The view-space ray through pixel position p (pixel centres at +0.5, y down) at linear depth
+// 1: a surface point is depth * view_ray (lean_core::screen::SurfaceMetric).
+fn view_ray(p: vec2<f32>, rays: vec4<f32>) -> vec3<f32> {
+    return vec3<f32>(p * rays.xy + rays.zw, -1.0);
+}
+
+// The rays of a projection on a viewport (width, height, ...): clip = proj * view gives
+// x / depth = (ndc.x + proj[2][0]) / proj[0][0] with ndc.x = 2 p.x / width - 1, and y alike
+// with ndc.y = 1 - 2 p.y / height; this holds under any sub-pixel shift of the projection.
+fn pixel_rays(proj: mat4x4<f32>, viewport: vec4<f32>) -> vec4<f32> {
+    return vec4<f32>(
+        2.0 / (viewport.x * proj[0][0]),
+        -2.0 / (viewport.y * proj[1][1]),
+        (proj[2][0] - 1.0) / proj[0][0],
+        (proj[2][1] + 1.0) / proj[1][1],
+    );
+}
+
+// How much wider than on a surface facing the camera at the focus depth a kernel along `axis`
+// is at pixel position p of a surface at `depth` whose depth changes by `gradient` a pixel:
+// the focus surface's pixel step spans focus |axis . rays.xy| world units, this one's
+// |d(depth view_ray)/d axis| (0 where the surface is edge-on; SurfaceMetric::scale).
+fn surface_scale(p: vec2<f32>, depth: f32, gradient: vec2<f32>, axis: vec2<f32>, rays: vec4<f32>, focus: f32) -> f32 {
+    let span = length(dot(gradient, axis) * view_ray(p, rays) + depth * vec3<f32>(axis * rays.xy, 0.0));
+    let focus_span = focus * abs(dot(axis, rays.xy));
+    return select(0.0, focus_span / span, span > 0.0);
+}
+
+// The taps of a blur of `sigma` pixels, built per pixel where the kernel follows the surface
+// (lean_core::screen::BlurTaps::local): (step between taps, the weights' width), with the
+// taps' variance sigma^2. The variance grows about as s^2, so three steps of
+// s <- s sigma / sqrt(variance(s)) converge, from s = sigma, or under 0.6 px (where only the
+// nearest taps weigh) from the s that makes 2 g / (1 + 2 g) = sigma^2 for g = exp(-1 / 2 s^2).
+// Under 0.05 px: no blur (width 0).
+fn local_taps(sigma: f32, half_taps: u32) -> vec2<f32> {
+    if half_taps == 0u || !(sigma > 0.05) {
+        return vec2<f32>(0.0, 0.0);
+    }
+    let step = max(3.0 * sigma / f32(half_taps), 1.0);
+    var s = sigma;
+    if sigma < 0.6 {
+        let v = sigma * sigma;
+        let g = v / (2.0 * (1.0 - v));
+        s = inverseSqrt(-2.0 * log(g));
+    }
+    for (var i = 0; i < 3; i++) {
+        var num = 0.0;
+        var den = 1.0;
+        for (var k = 1u; k <= half_taps; k++) {
+            let o = round(f32(k) * step);
+            let g = exp(-0.5 * o * o / (s * s));
+            num += 2.0 * g * o * o;
+            den += 2.0 * g;
+        }
+        s *= sigma * inverseSqrt(max(num / den, 1e-12));
+    }
+    return vec2<f32>(step, s);
+}

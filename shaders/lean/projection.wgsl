@@ -2,7 +2,10 @@
 // Samples the material's textures (any layout: material.wgsl, sample_material) with hardware
 // MIP filtering, rebuilds N, B, M, moves the slope distribution into the view plane (SPEC
 // 7.1, J Sigma J^T; the thesis's literal matrix multiply is projection_mode 1), and writes:
-//   location 0  position   view-space position xyz; w = 0 background, 1 + sss_mask geometry
+//   location 0  surface    linear depth, its screen gradient d/dx, d/dy (the triangle's own,
+//                          so a silhouette cannot corrupt it: the blurs lay their kernels
+//                          on the surface with it); w = 0 background, 1 + sss_mask geometry.
+//                          The view-space position is depth * view_ray (functions.wgsl).
 //   location 1  lean       view-plane mean slope mu.xy, second moments M.xx, M.yy
 //   location 2  diffuse    lit diffuse colour rgb (ambient + diffuse, as the thesis found it
 //                          must be lit here), second moment M.xy in a
@@ -14,7 +17,7 @@ fn vs_main(v: VertexIn) -> VertexOut {
 }
 
 struct GBuffer {
-    @location(0) position: vec4<f32>,
+    @location(0) surface: vec4<f32>,
     @location(1) lean: vec4<f32>,
     @location(2) diffuse: vec4<f32>,
 }
@@ -51,6 +54,8 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> GBuffer {
     // Derivatives before any branch: they need uniform control flow.
     let duv_dx = dpdxFine(in.uv);
     let duv_dy = dpdyFine(in.uv);
+    let depth = -in.view_pos.z;
+    let depth_gradient = vec2<f32>(dpdxFine(depth), dpdyFine(depth));
 
     let albedo = textureSample(color_tex, material_sampler, in.uv).rgb;
     // SPEC 9 applies to the moment layouts under LEAN filtering; the filters LEAN is compared
@@ -113,7 +118,7 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> GBuffer {
     }
 
     var out: GBuffer;
-    out.position = vec4<f32>(in.view_pos, 1.0 + material.sss_mask);
+    out.surface = vec4<f32>(depth, depth_gradient, 1.0 + material.sss_mask);
     out.lean = vec4<f32>(vm.mu, vm.m.x, vm.m.y);
     out.diffuse = vec4<f32>(lit_diffuse(albedo, nb, in.view_pos), vm.m.z);
     return out;

@@ -45,28 +45,39 @@ struct Material {
     _pad0: u32,
 }
 
+// Where a blur's kernel lives (functions.wgsl, surface_scale): on the surface, each axis is
+// scaled per pixel by how far a pixel spans there; in pixels, as the thesis had it.
+const KERNEL_SCREEN: u32 = 0u;
+const KERNEL_SURFACE: u32 = 1u;
+
 // One separable bilateral blur pass (LBB).
 struct BlurParams {
     weights: vec4<f32>,         // accumulation weights: rgb for colour, a for moments
+    rays: vec4<f32>,            // the camera's pixel rays (functions.wgsl, view_ray)
     direction: vec2<f32>,       // (1, 0) horizontal or (0, 1) vertical
-    sigma_px: f32,              // Gaussian standard deviation in pixels
-    step_px: f32,               // distance between taps in pixels
+    sigma_px: f32,              // KERNEL_SCREEN: the weights' Gaussian width in pixels
+    step_px: f32,               // KERNEL_SCREEN: distance between taps in pixels
     sensitivity: f32,           // depth weight exp(-0.5 (dz * sensitivity)^2)
     half_taps: u32,             // taps = 2 * half_taps + 1
     accumulate: u32,            // 1: also write weighted results to the accumulation targets
-    _pad: u32,
+    kernel: u32,                // KERNEL_SCREEN or KERNEL_SURFACE
+    blur_sigma_px: f32,         // the blur's standard deviation in pixels at the focus depth
+    focus: f32,                 // the linear depth the profile's pixel scale holds at
+    _pad0: u32,
+    _pad1: u32,
 }
 
 // One separable pass of Jimenez's screen-space blur (C and LCB).
 struct ControlBlurParams {
     weights: vec4<f32>,         // accumulation weights: rgb for colour, a for moments
+    rays: vec4<f32>,            // the camera's pixel rays (functions.wgsl, view_ray)
     direction: vec2<f32>,       // (1, 0) or (0, 1)
     width_px: f32,              // sssStrength * gaussian width, in pixels at linear depth 1
     correction: f32,            // depth-difference lerp-back strength (Jimenez: 800)
     accumulate: u32,
+    kernel: u32,                // KERNEL_SCREEN (step / depth) or KERNEL_SURFACE
+    focus: f32,                 // the linear depth the profile's pixel scale holds at
     _pad0: u32,
-    _pad1: u32,
-    _pad2: u32,
 }
 
 // Difference image.

@@ -1,5 +1,7 @@
-//! CPU references of the screen-space passes (`shaders/lean/blur.wgsl`): the separable
-//! bilateral blur and the sum-of-Gaussians cascade, on plain float images.
+//! CPU references of the screen-space passes (`shaders/lean/blur.wgsl`,
+//! `shaders/lean/jimenez.wgsl`): the separable bilateral blur, the sum-of-Gaussians cascade
+//! and Jimenez's blur, on plain float images, with their kernels laid out in pixels (the
+//! thesis's) or in millimetres on the surface ([`SurfaceMetric`]).
 
 /// A float image with `C` channels per pixel, row-major.
 #[derive(Debug, Clone, PartialEq)]
@@ -9,11 +11,102 @@ pub struct Image<const C: usize> {
     pub data: Vec<[f32; C]>,
 }
 
-/// What the blur needs per pixel besides the values: linear depth and whether it scatters.
+/// What the blur needs per pixel besides the values: linear depth, its screen derivatives
+/// and whether it scatters (the G-buffer's surface target: depth, gradient, flags).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Surface {
     pub depth: f32,
+    /// d(depth)/dx and d(depth)/dy per pixel (x right, y down), the drawn triangle's own.
+    pub gradient: [f32; 2],
     pub scatters: bool,
+}
+
+impl Surface {
+    /// A pixel of a surface facing the camera (no depth gradient).
+    pub fn facing(depth: f32, scatters: bool) -> Self {
+        Self {
+            depth,
+            gradient: [0.0, 0.0],
+            scatters,
+        }
+    }
+}
+
+/// The camera's rays and the focus depth, which lay a blur's kernel in millimetres on the
+/// surface: a profile is `sss_strength` pixels a millimetre on a surface facing the camera at
+/// the focus depth, so at a pixel whose step along an axis spans `span` world units where
+/// that surface's step spans `focus_span`, the kernel is `focus_span / span` times as wide
+/// along that axis. A tilted surface is compressed on screen across its tilt, and its kernel
+/// with it; a farther one is smaller on screen, and its kernel with it (Jimenez's 1/depth).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SurfaceMetric {
+    /// The view-space ray through pixel position `p` at linear depth 1 is
+    /// `(p.x rays[0] + rays[2], p.y rays[1] + rays[3], -1)` (pixel centres at +0.5, y down).
+    pub rays: [f32; 4],
+    /// The depth at which the profile's pixel scale holds.
+    pub focus: f32,
+}
+
+impl SurfaceMetric {
+    /// The rays of a perspective projection of vertical field of view `fov_y` on a `w` x `h`
+    /// frame, centred (a projection matrix's own: `pixel_rays` in functions.wgsl).
+    pub fn centred(fov_y: f32, (w, h): (u32, u32), focus: f32) -> Self {
+        let k = 2.0 * (fov_y / 2.0).tan() / h as f32;
+        Self {
+            rays: [k, -k, -0.5 * w as f32 * k, 0.5 * h as f32 * k],
+            focus,
+        }
+    }
+
+    /// The rays of projection matrix `proj` (columns, as WGSL indexes them) on a `w` x `h`
+    /// frame: `pixel_rays` in functions.wgsl, under any sub-pixel shift of the projection.
+    pub fn of_projection(proj: [[f32; 4]; 4], (w, h): (u32, u32), focus: f32) -> Self {
+        Self {
+            rays: [
+                2.0 / (w as f32 * proj[0][0]),
+                -2.0 / (h as f32 * proj[1][1]),
+                (proj[2][0] - 1.0) / proj[0][0],
+                (proj[2][1] + 1.0) / proj[1][1],
+            ],
+            focus,
+        }
+    }
+
+    /// World length of one pixel step along `dir` (a unit axis) on the surface at pixel
+    /// centre `p`: the derivative of the position `depth * ray(p)` along `dir`.
+    pub fn span(&self, p: (f32, f32), s: &Surface, dir: (f32, f32)) -> f32 {
+        let r = [
+            p.0 * self.rays[0] + self.rays[2],
+            p.1 * self.rays[1] + self.rays[3],
+            -1.0,
+        ];
+        let g = s.gradient[0] * dir.0 + s.gradient[1] * dir.1;
+        let dr = [dir.0 * self.rays[0], dir.1 * self.rays[1], 0.0];
+        let d: [f32; 3] = std::array::from_fn(|i| g * r[i] + s.depth * dr[i]);
+        (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
+    }
+
+    /// How much wider than at the focus depth, facing the camera, a kernel along `dir` is at
+    /// pixel centre `p` (`focus_span / span`; 0 where the surface is edge-on).
+    pub fn scale(&self, p: (f32, f32), s: &Surface, dir: (f32, f32)) -> f32 {
+        let focus_span = self.focus * (dir.0 * self.rays[0] + dir.1 * self.rays[1]).abs();
+        let span = self.span(p, s, dir);
+        if span > 0.0 && span.is_finite() {
+            focus_span / span
+        } else {
+            0.0
+        }
+    }
+}
+
+/// Where a blur's kernel lives.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum KernelSpace {
+    /// The thesis's: a fixed number of pixels (LBB), or pixels scaled by 1/depth (Jimenez).
+    Screen,
+    /// Millimetres on the surface, per axis ([`SurfaceMetric`]); depth differences are taken
+    /// from the surface's own plane, so a slope is not mistaken for a step.
+    Surface(SurfaceMetric),
 }
 
 /// Where one separable blur of standard deviation `sigma` pixels samples, and how it weighs
@@ -77,22 +170,95 @@ impl BlurTaps {
     }
 }
 
-/// One pass of `blur.wgsl` (`fs_blur`): the taps of `taps` ([`BlurTaps`]) along `dir`,
-/// clamped to the image, weight `gauss(o, s) * exp(-(dz sensitivity)^2 / 2)`,
-/// non-scattering taps dropped, weights renormalised, non-scattering centres passed through.
+impl BlurTaps {
+    /// The taps of a blur of `sigma_px` as the shaders build them per pixel where the kernel
+    /// follows the surface (`local_taps` in functions.wgsl, in f32 as there): the offsets of
+    /// [`BlurTaps::new`], and the weights' width found by three fixed-point steps instead of a
+    /// bisection. The taps' variance grows about as `s^2`, so `s <- s sigma /
+    /// sqrt(variance(s))` converges, from `s = sigma`, or below 0.6 pixels (where only the
+    /// nearest taps weigh and `s = sigma` is far off) from the `s` that makes
+    /// `2 g / (1 + 2 g) = sigma^2` for the weight `g = exp(-1 / 2 s^2)` of offset 1: within 1%
+    /// (tested). Under 0.05 pixels: no blur.
+    pub fn local(sigma_px: f32, half_taps: u32) -> Self {
+        if half_taps == 0 || sigma_px.is_nan() || sigma_px <= LOCAL_MIN_SIGMA_PX {
+            return Self::new(0.0, 0);
+        }
+        let step = (3.0 * sigma_px / half_taps as f32).max(1.0);
+        let variance = |s: f32| {
+            let (mut num, mut den) = (0.0f32, 1.0f32);
+            for k in 1..=half_taps {
+                let o = (k as f32 * step).round();
+                let g = (-0.5 * o * o / (s * s)).exp();
+                num += 2.0 * g * o * o;
+                den += 2.0 * g;
+            }
+            num / den
+        };
+        let mut s = if sigma_px < 0.6 {
+            let v = sigma_px * sigma_px;
+            let g = v / (2.0 * (1.0 - v));
+            1.0 / (-2.0 * g.ln()).sqrt()
+        } else {
+            sigma_px
+        };
+        for _ in 0..3 {
+            s *= sigma_px / variance(s).max(1e-12).sqrt();
+        }
+        Self {
+            half_taps,
+            step_px: step,
+            weight_sigma_px: s,
+        }
+    }
+
+    /// The variance of these taps' renormalised weights (pixels^2): what a blur with them
+    /// spreads a point by.
+    pub fn variance(&self) -> f64 {
+        let s = self.weight_sigma_px as f64;
+        if self.half_taps == 0 || s <= 0.0 {
+            return 0.0;
+        }
+        let (mut num, mut den) = (0.0, 1.0);
+        for k in 1..=self.half_taps {
+            let o = (k as f32 * self.step_px).round() as f64;
+            let g = (-0.5 * o * o / (s * s)).exp();
+            num += 2.0 * g * o * o;
+            den += 2.0 * g;
+        }
+        num / den
+    }
+}
+
+/// Below this many pixels a surface-following kernel does not blur (its nearest taps would
+/// weigh under 0.13%).
+pub const LOCAL_MIN_SIGMA_PX: f32 = 0.05;
+
+/// One separable bilateral blur: its standard deviation in pixels (at the focus depth,
+/// facing the camera, where the kernel follows the surface), taps each side, and the depth
+/// sensitivity of its weights (per scene unit).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bilateral {
+    pub sigma_px: f32,
+    pub half_taps: u32,
+    pub sensitivity: f32,
+}
+
+/// One pass of `blur.wgsl` (`fs_blur`) along `dir`: at each scattering pixel, the taps of
+/// [`BlurTaps::new`] (the kernel in pixels) or [`BlurTaps::local`] of the pixel's own width
+/// (the kernel on the surface), clamped to the image, weight `gauss(o, s) * exp(-(dz
+/// sensitivity)^2 / 2)` with `dz` the depth difference (from the centre's plane, on the
+/// surface), non-scattering taps dropped, weights renormalised, non-scattering centres passed
+/// through.
 pub fn bilateral_pass<const C: usize>(
     src: &Image<C>,
     surf: &[Surface],
     dir: (i64, i64),
-    taps: BlurTaps,
-    sensitivity: f32,
+    blur: Bilateral,
+    kernel: KernelSpace,
 ) -> Image<C> {
-    let BlurTaps {
-        half_taps,
-        step_px,
-        weight_sigma_px: sigma_px,
-    } = taps;
+    let screen_taps = BlurTaps::new(blur.sigma_px, blur.half_taps);
     let (w, h) = (src.width as i64, src.height as i64);
+    let axis = (dir.0 as f32, dir.1 as f32);
     let mut out = src.clone();
     for y in 0..h {
         for x in 0..w {
@@ -100,7 +266,23 @@ pub fn bilateral_pass<const C: usize>(
             if !surf[i].scatters {
                 continue;
             }
-            let zc = surf[i].depth;
+            let centre = surf[i];
+            let (taps, slope) = match kernel {
+                KernelSpace::Screen => (screen_taps, 0.0),
+                KernelSpace::Surface(m) => {
+                    let p = (x as f32 + 0.5, y as f32 + 0.5);
+                    let scale = m.scale(p, &centre, axis);
+                    (
+                        BlurTaps::local(blur.sigma_px * scale, blur.half_taps),
+                        centre.gradient[0] * axis.0 + centre.gradient[1] * axis.1,
+                    )
+                }
+            };
+            let BlurTaps {
+                half_taps,
+                step_px,
+                weight_sigma_px: sigma_px,
+            } = taps;
             let mut acc = [0.0f32; C];
             let mut wsum = 0.0f32;
             for k in -(half_taps as i64)..=half_taps as i64 {
@@ -114,7 +296,9 @@ pub fn bilateral_pass<const C: usize>(
                 if !surf[j].scatters {
                     continue;
                 }
-                let dz = (surf[j].depth - zc) * sensitivity;
+                // On the surface, the depth the centre's plane has at the tap is no step.
+                let along = ((qx - x) * dir.0 + (qy - y) * dir.1) as f32;
+                let dz = (surf[j].depth - centre.depth - along * slope) * blur.sensitivity;
                 let wt = (-0.5 * d * d / (sigma_px * sigma_px).max(1e-12)).exp()
                     * (-0.5 * dz * dz).exp();
                 for (a, v) in acc.iter_mut().zip(src.data[j]) {
@@ -130,14 +314,15 @@ pub fn bilateral_pass<const C: usize>(
 
 /// The cascade of the runtime on one image: `identity` weights times the input, plus for each
 /// `(sigma_px, weights)` the running image blurred horizontally then vertically (each blur
-/// widening the previous one), weighted per channel. Taps: [`BlurTaps`] of `half_taps`.
+/// widening the previous one), weighted per channel. Each blur is a [`bilateral_pass`] of
+/// `half_taps` taps each side in `kernel`'s space.
 pub fn cascade<const C: usize>(
     src: &Image<C>,
     surf: &[Surface],
     identity: [f32; C],
     steps: &[(f32, [f32; C])],
-    half_taps: u32,
-    sensitivity: f32,
+    (half_taps, sensitivity): (u32, f32),
+    kernel: KernelSpace,
 ) -> Image<C> {
     let mut acc = Image {
         width: src.width,
@@ -150,9 +335,13 @@ pub fn cascade<const C: usize>(
     };
     let mut cur = src.clone();
     for &(sigma, weights) in steps {
-        let taps = BlurTaps::new(sigma, half_taps);
-        let tmp = bilateral_pass(&cur, surf, (1, 0), taps, sensitivity);
-        cur = bilateral_pass(&tmp, surf, (0, 1), taps, sensitivity);
+        let blur = Bilateral {
+            sigma_px: sigma,
+            half_taps,
+            sensitivity,
+        };
+        let tmp = bilateral_pass(&cur, surf, (1, 0), blur, kernel);
+        cur = bilateral_pass(&tmp, surf, (0, 1), blur, kernel);
         for (a, p) in acc.data.iter_mut().zip(&cur.data) {
             for ((a, p), w) in a.iter_mut().zip(p).zip(weights) {
                 *a += w * p;
@@ -188,30 +377,36 @@ fn bilinear<const C: usize>(img: &Image<C>, p: (f32, f32)) -> [f32; C] {
 }
 
 /// One pass of `jimenez.wgsl`'s Jimenez blur on a colour image whose alpha is the SSS strength
-/// (`fs_blur_color`): step `dir * strength * width_px / depth` pixels, taps bilinear, taps across
-/// a depth difference lerped back to the centre by `min(0.0125 correction |dz|, 1)`. `depth` is
-/// linear depth per pixel (0: nothing drawn).
+/// (`fs_blur_color`): step `dir * strength * width_px / depth` pixels (in pixels: the thesis's)
+/// or `dir * strength * width_px * scale / focus` ([`SurfaceMetric::scale`]: on the surface,
+/// which is the same facing the camera), taps bilinear, taps across a depth difference lerped
+/// back to the centre by `min(0.0125 correction |dz|, 1)`, `dz` taken from the centre's plane
+/// on the surface. A pixel of depth 0 has nothing drawn.
 pub fn jimenez_pass(
     src: &Image<4>,
-    depth: &[f32],
+    surf: &[Surface],
     dir: (f32, f32),
-    width_px: f32,
-    correction: f32,
+    (width_px, correction): (f32, f32),
+    kernel: KernelSpace,
 ) -> Image<4> {
     let (w, h) = (src.width, src.height);
     let mut out = src.clone();
     for y in 0..h {
         for x in 0..w {
             let i = y * w + x;
-            let (centre, dc) = (src.data[i], depth[i]);
-            if centre[3] <= 0.0 || dc <= 0.0 {
+            let (centre, c) = (src.data[i], surf[i]);
+            if centre[3] <= 0.0 || c.depth <= 0.0 {
                 continue;
             }
-            let step = (
-                dir.0 * centre[3] * width_px / dc,
-                dir.1 * centre[3] * width_px / dc,
-            );
             let frag = (x as f32 + 0.5, y as f32 + 0.5);
+            let (reach, slope) = match kernel {
+                KernelSpace::Screen => (1.0 / c.depth, [0.0, 0.0]),
+                KernelSpace::Surface(m) => (m.scale(frag, &c, dir) / m.focus, c.gradient),
+            };
+            let step = (
+                dir.0 * centre[3] * width_px * reach,
+                dir.1 * centre[3] * width_px * reach,
+            );
             let mut acc = centre.map(|v| v * JIMENEZ_WEIGHTS[3]);
             for k in (0..7).filter(|&k| k != 3) {
                 let p = (
@@ -223,8 +418,10 @@ pub fn jimenez_pass(
                     (p.0 as i64).clamp(0, w as i64 - 1),
                     (p.1 as i64).clamp(0, h as i64 - 1),
                 );
-                let s = (0.0125 * correction * (dc - depth[qy as usize * w + qx as usize]).abs())
-                    .min(1.0);
+                let planar =
+                    (qx as f32 + 0.5 - frag.0) * slope[0] + (qy as f32 + 0.5 - frag.1) * slope[1];
+                let dz = surf[qy as usize * w + qx as usize].depth - c.depth - planar;
+                let s = (0.0125 * correction * dz.abs()).min(1.0);
                 for c in 0..4 {
                     acc[c] += JIMENEZ_WEIGHTS[k] * (tap[c] + (centre[c] - tap[c]) * s);
                 }

@@ -4,7 +4,7 @@
 //! (each Gaussian's mass over each pixel by a midpoint sum over 32 sub-samples, separably).
 
 use lean_core::profile::Profile;
-use lean_core::screen::{self, BlurTaps, Image, Surface};
+use lean_core::screen::{self, BlurTaps, Image, KernelSpace, Surface, SurfaceMetric};
 
 /// The weights and offsets of a blur, renormalised, as the pass applies them.
 fn taps(t: BlurTaps) -> Vec<(f64, f64)> {
@@ -119,13 +119,7 @@ fn the_marble_cascade_converges_under_one_percent_with_taps() {
             })
             .collect(),
     };
-    let surf = vec![
-        Surface {
-            depth: 1.0,
-            scatters: true,
-        };
-        w * h
-    ];
+    let surf = vec![Surface::facing(1.0, true); w * h];
     let pixel_mm = 0.5;
     let fit = Profile::marble(6).profile.for_pixel_scale(pixel_mm, 0.0);
     let cascade = fit.profile.cascade(pixel_mm, 0.0, usize::MAX);
@@ -139,7 +133,14 @@ fn the_marble_cascade_converges_under_one_percent_with_taps() {
     // The interior, 3 standard deviations of the widest Gaussian from every edge.
     let margin = (3.0 * fit.profile.widest_sigma() / pixel_mm).ceil() as usize;
     let error = |half: u32| {
-        let got = screen::cascade(&img, &surf, identity, &steps, half, 0.0);
+        let got = screen::cascade(
+            &img,
+            &surf,
+            identity,
+            &steps,
+            (half, 0.0),
+            KernelSpace::Screen,
+        );
         let (mut num, mut den) = (0.0, 0.0);
         for y in margin..h - margin {
             for x in margin..w - margin {
@@ -159,4 +160,160 @@ fn the_marble_cascade_converges_under_one_percent_with_taps() {
     );
     assert!(errors[2] < 0.01 && errors[3] < 0.01, "{errors:?}");
     assert!(errors[3] <= errors[1], "{errors:?}");
+}
+
+#[test]
+fn per_pixel_taps_have_the_blurs_variance() {
+    // The taps a surface-following blur builds per pixel (closed form under 0.6 px, two
+    // fixed-point steps above) against the variance asked for, over the widths a tilted or
+    // distant surface gives: at most 1% off in standard deviation.
+    for half in [3u32, 6] {
+        let mut sigma = 0.3f32;
+        while sigma < 80.0 {
+            let taps = BlurTaps::local(sigma, half);
+            let got = taps.variance().sqrt() / sigma as f64;
+            assert!(
+                (got - 1.0).abs() < 0.01,
+                "half {half}, sigma {sigma}: the taps spread {got} sigma"
+            );
+            sigma *= 1.07;
+        }
+        // Below the floor it does not blur; above it the width is never 0.
+        assert_eq!(BlurTaps::local(0.04, half).half_taps, 0);
+        assert!(BlurTaps::local(0.06, half).weight_sigma_px > 0.0);
+    }
+}
+
+/// The depth along pixel rays of the plane through `(0, 0, -d)` tilted `tilt` radians about
+/// the view's x axis (its top away from the camera), for `metric`'s rays.
+fn tilted_plane_depth(metric: &SurfaceMetric, d: f64, tilt: f64, (x, y): (f64, f64)) -> f64 {
+    let r = [
+        x * metric.rays[0] as f64 + metric.rays[2] as f64,
+        y * metric.rays[1] as f64 + metric.rays[3] as f64,
+        -1.0,
+    ];
+    let n = [0.0, tilt.sin(), tilt.cos()];
+    // n . (depth r) = n . (0, 0, -d)
+    -d * n[2] / (n[0] * r[0] + n[1] * r[1] + n[2] * r[2])
+}
+
+fn tilted_plane(metric: &SurfaceMetric, d: f64, tilt: f64, (w, h): (usize, usize)) -> Vec<Surface> {
+    let mut out = Vec::with_capacity(w * h);
+    for y in 0..h {
+        for x in 0..w {
+            let p = (x as f64 + 0.5, y as f64 + 0.5);
+            let at = |dx: f64, dy: f64| tilted_plane_depth(metric, d, tilt, (p.0 + dx, p.1 + dy));
+            // The derivative per pixel, by a small centred difference.
+            let e = 1e-4;
+            out.push(Surface {
+                depth: at(0.0, 0.0) as f32,
+                gradient: [
+                    ((at(e, 0.0) - at(-e, 0.0)) / (2.0 * e)) as f32,
+                    ((at(0.0, e) - at(0.0, -e)) / (2.0 * e)) as f32,
+                ],
+                scatters: true,
+            });
+        }
+    }
+    out
+}
+
+#[test]
+fn on_a_tilted_plane_the_kernel_shrinks_by_the_cosine_across_the_tilt() {
+    // At the frame's centre a plane at depth d tilted by t spans d k / cos t a pixel step
+    // along y and d k along x (k the rays' pixel angle): the kernel is focus/d wide along x,
+    // and cos t times that along y.
+    let (w, h) = (65usize, 49usize);
+    let metric = SurfaceMetric::centred(0.8, (w as u32, h as u32), 2.5);
+    for (d, tilt_deg) in [(2.5f64, 0.0f64), (2.5, 45.0), (4.0, 70.0), (1.5, 80.0)] {
+        let tilt = tilt_deg.to_radians();
+        let surf = tilted_plane(&metric, d, tilt, (w, h));
+        let c = (h / 2) * w + w / 2;
+        let p = ((w / 2) as f32 + 0.5, (h / 2) as f32 + 0.5);
+        let along_x = metric.scale(p, &surf[c], (1.0, 0.0)) as f64;
+        let along_y = metric.scale(p, &surf[c], (0.0, 1.0)) as f64;
+        let facing = 2.5 / d;
+        assert!(
+            (along_x / facing - 1.0).abs() < 1e-4,
+            "d {d} tilt {tilt_deg}: x {along_x} vs {facing}"
+        );
+        assert!(
+            (along_y / (facing * tilt.cos()) - 1.0).abs() < 2e-3,
+            "d {d} tilt {tilt_deg}: y {along_y} vs {}",
+            facing * tilt.cos()
+        );
+    }
+    // The rays of a centred perspective matrix are those of its field of view.
+    let (tan, aspect) = (0.4f32.tan(), w as f32 / h as f32);
+    let mut proj = [[0.0f32; 4]; 4];
+    proj[0][0] = 1.0 / (tan * aspect);
+    proj[1][1] = 1.0 / tan;
+    let of_matrix = SurfaceMetric::of_projection(proj, (w as u32, h as u32), 2.5);
+    for (a, b) in of_matrix.rays.iter().zip(metric.rays) {
+        assert!((a - b).abs() < 1e-6 * b.abs().max(1.0), "{a} vs {b}");
+    }
+}
+
+#[test]
+fn a_surface_kernel_blurs_a_tilted_plane_by_surface_distance() {
+    // A blur adds its variance to a quadratic: the mean of o^2 over the kernel is its
+    // variance. Blurring the image (y - y_c)^2 (pixels) along y on a tilted plane therefore
+    // measures the kernel's width there: sigma cos(t) focus/d on the surface, sigma in pixels
+    // (the thesis's kernel), whatever the tilt.
+    let (w, h) = (33usize, 121usize);
+    let metric = SurfaceMetric::centred(0.8, (w as u32, h as u32), 2.5);
+    let tilt = 60f64.to_radians();
+    let surf = tilted_plane(&metric, 2.5, tilt, (w, h));
+    let img = Image {
+        width: w,
+        height: h,
+        data: (0..w * h)
+            .map(|i| {
+                let y = (i / w) as f32 - (h / 2) as f32;
+                [y * y]
+            })
+            .collect(),
+    };
+    let blur = screen::Bilateral {
+        sigma_px: 6.0,
+        half_taps: 6,
+        sensitivity: 10.0,
+    };
+    let c = (h / 2) * w + w / 2;
+    let p = ((w / 2) as f32 + 0.5, (h / 2) as f32 + 0.5);
+    let spread = |kernel: KernelSpace| {
+        let out = screen::bilateral_pass(&img, &surf, (0, 1), blur, kernel);
+        ((out.data[c][0] - img.data[c][0]) as f64).sqrt()
+    };
+    let on_surface = spread(KernelSpace::Surface(metric));
+    let want = 6.0 * metric.scale(p, &surf[c], (0.0, 1.0)) as f64;
+    assert!((want / (6.0 * tilt.cos()) - 1.0).abs() < 2e-3);
+    assert!(
+        (on_surface / want - 1.0).abs() < 0.02,
+        "on the surface: {on_surface} px against {want}"
+    );
+    // In pixels, the depth weight cuts the kernel along a slope (the thesis's blur).
+    let in_pixels = spread(KernelSpace::Screen);
+    assert!(
+        in_pixels < 0.9 * 6.0,
+        "in pixels the slope's depth change cuts the kernel: {in_pixels}"
+    );
+    // Without the depth weight, the pixel kernel is its full width.
+    let unweighted = {
+        let out = screen::bilateral_pass(
+            &img,
+            &surf,
+            (0, 1),
+            screen::Bilateral {
+                sensitivity: 0.0,
+                ..blur
+            },
+            KernelSpace::Screen,
+        );
+        ((out.data[c][0] - img.data[c][0]) as f64).sqrt()
+    };
+    assert!(
+        (unweighted / 6.0 - 1.0).abs() < 0.02,
+        "in pixels: {unweighted}"
+    );
 }

@@ -14,6 +14,7 @@
 
 use glam::{Mat4, Vec3};
 use lean_core::profile::Profile;
+use lean_core::screen::SurfaceMetric;
 use lean_shaders::uniforms;
 
 use crate::Result;
@@ -21,7 +22,7 @@ use crate::gpu::Gpu;
 use crate::passes::blur::Bilateral;
 use crate::passes::brdf::Brdf;
 pub use crate::passes::cascade::ScreenBlur;
-use crate::passes::cascade::{self, CascadeTargets};
+use crate::passes::cascade::{self, BlurMetric, CascadeTargets};
 use crate::passes::composite::Composite;
 use crate::passes::diff::Diff;
 use crate::passes::forward::Forward;
@@ -91,6 +92,21 @@ pub struct Settings {
     pub lod_bias: f32,
     /// What the LEAN lobe adds for the pixel it shades (SPEC section 9).
     pub pixel: PixelTerms,
+    /// Where the blurs of every mode lay their kernels.
+    pub blur_space: BlurSpace,
+}
+
+/// Where the screen-space blurs lay their kernels (`lean_core::screen::KernelSpace`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum BlurSpace {
+    /// In millimetres on the surface: each axis scaled per pixel by how far a pixel spans
+    /// there (from the depth gradient and the view ray), depth steps judged from the
+    /// surface's plane. Facing the camera it is the thesis's kernel.
+    #[default]
+    Surface,
+    /// The thesis's: LBB's kernel a fixed number of pixels, C's and LCB's scaled by
+    /// 1/depth, isotropic on screen however the surface is tilted.
+    Screen,
 }
 
 /// SPEC section 9, the variance a pixel sees, in the projection pass (projection.wgsl):
@@ -159,6 +175,7 @@ impl Default for Settings {
             pixel_offset: [0.0, 0.0],
             lod_bias: 0.0,
             pixel: PixelTerms::default(),
+            blur_space: BlurSpace::default(),
         }
     }
 }
@@ -577,8 +594,16 @@ impl Renderer {
         }
         let fitted = self.cascade.as_ref().expect("fitted above");
         let cascade = (fitted.identity, fitted.steps.as_slice());
+        let metric = BlurMetric {
+            surface: SurfaceMetric::of_projection(
+                self.frame_uniform(scene, [0.0, 0.0]).proj,
+                size,
+                scene.focus_depth,
+            ),
+            follows_surface: self.settings.blur_space == BlurSpace::Surface,
+        };
         let kernel = Kernel {
-            focus: scene.focus_depth,
+            metric,
             correction: self.settings.correction,
         };
         let (passes, rect, depth) = (&self.passes, self.blur_rect, &self.depth.view);
@@ -614,7 +639,7 @@ impl Renderer {
                 };
                 if mode == Mode::Lbb {
                     let s = &self.settings;
-                    let blur = passes.bilateral.bind(t, s.taps, s.sensitivity);
+                    let blur = passes.bilateral.bind(t, (s.taps, s.sensitivity), metric);
                     cascade::encode(&mut rec, &blur, cascade, &targets, rect);
                 } else {
                     let blur = passes.jimenez_gbuffer.bind_gbuffer(t, kernel);
@@ -660,7 +685,7 @@ impl Renderer {
     /// (LEAN: position.w > 0.5; C: linear depth > 0).
     pub fn mask(&self, gpu: &Gpu) -> Option<image::GrayImage> {
         let (tex, channel, threshold) = match (&self.lean, &self.control) {
-            (Some(l), _) => (&l.position.texture, 3, 0.5),
+            (Some(l), _) => (&l.surface.texture, 3, 0.5),
             (None, Some(c)) => (&c.depth.texture, 0, 0.0),
             _ => return None,
         };
@@ -673,7 +698,7 @@ impl Renderer {
     }
 
     /// Raw targets of the last control (C) frame: lit colour (a = SSS strength), linear depth
-    /// (in r) and the blur accumulator, for tests.
+    /// (r) with its screen gradient (g, b), and the blur accumulator, for tests.
     pub fn control_buffers(&self, gpu: &Gpu) -> Option<[Vec<[f32; 4]>; 3]> {
         let c = self.control.as_ref()?;
         let depth = self.read_position_format(gpu, &c.depth.texture);
@@ -684,12 +709,14 @@ impl Renderer {
         ])
     }
 
-    /// Raw G-buffer (position, lean, diffuse) of the last LEAN frame, for tests.
+    /// Raw G-buffer of the last LEAN frame, for tests: the surface target (linear depth, its
+    /// screen gradient, flags: 0 background, 1 + the SSS mask), and the accumulated lean and
+    /// diffuse targets.
     pub fn gbuffer(&self, gpu: &Gpu) -> Option<[Vec<[f32; 4]>; 3]> {
         let l = self.lean.as_ref()?;
-        let pos = self.read_position_format(gpu, &l.position.texture);
+        let surface = self.read_position_format(gpu, &l.surface.texture);
         Some([
-            pos,
+            surface,
             readback::read_rgba16f(gpu, &l.acc_lean.texture),
             readback::read_rgba16f(gpu, &l.acc_diffuse.texture),
         ])

@@ -31,10 +31,11 @@ impl Target {
     }
 }
 
-/// Targets of the LEAN modes: position, the two blurred G-buffer targets (also the ping
+/// Targets of the LEAN modes: surface (depth, gradient, flags), the two blurred G-buffer targets (also the ping
 /// targets of the cascade), tmp and accumulators.
 pub(crate) struct LeanTargets {
-    pub position: Target,
+    /// Linear depth, its screen gradient, flags (projection.wgsl).
+    pub surface: Target,
     pub lean: Target,
     pub diffuse: Target,
     pub tmp_lean: Target,
@@ -46,7 +47,7 @@ pub(crate) struct LeanTargets {
 impl LeanTargets {
     pub fn new(gpu: &Gpu, (w, h): (u32, u32), position: wgpu::TextureFormat) -> Self {
         Self {
-            position: Target::new(gpu, "g.position", w, h, position),
+            surface: Target::new(gpu, "g.surface", w, h, position),
             lean: Target::new(gpu, "g.lean", w, h, HDR),
             diffuse: Target::new(gpu, "g.diffuse", w, h, HDR),
             tmp_lean: Target::new(gpu, "tmp.lean", w, h, HDR),
@@ -56,7 +57,7 @@ impl LeanTargets {
         }
     }
 
-    /// Bytes a texel: the position target and six HDR targets.
+    /// Bytes a texel: the surface target and six HDR targets.
     pub fn bytes_per_pixel(position_bytes: u64) -> u64 {
         position_bytes + 6 * 8
     }
@@ -66,7 +67,7 @@ impl LeanTargets {
 pub(crate) struct ControlTargets {
     pub color: Target,
     pub specular: Target,
-    /// Linear depth, in the position format.
+    /// Linear depth and its screen gradient, in the position format.
     pub depth: Target,
     pub tmp: Target,
     pub acc: Target,

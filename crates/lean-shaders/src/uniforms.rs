@@ -63,18 +63,34 @@ pub struct Material {
     pub _pad0: u32,
 }
 
+/// Where a blur's kernel lives (`KERNEL_*` in types.wgsl): in pixels, as the thesis had it.
+pub const KERNEL_SCREEN: u32 = 0;
+/// In millimetres on the surface: each axis scaled per pixel by how far a pixel spans there.
+pub const KERNEL_SURFACE: u32 = 1;
+
 /// One separable bilateral blur pass (`BlurParams`).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Pod, Zeroable)]
 pub struct BlurParams {
     pub weights: [f32; 4],
+    /// The camera's pixel rays: `(p.x rays[0] + rays[2], p.y rays[1] + rays[3], -1)` at pixel
+    /// position `p` (`lean_core::screen::SurfaceMetric`).
+    pub rays: [f32; 4],
     pub direction: [f32; 2],
+    /// `KERNEL_SCREEN`: the weights' Gaussian width (`lean_core::screen::BlurTaps`).
     pub sigma_px: f32,
+    /// `KERNEL_SCREEN`: the distance between taps.
     pub step_px: f32,
     pub sensitivity: f32,
     pub half_taps: u32,
     pub accumulate: u32,
-    pub _pad: u32,
+    /// `KERNEL_SCREEN` or `KERNEL_SURFACE`.
+    pub kernel: u32,
+    /// The blur's standard deviation in pixels at the focus depth, facing the camera.
+    pub blur_sigma_px: f32,
+    /// The linear depth the profile's pixel scale holds at.
+    pub focus: f32,
+    pub _pad: [u32; 2],
 }
 
 /// One pass of Jimenez's blur (`ControlBlurParams`).
@@ -82,11 +98,16 @@ pub struct BlurParams {
 #[derive(Debug, Clone, Copy, Pod, Zeroable)]
 pub struct ControlBlurParams {
     pub weights: [f32; 4],
+    /// The camera's pixel rays, as in [`BlurParams`].
+    pub rays: [f32; 4],
     pub direction: [f32; 2],
     pub width_px: f32,
     pub correction: f32,
     pub accumulate: u32,
-    pub _pad: [u32; 3],
+    /// `KERNEL_SCREEN` (the step scaled by 1/depth) or `KERNEL_SURFACE`.
+    pub kernel: u32,
+    pub focus: f32,
+    pub _pad: u32,
 }
 
 /// Difference image (`DiffParams`).

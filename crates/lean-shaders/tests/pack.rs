@@ -124,13 +124,17 @@ fn rust_layouts() -> Vec<RustLayout> {
             size_of::<BlurParams>(),
             vec![
                 ("weights", offset_of!(BlurParams, weights)),
+                ("rays", offset_of!(BlurParams, rays)),
                 ("direction", offset_of!(BlurParams, direction)),
                 ("sigma_px", offset_of!(BlurParams, sigma_px)),
                 ("step_px", offset_of!(BlurParams, step_px)),
                 ("sensitivity", offset_of!(BlurParams, sensitivity)),
                 ("half_taps", offset_of!(BlurParams, half_taps)),
                 ("accumulate", offset_of!(BlurParams, accumulate)),
-                ("_pad", offset_of!(BlurParams, _pad)),
+                ("kernel", offset_of!(BlurParams, kernel)),
+                ("blur_sigma_px", offset_of!(BlurParams, blur_sigma_px)),
+                ("focus", offset_of!(BlurParams, focus)),
+                ("_pad0", offset_of!(BlurParams, _pad)),
             ],
         ),
         (
@@ -138,10 +142,13 @@ fn rust_layouts() -> Vec<RustLayout> {
             size_of::<ControlBlurParams>(),
             vec![
                 ("weights", offset_of!(ControlBlurParams, weights)),
+                ("rays", offset_of!(ControlBlurParams, rays)),
                 ("direction", offset_of!(ControlBlurParams, direction)),
                 ("width_px", offset_of!(ControlBlurParams, width_px)),
                 ("correction", offset_of!(ControlBlurParams, correction)),
                 ("accumulate", offset_of!(ControlBlurParams, accumulate)),
+                ("kernel", offset_of!(ControlBlurParams, kernel)),
+                ("focus", offset_of!(ControlBlurParams, focus)),
             ],
         ),
         (

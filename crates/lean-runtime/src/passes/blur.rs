@@ -4,7 +4,7 @@
 use lean_shaders::Pass;
 use lean_shaders::uniforms::BlurParams;
 
-use super::cascade::{BlurPass, CascadeBlur, Reads};
+use super::cascade::{BlurMetric, BlurPass, CascadeBlur, Reads};
 use super::{Slot, additive, plain};
 use crate::gpu::Gpu;
 use crate::targets::{HDR, LeanTargets};
@@ -12,11 +12,11 @@ use crate::targets::{HDR, LeanTargets};
 pub(crate) const PARAMS: Slot = Slot::new(0, 0, "params");
 pub(crate) const SRC_LEAN: Slot = Slot::new(0, 1, "src_lean");
 pub(crate) const SRC_DIFFUSE: Slot = Slot::new(0, 2, "src_diffuse");
-pub(crate) const POSITION: Slot = Slot::new(0, 3, "position_tex");
+pub(crate) const SURFACE: Slot = Slot::new(0, 3, "surface_tex");
 
 /// Every binding of the pass, for the test against the WGSL.
 #[cfg(test)]
-pub(crate) const SLOTS: &[Slot] = &[PARAMS, SRC_LEAN, SRC_DIFFUSE, POSITION];
+pub(crate) const SLOTS: &[Slot] = &[PARAMS, SRC_LEAN, SRC_DIFFUSE, SURFACE];
 
 pub(crate) struct Bilateral {
     horizontal: wgpu::RenderPipeline,
@@ -38,12 +38,18 @@ impl Bilateral {
     }
 
     /// This blur on one frame's G-buffer.
-    pub fn bind<'a>(&'a self, t: &'a LeanTargets, taps: u32, sensitivity: f32) -> Bound<'a> {
+    pub fn bind<'a>(
+        &'a self,
+        t: &'a LeanTargets,
+        (taps, sensitivity): (u32, f32),
+        metric: BlurMetric,
+    ) -> Bound<'a> {
         Bound {
             pass: self,
             t,
             half_taps: taps / 2,
             sensitivity,
+            metric,
         }
     }
 }
@@ -54,6 +60,7 @@ pub(crate) struct Bound<'a> {
     t: &'a LeanTargets,
     half_taps: u32,
     sensitivity: f32,
+    metric: BlurMetric,
 }
 
 impl CascadeBlur for Bound<'_> {
@@ -63,17 +70,23 @@ impl CascadeBlur for Bound<'_> {
 
     fn group(&self, gpu: &Gpu, pipeline: &wgpu::RenderPipeline, p: &BlurPass) -> wgpu::BindGroup {
         // Taps reach three standard deviations, weighted to the blur's variance
-        // (lean_core::screen::BlurTaps); an identity pass has none.
+        // (lean_core::screen::BlurTaps); an identity pass has none. On the surface the
+        // shader builds them per pixel from the blur's width.
         let taps = lean_core::screen::BlurTaps::new(p.sigma_px, self.half_taps);
+        let m = self.metric;
         let params = BlurParams {
             weights: p.weights,
+            rays: m.surface.rays,
             direction: p.direction,
             sigma_px: taps.weight_sigma_px,
             step_px: taps.step_px,
             sensitivity: self.sensitivity,
             half_taps: taps.half_taps,
             accumulate: p.accumulate as u32,
-            _pad: 0,
+            kernel: m.kernel(),
+            blur_sigma_px: p.sigma_px,
+            focus: m.surface.focus,
+            _pad: [0; 2],
         };
         let buf = gpu.uniform("blur params", bytemuck::bytes_of(&params));
         let t = self.t;
@@ -88,7 +101,7 @@ impl CascadeBlur for Bound<'_> {
                 PARAMS.bind(buf.as_entire_binding()),
                 SRC_LEAN.bind(wgpu::BindingResource::TextureView(lean)),
                 SRC_DIFFUSE.bind(wgpu::BindingResource::TextureView(diffuse)),
-                POSITION.bind(wgpu::BindingResource::TextureView(&t.position.view)),
+                SURFACE.bind(wgpu::BindingResource::TextureView(&t.surface.view)),
             ],
         )
     }

@@ -9,13 +9,13 @@ use crate::targets::LeanTargets;
 
 pub(crate) const FRAME: Slot = Slot::new(0, 0, "frame");
 pub(crate) const MATERIAL: Slot = Slot::new(0, 1, "material");
-pub(crate) const POSITION: Slot = Slot::new(0, 2, "position_tex");
+pub(crate) const SURFACE: Slot = Slot::new(0, 2, "surface_tex");
 pub(crate) const LEAN: Slot = Slot::new(0, 3, "lean_tex");
 pub(crate) const DIFFUSE: Slot = Slot::new(0, 4, "diffuse_tex");
 
 /// Every binding of the pass, for the test against the WGSL.
 #[cfg(test)]
-pub(crate) const SLOTS: &[Slot] = &[FRAME, MATERIAL, POSITION, LEAN, DIFFUSE];
+pub(crate) const SLOTS: &[Slot] = &[FRAME, MATERIAL, SURFACE, LEAN, DIFFUSE];
 
 pub(crate) struct Brdf {
     pipeline: wgpu::RenderPipeline,
@@ -43,7 +43,7 @@ impl Brdf {
             &[
                 FRAME.bind(u.frame.as_entire_binding()),
                 MATERIAL.bind(u.material.as_entire_binding()),
-                POSITION.bind(wgpu::BindingResource::TextureView(&t.position.view)),
+                SURFACE.bind(wgpu::BindingResource::TextureView(&t.surface.view)),
                 LEAN.bind(wgpu::BindingResource::TextureView(&t.acc_lean.view)),
                 DIFFUSE.bind(wgpu::BindingResource::TextureView(&t.acc_diffuse.view)),
             ],

@@ -18,6 +18,25 @@ pub struct ScreenBlur {
     pub weights: [f32; 4],
 }
 
+/// Where a frame's blurs lay their kernels: on the surface (the camera's pixel rays and the
+/// focus depth, `lean_core::screen::SurfaceMetric`) or in pixels.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct BlurMetric {
+    pub surface: lean_core::screen::SurfaceMetric,
+    pub follows_surface: bool,
+}
+
+impl BlurMetric {
+    /// The uniforms' `kernel` (`KERNEL_*` in types.wgsl).
+    pub fn kernel(&self) -> u32 {
+        if self.follows_surface {
+            lean_shaders::uniforms::KERNEL_SURFACE
+        } else {
+            lean_shaders::uniforms::KERNEL_SCREEN
+        }
+    }
+}
+
 /// One pass of the cascade, as the blur's parameters see it.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct BlurPass {

@@ -17,7 +17,7 @@ pub(crate) const PARAMS: Slot = Slot::new(0, 0, "params");
 const SOURCES: [Slot; 3] = [
     Slot::new(0, 1, "src_lean"),
     Slot::new(0, 2, "src_diffuse"),
-    Slot::new(0, 3, "position_tex"),
+    Slot::new(0, 3, "surface_tex"),
 ];
 /// What it writes and accumulates, in binding order.
 const TARGETS: [Slot; 6] = [
@@ -75,7 +75,8 @@ fn halves(px: &[[f32; 4]]) -> Vec<u8> {
 }
 
 /// One horizontal (`dir = (1, 0)`) or vertical blur of `lean` and `diffuse` (RGBA16F values)
-/// with positions `position` (RGBA32F), by the compute shader. Returns the blurred targets
+/// on the surface target `surface` (RGBA32F: linear depth, its gradient, flags), by the compute
+/// shader. Returns the blurred targets
 /// and the pass's GPU time in ms (0 without timestamps).
 pub fn blur_pass(
     gpu: &Gpu,
@@ -84,9 +85,9 @@ pub fn blur_pass(
     inputs: [&[[f32; 4]]; 3],
     params: BlurParams,
 ) -> (Vec<[f32; 4]>, Vec<[f32; 4]>, f64) {
-    let [lean, diffuse, position] = inputs;
+    let [lean, diffuse, surface] = inputs;
     let f16 = wgpu::TextureFormat::Rgba16Float;
-    let pos_bytes: Vec<u8> = position
+    let pos_bytes: Vec<u8> = surface
         .iter()
         .flat_map(|p| p.iter().flat_map(|v| v.to_le_bytes()))
         .collect();
@@ -95,7 +96,7 @@ pub fn blur_pass(
     let pos = gpu.device.create_texture_with_data(
         &gpu.queue,
         &crate::gpu::texture_2d(
-            "position",
+            "surface",
             w,
             h,
             1,

@@ -4,7 +4,7 @@
 use lean_shaders::Pass;
 use lean_shaders::uniforms::ControlBlurParams;
 
-use super::cascade::{BlurPass, CascadeBlur, Reads};
+use super::cascade::{BlurMetric, BlurPass, CascadeBlur, Reads};
 use super::{Slot, additive, plain};
 use crate::gpu::Gpu;
 use crate::targets::{ControlTargets, HDR, LeanTargets};
@@ -88,17 +88,17 @@ impl Jimenez {
                 [&t.lean.view, &t.diffuse.view],
                 [&t.tmp_lean.view, &t.tmp_diffuse.view],
             ],
-            depth: &t.position.view,
+            depth: &t.surface.view,
             k,
         }
     }
 }
 
-/// What scales Jimenez's kernel: the depth the profile's pixel size refers to, and the
-/// depth-difference correction.
+/// What scales Jimenez's kernel: where it lies (the focus depth the profile's pixel size
+/// refers to, the camera's rays), and the depth-difference correction.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Kernel {
-    pub focus: f32,
+    pub metric: BlurMetric,
     pub correction: f32,
 }
 
@@ -107,13 +107,17 @@ impl Kernel {
     /// depth: the 7-tap kernel's standard deviation is ~0.35 of its reach, and the reach
     /// scales with 1/depth.
     fn params(self, p: &BlurPass) -> ControlBlurParams {
+        let m = self.metric;
         ControlBlurParams {
             weights: p.weights,
+            rays: m.surface.rays,
             direction: p.direction,
-            width_px: p.sigma_px * self.focus / 0.349,
+            width_px: p.sigma_px * m.surface.focus / 0.349,
             correction: self.correction,
             accumulate: p.accumulate as u32,
-            _pad: [0; 3],
+            kernel: m.kernel(),
+            focus: m.surface.focus,
+            _pad: 0,
         }
     }
 }

@@ -47,7 +47,7 @@ impl Projection {
             [&frame, &material],
             &scene.mesh,
             &[
-                (&t.position.view, Start::CLEAR),
+                (&t.surface.view, Start::CLEAR),
                 (&t.lean.view, Start::CLEAR),
                 (&t.diffuse.view, Start::Clear(background)),
             ],

@@ -3,7 +3,7 @@
 use glam::{Mat4, Vec2, Vec3};
 use lean_core::profile::Profile;
 use lean_runtime::mesh::Mesh;
-use lean_runtime::renderer::Settings;
+use lean_runtime::renderer::{BlurSpace, Settings};
 
 use crate::common::*;
 use crate::scenes::{constant_lean, flat_color, quad, scene};
@@ -100,6 +100,8 @@ fn bilateral_blur_does_not_bleed_across_a_depth_step_unless_insensitive() {
         Mat4::IDENTITY,
     );
     s.light_pos = Vec3::new(-1.0, 0.0, 0.0);
+    // The near quad at the focus depth: its blur is as wide in both of the blurs' spaces.
+    s.focus_depth = 2.0;
     let size = (64, 32);
     let (pos, sharp) = blurred_diffuse(
         &gpu,
@@ -111,47 +113,50 @@ fn bilateral_blur_does_not_bleed_across_a_depth_step_unless_insensitive() {
         },
     );
     let single = Profile::single(0.01);
-    let blur = |sensitivity: f32| {
-        blurred_diffuse(
-            &gpu,
-            &s,
-            size,
-            Settings {
-                profile: single.clone(),
-                sss_strength: 40.0,
-                sensitivity,
-                ..Settings::default()
-            },
-        )
-        .1
-    };
-    let (sensitive, insensitive) = (blur(10.0), blur(0.0));
-    let w = size.0 as usize;
-    let mut edge = Vec::new();
-    for y in 4..size.1 as usize - 4 {
-        for x in 1..w - 1 {
-            let (i, j) = (y * w + x, y * w + x + 1);
-            if pos[i][3] > 0.5 && pos[j][3] > 0.5 && (pos[i][2] - pos[j][2]).abs() > 0.5 {
-                edge.push(i);
+    for space in [BlurSpace::Screen, BlurSpace::Surface] {
+        let blur = |sensitivity: f32| {
+            blurred_diffuse(
+                &gpu,
+                &s,
+                size,
+                Settings {
+                    profile: single.clone(),
+                    sss_strength: 40.0,
+                    sensitivity,
+                    blur_space: space,
+                    ..Settings::default()
+                },
+            )
+            .1
+        };
+        let (sensitive, insensitive) = (blur(10.0), blur(0.0));
+        let w = size.0 as usize;
+        let mut edge = Vec::new();
+        for y in 4..size.1 as usize - 4 {
+            for x in 1..w - 1 {
+                let (i, j) = (y * w + x, y * w + x + 1);
+                if pos[i][3] > 0.5 && pos[j][3] > 0.5 && (pos[i][0] - pos[j][0]).abs() > 0.5 {
+                    edge.push(i);
+                }
             }
         }
+        assert!(!edge.is_empty(), "found the depth step");
+        let err = |img: &[[f32; 4]]| {
+            edge.iter()
+                .map(|&i| (img[i][0] - sharp[i][0]).abs() / sharp[i][0].max(1e-3))
+                .fold(0.0f32, f32::max)
+        };
+        // The edge pixels keep their colour under the sensitive blur, and visibly change without
+        // the depth weight (so the test can fail).
+        assert!(
+            err(&sensitive) < 0.06,
+            "{space:?}: bleeding with sensitivity 10: {}",
+            err(&sensitive)
+        );
+        assert!(
+            err(&insensitive) > 2.0 * err(&sensitive).max(0.01),
+            "{space:?}: insensitive blur should bleed: {}",
+            err(&insensitive)
+        );
     }
-    assert!(!edge.is_empty(), "found the depth step");
-    let err = |img: &[[f32; 4]]| {
-        edge.iter()
-            .map(|&i| (img[i][0] - sharp[i][0]).abs() / sharp[i][0].max(1e-3))
-            .fold(0.0f32, f32::max)
-    };
-    // The edge pixels keep their colour under the sensitive blur, and visibly change without
-    // the depth weight (so the test can fail).
-    assert!(
-        err(&sensitive) < 0.06,
-        "bleeding with sensitivity 10: {}",
-        err(&sensitive)
-    );
-    assert!(
-        err(&insensitive) > 2.0 * err(&sensitive).max(0.01),
-        "insensitive blur should bleed: {}",
-        err(&insensitive)
-    );
 }

@@ -1,6 +1,6 @@
 //! The BRDF pass: LEAN specular from a G-buffer, against the CPU lobe.
 
-use glam::{DVec2, DVec3, Mat4, Vec3};
+use glam::{DVec2, Mat4, Vec3};
 use lean_core::eval;
 use lean_runtime::renderer::Mode;
 
@@ -21,14 +21,16 @@ fn brdf_output_matches_the_cpu_lobe_evaluated_on_the_gbuffer() {
     );
     let mut r = sharp_renderer(&gpu, 64, 48);
     let frame = r.render(&gpu, &s, Mode::Lbb).unwrap();
-    let [pos, lean, diffuse] = r.gbuffer(&gpu).unwrap();
+    let [surface, lean, diffuse] = r.gbuffer(&gpu).unwrap();
     let light = s.light_pos.as_dvec3();
     let mut checked = 0;
     for (i, px) in frame.image.pixels().enumerate() {
-        if pos[i][3] < 0.5 {
+        if surface[i][3] < 0.5 {
             continue;
         }
-        let p = DVec3::new(pos[i][0] as f64, pos[i][1] as f64, pos[i][2] as f64);
+        // The G-buffer stores depth only: the BRDF pass rebuilds the point from the pixel's
+        // ray, which must be where that ray meets the quad's plane.
+        let p = plane_point(&s, (64, 48), (i % 64, i / 64));
         let lobe = eval::Lobe::from_moments(
             DVec2::new(lean[i][0] as f64, lean[i][1] as f64),
             [lean[i][2] as f64, lean[i][3] as f64, diffuse[i][3] as f64],

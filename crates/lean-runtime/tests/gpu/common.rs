@@ -3,9 +3,10 @@
 use glam::{DMat3, DVec2, DVec3, Mat4, Vec3};
 use lean_core::eval;
 use lean_core::profile::Profile;
+use lean_core::screen::{KernelSpace, Surface, SurfaceMetric};
 use lean_core::storage::PackedChain;
 use lean_runtime::gpu::Gpu;
-use lean_runtime::renderer::{Mode, Renderer, Settings};
+use lean_runtime::renderer::{BlurSpace, Mode, Renderer, Settings};
 use lean_runtime::scene::Scene;
 
 use crate::scenes::{quad, scene};
@@ -98,7 +99,59 @@ pub fn assert_gbuffer_is(gbuffer: &[Vec<[f32; 4]>; 3], want: [f64; 5], tol: f64,
     assert!(covered > 300, "{what}: quad covers {covered} pixels");
 }
 
-/// Render with `settings` and return the G-buffer positions and the diffuse accumulator.
+/// Where the ray through the centre of pixel `(x, y)` of a `size` frame meets the plane of
+/// `s`'s object (z = 0 in object space; the view is the identity), in view space.
+pub fn plane_point(s: &Scene, size: (u32, u32), (x, y): (usize, usize)) -> DVec3 {
+    let model = s.model.as_dmat4();
+    let n = model.transform_vector3(DVec3::Z);
+    let c = model.transform_point3(DVec3::ZERO);
+    let tan = (s.fov_y as f64 / 2.0).tan();
+    let (w, h) = (size.0 as f64, size.1 as f64);
+    let dir = DVec3::new(
+        (2.0 * (x as f64 + 0.5) / w - 1.0) * tan * w / h,
+        (1.0 - 2.0 * (y as f64 + 0.5) / h) * tan,
+        -1.0,
+    );
+    dir * (n.dot(c) / n.dot(dir))
+}
+
+/// The blurs' view of a LEAN G-buffer's surface target (linear depth, its gradient, flags).
+pub fn surfaces(surface: &[[f32; 4]]) -> Vec<Surface> {
+    surface
+        .iter()
+        .map(|p| Surface {
+            depth: p[0],
+            gradient: [p[1], p[2]],
+            scatters: p[3] > 1.5,
+        })
+        .collect()
+}
+
+/// The same of the control's depth target (depth, gradient; drawn where the depth is > 0).
+pub fn control_surfaces(depth: &[[f32; 4]]) -> Vec<Surface> {
+    depth
+        .iter()
+        .map(|p| Surface {
+            depth: p[0],
+            gradient: [p[1], p[2]],
+            scatters: p[0] > 0.0,
+        })
+        .collect()
+}
+
+/// The CPU twin's kernel space for `space` in `s`'s camera at `size` (the rays of a centred
+/// perspective, from the field of view: not the renderer's projection matrix).
+pub fn kernel_space(space: BlurSpace, s: &Scene, size: (u32, u32)) -> KernelSpace {
+    match space {
+        BlurSpace::Screen => KernelSpace::Screen,
+        BlurSpace::Surface => {
+            KernelSpace::Surface(SurfaceMetric::centred(s.fov_y, size, s.focus_depth))
+        }
+    }
+}
+
+/// Render with `settings` and return the G-buffer's surface target and the diffuse
+/// accumulator.
 pub fn blurred_diffuse(
     gpu: &Gpu,
     s: &Scene,
