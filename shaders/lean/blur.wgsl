@@ -38,7 +38,8 @@ fn blur_at(frag: vec2<f32>) -> Blurred {
     let zc = centre.x;
     // In pixels (the thesis's) the taps are the uniform's; on the surface they are this
     // pixel's, and a tap's depth is compared with the centre's plane, not its depth.
-    var taps = vec2<f32>(params.step_px, params.sigma_px);
+    // (step, the weights' width, the centre tap's weight)
+    var taps = vec3<f32>(params.step_px, params.sigma_px, 1.0);
     var slope = 0.0;
     if params.kernel == KERNEL_SURFACE {
         let scale = surface_scale(frag, zc, centre.yz, params.direction, params.rays, params.focus);
@@ -58,7 +59,7 @@ fn blur_at(frag: vec2<f32>) -> Blurred {
         }
         let along = dot(vec2<f32>(q - c), params.direction);
         let dz = (p.x - zc - along * slope) * params.sensitivity;
-        let w = gauss(d, taps.y) * exp(-0.5 * dz * dz);
+        let w = select(gauss(d, taps.y), taps.z, k == 0) * exp(-0.5 * dz * dz);
         sum_lean += w * textureLoad(src_lean, q, 0);
         sum_diffuse += w * textureLoad(src_diffuse, q, 0);
         wsum += w;

@@ -55,7 +55,7 @@ fn cs_blur(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index
     var diffuse = tile_diffuse[centre_slot];
     if centre.y > 1.5 {
         // The taps as in blur.wgsl: the uniform's in pixels, this pixel's on the surface.
-        var taps = vec2<f32>(params.step_px, params.sigma_px);
+        var taps = vec3<f32>(params.step_px, params.sigma_px, 1.0);
         var slope = 0.0;
         if params.kernel == KERNEL_SURFACE {
             let g = textureLoad(surface_tex, q, 0).yz;
@@ -79,7 +79,7 @@ fn cs_blur(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index
                 continue;
             }
             let dz = (p.x - centre.x - f32(t - a) * slope) * params.sensitivity;
-            let w = gauss(d, taps.y) * exp(-0.5 * dz * dz);
+            let w = select(gauss(d, taps.y), taps.z, k == 0) * exp(-0.5 * dz * dz);
             sl += w * tile_lean[s];
             sd += w * tile_diffuse[s];
             wsum += w;

@@ -337,32 +337,24 @@ fn surface_scale(p: vec2<f32>, depth: f32, gradient: vec2<f32>, axis: vec2<f32>,
 }
 
 // The taps of a blur of `sigma` pixels, built per pixel where the kernel follows the surface
-// (lean_core::screen::BlurTaps::local): (step between taps, the weights' width), with the
-// taps' variance sigma^2. The variance grows about as s^2, so three steps of
-// s <- s sigma / sqrt(variance(s)) converge, from s = sigma, or under 0.6 px (where only the
-// nearest taps weigh) from the s that makes 2 g / (1 + 2 g) = sigma^2 for g = exp(-1 / 2 s^2).
-// Under 0.05 px: no blur (width 0).
-fn local_taps(sigma: f32, half_taps: u32) -> vec2<f32> {
-    if half_taps == 0u || !(sigma > 0.05) {
-        return vec2<f32>(0.0, 0.0);
+// (lean_core::screen::BlurTaps::local): (step between taps, the weights' width, the centre
+// tap's weight). The taps are a whole number of pixels apart (evenly spaced, at least three
+// standard deviations of reach) and weigh exp(-o^2 / 2 sigma^2); the centre's weight,
+// (q / sigma^2) - m for their mass m and second moment q, gives the taps the variance sigma^2
+// exactly (positive: that reach leaves the others' spread above sigma^2). At most 0.1 px: no
+// blur (width 0).
+fn local_taps(sigma: f32, half_taps: u32) -> vec3<f32> {
+    if half_taps == 0u || !(sigma > 0.1) {
+        return vec3<f32>(0.0, 0.0, 1.0);
     }
-    let step = max(3.0 * sigma / f32(half_taps), 1.0);
-    var s = sigma;
-    if sigma < 0.6 {
-        let v = sigma * sigma;
-        let g = v / (2.0 * (1.0 - v));
-        s = inverseSqrt(-2.0 * log(g));
+    let step = max(ceil(3.0 * sigma / f32(half_taps)), 1.0);
+    var moment = 0.0;
+    var mass = 0.0;
+    for (var k = 1u; k <= half_taps; k++) {
+        let o = round(f32(k) * step);
+        let g = exp(-0.5 * o * o / (sigma * sigma));
+        moment += 2.0 * g * o * o;
+        mass += 2.0 * g;
     }
-    for (var i = 0; i < 3; i++) {
-        var num = 0.0;
-        var den = 1.0;
-        for (var k = 1u; k <= half_taps; k++) {
-            let o = round(f32(k) * step);
-            let g = exp(-0.5 * o * o / (s * s));
-            num += 2.0 * g * o * o;
-            den += 2.0 * g;
-        }
-        s *= sigma * inverseSqrt(max(num / den, 1e-12));
-    }
-    return vec2<f32>(step, s);
+    return vec3<f32>(step, sigma, max(moment / (sigma * sigma) - mass, 0.0));
 }

@@ -110,7 +110,8 @@ pub enum KernelSpace {
 }
 
 /// Where one separable blur of standard deviation `sigma` pixels samples, and how it weighs
-/// its taps: `2 half_taps + 1` taps at the whole-pixel offsets `o = round(k step)`,
+/// its taps: `2 half_taps + 1` taps at the whole-pixel offsets `o = round(k step)` (ties to
+/// even, as WGSL's `round`),
 /// `step = max(3 sigma / half_taps, 1)` (three standard deviations of reach, never two taps
 /// on one pixel), each weighted `exp(-o^2 / 2 s^2)` at the offset it samples, with `s` chosen
 /// so that the renormalised taps have variance `sigma^2`. Weighing a tap by the unrounded
@@ -125,6 +126,8 @@ pub struct BlurTaps {
     pub step_px: f32,
     /// The `s` of the weights (0: no blur).
     pub weight_sigma_px: f32,
+    /// The centre tap's weight (1: a sampled Gaussian; [`BlurTaps::local`] sets it).
+    pub centre_weight: f32,
 }
 
 impl BlurTaps {
@@ -134,11 +137,12 @@ impl BlurTaps {
                 half_taps: 0,
                 step_px: 0.0,
                 weight_sigma_px: 0.0,
+                centre_weight: 1.0,
             };
         }
         let step = (3.0 * sigma_px / half_taps as f32).max(1.0);
         let offsets: Vec<f64> = (0..=half_taps as i64)
-            .map(|k| (k as f32 * step).round() as f64)
+            .map(|k| (k as f32 * step).round_ties_even() as f64)
             .collect();
         // The taps' variance for weight width `s` (symmetric: the offsets >= 0 suffice).
         let variance = |s: f64| {
@@ -166,48 +170,40 @@ impl BlurTaps {
             half_taps,
             step_px: step,
             weight_sigma_px: (lo * hi).sqrt() as f32,
+            centre_weight: 1.0,
         }
     }
 }
 
 impl BlurTaps {
     /// The taps of a blur of `sigma_px` as the shaders build them per pixel where the kernel
-    /// follows the surface (`local_taps` in functions.wgsl, in f32 as there): the offsets of
-    /// [`BlurTaps::new`], and the weights' width found by three fixed-point steps instead of a
-    /// bisection. The taps' variance grows about as `s^2`, so `s <- s sigma /
-    /// sqrt(variance(s))` converges, from `s = sigma`, or below 0.6 pixels (where only the
-    /// nearest taps weigh and `s = sigma` is far off) from the `s` that makes
-    /// `2 g / (1 + 2 g) = sigma^2` for the weight `g = exp(-1 / 2 s^2)` of offset 1: within 1%
-    /// (tested). Under 0.05 pixels: no blur.
+    /// follows the surface (`local_taps` in functions.wgsl, in f32 as there): taps a whole
+    /// number of pixels apart, `step = max(ceil(3 sigma / half_taps), 1)` (at least three
+    /// standard deviations of reach, evenly spaced: rounding `k step` to whole pixels, as
+    /// [`BlurTaps::new`] does, crowds or spreads them unevenly), the weights
+    /// `exp(-o^2 / 2 sigma^2)`, and instead of a search for the width that gives the taps the
+    /// blur's variance, the centre tap's weight set so that they have it exactly: with the
+    /// others' mass `m` and second moment `q`, `(q / sigma^2) - m`. With that reach the others'
+    /// own spread exceeds `sigma^2`, so the weight is positive, and for blurs of a pixel or more
+    /// within 0.8-1 of the sampled Gaussian's (tested): `half_taps` exponentials a pixel, where a
+    /// search for the width cost three times as many. At most 0.1 px: no blur.
     pub fn local(sigma_px: f32, half_taps: u32) -> Self {
         if half_taps == 0 || sigma_px.is_nan() || sigma_px <= LOCAL_MIN_SIGMA_PX {
             return Self::new(0.0, 0);
         }
-        let step = (3.0 * sigma_px / half_taps as f32).max(1.0);
-        let variance = |s: f32| {
-            let (mut num, mut den) = (0.0f32, 1.0f32);
-            for k in 1..=half_taps {
-                let o = (k as f32 * step).round();
-                let g = (-0.5 * o * o / (s * s)).exp();
-                num += 2.0 * g * o * o;
-                den += 2.0 * g;
-            }
-            num / den
-        };
-        let mut s = if sigma_px < 0.6 {
-            let v = sigma_px * sigma_px;
-            let g = v / (2.0 * (1.0 - v));
-            1.0 / (-2.0 * g.ln()).sqrt()
-        } else {
-            sigma_px
-        };
-        for _ in 0..3 {
-            s *= sigma_px / variance(s).max(1e-12).sqrt();
+        let step = (3.0 * sigma_px / half_taps as f32).ceil().max(1.0);
+        let (mut moment, mut mass) = (0.0f32, 0.0f32);
+        for k in 1..=half_taps {
+            let o = (k as f32 * step).round_ties_even();
+            let g = (-0.5 * o * o / (sigma_px * sigma_px)).exp();
+            moment += 2.0 * g * o * o;
+            mass += 2.0 * g;
         }
         Self {
             half_taps,
             step_px: step,
-            weight_sigma_px: s,
+            weight_sigma_px: sigma_px,
+            centre_weight: (moment / (sigma_px * sigma_px) - mass).max(0.0),
         }
     }
 
@@ -218,9 +214,9 @@ impl BlurTaps {
         if self.half_taps == 0 || s <= 0.0 {
             return 0.0;
         }
-        let (mut num, mut den) = (0.0, 1.0);
+        let (mut num, mut den) = (0.0, self.centre_weight as f64);
         for k in 1..=self.half_taps {
-            let o = (k as f32 * self.step_px).round() as f64;
+            let o = (k as f32 * self.step_px).round_ties_even() as f64;
             let g = (-0.5 * o * o / (s * s)).exp();
             num += 2.0 * g * o * o;
             den += 2.0 * g;
@@ -229,9 +225,9 @@ impl BlurTaps {
     }
 }
 
-/// Below this many pixels a surface-following kernel does not blur (its nearest taps would
-/// weigh under 0.13%).
-pub const LOCAL_MIN_SIGMA_PX: f32 = 0.05;
+/// At most this many pixels a surface-following kernel does not blur (its nearest taps would
+/// weigh under 0.5%, and their weights underflow soon below).
+pub const LOCAL_MIN_SIGMA_PX: f32 = 0.1;
 
 /// One separable bilateral blur: its standard deviation in pixels (at the focus depth,
 /// facing the camera, where the kernel follows the surface), taps each side, and the depth
@@ -282,11 +278,12 @@ pub fn bilateral_pass<const C: usize>(
                 half_taps,
                 step_px,
                 weight_sigma_px: sigma_px,
+                centre_weight,
             } = taps;
             let mut acc = [0.0f32; C];
             let mut wsum = 0.0f32;
             for k in -(half_taps as i64)..=half_taps as i64 {
-                let o = (k as f32 * step_px).round() as i64;
+                let o = (k as f32 * step_px).round_ties_even() as i64;
                 let d = o as f32;
                 let (qx, qy) = (
                     (x + o * dir.0).clamp(0, w - 1),
@@ -299,8 +296,12 @@ pub fn bilateral_pass<const C: usize>(
                 // On the surface, the depth the centre's plane has at the tap is no step.
                 let along = ((qx - x) * dir.0 + (qy - y) * dir.1) as f32;
                 let dz = (surf[j].depth - centre.depth - along * slope) * blur.sensitivity;
-                let wt = (-0.5 * d * d / (sigma_px * sigma_px).max(1e-12)).exp()
-                    * (-0.5 * dz * dz).exp();
+                let spatial = if k == 0 {
+                    centre_weight
+                } else {
+                    (-0.5 * d * d / (sigma_px * sigma_px).max(1e-12)).exp()
+                };
+                let wt = spatial * (-0.5 * dz * dz).exp();
                 for (a, v) in acc.iter_mut().zip(src.data[j]) {
                     *a += wt * v;
                 }

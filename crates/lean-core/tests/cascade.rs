@@ -164,23 +164,53 @@ fn the_marble_cascade_converges_under_one_percent_with_taps() {
 
 #[test]
 fn per_pixel_taps_have_the_blurs_variance() {
-    // The taps a surface-following blur builds per pixel (closed form under 0.6 px, two
-    // fixed-point steps above) against the variance asked for, over the widths a tilted or
-    // distant surface gives: at most 1% off in standard deviation.
+    // A blur of the row (x - c)^2 leaves at c the variance of its taps (the mean of o^2).
+    // On a surface facing the camera at the focus depth the surface's kernel is the blur's
+    // own width, so the per-pixel taps must spread by sigma^2, over the widths a tilted or
+    // distant surface gives; and the centre tap's weight, which makes the variance exact,
+    // keeps the kernel a sampled Gaussian's shape for blurs of a pixel or more (within 0.8-1).
+    let n = 601usize;
+    let c = n / 2;
+    let metric = SurfaceMetric::centred(0.8, (n as u32, 1), 2.0);
+    let surf = vec![Surface::facing(2.0, true); n];
+    let img = Image {
+        width: n,
+        height: 1,
+        data: (0..n)
+            .map(|x| {
+                let d = x as f32 - c as f32;
+                [d * d]
+            })
+            .collect(),
+    };
     for half in [3u32, 6] {
         let mut sigma = 0.3f32;
         while sigma < 80.0 {
-            let taps = BlurTaps::local(sigma, half);
-            let got = taps.variance().sqrt() / sigma as f64;
+            let blur = screen::Bilateral {
+                sigma_px: sigma,
+                half_taps: half,
+                sensitivity: 0.0,
+            };
+            let out =
+                screen::bilateral_pass(&img, &surf, (1, 0), blur, KernelSpace::Surface(metric));
+            let got = (out.data[c][0] as f64).sqrt() / sigma as f64;
             assert!(
-                (got - 1.0).abs() < 0.01,
+                (got - 1.0).abs() < 1e-3,
                 "half {half}, sigma {sigma}: the taps spread {got} sigma"
             );
+            let taps = BlurTaps::local(sigma, half);
+            if sigma >= 1.0 {
+                assert!(
+                    (0.8..1.001).contains(&taps.centre_weight),
+                    "half {half}, sigma {sigma}: centre weight {}",
+                    taps.centre_weight
+                );
+            }
             sigma *= 1.07;
         }
-        // Below the floor it does not blur; above it the width is never 0.
-        assert_eq!(BlurTaps::local(0.04, half).half_taps, 0);
-        assert!(BlurTaps::local(0.06, half).weight_sigma_px > 0.0);
+        // At the floor it does not blur; above it, it does.
+        assert_eq!(BlurTaps::local(0.1, half).half_taps, 0);
+        assert!(BlurTaps::local(0.11, half).centre_weight > 0.0);
     }
 }
 
