@@ -31,6 +31,8 @@ use lean_runtime::scene::Scene;
 use crate::truth::{ImageError, image_error, linear};
 use crate::{bake, runtime};
 
+pub mod curved;
+
 /// The patch ([`Mesh::square`]) at `tilt` radians about the x axis (its top edge away from the camera), the
 /// camera in front at the distance where the untilted patch fills 70% of the frame's height,
 /// one light up and to the left of the camera, little ambient.
@@ -164,13 +166,7 @@ pub fn entering_light(
             let nt = data[y * w + x];
             let n = (frame.tangent * nt.x + frame.bitangent * nt.y + frame.normal * nt.z.max(1e-4))
                 .normalize();
-            let to_light = scene.light_pos - p;
-            let d2 = to_light.length_squared().max(1e-8);
-            let lit = n.dot(to_light / d2.sqrt()).max(0.0) / d2;
-            let a = albedo[y * w + x];
-            out.push([0, 1, 2].map(|c| {
-                (a[c] * (scene.ambient[c] as f64 + scene.light_color[c] as f64 * lit as f64)) as f32
-            }));
+            out.push(entering(scene, p, n, albedo[y * w + x]));
         }
     }
     Image {
@@ -178,6 +174,18 @@ pub fn entering_light(
         height: h,
         data: out,
     }
+}
+
+/// The light entering the surface at world point `p` of shading normal `n` and linear albedo
+/// `a` (radiance before scattering): the modes' lit diffuse, albedo x (ambient + light n.l /
+/// d^2) (`lighting.wgsl`).
+pub(crate) fn entering(scene: &Scene, p: Vec3, n: Vec3, a: [f64; 3]) -> [f32; 3] {
+    let to_light = scene.light_pos - p;
+    let d2 = to_light.length_squared().max(1e-8);
+    let lit = n.dot(to_light / d2.sqrt()).max(0.0) / d2;
+    [0, 1, 2].map(|c| {
+        (a[c] * (scene.ambient[c] as f64 + scene.light_color[c] as f64 * lit as f64)) as f32
+    })
 }
 
 /// A scattered (or any) field on the patch seen through the camera.
@@ -373,6 +381,26 @@ pub fn compare(
     reference: &PatchView,
     tilt: f32,
 ) -> runtime::Result<TiltScatter> {
+    let modes = compare_modes(gpu, renderer, &bench.scene, reference)?;
+    Ok(TiltScatter {
+        tilt_deg: (tilt as f64).to_degrees(),
+        interior_px: INTERIOR_PX,
+        edge_px: EDGE_PX,
+        widest_sigma_px: renderer.settings.profile.widest_sigma()
+            * renderer.settings.sss_strength as f64,
+        modes,
+    })
+}
+
+/// [`compare`] for any scene: each mode's error against `reference` (of the same frame)
+/// inside the outline the reference's full coverage draws, at least [`INTERIOR_PX`] from it
+/// and within [`EDGE_PX`] of it.
+pub fn compare_modes(
+    gpu: &Gpu,
+    renderer: &mut Renderer,
+    scene: &Scene,
+    reference: &PatchView,
+) -> runtime::Result<Vec<ModeScatter>> {
     renderer.settings.specular_color = Vec3::ZERO;
     let (w, h) = (reference.width as usize, reference.height as usize);
     let inside: Vec<bool> = reference.coverage.iter().map(|&c| c >= 1.0).collect();
@@ -395,22 +423,12 @@ pub fn compare(
         });
     };
     for mode in Mode::ALL {
-        measure(
-            mode.name(),
-            &renderer.render(gpu, &bench.scene, mode)?.image,
-        );
+        measure(mode.name(), &renderer.render(gpu, scene, mode)?.image);
     }
     // No scattering at all (C's lighting unblurred): what the blurs are worth.
     let profile = std::mem::replace(&mut renderer.settings.profile, Profile::identity());
-    let unblurred = renderer.render(gpu, &bench.scene, Mode::C);
+    let unblurred = renderer.render(gpu, scene, Mode::C);
     renderer.settings.profile = profile;
     measure(NONE, &unblurred?.image);
-    Ok(TiltScatter {
-        tilt_deg: (tilt as f64).to_degrees(),
-        interior_px: INTERIOR_PX,
-        edge_px: EDGE_PX,
-        widest_sigma_px: renderer.settings.profile.widest_sigma()
-            * renderer.settings.sss_strength as f64,
-        modes,
-    })
+    Ok(modes)
 }

@@ -7,9 +7,11 @@ use std::path::Path;
 
 use glam::Vec3;
 use lean_core::profile::Profile;
+use lean_runtime::mesh::Mesh;
 use lean_runtime::reference::Sampling;
 use lean_runtime::renderer::{BlurSpace, Mode, Renderer, Settings};
 use leansss::subsurface::PatchBench;
+use leansss::subsurface::curved::CurvedBench;
 use leansss::truth::{edge_distance, image_error, linear};
 
 #[path = "../crates/lean-runtime/tests/support/gpu.rs"]
@@ -201,4 +203,134 @@ fn on_a_steep_patch_the_blurs_follow_the_surface() {
         c_px > 1.5 * c && lbb_px > 2.0 * lbb,
         "in pixels: C {c_px}, LBB {lbb_px}"
     );
+}
+
+#[test]
+fn without_scattering_the_curved_reference_is_the_gpus_supersampled_frame() {
+    // The curved reference's own rasteriser, surface frames and lighting, against the GPU's
+    // supersampled frame of the same sphere (the mesh rasterised, each sample shaded in WGSL):
+    // with the identity profile each sample sees the light entering where it lands.
+    let Some(gpu) = gpu() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let normal = bumps(dir.path());
+    let color = color(dir.path(), |_, _| [200, 160, 140]);
+    let size = (160, 120);
+    let settings = Settings {
+        profile: Profile::identity(),
+        specular_color: Vec3::ZERO,
+        ..Settings::default()
+    };
+    let bench =
+        CurvedBench::new(&gpu, Mesh::sphere(24), (&normal, &color), dir.path(), 3.9).unwrap();
+    let cpu = bench.reference(&settings, size, 4, 1);
+    let level0 = leansss::reference_level0(&gpu, &normal, &Default::default()).unwrap();
+    let mut r = Renderer::new(&gpu, size.0, size.1, settings.clone());
+    let sampling = Sampling {
+        per_axis: 4,
+        ..Sampling::default()
+    };
+    let gpu_ref = r
+        .render_reference(&gpu, &bench.scene, &level0, &sampling)
+        .unwrap();
+    let inside: Vec<bool> = cpu.coverage.iter().map(|&c| c >= 1.0).collect();
+    let depth = edge_distance(&inside, size.0 as usize, size.1 as usize, true);
+    let mask: Vec<bool> = depth.iter().map(|&d| d >= 2).collect();
+    let n = mask.iter().filter(|&&m| m).count();
+    assert!(n > 1500, "the sphere covers {n} pixels");
+    let (mut max, mut sum) = (0.0f32, 0.0f64);
+    for i in (0..mask.len()).filter(|&i| mask[i]) {
+        for k in 0..3 {
+            let d = (cpu.mean[i][k] - gpu_ref.mean[i][k]).abs();
+            max = max.max(d);
+            sum += d as f64;
+        }
+    }
+    let mean = sum / (3 * n) as f64;
+    eprintln!("sphere: {n} px, max |cpu - gpu| {max:.2e}, mean {mean:.2e}");
+    assert!(max < 6e-3 && mean < 6e-4, "max {max}, mean {mean}");
+}
+
+#[test]
+fn on_a_sphere_lbb_scatters_closer_to_the_surface_than_c() {
+    // The thesis's claim for LBB (no background or far surface bleeding in), judged against
+    // the profile applied on the sphere's surface: no worse than C inside, better near the
+    // outline, and both far better than no scattering.
+    let Some(gpu) = gpu() else { return };
+    let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/assets");
+    let dir = tempfile::tempdir().unwrap();
+    let size = (384, 288);
+    let bench = CurvedBench::new(
+        &gpu,
+        Mesh::sphere(32),
+        (
+            &assets.join("water_normals.png"),
+            &assets.join("spot_texture.png"),
+        ),
+        dir.path(),
+        3.9,
+    )
+    .unwrap();
+    let settings = Settings {
+        sss_strength: Settings::default().sss_strength * size.1 as f32 / 768.0,
+        ..Settings::default()
+    };
+    let reference = bench.reference(&settings, size, 2, 1);
+    let mut r = Renderer::new(&gpu, size.0, size.1, settings);
+    let modes = leansss::subsurface::compare_modes(&gpu, &mut r, &bench.scene, &reference).unwrap();
+    let get = |name: &str| modes.iter().find(|m| m.mode == name).unwrap();
+    let (c, lbb, none) = (get("C"), get("LBB"), get(leansss::subsurface::NONE));
+    eprintln!(
+        "interior RMSE: C {:.4} LBB {:.4} none {:.4}; band: C {:.4} LBB {:.4} none {:.4}",
+        c.interior.rmse,
+        lbb.interior.rmse,
+        none.interior.rmse,
+        c.edge.rmse,
+        lbb.edge.rmse,
+        none.edge.rmse
+    );
+    assert!(lbb.interior.rmse <= c.interior.rmse);
+    assert!(lbb.edge.rmse < c.edge.rmse);
+    for m in [c, lbb] {
+        assert!(m.interior.rmse < 0.3 * none.interior.rmse);
+        assert!(m.edge.rmse < 0.6 * none.edge.rmse);
+    }
+}
+
+#[test]
+fn on_a_flat_patch_the_curved_reference_is_the_patchs() {
+    // Two computations of the same scattering: the patch's, exact on the texel grid (each
+    // Gaussian integrated over every texel, separably), and the curved one's, over 3D
+    // distance between surface points gathered into cubes. On the tilted patch they must
+    // agree where the edge's missing light does not reach.
+    let Some(gpu) = gpu() else { return };
+    let assets = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/assets");
+    let dir = tempfile::tempdir().unwrap();
+    let size = (256, 192);
+    let patch = PatchBench::new(
+        &gpu,
+        &assets.join("water_normals.png"),
+        &assets.join("spot_texture.png"),
+        dir.path(),
+        45f32.to_radians(),
+    )
+    .unwrap();
+    let settings = Settings {
+        sss_strength: Settings::default().sss_strength * size.1 as f32 / 768.0,
+        ..Settings::default()
+    };
+    let exact = patch.reference(&settings, size, 3);
+    let curved = CurvedBench {
+        scene: patch.scene,
+        mesh: patch.mesh,
+        normals: patch.normals,
+        albedo: patch.albedo,
+    };
+    let clustered = curved.reference(&settings, size, 3, 2);
+    let inside: Vec<bool> = exact.coverage.iter().map(|&c| c >= 1.0).collect();
+    let depth = edge_distance(&inside, size.0 as usize, size.1 as usize, true);
+    let mask: Vec<bool> = depth.iter().map(|&d| d >= 4).collect();
+    let shown = |v: &[[f32; 3]]| -> Vec<[f32; 3]> { v.to_vec() };
+    let e = image_error(&shown(&clustered.mean), &shown(&exact.mean), &mask);
+    eprintln!("curved against the patch's reference: {e:?}");
+    assert!(e.rmse < 1e-3 && e.mean_relative < 2e-3, "{e:?}");
 }

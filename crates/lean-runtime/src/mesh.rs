@@ -103,6 +103,50 @@ impl Mesh {
             .expect("a square is a valid mesh")
     }
 
+    /// A unit sphere of `rings` rings from pole to pole and `2 rings` segments around, with
+    /// its own parameterisation (u around from -x towards -z, v from the north pole down, one
+    /// column of vertices doubled at the seam): the curved object the surface scattering
+    /// reference is judged on (`leansss::subsurface::curved`).
+    pub fn sphere(rings: u32) -> Self {
+        let rings = rings.max(2);
+        let segments = 2 * rings;
+        let mut positions = Vec::new();
+        let mut uvs = Vec::new();
+        for j in 0..=rings {
+            let theta = std::f32::consts::PI * j as f32 / rings as f32;
+            for i in 0..=segments {
+                let phi = std::f32::consts::TAU * i as f32 / segments as f32;
+                positions.push(Vec3::new(
+                    -theta.sin() * phi.cos(),
+                    theta.cos(),
+                    -theta.sin() * phi.sin(),
+                ));
+                uvs.push(Vec2::new(
+                    i as f32 / segments as f32,
+                    j as f32 / rings as f32,
+                ));
+            }
+        }
+        let mut indices = Vec::new();
+        let row = segments + 1;
+        for j in 0..rings {
+            for i in 0..segments {
+                let a = j * row + i;
+                let (b, c, d) = (a + 1, a + row, a + row + 1);
+                // Counter-clockwise seen from outside; no triangles of zero area at the poles.
+                if j > 0 {
+                    indices.extend_from_slice(&[a, b, c]);
+                }
+                if j + 1 < rings {
+                    indices.extend_from_slice(&[b, d, c]);
+                }
+            }
+        }
+        let normals = positions.iter().map(|p| p.normalize()).collect();
+        Self::from_parts(positions, Some(normals), Some(uvs), indices)
+            .expect("a sphere is a valid mesh")
+    }
+
     /// Build from positions and indices; missing normals and UVs are generated, tangents
     /// always come from mikktspace.
     pub fn from_parts(
