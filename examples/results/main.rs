@@ -22,7 +22,7 @@ use std::path::{Path, PathBuf};
 use glam::{Mat4, Vec3};
 use lean_core::profile::Profile;
 use lean_runtime::gpu::Gpu;
-use lean_runtime::renderer::{Frame, Mode, PixelTerms, Renderer, Settings};
+use lean_runtime::renderer::{BlurSpace, Frame, Mode, PixelTerms, Renderer, Settings};
 use lean_runtime::scene::Scene;
 
 #[path = "../common/args.rs"]
@@ -43,6 +43,9 @@ struct Args {
 }
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+/// Interleaved rounds of the three modes the per-pass times are medians over.
+const TIMING_ROUNDS: usize = 3;
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.partial_cmp(b).unwrap());
@@ -224,13 +227,33 @@ fn main() {
         },
     );
 
+    // Per-pass times: each pass's median over interleaved rounds of the three modes (one
+    // mode's frames measured in a block swing with whatever else the CPU adapter does).
     let mut frames_by_mode = BTreeMap::new();
-    let mut times = BTreeMap::new();
-    for mode in Mode::ALL {
-        let (f, t) = timed(&gpu, &mut r, &scene, mode, frames);
-        frames_by_mode.insert(mode, f);
-        times.insert(mode, t);
+    let mut rounds: BTreeMap<Mode, Vec<Vec<(String, f64)>>> = BTreeMap::new();
+    for _ in 0..TIMING_ROUNDS {
+        for mode in Mode::ALL {
+            let (f, t) = timed(&gpu, &mut r, &scene, mode, frames);
+            frames_by_mode.insert(mode, f);
+            rounds.entry(mode).or_default().push(t);
+        }
     }
+    let times: BTreeMap<Mode, Vec<(String, f64)>> = rounds
+        .into_iter()
+        .map(|(mode, per_round)| {
+            let passes = per_round[0]
+                .iter()
+                .enumerate()
+                .map(|(i, (name, _))| {
+                    (
+                        name.clone(),
+                        median(per_round.iter().map(|t| t[i].1).collect()),
+                    )
+                })
+                .collect();
+            (mode, passes)
+        })
+        .collect();
     r.render(&gpu, &scene, Mode::Lbb).unwrap();
     let mask_img = r.mask(&gpu).unwrap();
     let mask: Vec<bool> = mask_img.as_raw().iter().map(|&v| v > 127).collect();
@@ -326,6 +349,39 @@ fn main() {
         med(&without, 1),
     );
 
+    // What laying the kernels on the surface costs: each mode with the surface's kernels and
+    // the thesis's pixel kernels, interleaved rounds of the same run, medians of the frame
+    // and of its blur passes.
+    let mut space_cost = String::from(
+        "| mode | frame, surface kernels / pixel kernels | frame (ms) | blur passes (ms) |\n|---|---|---|---|\n",
+    );
+    for mode in Mode::ALL {
+        let (mut on, mut off) = (Vec::new(), Vec::new());
+        for _ in 0..6 {
+            for (space, out) in [(BlurSpace::Surface, &mut on), (BlurSpace::Screen, &mut off)] {
+                r.settings.blur_space = space;
+                let (_, t) = timed(&gpu, &mut r, &scene, mode, frames);
+                let blur: f64 = t
+                    .iter()
+                    .filter(|p| p.0.starts_with("blur"))
+                    .map(|p| p.1)
+                    .sum();
+                out.push((t.iter().map(|p| p.1).sum::<f64>(), blur));
+            }
+        }
+        r.settings.blur_space = BlurSpace::Surface;
+        let _ = writeln!(
+            space_cost,
+            "| {} | **{:.3}** | {:.2} / {:.2} | {:.2} / {:.2} |",
+            mode.name(),
+            med(&on, 0) / med(&off, 0).max(1e-9),
+            med(&on, 0),
+            med(&off, 0),
+            med(&on, 1),
+            med(&off, 1),
+        );
+    }
+
     // Blur cost against SSS pixels: the object large and small on screen.
     let blur_ms = |t: &[(String, f64)]| {
         t.iter()
@@ -392,7 +448,7 @@ fn main() {
     let _ = writeln!(doc, "## Halo and bleed\n\n{table}");
     let _ = writeln!(
         doc,
-        "## Per-pass GPU times\n\nLBB / C = **{ratio:.2}** (same run, same adapter). The thesis measured about 3.7x on a GTX 770 (4.8 ms against 1.3 ms).{}\n{passes}",
+        "## Per-pass GPU times\n\nLBB / C = **{ratio:.2}** (same run, same adapter; each pass the median of {TIMING_ROUNDS} interleaved rounds of the three modes, each round the median of {frames} frames). The thesis measured about 3.7x on a GTX 770 (4.8 ms against 1.3 ms).{}\n{passes}",
         if gpu.info.device_type == wgpu::DeviceType::Cpu {
             " This adapter is a CPU rasteriser: only the ratio means anything, absolute times are CPU times."
         } else {
@@ -400,6 +456,10 @@ fn main() {
         }
     );
     let _ = writeln!(doc, "## What the pixel terms cost\n\n{pixel_cost}");
+    let _ = writeln!(
+        doc,
+        "## What kernels on the surface cost\n\nEach mode with its blurs' kernels laid on the surface (the default) and in pixels (the thesis's, `render --thesis-blur`): medians of six interleaved rounds of {frames} frames, same run, the frame above. The surface's kernels cost a depth gradient written with the G-buffer and, per pixel and pass, the kernel's scale and (LBB) its taps.\n\n{space_cost}"
+    );
     let _ = writeln!(
         doc,
         "## Blur cost follows the number of SSS pixels\n\nThe blurs run only inside the object's projected bounding box (a scissor rectangle) and return at once for pixels that do not scatter, so their cost follows the object's screen coverage, above a fixed cost per pass:\n\n{cost}"
