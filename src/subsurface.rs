@@ -1,5 +1,6 @@
-//! Scattering against a surface reference (issue 15, section 4): the screen-space blurs of C,
-//! LCB and LBB against the diffusion profile applied in the surface's own metric.
+//! Scattering against a surface reference: the screen-space blurs of C, LCB and LBB against
+//! the diffusion profile applied in the surface's own metric. This module holds the flat
+//! patch's exact reference; [`curved`] holds the one on any mesh.
 //!
 //! The reference is defined where it can be computed exactly: a flat square patch
 //! ([`Mesh::square`]) seen at a tilt. On a plane, geodesic distance is Euclidean and the
@@ -10,7 +11,7 @@
 //! the level-0 normal: no MIP filtering, no LEAN moments, no screen. The scattered field is
 //! then seen through the camera with `n x n` samples a pixel. What it cannot represent:
 //! curvature (on a curved surface the profile's distance is geodesic and light also crosses
-//! thin parts), light from beyond the patch (none enters from its edge; what scatters out is
+//! thin parts: [`curved`]), light from beyond the patch (none enters from its edge; what scatters out is
 //! lost), occlusion and shadows (the renderer has none either), and the specular (off in both:
 //! scattering is what is judged). Millimetres are the modes' own: `sss_strength` pixels a
 //! millimetre at the focus depth, so a patch at that depth facing the camera is blurred at the
