@@ -31,7 +31,7 @@ pub struct Gpu {
     pub info: wgpu::AdapterInfo,
     /// GPU timestamps are available (per-pass timings).
     pub timestamps: bool,
-    /// 32-bit float textures can be sampled with filtering (the G-buffer position target is
+    /// 32-bit float textures can be sampled with filtering (the G-buffer surface target is
     /// RGBA32F when this holds, RGBA16F otherwise).
     pub float32_filterable: bool,
     /// BC1-7 textures can be sampled (materials upload block-compressed bakes as they are;
