@@ -294,15 +294,18 @@ pub struct PatchBench {
     pub albedo: Vec<[f64; 3]>,
 }
 
-impl PatchBench {
-    /// Bake `normal` (default options) into `bake_dir` and pose the patch at `tilt` radians.
-    pub fn new(
-        gpu: &Gpu,
-        normal: &Path,
-        color: &Path,
-        bake_dir: &Path,
-        tilt: f32,
-    ) -> runtime::Result<Self> {
+/// What both references and the modes draw from a normal map and a colour map: the baked
+/// material the modes render, the level-0 normals and the albedo on their grid the
+/// references light.
+pub(crate) struct Maps {
+    pub material: runtime::material::Material,
+    pub normals: NormalMap,
+    pub albedo: Vec<[f64; 3]>,
+}
+
+impl Maps {
+    /// Bake `normal` with the default options into `bake_dir` and read both maps.
+    pub fn bake(gpu: &Gpu, normal: &Path, color: &Path, bake_dir: &Path) -> runtime::Result<Self> {
         let opts = bake::bake::BakeOptions::default();
         let material = crate::material_from_bake(gpu, normal, color, bake_dir, &opts)?;
         let prepared = bake::bake::prepare(normal, &opts, &mut Default::default(), None)
@@ -312,6 +315,28 @@ impl PatchBench {
             .map_err(|e| runtime::Error::Asset(format!("{}: {e}", color.display())))?
             .to_rgba8();
         let albedo = albedo_grid(&color, normals.width() as usize, normals.height() as usize);
+        Ok(Self {
+            material,
+            normals,
+            albedo,
+        })
+    }
+}
+
+impl PatchBench {
+    /// Bake `normal` (default options) into `bake_dir` and pose the patch at `tilt` radians.
+    pub fn new(
+        gpu: &Gpu,
+        normal: &Path,
+        color: &Path,
+        bake_dir: &Path,
+        tilt: f32,
+    ) -> runtime::Result<Self> {
+        let Maps {
+            material,
+            normals,
+            albedo,
+        } = Maps::bake(gpu, normal, color, bake_dir)?;
         let mesh = Mesh::square(8);
         Ok(Self {
             scene: patch_scene(gpu, mesh.clone(), material, tilt),

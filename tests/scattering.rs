@@ -45,6 +45,40 @@ fn color(dir: &Path, f: impl Fn(u32, u32) -> [u8; 3]) -> std::path::PathBuf {
     path
 }
 
+/// `cpu` (a reference seen with 4x4 samples a pixel) against the GPU's supersampled frame of
+/// `scene` without scattering, 2 px or more inside the outline (where the two sample a
+/// pixel's coverage differently): the largest and the mean difference, and the pixels
+/// compared.
+fn against_the_gpus_frame(
+    gpu: &lean_runtime::gpu::Gpu,
+    scene: &lean_runtime::scene::Scene,
+    normal: &Path,
+    settings: &Settings,
+    cpu: &leansss::subsurface::PatchView,
+) -> (f32, f64, usize) {
+    let size = (cpu.width, cpu.height);
+    let level0 = leansss::reference_level0(gpu, normal, &Default::default()).unwrap();
+    let mut r = Renderer::new(gpu, size.0, size.1, settings.clone());
+    let sampling = Sampling {
+        per_axis: 4,
+        ..Sampling::default()
+    };
+    let gpu_ref = r.render_reference(gpu, scene, &level0, &sampling).unwrap();
+    let inside: Vec<bool> = cpu.coverage.iter().map(|&c| c >= 1.0).collect();
+    let depth = edge_distance(&inside, size.0 as usize, size.1 as usize, true);
+    let mask: Vec<bool> = depth.iter().map(|&d| d >= 2).collect();
+    let n = mask.iter().filter(|&&m| m).count();
+    let (mut max, mut sum) = (0.0f32, 0.0f64);
+    for i in (0..mask.len()).filter(|&i| mask[i]) {
+        for k in 0..3 {
+            let d = (cpu.mean[i][k] - gpu_ref.mean[i][k]).abs();
+            max = max.max(d);
+            sum += d as f64;
+        }
+    }
+    (max, sum / (3 * n.max(1)) as f64, n)
+}
+
 #[test]
 fn without_scattering_the_surface_reference_is_the_gpus_supersampled_frame() {
     let Some(gpu) = gpu() else { return };
@@ -61,30 +95,8 @@ fn without_scattering_the_surface_reference_is_the_gpus_supersampled_frame() {
         let bench =
             PatchBench::new(&gpu, &normal, &color, dir.path(), tilt_deg.to_radians()).unwrap();
         let cpu = bench.reference(&settings, size, 4);
-        let level0 = leansss::reference_level0(&gpu, &normal, &Default::default()).unwrap();
-        let mut r = Renderer::new(&gpu, size.0, size.1, settings.clone());
-        let sampling = Sampling {
-            per_axis: 4,
-            ..Sampling::default()
-        };
-        let gpu_ref = r
-            .render_reference(&gpu, &bench.scene, &level0, &sampling)
-            .unwrap();
-        let inside: Vec<bool> = cpu.coverage.iter().map(|&c| c >= 1.0).collect();
-        // Away from the outline, where the two sample a pixel's coverage differently.
-        let depth = edge_distance(&inside, size.0 as usize, size.1 as usize, true);
-        let mask: Vec<bool> = depth.iter().map(|&d| d >= 2).collect();
-        let n = mask.iter().filter(|&&m| m).count();
+        let (max, mean, n) = against_the_gpus_frame(&gpu, &bench.scene, &normal, &settings, &cpu);
         assert!(n > 3000, "the patch covers {n} pixels");
-        let (mut max, mut sum) = (0.0f32, 0.0f64);
-        for i in (0..mask.len()).filter(|&i| mask[i]) {
-            for k in 0..3 {
-                let d = (cpu.mean[i][k] - gpu_ref.mean[i][k]).abs();
-                max = max.max(d);
-                sum += d as f64;
-            }
-        }
-        let mean = sum / (3 * n) as f64;
         eprintln!("tilt {tilt_deg}: {n} px, max |cpu - gpu| {max:.2e}, mean {mean:.2e}");
         assert!(
             max < 6e-3 && mean < 6e-4,
@@ -223,29 +235,8 @@ fn without_scattering_the_curved_reference_is_the_gpus_supersampled_frame() {
     let bench =
         CurvedBench::new(&gpu, Mesh::sphere(24), (&normal, &color), dir.path(), 3.9).unwrap();
     let cpu = bench.reference(&settings, size, 4, 1);
-    let level0 = leansss::reference_level0(&gpu, &normal, &Default::default()).unwrap();
-    let mut r = Renderer::new(&gpu, size.0, size.1, settings.clone());
-    let sampling = Sampling {
-        per_axis: 4,
-        ..Sampling::default()
-    };
-    let gpu_ref = r
-        .render_reference(&gpu, &bench.scene, &level0, &sampling)
-        .unwrap();
-    let inside: Vec<bool> = cpu.coverage.iter().map(|&c| c >= 1.0).collect();
-    let depth = edge_distance(&inside, size.0 as usize, size.1 as usize, true);
-    let mask: Vec<bool> = depth.iter().map(|&d| d >= 2).collect();
-    let n = mask.iter().filter(|&&m| m).count();
+    let (max, mean, n) = against_the_gpus_frame(&gpu, &bench.scene, &normal, &settings, &cpu);
     assert!(n > 1500, "the sphere covers {n} pixels");
-    let (mut max, mut sum) = (0.0f32, 0.0f64);
-    for i in (0..mask.len()).filter(|&i| mask[i]) {
-        for k in 0..3 {
-            let d = (cpu.mean[i][k] - gpu_ref.mean[i][k]).abs();
-            max = max.max(d);
-            sum += d as f64;
-        }
-    }
-    let mean = sum / (3 * n) as f64;
     eprintln!("sphere: {n} px, max |cpu - gpu| {max:.2e}, mean {mean:.2e}");
     assert!(max < 6e-3 && mean < 6e-4, "max {max}, mean {mean}");
 }

@@ -35,12 +35,12 @@ use lean_core::normal::NormalMap;
 use lean_core::profile::Profile;
 use rayon::prelude::*;
 
-use super::{PatchView, albedo_grid};
+use super::{Maps, PatchView};
+use crate::runtime;
 use crate::runtime::gpu::Gpu;
 use crate::runtime::mesh::Mesh;
 use crate::runtime::renderer::Settings;
 use crate::runtime::scene::Scene;
-use crate::{bake, runtime};
 
 /// A mesh scene with what its reference needs: the level-0 normals, the albedo on their grid.
 pub struct CurvedBench {
@@ -70,15 +70,11 @@ impl CurvedBench {
         bake_dir: &Path,
         distance: f32,
     ) -> runtime::Result<Self> {
-        let opts = bake::bake::BakeOptions::default();
-        let material = crate::material_from_bake(gpu, normal, color, bake_dir, &opts)?;
-        let prepared = bake::bake::prepare(normal, &opts, &mut Default::default(), None)
-            .map_err(|f| runtime::Error::Bake(f.error))?;
-        let normals = prepared.chain.normals().clone();
-        let color = image::open(color)
-            .map_err(|e| runtime::Error::Asset(format!("{}: {e}", color.display())))?
-            .to_rgba8();
-        let albedo = albedo_grid(&color, normals.width() as usize, normals.height() as usize);
+        let Maps {
+            material,
+            normals,
+            albedo,
+        } = Maps::bake(gpu, normal, color, bake_dir)?;
         let mut scene = Scene::framing(gpu, mesh.clone(), material);
         scene.view = Mat4::look_at_rh(Vec3::new(0.0, 0.0, distance), Vec3::ZERO, Vec3::Y);
         scene.focus_depth = distance;

@@ -99,20 +99,30 @@ pub fn assert_gbuffer_is(gbuffer: &[Vec<[f32; 4]>; 3], want: [f64; 5], tol: f64,
     assert!(covered > 300, "{what}: quad covers {covered} pixels");
 }
 
-/// Where the ray through the centre of pixel `(x, y)` of a `size` frame meets the plane of
-/// `s`'s object (z = 0 in object space; the view is the identity), in view space.
-pub fn plane_point(s: &Scene, size: (u32, u32), (x, y): (usize, usize)) -> DVec3 {
+/// The linear depth of `s`'s object plane (z = 0 in object space; the view is the identity)
+/// along the ray through pixel position `(x, y)` of a `size` frame (pixel centres at +0.5).
+pub fn plane_depth(s: &Scene, size: (u32, u32), (x, y): (f64, f64)) -> f64 {
     let model = s.model.as_dmat4();
     let n = model.transform_vector3(DVec3::Z);
     let c = model.transform_point3(DVec3::ZERO);
+    n.dot(c) / n.dot(view_dir(s, size, (x, y)))
+}
+
+/// The view-space ray through pixel position `(x, y)` at linear depth 1.
+fn view_dir(s: &Scene, size: (u32, u32), (x, y): (f64, f64)) -> DVec3 {
     let tan = (s.fov_y as f64 / 2.0).tan();
     let (w, h) = (size.0 as f64, size.1 as f64);
-    let dir = DVec3::new(
-        (2.0 * (x as f64 + 0.5) / w - 1.0) * tan * w / h,
-        (1.0 - 2.0 * (y as f64 + 0.5) / h) * tan,
+    DVec3::new(
+        (2.0 * x / w - 1.0) * tan * w / h,
+        (1.0 - 2.0 * y / h) * tan,
         -1.0,
-    );
-    dir * (n.dot(c) / n.dot(dir))
+    )
+}
+
+/// Where the ray through the centre of pixel `(x, y)` meets `s`'s object plane, in view space.
+pub fn plane_point(s: &Scene, size: (u32, u32), (x, y): (usize, usize)) -> DVec3 {
+    let p = (x as f64 + 0.5, y as f64 + 0.5);
+    view_dir(s, size, p) * plane_depth(s, size, p)
 }
 
 /// The blurs' view of a LEAN G-buffer's surface target (linear depth, its gradient, flags).

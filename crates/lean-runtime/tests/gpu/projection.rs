@@ -64,21 +64,7 @@ fn the_surface_targets_hold_depth_and_its_screen_gradient() {
     let [surface, _, _] = r.gbuffer(&gpu).unwrap();
     r.render(&gpu, &s, Mode::C).unwrap();
     let [_, depth, _] = r.control_buffers(&gpu).unwrap();
-    let analytic_depth = |x: f64, y: f64| {
-        // plane_point at a sub-pixel position: its x, y are those of the pixel centre minus
-        // one half.
-        let model = s.model.as_dmat4();
-        let n = model.transform_vector3(DVec3::Z);
-        let c = model.transform_point3(DVec3::ZERO);
-        let tan = (s.fov_y as f64 / 2.0).tan();
-        let (w, h) = (size.0 as f64, size.1 as f64);
-        let dir = DVec3::new(
-            (2.0 * x / w - 1.0) * tan * w / h,
-            (1.0 - 2.0 * y / h) * tan,
-            -1.0,
-        );
-        n.dot(c) / n.dot(dir)
-    };
+    let analytic_depth = |x: f64, y: f64| plane_depth(&s, size, (x, y));
     let mut checked = 0;
     for (i, (g, c)) in surface.iter().zip(&depth).enumerate() {
         let (x, y) = ((i % 64) as f64 + 0.5, (i / 64) as f64 + 0.5);
@@ -87,10 +73,6 @@ fn the_surface_targets_hold_depth_and_its_screen_gradient() {
             continue;
         }
         let d = analytic_depth(x, y);
-        assert!(
-            (plane_point(&s, size, (i % 64, i / 64)).z + d).abs() < 1e-9,
-            "the helpers disagree"
-        );
         // dpdxFine is the difference across the pixel's 2x2 quad (WGSL: from the even pixel
         // to the odd one), and the plane's depth is not linear in screen space: compare with
         // that difference of the analytic depth.
