@@ -13,7 +13,7 @@ use lean_core::{Error, Param};
 use lean_format::sidecar::{Counts, Sidecar, TextureRecord};
 
 use super::lean::base_variance_stamp;
-use super::{LayoutBake, Started, layout_sidecar, refuse_base};
+use super::{LayoutBake, Started, commit_and_report, layout_sidecar, refuse_base};
 use crate::atomic::Staged;
 use crate::commit::{self, file_name};
 use crate::options::BakeOptions;
@@ -140,13 +140,11 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
             &id,
         )
     };
-    let sidecar = sidecar.sealed();
-    commit::finish(staged, out, &sidecar, &mut timings, (t, start))?;
-    Ok(BakeReport::of_sidecar(
-        input,
-        out,
-        &sidecar,
-        prepared.findings,
+    commit_and_report(
+        (staged, out),
+        sidecar,
+        (input, prepared.findings),
         timings,
-    ))
+        (t, start),
+    )
 }

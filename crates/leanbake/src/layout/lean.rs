@@ -11,7 +11,7 @@ use lean_core::{Error, Param};
 use lean_format::digest::FileDigest;
 use lean_format::sidecar::{Counts, Sidecar, TextureRecord};
 
-use super::{LayoutBake, Started, layout_sidecar, refuse_base};
+use super::{LayoutBake, Started, commit_and_report, layout_sidecar, refuse_base};
 use crate::atomic::Staged;
 use crate::commit::{self, file_name};
 use crate::options::BakeOptions;
@@ -118,15 +118,13 @@ impl LayoutBake for Lean {
                 &id,
             )
         };
-        let sidecar = sidecar.sealed();
-        commit::finish(staged, out, &sidecar, &mut timings, (t, start))?;
-        Ok(BakeReport::of_sidecar(
-            input,
-            out,
-            &sidecar,
-            prepared.findings,
+        commit_and_report(
+            (staged, out),
+            sidecar,
+            (input, prepared.findings),
             timings,
-        ))
+            (t, start),
+        )
     }
 }
 

@@ -68,8 +68,24 @@ pub(crate) trait LayoutBake: Sync {
     }
 
     /// Bake `job`: prepare the input, encode and stage the textures, then hand the sidecar to
-    /// [`commit::finish`].
+    /// [`commit_and_report`].
     fn bake(&self, job: Started<'_>) -> Result<BakeReport, BakeFailure>;
+}
+
+/// Every layout's last step: seal `sidecar`, stage it beside `staged`'s textures and commit
+/// them all ([`commit::finish`]), then report the bake as the sidecar records it.
+pub(crate) fn commit_and_report(
+    (staged, out): (crate::atomic::Staged, &Outputs),
+    sidecar: Sidecar,
+    (input, findings): (&Path, Vec<lean_core::validate::Finding>),
+    mut timings: crate::report::Timings,
+    clocks: (Instant, Instant),
+) -> Result<BakeReport, BakeFailure> {
+    let sidecar = sidecar.sealed();
+    commit::finish(staged, out, &sidecar, &mut timings, clocks)?;
+    Ok(BakeReport::of_sidecar(
+        input, out, &sidecar, findings, timings,
+    ))
 }
 
 /// The layout's rules and bake.

@@ -18,7 +18,7 @@ use lean_format::sidecar::{Counts, InputInfo, Sidecar, TextureRecord};
 use lean_core::Param;
 use lean_core::names::Named;
 
-use super::{LayoutBake, Started, layout_sidecar};
+use super::{LayoutBake, Started, commit_and_report, layout_sidecar};
 use crate::atomic::Staged;
 use crate::commit::{self, file_name};
 use crate::options::{BakeOptions, RoughnessBase};
@@ -292,13 +292,11 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
             &id,
         )
     };
-    let sidecar = sidecar.sealed();
-    commit::finish(staged, out, &sidecar, &mut timings, (t, start))?;
-    Ok(BakeReport::of_sidecar(
-        input,
-        out,
-        &sidecar,
-        prepared.findings,
+    commit_and_report(
+        (staged, out),
+        sidecar,
+        (input, prepared.findings),
         timings,
-    ))
+        (t, start),
+    )
 }
