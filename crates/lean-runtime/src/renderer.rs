@@ -435,10 +435,10 @@ impl Renderer {
         }
     }
 
-    fn uniforms(&self, gpu: &Gpu, scene: &Scene) -> FrameUniforms {
+    /// The buffers of a modes' frame of `scene` whose frame uniform is `frame`.
+    fn uniforms(&self, gpu: &Gpu, scene: &Scene, frame: &uniforms::Frame) -> FrameUniforms {
         let material = self.material_uniform(scene, self.added_base_variance(scene));
-        let frame = self.frame_uniform(scene, [0.0, 0.0]);
-        Self::buffers(gpu, &frame, &Self::object_uniform(scene), &material)
+        Self::buffers(gpu, frame, &Self::object_uniform(scene), &material)
     }
 
     /// The supersampled ground truth of the frame [`Renderer::render`] draws (SSS off):
@@ -581,7 +581,9 @@ impl Renderer {
     ) -> Vec<(String, f64)> {
         self.blur_rect = self.screen_rect(scene);
         let size = (self.width, self.height);
-        let u = self.uniforms(gpu, scene);
+        // One frame uniform: the passes' buffer, and the rays the blurs' kernels follow.
+        let frame = self.frame_uniform(scene, [0.0, 0.0]);
+        let u = self.uniforms(gpu, scene, &frame);
         let background = self.background();
         let inputs = CascadeInputs::of(&self.settings);
         if self.cascade.as_ref().is_none_or(|c| c.inputs != inputs) {
@@ -595,11 +597,7 @@ impl Renderer {
         let fitted = self.cascade.as_ref().expect("fitted above");
         let cascade = (fitted.identity, fitted.steps.as_slice());
         let metric = BlurMetric {
-            surface: SurfaceMetric::of_projection(
-                self.frame_uniform(scene, [0.0, 0.0]).proj,
-                size,
-                scene.focus_depth,
-            ),
+            surface: SurfaceMetric::of_projection(frame.proj, size, scene.focus_depth),
             follows_surface: self.settings.blur_space == BlurSpace::Surface,
         };
         let kernel = Kernel {
