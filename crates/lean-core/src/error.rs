@@ -35,6 +35,9 @@ pub enum Param {
     HeightScale,
     /// The smallest z a decoded normal keeps (`normal::DecodeOptions::z_min`).
     ZMin,
+    /// The factor on decoded x and y (`normal::DecodeOptions::xy_scale`, glTF's
+    /// `normalTexture.scale`).
+    NormalScale,
     /// The base specular power a bake adds as variance `1 / s`.
     BasePower,
     /// The variance added to `M.xx`, `M.yy` (`storage::PackOptions::base_variance`).
@@ -64,6 +67,7 @@ impl Param {
             Param::Scale => "scale",
             Param::HeightScale => "height_scale",
             Param::ZMin => "z_min",
+            Param::NormalScale => "xy_scale",
             Param::BasePower => "base_power",
             Param::BaseVariance => "base_variance",
             Param::Format => "format",

@@ -64,6 +64,9 @@ pub struct DecodeOptions {
     pub float_encoding: FloatEncoding,
     /// `None`: RGB when the image has three colour channels, RG for a two-channel EXR.
     pub layout: Option<ChannelLayout>,
+    /// The decoded x and y are multiplied by this before the normal is renormalised (glTF's
+    /// `normalTexture.scale`: `normalize((2c - 1) * (s, s, 1))`); 1 leaves them as stored.
+    pub xy_scale: f32,
 }
 
 impl DecodeOptions {
@@ -73,6 +76,12 @@ impl DecodeOptions {
             return Err(Error::invalid(
                 Param::ZMin,
                 format!("{} must be in (0, 1)", self.z_min),
+            ));
+        }
+        if !(self.xy_scale.is_finite() && self.xy_scale > 0.0) {
+            return Err(Error::invalid(
+                Param::NormalScale,
+                format!("{} must be a positive number", self.xy_scale),
             ));
         }
         Ok(())
@@ -86,6 +95,7 @@ impl Default for DecodeOptions {
             z_min: DEFAULT_Z_MIN,
             float_encoding: FloatEncoding::Auto,
             layout: None,
+            xy_scale: 1.0,
         }
     }
 }

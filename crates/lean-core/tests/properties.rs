@@ -192,7 +192,8 @@ fn arb_raw() -> impl Strategy<Value = input::RawImage> {
 }
 
 /// The decode of SPEC section 1 in f64, written out here: components, Y flip, z rebuilt for
-/// R,G, non-finite or zero vectors flat, normalised, tilted back to `z_min`.
+/// R,G, x and y scaled (glTF's `normalTexture.scale`), non-finite or zero vectors flat,
+/// normalised, tilted back to `z_min`.
 fn reference_normal(
     raw: &input::RawImage,
     i: usize,
@@ -217,6 +218,8 @@ fn reference_normal(
     } else {
         c(2)
     };
+    let s = opts.xy_scale as f64;
+    let (x, y) = (x * s, y * s);
     let len = (x * x + y * y + z * z).sqrt();
     if !len.is_finite() || len < 1e-6 {
         return [0.0, 0.0, 1.0];
@@ -243,10 +246,11 @@ proptest! {
     /// on hard samples (NaN, Inf, zero vectors, grazing and huge values, R,G maps, odd sizes
     /// that leave partial groups of texels and 3-row footprints).
     #[test]
-    fn one_pass_decoding_matches_the_decoded_map_and_the_f64_reference(raw in arb_raw(), y_down in any::<bool>(), z_min in 0.05f32..0.5, f64_chain in any::<bool>()) {
+    fn one_pass_decoding_matches_the_decoded_map_and_the_f64_reference(raw in arb_raw(), y_down in any::<bool>(), z_min in 0.05f32..0.5, f64_chain in any::<bool>(), xy_scale in prop_oneof![Just(1.0f32), 0.1f32..4.0]) {
         let opts = DecodeOptions {
             y: if y_down { lean_core::normal::YConvention::YDown } else { lean_core::normal::YConvention::YUp },
             z_min,
+            xy_scale,
             float_encoding: lean_core::normal::FloatEncoding::Signed,
             ..DecodeOptions::default()
         };

@@ -41,6 +41,7 @@ pub fn flag(param: Param) -> &'static str {
         Param::Scale => "--scale",
         Param::HeightScale => "--height-scale",
         Param::ZMin => "--z-min",
+        Param::NormalScale => "--normal-scale",
         // The CLI's base variance is 1 / --base-power.
         Param::BasePower | Param::BaseVariance => "--base-power",
         Param::Format => "--format",
@@ -206,6 +207,15 @@ pub struct InputArgs {
     /// Normals are tilted back to at least this z (default cos 85 deg).
     #[arg(long, value_name = "Z", default_value_t = lean_core::normal::DEFAULT_Z_MIN, allow_negative_numbers = true)]
     pub z_min: f32,
+    /// Multiply the normals' x and y by S before they are renormalised and filtered (glTF's
+    /// normalTexture.scale: above 1 steeper, below 1 flatter).
+    #[arg(
+        long,
+        value_name = "S",
+        default_value_t = 1.0,
+        allow_negative_numbers = true
+    )]
+    pub normal_scale: f32,
     /// Silence the warning about a colour tag (values are read as linear whatever the tag).
     #[arg(long)]
     pub assume_linear: bool,

@@ -175,6 +175,10 @@ impl BakeOptions {
         if let Some(level) = self.zstd {
             record["zstd"] = level.into();
         }
+        // Left out at 1: bake ids stay those of bakes before the option.
+        if d.xy_scale != 1.0 {
+            record["xy_scale"] = d.xy_scale.into();
+        }
         // The default compression is left out: bake ids stay those of bakes before the
         // option.
         if let Some(c) = self

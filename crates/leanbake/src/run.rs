@@ -244,6 +244,7 @@ fn input_options(a: &InputArgs) -> DecodeOptions {
             YConvention::YUp
         },
         z_min: a.z_min,
+        xy_scale: a.normal_scale,
         ..DecodeOptions::default()
     }
 }

@@ -94,6 +94,8 @@ pub(crate) struct Sampler {
     layout: ChannelLayout,
     z_min: f32,
     xy_max: f32,
+    /// `DecodeOptions::xy_scale`.
+    xy_scale: f32,
     channels: usize,
     count_blue_direct: bool,
     table: Components,
@@ -126,6 +128,7 @@ impl Sampler {
             layout,
             z_min,
             xy_max: (1.0 - z_min * z_min).sqrt(),
+            xy_scale: opts.xy_scale,
             channels: raw.channels as usize,
             // The blue-as-z-in-0..1 hypothesis of `invalid-z` applies to integer RGB input.
             count_blue_direct: !raw.is_float() && raw.channels >= 3 && layout == ChannelLayout::Rgb,
@@ -228,6 +231,17 @@ impl Sampler {
                     ChannelLayout::Rg => (1.0 - x[i] * x[i] - y[i] * y[i]).max(0.0).sqrt(),
                 };
             }
+            // The stored vectors' lengths are what the validation counts: a scaled map is
+            // no less unit-length for being scaled.
+            let stored = (self.xy_scale != 1.0).then(|| {
+                let mut l = [0.0f32; LANES];
+                for i in 0..k {
+                    l[i] = (x[i] * x[i] + y[i] * y[i] + z[i] * z[i]).sqrt();
+                    x[i] *= self.xy_scale;
+                    y[i] *= self.xy_scale;
+                }
+                l
+            });
             // Vec3::length and Vec3 / f32, written out lane-wise.
             let mut len = [0.0f32; LANES];
             let mut n = [[0.0f32; LANES]; 3];
@@ -254,7 +268,8 @@ impl Sampler {
                     // no chain of dependent adds per texel).
                     let mut l64 = [0.0f64; LANES];
                     let mut non_unit = 0u32;
-                    for (w, &l) in l64.iter_mut().zip(&len[..k]) {
+                    let counted = stored.as_ref().unwrap_or(&len);
+                    for (w, &l) in l64.iter_mut().zip(&counted[..k]) {
                         *w = l as f64;
                         non_unit += ((l - 1.0).abs() > UNIT_TOLERANCE) as u32;
                     }
