@@ -15,12 +15,14 @@ mod descriptor;
 mod kvd;
 mod read;
 mod stream;
+mod uastc;
 
 use descriptor::{block_format_descriptor, data_format_descriptor};
 use kvd::key_value_data;
 pub(crate) use read::describe;
 pub use read::{bake_id, length_bound, metadata, read};
 pub use stream::write_pair_streamed;
+pub use uastc::{UastcChannels, write_uastc};
 
 /// The file identifier: `«KTX 20»\r\n\x1A\n`.
 pub(crate) const IDENTIFIER: [u8; 12] = [
@@ -140,7 +142,14 @@ pub fn write_levels(
         .map(|k| [offsets[k], payloads[k].len(), data.levels[k].2.len()].map(|v| v as u64))
         .collect();
     let texel_type = (data.format, data.channels, data.block);
-    let head = head_bytes(texel_type, (width, height), options, &index, &dfd, &kvd);
+    let head = head_bytes(
+        format_words(texel_type),
+        (width, height),
+        options,
+        &index,
+        &dfd,
+        &kvd,
+    );
     w.write_all(&head)?;
     let mut written = head.len();
     for k in (0..count).rev() {
@@ -167,10 +176,21 @@ fn level_alignment(texel: usize, options: &Ktx2Options) -> usize {
     }
 }
 
+/// The header's `vkFormat` and `typeSize` of a texel type: typeSize 1 for block-compressed
+/// formats, as the specification requires, else a channel's bytes.
+fn format_words(texel_type: (StorageFormat, u8, Option<BlockFormat>)) -> (u32, u32) {
+    let (format, _, block) = texel_type;
+    let type_size = match block {
+        Some(_) => 1,
+        None => format.channel_bytes() as u32,
+    };
+    (vk_of(texel_type), type_size)
+}
+
 /// Everything before the first level: the header, the level index (per level
 /// `[byteOffset, byteLength, uncompressedByteLength]`), `dfd` and `kvd`.
 fn head_bytes(
-    texel_type: (StorageFormat, u8, Option<BlockFormat>),
+    (vk_format, type_size): (u32, u32),
     (width, height): (u32, u32),
     options: &Ktx2Options,
     index: &[[u64; 3]],
@@ -187,14 +207,8 @@ fn head_bytes(
     } else {
         SCHEME_NONE
     };
-    let (format, _, block) = texel_type;
-    // typeSize 1 for block-compressed formats, as the specification requires.
-    let type_size = match block {
-        Some(_) => 1,
-        None => format.channel_bytes() as u32,
-    };
     for v in [
-        vk_of(texel_type),
+        vk_format,
         type_size,
         width,
         height,

@@ -12,7 +12,7 @@ use lean_core::storage::{PackStats, Packer};
 use lean_core::{Error, Result};
 
 use super::{Ktx2Options, data_format_descriptor, head_bytes, head_len, key_value_data};
-use super::{level_alignment, zstd_error};
+use super::{format_words, level_alignment, zstd_error};
 use crate::bake_id::BakeId;
 use crate::io::Sink;
 use crate::level_one::PackedLevelOne;
@@ -226,7 +226,7 @@ impl<'w, W: Sink + Seek> LevelFile<'w, W> {
         };
         let chain = packer.chain();
         let head = head_bytes(
-            (packer.format(), 4, None),
+            format_words((packer.format(), 4, None)),
             chain.level_dims(0),
             self.options,
             &self.index,
