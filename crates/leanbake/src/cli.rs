@@ -113,6 +113,7 @@ Examples:
   leanbake rock_n.png --layout clean -o rock_clean.ktx2
   leanbake analyze normal.png --base-power 256 --json
   leanbake verify lean1.dds
+  leanbake gltf scene.gltf --out-dir baked/
 
 Exit codes: 0 success (warnings allowed), 1 a file failed, 2 usage error.";
 
@@ -139,6 +140,44 @@ pub enum Command {
     /// levels, compression, bake id, role, and whether the bake they belong to is whole.
     /// Exit 1 when a file cannot be described or its bake is torn or corrupt.
     Info(InfoArgs),
+    /// Bake whole glTF assets (.gltf, .glb): every material's normal map into the roughness
+    /// layout with its metallic-roughness texture (or roughnessFactor) as the base, written
+    /// as a new asset whose textures keep every MIP level (UASTC KTX2 through
+    /// KHR_texture_basisu, level 0 as a PNG fallback); everything else passes through.
+    Gltf(GltfArgs),
+}
+
+/// `leanbake gltf`.
+#[derive(Debug, Args)]
+pub struct GltfArgs {
+    /// The assets (.gltf with its files beside it, or .glb).
+    #[arg(value_name = "ASSET", required = true)]
+    pub assets: Vec<PathBuf>,
+    /// Where the new assets (each under its own file name) and their textures go.
+    #[arg(long, value_name = "DIR", required = true)]
+    pub out_dir: PathBuf,
+    /// Supercompress the KTX2 textures with zstd at this level (1 to 22).
+    #[arg(long, value_name = "LEVEL", allow_negative_numbers = true)]
+    pub zstd: Option<i32>,
+    /// Memory budget of each texture bake in MiB (default 4096).
+    #[arg(long, value_name = "MIB", allow_negative_numbers = true)]
+    pub max_memory: Option<i64>,
+    /// Refuse (and write nothing for) assets whose normal maps have warnings.
+    #[arg(long)]
+    pub deny_warnings: bool,
+    /// Do nothing for an asset whose output this version baked from the same files with the
+    /// same options, its files beside it unchanged since (reported as skipped).
+    #[arg(long)]
+    pub skip_unchanged: bool,
+    /// Write a Make/Ninja depfile: each new asset, and every file its bake read.
+    #[arg(long, value_name = "FILE")]
+    pub depfile: Option<PathBuf>,
+    /// Print a machine-readable report on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// No per-asset lines (notes, warnings and errors still go to stderr).
+    #[arg(short, long)]
+    pub quiet: bool,
 }
 
 /// `leanbake info`.

@@ -40,6 +40,26 @@ pub struct BatchReport<'a> {
     pub files: Vec<FileEntry<'a>>,
 }
 
+/// `leanbake gltf ASSET... --json`: one entry per asset, in the order given.
+#[derive(Debug, Serialize)]
+pub struct GltfBatchReport<'a> {
+    pub version: &'static str,
+    pub ok: usize,
+    pub failed: usize,
+    pub assets: Vec<GltfEntry<'a>>,
+}
+
+/// One asset of a [`GltfBatchReport`]: its report where it baked, else its error.
+#[derive(Debug, Serialize)]
+pub struct GltfEntry<'a> {
+    pub input: &'a Path,
+    pub ok: bool,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub report: Option<&'a crate::gltf::GltfReport>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<ErrorEntry<'a>>,
+}
+
 /// One input of a [`BatchReport`]: its report where it baked, else its error; the findings
 /// either way.
 #[derive(Debug, Clone, Serialize)]

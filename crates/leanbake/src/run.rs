@@ -15,7 +15,9 @@ use leanbake::report;
 use leanbake::watch::{self, Job, WatchTarget};
 use rayon::prelude::*;
 
-use crate::cli::{self, AnalyzeArgs, BakeArgs, Cli, Command, InfoArgs, InputArgs, VerifyArgs};
+use crate::cli::{
+    self, AnalyzeArgs, BakeArgs, Cli, Command, GltfArgs, InfoArgs, InputArgs, VerifyArgs,
+};
 use lean_format::outputs;
 
 /// The most worker threads `--threads` takes.
@@ -27,6 +29,7 @@ pub fn run(cli: Cli) -> Result<u8> {
         Some(Command::Analyze(a)) => return analyze(a),
         Some(Command::Verify(v)) => return Ok(verify(&v)),
         Some(Command::Info(i)) => return Ok(info(&i)),
+        Some(Command::Gltf(g)) => return gltf(&g),
         None => {}
     }
     let args = cli.bake;
@@ -61,11 +64,8 @@ pub fn run(cli: Cli) -> Result<u8> {
     create_out_dir(&args)?;
     let code = run_batch(&jobs, &opts, &args);
     if let Some(depfile) = &args.depfile {
-        write_depfile(
-            depfile,
-            &jobs,
-            opts.roughness.as_ref().and_then(|b| b.file()),
-        )?;
+        let edges = bake_edges(&jobs, opts.roughness.as_ref().and_then(|b| b.file()));
+        write_depfile(depfile, &edges)?;
     }
     Ok(code)
 }
@@ -166,6 +166,138 @@ fn info(args: &InfoArgs) -> u8 {
     (failed > 0) as u8
 }
 
+/// `leanbake gltf`: every asset baked into `--out-dir`; 0 when all baked, 1 otherwise.
+fn gltf(args: &GltfArgs) -> Result<u8> {
+    let opts = leanbake::gltf::GltfOptions {
+        zstd: args.zstd,
+        memory_budget: memory_budget(args.max_memory)?,
+        deny_warnings: args.deny_warnings,
+        on_wait: Some(announce_wait),
+        skip_unchanged: args.skip_unchanged,
+    };
+    if let Some(level) = args.zstd.filter(|l| !(1..=22).contains(l)) {
+        return Err(Error::Parameter(format!(
+            "--zstd {level} is not a zstd level (1 to 22)"
+        )));
+    }
+    // Usage errors before anything is created: two assets of one name, an asset written
+    // over itself.
+    let outputs: Vec<PathBuf> = args
+        .assets
+        .iter()
+        .map(|a| args.out_dir.join(a.file_name().unwrap_or_default()))
+        .collect();
+    for (i, o) in outputs.iter().enumerate() {
+        if outputs[..i].contains(o) {
+            return Err(Error::Parameter(format!(
+                "two assets are named {}: their outputs would collide",
+                o.file_name().unwrap_or_default().to_string_lossy()
+            )));
+        }
+    }
+    let mut named: Vec<(&str, &Path)> = outputs.iter().map(|o| ("asset", o.as_path())).collect();
+    named.extend(args.depfile.as_deref().map(|d| ("depfile", d)));
+    let inputs: Vec<&Path> = args.assets.iter().map(PathBuf::as_path).collect();
+    leanbake::identity::check_distinct(&inputs, &named)?;
+    if let Some(depfile) = &args.depfile {
+        leanbake::atomic::check_destination(depfile)?;
+    }
+    if !args.out_dir.is_dir() {
+        std::fs::create_dir_all(&args.out_dir)
+            .map_err(|e| Error::Io(e).with_path(&args.out_dir))?;
+    }
+    let results: Vec<_> = args
+        .assets
+        .iter()
+        .map(|a| leanbake::gltf::bake_asset(a, &args.out_dir, &opts))
+        .collect();
+    let mut failed = 0;
+    for (asset, r) in args.assets.iter().zip(&results) {
+        match r {
+            Ok(rep) if rep.skipped => {
+                if !args.quiet {
+                    eprintln!(
+                        "skipped {}: {} is up to date (bake {})",
+                        asset.display(),
+                        rep.output.display(),
+                        rep.bake_id
+                    );
+                }
+            }
+            Ok(rep) => {
+                for n in &rep.notes {
+                    eprintln!("note: {}: {n}", asset.display());
+                }
+                if !args.quiet {
+                    let materials: usize = rep.bakes.iter().map(|b| b.materials.len()).sum();
+                    eprintln!(
+                        "baked {} -> {} ({} normal maps for {materials} materials, {} files beside it)",
+                        asset.display(),
+                        rep.output.display(),
+                        rep.bakes.len(),
+                        rep.files.len()
+                    );
+                }
+            }
+            Err(e) => {
+                failed += 1;
+                eprintln!("error[{}]: {}", e.code(), cli::describe(e));
+            }
+        }
+    }
+    if let Some(depfile) = &args.depfile {
+        // Per asset, what its bake read; an asset that failed before saying lists itself.
+        let edges: Vec<(Vec<PathBuf>, Vec<PathBuf>)> = outputs
+            .iter()
+            .zip(&args.assets)
+            .zip(&results)
+            .map(|((out, asset), r)| {
+                let read = match r {
+                    Ok(rep) => rep.read.clone(),
+                    Err(_) => vec![asset.clone()],
+                };
+                (vec![out.clone()], read)
+            })
+            .collect();
+        write_depfile(depfile, &edges)?;
+    }
+    if args.json {
+        let assets = args
+            .assets
+            .iter()
+            .zip(&results)
+            .map(|(input, r)| report::GltfEntry {
+                input,
+                ok: r.is_ok(),
+                report: r.as_ref().ok(),
+                error: r.as_ref().err().map(|e| report::ErrorEntry {
+                    code: e.code(),
+                    file: e.path(),
+                    message: cli::message(e),
+                }),
+            })
+            .collect();
+        report::print(&report::GltfBatchReport {
+            version: report::VERSION,
+            ok: results.len() - failed,
+            failed,
+            assets,
+        });
+    }
+    Ok((failed > 0) as u8)
+}
+
+/// `--max-memory` in bytes (the default budget when not given).
+fn memory_budget(mib: Option<i64>) -> Result<u64> {
+    match mib {
+        None => Ok(bake::DEFAULT_MEMORY_BUDGET),
+        Some(m) if m > 0 => Ok((m as u64) << 20),
+        Some(m) => Err(Error::Parameter(format!(
+            "--max-memory {m} must be a positive number of MiB"
+        ))),
+    }
+}
+
 /// One line a file: what it is, then which bake it belongs to and whether that is whole.
 fn info_line(path: &Path, i: &leanbake::info::Info) -> String {
     let levels = if i.full_chain {
@@ -203,12 +335,11 @@ fn info_line(path: &Path, i: &leanbake::info::Info) -> String {
     )
 }
 
-/// A Make/Ninja depfile: per job, its outputs as targets and the files it read as
-/// prerequisites (the input, and the roughness map where one is the base). Written
-/// atomically; the bakes' failures do not stop it.
-fn write_depfile(path: &Path, jobs: &[Job], roughness_map: Option<&Path>) -> Result<()> {
+/// A Make/Ninja depfile: per edge, its targets and the files it read as prerequisites.
+/// Written atomically; the bakes' failures do not stop it.
+fn write_depfile(path: &Path, edges: &[(Vec<PathBuf>, Vec<PathBuf>)]) -> Result<()> {
     // Make's escapes: a space or `#` takes a backslash, `$` doubles.
-    let esc = |p: &Path| {
+    let esc = |p: &PathBuf| {
         let mut out = String::new();
         for c in p.to_string_lossy().chars() {
             match c {
@@ -223,17 +354,27 @@ fn write_depfile(path: &Path, jobs: &[Job], roughness_map: Option<&Path>) -> Res
         out
     };
     let mut text = String::new();
-    for j in jobs {
-        // The textures: build graphs declare them (Ninja refuses a depfile that names an
-        // output the edge does not declare, such as the sidecar).
-        let targets: Vec<String> = j.outputs.textures().iter().map(|p| esc(p)).collect();
-        let mut read = vec![esc(&j.input)];
-        read.extend(roughness_map.map(esc));
+    for (targets, read) in edges {
+        let targets: Vec<String> = targets.iter().map(esc).collect();
+        let read: Vec<String> = read.iter().map(esc).collect();
         text.push_str(&format!("{}: {}\n", targets.join(" "), read.join(" ")));
     }
     let mut staged = leanbake::atomic::Staged::new();
     staged.stage(path, |w| Ok(std::io::Write::write_all(w, text.as_bytes())?))?;
     staged.commit()
+}
+
+/// A bake's depfile edges: per job, its textures as targets (build graphs declare them; Ninja
+/// refuses a depfile that names an output the edge does not declare, such as the sidecar) and
+/// the files it read (the input, and the roughness map where one is the base).
+fn bake_edges(jobs: &[Job], roughness_map: Option<&Path>) -> Vec<(Vec<PathBuf>, Vec<PathBuf>)> {
+    jobs.iter()
+        .map(|j| {
+            let mut read = vec![j.input.clone()];
+            read.extend(roughness_map.map(Path::to_path_buf));
+            (j.outputs.textures().to_vec(), read)
+        })
+        .collect()
 }
 
 fn input_options(a: &InputArgs) -> DecodeOptions {
@@ -261,15 +402,7 @@ fn bake_options(args: &BakeArgs) -> Result<BakeOptions> {
         },
         decode,
         on_wait: Some(announce_wait),
-        memory_budget: match args.max_memory {
-            None => bake::DEFAULT_MEMORY_BUDGET,
-            Some(m) if m > 0 => (m as u64) << 20,
-            Some(m) => {
-                return Err(Error::Parameter(format!(
-                    "--max-memory {m} must be a positive number of MiB"
-                )));
-            }
-        },
+        memory_budget: memory_budget(args.max_memory)?,
         skip_unchanged: args.skip_unchanged,
         zstd: args.zstd,
         exr_compression: args.exr_compression,
