@@ -143,7 +143,7 @@ const CASES: &[Case] = &[
     },
 ];
 
-/// Bake the shipped 256x256 water normal map (an odd-free size would hide nothing: the
+/// Bake the shipped 512x512 water normal map (an odd-free size would hide nothing: the
 /// 2x2 and 1x1 levels of BC textures are partial blocks) for `case` into `dir`.
 fn bake(bin: &Path, dir: &Path, case: &Case) -> Vec<PathBuf> {
     let input = Path::new(ROOT).join("examples/assets/water_normals.png");
@@ -250,4 +250,99 @@ fn bevy_reads_only_level_0_of_an_exr() {
         d.mip_level_count, 1,
         "Bevy now reads EXR MIP levels: update FORMATS.md"
     );
+}
+
+/// `leanbake gltf`'s textures (UASTC in KTX2 through `KHR_texture_basisu`) as Bevy loads
+/// them: transcoded (feature `basis-universal`) to BC7 where BC is supported, every MIP level
+/// the bake wrote kept, and level 0, decoded by bcdec, within UASTC's error of the PNG
+/// fallback the asset carries beside it (which Bevy's `png` feature reads).
+#[test]
+fn bevy_transcodes_a_gltf_bake_s_uastc_textures_with_every_level() {
+    let Some(bin) = leanbake() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(
+        Path::new(ROOT).join("examples/assets/water_normals.png"),
+        dir.path().join("water.png"),
+    )
+    .unwrap();
+    let asset = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "images": [{"uri": "water.png"}],
+        "textures": [{"source": 0}],
+        "materials": [{"name": "water", "normalTexture": {"index": 0},
+                       "pbrMetallicRoughness": {"roughnessFactor": 0.3}}]
+    });
+    let gltf = dir.path().join("water.gltf");
+    std::fs::write(&gltf, asset.to_string()).unwrap();
+    let out = dir.path().join("baked");
+    let run = Command::new(&bin)
+        .args(["gltf", "-q", "--zstd", "3", "--out-dir"])
+        .arg(&out)
+        .arg(&gltf)
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let baked: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("water.gltf")).unwrap()).unwrap();
+    let m = &baked["materials"][0];
+    for slot in [
+        &m["normalTexture"],
+        &m["pbrMetallicRoughness"]["metallicRoughnessTexture"],
+    ] {
+        let t = &baked["textures"][slot["index"].as_u64().unwrap() as usize];
+        let uri = |i: &serde_json::Value| {
+            let image = &baked["images"][i.as_u64().unwrap() as usize];
+            out.join(image["uri"].as_str().unwrap())
+        };
+        let ktx2 = uri(&t["extensions"]["KHR_texture_basisu"]["source"]);
+        let image = bevy_load(&ktx2);
+        let what = ktx2.file_name().unwrap().to_string_lossy().into_owned();
+        let fallback = bevy_load(&uri(&t["source"]));
+        let size = fallback.texture_descriptor.size;
+        let (w, h) = (size.width as usize, size.height as usize);
+        let levels = w.max(h).ilog2() + 1;
+        let d = &image.texture_descriptor;
+        assert_eq!(d.format, TextureFormat::Bc7RgbaUnorm, "{what}");
+        assert_eq!(
+            (d.size.width, d.size.height),
+            (size.width, size.height),
+            "{what}"
+        );
+        assert_eq!(
+            d.mip_level_count, levels,
+            "{what}: every level of the chain"
+        );
+        let data = image.data.as_ref().unwrap();
+        let blocks = |k: u32| ((w >> k).max(1).div_ceil(4)) * ((h >> k).max(1).div_ceil(4));
+        let total: usize = (0..levels).map(blocks).sum();
+        assert_eq!(data.len(), total * 16, "{what}: BC7 blocks of every level");
+        let png = fallback.data.as_ref().unwrap();
+        let texel = png.len() / (w * h);
+        let mut texels = [0u8; 64];
+        let (mut sum, mut max) = (0u64, 0u8);
+        let across = w.div_ceil(4);
+        for (b, block) in data[..blocks(0) * 16].chunks(16).enumerate() {
+            bcdec_rs::bc7(block, &mut texels, 16);
+            let (x0, y0) = ((b % across) * 4, (b / across) * 4);
+            for (i, t) in texels.chunks(4).enumerate() {
+                let at = ((y0 + i / 4) * w + x0 + i % 4) * texel;
+                for c in 0..3 {
+                    let d = t[c].abs_diff(png[at + c]);
+                    sum += d as u64;
+                    max = max.max(d);
+                }
+            }
+        }
+        let mean = sum as f64 / (w * h * 3) as f64;
+        // The water map is busy at its finest level: 24 and 1.53 on the normal texture when
+        // measured, UASTC and its transcode to BC7 together.
+        assert!(
+            max <= 32 && mean <= 2.0,
+            "{what}: level 0 off the PNG by {max} (mean {mean:.2})"
+        );
+    }
 }
