@@ -542,7 +542,7 @@ fn a_bad_asset_names_the_material_and_writes_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let asset = gltf_asset(dir.path());
     let source: Value = serde_json::from_slice(&std::fs::read(&asset).unwrap()).unwrap();
-    let cases: [Case; 4] = [
+    let cases: [Case; 6] = [
         (
             "missing image",
             Box::new(|j| j["images"][0]["uri"] = json!("gone.png")),
@@ -563,6 +563,20 @@ fn a_bad_asset_names_the_material_and_writes_nothing() {
             &["material 'plain' (2)", "no texture 9"],
         ),
         (
+            "missing buffer",
+            Box::new(|j| j["buffers"][0]["uri"] = json!("gone.bin")),
+            &["bad.gltf", "buffer gone.bin", "no such file"],
+        ),
+        (
+            "corrupt image",
+            Box::new(|j| j["images"][1]["uri"] = json!("cut.png")),
+            &[
+                "bad.gltf",
+                "material 'rock' (0)",
+                "metallicRoughnessTexture image 1",
+            ],
+        ),
+        (
             "not a normal map",
             Box::new(|j| j["images"][0]["uri"] = json!("grey.png")),
             &[
@@ -576,6 +590,8 @@ fn a_bad_asset_names_the_material_and_writes_nothing() {
     image::GrayImage::from_fn(SIZE, SIZE, |x, _| image::Luma([(x * 4) as u8]))
         .save(dir.path().join("grey.png"))
         .unwrap();
+    let png = std::fs::read(dir.path().join("rock_mr.png")).unwrap();
+    std::fs::write(dir.path().join("cut.png"), &png[..png.len() / 2]).unwrap();
     for (what, edit, says) in cases {
         let mut json = source.clone();
         edit(&mut json);
@@ -732,4 +748,95 @@ fn a_smaller_metallic_roughness_texture_is_resampled_and_its_factor_applied() {
     };
     assert!(mean(1, 100.0) < 2.0, "G off by {}", mean(1, 100.0));
     assert!(mean(2, 255.0) < 2.0, "B off by {}", mean(2, 255.0));
+}
+
+#[test]
+fn concurrent_bakes_of_one_asset_take_turns_and_leave_it_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    let asset = gltf_asset(dir.path());
+    let out = dir.path().join("baked");
+    let runs: Vec<_> = (0..3)
+        .map(|_| {
+            Command::new(env!("CARGO_BIN_EXE_leanbake"))
+                .args(["gltf", "-q", "--out-dir"])
+                .arg(&out)
+                .arg(&asset)
+                .spawn()
+                .unwrap()
+        })
+        .collect();
+    for mut r in runs {
+        assert!(r.wait().unwrap().success());
+    }
+    // Whole: every file beside the asset holds what the asset recorded (what
+    // --skip-unchanged checks), and no temporary is left.
+    let again = bake_gltf(&asset, &out, &["--skip-unchanged"]);
+    assert_eq!(again["assets"][0]["report"]["skipped"], true, "{again:#}");
+    common::assert_no_temporaries(&out);
+}
+
+#[test]
+fn a_clamped_texture_is_filtered_without_its_opposite_edge() {
+    let Some((_, _, ktx_parse)) = readers() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let asset = gltf_asset(dir.path());
+    // 60x60: levels 15 and 7 wide filter three texels at their edges; slopes that ramp across
+    // x make the left and right edges as unlike as can be.
+    let (w, h) = (60u32, 60u32);
+    image::RgbImage::from_fn(w, h, |x, _| {
+        let s = 1.6 * (x as f64 / (w - 1) as f64 - 0.5);
+        let l = (s * s + 1.0).sqrt();
+        image::Rgb(
+            [
+                (-s / l * 0.5 + 0.5) * 255.0,
+                127.5,
+                (1.0 / l * 0.5 + 0.5) * 255.0,
+            ]
+            .map(|c| c.round() as u8),
+        )
+    })
+    .save(dir.path().join("rock_n.png"))
+    .unwrap();
+    let mut json: Value = serde_json::from_slice(&std::fs::read(&asset).unwrap()).unwrap();
+    json["materials"] = json!([
+        {"name": "clamped", "normalTexture": {"index": 0}},
+        {"name": "wrapped", "normalTexture": {"index": 2}}
+    ]);
+    json["textures"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"source": 0}));
+    std::fs::write(&asset, serde_json::to_vec(&json).unwrap()).unwrap();
+    let out = dir.path().join("baked");
+    let report = bake_gltf(&asset, &out, &[]);
+    let bakes = &report["assets"][0]["report"]["bakes"];
+    assert_eq!(bakes[0]["edge"], "clamp");
+    assert_eq!(bakes[1]["edge"], "wrap");
+    let baked: Value =
+        serde_json::from_slice(&std::fs::read(out.join("scene.gltf")).unwrap()).unwrap();
+    // No level's filter reads across an edge (the odd levels' three-texel footprints
+    // included): each level's left edge keeps the left side's tilt (red well above 128) and its
+    // right edge the right side's. A filter that wrapped would pull both towards 128.
+    for name in ["clamped", "wrapped"] {
+        let file = out.join(
+            ktx2_of(&baked, &material(&baked, name)["normalTexture"])["uri"]
+                .as_str()
+                .unwrap(),
+        );
+        let got = decoded_levels(&ktx_parse, &file);
+        assert_eq!(
+            got.iter().map(|l| l.0).collect::<Vec<_>>(),
+            [60, 30, 15, 7, 3, 1]
+        );
+        for (lw, _, texels) in &got[..5] {
+            let row = &texels[..*lw as usize * 4];
+            let (left, right) = (row[0], row[row.len() - 4]);
+            assert!(
+                left > 170 && right < 85,
+                "{name}, {lw} wide: edges {left} and {right}"
+            );
+        }
+    }
 }
