@@ -180,6 +180,10 @@ fn timed(
     (first, med)
 }
 
+/// Rounds of the kernel-space comparison: the CPU adapter's frame times swing by 10% from
+/// round to round, so a handful of rounds leaves the median ratio a few percent off.
+const SPACE_ROUNDS: usize = 10;
+
 fn main() {
     // SAFETY: the first statement of main: no other thread exists yet.
     unsafe { lean_runtime::gpu::quiet_headless_device_probe() };
@@ -353,11 +357,11 @@ fn main() {
     // the thesis's pixel kernels, interleaved rounds of the same run, medians of the frame
     // and of its blur passes.
     let mut space_cost = String::from(
-        "| mode | frame, surface kernels / pixel kernels | frame (ms) | blur passes (ms) |\n|---|---|---|---|\n",
+        "| mode | frame, surface kernels / pixel kernels | range over rounds | frame (ms) | blur passes (ms) |\n|---|---|---|---|---|\n",
     );
     for mode in Mode::ALL {
         let (mut on, mut off) = (Vec::new(), Vec::new());
-        for _ in 0..6 {
+        for _ in 0..SPACE_ROUNDS {
             for (space, out) in [(BlurSpace::Surface, &mut on), (BlurSpace::Screen, &mut off)] {
                 r.settings.blur_space = space;
                 let (_, t) = timed(&gpu, &mut r, &scene, mode, frames);
@@ -370,11 +374,21 @@ fn main() {
             }
         }
         r.settings.blur_space = BlurSpace::Surface;
+        // Each round's two frames run back to back: their ratio shares whatever else the CPU
+        // adapter was doing, and the median of the rounds' ratios is the figure.
+        let mut ratios: Vec<f64> = on
+            .iter()
+            .zip(&off)
+            .map(|(a, b)| a.0 / b.0.max(1e-9))
+            .collect();
+        ratios.sort_by(f64::total_cmp);
         let _ = writeln!(
             space_cost,
-            "| {} | **{:.3}** | {:.2} / {:.2} | {:.2} / {:.2} |",
+            "| {} | **{:.3}** | {:.2}-{:.2} | {:.2} / {:.2} | {:.2} / {:.2} |",
             mode.name(),
-            med(&on, 0) / med(&off, 0).max(1e-9),
+            median(ratios.clone()),
+            ratios[0],
+            ratios[ratios.len() - 1],
             med(&on, 0),
             med(&off, 0),
             med(&on, 1),
@@ -458,7 +472,7 @@ fn main() {
     let _ = writeln!(doc, "## What the pixel terms cost\n\n{pixel_cost}");
     let _ = writeln!(
         doc,
-        "## What kernels on the surface cost\n\nEach mode with its blurs' kernels laid on the surface (the default) and in pixels (the thesis's, `render --thesis-blur`): medians of six interleaved rounds of {frames} frames, same run, the frame above. The surface's kernels cost a depth gradient written with the G-buffer and, per pixel and pass, the kernel's scale and (LBB) its taps.\n\n{space_cost}"
+        "## What kernels on the surface cost\n\nEach mode with its blurs' kernels laid on the surface (the default) and in pixels (the thesis's, `render --thesis-blur`): {SPACE_ROUNDS} rounds of {frames} frames each way, same run, the frame above; the ratio is the median of the rounds' ratios (each round's two frames back to back), the times are medians. The surface's kernels cost a depth gradient written with the G-buffer and, per pixel and pass, the kernel's scale and (LBB) its taps.\n\n{space_cost}"
     );
     let _ = writeln!(
         doc,
