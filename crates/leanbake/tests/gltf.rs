@@ -96,7 +96,7 @@ fn scene(images: Value, buffer: Value) -> Value {
     let primitive = |m: usize| json!({"attributes": {"POSITION": 0, "NORMAL": 1, "TEXCOORD_0": 2, "TANGENT": 3}, "indices": 4, "material": m});
     json!({
         "asset": {"version": "2.0", "generator": "leansss tests"},
-        "extensionsUsed": ["EXT_leansss_unknown"],
+        "extensionsUsed": ["EXT_leansss_unknown", "KHR_texture_transform"],
         "scene": 0,
         "scenes": [{"nodes": [0]}],
         "nodes": [{"mesh": 0, "extras": {"keep": [1, 2, 3]}, "extensions": {"EXT_leansss_unknown": {"answer": 42}}}],
@@ -115,10 +115,12 @@ fn scene(images: Value, buffer: Value) -> Value {
         "textures": [{"source": 0, "sampler": 0}, {"source": 1}],
         "materials": [
             {"name": "rock", "normalTexture": {"index": 0, "scale": 0.8},
-             "pbrMetallicRoughness": {"metallicRoughnessTexture": {"index": 1}, "metallicFactor": 0.5}},
+             "pbrMetallicRoughness": {"metallicRoughnessTexture": {"index": 1}, "metallicFactor": 0.5},
+             "occlusionTexture": {"index": 1, "strength": 0.7}},
             {"name": "rock copy", "normalTexture": {"index": 0, "scale": 0.8},
              "pbrMetallicRoughness": {"metallicRoughnessTexture": {"index": 1}, "metallicFactor": 0.5}},
-            {"name": "plain", "normalTexture": {"index": 0},
+            {"name": "plain",
+             "normalTexture": {"index": 0, "extensions": {"KHR_texture_transform": {"scale": [2, 2]}}},
              "pbrMetallicRoughness": {"roughnessFactor": 0.4}}
         ]
     })
@@ -443,6 +445,17 @@ fn a_gltf_asset_bakes_into_uastc_levels_that_independent_readers_take() {
             .is_none()
     );
     assert_eq!(rock["pbrMetallicRoughness"]["metallicFactor"], 0.5);
+    // The packed occlusion reads the new texture (its R, filtered with the rest), with its
+    // strength; a new metallic-roughness texture is read where its normal texture is.
+    assert_eq!(
+        rock["occlusionTexture"]["index"],
+        rock["pbrMetallicRoughness"]["metallicRoughnessTexture"]["index"]
+    );
+    assert_eq!(rock["occlusionTexture"]["strength"], 0.7);
+    assert_eq!(
+        plain["pbrMetallicRoughness"]["metallicRoughnessTexture"]["extensions"],
+        json!({"KHR_texture_transform": {"scale": [2, 2]}})
+    );
     // The baked textures keep the clamped sampler.
     let tex = &baked["textures"][rock["normalTexture"]["index"].as_u64().unwrap() as usize];
     assert_eq!(tex["sampler"], 0);
@@ -542,7 +555,7 @@ fn a_bad_asset_names_the_material_and_writes_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let asset = gltf_asset(dir.path());
     let source: Value = serde_json::from_slice(&std::fs::read(&asset).unwrap()).unwrap();
-    let cases: [Case; 6] = [
+    let cases: [Case; 7] = [
         (
             "missing image",
             Box::new(|j| j["images"][0]["uri"] = json!("gone.png")),
@@ -561,6 +574,18 @@ fn a_bad_asset_names_the_material_and_writes_nothing() {
             "no such texture",
             Box::new(|j| j["materials"][2]["normalTexture"]["index"] = json!(9)),
             &["material 'plain' (2)", "no texture 9"],
+        ),
+        (
+            "transforms differ",
+            Box::new(|j| {
+                j["materials"][0]["normalTexture"]["extensions"] =
+                    json!({"KHR_texture_transform": {"offset": [0.5, 0]}})
+            }),
+            &[
+                "bad.gltf",
+                "material 'rock' (0)",
+                "different KHR_texture_transform",
+            ],
         ),
         (
             "missing buffer",

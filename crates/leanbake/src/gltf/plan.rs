@@ -86,6 +86,17 @@ pub fn plan(asset: &Asset, notes: &mut Vec<String>) -> Result<Vec<Unit>> {
                         ),
                     ));
                 }
+                // The layout combines the two textures texel by texel: they must be read at
+                // the same place.
+                let transform = |t: &Value| t.pointer("/extensions/KHR_texture_transform").cloned();
+                if transform(mr) != transform(normal) {
+                    return Err(invalid(
+                        asset,
+                        format!(
+                            "{what} and the normalTexture have different KHR_texture_transform: the roughness layout combines them texel by texel, so they must share one"
+                        ),
+                    ));
+                }
                 Base::Texture { image, factor }
             }
             None => Base::Constant(factor),

@@ -125,7 +125,9 @@ pub(super) fn add_texture(
 
 /// Point material `m` at the baked textures: the normal texture's scale and the roughness
 /// factor are baked in (both 1 now); the metallic-roughness texture reads the normal's
-/// texture coordinates. Other fields (texture transforms, the metallic factor) stay.
+/// texture coordinates (and, where it is new, its transform); an occlusion texture that read
+/// the old metallic-roughness texture reads the new one. Other fields (the metallic factor,
+/// the occlusion's strength) stay.
 pub(super) fn point_material(
     asset: &mut Asset,
     m: usize,
@@ -134,6 +136,12 @@ pub(super) fn point_material(
     tex_coord: u64,
 ) {
     let material = &mut array_mut(&mut asset.json, "materials")[m];
+    let transform = material
+        .pointer("/normalTexture/extensions/KHR_texture_transform")
+        .cloned();
+    let old_mr = material
+        .pointer("/pbrMetallicRoughness/metallicRoughnessTexture")
+        .cloned();
     let n = &mut material["normalTexture"];
     n["index"] = normal.into();
     if let Some(o) = n.as_object_mut() {
@@ -145,7 +153,11 @@ pub(super) fn point_material(
     }
     let mr = &mut pbr["metallicRoughnessTexture"];
     if !mr.is_object() {
+        // A new texture, read where the normal texture is (its transform too).
         *mr = json!({});
+        if let Some(t) = &transform {
+            mr["extensions"] = json!({"KHR_texture_transform": t});
+        }
     }
     mr["index"] = orm.into();
     match tex_coord {
@@ -154,7 +166,22 @@ pub(super) fn point_material(
         }
         c => mr["texCoord"] = c.into(),
     }
+    let new_mr = mr.clone();
     pbr.as_object_mut().map(|o| o.remove("roughnessFactor"));
+    // An occlusion texture read from the old metallic-roughness texture, at the same place
+    // (glTF's packed ORM), reads the new one: its R is the occlusion, filtered with the rest.
+    let same_place = |a: &Value, b: &Value| {
+        let coord = |t: &Value| t.get("texCoord").and_then(Value::as_u64).unwrap_or(0);
+        let transform = |t: &Value| t.pointer("/extensions/KHR_texture_transform").cloned();
+        coord(a) == coord(b) && transform(a) == transform(b)
+    };
+    if let (Some(old), Some(occlusion)) = (old_mr, material.get_mut("occlusionTexture"))
+        && occlusion.get("index") == old.get("index")
+        && same_place(occlusion, &old)
+        && same_place(&old, &new_mr)
+    {
+        occlusion["index"] = orm.into();
+    }
 }
 
 pub(super) fn declare_extension(asset: &mut Asset) {
