@@ -11,11 +11,16 @@
 //! `bias` (the same through `textureSampleBias` with a uniform bias); `light` (plus
 //! normalised Blinn-Phong with a uniform power); `branches` (two textures decoded through
 //! the shape of `layout_sample`: an early return into a branchy unpack, then a nested
-//! if/else, on uniform values). Flags: `--f32` (RGBA32F texels, filtered), `--rewrite`
-//! (the uniforms written every frame), `--fresh` (a new uniform buffer and bind group every
-//! frame, as the runtime makes them). On Mesa 22.3.6 every combination grows 0 KiB, while
-//! the runtime's forward pass grows about 0.5 MiB a frame: the trigger is not in these
-//! shapes, and this program is the control that rules them out.
+//! if/else, on uniform values); `inlined` (most of the shader under a branch on a uniform,
+//! not taken); `opaque` (the same, its condition through a texel); `stored` (a uniform stored
+//! into an array indexed per pixel and used five times). Flags: `--f32` (RGBA32F texels,
+//! filtered), `--rewrite` (the uniforms written every frame), `--fresh` (a new uniform buffer
+//! and bind group every frame, as the runtime makes them).
+//!
+//! On Mesa 22.3.6's lavapipe `stored` grows about 68 MiB over 200 frames and every other
+//! shader 0 KiB: that driver inlines a uniform stored and used that often, compiling the
+//! shader again at every bind and never freeing the copy; on Mesa 25.0.7 `stored` grows
+//! 0 KiB too (docs/SHADERS.md, "Memory over frames").
 
 use std::time::Instant;
 
@@ -161,6 +166,52 @@ fn fs_frame(in: VertexOut, @builtin(front_facing) front: bool) -> @location(0) v
     return vec4<f32>((f[0] + f[1] + f[2]) * 0.25 + 0.5, 1.0);
 }
 
+// Most of the shader under a branch on a uniform that is not taken: what Mesa 22.3's
+// lavapipe inlines (the uniform's value folded in, the dead branch dropped) and compiles
+// again every time the pipeline is bound, never freeing the variant, when inlining removes
+// at least half of the shader's SSA values.
+fn heavy(c: vec4<f32>) -> vec4<f32> {
+    return sin(c * 1.7 + c.yzwx) * cos(c.zwxy - 0.3) + sqrt(abs(c.wxyz)) * 0.25;
+}
+
+@fragment
+fn fs_inlined(in: VertexOut) -> @location(0) vec4<f32> {
+    var c = textureSample(tex, samp, in.uv);
+    if params.choice == 7u {
+        c = heavy(heavy(heavy(heavy(heavy(heavy(heavy(heavy(c))))))));
+    }
+    return c;
+}
+
+// The same shader with the branch's condition read through a texel of a 1x1 texture, which
+// the driver cannot fold: nothing to inline.
+@fragment
+fn fs_opaque(in: VertexOut) -> @location(0) vec4<f32> {
+    var c = textureSample(tex, samp, in.uv);
+    let choice = params.choice + u32(textureLoad(tex2, vec2<i32>(0), 0).w * 0.0);
+    if choice == 7u {
+        c = heavy(heavy(heavy(heavy(heavy(heavy(heavy(heavy(c))))))));
+    }
+    return c;
+}
+
+// A uniform's value stored into function memory the compiler cannot turn into values (an
+// array indexed per pixel) and used at least five times: Mesa 22.3's lavapipe then inlines the
+// uniform whatever it saves, and so compiles the shader again at every bind.
+@fragment
+fn fs_stored(in: VertexOut) -> @location(0) vec4<f32> {
+    var table: array<f32, 4>;
+    let s = params.scale;
+    table[0] = s;
+    table[1] = params.bias;
+    table[2] = params.power;
+    table[3] = params.light.x;
+    let pick = table[u32(in.uv.x * 3.99)];
+    var c = heavy(heavy(textureSample(tex, samp, in.uv) * s));
+    c = c * s + vec4<f32>(s * pick, s, s * s, 1.0);
+    return c;
+}
+
 @fragment
 fn fs_constant(in: VertexOut) -> @location(0) vec4<f32> {
     return vec4<f32>(0.5, 0.25, 0.125, 1.0);
@@ -194,7 +245,8 @@ fn main() {
     variants.retain(|v| !v.starts_with("--"));
     let variants: Vec<&str> = if variants.is_empty() {
         vec![
-            "constant", "sample", "frame", "rotate", "bias", "light", "branches",
+            "constant", "sample", "frame", "rotate", "bias", "light", "branches", "inlined",
+            "opaque", "stored",
         ]
     } else {
         variants.iter().map(String::as_str).collect()
@@ -340,7 +392,8 @@ fn bindings<'a>(
 ) -> Vec<wgpu::BindGroupEntry<'a>> {
     // (texture and sampler, uniforms, second texture)
     let (samples, uniform, second) = match entry {
-        "fs_branches" => (true, true, true),
+        "fs_branches" | "fs_opaque" => (true, true, true),
+        "fs_inlined" | "fs_stored" => (true, true, false),
         "fs_bias" | "fs_light" => (true, true, false),
         "fs_rotate" | "fs_sample" => (true, false, false),
         _ => (false, false, false),

@@ -21,14 +21,38 @@ fn rss_kib() -> u64 {
         .expect("VmRSS")
 }
 
-// Fails today on lavapipe (C: about 107 MiB, LBB several times that over 200 frames at
-// 128x96, all of it allocated inside libvulkan_lvp.so: docs/SHADERS.md, "Memory over
-// frames"); run it with --ignored while the cause is found.
+/// Mesa's lavapipe before 23.1 compiles a shader again at every bind of a pipeline whose
+/// uniforms it inlines, and never frees the copies (docs/SHADERS.md, "Memory over frames";
+/// `cargo run --release -p lean-runtime --example driver_memory stored` reproduces it with
+/// no leansss code). This test measures the runtime, not that driver: given
+/// `LEANSSS_LAVAPIPE_ICD` (an ICD file of a newer lavapipe: `.ci/run` unpacks Mesa 25's), it
+/// runs on that driver; on an older lavapipe it skips loudly, and fails under CI.
+fn leaking_lavapipe(driver_info: &str) -> bool {
+    let Some(version) = driver_info.strip_prefix("Mesa ") else {
+        return false;
+    };
+    let mut parts = version.split(|c: char| !c.is_ascii_digit());
+    let major: u32 = parts.next().and_then(|p| p.parse().ok()).unwrap_or(0);
+    let minor: u32 = parts.next().and_then(|p| p.parse().ok()).unwrap_or(0);
+    (major, minor) < (23, 1)
+}
+
 #[cfg(target_os = "linux")]
 #[test]
-#[ignore = "the runtime's memory still grows with frames on lavapipe (issue 27, open)"]
 fn rendering_frames_does_not_grow_memory() {
+    if let Some(icd) = std::env::var_os("LEANSSS_LAVAPIPE_ICD") {
+        // SAFETY: the first statement of this binary's one test: no other thread reads the
+        // environment, and the Vulkan loader reads it when the instance is made, below.
+        unsafe { std::env::set_var("VK_ICD_FILENAMES", icd) };
+    }
     let Some(gpu) = gpu() else { return };
+    let driver = gpu.adapter.get_info().driver_info;
+    if leaking_lavapipe(&driver) {
+        support::skip(&format!(
+            "{driver}: this lavapipe leaks a shader copy at every bind (set LEANSSS_LAVAPIPE_ICD to a newer one's ICD file, as .ci/run does)"
+        ));
+        return;
+    }
     let scene = scene(
         &gpu,
         quad(),
