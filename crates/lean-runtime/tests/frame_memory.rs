@@ -40,10 +40,13 @@ fn leaking_lavapipe(driver_info: &str) -> bool {
 #[cfg(target_os = "linux")]
 #[test]
 fn rendering_frames_does_not_grow_memory() {
-    if let Some(icd) = std::env::var_os("LEANSSS_LAVAPIPE_ICD") {
-        // SAFETY: the first statement of this binary's one test: no other thread reads the
-        // environment, and the Vulkan loader reads it when the instance is made, below.
-        unsafe { std::env::set_var("VK_ICD_FILENAMES", icd) };
+    // SAFETY: the first statements of this binary's one test: no other thread reads the
+    // environment, and the Vulkan loader reads it when the instance is made, below.
+    unsafe {
+        lean_runtime::gpu::quiet_headless_device_probe();
+        if let Some(icd) = std::env::var_os("LEANSSS_LAVAPIPE_ICD") {
+            std::env::set_var("VK_ICD_FILENAMES", icd);
+        }
     }
     let Some(gpu) = gpu() else { return };
     let driver = gpu.adapter.get_info().driver_info;
