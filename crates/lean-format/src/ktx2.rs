@@ -102,36 +102,67 @@ pub fn write_levels(
     options: &Ktx2Options,
     w: &mut impl std::io::Write,
 ) -> Result<()> {
-    let (width, height, _) = data.levels[0];
-    let count = data.levels.len();
     // The unit a level is made of: a texel, or a 4x4 block.
     let texel = match data.block {
         Some(b) => b.block_bytes(),
         None => data.format.channel_bytes() * data.channels as usize,
     };
+    let dfd = match data.block {
+        Some(b) => block_format_descriptor(b, options.zstd.is_some()),
+        None => data_format_descriptor(data.format, data.channels, options.zstd.is_some()),
+    };
+    let levels: Vec<&[u8]> = data.levels.iter().map(|l| l.2).collect();
+    let (width, height, _) = data.levels[0];
+    let texel_type = (data.format, data.channels, data.block);
+    let file = FileParts {
+        format: format_words(texel_type),
+        size: (width, height),
+        unit: texel,
+        dfd: &dfd,
+    };
+    write_file(&file, &levels, id, options, w)
+}
+
+/// What a whole KTX2 file needs beside its levels: the header's `vkFormat` and `typeSize`,
+/// level 0's size, the bytes of the unit its levels are made of (a texel or a block), and
+/// its data format descriptor.
+struct FileParts<'a> {
+    format: (u32, u32),
+    size: (u32, u32),
+    unit: usize,
+    dfd: &'a [u8],
+}
+
+/// Write a KTX2 file whose levels (largest first) are `levels`, each zstd-compressed on the
+/// pool where `options` asks: the header, the level index, the descriptor, the key-value
+/// data, then the levels smallest first, as the specification orders them.
+fn write_file(
+    file: &FileParts<'_>,
+    levels: &[&[u8]],
+    id: &BakeId,
+    options: &Ktx2Options,
+    w: &mut impl std::io::Write,
+) -> Result<()> {
+    let count = levels.len();
     let payloads: Vec<std::borrow::Cow<'_, [u8]>> = match options.zstd {
-        None => data.levels.iter().map(|l| l.2.into()).collect(),
+        None => levels.iter().map(|&l| l.into()).collect(),
         Some(level) => {
             use rayon::prelude::*;
-            data.levels
+            levels
                 .par_iter()
                 .map(|l| {
-                    zstd::bulk::compress(l.2, level)
+                    zstd::bulk::compress(l, level)
                         .map(Into::into)
                         .map_err(zstd_error)
                 })
                 .collect::<Result<_>>()?
         }
     };
-    let dfd = match data.block {
-        Some(b) => block_format_descriptor(b, options.zstd.is_some()),
-        None => data_format_descriptor(data.format, data.channels, options.zstd.is_some()),
-    };
     let kvd = key_value_data(id, options);
-    let mut at = head_len(count, &dfd, &kvd);
+    let mut at = head_len(count, file.dfd, &kvd);
     // Levels go smallest first; without supercompression each starts on a multiple of
-    // lcm(texel size, 4), with it anywhere.
-    let align = level_alignment(texel, options);
+    // lcm(unit size, 4), with it anywhere.
+    let align = level_alignment(file.unit, options);
     let mut offsets = vec![0usize; count];
     for k in (0..count).rev() {
         at = at.next_multiple_of(align);
@@ -139,17 +170,9 @@ pub fn write_levels(
         at += payloads[k].len();
     }
     let index: Vec<[u64; 3]> = (0..count)
-        .map(|k| [offsets[k], payloads[k].len(), data.levels[k].2.len()].map(|v| v as u64))
+        .map(|k| [offsets[k], payloads[k].len(), levels[k].len()].map(|v| v as u64))
         .collect();
-    let texel_type = (data.format, data.channels, data.block);
-    let head = head_bytes(
-        format_words(texel_type),
-        (width, height),
-        options,
-        &index,
-        &dfd,
-        &kvd,
-    );
+    let head = head_bytes(file.format, file.size, options, &index, file.dfd, &kvd);
     w.write_all(&head)?;
     let mut written = head.len();
     for k in (0..count).rev() {

@@ -8,15 +8,13 @@
 //! KTX2 container written here, with the data format descriptor the KTX specification gives
 //! UASTC (colour model 166) and, optionally, zstd supercompression.
 
-use std::borrow::Cow;
-
 use basis_universal::{
     BasisTextureFormat, ColorSpace, Compressor, CompressorParams, UASTC_QUALITY_DEFAULT,
 };
 use lean_core::{Error, Result};
 
 use super::descriptor::descriptor_head;
-use super::{Ktx2Options, head_bytes, head_len, key_value_data, level_alignment, zstd_error};
+use super::{FileParts, Ktx2Options, write_file};
 use crate::bake_id::BakeId;
 
 /// Bytes of one UASTC block.
@@ -54,21 +52,6 @@ pub fn write_uastc(
     w: &mut impl std::io::Write,
 ) -> Result<()> {
     let blocks = encode(levels)?;
-    let count = blocks.len();
-    let payloads: Vec<Cow<'_, [u8]>> = match options.zstd {
-        None => blocks.iter().map(|b| Cow::from(&b[..])).collect(),
-        Some(level) => {
-            use rayon::prelude::*;
-            blocks
-                .par_iter()
-                .map(|b| {
-                    zstd::bulk::compress(b, level)
-                        .map(Cow::from)
-                        .map_err(zstd_error)
-                })
-                .collect::<Result<_>>()?
-        }
-    };
     let plane0 = if options.zstd.is_some() {
         0
     } else {
@@ -79,29 +62,16 @@ pub fn write_uastc(
     for v in [(127 << 16) | (channels.id() << 24), 0, 0, u32::MAX] {
         dfd.extend_from_slice(&u32::to_le_bytes(v));
     }
-    let kvd = key_value_data(id, options);
-    let mut at = head_len(count, &dfd, &kvd);
-    let align = level_alignment(BLOCK_BYTES, options);
-    let mut offsets = vec![0usize; count];
-    for k in (0..count).rev() {
-        at = at.next_multiple_of(align);
-        offsets[k] = at;
-        at += payloads[k].len();
-    }
-    let index: Vec<[u64; 3]> = (0..count)
-        .map(|k| [offsets[k], payloads[k].len(), blocks[k].len()].map(|v| v as u64))
-        .collect();
     let (width, height, _) = levels[0];
-    // vkFormat VK_FORMAT_UNDEFINED and typeSize 1, as the specification has for UASTC.
-    let head = head_bytes((0, 1), (width, height), options, &index, &dfd, &kvd);
-    w.write_all(&head)?;
-    let mut written = head.len();
-    for k in (0..count).rev() {
-        w.write_all(&[0u8; 16][..offsets[k] - written])?;
-        w.write_all(&payloads[k])?;
-        written = offsets[k] + payloads[k].len();
-    }
-    Ok(())
+    let file = FileParts {
+        // vkFormat VK_FORMAT_UNDEFINED and typeSize 1, as the specification has for UASTC.
+        format: (0, 1),
+        size: (width, height),
+        unit: BLOCK_BYTES,
+        dfd: &dfd,
+    };
+    let blocks: Vec<&[u8]> = blocks.iter().map(Vec::as_slice).collect();
+    write_file(&file, &blocks, id, options, w)
 }
 
 /// Each level's UASTC blocks, row by row, from Binomial's encoder given the levels as they
