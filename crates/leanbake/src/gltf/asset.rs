@@ -118,10 +118,8 @@ impl Asset {
         let mime = image.get("mimeType").and_then(Value::as_str);
         let (bytes, ext) = if let Some(uri) = image.get("uri").and_then(Value::as_str) {
             let file = self.resolve(uri, what)?;
-            let bytes = lean_core::input::read_input(&file).map_err(|e| {
-                Error::input(e.code(), format!("{what} ({uri}): {}", e.message()))
-                    .with_path(&self.path)
-            })?;
+            let bytes = lean_core::input::read_input(&file)
+                .map_err(|e| self.about(&format!("{what} ({uri})"), e))?;
             let ext = file
                 .extension()
                 .and_then(|e| e.to_str())
@@ -219,6 +217,12 @@ impl Asset {
                 ))),
             },
         }
+    }
+
+    /// `e` said of a part of the asset (`what`: a material's texture, a buffer), against the
+    /// asset's path: the files the bake reads the part through are never named.
+    pub fn about(&self, what: &str, e: Error) -> Error {
+        Error::input(e.code(), format!("{what}: {}", e.message())).with_path(&self.path)
     }
 
     fn invalid(&self, message: String) -> Error {

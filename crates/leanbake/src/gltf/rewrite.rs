@@ -232,9 +232,8 @@ pub(super) fn copy_resources(
         if FileKey::of(&from).same(&FileKey::of(&dest)) {
             continue;
         }
-        let bytes = lean_core::input::read_input(&from).map_err(|e| {
-            Error::input(e.code(), format!("{kind} {uri}: {}", e.message())).with_path(&asset.path)
-        })?;
+        let bytes = lean_core::input::read_input(&from)
+            .map_err(|e| asset.about(&format!("{kind} {uri}"), e))?;
         if let Some(parent) = dest.parent() {
             std::fs::create_dir_all(parent).map_err(|e| Error::Io(e).with_path(parent))?;
         }

@@ -74,7 +74,7 @@ pub(super) fn bake_unit(
                 RoughnessBase::Orm(path)
             } else {
                 let path = path.with_extension("png");
-                prepared_base(&base, &path, factor, resize).map_err(|e| within(asset, &what, e))?;
+                prepared_base(&base, &path, factor, resize).map_err(|e| asset.about(&what, e))?;
                 RoughnessBase::Orm(path)
             }
         }
@@ -106,7 +106,7 @@ pub(super) fn bake_unit(
             }
             _ => what.clone(),
         };
-        within(asset, &what, f.error)
+        asset.about(&what, f.error)
     })?;
     for f in report
         .findings
@@ -140,7 +140,7 @@ pub(super) fn bake_unit(
         options.metadata.push(("leanbake.role".into(), role.into()));
         let mut bytes = Vec::new();
         lean_format::ktx2::write_uastc(&borrowed, UastcChannels::Rgb, &id, &options, &mut bytes)
-            .map_err(|e| within(asset, &what, e))?;
+            .map_err(|e| asset.about(&what, e))?;
         Ok(Encoded {
             ktx2: bytes,
             png: png_rgb(&levels[0]),
@@ -154,11 +154,6 @@ pub(super) fn bake_unit(
         levels: report.levels,
         id,
     })
-}
-
-/// An error said of one texture of the asset (the scratch files' names never shown).
-pub(super) fn within(asset: &Asset, what: &str, e: Error) -> Error {
-    Error::input(e.code(), format!("{what}: {}", e.message())).with_path(&asset.path)
 }
 
 pub(super) fn write(path: &Path, bytes: &[u8]) -> Result<()> {
