@@ -28,11 +28,14 @@ fn readers() -> Option<(PathBuf, PathBuf, PathBuf)> {
     let found = (
         node_module("gltf-validator"),
         node_module(".bin/gltf-transform"),
-        node_module("ktx-parse/dist/index.mjs"),
     );
     let node = Command::new("node").arg("--version").output().is_ok();
-    if node && found.0.exists() && found.1.exists() && found.2.exists() {
-        return Some(found);
+    if let Some(ktx_parse) = common::ktx_parse()
+        && node
+        && found.0.exists()
+        && found.1.exists()
+    {
+        return Some((found.0, found.1, ktx_parse));
     }
     let what = "node, gltf-validator, @gltf-transform/cli or ktx-parse is missing (.ci/run installs them into target/node)";
     if std::env::var_os("CI").is_some() {
@@ -246,19 +249,7 @@ fn assert_inspects(cli: &Path, asset: &Path) {
 /// A KTX2 file's levels as RGBA8, decoded by Binomial's transcoder from the blocks
 /// ktx-parse found, after checking what the container says.
 fn decoded_levels(ktx_parse: &Path, file: &Path) -> Vec<(u32, u32, Vec<u8>)> {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/support/ktx_dump.mjs");
-    let out = Command::new("node")
-        .arg(script)
-        .arg(ktx_parse)
-        .arg(file)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let parsed: Vec<Value> = serde_json::from_slice(&out.stdout).unwrap();
+    let parsed = common::parsed(ktx_parse, &[file.to_path_buf()]);
     let k = &parsed[0];
     // VK_FORMAT_UNDEFINED, typeSize 1, KHR_DF_MODEL_UASTC with 4x4 blocks and one 128-bit
     // sample of channel UASTC_RGB, linear: what KHR_texture_basisu asks of UASTC data.
@@ -281,10 +272,7 @@ fn decoded_levels(ktx_parse: &Path, file: &Path) -> Vec<(u32, u32, Vec<u8>)> {
         .iter()
         .enumerate()
         .map(|(i, l)| {
-            let hex = l["data"].as_str().unwrap();
-            let raw: Vec<u8> = (0..hex.len() / 2)
-                .map(|j| u8::from_str_radix(&hex[2 * j..2 * j + 2], 16).unwrap())
-                .collect();
+            let raw = common::unhex(l["data"].as_str().unwrap());
             let blocks = if zstd {
                 zstd::decode_all(&raw[..]).unwrap()
             } else {

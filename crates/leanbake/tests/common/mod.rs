@@ -99,3 +99,39 @@ pub fn python_json(script: &str, python: &Path, files: &[PathBuf]) -> Vec<serde_
     );
     serde_json::from_slice(&out.stdout).unwrap()
 }
+
+/// ktx-parse's entry point, where `.ci/run` installs it (or `LEANSSS_KTX_PARSE`).
+pub fn ktx_parse() -> Option<PathBuf> {
+    let p = std::env::var_os("LEANSSS_KTX_PARSE")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../../target/node/node_modules/ktx-parse/dist/index.mjs")
+        });
+    let node = Command::new("node").arg("--version").output().is_ok();
+    (node && p.exists()).then_some(p)
+}
+
+/// What ktx-parse read from `files`.
+pub fn parsed(parser: &Path, files: &[PathBuf]) -> Vec<serde_json::Value> {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/support/ktx_dump.mjs");
+    let out = Command::new("node")
+        .arg(script)
+        .arg(parser)
+        .args(files)
+        .output()
+        .expect("run node");
+    assert!(
+        out.status.success(),
+        "ktx-parse refused the files: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice::<Vec<serde_json::Value>>(&out.stdout).unwrap()
+}
+
+/// Bytes from the hex text ktx_dump.mjs prints them as.
+pub fn unhex(s: &str) -> Vec<u8> {
+    (0..s.len() / 2)
+        .map(|i| u8::from_str_radix(&s[2 * i..2 * i + 2], 16).unwrap())
+        .collect()
+}
