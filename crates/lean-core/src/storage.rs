@@ -31,7 +31,8 @@ pub use early::{EarlyPacker, PackScratch};
 pub use packer::{PackOptions, PackStats, PackedChain, PackedLevel, Packer};
 use packer::{RowScratch, check_base_variance};
 pub use plain::{
-    MAX_TEXTURE_SIDE, PlainLevel, PlainTexture, level_bytes, texel_type_name, texel_types,
+    LevelOrder, MAX_TEXTURE_SIDE, PlainLevel, PlainTexture, TextureShape, level_bytes,
+    texel_type_name, texel_types,
 };
 pub use texture_format::TextureFormat;
 

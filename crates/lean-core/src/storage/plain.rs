@@ -53,9 +53,93 @@ impl PlainTexture {
     /// The texel type's name: the storage format's for four channels (`rgba16f`), for one
     /// `r8`, `r16`, `r16f` or `r32f`, and the block format's (`bc5`).
     pub fn type_name(&self) -> &'static str {
+        self.shape().type_name()
+    }
+
+    /// Its texel type and level sizes.
+    pub fn shape(&self) -> TextureShape {
+        TextureShape {
+            format: self.format,
+            channels: self.channels,
+            block: self.block,
+            sizes: self.levels.iter().map(|l| (l.width, l.height)).collect(),
+        }
+    }
+}
+
+/// What a file's header says of a texture before its texels: its texel type (as
+/// [`PlainTexture`]'s) and every level's size, level 0 first. A texture written as it is made
+/// is described by its shape first.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TextureShape {
+    pub format: StorageFormat,
+    pub channels: u8,
+    pub block: Option<BlockFormat>,
+    /// Every level's `(width, height)`, level 0 first.
+    pub sizes: Vec<(u32, u32)>,
+}
+
+impl TextureShape {
+    /// The shape of a full chain of `level0` in a texel type.
+    pub fn chain(
+        format: StorageFormat,
+        channels: u8,
+        block: Option<BlockFormat>,
+        level0: (u32, u32),
+    ) -> Self {
+        let count = crate::mip::level_count(level0.0, level0.1);
+        let sizes = (0..count)
+            .map(|k| {
+                (
+                    crate::mip::level_size(level0.0, k),
+                    crate::mip::level_size(level0.1, k),
+                )
+            })
+            .collect();
+        Self {
+            format,
+            channels,
+            block,
+            sizes,
+        }
+    }
+
+    /// Bytes of level `k`.
+    pub fn level_bytes(&self, k: usize) -> usize {
+        level_bytes(self.format, self.channels, self.block, self.sizes[k])
+    }
+
+    /// The unit a level is made of: a texel's bytes, or a 4x4 block's.
+    pub fn unit_bytes(&self) -> usize {
+        match self.block {
+            Some(b) => b.block_bytes(),
+            None => self.format.channel_bytes() * self.channels as usize,
+        }
+    }
+
+    /// The texel type's name ([`PlainTexture::type_name`]).
+    pub fn type_name(&self) -> &'static str {
         match self.block {
             Some(b) => b.name(),
             None => texel_type_name(self.format, self.channels),
+        }
+    }
+}
+
+/// The order in which a file holds its levels, which a texture written as it is made
+/// follows: DDS and EXR hold level 0 first, KTX2 the smallest level first.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LevelOrder {
+    FinestFirst,
+    CoarsestFirst,
+}
+
+impl LevelOrder {
+    /// The levels of a chain of `count` in this order.
+    pub fn levels(self, count: usize) -> Box<dyn Iterator<Item = usize>> {
+        match self {
+            LevelOrder::FinestFirst => Box::new(0..count),
+            LevelOrder::CoarsestFirst => Box::new((0..count).rev()),
         }
     }
 }
