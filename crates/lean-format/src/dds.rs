@@ -5,7 +5,7 @@ use std::path::Path;
 
 use ddsfile::{AlphaMode, D3D10ResourceDimension, Dds, DxgiFormat, NewDxgiParams};
 use lean_core::storage::block::BlockFormat;
-use lean_core::storage::{PackStats, PackedChain, Packer, StorageFormat};
+use lean_core::storage::{PackStats, PackedChain, Packer, StorageFormat, TextureShape};
 use lean_core::{Error, Result};
 
 use crate::bake_id::BakeId;
@@ -125,6 +125,14 @@ fn header(
     fourcc_only(&mut header);
     stamp(&mut header, id);
     Ok((header, expected))
+}
+
+/// The header of any texture of `shape`, stamped with the bake id: what precedes its levels
+/// when they are written as they are made ([`crate::stream`]).
+pub(crate) fn shape_header(shape: &TextureShape, id: &BakeId) -> Result<Vec<u8>> {
+    let (width, height) = shape.sizes[0];
+    let texel = (shape.format, shape.channels, shape.block);
+    Ok(header(width, height, shape.sizes.len(), dxgi_of(texel), id)?.0)
 }
 
 /// Write the header with `ddsfile`, then stream the levels (no second copy of the data).

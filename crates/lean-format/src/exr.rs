@@ -17,10 +17,11 @@ use exr::meta::header::Header;
 use exr::meta::{BlockDescription, TileIndices};
 use exr::prelude::*;
 use half::f16;
-use lean_core::storage::{PackStats, PackedChain, Packer, StorageFormat};
+use lean_core::storage::{PackStats, PackedChain, Packer, StorageFormat, TextureShape};
 use lean_core::{Error, Result};
 
 use crate::bake_id::BakeId;
+use crate::stream::{BandSink, Progress};
 use crate::texture::{LoadedTexture, Texture, TextureLevels};
 
 pub use crate::level_one::{LevelOneStore, PackedLevelOne};
@@ -345,14 +346,37 @@ fn read_all_flat_layers_levels(bytes: &[u8]) -> exr::error::Result<MipImage> {
 }
 
 /// The header of one texture of a packer's chain, as [`write()`] makes it: tiled 64x64,
-/// MIP levels rounded down, ZIP16, channels A, B, G, R (sorted, as EXR stores them).
+/// MIP levels rounded down, channels A, B, G, R (sorted, as EXR stores them).
 fn chain_header(
     packer: &Packer<'_>,
     texture: Texture,
     id: &BakeId,
     compression: ExrCompression,
 ) -> Result<Header> {
-    let sample = match packer.format() {
+    let name = match texture {
+        Texture::Lean1 => "lean1",
+        Texture::Lean2 => "lean2",
+    };
+    header(
+        packer.format(),
+        4,
+        packer.chain().level_dims(0),
+        name,
+        (id, compression),
+    )
+}
+
+/// The header of a texture of `channels` (1 or 4) in `format` with level 0 `size`, in a layer
+/// named `name`, as [`write_levels`] makes it: tiled 64x64, MIP levels rounded down, the
+/// channels sorted by name as EXR stores them (A, B, G, R; or R).
+fn header(
+    format: StorageFormat,
+    channels: u8,
+    (w, h): (u32, u32),
+    name: &str,
+    (id, compression): (&BakeId, ExrCompression),
+) -> Result<Header> {
+    let sample = match format {
         StorageFormat::Rgba16F => SampleType::F16,
         StorageFormat::Rgba32F => SampleType::F32,
         other => {
@@ -362,18 +386,9 @@ fn chain_header(
             )));
         }
     };
-    let (w, h) = packer.chain().level_dims(0);
-    let channels = ["A", "B", "G", "R"]
-        .map(|n| ChannelDescription::named(n, sample))
-        .into_iter()
+    let channels = sorted_channels(channels)
+        .map(|c| ChannelDescription::named(NAMES[c], sample))
         .collect();
-    let attributes = layer_attributes(
-        match texture {
-            Texture::Lean1 => "lean1",
-            Texture::Lean2 => "lean2",
-        },
-        id,
-    );
     Ok(Header::new(
         Text::new_or_panic("lean"),
         (w as usize, h as usize),
@@ -388,7 +403,13 @@ fn chain_header(
         }),
         LineOrder::Increasing,
     )
-    .with_attributes(attributes))
+    .with_attributes(layer_attributes(name, id)))
+}
+
+/// The texel's channel indices of a texture of `n` channels in the order EXR stores them,
+/// sorted by name: A, B, G, R (3, 2, 1, 0), or R.
+fn sorted_channels(n: u8) -> impl Iterator<Item = usize> {
+    (0..n as usize).rev()
 }
 
 /// Pack and write both textures of a chain as two EXR files at once, one band of 64 rows
@@ -409,10 +430,6 @@ pub fn write_pair_streamed<W: Write + Seek>(
     let h2 = chain_header(packer, Texture::Lean2, id, compression)?;
     let bytes_per_sample = packer.format().bytes_per_texel() / 4;
     let tiles: Vec<TileIndices> = h1.blocks_increasing_y_order().collect();
-    let exr_error = |path: &Path, e: exr::error::Error| match e {
-        exr::error::Error::Io(io) => Error::Io(io).with_path(path),
-        other => Error::Unsupported(format!("EXR write: {other}")).with_path(path),
-    };
     let mut stats = PackStats::default();
     let ((p1, w1), (p2, w2)) = (lean1, lean2);
     let mut failure: Option<Error> = None;
@@ -480,7 +497,13 @@ pub fn write_pair_streamed<W: Write + Seek>(
                                         pixel_size: size,
                                         level: location.level_index,
                                     },
-                                    data: tile_data(packed, row_bytes, x0, size, bytes_per_sample),
+                                    data: tile_data(
+                                        packed,
+                                        row_bytes,
+                                        x0,
+                                        size,
+                                        (4, bytes_per_sample),
+                                    ),
                                 };
                                 (index, location, block)
                             })
@@ -518,6 +541,132 @@ pub fn write_pair_streamed<W: Write + Seek>(
         (Some(e), _) => Err(e),
         (None, Err(e)) => Err(exr_error(p1, e)),
         (None, Ok(())) => Ok(stats),
+    }
+}
+
+/// One texture of `shape` (half or float, 1 or 4 channels) as an EXR file written as
+/// `produce` makes it ([`crate::stream::write_one`]): each row of tiles is cut, compressed
+/// and written as soon as its rows have come, so at most one row of tiles is held.
+pub(crate) fn write_streamed<W: Write + Seek + Send, T>(
+    shape: &TextureShape,
+    name: &str,
+    (id, compression): (&BakeId, ExrCompression),
+    (path, w): (&Path, &mut W),
+    progress: Progress,
+    produce: impl FnOnce(&mut dyn BandSink) -> Result<T>,
+) -> Result<T> {
+    if shape.block.is_some() {
+        return Err(Error::Parameter(
+            "EXR cannot hold block-compressed data".into(),
+        ));
+    }
+    let header = header(
+        shape.format,
+        shape.channels,
+        shape.sizes[0],
+        name,
+        (id, compression),
+    )?;
+    let tiles: Vec<TileIndices> = header.blocks_increasing_y_order().collect();
+    let mut outcome: Option<Result<T>> = None;
+    let written = write_chunks_with(w, SmallVec::from_elem(header, 1), true, |meta, writer| {
+        let compressor = Compressor::new(&meta, writer, compression)?;
+        let mut sink = TileSink {
+            path,
+            shape,
+            tiles: &tiles,
+            next_tile: 0,
+            compressor,
+            progress,
+            rows: Vec::new(),
+            y0: 0,
+        };
+        let made = produce(&mut sink).and_then(|t| sink.progress.complete(path).map(|()| t));
+        let failed = made.is_err();
+        outcome = Some(made);
+        if failed {
+            Err(exr::error::Error::Aborted)
+        } else {
+            Ok(())
+        }
+    });
+    match (outcome, written) {
+        (Some(Err(e)), _) => Err(e),
+        (_, Err(e)) => Err(exr_error(path, e)),
+        (Some(Ok(t)), Ok(())) => Ok(t),
+        (None, Ok(())) => unreachable!("the writer calls back once"),
+    }
+}
+
+fn exr_error(path: &Path, e: exr::error::Error) -> Error {
+    match e {
+        exr::error::Error::Io(io) => Error::Io(io).with_path(path),
+        other => Error::Unsupported(format!("EXR write: {other}")).with_path(path),
+    }
+}
+
+/// The sink of [`write_streamed`]: the rows of the row of tiles under way.
+struct TileSink<'a, 'w, W: ChunksWriter> {
+    path: &'a Path,
+    shape: &'a TextureShape,
+    /// Every tile in file order, and the index of the next to write.
+    tiles: &'a [TileIndices],
+    next_tile: usize,
+    compressor: Compressor<'w, W>,
+    progress: Progress,
+    /// Rows of the level under way not yet written, from its row `y0`.
+    rows: Vec<u8>,
+    y0: usize,
+}
+
+impl<W: ChunksWriter + Send> BandSink for TileSink<'_, '_, W> {
+    fn put(&mut self, k: usize, bytes: &[u8]) -> Result<()> {
+        let step = self.progress.take(k, bytes.len(), self.path)?;
+        if step.begins {
+            self.y0 = 0;
+        }
+        self.rows.extend_from_slice(bytes);
+        let (lw, lh) = self.shape.sizes[k];
+        let (lw, lh) = (lw as usize, lh as usize);
+        let cb = self.shape.format.channel_bytes();
+        let row_bytes = lw * self.shape.channels as usize * cb;
+        loop {
+            let h = TILE.min(lh - self.y0);
+            if h == 0 || self.rows.len() < h * row_bytes {
+                break;
+            }
+            let across = lw.div_ceil(TILE);
+            let band = self.next_tile..self.next_tile + across;
+            let tiles: Vec<Tile> = band
+                .clone()
+                .map(|index| {
+                    let location = self.tiles[index].location;
+                    debug_assert_eq!(
+                        (location.level_index.x(), location.tile_index.y() * TILE),
+                        (k, self.y0)
+                    );
+                    let x0 = location.tile_index.x() * TILE;
+                    let size = Vec2(TILE.min(lw - x0), h);
+                    let block = UncompressedBlock {
+                        index: BlockIndex {
+                            layer: 0,
+                            pixel_position: Vec2(x0, self.y0),
+                            pixel_size: size,
+                            level: location.level_index,
+                        },
+                        data: tile_data(&self.rows, row_bytes, x0, size, (self.shape.channels, cb)),
+                    };
+                    (index, location, block)
+                })
+                .collect();
+            self.compressor
+                .add_band(tiles)
+                .map_err(|e| exr_error(self.path, e))?;
+            self.next_tile = band.end;
+            self.rows.drain(..h * row_bytes);
+            self.y0 += h;
+        }
+        Ok(())
     }
 }
 
@@ -595,19 +744,20 @@ impl<'w, W: ChunksWriter> Compressor<'w, W> {
 }
 
 /// A tile's samples as EXR lays out an uncompressed block: line by line, each line the
-/// tile's A samples, then B, G, R (native endian), from rows of interleaved RGBA texels.
+/// tile's samples of each channel in turn, in [`sorted_channels`] order (native endian), from
+/// rows of interleaved texels of `channels` channels.
 fn tile_data(
     rows: &[u8],
     row_bytes: usize,
     x0: usize,
     size: Vec2<usize>,
-    bytes_per_sample: usize,
+    (channels, bytes_per_sample): (u8, usize),
 ) -> Vec<u8> {
-    let texel = 4 * bytes_per_sample;
+    let texel = channels as usize * bytes_per_sample;
     let mut out = Vec::with_capacity(size.area() * texel);
     for line in rows.chunks_exact(row_bytes).take(size.height()) {
         let texels = &line[x0 * texel..(x0 + size.width()) * texel];
-        for channel in [3, 2, 1, 0] {
+        for channel in sorted_channels(channels) {
             for t in texels.chunks_exact(texel) {
                 let s = &t[channel * bytes_per_sample..(channel + 1) * bytes_per_sample];
                 // Stored little-endian; EXR blocks take native-endian samples.

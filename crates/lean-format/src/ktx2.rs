@@ -22,6 +22,7 @@ use kvd::key_value_data;
 pub(crate) use read::describe;
 pub use read::{bake_id, length_bound, metadata, read};
 pub use stream::write_pair_streamed;
+pub(crate) use stream::{FileShape, LevelFile};
 pub use uastc::{UastcChannels, write_uastc};
 
 /// The file identifier: `«KTX 20»\r\n\x1A\n`.

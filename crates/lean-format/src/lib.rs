@@ -21,6 +21,7 @@ pub mod level_one;
 pub mod outputs;
 pub mod pair;
 pub mod sidecar;
+pub mod stream;
 mod texture;
 
 pub use container::{Container, Stamp, read_bake_id, read_texture, read_texture_with_digest};

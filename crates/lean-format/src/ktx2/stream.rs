@@ -11,8 +11,10 @@ use std::path::Path;
 use lean_core::storage::{PackStats, Packer};
 use lean_core::{Error, Result};
 
-use super::{Ktx2Options, data_format_descriptor, head_bytes, head_len, key_value_data};
-use super::{format_words, level_alignment, zstd_error};
+use lean_core::storage::TextureShape;
+
+use super::{Ktx2Options, block_format_descriptor, data_format_descriptor, head_bytes, head_len};
+use super::{format_words, key_value_data, level_alignment, zstd_error};
 use crate::bake_id::BakeId;
 use crate::io::Sink;
 use crate::level_one::PackedLevelOne;
@@ -30,8 +32,8 @@ pub fn write_pair_streamed<W: Sink + Seek>(
 ) -> Result<PackStats> {
     let chain = packer.chain();
     let count = chain.level_count();
-    let mut f1 = LevelFile::start(packer, id, o1, lean1, w1)?;
-    let mut f2 = LevelFile::start(packer, id, o2, lean2, w2)?;
+    let mut f1 = LevelFile::start(FileShape::of_pair(packer, o1), (id, o1, 0), lean1, w1)?;
+    let mut f2 = LevelFile::start(FileShape::of_pair(packer, o2), (id, o2, 0), lean2, w2)?;
     // Every (level, rows) band in file order: the smallest level first.
     let bands: Vec<(usize, std::ops::Range<u32>)> = (0..count)
         .rev()
@@ -87,20 +89,25 @@ pub fn write_pair_streamed<W: Sink + Seek>(
         }
         std::mem::swap(&mut cur, &mut next);
     }
-    f1.finish(packer)?;
-    f2.finish(packer)?;
+    f1.finish()?;
+    f2.finish()?;
     Ok(stats)
 }
 
+/// Levels of at least this many bytes are compressed by zstd's workers.
+const MT_LEVEL_BYTES: u64 = 4 << 20;
+/// The input of one of zstd's jobs.
+const MT_JOB_BYTES: u32 = 1 << 20;
+
 /// One file being written: where its next byte goes, its level index so far, and the
 /// level being compressed.
-struct LevelFile<'w, W: Sink + Seek> {
+pub(crate) struct LevelFile<'w, W: Sink + Seek> {
     path: &'w Path,
     options: &'w Ktx2Options,
-    dfd: Vec<u8>,
+    shape: FileShape,
     kvd: Vec<u8>,
-    /// Bytes of a texel (the pair's four channels).
-    texel: usize,
+    /// zstd's worker threads for a large level (0: none).
+    workers: u32,
     /// Bytes written so far (the file's length).
     at: u64,
     /// Per level `[byteOffset, byteLength, uncompressedByteLength]`.
@@ -133,40 +140,85 @@ impl<W: Write> Write for Counted<W> {
     }
 }
 
+/// What a file's header says besides its level index: `vkFormat` and `typeSize`, level 0's
+/// size, the level count, the bytes of the unit its levels are made of (alignment) and its
+/// data format descriptor.
+pub(crate) struct FileShape {
+    pub format: (u32, u32),
+    pub size: (u32, u32),
+    pub count: usize,
+    pub unit: usize,
+    pub dfd: Vec<u8>,
+}
+
+impl FileShape {
+    /// The shape of any texture's file ([`super::write_levels`]'s header).
+    pub fn of(shape: &TextureShape, options: &Ktx2Options) -> Self {
+        let zstd = options.zstd.is_some();
+        Self {
+            format: format_words((shape.format, shape.channels, shape.block)),
+            size: shape.sizes[0],
+            count: shape.sizes.len(),
+            unit: shape.unit_bytes(),
+            dfd: match shape.block {
+                Some(b) => block_format_descriptor(b, zstd),
+                None => data_format_descriptor(shape.format, shape.channels, zstd),
+            },
+        }
+    }
+
+    /// The shape of a LEAN pair's file (four channels of the packer's format).
+    fn of_pair(packer: &Packer<'_>, options: &Ktx2Options) -> Self {
+        let chain = packer.chain();
+        let format = packer.format();
+        Self {
+            format: format_words((format, 4, None)),
+            size: chain.level_dims(0),
+            count: chain.level_count(),
+            unit: format.bytes_per_texel(),
+            dfd: data_format_descriptor(format, 4, options.zstd.is_some()),
+        }
+    }
+}
+
 impl<'w, W: Sink + Seek> LevelFile<'w, W> {
     /// Room for the header (written last, at 0).
-    fn start(
-        packer: &Packer<'_>,
-        id: &BakeId,
-        options: &'w Ktx2Options,
+    /// zstd compresses a large level with `workers` threads of its own (0: on the caller's
+    /// thread, for writers that already compress several files side by side).
+    pub fn start(
+        shape: FileShape,
+        (id, options, workers): (&BakeId, &'w Ktx2Options, u32),
         path: &'w Path,
         w: &'w mut W,
     ) -> Result<Self> {
-        let count = packer.chain().level_count();
-        let dfd = data_format_descriptor(packer.format(), 4, options.zstd.is_some());
         let kvd = key_value_data(id, options);
-        let len = head_len(count, &dfd, &kvd);
+        let len = head_len(shape.count, &shape.dfd, &kvd);
         w.write_all(&vec![0u8; len]).map_err(|e| io(path, e))?;
         Ok(Self {
             path,
             options,
-            dfd,
+            index: vec![[0; 3]; shape.count],
+            shape,
             kvd,
-            texel: packer.format().bytes_per_texel(),
+            workers,
             at: len as u64,
-            index: vec![[0; 3]; count],
             out: Out::Plain(w),
         })
     }
 
+    /// The file's path (errors name it).
+    pub fn path(&self) -> &'w Path {
+        self.path
+    }
+
     /// Level `k` starts: aligned, and under zstd a frame of `raw` bytes opens.
-    fn begin_level(&mut self, k: usize, raw: u64) -> Result<()> {
+    pub fn begin_level(&mut self, k: usize, raw: u64) -> Result<()> {
         let Out::Plain(w) = std::mem::replace(&mut self.out, Out::Moving) else {
             unreachable!("a level starts after the one before it ended")
         };
         let aligned = self
             .at
-            .next_multiple_of(level_alignment(self.texel, self.options) as u64);
+            .next_multiple_of(level_alignment(self.shape.unit, self.options) as u64);
         let pad = (aligned - self.at) as usize;
         w.write_all(&[0u8; 16][..pad])
             .map_err(|e| io(self.path, e))?;
@@ -181,6 +233,15 @@ impl<'w, W: Sink + Seek> LevelFile<'w, W> {
                 // The frame header records the level's length, as one-shot compression does.
                 e.set_pledged_src_size(Some(raw)).map_err(zstd_error)?;
                 e.include_contentsize(true).map_err(zstd_error)?;
+                // A large level is compressed by zstd's own workers where asked, while the
+                // producer makes the next band: one frame still, whose jobs are compressed
+                // side by side.
+                if raw >= MT_LEVEL_BYTES && self.workers > 0 {
+                    e.multithread(self.workers).map_err(zstd_error)?;
+                    // Small jobs: what the workers hold stays a few MiB.
+                    e.set_parameter(zstd::zstd_safe::CParameter::JobSize(MT_JOB_BYTES))
+                        .map_err(zstd_error)?;
+                }
                 Out::Zstd(e)
             }
         };
@@ -188,7 +249,7 @@ impl<'w, W: Sink + Seek> LevelFile<'w, W> {
     }
 
     /// A band of the level under way.
-    fn put(&mut self, bytes: &[u8]) -> Result<()> {
+    pub fn put(&mut self, bytes: &[u8]) -> Result<()> {
         match &mut self.out {
             Out::Plain(w) => {
                 w.write_all(bytes).map_err(|e| io(self.path, e))?;
@@ -201,7 +262,7 @@ impl<'w, W: Sink + Seek> LevelFile<'w, W> {
     }
 
     /// Level `k` ends: its frame closes and its length goes to the index.
-    fn end_level(&mut self, k: usize) -> Result<()> {
+    pub fn end_level(&mut self, k: usize) -> Result<()> {
         match std::mem::replace(&mut self.out, Out::Moving) {
             Out::Plain(w) => {
                 self.index[k][1] = self.at - self.index[k][0];
@@ -220,17 +281,16 @@ impl<'w, W: Sink + Seek> LevelFile<'w, W> {
     }
 
     /// The header, at the start of the file, now that every level's place is known.
-    fn finish(self, packer: &Packer<'_>) -> Result<()> {
+    pub fn finish(self) -> Result<()> {
         let Out::Plain(w) = self.out else {
             unreachable!("every level ended")
         };
-        let chain = packer.chain();
         let head = head_bytes(
-            format_words((packer.format(), 4, None)),
-            chain.level_dims(0),
+            self.shape.format,
+            self.shape.size,
             self.options,
             &self.index,
-            &self.dfd,
+            &self.shape.dfd,
             &self.kvd,
         );
         let at_end = |e| io(self.path, e);
