@@ -18,14 +18,15 @@
 
 mod textures;
 pub use textures::{
-    EncodedLevel, LevelOneEncoder, OrmLevels, RoughnessTextures, bytes_per_texel, textures,
-    textures_of_chain, textures_with_level_one,
+    Bands, EncodedLevel, LevelOneEncoder, OrmLevels, RoughnessTextures, bytes_per_texel, shapes,
+    textures, textures_of_chain, textures_with_level_one,
 };
 
 use crate::error::{Error, Param, Result};
 use crate::input::RawImage;
 use crate::mip::{LeanChain, LevelRow, axis_weights, level_size};
 use crate::moments::moments_of;
+use crate::storage::LevelOrder;
 use rayon::prelude::*;
 
 /// The roughness of the surface before any normal variance: one value, or one per texel of
@@ -142,19 +143,25 @@ pub fn export_bands(
     chain: &LeanChain,
     base: &BaseRoughness,
     rows: u32,
-    take: impl FnMut(Band),
+    mut take: impl FnMut(Band),
 ) -> Result<()> {
-    export_bands_from(chain, base, rows, false, take)
+    export_bands_from(chain, base, rows, false, LevelOrder::FinestFirst, |b| {
+        take(b);
+        Ok(())
+    })
 }
 
-/// [`export_bands`], where `level_one_elsewhere` says that a chain without level 1 (its level
-/// 1 went to the pass's sink, a [`LevelOneEncoder`]) is expected: its bands are then skipped.
+/// [`export_bands`] with the levels in `order`, where `level_one_elsewhere` says that a chain
+/// without level 1 (its level 1 went to the pass's sink, a [`LevelOneEncoder`]) is expected:
+/// level 1 is then handed over, at its turn, as one band of no rows. `take`'s error stops
+/// the export and is returned.
 pub(crate) fn export_bands_from(
     chain: &LeanChain,
     base: &BaseRoughness,
     rows: u32,
     level_one_elsewhere: bool,
-    mut take: impl FnMut(Band),
+    order: LevelOrder,
+    mut take: impl FnMut(Band) -> Result<()>,
 ) -> Result<()> {
     let rows = rows.max(1);
     let (w, h) = chain.level_dims(0);
@@ -182,35 +189,111 @@ pub(crate) fn export_bands_from(
             "the chain does not hold MIP level 1 (it went to the pass's sink)".into(),
         ));
     }
-    // The base roughness's fourth power, filtered like the moments level by level: each
-    // level's from the one before, which is then dropped.
-    let mut fourth = match base {
-        BaseRoughness::Constant(_) => None,
-        BaseRoughness::Map(m) => Some(m.values.iter().map(|&r| (r as f64).powi(4)).collect()),
-    };
     let count = chain.level_count();
-    for k in 0..count {
-        let (_, lh) = chain.level_dims(k);
-        let mut y = if skip_one && k == 1 { lh } else { 0 };
+    let mut fourths = Fourths::new(chain, base, order);
+    for k in order.levels(count) {
+        let (lw, lh) = chain.level_dims(k);
+        if skip_one && k == 1 {
+            take(Band {
+                k,
+                y: 0,
+                level: Level {
+                    width: lw,
+                    height: 0,
+                    normals: Vec::new(),
+                    roughness: Vec::new(),
+                },
+                last: true,
+            })?;
+            fourths.next(chain, k);
+            continue;
+        }
+        let fourth = fourths.at(k);
+        let mut y = 0;
         while y < lh {
             let end = y.saturating_add(rows).min(lh);
             take(Band {
                 k,
                 y,
-                level: export_rows(chain, base, fourth.as_ref(), k, y..end),
+                level: export_rows(chain, base, fourth, k, y..end),
                 last: end == lh,
-            });
+            })?;
             y = end;
         }
-        if let Some(f) = fourth.as_mut()
-            && k + 1 < count
-        {
-            let (sw, sh) = chain.level_dims(k);
-            let (dw, dh) = chain.level_dims(k + 1);
-            *f = box_filter(f, sw, sh, dw, dh);
-        }
+        fourths.next(chain, k);
     }
     Ok(())
+}
+
+/// A roughness map's fourth powers, filtered like the moments level by level (each level's
+/// from the one before), as the export needs them. Finest first, each level's is made from the
+/// one before, which is then dropped (two levels at a time); coarsest first, levels 1 and up
+/// are made first and kept (a third of level 0's), and level 0's is made again at its turn.
+struct Fourths<'a> {
+    map: Option<&'a RoughnessMap>,
+    order: LevelOrder,
+    /// Finest first: the current level's. Coarsest first: every level's from 1 up.
+    levels: Vec<Option<Vec<f64>>>,
+}
+
+impl<'a> Fourths<'a> {
+    fn new(chain: &LeanChain, base: &'a BaseRoughness, order: LevelOrder) -> Self {
+        let map = match base {
+            BaseRoughness::Map(m) => Some(m),
+            BaseRoughness::Constant(_) => None,
+        };
+        let count = chain.level_count();
+        let mut levels = vec![None; count];
+        if let Some(m) = map {
+            let mut f = level_zero_fourths(m);
+            if order == LevelOrder::CoarsestFirst {
+                // Level 0's are made again at its turn (the last); the others are kept.
+                for (k, slot) in levels.iter_mut().enumerate().take(count - 1) {
+                    let next = filter_to_next(chain, &f, k);
+                    if k > 0 {
+                        *slot = Some(f);
+                    }
+                    f = next;
+                }
+                levels[count - 1] = Some(f);
+            } else {
+                levels[0] = Some(f);
+            }
+        }
+        Self { map, order, levels }
+    }
+
+    /// Level `k`'s fourth powers (a map's).
+    fn at(&mut self, k: usize) -> Option<&Vec<f64>> {
+        let m = self.map?;
+        if k == 0 && self.levels[0].is_none() {
+            self.levels[0] = Some(level_zero_fourths(m));
+        }
+        self.levels[k].as_ref()
+    }
+
+    /// Level `k` is exported: finest first, the next level's are made from its; either way
+    /// its own are dropped.
+    fn next(&mut self, chain: &LeanChain, k: usize) {
+        let Some(f) = self.levels[k].take() else {
+            return;
+        };
+        if self.order == LevelOrder::FinestFirst && k + 1 < chain.level_count() {
+            self.levels[k + 1] = Some(filter_to_next(chain, &f, k));
+        }
+    }
+}
+
+/// A roughness map's fourth powers at level 0, in f64.
+fn level_zero_fourths(m: &RoughnessMap) -> Vec<f64> {
+    m.values.iter().map(|&r| (r as f64).powi(4)).collect()
+}
+
+/// Level `k`'s values box-filtered to level `k + 1`.
+fn filter_to_next(chain: &LeanChain, f: &[f64], k: usize) -> Vec<f64> {
+    let (sw, sh) = chain.level_dims(k);
+    let (dw, dh) = chain.level_dims(k + 1);
+    box_filter(f, sw, sh, dw, dh)
 }
 
 /// Rows `rows` of level `k` of the export (a band, as a [`Level`] of that many rows), with

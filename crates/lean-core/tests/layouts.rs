@@ -328,7 +328,10 @@ fn the_accuracy_analysis_sees_the_anisotropy_clean_gives_up() {
 #[test]
 fn the_roughness_textures_level_by_level_equal_those_of_the_whole_export() {
     use lean_core::normal::YConvention;
-    use lean_core::roughness::{filter_levels, filter_levels_f32, textures, textures_of_chain};
+    use lean_core::roughness::{
+        Bands, filter_levels, filter_levels_f32, textures, textures_of_chain,
+    };
+    use lean_core::storage::LevelOrder;
     use lean_core::storage::TextureFormat;
     // 150 and 131 rows: levels of several bands of 64, the last short and not a multiple of 4.
     for (w, h) in [(37, 23), (1, 9), (16, 16), (5, 150), (70, 131)] {
@@ -344,6 +347,39 @@ fn the_roughness_textures_level_by_level_equal_those_of_the_whole_export() {
                 let whole = textures(&levels, format, y, None).unwrap();
                 let streamed = textures_of_chain(&chain, &base, format, y, None).unwrap();
                 assert_eq!(whole, streamed, "{w}x{h} {format:?} {y:?}");
+                // Smallest level first (KTX2's order), each band handed over as it is made.
+                let bands = Bands {
+                    chain: &chain,
+                    base: &base,
+                    format,
+                    y,
+                    orm: None,
+                };
+                let mut seen: Vec<usize> = Vec::new();
+                let mut got = [
+                    vec![Vec::new(); levels.len()],
+                    vec![Vec::new(); levels.len()],
+                ];
+                let worst = bands
+                    .encode(None, LevelOrder::CoarsestFirst, |k, n, r| {
+                        if seen.last() != Some(&k) {
+                            seen.push(k);
+                        }
+                        got[0][k].extend_from_slice(n);
+                        got[1][k].extend_from_slice(r);
+                        Ok(())
+                    })
+                    .unwrap();
+                let order: Vec<usize> = (0..levels.len()).rev().collect();
+                assert_eq!(seen, order, "{w}x{h}: coarsest first, each level once");
+                let bytes = |t: &lean_core::storage::PlainTexture| -> Vec<Vec<u8>> {
+                    t.levels.iter().map(|l| l.bytes.clone()).collect()
+                };
+                assert_eq!(got[0], bytes(&whole.normal), "{w}x{h} normal");
+                assert_eq!(got[1], bytes(&whole.roughness), "{w}x{h} roughness");
+                assert_eq!(worst, whole.max_error);
+                let shapes = lean_core::roughness::shapes(format, false, (w, h));
+                assert_eq!(shapes, [whole.normal.shape(), whole.roughness.shape()]);
             }
         }
         let wide: Vec<f64> = values.iter().map(|&v| v as f64).collect();

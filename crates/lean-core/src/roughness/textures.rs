@@ -19,7 +19,9 @@ use crate::input::RawImage;
 use crate::normal::YConvention;
 use crate::pass::{LevelOneRows, LevelZeroRows, PassSink};
 use crate::storage::block::BlockFormat;
-use crate::storage::{PlainLevel, PlainTexture, StorageFormat, TextureFormat};
+use crate::storage::{
+    LevelOrder, PlainLevel, PlainTexture, StorageFormat, TextureFormat, TextureShape,
+};
 
 /// The two textures and what storing the roughness cost.
 #[derive(Debug, Clone, PartialEq)]
@@ -86,11 +88,17 @@ pub fn textures(
     y: YConvention,
     orm: Option<&OrmLevels>,
 ) -> Result<RoughnessTextures> {
-    let mut packer = Packer::new(format, y, orm);
+    let Some(top) = levels.first() else {
+        return Err(Error::Parameter("a texture needs a level".into()));
+    };
+    let mut collected = Collected::new(format, orm.is_some(), (top.width, top.height));
+    let y_sign = y_sign(y);
     for (k, level) in levels.iter().enumerate() {
-        packer.band(k, 0, level, true);
+        let (normal, roughness, worst) = encode(format, level, k, 0, y_sign, orm);
+        collected.put(k, &normal.bytes, &roughness.bytes);
+        collected.max_error = collected.max_error.max(worst);
     }
-    Ok(packer.finish())
+    Ok(collected.finish())
 }
 
 /// Rows of the export [`textures_of_chain`] holds at a time: a multiple of 4, so that BC
@@ -98,9 +106,9 @@ pub fn textures(
 const BAND_ROWS: u32 = 64;
 
 /// [`textures`] of [`super::export`]'s levels, exported, encoded and dropped band by band
-/// ([`BAND_ROWS`] rows): the bake's path, which holds one band of the export at a time. The
-/// same bytes as `textures(&export(chain, base)?, ..)`: each band is encoded as the rows of
-/// the whole level would be (BC blocks a row of blocks at a time, the last padded alike).
+/// ([`BAND_ROWS`] rows): the same bytes as `textures(&export(chain, base)?, ..)`, each band
+/// encoded as the rows of the whole level would be (BC blocks a row of blocks at a time, the
+/// last padded alike).
 pub fn textures_of_chain(
     chain: &crate::mip::LeanChain,
     base: &super::BaseRoughness,
@@ -120,22 +128,112 @@ pub fn textures_with_level_one(
     format: TextureFormat,
     y: YConvention,
     orm: Option<&OrmLevels>,
-    mut level_one: Option<EncodedLevel>,
+    level_one: Option<EncodedLevel>,
 ) -> Result<RoughnessTextures> {
-    let mut packer = Packer::new(format, y, orm);
-    let elsewhere = level_one.is_some();
-    super::export_bands_from(chain, base, BAND_ROWS, elsewhere, |b| {
-        packer.band(b.k, b.y, &b.level, b.last);
-        if b.k == 0
-            && b.last
-            && let Some((normal, roughness, worst)) = level_one.take()
-        {
-            packer.normal.push(normal);
-            packer.roughness.push(roughness);
-            packer.max_error = packer.max_error.max(worst);
-        }
+    let mut collected = Collected::new(format, orm.is_some(), chain.level_dims(0));
+    let bands = Bands {
+        chain,
+        base,
+        format,
+        y,
+        orm,
+    };
+    collected.max_error = bands.encode(level_one, LevelOrder::FinestFirst, |k, n, r| {
+        collected.put(k, n, r);
+        Ok(())
     })?;
-    Ok(packer.finish())
+    Ok(collected.finish())
+}
+
+/// The two textures' texel types and level sizes for a `level0`-sized map in `format`, the
+/// second an ORM texture's where `orm`: what their files' headers say before the texels come.
+pub fn shapes(format: TextureFormat, orm: bool, level0: (u32, u32)) -> [TextureShape; 2] {
+    match format {
+        TextureFormat::Plain(f) => [
+            TextureShape::chain(f, 4, None, level0),
+            TextureShape::chain(f, if orm { 4 } else { 1 }, None, level0),
+        ],
+        TextureFormat::Bc => {
+            let shape = |block: BlockFormat| {
+                TextureShape::chain(
+                    StorageFormat::Rgba8Unorm,
+                    block.channels() as u8,
+                    Some(block),
+                    level0,
+                )
+            };
+            [shape(BlockFormat::Bc5), shape(second_block(orm))]
+        }
+    }
+}
+
+/// What the roughness layout's two textures are made from: the chain, the base and how they
+/// are stored.
+pub struct Bands<'a> {
+    pub chain: &'a crate::mip::LeanChain,
+    pub base: &'a super::BaseRoughness,
+    pub format: TextureFormat,
+    pub y: YConvention,
+    pub orm: Option<&'a OrmLevels>,
+}
+
+impl Bands<'_> {
+    /// Both textures made band by band ([`BAND_ROWS`] rows of the export at a time), the
+    /// levels in `order`, each band's encoded bytes handed to `put` (level, normal texture's,
+    /// second texture's) as soon as they are made: the textures are never held whole, so a
+    /// `put` that writes them to files ([`shapes`] gives their headers) holds one band. Level
+    /// 1 comes from `level_one` where the pass's [`LevelOneEncoder`] encoded it. Returns the
+    /// largest roughness error; `put`'s error stops the export and is returned.
+    pub fn encode(
+        &self,
+        mut level_one: Option<EncodedLevel>,
+        order: LevelOrder,
+        mut put: impl FnMut(usize, &[u8], &[u8]) -> Result<()> + Send,
+    ) -> Result<f64> {
+        let y_sign = y_sign(self.y);
+        let elsewhere = level_one.is_some();
+        let mut worst = 0.0f64;
+        // Each band is encoded while the one before is handed over (written, compressed).
+        let mut pending: Option<(usize, EncodedLevel)> = None;
+        let mut hand_over = |pending: Option<(usize, EncodedLevel)>| match pending {
+            Some((k, (normal, roughness, _))) => put(k, &normal.bytes, &roughness.bytes),
+            None => Ok(()),
+        };
+        super::export_bands_from(self.chain, self.base, BAND_ROWS, elsewhere, order, |b| {
+            // A band of no rows is level 1, encoded by the pass.
+            let handed = (b.level.height == 0).then(|| level_one.take()).flatten();
+            let (written, encoded) = rayon::join(
+                || hand_over(pending.take()),
+                || {
+                    handed.unwrap_or_else(|| {
+                        let offset = b.y as usize * b.level.width as usize;
+                        encode(self.format, &b.level, b.k, offset, y_sign, self.orm)
+                    })
+                },
+            );
+            written?;
+            worst = worst.max(encoded.2);
+            pending = Some((b.k, encoded));
+            Ok(())
+        })?;
+        hand_over(pending)?;
+        Ok(worst)
+    }
+}
+
+/// The band `level` of level `k` (its rows from texel `offset` on) of both textures in `format`.
+fn encode(
+    format: TextureFormat,
+    level: &Level,
+    k: usize,
+    offset: usize,
+    y_sign: f32,
+    orm: Option<&OrmLevels>,
+) -> EncodedLevel {
+    match format {
+        TextureFormat::Plain(f) => plain_level(level, k, offset, f, y_sign, orm),
+        TextureFormat::Bc => block_level(level, k, offset, y_sign, orm),
+    }
 }
 
 /// One level of both textures, encoded, and its largest roughness error.
@@ -218,10 +316,8 @@ impl PassSink for LevelOneEncoder<'_> {
     fn level_one(&self, rows: LevelOneRows<'_>) {
         let band = super::level_one_rows(&rows, self.base, self.fourth.as_ref());
         let offset = rows.first_row as usize * band.width as usize;
-        let (normal, roughness, worst) = match self.format {
-            TextureFormat::Plain(f) => plain_level(&band, 1, offset, f, self.y_sign, self.orm),
-            TextureFormat::Bc => block_level(&band, 1, offset, self.y_sign, self.orm),
-        };
+        let (normal, roughness, worst) =
+            encode(self.format, &band, 1, offset, self.y_sign, self.orm);
         // Rows a byte unit spans: one texel row uncompressed, one row of blocks in BC.
         let unit = match self.format {
             TextureFormat::Plain(_) => 1,
@@ -247,98 +343,50 @@ impl PassSink for LevelOneEncoder<'_> {
     }
 }
 
-/// The two textures, built band by band.
-struct Packer<'a> {
-    format: TextureFormat,
-    y_sign: f32,
-    orm: Option<&'a OrmLevels>,
-    normal: Vec<PlainLevel>,
-    roughness: Vec<PlainLevel>,
+/// Both textures collected whole, level by level, from [`Bands::encode`]'s bands.
+struct Collected {
+    shapes: [TextureShape; 2],
+    levels: [Vec<Vec<u8>>; 2],
     max_error: f64,
-    /// The level being built: its rows so far and both textures' bytes.
-    rows: u32,
-    normal_bytes: Vec<u8>,
-    roughness_bytes: Vec<u8>,
 }
 
-impl<'a> Packer<'a> {
-    fn new(format: TextureFormat, y: YConvention, orm: Option<&'a OrmLevels>) -> Self {
+impl Collected {
+    fn new(format: TextureFormat, orm: bool, level0: (u32, u32)) -> Self {
+        let shapes = shapes(format, orm, level0);
+        let count = shapes[0].sizes.len();
         Self {
-            format,
-            y_sign: y_sign(y),
-            orm,
-            normal: Vec::new(),
-            roughness: Vec::new(),
+            shapes,
+            levels: [vec![Vec::new(); count], vec![Vec::new(); count]],
             max_error: 0.0,
-            rows: 0,
-            normal_bytes: Vec::new(),
-            roughness_bytes: Vec::new(),
         }
     }
 
-    /// Encode the rows `band` of level `k` from row `y` (the level's last rows if `last`).
-    fn band(&mut self, k: usize, y: u32, band: &Level, last: bool) {
-        let offset = y as usize * band.width as usize;
-        let (normal, roughness, worst) = match self.format {
-            TextureFormat::Plain(f) => plain_level(band, k, offset, f, self.y_sign, self.orm),
-            TextureFormat::Bc => block_level(band, k, offset, self.y_sign, self.orm),
-        };
-        self.max_error = self.max_error.max(worst);
-        if self.rows == 0 && last {
-            // A level in one band: its bytes as they are.
-            self.normal.push(normal);
-            self.roughness.push(roughness);
-            return;
-        }
-        self.rows += band.height;
-        self.normal_bytes.extend_from_slice(&normal.bytes);
-        self.roughness_bytes.extend_from_slice(&roughness.bytes);
-        if last {
-            let level = |bytes| PlainLevel {
-                width: band.width,
-                height: self.rows,
-                bytes,
-            };
-            self.normal
-                .push(level(std::mem::take(&mut self.normal_bytes)));
-            self.roughness
-                .push(level(std::mem::take(&mut self.roughness_bytes)));
-            self.rows = 0;
-        }
+    fn put(&mut self, k: usize, normal: &[u8], roughness: &[u8]) {
+        self.levels[0][k].extend_from_slice(normal);
+        self.levels[1][k].extend_from_slice(roughness);
     }
 
     fn finish(self) -> RoughnessTextures {
-        let (normal, roughness) = match self.format {
-            TextureFormat::Plain(format) => (
-                PlainTexture {
-                    format,
-                    channels: 4,
-                    block: None,
-                    levels: self.normal,
-                },
-                PlainTexture {
-                    format,
-                    channels: if self.orm.is_some() { 4 } else { 1 },
-                    block: None,
-                    levels: self.roughness,
-                },
-            ),
-            TextureFormat::Bc => {
-                let texture = |block: BlockFormat, levels| PlainTexture {
-                    format: StorageFormat::Rgba8Unorm,
-                    channels: block.channels() as u8,
-                    block: Some(block),
-                    levels,
-                };
-                (
-                    texture(BlockFormat::Bc5, self.normal),
-                    texture(second_block(self.orm), self.roughness),
-                )
-            }
+        let [n, r] = self.levels;
+        let [sn, sr] = self.shapes;
+        let texture = |shape: TextureShape, levels: Vec<Vec<u8>>| PlainTexture {
+            format: shape.format,
+            channels: shape.channels,
+            block: shape.block,
+            levels: shape
+                .sizes
+                .iter()
+                .zip(levels)
+                .map(|(&(width, height), bytes)| PlainLevel {
+                    width,
+                    height,
+                    bytes,
+                })
+                .collect(),
         };
         RoughnessTextures {
-            normal,
-            roughness,
+            normal: texture(sn, n),
+            roughness: texture(sr, r),
             max_error: self.max_error,
         }
     }
@@ -364,8 +412,8 @@ pub fn bytes_per_texel(format: TextureFormat) -> f64 {
 }
 
 /// The second texture's block format: BC7 for an ORM texture, BC4 for roughness alone.
-fn second_block(orm: Option<&OrmLevels>) -> BlockFormat {
-    if orm.is_some() {
+fn second_block(orm: bool) -> BlockFormat {
+    if orm {
         BlockFormat::Bc7
     } else {
         BlockFormat::Bc4
@@ -382,7 +430,7 @@ fn block_level(
     y_sign: f32,
     orm: Option<&OrmLevels>,
 ) -> (PlainLevel, PlainLevel, f64) {
-    let second = second_block(orm);
+    let second = second_block(orm.is_some());
     let (w, h) = (level.width, level.height);
     let xy: Vec<f32> = level
         .normals
