@@ -7,7 +7,9 @@
 
 mod texture;
 
-pub use texture::{CleanLevelOne, CleanStorage, CleanTexture, check_format, texture, texture_with};
+pub use texture::{
+    CleanBands, CleanLevelOne, CleanStorage, CleanTexture, check_format, texture, texture_with,
+};
 
 use crate::storage::TextureFormat;
 

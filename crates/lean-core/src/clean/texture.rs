@@ -24,7 +24,9 @@ use crate::mip::{LeanChain, LevelRow};
 use crate::names::Named;
 use crate::pass::{LevelOneRows, LevelZeroRows, PassSink};
 use crate::storage::block::BlockFormat;
-use crate::storage::{PackStats, PlainLevel, PlainTexture, StorageFormat, TextureFormat};
+use crate::storage::{
+    LevelOrder, PackStats, PlainLevel, PlainTexture, StorageFormat, TextureFormat, TextureShape,
+};
 
 /// The texture and what storing it cost.
 #[derive(Debug, Clone, PartialEq)]
@@ -87,19 +89,202 @@ pub fn texture_with(
     base_variance: f64,
     level_one: Option<(PlainLevel, PackStats)>,
 ) -> Result<CleanTexture> {
-    let storage = check_format(format)?;
-    if !(base_variance.is_finite() && base_variance >= 0.0) {
-        return Err(Error::invalid(
-            Param::BaseVariance,
-            format!("{base_variance} must be a finite variance, 0 or more"),
-        ));
-    }
-    match storage {
-        CleanStorage::Float(f) => Ok(float_texture(chain, f, base_variance, level_one)),
-        CleanStorage::Bc6h => {
-            assert!(level_one.is_none(), "BC6H packs level 1 from the chain");
-            Ok(bc6h_texture(chain, base_variance))
+    let bands = CleanBands::new(chain, format, base_variance)?;
+    let shape = bands.shape();
+    let mut levels: Vec<Vec<u8>> = vec![Vec::new(); shape.sizes.len()];
+    let stats = bands.encode(level_one, LevelOrder::FinestFirst, |k, bytes| {
+        levels[k].extend_from_slice(bytes);
+        Ok(())
+    })?;
+    let (slope_offset, moment_offset) = bands.offsets();
+    Ok(CleanTexture {
+        texture: PlainTexture {
+            format: shape.format,
+            channels: shape.channels,
+            block: shape.block,
+            levels: shape
+                .sizes
+                .iter()
+                .zip(levels)
+                .map(|(&(width, height), bytes)| PlainLevel {
+                    width,
+                    height,
+                    bytes,
+                })
+                .collect(),
+        },
+        stats,
+        slope_offset,
+        moment_offset,
+    })
+}
+
+/// Rows of a level [`CleanBands::encode`] makes at a time: a multiple of 4 (BC6H's blocks).
+const BAND_ROWS: u32 = 64;
+
+/// A CLEAN texture made band by band: its storage, and in BC6H the offsets, found before the
+/// first block (they take a pass over the whole chain), so that a file's header can carry them
+/// before its texels.
+pub struct CleanBands<'a> {
+    chain: &'a LeanChain,
+    storage: CleanStorage,
+    base_variance: f64,
+    /// The slope and moment offsets ([`CleanTexture::slope_offset`], `moment_offset`).
+    offsets: (f64, f64),
+}
+
+impl<'a> CleanBands<'a> {
+    /// The texture of `chain` in `format` ([`texture`]'s checks), its offsets found.
+    pub fn new(chain: &'a LeanChain, format: TextureFormat, base_variance: f64) -> Result<Self> {
+        let storage = check_format(format)?;
+        if !(base_variance.is_finite() && base_variance >= 0.0) {
+            return Err(Error::invalid(
+                Param::BaseVariance,
+                format!("{base_variance} must be a finite variance, 0 or more"),
+            ));
         }
+        let offsets = match storage {
+            CleanStorage::Float(_) => (0.0, 0.0),
+            CleanStorage::Bc6h => bc6h_offsets(chain, base_variance),
+        };
+        Ok(Self {
+            chain,
+            storage,
+            base_variance,
+            offsets,
+        })
+    }
+
+    /// The texture's texel type and level sizes.
+    pub fn shape(&self) -> TextureShape {
+        let level0 = self.chain.level_dims(0);
+        match self.storage {
+            CleanStorage::Float(f) => TextureShape::chain(f, 4, None, level0),
+            CleanStorage::Bc6h => {
+                let block = BlockFormat::Bc6h;
+                TextureShape::chain(block.source_format(), 3, Some(block), level0)
+            }
+        }
+    }
+
+    /// What a reader subtracts from the slopes and from `m`: 0 and 0 in half or float.
+    pub fn offsets(&self) -> (f64, f64) {
+        self.offsets
+    }
+
+    /// Every level in `order`, [`BAND_ROWS`] rows at a time, each band's bytes handed to `put`
+    /// as soon as they are made; level 1 from `level_one` where the pass's [`CleanLevelOne`]
+    /// packed it (half or float only). Returns what storing cost; `put`'s error stops it.
+    pub fn encode(
+        &self,
+        mut level_one: Option<(PlainLevel, PackStats)>,
+        order: LevelOrder,
+        mut put: impl FnMut(usize, &[u8]) -> Result<()> + Send,
+    ) -> Result<PackStats> {
+        if self.storage == CleanStorage::Bc6h {
+            assert!(level_one.is_none(), "BC6H packs level 1 from the chain");
+        }
+        let mut stats = PackStats::default();
+        // Each band is made while the one before is handed over (written, compressed).
+        let mut pending: Option<(usize, Vec<u8>)> = None;
+        let mut hand_over = |pending: Option<(usize, Vec<u8>)>| match pending {
+            Some((k, bytes)) => put(k, &bytes),
+            None => Ok(()),
+        };
+        for k in order.levels(self.chain.level_count()) {
+            let handed = if k == 1 { level_one.take() } else { None };
+            let h = self.chain.level_dims(k).1;
+            // A level handed over whole is one band.
+            let rows = if handed.is_some() { h } else { BAND_ROWS };
+            let bands: Vec<std::ops::Range<u32>> = (0..h.div_ceil(rows))
+                .map(|b| b * rows..((b + 1) * rows).min(h))
+                .collect();
+            let mut handed = handed;
+            for rows in bands {
+                let (written, (bytes, band_stats)) = rayon::join(
+                    || hand_over(pending.take()),
+                    || match (handed.take(), self.storage) {
+                        (Some((level, level_stats)), _) => (level.bytes, level_stats),
+                        (None, CleanStorage::Float(f)) => self.float_rows(f, k, rows),
+                        (None, CleanStorage::Bc6h) => self.bc6h_rows(k, rows),
+                    },
+                );
+                written?;
+                stats = stats.merge(band_stats);
+                pending = Some((k, bytes));
+            }
+        }
+        hand_over(pending)?;
+        Ok(stats)
+    }
+
+    /// Rows `rows` of level `k` in half or float.
+    fn float_rows(
+        &self,
+        format: StorageFormat,
+        k: usize,
+        rows: std::ops::Range<u32>,
+    ) -> (Vec<u8>, PackStats) {
+        let w = self.chain.level_dims(k).0;
+        let row_bytes = w as usize * 4 * format.channel_bytes();
+        let mut bytes = vec![0u8; row_bytes * rows.len()];
+        let stats = bytes
+            .par_chunks_mut(row_bytes)
+            .enumerate()
+            .map_init(Vec::new, |buf, (i, row)| {
+                // A row at a time: level 0's normals are decoded once per row, not per texel.
+                let y = rows.start + i as u32;
+                pack_row(format, self.base_variance, self.chain.row(k, y, buf), row)
+            })
+            .reduce(PackStats::default, PackStats::merge);
+        (bytes, stats)
+    }
+
+    /// Rows `rows` (starting on a multiple of 4) of level `k` in BC6H, a row of blocks at a
+    /// time, each decoded again to measure what it cost.
+    fn bc6h_rows(&self, k: usize, rows: std::ops::Range<u32>) -> (Vec<u8>, PackStats) {
+        let (offset, moment_offset) = self.offsets;
+        let block = BlockFormat::Bc6h;
+        let (w, h) = self.chain.level_dims(k);
+        let bands: Vec<(Vec<u8>, PackStats)> = (rows.start / 4..rows.end.div_ceil(4))
+            .into_par_iter()
+            .map_init(Vec::new, |buf, band| {
+                let rows = (h - band * 4).min(4);
+                let mut values = Vec::with_capacity(w as usize * rows as usize * 3);
+                let mut exact = Vec::with_capacity(w as usize * rows as usize);
+                for y in band * 4..band * 4 + rows {
+                    let moments = self.chain.row(k, y, buf);
+                    for x in 0..w as usize {
+                        let t = CleanTexel::from_moments(moments.texel_f64(x));
+                        let m = t.m + self.base_variance;
+                        values.extend([
+                            (t.b[0] + offset) as f32,
+                            (t.b[1] + offset) as f32,
+                            (m + moment_offset) as f32,
+                        ]);
+                        exact.push(m - (t.b[0] * t.b[0] + t.b[1] * t.b[1]) / 2.0);
+                    }
+                }
+                let bytes = block.encode(w, rows, &values);
+                let decoded = block.decode(w, rows, &bytes);
+                let mut st = PackStats::default();
+                for (d, e) in decoded.chunks_exact(3).zip(&exact) {
+                    let b = [d[0] as f64 - offset, d[1] as f64 - offset];
+                    let m = d[2] as f64 - moment_offset;
+                    let variance = m - (b[0] * b[0] + b[1] * b[1]) / 2.0;
+                    st.max_cov_error = st.max_cov_error.max((variance - e).abs());
+                    st.psd_fixes += (variance < 0.0) as u64;
+                }
+                (bytes, st)
+            })
+            .collect();
+        let mut bytes = Vec::with_capacity(bands.iter().map(|b| b.0.len()).sum());
+        let mut stats = PackStats::default();
+        for (b, st) in bands {
+            bytes.extend(b);
+            stats = stats.merge(st);
+        }
+        (bytes, stats)
     }
 }
 
@@ -203,65 +388,14 @@ fn pack_row(
     st
 }
 
-/// [`texture`] in half or float; level 1 from `level_one` where given (the chain's is then
-/// not read).
-fn float_texture(
-    chain: &LeanChain,
-    format: StorageFormat,
-    base_variance: f64,
-    mut level_one: Option<(PlainLevel, PackStats)>,
-) -> CleanTexture {
-    let cb = format.channel_bytes();
-    let mut stats = PackStats::default();
-    let mut levels = Vec::with_capacity(chain.level_count());
-    for k in 0..chain.level_count() {
-        if k == 1
-            && let Some((level, level_stats)) = level_one.take()
-        {
-            stats = stats.merge(level_stats);
-            levels.push(level);
-            continue;
-        }
-        let (w, h) = chain.level_dims(k);
-        let row_bytes = w as usize * 4 * cb;
-        let mut bytes = vec![0u8; row_bytes * h as usize];
-        let level_stats = bytes
-            .par_chunks_mut(row_bytes)
-            .enumerate()
-            .map_init(Vec::new, |buf, (y, row)| {
-                // A row at a time: level 0's normals are decoded once per row, not per texel.
-                pack_row(format, base_variance, chain.row(k, y as u32, buf), row)
-            })
-            .reduce(PackStats::default, PackStats::merge);
-        stats = stats.merge(level_stats);
-        levels.push(PlainLevel {
-            width: w,
-            height: h,
-            bytes,
-        });
-    }
-    CleanTexture {
-        texture: PlainTexture {
-            format,
-            channels: 4,
-            block: None,
-            levels,
-        },
-        stats,
-        slope_offset: 0.0,
-        moment_offset: 0.0,
-    }
-}
-
-/// [`texture`] in BC6H: `(B.x + c, B.y + c, m + d)`, `c` twice the chain's largest |B| and
-/// `d` its largest `m`. BC6H interpolates the bit patterns of half floats, so its palette is
-/// roughly logarithmic, and one block's three channels share each texel's index: a slope
-/// straddling 0, or an `m` spanning decades near 0, would bend that shared line and cost the
-/// other channels. Offset, every slope lies in `[c/2, 3c/2]` and every `m` in `[d, 2d]`,
-/// where the palette is nearly uniform. The offsets are linear: a filtered texel minus them
-/// is the filtered moments. Encoded a row of blocks at a time, each band decoded again to
-/// measure what it cost.
-fn bc6h_texture(chain: &LeanChain, base_variance: f64) -> CleanTexture {
+/// BC6H's offsets: `c` twice the chain's largest |B| and `d` its largest `m`. BC6H
+/// interpolates the bit patterns of half floats, so its palette is roughly logarithmic, and
+/// one block's three channels share each texel's index: a slope straddling 0, or an `m`
+/// spanning decades near 0, would bend that shared line and cost the other channels. Offset
+/// (`(B.x + c, B.y + c, m + d)`), every slope lies in `[c/2, 3c/2]` and every `m` in
+/// `[d, 2d]`, where the palette is nearly uniform. The offsets are linear: a filtered texel
+/// minus them is the filtered moments.
+fn bc6h_offsets(chain: &LeanChain, base_variance: f64) -> (f64, f64) {
     let (largest_b, largest_m) = (0..chain.level_count())
         .into_par_iter()
         .map_init(Vec::new, |buf, k| {
@@ -279,67 +413,10 @@ fn bc6h_texture(chain: &LeanChain, base_variance: f64) -> CleanTexture {
         })
         .reduce(|| (0.0, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1)));
     // Rounded to half so that they are exact in every reader's arithmetic.
-    let offset = f16::from_f64(2.0 * largest_b).to_f64();
-    let moment_offset = f16::from_f64(largest_m).to_f64();
-    let block = BlockFormat::Bc6h;
-    let mut stats = PackStats::default();
-    let mut levels = Vec::with_capacity(chain.level_count());
-    for k in 0..chain.level_count() {
-        let (w, h) = chain.level_dims(k);
-        let bands: Vec<(Vec<u8>, PackStats)> = (0..h.div_ceil(4))
-            .into_par_iter()
-            .map_init(Vec::new, |buf, band| {
-                let rows = (h - band * 4).min(4);
-                let mut values = Vec::with_capacity(w as usize * rows as usize * 3);
-                let mut exact = Vec::with_capacity(w as usize * rows as usize);
-                for y in band * 4..band * 4 + rows {
-                    let moments = chain.row(k, y, buf);
-                    for x in 0..w as usize {
-                        let t = CleanTexel::from_moments(moments.texel_f64(x));
-                        let m = t.m + base_variance;
-                        values.extend([
-                            (t.b[0] + offset) as f32,
-                            (t.b[1] + offset) as f32,
-                            (m + moment_offset) as f32,
-                        ]);
-                        exact.push(m - (t.b[0] * t.b[0] + t.b[1] * t.b[1]) / 2.0);
-                    }
-                }
-                let bytes = block.encode(w, rows, &values);
-                let decoded = block.decode(w, rows, &bytes);
-                let mut st = PackStats::default();
-                for (d, e) in decoded.chunks_exact(3).zip(&exact) {
-                    let b = [d[0] as f64 - offset, d[1] as f64 - offset];
-                    let m = d[2] as f64 - moment_offset;
-                    let variance = m - (b[0] * b[0] + b[1] * b[1]) / 2.0;
-                    st.max_cov_error = st.max_cov_error.max((variance - e).abs());
-                    st.psd_fixes += (variance < 0.0) as u64;
-                }
-                (bytes, st)
-            })
-            .collect();
-        let mut bytes = Vec::with_capacity(block.level_bytes(w, h));
-        for (b, st) in bands {
-            bytes.extend(b);
-            stats = stats.merge(st);
-        }
-        levels.push(PlainLevel {
-            width: w,
-            height: h,
-            bytes,
-        });
-    }
-    CleanTexture {
-        texture: PlainTexture {
-            format: block.source_format(),
-            channels: 3,
-            block: Some(block),
-            levels,
-        },
-        stats,
-        slope_offset: offset,
-        moment_offset,
-    }
+    (
+        f16::from_f64(2.0 * largest_b).to_f64(),
+        f16::from_f64(largest_m).to_f64(),
+    )
 }
 
 /// Write one texel `(b, m, 1)` into `t` and return the per-axis variance it stores, raising
