@@ -155,13 +155,16 @@ impl Staged {
     }
 
     /// Stage `dest`: `fill` writes its content into a temporary beside it.
-    pub fn stage(
+    pub fn stage<T>(
         &mut self,
         dest: &Path,
-        fill: impl FnOnce(&mut BufWriter<File>) -> Result<()>,
-    ) -> Result<()> {
+        fill: impl FnOnce(&mut BufWriter<File>) -> Result<T>,
+    ) -> Result<T> {
         let mut w = self.create(dest)?;
-        let result = fill(&mut w).and_then(|_| Ok(w.flush()?));
+        let result = fill(&mut w).and_then(|v| {
+            w.flush()?;
+            Ok(v)
+        });
         result.map_err(|e| e.with_path(dest))
     }
 

@@ -2,6 +2,7 @@
 //! is allocated for the input.
 
 use lean_core::input;
+use lean_core::layout::Layout;
 use lean_core::mip::Precision;
 use lean_format::Container;
 
@@ -49,14 +50,15 @@ pub fn estimated_peak(
         }
         _ => moment,
     };
-    // Pairs of one container stream; anything else (a mixed pair, the other layouts'
-    // textures) is packed whole before it is written, and zstd's output is held beside it.
-    let streamed = matches!(
-        containers,
-        [Container::Dds, Container::Dds]
-            | [Container::Exr, Container::Exr]
-            | [Container::Ktx2, Container::Ktx2]
-    );
+    // Pairs of one container stream; a mixed pair is packed whole before it is written, and
+    // zstd's output is held beside it. The other layouts count what they hold themselves.
+    let streamed = opts.layout != Layout::Lean
+        || matches!(
+            containers,
+            [Container::Dds, Container::Dds]
+                | [Container::Exr, Container::Exr]
+                | [Container::Ktx2, Container::Ktx2]
+        );
     let texture = texels * 4 / 3 * format.bytes_per_texel() as u64;
     let mut packed = if streamed {
         0
@@ -73,5 +75,5 @@ pub fn estimated_peak(
         packed += texture;
     }
     let chain = bytes + texels / 4 * level_one + texels / 12 * moment + packed + (96 << 20);
-    chain + layout::of(opts.layout).peak_beyond_chain(opts, dims, moment)
+    chain + layout::of(opts.layout).peak_beyond_chain(opts, dims, moment, containers)
 }

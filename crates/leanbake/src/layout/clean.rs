@@ -1,16 +1,17 @@
 //! The CLEAN layout's bake (`--layout clean`): one texture, `(B.x, B.y, m, 1)` at every
 //! level, half the bytes of the pair at the price of the covariance's anisotropy
 //! (`lean_core::clean`). The chain is the pair's (same decode, checks and filtering); the
-//! texture is encoded whole, then written.
+//! texture is written band by band as it is made.
 
 use std::time::Instant;
 
-use lean_core::clean::{self, CleanLevelOne};
+use lean_core::clean::{CleanBands, CleanLevelOne};
 use lean_core::layout::Layout;
 use lean_core::normal::YConvention;
 use lean_core::pass::PassSink;
 use lean_core::{Error, Param};
 use lean_format::sidecar::{Counts, Sidecar, TextureRecord};
+use lean_format::stream::{self, Target};
 
 use super::lean::base_variance_stamp;
 use super::{LayoutBake, Started, commit_and_report, layout_sidecar, refuse_base};
@@ -40,6 +41,23 @@ impl LayoutBake for Clean {
 
     fn stamp_fields(&self, opts: &BakeOptions) -> Vec<(&'static str, String)> {
         base_variance_stamp(opts)
+    }
+
+    /// Level 1 packed from the pass (half or float, where the pass hands it over) until its
+    /// turn in the file, and one band in flight; the texture itself is written as it is made.
+    fn peak_beyond_chain(
+        &self,
+        opts: &BakeOptions,
+        dims: lean_core::input::Dimensions,
+        _moment: u64,
+        _containers: &[lean_format::Container],
+    ) -> u64 {
+        let texels = dims.width as u64 * dims.height as u64;
+        let texel = match opts.format {
+            lean_core::storage::TextureFormat::Plain(f) => f.bytes_per_texel() as u64,
+            lean_core::storage::TextureFormat::Bc => 1,
+        };
+        texels / 4 * texel + 2 * texels.min(64 * dims.width as u64) * texel
     }
 
     fn bake(&self, job: Started<'_>) -> Result<BakeReport, BakeFailure> {
@@ -82,23 +100,12 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
     let handed = level_one
         .and_then(CleanLevelOne::finish)
         .filter(|_| prepared.chain.first_stored() == 2);
-    let clean = clean::texture_with(
-        &prepared.chain,
-        opts.format,
-        base_variance.unwrap_or(0.0),
-        handed,
-    )
-    .map_err(|e| e.with_path(input))?;
-    drop(prepared.chain);
-    timings.pack_ms += ms(t);
-
-    let t = Instant::now();
+    let bands = CleanBands::new(&prepared.chain, opts.format, base_variance.unwrap_or(0.0))
+        .map_err(|e| e.with_path(input))?;
+    let shape = bands.shape();
     let (path, role) = (out.first(), opts.roles()[0]);
     // Only the blocks are offset; the float formats store the moments as they are.
-    let offsets = clean
-        .texture
-        .block
-        .map(|_| (clean.slope_offset, clean.moment_offset));
+    let offsets = shape.block.map(|_| bands.offsets());
     let measured: Vec<(&'static str, String)> = offsets
         .iter()
         .flat_map(|(c, d)| {
@@ -109,26 +116,45 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
         })
         .collect();
     let stamps = opts.stamps(&id, &measured);
+    let container = containers[0];
     let mut staged = Staged::new();
-    staged.stage(path, |w| {
-        containers[0].write_plain(&clean.texture, role, &stamps[0], w)
+    // Written band by band as it is made: the texture is never held whole.
+    let stats = staged.stage(path, |w| {
+        let target = Target {
+            container,
+            shape: &shape,
+            name: role,
+            stamp: &stamps[0],
+            path,
+            w,
+        };
+        stream::write_one(target, |sink| {
+            bands
+                .encode(handed, container.level_order(), |k, bytes| {
+                    sink.put(k, bytes)
+                })
+                .map_err(|e| e.with_path(input))
+        })
     })?;
+    drop(prepared.chain);
+    timings.pack_ms += ms(t);
+    let t = Instant::now();
     let digest = commit::staged_digests(&staged, out)?.remove(0);
-    let top = &clean.texture.levels[0];
-    let (width, height, count) = (top.width, top.height, clean.texture.levels.len() as u32);
-    let counts = Counts::new(&prepared.stats, clean.stats.psd_fixes);
+    let (width, height) = shape.sizes[0];
+    let count = shape.sizes.len() as u32;
+    let counts = Counts::new(&prepared.stats, stats.psd_fixes);
     let sidecar = Sidecar {
         // B is a slope in the chain's Y-up frame, as in the pair.
         normal_y_convention: YConvention::YUp,
         base_variance_baked: base_variance,
-        max_supported_power: Some(clean.stats.max_power()),
-        max_covariance_error: Some(clean.stats.max_cov_error),
+        max_supported_power: Some(stats.max_power()),
+        max_covariance_error: Some(stats.max_cov_error),
         slope_offset: offsets.map(|o| o.0),
         moment_offset: offsets.map(|o| o.1),
         textures: vec![TextureRecord {
             role: role.into(),
             file: file_name(path),
-            texel: clean.texture.type_name().into(),
+            texel: shape.type_name().into(),
             digest,
         }],
         ..layout_sidecar(

@@ -55,15 +55,16 @@ pub(crate) trait LayoutBake: Sync {
     }
 
     /// The memory its bake needs beyond the shared chain's estimate, for a map of `dims`
-    /// whose filtered moments take `moment` bytes a texel ([`crate::estimate`]); by default
-    /// none (the chain's estimate counts one packed output).
+    /// whose filtered moments take `moment` bytes a texel ([`crate::estimate`]), written to
+    /// `containers`; by default none.
     fn peak_beyond_chain(
         &self,
         opts: &BakeOptions,
         dims: lean_core::input::Dimensions,
         moment: u64,
+        containers: &[lean_format::Container],
     ) -> u64 {
-        let _ = (opts, dims, moment);
+        let _ = (opts, dims, moment, containers);
         0
     }
 

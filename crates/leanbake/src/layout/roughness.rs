@@ -1,8 +1,8 @@
 //! The roughness layout's bake (`--layout roughness`): a normal texture and a perceptual
 //! roughness texture whose every MIP level carries the variance of the normals it averages
 //! (SPEC section 8), for engines that shade a metallic-roughness material. The chain is the
-//! pair's (same decode, checks and filtering); what differs is the export and the writing:
-//! both textures are encoded whole, then written by one thread each.
+//! pair's (same decode, checks and filtering); what differs is the export: both textures are
+//! encoded band by band and written as they are made.
 
 use std::path::Path;
 use std::time::Instant;
@@ -14,6 +14,7 @@ use lean_core::pass::PassSink;
 use lean_core::roughness::{self, BaseRoughness, LevelOneEncoder, OrmLevels, RoughnessMap};
 use lean_format::digest::FileDigest;
 use lean_format::sidecar::{Counts, InputInfo, Sidecar, TextureRecord};
+use lean_format::stream::{self, Target};
 
 use lean_core::Param;
 use lean_core::names::Named;
@@ -83,33 +84,40 @@ impl LayoutBake for Roughness {
     }
 
     /// Level 1 where the chain keeps it (where the pass does not hand it to the layout's
-    /// encoder: [`lean_core::pass::hands_level_one`]), then one band of
-    /// the export's normals and roughness at a time (64 rows of 16 bytes a texel, and BC's
-    /// inputs beside them), both textures encoded (eight channels at most, or 2 bytes a texel
-    /// in BC, every level), and
-    /// a roughness map's fourth powers (f64, two levels at a time) with its decoded samples
-    /// (at most 4 float channels); an ORM texture's occlusion and metallic, every level in
-    /// f32, filtered from f64 level 0.
+    /// encoder: [`lean_core::pass::hands_level_one`]), then one band of the export's normals
+    /// and roughness at a time (64 rows of 16 bytes a texel, and BC's inputs beside them);
+    /// level 1 encoded (where the pass hands it over), or both textures encoded whole where
+    /// the two files hold their levels in different orders (eight channels at most, or 2 bytes
+    /// a texel in BC, every level); a roughness map's fourth powers (f64, level 0's and the
+    /// coarser levels') with its decoded samples (at most 4 float channels); an ORM texture's
+    /// occlusion and metallic, every level in f32, filtered from f64 level 0.
     fn peak_beyond_chain(
         &self,
         opts: &BakeOptions,
         dims: lean_core::input::Dimensions,
         moment: u64,
+        containers: &[lean_format::Container],
     ) -> u64 {
         let texels = dims.width as u64 * dims.height as u64;
         let handed = lean_core::pass::hands_level_one(dims.width, dims.height);
         let level_one = if handed { 0 } else { texels / 4 * moment };
         let export = texels.min(64 * dims.width as u64) * (16 + 16);
-        let encoded = match opts.format {
+        let per_texel = match opts.format {
             // BC5 and BC4 or BC7: at most 2 bytes a texel.
-            lean_core::storage::TextureFormat::Bc => texels * 4 / 3 * 2,
-            lean_core::storage::TextureFormat::Plain(f) => {
-                texels * 4 / 3 * 8 * f.channel_bytes() as u64
-            }
+            lean_core::storage::TextureFormat::Bc => 2,
+            lean_core::storage::TextureFormat::Plain(f) => 8 * f.channel_bytes() as u64,
+        };
+        let streamed = matches!(containers, [a, b] if a.level_order() == b.level_order());
+        let encoded = if streamed {
+            texels / 4 * per_texel
+        } else {
+            texels * 4 / 3 * per_texel
         };
         let map = match &opts.roughness {
-            Some(RoughnessBase::Map(_)) => texels * (8 + 16),
-            Some(RoughnessBase::Orm(_)) => texels * (8 + 16) + texels * 4 / 3 * 8 + texels * 8,
+            Some(RoughnessBase::Map(_)) => texels * (8 + 16) + texels / 3 * 8,
+            Some(RoughnessBase::Orm(_)) => {
+                texels * (8 + 16) + texels / 3 * 8 + texels * 4 / 3 * 8 + texels * 8
+            }
             _ => 0,
         };
         level_one + export + encoded + map
@@ -221,30 +229,21 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
     let id = opts.bake_id(&prepared.bytes_hash, map_sha);
 
     let t = Instant::now();
-    // Level by level: each level's normals and roughness are encoded and dropped before the
-    // next is exported, so one level of the export is held, not the chain's worth.
     let level_one = level_one
         .and_then(LevelOneEncoder::finish)
         .filter(|_| prepared.chain.first_stored() == 2);
-    let textures = roughness::textures_with_level_one(
-        &prepared.chain,
-        &base,
-        opts.format,
-        opts.decode.y,
-        orm.as_ref(),
-        level_one,
-    )
-    .map_err(|e| {
-        // The export's refusals are of the base (a map of another size); encoding's of the input.
-        match (e.code(), opts.roughness.as_ref().and_then(|b| b.file())) {
-            ("size-mismatch", Some(map)) => e.with_path(map),
-            _ => e.with_path(input),
-        }
-    })?;
-    timings.pack_ms += ms(t);
-
-    let t = Instant::now();
-    let (normal, rough) = (&textures.normal, &textures.roughness);
+    let bands = roughness::Bands {
+        chain: &prepared.chain,
+        base: &base,
+        format: opts.format,
+        y: opts.decode.y,
+        orm: orm.as_ref(),
+    };
+    // The export's refusals are of the base (a map of another size); encoding's of the input.
+    let named = |e: Error| match (e.code(), opts.roughness.as_ref().and_then(|b| b.file())) {
+        ("size-mismatch", Some(map)) => e.with_path(map),
+        _ => e.with_path(input),
+    };
     let [first_role, second_role] = opts.roles() else {
         unreachable!("the roughness layout has two textures")
     };
@@ -253,18 +252,59 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
     };
     let (first, second) = out.two();
     let stamps = opts.stamps(&id, &[]);
+    let shapes = roughness::shapes(opts.format, orm.is_some(), prepared.chain.level_dims(0));
     let mut staged = Staged::new();
-    staged.stage_parallel(
-        (first, |w| c1.write_plain(normal, first_role, &stamps[0], w)),
-        (second, |w| {
-            c2.write_plain(rough, second_role, &stamps[1], w)
-        }),
-    )?;
+    // Both textures go to their files band by band as they are made, where both files hold
+    // their levels in one order (a DDS and a KTX2 do not: then both are made whole first).
+    let max_error = if c1.level_order() == c2.level_order() {
+        staged.stage_pair(first, second, |w1, w2| {
+            let target = |container, shape, name, stamp, path, w| Target {
+                container,
+                shape,
+                name,
+                stamp,
+                path,
+                w,
+            };
+            stream::write_two(
+                target(c1, &shapes[0], first_role, &stamps[0], first, w1),
+                target(c2, &shapes[1], second_role, &stamps[1], second, w2),
+                |s1, s2| {
+                    bands
+                        .encode(level_one, c1.level_order(), |k, n, r| {
+                            let (a, b) = rayon::join(|| s1.put(k, n), || s2.put(k, r));
+                            a.and(b)
+                        })
+                        .map_err(named)
+                },
+            )
+        })?
+    } else {
+        let textures = roughness::textures_with_level_one(
+            bands.chain,
+            bands.base,
+            bands.format,
+            bands.y,
+            bands.orm,
+            level_one,
+        )
+        .map_err(named)?;
+        let (normal, rough) = (&textures.normal, &textures.roughness);
+        staged.stage_parallel(
+            (first, |w| c1.write_plain(normal, first_role, &stamps[0], w)),
+            (second, |w| {
+                c2.write_plain(rough, second_role, &stamps[1], w)
+            }),
+        )?;
+        textures.max_error
+    };
+    timings.pack_ms += ms(t);
+    let t = Instant::now();
     let [d1, d2]: [FileDigest; 2] = commit::staged_digests(&staged, out)?
         .try_into()
         .expect("a digest per texture");
-    let top = &normal.levels[0];
-    let (width, height, count) = (top.width, top.height, normal.levels.len() as u32);
+    let (width, height) = shapes[0].sizes[0];
+    let count = shapes[0].sizes.len() as u32;
     let counts = Counts::new(&prepared.stats, 0);
     let record = |role: &str, path: &Path, texel: &str, digest| TextureRecord {
         role: role.into(),
@@ -278,10 +318,10 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
             _ => None,
         },
         roughness_input: map_info,
-        max_roughness_error: Some(textures.max_error),
+        max_roughness_error: Some(max_error),
         textures: vec![
-            record(first_role, first, normal.type_name(), d1),
-            record(second_role, second, rough.type_name(), d2),
+            record(first_role, first, shapes[0].type_name(), d1),
+            record(second_role, second, shapes[1].type_name(), d2),
         ],
         ..layout_sidecar(
             Layout::Roughness,

@@ -84,12 +84,14 @@ fn peak_helper() {
     println!("EXIT={code}");
 }
 
-/// The other layouts are not streamed (docs/BENCHMARKS.md: 2-8x the pair's peak), so the
-/// memory budget must count what they hold: for the roughness layout (its f64 chain with
-/// level 1, the export, both encodings; with a constant, an ORM or a map base), the clean
-/// layout, uncompressed and block-compressed, and a pair of mixed containers (packed whole),
-/// the estimate is an upper bound of the measured peak of a 4096^2 bake, and of a default
-/// bake at 4094^2, where the pass keeps level 1.
+/// The memory budget must count what every path holds: for the roughness layout (its f64
+/// chain, the export's band, level 1 encoded; with a constant, an ORM or a map base; in
+/// every container, and in a DDS and a KTX2, whose levels go in opposite orders, so both
+/// textures are encoded whole), the clean layout, uncompressed, zstd-compressed, in EXR and
+/// block-compressed, and a pair of mixed containers (packed whole), the estimate is an upper
+/// bound of the measured peak of a 4096^2 bake, and of a default bake at 4094^2, where the
+/// pass keeps level 1. The streamed paths of a constant base also stay within twice the
+/// default bake's peak (docs/BENCHMARKS.md has the ratios).
 #[cfg(target_os = "linux")]
 #[test]
 fn the_memory_estimate_bounds_every_layouts_peak() {
@@ -139,7 +141,14 @@ fn the_memory_estimate_bounds_every_layouts_peak() {
     };
     // The map is its own ORM texture and roughness map: any image of its size is one.
     let i = input.to_str().unwrap().to_string();
-    let cases: [Case; 7] = [
+    let cases: [Case; 13] = [
+        (
+            "lean (the default)",
+            BakeOptions::default(),
+            &[],
+            vec![path("l1.dds"), path("l2.dds")],
+            vec![Container::Dds, Container::Dds],
+        ),
         (
             "roughness",
             rough.clone(),
@@ -160,6 +169,37 @@ fn the_memory_estimate_bounds_every_layouts_peak() {
             ],
             vec![path("n.ktx2"), path("r.ktx2")],
             vec![Container::Ktx2, Container::Ktx2],
+        ),
+        (
+            "roughness, KTX2 zstd",
+            BakeOptions {
+                zstd: Some(3),
+                ..rough.clone()
+            },
+            &[
+                "--layout",
+                "roughness",
+                "--base-roughness",
+                "0.4",
+                "--zstd",
+                "3",
+            ],
+            vec![path("n.ktx2"), path("r.ktx2")],
+            vec![Container::Ktx2, Container::Ktx2],
+        ),
+        (
+            "roughness, EXR",
+            rough.clone(),
+            &["--layout", "roughness", "--base-roughness", "0.4"],
+            vec![path("n.exr"), path("r.exr")],
+            vec![Container::Exr, Container::Exr],
+        ),
+        (
+            "roughness, DDS and KTX2 (whole)",
+            rough.clone(),
+            &["--layout", "roughness", "--base-roughness", "0.4"],
+            vec![path("n.dds"), path("r.ktx2")],
+            vec![Container::Dds, Container::Ktx2],
         ),
         (
             "roughness, ORM base",
@@ -190,6 +230,23 @@ fn the_memory_estimate_bounds_every_layouts_peak() {
             vec![Container::Dds],
         ),
         (
+            "clean, KTX2 zstd",
+            BakeOptions {
+                zstd: Some(3),
+                ..clean.clone()
+            },
+            &["--layout", "clean", "--zstd", "3"],
+            vec![path("c.ktx2")],
+            vec![Container::Ktx2],
+        ),
+        (
+            "clean, EXR",
+            clean.clone(),
+            &["--layout", "clean"],
+            vec![path("c.exr")],
+            vec![Container::Exr],
+        ),
+        (
             "clean bc",
             bc(&clean),
             &["--layout", "clean", "--format", "bc"],
@@ -197,7 +254,8 @@ fn the_memory_estimate_bounds_every_layouts_peak() {
             vec![Container::Dds],
         ),
     ];
-    let measure = |input: &str, dims, (what, opts, flags, outs, containers): Case| {
+    let mut default_peak = None;
+    let mut measure = |input: &str, dims, (what, opts, flags, outs, containers): Case| {
         let mut args: Vec<&str> = vec![input, "-q", "--assume-linear"];
         args.extend(flags.iter().copied());
         args.push("-o");
@@ -214,6 +272,15 @@ fn the_memory_estimate_bounds_every_layouts_peak() {
             (peak as u64) << 10 <= estimate,
             "{what}: peak {peak} KiB over the estimate {} KiB",
             estimate >> 10
+        );
+        let default = *default_peak.get_or_insert(peak);
+        // Held whole on purpose: two textures, a chain's level 1, a second image's levels.
+        let whole = ["whole", "mixed", "4094", "base"]
+            .iter()
+            .any(|w| what.contains(w));
+        assert!(
+            whole || peak <= 2 * default,
+            "{what}: peak {peak} KiB, over twice the default bake's {default} KiB"
         );
     };
     for case in cases {
