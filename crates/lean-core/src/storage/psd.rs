@@ -80,13 +80,33 @@ impl Quanta for HalfCodes {
     fn step_down(&self, q: u32) -> Option<u32> {
         Self::code(Self::ordered(q) - 1)
     }
-    #[inline]
+    #[inline(always)]
     fn value(&self, _c: usize, q: u32) -> f64 {
-        f16::from_bits(q as u16).to_f64()
+        half_value(q as u16)
     }
     fn code_near(&self, _c: usize, v: f64) -> u32 {
         f16::from_f64(v).to_bits() as u32
     }
+}
+
+/// A half's value, exactly, by moving its bits: the search decodes codes by the million, and
+/// `half`'s conversion checks for F16C at every call and cannot be inlined.
+#[inline(always)]
+fn half_value(h: u16) -> f64 {
+    let sign = if h & 0x8000 != 0 { -1.0 } else { 1.0 };
+    let man = (h & 0x3ff) as u64;
+    match (h >> 10) & 0x1f {
+        0 => sign * man as f64 * (1.0 / (1u64 << 24) as f64),
+        0x1f => special(h),
+        // Rebias the exponent (15 to 1023) and widen the mantissa (10 bits to 52).
+        e => sign * f64::from_bits(((e as u64 + 1008) << 52) | (man << 42)),
+    }
+}
+
+/// Infinities and NaNs, out of the inlined path.
+#[cold]
+fn special(h: u16) -> f64 {
+    f16::from_bits(h).to_f64()
 }
 
 /// Codes a diagonal's search goes from the code nearest its target (each way).
@@ -149,20 +169,40 @@ pub(super) fn fix_texel(
             }
         }
     }
+    // No texel has less error than each channel's nearest code alone: a texel found with
+    // that error is the nearest, and the first found is kept, as the search would keep it.
+    let floor = {
+        let txy = bx * by + truth[2];
+        let k = c.code_near(MXY, txy);
+        let exy = [Some(k), c.step_up(k), c.step_down(k)]
+            .into_iter()
+            .flatten()
+            .map(|k| (c.value(MXY, k) - txy).abs())
+            .fold(f64::INFINITY, f64::min);
+        let ex = xs.get(0).map_or(f64::INFINITY, |x| x.2);
+        let ey = ys.get(0).map_or(f64::INFINITY, |y| y.2);
+        ex.max(ey).max(exy)
+    };
     let mut i = 0;
     while let Some((kx, vx, ex)) = xs.get(i) {
         i += 1;
-        if best.is_some_and(|(e, _)| ex >= e) {
+        if best.is_some_and(|(e, _)| ex >= e || e <= floor) {
             break; // in order of error: no later x can do better
         }
         let mut j = 0;
         while let Some((ky, vy, ey)) = ys.get(j) {
             j += 1;
             let bound = best.map_or(f64::INFINITY, |(e, _)| e);
-            if ey >= bound {
+            if ey >= bound || bound <= floor {
                 break;
             }
             if vx * vy < s_min * s_min {
+                continue;
+            }
+            // Every PSD M.xy is within sqrt(vx vy) of 0, so its error is at least this: a
+            // pair that cannot beat the bound is not looked at.
+            let reach = (vx * vy).sqrt();
+            if truth[2].abs() - reach >= bound {
                 continue;
             }
             if let Some((kxy, exy)) = off_diagonal(c, bx * by, vx, vy, truth[2]) {
@@ -461,6 +501,17 @@ fn nudge_texel(c: &impl Quanta, lin: &[f64; 8], q: &mut [u32; 8], truth: &[f64; 
 mod tests {
     use super::*;
     use crate::storage::{StorageFormat, covariance};
+
+    #[test]
+    fn half_values_are_the_half_crates_for_every_code() {
+        for h in 0..=u16::MAX {
+            let (ours, theirs) = (half_value(h), f16::from_bits(h).to_f64());
+            assert!(
+                ours.to_bits() == theirs.to_bits() || (ours.is_nan() && theirs.is_nan()),
+                "{h:#06x}: {ours} against {theirs}"
+            );
+        }
+    }
 
     /// A level-1 texel that proptest found: a strong negative covariance (-3.9) with a small
     /// M.xy (0.39) next to B.x B.y = 4.3, so M.xy's half codes are ~16x finer than the error
