@@ -418,7 +418,7 @@ fn sorted_channels(n: u8) -> impl Iterator<Item = usize> {
 /// on the exr crate's threads. Level 1 comes from `level_one` where the pass packed it (the
 /// chain then does not keep it). The levels read back equal [`write()`]'s of `pack_chain`'s
 /// result.
-pub fn write_pair_streamed<W: Write + Seek>(
+pub fn write_pair_streamed<W: Write + Seek + Send>(
     packer: &Packer<'_>,
     level_one: Option<&PackedLevelOne>,
     id: &BakeId,
@@ -517,8 +517,10 @@ pub fn write_pair_streamed<W: Write + Seek>(
                             let (packed, next) = (&mut packed, &mut next);
                             scope.spawn(move |_| *packed = Some(pack(b, next)));
                         }
-                        c1.add_band(blocks(s1))?;
-                        c2.add_band(blocks(s2))
+                        // Both files' tiles at once: the pool balances them.
+                        let (a, b) =
+                            rayon::join(|| c1.add_band(blocks(s1)), || c2.add_band(blocks(s2)));
+                        a.and(b)
                     })?;
                     if let Some(st) = packed {
                         stats = stats.merge(st);

@@ -96,6 +96,59 @@ fn pillow_reads_rgba8_dds_texel_for_texel_and_never_zeros() {
     assert!(read_exactly >= 3, "the rgba8 textures at least");
 }
 
+/// The roughness layout's two EXR textures (four channels and one) and the clean layout's,
+/// written as they are made, read in OpenEXR with level 0 texel for texel the DDS bake's, and
+/// every level equal to the DDS bake's in the exr crate's reader.
+#[test]
+fn openexr_reads_the_other_layouts_exr_textures() {
+    let Some(python) = python_with(
+        "OpenEXR, numpy",
+        "the OpenEXR python module",
+        "python3 -m pip install --target target/python OpenEXR==3.5.5 numpy==2.4.6",
+    ) else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let input = shared("normal_maps/water_normals.png");
+    let rough = ["--layout", "roughness", "--base-roughness", "0.4"];
+    let (dds, exr) = (
+        [d.join("n.dds"), d.join("r.dds")],
+        [d.join("n.exr"), d.join("r.exr")],
+    );
+    bake_ok(&input, &dds, &rough);
+    bake_ok(&input, &exr, &rough);
+    let (cdds, cexr) = ([d.join("c.dds")], [d.join("c.exr")]);
+    bake_ok(&input, &cdds, &["--layout", "clean"]);
+    bake_ok(&input, &cexr, &["--layout", "clean"]);
+    // (DDS, EXR, bytes a texel)
+    let cases = [
+        (&dds[0], &exr[0], 8),
+        (&dds[1], &exr[1], 2),
+        (&cdds[0], &cexr[0], 8),
+    ];
+    let files: Vec<PathBuf> = cases.iter().map(|c| c.1.clone()).collect();
+    let read = python_json("openexr_read.py", &python, &files);
+    for (r, (dds, exr, texel)) in read.iter().zip(cases) {
+        let what = exr.display().to_string();
+        assert!(r["error"].is_null(), "{what}: {}", r["error"]);
+        assert_eq!(r["compression"], "Compression.ZIP_COMPRESSION", "{what}");
+        assert_eq!(r["size"], serde_json::json!([512, 512]), "{what}");
+        let bytes = std::fs::read(dds).unwrap();
+        let level0 = &bytes[148..148 + 512 * 512 * texel];
+        assert_eq!(
+            r["sha256"].as_str(),
+            Some(leanbake::bake::input_hash(level0).as_str()),
+            "{what}: level 0"
+        );
+        let (want, got) = (
+            lean_format::read_texture(dds).unwrap(),
+            lean_format::read_texture(exr).unwrap(),
+        );
+        assert_eq!(want.levels, got.levels, "{what}: every level");
+    }
+}
+
 /// Every `--exr-compression` reads in OpenEXR itself (its python binding) as the
 /// compression asked for, with level 0 texel for texel the DDS pair's (its bytes after the
 /// 148-byte header, read without any code of ours); the exr crate reads every level equal

@@ -1,6 +1,6 @@
 //! OpenEXR's ZIP compression of one block, done here instead of by the exr crate, whose
 //! deflate runs at a fixed level 4 (2.9x the default bake's time for a pair at 4096^2:
-//! docs/BENCHMARKS.md). The format is OpenEXR's: the block's little-endian bytes split into
+//! docs/BENCHMARKS.md), with libdeflate, the fastest deflate here. The format is OpenEXR's: the block's little-endian bytes split into
 //! the even-indexed then the odd-indexed ones, each byte replaced by its difference from the
 //! one before plus 128, then zlib; a block that does not get smaller is stored as it is.
 //! Any OpenEXR reader decompresses it; only the deflate level differs.
@@ -11,9 +11,13 @@ const _: () = assert!(
     "EXR blocks are written little-endian"
 );
 
-/// zlib's level 2: on a 4096^2 pair's tiles, a few percent more bytes than level 4 in well
-/// under half the time; level 1 is faster still but stores about a fifth more.
-const LEVEL: i32 = 2;
+/// libdeflate's level 1: on a 4096^2 pair's tiles as small as zlib's level 2 (198.6 against
+/// 197.4 MB) in three quarters of the time (docs/BENCHMARKS.md); its higher levels gain a few
+/// percent for a third more time or more.
+const LEVEL: libdeflater::CompressionLvl = match libdeflater::CompressionLvl::new(1) {
+    Ok(level) => level,
+    Err(_) => panic!("libdeflate has level 1"),
+};
 
 /// The bytes of the compressed block (or `block` itself where compression does not pay).
 pub(super) fn compress(block: &[u8]) -> Vec<u8> {
@@ -35,15 +39,21 @@ pub(super) fn compress(block: &[u8]) -> Vec<u8> {
     for i in (1..n).rev() {
         pre[i] = pre[i].wrapping_sub(pre[i - 1]).wrapping_add(128);
     }
-    let mut out = vec![0u8; zlib_rs::compress_bound(n)];
-    let (compressed, rc) =
-        zlib_rs::compress_slice(&mut out, &pre, zlib_rs::DeflateConfig::new(LEVEL));
-    let len = compressed.len();
-    if rc != zlib_rs::ReturnCode::Ok || len >= n {
-        return block.to_vec();
+    thread_local! {
+        // One compressor a thread: its state is allocated once, not once a tile.
+        static COMPRESSOR: std::cell::RefCell<libdeflater::Compressor> =
+            std::cell::RefCell::new(libdeflater::Compressor::new(LEVEL));
     }
-    out.truncate(len);
-    out
+    COMPRESSOR.with_borrow_mut(|compressor| {
+        let mut out = vec![0u8; compressor.zlib_compress_bound(n)];
+        match compressor.zlib_compress(&pre, &mut out) {
+            Ok(len) if len < n => {
+                out.truncate(len);
+                out
+            }
+            _ => block.to_vec(),
+        }
+    })
 }
 
 #[cfg(test)]
@@ -88,6 +98,11 @@ mod tests {
                     seed as u8
                 })
                 .collect();
+            if n >= 4096 {
+                // Smooth data shrinks several times over (a stored block would pass the rest).
+                let c = compress(&smooth);
+                assert!(c.len() * 4 < n, "{n}: {} bytes compressed", c.len());
+            }
             for block in [smooth, noise] {
                 let c = compress(&block);
                 assert!(c.len() <= block.len().max(1), "{n}: never larger");

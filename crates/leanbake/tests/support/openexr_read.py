@@ -2,8 +2,8 @@
 # independent reader) and print what it made of each as JSON:
 #   python3 openexr_read.py FILE... prints [{"compression": NAME, "size": [W, H],
 #   "dtype": "float16"|"float32", "sha256": HEX} or {"error": MESSAGE}, ...], one entry per
-#   file. The binding reads the base level only: the digest is of level 0's R, G, B, A
-#   interleaved, little-endian.
+#   file. The binding reads the base level only: the digest is of level 0's R, G, B, A (those
+#   the file has: R alone in a one-channel texture) interleaved, little-endian.
 import hashlib
 import json
 import sys
@@ -20,7 +20,8 @@ out = []
 for path in sys.argv[1:]:
     try:
         part = OpenEXR.File(path, separate_channels=True).parts[0]
-        rgba = np.stack([part.channels[c].pixels for c in "RGBA"], axis=-1)
+        names = [c for c in "RGBA" if c in part.channels]
+        rgba = np.stack([part.channels[c].pixels for c in names], axis=-1)
         le = rgba.astype(rgba.dtype.newbyteorder("<"), copy=False)
         out.append({
             "compression": str(value(part.compression)),
