@@ -84,8 +84,9 @@ impl Quanta for HalfCodes {
     fn value(&self, _c: usize, q: u32) -> f64 {
         half_value(q as u16)
     }
+    #[inline(always)]
     fn code_near(&self, _c: usize, v: f64) -> u32 {
-        f16::from_f64(v).to_bits() as u32
+        half_bits(v as f32) as u32
     }
 }
 
@@ -101,6 +102,44 @@ fn half_value(h: u16) -> f64 {
         // Rebias the exponent (15 to 1023) and widen the mantissa (10 bits to 52).
         e => sign * f64::from_bits(((e as u64 + 1008) << 52) | (man << 42)),
     }
+}
+
+/// The half nearest `x` (ties to even), as F16C's `vcvtps2ph` rounds it: the code of a
+/// value rounded first to f32, as `half`'s `f16::from_f64` gives it where F16C is there,
+/// now on every machine, and inlined.
+#[inline(always)]
+fn half_bits(x: f32) -> u16 {
+    let bits = x.to_bits();
+    let sign = (bits >> 16) & 0x8000;
+    let exp = (bits >> 23) & 0xff;
+    let man = bits & 0x007f_ffff;
+    if exp == 0xff {
+        // Infinity, or a NaN kept quiet.
+        let nan = if man == 0 { 0 } else { 0x0200 | (man >> 13) };
+        return (sign | 0x7c00 | nan) as u16;
+    }
+    let e = exp as i32 - 127 + 15;
+    if e >= 0x1f {
+        return (sign | 0x7c00) as u16;
+    }
+    // The bits that go, and where the half's last kept bit is: ties round to even.
+    let round = |kept: u32, dropped: u32, half: u32| -> u32 {
+        kept + u32::from(dropped > half || (dropped == half && kept & 1 == 1))
+    };
+    if e <= 0 {
+        // A subnormal half (or zero): the implicit bit joins the mantissa.
+        let shift = (14 - e) as u32;
+        if shift > 24 {
+            return sign as u16;
+        }
+        let m = man | 0x0080_0000;
+        let kept = m >> shift;
+        let dropped = m & ((1 << shift) - 1);
+        return (sign | round(kept, dropped, 1 << (shift - 1))) as u16;
+    }
+    // A carry out of the mantissa moves to the next exponent, or to infinity: both right.
+    let kept = ((e as u32) << 10) | (man >> 13);
+    (sign | round(kept, man & 0x1fff, 0x1000)) as u16
 }
 
 /// Infinities and NaNs, out of the inlined path.
@@ -501,6 +540,32 @@ fn nudge_texel(c: &impl Quanta, lin: &[f64; 8], q: &mut [u32; 8], truth: &[f64; 
 mod tests {
     use super::*;
     use crate::storage::{StorageFormat, covariance};
+
+    /// The rounding to half is F16C's (the `half` crate's, which uses it here) on a spread of
+    /// every f32's bit patterns, every half's value and the points halfway between halves.
+    #[test]
+    fn halves_round_as_f16c_rounds_them() {
+        let check = |x: f32| {
+            let (ours, theirs) = (half_bits(x), f16::from_f32(x).to_bits());
+            let both_nan = f16::from_bits(ours).is_nan() && f16::from_bits(theirs).is_nan();
+            assert!(
+                ours == theirs || both_nan,
+                "{x:e} ({:#010x}): {ours:#06x} against {theirs:#06x}",
+                x.to_bits()
+            );
+        };
+        for bits in (0..=u32::MAX).step_by(997) {
+            check(f32::from_bits(bits));
+        }
+        for h in 0..0x7c00u16 {
+            let (v, next) = (half_value(h), half_value(h + 1));
+            for x in [v, (v + next) / 2.0, -v, -(v + next) / 2.0] {
+                check(x as f32);
+                check((x as f32).next_up());
+                check((x as f32).next_down());
+            }
+        }
+    }
 
     #[test]
     fn half_values_are_the_half_crates_for_every_code() {
