@@ -2,11 +2,11 @@
 //! band, in the order its file holds the levels ([`Container::level_order`]), and they go
 //! straight to the file (DDS: after its header; KTX2: each level its own zstd frame where
 //! asked, the header last; EXR: tiles compressed on the pool as each row of tiles is
-//! complete). No texture is ever held whole, so the layouts other than the pair cost what
-//! the pair costs (docs/BENCHMARKS.md). The bytes equal those of the whole-texture writers
-//! ([`Container::write_plain`]) but for compression: EXR's ZIP here is leanbake's own
-//! ([`crate::exr`]), and streamed zstd frames may differ from one-shot ones; the texels
-//! read back are the same.
+//! complete). No texture is ever held whole, so the layouts other than the pair cost near
+//! what the pair costs in memory (docs/BENCHMARKS.md). The bytes equal those of the
+//! whole-texture writers ([`Container::write_plain`]) but for compression: EXR's ZIP here is
+//! leanbake's own ([`crate::exr`]), and streamed zstd frames may differ from one-shot ones;
+//! the texels read back are the same.
 
 use std::io::Seek;
 use std::path::Path;
