@@ -129,24 +129,41 @@ fn openexr_reads_the_other_layouts_exr_textures() {
     ];
     let files: Vec<PathBuf> = cases.iter().map(|c| c.1.clone()).collect();
     let read = python_json("openexr_read.py", &python, &files);
+    assert_eq!(read.len(), cases.len());
     for (r, (dds, exr, texel)) in read.iter().zip(cases) {
         let what = exr.display().to_string();
-        assert!(r["error"].is_null(), "{what}: {}", r["error"]);
-        assert_eq!(r["compression"], "Compression.ZIP_COMPRESSION", "{what}");
-        assert_eq!(r["size"], serde_json::json!([512, 512]), "{what}");
-        let bytes = std::fs::read(dds).unwrap();
-        let level0 = &bytes[148..148 + 512 * 512 * texel];
-        assert_eq!(
-            r["sha256"].as_str(),
-            Some(leanbake::bake::input_hash(level0).as_str()),
-            "{what}: level 0"
-        );
-        let (want, got) = (
-            lean_format::read_texture(dds).unwrap(),
-            lean_format::read_texture(exr).unwrap(),
-        );
-        assert_eq!(want.levels, got.levels, "{what}: every level");
+        assert_openexr_read(r, "ZIP_COMPRESSION", (dds, exr, texel), &what);
     }
+}
+
+/// What OpenEXR made of `exr` (`r`, from openexr_read.py) is a 512^2 file in `compression`
+/// whose level 0 is, texel for texel, the DDS bake's (its bytes after the 148-byte header,
+/// `texel` bytes a texel); the exr crate reads every level equal to the DDS's.
+fn assert_openexr_read(
+    r: &serde_json::Value,
+    compression: &str,
+    (dds, exr, texel): (&Path, &Path, usize),
+    what: &str,
+) {
+    assert!(r["error"].is_null(), "{what}: {}", r["error"]);
+    assert_eq!(
+        r["compression"],
+        format!("Compression.{compression}"),
+        "{what}"
+    );
+    assert_eq!(r["size"], serde_json::json!([512, 512]), "{what}");
+    let bytes = std::fs::read(dds).unwrap();
+    let level0 = &bytes[148..148 + 512 * 512 * texel];
+    assert_eq!(
+        r["sha256"].as_str(),
+        Some(leanbake::bake::input_hash(level0).as_str()),
+        "{what}: level 0"
+    );
+    let (want, got) = (
+        lean_format::read_texture(dds).unwrap(),
+        lean_format::read_texture(exr).unwrap(),
+    );
+    assert_eq!(want.levels, got.levels, "{what}: every level");
 }
 
 /// Every `--exr-compression` reads in OpenEXR itself (its python binding) as the
@@ -211,21 +228,7 @@ fn openexr_reads_every_exr_compression_texel_for_texel() {
         assert_eq!(read.len(), cases.len());
         for (r, (name, openexr, dds, exr)) in read.iter().zip(&cases) {
             let what = format!("{format} --exr-compression {name}: {}", exr.display());
-            assert!(r["error"].is_null(), "{what}: {}", r["error"]);
-            assert_eq!(r["compression"], format!("Compression.{openexr}"), "{what}");
-            assert_eq!(r["size"], serde_json::json!([512, 512]), "{what}");
-            let bytes = std::fs::read(dds).unwrap();
-            let level0 = &bytes[148..148 + 512 * 512 * texel];
-            assert_eq!(
-                r["sha256"].as_str(),
-                Some(leanbake::bake::input_hash(level0).as_str()),
-                "{what}: level 0"
-            );
-            let (want, got) = (
-                lean_format::read_texture(dds).unwrap(),
-                lean_format::read_texture(exr).unwrap(),
-            );
-            assert_eq!(want.levels, got.levels, "{what}: every level");
+            assert_openexr_read(r, openexr, (dds, exr, texel), &what);
         }
     }
     // Asked of a bake with no EXR output, it is refused as a usage error.

@@ -98,21 +98,7 @@ pub fn texture_with(
     })?;
     let (slope_offset, moment_offset) = bands.offsets();
     Ok(CleanTexture {
-        texture: PlainTexture {
-            format: shape.format,
-            channels: shape.channels,
-            block: shape.block,
-            levels: shape
-                .sizes
-                .iter()
-                .zip(levels)
-                .map(|(&(width, height), bytes)| PlainLevel {
-                    width,
-                    height,
-                    bytes,
-                })
-                .collect(),
-        },
+        texture: PlainTexture::from_shape(shape, levels),
         stats,
         slope_offset,
         moment_offset,

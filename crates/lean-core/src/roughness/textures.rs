@@ -369,24 +369,9 @@ impl Collected {
     fn finish(self) -> RoughnessTextures {
         let [n, r] = self.levels;
         let [sn, sr] = self.shapes;
-        let texture = |shape: TextureShape, levels: Vec<Vec<u8>>| PlainTexture {
-            format: shape.format,
-            channels: shape.channels,
-            block: shape.block,
-            levels: shape
-                .sizes
-                .iter()
-                .zip(levels)
-                .map(|(&(width, height), bytes)| PlainLevel {
-                    width,
-                    height,
-                    bytes,
-                })
-                .collect(),
-        };
         RoughnessTextures {
-            normal: texture(sn, n),
-            roughness: texture(sr, r),
+            normal: PlainTexture::from_shape(sn, n),
+            roughness: PlainTexture::from_shape(sr, r),
             max_error: self.max_error,
         }
     }

@@ -56,6 +56,25 @@ impl PlainTexture {
         self.shape().type_name()
     }
 
+    /// A texture of `shape` from each level's bytes, level 0 first.
+    pub fn from_shape(shape: TextureShape, levels: Vec<Vec<u8>>) -> Self {
+        Self {
+            format: shape.format,
+            channels: shape.channels,
+            block: shape.block,
+            levels: shape
+                .sizes
+                .iter()
+                .zip(levels)
+                .map(|(&(width, height), bytes)| PlainLevel {
+                    width,
+                    height,
+                    bytes,
+                })
+                .collect(),
+        }
+    }
+
     /// Its texel type and level sizes.
     pub fn shape(&self) -> TextureShape {
         TextureShape {
