@@ -96,16 +96,21 @@ fn pillow_reads_rgba8_dds_texel_for_texel_and_never_zeros() {
     assert!(read_exactly >= 3, "the rgba8 textures at least");
 }
 
+/// A python with OpenEXR's binding (skipped loudly without it, failed under CI).
+fn openexr_python() -> Option<PathBuf> {
+    python_with(
+        "OpenEXR, numpy",
+        "the OpenEXR python module",
+        "python3 -m pip install --target target/python OpenEXR==3.5.5 numpy==2.4.6",
+    )
+}
+
 /// The roughness layout's two EXR textures (four channels and one) and the clean layout's,
 /// written as they are made, read in OpenEXR with level 0 texel for texel the DDS bake's, and
 /// every level equal to the DDS bake's in the exr crate's reader.
 #[test]
 fn openexr_reads_the_other_layouts_exr_textures() {
-    let Some(python) = python_with(
-        "OpenEXR, numpy",
-        "the OpenEXR python module",
-        "python3 -m pip install --target target/python OpenEXR==3.5.5 numpy==2.4.6",
-    ) else {
+    let Some(python) = openexr_python() else {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
@@ -172,11 +177,7 @@ fn assert_openexr_read(
 /// to the DDS's. The default is ZIP, and naming it keeps the bake id; another changes it.
 #[test]
 fn openexr_reads_every_exr_compression_texel_for_texel() {
-    let Some(python) = python_with(
-        "OpenEXR, numpy",
-        "the OpenEXR python module",
-        "python3 -m pip install --target target/python OpenEXR==3.5.5 numpy==2.4.6",
-    ) else {
+    let Some(python) = openexr_python() else {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
