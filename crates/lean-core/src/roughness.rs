@@ -19,7 +19,7 @@
 mod textures;
 pub use textures::{
     Bands, EncodedLevel, LevelOneEncoder, OrmLevels, RoughnessTextures, bytes_per_texel, shapes,
-    textures, textures_of_chain, textures_with_level_one,
+    textures, textures_of_chain,
 };
 
 use crate::error::{Error, Param, Result};

@@ -485,29 +485,14 @@ pub fn write_pair_streamed<W: Write + Seek + Send>(
                     let lw = packer.chain().level_dims(k).0 as usize;
                     let row_bytes = packer.row_bytes(k);
                     let blocks = |packed: &[u8]| -> Vec<Tile> {
-                        (start..end)
-                            .map(|index| {
-                                let location = tiles[index].location;
-                                let x0 = location.tile_index.x() * TILE;
-                                let size = Vec2(TILE.min(lw - x0), h);
-                                let block = UncompressedBlock {
-                                    index: BlockIndex {
-                                        layer: 0,
-                                        pixel_position: Vec2(x0, y0),
-                                        pixel_size: size,
-                                        level: location.level_index,
-                                    },
-                                    data: tile_data(
-                                        packed,
-                                        row_bytes,
-                                        x0,
-                                        size,
-                                        (4, bytes_per_sample),
-                                    ),
-                                };
-                                (index, location, block)
-                            })
-                            .collect()
+                        let band = Rows {
+                            bytes: packed,
+                            row_bytes,
+                            width: lw,
+                            y0,
+                            height: h,
+                        };
+                        band_tiles(&tiles, start..end, &band, (4, bytes_per_sample))
                     };
                     // The next band is packed on the pool while this one is compressed and
                     // written (the compressors stay on this thread: in_place_scope).
@@ -639,28 +624,18 @@ impl<W: ChunksWriter + Send> BandSink for TileSink<'_, '_, W> {
             }
             let across = lw.div_ceil(TILE);
             let band = self.next_tile..self.next_tile + across;
-            let tiles: Vec<Tile> = band
-                .clone()
-                .map(|index| {
-                    let location = self.tiles[index].location;
-                    debug_assert_eq!(
-                        (location.level_index.x(), location.tile_index.y() * TILE),
-                        (k, self.y0)
-                    );
-                    let x0 = location.tile_index.x() * TILE;
-                    let size = Vec2(TILE.min(lw - x0), h);
-                    let block = UncompressedBlock {
-                        index: BlockIndex {
-                            layer: 0,
-                            pixel_position: Vec2(x0, self.y0),
-                            pixel_size: size,
-                            level: location.level_index,
-                        },
-                        data: tile_data(&self.rows, row_bytes, x0, size, (self.shape.channels, cb)),
-                    };
-                    (index, location, block)
-                })
-                .collect();
+            debug_assert!(self.tiles[band.clone()].iter().all(|t| {
+                let at = (t.location.level_index.x(), t.location.tile_index.y() * TILE);
+                at == (k, self.y0)
+            }));
+            let rows = Rows {
+                bytes: &self.rows,
+                row_bytes,
+                width: lw,
+                y0: self.y0,
+                height: h,
+            };
+            let tiles = band_tiles(self.tiles, band.clone(), &rows, (self.shape.channels, cb));
             self.compressor
                 .add_band(tiles)
                 .map_err(|e| exr_error(self.path, e))?;
@@ -743,6 +718,44 @@ impl<'w, W: ChunksWriter> Compressor<'w, W> {
                 .try_for_each(|(index, _, block)| s.compress_block(index, block)),
         }
     }
+}
+
+/// Rows of one level that make a row of tiles: `height` rows of `width` texels from row
+/// `y0`, `row_bytes` each.
+struct Rows<'a> {
+    bytes: &'a [u8],
+    row_bytes: usize,
+    width: usize,
+    y0: usize,
+    height: usize,
+}
+
+/// The tiles `range` of `tiles` (one row of tiles) cut from `rows` of texels of `channels`
+/// samples, `bytes_per_sample` each. The crate's tile list sizes edge tiles by their index,
+/// not their position: the sizes are computed here.
+fn band_tiles(
+    tiles: &[TileIndices],
+    range: std::ops::Range<usize>,
+    rows: &Rows<'_>,
+    texel: (u8, usize),
+) -> Vec<Tile> {
+    range
+        .map(|index| {
+            let location = tiles[index].location;
+            let x0 = location.tile_index.x() * TILE;
+            let size = Vec2(TILE.min(rows.width - x0), rows.height);
+            let block = UncompressedBlock {
+                index: BlockIndex {
+                    layer: 0,
+                    pixel_position: Vec2(x0, rows.y0),
+                    pixel_size: size,
+                    level: location.level_index,
+                },
+                data: tile_data(rows.bytes, rows.row_bytes, x0, size, texel),
+            };
+            (index, location, block)
+        })
+        .collect()
 }
 
 /// A tile's samples as EXR lays out an uncompressed block: line by line, each line the

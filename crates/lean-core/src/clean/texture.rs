@@ -178,15 +178,11 @@ impl<'a> CleanBands<'a> {
             None => Ok(()),
         };
         for k in order.levels(self.chain.level_count()) {
-            let handed = if k == 1 { level_one.take() } else { None };
+            let mut handed = if k == 1 { level_one.take() } else { None };
             let h = self.chain.level_dims(k).1;
             // A level handed over whole is one band.
             let rows = if handed.is_some() { h } else { BAND_ROWS };
-            let bands: Vec<std::ops::Range<u32>> = (0..h.div_ceil(rows))
-                .map(|b| b * rows..((b + 1) * rows).min(h))
-                .collect();
-            let mut handed = handed;
-            for rows in bands {
+            for rows in (0..h.div_ceil(rows)).map(|b| b * rows..((b + 1) * rows).min(h)) {
                 let (written, (bytes, band_stats)) = rayon::join(
                     || hand_over(pending.take()),
                     || match (handed.take(), self.storage) {

@@ -116,21 +116,6 @@ pub fn textures_of_chain(
     y: YConvention,
     orm: Option<&OrmLevels>,
 ) -> Result<RoughnessTextures> {
-    textures_with_level_one(chain, base, format, y, orm, None)
-}
-
-/// [`textures_of_chain`] of a chain whose level 1 went to the pass's sink, a
-/// [`LevelOneEncoder`], which encoded it (`level_one`: its [`LevelOneEncoder::finish`]);
-/// with `None`, [`textures_of_chain`].
-pub fn textures_with_level_one(
-    chain: &crate::mip::LeanChain,
-    base: &super::BaseRoughness,
-    format: TextureFormat,
-    y: YConvention,
-    orm: Option<&OrmLevels>,
-    level_one: Option<EncodedLevel>,
-) -> Result<RoughnessTextures> {
-    let mut collected = Collected::new(format, orm.is_some(), chain.level_dims(0));
     let bands = Bands {
         chain,
         base,
@@ -138,11 +123,7 @@ pub fn textures_with_level_one(
         y,
         orm,
     };
-    collected.max_error = bands.encode(level_one, LevelOrder::FinestFirst, |k, n, r| {
-        collected.put(k, n, r);
-        Ok(())
-    })?;
-    Ok(collected.finish())
+    bands.textures(None)
 }
 
 /// The two textures' texel types and level sizes for a `level0`-sized map in `format`, the
@@ -178,6 +159,19 @@ pub struct Bands<'a> {
 }
 
 impl Bands<'_> {
+    /// Both textures whole ([`textures_of_chain`]), level 1 from `level_one` where the pass's
+    /// [`LevelOneEncoder`] encoded it (its [`LevelOneEncoder::finish`]): what a bake whose two
+    /// files hold their levels in different orders writes.
+    pub fn textures(&self, level_one: Option<EncodedLevel>) -> Result<RoughnessTextures> {
+        let mut collected =
+            Collected::new(self.format, self.orm.is_some(), self.chain.level_dims(0));
+        collected.max_error = self.encode(level_one, LevelOrder::FinestFirst, |k, n, r| {
+            collected.put(k, n, r);
+            Ok(())
+        })?;
+        Ok(collected.finish())
+    }
+
     /// Both textures made band by band ([`BAND_ROWS`] rows of the export at a time), the
     /// levels in `order`, each band's encoded bytes handed to `put` (level, normal texture's,
     /// second texture's) as soon as they are made: the textures are never held whole, so a

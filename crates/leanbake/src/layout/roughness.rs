@@ -258,17 +258,23 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
     // their levels in one order (a DDS and a KTX2 do not: then both are made whole first).
     let max_error = if c1.level_order() == c2.level_order() {
         staged.stage_pair(first, second, |w1, w2| {
-            let target = |container, shape, name, stamp, path, w| Target {
-                container,
-                shape,
-                name,
-                stamp,
-                path,
-                w,
-            };
             stream::write_two(
-                target(c1, &shapes[0], first_role, &stamps[0], first, w1),
-                target(c2, &shapes[1], second_role, &stamps[1], second, w2),
+                Target {
+                    container: c1,
+                    shape: &shapes[0],
+                    name: first_role,
+                    stamp: &stamps[0],
+                    path: first,
+                    w: w1,
+                },
+                Target {
+                    container: c2,
+                    shape: &shapes[1],
+                    name: second_role,
+                    stamp: &stamps[1],
+                    path: second,
+                    w: w2,
+                },
                 |s1, s2| {
                     bands
                         .encode(level_one, c1.level_order(), |k, n, r| {
@@ -280,15 +286,7 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
             )
         })?
     } else {
-        let textures = roughness::textures_with_level_one(
-            bands.chain,
-            bands.base,
-            bands.format,
-            bands.y,
-            bands.orm,
-            level_one,
-        )
-        .map_err(named)?;
+        let textures = bands.textures(level_one).map_err(named)?;
         let (normal, rough) = (&textures.normal, &textures.roughness);
         staged.stage_parallel(
             (first, |w| c1.write_plain(normal, first_role, &stamps[0], w)),
