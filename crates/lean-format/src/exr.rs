@@ -26,6 +26,7 @@ use crate::texture::{LoadedTexture, Texture, TextureLevels};
 
 pub use crate::level_one::{LevelOneStore, PackedLevelOne};
 
+mod literals;
 mod zip;
 
 const TILE: usize = 64;

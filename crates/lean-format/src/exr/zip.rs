@@ -1,9 +1,13 @@
 //! OpenEXR's ZIP compression of one block, done here instead of by the exr crate, whose
 //! deflate runs at a fixed level 4 (2.9x the default bake's time for a pair at 4096^2:
-//! docs/BENCHMARKS.md), with libdeflate, the fastest deflate here. The format is OpenEXR's: the block's little-endian bytes split into
+//! docs/BENCHMARKS.md). The format is OpenEXR's: the block's little-endian bytes split into
 //! the even-indexed then the odd-indexed ones, each byte replaced by its difference from the
 //! one before plus 128, then zlib; a block that does not get smaller is stored as it is.
-//! Any OpenEXR reader decompresses it; only the deflate level differs.
+//! The zlib stream is made in two parts where the low bytes are noise (`split`): Huffman-coded
+//! literals for them, libdeflate's level 1 for the high bytes. Any inflate reads it as one
+//! stream, so any OpenEXR reader decompresses it.
+
+use super::literals::{Bits, LiteralCode};
 
 // The blocks are built in the host's byte order, which EXR's little-endian must be.
 const _: () = assert!(
@@ -44,16 +48,59 @@ pub(super) fn compress(block: &[u8]) -> Vec<u8> {
         static COMPRESSOR: std::cell::RefCell<libdeflater::Compressor> =
             std::cell::RefCell::new(libdeflater::Compressor::new(LEVEL));
     }
-    COMPRESSOR.with_borrow_mut(|compressor| {
-        let mut out = vec![0u8; compressor.zlib_compress_bound(n)];
-        match compressor.zlib_compress(&pre, &mut out) {
-            Ok(len) if len < n => {
+    let low = n.div_ceil(2);
+    let out = COMPRESSOR.with_borrow_mut(|compressor| {
+        let noise = (low >= MIN_SPLIT)
+            .then(|| LiteralCode::new(&pre[..low]))
+            .filter(|code| code.cost() >= NOISE_BITS * low as u64);
+        match noise {
+            Some(code) => split(&pre, code, compressor),
+            None => {
+                let mut out = vec![0u8; compressor.zlib_compress_bound(n)];
+                let len = compressor.zlib_compress(&pre, &mut out).ok()?;
                 out.truncate(len);
-                out
+                Some(out)
             }
-            _ => block.to_vec(),
         }
-    })
+    });
+    match out {
+        Some(out) if out.len() < n => out,
+        _ => block.to_vec(),
+    }
+}
+
+/// Low bytes that cost at least this many bits each under their own Huffman code are noise,
+/// where LZ77 matches gain next to nothing (measured: libdeflate's level 1 took the low
+/// bytes of a 4096^2 pair's level 0 to 79%, their byte histogram gives 80%). Below, matches
+/// may pay and libdeflate takes the whole block: at 5 bits the clean layout's EXR grew from
+/// 77.0 to 79.5 MB; at 6 neither layout's file grows (docs/BENCHMARKS.md).
+const NOISE_BITS: u64 = 6;
+
+/// Blocks too small for a code table's cost to be worth a second stream.
+const MIN_SPLIT: usize = 1024;
+
+/// The predicted block as one zlib stream in two parts: the low bytes (the first half) as a
+/// block of Huffman-coded literals, then, from a byte boundary, libdeflate's blocks of the
+/// high bytes, whose exponents and signs repeat (matches there shrink them to a fifth).
+/// Inflate reads the parts as one stream; the high bytes' matches reach only into their own.
+fn split(
+    pre: &[u8],
+    code: LiteralCode,
+    compressor: &mut libdeflater::Compressor,
+) -> Option<Vec<u8>> {
+    let (low, high) = pre.split_at(pre.len().div_ceil(2));
+    let mut bits = Bits::with_capacity(pre.len());
+    // zlib's header: deflate with a 32 KiB window, the fastest level's flag, check bits.
+    bits.bytes(&[0x78, 0x01]);
+    code.write(low, &mut bits, false);
+    bits.sync();
+    let mut out = bits.into_bytes();
+    let start = out.len();
+    out.resize(start + compressor.deflate_compress_bound(high.len()), 0);
+    let len = compressor.deflate_compress(high, &mut out[start..]).ok()?;
+    out.truncate(start + len);
+    out.extend_from_slice(&libdeflater::adler32(pre).to_be_bytes());
+    Some(out)
 }
 
 #[cfg(test)]
@@ -82,6 +129,56 @@ mod tests {
                 }
             })
             .collect()
+    }
+
+    /// A tile of half floats as a bake's moments are: smooth values (exponents and high
+    /// mantissa bits that repeat) whose low mantissa bits are noise.
+    fn half_tile(seed: &mut u32) -> Vec<u8> {
+        (0..64 * 64 * 4)
+            .flat_map(|i| {
+                *seed ^= *seed << 13;
+                *seed ^= *seed >> 17;
+                *seed ^= *seed << 5;
+                let v = 0.3 + 0.2 * ((i / 64) as f32 * 0.05).sin() + (*seed % 1000) as f32 * 1e-5;
+                half::f16::from_f32(v).to_bits().to_le_bytes()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn half_float_blocks_split_into_literals_and_matches() {
+        let mut seed = 0x1234_5678;
+        for _ in 0..4 {
+            let block = half_tile(&mut seed);
+            let n = block.len();
+            let c = compress(&block);
+            assert_eq!(decompress(&c, n), block);
+            // The low bytes are noise: the split path codes them.
+            let mut pre: Vec<u8> = block.iter().step_by(2).copied().collect();
+            for i in (1..pre.len()).rev() {
+                pre[i] = pre[i].wrapping_sub(pre[i - 1]).wrapping_add(128);
+            }
+            let code = LiteralCode::new(&pre);
+            assert!(code.cost() >= NOISE_BITS * pre.len() as u64);
+            // No larger than libdeflate's level 1 on the whole block, within 2%.
+            let whole = {
+                let mut p = vec![0u8; n];
+                let (e, o) = p.split_at_mut(n / 2);
+                for (k, pair) in block.chunks_exact(2).enumerate() {
+                    e[k] = pair[0];
+                    o[k] = pair[1];
+                }
+                for i in (1..n).rev() {
+                    p[i] = p[i].wrapping_sub(p[i - 1]).wrapping_add(128);
+                }
+                p
+            };
+            let mut compressor = libdeflater::Compressor::new(LEVEL);
+            let mut out = vec![0u8; compressor.zlib_compress_bound(n)];
+            let len = compressor.zlib_compress(&whole, &mut out).unwrap();
+            assert!(c.len() * 100 <= len * 102, "{} against {len}", c.len());
+            assert!(c.len() * 10 < n * 9, "{} of {n} bytes", c.len());
+        }
     }
 
     #[test]
