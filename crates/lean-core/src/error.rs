@@ -58,6 +58,8 @@ pub enum Param {
     Zstd,
     /// The compression of EXR files.
     ExrCompression,
+    /// The BC6H encoder's search (`storage::block::Bc6hQuality`).
+    Bc6hQuality,
 }
 
 impl Param {
@@ -78,6 +80,7 @@ impl Param {
             Param::Precision => "precision",
             Param::Zstd => "zstd",
             Param::ExrCompression => "exr_compression",
+            Param::Bc6hQuality => "bc6h_quality",
         }
     }
 }

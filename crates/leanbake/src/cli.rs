@@ -9,6 +9,7 @@ use lean_core::layout::Layout;
 use lean_core::mip::{EdgeMode, Precision};
 use lean_core::names::Named;
 use lean_core::storage::TextureFormat;
+use lean_core::storage::block::Bc6hQuality;
 use lean_core::validate::{Finding, Remedy};
 use lean_core::{Error, Param};
 use lean_format::Container;
@@ -52,6 +53,7 @@ pub fn flag(param: Param) -> &'static str {
         Param::Precision => "--precision",
         Param::Zstd => "--zstd",
         Param::ExrCompression => "--exr-compression",
+        Param::Bc6hQuality => "--bc6h-quality",
     }
 }
 
@@ -341,6 +343,10 @@ pub struct BakeArgs {
     /// the default), piz (wavelet and Huffman), rle, or none.
     #[arg(long, value_parser = named::<ExrCompression>(&[]))]
     pub exr_compression: Option<ExrCompression>,
+    /// How hard the BC6H encoder searches (--layout clean --format bc): very-fast, fast
+    /// (the default: half of basic's time for a few per cent more error), basic or slow.
+    #[arg(long, value_parser = named::<Bc6hQuality>(&[]))]
+    pub bc6h_quality: Option<Bc6hQuality>,
     /// Precision the MIP chain is filtered in (default f32; f64 for --layout roughness,
     /// whose fourth root magnifies f32's rounding near roughness 0).
     #[arg(long, value_parser = named::<Precision>(&[]))]

@@ -8,6 +8,7 @@ use lean_core::layout::Layout;
 use lean_core::mip::{EdgeMode, Precision};
 use lean_core::names::Named;
 use lean_core::normal::DecodeOptions;
+use lean_core::storage::block::Bc6hQuality;
 use lean_core::storage::{StorageFormat, TextureFormat};
 use lean_core::{Error, Param};
 use lean_format::Stamp;
@@ -55,6 +56,8 @@ pub struct BakeOptions {
     pub zstd: Option<i32>,
     /// How EXR outputs are compressed (`None`: the default, ZIP).
     pub exr_compression: Option<ExrCompression>,
+    /// How hard the BC6H encoder searches (the clean layout in `bc`; `None`: the default).
+    pub bc6h_quality: Option<Bc6hQuality>,
 }
 
 impl Default for BakeOptions {
@@ -77,6 +80,7 @@ impl Default for BakeOptions {
             skip_unchanged: false,
             zstd: None,
             exr_compression: None,
+            bc6h_quality: None,
         }
     }
 }
@@ -100,6 +104,14 @@ impl BakeOptions {
             return Err(Error::invalid(
                 Param::Zstd,
                 format!("{level} is not a zstd level (1 to 22)"),
+            ));
+        }
+        if self.bc6h_quality.is_some()
+            && !(self.layout == Layout::Clean && self.format == TextureFormat::Bc)
+        {
+            return Err(Error::invalid(
+                Param::Bc6hQuality,
+                "applies to the clean layout's BC6H only (--layout clean --format bc)",
             ));
         }
         layout::of(self.layout).check(self)

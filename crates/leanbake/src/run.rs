@@ -406,6 +406,7 @@ fn bake_options(args: &BakeArgs) -> Result<BakeOptions> {
         skip_unchanged: args.skip_unchanged,
         zstd: args.zstd,
         exr_compression: args.exr_compression,
+        bc6h_quality: args.bc6h_quality,
         edge: args.input.wrap,
         format: args.format,
         // The roughness export's fourth root magnifies f32's rounding near roughness 0

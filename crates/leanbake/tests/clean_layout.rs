@@ -448,6 +448,59 @@ fn batch_names_the_one_output_by_role_and_the_depfile_declares_it() {
     assert_eq!(read, input.to_str().unwrap());
 }
 
+/// `--bc6h-quality` picks the BC6H encoder's search: against the float bake's level 0 (the
+/// texels the blocks were made from), decoded by `bcdec_rs`, the error falls as the search
+/// grows and the default, fast, is within 5% of basic's; the default is fast's bytes and
+/// id, and each other search has its own id.
+#[test]
+fn bc6h_quality_picks_the_search_and_names_it_in_the_bake_id() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let input = common::shared("normal_maps/water_normals.png");
+    let float = d.join("float.dds");
+    assert_eq!(bake(&input, &float, &[]).code, 0);
+    let want = &stored(&float)[0].2;
+    let id = |p: &Path| lean_format::read_bake_id(p).unwrap().expect("a bake id");
+    let mut errors = Vec::new();
+    let mut ids = Vec::new();
+    for q in ["default", "very-fast", "fast", "basic"] {
+        let out = d.join(format!("{q}.dds"));
+        let flags: &[&str] = match q {
+            "default" => &["--format", "bc"],
+            q => &["--format", "bc", "--bc6h-quality", q],
+        };
+        let r = bake(&input, &out, flags);
+        assert_eq!(r.code, 0, "{q}: {}", r.stderr);
+        let side = sidecar(&out);
+        let (c, m) = (side.slope_offset.unwrap(), side.moment_offset.unwrap());
+        let got = &decoded_bc6h(&out)[0].2;
+        let se: f64 = want
+            .iter()
+            .zip(got)
+            .map(|(w, g)| {
+                (g[0] - c - w[0]).powi(2) + (g[1] - c - w[1]).powi(2) + (g[2] - m - w[2]).powi(2)
+            })
+            .sum();
+        errors.push((se / (3 * want.len()) as f64).sqrt());
+        ids.push(id(&out));
+    }
+    let [default, very_fast, fast, basic] = errors[..] else {
+        unreachable!()
+    };
+    eprintln!("RMSE: very-fast {very_fast:.3e}, fast {fast:.3e}, basic {basic:.3e}");
+    assert_eq!(default, fast);
+    assert!(very_fast > fast && fast <= 1.05 * basic, "{errors:?}");
+    assert_eq!(
+        std::fs::read(d.join("default.dds")).unwrap(),
+        std::fs::read(d.join("fast.dds")).unwrap()
+    );
+    assert_eq!(ids[0], ids[2], "the default is fast");
+    assert!(
+        ids[1] != ids[2] && ids[2] != ids[3] && ids[1] != ids[3],
+        "{ids:?}"
+    );
+}
+
 #[test]
 fn what_clean_cannot_hold_is_refused_before_anything_is_written() {
     let dir = tempfile::tempdir().unwrap();
@@ -460,6 +513,7 @@ fn what_clean_cannot_hold_is_refused_before_anything_is_written() {
         (&["--format", "rgba16"][..], "rgba16f, rgba32f or bc"),
         (&["--scale", "2"][..], "--scale"),
         (&["--base-roughness", "0.5"][..], "roughness layout only"),
+        (&["--bc6h-quality", "slow"][..], "--bc6h-quality"),
     ] {
         let r = bake(&input, &out, flags);
         assert_eq!(r.code, 2, "{flags:?}: {}", r.stderr);

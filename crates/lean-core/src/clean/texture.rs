@@ -23,7 +23,7 @@ use crate::error::{Error, Param, Result};
 use crate::mip::{LeanChain, LevelRow};
 use crate::names::Named;
 use crate::pass::{LevelOneRows, LevelZeroRows, PassSink};
-use crate::storage::block::BlockFormat;
+use crate::storage::block::{Bc6hQuality, BlockFormat};
 use crate::storage::{
     LevelOrder, PackStats, PlainLevel, PlainTexture, StorageFormat, TextureFormat, TextureShape,
 };
@@ -117,6 +117,8 @@ pub struct CleanBands<'a> {
     base_variance: f64,
     /// The slope and moment offsets ([`CleanTexture::slope_offset`], `moment_offset`).
     offsets: (f64, f64),
+    /// The BC6H encoder's search ([`CleanBands::bc6h_quality`]).
+    quality: Bc6hQuality,
 }
 
 impl<'a> CleanBands<'a> {
@@ -138,7 +140,13 @@ impl<'a> CleanBands<'a> {
             storage,
             base_variance,
             offsets,
+            quality: Bc6hQuality::default(),
         })
+    }
+
+    /// BC6H's blocks encoded at `quality` (the float formats ignore it).
+    pub fn bc6h_quality(self, quality: Bc6hQuality) -> Self {
+        Self { quality, ..self }
     }
 
     /// The texture's texel type and level sizes.
@@ -247,7 +255,7 @@ impl<'a> CleanBands<'a> {
                         exact.push(m - (t.b[0] * t.b[0] + t.b[1] * t.b[1]) / 2.0);
                     }
                 }
-                let bytes = block.encode(w, rows, &values);
+                let bytes = block.encode_with(self.quality, w, rows, &values);
                 let decoded = block.decode(w, rows, &bytes);
                 let mut st = PackStats::default();
                 for (d, e) in decoded.chunks_exact(3).zip(&exact) {

@@ -44,6 +44,50 @@ crate::named!(BlockFormat, "block format", [
     BlockFormat::Bc6h => "bc6h",
 ]);
 
+/// How hard the BC6H encoder searches (ISPC's profiles): each step down trades some error
+/// for a lot of time. A 4096^2 clean bake (`cargo bench -p leanbake --bench bc6h_quality`,
+/// docs/BENCHMARKS.md): `fast` in 46% of `basic`'s time with 14% more RMSE (0.5% more on the
+/// water map), `very-fast` in 26% with 39% more, `slow` in 3.5 times with 3% less. `fast`
+/// is the default: past it the search buys at most a seventh of the error for 2 to 7 times
+/// the time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Bc6hQuality {
+    /// One-partition modes only, no refinement.
+    VeryFast,
+    /// Two-partition modes tried where one partition is poor, one refinement.
+    #[default]
+    Fast,
+    /// Every mode, two refinements (the encoder's own default profile).
+    Basic,
+    /// The exhaustive search.
+    Slow,
+}
+
+crate::named!(Bc6hQuality, "BC6H quality", [
+    Bc6hQuality::VeryFast => "very-fast",
+    Bc6hQuality::Fast => "fast",
+    Bc6hQuality::Basic => "basic",
+    Bc6hQuality::Slow => "slow",
+]);
+
+impl Bc6hQuality {
+    pub const ALL: [Bc6hQuality; 4] = [
+        Bc6hQuality::VeryFast,
+        Bc6hQuality::Fast,
+        Bc6hQuality::Basic,
+        Bc6hQuality::Slow,
+    ];
+
+    fn settings(self) -> intel_tex_2::bc6h::EncodeSettings {
+        match self {
+            Bc6hQuality::VeryFast => intel_tex_2::bc6h::very_fast_settings(),
+            Bc6hQuality::Fast => intel_tex_2::bc6h::fast_settings(),
+            Bc6hQuality::Basic => intel_tex_2::bc6h::basic_settings(),
+            Bc6hQuality::Slow => intel_tex_2::bc6h::slow_settings(),
+        }
+    }
+}
+
 impl BlockFormat {
     pub const ALL: [BlockFormat; 4] = [
         BlockFormat::Bc4,
@@ -117,8 +161,19 @@ impl BlockFormat {
     /// values in 0..1 (clamped), each first rounded to the nearest of 256 codes (half a
     /// code, 1/510, before the blocks' own error); BC6H takes values of 0 or more, each
     /// first rounded to half (a negative or non-finite one is stored as 0, one past 65504
-    /// as 65504).
+    /// as 65504). BC6H at the default quality ([`Bc6hQuality`]).
     pub fn encode(self, width: u32, height: u32, values: &[f32]) -> Vec<u8> {
+        self.encode_with(Bc6hQuality::default(), width, height, values)
+    }
+
+    /// [`BlockFormat::encode`], BC6H at `quality` (the other formats have one setting).
+    pub fn encode_with(
+        self,
+        quality: Bc6hQuality,
+        width: u32,
+        height: u32,
+        values: &[f32],
+    ) -> Vec<u8> {
         let c = self.channels();
         assert_eq!(values.len(), width as usize * height as usize * c);
         let (bw, bh) = (blocks(width), blocks(height));
@@ -163,7 +218,7 @@ impl BlockFormat {
                         dst,
                     ),
                     BlockFormat::Bc6h => intel_tex_2::bc6h::compress_blocks_into(
-                        &intel_tex_2::bc6h::basic_settings(),
+                        &quality.settings(),
                         &intel_tex_2::RgbaSurface {
                             data: &texels,
                             width: w,
@@ -308,10 +363,13 @@ mod tests {
     #[test]
     fn bc6h_holds_positive_halves_on_odd_sizes() {
         let f = BlockFormat::Bc6h;
-        for (w, h) in [(1, 1), (2, 3), (5, 7), (13, 6)] {
+        for (q, (w, h)) in Bc6hQuality::ALL
+            .into_iter()
+            .flat_map(|q| [(1, 1), (2, 3), (5, 7), (13, 6)].map(|s| (q, s)))
+        {
             let n = (w * h) as usize;
             let constant: Vec<f32> = (0..n).flat_map(|_| [3.25f32, 0.0071, 1000.0]).collect();
-            let back = f.decode(w, h, &f.encode(w, h, &constant));
+            let back = f.decode(w, h, &f.encode_with(q, w, h, &constant));
             for (a, b) in constant.iter().zip(&back) {
                 assert!((a - b).abs() <= a * 2e-3, "{w}x{h}: {a} -> {b}");
             }
@@ -322,14 +380,52 @@ mod tests {
                     2.0 + 0.05 * x + 0.02 * y + (i % 3) as f32
                 })
                 .collect();
-            let back = f.decode(w, h, &f.encode(w, h, &ramp));
+            let back = f.decode(w, h, &f.encode_with(q, w, h, &ramp));
             for (a, b) in ramp.iter().zip(&back) {
-                assert!((a - b).abs() <= 0.02 * a, "{w}x{h}: {a} -> {b}");
+                assert!((a - b).abs() <= 0.02 * a, "{q:?} {w}x{h}: {a} -> {b}");
             }
         }
         let back = f.decode(1, 1, &f.encode(1, 1, &[-1.0, f32::NAN, 70000.0]));
         assert_eq!(&back[..2], &[0.0, 0.0]);
         assert!((back[2] - 65504.0).abs() <= 65504.0 * 2e-3);
+    }
+
+    /// Each BC6H search, on texels whose three channels vary independently within each
+    /// block (as a CLEAN texture's moments do): its RMSE against the values it was given
+    /// falls (within 2%) as the search grows, and the two ends make different blocks.
+    #[test]
+    fn bc6h_searches_trade_time_for_error_in_order() {
+        let (w, h) = (64u32, 64u32);
+        let mut seed = 0x8bad_f00du32;
+        let values: Vec<f32> = (0..w * h * 3)
+            .map(|i| {
+                seed ^= seed << 13;
+                seed ^= seed >> 17;
+                seed ^= seed << 5;
+                let t = i / 3;
+                let smooth = 1.0 + 0.3 * ((t % w) as f32 * 0.2 + (i % 3) as f32).sin();
+                smooth + (seed % 1000) as f32 * 2e-4
+            })
+            .collect();
+        let f = BlockFormat::Bc6h;
+        let rmse = |q: Bc6hQuality| {
+            let back = f.decode(w, h, &f.encode_with(q, w, h, &values));
+            let se: f64 = values
+                .iter()
+                .zip(&back)
+                .map(|(a, b)| ((a - b) as f64).powi(2))
+                .sum();
+            (se / values.len() as f64).sqrt()
+        };
+        let errors = Bc6hQuality::ALL.map(rmse);
+        for pair in errors.windows(2) {
+            assert!(pair[1] <= pair[0] * 1.02, "{errors:?}");
+        }
+        assert!(errors[0] > errors[3], "{errors:?}");
+        assert_ne!(
+            f.encode_with(Bc6hQuality::VeryFast, w, h, &values),
+            f.encode_with(Bc6hQuality::Basic, w, h, &values)
+        );
     }
 
     /// A smooth ramp, a step and constants survive within the bounds the format allows:

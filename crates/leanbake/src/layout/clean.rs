@@ -7,14 +7,17 @@ use std::time::Instant;
 
 use lean_core::clean::{CleanBands, CleanLevelOne};
 use lean_core::layout::Layout;
+use lean_core::names::Named;
 use lean_core::normal::YConvention;
 use lean_core::pass::PassSink;
+use lean_core::storage::TextureFormat;
+use lean_core::storage::block::Bc6hQuality;
 use lean_core::{Error, Param};
 use lean_format::sidecar::{Counts, Sidecar, TextureRecord};
 use lean_format::stream::{self, Target};
 
 use super::lean::base_variance_stamp;
-use super::{LayoutBake, Started, commit_and_report, layout_sidecar, refuse_base};
+use super::{LayoutBake, Started, commit_and_report, layout_record, layout_sidecar, refuse_base};
 use crate::atomic::Staged;
 use crate::commit::{self, file_name};
 use crate::options::BakeOptions;
@@ -41,6 +44,21 @@ impl LayoutBake for Clean {
 
     fn stamp_fields(&self, opts: &BakeOptions) -> Vec<(&'static str, String)> {
         base_variance_stamp(opts)
+    }
+
+    fn record_fields(
+        &self,
+        opts: &BakeOptions,
+        roughness_sha256: Option<&str>,
+        record: &mut serde_json::Value,
+    ) {
+        layout_record(opts, roughness_sha256, record);
+        // Basic is left out: its blocks are those of bakes before the option, and so are
+        // their ids; any other search makes other blocks.
+        let quality = opts.bc6h_quality.unwrap_or_default();
+        if opts.format == TextureFormat::Bc && quality != Bc6hQuality::Basic {
+            record["bc6h_quality"] = quality.name().into();
+        }
     }
 
     /// Level 1 packed from the pass (half or float, where the pass hands it over) until its
@@ -101,7 +119,8 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
         .and_then(CleanLevelOne::finish)
         .filter(|_| prepared.chain.first_stored() == 2);
     let bands = CleanBands::new(&prepared.chain, opts.format, base_variance.unwrap_or(0.0))
-        .map_err(|e| e.with_path(input))?;
+        .map_err(|e| e.with_path(input))?
+        .bc6h_quality(opts.bc6h_quality.unwrap_or_default());
     let shape = bands.shape();
     let (path, role) = (out.first(), opts.roles()[0]);
     // Only the blocks are offset; the float formats store the moments as they are.
