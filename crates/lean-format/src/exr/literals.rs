@@ -56,6 +56,41 @@ impl Bits {
         }
     }
 
+    /// Each byte of `data` as its entry of `table` (code in the low 16 bits, length above),
+    /// branch-free: two codes (at most 30 bits) join the at most 7 bits left over, then 8
+    /// bytes are stored and the pointer moves by the whole ones among them.
+    fn put_bytes(&mut self, data: &[u8], table: &[u32; 256]) {
+        while self.n >= 8 {
+            self.out.push(self.acc as u8);
+            self.acc >>= 8;
+            self.n -= 8;
+        }
+        let start = self.out.len();
+        // At most 15 bits a byte, and 8 bytes of slack for the last store.
+        self.out.resize(start + 2 * data.len() + 8, 0);
+        let (mut acc, mut n, mut pos) = (self.acc, self.n, start);
+        let buf = &mut self.out[..];
+        let mut pairs = data.chunks_exact(2);
+        for pair in &mut pairs {
+            let (a, b) = (table[pair[0] as usize], table[pair[1] as usize]);
+            acc |= u64::from(a & 0xffff) << n;
+            n += a >> 16;
+            acc |= u64::from(b & 0xffff) << n;
+            n += b >> 16;
+            buf[pos..pos + 8].copy_from_slice(&acc.to_le_bytes());
+            let whole = n >> 3;
+            pos += whole as usize;
+            acc >>= whole * 8;
+            n &= 7;
+        }
+        self.out.truncate(pos);
+        (self.acc, self.n) = (acc, n);
+        for &b in pairs.remainder() {
+            let e = table[b as usize];
+            self.put(e & 0xffff, e >> 16);
+        }
+    }
+
     /// The bytes so far; the stream must be at a byte boundary ([`Bits::sync`]).
     pub(super) fn into_bytes(self) -> Vec<u8> {
         debug_assert_eq!(self.n, 0);
@@ -77,9 +112,21 @@ const END: usize = 256;
 
 impl LiteralCode {
     pub(super) fn new(data: &[u8]) -> Self {
+        // Four counts a value, summed after: consecutive equal bytes do not wait on each
+        // other's increment.
+        let mut counts = [[0u32; 256]; 4];
+        let mut quads = data.chunks_exact(4);
+        for q in &mut quads {
+            for (k, &b) in q.iter().enumerate() {
+                counts[k][b as usize] += 1;
+            }
+        }
+        for &b in quads.remainder() {
+            counts[0][b as usize] += 1;
+        }
         let mut freq = [0u64; 257];
-        for &b in data {
-            freq[b as usize] += 1;
+        for (v, f) in freq.iter_mut().take(256).enumerate() {
+            *f = counts.iter().map(|c| u64::from(c[v])).sum();
         }
         freq[END] = 1;
         let mut lengths = [0u8; 257];
@@ -122,18 +169,13 @@ impl LiteralCode {
         for l in seq {
             bits.put(clen_codes[l as usize], cl[l as usize] as u32);
         }
-        // One table of (code, length): the loop below runs once a byte.
         let lit = codes(&self.lengths);
-        let table: Vec<(u32, u32)> = lit
-            .iter()
-            .zip(&self.lengths)
-            .map(|(&c, &l)| (c, l as u32))
-            .collect();
-        for &b in data {
-            let (c, l) = table[b as usize];
-            bits.put(c, l);
+        let mut table = [0u32; 256];
+        for (t, (&c, &l)) in table.iter_mut().zip(lit.iter().zip(&self.lengths)) {
+            *t = c | (l as u32) << 16;
         }
-        bits.put(table[END].0, table[END].1);
+        bits.put_bytes(data, &table);
+        bits.put(lit[END], self.lengths[END] as u32);
     }
 }
 
@@ -159,23 +201,26 @@ fn limited_lengths(freq: &[u64], limit: u8) -> Vec<u8> {
 /// always the next node to join.
 fn huffman_lengths(freq: &[u64]) -> Vec<u8> {
     let mut lengths = vec![0u8; freq.len()];
-    let mut leaves: Vec<(u64, usize)> = freq
+    // Weight and symbol in one key (weights stay below 2^48: blocks are far smaller), so
+    // the sort compares integers.
+    let mut leaves: Vec<u64> = freq
         .iter()
         .enumerate()
         .filter(|&(_, &w)| w > 0)
-        .map(|(i, &w)| (w, i))
+        .map(|(i, &w)| (w << 16) | i as u64)
         .collect();
+    let symbol = |key: u64| (key & 0xffff) as usize;
     match leaves.len() {
         0 => return lengths,
         1 => {
-            lengths[leaves[0].1] = 1;
+            lengths[symbol(leaves[0])] = 1;
             return lengths;
         }
         _ => {}
     }
     leaves.sort_unstable();
     let m = leaves.len();
-    let mut weight: Vec<u64> = leaves.iter().map(|l| l.0).collect();
+    let mut weight: Vec<u64> = leaves.iter().map(|l| l >> 16).collect();
     weight.resize(2 * m - 1, 0);
     let mut parent = vec![0usize; 2 * m - 1];
     let (mut leaf, mut inner) = (0usize, m);
@@ -196,8 +241,8 @@ fn huffman_lengths(freq: &[u64]) -> Vec<u8> {
     for node in (0..2 * m - 2).rev() {
         depth[node] = depth[parent[node]] + 1;
     }
-    for (k, &(_, symbol)) in leaves.iter().enumerate() {
-        lengths[symbol] = depth[k];
+    for (k, &key) in leaves.iter().enumerate() {
+        lengths[symbol(key)] = depth[k];
     }
     lengths
 }
