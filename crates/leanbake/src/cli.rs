@@ -344,7 +344,8 @@ pub struct BakeArgs {
     #[arg(long, value_parser = named::<ExrCompression>(&[]))]
     pub exr_compression: Option<ExrCompression>,
     /// How hard the BC6H encoder searches (--layout clean --format bc): very-fast, fast
-    /// (the default: half of basic's time for a few per cent more error), basic or slow.
+    /// (the default: under half of basic's time, 0.5-14% more error on the maps measured),
+    /// basic or slow.
     #[arg(long, value_parser = named::<Bc6hQuality>(&[]))]
     pub bc6h_quality: Option<Bc6hQuality>,
     /// Precision the MIP chain is filtered in (default f32; f64 for --layout roughness,
