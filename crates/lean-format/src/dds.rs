@@ -12,9 +12,6 @@ use crate::bake_id::BakeId;
 use crate::io::Sink;
 use crate::texture::{LoadedTexture, Texture, TextureLevels};
 
-mod early;
-pub use early::EarlyWriter;
-
 /// The DXGI format of a storage format's four-channel texel type.
 pub fn dxgi_format(format: StorageFormat) -> DxgiFormat {
     dxgi_format_of(format, 4)
@@ -188,7 +185,7 @@ fn put(path: &Path, w: &mut impl Write, bytes: &[u8]) -> Result<()> {
 }
 
 /// The DDS header of a packer's chain.
-fn chain_header(packer: &Packer<'_>, id: &BakeId) -> Result<Vec<u8>> {
+pub(crate) fn chain_header(packer: &Packer<'_>, id: &BakeId) -> Result<Vec<u8>> {
     let chain = packer.chain();
     let (w, h) = chain.level_dims(0);
     let (head, _) = header(w, h, chain.level_count(), dxgi_format(packer.format()), id)?;

@@ -21,8 +21,8 @@ use descriptor::{block_format_descriptor, data_format_descriptor};
 use kvd::key_value_data;
 pub(crate) use read::describe;
 pub use read::{bake_id, length_bound, metadata, read};
-pub use stream::write_pair_streamed;
 pub(crate) use stream::{FileShape, LevelFile};
+pub use stream::{early_offsets, write_pair_streamed};
 pub use uastc::{UastcChannels, write_uastc};
 
 /// The file identifier: `«KTX 20»\r\n\x1A\n`.

@@ -14,6 +14,7 @@ mod container;
 pub mod dds;
 pub mod describe;
 pub mod digest;
+pub mod early;
 pub mod exr;
 pub mod io;
 pub mod ktx2;

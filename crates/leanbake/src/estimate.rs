@@ -45,6 +45,12 @@ pub fn estimated_peak(
         && lean_core::pass::hands_level_one(dims.width, dims.height);
     let level_one = match containers {
         [Container::Dds, Container::Dds] if early => 0,
+        // An uncompressed KTX2 pair is written from the pass as DDS is (`Ktx2FromPass`).
+        [Container::Ktx2, Container::Ktx2]
+            if early && opts.zstd.is_none() && opts.layout == Layout::Lean =>
+        {
+            0
+        }
         [Container::Exr, Container::Exr] | [Container::Ktx2, Container::Ktx2] if early => {
             2 * format.bytes_per_texel() as u64
         }

@@ -145,6 +145,7 @@ fn streamed_ktx2_pair_equals_the_in_memory_pair_for_any_band_size() {
                         ("a.ktx2".as_ref(), &o1, &mut got1),
                         ("b.ktx2".as_ref(), &o2, &mut got2),
                         band,
+                        None,
                     )
                     .unwrap();
                     let (got1, got2) = (got1.into_inner(), got2.into_inner());
@@ -167,14 +168,50 @@ fn streamed_ktx2_pair_equals_the_in_memory_pair_for_any_band_size() {
                     }
                     assert_eq!(stats.psd_fixes, packed.psd_fixes, "{what}");
                     assert_eq!(stats.max_cov_error, packed.max_cov_error, "{what}");
+                    if zstd.is_some() {
+                        continue;
+                    }
+                    // Levels written during the pass at the offsets `early_offsets` gives
+                    // the headers: the index is the in-memory writer's; at any other offset
+                    // (a header of another length) the write is refused, naming the file.
+                    let at = |o: &Ktx2Options| {
+                        ktx2::early_offsets(format, (w, h), &id, o).expect("uncompressed")
+                    };
+                    for (offsets, ok) in [([at(&o1), at(&o2)], true), ([[8, 8], at(&o2)], false)] {
+                        let (mut a, mut b) = (
+                            std::io::Cursor::new(Vec::new()),
+                            std::io::Cursor::new(Vec::new()),
+                        );
+                        let r = ktx2::write_pair_streamed(
+                            &packer,
+                            None,
+                            &id,
+                            ("a.ktx2".as_ref(), &o1, &mut a),
+                            ("b.ktx2".as_ref(), &o2, &mut b),
+                            band,
+                            Some((1, offsets)),
+                        );
+                        match (r, ok) {
+                            (Ok(_), true) => {
+                                // The header and levels 1 and up are the in-memory file's.
+                                let (a, at0) = (a.into_inner(), offsets[0][0] as usize);
+                                assert!(a[..] == want1[..a.len().min(at0)], "{what}: placed");
+                                assert_eq!(a.len(), at0, "{what}: level 0 left to the pass");
+                            }
+                            (Err(e), false) => {
+                                assert!(e.to_string().contains("a.ktx2"), "{what}: {e}")
+                            }
+                            (r, _) => panic!("{what}: {:?}", r.map(|_| ())),
+                        }
+                    }
                 }
             }
         }
     }
 }
 
-/// The DDS pair a bake writes holds the in-memory path's bytes (decode, `pack_chain`, one
-/// `write` per texture) whichever way it was written: levels 0 and 1 packed and written from
+/// The DDS pair a bake writes, and the uncompressed KTX2 pair, hold the in-memory path's
+/// bytes (decode, `pack_chain`, one `write` per texture) whichever way they were written: levels 0 and 1 packed and written from
 /// the pass over level 0 (float formats, unorm at a given scale), level 1 kept and written
 /// with the coarser levels where the pass cannot filter level 2 band by band (30x18: a
 /// level-1 height of 9), or the whole chain after filtering (unorm at the auto scale).
@@ -237,6 +274,28 @@ fn baked_pairs_equal_the_in_memory_pair_however_the_levels_were_written() {
                 .write(&packed, t, &id, &mut std::io::Cursor::new(&mut want))
                 .unwrap();
             assert!(std::fs::read(path).unwrap() == want, "{t:?} of {what}");
+        }
+        // The same bake to an uncompressed KTX2 pair (levels 0 and 1 written during the pass
+        // where the codes allow, at offsets fixed before it): the in-memory writer's bytes.
+        let ktx = Outputs::pair(
+            dir.path().join("a.lean1.ktx2"),
+            dir.path().join("a.lean2.ktx2"),
+        );
+        bake_file(input, &ktx, opts).map_err(|f| f.error).unwrap();
+        let stamps = opts.stamps(&id, &[("scale", packed.scale.to_string())]);
+        for ((t, path), stamp) in [Texture::Lean1, Texture::Lean2]
+            .into_iter()
+            .zip(ktx.textures())
+            .zip(&stamps)
+        {
+            let mut want = Vec::new();
+            Container::Ktx2
+                .write_stamped(&packed, t, stamp, &mut std::io::Cursor::new(&mut want))
+                .unwrap();
+            assert!(
+                std::fs::read(path).unwrap() == want,
+                "{t:?} of {what} in KTX2"
+            );
         }
         assert_eq!(report.findings, findings, "{what}");
         assert_eq!(report.counts.psd_fixes, packed.psd_fixes, "{what}");

@@ -59,6 +59,11 @@ impl EarlyPacker {
         self.codec.format
     }
 
+    /// The packing scale: [`super::Packer::scale`] of the chain this packer's rows belong to.
+    pub fn scale(&self) -> f32 {
+        self.codec.sc as f32
+    }
+
     /// Bytes of one row of `width` texels in one texture.
     pub fn row_bytes(&self, width: u32) -> usize {
         width as usize * self.codec.format.bytes_per_texel()

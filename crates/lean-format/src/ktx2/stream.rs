@@ -8,7 +8,8 @@
 use std::io::{Seek, SeekFrom, Write};
 use std::path::Path;
 
-use lean_core::storage::{PackStats, Packer};
+use lean_core::mip::level_size;
+use lean_core::storage::{PackStats, Packer, StorageFormat};
 use lean_core::{Error, Result};
 
 use lean_core::storage::TextureShape;
@@ -19,9 +20,43 @@ use crate::bake_id::BakeId;
 use crate::io::Sink;
 use crate::level_one::PackedLevelOne;
 
+/// Where levels 0 and 1 of an uncompressed KTX2 pair file go, known before any texel: its
+/// header's length follows from the level count, the descriptor and the key-value data
+/// (the bake id and `options`), and every level's length from its size. A `w` x `h` map of
+/// `format`, a full chain. `None` under zstd, where a level's length is its compressed one.
+pub fn early_offsets(
+    format: StorageFormat,
+    (w, h): (u32, u32),
+    id: &BakeId,
+    options: &Ktx2Options,
+) -> Option<[u64; 2]> {
+    if options.zstd.is_some() {
+        return None;
+    }
+    let count = lean_core::mip::level_count(w, h) as usize;
+    let shape = FileShape::of_pair_format(format, (w, h), count, options);
+    let align = level_alignment(shape.unit, options) as u64;
+    let mut at = head_len(count, &shape.dfd, &key_value_data(id, options)) as u64;
+    let mut offsets = [0u64; 2];
+    for k in (0..count).rev() {
+        at = at.next_multiple_of(align);
+        if k < 2 {
+            offsets[k] = at;
+        }
+        let bytes = level_size(w, k as u32) as u64 * level_size(h, k as u32) as u64;
+        at += bytes * format.bytes_per_texel() as u64;
+    }
+    if count == 1 {
+        offsets[1] = offsets[0];
+    }
+    Some(offsets)
+}
+
 /// Both textures of `packer`'s chain as KTX2 files, each with its options (the same bake
 /// id, each its own role); level 1 from `level_one` where the pass packed it. Returns the
 /// quantisation statistics. Bytes of one band a texture: `band_bytes` (at least a row).
+/// With `placed` = `(first, offsets)`, levels below `first` are in the files already, at
+/// the offsets [`early_offsets`] gave each file (levels 0 and 1), written during the pass.
 pub fn write_pair_streamed<W: Sink + Seek>(
     packer: &Packer<'_>,
     level_one: Option<&PackedLevelOne>,
@@ -29,13 +64,15 @@ pub fn write_pair_streamed<W: Sink + Seek>(
     (lean1, o1, w1): (&Path, &Ktx2Options, &mut W),
     (lean2, o2, w2): (&Path, &Ktx2Options, &mut W),
     band_bytes: usize,
+    placed: Option<(usize, [[u64; 2]; 2])>,
 ) -> Result<PackStats> {
     let chain = packer.chain();
     let count = chain.level_count();
+    let first = placed.map_or(0, |(first, _)| first.min(count));
     let mut f1 = LevelFile::start(FileShape::of_pair(packer, o1), (id, o1, 0), lean1, w1)?;
     let mut f2 = LevelFile::start(FileShape::of_pair(packer, o2), (id, o2, 0), lean2, w2)?;
     // Every (level, rows) band in file order: the smallest level first.
-    let bands: Vec<(usize, std::ops::Range<u32>)> = (0..count)
+    let bands: Vec<(usize, std::ops::Range<u32>)> = (first..count)
         .rev()
         .flat_map(|k| {
             let rows = (band_bytes / packer.row_bytes(k)).max(1) as u32;
@@ -59,11 +96,13 @@ pub fn write_pair_streamed<W: Sink + Seek>(
         packer.pack_rows(*k, rows.clone(), &mut buf.0, &mut buf.1)
     };
     let mut stats = packed_one.map_or_else(PackStats::default, |p| p.stats);
-    let Some(first) = bands.first() else {
+    if count == 0 {
         return Err(Error::Unsupported("a KTX2 file needs a level".into()));
-    };
+    }
     let (mut cur, mut next) = <((Vec<u8>, Vec<u8>), (Vec<u8>, Vec<u8>))>::default();
-    stats = stats.merge(pack(first, &mut cur));
+    if let Some(b) = bands.first() {
+        stats = stats.merge(pack(b, &mut cur));
+    }
     for (i, (k, rows)) in bands.iter().enumerate() {
         let last_of_level = bands.get(i + 1).is_none_or(|(n, _)| n != k);
         let level_bytes = packer.row_bytes(*k) as u64 * chain.level_dims(*k).1 as u64;
@@ -88,6 +127,14 @@ pub fn write_pair_streamed<W: Sink + Seek>(
             stats = stats.merge(st);
         }
         std::mem::swap(&mut cur, &mut next);
+    }
+    // The levels written during the pass, last in file order: where the header says.
+    if let Some((_, offsets)) = placed {
+        for k in (0..first).rev() {
+            let level_bytes = packer.row_bytes(k) as u64 * chain.level_dims(k).1 as u64;
+            f1.placed(k, level_bytes, offsets[0][k])?;
+            f2.placed(k, level_bytes, offsets[1][k])?;
+        }
     }
     f1.finish()?;
     f2.finish()?;
@@ -170,11 +217,25 @@ impl FileShape {
     /// The shape of a LEAN pair's file (four channels of the packer's format).
     fn of_pair(packer: &Packer<'_>, options: &Ktx2Options) -> Self {
         let chain = packer.chain();
-        let format = packer.format();
+        Self::of_pair_format(
+            packer.format(),
+            chain.level_dims(0),
+            chain.level_count(),
+            options,
+        )
+    }
+
+    /// A pair file of `count` levels of `format` from `size` down.
+    fn of_pair_format(
+        format: StorageFormat,
+        size: (u32, u32),
+        count: usize,
+        options: &Ktx2Options,
+    ) -> Self {
         Self {
             format: format_words((format, 4, None)),
-            size: chain.level_dims(0),
-            count: chain.level_count(),
+            size,
+            count,
             unit: format.bytes_per_texel(),
             dfd: data_format_descriptor(format, 4, options.zstd.is_some()),
         }
@@ -277,6 +338,26 @@ impl<'w, W: Sink + Seek> LevelFile<'w, W> {
             }
             Out::Moving => unreachable!("a level ends once"),
         }
+        Ok(())
+    }
+
+    /// Level `k`, of `raw` bytes, is in the file already (written at `offset` during the
+    /// pass, uncompressed): it goes into the index where the levels before it leave it. A
+    /// file whose levels would put it elsewhere (a header of another length than the offset
+    /// was found for) is refused: the level would be misplaced.
+    pub fn placed(&mut self, k: usize, raw: u64, offset: u64) -> Result<()> {
+        debug_assert!(self.options.zstd.is_none());
+        let aligned = self
+            .at
+            .next_multiple_of(level_alignment(self.shape.unit, self.options) as u64);
+        if aligned != offset {
+            return Err(Error::Unsupported(format!(
+                "{}: level {k} was written at byte {offset} during the pass, but the header puts it at {aligned}",
+                self.path.display()
+            )));
+        }
+        self.index[k] = [aligned, raw, raw];
+        self.at = aligned + raw;
         Ok(())
     }
 

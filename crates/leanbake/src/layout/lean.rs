@@ -10,14 +10,15 @@ use lean_core::storage::{PackOptions, TextureFormat};
 use lean_core::{Error, Param};
 use lean_format::digest::FileDigest;
 use lean_format::sidecar::{Counts, Sidecar, TextureRecord};
+use lean_format::{Container, Stamp};
 
 use super::{LayoutBake, Started, commit_and_report, layout_sidecar, refuse_base};
 use crate::atomic::Staged;
 use crate::commit::{self, file_name};
 use crate::options::BakeOptions;
-use crate::prepare::prepare_bytes;
+use crate::prepare::{input_hash, prepare_bytes};
 use crate::report::{BakeFailure, BakeReport};
-use plan::Plan;
+use plan::{KtxHeader, Plan};
 
 mod plan;
 
@@ -57,6 +58,7 @@ impl LayoutBake for Lean {
             opts,
             containers,
             bytes,
+            dims,
             mut timings,
             start,
             ..
@@ -72,7 +74,22 @@ impl LayoutBake for Lean {
             base_variance: base_variance.unwrap_or(0.0),
         };
         let mut staged = Staged::new();
-        let plan = Plan::choose(input, out, (c1, c2), opts, &pack, &mut staged)?;
+        // An uncompressed KTX2 pair's headers are sized before the pass: its bake id (the
+        // input's hash is hashed again by the pass, beside the decoder) and stamps.
+        let early_ktx2 = (c1, c2) == (Container::Ktx2, Container::Ktx2)
+            && opts.zstd.is_none()
+            && opts.from_height.is_none();
+        let early_id = early_ktx2.then(|| opts.bake_id(&input_hash(&bytes), None));
+        let stamps_for = |scale: f32| -> [Stamp; 2] {
+            let id = early_id.expect("hashed for an early KTX2 pair");
+            let stamps = opts.stamps(&id, &[("scale", scale.to_string())]);
+            stamps.try_into().expect("a stamp per texture")
+        };
+        let header = dims.filter(|_| early_id.is_some()).map(|d| KtxHeader {
+            size: (d.width, d.height),
+            stamps: &stamps_for,
+        });
+        let plan = Plan::choose(input, out, (c1, c2), opts, &pack, &mut staged, header)?;
         let prepared = prepare_bytes(input, &bytes, opts, &mut timings, plan.sink())?;
         drop(bytes);
         let id = opts.bake_id(&prepared.bytes_hash, None);

@@ -10,6 +10,7 @@ use std::time::Instant;
 use lean_core::Error;
 use lean_core::pass::PassSink;
 use lean_core::storage::{PackOptions, PackStats, Packer};
+use lean_format::early::EarlyWriter;
 use lean_format::level_one::{LevelOneStore, PackedLevelOne};
 use lean_format::{Container, Stamp, Texture, dds, exr, ktx2};
 
@@ -27,19 +28,32 @@ pub(crate) struct Plan<'a> {
     containers: (Container, Container),
 }
 
+/// What an uncompressed KTX2 pair's headers need before the pass: level 0's size, and each
+/// file's stamp (bake id and key values) given the packing scale.
+pub(crate) struct KtxHeader<'s> {
+    pub size: (u32, u32),
+    pub stamps: &'s dyn Fn(f32) -> [Stamp; 2],
+}
+
 /// The write strategy of one bake.
 pub(crate) enum Strategy<'a> {
     /// A DDS pair whose level-0 codes do not depend on the whole map (a float format, or
     /// unorm at a given scale): the pass packs levels 0 and 1 into the files as it makes them
-    /// ([`dds::EarlyWriter`]), so level 0 is decoded once and its writing overlaps the image
+    /// ([`EarlyWriter`]), so level 0 is decoded once and its writing overlaps the image
     /// decoder; the headers and coarser levels follow the pass.
-    DdsFromPass(dds::EarlyWriter<'a>),
+    DdsFromPass(EarlyWriter<'a>),
     /// A DDS pair at the map's own scale: packed band by band straight into both files after
     /// the pass.
     DdsAfterPass,
     /// An EXR pair, written band by band after the pass; level 1 kept packed from the pass
     /// where its codes allow ([`exr::LevelOneStore`], half the memory of its moments or less).
     ExrAfterPass(Option<LevelOneStore>),
+    /// An uncompressed KTX2 pair whose level-0 codes do not depend on the whole map, of known
+    /// size: as the DDS pair's, levels 0 and 1 go into the files during the pass, at the
+    /// offsets the headers fix before any texel ([`ktx2::early_offsets`]: the bake id, from
+    /// the input's hash, and the stamps are known before the pass); the coarser levels and
+    /// the headers follow it.
+    Ktx2FromPass(EarlyWriter<'a>),
     /// A KTX2 pair, written band by band after the pass, smallest level first, each file's
     /// header last (under zstd a level's length is known once it is compressed); level 1
     /// kept packed from the pass as for EXR.
@@ -51,6 +65,8 @@ pub(crate) enum Strategy<'a> {
 impl<'a> Plan<'a> {
     /// The plan for `out` in `containers`, creating the early writer's staged temporaries in
     /// `staged`. A height map's normals are computed whole, so nothing is handed over there.
+    /// `header` is what an uncompressed KTX2 pair's headers need before the pass: the map's
+    /// size and each file's stamp for a packing scale (`None`: the pair is written after).
     pub fn choose(
         input: &'a Path,
         out: &'a Outputs,
@@ -58,6 +74,7 @@ impl<'a> Plan<'a> {
         opts: &BakeOptions,
         pack: &PackOptions,
         staged: &mut Staged,
+        header: Option<KtxHeader<'_>>,
     ) -> Result<Self, Error> {
         let early = || match opts.from_height {
             None => opts
@@ -70,7 +87,7 @@ impl<'a> Plan<'a> {
         let (lean1, lean2) = out;
         let strategy = match containers {
             (Container::Dds, Container::Dds) => match early()? {
-                Some(packer) => Strategy::DdsFromPass(dds::EarlyWriter::new(
+                Some(packer) => Strategy::DdsFromPass(EarlyWriter::new(
                     packer,
                     (lean1, staged.create_file(lean1)?),
                     (lean2, staged.create_file(lean2)?),
@@ -80,9 +97,24 @@ impl<'a> Plan<'a> {
             (Container::Exr, Container::Exr) => {
                 Strategy::ExrAfterPass(early()?.map(LevelOneStore::new))
             }
-            (Container::Ktx2, Container::Ktx2) => {
-                Strategy::Ktx2AfterPass(early()?.map(LevelOneStore::new))
-            }
+            (Container::Ktx2, Container::Ktx2) => match (early()?, header) {
+                (Some(packer), Some(header)) => {
+                    let [s1, s2] = (header.stamps)(packer.scale());
+                    let (format, size) = (packer.format(), header.size);
+                    let offsets = ktx2::early_offsets(format, size, &s1.id, &s1.ktx2)
+                        .zip(ktx2::early_offsets(format, size, &s2.id, &s2.ktx2));
+                    match offsets {
+                        Some((o1, o2)) => Strategy::Ktx2FromPass(EarlyWriter::ktx2(
+                            packer,
+                            [o1, o2],
+                            (lean1, staged.create_file(lean1)?),
+                            (lean2, staged.create_file(lean2)?),
+                        )),
+                        None => Strategy::Ktx2AfterPass(Some(LevelOneStore::new(packer))),
+                    }
+                }
+                (packer, _) => Strategy::Ktx2AfterPass(packer.map(LevelOneStore::new)),
+            },
             _ => Strategy::Whole,
         };
         Ok(Self {
@@ -96,7 +128,7 @@ impl<'a> Plan<'a> {
     /// What the pass over level 0 hands its rows to, if anything.
     pub fn sink(&self) -> Option<&dyn PassSink> {
         match &self.strategy {
-            Strategy::DdsFromPass(writer) => Some(writer),
+            Strategy::DdsFromPass(writer) | Strategy::Ktx2FromPass(writer) => Some(writer),
             Strategy::ExrAfterPass(Some(store)) | Strategy::Ktx2AfterPass(Some(store)) => {
                 Some(store)
             }
@@ -120,6 +152,12 @@ impl<'a> Plan<'a> {
         let stats = match self.strategy {
             // Level 0 is in the files already; the headers and the coarser levels follow.
             Strategy::DdsFromPass(writer) => writer.finish(packer, id, dds::BAND_BYTES)?,
+            Strategy::Ktx2FromPass(writer) => writer.finish_ktx2(
+                packer,
+                id,
+                [&stamps[0].ktx2, &stamps[1].ktx2],
+                dds::BAND_BYTES,
+            )?,
             Strategy::DdsAfterPass => staged.stage_pair(lean1, lean2, |w1, w2| {
                 dds::write_pair_streamed(packer, id, (lean1, w1), (lean2, w2), dds::BAND_BYTES)
             })?,
@@ -133,6 +171,7 @@ impl<'a> Plan<'a> {
                         (lean1, &stamps[0].ktx2, w1),
                         (lean2, &stamps[1].ktx2, w2),
                         dds::BAND_BYTES,
+                        None,
                     )
                 })?
             }

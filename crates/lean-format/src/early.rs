@@ -1,10 +1,12 @@
-//! Levels 0 and 1 of a DDS pair written while the pass over level 0 decodes and filters them:
-//! the writer is the pass's [`PassSink`]. Each band is packed on the thread that made it and
+//! Levels 0 and 1 of a pair written while the pass over level 0 decodes and filters them: the
+//! writer is the pass's [`PassSink`]. Each band is packed on the thread that made it and
 //! written at its place in both files, in whatever order the bands finish; the headers and the
 //! coarser levels follow once the chain is filtered. Level 0 is three quarters of the pair, so
 //! most of the packing and the copying into the page cache overlaps the image decoder; level
 //! 1 taken from the pass is never stored (where the pass keeps it, it is written with the
-//! coarser levels instead).
+//! coarser levels instead). A DDS file holds level 0 first, after its fixed header; an
+//! uncompressed KTX2 file holds it last, at an offset its header and the levels' sizes fix
+//! before any texel is made ([`crate::ktx2::early_offsets`]).
 
 use std::fs::File;
 use std::io::{BufWriter, Seek, SeekFrom, Write};
@@ -16,19 +18,30 @@ use lean_core::pass::{LevelOneRows, LevelZeroRows, PassSink};
 use lean_core::storage::{EarlyPacker, PackScratch, PackStats, Packer};
 use lean_core::{Error, Result};
 
-use super::{HEADER_LEN, chain_header, stream_levels};
 use crate::bake_id::BakeId;
 use crate::band::{Band, BandPool};
+use crate::dds::{HEADER_LEN, chain_header, stream_levels};
 use crate::io::{WRITE_BUFFER, start_writeback, write_all_at};
+use crate::ktx2::{self, Ktx2Options};
 
 /// Packs and writes levels 0 and 1 of both textures as the pass makes them (see the module
 /// docs).
 pub struct EarlyWriter<'a> {
     packer: EarlyPacker,
+    place: Placement,
     /// Each texture's path (for errors) and its staged temporary, written at offsets.
     files: [(&'a Path, File); 2],
     pool: BandPool,
     state: Mutex<State>,
+}
+
+/// Where levels 0 and 1 start in each file.
+#[derive(Debug, Clone, Copy)]
+enum Placement {
+    /// DDS: after the header, level 0, then level 1.
+    Dds,
+    /// Uncompressed KTX2: per file, the offsets of level 0 and of level 1.
+    Ktx2([[u64; 2]; 2]),
 }
 
 #[derive(Default)]
@@ -43,13 +56,28 @@ struct State {
 }
 
 impl<'a> EarlyWriter<'a> {
-    /// A writer into two fresh files (staged temporaries), `packer` quantising.
+    /// A writer into two fresh DDS files (staged temporaries), `packer` quantising.
     pub fn new(packer: EarlyPacker, lean1: (&'a Path, File), lean2: (&'a Path, File)) -> Self {
         Self {
             packer,
+            place: Placement::Dds,
             files: [lean1, lean2],
             pool: BandPool::default(),
             state: Mutex::default(),
+        }
+    }
+
+    /// A writer into two fresh uncompressed KTX2 files, levels 0 and 1 of each at the offsets
+    /// `offsets` gives ([`ktx2::early_offsets`] of each file's header).
+    pub fn ktx2(
+        packer: EarlyPacker,
+        offsets: [[u64; 2]; 2],
+        lean1: (&'a Path, File),
+        lean2: (&'a Path, File),
+    ) -> Self {
+        Self {
+            place: Placement::Ktx2(offsets),
+            ..Self::new(packer, lean1, lean2)
         }
     }
 
@@ -59,29 +87,11 @@ impl<'a> EarlyWriter<'a> {
     /// bytes for `packer`, the chain's packer made with the options of this writer's. Write
     /// errors of the bands written during the pass surface here.
     pub fn finish(self, packer: &Packer<'_>, id: &BakeId, band_bytes: usize) -> Result<PackStats> {
-        let state = self.state.into_inner().unwrap_or_else(|e| e.into_inner());
-        if let Some(e) = state.error {
-            return Err(e);
-        }
-        let chain = packer.chain();
-        let h = chain.level_dims(0).1;
-        if state.out_of_range || packer.format() != self.packer.format() {
-            return Err(Error::Unsupported(format!(
-                "level 0 was not written whole ({} of {h} rows)",
-                state.rows[0]
-            )));
-        }
-        // Level 1 is in the files too where the pass handed it over (and not kept).
-        let first = chain.first_stored().min(chain.level_count());
+        assert!(matches!(self.place, Placement::Dds), "a DDS pair");
+        let (state, first) = self.checked(packer)?;
         let mut end = HEADER_LEN;
         for k in 0..first {
-            let (w, h) = chain.level_dims(k);
-            if state.rows[k] != h as u64 {
-                return Err(Error::Unsupported(format!(
-                    "level {k} was not written whole ({} of {h} rows)",
-                    state.rows[k]
-                )));
-            }
+            let (w, h) = packer.chain().level_dims(k);
             end += (self.packer.row_bytes(w) * h as usize) as u64;
         }
         let head = chain_header(packer, id)?;
@@ -99,6 +109,68 @@ impl<'a> EarlyWriter<'a> {
         Ok(state.stats.merge(rest))
     }
 
+    /// After the pass, for a KTX2 pair: the levels the pass did not hand over, smallest first
+    /// after each header, then the headers, with `options` each file's (the stamps whose key
+    /// values sized the headers the offsets were found for: a header of another length fails
+    /// the bake instead of misplacing a level).
+    pub fn finish_ktx2(
+        self,
+        packer: &Packer<'_>,
+        id: &BakeId,
+        options: [&Ktx2Options; 2],
+        band_bytes: usize,
+    ) -> Result<PackStats> {
+        let Placement::Ktx2(offsets) = self.place else {
+            panic!("a KTX2 pair")
+        };
+        let (state, first) = self.checked(packer)?;
+        let [(p1, f1), (p2, f2)] = self.files;
+        let mut w1 = BufWriter::with_capacity(WRITE_BUFFER, f1);
+        let mut w2 = BufWriter::with_capacity(WRITE_BUFFER, f2);
+        let rest = ktx2::write_pair_streamed(
+            packer,
+            None,
+            id,
+            (p1, options[0], &mut w1),
+            (p2, options[1], &mut w2),
+            band_bytes,
+            Some((first, offsets)),
+        )?;
+        w1.flush().map_err(|e| Error::Io(e).with_path(p1))?;
+        w2.flush().map_err(|e| Error::Io(e).with_path(p2))?;
+        Ok(state.stats.merge(rest))
+    }
+
+    /// The pass's outcome: its stats and how many levels it wrote whole (1, or 2 where it
+    /// handed level 1 over and the chain did not keep it); its first write error, or the
+    /// refusal of a band beyond the format's range, or a level not written whole.
+    fn checked(&self, packer: &Packer<'_>) -> Result<(State, usize)> {
+        let state = std::mem::take(&mut *self.lock());
+        if let Some(e) = state.error {
+            return Err(e);
+        }
+        let chain = packer.chain();
+        let h = chain.level_dims(0).1;
+        if state.out_of_range || packer.format() != self.packer.format() {
+            return Err(Error::Unsupported(format!(
+                "level 0 was not written whole ({} of {h} rows)",
+                state.rows[0]
+            )));
+        }
+        // Level 1 is in the files too where the pass handed it over (and not kept).
+        let first = chain.first_stored().min(chain.level_count());
+        for k in 0..first {
+            let h = chain.level_dims(k).1;
+            if state.rows[k] != h as u64 {
+                return Err(Error::Unsupported(format!(
+                    "level {k} was not written whole ({} of {h} rows)",
+                    state.rows[k]
+                )));
+            }
+        }
+        Ok((state, first))
+    }
+
     /// Pack a band of `n` rows of level `k` (`row_bytes` each) with `pack`, write it at `offset`
     /// in both files and record the outcome: the rows, or that `pack` found them beyond the
     /// format's range, or the write error (after which no band is written).
@@ -107,7 +179,7 @@ impl<'a> EarlyWriter<'a> {
         k: usize,
         n: usize,
         row_bytes: usize,
-        offset: u64,
+        offset: [u64; 2],
         pack: impl FnOnce(&mut [u8], &mut [u8], &mut PackScratch) -> Option<PackStats>,
     ) {
         if self.lock().error.is_some() {
@@ -132,8 +204,13 @@ impl<'a> EarlyWriter<'a> {
         }
     }
 
-    fn put_band(&self, band: &Band, offset: u64) -> Result<()> {
-        for ((p, f), bytes) in self.files.iter().zip([&band.lean1, &band.lean2]) {
+    fn put_band(&self, band: &Band, offset: [u64; 2]) -> Result<()> {
+        for (((p, f), bytes), offset) in self
+            .files
+            .iter()
+            .zip([&band.lean1, &band.lean2])
+            .zip(offset)
+        {
             let io = |e| Error::Io(e).with_path(p);
             write_all_at(f, bytes, offset).map_err(io)?;
             start_writeback(f, offset, bytes.len() as u64).map_err(io)?;
@@ -150,7 +227,11 @@ impl PassSink for EarlyWriter<'_> {
     fn rows(&self, rows: LevelZeroRows<'_>) {
         let row_bytes = self.packer.row_bytes(rows.width);
         let n = rows.normals.len() / rows.width as usize;
-        let offset = HEADER_LEN + (rows.first_row as usize * row_bytes) as u64;
+        let within = (rows.first_row as usize * row_bytes) as u64;
+        let offset = match self.place {
+            Placement::Dds => [HEADER_LEN + within; 2],
+            Placement::Ktx2(o) => [o[0][0] + within, o[1][0] + within],
+        };
         self.take_band(0, n, row_bytes, offset, |l1, l2, scratch| {
             self.packer.pack(rows, l1, l2, scratch)
         });
@@ -166,7 +247,11 @@ impl PassSink for EarlyWriter<'_> {
         let level0_bytes = self.packer.row_bytes(w0) * h0 as usize;
         let row_bytes = self.packer.row_bytes(rows.width);
         let n = rows.moments.len() / rows.width as usize;
-        let offset = HEADER_LEN + (level0_bytes + rows.first_row as usize * row_bytes) as u64;
+        let within = (rows.first_row as usize * row_bytes) as u64;
+        let offset = match self.place {
+            Placement::Dds => [HEADER_LEN + level0_bytes as u64 + within; 2],
+            Placement::Ktx2(o) => [o[0][1] + within, o[1][1] + within],
+        };
         self.take_band(1, n, row_bytes, offset, |l1, l2, scratch| {
             Some(self.packer.pack_level_one(rows, l1, l2, scratch))
         });
