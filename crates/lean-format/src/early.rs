@@ -18,11 +18,11 @@ use lean_core::pass::{LevelOneRows, LevelZeroRows, PassSink};
 use lean_core::storage::{EarlyPacker, PackScratch, PackStats, Packer};
 use lean_core::{Error, Result};
 
-use crate::bake_id::BakeId;
 use crate::band::{Band, BandPool};
+use crate::container::Stamp;
 use crate::dds::{HEADER_LEN, chain_header, stream_levels};
 use crate::io::{WRITE_BUFFER, start_writeback, write_all_at};
-use crate::ktx2::{self, Ktx2Options};
+use crate::ktx2;
 
 /// Packs and writes levels 0 and 1 of both textures as the pass makes them (see the module
 /// docs).
@@ -42,6 +42,17 @@ enum Placement {
     Dds,
     /// Uncompressed KTX2: per file, the offsets of level 0 and of level 1.
     Ktx2([[u64; 2]; 2]),
+}
+
+impl Placement {
+    /// Where level `k` (0 or 1) starts in each file; `level0_bytes`, level 0's length in
+    /// one file, places DDS's level 1.
+    fn start(self, k: usize, level0_bytes: u64) -> [u64; 2] {
+        match self {
+            Placement::Dds => [HEADER_LEN + if k == 0 { 0 } else { level0_bytes }; 2],
+            Placement::Ktx2(o) => [o[0][k], o[1][k]],
+        }
+    }
 }
 
 #[derive(Default)]
@@ -82,60 +93,52 @@ impl<'a> EarlyWriter<'a> {
     }
 
     /// After the pass: both headers and the levels the pass did not hand over (2 and up, or 1
-    /// and up where the chain kept level 1), streamed as [`super::write_pair_streamed`] streams
-    /// them, and the whole pair's stats. The files then hold [`super::write_pair_streamed`]'s
-    /// bytes for `packer`, the chain's packer made with the options of this writer's. Write
-    /// errors of the bands written during the pass surface here.
-    pub fn finish(self, packer: &Packer<'_>, id: &BakeId, band_bytes: usize) -> Result<PackStats> {
-        assert!(matches!(self.place, Placement::Dds), "a DDS pair");
-        let (state, first) = self.checked(packer)?;
-        let mut end = HEADER_LEN;
-        for k in 0..first {
-            let (w, h) = packer.chain().level_dims(k);
-            end += (self.packer.row_bytes(w) * h as usize) as u64;
-        }
-        let head = chain_header(packer, id)?;
-        let [(p1, f1), (p2, f2)] = self.files;
-        let open = |p: &Path, mut f: File| -> Result<BufWriter<File>> {
-            let io = |e| Error::Io(e).with_path(p);
-            write_all_at(&f, &head, 0).map_err(io)?;
-            f.seek(SeekFrom::Start(end)).map_err(io)?;
-            Ok(BufWriter::with_capacity(WRITE_BUFFER, f))
-        };
-        let (mut w1, mut w2) = (open(p1, f1)?, open(p2, f2)?);
-        let rest = stream_levels(packer, first, (p1, &mut w1), (p2, &mut w2), band_bytes)?;
-        w1.flush().map_err(|e| Error::Io(e).with_path(p1))?;
-        w2.flush().map_err(|e| Error::Io(e).with_path(p2))?;
-        Ok(state.stats.merge(rest))
-    }
-
-    /// After the pass, for a KTX2 pair: the levels the pass did not hand over, smallest first
-    /// after each header, then the headers, with `options` each file's (the stamps whose key
-    /// values sized the headers the offsets were found for: a header of another length fails
-    /// the bake instead of misplacing a level).
-    pub fn finish_ktx2(
+    /// and up where the chain kept level 1), each file with its stamp, and the whole pair's
+    /// stats. The files then hold the bytes the streamed writers give for `packer`, the
+    /// chain's packer made with the options of this writer's: [`crate::dds::write_pair_streamed`]'s,
+    /// or [`ktx2::write_pair_streamed`]'s, whose header of another length than the offsets
+    /// were found for fails the bake instead of misplacing a level. Write errors of the bands
+    /// written during the pass surface here.
+    pub fn finish(
         self,
         packer: &Packer<'_>,
-        id: &BakeId,
-        options: [&Ktx2Options; 2],
+        stamps: [&Stamp; 2],
         band_bytes: usize,
     ) -> Result<PackStats> {
-        let Placement::Ktx2(offsets) = self.place else {
-            panic!("a KTX2 pair")
-        };
         let (state, first) = self.checked(packer)?;
-        let [(p1, f1), (p2, f2)] = self.files;
+        let id = &stamps[0].id;
+        let mut files = self.files;
+        if let Placement::Dds = self.place {
+            // The header at 0, the coarser levels after those the pass wrote.
+            let mut end = HEADER_LEN;
+            for k in 0..first {
+                let (w, h) = packer.chain().level_dims(k);
+                end += (self.packer.row_bytes(w) * h as usize) as u64;
+            }
+            let head = chain_header(packer, id)?;
+            for (p, f) in &mut files {
+                let io = |e| Error::Io(e).with_path(*p);
+                write_all_at(f, &head, 0).map_err(io)?;
+                f.seek(SeekFrom::Start(end)).map_err(io)?;
+            }
+        }
+        let [(p1, f1), (p2, f2)] = files;
         let mut w1 = BufWriter::with_capacity(WRITE_BUFFER, f1);
         let mut w2 = BufWriter::with_capacity(WRITE_BUFFER, f2);
-        let rest = ktx2::write_pair_streamed(
-            packer,
-            None,
-            id,
-            (p1, options[0], &mut w1),
-            (p2, options[1], &mut w2),
-            band_bytes,
-            Some((first, offsets)),
-        )?;
+        let rest = match self.place {
+            Placement::Dds => {
+                stream_levels(packer, first, (p1, &mut w1), (p2, &mut w2), band_bytes)?
+            }
+            Placement::Ktx2(offsets) => ktx2::write_pair_streamed(
+                packer,
+                None,
+                id,
+                (p1, &stamps[0].ktx2, &mut w1),
+                (p2, &stamps[1].ktx2, &mut w2),
+                band_bytes,
+                Some((first, offsets)),
+            )?,
+        };
         w1.flush().map_err(|e| Error::Io(e).with_path(p1))?;
         w2.flush().map_err(|e| Error::Io(e).with_path(p2))?;
         Ok(state.stats.merge(rest))
@@ -228,10 +231,7 @@ impl PassSink for EarlyWriter<'_> {
         let row_bytes = self.packer.row_bytes(rows.width);
         let n = rows.normals.len() / rows.width as usize;
         let within = (rows.first_row as usize * row_bytes) as u64;
-        let offset = match self.place {
-            Placement::Dds => [HEADER_LEN + within; 2],
-            Placement::Ktx2(o) => [o[0][0] + within, o[1][0] + within],
-        };
+        let offset = self.place.start(0, 0).map(|s| s + within);
         self.take_band(0, n, row_bytes, offset, |l1, l2, scratch| {
             self.packer.pack(rows, l1, l2, scratch)
         });
@@ -248,10 +248,7 @@ impl PassSink for EarlyWriter<'_> {
         let row_bytes = self.packer.row_bytes(rows.width);
         let n = rows.moments.len() / rows.width as usize;
         let within = (rows.first_row as usize * row_bytes) as u64;
-        let offset = match self.place {
-            Placement::Dds => [HEADER_LEN + level0_bytes as u64 + within; 2],
-            Placement::Ktx2(o) => [o[0][1] + within, o[1][1] + within],
-        };
+        let offset = self.place.start(1, level0_bytes as u64).map(|s| s + within);
         self.take_band(1, n, row_bytes, offset, |l1, l2, scratch| {
             Some(self.packer.pack_level_one(rows, l1, l2, scratch))
         });
@@ -321,7 +318,7 @@ mod tests {
         );
         let packer = StorageFormat::Rgba16F.packer(&chain, &opts).unwrap();
         let err = writer
-            .finish(&packer, &BakeId::default(), crate::dds::BAND_BYTES)
+            .finish(&packer, [&Stamp::default(); 2], crate::dds::BAND_BYTES)
             .unwrap_err();
         assert!(err.to_string().contains("a.dds"), "{err}");
     }

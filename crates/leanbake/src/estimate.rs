@@ -45,7 +45,7 @@ pub fn estimated_peak(
         && lean_core::pass::hands_level_one(dims.width, dims.height);
     let level_one = match containers {
         [Container::Dds, Container::Dds] if early => 0,
-        // An uncompressed KTX2 pair is written from the pass as DDS is (`Ktx2FromPass`).
+        // An uncompressed KTX2 pair is written from the pass as DDS is (`FromPass`).
         [Container::Ktx2, Container::Ktx2]
             if early && opts.zstd.is_none() && opts.layout == Layout::Lean =>
         {

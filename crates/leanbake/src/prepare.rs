@@ -38,7 +38,7 @@ pub fn prepare(
     let t = Instant::now();
     let bytes = input::read_input(input)?;
     timings.read_decode_ms += ms(t);
-    prepare_bytes(input, &bytes, opts, timings, sink)
+    prepare_bytes(input, &bytes, None, opts, timings, sink)
 }
 
 /// The SHA-256 of an input's bytes, hex.
@@ -50,11 +50,14 @@ pub fn input_hash(bytes: &[u8]) -> String {
 pub fn prepare_bytes(
     input: &Path,
     bytes: &[u8],
+    known_hash: Option<String>,
     opts: &BakeOptions,
     timings: &mut Timings,
     sink: Option<&dyn PassSink>,
 ) -> std::result::Result<Prepared, BakeFailure> {
     let t = Instant::now();
+    // The input's hash beside the decoder, unless the caller needed it before.
+    let hash = |b: &[u8]| known_hash.unwrap_or_else(|| input_hash(b));
     // An 8-bit PNG streams: the pass over level 0 (decoding normals, filtering level 1) runs
     // on the rows already decoded while the PNG decoder works on the next ones.
     let (
@@ -65,10 +68,10 @@ pub fn prepare_bytes(
         },
     ) = if opts.from_height.is_none() && !opts.decode_srgb {
         let (h, streamed) =
-            pass::decode_streaming(bytes, input, input_hash, &opts.decode, opts.precision, sink);
+            pass::decode_streaming(bytes, input, hash, &opts.decode, opts.precision, sink);
         (h, streamed.map_err(|e| e.with_path(input))?)
     } else {
-        let (h, raw) = rayon::join(|| input_hash(bytes), || input::decode(bytes, input));
+        let (h, raw) = rayon::join(|| hash(bytes), || input::decode(bytes, input));
         let raw = raw.map_err(|e| e.with_path(input))?;
         let image = if opts.decode_srgb {
             lean_core::srgb::decode_curve(raw)

@@ -8,6 +8,7 @@ use lean_core::names::Named;
 use lean_core::normal::YConvention;
 use lean_core::storage::{PackOptions, TextureFormat};
 use lean_core::{Error, Param};
+use lean_format::bake_id::BakeId;
 use lean_format::digest::FileDigest;
 use lean_format::sidecar::{Counts, Sidecar, TextureRecord};
 use lean_format::{Container, Stamp};
@@ -74,23 +75,19 @@ impl LayoutBake for Lean {
             base_variance: base_variance.unwrap_or(0.0),
         };
         let mut staged = Staged::new();
-        // An uncompressed KTX2 pair's headers are sized before the pass: its bake id (the
-        // input's hash is hashed again by the pass, beside the decoder) and stamps.
+        // An uncompressed KTX2 pair's headers are sized before the pass: the bake id needs the
+        // input's hash first (which the pass then does not compute again).
         let early_ktx2 = (c1, c2) == (Container::Ktx2, Container::Ktx2)
             && opts.zstd.is_none()
             && opts.from_height.is_none();
-        let early_id = early_ktx2.then(|| opts.bake_id(&input_hash(&bytes), None));
-        let stamps_for = |scale: f32| -> [Stamp; 2] {
-            let id = early_id.expect("hashed for an early KTX2 pair");
-            let stamps = opts.stamps(&id, &[("scale", scale.to_string())]);
-            stamps.try_into().expect("a stamp per texture")
-        };
-        let header = dims.filter(|_| early_id.is_some()).map(|d| KtxHeader {
+        let hash = dims.filter(|_| early_ktx2).map(|d| (d, input_hash(&bytes)));
+        let header = hash.as_ref().map(|(d, h)| KtxHeader {
             size: (d.width, d.height),
-            stamps: &stamps_for,
+            id: opts.bake_id(h, None),
         });
         let plan = Plan::choose(input, out, (c1, c2), opts, &pack, &mut staged, header)?;
-        let prepared = prepare_bytes(input, &bytes, opts, &mut timings, plan.sink())?;
+        let known = hash.map(|(_, h)| h);
+        let prepared = prepare_bytes(input, &bytes, known, opts, &mut timings, plan.sink())?;
         drop(bytes);
         let id = opts.bake_id(&prepared.bytes_hash, None);
 
@@ -99,7 +96,7 @@ impl LayoutBake for Lean {
             .packer(&prepared.chain, &pack)
             .map_err(|e| e.with_path(input))?;
         let chain = packer.chain();
-        let stamps = opts.stamps(&id, &[("scale", packer.scale().to_string())]);
+        let stamps = pair_stamps(opts, &id, packer.scale());
         let stats = plan.write(&packer, &stamps, &mut staged, &mut timings)?;
 
         let t = Instant::now();
@@ -143,6 +140,11 @@ impl LayoutBake for Lean {
             (t, start),
         )
     }
+}
+
+/// The pair's stamps: the bake id and the key values, the packing scale among them.
+fn pair_stamps(opts: &BakeOptions, id: &BakeId, scale: f32) -> Vec<Stamp> {
+    opts.stamps(id, &[("scale", scale.to_string())])
 }
 
 /// The base variance baked in (`--base-power S`: `1/S`), as the lean and clean layouts stamp it.

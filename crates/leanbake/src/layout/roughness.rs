@@ -224,7 +224,7 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
         )
     });
     let sink = level_one.as_ref().map(|e| e as &dyn PassSink);
-    let prepared = prepare_bytes(input, &bytes, opts, &mut timings, sink)?;
+    let prepared = prepare_bytes(input, &bytes, None, opts, &mut timings, sink)?;
     drop(bytes);
     let id = opts.bake_id(&prepared.bytes_hash, map_sha);
 

@@ -10,10 +10,12 @@ use std::time::Instant;
 use lean_core::Error;
 use lean_core::pass::PassSink;
 use lean_core::storage::{PackOptions, PackStats, Packer};
+use lean_format::bake_id::BakeId;
 use lean_format::early::EarlyWriter;
 use lean_format::level_one::{LevelOneStore, PackedLevelOne};
 use lean_format::{Container, Stamp, Texture, dds, exr, ktx2};
 
+use super::pair_stamps;
 use crate::atomic::Staged;
 use crate::options::BakeOptions;
 use crate::outputs::Outputs;
@@ -28,32 +30,28 @@ pub(crate) struct Plan<'a> {
     containers: (Container, Container),
 }
 
-/// What an uncompressed KTX2 pair's headers need before the pass: level 0's size, and each
-/// file's stamp (bake id and key values) given the packing scale.
-pub(crate) struct KtxHeader<'s> {
+/// What an uncompressed KTX2 pair's headers need before the pass: level 0's size and the
+/// bake id (the stamps follow from it and the early packer's scale, as after the pass).
+pub(crate) struct KtxHeader {
     pub size: (u32, u32),
-    pub stamps: &'s dyn Fn(f32) -> [Stamp; 2],
+    pub id: BakeId,
 }
 
 /// The write strategy of one bake.
 pub(crate) enum Strategy<'a> {
-    /// A DDS pair whose level-0 codes do not depend on the whole map (a float format, or
-    /// unorm at a given scale): the pass packs levels 0 and 1 into the files as it makes them
-    /// ([`EarlyWriter`]), so level 0 is decoded once and its writing overlaps the image
-    /// decoder; the headers and coarser levels follow the pass.
-    DdsFromPass(EarlyWriter<'a>),
+    /// A DDS pair, or an uncompressed KTX2 pair of known size, whose level-0 codes do not
+    /// depend on the whole map (a float format, or unorm at a given scale): the pass packs
+    /// levels 0 and 1 into the files as it makes them ([`EarlyWriter`]; in KTX2 at the
+    /// offsets the headers fix before any texel, [`ktx2::early_offsets`]), so level 0 is
+    /// decoded once and its writing overlaps the image decoder; the headers and coarser
+    /// levels follow the pass.
+    FromPass(EarlyWriter<'a>),
     /// A DDS pair at the map's own scale: packed band by band straight into both files after
     /// the pass.
     DdsAfterPass,
     /// An EXR pair, written band by band after the pass; level 1 kept packed from the pass
     /// where its codes allow ([`exr::LevelOneStore`], half the memory of its moments or less).
     ExrAfterPass(Option<LevelOneStore>),
-    /// An uncompressed KTX2 pair whose level-0 codes do not depend on the whole map, of known
-    /// size: as the DDS pair's, levels 0 and 1 go into the files during the pass, at the
-    /// offsets the headers fix before any texel ([`ktx2::early_offsets`]: the bake id, from
-    /// the input's hash, and the stamps are known before the pass); the coarser levels and
-    /// the headers follow it.
-    Ktx2FromPass(EarlyWriter<'a>),
     /// A KTX2 pair, written band by band after the pass, smallest level first, each file's
     /// header last (under zstd a level's length is known once it is compressed); level 1
     /// kept packed from the pass as for EXR.
@@ -65,8 +63,8 @@ pub(crate) enum Strategy<'a> {
 impl<'a> Plan<'a> {
     /// The plan for `out` in `containers`, creating the early writer's staged temporaries in
     /// `staged`. A height map's normals are computed whole, so nothing is handed over there.
-    /// `header` is what an uncompressed KTX2 pair's headers need before the pass: the map's
-    /// size and each file's stamp for a packing scale (`None`: the pair is written after).
+    /// `header` is what an uncompressed KTX2 pair's headers need before the pass (`None`: the
+    /// pair is written after it).
     pub fn choose(
         input: &'a Path,
         out: &'a Outputs,
@@ -74,7 +72,7 @@ impl<'a> Plan<'a> {
         opts: &BakeOptions,
         pack: &PackOptions,
         staged: &mut Staged,
-        header: Option<KtxHeader<'_>>,
+        header: Option<KtxHeader>,
     ) -> Result<Self, Error> {
         let early = || match opts.from_height {
             None => opts
@@ -87,7 +85,7 @@ impl<'a> Plan<'a> {
         let (lean1, lean2) = out;
         let strategy = match containers {
             (Container::Dds, Container::Dds) => match early()? {
-                Some(packer) => Strategy::DdsFromPass(EarlyWriter::new(
+                Some(packer) => Strategy::FromPass(EarlyWriter::new(
                     packer,
                     (lean1, staged.create_file(lean1)?),
                     (lean2, staged.create_file(lean2)?),
@@ -99,12 +97,11 @@ impl<'a> Plan<'a> {
             }
             (Container::Ktx2, Container::Ktx2) => match (early()?, header) {
                 (Some(packer), Some(header)) => {
-                    let [s1, s2] = (header.stamps)(packer.scale());
+                    let stamps = pair_stamps(opts, &header.id, packer.scale());
                     let (format, size) = (packer.format(), header.size);
-                    let offsets = ktx2::early_offsets(format, size, &s1.id, &s1.ktx2)
-                        .zip(ktx2::early_offsets(format, size, &s2.id, &s2.ktx2));
-                    match offsets {
-                        Some((o1, o2)) => Strategy::Ktx2FromPass(EarlyWriter::ktx2(
+                    let offsets = |s: &Stamp| ktx2::early_offsets(format, size, &s.id, &s.ktx2);
+                    match offsets(&stamps[0]).zip(offsets(&stamps[1])) {
+                        Some((o1, o2)) => Strategy::FromPass(EarlyWriter::ktx2(
                             packer,
                             [o1, o2],
                             (lean1, staged.create_file(lean1)?),
@@ -128,7 +125,7 @@ impl<'a> Plan<'a> {
     /// What the pass over level 0 hands its rows to, if anything.
     pub fn sink(&self) -> Option<&dyn PassSink> {
         match &self.strategy {
-            Strategy::DdsFromPass(writer) | Strategy::Ktx2FromPass(writer) => Some(writer),
+            Strategy::FromPass(writer) => Some(writer),
             Strategy::ExrAfterPass(Some(store)) | Strategy::Ktx2AfterPass(Some(store)) => {
                 Some(store)
             }
@@ -151,13 +148,9 @@ impl<'a> Plan<'a> {
         let t = Instant::now();
         let stats = match self.strategy {
             // Level 0 is in the files already; the headers and the coarser levels follow.
-            Strategy::DdsFromPass(writer) => writer.finish(packer, id, dds::BAND_BYTES)?,
-            Strategy::Ktx2FromPass(writer) => writer.finish_ktx2(
-                packer,
-                id,
-                [&stamps[0].ktx2, &stamps[1].ktx2],
-                dds::BAND_BYTES,
-            )?,
+            Strategy::FromPass(writer) => {
+                writer.finish(packer, [&stamps[0], &stamps[1]], dds::BAND_BYTES)?
+            }
             Strategy::DdsAfterPass => staged.stage_pair(lean1, lean2, |w1, w2| {
                 dds::write_pair_streamed(packer, id, (lean1, w1), (lean2, w2), dds::BAND_BYTES)
             })?,
