@@ -8,7 +8,8 @@
 mod texture;
 
 pub use texture::{
-    CleanBands, CleanLevelOne, CleanStorage, CleanTexture, check_format, texture, texture_with,
+    CleanBands, CleanLevelOne, CleanStorage, CleanTexture, HandedLevelOne, LevelOneMoments,
+    check_format, texture, texture_with,
 };
 
 use crate::storage::TextureFormat;

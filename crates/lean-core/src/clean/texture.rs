@@ -81,22 +81,21 @@ pub fn texture(
 }
 
 /// [`texture`], with level 1 from `level_one` where the chain's went to the pass's sink, a
-/// [`CleanLevelOne`], which packed it (its [`CleanLevelOne::finish`]; only in half or float,
-/// the formats it packs).
+/// [`CleanLevelOne`], which packed it or kept the moments BC6H reads ([`HandedLevelOne`]).
 pub fn texture_with(
     chain: &LeanChain,
     format: TextureFormat,
     base_variance: f64,
-    level_one: Option<(PlainLevel, PackStats)>,
+    level_one: Option<HandedLevelOne>,
 ) -> Result<CleanTexture> {
-    let bands = CleanBands::new(chain, format, base_variance)?;
+    let bands = CleanBands::new(chain, format, base_variance, level_one)?;
     let shape = bands.shape();
+    let (slope_offset, moment_offset) = bands.offsets();
     let mut levels: Vec<Vec<u8>> = vec![Vec::new(); shape.sizes.len()];
-    let stats = bands.encode(level_one, LevelOrder::FinestFirst, |k, bytes| {
+    let stats = bands.encode(LevelOrder::FinestFirst, |k, bytes| {
         levels[k].extend_from_slice(bytes);
         Ok(())
     })?;
-    let (slope_offset, moment_offset) = bands.offsets();
     Ok(CleanTexture {
         texture: PlainTexture::from_shape(shape, levels),
         stats,
@@ -113,6 +112,10 @@ const BAND_ROWS: u32 = 64;
 /// before its texels.
 pub struct CleanBands<'a> {
     chain: &'a LeanChain,
+    /// Level 1 packed by the pass (half or float), handed over whole in its turn.
+    packed: Option<(PlainLevel, PackStats)>,
+    /// Level 1's moments kept by the pass (BC6H), read in place of the chain's.
+    moments: Option<LevelOneMoments>,
     storage: CleanStorage,
     base_variance: f64,
     /// The slope and moment offsets ([`CleanTexture::slope_offset`], `moment_offset`).
@@ -122,8 +125,15 @@ pub struct CleanBands<'a> {
 }
 
 impl<'a> CleanBands<'a> {
-    /// The texture of `chain` in `format` ([`texture`]'s checks), its offsets found.
-    pub fn new(chain: &'a LeanChain, format: TextureFormat, base_variance: f64) -> Result<Self> {
+    /// The texture of `chain` in `format` ([`texture`]'s checks), its offsets found; level 1
+    /// from `level_one` where the pass handed it to a [`CleanLevelOne`] (the chain then does
+    /// not hold it). Refuses a handed level of the other storage's kind.
+    pub fn new(
+        chain: &'a LeanChain,
+        format: TextureFormat,
+        base_variance: f64,
+        level_one: Option<HandedLevelOne>,
+    ) -> Result<Self> {
         let storage = check_format(format)?;
         if !(base_variance.is_finite() && base_variance >= 0.0) {
             return Err(Error::invalid(
@@ -131,17 +141,31 @@ impl<'a> CleanBands<'a> {
                 format!("{base_variance} must be a finite variance, 0 or more"),
             ));
         }
-        let offsets = match storage {
-            CleanStorage::Float(_) => (0.0, 0.0),
-            CleanStorage::Bc6h => bc6h_offsets(chain, base_variance),
+        let (packed, moments) = match (level_one, storage) {
+            (None, _) => (None, None),
+            (Some(HandedLevelOne::Packed(level, st)), CleanStorage::Float(_)) => {
+                (Some((level, st)), None)
+            }
+            (Some(HandedLevelOne::Moments(m)), CleanStorage::Bc6h) => (None, Some(m)),
+            (Some(_), _) => {
+                return Err(Error::Parameter(
+                    "level 1 was handed over for another storage than the texture's".into(),
+                ));
+            }
         };
-        Ok(Self {
+        let mut bands = Self {
             chain,
+            packed,
+            moments,
             storage,
             base_variance,
-            offsets,
+            offsets: (0.0, 0.0),
             quality: Bc6hQuality::default(),
-        })
+        };
+        if storage == CleanStorage::Bc6h {
+            bands.offsets = bands.bc6h_offsets();
+        }
+        Ok(bands)
     }
 
     /// BC6H's blocks encoded at `quality` (the float formats ignore it).
@@ -167,17 +191,13 @@ impl<'a> CleanBands<'a> {
     }
 
     /// Every level in `order`, [`BAND_ROWS`] rows at a time, each band's bytes handed to `put`
-    /// as soon as they are made; level 1 from `level_one` where the pass's [`CleanLevelOne`]
-    /// packed it (half or float only). Returns what storing cost; `put`'s error stops it.
+    /// as soon as they are made (level 1 whole where the pass packed it). Returns what storing
+    /// cost; `put`'s error stops it.
     pub fn encode(
-        &self,
-        mut level_one: Option<(PlainLevel, PackStats)>,
+        mut self,
         order: LevelOrder,
         mut put: impl FnMut(usize, &[u8]) -> Result<()> + Send,
     ) -> Result<PackStats> {
-        if self.storage == CleanStorage::Bc6h {
-            assert!(level_one.is_none(), "BC6H packs level 1 from the chain");
-        }
         let mut stats = PackStats::default();
         // Each band is made while the one before is handed over (written, compressed).
         let mut pending: Option<(usize, Vec<u8>)> = None;
@@ -186,7 +206,7 @@ impl<'a> CleanBands<'a> {
             None => Ok(()),
         };
         for k in order.levels(self.chain.level_count()) {
-            let mut handed = if k == 1 { level_one.take() } else { None };
+            let mut handed = if k == 1 { self.packed.take() } else { None };
             let h = self.chain.level_dims(k).1;
             // A level handed over whole is one band.
             let rows = if handed.is_some() { h } else { BAND_ROWS };
@@ -206,6 +226,24 @@ impl<'a> CleanBands<'a> {
         }
         hand_over(pending)?;
         Ok(stats)
+    }
+
+    /// Visit row `y` of level `k` texel by texel: level 1 from the pass's kept moments where
+    /// it has them, else from the chain (`buf` for level 0's decoded normals).
+    fn for_each_texel(
+        &self,
+        k: usize,
+        y: u32,
+        buf: &mut Vec<glam::Vec3>,
+        mut f: impl FnMut(CleanTexel),
+    ) {
+        match (&self.moments, k) {
+            (Some(m), 1) => (0..m.width).for_each(|x| f(m.texel(x, y))),
+            _ => {
+                let row = self.chain.row(k, y, buf);
+                (0..row.len()).for_each(|x| f(CleanTexel::from_moments(row.texel_f64(x))));
+            }
+        }
     }
 
     /// Rows `rows` of level `k` in half or float.
@@ -243,9 +281,7 @@ impl<'a> CleanBands<'a> {
                 let mut values = Vec::with_capacity(w as usize * rows as usize * 3);
                 let mut exact = Vec::with_capacity(w as usize * rows as usize);
                 for y in band * 4..band * 4 + rows {
-                    let moments = self.chain.row(k, y, buf);
-                    for x in 0..w as usize {
-                        let t = CleanTexel::from_moments(moments.texel_f64(x));
+                    self.for_each_texel(k, y, buf, |t| {
                         let m = t.m + self.base_variance;
                         values.extend([
                             (t.b[0] + offset) as f32,
@@ -253,7 +289,7 @@ impl<'a> CleanBands<'a> {
                             (m + moment_offset) as f32,
                         ]);
                         exact.push(m - (t.b[0] * t.b[0] + t.b[1] * t.b[1]) / 2.0);
-                    }
+                    });
                 }
                 let bytes = block.encode_with(self.quality, w, rows, &values);
                 let decoded = block.decode(w, rows, &bytes);
@@ -278,48 +314,124 @@ impl<'a> CleanBands<'a> {
     }
 }
 
-/// Level 1 of a CLEAN texture in half or float, packed from the pass's level-1 rows as they
-/// come (a [`PassSink`] that takes level 1 and not level 0), so that the chain need not keep
-/// level 1. BC6H needs the whole chain's largest slope and moment before its first block, so
-/// it has none.
+/// Level 1 of a CLEAN texture from the pass's level-1 rows as they come (a [`PassSink`] that
+/// takes level 1 and not level 0), so that the chain need not keep level 1's eight moments a
+/// texel: packed in half or float; in BC6H, whose offsets need every level before its first
+/// block, the four moments CLEAN reads, half the chain's ([`HandedLevelOne`]).
 pub struct CleanLevelOne {
-    format: StorageFormat,
+    storage: CleanStorage,
     base_variance: f64,
     /// Level 1's size.
     size: (u32, u32),
-    state: Mutex<(Vec<u8>, PackStats, u32)>,
+    state: Mutex<LevelOneState>,
+}
+
+/// What a [`CleanLevelOne`] holds as the bands come.
+#[derive(Default)]
+struct LevelOneState {
+    /// The packed level (half or float).
+    bytes: Vec<u8>,
+    /// The kept moments (BC6H).
+    moments: Option<KeptMoments>,
+    stats: PackStats,
+    rows: u32,
+}
+
+/// Level 1 as a [`CleanLevelOne`] had it at the end of the pass, for [`CleanBands::new`].
+pub enum HandedLevelOne {
+    /// Packed in half or float, and what storing it cost.
+    Packed(PlainLevel, PackStats),
+    /// B and the diagonal second moments (BC6H).
+    Moments(LevelOneMoments),
+}
+
+/// Level 1's `B.x, B.y, M.xx, M.yy` in the chain's precision, bit for bit what the chain
+/// would hold (so the texture's bytes are those of a chain that kept level 1).
+pub struct LevelOneMoments {
+    width: u32,
+    kept: KeptMoments,
+}
+
+enum KeptMoments {
+    F32(Vec<[f32; 4]>),
+    F64(Vec<[f64; 4]>),
+}
+
+impl LevelOneMoments {
+    /// Texel `(x, y)`, as [`CleanTexel::from_moments`] reads the chain's.
+    fn texel(&self, x: u32, y: u32) -> CleanTexel {
+        let i = y as usize * self.width as usize + x as usize;
+        let t = match &self.kept {
+            KeptMoments::F32(v) => v[i].map(f64::from),
+            KeptMoments::F64(v) => v[i],
+        };
+        CleanTexel {
+            b: [t[0], t[1]],
+            m: (t[2] + t[3]) / 2.0,
+        }
+    }
 }
 
 impl CleanLevelOne {
-    /// The packer of level 1 of a `level0`-sized map's texture in `format`, where it is half
-    /// or float.
+    /// The keeper of level 1 of a `level0`-sized map's texture in `format` (half, float or
+    /// BC6H; `None` for the formats [`check_format`] refuses).
     pub fn new(level0: (u32, u32), format: TextureFormat, base_variance: f64) -> Option<Self> {
-        let CleanStorage::Float(format) = check_format(format).ok()? else {
-            return None;
-        };
         Some(Self {
-            format,
+            storage: check_format(format).ok()?,
             base_variance,
             size: (
                 crate::mip::level_size(level0.0, 1),
                 crate::mip::level_size(level0.1, 1),
             ),
-            state: Mutex::new((Vec::new(), PackStats::default(), 0)),
+            state: Mutex::default(),
         })
     }
 
-    /// Level 1 packed and what storing it cost, where the pass handed every row of it.
-    pub fn finish(self) -> Option<(PlainLevel, PackStats)> {
-        let (bytes, stats, rows) = self.state.into_inner().unwrap_or_else(|e| e.into_inner());
+    /// Level 1 as kept, where the pass handed every row of it.
+    pub fn finish(self) -> Option<HandedLevelOne> {
+        let state = self.state.into_inner().unwrap_or_else(|e| e.into_inner());
         let (width, height) = self.size;
-        (rows == height && height > 0).then_some((
-            PlainLevel {
-                width,
-                height,
-                bytes,
-            },
-            stats,
-        ))
+        if state.rows != height || height == 0 {
+            return None;
+        }
+        Some(match state.moments {
+            Some(kept) => HandedLevelOne::Moments(LevelOneMoments { width, kept }),
+            None => HandedLevelOne::Packed(
+                PlainLevel {
+                    width,
+                    height,
+                    bytes: state.bytes,
+                },
+                state.stats,
+            ),
+        })
+    }
+
+    /// Keep a band's four moments, at `at` texels into the level.
+    fn keep(&self, rows: LevelRow<'_>, at: usize) {
+        let texels = self.size.0 as usize * self.size.1 as usize;
+        let mut state = self.state.lock().unwrap_or_else(|e| e.into_inner());
+        let kept = state.moments.get_or_insert_with(|| match rows {
+            LevelRow::F64(_) => KeptMoments::F64(vec![[0.0; 4]; texels]),
+            _ => KeptMoments::F32(vec![[0.0; 4]; texels]),
+        });
+        fn four<T: Copy>(t: &[T; 8]) -> [T; 4] {
+            [t[4], t[5], t[6], t[7]]
+        }
+        match (kept, rows) {
+            (KeptMoments::F32(dst), LevelRow::F32(src)) => {
+                for (d, t) in dst[at..at + src.len()].iter_mut().zip(src) {
+                    *d = four(t);
+                }
+            }
+            (KeptMoments::F64(dst), LevelRow::F64(src)) => {
+                for (d, t) in dst[at..at + src.len()].iter_mut().zip(src) {
+                    *d = four(t);
+                }
+            }
+            _ => unreachable!("the pass hands level 1 in the chain's one precision"),
+        }
+        state.rows += (rows.len() / self.size.0 as usize) as u32;
     }
 }
 
@@ -336,7 +448,11 @@ impl PassSink for CleanLevelOne {
 
     fn level_one(&self, rows: LevelOneRows<'_>) {
         let w = rows.width as usize;
-        let row_bytes = w * 4 * self.format.channel_bytes();
+        let format = match self.storage {
+            CleanStorage::Float(f) => f,
+            CleanStorage::Bc6h => return self.keep(rows.moments, rows.first_row as usize * w),
+        };
+        let row_bytes = w * 4 * format.channel_bytes();
         let n = rows.moments.len() / w;
         let mut band = vec![0u8; n * row_bytes];
         let stats = band
@@ -344,17 +460,17 @@ impl PassSink for CleanLevelOne {
             .enumerate()
             .map(|(y, row)| {
                 let moments = rows.moments.slice(y * w..(y + 1) * w);
-                pack_row(self.format, self.base_variance, moments, row)
+                pack_row(format, self.base_variance, moments, row)
             })
             .reduce(PackStats::default, PackStats::merge);
         let mut state = self.state.lock().unwrap_or_else(|e| e.into_inner());
-        if state.0.is_empty() {
-            state.0 = vec![0; self.size.1 as usize * row_bytes];
+        if state.bytes.is_empty() {
+            state.bytes = vec![0; self.size.1 as usize * row_bytes];
         }
         let at = rows.first_row as usize * row_bytes;
-        state.0[at..at + band.len()].copy_from_slice(&band);
-        state.1 = state.1.merge(stats);
-        state.2 += n as u32;
+        state.bytes[at..at + band.len()].copy_from_slice(&band);
+        state.stats = state.stats.merge(stats);
+        state.rows += n as u32;
     }
 }
 
@@ -378,35 +494,34 @@ fn pack_row(
     st
 }
 
-/// BC6H's offsets: `c` twice the chain's largest |B| and `d` its largest `m`. BC6H
-/// interpolates the bit patterns of half floats, so its palette is roughly logarithmic, and
-/// one block's three channels share each texel's index: a slope straddling 0, or an `m`
-/// spanning decades near 0, would bend that shared line and cost the other channels. Offset
-/// (`(B.x + c, B.y + c, m + d)`), every slope lies in `[c/2, 3c/2]` and every `m` in
-/// `[d, 2d]`, where the palette is nearly uniform. The offsets are linear: a filtered texel
-/// minus them is the filtered moments.
-fn bc6h_offsets(chain: &LeanChain, base_variance: f64) -> (f64, f64) {
-    let (largest_b, largest_m) = (0..chain.level_count())
-        .into_par_iter()
-        .map_init(Vec::new, |buf, k| {
-            let (w, h) = chain.level_dims(k);
-            let (mut b, mut m) = (0.0f64, 0.0f64);
-            for y in 0..h {
-                let row = chain.row(k, y, buf);
-                for x in 0..w as usize {
-                    let t = CleanTexel::from_moments(row.texel_f64(x));
-                    b = b.max(t.b[0].abs()).max(t.b[1].abs());
-                    m = m.max(t.m + base_variance);
+impl CleanBands<'_> {
+    /// BC6H's offsets: `c` twice the chain's largest |B| and `d` its largest `m`. BC6H
+    /// interpolates the bit patterns of half floats, so its palette is roughly logarithmic, and
+    /// one block's three channels share each texel's index: a slope straddling 0, or an `m`
+    /// spanning decades near 0, would bend that shared line and cost the other channels. Offset
+    /// (`(B.x + c, B.y + c, m + d)`), every slope lies in `[c/2, 3c/2]` and every `m` in
+    /// `[d, 2d]`, where the palette is nearly uniform. The offsets are linear: a filtered texel
+    /// minus them is the filtered moments.
+    fn bc6h_offsets(&self) -> (f64, f64) {
+        let (largest_b, largest_m) = (0..self.chain.level_count())
+            .into_par_iter()
+            .map_init(Vec::new, |buf, k| {
+                let (mut b, mut m) = (0.0f64, 0.0f64);
+                for y in 0..self.chain.level_dims(k).1 {
+                    self.for_each_texel(k, y, buf, |t| {
+                        b = b.max(t.b[0].abs()).max(t.b[1].abs());
+                        m = m.max(t.m + self.base_variance);
+                    });
                 }
-            }
-            (b, m)
-        })
-        .reduce(|| (0.0, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1)));
-    // Rounded to half so that they are exact in every reader's arithmetic.
-    (
-        f16::from_f64(2.0 * largest_b).to_f64(),
-        f16::from_f64(largest_m).to_f64(),
-    )
+                (b, m)
+            })
+            .reduce(|| (0.0, 0.0), |a, b| (a.0.max(b.0), a.1.max(b.1)));
+        // Rounded to half so that they are exact in every reader's arithmetic.
+        (
+            f16::from_f64(2.0 * largest_b).to_f64(),
+            f16::from_f64(largest_m).to_f64(),
+        )
+    }
 }
 
 /// Write one texel `(b, m, 1)` into `t` and return the per-axis variance it stores, raising

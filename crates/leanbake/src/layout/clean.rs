@@ -61,21 +61,28 @@ impl LayoutBake for Clean {
         }
     }
 
-    /// Level 1 packed from the pass (half or float, where the pass hands it over) until its
-    /// turn in the file, and one band in flight; the texture itself is written as it is made.
+    /// Level 1 from the pass, where the pass hands it over, until its turn in the file: packed
+    /// in half or float, its four moments for BC6H (half the chain's eight); and one band in
+    /// flight. The texture itself is written as it is made.
     fn peak_beyond_chain(
         &self,
         opts: &BakeOptions,
         dims: lean_core::input::Dimensions,
-        _moment: u64,
+        moment: u64,
         _containers: &[lean_format::Container],
     ) -> u64 {
         let texels = dims.width as u64 * dims.height as u64;
-        let texel = match opts.format {
-            lean_core::storage::TextureFormat::Plain(f) => f.bytes_per_texel() as u64,
-            lean_core::storage::TextureFormat::Bc => 1,
+        let (texel, level_one) = match opts.format {
+            lean_core::storage::TextureFormat::Plain(f) => {
+                let texel = f.bytes_per_texel() as u64;
+                (texel, texel)
+            }
+            lean_core::storage::TextureFormat::Bc => (1, moment / 2),
         };
-        texels / 4 * texel + 2 * texels.min(64 * dims.width as u64) * texel
+        let handed =
+            opts.from_height.is_none() && lean_core::pass::hands_level_one(dims.width, dims.height);
+        let level_one = if handed { texels / 4 * level_one } else { 0 };
+        level_one + 2 * texels.min(64 * dims.width as u64) * texel
     }
 
     fn bake(&self, job: Started<'_>) -> Result<BakeReport, BakeFailure> {
@@ -99,8 +106,9 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
         start,
         ..
     } = job;
-    // In half or float, level 1 is packed as the pass filters it (where the pass can hand it
-    // over), so the chain need not keep it; BC6H needs the whole chain first.
+    // Level 1 is taken from the pass as it filters it (where the pass can hand it over), so
+    // the chain need not keep it: packed in half or float; in BC6H, whose offsets need every
+    // level before the first block, the four moments it reads.
     let base_variance = opts.base_power.map(|s| 1.0 / s);
     let level_one = dims.and_then(|d| {
         CleanLevelOne::new(
@@ -118,9 +126,14 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
     let handed = level_one
         .and_then(CleanLevelOne::finish)
         .filter(|_| prepared.chain.first_stored() == 2);
-    let bands = CleanBands::new(&prepared.chain, opts.format, base_variance.unwrap_or(0.0))
-        .map_err(|e| e.with_path(input))?
-        .bc6h_quality(opts.bc6h_quality.unwrap_or_default());
+    let bands = CleanBands::new(
+        &prepared.chain,
+        opts.format,
+        base_variance.unwrap_or(0.0),
+        handed,
+    )
+    .map_err(|e| e.with_path(input))?
+    .bc6h_quality(opts.bc6h_quality.unwrap_or_default());
     let shape = bands.shape();
     let (path, role) = (out.first(), opts.roles()[0]);
     // Only the blocks are offset; the float formats store the moments as they are.
@@ -149,9 +162,7 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
         };
         stream::write_one(target, |sink| {
             bands
-                .encode(handed, container.level_order(), |k, bytes| {
-                    sink.put(k, bytes)
-                })
+                .encode(container.level_order(), |k, bytes| sink.put(k, bytes))
                 .map_err(|e| e.with_path(input))
         })
     })?;
