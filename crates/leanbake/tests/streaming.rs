@@ -411,3 +411,128 @@ fn baked_exr_and_ktx2_pairs_hold_the_in_memory_levels_however_level_one_was_pack
     }
     common::assert_no_temporaries(dir.path());
 }
+
+/// The clean layout's texture as a bake writes it (level 1 taken from the pass where it can
+/// be: packed in half or float, its four moments kept for BC6H) holds the bytes of the texture
+/// made from a chain filtered whole, with the same offsets and reported error: half, float and
+/// BC6H, f32 and f64 chains, DDS and uncompressed KTX2 (whose levels go the other way).
+#[test]
+fn baked_clean_textures_equal_the_in_memory_texture_however_level_one_was_taken() {
+    use lean_core::layout::Layout;
+    use lean_core::storage::TextureFormat;
+    use leanbake::bake::{BakeOptions, Outputs, bake_file};
+
+    let dir = tempfile::tempdir().unwrap();
+    let runs = [
+        (TextureFormat::Bc, Precision::F32),
+        (TextureFormat::Bc, Precision::F64),
+        (StorageFormat::Rgba16F.into(), Precision::F32),
+        (StorageFormat::Rgba32F.into(), Precision::F64),
+    ];
+    for input in &inputs(dir.path()) {
+        for (format, precision) in runs {
+            let opts = BakeOptions {
+                layout: Layout::Clean,
+                format,
+                precision,
+                base_power: Some(64.0),
+                assume_linear: true,
+                ..BakeOptions::default()
+            };
+            let (_, raw) = lean_core::input::load(input).unwrap();
+            let (normals, _) = decode_normals(&raw, &opts.decode).unwrap();
+            let chain = LeanChain::from_normals(normals, opts.edge, opts.precision);
+            let want = lean_core::clean::texture(&chain, format, 1.0 / 64.0).unwrap();
+            for ext in ["dds", "ktx2"] {
+                let out = Outputs::new(vec![dir.path().join(format!("c.{ext}"))]);
+                let what = format!("{} {format:?} {precision:?} {ext}", input.display());
+                let report = bake_file(input, &out, &opts).map_err(|f| f.error).unwrap();
+                let got = lean_format::read_texture(out.first()).unwrap();
+                assert_eq!(got.levels.len(), want.texture.levels.len(), "{what}");
+                for (k, ((w, h, bytes), level)) in
+                    got.levels.iter().zip(&want.texture.levels).enumerate()
+                {
+                    assert_eq!((*w, *h), (level.width, level.height), "{what} level {k}");
+                    assert!(*bytes == level.bytes, "level {k} of {what}");
+                }
+                let side = lean_format::sidecar::Sidecar::read(&lean_format::sidecar::path_for(
+                    out.first(),
+                ))
+                .unwrap();
+                let offsets = (side.slope_offset, side.moment_offset);
+                let expected = match format {
+                    TextureFormat::Bc => (Some(want.slope_offset), Some(want.moment_offset)),
+                    _ => (None, None),
+                };
+                assert_eq!(offsets, expected, "{what}");
+                assert_eq!(
+                    report.max_covariance_error,
+                    Some(want.stats.max_cov_error),
+                    "{what}"
+                );
+                assert_eq!(report.counts.psd_fixes, want.stats.psd_fixes, "{what}");
+            }
+        }
+    }
+    common::assert_no_temporaries(dir.path());
+}
+
+/// The roughness layout's two textures as a bake writes them (level 1 encoded in the pass:
+/// in a DDS pair written at its place in both files during the pass, in KTX2 kept until its
+/// turn) hold the bytes of the textures made from a chain filtered whole: half, 8-bit and
+/// block-compressed, in DDS and uncompressed KTX2, with the same reported error.
+#[test]
+fn baked_roughness_textures_equal_the_in_memory_textures_however_level_one_was_written() {
+    use lean_core::layout::Layout;
+    use lean_core::roughness::{BaseRoughness, textures_of_chain};
+    use lean_core::storage::TextureFormat;
+    use leanbake::bake::{BakeOptions, Outputs, RoughnessBase, bake_file};
+
+    let dir = tempfile::tempdir().unwrap();
+    let formats = [
+        StorageFormat::Rgba16F.into(),
+        StorageFormat::Rgba8Unorm.into(),
+        TextureFormat::Bc,
+    ];
+    for input in &inputs(dir.path()) {
+        for format in formats {
+            let opts = BakeOptions {
+                layout: Layout::Roughness,
+                roughness: Some(RoughnessBase::Constant(0.3)),
+                format,
+                precision: Precision::F64,
+                assume_linear: true,
+                ..BakeOptions::default()
+            };
+            let (_, raw) = lean_core::input::load(input).unwrap();
+            let (normals, _) = decode_normals(&raw, &opts.decode).unwrap();
+            let chain = LeanChain::from_normals(normals, opts.edge, opts.precision);
+            let base = BaseRoughness::Constant(0.3);
+            let want = textures_of_chain(&chain, &base, format, opts.decode.y, None).unwrap();
+            for ext in ["dds", "ktx2"] {
+                let out = Outputs::pair(
+                    dir.path().join(format!("n.{ext}")),
+                    dir.path().join(format!("r.{ext}")),
+                );
+                let what = format!("{} {format:?} {ext}", input.display());
+                let report = bake_file(input, &out, &opts).map_err(|f| f.error).unwrap();
+                for (path, texture) in out.textures().iter().zip([&want.normal, &want.roughness]) {
+                    let got = lean_format::read_texture(path).unwrap();
+                    assert_eq!(got.levels.len(), texture.levels.len(), "{what}");
+                    for (k, ((w, h, bytes), level)) in
+                        got.levels.iter().zip(&texture.levels).enumerate()
+                    {
+                        assert_eq!((*w, *h), (level.width, level.height), "{what} level {k}");
+                        assert!(
+                            *bytes == level.bytes,
+                            "{} level {k} of {what}",
+                            path.display()
+                        );
+                    }
+                }
+                assert_eq!(report.max_roughness_error, Some(want.max_error), "{what}");
+            }
+        }
+    }
+    common::assert_no_temporaries(dir.path());
+}
