@@ -18,8 +18,8 @@
 
 mod textures;
 pub use textures::{
-    Bands, EncodedLevel, LevelOneEncoder, OrmLevels, RoughnessTextures, bytes_per_texel, shapes,
-    textures, textures_of_chain,
+    Bands, EncodedLevel, EncodedLevelOne, LevelOneEncoder, OrmLevels, RoughnessTextures,
+    bytes_per_texel, shapes, textures, textures_of_chain,
 };
 
 use crate::error::{Error, Param, Result};

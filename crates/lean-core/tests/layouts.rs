@@ -361,7 +361,8 @@ fn the_roughness_textures_level_by_level_equal_those_of_the_whole_export() {
                     vec![Vec::new(); levels.len()],
                 ];
                 let worst = bands
-                    .encode(None, LevelOrder::CoarsestFirst, |k, n, r| {
+                    .encode(None, LevelOrder::CoarsestFirst, |k, band| {
+                        let (n, r) = band.expect("nothing placed without a placer");
                         if seen.last() != Some(&k) {
                             seen.push(k);
                         }

@@ -646,6 +646,10 @@ impl<W: ChunksWriter + Send> BandSink for TileSink<'_, '_, W> {
         }
         Ok(())
     }
+
+    fn skip(&mut self, k: usize) -> Result<()> {
+        Err(crate::stream::placed_elsewhere(k, self.path))
+    }
 }
 
 /// One tile of a band: its index in the file's chunk order, its coordinates and its data.

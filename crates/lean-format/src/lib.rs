@@ -21,6 +21,7 @@ pub mod ktx2;
 pub mod level_one;
 pub mod outputs;
 pub mod pair;
+pub mod placed;
 pub mod sidecar;
 pub mod stream;
 mod texture;

@@ -23,6 +23,11 @@ pub trait BandSink: Send {
     /// The next bytes of level `k`: whole rows (of texels, or of 4x4 blocks), the levels in
     /// their file's order, each level's rows in order. Anything else is refused.
     fn put(&mut self, k: usize, bytes: &[u8]) -> Result<()>;
+
+    /// Pass over level `k`, whole, in its turn: its bytes are in the file already, written at
+    /// their place while the pass made them ([`crate::placed`]). Only a DDS file, whose level
+    /// offsets are fixed, takes it.
+    fn skip(&mut self, k: usize) -> Result<()>;
 }
 
 /// One texture to write: its container, shape, name (an EXR layer's, a KTX2 role's), stamp,
@@ -157,6 +162,20 @@ impl Progress {
         Ok(Step { begins, ends })
     }
 
+    /// Account the whole of level `k` at once (refused unless it is the next level and none
+    /// of it was given): its length.
+    pub fn rest_of(&mut self, k: usize, path: &Path) -> Result<usize> {
+        let len = self.sizes.get(k).copied().unwrap_or(0);
+        if self.filled != 0 {
+            return Err(Error::Parameter(format!(
+                "{}: level {k} skipped after part of it was given",
+                path.display()
+            )));
+        }
+        self.take(k, len, path)?;
+        Ok(len)
+    }
+
     /// Every level given whole.
     pub fn complete(&self, path: &Path) -> Result<()> {
         match self.order.get(self.at) {
@@ -180,11 +199,19 @@ struct DdsSink<'w, W: Sink> {
     progress: Progress,
 }
 
-impl<W: Sink> BandSink for DdsSink<'_, W> {
+impl<W: Sink + Seek> BandSink for DdsSink<'_, W> {
     fn put(&mut self, k: usize, bytes: &[u8]) -> Result<()> {
         self.progress.take(k, bytes.len(), self.path)?;
         self.w.write_all(bytes).map_err(|e| io(self.path, e))?;
         self.w.start_writeback().map_err(|e| io(self.path, e))
+    }
+
+    fn skip(&mut self, k: usize) -> Result<()> {
+        let len = self.progress.rest_of(k, self.path)?;
+        self.w
+            .seek(std::io::SeekFrom::Current(len as i64))
+            .map(|_| ())
+            .map_err(|e| io(self.path, e))
     }
 }
 
@@ -214,6 +241,18 @@ impl<W: Sink + Seek> BandSink for Ktx2Sink<'_, W> {
         }
         Ok(())
     }
+
+    fn skip(&mut self, k: usize) -> Result<()> {
+        Err(placed_elsewhere(k, self.file.path()))
+    }
+}
+
+/// The refusal of [`BandSink::skip`] by a container whose levels' offsets are not fixed.
+pub(crate) fn placed_elsewhere(k: usize, path: &Path) -> Error {
+    Error::Parameter(format!(
+        "{}: level {k} cannot be written ahead of its turn in this container",
+        path.display()
+    ))
 }
 
 #[cfg(test)]

@@ -176,8 +176,19 @@ impl Staged {
         b: &Path,
         fill: impl FnOnce(&mut BufWriter<File>, &mut BufWriter<File>) -> Result<T>,
     ) -> Result<T> {
-        let mut wa = self.create(a)?;
-        let mut wb = self.create(b)?;
+        let files = [self.create_file(a)?, self.create_file(b)?];
+        Self::fill_pair((a, b), files, fill)
+    }
+
+    /// [`Staged::stage_pair`] into two temporaries already created ([`Staged::create_file`],
+    /// then written in part at offsets).
+    pub fn fill_pair<T>(
+        (a, b): (&Path, &Path),
+        [fa, fb]: [File; 2],
+        fill: impl FnOnce(&mut BufWriter<File>, &mut BufWriter<File>) -> Result<T>,
+    ) -> Result<T> {
+        let mut wa = BufWriter::with_capacity(WRITE_BUFFER, fa);
+        let mut wb = BufWriter::with_capacity(WRITE_BUFFER, fb);
         let result = fill(&mut wa, &mut wb).and_then(|v| {
             wa.flush().map_err(|e| Error::Io(e).with_path(a))?;
             wb.flush().map_err(|e| Error::Io(e).with_path(b))?;

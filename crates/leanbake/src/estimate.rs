@@ -43,7 +43,18 @@ pub fn estimated_peak(
     let early = opts.from_height.is_none()
         && format.packs_early(opts.scale)
         && lean_core::pass::hands_level_one(dims.width, dims.height);
+    // The other layouts take level 1 from the pass whatever the format (they count what they
+    // keep of it themselves).
+    let handed =
+        opts.from_height.is_none() && lean_core::pass::hands_level_one(dims.width, dims.height);
     let level_one = match containers {
+        _ if opts.layout != Layout::Lean => {
+            if handed {
+                0
+            } else {
+                moment
+            }
+        }
         [Container::Dds, Container::Dds] if early => 0,
         // An uncompressed KTX2 pair is written from the pass as DDS is (`FromPass`).
         [Container::Ktx2, Container::Ktx2]

@@ -62,3 +62,12 @@ pub trait PassSink: Sync {
     /// A band of level 1 (only when [`PassSink::takes_level_one`]).
     fn level_one(&self, _rows: LevelOneRows<'_>) {}
 }
+
+/// Where a sink that encodes level 1 puts each band instead of keeping it: at its place in
+/// the textures' files, where their layout fixes level 1's offset before the pass (a DDS file
+/// holds level 1 right after level 0). Like the sink, it runs on the pass's threads, in no
+/// particular order, and keeps its first error for its owner.
+pub trait LevelOnePlacer: Sync {
+    /// Bytes of texture `texture`'s level 1 (0: the first texture), `offset` bytes into it.
+    fn place(&self, texture: usize, offset: u64, bytes: &[u8]);
+}

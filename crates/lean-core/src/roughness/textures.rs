@@ -17,7 +17,7 @@ use super::{Level, filter_levels_f32};
 use crate::error::{Error, Result};
 use crate::input::RawImage;
 use crate::normal::YConvention;
-use crate::pass::{LevelOneRows, LevelZeroRows, PassSink};
+use crate::pass::{LevelOnePlacer, LevelOneRows, LevelZeroRows, PassSink};
 use crate::storage::block::BlockFormat;
 use crate::storage::{
     LevelOrder, PlainLevel, PlainTexture, StorageFormat, TextureFormat, TextureShape,
@@ -162,10 +162,15 @@ impl Bands<'_> {
     /// Both textures whole ([`textures_of_chain`]), level 1 from `level_one` where the pass's
     /// [`LevelOneEncoder`] encoded it (its [`LevelOneEncoder::finish`]): what a bake whose two
     /// files hold their levels in different orders writes.
-    pub fn textures(&self, level_one: Option<EncodedLevel>) -> Result<RoughnessTextures> {
+    pub fn textures(&self, level_one: Option<EncodedLevelOne>) -> Result<RoughnessTextures> {
         let mut collected =
             Collected::new(self.format, self.orm.is_some(), self.chain.level_dims(0));
-        collected.max_error = self.encode(level_one, LevelOrder::FinestFirst, |k, n, r| {
+        collected.max_error = self.encode(level_one, LevelOrder::FinestFirst, |k, band| {
+            let Some((n, r)) = band else {
+                return Err(Error::Parameter(
+                    "level 1 went to the files, not to the textures made whole".into(),
+                ));
+            };
             collected.put(k, n, r);
             Ok(())
         })?;
@@ -174,23 +179,27 @@ impl Bands<'_> {
 
     /// Both textures made band by band ([`BAND_ROWS`] rows of the export at a time), the
     /// levels in `order`, each band's encoded bytes handed to `put` (level, normal texture's,
-    /// second texture's) as soon as they are made: the textures are never held whole, so a
-    /// `put` that writes them to files ([`shapes`] gives their headers) holds one band. Level
-    /// 1 comes from `level_one` where the pass's [`LevelOneEncoder`] encoded it. Returns the
-    /// largest roughness error; `put`'s error stops the export and is returned.
+    /// second texture's; `None` for a level 1 the pass's encoder placed in the files itself)
+    /// as soon as they are made: the textures are never held whole, so a `put` that writes
+    /// them to files ([`shapes`] gives their headers) holds one band. Level 1 comes from
+    /// `level_one` where the pass's [`LevelOneEncoder`] encoded it. Returns the largest
+    /// roughness error; `put`'s error stops the export and is returned.
     pub fn encode(
         &self,
-        mut level_one: Option<EncodedLevel>,
+        mut level_one: Option<EncodedLevelOne>,
         order: LevelOrder,
-        mut put: impl FnMut(usize, &[u8], &[u8]) -> Result<()> + Send,
+        mut put: impl FnMut(usize, Option<(&[u8], &[u8])>) -> Result<()> + Send,
     ) -> Result<f64> {
         let y_sign = y_sign(self.y);
         let elsewhere = level_one.is_some();
         let mut worst = 0.0f64;
         // Each band is encoded while the one before is handed over (written, compressed).
-        let mut pending: Option<(usize, EncodedLevel)> = None;
-        let mut hand_over = |pending: Option<(usize, EncodedLevel)>| match pending {
-            Some((k, (normal, roughness, _))) => put(k, &normal.bytes, &roughness.bytes),
+        let mut pending: Option<(usize, EncodedLevelOne)> = None;
+        let mut hand_over = |pending: Option<(usize, EncodedLevelOne)>| match pending {
+            Some((k, EncodedLevelOne::Kept((normal, roughness, _)))) => {
+                put(k, Some((&normal.bytes, &roughness.bytes)))
+            }
+            Some((k, EncodedLevelOne::Placed(_))) => put(k, None),
             None => Ok(()),
         };
         super::export_bands_from(self.chain, self.base, BAND_ROWS, elsewhere, order, |b| {
@@ -201,12 +210,22 @@ impl Bands<'_> {
                 || {
                     handed.unwrap_or_else(|| {
                         let offset = b.y as usize * b.level.width as usize;
-                        encode(self.format, &b.level, b.k, offset, y_sign, self.orm)
+                        EncodedLevelOne::Kept(encode(
+                            self.format,
+                            &b.level,
+                            b.k,
+                            offset,
+                            y_sign,
+                            self.orm,
+                        ))
                     })
                 },
             );
             written?;
-            worst = worst.max(encoded.2);
+            worst = worst.max(match &encoded {
+                EncodedLevelOne::Kept(e) => e.2,
+                EncodedLevelOne::Placed(worst) => *worst,
+            });
             pending = Some((b.k, encoded));
             Ok(())
         })?;
@@ -237,16 +256,26 @@ pub type EncodedLevel = (PlainLevel, PlainLevel, f64);
 /// [`PassSink`] that takes level 1 and not level 0), so that the chain need not keep level 1
 /// (eight moments a texel, a quarter of level 0's texels: 1 GiB in f64 at 8192^2). Each band
 /// (8 rows, a multiple of 4: BC blocks never straddle two) is encoded as the whole level's
-/// rows would be, on the thread that made it, and copied to its place.
+/// rows would be, on the thread that made it, and copied to its place: in the encoder's
+/// level, or in the files where a [`LevelOnePlacer`] takes it ([`LevelOneEncoder::placing`]).
 pub struct LevelOneEncoder<'a> {
     base: &'a super::BaseRoughness,
     fourth: Option<Vec<f64>>,
     format: TextureFormat,
     y_sign: f32,
     orm: Option<&'a OrmLevels>,
+    placer: Option<&'a dyn LevelOnePlacer>,
     /// Level 1's size.
     size: (u32, u32),
     state: Mutex<LevelOneState>,
+}
+
+/// Level 1 as a [`LevelOneEncoder`] had it when the pass ended.
+pub enum EncodedLevelOne {
+    /// Both textures' level 1, held.
+    Kept(EncodedLevel),
+    /// Written by the encoder's placer; the largest roughness error.
+    Placed(f64),
 }
 
 #[derive(Default)]
@@ -272,6 +301,7 @@ impl<'a> LevelOneEncoder<'a> {
             format,
             y_sign: y_sign(y),
             orm,
+            placer: None,
             size: (
                 crate::mip::level_size(level0.0, 1),
                 crate::mip::level_size(level0.1, 1),
@@ -280,19 +310,35 @@ impl<'a> LevelOneEncoder<'a> {
         }
     }
 
+    /// The encoder whose bands go to `placer` (into the files) instead of being kept.
+    pub fn placing(self, placer: &'a dyn LevelOnePlacer) -> Self {
+        Self {
+            placer: Some(placer),
+            ..self
+        }
+    }
+
     /// Level 1 encoded, where the pass handed every row of it (else `None`: the chain kept
     /// level 1, and [`textures_of_chain`] encodes it).
-    pub fn finish(self) -> Option<EncodedLevel> {
+    pub fn finish(self) -> Option<EncodedLevelOne> {
         let state = self.state.into_inner().unwrap_or_else(|e| e.into_inner());
         let (w, h) = self.size;
-        (state.rows == h && h > 0).then(|| {
-            let level = |bytes| PlainLevel {
-                width: w,
-                height: h,
-                bytes,
-            };
-            (level(state.normal), level(state.roughness), state.max_error)
-        })
+        if state.rows != h || h == 0 {
+            return None;
+        }
+        if self.placer.is_some() {
+            return Some(EncodedLevelOne::Placed(state.max_error));
+        }
+        let level = |bytes| PlainLevel {
+            width: w,
+            height: h,
+            bytes,
+        };
+        Some(EncodedLevelOne::Kept((
+            level(state.normal),
+            level(state.roughness),
+            state.max_error,
+        )))
     }
 }
 
@@ -320,17 +366,25 @@ impl PassSink for LevelOneEncoder<'_> {
         let (h, units) = (self.size.1, band.height.div_ceil(unit) as usize);
         let total_units = h.div_ceil(unit) as usize;
         let at_unit = (rows.first_row / unit) as usize;
+        if let Some(placer) = self.placer {
+            for (t, src) in [&normal.bytes, &roughness.bytes].into_iter().enumerate() {
+                let per_unit = src.len() / units;
+                placer.place(t, (at_unit * per_unit) as u64, src);
+            }
+        }
         let mut guard = self.state.lock().unwrap_or_else(|e| e.into_inner());
         let state = &mut *guard;
-        for (dst, src) in [
-            (&mut state.normal, &normal.bytes),
-            (&mut state.roughness, &roughness.bytes),
-        ] {
-            let per_unit = src.len() / units;
-            if dst.is_empty() {
-                *dst = vec![0; per_unit * total_units];
+        if self.placer.is_none() {
+            for (dst, src) in [
+                (&mut state.normal, &normal.bytes),
+                (&mut state.roughness, &roughness.bytes),
+            ] {
+                let per_unit = src.len() / units;
+                if dst.is_empty() {
+                    *dst = vec![0; per_unit * total_units];
+                }
+                dst[at_unit * per_unit..][..src.len()].copy_from_slice(src);
             }
-            dst[at_unit * per_unit..][..src.len()].copy_from_slice(src);
         }
         state.rows += band.height;
         state.max_error = state.max_error.max(worst);

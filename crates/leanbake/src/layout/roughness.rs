@@ -4,6 +4,8 @@
 //! pair's (same decode, checks and filtering); what differs is the export: both textures are
 //! encoded band by band and written as they are made.
 
+use std::fs::File;
+use std::io::BufWriter;
 use std::path::Path;
 use std::time::Instant;
 
@@ -12,7 +14,9 @@ use lean_core::input;
 use lean_core::layout::Layout;
 use lean_core::pass::PassSink;
 use lean_core::roughness::{self, BaseRoughness, LevelOneEncoder, OrmLevels, RoughnessMap};
+use lean_format::Container;
 use lean_format::digest::FileDigest;
+use lean_format::placed::PlacedLevelOne;
 use lean_format::sidecar::{Counts, InputInfo, Sidecar, TextureRecord};
 use lean_format::stream::{self, Target};
 
@@ -83,24 +87,22 @@ impl LayoutBake for Roughness {
         fields
     }
 
-    /// Level 1 where the chain keeps it (where the pass does not hand it to the layout's
-    /// encoder: [`lean_core::pass::hands_level_one`]), then one band of the export's normals
-    /// and roughness at a time (64 rows of 16 bytes a texel, and BC's inputs beside them);
-    /// level 1 encoded (where the pass hands it over), or both textures encoded whole where
-    /// the two files hold their levels in different orders (eight channels at most, or 2 bytes
-    /// a texel in BC, every level); a roughness map's fourth powers (f64, level 0's and the
-    /// coarser levels') with its decoded samples (at most 4 float channels); an ORM texture's
-    /// occlusion and metallic, every level in f32, filtered from f64 level 0.
+    /// One band of the export's normals and roughness at a time (64 rows of 16 bytes a texel,
+    /// and BC's inputs beside them); level 1 encoded where the pass hands it over (but for a
+    /// DDS pair, whose level 1 goes to the files as it is made), or both textures encoded
+    /// whole where the two files hold their levels in different orders (eight channels at
+    /// most, or 2 bytes a texel in BC, every level); a roughness map's fourth powers (f64,
+    /// level 0's and the coarser levels') with its decoded samples (at most 4 float
+    /// channels); an ORM texture's occlusion and metallic, every level in f32, filtered from
+    /// f64 level 0.
     fn peak_beyond_chain(
         &self,
         opts: &BakeOptions,
         dims: lean_core::input::Dimensions,
-        moment: u64,
-        containers: &[lean_format::Container],
+        _moment: u64,
+        containers: &[Container],
     ) -> u64 {
         let texels = dims.width as u64 * dims.height as u64;
-        let handed = lean_core::pass::hands_level_one(dims.width, dims.height);
-        let level_one = if handed { 0 } else { texels / 4 * moment };
         let export = texels.min(64 * dims.width as u64) * (16 + 16);
         let per_texel = match opts.format {
             // BC5 and BC4 or BC7: at most 2 bytes a texel.
@@ -108,10 +110,16 @@ impl LayoutBake for Roughness {
             lean_core::storage::TextureFormat::Plain(f) => 8 * f.channel_bytes() as u64,
         };
         let streamed = matches!(containers, [a, b] if a.level_order() == b.level_order());
-        let encoded = if streamed {
+        let handed =
+            opts.from_height.is_none() && lean_core::pass::hands_level_one(dims.width, dims.height);
+        // A DDS pair's level 1 goes to its place in the files during the pass.
+        let placed = matches!(containers, [Container::Dds, Container::Dds]);
+        let encoded = if !streamed {
+            texels * 4 / 3 * per_texel
+        } else if handed && !placed {
             texels / 4 * per_texel
         } else {
-            texels * 4 / 3 * per_texel
+            0
         };
         let map = match &opts.roughness {
             Some(RoughnessBase::Map(_)) => texels * (8 + 16) + texels / 3 * 8,
@@ -120,7 +128,7 @@ impl LayoutBake for Roughness {
             }
             _ => 0,
         };
-        level_one + export + encoded + map
+        export + encoded + map
     }
 
     fn bake(&self, job: Started<'_>) -> Result<BakeReport, BakeFailure> {
@@ -212,16 +220,37 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
     // The map's bytes go; its record stays for the sidecar.
     let map_info = file.map(|f| f.info);
     let map_sha = map_info.as_ref().map(|m| m.sha256.as_str());
+    let [c1, c2] = containers[..] else {
+        unreachable!("checked: one container per texture")
+    };
+    let (first, second) = out.two();
+    let mut staged = Staged::new();
     // Level 1 is encoded as the pass filters it (where the pass can hand it over), so the
-    // chain need not keep it; every other level is exported from the chain.
+    // chain need not keep it; every other level is exported from the chain. In a DDS pair
+    // it goes straight to its place in both files, which are created before the pass.
+    let placer = match dims {
+        Some(d) if (c1, c2) == (Container::Dds, Container::Dds) => {
+            let [s1, s2] = roughness::shapes(opts.format, orm.is_some(), (d.width, d.height));
+            let files = [
+                (first, staged.create_file(first)?),
+                (second, staged.create_file(second)?),
+            ];
+            Some(PlacedLevelOne::dds([&s1, &s2], files)?)
+        }
+        _ => None,
+    };
     let level_one = dims.map(|d| {
-        LevelOneEncoder::new(
+        let encoder = LevelOneEncoder::new(
             (d.width, d.height),
             &base,
             opts.format,
             opts.decode.y,
             orm.as_ref(),
-        )
+        );
+        match &placer {
+            Some(p) => encoder.placing(p),
+            None => encoder,
+        }
     });
     let sink = level_one.as_ref().map(|e| e as &dyn PassSink);
     let prepared = prepare_bytes(input, &bytes, None, opts, &mut timings, sink)?;
@@ -232,6 +261,7 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
     let level_one = level_one
         .and_then(LevelOneEncoder::finish)
         .filter(|_| prepared.chain.first_stored() == 2);
+    let placed = placer.map(PlacedLevelOne::finish).transpose()?;
     let bands = roughness::Bands {
         chain: &prepared.chain,
         base: &base,
@@ -247,17 +277,12 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
     let [first_role, second_role] = opts.roles() else {
         unreachable!("the roughness layout has two textures")
     };
-    let [c1, c2] = containers[..] else {
-        unreachable!("checked: one container per texture")
-    };
-    let (first, second) = out.two();
     let stamps = opts.stamps(&id, &[]);
     let shapes = roughness::shapes(opts.format, orm.is_some(), prepared.chain.level_dims(0));
-    let mut staged = Staged::new();
     // Both textures go to their files band by band as they are made, where both files hold
     // their levels in one order (a DDS and a KTX2 do not: then both are made whole first).
     let max_error = if c1.level_order() == c2.level_order() {
-        staged.stage_pair(first, second, |w1, w2| {
+        let write = |w1: &mut BufWriter<File>, w2: &mut BufWriter<File>| {
             stream::write_two(
                 Target {
                     container: c1,
@@ -277,14 +302,22 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
                 },
                 |s1, s2| {
                     bands
-                        .encode(level_one, c1.level_order(), |k, n, r| {
-                            let (a, b) = rayon::join(|| s1.put(k, n), || s2.put(k, r));
-                            a.and(b)
+                        .encode(level_one, c1.level_order(), |k, band| match band {
+                            Some((n, r)) => {
+                                let (a, b) = rayon::join(|| s1.put(k, n), || s2.put(k, r));
+                                a.and(b)
+                            }
+                            // Placed by the pass: both files pass over it.
+                            None => s1.skip(k).and_then(|()| s2.skip(k)),
                         })
                         .map_err(named)
                 },
             )
-        })?
+        };
+        match placed {
+            Some(files) => Staged::fill_pair((first, second), files, write)?,
+            None => staged.stage_pair(first, second, write)?,
+        }
     } else {
         let textures = bands.textures(level_one).map_err(named)?;
         let (normal, rough) = (&textures.normal, &textures.roughness);
