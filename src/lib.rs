@@ -4,7 +4,7 @@
 //! and joins the baker to the runtime.
 //!
 //! * [`core`]: the math (decode, moments, MIP chains, storage, evaluation, validation, profiles).
-//! * [`format`]: the files (DDS and EXR textures, the sidecar, bake ids, pair verification).
+//! * [`format`](mod@format): the files (DDS and EXR textures, the sidecar, bake ids, pair verification).
 //! * [`bake`]: the offline baker's library (pipeline, crash-safe output, watch mode).
 //! * [`shaders`]: the WGSL shader pack with validation and export.
 //! * [`runtime`]: the wgpu runtime that renders the thesis scene.

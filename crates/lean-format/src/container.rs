@@ -133,7 +133,7 @@ pub(crate) const HEAD_BYTES: u64 = 64 << 10;
 
 impl Container {
     /// The longest a file of this container with this header (its first bytes, up to
-    /// [`HEAD_BYTES`]) can be: DDS and KTX2 exactly from the header, EXR from the size its
+    /// `HEAD_BYTES`) can be: DDS and KTX2 exactly from the header, EXR from the size its
     /// uncompressed chunks would have. A header that breaks its container's rules or names a
     /// texel type no reader here takes is refused from these bytes alone.
     pub fn length_bound(self, head: &[u8]) -> Result<u64> {

@@ -1,7 +1,7 @@
 //! The metadata sidecar written beside a bake's first texture (`<first file name>.json`):
 //! one schema for every layout (the LEAN pair is the layout with roles `lean1` and `lean2`),
 //! what a reader needs to unpack the textures and what ties them to one bake
-//! (docs/FORMATS.md describes every field). Sidecars of schema 1 still read ([`v1`]).
+//! (docs/FORMATS.md describes every field). Sidecars of schema 1 still read (`v1`).
 
 mod seal;
 mod v1;

@@ -15,7 +15,7 @@
 //!
 //! [`gpu`] sets up the device, [`mesh`] and [`material`] load assets, [`scene`] holds camera
 //! and light, [`generate`] builds LEAN maps on the GPU, [`renderer`] wires the shader pack into the thesis pipeline for the modes C,
-//! LCB and LBB, [`reference`] renders the supersampled ground truth, [`timing`] reads GPU timestamps and
+//! LCB and LBB, [`reference`](mod@reference) renders the supersampled ground truth, [`timing`] reads GPU timestamps and
 //! [`readback`] copies textures to memory.
 
 pub mod gpu;

@@ -10,7 +10,7 @@
 //! result added to the accumulators by blending). Every pass is timed with GPU timestamps.
 //!
 //! This module holds the modes, their targets and the order of their passes; each pass (its
-//! pipelines, bindings and recording) is a module of [`crate::passes`].
+//! pipelines, bindings and recording) is a module of `crate::passes`.
 
 use glam::{Mat4, Vec3};
 use lean_core::profile::Profile;

@@ -210,7 +210,7 @@ const METHODS_PER_BLOCK: usize = 4;
 
 /// The report as text: a summary of every method (its mean error over the filtered levels,
 /// its worst, its cost) and the recommendation; with `levels`, every level's errors too, in
-/// blocks of a few methods. Every line fits [`TEXT_WIDTH`] columns; `--json` has it all.
+/// blocks of a few methods. Every line fits `TEXT_WIDTH` columns; `--json` has it all.
 pub fn to_text(r: &AnalyzeReport, levels: bool) -> String {
     use std::fmt::Write;
     let mut s = String::new();

@@ -1,7 +1,7 @@
 //! One bake, start to end: the options and outputs checked, the input read, the memory
 //! estimate held against the budget, the outputs locked, and the bake handed to its layout
-//! ([`crate::layout`]). Its parts live beside it: [`crate::options`], [`crate::outputs`],
-//! [`crate::prepare`], [`crate::commit`], [`crate::report`] and [`crate::estimate`], whose
+//! (`crate::layout`). Its parts live beside it: [`crate::options`], [`crate::outputs`],
+//! [`crate::prepare`], `crate::commit`, [`crate::report`] and [`crate::estimate`], whose
 //! public items are re-exported here under the paths they have always had.
 
 use std::path::{Path, PathBuf};

@@ -19,7 +19,7 @@ pub const DEFAULT_MEMORY_BUDGET: u64 = 4 << 30;
 /// height map's normals, and 96 MiB of buffers and allocator slack (a 4096^2 DDS bake
 /// peaked at 141-142 MiB against an estimate of 187). Measured peaks stay below it
 /// (docs/FORMATS.md). The layout adds what its bake holds beside the chain
-/// ([`crate::layout::LayoutBake::peak_beyond_chain`]).
+/// (`crate::layout::LayoutBake::peak_beyond_chain`).
 pub fn estimated_peak(
     dims: input::Dimensions,
     opts: &BakeOptions,

@@ -1,6 +1,6 @@
 //! What a bake is asked for: [`BakeOptions`], the parameters that decide its output, and
 //! what derives from them alone (its checks, its textures' roles and stamps, its bake id).
-//! Each layout's share of these is in its module under [`crate::layout`].
+//! Each layout's share of these is in its module under `crate::layout`.
 
 use std::path::{Path, PathBuf};
 

@@ -210,7 +210,7 @@ pub struct BakeFailure {
     pub error: Error,
     pub findings: Vec<Finding>,
     /// The option that would let this input bake, where one does (the remedy of the finding
-    /// that stopped it, or a larger [`BakeOptions::memory_budget`]).
+    /// that stopped it, or a larger `BakeOptions::memory_budget`).
     pub remedy: Option<Remedy>,
 }
 

@@ -190,7 +190,7 @@ impl<'a> CleanBands<'a> {
         self.offsets
     }
 
-    /// Every level in `order`, [`BAND_ROWS`] rows at a time, each band's bytes handed to `put`
+    /// Every level in `order`, `BAND_ROWS` rows at a time, each band's bytes handed to `put`
     /// as soon as they are made (level 1 whole where the pass packed it). Returns what storing
     /// cost; `put`'s error stops it.
     pub fn encode(

@@ -16,11 +16,11 @@ pub struct DecodeStats {
     pub z_nonpositive: u64,
     /// Tilted back to `z = z_min`.
     pub clamped: u64,
-    /// Decoded length further than [`UNIT_TOLERANCE`] from 1.
+    /// Decoded length further than `UNIT_TOLERANCE` from 1.
     pub non_unit: u64,
     /// Mean decoded length over finite, non-zero texels.
     pub mean_length: f64,
-    /// Integer RGB input: texels that would be unit length (within [`UNIT_TOLERANCE`]) if blue
+    /// Integer RGB input: texels that would be unit length (within `UNIT_TOLERANCE`) if blue
     /// held `z` directly in 0..1 instead of `z*0.5+0.5` (the `invalid-z` hypothesis test).
     pub blue_direct_unit: u64,
 }

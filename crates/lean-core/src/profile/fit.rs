@@ -221,7 +221,7 @@ pub enum Weights {
     Free,
 }
 
-/// The most Gaussians [`nnls`] solves for (it tries every subset of them).
+/// The most Gaussians `nnls` solves for (it tries every subset of them).
 pub const MAX_GAUSSIANS: usize = 10;
 
 /// Non-negative least squares `min sum_i w_i (A x - y)_i^2`, with `sum x = 1` where

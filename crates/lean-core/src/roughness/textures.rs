@@ -106,7 +106,7 @@ pub fn textures(
 const BAND_ROWS: u32 = 64;
 
 /// [`textures`] of [`super::export`]'s levels, exported, encoded and dropped band by band
-/// ([`BAND_ROWS`] rows): the same bytes as `textures(&export(chain, base)?, ..)`, each band
+/// (`BAND_ROWS` rows): the same bytes as `textures(&export(chain, base)?, ..)`, each band
 /// encoded as the rows of the whole level would be (BC blocks a row of blocks at a time, the
 /// last padded alike).
 pub fn textures_of_chain(
@@ -177,7 +177,7 @@ impl Bands<'_> {
         Ok(collected.finish())
     }
 
-    /// Both textures made band by band ([`BAND_ROWS`] rows of the export at a time), the
+    /// Both textures made band by band (`BAND_ROWS` rows of the export at a time), the
     /// levels in `order`, each band's encoded bytes handed to `put` (level, normal texture's,
     /// second texture's; `None` for a level 1 the pass's encoder placed in the files itself)
     /// as soon as they are made: the textures are never held whole, so a `put` that writes

@@ -203,7 +203,7 @@ pub(super) fn read_up_to(r: &mut impl std::io::Read, buf: &mut [u8]) -> Result<u
     Ok(n)
 }
 
-/// Read a KTX2 file written by [`write_levels`] (any uncompressed texel type it writes,
+/// Read a KTX2 file written by `write_levels` (any uncompressed texel type it writes,
 /// supercompressed or not). Every length is checked against the level's size before anything
 /// is allocated for it, so a hostile file costs at most its own size.
 pub fn read(bytes: &[u8]) -> Result<LoadedTexture> {

@@ -1,12 +1,12 @@
 //! `leanbake gltf`: a whole glTF asset in, a whole asset out. Every material's normal map is
 //! baked into the roughness layout with its metallic-roughness texture (or its
-//! `roughnessFactor`) as the base ([`plan`] decides the bakes), and the new asset's normal
+//! `roughnessFactor`) as the base (`plan` decides the bakes), and the new asset's normal
 //! and metallic-roughness textures are the baked ones with every MIP level: UASTC in KTX2
 //! through `KHR_texture_basisu` (the levels as baked, which viewers transcode), with level 0
-//! as a PNG fallback for viewers without the extension ([`texture`] bakes and encodes them,
-//! [`rewrite`] puts them in the new asset). Everything else of the asset passes through as it
-//! was ([`asset`] keeps the JSON as a tree). Nothing is written unless every bake succeeds:
-//! the asset and its textures are staged and committed together; [`freshness`] knows when
+//! as a PNG fallback for viewers without the extension (`texture` bakes and encodes them,
+//! `rewrite` puts them in the new asset). Everything else of the asset passes through as it
+//! was (`asset` keeps the JSON as a tree). Nothing is written unless every bake succeeds:
+//! the asset and its textures are staged and committed together; `freshness` knows when
 //! an output is up to date.
 
 mod asset;
