@@ -24,9 +24,8 @@ use crate::bake_id::BakeId;
 use crate::stream::{BandSink, Progress};
 use crate::texture::{LoadedTexture, Texture, TextureLevels};
 
-pub use crate::level_one::{LevelOne, LevelOneStore, PackedLevelOne};
+pub use crate::level_one::{LevelOneStore, PackedLevelOne};
 
-pub(crate) mod level_one;
 mod literals;
 mod zip;
 
@@ -422,7 +421,7 @@ fn sorted_channels(n: u8) -> impl Iterator<Item = usize> {
 /// result.
 pub fn write_pair_streamed<W: Write + Seek + Send>(
     packer: &Packer<'_>,
-    level_one: Option<&LevelOne>,
+    level_one: Option<&PackedLevelOne>,
     id: &BakeId,
     compression: ExrCompression,
     lean1: (&Path, &mut W),
@@ -480,10 +479,9 @@ pub fn write_pair_streamed<W: Write + Seek + Send>(
                 stats = stats.merge(pack(first, &mut cur));
                 for (i, &(start, end, k, y0)) in bands.iter().enumerate() {
                     let h = height(k, y0);
-                    let held = level_one.filter(|_| k == 1);
-                    let (s1, s2) = match held {
-                        Some(LevelOne::Packed(p)) => p.rows(y0, h),
-                        _ => (&cur.0[..], &cur.1[..]),
+                    let (s1, s2) = match level_one.filter(|_| k == 1) {
+                        Some(p) => p.rows(y0, h),
+                        None => (&cur.0[..], &cur.1[..]),
                     };
                     let lw = packer.chain().level_dims(k).0 as usize;
                     let row_bytes = packer.row_bytes(k);
@@ -506,16 +504,8 @@ pub fn write_pair_streamed<W: Write + Seek + Send>(
                             scope.spawn(move |_| *packed = Some(pack(b, next)));
                         }
                         // Both files' tiles at once: the pool balances them.
-                        let (a, b) = match held {
-                            // Compressed during the pass.
-                            Some(LevelOne::ExrTiles(t)) => rayon::join(
-                                || c1.add_compressed(&tiles, t.tiles(0, start..end)),
-                                || c2.add_compressed(&tiles, t.tiles(1, start..end)),
-                            ),
-                            _ => {
-                                rayon::join(|| c1.add_band(blocks(s1)), || c2.add_band(blocks(s2)))
-                            }
-                        };
+                        let (a, b) =
+                            rayon::join(|| c1.add_band(blocks(s1)), || c2.add_band(blocks(s2)));
                         a.and(b)
                     })?;
                     if let Some(st) = packed {
@@ -533,7 +523,7 @@ pub fn write_pair_streamed<W: Write + Seek + Send>(
         Ok(())
     });
     if let Some(p) = level_one {
-        stats = stats.merge(p.stats());
+        stats = stats.merge(p.stats);
     }
     match (failure, outer) {
         (Some(e), _) => Err(e),
@@ -733,38 +723,6 @@ impl<'w, W: ChunksWriter> Compressor<'w, W> {
                 .try_for_each(|(index, _, block)| s.compress_block(index, block)),
         }
     }
-
-    /// Tiles compressed already (ZIP, by [`level_one::TileRows`]): written in file order.
-    fn add_compressed(
-        &mut self,
-        tiles: &[TileIndices],
-        chunks: &[(usize, Vec<u8>)],
-    ) -> exr::error::UnitResult {
-        let Compressor::Zip(writer) = self else {
-            return Err(exr::error::Error::NotSupported(
-                "tiles compressed ahead are ZIP tiles".into(),
-            ));
-        };
-        for (index, bytes) in chunks {
-            let compressed_block = CompressedBlock::Tile(CompressedTileBlock {
-                coordinates: tiles[*index].location,
-                compressed_pixels_le: bytes.clone(),
-            });
-            let chunk = Chunk {
-                layer_index: 0,
-                compressed_block,
-            };
-            writer.write_chunk(*index, chunk)?;
-        }
-        Ok(())
-    }
-}
-
-/// The tiles of an EXR pair file of `format` with level 0 `size`, in file order ([`header`]'s).
-pub(crate) fn pair_tiles(format: StorageFormat, size: (u32, u32)) -> Result<Vec<TileIndices>> {
-    let id = BakeId::default();
-    let head = header(format, 4, size, "lean1", (&id, ExrCompression::Zip))?;
-    Ok(head.blocks_increasing_y_order().collect())
 }
 
 /// Rows of one level that make a row of tiles: `height` rows of `width` texels from row

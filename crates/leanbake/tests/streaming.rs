@@ -324,8 +324,7 @@ fn baked_pairs_equal_the_in_memory_pair_however_the_levels_were_written() {
 
 /// The EXR and KTX2 pairs a bake writes hold the in-memory path's levels (decode,
 /// `pack_chain`), as the exr crate and the KTX2 reader read them back, whether level 1 was
-/// packed in the pass over level 0 (its EXR ZIP tiles compressed there, a row of tiles as
-/// soon as its rows have come) or kept by the chain and packed with the coarser levels
+/// packed in the pass over level 0 or kept by the chain and packed with the coarser levels
 /// (30x18); both float formats and a unorm one at a given scale, f32 and f64 chains, KTX2
 /// with and without zstd.
 #[test]

@@ -85,16 +85,7 @@ impl LayoutBake for Lean {
             size: (d.width, d.height),
             id: opts.bake_id(h, None),
         });
-        let size = dims.map(|d| (d.width, d.height));
-        let plan = Plan::choose(
-            input,
-            out,
-            (c1, c2),
-            opts,
-            &pack,
-            &mut staged,
-            (size, header),
-        )?;
+        let plan = Plan::choose(input, out, (c1, c2), opts, &pack, &mut staged, header)?;
         let known = hash.map(|(_, h)| h);
         let prepared = prepare_bytes(input, &bytes, known, opts, &mut timings, plan.sink())?;
         drop(bytes);

@@ -12,7 +12,7 @@ use lean_core::pass::PassSink;
 use lean_core::storage::{PackOptions, PackStats, Packer};
 use lean_format::bake_id::BakeId;
 use lean_format::early::EarlyWriter;
-use lean_format::level_one::{LevelOne, LevelOneStore};
+use lean_format::level_one::{LevelOneStore, PackedLevelOne};
 use lean_format::{Container, Stamp, Texture, dds, exr, ktx2};
 
 use super::pair_stamps;
@@ -49,13 +49,12 @@ pub(crate) enum Strategy<'a> {
     /// A DDS pair at the map's own scale: packed band by band straight into both files after
     /// the pass.
     DdsAfterPass,
-    /// An EXR pair, written band by band after the pass; level 1 taken from the pass where its
-    /// codes allow ([`exr::LevelOneStore`]: ZIP tiles compressed as its rows come, else
-    /// packed, half the memory of its moments or less).
+    /// An EXR pair, written band by band after the pass; level 1 kept packed from the pass
+    /// where its codes allow ([`exr::LevelOneStore`], half the memory of its moments or less).
     ExrAfterPass(Option<LevelOneStore>),
     /// A KTX2 pair, written band by band after the pass, smallest level first, each file's
     /// header last (under zstd a level's length is known once it is compressed); level 1
-    /// kept packed from the pass.
+    /// kept packed from the pass as for EXR.
     Ktx2AfterPass(Option<LevelOneStore>),
     /// Two different containers: the whole chain packed, then both files by two threads.
     Whole,
@@ -64,10 +63,8 @@ pub(crate) enum Strategy<'a> {
 impl<'a> Plan<'a> {
     /// The plan for `out` in `containers`, creating the early writer's staged temporaries in
     /// `staged`. A height map's normals are computed whole, so nothing is handed over there.
-    /// `size` is level 0's where the input's header gave it (level 1's EXR ZIP tiles are
-    /// compressed during the pass where it is known); `header` is what an
-    /// uncompressed KTX2 pair's headers need before the pass (`None`: the pair is written
-    /// after it).
+    /// `header` is what an uncompressed KTX2 pair's headers need before the pass (`None`: the
+    /// pair is written after it).
     pub fn choose(
         input: &'a Path,
         out: &'a Outputs,
@@ -75,7 +72,7 @@ impl<'a> Plan<'a> {
         opts: &BakeOptions,
         pack: &PackOptions,
         staged: &mut Staged,
-        (size, header): (Option<(u32, u32)>, Option<KtxHeader>),
+        header: Option<KtxHeader>,
     ) -> Result<Self, Error> {
         let early = || match opts.from_height {
             None => opts
@@ -96,13 +93,7 @@ impl<'a> Plan<'a> {
                 None => Strategy::DdsAfterPass,
             },
             (Container::Exr, Container::Exr) => {
-                let zip = opts.exr_compression.unwrap_or_default() == exr::ExrCompression::Zip;
-                Strategy::ExrAfterPass(match (early()?, size) {
-                    (Some(packer), Some(size)) if zip => {
-                        Some(LevelOneStore::exr_zip(packer, size).map_err(|e| e.with_path(input))?)
-                    }
-                    (packer, _) => packer.map(LevelOneStore::new),
-                })
+                Strategy::ExrAfterPass(early()?.map(LevelOneStore::new))
             }
             (Container::Ktx2, Container::Ktx2) => match (early()?, header) {
                 (Some(packer), Some(header)) => {
@@ -165,12 +156,10 @@ impl<'a> Plan<'a> {
             })?,
             Strategy::Ktx2AfterPass(store) => {
                 let level_one = level_one_of(store, packer, input)?;
-                // A KTX2 pair's store keeps level 1 packed (Plan::choose).
-                let packed = level_one.as_ref().and_then(LevelOne::packed);
                 staged.stage_pair(lean1, lean2, |w1, w2| {
                     ktx2::write_pair_streamed(
                         packer,
-                        packed,
+                        level_one.as_ref(),
                         id,
                         (lean1, &stamps[0].ktx2, w1),
                         (lean2, &stamps[1].ktx2, w2),
@@ -219,7 +208,7 @@ fn level_one_of(
     store: Option<LevelOneStore>,
     packer: &Packer<'_>,
     input: &Path,
-) -> Result<Option<LevelOne>, Error> {
+) -> Result<Option<PackedLevelOne>, Error> {
     let chain = packer.chain();
     match store {
         Some(store) if chain.level_count() > 1 => store
