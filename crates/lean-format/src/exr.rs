@@ -434,6 +434,7 @@ pub fn write_pair_streamed<W: Write + Seek + Send>(
     let mut stats = PackStats::default();
     let ((p1, w1), (p2, w2)) = (lean1, lean2);
     let mut failure: Option<Error> = None;
+    let mut read_failure: Option<Error> = None;
     let outer = write_chunks_with(w1, SmallVec::from_elem(h1, 1), true, |meta1, writer1| {
         let inner = write_chunks_with(
             &mut *w2,
@@ -461,28 +462,39 @@ pub fn write_pair_streamed<W: Write + Seek + Send>(
                 // the sizes are computed here.
                 let height =
                     |k: usize, y0: usize| TILE.min(packer.chain().level_dims(k).1 as usize - y0);
+                // Level 1 packed during the pass is read back from its scratch file.
                 let pack = |&(_, _, k, y0): &(usize, usize, usize, usize),
-                            buf: &mut (Vec<u8>, Vec<u8>)| {
-                    if k == 1 && level_one.is_some() {
-                        return PackStats::default();
+                            buf: &mut (Vec<u8>, Vec<u8>)|
+                 -> Result<PackStats> {
+                    if let (1, Some(p)) = (k, level_one) {
+                        p.read_rows(y0, height(k, y0), (&mut buf.0, &mut buf.1))?;
+                        return Ok(PackStats::default());
                     }
                     let rows = y0 as u32..(y0 + height(k, y0)) as u32;
                     let n = packer.row_bytes(k) * rows.len();
                     buf.0.resize(n, 0);
                     buf.1.resize(n, 0);
-                    packer.pack_rows(k, rows, &mut buf.0, &mut buf.1)
+                    Ok(packer.pack_rows(k, rows, &mut buf.0, &mut buf.1))
+                };
+                // A read error stops the writer; it is reported as it is.
+                let mut checked = |packed: Result<PackStats>| match packed {
+                    Ok(st) => {
+                        stats = stats.merge(st);
+                        Ok(())
+                    }
+                    Err(e) => {
+                        read_failure = Some(e);
+                        Err(exr::error::Error::Aborted)
+                    }
                 };
                 let Some(first) = bands.first() else {
                     return Ok(());
                 };
                 let (mut cur, mut next) = <((Vec<u8>, Vec<u8>), (Vec<u8>, Vec<u8>))>::default();
-                stats = stats.merge(pack(first, &mut cur));
+                checked(pack(first, &mut cur))?;
                 for (i, &(start, end, k, y0)) in bands.iter().enumerate() {
                     let h = height(k, y0);
-                    let (s1, s2) = match level_one.filter(|_| k == 1) {
-                        Some(p) => p.rows(y0, h),
-                        None => (&cur.0[..], &cur.1[..]),
-                    };
+                    let (s1, s2) = (&cur.0[..], &cur.1[..]);
                     let lw = packer.chain().level_dims(k).0 as usize;
                     let row_bytes = packer.row_bytes(k);
                     let blocks = |packed: &[u8]| -> Vec<Tile> {
@@ -508,8 +520,8 @@ pub fn write_pair_streamed<W: Write + Seek + Send>(
                             rayon::join(|| c1.add_band(blocks(s1)), || c2.add_band(blocks(s2)));
                         a.and(b)
                     })?;
-                    if let Some(st) = packed {
-                        stats = stats.merge(st);
+                    if let Some(packed) = packed {
+                        checked(packed)?;
                     }
                     std::mem::swap(&mut cur, &mut next);
                 }
@@ -525,7 +537,7 @@ pub fn write_pair_streamed<W: Write + Seek + Send>(
     if let Some(p) = level_one {
         stats = stats.merge(p.stats);
     }
-    match (failure, outer) {
+    match (read_failure.or(failure), outer) {
         (Some(e), _) => Err(e),
         (None, Err(e)) => Err(exr_error(p1, e)),
         (None, Ok(())) => Ok(stats),

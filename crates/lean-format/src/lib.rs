@@ -23,6 +23,7 @@ pub mod outputs;
 pub mod pair;
 pub mod placed;
 pub mod sidecar;
+pub mod spill;
 pub mod stream;
 mod texture;
 

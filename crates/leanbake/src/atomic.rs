@@ -82,7 +82,7 @@ fn name_max(dir: &Path) -> usize {
 }
 
 /// The folder `dest` is in (`.` for a bare file name).
-fn folder_of(dest: &Path) -> &Path {
+pub(crate) fn folder_of(dest: &Path) -> &Path {
     dest.parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."))

@@ -15,7 +15,7 @@ pub const DEFAULT_MEMORY_BUDGET: u64 = 4 << 30;
 
 /// An upper estimate of a bake's peak memory for an image of `dims` baked to `containers`:
 /// the decoded image, the MIP chain's stored levels (8 moments a texel; level 1 not at all
-/// where the pass hands it to a DDS writer, and packed where it hands it to an EXR pair), a
+/// where the pass hands it over: to the files, or to a scratch file until its turn), a
 /// height map's normals, and 96 MiB of buffers and allocator slack (a 4096^2 DDS bake
 /// peaked at 141-142 MiB against an estimate of 187). Measured peaks stay below it
 /// (docs/FORMATS.md). The layout adds what its bake holds beside the chain
@@ -55,15 +55,14 @@ pub fn estimated_peak(
                 moment
             }
         }
-        [Container::Dds, Container::Dds] if early => 0,
-        // An uncompressed KTX2 pair is written from the pass as DDS is (`FromPass`).
-        [Container::Ktx2, Container::Ktx2]
-            if early && opts.zstd.is_none() && opts.layout == Layout::Lean =>
+        // A DDS pair and an uncompressed KTX2 pair are written from the pass (`FromPass`);
+        // an EXR or a zstd KTX2 pair's level 1 waits in a scratch file (`LevelOneStore`).
+        [Container::Dds, Container::Dds]
+        | [Container::Exr, Container::Exr]
+        | [Container::Ktx2, Container::Ktx2]
+            if early =>
         {
             0
-        }
-        [Container::Exr, Container::Exr] | [Container::Ktx2, Container::Ktx2] if early => {
-            2 * format.bytes_per_texel() as u64
         }
         _ => moment,
     };

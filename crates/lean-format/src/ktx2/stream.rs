@@ -81,19 +81,19 @@ pub fn write_pair_streamed<W: Sink + Seek>(
         })
         .collect();
     let packed_one = level_one.filter(|_| count > 1);
-    let pack = |(k, rows): &(usize, std::ops::Range<u32>), buf: &mut (Vec<u8>, Vec<u8>)| {
+    // Level 1 packed during the pass is read back from its scratch file.
+    let pack = |(k, rows): &(usize, std::ops::Range<u32>),
+                buf: &mut (Vec<u8>, Vec<u8>)|
+     -> Result<PackStats> {
         if let (1, Some(p)) = (*k, packed_one) {
-            let (a, b) = p.rows(rows.start as usize, rows.len());
-            buf.0.clear();
-            buf.0.extend_from_slice(a);
-            buf.1.clear();
-            buf.1.extend_from_slice(b);
-            return PackStats::default();
+            let (first, n) = (rows.start as usize, rows.len());
+            p.read_rows(first, n, (&mut buf.0, &mut buf.1))?;
+            return Ok(PackStats::default());
         }
         let n = packer.row_bytes(*k) * rows.len();
         buf.0.resize(n, 0);
         buf.1.resize(n, 0);
-        packer.pack_rows(*k, rows.clone(), &mut buf.0, &mut buf.1)
+        Ok(packer.pack_rows(*k, rows.clone(), &mut buf.0, &mut buf.1))
     };
     let mut stats = packed_one.map_or_else(PackStats::default, |p| p.stats);
     if count == 0 {
@@ -101,7 +101,7 @@ pub fn write_pair_streamed<W: Sink + Seek>(
     }
     let (mut cur, mut next) = <((Vec<u8>, Vec<u8>), (Vec<u8>, Vec<u8>))>::default();
     if let Some(b) = bands.first() {
-        stats = stats.merge(pack(b, &mut cur));
+        stats = stats.merge(pack(b, &mut cur)?);
     }
     for (i, (k, rows)) in bands.iter().enumerate() {
         let last_of_level = bands.get(i + 1).is_none_or(|(n, _)| n != k);
@@ -123,7 +123,7 @@ pub fn write_pair_streamed<W: Sink + Seek>(
         );
         written.0?;
         written.1?;
-        if let Some(st) = packed {
+        if let Some(st) = packed.transpose()? {
             stats = stats.merge(st);
         }
         std::mem::swap(&mut cur, &mut next);

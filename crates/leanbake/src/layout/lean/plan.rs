@@ -49,12 +49,12 @@ pub(crate) enum Strategy<'a> {
     /// A DDS pair at the map's own scale: packed band by band straight into both files after
     /// the pass.
     DdsAfterPass,
-    /// An EXR pair, written band by band after the pass; level 1 kept packed from the pass
-    /// where its codes allow ([`exr::LevelOneStore`], half the memory of its moments or less).
+    /// An EXR pair, written band by band after the pass; level 1 packed in the pass where its
+    /// codes allow, waiting in a scratch file ([`exr::LevelOneStore`]).
     ExrAfterPass(Option<LevelOneStore>),
     /// A KTX2 pair, written band by band after the pass, smallest level first, each file's
     /// header last (under zstd a level's length is known once it is compressed); level 1
-    /// kept packed from the pass as for EXR.
+    /// packed in the pass as for EXR.
     Ktx2AfterPass(Option<LevelOneStore>),
     /// Two different containers: the whole chain packed, then both files by two threads.
     Whole,
@@ -83,6 +83,11 @@ impl<'a> Plan<'a> {
         };
         let out = out.two();
         let (lean1, lean2) = out;
+        // Level 1's scratch file goes beside the outputs (crate::atomic's staged files too).
+        let store = |packer| {
+            LevelOneStore::new(packer, crate::atomic::folder_of(lean1))
+                .map_err(|e| e.with_path(input))
+        };
         let strategy = match containers {
             (Container::Dds, Container::Dds) => match early()? {
                 Some(packer) => Strategy::FromPass(EarlyWriter::new(
@@ -93,7 +98,7 @@ impl<'a> Plan<'a> {
                 None => Strategy::DdsAfterPass,
             },
             (Container::Exr, Container::Exr) => {
-                Strategy::ExrAfterPass(early()?.map(LevelOneStore::new))
+                Strategy::ExrAfterPass(early()?.map(store).transpose()?)
             }
             (Container::Ktx2, Container::Ktx2) => match (early()?, header) {
                 (Some(packer), Some(header)) => {
@@ -107,10 +112,10 @@ impl<'a> Plan<'a> {
                             (lean1, staged.create_file(lean1)?),
                             (lean2, staged.create_file(lean2)?),
                         )),
-                        None => Strategy::Ktx2AfterPass(Some(LevelOneStore::new(packer))),
+                        None => Strategy::Ktx2AfterPass(Some(store(packer)?)),
                     }
                 }
-                (packer, _) => Strategy::Ktx2AfterPass(packer.map(LevelOneStore::new)),
+                (packer, _) => Strategy::Ktx2AfterPass(packer.map(store).transpose()?),
             },
             _ => Strategy::Whole,
         };
