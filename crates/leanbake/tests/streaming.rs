@@ -478,9 +478,10 @@ fn baked_clean_textures_equal_the_in_memory_texture_however_level_one_was_taken(
 }
 
 /// The roughness layout's two textures as a bake writes them (level 1 encoded in the pass:
-/// in a DDS pair written at its place in both files during the pass, in KTX2 kept until its
-/// turn) hold the bytes of the textures made from a chain filtered whole: half, 8-bit and
-/// block-compressed, in DDS and uncompressed KTX2, with the same reported error.
+/// in a DDS pair written at its place in both files during the pass, in KTX2 and EXR to a
+/// scratch file until its turn) hold the texels of the textures made from a chain filtered
+/// whole, as each container's reader reads them: half, 8-bit and block-compressed, in DDS,
+/// KTX2 with and without zstd, and EXR (half), with the same reported error.
 #[test]
 fn baked_roughness_textures_equal_the_in_memory_textures_however_level_one_was_written() {
     use lean_core::layout::Layout;
@@ -509,12 +510,24 @@ fn baked_roughness_textures_equal_the_in_memory_textures_however_level_one_was_w
             let chain = LeanChain::from_normals(normals, opts.edge, opts.precision);
             let base = BaseRoughness::Constant(0.3);
             let want = textures_of_chain(&chain, &base, format, opts.decode.y, None).unwrap();
-            for ext in ["dds", "ktx2"] {
+            for (ext, zstd) in [
+                ("dds", None),
+                ("ktx2", None),
+                ("ktx2", Some(3)),
+                ("exr", None),
+            ] {
+                if ext == "exr" && format != StorageFormat::Rgba16F.into() {
+                    continue;
+                }
                 let out = Outputs::pair(
                     dir.path().join(format!("n.{ext}")),
                     dir.path().join(format!("r.{ext}")),
                 );
-                let what = format!("{} {format:?} {ext}", input.display());
+                let what = format!("{} {format:?} {ext} zstd {zstd:?}", input.display());
+                let opts = BakeOptions {
+                    zstd,
+                    ..opts.clone()
+                };
                 let report = bake_file(input, &out, &opts).map_err(|f| f.error).unwrap();
                 for (path, texture) in out.textures().iter().zip([&want.normal, &want.roughness]) {
                     let got = lean_format::read_texture(path).unwrap();

@@ -16,7 +16,7 @@ use lean_core::pass::PassSink;
 use lean_core::roughness::{self, BaseRoughness, LevelOneEncoder, OrmLevels, RoughnessMap};
 use lean_format::Container;
 use lean_format::digest::FileDigest;
-use lean_format::placed::PlacedLevelOne;
+use lean_format::placed::{Placed, PlacedLevelOne};
 use lean_format::sidecar::{Counts, InputInfo, Sidecar, TextureRecord};
 use lean_format::stream::{self, Target};
 
@@ -87,14 +87,13 @@ impl LayoutBake for Roughness {
         fields
     }
 
-    /// One band of the export's normals and roughness at a time (64 rows of 16 bytes a texel,
-    /// and BC's inputs beside them); level 1 encoded where the pass hands it over (but for a
-    /// DDS pair, whose level 1 goes to the files as it is made), or both textures encoded
-    /// whole where the two files hold their levels in different orders (eight channels at
-    /// most, or 2 bytes a texel in BC, every level); a roughness map's fourth powers (f64,
-    /// level 0's and the coarser levels') with its decoded samples (at most 4 float
-    /// channels); an ORM texture's occlusion and metallic, every level in f32, filtered from
-    /// f64 level 0.
+    /// One band of the export's normals and roughness at a time (64 rows of 16 bytes a
+    /// texel, and BC's inputs beside them; level 1 goes to the files or to a scratch file as
+    /// the pass makes it), or both textures encoded whole where the two files hold their
+    /// levels in different orders (eight channels at most, or 2 bytes a texel in BC, every
+    /// level); a roughness map's fourth powers (f64, level 0's and the coarser levels') with
+    /// its decoded samples (at most 4 float channels); an ORM texture's occlusion and
+    /// metallic, every level in f32, filtered from f64 level 0.
     fn peak_beyond_chain(
         &self,
         opts: &BakeOptions,
@@ -110,16 +109,12 @@ impl LayoutBake for Roughness {
             lean_core::storage::TextureFormat::Plain(f) => 8 * f.channel_bytes() as u64,
         };
         let streamed = matches!(containers, [a, b] if a.level_order() == b.level_order());
-        let handed =
-            opts.from_height.is_none() && lean_core::pass::hands_level_one(dims.width, dims.height);
-        // A DDS pair's level 1 goes to its place in the files during the pass.
-        let placed = matches!(containers, [Container::Dds, Container::Dds]);
-        let encoded = if !streamed {
-            texels * 4 / 3 * per_texel
-        } else if handed && !placed {
-            texels / 4 * per_texel
-        } else {
+        // Level 1 goes to the files or to a scratch file during the pass where both files
+        // hold their levels in one order.
+        let encoded = if streamed {
             0
+        } else {
+            texels * 4 / 3 * per_texel
         };
         let map = match &opts.roughness {
             Some(RoughnessBase::Map(_)) => texels * (8 + 16) + texels / 3 * 8,
@@ -227,15 +222,22 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
     let mut staged = Staged::new();
     // Level 1 is encoded as the pass filters it (where the pass can hand it over), so the
     // chain need not keep it; every other level is exported from the chain. In a DDS pair
-    // it goes straight to its place in both files, which are created before the pass.
+    // it goes straight to its place in both files, which are created before the pass; in
+    // other pairs written band by band, to a scratch file until its turn.
+    let streamed = c1.level_order() == c2.level_order();
     let placer = match dims {
-        Some(d) if (c1, c2) == (Container::Dds, Container::Dds) => {
+        Some(d) if streamed => {
             let [s1, s2] = roughness::shapes(opts.format, orm.is_some(), (d.width, d.height));
-            let files = [
-                (first, staged.create_file(first)?),
-                (second, staged.create_file(second)?),
-            ];
-            Some(PlacedLevelOne::dds([&s1, &s2], files)?)
+            let placer = if (c1, c2) == (Container::Dds, Container::Dds) {
+                let files = [
+                    (first, staged.create_file(first)?),
+                    (second, staged.create_file(second)?),
+                ];
+                PlacedLevelOne::dds([&s1, &s2], files)
+            } else {
+                PlacedLevelOne::spill([&s1, &s2], crate::atomic::folder_of(first))
+            };
+            Some(placer.map_err(|e| e.with_path(input))?)
         }
         _ => None,
     };
@@ -261,7 +263,11 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
     let level_one = level_one
         .and_then(LevelOneEncoder::finish)
         .filter(|_| prepared.chain.first_stored() == 2);
-    let placed = placer.map(PlacedLevelOne::finish).transpose()?;
+    let (files, spilled) = match placer.map(PlacedLevelOne::finish).transpose()? {
+        Some(Placed::Files(files)) => (Some(files), None),
+        Some(Placed::Spilled(level)) => (None, Some(level)),
+        None => (None, None),
+    };
     let bands = roughness::Bands {
         chain: &prepared.chain,
         base: &base,
@@ -281,7 +287,7 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
     let shapes = roughness::shapes(opts.format, orm.is_some(), prepared.chain.level_dims(0));
     // Both textures go to their files band by band as they are made, where both files hold
     // their levels in one order (a DDS and a KTX2 do not: then both are made whole first).
-    let max_error = if c1.level_order() == c2.level_order() {
+    let max_error = if streamed {
         let write = |w1: &mut BufWriter<File>, w2: &mut BufWriter<File>| {
             stream::write_two(
                 Target {
@@ -307,14 +313,20 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
                                 let (a, b) = rayon::join(|| s1.put(k, n), || s2.put(k, r));
                                 a.and(b)
                             }
-                            // Placed by the pass: both files pass over it.
-                            None => s1.skip(k).and_then(|()| s2.skip(k)),
+                            // Placed by the pass: in a scratch file, replayed now; in
+                            // both files, passed over.
+                            None => match &spilled {
+                                Some(level) => level
+                                    .replay(0, |b| s1.put(k, b))
+                                    .and_then(|()| level.replay(1, |b| s2.put(k, b))),
+                                None => s1.skip(k).and_then(|()| s2.skip(k)),
+                            },
                         })
                         .map_err(named)
                 },
             )
         };
-        match placed {
+        match files {
             Some(files) => Staged::fill_pair((first, second), files, write)?,
             None => staged.stage_pair(first, second, write)?,
         }
