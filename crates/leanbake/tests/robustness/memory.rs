@@ -90,7 +90,7 @@ fn peak_helper() {
 /// textures are encoded whole), the clean layout, uncompressed, zstd-compressed, in EXR and
 /// block-compressed, and a pair of mixed containers (packed whole), the estimate is an upper
 /// bound of the measured peak of a 4096^2 bake, and of a default bake at 4094^2, where the
-/// pass keeps level 1. The streamed paths of a constant base also stay within twice the
+/// pass keeps level 1. The streamed paths of a constant base also stay within 1.5x the
 /// default bake's peak (docs/BENCHMARKS.md has the ratios).
 #[cfg(target_os = "linux")]
 #[test]
@@ -279,8 +279,8 @@ fn the_memory_estimate_bounds_every_layouts_peak() {
             .iter()
             .any(|w| what.contains(w));
         assert!(
-            whole || peak <= 2 * default,
-            "{what}: peak {peak} KiB, over twice the default bake's {default} KiB"
+            whole || 2 * peak <= 3 * default,
+            "{what}: peak {peak} KiB, over 1.5x the default bake's {default} KiB"
         );
     };
     for case in cases {
@@ -307,7 +307,7 @@ fn the_memory_estimate_bounds_every_layouts_peak() {
 
 #[cfg(target_os = "linux")]
 #[test]
-fn exr_and_ktx2_bakes_peak_within_twice_the_dds_bake() {
+fn exr_and_ktx2_bakes_peak_within_1_3x_the_dds_bake() {
     let _alone = MEASURING.write().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
@@ -327,12 +327,13 @@ fn exr_and_ktx2_bakes_peak_within_twice_the_dds_bake() {
         ktx2 >> 10,
         ktx2 as f64 / dds as f64
     );
-    // Measured 1.42x for EXR (202 against 142 MiB); 1.87x before level 1 was kept packed
-    // from the pass, 6.4x before the streamed writer. KTX2 with zstd: 5.6x while its pair
-    // was packed whole and compressed beside it.
+    // Measured 1.11-1.14x for EXR (161 against 145 MiB) and 1.07-1.17x for KTX2 with zstd
+    // (release and debug builds), level 1 waiting in a scratch file; 1.42x while it waited packed in memory, 1.87x before it was
+    // packed in the pass, 6.4x before the streamed writer. KTX2 with zstd: 5.6x while its
+    // pair was packed whole and compressed beside it.
     for (what, peak) in [("EXR", exr), ("KTX2", ktx2)] {
         assert!(
-            peak as f64 <= 2.0 * dds as f64,
+            peak as f64 <= 1.3 * dds as f64,
             "{what} {peak} KiB against DDS {dds} KiB"
         );
     }
