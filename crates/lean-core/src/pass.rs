@@ -14,7 +14,7 @@ mod sink;
 pub mod stream;
 
 pub use bands::hands_level_one;
-pub use sink::{LevelOnePlacer, LevelOneRows, LevelZeroRows, PassSink};
+pub use sink::{LevelOnePlacer, LevelOneRows, LevelZeroRows, PassSink, Scratch};
 pub use stream::{Streamed, decode_streaming, load_streaming};
 
 use crate::error::Result;

@@ -50,6 +50,17 @@ impl Spill {
     }
 }
 
+/// What lean-core's level-1 keepers set aside goes here (the clean layout's BC6H moments).
+impl lean_core::pass::Scratch for Spill {
+    fn write_at(&self, bytes: &[u8], offset: u64) -> Result<()> {
+        Spill::write_at(self, bytes, offset)
+    }
+
+    fn read_at(&self, buf: &mut [u8], offset: u64) -> Result<()> {
+        Spill::read_at(self, buf, offset)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

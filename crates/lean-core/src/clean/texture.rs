@@ -22,7 +22,7 @@ use super::CleanTexel;
 use crate::error::{Error, Param, Result};
 use crate::mip::{LeanChain, LevelRow};
 use crate::names::Named;
-use crate::pass::{LevelOneRows, LevelZeroRows, PassSink};
+use crate::pass::{LevelOneRows, LevelZeroRows, PassSink, Scratch};
 use crate::storage::block::{Bc6hQuality, BlockFormat};
 use crate::storage::{
     LevelOrder, PackStats, PlainLevel, PlainTexture, StorageFormat, TextureFormat, TextureShape,
@@ -86,7 +86,7 @@ pub fn texture_with(
     chain: &LeanChain,
     format: TextureFormat,
     base_variance: f64,
-    level_one: Option<HandedLevelOne>,
+    level_one: Option<HandedLevelOne<'_>>,
 ) -> Result<CleanTexture> {
     let bands = CleanBands::new(chain, format, base_variance, level_one)?;
     let shape = bands.shape();
@@ -104,6 +104,13 @@ pub fn texture_with(
     })
 }
 
+/// A thread's room for a row: level 0's decoded normals, or kept moments read back.
+#[derive(Default)]
+struct RowBufs {
+    normals: Vec<glam::Vec3>,
+    bytes: Vec<u8>,
+}
+
 /// Rows of a level [`CleanBands::encode`] makes at a time: a multiple of 4 (BC6H's blocks).
 const BAND_ROWS: u32 = 64;
 
@@ -115,7 +122,9 @@ pub struct CleanBands<'a> {
     /// Level 1 packed by the pass (half or float), handed over whole in its turn.
     packed: Option<(PlainLevel, PackStats)>,
     /// Level 1's moments kept by the pass (BC6H), read in place of the chain's.
-    moments: Option<LevelOneMoments>,
+    moments: Option<LevelOneMoments<'a>>,
+    /// The first error reading them back from a scratch (their texels read as 0 after it).
+    read_error: Mutex<Option<Error>>,
     storage: CleanStorage,
     base_variance: f64,
     /// The slope and moment offsets ([`CleanTexture::slope_offset`], `moment_offset`).
@@ -132,7 +141,7 @@ impl<'a> CleanBands<'a> {
         chain: &'a LeanChain,
         format: TextureFormat,
         base_variance: f64,
-        level_one: Option<HandedLevelOne>,
+        level_one: Option<HandedLevelOne<'a>>,
     ) -> Result<Self> {
         let storage = check_format(format)?;
         if !(base_variance.is_finite() && base_variance >= 0.0) {
@@ -157,6 +166,7 @@ impl<'a> CleanBands<'a> {
             chain,
             packed,
             moments,
+            read_error: Mutex::new(None),
             storage,
             base_variance,
             offsets: (0.0, 0.0),
@@ -164,6 +174,7 @@ impl<'a> CleanBands<'a> {
         };
         if storage == CleanStorage::Bc6h {
             bands.offsets = bands.bc6h_offsets();
+            bands.check_reads()?;
         }
         Ok(bands)
     }
@@ -224,25 +235,41 @@ impl<'a> CleanBands<'a> {
                 pending = Some((k, bytes));
             }
         }
+        // A band made of moments that could not be read back fails the texture (which the
+        // caller then does not keep).
+        self.check_reads()?;
         hand_over(pending)?;
         Ok(stats)
     }
 
     /// Visit row `y` of level `k` texel by texel: level 1 from the pass's kept moments where
-    /// it has them, else from the chain (`buf` for level 0's decoded normals).
-    fn for_each_texel(
-        &self,
-        k: usize,
-        y: u32,
-        buf: &mut Vec<glam::Vec3>,
-        mut f: impl FnMut(CleanTexel),
-    ) {
+    /// it has them, else from the chain (`buf` for level 0's decoded normals and the kept
+    /// moments' bytes). A row the scratch cannot give reads as 0, and its error is kept.
+    fn for_each_texel(&self, k: usize, y: u32, buf: &mut RowBufs, mut f: impl FnMut(CleanTexel)) {
         match (&self.moments, k) {
-            (Some(m), 1) => (0..m.width).for_each(|x| f(m.texel(x, y))),
+            (Some(m), 1) => {
+                if let Err(e) = m.row(y, &mut buf.bytes, &mut f) {
+                    let mut error = self.read_error.lock().unwrap_or_else(|e| e.into_inner());
+                    error.get_or_insert(e);
+                }
+            }
             _ => {
-                let row = self.chain.row(k, y, buf);
+                let row = self.chain.row(k, y, &mut buf.normals);
                 (0..row.len()).for_each(|x| f(CleanTexel::from_moments(row.texel_f64(x))));
             }
+        }
+    }
+
+    /// The first error reading the kept moments back.
+    fn check_reads(&self) -> Result<()> {
+        match self
+            .read_error
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .take()
+        {
+            Some(e) => Err(e),
+            None => Ok(()),
         }
     }
 
@@ -276,7 +303,7 @@ impl<'a> CleanBands<'a> {
         let (w, h) = self.chain.level_dims(k);
         let bands: Vec<(Vec<u8>, PackStats)> = (rows.start / 4..rows.end.div_ceil(4))
             .into_par_iter()
-            .map_init(Vec::new, |buf, band| {
+            .map_init(RowBufs::default, |buf, band| {
                 let rows = (h - band * 4).min(4);
                 let mut values = Vec::with_capacity(w as usize * rows as usize * 3);
                 let mut exact = Vec::with_capacity(w as usize * rows as usize);
@@ -317,12 +344,14 @@ impl<'a> CleanBands<'a> {
 /// Level 1 of a CLEAN texture from the pass's level-1 rows as they come (a [`PassSink`] that
 /// takes level 1 and not level 0), so that the chain need not keep level 1's eight moments a
 /// texel: packed in half or float; in BC6H, whose offsets need every level before its first
-/// block, the four moments CLEAN reads, half the chain's ([`HandedLevelOne`]).
-pub struct CleanLevelOne {
+/// block, the four moments CLEAN reads, half the chain's, set aside in a [`Scratch`]
+/// ([`HandedLevelOne`]).
+pub struct CleanLevelOne<'a> {
     storage: CleanStorage,
     base_variance: f64,
     /// Level 1's size.
     size: (u32, u32),
+    scratch: Option<&'a dyn Scratch>,
     state: Mutex<LevelOneState>,
 }
 
@@ -331,72 +360,103 @@ pub struct CleanLevelOne {
 struct LevelOneState {
     /// The packed level (half or float).
     bytes: Vec<u8>,
-    /// The kept moments (BC6H).
-    moments: Option<KeptMoments>,
+    /// BC6H's moments are in the scratch, in f64 (`Some(true)`) or f32.
+    wide: Option<bool>,
     stats: PackStats,
     rows: u32,
+    /// The scratch's first error.
+    error: Option<Error>,
 }
 
 /// Level 1 as a [`CleanLevelOne`] had it at the end of the pass, for [`CleanBands::new`].
-pub enum HandedLevelOne {
+pub enum HandedLevelOne<'a> {
     /// Packed in half or float, and what storing it cost.
     Packed(PlainLevel, PackStats),
     /// B and the diagonal second moments (BC6H).
-    Moments(LevelOneMoments),
+    Moments(LevelOneMoments<'a>),
 }
 
 /// Level 1's `B.x, B.y, M.xx, M.yy` in the chain's precision, bit for bit what the chain
-/// would hold (so the texture's bytes are those of a chain that kept level 1).
-pub struct LevelOneMoments {
+/// would hold (so the texture's bytes are those of a chain that kept level 1), row-major and
+/// little-endian in a scratch.
+pub struct LevelOneMoments<'a> {
     width: u32,
-    kept: KeptMoments,
+    /// f64 (else f32).
+    wide: bool,
+    scratch: &'a dyn Scratch,
 }
 
-enum KeptMoments {
-    F32(Vec<[f32; 4]>),
-    F64(Vec<[f64; 4]>),
-}
-
-impl LevelOneMoments {
-    /// Texel `(x, y)`, as [`CleanTexel::from_moments`] reads the chain's.
-    fn texel(&self, x: u32, y: u32) -> CleanTexel {
-        let i = y as usize * self.width as usize + x as usize;
-        let t = match &self.kept {
-            KeptMoments::F32(v) => v[i].map(f64::from),
-            KeptMoments::F64(v) => v[i],
-        };
-        CleanTexel {
-            b: [t[0], t[1]],
-            m: (t[2] + t[3]) / 2.0,
+impl LevelOneMoments<'_> {
+    /// Row `y`'s texels, as [`CleanTexel::from_moments`] reads the chain's (`bytes`: room for
+    /// the row read back).
+    fn row(&self, y: u32, bytes: &mut Vec<u8>, mut f: impl FnMut(CleanTexel)) -> Result<()> {
+        let w = self.width as usize;
+        let size = if self.wide { 8 } else { 4 };
+        bytes.resize(w * 4 * size, 0);
+        self.scratch
+            .read_at(bytes, (y as usize * w * 4 * size) as u64)?;
+        for t in bytes.chunks_exact(4 * size) {
+            let c = |i: usize| {
+                let b = &t[i * size..(i + 1) * size];
+                if self.wide {
+                    f64::from_le_bytes(b.try_into().expect("eight bytes"))
+                } else {
+                    f32::from_le_bytes(b.try_into().expect("four bytes")) as f64
+                }
+            };
+            f(CleanTexel {
+                b: [c(0), c(1)],
+                m: (c(2) + c(3)) / 2.0,
+            });
         }
+        Ok(())
     }
 }
 
-impl CleanLevelOne {
-    /// The keeper of level 1 of a `level0`-sized map's texture in `format` (half, float or
-    /// BC6H; `None` for the formats [`check_format`] refuses).
-    pub fn new(level0: (u32, u32), format: TextureFormat, base_variance: f64) -> Option<Self> {
+impl<'a> CleanLevelOne<'a> {
+    /// The keeper of level 1 of a `level0`-sized map's texture in `format`: half or float;
+    /// BC6H where a `scratch` takes its moments (`None` otherwise, and for the formats
+    /// [`check_format`] refuses: the chain keeps level 1).
+    pub fn new(
+        level0: (u32, u32),
+        format: TextureFormat,
+        base_variance: f64,
+        scratch: Option<&'a dyn Scratch>,
+    ) -> Option<Self> {
+        let storage = check_format(format).ok()?;
+        if storage == CleanStorage::Bc6h && scratch.is_none() {
+            return None;
+        }
         Some(Self {
-            storage: check_format(format).ok()?,
+            storage,
             base_variance,
             size: (
                 crate::mip::level_size(level0.0, 1),
                 crate::mip::level_size(level0.1, 1),
             ),
+            scratch,
             state: Mutex::default(),
         })
     }
 
-    /// Level 1 as kept, where the pass handed every row of it.
-    pub fn finish(self) -> Option<HandedLevelOne> {
+    /// Level 1 as kept, where the pass handed every row of it (`None`: it did not); the
+    /// scratch's first error.
+    pub fn finish(self) -> Result<Option<HandedLevelOne<'a>>> {
         let state = self.state.into_inner().unwrap_or_else(|e| e.into_inner());
+        if let Some(e) = state.error {
+            return Err(e);
+        }
         let (width, height) = self.size;
         if state.rows != height || height == 0 {
-            return None;
+            return Ok(None);
         }
-        Some(match state.moments {
-            Some(kept) => HandedLevelOne::Moments(LevelOneMoments { width, kept }),
-            None => HandedLevelOne::Packed(
+        Ok(Some(match (state.wide, self.scratch) {
+            (Some(wide), Some(scratch)) => HandedLevelOne::Moments(LevelOneMoments {
+                width,
+                wide,
+                scratch,
+            }),
+            _ => HandedLevelOne::Packed(
                 PlainLevel {
                     width,
                     height,
@@ -404,38 +464,46 @@ impl CleanLevelOne {
                 },
                 state.stats,
             ),
-        })
+        }))
     }
 
-    /// Keep a band's four moments, at `at` texels into the level.
-    fn keep(&self, rows: LevelRow<'_>, at: usize) {
-        let texels = self.size.0 as usize * self.size.1 as usize;
-        let mut state = self.state.lock().unwrap_or_else(|e| e.into_inner());
-        let kept = state.moments.get_or_insert_with(|| match rows {
-            LevelRow::F64(_) => KeptMoments::F64(vec![[0.0; 4]; texels]),
-            _ => KeptMoments::F32(vec![[0.0; 4]; texels]),
-        });
+    /// Set a band's four moments aside, at `at` texels into the level.
+    fn keep(&self, rows: LevelRow<'_>, at: usize, scratch: &dyn Scratch) {
         fn four<T: Copy>(t: &[T; 8]) -> [T; 4] {
             [t[4], t[5], t[6], t[7]]
         }
-        match (kept, rows) {
-            (KeptMoments::F32(dst), LevelRow::F32(src)) => {
-                for (d, t) in dst[at..at + src.len()].iter_mut().zip(src) {
-                    *d = four(t);
-                }
+        let n = (rows.len() / self.size.0 as usize) as u32;
+        let (bytes, wide): (Vec<u8>, bool) = match rows {
+            LevelRow::F32(src) => (
+                src.iter()
+                    .flat_map(four)
+                    .flat_map(f32::to_le_bytes)
+                    .collect(),
+                false,
+            ),
+            LevelRow::F64(src) => (
+                src.iter()
+                    .flat_map(four)
+                    .flat_map(f64::to_le_bytes)
+                    .collect(),
+                true,
+            ),
+            LevelRow::Normals(_) => unreachable!("level 1 is moments"),
+        };
+        let size = if wide { 8 } else { 4 };
+        let written = scratch.write_at(&bytes, (at * 4 * size) as u64);
+        let mut state = self.state.lock().unwrap_or_else(|e| e.into_inner());
+        state.wide = Some(wide);
+        match written {
+            Ok(()) => state.rows += n,
+            Err(e) => {
+                state.error.get_or_insert(e);
             }
-            (KeptMoments::F64(dst), LevelRow::F64(src)) => {
-                for (d, t) in dst[at..at + src.len()].iter_mut().zip(src) {
-                    *d = four(t);
-                }
-            }
-            _ => unreachable!("the pass hands level 1 in the chain's one precision"),
         }
-        state.rows += (rows.len() / self.size.0 as usize) as u32;
     }
 }
 
-impl PassSink for CleanLevelOne {
+impl PassSink for CleanLevelOne<'_> {
     fn takes_level_zero(&self) -> bool {
         false
     }
@@ -450,7 +518,12 @@ impl PassSink for CleanLevelOne {
         let w = rows.width as usize;
         let format = match self.storage {
             CleanStorage::Float(f) => f,
-            CleanStorage::Bc6h => return self.keep(rows.moments, rows.first_row as usize * w),
+            CleanStorage::Bc6h => {
+                let scratch = self
+                    .scratch
+                    .expect("BC6H keeps level 1 with a scratch only");
+                return self.keep(rows.moments, rows.first_row as usize * w, scratch);
+            }
         };
         let row_bytes = w * 4 * format.channel_bytes();
         let n = rows.moments.len() / w;
@@ -505,7 +578,7 @@ impl CleanBands<'_> {
     fn bc6h_offsets(&self) -> (f64, f64) {
         let (largest_b, largest_m) = (0..self.chain.level_count())
             .into_par_iter()
-            .map_init(Vec::new, |buf, k| {
+            .map_init(RowBufs::default, |buf, k| {
                 let (mut b, mut m) = (0.0f64, 0.0f64);
                 for y in 0..self.chain.level_dims(k).1 {
                     self.for_each_texel(k, y, buf, |t| {

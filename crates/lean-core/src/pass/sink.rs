@@ -2,6 +2,7 @@
 
 use glam::Vec3;
 
+use crate::error::Result;
 use crate::mip::LevelRow;
 
 /// Decoded level-0 rows handed out by the pass over level 0 while it runs.
@@ -70,4 +71,13 @@ pub trait PassSink: Sync {
 pub trait LevelOnePlacer: Sync {
     /// Bytes of texture `texture`'s level 1 (0: the first texture), `offset` bytes into it.
     fn place(&self, texture: usize, offset: u64, bytes: &[u8]);
+}
+
+/// Where a sink sets bytes aside until after the pass, outside the bake's memory (a scratch
+/// file: lean-format's `Spill`): written at offsets from the pass's threads, read back later.
+pub trait Scratch: Sync {
+    /// Write `bytes` at `offset`.
+    fn write_at(&self, bytes: &[u8], offset: u64) -> Result<()>;
+    /// Fill `buf` from `offset`.
+    fn read_at(&self, buf: &mut [u8], offset: u64) -> Result<()>;
 }

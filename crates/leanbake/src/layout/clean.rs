@@ -14,6 +14,7 @@ use lean_core::storage::TextureFormat;
 use lean_core::storage::block::Bc6hQuality;
 use lean_core::{Error, Param};
 use lean_format::sidecar::{Counts, Sidecar, TextureRecord};
+use lean_format::spill::Spill;
 use lean_format::stream::{self, Target};
 
 use super::lean::base_variance_stamp;
@@ -62,13 +63,13 @@ impl LayoutBake for Clean {
     }
 
     /// Level 1 from the pass, where the pass hands it over, until its turn in the file: packed
-    /// in half or float, its four moments for BC6H (half the chain's eight); and one band in
-    /// flight. The texture itself is written as it is made.
+    /// in half or float (BC6H's four moments wait in a scratch file); and one band in flight.
+    /// The texture itself is written as it is made.
     fn peak_beyond_chain(
         &self,
         opts: &BakeOptions,
         dims: lean_core::input::Dimensions,
-        moment: u64,
+        _moment: u64,
         _containers: &[lean_format::Container],
     ) -> u64 {
         let texels = dims.width as u64 * dims.height as u64;
@@ -77,7 +78,8 @@ impl LayoutBake for Clean {
                 let texel = f.bytes_per_texel() as u64;
                 (texel, texel)
             }
-            lean_core::storage::TextureFormat::Bc => (1, moment / 2),
+            // Its four moments wait in a scratch file.
+            lean_core::storage::TextureFormat::Bc => (1, 0),
         };
         let handed =
             opts.from_height.is_none() && lean_core::pass::hands_level_one(dims.width, dims.height);
@@ -108,13 +110,22 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
     } = job;
     // Level 1 is taken from the pass as it filters it (where the pass can hand it over), so
     // the chain need not keep it: packed in half or float; in BC6H, whose offsets need every
-    // level before the first block, the four moments it reads.
+    // level before the first block, the four moments it reads, which wait in a scratch file
+    // beside the output.
     let base_variance = opts.base_power.map(|s| 1.0 / s);
+    let (path, role) = (out.first(), opts.roles()[0]);
+    let spill = match opts.format {
+        TextureFormat::Bc if dims.is_some() => {
+            Some(Spill::create_in(crate::atomic::folder_of(path)).map_err(|e| e.with_path(input))?)
+        }
+        _ => None,
+    };
     let level_one = dims.and_then(|d| {
         CleanLevelOne::new(
             (d.width, d.height),
             opts.format,
             base_variance.unwrap_or(0.0),
+            spill.as_ref().map(|s| s as &dyn lean_core::pass::Scratch),
         )
     });
     let sink = level_one.as_ref().map(|s| s as &dyn PassSink);
@@ -124,7 +135,10 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
 
     let t = Instant::now();
     let handed = level_one
-        .and_then(CleanLevelOne::finish)
+        .map(CleanLevelOne::finish)
+        .transpose()
+        .map_err(|e| e.with_path(input))?
+        .flatten()
         .filter(|_| prepared.chain.first_stored() == 2);
     let bands = CleanBands::new(
         &prepared.chain,
@@ -135,7 +149,6 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
     .map_err(|e| e.with_path(input))?
     .bc6h_quality(opts.bc6h_quality.unwrap_or_default());
     let shape = bands.shape();
-    let (path, role) = (out.first(), opts.roles()[0]);
     // Only the blocks are offset; the float formats store the moments as they are.
     let offsets = shape.block.map(|_| bands.offsets());
     let measured: Vec<(&'static str, String)> = offsets
