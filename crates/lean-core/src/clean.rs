@@ -9,7 +9,7 @@ mod texture;
 
 pub use texture::{
     CleanBands, CleanLevelOne, CleanStorage, CleanTexture, HandedLevelOne, LevelOneMoments,
-    check_format, texture, texture_with,
+    PackedLevelOne, check_format, texture, texture_with,
 };
 
 use crate::storage::TextureFormat;

@@ -25,7 +25,7 @@ use crate::names::Named;
 use crate::pass::{LevelOneRows, LevelZeroRows, PassSink, Scratch};
 use crate::storage::block::{Bc6hQuality, BlockFormat};
 use crate::storage::{
-    LevelOrder, PackStats, PlainLevel, PlainTexture, StorageFormat, TextureFormat, TextureShape,
+    LevelOrder, PackStats, PlainTexture, StorageFormat, TextureFormat, TextureShape,
 };
 
 /// The texture and what storing it cost.
@@ -81,7 +81,8 @@ pub fn texture(
 }
 
 /// [`texture`], with level 1 from `level_one` where the chain's went to the pass's sink, a
-/// [`CleanLevelOne`], which packed it or kept the moments BC6H reads ([`HandedLevelOne`]).
+/// [`CleanLevelOne`], which packed it or set aside the moments BC6H reads
+/// ([`HandedLevelOne`]).
 pub fn texture_with(
     chain: &LeanChain,
     format: TextureFormat,
@@ -119,8 +120,8 @@ const BAND_ROWS: u32 = 64;
 /// before its texels.
 pub struct CleanBands<'a> {
     chain: &'a LeanChain,
-    /// Level 1 packed by the pass (half or float), handed over whole in its turn.
-    packed: Option<(PlainLevel, PackStats)>,
+    /// Level 1 packed by the pass (half or float), handed over in its turn.
+    packed: Option<(PackedLevelOne<'a>, PackStats)>,
     /// Level 1's moments kept by the pass (BC6H), read in place of the chain's.
     moments: Option<LevelOneMoments<'a>>,
     /// The first error reading them back from a scratch (their texels read as 0 after it).
@@ -219,18 +220,23 @@ impl<'a> CleanBands<'a> {
         for k in order.levels(self.chain.level_count()) {
             let mut handed = if k == 1 { self.packed.take() } else { None };
             let h = self.chain.level_dims(k).1;
-            // A level handed over whole is one band.
-            let rows = if handed.is_some() { h } else { BAND_ROWS };
+            let rows = BAND_ROWS;
             for rows in (0..h.div_ceil(rows)).map(|b| b * rows..((b + 1) * rows).min(h)) {
-                let (written, (bytes, band_stats)) = rayon::join(
+                let (written, made) = rayon::join(
                     || hand_over(pending.take()),
-                    || match (handed.take(), self.storage) {
-                        (Some((level, level_stats)), _) => (level.bytes, level_stats),
-                        (None, CleanStorage::Float(f)) => self.float_rows(f, k, rows),
-                        (None, CleanStorage::Bc6h) => self.bc6h_rows(k, rows),
+                    || -> Result<(Vec<u8>, PackStats)> {
+                        match (&mut handed, self.storage) {
+                            // Its stats count once, with its first band.
+                            (Some((level, level_stats)), _) => {
+                                Ok((level.band(rows)?, std::mem::take(level_stats)))
+                            }
+                            (None, CleanStorage::Float(f)) => Ok(self.float_rows(f, k, rows)),
+                            (None, CleanStorage::Bc6h) => Ok(self.bc6h_rows(k, rows)),
+                        }
                     },
                 );
                 written?;
+                let (bytes, band_stats) = made?;
                 stats = stats.merge(band_stats);
                 pending = Some((k, bytes));
             }
@@ -343,23 +349,23 @@ impl<'a> CleanBands<'a> {
 
 /// Level 1 of a CLEAN texture from the pass's level-1 rows as they come (a [`PassSink`] that
 /// takes level 1 and not level 0), so that the chain need not keep level 1's eight moments a
-/// texel: packed in half or float; in BC6H, whose offsets need every level before its first
-/// block, the four moments CLEAN reads, half the chain's, set aside in a [`Scratch`]
-/// ([`HandedLevelOne`]).
+/// texel, set aside in a [`Scratch`] until its turn: packed in half or float; in BC6H, whose
+/// offsets need every level before its first block, the four moments CLEAN reads, half the
+/// chain's ([`HandedLevelOne`]).
 pub struct CleanLevelOne<'a> {
     storage: CleanStorage,
     base_variance: f64,
     /// Level 1's size.
     size: (u32, u32),
-    scratch: Option<&'a dyn Scratch>,
+    scratch: &'a dyn Scratch,
     state: Mutex<LevelOneState>,
 }
 
 /// What a [`CleanLevelOne`] holds as the bands come.
 #[derive(Default)]
 struct LevelOneState {
-    /// The packed level (half or float).
-    bytes: Vec<u8>,
+    /// Bytes of a packed row (half or float).
+    bytes_per_row: usize,
     /// BC6H's moments are in the scratch, in f64 (`Some(true)`) or f32.
     wide: Option<bool>,
     stats: PackStats,
@@ -371,9 +377,25 @@ struct LevelOneState {
 /// Level 1 as a [`CleanLevelOne`] had it at the end of the pass, for [`CleanBands::new`].
 pub enum HandedLevelOne<'a> {
     /// Packed in half or float, and what storing it cost.
-    Packed(PlainLevel, PackStats),
+    Packed(PackedLevelOne<'a>, PackStats),
     /// B and the diagonal second moments (BC6H).
     Moments(LevelOneMoments<'a>),
+}
+
+/// Level 1 packed in half or float, in a scratch: rows of `row_bytes`.
+pub struct PackedLevelOne<'a> {
+    scratch: &'a dyn Scratch,
+    row_bytes: usize,
+}
+
+impl PackedLevelOne<'_> {
+    /// Rows `rows`, read back.
+    fn band(&self, rows: std::ops::Range<u32>) -> Result<Vec<u8>> {
+        let mut bytes = vec![0u8; rows.len() * self.row_bytes];
+        self.scratch
+            .read_at(&mut bytes, (rows.start as usize * self.row_bytes) as u64)?;
+        Ok(bytes)
+    }
 }
 
 /// Level 1's `B.x, B.y, M.xx, M.yy` in the chain's precision, bit for bit what the chain
@@ -414,19 +436,16 @@ impl LevelOneMoments<'_> {
 }
 
 impl<'a> CleanLevelOne<'a> {
-    /// The keeper of level 1 of a `level0`-sized map's texture in `format`: half or float;
-    /// BC6H where a `scratch` takes its moments (`None` otherwise, and for the formats
-    /// [`check_format`] refuses: the chain keeps level 1).
+    /// The keeper of level 1 of a `level0`-sized map's texture in `format` (half, float or
+    /// BC6H; `None` for the formats [`check_format`] refuses), which sets it aside in
+    /// `scratch`.
     pub fn new(
         level0: (u32, u32),
         format: TextureFormat,
         base_variance: f64,
-        scratch: Option<&'a dyn Scratch>,
+        scratch: &'a dyn Scratch,
     ) -> Option<Self> {
         let storage = check_format(format).ok()?;
-        if storage == CleanStorage::Bc6h && scratch.is_none() {
-            return None;
-        }
         Some(Self {
             storage,
             base_variance,
@@ -450,17 +469,17 @@ impl<'a> CleanLevelOne<'a> {
         if state.rows != height || height == 0 {
             return Ok(None);
         }
-        Ok(Some(match (state.wide, self.scratch) {
-            (Some(wide), Some(scratch)) => HandedLevelOne::Moments(LevelOneMoments {
+        let scratch = self.scratch;
+        Ok(Some(match state.wide {
+            Some(wide) => HandedLevelOne::Moments(LevelOneMoments {
                 width,
                 wide,
                 scratch,
             }),
-            _ => HandedLevelOne::Packed(
-                PlainLevel {
-                    width,
-                    height,
-                    bytes: state.bytes,
+            None => HandedLevelOne::Packed(
+                PackedLevelOne {
+                    scratch,
+                    row_bytes: state.bytes_per_row,
                 },
                 state.stats,
             ),
@@ -468,7 +487,7 @@ impl<'a> CleanLevelOne<'a> {
     }
 
     /// Set a band's four moments aside, at `at` texels into the level.
-    fn keep(&self, rows: LevelRow<'_>, at: usize, scratch: &dyn Scratch) {
+    fn keep(&self, rows: LevelRow<'_>, at: usize) {
         fn four<T: Copy>(t: &[T; 8]) -> [T; 4] {
             [t[4], t[5], t[6], t[7]]
         }
@@ -491,7 +510,7 @@ impl<'a> CleanLevelOne<'a> {
             LevelRow::Normals(_) => unreachable!("level 1 is moments"),
         };
         let size = if wide { 8 } else { 4 };
-        let written = scratch.write_at(&bytes, (at * 4 * size) as u64);
+        let written = self.scratch.write_at(&bytes, (at * 4 * size) as u64);
         let mut state = self.state.lock().unwrap_or_else(|e| e.into_inner());
         state.wide = Some(wide);
         match written {
@@ -519,10 +538,7 @@ impl PassSink for CleanLevelOne<'_> {
         let format = match self.storage {
             CleanStorage::Float(f) => f,
             CleanStorage::Bc6h => {
-                let scratch = self
-                    .scratch
-                    .expect("BC6H keeps level 1 with a scratch only");
-                return self.keep(rows.moments, rows.first_row as usize * w, scratch);
+                return self.keep(rows.moments, rows.first_row as usize * w);
             }
         };
         let row_bytes = w * 4 * format.channel_bytes();
@@ -536,12 +552,14 @@ impl PassSink for CleanLevelOne<'_> {
                 pack_row(format, self.base_variance, moments, row)
             })
             .reduce(PackStats::default, PackStats::merge);
-        let mut state = self.state.lock().unwrap_or_else(|e| e.into_inner());
-        if state.bytes.is_empty() {
-            state.bytes = vec![0; self.size.1 as usize * row_bytes];
-        }
         let at = rows.first_row as usize * row_bytes;
-        state.bytes[at..at + band.len()].copy_from_slice(&band);
+        let written = self.scratch.write_at(&band, at as u64);
+        let mut state = self.state.lock().unwrap_or_else(|e| e.into_inner());
+        if let Err(e) = written {
+            state.error.get_or_insert(e);
+            return;
+        }
+        state.bytes_per_row = row_bytes;
         state.stats = state.stats.merge(stats);
         state.rows += n as u32;
     }

@@ -62,9 +62,8 @@ impl LayoutBake for Clean {
         }
     }
 
-    /// Level 1 from the pass, where the pass hands it over, until its turn in the file: packed
-    /// in half or float (BC6H's four moments wait in a scratch file); and one band in flight.
-    /// The texture itself is written as it is made.
+    /// One band in flight (level 1 waits in a scratch file); the texture itself is written as
+    /// it is made.
     fn peak_beyond_chain(
         &self,
         opts: &BakeOptions,
@@ -73,18 +72,11 @@ impl LayoutBake for Clean {
         _containers: &[lean_format::Container],
     ) -> u64 {
         let texels = dims.width as u64 * dims.height as u64;
-        let (texel, level_one) = match opts.format {
-            lean_core::storage::TextureFormat::Plain(f) => {
-                let texel = f.bytes_per_texel() as u64;
-                (texel, texel)
-            }
-            // Its four moments wait in a scratch file.
-            lean_core::storage::TextureFormat::Bc => (1, 0),
+        let texel = match opts.format {
+            TextureFormat::Plain(f) => f.bytes_per_texel() as u64,
+            TextureFormat::Bc => 1,
         };
-        let handed =
-            opts.from_height.is_none() && lean_core::pass::hands_level_one(dims.width, dims.height);
-        let level_one = if handed { texels / 4 * level_one } else { 0 };
-        level_one + 2 * texels.min(64 * dims.width as u64) * texel
+        2 * texels.min(64 * dims.width as u64) * texel
     }
 
     fn bake(&self, job: Started<'_>) -> Result<BakeReport, BakeFailure> {
@@ -109,23 +101,23 @@ fn bake(job: Started<'_>) -> Result<BakeReport, BakeFailure> {
         ..
     } = job;
     // Level 1 is taken from the pass as it filters it (where the pass can hand it over), so
-    // the chain need not keep it: packed in half or float; in BC6H, whose offsets need every
-    // level before the first block, the four moments it reads, which wait in a scratch file
-    // beside the output.
+    // the chain need not keep it, and waits in a scratch file beside the output until its
+    // turn: packed in half or float; in BC6H, whose offsets need every level before the
+    // first block, the four moments it reads.
     let base_variance = opts.base_power.map(|s| 1.0 / s);
     let (path, role) = (out.first(), opts.roles()[0]);
-    let spill = match opts.format {
-        TextureFormat::Bc if dims.is_some() => {
+    let spill = match dims {
+        Some(_) => {
             Some(Spill::create_in(crate::atomic::folder_of(path)).map_err(|e| e.with_path(input))?)
         }
-        _ => None,
+        None => None,
     };
-    let level_one = dims.and_then(|d| {
+    let level_one = dims.zip(spill.as_ref()).and_then(|(d, spill)| {
         CleanLevelOne::new(
             (d.width, d.height),
             opts.format,
             base_variance.unwrap_or(0.0),
-            spill.as_ref().map(|s| s as &dyn lean_core::pass::Scratch),
+            spill,
         )
     });
     let sink = level_one.as_ref().map(|s| s as &dyn PassSink);
