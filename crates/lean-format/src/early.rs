@@ -21,7 +21,7 @@ use lean_core::{Error, Result};
 use crate::band::{Band, BandPool};
 use crate::container::Stamp;
 use crate::dds::{HEADER_LEN, chain_header, stream_levels};
-use crate::io::{WRITE_BUFFER, start_writeback, write_all_at};
+use crate::io::{WRITE_BUFFER, write_all_at, write_band_at};
 use crate::ktx2;
 
 /// Packs and writes levels 0 and 1 of both textures as the pass makes them (see the module
@@ -214,9 +214,7 @@ impl<'a> EarlyWriter<'a> {
             .zip([&band.lean1, &band.lean2])
             .zip(offset)
         {
-            let io = |e| Error::Io(e).with_path(p);
-            write_all_at(f, bytes, offset).map_err(io)?;
-            start_writeback(f, offset, bytes.len() as u64).map_err(io)?;
+            write_band_at((p, f), bytes, offset)?;
         }
         Ok(())
     }

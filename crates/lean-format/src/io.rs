@@ -82,6 +82,18 @@ pub fn write_all_at(file: &File, buf: &[u8], offset: u64) -> std::io::Result<()>
     }
 }
 
+/// Write `bytes` at `offset` in the staged `file` of `path` (which errors name) and queue
+/// them for writeback: a band written at its place while others are still being made.
+pub fn write_band_at(
+    (path, file): (&std::path::Path, &File),
+    bytes: &[u8],
+    offset: u64,
+) -> lean_core::Result<()> {
+    write_all_at(file, bytes, offset)
+        .and_then(|()| start_writeback(file, offset, bytes.len() as u64))
+        .map_err(|e| lean_core::Error::Io(e).with_path(path))
+}
+
 /// Fill `buf` from `offset` in `file`, leaving its cursor alone.
 pub fn read_exact_at(file: &File, buf: &mut [u8], offset: u64) -> std::io::Result<()> {
     #[cfg(unix)]
