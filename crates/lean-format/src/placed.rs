@@ -16,7 +16,7 @@ use lean_core::{Error, Result};
 
 use crate::bake_id::BakeId;
 use crate::dds;
-use crate::io::{start_writeback, write_all_at};
+use crate::io::write_band_at;
 use crate::spill::Spill;
 
 /// Writes level 1's bands of two textures where they wait (see the module docs).
@@ -24,7 +24,7 @@ pub struct PlacedLevelOne<'a> {
     target: Target<'a>,
     /// Where level 1 starts, per texture, in its file or in the scratch file.
     starts: [u64; 2],
-    /// Level 1's bytes and byte units (rows of texels or of blocks), per texture.
+    /// Level 1's bytes and the bytes of its rows (of texels or of blocks), per texture.
     levels: [(usize, usize); 2],
     /// The first write error; no band is written after it.
     error: Mutex<Option<Error>>,
@@ -55,11 +55,10 @@ pub struct SpilledLevelOne {
 const REPLAY_BYTES: usize = 2 << 20;
 
 impl SpilledLevelOne {
-    /// Texture `texture`'s level 1, handed to `put` in order, in bands of whole units.
+    /// Texture `texture`'s level 1, handed to `put` in order, in bands of whole rows.
     pub fn replay(&self, texture: usize, mut put: impl FnMut(&[u8]) -> Result<()>) -> Result<()> {
-        let (len, units) = self.levels[texture];
-        let unit = len / units.max(1);
-        let step = (REPLAY_BYTES / unit.max(1)).max(1) * unit;
+        let (len, row) = self.levels[texture];
+        let step = (REPLAY_BYTES / row.max(1)).max(1) * row;
         let mut buf = Vec::new();
         for at in (0..len).step_by(step.max(1)) {
             buf.resize(step.min(len - at), 0);
@@ -71,17 +70,12 @@ impl SpilledLevelOne {
     }
 }
 
-/// Level 1's bytes and units of `shape`.
+/// Level 1's bytes and row bytes of `shape` (none for a one-level texture).
 fn level_one(shape: &TextureShape) -> (usize, usize) {
-    let h = shape.sizes.get(1).map_or(0, |s| s.1 as usize);
-    let units = match shape.block {
-        Some(_) => h.div_ceil(4),
-        None => h,
-    };
-    (
-        shape.sizes.get(1).map_or(0, |_| shape.level_bytes(1)),
-        units,
-    )
+    match shape.sizes.len() {
+        0 | 1 => (0, 0),
+        _ => (shape.level_bytes(1), shape.row_bytes(1)),
+    }
 }
 
 impl<'a> PlacedLevelOne<'a> {
@@ -140,9 +134,7 @@ impl LevelOnePlacer for PlacedLevelOne<'_> {
         let written = match &self.target {
             Target::Files(files) => {
                 let (path, file) = &files[texture];
-                write_all_at(file, bytes, at)
-                    .and_then(|()| start_writeback(file, at, bytes.len() as u64))
-                    .map_err(|e| Error::Io(e).with_path(path))
+                write_band_at((path, file), bytes, at)
             }
             // Not written back: it is read again soon, and dropped with the file.
             Target::Spill(spill) => spill.write_at(bytes, at),

@@ -128,6 +128,16 @@ impl TextureShape {
         level_bytes(self.format, self.channels, self.block, self.sizes[k])
     }
 
+    /// Bytes of a row of level `k`'s units: a row of texels, or of 4x4 blocks.
+    pub fn row_bytes(&self, k: usize) -> usize {
+        let w = self.sizes[k].0;
+        let across = match self.block {
+            Some(_) => w.div_ceil(4),
+            None => w,
+        };
+        across as usize * self.unit_bytes()
+    }
+
     /// The unit a level is made of: a texel's bytes, or a 4x4 block's.
     pub fn unit_bytes(&self) -> usize {
         match self.block {
