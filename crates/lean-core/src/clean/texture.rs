@@ -287,7 +287,7 @@ impl<'a> CleanBands<'a> {
         rows: std::ops::Range<u32>,
     ) -> (Vec<u8>, PackStats) {
         let w = self.chain.level_dims(k).0;
-        let row_bytes = w as usize * 4 * format.channel_bytes();
+        let row_bytes = row_bytes(format, w);
         let mut bytes = vec![0u8; row_bytes * rows.len()];
         let stats = bytes
             .par_chunks_mut(row_bytes)
@@ -364,8 +364,6 @@ pub struct CleanLevelOne<'a> {
 /// What a [`CleanLevelOne`] holds as the bands come.
 #[derive(Default)]
 struct LevelOneState {
-    /// Bytes of a packed row (half or float).
-    bytes_per_row: usize,
     /// BC6H's moments are in the scratch, in f64 (`Some(true)`) or f32.
     wide: Option<bool>,
     stats: PackStats,
@@ -470,19 +468,19 @@ impl<'a> CleanLevelOne<'a> {
             return Ok(None);
         }
         let scratch = self.scratch;
-        Ok(Some(match state.wide {
-            Some(wide) => HandedLevelOne::Moments(LevelOneMoments {
-                width,
-                wide,
-                scratch,
-            }),
-            None => HandedLevelOne::Packed(
+        Ok(Some(match self.storage {
+            CleanStorage::Float(f) => HandedLevelOne::Packed(
                 PackedLevelOne {
                     scratch,
-                    row_bytes: state.bytes_per_row,
+                    row_bytes: row_bytes(f, width),
                 },
                 state.stats,
             ),
+            CleanStorage::Bc6h => HandedLevelOne::Moments(LevelOneMoments {
+                width,
+                wide: state.wide.expect("the first band says the precision"),
+                scratch,
+            }),
         }))
     }
 
@@ -541,7 +539,7 @@ impl PassSink for CleanLevelOne<'_> {
                 return self.keep(rows.moments, rows.first_row as usize * w);
             }
         };
-        let row_bytes = w * 4 * format.channel_bytes();
+        let row_bytes = row_bytes(format, rows.width);
         let n = rows.moments.len() / w;
         let mut band = vec![0u8; n * row_bytes];
         let stats = band
@@ -559,10 +557,14 @@ impl PassSink for CleanLevelOne<'_> {
             state.error.get_or_insert(e);
             return;
         }
-        state.bytes_per_row = row_bytes;
         state.stats = state.stats.merge(stats);
         state.rows += n as u32;
     }
+}
+
+/// Bytes of a row of `width` texels in half or float.
+fn row_bytes(format: StorageFormat, width: u32) -> usize {
+    width as usize * 4 * format.channel_bytes()
 }
 
 /// One row of a level in half or float from its moments, into `row`; what storing it cost.
