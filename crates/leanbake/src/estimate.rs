@@ -37,16 +37,13 @@ pub fn estimated_peak(
     if opts.from_height.is_some() {
         bytes += texels * 12 * 2; // the normals and their gradients
     }
-    // Whether the pass can pack level 1 (`crate::layout::lean`'s plan): the format packs
-    // early and the pass hands level 1 over at this size (else the chain keeps it).
+    // Whether the pass hands level 1 over at this size (else the chain keeps it). The other
+    // layouts take it whatever the format (they count what they keep of it themselves); the
+    // pair's pass packs it where the format packs early (`crate::layout::lean`'s plan).
     let format = opts.storage_format();
-    let early = opts.from_height.is_none()
-        && format.packs_early(opts.scale)
-        && lean_core::pass::hands_level_one(dims.width, dims.height);
-    // The other layouts take level 1 from the pass whatever the format (they count what they
-    // keep of it themselves).
     let handed =
         opts.from_height.is_none() && lean_core::pass::hands_level_one(dims.width, dims.height);
+    let early = handed && format.packs_early(opts.scale);
     let level_one = match containers {
         _ if opts.layout != Layout::Lean => {
             if handed {
