@@ -1,0 +1,37 @@
+#!/bin/bash
+# Time two leanbake builds on the same bakes, alternating build by build within each round
+# (this VM's speed drifts by phases: docs/BENCHMARKS.md), and print each bake's median wall
+# time for both. For changes that promise no cost in time: build the old commit's binary in
+# a worktree first.
+#
+#   scripts/time-two-builds.sh OLD_LEANBAKE NEW_LEANBAKE INPUT [ROUNDS] [WORKDIR]
+#
+# The bakes are those whose path such a change touches most: the EXR pair, the zstd KTX2
+# pair and the clean layout in BC6H (BAKES="name|options;..." replaces them).
+set -u
+old=$(realpath "$1") new=$(realpath "$2") input=$(realpath "$3") rounds=${4:-5}
+work=${5:-$(mktemp -d)}
+mkdir -p "$work" && cd "$work" || exit 2
+IFS=';' read -r -a bakes <<<"${BAKES:-exr|-o a.exr b.exr;zstd 3|--zstd 3 -o a.ktx2 b.ktx2;clean bc|--layout clean --format bc -o a.dds}"
+declare -A times
+for ((r = 0; r < rounds; r++)); do
+  for b in "${bakes[@]}"; do
+    name=${b%%|*} args=${b#*|}
+    for side in old new; do
+      bin=$old && [ $side = new ] && bin=$new
+      rm -f a.* b.*
+      t0=$(date +%s%N)
+      # shellcheck disable=SC2086
+      "$bin" -q "$input" --assume-linear --max-memory 1048576 $args || exit 1
+      t1=$(date +%s%N)
+      times[$side $name]+="$(((t1 - t0) / 1000000)) "
+    done
+  done
+done
+median() { echo "$1" | tr ' ' '\n' | grep . | sort -n | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
+printf '%-16s %12s %12s %8s\n' bake "old ms" "new ms" "new/old"
+for b in "${bakes[@]}"; do
+  name=${b%%|*}
+  o=$(median "${times[old $name]}") n=$(median "${times[new $name]}")
+  printf '%-16s %12s %12s %7.2fx\n' "$name" "$o" "$n" "$(echo "$n / $o" | bc -l)"
+done
