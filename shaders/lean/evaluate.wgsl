@@ -5,8 +5,10 @@
 //   input.a = (n.h, alpha^2, sigma^2, kappa), input.b.xyz = dn/dx, input.c.xyz = dn/dy
 //   output  = (D(n.h, alpha^2), filtered alpha^2, D(n.h, filtered alpha^2), 0)
 // cs_evaluate_pixel, the pixel terms' (pixel_footprint, smooth_variance; lean_core::pixel):
-//   input.a = (ddx.xy, ddy.xy) in texels, input.b = (dmu/dx.xy, dmu/dy.xy), input.c.xy = (k, kappa)
-//   output[2i] = (level, axis.xy, spacing), output[2i + 1] = (taps, Sigma_smooth xx, yy, xy)
+//   input.a = (ddx.xy, ddy.xy) in texels, input.b = (dmu/dx.xy, dmu/dy.xy),
+//   input.c.xyz = (k, kappa, the exact grid's most taps an axis)
+//   output[3i] = (level, axis.xy, spacing), output[3i + 1] = (taps, Sigma_smooth xx, yy, xy),
+//   output[3i + 2] = (level-0 grid taps: default, exact; level0_share(level), 0)
 
 struct EvalInput {
     a: vec4<f32>,
@@ -37,6 +39,9 @@ fn cs_evaluate_pixel(@builtin(global_invocation_id) id: vec3<u32>) {
     let x = eval_inputs[i];
     let f = pixel_footprint(x.a.xy, x.a.zw);
     let c = smooth_variance(x.b.xy, x.b.zw, x.c.x, x.c.y);
-    eval_outputs[2u * i] = vec4<f32>(f.level, f.axis, f.spacing);
-    eval_outputs[2u * i + 1u] = vec4<f32>(f32(f.taps), c);
+    eval_outputs[3u * i] = vec4<f32>(f.level, f.axis, f.spacing);
+    eval_outputs[3u * i + 1u] = vec4<f32>(f32(f.taps), c);
+    let grid = level0_grid_taps(x.a.xy, x.a.zw, LEVEL0_GRID_TAPS);
+    let exact = level0_grid_taps(x.a.xy, x.a.zw, u32(x.c.z));
+    eval_outputs[3u * i + 2u] = vec4<f32>(f32(grid), f32(exact), level0_share(f.level), 0.0);
 }

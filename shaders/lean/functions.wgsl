@@ -262,10 +262,21 @@ fn pixel_footprint(ddx: vec2<f32>, ddy: vec2<f32>) -> Footprint {
     return f;
 }
 
-// The share of level 0 in a footprint fetch at `level` (trilinear's weight): there the
-// bilinear spread comes off and the map's variation joins the smooth term.
+// The share of level 0 in a footprint fetch at `level` (trilinear's weight), which
+// material.wgsl's level0_grid fetches.
 fn level0_share(level: f32) -> f32 {
     return 1.0 - clamp(level, 0.0, 1.0);
+}
+
+// Taps an axis of a level-0 grid over a footprint whose texel-space derivatives are ddx, ddy:
+// the fewest no more than half a texel apart along its longer edge, at most `max_taps`.
+// LEVEL0_GRID_TAPS in level 0's share of the default fetch (CPU twin:
+// lean_core::pixel::level0_grid_taps).
+const LEVEL0_GRID_TAPS: u32 = 2u;
+
+fn level0_grid_taps(ddx: vec2<f32>, ddy: vec2<f32>, max_taps: u32) -> u32 {
+    let edge = max(length(ddx), length(ddy));
+    return u32(clamp(ceil(2.0 * edge), 1.0, f32(max_taps)));
 }
 
 // The spread bilinear filtering adds by mixing four texels of means (x[i], y[i]) with

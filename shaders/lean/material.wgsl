@@ -37,31 +37,124 @@ fn sample_material(uv: vec2<f32>) -> LeanSample {
     );
 }
 
-// The material's moments over the pixel's footprint (functions.wgsl, pixel_footprint) for
-// the UV derivatives ddx, ddy: the taps along its major axis at the level its minor axis
-// picks, averaged (moments mix linearly). The LOD bias scales the footprint. Returns the
-// moments and the level read.
+// The material's moments over the pixel's footprint for the UV derivatives ddx, ddy (SPEC
+// 9). Trilinear filtering's two shares: above level 0, pixel_footprint's taps (functions.wgsl)
+// along the major axis at the level the minor axis picks, averaged (moments mix linearly);
+// in level 0's share, level0_grid's taps over the footprint instead of one at the centre.
+// With `Material.exact_taps`, the grid alone with up to that many taps an axis: the
+// footprint's exact moments, a bound for measurement. The LOD bias scales the footprint.
+// Returns the moments and the share of the map's variation the smooth term carries: what a
+// grid of n x n taps misses of a box pixel's (1 / n^2 of it for a slope field linear across
+// the pixel), in level 0's share.
 struct FootprintSample {
     s: LeanSample,
-    level: f32,
+    smooth_share: f32,
 }
 
 fn sample_material_footprint(uv: vec2<f32>, ddx: vec2<f32>, ddy: vec2<f32>) -> FootprintSample {
     let size = vec2<f32>(textureDimensions(lean2_tex, 0));
     let scale = exp2(material.lod_bias);
-    let f = pixel_footprint(ddx * size * scale, ddy * size * scale);
-    let step = f.axis * f.spacing / size;
-    var t1 = vec4<f32>(0.0);
-    var t2 = vec4<f32>(0.0);
-    for (var i = 0u; i < f.taps; i++) {
-        let p = uv + step * (f32(i) - 0.5 * f32(f.taps - 1u));
-        t1 += textureSampleLevel(lean1_tex, material_sampler, p, f.level);
-        t2 += textureSampleLevel(lean2_tex, material_sampler, p, f.level);
-    }
+    let dx = ddx * scale;
+    let dy = ddy * scale;
     var out: FootprintSample;
-    out.s = decode_material(t1 / f32(f.taps), t2 / f32(f.taps));
-    out.level = f.level;
+    if material.exact_taps > 0u {
+        let n = level0_grid_taps(dx * size, dy * size, material.exact_taps);
+        out.s = level0_grid(uv, dx, dy, n);
+        out.smooth_share = 1.0 / f32(n * n);
+        return out;
+    }
+    let f = pixel_footprint(dx * size, dy * size);
+    let w = level0_share(f.level);
+    out.s.n = vec3<f32>(0.0);
+    out.s.b = vec2<f32>(0.0);
+    out.s.m = vec3<f32>(0.0);
+    out.smooth_share = 0.0;
+    if w > 0.0 {
+        let n = level0_grid_taps(dx * size, dy * size, LEVEL0_GRID_TAPS);
+        let g = level0_grid(uv, dx, dy, n);
+        out.s.n = w * g.n;
+        out.s.b = w * g.b;
+        out.s.m = w * g.m;
+        out.smooth_share = w / f32(n * n);
+    }
+    if w < 1.0 {
+        let level = max(f.level, 1.0);
+        let step = f.axis * f.spacing / size;
+        var t1 = vec4<f32>(0.0);
+        var t2 = vec4<f32>(0.0);
+        for (var i = 0u; i < f.taps; i++) {
+            let p = uv + step * (f32(i) - 0.5 * f32(f.taps - 1u));
+            t1 += textureSampleLevel(lean1_tex, material_sampler, p, level);
+            t2 += textureSampleLevel(lean2_tex, material_sampler, p, level);
+        }
+        let a = decode_material(t1 / f32(f.taps), t2 / f32(f.taps));
+        out.s.n += (1.0 - w) * a.n;
+        out.s.b += (1.0 - w) * a.b;
+        out.s.m += (1.0 - w) * a.m;
+    }
     return out;
+}
+
+// The interpolated surface's moments over the pixel's box, the parallelogram of the UV
+// derivatives ddx, ddy, as the reference's samples see them, by an n x n grid of level-0
+// taps. A bilinear fetch of moments mixes four texels' `M_i = B_i B_i^T + C_i` (C_i a
+// texel's own covariance: 0 for a map of normals, a pre-softened map's blur); the surface at
+// that point has the interpolated `B B^T` and `sum w_i C_i`, not the spread between the B_i
+// (functions.wgsl, bilinear_spread). Each tap therefore fetches the mean slope alone, and the
+// own covariance, which changes as slowly as the map's softening, comes once, from the centre
+// (its fetch less its spread less its mean's square). One tap at the centre with its spread
+// off would subtract a quantity that changes from pixel to pixel with the texel grid, and
+// the smooth term's derivatives of one tap's mean see the same beat.
+fn level0_grid(uv: vec2<f32>, ddx: vec2<f32>, ddy: vec2<f32>, n: u32) -> LeanSample {
+    let c = decode_material(
+        textureSampleLevel(lean1_tex, material_sampler, uv, 0.0),
+        textureSampleLevel(lean2_tex, material_sampler, uv, 0.0),
+    );
+    let q = level0_quad(uv);
+    var s = c;
+    s.m = c.m - bilinear_spread(q.x, q.y, q.w);
+    if n == 1u {
+        return s;
+    }
+    let own = s.m - vec3<f32>(c.b * c.b, c.b.x * c.b.y);
+    var b = vec2<f32>(0.0);
+    var bb = vec3<f32>(0.0);
+    if n == 2u {
+        // The default fetch's grid, unrolled (a loop costs lavapipe more than its fetches).
+        let e = 0.25 * (ddx + ddy);
+        let f = 0.25 * (ddx - ddy);
+        let t0 = level0_slope(uv - e);
+        let t1 = level0_slope(uv + f);
+        let t2 = level0_slope(uv - f);
+        let t3 = level0_slope(uv + e);
+        s.b = 0.25 * (t0 + t1 + t2 + t3);
+        let xx = vec4<f32>(t0.x, t1.x, t2.x, t3.x);
+        let yy = vec4<f32>(t0.y, t1.y, t2.y, t3.y);
+        s.m = 0.25 * vec3<f32>(dot(xx, xx), dot(yy, yy), dot(xx, yy)) + own;
+        return s;
+    }
+    for (var j = 0u; j < n; j++) {
+        for (var i = 0u; i < n; i++) {
+            let at = (vec2<f32>(f32(i), f32(j)) + 0.5) / f32(n) - 0.5;
+            let t = level0_slope(uv + ddx * at.x + ddy * at.y);
+            b += t;
+            bb += vec3<f32>(t * t, t.x * t.y);
+        }
+    }
+    let k = 1.0 / f32(n * n);
+    s.b = b * k;
+    s.m = bb * k + own;
+    return s;
+}
+
+// The level-0 mean slope at uv, bilinearly interpolated: one fetch of the texture that
+// holds it (the pair's second, whose X and Y alone make B; CLEAN's one).
+fn level0_slope(uv: vec2<f32>) -> vec2<f32> {
+    if material.texture_layout == LAYOUT_CLEAN {
+        let t = textureSampleLevel(lean1_tex, material_sampler, uv, 0.0);
+        return decode_material(t, t).b;
+    }
+    return decode_material(vec4<f32>(0.5), textureSampleLevel(lean2_tex, material_sampler, uv, 0.0)).b;
 }
 
 // The mean slopes of the four level-0 texels that bilinear filtering at uv mixes, in

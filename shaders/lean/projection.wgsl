@@ -63,11 +63,11 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> GBuffer {
     let moments = material.normal_filter == FILTER_LEAN && material.texture_layout != LAYOUT_ROUGHNESS;
     let footprint = moments && material.pixel_footprint == 1u;
     var s: LeanSample;
-    var level = 0.0;
+    var smooth_share = 0.0;
     if footprint {
         let fs = sample_material_footprint(in.uv, duv_dx, duv_dy);
         s = fs.s;
-        level = fs.level;
+        smooth_share = fs.smooth_share;
     } else {
         s = normal_filter(sample_material(in.uv), material.normal_filter);
     }
@@ -76,18 +76,6 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> GBuffer {
     // curvature term).
     let nb = normalize(t * s.n.x + b * s.n.y + n * max(s.n.z, 1e-4));
 
-    // Where the fetch reads level 0, bilinear mixing of its texels counts the spread between
-    // them as roughness, which the interpolated surface does not have: take it away, and let
-    // the smooth term below carry the map's variation across the pixel instead. Above level 1
-    // the MIP level's own covariance holds it.
-    var map_share = 0.0;
-    if footprint {
-        map_share = level0_share(level);
-        if map_share > 0.0 {
-            let q = level0_quad(in.uv);
-            cov_t -= map_share * bilinear_spread(q.x, q.y, q.w);
-        }
-    }
     // The derivatives below sit in branches on uniforms only (uniform control flow), so the
     // methods that use none of them pay for none.
     if material.texture_layout == LAYOUT_ROUGHNESS && material.normal_filter == FILTER_LEAN && material.pixel_variance > 0.0 {
@@ -109,11 +97,13 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> GBuffer {
         vm = to_view_plane(t, b, n, s.b, cov_t, material.base_variance);
     }
     if moments && material.pixel_variance > 0.0 {
-        // The mesh's curvature (and, at level 0, the map's own smooth variation) across the
-        // pixel: SPEC 9's Sigma_smooth in the view plane, written with the moments so that
-        // the blurs and the BRDF pass see the total.
-        let dmu_dx = view_slope_change(t, b, n, s.b, dpdxFine(t), dpdxFine(b), dpdxFine(n), dpdxFine(s.b) * map_share);
-        let dmu_dy = view_slope_change(t, b, n, s.b, dpdyFine(t), dpdyFine(b), dpdyFine(n), dpdyFine(s.b) * map_share);
+        // The mesh's curvature (and the share of the map's variation the fetch's taps miss)
+        // across the pixel: SPEC 9's Sigma_smooth in the view plane, written with the moments
+        // so that the blurs and the BRDF pass see the total. A variance share: the mean's
+        // change scaled by its square root.
+        let map = sqrt(smooth_share);
+        let dmu_dx = view_slope_change(t, b, n, s.b, dpdxFine(t), dpdxFine(b), dpdxFine(n), dpdxFine(s.b) * map);
+        let dmu_dy = view_slope_change(t, b, n, s.b, dpdyFine(t), dpdyFine(b), dpdyFine(n), dpdyFine(s.b) * map);
         vm.m += smooth_variance(dmu_dx, dmu_dy, material.pixel_variance, material.smooth_clamp);
     }
 

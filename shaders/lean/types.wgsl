@@ -42,7 +42,7 @@ struct Material {
     pixel_footprint: u32,       // 1: moments fetched to match the pixel's footprint (SPEC 9)
     pixel_variance: f32,        // pixel filter variance k (px^2) of the smooth term; 0: none
     smooth_clamp: f32,          // the smooth term's clamp kappa (trace of a slope covariance)
-    _pad0: u32,
+    exact_taps: u32,            // > 0: the footprint's exact moments, at most this many taps an axis
 }
 
 // Where a blur's kernel lives (functions.wgsl, surface_scale): on the surface, each axis is

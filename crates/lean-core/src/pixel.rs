@@ -1,6 +1,7 @@
 //! The variance a pixel sees (SPEC section 9): the CPU twins of projection.wgsl's pixel
-//! terms (`pixel_footprint`, `level0_share`, `bilinear_spread`, `view_slope_change`,
-//! `smooth_variance` in shaders/lean/functions.wgsl), with the same guards and constants.
+//! terms (`pixel_footprint`, `level0_share`, `level0_grid_taps`, `bilinear_spread`,
+//! `view_slope_change`, `smooth_variance` in shaders/lean/functions.wgsl, and the grid of
+//! `level0_grid` in material.wgsl), with the same guards and constants.
 //!
 //! A MIP level's covariance holds the slopes under each of its texels; a pixel sees those
 //! under its own footprint plus what turns across it: the mesh's curvature, and when
@@ -154,10 +155,43 @@ pub fn smooth_variance(dmu_dx: DVec2, dmu_dy: DVec2, k: f64, kappa: f64) -> [f64
 }
 
 /// The share of level 0 in a footprint-matched fetch (`level` from [`Footprint`]): 1 at or
-/// below level 0, 0 from level 1, linear between (trilinear's weight). Where level 0 is read, [`bilinear_spread`] comes off and the map's smooth
-/// variation joins the smooth term in its place.
+/// below level 0, 0 from level 1, linear between (trilinear's weight). That share is read
+/// as a [`level0_grid_points`] grid over the footprint.
 pub fn level0_share(level: f64) -> f64 {
     1.0 - level.clamp(0.0, 1.0)
+}
+
+/// Taps an axis of the level-0 grid in level 0's share of the default fetch.
+pub const LEVEL0_GRID_TAPS: u32 = 2;
+
+/// Taps an axis of a level-0 grid over a footprint whose texel-space derivatives are `ddx`,
+/// `ddy`: the fewest no more than half a texel apart along its longer edge, at most
+/// `max_taps` ([`LEVEL0_GRID_TAPS`] in the default fetch; more for the exact bound).
+pub fn level0_grid_taps(ddx: DVec2, ddy: DVec2, max_taps: u32) -> u32 {
+    let edge = ddx.length().max(ddy.length());
+    (2.0 * edge).ceil().clamp(1.0, max_taps as f64) as u32
+}
+
+/// The `n x n` grid's taps as fractions `(a, b)` of the footprint's edges: the tap at
+/// `uv + a ddx + b ddy`, the midpoints of the pixel's square split `n` ways each axis. Each
+/// tap fetches the level-0 mean slope, bilinearly interpolated, as a reference sample sees
+/// it; the texels' own covariance comes from the centre, its fetch less its four texels'
+/// [`bilinear_spread`] less its mean's square.
+pub fn level0_grid_points(n: u32) -> impl Iterator<Item = DVec2> {
+    let step = 1.0 / n as f64;
+    (0..n * n).map(move |k| {
+        let (i, j) = ((k % n) as f64, (k / n) as f64);
+        DVec2::new((i + 0.5) * step - 0.5, (j + 0.5) * step - 0.5)
+    })
+}
+
+/// The share of the map's variation the smooth term carries for a fetch whose level-0 share
+/// is `level0` read by an `n x n` grid: what the grid misses of a box pixel's variance,
+/// exactly `1 / n^2` of it for a slope field linear across the pixel (a midpoint grid's
+/// variance is `(1 - 1/n^2)` of the box's). A variance share: the smooth term scales the mean
+/// slope's derivatives by its square root.
+pub fn smooth_share(level0: f64, n: u32) -> f64 {
+    level0 / (n * n) as f64
 }
 
 #[cfg(test)]
@@ -246,6 +280,60 @@ mod tests {
         );
         let small = smooth_variance(DVec2::new(0.1, 0.0), DVec2::ZERO, 1.0 / 12.0, 0.18);
         assert!((small[0] - 0.01 / 12.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_linear_fields_grid_and_smooth_share_make_the_box_pixels_variance() {
+        // A slope linear across the pixel, g(p) = G p, over the box uv + a ddx + b ddy with a,
+        // b uniform in (-1/2, 1/2): variance (|G ddx|^2 + |G ddy|^2) / 12 (per component),
+        // which the grid's taps and the smooth term's share of k (G ddx)^2 + k (G ddy)^2 must
+        // make between them for every n.
+        let g = glam::DMat2::from_cols_array(&[0.3, -0.2, 0.7, 0.1]);
+        let (ddx, ddy) = (DVec2::new(2.5, 0.4), DVec2::new(-0.3, 1.7));
+        let (gx, gy) = (g * ddx, g * ddy);
+        let want = [
+            (gx.x * gx.x + gy.x * gy.x) / 12.0,
+            (gx.y * gx.y + gy.y * gy.y) / 12.0,
+            (gx.x * gx.y + gy.x * gy.y) / 12.0,
+        ];
+        for n in 1..=6 {
+            let taps: Vec<DVec2> = level0_grid_points(n)
+                .map(|p| g * (ddx * p.x + ddy * p.y))
+                .collect();
+            assert_eq!(taps.len(), (n * n) as usize);
+            let mean = taps.iter().sum::<DVec2>() / taps.len() as f64;
+            assert!(mean.length() < 1e-12, "the grid is centred");
+            let mut got = [0.0; 3];
+            for t in &taps {
+                got[0] += t.x * t.x / taps.len() as f64;
+                got[1] += t.y * t.y / taps.len() as f64;
+                got[2] += t.x * t.y / taps.len() as f64;
+            }
+            let smooth = smooth_variance(gx, gy, BOX_PIXEL_VARIANCE, f64::INFINITY);
+            let share = smooth_share(1.0, n);
+            for c in 0..3 {
+                let total = got[c] + share * smooth[c];
+                assert!(
+                    (total - want[c]).abs() < 1e-12,
+                    "n {n}: {total} vs {}",
+                    want[c]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_grid_takes_taps_half_a_texel_apart_up_to_its_cap() {
+        let d = |x: f64| DVec2::new(x, 0.0);
+        assert_eq!(
+            level0_grid_taps(d(0.3), d(0.1), 16),
+            1,
+            "magnified: one tap"
+        );
+        assert_eq!(level0_grid_taps(d(0.6), d(0.1), 16), 2);
+        assert_eq!(level0_grid_taps(d(1.0), DVec2::new(0.0, 3.2), 16), 7);
+        assert_eq!(level0_grid_taps(d(40.0), d(1.0), 16), 16);
+        assert_eq!(level0_grid_taps(d(3.0), d(1.0), LEVEL0_GRID_TAPS), 2);
     }
 
     #[test]

@@ -253,3 +253,89 @@ fn the_footprint_scale_makes_the_filter_report_the_footprint() {
         assert!(hardware / footprint > 2.9);
     }
 }
+
+/// Slopes on the texel centres of a 32 x 32 map (wrapping), features of 2 to 11 texels: a
+/// field no grid lines up with.
+fn texel_slope(x: i64, y: i64) -> DVec2 {
+    let (x, y) = (x.rem_euclid(32) as f64, y.rem_euclid(32) as f64);
+    let t = std::f64::consts::TAU / 32.0;
+    DVec2::new(
+        0.4 * (3.0 * t * x + 1.0).sin() + 0.2 * (11.0 * t * (x + y)).cos(),
+        0.3 * (5.0 * t * y - 0.5).sin() + 0.25 * (14.0 * t * x).sin(),
+    )
+}
+
+/// The level-0 surface at texel coordinates `p` (texel centres at half-integers): the slopes
+/// bilinearly interpolated, as the reference's samples see them.
+fn interpolated(p: DVec2) -> DVec2 {
+    let q = p - 0.5;
+    let (x0, y0) = (q.x.floor(), q.y.floor());
+    let (fx, fy) = (q.x - x0, q.y - y0);
+    let (x0, y0) = (x0 as i64, y0 as i64);
+    texel_slope(x0, y0) * (1.0 - fx) * (1.0 - fy)
+        + texel_slope(x0 + 1, y0) * fx * (1.0 - fy)
+        + texel_slope(x0, y0 + 1) * (1.0 - fx) * fy
+        + texel_slope(x0 + 1, y0 + 1) * fx * fy
+}
+
+/// Mean and covariance `[xx, yy, xy]` of `slope` over `points`.
+fn moments(points: impl Iterator<Item = DVec2>) -> (DVec2, [f64; 3]) {
+    let v: Vec<DVec2> = points.collect();
+    let mean = v.iter().sum::<DVec2>() / v.len() as f64;
+    let mut c = [0.0; 3];
+    for d in v.iter().map(|s| *s - mean) {
+        c[0] += d.x * d.x / v.len() as f64;
+        c[1] += d.y * d.y / v.len() as f64;
+        c[2] += d.x * d.y / v.len() as f64;
+    }
+    (mean, c)
+}
+
+/// The exact bound's grid (`level0_grid_points` with `level0_grid_taps` at 16 an axis, taps
+/// at most half a texel apart) with the smooth term's share of the map's variation against
+/// the interpolated surface's moments over the pixel's box by 200 x 200 samples, for pixels
+/// of 1 to 7 texels, turned and sheared.
+#[test]
+fn the_exact_grid_finds_the_interpolated_surfaces_moments_over_the_box() {
+    use lean_core::pixel::{level0_grid_points, level0_grid_taps, smooth_share};
+    let mut worst: f64 = 0.0;
+    for k in 0..40 {
+        let f = k as f64;
+        let size = 1.0 + 6.0 * ((f * 0.618_034) % 1.0);
+        let angle = f * 0.7;
+        let ddx = DVec2::new(angle.cos(), angle.sin()) * size;
+        let ddy = DVec2::new(-angle.sin(), angle.cos()) * size * (0.6 + 0.8 * ((f * 0.414) % 1.0));
+        let centre = DVec2::new(3.0 + 2.9 * f, 7.0 + 1.3 * f);
+        let m = 200;
+        let dense = moments((0..m * m).map(|i| {
+            let (a, b) = (
+                ((i % m) as f64 + 0.5) / m as f64 - 0.5,
+                ((i / m) as f64 + 0.5) / m as f64 - 0.5,
+            );
+            interpolated(centre + ddx * a + ddy * b)
+        }));
+        let n = level0_grid_taps(ddx, ddy, 16);
+        let mut grid =
+            moments(level0_grid_points(n).map(|p| interpolated(centre + ddx * p.x + ddy * p.y)));
+        // The smooth term: the mean's change across a pixel, as the shader's derivatives.
+        let change = |d: DVec2| interpolated(centre + d * 0.5) - interpolated(centre - d * 0.5);
+        let smooth = smooth_variance(change(ddx), change(ddy), BOX_PIXEL_VARIANCE, f64::INFINITY);
+        for (g, s) in grid.1.iter_mut().zip(smooth) {
+            *g += smooth_share(1.0, n) * s;
+        }
+        let scale = dense.1[0] + dense.1[1];
+        let err = (grid.0 - dense.0).length().max(
+            (0..3)
+                .map(|c| (grid.1[c] - dense.1[c]).abs())
+                .fold(0.0, f64::max)
+                / scale,
+        );
+        worst = worst.max(err);
+        assert!(
+            (grid.0 - dense.0).length() < 0.02
+                && (0..3).all(|c| (grid.1[c] - dense.1[c]).abs() < 0.1 * scale),
+            "pixel {k} ({size:.1} texels, {n} taps): grid {grid:?} vs dense {dense:?}"
+        );
+    }
+    eprintln!("worst: {worst:.4}");
+}

@@ -122,6 +122,10 @@ pub struct PixelTerms {
     pub filter_variance: f32,
     /// The smooth term's clamp `kappa` on its trace.
     pub clamp: f32,
+    /// Above 0 (with `footprint`): the footprint's exact moments instead of the matched
+    /// fetch, an n x n grid of taps over the pixel's box with n at most this (the bound of
+    /// what any fetch could give a single lobe, for measurement; up to `n^2 + 4` fetches).
+    pub exact_taps: u32,
 }
 
 impl PixelTerms {
@@ -130,7 +134,16 @@ impl PixelTerms {
         footprint: false,
         filter_variance: 0.0,
         clamp: 0.0,
+        exact_taps: 0,
     };
+
+    /// The default path with the footprint's exact moments, at most `taps` an axis.
+    pub fn exact(taps: u32) -> Self {
+        Self {
+            exact_taps: taps,
+            ..Self::default()
+        }
+    }
 }
 
 impl Default for PixelTerms {
@@ -141,6 +154,7 @@ impl Default for PixelTerms {
             footprint: true,
             filter_variance: lean_core::pixel::BOX_PIXEL_VARIANCE as f32,
             clamp: lean_core::pixel::SMOOTH_CLAMP as f32,
+            exact_taps: 0,
         }
     }
 }
@@ -410,7 +424,7 @@ impl Renderer {
             pixel_footprint: s.pixel.footprint as u32,
             pixel_variance: s.pixel.filter_variance,
             smooth_clamp: s.pixel.clamp,
-            _pad0: 0,
+            exact_taps: s.pixel.exact_taps,
         }
     }
 

@@ -60,7 +60,9 @@ pub struct Material {
     pub pixel_variance: f32,
     /// The smooth term's clamp `kappa` (trace of a slope covariance).
     pub smooth_clamp: f32,
-    pub _pad0: u32,
+    /// Above 0: the footprint's exact moments, at most this many taps an axis (a bound for
+    /// measurement, `sample_material_exact` in material.wgsl).
+    pub exact_taps: u32,
 }
 
 /// Where a blur's kernel lives (`KERNEL_*` in types.wgsl): in pixels, as the thesis had it.

@@ -117,6 +117,10 @@ fn rust_layouts() -> Vec<RustLayout> {
                 ("f0", offset_of!(Material, f0)),
                 ("phong_power", offset_of!(Material, phong_power)),
                 ("lod_bias", offset_of!(Material, lod_bias)),
+                ("pixel_footprint", offset_of!(Material, pixel_footprint)),
+                ("pixel_variance", offset_of!(Material, pixel_variance)),
+                ("smooth_clamp", offset_of!(Material, smooth_clamp)),
+                ("exact_taps", offset_of!(Material, exact_taps)),
             ],
         ),
         (

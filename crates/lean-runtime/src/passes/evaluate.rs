@@ -69,9 +69,12 @@ pub struct PixelInput {
     pub dmu_dy: [f32; 2],
     pub k: f32,
     pub kappa: f32,
+    /// The exact grid's most taps an axis (`Material.exact_taps`).
+    pub exact_taps: u32,
 }
 
-/// What the GPU computed for one [`PixelInput`]: `pixel_footprint` and `smooth_variance`.
+/// What the GPU computed for one [`PixelInput`]: `pixel_footprint`, `smooth_variance`,
+/// `level0_grid_taps` and `level0_share`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PixelOutput {
     pub level: f32,
@@ -80,6 +83,11 @@ pub struct PixelOutput {
     pub taps: u32,
     /// `[xx, yy, xy]`.
     pub smooth: [f32; 3],
+    /// Level 0's grid taps an axis in the default fetch.
+    pub grid_taps: u32,
+    /// ... and in the exact bound's, up to [`PixelInput::exact_taps`].
+    pub exact_grid_taps: u32,
+    pub level0_share: f32,
 }
 
 /// Evaluate every input with `cs_evaluate_pixel`, in order.
@@ -98,19 +106,22 @@ pub fn pixel_terms(gpu: &Gpu, inputs: &[PixelInput]) -> Vec<PixelOutput> {
                 x.dmu_dy[1],
                 x.k,
                 x.kappa,
-                0.0,
+                x.exact_taps as f32,
                 0.0,
             ]
         })
         .collect();
-    run(gpu, "cs_evaluate_pixel", &packed, 2)
-        .chunks_exact(2)
+    run(gpu, "cs_evaluate_pixel", &packed, 3)
+        .chunks_exact(3)
         .map(|v| PixelOutput {
             level: v[0][0],
             axis: [v[0][1], v[0][2]],
             spacing: v[0][3],
             taps: v[1][0] as u32,
             smooth: [v[1][1], v[1][2], v[1][3]],
+            grid_taps: v[2][0] as u32,
+            exact_grid_taps: v[2][1] as u32,
+            level0_share: v[2][2],
         })
         .collect()
 }

@@ -60,7 +60,9 @@ fn ggx_and_the_geometric_term_match_their_cpu_twins() {
 
 #[test]
 fn the_pixel_footprint_and_smooth_term_match_their_cpu_twins() {
-    use lean_core::pixel::{Footprint, smooth_variance};
+    use lean_core::pixel::{
+        Footprint, LEVEL0_GRID_TAPS, level0_grid_taps, level0_share, smooth_variance,
+    };
     use lean_runtime::evaluate::{PixelInput, pixel_terms};
     let Some(gpu) = gpu() else { return };
     // Footprints from magnified to minified, square to 40:1 oblique, at several turns;
@@ -78,6 +80,7 @@ fn the_pixel_footprint_and_smooth_term_match_their_cpu_twins() {
                     dmu_dy: [0.2 * d, d],
                     k: 1.0 / 12.0,
                     kappa: 0.18,
+                    exact_taps: 16,
                 });
             }
         }
@@ -100,6 +103,25 @@ fn the_pixel_footprint_and_smooth_term_match_their_cpu_twins() {
         // The axis is a direction: either sign.
         let dot = v2(g.axis).dot(f.axis).abs();
         assert!(dot > 1.0 - 1e-4 || ratio_of(x) < 1.0001, "{g:?} vs {f:?}");
+        assert!(
+            (g.level0_share as f64 - level0_share(f.level)).abs() < 1e-4,
+            "{g:?} vs {f:?}"
+        );
+        // Tap counts round up twice the longer edge: compared away from where it is whole.
+        let edge = v2(x.ddx).length().max(v2(x.ddy).length());
+        if ((2.0 * edge) - (2.0 * edge).round()).abs() > 1e-4 {
+            let (dx, dy) = (v2(x.ddx), v2(x.ddy));
+            assert_eq!(
+                g.grid_taps,
+                level0_grid_taps(dx, dy, LEVEL0_GRID_TAPS),
+                "{x:?}"
+            );
+            assert_eq!(
+                g.exact_grid_taps,
+                level0_grid_taps(dx, dy, x.exact_taps),
+                "{x:?}"
+            );
+        }
         let want = smooth_variance(v2(x.dmu_dx), v2(x.dmu_dy), x.k as f64, x.kappa as f64);
         for k in 0..3 {
             assert!(

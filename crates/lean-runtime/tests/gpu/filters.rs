@@ -213,3 +213,89 @@ fn a_negative_lod_bias_reads_the_finer_levels() {
     let (_, max) = code_difference(&biased(-16.0), &cut, bg8);
     assert_eq!(max, 0, "a -16 bias differs from the chain cut to level 0");
 }
+
+/// Period-2 stripes (`+a`, `-a` alternating): the box chain's texels hold slope variance
+/// `a^2` from level 1 on, but the surface the reference samples, the slopes bilinearly
+/// interpolated, is a triangle wave between them. At about 3 texels a pixel the exact bound
+/// (a fine grid of level-0 taps, each the interpolated mean slope) finds that surface's
+/// variance over its footprint, `a^2 / 3` (uniform over `[-a, a]`), where the thesis's
+/// trilinear fetch finds the texels' `a^2`. At 1.4 texels a pixel, where the default fetch is
+/// all level 0, its 2 x 2 grid and the smooth term find what sampling the interpolated
+/// surface over the pixel's box does, averaged over the pixels' phases.
+#[test]
+fn the_level0_grid_sees_the_interpolated_surface_not_the_chains_texels() {
+    use lean_runtime::renderer::PixelTerms;
+    let Some(gpu) = gpu() else { return };
+    let a = 0.4f64;
+    let stripes = striped_chain(2.0, a as f32);
+    let s = scene(
+        &gpu,
+        quad(),
+        &stripes,
+        &flat_color([90, 90, 90, 255]),
+        turned(0.0, 1.0),
+    );
+    let variance = |pixel: PixelTerms, size: (u32, u32)| {
+        let settings = Settings {
+            profile: Profile::identity(),
+            pixel,
+            ..Settings::default()
+        };
+        let base = 1.0 / (settings.specular_power as f64 + 2.0);
+        let mut r = Renderer::new(&gpu, size.0, size.1, settings);
+        r.render(&gpu, &s, Mode::Lbb).unwrap();
+        let [pos, lean, _] = r.gbuffer(&gpu).unwrap();
+        let (mut sum, mut n) = (0.0, 0);
+        for (p, l) in pos.iter().zip(&lean) {
+            if p[3] >= 0.5 {
+                // The stripes' slope is along the quad's x, the view's x: M.xx - mu.x^2.
+                sum += l[2] as f64 - (l[0] as f64).powi(2) - base;
+                n += 1;
+            }
+        }
+        assert!(n > 300, "{n} pixels covered");
+        sum / n as f64
+    };
+    // The quad (2 units, 64 texels, facing the camera 2.5 away) over `h` rows.
+    let texels_per_pixel = |h: u32| 32.0 * 2.0 * (s.fov_y as f64 / 2.0).tan() * 2.5 / h as f64;
+    let (interpolated, texels) = (a * a / 3.0, a * a);
+    let exact = variance(PixelTerms::exact(16), (32, 24));
+    let thesis = variance(PixelTerms::THESIS, (32, 24));
+    eprintln!(
+        "{:.2} texels a pixel: exact {exact:.4}, thesis {thesis:.4}; interpolated {interpolated:.4}, texels {texels:.4}",
+        texels_per_pixel(24)
+    );
+    assert!(
+        (exact / interpolated - 1.0).abs() < 0.08,
+        "exact {exact} vs {interpolated}"
+    );
+    assert!(
+        thesis > 0.6 * texels,
+        "thesis {thesis} vs the texels' {texels}"
+    );
+
+    // The triangle wave's variance over a box of p texels, averaged over its phase.
+    let p = texels_per_pixel(54);
+    let wave = |x: f64| {
+        let t = (x - 0.5).rem_euclid(2.0);
+        a * (1.0 - 2.0 * t.min(2.0 - t))
+    };
+    let (phases, m) = (400, 400);
+    let mut want = 0.0;
+    for k in 0..phases {
+        let c = 2.0 * k as f64 / phases as f64;
+        let v: Vec<f64> = (0..m)
+            .map(|i| wave(c + p * ((i as f64 + 0.5) / m as f64 - 0.5)))
+            .collect();
+        let mean = v.iter().sum::<f64>() / m as f64;
+        want += v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / m as f64 / phases as f64;
+    }
+    let default = variance(PixelTerms::default(), (72, 54));
+    eprintln!(
+        "{p:.2} texels a pixel: default {default:.4}, the box over the interpolated surface {want:.4}"
+    );
+    assert!(
+        (default / want - 1.0).abs() < 0.15,
+        "default {default} vs {want}"
+    );
+}
