@@ -133,15 +133,24 @@ fn level0_grid(uv: vec2<f32>, ddx: vec2<f32>, ddy: vec2<f32>, n: u32) -> LeanSam
         s.m = 0.25 * vec3<f32>(dot(xx, xx), dot(yy, yy), dot(xx, yy)) + own;
         return s;
     }
+    // Larger grids (the exact bound) fetch whole texels, so that the diffuse's shading
+    // normal is the footprint's mean too, not the centre's.
+    var normal = vec3<f32>(0.0);
     for (var j = 0u; j < n; j++) {
         for (var i = 0u; i < n; i++) {
             let at = (vec2<f32>(f32(i), f32(j)) + 0.5) / f32(n) - 0.5;
-            let t = level0_slope(uv + ddx * at.x + ddy * at.y);
-            b += t;
-            bb += vec3<f32>(t * t, t.x * t.y);
+            let p = uv + ddx * at.x + ddy * at.y;
+            let t = decode_material(
+                textureSampleLevel(lean1_tex, material_sampler, p, 0.0),
+                textureSampleLevel(lean2_tex, material_sampler, p, 0.0),
+            );
+            normal += t.n;
+            b += t.b;
+            bb += vec3<f32>(t.b * t.b, t.b.x * t.b.y);
         }
     }
     let k = 1.0 / f32(n * n);
+    s.n = normal * k;
     s.b = b * k;
     s.m = bb * k + own;
     return s;
