@@ -29,15 +29,24 @@ pub enum Method {
     LeanThesis,
     /// The roughness layout (SPEC section 8): LEAN's variance baked into the roughness.
     Roughness,
+    /// LEAN's lobe given the footprint's exact moments ([`PixelTerms::exact`], at most
+    /// [`EXACT_TAPS`] taps an axis, as many as the reference's samples): not a method to
+    /// ship but the bound of any fetch. What LEAN's error keeps above it is the fetch's;
+    /// what it shares with it, the single lobe's.
+    LeanExact,
 }
 
+/// The most taps an axis of [`Method::LeanExact`]'s fetch: the reference's 16 x 16 samples.
+pub const EXACT_TAPS: u32 = 16;
+
 impl Method {
-    pub const ALL: [Method; 5] = [
+    pub const ALL: [Method; 6] = [
         Method::Naive,
         Method::Toksvig,
         Method::Lean,
         Method::LeanThesis,
         Method::Roughness,
+        Method::LeanExact,
     ];
 
     /// The name a figure labels it with.
@@ -48,6 +57,7 @@ impl Method {
             Method::Lean => "LEAN",
             Method::LeanThesis => "thesis LEAN",
             Method::Roughness => "roughness layout",
+            Method::LeanExact => "LEAN, exact footprint",
         }
     }
 
@@ -58,6 +68,7 @@ impl Method {
             Method::Lean => "lean",
             Method::LeanThesis => "lean_thesis",
             Method::Roughness => "roughness",
+            Method::LeanExact => "lean_exact",
         }
     }
 }
@@ -163,6 +174,14 @@ pub fn edge_distance(mask: &[bool], w: usize, h: usize, want: bool) -> Vec<u32> 
         }
     }
     d
+}
+
+/// The pixelwise difference `a - b` of two images of one size.
+fn difference(a: &Linear, b: &Linear) -> Linear {
+    a.iter()
+        .zip(b)
+        .map(|(a, b)| [0, 1, 2].map(|k| a[k] - b[k]))
+        .collect()
 }
 
 /// Mean absolute change of the covered pixels' channels from one frame to the next.
@@ -315,12 +334,18 @@ impl Bench {
             let (scene, filter) = match method {
                 Method::Naive => (&self.lean, NormalFilter::Naive),
                 Method::Toksvig => (&self.lean, NormalFilter::Toksvig),
-                Method::Lean | Method::LeanThesis => (&self.lean, NormalFilter::Lean),
+                Method::Lean | Method::LeanThesis | Method::LeanExact => {
+                    (&self.lean, NormalFilter::Lean)
+                }
                 Method::Roughness => (&self.roughness, NormalFilter::Lean),
             };
             self.renderer.settings.normal_filter = filter;
             self.renderer.settings.pixel = match method {
                 Method::LeanThesis => PixelTerms::THESIS,
+                Method::LeanExact => PixelTerms {
+                    exact_taps: EXACT_TAPS,
+                    ..pixel
+                },
                 _ => pixel,
             };
             self.renderer.render(gpu, scene, Mode::Lbb)?; // warm-up
@@ -389,6 +414,11 @@ pub struct DistanceTruth {
     /// The reference's 8-bit image against its float mean: the floor every 8-bit method's
     /// error sits on.
     pub quantisation: ImageError,
+    /// The flicker of the reference's own 8-bit image under the drift (its rounding's
+    /// frame-to-frame change over the reference's change): the floor of every 8-bit
+    /// method's [`MethodTruth::flicker`]. Absent without a drift.
+    #[serde(default)]
+    pub quantisation_flicker: Option<f64>,
     pub methods: Vec<MethodTruth>,
 }
 
@@ -442,13 +472,17 @@ impl Bench {
             })
             .collect();
         let mut reference_change = None;
+        let mut quantisation_flicker = None;
         if drift > 1 {
             let mut refs = vec![truth_img.clone()];
+            let mut rounded = vec![linear(&reference.to_rgba8())];
             let mut per_method: Vec<Vec<Linear>> =
                 frames.iter().map(|f| vec![linear(&f.image)]).collect();
             for t in 1..drift {
                 self.set_pixel_offset(drift_offset(t));
-                refs.push(displayed(&self.reference(gpu, sampling)?));
+                let r = self.reference(gpu, sampling)?;
+                refs.push(displayed(&r));
+                rounded.push(linear(&r.to_rgba8()));
                 for (k, f) in self.methods(gpu)?.iter().enumerate() {
                     per_method[k].push(linear(&f.image));
                 }
@@ -457,17 +491,18 @@ impl Bench {
             // Shimmer over the interior too: the silhouette's own crawl is the same for all.
             let base = frame_change(&refs, &interior);
             reference_change = Some(base);
+            let rounding: Vec<Linear> = rounded
+                .iter()
+                .zip(&refs)
+                .map(|(a, r)| difference(a, r))
+                .collect();
+            quantisation_flicker = Some(frame_change(&rounding, &interior) / base.max(1e-12));
             for (m, images) in methods.iter_mut().zip(&per_method) {
                 m.shimmer = Some(frame_change(images, &interior) / base.max(1e-12));
                 let errors: Vec<Linear> = images
                     .iter()
                     .zip(&refs)
-                    .map(|(a, r)| {
-                        a.iter()
-                            .zip(r)
-                            .map(|(a, r)| [0, 1, 2].map(|k| a[k] - r[k]))
-                            .collect()
-                    })
+                    .map(|(a, r)| difference(a, r))
                     .collect();
                 m.flicker = Some(frame_change(&errors, &interior) / base.max(1e-12));
             }
@@ -480,6 +515,7 @@ impl Bench {
             texels_per_pixel: texels_per_pixel(&self.mesh, &self.lean, (w, h), self.texture),
             reference_change,
             quantisation,
+            quantisation_flicker,
             methods,
         };
         Ok(Measured {

@@ -326,10 +326,10 @@ fn main() {
         }
     }
 
-    // What the pixel terms (SPEC 9) cost: LBB with and without them, interleaved rounds of
-    // the same run, medians.
+    // What the pixel terms (SPEC 9) cost: LBB with and without them, each round's two back
+    // to back, the median of the rounds' ratios (as the kernels' cost below).
     let (mut with, mut without) = (Vec::new(), Vec::new());
-    for _ in 0..4 {
+    for _ in 0..SPACE_ROUNDS {
         for (terms, out) in [
             (PixelTerms::default(), &mut with),
             (PixelTerms::THESIS, &mut without),
@@ -344,9 +344,17 @@ fn main() {
     let med = |v: &[(f64, f64)], k: usize| {
         median(v.iter().map(|p| if k == 0 { p.0 } else { p.1 }).collect())
     };
+    let mut pixel_ratios: Vec<f64> = with
+        .iter()
+        .zip(&without)
+        .map(|(a, b)| a.0 / b.0.max(1e-9))
+        .collect();
+    pixel_ratios.sort_by(f64::total_cmp);
     let pixel_cost = format!(
-        "LBB frame with the pixel terms over without: **{:.3}** ({:.2} ms against {:.2} ms; the projection pass {:.2} ms against {:.2} ms); medians of four interleaved rounds of {frames} frames, same run.\n",
-        med(&with, 0) / med(&without, 0).max(1e-9),
+        "LBB frame with the pixel terms over without: **{:.3}** (range over rounds {:.2}-{:.2}; {:.2} ms against {:.2} ms; the projection pass {:.2} ms against {:.2} ms); the median of {SPACE_ROUNDS} rounds' ratios, each round {frames} frames each way back to back, same run; times are medians.\n",
+        median(pixel_ratios.clone()),
+        pixel_ratios[0],
+        pixel_ratios[pixel_ratios.len() - 1],
         med(&with, 0),
         med(&without, 0),
         med(&with, 1),

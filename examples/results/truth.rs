@@ -14,12 +14,13 @@ use lean_runtime::scene::Stage;
 use leansss::truth::{BAND_PX, Bench, DistanceTruth, Method, MethodTruth, Terms};
 use plotters::prelude::*;
 
-const COLORS: [RGBColor; 5] = [
+const COLORS: [RGBColor; 6] = [
     RGBColor(200, 60, 40),
     RGBColor(230, 150, 30),
     RGBColor(30, 90, 200),
     RGBColor(150, 150, 150),
     RGBColor(40, 150, 80),
+    RGBColor(120, 60, 160),
 ];
 /// The sweep's frame: small enough for lavapipe to render a 16 x 16-sample reference at
 /// every distance and drift frame in minutes.
@@ -106,16 +107,22 @@ pub fn section(
          roughness map) with Tokuyoshi & Kaplanyan's curvature term as engines add it; the \
          thesis's LEAN (trilinear moments, `render --thesis-lean`); LEAN, the default path, with \
          the variance the pixel sees (SPEC section 9, docs/SHADERS.md \"The variance a pixel \
-         sees\"). RMSE over the object's interior (its coverage eroded by {BAND_PX} px) and over \
+         sees\"); and, as a bound rather than a method to ship, LEAN's lobe given the \
+         footprint's exact moments (up to {} x {} level-0 taps over the pixel's square, each \
+         the interpolated surface's own slope, `PixelTerms::exact`): the error LEAN keeps above \
+         it is its fetch's, the error both share is the single lobe's. RMSE over the object's interior (its coverage eroded by {BAND_PX} px) and over \
          the silhouette band (the rest), where coverage, which no normal filter fixes, \
          dominates; linear values clamped to the display's 0..1. Shimmer: the mean \
          frame-to-frame change over {DRIFT} frames of a 1/8-pixel camera drift, over the \
          reference's own (1 is the truth's motion). Flicker: the same change of the error (the \
-         image minus the reference), over the reference's change (0 is none). Both over the \
-         interior.\n",
+         image minus the reference), over the reference's change (0 is none); its floor for an \
+         8-bit image is the reference's own rounding's flicker, reported beside the targets. \
+         Both over the interior.\n",
         SIZE.0,
         SIZE.1,
-        gpu.describe()
+        gpu.describe(),
+        leansss::truth::EXACT_TAPS,
+        leansss::truth::EXACT_TAPS,
     );
     let _ = writeln!(
         s,
@@ -288,12 +295,13 @@ fn reference_bound(gpu: &Gpu, bench: &mut Bench, sampling: &Sampling) -> (u32, u
 }
 
 /// The methods in table order.
-const ORDER: [Method; 5] = [
+const ORDER: [Method; 6] = [
     Method::Naive,
     Method::Toksvig,
     Method::Roughness,
     Method::LeanThesis,
     Method::Lean,
+    Method::LeanExact,
 ];
 
 fn get(t: &DistanceTruth, m: Method) -> &MethodTruth {
@@ -302,7 +310,7 @@ fn get(t: &DistanceTruth, m: Method) -> &MethodTruth {
 
 fn header(what: &str) -> String {
     format!(
-        "| object px | texels a pixel | {what}: naive | Toksvig | roughness | thesis LEAN | LEAN |"
+        "| object px | texels a pixel | {what}: naive | Toksvig | roughness | thesis LEAN | LEAN | LEAN, exact footprint |"
     )
 }
 
@@ -317,7 +325,7 @@ fn scene_markdown(scene: &SweepScene, sweep: &[DistanceTruth]) -> String {
         scene.key
     );
     let table = |s: &mut String, what: &str, f: &dyn Fn(&MethodTruth) -> f64| {
-        let _ = writeln!(s, "{}\n|---|---|---|---|---|---|---|", header(what));
+        let _ = writeln!(s, "{}\n|---|---|---|---|---|---|---|---|", header(what));
         for t in sweep {
             let cols: Vec<String> = ORDER
                 .iter()
@@ -362,6 +370,20 @@ fn targets(scene: &SweepScene, sweep: &[DistanceTruth]) -> String {
             }
         };
     let minified = |t: &DistanceTruth| t.texels_per_pixel >= 3.0;
+    let floor_ratios = |pick: &dyn Fn(&DistanceTruth) -> bool| {
+        let v: Vec<String> = sweep
+            .iter()
+            .filter(|t| pick(t))
+            .map(|t| {
+                let naive = get(t, Method::Naive).flicker.unwrap_or(f64::NAN);
+                format!(
+                    "{:.2}",
+                    t.quantisation_flicker.unwrap_or(f64::NAN) / naive.max(1e-12)
+                )
+            })
+            .collect();
+        v.join(", ")
+    };
     let magnified = |t: &DistanceTruth| t.texels_per_pixel < 1.0;
     let rmse = |m: &MethodTruth| m.interior.rmse;
     let mut lines = vec![
@@ -375,9 +397,20 @@ fn targets(scene: &SweepScene, sweep: &[DistanceTruth]) -> String {
             ratios(&minified, Method::Toksvig, &rmse)
         ),
         format!(
-            "flicker over naive's: {}; shimmer over naive's: {}",
+            "flicker over naive's (target at most 0.25): {}; shimmer over naive's: {}",
             ratios(&minified, Method::Naive, &|m| m.flicker.unwrap_or(f64::NAN)),
             ratios(&minified, Method::Naive, &|m| m.shimmer.unwrap_or(f64::NAN))
+        ),
+        format!(
+            "the 8-bit floor of flicker (the reference's own rounding) over naive's flicker: {}",
+            floor_ratios(&minified)
+        ),
+        format!(
+            "over the exact footprint's (the bound of any fetch): interior RMSE {}, flicker {}",
+            ratios(&minified, Method::LeanExact, &rmse),
+            ratios(&minified, Method::LeanExact, &|m| m
+                .flicker
+                .unwrap_or(f64::NAN))
         ),
     ];
     if sweep.iter().any(magnified) {
