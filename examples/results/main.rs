@@ -52,6 +52,19 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
+/// The ratios of paired rounds' frame times (`.0` of each, `on` over `off`), sorted. Each
+/// round's two frames run back to back: their ratio shares whatever else the CPU adapter was
+/// doing, and the median of the rounds' ratios is the figure.
+fn paired_ratios(on: &[(f64, f64)], off: &[(f64, f64)]) -> Vec<f64> {
+    let mut r: Vec<f64> = on
+        .iter()
+        .zip(off)
+        .map(|(a, b)| a.0 / b.0.max(1e-9))
+        .collect();
+    r.sort_by(f64::total_cmp);
+    r
+}
+
 /// Shortest of the horizontal and vertical mask runs through each pixel (0 outside).
 fn thickness(mask: &[bool], w: usize, h: usize) -> Vec<usize> {
     let mut out = vec![0usize; w * h];
@@ -344,12 +357,7 @@ fn main() {
     let med = |v: &[(f64, f64)], k: usize| {
         median(v.iter().map(|p| if k == 0 { p.0 } else { p.1 }).collect())
     };
-    let mut pixel_ratios: Vec<f64> = with
-        .iter()
-        .zip(&without)
-        .map(|(a, b)| a.0 / b.0.max(1e-9))
-        .collect();
-    pixel_ratios.sort_by(f64::total_cmp);
+    let pixel_ratios = paired_ratios(&with, &without);
     let pixel_cost = format!(
         "LBB frame with the pixel terms over without: **{:.3}** (range over rounds {:.2}-{:.2}; {:.2} ms against {:.2} ms; the projection pass {:.2} ms against {:.2} ms); the median of {SPACE_ROUNDS} rounds' ratios, each round {frames} frames each way back to back, same run; times are medians.\n",
         median(pixel_ratios.clone()),
@@ -382,14 +390,7 @@ fn main() {
             }
         }
         r.settings.blur_space = BlurSpace::Surface;
-        // Each round's two frames run back to back: their ratio shares whatever else the CPU
-        // adapter was doing, and the median of the rounds' ratios is the figure.
-        let mut ratios: Vec<f64> = on
-            .iter()
-            .zip(&off)
-            .map(|(a, b)| a.0 / b.0.max(1e-9))
-            .collect();
-        ratios.sort_by(f64::total_cmp);
+        let ratios = paired_ratios(&on, &off);
         let _ = writeln!(
             space_cost,
             "| {} | **{:.3}** | {:.2}-{:.2} | {:.2} / {:.2} | {:.2} / {:.2} |",
