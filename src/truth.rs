@@ -454,18 +454,21 @@ impl Bench {
             .map(|(any, c)| any || c[0] > 0)
             .collect();
         let truth_img = displayed(&reference);
-        let quantisation = image_error(&linear(&reference.to_rgba8()), &truth_img, &mask);
+        let reference_8bit = linear(&reference.to_rgba8());
+        let quantisation = image_error(&reference_8bit, &truth_img, &mask);
         let (cols, rows) = (self.renderer.width as usize, self.renderer.height as usize);
         let depth = edge_distance(&mask, cols, rows, true);
         let interior: Vec<bool> = depth.iter().map(|&d| d > BAND_PX).collect();
         let band: Vec<bool> = mask.iter().zip(&interior).map(|(&m, &i)| m && !i).collect();
+        let images: Vec<Linear> = frames.iter().map(|f| linear(&f.image)).collect();
         let mut methods: Vec<MethodTruth> = frames
             .iter()
-            .map(|f| MethodTruth {
+            .zip(&images)
+            .map(|(f, image)| MethodTruth {
                 method: f.method.name().to_string(),
-                error: image_error(&linear(&f.image), &truth_img, &mask),
-                interior: image_error(&linear(&f.image), &truth_img, &interior),
-                band: image_error(&linear(&f.image), &truth_img, &band),
+                error: image_error(image, &truth_img, &mask),
+                interior: image_error(image, &truth_img, &interior),
+                band: image_error(image, &truth_img, &band),
                 shimmer: None,
                 flicker: None,
                 gpu_ms: f.gpu_ms,
@@ -475,9 +478,8 @@ impl Bench {
         let mut quantisation_flicker = None;
         if drift > 1 {
             let mut refs = vec![truth_img.clone()];
-            let mut rounded = vec![linear(&reference.to_rgba8())];
-            let mut per_method: Vec<Vec<Linear>> =
-                frames.iter().map(|f| vec![linear(&f.image)]).collect();
+            let mut rounded = vec![reference_8bit.clone()];
+            let mut per_method: Vec<Vec<Linear>> = images.into_iter().map(|i| vec![i]).collect();
             for t in 1..drift {
                 self.set_pixel_offset(drift_offset(t));
                 let r = self.reference(gpu, sampling)?;
@@ -491,20 +493,20 @@ impl Bench {
             // Shimmer over the interior too: the silhouette's own crawl is the same for all.
             let base = frame_change(&refs, &interior);
             reference_change = Some(base);
-            let rounding: Vec<Linear> = rounded
-                .iter()
-                .zip(&refs)
-                .map(|(a, r)| difference(a, r))
-                .collect();
-            quantisation_flicker = Some(frame_change(&rounding, &interior) / base.max(1e-12));
-            for (m, images) in methods.iter_mut().zip(&per_method) {
-                m.shimmer = Some(frame_change(images, &interior) / base.max(1e-12));
-                let errors: Vec<Linear> = images
+            let base = base.max(1e-12);
+            // Flicker: how much a sequence's error against the reference moves between frames.
+            let flicker = |seq: &[Linear]| {
+                let errors: Vec<Linear> = seq
                     .iter()
                     .zip(&refs)
                     .map(|(a, r)| difference(a, r))
                     .collect();
-                m.flicker = Some(frame_change(&errors, &interior) / base.max(1e-12));
+                frame_change(&errors, &interior) / base
+            };
+            quantisation_flicker = Some(flicker(&rounded));
+            for (m, seq) in methods.iter_mut().zip(&per_method) {
+                m.shimmer = Some(frame_change(seq, &interior) / base);
+                m.flicker = Some(flicker(seq));
             }
         }
         let (w, h) = (self.renderer.width, self.renderer.height);
