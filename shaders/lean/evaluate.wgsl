@@ -8,7 +8,8 @@
 //   input.a = (ddx.xy, ddy.xy) in texels, input.b = (dmu/dx.xy, dmu/dy.xy),
 //   input.c.xyz = (k, kappa, the exact grid's most taps an axis)
 //   output[3i] = (level, axis.xy, spacing), output[3i + 1] = (taps, Sigma_smooth xx, yy, xy),
-//   output[3i + 2] = (level-0 grid taps: default, exact; level0_share(level), 0)
+//   output[3i + 2] = (level-0 grid taps: default, exact; level0_share(level),
+//                     smooth_share(level0_share(level), default grid taps))
 
 struct EvalInput {
     a: vec4<f32>,
@@ -43,5 +44,6 @@ fn cs_evaluate_pixel(@builtin(global_invocation_id) id: vec3<u32>) {
     eval_outputs[3u * i + 1u] = vec4<f32>(f32(f.taps), c);
     let grid = level0_grid_taps(x.a.xy, x.a.zw, LEVEL0_GRID_TAPS);
     let exact = level0_grid_taps(x.a.xy, x.a.zw, u32(x.c.z));
-    eval_outputs[3u * i + 2u] = vec4<f32>(f32(grid), f32(exact), level0_share(f.level), 0.0);
+    let w = level0_share(f.level);
+    eval_outputs[3u * i + 2u] = vec4<f32>(f32(grid), f32(exact), w, smooth_share(w, grid));
 }

@@ -279,6 +279,13 @@ fn level0_grid_taps(ddx: vec2<f32>, ddy: vec2<f32>, max_taps: u32) -> u32 {
     return u32(clamp(ceil(2.0 * edge), 1.0, f32(max_taps)));
 }
 
+// The share of the map's variation the smooth term carries for a fetch whose level-0 share
+// is `level0` read by an n x n grid: what the grid misses of a box pixel's variance, 1 / n^2
+// of it for a slope field linear across the pixel (CPU twin: lean_core::pixel::smooth_share).
+fn smooth_share(level0: f32, n: u32) -> f32 {
+    return level0 / f32(n * n);
+}
+
 // The spread bilinear filtering adds by mixing four texels of means (x[i], y[i]) with
 // weights w: sum w m m^T - (sum w m)(sum w m)^T, as (xx, yy, xy).
 fn bilinear_spread(x: vec4<f32>, y: vec4<f32>, w: vec4<f32>) -> vec3<f32> {

@@ -60,7 +60,7 @@ fn sample_material_footprint(uv: vec2<f32>, ddx: vec2<f32>, ddy: vec2<f32>) -> F
     if material.exact_taps > 0u {
         let n = level0_grid_taps(dx * size, dy * size, material.exact_taps);
         out.s = level0_grid(uv, dx, dy, n);
-        out.smooth_share = 1.0 / f32(n * n);
+        out.smooth_share = smooth_share(1.0, n);
         return out;
     }
     let f = pixel_footprint(dx * size, dy * size);
@@ -75,7 +75,7 @@ fn sample_material_footprint(uv: vec2<f32>, ddx: vec2<f32>, ddy: vec2<f32>) -> F
         out.s.n = w * g.n;
         out.s.b = w * g.b;
         out.s.m = w * g.m;
-        out.smooth_share = w / f32(n * n);
+        out.smooth_share = smooth_share(w, n);
     }
     if w < 1.0 {
         let level = max(f.level, 1.0);

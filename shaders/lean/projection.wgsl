@@ -63,11 +63,11 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> GBuffer {
     let moments = material.normal_filter == FILTER_LEAN && material.texture_layout != LAYOUT_ROUGHNESS;
     let footprint = moments && material.pixel_footprint == 1u;
     var s: LeanSample;
-    var smooth_share = 0.0;
+    var map_share = 0.0;
     if footprint {
         let fs = sample_material_footprint(in.uv, duv_dx, duv_dy);
         s = fs.s;
-        smooth_share = fs.smooth_share;
+        map_share = fs.smooth_share;
     } else {
         s = normal_filter(sample_material(in.uv), material.normal_filter);
     }
@@ -101,7 +101,7 @@ fn fs_main(in: VertexOut, @builtin(front_facing) front: bool) -> GBuffer {
         // across the pixel: SPEC 9's Sigma_smooth in the view plane, written with the moments
         // so that the blurs and the BRDF pass see the total. A variance share: the mean's
         // change scaled by its square root.
-        let map = sqrt(smooth_share);
+        let map = sqrt(map_share);
         let dmu_dx = view_slope_change(t, b, n, s.b, dpdxFine(t), dpdxFine(b), dpdxFine(n), dpdxFine(s.b) * map);
         let dmu_dy = view_slope_change(t, b, n, s.b, dpdyFine(t), dpdyFine(b), dpdyFine(n), dpdyFine(s.b) * map);
         vm.m += smooth_variance(dmu_dx, dmu_dy, material.pixel_variance, material.smooth_clamp);

@@ -74,7 +74,7 @@ pub struct PixelInput {
 }
 
 /// What the GPU computed for one [`PixelInput`]: `pixel_footprint`, `smooth_variance`,
-/// `level0_grid_taps` and `level0_share`.
+/// `level0_grid_taps`, `level0_share` and `smooth_share`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PixelOutput {
     pub level: f32,
@@ -88,6 +88,8 @@ pub struct PixelOutput {
     /// ... and in the exact bound's, up to [`PixelInput::exact_taps`].
     pub exact_grid_taps: u32,
     pub level0_share: f32,
+    /// The smooth term's share of the map's variation for the default fetch.
+    pub smooth_share: f32,
 }
 
 /// Evaluate every input with `cs_evaluate_pixel`, in order.
@@ -122,6 +124,7 @@ pub fn pixel_terms(gpu: &Gpu, inputs: &[PixelInput]) -> Vec<PixelOutput> {
             grid_taps: v[2][0] as u32,
             exact_grid_taps: v[2][1] as u32,
             level0_share: v[2][2],
+            smooth_share: v[2][3],
         })
         .collect()
 }

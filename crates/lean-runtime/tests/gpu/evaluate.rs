@@ -61,7 +61,7 @@ fn ggx_and_the_geometric_term_match_their_cpu_twins() {
 #[test]
 fn the_pixel_footprint_and_smooth_term_match_their_cpu_twins() {
     use lean_core::pixel::{
-        Footprint, LEVEL0_GRID_TAPS, level0_grid_taps, level0_share, smooth_variance,
+        Footprint, LEVEL0_GRID_TAPS, level0_grid_taps, level0_share, smooth_share, smooth_variance,
     };
     use lean_runtime::evaluate::{PixelInput, pixel_terms};
     let Some(gpu) = gpu() else { return };
@@ -106,6 +106,11 @@ fn the_pixel_footprint_and_smooth_term_match_their_cpu_twins() {
         assert!(
             (g.level0_share as f64 - level0_share(f.level)).abs() < 1e-4,
             "{g:?} vs {f:?}"
+        );
+        let share = smooth_share(level0_share(f.level), g.grid_taps);
+        assert!(
+            (g.smooth_share as f64 - share).abs() < 1e-4,
+            "{g:?} vs {share}"
         );
         // Tap counts round up twice the longer edge: compared away from where it is whole.
         let edge = v2(x.ddx).length().max(v2(x.ddy).length());
