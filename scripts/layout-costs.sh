@@ -7,6 +7,7 @@
 #
 #   [ONLY=REGEX] scripts/layout-costs.sh LEANBAKE INPUT [ROUNDS] [WORKDIR]
 set -u
+. "$(dirname "$(realpath "$0")")/lib.sh"
 bin=$(realpath "$1") input=$(realpath "$2") rounds=${3:-5}
 work=${4:-$(mktemp -d)}
 mkdir -p "$work" && cd "$work" || exit 2
@@ -58,7 +59,6 @@ for ((r = 0; r < rounds; r++)); do
     sizes[$name]=$(stat -c %s a.* b.* 2>/dev/null | paste -sd+ | bc)
   done
 done
-median() { echo "$1" | tr ' ' '\n' | grep . | sort -n | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
 first=${configs[0]%%|*}
 t_ref=$(median "${times[$first]}") m_ref=$(median "${peaks[$first]}")
 printf '%-32s %10s %7s %10s %12s %9s %7s\n' configuration "median ms" "time" "ms/MPix" "MB written" "peak MiB" "memory"

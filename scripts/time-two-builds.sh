@@ -9,6 +9,7 @@
 # The bakes are those whose path such a change touches most: the EXR pair, the zstd KTX2
 # pair and the clean layout in BC6H (BAKES="name|options;..." replaces them).
 set -u
+. "$(dirname "$(realpath "$0")")/lib.sh"
 old=$(realpath "$1") new=$(realpath "$2") input=$(realpath "$3") rounds=${4:-5}
 work=${5:-$(mktemp -d)}
 mkdir -p "$work" && cd "$work" || exit 2
@@ -28,7 +29,6 @@ for ((r = 0; r < rounds; r++)); do
     done
   done
 done
-median() { echo "$1" | tr ' ' '\n' | grep . | sort -n | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
 printf '%-16s %12s %12s %8s\n' bake "old ms" "new ms" "new/old"
 for b in "${bakes[@]}"; do
   name=${b%%|*}

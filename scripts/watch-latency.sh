@@ -6,6 +6,7 @@
 #
 #   scripts/watch-latency.sh LEANBAKE INPUT [ROUNDS] [WORKDIR]
 set -u
+. "$(dirname "$(realpath "$0")")/lib.sh"
 bin=$(realpath "$1") input=$(realpath "$2") rounds=${3:-7}
 work=${4:-$(mktemp -d)}
 mkdir -p "$work" && cd "$work" || exit 2
@@ -33,5 +34,4 @@ for ((r = 1; r <= rounds; r++)); do
   waits+=("$wait") bakes+=("$bake")
   printf '%5d %12d %10s %10s\n' "$r" "$total" "$bake" "$wait"
 done
-median() { printf '%s\n' "$@" | sort -n | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
 echo "median bake $(median "${bakes[@]}") ms, median wait beyond it $(median "${waits[@]}") ms"
