@@ -37,11 +37,19 @@ fn bumps(dir: &Path) -> PathBuf {
 }
 
 fn measure(normal: &Path, distance: f32) -> Option<DistanceTruth> {
+    measure_at(normal, distance, (192, 144), Terms::Specular)
+}
+
+fn measure_at(
+    normal: &Path,
+    distance: f32,
+    size: (u32, u32),
+    terms: Terms,
+) -> Option<DistanceTruth> {
     let gpu = gpu()?;
     let dir = tempfile::tempdir().unwrap();
     let color = assets().join("spot_texture.png");
     let inputs = (&*assets().join("torus.obj"), normal, &*color);
-    let size = (192, 144);
     let mut bench = Bench::new(
         &gpu,
         inputs,
@@ -53,7 +61,7 @@ fn measure(normal: &Path, distance: f32) -> Option<DistanceTruth> {
     .unwrap();
     bench.set_stage(Stage::Showcase);
     bench.set_distance(distance);
-    bench.set_terms(Terms::Specular);
+    bench.set_terms(terms);
     let sampling = Sampling {
         per_axis: 6,
         ..Sampling::default()
@@ -100,6 +108,27 @@ fn minified_grooves_lean_beats_every_other_filter() {
     assert!(r("lean") < 0.85 * r("toksvig"));
     assert!(r("lean") < 0.85 * r("roughness"));
     assert!(r("lean") < r("lean_thesis"));
+}
+
+/// The diffuse's shading normal is the footprint's too: where trilinear filtering reads level
+/// 0 (about 4.5 texels a pixel on the torus's near side), the normal of the grid's mean slope,
+/// not the centre tap's. The lit frame against the reference's.
+#[test]
+fn minified_grooves_lean_lights_the_footprints_mean_normal() {
+    let grooves = assets().join("grooves_normals.png");
+    let Some(t) = measure_at(&grooves, 2.0, (256, 192), Terms::Lit) else {
+        return;
+    };
+    let r = |m| interior_rmse(&t, m);
+    report(&t);
+    assert!(
+        (3.0..6.0).contains(&t.texels_per_pixel),
+        "{} texels a pixel",
+        t.texels_per_pixel
+    );
+    // The exact footprint's bound averages 16 x 16 taps' normals.
+    assert!(r("lean") < 1.15 * r("lean_exact"));
+    assert!(r("lean") < 0.7 * r("naive"));
 }
 
 #[test]
