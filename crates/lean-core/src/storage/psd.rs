@@ -162,8 +162,12 @@ pub(super) fn fix_texel(
     truth: &[f64; 3],
 ) -> f64 {
     let (bx, by) = (lin[BX], lin[BY]);
-    let mut xs = Diagonal::new(c, MXX, bx * bx, truth[0]);
-    let mut ys = Diagonal::new(c, MYY, by * by, truth[1]);
+    // Each diagonal's code of least error: most texels are settled by these alone (the
+    // bound below meets the floor), and the search's ordered lists are made only where not.
+    let (x0, y0) = (
+        least_error_code(c, MXX, bx * bx, truth[0]),
+        least_error_code(c, MYY, by * by, truth[1]),
+    );
     let mut best: Option<(f64, [u32; 3])> = None;
     // No M.xy code gives a covariance nearer 0 than the code nearest B.x B.y: a pair of
     // variances whose product is below its square fits no M.xy (the common case, skipped
@@ -194,13 +198,22 @@ pub(super) fn fix_texel(
             f64::INFINITY
         }
     };
-    if let (Some((kx, vx, ex)), Some((ky, vy, ey))) = (xs.get(0), ys.get(0)) {
+    if let (Some((kx, vx, ex)), Some((ky, vy, ey))) = (x0, y0) {
         let pairs = [
             raised(MYY, by * by, need(vx).max(0.0), truth[1]).map(|y| ((kx, vx, ex), y)),
             raised(MXX, bx * bx, need(vy).max(0.0), truth[0]).map(|x| (x, (ky, vy, ey))),
         ];
+        let mut shared: Option<XyCodes> = None;
         for ((kx, vx, ex), (ky, vy, ey)) in pairs.into_iter().flatten() {
-            if let Some((kxy, exy)) = off_diagonal(c, bx * by, vx, vy, truth[2]) {
+            let r = (vx * vy).sqrt();
+            let centre = truth[2].clamp(-r, r);
+            let codes = match shared.take() {
+                Some(codes) if codes.centre.to_bits() == centre.to_bits() => codes,
+                _ => XyCodes::around(c, bx * by, centre, truth[2]),
+            };
+            let fit = codes.fitting(vx, vy);
+            shared = Some(codes);
+            if let Some((kxy, exy)) = fit {
                 let e = ex.max(ey).max(exy);
                 if best.is_none_or(|(b, _)| e < b) {
                     best = Some((e, [kx, ky, kxy]));
@@ -218,10 +231,16 @@ pub(super) fn fix_texel(
             .flatten()
             .map(|k| (c.value(MXY, k) - txy).abs())
             .fold(f64::INFINITY, f64::min);
-        let ex = xs.get(0).map_or(f64::INFINITY, |x| x.2);
-        let ey = ys.get(0).map_or(f64::INFINITY, |y| y.2);
+        let ex = x0.map_or(f64::INFINITY, |x| x.2);
+        let ey = y0.map_or(f64::INFINITY, |y| y.2);
         ex.max(ey).max(exy)
     };
+    if let Some((e, codes)) = best.filter(|&(e, _)| e <= floor) {
+        [q[MXX], q[MYY], q[MXY]] = codes;
+        return e;
+    }
+    let mut xs = Diagonal::new(c, MXX, bx * bx, truth[0]);
+    let mut ys = Diagonal::new(c, MYY, by * by, truth[1]);
     let mut i = 0;
     while let Some((kx, vx, ex)) = xs.get(i) {
         i += 1;
@@ -354,17 +373,57 @@ struct Diagonal<'c, C: Quanta> {
     items: Vec<(u32, f64, f64)>,
 }
 
+/// The code of diagonal channel `m` whose variance (its value less `b2`) is nearest `target`,
+/// exactly: a codec's rounding may land one off (unorm codes decode through f32), and
+/// [`Diagonal`]'s merge needs errors that grow away from it.
+fn nearest_code(c: &impl Quanta, m: usize, b2: f64, target: f64) -> u32 {
+    let error = |k: u32| (c.value(m, k) - b2 - target).abs();
+    let mut start = c.code_near(m, target.max(0.0) + b2);
+    let mut e = error(start);
+    for step in [Quanta::step_up, Quanta::step_down] {
+        while let Some(n) = step(c, start) {
+            let en = error(n);
+            if en >= e {
+                break;
+            }
+            (start, e) = (n, en);
+        }
+    }
+    start
+}
+
+/// `Diagonal::new(c, m, b2, target).get(0)` without the list: the code of least error
+/// with a variance >= 0, the first of the two sides' next codes (ties: the upper).
+fn least_error_code(c: &impl Quanta, m: usize, b2: f64, target: f64) -> Option<(u32, f64, f64)> {
+    if target < 0.0 {
+        return Diagonal::new(c, m, b2, target).get(0); // rare: see `Diagonal::get`
+    }
+    let start = nearest_code(c, m, b2, target);
+    let item = |k: u32| {
+        let v = c.value(m, k) - b2;
+        (k, v, (v - target).abs())
+    };
+    let mut up = None;
+    let mut k = Some(start);
+    for _ in 0..REACH {
+        let Some(at) = k else { break };
+        let it = item(at);
+        if it.1 >= 0.0 {
+            up = Some(it);
+            break;
+        }
+        k = c.step_up(at);
+    }
+    let down = c.step_down(start).map(item).filter(|it| it.1 >= 0.0);
+    match (up, down) {
+        (Some(u), Some(d)) => Some(if u.2 <= d.2 { u } else { d }),
+        (u, d) => u.or(d),
+    }
+}
+
 impl<'c, C: Quanta> Diagonal<'c, C> {
     fn new(c: &'c C, m: usize, b2: f64, target: f64) -> Self {
-        let error = |k: u32| (c.value(m, k) - b2 - target).abs();
-        // The nearest code, exactly: a codec's rounding may land one off (unorm codes
-        // decode through f32), and the merge needs errors that grow away from it.
-        let mut start = c.code_near(m, target.max(0.0) + b2);
-        for step in [Quanta::step_up, Quanta::step_down] {
-            while let Some(n) = step(c, start).filter(|&n| error(n) < error(start)) {
-                start = n;
-            }
-        }
+        let start = nearest_code(c, m, b2, target);
         let mut d = Self {
             c,
             m,
@@ -447,21 +506,54 @@ impl<'c, C: Quanta> Diagonal<'c, C> {
 /// PSD and is nearest `target`: (code, error); `None` where no code fits.
 fn off_diagonal(c: &impl Quanta, bxy: f64, vx: f64, vy: f64, target: f64) -> Option<(u32, f64)> {
     let r = (vx * vy).sqrt();
-    let k0 = c.code_near(MXY, bxy + target.clamp(-r, r));
-    // The nearest fitting code is within two of the one nearest the clamped target.
-    let mut candidates = [Some(k0), None, None, None, None];
-    candidates[1] = c.step_up(k0);
-    candidates[2] = candidates[1].and_then(|k| c.step_up(k));
-    candidates[3] = c.step_down(k0);
-    candidates[4] = candidates[3].and_then(|k| c.step_down(k));
-    candidates
-        .into_iter()
-        .flatten()
-        .filter_map(|k| {
+    XyCodes::around(c, bxy, target.clamp(-r, r), target).fitting(vx, vy)
+}
+
+/// The M.xy codes [`off_diagonal`] chooses from: within two of the code nearest the
+/// covariance `centre` (the nearest fitting code is), as (code, covariance, error against
+/// `target`), in the order it prefers on ties. Two variance pairs whose clamp gives the same
+/// centre share them.
+struct XyCodes {
+    items: [(u32, f64, f64); 5],
+    len: usize,
+    centre: f64,
+}
+
+impl XyCodes {
+    fn around(c: &impl Quanta, bxy: f64, centre: f64, target: f64) -> Self {
+        let k0 = c.code_near(MXY, bxy + centre);
+        let up = c.step_up(k0);
+        let down = c.step_down(k0);
+        let codes = [
+            Some(k0),
+            up,
+            up.and_then(|k| c.step_up(k)),
+            down,
+            down.and_then(|k| c.step_down(k)),
+        ];
+        let mut out = Self {
+            items: [(0, 0.0, 0.0); 5],
+            len: 0,
+            centre,
+        };
+        for k in codes.into_iter().flatten() {
             let s = c.value(MXY, k) - bxy;
-            is_psd(&[vx, vy, s]).then(|| (k, (s - target).abs()))
-        })
-        .min_by(|a, b| a.1.total_cmp(&b.1))
+            out.items[out.len] = (k, s, (s - target).abs());
+            out.len += 1;
+        }
+        out
+    }
+
+    /// The first code of least error that keeps variances `vx`, `vy` PSD.
+    fn fitting(&self, vx: f64, vy: f64) -> Option<(u32, f64)> {
+        let mut best: Option<(u32, f64)> = None;
+        for &(k, s, e) in &self.items[..self.len] {
+            if is_psd(&[vx, vy, s]) && best.is_none_or(|b| e.total_cmp(&b.1).is_lt()) {
+                best = Some((k, e));
+            }
+        }
+        best
+    }
 }
 
 /// The nudge loop: step the codes of M by whole quanta until the covariance is PSD (the
