@@ -1,9 +1,10 @@
 //! Deflate blocks of literals only (RFC 1951, a dynamic Huffman block without LZ77 matches):
-//! what the half floats' low bytes get in a ZIP block. After OpenEXR's predictor those bytes
-//! are mantissa noise (order-0 entropy about 6.3 of 8 bits on a baked map), where LZ77 finds
-//! next to nothing: libdeflate's level 1 takes them to the size their byte histogram gives
-//! (79% against 80%), at about 60% of its time on the whole block; Huffman coding alone gets
-//! that size for a small part of it (docs/BENCHMARKS.md).
+//! what the half floats' bytes get in a ZIP block whose low bytes are noise. After OpenEXR's
+//! predictor the low bytes are mantissa noise (order-0 entropy about 6.3 of 8 bits on a baked
+//! map), where LZ77 finds next to nothing: libdeflate's level 1 takes them to the size their
+//! byte histogram gives (79% against 80%); the high bytes are few values, which a code of
+//! their own takes about as far as its matches do. Huffman coding alone gets those sizes for
+//! a small part of its time (docs/BENCHMARKS.md).
 
 /// Deflate's bit stream: fields least significant bit first, Huffman codes reversed to match.
 pub(super) struct Bits {
@@ -36,14 +37,6 @@ impl Bits {
             self.acc >>= 32;
             self.n -= 32;
         }
-    }
-
-    /// An empty stored block (zlib's sync flush): the stream continues at a byte boundary,
-    /// where another compressor's blocks can follow.
-    pub(super) fn sync(&mut self) {
-        self.put(0, 3); // not the last block, stored
-        self.pad_to_byte();
-        self.out.extend_from_slice(&[0x00, 0x00, 0xff, 0xff]);
     }
 
     /// Pad to the next byte boundary and move every whole byte out.
@@ -91,9 +84,9 @@ impl Bits {
         }
     }
 
-    /// The bytes so far; the stream must be at a byte boundary ([`Bits::sync`]).
-    pub(super) fn into_bytes(self) -> Vec<u8> {
-        debug_assert_eq!(self.n, 0);
+    /// The stream's bytes, padded to a whole byte after its last block.
+    pub(super) fn finish(mut self) -> Vec<u8> {
+        self.pad_to_byte();
         self.out
     }
 }
@@ -284,8 +277,7 @@ mod tests {
         // zlib header (deflate, 32 KiB window, fastest), then the block, then Adler-32.
         bits.bytes(&[0x78, 0x01]);
         code.write(data, &mut bits, true);
-        bits.pad_to_byte();
-        let mut out = bits.into_bytes();
+        let mut out = bits.finish();
         out.extend_from_slice(&libdeflater::adler32(data).to_be_bytes());
         let mut back = vec![0u8; data.len()];
         let (got, rc) = zlib_rs::decompress_slice(&mut back, &out, Default::default());

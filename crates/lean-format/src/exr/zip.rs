@@ -3,9 +3,9 @@
 //! docs/BENCHMARKS.md). The format is OpenEXR's: the block's little-endian bytes split into
 //! the even-indexed then the odd-indexed ones, each byte replaced by its difference from the
 //! one before plus 128, then zlib; a block that does not get smaller is stored as it is.
-//! The zlib stream is made in two parts where the low bytes are noise (`split`): Huffman-coded
-//! literals for them, libdeflate's level 1 for the high bytes. Any inflate reads it as one
-//! stream, so any OpenEXR reader decompresses it.
+//! Where the low bytes are noise (`split`), the zlib stream is two blocks of Huffman-coded
+//! literals, the low bytes' and the high bytes', each under its own code; other blocks go to
+//! libdeflate's level 1 whole. Any inflate reads either, so any OpenEXR reader does.
 
 use super::literals::{Bits, LiteralCode};
 
@@ -54,20 +54,18 @@ pub(super) fn compress(block: &[u8]) -> Vec<u8> {
             std::cell::RefCell::new(libdeflater::Compressor::new(LEVEL));
     }
     let low = n.div_ceil(2);
-    let out = COMPRESSOR.with_borrow_mut(|compressor| {
-        let noise = (low >= MIN_SPLIT)
-            .then(|| LiteralCode::new(&pre[..low]))
-            .filter(|code| code.cost() >= NOISE_BITS * low as u64);
-        match noise {
-            Some(code) => split(&pre, code, compressor),
-            None => {
-                let mut out = vec![0u8; compressor.zlib_compress_bound(n)];
-                let len = compressor.zlib_compress(&pre, &mut out).ok()?;
-                out.truncate(len);
-                Some(out)
-            }
-        }
-    });
+    let noise = (low >= MIN_SPLIT)
+        .then(|| LiteralCode::new(&pre[..low]))
+        .filter(|code| code.cost() >= NOISE_BITS * low as u64);
+    let out = match noise {
+        Some(code) => Some(split(&pre, code)),
+        None => COMPRESSOR.with_borrow_mut(|compressor| {
+            let mut out = vec![0u8; compressor.zlib_compress_bound(n)];
+            let len = compressor.zlib_compress(&pre, &mut out).ok()?;
+            out.truncate(len);
+            Some(out)
+        }),
+    };
     match out {
         Some(out) if out.len() < n => out,
         _ => block.to_vec(),
@@ -84,28 +82,22 @@ const NOISE_BITS: u64 = 6;
 /// Blocks too small for a code table's cost to be worth a second stream.
 const MIN_SPLIT: usize = 1024;
 
-/// The predicted block as one zlib stream in two parts: the low bytes (the first half) as a
-/// block of Huffman-coded literals, then, from a byte boundary, libdeflate's blocks of the
-/// high bytes, whose exponents and signs repeat (matches there shrink them to a fifth).
-/// Inflate reads the parts as one stream; the high bytes' matches reach only into their own.
-fn split(
-    pre: &[u8],
-    code: LiteralCode,
-    compressor: &mut libdeflater::Compressor,
-) -> Option<Vec<u8>> {
+/// The predicted block as one zlib stream of two blocks of Huffman-coded literals: the low
+/// bytes, then the high bytes under a code of their own. The high bytes (exponents, signs
+/// and the top mantissa bits, differences of neighbours after the predictor) are few values
+/// often repeated, which their own code takes to about what libdeflate's level 1 matches do
+/// (the bench's 4096^2 pair: 195.8 MB against 195.2) in less than half its time: the bake
+/// took 13% less (docs/BENCHMARKS.md).
+fn split(pre: &[u8], low_code: LiteralCode) -> Vec<u8> {
     let (low, high) = pre.split_at(pre.len().div_ceil(2));
     let mut bits = Bits::with_capacity(pre.len());
     // zlib's header: deflate with a 32 KiB window, the fastest level's flag, check bits.
     bits.bytes(&[0x78, 0x01]);
-    code.write(low, &mut bits, false);
-    bits.sync();
-    let mut out = bits.into_bytes();
-    let start = out.len();
-    out.resize(start + compressor.deflate_compress_bound(high.len()), 0);
-    let len = compressor.deflate_compress(high, &mut out[start..]).ok()?;
-    out.truncate(start + len);
+    low_code.write(low, &mut bits, false);
+    LiteralCode::new(high).write(high, &mut bits, true);
+    let mut out = bits.finish();
     out.extend_from_slice(&libdeflater::adler32(pre).to_be_bytes());
-    Some(out)
+    out
 }
 
 #[cfg(test)]
@@ -151,7 +143,7 @@ mod tests {
     }
 
     #[test]
-    fn half_float_blocks_split_into_literals_and_matches() {
+    fn half_float_blocks_split_into_two_literal_blocks() {
         let mut seed = 0x1234_5678;
         for _ in 0..4 {
             let block = half_tile(&mut seed);
@@ -165,7 +157,9 @@ mod tests {
             }
             let code = LiteralCode::new(&pre);
             assert!(code.cost() >= NOISE_BITS * pre.len() as u64);
-            // No larger than libdeflate's level 1 on the whole block, within 2%.
+            // Within 5% of libdeflate's level 1 on the whole block: its matches find this
+            // tile's rows of repeated high bytes (4% smaller here; on a baked map's tiles,
+            // equal within 2%).
             let whole = {
                 let mut p = vec![0u8; n];
                 let (e, o) = p.split_at_mut(n / 2);
@@ -181,7 +175,7 @@ mod tests {
             let mut compressor = libdeflater::Compressor::new(LEVEL);
             let mut out = vec![0u8; compressor.zlib_compress_bound(n)];
             let len = compressor.zlib_compress(&whole, &mut out).unwrap();
-            assert!(c.len() * 100 <= len * 102, "{} against {len}", c.len());
+            assert!(c.len() * 100 <= len * 105, "{} against {len}", c.len());
             assert!(c.len() * 10 < n * 9, "{} of {n} bytes", c.len());
         }
     }
