@@ -383,10 +383,12 @@ fn nearest_code(c: &impl Quanta, m: usize, b2: f64, target: f64) -> u32 {
     for step in [Quanta::step_up, Quanta::step_down] {
         while let Some(n) = step(c, start) {
             let en = error(n);
-            if en >= e {
+            // `en < e`, not `en >= e`: a NaN error stops the walk.
+            if en < e {
+                (start, e) = (n, en);
+            } else {
                 break;
             }
-            (start, e) = (n, en);
         }
     }
     start
