@@ -79,7 +79,7 @@ pub(super) fn compress(block: &[u8]) -> Vec<u8> {
 /// 77.0 to 79.5 MB; at 6 neither layout's file grows (docs/BENCHMARKS.md).
 const NOISE_BITS: u64 = 6;
 
-/// Blocks too small for a code table's cost to be worth a second stream.
+/// Blocks too small for a second code table's cost to be worth splitting.
 const MIN_SPLIT: usize = 1024;
 
 /// The predicted block as one zlib stream of two blocks of Huffman-coded literals: the low
@@ -158,8 +158,8 @@ mod tests {
             let code = LiteralCode::new(&pre);
             assert!(code.cost() >= NOISE_BITS * pre.len() as u64);
             // Within 5% of libdeflate's level 1 on the whole block: its matches find this
-            // tile's rows of repeated high bytes (4% smaller here; on a baked map's tiles,
-            // equal within 2%).
+            // tile's rows of repeated high bytes (4% smaller here; on the bench map's baked
+            // pair the whole files differ by 0.3%, docs/BENCHMARKS.md).
             let whole = {
                 let mut p = vec![0u8; n];
                 let (e, o) = p.split_at_mut(n / 2);
