@@ -71,7 +71,10 @@ fn scenes(assets: &Path, thesis_mesh: &Path) -> [SweepScene; 3] {
 #[derive(serde::Serialize)]
 struct SceneTruth {
     scene: &'static str,
+    /// Specular alone, every method, over the distance sweep.
     sweep: Vec<DistanceTruth>,
+    /// The lit frame (diffuse and specular, scattering off) at the same distances.
+    lit: Vec<DistanceTruth>,
 }
 
 /// Measure, plot into `img_dir`, write truth.json there, and return the section's markdown.
@@ -87,11 +90,12 @@ pub fn section(
     let mut all = Vec::new();
     let mut bound = None;
     for scene in &scenes {
-        let sweep = sweep_scene(scene, bake, img_dir, &mut bound);
+        let (sweep, lit) = sweep_scene(scene, bake, img_dir, &mut bound);
         let _ = plot_error(scene, &sweep, img_dir);
         all.push(SceneTruth {
             scene: scene.key,
             sweep,
+            lit,
         });
     }
     let (n, n4, bound_rmse, bound_max) = bound.unwrap_or((0, 0, 0.0, 0.0));
@@ -117,7 +121,10 @@ pub fn section(
          reference's own (1 is the truth's motion). Flicker: the same change of the error (the \
          image minus the reference), over the reference's change (0 is none); its floor for an \
          8-bit image is the reference's own rounding's flicker, reported beside the targets. \
-         Both over the interior.\n",
+         Both over the interior. The lit frame: the same methods with the diffuse term and \
+         the light as `render` draws them (scattering off, `lit_*.png` of `render \
+         --reference`), against the reference's lit frame; the diffuse's shading normal comes \
+         from each method's own fetch.\n",
         SIZE.0,
         SIZE.1,
         gpu.describe(),
@@ -133,7 +140,7 @@ pub fn section(
         all[0].sweep.first().map_or(0.0, |t| t.quantisation.rmse)
     );
     for (scene, truth) in scenes.iter().zip(&all) {
-        let _ = writeln!(s, "{}", scene_markdown(scene, &truth.sweep));
+        let _ = writeln!(s, "{}", scene_markdown(scene, &truth.sweep, &truth.lit));
     }
     let _ = plot_speed(&all[0].sweep, img_dir);
     let _ = writeln!(
@@ -171,6 +178,8 @@ pub const POINT_FLAG: &str = "--truth-point";
 #[derive(serde::Serialize, serde::Deserialize)]
 struct Point {
     truth: DistanceTruth,
+    /// The lit frame's (no drift: its error alone).
+    lit: DistanceTruth,
     /// The reference's own error, `(samples, finer samples, RMSE, largest difference)`.
     bound: Option<(u32, u32, f64, f64)>,
 }
@@ -184,8 +193,9 @@ fn sweep_scene(
     bake: &Path,
     img_dir: &Path,
     bound: &mut Option<(u32, u32, f64, f64)>,
-) -> Vec<DistanceTruth> {
+) -> (Vec<DistanceTruth>, Vec<DistanceTruth>) {
     let mut sweep: Vec<DistanceTruth> = Vec::new();
+    let mut lit: Vec<DistanceTruth> = Vec::new();
     let mut best: Option<(f64, PathBuf)> = None;
     let mut px = 2.0 * SIZE.1 as f64;
     let mut k = 0;
@@ -215,6 +225,7 @@ fn sweep_scene(
             best = Some((off, dir.clone()));
         }
         sweep.push(point.truth);
+        lit.push(point.lit);
         px /= std::f64::consts::SQRT_2;
         k += 1;
     }
@@ -229,7 +240,7 @@ fn sweep_scene(
             .unwrap();
         }
     }
-    sweep
+    (sweep, lit)
 }
 
 /// The child process of [`POINT_FLAG`]: measure `scene` with the object `px` pixels across,
@@ -266,8 +277,11 @@ pub fn point_main(args: &[String]) -> Result<(), Box<dyn std::error::Error>> {
         f.image
             .save(dir.join(format!("spec_{}.png", f.method.name())))?;
     }
+    bench.set_terms(Terms::Lit);
+    let lit = bench.measure(&gpu, &sampling, 1)?.truth;
     let point = Point {
         truth: m.truth,
+        lit,
         bound,
     };
     std::fs::write(dir.join("point.json"), serde_json::to_vec(&point)?)?;
@@ -314,7 +328,7 @@ fn header(what: &str) -> String {
     )
 }
 
-fn scene_markdown(scene: &SweepScene, sweep: &[DistanceTruth]) -> String {
+fn scene_markdown(scene: &SweepScene, sweep: &[DistanceTruth], lit: &[DistanceTruth]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -324,7 +338,29 @@ fn scene_markdown(scene: &SweepScene, sweep: &[DistanceTruth]) -> String {
         scene.normal.file_name().unwrap().to_string_lossy(),
         scene.key
     );
-    let table = |s: &mut String, what: &str, f: &dyn Fn(&MethodTruth) -> f64| {
+    let table =
+        |s: &mut String, what: &str, f: &dyn Fn(&MethodTruth) -> f64| table_of(s, sweep, what, f);
+    table(&mut s, "interior RMSE", &|m| m.interior.rmse);
+    table(&mut s, "silhouette band RMSE", &|m| m.band.rmse);
+    table(&mut s, "flicker", &|m| m.flicker.unwrap_or(f64::NAN));
+    table(&mut s, "shimmer", &|m| m.shimmer.unwrap_or(f64::NAN));
+    let _ = writeln!(s, "{}", targets(scene, sweep));
+    table_of(&mut s, lit, "lit frame, interior RMSE", &|m| {
+        m.interior.rmse
+    });
+    let _ = writeln!(
+        s,
+        "The lit frame from 3 texels a pixel, LEAN's interior RMSE over naive's: {}; over the \
+         roughness layout's: {}.\n",
+        lean_ratios(lit, &minified, Method::Naive, &|m| m.interior.rmse),
+        lean_ratios(lit, &minified, Method::Roughness, &|m| m.interior.rmse)
+    );
+    s
+}
+
+/// One row a distance, one column a method.
+fn table_of(s: &mut String, sweep: &[DistanceTruth], what: &str, f: &dyn Fn(&MethodTruth) -> f64) {
+    {
         let _ = writeln!(s, "{}\n|---|---|---|---|---|---|---|---|", header(what));
         for t in sweep {
             let cols: Vec<String> = ORDER
@@ -340,36 +376,44 @@ fn scene_markdown(scene: &SweepScene, sweep: &[DistanceTruth]) -> String {
             );
         }
         let _ = writeln!(s);
-    };
-    table(&mut s, "interior RMSE", &|m| m.interior.rmse);
-    table(&mut s, "silhouette band RMSE", &|m| m.band.rmse);
-    table(&mut s, "flicker", &|m| m.flicker.unwrap_or(f64::NAN));
-    table(&mut s, "shimmer", &|m| m.shimmer.unwrap_or(f64::NAN));
-    let _ = writeln!(s, "{}", targets(scene, sweep));
-    s
+    }
+}
+
+/// Where a pixel covers 3 texels or more (the issue's "minified").
+fn minified(t: &DistanceTruth) -> bool {
+    t.texels_per_pixel >= 3.0
+}
+
+/// LEAN's `f` over `over`'s at the points `pick` keeps, in sweep order ("-" for none).
+fn lean_ratios(
+    sweep: &[DistanceTruth],
+    pick: &dyn Fn(&DistanceTruth) -> bool,
+    over: Method,
+    f: &dyn Fn(&MethodTruth) -> f64,
+) -> String {
+    let v: Vec<String> = sweep
+        .iter()
+        .filter(|t| pick(t))
+        .map(|t| {
+            format!(
+                "{:.2}",
+                f(get(t, Method::Lean)) / f(get(t, over)).max(1e-12)
+            )
+        })
+        .collect();
+    if v.is_empty() {
+        "-".to_string()
+    } else {
+        v.join(", ")
+    }
 }
 
 /// The issue's targets, measured rather than assumed: LEAN's ratios over the others'.
 fn targets(scene: &SweepScene, sweep: &[DistanceTruth]) -> String {
     let ratios =
         |pick: &dyn Fn(&DistanceTruth) -> bool, over: Method, f: &dyn Fn(&MethodTruth) -> f64| {
-            let v: Vec<String> = sweep
-                .iter()
-                .filter(|t| pick(t))
-                .map(|t| {
-                    format!(
-                        "{:.2}",
-                        f(get(t, Method::Lean)) / f(get(t, over)).max(1e-12)
-                    )
-                })
-                .collect();
-            if v.is_empty() {
-                "-".to_string()
-            } else {
-                v.join(", ")
-            }
+            lean_ratios(sweep, pick, over, f)
         };
-    let minified = |t: &DistanceTruth| t.texels_per_pixel >= 3.0;
     let floor_ratios = |pick: &dyn Fn(&DistanceTruth) -> bool| {
         let v: Vec<String> = sweep
             .iter()
