@@ -310,7 +310,8 @@ fn decode_with_image(bytes: &[u8], path: &Path) -> Result<RawImage> {
                 return Err(Error::input(
                     "corrupt",
                     format!(
-                        "not a recognised image: the content does not start with the {f:?} signature its extension promises"
+                        "not a recognised image: the content does not start with the {} signature its extension promises",
+                        format_name(f)
                     ),
                 ));
             }
@@ -327,7 +328,8 @@ fn decode_with_image(bytes: &[u8], path: &Path) -> Result<RawImage> {
             return Err(Error::input(
                 "unsupported-format",
                 format!(
-                    "{other:?} is not a normal-map format leanbake reads (PNG, TGA, TIFF, JPEG, EXR)"
+                    "{} is not a normal-map format that can be read (PNG, TGA, TIFF, JPEG, EXR)",
+                    format_name(other)
                 ),
             ));
         }
@@ -663,4 +665,11 @@ pub fn dimensions(bytes: &[u8], path: &Path) -> Result<Dimensions> {
         .ok()
         .flatten()
         .ok_or_else(|| Error::input("corrupt", "cannot read the image's header"))
+}
+
+/// A format as users spell it: its first extension in capitals ("DDS", not `Dds`).
+fn format_name(f: image::ImageFormat) -> String {
+    f.extensions_str()
+        .first()
+        .map_or_else(|| format!("{f:?}"), |e| e.to_uppercase())
 }

@@ -217,7 +217,8 @@ fn bad_inputs_fail_with_the_file_named_and_leave_previous_outputs_intact() {
         (&empty, "empty"),
         (&text, "signature"),
         (&truncated, "cut short"),
-        (&bmp, "not a normal-map format"),
+        // The format as users spell it, not the image crate's `Gif`.
+        (&bmp, "GIF is not a normal-map format"),
         (&missing, "no such file"),
         (dir.path(), "directory"),
         (&grey, "constant grey"),
