@@ -61,7 +61,7 @@ pub struct Material {
     /// The smooth term's clamp `kappa` (trace of a slope covariance).
     pub smooth_clamp: f32,
     /// Above 0: the footprint's exact moments, at most this many taps an axis (a bound for
-    /// measurement, `sample_material_exact` in material.wgsl).
+    /// measurement: `sample_material_footprint`'s `level0_grid` in material.wgsl).
     pub exact_taps: u32,
 }
 
