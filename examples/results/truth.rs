@@ -360,23 +360,21 @@ fn scene_markdown(scene: &SweepScene, sweep: &[DistanceTruth], lit: &[DistanceTr
 
 /// One row a distance, one column a method.
 fn table_of(s: &mut String, sweep: &[DistanceTruth], what: &str, f: &dyn Fn(&MethodTruth) -> f64) {
-    {
-        let _ = writeln!(s, "{}\n|---|---|---|---|---|---|---|---|", header(what));
-        for t in sweep {
-            let cols: Vec<String> = ORDER
-                .iter()
-                .map(|m| format!("{:.4}", f(get(t, *m))))
-                .collect();
-            let _ = writeln!(
-                s,
-                "| {:.0} | {:.2} | {} |",
-                t.object_px,
-                t.texels_per_pixel,
-                cols.join(" | ")
-            );
-        }
-        let _ = writeln!(s);
+    let _ = writeln!(s, "{}\n|---|---|---|---|---|---|---|---|", header(what));
+    for t in sweep {
+        let cols: Vec<String> = ORDER
+            .iter()
+            .map(|m| format!("{:.4}", f(get(t, *m))))
+            .collect();
+        let _ = writeln!(
+            s,
+            "| {:.0} | {:.2} | {} |",
+            t.object_px,
+            t.texels_per_pixel,
+            cols.join(" | ")
+        );
     }
+    let _ = writeln!(s);
 }
 
 /// Where a pixel covers 3 texels or more (the "minified").
@@ -391,15 +389,21 @@ fn lean_ratios(
     over: Method,
     f: &dyn Fn(&MethodTruth) -> f64,
 ) -> String {
+    ratio_list(sweep, pick, &|t| {
+        f(get(t, Method::Lean)) / f(get(t, over)).max(1e-12)
+    })
+}
+
+/// `ratio` at each point `pick` keeps, two decimals, in sweep order ("-" for none).
+fn ratio_list(
+    sweep: &[DistanceTruth],
+    pick: &dyn Fn(&DistanceTruth) -> bool,
+    ratio: &dyn Fn(&DistanceTruth) -> f64,
+) -> String {
     let v: Vec<String> = sweep
         .iter()
         .filter(|t| pick(t))
-        .map(|t| {
-            format!(
-                "{:.2}",
-                f(get(t, Method::Lean)) / f(get(t, over)).max(1e-12)
-            )
-        })
+        .map(|t| format!("{:.2}", ratio(t)))
         .collect();
     if v.is_empty() {
         "-".to_string()
@@ -414,19 +418,10 @@ fn targets(scene: &SweepScene, sweep: &[DistanceTruth]) -> String {
         |pick: &dyn Fn(&DistanceTruth) -> bool, over: Method, f: &dyn Fn(&MethodTruth) -> f64| {
             lean_ratios(sweep, pick, over, f)
         };
-    let floor_ratios = |pick: &dyn Fn(&DistanceTruth) -> bool| {
-        let v: Vec<String> = sweep
-            .iter()
-            .filter(|t| pick(t))
-            .map(|t| {
-                let naive = get(t, Method::Naive).flicker.unwrap_or(f64::NAN);
-                format!(
-                    "{:.2}",
-                    t.quantisation_flicker.unwrap_or(f64::NAN) / naive.max(1e-12)
-                )
-            })
-            .collect();
-        v.join(", ")
+    // The reference's own rounding's flicker over naive's.
+    let floor_ratio = |t: &DistanceTruth| {
+        let naive = get(t, Method::Naive).flicker.unwrap_or(f64::NAN);
+        t.quantisation_flicker.unwrap_or(f64::NAN) / naive.max(1e-12)
     };
     let magnified = |t: &DistanceTruth| t.texels_per_pixel < 1.0;
     let rmse = |m: &MethodTruth| m.interior.rmse;
@@ -447,7 +442,7 @@ fn targets(scene: &SweepScene, sweep: &[DistanceTruth]) -> String {
         ),
         format!(
             "the 8-bit floor of flicker (the reference's own rounding) over naive's flicker: {}",
-            floor_ratios(&minified)
+            ratio_list(sweep, &minified, &floor_ratio)
         ),
         format!(
             "over the exact footprint's (the bound of any fetch): interior RMSE {}, flicker {}",
