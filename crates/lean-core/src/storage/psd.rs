@@ -172,15 +172,7 @@ pub(super) fn fix_texel(
     // No M.xy code gives a covariance nearer 0 than the code nearest B.x B.y: a pair of
     // variances whose product is below its square fits no M.xy (the common case, skipped
     // before the codes around are tried).
-    let s_min = {
-        let bxy = bx * by;
-        let k = c.code_near(MXY, bxy);
-        [Some(k), c.step_up(k), c.step_down(k)]
-            .into_iter()
-            .flatten()
-            .map(|k| (c.value(MXY, k) - bxy).abs())
-            .fold(f64::INFINITY, f64::min)
-    };
+    let s_min = xy_distance(c, bx * by);
     // A first bound: each diagonal's nearest code with the other raised straight to what
     // the determinant needs. The search below only looks at pairs that can beat it.
     let raised = |m: usize, b2: f64, need: f64, target: f64| -> Option<(u32, f64, f64)> {
@@ -224,13 +216,7 @@ pub(super) fn fix_texel(
     // No texel has less error than each channel's nearest code alone: a texel found with
     // that error is the nearest, and the first found is kept, as the search would keep it.
     let floor = {
-        let txy = bx * by + truth[2];
-        let k = c.code_near(MXY, txy);
-        let exy = [Some(k), c.step_up(k), c.step_down(k)]
-            .into_iter()
-            .flatten()
-            .map(|k| (c.value(MXY, k) - txy).abs())
-            .fold(f64::INFINITY, f64::min);
+        let exy = xy_distance(c, bx * by + truth[2]);
         let ex = x0.map_or(f64::INFINITY, |x| x.2);
         let ey = y0.map_or(f64::INFINITY, |y| y.2);
         ex.max(ey).max(exy)
@@ -280,6 +266,17 @@ pub(super) fn fix_texel(
         }
         None => nudge_texel(c, lin, q, truth),
     }
+}
+
+/// How near the nearest M.xy code comes to the value `v` (it is within one of the code
+/// `code_near` gives).
+fn xy_distance(c: &impl Quanta, v: f64) -> f64 {
+    let k = c.code_near(MXY, v);
+    [Some(k), c.step_up(k), c.step_down(k)]
+        .into_iter()
+        .flatten()
+        .map(|k| (c.value(MXY, k) - v).abs())
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// The first code of channel `m` whose value less `offset` is at least `t`.
