@@ -10,7 +10,7 @@ use glam::Vec3;
 use lean_runtime::reference::Sampling;
 use lean_runtime::renderer::Settings;
 use lean_runtime::scene::Stage;
-use leansss::truth::{Bench, DistanceTruth, Terms};
+use leansss::truth::{Bench, DistanceTruth, MethodTruth, Terms};
 
 #[path = "../crates/lean-runtime/tests/support/gpu.rs"]
 mod support;
@@ -37,14 +37,16 @@ fn bumps(dir: &Path) -> PathBuf {
 }
 
 fn measure(normal: &Path, distance: f32) -> Option<DistanceTruth> {
-    measure_at(normal, distance, (192, 144), Terms::Specular)
+    measure_at(normal, distance, (192, 144), Terms::Specular, 1)
 }
 
+/// One camera's figures; `drift > 1` frames of `render --drift` add shimmer and flicker.
 fn measure_at(
     normal: &Path,
     distance: f32,
     size: (u32, u32),
     terms: Terms,
+    drift: usize,
 ) -> Option<DistanceTruth> {
     let gpu = gpu()?;
     let dir = tempfile::tempdir().unwrap();
@@ -66,16 +68,15 @@ fn measure_at(
         per_axis: 6,
         ..Sampling::default()
     };
-    Some(bench.measure(&gpu, &sampling, 1).unwrap().truth)
+    Some(bench.measure(&gpu, &sampling, drift).unwrap().truth)
 }
 
-fn interior_rmse(t: &DistanceTruth, method: &str) -> f64 {
-    t.methods
-        .iter()
-        .find(|m| m.method == method)
-        .unwrap()
-        .interior
-        .rmse
+fn method<'t>(t: &'t DistanceTruth, name: &str) -> &'t MethodTruth {
+    t.methods.iter().find(|m| m.method == name).unwrap()
+}
+
+fn interior_rmse(t: &DistanceTruth, name: &str) -> f64 {
+    method(t, name).interior.rmse
 }
 
 /// The point's footprint and every method's interior RMSE, on stderr.
@@ -116,7 +117,7 @@ fn minified_grooves_lean_beats_every_other_filter() {
 #[test]
 fn minified_grooves_lean_lights_the_footprints_mean_normal() {
     let grooves = assets().join("grooves_normals.png");
-    let Some(t) = measure_at(&grooves, 2.0, (256, 192), Terms::Lit) else {
+    let Some(t) = measure_at(&grooves, 2.0, (256, 192), Terms::Lit, 1) else {
         return;
     };
     let r = |m| interior_rmse(&t, m);
@@ -164,4 +165,34 @@ fn magnified_bumps_lean_is_no_worse_than_naive() {
     assert!(r("lean") <= 1.05 * r("naive"));
     // The thesis's LEAN counts the mixing between texels as roughness.
     assert!(r("lean") < 0.8 * r("lean_thesis"));
+}
+
+/// Under a drift of the camera (a 1/8 pixel a frame), minified isotropic detail: LEAN's
+/// flicker (its error's frame-to-frame change) is the single lobe's, within 1.15x of the lobe
+/// given the footprint's exact moments, and well under naive MIP-mapping's, whose lobe jumps
+/// as texels cross the pixel. The exact footprint bounds every fetch: what flicker is left
+/// is the reference's detail under the pixel that one lobe cannot hold (docs/RESULTS.md).
+#[test]
+fn minified_isotropic_detail_lean_flickers_as_little_as_the_exact_footprint() {
+    let water = assets().join("water_normals.png");
+    let Some(t) = measure_at(&water, 3.0, (192, 144), Terms::Specular, 8) else {
+        return;
+    };
+    let flicker = |m| method(&t, m).flicker.expect("a drift measures flicker");
+    eprintln!(
+        "{:.2} texels a pixel, flicker: naive {:.3}, thesis LEAN {:.3}, LEAN {:.3}, exact {:.3}, 8-bit floor {:.3}",
+        t.texels_per_pixel,
+        flicker("naive"),
+        flicker("lean_thesis"),
+        flicker("lean"),
+        flicker("lean_exact"),
+        t.quantisation_flicker.unwrap_or(f64::NAN),
+    );
+    assert!(
+        t.texels_per_pixel > 3.0,
+        "{} texels a pixel",
+        t.texels_per_pixel
+    );
+    assert!(flicker("lean") < 1.15 * flicker("lean_exact"));
+    assert!(flicker("lean") < 0.6 * flicker("naive"));
 }
