@@ -4,6 +4,8 @@
 //! chosen so that the covariance error (the entry-wise largest difference from the float
 //! chain's covariance, the error `s_max` comes from) is the least any PSD choice has.
 
+use std::cell::Cell;
+
 use half::f16;
 
 use super::{BX, BY, Codec, MXX, MXY, MYY};
@@ -151,6 +153,15 @@ fn special(h: u16) -> f64 {
 /// Codes a diagonal's search goes from the code nearest its target (each way).
 const REACH: usize = 64;
 
+/// A code of a diagonal channel: (code, variance, |variance - target|).
+type Item = (u32, f64, f64);
+
+thread_local! {
+    /// The search's two lists of codes, one thread's, kept from texel to texel: one repaired
+    /// texel in five is searched, and allocating both lists cost it a tenth of its time.
+    static LISTS: Cell<[Vec<Item>; 2]> = const { Cell::new([Vec::new(), Vec::new()]) };
+}
+
 /// Make one texel's decoded covariance PSD with the least covariance error against
 /// `truth`: B stays as stored, M's codes move to the nearest PSD texel (ties: the first
 /// found, smallest variance errors first). `lin` holds the linear values `q` decodes to.
@@ -175,7 +186,7 @@ pub(super) fn fix_texel(
     let s_min = xy_distance(c, bx * by);
     // A first bound: each diagonal's nearest code with the other raised straight to what
     // the determinant needs. The search below only looks at pairs that can beat it.
-    let raised = |m: usize, b2: f64, need: f64, target: f64| -> Option<(u32, f64, f64)> {
+    let raised = |m: usize, b2: f64, need: f64, target: f64| -> Option<Item> {
         if !need.is_finite() {
             return None;
         }
@@ -191,12 +202,8 @@ pub(super) fn fix_texel(
         }
     };
     if let (Some((kx, vx, ex)), Some((ky, vy, ey))) = (x0, y0) {
-        let pairs = [
-            raised(MYY, by * by, need(vx).max(0.0), truth[1]).map(|y| ((kx, vx, ex), y)),
-            raised(MXX, bx * bx, need(vy).max(0.0), truth[0]).map(|x| (x, (ky, vy, ey))),
-        ];
         let mut shared: Option<XyCodes> = None;
-        for ((kx, vx, ex), (ky, vy, ey)) in pairs.into_iter().flatten() {
+        let mut try_pair = |((kx, vx, ex), (ky, vy, ey)): (Item, Item)| {
             let r = (vx * vy).sqrt();
             let centre = truth[2].clamp(-r, r);
             let codes = match shared.take() {
@@ -205,12 +212,20 @@ pub(super) fn fix_texel(
             };
             let fit = codes.fitting(vx, vy);
             shared = Some(codes);
-            if let Some((kxy, exy)) = fit {
-                let e = ex.max(ey).max(exy);
-                if best.is_none_or(|(b, _)| e < b) {
-                    best = Some((e, [kx, ky, kxy]));
-                }
-            }
+            fit.map(|(kxy, exy)| (ex.max(ey).max(exy), [kx, ky, kxy]))
+        };
+        if let Some(y) = raised(MYY, by * by, need(vx).max(0.0), truth[1]) {
+            best = try_pair(((kx, vx, ex), y));
+        }
+        // The second pair keeps y0's code and moves x off x0, whose error is the least of any
+        // x code with a variance >= 0: its error is at least `ex.max(ey)`, and it replaces
+        // the first only with less. Where the first has no more (most texels), it is not made.
+        if !best.is_some_and(|(e, _)| e <= ex.max(ey))
+            && let Some(x) = raised(MXX, bx * bx, need(vy).max(0.0), truth[0])
+            && let Some((e, codes)) = try_pair((x, (ky, vy, ey)))
+            && best.is_none_or(|(b, _)| e < b)
+        {
+            best = Some((e, codes));
         }
     }
     // No texel has less error than each channel's nearest code alone: a texel found with
@@ -225,8 +240,9 @@ pub(super) fn fix_texel(
         [q[MXX], q[MYY], q[MXY]] = codes;
         return e;
     }
-    let mut xs = Diagonal::new(c, MXX, bx * bx, truth[0]);
-    let mut ys = Diagonal::new(c, MYY, by * by, truth[1]);
+    let [x_list, y_list] = LISTS.take();
+    let mut xs = Diagonal::new(c, MXX, bx * bx, truth[0], x_list);
+    let mut ys = Diagonal::new(c, MYY, by * by, truth[1], y_list);
     let mut i = 0;
     while let Some((kx, vx, ex)) = xs.get(i) {
         i += 1;
@@ -257,6 +273,7 @@ pub(super) fn fix_texel(
             }
         }
     }
+    LISTS.set([xs.items, ys.items]);
     match best {
         Some((e, [kx, ky, kxy])) => {
             q[MXX] = kx;
@@ -365,9 +382,9 @@ struct Diagonal<'c, C: Quanta> {
     up: (Option<u32>, usize),
     /// The next code down and how many are left; `None` once a variance went negative.
     down: (Option<u32>, usize),
-    peeked_up: Option<(u32, f64, f64)>,
-    peeked_down: Option<(u32, f64, f64)>,
-    items: Vec<(u32, f64, f64)>,
+    peeked_up: Option<Item>,
+    peeked_down: Option<Item>,
+    items: Vec<Item>,
 }
 
 /// The code of diagonal channel `m` whose variance (its value less `b2`) is nearest `target`,
@@ -391,11 +408,11 @@ fn nearest_code(c: &impl Quanta, m: usize, b2: f64, target: f64) -> u32 {
     start
 }
 
-/// `Diagonal::new(c, m, b2, target).get(0)` without the list: the code of least error
+/// `Diagonal::new(c, m, b2, target, list).get(0)` without the list: the code of least error
 /// with a variance >= 0, the first of the two sides' next codes (ties: the upper).
-fn least_error_code(c: &impl Quanta, m: usize, b2: f64, target: f64) -> Option<(u32, f64, f64)> {
+fn least_error_code(c: &impl Quanta, m: usize, b2: f64, target: f64) -> Option<Item> {
     if target < 0.0 {
-        return Diagonal::new(c, m, b2, target).get(0); // rare: see `Diagonal::get`
+        return Diagonal::new(c, m, b2, target, Vec::new()).get(0); // rare: see `Diagonal::get`
     }
     let start = nearest_code(c, m, b2, target);
     let item = |k: u32| {
@@ -421,7 +438,9 @@ fn least_error_code(c: &impl Quanta, m: usize, b2: f64, target: f64) -> Option<(
 }
 
 impl<'c, C: Quanta> Diagonal<'c, C> {
-    fn new(c: &'c C, m: usize, b2: f64, target: f64) -> Self {
+    /// The list, made in `items` (cleared first: a buffer kept for its capacity).
+    fn new(c: &'c C, m: usize, b2: f64, target: f64, mut items: Vec<Item>) -> Self {
+        items.clear();
         let start = nearest_code(c, m, b2, target);
         let mut d = Self {
             c,
@@ -432,20 +451,20 @@ impl<'c, C: Quanta> Diagonal<'c, C> {
             down: (c.step_down(start), REACH),
             peeked_up: None,
             peeked_down: None,
-            items: Vec::new(),
+            items,
         };
         d.peeked_up = d.next_up();
         d.peeked_down = d.next_down();
         d
     }
 
-    fn item(&self, k: u32) -> (u32, f64, f64) {
+    fn item(&self, k: u32) -> Item {
         let v = self.c.value(self.m, k) - self.b2;
         (k, v, (v - self.target).abs())
     }
 
     /// The next code up with a variance >= 0 (below it, variances are negative).
-    fn next_up(&mut self) -> Option<(u32, f64, f64)> {
+    fn next_up(&mut self) -> Option<Item> {
         while let (Some(k), left @ 1..) = self.up {
             self.up = (self.c.step_up(k), left - 1);
             let item = self.item(k);
@@ -457,7 +476,7 @@ impl<'c, C: Quanta> Diagonal<'c, C> {
     }
 
     /// The next code down, until a variance is negative (every one below is too).
-    fn next_down(&mut self) -> Option<(u32, f64, f64)> {
+    fn next_down(&mut self) -> Option<Item> {
         let (Some(k), left @ 1..) = self.down else {
             return None;
         };
@@ -471,7 +490,7 @@ impl<'c, C: Quanta> Diagonal<'c, C> {
     }
 
     /// The `i`-th code in order of error, if there are that many.
-    fn get(&mut self, i: usize) -> Option<(u32, f64, f64)> {
+    fn get(&mut self, i: usize) -> Option<Item> {
         if self.target < 0.0 && self.items.is_empty() {
             // Below a negative target every error is `v - target`: smallest at the lowest
             // variance, so the lower side comes first, reversed (rare: a float covariance
