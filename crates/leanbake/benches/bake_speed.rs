@@ -23,7 +23,7 @@ use leanbake::atomic::Staged;
 use leanbake::bake::{BakeOptions, Outputs, bake_file};
 
 mod support;
-use support::{interleaved, make_png, median, time};
+use support::{interleaved, make_png, make_png_with_period, median, time};
 
 fn peak_rss_kib() -> Option<u64> {
     let s = std::fs::read_to_string("/proc/self/status").ok()?;
@@ -128,9 +128,14 @@ fn main() {
         return;
     }
     // Write the generated map only (for profiling one bake: `leanbake --json` on it).
+    // `--period TEXELS` keeps a smaller map's detail a texel (default: the size).
     if let Some(i) = args.iter().position(|a| a == "--make-png") {
         let size: u32 = args[i + 1].parse().expect("--make-png SIZE PATH");
-        make_png(Path::new(&args[i + 2]), size);
+        let period = match args.iter().position(|a| a == "--period") {
+            Some(p) => args[p + 1].parse().expect("--period TEXELS"),
+            None => size,
+        };
+        make_png_with_period(Path::new(&args[i + 2]), size, period);
         return;
     }
     // Stage breakdown of one input: each stage timed alone (medians of 5).

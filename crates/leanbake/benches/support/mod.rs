@@ -6,9 +6,17 @@
 use std::path::Path;
 use std::time::Instant;
 
+/// The generated map: eight octaves of sines whose longest period is the map's size.
 pub fn make_png(path: &Path, size: u32) {
+    make_png_with_period(path, size, size);
+}
+
+/// The generated map with the octaves' longest period `period` texels, whatever the size: a
+/// map of twice the side and the same period holds the same detail a texel, its top-left
+/// quarter the smaller map itself (what a bake's scaling with size is measured on).
+pub fn make_png_with_period(path: &Path, size: u32, period: u32) {
     let img = image::RgbImage::from_fn(size, size, |x, y| {
-        let (u, v) = (x as f32 / size as f32, y as f32 / size as f32);
+        let (u, v) = (x as f32 / period as f32, y as f32 / period as f32);
         let mut dx = 0.0f32;
         let mut dy = 0.0f32;
         for o in 0..8 {
