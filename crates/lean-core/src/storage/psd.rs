@@ -10,6 +10,13 @@ use half::f16;
 
 use super::{BX, BY, Codec, MXX, MXY, MYY};
 
+#[cfg(target_arch = "x86_64")]
+pub(super) mod first_bound;
+
+/// A texel the first bound settles: its covariance error and the codes of M.xx, M.yy and
+/// M.xy; `None` where [`fix_texel`] must look further.
+pub(super) type Settled = Option<(f64, [u32; 3])>;
+
 /// A covariance `(xx, yy, xy)` is positive semi-definite.
 #[inline]
 pub(super) fn is_psd(cov: &[f64; 3]) -> bool {
@@ -647,7 +654,7 @@ fn nudge_texel(c: &impl Quanta, lin: &[f64; 8], q: &mut [u32; 8], truth: &[f64; 
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::storage::{StorageFormat, covariance};
 
@@ -722,7 +729,7 @@ mod tests {
 
     /// Every PSD texel whose M codes lie within `w` codes of `q`'s in each channel has a
     /// covariance error at least `q`'s (brute force, independent of the search).
-    fn assert_nearest(c: &impl Quanta, q: &[u32; 8], truth: &[f64; 3], w: usize) {
+    pub(super) fn assert_nearest(c: &impl Quanta, q: &[u32; 8], truth: &[f64; 3], w: usize) {
         let lin = |q: &[u32; 8]| -> [f64; 8] { std::array::from_fn(|i| c.value(i, q[i])) };
         let cov = covariance(&lin(q), 0.0);
         assert!(is_psd(&cov), "{cov:?}");

@@ -2,13 +2,15 @@
 //!
 //! A block of texels is held channel-major (one slice per channel) so that every step is a
 //! plain loop over slices: the half conversions run on whole channels (F16C where the CPU has
-//! it), and the PSD repair is branch-free arithmetic on codes. Only texels whose determinant
-//! stays negative after that go through the per-texel nudge loop ([`fix_texel`]).
+//! it), and the PSD repair is branch-free arithmetic on codes. Texels whose determinant
+//! stays negative after that go to the nearest-PSD repair: above level 0 four at a time
+//! through its first bound's lanes (`psd::first_bound`, AVX2 and F16C), and what those do not
+//! settle, with level 0's few, one at a time ([`fix_texel`]).
 
 use half::f16;
 use half::slice::HalfFloatSliceExt;
 
-use super::psd::{HalfCodes, fix_texel, level0_nearest};
+use super::psd::{HalfCodes, Settled, fix_texel, level0_nearest};
 use super::{BX, BY, Codec, MXX, MXY, MYY, PackStats, covariance};
 use crate::mip::LevelRow;
 use crate::moments::moments_of;
@@ -39,6 +41,8 @@ pub(super) struct HalfScratch {
     truth: Vec<[f64; 3]>,
     /// Each texel's covariance error (NaN: to repair).
     err: Vec<f64>,
+    /// The texels to repair.
+    pending: Vec<usize>,
 }
 
 impl Codec {
@@ -155,10 +159,16 @@ impl Codec {
     }
 }
 
-/// Half conversions of whole slices (of equal length).
+/// Half conversions of whole slices (of equal length), and the PSD repair's first bound
+/// on four texels where the CPU has the lanes for it.
 trait Convert {
     fn to_half(src: &[f32], dst: &mut [f16]);
     fn to_f32(src: &[f16], dst: &mut [f32]);
+    /// Four texels' decoded B.x, B.y and float covariance (xx, yy, xy, four each): what
+    /// the first bound settles of each, as [`fix_texel`] would settle it (`None`: the rest).
+    fn first_bound(_bx: [f64; 4], _by: [f64; 4], _truth: [[f64; 4]; 3]) -> [Settled; 4] {
+        [None; 4]
+    }
 }
 
 /// The `half` crate's slice conversions (F16C when the CPU has it, chosen per call).
@@ -182,10 +192,18 @@ mod f16c {
 
     use half::f16;
 
+    use crate::storage::psd::{Settled, first_bound};
+
     /// F16C conversions, 8 values per instruction, inlined into their AVX2 caller.
     pub(super) struct F16c;
 
     impl super::Convert for F16c {
+        #[inline(always)]
+        fn first_bound(bx: [f64; 4], by: [f64; 4], truth: [[f64; 4]; 3]) -> [Settled; 4] {
+            // SAFETY: as in `to_half`.
+            unsafe { first_bound::settle(bx, by, truth) }
+        }
+
         #[inline(always)]
         fn to_half(src: &[f32], dst: &mut [f16]) {
             assert_eq!(src.len(), dst.len());
@@ -245,6 +263,7 @@ fn encode_block<C: Convert>(
         sq_back,
         truth,
         err,
+        pending,
     } = s;
     h.resize(8 * m, f16::ZERO);
     d.resize(8 * m, 0.0);
@@ -359,17 +378,41 @@ fn encode_block<C: Convert>(
         }
     }
     if !all_psd {
-        for (i, e) in err.iter_mut().enumerate().filter(|(_, e)| e.is_nan()) {
-            let lin: [f64; 8] = std::array::from_fn(|c| d[c * m + i] as f64);
-            let mut q: [u32; 8] = std::array::from_fn(|c| h[c * m + i].to_bits() as u32);
-            if level_zero && let Some(v) = level0_nearest(&HalfCodes, &lin, &mut q, bv) {
-                *e = v;
+        pending.clear();
+        pending.extend((0..m).filter(|&i| err[i].is_nan()));
+        for group in pending.chunks(4) {
+            // Above level 0, four texels at a time through the first bound's lanes, where
+            // the CPU has them; what they do not settle goes through the search.
+            let lanes = if level_zero {
+                [None; 4]
             } else {
-                let truth = if level_zero { level0_truth } else { truth[i] };
-                *e = fix_texel(&HalfCodes, &lin, &mut q, &truth);
-            }
-            for (c, &code) in q.iter().enumerate() {
-                h[c * m + i] = f16::from_bits(code as u16);
+                let b = |c: usize| {
+                    std::array::from_fn(|j| group.get(j).map_or(0.0, |&i| d[c * m + i] as f64))
+                };
+                let t = std::array::from_fn(|k| {
+                    std::array::from_fn(|j| group.get(j).map_or(0.0, |&i| truth[i][k]))
+                });
+                C::first_bound(b(BX), b(BY), t)
+            };
+            for (&i, lane) in group.iter().zip(lanes) {
+                if let Some((e, codes)) = lane {
+                    for (c, code) in [MXX, MYY, MXY].into_iter().zip(codes) {
+                        h[c * m + i] = f16::from_bits(code as u16);
+                    }
+                    err[i] = e;
+                    continue;
+                }
+                let lin: [f64; 8] = std::array::from_fn(|c| d[c * m + i] as f64);
+                let mut q: [u32; 8] = std::array::from_fn(|c| h[c * m + i].to_bits() as u32);
+                if level_zero && let Some(v) = level0_nearest(&HalfCodes, &lin, &mut q, bv) {
+                    err[i] = v;
+                } else {
+                    let truth = if level_zero { level0_truth } else { truth[i] };
+                    err[i] = fix_texel(&HalfCodes, &lin, &mut q, &truth);
+                }
+                for (c, &code) in q.iter().enumerate() {
+                    h[c * m + i] = f16::from_bits(code as u16);
+                }
             }
         }
     }
