@@ -13,9 +13,29 @@ use super::{BX, BY, Codec, MXX, MXY, MYY};
 #[cfg(target_arch = "x86_64")]
 pub(super) mod first_bound;
 
-/// A texel the first bound settles: its covariance error and the codes of M.xx, M.yy and
-/// M.xy; `None` where [`fix_texel`] must look further.
-pub(super) type Settled = Option<(f64, [u32; 3])>;
+/// What [`fix_texel`]'s first bound found of a texel, where something else worked it out
+/// ([`first_bound`]).
+#[derive(Clone, Copy, Debug)]
+pub(super) enum FirstBound {
+    /// The bound meets the floor: the texel's covariance error and its codes of M.xx, M.yy
+    /// and M.xy, as `fix_texel` gives them.
+    Settled(f64, [u32; 3]),
+    /// It does not: where [`search`] starts.
+    Search(Bound),
+    /// Not worked out: `fix_texel` from the start.
+    Unknown,
+}
+
+/// Where the search past the first bound starts.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Bound {
+    /// The bound's texel, if it found one: its error and codes of M.xx, M.yy and M.xy.
+    pub(super) best: Option<(f64, [u32; 3])>,
+    /// The least error any texel can have.
+    pub(super) floor: f64,
+    /// How near the nearest M.xy code comes to B.x B.y.
+    pub(super) s_min: f64,
+}
 
 /// A covariance `(xx, yy, xy)` is positive semi-definite.
 #[inline]
@@ -247,6 +267,25 @@ pub(super) fn fix_texel(
         [q[MXX], q[MYY], q[MXY]] = codes;
         return e;
     }
+    search(c, lin, q, truth, Bound { best, floor, s_min })
+}
+
+/// [`fix_texel`] past its first bound, which did not meet the floor: the pairs of diagonal
+/// codes in order of error, each with the M.xy code that fits it best, until none can do
+/// better than the best found.
+pub(super) fn search(
+    c: &impl Quanta,
+    lin: &[f64; 8],
+    q: &mut [u32; 8],
+    truth: &[f64; 3],
+    bound: Bound,
+) -> f64 {
+    let (bx, by) = (lin[BX], lin[BY]);
+    let Bound {
+        mut best,
+        floor,
+        s_min,
+    } = bound;
     let [x_list, y_list] = LISTS.take();
     let mut xs = Diagonal::new(c, MXX, bx * bx, truth[0], x_list);
     let mut ys = Diagonal::new(c, MYY, by * by, truth[1], y_list);

@@ -10,7 +10,7 @@
 use half::f16;
 use half::slice::HalfFloatSliceExt;
 
-use super::psd::{HalfCodes, Settled, fix_texel, level0_nearest};
+use super::psd::{FirstBound, HalfCodes, fix_texel, level0_nearest, search};
 use super::{BX, BY, Codec, MXX, MXY, MYY, PackStats, covariance};
 use crate::mip::LevelRow;
 use crate::moments::moments_of;
@@ -165,9 +165,9 @@ trait Convert {
     fn to_half(src: &[f32], dst: &mut [f16]);
     fn to_f32(src: &[f16], dst: &mut [f32]);
     /// Four texels' decoded B.x, B.y and float covariance (xx, yy, xy, four each): what
-    /// the first bound settles of each, as [`fix_texel`] would settle it (`None`: the rest).
-    fn first_bound(_bx: [f64; 4], _by: [f64; 4], _truth: [[f64; 4]; 3]) -> [Settled; 4] {
-        [None; 4]
+    /// [`fix_texel`]'s first bound finds of each (here: nothing, `fix_texel` does it all).
+    fn first_bound(_bx: [f64; 4], _by: [f64; 4], _truth: [[f64; 4]; 3]) -> [FirstBound; 4] {
+        [FirstBound::Unknown; 4]
     }
 }
 
@@ -192,14 +192,14 @@ mod f16c {
 
     use half::f16;
 
-    use crate::storage::psd::{Settled, first_bound};
+    use crate::storage::psd::{FirstBound, first_bound};
 
     /// F16C conversions, 8 values per instruction, inlined into their AVX2 caller.
     pub(super) struct F16c;
 
     impl super::Convert for F16c {
         #[inline(always)]
-        fn first_bound(bx: [f64; 4], by: [f64; 4], truth: [[f64; 4]; 3]) -> [Settled; 4] {
+        fn first_bound(bx: [f64; 4], by: [f64; 4], truth: [[f64; 4]; 3]) -> [FirstBound; 4] {
             // SAFETY: as in `to_half`.
             unsafe { first_bound::settle(bx, by, truth) }
         }
@@ -382,9 +382,9 @@ fn encode_block<C: Convert>(
         pending.extend((0..m).filter(|&i| err[i].is_nan()));
         for group in pending.chunks(4) {
             // Above level 0, four texels at a time through the first bound's lanes, where
-            // the CPU has them; what they do not settle goes through the search.
+            // the CPU has them; what they do not settle is searched from where they left it.
             let lanes = if level_zero {
-                [None; 4]
+                [FirstBound::Unknown; 4]
             } else {
                 let b = |c: usize| {
                     std::array::from_fn(|j| group.get(j).map_or(0.0, |&i| d[c * m + i] as f64))
@@ -395,7 +395,7 @@ fn encode_block<C: Convert>(
                 C::first_bound(b(BX), b(BY), t)
             };
             for (&i, lane) in group.iter().zip(lanes) {
-                if let Some((e, codes)) = lane {
+                if let FirstBound::Settled(e, codes) = lane {
                     for (c, code) in [MXX, MYY, MXY].into_iter().zip(codes) {
                         h[c * m + i] = f16::from_bits(code as u16);
                     }
@@ -404,12 +404,12 @@ fn encode_block<C: Convert>(
                 }
                 let lin: [f64; 8] = std::array::from_fn(|c| d[c * m + i] as f64);
                 let mut q: [u32; 8] = std::array::from_fn(|c| h[c * m + i].to_bits() as u32);
-                if level_zero && let Some(v) = level0_nearest(&HalfCodes, &lin, &mut q, bv) {
-                    err[i] = v;
-                } else {
-                    let truth = if level_zero { level0_truth } else { truth[i] };
-                    err[i] = fix_texel(&HalfCodes, &lin, &mut q, &truth);
-                }
+                err[i] = match lane {
+                    FirstBound::Search(bound) => search(&HalfCodes, &lin, &mut q, &truth[i], bound),
+                    _ if level_zero => level0_nearest(&HalfCodes, &lin, &mut q, bv)
+                        .unwrap_or_else(|| fix_texel(&HalfCodes, &lin, &mut q, &level0_truth)),
+                    _ => fix_texel(&HalfCodes, &lin, &mut q, &truth[i]),
+                };
                 for (c, &code) in q.iter().enumerate() {
                     h[c * m + i] = f16::from_bits(code as u16);
                 }

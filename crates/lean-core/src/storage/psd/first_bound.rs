@@ -10,7 +10,7 @@
 
 use std::arch::x86_64::*;
 
-use super::Settled;
+use super::{Bound, FirstBound};
 
 /// Four f64 lanes.
 type F4 = __m256d;
@@ -26,11 +26,15 @@ struct Item4 {
 }
 
 /// The first bound of four texels whose decoded B is `bx`, `by` and whose float chain's
-/// covariance is `truth` (xx, yy, xy), each lane as `fix_texel` would settle it, or `None`
-/// where `fix_texel` must look further (or could, and this does not). Its callers check
-/// that the CPU has AVX2 and F16C.
+/// covariance is `truth` (xx, yy, xy): each lane as `fix_texel` would settle it, or where
+/// its search would start, or [`FirstBound::Unknown`]. Its callers check that the CPU has
+/// AVX2 and F16C.
 #[target_feature(enable = "avx2,f16c")]
-pub(in crate::storage) fn settle(bx: [f64; 4], by: [f64; 4], truth: [[f64; 4]; 3]) -> [Settled; 4] {
+pub(in crate::storage) fn settle(
+    bx: [f64; 4],
+    by: [f64; 4],
+    truth: [[f64; 4]; 3],
+) -> [FirstBound; 4] {
     let (bx, by) = (load(bx), load(by));
     let [t0, t1, t2] = [load(truth[0]), load(truth[1]), load(truth[2])];
     let (sxx, syy, bxy) = (
@@ -70,15 +74,28 @@ pub(in crate::storage) fn settle(bx: [f64; 4], by: [f64; 4], truth: [[f64; 4]; 3
 
     let floor = _mm256_max_pd(diagonals, xy_distance(_mm256_add_pd(bxy, t2), all, &mut ok));
     let e = _mm256_blendv_pd(e_a, e_b, take_b);
-    let settled = _mm256_and_pd(ok, _mm256_and_pd(_mm256_or_pd(has_a, take_b), le(e, floor)));
+    let found = _mm256_or_pd(has_a, take_b);
+    let settled = _mm256_and_pd(found, le(e, floor));
     let pick = |a: C4, b: C4| store_codes(blend_codes(a, b, take_b));
     let (kx, ky, kxy) = (
         pick(x0.code, x.code),
         pick(y.code, y0.code),
         pick(a_xy.code, b_xy.code),
     );
-    let (e, settled) = (store(e), store(settled));
-    std::array::from_fn(|i| (settled[i].to_bits() != 0).then(|| (e[i], [kx[i], ky[i], kxy[i]])))
+    let [e, floor, s_min] = [e, floor, s_min].map(|v| store(v));
+    let [ok, found, settled] = [ok, found, settled].map(|m| store(m).map(|b| b.to_bits() != 0));
+    std::array::from_fn(|i| {
+        let codes = [kx[i], ky[i], kxy[i]];
+        match (ok[i], settled[i]) {
+            (false, _) => FirstBound::Unknown,
+            (true, true) => FirstBound::Settled(e[i], codes),
+            (true, false) => FirstBound::Search(Bound {
+                best: found[i].then_some((e[i], codes)),
+                floor: floor[i],
+                s_min: s_min[i],
+            }),
+        }
+    })
 }
 
 /// `least_error_code` on a diagonal (slope square `b2`, target `t` >= 0): the nearest code
@@ -388,15 +405,16 @@ fn store_codes(c: C4) -> [u32; 4] {
 #[cfg(test)]
 mod tests {
     use super::super::tests::assert_nearest;
-    use super::super::{HalfCodes, Quanta, fix_texel, is_psd};
+    use super::super::{HalfCodes, Quanta, fix_texel, is_psd, search};
     use super::*;
     use crate::storage::{BX, BY, MXX, MXY, MYY, covariance};
 
     /// Texels rounded to half from exact moments near the PSD boundary (as the chain's
     /// levels above 0 give them: most of them indefinite), with hard cases among them:
     /// steep slopes, zero and negative covariances, negative and NaN targets, slopes near
-    /// the largest half. Every lane the first bound settles holds `fix_texel`'s codes and
-    /// error, bit for bit, and is the nearest PSD texel within 6 codes a channel.
+    /// the largest half. Every lane the first bound settles, and every search from where a
+    /// lane leaves it, gives `fix_texel`'s codes and error, bit for bit, and the nearest PSD
+    /// texel within 6 codes a channel.
     #[test]
     fn the_lanes_settle_texels_as_the_search_does() {
         if !crate::simd::for_test("avx2 and f16c", crate::simd::has_avx2_f16c()) {
@@ -454,7 +472,7 @@ mod tests {
                 texels.push((lin, q, truth));
             }
         }
-        let mut settled = 0;
+        let (mut settled, mut searched) = (0, 0);
         for group in texels.chunks(4) {
             let bx = std::array::from_fn(|j| group.get(j).map_or(0.0, |t| t.0[BX]));
             let by = std::array::from_fn(|j| group.get(j).map_or(0.0, |t| t.0[BY]));
@@ -464,9 +482,18 @@ mod tests {
             // SAFETY: `for_test` found AVX2 and F16C.
             let lanes = unsafe { settle(bx, by, truth) };
             for ((lin, q0, truth), lane) in group.iter().zip(lanes) {
-                let Some((e, codes)) = lane else { continue };
                 let mut q = *q0;
                 let scalar = fix_texel(&HalfCodes, lin, &mut q, truth);
+                let (e, codes) = match lane {
+                    FirstBound::Unknown => continue,
+                    FirstBound::Settled(e, codes) => (e, codes),
+                    FirstBound::Search(bound) => {
+                        let mut from = *q0;
+                        searched += 1;
+                        let e = search(&HalfCodes, lin, &mut from, truth, bound);
+                        (e, [from[MXX], from[MYY], from[MXY]])
+                    }
+                };
                 assert_eq!(codes, [q[MXX], q[MYY], q[MXY]], "{lin:?} {truth:?}");
                 assert_eq!(e.to_bits(), scalar.to_bits(), "{lin:?} {truth:?}");
                 if settled % 16 == 0 {
@@ -475,11 +502,12 @@ mod tests {
                 settled += 1;
             }
         }
-        // Most texels are settled here, as on the bench map (72%).
+        // Most texels are worked out here, as on the bench map (93%), some by a search.
+        let n = texels.len();
+        assert!(settled > n / 2, "{settled} of {n} worked out");
         assert!(
-            settled > texels.len() / 2,
-            "{settled} of {} settled",
-            texels.len()
+            searched > n / 20,
+            "{searched} of {n} searched from the lanes"
         );
     }
 }
