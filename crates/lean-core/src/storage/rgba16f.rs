@@ -378,8 +378,15 @@ fn encode_block<C: Convert>(
         }
     }
     if !all_psd {
-        pending.clear();
-        pending.extend((0..m).filter(|&i| err[i].is_nan()));
+        // The texels to repair, listed without a branch (at level 0 about half of them, at
+        // random: a filter's branch mispredicted on every other texel).
+        pending.resize(m, 0);
+        let mut n = 0;
+        for (i, e) in err.iter().enumerate() {
+            pending[n] = i;
+            n += e.is_nan() as usize;
+        }
+        pending.truncate(n);
         for group in pending.chunks(4) {
             // Above level 0, four texels at a time through the first bound's lanes, where
             // the CPU has them; what they do not settle is searched from where they left it.
