@@ -766,6 +766,34 @@ pub(super) mod tests {
         }
     }
 
+    /// Uniform values in [0, 1) from a xorshift of `seed`: the tests' texels, reproducibly.
+    pub(super) fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// The codes `c` rounds the exact moments of slopes `b` with covariance `cov` (xx, yy,
+    /// xy) to, and what they decode to.
+    pub(super) fn rounded(c: &impl Quanta, b: [f64; 2], cov: [f64; 3]) -> ([u32; 8], [f64; 8]) {
+        let [sx, sy, sxy] = cov;
+        let exact = [
+            0.0,
+            0.0,
+            1.0,
+            b[0] * b[1] + sxy,
+            b[0],
+            b[1],
+            b[0] * b[0] + sx,
+            b[1] * b[1] + sy,
+        ];
+        let q: [u32; 8] = std::array::from_fn(|i| c.code_near(i, exact[i]));
+        (q, std::array::from_fn(|i| c.value(i, q[i])))
+    }
+
     /// Every PSD texel whose M codes lie within `w` codes of `q`'s in each channel has a
     /// covariance error at least `q`'s (brute force, independent of the search).
     pub(super) fn assert_nearest(c: &impl Quanta, q: &[u32; 8], truth: &[f64; 3], w: usize) {
@@ -803,13 +831,7 @@ pub(super) mod tests {
     /// texel within 6 codes a channel is nearer the exact covariance.
     #[test]
     fn the_repair_is_the_nearest_psd_texel_in_every_format() {
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut rand = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rand = uniform(0x2545_f491_4f6c_dd1d);
         let mut repaired = 0;
         for format in [
             StorageFormat::Rgba16F,
@@ -827,18 +849,7 @@ pub(super) mod tests {
                 let spread = if rand() < 0.3 { 0.0 } else { rand() * 0.05 };
                 let (sx, sy) = (spread * rand(), spread * rand());
                 let sxy = (sx * sy).sqrt() * (2.0 * rand() - 1.0);
-                let exact = [
-                    0.0,
-                    0.0,
-                    1.0,
-                    b[0] * b[1] + sxy,
-                    b[0],
-                    b[1],
-                    b[0] * b[0] + sx,
-                    b[1] * b[1] + sy,
-                ];
-                let mut q: [u32; 8] = std::array::from_fn(|i| codec.code_near(i, exact[i]));
-                let lin: [f64; 8] = std::array::from_fn(|i| codec.value(i, q[i]));
+                let (mut q, lin) = rounded(&codec, b, [sx, sy, sxy]);
                 if is_psd(&covariance(&lin, 0.0)) {
                     continue;
                 }

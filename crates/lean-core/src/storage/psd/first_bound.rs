@@ -404,7 +404,7 @@ fn store_codes(c: C4) -> [u32; 4] {
 
 #[cfg(test)]
 mod tests {
-    use super::super::tests::assert_nearest;
+    use super::super::tests::{assert_nearest, rounded, uniform};
     use super::super::{HalfCodes, Quanta, fix_texel, is_psd, search};
     use super::*;
     use crate::storage::{BX, BY, MXX, MXY, MYY, covariance};
@@ -420,13 +420,7 @@ mod tests {
         if !crate::simd::for_test("avx2 and f16c", crate::simd::has_avx2_f16c()) {
             return;
         }
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut rand = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rand = uniform(0x9e37_79b9_7f4a_7c15);
         let mut texels = Vec::new();
         while texels.len() < 40_000 {
             let slope = match texels.len() % 10 {
@@ -456,18 +450,7 @@ mod tests {
                 1 => truth[2] = f64::NAN,
                 _ => {}
             }
-            let exact = [
-                0.0,
-                0.0,
-                1.0,
-                b[0] * b[1] + sxy,
-                b[0],
-                b[1],
-                b[0] * b[0] + sx,
-                b[1] * b[1] + sy,
-            ];
-            let q: [u32; 8] = std::array::from_fn(|i| HalfCodes.code_near(i, exact[i]));
-            let lin: [f64; 8] = std::array::from_fn(|i| HalfCodes.value(i, q[i]));
+            let (q, lin) = rounded(&HalfCodes, b, [sx, sy, sxy]);
             if !is_psd(&covariance(&lin, 0.0)) && lin.iter().all(|v| v.is_finite()) {
                 texels.push((lin, q, truth));
             }
