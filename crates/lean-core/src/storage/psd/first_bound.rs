@@ -3,8 +3,8 @@
 //! meets the floor), and the scalar code spends most of its time on them in data-dependent
 //! branches. Here every candidate code the scalar walks could visit is decoded side by side
 //! and chosen with masks. A lane whose texel needs more than that (a walk longer than the
-//! codes decoded, a code out of the finite halves, a negative target, NaN, or a bound that
-//! does not meet the floor) is left to `fix_texel`, which then does all of it again; every
+//! codes decoded, a code out of the finite halves, NaN) is left to `fix_texel`, which then
+//! does all of it again, and one whose bound does not meet the floor to the search; every
 //! settled lane holds what `fix_texel` returns, bit for bit (the same operations in the same
 //! order on the same values: F16C converts as [`super::HalfCodes`] does, and no FMA).
 
@@ -42,11 +42,10 @@ pub(in crate::storage) fn settle(
         _mm256_mul_pd(by, by),
         _mm256_mul_pd(bx, by),
     );
-    // Finite inputs and targets of the diagonals >= 0 (below, `least_error_code` walks its
-    // lists): the lanes this handles.
+    // Finite inputs: the lanes this handles.
     let mut ok = _mm256_and_pd(
         _mm256_and_pd(finite(bx), finite(by)),
-        _mm256_and_pd(finite(t2), _mm256_and_pd(ge(t0, zero()), ge(t1, zero()))),
+        _mm256_and_pd(finite(t2), _mm256_and_pd(finite(t0), finite(t1))),
     );
     let all = ones();
     let x0 = least_error(sxx, t0, &mut ok);
@@ -98,13 +97,16 @@ pub(in crate::storage) fn settle(
     })
 }
 
-/// `least_error_code` on a diagonal (slope square `b2`, target `t` >= 0): the nearest code
+/// `least_error_code` on a diagonal (slope square `b2`, target `t`): the nearest code
 /// (`nearest_code`'s walk, here at most one code from where the rounding lands), then the
-/// least error with a variance >= 0.
+/// least error with a variance >= 0. Below a negative target (a float covariance rounded
+/// below 0: 7% of the repaired texels of the bench map) the scalar code takes the list's
+/// first, `Diagonal::get(0)`: the least code whose variance is >= 0. That is this one too:
+/// there the error grows with the variance, and the walk has stopped next to it.
 #[target_feature(enable = "avx2,f16c")]
 #[inline]
 fn least_error(b2: F4, t: F4, ok: &mut F4) -> Item4 {
-    let k = near(_mm256_add_pd(t, b2));
+    let k = near(_mm256_add_pd(_mm256_max_pd(t, zero()), b2));
     let all = ones();
     check(ok, all, finite_code(k));
     let at = |d: i32, ok: &mut F4| {
@@ -411,7 +413,7 @@ mod tests {
 
     /// Texels rounded to half from exact moments near the PSD boundary (as the chain's
     /// levels above 0 give them: most of them indefinite), with hard cases among them:
-    /// steep slopes, zero and negative covariances, negative and NaN targets, slopes near
+    /// steep slopes, zero and negative covariances, targets just below 0 and NaN, slopes near
     /// the largest half. Every lane the first bound settles, and every search from where a
     /// lane leaves it, gives `fix_texel`'s codes and error, bit for bit, and the nearest PSD
     /// texel within 6 codes a channel.
@@ -434,9 +436,22 @@ mod tests {
                 1 => 1e-7,
                 _ => rand() * 0.05,
             };
-            let (sx, sy) = (spread * rand(), spread * rand());
+            let (mut sx, mut sy) = (spread * rand(), spread * rand());
+            // A float covariance rounded below 0 (7% of the bench map's repaired texels): the
+            // chain's variance is 0 there, its f32 rounding a little less.
+            let below_zero = -1e-9 * rand();
+            match texels.len() % 13 {
+                0 => sx = 0.0,
+                1 => sy = 0.0,
+                _ => {}
+            }
             let sxy = (sx * sy).sqrt() * (2.0 * rand() - 1.0);
             let mut truth = [sx, sy, sxy];
+            match texels.len() % 13 {
+                0 => truth[0] = below_zero,
+                1 => truth[1] = below_zero,
+                _ => {}
+            }
             if texels.len() % 11 == 3 {
                 // M.xx's variance target halfway between two codes' (ties in the walks).
                 let bx = HalfCodes.value(BX, HalfCodes.code_near(BX, b[0]));
@@ -445,10 +460,8 @@ mod tests {
                 let variance = |k| HalfCodes.value(MXX, k) - bx * bx;
                 truth[0] = (variance(k) + variance(below)) / 2.0;
             }
-            match texels.len() % 97 {
-                0 => truth[0] = -1e-9, // a float covariance rounded below 0
-                1 => truth[2] = f64::NAN,
-                _ => {}
+            if texels.len() % 97 == 2 {
+                truth[2] = f64::NAN;
             }
             let (q, lin) = rounded(&HalfCodes, b, [sx, sy, sxy]);
             if !is_psd(&covariance(&lin, 0.0)) && lin.iter().all(|v| v.is_finite()) {
