@@ -99,10 +99,9 @@ pub(in crate::storage) fn settle(
 
 /// `least_error_code` on a diagonal (slope square `b2`, target `t`): the nearest code
 /// (`nearest_code`'s walk, here at most one code from where the rounding lands), then the
-/// least error with a variance >= 0. Below a negative target (a float covariance rounded
-/// below 0: 7% of the repaired texels of the bench map) the scalar code takes the list's
-/// first, `Diagonal::get(0)`: the least code whose variance is >= 0. That is this one too:
-/// there the error grows with the variance, and the walk has stopped next to it.
+/// least error with a variance >= 0, below a negative target too (a float covariance of 0
+/// rounded below it: 7% of the repaired texels of the bench map), as `least_error_code`
+/// argues.
 #[target_feature(enable = "avx2,f16c")]
 #[inline]
 fn least_error(b2: F4, t: F4, ok: &mut F4) -> Item4 {
@@ -163,13 +162,13 @@ fn raised(b2: F4, need: F4, target: F4, live: F4, ok: &mut F4) -> (Item4, F4) {
 #[target_feature(enable = "avx2,f16c")]
 #[inline]
 fn pair_xy(bxy: F4, t2: F4, vx: F4, vy: F4, live: F4, ok: &mut F4) -> (Item4, F4) {
-    let r = _mm256_sqrt_pd(_mm256_mul_pd(vx, vy));
+    let product = _mm256_mul_pd(vx, vy);
+    let r = _mm256_sqrt_pd(product);
     let neg_r = _mm256_xor_pd(r, _mm256_set1_pd(-0.0));
     // `t2.clamp(-r, r)`: below the least, the least; above the most, the most.
     let centre = _mm256_blendv_pd(_mm256_blendv_pd(t2, r, gt(t2, r)), neg_r, lt(t2, neg_r));
     let k0 = near(_mm256_add_pd(bxy, centre));
     check(ok, live, finite_code(k0));
-    let product = _mm256_mul_pd(vx, vy);
     let diagonals_ok = _mm256_and_pd(ge(vx, zero()), ge(vy, zero()));
     let mut best = Item4 {
         code: k0,
@@ -178,6 +177,7 @@ fn pair_xy(bxy: F4, t2: F4, vx: F4, vy: F4, live: F4, ok: &mut F4) -> (Item4, F4
     };
     let mut have = _mm256_setzero_pd();
     for d in [0, 1, 2, -1, -2] {
+        // The code itself, not `step(k0, 0)`, which would turn -0's code into +0's.
         let (code, valid) = if d == 0 {
             (k0, all_codes())
         } else {
