@@ -2,8 +2,11 @@
 //! `LockFileEx` on Windows, through `std::fs::File::lock`) on a small lock file beside each
 //! output texture for the whole bake, so two processes (a watcher and a manual bake, two CI
 //! jobs) can never interleave their renames. The OS releases the lock when the process dies,
-//! however it dies. Lock files stay (empty, hidden): removing one while another process waits
-//! on it would let a third lock a new file of the same name.
+//! however it dies. On Unix a bake removes its lock files before it lets go of them, so
+//! nothing stays beside the outputs; a waiting bake that then gets the lock on the removed
+//! file sees that the name no longer leads to it and starts again on the name, so only the
+//! file the name leads to is ever held. Elsewhere lock files stay (empty, hidden): a file
+//! removed while another process has it open keeps its name there until it is closed.
 
 use std::fs::{File, OpenOptions, TryLockError};
 use std::path::{Path, PathBuf};
@@ -20,7 +23,7 @@ pub const QUIET_WAIT: Duration = Duration::from_secs(1);
 /// Locks held until dropped.
 #[derive(Debug)]
 pub struct OutputLock {
-    _files: Vec<File>,
+    files: Vec<(PathBuf, File)>,
 }
 
 /// The lock file of an output: in its folder, named by a hash of its name, so that the name
@@ -45,40 +48,83 @@ impl OutputLock {
         paths.dedup_by(|a, b| canon(a) == canon(b));
         let start = Instant::now();
         let mut warned = false;
-        let mut files = Vec::with_capacity(paths.len());
-        for path in &paths {
-            let file = OpenOptions::new()
-                .create(true)
-                .truncate(false)
-                .write(true)
-                .open(path)
-                .map_err(|e| {
-                    Error::input("unwritable", format!("cannot create the lock file: {e}"))
-                        .with_path(path)
+        // Held as they come, so a failure part way lets go of (and removes) those had.
+        let mut held = Self {
+            files: Vec::with_capacity(paths.len()),
+        };
+        for path in paths {
+            let file = loop {
+                let file = lock_file(&path, || {
+                    if !warned && start.elapsed() >= QUIET_WAIT {
+                        warned = true;
+                        on_wait(&path);
+                    }
                 })?;
-            loop {
-                match file.try_lock() {
-                    Ok(()) => break,
-                    Err(TryLockError::WouldBlock) => {
-                        if !warned && start.elapsed() >= QUIET_WAIT {
-                            warned = true;
-                            on_wait(path);
-                        }
-                        std::thread::sleep(Duration::from_millis(20));
-                    }
-                    Err(TryLockError::Error(e)) => {
-                        return Err(Error::input(
-                            "unwritable",
-                            format!("cannot lock the outputs: {e}"),
-                        )
-                        .with_path(path));
-                    }
+                // The holder before removed the file just before letting go: this lock is on
+                // a file no name leads to, and a third bake may hold the one that does now.
+                if names_it(&path, &file) {
+                    break file;
                 }
-            }
-            files.push(file);
+            };
+            held.files.push((path, file));
         }
-        Ok(Self { _files: files })
+        Ok(held)
     }
+}
+
+impl Drop for OutputLock {
+    fn drop(&mut self) {
+        // Removed while still held, so no bake can lock the file under this name after it.
+        #[cfg(unix)]
+        for (path, _) in &self.files {
+            let _ = std::fs::remove_file(path);
+        }
+        self.files.clear();
+    }
+}
+
+/// The lock file at `path`, created if need be and locked; `waiting` is called every time
+/// the lock is found held.
+fn lock_file(path: &Path, mut waiting: impl FnMut()) -> Result<File> {
+    let file = OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(path)
+        .map_err(|e| {
+            Error::input("unwritable", format!("cannot create the lock file: {e}")).with_path(path)
+        })?;
+    loop {
+        match file.try_lock() {
+            Ok(()) => return Ok(file),
+            Err(TryLockError::WouldBlock) => {
+                waiting();
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            Err(TryLockError::Error(e)) => {
+                return Err(
+                    Error::input("unwritable", format!("cannot lock the outputs: {e}"))
+                        .with_path(path),
+                );
+            }
+        }
+    }
+}
+
+/// Whether `path` still leads to the open `file` (the same device and inode).
+#[cfg(unix)]
+fn names_it(path: &Path, file: &File) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (std::fs::metadata(path), file.metadata()) {
+        (Ok(named), Ok(held)) => (named.dev(), named.ino()) == (held.dev(), held.ino()),
+        _ => false,
+    }
+}
+
+/// Lock files are never removed here, so the name always leads to the file.
+#[cfg(not(unix))]
+fn names_it(_: &Path, _: &File) -> bool {
+    true
 }
 
 #[cfg(test)]
@@ -113,5 +159,33 @@ mod tests {
             .unwrap()
             .len();
         assert!(name < 40, "lock file names stay short: {name}");
+    }
+
+    /// Lock files removed on release: many holders in turn, never two at once (each lock
+    /// is its own open file, as in separate processes), and no file left at the end.
+    #[cfg(unix)]
+    #[test]
+    fn removed_lock_files_are_never_held_twice_and_do_not_stay() {
+        use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering::SeqCst};
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("a.dds");
+        let (inside, turns) = (AtomicBool::new(false), AtomicUsize::new(0));
+        std::thread::scope(|s| {
+            for _ in 0..4 {
+                s.spawn(|| {
+                    for _ in 0..60 {
+                        let lock = OutputLock::acquire(&[&out], |_| {}).unwrap();
+                        assert!(!inside.swap(true, SeqCst), "two holders at once");
+                        std::thread::sleep(Duration::from_millis(1));
+                        inside.store(false, SeqCst);
+                        turns.fetch_add(1, SeqCst);
+                        drop(lock);
+                    }
+                });
+            }
+        });
+        assert_eq!(turns.into_inner(), 240);
+        let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+        assert!(left.is_empty(), "left behind: {left:?}");
     }
 }

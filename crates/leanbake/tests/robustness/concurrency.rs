@@ -146,6 +146,13 @@ fn concurrent_bakes_of_the_same_outputs_take_turns() {
         );
     }
     assert_no_temporaries(d);
+    if cfg!(unix) {
+        let locks: Vec<String> = entries(d)
+            .into_iter()
+            .filter(|n| n.starts_with(leanbake::lock::LOCK_PREFIX))
+            .collect();
+        assert!(locks.is_empty(), "lock files stay: {locks:?}");
+    }
 }
 
 #[test]
