@@ -2,6 +2,7 @@
 
 mod common;
 
+use std::ffi::OsStr;
 use std::path::Path;
 
 use common::*;
@@ -295,30 +296,51 @@ fn usage_errors_exit_2() {
     }
 }
 
+/// Every path a bake can take gives the same bytes on 1, 2 or 3 threads: the pair's
+/// early writer (rgba8 DDS), its zstd KTX2 and EXR writers (chunks compressed on the pool),
+/// zstd's own workers on the levels of 4 MiB and more (the roughness layout's rgba8 and
+/// BC7 levels here), and the BC6H encoder's bands.
 #[test]
 fn output_bytes_do_not_depend_on_the_thread_count() {
     let dir = tempfile::tempdir().unwrap();
     let input = shared("normal_maps/NormalTangentTest_Normal.png");
-    let mut results = Vec::new();
-    for threads in ["1", "2", "3"] {
-        let (l1, l2) = (
-            dir.path().join(format!("a{threads}.dds")),
-            dir.path().join(format!("b{threads}.dds")),
+    let rough = ["--layout", "roughness", "--base-roughness", "0.4"];
+    let configs: [(&[&str], &[&str]); 7] = [
+        (&["--format", "rgba8"], &["dds", "dds"]),
+        (&["--zstd", "3"], &["ktx2", "ktx2"]),
+        (&[], &["exr", "exr"]),
+        (
+            &[&rough[..], &["--format", "rgba8", "--zstd", "3"]].concat(),
+            &["ktx2", "ktx2"],
+        ),
+        (
+            &[&rough[..], &["--format", "bc", "--zstd", "3"]].concat(),
+            &["ktx2", "ktx2"],
+        ),
+        (&["--layout", "clean", "--format", "bc"], &["dds"]),
+        (&["--layout", "clean"], &["exr"]),
+    ];
+    for (args, exts) in configs {
+        let mut results = Vec::new();
+        for threads in ["1", "2", "3"] {
+            let outs: Vec<_> = (0..exts.len())
+                .map(|i| dir.path().join(format!("t{threads}-{i}.{}", exts[i])))
+                .collect();
+            let mut cmd: Vec<&OsStr> = vec![input.as_os_str(), "--threads".as_ref()];
+            cmd.push(threads.as_ref());
+            cmd.extend(args.iter().map(OsStr::new));
+            cmd.push("-o".as_ref());
+            cmd.extend(outs.iter().map(|p| p.as_os_str()));
+            let out = leanbake(&cmd);
+            assert_eq!(out.code, 0, "{args:?}: {}", out.stderr);
+            let bytes: Vec<Vec<u8>> = outs.iter().map(|p| std::fs::read(p).unwrap()).collect();
+            results.push(bytes);
+        }
+        assert!(
+            results.windows(2).all(|w| w[0] == w[1]),
+            "{args:?}: the bytes depend on the thread count"
         );
-        let out = leanbake(&[
-            input.as_os_str(),
-            "--threads".as_ref(),
-            threads.as_ref(),
-            "--format".as_ref(),
-            "rgba8".as_ref(),
-            "-o".as_ref(),
-            l1.as_os_str(),
-            l2.as_os_str(),
-        ]);
-        assert_eq!(out.code, 0, "{}", out.stderr);
-        results.push((std::fs::read(l1).unwrap(), std::fs::read(l2).unwrap()));
     }
-    assert!(results.windows(2).all(|w| w[0] == w[1]));
 }
 
 #[test]

@@ -161,6 +161,8 @@ pub(crate) struct LevelFile<'w, W: Sink + Seek> {
     index: Vec<[u64; 3]>,
     /// The writer, or the zstd frame of the level under way that holds it.
     out: Out<'w, W>,
+    /// The level under way goes to zstd's workers and ends on a job boundary (below).
+    ends_on_job: bool,
 }
 
 enum Out<'w, W: Write> {
@@ -264,6 +266,7 @@ impl<'w, W: Sink + Seek> LevelFile<'w, W> {
             workers,
             at: len as u64,
             out: Out::Plain(w),
+            ends_on_job: false,
         })
     }
 
@@ -297,12 +300,14 @@ impl<'w, W: Sink + Seek> LevelFile<'w, W> {
                 // A large level is compressed by zstd's own workers where asked, while the
                 // producer makes the next band: one frame still, whose jobs are compressed
                 // side by side.
-                if raw >= MT_LEVEL_BYTES && self.workers > 0 {
+                let workers = raw >= MT_LEVEL_BYTES && self.workers > 0;
+                if workers {
                     e.multithread(self.workers).map_err(zstd_error)?;
                     // Small jobs: what the workers hold stays a few MiB.
                     e.set_parameter(zstd::zstd_safe::CParameter::JobSize(MT_JOB_BYTES))
                         .map_err(zstd_error)?;
                 }
+                self.ends_on_job = workers && raw.is_multiple_of(MT_JOB_BYTES as u64);
                 Out::Zstd(e)
             }
         };
@@ -329,7 +334,14 @@ impl<'w, W: Sink + Seek> LevelFile<'w, W> {
                 self.index[k][1] = self.at - self.index[k][0];
                 self.out = Out::Plain(w);
             }
-            Out::Zstd(e) => {
+            Out::Zstd(mut e) => {
+                // A level of whole jobs: its last job is posted as the frame's last where the
+                // workers' table was full when its last byte came, or else as an inner job
+                // followed by an empty last block, which depends on the workers' timing. A
+                // flush posts it as an inner job every time.
+                if self.ends_on_job {
+                    e.flush().map_err(|e| io(self.path, e))?;
+                }
                 let Counted { inner, bytes } = e.finish().map_err(|e| io(self.path, e))?;
                 self.at += bytes;
                 self.index[k][1] = bytes;
