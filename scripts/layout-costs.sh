@@ -1,9 +1,10 @@
 #!/bin/bash
 # What each layout and container costs per megapixel: bakes INPUT with LEANBAKE in every
 # configuration, ROUNDS rounds with the configurations alternating (this VM's speed drifts
-# between phases, docs/BENCHMARKS.md), and prints each one's median wall time, ms per MPix,
-# output size and median peak resident memory (GNU time's %M), with time and memory as
-# ratios to the default bake's (the first configuration) in the same run.
+# between phases, docs/BENCHMARKS.md), and prints each one's median wall time, median CPU
+# time (user + system: what the disk's phases do not move), ms per MPix, output size and
+# median peak resident memory (GNU time's %M), with time, CPU and memory as ratios to the
+# default bake's (the first configuration) in the same run.
 #
 #   [ONLY=REGEX] scripts/layout-costs.sh LEANBAKE INPUT [ROUNDS] [WORKDIR]
 set -u
@@ -41,7 +42,7 @@ mpix=$(python3 -c "
 import struct,sys
 d=open(sys.argv[1],'rb').read(24)
 w,h=struct.unpack('>II',d[16:24]); print(w*h/1e6)" "$input")
-declare -A times sizes peaks
+declare -A times cpus sizes peaks
 command -v /usr/bin/time >/dev/null || { echo "needs GNU time (apt-get install time)" >&2; exit 2; }
 for ((r = 0; r < rounds; r++)); do
   for c in "${configs[@]}"; do
@@ -51,21 +52,25 @@ for ((r = 0; r < rounds; r++)); do
     # No memory budget: the script measures what a bake takes (at 8192^2 the default budget
     # refuses the layouts that are not streamed), it does not guard against it.
     # shellcheck disable=SC2086
-    /usr/bin/time -o peak.txt -f %M "$bin" -q "$input" --assume-linear --max-memory 1048576 $args || exit 1
+    /usr/bin/time -o peak.txt -f '%M %U %S' "$bin" -q "$input" --assume-linear --max-memory 1048576 $args || exit 1
     t1=$(date +%s%N)
     times[$name]+="$(((t1 - t0) / 1000000)) "
-    peaks[$name]+="$(cat peak.txt) "
+    read -r peak user sys <peak.txt
+    peaks[$name]+="$peak "
+    cpus[$name]+="$(echo "$user + $sys" | bc) "
     # Every texture and sidecar written (a one-texture layout has no b.*).
     sizes[$name]=$(stat -c %s a.* b.* 2>/dev/null | paste -sd+ | bc)
   done
 done
 first=${configs[0]%%|*}
-t_ref=$(median "${times[$first]}") m_ref=$(median "${peaks[$first]}")
-printf '%-32s %10s %7s %10s %12s %9s %7s\n' configuration "median ms" "time" "ms/MPix" "MB written" "peak MiB" "memory"
+t_ref=$(median "${times[$first]}") m_ref=$(median "${peaks[$first]}") c_ref=$(median "${cpus[$first]}")
+printf '%-32s %10s %7s %7s %7s %10s %12s %9s %7s\n' configuration "median ms" "time" "cpu s" "cpu" \
+  "ms/MPix" "MB written" "peak MiB" "memory"
 for c in "${configs[@]}"; do
   name=${c%%|*}
-  med=$(median "${times[$name]}") peak=$(median "${peaks[$name]}")
-  printf '%-32s %10s %6.2fx %10.1f %12.1f %9d %6.2fx\n' "$name" "$med" "$(echo "$med / $t_ref" | bc -l)" \
+  med=$(median "${times[$name]}") peak=$(median "${peaks[$name]}") cpu=$(median "${cpus[$name]}")
+  printf '%-32s %10s %6.2fx %7.2f %6.2fx %10.1f %12.1f %9d %6.2fx\n' "$name" "$med" \
+    "$(echo "$med / $t_ref" | bc -l)" "$cpu" "$(echo "$cpu / $c_ref" | bc -l)" \
     "$(echo "$med / $mpix" | bc -l)" "$(echo "${sizes[$name]} / 1000000" | bc -l)" "$((peak / 1024))" \
     "$(echo "$peak / $m_ref" | bc -l)"
 done
