@@ -180,6 +180,9 @@ pub struct GltfArgs {
     /// No per-asset lines (notes, warnings and errors still go to stderr).
     #[arg(short, long)]
     pub quiet: bool,
+    /// Worker threads, 1 to 256 (default: all cores).
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
+    pub threads: Option<i64>,
 }
 
 /// `leanbake info`.

@@ -33,17 +33,7 @@ pub fn run(cli: Cli) -> Result<u8> {
         None => {}
     }
     let args = cli.bake;
-    if let Some(n) = args.threads {
-        if !(1..=MAX_THREADS).contains(&n) {
-            return Err(Error::Parameter(format!(
-                "--threads {n} must be 1 to {MAX_THREADS}"
-            )));
-        }
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(n as usize)
-            .build_global()
-            .map_err(|e| Error::Parameter(format!("--threads: {e}")))?;
-    }
+    set_threads(args.threads)?;
     let opts = bake_options(&args)?;
     if args.inputs.is_empty() {
         return Err(Error::Parameter("no input given (try --help)".into()));
@@ -167,7 +157,22 @@ fn info(args: &InfoArgs) -> u8 {
 }
 
 /// `leanbake gltf`: every asset baked into `--out-dir`; 0 when all baked, 1 otherwise.
+/// `--threads`: the size of the pool every bake's work runs on.
+fn set_threads(threads: Option<i64>) -> Result<()> {
+    let Some(n) = threads else { return Ok(()) };
+    if !(1..=MAX_THREADS).contains(&n) {
+        return Err(Error::Parameter(format!(
+            "--threads {n} must be 1 to {MAX_THREADS}"
+        )));
+    }
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(n as usize)
+        .build_global()
+        .map_err(|e| Error::Parameter(format!("--threads: {e}")))
+}
+
 fn gltf(args: &GltfArgs) -> Result<u8> {
+    set_threads(args.threads)?;
     let opts = leanbake::gltf::GltfOptions {
         zstd: args.zstd,
         memory_budget: memory_budget(args.max_memory)?,

@@ -531,6 +531,24 @@ fn a_glb_asset_bakes_into_its_binary_chunk() {
     assert_eq!(names, ["scene.glb"]);
 }
 
+#[test]
+fn an_asset_bakes_to_the_same_bytes_on_any_thread_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let asset = glb_asset(dir.path());
+    let baked: Vec<Vec<u8>> = ["1", "3"]
+        .iter()
+        .map(|threads| {
+            let out = dir.path().join(format!("baked{threads}"));
+            bake_gltf(&asset, &out, &["--zstd", "5", "--threads", threads]);
+            std::fs::read(out.join("scene.glb")).unwrap()
+        })
+        .collect();
+    assert!(
+        baked[0] == baked[1],
+        "the asset depends on the thread count"
+    );
+}
+
 /// A broken asset: what is broken, how, and what the error must say.
 type Case = (
     &'static str,
