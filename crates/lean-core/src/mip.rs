@@ -102,6 +102,16 @@ impl LevelRow<'_> {
         self.len() == 0
     }
 
+    /// Every texel as f64 moments, in order: [`LevelRow::texel_f64`] of each, with the
+    /// row's kind matched once rather than per texel.
+    pub fn for_each_f64(&self, mut f: impl FnMut([f64; 8])) {
+        match self {
+            LevelRow::Normals(v) => v.iter().for_each(|n| f(moments_of::<f64>(*n))),
+            LevelRow::F32(v) => v.iter().for_each(|t| f(t.map(|c| c as f64))),
+            LevelRow::F64(v) => v.iter().for_each(|t| f(*t)),
+        }
+    }
+
     /// Texel `x` as f64 moments, layout order (as [`LeanChain::texel_f64`] gives it).
     pub fn texel_f64(&self, x: usize) -> [f64; 8] {
         match self {

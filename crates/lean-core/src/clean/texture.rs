@@ -292,10 +292,16 @@ impl<'a> CleanBands<'a> {
         let stats = bytes
             .par_chunks_mut(row_bytes)
             .enumerate()
-            .map_init(Vec::new, |buf, (i, row)| {
+            .map_init(<(Vec<_>, RowChannels)>::default, |(buf, half), (i, row)| {
                 // A row at a time: level 0's normals are decoded once per row, not per texel.
                 let y = rows.start + i as u32;
-                pack_row(format, self.base_variance, self.chain.row(k, y, buf), row)
+                pack_row(
+                    format,
+                    self.base_variance,
+                    self.chain.row(k, y, buf),
+                    row,
+                    half,
+                )
             })
             .reduce(PackStats::default, PackStats::merge);
         (bytes, stats)
@@ -545,9 +551,9 @@ impl PassSink for CleanLevelOne<'_> {
         let stats = band
             .par_chunks_mut(row_bytes)
             .enumerate()
-            .map(|(y, row)| {
+            .map_init(RowChannels::default, |half, (y, row)| {
                 let moments = rows.moments.slice(y * w..(y + 1) * w);
-                pack_row(format, self.base_variance, moments, row)
+                pack_row(format, self.base_variance, moments, row, half)
             })
             .reduce(PackStats::default, PackStats::merge);
         let at = rows.first_row as usize * row_bytes;
@@ -568,23 +574,55 @@ fn row_bytes(format: StorageFormat, width: u32) -> usize {
 }
 
 /// One row of a level in half or float from its moments, into `row`; what storing it cost.
+/// The row's channels `(B.x, B.y, m, 1)` are rounded and read back a slice at a time, and a
+/// texel whose stored variance `m - |B|^2 / 2` rounding left negative has its `m` raised a
+/// code at a time until it is not.
 fn pack_row(
     format: StorageFormat,
     base_variance: f64,
     moments: LevelRow,
     row: &mut [u8],
+    s: &mut RowChannels,
 ) -> PackStats {
+    s.values.clear();
+    s.exact.clear();
+    moments.for_each_f64(|t| {
+        let texel = CleanTexel::from_moments(t);
+        let m = texel.m + base_variance;
+        let [bx, by] = texel.b;
+        s.values
+            .extend_from_slice(&[bx as f32, by as f32, m as f32, 1.0]);
+        s.exact.push(m - (bx * bx + by * by) / 2.0);
+    });
+    format.write_channels(&s.values, row);
+    s.back.resize(s.values.len(), 0.0);
+    format.read_channels(row, &mut s.back);
     let cb = format.channel_bytes();
     let mut st = PackStats::default();
-    for (x, t) in row.chunks_exact_mut(4 * cb).enumerate() {
-        let texel = CleanTexel::from_moments(moments.texel_f64(x));
-        let m = texel.m + base_variance;
-        let exact = m - (texel.b[0] * texel.b[0] + texel.b[1] * texel.b[1]) / 2.0;
-        let (variance, fixed) = store(format, texel.b, m, t);
-        st.max_cov_error = st.max_cov_error.max((variance - exact).abs());
-        st.psd_fixes += fixed as u64;
+    for ((exact, t), back) in s
+        .exact
+        .iter()
+        .zip(row.chunks_exact_mut(4 * cb))
+        .zip(s.back.chunks_exact(4))
+    {
+        let half_b2 = ((back[0] as f64).powi(2) + (back[1] as f64).powi(2)) / 2.0;
+        let mut stored = back[2] as f64;
+        st.psd_fixes += (stored < half_b2) as u64;
+        while stored < half_b2 {
+            step_up(format, &mut t[2 * cb..]);
+            stored = format.channel_value(&t[2 * cb..]) as f64;
+        }
+        st.max_cov_error = st.max_cov_error.max((stored - half_b2 - exact).abs());
     }
     st
+}
+
+/// A row's channels on their way to storage, kept per thread between rows.
+#[derive(Default)]
+struct RowChannels {
+    values: Vec<f32>,
+    exact: Vec<f64>,
+    back: Vec<f32>,
 }
 
 impl CleanBands<'_> {
@@ -617,23 +655,6 @@ impl CleanBands<'_> {
     }
 }
 
-/// Write one texel `(b, m, 1)` into `t` and return the per-axis variance it stores, raising
-/// the stored `m` where rounding left that variance negative (then `true`).
-fn store(format: StorageFormat, b: [f64; 2], m: f64, t: &mut [u8]) -> (f64, bool) {
-    let cb = format.channel_bytes();
-    for (c, v) in [b[0], b[1], m, 1.0].into_iter().enumerate() {
-        format.write_channel(v as f32, &mut t[c * cb..]);
-    }
-    let read = |c: usize, t: &[u8]| format.channel_value(&t[c * cb..]) as f64;
-    let half_b2 = (read(0, t).powi(2) + read(1, t).powi(2)) / 2.0;
-    let mut fixed = false;
-    while read(2, t) < half_b2 {
-        step_up(format, &mut t[2 * cb..]);
-        fixed = true;
-    }
-    (read(2, t) - half_b2, fixed)
-}
-
 /// Replace a stored non-negative float channel by the next larger value of its type.
 fn step_up(format: StorageFormat, channel: &mut [u8]) {
     match format {
@@ -659,5 +680,112 @@ impl CleanTexture {
             c[2] - self.moment_offset,
             1.0,
         ])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::Vec3;
+
+    /// A texel at a time, as the row would be stored by hand: each channel written, read
+    /// back, and `m` raised while the variance it leaves is negative.
+    fn pack_row_by_texel(
+        format: StorageFormat,
+        base_variance: f64,
+        moments: LevelRow,
+        row: &mut [u8],
+    ) -> PackStats {
+        let cb = format.channel_bytes();
+        let mut st = PackStats::default();
+        for (x, t) in row.chunks_exact_mut(4 * cb).enumerate() {
+            let texel = CleanTexel::from_moments(moments.texel_f64(x));
+            let m = texel.m + base_variance;
+            let exact = m - (texel.b[0] * texel.b[0] + texel.b[1] * texel.b[1]) / 2.0;
+            let (variance, fixed) = store(format, texel.b, m, t);
+            st.max_cov_error = st.max_cov_error.max((variance - exact).abs());
+            st.psd_fixes += fixed as u64;
+        }
+        st
+    }
+
+    /// Write one texel `(b, m, 1)` into `t` and return the per-axis variance it stores, raising
+    /// the stored `m` where rounding left that variance negative (then `true`).
+    fn store(format: StorageFormat, b: [f64; 2], m: f64, t: &mut [u8]) -> (f64, bool) {
+        let cb = format.channel_bytes();
+        for (c, v) in [b[0], b[1], m, 1.0].into_iter().enumerate() {
+            format.write_channel(v as f32, &mut t[c * cb..]);
+        }
+        let read = |c: usize, t: &[u8]| format.channel_value(&t[c * cb..]) as f64;
+        let half_b2 = (read(0, t).powi(2) + read(1, t).powi(2)) / 2.0;
+        let mut fixed = false;
+        while read(2, t) < half_b2 {
+            step_up(format, &mut t[2 * cb..]);
+            fixed = true;
+        }
+        (read(2, t) - half_b2, fixed)
+    }
+
+    /// Rows of the hard cases, in every kind a chain row comes in: exact-zero variance (which
+    /// rounding leaves negative about half the time, so `m` is raised), tiny and large
+    /// variances, slopes from 0 to the largest a half holds squared, either sign; level 0's
+    /// normals down to grazing.
+    fn rows() -> (Vec<[f64; 8]>, Vec<[f32; 8]>, Vec<Vec3>) {
+        let mut f64s = Vec::new();
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut uniform = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for i in 0..20_000 {
+            let scale = [0.0, 1e-4, 0.03, 1.0, 7.0, 150.0][i % 6];
+            let (bx, by) = (
+                scale * (2.0 * uniform() - 1.0),
+                scale * (2.0 * uniform() - 1.0),
+            );
+            let var = [0.0, 1e-12, 1e-7, 1e-3, 0.5, 30.0][(i / 6) % 6] * uniform();
+            let m = (bx * bx + by * by) / 2.0 + var;
+            f64s.push([0.0, 0.0, 1.0, bx * by, bx, by, m + 0.1 * var, m - 0.1 * var]);
+        }
+        let f32s = f64s.iter().map(|t| t.map(|c| c as f32)).collect();
+        let normals = (0..4000)
+            .map(|i| {
+                let a = i as f32 * 0.37;
+                let z = [1.0, 0.5, 0.05, 1e-3, 1e-5][i % 5];
+                Vec3::new(a.cos(), a.sin(), z).normalize()
+            })
+            .collect();
+        (f64s, f32s, normals)
+    }
+
+    #[test]
+    fn rows_are_the_bytes_and_costs_of_texel_by_texel_stores() {
+        let (f64s, f32s, normals) = rows();
+        let mut scratch = RowChannels::default();
+        let mut raised = 0;
+        for (f, base_variance) in [
+            (StorageFormat::Rgba16F, 0.0),
+            (StorageFormat::Rgba16F, 1.0 / 64.0),
+            (StorageFormat::Rgba32F, 0.0),
+        ] {
+            for (kind, moments) in [
+                ("f64", LevelRow::F64(&f64s)),
+                ("f32", LevelRow::F32(&f32s)),
+                ("normals", LevelRow::Normals(&normals)),
+            ] {
+                let n = moments.len() * f.bytes_per_texel();
+                let (mut by_row, mut by_texel) = (vec![0u8; n], vec![0u8; n]);
+                let a = pack_row(f, base_variance, moments, &mut by_row, &mut scratch);
+                let b = pack_row_by_texel(f, base_variance, moments, &mut by_texel);
+                assert!(by_row == by_texel, "{f:?} {kind}: other bytes");
+                assert_eq!(a.psd_fixes, b.psd_fixes, "{f:?} {kind}");
+                let bits = |s: PackStats| s.max_cov_error.to_bits();
+                assert_eq!(bits(a), bits(b), "{f:?} {kind}");
+                raised += a.psd_fixes;
+            }
+        }
+        assert!(raised > 1000, "the cases raise m: {raised}");
     }
 }

@@ -5,6 +5,7 @@
 //! rounded to the nearest code.
 
 use half::f16;
+use half::slice::HalfFloatSliceExt;
 
 use super::StorageFormat;
 use super::block::BlockFormat;
@@ -253,7 +254,60 @@ impl StorageFormat {
             StorageFormat::Rgba32F => f32::from_le_bytes(bytes[..4].try_into().expect("4 bytes")),
         }
     }
+
+    /// [`StorageFormat::write_channel`] of every value of `values`, one after the other into
+    /// `out` (a channel's bytes each), the format matched once: half converts a slice at a
+    /// time (F16C where the CPU has it, which rounds as `f16::from_f32` does).
+    pub fn write_channels(self, values: &[f32], out: &mut [u8]) {
+        let out = &mut out[..values.len() * self.channel_bytes()];
+        match self {
+            StorageFormat::Rgba16F => {
+                let mut halves = [f16::ZERO; CHUNK];
+                for (v, o) in values.chunks(CHUNK).zip(out.chunks_mut(2 * CHUNK)) {
+                    let h = &mut halves[..v.len()];
+                    h.convert_from_f32_slice(v);
+                    for (o, h) in o.chunks_exact_mut(2).zip(h.iter()) {
+                        o.copy_from_slice(&h.to_le_bytes());
+                    }
+                }
+            }
+            _ => {
+                let cb = self.channel_bytes();
+                for (v, o) in values.iter().zip(out.chunks_exact_mut(cb)) {
+                    self.write_channel(*v, o);
+                }
+            }
+        }
+    }
+
+    /// [`StorageFormat::channel_value`] of every channel in `bytes`, into `out` (one value a
+    /// channel), the format matched once.
+    pub fn read_channels(self, bytes: &[u8], out: &mut [f32]) {
+        let cb = self.channel_bytes();
+        let bytes = &bytes[..out.len() * cb];
+        match self {
+            StorageFormat::Rgba16F => {
+                let mut halves = [f16::ZERO; CHUNK];
+                for (b, o) in bytes.chunks(2 * CHUNK).zip(out.chunks_mut(CHUNK)) {
+                    let h = &mut halves[..o.len()];
+                    for (h, b) in h.iter_mut().zip(b.chunks_exact(2)) {
+                        *h = f16::from_le_bytes([b[0], b[1]]);
+                    }
+                    h.convert_to_f32_slice(o);
+                }
+            }
+            _ => {
+                for (o, b) in out.iter_mut().zip(bytes.chunks_exact(cb)) {
+                    *o = self.channel_value(b);
+                }
+            }
+        }
+    }
 }
+
+/// Values [`StorageFormat::write_channels`] and [`StorageFormat::read_channels`] convert at a
+/// time (on the stack).
+const CHUNK: usize = 256;
 
 #[cfg(test)]
 mod tests {
@@ -283,5 +337,60 @@ mod tests {
         assert_eq!(b, [255, 0], "unorm clamps");
         assert_eq!(texel_type_name(StorageFormat::Rgba16F, 1), "r16f");
         assert_eq!(texel_type_name(StorageFormat::Rgba16F, 4), "rgba16f");
+    }
+
+    /// The slice conversions against one channel at a time, on what rounds hard: ties between
+    /// two codes, values past a half's range and below its normals, signed zeros, out of
+    /// unorm's range, NaN; lengths that are not a multiple of the chunk.
+    #[test]
+    fn whole_slices_convert_as_channels_one_at_a_time() {
+        let mut values = vec![
+            0.0f32,
+            -0.0,
+            1.0,
+            0.5,
+            -1.5,
+            65504.0,
+            65520.0,
+            1e6,
+            -1e6,
+            f32::INFINITY,
+            f32::NAN,
+            6e-8,
+            3e-8,
+            1e-40,
+            1.0 + f32::EPSILON * 1024.0,
+            255.5 / 255.0,
+            0.5 / 255.0,
+            f32::MAX,
+        ];
+        // Exact ties between two halves at every exponent, either side of each.
+        for e in -24..16 {
+            let tie = (1.0f32 + 1.0 / 2048.0) * 2f32.powi(e);
+            values.extend([tie, tie.next_up(), tie.next_down(), -tie]);
+        }
+        let mut state = 12345u32;
+        for _ in 0..1000 {
+            state = state.wrapping_mul(1664525).wrapping_add(1013904223);
+            values.push(f32::from_bits(state) % 70000.0);
+        }
+        for f in StorageFormat::ALL {
+            let cb = f.channel_bytes();
+            for n in [0, 1, 255, 256, 257, values.len()] {
+                let v = &values[..n];
+                let mut whole = vec![0u8; n * cb];
+                f.write_channels(v, &mut whole);
+                let mut one = vec![0u8; n * cb];
+                for (x, o) in v.iter().zip(one.chunks_exact_mut(cb)) {
+                    f.write_channel(*x, o);
+                }
+                assert!(whole == one, "{f:?} {n}: written");
+                let mut back = vec![0.0f32; n];
+                f.read_channels(&whole, &mut back);
+                for (b, c) in back.iter().zip(whole.chunks_exact(cb)) {
+                    assert_eq!(b.to_bits(), f.channel_value(c).to_bits(), "{f:?}: read");
+                }
+            }
+        }
     }
 }
