@@ -518,35 +518,43 @@ fn plain_level(
         .par_chunks_mut(w * 4 * cb)
         .zip(rb.par_chunks_mut(w * channels * cb))
         .enumerate()
-        .map(|(y, (nrow, rrow))| {
-            let span = y * w..(y + 1) * w;
-            for (t, n) in nrow
-                .chunks_exact_mut(4 * cb)
-                .zip(&level.normals[span.clone()])
-            {
-                for (c, v) in [n[0], y_sign * n[1], n[2]].into_iter().enumerate() {
-                    format.write_channel(0.5 * v + 0.5, &mut t[c * cb..]);
+        .map_init(
+            <(Vec<f32>, Vec<f32>)>::default,
+            |(values, back), (y, (nrow, rrow))| {
+                // A row's channels are gathered and converted a slice at a time.
+                let span = y * w..(y + 1) * w;
+                values.clear();
+                for n in &level.normals[span.clone()] {
+                    let [r, g, b] = [n[0], y_sign * n[1], n[2]].map(|v| 0.5 * v + 0.5);
+                    values.extend_from_slice(&[r, g, b, 1.0]);
                 }
-                format.write_channel(1.0, &mut t[3 * cb..]);
-            }
-            let mut worst = 0.0f64;
-            for (t, i) in rrow.chunks_exact_mut(channels * cb).zip(span) {
-                let r = level.roughness[i];
+                format.write_channels(values, nrow);
+                values.clear();
+                let roughness = &level.roughness[span.clone()];
+                // The roughness's channel in each stored texel (G of an ORM texel).
                 let at = match orm {
                     Some(o) => {
-                        format.write_channel(o.occlusion[k][offset + i], t);
-                        format.write_channel(o.metallic[k][offset + i], &mut t[2 * cb..]);
-                        format.write_channel(1.0, &mut t[3 * cb..]);
-                        cb
+                        for (i, r) in span.zip(roughness) {
+                            let (occlusion, metallic) =
+                                (o.occlusion[k][offset + i], o.metallic[k][offset + i]);
+                            values.extend_from_slice(&[occlusion, *r, metallic, 1.0]);
+                        }
+                        1
                     }
-                    None => 0,
+                    None => {
+                        values.extend_from_slice(roughness);
+                        0
+                    }
                 };
-                format.write_channel(r, &mut t[at..]);
-                let stored = format.channel_value(&t[at..]);
-                worst = worst.max((stored as f64 - r as f64).abs());
-            }
-            worst
-        })
+                format.write_channels(values, rrow);
+                back.resize(values.len(), 0.0);
+                format.read_channels(rrow, back);
+                back.chunks_exact(channels)
+                    .zip(roughness)
+                    .map(|(stored, r)| (stored[at] as f64 - *r as f64).abs())
+                    .fold(0.0f64, f64::max)
+            },
+        )
         .reduce(|| 0.0, f64::max);
     let dims = |bytes| PlainLevel {
         width: level.width,
