@@ -271,10 +271,20 @@ impl StorageFormat {
                     }
                 }
             }
-            _ => {
-                let cb = self.channel_bytes();
-                for (v, o) in values.iter().zip(out.chunks_exact_mut(cb)) {
-                    self.write_channel(*v, o);
+            StorageFormat::Rgba8Unorm => {
+                for (v, o) in values.iter().zip(out.iter_mut()) {
+                    *o = round_code(v.clamp(0.0, 1.0) * 255.0) as u8;
+                }
+            }
+            StorageFormat::Rgba16Unorm => {
+                for (v, o) in values.iter().zip(out.chunks_exact_mut(2)) {
+                    let code = round_code(v.clamp(0.0, 1.0) * 65535.0) as u16;
+                    o.copy_from_slice(&code.to_le_bytes());
+                }
+            }
+            StorageFormat::Rgba32F => {
+                for (v, o) in values.iter().zip(out.chunks_exact_mut(4)) {
+                    o.copy_from_slice(&v.to_le_bytes());
                 }
             }
         }
@@ -303,6 +313,14 @@ impl StorageFormat {
             }
         }
     }
+}
+
+/// `x.round()` for `x` in 0..=65535 (or NaN, which gives 0 as `NaN.round() as u8` does),
+/// without a call: the whole part and the fraction (both exact), rounded half up.
+#[inline]
+fn round_code(x: f32) -> u32 {
+    let whole = x as u32;
+    whole + (x - whole as f32 >= 0.5) as u32
 }
 
 /// Values [`StorageFormat::write_channels`] and [`StorageFormat::read_channels`] convert at a
@@ -364,6 +382,14 @@ mod tests {
             0.5 / 255.0,
             f32::MAX,
         ];
+        // Ties between two unorm codes, either side of each.
+        for code in [0u32, 1, 2, 127, 254, 255, 256, 1000, 32767, 65533, 65534] {
+            for scale in [255.0f32, 65535.0] {
+                let tie = (code as f32 + 0.5) / scale;
+                values.extend([tie, tie.next_up(), tie.next_down()]);
+            }
+        }
+        values.extend([0.49999997 / 255.0, 1.4999999 / 255.0, 0.49999997 / 65535.0]);
         // Exact ties between two halves at every exponent, either side of each.
         for e in -24..16 {
             let tie = (1.0f32 + 1.0 / 2048.0) * 2f32.powi(e);
