@@ -87,6 +87,15 @@ impl StorageFormat {
         matches!(self, StorageFormat::Rgba16F | StorageFormat::Rgba32F)
     }
 
+    /// A unorm format's largest code (255 or 65535); 1 for the float formats, which have none.
+    pub(crate) fn unorm_max(self) -> f32 {
+        match self {
+            StorageFormat::Rgba8Unorm => 255.0,
+            StorageFormat::Rgba16Unorm => 65535.0,
+            StorageFormat::Rgba16F | StorageFormat::Rgba32F => 1.0,
+        }
+    }
+
     /// Largest finite value a channel can hold (before packing).
     fn max_value(self) -> f64 {
         match self {
@@ -206,6 +215,15 @@ impl StorageFormat {
 /// The smallest unorm `sc` that stores a map whose largest `|B.x|` or `|B.y|` is `max_b`
 /// without clipping: `sqrt(max_b^2 + bv)` (the auto scale rounds it up a hair and takes at
 /// least 1/64).
+/// `x.round() as u32` for `x` in 0..=65535 (NaN gives 0, as the cast of NaN does) without a
+/// call (SSE2 has no rounding instruction): the whole part and the fraction, both exact,
+/// rounded half up, which for non-negative `x` is `round`'s half away from zero.
+#[inline]
+pub(crate) fn round_code(x: f64) -> u32 {
+    let whole = x as u32;
+    whole + (x - whole as f64 >= 0.5) as u32
+}
+
 fn clip_bound(max_b: f32, bv: f64) -> f32 {
     ((max_b as f64).powi(2) + bv).sqrt() as f32
 }

@@ -4,9 +4,9 @@
 
 use half::f16;
 
-use super::StorageFormat;
 use super::packer::{PackStats, RowScratch};
 use super::psd::{cov_error, fix_texel, is_psd, level0_nearest};
+use super::{StorageFormat, round_code};
 use crate::mip::{LevelRow, Precision};
 use crate::moments::moments_of;
 
@@ -89,8 +89,9 @@ impl Codec {
         match self.format {
             StorageFormat::Rgba32F => (t as f32).to_bits(),
             StorageFormat::Rgba16F => f16::from_f32(t as f32).to_bits() as u32,
-            StorageFormat::Rgba16Unorm => (t.clamp(0.0, 1.0) * 65535.0).round() as u32,
-            StorageFormat::Rgba8Unorm => (t.clamp(0.0, 1.0) * 255.0).round() as u32,
+            StorageFormat::Rgba16Unorm | StorageFormat::Rgba8Unorm => {
+                round_code(t.clamp(0.0, 1.0) * self.format.unorm_max() as f64)
+            }
         }
     }
 
@@ -100,8 +101,9 @@ impl Codec {
         match self.format {
             StorageFormat::Rgba32F => f32::from_bits(q) as f64,
             StorageFormat::Rgba16F => f16::from_bits(q as u16).to_f32() as f64,
-            StorageFormat::Rgba16Unorm => (q as f32 / 65535.0) as f64,
-            StorageFormat::Rgba8Unorm => (q as f32 / 255.0) as f64,
+            StorageFormat::Rgba16Unorm | StorageFormat::Rgba8Unorm => {
+                (q as f32 / self.format.unorm_max()) as f64
+            }
         }
     }
 
@@ -227,16 +229,23 @@ impl Codec {
         let n = s.t.len();
         s.codes.resize(n, 0);
         s.dec.resize(n, 0.0);
-        if self.format == StorageFormat::Rgba32F {
-            for ((c, d), &t) in s.codes.iter_mut().zip(s.dec.iter_mut()).zip(&s.t) {
-                *c = t.to_bits();
-                *d = t;
+        // `quantise` and `dequantise`, the format matched once for the row.
+        let codes = s.codes.iter_mut().zip(s.dec.iter_mut()).zip(&s.t);
+        match self.format {
+            StorageFormat::Rgba32F => {
+                for ((c, d), &t) in codes {
+                    *c = t.to_bits();
+                    *d = t;
+                }
             }
-        } else {
-            for ((c, d), &t) in s.codes.iter_mut().zip(s.dec.iter_mut()).zip(&s.t) {
-                *c = self.quantise(t as f64);
-                *d = self.dequantise(*c) as f32;
+            StorageFormat::Rgba8Unorm | StorageFormat::Rgba16Unorm => {
+                let max = self.format.unorm_max();
+                for ((c, d), &t) in codes {
+                    *c = round_code((t as f64).clamp(0.0, 1.0) * max as f64);
+                    *d = *c as f32 / max;
+                }
             }
+            StorageFormat::Rgba16F => unreachable!("half rows are encoded above"),
         }
         let bpt = self.format.bytes_per_texel();
         for x in 0..n / 8 {

@@ -7,8 +7,8 @@
 use half::f16;
 use half::slice::HalfFloatSliceExt;
 
-use super::StorageFormat;
 use super::block::BlockFormat;
+use super::{StorageFormat, round_code};
 use crate::names::Named;
 
 /// One level of a [`PlainTexture`]: tightly packed rows, top row first, little-endian
@@ -273,12 +273,12 @@ impl StorageFormat {
             }
             StorageFormat::Rgba8Unorm => {
                 for (v, o) in values.iter().zip(out.iter_mut()) {
-                    *o = round_code(v.clamp(0.0, 1.0) * 255.0) as u8;
+                    *o = round_code((v.clamp(0.0, 1.0) * 255.0) as f64) as u8;
                 }
             }
             StorageFormat::Rgba16Unorm => {
                 for (v, o) in values.iter().zip(out.chunks_exact_mut(2)) {
-                    let code = round_code(v.clamp(0.0, 1.0) * 65535.0) as u16;
+                    let code = round_code((v.clamp(0.0, 1.0) * 65535.0) as f64) as u16;
                     o.copy_from_slice(&code.to_le_bytes());
                 }
             }
@@ -313,14 +313,6 @@ impl StorageFormat {
             }
         }
     }
-}
-
-/// `x.round()` for `x` in 0..=65535 (or NaN, which gives 0 as `NaN.round() as u8` does),
-/// without a call: the whole part and the fraction (both exact), rounded half up.
-#[inline]
-fn round_code(x: f32) -> u32 {
-    let whole = x as u32;
-    whole + (x - whole as f32 >= 0.5) as u32
 }
 
 /// Values [`StorageFormat::write_channels`] and [`StorageFormat::read_channels`] convert at a
