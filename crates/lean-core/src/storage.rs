@@ -191,11 +191,13 @@ impl StorageFormat {
 
     /// Decode one texel from its stored bytes (as a GPU sampling it would, in f32).
     pub fn decode_texel(self, sc: f32, lean1: &[u8], lean2: &[u8]) -> LeanTexel {
+        // No value table: a texel reads each code once.
         let c = Codec {
             format: self,
             sc: sc as f64,
             bv: 0.0,
             f64_moments: false,
+            values8: None,
         };
         let (a, b) = (c.read4(lean1), c.read4(lean2));
         LeanTexel::from_array(c.unpack(a, b).map(|v| v as f32))

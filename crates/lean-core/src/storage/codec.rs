@@ -29,6 +29,9 @@ pub(super) struct Codec {
     pub(super) bv: f64,
     /// Level-0 moments in f64 (a chain filtered in f64) rather than f32.
     pub(super) f64_moments: bool,
+    /// In rgba8, every code's linear value in each channel (`linear(c, dequantise(q))`): the
+    /// PSD repair, which nearly every rgba8 texel needs, asks for them over and over.
+    pub(super) values8: Option<Box<[[f64; 256]; 8]>>,
 }
 
 /// Channel indices in layout order: lean1 = 0..4, lean2 = 4..8.
@@ -41,11 +44,29 @@ pub(super) const MYY: usize = 7;
 impl Codec {
     /// The codec that packs a chain of `precision` in `format` at scale `sc`, adding `bv`.
     pub(super) fn new(format: StorageFormat, sc: f32, bv: f64, precision: Precision) -> Self {
-        Self {
+        let mut codec = Self {
             format,
             sc: sc as f64,
             bv,
             f64_moments: precision == Precision::F64,
+            values8: None,
+        };
+        if format == StorageFormat::Rgba8Unorm {
+            let value = |c: usize, q: usize| codec.linear(c, codec.dequantise(q as u32));
+            let table = Box::new(std::array::from_fn(|c| {
+                std::array::from_fn(|q| value(c, q))
+            }));
+            codec.values8 = Some(table);
+        }
+        codec
+    }
+
+    /// Linear value of channel `c` from its bit code (the shader's unpack of one channel).
+    #[inline]
+    pub(super) fn value(&self, c: usize, q: u32) -> f64 {
+        match &self.values8 {
+            Some(table) => table[c][q as usize],
+            None => self.linear(c, self.dequantise(q)),
         }
     }
 

@@ -74,7 +74,7 @@ impl Quanta for Codec {
     }
     #[inline]
     fn value(&self, c: usize, q: u32) -> f64 {
-        self.linear(c, self.dequantise(q))
+        Codec::value(self, c, q)
     }
     fn code_near(&self, c: usize, v: f64) -> u32 {
         self.quantise(self.pack(c, v))
@@ -695,6 +695,7 @@ fn nudge_texel(c: &impl Quanta, lin: &[f64; 8], q: &mut [u32; 8], truth: &[f64; 
 #[cfg(test)]
 pub(super) mod tests {
     use super::*;
+    use crate::mip::Precision;
     use crate::storage::{StorageFormat, covariance};
 
     /// The rounding to half is F16C's (the `half` crate's, which uses it here) on a spread of
@@ -746,12 +747,7 @@ pub(super) mod tests {
             fix_texel(c, &q0.map(|code| c.value(0, code)), &mut q, truth);
             q
         }
-        let half = Codec {
-            format: StorageFormat::Rgba16F,
-            sc: 1.0,
-            bv: 0.0,
-            f64_moments: false,
-        };
+        let half = Codec::new(StorageFormat::Rgba16F, 1.0, 0.0, Precision::F32);
         let cov = |q: [u32; 8]| covariance(&q.map(|c| HalfCodes.value(0, c)), 0.0);
         assert!(!is_psd(&cov(q0)), "the case needs a repair");
         for q in [
@@ -778,12 +774,7 @@ pub(super) mod tests {
             StorageFormat::Rgba16Unorm,
             StorageFormat::Rgba8Unorm,
         ] {
-            let codec = Codec {
-                format,
-                sc: 2.0,
-                bv: 0.0,
-                f64_moments: true,
-            };
+            let codec = Codec::new(format, 2.0, 0.0, Precision::F64);
             for _ in 0..20_000 {
                 let b = codec.value(BX, codec.code_near(BX, (rand() - 0.5) * 3.6));
                 let t = -(10f64).powf(-12.0 * rand()) * rand();
@@ -869,12 +860,7 @@ pub(super) mod tests {
             StorageFormat::Rgba16Unorm,
             StorageFormat::Rgba8Unorm,
         ] {
-            let codec = Codec {
-                format,
-                sc: 2.0,
-                bv: 0.0,
-                f64_moments: true,
-            };
+            let codec = Codec::new(format, 2.0, 0.0, Precision::F64);
             for _ in 0..400 {
                 let b = [rand() * 3.6 - 1.8, rand() * 3.6 - 1.8];
                 let spread = if rand() < 0.3 { 0.0 } else { rand() * 0.05 };
