@@ -15,6 +15,8 @@ mkdir -p "$work" && cd "$work" || exit 2
 configs=(
   "lean dds rgba16f|-o a.dds b.dds"
   "lean ktx2 rgba16f|-o a.ktx2 b.ktx2"
+  "lean dds rgba8|--format rgba8 -o a.dds b.dds"
+  "lean dds rgba16|--format rgba16 -o a.dds b.dds"
   "lean ktx2 rgba16f zstd 3|--zstd 3 -o a.ktx2 b.ktx2"
   "lean ktx2 rgba16f zstd 9|--zstd 9 -o a.ktx2 b.ktx2"
   "lean exr rgba16f|-o a.exr b.exr"
