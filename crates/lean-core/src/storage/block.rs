@@ -147,7 +147,7 @@ impl BlockFormat {
             }
         } else {
             for (o, v) in out.iter_mut().zip(values) {
-                *o = (v.clamp(0.0, 1.0) * 255.0).round() as u8;
+                *o = super::round_code((v.clamp(0.0, 1.0) * 255.0) as f64) as u8;
             }
         }
     }
