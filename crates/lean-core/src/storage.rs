@@ -28,7 +28,7 @@ mod texture_format;
 
 use codec::{BX, BY, Codec, MXX, MXY, MYY, covariance};
 pub use early::{EarlyPacker, PackScratch};
-pub use packer::{PackOptions, PackStats, PackedChain, PackedLevel, Packer};
+pub use packer::{KeptLevelOne, PackOptions, PackStats, PackedChain, PackedLevel, Packer};
 use packer::{RowScratch, check_base_variance};
 pub use plain::{
     LevelOrder, MAX_TEXTURE_SIDE, PlainLevel, PlainTexture, TextureShape, level_bytes,
@@ -133,6 +133,7 @@ impl StorageFormat {
             chain,
             scale: sc,
             codec: Codec::new(self, sc, bv, chain.precision()),
+            level_one: None,
         })
     }
 

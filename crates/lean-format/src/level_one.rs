@@ -7,9 +7,10 @@
 
 use std::sync::Mutex;
 
+use lean_core::mip::LevelRow;
 use lean_core::mip::level_size;
 use lean_core::pass::{LevelOneRows, LevelZeroRows, PassSink};
-use lean_core::storage::{EarlyPacker, PackStats};
+use lean_core::storage::{EarlyPacker, KeptLevelOne, PackStats};
 use lean_core::{Error, Result};
 
 use crate::band::BandPool;
@@ -139,5 +140,144 @@ impl PassSink for LevelOneStore {
                 state.error.get_or_insert(e);
             }
         }
+    }
+}
+
+/// Level 1's moments as the pass filters it, for a pair whose codes cannot be made before the
+/// pass is over (unorm at the map's own scale, which is its largest slope): the pass's
+/// [`PassSink`] that takes level 1 and sets its rows aside in a scratch file ([`Spill`]: the
+/// page cache, not the bake's memory; 128 MiB of f32 moments at 4096^2), so that the chain
+/// need not hold them. Read back a row at a time as [`KeptLevelOne`].
+pub struct LevelOneMomentsStore {
+    spill: Spill,
+    state: Mutex<MomentsState>,
+}
+
+#[derive(Default)]
+struct MomentsState {
+    /// Rows kept so far.
+    rows: u64,
+    /// Bytes of a row of moments.
+    row_bytes: usize,
+    /// The first write error; no band is written after it.
+    error: Option<Error>,
+}
+
+/// Level 1's moments, kept whole in the store's scratch file (see [`LevelOneMomentsStore`]).
+pub struct LevelOneMoments {
+    spill: Spill,
+    row_bytes: usize,
+    /// The first read error: its row read as zeros, and the bake fails with it.
+    error: Mutex<Option<Error>>,
+}
+
+impl LevelOneMomentsStore {
+    /// A store whose scratch file is in `dir` (the outputs' folder).
+    pub fn new(dir: &std::path::Path) -> Result<Self> {
+        Ok(Self {
+            spill: Spill::create_in(dir)?,
+            state: Mutex::default(),
+        })
+    }
+
+    /// After the pass: level 1's moments (`height` rows, the chain's level-1 height), or
+    /// `None` where the chain kept level 1 and no row came. A band the scratch file refused
+    /// is the error.
+    pub fn finish(self, height: u32) -> Result<Option<LevelOneMoments>> {
+        let state = self.state.into_inner().unwrap_or_else(|e| e.into_inner());
+        if let Some(e) = state.error {
+            return Err(e);
+        }
+        match state.rows {
+            0 => Ok(None),
+            n if n == height as u64 => Ok(Some(LevelOneMoments {
+                spill: self.spill,
+                row_bytes: state.row_bytes,
+                error: Mutex::default(),
+            })),
+            n => Err(Error::Unsupported(format!(
+                "level 1 was not kept whole ({n} of {height} rows)"
+            ))),
+        }
+    }
+}
+
+impl PassSink for LevelOneMomentsStore {
+    fn takes_level_zero(&self) -> bool {
+        false
+    }
+
+    fn rows(&self, _rows: LevelZeroRows<'_>) {}
+
+    fn takes_level_one(&self) -> bool {
+        true
+    }
+
+    fn level_one(&self, rows: LevelOneRows<'_>) {
+        let lock = || self.state.lock().unwrap_or_else(|e| e.into_inner());
+        if lock().error.is_some() {
+            return;
+        }
+        let bytes: Vec<u8> = match rows.moments {
+            LevelRow::F32(v) => v.iter().flatten().flat_map(|c| c.to_le_bytes()).collect(),
+            LevelRow::F64(v) => v.iter().flatten().flat_map(|c| c.to_le_bytes()).collect(),
+            LevelRow::Normals(_) => unreachable!("level 1 is moments"),
+        };
+        let n = rows.moments.len() / rows.width as usize;
+        let row_bytes = bytes.len() / n.max(1);
+        let written = self
+            .spill
+            .write_at(&bytes, (rows.first_row as usize * row_bytes) as u64);
+        let mut state = lock();
+        match written {
+            Ok(()) => {
+                state.row_bytes = row_bytes;
+                state.rows += n as u64;
+            }
+            Err(e) => {
+                state.error.get_or_insert(e);
+            }
+        }
+    }
+}
+
+impl LevelOneMoments {
+    /// The first row that could not be read back, if any: the bake that packed from these
+    /// moments fails with it.
+    pub fn check(&self) -> Result<()> {
+        match self.error.lock().unwrap_or_else(|e| e.into_inner()).take() {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
+    }
+
+    /// Row `y`'s bytes, or zeros (the error kept) where the scratch file cannot give them.
+    fn row_bytes_of(&self, y: u32, bytes: &mut Vec<u8>) {
+        bytes.resize(self.row_bytes, 0);
+        if let Err(e) = self.spill.read_at(bytes, y as u64 * self.row_bytes as u64) {
+            bytes.fill(0);
+            let mut error = self.error.lock().unwrap_or_else(|e| e.into_inner());
+            error.get_or_insert(e);
+        }
+    }
+}
+
+impl KeptLevelOne for LevelOneMoments {
+    fn row_f32(&self, y: u32, out: &mut Vec<[f32; 8]>) {
+        let mut bytes = Vec::new();
+        self.row_bytes_of(y, &mut bytes);
+        out.clear();
+        out.extend(bytes.chunks_exact(32).map(|t| {
+            std::array::from_fn(|c| f32::from_le_bytes(t[c * 4..c * 4 + 4].try_into().unwrap()))
+        }));
+    }
+
+    fn row_f64(&self, y: u32, out: &mut Vec<[f64; 8]>) {
+        let mut bytes = Vec::new();
+        self.row_bytes_of(y, &mut bytes);
+        out.clear();
+        out.extend(bytes.chunks_exact(64).map(|t| {
+            std::array::from_fn(|c| f64::from_le_bytes(t[c * 8..c * 8 + 8].try_into().unwrap()))
+        }));
     }
 }

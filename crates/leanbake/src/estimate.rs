@@ -53,14 +53,11 @@ pub fn estimated_peak(
             }
         }
         // A DDS pair and an uncompressed KTX2 pair are written from the pass (`FromPass`);
-        // an EXR or a zstd KTX2 pair's level 1 waits in a scratch file (`LevelOneStore`).
-        [Container::Dds, Container::Dds]
-        | [Container::Exr, Container::Exr]
-        | [Container::Ktx2, Container::Ktx2]
-            if early =>
-        {
-            0
-        }
+        // an EXR or a zstd KTX2 pair's level 1 waits in a scratch file (`LevelOneStore`), and
+        // a DDS or KTX2 pair whose codes need the map's scale keeps level 1's moments in one
+        // (`LevelOneMomentsStore`).
+        [Container::Exr, Container::Exr] if early => 0,
+        [Container::Dds, Container::Dds] | [Container::Ktx2, Container::Ktx2] if handed => 0,
         _ => moment,
     };
     // Pairs of one container stream; a mixed pair is packed whole before it is written, and

@@ -214,7 +214,8 @@ fn streamed_ktx2_pair_equals_the_in_memory_pair_for_any_band_size() {
 /// bytes (decode, `pack_chain`, one `write` per texture) whichever way they were written: levels 0 and 1 packed and written from
 /// the pass over level 0 (float formats, unorm at a given scale), level 1 kept and written
 /// with the coarser levels where the pass cannot filter level 2 band by band (30x18: a
-/// level-1 height of 9), or the whole chain after filtering (unorm at the auto scale).
+/// level-1 height of 9), or after the pass from level 1's moments kept in a scratch file
+/// (unorm at the map's own scale, f32 and f64).
 /// Streamed 8-bit PNGs, a 16-bit PNG (decoded whole), odd sizes (20x14: an odd level-1
 /// height handed over) and 1x1, f32 and f64 chains, the findings included.
 #[test]
@@ -230,6 +231,7 @@ fn baked_pairs_equal_the_in_memory_pair_however_the_levels_were_written() {
         (StorageFormat::Rgba32F, None, Precision::F32),
         (StorageFormat::Rgba16Unorm, Some(16.0), Precision::F32),
         (StorageFormat::Rgba8Unorm, None, Precision::F32),
+        (StorageFormat::Rgba16Unorm, None, Precision::F64),
     ];
     let out = Outputs::pair(
         dir.path().join("a.lean1.dds"),
@@ -324,9 +326,9 @@ fn baked_pairs_equal_the_in_memory_pair_however_the_levels_were_written() {
 
 /// The EXR and KTX2 pairs a bake writes hold the in-memory path's levels (decode,
 /// `pack_chain`), as the exr crate and the KTX2 reader read them back, whether level 1 was
-/// packed in the pass over level 0 or kept by the chain and packed with the coarser levels
-/// (30x18); both float formats and a unorm one at a given scale, f32 and f64 chains, KTX2
-/// with and without zstd.
+/// packed in the pass over level 0, kept by the chain and packed with the coarser levels
+/// (30x18), or its moments kept in a scratch file (unorm at the map's own scale); both float
+/// formats and a unorm one, f32 and f64 chains, KTX2 with and without zstd.
 #[test]
 fn baked_exr_and_ktx2_pairs_hold_the_in_memory_levels_however_level_one_was_packed() {
     use leanbake::bake::{BakeOptions, Outputs, bake_file};
@@ -362,6 +364,13 @@ fn baked_exr_and_ktx2_pairs_hold_the_in_memory_levels_however_level_one_was_pack
             Some(1),
             StorageFormat::Rgba8Unorm,
             Some(4.0),
+            Precision::F32,
+        ),
+        (
+            "ktx2",
+            Some(3),
+            StorageFormat::Rgba8Unorm,
+            None,
             Precision::F32,
         ),
     ];

@@ -22,6 +22,7 @@ pub(super) fn covariance(v: &[f64; 8], bv: f64) -> [f64; 3] {
 
 /// Channel encoding of one format at one scale (plus, when packing, what is added to the
 /// moments and the precision level 0's are computed in).
+#[derive(Clone)]
 pub(super) struct Codec {
     pub(super) format: StorageFormat,
     pub(super) sc: f64,

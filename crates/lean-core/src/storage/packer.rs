@@ -6,7 +6,7 @@ use rayon::prelude::*;
 use super::codec::Codec;
 use super::{MAX_REPORTED_POWER, StorageFormat, rgba16f};
 use crate::error::{Error, Param, Result};
-use crate::mip::LeanChain;
+use crate::mip::{LeanChain, LevelRow, Precision};
 
 /// The base variance of `opts`, refused unless finite and non-negative.
 pub(super) fn check_base_variance(opts: &PackOptions) -> Result<f64> {
@@ -69,6 +69,36 @@ pub struct Packer<'a> {
     pub(super) chain: &'a LeanChain,
     pub(super) scale: f32,
     pub(super) codec: Codec,
+    /// Where level 1 waits when the chain does not hold it ([`Packer::with_level_one`]).
+    pub(super) level_one: Option<&'a dyn KeptLevelOne>,
+}
+
+/// Level 1's moments kept outside the chain while the pass ran (a sink that took them:
+/// [`crate::pass::PassSink::takes_level_one`]), read back a row at a time, bit for bit the
+/// rows the chain would have held, in its precision. A row that cannot be read comes back
+/// as zeros; the keeper keeps the error for its owner, who fails the bake with it.
+pub trait KeptLevelOne: Sync {
+    /// Row `y`, into `out` (resized to the row) for a chain filtered in f32.
+    fn row_f32(&self, y: u32, out: &mut Vec<[f32; 8]>);
+    /// Row `y`, into `out` (resized to the row) for a chain filtered in f64.
+    fn row_f64(&self, y: u32, out: &mut Vec<[f64; 8]>);
+}
+
+impl<'a> Packer<'a> {
+    /// This packer, taking level 1's rows from `kept` (for a chain that handed level 1 to
+    /// the pass's sink, whose codes could not be made before the pass: unorm at the map's
+    /// own scale).
+    pub fn with_level_one<'b>(&self, kept: &'b dyn KeptLevelOne) -> Packer<'b>
+    where
+        'a: 'b,
+    {
+        Packer {
+            chain: self.chain,
+            scale: self.scale,
+            codec: self.codec.clone(),
+            level_one: Some(kept),
+        }
+    }
 }
 
 impl Packer<'_> {
@@ -139,17 +169,43 @@ impl Packer<'_> {
             .zip(lean2.par_chunks_mut(row_bytes))
             .enumerate()
             .fold(
-                || (RowScratch::default(), Vec::new(), PackStats::default()),
-                |(mut scratch, mut normals, mut st), (i, (r1, r2))| {
+                || {
+                    (
+                        RowScratch::default(),
+                        RowBufs::default(),
+                        PackStats::default(),
+                    )
+                },
+                |(mut scratch, mut buf, mut st), (i, (r1, r2))| {
                     let y = rows.start + i as u32;
-                    let row = self.chain.row(k, y, &mut normals);
+                    let row = match self.level_one {
+                        Some(kept) if k == 1 => match self.chain.precision() {
+                            Precision::F32 => {
+                                kept.row_f32(y, &mut buf.f32s);
+                                LevelRow::F32(&buf.f32s)
+                            }
+                            Precision::F64 => {
+                                kept.row_f64(y, &mut buf.f64s);
+                                LevelRow::F64(&buf.f64s)
+                            }
+                        },
+                        _ => self.chain.row(k, y, &mut buf.normals),
+                    };
                     self.codec.encode_row(row, r1, r2, &mut scratch, &mut st);
-                    (scratch, normals, st)
+                    (scratch, buf, st)
                 },
             )
             .map(|(_, _, st)| st)
             .reduce(PackStats::default, PackStats::merge)
     }
+}
+
+/// A thread's row buffers: level 0's decoded normals, or a kept level 1's moments.
+#[derive(Default)]
+struct RowBufs {
+    normals: Vec<glam::Vec3>,
+    f32s: Vec<[f32; 8]>,
+    f64s: Vec<[f64; 8]>,
 }
 
 /// What quantising some texels cost.

@@ -90,14 +90,15 @@ fn peak_helper() {
 /// textures are encoded whole), the clean layout, uncompressed, zstd-compressed, in EXR and
 /// block-compressed, and a pair of mixed containers (packed whole), the estimate is an upper
 /// bound of the measured peak of a 4096^2 bake, and of a default bake at 4094^2, where the
-/// pass keeps level 1. The streamed paths of a constant base also stay within 1.5x the
-/// default bake's peak (docs/BENCHMARKS.md has the ratios).
+/// pass keeps level 1; the LEAN pair in unorm at the map's own scale too. The streamed paths
+/// of a constant base also stay within 1.5x the default bake's peak (docs/BENCHMARKS.md has
+/// the ratios).
 #[cfg(target_os = "linux")]
 #[test]
 fn the_memory_estimate_bounds_every_layouts_peak() {
     use lean_core::layout::Layout;
     use lean_core::mip::Precision;
-    use lean_core::storage::TextureFormat;
+    use lean_core::storage::{StorageFormat, TextureFormat};
     use leanbake::bake::{BakeOptions, RoughnessBase};
 
     let _alone = MEASURING.write().unwrap_or_else(|e| e.into_inner());
@@ -141,13 +142,36 @@ fn the_memory_estimate_bounds_every_layouts_peak() {
     };
     // The map is its own ORM texture and roughness map: any image of its size is one.
     let i = input.to_str().unwrap().to_string();
-    let cases: [Case; 13] = [
+    let cases: [Case; 15] = [
         (
             "lean (the default)",
             BakeOptions::default(),
             &[],
             vec![path("l1.dds"), path("l2.dds")],
             vec![Container::Dds, Container::Dds],
+        ),
+        // Unorm at the map's own scale: level 1's codes wait for the scale, its moments in a
+        // scratch file.
+        (
+            "lean rgba8, the map's scale",
+            BakeOptions {
+                format: TextureFormat::Plain(StorageFormat::Rgba8Unorm),
+                ..Default::default()
+            },
+            &["--format", "rgba8"],
+            vec![path("u1.dds"), path("u2.dds")],
+            vec![Container::Dds, Container::Dds],
+        ),
+        (
+            "lean rgba16, the map's scale, KTX2 zstd",
+            BakeOptions {
+                format: TextureFormat::Plain(StorageFormat::Rgba16Unorm),
+                zstd: Some(3),
+                ..Default::default()
+            },
+            &["--format", "rgba16", "--zstd", "3"],
+            vec![path("u1.ktx2"), path("u2.ktx2")],
+            vec![Container::Ktx2, Container::Ktx2],
         ),
         (
             "roughness",

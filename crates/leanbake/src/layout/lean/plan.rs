@@ -12,7 +12,9 @@ use lean_core::pass::PassSink;
 use lean_core::storage::{PackOptions, PackStats, Packer};
 use lean_format::bake_id::BakeId;
 use lean_format::early::EarlyWriter;
-use lean_format::level_one::{LevelOneStore, PackedLevelOne};
+use lean_format::level_one::{
+    LevelOneMoments, LevelOneMomentsStore, LevelOneStore, PackedLevelOne,
+};
 use lean_format::{Container, Stamp, Texture, dds, exr, ktx2};
 
 use super::pair_stamps;
@@ -47,15 +49,17 @@ pub(crate) enum Strategy<'a> {
     /// levels follow the pass.
     FromPass(EarlyWriter<'a>),
     /// A DDS pair at the map's own scale: packed band by band straight into both files after
-    /// the pass.
-    DdsAfterPass,
+    /// the pass; level 1's moments wait in a scratch file meanwhile
+    /// ([`LevelOneMomentsStore`]: its codes need the scale, known once the pass is over).
+    DdsAfterPass(Option<LevelOneMomentsStore>),
     /// An EXR pair, written band by band after the pass; level 1 packed in the pass where its
     /// codes allow, waiting in a scratch file ([`exr::LevelOneStore`]).
     ExrAfterPass(Option<LevelOneStore>),
     /// A KTX2 pair, written band by band after the pass, smallest level first, each file's
     /// header last (under zstd a level's length is known once it is compressed); level 1
-    /// packed in the pass as for EXR.
-    Ktx2AfterPass(Option<LevelOneStore>),
+    /// packed in the pass as for EXR, or where its codes need the map's scale, its moments
+    /// kept as for a DDS pair.
+    Ktx2AfterPass(Option<LevelOneStore>, Option<LevelOneMomentsStore>),
     /// Two different containers: the whole chain packed, then both files by two threads.
     Whole,
 }
@@ -88,6 +92,14 @@ impl<'a> Plan<'a> {
             LevelOneStore::new(packer, crate::atomic::folder_of(lean1))
                 .map_err(|e| e.with_path(input))
         };
+        // Level 1's moments, kept where its codes need the scale (none for a height map,
+        // whose normals are computed whole: nothing is handed over there).
+        let moments = || match opts.from_height {
+            None => LevelOneMomentsStore::new(crate::atomic::folder_of(lean1))
+                .map(Some)
+                .map_err(|e| e.with_path(input)),
+            Some(_) => Ok(None),
+        };
         let strategy = match containers {
             (Container::Dds, Container::Dds) => match early()? {
                 Some(packer) => Strategy::FromPass(EarlyWriter::new(
@@ -95,7 +107,7 @@ impl<'a> Plan<'a> {
                     (lean1, staged.create_file(lean1)?),
                     (lean2, staged.create_file(lean2)?),
                 )),
-                None => Strategy::DdsAfterPass,
+                None => Strategy::DdsAfterPass(moments()?),
             },
             (Container::Exr, Container::Exr) => {
                 Strategy::ExrAfterPass(early()?.map(store).transpose()?)
@@ -112,10 +124,11 @@ impl<'a> Plan<'a> {
                             (lean1, staged.create_file(lean1)?),
                             (lean2, staged.create_file(lean2)?),
                         )),
-                        None => Strategy::Ktx2AfterPass(Some(store(packer)?)),
+                        None => Strategy::Ktx2AfterPass(Some(store(packer)?), None),
                     }
                 }
-                (packer, _) => Strategy::Ktx2AfterPass(packer.map(store).transpose()?),
+                (Some(packer), None) => Strategy::Ktx2AfterPass(Some(store(packer)?), None),
+                (None, _) => Strategy::Ktx2AfterPass(None, moments()?),
             },
             _ => Strategy::Whole,
         };
@@ -131,7 +144,10 @@ impl<'a> Plan<'a> {
     pub fn sink(&self) -> Option<&dyn PassSink> {
         match &self.strategy {
             Strategy::FromPass(writer) => Some(writer),
-            Strategy::ExrAfterPass(Some(store)) | Strategy::Ktx2AfterPass(Some(store)) => {
+            Strategy::ExrAfterPass(Some(store)) | Strategy::Ktx2AfterPass(Some(store), _) => {
+                Some(store)
+            }
+            Strategy::DdsAfterPass(Some(store)) | Strategy::Ktx2AfterPass(None, Some(store)) => {
                 Some(store)
             }
             _ => None,
@@ -156,12 +172,22 @@ impl<'a> Plan<'a> {
             Strategy::FromPass(writer) => {
                 writer.finish(packer, [&stamps[0], &stamps[1]], dds::BAND_BYTES)?
             }
-            Strategy::DdsAfterPass => staged.stage_pair(lean1, lean2, |w1, w2| {
-                dds::write_pair_streamed(packer, id, (lean1, w1), (lean2, w2), dds::BAND_BYTES)
-            })?,
-            Strategy::Ktx2AfterPass(store) => {
+            Strategy::DdsAfterPass(moments) => {
+                let kept = kept_moments(moments, packer, input)?;
+                let with_kept = kept.as_ref().map(|k| packer.with_level_one(k));
+                let packer = with_kept.as_ref().unwrap_or(packer);
+                let stats = staged.stage_pair(lean1, lean2, |w1, w2| {
+                    dds::write_pair_streamed(packer, id, (lean1, w1), (lean2, w2), dds::BAND_BYTES)
+                })?;
+                checked(kept.as_ref(), input)?;
+                stats
+            }
+            Strategy::Ktx2AfterPass(store, moments) => {
                 let level_one = level_one_of(store, packer, input)?;
-                staged.stage_pair(lean1, lean2, |w1, w2| {
+                let kept = kept_moments(moments, packer, input)?;
+                let with_kept = kept.as_ref().map(|k| packer.with_level_one(k));
+                let packer = with_kept.as_ref().unwrap_or(packer);
+                let stats = staged.stage_pair(lean1, lean2, |w1, w2| {
                     ktx2::write_pair_streamed(
                         packer,
                         level_one.as_ref(),
@@ -171,7 +197,9 @@ impl<'a> Plan<'a> {
                         dds::BAND_BYTES,
                         None,
                     )
-                })?
+                })?;
+                checked(kept.as_ref(), input)?;
+                stats
             }
             Strategy::ExrAfterPass(store) => {
                 let level_one = level_one_of(store, packer, input)?;
@@ -221,4 +249,25 @@ fn level_one_of(
             .map_err(|e| e.with_path(input)),
         _ => Ok(None),
     }
+}
+
+/// Level 1's moments as the pass kept them in `store`, if it did.
+fn kept_moments(
+    store: Option<LevelOneMomentsStore>,
+    packer: &Packer<'_>,
+    input: &Path,
+) -> Result<Option<LevelOneMoments>, Error> {
+    let chain = packer.chain();
+    match store {
+        Some(store) if chain.level_count() > 1 => store
+            .finish(chain.level_dims(1).1)
+            .map_err(|e| e.with_path(input)),
+        _ => Ok(None),
+    }
+}
+
+/// A row of kept moments the scratch file could not give back fails the bake (its files are
+/// not committed).
+fn checked(kept: Option<&LevelOneMoments>, input: &Path) -> Result<(), Error> {
+    kept.map_or(Ok(()), |k| k.check().map_err(|e| e.with_path(input)))
 }
