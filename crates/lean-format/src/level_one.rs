@@ -79,21 +79,13 @@ impl LevelOneStore {
     /// the scratch file refused is the error.
     pub fn finish(self, height: u32) -> Result<Option<PackedLevelOne>> {
         let state = self.state.into_inner().unwrap_or_else(|e| e.into_inner());
-        if let Some(e) = state.error {
-            return Err(e);
-        }
-        match state.rows {
-            0 => Ok(None),
-            n if n == height as u64 => Ok(Some(PackedLevelOne {
-                spill: self.spill,
-                row_bytes: state.row_bytes,
-                height: height as usize,
-                stats: state.stats,
-            })),
-            n => Err(Error::Unsupported(format!(
-                "level 1 was not packed whole ({n} of {height} rows)"
-            ))),
-        }
+        let whole = whole_level_one(state.error, state.rows, height, "packed")?;
+        Ok(whole.then(|| PackedLevelOne {
+            spill: self.spill,
+            row_bytes: state.row_bytes,
+            height: height as usize,
+            stats: state.stats,
+        }))
     }
 
     fn lock(&self) -> std::sync::MutexGuard<'_, State> {
@@ -143,6 +135,21 @@ impl PassSink for LevelOneStore {
     }
 }
 
+/// What a level-1 store holds once the pass is over: its first write error; `false` where no
+/// row came (the chain kept level 1), `true` for all `height` rows, an error for some.
+fn whole_level_one(error: Option<Error>, rows: u64, height: u32, how: &str) -> Result<bool> {
+    if let Some(e) = error {
+        return Err(e);
+    }
+    match rows {
+        0 => Ok(false),
+        n if n == height as u64 => Ok(true),
+        n => Err(Error::Unsupported(format!(
+            "level 1 was not {how} whole ({n} of {height} rows)"
+        ))),
+    }
+}
+
 /// Level 1's moments as the pass filters it, for a pair whose codes cannot be made before the
 /// pass is over (unorm at the map's own scale, which is its largest slope): the pass's
 /// [`PassSink`] that takes level 1 and sets its rows aside in a scratch file ([`Spill`]: the
@@ -185,20 +192,12 @@ impl LevelOneMomentsStore {
     /// is the error.
     pub fn finish(self, height: u32) -> Result<Option<LevelOneMoments>> {
         let state = self.state.into_inner().unwrap_or_else(|e| e.into_inner());
-        if let Some(e) = state.error {
-            return Err(e);
-        }
-        match state.rows {
-            0 => Ok(None),
-            n if n == height as u64 => Ok(Some(LevelOneMoments {
-                spill: self.spill,
-                row_bytes: state.row_bytes,
-                error: Mutex::default(),
-            })),
-            n => Err(Error::Unsupported(format!(
-                "level 1 was not kept whole ({n} of {height} rows)"
-            ))),
-        }
+        let whole = whole_level_one(state.error, state.rows, height, "kept")?;
+        Ok(whole.then(|| LevelOneMoments {
+            spill: self.spill,
+            row_bytes: state.row_bytes,
+            error: Mutex::default(),
+        }))
     }
 }
 

@@ -12,9 +12,7 @@ use lean_core::pass::PassSink;
 use lean_core::storage::{PackOptions, PackStats, Packer};
 use lean_format::bake_id::BakeId;
 use lean_format::early::EarlyWriter;
-use lean_format::level_one::{
-    LevelOneMoments, LevelOneMomentsStore, LevelOneStore, PackedLevelOne,
-};
+use lean_format::level_one::{LevelOneMoments, LevelOneMomentsStore, LevelOneStore};
 use lean_format::{Container, Stamp, Texture, dds, exr, ktx2};
 
 use super::pair_stamps;
@@ -173,7 +171,7 @@ impl<'a> Plan<'a> {
                 writer.finish(packer, [&stamps[0], &stamps[1]], dds::BAND_BYTES)?
             }
             Strategy::DdsAfterPass(moments) => {
-                let kept = kept_moments(moments, packer, input)?;
+                let kept = level_one_of(moments, packer, input, LevelOneMomentsStore::finish)?;
                 let with_kept = kept.as_ref().map(|k| packer.with_level_one(k));
                 let packer = with_kept.as_ref().unwrap_or(packer);
                 let stats = staged.stage_pair(lean1, lean2, |w1, w2| {
@@ -183,8 +181,8 @@ impl<'a> Plan<'a> {
                 stats
             }
             Strategy::Ktx2AfterPass(store, moments) => {
-                let level_one = level_one_of(store, packer, input)?;
-                let kept = kept_moments(moments, packer, input)?;
+                let level_one = level_one_of(store, packer, input, LevelOneStore::finish)?;
+                let kept = level_one_of(moments, packer, input, LevelOneMomentsStore::finish)?;
                 let with_kept = kept.as_ref().map(|k| packer.with_level_one(k));
                 let packer = with_kept.as_ref().unwrap_or(packer);
                 let stats = staged.stage_pair(lean1, lean2, |w1, w2| {
@@ -202,7 +200,7 @@ impl<'a> Plan<'a> {
                 stats
             }
             Strategy::ExrAfterPass(store) => {
-                let level_one = level_one_of(store, packer, input)?;
+                let level_one = level_one_of(store, packer, input, LevelOneStore::finish)?;
                 staged.stage_pair(lean1, lean2, |w1, w2| {
                     exr::write_pair_streamed(
                         packer,
@@ -236,32 +234,19 @@ impl<'a> Plan<'a> {
     }
 }
 
-/// Level 1 as the pass packed it into `store`, if it did.
-fn level_one_of(
-    store: Option<LevelOneStore>,
+/// What the pass left in a level-1 `store` (packed level 1, or its moments), if it did:
+/// `finish` given the chain's level-1 height.
+fn level_one_of<S, T>(
+    store: Option<S>,
     packer: &Packer<'_>,
     input: &Path,
-) -> Result<Option<PackedLevelOne>, Error> {
+    finish: impl FnOnce(S, u32) -> lean_core::Result<Option<T>>,
+) -> Result<Option<T>, Error> {
     let chain = packer.chain();
     match store {
-        Some(store) if chain.level_count() > 1 => store
-            .finish(chain.level_dims(1).1)
-            .map_err(|e| e.with_path(input)),
-        _ => Ok(None),
-    }
-}
-
-/// Level 1's moments as the pass kept them in `store`, if it did.
-fn kept_moments(
-    store: Option<LevelOneMomentsStore>,
-    packer: &Packer<'_>,
-    input: &Path,
-) -> Result<Option<LevelOneMoments>, Error> {
-    let chain = packer.chain();
-    match store {
-        Some(store) if chain.level_count() > 1 => store
-            .finish(chain.level_dims(1).1)
-            .map_err(|e| e.with_path(input)),
+        Some(store) if chain.level_count() > 1 => {
+            finish(store, chain.level_dims(1).1).map_err(|e| e.with_path(input))
+        }
         _ => Ok(None),
     }
 }
