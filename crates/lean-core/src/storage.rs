@@ -20,6 +20,7 @@ use half::f16;
 pub mod block;
 mod codec;
 mod early;
+mod level0_memo;
 mod packer;
 mod plain;
 mod psd;
@@ -199,6 +200,8 @@ impl StorageFormat {
             bv: 0.0,
             f64_moments: false,
             values8: None,
+            level0: None,
+            owner: 0,
         };
         let (a, b) = (c.read4(lean1), c.read4(lean2));
         LeanTexel::from_array(c.unpack(a, b).map(|v| v as f32))

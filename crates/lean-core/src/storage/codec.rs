@@ -2,8 +2,11 @@
 //! channel values to codes and back, row by row, with the PSD repair ([`super::psd`]) on
 //! every texel whose rounded covariance is not positive semi-definite.
 
+use std::sync::Arc;
+
 use half::f16;
 
+use super::level0_memo::{Level0Memo, level0_cached, new_owner};
 use super::packer::{PackStats, RowScratch};
 use super::psd::{cov_error, fix_texel, is_psd, level0_nearest};
 use super::{StorageFormat, round_code};
@@ -33,6 +36,10 @@ pub(super) struct Codec {
     /// In rgba8, every code's linear value in each channel (`linear(c, dequantise(q))`): the
     /// PSD repair, which nearly every rgba8 texel needs, asks for them over and over.
     pub(super) values8: Option<Box<[[f64; 256]; 8]>>,
+    /// In rgba8, level 0's repairs by slope codes (shared by the packing threads).
+    pub(super) level0: Option<Arc<Level0Memo>>,
+    /// This codec's name in the threads' caches of level-0 repairs (16-bit formats).
+    pub(super) owner: u64,
 }
 
 /// Channel indices in layout order: lean1 = 0..4, lean2 = 4..8.
@@ -51,6 +58,8 @@ impl Codec {
             bv,
             f64_moments: precision == Precision::F64,
             values8: None,
+            level0: None,
+            owner: new_owner(),
         };
         if format == StorageFormat::Rgba8Unorm {
             let value = |c: usize, q: usize| codec.linear(c, codec.dequantise(q as u32));
@@ -58,6 +67,7 @@ impl Codec {
                 std::array::from_fn(|q| value(c, q))
             }));
             codec.values8 = Some(table);
+            codec.level0 = Some(Arc::new(Level0Memo::new()));
         }
         codec
     }
@@ -303,8 +313,17 @@ impl Codec {
             return cov_error(&cov, truth);
         }
         st.psd_fixes += 1;
-        if level_zero && let Some(e) = level0_nearest(self, lin, q, self.bv) {
-            return e;
+        if level_zero {
+            let settled = match (&self.level0, self.format) {
+                (Some(memo), _) => memo.nearest(self, lin, q, self.bv),
+                (None, StorageFormat::Rgba16Unorm) => {
+                    level0_cached(self.owner, self, lin, q, self.bv)
+                }
+                _ => level0_nearest(self, lin, q, self.bv),
+            };
+            if let Some(e) = settled {
+                return e;
+            }
         }
         fix_texel(self, lin, q, truth)
     }

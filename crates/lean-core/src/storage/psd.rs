@@ -789,7 +789,7 @@ pub(super) mod tests {
     }
 
     /// Uniform values in [0, 1) from a xorshift of `seed`: the tests' texels, reproducibly.
-    pub(super) fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+    pub(in crate::storage) fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
         move || {
             seed ^= seed << 13;
             seed ^= seed >> 7;

@@ -10,7 +10,8 @@
 use half::f16;
 use half::slice::HalfFloatSliceExt;
 
-use super::psd::{FirstBound, HalfCodes, fix_texel, level0_nearest, search};
+use super::level0_memo::level0_cached;
+use super::psd::{FirstBound, HalfCodes, fix_texel, search};
 use super::{BX, BY, Codec, MXX, MXY, MYY, PackStats, covariance};
 use crate::mip::LevelRow;
 use crate::moments::moments_of;
@@ -97,7 +98,7 @@ impl Codec {
             encode_block::<C>(
                 m,
                 level_zero,
-                self.bv,
+                self,
                 &mut out1[bytes.clone()],
                 &mut out2[bytes],
                 s,
@@ -247,12 +248,14 @@ mod f16c {
 fn encode_block<C: Convert>(
     m: usize,
     level_zero: bool,
-    bv: f64,
+    codec: &Codec,
     out1: &mut [u8],
     out2: &mut [u8],
     s: &mut HalfScratch,
     st: &mut PackStats,
 ) {
+    // The base variance, and the codec's name in the caches of level 0's repairs.
+    let (bv, owner) = (codec.bv, codec.owner);
     let HalfScratch {
         t,
         h,
@@ -413,7 +416,7 @@ fn encode_block<C: Convert>(
                 let mut q: [u32; 8] = std::array::from_fn(|c| h[c * m + i].to_bits() as u32);
                 err[i] = match lane {
                     FirstBound::Search(bound) => search(&HalfCodes, &lin, &mut q, &truth[i], bound),
-                    _ if level_zero => level0_nearest(&HalfCodes, &lin, &mut q, bv)
+                    _ if level_zero => level0_cached(owner, &HalfCodes, &lin, &mut q, bv)
                         .unwrap_or_else(|| fix_texel(&HalfCodes, &lin, &mut q, &level0_truth)),
                     _ => fix_texel(&HalfCodes, &lin, &mut q, &truth[i]),
                 };
