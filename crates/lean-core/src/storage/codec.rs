@@ -133,9 +133,12 @@ impl Codec {
         match self.format {
             StorageFormat::Rgba32F => f32::from_bits(q) as f64,
             StorageFormat::Rgba16F => f16::from_bits(q as u16).to_f32() as f64,
-            StorageFormat::Rgba16Unorm | StorageFormat::Rgba8Unorm => {
-                (q as f32 / self.format.unorm_max()) as f64
-            }
+            // `q as f32 / max` without the division: the f64 product is within 2^-52 of the
+            // quotient, which lies at least 2^-41 from any tie of f32 rounding (its numerator
+            // over 65535 and a tie's odd one over a power of two never meet), so it rounds to
+            // the same f32. Checked for every code in the tests.
+            StorageFormat::Rgba16Unorm => ((q as f64 * (1.0 / 65535.0)) as f32) as f64,
+            StorageFormat::Rgba8Unorm => ((q as f64 * (1.0 / 255.0)) as f32) as f64,
         }
     }
 
@@ -362,5 +365,23 @@ impl Codec {
             };
             self.dequantise(q)
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Unorm codes decode as the GPU's `q / max` in f32 does, for every code of both formats.
+    #[test]
+    fn unorm_codes_decode_to_the_f32_quotient() {
+        for format in [StorageFormat::Rgba8Unorm, StorageFormat::Rgba16Unorm] {
+            let codec = Codec::new(format, 1.0, 0.0, Precision::F32);
+            let max = format.unorm_max();
+            for q in 0..=max as u32 {
+                let quotient = (q as f32 / max) as f64;
+                assert_eq!(codec.dequantise(q).to_bits(), quotient.to_bits(), "{q}");
+            }
+        }
     }
 }
