@@ -23,6 +23,16 @@ pub(super) fn covariance(v: &[f64; 8], bv: f64) -> [f64; 3] {
     ]
 }
 
+/// A unorm code's normalised value as the GPU reads it, `q as f32 / max`, without the
+/// division (the repair decodes codes by the tens of millions): the f64 product is within
+/// 2^-52 of the quotient, which lies at least 2^-33 from any tie of f32 rounding (`q 2^n` is
+/// even, a tie's odd numerator times `max` odd), so it rounds to the same f32. Checked for
+/// every code in the tests.
+#[inline(always)]
+pub(super) fn unorm_value(q: u32, max: f32) -> f32 {
+    (q as f64 * (1.0 / max as f64)) as f32
+}
+
 /// Channel encoding of one format at one scale (plus, when packing, what is added to the
 /// moments and the precision level 0's are computed in).
 #[derive(Clone)]
@@ -133,12 +143,9 @@ impl Codec {
         match self.format {
             StorageFormat::Rgba32F => f32::from_bits(q) as f64,
             StorageFormat::Rgba16F => f16::from_bits(q as u16).to_f32() as f64,
-            // `q as f32 / max` without the division: the f64 product is within 2^-52 of the
-            // quotient, which lies at least 2^-41 from any tie of f32 rounding (its numerator
-            // over 65535 and a tie's odd one over a power of two never meet), so it rounds to
-            // the same f32. Checked for every code in the tests.
-            StorageFormat::Rgba16Unorm => ((q as f64 * (1.0 / 65535.0)) as f32) as f64,
-            StorageFormat::Rgba8Unorm => ((q as f64 * (1.0 / 255.0)) as f32) as f64,
+            StorageFormat::Rgba16Unorm | StorageFormat::Rgba8Unorm => {
+                unorm_value(q, self.format.unorm_max()) as f64
+            }
         }
     }
 
@@ -277,7 +284,7 @@ impl Codec {
                 let max = self.format.unorm_max();
                 for ((c, d), &t) in codes {
                     *c = round_code((t as f64).clamp(0.0, 1.0) * max as f64);
-                    *d = *c as f32 / max;
+                    *d = unorm_value(*c, max);
                 }
             }
             StorageFormat::Rgba16F => unreachable!("half rows are encoded above"),
