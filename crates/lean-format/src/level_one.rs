@@ -262,21 +262,82 @@ impl LevelOneMoments {
 }
 
 impl KeptLevelOne for LevelOneMoments {
-    fn row_f32(&self, y: u32, out: &mut Vec<[f32; 8]>) {
-        let mut bytes = Vec::new();
-        self.row_bytes_of(y, &mut bytes);
+    fn row_f32(&self, y: u32, bytes: &mut Vec<u8>, out: &mut Vec<[f32; 8]>) {
+        self.row_bytes_of(y, bytes);
         out.clear();
         out.extend(bytes.chunks_exact(32).map(|t| {
             std::array::from_fn(|c| f32::from_le_bytes(t[c * 4..c * 4 + 4].try_into().unwrap()))
         }));
     }
 
-    fn row_f64(&self, y: u32, out: &mut Vec<[f64; 8]>) {
-        let mut bytes = Vec::new();
-        self.row_bytes_of(y, &mut bytes);
+    fn row_f64(&self, y: u32, bytes: &mut Vec<u8>, out: &mut Vec<[f64; 8]>) {
+        self.row_bytes_of(y, bytes);
         out.clear();
         out.extend(bytes.chunks_exact(64).map(|t| {
             std::array::from_fn(|c| f64::from_le_bytes(t[c * 8..c * 8 + 8].try_into().unwrap()))
         }));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use lean_core::mip::LevelRow;
+
+    /// A store fed `rows` rows of 3 texels of f32 moments (texel `x` of row `y` holds
+    /// `y * 100 + x * 10 + c` in channel `c`), bands handed over last first.
+    fn kept(dir: &std::path::Path, rows: u32) -> LevelOneMoments {
+        let store = LevelOneMomentsStore::new(dir).unwrap();
+        let texel = |y: u32, x: u32| std::array::from_fn(|c| (y * 100 + x * 10) as f32 + c as f32);
+        for first in (0..rows).step_by(2).rev() {
+            let band: Vec<[f32; 8]> = (first..(first + 2).min(rows))
+                .flat_map(|y| (0..3).map(move |x| texel(y, x)))
+                .collect();
+            store.level_one(LevelOneRows {
+                level0: (6, 2 * rows),
+                width: 3,
+                first_row: first,
+                moments: LevelRow::F32(&band),
+            });
+        }
+        store.finish(rows).unwrap().expect("every row was kept")
+    }
+
+    /// Rows kept out of order come back in the chain's values, a row at a time.
+    #[test]
+    fn kept_rows_read_back_as_they_were_handed() {
+        let dir = tempfile::tempdir().unwrap();
+        let kept = kept(dir.path(), 5);
+        let (mut bytes, mut out) = (Vec::new(), Vec::new());
+        for y in [4, 0, 2, 3, 1] {
+            kept.row_f32(y, &mut bytes, &mut out);
+            let expected: Vec<[f32; 8]> = (0..3)
+                .map(|x| std::array::from_fn(|c| (y * 100 + x * 10) as f32 + c as f32))
+                .collect();
+            assert_eq!(out, expected, "row {y}");
+        }
+        kept.check().unwrap();
+    }
+
+    /// A row the scratch file cannot give back reads as zeros, and the store keeps the error,
+    /// naming the outputs' folder, for the bake to fail with.
+    #[test]
+    fn a_row_that_cannot_be_read_back_fails_the_check() {
+        let dir = tempfile::tempdir().unwrap();
+        let kept = kept(dir.path(), 4);
+        kept.spill.truncate_for_tests(2 * 96);
+        let (mut bytes, mut out) = (Vec::new(), Vec::new());
+        kept.row_f32(1, &mut bytes, &mut out);
+        assert_eq!(out[2][7], 127.0, "a row before the cut reads as kept");
+        kept.check().unwrap();
+        kept.row_f32(3, &mut bytes, &mut out);
+        assert_eq!(out, vec![[0.0; 8]; 3]);
+        let e = kept.check().unwrap_err();
+        let message = e.to_string();
+        assert!(message.contains("scratch file of level 1"), "{message}");
+        assert!(
+            message.contains(&dir.path().display().to_string()),
+            "{message}"
+        );
     }
 }

@@ -41,6 +41,12 @@ impl Spill {
         read_exact_at(&self.file, buf, offset).map_err(|e| self.error(e))
     }
 
+    /// Cut the file to `len` bytes: what a scratch file that lost its end reads as.
+    #[cfg(test)]
+    pub(crate) fn truncate_for_tests(&self, len: u64) {
+        self.file.set_len(len).unwrap();
+    }
+
     fn error(&self, e: std::io::Error) -> Error {
         Error::Io(std::io::Error::new(
             e.kind(),

@@ -78,10 +78,11 @@ pub struct Packer<'a> {
 /// rows the chain would have held, in its precision. A row that cannot be read comes back
 /// as zeros; the keeper keeps the error for its owner, who fails the bake with it.
 pub trait KeptLevelOne: Sync {
-    /// Row `y`, into `out` (resized to the row) for a chain filtered in f32.
-    fn row_f32(&self, y: u32, out: &mut Vec<[f32; 8]>);
+    /// Row `y`, into `out` (resized to the row) for a chain filtered in f32; `bytes` is the
+    /// caller's room for the row as stored, kept from row to row.
+    fn row_f32(&self, y: u32, bytes: &mut Vec<u8>, out: &mut Vec<[f32; 8]>);
     /// Row `y`, into `out` (resized to the row) for a chain filtered in f64.
-    fn row_f64(&self, y: u32, out: &mut Vec<[f64; 8]>);
+    fn row_f64(&self, y: u32, bytes: &mut Vec<u8>, out: &mut Vec<[f64; 8]>);
 }
 
 impl<'a> Packer<'a> {
@@ -181,11 +182,11 @@ impl Packer<'_> {
                     let row = match self.level_one {
                         Some(kept) if k == 1 => match self.chain.precision() {
                             Precision::F32 => {
-                                kept.row_f32(y, &mut buf.f32s);
+                                kept.row_f32(y, &mut buf.bytes, &mut buf.f32s);
                                 LevelRow::F32(&buf.f32s)
                             }
                             Precision::F64 => {
-                                kept.row_f64(y, &mut buf.f64s);
+                                kept.row_f64(y, &mut buf.bytes, &mut buf.f64s);
                                 LevelRow::F64(&buf.f64s)
                             }
                         },
@@ -200,10 +201,12 @@ impl Packer<'_> {
     }
 }
 
-/// A thread's row buffers: level 0's decoded normals, or a kept level 1's moments.
+/// A thread's row buffers: level 0's decoded normals, or a kept level 1's moments (and their
+/// bytes as stored).
 #[derive(Default)]
 struct RowBufs {
     normals: Vec<glam::Vec3>,
+    bytes: Vec<u8>,
     f32s: Vec<[f32; 8]>,
     f64s: Vec<[f64; 8]>,
 }
