@@ -107,6 +107,24 @@ impl Codec {
         }
     }
 
+    /// [`Self::pack`] of a unorm texel's eight values at once, as f32 (the bit encoding's
+    /// input): the same operations per channel, without matching each channel and format.
+    #[inline]
+    fn pack_unorm(&self, v: &[f64; 8]) -> [f32; 8] {
+        let (sc, sc2) = (self.sc, self.sc * self.sc);
+        [
+            v[0] * 0.5 + 0.5,
+            v[1] * 0.5 + 0.5,
+            v[2],
+            (v[MXY] / sc2) * 0.5 + 0.5,
+            (v[BX] / sc) * 0.5 + 0.5,
+            (v[BY] / sc) * 0.5 + 0.5,
+            v[MXX] / sc2,
+            v[MYY] / sc2,
+        ]
+        .map(|t| t as f32)
+    }
+
     /// Normalised channel values of both textures -> linear values (the shader's unpack).
     pub(super) fn unpack(&self, a: [f64; 4], b: [f64; 4]) -> [f64; 8] {
         if self.format.is_float() {
@@ -262,7 +280,7 @@ impl Codec {
             if float {
                 t.extend(v.iter().map(|&x| x as f32));
             } else {
-                t.extend((0..8).map(|c| self.pack(c, v[c]) as f32));
+                t.extend_from_slice(&self.pack_unorm(&v));
             }
             truth.extend(cov);
         });
@@ -378,6 +396,38 @@ impl Codec {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The whole-texel packing gives each channel's `pack`, bit for bit, at scales with
+    /// inexact reciprocals, on values across and beyond each channel's range, and NaN.
+    #[test]
+    fn a_texel_packs_as_its_channels_do() {
+        let mut rand = crate::storage::psd::tests::uniform(0xc0de);
+        for format in [StorageFormat::Rgba8Unorm, StorageFormat::Rgba16Unorm] {
+            for sc in [1.0, 0.37, 3.0, 1.0 / 64.0] {
+                let codec = Codec::new(format, sc, 0.0, Precision::F64);
+                for i in 0..20_000 {
+                    let sc2 = (sc * sc) as f64;
+                    let v: [f64; 8] = std::array::from_fn(|c| match (i % 50, c) {
+                        (0, _) => f64::NAN,
+                        // M.xx and M.yy a few ulps from a tie of f32 rounding (a midpoint
+                        // between two f32s, times sc^2): where another order of operations
+                        // rounds the other way.
+                        (1..=25, MXX | MYY) => {
+                            let f = (rand() as f32).max(1e-3);
+                            let mid = (f as f64 + f64::from(f32::from_bits(f.to_bits() + 1))) / 2.0;
+                            let nudge = (rand() * 8.0) as i64 - 4;
+                            f64::from_bits(((mid * sc2).to_bits() as i64 + nudge) as u64)
+                        }
+                        _ => (rand() - 0.5) * 4.0 * sc2,
+                    });
+                    let ours = codec.pack_unorm(&v).map(f32::to_bits);
+                    let each: [u32; 8] =
+                        std::array::from_fn(|c| (codec.pack(c, v[c]) as f32).to_bits());
+                    assert_eq!(ours, each, "{v:?} at sc {sc}");
+                }
+            }
+        }
+    }
 
     /// Unorm codes decode as the GPU's `q / max` in f32 does, for every code of both formats.
     #[test]
