@@ -8,7 +8,7 @@ use half::f16;
 
 use super::level0_memo::{Level0Memo, level0_cached, new_owner};
 use super::packer::{PackStats, RowScratch};
-use super::psd::{cov_error, fix_texel, is_psd, level0_nearest};
+use super::psd::{Quanta, cov_error, fix_texel, is_psd, level0_nearest};
 use super::{StorageFormat, round_code};
 use crate::mip::{LevelRow, Precision};
 use crate::moments::moments_of;
@@ -97,6 +97,12 @@ impl Codec {
         if self.format.is_float() {
             return v;
         }
+        self.pack_unorm_channel(c, v)
+    }
+
+    /// [`Self::pack`] in a unorm format.
+    #[inline]
+    fn pack_unorm_channel(&self, c: usize, v: f64) -> f64 {
         let sc2 = self.sc * self.sc;
         match c {
             0 | 1 => v * 0.5 + 0.5,
@@ -201,6 +207,12 @@ impl Codec {
         if self.format.is_float() {
             return t;
         }
+        self.linear_unorm(c, t)
+    }
+
+    /// [`Self::linear`] in a unorm format.
+    #[inline]
+    fn linear_unorm(&self, c: usize, t: f64) -> f64 {
         let (sc, sc2) = (self.sc, self.sc * self.sc);
         match c {
             0 | 1 => 2.0 * t - 1.0,
@@ -341,19 +353,34 @@ impl Codec {
             return cov_error(&cov, truth);
         }
         st.psd_fixes += 1;
+        match UnormCodes::of(self) {
+            Some(unorm) => self.repair(&unorm, lin, q, truth, level_zero),
+            None => self.repair(self, lin, q, truth, level_zero),
+        }
+    }
+
+    /// The PSD repair of a texel with codes `c` (this codec's, or the same codes specialised):
+    /// level 0's remembered or in closed form, else the search.
+    #[inline]
+    fn repair(
+        &self,
+        c: &impl Quanta,
+        lin: &[f64; 8],
+        q: &mut [u32; 8],
+        truth: &[f64; 3],
+        level_zero: bool,
+    ) -> f64 {
         if level_zero {
             let settled = match (&self.level0, self.format) {
-                (Some(memo), _) => memo.nearest(self, lin, q, self.bv),
-                (None, StorageFormat::Rgba16Unorm) => {
-                    level0_cached(self.owner, self, lin, q, self.bv)
-                }
-                _ => level0_nearest(self, lin, q, self.bv),
+                (Some(memo), _) => memo.nearest(c, lin, q, self.bv),
+                (None, StorageFormat::Rgba16Unorm) => level0_cached(self.owner, c, lin, q, self.bv),
+                _ => level0_nearest(c, lin, q, self.bv),
             };
             if let Some(e) = settled {
                 return e;
             }
         }
-        fix_texel(self, lin, q, truth)
+        fix_texel(c, lin, q, truth)
     }
 
     #[inline]
@@ -393,6 +420,47 @@ impl Codec {
     }
 }
 
+/// A unorm codec's codes for the PSD repair's search, the format known: the same values and
+/// codes as [`Codec`]'s, without matching the format at every step and decode (the search
+/// takes tens of them a texel, and in rgba8 most texels above level 0 are searched).
+struct UnormCodes<'c> {
+    codec: &'c Codec,
+    max: u32,
+}
+
+impl<'c> UnormCodes<'c> {
+    fn of(codec: &'c Codec) -> Option<Self> {
+        (!codec.format.is_float()).then(|| Self {
+            codec,
+            max: codec.format.unorm_max() as u32,
+        })
+    }
+}
+
+impl Quanta for UnormCodes<'_> {
+    #[inline]
+    fn step_up(&self, q: u32) -> Option<u32> {
+        (q < self.max).then_some(q + 1)
+    }
+    #[inline]
+    fn step_down(&self, q: u32) -> Option<u32> {
+        q.checked_sub(1)
+    }
+    #[inline]
+    fn value(&self, c: usize, q: u32) -> f64 {
+        match &self.codec.values8 {
+            Some(table) => table[c][q as usize],
+            None => self
+                .codec
+                .linear_unorm(c, unorm_value(q, self.max as f32) as f64),
+        }
+    }
+    #[inline]
+    fn code_near(&self, c: usize, v: f64) -> u32 {
+        round_code(self.codec.pack_unorm_channel(c, v).clamp(0.0, 1.0) * self.max as f64)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -424,6 +492,44 @@ mod tests {
                     let each: [u32; 8] =
                         std::array::from_fn(|c| (codec.pack(c, v[c]) as f32).to_bits());
                     assert_eq!(ours, each, "{v:?} at sc {sc}");
+                }
+            }
+        }
+    }
+
+    /// The search's unorm codes are the codec's: every code's steps and value in every
+    /// channel, and the code nearest values across each channel's range (midpoints between
+    /// codes included, nudged by an ulp either way), NaN and out-of-range values.
+    #[test]
+    fn unorm_codes_are_the_codecs() {
+        let mut rand = crate::storage::psd::tests::uniform(0xfeed);
+        for format in [StorageFormat::Rgba8Unorm, StorageFormat::Rgba16Unorm] {
+            for sc in [1.0, 0.37, 3.0] {
+                let codec = Codec::new(format, sc, 0.0, Precision::F64);
+                let unorm = UnormCodes::of(&codec).unwrap();
+                for q in 0..=format.unorm_max() as u32 {
+                    assert_eq!(unorm.step_up(q), Quanta::step_up(&codec, q), "{q}");
+                    assert_eq!(unorm.step_down(q), Quanta::step_down(&codec, q), "{q}");
+                    for c in 0..8 {
+                        let (ours, theirs) = (unorm.value(c, q), Quanta::value(&codec, c, q));
+                        assert_eq!(ours.to_bits(), theirs.to_bits(), "channel {c}, code {q}");
+                        // Halfway to the next code's value, and an ulp to each side.
+                        let next = Quanta::value(&codec, c, (q + 1).min(unorm.max));
+                        let mid = (theirs + next) / 2.0;
+                        for v in [
+                            mid,
+                            mid.next_up(),
+                            mid.next_down(),
+                            theirs,
+                            rand() * 8.0 - 4.0,
+                        ] {
+                            let (ours, theirs) = (unorm.code_near(c, v), codec.code_near(c, v));
+                            assert_eq!(ours, theirs, "channel {c}, value {v}");
+                        }
+                    }
+                }
+                for c in 0..8 {
+                    assert_eq!(unorm.code_near(c, f64::NAN), codec.code_near(c, f64::NAN));
                 }
             }
         }
