@@ -50,18 +50,23 @@ impl Level0Memo {
     }
 }
 
-/// Pairs of slope codes a thread's cache holds: 256 KiB a thread.
-const CACHE_SLOTS: usize = 1 << 14;
+/// Pairs of slope codes a thread's cache holds: 768 KiB a thread. A quarter as many let a
+/// 4096^2 map of 48,906 colours miss a quarter of its pairs, and took 6-12% longer.
+const CACHE_SLOTS: usize = 1 << 16;
 
-/// One thread's latest level-0 repairs, in slots by a hash of the slope codes: `tag` is the
-/// codes with bit 32 set (0 for an empty slot), `codes` M.xx's, M.yy's and M.xy's after the
-/// closed form, `settled` whether it settled the texel.
+/// One thread's latest level-0 repair of a pair of slope codes, in a slot by a hash of the
+/// pair: `pair` its codes, `codes` M.xx's, M.yy's and M.xy's after the closed form, `state`
+/// [`EMPTY`], [`LEFT`] where the closed form left the texel to the search, or [`SETTLED`].
 #[derive(Clone, Copy, Default)]
 struct Slot {
-    tag: u64,
+    pair: u32,
     codes: [u16; 3],
-    settled: bool,
+    state: u8,
 }
+
+const EMPTY: u8 = 0;
+const LEFT: u8 = 1;
+const SETTLED_SLOT: u8 = 2;
 
 struct Level0Cache {
     /// The codec whose repairs the slots hold ([`new_owner`]).
@@ -94,40 +99,44 @@ pub(super) fn level0_cached(
     bv: f64,
 ) -> Option<f64> {
     debug_assert!(q[BX] < 1 << 16 && q[BY] < 1 << 16);
-    let (tag, hash) = tag_and_slot(q[BX], q[BY]);
+    let (pair, hash) = pair_and_slot(q[BX], q[BY]);
     let slot = CACHE.with_borrow_mut(|cache| {
         if cache.owner != owner {
             cache.slots.fill(Slot::default());
             cache.owner = owner;
         }
         let slot = &mut cache.slots[hash];
-        if slot.tag != tag {
+        if slot.state == EMPTY || slot.pair != pair {
             let settled = level0_nearest(c, lin, q, bv).is_some();
             *slot = Slot {
-                tag,
+                pair,
                 codes: [MXX, MYY, MXY].map(|m| q[m] as u16),
-                settled,
+                state: if settled { SETTLED_SLOT } else { LEFT },
             };
         }
         *slot
     });
     [q[MXX], q[MYY], q[MXY]] = slot.codes.map(u32::from);
-    slot.settled.then(|| settled_error(c, lin, q, bv))
+    (slot.state == SETTLED_SLOT).then(|| settled_error(c, lin, q, bv))
 }
 
 /// Whether this thread's cache holds the repair of slope codes `(bx, by)` for `owner`.
 #[cfg(test)]
 fn cache_holds(owner: u64, bx: u32, by: u32) -> bool {
-    let (tag, slot) = tag_and_slot(bx, by);
-    CACHE.with_borrow(|cache| cache.owner == owner && cache.slots[slot].tag == tag)
+    let (pair, slot) = pair_and_slot(bx, by);
+    CACHE.with_borrow(|cache| {
+        let slot = &cache.slots[slot];
+        cache.owner == owner && slot.state != EMPTY && slot.pair == pair
+    })
 }
 
-/// A pair of slope codes' tag and slot (a multiplicative hash: neighbouring codes spread).
+/// A pair of slope codes as one number, and its slot (a multiplicative hash: neighbouring
+/// codes spread).
 #[inline]
-fn tag_and_slot(bx: u32, by: u32) -> (u64, usize) {
-    let tag = 1 << 32 | (bx as u64) << 16 | by as u64;
-    let hash = (tag as u32).wrapping_mul(0x9e37_79b1) >> (32 - CACHE_SLOTS.trailing_zeros());
-    (tag, hash as usize)
+fn pair_and_slot(bx: u32, by: u32) -> (u32, usize) {
+    let pair = bx << 16 | by;
+    let hash = pair.wrapping_mul(0x9e37_79b1) >> (32 - CACHE_SLOTS.trailing_zeros());
+    (pair, hash as usize)
 }
 
 /// The covariance error `level0_nearest` returns for the PSD texel it settled on, from its
@@ -201,10 +210,23 @@ mod tests {
         });
         let owners = [new_owner(), new_owner(), new_owner()];
         // A few hundred pairs asked over and over (hits), among fresh ones (misses and
-        // collisions: 2,000 fresh pairs a round for 16,384 slots).
-        let common: Vec<(u32, u32)> = (0..300)
+        // collisions), (0, 0) among them: an empty slot must not pass for it.
+        let mut common: Vec<(u32, u32)> = (0..300)
             .map(|_| ((rand() * 65536.0) as u32, (rand() * 65536.0) as u32))
+            .chain([(0, 0)])
             .collect();
+        // Rivals: pairs in the same slots as some common ones, which evict them.
+        let rivals: Vec<(u32, u32)> = common[..20]
+            .iter()
+            .map(|&(bx, by)| {
+                let slot = pair_and_slot(bx, by).1;
+                (0..u32::MAX)
+                    .map(|k| (k >> 16, (k & 0xffff) ^ 0x5a5a))
+                    .find(|&(x, y)| (x, y) != (bx, by) && pair_and_slot(x, y).1 == slot)
+                    .unwrap()
+            })
+            .collect();
+        common.extend(rivals);
         let (mut asked, mut settled, mut hits) = (0, 0, 0);
         for round in 0..40 {
             for i in 0..2_500 {
