@@ -56,7 +56,7 @@ const CACHE_SLOTS: usize = 1 << 16;
 
 /// One thread's latest level-0 repair of a pair of slope codes, in a slot by a hash of the
 /// pair: `pair` its codes, `codes` M.xx's, M.yy's and M.xy's after the closed form, `state`
-/// [`EMPTY`], [`LEFT`] where the closed form left the texel to the search, or [`SETTLED`].
+/// [`EMPTY`], [`LEFT`] where the closed form left the texel to the search, or [`SETTLED_SLOT`].
 #[derive(Clone, Copy, Default)]
 struct Slot {
     pair: u32,
