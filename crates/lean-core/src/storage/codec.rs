@@ -33,6 +33,13 @@ pub(super) fn unorm_value(q: u32, max: f32) -> f32 {
     (q as f64 * (1.0 / max as f64)) as f32
 }
 
+/// The unorm code (of largest code `max`) nearest a normalised value `t`, clamped to 0..=1
+/// (NaN gives 0): [`unorm_value`]'s inverse.
+#[inline(always)]
+fn unorm_code(t: f64, max: f32) -> u32 {
+    round_code(t.clamp(0.0, 1.0) * max as f64)
+}
+
 /// Channel encoding of one format at one scale (plus, when packing, what is added to the
 /// moments and the precision level 0's are computed in).
 #[derive(Clone)]
@@ -156,7 +163,7 @@ impl Codec {
             StorageFormat::Rgba32F => (t as f32).to_bits(),
             StorageFormat::Rgba16F => f16::from_f32(t as f32).to_bits() as u32,
             StorageFormat::Rgba16Unorm | StorageFormat::Rgba8Unorm => {
-                round_code(t.clamp(0.0, 1.0) * self.format.unorm_max() as f64)
+                unorm_code(t, self.format.unorm_max())
             }
         }
     }
@@ -313,7 +320,7 @@ impl Codec {
             StorageFormat::Rgba8Unorm | StorageFormat::Rgba16Unorm => {
                 let max = self.format.unorm_max();
                 for ((c, d), &t) in codes {
-                    *c = round_code((t as f64).clamp(0.0, 1.0) * max as f64);
+                    *c = unorm_code(t as f64, max);
                     *d = unorm_value(*c, max);
                 }
             }
@@ -457,7 +464,7 @@ impl Quanta for UnormCodes<'_> {
     }
     #[inline]
     fn code_near(&self, c: usize, v: f64) -> u32 {
-        round_code(self.codec.pack_unorm_channel(c, v).clamp(0.0, 1.0) * self.max as f64)
+        unorm_code(self.codec.pack_unorm_channel(c, v), self.max as f32)
     }
 }
 

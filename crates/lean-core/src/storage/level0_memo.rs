@@ -9,7 +9,7 @@
 use std::cell::RefCell;
 use std::sync::atomic::{AtomicU32, AtomicU64, Ordering};
 
-use super::psd::{Quanta, level0_nearest};
+use super::psd::{Quanta, level0_error, level0_nearest};
 use super::{BX, BY, MXX, MXY, MYY};
 
 /// One entry per pair of slope codes: 0 until repaired, then [`KNOWN`], [`SETTLED`] where the
@@ -140,14 +140,14 @@ fn pair_and_slot(bx: u32, by: u32) -> (u32, usize) {
 }
 
 /// The covariance error `level0_nearest` returns for the PSD texel it settled on, from its
-/// codes (the same expression on the same values, so the same bits).
+/// codes (the same values through the same [`level0_error`], so the same bits).
 #[inline]
 fn settled_error(c: &impl Quanta, lin: &[f64; 8], q: &[u32; 8], bv: f64) -> f64 {
     let (bx, by) = (lin[BX], lin[BY]);
     let vx = c.value(MXX, q[MXX]) - bx * bx;
     let vy = c.value(MYY, q[MYY]) - by * by;
     let cxy = c.value(MXY, q[MXY]) - bx * by;
-    (vx - bv).abs().max((vy - bv).abs()).max(cxy.abs())
+    level0_error(vx, vy, cxy, bv)
 }
 
 #[cfg(test)]

@@ -385,7 +385,7 @@ pub(super) fn level0_nearest(
     for _ in 0..16 {
         let (vx, vy) = (c.value(MXX, q[MXX]) - sxx, c.value(MYY, q[MYY]) - syy);
         if vx >= 0.0 && vy >= 0.0 && vx * vy >= c2 {
-            return Some((vx - bv).abs().max((vy - bv).abs()).max(cxy.abs()));
+            return Some(level0_error(vx, vy, cxy, bv));
         }
         let (nx, ny) = (c.step_up(q[MXX])?, c.step_up(q[MYY])?);
         let ex = (c.value(MXX, nx) - sxx - bv).abs();
@@ -412,6 +412,13 @@ pub(super) fn level0_nearest(
         };
     }
     None
+}
+
+/// The covariance error of a level-0 texel whose variances are `vx`, `vy` and covariance
+/// `cxy`, against level 0's exact `(bv, bv, 0)`.
+#[inline]
+pub(super) fn level0_error(vx: f64, vy: f64, cxy: f64, bv: f64) -> f64 {
+    (vx - bv).abs().max((vy - bv).abs()).max(cxy.abs())
 }
 
 /// The codes of diagonal channel `m` (whose slope square is `b2`) with a variance >= 0
